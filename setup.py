@@ -1,0 +1,31 @@
+from glob import glob
+import os
+
+from setuptools import find_packages, setup
+
+package_name = 'ved_bridge_sim'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test', 'test.*']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        (os.path.join('share', package_name, 'launch'), glob('launch/*.launch.py')),
+        (os.path.join('share', package_name, 'config'), glob('config/*.yaml') + glob('config/*.json')),
+    ],
+    package_data={package_name: ['data/*']},
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='ved_bridge_sim developers',
+    maintainer_email='ved-bridge-sim@example.org',
+    description='Railway bridges retrofitted with viscoelastic dampers: physics, ROS 2 nodes, MCAP.',
+    license='Apache-2.0',
+    extras_require={'test': ['pytest']},
+    entry_points={
+        'console_scripts': [
+            'ved-bridge = ved_bridge_sim.cli:main',
+        ],
+    },
+)

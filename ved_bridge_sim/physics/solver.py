@@ -1,0 +1,543 @@
+"""
+Exact response of the modal model to moving axle loads, and exact peaks.
+
+Algorithm (no time step anywhere). An axle of load P entering a span L at speed v loads mode i
+with P sin(i Omega tau) for 0 < tau < L / v, Omega = pi v / L. Because sin(i pi) = 0 this
+equals P [s_i(tau) + (-1)^(i+1) s_i(tau - L / v)] with s_i(tau) = sin(i Omega tau) H(tau): every
+entry and every exit adds the same transient. In the eigenbasis of the state matrix the
+response to s_i is a sum of exponentials exp(mu tau), mu in {lambda_j} U {+-i i Omega}, so
+between two consecutive events the mid-span displacement is exactly
+
+    w(t) = Re sum_j S_j exp(mu_j (t - t_k)),
+
+with S updated at each event by S <- S exp(mu dt) + P r_j (r the residues of one entry or
+exit). Velocity and acceleration follow by multiplying with mu and mu^2. The order of events
+(positions x_k and x_k + L) is the same at every speed, so whole speed sweeps are one
+vectorised recursion. Peaks: exact values at every event (q'' has a kink there), a rigorous
+bound sum |c_j| max(1, exp(Re mu_j dt)) to skip segments, sampling at 16 points per period of
+the fastest exponential in the remaining segments, and Newton on w' = 0 (or w''' = 0) from the
+best samples.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from typing import Optional, Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .modal import ModalSystem
+from .trains import Train
+
+SAMPLES_PER_PERIOD = 16
+NEWTON_ITERATIONS = 6
+FREE_VIBRATION_PERIODS = 2.0
+
+
+@dataclass(frozen=True, eq=False)
+class UnitResponse:
+    """
+    Mid-span displacement of a 1 N axle entering (or leaving) the span, as exponentials.
+
+    Attributes
+    ----------
+    exponents : ndarray (S, J) complex
+        mu_j [1/s] for each of S speeds.
+    entry : ndarray (S, J) complex
+        Residues [m/N] of one entry: w(tau) = Re sum_j entry_j exp(mu_j tau), tau > 0.
+    exit : ndarray (S, J) complex
+        Residues [m/N] of one exit (mode i weighted (-1)^(i+1)).
+
+    """
+
+    exponents: NDArray[np.complex128]
+    entry: NDArray[np.complex128]
+    exit: NDArray[np.complex128]
+
+
+def mode_shapes_at(n_modes: int, position_m: float, span_m: float) -> NDArray[np.float64]:
+    """sin(i pi x / L), i = 1..N (the Phi_i of Eq 5f)."""
+    return np.sin(np.arange(1, n_modes + 1) * math.pi * position_m / span_m)
+
+
+def unit_response(system: ModalSystem, speeds_m_per_s: ArrayLike,
+                  output_position_m: Optional[float] = None) -> UnitResponse:
+    """
+    Exponents and residues of one entering / leaving unit axle, for each speed.
+
+    Parameters
+    ----------
+    system : ModalSystem
+    speeds_m_per_s : array_like (S,)
+        Train speeds [m/s], positive.
+    output_position_m : float, optional
+        Where the displacement is read; default mid-span L / 2.
+
+    """
+    speeds = np.atleast_1d(np.asarray(speeds_m_per_s, dtype=float))
+    if not np.all(np.isfinite(speeds) & (speeds > 0.0)):
+        raise ValueError(f'speeds must be positive and finite, got {speeds}')
+    span = system.bridge.span_m
+    n = system.n_modes
+    x_out = 0.5 * span if output_position_m is None else output_position_m
+    lam, vec, inv_b = system.eigen()
+    shapes = mode_shapes_at(n, x_out, span)
+    h = shapes @ vec[:n, :]                                  # output row in the eigenbasis (2N,)
+    hg = h[:, None] * inv_b                                  # (2N, N)
+    modes = np.arange(1, n + 1)
+    omega = modes[None, :] * math.pi * speeds[:, None] / span     # (S, N) forcing frequencies
+    d_plus = 1.0 / (1j * omega[:, None, :] - lam[None, :, None])  # (S, 2N, N)
+    d_minus = 1.0 / (-1j * omega[:, None, :] - lam[None, :, None])
+    exit_sign = np.where(modes % 2 == 1, 1.0, -1.0)
+
+    def residues(weights: NDArray) -> NDArray[np.complex128]:
+        w = hg[None, :, :] * weights[None, None, :]           # (1, 2N, N)
+        at_lambda = (w * (d_minus - d_plus)).sum(axis=2) / 2j          # (S, 2N)
+        at_plus = (w * d_plus).sum(axis=1) / 2j                        # (S, N)
+        at_minus = -(w * d_minus).sum(axis=1) / 2j                     # (S, N)
+        return np.concatenate([at_lambda, at_plus, at_minus], axis=1)
+
+    exponents = np.concatenate(
+        [np.broadcast_to(lam, (speeds.size, lam.size)), 1j * omega, -1j * omega], axis=1)
+    return UnitResponse(exponents, residues(np.ones(n)), residues(exit_sign))
+
+
+@dataclass(frozen=True, eq=False)
+class EventSequence:
+    """Entries and exits of a train, ordered by position (the same order at every speed)."""
+
+    positions_m: NDArray[np.float64]     # x_k for entries, x_k + L for exits [m]
+    loads_n: NDArray[np.float64]
+    is_exit: NDArray[np.bool_]
+
+    @property
+    def n_events(self) -> int:
+        """Number of events (twice the number of axles)."""
+        return int(self.positions_m.size)
+
+
+def event_sequence(train: Train, span_m: float) -> EventSequence:
+    """Entry at x_k and exit at x_k + L for every axle, sorted by position (Eq 5f)."""
+    positions = np.concatenate([train.axle_offsets_m, train.axle_offsets_m + span_m])
+    loads = np.concatenate([train.axle_loads_n, train.axle_loads_n])
+    is_exit = np.concatenate([np.zeros(train.n_axles, bool), np.ones(train.n_axles, bool)])
+    order = np.argsort(positions, kind='stable')
+    return EventSequence(positions[order], loads[order], is_exit[order])
+
+
+def _stack_events(sequences: Sequence[EventSequence]) -> tuple[NDArray, NDArray, NDArray]:
+    """Pad event sequences to one length: zero-load events at the last position."""
+    count = max(s.n_events for s in sequences)
+    positions = np.empty((len(sequences), count))
+    entry_w = np.zeros((len(sequences), count))
+    exit_w = np.zeros((len(sequences), count))
+    for k, s in enumerate(sequences):
+        positions[k, :s.n_events] = s.positions_m
+        positions[k, s.n_events:] = s.positions_m[-1]
+        entry_w[k, :s.n_events] = np.where(s.is_exit, 0.0, s.loads_n)
+        exit_w[k, :s.n_events] = np.where(s.is_exit, s.loads_n, 0.0)
+    return positions, entry_w, exit_w
+
+
+def event_states(unit: UnitResponse, positions_m: NDArray, entry_loads_n: NDArray,
+                 exit_loads_n: NDArray, speeds_m_per_s: NDArray) -> tuple[NDArray, NDArray]:
+    """
+    Exponential states S just after every event, for T trains x S speeds.
+
+    Returns
+    -------
+    times_s : ndarray (T, S, E)
+        Event times, the first axle entering at t = 0.
+    states : ndarray (T, S, E, J) complex
+        S_j after event e; w(t) = Re sum_j S_j exp(mu_j (t - t_e)) until the next event.
+
+    """
+    times = positions_m[:, None, :] / speeds_m_per_s[None, :, None]
+    dt = np.diff(times, axis=2, prepend=times[:, :, :1])
+    mu = unit.exponents[None, :, :]
+    n_t, n_s, n_e = times.shape
+    states = np.empty((n_t, n_s, n_e, mu.shape[-1]), dtype=complex)
+    decay = np.exp(mu[:, :, None, :] * dt[:, :, :, None])
+    entry = unit.entry[None, :, :]
+    leave = unit.exit[None, :, :]
+    current = np.zeros((n_t, n_s, mu.shape[-1]), dtype=complex)
+    for e in range(n_e):
+        current = (current * decay[:, :, e, :] + entry_loads_n[:, None, e, None] * entry
+                   + exit_loads_n[:, None, e, None] * leave)
+        states[:, :, e, :] = current
+    return times, states
+
+
+@dataclass(frozen=True)
+class PassagePeaks:
+    """
+    Exact extremes of one passage (absolute values, with the signed companions).
+
+    Displacements are positive downwards (the load direction) [m]; accelerations [m/s^2].
+
+    """
+
+    peak_acceleration_m_per_s2: float
+    time_of_peak_acceleration_s: float
+    displacement_at_peak_acceleration_m: float
+    peak_displacement_m: float
+    time_of_peak_displacement_s: float
+    acceleration_at_peak_displacement_m_per_s2: float
+
+
+@dataclass(frozen=True, eq=False)
+class Peaks:
+    """Arrays of extremes over a batch of cases (same fields as PassagePeaks, arrays)."""
+
+    peak_acceleration_m_per_s2: NDArray[np.float64]
+    time_of_peak_acceleration_s: NDArray[np.float64]
+    displacement_at_peak_acceleration_m: NDArray[np.float64]
+    peak_displacement_m: NDArray[np.float64]
+    time_of_peak_displacement_s: NDArray[np.float64]
+    acceleration_at_peak_displacement_m_per_s2: NDArray[np.float64]
+
+    def case(self, index: tuple | int) -> PassagePeaks:
+        """The peaks of one case."""
+        return PassagePeaks(*(float(getattr(self, f)[index]) for f in PassagePeaks.__annotations__))
+
+
+def free_vibration_duration_s(system: ModalSystem) -> float:
+    """How long after the last axle leaves the response is followed: 2 first-mode periods [s]."""
+    return FREE_VIBRATION_PERIODS * 2.0 * math.pi / system.first_circular_frequency_rad_per_s
+
+
+def _eval(coef: NDArray, mu: NDArray, tau: NDArray, derivative: int = 0) -> NDArray:
+    """Re sum_j coef_j mu_j^d exp(mu_j tau) for flat arrays coef, mu (K, J) and tau (K,)."""
+    terms = coef * np.exp(mu * tau[:, None])
+    if derivative:
+        terms = terms * mu**derivative
+    return terms.sum(axis=1).real
+
+
+def segment_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDArray,
+                    ) -> tuple[NDArray, NDArray]:
+    """
+    Exact max |y| over consecutive segments, y(t) = Re sum_j coef[e, j] exp(mu_j (t - t_e)).
+
+    Parameters
+    ----------
+    coef : ndarray (K, E, J) complex
+        Coefficients of K independent cases, E segments each.
+    mu : ndarray (K, J) complex
+    starts, durations : ndarray (K, E)
+        Segment start times and lengths [s] (zero-length segments are allowed).
+
+    Returns
+    -------
+    peak : ndarray (K,)
+        max over the cases' segments of |y|.
+    time : ndarray (K,)
+        Where it is reached [s].
+
+    """
+    n_k, n_e, _ = coef.shape
+    start_values = coef.sum(axis=2).real
+    end_values = (coef * np.exp(mu[:, None, :] * durations[:, :, None])).sum(axis=2).real
+    corner = np.concatenate([np.abs(start_values), np.abs(end_values)], axis=1)
+    at = np.argmax(corner, axis=1)
+    best = corner[np.arange(n_k), at]
+    best_time = np.where(at < n_e, starts[np.arange(n_k), at % n_e],
+                         starts[np.arange(n_k), at % n_e] + durations[np.arange(n_k), at % n_e])
+    growth = np.maximum(1.0, np.exp(mu.real[:, None, :] * durations[:, :, None]))
+    magnitude = np.abs(coef) * growth
+    bound = magnitude.sum(axis=2)
+    slope_bound = (magnitude * np.abs(mu)[:, None, :]).sum(axis=2)
+    omega_max = np.abs(mu.imag).max(axis=1)
+
+    # Two passes: the most promising segment of each case first (it usually holds the peak and
+    # raises the lower bound), then every segment whose bound still exceeds it.
+    first = np.zeros((n_k, n_e), bool)
+    first[np.arange(n_k), np.argmax(bound, axis=1)] = True
+    for mask in (first, None):
+        active = bound > best[:, None] * (1.0 + 1e-13)
+        active &= durations > 0.0
+        if mask is not None:
+            active &= mask
+        ks, es = np.nonzero(active)
+        if ks.size == 0:
+            continue
+        dur = durations[ks, es]
+        counts = np.maximum(
+            3, np.ceil(dur * omega_max[ks] / (2.0 * math.pi) * SAMPLES_PER_PERIOD).astype(int) + 1)
+        seg_of = np.repeat(np.arange(ks.size), counts)
+        first_sample = np.cumsum(counts) - counts
+        local = np.arange(seg_of.size) - first_sample[seg_of]
+        step = dur / (counts - 1)
+        tau = local * step[seg_of]
+        c_s = coef[ks[seg_of], es[seg_of], :]
+        mu_s = mu[ks[seg_of], :]
+        values = np.abs(_eval(c_s, mu_s, tau))
+        # local maxima of the samples (ends count: the refinement is clamped to the segment)
+        prev = np.where(local > 0, np.roll(values, 1), -np.inf)
+        nxt = np.where(local < counts[seg_of] - 1, np.roll(values, -1), -np.inf)
+        is_max = (values >= prev) & (values >= nxt)
+        # rigorous: between samples |y| <= sample + slope_bound * step / 2
+        seg_best = np.full(ks.size, -np.inf)
+        np.maximum.at(seg_best, seg_of, values)
+        case_best = np.maximum(best[ks], seg_best)
+        worth = is_max & (values + slope_bound[ks, es][seg_of] * step[seg_of] / 2.0
+                          > case_best[seg_of])
+        cand = np.nonzero(worth)[0]
+        if cand.size:
+            t = tau[cand].copy()
+            c_c, mu_c = c_s[cand], mu_s[cand]
+            lo = np.maximum(0.0, t - step[seg_of[cand]])
+            hi = np.minimum(dur[seg_of[cand]], t + step[seg_of[cand]])
+            for _ in range(NEWTON_ITERATIONS):
+                d1 = _eval(c_c, mu_c, t, 1)
+                d2 = _eval(c_c, mu_c, t, 2)
+                with np.errstate(divide='ignore', invalid='ignore'):
+                    t_new = t - d1 / d2
+                t = np.clip(np.where(np.isfinite(t_new), t_new, t), lo, hi)
+            refined = np.abs(_eval(c_c, mu_c, t))
+            keep = refined >= values[cand]
+            values[cand] = np.where(keep, refined, values[cand])
+            tau[cand] = np.where(keep, t, tau[cand])
+        # best per case among the samples / refined points
+        order = np.lexsort((-values, ks[seg_of]))
+        case_ids = ks[seg_of][order]
+        firsts = np.unique(case_ids, return_index=True)[1]
+        top = order[firsts]
+        cases = ks[seg_of][top]
+        better = values[top] > best[cases]
+        best[cases[better]] = values[top][better]
+        best_time[cases[better]] = (starts[ks[seg_of[top]], es[seg_of[top]]] + tau[top])[better]
+    return best, best_time
+
+
+def _value_at(times: NDArray, states: NDArray, mu: NDArray, t: NDArray,
+              derivative: int) -> NDArray:
+    """y^(d)(t) for flat cases: times (K, E), states (K, E, J), mu (K, J), t (K,)."""
+    seg = np.array([max(0, np.searchsorted(times[k], t[k], side='right') - 1)
+                    for k in range(t.size)])
+    k = np.arange(t.size)
+    value = _eval(states[k, seg], mu, t - times[k, seg], derivative)
+    return np.where(t < times[:, 0], 0.0, value)
+
+
+def batch_peaks(system: ModalSystem, trains: Sequence[Train],
+                speeds_m_per_s: ArrayLike) -> Peaks:
+    """
+    Exact mid-span extremes for every train x speed (arrays of shape (T, S)).
+
+    The free vibration after the last axle leaves is followed for
+    :func:`free_vibration_duration_s`.
+
+    """
+    speeds = np.atleast_1d(np.asarray(speeds_m_per_s, dtype=float))
+    unit = unit_response(system, speeds)
+    sequences = [event_sequence(t, system.bridge.span_m) for t in trains]
+    positions, entry_w, exit_w = _stack_events(sequences)
+    times, states = event_states(unit, positions, entry_w, exit_w, speeds)
+    n_t, n_s, n_e, n_j = states.shape
+    tail = free_vibration_duration_s(system)
+    durations = np.diff(times, axis=2, append=times[:, :, -1:] + tail)
+    mu = np.broadcast_to(unit.exponents[None], (n_t, n_s, n_j)).reshape(-1, n_j)
+    flat_states = states.reshape(-1, n_e, n_j)
+    flat_times = times.reshape(-1, n_e)
+    flat_dur = durations.reshape(-1, n_e)
+    results = {}
+    for name, order in (('acceleration', 2), ('displacement', 0)):
+        coef = flat_states * (mu**order)[:, None, :]
+        results[name] = segment_extrema(coef, mu, flat_times, flat_dur)
+    acc, t_acc = results['acceleration']
+    disp, t_disp = results['displacement']
+    disp_at_acc = _value_at(flat_times, flat_states, mu, t_acc, 0)
+    acc_at_disp = _value_at(flat_times, flat_states, mu, t_disp, 2)
+    shape = (n_t, n_s)
+    return Peaks(acc.reshape(shape), t_acc.reshape(shape), disp_at_acc.reshape(shape),
+                 disp.reshape(shape), t_disp.reshape(shape), acc_at_disp.reshape(shape))
+
+
+def passage_peaks(system: ModalSystem, train: Train, speed_m_per_s: float) -> PassagePeaks:
+    """Exact mid-span extremes of one passage."""
+    return batch_peaks(system, [train], [speed_m_per_s]).case((0, 0))
+
+
+@dataclass(frozen=True, eq=False)
+class TimeHistory:
+    """Mid-span response sampled at given instants (displacement positive downwards)."""
+
+    time_s: NDArray[np.float64]
+    displacement_m: NDArray[np.float64]
+    velocity_m_per_s: NDArray[np.float64]
+    acceleration_m_per_s2: NDArray[np.float64]
+    last_exit_time_s: float
+
+
+def passage_duration_s(system: ModalSystem, train: Train, speed_m_per_s: float) -> float:
+    """Time from the first axle's entry to the end of the followed free vibration [s]."""
+    return ((train.length_m + system.bridge.span_m) / speed_m_per_s
+            + free_vibration_duration_s(system))
+
+
+def time_history(system: ModalSystem, train: Train, speed_m_per_s: float,
+                 times_s: Optional[ArrayLike] = None,
+                 sample_rate_hz: float = 1000.0) -> TimeHistory:
+    """
+    Exact mid-span response at the given instants (first axle entering at t = 0).
+
+    Parameters
+    ----------
+    times_s : array_like, optional
+        Instants [s]; default from 0 to :func:`passage_duration_s` at ``sample_rate_hz``.
+
+    """
+    if not (math.isfinite(speed_m_per_s) and speed_m_per_s > 0.0):
+        raise ValueError(f'speed_m_per_s must be positive and finite, got {speed_m_per_s!r}')
+    if times_s is None:
+        end = passage_duration_s(system, train, speed_m_per_s)
+        times_s = np.arange(0.0, end, 1.0 / sample_rate_hz)
+    t = np.asarray(times_s, dtype=float)
+    unit = unit_response(system, [speed_m_per_s])
+    seq = event_sequence(train, system.bridge.span_m)
+    positions, entry_w, exit_w = _stack_events([seq])
+    times, states = event_states(unit, positions, entry_w, exit_w, np.array([speed_m_per_s]))
+    event_t = times[0, 0]
+    st = states[0, 0]
+    mu = unit.exponents[0]
+    seg = np.searchsorted(event_t, t, side='right') - 1
+    valid = seg >= 0
+    seg_c = np.clip(seg, 0, None)
+    phase = np.exp(mu[None, :] * (t - event_t[seg_c])[:, None]) * st[seg_c]
+    out = [np.where(valid, (phase * mu[None, :] ** d).sum(axis=1).real, 0.0) for d in (0, 1, 2)]
+    return TimeHistory(t, out[0], out[1], out[2], float(event_t[-1]))
+
+
+class StreamingResponse:
+    """
+    The same exact solution, fed one axle at a time (the live simulator's engine).
+
+    Axles are added with their true entry instants; :meth:`evaluate` gives the exact response
+    at any instant not earlier than the last one evaluated. An axle added with an entry
+    instant already passed is superposed exactly (the model is linear): later samples include
+    it, samples already taken do not, and :meth:`add_axle` says so by returning True.
+
+    Parameters
+    ----------
+    system : ModalSystem
+    output_position_m : float, optional
+        Where the response is read; default mid-span.
+
+    """
+
+    def __init__(self, system: ModalSystem, output_position_m: Optional[float] = None) -> None:
+        self.system = system
+        self._output_position_m = output_position_m
+        lam = system.eigen()[0]
+        self._n_free = lam.size
+        self._lam = lam
+        self._units: dict[float, UnitResponse] = {}
+        self.reset()
+
+    def reset(self, time_s: float = 0.0) -> None:
+        """Forget every axle; the deck is at rest at ``time_s``."""
+        self._time_s = float(time_s)
+        self._free = np.zeros(self._n_free, complex)
+        self._groups: dict[float, dict] = {}
+        self._pending: list[tuple[float, int, float, float, bool]] = []
+        self._sequence = 0
+
+    @property
+    def time_s(self) -> float:
+        """The instant the state refers to [s]."""
+        return self._time_s
+
+    @property
+    def axles_pending(self) -> int:
+        """Entries and exits scheduled after :attr:`time_s`."""
+        return len(self._pending)
+
+    def _unit(self, speed_m_per_s: float) -> UnitResponse:
+        if speed_m_per_s not in self._units:
+            self._units[speed_m_per_s] = unit_response(self.system, [speed_m_per_s],
+                                                       self._output_position_m)
+        return self._units[speed_m_per_s]
+
+    def add_axle(self, entry_time_s: float, load_n: float, speed_m_per_s: float) -> bool:
+        """
+        Schedule one axle: entry at ``entry_time_s`` [s], exit L / v later.
+
+        Returns
+        -------
+        bool
+            True when the entry instant lies before :attr:`time_s` (a late axle, superposed
+            exactly from now on).
+
+        """
+        import heapq
+
+        for name, value in (('entry_time_s', entry_time_s), ('load_n', load_n),
+                            ('speed_m_per_s', speed_m_per_s)):
+            if not math.isfinite(value):
+                raise ValueError(f'{name} must be finite, got {value!r}')
+        if load_n <= 0.0:
+            raise ValueError(f'load_n must be positive, got {load_n!r}')
+        if speed_m_per_s <= 0.0:
+            raise ValueError(f'speed_m_per_s must be positive, got {speed_m_per_s!r}')
+        speed = float(speed_m_per_s)
+        self._unit(speed)
+        group = self._groups.setdefault(speed, {'state': None, 'open': 0})
+        if group['state'] is None:
+            group['state'] = np.zeros(self._units[speed].exponents.shape[1], complex)
+        exit_time = entry_time_s + self.system.bridge.span_m / speed
+        late = entry_time_s < self._time_s
+        for when, is_exit in ((entry_time_s, False), (exit_time, True)):
+            group['open'] += 1
+            if when < self._time_s:
+                self._apply(speed, when, load_n, is_exit)
+            else:
+                heapq.heappush(self._pending, (when, self._sequence, speed, load_n, is_exit))
+                self._sequence += 1
+        return late
+
+    def _apply(self, speed: float, when: float, load_n: float, is_exit: bool) -> None:
+        """Superpose one event at ``when`` <= time_s onto the state at time_s."""
+        unit = self._units[speed]
+        group = self._groups[speed]
+        residues = unit.exit[0] if is_exit else unit.entry[0]
+        group['state'] += load_n * residues * np.exp(unit.exponents[0] * (self._time_s - when))
+        group['open'] -= 1
+        if group['open'] == 0:
+            # all its axles have left: the forced terms cancel, the free part joins the rest
+            self._free += group['state'][:self._n_free]
+            del self._groups[speed]
+
+    def _propagate(self, time_s: float) -> None:
+        dt = time_s - self._time_s
+        if dt:
+            self._free *= np.exp(self._lam * dt)
+            for speed, group in self._groups.items():
+                group['state'] *= np.exp(self._units[speed].exponents[0] * dt)
+        self._time_s = time_s
+
+    def advance(self, time_s: float) -> None:
+        """Move the state to ``time_s`` (not earlier than :attr:`time_s`), applying events."""
+        import heapq
+
+        if time_s < self._time_s:
+            raise ValueError(
+                f'cannot go back in time: state at {self._time_s!r} s, asked {time_s!r} s')
+        while self._pending and self._pending[0][0] <= time_s:
+            when, _, speed, load, is_exit = heapq.heappop(self._pending)
+            self._propagate(when)
+            self._apply(speed, when, load, is_exit)
+        self._propagate(time_s)
+
+    def evaluate(self, time_s: float) -> tuple[float, float, float]:
+        """Displacement [m] (down positive), velocity [m/s], acceleration [m/s^2] at time_s."""
+        self.advance(time_s)
+        out = []
+        for d in (0, 1, 2):
+            total = (self._free * self._lam**d).sum()
+            for speed, group in self._groups.items():
+                total += (group['state'] * self._units[speed].exponents[0] ** d).sum()
+            out.append(float(total.real))
+        return out[0], out[1], out[2]

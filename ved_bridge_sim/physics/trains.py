@@ -1,0 +1,268 @@
+"""
+Trains as sequences of moving axle loads.
+
+The ten HSLM-A universal trains of EN 1991-2 6.4.6.1.1 (Figure 6.12, Table 6.3) are built from
+their parameters (N, D, d, P); user trains come from YAML or CSV files.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass, field
+import math
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+# EN 1991-2 Table 6.3: number of intermediate coaches N, coach length D [m],
+# bogie axle spacing d [m], point force P [N].
+HSLM_A_PARAMETERS: dict[str, tuple[int, float, float, float]] = {
+    'HSLM-A1': (18, 18.0, 2.0, 170e3),
+    'HSLM-A2': (17, 19.0, 3.5, 200e3),
+    'HSLM-A3': (16, 20.0, 2.0, 180e3),
+    'HSLM-A4': (15, 21.0, 3.0, 190e3),
+    'HSLM-A5': (14, 22.0, 2.0, 170e3),
+    'HSLM-A6': (13, 23.0, 2.0, 180e3),
+    'HSLM-A7': (13, 24.0, 2.0, 190e3),
+    'HSLM-A8': (12, 25.0, 2.5, 190e3),
+    'HSLM-A9': (11, 26.0, 2.0, 210e3),
+    'HSLM-A10': (11, 27.0, 2.0, 210e3),
+}
+HSLM_A_NAMES: tuple[str, ...] = tuple(HSLM_A_PARAMETERS)
+
+POWER_CAR_AXLES_M = (0.0, 3.0, 14.0, 17.0)   # 3 - 11 - 3 m
+POWER_CAR_TO_END_COACH_M = 3.525
+
+
+@dataclass(frozen=True, eq=False)
+class Train:
+    """
+    A train: axle loads at fixed offsets behind the first axle.
+
+    Parameters
+    ----------
+    name : str
+        Display name, e.g. ``'HSLM-A8'``.
+    axle_offsets_m : array_like
+        Distance of each axle behind the first one [m], non-decreasing, first one 0.
+    axle_loads_n : array_like
+        Vertical load of each axle [N], positive and finite.
+    coach_length_m : float, optional
+        Regular spacing D of the axle groups [m], used for resonance speeds v = n0 D / i.
+
+    """
+
+    name: str
+    axle_offsets_m: NDArray[np.float64]
+    axle_loads_n: NDArray[np.float64]
+    coach_length_m: Optional[float] = None
+    source: str = field(default='', compare=False)
+
+    def __post_init__(self) -> None:
+        offsets = np.array(self.axle_offsets_m, dtype=float).ravel()
+        loads = np.array(self.axle_loads_n, dtype=float).ravel()
+        if offsets.size == 0:
+            raise ValueError(f'train {self.name!r}: at least one axle is needed, got none')
+        if offsets.shape != loads.shape:
+            raise ValueError(
+                f'train {self.name!r}: {offsets.size} axle offsets but {loads.size} axle loads')
+        if not np.all(np.isfinite(offsets)):
+            raise ValueError(f'train {self.name!r}: axle_offsets_m must be finite, got {offsets}')
+        bad = np.flatnonzero(~(np.isfinite(loads) & (loads > 0.0)))
+        if bad.size:
+            raise ValueError(
+                f'train {self.name!r}: axle_loads_n must be positive and finite; axle '
+                f'{int(bad[0]) + 1} has {loads[bad[0]]!r} N')
+        steps = np.diff(offsets)
+        if np.any(steps < 0.0):
+            k = int(np.flatnonzero(steps < 0.0)[0])
+            raise ValueError(
+                f'train {self.name!r}: axle_offsets_m must be non-decreasing; axle {k + 2} at '
+                f'{offsets[k + 1]!r} m is ahead of axle {k + 1} at {offsets[k]!r} m')
+        if offsets[0] != 0.0:
+            offsets = offsets - offsets[0]
+        if self.coach_length_m is not None and not (
+                math.isfinite(self.coach_length_m) and self.coach_length_m > 0.0):
+            raise ValueError(
+                f'train {self.name!r}: coach_length_m must be positive, got {self.coach_length_m!r}')
+        offsets.setflags(write=False)
+        loads.setflags(write=False)
+        object.__setattr__(self, 'axle_offsets_m', offsets)
+        object.__setattr__(self, 'axle_loads_n', loads)
+
+    @property
+    def n_axles(self) -> int:
+        """Number of axles."""
+        return int(self.axle_offsets_m.size)
+
+    @property
+    def length_m(self) -> float:
+        """Distance from the first to the last axle [m]."""
+        return float(self.axle_offsets_m[-1])
+
+    @property
+    def total_load_n(self) -> float:
+        """Sum of the axle loads [N]."""
+        return float(self.axle_loads_n.sum())
+
+
+def hslm_a_axle_offsets_m(
+        n_coaches: int, coach_length_m: float, bogie_axle_spacing_m: float) -> NDArray[np.float64]:
+    """
+    Axle offsets of an HSLM-A train behind its first axle [m].
+
+    Notes
+    -----
+    EN 1991-2 Figure 6.12: power car 3 - 11 - 3 m, 3.525 m to the end coach, its own bogie (d),
+    then D - 1.5 d - 3.525 / 2 to the first of N + 1 articulated bogies at pitch D (axles d
+    apart); the rear is the mirror image. 2 (N + 1) + 12 axles in all.
+
+    """
+    big_d, small_d = coach_length_m, bogie_axle_spacing_m
+    front = list(POWER_CAR_AXLES_M)
+    x = front[-1] + POWER_CAR_TO_END_COACH_M
+    front += [x, x + small_d]
+    first_bogie = x + small_d + big_d - 1.5 * small_d - POWER_CAR_TO_END_COACH_M / 2.0
+    articulated = []
+    for j in range(n_coaches + 1):
+        start = first_bogie + j * big_d
+        articulated += [start, start + small_d]
+    last = articulated[-1]
+    gap = big_d - 1.5 * small_d - POWER_CAR_TO_END_COACH_M / 2.0
+    rear_coach = [last + gap, last + gap + small_d]
+    y = rear_coach[-1] + POWER_CAR_TO_END_COACH_M
+    rear = [y + a for a in POWER_CAR_AXLES_M]
+    return np.array(front + articulated + rear_coach + rear, dtype=float)
+
+
+def hslm_a(name: str | int) -> Train:
+    """
+    One of the HSLM-A universal trains (EN 1991-2 6.4.6.1.1, Table 6.3).
+
+    Parameters
+    ----------
+    name : str or int
+        ``'HSLM-A8'``, ``'A8'``, ``'a8'`` or ``8``.
+
+    """
+    key = _hslm_key(name)
+    if key not in HSLM_A_PARAMETERS:
+        raise ValueError(
+            f'unknown train {name!r}: expected one of {", ".join(HSLM_A_NAMES)} or a train file')
+    n_coaches, big_d, small_d, load = HSLM_A_PARAMETERS[key]
+    offsets = hslm_a_axle_offsets_m(n_coaches, big_d, small_d)
+    return Train(key, offsets, np.full(offsets.size, load), coach_length_m=big_d,
+                 source='EN 1991-2 Table 6.3')
+
+
+def hslm_a_trains() -> list[Train]:
+    """All ten HSLM-A trains, A1 to A10."""
+    return [hslm_a(name) for name in HSLM_A_NAMES]
+
+
+def _hslm_key(name: str | int) -> str:
+    if isinstance(name, (int, np.integer)):
+        return f'HSLM-A{int(name)}'
+    text = str(name).strip().upper().replace('_', '-')
+    if text.startswith('HSLM-'):
+        return text
+    if text.startswith('HSLM'):
+        return 'HSLM-' + text[4:]
+    return 'HSLM-' + text
+
+
+def load_train_file(path: str | Path) -> Train:
+    """
+    Read a user train from a YAML or CSV file.
+
+    YAML: ``name`` (optional), ``coach_length_m`` (optional) and ``axles``, a list of
+    ``{offset_m: ..., load_n: ...}``. CSV: a header with ``offset_m`` and ``load_n`` columns, one
+    axle a row.
+
+    Raises
+    ------
+    ValueError
+        For a missing file, missing or non-numeric fields, and any invalid train
+        (see :class:`Train`).
+
+    """
+    file = Path(path)
+    if not file.is_file():
+        raise ValueError(f'train file {str(file)!r} does not exist')
+    suffix = file.suffix.lower()
+    if suffix in ('.yaml', '.yml'):
+        return _train_from_yaml(file)
+    if suffix == '.csv':
+        return _train_from_csv(file)
+    raise ValueError(f'train file {str(file)!r}: expected a .yaml, .yml or .csv file')
+
+
+def _number(value: object, what: str) -> float:
+    if isinstance(value, bool) or value is None:
+        raise ValueError(f'{what} must be a number, got {value!r}')
+    try:
+        return float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise ValueError(f'{what} must be a number, got {value!r}') from None
+
+
+def _train_from_yaml(file: Path) -> Train:
+    import yaml
+
+    try:
+        data = yaml.safe_load(file.read_text())
+    except yaml.YAMLError as error:
+        raise ValueError(f'train file {str(file)!r} is not valid YAML: {error}') from None
+    if not isinstance(data, dict) or 'axles' not in data:
+        raise ValueError(f'train file {str(file)!r}: expected a mapping with an "axles" list')
+    axles = data['axles']
+    if not isinstance(axles, list) or not axles:
+        raise ValueError(f'train file {str(file)!r}: "axles" must be a non-empty list')
+    offsets, loads = [], []
+    for k, axle in enumerate(axles, start=1):
+        if not isinstance(axle, dict):
+            raise ValueError(f'train file {str(file)!r}: axle {k} must be a mapping')
+        for key in ('offset_m', 'load_n'):
+            if key not in axle:
+                raise ValueError(f'train file {str(file)!r}: axle {k} has no {key!r}')
+        offsets.append(_number(axle['offset_m'], f'axle {k} offset_m'))
+        loads.append(_number(axle['load_n'], f'axle {k} load_n'))
+    coach = data.get('coach_length_m')
+    return Train(str(data.get('name', file.stem)), np.array(offsets), np.array(loads),
+                 coach_length_m=None if coach is None else _number(coach, 'coach_length_m'),
+                 source=str(file))
+
+
+def _train_from_csv(file: Path) -> Train:
+    with file.open(newline='') as stream:
+        reader = csv.DictReader(stream)
+        fields = [f.strip() for f in (reader.fieldnames or [])]
+        if 'offset_m' not in fields or 'load_n' not in fields:
+            raise ValueError(
+                f'train file {str(file)!r}: the CSV header must name offset_m and load_n, '
+                f'got {fields}')
+        offsets, loads = [], []
+        for k, row in enumerate(reader, start=1):
+            row = {key.strip(): (value or '').strip() for key, value in row.items() if key}
+            if row.get('load_n', '') == '':
+                raise ValueError(f'train file {str(file)!r}: axle {k} has no load_n')
+            offsets.append(_number(row['offset_m'], f'axle {k} offset_m'))
+            loads.append(_number(row['load_n'], f'axle {k} load_n'))
+    if not offsets:
+        raise ValueError(f'train file {str(file)!r}: at least one axle is needed, got none')
+    return Train(file.stem, np.array(offsets), np.array(loads), source=str(file))
+
+
+def get_train(name_or_path: str | int | Path) -> Train:
+    """An HSLM-A train by name, or a user train from a file path."""
+    text = str(name_or_path)
+    if isinstance(name_or_path, Path) or text.lower().endswith(('.yaml', '.yml', '.csv')):
+        return load_train_file(text)
+    return hslm_a(name_or_path)
+
+
+def as_float_array(values: ArrayLike) -> NDArray[np.float64]:
+    """Convert to a 1-D float array."""
+    return np.atleast_1d(np.asarray(values, dtype=float))
