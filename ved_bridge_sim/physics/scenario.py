@@ -1,0 +1,303 @@
+"""
+Scenarios: a deck, its dampers and the solver options, from presets or a YAML mapping.
+
+The paper's two bridges ship as presets (Table 1, Table 3, Section 3.1), with and without VEDs,
+under three damper conventions:
+
+``consistent``
+    The dimensionally consistent reading of Eq 8-10 (default): xi_T about 7.5 % / 8.4 %.
+``paper``
+    The paper calibration: the dashpot scaled so that xi_T is the paper's reported 3.86 % /
+    3.89 % at its reference layout (N_d = 4, A = 0.12 m^2), the same scale for other layouts.
+``printed``
+    Eq 5e/9 as printed (c_D = G_C A / (h omega_b)), dimensionally inconsistent.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+import math
+from pathlib import Path
+from typing import Any, Mapping, Optional
+
+from .bridge import Bridge, bridge_preset, BRIDGE_PRESETS
+from .dampers import symmetric_retrofit, VedMaterial, VedRetrofit
+from .modal import build_modal_system, calibration_scale, Linearisation, ModalSystem
+
+CONVENTIONS = ('consistent', 'paper', 'printed')
+
+
+@dataclass(frozen=True)
+class PaperDamperCase:
+    """The paper's VED data for one bridge (Section 3.1, Table 3)."""
+
+    eccentricity_m: float
+    position_m: float
+    inclination_rad: float
+    loss_factor: float
+    reported_total_damping_ratio: float
+    storage_modulus_pa: float = 2.152e6
+    fractional_order: float = 0.6
+    shear_thickness_m: float = 0.025
+    shear_area_m2: float = 0.12
+    n_dampers: int = 4
+
+
+PAPER_DAMPERS: dict[str, PaperDamperCase] = {
+    'paper_bridge_1': PaperDamperCase(1.5, 2.4, 1.05, 1.14, 0.0386),
+    'paper_bridge_2': PaperDamperCase(0.36, 0.776, 1.13, 1.19, 0.0389),
+}
+
+
+def paper_retrofit(bridge_name: str, n_dampers: Optional[int] = None,
+                   shear_area_m2: Optional[float] = None) -> VedRetrofit:
+    """The paper's optimal VED layout for a preset bridge (Table 3), G_C = eta G_E."""
+    if bridge_name not in PAPER_DAMPERS:
+        raise ValueError(f'no paper dampers for {bridge_name!r}: expected {list(PAPER_DAMPERS)}')
+    case = PAPER_DAMPERS[bridge_name]
+    bridge = bridge_preset(bridge_name)
+    material = VedMaterial(case.storage_modulus_pa, case.loss_factor, case.fractional_order)
+    return symmetric_retrofit(
+        material, case.n_dampers if n_dampers is None else n_dampers, case.position_m,
+        case.inclination_rad, case.shear_area_m2 if shear_area_m2 is None else shear_area_m2,
+        case.shear_thickness_m, case.eccentricity_m, bridge.span_m)
+
+
+def paper_linearisation(bridge_name: str, convention: str = 'consistent',
+                        include_damper_stiffness: bool = False) -> Linearisation:
+    """
+    Damper linearisation of a paper bridge under one of :data:`CONVENTIONS`.
+
+    ``paper`` computes the scale at the reference layout, so that the same scale applies to
+    other shear areas and damper counts (Tables 7 and 8).
+
+    """
+    if convention not in CONVENTIONS:
+        raise ValueError(f'convention must be one of {CONVENTIONS}, got {convention!r}')
+    if convention == 'printed':
+        return Linearisation(reading='printed', include_damper_stiffness=include_damper_stiffness)
+    if convention == 'consistent':
+        return Linearisation(include_damper_stiffness=include_damper_stiffness)
+    scale = calibration_scale(bridge_preset(bridge_name), paper_retrofit(bridge_name),
+                              PAPER_DAMPERS[bridge_name].reported_total_damping_ratio)
+    return Linearisation(include_damper_stiffness=include_damper_stiffness, damping_scale=scale)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """
+    A deck with (or without) dampers and how to solve it.
+
+    Build the solver input with :meth:`modal_system`.
+
+    """
+
+    bridge: Bridge
+    retrofit: Optional[VedRetrofit] = None
+    linearisation: Linearisation = field(default_factory=Linearisation)
+    n_modes: int = 1
+    model: str = 'linearised'
+    description: str = ''
+
+    def modal_system(self) -> ModalSystem:
+        """The linearised modal model (Eq 4 with Eq 8)."""
+        return build_modal_system(self.bridge, self.retrofit, self.linearisation, self.n_modes)
+
+    def without_dampers(self) -> 'Scenario':
+        """The same deck before retrofitting."""
+        return replace(self, retrofit=None, description=self.description + ' (no VEDs)')
+
+
+def paper_scenario(bridge_name: str, with_dampers: bool = True, convention: str = 'paper',
+                   n_modes: int = 1, include_damper_stiffness: bool = False,
+                   n_dampers: Optional[int] = None,
+                   shear_area_m2: Optional[float] = None) -> Scenario:
+    """
+    One of the paper's cases: bridge 1 or 2 of Table 1, with its Table 3 VEDs or without.
+
+    Defaults follow the paper's tables: first mode only, damper stiffness left out.
+
+    """
+    bridge = bridge_preset(bridge_name)
+    if not with_dampers:
+        return Scenario(bridge, None, Linearisation(), n_modes, description=f'{bridge_name}')
+    retrofit = paper_retrofit(bridge_name, n_dampers, shear_area_m2)
+    lin = paper_linearisation(bridge_name, convention, include_damper_stiffness)
+    return Scenario(bridge, retrofit, lin, n_modes,
+                    description=f'{bridge_name} with {retrofit.n_dampers} VEDs ({convention})')
+
+
+# ---------------------------------------------------------------------------- YAML / mappings
+
+_BRIDGE_FIELDS = {
+    'span_m': float, 'bending_stiffness_n_m2': float, 'mass_per_length_kg_per_m': float,
+    'damping_ratio': float, 'first_circular_frequency_rad_per_s': float, 'deck_type': str,
+    'name': str,
+}
+
+
+def scenario_from_mapping(data: Mapping[str, Any], source: str = 'scenario') -> Scenario:
+    """
+    Build a scenario from a mapping (a parsed YAML file).
+
+    Keys
+    ----
+    ``bridge``: a preset name, or a mapping with ``preset`` and/or the :class:`Bridge` fields;
+    ``damping``: ``{source: given|en1991, with_interaction: bool}`` (default given);
+    ``dampers``: absent or null for none, ``paper`` for the paper's layout, or a mapping with
+    ``n_dampers, position_m, inclination_rad, shear_area_m2, shear_thickness_m,
+    eccentricity_m, storage_modulus_pa, loss_factor, fractional_order`` (optionally
+    ``loss_modulus_pa``); ``solver``: ``{n_modes: int | 'eurocode', convention:
+    consistent|paper|printed, include_damper_stiffness, include_fractional_storage,
+    imposed_total_damping_ratio, model: linearised|fractional}``.
+
+    Raises
+    ------
+    ValueError
+        Naming the missing or ill-typed field and the source.
+
+    """
+    if not isinstance(data, Mapping):
+        raise ValueError(f'{source}: expected a mapping, got {type(data).__name__}')
+    bridge = _bridge_from(data.get('bridge', 'paper_bridge_1'), source)
+    damping = data.get('damping') or {}
+    if not isinstance(damping, Mapping):
+        raise ValueError(f'{source}: damping must be a mapping')
+    if damping.get('source', 'given') == 'en1991':
+        bridge = bridge.with_damping_ratio(
+            bridge.en1991_damping_ratio(bool(damping.get('with_interaction', True))))
+    elif damping.get('source', 'given') != 'given':
+        raise ValueError(f'{source}: damping.source must be given or en1991, '
+                         f'got {damping.get("source")!r}')
+    solver = data.get('solver') or {}
+    if not isinstance(solver, Mapping):
+        raise ValueError(f'{source}: solver must be a mapping')
+    n_modes = solver.get('n_modes', 1)
+    if n_modes == 'eurocode':
+        n_modes = bridge.eurocode_mode_count()
+    if isinstance(n_modes, bool) or not isinstance(n_modes, int) or n_modes < 1:
+        raise ValueError(f'{source}: solver.n_modes must be a positive integer or "eurocode", '
+                         f'got {n_modes!r}')
+    model = solver.get('model', 'linearised')
+    if model not in ('linearised', 'fractional'):
+        raise ValueError(f'{source}: solver.model must be linearised or fractional, '
+                         f'got {model!r}')
+    convention = solver.get('convention', 'consistent')
+    if convention not in CONVENTIONS:
+        raise ValueError(f'{source}: solver.convention must be one of {CONVENTIONS}, '
+                         f'got {convention!r}')
+    stiffness = _bool(solver.get('include_damper_stiffness', True),
+                      'solver.include_damper_stiffness', source)
+    storage = _bool(solver.get('include_fractional_storage', False),
+                    'solver.include_fractional_storage', source)
+    imposed = solver.get('imposed_total_damping_ratio')
+    if imposed is not None:
+        imposed = _float(imposed, 'solver.imposed_total_damping_ratio', source)
+
+    dampers = data.get('dampers')
+    retrofit = None
+    if dampers == 'paper':
+        retrofit = paper_retrofit(bridge.name if bridge.name in PAPER_DAMPERS else
+                                  _require_preset(data, source))
+    elif isinstance(dampers, Mapping):
+        retrofit = _retrofit_from(dampers, bridge, source)
+    elif dampers not in (None, False, 'none'):
+        raise ValueError(f'{source}: dampers must be null, "paper" or a mapping, got {dampers!r}')
+
+    if retrofit is not None and convention == 'paper':
+        preset = bridge.name if bridge.name in PAPER_DAMPERS else _require_preset(data, source)
+        lin = replace(paper_linearisation(preset, 'paper', stiffness),
+                      include_fractional_storage=storage)
+    else:
+        lin = Linearisation(reading='printed' if convention == 'printed' else 'consistent',
+                            include_damper_stiffness=stiffness,
+                            include_fractional_storage=storage,
+                            imposed_total_damping_ratio=imposed)
+    if imposed is not None:
+        lin = replace(lin, imposed_total_damping_ratio=imposed)
+    return Scenario(bridge, retrofit, lin, n_modes, model,
+                    description=str(data.get('description', source)))
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read a scenario YAML file (see :func:`scenario_from_mapping`)."""
+    import yaml
+
+    file = Path(path)
+    if not file.is_file():
+        raise ValueError(f'scenario file {str(file)!r} does not exist')
+    try:
+        data = yaml.safe_load(file.read_text())
+    except yaml.YAMLError as error:
+        raise ValueError(f'scenario file {str(file)!r} is not valid YAML: {error}') from None
+    return scenario_from_mapping(data, str(file))
+
+
+def _require_preset(data: Mapping[str, Any], source: str) -> str:
+    bridge = data.get('bridge')
+    name = bridge.get('preset') if isinstance(bridge, Mapping) else bridge
+    if name not in PAPER_DAMPERS:
+        raise ValueError(f'{source}: the paper dampers/convention need a paper bridge preset')
+    return str(name)
+
+
+def _bridge_from(spec: Any, source: str) -> Bridge:
+    if isinstance(spec, str):
+        return bridge_preset(spec)
+    if not isinstance(spec, Mapping):
+        raise ValueError(f'{source}: bridge must be a preset name or a mapping, got {spec!r}')
+    unknown = set(spec) - set(_BRIDGE_FIELDS) - {'preset'}
+    if unknown:
+        raise ValueError(f'{source}: unknown bridge field(s) {sorted(unknown)}')
+    values: dict[str, Any] = {}
+    if 'preset' in spec:
+        base = bridge_preset(spec['preset'])
+        values = {k: getattr(base, k) for k in _BRIDGE_FIELDS}
+    for key, kind in _BRIDGE_FIELDS.items():
+        if key in spec:
+            values[key] = (str(spec[key]) if kind is str
+                           else _float(spec[key], f'bridge.{key}', source))
+    for key in ('span_m', 'bending_stiffness_n_m2', 'mass_per_length_kg_per_m', 'damping_ratio'):
+        if key not in values:
+            raise ValueError(f'{source}: bridge.{key} is missing')
+    values.setdefault('name', 'custom_bridge')
+    return Bridge(**values)
+
+
+def _retrofit_from(spec: Mapping[str, Any], bridge: Bridge, source: str) -> VedRetrofit:
+    required = ('n_dampers', 'position_m', 'inclination_rad', 'shear_area_m2',
+                'shear_thickness_m', 'eccentricity_m', 'storage_modulus_pa', 'loss_factor',
+                'fractional_order')
+    for key in required:
+        if key not in spec:
+            raise ValueError(f'{source}: dampers.{key} is missing')
+    n = spec['n_dampers']
+    if isinstance(n, bool) or not isinstance(n, int):
+        raise ValueError(f'{source}: dampers.n_dampers must be an integer, got {n!r}')
+    gc = spec.get('loss_modulus_pa')
+    material = VedMaterial(_float(spec['storage_modulus_pa'], 'dampers.storage_modulus_pa', source),
+                           _float(spec['loss_factor'], 'dampers.loss_factor', source),
+                           _float(spec['fractional_order'], 'dampers.fractional_order', source),
+                           None if gc is None else _float(gc, 'dampers.loss_modulus_pa', source))
+    return symmetric_retrofit(
+        material, n, _float(spec['position_m'], 'dampers.position_m', source),
+        _float(spec['inclination_rad'], 'dampers.inclination_rad', source),
+        _float(spec['shear_area_m2'], 'dampers.shear_area_m2', source),
+        _float(spec['shear_thickness_m'], 'dampers.shear_thickness_m', source),
+        _float(spec['eccentricity_m'], 'dampers.eccentricity_m', source), bridge.span_m)
+
+
+def _float(value: Any, what: str, source: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f'{source}: {what} must be a finite number, got {value!r}')
+    return float(value)
+
+
+def _bool(value: Any, what: str, source: str) -> bool:
+    if not isinstance(value, bool):
+        raise ValueError(f'{source}: {what} must be true or false, got {value!r}')
+    return value
+
+
+__all__ = ['BRIDGE_PRESETS', 'CONVENTIONS', 'PAPER_DAMPERS', 'Scenario', 'load_scenario',
+           'paper_linearisation', 'paper_retrofit', 'paper_scenario', 'scenario_from_mapping']
