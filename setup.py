@@ -26,6 +26,12 @@ setup(
     entry_points={
         'console_scripts': [
             'ved-bridge = ved_bridge_sim.cli:main',
+            'train_publisher = ved_bridge_sim.nodes.train_publisher:main',
+            'bridge_simulator = ved_bridge_sim.nodes.bridge_simulator:main',
+            'compliance_monitor = ved_bridge_sim.nodes.compliance_monitor:main',
+            'ved_bridge_graph = ved_bridge_sim.nodes.graph:main',
+            'mcap_recorder = ved_bridge_sim.recording.recorder_node:main',
+            'mcap_player = ved_bridge_sim.recording.player_node:main',
         ],
     },
 )
