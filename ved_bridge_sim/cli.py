@@ -1,24 +1,108 @@
-"""Command line front end: ``ved-bridge <subcommand>``."""
+"""
+Command line front end: ``ved-bridge <subcommand> [options]``.
+
+Each subcommand is one module exposing ``add_arguments(parser)`` and ``run(args) -> int``. The
+modules are listed in :data:`SUBCOMMANDS` and imported only when their subcommand runs, so
+``ved-bridge passage`` never imports ROS or the recording code. To add a subcommand, append a
+``(name, module path, one-line help)`` entry to the table.
+
+Errors in the input (unknown train, negative speed, bad YAML, ...) end the run with one line on
+stderr and exit code 2, never a traceback.
+"""
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
-from typing import Optional, Sequence
+from types import ModuleType
+from typing import NoReturn, Optional, Sequence
+
+# (name, module path, one-line help). Append entries here; keep the names unique.
+SUBCOMMANDS: list[tuple[str, str, str]] = [
+    ('passage', 'ved_bridge_sim.analysis.commands.passage',
+     'time history of one train passage (CSV/JSON, PNG with limit lines)'),
+    ('sweep', 'ved_bridge_sim.analysis.commands.sweep',
+     'envelope of peaks over trains x speeds (CSV/JSON, PNG per train)'),
+    ('optimise', 'ved_bridge_sim.analysis.commands.optimise',
+     'damper layout maximising the added damping (Fig 3), then N_d and A sizing'),
+    ('reproduce', 'ved_bridge_sim.analysis.commands.reproduce',
+     "the paper's Tables 4-8 side by side with ours, with relative errors"),
+]
+
+EXIT_USAGE = 2
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every subcommand."""
-    parser = argparse.ArgumentParser(prog='ved-bridge', description=__doc__)
-    parser.add_subparsers(dest='command', required=True)
+class InputError(ValueError):
+    """Bad user input; reported as one line on stderr with exit code 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """ArgumentParser whose errors are a single line on stderr and exit code 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_USAGE, f'{self.prog}: error: {message}\n')
+
+
+def _load(module_path: str) -> ModuleType:
+    return importlib.import_module(module_path)
+
+
+def _selected(argv: Sequence[str]) -> Optional[str]:
+    names = {name for name, _, _ in SUBCOMMANDS}
+    for token in argv:
+        if token in names:
+            return token
+        if not token.startswith('-'):
+            return None
+    return None
+
+
+def build_parser(argv: Sequence[str] = ()) -> argparse.ArgumentParser:
+    """
+    The argument parser; only the subcommand named in ``argv`` gets its options (lazy import).
+
+    Parameters
+    ----------
+    argv : sequence of str
+        The command line without the program name.
+
+    """
+    parser = _Parser(prog='ved-bridge', description=__doc__.strip().splitlines()[0],
+                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest='command', required=True, metavar='COMMAND',
+                                parser_class=_Parser)
+    chosen = _selected(argv)
+    for name, module_path, help_text in SUBCOMMANDS:
+        command = sub.add_parser(name, help=help_text, description=help_text)
+        if name == chosen:
+            module = _load(module_path)
+            module.add_arguments(command)
+            command.set_defaults(_run=module.run)
     return parser
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
-    """Entry point."""
-    parser = build_parser()
-    parser.parse_args(argv)
-    return 0
+    """
+    Entry point of ``ved-bridge``.
+
+    Returns
+    -------
+    int
+        0 on success, 2 for bad input, otherwise what the subcommand returns.
+
+    """
+    args_list = list(sys.argv[1:] if argv is None else argv)
+    try:
+        parser = build_parser(args_list)
+        args = parser.parse_args(args_list)
+        return int(args._run(args))
+    except (InputError, ValueError, OSError) as error:
+        print(f'ved-bridge: error: {error}', file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print('ved-bridge: interrupted', file=sys.stderr)
+        return 130
 
 
 if __name__ == '__main__':

@@ -1,0 +1,1 @@
+"""The ``ved-bridge`` subcommands: each module has ``add_arguments(parser)`` and ``run(args)``."""

@@ -1,0 +1,15 @@
+"""``ved-bridge sweep``: placeholder until the command lands."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``sweep`` (none yet)."""
+
+
+def run(args: argparse.Namespace) -> int:
+    """Not implemented yet."""
+    print('ved-bridge sweep: not implemented yet')
+    return 1
