@@ -275,7 +275,8 @@ def _retrofit_from(spec: Mapping[str, Any], bridge: Bridge, source: str) -> VedR
     if isinstance(n, bool) or not isinstance(n, int):
         raise ValueError(f'{source}: dampers.n_dampers must be an integer, got {n!r}')
     gc = spec.get('loss_modulus_pa')
-    material = VedMaterial(_float(spec['storage_modulus_pa'], 'dampers.storage_modulus_pa', source),
+    material = VedMaterial(_float(spec['storage_modulus_pa'], 'dampers.storage_modulus_pa',
+                                  source),
                            _float(spec['loss_factor'], 'dampers.loss_factor', source),
                            _float(spec['fractional_order'], 'dampers.fractional_order', source),
                            None if gc is None else _float(gc, 'dampers.loss_modulus_pa', source))

@@ -32,7 +32,9 @@ from .modal import ModalSystem
 from .trains import Train
 
 SAMPLES_PER_PERIOD = 16
-NEWTON_ITERATIONS = 6
+NEWTON_ITERATIONS = 5
+FIRST_PASS_SEGMENTS = 2
+PIECE_SAMPLES = 8
 FREE_VIBRATION_PERIODS = 2.0
 
 
@@ -104,6 +106,36 @@ def unit_response(system: ModalSystem, speeds_m_per_s: ArrayLike,
     return UnitResponse(exponents, residues(np.ones(n)), residues(exit_sign))
 
 
+def conjugate_half(unit: UnitResponse) -> UnitResponse:
+    """
+    Keep one exponent of each complex-conjugate pair, its residues doubled.
+
+    The response is real, so the terms of mu and conj(mu) are conjugate:
+    Re sum_j c_j exp(mu_j t) is unchanged and every later step does half the work.
+    """
+    mu = unit.exponents[0]
+    keep, weight = [], []
+    used = np.zeros(mu.size, bool)
+    for j in range(mu.size):
+        if used[j]:
+            continue
+        if mu[j].imag == 0.0:
+            keep.append(j)
+            weight.append(1.0)
+            used[j] = True
+            continue
+        partner = [i for i in range(mu.size) if not used[i] and i != j
+                   and abs(mu[i] - np.conj(mu[j])) <= 1e-12 * abs(mu[j])]
+        if not partner:
+            return unit                       # not a conjugate-closed set: keep everything
+        used[j] = used[partner[0]] = True
+        keep.append(j if mu[j].imag > 0.0 else partner[0])
+        weight.append(2.0)
+    idx = np.array(keep)
+    w = np.array(weight)
+    return UnitResponse(unit.exponents[:, idx], unit.entry[:, idx] * w, unit.exit[:, idx] * w)
+
+
 @dataclass(frozen=True, eq=False)
 class EventSequence:
     """Entries and exits of a train, ordered by position (the same order at every speed)."""
@@ -154,19 +186,33 @@ def event_states(unit: UnitResponse, positions_m: NDArray, entry_loads_n: NDArra
         S_j after event e; w(t) = Re sum_j S_j exp(mu_j (t - t_e)) until the next event.
 
     """
+    entry_any = np.any(entry_loads_n != 0.0, axis=0)
+    exit_any = np.any(exit_loads_n != 0.0, axis=0)
     times = positions_m[:, None, :] / speeds_m_per_s[None, :, None]
     dt = np.diff(times, axis=2, prepend=times[:, :, :1])
     mu = unit.exponents[None, :, :]
     n_t, n_s, n_e = times.shape
     states = np.empty((n_t, n_s, n_e, mu.shape[-1]), dtype=complex)
-    decay = np.exp(mu[:, :, None, :] * dt[:, :, :, None])
+    decay = np.empty((n_t, n_s, n_e, mu.shape[-1]), dtype=complex)
+    per_metre = unit.exponents / speeds_m_per_s[:, None]          # mu dt = (mu / v) dx
+    steps_m = np.diff(positions_m, axis=1, prepend=positions_m[:, :1])
+    for j in range(mu.shape[-1]):
+        if np.allclose(per_metre[:, j], per_metre[0, j], rtol=1e-14, atol=0.0):
+            # forced terms exp(+-i i pi v t / L): the same phase step at every speed
+            decay[:, :, :, j] = np.exp(per_metre[0, j] * steps_m)[:, None, :]
+        else:
+            decay[:, :, :, j] = np.exp(mu[0, None, :, j, None] * dt)
     entry = unit.entry[None, :, :]
     leave = unit.exit[None, :, :]
-    current = np.zeros((n_t, n_s, mu.shape[-1]), dtype=complex)
-    for e in range(n_e):
-        current = (current * decay[:, :, e, :] + entry_loads_n[:, None, e, None] * entry
-                   + exit_loads_n[:, None, e, None] * leave)
-        states[:, :, e, :] = current
+    states[:, :, 0, :] = (entry_loads_n[:, None, 0, None] * entry
+                          + exit_loads_n[:, None, 0, None] * leave)
+    for e in range(1, n_e):
+        current = states[:, :, e, :]
+        np.multiply(states[:, :, e - 1, :], decay[:, :, e, :], out=current)
+        if entry_any[e]:
+            current += entry_loads_n[:, None, e, None] * entry
+        if exit_any[e]:
+            current += exit_loads_n[:, None, e, None] * leave
     return times, states
 
 
@@ -200,7 +246,8 @@ class Peaks:
 
     def case(self, index: tuple | int) -> PassagePeaks:
         """The peaks of one case."""
-        return PassagePeaks(*(float(getattr(self, f)[index]) for f in PassagePeaks.__annotations__))
+        names = PassagePeaks.__annotations__
+        return PassagePeaks(*(float(getattr(self, name)[index]) for name in names))
 
 
 def free_vibration_duration_s(system: ModalSystem) -> float:
@@ -214,6 +261,33 @@ def _eval(coef: NDArray, mu: NDArray, tau: NDArray, derivative: int = 0) -> NDAr
     if derivative:
         terms = terms * mu**derivative
     return terms.sum(axis=1).real
+
+
+def _real_sum(values: NDArray) -> NDArray:
+    """Re sum over the last (short) axis; faster than .sum(axis=-1).real for a few terms."""
+    total = values[..., 0].real.copy()
+    for j in range(1, values.shape[-1]):
+        total += values[..., j].real
+    return total
+
+
+def _envelope_bound(coef: NDArray, mu: NDArray, durations: NDArray) -> NDArray:
+    """
+    Rigorous bound of |y| over segments (flat: coef (M, J), mu (M, J), durations (M,)).
+
+    With mu_0 the exponent of the largest coefficient, |Re z| <= |z| and
+    z = exp(mu_0 tau) [sum_j c_j + sum_j c_j (exp((mu_j - mu_0) tau) - 1)], with
+    |exp(x) - 1| <= min(|x| max(1, exp(Re x)), 1 + max(1, exp(Re x))). Near resonance the
+    forced and free terms turn together and the bound is close to the local envelope.
+    """
+    rows = np.arange(coef.shape[0])
+    mu0 = mu[rows, np.argmax(np.abs(coef), axis=1)]
+    rel = mu - mu0[:, None]
+    dur = durations[:, None]
+    grow_rel = np.maximum(1.0, np.exp(rel.real * dur))
+    spread = np.minimum(np.abs(rel) * dur * grow_rel, 1.0 + grow_rel)
+    grow0 = np.maximum(1.0, np.exp(mu0.real * durations))
+    return grow0 * (np.abs(coef.sum(axis=1)) + (np.abs(coef) * spread).sum(axis=1))
 
 
 def segment_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDArray,
@@ -238,77 +312,107 @@ def segment_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDAr
 
     """
     n_k, n_e, _ = coef.shape
-    start_values = coef.sum(axis=2).real
-    end_values = (coef * np.exp(mu[:, None, :] * durations[:, :, None])).sum(axis=2).real
-    corner = np.concatenate([np.abs(start_values), np.abs(end_values)], axis=1)
-    at = np.argmax(corner, axis=1)
-    best = corner[np.arange(n_k), at]
-    best_time = np.where(at < n_e, starts[np.arange(n_k), at % n_e],
-                         starts[np.arange(n_k), at % n_e] + durations[np.arange(n_k), at % n_e])
-    growth = np.maximum(1.0, np.exp(mu.real[:, None, :] * durations[:, :, None]))
-    magnitude = np.abs(coef) * growth
-    bound = magnitude.sum(axis=2)
-    slope_bound = (magnitude * np.abs(mu)[:, None, :]).sum(axis=2)
+    rows = np.arange(n_k)
+    if np.any(mu.real > 0.0):
+        raise ValueError('segment_extrema needs a stable system (Re mu <= 0)')
+    # y is continuous at events (every transient starts with y = y' = y'' = 0), so the end of a
+    # segment is the start of the next; only the very last end needs evaluating.
+    start_values = np.abs(_real_sum(coef))
+    last_end = np.abs((coef[:, -1, :] * np.exp(mu * durations[:, -1:])).sum(axis=1).real)
+    at = np.argmax(start_values, axis=1)
+    best = start_values[rows, at]
+    best_time = starts[rows, at]
+    tail_wins = last_end > best
+    best = np.where(tail_wins, last_end, best)
+    best_time = np.where(tail_wins, starts[:, -1] + durations[:, -1], best_time)
+    # |y| <= sum_j |c_j| on a segment (Re mu <= 0); after the first pass the tighter envelope
+    # bound where that is not enough
+    abs_coef = np.abs(coef)
+    bound = abs_coef[:, :, 0].copy()
+    for j in range(1, abs_coef.shape[2]):
+        bound += abs_coef[:, :, j]
+    bound[durations <= 0.0] = 0.0
     omega_max = np.abs(mu.imag).max(axis=1)
+    abs_mu = np.abs(mu)
 
-    # Two passes: the most promising segment of each case first (it usually holds the peak and
-    # raises the lower bound), then every segment whose bound still exceeds it.
+    # Two passes: the most promising segments of each case first (they usually hold the peak
+    # and raise the lower bound), then every segment whose bound still exceeds it.
     first = np.zeros((n_k, n_e), bool)
-    first[np.arange(n_k), np.argmax(bound, axis=1)] = True
-    for mask in (first, None):
-        active = bound > best[:, None] * (1.0 + 1e-13)
-        active &= durations > 0.0
-        if mask is not None:
-            active &= mask
-        ks, es = np.nonzero(active)
+    top = np.argpartition(-bound, min(FIRST_PASS_SEGMENTS, n_e) - 1, axis=1)
+    first[rows[:, None], top[:, :FIRST_PASS_SEGMENTS]] = True
+    for mask in (first, ~first):
+        if mask is not first:
+            loose = (bound > best[:, None]) & mask
+            bound[loose] = _envelope_bound(coef[loose], mu[np.nonzero(loose)[0]],
+                                           durations[loose])
+        active = (bound > best[:, None] * (1.0 + 1e-13)) & mask
+        ks, es = np.nonzero(active)          # row-major: ks is sorted
         if ks.size == 0:
             continue
         dur = durations[ks, es]
         counts = np.maximum(
             3, np.ceil(dur * omega_max[ks] / (2.0 * math.pi) * SAMPLES_PER_PERIOD).astype(int) + 1)
-        seg_of = np.repeat(np.arange(ks.size), counts)
-        first_sample = np.cumsum(counts) - counts
-        local = np.arange(seg_of.size) - first_sample[seg_of]
         step = dur / (counts - 1)
-        tau = local * step[seg_of]
-        c_s = coef[ks[seg_of], es[seg_of], :]
-        mu_s = mu[ks[seg_of], :]
-        values = np.abs(_eval(c_s, mu_s, tau))
-        # local maxima of the samples (ends count: the refinement is clamped to the segment)
-        prev = np.where(local > 0, np.roll(values, 1), -np.inf)
-        nxt = np.where(local < counts[seg_of] - 1, np.roll(values, -1), -np.inf)
-        is_max = (values >= prev) & (values >= nxt)
+        # long segments are cut into pieces of PIECE_SAMPLES samples (shared end points)
+        n_pieces = -(-(counts - 1) // (PIECE_SAMPLES - 1))
+        seg_of = np.repeat(np.arange(ks.size), n_pieces)
+        piece = np.arange(seg_of.size) - np.repeat(np.cumsum(n_pieces) - n_pieces, n_pieces)
+        offset = piece * (PIECE_SAMPLES - 1) * step[seg_of]
+        h = step[seg_of]
+        n_samples = np.minimum(PIECE_SAMPLES, counts[seg_of] - piece * (PIECE_SAMPLES - 1))
+        piece_length = (n_samples - 1) * h
+        mu_p = mu[ks[seg_of], :]
+        c_p = coef[ks[seg_of], es[seg_of], :] * np.exp(mu_p * offset[:, None])
+        # samples by recurrence: z_j(tau + h) = z_j(tau) exp(mu_j h)
+        ratio = np.exp(mu_p * h[:, None])
+        values = np.empty((seg_of.size, PIECE_SAMPLES))
+        z = c_p.copy()
+        for k in range(PIECE_SAMPLES):
+            values[:, k] = np.abs(_real_sum(z))
+            z *= ratio
+        values[np.arange(PIECE_SAMPLES)[None, :] >= n_samples[:, None]] = -np.inf
+        is_max = np.ones(values.shape, bool)
+        is_max[:, 1:] &= values[:, 1:] >= values[:, :-1]
+        is_max[:, :-1] &= values[:, :-1] >= values[:, 1:]
         # rigorous: between samples |y| <= sample + slope_bound * step / 2
-        seg_best = np.full(ks.size, -np.inf)
-        np.maximum.at(seg_best, seg_of, values)
-        case_best = np.maximum(best[ks], seg_best)
-        worth = is_max & (values + slope_bound[ks, es][seg_of] * step[seg_of] / 2.0
-                          > case_best[seg_of])
-        cand = np.nonzero(worth)[0]
-        if cand.size:
-            t = tau[cand].copy()
-            c_c, mu_c = c_s[cand], mu_s[cand]
-            lo = np.maximum(0.0, t - step[seg_of[cand]])
-            hi = np.minimum(dur[seg_of[cand]], t + step[seg_of[cand]])
+        slope_bound = (abs_coef[ks, es, :] * abs_mu[ks, :]).sum(axis=1)
+        piece_best = values.max(axis=1)
+        case_best = np.maximum(best[ks[seg_of]], piece_best)
+        margin = (slope_bound[seg_of] * h / 2.0 - case_best)[:, None]
+        p_c, sample_c = np.nonzero(is_max & (values + margin > 0.0))
+        refined_tau = np.full(values.shape, np.nan)
+        if p_c.size:
+            t = sample_c * h[p_c]
+            c_c, mu_c = c_p[p_c], mu_p[p_c]
+            lo = np.maximum(0.0, t - h[p_c])
+            hi = np.minimum(piece_length[p_c], t + h[p_c])
             for _ in range(NEWTON_ITERATIONS):
-                d1 = _eval(c_c, mu_c, t, 1)
-                d2 = _eval(c_c, mu_c, t, 2)
+                terms = c_c * np.exp(mu_c * t[:, None]) * mu_c
+                d1 = _real_sum(terms)
+                d2 = _real_sum(terms * mu_c)
                 with np.errstate(divide='ignore', invalid='ignore'):
                     t_new = t - d1 / d2
                 t = np.clip(np.where(np.isfinite(t_new), t_new, t), lo, hi)
-            refined = np.abs(_eval(c_c, mu_c, t))
-            keep = refined >= values[cand]
-            values[cand] = np.where(keep, refined, values[cand])
-            tau[cand] = np.where(keep, t, tau[cand])
-        # best per case among the samples / refined points
-        order = np.lexsort((-values, ks[seg_of]))
-        case_ids = ks[seg_of][order]
-        firsts = np.unique(case_ids, return_index=True)[1]
-        top = order[firsts]
-        cases = ks[seg_of][top]
-        better = values[top] > best[cases]
-        best[cases[better]] = values[top][better]
-        best_time[cases[better]] = (starts[ks[seg_of[top]], es[seg_of[top]]] + tau[top])[better]
+            refined = np.abs(_real_sum(c_c * np.exp(mu_c * t[:, None])))
+            keep = refined >= values[p_c, sample_c]
+            values[p_c[keep], sample_c[keep]] = refined[keep]
+            refined_tau[p_c[keep], sample_c[keep]] = t[keep]
+        arg = np.argmax(values, axis=1)
+        rows_p = np.arange(seg_of.size)
+        tau_best = np.where(np.isnan(refined_tau[rows_p, arg]), arg * h, refined_tau[rows_p, arg])
+        seg_value = values[rows_p, arg]
+        seg_time = starts[ks[seg_of], es[seg_of]] + offset + tau_best
+        ks = ks[seg_of]
+        # best per case: segments are grouped by case because ks is sorted
+        case_start = np.flatnonzero(np.r_[True, np.diff(ks) != 0])
+        case_of = ks[case_start]
+        top_value = np.maximum.reduceat(seg_value, case_start)
+        is_top = seg_value == np.repeat(top_value, np.diff(np.r_[case_start, ks.size]))
+        top_index = np.minimum.reduceat(np.where(is_top, np.arange(ks.size), ks.size),
+                                        case_start)
+        better = top_value > best[case_of]
+        best[case_of[better]] = top_value[better]
+        best_time[case_of[better]] = seg_time[top_index[better]]
     return best, best_time
 
 
@@ -332,7 +436,7 @@ def batch_peaks(system: ModalSystem, trains: Sequence[Train],
 
     """
     speeds = np.atleast_1d(np.asarray(speeds_m_per_s, dtype=float))
-    unit = unit_response(system, speeds)
+    unit = conjugate_half(unit_response(system, speeds))
     sequences = [event_sequence(t, system.bridge.span_m) for t in trains]
     positions, entry_w, exit_w = _stack_events(sequences)
     times, states = event_states(unit, positions, entry_w, exit_w, speeds)

@@ -86,7 +86,8 @@ class Train:
         if self.coach_length_m is not None and not (
                 math.isfinite(self.coach_length_m) and self.coach_length_m > 0.0):
             raise ValueError(
-                f'train {self.name!r}: coach_length_m must be positive, got {self.coach_length_m!r}')
+                f'train {self.name!r}: coach_length_m must be positive, '
+                f'got {self.coach_length_m!r}')
         offsets.setflags(write=False)
         loads.setflags(write=False)
         object.__setattr__(self, 'axle_offsets_m', offsets)

@@ -1,0 +1,215 @@
+"""
+Envelopes over trains x speeds, resonance speeds, Eurocode checks and efficiency indicators.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Optional, Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import eurocode
+from .modal import ModalSystem
+from .solver import batch_peaks, Peaks
+from .trains import hslm_a_trains, Train
+from .units import KMH_PER_M_PER_S
+
+QUANTITIES = ('acceleration', 'displacement')
+REFINE_HALF_WIDTH_KMH = 1.0
+
+
+def default_speeds_kmh(min_kmh: float = 100.0, max_kmh: float = 420.0,
+                       step_kmh: float = 1.0) -> NDArray[np.float64]:
+    """Speeds from min to max inclusive [km/h] (EUROCODE.md section 4: 100..420 at 1 km/h)."""
+    if not (0.0 < min_kmh <= max_kmh) or not step_kmh > 0.0:
+        raise ValueError(
+            f'need 0 < min_kmh <= max_kmh and step_kmh > 0, got {min_kmh}, {max_kmh}, {step_kmh}')
+    count = int(round((max_kmh - min_kmh) / step_kmh)) + 1
+    return min_kmh + step_kmh * np.arange(count)
+
+
+@dataclass(frozen=True)
+class EnvelopeMaximum:
+    """
+    The extreme of one quantity for one train, with what goes with it.
+
+    ``value`` is the absolute peak (m/s^2 for acceleration, m for displacement);
+    ``companion_value`` the other quantity at the same instant (m or m/s^2, positive
+    downwards); ``time_s`` from the first axle's entry.
+
+    """
+
+    train: str
+    quantity: str
+    speed_kmh: float
+    value: float
+    time_s: float
+    companion_value: float
+
+
+@dataclass(frozen=True, eq=False)
+class Envelope:
+    """Peak mid-span response for every train (rows) and speed (columns)."""
+
+    train_names: tuple[str, ...]
+    speeds_kmh: NDArray[np.float64]
+    peaks: Peaks
+    maxima: tuple[EnvelopeMaximum, ...]
+    resonance_speeds_kmh: dict[str, NDArray[np.float64]]
+
+    @property
+    def peak_acceleration_m_per_s2(self) -> NDArray[np.float64]:
+        """(T, S) absolute peak accelerations [m/s^2]."""
+        return self.peaks.peak_acceleration_m_per_s2
+
+    @property
+    def peak_displacement_m(self) -> NDArray[np.float64]:
+        """(T, S) absolute peak displacements [m]."""
+        return self.peaks.peak_displacement_m
+
+    def maximum(self, train: str, quantity: str = 'acceleration') -> EnvelopeMaximum:
+        """The refined maximum of one train."""
+        for item in self.maxima:
+            if item.train == train and item.quantity == quantity:
+                return item
+        raise KeyError(f'no maximum for train {train!r} and quantity {quantity!r}')
+
+    def worst(self, quantity: str = 'acceleration') -> EnvelopeMaximum:
+        """The largest refined maximum over all trains."""
+        if quantity not in QUANTITIES:
+            raise ValueError(f'quantity must be one of {QUANTITIES}, got {quantity!r}')
+        return max((m for m in self.maxima if m.quantity == quantity), key=lambda m: m.value)
+
+
+def envelope(system: ModalSystem, trains: Optional[Sequence[Train]] = None,
+             speeds_kmh: Optional[ArrayLike] = None, refine_step_kmh: Optional[float] = 0.1,
+             progress: Optional[Callable[[str], None]] = None) -> Envelope:
+    """
+    Exact peak response of every train at every speed, maxima refined near the peaks.
+
+    Parameters
+    ----------
+    system : ModalSystem
+    trains : sequence of Train, optional
+        Default: all ten HSLM-A trains.
+    speeds_kmh : array_like, optional
+        Default :func:`default_speeds_kmh` (100..420 km/h at 1 km/h).
+    refine_step_kmh : float or None
+        Each train's maximum of each quantity is searched again at this step within
+        +-1 km/h of the grid maximum; None keeps the grid maximum.
+    progress : callable, optional
+        Called with a short line of text as the work proceeds.
+
+    """
+    train_list = list(trains) if trains is not None else hslm_a_trains()
+    if not train_list:
+        raise ValueError('need at least one train')
+    speeds = default_speeds_kmh() if speeds_kmh is None else np.atleast_1d(
+        np.asarray(speeds_kmh, dtype=float))
+    if not np.all(np.isfinite(speeds) & (speeds > 0.0)):
+        raise ValueError(f'speeds_kmh must be positive and finite, got {speeds}')
+    if progress:
+        progress(f'envelope: {len(train_list)} trains x {speeds.size} speeds')
+    peaks = batch_peaks(system, train_list, speeds / KMH_PER_M_PER_S)
+    maxima = []
+    fields = {
+        'acceleration': ('peak_acceleration_m_per_s2', 'time_of_peak_acceleration_s',
+                         'displacement_at_peak_acceleration_m'),
+        'displacement': ('peak_displacement_m', 'time_of_peak_displacement_s',
+                         'acceleration_at_peak_displacement_m_per_s2'),
+    }
+    for k, train in enumerate(train_list):
+        for quantity in QUANTITIES:
+            value_f, time_f, comp_f = fields[quantity]
+            j = int(np.argmax(getattr(peaks, value_f)[k]))
+            best = (speeds[j], getattr(peaks, value_f)[k, j], getattr(peaks, time_f)[k, j],
+                    getattr(peaks, comp_f)[k, j])
+            if refine_step_kmh and speeds.size > 1:
+                fine = np.arange(speeds[j] - REFINE_HALF_WIDTH_KMH,
+                                 speeds[j] + REFINE_HALF_WIDTH_KMH + 0.5 * refine_step_kmh,
+                                 refine_step_kmh)
+                fine = fine[(fine >= speeds.min()) & (fine <= speeds.max())]
+                local = batch_peaks(system, [train], fine / KMH_PER_M_PER_S)
+                i = int(np.argmax(getattr(local, value_f)[0]))
+                if getattr(local, value_f)[0, i] > best[1]:
+                    best = (fine[i], getattr(local, value_f)[0, i], getattr(local, time_f)[0, i],
+                            getattr(local, comp_f)[0, i])
+            maxima.append(EnvelopeMaximum(train.name, quantity, float(best[0]), float(best[1]),
+                                          float(best[2]), float(best[3])))
+        if progress:
+            top = maxima[-2]
+            progress(f'  {train.name}: max {top.value:.3f} m/s^2 at {top.speed_kmh:.1f} km/h')
+    n0 = system.first_frequency_hz
+    resonance = {t.name: eurocode.resonance_speeds_m_per_s(n0, t.coach_length_m) * KMH_PER_M_PER_S
+                 for t in train_list if t.coach_length_m}
+    return Envelope(tuple(t.name for t in train_list), speeds, peaks, tuple(maxima), resonance)
+
+
+def efficiency_indicators(peak_acceleration_with_m_per_s2: float,
+                          peak_acceleration_without_m_per_s2: float,
+                          peak_displacement_with_m: float,
+                          peak_displacement_without_m: float) -> tuple[float, float]:
+    """
+    J1 and J2, the relative reductions of peak acceleration and displacement.
+
+    Notes
+    -----
+    Eq 12: J1 = 1 - a_max(with VED) / a_max(without VED);
+    Eq 13: J2 = 1 - w_max(with VED) / w_max(without VED).
+
+    """
+    j1 = 1.0 - peak_acceleration_with_m_per_s2 / peak_acceleration_without_m_per_s2  # Eq 12
+    j2 = 1.0 - peak_displacement_with_m / peak_displacement_without_m                # Eq 13
+    return j1, j2
+
+
+@dataclass(frozen=True)
+class ComplianceRow:
+    """Eurocode verdict of one train over the speeds of an envelope."""
+
+    train: str
+    peak_acceleration_m_per_s2: float
+    speed_of_peak_acceleration_kmh: float
+    acceleration_limit_m_per_s2: float
+    peak_displacement_m: float
+    speed_of_peak_displacement_kmh: float
+    displacement_limit_m: float
+
+    @property
+    def acceleration_ok(self) -> bool:
+        """Peak deck acceleration within the EN 1990 A2 limit."""
+        return self.peak_acceleration_m_per_s2 <= self.acceleration_limit_m_per_s2
+
+    @property
+    def displacement_ok(self) -> bool:
+        """Peak displacement within L / 600."""
+        return self.peak_displacement_m <= self.displacement_limit_m
+
+    @property
+    def passes(self) -> bool:
+        """Both checks pass."""
+        return self.acceleration_ok and self.displacement_ok
+
+
+def compliance(result: Envelope, span_m: float, track_form: str = 'ballasted',
+               acceleration_limit_m_per_s2: Optional[float] = None,
+               displacement_limit_m: Optional[float] = None) -> list[ComplianceRow]:
+    """
+    Pass/fail per train: deck acceleration (EN 1990 A2.4.4.2.1) and displacement L / 600.
+
+    Limits default to the recommended values; a National Annex value may be given instead.
+
+    """
+    acc_limit = (eurocode.acceleration_limit_m_per_s2(track_form)
+                 if acceleration_limit_m_per_s2 is None else acceleration_limit_m_per_s2)
+    disp_limit = (eurocode.displacement_limit_m(span_m) if displacement_limit_m is None
+                  else displacement_limit_m)
+    rows = []
+    for name in result.train_names:
+        acc = result.maximum(name, 'acceleration')
+        disp = result.maximum(name, 'displacement')
+        rows.append(ComplianceRow(name, acc.value, acc.speed_kmh, acc_limit, disp.value,
+                                  disp.speed_kmh, disp_limit))
+    return rows
