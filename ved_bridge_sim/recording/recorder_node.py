@@ -1,0 +1,445 @@
+"""
+``mcap_recorder``: record topics to a ROS 2 MCAP file, byte for byte as received.
+
+Subscriptions are raw (the CDR bytes are stored as they arrive, never deserialised), created
+as soon as a publisher appears, with the QoS its publishers offer (reliable and transient local
+when all of them are, so latched descriptions and verdicts are caught even when published before
+the recorder started). Each channel carries the publishers' ``offered_qos_profiles`` and the
+``topic_type_hash``; the schemas are built from the installed ``.msg`` files.
+
+Provenance: a ``ved_bridge_sim.provenance`` metadata record at start (package version, host,
+start time, recorder parameters, the run configuration and its SHA-256), one
+``ved_bridge_sim.node_parameters`` record per node of the graph (all its parameters, read
+through its parameter services), and ``ved_bridge_sim.run_end`` at a clean finish.
+
+Timing: ``log_time`` is the receive time on the recorder's clock (sim time with
+``use_sim_time``; messages that arrive before the first ``/clock`` get its first value),
+``publish_time`` the sender's source timestamp, as rosbag2 does.
+
+SIGINT and SIGTERM finish the file (summary, Statistics, footer). Chunks close every
+``chunk_duration_s`` and are synced, so a SIGKILL loses at most the open chunk and
+``ved-bridge recover`` rebuilds the index. A path that cannot be written, or too little free
+space, stops the node at start with one clear line; a write error later (disk full) stops the
+recording cleanly and leaves a truncated file that readers reject and ``recover`` repairs.
+"""
+
+from __future__ import annotations
+
+import datetime
+import hashlib
+import importlib
+import json
+import os
+from pathlib import Path
+import platform
+import shutil
+import signal
+import socket
+import sys
+import time
+from typing import Any, Optional, Sequence
+
+from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.srv import GetParameters, ListParameters
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import parameter_value_to_python
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
+from rclpy.signals import SignalHandlerOptions
+
+from .. import __version__
+from .qos import DURABILITY, HISTORY, LIVELINESS, QosProfile, RELIABILITY
+from .schemas import message_schema, SchemaError
+from .suite import NODE_PARAMETERS_RECORD, PROVENANCE_RECORD, RUN_END_RECORD, SUITE_TOPICS
+from .writer import COMPRESSIONS, McapRecordingWriter, RecordingError
+
+HIDDEN_TOPICS = ('/rosout', '/parameter_events')
+
+
+class RecorderStartError(ValueError):
+    """The recorder cannot start (bad path, no space, bad parameter)."""
+
+
+def qos_from_rclpy(profile: QoSProfile) -> QosProfile:
+    """An rclpy QoS profile (as a publisher offers it) in rosbag2's terms."""
+    def name(value: Any, names: tuple[str, ...]) -> str:
+        index = int(value)
+        return names[index] if 0 <= index < len(names) else 'unknown'
+
+    return QosProfile(
+        history=name(profile.history, HISTORY), depth=int(profile.depth),
+        reliability=name(profile.reliability, RELIABILITY),
+        durability=name(profile.durability, DURABILITY),
+        deadline_ns=int(profile.deadline.nanoseconds),
+        lifespan_ns=int(profile.lifespan.nanoseconds),
+        liveliness=name(profile.liveliness, LIVELINESS),
+        liveliness_lease_duration_ns=int(profile.liveliness_lease_duration.nanoseconds),
+        avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions))
+
+
+def subscription_qos(offers: Sequence[QosProfile], depth: int) -> QoSProfile:
+    """The QoS to request so that every offer connects (rosbag2 ``adapt_request_to_offers``)."""
+    reliable = bool(offers) and all(o.reliability == 'reliable' for o in offers)
+    latched = bool(offers) and all(o.durability == 'transient_local' for o in offers)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+
+def message_class(type_name: str) -> Any:
+    """The Python class of ``pkg/msg/Type`` (ImportError / AttributeError if not installed)."""
+    package, _, short = type_name.split('/')
+    return getattr(importlib.import_module(f'{package}.msg'), short)
+
+
+def canonical_sha256(value: Any) -> str:
+    """SHA-256 of a JSON value with sorted keys (a stable hash of a configuration)."""
+    text = json.dumps(value, sort_keys=True, separators=(',', ':'), default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+class McapRecorder(Node):
+    """Record topics to one MCAP file; call :meth:`finish` (or signal the process) to end it."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('mcap_recorder', **kwargs)
+        p = self._declare_parameters()
+        self._output = Path(p['output']).expanduser()
+        self._check_output(p['min_free_bytes'])
+        self._depth = p['queue_depth']
+        self._wanted = [t for t in p['topics'] if t]
+        self._all_topics = p['all_topics']
+        self._exclude = set(p['exclude_topics'])
+        self._query_parameters = p['record_node_parameters']
+        self._max_duration_s = p['max_duration_s']
+        self._started_monotonic = time.monotonic()
+        self._topic_channels: dict[str, int] = {}
+        self._raw_subscriptions: dict[str, Any] = {}
+        self._skipped: set[str] = set()
+        self._pending: list[tuple[int, bytes, int]] = []
+        self._nodes_done: set[str] = set()
+        self._nodes_pending: set[str] = set()
+        self._node_parameters: dict[str, dict[str, Any]] = {}
+        self.failure: Optional[str] = None
+        self.stop_requested = False
+        try:
+            self._writer = McapRecordingWriter(
+                self._output, chunk_size_bytes=p['chunk_size_bytes'],
+                chunk_duration_s=p['chunk_duration_s'], compression=p['compression'],
+                fsync=p['fsync'])
+            self._writer.start()
+            self._writer.add_metadata(PROVENANCE_RECORD, self._provenance(p))
+        except RecordingError as err:
+            raise RecorderStartError(str(err)) from None
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._discovery_timer = self.create_timer(p['discovery_period_s'], self._on_discovery,
+                                                  clock=steady)
+        self._chunk_timer = self.create_timer(max(p['chunk_duration_s'] / 2.0, 0.05),
+                                              self._on_chunk_timer, clock=steady)
+        self._on_discovery()
+        self.get_logger().info(
+            f'recording {"all topics" if self._all_topics else self._wanted} to {self._output}')
+
+    # ---------------------------------------------------------------------------- set-up
+
+    def _declare_parameters(self) -> dict[str, Any]:
+        stamp = datetime.datetime.now(datetime.timezone.utc).strftime('%Y%m%d_%H%M%S')
+        specs = [
+            ('output', f'ved_bridge_{stamp}.mcap', 'MCAP file to write (path)'),
+            ('topics', list(SUITE_TOPICS), 'topics to record (names)'),
+            ('all_topics', False, 'record every topic discovered (bool)'),
+            ('exclude_topics', list(HIDDEN_TOPICS), 'topics never recorded with all_topics'),
+            ('queue_depth', 1000, 'subscription history depth (messages)'),
+            ('chunk_size_bytes', 262144, 'close a chunk at this size (bytes)'),
+            ('chunk_duration_s', 0.5, 'close and sync a chunk at this age (s, wall time)'),
+            ('compression', '', 'chunk compression: empty, zstd or lz4'),
+            ('fsync', True, 'sync the file after each chunk (bool)'),
+            ('min_free_bytes', 16 * 1024 * 1024, 'refuse to start below this free space (bytes)'),
+            ('discovery_period_s', 0.2, 'how often to look for new topics and nodes (s)'),
+            ('record_node_parameters', True, 'store every node\'s parameters (bool)'),
+            ('run_config', '', 'JSON or YAML text describing the run (stored and hashed)'),
+            ('run_config_file', '', 'scenario/train file describing the run (stored, hashed)'),
+            ('max_duration_s', 0.0, 'stop by itself after this wall time (s, 0 = never)'),
+        ]
+        values = {}
+        for name, default, description in specs:
+            descriptor = ParameterDescriptor(name=name, description=description, read_only=True)
+            values[name] = self.declare_parameter(name, default, descriptor).value
+        if values['compression'] not in COMPRESSIONS:
+            raise RecorderStartError(f'compression must be one of {COMPRESSIONS}, '
+                                     f'got {values["compression"]!r}')
+        for name in ('queue_depth', 'chunk_size_bytes'):
+            if values[name] < 1:
+                raise RecorderStartError(f'{name} must be >= 1, got {values[name]!r}')
+        for name in ('chunk_duration_s', 'discovery_period_s'):
+            if not values[name] > 0.0:
+                raise RecorderStartError(f'{name} must be > 0, got {values[name]!r}')
+        if not values['topics'] and not values['all_topics']:
+            raise RecorderStartError('no topics to record: set topics or all_topics')
+        return values
+
+    def _check_output(self, min_free_bytes: int) -> None:
+        path = self._output
+        if path.is_dir():
+            raise RecorderStartError(f'output {path} is a directory; give a file name')
+        folder = path.parent if str(path.parent) else Path('.')
+        if not folder.is_dir():
+            raise RecorderStartError(f'cannot record to {path}: folder {folder} does not exist')
+        if not os.access(folder, os.W_OK | os.X_OK):
+            raise RecorderStartError(f'cannot record to {path}: folder {folder} is not writable')
+        if path.exists() and not os.access(path, os.W_OK):
+            raise RecorderStartError(f'cannot record to {path}: the file is not writable')
+        free = shutil.disk_usage(folder).free
+        if free < min_free_bytes:
+            raise RecorderStartError(
+                f'cannot record to {path}: only {free / 2**20:.1f} MiB free in {folder} '
+                f'(min_free_bytes = {min_free_bytes / 2**20:.1f} MiB)')
+
+    def _provenance(self, p: dict[str, Any]) -> dict[str, str]:
+        config_text = p['run_config']
+        file_text = ''
+        if p['run_config_file']:
+            try:
+                file_text = Path(p['run_config_file']).expanduser().read_text()
+            except OSError as err:
+                raise RecorderStartError(f'run_config_file {p["run_config_file"]!r}: '
+                                         f'{err.strerror}') from None
+        now = datetime.datetime.now(datetime.timezone.utc)
+        config_hash = hashlib.sha256((config_text + '\0' + file_text).encode()).hexdigest()
+        try:
+            rmw = rclpy.get_rmw_implementation_identifier()
+        except Exception:  # only informative
+            rmw = os.environ.get('RMW_IMPLEMENTATION', '')
+        return {
+            'package': 'ved_bridge_sim',
+            'package_version': __version__,
+            'start_time_utc': now.isoformat(),
+            'start_time_ns': str(time.time_ns()),
+            'host': socket.gethostname(),
+            'platform': platform.platform(),
+            'python': sys.version.split()[0],
+            'ros_distro': os.environ.get('ROS_DISTRO', 'jazzy'),
+            'rmw_implementation': rmw,
+            'ros_domain_id': os.environ.get('ROS_DOMAIN_ID', '0'),
+            'use_sim_time': str(self.get_parameter('use_sim_time').value).lower(),
+            'recorder_parameters': json.dumps(p, sort_keys=True),
+            'run_config': config_text,
+            'run_config_file': str(p['run_config_file']),
+            'run_config_file_text': file_text,
+            'run_config_sha256': config_hash,
+        }
+
+    # --------------------------------------------------------------------------- discovery
+
+    def _on_discovery(self) -> None:
+        if self.stop_requested:
+            return
+        if self._max_duration_s > 0.0 and (
+                time.monotonic() - self._started_monotonic >= self._max_duration_s):
+            self.get_logger().info(f'max_duration_s = {self._max_duration_s} reached')
+            self.stop_requested = True
+            return
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._raw_subscriptions or topic in self._skipped:
+                continue
+            if self._all_topics:
+                if topic in self._exclude:
+                    continue
+            elif topic not in self._wanted:
+                continue
+            publishers = self.get_publishers_info_by_topic(topic)
+            if not publishers:
+                continue
+            self._subscribe(topic, types[0], publishers)
+        if self._query_parameters:
+            self._discover_nodes()
+
+    def _subscribe(self, topic: str, type_name: str, publishers: Sequence[Any]) -> None:
+        try:
+            msg_type = message_class(type_name)
+            schema = message_schema(type_name)
+        except (ImportError, AttributeError, ValueError, SchemaError) as err:
+            self._skipped.add(topic)
+            self.get_logger().warning(f'not recording {topic}: type {type_name} unavailable '
+                                      f'({err})')
+            return
+        offers = [qos_from_rclpy(info.qos_profile) for info in publishers]
+        try:
+            schema_id = self._writer.add_schema(schema)
+            channel_id = self._writer.add_channel(topic, schema_id, offers, schema.type_hash)
+        except RecordingError as err:
+            self._fail(str(err))
+            return
+        self._topic_channels[topic] = channel_id
+
+        def on_message(data: bytes, info: Any) -> None:
+            self._on_message(channel_id, data, info)
+
+        self._raw_subscriptions[topic] = self.create_subscription(
+            msg_type, topic, on_message, subscription_qos(offers, self._depth), raw=True)
+        latched = ' (transient local)' if offers and all(o.latched for o in offers) else ''
+        self.get_logger().info(f'recording {topic} [{type_name}]{latched}')
+
+    def _discover_nodes(self) -> None:
+        me = self.get_fully_qualified_name()
+        for name, namespace in self.get_node_names_and_namespaces():
+            full = (namespace.rstrip('/') + '/' + name) if namespace else '/' + name
+            if full == me or name.startswith('_') or full in self._nodes_done \
+                    or full in self._nodes_pending:
+                continue
+            client = self.create_client(ListParameters, f'{full}/list_parameters')
+            if not client.service_is_ready():
+                self.destroy_client(client)
+                continue
+            self._nodes_pending.add(full)
+            future = client.call_async(ListParameters.Request())
+            future.add_done_callback(
+                lambda f, node=full, c=client: self._on_parameter_names(node, c, f))
+
+    def _on_parameter_names(self, node: str, client: Any, future: Any) -> None:
+        self.destroy_client(client)
+        result = future.result()
+        if result is None:
+            self._nodes_pending.discard(node)
+            return
+        names = sorted(result.result.names)
+        getter = self.create_client(GetParameters, f'{node}/get_parameters')
+        request = GetParameters.Request(names=names)
+        get_future = getter.call_async(request)
+        get_future.add_done_callback(
+            lambda f: self._on_parameter_values(node, getter, names, f))
+
+    def _on_parameter_values(self, node: str, client: Any, names: list[str],
+                             future: Any) -> None:
+        self.destroy_client(client)
+        self._nodes_pending.discard(node)
+        result = future.result()
+        if result is None or self.stop_requested or not self._writer.is_open:
+            return
+        values = {name: parameter_value_to_python(value)
+                  for name, value in zip(names, result.values)}
+        self._nodes_done.add(node)
+        self._node_parameters[node] = values
+        record = {'node': node, 'sha256': canonical_sha256(values),
+                  'parameters_json': json.dumps(values, sort_keys=True, default=str)}
+        record.update({f'param:{k}': json.dumps(v, default=str) for k, v in values.items()})
+        try:
+            self._writer.add_metadata(NODE_PARAMETERS_RECORD, record)
+        except RecordingError as err:
+            self._fail(str(err))
+            return
+        self.get_logger().info(f'stored {len(values)} parameters of {node}')
+
+    # ---------------------------------------------------------------------------- messages
+
+    def _on_message(self, channel_id: int, data: bytes, info: Any) -> None:
+        if not self._writer.is_open:
+            return
+        now_ns = self.get_clock().now().nanoseconds
+        publish_ns = int(info.get('source_timestamp', 0)) if isinstance(info, dict) else 0
+        try:
+            if now_ns == 0:
+                # use_sim_time and no /clock yet: keep until the clock starts.
+                self._pending.append((channel_id, bytes(data), publish_ns))
+                return
+            if self._pending:
+                for pending_channel, pending_data, pending_publish in self._pending:
+                    self._writer.add_message(pending_channel, now_ns, pending_data,
+                                             pending_publish)
+                self._pending.clear()
+            self._writer.add_message(channel_id, now_ns, data, publish_ns)
+        except RecordingError as err:
+            self._fail(str(err))
+
+    def _on_chunk_timer(self) -> None:
+        if not self._writer.is_open:
+            return
+        try:
+            self._writer.close_chunk_if_old()
+        except RecordingError as err:
+            self._fail(str(err))
+
+    def _fail(self, reason: str) -> None:
+        if self.failure is None:
+            self.failure = reason
+            self.get_logger().error(reason)
+        self.stop_requested = True
+
+    # ------------------------------------------------------------------------------- end
+
+    @property
+    def message_count(self) -> int:
+        """Messages written so far."""
+        return self._writer.message_count
+
+    @property
+    def output(self) -> Path:
+        """The file being written."""
+        return self._output
+
+    def finish(self) -> bool:
+        """Finish the file (summary, Statistics, footer); False if the recording failed."""
+        if self._writer.is_open:
+            try:
+                now_ns = self.get_clock().now().nanoseconds
+                for channel_id, data, publish_ns in self._pending:
+                    self._writer.add_message(channel_id, now_ns, data, publish_ns)
+                self._pending.clear()
+                counts = {topic: self._writer.statistics().channel_message_counts.get(cid, 0)
+                          for topic, cid in self._topic_channels.items()}
+                self._writer.add_metadata(RUN_END_RECORD, {
+                    'end_time_utc': datetime.datetime.now(datetime.timezone.utc).isoformat(),
+                    'end_time_ns': str(time.time_ns()),
+                    'message_counts_json': json.dumps(counts, sort_keys=True),
+                    'nodes_json': json.dumps(sorted(self._node_parameters)),
+                    'graph_parameters_sha256': canonical_sha256(self._node_parameters),
+                })
+                self._writer.finish()
+            except RecordingError as err:
+                self._fail(str(err))
+        if self.failure is None:
+            self.get_logger().info(f'finished {self._output}: {self._writer.message_count} '
+                                   f'messages, {self._writer.bytes_written} bytes')
+        self._writer.abort()
+        return self.failure is None
+
+
+def main(args: Optional[Sequence[str]] = None) -> int:
+    """Console script ``mcap_recorder``: record until SIGINT / SIGTERM (exit 0) or a failure."""
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = {'signal': None}
+
+    def on_signal(signum: int, _frame: Any) -> None:
+        stop['signal'] = signum
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    try:
+        recorder = McapRecorder()
+    except (RecorderStartError, ValueError) as err:
+        rclpy.logging.get_logger('mcap_recorder').fatal(f'cannot start: {err}')
+        rclpy.try_shutdown()
+        return 1
+    executor = SingleThreadedExecutor()
+    executor.add_node(recorder)
+    try:
+        while stop['signal'] is None and not recorder.stop_requested:
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except rclpy.exceptions.RCLError as err:
+        if 'context is not valid' not in str(err):
+            raise
+    finally:
+        ok = recorder.finish()
+        executor.shutdown(timeout_sec=0.5)
+        recorder.destroy_node()
+        rclpy.try_shutdown()
+    return 0 if ok else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())

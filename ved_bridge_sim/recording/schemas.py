@@ -1,0 +1,141 @@
+"""
+ROS 2 message schemas for MCAP, from the installed ``.msg`` files (no rclpy import).
+
+A schema is ``pkg/msg/Type`` with encoding ``ros2msg`` and, as data, the type's ``.msg`` text
+followed, for every nested type (depth first, each once), by a line of 80 ``=``, a line
+``MSG: pkg/Type`` and that type's text: the concatenated definition rosbag2 and Foxglove
+read. The type hash (``RIHS01_...``) comes from the ``.json`` file next to the ``.msg``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import functools
+import json
+import os
+from pathlib import Path
+import re
+import sys
+from typing import Optional
+
+DELIMITER = '=' * 80
+PRIMITIVE_TYPES = frozenset({
+    'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16',
+    'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring', 'time', 'duration',
+})
+_ARRAY = re.compile(r'\[[^\]]*\]$')
+_BOUND = re.compile(r'<=\d+$')
+
+
+class SchemaError(ValueError):
+    """A message type whose definition cannot be found or read."""
+
+
+@dataclass(frozen=True)
+class MessageSchema:
+    """The MCAP schema of one ROS 2 message type."""
+
+    name: str
+    encoding: str
+    data: bytes
+    type_hash: str
+
+
+def split_type_name(type_name: str) -> tuple[str, str]:
+    """``'sensor_msgs/msg/Imu'`` (or ``'sensor_msgs/Imu'``) -> ``('sensor_msgs', 'Imu')``."""
+    parts = type_name.split('/')
+    if len(parts) == 3 and parts[1] == 'msg' and all(parts):
+        return parts[0], parts[2]
+    if len(parts) == 2 and all(parts):
+        return parts[0], parts[1]
+    raise SchemaError(f'not a ROS 2 message type name: {type_name!r} (expected pkg/msg/Type)')
+
+
+def share_directories() -> list[Path]:
+    """Install prefixes' ``share`` folders: AMENT_PREFIX_PATH, then this interpreter's prefix."""
+    prefixes = [p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
+    prefixes += [sys.prefix, sys.base_prefix, '/opt/ros/jazzy']
+    seen: list[Path] = []
+    for prefix in prefixes:
+        share = Path(prefix) / 'share'
+        if share.is_dir() and share not in seen:
+            seen.append(share)
+    return seen
+
+
+@functools.lru_cache(maxsize=None)
+def _msg_file(package: str, type_short: str, suffix: str) -> Path:
+    for share in share_directories():
+        candidate = share / package / 'msg' / f'{type_short}{suffix}'
+        if candidate.is_file():
+            return candidate
+    raise SchemaError(f'no {package}/msg/{type_short}{suffix} under '
+                      f'{[str(s) for s in share_directories()]} (is the package installed?)')
+
+
+def _field_types(package: str, text: str) -> list[str]:
+    """Nested (non-primitive) types used by the fields of a .msg text, as ``pkg/Type``."""
+    nested = []
+    for raw_line in text.splitlines():
+        line = raw_line.split('#', 1)[0].strip()
+        if not line:
+            continue
+        tokens = line.split()
+        if len(tokens) < 2 or '=' in tokens[1] or '=' in tokens[0]:
+            continue  # a constant (TYPE NAME=VALUE) or not a field
+        field_type = _BOUND.sub('', _ARRAY.sub('', tokens[0]))
+        if field_type in PRIMITIVE_TYPES:
+            continue
+        if field_type == 'Header':
+            nested.append('std_msgs/Header')
+        elif '/' in field_type:
+            pkg, short = split_type_name(field_type)
+            nested.append(f'{pkg}/{short}')
+        else:
+            nested.append(f'{package}/{field_type}')
+    return nested
+
+
+@functools.lru_cache(maxsize=None)
+def message_definition(type_name: str) -> str:
+    """The concatenated ``ros2msg`` definition of a type and all its nested types."""
+    package, short = split_type_name(type_name)
+    main_text = _msg_file(package, short, '.msg').read_text()
+    parts = [main_text]
+    done = {f'{package}/{short}'}
+
+    def visit(pkg: str, text: str) -> None:
+        for nested in _field_types(pkg, text):
+            if nested in done:
+                continue
+            done.add(nested)
+            nested_pkg, nested_short = split_type_name(nested)
+            nested_text = _msg_file(nested_pkg, nested_short, '.msg').read_text()
+            parts.append(f'{DELIMITER}\nMSG: {nested}\n{nested_text}')
+            visit(nested_pkg, nested_text)
+
+    visit(package, main_text)
+    return '\n'.join(part if part.endswith('\n') else part + '\n' for part in parts)
+
+
+@functools.lru_cache(maxsize=None)
+def type_hash(type_name: str) -> str:
+    """The ``RIHS01_...`` hash of a type, from its ``.json`` type description."""
+    package, short = split_type_name(type_name)
+    try:
+        data = json.loads(_msg_file(package, short, '.json').read_text())
+    except (OSError, ValueError) as err:
+        raise SchemaError(f'cannot read the type description of {type_name}: {err}') from None
+    full_name = f'{package}/msg/{short}'
+    for entry in data.get('type_hashes', []):
+        if entry.get('type_name') == full_name:
+            return str(entry['hash_string'])
+    raise SchemaError(f'no hash for {full_name} in its type description')
+
+
+def message_schema(type_name: str, hash_override: Optional[str] = None) -> MessageSchema:
+    """The schema record content for a type (``hash_override``: a hash the graph reported)."""
+    package, short = split_type_name(type_name)
+    full_name = f'{package}/msg/{short}'
+    return MessageSchema(full_name, 'ros2msg', message_definition(full_name).encode(),
+                         hash_override or type_hash(full_name))
