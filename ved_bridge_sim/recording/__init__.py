@@ -1,0 +1,1 @@
+"""MCAP recording, replay, recover and report (the writer layer needs no rclpy)."""
