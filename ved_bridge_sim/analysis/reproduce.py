@@ -136,16 +136,26 @@ def table_4(convention: str = 'paper', n_modes: int = 1) -> list[Cell]:
 
 def efficiency(table_4_cells: Sequence[Cell], convention: str = 'paper') -> list[Cell]:
     """J1, J2 (Eq 12-13) from the Table 4 cells, against the paper's percentages."""
+    from ..physics.sweep import efficiency_indicators
+
     cells = []
     for name in paper.BRIDGES:
         mine = [c for c in table_4_cells if c.row.startswith(_label(name) + ',')]
-        for key, quantity in (('j1', 'peak acceleration'), ('j2', 'peak displacement')):
-            without, with_ = (next(c.ours for c in mine if c.quantity == quantity
-                                   and (' with ' in c.row) == flag) for flag in (False, True))
+
+        def ours(quantity: str, with_dampers: bool) -> float:
+            return next(c.ours for c in mine
+                        if c.quantity == quantity and (' with ' in c.row) == with_dampers)
+
+        j1, j2 = efficiency_indicators(ours('peak acceleration', True),
+                                       ours('peak acceleration', False),
+                                       ours('peak displacement', True),
+                                       ours('peak displacement', False))   # Eq 12-13
+        for key, value, what in (('j1', j1, 'acceleration'), ('j2', j2, 'displacement')):
             published = paper.EFFICIENCY[name][key]
-            cells.append(Cell('J1/J2 (Eq 12-13)', f'{_label(name)}', key.upper() + ' = 1 - '
-                              f'{quantity} with / without', '%', 100.0 * published.value,
-                              100.0 * (1.0 - with_ / without), convention, published.source))
+            cells.append(Cell('J1/J2 (Eq 12-13)', _label(name),
+                              f'{key.upper()} = 1 - peak {what} with / without', '%',
+                              100.0 * published.value, 100.0 * value, convention,
+                              published.source))
     return cells
 
 
