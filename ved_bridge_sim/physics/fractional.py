@@ -46,9 +46,10 @@ from .units import KMH_PER_M_PER_S
 # frequency. 60 s covers any HSLM-A passage above 100 km/h with its free vibration.
 HORIZON_S = 60.0
 BAND_HIGH_FACTOR = 10.0
-NODES_PER_DECADE = 4.0
+NODES_PER_DECADE = 3.0
 NODE_PAD_DECADES = 1.0
 FIT_SAMPLES_PER_DECADE = 60
+SPEED_CHUNK = 16
 
 
 @dataclass(frozen=True, eq=False)
@@ -341,9 +342,21 @@ def fractional_system(scenario, kernel: Optional[KernelApproximation] = None,
 
 
 def fractional_batch_peaks(system: FractionalModalSystem, trains: Sequence[Train],
-                           speeds_m_per_s: ArrayLike) -> Peaks:
-    """Mid-span extremes for every train x speed of the fractional model (arrays (T, S))."""
-    return batch_peaks(system, trains, speeds_m_per_s)
+                           speeds_m_per_s: ArrayLike, chunk: int = SPEED_CHUNK) -> Peaks:
+    """
+    Mid-span extremes for every train x speed of the fractional model (arrays (T, S)).
+
+    The core's exact solver on the augmented system, ``chunk`` speeds at a time to bound the
+    memory of the (trains, speeds, events, exponents) state arrays.
+
+    """
+    speeds = np.atleast_1d(np.asarray(speeds_m_per_s, dtype=float))
+    parts = [batch_peaks(system, trains, speeds[i:i + chunk])
+             for i in range(0, speeds.size, chunk)]
+    if len(parts) == 1:
+        return parts[0]
+    return Peaks(*(np.concatenate([getattr(part, name) for part in parts], axis=1)
+                   for name in Peaks.__annotations__))
 
 
 def fractional_envelope(scenario, trains: Sequence[Train], speeds_kmh: ArrayLike) -> Peaks:
