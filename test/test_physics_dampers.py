@@ -53,10 +53,10 @@ def test_eq8_two_forms_and_energy_per_cycle():
 
 def test_loss_modulus_eta_ge_and_paper_value():
     # G_C = eta G_E gives 2.453 and 2.561 MPa; the paper prints a single 2.444 MPa
-    assert paper_retrofit('paper_bridge_1').material.loss_modulus == pytest.approx(2.453e6,
-                                                                                  rel=2e-4)
-    assert paper_retrofit('paper_bridge_2').material.loss_modulus == pytest.approx(2.561e6,
-                                                                                  rel=2e-4)
+    gc_1 = paper_retrofit('paper_bridge_1').material.loss_modulus
+    gc_2 = paper_retrofit('paper_bridge_2').material.loss_modulus
+    assert gc_1 == pytest.approx(2.453e6, rel=2e-4)
+    assert gc_2 == pytest.approx(2.561e6, rel=2e-4)
     assert VedMaterial(2.152e6, 1.14, 0.6, loss_modulus_pa=2.444e6).loss_modulus == 2.444e6
 
 

@@ -53,7 +53,8 @@ def test_train_names_accepted_and_unknown_rejected():
 def test_user_train_yaml_and_csv(tmp_path):
     yaml_file = tmp_path / 'two.yaml'
     yaml_file.write_text('name: two_axles\ncoach_length_m: 10.0\naxles:\n'
-                         '  - {offset_m: 0.0, load_n: 1.0e5}\n  - {offset_m: 2.5, load_n: 1.2e5}\n')
+                         '  - {offset_m: 0.0, load_n: 1.0e5}\n'
+                         '  - {offset_m: 2.5, load_n: 1.2e5}\n')
     train = load_train_file(yaml_file)
     assert train.name == 'two_axles' and train.n_axles == 2 and train.total_load_n == 2.2e5
     csv_file = tmp_path / 'three.csv'
