@@ -81,3 +81,9 @@ def test_state_dependent_moduli_soften_with_energy_and_temperature():
     cold = fr.state_dependent_history(system, HAND, 20.0, train, speed, step_s=period / 100.0,
                                       duration_s=0.5)
     assert cold.storage_modulus_pa[0, 0, 0] == pytest.approx(2e6, rel=1e-12)
+
+
+def test_vectorised_law_is_the_core_law():
+    energies = np.array([0.0, 1e5, 5e5])
+    np.testing.assert_allclose(fr.eq3_storage_modulus_pa(HAND, energies, 35.0),
+                               [HAND.storage_modulus_pa(w, 35.0) for w in energies], rtol=1e-14)

@@ -645,11 +645,10 @@ def grunwald_letnikov_history(system: FractionalModalSystem, train: Train,
     frac = np.zeros((n_steps, n))
     vel = np.zeros((n_steps, n))
     for i in range(1, n_steps):
-        lo2 = max(0, i - 4)
-        hist2 = d2[1:i - lo2 + 1] @ q[i - 1:lo2 - 1 if lo2 else None:-1] if i > 0 else 0.0
-        lo1 = max(0, i - 2)
-        hist1 = d1[1:i - lo1 + 1] @ q[i - 1:lo1 - 1 if lo1 else None:-1]
-        hista = da[1:i + 1] @ q[i - 1::-1]
+        past = q[i - 1::-1]                       # q_{i-1}, q_{i-2}, ..., q_0
+        hist2 = d2[1:1 + min(i, 4)] @ past[:4]
+        hist1 = d1[1:1 + min(i, 2)] @ past[:2]
+        hista = da[1:i + 1] @ past                # the whole history: O(n) per step
         rhs = forces[i] - m @ hist2 - c @ hist1 - fc @ hista
         q[i] = lead_inv @ rhs
         vel[i] = d1[0] * q[i] + hist1
@@ -681,6 +680,20 @@ def loss_modulus_pa(storage_modulus_pa: float, loss_factor: float, fractional_or
     alpha = fractional_order
     return (loss_factor * storage_modulus_pa * circular_frequency_rad_per_s ** alpha
             * math.sin(alpha * math.pi / 2.0))
+
+
+def eq3_storage_modulus_pa(coefficients: Eq3Coefficients, dissipated_energy_j_per_m3: ArrayLike,
+                           temperature_c: float) -> NDArray[np.float64]:
+    """
+    G_E(W, T) [Pa] of Eq 3 for arrays of W (:meth:`Eq3Coefficients.storage_modulus_pa`).
+
+    G_E = A0 {1 + mu exp(-beta [W + nu (T - T0)])}.
+
+    """
+    w = np.asarray(dissipated_energy_j_per_m3, dtype=float)
+    return coefficients.a0_pa * (1.0 + coefficients.mu * np.exp(
+        -coefficients.beta_m3_per_j * (w + coefficients.nu_j_per_m3_k * (
+            temperature_c - coefficients.reference_temperature_c))))                  # Eq 3
 
 
 @dataclass(frozen=True, eq=False)
@@ -743,7 +756,7 @@ def material_history(coefficients: Eq3Coefficients, loss_factor: float,
     modulus = np.zeros(eps.size)
     modulus[0] = coefficients.storage_modulus_pa(0.0, temperature_c)
     for i in range(1, eps.size):
-        g_e = coefficients.storage_modulus_pa(energy[i - 1], temperature_c)          # Eq 3
+        g_e = float(eq3_storage_modulus_pa(coefficients, energy[i - 1], temperature_c))  # Eq 3
         d_eps = np.asarray(eps[i] - eps[i - 1])
         frac = (kernel.spring * eps[i] + kernel.dashpot * d_eps / step_s
                 + float(op.preview(d_eps)))
@@ -863,13 +876,11 @@ def state_dependent_history(system: FractionalModalSystem, coefficients: Eq3Coef
     g_out = np.zeros((n_s, n_steps, n_d))
     modal_force = np.stack([_modal_forces(system, train, v, t) for v in speeds])   # (S, n, N)
     w_out[:, 0] = energy
-    g_out[:, 0] = np.vectorize(coefficients.storage_modulus_pa)(energy, temperature_c)
+    g_out[:, 0] = eq3_storage_modulus_pa(coefficients, energy, temperature_c)
     # Newmark average acceleration: q_new = q + h qd + h^2/4 (qa + qa_new)
     a0, a1 = 4.0 / h ** 2, 2.0 / h
     for i in range(1, n_steps):
-        g_e = coefficients.a0_pa * (1.0 + coefficients.mu * np.exp(
-            -coefficients.beta_m3_per_j * (energy + coefficients.nu_j_per_m3_k * (
-                temperature_c - coefficients.reference_temperature_c))))            # Eq 3
+        g_e = eq3_storage_modulus_pa(coefficients, energy, temperature_c)          # Eq 3
         g_c = scale * eta * g_e                                                      # Eq 3
         g_stiff = g_e if include_kd else np.zeros_like(g_e)
         # damper stress is linear in the strain increment de:
@@ -881,7 +892,7 @@ def state_dependent_history(system: FractionalModalSystem, coefficients: Eq3Coef
         tau_const = (g_stiff * strain + g_c * (kernel.spring * strain + hist
                                                - kernel.dashpot * eps_rate))
         tau_slope = g_stiff + g_c * (kernel.spring + kernel.dashpot * a1 + gain)     # d tau / d de
-        # modal equation for dq: (a0 M + a1 C + K + P^T A tau_slope P / h^2) dq = rhs
+        # modal equation for dq: (a0 M + a1 C + K + P^T (A tau_slope / h_VED) P) dq = rhs
         lhs = (a0 * m + a1 * c + k)[None] + np.einsum(
             'di,sd,dj->sij', p, area * tau_slope / thickness, p)
         # M qa_new + C qd_new + K q_new + P^T A tau_new = F_new (Eq 4), Newmark in dq
@@ -907,7 +918,8 @@ def state_dependent_history(system: FractionalModalSystem, coefficients: Eq3Coef
 
 __all__ = ['FractionalModalSystem', 'FractionalStreamingResponse', 'KernelApproximation',
            'MaterialHistory', 'ReferenceHistory', 'StateDependentHistory',
-           'approximate_steady_state_amplitude', 'build_fractional_system', 'fft_reference',
+           'approximate_steady_state_amplitude', 'build_fractional_system',
+           'eq3_storage_modulus_pa', 'fft_reference',
            'fit_kernel', 'fractional_batch_peaks', 'fractional_bdf2_weights',
            'fractional_envelope', 'fractional_system', 'fractional_time_history',
            'grunwald_letnikov_history', 'loss_modulus_pa', 'material_history',
