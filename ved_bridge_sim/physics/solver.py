@@ -35,6 +35,7 @@ SAMPLES_PER_PERIOD = 16
 NEWTON_ITERATIONS = 5
 FIRST_PASS_SEGMENTS = 2
 PIECE_SAMPLES = 8
+MAX_CUMSUM_EXPONENT = 600.0
 FREE_VIBRATION_PERIODS = 2.0
 
 
@@ -186,33 +187,40 @@ def event_states(unit: UnitResponse, positions_m: NDArray, entry_loads_n: NDArra
         S_j after event e; w(t) = Re sum_j S_j exp(mu_j (t - t_e)) until the next event.
 
     """
-    entry_any = np.any(entry_loads_n != 0.0, axis=0)
-    exit_any = np.any(exit_loads_n != 0.0, axis=0)
     times = positions_m[:, None, :] / speeds_m_per_s[None, :, None]
-    dt = np.diff(times, axis=2, prepend=times[:, :, :1])
-    mu = unit.exponents[None, :, :]
     n_t, n_s, n_e = times.shape
-    states = np.empty((n_t, n_s, n_e, mu.shape[-1]), dtype=complex)
-    decay = np.empty((n_t, n_s, n_e, mu.shape[-1]), dtype=complex)
+    n_j = unit.exponents.shape[1]
+    states = np.empty((n_t, n_s, n_e, n_j), dtype=complex)
     per_metre = unit.exponents / speeds_m_per_s[:, None]          # mu dt = (mu / v) dx
-    steps_m = np.diff(positions_m, axis=1, prepend=positions_m[:, :1])
-    for j in range(mu.shape[-1]):
+    for j in range(n_j):
         if np.allclose(per_metre[:, j], per_metre[0, j], rtol=1e-14, atol=0.0):
-            # forced terms exp(+-i i pi v t / L): the same phase step at every speed
-            decay[:, :, :, j] = np.exp(per_metre[0, j] * steps_m)[:, None, :]
-        else:
-            decay[:, :, :, j] = np.exp(mu[0, None, :, j, None] * dt)
-    entry = unit.entry[None, :, :]
-    leave = unit.exit[None, :, :]
-    states[:, :, 0, :] = (entry_loads_n[:, None, 0, None] * entry
-                          + exit_loads_n[:, None, 0, None] * leave)
-    for e in range(1, n_e):
-        current = states[:, :, e, :]
-        np.multiply(states[:, :, e - 1, :], decay[:, :, e, :], out=current)
-        if entry_any[e]:
-            current += entry_loads_n[:, None, e, None] * entry
-        if exit_any[e]:
-            current += exit_loads_n[:, None, e, None] * leave
+            # forced terms exp(i k pi v t / L): unit modulus and a phase per metre that is the
+            # same at every speed, so S(e) = exp(i k pi x_e / L) cumsum(P exp(-i k pi x / L)),
+            # one (T, E) sum per kind of event scaled by each speed's residue
+            phase = per_metre[0, j] * positions_m
+            turn = np.exp(phase)
+            entry_sum = turn * np.cumsum(entry_loads_n / turn, axis=1)
+            exit_sum = turn * np.cumsum(exit_loads_n / turn, axis=1)
+            states[:, :, :, j] = (entry_sum[:, None, :] * unit.entry[None, :, None, j]
+                                  + exit_sum[:, None, :] * unit.exit[None, :, None, j])
+            continue
+        mu = unit.exponents[:, j]
+        exponent = mu[None, :, None] * times
+        if np.max(-exponent.real) < MAX_CUMSUM_EXPONENT:
+            # free terms: S(e) = exp(mu t_e) cumsum(P r exp(-mu t)); no overflow possible here
+            grow = np.exp(-exponent)
+            entry_sum = np.cumsum(entry_loads_n[:, None, :] * grow, axis=2)
+            exit_sum = np.cumsum(exit_loads_n[:, None, :] * grow, axis=2)
+            states[:, :, :, j] = (np.exp(exponent) * (entry_sum * unit.entry[None, :, None, j]
+                                                      + exit_sum * unit.exit[None, :, None, j]))
+            continue
+        # strongly damped terms over long records: the step-by-step recursion
+        decay = np.exp(mu[None, :, None] * np.diff(times, axis=2, prepend=times[:, :, :1]))
+        current = np.zeros((n_t, n_s), dtype=complex)
+        for e in range(n_e):
+            current = (current * decay[:, :, e] + entry_loads_n[:, None, e] * unit.entry[:, j]
+                       + exit_loads_n[:, None, e] * unit.exit[:, j])
+            states[:, :, e, j] = current
     return times, states
 
 
@@ -338,8 +346,11 @@ def segment_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDAr
     # Two passes: the most promising segments of each case first (they usually hold the peak
     # and raise the lower bound), then every segment whose bound still exceeds it.
     first = np.zeros((n_k, n_e), bool)
-    top = np.argpartition(-bound, min(FIRST_PASS_SEGMENTS, n_e) - 1, axis=1)
-    first[rows[:, None], top[:, :FIRST_PASS_SEGMENTS]] = True
+    ranked = bound.copy()
+    for _ in range(min(FIRST_PASS_SEGMENTS, n_e)):
+        pick = np.argmax(ranked, axis=1)
+        first[rows, pick] = True
+        ranked[rows, pick] = -1.0
     for mask in (first, ~first):
         if mask is not first:
             loose = (bound > best[:, None]) & mask
@@ -374,12 +385,17 @@ def segment_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDAr
         is_max = np.ones(values.shape, bool)
         is_max[:, 1:] &= values[:, 1:] >= values[:, :-1]
         is_max[:, :-1] &= values[:, :-1] >= values[:, 1:]
-        # rigorous: between samples |y| <= sample + slope_bound * step / 2
-        slope_bound = (abs_coef[ks, es, :] * abs_mu[ks, :]).sum(axis=1)
+        # rigorous: between samples k, k+1, |y| <= max(|y_k|, |y_k+1|) + M2 h^2 / 8 (linear
+        # interpolation error, M2 >= |y''| on the segment); refine only where that can win
+        curvature = (abs_coef[ks, es, :] * abs_mu[ks, :] ** 2).sum(axis=1)
         piece_best = values.max(axis=1)
         case_best = np.maximum(best[ks[seg_of]], piece_best)
-        margin = (slope_bound[seg_of] * h / 2.0 - case_best)[:, None]
-        p_c, sample_c = np.nonzero(is_max & (values + margin > 0.0))
+        slack = (curvature[seg_of] * h * h / 8.0 - case_best)[:, None]
+        pair = np.maximum(values[:, :-1], values[:, 1:])
+        open_pair = np.zeros(values.shape, bool)
+        open_pair[:, :-1] = pair + slack > 0.0
+        open_pair[:, 1:] |= open_pair[:, :-1]
+        p_c, sample_c = np.nonzero(is_max & open_pair)
         refined_tau = np.full(values.shape, np.nan)
         if p_c.size:
             t = sample_c * h[p_c]
@@ -419,8 +435,7 @@ def segment_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDAr
 def _value_at(times: NDArray, states: NDArray, mu: NDArray, t: NDArray,
               derivative: int) -> NDArray:
     """y^(d)(t) for flat cases: times (K, E), states (K, E, J), mu (K, J), t (K,)."""
-    seg = np.array([max(0, np.searchsorted(times[k], t[k], side='right') - 1)
-                    for k in range(t.size)])
+    seg = np.maximum((times <= t[:, None]).sum(axis=1) - 1, 0)
     k = np.arange(t.size)
     value = _eval(states[k, seg], mu, t - times[k, seg], derivative)
     return np.where(t < times[:, 0], 0.0, value)
