@@ -50,12 +50,15 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityP
 from rclpy.signals import SignalHandlerOptions
 
 from .. import __version__
+from ..nodes import topics as contract
 from .qos import DURABILITY, HISTORY, LIVELINESS, QosProfile, RELIABILITY
 from .schemas import message_schema, SchemaError
+from . import suite
 from .suite import NODE_PARAMETERS_RECORD, PROVENANCE_RECORD, RUN_END_RECORD, SUITE_TOPICS
 from .writer import COMPRESSIONS, McapRecordingWriter, RecordingError
 
 HIDDEN_TOPICS = ('/rosout', '/parameter_events')
+CONTRACT_TOPICS = {t.name: t for t in contract.ALL_TOPICS}
 
 
 class RecorderStartError(ValueError):
@@ -107,7 +110,7 @@ class McapRecorder(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('mcap_recorder', **kwargs)
         p = self._declare_parameters()
-        self._output = Path(p['output']).expanduser()
+        self._output = Path(p['output_path']).expanduser()
         self._check_output(p['min_free_bytes'])
         self._depth = p['queue_depth']
         self._wanted = [t for t in p['topics'] if t]
@@ -139,6 +142,11 @@ class McapRecorder(Node):
                                                   clock=steady)
         self._chunk_timer = self.create_timer(max(p['chunk_duration_s'] / 2.0, 0.05),
                                               self._on_chunk_timer, clock=steady)
+        if not self._all_topics:
+            for topic in CONTRACT_TOPICS.values():
+                if topic.name in self._wanted:
+                    self._subscribe(topic.name, suite.TOPIC_TYPES[topic.name], [],
+                                    topic.qos)
         self._on_discovery()
         self.get_logger().info(
             f'recording {"all topics" if self._all_topics else self._wanted} to {self._output}')
@@ -148,7 +156,7 @@ class McapRecorder(Node):
     def _declare_parameters(self) -> dict[str, Any]:
         stamp = datetime.datetime.now(datetime.timezone.utc).strftime('%Y%m%d_%H%M%S')
         specs = [
-            ('output', f'ved_bridge_{stamp}.mcap', 'MCAP file to write (path)'),
+            ('output_path', f'ved_bridge_{stamp}.mcap', 'MCAP file to write (path)'),
             ('topics', list(SUITE_TOPICS), 'topics to record (names)'),
             ('all_topics', False, 'record every topic discovered (bool)'),
             ('exclude_topics', list(HIDDEN_TOPICS), 'topics never recorded with all_topics'),
@@ -257,31 +265,49 @@ class McapRecorder(Node):
         if self._query_parameters:
             self._discover_nodes()
 
-    def _subscribe(self, topic: str, type_name: str, publishers: Sequence[Any]) -> None:
+    def _subscribe(self, topic: str, type_name: str, publishers: Sequence[Any],
+                   qos: Optional[QoSProfile] = None) -> None:
+        """
+        A raw subscription; the channel is registered with the first message.
+
+        ``qos`` (a contract topic subscribed before any publisher exists) or the request that
+        matches every offer of ``publishers``.
+
+        """
         try:
             msg_type = message_class(type_name)
-            schema = message_schema(type_name)
+            message_schema(type_name)
         except (ImportError, AttributeError, ValueError, SchemaError) as err:
             self._skipped.add(topic)
             self.get_logger().warning(f'not recording {topic}: type {type_name} unavailable '
                                       f'({err})')
             return
         offers = [qos_from_rclpy(info.qos_profile) for info in publishers]
+        request = qos if qos is not None else subscription_qos(offers, self._depth)
+
+        def on_message(data: bytes, info: Any) -> None:
+            self._on_message(topic, type_name, data, info)
+
+        self._raw_subscriptions[topic] = self.create_subscription(
+            msg_type, topic, on_message, request, raw=True)
+        latched = ' (transient local)' if request.durability == \
+            DurabilityPolicy.TRANSIENT_LOCAL else ''
+        self.get_logger().info(f'recording {topic} [{type_name}]{latched}')
+
+    def _register_channel(self, topic: str, type_name: str) -> Optional[int]:
+        offers = [qos_from_rclpy(info.qos_profile)
+                  for info in self.get_publishers_info_by_topic(topic)]
+        if not offers and topic in CONTRACT_TOPICS:
+            offers = [qos_from_rclpy(CONTRACT_TOPICS[topic].qos)]
+        schema = message_schema(type_name)
         try:
             schema_id = self._writer.add_schema(schema)
             channel_id = self._writer.add_channel(topic, schema_id, offers, schema.type_hash)
         except RecordingError as err:
             self._fail(str(err))
-            return
+            return None
         self._topic_channels[topic] = channel_id
-
-        def on_message(data: bytes, info: Any) -> None:
-            self._on_message(channel_id, data, info)
-
-        self._raw_subscriptions[topic] = self.create_subscription(
-            msg_type, topic, on_message, subscription_qos(offers, self._depth), raw=True)
-        latched = ' (transient local)' if offers and all(o.latched for o in offers) else ''
-        self.get_logger().info(f'recording {topic} [{type_name}]{latched}')
+        return channel_id
 
     def _discover_nodes(self) -> None:
         me = self.get_fully_qualified_name()
@@ -302,7 +328,8 @@ class McapRecorder(Node):
     def _on_parameter_names(self, node: str, client: Any, future: Any) -> None:
         self.destroy_client(client)
         result = future.result()
-        if result is None:
+        if result is None or not result.result.names:
+            # not answered, or asked before the node declared its parameters: ask again later
             self._nodes_pending.discard(node)
             return
         names = sorted(result.result.names)
@@ -335,9 +362,14 @@ class McapRecorder(Node):
 
     # ---------------------------------------------------------------------------- messages
 
-    def _on_message(self, channel_id: int, data: bytes, info: Any) -> None:
+    def _on_message(self, topic: str, type_name: str, data: bytes, info: Any) -> None:
         if not self._writer.is_open:
             return
+        channel_id = self._topic_channels.get(topic)
+        if channel_id is None:
+            channel_id = self._register_channel(topic, type_name)
+            if channel_id is None:
+                return
         now_ns = self.get_clock().now().nanoseconds
         publish_ns = int(info.get('source_timestamp', 0)) if isinstance(info, dict) else 0
         try:

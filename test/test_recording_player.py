@@ -1,0 +1,135 @@
+"""The player: recorded bytes republished with their timing, rate, /clock and latched QoS."""
+
+import threading
+import time
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import serialize_message
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState
+
+from ved_bridge_sim.recording.player_node import McapPlayer
+from ved_bridge_sim.recording.qos import QosProfile
+from ved_bridge_sim.recording.schemas import message_schema
+from ved_bridge_sim.recording.writer import McapRecordingWriter
+
+N_SAMPLES = 100
+PERIOD_NS = 20_000_000  # 50 Hz recorded: 2 s of recorded time
+START_NS = 1_000_000_000_000
+
+
+def _record(path):
+    writer = McapRecordingWriter(path, fsync=False)
+    writer.start()
+    imu_schema = message_schema('sensor_msgs/msg/Imu')
+    js_schema = message_schema('sensor_msgs/msg/JointState')
+    stream = writer.add_channel('/bridge/midspan/acceleration', writer.add_schema(imu_schema),
+                                [QosProfile(history='unknown', depth=0)], imu_schema.type_hash)
+    latched = writer.add_channel(
+        '/train/passage', writer.add_schema(js_schema),
+        [QosProfile(history='unknown', depth=0, durability='transient_local')],
+        js_schema.type_hash)
+    writer.add_message(latched, START_NS, serialize_message(
+        JointState(name=['HSLM-A8/axle_1'], velocity=[79.6], effort=[170e3])), START_NS)
+    for i in range(N_SAMPLES):
+        msg = Imu()
+        msg.linear_acceleration.z = 0.5 * i
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(START_NS + i * PERIOD_NS,
+                                                                1_000_000_000)
+        writer.add_message(stream, START_NS + i * PERIOD_NS, serialize_message(msg),
+                           START_NS + i * PERIOD_NS)
+    writer.finish()
+
+
+def test_replay_timing_rate_clock_and_latched_qos(tmp_path):
+    path = tmp_path / 'run.mcap'
+    _record(path)
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        player = McapPlayer(context=context, parameter_overrides=[
+            Parameter('file', value=str(path)), Parameter('rate', value=4.0),
+            Parameter('clock', value=True), Parameter('wait_for_subscribers_s', value=5.0)])
+        listener = Node('listener', context=context)
+        received, arrival, clocks = [], [], []
+        reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+
+        def on_imu(msg):
+            received.append(msg.linear_acceleration.z)
+            arrival.append(time.monotonic())
+
+        listener.create_subscription(Imu, '/bridge/midspan/acceleration', on_imu, reliable)
+        listener.create_subscription(Clock, '/clock', lambda m: clocks.append(
+            m.clock.sec * 1_000_000_000 + m.clock.nanosec),
+            QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT))
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(listener)
+        stop = threading.Event()
+
+        def spin():
+            while not stop.is_set():
+                executor.spin_once(timeout_sec=0.02)
+
+        spinner = threading.Thread(target=spin)
+        spinner.start()
+        try:
+            wall_start = time.monotonic()
+            published = player.play()
+            wall = time.monotonic() - wall_start
+            deadline = time.monotonic() + 5.0
+            while len(received) < N_SAMPLES and time.monotonic() < deadline:
+                time.sleep(0.02)
+            # a subscriber that joins after the playback still gets the latched passage
+            passages = []
+            late = Node('late_listener', context=context)
+            late.create_subscription(JointState, '/train/passage',
+                                     lambda m: passages.append(list(m.name)),
+                                     QoSProfile(depth=1,
+                                                durability=DurabilityPolicy.TRANSIENT_LOCAL))
+            executor.add_node(late)
+            deadline = time.monotonic() + 5.0
+            while not passages and time.monotonic() < deadline:
+                time.sleep(0.02)
+        finally:
+            stop.set()
+            spinner.join()
+        assert published == N_SAMPLES + 1
+        assert received == [0.5 * i for i in range(N_SAMPLES)]
+        # 1.98 s of recorded time at 4x: about 0.5 s of wall time
+        recorded_s = (N_SAMPLES - 1) * PERIOD_NS / 1e9
+        assert 0.9 * recorded_s / 4.0 < wall < recorded_s / 4.0 + 0.5
+        spacing = (arrival[-1] - arrival[0]) / (N_SAMPLES - 1)
+        assert abs(spacing - PERIOD_NS / 1e9 / 4.0) < 0.002
+        assert passages == [['HSLM-A8/axle_1']]
+        # /clock follows the recorded time, monotonic, at least 100 Hz of recorded time
+        assert clocks and clocks == sorted(clocks)
+        assert clocks[0] >= START_NS and clocks[-1] <= START_NS + recorded_s * 1e9
+        assert len(clocks) >= 0.8 * recorded_s * 100
+        late.destroy_node()
+        listener.destroy_node()
+        player.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
+
+
+def test_player_refuses_a_truncated_file(tmp_path):
+    path = tmp_path / 'run.mcap'
+    _record(path)
+    data = path.read_bytes()
+    path.write_bytes(data[:len(data) // 2])
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        try:
+            McapPlayer(context=context, parameter_overrides=[Parameter('file', value=str(path))])
+        except Exception as err:  # RecordingInputError with the advice to recover
+            assert 'truncated' in str(err) and 'recover' in str(err)
+        else:
+            raise AssertionError('a truncated file was played')
+    finally:
+        rclpy.shutdown(context=context)

@@ -1,0 +1,197 @@
+"""The mcap_recorder node as a real process: signals, SIGKILL + recover, bad paths, disk full."""
+
+import json
+import os
+import resource
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rosbags.rosbag2 import Reader as RosbagsReader
+from rosbags.typesys import get_typestore, Stores
+from sensor_msgs.msg import Imu, JointState
+
+from ved_bridge_sim.nodes import topics
+from ved_bridge_sim.recording.reading import check_file, open_recording
+from ved_bridge_sim.recording.recover import recover_file
+
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+ACC = topics.ACCELERATION.name
+
+
+def _recorder(path, *params, preexec_fn=None):
+    argv = [sys.executable, '-m', 'ved_bridge_sim.recording.recorder_node', '--ros-args',
+            '-p', f'output_path:={path}', '-p', 'chunk_duration_s:=0.2']
+    for param in params:
+        argv += ['-p', param]
+    return subprocess.Popen(argv, env=dict(os.environ), stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, preexec_fn=preexec_fn)
+
+
+class _Publishers:
+    """A latched passage (published before the recorder starts) and an Imu stream."""
+
+    def __init__(self):
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.node = Node('test_publisher', context=self.context)
+        self.node.declare_parameter('answer_m', 42.0)
+        self.passage = self.node.create_publisher(JointState, topics.PASSAGE.name,
+                                                  topics.PASSAGE.qos)
+        self.passage.publish(JointState(name=['HSLM-A8/axle_1', 'HSLM-A8/axle_2'],
+                                        velocity=[79.6, 79.6], effort=[170e3, 170e3]))
+        self.stream = self.node.create_publisher(Imu, ACC, topics.ACCELERATION.qos)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.stop = threading.Event()
+        self.thread = threading.Thread(target=self._spin)
+        self.thread.start()
+        self.sent = 0
+        self.sent_at = []
+
+    def _spin(self):
+        while not self.stop.is_set():
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def wait_for_recorder(self, timeout_s=15.0):
+        deadline = time.monotonic() + timeout_s
+        while self.stream.get_subscription_count() < 1:
+            assert time.monotonic() < deadline, 'the recorder never subscribed'
+            time.sleep(0.05)
+        time.sleep(0.3)
+
+    def publish(self, count, rate_hz=500.0):
+        for _ in range(count):
+            msg = Imu()
+            msg.header.stamp.sec = self.sent
+            msg.linear_acceleration.z = 0.001 * self.sent
+            self.stream.publish(msg)
+            self.sent += 1
+            self.sent_at.append(time.monotonic())
+            time.sleep(1.0 / rate_hz)
+
+    def close(self):
+        self.stop.set()
+        self.thread.join()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+@pytest.fixture
+def publishers():
+    pubs = _Publishers()
+    yield pubs
+    pubs.close()
+
+
+def _decoded_stream(path):
+    with RosbagsReader(path) as bag:
+        return [TYPESTORE.deserialize_cdr(raw, c.msgtype) for c, _, raw in bag.messages()
+                if c.topic == ACC]
+
+
+@pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM])
+def test_signal_finishes_the_file(tmp_path, publishers, signum):
+    path = tmp_path / 'run.mcap'
+    recorder = _recorder(path)
+    try:
+        publishers.wait_for_recorder()
+        publishers.publish(400)
+        time.sleep(0.5)
+    finally:
+        recorder.send_signal(signum)
+        output, _ = recorder.communicate(timeout=20)
+    assert recorder.returncode == 0, output
+    assert 'Traceback' not in output
+    assert check_file(path).ok
+    values = [m.linear_acceleration.z for m in _decoded_stream(path)]
+    assert values == [0.001 * i for i in range(400)]
+    with open_recording(path) as recording:
+        counts = recording.message_counts()
+        channels = recording.channels()
+        meta = recording.metadata()
+        # the decoded JointState via mcap_ros2 as an independent check of the latched message
+        from ved_bridge_sim.recording.reading import iter_decoded
+        passages = [d.message for d in iter_decoded(recording, [topics.PASSAGE.name])]
+        publish_times = [m.publish_time for _, _, m in recording.reader.iter_messages(
+            topics=[ACC])]
+    assert counts[ACC] == 400 and counts[topics.PASSAGE.name] == 1
+    assert list(passages[0].effort) == [170e3, 170e3]
+    assert min(publish_times) > 0  # the sender's source timestamps
+    assert 'durability: transient_local' in channels[topics.PASSAGE.name][0].metadata[
+        'offered_qos_profiles']
+    assert channels[ACC][0].metadata['topic_type_hash'].startswith('RIHS01_')
+    provenance = meta['ved_bridge_sim.provenance']
+    assert provenance['package_version'] and provenance['host']
+    assert json.loads(provenance['recorder_parameters'])['output_path'] == str(path)
+    params = meta['ved_bridge_sim.node_parameters']
+    assert params['node'] == '/test_publisher'
+    assert json.loads(params['parameters_json'])['answer_m'] == 42.0
+    assert json.loads(meta['ved_bridge_sim.run_end']['message_counts_json'])[ACC] == 400
+
+
+def test_sigkill_loses_at_most_the_open_chunk_and_recover_repairs(tmp_path, publishers):
+    path = tmp_path / 'run.mcap'
+    recorder = _recorder(path)
+    try:
+        publishers.wait_for_recorder()
+        publishers.publish(1000)  # about 2 s
+        killed_at = time.monotonic()
+        recorder.send_signal(signal.SIGKILL)
+    finally:
+        recorder.communicate(timeout=20)
+    assert check_file(path).kind == 'truncated'
+    result = recover_file(path)
+    assert check_file(result.output_path).ok
+    values = [m.linear_acceleration.z for m in _decoded_stream(result.output_path)]
+    # a gap-free prefix of what was sent ...
+    assert values == [0.001 * i for i in range(len(values))]
+    # ... that holds everything sent up to two chunk periods (0.2 s) and some slack before
+    sent_before = sum(t < killed_at - 0.6 for t in publishers.sent_at)
+    assert len(values) >= sent_before
+    with open_recording(result.output_path) as recording:
+        meta = recording.metadata()
+    assert 'ved_bridge_sim.provenance' in meta and 'ved_bridge_sim.recovery' in meta
+
+
+def test_unwritable_paths_stop_at_start_with_one_line(tmp_path):
+    for output, reason in ((tmp_path / 'missing' / 'run.mcap', 'does not exist'),
+                           (tmp_path, 'is a directory')):
+        recorder = _recorder(output)
+        out, _ = recorder.communicate(timeout=20)
+        assert recorder.returncode == 1
+        assert reason in out and 'Traceback' not in out
+    recorder = _recorder(tmp_path / 'run.mcap', f'min_free_bytes:={2**62}')
+    out, _ = recorder.communicate(timeout=20)
+    assert recorder.returncode == 1 and 'MiB free' in out
+
+
+def test_disk_full_stops_cleanly_and_leaves_a_recoverable_file(tmp_path, publishers):
+    path = tmp_path / 'run.mcap'
+    limit = 120_000
+
+    def small_disk():  # writes past the limit fail with EFBIG, as a full disk would
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    recorder = _recorder(path, preexec_fn=small_disk)
+    try:
+        publishers.wait_for_recorder()
+        publishers.publish(1500, rate_hz=1000.0)
+        out, _ = recorder.communicate(timeout=20)
+    finally:
+        if recorder.poll() is None:
+            recorder.kill()
+    assert recorder.returncode == 1
+    assert 'File too large' in out and 'recover' in out and 'Traceback' not in out
+    assert check_file(path).kind == 'truncated'  # never a corrupt file presented as good
+    assert path.stat().st_size <= limit
+    result = recover_file(path)
+    values = [m.linear_acceleration.z for m in _decoded_stream(result.output_path)]
+    assert len(values) > 100 and values == [0.001 * i for i in range(len(values))]

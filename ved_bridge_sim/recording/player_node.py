@@ -1,0 +1,241 @@
+"""
+``mcap_player`` / ``ved-bridge play FILE``: republish a recorded MCAP file into a live graph.
+
+Messages go out in log-time order with their recorded spacing divided by ``rate``, from the
+stored CDR bytes (never re-serialised), each topic with the QoS its recorded publishers offered
+(``offered_qos_profiles``: a latched topic is replayed transient local). With ``clock`` the
+player publishes ``/clock`` from the recorded time (the recorded ``/clock`` channel is then not
+replayed), so nodes with ``use_sim_time`` follow the recording at any rate.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+import time
+from typing import Any, Optional, Sequence
+
+import rclpy
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from rosgraph_msgs.msg import Clock
+
+from .qos import load_profiles, QosProfile, replay_profile
+from .reading import open_recording, Recording, RecordingInputError
+from .recorder_node import message_class
+from .suite import CLOCK
+
+STREAM_DEPTH = 1000
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                       reliability=ReliabilityPolicy.BEST_EFFORT,
+                       durability=DurabilityPolicy.VOLATILE)
+
+
+def rclpy_qos(profile: QosProfile) -> QoSProfile:
+    """The rclpy profile to offer for a recorded one (unknown history: keep last)."""
+    latched = profile.latched
+    depth = profile.depth if profile.history == 'keep_last' and profile.depth > 0 else (
+        1 if latched else STREAM_DEPTH)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=depth,
+        reliability=(ReliabilityPolicy.BEST_EFFORT if profile.reliability == 'best_effort'
+                     else ReliabilityPolicy.RELIABLE),
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+
+class McapPlayer(Node):
+    """
+    Publishers for the channels of one recording; :meth:`play` sends the messages.
+
+    Parameters (ROS): ``file``, ``rate`` (> 0, 1 = recorded timing), ``clock`` (publish
+    ``/clock`` from the recorded time), ``clock_frequency_hz`` (of recorded time),
+    ``topics`` (empty: all), ``wait_for_subscribers_s`` (wait that long at most for every
+    replayed volatile topic to have a subscriber before starting; latched topics reach late
+    subscribers anyway).
+
+    """
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('mcap_player', **kwargs)
+        self.file = self.declare_parameter('file', '').value
+        self.rate = float(self.declare_parameter('rate', 1.0).value)
+        self.publish_clock = bool(self.declare_parameter('clock', False).value)
+        self.clock_frequency_hz = float(self.declare_parameter('clock_frequency_hz', 100.0).value)
+        self.topics = [t for t in self.declare_parameter('topics', ['']).value if t]
+        self.wait_for_subscribers_s = float(
+            self.declare_parameter('wait_for_subscribers_s', 0.0).value)
+        if not self.file:
+            raise ValueError('no file to play: set the file parameter')
+        if not self.rate > 0.0:
+            raise ValueError(f'rate must be > 0, got {self.rate!r}')
+        if not self.clock_frequency_hz > 0.0:
+            raise ValueError(f'clock_frequency_hz must be > 0, got {self.clock_frequency_hz!r}')
+        self.recording: Recording = open_recording(self.file)
+        self._channel_publishers: dict[int, Any] = {}
+        self._latched: set[int] = set()
+        self.skipped: dict[str, str] = {}
+        self._build_publishers()
+        self._clock_publisher = (self.create_publisher(Clock, CLOCK, CLOCK_QOS)
+                                 if self.publish_clock else None)
+        self.stop_event = threading.Event()
+        self.published = 0
+
+    def _build_publishers(self) -> None:
+        wanted = set(self.topics)
+        for channel_id, channel in self.recording.summary.channels.items():
+            topic = channel.topic
+            if wanted and topic not in wanted:
+                continue
+            if self.publish_clock and topic == CLOCK:
+                continue
+            schema = self.recording.summary.schemas.get(channel.schema_id)
+            if schema is None or channel.message_encoding != 'cdr':
+                self.skipped[topic] = 'no ROS 2 schema or not cdr'
+                continue
+            try:
+                msg_type = message_class(schema.name)
+            except (ImportError, AttributeError, ValueError) as err:
+                self.skipped[topic] = f'type {schema.name} not installed ({err})'
+                continue
+            try:
+                offers = load_profiles(channel.metadata.get('offered_qos_profiles', ''))
+            except ValueError as err:
+                self.get_logger().warning(f'{topic}: bad offered_qos_profiles ({err}); '
+                                          'replaying reliable volatile')
+                offers = []
+            qos = rclpy_qos(replay_profile(offers, STREAM_DEPTH))
+            if qos.durability == DurabilityPolicy.TRANSIENT_LOCAL:
+                self._latched.add(channel_id)
+            self._channel_publishers[channel_id] = self.create_publisher(msg_type, topic, qos)
+        for topic, reason in self.skipped.items():
+            self.get_logger().warning(f'not replaying {topic}: {reason}')
+
+    def _wait_for_subscribers(self) -> None:
+        deadline = time.monotonic() + self.wait_for_subscribers_s
+        while time.monotonic() < deadline and not self.stop_event.is_set():
+            if all(p.get_subscription_count() > 0 for i, p in self._channel_publishers.items()
+                   if i not in self._latched):
+                return
+            time.sleep(0.02)
+
+    def _clock_to(self, time_ns: int) -> None:
+        if self._clock_publisher is not None:
+            msg = Clock()
+            msg.clock.sec, msg.clock.nanosec = divmod(int(time_ns), 1_000_000_000)
+            self._clock_publisher.publish(msg)
+
+    def play(self) -> int:
+        """Publish every message at its recorded time / rate; returns the count published."""
+        if self.wait_for_subscribers_s > 0.0:
+            self._wait_for_subscribers()
+        ids = list(self._channel_publishers)
+        if not ids:
+            return 0
+        topics = [self.recording.summary.channels[i].topic for i in ids]
+        reader = self.recording.reader
+        start_wall = None
+        first_ns = 0
+        clock_step_ns = int(1e9 / self.clock_frequency_hz)
+        next_clock_ns = None
+        for _, channel, message in reader.iter_messages(topics=topics, log_time_order=True):
+            if self.stop_event.is_set():
+                break
+            if start_wall is None:
+                first_ns = message.log_time
+                self._clock_to(first_ns)
+                next_clock_ns = first_ns + clock_step_ns
+                start_wall = time.monotonic()
+            # /clock ticks of recorded time up to this message, each at its wall instant
+            while self._clock_publisher is not None and next_clock_ns < message.log_time:
+                self._sleep_until(start_wall + (next_clock_ns - first_ns) / 1e9 / self.rate)
+                self._clock_to(next_clock_ns)
+                next_clock_ns += clock_step_ns
+            self._sleep_until(start_wall + (message.log_time - first_ns) / 1e9 / self.rate)
+            if self.stop_event.is_set():
+                break
+            self._clock_to(message.log_time)
+            self._channel_publishers[channel.id].publish(message.data)
+            self.published += 1
+        return self.published
+
+    def _sleep_until(self, wall: float) -> None:
+        delay = wall - time.monotonic()
+        if delay > 0.0:
+            self.stop_event.wait(delay)
+
+    def destroy_node(self) -> None:
+        """Close the file and destroy the node."""
+        self.recording.close()
+        super().destroy_node()
+
+
+# ------------------------------------------------------------------------------------ command
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``ved-bridge play``."""
+    parser.add_argument('file', help='MCAP file to replay')
+    parser.add_argument('--rate', type=float, default=1.0,
+                        help='speed factor (2 = twice as fast as recorded)')
+    parser.add_argument('--clock', action='store_true',
+                        help='publish /clock from the recorded time (for use_sim_time nodes)')
+    parser.add_argument('--clock-frequency', type=float, default=100.0,
+                        help='/clock messages per second of recorded time (Hz)')
+    parser.add_argument('--topics', nargs='*', default=[], help='replay only these topics')
+    parser.add_argument('--wait-for-subscribers', type=float, default=0.0, metavar='SECONDS',
+                        help='wait up to this long for a subscriber on every volatile topic')
+
+
+def _overrides(args: argparse.Namespace) -> list:
+    from rclpy.parameter import Parameter
+    return [Parameter('file', value=str(args.file)), Parameter('rate', value=float(args.rate)),
+            Parameter('clock', value=bool(args.clock)),
+            Parameter('clock_frequency_hz', value=float(args.clock_frequency)),
+            Parameter('topics', value=list(args.topics) or ['']),
+            Parameter('wait_for_subscribers_s', value=float(args.wait_for_subscribers))]
+
+
+def run(args: argparse.Namespace, ros_args: Optional[Sequence[str]] = None) -> int:
+    """Run ``ved-bridge play``: 0 when the file was played (or stopped by Ctrl-C)."""
+    rclpy.init(args=ros_args, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        try:
+            player = McapPlayer(parameter_overrides=_overrides(args) if args else [])
+        except (RecordingInputError, ValueError) as err:
+            print(f'play: {err}', file=sys.stderr)
+            return 1
+
+        def on_signal(_signum: int, _frame: Any) -> None:
+            player.stop_event.set()
+
+        signal.signal(signal.SIGINT, on_signal)
+        signal.signal(signal.SIGTERM, on_signal)
+        counts = player.recording.message_counts()
+        player.get_logger().info(
+            f'playing {player.file} at {player.rate:g}x'
+            f'{" with /clock" if player.publish_clock else ""}: '
+            f'{sum(counts.values())} messages on {len(counts)} topics')
+        try:
+            count = player.play()
+        finally:
+            player.destroy_node()
+        print(f'published {count} messages from {args.file}')
+        return 0
+    finally:
+        rclpy.try_shutdown()
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Console script ``mcap_player FILE [--rate R] [--clock] [--ros-args ...]``."""
+    from rclpy.utilities import remove_ros_args
+    argv = list(sys.argv if argv is None else argv)
+    parser = argparse.ArgumentParser(prog='mcap_player', description=__doc__.splitlines()[1])
+    add_arguments(parser)
+    args = parser.parse_args(remove_ros_args(argv)[1:])
+    return run(args, ros_args=argv)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
