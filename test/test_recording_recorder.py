@@ -18,12 +18,13 @@ from rosbags.rosbag2 import Reader as RosbagsReader
 from rosbags.typesys import get_typestore, Stores
 from sensor_msgs.msg import Imu, JointState
 
-from ved_bridge_sim.nodes import topics
+from ved_bridge_sim.recording import suite
+from ved_bridge_sim.recording.recorder_node import rclpy_qos
 from ved_bridge_sim.recording.reading import check_file, open_recording
 from ved_bridge_sim.recording.recover import recover_file
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
-ACC = topics.ACCELERATION.name
+ACC = suite.ACCELERATION
 
 
 def _recorder(path, *params, preexec_fn=None):
@@ -43,11 +44,11 @@ class _Publishers:
         rclpy.init(context=self.context)
         self.node = Node('test_publisher', context=self.context)
         self.node.declare_parameter('answer_m', 42.0)
-        self.passage = self.node.create_publisher(JointState, topics.PASSAGE.name,
-                                                  topics.PASSAGE.qos)
+        self.passage = self.node.create_publisher(JointState, suite.PASSAGE,
+                                                  rclpy_qos(suite.LATCHED_QOS))
         self.passage.publish(JointState(name=['HSLM-A8/axle_1', 'HSLM-A8/axle_2'],
                                         velocity=[79.6, 79.6], effort=[170e3, 170e3]))
-        self.stream = self.node.create_publisher(Imu, ACC, topics.ACCELERATION.qos)
+        self.stream = self.node.create_publisher(Imu, ACC, rclpy_qos(suite.STREAM_QOS))
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.stop = threading.Event()
@@ -119,13 +120,13 @@ def test_signal_finishes_the_file(tmp_path, publishers, signum):
         meta = recording.metadata()
         # the decoded JointState via mcap_ros2 as an independent check of the latched message
         from ved_bridge_sim.recording.reading import iter_decoded
-        passages = [d.message for d in iter_decoded(recording, [topics.PASSAGE.name])]
+        passages = [d.message for d in iter_decoded(recording, [suite.PASSAGE])]
         publish_times = [m.publish_time for _, _, m in recording.reader.iter_messages(
             topics=[ACC])]
-    assert counts[ACC] == 400 and counts[topics.PASSAGE.name] == 1
+    assert counts[ACC] == 400 and counts[suite.PASSAGE] == 1
     assert list(passages[0].effort) == [170e3, 170e3]
     assert min(publish_times) > 0  # the sender's source timestamps
-    assert 'durability: transient_local' in channels[topics.PASSAGE.name][0].metadata[
+    assert 'durability: transient_local' in channels[suite.PASSAGE][0].metadata[
         'offered_qos_profiles']
     assert channels[ACC][0].metadata['topic_type_hash'].startswith('RIHS01_')
     provenance = meta['ved_bridge_sim.provenance']

@@ -23,27 +23,15 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
-from .qos import load_profiles, QosProfile, replay_profile
+from .qos import load_profiles, replay_profile
 from .reading import open_recording, Recording, RecordingInputError
-from .recorder_node import message_class
+from .recorder_node import message_class, rclpy_qos
 from .suite import CLOCK
 
 STREAM_DEPTH = 1000
 CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                        reliability=ReliabilityPolicy.BEST_EFFORT,
                        durability=DurabilityPolicy.VOLATILE)
-
-
-def rclpy_qos(profile: QosProfile) -> QoSProfile:
-    """The rclpy profile to offer for a recorded one (unknown history: keep last)."""
-    latched = profile.latched
-    depth = profile.depth if profile.history == 'keep_last' and profile.depth > 0 else (
-        1 if latched else STREAM_DEPTH)
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST, depth=depth,
-        reliability=(ReliabilityPolicy.BEST_EFFORT if profile.reliability == 'best_effort'
-                     else ReliabilityPolicy.RELIABLE),
-        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
 
 class McapPlayer(Node):

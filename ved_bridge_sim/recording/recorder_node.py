@@ -50,7 +50,6 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityP
 from rclpy.signals import SignalHandlerOptions
 
 from .. import __version__
-from ..nodes import topics as contract
 from .qos import DURABILITY, HISTORY, LIVELINESS, QosProfile, RELIABILITY
 from .schemas import message_schema, SchemaError
 from . import suite
@@ -58,7 +57,6 @@ from .suite import NODE_PARAMETERS_RECORD, PROVENANCE_RECORD, RUN_END_RECORD, SU
 from .writer import COMPRESSIONS, McapRecordingWriter, RecordingError
 
 HIDDEN_TOPICS = ('/rosout', '/parameter_events')
-CONTRACT_TOPICS = {t.name: t for t in contract.ALL_TOPICS}
 
 
 class RecorderStartError(ValueError):
@@ -80,6 +78,18 @@ def qos_from_rclpy(profile: QoSProfile) -> QosProfile:
         liveliness=name(profile.liveliness, LIVELINESS),
         liveliness_lease_duration_ns=int(profile.liveliness_lease_duration.nanoseconds),
         avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions))
+
+
+def rclpy_qos(profile: QosProfile, stream_depth: int = 1000) -> QoSProfile:
+    """An rclpy profile for a recorded or contract one (unknown history: keep last)."""
+    latched = profile.latched
+    depth = profile.depth if profile.history == 'keep_last' and profile.depth > 0 else (
+        1 if latched else stream_depth)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=depth,
+        reliability=(ReliabilityPolicy.BEST_EFFORT if profile.reliability == 'best_effort'
+                     else ReliabilityPolicy.RELIABLE),
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
 
 def subscription_qos(offers: Sequence[QosProfile], depth: int) -> QoSProfile:
@@ -143,10 +153,9 @@ class McapRecorder(Node):
         self._chunk_timer = self.create_timer(max(p['chunk_duration_s'] / 2.0, 0.05),
                                               self._on_chunk_timer, clock=steady)
         if not self._all_topics:
-            for topic in CONTRACT_TOPICS.values():
-                if topic.name in self._wanted:
-                    self._subscribe(topic.name, suite.TOPIC_TYPES[topic.name], [],
-                                    topic.qos)
+            for topic, type_name in suite.TOPIC_TYPES.items():
+                if topic in self._wanted:
+                    self._subscribe(topic, type_name, [], rclpy_qos(suite.TOPIC_QOS[topic]))
         self._on_discovery()
         self.get_logger().info(
             f'recording {"all topics" if self._all_topics else self._wanted} to {self._output}')
@@ -297,8 +306,8 @@ class McapRecorder(Node):
     def _register_channel(self, topic: str, type_name: str) -> Optional[int]:
         offers = [qos_from_rclpy(info.qos_profile)
                   for info in self.get_publishers_info_by_topic(topic)]
-        if not offers and topic in CONTRACT_TOPICS:
-            offers = [qos_from_rclpy(CONTRACT_TOPICS[topic].qos)]
+        if not offers and topic in suite.TOPIC_QOS:
+            offers = [suite.TOPIC_QOS[topic]]
         schema = message_schema(type_name)
         try:
             schema_id = self._writer.add_schema(schema)

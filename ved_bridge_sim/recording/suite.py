@@ -7,6 +7,8 @@ the two in step.
 
 from __future__ import annotations
 
+from .qos import QosProfile
+
 AXLE_EVENTS = '/train/axle_events'
 PASSAGE = '/train/passage'
 ACCELERATION = '/bridge/midspan/acceleration'
@@ -27,6 +29,16 @@ TOPIC_TYPES: dict[str, str] = {
     CLOCK: 'rosgraph_msgs/msg/Clock',
 }
 SUITE_TOPICS = tuple(TOPIC_TYPES)
+
+STREAM_QOS = QosProfile(depth=1000)
+LATCHED_QOS = QosProfile(depth=1, durability='transient_local')
+DIAGNOSTICS_QOS = QosProfile(depth=100)
+CLOCK_QOS = QosProfile(depth=1, reliability='best_effort')
+TOPIC_QOS: dict[str, QosProfile] = {
+    AXLE_EVENTS: STREAM_QOS, PASSAGE: LATCHED_QOS, ACCELERATION: STREAM_QOS,
+    DISPLACEMENT: STREAM_QOS, PASSAGE_PEAKS: LATCHED_QOS, VERDICT: LATCHED_QOS,
+    DIAGNOSTICS: DIAGNOSTICS_QOS, CLOCK: CLOCK_QOS,
+}
 
 # Metadata record names written by the recorder.
 PROVENANCE_RECORD = 'ved_bridge_sim.provenance'
