@@ -193,7 +193,8 @@ def event_states(unit: UnitResponse, positions_m: NDArray, entry_loads_n: NDArra
     states = np.empty((n_t, n_s, n_e, n_j), dtype=complex)
     per_metre = unit.exponents / speeds_m_per_s[:, None]          # mu dt = (mu / v) dx
     for j in range(n_j):
-        if np.allclose(per_metre[:, j], per_metre[0, j], rtol=1e-14, atol=0.0):
+        if (np.all(unit.exponents[:, j].real == 0.0)
+                and np.allclose(per_metre[:, j], per_metre[0, j], rtol=1e-14, atol=0.0)):
             # forced terms exp(i k pi v t / L): unit modulus and a phase per metre that is the
             # same at every speed, so S(e) = exp(i k pi x_e / L) cumsum(P exp(-i k pi x / L)),
             # one (T, E) sum per kind of event scaled by each speed's residue
