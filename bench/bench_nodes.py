@@ -1,0 +1,220 @@
+"""
+Benchmark of the node suite (issue 3), with the executables as separate processes.
+
+Prints: the highest stream rate sustained with no lost sample (stamps on the simulator's grid,
+so a gap is a lost sample), the latency from an axle event's stamp to the arrival of the first
+sample that includes it (p50 / p99), the real-time factor reached in sim-time mode without
+loss, CPU and memory per node. Not a test; ``--quick`` runs short versions.
+
+    .venv/bin/python bench/bench_nodes.py [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+import yaml
+
+from ved_bridge_sim.nodes import conversions as conv
+from ved_bridge_sim.nodes import topics
+
+PAGE = os.sysconf('SC_PAGE_SIZE')
+TICK = os.sysconf('SC_CLK_TCK')
+
+
+def cpu_s(pid: int) -> float:
+    fields = open(f'/proc/{pid}/stat').read().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / TICK
+
+
+def rss_mb(pid: int) -> float:
+    return int(open(f'/proc/{pid}/statm').read().split()[1]) * PAGE / 1e6
+
+
+class Probe:
+    """A subscriber in this process: streams, events, diagnostics, with receive times."""
+
+    def __init__(self) -> None:
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node('bench_probe', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.acc: list[tuple[int, int]] = []
+        self.disp: list[int] = []
+        self.events: list[int] = []
+        self.status: dict[str, dict[str, str]] = {}
+        n = self.node
+        n.create_subscription(topics.ACCELERATION.msg_type, topics.ACCELERATION.name,
+                              lambda m: self.acc.append((conv.stamp_ns(m.header.stamp),
+                                                         time.time_ns())), topics.STREAM_QOS)
+        n.create_subscription(topics.DISPLACEMENT.msg_type, topics.DISPLACEMENT.name,
+                              lambda m: self.disp.append(conv.stamp_ns(m.header.stamp)),
+                              topics.STREAM_QOS)
+        n.create_subscription(topics.AXLE_EVENTS.msg_type, topics.AXLE_EVENTS.name,
+                              lambda m: self.events.append(conv.stamp_ns(m.header.stamp)),
+                              topics.EVENTS_QOS)
+        n.create_subscription(topics.DIAGNOSTICS.msg_type, topics.DIAGNOSTICS.name,
+                              self._on_status, topics.DIAGNOSTICS_QOS)
+
+    def _on_status(self, msg) -> None:
+        for s in msg.status:
+            self.status[s.name] = {kv.key: kv.value for kv in s.values}
+
+    def spin_for(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def close(self) -> None:
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def lost(stamps: list[int], period_ns: int) -> int:
+    """Missing grid points between the first and the last stamp received."""
+    if len(stamps) < 2:
+        return 0
+    s = np.unique(np.asarray(stamps, dtype=np.int64))
+    expected = (s[-1] - s[0]) // period_ns + 1
+    return int(expected - s.size)
+
+
+def start(name: str, params: dict, directory: str) -> subprocess.Popen:
+    path = os.path.join(directory, f'{name}.yaml')
+    with open(path, 'w') as f:
+        yaml.safe_dump({name: {'ros__parameters': params}}, f)
+    return subprocess.Popen([sys.executable, '-m', f'ved_bridge_sim.nodes.{name}',
+                             '--ros-args', '--params-file', path, '--log-level', 'warn'],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def stop(processes: dict[str, subprocess.Popen]) -> dict[str, int]:
+    for p in processes.values():
+        p.send_signal(signal.SIGINT)
+    return {name: p.wait(15) for name, p in processes.items()}
+
+
+def run(probe: Probe, seconds: float, rate_hz: float, *, sim: bool = False, rtf: float = 1.0,
+        trains: bool = False, budget_s: float = 0.05) -> dict:
+    probe.acc.clear()
+    probe.disp.clear()
+    probe.events.clear()
+    probe.status.clear()
+    common = {'scenario_file': 'bridge_2_veds.yaml', 'use_sim_time': sim}
+    with tempfile.TemporaryDirectory() as directory:
+        procs = {
+            'compliance_monitor': start('compliance_monitor', dict(common), directory),
+            'bridge_simulator': start('bridge_simulator', dict(
+                common, output_rate_hz=float(rate_hz), latency_budget_s=float(budget_s)),
+                directory),
+        }
+        if trains or sim:
+            procs['train_publisher'] = start('train_publisher', {
+                'train': 'HSLM-A2', 'speed_kmh': 218.9, 'passages': 0, 'interval_s': 1.0,
+                'start_delay_s': 0.5, 'publish_clock': sim, 'real_time_factor': float(rtf),
+                'min_subscribers': 2}, directory)
+        probe.spin_for(3.0)       # start-up and discovery, not measured
+        probe.acc.clear()
+        probe.disp.clear()
+        probe.events.clear()
+        cpu0 = {n: cpu_s(p.pid) for n, p in procs.items()}
+        mem0 = {n: rss_mb(p.pid) for n, p in procs.items()}
+        t0 = time.monotonic()
+        probe.spin_for(seconds)
+        elapsed = time.monotonic() - t0
+        cpu = {n: (cpu_s(p.pid) - cpu0[n]) / elapsed for n, p in procs.items()}
+        mem = {n: (mem0[n], rss_mb(p.pid)) for n, p in procs.items()}
+        probe.spin_for(1.5)
+        status = dict(probe.status)
+        codes = stop(procs)
+    period_ns = int(round(1e9 / rate_hz))
+    acc_stamps = [s for s, _ in probe.acc]
+    sim_status = status.get('bridge_simulator: engine', {})
+    return {
+        'received': len(acc_stamps) + len(probe.disp),
+        'lost_acc': lost(acc_stamps, period_ns), 'lost_disp': lost(probe.disp, period_ns),
+        'late_axles': int(sim_status.get('Late axles', '0')),
+        'cpu': cpu, 'mem': mem, 'codes': codes, 'elapsed': elapsed,
+        'sim_span_s': ((max(acc_stamps) - min(acc_stamps)) / 1e9) if acc_stamps else 0.0,
+        'acc': list(probe.acc), 'events': list(probe.events),
+    }
+
+
+def latency_ms(result: dict) -> tuple[float, float, int]:
+    acc = np.array(result['acc'], dtype=np.int64)
+    if acc.size == 0 or not result['events']:
+        return float('nan'), float('nan'), 0
+    order = np.argsort(acc[:, 0])
+    stamps, arrivals = acc[order, 0], acc[order, 1]
+    out = []
+    for e in result['events']:
+        k = np.searchsorted(stamps, e, side='right')
+        if k < stamps.size:
+            out.append((arrivals[k] - e) / 1e6)
+    return float(np.percentile(out, 50)), float(np.percentile(out, 99)), len(out)
+
+
+def fmt_cpu(result: dict) -> str:
+    return ', '.join(f'{n} {100 * c:.0f} % ({result["mem"][n][0]:.0f}->{result["mem"][n][1]:.0f}'
+                     f' MB)' for n, c in result['cpu'].items())
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
+    parser.add_argument('--quick', action='store_true', help='10 s runs instead of 60 s')
+    parser.add_argument('--rates', type=float, nargs='*', default=[200.0, 400.0, 800.0, 1600.0])
+    parser.add_argument('--rtfs', type=float, nargs='*', default=[2.0, 5.0, 10.0, 20.0])
+    parser.add_argument('--sim-rate', type=float, default=400.0)
+    args = parser.parse_args()
+    seconds = 10.0 if args.quick else 60.0
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    probe = Probe()
+    try:
+        print(f'## stream rate, wall time, {seconds:g} s each, trains passing '
+              '(simulator -> monitor + this probe, separate processes)')
+        best = None
+        for rate in args.rates:
+            r = run(probe, seconds, rate, trains=True)
+            ok = r['lost_acc'] == 0 and r['lost_disp'] == 0
+            best = rate if ok else best
+            p50, p99, n = latency_ms(r)
+            print(f'{rate:7.0f} Hz: received {r["received"]} msgs, lost {r["lost_acc"]} acc / '
+                  f'{r["lost_disp"]} disp, late axles {r["late_axles"]}; event->sample latency '
+                  f'p50 {p50:.1f} ms p99 {p99:.1f} ms ({n} axles); CPU {fmt_cpu(r)}; '
+                  f'exit {r["codes"]}', flush=True)
+            if not ok:
+                break
+        print(f'highest rate with no lost sample: {best} Hz')
+        print(f'## sim time, {args.sim_rate:g} Hz, train_publisher drives /clock, '
+              f'{seconds:g} s wall each')
+        best_rtf = None
+        for rtf in args.rtfs:
+            r = run(probe, seconds, args.sim_rate, sim=True, rtf=rtf,
+                    budget_s=max(0.05, 0.02 * rtf))
+            ok = r['lost_acc'] == 0 and r['lost_disp'] == 0 and r['late_axles'] == 0
+            best_rtf = rtf if ok else best_rtf
+            reached = r['sim_span_s'] / r['elapsed']
+            print(f'  rtf {rtf:5.1f}: reached {reached:.2f}x, received {r["received"]} msgs, '
+                  f'lost {r["lost_acc"]} / {r["lost_disp"]}, late axles {r["late_axles"]}; '
+                  f'CPU {fmt_cpu(r)}; exit {r["codes"]}', flush=True)
+            if not ok:
+                break
+        print(f'highest real-time factor with no loss at {args.sim_rate:g} Hz: {best_rtf}')
+    finally:
+        probe.close()
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,9 @@
+# The paper's bridge 2 (Table 1) without dampers: first mode, damping as given in Table 1.
+description: paper bridge 2 without VEDs
+bridge: paper_bridge_2
+damping:
+  source: given
+dampers: null
+solver:
+  n_modes: 1
+  model: linearised

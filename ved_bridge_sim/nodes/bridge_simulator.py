@@ -1,0 +1,391 @@
+"""
+Bridge simulator: axle-load events in, exact mid-span acceleration and displacement out.
+
+The sample at instant t is the exact solution of the scenario's model for the axles whose
+entry stamps are before t (the engine of ``physics.engine``; stamps, never arrival times). The
+samples lie on a fixed grid of ROS time (multiples of 1 / ``output_rate_hz``) and are computed
+``latency_budget_s`` behind the clock, so that events arriving a little late still count at
+their true instant; an event later than that is superposed exactly from then on and counted
+(``Late axles`` on /diagnostics, a throttled warning). Per passage, the exact peaks computed by
+the library from the received axles go to ``/bridge/passage_peaks`` once the deck has been
+clear for the free-vibration duration.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+import math
+from typing import Optional
+
+import numpy as np
+from rclpy.exceptions import InvalidHandle
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+
+from ..physics.compliance import Level
+from ..physics.engine import make_streaming_engine
+from ..physics.scenario import load_scenario, Scenario
+from ..physics.solver import free_vibration_duration_s, passage_peaks, PassagePeaks
+from ..physics.trains import Train
+from ..physics.units import m_per_s_to_kmh
+from . import conversions as conv
+from . import topics
+from .params import accept, declare, reject, resolve_config_file
+
+NODE_NAME = 'bridge_simulator'
+STATUS_NAME = 'bridge_simulator: engine'
+DUPLICATE_MEMORY = 100_000
+DRAIN_LIMIT = 10_000
+
+
+@dataclass
+class _Passage:
+    """Axles of one passage received so far."""
+
+    train: str
+    events: list = field(default_factory=list)
+    close_ns: int = 0
+
+
+def sampled_peak_error(frequency_hz: float, output_rate_hz: float) -> float:
+    """Worst relative error of a sampled sinusoid's peak, 1 - cos(pi f / fs)."""
+    return 1.0 - math.cos(math.pi * min(frequency_hz / output_rate_hz, 0.5))
+
+
+class BridgeSimulator(Node):
+    """The deck as a live, exact, deterministic simulation."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._declare_parameters()
+        scenario_path = resolve_config_file(self._p['scenario_file'])
+        self.scenario: Scenario = load_scenario(scenario_path)
+        self.system = self.scenario.modal_system()
+        self._engine = make_streaming_engine(self.scenario)
+        self._span_m = self.scenario.bridge.span_m
+        self._free_ns = conv.s_to_ns(free_vibration_duration_s(self.system))
+        self._period_ns = int(round(conv.NS_PER_S / self._p['output_rate_hz']))
+        self._budget_ns = conv.s_to_ns(self._p['latency_budget_s'])
+        self._catch_up_ns = conv.s_to_ns(self._p['max_catch_up_s'])
+
+        self._epoch_ns: Optional[int] = None
+        self._next_ns: Optional[int] = None
+        self._last_now_ns: Optional[int] = None
+        self._passages: list[_Passage] = []
+        self._seen: set = set()
+        self._seen_order: deque = deque()
+        self.samples_published = 0
+        self.events_accepted = 0
+        self.late_axles = 0
+        self.max_lateness_s = 0.0
+        self.rejected_events = 0
+        self.duplicate_events = 0
+        self.clock_resets = 0
+        self.passages_published = 0
+        self._late_since_status = 0
+        self._rejected_since_status = 0
+
+        self._acc_pub = self.create_publisher(topics.ACCELERATION.msg_type,
+                                              self._p['acceleration_topic'], topics.STREAM_QOS)
+        self._disp_pub = self.create_publisher(topics.DISPLACEMENT.msg_type,
+                                               self._p['displacement_topic'], topics.STREAM_QOS)
+        self._peaks_pub = self.create_publisher(topics.PASSAGE_PEAKS.msg_type,
+                                                self._p['passage_peaks_topic'],
+                                                topics.LATCHED_QOS)
+        self._status_pub = self.create_publisher(topics.DIAGNOSTICS.msg_type,
+                                                 topics.DIAGNOSTICS.name, topics.DIAGNOSTICS_QOS)
+        self._events_sub = self.create_subscription(
+            JointState, self._p['axle_events_topic'], self._on_axle_event, topics.EVENTS_QOS)
+        self.create_timer(self._p['publish_period_s'], self._on_tick)
+        self.create_timer(self._p['status_period_s'], self._on_status)
+        self._log_start(scenario_path)
+
+    # ---------------------------------------------------------------------------- parameters
+
+    def _declare_parameters(self) -> None:
+        self._p = {
+            'scenario_file': declare(
+                self, 'scenario_file', 'bridge_1_veds.yaml',
+                'Scenario YAML (bridge, dampers, solver): a path or a file name in the '
+                "package's config directory [path]", read_only=True),
+            'output_rate_hz': declare(
+                self, 'output_rate_hz', 400.0,
+                'Samples per second of ROS time on each stream [Hz]',
+                value_range=(1.0, 5000.0), read_only=True),
+            'publish_period_s': declare(
+                self, 'publish_period_s', 0.01,
+                'How often the due samples are computed and published [s]',
+                value_range=(0.001, 1.0), read_only=True),
+            'latency_budget_s': declare(
+                self, 'latency_budget_s', 0.05,
+                'How far behind the clock samples are computed, so that late events still '
+                'count at their stamps [s]', value_range=(0.0, 10.0), read_only=True),
+            'future_bound_s': declare(
+                self, 'future_bound_s', 1.0,
+                'Events stamped more than this ahead of the clock are rejected [s]',
+                value_range=(0.0, 3600.0)),
+            'max_catch_up_s': declare(
+                self, 'max_catch_up_s', 5.0,
+                'A forward clock jump longer than this skips samples instead of publishing '
+                'them all at once [s]', value_range=(0.1, 3600.0), read_only=True),
+            'status_period_s': declare(
+                self, 'status_period_s', 1.0, 'Period of the engine status on /diagnostics [s]',
+                value_range=(0.1, 60.0), read_only=True),
+            'axle_events_topic': declare(self, 'axle_events_topic', topics.AXLE_EVENTS.name,
+                                         'Axle-load events to subscribe to [topic]',
+                                         read_only=True),
+            'acceleration_topic': declare(self, 'acceleration_topic', topics.ACCELERATION.name,
+                                          'Mid-span acceleration stream [topic]',
+                                          read_only=True),
+            'displacement_topic': declare(self, 'displacement_topic', topics.DISPLACEMENT.name,
+                                          'Mid-span displacement stream [topic]',
+                                          read_only=True),
+            'passage_peaks_topic': declare(self, 'passage_peaks_topic',
+                                           topics.PASSAGE_PEAKS.name,
+                                           'Exact per-passage peaks [topic]', read_only=True),
+        }
+
+    def _on_set_parameters(self, parameters: list[Parameter]):
+        for p in parameters:
+            if p.type_ == Parameter.Type.DOUBLE and not math.isfinite(p.value):
+                return reject(f'{p.name} must be finite, got {p.value!r}')
+        for p in parameters:
+            if p.name == 'future_bound_s' and hasattr(self, '_p'):
+                self._p['future_bound_s'] = p.value
+        return accept()
+
+    def _log_start(self, scenario_path) -> None:
+        bridge = self.scenario.bridge
+        rate = self._p['output_rate_hz']
+        top_hz = bridge.natural_frequency_hz(self.scenario.n_modes)
+        error = sampled_peak_error(top_hz, rate)
+        self.get_logger().info(
+            f'{self.scenario.description or bridge.name} from {str(scenario_path)!r}: span '
+            f'{bridge.span_m:g} m, n0 {bridge.natural_frequency_hz(1):.3f} Hz, '
+            f'{self.scenario.n_modes} mode(s), model {self.scenario.model}; '
+            f'{rate:g} Hz output, {self._p["latency_budget_s"]:g} s behind the clock')
+        if error > 0.005:
+            self.get_logger().info(
+                f'{rate:g} Hz samples mode {self.scenario.n_modes} ({top_hz:.1f} Hz) '
+                f'{rate / top_hz:.1f} times per period: sampled peaks may be up to '
+                f'{100 * error:.1f} % low; the exact peaks are on '
+                f'{self._p["passage_peaks_topic"]}')
+
+    # ------------------------------------------------------------------------------- events
+
+    def _engine_time_s(self, when_ns: int) -> float:
+        return (when_ns - self._epoch_ns) / conv.NS_PER_S
+
+    def _start_grid(self, target_ns: int) -> None:
+        """Start (or restart) the sample grid at the first grid instant >= target."""
+        first = -(-target_ns // self._period_ns) * self._period_ns
+        self._epoch_ns = first
+        self._next_ns = first
+        self._engine.reset(0.0)
+
+    def _on_axle_event(self, msg: JointState) -> None:
+        try:
+            events = conv.axle_events_from_msg(msg)
+        except ValueError as error:
+            self._reject(f'malformed axle event rejected: {error}')
+            return
+        now_ns = self.get_clock().now().nanoseconds
+        for event in events:
+            self._take_event(event, now_ns)
+
+    def _reject(self, text: str) -> None:
+        self.rejected_events += 1
+        self._rejected_since_status += 1
+        self.get_logger().warning(text)
+
+    def _take_event(self, event: conv.AxleEvent, now_ns: int) -> None:
+        if not (math.isfinite(event.load_n) and event.load_n > 0.0):
+            self._reject(f'axle event {event.name} rejected: load must be positive and finite, '
+                         f'got {event.load_n!r} N')
+            return
+        if not (math.isfinite(event.speed_m_per_s) and event.speed_m_per_s > 0.0):
+            self._reject(f'axle event {event.name} rejected: speed must be positive and '
+                         f'finite, got {event.speed_m_per_s!r} m/s')
+            return
+        ahead_s = (event.stamp_ns - now_ns) / conv.NS_PER_S
+        if ahead_s > self._p['future_bound_s']:
+            self._reject(f'axle event {event.name} rejected: stamped {ahead_s:.3f} s in the '
+                         f'future (bound future_bound_s = {self._p["future_bound_s"]:g} s)')
+            return
+        key = (event.name, event.stamp_ns)
+        if key in self._seen:
+            self.duplicate_events += 1
+            self.get_logger().warning(
+                f'duplicate axle event {event.name} at {event.stamp_ns} ns ignored',
+                throttle_duration_sec=1.0)
+            return
+        self._remember(key)
+        if self._epoch_ns is None:
+            self._start_grid(now_ns - self._budget_ns)
+        late = self._engine.add_axle(self._engine_time_s(event.stamp_ns), event.load_n,
+                                     event.speed_m_per_s)
+        self.events_accepted += 1
+        if late and self.samples_published:
+            lateness_s = self._engine.time_s - self._engine_time_s(event.stamp_ns)
+            self.late_axles += 1
+            self._late_since_status += 1
+            self.max_lateness_s = max(self.max_lateness_s, lateness_s)
+            self.get_logger().warning(
+                f'axle event {event.name} arrived {lateness_s:.3f} s after its samples were '
+                f'published (latency budget {self._p["latency_budget_s"]:g} s): superposed '
+                f'exactly from now on; {self.late_axles} late so far',
+                throttle_duration_sec=1.0)
+        self._add_to_passage(event)
+
+    def _remember(self, key) -> None:
+        self._seen.add(key)
+        self._seen_order.append(key)
+        if len(self._seen_order) > DUPLICATE_MEMORY:
+            self._seen.discard(self._seen_order.popleft())
+
+    def _add_to_passage(self, event: conv.AxleEvent) -> None:
+        exit_ns = event.stamp_ns + conv.s_to_ns(self._span_m / event.speed_m_per_s)
+        for passage in self._passages:
+            if passage.train == event.train and event.stamp_ns <= passage.close_ns:
+                break
+        else:
+            passage = _Passage(event.train)
+            self._passages.append(passage)
+        passage.events.append(event)
+        passage.close_ns = max(passage.close_ns, exit_ns + self._free_ns)
+
+    # ------------------------------------------------------------------------------ samples
+
+    def _drain_events(self) -> None:
+        """
+        Take every axle event already received before computing samples.
+
+        The executor takes one message per subscription and cycle, so a backlog of events
+        would otherwise fall behind a timer that follows the clock: draining first makes
+        "the axles with stamps before t" mean every event that has reached this process.
+
+        """
+        sub = self._events_sub
+        try:
+            with sub.handle:
+                for _ in range(DRAIN_LIMIT):
+                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                    if taken is None:
+                        return
+                    self._on_axle_event(taken[0])
+        except (InvalidHandle, AttributeError):
+            return
+
+    def _on_tick(self) -> None:
+        now_ns = self.get_clock().now().nanoseconds
+        if now_ns <= 0:
+            return
+        self._drain_events()
+        if self._last_now_ns is not None and now_ns < self._last_now_ns:
+            self._clock_reset(now_ns)
+        self._last_now_ns = now_ns
+        target_ns = now_ns - self._budget_ns
+        if self._next_ns is None:
+            self._start_grid(target_ns)
+        if target_ns - self._next_ns > self._catch_up_ns:
+            skipped = (target_ns - self._next_ns) / conv.NS_PER_S
+            self.get_logger().warning(
+                f'clock jumped {skipped:.3f} s forward: resuming samples at the clock')
+            self._next_ns = -(-target_ns // self._period_ns) * self._period_ns
+        next_close = min((p.close_ns for p in self._passages), default=None)
+        while self._next_ns <= target_ns:
+            sample_ns = self._next_ns
+            if next_close is not None and next_close < sample_ns:
+                self._close_passages(sample_ns)
+                next_close = min((p.close_ns for p in self._passages), default=None)
+            w, _, a = self._engine.evaluate(self._engine_time_s(sample_ns))
+            self._acc_pub.publish(conv.acceleration_msg(sample_ns, a))
+            self._disp_pub.publish(conv.displacement_msg(sample_ns, w))
+            self.samples_published += 1
+            self._next_ns = sample_ns + self._period_ns
+        if next_close is not None and next_close < self._next_ns:
+            self._close_passages(self._next_ns)
+
+    def _clock_reset(self, now_ns: int) -> None:
+        self.clock_resets += 1
+        self.get_logger().warning(
+            f'clock went back from {self._last_now_ns / 1e9:.6f} s to {now_ns / 1e9:.6f} s: '
+            f'deck state reset, {len(self._passages)} open passage(s) dropped')
+        self._passages.clear()
+        self._seen.clear()
+        self._seen_order.clear()
+        self._start_grid(now_ns - self._budget_ns)
+
+    def _close_passages(self, before_ns: int) -> None:
+        for passage in [p for p in self._passages if p.close_ns < before_ns]:
+            self._passages.remove(passage)
+            report = self._exact_peaks(passage)
+            self._peaks_pub.publish(conv.passage_peaks_msg(report))
+            self.passages_published += 1
+            p = report.peaks
+            self.get_logger().info(
+                f'passage {report.train} at {report.speed_kmh:.1f} km/h '
+                f'({len(passage.events)} axles): peak acceleration '
+                f'{p.peak_acceleration_m_per_s2:.4f} m/s^2, peak displacement '
+                f'{1e3 * p.peak_displacement_m:.3f} mm')
+
+    def _exact_peaks(self, passage: _Passage) -> conv.PassagePeaksReport:
+        """The library's exact peaks for the received axles, times moved to ROS time."""
+        events = sorted(passage.events, key=lambda e: (e.stamp_ns, e.axle_index))
+        first_ns = events[0].stamp_ns
+        speed = events[0].speed_m_per_s
+        if any(abs(e.speed_m_per_s - speed) > 1e-9 * speed for e in events):
+            self.get_logger().warning(
+                f'passage {passage.train}: axle speeds differ; exact peaks use the first '
+                f'axle speed {speed:.4f} m/s with the axles at their stamped entry instants')
+        offsets = np.array([(e.stamp_ns - first_ns) / conv.NS_PER_S for e in events]) * speed
+        train = Train(passage.train, offsets, [e.load_n for e in events])
+        peaks = passage_peaks(self.system, train, speed)
+        first_s = conv.ns_to_s(first_ns)
+        shifted = PassagePeaks(
+            peaks.peak_acceleration_m_per_s2, first_s + peaks.time_of_peak_acceleration_s,
+            peaks.displacement_at_peak_acceleration_m, peaks.peak_displacement_m,
+            first_s + peaks.time_of_peak_displacement_s,
+            peaks.acceleration_at_peak_displacement_m_per_s2)
+        return conv.PassagePeaksReport(passage.train, m_per_s_to_kmh(speed), first_ns, shifted)
+
+    # ------------------------------------------------------------------------------- status
+
+    def _on_status(self) -> None:
+        problems = self._late_since_status + self._rejected_since_status
+        level = Level.WARN if problems else Level.OK
+        message = (f'{self._late_since_status} late, {self._rejected_since_status} rejected '
+                   f'event(s) in the last period' if problems else 'running')
+        self._late_since_status = 0
+        self._rejected_since_status = 0
+        values = (
+            ('Samples published', str(self.samples_published)),
+            ('Axle events accepted', str(self.events_accepted)),
+            ('Late axles', str(self.late_axles)),
+            ('Largest lateness (s)', conv.number(self.max_lateness_s)),
+            ('Rejected events', str(self.rejected_events)),
+            ('Duplicate events', str(self.duplicate_events)),
+            ('Clock resets', str(self.clock_resets)),
+            ('Passages', str(self.passages_published)),
+            ('Output rate (Hz)', conv.number(self._p['output_rate_hz'])),
+            ('Latency budget (s)', conv.number(self._p['latency_budget_s'])),
+        )
+        report = conv.StatusReport(STATUS_NAME, level, message, values)
+        self._status_pub.publish(
+            conv.status_msg([report], self.get_clock().now().nanoseconds))
+
+
+def main(args=None) -> None:
+    """Console script ``bridge_simulator``."""
+    from .params import exit_with, run_node
+
+    exit_with(run_node(lambda: BridgeSimulator(), NODE_NAME, args))
+
+
+if __name__ == '__main__':
+    main()
+
+__all__ = ['BridgeSimulator', 'main', 'sampled_peak_error']

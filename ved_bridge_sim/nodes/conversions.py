@@ -1,0 +1,355 @@
+"""
+Message layouts: the only module that knows which field of which message carries what.
+
+Library values are positive downwards; ROS messages follow REP 103 (z up), so ``z = -w``.
+Stamps are integer nanoseconds of ROS time; the library works in seconds from an origin.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from typing import Optional, Sequence
+
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PointStamped
+from sensor_msgs.msg import Imu, JointState
+
+from ..physics.compliance import Level, PassageVerdict
+from ..physics.solver import PassagePeaks
+from ..physics.trains import Train
+from ..physics.units import m_per_s_to_kmh
+from .topics import ENTRANCE_FRAME, MIDSPAN_FRAME
+
+NS_PER_S = 1_000_000_000
+AXLE_SEPARATOR = '/axle_'
+
+PEAK_KEYS = ('Train', 'Speed (km/h)', 'Peak acceleration (m/s^2)',
+             'Time of peak acceleration (s)', 'Displacement at peak acceleration (m)',
+             'Peak displacement (m)', 'Time of peak displacement (s)',
+             'Acceleration at peak displacement (m/s^2)')
+VERDICT_KEYS = ('Train', 'Speed (km/h)', 'Peak acceleration (m/s^2)',
+                'Time of peak acceleration (s)', 'Peak displacement (m)',
+                'Acceleration limit (m/s^2)', 'Displacement limit (m)',
+                'Acceleration margin (m/s^2)', 'Displacement margin (m)', 'Verdict')
+PEAK_SOURCE_KEY = 'Peak source'
+PEAKS_STATUS_NAME = 'bridge_simulator: passage peaks'
+VERDICT_STATUS_NAME = 'compliance_monitor: passage verdict'
+
+
+# ------------------------------------------------------------------------------------ time
+
+def time_msg(stamp_ns: int) -> Time:
+    """builtin_interfaces/Time of an integer ns stamp."""
+    sec, nanosec = divmod(int(stamp_ns), NS_PER_S)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def stamp_ns(stamp: Time) -> int:
+    """Integer ns of a builtin_interfaces/Time."""
+    return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
+
+
+def ns_to_s(value_ns: int) -> float:
+    """ROS time in seconds (float) of an ns stamp."""
+    return value_ns / NS_PER_S
+
+
+def s_to_ns(value_s: float) -> int:
+    """Nearest integer ns of a time in seconds."""
+    return int(round(value_s * NS_PER_S))
+
+
+# ------------------------------------------------------------------------------ axle events
+
+def axle_name(train: str, index: int) -> str:
+    """``<train>/axle_<k>``, k from 1."""
+    return f'{train}{AXLE_SEPARATOR}{index}'
+
+
+def split_axle_name(name: str) -> tuple[str, int]:
+    """(train, k) of ``<train>/axle_<k>``; ValueError when the name has another form."""
+    train, sep, index = name.rpartition(AXLE_SEPARATOR)
+    if not sep or not train or not index.isdigit() or int(index) < 1:
+        raise ValueError(f'axle name {name!r} is not of the form <train>/axle_<k>')
+    return train, int(index)
+
+
+@dataclass(frozen=True)
+class AxleEvent:
+    """One axle reaching the bridge entrance: its instant [ns], load [N] and speed [m/s]."""
+
+    train: str
+    axle_index: int
+    stamp_ns: int
+    load_n: float
+    speed_m_per_s: float
+
+    @property
+    def name(self) -> str:
+        """``<train>/axle_<k>``."""
+        return axle_name(self.train, self.axle_index)
+
+
+def axle_event_msg(event: AxleEvent) -> JointState:
+    """JointState of one axle event (``/train/axle_events``)."""
+    msg = JointState()
+    msg.header.stamp = time_msg(event.stamp_ns)
+    msg.header.frame_id = ENTRANCE_FRAME
+    msg.name = [event.name]
+    msg.position = [0.0]
+    msg.velocity = [float(event.speed_m_per_s)]
+    msg.effort = [float(event.load_n)]
+    return msg
+
+
+def axle_events_from_msg(msg: JointState) -> list[AxleEvent]:
+    """
+    The axle events of one JointState (normally one).
+
+    Raises
+    ------
+    ValueError
+        For a malformed message (array lengths, names); values are not judged here.
+
+    """
+    count = len(msg.name)
+    if count == 0 or len(msg.velocity) != count or len(msg.effort) != count:
+        raise ValueError(f'axle event needs name, velocity and effort of equal non-zero length, '
+                         f'got {count}, {len(msg.velocity)}, {len(msg.effort)}')
+    stamp = stamp_ns(msg.header.stamp)
+    events = []
+    for name, speed, load in zip(msg.name, msg.velocity, msg.effort):
+        train, index = split_axle_name(name)
+        events.append(AxleEvent(train, index, stamp, float(load), float(speed)))
+    return events
+
+
+# --------------------------------------------------------------------------------- passages
+
+@dataclass(frozen=True)
+class PassageDescription:
+    """A passage: the train, its first axle's entry instant [ns] and its speed [m/s]."""
+
+    train: Train
+    first_entry_ns: int
+    speed_m_per_s: float
+
+    @property
+    def speed_kmh(self) -> float:
+        """Speed [km/h]."""
+        return m_per_s_to_kmh(self.speed_m_per_s)
+
+    def entry_ns(self, index: int) -> int:
+        """Entry instant of axle ``index`` (from 1), rounded to ns."""
+        return self.first_entry_ns + s_to_ns(
+            float(self.train.axle_offsets_m[index - 1]) / self.speed_m_per_s)
+
+    def axle_events(self) -> list[AxleEvent]:
+        """The axle events of this passage, in entry order."""
+        return [AxleEvent(self.train.name, k, self.entry_ns(k), float(load), self.speed_m_per_s)
+                for k, load in enumerate(self.train.axle_loads_n, start=1)]
+
+
+def passage_msg(passage: PassageDescription) -> JointState:
+    """JointState of a whole passage (``/train/passage``)."""
+    msg = JointState()
+    msg.header.stamp = time_msg(passage.first_entry_ns)
+    msg.header.frame_id = ENTRANCE_FRAME
+    train = passage.train
+    msg.name = [axle_name(train.name, k) for k in range(1, train.n_axles + 1)]
+    msg.position = [-float(x) for x in train.axle_offsets_m]
+    msg.velocity = [float(passage.speed_m_per_s)] * train.n_axles
+    msg.effort = [float(p) for p in train.axle_loads_n]
+    return msg
+
+
+def passage_from_msg(msg: JointState) -> PassageDescription:
+    """Parse ``/train/passage``; ValueError for a malformed message."""
+    count = len(msg.name)
+    if count == 0 or not (len(msg.position) == len(msg.velocity) == len(msg.effort) == count):
+        raise ValueError('passage needs name, position, velocity and effort of equal length')
+    trains = {split_axle_name(name)[0] for name in msg.name}
+    if len(trains) != 1:
+        raise ValueError(f'passage mixes trains {sorted(trains)}')
+    speed = float(msg.velocity[0])
+    train = Train(trains.pop(), [-float(x) for x in msg.position], list(msg.effort))
+    return PassageDescription(train, stamp_ns(msg.header.stamp), speed)
+
+
+# ---------------------------------------------------------------------------------- samples
+
+def acceleration_msg(sample_ns: int, acceleration_m_per_s2: float) -> Imu:
+    """Imu with the mid-span acceleration (positive downwards in, z up out)."""
+    msg = Imu()
+    msg.header.stamp = time_msg(sample_ns)
+    msg.header.frame_id = MIDSPAN_FRAME
+    msg.orientation_covariance[0] = -1.0
+    msg.angular_velocity_covariance[0] = -1.0
+    msg.linear_acceleration.z = -float(acceleration_m_per_s2)
+    return msg
+
+
+def displacement_msg(sample_ns: int, displacement_m: float) -> PointStamped:
+    """PointStamped with the mid-span displacement (positive downwards in, z up out)."""
+    msg = PointStamped()
+    msg.header.stamp = time_msg(sample_ns)
+    msg.header.frame_id = MIDSPAN_FRAME
+    msg.point.z = -float(displacement_m)
+    return msg
+
+
+def acceleration_from_msg(msg: Imu) -> tuple[int, float]:
+    """(stamp ns, acceleration positive downwards [m/s^2])."""
+    return stamp_ns(msg.header.stamp), -float(msg.linear_acceleration.z)
+
+
+def displacement_from_msg(msg: PointStamped) -> tuple[int, float]:
+    """(stamp ns, displacement positive downwards [m])."""
+    return stamp_ns(msg.header.stamp), -float(msg.point.z)
+
+
+# ---------------------------------------------------------------------------- diagnostics
+
+def _value(number: float) -> str:
+    return repr(float(number))
+
+
+def _values(status: DiagnosticStatus) -> dict[str, str]:
+    return {kv.key: kv.value for kv in status.values}
+
+
+def _float(values: dict[str, str], key: str) -> float:
+    if key not in values:
+        raise ValueError(f'diagnostic status has no key {key!r}')
+    return float(values[key])
+
+
+@dataclass(frozen=True)
+class PassagePeaksReport:
+    """
+    The exact peaks of one passage as published: times as ROS time [s].
+
+    ``peaks`` holds the library's values (absolute peaks, companions positive downwards)
+    with its times moved from "seconds after the first entry" to ROS time.
+
+    """
+
+    train: str
+    speed_kmh: float
+    first_entry_ns: int
+    peaks: PassagePeaks
+
+
+def passage_peaks_msg(report: PassagePeaksReport, hardware_id: str = MIDSPAN_FRAME
+                      ) -> DiagnosticArray:
+    """DiagnosticArray of one passage's exact peaks (``/bridge/passage_peaks``)."""
+    p = report.peaks
+    numbers = (report.speed_kmh, p.peak_acceleration_m_per_s2, p.time_of_peak_acceleration_s,
+               p.displacement_at_peak_acceleration_m, p.peak_displacement_m,
+               p.time_of_peak_displacement_s, p.acceleration_at_peak_displacement_m_per_s2)
+    status = DiagnosticStatus(
+        level=DiagnosticStatus.OK, name=PEAKS_STATUS_NAME, hardware_id=hardware_id,
+        message=(f'{report.train} at {report.speed_kmh:.1f} km/h: peak acceleration '
+                 f'{p.peak_acceleration_m_per_s2:.3f} m/s^2, peak displacement '
+                 f'{p.peak_displacement_m * 1e3:.2f} mm'))
+    status.values = [KeyValue(key=PEAK_KEYS[0], value=report.train)] + [
+        KeyValue(key=key, value=_value(x)) for key, x in zip(PEAK_KEYS[1:], numbers)]
+    msg = DiagnosticArray()
+    msg.header.stamp = time_msg(report.first_entry_ns)
+    msg.status = [status]
+    return msg
+
+
+def passage_peaks_from_msg(msg: DiagnosticArray) -> PassagePeaksReport:
+    """Parse ``/bridge/passage_peaks``; ValueError for a missing key."""
+    if not msg.status:
+        raise ValueError('passage peaks message has no status')
+    values = _values(msg.status[0])
+    if PEAK_KEYS[0] not in values:
+        raise ValueError(f'diagnostic status has no key {PEAK_KEYS[0]!r}')
+    numbers = [_float(values, key) for key in PEAK_KEYS[1:]]
+    return PassagePeaksReport(values[PEAK_KEYS[0]], numbers[0], stamp_ns(msg.header.stamp),
+                              PassagePeaks(*numbers[1:]))
+
+
+def verdict_msg(verdict: PassageVerdict, first_entry_ns: int,
+                hardware_id: str = MIDSPAN_FRAME) -> DiagnosticArray:
+    """DiagnosticArray of one passage verdict (``/compliance/verdict``): OK pass, ERROR fail."""
+    v = verdict
+    word = 'pass' if v.passed else 'fail'
+    numbers = (v.speed_kmh, v.peak_acceleration_m_per_s2, v.time_of_peak_acceleration_s,
+               v.peak_displacement_m, v.acceleration_limit_m_per_s2, v.displacement_limit_m,
+               v.acceleration_margin_m_per_s2, v.displacement_margin_m)
+    status = DiagnosticStatus(
+        level=DiagnosticStatus.OK if v.passed else DiagnosticStatus.ERROR,
+        name=VERDICT_STATUS_NAME, hardware_id=hardware_id,
+        message=(f'{word}: {v.train} at {v.speed_kmh:.1f} km/h, peak acceleration '
+                 f'{v.peak_acceleration_m_per_s2:.3f} m/s^2 (limit '
+                 f'{v.acceleration_limit_m_per_s2:g}), peak displacement '
+                 f'{v.peak_displacement_m * 1e3:.2f} mm (limit '
+                 f'{v.displacement_limit_m * 1e3:.2f} mm)'))
+    status.values = ([KeyValue(key=VERDICT_KEYS[0], value=v.train)]
+                     + [KeyValue(key=key, value=_value(x))
+                        for key, x in zip(VERDICT_KEYS[1:-1], numbers)]
+                     + [KeyValue(key=VERDICT_KEYS[-1], value=word),
+                        KeyValue(key=PEAK_SOURCE_KEY, value=v.peak_source)])
+    msg = DiagnosticArray()
+    msg.header.stamp = time_msg(first_entry_ns)
+    msg.status = [status]
+    return msg
+
+
+def verdict_from_msg(msg: DiagnosticArray) -> tuple[PassageVerdict, int]:
+    """Parse ``/compliance/verdict``: (verdict, first entry ns); ValueError for a missing key."""
+    if not msg.status:
+        raise ValueError('verdict message has no status')
+    values = _values(msg.status[0])
+    for key in (VERDICT_KEYS[0], VERDICT_KEYS[-1]):
+        if key not in values:
+            raise ValueError(f'diagnostic status has no key {key!r}')
+    numbers = [_float(values, key) for key in VERDICT_KEYS[1:-1]]
+    verdict = PassageVerdict(values['Train'], numbers[0], numbers[1], numbers[2], numbers[3],
+                             numbers[4], numbers[5], values.get(PEAK_SOURCE_KEY, 'exact'))
+    if verdict.passed != (values['Verdict'] == 'pass'):
+        raise ValueError(f'verdict {values["Verdict"]!r} contradicts its margins')
+    return verdict, stamp_ns(msg.header.stamp)
+
+
+@dataclass(frozen=True)
+class StatusReport:
+    """A node status for ``/diagnostics``: level, message and unit-carrying key/values."""
+
+    name: str
+    level: Level
+    message: str
+    values: tuple[tuple[str, str], ...] = ()
+    hardware_id: str = MIDSPAN_FRAME
+
+
+def status_msg(reports: Sequence[StatusReport], now_ns: int) -> DiagnosticArray:
+    """DiagnosticArray of node statuses, stamped now."""
+    msg = DiagnosticArray()
+    msg.header.stamp = time_msg(now_ns)
+    msg.status = [DiagnosticStatus(level=int(r.level), name=r.name, message=r.message,
+                                   hardware_id=r.hardware_id,
+                                   values=[KeyValue(key=k, value=v) for k, v in r.values])
+                  for r in reports]
+    return msg
+
+
+def status_from_msg(msg: DiagnosticArray, name: Optional[str] = None) -> list[StatusReport]:
+    """The statuses of a DiagnosticArray (only those called ``name`` when given)."""
+    out = []
+    for s in msg.status:
+        if name is None or s.name == name:
+            out.append(StatusReport(s.name, Level(s.level), s.message,
+                                    tuple((kv.key, kv.value) for kv in s.values),
+                                    s.hardware_id))
+    return out
+
+
+def number(value: float) -> str:
+    """A number as a diagnostic value (full precision; 'nan' when unknown)."""
+    return 'nan' if value is None or not math.isfinite(value) else _value(value)

@@ -1,0 +1,342 @@
+"""
+The whole graph without ``ros2 launch``: train publisher, bridge simulator, compliance monitor.
+
+``run_graph`` starts the three nodes (as separate processes by default, or composed in this
+process), plus any extra processes (the MCAP recorder), plays a number of passages and returns
+the verdicts; ``ved_bridge_graph`` is its command line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from typing import Any, Callable, Mapping, Optional, Sequence
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
+import yaml
+
+from ..physics.compliance import PassageVerdict
+from ..physics.scenario import load_scenario
+from ..physics.solver import passage_duration_s
+from ..physics.trains import get_train
+from ..physics.units import kmh_to_m_per_s
+from . import conversions as conv
+from . import topics
+from .params import resolve_config_file
+
+NODES = ('compliance_monitor', 'bridge_simulator', 'train_publisher')
+MODULES = {name: f'ved_bridge_sim.nodes.{name}' for name in NODES}
+STOP_TIMEOUT_S = 10.0
+
+
+class GraphError(RuntimeError):
+    """A node of the graph failed to start or to stop, or the passages did not finish."""
+
+
+def _param_file(overrides: Mapping[str, Mapping[str, Any]], directory: str) -> str:
+    data = {node: {'ros__parameters': dict(values)} for node, values in overrides.items()
+            if values}
+    path = os.path.join(directory, 'ved_bridge_graph_overrides.yaml')
+    with open(path, 'w') as stream:
+        yaml.safe_dump(data, stream)
+    return path
+
+
+def _expected_duration_s(scenario_file: str, trains: Sequence[str],
+                         speeds_kmh: Sequence[float], passages: int, interval_s: float) -> float:
+    system = load_scenario(resolve_config_file(scenario_file)).modal_system()
+    total = 0.0
+    for k in range(passages):
+        train = get_train(trains[k % len(trains)])
+        speed = kmh_to_m_per_s(speeds_kmh[k % len(speeds_kmh)])
+        total += passage_duration_s(system, train, speed) + interval_s
+    return total
+
+
+def run_graph(passages: int = 1, *, scenario_file: str = 'bridge_1_veds.yaml',
+              train: str = 'HSLM-A8', speed_kmh: float = 286.5,
+              schedule_trains: Sequence[str] = (), schedule_speeds_kmh: Sequence[float] = (),
+              interval_s: float = 2.0, params_file: Optional[str] = None,
+              use_sim_time: bool = True, publish_clock: bool = True,
+              real_time_factor: float = 5.0, output_rate_hz: Optional[float] = None,
+              node_parameters: Optional[Mapping[str, Mapping[str, Any]]] = None,
+              composed: bool = False,
+              extra_processes: Sequence[Sequence[str]] = (),
+              wait_for_subscribers: Optional[Mapping[str, int]] = None,
+              on_verdict: Optional[Callable[[PassageVerdict, int], None]] = None,
+              timeout_s: Optional[float] = None, log_dir: Optional[str] = None,
+              env: Optional[Mapping[str, str]] = None) -> list[PassageVerdict]:
+    """
+    Run the graph for ``passages`` passages and return their verdicts, in passage order.
+
+    Parameters
+    ----------
+    passages : int
+        Passages to play; 0 runs until KeyboardInterrupt (Ctrl-C) and returns what was judged.
+    scenario_file : str
+        Scenario YAML for the simulator and the monitor (a path or a name in config/).
+    train, speed_kmh, schedule_trains, schedule_speeds_kmh, interval_s
+        The passages (see the ``train_publisher`` parameters; speeds in km/h, interval in s).
+    params_file : str, optional
+        A ROS parameters file (e.g. config/nodes.yaml) applied before the arguments above.
+    use_sim_time, publish_clock, real_time_factor
+        Simulated time: the train publisher drives /clock at ``real_time_factor`` times wall
+        time and the other nodes follow it. ``use_sim_time=False`` runs on wall time.
+    output_rate_hz : float, optional
+        Simulator stream rate [Hz] (default: the node's).
+    node_parameters : mapping, optional
+        More parameters per node name, e.g. ``{'compliance_monitor': {'lowpass': True}}``;
+        applied last.
+    composed : bool
+        Build the three nodes in this process on one executor instead of three processes.
+    extra_processes : sequence of argv lists
+        Started first and stopped last (SIGINT), with the same environment, e.g.
+        ``[['mcap_recorder', '--ros-args', '-p', 'output_path:=run.mcap',
+        '-p', 'use_sim_time:=true']]``.
+    wait_for_subscribers : mapping topic -> count, optional
+        Before the first axle, wait until each topic has at least that many subscriptions
+        (default: 1 on /train/axle_events and on each stream). Give the recorder's topics
+        here so that it misses nothing, e.g. ``{'/train/axle_events': 2,
+        '/bridge/midspan/acceleration': 2, '/bridge/midspan/displacement': 2}``.
+    on_verdict : callable(verdict, first_entry_ns), optional
+        Called in this thread for every verdict as it arrives.
+    timeout_s : float, optional
+        Wall-time limit [s]; default the expected duration plus 60 s.
+    log_dir : str, optional
+        Write each process's output to ``<log_dir>/<name>.log`` instead of this terminal.
+    env : mapping, optional
+        Environment of the processes (default: this one, ROS_DOMAIN_ID included).
+
+    Returns
+    -------
+    list of PassageVerdict
+        One per passage (from /compliance/verdict as received).
+
+    Raises
+    ------
+    GraphError
+        A node exited early or with a non-zero code, or the timeout passed.
+
+    """
+    trains = list(schedule_trains) or [train]
+    speeds = [float(v) for v in schedule_speeds_kmh] or [float(speed_kmh)]
+    overrides: dict[str, dict[str, Any]] = {name: {} for name in NODES}
+    for name in ('bridge_simulator', 'compliance_monitor'):
+        overrides[name]['scenario_file'] = str(resolve_config_file(scenario_file))
+        overrides[name]['use_sim_time'] = bool(use_sim_time)
+    if use_sim_time and publish_clock:
+        # the same wall-time slack for late events at any speed-up
+        overrides['bridge_simulator']['latency_budget_s'] = max(0.05, 0.02 * real_time_factor)
+    if output_rate_hz is not None:
+        overrides['bridge_simulator']['output_rate_hz'] = float(output_rate_hz)
+    wanted = {topics.AXLE_EVENTS.name: 1, topics.ACCELERATION.name: 1,
+              topics.DISPLACEMENT.name: 1}
+    for topic, count in (wait_for_subscribers or {}).items():
+        wanted[topic] = max(wanted.get(topic, 0), int(count))
+    overrides['train_publisher'].update(
+        train=str(trains[0]), speed_kmh=speeds[0], passages=int(passages),
+        interval_s=float(interval_s), publish_clock=bool(publish_clock and use_sim_time),
+        use_sim_time=bool(use_sim_time and not publish_clock),
+        real_time_factor=float(real_time_factor),
+        min_subscribers=wanted[topics.AXLE_EVENTS.name], start_delay_s=0.5)
+    if schedule_trains:
+        overrides['train_publisher']['schedule_trains'] = [str(t) for t in trains]
+    if schedule_speeds_kmh:
+        overrides['train_publisher']['schedule_speeds_kmh'] = speeds
+    for name, values in (node_parameters or {}).items():
+        overrides.setdefault(name, {}).update(values)
+    if timeout_s is None and passages:
+        rtf = real_time_factor if use_sim_time and publish_clock else 1.0
+        timeout_s = _expected_duration_s(scenario_file, trains, speeds, passages,
+                                         interval_s) / rtf + 60.0
+    child_env = dict(os.environ if env is None else env)
+
+    with tempfile.TemporaryDirectory(prefix='ved_bridge_graph_') as directory:
+        files = ([str(params_file)] if params_file else []) + [_param_file(overrides, directory)]
+        ros_args = ['--ros-args'] + [a for f in files for a in ('--params-file', f)]
+        graph = _Graph(log_dir, child_env)
+        try:
+            for argv in extra_processes:
+                graph.spawn(Path(argv[0]).name, list(argv))
+            deadline = None if timeout_s is None else time.monotonic() + timeout_s
+            for name in NODES:
+                if name == 'train_publisher':
+                    graph.wait_for(wanted, deadline)
+                if composed:
+                    graph.compose(name, ros_args)
+                else:
+                    graph.spawn(name, [sys.executable, '-m', MODULES[name]] + ros_args)
+            return graph.collect(passages, on_verdict, deadline)
+        finally:
+            graph.stop()
+
+
+class _Graph:
+    """The processes and the observer node of one run."""
+
+    def __init__(self, log_dir: Optional[str], env: Mapping[str, str]) -> None:
+        self.env = dict(env)
+        self.log_dir = log_dir
+        self.processes: list[tuple[str, subprocess.Popen]] = []
+        self.logs: list = []
+        self.context = Context()
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.node = rclpy.create_node('ved_bridge_graph', context=self.context)
+        self.executor.add_node(self.node)
+        self.composed_nodes: list = []
+        self.verdicts: dict[int, PassageVerdict] = {}
+        self.order: list[int] = []
+        self.node.create_subscription(topics.VERDICT.msg_type, topics.VERDICT.name,
+                                      self._on_verdict, topics.LATCHED_QOS)
+        self.on_verdict: Optional[Callable[[PassageVerdict, int], None]] = None
+
+    def spawn(self, name: str, argv: list[str]) -> None:
+        output = None
+        if self.log_dir:
+            Path(self.log_dir).mkdir(parents=True, exist_ok=True)
+            output = open(Path(self.log_dir) / f'{name}.log', 'w')
+            self.logs.append(output)
+        process = subprocess.Popen(argv, env=self.env, stdout=output,
+                                   stderr=subprocess.STDOUT if output else None)
+        self.processes.append((name, process))
+
+    def compose(self, name: str, ros_args: list[str]) -> None:
+        from .bridge_simulator import BridgeSimulator
+        from .compliance_monitor import ComplianceMonitor
+        from .train_publisher import TrainPublisher
+
+        factory = {'bridge_simulator': BridgeSimulator, 'compliance_monitor': ComplianceMonitor,
+                   'train_publisher': TrainPublisher}[name]
+        node = factory(context=self.context, cli_args=ros_args)
+        self.composed_nodes.append(node)
+        self.executor.add_node(node)
+
+    def wait_for(self, wanted: Mapping[str, int], deadline: Optional[float]) -> None:
+        """Spin until every topic has its number of subscriptions."""
+        while True:
+            missing = {t: n for t, n in wanted.items() if self.node.count_subscribers(t) < n}
+            if not missing:
+                return
+            self.executor.spin_once(timeout_sec=0.05)
+            self._check_alive()
+            if deadline is not None and time.monotonic() > deadline:
+                raise GraphError(f'subscribers missing on {missing}')
+
+    def _on_verdict(self, msg) -> None:
+        verdict, first_ns = conv.verdict_from_msg(msg)
+        if first_ns in self.verdicts:
+            return
+        self.verdicts[first_ns] = verdict
+        self.order.append(first_ns)
+        if self.on_verdict is not None:
+            self.on_verdict(verdict, first_ns)
+
+    def _check_alive(self) -> None:
+        for name, process in self.processes:
+            code = process.poll()
+            if code is not None:
+                raise GraphError(f'{name} exited early with code {code}')
+
+    def collect(self, passages: int, on_verdict,
+                deadline: Optional[float]) -> list[PassageVerdict]:
+        self.on_verdict = on_verdict
+        try:
+            while not passages or len(self.order) < passages:
+                self.executor.spin_once(timeout_sec=0.05)
+                self._check_alive()
+                if deadline is not None and time.monotonic() > deadline:
+                    raise GraphError(f'{len(self.order)} of {passages} verdicts before the '
+                                     f'timeout')
+        except KeyboardInterrupt:
+            time.sleep(0.5)
+        return [self.verdicts[k] for k in self.order]
+
+    def stop(self) -> dict[str, int]:
+        codes: dict[str, int] = {}
+        try:
+            for node in self.composed_nodes:
+                self.executor.remove_node(node)
+                node.destroy_node()
+            # the nodes first (reverse start order), the extra processes (recorder) last
+            nodes = [p for p in self.processes if p[0] in NODES][::-1]
+            extra = [p for p in self.processes if p[0] not in NODES]
+            for group in (nodes, extra):
+                for name, process in group:
+                    if process.poll() is None:
+                        process.send_signal(signal.SIGINT)
+                for name, process in group:
+                    try:
+                        codes[name] = process.wait(STOP_TIMEOUT_S)
+                    except subprocess.TimeoutExpired:
+                        process.kill()
+                        codes[name] = process.wait()
+        finally:
+            self.executor.shutdown(timeout_sec=1.0)
+            self.node.destroy_node()
+            rclpy.try_shutdown(context=self.context)
+            for log in self.logs:
+                log.close()
+        bad = {name: code for name, code in codes.items() if code not in (0, -signal.SIGINT)}
+        if bad and sys.exc_info()[0] is None:
+            raise GraphError(f'nodes exited with {bad}')
+        return codes
+
+
+def main(argv: Optional[Sequence[str]] = None) -> None:
+    """Console script ``ved_bridge_graph``."""
+    parser = argparse.ArgumentParser(
+        prog='ved_bridge_graph',
+        description='Run train publisher, bridge simulator and compliance monitor together.')
+    parser.add_argument('--scenario', default='bridge_1_veds.yaml',
+                        help='scenario YAML (path or name in config/)')
+    parser.add_argument('--params-file', help='ROS parameters file, e.g. config/nodes.yaml')
+    parser.add_argument('--train', default='HSLM-A8', help='HSLM-A name or train file')
+    parser.add_argument('--speed-kmh', type=float, default=286.5)
+    parser.add_argument('--passages', type=int, default=1, help='0: until Ctrl-C')
+    parser.add_argument('--interval-s', type=float, default=2.0)
+    parser.add_argument('--wall-time', action='store_true',
+                        help='run on wall time (default: simulated time driven by /clock)')
+    parser.add_argument('--real-time-factor', type=float, default=5.0)
+    parser.add_argument('--output-rate-hz', type=float)
+    parser.add_argument('--composed', action='store_true',
+                        help='one process, one executor (default: three processes)')
+    args = parser.parse_args(argv)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    if args.passages < 0 or not (math.isfinite(args.speed_kmh) and args.speed_kmh > 0.0):
+        parser.error('passages must be >= 0 and speed positive')
+    try:
+        verdicts = run_graph(
+            args.passages, scenario_file=args.scenario, train=args.train,
+            speed_kmh=args.speed_kmh, interval_s=args.interval_s, params_file=args.params_file,
+            use_sim_time=not args.wall_time, publish_clock=not args.wall_time,
+            real_time_factor=args.real_time_factor, output_rate_hz=args.output_rate_hz,
+            composed=args.composed)
+    except KeyboardInterrupt:
+        sys.exit(0)
+    except (GraphError, ValueError) as error:
+        print(f'ved_bridge_graph: {error}', file=sys.stderr)
+        sys.exit(1)
+    for v in verdicts:
+        print(f'{"pass" if v.passed else "FAIL"}  {v.train} at {v.speed_kmh:.1f} km/h: '
+              f'peak acceleration {v.peak_acceleration_m_per_s2:.3f} m/s^2 '
+              f'(limit {v.acceleration_limit_m_per_s2:g}), peak displacement '
+              f'{1e3 * v.peak_displacement_m:.2f} mm (limit {1e3 * v.displacement_limit_m:.2f})')
+    sys.exit(0)
+
+
+if __name__ == '__main__':
+    main()
+
+__all__ = ['GraphError', 'main', 'run_graph']

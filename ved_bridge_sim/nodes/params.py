@@ -1,0 +1,124 @@
+"""
+Parameter declaration with descriptors, and what every node's ``main`` shares.
+
+Every parameter carries a description ending in its unit, a range where it has one and
+``read_only`` for structural settings; live ones are validated by the node's on-set callback.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+import sys
+from typing import Any, Callable, Optional, Sequence
+
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
+import rclpy
+from rclpy._rclpy_pybind11 import RCLError
+from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
+                              ParameterException)
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+PACKAGE = 'ved_bridge_sim'
+STARTUP_ERRORS = (ValueError, ParameterException, InvalidParameterValueException,
+                  InvalidParameterTypeException)
+
+
+def declare(node: Node, name: str, default: Any, description: str, *,
+            value_range: Optional[tuple[float, float]] = None, read_only: bool = False,
+            constraints: str = '') -> Any:
+    """
+    Declare one parameter with a descriptor and return its value.
+
+    ``value_range`` becomes a ``floating_point_range`` for floats and an ``integer_range``
+    for ints (both inclusive); rclpy then rejects values outside it, at start and at run time.
+
+    """
+    descriptor = ParameterDescriptor(name=name, description=description, read_only=read_only,
+                                     additional_constraints=constraints)
+    if value_range is not None:
+        lo, hi = value_range
+        if isinstance(default, bool):
+            raise TypeError('a bool parameter has no range')
+        if isinstance(default, int):
+            descriptor.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=0)]
+        else:
+            descriptor.floating_point_range = [
+                FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+    return node.declare_parameter(name, default, descriptor).value
+
+
+def accept(reason: str = '') -> SetParametersResult:
+    """A successful on-set result."""
+    return SetParametersResult(successful=True, reason=reason)
+
+
+def reject(reason: str) -> SetParametersResult:
+    """A rejected on-set result carrying its reason."""
+    return SetParametersResult(successful=False, reason=reason)
+
+
+def config_dir() -> Path:
+    """
+    The package's config directory: the installed share directory, else the source tree's.
+
+    The editable install of the venv installs no data files, so the repository's ``config/``
+    (next to the package) is the fallback.
+
+    """
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        share = Path(get_package_share_directory(PACKAGE)) / 'config'
+        if share.is_dir():
+            return share
+    except (ImportError, LookupError, OSError, ValueError):
+        pass
+    return Path(__file__).resolve().parents[2] / 'config'
+
+
+def resolve_config_file(name_or_path: str) -> Path:
+    """An existing file: the path itself, else a file of that name in :func:`config_dir`."""
+    path = Path(name_or_path).expanduser()
+    if path.is_file():
+        return path
+    candidate = config_dir() / name_or_path
+    if not path.is_absolute() and candidate.is_file():
+        return candidate
+    raise ValueError(f'file {name_or_path!r} not found (nor in {str(config_dir())!r})')
+
+
+def run_node(factory: Callable[[], Node], name: str,
+             args: Optional[Sequence[str]] = None) -> int:
+    """
+    The ``main`` of every node: init, build, spin, clean exit on Ctrl-C or SIGTERM.
+
+    A node that cannot start (a bad parameter, a bad file) logs one clear line and exits 1.
+
+    """
+    rclpy.init(args=args)
+    try:
+        node = factory()
+    except STARTUP_ERRORS as error:
+        rclpy.logging.get_logger(name).fatal(f'cannot start: {error}')
+        rclpy.try_shutdown()
+        return 1
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except RCLError as error:
+        if 'context is not valid' not in str(error):
+            raise
+    finally:
+        executor.shutdown(timeout_sec=0.5)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+def exit_with(code: int) -> None:
+    """Exit the process with ``code`` (console scripts)."""
+    sys.exit(code)

@@ -1,0 +1,246 @@
+"""
+Train-passage publisher: a wheel detector with weigh-in-motion at the bridge entrance.
+
+Plays one passage or a schedule (count, interval, per-passage train and speed). Each axle is
+published on ``/train/axle_events`` when the clock reaches its entry instant, stamped with that
+instant (first-axle instant + offset / speed, to the ns), and each passage is described once on
+the latched ``/train/passage`` just before its first axle. With ``publish_clock`` the node is
+the graph's time source: it drives ``/clock`` at ``real_time_factor`` times wall time and
+schedules the axles on that simulated time.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Optional
+
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock as ClockMsg
+
+from ..physics.trains import get_train, Train
+from ..physics.units import kmh_to_m_per_s
+from . import conversions as conv
+from . import topics
+from .params import accept, declare, reject
+
+NODE_NAME = 'train_publisher'
+MIN_WALL_PERIOD_S = 0.001
+
+
+def check_speed_kmh(speed_kmh: float, what: str = 'speed_kmh') -> float:
+    """A positive finite speed [km/h], else ValueError naming it."""
+    if not (isinstance(speed_kmh, (int, float)) and math.isfinite(speed_kmh)
+            and speed_kmh > 0.0):
+        raise ValueError(f'{what} must be positive and finite, got {speed_kmh!r} km/h')
+    return float(speed_kmh)
+
+
+class TrainPublisher(Node):
+    """Emits axle-load events and passage descriptions, optionally the simulated clock."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._declare_parameters()
+        self._schedule = self._build_schedule()
+        self._events_pub = self.create_publisher(topics.AXLE_EVENTS.msg_type,
+                                                 self._p['axle_events_topic'],
+                                                 topics.EVENTS_QOS)
+        self._passage_pub = self.create_publisher(topics.PASSAGE.msg_type,
+                                                  self._p['passage_topic'], topics.LATCHED_QOS)
+        self._clock_pub = None
+        self._passage_index = 0
+        self._pending: list[conv.AxleEvent] = []
+        self._current: Optional[conv.PassageDescription] = None
+        self._next_start_ns: Optional[int] = None
+        self._done_logged = False
+        self._waiting_logged = False
+        self.events_published = 0
+        self.passages_started = 0
+        if self._p['publish_clock']:
+            self._clock_pub = self.create_publisher(ClockMsg, topics.CLOCK.name,
+                                                    topics.CLOCK_QOS)
+            start_s = self._p['clock_start_s'] or time.time()
+            self._sim_start_ns = conv.s_to_ns(start_s)
+            self._sim_now_ns = self._sim_start_ns
+            self._wall_start_ns: Optional[int] = None
+            rtf = self._p['real_time_factor']
+            period = max(self._p['clock_step_s'] / rtf, MIN_WALL_PERIOD_S)
+            self.create_timer(period, self._on_clock_tick,
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+        else:
+            self.create_timer(self._p['publish_period_s'], self._on_tick)
+        names = ', '.join(f'{t.name} at {v:g} km/h' for t, v in self._schedule[:3])
+        count = self._p['passages'] or 'unlimited'
+        self.get_logger().info(
+            f'{count} passage(s) of {names}{" ..." if len(self._schedule) > 3 else ""}, '
+            f'{self._p["interval_s"]:g} s apart'
+            + (f'; driving /clock at {self._p["real_time_factor"]:g}x real time'
+               if self._clock_pub else ''))
+
+    # ---------------------------------------------------------------------------- parameters
+
+    def _declare_parameters(self) -> None:
+        self._p = {
+            'train': declare(self, 'train', 'HSLM-A8',
+                             'HSLM-A train name (HSLM-A1..A10) or a train file (.yaml/.csv) '
+                             '[name or path]', read_only=True),
+            'speed_kmh': declare(self, 'speed_kmh', 286.5, 'Train speed [km/h]',
+                                 value_range=(1.0, 1000.0), read_only=True),
+            'schedule_trains': declare(
+                self, 'schedule_trains', Parameter.Type.STRING_ARRAY,
+                'Per-passage trains, used in turn (empty: train) [names or paths]',
+                read_only=True),
+            'schedule_speeds_kmh': declare(
+                self, 'schedule_speeds_kmh', Parameter.Type.DOUBLE_ARRAY,
+                'Per-passage speeds, used in turn (empty: speed_kmh) [km/h]', read_only=True),
+            'passages': declare(self, 'passages', 1, 'Number of passages, 0 for no end [-]',
+                                value_range=(0, 1_000_000), read_only=True),
+            'interval_s': declare(
+                self, 'interval_s', 10.0,
+                "From a passage's last axle entering to the next passage's first [s]",
+                value_range=(0.0, 100000.0), read_only=True),
+            'start_delay_s': declare(
+                self, 'start_delay_s', 1.0,
+                'From start (once min_subscribers are there) to the first axle [s]',
+                value_range=(0.0, 100000.0), read_only=True),
+            'min_subscribers': declare(
+                self, 'min_subscribers', 1,
+                'Wait for this many subscribers of the axle events before starting [-]',
+                value_range=(0, 100), read_only=True),
+            'publish_period_s': declare(
+                self, 'publish_period_s', 0.005,
+                'How often due axles are published (wall or ROS time) [s]',
+                value_range=(0.0005, 0.1), read_only=True),
+            'publish_clock': declare(
+                self, 'publish_clock', False,
+                'Drive /clock (simulated time) from this node [bool]', read_only=True),
+            'real_time_factor': declare(
+                self, 'real_time_factor', 1.0,
+                'Simulated seconds per wall second when publish_clock is on [-]',
+                value_range=(0.01, 1000.0), read_only=True),
+            'clock_step_s': declare(
+                self, 'clock_step_s', 0.01,
+                'Simulated time between /clock messages (at least 1 ms of wall time apart) '
+                '[s]', value_range=(0.0001, 1.0), read_only=True),
+            'clock_start_s': declare(
+                self, 'clock_start_s', 0.0,
+                'Simulated time of the first /clock message, 0 for the wall time at start [s]',
+                value_range=(0.0, 1.0e10), read_only=True),
+            'axle_events_topic': declare(self, 'axle_events_topic', topics.AXLE_EVENTS.name,
+                                         'Axle-load events [topic]', read_only=True),
+            'passage_topic': declare(self, 'passage_topic', topics.PASSAGE.name,
+                                     'Latched passage descriptions [topic]', read_only=True),
+        }
+
+    def _on_set_parameters(self, parameters: list[Parameter]):
+        for p in parameters:
+            if p.type_ == Parameter.Type.DOUBLE and not math.isfinite(p.value):
+                return reject(f'{p.name} must be finite, got {p.value!r}')
+            if p.name == 'schedule_speeds_kmh' and p.value is not None:
+                for v in p.value:
+                    if not (math.isfinite(v) and v > 0.0):
+                        return reject(f'schedule_speeds_kmh must be positive and finite, '
+                                      f'got {v!r}')
+        return accept()
+
+    def _build_schedule(self) -> list[tuple[Train, float]]:
+        names = list(self._p['schedule_trains'] or []) or [self._p['train']]
+        speeds = list(self._p['schedule_speeds_kmh'] or []) or [self._p['speed_kmh']]
+        trains = {name: get_train(name) for name in set(names)}
+        count = max(len(names), len(speeds))
+        return [(trains[names[k % len(names)]],
+                 check_speed_kmh(speeds[k % len(speeds)], 'schedule_speeds_kmh'))
+                for k in range(count)]
+
+    # -------------------------------------------------------------------------------- timing
+
+    def _on_clock_tick(self) -> None:
+        wall_ns = time.monotonic_ns()
+        if self._wall_start_ns is not None:
+            elapsed = wall_ns - self._wall_start_ns
+            self._sim_now_ns = self._sim_start_ns + int(elapsed * self._p['real_time_factor'])
+        self._advance(self._sim_now_ns)
+        msg = ClockMsg()
+        msg.clock = conv.time_msg(self._sim_now_ns)
+        self._clock_pub.publish(msg)
+
+    def _on_tick(self) -> None:
+        now_ns = self.get_clock().now().nanoseconds
+        if now_ns > 0:
+            self._advance(now_ns)
+
+    def _ready(self) -> bool:
+        wanted = self._p['min_subscribers']
+        have = self._events_pub.get_subscription_count()
+        if have >= wanted:
+            return True
+        if not self._waiting_logged:
+            self._waiting_logged = True
+            self.get_logger().info(f'waiting for {wanted} subscriber(s) of '
+                                   f'{self._p["axle_events_topic"]} (have {have})')
+        return False
+
+    def _advance(self, now_ns: int) -> None:
+        if self._next_start_ns is None:
+            if not self._ready():
+                return
+            if self._clock_pub is not None and self._wall_start_ns is None:
+                self._wall_start_ns = time.monotonic_ns()
+            self._next_start_ns = now_ns + conv.s_to_ns(self._p['start_delay_s'])
+        while True:
+            if not self._pending:
+                if not self._start_passage(now_ns):
+                    return
+            event = self._pending[0]
+            if event.stamp_ns > now_ns:
+                return
+            self._pending.pop(0)
+            self._events_pub.publish(conv.axle_event_msg(event))
+            self.events_published += 1
+            if not self._pending:
+                self._next_start_ns = event.stamp_ns + conv.s_to_ns(self._p['interval_s'])
+
+    def _start_passage(self, now_ns: int) -> bool:
+        count = self._p['passages']
+        if count and self._passage_index >= count:
+            if not self._done_logged:
+                self._done_logged = True
+                self.get_logger().info(f'all {count} passage(s) played')
+            return False
+        if now_ns < self._next_start_ns:
+            return False
+        train, speed_kmh = self._schedule[self._passage_index % len(self._schedule)]
+        passage = conv.PassageDescription(train, self._next_start_ns, kmh_to_m_per_s(speed_kmh))
+        self._passage_index += 1
+        self.passages_started += 1
+        self._current = passage
+        self._pending = passage.axle_events()
+        self._passage_pub.publish(conv.passage_msg(passage))
+        self.get_logger().info(
+            f'passage {self._passage_index}{"/" + str(count) if count else ""}: {train.name} '
+            f'at {speed_kmh:g} km/h, {train.n_axles} axles, first entry at '
+            f'{conv.ns_to_s(passage.first_entry_ns):.6f} s')
+        return True
+
+    @property
+    def finished(self) -> bool:
+        """All scheduled passages played (never for passages = 0)."""
+        count = self._p['passages']
+        return bool(count) and self._passage_index >= count and not self._pending
+
+
+def main(args=None) -> None:
+    """Console script ``train_publisher``."""
+    from .params import exit_with, run_node
+
+    exit_with(run_node(lambda: TrainPublisher(), NODE_NAME, args))
+
+
+if __name__ == '__main__':
+    main()
+
+__all__ = ['TrainPublisher', 'check_speed_kmh', 'main']
