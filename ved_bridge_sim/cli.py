@@ -95,7 +95,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     args_list = list(sys.argv[1:] if argv is None else argv)
     try:
         parser = build_parser(args_list)
-        args = parser.parse_args(args_list)
+        try:
+            args = parser.parse_args(args_list)
+        except SystemExit as stop:          # --help (0) or a usage error (2), already printed
+            return int(stop.code or 0)
         return int(args._run(args))
     except (InputError, ValueError, OSError) as error:
         print(f'ved-bridge: error: {error}', file=sys.stderr)

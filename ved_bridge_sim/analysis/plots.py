@@ -119,11 +119,11 @@ def plot_damping_map(positions_m: ArrayLike, inclinations_rad: ArrayLike,
                        cmap='viridis')
     fig.colorbar(mesh, ax=ax, label='total damping ratio $\\xi_T$ [%]')
     if optimum is not None:
-        ax.plot(*optimum, 'w*', ms=14, mec='k', label=f'optimum ({optimum[0]:.3f} m, '
-                f'{optimum[1]:.3f} rad)')
+        ax.plot(*optimum, 'w*', ms=14, mec='k', clip_on=False,
+                label=f'optimum ({optimum[0]:.3f} m, {optimum[1]:.3f} rad)')
     if paper_optimum is not None:
-        ax.plot(*paper_optimum, 'rx', ms=10, mew=2, label=f'paper Table 3 ({paper_optimum[0]:g} '
-                f'm, {paper_optimum[1]:g} rad)')
+        ax.plot(*paper_optimum, 'rx', ms=10, mew=2, clip_on=False,
+                label=f'paper Table 3 ({paper_optimum[0]:g} m, {paper_optimum[1]:g} rad)')
     ax.set_xlabel('damper fixing position x [m]')
     ax.set_ylabel('inclination $\\theta$ [rad]')
     ax.set_title(title)
@@ -133,24 +133,34 @@ def plot_damping_map(positions_m: ArrayLike, inclinations_rad: ArrayLike,
 
 def plot_area_curves(shear_areas_m2: ArrayLike, curves: Mapping[str, ArrayLike], path: str | Path,
                      title: str = '', limit: Optional[float] = None,
-                     ylabel: str = 'peak acceleration [m/s$^2$]') -> Path:
+                     ylabel: str = 'peak acceleration [m/s$^2$]',
+                     paper_shear_areas_m2: Optional[ArrayLike] = None,
+                     paper_curves: Optional[Mapping[str, ArrayLike]] = None) -> Path:
     """
     Peak acceleration against the shear area A (the paper's Tables 7 and 8, Fig 8b/9b).
 
     Parameters
     ----------
     shear_areas_m2 : array_like (A,)
+        Shear area of one damper [m^2].
     curves : mapping of label to array (A,)
-        E.g. ``{'N_d = 4 (ours)': ..., 'N_d = 4 (paper)': ...}``; labels containing
-        ``paper`` are drawn as markers only.
+        Our curves, e.g. ``{'N_d = 4 (ours)': ...}``.
+    paper_shear_areas_m2, paper_curves : optional
+        The published points, drawn as open markers in the colour of the curve of the same
+        position.
 
     """
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7, 4.5))
     areas = np.asarray(shear_areas_m2, dtype=float)
-    for label, series in curves.items():
-        style = 'o' if 'paper' in label else '-'
-        ax.plot(areas, np.asarray(series, dtype=float), style, label=label)
+    colours = [f'C{k}' for k in range(10)]
+    for (label, series), colour in zip(curves.items(), colours):
+        ax.plot(areas, np.asarray(series, dtype=float), '-', color=colour, label=label)
+    if paper_curves:
+        points = np.asarray(paper_shear_areas_m2, dtype=float)
+        for (label, series), colour in zip(paper_curves.items(), colours):
+            ax.plot(points, np.asarray(series, dtype=float), 'o', color=colour, mfc='none',
+                    label=label)
     if limit is not None:
         ax.axhline(limit, color='r', ls='--', lw=1.0, label=f'limit {limit:g}')
     ax.set_xlabel('shear area A of one damper [m$^2$]')

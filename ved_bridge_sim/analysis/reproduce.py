@@ -49,7 +49,9 @@ class Cell:
     """
     One published number and ours.
 
-    ``relative_error`` is ours / paper - 1 (NaN when the paper's value is 0).
+    ``relative_error`` is ours / paper - 1 (NaN when the paper's value is 0). ``comparable``
+    is False for cells that are not a like-for-like check (an imposed value, another reading,
+    another search domain); they are shown but left out of :meth:`Reproduction.largest_errors`.
 
     """
 
@@ -61,6 +63,7 @@ class Cell:
     ours: float
     convention: str
     note: str = ''
+    comparable: bool = True
 
     @property
     def relative_error(self) -> float:
@@ -82,7 +85,7 @@ class Reproduction:
 
     def largest_errors(self, count: int = 5) -> list[Cell]:
         """The cells with the largest absolute relative error."""
-        valid = [c for c in self.cells if math.isfinite(c.relative_error)]
+        valid = [c for c in self.cells if c.comparable and math.isfinite(c.relative_error)]
         return sorted(valid, key=lambda c: -abs(c.relative_error))[:count]
 
 
@@ -169,7 +172,7 @@ def total_damping(conventions: Sequence[str] = CONVENTIONS) -> list[Cell]:
             note = 'imposed (calibration)' if convention == 'paper' else ''
             cells.append(Cell('xi_T (Eq 10)', _label(name), 'total damping ratio', '%',
                               100.0 * published.value, 100.0 * system.total_damping_ratio,
-                              convention, note))
+                              convention, note, comparable=False))
     return cells
 
 
@@ -390,12 +393,15 @@ def layout_optimum(convention: str = 'paper') -> list[Cell]:
                              n_positions=11, n_inclinations=11)
         for result, domain in ((full, 'x in [0, 2.5] m'), (capped, 'x in [0, 0.08 L]')):
             row = f'{_label(name)}, {domain}'
+            same = result is capped
             cells.append(Cell('Table 3', row, 'optimal position x', 'm',
-                              published['position_m'], result.optimum_position_m, convention))
+                              published['position_m'], result.optimum_position_m, convention,
+                              comparable=same))
             cells.append(Cell('Table 3', row, 'optimal inclination theta', 'rad',
                               published['inclination_rad'], result.optimum_inclination_rad,
                               convention,
-                              f'xi_T there {100 * result.optimum_total_damping_ratio:.2f} %'))
+                              f'xi_T there {100 * result.optimum_total_damping_ratio:.2f} %',
+                              comparable=same))
     return cells
 
 

@@ -197,12 +197,27 @@ def _clean(value: Any) -> Any:
 
 
 def progress_printer(label: str, enabled: bool = True):
-    """A progress callback ``(done, total)`` writing one updating line on stderr."""
+    """
+    A progress callback ``(done, total)`` for stderr.
+
+    On a terminal one line is updated in place; otherwise a line is written at every tenth.
+
+    """
+    interactive = sys.stderr.isatty()
+    shown = {'tenth': -1}
+
     def report(done: int, total: int) -> None:
         if not enabled:
             return
-        end = '\n' if done >= total else ''
-        sys.stderr.write(f'\r{label}: {done}/{total}{end}')
+        if interactive:
+            end = '\n' if done >= total else ''
+            sys.stderr.write(f'\r{label}: {done}/{total}{end}')
+        else:
+            tenth = (10 * done) // max(total, 1)
+            if tenth == shown['tenth']:
+                return
+            shown['tenth'] = tenth
+            sys.stderr.write(f'{label}: {done}/{total}\n')
         sys.stderr.flush()
     return report
 

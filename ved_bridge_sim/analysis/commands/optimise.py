@@ -1,15 +1,136 @@
-"""``ved-bridge optimise``: placeholder until the command lands."""
+"""
+``ved-bridge optimise``: the damper layout maximising xi_T (Fig 3, Table 3), then the sizing.
+
+The layout search moves the scenario's dampers over x in [0, --position-max-m] and theta in
+[pi/4, pi/2]; ``--size`` then finds the smallest N_d (multiple of 4) and shear area A meeting the
+acceleration limit over all HSLM-A trains up to ``--max-design-speed-kmh``, with the layout fixed
+at the scenario's (the paper's Table 3 for a preset).
+"""
 
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
+
+from ...physics import eurocode
+from ...physics.dampers import symmetric_retrofit
+from ...physics.optimise import damping_map, POSITION_MAX_M, size_dampers
+from .common import (add_out_argument, add_scenario_arguments, note, out_dir, positive_float,
+                     positive_speed_kmh, progress_printer, scenario_from_args, write_csv,
+                     write_json)
+
+# Table 3, for the picture.
+PAPER_OPTIMUM = {'paper_bridge_1': (2.4, 1.05), 'paper_bridge_2': (0.776, 1.13)}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Options of ``optimise`` (none yet)."""
+    """Options of ``optimise``."""
+    add_scenario_arguments(parser)
+    parser.add_argument('--position-max-m', type=positive_float, default=POSITION_MAX_M,
+                        help='largest distance x of a damper from its support [m] (default 2.5; '
+                             'the paper\'s Table 3 is the optimum of x <= 0.08 L)')
+    parser.add_argument('--grid', type=int, default=101,
+                        help='grid nodes along x and theta for the map (default 101)')
+    parser.add_argument('--size', action='store_true',
+                        help='also find the smallest N_d and A meeting the acceleration limit')
+    parser.add_argument('--max-design-speed-kmh', type=positive_speed_kmh, default=420.0,
+                        help='highest speed of the sizing sweep [km/h] (default 420)')
+    parser.add_argument('--track-form', choices=eurocode.TRACK_FORMS, default='ballasted',
+                        help='acceleration limit 3.5 (ballasted) or 5 m/s^2 (direct fastening)')
+    parser.add_argument('--max-dampers', type=int, default=16,
+                        help='largest N_d tried by the sizing (default 16)')
+    parser.add_argument('--max-shear-area-m2', type=positive_float, default=0.2,
+                        help='largest shear area of one damper [m^2] (default 0.2)')
+    parser.add_argument('--quiet', action='store_true', help='no progress on stderr')
+    add_out_argument(parser, 'results/optimise')
 
 
 def run(args: argparse.Namespace) -> int:
-    """Not implemented yet."""
-    print('ved-bridge optimise: not implemented yet')
-    return 1
+    """Map, optimum, optional sizing; print, write CSV, JSON and PNG."""
+    if args.grid < 2:
+        raise ValueError(f'--grid must be at least 2, got {args.grid}')
+    choice = scenario_from_args(args)
+    scenario = choice.scenario
+    if scenario.retrofit is None:
+        raise ValueError('optimise needs dampers: use a preset with --dampers or a scenario '
+                         'file with a dampers section')
+    bridge = scenario.bridge
+    template = scenario.retrofit
+    position_max = min(args.position_max_m, 0.5 * bridge.span_m)
+    result = damping_map(bridge, template, scenario.linearisation, position_max, args.grid,
+                         args.grid, progress=progress_printer('map', not args.quiet))
+    print(f'# {choice.summary}')
+    print(f'# x in [0, {position_max:g}] m, theta in [pi/4, pi/2]; N_d = {template.n_dampers}, '
+          f'A = {template.shear_area_m2:g} m^2, e = {template.eccentricity_m:g} m')
+    print(f'optimum (scipy L-BFGS-B): x = {result.optimum_position_m:.4f} m, theta = '
+          f'{result.optimum_inclination_rad:.4f} rad, xi_T = '
+          f'{100 * result.optimum_total_damping_ratio:.3f} %')
+    print(f'best grid node: x = {result.grid_best_position_m:.4f} m, theta = '
+          f'{result.grid_best_inclination_rad:.4f} rad, xi_T = '
+          f'{100 * result.grid_best_total_damping_ratio:.3f} %')
+    paper_point = PAPER_OPTIMUM.get(bridge.name)
+    if paper_point is not None:
+        print(f"paper's Table 3: x = {paper_point[0]:g} m, theta = {paper_point[1]:g} rad")
+    data = {'scenario': choice.summary, 'convention': choice.convention,
+            'optimum_position_m': result.optimum_position_m,
+            'optimum_inclination_rad': result.optimum_inclination_rad,
+            'optimum_total_damping_ratio': result.optimum_total_damping_ratio,
+            'grid_best_position_m': result.grid_best_position_m,
+            'grid_best_inclination_rad': result.grid_best_inclination_rad,
+            'grid_best_total_damping_ratio': result.grid_best_total_damping_ratio}
+    if args.size:
+        if scenario.linearisation.imposed_total_damping_ratio is not None:
+            raise ValueError('sizing needs a damper model whose damping follows N_d and A; '
+                             'the scenario imposes a total damping ratio')
+        mount = template.mounts[0]
+
+        def system_for(n_dampers: int, shear_area_m2: float):
+            retrofit = symmetric_retrofit(
+                template.material, n_dampers, mount.position_m, mount.inclination_rad,
+                shear_area_m2, template.shear_thickness_m, template.eccentricity_m,
+                bridge.span_m)
+            return replace(scenario, retrofit=retrofit).modal_system()
+
+        limit = eurocode.acceleration_limit_m_per_s2(args.track_form)
+        sizing = size_dampers(system_for, args.max_design_speed_kmh, limit,
+                              shear_area_range_m2=(0.005, args.max_shear_area_m2),
+                              max_dampers=args.max_dampers,
+                              progress=progress_printer('sizing', not args.quiet))
+        for step in sizing.steps:
+            area = ('none up to the maximum' if step.shear_area_m2 is None
+                    else f'A = {step.shear_area_m2:.4f} m^2')
+            print(f'sizing N_d = {step.n_dampers:2d}: {area}; worst {step.worst_train} '
+                  f'{step.worst_peak_acceleration_m_per_s2:.3f} m/s^2 at '
+                  f'{step.worst_speed_kmh:.1f} km/h')
+        if sizing.feasible:
+            print(f'sizing result: N_d = {sizing.n_dampers}, A = {sizing.shear_area_m2:.4f} m^2 '
+                  f'(limit {limit:g} m/s^2 up to {args.max_design_speed_kmh:g} km/h)')
+        else:
+            print(f'sizing result: no N_d <= {args.max_dampers} with A <= '
+                  f'{args.max_shear_area_m2:g} m^2 meets {limit:g} m/s^2 up to '
+                  f'{args.max_design_speed_kmh:g} km/h')
+        data['sizing'] = {'n_dampers': sizing.n_dampers, 'shear_area_m2': sizing.shear_area_m2,
+                          'acceleration_limit_m_per_s2': limit,
+                          'max_design_speed_kmh': args.max_design_speed_kmh,
+                          'steps': [s.__dict__ for s in sizing.steps]}
+    directory = out_dir(args.out)
+    stem = f'optimise_{bridge.name}'
+    rows = [(float(theta), float(x), float(result.total_damping_ratio[q, k]))
+            for q, theta in enumerate(result.inclinations_rad)
+            for k, x in enumerate(result.positions_m)]
+    csv_path = write_csv(directory / f'{stem}_map.csv',
+                         ['inclination_rad', 'position_m', 'total_damping_ratio'], rows)
+    json_path = write_json(directory / f'{stem}.json', data)
+    note(f'wrote {csv_path}')
+    note(f'wrote {json_path}')
+    if not args.no_plots:
+        from ..plots import plot_damping_map
+
+        png = plot_damping_map(
+            result.positions_m, result.inclinations_rad, result.total_damping_ratio,
+            directory / f'{stem}_map.png', title=f'{bridge.name}: xi_T ({choice.convention})',
+            optimum=(result.optimum_position_m, result.optimum_inclination_rad),
+            paper_optimum=paper_point if paper_point and paper_point[0] <= position_max
+            else None)
+        note(f'wrote {png}')
+    return 0

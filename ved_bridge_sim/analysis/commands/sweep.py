@@ -1,15 +1,96 @@
-"""``ved-bridge sweep``: placeholder until the command lands."""
+"""``ved-bridge sweep``: envelope of exact peaks over trains x speeds, with Eurocode checks."""
 
 from __future__ import annotations
 
 import argparse
 
+from ...physics import eurocode
+from ...physics.sweep import compliance, default_speeds_kmh, envelope
+from .common import (add_out_argument, add_scenario_arguments, note, out_dir, positive_float,
+                     positive_speed_kmh, scenario_from_args, trains_from_args, write_csv,
+                     write_json)
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Options of ``sweep`` (none yet)."""
+    """Options of ``sweep``."""
+    add_scenario_arguments(parser)
+    parser.add_argument('--train', action='append', default=None,
+                        help='HSLM-A name or train file; repeat for several (default all HSLM-A)')
+    parser.add_argument('--min-kmh', type=positive_speed_kmh, default=100.0,
+                        help='lowest speed [km/h] (default 100)')
+    parser.add_argument('--max-kmh', type=positive_speed_kmh, default=420.0,
+                        help='highest speed [km/h] (default 420 = 1.2 x 350)')
+    parser.add_argument('--step-kmh', type=positive_float, default=1.0,
+                        help='speed step [km/h] (default 1)')
+    parser.add_argument('--refine-step-kmh', type=positive_float, default=0.1,
+                        help='step of the refinement around each maximum [km/h] (default 0.1)')
+    parser.add_argument('--track-form', choices=eurocode.TRACK_FORMS, default='ballasted',
+                        help='acceleration limit 3.5 (ballasted) or 5 m/s^2 (direct fastening)')
+    parser.add_argument('--quiet', action='store_true', help='no progress on stderr')
+    add_out_argument(parser, 'results/sweep')
 
 
 def run(args: argparse.Namespace) -> int:
-    """Not implemented yet."""
-    print('ved-bridge sweep: not implemented yet')
-    return 1
+    """Compute the envelope, print maxima and verdicts, write CSV, JSON and PNG."""
+    if args.max_kmh < args.min_kmh:
+        raise ValueError(f'--max-kmh {args.max_kmh:g} is below --min-kmh {args.min_kmh:g}')
+    choice = scenario_from_args(args)
+    trains = trains_from_args(args.train)
+    system = choice.scenario.modal_system()
+    speeds = default_speeds_kmh(args.min_kmh, args.max_kmh, args.step_kmh)
+    result = envelope(system, trains, speeds, args.refine_step_kmh,
+                      progress=None if args.quiet else note)
+    rows = compliance(result, system.bridge.span_m, args.track_form)
+    print(f'# {choice.summary}')
+    print(f'# speeds {args.min_kmh:g}..{args.max_kmh:g} km/h at {args.step_kmh:g} km/h, maxima '
+          f'refined to {args.refine_step_kmh:g} km/h; first frequency '
+          f'{system.first_frequency_hz:.3f} Hz')
+    print(f'{"train":10s} {"a_max m/s^2":>12s} {"at km/h":>8s} {"w_max mm":>9s} {"at km/h":>8s}'
+          f'  verdict')
+    for row in rows:
+        verdict = 'pass' if row.passes else (
+            'FAIL (acceleration)' if not row.acceleration_ok else 'FAIL (displacement)')
+        print(f'{row.train:10s} {row.peak_acceleration_m_per_s2:12.3f} '
+              f'{row.speed_of_peak_acceleration_kmh:8.1f} {1e3 * row.peak_displacement_m:9.3f} '
+              f'{row.speed_of_peak_displacement_kmh:8.1f}  {verdict}')
+    worst = result.worst('acceleration')
+    print(f'worst: {worst.train} {worst.value:.3f} m/s^2 at {worst.speed_kmh:.1f} km/h '
+          f'(limit {rows[0].acceleration_limit_m_per_s2:g} m/s^2)')
+    directory = out_dir(args.out)
+    stem = f'sweep_{system.bridge.name}_{"veds" if choice.scenario.retrofit else "bare"}'
+    grid_rows = []
+    for k, name in enumerate(result.train_names):
+        for j, speed in enumerate(result.speeds_kmh.tolist()):
+            grid_rows.append((name, speed, float(result.peak_acceleration_m_per_s2[k, j]),
+                              float(result.peaks.time_of_peak_acceleration_s[k, j]),
+                              float(result.peak_displacement_m[k, j]),
+                              float(result.peaks.time_of_peak_displacement_s[k, j])))
+    csv_path = write_csv(directory / f'{stem}.csv',
+                         ['train', 'speed_kmh', 'peak_acceleration_m_per_s2',
+                          'time_of_peak_acceleration_s', 'peak_displacement_m',
+                          'time_of_peak_displacement_s'], grid_rows)
+    json_path = write_json(directory / f'{stem}.json', {
+        'scenario': choice.summary, 'convention': choice.convention,
+        'first_frequency_hz': system.first_frequency_hz,
+        'total_damping_ratio': system.total_damping_ratio,
+        'maxima': [m.__dict__ for m in result.maxima],
+        'resonance_speeds_kmh': result.resonance_speeds_kmh,
+        'compliance': [dict(r.__dict__, passes=r.passes) for r in rows]})
+    note(f'wrote {csv_path}')
+    note(f'wrote {json_path}')
+    if not args.no_plots:
+        from ..plots import plot_envelope
+
+        names = list(result.train_names)
+        for quantity, values, scale, label, limit in (
+                ('acceleration', result.peak_acceleration_m_per_s2, 1.0,
+                 'peak acceleration [m/s$^2$]', rows[0].acceleration_limit_m_per_s2),
+                ('displacement', result.peak_displacement_m, 1e3, 'peak displacement [mm]',
+                 1e3 * rows[0].displacement_limit_m)):
+            png = plot_envelope(
+                result.speeds_kmh, {n: scale * values[k] for k, n in enumerate(names)},
+                directory / f'{stem}_{quantity}.png', label,
+                title=choice.summary, limit=limit,
+                resonance_speeds_kmh=result.resonance_speeds_kmh)
+            note(f'wrote {png}')
+    return 0
