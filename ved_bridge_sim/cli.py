@@ -28,6 +28,12 @@ SUBCOMMANDS: list[tuple[str, str, str]] = [
      'damper layout maximising the added damping (Fig 3), then N_d and A sizing'),
     ('reproduce', 'ved_bridge_sim.analysis.commands.reproduce',
      "the paper's Tables 4-8 side by side with ours, with relative errors"),
+    ('report', 'ved_bridge_sim.recording.report',
+     'summary table, plots and CSV of an MCAP recording'),
+    ('recover', 'ved_bridge_sim.recording.recover',
+     'rebuild a readable, indexed MCAP from a truncated or unindexed one'),
+    ('play', 'ved_bridge_sim.recording.player_node',
+     'republish an MCAP recording with its timing, a rate factor and optional /clock'),
 ]
 
 EXIT_USAGE = 2

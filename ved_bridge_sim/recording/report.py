@@ -1,0 +1,562 @@
+"""
+``ved-bridge report FILE``: summary table, plots and CSV of a recorded run (no rclpy).
+
+Decodes the suite's topics (docs/ARCHITECTURE.md) with ``mcap_ros2`` from the schemas stored in
+the file, so it works on recordings made by other tools (rosbag2, Foxglove) that use the same
+topics and types. Passages come from ``/train/passage`` (else from the peaks or verdicts, else
+the whole stream is one passage); each sample belongs to the passage whose first axle entered
+last before it.
+
+Written to ``<stem>_report/`` next to the file: ``summary.csv`` and ``summary.md`` (per passage:
+train, speed, axles announced / received / late, peak acceleration and displacement with their
+times from the streams, the simulator's exact peaks, limits, margins, the monitor's verdict and
+the verdict of the recorded streams), ``passage_<n>.png`` (acceleration and displacement vs time
+with the limit lines and the monitor's alarm state), ``peaks.png`` (peak vs passage) and one CSV
+per stream.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+from dataclasses import dataclass, field
+import json
+import math
+from pathlib import Path
+import sys
+from typing import Any, Optional
+
+import numpy as np
+
+from . import suite
+from .reading import iter_decoded, open_recording, Recording, RecordingInputError
+
+NS = 1_000_000_000
+LEVEL_NAMES = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}
+DEFAULT_ACCELERATION_LIMIT = 3.5  # EN 1990 A2.4.4.2.1(4)P, ballasted track
+
+
+def _stamp_ns(stamp: Any) -> int:
+    return int(stamp.sec) * NS + int(stamp.nanosec)
+
+
+def _float(text: Any) -> float:
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+@dataclass
+class Stream:
+    """A sampled stream: stamps and receive times [ns], values as published (z up)."""
+
+    stamp_ns: list[int] = field(default_factory=list)
+    log_ns: list[int] = field(default_factory=list)
+    value: list[float] = field(default_factory=list)
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """(stamps in ns as int64, values) sorted by stamp."""
+        t = np.asarray(self.stamp_ns, dtype=np.int64)
+        v = np.asarray(self.value, dtype=float)
+        order = np.argsort(t, kind='stable')
+        return t[order], v[order]
+
+
+@dataclass
+class Passage:
+    """One passage as announced on ``/train/passage`` (or inferred)."""
+
+    first_entry_ns: int
+    train: str
+    axle_count: int
+    speed_m_per_s: float
+
+
+@dataclass
+class RunData:
+    """Everything the report uses, decoded from one file."""
+
+    path: Path
+    acceleration: Stream = field(default_factory=Stream)
+    displacement: Stream = field(default_factory=Stream)
+    passages: list[Passage] = field(default_factory=list)
+    axle_events: list[dict[str, Any]] = field(default_factory=list)
+    peaks: list[dict[str, Any]] = field(default_factory=list)
+    verdicts: list[dict[str, Any]] = field(default_factory=list)
+    diagnostics: list[dict[str, Any]] = field(default_factory=list)
+    metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+    counts: dict[str, int] = field(default_factory=dict)
+    ignored_topics: dict[str, str] = field(default_factory=dict)
+    errors: dict[str, str] = field(default_factory=dict)
+
+
+def _status_values(status: Any) -> dict[str, str]:
+    return {kv.key: kv.value for kv in status.values}
+
+
+def load_run(recording: Recording) -> RunData:
+    """Decode the suite's topics of an open recording; other topics are listed as ignored."""
+    run = RunData(recording.path, metadata=recording.metadata(),
+                  counts=recording.message_counts())
+    channels = recording.channels()
+    usable = []
+    for topic, (channel, schema) in channels.items():
+        expected = suite.TOPIC_TYPES.get(topic)
+        found = schema.name if schema else '(no schema)'
+        if expected is None:
+            run.ignored_topics[topic] = f'not a suite topic ({found})'
+        elif found != expected:
+            run.ignored_topics[topic] = f'type {found}, expected {expected}'
+        elif topic != suite.CLOCK:
+            usable.append(topic)
+    for item in iter_decoded(recording, usable, run.errors):
+        msg, topic = item.message, item.topic
+        if topic == suite.ACCELERATION:
+            run.acceleration.stamp_ns.append(_stamp_ns(msg.header.stamp))
+            run.acceleration.log_ns.append(item.log_time_ns)
+            run.acceleration.value.append(float(msg.linear_acceleration.z))
+        elif topic == suite.DISPLACEMENT:
+            run.displacement.stamp_ns.append(_stamp_ns(msg.header.stamp))
+            run.displacement.log_ns.append(item.log_time_ns)
+            run.displacement.value.append(float(msg.point.z))
+        elif topic == suite.PASSAGE:
+            names = list(msg.name)
+            train = names[0].split('/axle_')[0] if names else '?'
+            speed = float(msg.velocity[0]) if len(msg.velocity) else math.nan
+            run.passages.append(Passage(_stamp_ns(msg.header.stamp), train, len(names), speed))
+        elif topic == suite.AXLE_EVENTS:
+            for k, name in enumerate(msg.name):
+                run.axle_events.append({
+                    'stamp_ns': _stamp_ns(msg.header.stamp), 'log_ns': item.log_time_ns,
+                    'name': name,
+                    'speed_m_per_s': float(msg.velocity[k]) if k < len(msg.velocity) else math.nan,
+                    'load_n': float(msg.effort[k]) if k < len(msg.effort) else math.nan})
+        elif topic in (suite.PASSAGE_PEAKS, suite.VERDICT):
+            for status in msg.status:
+                entry = _status_values(status)
+                entry['_stamp_ns'] = _stamp_ns(msg.header.stamp)
+                entry['_level'] = int.from_bytes(bytes([status.level]), 'little') \
+                    if isinstance(status.level, (bytes, bytearray)) else int(status.level)
+                entry['_message'] = status.message
+                (run.peaks if topic == suite.PASSAGE_PEAKS else run.verdicts).append(entry)
+        elif topic == suite.DIAGNOSTICS:
+            for status in msg.status:
+                level = status.level
+                level = level[0] if isinstance(level, (bytes, bytearray)) else int(level)
+                run.diagnostics.append({
+                    'stamp_ns': _stamp_ns(msg.header.stamp), 'log_ns': item.log_time_ns,
+                    'name': status.name, 'level': level, 'message': status.message})
+    if not run.passages:
+        stamps = sorted({e['_stamp_ns'] for e in run.peaks + run.verdicts})
+        for stamp in stamps:
+            entry = next(e for e in run.verdicts + run.peaks if e['_stamp_ns'] == stamp)
+            speed_kmh = _float(entry.get('Speed (km/h)'))
+            run.passages.append(Passage(stamp, entry.get('Train', '?'), 0, speed_kmh / 3.6))
+    run.passages.sort(key=lambda p: p.first_entry_ns)
+    unique = []
+    for passage in run.passages:  # a latched passage can be recorded twice
+        if not unique or unique[-1].first_entry_ns != passage.first_entry_ns:
+            unique.append(passage)
+    run.passages = unique
+    return run
+
+
+# ---------------------------------------------------------------------------------- analysis
+
+@dataclass
+class PassageSummary:
+    """One row of the summary table."""
+
+    index: int
+    train: str
+    speed_kmh: float
+    first_entry_s: float
+    axles_announced: int
+    axles_received: int
+    axles_late: int
+    max_event_delay_s: float
+    samples: int
+    missing_samples: int
+    peak_acceleration_m_per_s2: float
+    time_of_peak_acceleration_s: float
+    peak_displacement_m: float
+    time_of_peak_displacement_s: float
+    exact_peak_acceleration_m_per_s2: float
+    exact_peak_displacement_m: float
+    acceleration_limit_m_per_s2: float
+    displacement_limit_m: float
+    acceleration_margin_m_per_s2: float
+    displacement_margin_m: float
+    monitor_verdict: str
+    stream_verdict: str
+    start_ns: int = 0
+    end_ns: int = 0
+
+
+def _windows(run: RunData) -> list[tuple[Optional[Passage], int, int]]:
+    t_all = run.acceleration.stamp_ns + run.displacement.stamp_ns
+    lo = min(t_all) if t_all else 0
+    hi = max(t_all) + 1 if t_all else 1
+    if not run.passages:
+        return [(None, lo, hi)]
+    out = []
+    for i, passage in enumerate(run.passages):
+        start = passage.first_entry_ns if i else min(lo, passage.first_entry_ns)
+        end = run.passages[i + 1].first_entry_ns if i + 1 < len(run.passages) else hi
+        out.append((passage, start, max(end, start + 1)))
+    return out
+
+
+def _peak(stream: Stream, start: int, end: int) -> tuple[float, float, int, int]:
+    t, v = stream.arrays()
+    mask = (t >= start) & (t < end)
+    if not mask.any():
+        return math.nan, math.nan, 0, 0
+    tw, vw = t[mask], np.abs(v[mask])
+    k = int(np.argmax(vw))
+    missing = 0
+    if len(tw) > 2:
+        dt = np.diff(tw)
+        nominal = float(np.median(dt))
+        if nominal > 0:
+            missing = int(np.sum(np.round(dt / nominal) - 1).clip(min=0))
+    return float(vw[k]), tw[k] / NS, int(mask.sum()), missing
+
+
+def summarise(run: RunData, acceleration_limit: Optional[float] = None,
+              displacement_limit: Optional[float] = None,
+              late_threshold_s: float = 0.05) -> list[PassageSummary]:
+    """Per-passage rows; limits: given, else the monitor's (from its verdicts), else 3.5 m/s^2."""
+    rows = []
+    for i, (passage, start, end) in enumerate(_windows(run), start=1):
+        stamp = passage.first_entry_ns if passage else None
+        verdict = next((v for v in run.verdicts if v['_stamp_ns'] == stamp), None)
+        peaks = next((p for p in run.peaks if p['_stamp_ns'] == stamp), None)
+        if verdict is None and passage is None and run.verdicts:
+            verdict = run.verdicts[-1]
+        if peaks is None and passage is None and run.peaks:
+            peaks = run.peaks[-1]
+        a_limit = acceleration_limit if acceleration_limit is not None else _float(
+            (verdict or {}).get('Acceleration limit (m/s^2)', DEFAULT_ACCELERATION_LIMIT))
+        w_limit = displacement_limit if displacement_limit is not None else _float(
+            (verdict or {}).get('Displacement limit (m)'))
+        a_peak, a_time, n_samples, missing = _peak(run.acceleration, start, end)
+        w_peak, w_time, _, _ = _peak(run.displacement, start, end)
+        events = [e for e in run.axle_events
+                  if start <= e['stamp_ns'] < end
+                  and (passage is None or e['name'].startswith(passage.train + '/'))]
+        delays = [(e['log_ns'] - e['stamp_ns']) / NS for e in events]
+        a_margin = a_limit - a_peak
+        w_margin = w_limit - w_peak
+        if math.isnan(a_peak) and math.isnan(w_peak):
+            stream_verdict = 'no data'
+        else:
+            fails = (a_margin < 0) or (not math.isnan(w_margin) and w_margin < 0)
+            stream_verdict = 'fail' if fails else 'pass'
+        train = passage.train if passage else (verdict or peaks or {}).get('Train', '?')
+        speed = passage.speed_m_per_s * 3.6 if passage else _float(
+            (verdict or peaks or {}).get('Speed (km/h)'))
+        rows.append(PassageSummary(
+            index=i, train=train, speed_kmh=speed, first_entry_s=(stamp or start) / NS,
+            axles_announced=passage.axle_count if passage else 0,
+            axles_received=len(events), axles_late=sum(d > late_threshold_s for d in delays),
+            max_event_delay_s=max(delays) if delays else math.nan,
+            samples=n_samples, missing_samples=missing,
+            peak_acceleration_m_per_s2=a_peak, time_of_peak_acceleration_s=a_time,
+            peak_displacement_m=w_peak, time_of_peak_displacement_s=w_time,
+            exact_peak_acceleration_m_per_s2=_float(
+                (peaks or {}).get('Peak acceleration (m/s^2)')),
+            exact_peak_displacement_m=_float((peaks or {}).get('Peak displacement (m)')),
+            acceleration_limit_m_per_s2=a_limit, displacement_limit_m=w_limit,
+            acceleration_margin_m_per_s2=a_margin, displacement_margin_m=w_margin,
+            monitor_verdict=(verdict or {}).get('Verdict', 'none'),
+            stream_verdict=stream_verdict, start_ns=start, end_ns=end))
+    return rows
+
+
+# ----------------------------------------------------------------------------------- output
+
+TABLE_COLUMNS = [
+    ('#', 'index', '{}'), ('train', 'train', '{}'), ('km/h', 'speed_kmh', '{:.1f}'),
+    ('axles', None, None), ('late', 'axles_late', '{}'),
+    ('peak a (m/s^2)', 'peak_acceleration_m_per_s2', '{:.3f}'),
+    ('at (s after entry)', None, None),
+    ('exact a', 'exact_peak_acceleration_m_per_s2', '{:.3f}'),
+    ('a limit', 'acceleration_limit_m_per_s2', '{:g}'),
+    ('a margin', 'acceleration_margin_m_per_s2', '{:+.3f}'),
+    ('peak w (mm)', None, None), ('w limit (mm)', None, None),
+    ('lost samples', 'missing_samples', '{}'),
+    ('monitor', 'monitor_verdict', '{}'), ('streams', 'stream_verdict', '{}'),
+]
+
+
+def _cell(row: PassageSummary, header: str, attr: Optional[str], fmt: Optional[str]) -> str:
+    if header == 'axles':
+        return f'{row.axles_received}/{row.axles_announced}'
+    if header == 'at (s after entry)':
+        return _num(row.time_of_peak_acceleration_s - row.first_entry_s, '{:.3f}')
+    if header == 'peak w (mm)':
+        return _num(row.peak_displacement_m * 1e3, '{:.2f}')
+    if header == 'w limit (mm)':
+        return _num(row.displacement_limit_m * 1e3, '{:.2f}')
+    value = getattr(row, attr)
+    return _num(value, fmt) if isinstance(value, float) else fmt.format(value)
+
+
+def _num(value: float, fmt: str) -> str:
+    return '-' if value is None or (isinstance(value, float) and math.isnan(value)) \
+        else fmt.format(value)
+
+
+def format_table(rows: list[PassageSummary]) -> str:
+    """The summary as a Markdown table."""
+    headers = [h for h, _, _ in TABLE_COLUMNS]
+    lines = ['| ' + ' | '.join(headers) + ' |', '|' + '---|' * len(headers)]
+    for row in rows:
+        lines.append('| ' + ' | '.join(_cell(row, h, a, f) for h, a, f in TABLE_COLUMNS) + ' |')
+    return '\n'.join(lines)
+
+
+def _write_csv(path: Path, header: list[str], rows: list[list[Any]]) -> None:
+    with open(path, 'w', newline='') as stream:
+        writer = csv.writer(stream)
+        writer.writerow(header)
+        writer.writerows(rows)
+
+
+def write_csv_exports(run: RunData, rows: list[PassageSummary], folder: Path) -> list[Path]:
+    """One CSV per stream plus summary.csv; returns the paths."""
+    out = []
+    for name, stream, column in (('acceleration', run.acceleration, 'acceleration_z_m_per_s2'),
+                                 ('displacement', run.displacement, 'displacement_z_m')):
+        path = folder / f'{name}.csv'
+        _write_csv(path, ['stamp_s', 'log_time_s', column],
+                   [[s / NS, lg / NS, v] for s, lg, v in
+                    zip(stream.stamp_ns, stream.log_ns, stream.value)])
+        out.append(path)
+    path = folder / 'axle_events.csv'
+    _write_csv(path, ['stamp_s', 'log_time_s', 'axle', 'speed_m_per_s', 'load_n'],
+               [[e['stamp_ns'] / NS, e['log_ns'] / NS, e['name'], e['speed_m_per_s'],
+                 e['load_n']] for e in run.axle_events])
+    out.append(path)
+    path = folder / 'passages.csv'
+    _write_csv(path, ['first_entry_s', 'train', 'axle_count', 'speed_m_per_s'],
+               [[p.first_entry_ns / NS, p.train, p.axle_count, p.speed_m_per_s]
+                for p in run.passages])
+    out.append(path)
+    for name, entries in (('passage_peaks', run.peaks), ('verdicts', run.verdicts)):
+        keys = sorted({k for e in entries for k in e if not k.startswith('_')})
+        path = folder / f'{name}.csv'
+        _write_csv(path, ['stamp_s', 'level'] + keys,
+                   [[e['_stamp_ns'] / NS, LEVEL_NAMES.get(e['_level'], e['_level'])]
+                    + [e.get(k, '') for k in keys] for e in entries])
+        out.append(path)
+    path = folder / 'diagnostics.csv'
+    _write_csv(path, ['stamp_s', 'log_time_s', 'name', 'level', 'message'],
+               [[d['stamp_ns'] / NS, d['log_ns'] / NS, d['name'],
+                 LEVEL_NAMES.get(d['level'], d['level']), d['message']]
+                for d in run.diagnostics])
+    out.append(path)
+    path = folder / 'summary.csv'
+    fields = [f for f in PassageSummary.__dataclass_fields__]
+    _write_csv(path, fields, [[getattr(r, f) for f in fields] for r in rows])
+    out.append(path)
+    return out
+
+
+def _alarm_spans(run: RunData, start: int, end: int) -> list[tuple[float, float, int]]:
+    """(t0, t1, level) spans of the monitor's worst status level, times in ns."""
+    events = sorted((d['stamp_ns'], d['level']) for d in run.diagnostics)
+    spans = []
+    for k, (t, level) in enumerate(events):
+        t_next = events[k + 1][0] if k + 1 < len(events) else end
+        lo, hi = max(t, start), min(t_next, end)
+        if hi > lo and level in (1, 2, 3):
+            spans.append((lo, hi, level))
+    return spans
+
+
+def _alarm_states(run: RunData, start: int, end: int) -> list[tuple[int, int]]:
+    """(stamp, worst level) of every /diagnostics message in [start, end)."""
+    worst: dict[int, int] = {}
+    for d in run.diagnostics:
+        if start <= d['stamp_ns'] < end:
+            worst[d['stamp_ns']] = max(worst.get(d['stamp_ns'], 0), d['level'])
+    return sorted(worst.items())
+
+
+def write_plots(run: RunData, rows: list[PassageSummary], folder: Path) -> list[Path]:
+    """passage_<n>.png for every passage and peaks.png; returns the paths."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    colours = {1: '#f2c14e', 2: '#e4572e', 3: '#9e9e9e'}
+    out = []
+    for row in rows:
+        fig, (ax_a, ax_w, ax_s) = plt.subplots(
+            3, 1, sharex=True, figsize=(9, 7), gridspec_kw={'height_ratios': [3, 3, 1]})
+        origin = row.first_entry_s
+        for ax, stream, scale, limit, label in (
+                (ax_a, run.acceleration, 1.0, row.acceleration_limit_m_per_s2,
+                 'acceleration z (m/s$^2$)'),
+                (ax_w, run.displacement, 1e3, row.displacement_limit_m * 1e3,
+                 'displacement z (mm)')):
+            t, v = stream.arrays()
+            mask = (t >= row.start_ns) & (t < row.end_ns)
+            ax.plot(t[mask] / NS - origin, v[mask] * scale, lw=0.8, color='#1f4e79')
+            if not math.isnan(limit):
+                for sign in (1, -1):
+                    ax.axhline(sign * limit, color='#e4572e', ls='--', lw=1.0)
+                ax.text(0.995, 0.98, f'limit ±{limit:g}', transform=ax.transAxes,
+                        ha='right', va='top', fontsize=8, color='#e4572e')
+            for lo, hi, level in _alarm_spans(run, row.start_ns, row.end_ns):
+                ax.axvspan(lo / NS - origin, hi / NS - origin, color=colours[level], alpha=0.2,
+                           lw=0)
+            ax.set_ylabel(label)
+            ax.grid(alpha=0.3)
+        ax_a.set_title(f'passage {row.index}: {row.train} at {row.speed_kmh:.1f} km/h - '
+                       f'monitor {row.monitor_verdict}, streams {row.stream_verdict} '
+                       '(shaded: WARN / ERROR)', fontsize=10)
+        states = _alarm_states(run, row.start_ns, row.end_ns)
+        if states:
+            ax_s.step([t / NS - origin for t, _ in states], [lv for _, lv in states],
+                      where='post', color='#e4572e')
+        ax_s.set_yticks(list(LEVEL_NAMES), list(LEVEL_NAMES.values()), fontsize=7)
+        ax_s.set_ylim(-0.5, 3.5)
+        ax_s.set_ylabel('monitor', fontsize=8)
+        ax_s.grid(alpha=0.3)
+        ax_s.set_xlabel('time after first axle entry (s)')
+        fig.tight_layout()
+        path = folder / f'passage_{row.index}.png'
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        out.append(path)
+    fig, (ax_a, ax_w) = plt.subplots(1, 2, figsize=(10, 4))
+    index = [r.index for r in rows]
+    ax_a.plot(index, [r.peak_acceleration_m_per_s2 for r in rows], 'o-', label='recorded')
+    ax_a.plot(index, [r.exact_peak_acceleration_m_per_s2 for r in rows], 'x',
+              label='exact (simulator)')
+    ax_a.plot(index, [r.acceleration_limit_m_per_s2 for r in rows], 'r--', label='limit')
+    ax_a.set_ylabel('peak |acceleration| (m/s$^2$)')
+    ax_w.plot(index, [r.peak_displacement_m * 1e3 for r in rows], 'o-', label='recorded')
+    ax_w.plot(index, [r.exact_peak_displacement_m * 1e3 for r in rows], 'x',
+              label='exact (simulator)')
+    ax_w.plot(index, [r.displacement_limit_m * 1e3 for r in rows], 'r--', label='limit')
+    ax_w.set_ylabel('peak |displacement| (mm)')
+    for ax in (ax_a, ax_w):
+        ax.set_xlabel('passage')
+        ax.set_xticks(index)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    path = folder / 'peaks.png'
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    out.append(path)
+    return out
+
+
+@dataclass
+class ReportResult:
+    """What :func:`make_report` wrote."""
+
+    folder: Path
+    rows: list[PassageSummary]
+    table: str
+    files: list[Path]
+    notes: list[str]
+
+
+def make_report(path: Path, output_dir: Optional[Path] = None,
+                acceleration_limit: Optional[float] = None,
+                displacement_limit: Optional[float] = None,
+                late_threshold_s: float = 0.05, plots: bool = True) -> ReportResult:
+    """
+    Read a recording and write the report folder.
+
+    Raises
+    ------
+    RecordingInputError
+        Bad file (not MCAP, truncated, no summary, empty) or no suite stream in it.
+
+    """
+    path = Path(path)
+    with open_recording(path) as recording:
+        run = load_run(recording)
+    notes = [f'ignored {t}: {why}' for t, why in sorted(run.ignored_topics.items())]
+    notes += [f'could not decode {t}: {why}' for t, why in sorted(run.errors.items())]
+    if not (run.acceleration.value or run.displacement.value or run.verdicts or run.peaks):
+        found = ', '.join(f'{t} ({n})' for t, n in sorted(run.counts.items())) or 'none'
+        raise RecordingInputError(
+            f'{path}: no acceleration, displacement, peaks or verdict messages of the suite '
+            f'(topics {suite.ACCELERATION}, {suite.DISPLACEMENT}, {suite.VERDICT} with their '
+            f'contract types); topics found: {found}' + (f'; {"; ".join(notes)}' if notes else ''))
+    rows = summarise(run, acceleration_limit, displacement_limit, late_threshold_s)
+    folder = Path(output_dir) if output_dir else path.with_name(f'{path.stem}_report')
+    folder.mkdir(parents=True, exist_ok=True)
+    files = write_csv_exports(run, rows, folder)
+    if plots:
+        files += write_plots(run, rows, folder)
+    table = format_table(rows)
+    provenance = run.metadata.get(suite.PROVENANCE_RECORD, {})
+    header = [f'# Report of {path.name}', '']
+    if provenance:
+        header += [f'Recorded {provenance.get("start_time_utc", "?")} on '
+                   f'{provenance.get("host", "?")} with ved_bridge_sim '
+                   f'{provenance.get("package_version", "?")}; run configuration SHA-256 '
+                   f'{provenance.get("run_config_sha256", "?")[:16]}...', '']
+    summary_md = folder / 'summary.md'
+    summary_md.write_text('\n'.join(header + [table, ''] + [f'- {n}' for n in notes]) + '\n')
+    files.append(summary_md)
+    return ReportResult(folder, rows, table, files, notes)
+
+
+# ------------------------------------------------------------------------------------ command
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``ved-bridge report``."""
+    parser.add_argument('file', type=Path, help='MCAP recording of the suite\'s topics')
+    parser.add_argument('-o', '--output-dir', type=Path, default=None,
+                        help='report folder (default: <stem>_report next to the file)')
+    parser.add_argument('--acceleration-limit', type=float, default=None,
+                        help='limit in m/s^2 (default: the monitor\'s, else 3.5)')
+    parser.add_argument('--displacement-limit', type=float, default=None,
+                        help='limit in m (default: the monitor\'s, else none)')
+    parser.add_argument('--late-threshold', type=float, default=0.05, metavar='SECONDS',
+                        help='an axle event received later than this after its stamp is late')
+    parser.add_argument('--no-plots', action='store_true', help='tables and CSV only')
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``ved-bridge report``: 0 when the report was written, 1 for a bad file."""
+    try:
+        result = make_report(args.file, args.output_dir, args.acceleration_limit,
+                             args.displacement_limit, args.late_threshold, not args.no_plots)
+    except RecordingInputError as err:
+        print(f'report: {err}', file=sys.stderr)
+        return 1
+    print(result.table)
+    for note in result.notes:
+        print(f'note: {note}')
+    print(f'report: {result.folder}')
+    for path in result.files:
+        if path.suffix == '.png':
+            print(f'  plot: {path}')
+    return 0
+
+
+def report_json(result: ReportResult) -> str:
+    """The rows as JSON (for scripts and the demo)."""
+    return json.dumps([r.__dict__ for r in result.rows], default=str, indent=1)
+
+
+def main(argv: Optional[list[str]] = None) -> int:
+    """Stand-alone entry point (``python -m ved_bridge_sim.recording.report``)."""
+    parser = argparse.ArgumentParser(prog='ved-bridge report', description=__doc__)
+    add_arguments(parser)
+    return run(parser.parse_args(argv))
+
+
+if __name__ == '__main__':
+    sys.exit(main())
