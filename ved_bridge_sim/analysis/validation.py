@@ -15,6 +15,7 @@ from ..physics.scenario import paper_scenario
 from .reproduce import Cell, Reproduction
 
 SIZING_SPEEDS_KMH = (250.0, 320.0, 420.0)
+SIZING_AREA_RANGE_M2 = (0.01, 0.2)
 
 
 def _fmt(value: float) -> str:
@@ -54,7 +55,7 @@ def sizing_rows(progress: Optional[Callable[[str], None]] = None) -> list[tuple]
             result = size_dampers(
                 lambda n, a, name=name: paper_scenario(name, True, 'paper', n_dampers=n,
                                                        shear_area_m2=a).modal_system(),
-                speed, 3.5, area_tolerance_m2=1e-3)
+                speed, 3.5, shear_area_range_m2=SIZING_AREA_RANGE_M2, area_tolerance_m2=1e-3)
             rows.append((name, speed, result))
             if progress:
                 progress(f'sizing {name} up to {speed:g} km/h')
@@ -157,6 +158,8 @@ def validation_markdown(result: Reproduction, images: dict[str, str],
     add('## Table 4: design trains at the critical speed\n')
     add(f'![Fig 4]({images["history_paper_bridge_1"]})\n')
     add(f'![Fig 5]({images["history_paper_bridge_2"]})\n')
+    add(f'![Fig 6]({images["design_paper_bridge_1"]}) '
+        f'![Fig 7]({images["design_paper_bridge_2"]})\n')
     add(cells_table(s['Table 4'], with_note=False))
     add('\nThe bare-deck errors of bridge 2 (-1.6 % acceleration, -1.4 % displacement) are '
         'independent of the dampers; we solve exactly, so they are the paper\'s numerics or '
@@ -212,7 +215,12 @@ def validation_markdown(result: Reproduction, images: dict[str, str],
     add('|---|---:|---:|---:|---|---:|---:|')
     for name, speed, r in sizing:
         n = '-' if r.n_dampers is None else str(r.n_dampers)
-        a = 'none <= 0.2' if r.shear_area_m2 is None else f'{r.shear_area_m2:.3f}'
+        if r.shear_area_m2 is None:
+            a = 'none <= 0.2'
+        elif r.shear_area_m2 <= SIZING_AREA_RANGE_M2[0]:
+            a = f'<= {SIZING_AREA_RANGE_M2[0]:.3f}'
+        else:
+            a = f'{r.shear_area_m2:.3f}'
         add(f'| {reproduce._label(name)} | {speed:g} | {n} | {a} | {r.worst_train} | '
             f'{r.worst_peak_acceleration_m_per_s2:.3f} | {r.worst_speed_kmh:.1f} |')
     add('\nThe paper sizes on the design train at one speed (Tables 7, 8: N_d = 4, A = 0.12 '

@@ -1,0 +1,38 @@
+"""docs/VALIDATION.md is generated from the reproduction and stays true to it."""
+
+from pathlib import Path
+
+import pytest
+
+from ved_bridge_sim.analysis import reproduce, validation
+
+DOC = Path(__file__).resolve().parents[1] / 'docs' / 'VALIDATION.md'
+IMAGE_KEYS = [f'{kind}_{name}' for kind in ('map', 'history', 'design', 'table6', 'area')
+              for name in ('paper_bridge_1', 'paper_bridge_2')]
+
+
+@pytest.fixture(scope='module')
+def result():
+    return reproduce.reproduce('paper')
+
+
+def test_markdown_has_every_table(result):
+    text = validation.validation_markdown(
+        result, {k: f'img/{k}.png' for k in IMAGE_KEYS},
+        {'consistent': reproduce.table_4('consistent')}, reproduce.xi_t_readings(), [])
+    for heading in ('## Table 1', '## Table 3', '## Table 4', '## Table 5', '## Table 6',
+                    '## Tables 7 and 8', '## Critical speeds', "## The paper's inconsistencies",
+                    '## xi_T'):
+        assert heading in text
+    assert text.count('| paper |') > 60
+
+
+def test_committed_document_matches_the_reproduction(result):
+    # The tables of docs/VALIDATION.md must be what the code computes now: regenerate with
+    # `ved-bridge reproduce --validation docs/VALIDATION.md --images docs/img`.
+    if not DOC.is_file():
+        pytest.skip('docs/VALIDATION.md not generated yet')
+    text = DOC.read_text()
+    for section in ('Table 4', 'Tables 7 and 8', 'Table 5', 'Table 6'):
+        with_note = section not in ('Table 4', 'Tables 7 and 8')
+        assert validation.cells_table(result.sections[section], with_note) in text, section
