@@ -106,6 +106,26 @@ def test_bad_yaml_and_train_files(tmp_path, capsys):
     assert 'load' in capsys.readouterr().err
 
 
+def test_scenario_files(tmp_path, capsys):
+    config = Path(__file__).resolve().parents[1] / 'config' / 'bridge_1_veds.yaml'
+    assert cli.main(['passage', '--bridge', str(config), '--speed-kmh', '286.5', '--no-plots',
+                     '--out', str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert 'convention paper' in out and 'peak acceleration 3.19' in out
+    modes = tmp_path / 'modes.yaml'
+    modes.write_text('bridge: paper_bridge_1\nsolver: {n_modes: eurocode}\n')
+    assert cli.main(['passage', '--bridge', str(modes), '--speed-kmh', '286.5', '--no-plots',
+                     '--out', str(tmp_path)]) == 0
+    assert '3 mode(s)' in capsys.readouterr().out          # n3 = 28.6 Hz < 30 Hz
+    assert cli.main(['passage', '--bridge', str(config), '--convention', 'printed',
+                     '--speed-kmh', '200']) == 2
+    assert 'solver.convention' in capsys.readouterr().err
+    fractional = tmp_path / 'fractional.yaml'
+    fractional.write_text('bridge: paper_bridge_1\ndampers: paper\nsolver: {model: fractional}\n')
+    assert cli.main(['sweep', '--bridge', str(fractional)]) == 2
+    assert 'linearised' in capsys.readouterr().err
+
+
 def test_bad_input_as_a_process_has_no_traceback():
     done = _run('passage', '--train', 'A99', '--speed-kmh', '200')
     assert done.returncode == 2

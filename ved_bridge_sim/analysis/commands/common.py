@@ -36,8 +36,9 @@ def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
         help='damper reading of Eq 8-10 for a preset: consistent (default), paper '
              "(the paper's xi_T imposed), printed (Eq 5e as printed)")
     parser.add_argument(
-        '--modes', default='1', type=_modes,
-        help='number of bending modes, or "eurocode" for the EN 1990 A2 cut-off (default 1)')
+        '--modes', default=None, type=_modes,
+        help='number of bending modes, or "eurocode" for the EN 1990 A2 cut-off (default 1 for '
+             'a preset, the file\'s solver.n_modes for a scenario file)')
     parser.add_argument(
         '--damper-stiffness', action=argparse.BooleanOptionalAction, default=None,
         help='include P^T K_D P (default: on for the consistent reading, off for paper/printed '
@@ -132,6 +133,9 @@ def scenario_from_args(args: argparse.Namespace) -> ScenarioChoice:
             raise ValueError('--convention applies to a preset; for a scenario file set '
                              'solver.convention in the file')
         scenario = load_scenario(bridge)
+        if scenario.model != 'linearised':
+            raise ValueError(f'{bridge}: solver.model {scenario.model!r} is not available in '
+                             'the offline commands; they solve the linearised model')
         if not args.dampers:
             scenario = scenario.without_dampers()
         lin = scenario.linearisation
@@ -147,8 +151,9 @@ def scenario_from_args(args: argparse.Namespace) -> ScenarioChoice:
         raise ValueError(f'unknown bridge {bridge!r}: expected one of '
                          f'{", ".join(BRIDGE_PRESETS)} or a scenario .yaml file')
     modes = args.modes
-    n_modes = scenario.bridge.eurocode_mode_count() if modes == 'eurocode' else int(modes)
-    scenario = replace(scenario, n_modes=n_modes)
+    if modes is not None:
+        n_modes = scenario.bridge.eurocode_mode_count() if modes == 'eurocode' else int(modes)
+        scenario = replace(scenario, n_modes=n_modes)
     return ScenarioChoice(scenario, label, convention, stiffness)
 
 
