@@ -23,7 +23,8 @@ from ved_bridge_sim.physics.dampers import Eq3Coefficients
 from ved_bridge_sim.physics.units import KMH_PER_M_PER_S
 
 SPEEDS_KMH = np.arange(100.0, 420.5, 1.0)
-PAPER_TRAIN = {'paper_bridge_1': 'HSLM-A8', 'paper_bridge_2': 'HSLM-A2'}
+# the paper's train of each bridge and the resonance order i it studies (v_i = n0 D / i)
+PAPER_TRAIN = {'paper_bridge_1': ('HSLM-A8', 1), 'paper_bridge_2': ('HSLM-A2', 4)}
 
 # EXAMPLE ONLY, not a published material: Eq 3 with A0 (1 + mu) = 2.152 MPa at T0 = 20 C and
 # W = 0 (the paper's G_E), nu = 1.65e6 J/(m^3 K) (rho c_p of a polymer, 1100 kg/m^3 x
@@ -82,19 +83,24 @@ def damping_ratio(system):
 def comparison(out_dir, plt):
     """Table 1 and the envelope figures."""
     all_trains = trains.hslm_a_trains()
-    print('| bridge | model | n0 [Hz] | xi_1 [%] | v_res paper train [km/h] '
-          '| max acc [m/s2] (train, km/h) | max disp [mm] (train, km/h) |')
-    print('|---|---|---|---|---|---|---|')
+    print('| bridge | model | n0 [Hz] | xi_1 [%] | v_i = n0 D / i [km/h] '
+          '| paper train near v_i: max acc [m/s2] (km/h) '
+          '| all HSLM-A: max acc [m/s2] (train, km/h) | max disp [mm] (train, km/h) |')
+    print('|---|---|---|---|---|---|---|---|')
     for name in ('paper_bridge_1', 'paper_bridge_2'):
-        paper_train = trains.hslm_a(PAPER_TRAIN[name])
+        paper_train = trains.hslm_a(PAPER_TRAIN[name][0])
+        order = PAPER_TRAIN[name][1]
         fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
         for label, system in models(name):
             s = summary(system, all_trains)
             n0 = system.first_frequency_hz
-            v_res = n0 * paper_train.coach_length_m * KMH_PER_M_PER_S
+            v_res = n0 * paper_train.coach_length_m / order * KMH_PER_M_PER_S
+            near = np.arange(round(0.85 * v_res), round(1.15 * v_res), 0.1)
+            local = peaks_of(system, [paper_train], near).peak_acceleration_m_per_s2[0]
             acc, disp = s['acc'], s['disp']
             print(f'| {name[-1]} | {label} | {n0:.3f} | {100 * damping_ratio(system):.2f} | '
-                  f'{v_res:.1f} | {acc[2]:.3f} ({acc[0]}, {acc[1]:.1f}) | '
+                  f'{v_res:.1f} (i = {order}) | {local.max():.3f} ({near[np.argmax(local)]:.1f})'
+                  f' | {acc[2]:.3f} ({acc[0]}, {acc[1]:.1f}) | '
                   f'{1e3 * disp[2]:.3f} ({disp[0]}, {disp[1]:.1f}) |')
             if label == 'no VEDs' or 'paper' in label:
                 continue
@@ -154,11 +160,10 @@ def temperature(out_dir, plt):
                     g_end = 1e-6 * run.storage_modulus_pa[i, -1, 0]
                     extra = (f'| {run.peak_acceleration_m_per_s2[i]:.3f} ({near[i]:.1f} km/h) '
                              f'| {g_end:.3f} | {1e-3 * run.energy_j_per_m3[i, -1, 0]:.0f}')
-                    axes[col].plot(SPEEDS_KMH, s['peaks'].peak_acceleration_m_per_s2.max(axis=0),
-                                   label=f'{label}, {temperature_c:.0f} C')
-                else:
-                    axes[col].plot(SPEEDS_KMH, s['peaks'].peak_acceleration_m_per_s2.max(axis=0),
-                                   ':', label=f'{label}, {temperature_c:.0f} C')
+                colour = 'tab:blue' if temperature_c < 30.0 else 'tab:red'
+                axes[col].plot(SPEEDS_KMH, s['peaks'].peak_acceleration_m_per_s2.max(axis=0),
+                               '-' if label == 'fractional' else ':', color=colour,
+                               label=f'{label}, {temperature_c:.0f} C')
                 print(f'| {name[-1]} | {temperature_c:.0f} | '
                       f'{1e-6 * material.storage_modulus_pa:.3f} | {label} | '
                       f'{acc[2]:.3f} ({acc[0]}, {acc[1]:.1f}) | {1e3 * disp[2]:.3f} {extra} |')
