@@ -272,31 +272,25 @@ def _eval(coef: NDArray, mu: NDArray, tau: NDArray, derivative: int = 0) -> NDAr
     return terms.sum(axis=1).real
 
 
-def _real_sum(values: NDArray) -> NDArray:
-    """Re sum over the last (short) axis; faster than .sum(axis=-1).real for a few terms."""
-    total = values[..., 0].real.copy()
-    for j in range(1, values.shape[-1]):
-        total += values[..., j].real
-    return total
-
-
 def _envelope_bound(coef: NDArray, mu: NDArray, durations: NDArray) -> NDArray:
     """
-    Rigorous bound of |y| over segments (flat: coef (M, J), mu (M, J), durations (M,)).
+    Rigorous bound of |y| over segments (exponent-major: coef (J, M), mu (J, M), durations (M,)).
 
     With mu_0 the exponent of the largest coefficient, |Re z| <= |z| and
     z = exp(mu_0 tau) [sum_j c_j + sum_j c_j (exp((mu_j - mu_0) tau) - 1)], with
     |exp(x) - 1| <= min(|x| max(1, exp(Re x)), 1 + max(1, exp(Re x))). Near resonance the
     forced and free terms turn together and the bound is close to the local envelope.
     """
-    rows = np.arange(coef.shape[0])
-    mu0 = mu[rows, np.argmax(np.abs(coef), axis=1)]
-    rel = mu - mu0[:, None]
-    dur = durations[:, None]
-    grow_rel = np.maximum(1.0, np.exp(rel.real * dur))
-    spread = np.minimum(np.abs(rel) * dur * grow_rel, 1.0 + grow_rel)
-    grow0 = np.maximum(1.0, np.exp(mu0.real * durations))
-    return grow0 * (np.abs(coef.sum(axis=1)) + (np.abs(coef) * spread).sum(axis=1))
+    amplitude = np.abs(coef)
+    mu0 = np.take_along_axis(mu, np.argmax(amplitude, axis=0)[None, :], axis=0)[0]
+    total = coef.sum(axis=0)
+    spread_sum = np.zeros(durations.shape)
+    for j in range(coef.shape[0]):
+        rel = mu[j] - mu0
+        grow_rel = np.maximum(1.0, np.exp(rel.real * durations))
+        spread_sum += amplitude[j] * np.minimum(np.abs(rel) * durations * grow_rel,
+                                                1.0 + grow_rel)
+    return np.maximum(1.0, np.exp(mu0.real * durations)) * (np.abs(total) + spread_sum)
 
 
 def segment_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDArray,
@@ -309,6 +303,7 @@ def segment_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDAr
     coef : ndarray (K, E, J) complex
         Coefficients of K independent cases, E segments each.
     mu : ndarray (K, J) complex
+        Exponents, Re mu <= 0.
     starts, durations : ndarray (K, E)
         Segment start times and lengths [s] (zero-length segments are allowed).
 
@@ -319,33 +314,39 @@ def segment_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDAr
     time : ndarray (K,)
         Where it is reached [s].
 
+    Notes
+    -----
+    y is continuous at events (every transient starts with y = y' = y'' = 0), so the end of a
+    segment is the start of the next: the exact event values give a lower bound. Segments whose
+    rigorous bound (sum |c_j|, then the envelope bound) cannot beat it are skipped; the others
+    are sampled at SAMPLES_PER_PERIOD points per period of the fastest exponential (in pieces of
+    PIECE_SAMPLES samples, by the recurrence z(tau + h) = z(tau) exp(mu h)), and sampled maxima
+    that the linear-interpolation error bound M2 h^2 / 8 leaves in the running are refined by
+    Newton on y' = 0, clamped to their piece so that corner maxima are kept.
+
     """
-    n_k, n_e, _ = coef.shape
-    rows = np.arange(n_k)
+    n_k, n_e, n_j = coef.shape
     if np.any(mu.real > 0.0):
         raise ValueError('segment_extrema needs a stable system (Re mu <= 0)')
-    # y is continuous at events (every transient starts with y = y' = y'' = 0), so the end of a
-    # segment is the start of the next; only the very last end needs evaluating.
-    start_values = np.abs(_real_sum(coef))
-    last_end = np.abs((coef[:, -1, :] * np.exp(mu * durations[:, -1:])).sum(axis=1).real)
+    c = np.ascontiguousarray(np.moveaxis(coef, 2, 0))          # (J, K, E)
+    m = np.ascontiguousarray(mu.T)                               # (J, K)
+    rows = np.arange(n_k)
+    start_values = np.abs(c.real.sum(axis=0))
+    last = (c[:, :, -1] * np.exp(m * durations[None, :, -1])).real.sum(axis=0)
     at = np.argmax(start_values, axis=1)
     best = start_values[rows, at]
     best_time = starts[rows, at]
-    tail_wins = last_end > best
-    best = np.where(tail_wins, last_end, best)
+    tail_wins = np.abs(last) > best
+    best = np.where(tail_wins, np.abs(last), best)
     best_time = np.where(tail_wins, starts[:, -1] + durations[:, -1], best_time)
-    # |y| <= sum_j |c_j| on a segment (Re mu <= 0); after the first pass the tighter envelope
-    # bound where that is not enough
-    abs_coef = np.abs(coef)
-    bound = abs_coef[:, :, 0].copy()
-    for j in range(1, abs_coef.shape[2]):
-        bound += abs_coef[:, :, j]
+    amplitude = np.abs(c)                                        # (J, K, E)
+    bound = amplitude.sum(axis=0)                                # |y| <= sum |c_j| (Re mu <= 0)
     bound[durations <= 0.0] = 0.0
-    omega_max = np.abs(mu.imag).max(axis=1)
-    abs_mu = np.abs(mu)
+    omega_max = np.abs(m.imag).max(axis=0)                       # (K,)
+    abs_mu = np.abs(m)
 
     # Two passes: the most promising segments of each case first (they usually hold the peak
-    # and raise the lower bound), then every segment whose bound still exceeds it.
+    # and raise the lower bound), then every other segment whose bound still exceeds it.
     first = np.zeros((n_k, n_e), bool)
     ranked = bound.copy()
     for _ in range(min(FIRST_PASS_SEGMENTS, n_e)):
@@ -355,10 +356,9 @@ def segment_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDAr
     for mask in (first, ~first):
         if mask is not first:
             loose = (bound > best[:, None]) & mask
-            bound[loose] = _envelope_bound(coef[loose], mu[np.nonzero(loose)[0]],
-                                           durations[loose])
-        active = (bound > best[:, None] * (1.0 + 1e-13)) & mask
-        ks, es = np.nonzero(active)          # row-major: ks is sorted
+            lk, le = np.nonzero(loose)
+            bound[lk, le] = _envelope_bound(c[:, lk, le], m[:, lk], durations[lk, le])
+        ks, es = np.nonzero((bound > best[:, None] * (1.0 + 1e-13)) & mask)   # ks sorted
         if ks.size == 0:
             continue
         dur = durations[ks, es]
@@ -369,64 +369,63 @@ def segment_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDAr
         n_pieces = -(-(counts - 1) // (PIECE_SAMPLES - 1))
         seg_of = np.repeat(np.arange(ks.size), n_pieces)
         piece = np.arange(seg_of.size) - np.repeat(np.cumsum(n_pieces) - n_pieces, n_pieces)
-        offset = piece * (PIECE_SAMPLES - 1) * step[seg_of]
         h = step[seg_of]
+        offset = piece * (PIECE_SAMPLES - 1) * h
         n_samples = np.minimum(PIECE_SAMPLES, counts[seg_of] - piece * (PIECE_SAMPLES - 1))
         piece_length = (n_samples - 1) * h
-        mu_p = mu[ks[seg_of], :]
-        c_p = coef[ks[seg_of], es[seg_of], :] * np.exp(mu_p * offset[:, None])
-        # samples by recurrence: z_j(tau + h) = z_j(tau) exp(mu_j h)
-        ratio = np.exp(mu_p * h[:, None])
-        values = np.empty((seg_of.size, PIECE_SAMPLES))
-        z = c_p.copy()
+        case_p = ks[seg_of]
+        mu_p = m[:, case_p]                                      # (J, P)
+        z = c[:, case_p, es[seg_of]] * np.exp(mu_p * offset)     # (J, P)
+        ratio = np.exp(mu_p * h)
+        values = np.empty((PIECE_SAMPLES, seg_of.size))          # sample-major
         for k in range(PIECE_SAMPLES):
-            values[:, k] = np.abs(_real_sum(z))
+            values[k] = np.abs(z.real.sum(axis=0))
             z *= ratio
-        values[np.arange(PIECE_SAMPLES)[None, :] >= n_samples[:, None]] = -np.inf
+        for k in range(2, PIECE_SAMPLES):
+            values[k][n_samples <= k] = -np.inf
         is_max = np.ones(values.shape, bool)
-        is_max[:, 1:] &= values[:, 1:] >= values[:, :-1]
-        is_max[:, :-1] &= values[:, :-1] >= values[:, 1:]
-        # rigorous: between samples k, k+1, |y| <= max(|y_k|, |y_k+1|) + M2 h^2 / 8 (linear
-        # interpolation error, M2 >= |y''| on the segment); refine only where that can win
-        curvature = (abs_coef[ks, es, :] * abs_mu[ks, :] ** 2).sum(axis=1)
-        piece_best = values.max(axis=1)
-        case_best = np.maximum(best[ks[seg_of]], piece_best)
-        slack = (curvature[seg_of] * h * h / 8.0 - case_best)[:, None]
-        pair = np.maximum(values[:, :-1], values[:, 1:])
+        is_max[1:] &= values[1:] >= values[:-1]
+        is_max[:-1] &= values[:-1] >= values[1:]
+        # rigorous: between samples k, k+1, |y| <= max(|y_k|, |y_k+1|) + M2 h^2 / 8, with
+        # M2 >= |y''| on the segment; refine only maxima that can still win
+        curvature = (amplitude[:, ks, es] * abs_mu[:, ks] ** 2).sum(axis=0)[seg_of]
+        piece_best = values.max(axis=0)
+        case_best = np.maximum(best[case_p], piece_best)
+        slack = curvature * h * h / 8.0 - case_best
         open_pair = np.zeros(values.shape, bool)
-        open_pair[:, :-1] = pair + slack > 0.0
-        open_pair[:, 1:] |= open_pair[:, :-1]
-        p_c, sample_c = np.nonzero(is_max & open_pair)
+        open_pair[:-1] = np.maximum(values[:-1], values[1:]) + slack > 0.0
+        open_pair[1:] |= open_pair[:-1]
+        sample_c, p_c = np.nonzero(is_max & open_pair)
         refined_tau = np.full(values.shape, np.nan)
         if p_c.size:
             t = sample_c * h[p_c]
-            c_c, mu_c = c_p[p_c], mu_p[p_c]
+            c_c = c[:, case_p[p_c], es[seg_of[p_c]]] * np.exp(mu_p[:, p_c] * offset[p_c])
+            mu_c = mu_p[:, p_c]
             lo = np.maximum(0.0, t - h[p_c])
             hi = np.minimum(piece_length[p_c], t + h[p_c])
             for _ in range(NEWTON_ITERATIONS):
-                terms = c_c * np.exp(mu_c * t[:, None]) * mu_c
-                d1 = _real_sum(terms)
-                d2 = _real_sum(terms * mu_c)
+                terms = c_c * np.exp(mu_c * t) * mu_c
+                d1 = terms.real.sum(axis=0)
+                d2 = (terms * mu_c).real.sum(axis=0)
                 with np.errstate(divide='ignore', invalid='ignore'):
                     t_new = t - d1 / d2
                 t = np.clip(np.where(np.isfinite(t_new), t_new, t), lo, hi)
-            refined = np.abs(_real_sum(c_c * np.exp(mu_c * t[:, None])))
-            keep = refined >= values[p_c, sample_c]
-            values[p_c[keep], sample_c[keep]] = refined[keep]
-            refined_tau[p_c[keep], sample_c[keep]] = t[keep]
-        arg = np.argmax(values, axis=1)
-        rows_p = np.arange(seg_of.size)
-        tau_best = np.where(np.isnan(refined_tau[rows_p, arg]), arg * h, refined_tau[rows_p, arg])
-        seg_value = values[rows_p, arg]
-        seg_time = starts[ks[seg_of], es[seg_of]] + offset + tau_best
-        ks = ks[seg_of]
-        # best per case: segments are grouped by case because ks is sorted
-        case_start = np.flatnonzero(np.r_[True, np.diff(ks) != 0])
-        case_of = ks[case_start]
-        top_value = np.maximum.reduceat(seg_value, case_start)
-        is_top = seg_value == np.repeat(top_value, np.diff(np.r_[case_start, ks.size]))
-        top_index = np.minimum.reduceat(np.where(is_top, np.arange(ks.size), ks.size),
-                                        case_start)
+            refined = np.abs((c_c * np.exp(mu_c * t)).real.sum(axis=0))
+            keep = refined >= values[sample_c, p_c]
+            values[sample_c[keep], p_c[keep]] = refined[keep]
+            refined_tau[sample_c[keep], p_c[keep]] = t[keep]
+        piece_best = values.max(axis=0)
+        arg = np.argmax(values == piece_best[None, :], axis=0)
+        columns = np.arange(seg_of.size)
+        tau_best = refined_tau[arg, columns]
+        tau_best = np.where(np.isnan(tau_best), arg * h, tau_best)
+        seg_time = starts[case_p, es[seg_of]] + offset + tau_best
+        # best per case: pieces are grouped by case because ks is sorted
+        case_start = np.flatnonzero(np.r_[True, np.diff(case_p) != 0])
+        case_of = case_p[case_start]
+        top_value = np.maximum.reduceat(piece_best, case_start)
+        is_top = piece_best == np.repeat(top_value, np.diff(np.r_[case_start, case_p.size]))
+        top_index = np.minimum.reduceat(np.where(is_top, columns, case_p.size), case_start)
         better = top_value > best[case_of]
         best[case_of[better]] = top_value[better]
         best_time[case_of[better]] = seg_time[top_index[better]]
