@@ -128,7 +128,7 @@ class BridgeSimulator(Node):
                 'Events stamped more than this ahead of the clock are rejected [s]',
                 value_range=(0.0, 3600.0)),
             'max_catch_up_s': declare(
-                self, 'max_catch_up_s', 5.0,
+                self, 'max_catch_up_s', 30.0,
                 'A forward clock jump longer than this skips samples instead of publishing '
                 'them all at once [s]', value_range=(0.1, 3600.0), read_only=True),
             'status_period_s': declare(

@@ -317,6 +317,16 @@ def verdict_from_msg(msg: DiagnosticArray) -> tuple[PassageVerdict, int]:
     return verdict, stamp_ns(msg.header.stamp)
 
 
+def level_byte(level: Level) -> bytes:
+    """DiagnosticStatus.level (a byte) of a level."""
+    return bytes([int(level)])
+
+
+def level_of(value: bytes | int) -> Level:
+    """The Level of a DiagnosticStatus.level (bytes in rclpy)."""
+    return Level(value[0] if isinstance(value, (bytes, bytearray)) else int(value))
+
+
 @dataclass(frozen=True)
 class StatusReport:
     """A node status for ``/diagnostics``: level, message and unit-carrying key/values."""
@@ -332,7 +342,7 @@ def status_msg(reports: Sequence[StatusReport], now_ns: int) -> DiagnosticArray:
     """DiagnosticArray of node statuses, stamped now."""
     msg = DiagnosticArray()
     msg.header.stamp = time_msg(now_ns)
-    msg.status = [DiagnosticStatus(level=int(r.level), name=r.name, message=r.message,
+    msg.status = [DiagnosticStatus(level=level_byte(r.level), name=r.name, message=r.message,
                                    hardware_id=r.hardware_id,
                                    values=[KeyValue(key=k, value=v) for k, v in r.values])
                   for r in reports]
@@ -344,7 +354,7 @@ def status_from_msg(msg: DiagnosticArray, name: Optional[str] = None) -> list[St
     out = []
     for s in msg.status:
         if name is None or s.name == name:
-            out.append(StatusReport(s.name, Level(s.level), s.message,
+            out.append(StatusReport(s.name, level_of(s.level), s.message,
                                     tuple((kv.key, kv.value) for kv in s.values),
                                     s.hardware_id))
     return out

@@ -137,6 +137,7 @@ def run_graph(passages: int = 1, *, scenario_file: str = 'bridge_1_veds.yaml',
     if use_sim_time and publish_clock:
         # the same wall-time slack for late events at any speed-up
         overrides['bridge_simulator']['latency_budget_s'] = max(0.05, 0.02 * real_time_factor)
+        overrides['bridge_simulator']['max_catch_up_s'] = max(30.0, 10.0 * real_time_factor)
     if output_rate_hz is not None:
         overrides['bridge_simulator']['output_rate_hz'] = float(output_rate_hz)
     wanted = {topics.AXLE_EVENTS.name: 1, topics.ACCELERATION.name: 1,

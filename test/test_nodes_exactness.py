@@ -1,0 +1,180 @@
+"""
+The published time history equals the offline library's for the same passage, to 1e-9 of
+its peak: on wall time and on sim time, in one process and across processes.
+
+"The same passage" is the axles as they were emitted: their entry instants are integer ns
+stamps, so the reference train is built from the received stamps (offset = (t_k - t_1) v).
+Rounding the instants to the ns alone would change a 12.8 Hz response by ~1e-7 of its peak.
+"""
+
+import os
+import signal
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+
+from ved_bridge_sim.nodes.bridge_simulator import BridgeSimulator
+from ved_bridge_sim.nodes.probe import GraphProbe, spin_until
+from ved_bridge_sim.nodes.train_publisher import TrainPublisher
+from ved_bridge_sim.physics.scenario import paper_scenario
+from ved_bridge_sim.physics.solver import passage_peaks, time_history
+from ved_bridge_sim.physics.trains import Train
+
+RATE_HZ = 400.0
+SPEED_KMH = 200.0
+TRAIN_YAML = """name: short_train
+axles:
+  - {offset_m: 0.0, load_n: 170000.0}
+  - {offset_m: 2.5, load_n: 170000.0}
+  - {offset_m: 15.0, load_n: 190000.0}
+  - {offset_m: 17.5, load_n: 190000.0}
+  - {offset_m: 24.0, load_n: 120000.0}
+"""
+
+
+def overrides(**values):
+    return [Parameter(k, value=v) for k, v in values.items()]
+
+
+def passage_complete(probe):
+    """The exact peaks arrived and both streams reached the end of that passage."""
+    if not probe.peaks or not probe.acceleration or not probe.displacement:
+        return False
+    end_ns = max(e.stamp_ns for e in probe.events) + 400_000_000
+    return min(probe.acceleration[-1][0], probe.displacement[-1][0]) > end_ns
+
+
+def reference_check(probe, system):
+    """Compare the received streams with time_history for the received axles."""
+    events = sorted(probe.events, key=lambda e: e.stamp_ns)
+    assert len(events) == 5
+    first_ns = events[0].stamp_ns
+    speed = events[0].speed_m_per_s
+    offsets = [(e.stamp_ns - first_ns) / 1e9 * speed for e in events]
+    train = Train('short_train', offsets, [e.load_n for e in events])
+    stamps, acc = probe.stream('acceleration')
+    d_stamps, disp = probe.stream('displacement')
+    count = min(stamps.size, d_stamps.size)
+    stamps, acc, disp = stamps[:count], acc[:count], disp[:count]
+    np.testing.assert_array_equal(stamps, d_stamps[:count])
+    # no lost or repeated sample: a regular grid at 1 / RATE_HZ
+    assert np.all(np.diff(stamps) == int(1e9 / RATE_HZ))
+    window = (stamps >= first_ns - 100_000_000)
+    times = (stamps[window] - first_ns) / 1e9
+    assert times[-1] > (train.length_m + system.bridge.span_m) / speed
+    ref = time_history(system, train, speed, times_s=times)
+    peak_a = np.max(np.abs(ref.acceleration_m_per_s2))
+    peak_w = np.max(np.abs(ref.displacement_m))
+    assert np.max(np.abs(acc[window] - ref.acceleration_m_per_s2)) <= 1e-9 * peak_a
+    assert np.max(np.abs(disp[window] - ref.displacement_m)) <= 1e-9 * peak_w
+    # the exact peaks: the library's, on ROS time
+    exact = passage_peaks(system, train, speed)
+    got = probe.peaks[0]
+    assert got.first_entry_ns == first_ns and got.train == 'short_train'
+    assert got.peaks.peak_acceleration_m_per_s2 == pytest.approx(
+        exact.peak_acceleration_m_per_s2, rel=1e-12)
+    assert got.peaks.time_of_peak_acceleration_s == pytest.approx(
+        first_ns / 1e9 + exact.time_of_peak_acceleration_s, abs=1e-6)
+    assert got.peaks.peak_displacement_m == pytest.approx(exact.peak_displacement_m, rel=1e-12)
+    return exact
+
+
+@pytest.fixture
+def train_file(tmp_path):
+    path = tmp_path / 'short_train.yaml'
+    path.write_text(TRAIN_YAML)
+    return str(path)
+
+
+@pytest.mark.parametrize('sim_time', [False, True], ids=['wall_time', 'sim_time'])
+def test_exact_in_one_process(train_file, sim_time):
+    context = Context()
+    rclpy.init(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    nodes = []
+    try:
+        simulator = BridgeSimulator(context=context, parameter_overrides=overrides(
+            scenario_file='bridge_2_veds.yaml', output_rate_hz=RATE_HZ, use_sim_time=sim_time))
+        probe = GraphProbe(context=context)
+        publisher = TrainPublisher(context=context, parameter_overrides=overrides(
+            train=train_file, speed_kmh=SPEED_KMH, passages=1, start_delay_s=0.3,
+            min_subscribers=2, publish_clock=sim_time, real_time_factor=2.0))
+        nodes = [simulator, probe, publisher]
+        for node in nodes:
+            executor.add_node(node)
+        assert spin_until(executor, lambda: passage_complete(probe), 30.0)
+        assert simulator.late_axles == 0 and simulator.rejected_events == 0
+        system = paper_scenario('paper_bridge_2', True, 'paper').modal_system()
+        reference_check(probe, system)
+    finally:
+        for node in nodes:
+            node.destroy_node()
+        executor.shutdown()
+        rclpy.try_shutdown(context=context)
+
+
+@pytest.mark.parametrize('bridge, train, speed_kmh', [
+    ('paper_bridge_1', 'A8', 286.5), ('paper_bridge_2', 'A2', 218.867)])
+@pytest.mark.parametrize('with_dampers', [False, True])
+def test_default_rate_samples_the_peak_within_half_a_percent(bridge, train, speed_kmh,
+                                                             with_dampers):
+    # 400 Hz: 12.8 Hz is sampled 31 times per period, 1 - cos(pi / 31) = 0.5 %
+    from ved_bridge_sim.physics.trains import hslm_a
+    from ved_bridge_sim.physics.units import kmh_to_m_per_s
+    system = paper_scenario(bridge, with_dampers, 'paper').modal_system()
+    speed = kmh_to_m_per_s(speed_kmh)
+    exact = passage_peaks(system, hslm_a(train), speed)
+    for phase in np.linspace(0.0, 1.0, 7, endpoint=False):
+        times = (phase + np.arange(0, int(8.0 * RATE_HZ))) / RATE_HZ
+        sampled = time_history(system, hslm_a(train), speed, times_s=times)
+        assert np.max(np.abs(sampled.acceleration_m_per_s2)) >= (
+            1 - 0.005) * exact.peak_acceleration_m_per_s2
+
+
+def _script(name):
+    return os.path.join(os.path.dirname(sys.executable), name)
+
+
+@pytest.mark.parametrize('sim_time', [False, True], ids=['wall_time', 'sim_time'])
+def test_exact_across_processes(train_file, sim_time):
+    env = dict(os.environ)
+    flag = 'true' if sim_time else 'false'
+    simulator = subprocess.Popen(
+        [_script('bridge_simulator'), '--ros-args', '-p', 'scenario_file:=bridge_2_veds.yaml',
+         '-p', f'output_rate_hz:={RATE_HZ}', '-p', f'use_sim_time:={flag}'],
+        env=env, stderr=subprocess.PIPE, text=True)
+    context = Context()
+    rclpy.init(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    probe = GraphProbe(context=context)
+    executor.add_node(probe)
+    publisher = None
+    try:
+        # the probe hears the simulator before any axle runs
+        assert spin_until(executor, lambda: probe.acceleration or (
+            sim_time and probe.count_publishers('/bridge/midspan/acceleration')), 30.0)
+        publisher = subprocess.Popen(
+            [_script('train_publisher'), '--ros-args', '-p', f'train:={train_file}',
+             '-p', f'speed_kmh:={SPEED_KMH}', '-p', 'passages:=1', '-p', 'start_delay_s:=0.5',
+             '-p', 'min_subscribers:=2', '-p', f'publish_clock:={flag}',
+             '-p', 'real_time_factor:=2.0'], env=env, stderr=subprocess.PIPE, text=True)
+        assert spin_until(executor, lambda: passage_complete(probe), 60.0)
+        system = paper_scenario('paper_bridge_2', True, 'paper').modal_system()
+        reference_check(probe, system)
+    finally:
+        probe.destroy_node()
+        executor.shutdown()
+        rclpy.try_shutdown(context=context)
+        processes = [p for p in (publisher, simulator) if p is not None]
+        for process in processes:
+            process.send_signal(signal.SIGINT)
+        outputs = [p.communicate(timeout=20)[1] for p in processes]
+    assert publisher.returncode == 0, outputs[0]
+    assert simulator.returncode == 0, outputs[1]
+    assert 'late' not in outputs[1] and 'rejected' not in outputs[1]
