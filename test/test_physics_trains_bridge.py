@@ -159,3 +159,14 @@ def test_bridge_validation(field, value):
 def test_bridge_preset_unknown():
     with pytest.raises(ValueError, match='unknown bridge'):
         bridge_preset('golden_gate')
+
+
+def test_deck_checks():
+    checks = PAPER_BRIDGE_1.deck_checks()
+    assert checks.frequency_within_limits          # 3.18 Hz in 3.15..7.44 Hz
+    assert checks.en1991_damping_ratio == pytest.approx(0.01)
+    low = PAPER_BRIDGE_1.with_damping_ratio(0.01)
+    soft = Bridge('soft', 30.0, 83.8e9, 25000.0, 0.01, first_circular_frequency_rad_per_s=15.0)
+    assert not soft.deck_checks().frequency_within_limits
+    assert 'OUTSIDE' in soft.deck_checks().lines()[0]
+    assert 'inside' in low.deck_checks().lines()[0]

@@ -110,9 +110,53 @@ class Bridge:
         """EN 1991-2 Table 6.6 lower bound (+ Figure 6.15 interaction damping) for this deck."""
         return eurocode.en1991_damping_ratio(self.deck_type, self.span_m, with_interaction)
 
+    def deck_checks(self) -> 'DeckChecks':
+        """The EN 1991-2 checks of the bare deck (Figure 6.10 frequency range, Table 6.6)."""
+        n0 = self.natural_frequency_hz(1)
+        try:
+            lower, upper = eurocode.first_frequency_limits_hz(self.span_m)
+        except ValueError:
+            lower, upper = math.nan, math.nan
+        return DeckChecks(n0, lower, upper, self.damping_ratio,
+                          self.en1991_damping_ratio(with_interaction=True))
+
     def with_damping_ratio(self, damping_ratio: float) -> 'Bridge':
         """A copy with another structural damping ratio."""
         return replace(self, damping_ratio=damping_ratio)
+
+
+@dataclass(frozen=True)
+class DeckChecks:
+    """
+    EN 1991-2 checks of a deck.
+
+    ``first_frequency_hz`` against the Figure 6.10 range [Hz] (NaN outside 4..100 m spans);
+    the damping ratio used against the Table 6.6 lower bound plus the Figure 6.15 term.
+
+    """
+
+    first_frequency_hz: float
+    frequency_lower_limit_hz: float
+    frequency_upper_limit_hz: float
+    damping_ratio: float
+    en1991_damping_ratio: float
+
+    @property
+    def frequency_within_limits(self) -> bool:
+        """n0 inside the Figure 6.10 range (outside it EN 1991-2 asks for a dynamic analysis)."""
+        return self.frequency_lower_limit_hz <= self.first_frequency_hz <= \
+            self.frequency_upper_limit_hz
+
+    def lines(self) -> list[str]:
+        """Human-readable summary."""
+        inside = 'inside' if self.frequency_within_limits else 'OUTSIDE'
+        return [
+            f'first frequency n0 = {self.first_frequency_hz:.3f} Hz, {inside} the EN 1991-2 '
+            f'Fig 6.10 range {self.frequency_lower_limit_hz:.2f}..'
+            f'{self.frequency_upper_limit_hz:.2f} Hz',
+            f'structural damping {100 * self.damping_ratio:.2f} % (EN 1991-2 Table 6.6 + '
+            f'Fig 6.15: {100 * self.en1991_damping_ratio:.2f} %)',
+        ]
 
 
 def _is_number(value: object) -> bool:

@@ -42,6 +42,8 @@ def run(args: argparse.Namespace) -> int:
                       progress=None if args.quiet else note)
     rows = compliance(result, system.bridge.span_m, args.track_form)
     print(f'# {choice.summary}')
+    for line in system.bridge.deck_checks().lines():
+        print(f'# {line}')
     print(f'# speeds {args.min_kmh:g}..{args.max_kmh:g} km/h at {args.step_kmh:g} km/h, maxima '
           f'refined to {args.refine_step_kmh:g} km/h; first frequency '
           f'{system.first_frequency_hz:.3f} Hz')
