@@ -71,7 +71,7 @@ def write_suite_file(path, extra_topic=False):
             event = JointState(name=[names[i]], position=[0.0], velocity=[79.58],
                                effort=[170e3])
             event.header.stamp = _time(stamp)
-            delay = int(0.2 * NS) if (k, i) == (0, 2) else 1_000_000  # one late event
+            delay = int(0.3 * NS) if (k, i) == (0, 2) else 1_000_000  # one late event
             put(suite.AXLE_EVENTS, stamp, event, delay)
         level = 2 if amplitude > 3.5 else 0
         verdict = DiagnosticArray(status=[_status(level, {

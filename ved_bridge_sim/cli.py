@@ -34,6 +34,8 @@ SUBCOMMANDS: list[tuple[str, str, str]] = [
      'rebuild a readable, indexed MCAP from a truncated or unindexed one'),
     ('play', 'ved_bridge_sim.recording.player_node',
      'republish an MCAP recording with its timing, a rate factor and optional /clock'),
+    ('demo', 'ved_bridge_sim.demo',
+     "the digital twin end to end: bridge 1, HSLM-A8 at resonance, without and with VEDs"),
 ]
 
 EXIT_USAGE = 2

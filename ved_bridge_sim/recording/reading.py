@@ -12,10 +12,11 @@ tools (rosbag2, Foxglove) decode as long as their types are ROS 2 ``.msg`` schem
 from __future__ import annotations
 
 from dataclasses import dataclass
+import json
 import os
 from pathlib import Path
 import struct
-from typing import Iterator, Optional, Sequence
+from typing import Any, Iterator, Optional, Sequence
 import zlib
 
 from mcap.exceptions import McapError
@@ -136,6 +137,21 @@ class Recording:
     def metadata(self) -> dict[str, dict[str, str]]:
         """Metadata records by name (the last one wins)."""
         return {record.name: dict(record.metadata) for record in self.reader.iter_metadata()}
+
+    def metadata_records(self) -> list[tuple[str, dict[str, str]]]:
+        """Every metadata record as (name, values), in file order."""
+        return [(record.name, dict(record.metadata)) for record in self.reader.iter_metadata()]
+
+    def node_parameters(self) -> dict[str, dict[str, Any]]:
+        """Node -> parameters from the recorder's ``ved_bridge_sim.node_parameters`` records."""
+        out: dict[str, dict[str, Any]] = {}
+        for name, values in self.metadata_records():
+            if name == 'ved_bridge_sim.node_parameters' and 'node' in values:
+                try:
+                    out[values['node']] = json.loads(values.get('parameters_json', '{}'))
+                except ValueError:
+                    continue
+        return out
 
     def message_counts(self) -> dict[str, int]:
         """Topic -> message count (from Statistics)."""

@@ -16,7 +16,9 @@ Timing: ``log_time`` is the receive time on the recorder's clock (sim time with
 ``use_sim_time``; messages that arrive before the first ``/clock`` get its first value),
 ``publish_time`` the sender's source timestamp, as rosbag2 does.
 
-SIGINT and SIGTERM finish the file (summary, Statistics, footer). Chunks close every
+SIGINT and SIGTERM finish the file (summary, Statistics, footer) after taking the messages
+still queued (up to 3 s). The subscriptions keep the last 10000 messages, so a burst that the
+recorder takes a moment to write is not dropped. Chunks close every
 ``chunk_duration_s`` and are synced, so a SIGKILL loses at most the open chunk and
 ``ved-bridge recover`` rebuilds the index. A path that cannot be written, or too little free
 space, stops the node at start with one clear line; a write error later (disk full) stops the
@@ -57,6 +59,7 @@ from .suite import NODE_PARAMETERS_RECORD, PROVENANCE_RECORD, RUN_END_RECORD, SU
 from .writer import COMPRESSIONS, McapRecordingWriter, RecordingError
 
 HIDDEN_TOPICS = ('/rosout', '/parameter_events')
+DRAIN_LIMIT_S = 3.0  # at most this long to take queued messages after SIGINT / SIGTERM
 
 
 class RecorderStartError(ValueError):
@@ -169,7 +172,7 @@ class McapRecorder(Node):
             ('topics', list(SUITE_TOPICS), 'topics to record (names)'),
             ('all_topics', False, 'record every topic discovered (bool)'),
             ('exclude_topics', list(HIDDEN_TOPICS), 'topics never recorded with all_topics'),
-            ('queue_depth', 1000, 'subscription history depth (messages)'),
+            ('queue_depth', 10000, 'subscription history depth (messages)'),
             ('chunk_size_bytes', 262144, 'close a chunk at this size (bytes)'),
             ('chunk_duration_s', 0.5, 'close and sync a chunk at this age (s, wall time)'),
             ('compression', '', 'chunk compression: empty, zstd or lz4'),
@@ -448,9 +451,24 @@ class McapRecorder(Node):
         return self.failure is None
 
 
+def drain(executor: Any, recorder: McapRecorder, quiet_s: float = 0.2,
+          limit_s: float = DRAIN_LIMIT_S) -> None:
+    """After a stop request, take what is still queued until ``quiet_s`` without a message."""
+    deadline = time.monotonic() + limit_s
+    last_count, last_change = recorder.message_count, time.monotonic()
+    while time.monotonic() < deadline and time.monotonic() - last_change < quiet_s:
+        executor.spin_once(timeout_sec=0.02)
+        if recorder.message_count != last_count:
+            last_count, last_change = recorder.message_count, time.monotonic()
+
+
 def main(args: Optional[Sequence[str]] = None) -> int:
     """Console script ``mcap_recorder``: record until SIGINT / SIGTERM (exit 0) or a failure."""
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except rclpy.exceptions.RCLError as err:
+        print(f'mcap_recorder: cannot start: {err}', file=sys.stderr)
+        return 1
     stop = {'signal': None}
 
     def on_signal(signum: int, _frame: Any) -> None:
@@ -469,6 +487,8 @@ def main(args: Optional[Sequence[str]] = None) -> int:
     try:
         while stop['signal'] is None and not recorder.stop_requested:
             executor.spin_once(timeout_sec=0.1)
+        if recorder.failure is None:
+            drain(executor, recorder)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except rclpy.exceptions.RCLError as err:

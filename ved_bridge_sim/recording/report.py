@@ -34,6 +34,7 @@ from .reading import iter_decoded, open_recording, Recording, RecordingInputErro
 NS = 1_000_000_000
 LEVEL_NAMES = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}
 DEFAULT_ACCELERATION_LIMIT = 3.5  # EN 1990 A2.4.4.2.1(4)P, ballasted track
+DEFAULT_LATE_THRESHOLD_S = 0.2
 
 
 def _stamp_ns(stamp: Any) -> int:
@@ -89,6 +90,14 @@ class RunData:
     counts: dict[str, int] = field(default_factory=dict)
     ignored_topics: dict[str, str] = field(default_factory=dict)
     errors: dict[str, str] = field(default_factory=dict)
+    node_parameters: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+    def latency_budget_s(self) -> Optional[float]:
+        """The simulator's latency budget [s] if its parameters were recorded."""
+        for values in self.node_parameters.values():
+            if isinstance(values.get('latency_budget_s'), (int, float)):
+                return float(values['latency_budget_s'])
+        return None
 
 
 def _status_values(status: Any) -> dict[str, str]:
@@ -98,7 +107,8 @@ def _status_values(status: Any) -> dict[str, str]:
 def load_run(recording: Recording) -> RunData:
     """Decode the suite's topics of an open recording; other topics are listed as ignored."""
     run = RunData(recording.path, metadata=recording.metadata(),
-                  counts=recording.message_counts())
+                  counts=recording.message_counts(),
+                  node_parameters=recording.node_parameters())
     channels = recording.channels()
     usable = []
     for topic, (channel, schema) in channels.items():
@@ -195,7 +205,8 @@ class PassageSummary:
 
 
 def _windows(run: RunData) -> list[tuple[Optional[Passage], int, int]]:
-    t_all = run.acceleration.stamp_ns + run.displacement.stamp_ns
+    t_all = (run.acceleration.stamp_ns + run.displacement.stamp_ns
+             + [e['stamp_ns'] for e in run.axle_events])
     lo = min(t_all) if t_all else 0
     hi = max(t_all) + 1 if t_all else 1
     if not run.passages:
@@ -226,8 +237,17 @@ def _peak(stream: Stream, start: int, end: int) -> tuple[float, float, int, int]
 
 def summarise(run: RunData, acceleration_limit: Optional[float] = None,
               displacement_limit: Optional[float] = None,
-              late_threshold_s: float = 0.05) -> list[PassageSummary]:
-    """Per-passage rows; limits: given, else the monitor's (from its verdicts), else 3.5 m/s^2."""
+              late_threshold_s: Optional[float] = None) -> list[PassageSummary]:
+    """
+    Per-passage rows.
+
+    Limits: given, else the monitor's (from its verdicts), else 3.5 m/s^2 and none. An axle
+    event is late when the recorder received it more than ``late_threshold_s`` after its stamp
+    (default: the simulator's recorded ``latency_budget_s``, else 0.2 s).
+
+    """
+    if late_threshold_s is None:
+        late_threshold_s = run.latency_budget_s() or DEFAULT_LATE_THRESHOLD_S
     rows = []
     for i, (passage, start, end) in enumerate(_windows(run), start=1):
         stamp = passage.first_entry_ns if passage else None
@@ -471,7 +491,7 @@ class ReportResult:
 def make_report(path: Path, output_dir: Optional[Path] = None,
                 acceleration_limit: Optional[float] = None,
                 displacement_limit: Optional[float] = None,
-                late_threshold_s: float = 0.05, plots: bool = True) -> ReportResult:
+                late_threshold_s: Optional[float] = None, plots: bool = True) -> ReportResult:
     """
     Read a recording and write the report folder.
 
@@ -523,8 +543,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='limit in m/s^2 (default: the monitor\'s, else 3.5)')
     parser.add_argument('--displacement-limit', type=float, default=None,
                         help='limit in m (default: the monitor\'s, else none)')
-    parser.add_argument('--late-threshold', type=float, default=0.05, metavar='SECONDS',
-                        help='an axle event received later than this after its stamp is late')
+    parser.add_argument('--late-threshold', type=float, default=None, metavar='SECONDS',
+                        help='an axle event recorded later than this after its stamp is late '
+                             '(default: the simulator\'s latency budget, else 0.2)')
     parser.add_argument('--no-plots', action='store_true', help='tables and CSV only')
 
 
