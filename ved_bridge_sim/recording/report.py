@@ -385,25 +385,44 @@ def write_csv_exports(run: RunData, rows: list[PassageSummary], folder: Path) ->
     return out
 
 
-def _alarm_spans(run: RunData, start: int, end: int) -> list[tuple[float, float, int]]:
-    """(t0, t1, level) spans of the monitor's worst status level, times in ns."""
-    events = sorted((d['stamp_ns'], d['level']) for d in run.diagnostics)
-    spans = []
-    for k, (t, level) in enumerate(events):
-        t_next = events[k + 1][0] if k + 1 < len(events) else end
-        lo, hi = max(t, start), min(t_next, end)
-        if hi > lo and level in (1, 2, 3):
-            spans.append((lo, hi, level))
-    return spans
+MONITOR_PREFIX = 'compliance_monitor'
 
 
 def _alarm_states(run: RunData, start: int, end: int) -> list[tuple[int, int]]:
-    """(stamp, worst level) of every /diagnostics message in [start, end)."""
-    worst: dict[int, int] = {}
-    for d in run.diagnostics:
-        if start <= d['stamp_ns'] < end:
-            worst[d['stamp_ns']] = max(worst.get(d['stamp_ns'], 0), d['level'])
-    return sorted(worst.items())
+    """
+    (stamp, level) steps of the alarm state in [start, end).
+
+    The compliance monitor's status level when it is recorded, else the worst last level over
+    all statuses.
+
+    """
+    entries = sorted((d['stamp_ns'], d['name'], d['level']) for d in run.diagnostics)
+    if any(name.startswith(MONITOR_PREFIX) for _, name, _ in entries):
+        entries = [e for e in entries if e[1].startswith(MONITOR_PREFIX)]
+    last: dict[str, int] = {}
+    steps: list[tuple[int, int]] = []
+    for stamp, name, level in entries:
+        if stamp >= end:
+            break
+        last[name] = level
+        worst = max(last.values())
+        if steps and steps[-1][0] == stamp:
+            steps[-1] = (stamp, worst)
+        elif not steps or steps[-1][1] != worst:
+            steps.append((stamp, worst))
+    return [(max(t, start), level) for k, (t, level) in enumerate(steps)
+            if k + 1 >= len(steps) or steps[k + 1][0] > start]
+
+
+def _alarm_spans(run: RunData, start: int, end: int) -> list[tuple[int, int, int]]:
+    """(t0, t1, level) spans of WARN, ERROR or STALE alarm state, times in ns."""
+    steps = _alarm_states(run, start, end)
+    spans = []
+    for k, (t, level) in enumerate(steps):
+        t_next = steps[k + 1][0] if k + 1 < len(steps) else end
+        if level in (1, 2, 3) and t_next > t:
+            spans.append((t, t_next, level))
+    return spans
 
 
 def write_plots(run: RunData, rows: list[PassageSummary], folder: Path) -> list[Path]:
@@ -440,6 +459,7 @@ def write_plots(run: RunData, rows: list[PassageSummary], folder: Path) -> list[
                        '(shaded: WARN / ERROR)', fontsize=10)
         states = _alarm_states(run, row.start_ns, row.end_ns)
         if states:
+            states.append((row.end_ns, states[-1][1]))
             ax_s.step([t / NS - origin for t, _ in states], [lv for _, lv in states],
                       where='post', color='#e4572e')
         ax_s.set_yticks(list(LEVEL_NAMES), list(LEVEL_NAMES.values()), fontsize=7)
