@@ -107,3 +107,26 @@ def test_streaming_engine_matches_offline_solver():
     offline = fr.fractional_time_history(fr.fractional_system(scenario), train, speed, times)
     assert np.max(np.abs(live[:, 0] - offline.displacement_m)) < 1e-12
     assert np.max(np.abs(live[:, 2] - offline.acceleration_m_per_s2)) < 1e-9
+
+
+def test_deck_without_dampers_falls_back_to_the_exact_modal_model():
+    from dataclasses import replace
+    bare = replace(paper_scenario('paper_bridge_1', with_dampers=False), model='fractional')
+    engine = make_streaming_engine(bare)
+    engine.add_axle(0.0, 190e3, 80.0)
+    assert engine.evaluate(0.2)[0] > 0.0
+    peaks = fr.fractional_envelope(bare, [hslm_a('HSLM-A8')], [286.5])
+    assert peaks.peak_acceleration_m_per_s2[0, 0] == pytest.approx(7.54, rel=0.01)  # paper 7.50
+
+
+def test_three_modes_against_fft_reference():
+    system = fr.fractional_system(paper_scenario('paper_bridge_1', convention='consistent',
+                                                 n_modes=3))
+    assert system.n_modes == 3 and system.fractional_n_per_m.shape == (3, 3)
+    train = hslm_a('HSLM-A8')
+    speed = 286.5 / KMH_PER_M_PER_S
+    peaks = fr.fractional_batch_peaks(system, [train], [speed]).case((0, 0))
+    reference = fr.fft_reference(system, train, speed, step_s=1e-3, pad_factor=4.0)
+    acc, disp = reference.peaks()
+    assert peaks.peak_acceleration_m_per_s2 == pytest.approx(acc, rel=1e-4)
+    assert peaks.peak_displacement_m == pytest.approx(disp, rel=1e-4)

@@ -36,7 +36,7 @@ from scipy.optimize import nnls
 
 from .bridge import Bridge
 from .dampers import Eq3Coefficients, participation_matrix, VedRetrofit
-from .modal import build_modal_system, Linearisation
+from .modal import build_modal_system, Linearisation, ModalSystem
 from .solver import (batch_peaks, event_sequence, event_states, free_vibration_duration_s,
                      mode_shapes_at, passage_duration_s, Peaks, StreamingResponse, TimeHistory,
                      unit_response)
@@ -337,8 +337,16 @@ def build_fractional_system(bridge: Bridge, retrofit: VedRetrofit,
 
 
 def fractional_system(scenario, kernel: Optional[KernelApproximation] = None,
-                      ) -> FractionalModalSystem:
-    """The fractional model of a :class:`.scenario.Scenario` (its dampers and options)."""
+                      ) -> FractionalModalSystem | ModalSystem:
+    """
+    The fractional model of a :class:`.scenario.Scenario` (its dampers and options).
+
+    A deck without dampers has no fractional term: its (exact) :class:`.modal.ModalSystem` is
+    returned, which every function here accepts as well.
+
+    """
+    if scenario.retrofit is None:
+        return scenario.modal_system()
     return build_fractional_system(scenario.bridge, scenario.retrofit, scenario.linearisation,
                                    scenario.n_modes, kernel)
 
