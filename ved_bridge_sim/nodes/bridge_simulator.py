@@ -84,6 +84,7 @@ class BridgeSimulator(Node):
         self.rejected_events = 0
         self.duplicate_events = 0
         self.clock_resets = 0
+        self.engine_failures = 0
         self.passages_published = 0
         self._late_since_status = 0
         self._rejected_since_status = 0
@@ -225,8 +226,12 @@ class BridgeSimulator(Node):
         self._remember(key)
         if self._epoch_ns is None:
             self._start_grid(now_ns - self._budget_ns)
-        late = self._engine.add_axle(self._engine_time_s(event.stamp_ns), event.load_n,
-                                     event.speed_m_per_s)
+        try:
+            late = self._engine.add_axle(self._engine_time_s(event.stamp_ns), event.load_n,
+                                         event.speed_m_per_s)
+        except (KeyError, ValueError) as error:
+            self._engine_failure(f'adding axle {event.name}', error)
+            return
         self.events_accepted += 1
         if late and self.samples_published:
             lateness_s = self._engine.time_s - self._engine_time_s(event.stamp_ns)
@@ -301,13 +306,26 @@ class BridgeSimulator(Node):
             if next_close is not None and next_close < sample_ns:
                 self._close_passages(sample_ns)
                 next_close = min((p.close_ns for p in self._passages), default=None)
-            w, _, a = self._engine.evaluate(self._engine_time_s(sample_ns))
+            try:
+                w, _, a = self._engine.evaluate(self._engine_time_s(sample_ns))
+            except (KeyError, ValueError) as error:
+                self._engine_failure(f'evaluating at {sample_ns} ns', error)
+                w, _, a = self._engine.evaluate(self._engine_time_s(sample_ns))
             self._acc_pub.publish(conv.acceleration_msg(sample_ns, a))
             self._disp_pub.publish(conv.displacement_msg(sample_ns, w))
             self.samples_published += 1
             self._next_ns = sample_ns + self._period_ns
         if next_close is not None and next_close < self._next_ns:
             self._close_passages(self._next_ns)
+
+    def _engine_failure(self, what: str, error: Exception) -> None:
+        """The engine raised: restart it at rest from the next sample, loudly, and go on."""
+        self.engine_failures += 1
+        self.get_logger().error(
+            f'engine failed {what} ({type(error).__name__}: {error}): deck state reset at '
+            f'rest; {self.engine_failures} failure(s) so far')
+        self._epoch_ns = self._next_ns
+        self._engine.reset(0.0)
 
     def _clock_reset(self, now_ns: int) -> None:
         self.clock_resets += 1
@@ -356,7 +374,7 @@ class BridgeSimulator(Node):
 
     def _on_status(self) -> None:
         problems = self._late_since_status + self._rejected_since_status
-        level = Level.WARN if problems else Level.OK
+        level = Level.ERROR if self.engine_failures else Level.WARN if problems else Level.OK
         message = (f'{self._late_since_status} late, {self._rejected_since_status} rejected '
                    f'event(s) in the last period' if problems else 'running')
         self._late_since_status = 0
@@ -369,6 +387,7 @@ class BridgeSimulator(Node):
             ('Rejected events', str(self.rejected_events)),
             ('Duplicate events', str(self.duplicate_events)),
             ('Clock resets', str(self.clock_resets)),
+            ('Engine failures', str(self.engine_failures)),
             ('Passages', str(self.passages_published)),
             ('Output rate (Hz)', conv.number(self._p['output_rate_hz'])),
             ('Latency budget (s)', conv.number(self._p['latency_budget_s'])),

@@ -35,9 +35,9 @@ class GraphProbe(Node):
                                      self._on_acceleration, topics.STREAM_QOS)
             self.create_subscription(topics.DISPLACEMENT.msg_type, topics.DISPLACEMENT.name,
                                      self._on_displacement, topics.STREAM_QOS)
+        self.malformed_events = 0
         self.create_subscription(topics.AXLE_EVENTS.msg_type, topics.AXLE_EVENTS.name,
-                                 lambda m: self.events.extend(conv.axle_events_from_msg(m)),
-                                 topics.EVENTS_QOS)
+                                 self._on_event, topics.EVENTS_QOS)
         self.create_subscription(topics.PASSAGE.msg_type, topics.PASSAGE.name,
                                  lambda m: self.passages.append(conv.passage_from_msg(m)),
                                  topics.LATCHED_QOS)
@@ -49,6 +49,12 @@ class GraphProbe(Node):
                                  topics.LATCHED_QOS)
         self.create_subscription(topics.DIAGNOSTICS.msg_type, topics.DIAGNOSTICS.name,
                                  self._on_diagnostics, topics.DIAGNOSTICS_QOS)
+
+    def _on_event(self, msg) -> None:
+        try:
+            self.events.extend(conv.axle_events_from_msg(msg))
+        except ValueError:
+            self.malformed_events += 1
 
     def _on_acceleration(self, msg) -> None:
         stamp, value = conv.acceleration_from_msg(msg)
