@@ -64,13 +64,14 @@ def main():
     print(f'fractional envelope (diffusive, exact) : {1e3 * t_frac:8.1f} ms   '
           f'ratio {t_frac / t_lin:.1f}x the linearised (target <= ~10x)')
 
-    # subset: each train's fractional worst speed, then evenly spread cases
-    worst = np.argmax(p_frac.peak_acceleration_m_per_s2, axis=1)
-    subset = [(k, int(worst[k])) for k in range(len(all_trains))]
+    # subset: the envelope's worst case, HSLM-A8's worst speed, then random cases
+    acc = p_frac.peak_acceleration_m_per_s2
+    worst = np.unravel_index(np.argmax(acc), acc.shape)
+    subset = [(int(worst[0]), int(worst[1])), (7, int(np.argmax(acc[7])))]
     rng = np.random.default_rng(5)
-    extra = [(int(rng.integers(len(all_trains))), int(rng.integers(speeds.size)))
-             for _ in range(args.reference_cases)]
-    subset = (subset[:max(0, args.reference_cases // 2)] + extra)[:args.reference_cases]
+    subset += [(int(rng.integers(len(all_trains))), int(rng.integers(speeds.size)))
+               for _ in range(args.reference_cases)]
+    subset = subset[:args.reference_cases]
 
     errors = {'fractional': [], 'linearised': [], 'gl': []}
     t_ref = 0.0

@@ -440,7 +440,7 @@ def steady_state_amplitude(system: FractionalModalSystem, circular_frequency_rad
                            modal_force_n: ArrayLike,
                            output_position_m: Optional[float] = None) -> complex:
     """
-    Exact complex amplitude of the mid-span displacement under F = Re(f exp(i omega t)) [m/N].
+    Exact complex amplitude [m] of the mid-span displacement under modal forces Re(f e^(i w t)).
 
     Notes
     -----
