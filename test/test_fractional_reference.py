@@ -130,3 +130,17 @@ def test_three_modes_against_fft_reference():
     acc, disp = reference.peaks()
     assert peaks.peak_acceleration_m_per_s2 == pytest.approx(acc, rel=1e-4)
     assert peaks.peak_displacement_m == pytest.approx(disp, rel=1e-4)
+
+
+def test_first_mode_frequency_and_damping_with_the_storage_part(bridge_1):
+    # M w^2 = K + F_c w^alpha cos(alpha pi / 2): the stiffness Eq 8 drops
+    omega = bridge_1.first_circular_frequency_rad_per_s
+    m, k, f = bridge_1.mass_kg[0], bridge_1.stiffness_n_per_m[0, 0], \
+        bridge_1.fractional_n_per_m[0, 0]
+    assert m * omega ** 2 == pytest.approx(k + f * omega ** 0.6 * math.cos(0.3 * math.pi),
+                                           rel=1e-12)
+    assert bridge_1.first_frequency_hz == pytest.approx(3.334, abs=1e-3)   # 3.183 Hz bare
+    # xi = xi_b + F_c w^(alpha - 1) sin(alpha pi / 2) / (2 M w)
+    xi = 0.01 * 20.0 / omega + f * omega ** -0.4 * math.sin(0.3 * math.pi) / (2 * m * omega)
+    assert bridge_1.total_damping_ratio == pytest.approx(xi, rel=1e-12)
+    assert bridge_1.added_damping_ratio == pytest.approx(xi - 0.01 * 20.0 / omega, rel=1e-12)

@@ -273,6 +273,18 @@ class FractionalModalSystem:
         """First natural frequency with the fractional storage stiffness [Hz]."""
         return self.first_circular_frequency_rad_per_s / (2.0 * math.pi)
 
+    @property
+    def total_damping_ratio(self) -> float:
+        """xi_T of the first mode at its resonance (as in :class:`.modal.ModalSystem`)."""
+        return self.first_mode_damping_ratio()
+
+    @property
+    def added_damping_ratio(self) -> float:
+        """The dampers' share of :attr:`total_damping_ratio` (the loss part of F_c s^alpha)."""
+        omega1 = self.first_circular_frequency_rad_per_s
+        return self.total_damping_ratio - self.damping_n_s_per_m[0, 0] / (
+            2.0 * self.mass_kg[0] * omega1)
+
     def first_mode_damping_ratio(self, circular_frequency_rad_per_s: Optional[float] = None,
                                  ) -> float:
         """
