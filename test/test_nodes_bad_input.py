@@ -170,7 +170,7 @@ def test_console_script_with_a_bad_parameter_exits_1_with_a_clear_line():
 # ---------------------------------------------------------------------------- bad events
 
 def test_bad_events_are_rejected_with_a_log_line_and_the_node_lives(graph, capfd):
-    simulator = graph.add(BridgeSimulator, scenario_file='bridge_2.yaml')
+    simulator = graph.add(BridgeSimulator, scenario_file='bridge_2.yaml', passage_gap_s=0.5)
     _, events = _tester(graph)
     probe = graph.add(GraphProbe)
     assert graph.spin_until(lambda: events.get_subscription_count() and probe.acceleration)
@@ -207,7 +207,7 @@ def _reference(system, axles, times_ns, first_ns):
 
 
 def test_duplicate_and_out_of_order_events_give_the_exact_response(graph, capfd):
-    simulator = graph.add(BridgeSimulator, scenario_file='bridge_2.yaml')
+    simulator = graph.add(BridgeSimulator, scenario_file='bridge_2.yaml', passage_gap_s=0.5)
     _, events = _tester(graph)
     probe = graph.add(GraphProbe)
     assert graph.spin_until(lambda: events.get_subscription_count() and probe.acceleration)
@@ -230,7 +230,7 @@ def test_duplicate_and_out_of_order_events_give_the_exact_response(graph, capfd)
 
 
 def test_late_axle_is_counted_and_superposed_exactly(graph, capfd):
-    simulator = graph.add(BridgeSimulator, scenario_file='bridge_1.yaml')
+    simulator = graph.add(BridgeSimulator, scenario_file='bridge_1.yaml', passage_gap_s=0.5)
     _, events = _tester(graph)
     probe = graph.add(GraphProbe)
     assert graph.spin_until(lambda: events.get_subscription_count() and probe.acceleration)

@@ -38,15 +38,42 @@ NODE_NAME = 'bridge_simulator'
 STATUS_NAME = 'bridge_simulator: engine'
 DUPLICATE_MEMORY = 100_000
 DRAIN_LIMIT = 10_000
+DESCRIPTION_MEMORY = 64
 
 
 @dataclass
 class _Passage:
-    """Axles of one passage received so far."""
+    """
+    Axles of one passage received so far.
+
+    It closes (its exact peaks are published) once the deck has been clear for the
+    free-vibration duration after its last axle: the last axle is known from the passage
+    description (axle count), else assumed when no axle came for ``passage_gap_s``.
+
+    """
 
     train: str
     events: list = field(default_factory=list)
+    last_exit_ns: int = 0
+    last_entry_ns: int = 0
+    expected_axles: Optional[int] = None
     close_ns: int = 0
+
+    @property
+    def first_ns(self) -> int:
+        """Entry instant of its first axle [ns]."""
+        return min(e.stamp_ns for e in self.events)
+
+    def indices(self) -> set:
+        """Axle indices received."""
+        return {e.axle_index for e in self.events}
+
+    def update_close(self, free_ns: int, gap_ns: int) -> None:
+        """When to publish its peaks [ns]."""
+        close = self.last_exit_ns + free_ns
+        if self.expected_axles is None or len(self.events) < self.expected_axles:
+            close = max(close, self.last_entry_ns + gap_ns)
+        self.close_ns = close
 
 
 def sampled_peak_error(frequency_hz: float, output_rate_hz: float) -> float:
@@ -75,6 +102,8 @@ class BridgeSimulator(Node):
         self._next_ns: Optional[int] = None
         self._last_now_ns: Optional[int] = None
         self._passages: list[_Passage] = []
+        self._descriptions: dict[tuple[str, int], int] = {}
+        self._gap_ns = conv.s_to_ns(self._p['passage_gap_s'])
         self._seen: set = set()
         self._seen_order: deque = deque()
         self.samples_published = 0
@@ -100,6 +129,8 @@ class BridgeSimulator(Node):
                                                  topics.DIAGNOSTICS.name, topics.DIAGNOSTICS_QOS)
         self._events_sub = self.create_subscription(
             JointState, self._p['axle_events_topic'], self._on_axle_event, topics.EVENTS_QOS)
+        self.create_subscription(JointState, self._p['passage_topic'], self._on_passage,
+                                 topics.LATCHED_QOS)
         self.create_timer(self._p['publish_period_s'], self._on_tick)
         self.create_timer(self._p['status_period_s'], self._on_status)
         self._log_start(scenario_path)
@@ -132,6 +163,13 @@ class BridgeSimulator(Node):
                 self, 'max_catch_up_s', 30.0,
                 'A forward clock jump longer than this skips samples instead of publishing '
                 'them all at once [s]', value_range=(0.1, 3600.0), read_only=True),
+            'passage_gap_s': declare(
+                self, 'passage_gap_s', 2.0,
+                'Without a passage description, a passage ends when no axle came for this '
+                'long [s]', value_range=(0.01, 3600.0), read_only=True),
+            'passage_topic': declare(self, 'passage_topic', topics.PASSAGE.name,
+                                     'Passage descriptions (axle count of each passage) '
+                                     '[topic]', read_only=True),
             'status_period_s': declare(
                 self, 'status_period_s', 1.0, 'Period of the engine status on /diagnostics [s]',
                 value_range=(0.1, 60.0), read_only=True),
@@ -253,14 +291,36 @@ class BridgeSimulator(Node):
 
     def _add_to_passage(self, event: conv.AxleEvent) -> None:
         exit_ns = event.stamp_ns + conv.s_to_ns(self._span_m / event.speed_m_per_s)
-        for passage in self._passages:
-            if passage.train == event.train and event.stamp_ns <= passage.close_ns:
+        for passage in reversed(self._passages):
+            if passage.train == event.train and event.axle_index not in passage.indices():
                 break
         else:
             passage = _Passage(event.train)
             self._passages.append(passage)
         passage.events.append(event)
-        passage.close_ns = max(passage.close_ns, exit_ns + self._free_ns)
+        passage.last_exit_ns = max(passage.last_exit_ns, exit_ns)
+        passage.last_entry_ns = max(passage.last_entry_ns, event.stamp_ns)
+        self._match_description(passage)
+        passage.update_close(self._free_ns, self._gap_ns)
+
+    def _on_passage(self, msg: JointState) -> None:
+        try:
+            description = conv.passage_from_msg(msg)
+        except ValueError as error:
+            self.get_logger().warning(f'passage description ignored: {error}')
+            return
+        key = (description.train.name, description.first_entry_ns)
+        self._descriptions[key] = description.train.n_axles
+        while len(self._descriptions) > DESCRIPTION_MEMORY:
+            self._descriptions.pop(next(iter(self._descriptions)))
+        for passage in self._passages:
+            self._match_description(passage)
+            passage.update_close(self._free_ns, self._gap_ns)
+
+    def _match_description(self, passage: _Passage) -> None:
+        first = [e.stamp_ns for e in passage.events if e.axle_index == 1]
+        if first:
+            passage.expected_axles = self._descriptions.get((passage.train, first[0]))
 
     # ------------------------------------------------------------------------------ samples
 
@@ -333,6 +393,7 @@ class BridgeSimulator(Node):
             f'clock went back from {self._last_now_ns / 1e9:.6f} s to {now_ns / 1e9:.6f} s: '
             f'deck state reset, {len(self._passages)} open passage(s) dropped')
         self._passages.clear()
+        self._descriptions.clear()
         self._seen.clear()
         self._seen_order.clear()
         self._start_grid(now_ns - self._budget_ns)

@@ -1,0 +1,81 @@
+"""
+The graph as real processes over DDS: run_graph (processes and composed), the
+ved_bridge_graph console script and its clean Ctrl-C exit.
+"""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from ved_bridge_sim.nodes.graph import GraphError, run_graph
+from ved_bridge_sim.physics.bridge import bridge_preset
+from ved_bridge_sim.physics.scenario import paper_scenario
+from ved_bridge_sim.physics.solver import passage_peaks
+from ved_bridge_sim.physics.trains import hslm_a
+from ved_bridge_sim.physics.units import kmh_to_m_per_s
+
+V4_KMH = bridge_preset('paper_bridge_2').natural_frequency_hz(1) * 19.0 / 4 * 3.6
+# an extra process (the recorder's place): exits 0 on SIGINT and says it was stopped
+EXTRA = [sys.executable, '-c',
+         'import signal, sys, time\n'
+         'signal.signal(signal.SIGINT, lambda *a: (print("extra stopped", flush=True), '
+         'sys.exit(0)))\n'
+         'time.sleep(120)']
+
+
+def test_run_graph_separate_processes_with_an_extra_process(tmp_path):
+    seen = []
+    verdicts = run_graph(
+        2, scenario_file='bridge_2.yaml', schedule_trains=['HSLM-A2', 'HSLM-A4'],
+        schedule_speeds_kmh=[V4_KMH, 160.0], interval_s=1.0, real_time_factor=5.0,
+        extra_processes=[EXTRA], on_verdict=lambda v, ns: seen.append((v, ns)),
+        log_dir=str(tmp_path))
+    system = paper_scenario('paper_bridge_2', False).modal_system()
+    assert [v.train for v in verdicts] == ['HSLM-A2', 'HSLM-A4']
+    for verdict, train, speed in zip(verdicts, ('A2', 'A4'), (V4_KMH, 160.0)):
+        exact = passage_peaks(system, hslm_a(train), kmh_to_m_per_s(speed))
+        assert verdict.peak_acceleration_m_per_s2 == pytest.approx(
+            exact.peak_acceleration_m_per_s2, rel=1e-6)
+        assert verdict.passed == (exact.peak_acceleration_m_per_s2 <= 3.5)
+    assert not verdicts[0].passed
+    assert [v for v, _ in seen] == verdicts
+    assert 'extra stopped' in (tmp_path / 'python.log').read_text()
+    log = (tmp_path / 'bridge_simulator.log').read_text()
+    assert 'passage HSLM-A4' in log and 'late' not in log
+
+
+def test_run_graph_composed_in_one_process():
+    (verdict,) = run_graph(1, scenario_file='bridge_1_veds.yaml', train='HSLM-A8',
+                           speed_kmh=286.5, real_time_factor=10.0, output_rate_hz=100.0,
+                           composed=True)
+    assert verdict.passed and verdict.peak_source == 'exact'
+
+
+def test_run_graph_reports_a_node_that_cannot_start():
+    with pytest.raises(GraphError, match='train_publisher exited early with code 1'):
+        run_graph(1, train='HSLM-A99', timeout_s=60.0)
+
+
+def test_ved_bridge_graph_runs_until_ctrl_c_and_exits_0():
+    exe = os.path.join(os.path.dirname(sys.executable), 'ved_bridge_graph')
+    process = subprocess.Popen([exe, '--passages', '0', '--scenario', 'bridge_2_veds.yaml',
+                                '--train', 'HSLM-A2', '--speed-kmh', str(V4_KMH),
+                                '--real-time-factor', '5.0'],
+                               env=dict(os.environ), stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60.0
+    lines = []
+    try:
+        for line in process.stderr:
+            lines.append(line)
+            if 'verdict pass' in line or time.monotonic() > deadline:
+                break
+    finally:
+        process.send_signal(signal.SIGINT)
+        out, err = process.communicate(timeout=30)
+    assert any('verdict pass: HSLM-A2' in line for line in lines), ''.join(lines[-20:])
+    assert process.returncode == 0, err[-2000:]
