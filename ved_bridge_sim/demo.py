@@ -169,8 +169,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='time between passages (s)')
     parser.add_argument('--real-time', action='store_true',
                         help='run on wall time (default: simulated time, faster)')
-    parser.add_argument('--real-time-factor', type=float, default=5.0,
-                        help='simulated seconds per wall second (default 5)')
+    parser.add_argument('--real-time-factor', type=float, default=3.0,
+                        help='simulated seconds per wall second (default 3)')
     parser.add_argument('-o', '--output-dir', type=Path, default=DEFAULT_OUTPUT,
                         help=f'folder for recordings and reports (default {DEFAULT_OUTPUT})')
     parser.add_argument('--no-plots', action='store_true', help='reports without PNG plots')
