@@ -37,9 +37,8 @@ from scipy.optimize import nnls
 from .bridge import Bridge
 from .dampers import Eq3Coefficients, participation_matrix, VedRetrofit
 from .modal import build_modal_system, Linearisation, ModalSystem
-from .solver import (batch_peaks, event_sequence, event_states, free_vibration_duration_s,
-                     mode_shapes_at, passage_duration_s, Peaks, StreamingResponse, TimeHistory,
-                     unit_response)
+from .solver import (batch_peaks, event_sequence, free_vibration_duration_s, mode_shapes_at,
+                     passage_duration_s, Peaks, StreamingResponse, time_history, TimeHistory)
 from .trains import Train
 from .units import KMH_PER_M_PER_S
 
@@ -51,7 +50,6 @@ NODES_PER_DECADE = 3.0
 NODE_PAD_DECADES = 1.0
 FIT_SAMPLES_PER_DECADE = 60
 SPEED_CHUNK = 16
-AUXILIARY_SPEED_RATIO = 1.001
 
 
 @dataclass(frozen=True, eq=False)
@@ -373,18 +371,8 @@ def fractional_batch_peaks(system: FractionalModalSystem, trains: Sequence[Train
 
     """
     speeds = np.atleast_1d(np.asarray(speeds_m_per_s, dtype=float))
-    parts = []
-    for i in range(0, speeds.size, chunk):
-        part = speeds[i:i + chunk]
-        if part.size == 1:
-            # solver.event_states tells forced terms from free ones by their exponent per
-            # metre being the same at every speed of the batch; with one speed every term
-            # passes, and the fast real exponents of the kernel would overflow there
-            part = np.array([part[0], part[0] * AUXILIARY_SPEED_RATIO])
-            one = batch_peaks(system, trains, part)
-            parts.append(Peaks(*(getattr(one, name)[:, :1] for name in Peaks.__annotations__)))
-        else:
-            parts.append(batch_peaks(system, trains, part))
+    parts = [batch_peaks(system, trains, speeds[i:i + chunk])
+             for i in range(0, speeds.size, chunk)]
     if len(parts) == 1:
         return parts[0]
     return Peaks(*(np.concatenate([getattr(part, name) for part in parts], axis=1)
@@ -408,29 +396,10 @@ def fractional_time_history(system: FractionalModalSystem, train: Train, speed_m
     """
     Exact mid-span response of the fractional model at given instants (first axle at t = 0).
 
-    The evaluation of :func:`.solver.time_history`, with the event states computed for a
-    batch of two speeds (see :func:`fractional_batch_peaks` for why).
+    :func:`.solver.time_history` on the augmented system.
 
     """
-    if not (math.isfinite(speed_m_per_s) and speed_m_per_s > 0.0):
-        raise ValueError(f'speed_m_per_s must be positive and finite, got {speed_m_per_s!r}')
-    if times_s is None:
-        end = passage_duration_s(system, train, speed_m_per_s)
-        times_s = np.arange(0.0, end, 1.0 / sample_rate_hz)
-    t = np.asarray(times_s, dtype=float)
-    speeds = np.array([speed_m_per_s, speed_m_per_s * AUXILIARY_SPEED_RATIO])
-    unit = unit_response(system, speeds)
-    seq = event_sequence(train, system.bridge.span_m)
-    times, states = event_states(unit, seq.positions_m[None, :],
-                                 np.where(seq.is_exit, 0.0, seq.loads_n)[None, :],
-                                 np.where(seq.is_exit, seq.loads_n, 0.0)[None, :], speeds)
-    event_t, st, mu = times[0, 0], states[0, 0], unit.exponents[0]
-    seg = np.searchsorted(event_t, t, side='right') - 1
-    seg_c = np.clip(seg, 0, None)
-    phase = np.exp(mu[None, :] * (t - event_t[seg_c])[:, None]) * st[seg_c]
-    out = [np.where(seg >= 0, (phase * mu[None, :] ** d).sum(axis=1).real, 0.0)
-           for d in (0, 1, 2)]
-    return TimeHistory(t, out[0], out[1], out[2], float(event_t[-1]))
+    return time_history(system, train, speed_m_per_s, times_s, sample_rate_hz)
 
 
 class FractionalStreamingResponse(StreamingResponse):
