@@ -27,9 +27,11 @@ TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 ACC = suite.ACCELERATION
 
 
-def _recorder(path, *params, preexec_fn=None):
+def _recorder(path, *params, preexec_fn=None, remap=None):
     argv = [sys.executable, '-m', 'ved_bridge_sim.recording.recorder_node', '--ros-args',
             '-p', f'output_path:={path}', '-p', 'chunk_duration_s:=0.2']
+    if remap:
+        argv += ['-r', f'__node:={remap}']
     for param in params:
         argv += ['-p', param]
     return subprocess.Popen(argv, env=dict(os.environ), stdout=subprocess.PIPE,
@@ -196,3 +198,40 @@ def test_disk_full_stops_cleanly_and_leaves_a_recoverable_file(tmp_path, publish
     result = recover_file(path)
     values = [m.linear_acceleration.z for m in _decoded_stream(result.output_path)]
     assert len(values) > 100 and values == [0.001 * i for i in range(len(values))]
+
+
+def test_all_topics_and_parameter_changes(tmp_path, publishers):
+    from rclpy.parameter import Parameter
+    from std_msgs.msg import String
+
+    from ved_bridge_sim.recording.report import make_report
+    chatter = publishers.node.create_publisher(String, '/chatter', 10)
+    suite_file, all_file = tmp_path / 'suite.mcap', tmp_path / 'all.mcap'
+    recorders = [_recorder(suite_file),
+                 _recorder(all_file, 'all_topics:=true', remap='mcap_recorder_all')]
+    try:
+        publishers.wait_for_recorder()
+        deadline = time.monotonic() + 15.0
+        while publishers.stream.get_subscription_count() < 2:
+            assert time.monotonic() < deadline
+            time.sleep(0.05)
+        time.sleep(1.0)  # the all-topics recorder discovers /chatter
+        publishers.publish(50)
+        for i in range(5):
+            chatter.publish(String(data=f'hello {i}'))
+            time.sleep(0.01)
+        publishers.node.set_parameters([Parameter('answer_m', value=43.0)])
+        time.sleep(0.5)
+    finally:
+        for recorder in recorders:
+            recorder.send_signal(signal.SIGINT)
+        outputs = [r.communicate(timeout=20)[0] for r in recorders]
+    assert [r.returncode for r in recorders] == [0, 0], outputs
+    with RosbagsReader(all_file) as bag:
+        by_topic = {c.topic: c for c in bag.connections}
+        texts = [TYPESTORE.deserialize_cdr(raw, c.msgtype).data
+                 for c, _, raw in bag.messages(connections=[by_topic['/chatter']])]
+    assert texts == [f'hello {i}' for i in range(5)]
+    assert '/parameter_events' not in by_topic and ACC in by_topic
+    result = make_report(suite_file, plots=False)
+    assert any('/test_publisher answer_m = 43.0' in note for note in result.notes), result.notes

@@ -7,6 +7,9 @@ when all of them are, so latched descriptions and verdicts are caught even when 
 the recorder started). Each channel carries the publishers' ``offered_qos_profiles`` and the
 ``topic_type_hash``; the schemas are built from the installed ``.msg`` files.
 
+Default topics: every topic of the suite (docs/ARCHITECTURE.md) and ``/parameter_events`` (so
+run-time parameter changes are in the file); ``all_topics`` records whatever is discovered.
+
 Provenance: a ``ved_bridge_sim.provenance`` metadata record at start (package version, host,
 start time, recorder parameters, the run configuration and its SHA-256), one
 ``ved_bridge_sim.node_parameters`` record per node of the graph (all its parameters, read
@@ -55,7 +58,8 @@ from .. import __version__
 from .qos import DURABILITY, HISTORY, LIVELINESS, QosProfile, RELIABILITY
 from .schemas import message_schema, SchemaError
 from . import suite
-from .suite import NODE_PARAMETERS_RECORD, PROVENANCE_RECORD, RUN_END_RECORD, SUITE_TOPICS
+from .suite import (DEFAULT_RECORDED_TOPICS, NODE_PARAMETERS_RECORD, PROVENANCE_RECORD,
+                    RUN_END_RECORD)
 from .writer import COMPRESSIONS, McapRecordingWriter, RecordingError
 
 HIDDEN_TOPICS = ('/rosout', '/parameter_events')
@@ -169,7 +173,7 @@ class McapRecorder(Node):
         stamp = datetime.datetime.now(datetime.timezone.utc).strftime('%Y%m%d_%H%M%S')
         specs = [
             ('output_path', f'ved_bridge_{stamp}.mcap', 'MCAP file to write (path)'),
-            ('topics', list(SUITE_TOPICS), 'topics to record (names)'),
+            ('topics', list(DEFAULT_RECORDED_TOPICS), 'topics to record (names)'),
             ('all_topics', False, 'record every topic discovered (bool)'),
             ('exclude_topics', list(HIDDEN_TOPICS), 'topics never recorded with all_topics'),
             ('queue_depth', 10000, 'subscription history depth (messages)'),
@@ -346,20 +350,27 @@ class McapRecorder(Node):
             return
         names = sorted(result.result.names)
         getter = self.create_client(GetParameters, f'{node}/get_parameters')
-        request = GetParameters.Request(names=names)
-        get_future = getter.call_async(request)
-        get_future.add_done_callback(
-            lambda f: self._on_parameter_values(node, getter, names, f))
+        # one request per name: a parameter declared without a value (an empty list default)
+        # makes a whole batch answer with no values
+        values: dict[str, Any] = {}
+        for name in names:
+            get_future = getter.call_async(GetParameters.Request(names=[name]))
+            get_future.add_done_callback(
+                lambda f, name=name: self._on_parameter_value(node, getter, names, values,
+                                                              name, f))
 
-    def _on_parameter_values(self, node: str, client: Any, names: list[str],
-                             future: Any) -> None:
+    def _on_parameter_value(self, node: str, client: Any, names: list[str],
+                            values: dict[str, Any], name: str, future: Any) -> None:
+        result = future.result()
+        values[name] = (parameter_value_to_python(result.values[0])
+                        if result is not None and result.values else None)
+        if len(values) < len(names):
+            return
         self.destroy_client(client)
         self._nodes_pending.discard(node)
-        result = future.result()
-        if result is None or self.stop_requested or not self._writer.is_open:
+        if self.stop_requested or not self._writer.is_open:
             return
-        values = {name: parameter_value_to_python(value)
-                  for name, value in zip(names, result.values)}
+        values = dict(sorted(values.items()))
         self._nodes_done.add(node)
         self._node_parameters[node] = values
         record = {'node': node, 'sha256': canonical_sha256(values),

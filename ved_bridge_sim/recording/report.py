@@ -35,6 +35,7 @@ NS = 1_000_000_000
 LEVEL_NAMES = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}
 DEFAULT_ACCELERATION_LIMIT = 3.5  # EN 1990 A2.4.4.2.1(4)P, ballasted track
 DEFAULT_LATE_THRESHOLD_S = 0.2
+PARAMETER_EVENT_TYPE = 'rcl_interfaces/msg/ParameterEvent'
 
 
 def _stamp_ns(stamp: Any) -> int:
@@ -91,6 +92,7 @@ class RunData:
     ignored_topics: dict[str, str] = field(default_factory=dict)
     errors: dict[str, str] = field(default_factory=dict)
     node_parameters: dict[str, dict[str, Any]] = field(default_factory=dict)
+    parameter_changes: list[dict[str, Any]] = field(default_factory=list)
 
     def latency_budget_s(self) -> Optional[float]:
         """The simulator's latency budget [s] if its parameters were recorded."""
@@ -104,6 +106,18 @@ def _status_values(status: Any) -> dict[str, str]:
     return {kv.key: kv.value for kv in status.values}
 
 
+def _parameter_value(value: Any) -> Any:
+    """The Python value of an rcl_interfaces/ParameterValue (by its type field)."""
+    fields = {1: 'bool_value', 2: 'integer_value', 3: 'double_value', 4: 'string_value',
+              5: 'byte_array_value', 6: 'bool_array_value', 7: 'integer_array_value',
+              8: 'double_array_value', 9: 'string_array_value'}
+    kind = value.type[0] if isinstance(value.type, (bytes, bytearray)) else int(value.type)
+    if kind not in fields:
+        return None
+    result = getattr(value, fields[kind])
+    return list(result) if kind >= 5 else result
+
+
 def load_run(recording: Recording) -> RunData:
     """Decode the suite's topics of an open recording; other topics are listed as ignored."""
     run = RunData(recording.path, metadata=recording.metadata(),
@@ -114,7 +128,9 @@ def load_run(recording: Recording) -> RunData:
     for topic, (channel, schema) in channels.items():
         expected = suite.TOPIC_TYPES.get(topic)
         found = schema.name if schema else '(no schema)'
-        if expected is None:
+        if topic == suite.PARAMETER_EVENTS and found == PARAMETER_EVENT_TYPE:
+            usable.append(topic)
+        elif expected is None:
             run.ignored_topics[topic] = f'not a suite topic ({found})'
         elif found != expected:
             run.ignored_topics[topic] = f'type {found}, expected {expected}'
@@ -150,6 +166,11 @@ def load_run(recording: Recording) -> RunData:
                     if isinstance(status.level, (bytes, bytearray)) else int(status.level)
                 entry['_message'] = status.message
                 (run.peaks if topic == suite.PASSAGE_PEAKS else run.verdicts).append(entry)
+        elif topic == suite.PARAMETER_EVENTS:
+            for parameter in msg.changed_parameters:
+                run.parameter_changes.append({
+                    'stamp_ns': _stamp_ns(msg.stamp), 'node': msg.node,
+                    'name': parameter.name, 'value': _parameter_value(parameter.value)})
         elif topic == suite.DIAGNOSTICS:
             for status in msg.status:
                 level = status.level
@@ -526,6 +547,8 @@ def make_report(path: Path, output_dir: Optional[Path] = None,
         run = load_run(recording)
     notes = [f'ignored {t}: {why}' for t, why in sorted(run.ignored_topics.items())]
     notes += [f'could not decode {t}: {why}' for t, why in sorted(run.errors.items())]
+    notes += [f'parameter changed at {c["stamp_ns"] / NS:.3f} s: {c["node"]} {c["name"]} = '
+              f'{c["value"]!r}' for c in run.parameter_changes]
     if not (run.acceleration.value or run.displacement.value or run.verdicts or run.peaks):
         found = ', '.join(f'{t} ({n})' for t, n in sorted(run.counts.items())) or 'none'
         raise RecordingInputError(

@@ -29,6 +29,9 @@ TOPIC_TYPES: dict[str, str] = {
     CLOCK: 'rosgraph_msgs/msg/Clock',
 }
 SUITE_TOPICS = tuple(TOPIC_TYPES)
+PARAMETER_EVENTS = '/parameter_events'
+# What the recorder records by default: the suite and the parameter changes of every node.
+DEFAULT_RECORDED_TOPICS = SUITE_TOPICS + (PARAMETER_EVENTS,)
 
 STREAM_QOS = QosProfile(depth=1000)
 LATCHED_QOS = QosProfile(depth=1, durability='transient_local')
