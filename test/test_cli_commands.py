@@ -122,8 +122,22 @@ def test_scenario_files(tmp_path, capsys):
     assert 'solver.convention' in capsys.readouterr().err
     fractional = tmp_path / 'fractional.yaml'
     fractional.write_text('bridge: paper_bridge_1\ndampers: paper\nsolver: {model: fractional}\n')
-    assert cli.main(['sweep', '--bridge', str(fractional)]) == 2
-    assert 'linearised' in capsys.readouterr().err
+    # the fractional model (Eq 6 kept) runs the same commands; its dropped-storage stiffness
+    # makes the deck stiffer than the linearised one (docs/FRACTIONAL.md)
+    assert cli.main(['passage', '--bridge', str(fractional), '--speed-kmh', '286.5',
+                     '--no-plots', '--out', str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert 'fractional model' in out
+    assert cli.main(['passage', '--bridge', str(fractional), '--model', 'linearised',
+                     '--speed-kmh', '286.5', '--no-plots', '--out', str(tmp_path)]) == 0
+    linearised = capsys.readouterr().out
+    assert 'linearised model' in linearised
+
+    def peak(text):
+        line = next(x for x in text.splitlines() if x.startswith('peak acceleration'))
+        return float(line.split()[2])
+
+    assert abs(peak(out) / peak(linearised) - 1.0) > 0.01
 
 
 def test_bad_input_as_a_process_has_no_traceback():

@@ -97,7 +97,7 @@ def test_streaming_engine_matches_offline_solver():
     from dataclasses import replace
     scenario = replace(scenario, model='fractional')
     engine = make_streaming_engine(scenario)
-    assert isinstance(engine, fr.FractionalStreamingResponse)
+    assert isinstance(engine.system, fr.FractionalModalSystem)
     train = hslm_a('HSLM-A8')
     speed = 286.5 / KMH_PER_M_PER_S
     for offset, load in zip(train.axle_offsets_m, train.axle_loads_n):

@@ -17,13 +17,7 @@ def make_streaming_engine(scenario: Scenario,
 
     ``linearised``: the exact modal solution of Eq 4 with the Eq 8 dashpot.
     ``fractional``: the same exact solution of Eq 4 / Eq 6 with c D^alpha kept (diffusive
-    representation, :mod:`.fractional`).
+    representation, :mod:`.fractional`). Both through :meth:`Scenario.solver_system`.
 
     """
-    if scenario.model == 'linearised':
-        return StreamingResponse(scenario.modal_system(), output_position_m)
-    if scenario.model == 'fractional':
-        from .fractional import fractional_system, FractionalStreamingResponse
-
-        return FractionalStreamingResponse(fractional_system(scenario), output_position_m)
-    raise ValueError(f'model {scenario.model!r} has no streaming engine')
+    return StreamingResponse(scenario.solver_system(), output_position_m)

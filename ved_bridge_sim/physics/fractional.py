@@ -38,7 +38,7 @@ from .bridge import Bridge
 from .dampers import Eq3Coefficients, participation_matrix, VedRetrofit
 from .modal import build_modal_system, Linearisation, ModalSystem
 from .solver import (batch_peaks, event_sequence, free_vibration_duration_s, mode_shapes_at,
-                     passage_duration_s, Peaks, StreamingResponse, time_history, TimeHistory)
+                     passage_duration_s, Peaks, time_history, TimeHistory)
 from .trains import Train
 from .units import KMH_PER_M_PER_S
 
@@ -400,19 +400,6 @@ def fractional_time_history(system: FractionalModalSystem, train: Train, speed_m
 
     """
     return time_history(system, train, speed_m_per_s, times_s, sample_rate_hz)
-
-
-class FractionalStreamingResponse(StreamingResponse):
-    """
-    The live engine of the fractional model: :class:`.solver.StreamingResponse` on the
-    augmented system, so ``add_axle`` / ``evaluate`` / ``advance`` / ``reset`` and the
-    exactness against :func:`fractional_batch_peaks` carry over.
-
-    """
-
-    def __init__(self, system: FractionalModalSystem,
-                 output_position_m: Optional[float] = None) -> None:
-        super().__init__(system, output_position_m)
 
 
 # ------------------------------------------------------------------- exact references
@@ -941,7 +928,7 @@ def state_dependent_history(system: FractionalModalSystem, coefficients: Eq3Coef
     return StateDependentHistory(t, speeds, disp_out, acc_out, w_out, g_out)
 
 
-__all__ = ['FractionalModalSystem', 'FractionalStreamingResponse', 'KernelApproximation',
+__all__ = ['FractionalModalSystem', 'KernelApproximation',
            'MaterialHistory', 'ReferenceHistory', 'StateDependentHistory',
            'approximate_steady_state_amplitude', 'build_fractional_system',
            'eq3_storage_modulus_pa', 'fft_reference',

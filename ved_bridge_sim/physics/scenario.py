@@ -103,6 +103,21 @@ class Scenario:
         """The linearised modal model (Eq 4 with Eq 8)."""
         return build_modal_system(self.bridge, self.retrofit, self.linearisation, self.n_modes)
 
+    def solver_system(self) -> ModalSystem:
+        """
+        The system the solvers integrate for this scenario's ``model``.
+
+        ``linearised``: :meth:`modal_system`. ``fractional``: the modal model augmented with
+        the diffusive representation of c D^alpha (:mod:`.fractional`); every function of
+        :mod:`.solver` (peaks, time histories, envelopes, the streaming engine) accepts both.
+
+        """
+        if self.model == 'fractional':
+            from .fractional import fractional_system
+
+            return fractional_system(self)
+        return self.modal_system()
+
     def without_dampers(self) -> 'Scenario':
         """The same deck before retrofitting."""
         return replace(self, retrofit=None, description=self.description + ' (no VEDs)')

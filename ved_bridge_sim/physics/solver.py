@@ -36,6 +36,7 @@ NEWTON_ITERATIONS = 5
 FIRST_PASS_SEGMENTS = 2
 PIECE_SAMPLES = 8
 MAX_CUMSUM_EXPONENT = 600.0
+BATCH_STATE_ELEMENTS = 4_000_000      # complex elements of one batch's state array (64 MB)
 FREE_VIBRATION_PERIODS = 2.0
 
 
@@ -451,6 +452,15 @@ def batch_peaks(system: ModalSystem, trains: Sequence[Train],
 
     """
     speeds = np.atleast_1d(np.asarray(speeds_m_per_s, dtype=float))
+    n_events = 2 * max(t.n_axles for t in trains)
+    per_speed = len(trains) * n_events * (system.eigen()[0].size + 2 * system.n_modes)
+    chunk = max(1, BATCH_STATE_ELEMENTS // per_speed)
+    if speeds.size > chunk:
+        # bound the memory of the (T, S, E, J) state arrays: speeds in chunks
+        parts = [batch_peaks(system, trains, speeds[i:i + chunk])
+                 for i in range(0, speeds.size, chunk)]
+        return Peaks(*(np.concatenate([getattr(p, name) for p in parts], axis=1)
+                       for name in Peaks.__annotations__))
     unit = conjugate_half(unit_response(system, speeds))
     sequences = [event_sequence(t, system.bridge.span_m) for t in trains]
     positions, entry_w, exit_w = _stack_events(sequences)

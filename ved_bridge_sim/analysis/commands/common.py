@@ -40,6 +40,10 @@ def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
         help='number of bending modes, or "eurocode" for the EN 1990 A2 cut-off (default 1 for '
              'a preset, the file\'s solver.n_modes for a scenario file)')
     parser.add_argument(
+        '--model', choices=('linearised', 'fractional'), default=None,
+        help='damper model: linearised (Eq 8, default) or fractional (Eq 6 in the time domain; '
+             'default for a scenario file: its solver.model)')
+    parser.add_argument(
         '--damper-stiffness', action=argparse.BooleanOptionalAction, default=None,
         help='include P^T K_D P (default: on for the consistent reading, off for paper/printed '
              "as in the paper's tables)")
@@ -108,7 +112,7 @@ class ScenarioChoice:
             extra = (f', convention {self.convention}, xi_T = '
                      f'{100.0 * system.total_damping_ratio:.3f} %, damper stiffness '
                      f'{"on" if self.include_damper_stiffness else "off"}')
-        return f'{self.bridge_label}: {dampers}{extra}, {s.n_modes} mode(s)'
+        return f'{self.bridge_label}: {dampers}{extra}, {s.n_modes} mode(s), {s.model} model'
 
 
 def scenario_from_args(args: argparse.Namespace) -> ScenarioChoice:
@@ -133,9 +137,6 @@ def scenario_from_args(args: argparse.Namespace) -> ScenarioChoice:
             raise ValueError('--convention applies to a preset; for a scenario file set '
                              'solver.convention in the file')
         scenario = load_scenario(bridge)
-        if scenario.model != 'linearised':
-            raise ValueError(f'{bridge}: solver.model {scenario.model!r} is not available in '
-                             'the offline commands; they solve the linearised model')
         if not args.dampers:
             scenario = scenario.without_dampers()
         lin = scenario.linearisation
@@ -150,6 +151,8 @@ def scenario_from_args(args: argparse.Namespace) -> ScenarioChoice:
     else:
         raise ValueError(f'unknown bridge {bridge!r}: expected one of '
                          f'{", ".join(BRIDGE_PRESETS)} or a scenario .yaml file')
+    if getattr(args, 'model', None):
+        scenario = replace(scenario, model=args.model)
     modes = args.modes
     if modes is not None:
         n_modes = scenario.bridge.eurocode_mode_count() if modes == 'eurocode' else int(modes)

@@ -31,7 +31,7 @@ def run(args: argparse.Namespace) -> int:
     choice = scenario_from_args(args)
     train = trains_from_args([args.train])[0]
     speed = kmh_to_m_per_s(args.speed_kmh)
-    system = choice.scenario.modal_system()
+    system = choice.scenario.solver_system()
     history = time_history(system, train, speed, sample_rate_hz=args.sample_rate_hz)
     peaks = passage_peaks(system, train, speed)
     span = system.bridge.span_m
@@ -65,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
 
         histories = {choice.scenario.description or 'deck': history}
         if args.with_without and choice.scenario.retrofit is not None:
-            bare = choice.scenario.without_dampers().modal_system()
+            bare = choice.scenario.without_dampers().solver_system()
             histories = {'without VEDs': time_history(bare, train, speed,
                                                       sample_rate_hz=args.sample_rate_hz),
                          'with VEDs': history}

@@ -36,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f'--max-kmh {args.max_kmh:g} is below --min-kmh {args.min_kmh:g}')
     choice = scenario_from_args(args)
     trains = trains_from_args(args.train)
-    system = choice.scenario.modal_system()
+    system = choice.scenario.solver_system()
     speeds = default_speeds_kmh(args.min_kmh, args.max_kmh, args.step_kmh)
     result = envelope(system, trains, speeds, args.refine_step_kmh,
                       progress=None if args.quiet else note)
