@@ -102,7 +102,10 @@ def test_demo_recording_reads_with_rosbags_and_mcap_ros2(demo):
 def _monitor(name, verdict_topic, *params):
     argv = [sys.executable, '-m', 'ved_bridge_sim.nodes.compliance_monitor', '--ros-args',
             '-r', f'__node:={name}', '-p', 'use_sim_time:=true',
-            '-p', 'scenario_file:=bridge_1.yaml', '-p', f'verdict_topic:={verdict_topic}']
+            '-p', 'scenario_file:=bridge_1.yaml', '-p', f'verdict_topic:={verdict_topic}',
+            # judge once the replayed clock is well past the passage: the recorded receive
+            # times (the replay's clock) trail the samples' stamps by the recorder's latency
+            '-p', 'peaks_wait_s:=4.0']
     for param in params:
         argv += ['-p', param]
     return subprocess.Popen(argv, env=dict(os.environ), stdout=subprocess.PIPE,
@@ -142,8 +145,9 @@ def test_replay_gives_the_same_verdict_and_rejudges_with_new_limits(demo):
         spinner.start()
         # the simulator's output only: not the recorded verdicts or diagnostics
         player = McapPlayer(context=context, parameter_overrides=[
-            Parameter('file', value=str(path)), Parameter('rate', value=4.0),
+            Parameter('file', value=str(path)), Parameter('rate', value=3.0),
             Parameter('clock', value=True), Parameter('wait_for_subscribers_s', value=20.0),
+            Parameter('clock_tail_s', value=10.0),
             Parameter('topics', value=[suite.PASSAGE, suite.ACCELERATION, suite.DISPLACEMENT,
                                        suite.PASSAGE_PEAKS])])
         deadline = time.monotonic() + 20.0

@@ -11,7 +11,7 @@ run to MCAP, prints the monitor's verdicts (fail, then pass) and writes a report
 from __future__ import annotations
 
 import argparse
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import json
 import math
 import os
@@ -40,6 +40,7 @@ class DemoRun:
     verdicts: list
     wall_s: float
     report_folder: Optional[Path] = None
+    notes: list = field(default_factory=list)
 
 
 def _resonance_speed_kmh(bridge: int, train: str, order: int) -> float:
@@ -70,7 +71,8 @@ def _scenarios(bridge: int, dampers: str, folder: Path) -> tuple[Path, Path]:
 
 def _run_one(label: str, scenario: Path, args: argparse.Namespace, folder: Path,
              speed_kmh: float) -> DemoRun:
-    from .nodes.graph import run_graph
+    from .nodes.graph import GraphError, run_graph
+    from .recording.reading import check_file
     recording = folder / f'{label}.mcap'
     if recording.exists():
         recording.unlink()
@@ -88,17 +90,30 @@ def _run_one(label: str, scenario: Path, args: argparse.Namespace, folder: Path,
     recorder = [sys.executable, '-m', 'ved_bridge_sim.recording.recorder_node', '--ros-args',
                 '--params-file', str(params)]
 
-    def linger(_verdict: Any, _first_ns: int) -> None:
-        time.sleep(LINGER_S)
+    collected: list = []
+
+    def on_verdict(verdict: Any, _first_ns: int) -> None:
+        collected.append(verdict)
+        time.sleep(LINGER_S)  # the tail of the passage reaches the recorder
 
     start = time.monotonic()
-    verdicts = run_graph(
-        args.passages, scenario_file=str(scenario), train=args.train, speed_kmh=speed_kmh,
-        interval_s=args.interval_s, use_sim_time=sim_time, publish_clock=sim_time,
-        real_time_factor=args.real_time_factor, extra_processes=[recorder],
-        wait_for_subscribers=RECORDED_TOPICS_WAIT, on_verdict=linger,
-        log_dir=str(folder / 'logs' / label))
-    return DemoRun(label, scenario, recording, verdicts, time.monotonic() - start)
+    notes = []
+    try:
+        verdicts = run_graph(
+            args.passages, scenario_file=str(scenario), train=args.train, speed_kmh=speed_kmh,
+            interval_s=args.interval_s, use_sim_time=sim_time, publish_clock=sim_time,
+            real_time_factor=args.real_time_factor, extra_processes=[recorder],
+            wait_for_subscribers=RECORDED_TOPICS_WAIT, on_verdict=on_verdict,
+            log_dir=str(folder / 'logs' / label))
+    except GraphError as err:
+        # every verdict is in and the recording finished: a node that failed to stop cleanly
+        # is reported, not fatal
+        if len(collected) < args.passages or 'exited with' not in str(err) \
+                or not check_file(recording).ok:
+            raise
+        verdicts = collected
+        notes.append(f'{err} while stopping (logs in {folder / "logs" / label})')
+    return DemoRun(label, scenario, recording, verdicts, time.monotonic() - start, notes=notes)
 
 
 def _comparison_plot(runs: list[DemoRun], path: Path) -> Optional[Path]:
@@ -211,6 +226,9 @@ def run(args: argparse.Namespace) -> int:
             print(f'demo: the graph failed in {label}: {err} (logs in '
                   f'{folder / "logs" / label})', file=sys.stderr)
             return 1
+    for demo_run in runs:
+        for note in demo_run.notes:
+            print(f'warning: {demo_run.label}: {note}')
     print('verdicts:')
     for demo_run in runs:
         for verdict in demo_run.verdicts:

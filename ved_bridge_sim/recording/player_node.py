@@ -40,6 +40,7 @@ class McapPlayer(Node):
 
     Parameters (ROS): ``file``, ``rate`` (> 0, 1 = recorded timing), ``clock`` (publish
     ``/clock`` from the recorded time), ``clock_frequency_hz`` (of recorded time),
+    ``clock_tail_s`` (keep ``/clock`` going that long of recorded time after the last message),
     ``topics`` (empty: all), ``wait_for_subscribers_s`` (wait that long at most for every
     replayed volatile topic to have a subscriber before starting; latched topics reach late
     subscribers anyway).
@@ -55,10 +56,13 @@ class McapPlayer(Node):
         self.topics = [t for t in self.declare_parameter('topics', ['']).value if t]
         self.wait_for_subscribers_s = float(
             self.declare_parameter('wait_for_subscribers_s', 0.0).value)
+        self.clock_tail_s = float(self.declare_parameter('clock_tail_s', 0.0).value)
         if not self.file:
             raise ValueError('no file to play: set the file parameter')
         if not self.rate > 0.0:
             raise ValueError(f'rate must be > 0, got {self.rate!r}')
+        if not self.clock_tail_s >= 0.0:
+            raise ValueError(f'clock_tail_s must be >= 0, got {self.clock_tail_s!r}')
         if not self.clock_frequency_hz > 0.0:
             raise ValueError(f'clock_frequency_hz must be > 0, got {self.clock_frequency_hz!r}')
         self.recording: Recording = open_recording(self.file)
@@ -125,7 +129,7 @@ class McapPlayer(Node):
         topics = [self.recording.summary.channels[i].topic for i in ids]
         reader = self.recording.reader
         start_wall = None
-        first_ns = 0
+        first_ns = last_ns = 0
         clock_step_ns = int(1e9 / self.clock_frequency_hz)
         next_clock_ns = None
         for _, channel, message in reader.iter_messages(topics=topics, log_time_order=True):
@@ -147,6 +151,14 @@ class McapPlayer(Node):
             self._clock_to(message.log_time)
             self._channel_publishers[channel.id].publish(message.data)
             self.published += 1
+            last_ns = message.log_time
+        if self._clock_publisher is not None and start_wall is not None and self.clock_tail_s:
+            # keep the clock going after the last message: time-driven consumers finish
+            end_ns = last_ns + int(self.clock_tail_s * 1e9)
+            while next_clock_ns <= end_ns and not self.stop_event.is_set():
+                self._sleep_until(start_wall + (next_clock_ns - first_ns) / 1e9 / self.rate)
+                self._clock_to(next_clock_ns)
+                next_clock_ns += clock_step_ns
         return self.published
 
     def _sleep_until(self, wall: float) -> None:
@@ -171,6 +183,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='publish /clock from the recorded time (for use_sim_time nodes)')
     parser.add_argument('--clock-frequency', type=float, default=100.0,
                         help='/clock messages per second of recorded time (Hz)')
+    parser.add_argument('--clock-tail', type=float, default=0.0, metavar='SECONDS',
+                        help='with --clock, keep /clock going this long after the last message')
     parser.add_argument('--topics', nargs='*', default=[], help='replay only these topics')
     parser.add_argument('--wait-for-subscribers', type=float, default=0.0, metavar='SECONDS',
                         help='wait up to this long for a subscriber on every volatile topic')
@@ -181,6 +195,7 @@ def _overrides(args: argparse.Namespace) -> list:
     return [Parameter('file', value=str(args.file)), Parameter('rate', value=float(args.rate)),
             Parameter('clock', value=bool(args.clock)),
             Parameter('clock_frequency_hz', value=float(args.clock_frequency)),
+            Parameter('clock_tail_s', value=float(args.clock_tail)),
             Parameter('topics', value=list(args.topics) or ['']),
             Parameter('wait_for_subscribers_s', value=float(args.wait_for_subscribers))]
 

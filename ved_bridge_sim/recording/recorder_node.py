@@ -63,6 +63,8 @@ from .suite import (DEFAULT_RECORDED_TOPICS, NODE_PARAMETERS_RECORD, PROVENANCE_
 from .writer import COMPRESSIONS, McapRecordingWriter, RecordingError
 
 HIDDEN_TOPICS = ('/rosout', '/parameter_events')
+PARAMETER_CLIENT_SETTLE_S = 0.3  # from creating a node's parameter clients to using them
+PARAMETER_RETRY_S = 2.0  # ask a node again when its parameters are not all in by then
 DRAIN_LIMIT_S = 3.0  # at most this long to take queued messages after SIGINT / SIGTERM
 
 
@@ -141,7 +143,7 @@ class McapRecorder(Node):
         self._skipped: set[str] = set()
         self._pending: list[tuple[int, bytes, int]] = []
         self._nodes_done: set[str] = set()
-        self._nodes_pending: set[str] = set()
+        self._parameter_queries: dict[str, dict[str, Any]] = {}
         self._node_parameters: dict[str, dict[str, Any]] = {}
         self.failure: Optional[str] = None
         self.stop_requested = False
@@ -326,48 +328,69 @@ class McapRecorder(Node):
         return channel_id
 
     def _discover_nodes(self) -> None:
+        """
+        Read the parameters of every node once (list, then each value), retrying when unanswered.
+
+        The two service clients of a node are created on one discovery tick and used from a
+        later one, once ready: a request sent before the client is matched would be lost.
+
+        """
         me = self.get_fully_qualified_name()
+        now = time.monotonic()
         for name, namespace in self.get_node_names_and_namespaces():
             full = (namespace.rstrip('/') + '/' + name) if namespace else '/' + name
-            if full == me or name.startswith('_') or full in self._nodes_done \
-                    or full in self._nodes_pending:
+            if full == me or name.startswith('_') or full in self._nodes_done:
                 continue
-            client = self.create_client(ListParameters, f'{full}/list_parameters')
-            if not client.service_is_ready():
-                self.destroy_client(client)
+            query = self._parameter_queries.get(full)
+            if query is None:
+                self._parameter_queries[full] = {
+                    'list': self.create_client(ListParameters, f'{full}/list_parameters'),
+                    'get': self.create_client(GetParameters, f'{full}/get_parameters'),
+                    'created': now, 'sent': None, 'generation': 0}
                 continue
-            self._nodes_pending.add(full)
-            future = client.call_async(ListParameters.Request())
+            if now - query['created'] < PARAMETER_CLIENT_SETTLE_S or not (
+                    query['list'].service_is_ready() and query['get'].service_is_ready()):
+                continue
+            if query['sent'] is not None and now - query['sent'] < PARAMETER_RETRY_S:
+                continue
+            query['sent'] = now
+            query['generation'] += 1
+            generation = query['generation']
+            future = query['list'].call_async(ListParameters.Request())
             future.add_done_callback(
-                lambda f, node=full, c=client: self._on_parameter_names(node, c, f))
+                lambda f, node=full, g=generation: self._on_parameter_names(node, g, f))
 
-    def _on_parameter_names(self, node: str, client: Any, future: Any) -> None:
-        self.destroy_client(client)
+    def _on_parameter_names(self, node: str, generation: int, future: Any) -> None:
+        query = self._parameter_queries.get(node)
         result = future.result()
-        if result is None or not result.result.names:
-            # not answered, or asked before the node declared its parameters: ask again later
-            self._nodes_pending.discard(node)
+        if query is None or generation != query['generation'] or result is None:
             return
         names = sorted(result.result.names)
-        getter = self.create_client(GetParameters, f'{node}/get_parameters')
+        if not names:
+            query['sent'] = None  # asked before the node declared its parameters: ask again
+            return
         # one request per name: a parameter declared without a value (an empty list default)
         # makes a whole batch answer with no values
         values: dict[str, Any] = {}
         for name in names:
-            get_future = getter.call_async(GetParameters.Request(names=[name]))
+            get_future = query['get'].call_async(GetParameters.Request(names=[name]))
             get_future.add_done_callback(
-                lambda f, name=name: self._on_parameter_value(node, getter, names, values,
+                lambda f, name=name: self._on_parameter_value(node, generation, names, values,
                                                               name, f))
 
-    def _on_parameter_value(self, node: str, client: Any, names: list[str],
+    def _on_parameter_value(self, node: str, generation: int, names: list[str],
                             values: dict[str, Any], name: str, future: Any) -> None:
+        query = self._parameter_queries.get(node)
+        if query is None or generation != query['generation']:
+            return
         result = future.result()
         values[name] = (parameter_value_to_python(result.values[0])
                         if result is not None and result.values else None)
         if len(values) < len(names):
             return
-        self.destroy_client(client)
-        self._nodes_pending.discard(node)
+        del self._parameter_queries[node]
+        self.destroy_client(query['list'])
+        self.destroy_client(query['get'])
         if self.stop_requested or not self._writer.is_open:
             return
         values = dict(sorted(values.items()))
