@@ -1,0 +1,58 @@
+"""The recording commands as real processes: recover, play, report exit codes and messages."""
+
+import os
+from pathlib import Path
+import subprocess
+import sys
+
+from rosbags.rosbag2 import Reader as RosbagsReader
+
+from test_recording_report import write_suite_file  # pytest puts test/ on sys.path
+from ved_bridge_sim.recording.reading import check_file
+
+BIN = Path(sys.executable).parent
+
+
+def _run(*argv, timeout=60):
+    done = subprocess.run([str(a) for a in argv], env=dict(os.environ), capture_output=True,
+                          text=True, timeout=timeout)
+    assert 'Traceback' not in done.stdout + done.stderr
+    return done
+
+
+def test_recover_command(tmp_path):
+    good = tmp_path / 'run.mcap'
+    write_suite_file(good)
+    done = _run(BIN / 'ved-bridge', 'recover', good)
+    assert done.returncode == 0 and 'nothing to recover' in done.stdout
+    cut = tmp_path / 'cut.mcap'
+    cut.write_bytes(good.read_bytes()[:good.stat().st_size * 3 // 4])
+    done = _run(BIN / 'ved-bridge', 'recover', cut, '-o', tmp_path / 'fixed.mcap')
+    assert done.returncode == 0, done.stderr
+    assert 'recovered' in done.stdout and str(tmp_path / 'fixed.mcap') in done.stdout
+    assert check_file(tmp_path / 'fixed.mcap').ok
+    with RosbagsReader(tmp_path / 'fixed.mcap') as bag:
+        assert bag.message_count > 1000
+    text = tmp_path / 'notes.mcap'
+    text.write_text('not a recording')
+    done = _run(BIN / 'ved-bridge', 'recover', text)
+    assert done.returncode == 1 and 'not an MCAP file' in done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1
+
+
+def test_player_console_script_and_play_command(tmp_path):
+    path = tmp_path / 'run.mcap'
+    write_suite_file(path)
+    done = _run(BIN / 'mcap_player', path, '--rate', '50', '--topics', '/train/passage',
+                '/bridge/midspan/acceleration')
+    assert done.returncode == 0, done.stderr
+    assert 'published 1601 messages' in done.stdout  # 2 passages + 1599 samples
+    done = _run(BIN / 'ved-bridge', 'play', tmp_path / 'missing.mcap')
+    assert done.returncode == 1 and 'no such file' in done.stderr
+
+
+def test_report_command_on_an_empty_file(tmp_path):
+    path = tmp_path / 'empty.mcap'
+    path.write_bytes(b'')
+    done = _run(BIN / 'ved-bridge', 'report', path)
+    assert done.returncode == 1 and 'empty file' in done.stderr
