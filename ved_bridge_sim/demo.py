@@ -135,7 +135,7 @@ def _comparison_plot(runs: list[DemoRun], path: Path) -> Optional[Path]:
                                   (ax_w, data.displacement, 1e3)):
             t, v = stream.arrays()
             ax.plot((t - origin) / NS, v * scale, lw=0.8, color=colour,
-                    label=run.label.replace('_', ' '))
+                    label='without VEDs' if 'no_veds' in run.label else 'with VEDs')
         if run.verdicts:
             v = run.verdicts[0]
             limits = (v.acceleration_limit_m_per_s2, v.displacement_limit_m * 1e3)
