@@ -204,3 +204,34 @@ def test_bad_input_gives_one_clear_line(tmp_path, capsys, case, expected):
     assert code == 1
     assert expected in err and 'Traceback' not in err
     assert len(err.strip().splitlines()) == 1
+
+
+def test_report_on_a_file_written_by_mcap_ros2(tmp_path):
+    """A zstd-chunked file from another writer, without QoS metadata or provenance."""
+    from mcap_ros2.writer import Writer
+
+    from ved_bridge_sim.recording.schemas import message_definition
+    path = tmp_path / 'foreign.mcap'
+    with open(path, 'wb') as stream:
+        writer = Writer(stream)
+        imu = writer.register_msgdef('sensor_msgs/msg/Imu',
+                                     message_definition('sensor_msgs/msg/Imu'))
+        point = writer.register_msgdef('geometry_msgs/msg/PointStamped',
+                                       message_definition('geometry_msgs/msg/PointStamped'))
+        for i in range(500):
+            stamp = T0 + i * 5_000_000
+            header = {'stamp': {'sec': stamp // NS, 'nanosec': stamp % NS}, 'frame_id': 'x'}
+            a, w = _acc(i * 0.005)
+            writer.write_message(suite.ACCELERATION, imu, {
+                'header': header, 'linear_acceleration': {'x': 0.0, 'y': 0.0, 'z': a}},
+                log_time=stamp, publish_time=stamp)
+            writer.write_message(suite.DISPLACEMENT, point, {
+                'header': header, 'point': {'x': 0.0, 'y': 0.0, 'z': w}},
+                log_time=stamp, publish_time=stamp)
+        writer.finish()
+    result = make_report(path, plots=False)
+    (row,) = result.rows
+    expected = max(abs(_acc(i * 0.005)[0]) for i in range(500))
+    assert row.peak_acceleration_m_per_s2 == pytest.approx(expected, rel=1e-12)
+    assert row.monitor_verdict == 'none' and row.stream_verdict == 'fail'  # 4.2 > 3.5 m/s^2
+    assert row.samples == 500 and row.missing_samples == 0
