@@ -202,3 +202,41 @@ def test_bad_inputs_are_named(tmp_path, content, kind):
         with pytest.raises(RecoverError):
             recover_file(path)
     assert check_file(tmp_path / 'missing.mcap').kind == 'missing'
+
+
+def test_message_indexes_point_at_their_messages(tmp_path):
+    """What rosbag2's C++ reader uses for log-time order: chunk and message indexes."""
+    from io import BytesIO
+
+    from mcap.data_stream import ReadDataStream
+    from mcap.records import Chunk, Message, MessageIndex
+    import zstandard
+
+    path = tmp_path / 'run.mcap'
+    _write(path, compression='zstd').finish()
+    data = path.read_bytes()
+    with open(path, 'rb') as stream:
+        summary = make_reader(stream).get_summary()
+    seen = 0
+    for index in summary.chunk_indexes:
+        record = data[index.chunk_start_offset:index.chunk_start_offset + index.chunk_length]
+        assert record[0] == 0x06
+        chunk = Chunk.read(ReadDataStream(BytesIO(record[9:])))
+        records = zstandard.ZstdDecompressor().decompress(
+            chunk.data, max_output_size=chunk.uncompressed_size)
+        assert index.message_index_length == sum(
+            9 + int.from_bytes(data[o + 1:o + 9], 'little')
+            for o in index.message_index_offsets.values())
+        for channel_id, offset in index.message_index_offsets.items():
+            assert data[offset] == 0x07
+            message_index = MessageIndex.read(ReadDataStream(BytesIO(data[offset + 9:])))
+            assert message_index.channel_id == channel_id
+            for log_time, position in message_index.records:
+                assert records[position] == 0x05
+                length = int.from_bytes(records[position + 1:position + 9], 'little')
+                message = Message.read(ReadDataStream(BytesIO(
+                    records[position + 9:position + 9 + length])), length)
+                assert (message.channel_id, message.log_time) == (channel_id, log_time)
+                assert index.message_start_time <= log_time <= index.message_end_time
+                seen += 1
+    assert seen == N_MESSAGES + 1
