@@ -29,6 +29,7 @@ from ved_bridge_sim.nodes import conversions as conv
 from ved_bridge_sim.nodes import topics
 
 PAGE = os.sysconf('SC_PAGE_SIZE')
+LOG_DIR = tempfile.mkdtemp(prefix='bench_nodes_')
 TICK = os.sysconf('SC_CLK_TCK')
 
 
@@ -95,15 +96,21 @@ def start(name: str, params: dict, directory: str) -> subprocess.Popen:
     path = os.path.join(directory, f'{name}.yaml')
     with open(path, 'w') as f:
         yaml.safe_dump({name: {'ros__parameters': params}}, f)
+    log = open(os.path.join(LOG_DIR, f'{name}.log'), 'w')
     return subprocess.Popen([sys.executable, '-m', f'ved_bridge_sim.nodes.{name}',
                              '--ros-args', '--params-file', path, '--log-level', 'warn'],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                            stdout=log, stderr=subprocess.STDOUT)
 
 
 def stop(processes: dict[str, subprocess.Popen]) -> dict[str, int]:
     for p in processes.values():
         p.send_signal(signal.SIGINT)
-    return {name: p.wait(15) for name, p in processes.items()}
+    codes = {name: p.wait(15) for name, p in processes.items()}
+    for name, code in codes.items():
+        if code:
+            tail = open(os.path.join(LOG_DIR, f'{name}.log')).read()[-1500:]
+            print(f'{name} exited with {code}:\n{tail}')
+    return codes
 
 
 def run(probe: Probe, seconds: float, rate_hz: float, *, sim: bool = False, rtf: float = 1.0,
@@ -132,8 +139,10 @@ def run(probe: Probe, seconds: float, rate_hz: float, *, sim: bool = False, rtf:
         cpu0 = {n: cpu_s(p.pid) for n, p in procs.items()}
         mem0 = {n: rss_mb(p.pid) for n, p in procs.items()}
         t0 = time.monotonic()
+        wall0_ns = time.time_ns()
         probe.spin_for(seconds)
         elapsed = time.monotonic() - t0
+        wall1_ns = time.time_ns()
         cpu = {n: (cpu_s(p.pid) - cpu0[n]) / elapsed for n, p in procs.items()}
         mem = {n: (mem0[n], rss_mb(p.pid)) for n, p in procs.items()}
         probe.spin_for(1.5)
@@ -141,13 +150,14 @@ def run(probe: Probe, seconds: float, rate_hz: float, *, sim: bool = False, rtf:
         codes = stop(procs)
     period_ns = int(round(1e9 / rate_hz))
     acc_stamps = [s for s, _ in probe.acc]
+    inside = [s for s, arrival in probe.acc if wall0_ns <= arrival <= wall1_ns]
     sim_status = status.get('bridge_simulator: engine', {})
     return {
         'received': len(acc_stamps) + len(probe.disp),
         'lost_acc': lost(acc_stamps, period_ns), 'lost_disp': lost(probe.disp, period_ns),
         'late_axles': int(sim_status.get('Late axles', '0')),
         'cpu': cpu, 'mem': mem, 'codes': codes, 'elapsed': elapsed,
-        'sim_span_s': ((max(acc_stamps) - min(acc_stamps)) / 1e9) if acc_stamps else 0.0,
+        'sim_span_s': ((max(inside) - min(inside)) / 1e9) if inside else 0.0,
         'acc': list(probe.acc), 'events': list(probe.events),
     }
 
@@ -176,7 +186,7 @@ def main() -> None:
     parser.add_argument('--quick', action='store_true', help='10 s runs instead of 60 s')
     parser.add_argument('--rates', type=float, nargs='*', default=[200.0, 400.0, 800.0, 1600.0])
     parser.add_argument('--rtfs', type=float, nargs='*', default=[2.0, 5.0, 10.0, 20.0])
-    parser.add_argument('--sim-rate', type=float, default=400.0)
+    parser.add_argument('--sim-rates', type=float, nargs='*', default=[400.0, 200.0])
     args = parser.parse_args()
     seconds = 10.0 if args.quick else 60.0
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -197,21 +207,22 @@ def main() -> None:
             if not ok:
                 break
         print(f'highest rate with no lost sample: {best} Hz')
-        print(f'## sim time, {args.sim_rate:g} Hz, train_publisher drives /clock, '
-              f'{seconds:g} s wall each')
-        best_rtf = None
-        for rtf in args.rtfs:
-            r = run(probe, seconds, args.sim_rate, sim=True, rtf=rtf,
-                    budget_s=max(0.05, 0.02 * rtf))
-            ok = r['lost_acc'] == 0 and r['lost_disp'] == 0 and r['late_axles'] == 0
-            best_rtf = rtf if ok else best_rtf
-            reached = r['sim_span_s'] / r['elapsed']
-            print(f'  rtf {rtf:5.1f}: reached {reached:.2f}x, received {r["received"]} msgs, '
-                  f'lost {r["lost_acc"]} / {r["lost_disp"]}, late axles {r["late_axles"]}; '
-                  f'CPU {fmt_cpu(r)}; exit {r["codes"]}', flush=True)
-            if not ok:
-                break
-        print(f'highest real-time factor with no loss at {args.sim_rate:g} Hz: {best_rtf}')
+        for sim_rate in args.sim_rates:
+            print(f'## sim time, {sim_rate:g} Hz, train_publisher drives /clock, '
+                  f'{seconds:g} s wall each')
+            best_rtf = None
+            for rtf in args.rtfs:
+                r = run(probe, seconds, sim_rate, sim=True, rtf=rtf,
+                        budget_s=max(0.05, 0.02 * rtf))
+                ok = r['lost_acc'] == 0 and r['lost_disp'] == 0 and r['late_axles'] == 0
+                best_rtf = rtf if ok else best_rtf
+                reached = r['sim_span_s'] / r['elapsed']
+                print(f'  rtf {rtf:5.1f}: reached {reached:.2f}x, received {r["received"]} '
+                      f'msgs, lost {r["lost_acc"]} / {r["lost_disp"]}, late axles '
+                      f'{r["late_axles"]}; CPU {fmt_cpu(r)}; exit {r["codes"]}', flush=True)
+                if not ok:
+                    break
+            print(f'highest real-time factor with no loss at {sim_rate:g} Hz: {best_rtf}')
     finally:
         probe.close()
 

@@ -324,3 +324,23 @@ def test_monitor_is_stale_without_data_and_follows_live_limits(graph):
     # no flapping: one change per transition, each published at once
     changes = [b for a, b in zip(levels(), levels()[1:]) if a != b]
     assert changes == [Level.OK, Level.STALE, Level.WARN, Level.ERROR]
+
+
+def test_lone_late_axle_keeps_the_simulator_alive_and_its_peaks_exact(graph):
+    # a late axle with no other axle on the deck (the first axle of a passage held up)
+    from ved_bridge_sim.physics.solver import passage_peaks
+    simulator = graph.add(BridgeSimulator, scenario_file='bridge_1.yaml', passage_gap_s=0.3)
+    _, events = _tester(graph)
+    probe = graph.add(GraphProbe)
+    assert graph.spin_until(lambda: events.get_subscription_count() and probe.acceleration)
+    t1 = simulator.get_clock().now().nanoseconds - 300_000_000
+    _send(events, 'T/axle_1', t1, 190e3, 79.0)
+    assert graph.spin_until(lambda: probe.peaks, 10.0)
+    assert simulator.late_axles == 1
+    count = len(probe.acceleration)
+    graph.spin_for(0.2)
+    assert len(probe.acceleration) > count
+    system = paper_scenario('paper_bridge_1', False).modal_system()
+    exact = passage_peaks(system, Train('T', [0.0], [190e3]), 79.0)
+    assert probe.peaks[0].peaks.peak_acceleration_m_per_s2 == pytest.approx(
+        exact.peak_acceleration_m_per_s2, rel=1e-12)

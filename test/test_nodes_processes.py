@@ -45,7 +45,7 @@ def test_run_graph_separate_processes_with_an_extra_process(tmp_path):
     assert [v for v, _ in seen] == verdicts
     assert 'extra stopped' in (tmp_path / 'python.log').read_text()
     log = (tmp_path / 'bridge_simulator.log').read_text()
-    assert 'passage HSLM-A4' in log and 'late' not in log
+    assert 'late' not in log and 'rejected' not in log
 
 
 def test_run_graph_composed_in_one_process():

@@ -16,6 +16,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from typing import Any, Callable, Mapping, Optional, Sequence
 
@@ -252,15 +253,28 @@ class _Graph:
     def collect(self, passages: int, on_verdict,
                 deadline: Optional[float]) -> list[PassageVerdict]:
         self.on_verdict = on_verdict
+        interrupted = []
+        previous = {}
+        if threading.current_thread() is threading.main_thread():
+            # Ctrl-C ends the run between two spins (a KeyboardInterrupt raised inside a
+            # message conversion would surface as a RuntimeError)
+            for stop_signal in (signal.SIGINT, signal.SIGTERM):
+                previous[stop_signal] = signal.signal(
+                    stop_signal, lambda signum, frame: interrupted.append(signum))
         try:
-            while not passages or len(self.order) < passages:
+            while not interrupted and (not passages or len(self.order) < passages):
                 self.executor.spin_once(timeout_sec=0.05)
+                if interrupted:
+                    break
                 self._check_alive()
                 if deadline is not None and time.monotonic() > deadline:
                     raise GraphError(f'{len(self.order)} of {passages} verdicts before the '
                                      f'timeout')
-        except KeyboardInterrupt:
-            time.sleep(0.5)
+        finally:
+            for stop_signal, handler in previous.items():
+                signal.signal(stop_signal, handler)
+        if interrupted:
+            time.sleep(0.5)     # the nodes got the same Ctrl-C from the terminal
         return [self.verdicts[k] for k in self.order]
 
     def stop(self) -> dict[str, int]:
@@ -313,8 +327,6 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
     parser.add_argument('--composed', action='store_true',
                         help='one process, one executor (default: three processes)')
     args = parser.parse_args(argv)
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    signal.signal(signal.SIGTERM, signal.default_int_handler)
     if args.passages < 0 or not (math.isfinite(args.speed_kmh) and args.speed_kmh > 0.0):
         parser.error('passages must be >= 0 and speed positive')
     try:

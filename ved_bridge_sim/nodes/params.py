@@ -8,6 +8,7 @@ Every parameter carries a description ending in its unit, a range where it has o
 from __future__ import annotations
 
 from pathlib import Path
+import signal
 import sys
 from typing import Any, Callable, Optional, Sequence
 
@@ -96,6 +97,11 @@ def run_node(factory: Callable[[], Node], name: str,
     A node that cannot start (a bad parameter, a bad file) logs one clear line and exits 1.
 
     """
+    # rclpy's handler (installed by init) shuts the context down on SIGINT / SIGTERM and
+    # then calls the Python handler: that one must not raise KeyboardInterrupt at a random
+    # point (inside a message conversion it surfaces as a RuntimeError and exit code 1).
+    for stop_signal in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(stop_signal, _ignore_signal)
     rclpy.init(args=args)
     try:
         node = factory()
@@ -106,17 +112,28 @@ def run_node(factory: Callable[[], Node], name: str,
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
+        try:
+            executor.spin()
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        except RCLError:
+            # a callback running while SIGINT shuts the context down ("context is invalid")
+            if rclpy.ok():
+                raise
+        finally:
+            # a second Ctrl-C (or rclpy's chained handler) must not break the clean-up
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+            signal.signal(signal.SIGTERM, signal.SIG_IGN)
+            executor.shutdown(timeout_sec=0.5)
+            node.destroy_node()
+            rclpy.try_shutdown()
+    except KeyboardInterrupt:
         pass
-    except RCLError as error:
-        if 'context is not valid' not in str(error):
-            raise
-    finally:
-        executor.shutdown(timeout_sec=0.5)
-        node.destroy_node()
-        rclpy.try_shutdown()
     return 0
+
+
+def _ignore_signal(signum, frame) -> None:
+    """Python-level SIGINT / SIGTERM handler of the nodes: rclpy does the shutdown."""
 
 
 def exit_with(code: int) -> None:

@@ -1,0 +1,63 @@
+# Parameters of the three nodes (ROS 2 parameters file). Floats carry a decimal point:
+# rclpy types a parameter from its default, so 20 for a float parameter is rejected.
+# use_sim_time is left to the launch file / ved_bridge_graph.
+# Units and ranges: docs/TOPICS.md.
+
+train_publisher:
+  ros__parameters:
+    train: HSLM-A8                 # HSLM-A1..A10, or a train file (.yaml / .csv)
+    speed_kmh: 286.5
+    # schedule_trains: [HSLM-A8, HSLM-A2]     # per passage, used in turn
+    # schedule_speeds_kmh: [286.5, 218.9]
+    passages: 1                    # 0: no end
+    interval_s: 10.0
+    start_delay_s: 1.0
+    min_subscribers: 1
+    publish_period_s: 0.005
+    publish_clock: false           # true: this node drives /clock (sim time)
+    real_time_factor: 1.0
+    clock_step_s: 0.01
+    clock_start_s: 0.0             # 0: the wall time at start
+    axle_events_topic: /train/axle_events
+    passage_topic: /train/passage
+
+bridge_simulator:
+  ros__parameters:
+    scenario_file: bridge_1_veds.yaml
+    output_rate_hz: 400.0
+    publish_period_s: 0.01
+    latency_budget_s: 0.05
+    future_bound_s: 1.0
+    max_catch_up_s: 30.0
+    passage_gap_s: 2.0
+    status_period_s: 1.0
+    axle_events_topic: /train/axle_events
+    passage_topic: /train/passage
+    acceleration_topic: /bridge/midspan/acceleration
+    displacement_topic: /bridge/midspan/displacement
+    passage_peaks_topic: /bridge/passage_peaks
+
+compliance_monitor:
+  ros__parameters:
+    scenario_file: bridge_1_veds.yaml   # span and n0, n3 from its bridge; '' to use below
+    span_m: 30.0
+    first_frequency_hz: 3.183
+    third_frequency_hz: 28.65
+    track_form: ballasted          # or direct_fastening
+    acceleration_limit_m_per_s2: 0.0    # 0: EN 1990 value of the track form
+    displacement_limit_m: 0.0           # 0: span / 600
+    warn_fraction: 0.8
+    clear_fraction: 0.9
+    hold_time_s: 1.0
+    stale_timeout_s: 2.0
+    diagnostic_period_s: 1.0
+    check_period_s: 0.05
+    lowpass: false
+    lowpass_order: 4
+    use_exact_peaks: true
+    peaks_wait_s: 1.0
+    acceleration_topic: /bridge/midspan/acceleration
+    displacement_topic: /bridge/midspan/displacement
+    passage_topic: /train/passage
+    passage_peaks_topic: /bridge/passage_peaks
+    verdict_topic: /compliance/verdict

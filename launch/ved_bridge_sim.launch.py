@@ -1,0 +1,62 @@
+"""
+Start the train publisher, the bridge simulator and the compliance monitor.
+
+    ros2 launch ved_bridge_sim ved_bridge_sim.launch.py
+    ros2 launch ved_bridge_sim ved_bridge_sim.launch.py use_sim_time:=true \
+        params_file:=/path/to/nodes.yaml record:=true output_path:=/tmp/run.mcap
+
+With ``use_sim_time:=true`` the train publisher drives /clock (``publish_clock``) at
+``real_time_factor`` and the other nodes follow it.
+"""
+
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.conditions import IfCondition
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+from launch_ros.parameter_descriptions import ParameterValue
+
+
+def generate_launch_description():
+    share = get_package_share_directory('ved_bridge_sim')
+    params_file = LaunchConfiguration('params_file')
+    use_sim_time = LaunchConfiguration('use_sim_time')
+    sim_time = ParameterValue(use_sim_time, value_type=bool)
+    arguments = [
+        DeclareLaunchArgument('params_file',
+                              default_value=os.path.join(share, 'config', 'nodes.yaml'),
+                              description='ROS parameters file of the nodes'),
+        DeclareLaunchArgument('use_sim_time', default_value='false',
+                              description='Run on simulated time driven by train_publisher'),
+        DeclareLaunchArgument('real_time_factor', default_value='5.0',
+                              description='Simulated seconds per wall second (sim time)'),
+        # --- MCAP recorder (the recording issue) -----------------------------------------
+        DeclareLaunchArgument('record', default_value='false',
+                              description='Also start mcap_recorder'),
+        DeclareLaunchArgument('output_path', default_value='ved_bridge_sim.mcap',
+                              description='MCAP file written by mcap_recorder'),
+    ]
+    nodes = [
+        Node(package='ved_bridge_sim', executable='compliance_monitor',
+             name='compliance_monitor', output='screen',
+             parameters=[params_file, {'use_sim_time': sim_time}]),
+        Node(package='ved_bridge_sim', executable='bridge_simulator',
+             name='bridge_simulator', output='screen',
+             parameters=[params_file, {'use_sim_time': sim_time}]),
+        Node(package='ved_bridge_sim', executable='train_publisher',
+             name='train_publisher', output='screen',
+             parameters=[params_file, {
+                 'publish_clock': sim_time,
+                 'real_time_factor': ParameterValue(LaunchConfiguration('real_time_factor'),
+                                                    value_type=float)}]),
+        # --- MCAP recorder: a colleague wires its other parameters -------------------------
+        Node(package='ved_bridge_sim', executable='mcap_recorder',
+             name='mcap_recorder', output='screen',
+             condition=IfCondition(LaunchConfiguration('record')),
+             parameters=[{'output_path': LaunchConfiguration('output_path'),
+                          'use_sim_time': sim_time}]),
+    ]
+    return LaunchDescription(arguments + nodes)

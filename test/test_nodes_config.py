@@ -1,0 +1,108 @@
+"""config/nodes.yaml, the launch file and docs/TOPICS.md agree with the nodes."""
+
+import importlib.util
+from pathlib import Path
+import sys
+import types
+
+import pytest
+import rclpy
+from rclpy.context import Context
+import yaml
+
+from ved_bridge_sim.nodes import topics
+from ved_bridge_sim.nodes.bridge_simulator import BridgeSimulator
+from ved_bridge_sim.nodes.compliance_monitor import ComplianceMonitor
+from ved_bridge_sim.nodes.params import config_dir
+from ved_bridge_sim.nodes.train_publisher import TrainPublisher
+
+ROOT = Path(__file__).resolve().parents[1]
+NODES = {'train_publisher': TrainPublisher, 'bridge_simulator': BridgeSimulator,
+         'compliance_monitor': ComplianceMonitor}
+AUTOMATIC = {'use_sim_time', 'start_type_description_service'}
+
+
+@pytest.fixture
+def context():
+    ctx = Context()
+    rclpy.init(context=ctx)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
+@pytest.mark.parametrize('name', list(NODES))
+def test_params_file_loads_in_every_node(context, name):
+    path = config_dir() / 'nodes.yaml'
+    assert path == ROOT / 'config' / 'nodes.yaml'
+    values = yaml.safe_load(path.read_text())[name]['ros__parameters']
+    node = NODES[name](context=context,
+                       cli_args=['--ros-args', '--params-file', str(path)])
+    try:
+        for key, value in values.items():
+            assert node.get_parameter(key).value == value, key
+        declared = set(node._parameters) - AUTOMATIC
+        commented = {'schedule_trains', 'schedule_speeds_kmh'}
+        assert declared - commented == set(values)
+    finally:
+        node.destroy_node()
+
+
+def _fake_launch_modules(monkeypatch):
+    """Minimal stand-ins for launch / launch_ros (not installable here) that record calls."""
+    made = []
+
+    def recorder(kind):
+        def make(*args, **kwargs):
+            made.append((kind, args, kwargs))
+            return (kind, args, kwargs)
+        return make
+
+    modules = {
+        'launch': {'LaunchDescription': recorder('LaunchDescription')},
+        'launch.actions': {'DeclareLaunchArgument': recorder('DeclareLaunchArgument')},
+        'launch.conditions': {'IfCondition': recorder('IfCondition')},
+        'launch.substitutions': {'LaunchConfiguration': recorder('LaunchConfiguration')},
+        'launch_ros': {},
+        'launch_ros.actions': {'Node': recorder('Node')},
+        'launch_ros.parameter_descriptions': {'ParameterValue': recorder('ParameterValue')},
+        'ament_index_python.packages': {
+            'get_package_share_directory': lambda name: '/opt/share/' + name},
+    }
+    for name, attrs in modules.items():
+        module = types.ModuleType(name)
+        for key, value in attrs.items():
+            setattr(module, key, value)
+        monkeypatch.setitem(sys.modules, name, module)
+    return made
+
+
+def test_launch_file_starts_the_nodes_and_an_optional_recorder(monkeypatch):
+    made = _fake_launch_modules(monkeypatch)
+    spec = importlib.util.spec_from_file_location(
+        'ved_launch', ROOT / 'launch' / 'ved_bridge_sim.launch.py')
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    module.generate_launch_description()
+    nodes = {kw['executable']: kw for kind, _, kw in made if kind == 'Node'}
+    assert set(nodes) == set(NODES) | {'mcap_recorder'}
+    assert all(kw['package'] == 'ved_bridge_sim' for kw in nodes.values())
+    assert 'condition' in nodes['mcap_recorder']
+    assert 'output_path' in nodes['mcap_recorder']['parameters'][0]
+    arguments = {args[0]: kw for kind, args, kw in made if kind == 'DeclareLaunchArgument'}
+    assert arguments['record']['default_value'] == 'false'
+    assert {'params_file', 'use_sim_time', 'output_path'} <= set(arguments)
+    assert arguments['params_file']['default_value'] == (
+        '/opt/share/ved_bridge_sim/config/nodes.yaml')
+
+
+def test_topics_doc_lists_every_topic_and_parameter(context):
+    text = (ROOT / 'docs' / 'TOPICS.md').read_text()
+    for topic in topics.ALL_TOPICS:
+        assert f'`{topic.name}`' in text, topic.name
+    for name, factory in NODES.items():
+        node = factory(context=context)
+        try:
+            for parameter in set(node._parameters) - AUTOMATIC:
+                assert f'`{parameter}`' in text, (name, parameter)
+        finally:
+            node.destroy_node()
