@@ -7,6 +7,7 @@ import types
 
 import pytest
 import rclpy
+import rclpy.parameter
 from rclpy.context import Context
 import yaml
 
@@ -106,3 +107,26 @@ def test_topics_doc_lists_every_topic_and_parameter(context):
                 assert f'`{parameter}`' in text, (name, parameter)
         finally:
             node.destroy_node()
+
+
+@pytest.mark.parametrize('path', sorted((ROOT / 'config').glob('bridge_*.yaml')),
+                         ids=lambda p: p.name)
+def test_every_scenario_preset_starts_the_simulator(context, path):
+    node = BridgeSimulator(context=context,
+                           parameter_overrides=[rclpy.parameter.Parameter(
+                               'scenario_file', value=path.name)])
+    try:
+        assert node.scenario.bridge.name.startswith('paper_bridge_')
+        assert (node.scenario.retrofit is not None) == ('veds' in path.name)
+    finally:
+        node.destroy_node()
+
+
+def test_the_example_train_file_is_found_in_config(context):
+    node = TrainPublisher(context=context, parameter_overrides=[
+        rclpy.parameter.Parameter('train', value='train_example.yaml')])
+    try:
+        (train, speed), = node._schedule
+        assert train.name == 'example_emu' and train.n_axles == 8 and speed == 286.5
+    finally:
+        node.destroy_node()

@@ -24,7 +24,7 @@ from ..physics.trains import get_train, Train
 from ..physics.units import kmh_to_m_per_s
 from . import conversions as conv
 from . import topics
-from .params import accept, declare, reject
+from .params import accept, declare, reject, resolve_config_file
 
 NODE_NAME = 'train_publisher'
 MIN_WALL_PERIOD_S = 0.001
@@ -36,6 +36,16 @@ def check_speed_kmh(speed_kmh: float, what: str = 'speed_kmh') -> float:
             and speed_kmh > 0.0):
         raise ValueError(f'{what} must be positive and finite, got {speed_kmh!r} km/h')
     return float(speed_kmh)
+
+
+def _train_path(name: str) -> str:
+    """A train file name is looked up in the package's config directory too."""
+    if name.lower().endswith(('.yaml', '.yml', '.csv')):
+        try:
+            return str(resolve_config_file(name))
+        except ValueError:
+            return name       # load_train_file reports the missing file
+    return name
 
 
 class TrainPublisher(Node):
@@ -150,7 +160,7 @@ class TrainPublisher(Node):
     def _build_schedule(self) -> list[tuple[Train, float]]:
         names = list(self._p['schedule_trains'] or []) or [self._p['train']]
         speeds = list(self._p['schedule_speeds_kmh'] or []) or [self._p['speed_kmh']]
-        trains = {name: get_train(name) for name in set(names)}
+        trains = {name: get_train(_train_path(name)) for name in set(names)}
         count = max(len(names), len(speeds))
         return [(trains[names[k % len(names)]],
                  check_speed_kmh(speeds[k % len(speeds)], 'schedule_speeds_kmh'))
