@@ -152,7 +152,10 @@ def run(probe: Probe, seconds: float, rate_hz: float, *, sim: bool = False, rtf:
     acc_stamps = [s for s, _ in probe.acc]
     inside = [s for s, arrival in probe.acc if wall0_ns <= arrival <= wall1_ns]
     sim_status = status.get('bridge_simulator: engine', {})
+    monitor_status = status.get('compliance_monitor: deck compliance', {})
     return {
+        'published_total': int(sim_status.get('Samples published', '0')),
+        'monitor_total': int(monitor_status.get('Samples received', '0')),
         'received': len(acc_stamps) + len(probe.disp),
         'lost_acc': lost(acc_stamps, period_ns), 'lost_disp': lost(probe.disp, period_ns),
         'late_axles': int(sim_status.get('Late axles', '0')),
@@ -176,6 +179,12 @@ def latency_ms(result: dict) -> tuple[float, float, int]:
     return float(np.percentile(out, 50)), float(np.percentile(out, 99)), len(out)
 
 
+def fmt_monitor(result: dict) -> str:
+    # cumulative counts of the last 1 Hz statuses (start-up included): within a second's worth
+    return (f'monitor received {result["monitor_total"]} of 2 x {result["published_total"]} '
+            f'published (last statuses)')
+
+
 def fmt_cpu(result: dict) -> str:
     return ', '.join(f'{n} {100 * c:.0f} % ({result["mem"][n][0]:.0f}->{result["mem"][n][1]:.0f}'
                      f' MB)' for n, c in result['cpu'].items())
@@ -187,10 +196,23 @@ def main() -> None:
     parser.add_argument('--rates', type=float, nargs='*', default=[200.0, 400.0, 800.0, 1600.0])
     parser.add_argument('--rtfs', type=float, nargs='*', default=[2.0, 5.0, 10.0, 20.0])
     parser.add_argument('--sim-rates', type=float, nargs='*', default=[400.0, 200.0])
+    parser.add_argument('--soak', type=float, metavar='SECONDS',
+                        help='only a long wall-time run at the default 200 Hz (e.g. 600)')
     args = parser.parse_args()
     seconds = 10.0 if args.quick else 60.0
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     probe = Probe()
+    if args.soak:
+        try:
+            r = run(probe, args.soak, 200.0, trains=True)
+            p50, p99, n = latency_ms(r)
+            print(f'soak {args.soak:g} s at 200 Hz: received {r["received"]} msgs, lost '
+                  f'{r["lost_acc"]} acc / {r["lost_disp"]} disp, late axles '
+                  f'{r["late_axles"]}; latency p50 {p50:.1f} ms p99 {p99:.1f} ms ({n} axles); '
+                  f'CPU and memory (start->end) {fmt_cpu(r)}; exit {r["codes"]}')
+        finally:
+            probe.close()
+        return
     try:
         print(f'## stream rate, wall time, {seconds:g} s each, trains passing '
               '(simulator -> monitor + this probe, separate processes)')
@@ -202,7 +224,8 @@ def main() -> None:
             p50, p99, n = latency_ms(r)
             print(f'{rate:7.0f} Hz: received {r["received"]} msgs, lost {r["lost_acc"]} acc / '
                   f'{r["lost_disp"]} disp, late axles {r["late_axles"]}; event->sample latency '
-                  f'p50 {p50:.1f} ms p99 {p99:.1f} ms ({n} axles); CPU {fmt_cpu(r)}; '
+                  f'p50 {p50:.1f} ms p99 {p99:.1f} ms ({n} axles); {fmt_monitor(r)}; '
+                  f'CPU {fmt_cpu(r)}; '
                   f'exit {r["codes"]}', flush=True)
             if not ok:
                 break
@@ -219,7 +242,8 @@ def main() -> None:
                 reached = r['sim_span_s'] / r['elapsed']
                 print(f'  rtf {rtf:5.1f}: reached {reached:.2f}x, received {r["received"]} '
                       f'msgs, lost {r["lost_acc"]} / {r["lost_disp"]}, late axles '
-                      f'{r["late_axles"]}; CPU {fmt_cpu(r)}; exit {r["codes"]}', flush=True)
+                      f'{r["late_axles"]}; {fmt_monitor(r)}; CPU {fmt_cpu(r)}; '
+                      f'exit {r["codes"]}', flush=True)
                 if not ok:
                     break
             print(f'highest real-time factor with no loss at {sim_rate:g} Hz: {best_rtf}')

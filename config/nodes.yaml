@@ -24,7 +24,7 @@ train_publisher:
 bridge_simulator:
   ros__parameters:
     scenario_file: bridge_1_veds.yaml
-    output_rate_hz: 400.0
+    output_rate_hz: 200.0
     publish_period_s: 0.01
     latency_budget_s: 0.05
     future_bound_s: 1.0

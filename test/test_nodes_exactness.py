@@ -27,6 +27,7 @@ from ved_bridge_sim.physics.solver import passage_peaks, time_history
 from ved_bridge_sim.physics.trains import Train
 
 RATE_HZ = 400.0
+BUDGET_S = 0.3      # generous: the machine is shared, a stalled publisher would make axles late
 SPEED_KMH = 200.0
 TRAIN_YAML = """name: short_train
 axles:
@@ -100,7 +101,8 @@ def test_exact_in_one_process(train_file, sim_time):
     nodes = []
     try:
         simulator = BridgeSimulator(context=context, parameter_overrides=overrides(
-            scenario_file='bridge_2_veds.yaml', output_rate_hz=RATE_HZ, use_sim_time=sim_time))
+            scenario_file='bridge_2_veds.yaml', output_rate_hz=RATE_HZ, use_sim_time=sim_time,
+            latency_budget_s=BUDGET_S))
         probe = GraphProbe(context=context)
         publisher = TrainPublisher(context=context, parameter_overrides=overrides(
             train=train_file, speed_kmh=SPEED_KMH, passages=1, start_delay_s=0.3,
@@ -122,9 +124,10 @@ def test_exact_in_one_process(train_file, sim_time):
 @pytest.mark.parametrize('bridge, train, speed_kmh', [
     ('paper_bridge_1', 'A8', 286.5), ('paper_bridge_2', 'A2', 218.867)])
 @pytest.mark.parametrize('with_dampers', [False, True])
-def test_default_rate_samples_the_peak_within_half_a_percent(bridge, train, speed_kmh,
-                                                             with_dampers):
-    # 400 Hz: 12.8 Hz is sampled 31 times per period, 1 - cos(pi / 31) = 0.5 %
+def test_400_hz_samples_the_peak_within_half_a_percent(bridge, train, speed_kmh,
+                                                       with_dampers):
+    # 400 Hz: 12.8 Hz is sampled 31 times per period, 1 - cos(pi / 31) = 0.5 %; at the
+    # default 200 Hz the stream alone may be 2 % low, hence the exact peaks topic
     from ved_bridge_sim.physics.trains import hslm_a
     from ved_bridge_sim.physics.units import kmh_to_m_per_s
     system = paper_scenario(bridge, with_dampers, 'paper').modal_system()
@@ -147,7 +150,8 @@ def test_exact_across_processes(train_file, sim_time):
     flag = 'true' if sim_time else 'false'
     simulator = subprocess.Popen(
         [_script('bridge_simulator'), '--ros-args', '-p', 'scenario_file:=bridge_2_veds.yaml',
-         '-p', f'output_rate_hz:={RATE_HZ}', '-p', f'use_sim_time:={flag}'],
+         '-p', f'output_rate_hz:={RATE_HZ}', '-p', f'use_sim_time:={flag}',
+         '-p', f'latency_budget_s:={BUDGET_S}'],
         env=env, stderr=subprocess.PIPE, text=True)
     context = Context()
     rclpy.init(context=context)

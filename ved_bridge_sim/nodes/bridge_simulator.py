@@ -144,7 +144,7 @@ class BridgeSimulator(Node):
                 'Scenario YAML (bridge, dampers, solver): a path or a file name in the '
                 "package's config directory [path]", read_only=True),
             'output_rate_hz': declare(
-                self, 'output_rate_hz', 400.0,
+                self, 'output_rate_hz', 200.0,
                 'Samples per second of ROS time on each stream [Hz]',
                 value_range=(1.0, 5000.0), read_only=True),
             'publish_period_s': declare(
