@@ -85,5 +85,5 @@ def test_state_dependent_moduli_soften_with_energy_and_temperature():
 
 def test_vectorised_law_is_the_core_law():
     energies = np.array([0.0, 1e5, 5e5])
-    np.testing.assert_allclose(fr.eq3_storage_modulus_pa(HAND, energies, 35.0),
+    np.testing.assert_allclose(HAND.storage_modulus_pa(energies, 35.0),
                                [HAND.storage_modulus_pa(w, 35.0) for w in energies], rtol=1e-14)

@@ -13,7 +13,7 @@ import math
 from typing import Optional
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 # The paper's design space for the mounts (Section 2.3): x in [0, 2.5] m, theta in [pi/4, pi/2].
 INCLINATION_MIN_RAD = math.pi / 4.0
@@ -103,12 +103,15 @@ class Eq3Coefficients:
             if not (_is_number(value) and math.isfinite(value)):
                 raise ValueError(f'{name} must be a finite number, got {value!r}')
 
-    def storage_modulus_pa(self, dissipated_energy_j_per_m3: float, temperature_c: float) -> float:
-        """G_E(W, T) [Pa] (Eq 3)."""
+    def storage_modulus_pa(self, dissipated_energy_j_per_m3: ArrayLike,
+                           temperature_c: ArrayLike) -> NDArray[np.float64] | float:
+        """G_E(W, T) [Pa] (Eq 3), elementwise for arrays of W [J/m^3] and T [deg C]."""
         exponent = -self.beta_m3_per_j * (
-            dissipated_energy_j_per_m3
-            + self.nu_j_per_m3_k * (temperature_c - self.reference_temperature_c))
-        return self.a0_pa * (1.0 + self.mu * math.exp(exponent))
+            np.asarray(dissipated_energy_j_per_m3, dtype=float)
+            + self.nu_j_per_m3_k * (np.asarray(temperature_c, dtype=float)
+                                    - self.reference_temperature_c))
+        modulus = self.a0_pa * (1.0 + self.mu * np.exp(exponent))            # Eq 3
+        return float(modulus) if modulus.ndim == 0 else modulus
 
     def material(self, loss_factor: float, fractional_order: float,
                  dissipated_energy_j_per_m3: float = 0.0,

@@ -694,20 +694,6 @@ def loss_modulus_pa(storage_modulus_pa: float, loss_factor: float, fractional_or
             * math.sin(alpha * math.pi / 2.0))
 
 
-def eq3_storage_modulus_pa(coefficients: Eq3Coefficients, dissipated_energy_j_per_m3: ArrayLike,
-                           temperature_c: float) -> NDArray[np.float64]:
-    """
-    G_E(W, T) [Pa] of Eq 3 for arrays of W (:meth:`Eq3Coefficients.storage_modulus_pa`).
-
-    G_E = A0 {1 + mu exp(-beta [W + nu (T - T0)])}.
-
-    """
-    w = np.asarray(dissipated_energy_j_per_m3, dtype=float)
-    return coefficients.a0_pa * (1.0 + coefficients.mu * np.exp(
-        -coefficients.beta_m3_per_j * (w + coefficients.nu_j_per_m3_k * (
-            temperature_c - coefficients.reference_temperature_c))))                  # Eq 3
-
-
 @dataclass(frozen=True, eq=False)
 class MaterialHistory:
     """
@@ -768,7 +754,7 @@ def material_history(coefficients: Eq3Coefficients, loss_factor: float,
     modulus = np.zeros(eps.size)
     modulus[0] = coefficients.storage_modulus_pa(0.0, temperature_c)
     for i in range(1, eps.size):
-        g_e = float(eq3_storage_modulus_pa(coefficients, energy[i - 1], temperature_c))  # Eq 3
+        g_e = float(coefficients.storage_modulus_pa(energy[i - 1], temperature_c))  # Eq 3
         d_eps = np.asarray(eps[i] - eps[i - 1])
         frac = (kernel.spring * eps[i] + kernel.dashpot * d_eps / step_s
                 + float(op.preview(d_eps)))
@@ -888,11 +874,11 @@ def state_dependent_history(system: FractionalModalSystem, coefficients: Eq3Coef
     g_out = np.zeros((n_s, n_steps, n_d))
     modal_force = np.stack([_modal_forces(system, train, v, t) for v in speeds])   # (S, n, N)
     w_out[:, 0] = energy
-    g_out[:, 0] = eq3_storage_modulus_pa(coefficients, energy, temperature_c)
+    g_out[:, 0] = coefficients.storage_modulus_pa(energy, temperature_c)
     # Newmark average acceleration: q_new = q + h qd + h^2/4 (qa + qa_new)
     a0, a1 = 4.0 / h ** 2, 2.0 / h
     for i in range(1, n_steps):
-        g_e = eq3_storage_modulus_pa(coefficients, energy, temperature_c)          # Eq 3
+        g_e = coefficients.storage_modulus_pa(energy, temperature_c)              # Eq 3
         g_c = scale * eta * g_e                                                      # Eq 3
         g_stiff = g_e if include_kd else np.zeros_like(g_e)
         # damper stress is linear in the strain increment de:
@@ -931,7 +917,7 @@ def state_dependent_history(system: FractionalModalSystem, coefficients: Eq3Coef
 __all__ = ['FractionalModalSystem', 'KernelApproximation',
            'MaterialHistory', 'ReferenceHistory', 'StateDependentHistory',
            'approximate_steady_state_amplitude', 'build_fractional_system',
-           'eq3_storage_modulus_pa', 'fft_reference',
+           'fft_reference',
            'fit_kernel', 'fractional_batch_peaks', 'fractional_bdf2_weights',
            'fractional_envelope', 'fractional_system', 'fractional_time_history',
            'grunwald_letnikov_history', 'loss_modulus_pa', 'material_history',
