@@ -35,7 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import nnls
 
 from .bridge import Bridge
-from .dampers import Eq3Coefficients, participation_matrix, VedRetrofit
+from .dampers import Eq3Coefficients, participation_matrix, VedMaterial, VedRetrofit
 from .modal import build_modal_system, Linearisation, ModalSystem
 from .solver import (batch_peaks, event_sequence, free_vibration_duration_s, mode_shapes_at,
                      passage_duration_s, Peaks, time_history, TimeHistory)
@@ -689,9 +689,8 @@ def loss_modulus_pa(storage_modulus_pa: float, loss_factor: float, fractional_or
     pi G'' e0^2.
 
     """
-    alpha = fractional_order
-    return (loss_factor * storage_modulus_pa * circular_frequency_rad_per_s ** alpha
-            * math.sin(alpha * math.pi / 2.0))
+    material = VedMaterial(storage_modulus_pa, loss_factor, fractional_order)
+    return material.complex_modulus_pa(circular_frequency_rad_per_s).imag
 
 
 @dataclass(frozen=True, eq=False)
