@@ -10,6 +10,7 @@ run, one with a raised acceleration limit judging the replayed streams).
 import json
 import os
 import re
+import signal
 import subprocess
 import sys
 import threading
@@ -162,9 +163,7 @@ def test_replay_gives_the_same_verdict_and_rejudges_with_new_limits(demo):
         player.destroy_node()
     finally:
         stop.set()
-        for process in (same, rejudge):
-            process.send_signal(2)
-        outputs = [p.communicate(timeout=20)[0] for p in (same, rejudge)]
+        outputs = [_stop(p) for p in (same, rejudge)]
         rclpy.shutdown(context=context)
     assert received['same'] and received['rejudged'], outputs
     # the same monitor on the replayed simulator output: the original verdict, same numbers
@@ -178,6 +177,16 @@ def test_replay_gives_the_same_verdict_and_rejudges_with_new_limits(demo):
     assert float(rejudged['Peak acceleration (m/s^2)']) == pytest.approx(
         recorded_row.peak_acceleration_m_per_s2, rel=1e-9)
     assert re.search('stream', rejudged.get('Peak source', 'stream'))
+
+
+def _stop(process):
+    """SIGINT, then SIGKILL if the node has not exited after 15 s; returns its output."""
+    process.send_signal(signal.SIGINT)
+    try:
+        return process.communicate(timeout=15)[0]
+    except subprocess.TimeoutExpired:
+        process.kill()
+        return process.communicate()[0] + '\n(killed: no exit 15 s after SIGINT)'
 
 
 def _iter(recording, topic):

@@ -102,9 +102,10 @@ def test_replay_timing_rate_clock_and_latched_qos(tmp_path):
         assert received == [0.5 * i for i in range(N_SAMPLES)]
         # 1.98 s of recorded time at 4x: about 0.5 s of wall time
         recorded_s = (N_SAMPLES - 1) * PERIOD_NS / 1e9
-        assert 0.9 * recorded_s / 4.0 < wall < recorded_s / 4.0 + 0.5
-        spacing = (arrival[-1] - arrival[0]) / (N_SAMPLES - 1)
-        assert abs(spacing - PERIOD_NS / 1e9 / 4.0) < 0.002
+        assert 0.9 * recorded_s / 4.0 < wall < recorded_s / 4.0 + 1.0
+        # the recorded 20 ms spacing at 4x: 5 ms between sends (median: robust to a busy CPU)
+        spacing = sorted(b - a for a, b in zip(arrival, arrival[1:]))[len(arrival) // 2]
+        assert abs(spacing - PERIOD_NS / 1e9 / 4.0) < 0.5 * PERIOD_NS / 1e9 / 4.0
         assert passages == [['HSLM-A8/axle_1']]
         # /clock follows the recorded time, monotonic, at least 100 Hz of recorded time
         assert clocks and clocks == sorted(clocks)

@@ -13,6 +13,7 @@ import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rosbags.rosbag2 import Reader as RosbagsReader
 from rosbags.typesys import get_typestore, Stores
@@ -50,7 +51,10 @@ class _Publishers:
                                                   rclpy_qos(suite.LATCHED_QOS))
         self.passage.publish(JointState(name=['HSLM-A8/axle_1', 'HSLM-A8/axle_2'],
                                         velocity=[79.6, 79.6], effort=[170e3, 170e3]))
-        self.stream = self.node.create_publisher(Imu, ACC, rclpy_qos(suite.STREAM_QOS))
+        self.matched = 0
+        self.stream = self.node.create_publisher(
+            Imu, ACC, rclpy_qos(suite.STREAM_QOS),
+            event_callbacks=PublisherEventCallbacks(matched=self._on_matched))
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.stop = threading.Event()
@@ -59,16 +63,20 @@ class _Publishers:
         self.sent = 0
         self.sent_at = []
 
+    def _on_matched(self, info):
+        self.matched = info.current_count
+
     def _spin(self):
         while not self.stop.is_set():
             self.executor.spin_once(timeout_sec=0.02)
 
-    def wait_for_recorder(self, timeout_s=15.0):
+    def wait_for_recorder(self, count=1, timeout_s=20.0):
+        """Until DDS has matched ``count`` readers with the stream (not just seen them)."""
         deadline = time.monotonic() + timeout_s
-        while self.stream.get_subscription_count() < 1:
+        while self.matched < count:
             assert time.monotonic() < deadline, 'the recorder never subscribed'
             time.sleep(0.05)
-        time.sleep(0.3)
+        time.sleep(0.2)
 
     def publish(self, count, rate_hz=500.0):
         for _ in range(count):
@@ -210,12 +218,12 @@ def test_all_topics_and_parameter_changes(tmp_path, publishers):
     recorders = [_recorder(suite_file),
                  _recorder(all_file, 'all_topics:=true', remap='mcap_recorder_all')]
     try:
-        publishers.wait_for_recorder()
-        deadline = time.monotonic() + 15.0
-        while publishers.stream.get_subscription_count() < 2:
+        publishers.wait_for_recorder(count=2)
+        deadline = time.monotonic() + 20.0
+        while chatter.get_subscription_count() < 1:  # the all-topics recorder found /chatter
             assert time.monotonic() < deadline
             time.sleep(0.05)
-        time.sleep(1.0)  # the all-topics recorder discovers /chatter
+        time.sleep(0.5)
         publishers.publish(50)
         for i in range(5):
             chatter.publish(String(data=f'hello {i}'))

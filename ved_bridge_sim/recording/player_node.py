@@ -19,19 +19,16 @@ from typing import Any, Optional, Sequence
 
 import rclpy
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
 from .qos import load_profiles, replay_profile
 from .reading import open_recording, Recording, RecordingInputError
 from .recorder_node import message_class, rclpy_qos
-from .suite import CLOCK
+from .suite import CLOCK, CLOCK_QOS
 
 STREAM_DEPTH = 1000
-CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                       reliability=ReliabilityPolicy.BEST_EFFORT,
-                       durability=DurabilityPolicy.VOLATILE)
 
 
 class McapPlayer(Node):
@@ -70,7 +67,7 @@ class McapPlayer(Node):
         self._latched: set[int] = set()
         self.skipped: dict[str, str] = {}
         self._build_publishers()
-        self._clock_publisher = (self.create_publisher(Clock, CLOCK, CLOCK_QOS)
+        self._clock_publisher = (self.create_publisher(Clock, CLOCK, rclpy_qos(CLOCK_QOS))
                                  if self.publish_clock else None)
         self.stop_event = threading.Event()
         self.published = 0

@@ -128,6 +128,7 @@ class Recording:
     summary: Summary
     profile: str
     library: str
+    stream: Any = None
 
     def channels(self) -> dict[str, tuple[Channel, Optional[Schema]]]:
         """Topic -> (channel, schema) of every channel in the file."""
@@ -161,7 +162,8 @@ class Recording:
 
     def close(self) -> None:
         """Close the file."""
-        self.reader._stream.close()
+        if self.stream is not None:
+            self.stream.close()
 
     def __enter__(self) -> 'Recording':
         return self
@@ -184,7 +186,7 @@ def open_recording(path: os.PathLike | str) -> Recording:
     except (McapError, ValueError, struct.error) as err:
         stream.close()
         raise RecordingInputError(f'{check.path}: cannot read the file: {err}') from None
-    return Recording(check.path, reader, summary, header.profile, header.library)
+    return Recording(check.path, reader, summary, header.profile, header.library, stream)
 
 
 @dataclass(frozen=True)

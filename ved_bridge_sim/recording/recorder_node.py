@@ -48,6 +48,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.srv import GetParameters, ListParameters
 import rclpy
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import InvalidHandle
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
@@ -65,6 +66,7 @@ from .writer import COMPRESSIONS, McapRecordingWriter, RecordingError
 HIDDEN_TOPICS = ('/rosout', '/parameter_events')
 PARAMETER_CLIENT_SETTLE_S = 0.3  # from creating a node's parameter clients to using them
 PARAMETER_RETRY_S = 2.0  # ask a node again when its parameters are not all in by then
+TAKE_BATCH = 200  # queued messages taken per executor callback, at most
 DRAIN_LIMIT_S = 3.0  # at most this long to take queued messages after SIGINT / SIGTERM
 
 
@@ -147,6 +149,7 @@ class McapRecorder(Node):
         self._node_parameters: dict[str, dict[str, Any]] = {}
         self.failure: Optional[str] = None
         self.stop_requested = False
+        self._batch_take = True
         try:
             self._writer = McapRecordingWriter(
                 self._output, chunk_size_bytes=p['chunk_size_bytes'],
@@ -305,6 +308,7 @@ class McapRecorder(Node):
 
         def on_message(data: bytes, info: Any) -> None:
             self._on_message(topic, type_name, data, info)
+            self._take_queued(topic, type_name, msg_type)
 
         self._raw_subscriptions[topic] = self.create_subscription(
             msg_type, topic, on_message, request, raw=True)
@@ -369,14 +373,33 @@ class McapRecorder(Node):
         if not names:
             query['sent'] = None  # asked before the node declared its parameters: ask again
             return
-        # one request per name: a parameter declared without a value (an empty list default)
-        # makes a whole batch answer with no values
-        values: dict[str, Any] = {}
-        for name in names:
-            get_future = query['get'].call_async(GetParameters.Request(names=[name]))
-            get_future.add_done_callback(
-                lambda f, name=name: self._on_parameter_value(node, generation, names, values,
-                                                              name, f))
+        get_future = query['get'].call_async(GetParameters.Request(names=names))
+        get_future.add_done_callback(
+            lambda f: self._on_parameter_batch(node, generation, names, f))
+
+    def _on_parameter_batch(self, node: str, generation: int, names: list[str],
+                            future: Any) -> None:
+        query = self._parameter_queries.get(node)
+        result = future.result()
+        if query is None or generation != query['generation'] or result is None:
+            return
+        if len(result.values) == len(names):
+            self._store_parameters(node, {
+                name: parameter_value_to_python(value)
+                for name, value in zip(names, result.values)})
+            return
+        # a parameter declared without a value (an empty list default) makes the whole batch
+        # answer with no values: ask name by name, one request at a time (a service keeps only
+        # its last 10 requests)
+        self._ask_next_parameter(node, generation, names, {})
+
+    def _ask_next_parameter(self, node: str, generation: int, names: list[str],
+                            values: dict[str, Any]) -> None:
+        query = self._parameter_queries[node]
+        name = names[len(values)]
+        future = query['get'].call_async(GetParameters.Request(names=[name]))
+        future.add_done_callback(
+            lambda f: self._on_parameter_value(node, generation, names, values, name, f))
 
     def _on_parameter_value(self, node: str, generation: int, names: list[str],
                             values: dict[str, Any], name: str, future: Any) -> None:
@@ -387,11 +410,15 @@ class McapRecorder(Node):
         values[name] = (parameter_value_to_python(result.values[0])
                         if result is not None and result.values else None)
         if len(values) < len(names):
-            return
-        del self._parameter_queries[node]
+            self._ask_next_parameter(node, generation, names, values)
+        else:
+            self._store_parameters(node, values)
+
+    def _store_parameters(self, node: str, values: dict[str, Any]) -> None:
+        query = self._parameter_queries.pop(node)
         self.destroy_client(query['list'])
         self.destroy_client(query['get'])
-        if self.stop_requested or not self._writer.is_open:
+        if not self._writer.is_open:
             return
         values = dict(sorted(values.items()))
         self._nodes_done.add(node)
@@ -432,6 +459,36 @@ class McapRecorder(Node):
         except RecordingError as err:
             self._fail(str(err))
 
+    def _take_queued(self, topic: str, type_name: str, msg_type: Any) -> None:
+        """
+        Take up to ``TAKE_BATCH`` more queued messages of the topic in this callback.
+
+        The executor waits once per message it hands over, which costs several times what
+        storing one costs; taking what is already queued from the subscription (as the executor
+        itself does) keeps the recorder ahead of a 400 Hz pair of streams at several times real
+        time. Without that handle API (another rclpy) the executor alone delivers.
+
+        """
+        if not self._batch_take:
+            return
+        subscription = self._raw_subscriptions.get(topic)
+        if subscription is None:
+            return
+        for _ in range(TAKE_BATCH):
+            try:
+                with subscription.handle:
+                    taken = subscription.handle.take_message(msg_type, True)
+            except InvalidHandle:
+                return
+            except (AttributeError, TypeError) as err:
+                self._batch_take = False
+                self.get_logger().warning(f'batched take unavailable ({err}); one message '
+                                          'per executor wake-up', once=True)
+                return
+            if taken is None or not self._writer.is_open:
+                return
+            self._on_message(topic, type_name, taken[0], taken[1])
+
     def _on_chunk_timer(self) -> None:
         if not self._writer.is_open:
             return
@@ -449,6 +506,11 @@ class McapRecorder(Node):
     # ------------------------------------------------------------------------------- end
 
     @property
+    def parameters_pending(self) -> bool:
+        """True while a node's parameters were asked for and are not all in."""
+        return any(q['sent'] is not None for q in self._parameter_queries.values())
+
+    @property
     def message_count(self) -> int:
         """Messages written so far."""
         return self._writer.message_count
@@ -460,6 +522,11 @@ class McapRecorder(Node):
 
     def finish(self) -> bool:
         """Finish the file (summary, Statistics, footer); False if the recording failed."""
+        for node, query in self._parameter_queries.items():
+            state = ('asked, no complete answer' if query['sent'] is not None
+                     else 'its parameter services never became ready')
+            self.get_logger().warning(f'parameters of {node} not stored: {state} '
+                                      f'({query["generation"]} request(s))')
         if self._writer.is_open:
             try:
                 now_ns = self.get_clock().now().nanoseconds
@@ -487,10 +554,15 @@ class McapRecorder(Node):
 
 def drain(executor: Any, recorder: McapRecorder, quiet_s: float = 0.2,
           limit_s: float = DRAIN_LIMIT_S) -> None:
-    """After a stop request, take what is still queued until ``quiet_s`` without a message."""
+    """
+    After a stop request, take what is still queued until ``quiet_s`` without a message, and
+    the answers of parameter requests already sent; at most ``limit_s``.
+
+    """
     deadline = time.monotonic() + limit_s
     last_count, last_change = recorder.message_count, time.monotonic()
-    while time.monotonic() < deadline and time.monotonic() - last_change < quiet_s:
+    while time.monotonic() < deadline and (time.monotonic() - last_change < quiet_s
+                                           or recorder.parameters_pending):
         executor.spin_once(timeout_sec=0.02)
         if recorder.message_count != last_count:
             last_count, last_change = recorder.message_count, time.monotonic()
