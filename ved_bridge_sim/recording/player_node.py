@@ -3,7 +3,8 @@
 
 Messages go out in log-time order with their recorded spacing divided by ``rate``, from the
 stored CDR bytes (never re-serialised), each topic with the QoS its recorded publishers offered
-(``offered_qos_profiles``: a latched topic is replayed transient local). With ``clock`` the
+(``offered_qos_profiles``: a latched topic is replayed transient local); ``/parameter_events``
+and ``/rosout`` only when asked for by name. With ``clock`` the
 player publishes ``/clock`` from the recorded time (the recorded ``/clock`` channel is then not
 replayed), so nodes with ``use_sim_time`` follow the recording at any rate.
 """
@@ -29,6 +30,7 @@ from .recorder_node import message_class, rclpy_qos
 from .suite import CLOCK, CLOCK_QOS
 
 STREAM_DEPTH = 1000
+NOT_REPLAYED_BY_DEFAULT = ('/parameter_events', '/rosout')
 
 
 class McapPlayer(Node):
@@ -78,6 +80,8 @@ class McapPlayer(Node):
             topic = channel.topic
             if wanted and topic not in wanted:
                 continue
+            if not wanted and topic in NOT_REPLAYED_BY_DEFAULT:
+                continue  # events of the recorded nodes, not of the live ones
             if self.publish_clock and topic == CLOCK:
                 continue
             schema = self.recording.summary.schemas.get(channel.schema_id)
