@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import csv
 from dataclasses import dataclass, field
-import json
 import math
 from pathlib import Path
 import sys
@@ -102,6 +101,11 @@ class RunData:
         return None
 
 
+def _level(value: Any) -> int:
+    """A DiagnosticStatus level (a ``byte``: int, or bytes in some decoders)."""
+    return value[0] if isinstance(value, (bytes, bytearray)) else int(value)
+
+
 def _status_values(status: Any) -> dict[str, str]:
     return {kv.key: kv.value for kv in status.values}
 
@@ -111,7 +115,7 @@ def _parameter_value(value: Any) -> Any:
     fields = {1: 'bool_value', 2: 'integer_value', 3: 'double_value', 4: 'string_value',
               5: 'byte_array_value', 6: 'bool_array_value', 7: 'integer_array_value',
               8: 'double_array_value', 9: 'string_array_value'}
-    kind = value.type[0] if isinstance(value.type, (bytes, bytearray)) else int(value.type)
+    kind = _level(value.type)
     if kind not in fields:
         return None
     result = getattr(value, fields[kind])
@@ -162,8 +166,7 @@ def load_run(recording: Recording) -> RunData:
             for status in msg.status:
                 entry = _status_values(status)
                 entry['_stamp_ns'] = _stamp_ns(msg.header.stamp)
-                entry['_level'] = int.from_bytes(bytes([status.level]), 'little') \
-                    if isinstance(status.level, (bytes, bytearray)) else int(status.level)
+                entry['_level'] = _level(status.level)
                 entry['_message'] = status.message
                 (run.peaks if topic == suite.PASSAGE_PEAKS else run.verdicts).append(entry)
         elif topic == suite.PARAMETER_EVENTS:
@@ -173,8 +176,7 @@ def load_run(recording: Recording) -> RunData:
                     'name': parameter.name, 'value': _parameter_value(parameter.value)})
         elif topic == suite.DIAGNOSTICS:
             for status in msg.status:
-                level = status.level
-                level = level[0] if isinstance(level, (bytes, bytearray)) else int(level)
+                level = _level(status.level)
                 run.diagnostics.append({
                     'stamp_ns': _stamp_ns(msg.header.stamp), 'log_ns': item.log_time_ns,
                     'name': status.name, 'level': level, 'message': status.message})
@@ -608,11 +610,6 @@ def run(args: argparse.Namespace) -> int:
         if path.suffix == '.png':
             print(f'  plot: {path}')
     return 0
-
-
-def report_json(result: ReportResult) -> str:
-    """The rows as JSON (for scripts and the demo)."""
-    return json.dumps([r.__dict__ for r in result.rows], default=str, indent=1)
 
 
 def main(argv: Optional[list[str]] = None) -> int:
