@@ -182,6 +182,12 @@ def test_unwritable_paths_stop_at_start_with_one_line(tmp_path):
     recorder = _recorder(tmp_path / 'run.mcap', f'min_free_bytes:={2**62}')
     out, _ = recorder.communicate(timeout=20)
     assert recorder.returncode == 1 and 'MiB free' in out
+    earlier = tmp_path / 'earlier.mcap'
+    earlier.write_bytes(b'an earlier recording')
+    recorder = _recorder(earlier)
+    out, _ = recorder.communicate(timeout=20)
+    assert recorder.returncode == 1 and 'exists' in out
+    assert earlier.read_bytes() == b'an earlier recording'
 
 
 def test_disk_full_stops_cleanly_and_leaves_a_recoverable_file(tmp_path, publishers):

@@ -30,6 +30,7 @@ recording cleanly and leaves a truncated file that readers reject and ``recover`
 
 from __future__ import annotations
 
+import dataclasses
 import datetime
 import hashlib
 import importlib
@@ -132,7 +133,7 @@ class McapRecorder(Node):
         super().__init__('mcap_recorder', **kwargs)
         p = self._declare_parameters()
         self._output = Path(p['output_path']).expanduser()
-        self._check_output(p['min_free_bytes'])
+        self._check_output(p['min_free_bytes'], p['overwrite'])
         self._depth = p['queue_depth']
         self._wanted = [t for t in p['topics'] if t]
         self._all_topics = p['all_topics']
@@ -167,7 +168,8 @@ class McapRecorder(Node):
         if not self._all_topics:
             for topic, type_name in suite.TOPIC_TYPES.items():
                 if topic in self._wanted:
-                    self._subscribe(topic, type_name, [], rclpy_qos(suite.TOPIC_QOS[topic]))
+                    contract = dataclasses.replace(suite.TOPIC_QOS[topic], depth=self._depth)
+                    self._subscribe(topic, type_name, [], rclpy_qos(contract))
         self._on_discovery()
         self.get_logger().info(
             f'recording {"all topics" if self._all_topics else self._wanted} to {self._output}')
@@ -181,6 +183,7 @@ class McapRecorder(Node):
             ('topics', list(DEFAULT_RECORDED_TOPICS), 'topics to record (names)'),
             ('all_topics', False, 'record every topic discovered (bool)'),
             ('exclude_topics', list(HIDDEN_TOPICS), 'topics never recorded with all_topics'),
+            ('overwrite', False, 'replace output_path if it exists (bool)'),
             ('queue_depth', 10000, 'subscription history depth (messages)'),
             ('chunk_size_bytes', 262144, 'close a chunk at this size (bytes)'),
             ('chunk_duration_s', 0.5, 'close and sync a chunk at this age (s, wall time)'),
@@ -210,10 +213,13 @@ class McapRecorder(Node):
             raise RecorderStartError('no topics to record: set topics or all_topics')
         return values
 
-    def _check_output(self, min_free_bytes: int) -> None:
+    def _check_output(self, min_free_bytes: int, overwrite: bool) -> None:
         path = self._output
         if path.is_dir():
             raise RecorderStartError(f'output {path} is a directory; give a file name')
+        if path.exists() and not overwrite:
+            raise RecorderStartError(f'{path} exists; choose another output_path or set '
+                                     'overwrite:=true')
         folder = path.parent if str(path.parent) else Path('.')
         if not folder.is_dir():
             raise RecorderStartError(f'cannot record to {path}: folder {folder} does not exist')
