@@ -122,6 +122,16 @@ class McapRecordingWriter:
         Header(PROFILE, self._library).write(builder)
         self._write(MAGIC + builder.end(), data=True)
         self._commit()
+        if self._fsync and self.path is not None:
+            # the new file's directory entry too, so that it survives a power cut
+            try:
+                folder = os.open(self.path.parent if str(self.path.parent) else '.', os.O_RDONLY)
+                try:
+                    os.fsync(folder)
+                finally:
+                    os.close(folder)
+            except OSError:
+                pass  # some file systems cannot sync a directory; the data is synced anyway
         self._state = 'open'
 
     def add_schema(self, schema: MessageSchema) -> int:
