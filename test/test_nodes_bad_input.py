@@ -337,6 +337,7 @@ def test_lone_late_axle_keeps_the_simulator_alive_and_its_peaks_exact(graph):
     _send(events, 'T/axle_1', t1, 190e3, 79.0)
     assert graph.spin_until(lambda: probe.peaks, 10.0)
     assert simulator.late_axles == 1
+    assert simulator.engine_failures == 0          # superposed, not a reset of the deck
     count = len(probe.acceleration)
     graph.spin_for(0.2)
     assert len(probe.acceleration) > count

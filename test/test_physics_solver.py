@@ -245,3 +245,26 @@ def test_envelope_resonances_and_checks():
 def test_retrofit_layout_phi_enters_damping():
     system = build_modal_system(PAPER_BRIDGE_1, paper_retrofit('paper_bridge_1'))
     assert system.damping_n_s_per_m[0, 0] > 2 * 0.01 * 20.0 * system.mass_kg[0]
+
+
+def test_streaming_lone_late_axle_is_superposed_exactly():
+    # the first axle of a passage arrives after its entry instant, alone on the deck at its
+    # speed: it must be superposed (entry now, exit later), not lost or crash
+    system = paper_scenario('paper_bridge_2', True).modal_system()
+    speed = 200.0 / KMH
+    load = single_load()
+    t = np.arange(0.0, 1.0, 1.0 / 500.0)
+    offline = solver.time_history(system, load, speed, times_s=t)
+    stream = solver.StreamingResponse(system)
+    out = [stream.evaluate(x) for x in t[:25]]
+    assert stream.add_axle(0.0, 1e5, speed)          # late: entered at t = 0
+    out += [stream.evaluate(x) for x in t[25:]]
+    acc = np.array(out)[:, 2]
+    assert np.max(np.abs(acc[25:] - offline.acceleration_m_per_s2[25:])) < 1e-9 * np.abs(
+        offline.acceleration_m_per_s2).max()
+    # an axle whose exit is already past too: applied whole, then the deck rings freely
+    stream = solver.StreamingResponse(system)
+    stream.evaluate(0.5)
+    assert stream.add_axle(0.0, 1e5, speed)
+    assert stream.evaluate(0.6)[0] == pytest.approx(
+        solver.time_history(system, load, speed, times_s=[0.6]).displacement_m[0], rel=1e-9)

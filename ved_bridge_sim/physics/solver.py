@@ -618,8 +618,8 @@ class StreamingResponse:
             group['state'] = np.zeros(self._units[speed].exponents.shape[1], complex)
         exit_time = entry_time_s + self.system.bridge.span_m / speed
         late = entry_time_s < self._time_s
+        group['open'] += 2          # its entry and exit; the group closes when both are applied
         for when, is_exit in ((entry_time_s, False), (exit_time, True)):
-            group['open'] += 1
             if when < self._time_s:
                 self._apply(speed, when, load_n, is_exit)
             else:
