@@ -33,11 +33,15 @@ def generate_launch_description():
                               description='Run on simulated time driven by train_publisher'),
         DeclareLaunchArgument('real_time_factor', default_value='5.0',
                               description='Simulated seconds per wall second (sim time)'),
-        # --- MCAP recorder (the recording issue) -----------------------------------------
+        # --- MCAP recorder ------------------------------------------------------------------
         DeclareLaunchArgument('record', default_value='false',
                               description='Also start mcap_recorder'),
         DeclareLaunchArgument('output_path', default_value='ved_bridge_sim.mcap',
                               description='MCAP file written by mcap_recorder'),
+        DeclareLaunchArgument('record_all_topics', default_value='false',
+                              description='Record every discovered topic, not only the suite'),
+        DeclareLaunchArgument('compression', default_value='',
+                              description="MCAP chunk compression: '', zstd or lz4"),
     ]
     nodes = [
         Node(package='ved_bridge_sim', executable='compliance_monitor',
@@ -52,11 +56,14 @@ def generate_launch_description():
                  'publish_clock': sim_time,
                  'real_time_factor': ParameterValue(LaunchConfiguration('real_time_factor'),
                                                     value_type=float)}]),
-        # --- MCAP recorder: a colleague wires its other parameters -------------------------
+        # --- MCAP recorder (docs/RECORDING.md has all its parameters) ----------------------
         Node(package='ved_bridge_sim', executable='mcap_recorder',
              name='mcap_recorder', output='screen',
              condition=IfCondition(LaunchConfiguration('record')),
              parameters=[{'output_path': LaunchConfiguration('output_path'),
+                          'all_topics': ParameterValue(LaunchConfiguration('record_all_topics'),
+                                                       value_type=bool),
+                          'compression': LaunchConfiguration('compression'),
                           'use_sim_time': sim_time}]),
     ]
     return LaunchDescription(arguments + nodes)
