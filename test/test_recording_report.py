@@ -101,8 +101,11 @@ def write_suite_file(path, extra_topic=False):
         put(suite.ACCELERATION, stamp, imu)
         put(suite.DISPLACEMENT, stamp, point)
         if i % 100 == 0:
+            simulator = _status(0, {'Samples published': i + 1 - (i > 100),
+                                    'Late axles': 2 if t >= 2.0 else 0},
+                                'bridge_simulator: engine')
             diag = DiagnosticArray(status=[_status(2 if abs(a) > 3.5 else 0, {},
-                                                   'compliance_monitor')])
+                                                   'compliance_monitor'), simulator])
             diag.header.stamp = _time(stamp)
             put(suite.DIAGNOSTICS, stamp, diag)
     if extra_topic:
@@ -135,6 +138,9 @@ def test_report_table_plots_and_csv(tmp_path):
     assert (first.axles_announced, first.axles_received, first.axles_late) == (4, 4, 1)
     assert (second.axles_announced, second.axles_received, second.axles_late) == (4, 3, 0)
     assert first.missing_samples == 1 and second.missing_samples == 0
+    assert (first.simulator_late_axles, second.simulator_late_axles) == (2, 0)
+    assert any('samples published' in note and '(0 missing from the file)' in note
+               for note in result.notes), result.notes
     assert first.exact_peak_acceleration_m_per_s2 == pytest.approx(AMPLITUDES[0] * 1.001)
     assert any('/chatter' in note for note in result.notes)
     names = {p.name for p in result.files}

@@ -179,7 +179,8 @@ def load_run(recording: Recording) -> RunData:
                 level = _level(status.level)
                 run.diagnostics.append({
                     'stamp_ns': _stamp_ns(msg.header.stamp), 'log_ns': item.log_time_ns,
-                    'name': status.name, 'level': level, 'message': status.message})
+                    'name': status.name, 'level': level, 'message': status.message,
+                    'values': _status_values(status)})
     if not run.passages:
         stamps = sorted({e['_stamp_ns'] for e in run.peaks + run.verdicts})
         for stamp in stamps:
@@ -208,6 +209,7 @@ class PassageSummary:
     axles_announced: int
     axles_received: int
     axles_late: int
+    simulator_late_axles: Optional[int]
     max_event_delay_s: float
     samples: int
     missing_samples: int
@@ -272,7 +274,8 @@ def summarise(run: RunData, acceleration_limit: Optional[float] = None,
     if late_threshold_s is None:
         late_threshold_s = run.latency_budget_s() or DEFAULT_LATE_THRESHOLD_S
     rows = []
-    for i, (passage, start, end) in enumerate(_windows(run), start=1):
+    windows = _windows(run)
+    for i, (passage, start, end) in enumerate(windows, start=1):
         stamp = passage.first_entry_ns if passage else None
         verdict = next((v for v in run.verdicts if v['_stamp_ns'] == stamp), None)
         peaks = next((p for p in run.peaks if p['_stamp_ns'] == stamp), None)
@@ -304,6 +307,8 @@ def summarise(run: RunData, acceleration_limit: Optional[float] = None,
             index=i, train=train, speed_kmh=speed, first_entry_s=(stamp or start) / NS,
             axles_announced=passage.axle_count if passage else 0,
             axles_received=len(events), axles_late=sum(d > late_threshold_s for d in delays),
+            simulator_late_axles=_simulator_delta(run, 'Late axles', start,
+                                                  end if i < len(windows) else None),
             max_event_delay_s=max(delays) if delays else math.nan,
             samples=n_samples, missing_samples=missing,
             peak_acceleration_m_per_s2=a_peak, time_of_peak_acceleration_s=a_time,
@@ -318,11 +323,49 @@ def summarise(run: RunData, acceleration_limit: Optional[float] = None,
     return rows
 
 
+def _simulator_delta(run: RunData, key: str, start: int, end: Optional[int]) -> Optional[int]:
+    """Increase of a counter of the simulator's status over [start, end) (end None: to the end)."""
+    statuses = sorted((d['stamp_ns'], d['values'][key]) for d in run.diagnostics
+                      if d['name'].startswith(SIMULATOR_PREFIX) and key in d.get('values', {}))
+    if not statuses:
+        return None
+    before = [v for t, v in statuses if t < start]
+    until = [v for t, v in statuses if end is None or t < end]
+    first = _float(before[-1]) if before else 0.0
+    last = _float(until[-1]) if until else first
+    return int(max(last - first, 0.0)) if math.isfinite(last - first) else None
+
+
+def simulator_notes(run: RunData) -> list[str]:
+    """
+    What the simulator itself counted (its last status on /diagnostics): samples published
+    against samples recorded up to that status, late, rejected and duplicate axle events.
+
+    """
+    statuses = [d for d in run.diagnostics if d['name'].startswith(SIMULATOR_PREFIX)
+                and 'Samples published' in d.get('values', {})]
+    if not statuses:
+        return []
+    last = max(statuses, key=lambda d: d['log_ns'])
+    values = last['values']
+    published = int(_float(values.get('Samples published')))
+    recorded = sum(1 for t in run.acceleration.log_ns if t <= last['log_ns'])
+    lost = max(published - recorded, 0)
+    notes = [f'simulator (status at {last["stamp_ns"] / NS:.3f} s): {published} acceleration '
+             f'samples published, {recorded} recorded by then ({lost} missing from the file)']
+    keys = ('Axle events accepted', 'Late axles', 'Largest lateness (s)', 'Rejected events',
+            'Duplicate events')
+    counts = [(key, values[key]) for key in keys if key in values]
+    if counts:
+        notes.append('simulator: ' + ', '.join(f'{k.lower()} {v}' for k, v in counts))
+    return notes
+
+
 # ----------------------------------------------------------------------------------- output
 
 TABLE_COLUMNS = [
     ('#', 'index', '{}'), ('train', 'train', '{}'), ('km/h', 'speed_kmh', '{:.1f}'),
-    ('axles', None, None), ('late', 'axles_late', '{}'),
+    ('axles', None, None), ('late', None, None),
     ('peak a (m/s^2)', 'peak_acceleration_m_per_s2', '{:.3f}'),
     ('at (s after entry)', None, None),
     ('exact a', 'exact_peak_acceleration_m_per_s2', '{:.3f}'),
@@ -337,6 +380,9 @@ TABLE_COLUMNS = [
 def _cell(row: PassageSummary, header: str, attr: Optional[str], fmt: Optional[str]) -> str:
     if header == 'axles':
         return f'{row.axles_received}/{row.axles_announced}'
+    if header == 'late':  # the simulator's count when recorded, else the recorder's
+        return str(row.simulator_late_axles if row.simulator_late_axles is not None
+                   else row.axles_late)
     if header == 'at (s after entry)':
         return _num(row.time_of_peak_acceleration_s - row.first_entry_s, '{:.3f}')
     if header == 'peak w (mm)':
@@ -409,6 +455,7 @@ def write_csv_exports(run: RunData, rows: list[PassageSummary], folder: Path) ->
 
 
 MONITOR_PREFIX = 'compliance_monitor'
+SIMULATOR_PREFIX = 'bridge_simulator'
 
 
 def _alarm_states(run: RunData, start: int, end: int) -> list[tuple[int, int]]:
@@ -549,6 +596,7 @@ def make_report(path: Path, output_dir: Optional[Path] = None,
         run = load_run(recording)
     notes = [f'ignored {t}: {why}' for t, why in sorted(run.ignored_topics.items())]
     notes += [f'could not decode {t}: {why}' for t, why in sorted(run.errors.items())]
+    notes += simulator_notes(run)
     notes += [f'parameter changed at {c["stamp_ns"] / NS:.3f} s: {c["node"]} {c["name"]} = '
               f'{c["value"]!r}' for c in run.parameter_changes]
     if not (run.acceleration.value or run.displacement.value or run.verdicts or run.peaks):
