@@ -345,3 +345,45 @@ def test_lone_late_axle_keeps_the_simulator_alive_and_its_peaks_exact(graph):
     exact = passage_peaks(system, Train('T', [0.0], [190e3]), 79.0)
     assert probe.peaks[0].peaks.peak_acceleration_m_per_s2 == pytest.approx(
         exact.peak_acceleration_m_per_s2, rel=1e-12)
+
+
+def test_stream_verdict_waits_for_samples_that_lag_the_clock(graph):
+    # without exact peaks, a passage is judged from the streams; samples lag the clock (the
+    # simulator runs behind it, transport adds more), so the window must not close on the
+    # clock alone: here its samples arrive 1 s after the window has ended
+    graph.add(ComplianceMonitor, use_exact_peaks=False, peaks_wait_s=0.0,
+              stale_timeout_s=10.0, span_m=30.0, first_frequency_hz=3.183)
+    probe = graph.add(GraphProbe, streams=False)
+    tester = rclpy.create_node('lagging_streams', context=graph.context)
+    graph.nodes.append(tester)
+    graph.executor.add_node(tester)
+    acc = tester.create_publisher(topics.ACCELERATION.msg_type, topics.ACCELERATION.name,
+                                  topics.STREAM_QOS)
+    disp = tester.create_publisher(topics.DISPLACEMENT.msg_type, topics.DISPLACEMENT.name,
+                                   topics.STREAM_QOS)
+    passage_pub = tester.create_publisher(topics.PASSAGE.msg_type, topics.PASSAGE.name,
+                                          topics.PASSAGE.qos)
+    assert graph.spin_until(lambda: acc.get_subscription_count() and
+                            passage_pub.get_subscription_count())
+    start = time.time_ns()
+
+    def feed(from_ns, to_ns, peak_at_ns=None):
+        for t in range(from_ns, to_ns, 10_000_000):
+            a = 6.0 if peak_at_ns is not None and abs(t - peak_at_ns) < 5_000_000 else 0.5
+            acc.publish(conv.acceleration_msg(t, a))
+            disp.publish(conv.displacement_msg(t, -0.002))
+        graph.spin_for(0.05)
+
+    feed(start - 200_000_000, start)                   # streams alive before the passage
+    one_axle = Train('T', [0.0], [1e5])
+    passage_pub.publish(conv.passage_msg(conv.PassageDescription(one_axle, start, 100.0)))
+    # window: 0.3 s on the deck + 2 periods of 3.183 Hz = 0.93 s; wait past it with no sample
+    graph.spin_for(1.5)
+    assert not probe.verdicts                          # still waiting for its samples
+    end = start + 1_000_000_000
+    feed(start, end + 100_000_000, peak_at_ns=start + 500_000_000)
+    assert graph.spin_until(lambda: probe.verdicts, 5.0)
+    verdict, stamp_ns = probe.verdicts[-1]
+    assert stamp_ns == start
+    assert verdict.peak_acceleration_m_per_s2 == pytest.approx(6.0)
+    assert not verdict.passed and verdict.peak_source == 'stream'

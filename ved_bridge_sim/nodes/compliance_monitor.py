@@ -70,6 +70,7 @@ class ComplianceMonitor(Node):
         self._filter: Optional[compliance.LowPassFilter] = None
         self._last_acc_ns: Optional[int] = None
         self._last_rx_ns: Optional[int] = None
+        self._last_stamp_ns = {'acceleration': -1, 'displacement': -1}
         self._ratio_a = 0.0
         self._ratio_w = 0.0
         self._report_acc = compliance.PeakTracker()
@@ -250,6 +251,7 @@ class ComplianceMonitor(Node):
         sample_ns, value = conv.acceleration_from_msg(msg)
         value = self._filtered(sample_ns, value)
         self._received()
+        self._last_stamp_ns['acceleration'] = max(self._last_stamp_ns['acceleration'], sample_ns)
         self._ratio_a = abs(value) / self._limits.acceleration_limit_m_per_s2
         self._report_acc.update(value, conv.ns_to_s(sample_ns))
         for window in self._windows:
@@ -260,6 +262,7 @@ class ComplianceMonitor(Node):
     def _on_displacement(self, msg: PointStamped) -> None:
         sample_ns, value = conv.displacement_from_msg(msg)
         self._received()
+        self._last_stamp_ns['displacement'] = max(self._last_stamp_ns['displacement'], sample_ns)
         self._ratio_w = abs(value) / self._limits.displacement_limit_m
         self._report_disp.update(value, conv.ns_to_s(sample_ns))
         for window in self._windows:
@@ -290,8 +293,12 @@ class ComplianceMonitor(Node):
             if age is None or age > self._p['stale_timeout_s'] or age < 0.0:
                 self._set_level(Level.STALE, f'no sample for {self._p["stale_timeout_s"]:g} s')
         wait_ns = conv.s_to_ns(self._p['peaks_wait_s'])
+        streams_done = min(self._last_stamp_ns.values())
         for window in list(self._windows):
-            if now_ns >= window.end_ns + wait_ns:
+            # judge from the streams only once both have delivered past the window (samples
+            # lag the clock) or have gone stale; the exact peaks may still come meanwhile
+            if now_ns >= window.end_ns + wait_ns and (
+                    streams_done >= window.end_ns or self.level == Level.STALE):
                 self._close_window(window, None)
 
     def _on_diagnostic_period(self) -> None:
