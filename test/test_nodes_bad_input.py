@@ -387,3 +387,36 @@ def test_stream_verdict_waits_for_samples_that_lag_the_clock(graph):
     assert stamp_ns == start
     assert verdict.peak_acceleration_m_per_s2 == pytest.approx(6.0)
     assert not verdict.passed and verdict.peak_source == 'stream'
+
+
+def test_exact_peaks_of_a_passage_include_the_previous_one_still_ringing(graph):
+    # two short trains 0.2 s apart on bridge 1 (damping 1 %): the second passage's published
+    # exact peak is that of the whole response in its window, checked against a dense
+    # sampling of both passages as one train (an independent path through the library)
+    from ved_bridge_sim.physics.solver import free_vibration_duration_s, passage_peaks
+    simulator = graph.add(BridgeSimulator, scenario_file='bridge_1.yaml', passage_gap_s=0.3,
+                          future_bound_s=5.0)
+    _, events = _tester(graph)
+    probe = graph.add(GraphProbe)
+    assert graph.spin_until(lambda: events.get_subscription_count() and probe.acceleration)
+    speed = 79.0
+    offsets = np.array([0.0, 2.5, 20.0, 22.5])
+    gap_s = (offsets[-1] + 30.0) / speed + 0.2
+    start = simulator.get_clock().now().nanoseconds + 300_000_000
+    for passage in range(2):
+        for k, x in enumerate(offsets, start=1):
+            stamp = start + int(round((passage * gap_s + x / speed) * 1e9))
+            _send(events, f'T/axle_{k}', stamp, 190e3, speed)
+    assert graph.spin_until(lambda: len(probe.peaks) >= 2, 15.0)
+    second = probe.peaks[1].peaks
+    system = paper_scenario('paper_bridge_1', False).modal_system()
+    # the stamps are whole ns: use them as the independent reference does
+    stamps = [(int(round((p * gap_s + x / speed) * 1e9))) / 1e9 for p in range(2) for x in offsets]
+    both = Train('both', np.array(stamps) * speed, [190e3] * 8)
+    t0 = stamps[4]
+    end = stamps[-1] + 30.0 / speed + free_vibration_duration_s(system)
+    dense = time_history(system, both, speed, times_s=np.linspace(t0, end, 200001))
+    reference = np.abs(dense.acceleration_m_per_s2).max()
+    assert reference <= second.peak_acceleration_m_per_s2 <= reference * (1 + 1e-5)
+    alone = passage_peaks(system, Train('T', offsets, [190e3] * 4), speed)
+    assert abs(second.peak_acceleration_m_per_s2 / alone.peak_acceleration_m_per_s2 - 1) > 0.05

@@ -268,3 +268,41 @@ def test_streaming_lone_late_axle_is_superposed_exactly():
     assert stream.add_axle(0.0, 1e5, speed)
     assert stream.evaluate(0.6)[0] == pytest.approx(
         solver.time_history(system, load, speed, times_s=[0.6]).displacement_m[0], rel=1e-9)
+
+
+def test_window_peaks_include_what_still_rings_from_the_previous_passage():
+    # two HSLM-A8 passages 2 s apart on the lightly damped bridge 1: the second passage's
+    # window peak is that of the total response, not of the deck at rest
+    system = paper_scenario('paper_bridge_1', False).modal_system()
+    train, speed = hslm_a('A8'), 286.5 / KMH
+    start_2 = (train.length_m + 30.0) / speed + 2.0
+    engine = solver.StreamingResponse(system)
+    for x, load in zip(train.axle_offsets_m, train.axle_loads_n):
+        engine.add_axle(x / speed, load, speed)
+    engine.advance(start_2 - 0.3)
+    snapshot = engine.snapshot()
+    second = [(start_2 + x / speed, load, speed)
+              for x, load in zip(train.axle_offsets_m, train.axle_loads_n)]
+    end = start_2 + (train.length_m + 30.0) / speed + solver.free_vibration_duration_s(system)
+    peaks = solver.window_peaks(system, snapshot, second, end, from_time_s=start_2)
+    # independent: both passages as one long train, densely sampled over the same window
+    both = Train('two', np.r_[train.axle_offsets_m, train.axle_offsets_m + start_2 * speed],
+                 np.r_[train.axle_loads_n, train.axle_loads_n])
+    t = np.linspace(start_2, end, 400001)
+    dense = solver.time_history(system, both, speed, times_s=t)
+    a = np.abs(dense.acceleration_m_per_s2).max()
+    assert a <= peaks.peak_acceleration_m_per_s2 <= a * (1 + 1e-6)
+    w = np.abs(dense.displacement_m).max()
+    assert w <= peaks.peak_displacement_m <= w * (1 + 1e-6)
+    alone = solver.passage_peaks(system, train, speed)
+    assert peaks.peak_acceleration_m_per_s2 > 1.15 * alone.peak_acceleration_m_per_s2
+    # an axle of the window that arrived late (entry before the snapshot) is superposed too
+    late = [(snapshot.time_s - 0.1, 1e5, speed)]
+    with_late = solver.window_peaks(system, snapshot, late, end)
+    reference = Train('late', [0.0], [1e5])
+    t = np.linspace(snapshot.time_s, end, 200001)
+    one = solver.time_history(system, train, speed, times_s=t).acceleration_m_per_s2
+    two = solver.time_history(system, reference, speed,
+                              times_s=t - snapshot.time_s + 0.1).acceleration_m_per_s2
+    expected = np.abs(one + two).max()
+    assert with_late.peak_acceleration_m_per_s2 == pytest.approx(expected, rel=1e-5)

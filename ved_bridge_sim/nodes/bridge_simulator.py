@@ -27,7 +27,8 @@ from sensor_msgs.msg import JointState
 from ..physics.compliance import Level
 from ..physics.engine import make_streaming_engine
 from ..physics.scenario import load_scenario, Scenario
-from ..physics.solver import free_vibration_duration_s, passage_peaks, PassagePeaks
+from ..physics.solver import (EngineSnapshot, free_vibration_duration_s, passage_peaks,
+                              PassagePeaks, window_peaks)
 from ..physics.trains import Train
 from ..physics.units import m_per_s_to_kmh
 from . import conversions as conv
@@ -58,6 +59,8 @@ class _Passage:
     last_entry_ns: int = 0
     expected_axles: Optional[int] = None
     close_ns: int = 0
+    # the engine just after its first received axle: what else rings on the deck
+    snapshot: Optional[EngineSnapshot] = None
 
     @property
     def first_ns(self) -> int:
@@ -90,8 +93,8 @@ class BridgeSimulator(Node):
         self._declare_parameters()
         scenario_path = resolve_config_file(self._p['scenario_file'])
         self.scenario: Scenario = load_scenario(scenario_path)
-        self.system = self.scenario.modal_system()
         self._engine = make_streaming_engine(self.scenario)
+        self.system = self._engine.system          # linearised or fractional, as the engine
         self._span_m = self.scenario.bridge.span_m
         self._free_ns = conv.s_to_ns(free_vibration_duration_s(self.system))
         self._period_ns = int(round(conv.NS_PER_S / self._p['output_rate_hz']))
@@ -295,7 +298,7 @@ class BridgeSimulator(Node):
             if passage.train == event.train and event.axle_index not in passage.indices():
                 break
         else:
-            passage = _Passage(event.train)
+            passage = _Passage(event.train, snapshot=self._engine.snapshot())
             self._passages.append(passage)
         passage.events.append(event)
         passage.last_exit_ns = max(passage.last_exit_ns, exit_ns)
@@ -386,6 +389,8 @@ class BridgeSimulator(Node):
             f'rest; {self.engine_failures} failure(s) so far')
         self._epoch_ns = self._next_ns
         self._engine.reset(0.0)
+        for passage in self._passages:
+            passage.snapshot = None          # its engine times are gone: peaks as if at rest
 
     def _clock_reset(self, now_ns: int) -> None:
         self.clock_resets += 1
@@ -412,22 +417,39 @@ class BridgeSimulator(Node):
                 f'{1e3 * p.peak_displacement_m:.3f} mm')
 
     def _exact_peaks(self, passage: _Passage) -> conv.PassagePeaksReport:
-        """The library's exact peaks for the received axles, times moved to ROS time."""
+        """
+        The library's exact peaks of the passage window, times moved to ROS time.
+
+        With the engine snapshot taken at the passage's first axle, the window (first entry to
+        the last exit plus the free-vibration duration) includes whatever still rang on the deck
+        (``solver.window_peaks``); without one (after an engine reset) the deck is taken at rest.
+
+        """
         events = sorted(passage.events, key=lambda e: (e.stamp_ns, e.axle_index))
         first_ns = events[0].stamp_ns
         speed = events[0].speed_m_per_s
-        if any(abs(e.speed_m_per_s - speed) > 1e-9 * speed for e in events):
-            self.get_logger().warning(
-                f'passage {passage.train}: axle speeds differ; exact peaks use the first '
-                f'axle speed {speed:.4f} m/s with the axles at their stamped entry instants')
-        offsets = np.array([(e.stamp_ns - first_ns) / conv.NS_PER_S for e in events]) * speed
-        train = Train(passage.train, offsets, [e.load_n for e in events])
-        peaks = passage_peaks(self.system, train, speed)
-        first_s = conv.ns_to_s(first_ns)
+        system = self.system
+        if passage.snapshot is not None:
+            later = [(self._engine_time_s(e.stamp_ns), e.load_n, e.speed_m_per_s)
+                     for e in passage.events[1:]]           # the first is in the snapshot
+            end_s = self._engine_time_s(passage.last_exit_ns) + free_vibration_duration_s(
+                system)
+            peaks = window_peaks(system, passage.snapshot, later, end_s,
+                                 from_time_s=self._engine_time_s(first_ns))
+            to_ros_s = conv.ns_to_s(self._epoch_ns)
+        else:
+            if any(abs(e.speed_m_per_s - speed) > 1e-9 * speed for e in events):
+                self.get_logger().warning(
+                    f'passage {passage.train}: axle speeds differ; exact peaks use the first '
+                    f'axle speed {speed:.4f} m/s with the axles at their stamped entry instants')
+            offsets = np.array([(e.stamp_ns - first_ns) / conv.NS_PER_S for e in events]) * speed
+            train = Train(passage.train, offsets, [e.load_n for e in events])
+            peaks = passage_peaks(system, train, speed)
+            to_ros_s = conv.ns_to_s(first_ns)
         shifted = PassagePeaks(
-            peaks.peak_acceleration_m_per_s2, first_s + peaks.time_of_peak_acceleration_s,
+            peaks.peak_acceleration_m_per_s2, to_ros_s + peaks.time_of_peak_acceleration_s,
             peaks.displacement_at_peak_acceleration_m, peaks.peak_displacement_m,
-            first_s + peaks.time_of_peak_displacement_s,
+            to_ros_s + peaks.time_of_peak_displacement_s,
             peaks.acceleration_at_peak_displacement_m_per_s2)
         return conv.PassagePeaksReport(passage.train, m_per_s_to_kmh(speed), first_ns, shifted)
 

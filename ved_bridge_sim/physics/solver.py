@@ -660,6 +660,14 @@ class StreamingResponse:
             self._apply(speed, when, load, is_exit)
         self._propagate(time_s)
 
+    def snapshot(self) -> 'EngineSnapshot':
+        """A copy of the state at :attr:`time_s` and of the pending events."""
+        return EngineSnapshot(
+            self._time_s, self._free.copy(),
+            tuple((speed, group['state'].copy()) for speed, group in self._groups.items()),
+            tuple((when, speed, load, is_exit)
+                  for when, _, speed, load, is_exit in sorted(self._pending)))
+
     def evaluate(self, time_s: float) -> tuple[float, float, float]:
         """Displacement [m] (down positive), velocity [m/s], acceleration [m/s^2] at time_s."""
         self.advance(time_s)
@@ -670,3 +678,83 @@ class StreamingResponse:
                 total += (group['state'] * self._units[speed].exponents[0] ** d).sum()
             out.append(float(total.real))
         return out[0], out[1], out[2]
+
+
+@dataclass(frozen=True, eq=False)
+class EngineSnapshot:
+    """
+    A copy of a :class:`StreamingResponse`: its state at ``time_s`` and its pending events.
+
+    ``groups`` are (speed [m/s], exponential state) of the axles still open; ``pending`` the
+    scheduled (time [s], speed [m/s], load [N], is_exit) entries and exits.
+
+    """
+
+    time_s: float
+    free: NDArray[np.complex128]
+    groups: tuple[tuple[float, NDArray[np.complex128]], ...]
+    pending: tuple[tuple[float, float, float, bool], ...]
+
+
+def window_peaks(system: ModalSystem, start: EngineSnapshot,
+                 axles: Sequence[tuple[float, float, float]], end_time_s: float,
+                 from_time_s: Optional[float] = None) -> PassagePeaks:
+    """
+    Exact extremes of the total response over [from_time_s, end_time_s].
+
+    The deck starts in the state of ``start`` (earlier passages still ringing, their pending
+    exits), and the ``axles`` (entry time [s], load [N], speed [m/s]) are added; whatever
+    happens before the window (default: from the snapshot's instant) is superposed exactly into
+    its initial state. Times in the result are the engine's [s].
+
+    """
+    n_free = system.eigen()[0].size
+    speeds = sorted({v for v, _ in start.groups} | {v for _, v, _, _ in start.pending}
+                    | {a[2] for a in axles})
+    units = {v: unit_response(system, [v]) for v in speeds}
+    block = {v: n_free + 2 * system.n_modes * k for k, v in enumerate(speeds)}
+    n_j = n_free + 2 * system.n_modes * len(speeds)
+    mu = np.empty(n_j, complex)
+    mu[:n_free] = system.eigen()[0]
+    for v in speeds:
+        mu[block[v]:block[v] + 2 * system.n_modes] = units[v].exponents[0, n_free:]
+
+    def spread(v: float, vector: NDArray) -> NDArray:
+        full = np.zeros(n_j, complex)
+        full[:n_free] = vector[:n_free]
+        full[block[v]:block[v] + 2 * system.n_modes] = vector[n_free:]
+        return full
+
+    state = np.zeros(n_j, complex)
+    state[:n_free] = start.free
+    for v, group in start.groups:
+        state += spread(v, group)
+    t0 = start.time_s if from_time_s is None else max(from_time_s, start.time_s)
+    state *= np.exp(mu * (t0 - start.time_s))
+    span = system.bridge.span_m
+    events = list(start.pending)
+    for entry, load, v in axles:
+        events += [(entry, v, load, False), (entry + span / v, v, load, True)]
+    events.sort(key=lambda e: e[0])
+    times, states = [t0], []
+    for when, v, load, is_exit in events:
+        residue = spread(v, (units[v].exit if is_exit else units[v].entry)[0]) * load
+        if when <= t0:
+            state += residue * np.exp(mu * (t0 - when))
+            continue
+        if when > end_time_s:
+            break
+        states.append(state.copy())
+        state = state * np.exp(mu * (when - times[-1])) + residue
+        times.append(when)
+    states.append(state)
+    t = np.array(times)
+    st = np.array(states)[None]
+    durations = np.diff(np.append(t, max(end_time_s, t[-1])))[None]
+    mu_k = mu[None]
+    acc, t_acc = segment_extrema(st * (mu_k**2)[:, None, :], mu_k, t[None], durations)
+    disp, t_disp = segment_extrema(st, mu_k, t[None], durations)
+    disp_at_acc = _value_at(t[None], st, mu_k, t_acc, 0)
+    acc_at_disp = _value_at(t[None], st, mu_k, t_disp, 2)
+    return PassagePeaks(float(acc[0]), float(t_acc[0]), float(disp_at_acc[0]), float(disp[0]),
+                        float(t_disp[0]), float(acc_at_disp[0]))
