@@ -6,9 +6,10 @@ entry stamps are before t (the engine of ``physics.engine``; stamps, never arriv
 samples lie on a fixed grid of ROS time (multiples of 1 / ``output_rate_hz``) and are computed
 ``latency_budget_s`` behind the clock, so that events arriving a little late still count at
 their true instant; an event later than that is superposed exactly from then on and counted
-(``Late axles`` on /diagnostics, a throttled warning). Per passage, the exact peaks computed by
-the library from the received axles go to ``/bridge/passage_peaks`` once its last axle (by
-the axle count of ``/train/passage``) has left and the free-vibration duration has passed.
+(``Late axles`` on /diagnostics, a throttled warning). Per passage, the library's exact peaks
+of the whole response in its window (``solver.window_peaks``, an earlier passage still ringing
+included) go to ``/bridge/passage_peaks`` once its last axle (by the axle count of
+``/train/passage``) has left and the free-vibration duration has passed.
 """
 
 from __future__ import annotations
