@@ -30,8 +30,7 @@ def test_markdown_has_every_table(result):
 def test_committed_document_matches_the_reproduction(result):
     # The tables of docs/VALIDATION.md must be what the code computes now: regenerate with
     # `ved-bridge reproduce --validation docs/VALIDATION.md --images docs/img`.
-    if not DOC.is_file():
-        pytest.skip('docs/VALIDATION.md not generated yet')
+    assert DOC.is_file(), 'docs/VALIDATION.md is missing: regenerate it'
     text = DOC.read_text()
     for section in ('Table 4', 'Tables 7 and 8', 'Table 5', 'Table 6'):
         with_note = section not in ('Table 4', 'Tables 7 and 8')

@@ -158,8 +158,8 @@ def test_subcommand_table_is_lazy_and_extensible(monkeypatch, capsys):
 
 
 def test_console_script_is_installed():
+    # scripts/setup installs the console scripts next to the venv's interpreter
     script = Path(sys.executable).with_name('ved-bridge')
-    if not script.exists():
-        pytest.skip('ved-bridge console script not next to this interpreter')
+    assert script.exists(), f'{script} is missing: run ./scripts/setup'
     done = subprocess.run([str(script), '--help'], capture_output=True, text=True, timeout=60)
     assert done.returncode == 0 and 'reproduce' in done.stdout
