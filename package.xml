@@ -27,13 +27,12 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>python3-mcap-pip</exec_depend>
+  <!-- mcap (the MCAP writer) and, for the tests, mcap-ros2-support and rosbags have no rosdep
+       keys: they come from PyPI, pinned in requirements.txt (pip install -r requirements.txt). -->
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
-  <test_depend>python3-mcap-ros2-support-pip</test_depend>
-  <test_depend>python3-rosbags-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>
