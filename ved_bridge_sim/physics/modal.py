@@ -79,7 +79,7 @@ PAPER_TABLE_LINEARISATION = Linearisation(include_damper_stiffness=False)
 @dataclass(frozen=True, eq=False)
 class ModalSystem:
     """
-    Linear modal model M q'' + C q' + K q = F of a deck (with or without VEDs).
+    Linear modal model M q'' + C q' + K q = F of a deck (with or without VEDs): Eq 7.
 
     Attributes
     ----------
@@ -182,7 +182,8 @@ def build_modal_system(bridge: Bridge, retrofit: Optional[VedRetrofit] = None,
     if lin.reading == 'printed':
         c_frac = c_frac / bridge.circular_frequency_rad_per_s(1)       # Eq 5e as printed
     c_eq = equivalent_viscous_coefficient(c_frac, alpha, big_omega)   # Eq 8
-    unit_added = c_eq * ptp[0, 0] / (2.0 * mass[0] * omega[0])         # Eq 10
+    # Eq 9: C = c sum_i phi_1(x_i, theta_i)^2 = c (P^T P)_11; Eq 10: xi_VED = C_eq / (2 M omega_b)
+    unit_added = c_eq * ptp[0, 0] / (2.0 * mass[0] * omega[0])
     scale = lin.damping_scale
     if lin.imposed_total_damping_ratio is not None:
         needed = lin.imposed_total_damping_ratio - bridge.damping_ratio
