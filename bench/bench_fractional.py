@@ -19,15 +19,7 @@ import numpy as np
 from ved_bridge_sim.physics import fractional, scenario, solver, trains
 from ved_bridge_sim.physics.units import KMH_PER_M_PER_S
 
-
-def best_of(repeat, function):
-    """Smallest wall time of ``repeat`` calls [s], and the last result."""
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        result = function()
-        times.append(time.perf_counter() - start)
-    return min(times), result
+from timing import best_of  # bench/timing.py, next to this script
 
 
 def main():
