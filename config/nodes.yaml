@@ -27,7 +27,7 @@ bridge_simulator:
     output_rate_hz: 200.0
     publish_period_s: 0.01
     latency_budget_s: 0.05
-    future_bound_s: 1.0
+    future_bound_s: 10.0
     max_catch_up_s: 30.0
     passage_gap_s: 2.0
     status_period_s: 1.0

@@ -180,7 +180,7 @@ def test_bad_events_are_rejected_with_a_log_line_and_the_node_lives(graph, capfd
     _send(events, 'T/axle_2', now, -1000.0, v)
     _send(events, 'T/axle_3', now, 170e3, 0.0)
     _send(events, 'T/axle_4', now, 170e3, math.nan)
-    _send(events, 'T/axle_5', now + 5_000_000_000, 170e3, v)
+    _send(events, 'T/axle_5', now + 50_000_000_000, 170e3, v)
     _send(events, 'no_axle_index', now, 170e3, v)
     _send(events, 'T/axle_6', now + 20_000_000, 170e3, v)
     assert graph.spin_until(lambda: simulator.rejected_events + simulator.events_accepted >= 7)
@@ -192,8 +192,8 @@ def test_bad_events_are_rejected_with_a_log_line_and_the_node_lives(graph, capfd
     assert 'T/axle_1 rejected: load must be positive and finite, got nan N' in err
     assert 'T/axle_2 rejected: load must be positive' in err
     assert 'T/axle_3 rejected: speed must be positive and finite, got 0.0 m/s' in err
-    assert 'T/axle_5 rejected: stamped 4.9' in err
-    assert 's in the future (bound future_bound_s = 1 s)' in err
+    assert 'T/axle_5 rejected: stamped 49.9' in err
+    assert 's in the future (bound future_bound_s = 10 s)' in err
     assert "malformed axle event rejected: axle name 'no_axle_index'" in err
 
 

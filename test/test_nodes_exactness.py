@@ -61,11 +61,15 @@ def reference_check(probe, system):
     train = Train('short_train', offsets, [e.load_n for e in events])
     stamps, acc = probe.stream('acceleration')
     d_stamps, disp = probe.stream('displacement')
-    count = min(stamps.size, d_stamps.size)
-    stamps, acc, disp = stamps[:count], acc[:count], disp[:count]
-    np.testing.assert_array_equal(stamps, d_stamps[:count])
-    # no lost or repeated sample: a regular grid at 1 / RATE_HZ
-    assert np.all(np.diff(stamps) == int(1e9 / RATE_HZ))
+    # no lost or repeated sample on either stream: a regular grid at 1 / RATE_HZ (the probe
+    # may start hearing the two topics a few samples apart: compare them where both are)
+    for grid in (stamps, d_stamps):
+        assert np.all(np.diff(grid) == int(1e9 / RATE_HZ))
+    shorter = min(stamps.size, d_stamps.size)
+    stamps, in_a, in_d = np.intersect1d(stamps, d_stamps, assume_unique=True,
+                                        return_indices=True)
+    assert stamps.size > 0.9 * shorter
+    acc, disp = acc[in_a], disp[in_d]
     window = (stamps >= first_ns - 100_000_000)
     times = (stamps[window] - first_ns) / 1e9
     assert times[-1] > (train.length_m + system.bridge.span_m) / speed

@@ -160,8 +160,9 @@ class BridgeSimulator(Node):
                 'How far behind the clock samples are computed, so that late events still '
                 'count at their stamps [s]', value_range=(0.0, 10.0), read_only=True),
             'future_bound_s': declare(
-                self, 'future_bound_s', 1.0,
-                'Events stamped more than this ahead of the clock are rejected [s]',
+                self, 'future_bound_s', 10.0,
+                'Events stamped more than this ahead of the clock are rejected (generous: on '
+                'simulated time this node\'s /clock may lag the publisher\'s) [s]',
                 value_range=(0.0, 3600.0)),
             'max_catch_up_s': declare(
                 self, 'max_catch_up_s', 30.0,
