@@ -213,8 +213,8 @@ def event_states(unit: UnitResponse, positions_m: NDArray, entry_loads_n: NDArra
             grow = np.exp(-exponent)
             entry_sum = np.cumsum(entry_loads_n[:, None, :] * grow, axis=2)
             exit_sum = np.cumsum(exit_loads_n[:, None, :] * grow, axis=2)
-            states[:, :, :, j] = (np.exp(exponent) * (entry_sum * unit.entry[None, :, None, j]
-                                                      + exit_sum * unit.exit[None, :, None, j]))
+            states[:, :, :, j] = ((entry_sum * unit.entry[None, :, None, j]
+                                   + exit_sum * unit.exit[None, :, None, j]) / grow)
             continue
         # strongly damped terms over long records: the step-by-step recursion
         decay = np.exp(mu[None, :, None] * np.diff(times, axis=2, prepend=times[:, :, :1]))
