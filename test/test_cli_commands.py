@@ -163,3 +163,19 @@ def test_console_script_is_installed():
     assert script.exists(), f'{script} is missing: run ./scripts/setup'
     done = subprocess.run([str(script), '--help'], capture_output=True, text=True, timeout=60)
     assert done.returncode == 0 and 'reproduce' in done.stdout
+
+
+def test_optimise_sizes_with_the_fractional_model_too(tmp_path, capsys):
+    # issue 5: the fractional damper is available to the sizing as well; its dropped-storage
+    # stiffness moves the resonance, so the area needed up to 300 km/h differs
+    areas = {}
+    for model in ('linearised', 'fractional'):
+        assert cli.main(['optimise', '--bridge', 'paper_bridge_1', '--convention', 'paper',
+                         '--size', '--max-design-speed-kmh', '300', '--model', model, '--quiet',
+                         '--no-plots', '--out', str(tmp_path)]) == 0
+        out = capsys.readouterr().out
+        assert f'{model} model' in out
+        line = next(x for x in out.splitlines() if x.startswith('sizing result'))
+        areas[model] = float(line.split('A = ')[1].split()[0])
+    assert all(0.12 < a < 0.2 for a in areas.values())     # more than the paper's 0.12 m^2
+    assert abs(areas['fractional'] / areas['linearised'] - 1.0) > 0.02

@@ -4,7 +4,10 @@
 The layout search moves the scenario's dampers over x in [0, --position-max-m] and theta in
 [pi/4, pi/2]; ``--size`` then finds the smallest N_d (multiple of 4) and shear area A meeting the
 acceleration limit over all HSLM-A trains up to ``--max-design-speed-kmh``, with the layout fixed
-at the scenario's (the paper's Table 3 for a preset).
+at the scenario's (the paper's Table 3 for a preset) and the scenario's damper model
+(``--model fractional`` sizes with the fractional damper of Eq 6). The layout map itself is
+Eq 10's: both models' damper terms grow with sum(phi_1^2) (Eq 9), so the same x, theta maximise
+either.
 """
 
 from __future__ import annotations
@@ -89,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
                 template.material, n_dampers, mount.position_m, mount.inclination_rad,
                 shear_area_m2, template.shear_thickness_m, template.eccentricity_m,
                 bridge.span_m)
-            return replace(scenario, retrofit=retrofit).modal_system()
+            return replace(scenario, retrofit=retrofit).solver_system()   # --model too
 
         limit = eurocode.acceleration_limit_m_per_s2(args.track_form)
         sizing = size_dampers(system_for, args.max_design_speed_kmh, limit,
