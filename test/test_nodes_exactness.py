@@ -186,3 +186,51 @@ def test_exact_across_processes(train_file, sim_time):
     assert publisher.returncode == 0, outputs[0]
     assert simulator.returncode == 0, outputs[1]
     assert 'late' not in outputs[1] and 'rejected' not in outputs[1]
+
+
+def test_fractional_model_is_exact_in_the_node(train_file, tmp_path):
+    # issue 5: the simulator runs the time-domain fractional damper (solver.model: fractional)
+    # with the same exactness against the offline fractional solver
+    import yaml
+
+    from ved_bridge_sim.physics.fractional import FractionalModalSystem
+    from ved_bridge_sim.physics.scenario import load_scenario
+
+    scenario_file = tmp_path / 'bridge_2_fractional.yaml'
+    scenario_file.write_text(yaml.safe_dump({
+        'bridge': 'paper_bridge_2', 'dampers': 'paper',
+        'solver': {'convention': 'paper', 'model': 'fractional',
+                   'include_damper_stiffness': False}}))
+    context = Context()
+    rclpy.init(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    nodes = []
+    try:
+        simulator = BridgeSimulator(context=context, parameter_overrides=overrides(
+            scenario_file=str(scenario_file), output_rate_hz=RATE_HZ, use_sim_time=True,
+            latency_budget_s=BUDGET_S))
+        probe = GraphProbe(context=context)
+        publisher = TrainPublisher(context=context, parameter_overrides=overrides(
+            train=train_file, speed_kmh=SPEED_KMH, passages=1, start_delay_s=0.3,
+            min_subscribers=2, publish_clock=True, real_time_factor=2.0))
+        nodes = [simulator, probe, publisher]
+        for node in nodes:
+            executor.add_node(node)
+        assert spin_until(executor, lambda: passage_complete(probe), 30.0)
+        assert isinstance(simulator.system, FractionalModalSystem)
+        system = load_scenario(scenario_file).solver_system()
+        reference_check(probe, system)
+        # and it is not the linearised answer
+        linear = paper_scenario('paper_bridge_2', True, 'paper').modal_system()
+        events = sorted(probe.events, key=lambda e: e.stamp_ns)
+        offsets = [(e.stamp_ns - events[0].stamp_ns) / 1e9 * events[0].speed_m_per_s
+                   for e in events]
+        train = Train('short_train', offsets, [e.load_n for e in events])
+        speed = events[0].speed_m_per_s
+        assert abs(probe.peaks[0].peaks.peak_acceleration_m_per_s2
+                   / passage_peaks(linear, train, speed).peak_acceleration_m_per_s2 - 1) > 0.01
+    finally:
+        for node in nodes:
+            node.destroy_node()
+        executor.shutdown()
+        rclpy.try_shutdown(context=context)
