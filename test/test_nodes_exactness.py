@@ -97,15 +97,15 @@ def train_file(tmp_path):
     return str(path)
 
 
-@pytest.mark.parametrize('sim_time', [False, True], ids=['wall_time', 'sim_time'])
-def test_exact_in_one_process(train_file, sim_time):
+def one_passage_in_one_process(train_file, scenario_file, sim_time, check):
+    """Publisher, simulator and probe on one executor; ``check(simulator, probe)`` at the end."""
     context = Context()
     rclpy.init(context=context)
     executor = SingleThreadedExecutor(context=context)
     nodes = []
     try:
         simulator = BridgeSimulator(context=context, parameter_overrides=overrides(
-            scenario_file='bridge_2_veds.yaml', output_rate_hz=RATE_HZ, use_sim_time=sim_time,
+            scenario_file=scenario_file, output_rate_hz=RATE_HZ, use_sim_time=sim_time,
             latency_budget_s=BUDGET_S))
         probe = GraphProbe(context=context)
         publisher = TrainPublisher(context=context, parameter_overrides=overrides(
@@ -115,14 +115,21 @@ def test_exact_in_one_process(train_file, sim_time):
         for node in nodes:
             executor.add_node(node)
         assert spin_until(executor, lambda: passage_complete(probe), 30.0)
-        assert simulator.late_axles == 0 and simulator.rejected_events == 0
-        system = paper_scenario('paper_bridge_2', True, 'paper').modal_system()
-        reference_check(probe, system)
+        check(simulator, probe)
     finally:
         for node in nodes:
             node.destroy_node()
         executor.shutdown()
         rclpy.try_shutdown(context=context)
+
+
+@pytest.mark.parametrize('sim_time', [False, True], ids=['wall_time', 'sim_time'])
+def test_exact_in_one_process(train_file, sim_time):
+    def check(simulator, probe):
+        assert simulator.late_axles == 0 and simulator.rejected_events == 0
+        reference_check(probe, paper_scenario('paper_bridge_2', True, 'paper').modal_system())
+
+    one_passage_in_one_process(train_file, 'bridge_2_veds.yaml', sim_time, check)
 
 
 @pytest.mark.parametrize('bridge, train, speed_kmh', [
@@ -201,36 +208,17 @@ def test_fractional_model_is_exact_in_the_node(train_file, tmp_path):
         'bridge': 'paper_bridge_2', 'dampers': 'paper',
         'solver': {'convention': 'paper', 'model': 'fractional',
                    'include_damper_stiffness': False}}))
-    context = Context()
-    rclpy.init(context=context)
-    executor = SingleThreadedExecutor(context=context)
-    nodes = []
-    try:
-        simulator = BridgeSimulator(context=context, parameter_overrides=overrides(
-            scenario_file=str(scenario_file), output_rate_hz=RATE_HZ, use_sim_time=True,
-            latency_budget_s=BUDGET_S))
-        probe = GraphProbe(context=context)
-        publisher = TrainPublisher(context=context, parameter_overrides=overrides(
-            train=train_file, speed_kmh=SPEED_KMH, passages=1, start_delay_s=0.3,
-            min_subscribers=2, publish_clock=True, real_time_factor=2.0))
-        nodes = [simulator, probe, publisher]
-        for node in nodes:
-            executor.add_node(node)
-        assert spin_until(executor, lambda: passage_complete(probe), 30.0)
+
+    def check(simulator, probe):
         assert isinstance(simulator.system, FractionalModalSystem)
-        system = load_scenario(scenario_file).solver_system()
-        reference_check(probe, system)
+        reference_check(probe, load_scenario(scenario_file).solver_system())
         # and it is not the linearised answer
         linear = paper_scenario('paper_bridge_2', True, 'paper').modal_system()
         events = sorted(probe.events, key=lambda e: e.stamp_ns)
-        offsets = [(e.stamp_ns - events[0].stamp_ns) / 1e9 * events[0].speed_m_per_s
-                   for e in events]
-        train = Train('short_train', offsets, [e.load_n for e in events])
         speed = events[0].speed_m_per_s
+        offsets = [(e.stamp_ns - events[0].stamp_ns) / 1e9 * speed for e in events]
+        train = Train('short_train', offsets, [e.load_n for e in events])
         assert abs(probe.peaks[0].peaks.peak_acceleration_m_per_s2
                    / passage_peaks(linear, train, speed).peak_acceleration_m_per_s2 - 1) > 0.01
-    finally:
-        for node in nodes:
-            node.destroy_node()
-        executor.shutdown()
-        rclpy.try_shutdown(context=context)
+
+    one_passage_in_one_process(train_file, str(scenario_file), True, check)
