@@ -28,14 +28,10 @@ from typing import Optional, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .extrema import segment_extrema
 from .modal import ModalSystem
 from .trains import Train
 
-SAMPLES_PER_PERIOD = 16
-NEWTON_ITERATIONS = 5
-FIRST_PASS_SEGMENTS = 2
-PIECE_SAMPLES = 8
-MAX_CUMSUM_EXPONENT = 600.0
 BATCH_STATE_ELEMENTS = 4_000_000      # complex elements of one batch's state array (64 MB)
 FREE_VIBRATION_PERIODS = 2.0
 
@@ -184,46 +180,34 @@ def event_states(unit: UnitResponse, positions_m: NDArray, entry_loads_n: NDArra
     -------
     times_s : ndarray (T, S, E)
         Event times, the first axle entering at t = 0.
-    states : ndarray (T, S, E, J) complex
+    states : ndarray (J, T, S, E) complex
         S_j after event e; w(t) = Re sum_j S_j exp(mu_j (t - t_e)) until the next event.
 
+    Notes
+    -----
+    The recursion S <- S exp(mu dt) + P r runs over events, vectorised over exponents, trains
+    and speeds. Its decay factors exp(mu dx / v) only depend on the gap dx between consecutive
+    events, and a train has few distinct gaps, so the complex exponentials are computed once
+    per (distinct gap, speed) rather than once per event.
     """
-    times = positions_m[:, None, :] / speeds_m_per_s[None, :, None]
+    speeds = np.asarray(speeds_m_per_s, dtype=float)
+    times = positions_m[:, None, :] / speeds[None, :, None]
     n_t, n_s, n_e = times.shape
-    n_j = unit.exponents.shape[1]
-    states = np.empty((n_t, n_s, n_e, n_j), dtype=complex)
-    per_metre = unit.exponents / speeds_m_per_s[:, None]          # mu dt = (mu / v) dx
-    for j in range(n_j):
-        if (np.all(unit.exponents[:, j].real == 0.0)
-                and np.allclose(per_metre[:, j], per_metre[0, j], rtol=1e-14, atol=0.0)):
-            # forced terms exp(i k pi v t / L): unit modulus and a phase per metre that is the
-            # same at every speed, so S(e) = exp(i k pi x_e / L) cumsum(P exp(-i k pi x / L)),
-            # one (T, E) sum per kind of event scaled by each speed's residue
-            phase = per_metre[0, j] * positions_m
-            turn = np.exp(phase)
-            entry_sum = turn * np.cumsum(entry_loads_n / turn, axis=1)
-            exit_sum = turn * np.cumsum(exit_loads_n / turn, axis=1)
-            states[:, :, :, j] = (entry_sum[:, None, :] * unit.entry[None, :, None, j]
-                                  + exit_sum[:, None, :] * unit.exit[None, :, None, j])
-            continue
-        mu = unit.exponents[:, j]
-        exponent = mu[None, :, None] * times
-        if np.max(-exponent.real) < MAX_CUMSUM_EXPONENT:
-            # free terms: S(e) = exp(mu t_e) cumsum(P r exp(-mu t)); no overflow possible here
-            grow = np.exp(-exponent)
-            entry_sum = np.cumsum(entry_loads_n[:, None, :] * grow, axis=2)
-            exit_sum = np.cumsum(exit_loads_n[:, None, :] * grow, axis=2)
-            states[:, :, :, j] = ((entry_sum * unit.entry[None, :, None, j]
-                                   + exit_sum * unit.exit[None, :, None, j]) / grow)
-            continue
-        # strongly damped terms over long records: the step-by-step recursion
-        decay = np.exp(mu[None, :, None] * np.diff(times, axis=2, prepend=times[:, :, :1]))
-        current = np.zeros((n_t, n_s), dtype=complex)
-        for e in range(n_e):
-            current = (current * decay[:, :, e] + entry_loads_n[:, None, e] * unit.entry[:, j]
-                       + exit_loads_n[:, None, e] * unit.exit[:, j])
-            states[:, :, e, j] = current
-    return times, states
+    gaps = np.diff(positions_m, axis=1, prepend=positions_m[:, :1])        # (T, E) [m]
+    distinct, which = np.unique(gaps, return_inverse=True)
+    which = which.reshape(gaps.shape)
+    per_metre = (unit.exponents / speeds[:, None]).T                        # (J, S) [1/m]
+    decay = np.exp(distinct[:, None, None] * per_metre[None, :, :])        # (G, J, S)
+    entry = unit.entry.T[:, None, :]                                        # (J, 1, S)
+    leave = unit.exit.T[:, None, :]
+    states = np.empty((n_e, per_metre.shape[0], n_t, n_s), dtype=complex)
+    current = np.zeros(states.shape[1:], dtype=complex)
+    for e in range(n_e):
+        current = current * decay[which[:, e]].swapaxes(0, 1)
+        current += entry_loads_n[None, :, e, None] * entry
+        current += exit_loads_n[None, :, e, None] * leave
+        states[e] = current
+    return times, np.ascontiguousarray(np.moveaxis(states, 0, 3))
 
 
 @dataclass(frozen=True)
@@ -265,180 +249,13 @@ def free_vibration_duration_s(system: ModalSystem) -> float:
     return FREE_VIBRATION_PERIODS * 2.0 * math.pi / system.first_circular_frequency_rad_per_s
 
 
-def _eval(coef: NDArray, mu: NDArray, tau: NDArray, derivative: int = 0) -> NDArray:
-    """Re sum_j coef_j mu_j^d exp(mu_j tau) for flat arrays coef, mu (K, J) and tau (K,)."""
-    terms = coef * np.exp(mu * tau[:, None])
-    if derivative:
-        terms = terms * mu**derivative
-    return terms.sum(axis=1).real
-
-
-def _envelope_bound(coef: NDArray, mu: NDArray, durations: NDArray) -> NDArray:
-    """
-    Rigorous bound of |y| over segments (exponent-major: coef (J, M), mu (J, M), durations (M,)).
-
-    With mu_0 the exponent of the largest coefficient, |Re z| <= |z| and
-    z = exp(mu_0 tau) [sum_j c_j + sum_j c_j (exp((mu_j - mu_0) tau) - 1)], with
-    |exp(x) - 1| <= min(|x| max(1, exp(Re x)), 1 + max(1, exp(Re x))). Near resonance the
-    forced and free terms turn together and the bound is close to the local envelope.
-    """
-    amplitude = np.abs(coef)
-    mu0 = np.take_along_axis(mu, np.argmax(amplitude, axis=0)[None, :], axis=0)[0]
-    total = coef.sum(axis=0)
-    spread_sum = np.zeros(durations.shape)
-    for j in range(coef.shape[0]):
-        rel = mu[j] - mu0
-        grow_rel = np.maximum(1.0, np.exp(rel.real * durations))
-        spread_sum += amplitude[j] * np.minimum(np.abs(rel) * durations * grow_rel,
-                                                1.0 + grow_rel)
-    return np.maximum(1.0, np.exp(mu0.real * durations)) * (np.abs(total) + spread_sum)
-
-
-def segment_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDArray,
-                    ) -> tuple[NDArray, NDArray]:
-    """
-    Exact max |y| over consecutive segments, y(t) = Re sum_j coef[e, j] exp(mu_j (t - t_e)).
-
-    Parameters
-    ----------
-    coef : ndarray (K, E, J) complex
-        Coefficients of K independent cases, E segments each.
-    mu : ndarray (K, J) complex
-        Exponents, Re mu <= 0.
-    starts, durations : ndarray (K, E)
-        Segment start times and lengths [s] (zero-length segments are allowed).
-
-    Returns
-    -------
-    peak : ndarray (K,)
-        max over the cases' segments of |y|.
-    time : ndarray (K,)
-        Where it is reached [s].
-
-    Notes
-    -----
-    y is continuous at events (every transient starts with y = y' = y'' = 0), so the end of a
-    segment is the start of the next: the exact event values give a lower bound. Segments whose
-    rigorous bound (sum |c_j|, then the envelope bound) cannot beat it are skipped; the others
-    are sampled at SAMPLES_PER_PERIOD points per period of the fastest exponential (in pieces of
-    PIECE_SAMPLES samples, by the recurrence z(tau + h) = z(tau) exp(mu h)), and sampled maxima
-    that the linear-interpolation error bound M2 h^2 / 8 leaves in the running are refined by
-    Newton on y' = 0, clamped to their piece so that corner maxima are kept.
-
-    """
-    n_k, n_e, n_j = coef.shape
-    if np.any(mu.real > 0.0):
-        raise ValueError('segment_extrema needs a stable system (Re mu <= 0)')
-    c = np.ascontiguousarray(np.moveaxis(coef, 2, 0))          # (J, K, E)
-    m = np.ascontiguousarray(mu.T)                               # (J, K)
-    rows = np.arange(n_k)
-    start_values = np.abs(c.real.sum(axis=0))
-    last = (c[:, :, -1] * np.exp(m * durations[None, :, -1])).real.sum(axis=0)
-    at = np.argmax(start_values, axis=1)
-    best = start_values[rows, at]
-    best_time = starts[rows, at]
-    tail_wins = np.abs(last) > best
-    best = np.where(tail_wins, np.abs(last), best)
-    best_time = np.where(tail_wins, starts[:, -1] + durations[:, -1], best_time)
-    amplitude = np.abs(c)                                        # (J, K, E)
-    bound = amplitude.sum(axis=0)                                # |y| <= sum |c_j| (Re mu <= 0)
-    bound[durations <= 0.0] = 0.0
-    omega_max = np.abs(m.imag).max(axis=0)                       # (K,)
-    abs_mu = np.abs(m)
-
-    # Two passes: the most promising segments of each case first (they usually hold the peak
-    # and raise the lower bound), then every other segment whose bound still exceeds it.
-    first = np.zeros((n_k, n_e), bool)
-    ranked = bound.copy()
-    for _ in range(min(FIRST_PASS_SEGMENTS, n_e)):
-        pick = np.argmax(ranked, axis=1)
-        first[rows, pick] = True
-        ranked[rows, pick] = -1.0
-    for mask in (first, ~first):
-        if mask is not first:
-            loose = (bound > best[:, None]) & mask
-            lk, le = np.nonzero(loose)
-            bound[lk, le] = _envelope_bound(c[:, lk, le], m[:, lk], durations[lk, le])
-        ks, es = np.nonzero((bound > best[:, None] * (1.0 + 1e-13)) & mask)   # ks sorted
-        if ks.size == 0:
-            continue
-        dur = durations[ks, es]
-        counts = np.maximum(
-            3, np.ceil(dur * omega_max[ks] / (2.0 * math.pi) * SAMPLES_PER_PERIOD).astype(int) + 1)
-        step = dur / (counts - 1)
-        # long segments are cut into pieces of PIECE_SAMPLES samples (shared end points)
-        n_pieces = -(-(counts - 1) // (PIECE_SAMPLES - 1))
-        seg_of = np.repeat(np.arange(ks.size), n_pieces)
-        piece = np.arange(seg_of.size) - np.repeat(np.cumsum(n_pieces) - n_pieces, n_pieces)
-        h = step[seg_of]
-        offset = piece * (PIECE_SAMPLES - 1) * h
-        n_samples = np.minimum(PIECE_SAMPLES, counts[seg_of] - piece * (PIECE_SAMPLES - 1))
-        piece_length = (n_samples - 1) * h
-        case_p = ks[seg_of]
-        mu_p = m[:, case_p]                                      # (J, P)
-        z = c[:, case_p, es[seg_of]] * np.exp(mu_p * offset)     # (J, P)
-        ratio = np.exp(mu_p * h)
-        values = np.empty((PIECE_SAMPLES, seg_of.size))          # sample-major
-        for k in range(PIECE_SAMPLES):
-            values[k] = np.abs(z.real.sum(axis=0))
-            z *= ratio
-        for k in range(2, PIECE_SAMPLES):
-            values[k][n_samples <= k] = -np.inf
-        is_max = np.ones(values.shape, bool)
-        is_max[1:] &= values[1:] >= values[:-1]
-        is_max[:-1] &= values[:-1] >= values[1:]
-        # rigorous: between samples k, k+1, |y| <= max(|y_k|, |y_k+1|) + M2 h^2 / 8, with
-        # M2 >= |y''| on the segment; refine only maxima that can still win
-        curvature = (amplitude[:, ks, es] * abs_mu[:, ks] ** 2).sum(axis=0)[seg_of]
-        piece_best = values.max(axis=0)
-        case_best = np.maximum(best[case_p], piece_best)
-        slack = curvature * h * h / 8.0 - case_best
-        open_pair = np.zeros(values.shape, bool)
-        open_pair[:-1] = np.maximum(values[:-1], values[1:]) + slack > 0.0
-        open_pair[1:] |= open_pair[:-1]
-        sample_c, p_c = np.nonzero(is_max & open_pair)
-        refined_tau = np.full(values.shape, np.nan)
-        if p_c.size:
-            t = sample_c * h[p_c]
-            c_c = c[:, case_p[p_c], es[seg_of[p_c]]] * np.exp(mu_p[:, p_c] * offset[p_c])
-            mu_c = mu_p[:, p_c]
-            lo = np.maximum(0.0, t - h[p_c])
-            hi = np.minimum(piece_length[p_c], t + h[p_c])
-            for _ in range(NEWTON_ITERATIONS):
-                terms = c_c * np.exp(mu_c * t) * mu_c
-                d1 = terms.real.sum(axis=0)
-                d2 = (terms * mu_c).real.sum(axis=0)
-                with np.errstate(divide='ignore', invalid='ignore'):
-                    t_new = t - d1 / d2
-                t = np.clip(np.where(np.isfinite(t_new), t_new, t), lo, hi)
-            refined = np.abs((c_c * np.exp(mu_c * t)).real.sum(axis=0))
-            keep = refined >= values[sample_c, p_c]
-            values[sample_c[keep], p_c[keep]] = refined[keep]
-            refined_tau[sample_c[keep], p_c[keep]] = t[keep]
-        piece_best = values.max(axis=0)
-        arg = np.argmax(values == piece_best[None, :], axis=0)
-        columns = np.arange(seg_of.size)
-        tau_best = refined_tau[arg, columns]
-        tau_best = np.where(np.isnan(tau_best), arg * h, tau_best)
-        seg_time = starts[case_p, es[seg_of]] + offset + tau_best
-        # best per case: pieces are grouped by case because ks is sorted
-        case_start = np.flatnonzero(np.r_[True, np.diff(case_p) != 0])
-        case_of = case_p[case_start]
-        top_value = np.maximum.reduceat(piece_best, case_start)
-        is_top = piece_best == np.repeat(top_value, np.diff(np.r_[case_start, case_p.size]))
-        top_index = np.minimum.reduceat(np.where(is_top, columns, case_p.size), case_start)
-        better = top_value > best[case_of]
-        best[case_of[better]] = top_value[better]
-        best_time[case_of[better]] = seg_time[top_index[better]]
-    return best, best_time
-
-
 def _value_at(times: NDArray, states: NDArray, mu: NDArray, t: NDArray,
               derivative: int) -> NDArray:
-    """y^(d)(t) for flat cases: times (K, E), states (K, E, J), mu (K, J), t (K,)."""
+    """y^(d)(t) for flat cases: times (K, E), states (J, K, E), mu (J, K), t (K,)."""
     seg = np.maximum((times <= t[:, None]).sum(axis=1) - 1, 0)
     k = np.arange(t.size)
-    value = _eval(states[k, seg], mu, t - times[k, seg], derivative)
+    tau = t - times[k, seg]
+    value = (states[:, k, seg] * mu**derivative * np.exp(mu * tau)).sum(axis=0).real
     return np.where(t < times[:, 0], 0.0, value)
 
 
@@ -465,16 +282,16 @@ def batch_peaks(system: ModalSystem, trains: Sequence[Train],
     sequences = [event_sequence(t, system.bridge.span_m) for t in trains]
     positions, entry_w, exit_w = _stack_events(sequences)
     times, states = event_states(unit, positions, entry_w, exit_w, speeds)
-    n_t, n_s, n_e, n_j = states.shape
+    n_j, n_t, n_s, n_e = states.shape
     tail = free_vibration_duration_s(system)
     durations = np.diff(times, axis=2, append=times[:, :, -1:] + tail)
-    mu = np.broadcast_to(unit.exponents[None], (n_t, n_s, n_j)).reshape(-1, n_j)
-    flat_states = states.reshape(-1, n_e, n_j)
+    mu = np.broadcast_to(unit.exponents.T[:, None, :], (n_j, n_t, n_s)).reshape(n_j, -1)
+    flat_states = states.reshape(n_j, -1, n_e)
     flat_times = times.reshape(-1, n_e)
     flat_dur = durations.reshape(-1, n_e)
     results = {}
     for name, order in (('acceleration', 2), ('displacement', 0)):
-        coef = flat_states * (mu**order)[:, None, :]
+        coef = flat_states * (mu**order)[:, :, None] if order else flat_states
         results[name] = segment_extrema(coef, mu, flat_times, flat_dur)
     acc, t_acc = results['acceleration']
     disp, t_disp = results['displacement']
@@ -530,12 +347,13 @@ def time_history(system: ModalSystem, train: Train, speed_m_per_s: float,
     positions, entry_w, exit_w = _stack_events([seq])
     times, states = event_states(unit, positions, entry_w, exit_w, np.array([speed_m_per_s]))
     event_t = times[0, 0]
-    st = states[0, 0]
+    st = states[:, 0, 0, :].T
     mu = unit.exponents[0]
     seg = np.searchsorted(event_t, t, side='right') - 1
     valid = seg >= 0
     seg_c = np.clip(seg, 0, None)
-    phase = np.exp(mu[None, :] * (t - event_t[seg_c])[:, None]) * st[seg_c]
+    tau = np.where(valid, t - event_t[seg_c], 0.0)
+    phase = np.exp(mu[None, :] * tau[:, None]) * st[seg_c]
     out = [np.where(valid, (phase * mu[None, :] ** d).sum(axis=1).real, 0.0) for d in (0, 1, 2)]
     return TimeHistory(t, out[0], out[1], out[2], float(event_t[-1]))
 
@@ -749,10 +567,10 @@ def window_peaks(system: ModalSystem, start: EngineSnapshot,
         times.append(when)
     states.append(state)
     t = np.array(times)
-    st = np.array(states)[None]
+    st = np.array(states).T[:, None, :]                            # (J, 1, E)
     durations = np.diff(np.append(t, max(end_time_s, t[-1])))[None]
-    mu_k = mu[None]
-    acc, t_acc = segment_extrema(st * (mu_k**2)[:, None, :], mu_k, t[None], durations)
+    mu_k = mu[:, None]
+    acc, t_acc = segment_extrema(st * (mu_k**2)[:, :, None], mu_k, t[None], durations)
     disp, t_disp = segment_extrema(st, mu_k, t[None], durations)
     disp_at_acc = _value_at(t[None], st, mu_k, t_acc, 0)
     acc_at_disp = _value_at(t[None], st, mu_k, t_disp, 2)

@@ -1,0 +1,528 @@
+"""
+Exact maxima of |y| for responses that are sums of exponentials on consecutive segments.
+
+Between two events the solver's output is y(tau) = Re sum_j c_j exp(mu_j tau), Re mu_j <= 0,
+tau the time since the segment's start. :func:`segment_extrema` gives, for many independent
+cases at once, the largest |y| over all their segments and where it is reached. y is
+continuous at events (every transient starts with y = y' = y'' = 0), so the exact values at
+segment ends are a first lower bound, and corner maxima (q'' has a kink at every entry and
+exit) are kept. Two methods, one answer (exact to about 1e-12 relative; the tests hold them
+to each other and to dense sampling):
+
+* **Lobes**, for two exponentials: the first-mode deck, one free pair and one forced pair
+  after conjugate halving (the envelope sweep's case). Segments are first bounded by
+  sum |c_j| and by the end values plus the linear-interpolation error M2 d^2 / 8. The faster
+  term is a damped cosine: between two of its zeros (a lobe) it keeps one sign and peaks at
+  its damped crest, while the slower term's range on the lobe follows from its phase
+  interval, which bounds each lobe closely. A first pass over the two most promising
+  segments of each case lifts the lower bound; then the lobes still above it are refined by
+  Newton on y' = 0 from their crests, and each result is certified by a Taylor bound (with
+  the Lagrange remainder) that proves nothing higher lies in the lobe; the rare piece it
+  leaves is sampled.
+* **Sampling**, for any number of exponentials (several modes, the fractional model's
+  diffusive terms): segments whose rigorous bound cannot beat the best value are skipped, the
+  others are sampled at SAMPLES_PER_PERIOD points per period of the fastest exponential and
+  their sampled maxima refined by Newton.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+from numpy.typing import NDArray
+
+SAMPLES_PER_PERIOD = 16
+NEWTON_ITERATIONS = 6
+FIRST_PASS_SEGMENTS = 2
+PIECE_SAMPLES = 8
+NEWTON_PHASE_TOLERANCE = 1e-9  # [rad] of the fast term: Newton stops below this step
+RELATIVE_TOLERANCE = 1e-12     # bounds within this of the best value found are not pursued
+
+
+def segment_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDArray,
+                    ) -> tuple[NDArray, NDArray]:
+    """
+    Exact max |y| over consecutive segments, y(t) = Re sum_j coef[j, k, e] exp(mu_j (t - t_e)).
+
+    Parameters
+    ----------
+    coef : ndarray (J, K, E) complex
+        Coefficients of K independent cases, E segments each (exponent-major).
+    mu : ndarray (J, K) complex
+        Exponents, Re mu <= 0.
+    starts, durations : ndarray (K, E)
+        Segment start times and lengths [s] (zero-length segments are allowed). y must be
+        continuous: each segment ends where the next starts, as the solver's responses do.
+
+    Returns
+    -------
+    peak : ndarray (K,)
+        max over the cases' segments of |y|.
+    time : ndarray (K,)
+        Where it is reached [s].
+
+    """
+    if np.any(mu.real > 0.0):
+        raise ValueError('segment_extrema needs a stable system (Re mu <= 0)')
+    if coef.shape[0] == 2 and np.all(np.abs(mu.imag).max(axis=0) > 0.0):
+        return _lobe_extrema(coef, mu, starts, durations)
+    return _sampled_extrema(coef, mu, starts, durations)
+
+
+def _raise_best(best: NDArray, best_time: NDArray, case: NDArray, value: NDArray,
+                time: NDArray) -> None:
+    """best[k] = max(best[k], value[i] for case[i] == k), with the time of the winner."""
+    np.maximum.at(best, case, value)
+    hit = value >= best[case]
+    best_time[case[hit]] = time[hit]
+
+
+def _start_values(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDArray,
+                  ) -> tuple[NDArray, NDArray, NDArray]:
+    """
+    Largest |y| at the segment ends, with its time, and |y| at both ends of every segment.
+
+    Returns best (K,), best_time (K,) and ends (2, K, E): |y| at each segment's start and end
+    (y is continuous, so an end is the next start; the last one is evaluated).
+    """
+    n_k = coef.shape[1]
+    ends = np.empty((2,) + durations.shape)
+    ends[0] = np.abs(coef.real.sum(axis=0))
+    ends[1, :, :-1] = ends[0, :, 1:]
+    ends[1, :, -1] = np.abs((coef[:, :, -1] * np.exp(mu * durations[None, :, -1])).real.sum(
+        axis=0))
+    at = np.argmax(ends[0], axis=1)
+    rows = np.arange(n_k)
+    best = ends[0, rows, at]
+    best_time = starts[rows, at]
+    last = ends[1, :, -1]
+    tail_wins = last > best
+    best = np.where(tail_wins, last, best)
+    best_time = np.where(tail_wins, starts[:, -1] + durations[:, -1], best_time)
+    return best, best_time, ends
+
+
+def _cos_range(low: NDArray, high: NDArray) -> tuple[NDArray, NDArray]:
+    """min and max of cos over the phase intervals [low, high] [rad] (high >= low)."""
+    at_low, at_high = np.cos(low), np.cos(high)
+    top = np.where(np.ceil(low / (2.0 * math.pi)) * 2.0 * math.pi <= high, 1.0,
+                   np.maximum(at_low, at_high))
+    bottom = np.where(np.ceil((low - math.pi) / (2.0 * math.pi)) * 2.0 * math.pi + math.pi
+                      <= high, -1.0, np.minimum(at_low, at_high))
+    return bottom, top
+
+
+def _derivatives(z: NDArray, mu: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+    """y, y', y'' of Re sum_j z_j exp(mu_j s) at s = 0 (z, mu (J, P))."""
+    w = z * mu
+    return z.real.sum(axis=0), w.real.sum(axis=0), (w * mu).real.sum(axis=0)
+
+
+def _lobe_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDArray,
+                  ) -> tuple[NDArray, NDArray]:
+    """The lobe method for two exponentials (see the module docstring)."""
+    best, best_time, ends = _start_values(coef, mu, starts, durations)
+    terms = _TwoTerms(coef, mu, starts, durations)
+    # |y| <= sum |c_j| (Re mu <= 0), and |y| <= max(|y(0)|, |y(d)|) + M2 d^2 / 8 (linear
+    # interpolation error, M2 = sum |c_j| |mu_j|^2 >= |y''|): the second is tight on short
+    # segments
+    size_fast = terms.size_fast.reshape(durations.shape)
+    size_slow = terms.size_slow.reshape(durations.shape)
+    rows = np.arange(durations.shape[0])
+    curvature = (size_fast * np.abs(terms.mu_fast(rows))[..., None] ** 2
+                 + size_slow * np.abs(terms.mu_slow(rows))[..., None] ** 2)
+    bound = np.minimum(size_fast + size_slow,
+                       np.maximum(ends[0], ends[1]) + curvature * durations**2 / 8.0)
+    bound[durations <= 0.0] = 0.0
+    # first pass: the segments of each case with the largest bound usually hold the peak, and
+    # their crests lift the lower bound before the whole record is searched
+    n_k, n_e = durations.shape
+    if 0 < FIRST_PASS_SEGMENTS < n_e:
+        top = np.argpartition(bound, n_e - FIRST_PASS_SEGMENTS, axis=1)[:, -FIRST_PASS_SEGMENTS:]
+        flat = (np.arange(n_k)[:, None] * n_e + top).reshape(-1)
+        terms.refine(terms.lobes(flat, best), best, best_time, certify=False)
+    flat = np.flatnonzero(bound > best[:, None] * (1.0 + RELATIVE_TOLERANCE))
+    terms.refine(terms.lobes(flat, best), best, best_time, certify=True)
+    return best, best_time
+
+
+@dataclass
+class _Lobes:
+    """Lobes in the running: flat segment index, lobe number k, interval [lo, hi] [s]."""
+
+    flat: NDArray
+    k: NDArray
+    lo: NDArray
+    hi: NDArray
+    upper: NDArray
+
+    def keep(self, mask: NDArray) -> '_Lobes':
+        return _Lobes(self.flat[mask], self.k[mask], self.lo[mask], self.hi[mask],
+                      self.upper[mask])
+
+
+def _per_case(values: NDArray):
+    """values[case] as a function of case; one scalar when every case has the same value."""
+    if values.size and np.all(values == values[0]):
+        return lambda case, one=values[0]: one
+    return values.__getitem__
+
+
+class _TwoTerms:
+    """
+    The two exponentials of every segment as a fast and a slow damped cosine.
+
+    Segments are addressed by their flat index case * E + segment. The fast term is
+    |c| exp(-sigma tau) cos(theta + omega tau); between two of its zeros, the lobe
+    theta + omega tau in [(k - 1/2) pi, (k + 1/2) pi], it has the sign (-1)^k and its modulus
+    peaks at the damped crest, phase k pi - delta with tan(delta) = sigma / omega.
+    """
+
+    def __init__(self, coef: NDArray, mu: NDArray, starts: NDArray, durations: NDArray,
+                 ) -> None:
+        n_k, n_e = durations.shape
+        swap = np.abs(mu[1].imag) > np.abs(mu[0].imag)        # per case: is term 1 the fast one
+        mu_fast = np.where(swap, mu[1], mu[0])
+        mu_slow = np.where(swap, mu[0], mu[1])
+        c_fast, c_slow = coef[0], coef[1]
+        if swap.any():
+            c_fast = np.where(swap[:, None], coef[1], coef[0])
+            c_slow = np.where(swap[:, None], coef[0], coef[1])
+        # both terms with positive frequencies (Re z = Re conj(z))
+        if np.any(mu_fast.imag < 0.0):
+            c_fast = np.where((mu_fast.imag < 0.0)[:, None], np.conj(c_fast), c_fast)
+            mu_fast = np.where(mu_fast.imag < 0.0, np.conj(mu_fast), mu_fast)
+        if np.any(mu_slow.imag < 0.0):
+            c_slow = np.where((mu_slow.imag < 0.0)[:, None], np.conj(c_slow), c_slow)
+            mu_slow = np.where(mu_slow.imag < 0.0, np.conj(mu_slow), mu_slow)
+        self.n_e = n_e
+        self.c_fast = c_fast.reshape(-1)
+        self.c_slow = c_slow.reshape(-1)
+        self.size_fast = np.abs(self.c_fast)
+        self.size_slow = np.abs(self.c_slow)
+        self.mu_fast, self.mu_slow = _per_case(mu_fast), _per_case(mu_slow)
+        self.omega, self.sigma = _per_case(mu_fast.imag), _per_case(np.abs(mu_fast.real))
+        self.delta = _per_case(np.arctan2(np.abs(mu_fast.real), mu_fast.imag))
+        self.starts = starts.reshape(-1)
+        self.durations = durations.reshape(-1)
+
+    def exponents(self, case: NDArray) -> NDArray:
+        """(2, n) fast and slow exponents of the given cases [1/s]."""
+        return np.stack([np.broadcast_to(self.mu_fast(case), case.shape),
+                         np.broadcast_to(self.mu_slow(case), case.shape)])
+
+    def lobes(self, flat: NDArray, best: NDArray) -> _Lobes:
+        """The lobes of segments ``flat`` whose bound exceeds ``best`` of their case."""
+        case = flat // self.n_e
+        c_fast = self.c_fast[flat]
+        omega = self.omega(case)
+        theta = np.angle(c_fast)
+        length = self.durations[flat]
+        size = self.size_fast[flat]
+        sigma = self.sigma(case)
+        # |y| <= |c_fast| exp(-sigma tau) + |c_slow|: lobes starting after `reach` cannot win
+        slack = best[case] - self.size_slow[flat]
+        with np.errstate(divide='ignore', invalid='ignore'):
+            reach = np.where((slack > 0.0) & (sigma > 0.0), np.log(size / slack) / sigma, np.inf)
+        reach = np.clip(np.nan_to_num(reach, nan=np.inf), -1.0, length)
+        k_first = np.floor(theta / math.pi + 0.5)
+        counts = (np.floor((theta + omega * reach) / math.pi + 0.5) - k_first).astype(np.intp) + 1
+        counts[(length <= 0.0) | (reach < 0.0)] = 0
+        of = np.repeat(np.arange(flat.size), counts)
+        rank = np.arange(of.size) - np.repeat(np.cumsum(counts) - counts, counts)
+        k = k_first[of].astype(np.intp) + rank
+        th, dl = theta[of], length[of]
+        om = omega if np.ndim(omega) == 0 else omega[of]
+        lo = np.maximum(((k - 0.5) * math.pi - th) / om, 0.0)
+        hi = np.minimum(((k + 0.5) * math.pi - th) / om, dl)
+        # |fast| / |c_fast| at the lobe's ends: zero at its own zeros, else at the segment's ends
+        at_start = np.abs(c_fast.real) / np.where(size > 0.0, size, 1.0)
+        at_end = np.exp(-sigma * length) * np.abs(np.cos(theta + omega * length))
+        edge = np.maximum(np.where(lo <= 0.0, at_start[of], 0.0),
+                          np.where(hi >= dl, at_end[of], 0.0))
+        lobe = _Lobes(flat[of], k, lo, hi, np.empty(0))
+        limit = best[lobe.flat // self.n_e] * (1.0 + RELATIVE_TOLERANCE)
+        lobe.upper = self.bound(lobe, limit, theta=th, edge=edge)
+        return lobe.keep(lobe.upper > limit)
+
+    def bound(self, lobe: _Lobes, limit: NDArray, theta: Optional[NDArray] = None,
+              edge: Optional[NDArray] = None) -> NDArray:
+        """
+        Rigorous bound of |y| on [lo, hi] inside lobe k of each segment.
+
+        On the lobe the fast term lies between 0 and its largest modulus (the damped crest if
+        it falls inside, else the larger end), with the sign (-1)^k; the slow term between the
+        extremes of its cosine over its phase interval. That last, signed step is only taken
+        where |fast| + |c_slow| exceeds ``limit``. ``theta`` and ``edge`` (|cos| factors at the
+        ends) may be given when known.
+        """
+        flat, k, lo, hi = lobe.flat, lobe.k, lobe.lo, lobe.hi
+        case = flat // self.n_e
+        omega, sigma, delta = self.omega(case), self.sigma(case), self.delta(case)
+        if theta is None:
+            theta = np.angle(self.c_fast[flat])
+        if edge is None:
+            edge = np.maximum(np.exp(-sigma * lo) * np.abs(np.cos(theta + omega * lo)),
+                              np.exp(-sigma * hi) * np.abs(np.cos(theta + omega * hi)))
+        crest = (k * math.pi - theta - delta) / omega
+        inside = (crest >= lo) & (crest <= hi)
+        fast = self.size_fast[flat] * np.where(
+            inside, np.exp(-sigma * np.clip(crest, lo, hi)) * np.cos(delta), edge)
+        size = self.size_slow[flat]
+        upper = fast + size
+        near = np.flatnonzero(upper > limit)
+        flat, k, lo, hi, fast, size = (a[near] for a in (flat, k, lo, hi, fast, size))
+        mu_slow = self.mu_slow(case[near])
+        phase = np.angle(self.c_slow[flat])
+        bottom, top = _cos_range(phase + mu_slow.imag * lo, phase + mu_slow.imag * hi)
+        decay_lo, decay_hi = np.exp(mu_slow.real * lo), np.exp(mu_slow.real * hi)
+        slow_top = size * top * np.where(top >= 0.0, decay_lo, decay_hi)
+        slow_bottom = size * bottom * np.where(bottom <= 0.0, decay_lo, decay_hi)
+        upper[near] = np.where((k & 1) == 0,
+                               np.maximum(np.abs(slow_top + fast), np.abs(slow_bottom)),
+                               np.maximum(np.abs(slow_bottom - fast), np.abs(slow_top)))
+        return upper
+
+    def refine(self, lobe: _Lobes, best: NDArray, best_time: NDArray, certify: bool) -> None:
+        """
+        Newton on y' = 0 from each lobe's damped crest, then (``certify``) a proof per lobe.
+
+        The proof: with Y = sign(y) y at the Newton point, Taylor with the Lagrange remainder
+        gives Y(tau + s) - Y <= Y' s + Y'' s^2 / 2 + M3 |s|^3 / 6, M3 = sum |z_j| |mu_j|^3 >=
+        |y'''| on the lobe (Re mu <= 0); where that cubic stays <= 0 and
+        |y'| |s| + |y''| s^2 / 2 + M3 |s|^3 / 6 <= Y + best (y cannot reach -best either),
+        nothing beats the Newton value. What is left of the lobe on either side gets the lobe
+        bound again, and the rare piece still above best is sampled.
+        """
+        if lobe.flat.size == 0:
+            return
+        case = lobe.flat // self.n_e
+        z = np.stack([self.c_fast[lobe.flat], self.c_slow[lobe.flat]])
+        m = self.exponents(case)
+        theta = np.angle(z[0])
+        tau = np.clip((lobe.k * math.pi - theta - self.delta(case)) / self.omega(case),
+                      lobe.lo, lobe.hi)
+        y, slope, curvature = _derivatives(z * np.exp(m * tau), m)
+        _raise_best(best, best_time, case, np.abs(y), self.starts[lobe.flat] + tau)
+        # the crest values lift the lower bound: drop the lobes that can no longer win
+        alive = lobe.upper > best[case] * (1.0 + RELATIVE_TOLERANCE)
+        lobe = lobe.keep(alive)
+        case, z, m, tau = case[alive], z[:, alive], m[:, alive], tau[alive]
+        y, slope, curvature = y[alive], slope[alive], curvature[alive]
+        moving = np.arange(case.size)
+        for _ in range(NEWTON_ITERATIONS):
+            with np.errstate(divide='ignore', invalid='ignore'):
+                step = slope[moving] / curvature[moving]
+            new_tau = np.clip(np.where(np.isfinite(step), tau[moving] - step, tau[moving]),
+                              lobe.lo[moving], lobe.hi[moving])
+            moved = np.abs(new_tau - tau[moving]) > NEWTON_PHASE_TOLERANCE / self.omega(
+                case[moving])
+            moving = moving[moved]
+            if moving.size == 0:
+                break
+            tau[moving] = new_tau[moved]
+            mz, mm = z[:, moving], m[:, moving]
+            y[moving], slope[moving], curvature[moving] = _derivatives(
+                mz * np.exp(mm * tau[moving]), mm)
+            _raise_best(best, best_time, case[moving], np.abs(y[moving]),
+                        self.starts[lobe.flat[moving]] + tau[moving])
+        if not certify:
+            return
+        third = (np.abs(z) * np.exp(m.real * lobe.lo) * np.abs(m) ** 3).sum(axis=0)
+        limit = best[case] * (1.0 + RELATIVE_TOLERANCE)
+        right = _zone(y, slope, curvature, third, limit, 1.0)
+        left = _zone(y, slope, curvature, third, limit, -1.0)
+        # what the Newton point leaves: [lo, tau - left] and [tau + right, hi], each settled
+        # from its own ends where it can be
+        lo = np.concatenate([lobe.lo, tau + right])
+        hi = np.concatenate([tau - left, lobe.hi])
+        pieces = _Lobes(np.tile(lobe.flat, 2), np.tile(lobe.k, 2), lo, hi, np.tile(third, 2))
+        pieces = pieces.keep(pieces.lo < pieces.hi)
+        if pieces.flat.size == 0:
+            return
+        case = pieces.flat // self.n_e
+        z = np.stack([self.c_fast[pieces.flat], self.c_slow[pieces.flat]])
+        m = self.exponents(case)
+        limit = best[case] * (1.0 + RELATIVE_TOLERANCE)
+        from_lo = _zone(*_derivatives(z * np.exp(m * pieces.lo), m), pieces.upper, limit, 1.0)
+        from_hi = _zone(*_derivatives(z * np.exp(m * pieces.hi), m), pieces.upper, limit, -1.0)
+        pieces.lo = pieces.lo + from_lo
+        pieces.hi = pieces.hi - from_hi
+        rest = pieces.keep(pieces.lo < pieces.hi)
+        limit = best[rest.flat // self.n_e] * (1.0 + RELATIVE_TOLERANCE)
+        rest = rest.keep(self.bound(rest, limit) > limit)
+        if rest.flat.size == 0:
+            return
+        case = rest.flat // self.n_e
+        m = self.exponents(case)
+        z = np.stack([self.c_fast[rest.flat], self.c_slow[rest.flat]]) * np.exp(m * rest.lo)
+        peak, where = _sampled_extrema(z[:, :, None], m, rest.lo[:, None],
+                                       (rest.hi - rest.lo)[:, None])
+        _raise_best(best, best_time, case, peak, self.starts[rest.flat] + where)
+
+
+def _zone(y: NDArray, slope: NDArray, curvature: NDArray, third: NDArray, limit: NDArray,
+          direction: float) -> NDArray:
+    """
+    How far from a point, in ``direction`` (+1 later, -1 earlier) [s], |y| provably stays
+    <= limit, from y, y', y'' there and ``third`` >= |y'''| around it.
+
+    With Y = sign(y) y, Taylor with the Lagrange remainder gives
+    Y(tau + d s) - Y <= d Y' s + Y'' s^2 / 2 + third s^3 / 6 (kept <= limit - |y| by
+    :func:`_radius`), and -Y(tau + d s) <= -Y + |y'| s + |y''| s^2 / 2 + third s^3 / 6
+    (kept <= limit term by term).
+    """
+    sign = np.where(y >= 0.0, 1.0, -1.0)
+    value = np.abs(y)
+    room = value + limit
+    with np.errstate(divide='ignore', invalid='ignore'):
+        other = np.minimum.reduce([room / (3.0 * np.abs(slope)),
+                                   np.sqrt(2.0 * room / (3.0 * np.abs(curvature))),
+                                   np.cbrt(2.0 * room / third)])
+    other = np.nan_to_num(other, nan=0.0)
+    return np.minimum(_radius(direction * sign * slope, sign * curvature, third, limit - value),
+                      other)
+
+
+def _radius(slope: NDArray, curvature: NDArray, third: NDArray, slack: NDArray) -> NDArray:
+    """
+    A u >= 0 with p(s) = slope s + curvature s^2 / 2 + third s^3 / 6 <= slack on [0, u].
+
+    p(s) = s q(s) with q(s) = third s^2 / 6 + curvature s / 2 + slope. slope <= 0: p <= 0 up
+    to the positive root of q. slope > 0 (a Newton residual): p > 0 only below the smaller
+    root s1, where p <= slope s1; if that is within slack, p <= slack up to the larger root.
+    """
+    a, b, c = third / 6.0, curvature / 2.0, slope
+    disc = b * b - 4.0 * a * c
+    root = np.sqrt(np.maximum(disc, 0.0))
+    with np.errstate(divide='ignore', invalid='ignore'):
+        upper = np.where(b < 0.0, (root - b) / (2.0 * a), -2.0 * c / (b + root))
+        lower = np.where(b < 0.0, 2.0 * c / (root - b), 0.0)
+        radius = np.where(c <= 0.0, upper,
+                          np.where((disc >= 0.0) & (b < 0.0) & (c * lower <= slack), upper,
+                                   np.minimum(np.maximum(slack, 0.0) / c, lower)))
+    return np.nan_to_num(radius, nan=0.0, posinf=0.0)
+
+
+def _envelope_bound(coef: NDArray, mu: NDArray, durations: NDArray) -> NDArray:
+    """
+    Rigorous bound of |y| over segments (exponent-major: coef (J, M), mu (J, M), durations (M,)).
+
+    With mu_0 the exponent of the largest coefficient, |Re z| <= |z| and
+    z = exp(mu_0 tau) [sum_j c_j + sum_j c_j (exp((mu_j - mu_0) tau) - 1)], with
+    |exp(x) - 1| <= min(|x| max(1, exp(Re x)), 1 + max(1, exp(Re x))). Near resonance the
+    forced and free terms turn together and the bound is close to the local envelope.
+    """
+    amplitude = np.abs(coef)
+    mu0 = np.take_along_axis(mu, np.argmax(amplitude, axis=0)[None, :], axis=0)[0]
+    total = coef.sum(axis=0)
+    spread_sum = np.zeros(durations.shape)
+    for j in range(coef.shape[0]):
+        rel = mu[j] - mu0
+        grow_rel = np.maximum(1.0, np.exp(rel.real * durations))
+        spread_sum += amplitude[j] * np.minimum(np.abs(rel) * durations * grow_rel,
+                                                1.0 + grow_rel)
+    return np.maximum(1.0, np.exp(mu0.real * durations)) * (np.abs(total) + spread_sum)
+
+
+def _sampled_extrema(c: NDArray, m: NDArray, starts: NDArray, durations: NDArray,
+                     ) -> tuple[NDArray, NDArray]:
+    """
+    The sampling method (see the module docstring); arguments as :func:`segment_extrema`.
+
+    Segments whose rigorous bound (sum |c_j|, then the envelope bound) cannot beat the best
+    value are skipped; the others are sampled at SAMPLES_PER_PERIOD points per period of the
+    fastest exponential (in pieces of PIECE_SAMPLES samples, by the recurrence
+    z(tau + h) = z(tau) exp(mu h)), and sampled maxima that the linear-interpolation error
+    bound M2 h^2 / 8 leaves in the running are refined by Newton on y' = 0, clamped to their
+    piece so that corner maxima are kept.
+    """
+    n_j, n_k, n_e = c.shape
+    rows = np.arange(n_k)
+    best, best_time, _ = _start_values(c, m, starts, durations)
+    amplitude = np.abs(c)                                        # (J, K, E)
+    bound = amplitude.sum(axis=0)                                # |y| <= sum |c_j| (Re mu <= 0)
+    bound[durations <= 0.0] = 0.0
+    omega_max = np.abs(m.imag).max(axis=0)                       # (K,)
+    abs_mu = np.abs(m)
+
+    # Two passes: the most promising segments of each case first (they usually hold the peak
+    # and raise the lower bound), then every other segment whose bound still exceeds it.
+    first = np.zeros((n_k, n_e), bool)
+    ranked = bound.copy()
+    for _ in range(min(FIRST_PASS_SEGMENTS, n_e)):
+        pick = np.argmax(ranked, axis=1)
+        first[rows, pick] = True
+        ranked[rows, pick] = -1.0
+    for mask in (first, ~first):
+        if mask is not first:
+            loose = (bound > best[:, None]) & mask
+            lk, le = np.nonzero(loose)
+            bound[lk, le] = _envelope_bound(c[:, lk, le], m[:, lk], durations[lk, le])
+        ks, es = np.nonzero((bound > best[:, None] * (1.0 + RELATIVE_TOLERANCE)) & mask)
+        if ks.size == 0:
+            continue
+        dur = durations[ks, es]
+        counts = np.maximum(
+            3, np.ceil(dur * omega_max[ks] / (2.0 * math.pi) * SAMPLES_PER_PERIOD).astype(int) + 1)
+        step = dur / (counts - 1)
+        # long segments are cut into pieces of PIECE_SAMPLES samples (shared end points)
+        n_pieces = -(-(counts - 1) // (PIECE_SAMPLES - 1))
+        seg_of = np.repeat(np.arange(ks.size), n_pieces)
+        piece = np.arange(seg_of.size) - np.repeat(np.cumsum(n_pieces) - n_pieces, n_pieces)
+        h = step[seg_of]
+        offset = piece * (PIECE_SAMPLES - 1) * h
+        n_samples = np.minimum(PIECE_SAMPLES, counts[seg_of] - piece * (PIECE_SAMPLES - 1))
+        piece_length = (n_samples - 1) * h
+        case_p = ks[seg_of]
+        mu_p = m[:, case_p]                                      # (J, P)
+        z = c[:, case_p, es[seg_of]] * np.exp(mu_p * offset)     # (J, P)
+        ratio = np.exp(mu_p * h)
+        values = np.empty((PIECE_SAMPLES, seg_of.size))          # sample-major
+        for k in range(PIECE_SAMPLES):
+            values[k] = np.abs(z.real.sum(axis=0))
+            z *= ratio
+        for k in range(2, PIECE_SAMPLES):
+            values[k][n_samples <= k] = -np.inf
+        is_max = np.ones(values.shape, bool)
+        is_max[1:] &= values[1:] >= values[:-1]
+        is_max[:-1] &= values[:-1] >= values[1:]
+        # rigorous: between samples k, k+1, |y| <= max(|y_k|, |y_k+1|) + M2 h^2 / 8, with
+        # M2 >= |y''| on the segment; refine only maxima that can still win
+        curvature = (amplitude[:, ks, es] * abs_mu[:, ks] ** 2).sum(axis=0)[seg_of]
+        piece_best = values.max(axis=0)
+        case_best = np.maximum(best[case_p], piece_best)
+        slack = curvature * h * h / 8.0 - case_best
+        open_pair = np.zeros(values.shape, bool)
+        open_pair[:-1] = np.maximum(values[:-1], values[1:]) + slack > 0.0
+        open_pair[1:] |= open_pair[:-1]
+        sample_c, p_c = np.nonzero(is_max & open_pair)
+        refined_tau = np.full(values.shape, np.nan)
+        if p_c.size:
+            t = sample_c * h[p_c]
+            c_c = c[:, case_p[p_c], es[seg_of[p_c]]] * np.exp(mu_p[:, p_c] * offset[p_c])
+            mu_c = mu_p[:, p_c]
+            lo = np.maximum(0.0, t - h[p_c])
+            hi = np.minimum(piece_length[p_c], t + h[p_c])
+            for _ in range(NEWTON_ITERATIONS):
+                terms = c_c * np.exp(mu_c * t) * mu_c
+                d1 = terms.real.sum(axis=0)
+                d2 = (terms * mu_c).real.sum(axis=0)
+                with np.errstate(divide='ignore', invalid='ignore'):
+                    t_new = t - d1 / d2
+                t = np.clip(np.where(np.isfinite(t_new), t_new, t), lo, hi)
+            refined = np.abs((c_c * np.exp(mu_c * t)).real.sum(axis=0))
+            keep = refined >= values[sample_c, p_c]
+            values[sample_c[keep], p_c[keep]] = refined[keep]
+            refined_tau[sample_c[keep], p_c[keep]] = t[keep]
+        piece_best = values.max(axis=0)
+        arg = np.argmax(values == piece_best[None, :], axis=0)
+        columns = np.arange(seg_of.size)
+        tau_best = refined_tau[arg, columns]
+        tau_best = np.where(np.isnan(tau_best), arg * h, tau_best)
+        _raise_best(best, best_time, case_p, piece_best, starts[case_p, es[seg_of]] + offset
+                    + tau_best)
+    return best, best_time
