@@ -90,7 +90,7 @@ def _start_values(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDArra
     """
     n_k = coef.shape[1]
     ends = np.empty((2,) + durations.shape)
-    ends[0] = np.abs(coef.real.sum(axis=0))
+    np.abs(coef.real.sum(axis=0), out=ends[0])
     ends[1, :, :-1] = ends[0, :, 1:]
     ends[1, :, -1] = np.abs((coef[:, :, -1] * np.exp(mu * durations[None, :, -1])).real.sum(
         axis=0))
@@ -143,9 +143,9 @@ def _lobe_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDArra
     if 0 < FIRST_PASS_SEGMENTS < n_e:
         top = np.argpartition(bound, n_e - FIRST_PASS_SEGMENTS, axis=1)[:, -FIRST_PASS_SEGMENTS:]
         flat = (np.arange(n_k)[:, None] * n_e + top).reshape(-1)
-        terms.refine(terms.lobes(flat, best), best, best_time, certify=False)
+        terms.crests(terms.lobes(flat, best), best, best_time)
     flat = np.flatnonzero(bound > best[:, None] * (1.0 + RELATIVE_TOLERANCE))
-    terms.refine(terms.lobes(flat, best), best, best_time, certify=True)
+    terms.refine(terms.lobes(flat, best), best, best_time)
     return best, best_time
 
 
@@ -286,19 +286,13 @@ class _TwoTerms:
                                np.maximum(np.abs(slow_bottom - fast), np.abs(slow_top)))
         return upper
 
-    def refine(self, lobe: _Lobes, best: NDArray, best_time: NDArray, certify: bool) -> None:
+    def crests(self, lobe: _Lobes, best: NDArray, best_time: NDArray) -> tuple:
         """
-        Newton on y' = 0 from each lobe's damped crest, then (``certify``) a proof per lobe.
+        y, y', y'' at each lobe's damped crest (clamped to the lobe); lifts best with them.
 
-        The proof: with Y = sign(y) y at the Newton point, Taylor with the Lagrange remainder
-        gives Y(tau + s) - Y <= Y' s + Y'' s^2 / 2 + M3 |s|^3 / 6, M3 = sum |z_j| |mu_j|^3 >=
-        |y'''| on the lobe (Re mu <= 0); where that cubic stays <= 0 and
-        |y'| |s| + |y''| s^2 / 2 + M3 |s|^3 / 6 <= Y + best (y cannot reach -best either),
-        nothing beats the Newton value. What is left of the lobe on either side gets the lobe
-        bound again, and the rare piece still above best is sampled.
+        Returns case, z (2, n) coefficients at the segment start, exponents (2, n), the crest
+        times tau [s] and y, y', y'' there.
         """
-        if lobe.flat.size == 0:
-            return
         case = lobe.flat // self.n_e
         z = np.stack([self.c_fast[lobe.flat], self.c_slow[lobe.flat]])
         m = self.exponents(case)
@@ -307,6 +301,23 @@ class _TwoTerms:
                       lobe.lo, lobe.hi)
         y, slope, curvature = _derivatives(z * np.exp(m * tau), m)
         _raise_best(best, best_time, case, np.abs(y), self.starts[lobe.flat] + tau)
+        return case, z, m, tau, y, slope, curvature
+
+    def refine(self, lobe: _Lobes, best: NDArray, best_time: NDArray) -> None:
+        """
+        Newton on y' = 0 from each lobe's damped crest, then a proof per lobe.
+
+        The proof: with Y = sign(y) y at the Newton point, Taylor with the Lagrange remainder
+        gives Y(tau + s) - Y <= Y' s + Y'' s^2 / 2 + M3 |s|^3 / 6, M3 = sum |z_j| |mu_j|^3 >=
+        |y'''| on the lobe (Re mu <= 0); where that cubic stays <= 0 and
+        |y'| |s| + |y''| s^2 / 2 + M3 |s|^3 / 6 <= Y + best (y cannot reach -best either),
+        nothing beats the Newton value. What is left of the lobe on either side is settled the
+        same way from its own ends, then gets the lobe bound again, and the rare piece still
+        above best is sampled.
+        """
+        if lobe.flat.size == 0:
+            return
+        case, z, m, tau, y, slope, curvature = self.crests(lobe, best, best_time)
         # the crest values lift the lower bound: drop the lobes that can no longer win
         alive = lobe.upper > best[case] * (1.0 + RELATIVE_TOLERANCE)
         lobe = lobe.keep(alive)
@@ -329,8 +340,6 @@ class _TwoTerms:
                 mz * np.exp(mm * tau[moving]), mm)
             _raise_best(best, best_time, case[moving], np.abs(y[moving]),
                         self.starts[lobe.flat[moving]] + tau[moving])
-        if not certify:
-            return
         third = (np.abs(z) * np.exp(m.real * lobe.lo) * np.abs(m) ** 3).sum(axis=0)
         limit = best[case] * (1.0 + RELATIVE_TOLERANCE)
         right = _zone(y, slope, curvature, third, limit, 1.0)

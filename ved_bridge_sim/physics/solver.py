@@ -197,15 +197,15 @@ def event_states(unit: UnitResponse, positions_m: NDArray, entry_loads_n: NDArra
     distinct, which = np.unique(gaps, return_inverse=True)
     which = which.reshape(gaps.shape)
     per_metre = (unit.exponents / speeds[:, None]).T                        # (J, S) [1/m]
-    decay = np.exp(distinct[:, None, None] * per_metre[None, :, :])        # (G, J, S)
-    entry = unit.entry.T[:, None, :]                                        # (J, 1, S)
-    leave = unit.exit.T[:, None, :]
+    decay = np.exp(distinct[None, :, None] * per_metre[:, None, :])        # (J, G, S)
+    residues = np.stack([unit.entry.T, unit.exit.T], axis=1)               # (J, 2, S)
+    kind = (exit_loads_n > 0.0).astype(np.intp)                            # 1 for an exit
+    loads = (entry_loads_n + exit_loads_n)[None, :, :, None]              # (1, T, E, 1) [N]
     states = np.empty((n_e, per_metre.shape[0], n_t, n_s), dtype=complex)
     current = np.zeros(states.shape[1:], dtype=complex)
     for e in range(n_e):
-        current = current * decay[which[:, e]].swapaxes(0, 1)
-        current += entry_loads_n[None, :, e, None] * entry
-        current += exit_loads_n[None, :, e, None] * leave
+        current *= decay[:, which[:, e]]
+        current += loads[:, :, e] * residues[:, kind[:, e]]
         states[e] = current
     return times, np.ascontiguousarray(np.moveaxis(states, 0, 3))
 
