@@ -132,18 +132,21 @@ def _lobe_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDArra
     size_fast = terms.size_fast.reshape(durations.shape)
     size_slow = terms.size_slow.reshape(durations.shape)
     rows = np.arange(durations.shape[0])
-    curvature = (size_fast * np.abs(terms.mu_fast(rows))[..., None] ** 2
-                 + size_slow * np.abs(terms.mu_slow(rows))[..., None] ** 2)
-    bound = np.minimum(size_fast + size_slow,
-                       np.maximum(ends[0], ends[1]) + curvature * durations**2 / 8.0)
-    bound[durations <= 0.0] = 0.0
+    square = durations * durations / 8.0
+    bound = size_slow * (np.abs(terms.mu_slow(rows)) ** 2)[..., None]
+    bound += size_fast * (np.abs(terms.mu_fast(rows)) ** 2)[..., None]
+    bound *= square
+    bound += np.maximum(ends[0], ends[1])
+    np.minimum(bound, size_fast + size_slow, out=bound)   # zero-length: at most the ends
     # first pass: the segments of each case with the largest bound usually hold the peak, and
     # their crests lift the lower bound before the whole record is searched
-    n_k, n_e = durations.shape
-    if 0 < FIRST_PASS_SEGMENTS < n_e:
-        top = np.argpartition(bound, n_e - FIRST_PASS_SEGMENTS, axis=1)[:, -FIRST_PASS_SEGMENTS:]
-        flat = (np.arange(n_k)[:, None] * n_e + top).reshape(-1)
-        terms.crests(terms.lobes(flat, best), best, best_time)
+    ranked = bound.copy()
+    tops = []
+    for _ in range(min(FIRST_PASS_SEGMENTS, durations.shape[1])):
+        tops.append(rows * durations.shape[1] + np.argmax(ranked, axis=1))
+        ranked.reshape(-1)[tops[-1]] = -1.0
+    if tops:
+        terms.crests(terms.lobes(np.concatenate(tops), best), best, best_time)
     flat = np.flatnonzero(bound > best[:, None] * (1.0 + RELATIVE_TOLERANCE))
     terms.refine(terms.lobes(flat, best), best, best_time)
     return best, best_time
@@ -151,8 +154,9 @@ def _lobe_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDArra
 
 @dataclass
 class _Lobes:
-    """Lobes in the running: flat segment index, lobe number k, interval [lo, hi] [s]."""
+    """Lobes in the running: case, flat segment index, lobe number k, interval [lo, hi] [s]."""
 
+    case: NDArray
     flat: NDArray
     k: NDArray
     lo: NDArray
@@ -160,8 +164,8 @@ class _Lobes:
     upper: NDArray
 
     def keep(self, mask: NDArray) -> '_Lobes':
-        return _Lobes(self.flat[mask], self.k[mask], self.lo[mask], self.hi[mask],
-                      self.upper[mask])
+        return _Lobes(self.case[mask], self.flat[mask], self.k[mask], self.lo[mask],
+                      self.hi[mask], self.upper[mask])
 
 
 def _per_case(values: NDArray):
@@ -243,8 +247,8 @@ class _TwoTerms:
         at_end = np.exp(-sigma * length) * np.abs(np.cos(theta + omega * length))
         edge = np.maximum(np.where(lo <= 0.0, at_start[of], 0.0),
                           np.where(hi >= dl, at_end[of], 0.0))
-        lobe = _Lobes(flat[of], k, lo, hi, np.empty(0))
-        limit = best[lobe.flat // self.n_e] * (1.0 + RELATIVE_TOLERANCE)
+        lobe = _Lobes(case[of], flat[of], k, lo, hi, np.empty(0))
+        limit = best[lobe.case] * (1.0 + RELATIVE_TOLERANCE)
         lobe.upper = self.bound(lobe, limit, theta=th, edge=edge)
         return lobe.keep(lobe.upper > limit)
 
@@ -259,8 +263,7 @@ class _TwoTerms:
         where |fast| + |c_slow| exceeds ``limit``. ``theta`` and ``edge`` (|cos| factors at the
         ends) may be given when known.
         """
-        flat, k, lo, hi = lobe.flat, lobe.k, lobe.lo, lobe.hi
-        case = flat // self.n_e
+        case, flat, k, lo, hi = lobe.case, lobe.flat, lobe.k, lobe.lo, lobe.hi
         omega, sigma, delta = self.omega(case), self.sigma(case), self.delta(case)
         if theta is None:
             theta = np.angle(self.c_fast[flat])
@@ -293,7 +296,7 @@ class _TwoTerms:
         Returns case, z (2, n) coefficients at the segment start, exponents (2, n), the crest
         times tau [s] and y, y', y'' there.
         """
-        case = lobe.flat // self.n_e
+        case = lobe.case
         z = np.stack([self.c_fast[lobe.flat], self.c_slow[lobe.flat]])
         m = self.exponents(case)
         theta = np.angle(z[0])
@@ -342,30 +345,34 @@ class _TwoTerms:
                         self.starts[lobe.flat[moving]] + tau[moving])
         third = (np.abs(z) * np.exp(m.real * lobe.lo) * np.abs(m) ** 3).sum(axis=0)
         limit = best[case] * (1.0 + RELATIVE_TOLERANCE)
-        right = _zone(y, slope, curvature, third, limit, 1.0)
-        left = _zone(y, slope, curvature, third, limit, -1.0)
+        right = _zone(y, slope, curvature, third, limit, 1.0, lobe.hi - tau)
+        left = _zone(y, slope, curvature, third, limit, -1.0, tau - lobe.lo)
         # what the Newton point leaves: [lo, tau - left] and [tau + right, hi], each settled
         # from its own ends where it can be
         lo = np.concatenate([lobe.lo, tau + right])
         hi = np.concatenate([tau - left, lobe.hi])
-        pieces = _Lobes(np.tile(lobe.flat, 2), np.tile(lobe.k, 2), lo, hi, np.tile(third, 2))
+        pieces = _Lobes(np.tile(lobe.case, 2), np.tile(lobe.flat, 2), np.tile(lobe.k, 2), lo, hi,
+                        np.tile(third, 2))
         pieces = pieces.keep(pieces.lo < pieces.hi)
         if pieces.flat.size == 0:
             return
-        case = pieces.flat // self.n_e
+        case = pieces.case
         z = np.stack([self.c_fast[pieces.flat], self.c_slow[pieces.flat]])
         m = self.exponents(case)
         limit = best[case] * (1.0 + RELATIVE_TOLERANCE)
-        from_lo = _zone(*_derivatives(z * np.exp(m * pieces.lo), m), pieces.upper, limit, 1.0)
-        from_hi = _zone(*_derivatives(z * np.exp(m * pieces.hi), m), pieces.upper, limit, -1.0)
+        length = pieces.hi - pieces.lo
+        from_lo = _zone(*_derivatives(z * np.exp(m * pieces.lo), m), pieces.upper, limit, 1.0,
+                        length)
+        from_hi = _zone(*_derivatives(z * np.exp(m * pieces.hi), m), pieces.upper, limit, -1.0,
+                        length)
         pieces.lo = pieces.lo + from_lo
         pieces.hi = pieces.hi - from_hi
         rest = pieces.keep(pieces.lo < pieces.hi)
-        limit = best[rest.flat // self.n_e] * (1.0 + RELATIVE_TOLERANCE)
+        limit = best[rest.case] * (1.0 + RELATIVE_TOLERANCE)
         rest = rest.keep(self.bound(rest, limit) > limit)
         if rest.flat.size == 0:
             return
-        case = rest.flat // self.n_e
+        case = rest.case
         m = self.exponents(case)
         z = np.stack([self.c_fast[rest.flat], self.c_slow[rest.flat]]) * np.exp(m * rest.lo)
         peak, where = _sampled_extrema(z[:, :, None], m, rest.lo[:, None],
@@ -374,26 +381,28 @@ class _TwoTerms:
 
 
 def _zone(y: NDArray, slope: NDArray, curvature: NDArray, third: NDArray, limit: NDArray,
-          direction: float) -> NDArray:
+          direction: float, reach: NDArray) -> NDArray:
     """
-    How far from a point, in ``direction`` (+1 later, -1 earlier) [s], |y| provably stays
-    <= limit, from y, y', y'' there and ``third`` >= |y'''| around it.
+    How far from a point, in ``direction`` (+1 later, -1 earlier) and at most ``reach`` [s],
+    |y| provably stays <= limit, from y, y', y'' there and ``third`` >= |y'''| around it.
 
     With Y = sign(y) y, Taylor with the Lagrange remainder gives
     Y(tau + d s) - Y <= d Y' s + Y'' s^2 / 2 + third s^3 / 6 (kept <= limit - |y| by
-    :func:`_radius`), and -Y(tau + d s) <= -Y + |y'| s + |y''| s^2 / 2 + third s^3 / 6
-    (kept <= limit term by term).
+    :func:`_radius`), and -Y(tau + d s) <= -Y + |y'| s + |y''| s^2 / 2 + third s^3 / 6, which
+    grows with s: checked at the radius, else kept <= limit term by term.
     """
     sign = np.where(y >= 0.0, 1.0, -1.0)
     value = np.abs(y)
     room = value + limit
+    radius = np.minimum(
+        _radius(direction * sign * slope, sign * curvature, third, limit - value), reach)
+    swing = radius * (np.abs(slope) + radius * (np.abs(curvature) / 2.0 + radius * third / 6.0))
     with np.errstate(divide='ignore', invalid='ignore'):
         other = np.minimum.reduce([room / (3.0 * np.abs(slope)),
                                    np.sqrt(2.0 * room / (3.0 * np.abs(curvature))),
                                    np.cbrt(2.0 * room / third)])
     other = np.nan_to_num(other, nan=0.0)
-    return np.minimum(_radius(direction * sign * slope, sign * curvature, third, limit - value),
-                      other)
+    return np.where(swing <= room, radius, np.minimum(radius, other))
 
 
 def _radius(slope: NDArray, curvature: NDArray, third: NDArray, slack: NDArray) -> NDArray:

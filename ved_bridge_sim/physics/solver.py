@@ -33,6 +33,10 @@ from .modal import ModalSystem
 from .trains import Train
 
 BATCH_STATE_ELEMENTS = 4_000_000      # complex elements of one batch's state array (64 MB)
+# cases x events of one batch: its per-segment arrays (about 1.3 MB each) then stay in a core's
+# L2 cache here (2 MB), which bench/bench_envelope.py measures as 15-25 % faster than one
+# batch of all 321 speeds
+BATCH_SEGMENTS = 160_000
 FREE_VIBRATION_PERIODS = 2.0
 
 
@@ -271,11 +275,13 @@ def batch_peaks(system: ModalSystem, trains: Sequence[Train],
     speeds = np.atleast_1d(np.asarray(speeds_m_per_s, dtype=float))
     n_events = 2 * max(t.n_axles for t in trains)
     per_speed = len(trains) * n_events * (system.eigen()[0].size + 2 * system.n_modes)
-    chunk = max(1, BATCH_STATE_ELEMENTS // per_speed)
+    chunk = max(1, min(BATCH_STATE_ELEMENTS // per_speed,
+                       BATCH_SEGMENTS // (len(trains) * n_events)))
     if speeds.size > chunk:
-        # bound the memory of the (T, S, E, J) state arrays: speeds in chunks
-        parts = [batch_peaks(system, trains, speeds[i:i + chunk])
-                 for i in range(0, speeds.size, chunk)]
+        # speeds in near-equal chunks: bounded memory of the (J, T, S, E) states, and arrays
+        # that stay in cache
+        parts = [batch_peaks(system, trains, part)
+                 for part in np.array_split(speeds, -(-speeds.size // chunk))]
         return Peaks(*(np.concatenate([getattr(p, name) for p in parts], axis=1)
                        for name in Peaks.__annotations__))
     unit = conjugate_half(unit_response(system, speeds))
