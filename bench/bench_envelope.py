@@ -4,8 +4,9 @@ Benchmark: the full HSLM-A envelope (10 trains x 321 speeds, exact peaks) for bo
 
 Times, in one run, the batched envelope against the natural unbatched implementation (the same
 exact closed-form solution, one train and speed at a time in a Python loop), checks that both
-give the same peaks, and prints both times and the ratio; also one passage and the multi-mode
-(EN 1990 A2 cut-off) envelope.
+give the same peaks, and prints both times and the ratio; also the batch with the sampling
+method alone, one passage and the multi-mode (EN 1990 A2 cut-off) envelope. The loop runs
+passage_peaks, which takes the sampling method (the faster one for a single case).
 
     .venv/bin/python bench/bench_envelope.py [--repeat 5] [--baseline-cases 3210]
 """
@@ -15,7 +16,7 @@ import time
 
 import numpy as np
 
-from ved_bridge_sim.physics import scenario, solver, sweep, trains
+from ved_bridge_sim.physics import extrema, scenario, solver, sweep, trains
 from ved_bridge_sim.physics.units import KMH_PER_M_PER_S
 
 from timing import best_of  # bench/timing.py, next to this script
@@ -34,8 +35,8 @@ def main():
     n_cases = len(all_trains) * speeds.size
     print(f'envelope: {len(all_trains)} HSLM-A trains x {speeds.size} speeds = {n_cases} cases, '
           'exact peaks of acceleration and displacement\n')
-    header = (f'{"case":<34} {"batched [ms]":>12} {"loop [ms]":>10} {"ratio":>7} '
-              f'{"max rel diff":>13}')
+    header = (f'{"case":<26} {"batched [ms]":>12} {"sampling [ms]":>13} {"loop [ms]":>10} '
+              f'{"ratio":>7} {"max rel diff":>13}')
     print(header)
     print('-' * len(header))
     rng = np.random.default_rng(1)
@@ -45,6 +46,12 @@ def main():
             solver.batch_peaks(system, all_trains[:1], speeds[:2])     # warm-up
             batched_s, peaks = best_of(
                 args.repeat, lambda: solver.batch_peaks(system, all_trains, speeds))
+            # the same batch with the sampling method only (what batches of other systems use)
+            lobe_min = extrema.LOBE_MIN_CASES
+            extrema.LOBE_MIN_CASES = n_cases + 1
+            sampled_s, _ = best_of(
+                args.repeat, lambda: solver.batch_peaks(system, all_trains, speeds))
+            extrema.LOBE_MIN_CASES = lobe_min
             picks = [(i, j) for i in range(len(all_trains)) for j in range(speeds.size)]
             if args.baseline_cases < n_cases:
                 chosen = rng.choice(len(picks), args.baseline_cases, replace=False)
@@ -59,8 +66,8 @@ def main():
                     worst = max(worst, abs(field - value) / abs(field))
             loop_s = (time.perf_counter() - start) * n_cases / len(picks)
             label = f'{name} {"with VEDs" if with_dampers else "bare"}'
-            print(f'{label:<34} {batched_s * 1e3:12.1f} {loop_s * 1e3:10.0f} '
-                  f'{loop_s / batched_s:7.1f} {worst:13.1e}')
+            print(f'{label:<26} {batched_s * 1e3:12.1f} {sampled_s * 1e3:13.1f} '
+                  f'{loop_s * 1e3:10.0f} {loop_s / batched_s:7.1f} {worst:13.1e}')
 
     print()
     system = scenario.paper_scenario('paper_bridge_1', True).modal_system()

@@ -96,13 +96,17 @@ def test_solver_states_lobe_equals_sampling(bridge, order):
     np.testing.assert_allclose(lobes, sampled, rtol=1e-11)
 
 
-def test_two_exponentials_use_the_lobe_method_and_others_sampling(monkeypatch):
+def test_large_two_exponential_batches_use_the_lobe_method_and_others_sampling(monkeypatch):
     calls = []
     monkeypatch.setattr(extrema, '_lobe_extrema', lambda *a: calls.append('lobes') or (0, 0))
     monkeypatch.setattr(extrema, '_sampled_extrema', lambda *a: calls.append('sampled') or (0, 0))
-    z = np.ones((2, 1, 1), complex)
-    extrema.segment_extrema(z, np.array([[-1 + 5j], [2j]]), np.zeros((1, 1)), np.ones((1, 1)))
-    extrema.segment_extrema(z[:1], np.array([[-1 + 5j]]), np.zeros((1, 1)), np.ones((1, 1)))
-    assert calls == ['lobes', 'sampled']
+    n = extrema.LOBE_MIN_CASES
+    z = np.ones((2, n, 1), complex)
+    mu = np.array([[-1 + 5j] * n, [2j] * n])
+    ones = np.ones((n, 1))
+    extrema.segment_extrema(z, mu, 0 * ones, ones)                     # a sweep: lobes
+    extrema.segment_extrema(z[:, :1], mu[:, :1], 0 * ones[:1], ones[:1])   # one passage
+    extrema.segment_extrema(z[:1], mu[:1], 0 * ones, ones)             # another J
+    assert calls == ['lobes', 'sampled', 'sampled']
     with pytest.raises(ValueError, match='stable'):
-        extrema.segment_extrema(z, np.array([[1 + 5j], [2j]]), np.zeros((1, 1)), np.ones((1, 1)))
+        extrema.segment_extrema(z, -mu, 0 * ones, ones)

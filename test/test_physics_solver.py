@@ -1,13 +1,12 @@
 """The exact moving-load solver against closed forms, solve_ivp and conservation of energy."""
 
-import dataclasses
 import math
 
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from ved_bridge_sim.physics import solver
+from ved_bridge_sim.physics import extrema, solver
 from ved_bridge_sim.physics.bridge import Bridge, PAPER_BRIDGE_1
 from ved_bridge_sim.physics.modal import build_modal_system
 from ved_bridge_sim.physics.scenario import paper_retrofit, paper_scenario
@@ -166,16 +165,30 @@ def test_peak_in_free_vibration_and_corner_peaks_are_found():
     assert peaks.peak_acceleration_m_per_s2 >= np.abs(dense.acceleration_m_per_s2).max()
 
 
-def test_batch_equals_single_cases():
-    system = paper_scenario('paper_bridge_1', True).modal_system()
+@pytest.mark.parametrize('bridge', ['paper_bridge_1', 'paper_bridge_2'])
+def test_batch_equals_single_cases(bridge):
+    # a sweep-sized batch takes the lobe method, one passage the sampling method
+    system = paper_scenario(bridge, True).modal_system()
     trains = hslm_a_trains()[::3]
-    speeds = np.array([150.0, 286.5, 377.7]) / KMH
+    speeds = np.linspace(120.0, 410.0, 25) / KMH
+    assert len(trains) * speeds.size >= extrema.LOBE_MIN_CASES
     batch = solver.batch_peaks(system, trains, speeds)
     for i, train in enumerate(trains):
-        for j, speed in enumerate(speeds):
-            one = solver.passage_peaks(system, train, speed)
-            got = dataclasses.astuple(batch.case((i, j)))
-            assert got == pytest.approx(dataclasses.astuple(one), rel=1e-12, abs=1e-15)
+        for j in range(i, speeds.size, 6):
+            one = solver.passage_peaks(system, train, speeds[j])
+            got = batch.case((i, j))
+            assert got.peak_acceleration_m_per_s2 == pytest.approx(
+                one.peak_acceleration_m_per_s2, rel=1e-11)
+            assert got.peak_displacement_m == pytest.approx(one.peak_displacement_m, rel=1e-11)
+            # the times and companions are those of the peak (a flat maximum's time is
+            # only defined to about sqrt(eps))
+            at = solver.time_history(system, train, speeds[j], times_s=[
+                got.time_of_peak_acceleration_s, got.time_of_peak_displacement_s])
+            assert abs(at.acceleration_m_per_s2[0]) == pytest.approx(
+                got.peak_acceleration_m_per_s2, rel=1e-10)
+            assert at.displacement_m[0] == pytest.approx(
+                got.displacement_at_peak_acceleration_m, rel=1e-9, abs=1e-12)
+            assert abs(at.displacement_m[1]) == pytest.approx(got.peak_displacement_m, rel=1e-10)
 
 
 def test_streaming_equals_offline_with_late_and_shuffled_axles():

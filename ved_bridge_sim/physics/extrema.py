@@ -9,20 +9,20 @@ segment ends are a first lower bound, and corner maxima (q'' has a kink at every
 exit) are kept. Two methods, one answer (exact to about 1e-12 relative; the tests hold them
 to each other and to dense sampling):
 
-* **Lobes**, for two exponentials: the first-mode deck, one free pair and one forced pair
-  after conjugate halving (the envelope sweep's case). Segments are first bounded by
-  sum |c_j| and by the end values plus the linear-interpolation error M2 d^2 / 8. The faster
-  term is a damped cosine: between two of its zeros (a lobe) it keeps one sign and peaks at
-  its damped crest, while the slower term's range on the lobe follows from its phase
-  interval, which bounds each lobe closely. A first pass over the two most promising
-  segments of each case lifts the lower bound; then the lobes still above it are refined by
-  Newton on y' = 0 from their crests, and each result is certified by a Taylor bound (with
-  the Lagrange remainder) that proves nothing higher lies in the lobe; the rare piece it
-  leaves is sampled.
+* **Lobes**, for two exponentials (the first-mode deck: one free pair and one forced pair
+  after conjugate halving) in batches of at least LOBE_MIN_CASES cases (envelope sweeps).
+  Segments are first bounded by sum |c_j| and by the end values plus the linear-interpolation
+  error M2 d^2 / 8. The faster term is a damped cosine: between two of its zeros (a lobe) it
+  keeps one sign and peaks at its damped crest, while the slower term's range on the lobe
+  follows from its phase interval, which bounds each lobe closely. A first pass over the two
+  most promising segments of each case lifts the lower bound; then the lobes still above it
+  are refined by Newton on y' = 0 from their crests, and each result is certified by a
+  Taylor bound (with the Lagrange remainder) that proves nothing higher lies in the lobe; the
+  rare piece it leaves is sampled.
 * **Sampling**, for any number of exponentials (several modes, the fractional model's
-  diffusive terms): segments whose rigorous bound cannot beat the best value are skipped, the
-  others are sampled at SAMPLES_PER_PERIOD points per period of the fastest exponential and
-  their sampled maxima refined by Newton.
+  diffusive terms) and for small batches (one passage): segments whose rigorous bound cannot
+  beat the best value are skipped, the others are sampled at SAMPLES_PER_PERIOD points per
+  period of the fastest exponential and their sampled maxima refined by Newton.
 """
 
 from __future__ import annotations
@@ -40,6 +40,7 @@ FIRST_PASS_SEGMENTS = 2
 PIECE_SAMPLES = 8
 NEWTON_PHASE_TOLERANCE = 1e-9  # [rad] of the fast term: Newton stops below this step
 RELATIVE_TOLERANCE = 1e-12     # bounds within this of the best value found are not pursued
+LOBE_MIN_CASES = 80            # below this many cases sampling costs less (bench/bench_envelope)
 
 
 def segment_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDArray,
@@ -67,7 +68,8 @@ def segment_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDAr
     """
     if np.any(mu.real > 0.0):
         raise ValueError('segment_extrema needs a stable system (Re mu <= 0)')
-    if coef.shape[0] == 2 and np.all(np.abs(mu.imag).max(axis=0) > 0.0):
+    if (coef.shape[0] == 2 and coef.shape[1] >= LOBE_MIN_CASES
+            and np.all(np.abs(mu.imag).max(axis=0) > 0.0)):
         return _lobe_extrema(coef, mu, starts, durations)
     return _sampled_extrema(coef, mu, starts, durations)
 
