@@ -283,9 +283,12 @@ class _TwoTerms:
         mu_slow = self.mu_slow(case[near])
         phase = np.angle(self.c_slow[flat])
         bottom, top = _cos_range(phase + mu_slow.imag * lo, phase + mu_slow.imag * hi)
-        decay_lo, decay_hi = np.exp(mu_slow.real * lo), np.exp(mu_slow.real * hi)
-        slow_top = size * top * np.where(top >= 0.0, decay_lo, decay_hi)
-        slow_bottom = size * bottom * np.where(bottom <= 0.0, decay_lo, decay_hi)
+        if np.all(mu_slow.real == 0.0):            # the forced term: no decay
+            slow_top, slow_bottom = size * top, size * bottom
+        else:
+            decay_lo, decay_hi = np.exp(mu_slow.real * lo), np.exp(mu_slow.real * hi)
+            slow_top = size * top * np.where(top >= 0.0, decay_lo, decay_hi)
+            slow_bottom = size * bottom * np.where(bottom <= 0.0, decay_lo, decay_hi)
         upper[near] = np.where((k & 1) == 0,
                                np.maximum(np.abs(slow_top + fast), np.abs(slow_bottom)),
                                np.maximum(np.abs(slow_bottom - fast), np.abs(slow_top)))
