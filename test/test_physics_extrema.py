@@ -110,3 +110,15 @@ def test_large_two_exponential_batches_use_the_lobe_method_and_others_sampling(m
     assert calls == ['lobes', 'sampled', 'sampled']
     with pytest.raises(ValueError, match='stable'):
         extrema.segment_extrema(z, -mu, 0 * ones, ones)
+
+
+def test_cache_sized_batches_give_the_same_envelope(monkeypatch):
+    system = scenario.paper_scenario('paper_bridge_2', True).modal_system()
+    trains = hslm_a_trains()[:4]
+    speeds = np.linspace(150.0, 400.0, 60) / KMH_PER_M_PER_S
+    whole = solver.batch_peaks(system, trains, speeds)
+    monkeypatch.setattr(solver, 'BATCH_SEGMENTS', 4 * 100 * 23)      # 3 chunks of 20 speeds
+    chunked = solver.batch_peaks(system, trains, speeds)
+    for name in solver.Peaks.__annotations__:
+        np.testing.assert_allclose(getattr(chunked, name), getattr(whole, name), rtol=1e-9,
+                                   atol=1e-12, err_msg=name)

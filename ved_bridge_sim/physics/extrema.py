@@ -331,6 +331,7 @@ class _TwoTerms:
         lobe = lobe.keep(alive)
         case, z, m, tau = case[alive], z[:, alive], m[:, alive], tau[alive]
         y, slope, curvature = y[alive], slope[alive], curvature[alive]
+        top, top_tau = np.abs(y), tau.copy()          # the best value met on each lobe
         moving = np.arange(case.size)
         for _ in range(NEWTON_ITERATIONS):
             with np.errstate(divide='ignore', invalid='ignore'):
@@ -346,8 +347,9 @@ class _TwoTerms:
             mz, mm = z[:, moving], m[:, moving]
             y[moving], slope[moving], curvature[moving] = _derivatives(
                 mz * np.exp(mm * tau[moving]), mm)
-            _raise_best(best, best_time, case[moving], np.abs(y[moving]),
-                        self.starts[lobe.flat[moving]] + tau[moving])
+            higher = moving[np.abs(y[moving]) > top[moving]]
+            top[higher], top_tau[higher] = np.abs(y[higher]), tau[higher]
+        _raise_best(best, best_time, case, top, self.starts[lobe.flat] + top_tau)
         third = (np.abs(z) * np.exp(m.real * lobe.lo) * np.abs(m) ** 3).sum(axis=0)
         limit = best[case] * (1.0 + RELATIVE_TOLERANCE)
         right = _zone(y, slope, curvature, third, limit, 1.0, lobe.hi - tau)
