@@ -359,8 +359,9 @@ class _TwoTerms:
         lo = np.concatenate([lobe.lo, tau + right])
         hi = np.concatenate([tau - left, lobe.hi])
         pieces = _Lobes(np.tile(lobe.case, 2), np.tile(lobe.flat, 2), np.tile(lobe.k, 2), lo, hi,
-                        np.tile(third, 2))
-        pieces = pieces.keep(pieces.lo < pieces.hi)
+                        np.tile(lobe.upper, 2))
+        third = np.tile(third, 2)[lo < hi]      # the lobe's bound of |y^(3)| holds on its pieces
+        pieces = pieces.keep(lo < hi)
         if pieces.flat.size == 0:
             return
         case = pieces.case
@@ -368,10 +369,8 @@ class _TwoTerms:
         m = self.exponents(case)
         limit = best[case] * (1.0 + RELATIVE_TOLERANCE)
         length = pieces.hi - pieces.lo
-        from_lo = _zone(*_derivatives(z * np.exp(m * pieces.lo), m), pieces.upper, limit, 1.0,
-                        length)
-        from_hi = _zone(*_derivatives(z * np.exp(m * pieces.hi), m), pieces.upper, limit, -1.0,
-                        length)
+        from_lo = _zone(*_derivatives(z * np.exp(m * pieces.lo), m), third, limit, 1.0, length)
+        from_hi = _zone(*_derivatives(z * np.exp(m * pieces.hi), m), third, limit, -1.0, length)
         pieces.lo = pieces.lo + from_lo
         pieces.hi = pieces.hi - from_hi
         rest = pieces.keep(pieces.lo < pieces.hi)

@@ -192,7 +192,8 @@ def event_states(unit: UnitResponse, positions_m: NDArray, entry_loads_n: NDArra
     The recursion S <- S exp(mu dt) + P r runs over events, vectorised over exponents, trains
     and speeds. Its decay factors exp(mu dx / v) only depend on the gap dx between consecutive
     events, and a train has few distinct gaps, so the complex exponentials are computed once
-    per (distinct gap, speed) rather than once per event.
+    per (distinct gap, speed) rather than once per event. Each event is an entry or an exit:
+    one of its two loads is zero.
     """
     speeds = np.asarray(speeds_m_per_s, dtype=float)
     times = positions_m[:, None, :] / speeds[None, :, None]
