@@ -130,3 +130,40 @@ def test_the_example_train_file_is_found_in_config(context):
         assert train.name == 'example_emu' and train.n_axles == 8 and speed == 286.5
     finally:
         node.destroy_node()
+
+
+@pytest.mark.parametrize('name', list(NODES))
+def test_get_parameters_service_answers_every_parameter(context, name):
+    # what `ros2 param dump` asks: one unset parameter would empty the whole answer
+    from rcl_interfaces.srv import GetParameters, ListParameters
+    from rclpy.executors import SingleThreadedExecutor
+
+    node = NODES[name](context=context)
+    probe = rclpy.create_node('probe', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    executor.add_node(probe)
+
+    def call(kind, service, request):
+        client = probe.create_client(kind, f'/{node.get_name()}/{service}')
+        assert client.wait_for_service(timeout_sec=5.0)
+        future = client.call_async(request)
+        executor.spin_until_future_complete(future, timeout_sec=5.0)
+        return future.result()
+
+    try:
+        names = call(ListParameters, 'list_parameters', ListParameters.Request()).result.names
+        values = call(GetParameters, 'get_parameters', GetParameters.Request(names=names)).values
+        assert len(values) == len(names) > 10
+        assert all(value.type != 0 for value in values)         # none PARAMETER_NOT_SET
+        if name == 'train_publisher':
+            typed = dict(zip(names, values))
+            assert typed['schedule_trains'].type == rclpy.Parameter.Type.STRING_ARRAY.value
+            assert list(typed['schedule_speeds_kmh'].double_array_value) == []
+            result = node.set_parameters([rclpy.Parameter(
+                'schedule_trains', rclpy.Parameter.Type.STRING_ARRAY, ['HSLM-A1'])])[0]
+            assert not result.successful and 'restart' in result.reason
+    finally:
+        executor.shutdown()
+        probe.destroy_node()
+        node.destroy_node()
