@@ -47,6 +47,15 @@ def test_player_console_script_and_play_command(tmp_path):
                 '/bridge/midspan/acceleration')
     assert done.returncode == 0, done.stderr
     assert 'published 1601 messages' in done.stdout  # 2 passages + 1599 samples
+    # a window of recorded time: far fewer samples, the latched passage still first
+    done = _run(BIN / 'ved-bridge', 'play', path, '--rate', '50', '--duration', '0.5',
+                '--start-offset', '0.1', '--topics', '/train/passage',
+                '/bridge/midspan/acceleration')
+    assert done.returncode == 0, done.stderr
+    count = int(done.stdout.split('published ')[1].split()[0])
+    assert 2 < count < 1601 / 4
+    done = _run(BIN / 'ved-bridge', 'play', path, '--start-offset', '-1')
+    assert done.returncode == 1 and 'start_offset_s must be >= 0' in done.stderr
     done = _run(BIN / 'ved-bridge', 'play', tmp_path / 'missing.mcap')
     assert done.returncode == 1 and 'no such file' in done.stderr
 

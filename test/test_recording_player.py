@@ -3,6 +3,7 @@
 import threading
 import time
 
+import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
@@ -132,5 +133,55 @@ def test_player_refuses_a_truncated_file(tmp_path):
             assert 'truncated' in str(err) and 'recover' in str(err)
         else:
             raise AssertionError('a truncated file was played')
+    finally:
+        rclpy.shutdown(context=context)
+
+
+def test_replay_window_with_the_latched_state_before_it(tmp_path):
+    path = tmp_path / 'run.mcap'
+    _record(path)
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        # 1.0 s in, 0.5 s long: samples 50..74; the passage (recorded at the start) comes first
+        player = McapPlayer(context=context, parameter_overrides=[
+            Parameter('file', value=str(path)), Parameter('rate', value=4.0),
+            Parameter('start_offset_s', value=1.0), Parameter('duration_s', value=0.5),
+            Parameter('wait_for_subscribers_s', value=5.0)])
+        listener = Node('listener', context=context)
+        received, passages = [], []
+        listener.create_subscription(
+            Imu, '/bridge/midspan/acceleration', lambda m: received.append(
+                round(m.linear_acceleration.z / 0.5)),
+            QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+        listener.create_subscription(
+            JointState, '/train/passage', lambda m: passages.append(list(m.name)),
+            QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(listener)
+        stop = threading.Event()
+
+        def spin():
+            while not stop.is_set():
+                executor.spin_once(timeout_sec=0.02)
+
+        spinner = threading.Thread(target=spin)
+        spinner.start()
+        try:
+            published = player.play()
+            deadline = time.monotonic() + 5.0
+            while (len(received) < 25 or not passages) and time.monotonic() < deadline:
+                time.sleep(0.02)
+        finally:
+            stop.set()
+            spinner.join()
+        assert published == 25 + 1
+        assert received == list(range(50, 75))
+        assert passages == [['HSLM-A8/axle_1']]
+        listener.destroy_node()
+        player.destroy_node()
+        with pytest.raises(ValueError, match='start_offset_s'):
+            McapPlayer(context=context, parameter_overrides=[
+                Parameter('file', value=str(path)), Parameter('start_offset_s', value=-1.0)])
     finally:
         rclpy.shutdown(context=context)

@@ -6,7 +6,9 @@ stored CDR bytes (never re-serialised), each topic with the QoS its recorded pub
 (``offered_qos_profiles``: a latched topic is replayed transient local); ``/parameter_events``
 and ``/rosout`` only when asked for by name. With ``clock`` the
 player publishes ``/clock`` from the recorded time (the recorded ``/clock`` channel is then not
-replayed), so nodes with ``use_sim_time`` follow the recording at any rate.
+replayed), so nodes with ``use_sim_time`` follow the recording at any rate. ``start_offset_s``
+and ``duration_s`` replay a window of the recording (one passage, say); latched topics then
+first get their last message from before the window, the state a late subscriber would see.
 """
 
 from __future__ import annotations
@@ -42,7 +44,8 @@ class McapPlayer(Node):
     ``clock_tail_s`` (keep ``/clock`` going that long of recorded time after the last message),
     ``topics`` (empty: all), ``wait_for_subscribers_s`` (wait that long at most for every
     replayed volatile topic to have a subscriber before starting; latched topics reach late
-    subscribers anyway).
+    subscribers anyway), ``start_offset_s`` (skip that much recorded time from the first
+    message) and ``duration_s`` (replay that much recorded time, 0 for all).
 
     """
 
@@ -56,6 +59,8 @@ class McapPlayer(Node):
         self.wait_for_subscribers_s = float(
             self.declare_parameter('wait_for_subscribers_s', 0.0).value)
         self.clock_tail_s = float(self.declare_parameter('clock_tail_s', 0.0).value)
+        self.start_offset_s = float(self.declare_parameter('start_offset_s', 0.0).value)
+        self.duration_s = float(self.declare_parameter('duration_s', 0.0).value)
         if not self.file:
             raise ValueError('no file to play: set the file parameter')
         if not self.rate > 0.0:
@@ -64,6 +69,9 @@ class McapPlayer(Node):
             raise ValueError(f'clock_tail_s must be >= 0, got {self.clock_tail_s!r}')
         if not self.clock_frequency_hz > 0.0:
             raise ValueError(f'clock_frequency_hz must be > 0, got {self.clock_frequency_hz!r}')
+        for name in ('start_offset_s', 'duration_s'):
+            if not getattr(self, name) >= 0.0:
+                raise ValueError(f'{name} must be >= 0, got {getattr(self, name)!r}')
         self.recording: Recording = open_recording(self.file)
         self._channel_publishers: dict[int, Any] = {}
         self._latched: set[int] = set()
@@ -129,11 +137,16 @@ class McapPlayer(Node):
             return 0
         topics = [self.recording.summary.channels[i].topic for i in ids]
         reader = self.recording.reader
+        window_start, window_end = self._window()
+        if window_start is not None:
+            self._publish_latched_state(topics, window_start)
         start_wall = None
         first_ns = last_ns = 0
         clock_step_ns = int(1e9 / self.clock_frequency_hz)
         next_clock_ns = None
-        for _, channel, message in reader.iter_messages(topics=topics, log_time_order=True):
+        for _, channel, message in reader.iter_messages(
+                topics=topics, log_time_order=True, starting_at=window_start,
+                ending_before=window_end):
             if self.stop_event.is_set():
                 break
             if start_wall is None:
@@ -162,6 +175,29 @@ class McapPlayer(Node):
                 next_clock_ns += clock_step_ns
         return self.published
 
+    def _window(self) -> tuple[Optional[int], Optional[int]]:
+        """Recorded-time window [start, end) [ns] of the replay (None: open)."""
+        if not (self.start_offset_s or self.duration_s):
+            return None, None
+        statistics = self.recording.summary.statistics
+        first = statistics.message_start_time if statistics else 0
+        start = first + int(round(self.start_offset_s * 1e9))
+        end = start + int(round(self.duration_s * 1e9)) if self.duration_s else None
+        return start, end
+
+    def _publish_latched_state(self, topics: list[str], before_ns: int) -> None:
+        """Each latched channel's last message before the window, once, before playing it."""
+        latched = [self.recording.summary.channels[i].topic for i in self._latched]
+        if not latched:
+            return
+        last = {}
+        for _, channel, message in self.recording.reader.iter_messages(
+                topics=[t for t in topics if t in latched], ending_before=before_ns):
+            last[channel.id] = message
+        for channel_id, message in last.items():
+            self._channel_publishers[channel_id].publish(message.data)
+            self.published += 1
+
     def _sleep_until(self, wall: float) -> None:
         delay = wall - time.monotonic()
         if delay > 0.0:
@@ -189,6 +225,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--topics', nargs='*', default=[], help='replay only these topics')
     parser.add_argument('--wait-for-subscribers', type=float, default=0.0, metavar='SECONDS',
                         help='wait up to this long for a subscriber on every volatile topic')
+    parser.add_argument('--start-offset', type=float, default=0.0, metavar='SECONDS',
+                        help='skip this much recorded time from the first message')
+    parser.add_argument('--duration', type=float, default=0.0, metavar='SECONDS',
+                        help='replay this much recorded time (0: to the end)')
 
 
 def _overrides(args: argparse.Namespace) -> list:
@@ -198,7 +238,9 @@ def _overrides(args: argparse.Namespace) -> list:
             Parameter('clock_frequency_hz', value=float(args.clock_frequency)),
             Parameter('clock_tail_s', value=float(args.clock_tail)),
             Parameter('topics', value=list(args.topics) or ['']),
-            Parameter('wait_for_subscribers_s', value=float(args.wait_for_subscribers))]
+            Parameter('wait_for_subscribers_s', value=float(args.wait_for_subscribers)),
+            Parameter('start_offset_s', value=float(args.start_offset)),
+            Parameter('duration_s', value=float(args.duration))]
 
 
 def run(args: argparse.Namespace, ros_args: Optional[Sequence[str]] = None) -> int:
