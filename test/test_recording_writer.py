@@ -160,6 +160,46 @@ def test_file_without_summary_is_recovered(tmp_path):
     assert stats.message_count == N_MESSAGES + 1
 
 
+def _chunk_frames(path):
+    """(offset, length) of every top-level Chunk record of a finished file."""
+    data = path.read_bytes()
+    frames, offset = [], 8
+    while offset + 9 <= len(data):
+        opcode, length = data[offset], int.from_bytes(data[offset + 1:offset + 9], 'little')
+        if opcode == 0x06:
+            frames.append((offset, length))
+        if opcode == 0x0F:
+            break
+        offset += 9 + length
+    return frames
+
+
+def test_a_damaged_chunk_in_the_middle_is_skipped_and_the_rest_recovered(tmp_path):
+    path = tmp_path / 'run.mcap'
+    _write(path).finish()
+    frames = _chunk_frames(path)
+    assert len(frames) >= 4
+    data = bytearray(path.read_bytes())
+    offset, length = frames[1]
+    for i in range(offset + length - 40, offset + length - 8):      # inside its compressed data
+        data[i] ^= 0xA5
+    damaged = tmp_path / 'damaged.mcap'
+    damaged.write_bytes(bytes(data))
+    result = recover_file(damaged)
+    assert len(result.damaged) == 1 and f'at byte {offset}' in result.damaged[0]
+    assert result.stop_reason == 'end of the data section'
+    with RosbagsReader(result.output_path) as bag:
+        values = [TYPESTORE.deserialize_cdr(raw, c.msgtype).linear_acceleration.z
+                  for c, _, raw in bag.messages() if c.topic == '/bridge/midspan/acceleration']
+    # every chunk but the damaged one: a gap in the sequence, and messages after it
+    expected = [-0.01 * i for i in range(N_MESSAGES)]
+    assert 0 < len(values) < N_MESSAGES and values[-1] == expected[-1]
+    assert set(values) < set(expected)
+    with open(result.output_path, 'rb') as stream:
+        info = {m.name: m.metadata for m in make_reader(stream).iter_metadata()}
+    assert info['ved_bridge_sim.recovery']['damaged_records_skipped'] == '1'
+
+
 class _FullDisk(io.BytesIO):
     """A stream that fails like a full disk after ``limit`` bytes."""
 

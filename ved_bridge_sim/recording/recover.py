@@ -3,8 +3,10 @@
 
 The input is scanned record by record from the start. Every record that is complete (and, for
 chunks, whose CRC matches) is kept: schemas, channels, metadata and the messages of complete
-chunks or top-level messages. Scanning stops at the first incomplete or damaged record; what
-follows it is lost. The output (default ``<stem>.recovered.mcap`` next to the input) is written
+chunks or top-level messages. A damaged record whose frame (opcode and length) is intact, a
+chunk with a bad CRC say, is skipped and counted, and the scan goes on with the next record;
+it stops at an incomplete record (the file was cut) or a broken frame, where what follows is
+lost. The output (default ``<stem>.recovered.mcap`` next to the input) is written
 with :class:`~.writer.McapRecordingWriter`: chunked, indexed, CRCs, summary with Statistics,
 plus a ``ved_bridge_sim.recovery`` metadata record saying what was kept.
 """
@@ -43,6 +45,11 @@ class RecoveryResult:
     bytes_total: int = 0
     stop_reason: str = ''
     channel_counts: dict[str, int] = field(default_factory=dict)
+    damaged: list[str] = field(default_factory=list)     # skipped records, where and why
+
+
+KNOWN_OPCODES = frozenset(int(op) for op in Opcode)
+PRIVATE_OPCODES = 0x80           # 0x80-0xff: records of other tools, skipped as whole frames
 
 
 class RecoverError(Exception):
@@ -73,6 +80,10 @@ def _records(stream: BinaryIO, size: int, result: RecoveryResult
             result.stop_reason = 'end of the data section'
             result.bytes_used = offset
             return
+        if opcode not in KNOWN_OPCODES and opcode < PRIVATE_OPCODES:
+            result.stop_reason = (f'broken record frame (opcode 0x{opcode:02x}) at byte {offset}:'
+                                  ' nothing after it can be located')
+            break
         try:
             if opcode == Opcode.CHUNK:
                 records = list(_chunk_records(Chunk.read(ReadDataStream(BytesIO(body)))))
@@ -81,8 +92,10 @@ def _records(stream: BinaryIO, size: int, result: RecoveryResult
                 record = _parse(opcode, body)
                 records = [record] if record is not None else []
         except Exception as err:  # ValueError, struct.error, EndOfFile, decompression errors
-            result.stop_reason = f'damaged record (opcode 0x{opcode:02x}) at byte {offset}: {err}'
-            break
+            # the frame is intact (a known opcode, a length inside the file): skip the record
+            result.damaged.append(f'record (opcode 0x{opcode:02x}, {length} bytes) at byte '
+                                  f'{offset}: {err}')
+            records = []
         yield from records
         offset += 9 + length
         result.bytes_used = offset
@@ -195,7 +208,9 @@ def recover_file(input_path: Union[str, os.PathLike], output_path: Optional[Path
         writer.add_metadata('ved_bridge_sim.recovery', {
             'source': str(input_path), 'source_bytes': str(result.bytes_total),
             'bytes_used': str(result.bytes_used), 'messages': str(result.messages),
-            'chunks': str(result.chunks), 'stopped_at': result.stop_reason})
+            'chunks': str(result.chunks), 'stopped_at': result.stop_reason,
+            'damaged_records_skipped': str(len(result.damaged)),
+            **{f'damaged_{i}': note for i, note in enumerate(result.damaged[:20])}})
         writer.finish()
     except RecordingError as err:
         writer.abort()
@@ -240,6 +255,10 @@ def run(args: argparse.Namespace) -> int:
           f'({result.chunks} chunks, {result.metadata_records} metadata records) from '
           f'{result.bytes_used} of {result.bytes_total} bytes of {result.input_path}')
     print(f'scan stopped: {result.stop_reason}')
+    if result.damaged:
+        print(f'skipped {len(result.damaged)} damaged record(s) (their messages are lost):')
+        for note in result.damaged:
+            print(f'  {note}')
     for topic, count in sorted(result.channel_counts.items()):
         print(f'  {topic}: {count}')
     print(f'written: {result.output_path}')
