@@ -33,6 +33,21 @@ def test_recover_command(tmp_path):
     assert check_file(tmp_path / 'fixed.mcap').ok
     with RosbagsReader(tmp_path / 'fixed.mcap') as bag:
         assert bag.message_count > 1000
+    # footer and summary intact, one chunk damaged inside: found and recovered without --force
+    data = bytearray(good.read_bytes())
+    offset = 8                                              # walk the records to a Chunk
+    while data[offset] != 0x06:
+        offset += 9 + int.from_bytes(data[offset + 1:offset + 9], 'little')
+    length = int.from_bytes(data[offset + 1:offset + 9], 'little')
+    for i in range(offset + length - 24, offset + length):  # inside its compressed data
+        data[i] ^= 0x5A
+    inner = tmp_path / 'inner.mcap'
+    inner.write_bytes(bytes(data))
+    assert check_file(inner).ok
+    done = _run(BIN / 'ved-bridge', 'recover', inner)
+    assert done.returncode == 0, done.stderr
+    assert 'damaged record(s) inside: recovering' in done.stdout
+    assert 'skipped 1 damaged record(s)' in done.stdout
     text = tmp_path / 'notes.mcap'
     text.write_text('not a recording')
     done = _run(BIN / 'ved-bridge', 'recover', text)

@@ -145,6 +145,19 @@ def _chunk_records(chunk: Chunk) -> Iterator[Union[Schema, Channel, Message]]:
     return iter(records)
 
 
+def damaged_records(input_path: Union[str, os.PathLike]) -> list[str]:
+    """
+    The damaged records of a file whose footer and summary are intact (chunks decompressed and
+    their CRCs checked): what a reader would fail on further in.
+    """
+    path = Path(input_path)
+    result = RecoveryResult(path, path, bytes_total=path.stat().st_size)
+    with open(path, 'rb') as stream:
+        for _ in _records(stream, result.bytes_total, result):
+            pass
+    return result.damaged
+
+
 def default_output(path: Path) -> Path:
     """``run.mcap`` -> ``run.recovered.mcap`` in the same folder."""
     return path.with_name(f'{path.stem}.recovered.mcap')
@@ -243,9 +256,12 @@ def run(args: argparse.Namespace) -> int:
     """Run ``ved-bridge recover``; returns the exit code."""
     check = check_file(args.file)
     if check.ok and not args.force:
-        print(f'{args.file}: already a readable, indexed MCAP file; nothing to recover '
-              '(use --force to rewrite it anyway)')
-        return 0
+        damaged = damaged_records(args.file)
+        if not damaged:
+            print(f'{args.file}: already a readable, indexed MCAP file with intact chunks; '
+                  'nothing to recover (use --force to rewrite it anyway)')
+            return 0
+        print(f'{args.file}: indexed, but {len(damaged)} damaged record(s) inside: recovering')
     try:
         result = recover_file(args.file, args.output)
     except RecoverError as err:
