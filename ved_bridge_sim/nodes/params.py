@@ -20,6 +20,7 @@ from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterVal
                               ParameterException)
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
 PACKAGE = 'ved_bridge_sim'
 STARTUP_ERRORS = (ValueError, ParameterException, InvalidParameterValueException,
@@ -47,7 +48,41 @@ def declare(node: Node, name: str, default: Any, description: str, *,
         else:
             descriptor.floating_point_range = [
                 FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+    if isinstance(default, Parameter.Type):
+        return _declare_empty_array(node, name, default, descriptor)
     return node.declare_parameter(name, default, descriptor).value
+
+
+EMPTY_ARRAY_TYPES = (Parameter.Type.BOOL_ARRAY, Parameter.Type.INTEGER_ARRAY,
+                     Parameter.Type.DOUBLE_ARRAY, Parameter.Type.STRING_ARRAY)
+
+
+def _declare_empty_array(node: Node, name: str, kind: Parameter.Type,
+                         descriptor: ParameterDescriptor) -> list:
+    """
+    An array parameter whose default is the empty array of type ``kind``.
+
+    rclpy cannot declare a typed empty array: given only its type, the parameter stays unset,
+    and one unset parameter empties every get_parameters answer (``ros2 param dump``, the
+    recorder). So it is declared writable, set to the typed empty array when nothing else was
+    given, and read-only is kept by an on-set callback rejecting later changes.
+    """
+    if kind not in EMPTY_ARRAY_TYPES:
+        raise TypeError(f'{name}: only array parameters may be declared by type, got {kind}')
+    read_only = descriptor.read_only
+    descriptor.read_only = False
+    value = node.declare_parameter(name, kind, descriptor).value
+    if value is None:
+        node.set_parameters([Parameter(name, kind, [])])
+        value = []
+    if read_only:
+        def keep(parameters: list[Parameter]) -> SetParametersResult:
+            if any(p.name == name for p in parameters):
+                return reject(f'{name} is read at start: restart the node to change it')
+            return accept()
+
+        node.add_on_set_parameters_callback(keep)
+    return list(value)
 
 
 def accept(reason: str = '') -> SetParametersResult:

@@ -53,7 +53,6 @@ class TrainPublisher(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__(NODE_NAME, **kwargs)
-        self._parameters_read = False
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._declare_parameters()
         self._schedule = self._build_schedule()
@@ -103,11 +102,11 @@ class TrainPublisher(Node):
                                  value_range=(1.0, 1000.0), read_only=True),
             'schedule_trains': declare(
                 self, 'schedule_trains', Parameter.Type.STRING_ARRAY,
-                'Per-passage trains, used in turn (empty: train) [names or paths]; read at '
-                'start'),
+                'Per-passage trains, used in turn (empty: train) [names or paths]',
+                read_only=True),
             'schedule_speeds_kmh': declare(
                 self, 'schedule_speeds_kmh', Parameter.Type.DOUBLE_ARRAY,
-                'Per-passage speeds, used in turn (empty: speed_kmh) [km/h]; read at start'),
+                'Per-passage speeds, used in turn (empty: speed_kmh) [km/h]', read_only=True),
             'passages': declare(self, 'passages', 1, 'Number of passages, 0 for no end [-]',
                                 value_range=(0, 1_000_000), read_only=True),
             'interval_s': declare(
@@ -146,20 +145,9 @@ class TrainPublisher(Node):
             'passage_topic': declare(self, 'passage_topic', topics.PASSAGE.name,
                                      'Latched passage descriptions [topic]', read_only=True),
         }
-        # rclpy cannot declare a typed empty array: an array given no value stays unset, and
-        # one unset parameter empties every get_parameters answer (ros2 param dump, the
-        # recorder); so the unset schedules are set to typed empty arrays here, once
-        for name, kind in (('schedule_trains', Parameter.Type.STRING_ARRAY),
-                           ('schedule_speeds_kmh', Parameter.Type.DOUBLE_ARRAY)):
-            if self._p[name] is None:
-                self.set_parameters([Parameter(name, kind, [])])
-                self._p[name] = []
-        self._parameters_read = True
 
     def _on_set_parameters(self, parameters: list[Parameter]):
         for p in parameters:
-            if p.name.startswith('schedule_') and self._parameters_read:
-                return reject(f'{p.name} is read at start: restart the node to change it')
             if p.type_ == Parameter.Type.DOUBLE and not math.isfinite(p.value):
                 return reject(f'{p.name} must be finite, got {p.value!r}')
             if p.name == 'schedule_speeds_kmh' and p.value is not None:
