@@ -23,3 +23,15 @@ def own_ros_domain(monkeypatch):
     domain = (_FIRST_DOMAIN + next(_NEXT)) % 101 + 1
     monkeypatch.setenv('ROS_DOMAIN_ID', str(domain))
     return domain
+
+
+@pytest.fixture
+def context(own_ros_domain):
+    """A private rclpy context on this test's domain, shut down after it."""
+    import rclpy
+    from rclpy.context import Context
+
+    ctx = Context()
+    rclpy.init(context=ctx)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)

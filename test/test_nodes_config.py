@@ -8,7 +8,6 @@ import types
 import pytest
 import rclpy
 import rclpy.parameter
-from rclpy.context import Context
 import yaml
 
 from ved_bridge_sim.nodes import topics
@@ -21,14 +20,6 @@ ROOT = Path(__file__).resolve().parents[1]
 NODES = {'train_publisher': TrainPublisher, 'bridge_simulator': BridgeSimulator,
          'compliance_monitor': ComplianceMonitor}
 AUTOMATIC = {'use_sim_time', 'start_type_description_service'}
-
-
-@pytest.fixture
-def context():
-    ctx = Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
 
 
 @pytest.mark.parametrize('name', list(NODES))

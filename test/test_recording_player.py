@@ -1,11 +1,10 @@
 """The player: recorded bytes republished with their timing, rate, /clock and latched QoS."""
 
+import contextlib
 import threading
 import time
 
 import pytest
-import rclpy
-from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -47,141 +46,122 @@ def _record(path):
     writer.finish()
 
 
-def test_replay_timing_rate_clock_and_latched_qos(tmp_path):
+@pytest.fixture
+def recording(tmp_path):
+    """A recorded file: one latched passage, then N_SAMPLES accelerations at 50 Hz."""
     path = tmp_path / 'run.mcap'
     _record(path)
-    context = Context()
-    rclpy.init(context=context)
+    return path
+
+
+@contextlib.contextmanager
+def spinning(context, node):
+    """An executor with ``node``, spun in a thread while the block runs."""
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    stop = threading.Event()
+
+    def spin():
+        while not stop.is_set():
+            executor.spin_once(timeout_sec=0.02)
+
+    spinner = threading.Thread(target=spin)
+    spinner.start()
     try:
-        player = McapPlayer(context=context, parameter_overrides=[
-            Parameter('file', value=str(path)), Parameter('rate', value=4.0),
-            Parameter('clock', value=True), Parameter('wait_for_subscribers_s', value=5.0)])
-        listener = Node('listener', context=context)
-        received, arrival, clocks = [], [], []
-        reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-
-        def on_imu(msg):
-            received.append(msg.linear_acceleration.z)
-            arrival.append(time.monotonic())
-
-        listener.create_subscription(Imu, '/bridge/midspan/acceleration', on_imu, reliable)
-        listener.create_subscription(Clock, '/clock', lambda m: clocks.append(
-            m.clock.sec * 1_000_000_000 + m.clock.nanosec),
-            QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT))
-        executor = SingleThreadedExecutor(context=context)
-        executor.add_node(listener)
-        stop = threading.Event()
-
-        def spin():
-            while not stop.is_set():
-                executor.spin_once(timeout_sec=0.02)
-
-        spinner = threading.Thread(target=spin)
-        spinner.start()
-        try:
-            wall_start = time.monotonic()
-            published = player.play()
-            wall = time.monotonic() - wall_start
-            deadline = time.monotonic() + 5.0
-            while len(received) < N_SAMPLES and time.monotonic() < deadline:
-                time.sleep(0.02)
-            # a subscriber that joins after the playback still gets the latched passage
-            passages = []
-            late = Node('late_listener', context=context)
-            late.create_subscription(JointState, '/train/passage',
-                                     lambda m: passages.append(list(m.name)),
-                                     QoSProfile(depth=1,
-                                                durability=DurabilityPolicy.TRANSIENT_LOCAL))
-            executor.add_node(late)
-            deadline = time.monotonic() + 5.0
-            while not passages and time.monotonic() < deadline:
-                time.sleep(0.02)
-        finally:
-            stop.set()
-            spinner.join()
-        assert published == N_SAMPLES + 1
-        assert received == [0.5 * i for i in range(N_SAMPLES)]
-        # 1.98 s of recorded time at 4x: about 0.5 s of wall time
-        recorded_s = (N_SAMPLES - 1) * PERIOD_NS / 1e9
-        assert 0.9 * recorded_s / 4.0 < wall < recorded_s / 4.0 + 1.0
-        # the recorded 20 ms spacing at 4x: 5 ms between sends (median: robust to a busy CPU)
-        spacing = sorted(b - a for a, b in zip(arrival, arrival[1:]))[len(arrival) // 2]
-        assert abs(spacing - PERIOD_NS / 1e9 / 4.0) < 0.5 * PERIOD_NS / 1e9 / 4.0
-        assert passages == [['HSLM-A8/axle_1']]
-        # /clock follows the recorded time, monotonic, at least 100 Hz of recorded time
-        assert clocks and clocks == sorted(clocks)
-        assert clocks[0] >= START_NS and clocks[-1] <= START_NS + recorded_s * 1e9
-        assert len(clocks) >= 0.8 * recorded_s * 100
-        late.destroy_node()
-        listener.destroy_node()
-        player.destroy_node()
+        yield executor
     finally:
-        rclpy.shutdown(context=context)
+        stop.set()
+        spinner.join()
 
 
-def test_player_refuses_a_truncated_file(tmp_path):
-    path = tmp_path / 'run.mcap'
-    _record(path)
-    data = path.read_bytes()
-    path.write_bytes(data[:len(data) // 2])
-    context = Context()
-    rclpy.init(context=context)
+def test_replay_timing_rate_clock_and_latched_qos(recording, context):
+    player = McapPlayer(context=context, parameter_overrides=[
+        Parameter('file', value=str(recording)), Parameter('rate', value=4.0),
+        Parameter('clock', value=True), Parameter('wait_for_subscribers_s', value=5.0)])
+    listener = Node('listener', context=context)
+    received, arrival, clocks = [], [], []
+    reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+
+    def on_imu(msg):
+        received.append(msg.linear_acceleration.z)
+        arrival.append(time.monotonic())
+
+    listener.create_subscription(Imu, '/bridge/midspan/acceleration', on_imu, reliable)
+    listener.create_subscription(Clock, '/clock', lambda m: clocks.append(
+        m.clock.sec * 1_000_000_000 + m.clock.nanosec),
+        QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT))
+    with spinning(context, listener) as executor:
+        wall_start = time.monotonic()
+        published = player.play()
+        wall = time.monotonic() - wall_start
+        deadline = time.monotonic() + 5.0
+        while len(received) < N_SAMPLES and time.monotonic() < deadline:
+            time.sleep(0.02)
+        # a subscriber that joins after the playback still gets the latched passage
+        passages = []
+        late = Node('late_listener', context=context)
+        late.create_subscription(JointState, '/train/passage',
+                                 lambda m: passages.append(list(m.name)),
+                                 QoSProfile(depth=1,
+                                            durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        executor.add_node(late)
+        deadline = time.monotonic() + 5.0
+        while not passages and time.monotonic() < deadline:
+            time.sleep(0.02)
+    assert published == N_SAMPLES + 1
+    assert received == [0.5 * i for i in range(N_SAMPLES)]
+    # 1.98 s of recorded time at 4x: about 0.5 s of wall time
+    recorded_s = (N_SAMPLES - 1) * PERIOD_NS / 1e9
+    assert 0.9 * recorded_s / 4.0 < wall < recorded_s / 4.0 + 1.0
+    # the recorded 20 ms spacing at 4x: 5 ms between sends (median: robust to a busy CPU)
+    spacing = sorted(b - a for a, b in zip(arrival, arrival[1:]))[len(arrival) // 2]
+    assert abs(spacing - PERIOD_NS / 1e9 / 4.0) < 0.5 * PERIOD_NS / 1e9 / 4.0
+    assert passages == [['HSLM-A8/axle_1']]
+    # /clock follows the recorded time, monotonic, at least 100 Hz of recorded time
+    assert clocks and clocks == sorted(clocks)
+    assert clocks[0] >= START_NS and clocks[-1] <= START_NS + recorded_s * 1e9
+    assert len(clocks) >= 0.8 * recorded_s * 100
+    late.destroy_node()
+    listener.destroy_node()
+    player.destroy_node()
+
+
+def test_player_refuses_a_truncated_file(recording, context):
+    data = recording.read_bytes()
+    recording.write_bytes(data[:len(data) // 2])
     try:
-        try:
-            McapPlayer(context=context, parameter_overrides=[Parameter('file', value=str(path))])
-        except Exception as err:  # RecordingInputError with the advice to recover
-            assert 'truncated' in str(err) and 'recover' in str(err)
-        else:
-            raise AssertionError('a truncated file was played')
-    finally:
-        rclpy.shutdown(context=context)
+        McapPlayer(context=context, parameter_overrides=[Parameter('file', value=str(recording))])
+    except Exception as err:  # RecordingInputError with the advice to recover
+        assert 'truncated' in str(err) and 'recover' in str(err)
+    else:
+        raise AssertionError('a truncated file was played')
 
 
-def test_replay_window_with_the_latched_state_before_it(tmp_path):
-    path = tmp_path / 'run.mcap'
-    _record(path)
-    context = Context()
-    rclpy.init(context=context)
-    try:
-        # 1.0 s in, 0.5 s long: samples 50..74; the passage (recorded at the start) comes first
-        player = McapPlayer(context=context, parameter_overrides=[
-            Parameter('file', value=str(path)), Parameter('rate', value=4.0),
-            Parameter('start_offset_s', value=1.0), Parameter('duration_s', value=0.5),
-            Parameter('wait_for_subscribers_s', value=5.0)])
-        listener = Node('listener', context=context)
-        received, passages = [], []
-        listener.create_subscription(
-            Imu, '/bridge/midspan/acceleration', lambda m: received.append(
-                round(m.linear_acceleration.z / 0.5)),
-            QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
-        listener.create_subscription(
-            JointState, '/train/passage', lambda m: passages.append(list(m.name)),
-            QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
-        executor = SingleThreadedExecutor(context=context)
-        executor.add_node(listener)
-        stop = threading.Event()
-
-        def spin():
-            while not stop.is_set():
-                executor.spin_once(timeout_sec=0.02)
-
-        spinner = threading.Thread(target=spin)
-        spinner.start()
-        try:
-            published = player.play()
-            deadline = time.monotonic() + 5.0
-            while (len(received) < 25 or not passages) and time.monotonic() < deadline:
-                time.sleep(0.02)
-        finally:
-            stop.set()
-            spinner.join()
-        assert published == 25 + 1
-        assert received == list(range(50, 75))
-        assert passages == [['HSLM-A8/axle_1']]
-        listener.destroy_node()
-        player.destroy_node()
-        with pytest.raises(ValueError, match='start_offset_s'):
-            McapPlayer(context=context, parameter_overrides=[
-                Parameter('file', value=str(path)), Parameter('start_offset_s', value=-1.0)])
-    finally:
-        rclpy.shutdown(context=context)
+def test_replay_window_with_the_latched_state_before_it(recording, context):
+    # 1.0 s in, 0.5 s long: samples 50..74; the passage (recorded at the start) comes first
+    player = McapPlayer(context=context, parameter_overrides=[
+        Parameter('file', value=str(recording)), Parameter('rate', value=4.0),
+        Parameter('start_offset_s', value=1.0), Parameter('duration_s', value=0.5),
+        Parameter('wait_for_subscribers_s', value=5.0)])
+    listener = Node('listener', context=context)
+    received, passages = [], []
+    listener.create_subscription(
+        Imu, '/bridge/midspan/acceleration', lambda m: received.append(
+            round(m.linear_acceleration.z / 0.5)),
+        QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+    listener.create_subscription(
+        JointState, '/train/passage', lambda m: passages.append(list(m.name)),
+        QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    with spinning(context, listener):
+        published = player.play()
+        deadline = time.monotonic() + 5.0
+        while (len(received) < 25 or not passages) and time.monotonic() < deadline:
+            time.sleep(0.02)
+    assert published == 25 + 1
+    assert received == list(range(50, 75))
+    assert passages == [['HSLM-A8/axle_1']]
+    listener.destroy_node()
+    player.destroy_node()
+    with pytest.raises(ValueError, match='start_offset_s'):
+        McapPlayer(context=context, parameter_overrides=[
+            Parameter('file', value=str(recording)), Parameter('start_offset_s', value=-1.0)])
