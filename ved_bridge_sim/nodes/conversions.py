@@ -34,6 +34,12 @@ VERDICT_KEYS = ('Train', 'Speed (km/h)', 'Peak acceleration (m/s^2)',
                 'Acceleration limit (m/s^2)', 'Displacement limit (m)',
                 'Acceleration margin (m/s^2)', 'Displacement margin (m)', 'Verdict')
 PEAK_SOURCE_KEY = 'Peak source'
+# completeness of a passage (peaks and verdict); absent in recordings made before them
+AXLES_SEEN_KEY = 'Axles seen'
+AXLES_EXPECTED_KEY = 'Axles expected'
+COMPLETE_KEY = 'Complete'
+INCOMPLETE_REASON_KEY = 'Incomplete reason'
+REJECTED_SAMPLES_KEY = 'Rejected samples'
 PEAKS_STATUS_NAME = 'bridge_simulator: passage peaks'
 VERDICT_STATUS_NAME = 'compliance_monitor: passage verdict'
 
@@ -240,6 +246,42 @@ class PassagePeaksReport:
     speed_kmh: float
     first_entry_ns: int
     peaks: PassagePeaks
+    axles_seen: Optional[int] = None
+    axles_expected: Optional[int] = None
+    incomplete_reason: str = ''
+
+    @property
+    def complete(self) -> bool:
+        """The simulator saw the whole passage (every axle of its description, from entry)."""
+        return not self.incomplete_reason
+
+
+def _count(value: Optional[int]) -> str:
+    return 'unknown' if value is None else str(int(value))
+
+
+def _parse_count(values: dict[str, str], key: str) -> Optional[int]:
+    text = values.get(key, 'unknown')
+    if text == 'unknown':
+        return None
+    try:
+        return int(text)
+    except ValueError:
+        raise ValueError(f'diagnostic value {key!r} must be an integer or unknown, '
+                         f'got {text!r}') from None
+
+
+def _parse_complete(values: dict[str, str]) -> str:
+    """The incomplete reason of a status ('' when complete); checks that the keys agree."""
+    reason = values.get(INCOMPLETE_REASON_KEY, '')
+    complete = values.get(COMPLETE_KEY, 'true' if not reason else 'false')
+    if complete not in ('true', 'false'):
+        raise ValueError(f'diagnostic value {COMPLETE_KEY!r} must be true or false, '
+                         f'got {complete!r}')
+    if (complete == 'true') != (not reason):
+        raise ValueError(f'{COMPLETE_KEY!r} = {complete} contradicts {INCOMPLETE_REASON_KEY!r}'
+                         f' = {reason!r}')
+    return reason
 
 
 def passage_peaks_msg(report: PassagePeaksReport, hardware_id: str = MIDSPAN_FRAME
@@ -249,13 +291,20 @@ def passage_peaks_msg(report: PassagePeaksReport, hardware_id: str = MIDSPAN_FRA
     numbers = (report.speed_kmh, p.peak_acceleration_m_per_s2, p.time_of_peak_acceleration_s,
                p.displacement_at_peak_acceleration_m, p.peak_displacement_m,
                p.time_of_peak_displacement_s, p.acceleration_at_peak_displacement_m_per_s2)
+    message = (f'{report.train} at {report.speed_kmh:.1f} km/h: peak acceleration '
+               f'{p.peak_acceleration_m_per_s2:.3f} m/s^2, peak displacement '
+               f'{p.peak_displacement_m * 1e3:.2f} mm')
+    if not report.complete:
+        message = f'partial ({report.incomplete_reason}): {message}'
     status = DiagnosticStatus(
-        level=DiagnosticStatus.OK, name=PEAKS_STATUS_NAME, hardware_id=hardware_id,
-        message=(f'{report.train} at {report.speed_kmh:.1f} km/h: peak acceleration '
-                 f'{p.peak_acceleration_m_per_s2:.3f} m/s^2, peak displacement '
-                 f'{p.peak_displacement_m * 1e3:.2f} mm'))
+        level=DiagnosticStatus.OK if report.complete else DiagnosticStatus.WARN,
+        name=PEAKS_STATUS_NAME, hardware_id=hardware_id, message=message)
     status.values = [KeyValue(key=PEAK_KEYS[0], value=report.train)] + [
-        KeyValue(key=key, value=_value(x)) for key, x in zip(PEAK_KEYS[1:], numbers)]
+        KeyValue(key=key, value=_value(x)) for key, x in zip(PEAK_KEYS[1:], numbers)] + [
+        KeyValue(key=AXLES_SEEN_KEY, value=_count(report.axles_seen)),
+        KeyValue(key=AXLES_EXPECTED_KEY, value=_count(report.axles_expected)),
+        KeyValue(key=COMPLETE_KEY, value='true' if report.complete else 'false'),
+        KeyValue(key=INCOMPLETE_REASON_KEY, value=report.incomplete_reason)]
     msg = DiagnosticArray()
     msg.header.stamp = time_msg(report.first_entry_ns)
     msg.status = [status]
@@ -271,30 +320,41 @@ def passage_peaks_from_msg(msg: DiagnosticArray) -> PassagePeaksReport:
         raise ValueError(f'diagnostic status has no key {PEAK_KEYS[0]!r}')
     numbers = [_float(values, key) for key in PEAK_KEYS[1:]]
     return PassagePeaksReport(values[PEAK_KEYS[0]], numbers[0], stamp_ns(msg.header.stamp),
-                              PassagePeaks(*numbers[1:]))
+                              PassagePeaks(*numbers[1:]),
+                              _parse_count(values, AXLES_SEEN_KEY),
+                              _parse_count(values, AXLES_EXPECTED_KEY), _parse_complete(values))
 
 
 def verdict_msg(verdict: PassageVerdict, first_entry_ns: int,
                 hardware_id: str = MIDSPAN_FRAME) -> DiagnosticArray:
-    """DiagnosticArray of one passage verdict (``/compliance/verdict``): OK pass, ERROR fail."""
+    """
+    DiagnosticArray of one passage verdict (``/compliance/verdict``).
+
+    Level OK for pass, ERROR for fail, WARN for incomplete (with its reason).
+
+    """
     v = verdict
-    word = 'pass' if v.passed else 'fail'
+    word = v.outcome
     numbers = (v.speed_kmh, v.peak_acceleration_m_per_s2, v.time_of_peak_acceleration_s,
                v.peak_displacement_m, v.acceleration_limit_m_per_s2, v.displacement_limit_m,
                v.acceleration_margin_m_per_s2, v.displacement_margin_m)
-    status = DiagnosticStatus(
-        level=DiagnosticStatus.OK if v.passed else DiagnosticStatus.ERROR,
-        name=VERDICT_STATUS_NAME, hardware_id=hardware_id,
-        message=(f'{word}: {v.train} at {v.speed_kmh:.1f} km/h, peak acceleration '
-                 f'{v.peak_acceleration_m_per_s2:.3f} m/s^2 (limit '
-                 f'{v.acceleration_limit_m_per_s2:g}), peak displacement '
-                 f'{v.peak_displacement_m * 1e3:.2f} mm (limit '
-                 f'{v.displacement_limit_m * 1e3:.2f} mm)'))
+    message = (f'{word}: {v.train} at {v.speed_kmh:.1f} km/h, peak acceleration '
+               f'{v.peak_acceleration_m_per_s2:.3f} m/s^2 (limit '
+               f'{v.acceleration_limit_m_per_s2:g}), peak displacement '
+               f'{v.peak_displacement_m * 1e3:.2f} mm (limit '
+               f'{v.displacement_limit_m * 1e3:.2f} mm)')
+    if not v.complete:
+        message = f'{message}; {v.incomplete_reason}'
+    status = DiagnosticStatus(level=level_byte(v.level), name=VERDICT_STATUS_NAME,
+                              hardware_id=hardware_id, message=message)
     status.values = ([KeyValue(key=VERDICT_KEYS[0], value=v.train)]
                      + [KeyValue(key=key, value=_value(x))
                         for key, x in zip(VERDICT_KEYS[1:-1], numbers)]
                      + [KeyValue(key=VERDICT_KEYS[-1], value=word),
-                        KeyValue(key=PEAK_SOURCE_KEY, value=v.peak_source)])
+                        KeyValue(key=PEAK_SOURCE_KEY, value=v.peak_source),
+                        KeyValue(key=COMPLETE_KEY, value='true' if v.complete else 'false'),
+                        KeyValue(key=INCOMPLETE_REASON_KEY, value=v.incomplete_reason),
+                        KeyValue(key=REJECTED_SAMPLES_KEY, value=str(int(v.rejected_samples)))])
     msg = DiagnosticArray()
     msg.header.stamp = time_msg(first_entry_ns)
     msg.status = [status]
@@ -310,10 +370,13 @@ def verdict_from_msg(msg: DiagnosticArray) -> tuple[PassageVerdict, int]:
         if key not in values:
             raise ValueError(f'diagnostic status has no key {key!r}')
     numbers = [_float(values, key) for key in VERDICT_KEYS[1:-1]]
+    rejected = _parse_count(values, REJECTED_SAMPLES_KEY)
     verdict = PassageVerdict(values['Train'], numbers[0], numbers[1], numbers[2], numbers[3],
-                             numbers[4], numbers[5], values.get(PEAK_SOURCE_KEY, 'exact'))
-    if verdict.passed != (values['Verdict'] == 'pass'):
-        raise ValueError(f'verdict {values["Verdict"]!r} contradicts its margins')
+                             numbers[4], numbers[5], values.get(PEAK_SOURCE_KEY, 'exact'),
+                             _parse_complete(values), rejected or 0)
+    if verdict.outcome != values['Verdict']:
+        raise ValueError(f'verdict {values["Verdict"]!r} contradicts its margins and '
+                         f'completeness ({verdict.outcome})')
     return verdict, stamp_ns(msg.header.stamp)
 
 

@@ -225,7 +225,10 @@ class PassageVerdict:
     Compliance of one passage: its peaks against the limits.
 
     Peaks are absolute values [m/s^2, m]; margins are limit minus peak (negative: exceeded);
-    times are on the caller's time base [s].
+    times are on the caller's time base [s]. A passage judged on data that did not cover it
+    whole (axles missing, a stream that started late, ended early or has gaps, rejected
+    samples in its window) carries an ``incomplete_reason``: its outcome is ``incomplete``,
+    never ``pass``, whatever its peaks.
 
     """
 
@@ -237,6 +240,8 @@ class PassageVerdict:
     acceleration_limit_m_per_s2: float
     displacement_limit_m: float
     peak_source: str = 'exact'
+    incomplete_reason: str = ''
+    rejected_samples: int = 0
 
     @property
     def acceleration_margin_m_per_s2(self) -> float:
@@ -249,19 +254,42 @@ class PassageVerdict:
         return self.displacement_limit_m - self.peak_displacement_m
 
     @property
-    def passed(self) -> bool:
-        """Both peaks within their limits."""
+    def complete(self) -> bool:
+        """The passage was judged on data that covered it whole."""
+        return not self.incomplete_reason
+
+    @property
+    def within_limits(self) -> bool:
+        """Both peaks (as seen) within their limits."""
         return self.acceleration_margin_m_per_s2 >= 0.0 and self.displacement_margin_m >= 0.0
+
+    @property
+    def passed(self) -> bool:
+        """Complete, and both peaks within their limits."""
+        return self.complete and self.within_limits
+
+    @property
+    def outcome(self) -> str:
+        """``'pass'``, ``'fail'`` or ``'incomplete'``."""
+        if not self.complete:
+            return 'incomplete'
+        return 'pass' if self.within_limits else 'fail'
+
+    @property
+    def level(self) -> Level:
+        """OK for pass, ERROR for fail, WARN for incomplete."""
+        return {'pass': Level.OK, 'fail': Level.ERROR, 'incomplete': Level.WARN}[self.outcome]
 
 
 def passage_verdict(train: str, speed_kmh: float, peak_acceleration_m_per_s2: float,
                     time_of_peak_acceleration_s: float, peak_displacement_m: float,
-                    limits: ComplianceLimits, peak_source: str = 'exact') -> PassageVerdict:
-    """Compare a passage's peaks with the deck limits."""
+                    limits: ComplianceLimits, peak_source: str = 'exact',
+                    incomplete_reason: str = '', rejected_samples: int = 0) -> PassageVerdict:
+    """Compare a passage's peaks with the deck limits (incomplete when a reason is given)."""
     return PassageVerdict(train, float(speed_kmh), abs(float(peak_acceleration_m_per_s2)),
                           float(time_of_peak_acceleration_s), abs(float(peak_displacement_m)),
                           limits.acceleration_limit_m_per_s2, limits.displacement_limit_m,
-                          peak_source)
+                          peak_source, incomplete_reason, int(rejected_samples))
 
 
 __all__ = ['ComplianceLimits', 'HysteresisLevel', 'Level', 'LowPassFilter', 'PassageVerdict',
