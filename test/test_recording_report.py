@@ -130,7 +130,10 @@ def test_report_table_plots_and_csv(tmp_path):
         assert row.peak_displacement_m == pytest.approx(
             max(abs(_acc(t)[1]) for t in window), rel=1e-12)
         assert row.train == 'HSLM-A8' and row.speed_kmh == pytest.approx(79.58 * 3.6)
-    assert (first.monitor_verdict, first.stream_verdict) == ('fail', 'fail')
+    # one sample lost in the first passage: the streams do not cover it, so not judged
+    assert (first.monitor_verdict, first.stream_verdict) == ('fail', 'incomplete')
+    assert first.stream_incomplete_reason == ('acceleration: 1 samples lost (1 lost in gaps); '
+                                              'displacement: 1 samples lost (1 lost in gaps)')
     assert (second.monitor_verdict, second.stream_verdict) == ('pass', 'pass')
     assert first.acceleration_margin_m_per_s2 == pytest.approx(
         3.5 - first.peak_acceleration_m_per_s2)

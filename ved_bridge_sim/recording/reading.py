@@ -7,6 +7,13 @@ Statistics (both mean rosbag2 cannot open it), or readable. :func:`open_recordin
 indexed reader or raises :class:`RecordingInputError` whose text is meant for the user.
 Decoding uses ``mcap_ros2`` with the schemas stored in the file, so files written by other
 tools (rosbag2, Foxglove) decode as long as their types are ROS 2 ``.msg`` schemas.
+
+A file with an intact footer can still hold a damaged chunk (a flipped byte, a damaged length
+field). :func:`verify_chunks` checks every chunk the summary indexes: the record at the indexed
+offset must be a Chunk of the indexed length and sizes, and ``mcap``'s own chunk reader
+(``breakup_chunk`` with ``validate_crc``) must accept its data. :func:`open_recording` reads
+only the chunks that pass, through ``mcap``'s ``SeekingReader`` with ``validate_crcs``, and
+says in :attr:`Recording.integrity` what was dropped, so no damaged data is ever decoded.
 """
 
 from __future__ import annotations
@@ -19,9 +26,12 @@ import struct
 from typing import Any, Iterator, Optional, Sequence
 import zlib
 
+from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
+from mcap.opcode import Opcode
 from mcap.reader import make_reader, SeekingReader
-from mcap.records import Channel, Schema
+from mcap.records import Channel, Chunk, ChunkIndex, Message, Schema
+from mcap.stream_reader import breakup_chunk
 from mcap.summary import Summary
 
 from .writer import MAGIC
@@ -119,6 +129,113 @@ def _truncated(path: Path, size: int) -> FileCheck:
                      'complete chunks', size)
 
 
+@dataclass(frozen=True)
+class Integrity:
+    """
+    What :func:`verify_chunks` found: chunks indexed, the damaged ones (where and why) and the
+    messages they held (Statistics' count minus the messages of the intact chunks).
+    """
+
+    chunks: int = 0
+    damaged: tuple[str, ...] = ()
+    messages_dropped: int = 0
+    damaged_spans_ns: tuple[tuple[int, int], ...] = ()   # log times of the damaged chunks
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain values (for the report's JSON)."""
+        return {'damaged': not self.ok, 'chunks': self.chunks,
+                'damaged_chunks': list(self.damaged), 'messages_dropped': self.messages_dropped,
+                'damaged_log_time_spans_s': [[lo / 1e9, hi / 1e9]
+                                             for lo, hi in self.damaged_spans_ns]}
+
+    @property
+    def ok(self) -> bool:
+        """True when every indexed chunk is intact."""
+        return not self.damaged
+
+    def line(self, path: os.PathLike | str) -> str:
+        """One line for the user: how much was dropped, and what to do."""
+        return (f'{path}: DAMAGED: {len(self.damaged)} of {self.chunks} chunks fail their '
+                f'check ({self.damaged[0]}{"; ..." if len(self.damaged) > 1 else ""}); '
+                f'{self.messages_dropped} messages in them were dropped, the rest is read; '
+                f'run `ved-bridge recover {path}` to rebuild the file from its intact chunks')
+
+
+def verify_chunks(stream: Any, summary: Summary) -> tuple[list[ChunkIndex], Integrity]:
+    """
+    Check every chunk the summary indexes; returns the intact chunk indexes and the findings.
+
+    A chunk is intact when the record at its indexed offset is a Chunk whose length,
+    compression and sizes match the index, whose data ``mcap`` decompresses and whose CRC
+    matches (``breakup_chunk(validate_crc=True)``), and whose messages are all on channels of
+    the summary. A chunk whose record length field alone disagrees with the index (readers
+    that walk the records, or check the index, fail on it) is listed as damaged but still read
+    when its data passes a non-zero CRC: the CRC shows the messages are intact.
+
+    """
+    good: list[ChunkIndex] = []
+    damaged: list[str] = []
+    spans: list[tuple[int, int]] = []
+    kept = 0
+    for index in summary.chunk_indexes:
+        where = f'chunk at byte {index.chunk_start_offset}'
+        frame = ''
+        try:
+            stream.seek(index.chunk_start_offset)
+            head = stream.read(9)
+            if len(head) < 9 or head[0] != Opcode.CHUNK:
+                raise ValueError('no Chunk record at the offset the index gives')
+            length = int.from_bytes(head[1:], 'little')
+            if 9 + length != index.chunk_length:
+                frame = (f'its length field says {length} bytes, the index '
+                         f'{index.chunk_length - 9}')
+            chunk = Chunk.read(ReadDataStream(stream))
+            if frame and not chunk.uncompressed_crc:
+                raise ValueError(f'{frame}, and it has no CRC to show its data is intact')
+            if (chunk.compression != index.compression
+                    or len(chunk.data) != index.compressed_size
+                    or chunk.uncompressed_size != index.uncompressed_size):
+                raise ValueError('its compression or sizes differ from the index')
+            records = breakup_chunk(chunk, validate_crc=True)
+        except Exception as err:  # noqa: B902 (CRC, decompression, struct and mcap errors)
+            damaged.append(f'{where}: {frame + "; " if frame else ""}{err}')
+            spans.append((index.message_start_time, index.message_end_time))
+            continue
+        messages = [r for r in records if isinstance(r, Message)]
+        if any(m.channel_id not in summary.channels for m in messages):
+            damaged.append(f'{where}: a message on a channel the summary does not have')
+            spans.append((index.message_start_time, index.message_end_time))
+            continue
+        if frame:
+            damaged.append(f'{where}: {frame} (its data passes its CRC and is read)')
+        good.append(index)
+        kept += len(messages)
+    total = summary.statistics.message_count if summary.statistics else kept
+    return good, Integrity(len(summary.chunk_indexes), tuple(damaged),
+                           max(total - kept, 0) if damaged else 0, tuple(spans))
+
+
+class _IntactChunksReader(SeekingReader):
+    """``mcap``'s seeking reader (CRCs validated) over the intact chunks only."""
+
+    def __init__(self, stream: Any, summary: Summary, intact: list[ChunkIndex],
+                 **kwargs: Any) -> None:
+        super().__init__(stream, validate_crcs=True, **kwargs)
+        self._intact_summary = Summary()
+        self._intact_summary.__dict__.update(summary.__dict__)
+        self._intact_summary.chunk_indexes = list(intact)
+
+        self._all_damaged = bool(summary.chunk_indexes) and not intact
+
+    def get_summary(self) -> Optional[Summary]:
+        return self._intact_summary
+
+    def iter_messages(self, *args: Any, **kwargs: Any) -> Iterator[tuple]:
+        if self._all_damaged:  # else mcap would scan the file linearly, damaged chunks too
+            return iter(())
+        return super().iter_messages(*args, **kwargs)
+
+
 @dataclass
 class Recording:
     """An open, indexed MCAP file: the reader, its summary and the channels by topic."""
@@ -129,6 +246,7 @@ class Recording:
     profile: str
     library: str
     stream: Any = None
+    integrity: Integrity = Integrity()
 
     def channels(self) -> dict[str, tuple[Channel, Optional[Schema]]]:
         """Topic -> (channel, schema) of every channel in the file."""
@@ -180,13 +298,18 @@ def open_recording(path: os.PathLike | str) -> Recording:
     from mcap_ros2.decoder import DecoderFactory
     stream = open(check.path, 'rb')
     try:
-        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
-        header = reader.get_header()
-        summary = reader.get_summary()
+        plain = make_reader(stream)
+        header = plain.get_header()
+        summary = plain.get_summary()
+        intact, integrity = verify_chunks(stream, summary)
+        stream.seek(0)
+        reader = _IntactChunksReader(stream, summary, intact,
+                                     decoder_factories=[DecoderFactory()])
     except (McapError, ValueError, struct.error) as err:
         stream.close()
         raise RecordingInputError(f'{check.path}: cannot read the file: {err}') from None
-    return Recording(check.path, reader, summary, header.profile, header.library, stream)
+    return Recording(check.path, reader, summary, header.profile, header.library, stream,
+                     integrity)
 
 
 @dataclass(frozen=True)

@@ -19,14 +19,19 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 from dataclasses import dataclass, field
+import json
 import math
+import os
 from pathlib import Path
+import shutil
 import sys
-from typing import Any, Optional
+from typing import Any, Optional, Sequence
 
 import numpy as np
 
+from ..nodes import conversions as conv
 from . import suite
 from .reading import iter_decoded, open_recording, Recording, RecordingInputError
 
@@ -35,6 +40,7 @@ LEVEL_NAMES = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}
 DEFAULT_ACCELERATION_LIMIT = 3.5  # EN 1990 A2.4.4.2.1(4)P, ballasted track
 DEFAULT_LATE_THRESHOLD_S = 0.2
 PARAMETER_EVENT_TYPE = 'rcl_interfaces/msg/ParameterEvent'
+DAMAGED_EXIT_CODE = 3  # the report was written, from a file with damaged chunks dropped
 
 
 def _stamp_ns(stamp: Any) -> int:
@@ -72,6 +78,13 @@ class Passage:
     train: str
     axle_count: int
     speed_m_per_s: float
+    length_m: float = 0.0  # first to last axle
+
+    def last_entry_ns(self) -> int:
+        """Entry instant of the last axle [ns] (the first's without a length or speed)."""
+        if not (self.length_m > 0.0 and self.speed_m_per_s > 0.0):
+            return self.first_entry_ns
+        return self.first_entry_ns + int(round(self.length_m / self.speed_m_per_s * NS))
 
 
 @dataclass
@@ -152,9 +165,15 @@ def load_run(recording: Recording) -> RunData:
             run.displacement.value.append(float(msg.point.z))
         elif topic == suite.PASSAGE:
             names = list(msg.name)
+            try:
+                description = conv.passage_from_msg(msg)
+                length_m = float(description.train.length_m)
+            except ValueError:
+                length_m = 0.0
             train = names[0].split('/axle_')[0] if names else '?'
             speed = float(msg.velocity[0]) if len(msg.velocity) else math.nan
-            run.passages.append(Passage(_stamp_ns(msg.header.stamp), train, len(names), speed))
+            run.passages.append(Passage(_stamp_ns(msg.header.stamp), train, len(names), speed,
+                                        length_m))
         elif topic == suite.AXLE_EVENTS:
             for k, name in enumerate(msg.name):
                 run.axle_events.append({
@@ -227,6 +246,93 @@ class PassageSummary:
     stream_verdict: str
     start_ns: int = 0
     end_ns: int = 0
+    monitor_incomplete_reason: str = ''
+    stream_incomplete_reason: str = ''
+    covered_until_s: float = math.nan   # the passage's extent the streams must cover
+
+
+@dataclass(frozen=True)
+class DeckExtent:
+    """How long a passage lasts beyond its last axle's entry: span and free vibration."""
+
+    span_m: Optional[float]
+    free_vibration_s: float
+    source: str
+
+
+def deck_extent(run: RunData) -> DeckExtent:
+    """
+    The deck span and the free-vibration time the monitor follows (2 / n0, its rule), from
+    the recorded parameters of the nodes: a node's ``scenario_file`` (if it can be read here),
+    else ``span_m`` and ``first_frequency_hz``. Unknown: the passage ends at its last axle's
+    entry (a lower bound).
+    """
+    from ..physics.scenario import load_scenario
+    for node, values in sorted(run.node_parameters.items()):
+        name = values.get('scenario_file')
+        if isinstance(name, str) and name:
+            config = Path(__file__).resolve().parents[2] / 'config' / name
+            for candidate in (Path(name).expanduser(), config):
+                try:
+                    bridge = load_scenario(candidate).bridge
+                except (OSError, ValueError, TypeError, KeyError):
+                    continue
+                return DeckExtent(float(bridge.span_m), 2.0 / bridge.natural_frequency_hz(1),
+                                  f'{node} scenario_file {name}')
+    for node, values in sorted(run.node_parameters.items()):
+        span, n0 = values.get('span_m'), values.get('first_frequency_hz')
+        if isinstance(span, (int, float)) and isinstance(n0, (int, float)) and span > 0 \
+                and n0 > 0:
+            return DeckExtent(float(span), 2.0 / float(n0), f'{node} parameters')
+    return DeckExtent(None, 0.0, 'no span recorded: passages end at their last axle\'s entry')
+
+
+def _nominal_period_ns(stream: Stream) -> float:
+    """The stream's sampling period [ns]: the median spacing of its stamps (0 if unknown)."""
+    t = np.unique(np.asarray(stream.stamp_ns, dtype=np.int64))
+    return float(np.median(np.diff(t))) if t.size > 2 else 0.0
+
+
+def _coverage(stream: Stream, name: str, window: tuple[int, int], cover: tuple[int, int],
+              period_ns: float) -> tuple[int, str]:
+    """
+    Samples lost and why: gaps inside the passage's ``window`` [start, end) ns, and the slots
+    of ``cover`` (first entry to last exit plus free vibration) before the stream's first
+    sample and after its last one (a stream that starts late or stops early).
+    """
+    start, end = cover
+    every = np.unique(np.asarray(stream.stamp_ns, dtype=np.int64))
+    inside = (every >= window[0]) & (every < window[1])
+    t = every[inside]
+    if t.size == 0 or t[-1] < start:
+        lost = int((end - start) // period_ns) if period_ns > 0 else 0
+        return lost, f'{name}: no sample during the passage' + (
+            f' ({lost} samples lost)' if lost else '')
+    if period_ns <= 0:
+        return 0, ''
+    # gaps, with the neighbours outside the window: a gap across its edges counts inside it
+    first, last = np.flatnonzero(inside)[[0, -1]]
+    near = every[max(first - 1, 0):last + 2]
+    gaps = 0
+    for a, b in zip(near[:-1], near[1:]):
+        slots = int(round((b - a) / period_ns)) - 1
+        if slots > 0:
+            stamps = a + period_ns * np.arange(1, slots + 1)
+            gaps += int(np.count_nonzero((stamps >= window[0]) & (stamps < window[1])))
+    # before the stream's first sample and after its last (a gap to a neighbour counts above)
+    head = max(int((int(t[0]) - start) // period_ns), 0) if first == 0 else 0
+    tail = max(int((end - 1 - int(t[-1])) // period_ns), 0) if last == every.size - 1 else 0
+    parts = []
+    if head:
+        parts.append(f'the stream starts {(int(t[0]) - start) / NS:.3f} s after the first '
+                     'entry')
+    if tail:
+        parts.append(f'the stream ends {(end - int(t[-1])) / NS:.3f} s before the passage '
+                     'does')
+    if gaps:
+        parts.append(f'{gaps} lost in gaps')
+    lost = head + tail + gaps
+    return lost, (f'{name}: {lost} samples lost ({", ".join(parts)})' if lost else '')
 
 
 def _windows(run: RunData) -> list[tuple[Optional[Passage], int, int]]:
@@ -244,27 +350,28 @@ def _windows(run: RunData) -> list[tuple[Optional[Passage], int, int]]:
     return out
 
 
-def _peak(stream: Stream, start: int, end: int) -> tuple[float, float, int, int]:
+def _peak(stream: Stream, start: int, end: int) -> tuple[float, float, int]:
     t, v = stream.arrays()
     mask = (t >= start) & (t < end)
     if not mask.any():
-        return math.nan, math.nan, 0, 0
+        return math.nan, math.nan, 0
     tw, vw = t[mask], np.abs(v[mask])
     k = int(np.argmax(vw))
-    missing = 0
-    if len(tw) > 2:
-        dt = np.diff(tw)
-        nominal = float(np.median(dt))
-        if nominal > 0:
-            missing = int(np.sum(np.round(dt / nominal) - 1).clip(min=0))
-    return float(vw[k]), tw[k] / NS, int(mask.sum()), missing
+    return float(vw[k]), tw[k] / NS, int(mask.sum())
 
 
 def summarise(run: RunData, acceleration_limit: Optional[float] = None,
               displacement_limit: Optional[float] = None,
-              late_threshold_s: Optional[float] = None) -> list[PassageSummary]:
+              late_threshold_s: Optional[float] = None,
+              damaged_spans_ns: Sequence[tuple[int, int]] = ()) -> list[PassageSummary]:
     """
     Per-passage rows.
+
+    A passage must be covered by both streams from its first axle's entry to its last axle's
+    exit plus the free vibration (:func:`deck_extent`; up to the next passage at most):
+    samples missing at its start, at its end or in gaps count as lost, and a passage with lost
+    samples (or in the time of a damaged chunk, ``damaged_spans_ns``) is judged
+    ``incomplete`` from the streams, never pass or fail.
 
     Limits: given, else the monitor's (from its verdicts), else 3.5 m/s^2 and none. An axle
     event is late when the recorder received it more than ``late_threshold_s`` after its stamp
@@ -275,6 +382,9 @@ def summarise(run: RunData, acceleration_limit: Optional[float] = None,
         late_threshold_s = run.latency_budget_s() or DEFAULT_LATE_THRESHOLD_S
     rows = []
     windows = _windows(run)
+    extent = deck_extent(run)
+    periods = {name: _nominal_period_ns(stream) for name, stream in
+               (('acceleration', run.acceleration), ('displacement', run.displacement))}
     for i, (passage, start, end) in enumerate(windows, start=1):
         stamp = passage.first_entry_ns if passage else None
         verdict = next((v for v in run.verdicts if v['_stamp_ns'] == stamp), None)
@@ -287,15 +397,41 @@ def summarise(run: RunData, acceleration_limit: Optional[float] = None,
             (verdict or {}).get('Acceleration limit (m/s^2)', DEFAULT_ACCELERATION_LIMIT))
         w_limit = displacement_limit if displacement_limit is not None else _float(
             (verdict or {}).get('Displacement limit (m)'))
-        a_peak, a_time, n_samples, missing = _peak(run.acceleration, start, end)
-        w_peak, w_time, _, _ = _peak(run.displacement, start, end)
+        a_peak, a_time, n_samples = _peak(run.acceleration, start, end)
+        w_peak, w_time, _ = _peak(run.displacement, start, end)
+        if passage is not None:
+            cover_start = passage.first_entry_ns
+            cover_end = passage.last_entry_ns() + 1
+            if extent.span_m is not None and passage.speed_m_per_s > 0:
+                cover_end += int((extent.span_m / passage.speed_m_per_s
+                                  + extent.free_vibration_s) * NS)
+            cover_end = min(cover_end, end)
+        else:
+            cover_start, cover_end = start, end
+        missing, reasons = 0, []
+        for name, stream in (('acceleration', run.acceleration),
+                             ('displacement', run.displacement)):
+            if not stream.stamp_ns and name == 'displacement' and run.acceleration.stamp_ns:
+                continue  # a file without the displacement stream: judged on acceleration
+            lost, why = _coverage(stream, name, (start, end),
+                                  (cover_start, max(cover_end, cover_start + 1)), periods[name])
+            if name == 'acceleration':
+                missing = lost
+            if why:
+                reasons.append(why)
+        for lo, hi in damaged_spans_ns:
+            if lo < end and hi >= start:
+                reasons.append(f'a damaged chunk of the file ({lo / NS:.3f}-{hi / NS:.3f} s) '
+                               'was dropped in this passage')
         events = [e for e in run.axle_events
                   if start <= e['stamp_ns'] < end
                   and (passage is None or e['name'].startswith(passage.train + '/'))]
         delays = [(e['log_ns'] - e['stamp_ns']) / NS for e in events]
         a_margin = a_limit - a_peak
         w_margin = w_limit - w_peak
-        if math.isnan(a_peak) and math.isnan(w_peak):
+        if reasons:
+            stream_verdict = 'incomplete'
+        elif math.isnan(a_peak) and math.isnan(w_peak):
             stream_verdict = 'no data'
         else:
             fails = (a_margin < 0) or (not math.isnan(w_margin) and w_margin < 0)
@@ -319,7 +455,10 @@ def summarise(run: RunData, acceleration_limit: Optional[float] = None,
             acceleration_limit_m_per_s2=a_limit, displacement_limit_m=w_limit,
             acceleration_margin_m_per_s2=a_margin, displacement_margin_m=w_margin,
             monitor_verdict=(verdict or {}).get('Verdict', 'none'),
-            stream_verdict=stream_verdict, start_ns=start, end_ns=end))
+            stream_verdict=stream_verdict, start_ns=start, end_ns=end,
+            monitor_incomplete_reason=(verdict or {}).get(conv.INCOMPLETE_REASON_KEY, ''),
+            stream_incomplete_reason='; '.join(reasons),
+            covered_until_s=cover_end / NS))
     return rows
 
 
@@ -576,6 +715,7 @@ class ReportResult:
     table: str
     files: list[Path]
     notes: list[str]
+    integrity: Any = None
 
 
 def make_report(path: Path, output_dir: Optional[Path] = None,
@@ -592,9 +732,18 @@ def make_report(path: Path, output_dir: Optional[Path] = None,
 
     """
     path = Path(path)
+    for name, value, low in (('acceleration limit (m/s^2)', acceleration_limit, 'gt'),
+                             ('displacement limit (m)', displacement_limit, 'gt'),
+                             ('late threshold (s)', late_threshold_s, 'ge')):
+        if value is not None and not (math.isfinite(value) and (
+                value > 0.0 if low == 'gt' else value >= 0.0)):
+            rule = '> 0' if low == 'gt' else '>= 0'
+            raise ValueError(f'{name} must be finite and {rule}, got {value!r}')
     with open_recording(path) as recording:
         run = load_run(recording)
-    notes = [f'ignored {t}: {why}' for t, why in sorted(run.ignored_topics.items())]
+        integrity = recording.integrity
+    notes = [] if integrity.ok else [integrity.line(path)]
+    notes += [f'ignored {t}: {why}' for t, why in sorted(run.ignored_topics.items())]
     notes += [f'could not decode {t}: {why}' for t, why in sorted(run.errors.items())]
     notes += simulator_notes(run)
     notes += [f'parameter changed at {c["stamp_ns"] / NS:.3f} s: {c["node"]} {c["name"]} = '
@@ -605,24 +754,95 @@ def make_report(path: Path, output_dir: Optional[Path] = None,
             f'{path}: no acceleration, displacement, peaks or verdict messages of the suite '
             f'(topics {suite.ACCELERATION}, {suite.DISPLACEMENT}, {suite.VERDICT} with their '
             f'contract types); topics found: {found}' + (f'; {"; ".join(notes)}' if notes else ''))
-    rows = summarise(run, acceleration_limit, displacement_limit, late_threshold_s)
+    rows = summarise(run, acceleration_limit, displacement_limit, late_threshold_s,
+                     integrity.damaged_spans_ns)
+    for row in rows:
+        if row.stream_incomplete_reason:
+            notes.append(f'passage {row.index}: streams incomplete: '
+                         f'{row.stream_incomplete_reason}')
+        if row.monitor_incomplete_reason:
+            notes.append(f'passage {row.index}: monitor {row.monitor_verdict}: '
+                         f'{row.monitor_incomplete_reason}')
     folder = Path(output_dir) if output_dir else path.with_name(f'{path.stem}_report')
-    folder.mkdir(parents=True, exist_ok=True)
-    files = write_csv_exports(run, rows, folder)
-    if plots:
-        files += write_plots(run, rows, folder)
     table = format_table(rows)
-    provenance = run.metadata.get(suite.PROVENANCE_RECORD, {})
+    with _AtomicFolder(folder) as staging:
+        files = write_csv_exports(run, rows, staging)
+        if plots:
+            files += write_plots(run, rows, staging)
+        summary_md = staging / 'summary.md'
+        summary_md.write_text('\n'.join(_summary_header(path, run, integrity) + [table, '']
+                                        + [f'- {n}' for n in notes]) + '\n')
+        summary_json = staging / 'summary.json'
+        summary_json.write_text(json.dumps(_json_safe({
+            'file': str(path), 'integrity': integrity.as_dict(), 'notes': notes,
+            'passages': [dataclasses.asdict(r) for r in rows]}), indent=1) + '\n')
+        files += [summary_md, summary_json]
+    files = [folder / f.name for f in files]
+    return ReportResult(folder, rows, table, files, notes, integrity)
+
+
+def _json_safe(value: Any) -> Any:
+    """NaN and infinities as null (JSON has none)."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    return value
+
+
+class _AtomicFolder:
+    """
+    Write a report into a hidden staging folder next to ``folder``, then move each file in
+    (renames: no space needed); on any error the staging folder is removed, and the error is
+    raised as :class:`ReportWriteError` naming the file, so no partial output is left.
+    """
+
+    def __init__(self, folder: Path) -> None:
+        self.folder = folder
+        self.staging = folder.with_name(f'.{folder.name}.tmp-{os.getpid()}')
+
+    def __enter__(self) -> Path:
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+            self.staging.mkdir()
+        except OSError as err:
+            raise ReportWriteError(f'cannot write the report to {err.filename or self.folder}'
+                                   f': {err.strerror}') from None
+        return self.staging
+
+    def __exit__(self, kind, error, _traceback) -> bool:
+        try:
+            if kind is None:
+                for item in sorted(self.staging.iterdir()):
+                    os.replace(item, self.folder / item.name)
+        except OSError as err:
+            error = err
+        finally:
+            shutil.rmtree(self.staging, ignore_errors=True)
+        if isinstance(error, OSError):
+            raise ReportWriteError(f'cannot write the report file '
+                                   f'{error.filename or self.folder}: {error.strerror or error}; '
+                                   'nothing was written') from None
+        return False
+
+
+class ReportWriteError(RecordingInputError):
+    """The report could not be written (disk full, no permission)."""
+
+
+def _summary_header(path: Path, run: RunData, integrity: Any) -> list[str]:
     header = [f'# Report of {path.name}', '']
+    if not integrity.ok:
+        header += [f'**DAMAGED FILE**: {integrity.line(path.name)}', '']
+    provenance = run.metadata.get(suite.PROVENANCE_RECORD, {})
     if provenance:
         header += [f'Recorded {provenance.get("start_time_utc", "?")} on '
                    f'{provenance.get("host", "?")} with ved_bridge_sim '
                    f'{provenance.get("package_version", "?")}; run configuration SHA-256 '
                    f'{provenance.get("run_config_sha256", "?")[:16]}...', '']
-    summary_md = folder / 'summary.md'
-    summary_md.write_text('\n'.join(header + [table, ''] + [f'- {n}' for n in notes]) + '\n')
-    files.append(summary_md)
-    return ReportResult(folder, rows, table, files, notes)
+    return header
 
 
 # ------------------------------------------------------------------------------------ command
@@ -647,6 +867,9 @@ def run(args: argparse.Namespace) -> int:
     try:
         result = make_report(args.file, args.output_dir, args.acceleration_limit,
                              args.displacement_limit, args.late_threshold, not args.no_plots)
+    except ValueError as err:
+        print(f'report: {err}', file=sys.stderr)
+        return 2
     except RecordingInputError as err:
         print(f'report: {err}', file=sys.stderr)
         return 1
@@ -657,6 +880,9 @@ def run(args: argparse.Namespace) -> int:
     for path in result.files:
         if path.suffix == '.png':
             print(f'  plot: {path}')
+    if not result.integrity.ok:
+        print(f'report: {result.integrity.line(args.file)}', file=sys.stderr)
+        return DAMAGED_EXIT_CODE
     return 0
 
 
