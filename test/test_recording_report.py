@@ -1,6 +1,8 @@
 """The report on a synthetic suite recording, and clear messages for every bad input."""
 
 import csv
+import errno
+import json
 import math
 import shutil
 
@@ -244,3 +246,111 @@ def test_report_on_a_file_written_by_mcap_ros2(tmp_path):
     assert row.peak_acceleration_m_per_s2 == pytest.approx(expected, rel=1e-12)
     assert row.monitor_verdict == 'none' and row.stream_verdict == 'fail'  # 4.2 > 3.5 m/s^2
     assert row.samples == 500 and row.missing_samples == 0
+
+
+SPAN_M, N0_HZ = 20.0, 4.0          # the monitor's recorded span and first frequency
+SPEED_M_PER_S = 79.58
+OFFSETS_M = (0.0, 3.0, 18.0, 21.0)
+
+
+def _covering_file(path, first_s, last_s, monitor_values=None):
+    """One passage at T0; both streams at 200 Hz from T0 + first_s to T0 + last_s only."""
+    writer = McapRecordingWriter(path, fsync=False)
+    writer.start()
+    writer.add_metadata(suite.NODE_PARAMETERS_RECORD, {
+        'node': '/compliance_monitor', 'parameters_json': json.dumps(
+            {'span_m': SPAN_M, 'first_frequency_hz': N0_HZ, 'scenario_file': ''})})
+    channel = {}
+    for topic in (suite.PASSAGE, suite.ACCELERATION, suite.DISPLACEMENT, suite.VERDICT):
+        schema = message_schema(suite.TOPIC_TYPES[topic])
+        channel[topic] = writer.add_channel(topic, writer.add_schema(schema),
+                                            [suite.TOPIC_QOS[topic]], schema.type_hash)
+    passage = JointState(name=[f'HSLM-A8/axle_{i}' for i in range(1, 5)],
+                         position=[-x for x in OFFSETS_M], velocity=[SPEED_M_PER_S] * 4,
+                         effort=[170e3] * 4)
+    passage.header.stamp = _time(T0)
+    writer.add_message(channel[suite.PASSAGE], T0, serialize_message(passage), T0)
+    if monitor_values is not None:
+        verdict = DiagnosticArray(status=[_status(1, monitor_values)])
+        verdict.header.stamp = _time(T0)
+        writer.add_message(channel[suite.VERDICT], T0 + 2 * NS, serialize_message(verdict), T0)
+    for k in range(int(round(first_s * RATE_HZ)), int(round(last_s * RATE_HZ)) + 1):
+        stamp = T0 + k * 5_000_000
+        imu = Imu()
+        imu.header.stamp = _time(stamp)
+        imu.linear_acceleration.z = 0.5
+        point = PointStamped()
+        point.header.stamp = _time(stamp)
+        point.point.z = -0.001
+        writer.add_message(channel[suite.ACCELERATION], stamp, serialize_message(imu), stamp)
+        writer.add_message(channel[suite.DISPLACEMENT], stamp, serialize_message(point), stamp)
+    writer.finish()
+
+
+def test_lost_samples_cover_the_start_and_end_of_the_passage(tmp_path):
+    path = tmp_path / 'late_start.mcap'
+    _covering_file(path, 0.2, 0.6)      # starts 0.2 s late, stops 0.6 s after the entry
+    (row,) = make_report(path, plots=False).rows
+    # the passage lasts from the first entry to the last axle's exit plus 2 / n0 (the
+    # monitor's free vibration): (21 + 20) m / 79.58 m/s + 0.5 s = 1.01521 s, i.e. the grid
+    # slots k = 0..203 of 5 ms; the streams hold k = 40..120 (81 samples): 123 are lost
+    duration_s = (OFFSETS_M[-1] + SPAN_M) / SPEED_M_PER_S + 2.0 / N0_HZ
+    assert row.covered_until_s == pytest.approx(T0 / NS + duration_s, abs=1e-8)
+    assert row.samples == 81
+    assert row.missing_samples == math.ceil(duration_s * RATE_HZ) - 81 == 123
+    assert row.stream_verdict == 'incomplete'       # 0.5 m/s^2 would otherwise pass
+    assert 'starts 0.200 s after the first entry' in row.stream_incomplete_reason
+    assert 'ends 0.415 s before the passage does' in row.stream_incomplete_reason
+
+
+def test_a_stream_missing_during_the_passage_and_the_monitors_incomplete_verdict(tmp_path):
+    path = tmp_path / 'missing.mcap'
+    reason = 'acceleration stream stopped 0.4 s into the passage'
+    _covering_file(path, 3.0, 4.0, monitor_values={
+        'Train': 'HSLM-A8', 'Speed (km/h)': 286.5, 'Peak acceleration (m/s^2)': 0.5,
+        'Acceleration limit (m/s^2)': 3.5, 'Displacement limit (m)': DISP_LIMIT_M,
+        'Verdict': 'incomplete', 'Complete': 'false', 'Incomplete reason': reason})
+    result = make_report(path, plots=False)
+    (row,) = result.rows
+    assert row.stream_verdict == 'incomplete'
+    assert 'acceleration: no sample during the passage (203 samples lost)' in \
+        row.stream_incomplete_reason
+    assert (row.monitor_verdict, row.monitor_incomplete_reason) == ('incomplete', reason)
+    assert any(reason in note for note in result.notes)
+
+
+@pytest.mark.parametrize('option,value', [
+    ('--acceleration-limit', 'nan'), ('--acceleration-limit', '0'),
+    ('--acceleration-limit', '-3.5'), ('--acceleration-limit', 'inf'),
+    ('--displacement-limit', 'nan'), ('--displacement-limit', '0'),
+    ('--late-threshold', '-1'), ('--late-threshold', 'nan')])
+def test_bad_limits_are_refused_with_one_line(tmp_path, capsys, option, value):
+    path = tmp_path / 'run.mcap'
+    write_suite_file(path)
+    assert cli.main(['report', str(path), '--no-plots', option, value]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert option[2:].replace('-', ' ') in line and value in line and 'must be finite' in line
+    assert not (tmp_path / 'run_report').exists()
+
+
+def test_a_full_disk_leaves_no_partial_report(tmp_path, capsys, monkeypatch):
+    from ved_bridge_sim.recording import report
+
+    path = tmp_path / 'run.mcap'
+    write_suite_file(path)
+    written = []
+    real = report._write_csv
+
+    def write_then_fill(target, header, rows):
+        if len(written) == 3:  # the fourth CSV: a partial file, then no space
+            target.write_text('stamp_s,')
+            raise OSError(errno.ENOSPC, 'No space left on device', str(target))
+        written.append(target)
+        real(target, header, rows)
+
+    monkeypatch.setattr(report, '_write_csv', write_then_fill)
+    assert cli.main(['report', str(path), '--no-plots']) == 1
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert 'No space left on device' in line and 'passages.csv' in line
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['run.mcap', 'run_report']
+    assert list((tmp_path / 'run_report').iterdir()) == []

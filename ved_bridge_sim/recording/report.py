@@ -303,25 +303,26 @@ def _coverage(stream: Stream, name: str, window: tuple[int, int], cover: tuple[i
     start, end = cover
     every = np.unique(np.asarray(stream.stamp_ns, dtype=np.int64))
     inside = (every >= window[0]) & (every < window[1])
-    t = every[inside]
-    if t.size == 0 or t[-1] < start:
-        lost = int((end - start) // period_ns) if period_ns > 0 else 0
+    gaps = 0
+    if inside.any() and period_ns > 0:
+        # gaps, with the neighbours outside the window: a gap across its edges counts inside
+        first, last = np.flatnonzero(inside)[[0, -1]]
+        near = every[max(first - 1, 0):last + 2]
+        for a, b in zip(near[:-1], near[1:]):
+            slots = int(round((b - a) / period_ns)) - 1
+            if slots > 0:
+                stamps = a + period_ns * np.arange(1, slots + 1)
+                gaps += int(np.count_nonzero((stamps >= window[0]) & (stamps < window[1])))
+    t = every[(every >= start) & (every < end)]
+    if t.size == 0:  # at least the slots of the passage (the grid's phase is unknown)
+        lost = max(gaps, int((end - start) // period_ns)) if period_ns > 0 else 0
         return lost, f'{name}: no sample during the passage' + (
             f' ({lost} samples lost)' if lost else '')
     if period_ns <= 0:
         return 0, ''
-    # gaps, with the neighbours outside the window: a gap across its edges counts inside it
-    first, last = np.flatnonzero(inside)[[0, -1]]
-    near = every[max(first - 1, 0):last + 2]
-    gaps = 0
-    for a, b in zip(near[:-1], near[1:]):
-        slots = int(round((b - a) / period_ns)) - 1
-        if slots > 0:
-            stamps = a + period_ns * np.arange(1, slots + 1)
-            gaps += int(np.count_nonzero((stamps >= window[0]) & (stamps < window[1])))
     # before the stream's first sample and after its last (a gap to a neighbour counts above)
-    head = max(int((int(t[0]) - start) // period_ns), 0) if first == 0 else 0
-    tail = max(int((end - 1 - int(t[-1])) // period_ns), 0) if last == every.size - 1 else 0
+    head = max(int((int(t[0]) - start) // period_ns), 0) if t[0] == every[0] else 0
+    tail = max(int((end - 1 - int(t[-1])) // period_ns), 0) if t[-1] == every[-1] else 0
     parts = []
     if head:
         parts.append(f'the stream starts {(int(t[0]) - start) / NS:.3f} s after the first '
@@ -405,7 +406,8 @@ def summarise(run: RunData, acceleration_limit: Optional[float] = None,
             if extent.span_m is not None and passage.speed_m_per_s > 0:
                 cover_end += int((extent.span_m / passage.speed_m_per_s
                                   + extent.free_vibration_s) * NS)
-            cover_end = min(cover_end, end)
+            if i < len(windows):  # up to the next passage at most
+                cover_end = min(cover_end, end)
         else:
             cover_start, cover_end = start, end
         missing, reasons = 0, []
