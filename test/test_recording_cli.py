@@ -47,7 +47,7 @@ def test_recover_command(tmp_path):
     done = _run(BIN / 'ved-bridge', 'recover', inner)
     assert done.returncode == 0, done.stderr
     assert 'damaged record(s) inside: recovering' in done.stdout
-    assert 'skipped 1 damaged record(s)' in done.stdout
+    assert 'found 1 damaged record(s)' in done.stdout
     text = tmp_path / 'notes.mcap'
     text.write_text('not a recording')
     done = _run(BIN / 'ved-bridge', 'recover', text)

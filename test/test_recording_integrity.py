@@ -1,7 +1,10 @@
 """Damaged files are never read as good: report, play and recover on a damaged chunk."""
 
+import errno
 import json
+import os
 from pathlib import Path
+import subprocess
 import sys
 
 from mcap.data_stream import ReadDataStream
@@ -10,6 +13,7 @@ from mcap.reader import make_reader, NonSeekingReader
 from mcap.records import Chunk, Message
 from mcap.stream_reader import breakup_chunk, CRCValidationError
 import pytest
+from rosbags.rosbag2 import Reader as RosbagsReader
 
 from test_recording_report import write_suite_file  # pytest puts test/ on sys.path
 from ved_bridge_sim import cli
@@ -104,3 +108,120 @@ def test_report_of_an_intact_file_has_no_damage(tmp_path):
     assert result.integrity.ok and not any('DAMAGED' in n for n in result.notes)
     assert json.loads((result.folder / 'summary.json').read_text())['integrity']['damaged'] \
         is False
+
+
+def _run(*argv):
+    done = subprocess.run([str(a) for a in argv], env=dict(os.environ), capture_output=True,
+                          text=True, timeout=60)
+    assert 'Traceback' not in done.stdout + done.stderr
+    return done
+
+
+def _rosbags_count(path):
+    with RosbagsReader(path) as bag:
+        return sum(1 for _ in bag.messages())
+
+
+@pytest.fixture
+def many_chunks(tmp_path):
+    """A suite file of many small chunks (16 KiB), its chunks and its message count."""
+    path = tmp_path / 'run.mcap'
+    write_suite_file(path, chunk_size_bytes=16 * 1024)
+    with open(path, 'rb') as stream:
+        total = make_reader(stream).get_summary().statistics.message_count
+    chunks = _chunks(path)
+    assert len(chunks) > 20
+    return path, chunks, total
+
+
+def test_recover_finds_a_damaged_length_field_and_keeps_every_message(tmp_path, many_chunks):
+    path, chunks, total = many_chunks
+    offset, _ = chunks[5]
+    data = bytearray(path.read_bytes())
+    data[offset + 3] ^= 0x01                 # its length field 64 KiB too long: data intact
+    damaged = tmp_path / 'length.mcap'
+    damaged.write_bytes(bytes(data))
+    done = _run(BIN / 'ved-bridge', 'recover', damaged)   # without --force
+    assert done.returncode == 0, done.stderr
+    assert 'nothing to recover' not in done.stdout
+    assert f'recovered {total} messages of the {total}' in done.stdout
+    assert _rosbags_count(tmp_path / 'length.recovered.mcap') == total
+
+
+def test_recover_resynchronises_after_a_chunk_whose_frame_and_data_are_damaged(
+        tmp_path, many_chunks):
+    path, chunks, total = many_chunks
+    offset, length = chunks[5]
+    data = bytearray(path.read_bytes())
+    data[offset + 9 + length - 50] ^= 0x40   # its data: the CRC fails
+    data[offset + 3] ^= 0x01                 # and its length field: 64 KiB too long
+    damaged = tmp_path / 'both.mcap'
+    damaged.write_bytes(bytes(data))
+    lost = _messages_in_chunk(path, offset)
+    done = _run(BIN / 'ved-bridge', 'recover', damaged, '--force')
+    assert done.returncode == 0, done.stderr
+    assert f'recovered {total - lost} messages of the {total}' in done.stdout
+    assert f'{lost} messages lost' in done.stdout
+    # every other chunk kept, read back by rosbags
+    assert _rosbags_count(tmp_path / 'both.recovered.mcap') == total - lost
+
+
+def test_recover_refuses_an_existing_output_and_a_directory(tmp_path):
+    good = tmp_path / 'run.mcap'
+    write_suite_file(good)
+    cut = tmp_path / 'cut.mcap'
+    cut.write_bytes(good.read_bytes()[:good.stat().st_size // 2])
+    existing = tmp_path / 'keep.mcap'
+    existing.write_bytes(b'precious')
+    done = _run(BIN / 'ved-bridge', 'recover', cut, '-o', existing)
+    assert done.returncode == 1
+    (line,) = done.stderr.strip().splitlines()
+    assert str(existing) in line and 'exists' in line and '--overwrite' in line
+    assert existing.read_bytes() == b'precious'
+    folder = tmp_path / 'out'
+    folder.mkdir()
+    done = _run(BIN / 'ved-bridge', 'recover', cut, '-o', folder)
+    assert done.returncode == 1 and 'is a directory' in done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['cut.mcap', 'keep.mcap', 'out',
+                                                          'run.mcap']
+    done = _run(BIN / 'ved-bridge', 'recover', cut, '-o', existing, '--overwrite')
+    assert done.returncode == 0, done.stderr
+    assert _rosbags_count(existing) > 0
+
+
+class _FullDisk:
+    """A file object that fails like a full disk once ``limit`` bytes are written."""
+
+    def __init__(self, stream, limit):
+        self.stream, self.limit, self.written = stream, limit, 0
+
+    def write(self, data):
+        if self.written + len(data) > self.limit:
+            raise OSError(errno.ENOSPC, 'No space left on device')
+        self.written += len(data)
+        return self.stream.write(data)
+
+    def __getattr__(self, name):
+        return getattr(self.stream, name)
+
+
+def test_recover_on_a_full_disk_leaves_nothing(tmp_path, capsys, monkeypatch):
+    from ved_bridge_sim.recording import recover
+
+    good = tmp_path / 'run.mcap'
+    write_suite_file(good)
+    cut = tmp_path / 'cut.mcap'
+    cut.write_bytes(good.read_bytes()[:good.stat().st_size * 3 // 4])
+
+    class SmallDisk(recover.McapRecordingWriter):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            self._stream = _FullDisk(self._stream, 100_000)
+
+    monkeypatch.setattr(recover, 'McapRecordingWriter', SmallDisk)
+    assert cli.main(['recover', str(cut)]) == 1
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert 'No space left on device' in line and str(tmp_path / 'cut.recovered.mcap') in line
+    assert '.tmp' not in line  # never points to the temporary file, which is gone
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['cut.mcap', 'run.mcap']

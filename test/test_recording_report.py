@@ -47,8 +47,8 @@ def _acc(t):
     return a, -0.004 * (1 + k) * math.sin(math.pi * local / DURATION_S) ** 2
 
 
-def write_suite_file(path, extra_topic=False):
-    writer = McapRecordingWriter(path, fsync=False)
+def write_suite_file(path, extra_topic=False, chunk_size_bytes=256 * 1024):
+    writer = McapRecordingWriter(path, fsync=False, chunk_size_bytes=chunk_size_bytes)
     writer.start()
     channel = {}
     for topic, type_name in suite.TOPIC_TYPES.items():

@@ -3,11 +3,16 @@
 
 The input is scanned record by record from the start. Every record that is complete (and, for
 chunks, whose CRC matches) is kept: schemas, channels, metadata and the messages of complete
-chunks or top-level messages. A damaged record whose frame (opcode and length) is intact, a
-chunk with a bad CRC say, is skipped and counted, and the scan goes on with the next record;
-it stops at an incomplete record (the file was cut) or a broken frame, where what follows is
-lost. The output (default ``<stem>.recovered.mcap`` next to the input) is written
-with :class:`~.writer.McapRecordingWriter`: chunked, indexed, CRCs, summary with Statistics,
+chunks or top-level messages. A chunk is framed by its own fields (a damaged length field
+alone costs nothing when its data passes its CRC); after a record that cannot be read (a bad
+CRC, a broken frame) the scan resynchronises on the next intact chunk (the summary's chunk
+offsets first, else every Chunk opcode byte, each checked by its fields and CRC), so a damaged
+chunk costs only its own messages. When the summary is intact its schemas and channels are
+kept first. A file with an intact footer is checked first: the summary's chunk offsets
+against the chunks, then the records in order. The output (default ``<stem>.recovered.mcap``
+next to the input; an existing file is replaced only with ``--overwrite``) is written to a
+temporary file and renamed, removed on any error, with
+:class:`~.writer.McapRecordingWriter`: chunked, indexed, CRCs, summary with Statistics,
 plus a ``ved_bridge_sim.recovery`` metadata record saying what was kept.
 """
 
@@ -19,14 +24,16 @@ from io import BytesIO
 import os
 from pathlib import Path
 import sys
-from typing import BinaryIO, Iterator, Optional, Union
+from typing import BinaryIO, Iterator, Optional, Sequence, Union
 import zlib
 
 from mcap.data_stream import ReadDataStream
 from mcap.opcode import Opcode
+from mcap.reader import make_reader
 from mcap.records import Channel, Chunk, Message, Metadata, Schema
+from mcap.summary import Summary
 
-from .reading import check_file
+from .reading import check_file, verify_chunks
 from .writer import MAGIC, McapRecordingWriter, RecordingError
 
 
@@ -44,6 +51,7 @@ class RecoveryResult:
     bytes_used: int = 0
     bytes_total: int = 0
     stop_reason: str = ''
+    messages_in_summary: Optional[int] = None   # Statistics of the input, when readable
     channel_counts: dict[str, int] = field(default_factory=dict)
     damaged: list[str] = field(default_factory=list)     # skipped records, where and why
 
@@ -56,46 +64,133 @@ class RecoverError(Exception):
     """Nothing can be recovered (not MCAP, empty, no header...)."""
 
 
-def _records(stream: BinaryIO, size: int, result: RecoveryResult
-             ) -> Iterator[Union[Schema, Channel, Message, Metadata]]:
-    """Complete records of the data section, chunks opened; sets ``result.stop_reason``."""
-    offset = len(MAGIC)
+def _chunk_length(stream: BinaryIO, at: int, size: int) -> Optional[int]:
+    """
+    The length of the Chunk record body at ``at`` from its own fields (not its length field):
+    start, end, uncompressed size, CRC, compression string and records; None if it cannot be.
+    """
+    stream.seek(at)
+    fixed = stream.read(8 + 8 + 8 + 4 + 4)
+    if len(fixed) < 32:
+        return None
+    n = int.from_bytes(fixed[28:32], 'little')
+    if n > 16 or at + 32 + n + 8 > size:
+        return None
+    stream.seek(at + 32 + n)
+    records = int.from_bytes(stream.read(8), 'little')
+    length = 32 + n + 8 + records
+    return length if at + length <= size else None
+
+
+def _valid_chunk(stream: BinaryIO, offset: int, size: int) -> Optional[tuple[int, list]]:
+    """(body length, records) of an intact chunk at ``offset`` (CRC set and matching)."""
     stream.seek(offset)
+    if stream.read(1) != bytes([Opcode.CHUNK]):
+        return None
+    length = _chunk_length(stream, offset + 9, size)
+    if length is None:
+        return None
+    stream.seek(offset + 9)
+    try:
+        chunk = Chunk.read(ReadDataStream(BytesIO(stream.read(length))))
+        if not chunk.uncompressed_crc:
+            return None  # without a CRC a chance match of the frame cannot be told apart
+        return length, list(_chunk_records(chunk))
+    except Exception:  # noqa: B902 (CRC, decompression, struct errors: not a chunk)
+        return None
+
+
+def _resynchronise(stream: BinaryIO, size: int, after: int, hints: list[int]
+                   ) -> Optional[int]:
+    """
+    The offset of the next intact chunk after byte ``after``: first the chunk offsets the
+    summary gives (``hints``), else every Chunk opcode byte of the rest of the file, each
+    checked by its own length fields and CRC.
+    """
+    for offset in hints:
+        if offset > after and _valid_chunk(stream, offset, size) is not None:
+            return offset
+    block = 1 << 20
+    position = after + 1
+    while position < size:
+        stream.seek(position)
+        data = stream.read(block + 8)
+        found = data.find(bytes([Opcode.CHUNK]))
+        while 0 <= found < block:
+            if _valid_chunk(stream, position + found, size) is not None:
+                return position + found
+            found = data.find(bytes([Opcode.CHUNK]), found + 1)
+        position += block
+    return None
+
+
+def _records(stream: BinaryIO, size: int, result: RecoveryResult, hints: Sequence[int] = ()
+             ) -> Iterator[Union[Schema, Channel, Message, Metadata]]:
+    """
+    Complete records of the data section, chunks opened; sets ``result.stop_reason``.
+
+    A chunk whose length field disagrees with its own fields is read by its fields (and
+    kept when its CRC matches). After a record that cannot be read (a chunk with a bad CRC,
+    an unknown opcode, a length past the end) the scan goes on at the next intact chunk
+    (:func:`_resynchronise`), so one damaged chunk costs only its own messages.
+    """
+    offset = len(MAGIC)
+    hints = sorted(hints)
     while True:
+        stream.seek(offset)
         head = stream.read(9)
         if len(head) == 0:
             result.stop_reason = 'end of file'
             break
-        if len(head) < 9:
-            result.stop_reason = f'incomplete record header at byte {offset}'
-            break
         opcode = head[0]
-        length = int.from_bytes(head[1:], 'little')
-        if offset + 9 + length > size:
-            result.stop_reason = (f'incomplete record (opcode 0x{opcode:02x}, {length} bytes) '
-                                  f'at byte {offset}: the file was cut there')
-            break
-        body = stream.read(length)
-        if opcode in (Opcode.DATA_END, Opcode.FOOTER):
+        length = int.from_bytes(head[1:], 'little') if len(head) == 9 else 0
+        problem = ''
+        records: list = []
+        if len(head) < 9:
+            problem = f'incomplete record header at byte {offset}'
+        elif opcode in (Opcode.DATA_END, Opcode.FOOTER):
             result.stop_reason = 'end of the data section'
             result.bytes_used = offset
             return
-        if opcode not in KNOWN_OPCODES and opcode < PRIVATE_OPCODES:
-            result.stop_reason = (f'broken record frame (opcode 0x{opcode:02x}) at byte {offset}:'
-                                  ' nothing after it can be located')
-            break
-        try:
-            if opcode == Opcode.CHUNK:
-                records = list(_chunk_records(Chunk.read(ReadDataStream(BytesIO(body)))))
-                result.chunks += 1
+        elif opcode == Opcode.CHUNK:
+            own = _chunk_length(stream, offset + 9, size)
+            if own is not None and own != length:
+                result.damaged.append(f'chunk at byte {offset}: its length field says '
+                                      f'{length} bytes, its fields {own}: read by its fields')
+                length = own
+            if offset + 9 + length > size:
+                problem = (f'incomplete record (opcode 0x{opcode:02x}, {length} bytes) at '
+                           f'byte {offset}: the file was cut there')
             else:
-                record = _parse(opcode, body)
+                stream.seek(offset + 9)
+                try:
+                    records = list(_chunk_records(Chunk.read(ReadDataStream(
+                        BytesIO(stream.read(length))))))
+                    result.chunks += 1
+                except Exception as err:  # noqa: B902 (CRC, decompression, struct errors)
+                    problem = f'chunk ({length} bytes) at byte {offset}: {err}'
+        elif opcode not in KNOWN_OPCODES and opcode < PRIVATE_OPCODES:
+            problem = f'broken record frame (opcode 0x{opcode:02x}) at byte {offset}'
+        elif offset + 9 + length > size:
+            problem = (f'incomplete record (opcode 0x{opcode:02x}, {length} bytes) at byte '
+                       f'{offset}: the file was cut there')
+        else:
+            try:
+                record = _parse(opcode, stream.read(length))
                 records = [record] if record is not None else []
-        except Exception as err:  # ValueError, struct.error, EndOfFile, decompression errors
-            # the frame is intact (a known opcode, a length inside the file): skip the record
-            result.damaged.append(f'record (opcode 0x{opcode:02x}, {length} bytes) at byte '
-                                  f'{offset}: {err}')
-            records = []
+            except Exception as err:  # noqa: B902 (ValueError, struct.error, EndOfFile)
+                problem = f'record (opcode 0x{opcode:02x}, {length} bytes) at byte {offset}: {err}'
+        if problem:
+            following = _resynchronise(stream, size, offset, hints)
+            if following is None:
+                result.stop_reason = f'{problem}; no intact chunk after it'
+                if 'cut there' not in problem:
+                    result.damaged.append(problem)
+                break
+            result.damaged.append(f'{problem}; bytes {offset}-{following} skipped, the scan '
+                                  f'goes on at the intact chunk at byte {following}')
+            offset = following
+            continue
         yield from records
         offset += 9 + length
         result.bytes_used = offset
@@ -145,17 +240,33 @@ def _chunk_records(chunk: Chunk) -> Iterator[Union[Schema, Channel, Message]]:
     return iter(records)
 
 
+def _summary(stream: BinaryIO) -> Optional[Summary]:
+    """The file's summary if its footer and summary can be read, else None."""
+    try:
+        stream.seek(0)
+        return make_reader(stream).get_summary()
+    except Exception:  # noqa: B902 (a damaged end of file: no summary to use)
+        return None
+
+
 def damaged_records(input_path: Union[str, os.PathLike]) -> list[str]:
     """
-    The damaged records of a file whose footer and summary are intact (chunks decompressed and
-    their CRCs checked): what a reader would fail on further in.
+    The damaged records of a file whose footer and summary are intact: the summary's chunk
+    offsets checked against the chunks (:func:`.reading.verify_chunks`), and every record of
+    the data section read in order (chunks decompressed and their CRCs checked), so that a
+    file that any reader, indexed or not, would fail on is found.
     """
     path = Path(input_path)
     result = RecoveryResult(path, path, bytes_total=path.stat().st_size)
     with open(path, 'rb') as stream:
+        summary = _summary(stream)
+        found = list(verify_chunks(stream, summary)[1].damaged) if summary else []
         for _ in _records(stream, result.bytes_total, result):
             pass
-    return result.damaged
+    if result.stop_reason != 'end of the data section':
+        result.damaged.append(f'the data section does not end with Data End: '
+                              f'{result.stop_reason}')
+    return result.damaged or found  # the scan's findings name the same chunks, and more
 
 
 def default_output(path: Path) -> Path:
@@ -164,7 +275,7 @@ def default_output(path: Path) -> Path:
 
 
 def recover_file(input_path: Union[str, os.PathLike], output_path: Optional[Path] = None,
-                 ) -> RecoveryResult:
+                 overwrite: bool = False) -> RecoveryResult:
     """
     Rewrite the complete records of ``input_path`` as a finished, indexed MCAP file.
 
@@ -181,6 +292,14 @@ def recover_file(input_path: Union[str, os.PathLike], output_path: Optional[Path
     output_path = Path(output_path) if output_path else default_output(input_path)
     if output_path.resolve() == input_path.resolve():
         raise RecoverError('the output must differ from the input (the input is only read)')
+    if output_path.is_dir():
+        raise RecoverError(f'output {output_path} is a directory; give a file name')
+    if output_path.exists() and not overwrite:
+        raise RecoverError(f'output {output_path} exists; choose another -o or add '
+                           '--overwrite')
+    if not output_path.parent.is_dir():
+        raise RecoverError(f'cannot write {output_path}: folder {output_path.parent} does not '
+                           'exist')
     result = RecoveryResult(input_path, output_path, bytes_total=check.size_bytes)
     schema_map: dict[int, int] = {}
     channel_map: dict[int, int] = {}
@@ -194,7 +313,25 @@ def recover_file(input_path: Union[str, os.PathLike], output_path: Optional[Path
         raise RecoverError(str(err)) from None
     try:
         with open(input_path, 'rb') as stream:
-            for record in _records(stream, check.size_bytes, result):
+            summary = _summary(stream)
+            hints: list[int] = []
+            if summary is not None:
+                # schemas and channels of an intact summary first: a damaged stretch of the data
+                # section may hold the only copy of one; chunk offsets to resynchronise on
+                for schema in summary.schemas.values():
+                    schema_map[schema.id] = writer.add_raw_schema(
+                        schema.name, schema.encoding, schema.data)
+                    result.schemas += 1
+                for channel in summary.channels.values():
+                    channel_map[channel.id] = writer.add_raw_channel(
+                        channel.topic, channel.message_encoding,
+                        schema_map.get(channel.schema_id, 0), channel.metadata)
+                    channel_topics[channel.id] = channel.topic
+                    result.channels += 1
+                hints = [index.chunk_start_offset for index in summary.chunk_indexes]
+                if summary.statistics is not None:
+                    result.messages_in_summary = summary.statistics.message_count
+            for record in _records(stream, check.size_bytes, result, hints):
                 if isinstance(record, Schema):
                     if record.id not in schema_map:
                         schema_map[record.id] = writer.add_raw_schema(
@@ -228,7 +365,9 @@ def recover_file(input_path: Union[str, os.PathLike], output_path: Optional[Path
     except RecordingError as err:
         writer.abort()
         tmp_path.unlink(missing_ok=True)
-        raise RecoverError(str(err)) from None
+        reason = str(err).split(' Recording stopped')[0].replace(str(tmp_path), str(output_path))
+        raise RecoverError(f'{reason.rstrip(".")}; nothing was written (no partial file left)'
+                           ) from None
     except BaseException:
         writer.abort()
         tmp_path.unlink(missing_ok=True)
@@ -237,7 +376,11 @@ def recover_file(input_path: Union[str, os.PathLike], output_path: Optional[Path
         tmp_path.unlink(missing_ok=True)
         raise RecoverError(f'{input_path}: no complete record to recover '
                            f'({result.stop_reason})')
-    os.replace(tmp_path, output_path)
+    try:
+        os.replace(tmp_path, output_path)
+    except OSError as err:
+        tmp_path.unlink(missing_ok=True)
+        raise RecoverError(f'cannot write {output_path}: {err.strerror}') from None
     return result
 
 
@@ -250,6 +393,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='output file (default: <stem>.recovered.mcap next to the input)')
     parser.add_argument('--force', action='store_true',
                         help='rewrite even a file that is already readable')
+    parser.add_argument('--overwrite', action='store_true',
+                        help='replace the output file if it exists')
 
 
 def run(args: argparse.Namespace) -> int:
@@ -263,16 +408,20 @@ def run(args: argparse.Namespace) -> int:
             return 0
         print(f'{args.file}: indexed, but {len(damaged)} damaged record(s) inside: recovering')
     try:
-        result = recover_file(args.file, args.output)
+        result = recover_file(args.file, args.output, args.overwrite)
     except RecoverError as err:
         print(f'recover: {err}', file=sys.stderr)
         return 1
-    print(f'recovered {result.messages} messages on {result.channels} channels '
+    of = (f' of the {result.messages_in_summary} its summary counts'
+          if result.messages_in_summary is not None else '')
+    print(f'recovered {result.messages} messages{of} on {result.channels} channels '
           f'({result.chunks} chunks, {result.metadata_records} metadata records) from '
           f'{result.bytes_used} of {result.bytes_total} bytes of {result.input_path}')
     print(f'scan stopped: {result.stop_reason}')
     if result.damaged:
-        print(f'skipped {len(result.damaged)} damaged record(s) (their messages are lost):')
+        lost = (f', {result.messages_in_summary - result.messages} messages lost'
+                if result.messages_in_summary is not None else '')
+        print(f'found {len(result.damaged)} damaged record(s){lost}:')
         for note in result.damaged:
             print(f'  {note}')
     for topic, count in sorted(result.channel_counts.items()):
