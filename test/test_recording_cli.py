@@ -5,6 +5,7 @@ from pathlib import Path
 import subprocess
 import sys
 
+from mcap.reader import make_reader
 from rosbags.rosbag2 import Reader as RosbagsReader
 
 from test_recording_report import write_suite_file  # pytest puts test/ on sys.path
@@ -70,7 +71,7 @@ def test_player_console_script_and_play_command(tmp_path):
     count = int(done.stdout.split('published ')[1].split()[0])
     assert 2 < count < 1601 / 4
     done = _run(BIN / 'ved-bridge', 'play', path, '--start-offset', '-1')
-    assert done.returncode == 1 and 'start_offset_s must be >= 0' in done.stderr
+    assert done.returncode == 1 and 'start_offset_s must be finite and >= 0' in done.stderr
     done = _run(BIN / 'ved-bridge', 'play', tmp_path / 'missing.mcap')
     assert done.returncode == 1 and 'no such file' in done.stderr
 
@@ -80,3 +81,27 @@ def test_report_command_on_an_empty_file(tmp_path):
     path.write_bytes(b'')
     done = _run(BIN / 'ved-bridge', 'report', path)
     assert done.returncode == 1 and 'empty file' in done.stderr
+
+
+def test_play_refuses_bad_rates_and_unknown_topics(tmp_path):
+    path = tmp_path / 'run.mcap'
+    write_suite_file(path)
+    for argv, expected in ((['--rate', 'inf'], 'rate must be finite and > 0, got inf'),
+                           (['--rate', '0'], 'rate must be finite and > 0, got 0.0'),
+                           (['--topics', '/nonexistent'], "topics ['/nonexistent'] are not in")):
+        done = _run(BIN / 'ved-bridge', 'play', path, *argv)
+        assert done.returncode == 1 and expected in done.stderr, done.stderr
+        assert len(done.stderr.strip().splitlines()) == 1
+        assert 'published' not in done.stdout
+
+
+def test_play_of_a_damaged_file_skips_the_chunk_and_says_so(tmp_path):
+    from test_recording_integrity import _damage
+    good, damaged, in_chunk = _damage(tmp_path, 'flip')
+    with open(good, 'rb') as stream:
+        total = make_reader(stream).get_summary().statistics.message_count
+    done = _run(BIN / 'ved-bridge', 'play', damaged, '--rate', '50')
+    assert done.returncode == 3, done.stderr
+    (line,) = [ln for ln in done.stderr.splitlines() if 'DAMAGED' in ln]
+    assert f'{in_chunk} messages' in line and 'recover' in line
+    assert f'published {total - in_chunk} messages' in done.stdout

@@ -165,3 +165,53 @@ def test_replay_window_with_the_latched_state_before_it(recording, context):
     with pytest.raises(ValueError, match='start_offset_s'):
         McapPlayer(context=context, parameter_overrides=[
             Parameter('file', value=str(recording)), Parameter('start_offset_s', value=-1.0)])
+
+
+def test_clock_only_at_its_frequency(recording, context):
+    """/clock at 100 Hz of recorded time and nothing else: no extra tick per message."""
+    player = McapPlayer(context=context, parameter_overrides=[
+        Parameter('file', value=str(recording)), Parameter('rate', value=50.0),
+        Parameter('clock', value=True)])
+    ticks = []
+    publish = player._clock_publisher.publish
+    player._clock_publisher.publish = lambda msg: (
+        ticks.append(msg.clock.sec * 1_000_000_000 + msg.clock.nanosec), publish(msg))
+    assert player.play() == N_SAMPLES + 1
+    player.destroy_node()
+    # the first message at START_NS, the last at START_NS + 1.98 s: ticks every 10 ms from
+    # the first message up to the last one, 0 .. 1.97 s (198 ticks)
+    assert ticks == [START_NS + k * 10_000_000 for k in range(198)]
+
+
+def test_a_file_without_qos_replays_the_suite_topics_with_their_documented_qos(
+        tmp_path, context):
+    """A file written by mcap_ros2 (no offered_qos_profiles): /train/passage stays latched."""
+    from mcap_ros2.writer import Writer
+
+    from ved_bridge_sim.recording.schemas import message_definition
+    path = tmp_path / 'foreign.mcap'
+    with open(path, 'wb') as stream:
+        writer = Writer(stream)
+        schema = writer.register_msgdef('sensor_msgs/msg/JointState',
+                                        message_definition('sensor_msgs/msg/JointState'))
+        writer.write_message('/train/passage', schema, {
+            'header': {'stamp': {'sec': 1000, 'nanosec': 0}, 'frame_id': 'x'},
+            'name': ['HSLM-A8/axle_1'], 'position': [0.0], 'velocity': [79.6],
+            'effort': [170e3]}, log_time=START_NS, publish_time=START_NS)
+        writer.finish()
+    player = McapPlayer(context=context, parameter_overrides=[
+        Parameter('file', value=str(path))])
+    (info,) = player.get_publishers_info_by_topic('/train/passage')
+    assert info.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+    assert info.qos_profile.reliability == ReliabilityPolicy.RELIABLE
+    assert player.defaulted_qos == ['/train/passage']
+    player.destroy_node()
+
+
+@pytest.mark.parametrize('name,value', [('rate', float('inf')), ('rate', float('nan')),
+                                        ('clock_frequency_hz', float('inf')),
+                                        ('duration_s', float('nan'))])
+def test_player_refuses_non_finite_values(recording, context, name, value):
+    with pytest.raises(ValueError, match=f'{name} must be finite'):
+        McapPlayer(context=context, parameter_overrides=[
+            Parameter('file', value=str(recording)), Parameter(name, value=value)])

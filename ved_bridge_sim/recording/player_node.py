@@ -3,10 +3,14 @@
 
 Messages go out in log-time order with their recorded spacing divided by ``rate``, from the
 stored CDR bytes (never re-serialised), each topic with the QoS its recorded publishers offered
-(``offered_qos_profiles``: a latched topic is replayed transient local); ``/parameter_events``
-and ``/rosout`` only when asked for by name. With ``clock`` the
-player publishes ``/clock`` from the recorded time (the recorded ``/clock`` channel is then not
-replayed), so nodes with ``use_sim_time`` follow the recording at any rate. ``start_offset_s``
+(``offered_qos_profiles``: a latched topic is replayed transient local; a file written by
+another tool without them gets the suite's documented QoS for the suite's topics, and the
+player says so); ``/parameter_events`` and ``/rosout`` only when asked for by name. With
+``clock`` the player publishes ``/clock`` from the recorded time at ``clock_frequency_hz`` of
+recorded time, and only then (the recorded ``/clock`` channel is not replayed), so nodes with
+``use_sim_time`` follow the recording at any rate. Damaged chunks are skipped with one line
+saying how many messages were dropped (:func:`.reading.open_recording`); a topic asked for
+that the file does not have is refused. ``start_offset_s``
 and ``duration_s`` replay a window of the recording (one passage, say); latched topics then
 first get their last message from before the window, the state a late subscriber would see.
 """
@@ -14,6 +18,7 @@ first get their last message from before the window, the state a late subscriber
 from __future__ import annotations
 
 import argparse
+import math
 import signal
 import sys
 import threading
@@ -29,9 +34,10 @@ from rosgraph_msgs.msg import Clock
 from .qos import load_profiles, replay_profile
 from .reading import open_recording, Recording, RecordingInputError
 from .recorder_node import message_class, rclpy_qos
-from .suite import CLOCK, CLOCK_QOS
+from .suite import CLOCK, CLOCK_QOS, TOPIC_QOS
 
 STREAM_DEPTH = 1000
+DAMAGED_EXIT_CODE = 3  # played, without the damaged chunks of the file
 NOT_REPLAYED_BY_DEFAULT = ('/parameter_events', '/rosout')
 
 
@@ -63,16 +69,19 @@ class McapPlayer(Node):
         self.duration_s = float(self.declare_parameter('duration_s', 0.0).value)
         if not self.file:
             raise ValueError('no file to play: set the file parameter')
-        if not self.rate > 0.0:
-            raise ValueError(f'rate must be > 0, got {self.rate!r}')
-        if not self.clock_tail_s >= 0.0:
-            raise ValueError(f'clock_tail_s must be >= 0, got {self.clock_tail_s!r}')
-        if not self.clock_frequency_hz > 0.0:
-            raise ValueError(f'clock_frequency_hz must be > 0, got {self.clock_frequency_hz!r}')
-        for name in ('start_offset_s', 'duration_s'):
-            if not getattr(self, name) >= 0.0:
-                raise ValueError(f'{name} must be >= 0, got {getattr(self, name)!r}')
+        for name, rule in (('rate', '> 0'), ('clock_frequency_hz', '> 0'),
+                           ('clock_tail_s', '>= 0'), ('wait_for_subscribers_s', '>= 0'),
+                           ('start_offset_s', '>= 0'), ('duration_s', '>= 0')):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and (value > 0.0 if rule == '> 0' else value >= 0.0)):
+                raise ValueError(f'{name} must be finite and {rule}, got {value!r}')
         self.recording: Recording = open_recording(self.file)
+        missing = [t for t in self.topics if t not in self.recording.channels()]
+        if missing:
+            self.recording.close()
+            raise ValueError(f'topics {missing} are not in {self.file} (it has '
+                             f'{sorted(self.recording.channels())})')
+        self.defaulted_qos: list[str] = []
         self._channel_publishers: dict[int, Any] = {}
         self._latched: set[int] = set()
         self.skipped: dict[str, str] = {}
@@ -104,15 +113,22 @@ class McapPlayer(Node):
             try:
                 offers = load_profiles(channel.metadata.get('offered_qos_profiles', ''))
             except ValueError as err:
-                self.get_logger().warning(f'{topic}: bad offered_qos_profiles ({err}); '
-                                          'replaying reliable volatile')
+                self.get_logger().warning(f'{topic}: bad offered_qos_profiles ({err})')
                 offers = []
+            if not offers and topic in TOPIC_QOS:
+                offers = [TOPIC_QOS[topic]]  # a file of another tool: the suite's contract
+                self.defaulted_qos.append(topic)
             qos = rclpy_qos(replay_profile(offers, STREAM_DEPTH))
             if qos.durability == DurabilityPolicy.TRANSIENT_LOCAL:
                 self._latched.add(channel_id)
             self._channel_publishers[channel_id] = self.create_publisher(msg_type, topic, qos)
         for topic, reason in self.skipped.items():
             self.get_logger().warning(f'not replaying {topic}: {reason}')
+        if self.defaulted_qos:
+            self.get_logger().info(
+                f'no offered_qos_profiles in the file for {self.defaulted_qos}: replaying '
+                'them with the suite\'s documented QoS (docs/TOPICS.md; latched ones '
+                'transient local)')
 
     def _wait_for_subscribers(self) -> None:
         deadline = time.monotonic() + self.wait_for_subscribers_s
@@ -162,7 +178,6 @@ class McapPlayer(Node):
             self._sleep_until(start_wall + (message.log_time - first_ns) / 1e9 / self.rate)
             if self.stop_event.is_set():
                 break
-            self._clock_to(message.log_time)
             self._channel_publishers[channel.id].publish(message.data)
             self.published += 1
             last_ns = message.log_time
@@ -219,7 +234,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--clock', action='store_true',
                         help='publish /clock from the recorded time (for use_sim_time nodes)')
     parser.add_argument('--clock-frequency', type=float, default=100.0,
-                        help='/clock messages per second of recorded time (Hz)')
+                        help='/clock messages per second of recorded time (Hz); no others')
     parser.add_argument('--clock-tail', type=float, default=0.0, metavar='SECONDS',
                         help='with --clock, keep /clock going this long after the last message')
     parser.add_argument('--topics', nargs='*', default=[], help='replay only these topics')
@@ -252,6 +267,9 @@ def run(args: argparse.Namespace, ros_args: Optional[Sequence[str]] = None) -> i
         except (RecordingInputError, ValueError) as err:
             print(f'play: {err}', file=sys.stderr)
             return 1
+        integrity = player.recording.integrity
+        if not integrity.ok:
+            print(f'play: {integrity.line(args.file)}', file=sys.stderr)
 
         def on_signal(_signum: int, _frame: Any) -> None:
             player.stop_event.set()
@@ -268,7 +286,7 @@ def run(args: argparse.Namespace, ros_args: Optional[Sequence[str]] = None) -> i
         finally:
             player.destroy_node()
         print(f'published {count} messages from {args.file}')
-        return 0
+        return 0 if integrity.ok else DAMAGED_EXIT_CODE
     finally:
         rclpy.try_shutdown()
 
