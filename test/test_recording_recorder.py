@@ -2,6 +2,7 @@
 
 import json
 import os
+from pathlib import Path
 import resource
 import signal
 import subprocess
@@ -249,3 +250,63 @@ def test_all_topics_and_parameter_changes(tmp_path, publishers):
     assert '/parameter_events' not in by_topic and ACC in by_topic
     result = make_report(suite_file, plots=False)
     assert any('/test_publisher answer_m = 43.0' in note for note in result.notes), result.notes
+
+
+MCAP_RECORDER = Path(sys.executable).parent / 'mcap_recorder'
+
+
+@pytest.mark.parametrize('param,expected', [
+    ('chunk_size_bytes:=big', "'chunk_size_bytes' to 'big'"),
+    ('run_config:={a: 1}', "parameter run_config: value '{a: 1}' is a YAML mapping"),
+    ('queue_depth:=1000000000', 'queue_depth out of range. Min: 1, Max: 100000'),
+    ('max_duration_s:=-1.0', 'max_duration_s out of range'),
+    ('max_duration_s:=.nan', 'value: nan'),
+    ('min_free_bytes:=-1', 'min_free_bytes out of range. Min: 0'),
+    ("topics:=['']", "topics must be a list of topic names, none empty, got ['']"),
+    ('chunk_duration_s:=0.0', 'chunk_duration_s out of range'),
+    ('compression:=gzip', "compression must be one of ('', 'zstd', 'lz4'), got 'gzip'"),
+    ('run_config_file:=/nonexistent/run.yaml', "run_config_file '/nonexistent/run.yaml': No "
+     'such file or directory'),
+])
+def test_bad_parameters_stop_the_recorder_with_one_line_and_no_file(tmp_path, param, expected):
+    path = tmp_path / 'run.mcap'
+    done = subprocess.run([str(MCAP_RECORDER), '--ros-args', '-p', f'output_path:={path}',
+                           '-p', param], env=dict(os.environ), capture_output=True, text=True,
+                          timeout=30)
+    assert done.returncode == 1, done.stdout + done.stderr
+    (line,) = done.stderr.strip().splitlines()
+    assert 'cannot start' in line and expected in line
+    assert list(tmp_path.iterdir()) == []       # nothing written, not even a header
+
+
+def test_provenance_names_the_code_the_libraries_and_the_configuration(tmp_path):
+    import hashlib
+    from importlib import metadata
+
+    import ved_bridge_sim
+    config_file = tmp_path / 'scenario.yaml'
+    config_file.write_text('bridge: paper_bridge_1\n')
+    path = tmp_path / 'run.mcap'
+    done = subprocess.run(
+        [str(MCAP_RECORDER), '--ros-args', '-p', f'output_path:={path}',
+         '-p', 'max_duration_s:=0.5', '-p', 'run_config:="{speed_kmh: 286.5}"',
+         '-p', f'run_config_file:={config_file}'],
+        env=dict(os.environ), capture_output=True, text=True, timeout=30)
+    assert done.returncode == 0, done.stderr
+    with open_recording(path) as recording:
+        provenance = recording.metadata()[suite.PROVENANCE_RECORD]
+    # run_config_sha256: SHA-256 of run_config, a NUL byte, then the file's text (UTF-8)
+    assert provenance['run_config_sha256'] == hashlib.sha256(
+        b'{speed_kmh: 286.5}\0bridge: paper_bridge_1\n').hexdigest()
+    package = Path(ved_bridge_sim.__file__).parent
+    digest = hashlib.sha256()
+    for source in sorted(package.rglob('*.py')):
+        digest.update(source.relative_to(package).as_posix().encode() + b'\0'
+                      + source.read_bytes() + b'\0')
+    assert provenance['package_sources_sha256'] == digest.hexdigest()
+    head = subprocess.run(['git', '-C', str(package), 'rev-parse', 'HEAD'],
+                          capture_output=True, text=True)
+    assert provenance['git_commit'] == (head.stdout.strip() if head.returncode == 0 else '')
+    for name in ('numpy', 'scipy', 'rclpy', 'mcap', 'mcap-ros2-support'):
+        key = f'{name.replace("-", "_")}_version'
+        assert provenance[key] == metadata.version(name) != ''

@@ -41,14 +41,15 @@ import platform
 import shutil
 import signal
 import socket
+import subprocess
 import sys
 import time
 from typing import Any, Optional, Sequence
 
-from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.srv import GetParameters, ListParameters
 import rclpy
 from rclpy.clock import Clock, ClockType
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import InvalidHandle
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -57,6 +58,7 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityP
 from rclpy.signals import SignalHandlerOptions
 
 from .. import __version__
+from ..nodes.params import declare, STARTUP_ERRORS
 from .qos import DURABILITY, HISTORY, LIVELINESS, QosProfile, RELIABILITY
 from .schemas import message_schema, SchemaError
 from . import suite
@@ -69,6 +71,10 @@ PARAMETER_CLIENT_SETTLE_S = 0.3  # from creating a node's parameter clients to u
 PARAMETER_RETRY_S = 2.0  # ask a node again when its parameters are not all in by then
 TAKE_BATCH = 200  # queued messages taken per executor callback, at most
 DRAIN_LIMIT_S = 3.0  # at most this long to take queued messages after SIGINT / SIGTERM
+
+
+QUEUE_DEPTH_RANGE = (1, 100_000)
+CHUNK_SIZE_RANGE_BYTES = (1, 1 << 30)
 
 
 class RecorderStartError(ValueError):
@@ -120,6 +126,61 @@ def message_class(type_name: str) -> Any:
     return getattr(importlib.import_module(f'{package}.msg'), short)
 
 
+def run_config_sha256(run_config: str, run_config_file_text: str) -> str:
+    """
+    SHA-256 (hex) of the run configuration: the UTF-8 bytes of the ``run_config`` text, one
+    NUL byte, then the ``run_config_file``'s text (either may be empty).
+    """
+    return hashlib.sha256((run_config + '\0' + run_config_file_text).encode()).hexdigest()
+
+
+PACKAGE_DIR = Path(__file__).resolve().parents[1]
+
+
+def source_revision() -> dict[str, str]:
+    """
+    What code recorded: ``package_sources_sha256`` (SHA-256 over the package's ``.py`` files,
+    each as its path relative to the package, a NUL byte, its bytes, a NUL byte, in sorted path
+    order), and when the package is in a git work tree ``git_commit`` and ``git_dirty``
+    (uncommitted changes under the package), else those two empty.
+    """
+    digest = hashlib.sha256()
+    for path in sorted(PACKAGE_DIR.rglob('*.py')):
+        digest.update(path.relative_to(PACKAGE_DIR).as_posix().encode() + b'\0')
+        digest.update(path.read_bytes() + b'\0')
+    commit = dirty = ''
+    if shutil.which('git'):
+        try:
+            done = subprocess.run(['git', '-C', str(PACKAGE_DIR), 'rev-parse', 'HEAD'],
+                                  capture_output=True, text=True, timeout=5)
+            if done.returncode == 0:
+                commit = done.stdout.strip()
+                status = subprocess.run(
+                    ['git', '-C', str(PACKAGE_DIR), 'status', '--porcelain', '--', '.'],
+                    capture_output=True, text=True, timeout=5)
+                dirty = 'true' if status.stdout.strip() else 'false'
+        except (OSError, subprocess.SubprocessError):
+            pass
+    return {'package_sources_sha256': digest.hexdigest(), 'git_commit': commit,
+            'git_dirty': dirty}
+
+
+VERSIONED_DISTRIBUTIONS = ('numpy', 'scipy', 'rclpy', 'mcap', 'mcap-ros2-support')
+
+
+def library_versions() -> dict[str, str]:
+    """``<name>_version`` of numpy, scipy, rclpy, mcap and mcap-ros2-support ('' if unknown)."""
+    from importlib import metadata
+    out = {}
+    for name in VERSIONED_DISTRIBUTIONS:
+        try:
+            version = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            version = ''
+        out[f'{name.replace("-", "_")}_version'] = version
+    return out
+
+
 def canonical_sha256(value: Any) -> str:
     """SHA-256 of a JSON value with sorted keys (a stable hash of a configuration)."""
     text = json.dumps(value, sort_keys=True, separators=(',', ':'), default=str)
@@ -151,15 +212,22 @@ class McapRecorder(Node):
         self.failure: Optional[str] = None
         self.stop_requested = False
         self._batch_take = True
+        provenance = self._provenance(p)  # before the file exists: a bad input writes nothing
         try:
             self._writer = McapRecordingWriter(
                 self._output, chunk_size_bytes=p['chunk_size_bytes'],
                 chunk_duration_s=p['chunk_duration_s'], compression=p['compression'],
                 fsync=p['fsync'])
-            self._writer.start()
-            self._writer.add_metadata(PROVENANCE_RECORD, self._provenance(p))
         except RecordingError as err:
             raise RecorderStartError(str(err)) from None
+        try:
+            self._writer.start()
+            self._writer.add_metadata(PROVENANCE_RECORD, provenance)
+        except RecordingError as err:
+            self._writer.abort()
+            self._output.unlink(missing_ok=True)
+            raise RecorderStartError(f'cannot start recording to {self._output}: '
+                                     + str(err).split(' Recording stopped')[0]) from None
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._discovery_timer = self.create_timer(p['discovery_period_s'], self._on_discovery,
                                                   clock=steady)
@@ -179,38 +247,43 @@ class McapRecorder(Node):
     def _declare_parameters(self) -> dict[str, Any]:
         stamp = datetime.datetime.now(datetime.timezone.utc).strftime('%Y%m%d_%H%M%S')
         specs = [
-            ('output_path', f'ved_bridge_{stamp}.mcap', 'MCAP file to write (path)'),
-            ('topics', list(DEFAULT_RECORDED_TOPICS), 'topics to record (names)'),
-            ('all_topics', False, 'record every topic discovered (bool)'),
-            ('exclude_topics', list(HIDDEN_TOPICS), 'topics never recorded with all_topics'),
-            ('overwrite', False, 'replace output_path if it exists (bool)'),
-            ('queue_depth', 10000, 'subscription history depth (messages)'),
-            ('chunk_size_bytes', 262144, 'close a chunk at this size (bytes)'),
-            ('chunk_duration_s', 0.5, 'close and sync a chunk at this age (s, wall time)'),
-            ('compression', '', 'chunk compression: empty, zstd or lz4'),
-            ('fsync', True, 'sync the file after each chunk (bool)'),
-            ('min_free_bytes', 16 * 1024 * 1024, 'refuse to start below this free space (bytes)'),
-            ('discovery_period_s', 0.2, 'how often to look for new topics and nodes (s)'),
-            ('record_node_parameters', True, 'store every node\'s parameters (bool)'),
-            ('run_config', '', 'JSON or YAML text describing the run (stored and hashed)'),
-            ('run_config_file', '', 'scenario/train file describing the run (stored, hashed)'),
-            ('max_duration_s', 0.0, 'stop by itself after this wall time (s, 0 = never)'),
+            ('output_path', f'ved_bridge_{stamp}.mcap', 'MCAP file to write [path]', None),
+            ('topics', list(DEFAULT_RECORDED_TOPICS), 'topics to record [names]', None),
+            ('all_topics', False, 'record every topic discovered [bool]', None),
+            ('exclude_topics', list(HIDDEN_TOPICS), 'topics never recorded with all_topics '
+             '[names]', None),
+            ('overwrite', False, 'replace output_path if it exists [bool]', None),
+            ('queue_depth', 10000, 'subscription history depth [messages]', QUEUE_DEPTH_RANGE),
+            ('chunk_size_bytes', 262144, 'close a chunk at this size [bytes]',
+             CHUNK_SIZE_RANGE_BYTES),
+            ('chunk_duration_s', 0.5, 'close and sync a chunk at this age (wall time) [s]',
+             (0.01, 3600.0)),
+            ('compression', '', 'chunk compression: empty, zstd or lz4 [-]', None),
+            ('fsync', True, 'sync the file after each chunk [bool]', None),
+            ('min_free_bytes', 16 * 1024 * 1024, 'refuse to start below this free space '
+             '[bytes]', (0, 2**62)),
+            ('discovery_period_s', 0.2, 'how often to look for new topics and nodes [s]',
+             (0.01, 60.0)),
+            ('record_node_parameters', True, 'store every node\'s parameters [bool]', None),
+            ('run_config', '', 'JSON or YAML text describing the run (stored and hashed) [-]',
+             None),
+            ('run_config_file', '', 'scenario/train file describing the run (stored, hashed) '
+             '[path]', None),
+            ('max_duration_s', 0.0, 'stop by itself after this wall time, 0 = never [s]',
+             (0.0, 1.0e7)),
         ]
         values = {}
-        for name, default, description in specs:
-            descriptor = ParameterDescriptor(name=name, description=description, read_only=True)
-            values[name] = self.declare_parameter(name, default, descriptor).value
+        for name, default, description, value_range in specs:
+            values[name] = declare(self, name, default, description, value_range=value_range,
+                                   read_only=True)
+        for name in ('topics', 'exclude_topics'):
+            bad = [t for t in values[name] if not isinstance(t, str) or not t.strip()]
+            if bad or (name == 'topics' and not values[name] and not values['all_topics']):
+                raise RecorderStartError(f'{name} must be a list of topic names, none empty, '
+                                         f'got {values[name]!r}')
         if values['compression'] not in COMPRESSIONS:
             raise RecorderStartError(f'compression must be one of {COMPRESSIONS}, '
                                      f'got {values["compression"]!r}')
-        for name in ('queue_depth', 'chunk_size_bytes'):
-            if values[name] < 1:
-                raise RecorderStartError(f'{name} must be >= 1, got {values[name]!r}')
-        for name in ('chunk_duration_s', 'discovery_period_s'):
-            if not values[name] > 0.0:
-                raise RecorderStartError(f'{name} must be > 0, got {values[name]!r}')
-        if not values['topics'] and not values['all_topics']:
-            raise RecorderStartError('no topics to record: set topics or all_topics')
         return values
 
     def _check_output(self, min_free_bytes: int, overwrite: bool) -> None:
@@ -243,7 +316,7 @@ class McapRecorder(Node):
                 raise RecorderStartError(f'run_config_file {p["run_config_file"]!r}: '
                                          f'{err.strerror}') from None
         now = datetime.datetime.now(datetime.timezone.utc)
-        config_hash = hashlib.sha256((config_text + '\0' + file_text).encode()).hexdigest()
+        config_hash = run_config_sha256(config_text, file_text)
         try:
             rmw = rclpy.get_rmw_implementation_identifier()
         except Exception:  # only informative
@@ -265,6 +338,8 @@ class McapRecorder(Node):
             'run_config_file': str(p['run_config_file']),
             'run_config_file_text': file_text,
             'run_config_sha256': config_hash,
+            **source_revision(),
+            **library_versions(),
         }
 
     # --------------------------------------------------------------------------- discovery
@@ -576,10 +651,14 @@ def drain(executor: Any, recorder: McapRecorder, quiet_s: float = 0.2,
 
 def main(args: Optional[Sequence[str]] = None) -> int:
     """Console script ``mcap_recorder``: record until SIGINT / SIGTERM (exit 0) or a failure."""
+    problem = _bad_parameter_override(sys.argv if args is None else args)
+    if problem:
+        print(f'mcap_recorder: cannot start: {problem}', file=sys.stderr)
+        return 1
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    except rclpy.exceptions.RCLError as err:
-        print(f'mcap_recorder: cannot start: {err}', file=sys.stderr)
+    except RCLError as err:
+        print(f'mcap_recorder: cannot start: {_first_line(err)}', file=sys.stderr)
         return 1
     stop = {'signal': None}
 
@@ -590,8 +669,8 @@ def main(args: Optional[Sequence[str]] = None) -> int:
     signal.signal(signal.SIGTERM, on_signal)
     try:
         recorder = McapRecorder()
-    except (RecorderStartError, ValueError) as err:
-        rclpy.logging.get_logger('mcap_recorder').fatal(f'cannot start: {err}')
+    except (RecorderStartError, RCLError) + STARTUP_ERRORS as err:
+        rclpy.logging.get_logger('mcap_recorder').fatal(f'cannot start: {_first_line(err)}')
         rclpy.try_shutdown()
         return 1
     executor = SingleThreadedExecutor()
@@ -603,7 +682,7 @@ def main(args: Optional[Sequence[str]] = None) -> int:
             drain(executor, recorder)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except rclpy.exceptions.RCLError as err:
+    except RCLError as err:
         if 'context is not valid' not in str(err):
             raise
     finally:
@@ -612,6 +691,36 @@ def main(args: Optional[Sequence[str]] = None) -> int:
         recorder.destroy_node()
         rclpy.try_shutdown()
     return 0 if ok else 1
+
+
+def _bad_parameter_override(argv: Sequence[str]) -> str:
+    """
+    Why a ``-p name:=value`` of the command line cannot be a parameter ('' if all can): rcl
+    takes the value as YAML and refuses mappings and nested lists with a log line of its own
+    and an error, so they are caught first and said in one line.
+    """
+    import yaml
+    argv = list(argv)
+    for flag, rule in zip(argv, argv[1:]):
+        if flag not in ('-p', '--param') or ':=' not in rule:
+            continue
+        name, _, text = rule.partition(':=')
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError:
+            continue  # rcl takes it as a string
+        if isinstance(value, dict) or (
+                isinstance(value, list) and any(isinstance(v, (dict, list)) for v in value)):
+            return (f'parameter {name}: value {text!r} is a YAML mapping or nested list; a '
+                    'parameter is a scalar or a flat list (for text, quote it: '
+                    f'-p \'{name}:="{text}"\')')
+    return ''
+
+
+def _first_line(error: BaseException) -> str:
+    """The error as one line (rcl's messages carry a second line with the C source place)."""
+    text = ' '.join(str(error).split('\n')[:1]).strip()
+    return text or type(error).__name__
 
 
 if __name__ == '__main__':
