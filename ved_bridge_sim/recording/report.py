@@ -11,8 +11,14 @@ Written to ``<stem>_report/`` next to the file: ``summary.csv`` and ``summary.md
 train, speed, axles announced / received / late, peak acceleration and displacement with their
 times from the streams, the simulator's exact peaks, limits, margins, the monitor's verdict and
 the verdict of the recorded streams), ``passage_<n>.png`` (acceleration and displacement vs time
-with the limit lines and the monitor's alarm state), ``peaks.png`` (peak vs passage) and one CSV
-per stream.
+with the limit lines and the monitor's alarm state), ``peaks.png`` (peak vs passage), one CSV
+per stream and ``summary.json`` (the rows, the notes and the file's integrity).
+
+A passage must be covered by both streams from its first entry to its last exit plus the free
+vibration: samples missing at its start, its end or in gaps are lost, and such a passage is
+``incomplete`` from the streams. A file with damaged chunks is read without them
+(:func:`.reading.open_recording`) and the report says it is damaged. Everything is written to
+a staging folder first and moved in, so a full disk leaves no partial report.
 """
 
 from __future__ import annotations
