@@ -225,3 +225,40 @@ def test_recover_on_a_full_disk_leaves_nothing(tmp_path, capsys, monkeypatch):
     assert 'No space left on device' in line and str(tmp_path / 'cut.recovered.mcap') in line
     assert '.tmp' not in line  # never points to the temporary file, which is gone
     assert sorted(p.name for p in tmp_path.iterdir()) == ['cut.mcap', 'run.mcap']
+
+
+def test_a_damaged_chunk_of_a_file_without_chunk_index_is_found(tmp_path):
+    """A file of another writer (mcap's, no chunk index): read in order, CRCs checked."""
+    from mcap.writer import CompressionType, IndexType, Writer
+
+    good = tmp_path / 'good.mcap'
+    write_suite_file(good)
+    path = tmp_path / 'unindexed.mcap'
+    with open(good, 'rb') as source, open(path, 'wb') as target:
+        reader = make_reader(source)
+        writer = Writer(target, chunk_size=16 * 1024, compression=CompressionType.NONE,
+                        index_types=IndexType.NONE)
+        writer.start('ros2', 'another tool')
+        summary = reader.get_summary()
+        for schema in summary.schemas.values():
+            writer.register_schema(schema.name, schema.encoding, schema.data)
+        for channel in summary.channels.values():
+            writer.register_channel(channel.topic, channel.message_encoding, channel.schema_id)
+        total = 0
+        for _, channel, message in reader.iter_messages(log_time_order=False):
+            writer.add_message(channel.id, message.log_time, message.data, message.publish_time)
+            total += 1
+        writer.finish()
+    with open(path, 'rb') as stream:
+        assert make_reader(stream).get_summary().chunk_indexes == []
+    offset, length = _chunks(path)[4]
+    data = bytearray(path.read_bytes())
+    data[offset + 9 + length - 30] ^= 0x40
+    path.write_bytes(bytes(data))
+    with open_recording(path) as recording:
+        integrity = recording.integrity
+        read = sum(1 for _ in recording.reader.iter_messages())
+    assert not integrity.ok and 'no chunk index' in integrity.damaged[0]
+    assert read == total - integrity.messages_dropped > 0
+    result = make_report(path, plots=False)
+    assert 'DAMAGED' in result.notes[0]

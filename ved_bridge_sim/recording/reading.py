@@ -29,7 +29,7 @@ import zlib
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
 from mcap.opcode import Opcode
-from mcap.reader import make_reader, SeekingReader
+from mcap.reader import make_reader, NonSeekingReader, SeekingReader
 from mcap.records import Channel, Chunk, ChunkIndex, Message, Schema
 from mcap.stream_reader import breakup_chunk
 from mcap.summary import Summary
@@ -140,10 +140,12 @@ class Integrity:
     damaged: tuple[str, ...] = ()
     messages_dropped: int = 0
     damaged_spans_ns: tuple[tuple[int, int], ...] = ()   # log times of the damaged chunks
+    chunks_without_crc: int = 0                          # read, but cannot be checked
 
     def as_dict(self) -> dict[str, Any]:
         """Plain values (for the report's JSON)."""
         return {'damaged': not self.ok, 'chunks': self.chunks,
+                'chunks_without_crc': self.chunks_without_crc,
                 'damaged_chunks': list(self.damaged), 'messages_dropped': self.messages_dropped,
                 'damaged_log_time_spans_s': [[lo / 1e9, hi / 1e9]
                                              for lo, hi in self.damaged_spans_ns]}
@@ -176,7 +178,7 @@ def verify_chunks(stream: Any, summary: Summary) -> tuple[list[ChunkIndex], Inte
     good: list[ChunkIndex] = []
     damaged: list[str] = []
     spans: list[tuple[int, int]] = []
-    kept = 0
+    kept = unchecked = 0
     for index in summary.chunk_indexes:
         where = f'chunk at byte {index.chunk_start_offset}'
         frame = ''
@@ -210,9 +212,19 @@ def verify_chunks(stream: Any, summary: Summary) -> tuple[list[ChunkIndex], Inte
             damaged.append(f'{where}: {frame} (its data passes its CRC and is read)')
         good.append(index)
         kept += len(messages)
+        unchecked += not chunk.uncompressed_crc
     total = summary.statistics.message_count if summary.statistics else kept
+    if not summary.chunk_indexes:  # nothing indexed: read every record in order, CRCs checked
+        stream.seek(0)
+        try:
+            for _ in NonSeekingReader(stream, validate_crcs=True).iter_messages(
+                    log_time_order=False):
+                kept += 1
+        except (McapError, ValueError, struct.error) as err:
+            damaged.append(f'reading the records in order (no chunk index) failed after {kept} '
+                           f'messages: {err}')
     return good, Integrity(len(summary.chunk_indexes), tuple(damaged),
-                           max(total - kept, 0) if damaged else 0, tuple(spans))
+                           max(total - kept, 0) if damaged else 0, tuple(spans), unchecked)
 
 
 class _IntactChunksReader(SeekingReader):
@@ -233,7 +245,27 @@ class _IntactChunksReader(SeekingReader):
     def iter_messages(self, *args: Any, **kwargs: Any) -> Iterator[tuple]:
         if self._all_damaged:  # else mcap would scan the file linearly, damaged chunks too
             return iter(())
+        if not self._intact_summary.chunk_indexes:  # no index: in order, CRCs checked
+            return self._in_order(*args, **kwargs)
         return super().iter_messages(*args, **kwargs)
+
+    def _in_order(self, topics: Any = None, *args: Any, log_time_order: bool = True,
+                  **kwargs: Any) -> Iterator[tuple]:
+        """Messages read in file order up to the first damaged record (said by verify)."""
+        self._stream.seek(0)
+        iterator = NonSeekingReader(self._stream, validate_crcs=True).iter_messages(
+            topics, *args, log_time_order=False, **kwargs)
+        messages = []
+        while True:
+            try:
+                messages.append(next(iterator))
+            except StopIteration:
+                break
+            except (McapError, ValueError, struct.error):
+                break
+        if log_time_order:
+            messages.sort(key=lambda item: item[2].log_time)
+        return iter(messages)
 
 
 @dataclass

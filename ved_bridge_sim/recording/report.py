@@ -751,6 +751,9 @@ def make_report(path: Path, output_dir: Optional[Path] = None,
         run = load_run(recording)
         integrity = recording.integrity
     notes = [] if integrity.ok else [integrity.line(path)]
+    if integrity.chunks_without_crc:
+        notes.append(f'{integrity.chunks_without_crc} of {integrity.chunks} chunks have no CRC '
+                     '(written without one): their data cannot be checked')
     notes += [f'ignored {t}: {why}' for t, why in sorted(run.ignored_topics.items())]
     notes += [f'could not decode {t}: {why}' for t, why in sorted(run.errors.items())]
     notes += simulator_notes(run)
