@@ -215,3 +215,15 @@ def test_player_refuses_non_finite_values(recording, context, name, value):
     with pytest.raises(ValueError, match=f'{name} must be finite'):
         McapPlayer(context=context, parameter_overrides=[
             Parameter('file', value=str(recording)), Parameter(name, value=value)])
+
+
+def test_player_refuses_a_file_with_nothing_to_replay(tmp_path, context):
+    """Only /parameter_events (not replayed by default): refused, not 0 messages silently."""
+    path = tmp_path / 'events.mcap'
+    writer = McapRecordingWriter(path, fsync=False)
+    writer.start()
+    schema = message_schema('rcl_interfaces/msg/ParameterEvent')
+    writer.add_channel('/parameter_events', writer.add_schema(schema), [], schema.type_hash)
+    writer.finish()
+    with pytest.raises(ValueError, match='nothing to replay from'):
+        McapPlayer(context=context, parameter_overrides=[Parameter('file', value=str(path))])

@@ -86,6 +86,11 @@ class McapPlayer(Node):
         self._latched: set[int] = set()
         self.skipped: dict[str, str] = {}
         self._build_publishers()
+        if not self._channel_publishers:
+            why = '; '.join(f'{t}: {r}' for t, r in sorted(self.skipped.items()))
+            self.recording.close()
+            raise ValueError(f'nothing to replay from {self.file}: '
+                             + (why or 'no channel left after --topics and the defaults'))
         self._clock_publisher = (self.create_publisher(Clock, CLOCK, rclpy_qos(CLOCK_QOS))
                                  if self.publish_clock else None)
         self.stop_event = threading.Event()
