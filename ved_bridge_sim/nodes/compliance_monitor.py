@@ -1,15 +1,20 @@
 """
 Compliance monitor: watches a mid-span acceleration and displacement stream against EN 1990.
 
-The checks are ``physics.compliance`` (limits, low-pass, hysteresis, verdicts); this node
-wires them to topics. It works on the simulator's streams or on a real deck sensor of the same
-types (topic names are parameters).
+The rules are ``live.monitor.LiveMonitor`` (sample admission, staleness, the level, passage
+windows and their completeness) over ``physics.compliance`` (limits, low-pass, hysteresis,
+verdicts); this node turns parameters and messages into its calls and its answers into
+messages. It works on the simulator's streams or on a real deck sensor of the same types
+(topic names are parameters).
 
 - ``/diagnostics``: OK / WARN / ERROR from the hysteresis state machine on the utilisation
-  max(|a| / a_lim, |w| / w_lim), STALE when no sample arrived for ``stale_timeout_s``;
-  published on every level change and every ``diagnostic_period_s``.
-- ``/compliance/verdict`` (latched): one verdict per passage described on ``/train/passage``.
-  The peaks are the exact ones of ``/bridge/passage_peaks`` for that passage (same first-axle
+  max(|a| / a_lim, |w| / w_lim), STALE when a stream had no admitted sample for
+  ``stale_timeout_s`` (a data fault when its samples came but were refused); counters of
+  refused samples by stream and by rule; published on every level change and every
+  ``diagnostic_period_s``.
+- ``/compliance/verdict`` (latched): one verdict per passage described on ``/train/passage``:
+  pass, fail or incomplete (never pass on data that did not cover the passage whole). The
+  peaks are the exact ones of ``/bridge/passage_peaks`` for that passage (same first-axle
   stamp) when they arrive in time (``use_exact_peaks``), else the peaks of the (optionally
   low-passed) streams inside the passage window, from the first axle's entry to the last
   axle's exit plus two first-mode periods. ``Peak source`` says which.
@@ -17,19 +22,18 @@ types (topic names are parameters).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 import math
-from typing import Optional
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Imu, JointState
 
-from ..physics import compliance
-from ..physics.compliance import Level
+from ..live.monitor import ExactPeaks, Judgement, LiveMonitor, MonitorSettings, Passage
 from ..physics.eurocode import TRACK_FORMS
+from ..physics.plausibility import FUTURE_STAMP_S
 from ..physics.scenario import load_scenario
 from . import conversions as conv
 from . import topics
@@ -37,20 +41,24 @@ from .params import accept, declare, reject, resolve_config_file
 
 NODE_NAME = 'compliance_monitor'
 STATUS_NAME = 'compliance_monitor: deck compliance'
-EXACT_PEAKS_MEMORY = 64
 LIVE = ('track_form', 'acceleration_limit_m_per_s2', 'displacement_limit_m', 'warn_fraction',
         'clear_fraction', 'hold_time_s', 'stale_timeout_s', 'lowpass', 'use_exact_peaks',
-        'peaks_wait_s')
+        'peaks_wait_s', 'future_bound_s', 'max_gap_periods', 'require_axle_events')
+# the deck: (name, default, description, range); from the scenario's bridge when it is given
+DECK = (('span_m', 30.0, 'Span of the deck (for L/600 and the passage window)', 'm',
+         (0.5, 1000.0)),
+        ('first_frequency_hz', 3.183, 'First natural frequency n0', 'Hz', (0.01, 1000.0)),
+        ('third_frequency_hz', 28.65, 'Third natural frequency n3', 'Hz', (0.01, 10000.0)))
+SETTINGS = ('span_m', 'first_frequency_hz', 'third_frequency_hz', 'track_form',
+            'acceleration_limit_m_per_s2', 'displacement_limit_m', 'warn_fraction',
+            'clear_fraction', 'hold_time_s', 'stale_timeout_s', 'future_bound_s', 'lowpass',
+            'lowpass_order', 'use_exact_peaks', 'peaks_wait_s', 'max_gap_periods',
+            'max_open_windows', 'require_axle_events')
 
 
-@dataclass
-class _Window:
-    """One passage being watched."""
-
-    passage: conv.PassageDescription
-    end_ns: int
-    acceleration: compliance.PeakTracker = field(default_factory=compliance.PeakTracker)
-    displacement: compliance.PeakTracker = field(default_factory=compliance.PeakTracker)
+def settings_of(values: dict) -> MonitorSettings:
+    """The monitor settings of the node's parameter values (ValueError naming a bad one)."""
+    return MonitorSettings(**{name: values[name] for name in SETTINGS})
 
 
 class ComplianceMonitor(Node):
@@ -61,24 +69,7 @@ class ComplianceMonitor(Node):
         self._p: dict = {}
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._declare_parameters()
-        self._bridge_from_parameters()
-        self._limits = self._make_limits(self._p)
-        self._hysteresis = compliance.HysteresisLevel(
-            self._p['warn_fraction'], self._p['clear_fraction'], self._p['hold_time_s'])
-        self.level = Level.STALE
-        self._message = 'no data yet'
-        self._filter: Optional[compliance.LowPassFilter] = None
-        self._last_acc_ns: Optional[int] = None
-        self._last_rx_ns: Optional[int] = None
-        self._last_stamp_ns = {'acceleration': -1, 'displacement': -1}
-        self._ratio_a = 0.0
-        self._ratio_w = 0.0
-        self._report_acc = compliance.PeakTracker()
-        self._report_disp = compliance.PeakTracker()
-        self.samples_received = 0
-        self.verdicts_published = 0
-        self._windows: list[_Window] = []
-        self._exact: dict[int, conv.PassagePeaksReport] = {}
+        self._monitor = LiveMonitor(settings_of(self._p))
 
         self._verdict_pub = self.create_publisher(DiagnosticArray, self._p['verdict_topic'],
                                                   topics.LATCHED_QOS)
@@ -90,15 +81,26 @@ class ComplianceMonitor(Node):
                                  self._on_displacement, topics.STREAM_QOS)
         self.create_subscription(JointState, self._p['passage_topic'], self._on_passage,
                                  topics.LATCHED_QOS)
+        self.create_subscription(JointState, self._p['axle_events_topic'], self._on_axle_event,
+                                 topics.EVENTS_QOS)
         self.create_subscription(DiagnosticArray, self._p['passage_peaks_topic'],
                                  self._on_exact_peaks, topics.LATCHED_QOS)
         self.create_timer(self._p['diagnostic_period_s'], self._on_diagnostic_period)
         self.create_timer(self._p['check_period_s'], self._on_check)
+        limits = self._monitor.limits
+        settings = self._monitor.settings
         self.get_logger().info(
-            f'{self._p["track_form"]} track, limits {self._limits.acceleration_limit_m_per_s2:g}'
-            f' m/s^2 and {1e3 * self._limits.displacement_limit_m:.2f} mm (span '
-            f'{self._span_m:g} m); low-pass '
-            + (f'at {self._cutoff_hz:.1f} Hz' if self._p['lowpass'] else 'off'))
+            f'{self._p["track_form"]} track, limits {limits.acceleration_limit_m_per_s2:g}'
+            f' m/s^2 and {1e3 * limits.displacement_limit_m:.2f} mm (span '
+            f'{self._p["span_m"]:g} m'
+            + (f' from {self._p["scenario_file"]}' if self._p['scenario_file'] else '')
+            + '); low-pass '
+            + (f'at {settings.cutoff_hz:.1f} Hz' if self._p['lowpass'] else 'off'))
+
+    @property
+    def level(self):
+        """The level published on /diagnostics."""
+        return self._monitor.level
 
     # ---------------------------------------------------------------------------- parameters
 
@@ -113,6 +115,8 @@ class ComplianceMonitor(Node):
                                     '[topic]', read_only=True)
         p['passage_topic'] = d(self, 'passage_topic', topics.PASSAGE.name,
                                'Passage descriptions [topic]', read_only=True)
+        p['axle_events_topic'] = d(self, 'axle_events_topic', topics.AXLE_EVENTS.name,
+                                   'Axle events, counted per passage [topic]', read_only=True)
         p['passage_peaks_topic'] = d(self, 'passage_peaks_topic', topics.PASSAGE_PEAKS.name,
                                      'Exact per-passage peaks [topic]', read_only=True)
         p['verdict_topic'] = d(self, 'verdict_topic', topics.VERDICT.name,
@@ -121,14 +125,7 @@ class ComplianceMonitor(Node):
                                'Scenario YAML whose bridge sets span_m, first_frequency_hz and '
                                'third_frequency_hz; empty to use those parameters [path]',
                                read_only=True)
-        p['span_m'] = d(self, 'span_m', 30.0, 'Span of the deck (for L/600) [m]',
-                        value_range=(0.5, 1000.0), read_only=True)
-        p['first_frequency_hz'] = d(self, 'first_frequency_hz', 3.183,
-                                    'First natural frequency n0 [Hz]',
-                                    value_range=(0.01, 1000.0), read_only=True)
-        p['third_frequency_hz'] = d(self, 'third_frequency_hz', 28.65,
-                                    'Third natural frequency n3 [Hz]',
-                                    value_range=(0.01, 10000.0), read_only=True)
+        self._declare_deck()
         p['track_form'] = d(self, 'track_form', 'ballasted',
                             f'Track form, one of {", ".join(TRACK_FORMS)} [-]',
                             constraints=f'one of {", ".join(TRACK_FORMS)}')
@@ -149,8 +146,12 @@ class ComplianceMonitor(Node):
                              'Minimum time below the clear level before a level drops [s]',
                              value_range=(0.0, 3600.0))
         p['stale_timeout_s'] = d(self, 'stale_timeout_s', 2.0,
-                                 'STALE after this long without a sample [s]',
-                                 value_range=(0.01, 3600.0))
+                                 'STALE after this long without an admitted sample on a '
+                                 'stream [s]', value_range=(0.01, 3600.0))
+        p['future_bound_s'] = d(self, 'future_bound_s', 2.0,
+                                'Samples stamped more than this ahead of the clock are '
+                                'refused [s]',
+                                value_range=(FUTURE_STAMP_S.low, FUTURE_STAMP_S.high))
         p['diagnostic_period_s'] = d(self, 'diagnostic_period_s', 1.0,
                                      'Period of /diagnostics without level change [s]',
                                      value_range=(0.05, 60.0), read_only=True)
@@ -166,24 +167,39 @@ class ComplianceMonitor(Node):
         p['peaks_wait_s'] = d(self, 'peaks_wait_s', 1.0,
                               'After a passage window ends, how long to wait for its exact '
                               'peaks before judging the streams [s]', value_range=(0.0, 600.0))
+        p['max_gap_periods'] = d(self, 'max_gap_periods', 3.0,
+                                 'A stream verdict is incomplete when its window has a gap '
+                                 'between samples longer than this many sample periods [-]',
+                                 value_range=(1.0, 1.0e6))
+        p['max_open_windows'] = d(self, 'max_open_windows', 32,
+                                  'Passages watched at once; a new one sheds the oldest with '
+                                  'an incomplete verdict [-]', value_range=(1, 10000),
+                                  read_only=True)
+        p['require_axle_events'] = d(self, 'require_axle_events', False,
+                                     'Stream verdicts need every axle event of the passage '
+                                     '(false: only when some of them came) [bool]')
 
-    def _bridge_from_parameters(self) -> None:
-        if self._p['scenario_file']:
-            bridge = load_scenario(resolve_config_file(self._p['scenario_file'])).bridge
-            self._span_m = bridge.span_m
-            self._n0_hz = bridge.natural_frequency_hz(1)
-            self._n3_hz = bridge.natural_frequency_hz(3)
-        else:
-            self._span_m = self._p['span_m']
-            self._n0_hz = self._p['first_frequency_hz']
-            self._n3_hz = self._p['third_frequency_hz']
-        self._cutoff_hz = compliance.lowpass_cutoff_hz(self._n0_hz, self._n3_hz)
-        self._tail_ns = conv.s_to_ns(2.0 / self._n0_hz)
-
-    def _make_limits(self, values: dict) -> compliance.ComplianceLimits:
-        return compliance.deck_limits(values['track_form'], self._span_m,
-                                      values['acceleration_limit_m_per_s2'],
-                                      values['displacement_limit_m'])
+    def _declare_deck(self) -> None:
+        """span_m, n0, n3: the parameters, or the scenario's bridge (shown as the parameters)."""
+        scenario = self._p['scenario_file']
+        if not scenario:
+            for name, default, description, unit, value_range in DECK:
+                self._p[name] = declare(self, name, default, f'{description} [{unit}]',
+                                        value_range=value_range, read_only=True)
+            return
+        bridge = load_scenario(resolve_config_file(scenario)).bridge
+        used = {'span_m': bridge.span_m, 'first_frequency_hz': bridge.natural_frequency_hz(1),
+                'third_frequency_hz': bridge.natural_frequency_hz(3)}
+        for name, _, description, unit, (low, high) in DECK:
+            # the scenario's value whatever a parameters file says, so that the parameter
+            # (ros2 param get, the recorder's provenance) is the value in use
+            descriptor = ParameterDescriptor(
+                name=name, description=f'{description}, from the bridge of scenario_file '
+                f'[{unit}]', read_only=True,
+                floating_point_range=[FloatingPointRange(from_value=low, to_value=high,
+                                                         step=0.0)])
+            self._p[name] = self.declare_parameter(name, float(used[name]), descriptor,
+                                                   ignore_override=True).value
 
     def _on_set_parameters(self, parameters: list[Parameter]):
         new = dict(self._p)
@@ -193,26 +209,17 @@ class ComplianceMonitor(Node):
             new[p.name] = p.value
         if 'track_form' in new and new['track_form'] not in TRACK_FORMS:
             return reject(f'track_form must be one of {TRACK_FORMS}, got {new["track_form"]!r}')
-        try:
-            if all(k in new for k in ('warn_fraction', 'clear_fraction', 'hold_time_s')):
-                compliance.check_hysteresis(new['warn_fraction'], new['clear_fraction'],
-                                            new['hold_time_s'])
-        except ValueError as error:
-            return reject(str(error))
-        if not hasattr(self, '_limits'):
+        if not hasattr(self, '_monitor'):
             return accept()
         try:
-            limits = self._make_limits(new)
+            settings = settings_of(new)
         except ValueError as error:
             return reject(str(error))
         changed = [p.name for p in parameters if p.name in LIVE]
         self._p.update(new)
-        self._limits = limits
-        self._hysteresis.configure(new['warn_fraction'], new['clear_fraction'],
-                                   new['hold_time_s'])
-        if 'lowpass' in changed:
-            self._filter = None
+        self._monitor.configure(settings)
         if changed:
+            limits = settings.limits
             self.get_logger().info(
                 f'parameters changed ({", ".join(changed)}): limits '
                 f'{limits.acceleration_limit_m_per_s2:g} m/s^2, '
@@ -221,175 +228,104 @@ class ComplianceMonitor(Node):
 
     # -------------------------------------------------------------------------------- input
 
-    def _received(self) -> None:
-        self.samples_received += 1
-        self._last_rx_ns = self.get_clock().now().nanoseconds
-
-    def _filtered(self, sample_ns: int, value: float) -> float:
-        if not self._p['lowpass']:
-            return value
-        previous = self._last_acc_ns
-        self._last_acc_ns = sample_ns
-        if previous is None or sample_ns <= previous:
-            if previous is not None and self._filter is not None:
-                self._filter.reset()
-            return value if self._filter is None else float(self._filter(value)[0])
-        rate = conv.NS_PER_S / (sample_ns - previous)
-        if self._filter is None or abs(rate / self._filter.sample_rate_hz - 1.0) > 0.05:
-            try:
-                self._filter = compliance.LowPassFilter(self._cutoff_hz, rate,
-                                                        self._p['lowpass_order'])
-                self.get_logger().info(f'low-pass at {self._cutoff_hz:.1f} Hz for samples at '
-                                       f'{rate:.1f} Hz')
-            except ValueError as error:
-                self.get_logger().warning(f'low-pass not applied: {error}',
-                                          throttle_duration_sec=10.0)
-                return value
-        return float(self._filter(value)[0])
+    def _now_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
 
     def _on_acceleration(self, msg: Imu) -> None:
         sample_ns, value = conv.acceleration_from_msg(msg)
-        value = self._filtered(sample_ns, value)
-        self._received()
-        self._last_stamp_ns['acceleration'] = max(self._last_stamp_ns['acceleration'], sample_ns)
-        self._ratio_a = abs(value) / self._limits.acceleration_limit_m_per_s2
-        self._report_acc.update(value, conv.ns_to_s(sample_ns))
-        for window in self._windows:
-            if window.passage.first_entry_ns <= sample_ns <= window.end_ns:
-                window.acceleration.update(value, conv.ns_to_s(sample_ns))
-        self._update_level(sample_ns)
+        before = self._monitor.level
+        reason = self._monitor.on_acceleration(sample_ns, value, self._now_ns())
+        if reason is not None:
+            self.get_logger().warning(reason, throttle_duration_sec=1.0)
+        self._after_input(before)
 
     def _on_displacement(self, msg: PointStamped) -> None:
         sample_ns, value = conv.displacement_from_msg(msg)
-        self._received()
-        self._last_stamp_ns['displacement'] = max(self._last_stamp_ns['displacement'], sample_ns)
-        self._ratio_w = abs(value) / self._limits.displacement_limit_m
-        self._report_disp.update(value, conv.ns_to_s(sample_ns))
-        for window in self._windows:
-            if window.passage.first_entry_ns <= sample_ns <= window.end_ns:
-                window.displacement.update(value, conv.ns_to_s(sample_ns))
-        self._update_level(sample_ns)
+        before = self._monitor.level
+        reason = self._monitor.on_displacement(sample_ns, value, self._now_ns())
+        if reason is not None:
+            self.get_logger().warning(reason, throttle_duration_sec=1.0)
+        self._after_input(before)
 
-    def _update_level(self, sample_ns: int) -> None:
-        if self.level == Level.STALE:
-            self._hysteresis.reset()
-        ratio = max(self._ratio_a, self._ratio_w)
-        level = self._hysteresis.update(ratio, conv.ns_to_s(sample_ns))
-        if level != self.level:
-            self._set_level(level, f'utilisation {100 * ratio:.1f} % of the governing limit')
-
-    def _set_level(self, level: Level, message: str) -> None:
-        self.get_logger().info(f'level {self.level.name} -> {level.name}: {message}')
-        self.level = level
-        self._message = message
-        self._publish_status()
+    def _after_input(self, level_before) -> None:
+        for notice in self._monitor.notices:
+            self.get_logger().info(notice)
+        self._monitor.notices.clear()
+        if self._monitor.level != level_before:
+            self.get_logger().info(f'level {level_before.name} -> {self._monitor.level.name}: '
+                                   f'{self._monitor.message}')
+            self._publish_status()
 
     # ------------------------------------------------------------------------------ periodic
 
     def _on_check(self) -> None:
-        now_ns = self.get_clock().now().nanoseconds
-        if self.level != Level.STALE:
-            age = None if self._last_rx_ns is None else (now_ns - self._last_rx_ns) / 1e9
-            if age is None or age > self._p['stale_timeout_s'] or age < 0.0:
-                self._set_level(Level.STALE, f'no sample for {self._p["stale_timeout_s"]:g} s')
-        wait_ns = conv.s_to_ns(self._p['peaks_wait_s'])
-        streams_done = min(self._last_stamp_ns.values())
-        for window in list(self._windows):
-            # judge from the streams only once both have delivered past the window (samples
-            # lag the clock) or have gone stale; the exact peaks may still come meanwhile
-            if now_ns >= window.end_ns + wait_ns and (
-                    streams_done >= window.end_ns or self.level == Level.STALE):
-                self._close_window(window, None)
+        before = self._monitor.level
+        self._publish_verdicts(self._monitor.check(self._now_ns()))
+        self._after_input(before)
 
     def _on_diagnostic_period(self) -> None:
         self._publish_status()
-        self._report_acc = compliance.PeakTracker()
-        self._report_disp = compliance.PeakTracker()
+        self._monitor.reset_report()
 
     def _publish_status(self) -> None:
-        now_ns = self.get_clock().now().nanoseconds
-        age = ('nan' if self._last_rx_ns is None
-               else conv.number((now_ns - self._last_rx_ns) / conv.NS_PER_S))
-        limits = self._limits
-        values = (
-            ('Peak acceleration since last report (m/s^2)', conv.number(self._report_acc.peak)),
-            ('Peak displacement since last report (m)', conv.number(self._report_disp.peak)),
-            ('Acceleration limit (m/s^2)', conv.number(limits.acceleration_limit_m_per_s2)),
-            ('Displacement limit (m)', conv.number(limits.displacement_limit_m)),
-            ('Utilisation (% of limit)',
-             conv.number(100.0 * max(self._ratio_a, self._ratio_w))),
-            ('Warn fraction (-)', conv.number(self._p['warn_fraction'])),
-            ('Track form', self._p['track_form']),
-            ('Low-pass cutoff (Hz)',
-             conv.number(self._cutoff_hz) if self._p['lowpass'] else 'off'),
-            ('Time since last sample (s)', age),
-            ('Samples received', str(self.samples_received)),
-            ('Verdicts', str(self.verdicts_published)),
-        )
-        report = conv.StatusReport(STATUS_NAME, self.level, self._message, values)
+        now_ns = self._now_ns()
+        report = conv.StatusReport(STATUS_NAME, self._monitor.level, self._monitor.message,
+                                   self._monitor.status_values(now_ns))
         self._diag_pub.publish(conv.status_msg([report], now_ns))
 
     # ----------------------------------------------------------------------------- passages
 
     def _on_passage(self, msg: JointState) -> None:
+        before = self._monitor.level
         try:
-            passage = conv.passage_from_msg(msg)
+            description = conv.passage_from_msg(msg)
+            train = description.train
+            passage = Passage.of(train.name, description.first_entry_ns,
+                                 description.speed_m_per_s, train.axle_offsets_m,
+                                 train.axle_loads_n)
         except ValueError as error:
-            self.get_logger().warning(f'passage description ignored: {error}')
+            self._monitor.reject_passage()
+            self.get_logger().warning(f'passage description rejected: {error}')
             return
-        if any(w.passage.first_entry_ns == passage.first_entry_ns for w in self._windows):
-            return
-        duration_s = (passage.train.length_m + self._span_m) / passage.speed_m_per_s
-        window = _Window(passage, passage.first_entry_ns + conv.s_to_ns(duration_s)
-                         + self._tail_ns)
-        self._windows.append(window)
-        exact = self._exact.get(passage.first_entry_ns)
-        if exact is not None and self._p['use_exact_peaks']:
-            self._close_window(window, exact)
+        self._publish_verdicts(self._monitor.on_passage(passage, self._now_ns()))
+        self._after_input(before)
+
+    def _on_axle_event(self, msg: JointState) -> None:
+        try:
+            events = conv.axle_events_from_msg(msg)
+        except ValueError:
+            return          # the simulator logs and counts malformed events
+        for event in events:
+            self._monitor.on_axle_event(event.train, event.axle_index, event.stamp_ns)
 
     def _on_exact_peaks(self, msg: DiagnosticArray) -> None:
+        before = self._monitor.level
         try:
             report = conv.passage_peaks_from_msg(msg)
         except ValueError as error:
-            self.get_logger().warning(f'passage peaks ignored: {error}')
+            self._monitor.rejected_peaks += 1
+            self.get_logger().warning(f'passage peaks rejected: {error}')
             return
-        self._exact[report.first_entry_ns] = report
-        while len(self._exact) > EXACT_PEAKS_MEMORY:
-            self._exact.pop(next(iter(self._exact)))
-        if not self._p['use_exact_peaks']:
-            return
-        for window in list(self._windows):
-            if window.passage.first_entry_ns == report.first_entry_ns:
-                self._close_window(window, report)
+        p = report.peaks
+        peaks = ExactPeaks(report.train, report.first_entry_ns, p.peak_acceleration_m_per_s2,
+                           p.time_of_peak_acceleration_s, p.peak_displacement_m,
+                           report.axles_seen, report.axles_expected, report.incomplete_reason)
+        self._publish_verdicts(self._monitor.on_exact_peaks(peaks, self._now_ns()))
+        self._after_input(before)
 
-    def _close_window(self, window: _Window, exact: Optional[conv.PassagePeaksReport]) -> None:
-        self._windows.remove(window)
-        passage = window.passage
-        if exact is None and self._p['use_exact_peaks']:
-            exact = self._exact.get(passage.first_entry_ns)
-        if exact is not None:
-            p = exact.peaks
-            verdict = compliance.passage_verdict(
-                passage.train.name, passage.speed_kmh, p.peak_acceleration_m_per_s2,
-                p.time_of_peak_acceleration_s, p.peak_displacement_m, self._limits, 'exact')
-        elif window.acceleration.count and window.displacement.count:
-            verdict = compliance.passage_verdict(
-                passage.train.name, passage.speed_kmh, window.acceleration.peak,
-                window.acceleration.time_s, window.displacement.peak, self._limits,
-                'stream (low-passed)' if self._p['lowpass'] else 'stream')
-        else:
-            self.get_logger().warning(
-                f'no samples and no exact peaks for the passage of {passage.train.name} at '
-                f'{conv.ns_to_s(passage.first_entry_ns):.3f} s: no verdict')
-            return
-        self._verdict_pub.publish(conv.verdict_msg(verdict, passage.first_entry_ns))
-        self.verdicts_published += 1
-        self.get_logger().info(
-            f'verdict {"pass" if verdict.passed else "fail"}: {verdict.train} at '
-            f'{verdict.speed_kmh:.1f} km/h, peak acceleration '
-            f'{verdict.peak_acceleration_m_per_s2:.3f} m/s^2 (limit '
-            f'{verdict.acceleration_limit_m_per_s2:g}), peak displacement '
-            f'{1e3 * verdict.peak_displacement_m:.2f} mm ({verdict.peak_source})')
+    def _publish_verdicts(self, judgements: list[Judgement]) -> None:
+        for judgement in judgements:
+            verdict = judgement.verdict
+            self._verdict_pub.publish(conv.verdict_msg(verdict, judgement.first_entry_ns))
+            text = (f'verdict {verdict.outcome}: {verdict.train} at '
+                    f'{verdict.speed_kmh:.1f} km/h, peak acceleration '
+                    f'{verdict.peak_acceleration_m_per_s2:.3f} m/s^2 (limit '
+                    f'{verdict.acceleration_limit_m_per_s2:g}), peak displacement '
+                    f'{1e3 * verdict.peak_displacement_m:.2f} mm ({verdict.peak_source})')
+            if verdict.complete:
+                self.get_logger().info(text)
+            else:
+                self.get_logger().warning(f'{text}; {verdict.incomplete_reason}')
 
 
 def main(args=None) -> None:

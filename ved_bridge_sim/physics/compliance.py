@@ -120,7 +120,16 @@ class HysteresisLevel:
         return Level.OK
 
     def update(self, ratio: float, time_s: float) -> Level:
-        """Feed one utilisation ratio at ``time_s`` [s]; returns the (possibly new) level."""
+        """
+        Feed one utilisation ratio at ``time_s`` [s]; returns the (possibly new) level.
+
+        A non-finite ratio or time is no evidence either way: the level stays and its hold
+        restarts (a NaN never lowers a level).
+
+        """
+        if not (math.isfinite(ratio) and math.isfinite(time_s)):
+            self._below_since_s = None
+            return self.level
         raw = self.raw_level(ratio)
         if raw >= self.level:
             self.level = raw
@@ -139,8 +148,18 @@ class HysteresisLevel:
             self._below_since_s = None
         return self.level
 
+    def interrupt(self) -> None:
+        """
+        Restart the hold, keeping the level (after a gap in the data or a clock reset).
+
+        A level lowers only after ``hold_time_s`` of samples below its clear level; a time
+        without samples is not such a time.
+
+        """
+        self._below_since_s = None
+
     def reset(self) -> None:
-        """Back to OK (after a STALE period or a clock reset)."""
+        """Back to OK (forget the past: only for a deck known to be at rest)."""
         self.level = Level.OK
         self._below_since_s = None
 
@@ -202,16 +221,25 @@ def lowpass_cutoff_hz(first_frequency_hz: float, third_frequency_hz: float) -> f
 
 
 class PeakTracker:
-    """Largest |value| seen and its time (the value's sign is kept in ``signed_value``)."""
+    """
+    Largest |value| seen and its time (the value's sign is kept in ``signed_value``).
+
+    Non-finite values are not taken: they are counted in ``rejected``.
+
+    """
 
     def __init__(self) -> None:
         self.peak = 0.0
         self.time_s = math.nan
         self.signed_value = 0.0
         self.count = 0
+        self.rejected = 0
 
     def update(self, value: float, time_s: float) -> None:
-        """Take one sample."""
+        """Take one sample (a non-finite one is counted in ``rejected`` and left out)."""
+        if not math.isfinite(value):
+            self.rejected += 1
+            return
         self.count += 1
         if abs(value) > self.peak or self.count == 1:
             self.peak = abs(value)
