@@ -1,0 +1,361 @@
+"""
+The compliance monitor's rules without ROS (issue 9): admission of samples, staleness, the
+level, passage windows and their completeness, driven directly with integer-ns stamps.
+"""
+
+import math
+
+import pytest
+
+from ved_bridge_sim.live.monitor import ExactPeaks, LiveMonitor, MonitorSettings, Passage
+from ved_bridge_sim.physics.compliance import Level
+
+S = 1_000_000_000
+MS = 1_000_000
+PERIOD = 5 * MS                     # 200 Hz
+T0 = 1000 * S                       # a first entry well after time 0
+# bridge 1: span 30 m, limits 3.5 m/s^2 and 30 / 600 = 0.05 m (ballasted, EN 1990 A2)
+A_LIM, W_LIM = 3.5, 0.05
+
+
+def monitor(**settings):
+    return LiveMonitor(MonitorSettings(span_m=30.0, first_frequency_hz=3.183, **settings))
+
+
+def feed(m, start_ns, end_ns, acc=0.5, disp=0.001, step_ns=PERIOD, lag_ns=0):
+    """Samples on both streams at [start, end) every step; values or functions of t [ns]."""
+    levels = []
+    for t in range(start_ns, end_ns, step_ns):
+        a = acc(t) if callable(acc) else acc
+        w = disp(t) if callable(disp) else disp
+        if a is not None:
+            m.on_acceleration(t, a, t + lag_ns)
+        if w is not None:
+            m.on_displacement(t, w, t + lag_ns)
+        levels.append(m.level)
+    return levels
+
+
+def one_axle_passage(first_ns=T0, speed_m_per_s=100.0):
+    # window: (0 + 30 m) / 100 m/s = 0.3 s on the deck + 2 / 3.183 Hz = 0.628 s of tail
+    return Passage.of('T', first_ns, speed_m_per_s, [0.0], [1e5])
+
+
+def window_end(passage):
+    return passage.window_end_ns(30.0, round(2.0 / 3.183 * S))
+
+
+def judge(m, passage, after_ns=3 * S):
+    """Every verdict of the monitor's check after the window and the wait."""
+    return m.check(window_end(passage) + after_ns)
+
+
+def values(m, now_ns):
+    return dict(m.status_values(now_ns))
+
+
+# ------------------------------------------------------------------------------- samples
+
+def test_nan_acceleration_does_not_hide_a_displacement_over_its_limit():
+    # the displacement at 120 % of L/600 is an ERROR whatever the acceleration sends
+    m = monitor()
+    levels = feed(m, T0, T0 + S // 2, acc=math.nan, disp=1.2 * W_LIM)
+    assert levels[-1] == Level.ERROR
+    v = values(m, T0 + S // 2)
+    assert v['Rejected acceleration samples'] == str(len(levels))
+    assert v['Non-finite samples'] == str(len(levels))
+    assert v['Rejected displacement samples'] == '0'
+    # after the stale time the acceleration is a data fault, but the exceedance stays ERROR
+    levels = feed(m, T0 + S // 2, T0 + 4 * S, acc=math.nan, disp=1.2 * W_LIM)
+    assert set(levels) == {Level.ERROR}
+    assert 'data fault: no valid acceleration sample for 2 s' in m.message
+
+
+def test_a_sensor_sending_only_nan_never_clears_an_error():
+    m = monitor(hold_time_s=1.0, stale_timeout_s=2.0)
+    assert feed(m, T0, T0 + S // 2, acc=1.5 * A_LIM)[-1] == Level.ERROR
+    levels = feed(m, T0 + S // 2, T0 + 4 * S, acc=math.nan, disp=math.nan)
+    # NaN is not a sample: ERROR until the stale time, then STALE (a data fault), never OK
+    assert Level.OK not in levels and levels[-1] == Level.STALE
+    assert levels.index(Level.STALE) == pytest.approx((2 * S) // PERIOD, abs=2)
+    assert m.message.startswith('data fault: no valid acceleration sample for 2 s')
+    assert m.gates['acceleration'].stale(T0 + 4 * S, 2 * S)
+    # valid low samples again: the ERROR still needs hold_time_s of them to clear
+    levels = feed(m, T0 + 4 * S, T0 + 6 * S, acc=0.1)
+    first_ok = levels.index(Level.OK)
+    assert set(levels[:first_ok]) == {Level.ERROR}
+    assert first_ok * PERIOD == pytest.approx(S, abs=2 * PERIOD)
+
+
+def test_a_sample_stamped_ahead_does_not_bypass_the_hold():
+    for bound_s in (2.0, 10.0):
+        m = monitor(hold_time_s=1.0, future_bound_s=bound_s)
+        assert feed(m, T0, T0 + S // 2, acc=1.5 * A_LIM)[-1] == Level.ERROR
+        low_start = T0 + S // 2
+        feed(m, low_start, low_start + S // 10, acc=0.1)          # 0.1 s below the clear level
+        now = low_start + S // 10
+        reason = m.on_acceleration(now + 5 * S, 0.1, now)            # stamped 5 s ahead
+        m.on_displacement(now + 5 * S, 0.001, now)
+        assert m.level == Level.ERROR, bound_s
+        if bound_s < 5.0:
+            assert reason == (f'acceleration sample stamped {(now + 5 * S) / S:.9f} s '
+                              f'rejected: header.stamp must be at most future_bound_s = 2 s '
+                              f'ahead of the clock, got 5.000 s ahead')
+            assert values(m, now)['Samples stamped ahead of the clock'] == '2'
+        else:
+            assert reason is None          # within the bound: on the clock's time, not 5 s on
+        # the next samples: ERROR until 1 s of clock below the clear level
+        levels = feed(m, now + PERIOD, now + 2 * S, acc=0.1)
+        assert levels[int(0.8 * S) // PERIOD] == Level.ERROR
+
+
+def test_duplicate_backward_and_zero_stamps_are_rejected_and_counted():
+    m = monitor()
+    feed(m, T0, T0 + 10 * PERIOD)
+    last = T0 + 9 * PERIOD
+    gate = m.gates['acceleration']
+    assert gate.accepted == 10
+    assert m.on_acceleration(last, 3.0, last) == (
+        f'acceleration sample stamped {last / S:.9f} s rejected: header.stamp must be after '
+        f'the last accepted one ({last / S:.9f} s), got a duplicate stamp')
+    assert 'got a backward stamp' in m.on_acceleration(last - PERIOD, 3.0, last)
+    assert m.on_acceleration(0, 3.0, last).endswith('header.stamp must be positive, got 0 ns')
+    assert m.on_displacement(-5, 0.01, last).endswith('header.stamp must be positive, got -5 ns')
+    assert 'point.z must be finite, got inf' in m.on_displacement(last + PERIOD, math.inf, last)
+    assert gate.accepted == 10 and m.gates['displacement'].accepted == 10
+    assert gate.rejected == {'non-finite': 0, 'stamp not positive': 1, 'out of order': 2,
+                             'future': 0}
+    v = values(m, last)
+    assert v['Rejected acceleration samples'] == '3'
+    assert v['Rejected displacement samples'] == '2'
+    assert v['Out-of-order samples (duplicate or backward)'] == '2'
+    assert v['Samples stamped <= 0'] == '2'
+    assert v['Samples received'] == '25' and v['Samples accepted'] == '20'
+    # the refused samples (3.0 m/s^2) raised nothing
+    assert m.level == Level.OK and v['Peak acceleration since last report (m/s^2)'] == '0.5'
+
+
+def test_nan_samples_do_not_count_as_received_for_staleness():
+    m = monitor(stale_timeout_s=0.5)
+    assert feed(m, T0, T0 + S // 10)[-1] == Level.OK
+    levels = feed(m, T0 + S // 10, T0 + S, acc=math.nan, disp=math.nan)
+    assert levels[-1] == Level.STALE and Level.OK in levels
+    v = values(m, T0 + S)
+    assert float(v['Time since last sample (s)']) == pytest.approx(0.9, abs=0.01)
+
+
+# ------------------------------------------------------------------------ stream windows
+
+def test_a_whole_stream_gives_a_complete_verdict():
+    # grid phase: the first sample in the window 1 ns short of a period after the first entry
+    m = monitor(use_exact_peaks=False)
+    passage = one_axle_passage(T0 + 1)
+    assert m.on_passage(passage, T0 - S) == []
+    end = window_end(passage)
+    feed(m, T0 - S, end + 10 * PERIOD,
+         acc=lambda t: 2.0 if t == T0 + 100 * PERIOD else 0.5)
+    (judged,) = judge(m, passage)
+    v = judged.verdict
+    assert v.outcome == 'pass' and v.complete and v.rejected_samples == 0, v.incomplete_reason
+    assert v.peak_acceleration_m_per_s2 == 2.0 and v.peak_source == 'stream'
+    assert judged.first_entry_ns == T0 + 1
+    assert m.open_windows == 0 and judge(m, passage) == []
+
+
+def test_a_nan_dropout_over_the_peak_makes_the_stream_verdict_incomplete():
+    # 1 s of NaN over the 6 m/s^2 peak: the old monitor passed the passage at 1.0 m/s^2
+    m = monitor(use_exact_peaks=False)
+    passage = Passage.of('T', T0, 20.0, [0.0, 10.0], [1e5, 1e5])   # 2 s on the deck
+
+    def acc(t):
+        # the true signal has its 6 m/s^2 peak at T0 + 1 s; the sensor sends NaN around it
+        return math.nan if T0 + S // 2 <= t < T0 + 3 * S // 2 else 1.0
+
+    m.on_passage(passage, T0 - S)
+    feed(m, T0 - S // 10, window_end(passage) + 10 * PERIOD, acc=acc,
+         disp=lambda t: math.nan if t == T0 + S else 0.001)
+    (judged,) = judge(m, passage)
+    v = judged.verdict
+    assert v.outcome == 'incomplete' and not v.passed and v.level == Level.WARN
+    assert v.peak_acceleration_m_per_s2 == 1.0
+    assert v.rejected_samples == 200 + 1
+    assert v.incomplete_reason == ('gap of 1.00 s in acceleration; 200 rejected acceleration '
+                                   'samples in the window; 1 rejected displacement samples in '
+                                   'the window')
+
+
+@pytest.mark.parametrize('start_after_s, reason', [
+    (4.5, 'acceleration stream starts 4.50 s after the first entry'),
+    (0.02, 'acceleration stream starts 0.020 s after the first entry'),
+])
+def test_a_stream_starting_after_the_first_entry_is_incomplete(start_after_s, reason):
+    # the simulator started after the passage began: the old monitor passed it at 0.000
+    m = monitor(use_exact_peaks=False)
+    passage = Passage.of('T', T0, 40.0, [0.0, 100.0, 200.0], [1e5] * 3)   # 5.75 s on the deck
+    m.on_passage(passage, T0 - S)
+    start = T0 + round(start_after_s * S)
+    feed(m, T0 - S, window_end(passage) + 10 * PERIOD,
+         acc=lambda t: 0.0 if t >= start else None, disp=0.0)
+    (judged,) = judge(m, passage)
+    assert judged.verdict.outcome == 'incomplete'
+    assert judged.verdict.incomplete_reason == reason
+
+
+def test_a_stream_that_stops_in_the_passage_is_incomplete():
+    # the simulator killed 1 s into a passage: judged once its streams are stale
+    m = monitor(use_exact_peaks=False, stale_timeout_s=2.0, peaks_wait_s=1.0)
+    passage = Passage.of('T', T0, 40.0, [0.0, 100.0, 200.0], [1e5] * 3)
+    m.on_passage(passage, T0 - S)
+    feed(m, T0 - S, T0 + S, acc=1.58)
+    end = window_end(passage)
+    assert m.check(end + S - 1) == []                       # waiting for exact peaks
+    (judged,) = m.check(end + S)                            # streams stale long since
+    v = judged.verdict
+    assert v.outcome == 'incomplete' and v.peak_acceleration_m_per_s2 == 1.58
+    last = T0 + S - PERIOD
+    assert v.incomplete_reason == (
+        f'acceleration stream ends {(end - last) / S:.2f} s before the window end; '
+        f'displacement stream ends {(end - last) / S:.2f} s before the window end')
+
+
+def test_a_missing_stream_is_an_incomplete_verdict_not_none():
+    m = monitor(use_exact_peaks=False)
+    passage = one_axle_passage()
+    m.on_passage(passage, T0 - S)
+    feed(m, T0 - S, window_end(passage) + 10 * PERIOD, disp=None)
+    (judged,) = judge(m, passage)
+    v = judged.verdict
+    assert v.incomplete_reason == 'displacement stream missing'
+    assert math.isnan(v.peak_displacement_m) and v.outcome == 'incomplete'
+    # neither stream, nor exact peaks: still a verdict, incomplete
+    m = monitor()
+    m.on_passage(passage, T0 - S)
+    (judged,) = judge(m, passage)
+    assert judged.verdict.incomplete_reason == ('acceleration stream missing; displacement '
+                                                'stream missing')
+
+
+def test_axle_events_short_of_the_description_make_the_stream_verdict_incomplete():
+    # the train publisher killed after 13 of 38 axles: the streams cover the window, but
+    # only 13 axles crossed
+    passage = Passage.of('HSLM-A8', T0, 80.0, [2.0 * k for k in range(38)], [1.7e5] * 38)
+    for require, sent, reason in ((False, 13, 'axle events of 13 of 38 axles'),
+                                  (False, 0, ''),
+                                  (True, 0, 'axle events of 0 of 38 axles'),
+                                  (True, 38, '')):
+        m = monitor(use_exact_peaks=False, require_axle_events=require)
+        m.on_passage(passage, T0 - S)
+        for k in range(1, sent + 1):
+            m.on_axle_event('HSLM-A8', k, passage.first_entry_ns + k * 25 * MS)
+        m.on_axle_event('other', 14, T0 + S)                 # not this train: not counted
+        feed(m, T0 - S, window_end(passage) + 10 * PERIOD)
+        (judged,) = judge(m, passage)
+        assert judged.verdict.incomplete_reason == reason, (require, sent)
+        assert judged.verdict.outcome == ('incomplete' if reason else 'pass')
+
+
+# --------------------------------------------------------------------------- exact peaks
+
+def exact(**kw):
+    base = dict(train='HSLM-A8', first_entry_ns=T0, peak_acceleration_m_per_s2=2.997,
+                time_of_peak_acceleration_s=T0 / S + 3.0, peak_displacement_m=0.01)
+    base.update(kw)
+    return ExactPeaks(**base)
+
+
+@pytest.mark.parametrize('peaks, reason', [
+    (exact(axles_seen=13, axles_expected=38,
+           incomplete_reason='saw 13 of 38 axles (no axle for passage_gap_s = 2 s)'),
+     'saw 13 of 38 axles (no axle for passage_gap_s = 2 s)'),
+    (exact(axles_seen=13, axles_expected=38), 'exact peaks of 13 of 38 axles'),
+    (exact(axles_seen=13, axles_expected=13),
+     'exact peaks expect 13 axles, the passage has 38; exact peaks of 13 of 38 axles'),
+    (exact(train='HSLM-A1', axles_seen=38, axles_expected=38),
+     "exact peaks are of train 'HSLM-A1', the passage of 'HSLM-A8'"),
+    (exact(peak_acceleration_m_per_s2=math.nan),
+     'exact peaks not finite: nan m/s^2, 0.01 m'),
+    (exact(axles_seen=38, axles_expected=38), ''),
+    (exact(), ''),             # a simulator that does not report axles: its own word
+])
+def test_exact_peaks_of_a_partial_passage_give_an_incomplete_verdict(peaks, reason):
+    passage = Passage.of('HSLM-A8', T0, 80.0, [2.0 * k for k in range(38)], [1.7e5] * 38)
+    for peaks_first in (False, True):
+        m = monitor()
+        out = m.on_exact_peaks(peaks, T0) if peaks_first else m.on_passage(passage, T0)
+        assert out == []
+        (judged,) = m.on_passage(passage, T0) if peaks_first else m.on_exact_peaks(peaks, T0)
+        v = judged.verdict
+        assert v.incomplete_reason == reason and v.peak_source == 'exact'
+        assert v.outcome == ('incomplete' if reason else 'pass')
+
+
+# ------------------------------------------------------------------------------ passages
+
+@pytest.mark.parametrize('args, message', [
+    (dict(speed_m_per_s=0.0), 'speed must be finite and in [0.277778, 277.778] m/s, got 0.0'),
+    (dict(speed_m_per_s=math.nan), 'speed must be finite and in [0.277778, 277.778] m/s, '
+                                   'got nan'),
+    (dict(speed_m_per_s=-50.0), 'speed must be finite and in'),
+    (dict(first_entry_ns=0), 'first entry stamp must be a positive number of ns, got 0'),
+    (dict(axle_offsets_m=[0.0, math.inf], axle_loads_n=[1e5, 1e5]),
+     'offset of axle 2 must be finite and in [0, 5000] m, got inf'),
+    (dict(axle_offsets_m=[0.0, 5.0, 3.0], axle_loads_n=[1e5] * 3),
+     'offset of axle 3 must be >= that of axle 2 (5.0 m), got 3.0 m'),
+    (dict(axle_offsets_m=[], axle_loads_n=[]), 'axle count must be finite and in [1, 1000]'),
+    (dict(axle_loads_n=[math.nan]), 'load of axle 1 must be finite and in [1, 1e+06] N'),
+    (dict(train=''), 'train name must not be empty'),
+])
+def test_bad_passages_are_refused_with_the_field_value_and_rule(args, message):
+    base = dict(train='T', first_entry_ns=T0, speed_m_per_s=50.0, axle_offsets_m=[0.0],
+                axle_loads_n=[1e5])
+    base.update(args)
+    with pytest.raises(ValueError) as error:
+        Passage.of(**base)
+    assert message in str(error.value)
+
+
+def test_open_windows_are_bounded_and_shed_with_incomplete_verdicts():
+    m = monitor(max_open_windows=8)
+    shed = []
+    for k in range(4000):
+        shed += m.on_passage(one_axle_passage(T0 + k * S), T0)
+    assert m.open_windows == 8 and m.passages_shed == 4000 - 8 == len(shed)
+    assert shed[0].first_entry_ns == T0 and shed[-1].first_entry_ns == T0 + (4000 - 9) * S
+    assert {j.verdict.outcome for j in shed} == {'incomplete'}
+    assert shed[0].verdict.incomplete_reason.startswith(
+        'shed: more than max_open_windows = 8 passages open; acceleration stream missing')
+    v = values(m, T0)
+    assert v['Passages shed'] == '3992' and v['Open passage windows'] == '8'
+    # a passage seen again (a latched description re-sent) is not judged twice
+    assert m.on_passage(one_axle_passage(T0 + 3999 * S), T0) == []
+    assert m.on_passage(one_axle_passage(T0 + 3990 * S), T0) == []
+    assert m.open_windows == 8
+
+
+def test_the_clock_going_back_judges_open_passages_and_restarts_the_streams():
+    m = monitor(use_exact_peaks=False)
+    passage = one_axle_passage()
+    m.on_passage(passage, T0 - S)
+    feed(m, T0 - S, T0 + S // 10)
+    m.on_acceleration(T0 // 2, 0.5, T0 // 2)           # the clock and the stamps restart
+    (judged,) = m.check(T0 // 2)
+    assert judged.verdict.incomplete_reason.startswith(
+        f'clock went back from {(T0 + S // 10 - PERIOD) / S:.3f} s to {T0 / 2 / S:.3f} s')
+    assert m.clock_resets == 1 and m.open_windows == 0
+    assert m.gates['acceleration'].last_stamp_ns == T0 // 2      # admitted after the reset
+    assert m.on_acceleration(T0 // 2 + PERIOD, 0.5, T0 // 2 + PERIOD) is None
+    assert m.notices and 'clock went back' in m.notices[0]
+
+
+def test_settings_refuse_bad_values_naming_them():
+    with pytest.raises(ValueError, match=r'future_bound_s must be finite and in \[0, 3600\] s, '
+                                         r'got -1.0'):
+        MonitorSettings(future_bound_s=-1.0)
+    with pytest.raises(ValueError, match='max_open_windows must be an integer >= 1, got 0'):
+        MonitorSettings(max_open_windows=0)
+    with pytest.raises(ValueError, match='max_gap_periods must be >= 1'):
+        MonitorSettings(max_gap_periods=0.5)
+    with pytest.raises(ValueError, match='track_form must be one of'):
+        MonitorSettings(track_form='gravel')
+    with pytest.raises(ValueError, match='span_m must be positive and finite, got nan'):
+        MonitorSettings(span_m=math.nan)
