@@ -77,3 +77,24 @@ def test_verdict_margins_and_pass():
     assert not fail.passed and fail.acceleration_margin_m_per_s2 == pytest.approx(3.5 - 7.54)
     ok = compliance.passage_verdict('HSLM-A8', 286.5, 3.19, 4.7, 0.0126, limits)
     assert ok.passed and ok.displacement_margin_m == pytest.approx(0.05 - 0.0126)
+
+
+def test_nan_never_lowers_a_level_or_makes_a_peak():
+    machine = compliance.HysteresisLevel(0.8, 0.9, hold_time_s=1.0)
+    assert machine.update(1.5, 0.0) == Level.ERROR
+    assert machine.update(0.1, 0.5) == Level.ERROR          # below the clear level from 0.5 s
+    # NaN is no evidence: the level stays and the hold restarts (it would have cleared at 1.5)
+    assert machine.update(math.nan, 1.0) == Level.ERROR
+    assert machine.update(0.1, 1.5) == Level.ERROR
+    assert machine.update(0.1, 2.4) == Level.ERROR
+    assert machine.update(0.1, 2.5) == Level.OK             # 1 s below from 1.5 s
+    assert machine.update(0.1, math.nan) == Level.OK
+    machine.update(1.5, 3.0)
+    machine.update(0.1, 3.1)
+    machine.interrupt()                                      # a gap in the data
+    assert machine.update(0.1, 4.2) == Level.ERROR and machine.update(0.1, 5.2) == Level.OK
+    tracker = compliance.PeakTracker()
+    for value in (math.nan, 1.0, -2.0, math.inf, 0.5):
+        tracker.update(value, 0.0)
+    assert tracker.peak == 2.0 and tracker.signed_value == -2.0
+    assert tracker.count == 3 and tracker.rejected == 2

@@ -1,0 +1,135 @@
+"""
+The compliance monitor node on bad and partial input (issue 9) and on a scenario (issue 10):
+in-process nodes with a private context; the rules themselves are test_live_monitor.py.
+"""
+
+import math
+
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+
+from ved_bridge_sim.nodes import conversions as conv
+from ved_bridge_sim.nodes import topics
+from ved_bridge_sim.nodes.compliance_monitor import ComplianceMonitor, STATUS_NAME
+from ved_bridge_sim.nodes.probe import GraphProbe, spin_until
+from ved_bridge_sim.physics.bridge import bridge_preset
+from ved_bridge_sim.physics.compliance import Level
+from ved_bridge_sim.physics.solver import PassagePeaks
+from ved_bridge_sim.physics.trains import hslm_a
+
+FIRST_NS = 1_700_000_000 * 1_000_000_000
+
+
+@pytest.fixture
+def nodes(context):
+    executor = SingleThreadedExecutor(context=context)
+    made = []
+
+    def add(factory, **params):
+        node = factory(context=context,
+                       parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
+        made.append(node)
+        executor.add_node(node)
+        return node
+
+    add.executor = executor
+    add.spin_until = lambda condition, timeout_s=10.0: spin_until(executor, condition,
+                                                                  timeout_s)
+    yield add
+    for node in made:
+        node.destroy_node()
+    executor.shutdown()
+
+
+def _tester(context):
+    node = rclpy.create_node('monitor_tester', context=context)
+    passage = node.create_publisher(topics.PASSAGE.msg_type, topics.PASSAGE.name,
+                                    topics.PASSAGE.qos)
+    peaks = node.create_publisher(topics.PASSAGE_PEAKS.msg_type, topics.PASSAGE_PEAKS.name,
+                                  topics.PASSAGE_PEAKS.qos)
+    return node, passage, peaks
+
+
+def _passage_msg(speed_m_per_s, first_ns=FIRST_NS):
+    description = conv.PassageDescription(hslm_a('A8'), first_ns, 80.0)
+    msg = conv.passage_msg(description)
+    msg.velocity = [speed_m_per_s] * len(msg.velocity)
+    return msg
+
+
+@pytest.mark.parametrize('speed', [0.0, math.nan])
+def test_a_bad_latched_passage_is_rejected_and_the_monitor_lives(context, nodes, capfd, speed):
+    # the description is latched: a monitor started after it gets it at once (a restarted
+    # monitor crashed on it again and again)
+    tester, passage_pub, _ = _tester(context)
+    nodes(lambda **kw: tester)
+    passage_pub.publish(_passage_msg(speed))
+    monitor = nodes(ComplianceMonitor, diagnostic_period_s=0.1)
+    probe = nodes(GraphProbe, streams=False)
+
+    def rejected():
+        values = probe.status_values(STATUS_NAME)
+        return values is not None and values['Rejected passages'] == '1'
+
+    assert nodes.spin_until(rejected)
+    err = capfd.readouterr().err
+    assert (f'passage description rejected: speed must be finite and in [0.277778, 277.778] '
+            f'm/s, got {speed!r}') in err
+    # alive, and a valid passage after it is judged: long past, with no stream, incomplete
+    passage_pub.publish(_passage_msg(80.0, FIRST_NS + 10**9))
+    assert nodes.spin_until(lambda: probe.verdicts)
+    (verdict, first_ns), = probe.verdicts
+    assert first_ns == FIRST_NS + 10**9 and verdict.outcome == 'incomplete'
+    assert verdict.incomplete_reason == ('acceleration stream missing; displacement stream '
+                                         'missing')
+    assert monitor.level == Level.STALE
+
+
+def test_a_partial_peaks_report_gives_an_incomplete_verdict(context, nodes):
+    # the train publisher killed after 13 of 38 axles: the simulator's peaks of 13 axles
+    # (2.997 m/s^2, under the 3.5 limit) used to pass
+    tester, passage_pub, peaks_pub = _tester(context)
+    nodes(lambda **kw: tester)
+    nodes(ComplianceMonitor, scenario_file='bridge_1.yaml')
+    probe = nodes(GraphProbe, streams=False)
+    assert nodes.spin_until(lambda: passage_pub.get_subscription_count() >= 2
+                            and peaks_pub.get_subscription_count() >= 1)
+    passage_pub.publish(_passage_msg(80.0))
+    reason = 'saw 13 of 38 axles (no axle for passage_gap_s = 2 s)'
+    report = conv.PassagePeaksReport(
+        'HSLM-A8', 286.5, FIRST_NS,
+        PassagePeaks(2.997, FIRST_NS / 1e9 + 1.0, 0.001, 0.01, FIRST_NS / 1e9 + 1.1, 0.5),
+        axles_seen=13, axles_expected=38, incomplete_reason=reason)
+    assert nodes.spin_until(lambda: probe.passages)
+    peaks_pub.publish(conv.passage_peaks_msg(report))
+    assert nodes.spin_until(lambda: probe.verdicts)
+    (verdict, first_ns), = probe.verdicts
+    assert first_ns == FIRST_NS
+    assert verdict.outcome == 'incomplete' and not verdict.passed
+    assert verdict.incomplete_reason == reason and verdict.peak_source == 'exact'
+    assert verdict.peak_acceleration_m_per_s2 == 2.997
+
+
+def test_the_scenario_deck_is_what_the_parameters_show_and_the_limits_use(nodes):
+    # bridge 2 (9.7 m): the parameters (ros2 param get, the recorder) show the values in use,
+    # even when a parameters file also gives the defaults of another deck
+    bridge = bridge_preset('paper_bridge_2')
+    monitor = nodes(ComplianceMonitor, scenario_file='bridge_2.yaml', span_m=30.0,
+                    first_frequency_hz=3.183, diagnostic_period_s=0.1)
+    probe = nodes(GraphProbe, streams=False)
+    assert monitor.get_parameter('span_m').value == pytest.approx(9.70, rel=1e-12)
+    assert monitor.get_parameter('first_frequency_hz').value == pytest.approx(
+        bridge.natural_frequency_hz(1), rel=1e-12)
+    assert monitor.get_parameter('third_frequency_hz').value == pytest.approx(
+        bridge.natural_frequency_hz(3), rel=1e-12)
+    result = monitor.set_parameters([Parameter('span_m', value=30.0)])[0]
+    assert not result.successful and 'read-only' in result.reason
+    assert nodes.spin_until(lambda: probe.status_values(STATUS_NAME))
+    values = probe.status_values(STATUS_NAME)
+    assert float(values['Span (m)']) == pytest.approx(9.70, rel=1e-12)
+    assert float(values['Displacement limit (m)']) == pytest.approx(9.70 / 600.0, rel=1e-12)
+    # without a scenario the parameters are what was given
+    plain = nodes(ComplianceMonitor, span_m=12.0)
+    assert plain.get_parameter('span_m').value == 12.0
