@@ -71,6 +71,18 @@ def test_nan_acceleration_does_not_hide_a_displacement_over_its_limit():
     assert 'data fault: no valid acceleration sample for 2 s' in m.message
 
 
+def test_an_error_whose_other_stream_goes_bad_says_so():
+    m = monitor()
+    feed(m, T0, T0 + S, disp=1.2 * W_LIM)
+    changes = m.status_changes
+    assert m.level == Level.ERROR and 'data fault' not in m.message
+    feed(m, T0 + S, T0 + 4 * S, acc=math.nan, disp=1.2 * W_LIM)
+    assert m.level == Level.ERROR and m.status_changes == changes + 1
+    # stale once more than 2 s without a valid one: 401 NaN at 200 Hz
+    assert m.message == ('utilisation 120.0 % of the governing limit; data fault: no valid '
+                         'acceleration sample for 2 s (401 rejected: non-finite)')
+
+
 def test_a_sensor_sending_only_nan_never_clears_an_error():
     m = monitor(hold_time_s=1.0, stale_timeout_s=2.0)
     assert feed(m, T0, T0 + S // 2, acc=1.5 * A_LIM)[-1] == Level.ERROR
@@ -272,6 +284,7 @@ def exact(**kw):
      'exact peaks expect 13 axles, the passage has 38; exact peaks of 13 of 38 axles'),
     (exact(train='HSLM-A1', axles_seen=38, axles_expected=38),
      "exact peaks are of train 'HSLM-A1', the passage of 'HSLM-A8'"),
+    (exact(axles_seen=39), 'exact peaks of 39 axles, the passage has 38'),
     (exact(peak_acceleration_m_per_s2=math.nan),
      'exact peaks not finite: nan m/s^2, 0.01 m'),
     (exact(axles_seen=38, axles_expected=38), ''),
@@ -287,6 +300,22 @@ def test_exact_peaks_of_a_partial_passage_give_an_incomplete_verdict(peaks, reas
         v = judged.verdict
         assert v.incomplete_reason == reason and v.peak_source == 'exact'
         assert v.outcome == ('incomplete' if reason else 'pass')
+
+
+def test_a_restarted_monitor_waits_for_the_latched_peaks_of_a_past_passage():
+    # both are latched: the description may come first, its window long past
+    passage = one_axle_passage()
+    m = monitor(peaks_wait_s=1.0)
+    now = T0 + 3600 * S
+    assert m.on_passage(passage, now) == [] and m.check(now + S - 1) == []
+    (judged,) = m.on_exact_peaks(exact(train='T', axles_seen=1, axles_expected=1), now + S - 1)
+    assert judged.verdict.outcome == 'pass' and judged.verdict.peak_source == 'exact'
+    # without peaks, judged peaks_wait_s after it was seen: incomplete, no stream in it
+    m = monitor(peaks_wait_s=1.0)
+    m.on_passage(passage, now)
+    (judged,) = m.check(now + S)
+    assert judged.verdict.incomplete_reason == ('acceleration stream missing; displacement '
+                                                'stream missing')
 
 
 # ------------------------------------------------------------------------------ passages

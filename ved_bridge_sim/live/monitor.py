@@ -376,6 +376,7 @@ class _Window:
 
     passage: Passage
     end_ns: int
+    seen_ns: int
     coverage: dict[str, _Coverage] = field(
         default_factory=lambda: {name: _Coverage() for name in STREAMS})
     axles_seen: set[int] = field(default_factory=set)
@@ -403,6 +404,8 @@ class LiveMonitor:
         self.gates = {name: StreamGate(name) for name in STREAMS}
         self.level = Level.STALE
         self.message = 'no data yet'
+        self.status_changes = 0
+        self._stale_names: tuple[str, ...] = STREAMS
         self._ratio = {name: 0.0 for name in STREAMS}
         self._report = {name: compliance.PeakTracker() for name in STREAMS}
         self._filter: Optional[compliance.LowPassFilter] = None
@@ -544,9 +547,11 @@ class LiveMonitor:
                 level, message = Level.STALE, reasons
         if level == Level.STALE and self.level != Level.STALE:
             self._hysteresis.interrupt()
-        if level == self.level:
+        stale_names = tuple(g.name for g in stale)
+        if level == self.level and stale_names == self._stale_names:
             return False
-        self.level, self.message = level, message
+        self.level, self.message, self._stale_names = level, message, stale_names
+        self.status_changes += 1
         return True
 
     def status_values(self, now_ns: int) -> tuple[tuple[str, str], ...]:
@@ -605,7 +610,7 @@ class LiveMonitor:
             out.append(self._close(self._windows[0], None,
                                    f'shed: more than max_open_windows = {s.max_open_windows} '
                                    f'passages open'))
-        window = _Window(passage, passage.window_end_ns(s.span_m, s.tail_ns))
+        window = _Window(passage, passage.window_end_ns(s.span_m, s.tail_ns), now_ns)
         self._windows.append(window)
         exact = self._exact.get(stamp)
         if exact is not None and s.use_exact_peaks:
@@ -645,7 +650,9 @@ class LiveMonitor:
         wait_ns = _ns(s.peaks_wait_s)
         stale_ns = _ns(s.stale_timeout_s)
         for window in list(self._windows):
-            if now_ns < window.end_ns + wait_ns:
+            # wait for the exact peaks after the window's end, or after it was described
+            # when that was later (a restarted monitor gets both latched, in either order)
+            if now_ns < max(window.end_ns, window.seen_ns) + wait_ns:
                 continue
             done = all((g.last_stamp_ns is not None and g.last_stamp_ns >= window.end_ns)
                        or g.stale(now_ns, stale_ns) for g in self.gates.values())
@@ -696,9 +703,11 @@ def exact_reasons(exact: ExactPeaks, passage: Passage) -> list[str]:
     if exact.axles_expected is not None and exact.axles_expected != passage.n_axles:
         reasons.append(f'exact peaks expect {exact.axles_expected} axles, the passage has '
                        f'{passage.n_axles}')
-    if exact.axles_seen is not None and exact.axles_seen < passage.n_axles \
-            and not exact.incomplete_reason:
-        reasons.append(f'exact peaks of {exact.axles_seen} of {passage.n_axles} axles')
+    seen = exact.axles_seen
+    if seen is not None and seen != passage.n_axles and not exact.incomplete_reason:
+        n = passage.n_axles
+        reasons.append(f'exact peaks of {seen} of {n} axles' if seen < n
+                       else f'exact peaks of {seen} axles, the passage has {n}')
     numbers = (exact.peak_acceleration_m_per_s2, exact.peak_displacement_m)
     if not all(math.isfinite(x) for x in numbers):
         reasons.append(f'exact peaks not finite: {numbers[0]!r} m/s^2, {numbers[1]!r} m')

@@ -233,7 +233,7 @@ class ComplianceMonitor(Node):
 
     def _on_acceleration(self, msg: Imu) -> None:
         sample_ns, value = conv.acceleration_from_msg(msg)
-        before = self._monitor.level
+        before = self._monitor.level, self._monitor.status_changes
         reason = self._monitor.on_acceleration(sample_ns, value, self._now_ns())
         if reason is not None:
             self.get_logger().warning(reason, throttle_duration_sec=1.0)
@@ -241,25 +241,27 @@ class ComplianceMonitor(Node):
 
     def _on_displacement(self, msg: PointStamped) -> None:
         sample_ns, value = conv.displacement_from_msg(msg)
-        before = self._monitor.level
+        before = self._monitor.level, self._monitor.status_changes
         reason = self._monitor.on_displacement(sample_ns, value, self._now_ns())
         if reason is not None:
             self.get_logger().warning(reason, throttle_duration_sec=1.0)
         self._after_input(before)
 
-    def _after_input(self, level_before) -> None:
+    def _after_input(self, before) -> None:
         for notice in self._monitor.notices:
             self.get_logger().info(notice)
         self._monitor.notices.clear()
-        if self._monitor.level != level_before:
-            self.get_logger().info(f'level {level_before.name} -> {self._monitor.level.name}: '
-                                   f'{self._monitor.message}')
+        level, changes = before
+        if self._monitor.status_changes != changes:
+            now = self._monitor.level
+            change = f'level {level.name} -> {now.name}' if now != level else f'{now.name}'
+            self.get_logger().info(f'{change}: {self._monitor.message}')
             self._publish_status()
 
     # ------------------------------------------------------------------------------ periodic
 
     def _on_check(self) -> None:
-        before = self._monitor.level
+        before = self._monitor.level, self._monitor.status_changes
         self._publish_verdicts(self._monitor.check(self._now_ns()))
         self._after_input(before)
 
@@ -276,7 +278,7 @@ class ComplianceMonitor(Node):
     # ----------------------------------------------------------------------------- passages
 
     def _on_passage(self, msg: JointState) -> None:
-        before = self._monitor.level
+        before = self._monitor.level, self._monitor.status_changes
         try:
             description = conv.passage_from_msg(msg)
             train = description.train
@@ -299,7 +301,7 @@ class ComplianceMonitor(Node):
             self._monitor.on_axle_event(event.train, event.axle_index, event.stamp_ns)
 
     def _on_exact_peaks(self, msg: DiagnosticArray) -> None:
-        before = self._monitor.level
+        before = self._monitor.level, self._monitor.status_changes
         try:
             report = conv.passage_peaks_from_msg(msg)
         except ValueError as error:
