@@ -40,9 +40,11 @@ bridge_simulator:
 compliance_monitor:
   ros__parameters:
     scenario_file: bridge_1_veds.yaml   # span and n0, n3 from its bridge; '' to use below
+    # with a scenario_file these three are its bridge's (given values are not used): here
+    # those of bridge 1, as the node shows them
     span_m: 30.0
-    first_frequency_hz: 3.183
-    third_frequency_hz: 28.65
+    first_frequency_hz: 3.183098861837907
+    third_frequency_hz: 28.64788975654116
     track_form: ballasted          # or direct_fastening
     acceleration_limit_m_per_s2: 0.0    # 0: EN 1990 value of the track form
     displacement_limit_m: 0.0           # 0: span / 600
@@ -56,8 +58,13 @@ compliance_monitor:
     lowpass_order: 4
     use_exact_peaks: true
     peaks_wait_s: 1.0
+    future_bound_s: 2.0            # samples stamped further ahead of the clock are refused
+    max_gap_periods: 3.0           # longest gap in a stream window [sample periods]
+    max_open_windows: 32           # passages watched at once; more shed the oldest
+    require_axle_events: false     # stream verdicts need every axle event
     acceleration_topic: /bridge/midspan/acceleration
     displacement_topic: /bridge/midspan/displacement
     passage_topic: /train/passage
+    axle_events_topic: /train/axle_events
     passage_peaks_topic: /bridge/passage_peaks
     verdict_topic: /compliance/verdict
