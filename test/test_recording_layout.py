@@ -4,6 +4,7 @@ import json
 from pathlib import Path
 import re
 
+from ved_bridge_sim.live import monitor
 from ved_bridge_sim.nodes import compliance_monitor, topics
 from ved_bridge_sim.recording import suite
 
@@ -36,7 +37,7 @@ def test_layout_panels_topics_and_limit_keys():
             if topic in outputs:
                 assert field in outputs[topic]
     # the limit keys the scripts read are the ones the monitor publishes on /diagnostics
-    source = Path(compliance_monitor.__file__).read_text()
+    source = Path(monitor.__file__).read_text()
     for key in ('Acceleration limit (m/s^2)', 'Displacement limit (m)'):
         assert f"'{key}'" in source
         assert any(f'"{key}"' in s for s in scripts.values())
