@@ -99,6 +99,16 @@ def test_a_sensor_sending_only_nan_never_clears_an_error():
     assert first_ok * PERIOD == pytest.approx(S, abs=2 * PERIOD)
 
 
+def test_an_error_does_not_clear_on_one_stream_while_the_other_is_unknown():
+    m = monitor(hold_time_s=1.0, stale_timeout_s=2.0)
+    feed(m, T0, T0 + S // 2, acc=1.5 * A_LIM)
+    feed(m, T0 + S // 2, T0 + S, acc=0.1)                 # below the clear level ...
+    levels = feed(m, T0 + S, T0 + 6 * S, acc=math.nan)   # ... then NaN, displacement low
+    assert set(levels) == {Level.ERROR}
+    levels = feed(m, T0 + 6 * S, T0 + 8 * S, acc=0.1)
+    assert levels.index(Level.OK) * PERIOD == pytest.approx(S, abs=2 * PERIOD)
+
+
 def test_a_sample_stamped_ahead_does_not_bypass_the_hold():
     for bound_s in (2.0, 10.0):
         m = monitor(hold_time_s=1.0, future_bound_s=bound_s)

@@ -497,9 +497,19 @@ class LiveMonitor:
             window.coverage[name].take(stamp_ns, value, window.passage.first_entry_ns,
                                        window.end_ns)
         machine_ns = min(stamp_ns, now_ns) if now_ns > 0 else stamp_ns
+        if not all(self._current(g, stamp_ns) for g in self.gates.values()):
+            # no hold time accrues while a stream is unknown: a level may rise, not clear
+            self._hysteresis.interrupt()
         self._hysteresis.update(max(self._ratio.values()), machine_ns / NS_PER_S)
         self._update_level(now_ns)
         return None
+
+    def _current(self, gate: StreamGate, stamp_ns: int) -> bool:
+        """The stream has a valid sample within max_gap_periods of its period of this stamp."""
+        period = gate.period_ns()
+        if gate.last_stamp_ns is None or period is None:
+            return False
+        return stamp_ns - gate.last_stamp_ns <= self.settings.max_gap_periods * period
 
     def take_pending(self) -> list[Judgement]:
         """The verdicts produced inside sample calls (a clock reset) since the last call."""
