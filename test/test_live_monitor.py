@@ -268,12 +268,26 @@ def test_axle_events_short_of_the_description_make_the_stream_verdict_incomplete
         m = monitor(use_exact_peaks=False, require_axle_events=require)
         m.on_passage(passage, T0 - S)
         for k in range(1, sent + 1):
-            m.on_axle_event('HSLM-A8', k, passage.first_entry_ns + k * 25 * MS)
-        m.on_axle_event('other', 14, T0 + S)                 # not this train: not counted
+            assert m.on_axle_event('HSLM-A8', k, T0 + k * 25 * MS, 1.7e5, 80.0) is None
+        m.on_axle_event('other', 14, T0 + S, 1.7e5, 80.0)    # not this train: not counted
         feed(m, T0 - S, window_end(passage) + 10 * PERIOD)
         (judged,) = judge(m, passage)
         assert judged.verdict.incomplete_reason == reason, (require, sent)
         assert judged.verdict.outcome == ('incomplete' if reason else 'pass')
+
+
+def test_an_axle_event_the_simulator_refuses_is_not_counted_as_seen():
+    passage = Passage.of('T', T0, 80.0, [0.0, 2.5], [1.7e5] * 2)
+    m = monitor(use_exact_peaks=False)
+    m.on_passage(passage, T0 - S)
+    assert m.on_axle_event('T', 1, T0, 1.7e5, 80.0) is None
+    assert m.on_axle_event('T', 2, T0 + 31 * MS, math.nan, 80.0) == (
+        'axle event not counted: T/axle_2 load must be finite and in [1, 1e+06] N, got nan')
+    assert 'T/axle_2 speed must be finite' in m.on_axle_event('T', 2, T0 + 31 * MS, 1.7e5, 0.0)
+    feed(m, T0 - S, window_end(passage) + 10 * PERIOD)
+    (judged,) = judge(m, passage)
+    assert judged.verdict.incomplete_reason == 'axle events of 1 of 2 axles'
+    assert values(m, T0)['Rejected axle events'] == '2'
 
 
 # --------------------------------------------------------------------------- exact peaks

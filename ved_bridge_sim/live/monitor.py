@@ -48,6 +48,7 @@ PERIOD_HISTORY = 16
 EXACT_PEAKS_MEMORY = 64
 JUDGED_MEMORY = 256
 CLOCK_BACK_TOLERANCE_NS = 1_000_000
+AXLE_SEPARATOR = '/axle_'
 START_JITTER = 1.1
 
 
@@ -420,6 +421,7 @@ class LiveMonitor:
         self.passages_shed = 0
         self.rejected_passages = 0
         self.rejected_peaks = 0
+        self.rejected_axle_events = 0
         self.clock_resets = 0
 
     # --------------------------------------------------------------------------- settings
@@ -596,6 +598,7 @@ class LiveMonitor:
             ('Passages shed', str(self.passages_shed)),
             ('Rejected passages', str(self.rejected_passages)),
             ('Rejected passage peaks', str(self.rejected_peaks)),
+            ('Rejected axle events', str(self.rejected_axle_events)),
             ('Clock resets', str(self.clock_resets)),
             ('Verdicts', str(self.verdicts)),
         ]
@@ -631,13 +634,32 @@ class LiveMonitor:
         """Count a passage description refused by the caller (malformed message)."""
         self.rejected_passages += 1
 
-    def on_axle_event(self, train: str, axle_index: int, stamp_ns: int) -> None:
-        """An axle reaching the entrance: counted for the open window of its passage."""
+    def on_axle_event(self, train: str, axle_index: int, stamp_ns: int, load_n: float,
+                      speed_m_per_s: float) -> Optional[str]:
+        """
+        An axle reaching the entrance: counted for the open window of its passage.
+
+        Returns the reason when it is refused (a load or speed the simulator refuses too: that
+        axle is not in the streams), counted in ``rejected_axle_events``.
+
+        """
+        try:
+            plausibility.AXLE_LOAD_N.check(load_n, f'{train}{AXLE_SEPARATOR}{axle_index} load')
+            plausibility.SPEED_M_PER_S.check(speed_m_per_s,
+                                             f'{train}{AXLE_SEPARATOR}{axle_index} speed')
+        except ValueError as error:
+            self.rejected_axle_events += 1
+            return f'axle event not counted: {error}'
         for window in self._windows:
             p = window.passage
             if (train == p.train and 1 <= axle_index <= p.n_axles
                     and p.first_entry_ns - CLOCK_BACK_TOLERANCE_NS <= stamp_ns <= window.end_ns):
                 window.axles_seen.add(int(axle_index))
+        return None
+
+    def reject_axle_event(self) -> None:
+        """Count an axle event refused by the caller (malformed message)."""
+        self.rejected_axle_events += 1
 
     def on_exact_peaks(self, peaks: ExactPeaks, now_ns: int) -> list[Judgement]:
         """The exact peaks of a passage: judged now if its window is open."""

@@ -295,10 +295,16 @@ class ComplianceMonitor(Node):
     def _on_axle_event(self, msg: JointState) -> None:
         try:
             events = conv.axle_events_from_msg(msg)
-        except ValueError:
-            return          # the simulator logs and counts malformed events
+        except ValueError as error:
+            self._monitor.reject_axle_event()
+            self.get_logger().warning(f'axle event not counted: {error}',
+                                      throttle_duration_sec=1.0)
+            return
         for event in events:
-            self._monitor.on_axle_event(event.train, event.axle_index, event.stamp_ns)
+            reason = self._monitor.on_axle_event(event.train, event.axle_index, event.stamp_ns,
+                                                 event.load_n, event.speed_m_per_s)
+            if reason is not None:
+                self.get_logger().warning(reason, throttle_duration_sec=1.0)
 
     def _on_exact_peaks(self, msg: DiagnosticArray) -> None:
         before = self._monitor.level, self._monitor.status_changes
