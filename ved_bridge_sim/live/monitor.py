@@ -29,7 +29,6 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass, field
 import math
-import statistics
 from typing import Iterable, Optional
 
 from ..physics import compliance, plausibility
@@ -306,8 +305,17 @@ class StreamGate:
         return None, ''
 
     def period_ns(self) -> Optional[float]:
-        """Median of the recent intervals between admitted samples [ns], None before two."""
-        return float(statistics.median(self._intervals)) if self._intervals else None
+        """
+        The sample period [ns]: lower quartile of the last 16 intervals, None before two.
+
+        Lost samples only lengthen intervals, so the lower quartile keeps the rate of a grid
+        that lost up to three samples in four (a median would flip between two rates).
+
+        """
+        if not self._intervals:
+            return None
+        ordered = sorted(self._intervals)
+        return float(ordered[(len(ordered) - 1) // 4])
 
     def stale(self, now_ns: int, stale_timeout_ns: int) -> bool:
         """No admitted sample for longer than the timeout."""
