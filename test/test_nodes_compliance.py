@@ -98,3 +98,13 @@ def test_nan_never_lowers_a_level_or_makes_a_peak():
         tracker.update(value, 0.0)
     assert tracker.peak == 2.0 and tracker.signed_value == -2.0
     assert tracker.count == 3 and tracker.rejected == 2
+
+
+def test_lowpass_one_sample_at_a_time_is_sosfilt():
+    # the live path filters sample by sample: the same recursion as scipy.signal.sosfilt
+    fs = 400.0
+    t = np.arange(0, 3.0, 1 / fs)
+    x = np.sin(2 * math.pi * 3.2 * t) + np.sin(2 * math.pi * 150.0 * t)
+    whole = compliance.LowPassFilter(30.0, fs, order=6)(x)
+    live = compliance.LowPassFilter(30.0, fs, order=6)
+    np.testing.assert_allclose([live.step(v) for v in x], whole, rtol=0, atol=1e-13)

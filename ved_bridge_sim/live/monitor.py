@@ -263,6 +263,7 @@ class StreamGate:
         self.last_rx_ns: Optional[int] = None
         self.rejected_since_accepted = 0
         self._intervals: deque[int] = deque(maxlen=PERIOD_HISTORY)
+        self._period_ns: Optional[float] = None
 
     @property
     def rejected_total(self) -> int:
@@ -281,6 +282,8 @@ class StreamGate:
             return f'{self.name} sample stamped {stamp_ns / NS_PER_S:.9f} s rejected: {reason}'
         if self.last_stamp_ns is not None:
             self._intervals.append(stamp_ns - self.last_stamp_ns)
+            ordered = sorted(self._intervals)
+            self._period_ns = float(ordered[(len(ordered) - 1) // 4])
         self.last_stamp_ns = stamp_ns
         self.last_accepted_rx_ns = now_ns
         self.rejected_since_accepted = 0
@@ -312,10 +315,7 @@ class StreamGate:
         that lost up to three samples in four (a median would flip between two rates).
 
         """
-        if not self._intervals:
-            return None
-        ordered = sorted(self._intervals)
-        return float(ordered[(len(ordered) - 1) // 4])
+        return self._period_ns
 
     def stale(self, now_ns: int, stale_timeout_ns: int) -> bool:
         """No admitted sample for longer than the timeout."""
@@ -532,7 +532,7 @@ class LiveMonitor:
             return value
         period = self.gates['acceleration'].period_ns()
         if period is None or period <= 0:
-            return value if self._filter is None else float(self._filter(value)[0])
+            return value if self._filter is None else self._filter.step(value)
         rate_hz = NS_PER_S / period
         designed_hz = self._filter_rate_hz
         if designed_hz is None or abs(rate_hz / designed_hz - 1.0) > 0.05:
@@ -544,7 +544,7 @@ class LiveMonitor:
             except ValueError as error:
                 self._filter = None
                 self.notices.append(f'low-pass not applied: {error}')
-        return value if self._filter is None else float(self._filter(value)[0])
+        return value if self._filter is None else self._filter.step(value)
 
     # ------------------------------------------------------------------------------ level
 
@@ -553,23 +553,28 @@ class LiveMonitor:
         stale_ns = _ns(s.stale_timeout_s)
         stale = [g for g in self.gates.values() if g.stale(now_ns, stale_ns)]
         machine = self._hysteresis.level
-        utilisation = (f'utilisation {100 * max(self._ratio.values()):.1f} % of the governing '
-                       f'limit')
         if not stale:
-            level, message = machine, utilisation
-        elif not any(g.received for g in self.gates.values()):
-            level, message = Level.STALE, 'no data yet'
+            level = machine
+        elif machine == Level.ERROR and len(stale) < len(self.gates):
+            level = Level.ERROR
         else:
-            reasons = '; '.join(g.stale_reason(s.stale_timeout_s) for g in stale)
-            if machine == Level.ERROR and len(stale) < len(self.gates):
-                level, message = Level.ERROR, f'{utilisation}; {reasons}'
-            else:
-                level, message = Level.STALE, reasons
+            level = Level.STALE
         if level == Level.STALE and self.level != Level.STALE:
             self._hysteresis.interrupt()
         stale_names = tuple(g.name for g in stale)
         if level == self.level and stale_names == self._stale_names:
             return False
+        utilisation = (f'utilisation {100 * max(self._ratio.values()):.1f} % of the governing '
+                       f'limit')
+        reasons = '; '.join(g.stale_reason(s.stale_timeout_s) for g in stale)
+        if not stale:
+            message = utilisation
+        elif not any(g.received for g in self.gates.values()):
+            message = 'no data yet'
+        elif level == Level.ERROR:
+            message = f'{utilisation}; {reasons}'
+        else:
+            message = reasons
         self.level, self.message, self._stale_names = level, message, stale_names
         self.status_changes += 1
         return True

@@ -201,14 +201,37 @@ class LowPassFilter:
         self.sample_rate_hz = float(sample_rate_hz)
         self._sos = signal.butter(order, cutoff_hz, btype='low', output='sos', fs=sample_rate_hz)
         self._state = np.zeros((self._sos.shape[0], 2))
+        self._sections = [tuple(float(c) for c in row) for row in self._sos]
 
     def __call__(self, samples: ArrayLike) -> NDArray[np.float64]:
         """Filter the next samples, continuing from the previous call."""
         from scipy import signal
 
         x = np.atleast_1d(np.asarray(samples, dtype=float))
+        if x.size == 1:
+            return np.array([self.step(float(x[0]))])
         y, self._state = signal.sosfilt(self._sos, x, zi=self._state)
         return y
+
+    def step(self, sample: float) -> float:
+        """
+        Filter one sample (a live stream): the recursion of sosfilt, without its overhead.
+
+        Notes
+        -----
+        Each second-order section in transposed direct form II, as scipy.signal.sosfilt:
+        y = b0 x + z0, z0' = b1 x - a1 y + z1, z1' = b2 x - a2 y (a0 = 1), y feeding the next.
+
+        """
+        state = self._state
+        value = sample
+        for k, (b0, b1, b2, _, a1, a2) in enumerate(self._sections):
+            z0, z1 = state[k, 0], state[k, 1]
+            y = b0 * value + z0
+            state[k, 0] = b1 * value - a1 * y + z1
+            state[k, 1] = b2 * value - a2 * y
+            value = y
+        return float(value)
 
     def reset(self) -> None:
         """Forget the past (the signal restarts at rest)."""
