@@ -184,6 +184,31 @@ def test_a_whole_stream_gives_a_complete_verdict():
     assert m.open_windows == 0 and judge(m, passage) == []
 
 
+def test_a_description_after_its_first_samples_still_gets_them():
+    # /train/passage is latched and may be matched late (discovery): the samples and axle
+    # events already received are the window's, from a bounded history
+    passage = Passage.of('T', T0, 20.0, [0.0, 10.0], [1e5, 1e5])
+    m = monitor(use_exact_peaks=False)
+    m.on_axle_event('T', 1, T0, 1e5, 20.0)
+    feed(m, T0 - S, T0 + 2 * S, acc=lambda t: 4.0 if t == T0 + S // 2 else 0.5)
+    m.on_acceleration(T0 + 2 * S, math.nan, T0 + 2 * S)
+    m.on_axle_event('T', 2, T0 + S // 2, 1e5, 20.0)
+    assert m.on_passage(passage, T0 + 2 * S) == []
+    feed(m, T0 + 2 * S + PERIOD, window_end(passage) + 10 * PERIOD)
+    (judged,) = judge(m, passage)
+    v = judged.verdict
+    assert v.peak_acceleration_m_per_s2 == 4.0 and v.rejected_samples == 1
+    assert v.incomplete_reason == '1 rejected acceleration samples in the window'
+    # the history holds 8192 samples a stream (41 s at 200 Hz): older ones are gone
+    m = monitor(use_exact_peaks=False)
+    feed(m, T0 - S, T0 + 60 * S, step_ns=PERIOD)
+    m.on_passage(passage, T0 + 60 * S)
+    (judged,) = m.check(T0 + 62 * S)
+    first_kept = T0 + 60 * S - 8192 * PERIOD
+    assert judged.verdict.incomplete_reason.startswith(
+        f'acceleration stream starts {(first_kept - T0) / S:.2f} s after the first entry')
+
+
 def test_a_nan_dropout_over_the_peak_makes_the_stream_verdict_incomplete():
     # 1 s of NaN over the 6 m/s^2 peak: the old monitor passed the passage at 1.0 m/s^2
     m = monitor(use_exact_peaks=False)

@@ -46,6 +46,9 @@ RULE_KEYS = {'non-finite': 'Non-finite samples', 'stamp not positive': 'Samples 
 PERIOD_HISTORY = 16
 EXACT_PEAKS_MEMORY = 64
 JUDGED_MEMORY = 256
+# recent samples per stream and axle events, given to a window described after them
+HISTORY_SAMPLES = 8192
+HISTORY_AXLE_EVENTS = 2048
 CLOCK_BACK_TOLERANCE_NS = 1_000_000
 AXLE_SEPARATOR = '/axle_'
 START_JITTER = 1.1
@@ -393,6 +396,12 @@ class _Window:
     def contains(self, stamp_ns: int) -> bool:
         return self.passage.first_entry_ns <= stamp_ns <= self.end_ns
 
+    def count_axle(self, train: str, axle_index: int, stamp_ns: int) -> None:
+        p = self.passage
+        if (train == p.train and 1 <= axle_index <= p.n_axles
+                and p.first_entry_ns - CLOCK_BACK_TOLERANCE_NS <= stamp_ns <= self.end_ns):
+            self.axles_seen.add(axle_index)
+
 
 class LiveMonitor:
     """
@@ -421,6 +430,8 @@ class LiveMonitor:
         self._filter_rate_hz: Optional[float] = None
         self._now_ns: Optional[int] = None
         self._windows: list[_Window] = []
+        self._history = {name: deque(maxlen=HISTORY_SAMPLES) for name in STREAMS}
+        self._axle_history: deque[tuple[str, int, int]] = deque(maxlen=HISTORY_AXLE_EVENTS)
         self._exact: dict[int, ExactPeaks] = {}
         self._judged: deque[int] = deque(maxlen=JUDGED_MEMORY)
         self.notices: list[str] = []
@@ -468,6 +479,9 @@ class LiveMonitor:
                             f'incomplete')
         for gate in self.gates.values():
             gate.reset()
+        for history in self._history.values():
+            history.clear()
+        self._axle_history.clear()
         self._hysteresis.interrupt()
         if self._filter is not None:
             self._filter.reset()
@@ -492,6 +506,7 @@ class LiveMonitor:
         reason = gate.admit(int(stamp_ns), float(value), now_ns,
                             _ns(self.settings.future_bound_s))
         if reason is not None:
+            self._history[name].append((stamp_ns, None))
             for window in self._windows:
                 if window.contains(stamp_ns):
                     window.coverage[name].rejected += 1
@@ -503,6 +518,7 @@ class LiveMonitor:
                  else self._limits.displacement_limit_m)
         self._ratio[name] = abs(value) / limit
         self._report[name].update(value, stamp_ns / NS_PER_S)
+        self._history[name].append((stamp_ns, value))
         for window in self._windows:
             window.coverage[name].take(stamp_ns, value, window.passage.first_entry_ns,
                                        window.end_ns)
@@ -637,6 +653,17 @@ class LiveMonitor:
                                    f'shed: more than max_open_windows = {s.max_open_windows} '
                                    f'passages open'))
         window = _Window(passage, passage.window_end_ns(s.span_m, s.tail_ns), now_ns)
+        # a description that comes after its first samples and axle events (it is latched,
+        # the streams are not) still gets them, from the recent history
+        for name in STREAMS:
+            coverage = window.coverage[name]
+            for stamp_ns, value in self._history[name]:
+                if value is None:
+                    coverage.rejected += window.contains(stamp_ns)
+                else:
+                    coverage.take(stamp_ns, value, stamp, window.end_ns)
+        for event in self._axle_history:
+            window.count_axle(*event)
         self._windows.append(window)
         exact = self._exact.get(stamp)
         if exact is not None and s.use_exact_peaks:
@@ -663,11 +690,9 @@ class LiveMonitor:
         except ValueError as error:
             self.rejected_axle_events += 1
             return f'axle event not counted: {error}'
+        self._axle_history.append((train, int(axle_index), int(stamp_ns)))
         for window in self._windows:
-            p = window.passage
-            if (train == p.train and 1 <= axle_index <= p.n_axles
-                    and p.first_entry_ns - CLOCK_BACK_TOLERANCE_NS <= stamp_ns <= window.end_ns):
-                window.axles_seen.add(int(axle_index))
+            window.count_axle(train, int(axle_index), int(stamp_ns))
         return None
 
     def reject_axle_event(self) -> None:
