@@ -61,10 +61,10 @@ compliance_monitor:
     future_bound_s: 2.0            # samples stamped further ahead of the clock are refused
     max_gap_periods: 3.0           # longest gap in a stream window [sample periods]
     max_open_windows: 32           # passages watched at once; more shed the oldest
-    require_axle_events: false     # stream verdicts need every axle event
+    require_axle_events: false     # stream verdicts need every axle event (axle_events_topic)
     acceleration_topic: /bridge/midspan/acceleration
     displacement_topic: /bridge/midspan/displacement
     passage_topic: /train/passage
-    axle_events_topic: /train/axle_events
+    axle_events_topic: ''          # e.g. /train/axle_events to count axles for stream verdicts
     passage_peaks_topic: /bridge/passage_peaks
     verdict_topic: /compliance/verdict

@@ -7,6 +7,7 @@ import math
 
 import pytest
 import rclpy
+from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
@@ -133,3 +134,18 @@ def test_the_scenario_deck_is_what_the_parameters_show_and_the_limits_use(nodes)
     # without a scenario the parameters are what was given
     plain = nodes(ComplianceMonitor, span_m=12.0)
     assert plain.get_parameter('span_m').value == 12.0
+
+
+def test_axle_events_are_counted_only_from_a_topic_given(nodes):
+    # not subscribed by default: a subscriber would count towards the train publisher's
+    # min_subscribers, which waits for the simulator
+    monitor = nodes(ComplianceMonitor)
+    assert monitor.count_subscribers(topics.AXLE_EVENTS.name) == 0
+    with pytest.raises(InvalidParameterValueException,
+                       match='require_axle_events needs axle_events_topic'):
+        nodes(ComplianceMonitor, require_axle_events=True)
+    counting = nodes(ComplianceMonitor, axle_events_topic=topics.AXLE_EVENTS.name,
+                     require_axle_events=True)
+    assert nodes.spin_until(lambda: monitor.count_subscribers(topics.AXLE_EVENTS.name) == 1)
+    result = counting.set_parameters([Parameter('require_axle_events', value=False)])[0]
+    assert result.successful

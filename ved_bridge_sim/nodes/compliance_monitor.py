@@ -81,8 +81,11 @@ class ComplianceMonitor(Node):
                                  self._on_displacement, topics.STREAM_QOS)
         self.create_subscription(JointState, self._p['passage_topic'], self._on_passage,
                                  topics.LATCHED_QOS)
-        self.create_subscription(JointState, self._p['axle_events_topic'], self._on_axle_event,
-                                 topics.EVENTS_QOS)
+        if self._p['axle_events_topic']:
+            # opt-in: a subscriber here would count towards the train publisher's
+            # min_subscribers, which waits for the simulator
+            self.create_subscription(JointState, self._p['axle_events_topic'],
+                                     self._on_axle_event, topics.EVENTS_QOS)
         self.create_subscription(DiagnosticArray, self._p['passage_peaks_topic'],
                                  self._on_exact_peaks, topics.LATCHED_QOS)
         self.create_timer(self._p['diagnostic_period_s'], self._on_diagnostic_period)
@@ -115,8 +118,10 @@ class ComplianceMonitor(Node):
                                     '[topic]', read_only=True)
         p['passage_topic'] = d(self, 'passage_topic', topics.PASSAGE.name,
                                'Passage descriptions [topic]', read_only=True)
-        p['axle_events_topic'] = d(self, 'axle_events_topic', topics.AXLE_EVENTS.name,
-                                   'Axle events, counted per passage [topic]', read_only=True)
+        p['axle_events_topic'] = d(self, 'axle_events_topic', '',
+                                   'Axle events counted per passage for stream verdicts, e.g. '
+                                   f'{topics.AXLE_EVENTS.name}; empty: not counted [topic]',
+                                   read_only=True)
         p['passage_peaks_topic'] = d(self, 'passage_peaks_topic', topics.PASSAGE_PEAKS.name,
                                      'Exact per-passage peaks [topic]', read_only=True)
         p['verdict_topic'] = d(self, 'verdict_topic', topics.VERDICT.name,
@@ -209,6 +214,8 @@ class ComplianceMonitor(Node):
             new[p.name] = p.value
         if 'track_form' in new and new['track_form'] not in TRACK_FORMS:
             return reject(f'track_form must be one of {TRACK_FORMS}, got {new["track_form"]!r}')
+        if new.get('require_axle_events') and not new.get('axle_events_topic'):
+            return reject("require_axle_events needs axle_events_topic, got ''")
         if not hasattr(self, '_monitor'):
             return accept()
         try:
