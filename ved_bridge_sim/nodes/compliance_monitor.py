@@ -44,7 +44,7 @@ STATUS_NAME = 'compliance_monitor: deck compliance'
 LIVE = ('track_form', 'acceleration_limit_m_per_s2', 'displacement_limit_m', 'warn_fraction',
         'clear_fraction', 'hold_time_s', 'stale_timeout_s', 'lowpass', 'use_exact_peaks',
         'peaks_wait_s', 'future_bound_s', 'max_gap_periods', 'require_axle_events')
-# the deck: (name, default, description, range); from the scenario's bridge when it is given
+# the deck: (name, default, description, unit, range); from the scenario's bridge when given
 DECK = (('span_m', 30.0, 'Span of the deck (for L/600 and the passage window)', 'm',
          (0.5, 1000.0)),
         ('first_frequency_hz', 3.183, 'First natural frequency n0', 'Hz', (0.01, 1000.0)),
