@@ -404,6 +404,9 @@ def test_open_windows_are_bounded_and_shed_with_incomplete_verdicts():
         'shed: more than max_open_windows = 8 passages open; acceleration stream missing')
     v = values(m, T0)
     assert v['Passages shed'] == '3992' and v['Open passage windows'] == '8'
+    assert v['Verdicts incomplete'] == '3992' and v['Verdicts pass'] == '0'
+    assert v['Last verdict'] == f'incomplete: T at 360.0 km/h, first entry {(T0 / S + 3991):.3f} s'
+    assert v['Last incomplete reason'].startswith('shed: more than max_open_windows = 8')
     # a passage seen again (a latched description re-sent) is not judged twice
     assert m.on_passage(one_axle_passage(T0 + 3999 * S), T0) == []
     assert m.on_passage(one_axle_passage(T0 + 3990 * S), T0) == []

@@ -111,6 +111,10 @@ def test_a_partial_peaks_report_gives_an_incomplete_verdict(context, nodes):
     assert verdict.outcome == 'incomplete' and not verdict.passed
     assert verdict.incomplete_reason == reason and verdict.peak_source == 'exact'
     assert verdict.peak_acceleration_m_per_s2 == 2.997
+    # and on /diagnostics, in the monitor's status published with the verdict
+    assert nodes.spin_until(
+        lambda: (probe.status_values(STATUS_NAME) or {}).get('Verdicts incomplete') == '1')
+    assert probe.status_values(STATUS_NAME)['Last incomplete reason'] == reason
 
 
 def test_the_scenario_deck_is_what_the_parameters_show_and_the_limits_use(nodes):

@@ -437,6 +437,9 @@ class LiveMonitor:
         self.notices: list[str] = []
         self._pending: list[Judgement] = []
         self.verdicts = 0
+        self.outcomes = {'pass': 0, 'fail': 0, 'incomplete': 0}
+        self.last_verdict = 'none'
+        self.last_incomplete_reason = ''
         self.passages_shed = 0
         self.rejected_passages = 0
         self.rejected_peaks = 0
@@ -631,6 +634,10 @@ class LiveMonitor:
             ('Clock resets', str(self.clock_resets)),
             ('Verdicts', str(self.verdicts)),
         ]
+        values += [(f'Verdicts {outcome}', str(count))
+                   for outcome, count in self.outcomes.items()]
+        values += [('Last verdict', self.last_verdict),
+                   ('Last incomplete reason', self.last_incomplete_reason)]
         return tuple(values)
 
     def reset_report(self) -> None:
@@ -761,6 +768,11 @@ class LiveMonitor:
                 acc.time_s, disp.peak if disp.count else math.nan, self._limits,
                 'stream (low-passed)' if s.lowpass else 'stream', '; '.join(reasons), rejected)
         self.verdicts += 1
+        self.outcomes[verdict.outcome] += 1
+        self.last_verdict = (f'{verdict.outcome}: {passage.train} at {passage.speed_kmh:.1f} '
+                             f'km/h, first entry {passage.first_entry_ns / NS_PER_S:.3f} s')
+        if not verdict.complete:
+            self.last_incomplete_reason = verdict.incomplete_reason
         return Judgement(verdict, passage.first_entry_ns)
 
 

@@ -341,6 +341,8 @@ class ComplianceMonitor(Node):
                 self.get_logger().info(text)
             else:
                 self.get_logger().warning(f'{text}; {verdict.incomplete_reason}')
+        if judgements:
+            self._publish_status()          # the outcome counts and the last verdict
 
 
 def main(args=None) -> None:
