@@ -4,6 +4,7 @@ in-process nodes with a private context; the rules themselves are test_live_moni
 """
 
 import math
+import time
 
 import pytest
 import rclpy
@@ -153,3 +154,35 @@ def test_axle_events_are_counted_only_from_a_topic_given(nodes):
     assert nodes.spin_until(lambda: monitor.count_subscribers(topics.AXLE_EVENTS.name) == 1)
     result = counting.set_parameters([Parameter('require_axle_events', value=False)])[0]
     assert result.successful
+
+
+def test_nan_samples_are_counted_on_diagnostics_and_never_hide_an_exceedance(context, nodes):
+    # NaN accelerations with a displacement at 120 % of L/600 (30 m: 50 mm): ERROR, not OK
+    nodes(ComplianceMonitor, diagnostic_period_s=0.1)
+    probe = nodes(GraphProbe, streams=False)
+    tester = rclpy.create_node('stream_tester', context=context)
+    nodes(lambda **kw: tester)
+    acc = tester.create_publisher(topics.ACCELERATION.msg_type, topics.ACCELERATION.name,
+                                  topics.STREAM_QOS)
+    disp = tester.create_publisher(topics.DISPLACEMENT.msg_type, topics.DISPLACEMENT.name,
+                                   topics.STREAM_QOS)
+    assert nodes.spin_until(lambda: acc.get_subscription_count()
+                            and disp.get_subscription_count())
+    start = time.time_ns()
+    for k in range(50):
+        acc.publish(conv.acceleration_msg(start + k * 5_000_000, math.nan))
+        disp.publish(conv.displacement_msg(start + k * 5_000_000, 1.2 * 0.05))
+    stamp = start + 50 * 5_000_000
+    acc.publish(conv.acceleration_msg(stamp, 1.0))
+    acc.publish(conv.acceleration_msg(stamp, 1.0))                  # a duplicate
+
+    def counted():
+        values = probe.status_values(STATUS_NAME) or {}
+        return values.get('Rejected acceleration samples') == '51'
+
+    assert nodes.spin_until(counted)
+    values = probe.status_values(STATUS_NAME)
+    assert probe.statuses[STATUS_NAME][-1].level == Level.ERROR
+    assert values['Non-finite samples'] == '50'
+    assert values['Out-of-order samples (duplicate or backward)'] == '1'
+    assert values['Samples accepted'] == '51'
