@@ -12,14 +12,16 @@ to publish. The rules:
   count as received, so a stream of them goes STALE (a data fault), never OK.
 - The level is the hysteresis machine of ``physics.compliance`` on the latest admitted values
   of both streams, on the sample stamps but never ahead of the clock (a future stamp cannot
-  shorten ``hold_time_s``). STALE when a stream has had no admitted sample for
+  shorten ``hold_time_s``), and the hold accrues only while both streams deliver (a NaN or
+  silent stream cannot let a level clear). STALE when a stream has had no admitted sample for
   ``stale_timeout_s``, except that an ERROR seen on the other stream stays ERROR.
 - A passage is judged once: from its exact peaks when they come (a partial report is an
   incomplete verdict with the simulator's reason), else from the streams over its window, which
   must cover it: first sample within one sample period of the first entry, a sample at or
   after the window end, no gap over ``max_gap_periods`` sample periods, no refused sample in
   the window, and every axle event when any was seen (all of them with
-  ``require_axle_events``). Otherwise the verdict is incomplete, with the reasons.
+  ``require_axle_events``). Otherwise the verdict is incomplete, with the reasons. A window
+  described after its first samples gets them from a bounded history.
 - At most ``max_open_windows`` passages are watched at once; a new one sheds the oldest with
   an incomplete verdict, counted. Work per call is bounded by that number.
 """
