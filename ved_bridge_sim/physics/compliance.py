@@ -120,7 +120,16 @@ class HysteresisLevel:
         return Level.OK
 
     def update(self, ratio: float, time_s: float) -> Level:
-        """Feed one utilisation ratio at ``time_s`` [s]; returns the (possibly new) level."""
+        """
+        Feed one utilisation ratio at ``time_s`` [s]; returns the (possibly new) level.
+
+        A non-finite ratio or time is no evidence either way: the level stays and its hold
+        restarts (a NaN never lowers a level).
+
+        """
+        if not (math.isfinite(ratio) and math.isfinite(time_s)):
+            self._below_since_s = None
+            return self.level
         raw = self.raw_level(ratio)
         if raw >= self.level:
             self.level = raw
@@ -139,8 +148,18 @@ class HysteresisLevel:
             self._below_since_s = None
         return self.level
 
+    def interrupt(self) -> None:
+        """
+        Restart the hold, keeping the level (after a gap in the data or a clock reset).
+
+        A level lowers only after ``hold_time_s`` of samples below its clear level; a time
+        without samples is not such a time.
+
+        """
+        self._below_since_s = None
+
     def reset(self) -> None:
-        """Back to OK (after a STALE period or a clock reset)."""
+        """Back to OK (forget the past: only for a deck known to be at rest)."""
         self.level = Level.OK
         self._below_since_s = None
 
@@ -182,14 +201,37 @@ class LowPassFilter:
         self.sample_rate_hz = float(sample_rate_hz)
         self._sos = signal.butter(order, cutoff_hz, btype='low', output='sos', fs=sample_rate_hz)
         self._state = np.zeros((self._sos.shape[0], 2))
+        self._sections = [tuple(float(c) for c in row) for row in self._sos]
 
     def __call__(self, samples: ArrayLike) -> NDArray[np.float64]:
         """Filter the next samples, continuing from the previous call."""
         from scipy import signal
 
         x = np.atleast_1d(np.asarray(samples, dtype=float))
+        if x.size == 1:
+            return np.array([self.step(float(x[0]))])
         y, self._state = signal.sosfilt(self._sos, x, zi=self._state)
         return y
+
+    def step(self, sample: float) -> float:
+        """
+        Filter one sample (a live stream): the recursion of sosfilt, without its overhead.
+
+        Notes
+        -----
+        Each second-order section in transposed direct form II, as scipy.signal.sosfilt:
+        y = b0 x + z0, z0' = b1 x - a1 y + z1, z1' = b2 x - a2 y (a0 = 1), y feeding the next.
+
+        """
+        state = self._state
+        value = sample
+        for k, (b0, b1, b2, _, a1, a2) in enumerate(self._sections):
+            z0, z1 = state[k, 0], state[k, 1]
+            y = b0 * value + z0
+            state[k, 0] = b1 * value - a1 * y + z1
+            state[k, 1] = b2 * value - a2 * y
+            value = y
+        return float(value)
 
     def reset(self) -> None:
         """Forget the past (the signal restarts at rest)."""
@@ -202,16 +244,25 @@ def lowpass_cutoff_hz(first_frequency_hz: float, third_frequency_hz: float) -> f
 
 
 class PeakTracker:
-    """Largest |value| seen and its time (the value's sign is kept in ``signed_value``)."""
+    """
+    Largest |value| seen and its time (the value's sign is kept in ``signed_value``).
+
+    Non-finite values are not taken: they are counted in ``rejected``.
+
+    """
 
     def __init__(self) -> None:
         self.peak = 0.0
         self.time_s = math.nan
         self.signed_value = 0.0
         self.count = 0
+        self.rejected = 0
 
     def update(self, value: float, time_s: float) -> None:
-        """Take one sample."""
+        """Take one sample (a non-finite one is counted in ``rejected`` and left out)."""
+        if not math.isfinite(value):
+            self.rejected += 1
+            return
         self.count += 1
         if abs(value) > self.peak or self.count == 1:
             self.peak = abs(value)
