@@ -9,13 +9,17 @@ their true instant; an event later than that is superposed exactly from then on 
 (``Late axles`` on /diagnostics, a throttled warning). Per passage, the library's exact peaks
 of the whole response in its window (``solver.window_peaks``, an earlier passage still ringing
 included) go to ``/bridge/passage_peaks`` once its last axle (by the axle count of
-``/train/passage``) has left and the free-vibration duration has passed.
+``/train/passage``) has left and the free-vibration duration has passed; a passage not
+seen whole (fewer axles than its description, the first ones missed, no description, axles
+shed under overload) is published all the same, flagged partial with its reason
+(``live.passages``). Every incoming value is checked against ``physics.plausibility`` and the
+work per callback is bounded (``live.admission``): refusals and shed axles are counted on
+/diagnostics.
 """
 
 from __future__ import annotations
 
-from collections import deque
-from dataclasses import dataclass, field
+from collections import Counter, deque
 import math
 from typing import Optional
 
@@ -27,11 +31,14 @@ from sensor_msgs.msg import JointState
 
 from ..physics.compliance import Level
 from ..physics.engine import make_streaming_engine
+from ..physics.plausibility import FUTURE_STAMP_S
 from ..physics.scenario import load_scenario, Scenario
-from ..physics.solver import (EngineSnapshot, free_vibration_duration_s, passage_peaks,
-                              PassagePeaks, window_peaks)
+from ..physics.solver import (free_vibration_duration_s, passage_peaks, PassagePeaks,
+                              window_peaks)
 from ..physics.trains import Train
 from ..physics.units import m_per_s_to_kmh
+from ..live import admission
+from ..live.passages import Axle, Description, Passage, PassageTracker
 from . import conversions as conv
 from . import topics
 from .params import accept, declare, reject, resolve_config_file
@@ -39,45 +46,12 @@ from .params import accept, declare, reject, resolve_config_file
 NODE_NAME = 'bridge_simulator'
 STATUS_NAME = 'bridge_simulator: engine'
 DUPLICATE_MEMORY = 100_000
-DRAIN_LIMIT = 10_000
-DESCRIPTION_MEMORY = 64
-
-
-@dataclass
-class _Passage:
-    """
-    Axles of one passage received so far.
-
-    It closes (its exact peaks are published) once the deck has been clear for the
-    free-vibration duration after its last axle: the last axle is known from the passage
-    description (axle count), else assumed when no axle came for ``passage_gap_s``.
-
-    """
-
-    train: str
-    events: list = field(default_factory=list)
-    last_exit_ns: int = 0
-    last_entry_ns: int = 0
-    expected_axles: Optional[int] = None
-    close_ns: int = 0
-    # the engine just after its first received axle: what else rings on the deck
-    snapshot: Optional[EngineSnapshot] = None
-
-    @property
-    def first_ns(self) -> int:
-        """Entry instant of its first axle [ns]."""
-        return min(e.stamp_ns for e in self.events)
-
-    def indices(self) -> set:
-        """Axle indices received."""
-        return {e.axle_index for e in self.events}
-
-    def update_close(self, free_ns: int, gap_ns: int) -> None:
-        """When to publish its peaks [ns]."""
-        close = self.last_exit_ns + free_ns
-        if self.expected_axles is None or len(self.events) < self.expected_axles:
-            close = max(close, self.last_entry_ns + gap_ns)
-        self.close_ns = close
+# axle events taken per tick before the samples: beyond it, queued messages are shed (counted)
+DRAIN_AXLE_BUDGET = 5_000
+# rejections logged one line each per status period; beyond that they are counted only
+REJECTION_LOG_LINES = 20
+# distinct speeds whose unit responses the engine keeps; unused ones are dropped beyond it
+SPEED_MEMORY = 256
 
 
 def sampled_peak_error(frequency_hz: float, output_rate_hz: float) -> float:
@@ -105,9 +79,9 @@ class BridgeSimulator(Node):
         self._epoch_ns: Optional[int] = None
         self._next_ns: Optional[int] = None
         self._last_now_ns: Optional[int] = None
-        self._passages: list[_Passage] = []
-        self._descriptions: dict[tuple[str, int], int] = {}
         self._gap_ns = conv.s_to_ns(self._p['passage_gap_s'])
+        self._tracker = PassageTracker(self._span_m, self._free_ns, self._gap_ns,
+                                       self._p['max_open_passages'])
         self._seen: set = set()
         self._seen_order: deque = deque()
         self.samples_published = 0
@@ -119,8 +93,12 @@ class BridgeSimulator(Node):
         self.clock_resets = 0
         self.engine_failures = 0
         self.passages_published = 0
+        self.partial_passages = 0
+        self.shed_events = 0
+        self.rejections: Counter = Counter()      # by rule: load_n, speed_m_per_s, stamp, ...
         self._late_since_status = 0
         self._rejected_since_status = 0
+        self._shed_since_status = 0
 
         self._acc_pub = self.create_publisher(topics.ACCELERATION.msg_type,
                                               self._p['acceleration_topic'], topics.STREAM_QOS)
@@ -163,7 +141,7 @@ class BridgeSimulator(Node):
                 self, 'future_bound_s', 10.0,
                 'Events stamped more than this ahead of the clock are rejected (generous: on '
                 'simulated time this node\'s /clock may lag the publisher\'s) [s]',
-                value_range=(0.0, 3600.0)),
+                value_range=(FUTURE_STAMP_S.low, FUTURE_STAMP_S.high)),
             'max_catch_up_s': declare(
                 self, 'max_catch_up_s', 30.0,
                 'A forward clock jump longer than this skips samples instead of publishing '
@@ -172,6 +150,11 @@ class BridgeSimulator(Node):
                 self, 'passage_gap_s', 2.0,
                 'Without a passage description, a passage ends when no axle came for this '
                 'long [s]', value_range=(0.01, 3600.0), read_only=True),
+            'max_open_passages': declare(
+                self, 'max_open_passages', 16,
+                'Passages open at once at most; an axle that would open one more is shed '
+                '(counted) and the open ones are flagged partial [-]',
+                value_range=(1, 1000), read_only=True),
             'passage_topic': declare(self, 'passage_topic', topics.PASSAGE.name,
                                      'Passage descriptions (axle count of each passage) '
                                      '[topic]', read_only=True),
@@ -191,6 +174,9 @@ class BridgeSimulator(Node):
                                            topics.PASSAGE_PEAKS.name,
                                            'Exact per-passage peaks [topic]', read_only=True),
         }
+        for name in ('axle_events_topic', 'passage_topic', 'acceleration_topic',
+                     'displacement_topic', 'passage_peaks_topic'):
+            topics.check_topic_name(self._p[name], name)
 
     def _on_set_parameters(self, parameters: list[Parameter]):
         for p in parameters:
@@ -231,33 +217,55 @@ class BridgeSimulator(Node):
         self._engine.reset(0.0)
 
     def _on_axle_event(self, msg: JointState) -> None:
+        self._take_message(msg, DRAIN_AXLE_BUDGET)
+
+    def _take_message(self, msg: JointState, budget: int) -> int:
+        """Admit the axles of one message (at most ``budget``); returns the axles it carried."""
+        count = len(msg.name)
+        try:
+            admission.check_axle_count(count)
+        except admission.Rejection as error:
+            self._reject(error.rule, f'axle event message refused: {error}')
+            return 1
+        if count > budget:
+            self._shed(count, f'{count} axle event(s) shed: more than {DRAIN_AXLE_BUDGET} '
+                              f'queued in one cycle')
+            return count
         try:
             events = conv.axle_events_from_msg(msg)
         except ValueError as error:
-            self._reject(f'malformed axle event rejected: {error}')
-            return
+            self._reject('malformed', f'malformed axle event rejected: {error}')
+            return count
         now_ns = self.get_clock().now().nanoseconds
+        self._tracker.listen_from(now_ns)
         for event in events:
             self._take_event(event, now_ns)
+        return count
 
-    def _reject(self, text: str) -> None:
+    def _reject(self, rule: str, text: str) -> None:
         self.rejected_events += 1
         self._rejected_since_status += 1
-        self.get_logger().warning(text)
+        self.rejections[rule] += 1
+        if self._rejected_since_status <= REJECTION_LOG_LINES:
+            self.get_logger().warning(text)
+        elif self._rejected_since_status == REJECTION_LOG_LINES + 1:
+            self.get_logger().warning(
+                f'more than {REJECTION_LOG_LINES} rejected events in this status period: the '
+                f'rest are counted on /diagnostics, not logged')
+
+    def _shed(self, count: int, text: str) -> None:
+        self.shed_events += count
+        self._shed_since_status += count
+        self.get_logger().warning(f'{text}; {self.shed_events} shed so far',
+                                  throttle_duration_sec=1.0)
 
     def _take_event(self, event: conv.AxleEvent, now_ns: int) -> None:
-        if not (math.isfinite(event.load_n) and event.load_n > 0.0):
-            self._reject(f'axle event {event.name} rejected: load must be positive and finite, '
-                         f'got {event.load_n!r} N')
-            return
-        if not (math.isfinite(event.speed_m_per_s) and event.speed_m_per_s > 0.0):
-            self._reject(f'axle event {event.name} rejected: speed must be positive and '
-                         f'finite, got {event.speed_m_per_s!r} m/s')
-            return
-        ahead_s = (event.stamp_ns - now_ns) / conv.NS_PER_S
-        if ahead_s > self._p['future_bound_s']:
-            self._reject(f'axle event {event.name} rejected: stamped {ahead_s:.3f} s in the '
-                         f'future (bound future_bound_s = {self._p["future_bound_s"]:g} s)')
+        try:
+            admission.check_axle(event.axle_index, event.stamp_ns, event.load_n,
+                                 event.speed_m_per_s, now_ns,
+                                 conv.s_to_ns(self._p['future_bound_s']))
+        except admission.Rejection as error:
+            self._reject(error.rule, f'axle event {event.name} rejected: {error}')
             return
         key = (event.name, event.stamp_ns)
         if key in self._seen:
@@ -266,9 +274,17 @@ class BridgeSimulator(Node):
                 f'duplicate axle event {event.name} at {event.stamp_ns} ns ignored',
                 throttle_duration_sec=1.0)
             return
+        axle = Axle(event.train, event.axle_index, event.stamp_ns, event.load_n,
+                    event.speed_m_per_s)
+        passage, new = self._tracker.place(axle)
+        if passage is None:
+            self._shed(1, f'axle event {event.name} shed: {len(self._tracker.open)} passages '
+                          f'open (bound max_open_passages = {self._tracker.max_open})')
+            return
         self._remember(key)
         if self._epoch_ns is None:
             self._start_grid(now_ns - self._budget_ns)
+        self._bound_speed_memory(event.speed_m_per_s)
         try:
             late = self._engine.add_axle(self._engine_time_s(event.stamp_ns), event.load_n,
                                          event.speed_m_per_s)
@@ -286,7 +302,25 @@ class BridgeSimulator(Node):
                 f'published (latency budget {self._p["latency_budget_s"]:g} s): superposed '
                 f'exactly from now on; {self.late_axles} late so far',
                 throttle_duration_sec=1.0)
-        self._add_to_passage(event)
+        if new:
+            passage.context = self._engine.snapshot()
+        self._tracker.add(passage, axle)
+
+    def _bound_speed_memory(self, speed_m_per_s: float) -> None:
+        """
+        Keep the engine's cache of unit responses (one per distinct speed) bounded.
+
+        The engine keeps every speed it has seen; a stream of distinct speeds would grow it
+        without end, so beyond SPEED_MEMORY the speeds of no open axle group are forgotten
+        (they are rebuilt, exactly, if they come again).
+        """
+        units = getattr(self._engine, '_units', None)
+        groups = getattr(self._engine, '_groups', None)
+        if units is None or groups is None or speed_m_per_s in units or \
+                len(units) < SPEED_MEMORY:
+            return
+        for speed in [v for v in units if v not in groups]:
+            del units[speed]
 
     def _remember(self, key) -> None:
         self._seen.add(key)
@@ -294,38 +328,31 @@ class BridgeSimulator(Node):
         if len(self._seen_order) > DUPLICATE_MEMORY:
             self._seen.discard(self._seen_order.popleft())
 
-    def _add_to_passage(self, event: conv.AxleEvent) -> None:
-        exit_ns = event.stamp_ns + conv.s_to_ns(self._span_m / event.speed_m_per_s)
-        for passage in reversed(self._passages):
-            if passage.train == event.train and event.axle_index not in passage.indices():
-                break
-        else:
-            passage = _Passage(event.train, snapshot=self._engine.snapshot())
-            self._passages.append(passage)
-        passage.events.append(event)
-        passage.last_exit_ns = max(passage.last_exit_ns, exit_ns)
-        passage.last_entry_ns = max(passage.last_entry_ns, event.stamp_ns)
-        self._match_description(passage)
-        passage.update_close(self._free_ns, self._gap_ns)
-
     def _on_passage(self, msg: JointState) -> None:
         try:
+            admission.check_axle_count(len(msg.name), 'axles in a passage description')
             description = conv.passage_from_msg(msg)
+            admission.check_description(description.train.axle_offsets_m,
+                                        description.train.axle_loads_n,
+                                        description.speed_m_per_s)
         except ValueError as error:
-            self.get_logger().warning(f'passage description ignored: {error}')
+            self.get_logger().warning(f'passage description ignored: {error}',
+                                      throttle_duration_sec=1.0)
             return
-        key = (description.train.name, description.first_entry_ns)
-        self._descriptions[key] = description.train.n_axles
-        while len(self._descriptions) > DESCRIPTION_MEMORY:
-            self._descriptions.pop(next(iter(self._descriptions)))
-        for passage in self._passages:
-            self._match_description(passage)
-            passage.update_close(self._free_ns, self._gap_ns)
-
-    def _match_description(self, passage: _Passage) -> None:
-        first = [e.stamp_ns for e in passage.events if e.axle_index == 1]
-        if first:
-            passage.expected_axles = self._descriptions.get((passage.train, first[0]))
+        self._tracker.listen_from(self.get_clock().now().nanoseconds)
+        n = description.train.n_axles
+        outcome = self._tracker.describe(Description(
+            description.train.name, tuple(description.entry_ns(k) for k in range(1, n + 1)),
+            description.speed_m_per_s))
+        if outcome.startswith('shed'):
+            self.get_logger().warning(
+                f'passage description of {description.train.name} at '
+                f'{description.first_entry_ns} ns not tracked ({outcome}); '
+                f'{self._tracker.shed_descriptions} shed so far', throttle_duration_sec=1.0)
+        elif outcome.startswith('ended'):
+            self.get_logger().info(
+                f'passage {description.train.name} at {description.first_entry_ns} ns ignored: '
+                f'it {outcome}')
 
     # ------------------------------------------------------------------------------ samples
 
@@ -339,13 +366,15 @@ class BridgeSimulator(Node):
 
         """
         sub = self._events_sub
+        budget = DRAIN_AXLE_BUDGET
         try:
             with sub.handle:
-                for _ in range(DRAIN_LIMIT):
+                # the queue holds at most its depth (topics.STREAM_DEPTH) messages
+                for _ in range(topics.STREAM_DEPTH):
                     taken = sub.handle.take_message(sub.msg_type, sub.raw)
                     if taken is None:
                         return
-                    self._on_axle_event(taken[0])
+                    budget -= self._take_message(taken[0], budget)
         except (InvalidHandle, AttributeError):
             return
 
@@ -353,6 +382,7 @@ class BridgeSimulator(Node):
         now_ns = self.get_clock().now().nanoseconds
         if now_ns <= 0:
             return
+        self._tracker.listen_from(now_ns)
         self._drain_events()
         if self._last_now_ns is not None and now_ns < self._last_now_ns:
             self._clock_reset(now_ns)
@@ -365,12 +395,12 @@ class BridgeSimulator(Node):
             self.get_logger().warning(
                 f'clock jumped {skipped:.3f} s forward: resuming samples at the clock')
             self._next_ns = -(-target_ns // self._period_ns) * self._period_ns
-        next_close = min((p.close_ns for p in self._passages), default=None)
+        next_close = self._tracker.next_close_ns()
         while self._next_ns <= target_ns:
             sample_ns = self._next_ns
             if next_close is not None and next_close < sample_ns:
                 self._close_passages(sample_ns)
-                next_close = min((p.close_ns for p in self._passages), default=None)
+                next_close = self._tracker.next_close_ns()
             try:
                 w, _, a = self._engine.evaluate(self._engine_time_s(sample_ns))
             except (KeyError, ValueError) as error:
@@ -391,79 +421,98 @@ class BridgeSimulator(Node):
             f'rest; {self.engine_failures} failure(s) so far')
         self._epoch_ns = self._next_ns
         self._engine.reset(0.0)
-        for passage in self._passages:
-            passage.snapshot = None          # its engine times are gone: peaks as if at rest
+        self._tracker.engine_reset()        # its engine times are gone: peaks as if at rest
 
     def _clock_reset(self, now_ns: int) -> None:
         self.clock_resets += 1
         self.get_logger().warning(
             f'clock went back from {self._last_now_ns / 1e9:.6f} s to {now_ns / 1e9:.6f} s: '
-            f'deck state reset, {len(self._passages)} open passage(s) dropped')
-        self._passages.clear()
-        self._descriptions.clear()
+            f'deck state reset, {len(self._tracker.open)} open passage(s) dropped')
+        self._tracker.clear()
         self._seen.clear()
         self._seen_order.clear()
         self._start_grid(now_ns - self._budget_ns)
 
     def _close_passages(self, before_ns: int) -> None:
-        for passage in [p for p in self._passages if p.close_ns < before_ns]:
-            self._passages.remove(passage)
+        for passage in self._tracker.due(before_ns):
+            if not passage.axles and passage.description is None:
+                continue                     # opened for an axle the engine then refused
             report = self._exact_peaks(passage)
             self._peaks_pub.publish(conv.passage_peaks_msg(report))
             self.passages_published += 1
             p = report.peaks
-            self.get_logger().info(
-                f'passage {report.train} at {report.speed_kmh:.1f} km/h '
-                f'({len(passage.events)} axles): peak acceleration '
-                f'{p.peak_acceleration_m_per_s2:.4f} m/s^2, peak displacement '
-                f'{1e3 * p.peak_displacement_m:.3f} mm')
+            text = (f'passage {report.train} at {report.speed_kmh:.1f} km/h '
+                    f'({passage.axles_seen} axles): peak acceleration '
+                    f'{p.peak_acceleration_m_per_s2:.4f} m/s^2, peak displacement '
+                    f'{1e3 * p.peak_displacement_m:.3f} mm')
+            if report.complete:
+                self.get_logger().info(text)
+            else:
+                self.partial_passages += 1
+                self.get_logger().warning(f'partial {text} ({report.incomplete_reason})',
+                                          throttle_duration_sec=1.0)
 
-    def _exact_peaks(self, passage: _Passage) -> conv.PassagePeaksReport:
+    def _exact_peaks(self, passage: Passage) -> conv.PassagePeaksReport:
         """
         The library's exact peaks of the passage window, times moved to ROS time.
 
         With the engine snapshot taken at the passage's first axle, the window (first entry to
         the last exit plus the free-vibration duration) includes whatever still rang on the deck
         (``solver.window_peaks``); without one (after an engine reset) the deck is taken at rest.
+        A passage of which no axle arrived has zero peaks (flagged partial).
 
         """
-        events = sorted(passage.events, key=lambda e: (e.stamp_ns, e.axle_index))
-        first_ns = events[0].stamp_ns
+        reason = passage.incomplete_reason(self._tracker.listening_since_ns)
+        expected = passage.axles_expected
+        first_ns = passage.first_entry_ns
+        if not passage.axles:
+            d = passage.description
+            t = conv.ns_to_s(first_ns)
+            return conv.PassagePeaksReport(
+                passage.train, m_per_s_to_kmh(d.speed_m_per_s), first_ns,
+                PassagePeaks(0.0, t, 0.0, 0.0, t, 0.0), 0, expected, reason)
+        events = sorted(passage.axles, key=lambda e: (e.stamp_ns, e.axle_index))
         speed = events[0].speed_m_per_s
         system = self.system
-        if passage.snapshot is not None:
+        if passage.context is not None:
             later = [(self._engine_time_s(e.stamp_ns), e.load_n, e.speed_m_per_s)
-                     for e in passage.events[1:]]           # the first is in the snapshot
+                     for e in passage.axles[1:]]            # the first is in the snapshot
             end_s = self._engine_time_s(passage.last_exit_ns) + free_vibration_duration_s(
                 system)
-            peaks = window_peaks(system, passage.snapshot, later, end_s,
-                                 from_time_s=self._engine_time_s(first_ns))
+            peaks = window_peaks(system, passage.context, later, end_s,
+                                 from_time_s=self._engine_time_s(events[0].stamp_ns))
             to_ros_s = conv.ns_to_s(self._epoch_ns)
         else:
             if any(abs(e.speed_m_per_s - speed) > 1e-9 * speed for e in events):
                 self.get_logger().warning(
                     f'passage {passage.train}: axle speeds differ; exact peaks use the first '
                     f'axle speed {speed:.4f} m/s with the axles at their stamped entry instants')
-            offsets = np.array([(e.stamp_ns - first_ns) / conv.NS_PER_S for e in events]) * speed
+            offsets = np.array([(e.stamp_ns - events[0].stamp_ns) / conv.NS_PER_S
+                                for e in events]) * speed
             train = Train(passage.train, offsets, [e.load_n for e in events])
             peaks = passage_peaks(system, train, speed)
-            to_ros_s = conv.ns_to_s(first_ns)
+            to_ros_s = conv.ns_to_s(events[0].stamp_ns)
         shifted = PassagePeaks(
             peaks.peak_acceleration_m_per_s2, to_ros_s + peaks.time_of_peak_acceleration_s,
             peaks.displacement_at_peak_acceleration_m, peaks.peak_displacement_m,
             to_ros_s + peaks.time_of_peak_displacement_s,
             peaks.acceleration_at_peak_displacement_m_per_s2)
-        return conv.PassagePeaksReport(passage.train, m_per_s_to_kmh(speed), first_ns, shifted)
+        return conv.PassagePeaksReport(passage.train, m_per_s_to_kmh(speed), first_ns, shifted,
+                                       passage.axles_seen, expected, reason)
 
     # ------------------------------------------------------------------------------- status
 
     def _on_status(self) -> None:
-        problems = self._late_since_status + self._rejected_since_status
+        problems = (self._late_since_status + self._rejected_since_status
+                    + self._shed_since_status)
         level = Level.ERROR if self.engine_failures else Level.WARN if problems else Level.OK
-        message = (f'{self._late_since_status} late, {self._rejected_since_status} rejected '
-                   f'event(s) in the last period' if problems else 'running')
+        message = (f'{self._late_since_status} late, {self._rejected_since_status} rejected, '
+                   f'{self._shed_since_status} shed event(s) in the last period'
+                   if problems else 'running')
         self._late_since_status = 0
         self._rejected_since_status = 0
+        self._shed_since_status = 0
+        by_rule = ', '.join(f'{rule} {n}' for rule, n in sorted(self.rejections.items()))
         values = (
             ('Samples published', str(self.samples_published)),
             ('Axle events accepted', str(self.events_accepted)),
@@ -473,7 +522,12 @@ class BridgeSimulator(Node):
             ('Duplicate events', str(self.duplicate_events)),
             ('Clock resets', str(self.clock_resets)),
             ('Engine failures', str(self.engine_failures)),
+            ('Rejected events by rule', by_rule or 'none'),
+            ('Shed events', str(self.shed_events)),
+            ('Shed descriptions', str(self._tracker.shed_descriptions)),
+            ('Open passages', str(len(self._tracker.open))),
             ('Passages', str(self.passages_published)),
+            ('Partial passages', str(self.partial_passages)),
             ('Output rate (Hz)', conv.number(self._p['output_rate_hz'])),
             ('Latency budget (s)', conv.number(self._p['latency_budget_s'])),
         )

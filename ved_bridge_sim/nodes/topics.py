@@ -10,8 +10,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from rclpy.validate_full_topic_name import validate_full_topic_name
+
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
+from rclpy.exceptions import InvalidTopicNameException
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
@@ -58,3 +61,22 @@ ALL_TOPICS = (AXLE_EVENTS, PASSAGE, ACCELERATION, DISPLACEMENT, PASSAGE_PEAKS, V
 
 ENTRANCE_FRAME = 'bridge_entrance'
 MIDSPAN_FRAME = 'deck_midspan'
+
+
+def check_topic_name(name: str, parameter: str) -> str:
+    """
+    A topic parameter's value if it is a valid ROS topic name, else ValueError naming it.
+
+    Relative names (``train/axle_events``) and ``~`` are resolved by rclpy against the node's
+    namespace; the check is that of the fully qualified form, so a bad name stops the node at
+    start with one line instead of a traceback from ``create_publisher``.
+
+    """
+    full = name if name.startswith('/') else '/' + name.lstrip('~/')
+    try:
+        validate_full_topic_name(full)
+    except InvalidTopicNameException as error:
+        rule = str(error).splitlines()[0].rstrip(':')
+        raise ValueError(f'{parameter} must be a valid ROS topic name, got {name!r} '
+                         f'({rule})') from None
+    return name

@@ -54,7 +54,9 @@ N_MODES = Bound('n_modes', 1, 200, 'modes')
 # Streams and time
 SAMPLE_RATE_HZ = Bound('sample_rate_hz', 1.0, 100_000.0, 'Hz')
 FUTURE_STAMP_S = Bound('future stamp', 0.0, 3600.0, 's')
+# an axle event this far behind the receiver's clock is stale (its response has died out)
+PAST_STAMP_S = Bound('past stamp', 0.0, 3600.0, 's')
 
 
 __all__ = ['AXLE_COUNT', 'AXLE_LOAD_N', 'AXLE_OFFSET_M', 'Bound', 'FUTURE_STAMP_S', 'N_MODES',
-           'SAMPLE_RATE_HZ', 'SPAN_M', 'SPEED_KMH', 'SPEED_M_PER_S']
+           'PAST_STAMP_S', 'SAMPLE_RATE_HZ', 'SPAN_M', 'SPEED_KMH', 'SPEED_M_PER_S']

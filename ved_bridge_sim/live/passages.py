@@ -1,0 +1,302 @@
+"""
+Passages as the simulator sees them: which axles came, when a passage closes, and whether it
+was seen whole.
+
+A passage is described on ``/train/passage`` (latched) with the entry instant of every axle;
+axle events arrive one by one. :class:`PassageTracker` groups the events into passages (an
+event belongs to a described passage when its index and stamp are those of the description),
+closes each once the deck has been clear for the free-vibration duration, and says why a
+passage is *partial*: fewer axles than described, the first axles missed because the
+simulator started after the passage began, no description at all, axles shed under overload,
+an engine reset. The number of open passages is bounded: an axle that would open one more is
+shed (counted), which bounds the work of any flood. Times are integer ns of ROS time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Optional, Sequence
+
+MAX_OPEN_PASSAGES = 16
+DESCRIPTION_MEMORY = 64
+MATCH_TOLERANCE_NS = 1_000_000          # an axle's stamp against its described entry instant
+NO_DESCRIPTION = 'no passage description'
+
+
+@dataclass(frozen=True)
+class Axle:
+    """One accepted axle event: train, index k (from 1), entry instant [ns], load, speed."""
+
+    train: str
+    axle_index: int
+    stamp_ns: int
+    load_n: float
+    speed_m_per_s: float
+
+
+@dataclass(frozen=True)
+class Description:
+    """A passage description: the train and the entry instant of each axle [ns]."""
+
+    train: str
+    entry_ns: tuple[int, ...]
+    speed_m_per_s: float
+
+    def __post_init__(self) -> None:
+        if not self.entry_ns:
+            raise ValueError(f'passage description of {self.train!r} has no axle')
+
+    @property
+    def first_entry_ns(self) -> int:
+        """Entry instant of axle 1 [ns] (the passage's key with the train)."""
+        return self.entry_ns[0]
+
+    @property
+    def n_axles(self) -> int:
+        """Axles described."""
+        return len(self.entry_ns)
+
+    def matches(self, axle: Axle, tolerance_ns: int = MATCH_TOLERANCE_NS) -> bool:
+        """The axle is this passage's axle k: same train, k described, stamp at its instant."""
+        k = axle.axle_index
+        return (axle.train == self.train and 1 <= k <= self.n_axles
+                and abs(axle.stamp_ns - self.entry_ns[k - 1]) <= tolerance_ns)
+
+
+@dataclass(eq=False)
+class Passage:
+    """The axles of one passage received so far, in arrival order, and what it lacks."""
+
+    train: str
+    description: Optional[Description] = None
+    axles: list[Axle] = field(default_factory=list)
+    indices: set[int] = field(default_factory=set)
+    last_entry_ns: int = 0
+    last_exit_ns: int = 0
+    close_ns: int = 0
+    shed_axles: int = 0
+    engine_reset: bool = False
+    # the node's engine state just after its first received axle (what else rings on the deck)
+    context: Any = None
+
+    @property
+    def first_entry_ns(self) -> int:
+        """Axle 1's entry instant: the description's, else the earliest received [ns]."""
+        if self.description is not None:
+            return self.description.first_entry_ns
+        return min(a.stamp_ns for a in self.axles)
+
+    @property
+    def axles_seen(self) -> int:
+        """Axles received."""
+        return len(self.axles)
+
+    @property
+    def axles_expected(self) -> Optional[int]:
+        """Axles described (None without a description)."""
+        return None if self.description is None else self.description.n_axles
+
+    def incomplete_reason(self, listening_since_ns: Optional[int]) -> str:
+        """
+        Why these are not the peaks of the whole passage ('' when they are).
+
+        ``listening_since_ns`` is when the simulator started listening: a described passage
+        whose first axle entered before that was missed from its start.
+
+        """
+        reasons = []
+        if self.description is None:
+            reasons.append(NO_DESCRIPTION)
+            first = min(self.indices) if self.indices else 1
+            if first != 1:
+                reasons.append(f'first axle(s) missed: axle indices start at {first}')
+        elif self.axles_seen < self.description.n_axles:
+            seen = f'{self.axles_seen} of {self.description.n_axles} axles seen'
+            if listening_since_ns is not None and \
+                    self.description.first_entry_ns < listening_since_ns:
+                seen = f'simulator started after the passage began: {seen}'
+            reasons.append(seen)
+        if self.shed_axles:
+            reasons.append(f'{self.shed_axles} axle event(s) shed under overload while it '
+                           f'was open')
+        if self.engine_reset:
+            reasons.append('engine reset during the passage')
+        return '; '.join(reasons)
+
+
+class PassageTracker:
+    """
+    The open passages of the live deck, bounded.
+
+    Parameters
+    ----------
+    span_m : float
+        Deck span [m]: an axle leaves it span / speed after its entry.
+    free_ns : int
+        Free-vibration duration after the last exit before a passage closes [ns].
+    gap_ns : int
+        Without a description (or with axles still missing), a passage closes only when no
+        axle came for this long [ns].
+    max_open : int
+        Open passages at most; an axle that would open one more is shed.
+
+    """
+
+    def __init__(self, span_m: float, free_ns: int, gap_ns: int,
+                 max_open: int = MAX_OPEN_PASSAGES) -> None:
+        if max_open < 1:
+            raise ValueError(f'max_open must be at least 1, got {max_open!r}')
+        self.span_m = float(span_m)
+        self.free_ns = int(free_ns)
+        self.gap_ns = int(gap_ns)
+        self.max_open = int(max_open)
+        self.open: list[Passage] = []
+        self.descriptions: dict[tuple[str, int], Description] = {}
+        self.listening_since_ns: Optional[int] = None
+        self.shed_axles = 0
+        self.shed_descriptions = 0
+        self.ignored_descriptions = 0
+
+    # ------------------------------------------------------------------------------- time
+
+    def listen_from(self, now_ns: int) -> None:
+        """The simulator listens from ``now_ns`` (the first clock reading counts)."""
+        if self.listening_since_ns is not None or now_ns <= 0:
+            return
+        self.listening_since_ns = int(now_ns)
+        for passage in [p for p in self.open if not p.axles and p.description is not None]:
+            if self._ended_before_listening(passage.description):
+                self.open.remove(passage)
+                self.ignored_descriptions += 1
+
+    def exit_ns(self, stamp_ns: int, speed_m_per_s: float) -> int:
+        """When an axle entering at ``stamp_ns`` leaves the span [ns]."""
+        return stamp_ns + int(round(self.span_m / speed_m_per_s * 1e9))
+
+    def _described_end_ns(self, description: Description) -> int:
+        return self.exit_ns(description.entry_ns[-1], description.speed_m_per_s)
+
+    def _ended_before_listening(self, description: Description) -> bool:
+        since = self.listening_since_ns
+        return since is not None and self._described_end_ns(description) + self.free_ns < since
+
+    def _update_close(self, passage: Passage) -> None:
+        d = passage.description
+        if d is None:
+            passage.close_ns = max(passage.last_exit_ns + self.free_ns,
+                                   passage.last_entry_ns + self.gap_ns)
+            return
+        end = max(passage.last_exit_ns, self._described_end_ns(d)) + self.free_ns
+        if passage.axles_seen < d.n_axles:
+            # axles are missing: wait a gap past the described end (and past the last axle
+            # received), so that a late axle still counts
+            end = max(end + self.gap_ns, passage.last_entry_ns + self.gap_ns)
+        passage.close_ns = end
+
+    # ------------------------------------------------------------------------ descriptions
+
+    def describe(self, description: Description) -> str:
+        """
+        Take a passage description; returns what became of it (for the log).
+
+        The passage it describes opens at once (so that a passage of which no axle arrives
+        is still reported), unless it ended before the simulator started listening, it is
+        already known, or the open passages are at their bound (then it is shed, counted).
+
+        """
+        key = (description.train, description.first_entry_ns)
+        if key in self.descriptions:
+            return 'known'
+        self.descriptions[key] = description
+        while len(self.descriptions) > DESCRIPTION_MEMORY:
+            self.descriptions.pop(next(iter(self.descriptions)))
+        for passage in self.open:
+            if passage.description is None and passage.train == description.train and all(
+                    description.matches(a) for a in passage.axles):
+                passage.description = description
+                self._update_close(passage)
+                return 'matched'
+        if self._ended_before_listening(description):
+            self.ignored_descriptions += 1
+            return 'ended before this simulator started'
+        if len(self.open) >= self.max_open:
+            self.shed_descriptions += 1
+            return f'shed: {len(self.open)} passages open (bound {self.max_open})'
+        passage = Passage(description.train, description)
+        self.open.append(passage)
+        self._update_close(passage)
+        return 'opened'
+
+    # ------------------------------------------------------------------------------ axles
+
+    def place(self, axle: Axle) -> tuple[Optional[Passage], bool]:
+        """
+        The passage this axle belongs to, and whether it is new (its first axle).
+
+        ``(None, False)`` when the axle would open a passage beyond ``max_open``: it is shed,
+        counted here and on every open passage (their peaks then lack its response).
+
+        """
+        for passage in self.open:
+            d = passage.description
+            if d is not None and axle.axle_index not in passage.indices and d.matches(axle):
+                return passage, not passage.axles
+        for passage in reversed(self.open):
+            if passage.description is None and passage.train == axle.train and \
+                    axle.axle_index not in passage.indices:
+                return passage, False
+        if len(self.open) >= self.max_open:
+            self.shed_axles += 1
+            for passage in self.open:
+                passage.shed_axles += 1
+            return None, False
+        description = next((d for d in self.descriptions.values() if d.matches(axle)), None)
+        passage = Passage(axle.train, description)
+        self.open.append(passage)
+        return passage, True
+
+    def add(self, passage: Passage, axle: Axle) -> None:
+        """Record an axle placed in ``passage`` (after the engine took it)."""
+        passage.axles.append(axle)
+        passage.indices.add(axle.axle_index)
+        passage.last_entry_ns = max(passage.last_entry_ns, axle.stamp_ns)
+        passage.last_exit_ns = max(passage.last_exit_ns,
+                                   self.exit_ns(axle.stamp_ns, axle.speed_m_per_s))
+        self._update_close(passage)
+
+    # ----------------------------------------------------------------------------- closing
+
+    def next_close_ns(self) -> Optional[int]:
+        """The earliest close instant of the open passages [ns]."""
+        return min((p.close_ns for p in self.open), default=None)
+
+    def due(self, before_ns: int) -> list[Passage]:
+        """Remove and return the passages that close before ``before_ns``, oldest first."""
+        done = [p for p in self.open if p.close_ns < before_ns]
+        for passage in done:
+            self.open.remove(passage)
+        return sorted(done, key=lambda p: p.close_ns)
+
+    def engine_reset(self) -> None:
+        """The engine was restarted at rest: open passages lose their engine state."""
+        for passage in self.open:
+            passage.context = None
+            passage.engine_reset = bool(passage.axles)
+
+    def clear(self) -> int:
+        """Forget everything (the clock went back); returns the open passages dropped."""
+        dropped = len(self.open)
+        self.open.clear()
+        self.descriptions.clear()
+        return dropped
+
+
+def description_from_offsets(train: str, first_entry_ns: int, offsets_m: Sequence[float],
+                             speed_m_per_s: float) -> Description:
+    """The description of axles at ``offsets_m`` behind the first [m] at one speed."""
+    return Description(train, tuple(first_entry_ns + int(round(float(x) / speed_m_per_s * 1e9))
+                                    for x in offsets_m), float(speed_m_per_s))
+
+
+__all__ = ['Axle', 'Description', 'MAX_OPEN_PASSAGES', 'NO_DESCRIPTION', 'Passage',
+           'PassageTracker', 'description_from_offsets']
