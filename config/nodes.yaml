@@ -13,6 +13,8 @@ train_publisher:
     interval_s: 10.0
     start_delay_s: 1.0
     min_subscribers: 1
+    wait_for_nodes: [bridge_simulator]   # subscribed before the first passage (node or node:/topic)
+    wait_for_recorder: false       # true: and mcap_recorder to every recorded topic
     publish_period_s: 0.005
     publish_clock: false           # true: this node drives /clock (sim time)
     real_time_factor: 1.0
@@ -30,6 +32,7 @@ bridge_simulator:
     future_bound_s: 10.0
     max_catch_up_s: 30.0
     passage_gap_s: 2.0
+    max_open_passages: 16
     status_period_s: 1.0
     axle_events_topic: /train/axle_events
     passage_topic: /train/passage

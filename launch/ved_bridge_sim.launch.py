@@ -6,7 +6,10 @@ Start the train publisher, the bridge simulator and the compliance monitor.
         params_file:=/path/to/nodes.yaml record:=true output_path:=/tmp/run.mcap
 
 With ``use_sim_time:=true`` the train publisher drives /clock (``publish_clock``) at
-``real_time_factor`` and the other nodes follow it.
+``real_time_factor`` and the other nodes follow it. The first passage waits for the bridge
+simulator's subscription (``wait_for_nodes``) and, with ``record:=true``, for the recorder's
+subscriptions to every recorded topic (``wait_for_recorder``), so that nothing is missed
+whatever the start order.
 """
 
 import os
@@ -54,6 +57,8 @@ def generate_launch_description():
              name='train_publisher', output='screen',
              parameters=[params_file, {
                  'publish_clock': sim_time,
+                 'wait_for_recorder': ParameterValue(LaunchConfiguration('record'),
+                                                     value_type=bool),
                  'real_time_factor': ParameterValue(LaunchConfiguration('real_time_factor'),
                                                     value_type=float)}]),
         # --- MCAP recorder (docs/RECORDING.md has all its parameters) ----------------------

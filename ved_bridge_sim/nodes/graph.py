@@ -38,6 +38,18 @@ from .params import resolve_config_file
 NODES = ('compliance_monitor', 'bridge_simulator', 'train_publisher')
 MODULES = {name: f'ved_bridge_sim.nodes.{name}' for name in NODES}
 STOP_TIMEOUT_S = 10.0
+RECORDER_NODE = 'mcap_recorder'
+# what each node must have subscribed before the first passage (the train publisher waits)
+GRAPH_READY = ('bridge_simulator',
+               f'compliance_monitor:{topics.ACCELERATION.name}',
+               f'compliance_monitor:{topics.DISPLACEMENT.name}',
+               f'compliance_monitor:{topics.PASSAGE_PEAKS.name}')
+
+
+def is_recorder(argv: Sequence[str]) -> bool:
+    """An extra process that is the MCAP recorder (its console script or its module)."""
+    return any(Path(str(a)).name == RECORDER_NODE or str(a).endswith('.recorder_node')
+               for a in argv)
 
 
 class GraphError(RuntimeError):
@@ -74,6 +86,7 @@ def run_graph(passages: int = 1, *, scenario_file: str = 'bridge_1_veds.yaml',
               composed: bool = False,
               extra_processes: Sequence[Sequence[str]] = (),
               wait_for_subscribers: Optional[Mapping[str, int]] = None,
+              wait_for_nodes: Sequence[str] = (),
               on_verdict: Optional[Callable[[PassageVerdict, int], None]] = None,
               timeout_s: Optional[float] = None, log_dir: Optional[str] = None,
               env: Optional[Mapping[str, str]] = None) -> list[PassageVerdict]:
@@ -105,10 +118,15 @@ def run_graph(passages: int = 1, *, scenario_file: str = 'bridge_1_veds.yaml',
         ``[['mcap_recorder', '--ros-args', '-p', 'output_path:=run.mcap',
         '-p', 'use_sim_time:=true']]``.
     wait_for_subscribers : mapping topic -> count, optional
-        Before the first axle, wait until each topic has at least that many subscriptions
-        (default: 1 on /train/axle_events and on each stream). Give the recorder's topics
-        here so that it misses nothing, e.g. ``{'/train/axle_events': 2,
-        '/bridge/midspan/acceleration': 2, '/bridge/midspan/displacement': 2}``.
+        Before starting the train publisher, wait until each topic has at least that many
+        subscriptions (counts only: prefer ``wait_for_nodes``).
+    wait_for_nodes : sequence of str
+        More entries for the train publisher's ``wait_for_nodes`` (``node`` or
+        ``node:/topic``). It always waits for the simulator's subscription to the axle events
+        and the monitor's to the streams and peaks (``GRAPH_READY``), and, when an extra
+        process is the MCAP recorder, for the recorder's subscriptions to the suite's
+        topics (the publisher's ``wait_for_recorder``): no passage starts into an unready
+        graph.
     on_verdict : callable(verdict, first_entry_ns), optional
         Called in this thread for every verdict as it arrives.
     timeout_s : float, optional
@@ -141,16 +159,16 @@ def run_graph(passages: int = 1, *, scenario_file: str = 'bridge_1_veds.yaml',
         overrides['bridge_simulator']['max_catch_up_s'] = max(30.0, 10.0 * real_time_factor)
     if output_rate_hz is not None:
         overrides['bridge_simulator']['output_rate_hz'] = float(output_rate_hz)
-    wanted = {topics.AXLE_EVENTS.name: 1, topics.ACCELERATION.name: 1,
-              topics.DISPLACEMENT.name: 1}
-    for topic, count in (wait_for_subscribers or {}).items():
-        wanted[topic] = max(wanted.get(topic, 0), int(count))
+    wanted = {topic: int(count) for topic, count in (wait_for_subscribers or {}).items()}
+    ready = list(GRAPH_READY) + list(wait_for_nodes)
     overrides['train_publisher'].update(
         train=str(trains[0]), speed_kmh=speeds[0], passages=int(passages),
         interval_s=float(interval_s), publish_clock=bool(publish_clock and use_sim_time),
         use_sim_time=bool(use_sim_time and not publish_clock),
         real_time_factor=float(real_time_factor),
-        min_subscribers=wanted[topics.AXLE_EVENTS.name], start_delay_s=0.5)
+        min_subscribers=wanted.get(topics.AXLE_EVENTS.name, 1), start_delay_s=0.5,
+        wait_for_nodes=list(dict.fromkeys(ready)),
+        wait_for_recorder=any(is_recorder(argv) for argv in extra_processes))
     if schedule_trains:
         overrides['train_publisher']['schedule_trains'] = [str(t) for t in trains]
     if schedule_speeds_kmh:

@@ -7,6 +7,12 @@ instant (first-axle instant + offset / speed, to the ns), and each passage is de
 the latched ``/train/passage`` just before its first axle. With ``publish_clock`` the node is
 the graph's time source: it drives ``/clock`` at ``real_time_factor`` times wall time and
 schedules the axles on that simulated time.
+
+No passage starts into an unready graph: the first one waits until every node of
+``wait_for_nodes`` (by name; default the bridge simulator) subscribes to its topic
+(``live.readiness``) and ``min_subscribers`` are there; while it waits, /clock stands still.
+Speeds and trains are checked against ``physics.plausibility``, the bounds the simulator
+applies to the messages.
 """
 
 from __future__ import annotations
@@ -20,6 +26,9 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 
+from ..live import admission
+from ..live.readiness import missing, parse_wait_for
+from ..physics.plausibility import SPEED_KMH
 from ..physics.trains import get_train, Train
 from ..physics.units import kmh_to_m_per_s
 from . import conversions as conv
@@ -28,14 +37,25 @@ from .params import accept, declare, reject, resolve_config_file
 
 NODE_NAME = 'train_publisher'
 MIN_WALL_PERIOD_S = 0.001
+READY_CHECK_PERIOD_S = 0.05          # wall time between two looks at the graph while waiting
+DEFAULT_WAIT_FOR_NODES = ['bridge_simulator']
+RECORDER_NODE = 'mcap_recorder'
+# what the recorder must have subscribed (besides this node's two topics) with wait_for_recorder
+RECORDED_STREAMS = (topics.ACCELERATION.name, topics.DISPLACEMENT.name, topics.PASSAGE_PEAKS.name)
 
 
 def check_speed_kmh(speed_kmh: float, what: str = 'speed_kmh') -> float:
-    """A positive finite speed [km/h], else ValueError naming it."""
-    if not (isinstance(speed_kmh, (int, float)) and math.isfinite(speed_kmh)
-            and speed_kmh > 0.0):
-        raise ValueError(f'{what} must be positive and finite, got {speed_kmh!r} km/h')
-    return float(speed_kmh)
+    """A speed [km/h] within ``plausibility.SPEED_KMH``, else ValueError naming it."""
+    return SPEED_KMH.check(speed_kmh, what)
+
+
+def check_train(train: Train, speed_kmh: float) -> None:
+    """A train at a speed within the bounds the simulator applies to its messages."""
+    try:
+        admission.check_description(train.axle_offsets_m, train.axle_loads_n,
+                                    kmh_to_m_per_s(speed_kmh))
+    except ValueError as error:
+        raise ValueError(f'train {train.name!r}: {error}') from None
 
 
 def _train_path(name: str) -> str:
@@ -68,6 +88,7 @@ class TrainPublisher(Node):
         self._next_start_ns: Optional[int] = None
         self._done_logged = False
         self._waiting_logged = False
+        self._ready_checked_s = -1.0
         self.events_published = 0
         self.passages_started = 0
         if self._p['publish_clock']:
@@ -99,14 +120,15 @@ class TrainPublisher(Node):
                              'HSLM-A train name (HSLM-A1..A10) or a train file (.yaml/.csv) '
                              '[name or path]', read_only=True),
             'speed_kmh': declare(self, 'speed_kmh', 286.5, 'Train speed [km/h]',
-                                 value_range=(1.0, 1000.0), read_only=True),
+                                 value_range=(SPEED_KMH.low, SPEED_KMH.high), read_only=True),
             'schedule_trains': declare(
                 self, 'schedule_trains', Parameter.Type.STRING_ARRAY,
                 'Per-passage trains, used in turn (empty: train) [names or paths]',
                 read_only=True),
             'schedule_speeds_kmh': declare(
                 self, 'schedule_speeds_kmh', Parameter.Type.DOUBLE_ARRAY,
-                'Per-passage speeds, used in turn (empty: speed_kmh) [km/h]', read_only=True),
+                f'Per-passage speeds, used in turn (empty: speed_kmh), each '
+                f'{SPEED_KMH.rule()} [km/h]', read_only=True),
             'passages': declare(self, 'passages', 1, 'Number of passages, 0 for no end [-]',
                                 value_range=(0, 1_000_000), read_only=True),
             'interval_s': declare(
@@ -121,6 +143,16 @@ class TrainPublisher(Node):
                 self, 'min_subscribers', 1,
                 'Wait for this many subscribers of the axle events before starting [-]',
                 value_range=(0, 100), read_only=True),
+            'wait_for_nodes': declare(
+                self, 'wait_for_nodes', list(DEFAULT_WAIT_FOR_NODES),
+                'Nodes that must be subscribed before the first passage starts: node (to the '
+                'axle events) or node:/topic (e.g. mcap_recorder:/bridge/midspan/'
+                'acceleration); [] waits for nobody [node names]', read_only=True),
+            'wait_for_recorder': declare(
+                self, 'wait_for_recorder', False,
+                f'Also wait for {RECORDER_NODE} to subscribe to the axle events, the passages, '
+                f'the streams and the peaks (recording: it misses nothing) [bool]',
+                read_only=True),
             'publish_period_s': declare(
                 self, 'publish_period_s', 0.005,
                 'How often due axles are published (wall or ROS time) [s]',
@@ -145,6 +177,17 @@ class TrainPublisher(Node):
             'passage_topic': declare(self, 'passage_topic', topics.PASSAGE.name,
                                      'Latched passage descriptions [topic]', read_only=True),
         }
+        for name in ('axle_events_topic', 'passage_topic'):
+            topics.check_topic_name(self._p[name], name)
+        entries = [e for e in self._p['wait_for_nodes'] if e != '']
+        if self._p['wait_for_recorder']:
+            entries += [RECORDER_NODE, f'{RECORDER_NODE}:{self._p["passage_topic"]}'] + [
+                f'{RECORDER_NODE}:{topic}' for topic in RECORDED_STREAMS]
+        requirements = parse_wait_for(entries, self._p['axle_events_topic'])
+        for r in requirements:
+            topics.check_topic_name(r.topic, f'wait_for_nodes entry {r.node}:{r.topic}')
+        self._requirements = tuple(
+            type(r)(r.node, self.resolve_topic_name(r.topic)) for r in requirements)
 
     def _on_set_parameters(self, parameters: list[Parameter]):
         for p in parameters:
@@ -152,19 +195,23 @@ class TrainPublisher(Node):
                 return reject(f'{p.name} must be finite, got {p.value!r}')
             if p.name == 'schedule_speeds_kmh' and p.value is not None:
                 for v in p.value:
-                    if not (math.isfinite(v) and v > 0.0):
-                        return reject(f'schedule_speeds_kmh must be positive and finite, '
-                                      f'got {v!r}')
+                    try:
+                        check_speed_kmh(v, 'schedule_speeds_kmh')
+                    except ValueError as error:
+                        return reject(str(error))
         return accept()
 
     def _build_schedule(self) -> list[tuple[Train, float]]:
         names = list(self._p['schedule_trains'] or []) or [self._p['train']]
         speeds = list(self._p['schedule_speeds_kmh'] or []) or [self._p['speed_kmh']]
         trains = {name: get_train(_train_path(name)) for name in set(names)}
+        what = 'schedule_speeds_kmh' if self._p['schedule_speeds_kmh'] else 'speed_kmh'
         count = max(len(names), len(speeds))
-        return [(trains[names[k % len(names)]],
-                 check_speed_kmh(speeds[k % len(speeds)], 'schedule_speeds_kmh'))
-                for k in range(count)]
+        schedule = [(trains[names[k % len(names)]], check_speed_kmh(speeds[k % len(speeds)], what))
+                    for k in range(count)]
+        for train, speed_kmh in schedule:
+            check_train(train, speed_kmh)
+        return schedule
 
     # -------------------------------------------------------------------------------- timing
 
@@ -184,14 +231,29 @@ class TrainPublisher(Node):
             self._advance(now_ns)
 
     def _ready(self) -> bool:
+        """Every node of wait_for_nodes is subscribed, and min_subscribers are there."""
+        now_s = time.monotonic()
+        if now_s - self._ready_checked_s < READY_CHECK_PERIOD_S:
+            return False
+        self._ready_checked_s = now_s
         wanted = self._p['min_subscribers']
         have = self._events_pub.get_subscription_count()
-        if have >= wanted:
+        subscribers = {
+            topic: [(i.node_name, i.node_namespace)
+                    for i in self.get_subscriptions_info_by_topic(topic)]
+            for topic in {r.topic for r in self._requirements}}
+        absent = missing(self._requirements, subscribers)
+        if have >= wanted and not absent:
+            if self._waiting_logged:
+                self.get_logger().info('graph ready: every awaited node is subscribed')
             return True
         if not self._waiting_logged:
             self._waiting_logged = True
-            self.get_logger().info(f'waiting for {wanted} subscriber(s) of '
-                                   f'{self._p["axle_events_topic"]} (have {have})')
+            lacking = ', '.join(str(r) for r in absent) or 'none'
+            self.get_logger().info(
+                f'waiting before the first passage: {wanted} subscriber(s) of '
+                f'{self._p["axle_events_topic"]} (have {have}); nodes not yet subscribed: '
+                f'{lacking}')
         return False
 
     def _advance(self, now_ns: int) -> None:
