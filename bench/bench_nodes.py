@@ -6,7 +6,16 @@ so a gap is a lost sample), the latency from an axle event's stamp to the arriva
 sample that includes it (p50 / p99), the real-time factor reached in sim-time mode without
 loss, CPU and memory per node. Not a test; ``--quick`` runs short versions.
 
+``--floods`` (issue 9) instead feeds the simulator, a separate process, implausible and
+overwhelming input: one axle at 1e8 and at 1e9 m/s, one at 1e12 N, one JointState of 20,000
+axles, single-axle passages at about 2,000/s for ``--flood-s`` seconds. For each it prints the
+longest gap in the stream's arrivals (the stall), the simulator's memory, the counters on
+/diagnostics, the recovery time (from the end of the input until the stream is current again
+and no passage is open) and whether the next valid passage's exact peaks are complete and equal
+to the offline solver's.
+
     .venv/bin/python bench/bench_nodes.py [--quick]
+    .venv/bin/python bench/bench_nodes.py --floods [--flood-s 10]
 """
 
 from __future__ import annotations
@@ -190,6 +199,154 @@ def fmt_cpu(result: dict) -> str:
                      f' MB)' for n, c in result['cpu'].items())
 
 
+# ------------------------------------------------------------------------------- floods
+
+FLOOD_SPEED = 55.0
+
+
+class Feeder(Probe):
+    """The probe plus publishers of axle events and descriptions, and the peaks received."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        n = self.node
+        self.events_pub = n.create_publisher(topics.AXLE_EVENTS.msg_type,
+                                             topics.AXLE_EVENTS.name, topics.EVENTS_QOS)
+        self.passage_pub = n.create_publisher(topics.PASSAGE.msg_type, topics.PASSAGE.name,
+                                              topics.PASSAGE.qos)
+        self.peaks: list = []
+        n.create_subscription(topics.PASSAGE_PEAKS.msg_type, topics.PASSAGE_PEAKS.name,
+                              lambda m: self.peaks.append(conv.passage_peaks_from_msg(m)),
+                              topics.LATCHED_QOS)
+
+    def send(self, train: str, index: int, stamp_ns: int, load_n: float, speed: float) -> None:
+        self.events_pub.publish(conv.axle_event_msg(
+            conv.AxleEvent(train, index, stamp_ns, load_n, speed)))
+
+    def spin_until(self, condition, timeout_s: float) -> bool:
+        end = time.monotonic() + timeout_s
+        while not condition():
+            if time.monotonic() > end:
+                return False
+            self.executor.spin_once(timeout_sec=0.02)
+        return True
+
+
+def _current(feeder: Feeder, since_ns: int, slack_ns: int) -> bool:
+    """A sample arrived after ``since_ns`` within ``slack_ns`` of its stamp, none open."""
+    recent = [(s, a) for s, a in feeder.acc[-20:] if a > since_ns]
+    status = feeder.status.get('bridge_simulator: engine', {})
+    return bool(recent) and recent[-1][1] - recent[-1][0] < slack_ns and \
+        status.get('Open passages') == '0' and \
+        int(status.get('Samples published', '0')) > 0
+
+
+def _valid_passage(feeder: Feeder, system) -> str:
+    from ved_bridge_sim.physics.solver import passage_peaks
+    from ved_bridge_sim.physics.trains import Train
+
+    train = Train('short_train', [0.0, 2.5, 15.0, 17.5, 24.0],
+                  [170e3, 170e3, 190e3, 190e3, 120e3])
+    description = conv.PassageDescription(train, time.time_ns() + 300_000_000, FLOOD_SPEED)
+    feeder.passage_pub.publish(conv.passage_msg(description))
+    for event in description.axle_events():
+        feeder.events_pub.publish(conv.axle_event_msg(event))
+    first = description.first_entry_ns
+    if not feeder.spin_until(lambda: any(p.first_entry_ns == first for p in feeder.peaks),
+                             60.0):
+        return 'next valid passage: no peaks within 60 s'
+    report = [p for p in feeder.peaks if p.first_entry_ns == first][0]
+    events = description.axle_events()
+    offsets = [(e.stamp_ns - events[0].stamp_ns) / 1e9 * FLOOD_SPEED for e in events]
+    exact = passage_peaks(system, Train('ref', offsets, train.axle_loads_n), FLOOD_SPEED)
+    error = abs(report.peaks.peak_acceleration_m_per_s2 / exact.peak_acceleration_m_per_s2 - 1)
+    return (f'next valid passage: {"complete" if report.complete else "PARTIAL"} '
+            f'({report.axles_seen} of {report.axles_expected}), peak acceleration '
+            f'{report.peaks.peak_acceleration_m_per_s2:.6f} m/s^2, relative error against the '
+            f'offline solver {error:.1e}')
+
+
+def floods(flood_s: float) -> None:
+    from sensor_msgs.msg import JointState
+
+    from ved_bridge_sim.physics.scenario import paper_scenario
+
+    system = paper_scenario('paper_bridge_2', True, 'paper').modal_system()
+    feeder = Feeder()
+    with tempfile.TemporaryDirectory() as directory:
+        simulator = start('bridge_simulator', {'scenario_file': 'bridge_2_veds.yaml',
+                                               'status_period_s': 0.2}, directory)
+        try:
+            if not feeder.spin_until(lambda: feeder.events_pub.get_subscription_count() >= 1
+                                     and len(feeder.acc) > 50, 30.0):
+                print('simulator did not start')
+                return
+            feeder.spin_for(1.0)
+            baseline = np.percentile([a - s for s, a in feeder.acc[-100:]], 99)
+            slack_ns = int(baseline) + 100_000_000
+            print(f'## floods: bridge_simulator (separate process, wall time, 200 Hz) fed '
+                  f'from this process; stream latency p99 at rest {baseline / 1e6:.1f} ms')
+
+            def one_axle(train, load_n, speed):
+                def feed():
+                    feeder.send(train, 1, time.time_ns() + 100_000_000, load_n, speed)
+                return feed
+
+            def big_message():
+                msg = JointState()
+                msg.header.stamp = conv.time_msg(time.time_ns())
+                msg.name = [f'big/axle_{k + 1}' for k in range(20_000)]
+                msg.velocity = [FLOOD_SPEED] * 20_000
+                msg.effort = [1e5] * 20_000
+                feeder.events_pub.publish(msg)
+
+            def flood():
+                end = time.monotonic() + flood_s
+                k = 0
+                while time.monotonic() < end:
+                    burst_end = time.monotonic() + 0.01
+                    for _ in range(20):                   # 20 per 10 ms: about 2,000/s
+                        feeder.send(f'flood_{k % 7}', 1, time.time_ns() + 50_000_000, 1e3,
+                                    FLOOD_SPEED)
+                        k += 1
+                    feeder.executor.spin_once(timeout_sec=max(0.0,
+                                                              burst_end - time.monotonic()))
+                return k
+
+            cases = [('one axle at 1e8 m/s', one_axle('fast', 170e3, 1e8)),
+                     ('one axle at 1e9 m/s', one_axle('faster', 170e3, 1e9)),
+                     ('one axle of 1e12 N', one_axle('heavy', 1e12, FLOOD_SPEED)),
+                     ('one JointState of 20,000 axles', big_message),
+                     (f'single-axle passages at about 2,000/s for {flood_s:g} s', flood)]
+            for label, feed in cases:
+                mem0 = rss_mb(simulator.pid)
+                t0_ns = time.time_ns()
+                sent = feed()
+                t1_ns = time.time_ns()
+                peak_mem = mem0
+                ok = feeder.spin_until(lambda: _current(feeder, t1_ns, slack_ns), 300.0)
+                recovered_ns = time.time_ns()
+                peak_mem = max(peak_mem, rss_mb(simulator.pid))
+                arrivals = np.array([a for _, a in feeder.acc if a >= t0_ns], dtype=np.int64)
+                stall_ms = float(np.diff(arrivals).max() / 1e6) if arrivals.size > 1 else 0.0
+                feeder.spin_for(0.5)
+                status = feeder.status.get('bridge_simulator: engine', {})
+                counters = ', '.join(f'{k} {status.get(k)}' for k in (
+                    'Rejected events', 'Rejected events by rule', 'Shed events',
+                    'Partial passages'))
+                sent_text = f' ({sent} sent)' if isinstance(sent, int) else ''
+                print(f'{label}{sent_text}: longest stream gap {stall_ms:.0f} ms; '
+                      f'recovery {"" if ok else "NOT within 300 s, "}'
+                      f'{(recovered_ns - t1_ns) / 1e9:.2f} s after the input ended; '
+                      f'simulator memory {mem0:.0f} -> {peak_mem:.0f} MB; {counters}',
+                      flush=True)
+                feeder.spin_for(6.0)      # what rang on the deck dies out (xi_T 3.9 %)
+                print(f'  {_valid_passage(feeder, system)}', flush=True)
+        finally:
+            stop({'bridge_simulator': simulator})
+            feeder.close()
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     parser.add_argument('--quick', action='store_true', help='10 s runs instead of 60 s')
@@ -198,7 +355,16 @@ def main() -> None:
     parser.add_argument('--sim-rates', type=float, nargs='*', default=[400.0, 200.0])
     parser.add_argument('--soak', type=float, metavar='SECONDS',
                         help='only a long wall-time run at the default 200 Hz (e.g. 600)')
+    parser.add_argument('--floods', action='store_true',
+                        help='only the implausible-input and flood cases (issue 9)')
+    parser.add_argument('--flood-s', type=float, default=10.0,
+                        help='duration of the single-axle passage flood [s]')
     args = parser.parse_args()
+    if args.floods:
+        os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        os.environ.setdefault('ROS_DOMAIN_ID', str(150 + os.getpid() % 50))
+        floods(args.flood_s)
+        return
     seconds = 10.0 if args.quick else 60.0
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     probe = Probe()

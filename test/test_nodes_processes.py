@@ -9,6 +9,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 
 from ved_bridge_sim.nodes.graph import GraphError, run_graph
@@ -79,3 +80,32 @@ def test_ved_bridge_graph_runs_until_ctrl_c_and_exits_0():
         out, err = process.communicate(timeout=30)
     assert any('verdict pass: HSLM-A2' in line for line in lines), ''.join(lines[-20:])
     assert process.returncode == 0, err[-2000:]
+
+
+def test_run_graph_with_the_recorder_records_the_first_passage_whole(tmp_path):
+    # issue 9: with the recorder started first, the publisher took it for the subscriber it
+    # waited for; the simulator missed axles and the recording lacked seconds of acceleration
+    from mcap_ros2.reader import read_ros2_messages
+
+    out = tmp_path / 'run.mcap'
+    recorder = [os.path.join(os.path.dirname(sys.executable), 'mcap_recorder'), '--ros-args',
+                '-p', f'output_path:={out}', '-p', 'use_sim_time:=true']
+    (verdict,) = run_graph(1, scenario_file='bridge_2_veds.yaml', train='HSLM-A2',
+                           speed_kmh=V4_KMH, real_time_factor=2.0, extra_processes=[recorder],
+                           log_dir=str(tmp_path))
+    assert verdict.complete
+    stamps = {}
+    for message in read_ros2_messages(str(out)):
+        header = getattr(message.ros_msg, 'header', None)
+        if header is not None:
+            stamps.setdefault(message.channel.topic, []).append(
+                header.stamp.sec * 10**9 + header.stamp.nanosec)
+    events = sorted(stamps['/train/axle_events'])
+    assert len(events) == hslm_a('A2').n_axles
+    first_ns = events[0]
+    for stream in ('/bridge/midspan/acceleration', '/bridge/midspan/displacement'):
+        # the recording holds the streams from before the first axle, without a gap
+        grid = np.array(sorted(stamps[stream]))
+        assert grid[0] < first_ns
+        assert np.all(np.diff(grid) == 5_000_000)
+    assert stamps['/bridge/passage_peaks'] == [first_ns]

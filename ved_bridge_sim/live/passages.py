@@ -246,14 +246,18 @@ class PassageTracker:
                     axle.axle_index not in passage.indices:
                 return passage, False
         if len(self.open) >= self.max_open:
-            self.shed_axles += 1
-            for passage in self.open:
-                passage.shed_axles += 1
+            self.shed(1)
             return None, False
         description = next((d for d in self.descriptions.values() if d.matches(axle)), None)
         passage = Passage(axle.train, description)
         self.open.append(passage)
         return passage, True
+
+    def shed(self, count: int) -> None:
+        """``count`` axle events were dropped unread: every open passage lacks their response."""
+        self.shed_axles += count
+        for passage in self.open:
+            passage.shed_axles += count
 
     def add(self, passage: Passage, axle: Axle) -> None:
         """Record an axle placed in ``passage`` (after the engine took it)."""

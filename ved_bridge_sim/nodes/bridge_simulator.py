@@ -228,6 +228,7 @@ class BridgeSimulator(Node):
             self._reject(error.rule, f'axle event message refused: {error}')
             return 1
         if count > budget:
+            self._tracker.shed(count)
             self._shed(count, f'{count} axle event(s) shed: more than {DRAIN_AXLE_BUDGET} '
                               f'queued in one cycle')
             return count

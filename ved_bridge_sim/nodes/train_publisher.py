@@ -147,7 +147,7 @@ class TrainPublisher(Node):
                 self, 'wait_for_nodes', list(DEFAULT_WAIT_FOR_NODES),
                 'Nodes that must be subscribed before the first passage starts: node (to the '
                 'axle events) or node:/topic (e.g. mcap_recorder:/bridge/midspan/'
-                'acceleration); [] waits for nobody [node names]', read_only=True),
+                'acceleration); [''] waits for nobody [node names]', read_only=True),
             'wait_for_recorder': declare(
                 self, 'wait_for_recorder', False,
                 f'Also wait for {RECORDER_NODE} to subscribe to the axle events, the passages, '
