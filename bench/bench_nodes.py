@@ -202,6 +202,32 @@ def fmt_cpu(result: dict) -> str:
 # ------------------------------------------------------------------------------- floods
 
 FLOOD_SPEED = 55.0
+FLOOD_RATE_HZ = 2000.0
+FLOOD_SCRIPT = f"""
+import sys, time
+import rclpy
+from ved_bridge_sim.nodes import conversions as conv, topics
+rclpy.init()
+node = rclpy.create_node('flooder')
+pub = node.create_publisher(topics.AXLE_EVENTS.msg_type, topics.AXLE_EVENTS.name,
+                            topics.EVENTS_QOS)
+deadline = time.monotonic() + 10.0
+while pub.get_subscription_count() < 2 and time.monotonic() < deadline:
+    time.sleep(0.01)
+start = time.monotonic()
+end = start + float(sys.argv[1])
+sent = 0
+while time.monotonic() < end:
+    due = int((time.monotonic() - start) * {FLOOD_RATE_HZ})
+    while sent < due:
+        pub.publish(conv.axle_event_msg(conv.AxleEvent(
+            f'flood_{{sent % 7}}', 1, time.time_ns() + 50_000_000, 1e3, {FLOOD_SPEED})))
+        sent += 1
+    time.sleep(0.002)
+node.destroy_node()
+rclpy.shutdown()
+print(sent)
+"""
 
 
 class Feeder(Probe):
@@ -300,41 +326,48 @@ def floods(flood_s: float) -> None:
                 msg.effort = [1e5] * 20_000
                 feeder.events_pub.publish(msg)
 
+            peak_rss = [0.0]
+
             def flood():
-                end = time.monotonic() + flood_s
-                k = 0
-                while time.monotonic() < end:
-                    burst_end = time.monotonic() + 0.01
-                    for _ in range(20):                   # 20 per 10 ms: about 2,000/s
-                        feeder.send(f'flood_{k % 7}', 1, time.time_ns() + 50_000_000, 1e3,
-                                    FLOOD_SPEED)
-                        k += 1
-                    feeder.executor.spin_once(timeout_sec=max(0.0,
-                                                              burst_end - time.monotonic()))
-                return k
+                # a separate process, so that this probe's arrivals measure the simulator
+                flooder = subprocess.Popen([sys.executable, '-c', FLOOD_SCRIPT, str(flood_s)],
+                                           stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                           text=True, env=dict(os.environ))
+                while flooder.poll() is None:
+                    feeder.spin_for(0.1)
+                    peak_rss[0] = max(peak_rss[0], rss_mb(simulator.pid))
+                out, err = flooder.communicate()
+                return int(out.split()[-1]) if out.strip() else err
 
             cases = [('one axle at 1e8 m/s', one_axle('fast', 170e3, 1e8)),
                      ('one axle at 1e9 m/s', one_axle('faster', 170e3, 1e9)),
                      ('one axle of 1e12 N', one_axle('heavy', 1e12, FLOOD_SPEED)),
                      ('one JointState of 20,000 axles', big_message),
-                     (f'single-axle passages at about 2,000/s for {flood_s:g} s', flood)]
+                     (f'single-axle passages at {FLOOD_RATE_HZ:g}/s for {flood_s:g} s', flood)]
             for label, feed in cases:
+                before = dict(feeder.status.get('bridge_simulator: engine', {}))
                 mem0 = rss_mb(simulator.pid)
+                peak_rss[0] = mem0
                 t0_ns = time.time_ns()
                 sent = feed()
                 t1_ns = time.time_ns()
                 peak_mem = mem0
                 ok = feeder.spin_until(lambda: _current(feeder, t1_ns, slack_ns), 300.0)
                 recovered_ns = time.time_ns()
-                peak_mem = max(peak_mem, rss_mb(simulator.pid))
+                peak_mem = max(peak_mem, peak_rss[0], rss_mb(simulator.pid))
                 arrivals = np.array([a for _, a in feeder.acc if a >= t0_ns], dtype=np.int64)
                 stall_ms = float(np.diff(arrivals).max() / 1e6) if arrivals.size > 1 else 0.0
                 feeder.spin_for(0.5)
                 status = feeder.status.get('bridge_simulator: engine', {})
                 counters = ', '.join(f'{k} {status.get(k)}' for k in (
-                    'Rejected events', 'Rejected events by rule', 'Shed events',
-                    'Partial passages'))
-                sent_text = f' ({sent} sent)' if isinstance(sent, int) else ''
+                    'Axle events accepted', 'Rejected events', 'Rejected events by rule',
+                    'Shed events', 'Partial passages'))
+                sent_text = ''
+                if isinstance(sent, int):
+                    taken = sum(int(status.get(k, '0')) - int(before.get(k, '0')) for k in (
+                        'Axle events accepted', 'Rejected events', 'Shed events'))
+                    sent_text = (f' ({sent} sent, {sent - taken} never reached the simulator: '
+                                 f'dropped by its DDS queue, keep last 1000)')
                 print(f'{label}{sent_text}: longest stream gap {stall_ms:.0f} ms; '
                       f'recovery {"" if ok else "NOT within 300 s, "}'
                       f'{(recovered_ns - t1_ns) / 1e9:.2f} s after the input ended; '

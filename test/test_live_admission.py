@@ -61,3 +61,10 @@ def test_implausible_descriptions_are_rejected(offsets, loads, speed, text):
     with pytest.raises(admission.Rejection) as error:
         admission.check_description(offsets, loads, speed)
     assert text in str(error.value)
+
+
+def test_the_throttle_lets_one_report_a_period_through_and_counts_the_rest():
+    throttle = admission.Throttle(S)
+    decisions = [throttle.ready(t) for t in (0, S // 2, S - 1, S, S + 1, 3 * S)]
+    assert decisions == [True, False, False, True, False, True]
+    assert throttle.take_skipped() == 3 and throttle.take_skipped() == 0

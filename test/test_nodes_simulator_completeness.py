@@ -10,6 +10,7 @@ import time
 
 import pytest
 import rclpy
+from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
@@ -178,3 +179,17 @@ def test_an_invalid_topic_name_exits_1_with_one_clear_line(script, parameter):
     assert (f"cannot start: {parameter} must be a valid ROS topic name, got 'bad name'"
             in done.stderr), done.stderr
     assert 'Traceback' not in done.stderr
+
+
+def test_the_publisher_takes_the_bounds_the_simulator_applies(graph, tmp_path):
+    # issue 9: schedule_speeds_kmh accepted 1e9 although speed_kmh was bounded to 1-1000
+    with pytest.raises(InvalidParameterValueException,
+                       match=r'schedule_speeds_kmh must be finite and in \[1, 1000\] km/h, '
+                             r'got 1000000000.0'):
+        graph.add(TrainPublisher, schedule_speeds_kmh=[200.0, 1e9])
+    heavy = tmp_path / 'heavy.yaml'
+    heavy.write_text('axles:\n  - {offset_m: 0.0, load_n: 170000.0}\n'
+                     '  - {offset_m: 2.5, load_n: 1.0e+12}\n')
+    with pytest.raises(ValueError, match=r'load_n of axle 2 must be finite and in '
+                                         r'\[1, 1e\+06\] N, got 1000000000000.0'):
+        graph.add(TrainPublisher, train=str(heavy))

@@ -88,11 +88,41 @@ def check_description(offsets_m: Sequence[float], loads_n: Sequence[float],
                       speed_m_per_s: float) -> None:
     """A passage description (axle offsets behind the first [m], loads [N], speed [m/s])."""
     check_axle_count(len(offsets_m), 'axles in a passage description')
-    _bounded(SPEED_M_PER_S, speed_m_per_s, 'speed_m_per_s', 'speed_m_per_s')
+    _bounded(SPEED_M_PER_S, float(speed_m_per_s), 'speed_m_per_s', 'speed_m_per_s')
     for k, (offset, load) in enumerate(zip(offsets_m, loads_n), start=1):
-        _bounded(AXLE_OFFSET_M, offset, f'offset_m of axle {k}', 'offset_m')
-        _bounded(AXLE_LOAD_N, load, f'load_n of axle {k}', 'load_n')
+        _bounded(AXLE_OFFSET_M, float(offset), f'offset_m of axle {k}', 'offset_m')
+        _bounded(AXLE_LOAD_N, float(load), f'load_n of axle {k}', 'load_n')
 
 
-__all__ = ['MAX_AXLES_PER_MESSAGE', 'Rejection', 'check_axle', 'check_axle_count',
+class Throttle:
+    """
+    At most one report per ``period_ns`` (a log line under a flood), decided in O(1).
+
+    rclpy's ``throttle_duration_sec`` inspects the caller's frame on every call, logged or
+    not (about 0.7 ms here): under a flood of thousands of messages per second the throttled
+    warning itself would be the overload. ``ready(now_ns)`` is True when a report is due, and
+    ``skipped`` counts the reports left out since the last one.
+
+    """
+
+    def __init__(self, period_ns: int) -> None:
+        self.period_ns = int(period_ns)
+        self._last_ns: int | None = None
+        self.skipped = 0
+
+    def ready(self, now_ns: int) -> bool:
+        """Whether to report now (then the skipped count is reset by the caller's read)."""
+        if self._last_ns is not None and now_ns - self._last_ns < self.period_ns:
+            self.skipped += 1
+            return False
+        self._last_ns = now_ns
+        return True
+
+    def take_skipped(self) -> int:
+        """The reports skipped since the last one, and reset."""
+        skipped, self.skipped = self.skipped, 0
+        return skipped
+
+
+__all__ = ['MAX_AXLES_PER_MESSAGE', 'Rejection', 'Throttle', 'check_axle', 'check_axle_count',
            'check_description', 'check_future_bound_s']

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from collections import Counter, deque
 import math
+import time
 from typing import Optional
 
 import numpy as np
@@ -99,6 +100,9 @@ class BridgeSimulator(Node):
         self._late_since_status = 0
         self._rejected_since_status = 0
         self._shed_since_status = 0
+        # hot-path warnings (shed, duplicate, late, partial): one line a second at most
+        self._throttles = {key: admission.Throttle(conv.NS_PER_S)
+                           for key in ('shed', 'duplicate', 'late', 'partial', 'description')}
 
         self._acc_pub = self.create_publisher(topics.ACCELERATION.msg_type,
                                               self._p['acceleration_topic'], topics.STREAM_QOS)
@@ -254,11 +258,18 @@ class BridgeSimulator(Node):
                 f'more than {REJECTION_LOG_LINES} rejected events in this status period: the '
                 f'rest are counted on /diagnostics, not logged')
 
+    def _warn(self, key: str, text: str) -> None:
+        """A repeating warning, one line a second at most (with the count of those left out)."""
+        throttle = self._throttles[key]
+        if throttle.ready(time.monotonic_ns()):
+            skipped = throttle.take_skipped()
+            self.get_logger().warning(
+                text + (f' ({skipped} similar line(s) left out)' if skipped else ''))
+
     def _shed(self, count: int, text: str) -> None:
         self.shed_events += count
         self._shed_since_status += count
-        self.get_logger().warning(f'{text}; {self.shed_events} shed so far',
-                                  throttle_duration_sec=1.0)
+        self._warn('shed', f'{text}; {self.shed_events} shed so far')
 
     def _take_event(self, event: conv.AxleEvent, now_ns: int) -> None:
         try:
@@ -271,9 +282,8 @@ class BridgeSimulator(Node):
         key = (event.name, event.stamp_ns)
         if key in self._seen:
             self.duplicate_events += 1
-            self.get_logger().warning(
-                f'duplicate axle event {event.name} at {event.stamp_ns} ns ignored',
-                throttle_duration_sec=1.0)
+            self._warn('duplicate',
+                       f'duplicate axle event {event.name} at {event.stamp_ns} ns ignored')
             return
         axle = Axle(event.train, event.axle_index, event.stamp_ns, event.load_n,
                     event.speed_m_per_s)
@@ -298,11 +308,11 @@ class BridgeSimulator(Node):
             self.late_axles += 1
             self._late_since_status += 1
             self.max_lateness_s = max(self.max_lateness_s, lateness_s)
-            self.get_logger().warning(
+            self._warn(
+                'late',
                 f'axle event {event.name} arrived {lateness_s:.3f} s after its samples were '
                 f'published (latency budget {self._p["latency_budget_s"]:g} s): superposed '
-                f'exactly from now on; {self.late_axles} late so far',
-                throttle_duration_sec=1.0)
+                f'exactly from now on; {self.late_axles} late so far')
         if new:
             passage.context = self._engine.snapshot()
         self._tracker.add(passage, axle)
@@ -337,8 +347,7 @@ class BridgeSimulator(Node):
                                         description.train.axle_loads_n,
                                         description.speed_m_per_s)
         except ValueError as error:
-            self.get_logger().warning(f'passage description ignored: {error}',
-                                      throttle_duration_sec=1.0)
+            self._warn('description', f'passage description ignored: {error}')
             return
         self._tracker.listen_from(self.get_clock().now().nanoseconds)
         n = description.train.n_axles
@@ -346,10 +355,10 @@ class BridgeSimulator(Node):
             description.train.name, tuple(description.entry_ns(k) for k in range(1, n + 1)),
             description.speed_m_per_s))
         if outcome.startswith('shed'):
-            self.get_logger().warning(
-                f'passage description of {description.train.name} at '
-                f'{description.first_entry_ns} ns not tracked ({outcome}); '
-                f'{self._tracker.shed_descriptions} shed so far', throttle_duration_sec=1.0)
+            self._warn('description',
+                       f'passage description of {description.train.name} at '
+                       f'{description.first_entry_ns} ns not tracked ({outcome}); '
+                       f'{self._tracker.shed_descriptions} shed so far')
         elif outcome.startswith('ended'):
             self.get_logger().info(
                 f'passage {description.train.name} at {description.first_entry_ns} ns ignored: '
@@ -450,8 +459,7 @@ class BridgeSimulator(Node):
                 self.get_logger().info(text)
             else:
                 self.partial_passages += 1
-                self.get_logger().warning(f'partial {text} ({report.incomplete_reason})',
-                                          throttle_duration_sec=1.0)
+                self._warn('partial', f'partial {text} ({report.incomplete_reason})')
 
     def _exact_peaks(self, passage: Passage) -> conv.PassagePeaksReport:
         """
