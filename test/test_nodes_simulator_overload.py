@@ -87,10 +87,11 @@ class Bench:
         assert report.peaks.peak_displacement_m == pytest.approx(exact.peak_displacement_m,
                                                                  rel=1e-9)
 
-    def deck_at_rest(self, below_m_per_s2=1e-10, samples=40):
-        """The last samples of the stream are all below a bound (what rang has died out)."""
+    def deck_at_rest(self, after_ns, below_m_per_s2=1e-10, samples=40):
+        """The stream's last samples, stamped after ``after_ns``, are below a bound."""
         tail = self.probe.acceleration[-samples:]
-        return len(tail) == samples and all(abs(a) < below_m_per_s2 for _, a, _ in tail)
+        return len(tail) == samples and tail[0][0] > after_ns and all(
+            abs(a) < below_m_per_s2 for _, a, _ in tail)
 
     def close(self):
         for node in self.nodes:
@@ -156,7 +157,7 @@ def test_a_flood_of_single_axle_passages_is_shed_bounded_and_recovers(bench):
     assert simulator.partial_passages == simulator.passages_published > 0
     assert all('no passage description' in p.incomplete_reason for p in bench.probe.peaks)
     shed = simulator.shed_events
-    assert bench.spin_until(bench.deck_at_rest, 60.0)
+    assert bench.spin_until(lambda: bench.deck_at_rest(start + 3000 * 500_000), 60.0)
     description = bench.valid_passage()
     bench.check_exact(description)
     assert simulator.shed_events == shed
@@ -164,17 +165,21 @@ def test_a_flood_of_single_axle_passages_is_shed_bounded_and_recovers(bench):
     assert int(values['Shed events']) == shed
 
 
-def test_a_flood_of_distinct_speeds_keeps_the_engine_memory_bounded(bench):
-    from ved_bridge_sim.nodes.bridge_simulator import SPEED_MEMORY
+def test_a_flood_of_distinct_speeds_keeps_the_engine_work_and_memory_bounded(bench):
+    # every distinct speed on the deck is a group the engine sums at every sample: 512 of
+    # them made each sample cost about 8 ms (the stream fell seconds behind)
+    from ved_bridge_sim.nodes.bridge_simulator import MAX_DECK_SPEEDS, SPEED_MEMORY
     simulator = bench.simulator
     start = bench.now_ns() + 200_000_000
     speeds = np.linspace(40.0, 80.0, 2 * SPEED_MEMORY)
     for k, speed in enumerate(speeds):          # one passage of many axles, each its speed
-        bench.send('mixed', k % 1000 + 1, start + k * 1_000_000, 1e3, float(speed))
-    assert bench.spin_until(lambda: simulator.events_accepted == speeds.size)
-    assert len(simulator._engine._units) == speeds.size       # all on the deck at once
-    assert bench.spin_until(lambda: not simulator._tracker.open)
-    assert bench.spin_until(bench.deck_at_rest, 60.0)
+        bench.send('mixed', k + 1, start + k * 500_000, 1e3, float(speed))
+    assert bench.spin_until(
+        lambda: simulator.events_accepted + simulator.shed_events == speeds.size)
+    assert simulator.shed_events >= speeds.size - MAX_DECK_SPEEDS
+    assert len(simulator._engine._groups) <= MAX_DECK_SPEEDS
+    assert bench.spin_until(lambda: not simulator._tracker.open and bench.probe.peaks)
+    assert 'shed under overload' in bench.probe.peaks[-1].incomplete_reason
+    assert bench.spin_until(lambda: bench.deck_at_rest(start + speeds.size * 500_000), 60.0)
     bench.check_exact(bench.valid_passage())
-    # once they have left, the next new speed drops the unit responses no axle uses
-    assert len(simulator._engine._units) <= 2
+    assert len(simulator._engine._units) <= SPEED_MEMORY

@@ -53,6 +53,9 @@ DRAIN_AXLE_BUDGET = 5_000
 REJECTION_LOG_LINES = 20
 # distinct speeds whose unit responses the engine keeps; unused ones are dropped beyond it
 SPEED_MEMORY = 256
+# distinct speeds on the deck at once: each is a group the engine sums at every sample
+# (about 15 us each here), so an axle bringing one more is shed (a train has one speed)
+MAX_DECK_SPEEDS = 64
 
 
 def sampled_peak_error(frequency_hz: float, output_rate_hz: float) -> float:
@@ -284,6 +287,12 @@ class BridgeSimulator(Node):
             self.duplicate_events += 1
             self._warn('duplicate',
                        f'duplicate axle event {event.name} at {event.stamp_ns} ns ignored')
+            return
+        groups = getattr(self._engine, '_groups', {})
+        if event.speed_m_per_s not in groups and len(groups) >= MAX_DECK_SPEEDS:
+            self._tracker.shed(1)
+            self._shed(1, f'axle event {event.name} shed: {len(groups)} distinct speeds on the '
+                          f'deck already (bound {MAX_DECK_SPEEDS})')
             return
         axle = Axle(event.train, event.axle_index, event.stamp_ns, event.load_n,
                     event.speed_m_per_s)
