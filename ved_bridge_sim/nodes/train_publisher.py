@@ -38,6 +38,7 @@ from .params import accept, declare, reject, resolve_config_file
 NODE_NAME = 'train_publisher'
 MIN_WALL_PERIOD_S = 0.001
 READY_CHECK_PERIOD_S = 0.05          # wall time between two looks at the graph while waiting
+READY_LOG_PERIOD_S = 10.0            # and between two lines saying what is still missing
 DEFAULT_WAIT_FOR_NODES = ['bridge_simulator']
 RECORDER_NODE = 'mcap_recorder'
 # what the recorder must have subscribed (besides this node's two topics) with wait_for_recorder
@@ -89,6 +90,7 @@ class TrainPublisher(Node):
         self._done_logged = False
         self._waiting_logged = False
         self._ready_checked_s = -1.0
+        self._ready_logged_s = -READY_LOG_PERIOD_S
         self.events_published = 0
         self.passages_started = 0
         if self._p['publish_clock']:
@@ -247,8 +249,9 @@ class TrainPublisher(Node):
             if self._waiting_logged:
                 self.get_logger().info('graph ready: every awaited node is subscribed')
             return True
-        if not self._waiting_logged:
+        if now_s - self._ready_logged_s >= READY_LOG_PERIOD_S:
             self._waiting_logged = True
+            self._ready_logged_s = now_s
             lacking = ', '.join(str(r) for r in absent) or 'none'
             self.get_logger().info(
                 f'waiting before the first passage: {wanted} subscriber(s) of '
