@@ -181,3 +181,15 @@ def test_an_engine_reset_marks_the_open_passages():
     passage = close_all(tracker)
     assert passage.context is None
     assert passage.incomplete_reason(1) == 'engine reset during the passage'
+
+
+def test_after_a_clock_reset_listening_starts_again():
+    # the clock went back (a simulated time line restarted): new passages are not "missed"
+    tracker = PassageTracker(SPAN_M, FREE_NS, GAP_NS)
+    tracker.listen_from(1000 * S)
+    assert tracker.clear() == 0
+    tracker.listen_from(5 * S)
+    _, d = a8(10 * S)
+    tracker.describe(d)
+    feed(tracker, axles_of(d, range(1, 39)))
+    assert close_all(tracker).incomplete_reason(tracker.listening_since_ns) == ''

@@ -288,10 +288,17 @@ class PassageTracker:
             passage.engine_reset = bool(passage.axles)
 
     def clear(self) -> int:
-        """Forget everything (the clock went back); returns the open passages dropped."""
+        """
+        Forget everything (the clock went back); returns the open passages dropped.
+
+        Listening starts again at the next clock reading: passages of the new time line are
+        judged against it, not against the old one.
+
+        """
         dropped = len(self.open)
         self.open.clear()
         self.descriptions.clear()
+        self.listening_since_ns = None
         return dropped
 
 

@@ -448,6 +448,7 @@ class BridgeSimulator(Node):
             f'clock went back from {self._last_now_ns / 1e9:.6f} s to {now_ns / 1e9:.6f} s: '
             f'deck state reset, {len(self._tracker.open)} open passage(s) dropped')
         self._tracker.clear()
+        self._tracker.listen_from(now_ns)
         self._seen.clear()
         self._seen_order.clear()
         self._start_grid(now_ns - self._budget_ns)
