@@ -360,10 +360,12 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
         print(f'ved_bridge_graph: {error}', file=sys.stderr)
         sys.exit(1)
     for v in verdicts:
-        print(f'{"pass" if v.passed else "FAIL"}  {v.train} at {v.speed_kmh:.1f} km/h: '
+        word = {'pass': 'pass', 'fail': 'FAIL', 'incomplete': 'INCOMPLETE'}[v.outcome]
+        print(f'{word}  {v.train} at {v.speed_kmh:.1f} km/h: '
               f'peak acceleration {v.peak_acceleration_m_per_s2:.3f} m/s^2 '
               f'(limit {v.acceleration_limit_m_per_s2:g}), peak displacement '
-              f'{1e3 * v.peak_displacement_m:.2f} mm (limit {1e3 * v.displacement_limit_m:.2f})')
+              f'{1e3 * v.peak_displacement_m:.2f} mm (limit {1e3 * v.displacement_limit_m:.2f})'
+              + ('' if v.complete else f': {v.incomplete_reason}'))
     sys.exit(0)
 
 
