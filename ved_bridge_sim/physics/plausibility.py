@@ -11,31 +11,76 @@ and the rule.
 
 from __future__ import annotations
 
+import argparse
 from dataclasses import dataclass
 import math
+from numbers import Integral, Real
+from typing import Callable
 
 
 @dataclass(frozen=True)
 class Bound:
-    """A closed range ``[low, high]`` of one quantity, with its unit."""
+    """A closed range ``[low, high]`` of one quantity, with its unit (``integer``: whole)."""
 
     name: str
     low: float
     high: float
     unit: str
+    integer: bool = False
 
     def rule(self) -> str:
         """The rule as text: 'in [1, 1000] km/h'."""
         return f'in [{self.low:g}, {self.high:g}] {self.unit}'.rstrip()
 
     def check(self, value: float, what: str | None = None) -> float:
-        """``value`` as a float if finite and within the bound, else ValueError naming it."""
+        """
+        ``value`` if finite and within the bound, else ValueError naming it.
+
+        A float for a real bound; an int for an ``integer`` bound (which refuses 2.5 and True).
+
+        """
         label = what or self.name
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ValueError(f'{label} must be a number {self.rule()}, got {value!r}')
+        kind = 'an integer' if self.integer else 'a number'
+        if isinstance(value, bool) or not isinstance(value, Real) or (
+                self.integer and not isinstance(value, Integral)):
+            raise ValueError(f'{label} must be {kind} {self.rule()}, got {short(value)}')
         if not (math.isfinite(value) and self.low <= value <= self.high):
-            raise ValueError(f'{label} must be finite and {self.rule()}, got {value!r}')
-        return float(value)
+            raise ValueError(f'{label} must be finite and {self.rule()}, got {short(value)}')
+        return int(value) if self.integer else float(value)
+
+    def parse(self, text: str, what: str | None = None) -> float:
+        """A command-line or text value, parsed as an int or a float and checked."""
+        label = what or self.name
+        try:
+            value = int(text) if self.integer else float(text)
+        except (TypeError, ValueError):
+            kind = 'an integer' if self.integer else 'a number'
+            raise ValueError(f'{label} must be {kind} {self.rule()}, got {short(text)}') from None
+        return self.check(value, label)
+
+
+def arg_type(bound: Bound, what: str | None = None) -> Callable[[str], float]:
+    """
+    An argparse ``type=`` for ``bound``: the error is argparse's one line, with the rule.
+
+    ``parser.add_argument('--step-kmh', type=arg_type(STEP_KMH))`` refuses ``1e-6`` with
+    ``argument --step-kmh: step_kmh must be finite and in [0.01, 100] km/h, got 1e-06``.
+
+    """
+    def parse(text: str) -> float:
+        try:
+            return bound.parse(text, what)
+        except ValueError as error:
+            raise argparse.ArgumentTypeError(str(error)) from None
+
+    parse.__name__ = bound.name
+    return parse
+
+
+def short(value: object, limit: int = 60) -> str:
+    """``repr(value)``, cut to ``limit`` characters with its full length noted (for messages)."""
+    text = repr(value)
+    return text if len(text) <= limit else f'{text[:limit]}... ({len(text)} characters)'
 
 
 # Train and passage: the fastest train in service runs at 350-380 km/h, the fastest test run
@@ -44,17 +89,39 @@ class Bound:
 SPEED_KMH = Bound('speed_kmh', 1.0, 1000.0, 'km/h')
 SPEED_M_PER_S = Bound('speed_m_per_s', 1.0 / 3.6, 1000.0 / 3.6, 'm/s')
 AXLE_LOAD_N = Bound('load_n', 1.0, 1.0e6, 'N')
-AXLE_COUNT = Bound('axle count', 1, 1000, 'axles')
+AXLE_COUNT = Bound('axle count', 1, 1000, 'axles', integer=True)
 AXLE_OFFSET_M = Bound('offset_m', 0.0, 5000.0, 'm')
 
-# Deck and model
+TRAIN_NAME_CHARS = Bound('train name length', 1, 100, 'characters', integer=True)
+
+# Deck and model. n_modes: the exact solver couples the modes through the dampers, and its
+# memory and time grow about as n^3 per passage (bridge 1, HSLM-A8: 50 modes 0.36 GB and
+# 1.4 s, 100 modes 2.8 GB and 13 s, 200 modes 22 GB and 107 s). 50 is far beyond the EN 1990
+# A2.4.4.2.1(4)P cut-off max(30 Hz, 1.5 n0, n3) of any span in [1, 500] m (3 modes for bridge
+# 1, about 14 for a 500 m span) and keeps one passage within seconds and half a gigabyte.
 SPAN_M = Bound('span_m', 1.0, 500.0, 'm')
-N_MODES = Bound('n_modes', 1, 200, 'modes')
+N_MODES = Bound('n_modes', 1, 50, 'modes', integer=True)
+
+# Offline analysis (the ved-bridge commands). A sweep costs about 0.18 s per 1000 speeds and
+# train for one mode (linear in the count, constant memory): STEP_KMH with SPEED_KMH bound it
+# to 99,901 speeds. The Fig 3 map grows as grid^2 (101: 0.2 s, 301: 1.8 s, 1001: about 20 s).
+STEP_KMH = Bound('step_kmh', 0.01, 100.0, 'km/h')
+GRID_NODES = Bound('grid', 2, 1001, 'nodes', integer=True)
+DAMPER_COUNT = Bound('dampers', 1, 64, 'dampers', integer=True)
+SHEAR_AREA_M2 = Bound('shear_area_m2', 1.0e-4, 10.0, 'm^2')
+DAMPER_POSITION_M = Bound('position_m', 0.0, 250.0, 'm')
+HISTORY_SAMPLES = Bound('samples per history', 1, 2_000_000, 'samples', integer=True)
+RESONANCE_ORDER = Bound('resonance order', 1, 20, '', integer=True)
+REAL_TIME_FACTOR = Bound('real_time_factor', 0.01, 100.0, '')
 
 # Streams and time
 SAMPLE_RATE_HZ = Bound('sample_rate_hz', 1.0, 100_000.0, 'Hz')
 FUTURE_STAMP_S = Bound('future stamp', 0.0, 3600.0, 's')
+CLOCK_FREQUENCY_HZ = Bound('clock_frequency_hz', 1.0, 10_000.0, 'Hz')
 
 
-__all__ = ['AXLE_COUNT', 'AXLE_LOAD_N', 'AXLE_OFFSET_M', 'Bound', 'FUTURE_STAMP_S', 'N_MODES',
-           'SAMPLE_RATE_HZ', 'SPAN_M', 'SPEED_KMH', 'SPEED_M_PER_S']
+__all__ = ['arg_type', 'AXLE_COUNT', 'AXLE_LOAD_N', 'AXLE_OFFSET_M', 'Bound',
+           'CLOCK_FREQUENCY_HZ', 'DAMPER_COUNT', 'DAMPER_POSITION_M', 'FUTURE_STAMP_S',
+           'GRID_NODES', 'HISTORY_SAMPLES', 'N_MODES', 'REAL_TIME_FACTOR', 'RESONANCE_ORDER',
+           'SAMPLE_RATE_HZ', 'SHEAR_AREA_M2', 'short', 'SPAN_M', 'SPEED_KMH',
+           'SPEED_M_PER_S', 'STEP_KMH', 'TRAIN_NAME_CHARS']

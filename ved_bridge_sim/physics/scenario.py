@@ -23,8 +23,11 @@ from typing import Any, Mapping, Optional
 from .bridge import Bridge, bridge_preset, BRIDGE_PRESETS
 from .dampers import symmetric_retrofit, VedMaterial, VedRetrofit
 from .modal import build_modal_system, calibration_scale, Linearisation, ModalSystem
+from .plausibility import N_MODES, short, SPAN_M
+from .yamlio import check_keys, load_yaml
 
 CONVENTIONS = ('consistent', 'paper', 'printed')
+MODELS = ('linearised', 'fractional')
 
 
 @dataclass(frozen=True)
@@ -99,6 +102,11 @@ class Scenario:
     model: str = 'linearised'
     description: str = ''
 
+    def __post_init__(self) -> None:
+        N_MODES.check(self.n_modes)
+        if self.model not in MODELS:
+            raise ValueError(f'model must be one of {MODELS}, got {short(self.model)}')
+
     def modal_system(self) -> ModalSystem:
         """The linearised modal model (Eq 4 with Eq 8)."""
         return build_modal_system(self.bridge, self.retrofit, self.linearisation, self.n_modes)
@@ -149,6 +157,13 @@ _BRIDGE_FIELDS = {
     'damping_ratio': float, 'first_circular_frequency_rad_per_s': float, 'deck_type': str,
     'name': str,
 }
+_TOP_KEYS = ('description', 'bridge', 'damping', 'dampers', 'solver')
+_DAMPING_KEYS = ('source', 'with_interaction')
+_SOLVER_KEYS = ('n_modes', 'model', 'convention', 'include_damper_stiffness',
+                'include_fractional_storage', 'imposed_total_damping_ratio')
+_DAMPER_KEYS = ('n_dampers', 'position_m', 'inclination_rad', 'shear_area_m2',
+                'shear_thickness_m', 'eccentricity_m', 'storage_modulus_pa', 'loss_factor',
+                'fractional_order')
 
 
 def scenario_from_mapping(data: Mapping[str, Any], source: str = 'scenario') -> Scenario:
@@ -166,41 +181,43 @@ def scenario_from_mapping(data: Mapping[str, Any], source: str = 'scenario') -> 
     consistent|paper|printed, include_damper_stiffness, include_fractional_storage,
     imposed_total_damping_ratio, model: linearised|fractional}``.
 
+    Every key is checked: an unknown one (a typo) is an error naming the nearest valid key.
+
     Raises
     ------
     ValueError
-        Naming the missing or ill-typed field and the source.
+        Naming the unknown, missing or ill-typed field, its value and the source.
 
     """
     if not isinstance(data, Mapping):
         raise ValueError(f'{source}: expected a mapping, got {type(data).__name__}')
+    check_keys(data, _TOP_KEYS, '', source)
     bridge = _bridge_from(data.get('bridge', 'paper_bridge_1'), source)
-    damping = data.get('damping') or {}
-    if not isinstance(damping, Mapping):
-        raise ValueError(f'{source}: damping must be a mapping')
-    if damping.get('source', 'given') == 'en1991':
-        bridge = bridge.with_damping_ratio(
-            bridge.en1991_damping_ratio(bool(damping.get('with_interaction', True))))
-    elif damping.get('source', 'given') != 'given':
+    damping = _section(data, 'damping', _DAMPING_KEYS, source)
+    damping_source = damping.get('source', 'given')
+    if damping_source == 'en1991':
+        bridge = bridge.with_damping_ratio(bridge.en1991_damping_ratio(_bool(
+            damping.get('with_interaction', True), 'damping.with_interaction', source)))
+    elif damping_source != 'given':
         raise ValueError(f'{source}: damping.source must be given or en1991, '
-                         f'got {damping.get("source")!r}')
-    solver = data.get('solver') or {}
-    if not isinstance(solver, Mapping):
-        raise ValueError(f'{source}: solver must be a mapping')
+                         f'got {short(damping_source)}')
+    solver = _section(data, 'solver', _SOLVER_KEYS, source)
     n_modes = solver.get('n_modes', 1)
     if n_modes == 'eurocode':
-        n_modes = bridge.eurocode_mode_count()
-    if isinstance(n_modes, bool) or not isinstance(n_modes, int) or n_modes < 1:
-        raise ValueError(f'{source}: solver.n_modes must be a positive integer or "eurocode", '
-                         f'got {n_modes!r}')
+        n_modes = N_MODES.check(bridge.eurocode_mode_count(),
+                                f'{source}: solver.n_modes (eurocode cut-off of this bridge)')
+    elif (isinstance(n_modes, bool) or not isinstance(n_modes, int)
+          or not N_MODES.low <= n_modes <= N_MODES.high):
+        raise ValueError(f'{source}: solver.n_modes must be a positive integer '
+                         f'{N_MODES.rule()} or "eurocode", got {short(n_modes)}')
     model = solver.get('model', 'linearised')
-    if model not in ('linearised', 'fractional'):
+    if model not in MODELS:
         raise ValueError(f'{source}: solver.model must be linearised or fractional, '
-                         f'got {model!r}')
+                         f'got {short(model)}')
     convention = solver.get('convention', 'consistent')
     if convention not in CONVENTIONS:
         raise ValueError(f'{source}: solver.convention must be one of {CONVENTIONS}, '
-                         f'got {convention!r}')
+                         f'got {short(convention)}')
     stiffness = _bool(solver.get('include_damper_stiffness', True),
                       'solver.include_damper_stiffness', source)
     storage = _bool(solver.get('include_fractional_storage', False),
@@ -217,7 +234,8 @@ def scenario_from_mapping(data: Mapping[str, Any], source: str = 'scenario') -> 
     elif isinstance(dampers, Mapping):
         retrofit = _retrofit_from(dampers, bridge, source)
     elif dampers not in (None, False, 'none'):
-        raise ValueError(f'{source}: dampers must be null, "paper" or a mapping, got {dampers!r}')
+        raise ValueError(f'{source}: dampers must be null, "paper" or a mapping, '
+                         f'got {short(dampers)}')
 
     if retrofit is not None and convention == 'paper':
         preset = bridge.name if bridge.name in PAPER_DAMPERS else _require_preset(data, source)
@@ -230,22 +248,30 @@ def scenario_from_mapping(data: Mapping[str, Any], source: str = 'scenario') -> 
                             imposed_total_damping_ratio=imposed)
     if imposed is not None:
         lin = replace(lin, imposed_total_damping_ratio=imposed)
-    return Scenario(bridge, retrofit, lin, n_modes, model,
-                    description=str(data.get('description', source)))
+    description = data.get('description', source)
+    if not isinstance(description, str):
+        raise ValueError(f'{source}: description must be text, got {short(description)}')
+    return Scenario(bridge, retrofit, lin, n_modes, model, description=description[:200])
 
 
 def load_scenario(path: str | Path) -> Scenario:
-    """Read a scenario YAML file (see :func:`scenario_from_mapping`)."""
-    import yaml
+    """
+    Read a scenario YAML file (see :func:`scenario_from_mapping`).
 
-    file = Path(path)
-    if not file.is_file():
-        raise ValueError(f'scenario file {str(file)!r} does not exist')
-    try:
-        data = yaml.safe_load(file.read_text())
-    except yaml.YAMLError as error:
-        raise ValueError(f'scenario file {str(file)!r} is not valid YAML: {error}') from None
-    return scenario_from_mapping(data, str(file))
+    The file is read by :func:`.yamlio.load_yaml` (YAML 1.2 numbers, bounded aliases, no
+    duplicate keys); every error is one line naming the file.
+
+    """
+    return scenario_from_mapping(load_yaml(path, 'scenario file'), str(path))
+
+
+def _section(data: Mapping[str, Any], name: str, keys: tuple[str, ...],
+             source: str) -> Mapping[str, Any]:
+    section = data.get(name) or {}
+    if not isinstance(section, Mapping):
+        raise ValueError(f'{source}: {name} must be a mapping, got {short(section)}')
+    check_keys(section, keys, name, source)
+    return section
 
 
 def _require_preset(data: Mapping[str, Any], source: str) -> str:
@@ -256,22 +282,30 @@ def _require_preset(data: Mapping[str, Any], source: str) -> str:
     return str(name)
 
 
+def _preset(name: Any, what: str, source: str) -> Bridge:
+    if not isinstance(name, str) or name not in BRIDGE_PRESETS:
+        raise ValueError(f'{source}: {what} must be one of {", ".join(BRIDGE_PRESETS)}, '
+                         f'got {short(name)}')
+    return bridge_preset(name)
+
+
 def _bridge_from(spec: Any, source: str) -> Bridge:
     if isinstance(spec, str):
-        return bridge_preset(spec)
+        return _preset(spec, 'bridge', source)
     if not isinstance(spec, Mapping):
-        raise ValueError(f'{source}: bridge must be a preset name or a mapping, got {spec!r}')
-    unknown = set(spec) - set(_BRIDGE_FIELDS) - {'preset'}
-    if unknown:
-        raise ValueError(f'{source}: unknown bridge field(s) {sorted(unknown)}')
+        raise ValueError(f'{source}: bridge must be a preset name or a mapping, '
+                         f'got {short(spec)}')
+    check_keys(spec, (*_BRIDGE_FIELDS, 'preset'), 'bridge', source)
     values: dict[str, Any] = {}
     if 'preset' in spec:
-        base = bridge_preset(spec['preset'])
+        base = _preset(spec['preset'], 'bridge.preset', source)
         values = {k: getattr(base, k) for k in _BRIDGE_FIELDS}
     for key, kind in _BRIDGE_FIELDS.items():
         if key in spec:
-            values[key] = (str(spec[key]) if kind is str
+            values[key] = (_text(spec[key], f'bridge.{key}', source) if kind is str
                            else _float(spec[key], f'bridge.{key}', source))
+    if 'span_m' in values:
+        SPAN_M.check(values['span_m'], f'{source}: bridge.span_m')
     for key in ('span_m', 'bending_stiffness_n_m2', 'mass_per_length_kg_per_m', 'damping_ratio'):
         if key not in values:
             raise ValueError(f'{source}: bridge.{key} is missing')
@@ -280,15 +314,13 @@ def _bridge_from(spec: Any, source: str) -> Bridge:
 
 
 def _retrofit_from(spec: Mapping[str, Any], bridge: Bridge, source: str) -> VedRetrofit:
-    required = ('n_dampers', 'position_m', 'inclination_rad', 'shear_area_m2',
-                'shear_thickness_m', 'eccentricity_m', 'storage_modulus_pa', 'loss_factor',
-                'fractional_order')
-    for key in required:
+    check_keys(spec, (*_DAMPER_KEYS, 'loss_modulus_pa'), 'dampers', source)
+    for key in _DAMPER_KEYS:
         if key not in spec:
             raise ValueError(f'{source}: dampers.{key} is missing')
     n = spec['n_dampers']
     if isinstance(n, bool) or not isinstance(n, int):
-        raise ValueError(f'{source}: dampers.n_dampers must be an integer, got {n!r}')
+        raise ValueError(f'{source}: dampers.n_dampers must be an integer, got {short(n)}')
     gc = spec.get('loss_modulus_pa')
     material = VedMaterial(_float(spec['storage_modulus_pa'], 'dampers.storage_modulus_pa',
                                   source),
@@ -305,13 +337,20 @@ def _retrofit_from(spec: Mapping[str, Any], bridge: Bridge, source: str) -> VedR
 
 def _float(value: Any, what: str, source: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f'{source}: {what} must be a finite number, got {value!r}')
+        raise ValueError(f'{source}: {what} must be a finite number, got {short(value)}')
     return float(value)
 
 
 def _bool(value: Any, what: str, source: str) -> bool:
     if not isinstance(value, bool):
-        raise ValueError(f'{source}: {what} must be true or false, got {value!r}')
+        raise ValueError(f'{source}: {what} must be true or false, got {short(value)}')
+    return value
+
+
+def _text(value: Any, what: str, source: str) -> str:
+    if not isinstance(value, str) or not 0 < len(value) <= 100:
+        raise ValueError(f'{source}: {what} must be a text of 1 to 100 characters, '
+                         f'got {short(value)}')
     return value
 
 

@@ -16,6 +16,8 @@ from typing import Optional
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .plausibility import AXLE_COUNT, AXLE_LOAD_N, AXLE_OFFSET_M, short, TRAIN_NAME_CHARS
+
 # EN 1991-2 Table 6.3: number of intermediate coaches N, coach length D [m],
 # bogie axle spacing d [m], point force P [N].
 HSLM_A_PARAMETERS: dict[str, tuple[int, float, float, float]] = {
@@ -180,13 +182,16 @@ def load_train_file(path: str | Path) -> Train:
 
     YAML: ``name`` (optional), ``coach_length_m`` (optional) and ``axles``, a list of
     ``{offset_m: ..., load_n: ...}``. CSV: a header with ``offset_m`` and ``load_n`` columns, one
-    axle a row.
+    axle a row. The axle count, offsets and loads are checked against
+    :mod:`.plausibility` (``AXLE_COUNT``, ``AXLE_OFFSET_M``, ``AXLE_LOAD_N``) before the train
+    is built; YAML files are read by :func:`.yamlio.load_yaml`, and an unknown key is an error
+    naming the nearest valid one.
 
     Raises
     ------
     ValueError
-        For a missing file, missing or non-numeric fields, and any invalid train
-        (see :class:`Train`).
+        For a missing file, unknown, missing or non-numeric fields, values out of bounds, and
+        any invalid train (see :class:`Train`).
 
     """
     file = Path(path)
@@ -200,60 +205,107 @@ def load_train_file(path: str | Path) -> Train:
     raise ValueError(f'train file {str(file)!r}: expected a .yaml, .yml or .csv file')
 
 
+_TRAIN_KEYS = ('name', 'coach_length_m', 'axles')
+_AXLE_KEYS = ('offset_m', 'load_n')
+
+
 def _number(value: object, what: str) -> float:
     if isinstance(value, bool) or value is None:
-        raise ValueError(f'{what} must be a number, got {value!r}')
+        raise ValueError(f'{what} must be a number, got {short(value)}')
     try:
         return float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
-        raise ValueError(f'{what} must be a number, got {value!r}') from None
+        raise ValueError(f'{what} must be a number, got {short(value)}') from None
+
+
+def _axle(offset: object, load: object, k: int, source: str) -> tuple[float, float]:
+    """
+    One axle's offset and load, within the plausibility bounds.
+
+    Negative, zero and non-finite values are left to :class:`Train`, whose messages say which
+    rule they break (non-decreasing offsets, positive loads); the bounds refuse the rest.
+
+    """
+    offset_m = _number(offset, f'{source}: axle {k} offset_m')
+    load_n = _number(load, f'{source}: axle {k} load_n')
+    if math.isfinite(offset_m) and offset_m >= 0.0:
+        AXLE_OFFSET_M.check(offset_m, f'{source}: axle {k} offset_m')
+    if math.isfinite(load_n) and load_n > 0.0:
+        AXLE_LOAD_N.check(load_n, f'{source}: axle {k} load_n')
+    return offset_m, load_n
+
+
+def _too_many_axles(source: str, count: str) -> ValueError:
+    return ValueError(f'{source}: axle count must be {AXLE_COUNT.rule()}, got {count}')
+
+
+def _train_name(value: object, source: str) -> str:
+    if not isinstance(value, str):
+        raise ValueError(f'{source}: name must be text, got {short(value)}')
+    TRAIN_NAME_CHARS.check(len(value), f'{source}: name length')
+    return value
 
 
 def _train_from_yaml(file: Path) -> Train:
-    import yaml
+    from .yamlio import check_keys, load_yaml
 
-    try:
-        data = yaml.safe_load(file.read_text())
-    except yaml.YAMLError as error:
-        raise ValueError(f'train file {str(file)!r} is not valid YAML: {error}') from None
+    source = f'train file {str(file)!r}'
+    data = load_yaml(file, 'train file')
     if not isinstance(data, dict) or 'axles' not in data:
-        raise ValueError(f'train file {str(file)!r}: expected a mapping with an "axles" list')
+        raise ValueError(f'{source}: expected a mapping with an "axles" list')
+    check_keys(data, _TRAIN_KEYS, '', source)
     axles = data['axles']
     if not isinstance(axles, list) or not axles:
-        raise ValueError(f'train file {str(file)!r}: "axles" must be a non-empty list')
+        raise ValueError(f'{source}: "axles" must be a non-empty list')
+    if len(axles) > AXLE_COUNT.high:
+        raise _too_many_axles(source, str(len(axles)))
     offsets, loads = [], []
     for k, axle in enumerate(axles, start=1):
         if not isinstance(axle, dict):
-            raise ValueError(f'train file {str(file)!r}: axle {k} must be a mapping')
-        for key in ('offset_m', 'load_n'):
+            raise ValueError(f'{source}: axle {k} must be a mapping')
+        check_keys(axle, _AXLE_KEYS, f'axles[{k}]', source)
+        for key in _AXLE_KEYS:
             if key not in axle:
-                raise ValueError(f'train file {str(file)!r}: axle {k} has no {key!r}')
-        offsets.append(_number(axle['offset_m'], f'axle {k} offset_m'))
-        loads.append(_number(axle['load_n'], f'axle {k} load_n'))
+                raise ValueError(f'{source}: axle {k} has no {key!r}')
+        offset, load = _axle(axle['offset_m'], axle['load_n'], k, source)
+        offsets.append(offset)
+        loads.append(load)
     coach = data.get('coach_length_m')
-    return Train(str(data.get('name', file.stem)), np.array(offsets), np.array(loads),
+    name = _train_name(data.get('name', file.stem), source)
+    return Train(name, np.array(offsets), np.array(loads),
                  coach_length_m=None if coach is None else _number(coach, 'coach_length_m'),
                  source=str(file))
 
 
 def _train_from_csv(file: Path) -> Train:
-    with file.open(newline='') as stream:
-        reader = csv.DictReader(stream)
-        fields = [f.strip() for f in (reader.fieldnames or [])]
-        if 'offset_m' not in fields or 'load_n' not in fields:
-            raise ValueError(
-                f'train file {str(file)!r}: the CSV header must name offset_m and load_n, '
-                f'got {fields}')
-        offsets, loads = [], []
-        for k, row in enumerate(reader, start=1):
-            row = {key.strip(): (value or '').strip() for key, value in row.items() if key}
-            if row.get('load_n', '') == '':
-                raise ValueError(f'train file {str(file)!r}: axle {k} has no load_n')
-            offsets.append(_number(row['offset_m'], f'axle {k} offset_m'))
-            loads.append(_number(row['load_n'], f'axle {k} load_n'))
+    source = f'train file {str(file)!r}'
+    try:
+        with file.open(newline='') as stream:
+            reader = csv.DictReader(stream)
+            fields = [f.strip() for f in (reader.fieldnames or [])]
+            if 'offset_m' not in fields or 'load_n' not in fields:
+                raise ValueError(
+                    f'{source}: the CSV header must name offset_m and load_n, '
+                    f'got {short(fields)}')
+            offsets, loads = [], []
+            for k, row in enumerate(reader, start=1):
+                if k > AXLE_COUNT.high:
+                    raise _too_many_axles(source, f'more than {AXLE_COUNT.high:g}')
+                row = {key.strip(): (value or '').strip() for key, value in row.items()
+                       if isinstance(key, str)}
+                if row.get('load_n', '') == '':
+                    raise ValueError(f'{source}: axle {k} has no load_n')
+                offset, load = _axle(row['offset_m'], row['load_n'], k, source)
+                offsets.append(offset)
+                loads.append(load)
+    except OSError as error:
+        raise ValueError(f'{source} cannot be read: {error.strerror or error}') from None
+    except (UnicodeDecodeError, csv.Error) as error:
+        raise ValueError(f'{source} is not a CSV text file: {short(str(error))}') from None
     if not offsets:
-        raise ValueError(f'train file {str(file)!r}: at least one axle is needed, got none')
-    return Train(file.stem, np.array(offsets), np.array(loads), source=str(file))
+        raise ValueError(f'{source}: at least one axle is needed, got none')
+    return Train(_train_name(file.stem, source), np.array(offsets), np.array(loads),
+                 source=str(file))
 
 
 def get_train(name_or_path: str | int | Path) -> Train:
