@@ -168,8 +168,9 @@ def test_permission_denied_is_one_line(tmp_path, monkeypatch):
 def test_n_modes_is_bounded_in_the_loader(tmp_path, n_modes):
     # before: 100000 tried 74.5 GiB, 3000 hung the simulator and ignored SIGINT
     with pytest.raises(ValueError) as error:
-        load_scenario(_write(tmp_path, f'bridge: paper_bridge_1\nsolver: {{n_modes: {n_modes}}}\n'))
-    assert f'solver.n_modes must be a positive integer in [1, 50] modes' in _one_line(error)
+        load_scenario(_write(tmp_path,
+                             f'bridge: paper_bridge_1\nsolver: {{n_modes: {n_modes}}}\n'))
+    assert 'solver.n_modes must be a positive integer in [1, 50] modes' in _one_line(error)
     with pytest.raises(ValueError, match=r'n_modes must be finite and in \[1, 50\]'):
         Scenario(paper_scenario('paper_bridge_1').bridge, n_modes=n_modes)
 
