@@ -7,7 +7,7 @@ Every parameter carries a description ending in its unit, a range where it has o
 
 from __future__ import annotations
 
-from pathlib import Path
+import re
 import signal
 import sys
 from typing import Any, Callable, Optional, Sequence
@@ -17,14 +17,21 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
-                              ParameterException)
+                              NameValidationException, ParameterException)
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-PACKAGE = 'ved_bridge_sim'
+from ..config_files import config_dir, resolve_config_file  # noqa: F401 (the nodes' rule)
+
+# What a node may raise while it starts from bad input: a parameter, a file (unreadable: OSError,
+# invalid: ValueError), a topic or node name (NameValidationException), rcl refusing something
+# (RCLError). Each ends the start with one line and exit code 1.
 STARTUP_ERRORS = (ValueError, ParameterException, InvalidParameterValueException,
-                  InvalidParameterTypeException)
+                  InvalidParameterTypeException, NameValidationException, OSError, RCLError,
+                  MemoryError)
+EXIT_STARTUP_ERROR = 1
+MESSAGE_CHARS = 400
 
 
 def declare(node: Node, name: str, default: Any, description: str, *,
@@ -95,55 +102,54 @@ def reject(reason: str) -> SetParametersResult:
     return SetParametersResult(successful=False, reason=reason)
 
 
-def config_dir() -> Path:
-    """
-    The package's config directory: the installed share directory, else the source tree's.
-
-    The editable install of the venv installs no data files, so the repository's ``config/``
-    (next to the package) is the fallback.
-
-    """
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        share = Path(get_package_share_directory(PACKAGE)) / 'config'
-        if share.is_dir():
-            return share
-    except (ImportError, LookupError, OSError, ValueError):
-        pass
-    return Path(__file__).resolve().parents[2] / 'config'
-
-
-def resolve_config_file(name_or_path: str) -> Path:
-    """An existing file: the path itself, else a file of that name in :func:`config_dir`."""
-    path = Path(name_or_path).expanduser()
-    if path.is_file():
-        return path
-    candidate = config_dir() / name_or_path
-    if not path.is_absolute() and candidate.is_file():
-        return candidate
-    raise ValueError(f'file {name_or_path!r} not found (nor in {str(config_dir())!r})')
-
-
 def run_node(factory: Callable[[], Node], name: str,
              args: Optional[Sequence[str]] = None) -> int:
     """
     The ``main`` of every node: init, build, spin, clean exit on Ctrl-C or SIGTERM.
 
-    A node that cannot start (a bad parameter, a bad file) logs one clear line and exits 1.
+    A node that cannot start (a bad or unreadable ``--params-file``, a bad parameter, file or
+    topic name) logs one line, ``cannot start: <reason>``, and returns 1. A Ctrl-C or SIGTERM
+    at any point of the start (while rcl parses the arguments, while the node loads its
+    scenario) ends it cleanly with 0, as one during the spin does.
 
     """
     # rclpy's handler (installed by init) shuts the context down on SIGINT / SIGTERM and
     # then calls the Python handler: that one must not raise KeyboardInterrupt at a random
-    # point (inside a message conversion it surfaces as a RuntimeError and exit code 1).
+    # point (inside a message conversion it surfaces as a RuntimeError and exit code 1). It
+    # records the request, so that one arriving before rclpy's handler is installed, or while
+    # the node is being built, is not lost.
+    _STOP.clear()
     for stop_signal in (signal.SIGINT, signal.SIGTERM):
         signal.signal(stop_signal, _ignore_signal)
-    rclpy.init(args=args)
+    logger = rclpy.logging.get_logger(name)
     try:
+        _init_quietly(args)
+    except RCLError as error:
+        if _STOP:
+            return 0
+        logger.fatal(f'cannot start: {one_line(error)}')
+        return EXIT_STARTUP_ERROR
+    try:
+        if _STOP:
+            raise _Stopped
         node = factory()
-    except STARTUP_ERRORS as error:
-        rclpy.logging.get_logger(name).fatal(f'cannot start: {error}')
+    except _Stopped:
+        logger.info('stopped during start-up')
         rclpy.try_shutdown()
-        return 1
+        return 0
+    except STARTUP_ERRORS as error:
+        if _STOP:                  # the context was shut down under the node being built
+            logger.info('stopped during start-up')
+            rclpy.try_shutdown()
+            return 0
+        logger.fatal(f'cannot start: {one_line(error)}')
+        rclpy.try_shutdown()
+        return EXIT_STARTUP_ERROR
+    if _STOP:
+        logger.info('stopped during start-up')
+        node.destroy_node()
+        rclpy.try_shutdown()
+        return 0
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
@@ -167,8 +173,53 @@ def run_node(factory: Callable[[], Node], name: str,
     return 0
 
 
+def _init_quietly(args: Optional[Sequence[str]]) -> None:
+    """
+    ``rclpy.init``, without rcl's own ERROR line when it fails (ours says why, once).
+
+    The ``rcl`` logger is raised to FATAL for the call and put back after, unless the command
+    line sets log levels itself (``--log-level``), which then stand.
+
+    """
+    argv = list(sys.argv if args is None else args)
+    quiet = '--log-level' not in argv
+    previous = rclpy.logging.get_logger_effective_level('rcl')
+    if quiet:
+        rclpy.logging.set_logger_level('rcl', rclpy.logging.LoggingSeverity.FATAL)
+    try:
+        rclpy.init(args=args)
+    finally:
+        if quiet:
+            rclpy.logging.set_logger_level('rcl', previous)
+
+
+class _Stopped(Exception):
+    """A stop signal arrived before the node was built."""
+
+
+_STOP: set[int] = set()
+
+
 def _ignore_signal(signum, frame) -> None:
     """Python-level SIGINT / SIGTERM handler of the nodes: rclpy does the shutdown."""
+    _STOP.add(signum)
+
+
+def one_line(error: BaseException | str, limit: int = MESSAGE_CHARS) -> str:
+    """
+    An error as one line of at most ``limit`` characters.
+
+    Lines are joined, rclpy's caret lines under a name are dropped and rcl's source locations
+    (``, at /project/src/parser.c:271``) removed.
+
+    """
+    text = str(error)
+    lines = [line.strip() for line in text.splitlines()]
+    text = ' '.join(line for line in lines if line and set(line) != {'^'})
+    text = re.sub(r',? at /\S+\.(?:c|cpp|h|hpp):\d+', '', text)
+    if not text:
+        text = type(error).__name__ if isinstance(error, BaseException) else 'unknown error'
+    return text if len(text) <= limit else text[:limit] + '...'
 
 
 def exit_with(code: int) -> None:
