@@ -76,7 +76,7 @@ def test_reproduce_prints_tables_and_writes_files(tmp_path):
 
 @pytest.mark.parametrize('argv, message', [
     (['passage', '--train', 'A11', '--speed-kmh', '200'], 'unknown train'),
-    (['passage', '--speed-kmh', '-5'], 'speed must be positive'),
+    (['passage', '--speed-kmh', '-5'], 'speed must be finite and in [1, 1000] km/h'),
     (['passage', '--speed-kmh', 'fast'], 'speed must be a number'),
     (['passage', '--bridge', 'golden_gate', '--speed-kmh', '200'], 'unknown bridge'),
     (['sweep', '--modes', 'zero'], '--modes'),
@@ -99,7 +99,7 @@ def test_bad_yaml_and_train_files(tmp_path, capsys):
     assert 'not valid YAML' in capsys.readouterr().err
     missing = tmp_path / 'none.yaml'
     assert cli.main(['passage', '--bridge', str(missing), '--speed-kmh', '200']) == 2
-    assert 'does not exist' in capsys.readouterr().err
+    assert f"scenario file '{missing}' not found" in capsys.readouterr().err
     train = tmp_path / 'train.csv'
     train.write_text('offset_m,load_n\n0,1e5\n3,nan\n')
     assert cli.main(['passage', '--train', str(train), '--speed-kmh', '200']) == 2

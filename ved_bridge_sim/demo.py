@@ -23,6 +23,8 @@ from typing import Any, Optional
 
 import yaml
 
+from .physics.plausibility import arg_type, REAL_TIME_FACTOR, RESONANCE_ORDER, SPEED_KMH
+
 DEFAULT_OUTPUT = Path('results') / 'demo'
 CONVENTIONS = ('paper', 'consistent', 'printed')
 LINGER_S = 1.0  # wall time to keep the graph up after a verdict: the tail of the passage
@@ -61,7 +63,8 @@ def _scenarios(bridge: int, dampers: str, folder: Path) -> tuple[Path, Path]:
     with_veds = resolve_config_file(f'bridge_{bridge}_veds.yaml')
     if dampers == 'paper':
         return without, with_veds
-    data = yaml.safe_load(with_veds.read_text())
+    from .physics.yamlio import load_yaml
+    data = load_yaml(with_veds, 'scenario file')
     data.setdefault('solver', {})['convention'] = dampers
     data['description'] = f'paper bridge {bridge} with its VEDs ({dampers} convention)'
     path = folder / f'bridge_{bridge}_veds_{dampers}.yaml'
@@ -173,9 +176,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--bridge', type=int, choices=(1, 2), default=1,
                         help="the paper's bridge (default 1)")
     parser.add_argument('--train', default='HSLM-A8', help='HSLM-A name or train file')
-    parser.add_argument('--speed-kmh', type=float, default=None,
+    parser.add_argument('--speed-kmh', type=arg_type(SPEED_KMH), default=None,
                         help='train speed in km/h (default: resonance n0 D / i)')
-    parser.add_argument('--resonance-order', type=int, default=1,
+    parser.add_argument('--resonance-order', type=arg_type(RESONANCE_ORDER), default=1,
                         help='i of the default resonance speed (default 1)')
     parser.add_argument('--dampers', choices=CONVENTIONS, default='paper',
                         help='damper convention of the VED run (default: paper calibration)')
@@ -184,7 +187,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='time between passages (s)')
     parser.add_argument('--real-time', action='store_true',
                         help='run on wall time (default: simulated time, faster)')
-    parser.add_argument('--real-time-factor', type=float, default=3.0,
+    parser.add_argument('--real-time-factor', type=arg_type(REAL_TIME_FACTOR), default=3.0,
                         help='simulated seconds per wall second (default 3)')
     parser.add_argument('-o', '--output-dir', type=Path, default=DEFAULT_OUTPUT,
                         help=f'folder for recordings and reports (default {DEFAULT_OUTPUT})')

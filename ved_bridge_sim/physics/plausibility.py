@@ -55,8 +55,13 @@ class Bound:
             value = int(text) if self.integer else float(text)
         except (TypeError, ValueError):
             kind = 'an integer' if self.integer else 'a number'
-            raise ValueError(f'{label} must be {kind} {self.rule()}, got {short(text)}') from None
-        return self.check(value, label)
+            raise ValueError(f'{label} must be {kind} {self.rule()}, '
+                             f'got {short(text)[1:-1]}') from None
+        try:
+            return self.check(value, label)
+        except ValueError:
+            raise ValueError(f'{label} must be finite and {self.rule()}, '
+                             f'got {short(text)[1:-1]}') from None
 
 
 def arg_type(bound: Bound, what: str | None = None) -> Callable[[str], float]:

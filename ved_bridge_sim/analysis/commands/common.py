@@ -4,6 +4,11 @@ Options shared by the ``ved-bridge`` subcommands and the scenario they describe.
 ``--bridge`` is a preset name (``paper_bridge_1``, ``paper_bridge_2``) or a scenario YAML file
 (see :func:`ved_bridge_sim.physics.scenario.scenario_from_mapping`); ``--train`` an HSLM-A name
 or a train file; ``--convention`` the damper reading for a preset (``consistent`` default).
+Files are found as the nodes find them (:func:`ved_bridge_sim.config_files.resolve_config_file`:
+the path, else the package's ``config/``). Numeric options are bounded by
+:mod:`ved_bridge_sim.physics.plausibility` (argparse refuses what would make the work
+unbounded, with the rule). The outputs of a command are written by :class:`Outputs`: to
+temporary names, renamed into place together at the end, and removed on any error.
 """
 
 from __future__ import annotations
@@ -13,11 +18,16 @@ import csv
 from dataclasses import dataclass, replace
 import json
 import math
+import os
 from pathlib import Path
+import re
 import sys
-from typing import Any, Iterable, Mapping, Optional, Sequence
+from types import TracebackType
+from typing import Any, Callable, Iterable, Mapping, Optional, Sequence
 
+from ...config_files import CONFIG_SUFFIXES, resolve_config_file
 from ...physics.bridge import BRIDGE_PRESETS
+from ...physics.plausibility import arg_type, N_MODES, SPEED_KMH
 from ...physics.scenario import CONVENTIONS, load_scenario, paper_scenario, Scenario
 from ...physics.trains import get_train, HSLM_A_NAMES, Train
 
@@ -56,28 +66,22 @@ def add_out_argument(parser: argparse.ArgumentParser, default: str) -> None:
     parser.add_argument('--no-plots', action='store_true', help='skip the PNG files')
 
 
+_N_MODES = arg_type(N_MODES, '--modes')
+
+
 def _modes(text: str) -> Any:
     if text == 'eurocode':
         return text
     try:
-        value = int(text)
+        int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(
-            f'--modes must be a positive integer or "eurocode", got {text!r}') from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f'--modes must be >= 1, got {value}')
-    return value
+            f'--modes must be an integer {N_MODES.rule()} or "eurocode", got {text!r}') from None
+    return _N_MODES(text)
 
 
-def positive_speed_kmh(text: str) -> float:
-    """argparse type: a positive finite speed [km/h]."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'speed must be a number in km/h, got {text!r}') from None
-    if not (math.isfinite(value) and value > 0.0):
-        raise argparse.ArgumentTypeError(f'speed must be positive and finite, got {text!r} km/h')
-    return value
+positive_speed_kmh = arg_type(SPEED_KMH, 'speed')
+positive_speed_kmh.__doc__ = 'argparse type: a speed [km/h] within plausibility.SPEED_KMH.'
 
 
 def positive_float(text: str) -> float:
@@ -136,7 +140,7 @@ def scenario_from_args(args: argparse.Namespace) -> ScenarioChoice:
         if args.convention is not None:
             raise ValueError('--convention applies to a preset; for a scenario file set '
                              'solver.convention in the file')
-        scenario = load_scenario(bridge)
+        scenario = load_scenario(resolve_config_file(bridge, 'scenario file'))
         if not args.dampers:
             scenario = scenario.without_dampers()
         lin = scenario.linearisation
@@ -155,25 +159,128 @@ def scenario_from_args(args: argparse.Namespace) -> ScenarioChoice:
         scenario = replace(scenario, model=args.model)
     modes = args.modes
     if modes is not None:
-        n_modes = scenario.bridge.eurocode_mode_count() if modes == 'eurocode' else int(modes)
+        n_modes = (N_MODES.check(scenario.bridge.eurocode_mode_count(),
+                                 '--modes eurocode (the cut-off of this bridge)')
+                   if modes == 'eurocode' else int(modes))
         scenario = replace(scenario, n_modes=n_modes)
     return ScenarioChoice(scenario, label, convention, stiffness)
 
 
 def trains_from_args(names: Optional[Sequence[str]]) -> list[Train]:
-    """The trains named (HSLM-A names or files); all HSLM-A when none are named."""
+    """The trains named (HSLM-A names or files, found as the nodes find them); all HSLM-A."""
     if not names:
         return [get_train(name) for name in HSLM_A_NAMES]
-    return [get_train(name) for name in names]
+    return [get_train(resolve_config_file(name, 'train file')
+                      if name.lower().endswith(CONFIG_SUFFIXES) else name) for name in names]
 
 
-def out_dir(path: str) -> Path:
-    """Create (if needed) and return the output directory."""
-    directory = Path(path)
-    if directory.exists() and not directory.is_dir():
-        raise ValueError(f'--out {path!r} exists and is not a directory')
-    directory.mkdir(parents=True, exist_ok=True)
-    return directory
+def file_part(name: str) -> str:
+    """
+    ``name`` (a train's or a bridge's, from a user file) made safe as part of a file name.
+
+    Anything but letters, digits and ``+-_.`` becomes ``_``, as does a run of dots, so that
+    ``x/../../ESCAPED`` stays inside ``--out``; at most 80 characters.
+
+    """
+    text = re.sub(r'[^A-Za-z0-9+_.-]+', '_', str(name))
+    text = re.sub(r'_+', '_', re.sub(r'\.{2,}', '_', text)).strip('.')
+    return text[:80] if text.strip('_') else 'unnamed'
+
+
+class OutputError(OSError):
+    """A file of the outputs could not be written; the message names the file."""
+
+    def __str__(self) -> str:
+        return f'cannot write {self.filename}: {self.strerror}'
+
+
+class Outputs:
+    """
+    The files of one command, all or nothing.
+
+    Each file is written to a temporary name next to its final one (``write``); ``commit``
+    renames them all into place. On an error (a full disk: ``OSError`` ENOSPC), the temporary
+    files are removed, and so are the directories this run created, and the error names the
+    file being written: no partial CSV is left behind.
+
+    Use as ``with Outputs(args.out) as outputs: ...; outputs.commit()``.
+
+    """
+
+    def __init__(self, directory: str | Path):
+        self.directory = Path(directory)
+        if self.directory.exists() and not self.directory.is_dir():
+            raise ValueError(f'--out {str(directory)!r} exists and is not a directory')
+        self._pending: list[tuple[Path, Path]] = []
+        self._created: list[Path] = []
+        self.written: list[Path] = []
+
+    def __enter__(self) -> 'Outputs':
+        return self
+
+    def __exit__(self, kind: Optional[type], error: Optional[BaseException],
+                 trace: Optional[TracebackType]) -> None:
+        if kind is not None:
+            self.discard()
+
+    def _mkdir(self, directory: Path) -> None:
+        missing = []
+        for parent in (directory, *directory.parents):
+            if parent.exists():
+                break
+            missing.append(parent)
+        try:
+            directory.mkdir(parents=True, exist_ok=True)
+        except OSError as error:
+            raise OutputError(error.errno, error.strerror, str(directory)) from None
+        self._created.extend(p for p in missing if p not in self._created)
+
+    def write(self, name: str | Path, writer: Callable[[Path], Any]) -> Path:
+        """
+        Call ``writer(temporary_path)`` for the file ``name`` (relative to the directory).
+
+        Returns the final path. ``name`` is a file name built by the command; user-given
+        parts must have gone through :func:`file_part`.
+
+        """
+        final = self.directory / name
+        if final.resolve().parent != self.directory.resolve() / Path(name).parent:
+            raise ValueError(f'output name {str(name)!r} leaves {str(self.directory)!r}')
+        self._mkdir(final.parent)
+        temporary = final.with_name(f'.{final.stem}.{os.getpid()}.tmp{final.suffix}')
+        self._pending.append((temporary, final))
+        try:
+            writer(temporary)
+        except OSError as error:
+            raise OutputError(error.errno, error.strerror or str(error), str(final)) from None
+        return final
+
+    def commit(self) -> list[Path]:
+        """Rename every file into place; returns the final paths."""
+        for temporary, final in self._pending:
+            try:
+                os.replace(temporary, final)
+            except OSError as error:
+                raise OutputError(error.errno, error.strerror, str(final)) from None
+            self.written.append(final)
+        self._pending = []
+        self._created = []
+        return self.written
+
+    def discard(self) -> None:
+        """Remove the temporary files, then the directories this run created if empty."""
+        for temporary, _ in self._pending:
+            try:
+                temporary.unlink(missing_ok=True)
+            except OSError:
+                pass
+        self._pending = []
+        for directory in sorted(self._created, key=lambda p: len(p.parts), reverse=True):
+            try:
+                directory.rmdir()
+            except OSError:
+                pass
+        self._created = []
 
 
 def write_csv(path: Path, header: Sequence[str], rows: Iterable[Sequence[Any]]) -> Path:

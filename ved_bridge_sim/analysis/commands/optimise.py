@@ -18,7 +18,9 @@ from dataclasses import replace
 from ...physics import eurocode
 from ...physics.dampers import symmetric_retrofit
 from ...physics.optimise import damping_map, POSITION_MAX_M, size_dampers
-from .common import (add_out_argument, add_scenario_arguments, note, out_dir, positive_float,
+from ...physics.plausibility import (arg_type, DAMPER_COUNT, DAMPER_POSITION_M, GRID_NODES,
+                                     SHEAR_AREA_M2)
+from .common import (add_out_argument, add_scenario_arguments, file_part, note, Outputs,
                      positive_speed_kmh, progress_printer, scenario_from_args, write_csv,
                      write_json)
 
@@ -29,10 +31,11 @@ PAPER_OPTIMUM = {'paper_bridge_1': (2.4, 1.05), 'paper_bridge_2': (0.776, 1.13)}
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``optimise``."""
     add_scenario_arguments(parser)
-    parser.add_argument('--position-max-m', type=positive_float, default=POSITION_MAX_M,
+    parser.add_argument('--position-max-m', type=arg_type(DAMPER_POSITION_M, 'position_max_m'),
+                        default=POSITION_MAX_M,
                         help='largest distance x of a damper from its support [m] (default 2.5; '
                              'the paper\'s Table 3 is the optimum of x <= 0.08 L)')
-    parser.add_argument('--grid', type=int, default=101,
+    parser.add_argument('--grid', type=arg_type(GRID_NODES), default=101,
                         help='grid nodes along x and theta for the map (default 101)')
     parser.add_argument('--size', action='store_true',
                         help='also find the smallest N_d and A meeting the acceleration limit')
@@ -40,9 +43,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='highest speed of the sizing sweep [km/h] (default 420)')
     parser.add_argument('--track-form', choices=eurocode.TRACK_FORMS, default='ballasted',
                         help='acceleration limit 3.5 (ballasted) or 5 m/s^2 (direct fastening)')
-    parser.add_argument('--max-dampers', type=int, default=16,
+    parser.add_argument('--max-dampers', type=arg_type(DAMPER_COUNT, 'max_dampers'), default=16,
                         help='largest N_d tried by the sizing (default 16)')
-    parser.add_argument('--max-shear-area-m2', type=positive_float, default=0.2,
+    parser.add_argument('--max-shear-area-m2',
+                        type=arg_type(SHEAR_AREA_M2, 'max_shear_area_m2'), default=0.2,
                         help='largest shear area of one damper [m^2] (default 0.2)')
     parser.add_argument('--quiet', action='store_true', help='no progress on stderr')
     add_out_argument(parser, 'results/optimise')
@@ -50,9 +54,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Map, optimum, optional sizing; print, write CSV, JSON and PNG."""
-    if args.grid < 2:
-        raise ValueError(f'--grid must be at least 2, got {args.grid}')
     choice = scenario_from_args(args)
+    outputs = Outputs(args.out)
     scenario = choice.scenario
     if scenario.retrofit is None:
         raise ValueError('optimise needs dampers: use a preset with --dampers or a scenario '
@@ -116,24 +119,23 @@ def run(args: argparse.Namespace) -> int:
                           'acceleration_limit_m_per_s2': limit,
                           'max_design_speed_kmh': args.max_design_speed_kmh,
                           'steps': [s.__dict__ for s in sizing.steps]}
-    directory = out_dir(args.out)
-    stem = f'optimise_{bridge.name}'
+    stem = f'optimise_{file_part(bridge.name)}'
     rows = [(float(theta), float(x), float(result.total_damping_ratio[q, k]))
             for q, theta in enumerate(result.inclinations_rad)
             for k, x in enumerate(result.positions_m)]
-    csv_path = write_csv(directory / f'{stem}_map.csv',
-                         ['inclination_rad', 'position_m', 'total_damping_ratio'], rows)
-    json_path = write_json(directory / f'{stem}.json', data)
-    note(f'wrote {csv_path}')
-    note(f'wrote {json_path}')
-    if not args.no_plots:
-        from ..plots import plot_damping_map
+    with outputs:
+        outputs.write(f'{stem}_map.csv', lambda path: write_csv(
+            path, ['inclination_rad', 'position_m', 'total_damping_ratio'], rows))
+        outputs.write(f'{stem}.json', lambda path: write_json(path, data))
+        if not args.no_plots:
+            from ..plots import plot_damping_map
 
-        png = plot_damping_map(
-            result.positions_m, result.inclinations_rad, result.total_damping_ratio,
-            directory / f'{stem}_map.png', title=f'{bridge.name}: xi_T ({choice.convention})',
-            optimum=(result.optimum_position_m, result.optimum_inclination_rad),
-            paper_optimum=paper_point if paper_point and paper_point[0] <= position_max
-            else None)
-        note(f'wrote {png}')
+            outputs.write(f'{stem}_map.png', lambda path: plot_damping_map(
+                result.positions_m, result.inclinations_rad, result.total_damping_ratio,
+                path, title=f'{bridge.name}: xi_T ({choice.convention})',
+                optimum=(result.optimum_position_m, result.optimum_inclination_rad),
+                paper_optimum=paper_point if paper_point and paper_point[0] <= position_max
+                else None))
+        for path in outputs.commit():
+            note(f'wrote {path}')
     return 0

@@ -9,9 +9,11 @@ docs/VALIDATION.md document (figures into ``--images``).
 from __future__ import annotations
 
 import argparse
+from contextlib import ExitStack
 import math
 import os
 from pathlib import Path
+from typing import Any, Callable
 
 import numpy as np
 
@@ -24,7 +26,7 @@ from ...physics.solver import passage_peaks, time_history
 from ...physics.sweep import envelope
 from ...physics.trains import hslm_a
 from ...physics.units import KMH_PER_M_PER_S
-from .common import add_out_argument, note, out_dir, write_csv, write_json
+from .common import add_out_argument, note, Outputs, write_csv, write_json
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -52,8 +54,12 @@ def _print_cells(title: str, cells) -> None:
               f'{c.ours:9.4g} {err:>9s}  {c.convention}')
 
 
-def _figures(directory: Path, convention: str) -> dict[str, Path]:
+def _figures(outputs: Outputs, convention: str) -> dict[str, Path]:
     from .. import plots
+
+    def save(name: str, draw: Callable[..., Any], *args: Any, **kwargs: Any) -> Path:
+        """``draw(*args, path=<temporary file>, **kwargs)`` through ``outputs``."""
+        return outputs.write(name, lambda path: draw(*args, path=path, **kwargs))
 
     files: dict[str, Path] = {}
     limit = eurocode.acceleration_limit_m_per_s2('ballasted')
@@ -67,18 +73,18 @@ def _figures(directory: Path, convention: str) -> dict[str, Path]:
         # Fig 3
         result = damping_map(bridge, paper_retrofit(name), veds.linearisation)
         t3 = paper.TABLE_3[name]
-        files[f'map_{name}'] = plots.plot_damping_map(
+        files[f'map_{name}'] = save(
+            f'fig3_{name}.png', plots.plot_damping_map,
             result.positions_m, result.inclinations_rad, result.total_damping_ratio,
-            directory / f'fig3_{name}.png',
             title=f'{label}: total damping ratio (Fig 3, {convention})',
             optimum=(result.optimum_position_m, result.optimum_inclination_rad),
             paper_optimum=(t3['position_m'], t3['inclination_rad']))
         # Fig 4 / 5
         speed = speed_kmh / KMH_PER_M_PER_S
-        files[f'history_{name}'] = plots.plot_time_histories(
+        files[f'history_{name}'] = save(
+            f'history_{name}.png', plots.plot_time_histories,
             {'without VEDs': time_history(bare, train, speed),
              f'with 4 VEDs ({convention})': time_history(veds, train, speed)},
-            directory / f'history_{name}.png',
             title=f'{label}, {train.name} at {speed_kmh:g} km/h (Fig {4 if "1" in name else 5})',
             acceleration_limit_m_per_s2=limit,
             displacement_limit_m=eurocode.displacement_limit_m(bridge.span_m))
@@ -86,16 +92,18 @@ def _figures(directory: Path, convention: str) -> dict[str, Path]:
         env_bare = envelope(bare)
         env_veds = envelope(veds)
         k = env_bare.train_names.index(train.name)
-        files[f'design_{name}'] = plots.plot_envelope(
+        files[f'design_{name}'] = save(
+            f'envelope_{name}_{train.name}.png', plots.plot_envelope,
             env_bare.speeds_kmh, {'without VEDs': env_bare.peak_acceleration_m_per_s2[k],
                                   'with 4 VEDs': env_veds.peak_acceleration_m_per_s2[k]},
-            directory / f'envelope_{name}_{train.name}.png', 'peak acceleration [m/s$^2$]',
+            ylabel='peak acceleration [m/s$^2$]',
             title=f'{label}, {train.name} (Fig {6 if "1" in name else 7})', limit=limit,
             resonance_speeds_kmh={'without VEDs': env_bare.resonance_speeds_kmh[train.name]})
-        files[f'table6_{name}'] = plots.plot_envelope(
+        files[f'table6_{name}'] = save(
+            f'envelope_{name}_all_veds.png', plots.plot_envelope,
             env_veds.speeds_kmh, {n: env_veds.peak_acceleration_m_per_s2[j]
                                   for j, n in enumerate(env_veds.train_names)},
-            directory / f'envelope_{name}_all_veds.png', 'peak acceleration [m/s$^2$]',
+            ylabel='peak acceleration [m/s$^2$]',
             title=f'{label} with 4 VEDs ({convention}), all HSLM-A (Table 6)', limit=limit,
             resonance_speeds_kmh=env_veds.resonance_speeds_kmh)
         # Tables 7 / 8
@@ -106,8 +114,8 @@ def _figures(directory: Path, convention: str) -> dict[str, Path]:
                 passage_peaks(paper_scenario(name, True, convention, n_dampers=n_dampers,
                                              shear_area_m2=float(a)).modal_system(),
                               train, speed).peak_acceleration_m_per_s2 for a in areas]
-        files[f'area_{name}'] = plots.plot_area_curves(
-            areas, curves, directory / f'area_{name}.png',
+        files[f'area_{name}'] = save(
+            f'area_{name}.png', plots.plot_area_curves, areas, curves,
             title=f'{label}, {train.name} at {speed_kmh:g} km/h ({paper.TABLE_7_8_NAME[name]})',
             limit=limit, paper_shear_areas_m2=paper.SHEAR_AREAS_M2[1:],
             paper_curves={f'N_d = {n} (paper)': row[1:]
@@ -134,35 +142,39 @@ def run(args: argparse.Namespace) -> int:
     for c in result.largest_errors(5):
         print(f'{c.table}: {c.row}, {c.quantity}: paper {c.paper:g}, ours {c.ours:.4g} '
               f'({100 * c.relative_error:+.1f} %)')
-    directory = out_dir(args.out)
     header = ['table', 'case', 'quantity', 'unit', 'paper', 'ours', 'relative_error',
               'convention', 'note']
     rows = [(c.table, c.row, c.quantity, c.unit, c.paper, c.ours, c.relative_error,
              c.convention, c.note) for c in result.cells]
-    csv_path = write_csv(directory / 'cells.csv', header, rows)
-    json_path = write_json(directory / 'cells.json', {
-        'convention': result.convention,
-        'cells': [dict(zip(header, row)) for row in rows],
-        'xi_t_readings': [{'reading': r.label, 'total_damping_ratio': r.total_damping_ratio}
-                          for r in readings]})
-    note(f'wrote {csv_path}')
-    note(f'wrote {json_path}')
-    if not args.no_plots or args.validation:
-        image_dir = directory
-        if args.validation:
-            image_dir = Path(args.images) if args.images else Path(args.validation).parent / 'img'
-            image_dir.mkdir(parents=True, exist_ok=True)
-        files = _figures(image_dir, args.convention)
-        for path in files.values():
-            note(f'wrote {path}')
-        if args.validation:
-            from ..validation import sizing_rows, validation_markdown
+    with ExitStack() as stack:
+        outputs = stack.enter_context(Outputs(args.out))
+        outputs.write('cells.csv', lambda path: write_csv(path, header, rows))
+        outputs.write('cells.json', lambda path: write_json(path, {
+            'convention': result.convention,
+            'cells': [dict(zip(header, row)) for row in rows],
+            'xi_t_readings': [{'reading': r.label, 'total_damping_ratio': r.total_damping_ratio}
+                              for r in readings]}))
+        every = [outputs]
+        if not args.no_plots or args.validation:
+            images = outputs
+            if args.validation:
+                image_dir = (Path(args.images) if args.images
+                             else Path(args.validation).parent / 'img')
+                images = stack.enter_context(Outputs(image_dir))
+                every.append(images)
+            files = _figures(images, args.convention)
+            if args.validation:
+                from ..validation import sizing_rows, validation_markdown
 
-            doc = Path(args.validation)
-            doc.parent.mkdir(parents=True, exist_ok=True)
-            images = {k: os.path.relpath(v, doc.parent) for k, v in files.items()}
-            others = {c: reproduce.table_4(c) for c in CONVENTIONS if c != args.convention}
-            doc.write_text(validation_markdown(result, images, others, readings,
-                                               sizing_rows(progress)))
-            note(f'wrote {doc}')
+                doc = Path(args.validation)
+                document = stack.enter_context(Outputs(doc.parent))
+                every.append(document)
+                relative = {k: os.path.relpath(v, doc.parent) for k, v in files.items()}
+                others = {c: reproduce.table_4(c) for c in CONVENTIONS if c != args.convention}
+                text = validation_markdown(result, relative, others, readings,
+                                           sizing_rows(progress))
+                document.write(doc.name, lambda path: path.write_text(text))
+        for group in every:
+            for path in group.commit():
+                note(f'wrote {path}')
     return 0

@@ -5,8 +5,9 @@ from __future__ import annotations
 import argparse
 
 from ...physics import eurocode
+from ...physics.plausibility import arg_type, STEP_KMH
 from ...physics.sweep import compliance, default_speeds_kmh, envelope
-from .common import (add_out_argument, add_scenario_arguments, note, out_dir, positive_float,
+from .common import (add_out_argument, add_scenario_arguments, file_part, note, Outputs,
                      positive_speed_kmh, scenario_from_args, trains_from_args, write_csv,
                      write_json)
 
@@ -20,9 +21,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='lowest speed [km/h] (default 100)')
     parser.add_argument('--max-kmh', type=positive_speed_kmh, default=420.0,
                         help='highest speed [km/h] (default 420 = 1.2 x 350)')
-    parser.add_argument('--step-kmh', type=positive_float, default=1.0,
+    parser.add_argument('--step-kmh', type=arg_type(STEP_KMH), default=1.0,
                         help='speed step [km/h] (default 1)')
-    parser.add_argument('--refine-step-kmh', type=positive_float, default=0.1,
+    parser.add_argument('--refine-step-kmh', type=arg_type(STEP_KMH, 'refine_step_kmh'),
+                        default=0.1,
                         help='step of the refinement around each maximum [km/h] (default 0.1)')
     parser.add_argument('--track-form', choices=eurocode.TRACK_FORMS, default='ballasted',
                         help='acceleration limit 3.5 (ballasted) or 5 m/s^2 (direct fastening)')
@@ -36,6 +38,7 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f'--max-kmh {args.max_kmh:g} is below --min-kmh {args.min_kmh:g}')
     choice = scenario_from_args(args)
     trains = trains_from_args(args.train)
+    outputs = Outputs(args.out)
     system = choice.scenario.solver_system()
     speeds = default_speeds_kmh(args.min_kmh, args.max_kmh, args.step_kmh)
     result = envelope(system, trains, speeds, args.refine_step_kmh,
@@ -58,8 +61,8 @@ def run(args: argparse.Namespace) -> int:
     worst = result.worst('acceleration')
     print(f'worst: {worst.train} {worst.value:.3f} m/s^2 at {worst.speed_kmh:.1f} km/h '
           f'(limit {rows[0].acceleration_limit_m_per_s2:g} m/s^2)')
-    directory = out_dir(args.out)
-    stem = f'sweep_{system.bridge.name}_{"veds" if choice.scenario.retrofit else "bare"}'
+    stem = (f'sweep_{file_part(system.bridge.name)}_'
+            f'{"veds" if choice.scenario.retrofit else "bare"}')
     grid_rows = []
     for k, name in enumerate(result.train_names):
         for j, speed in enumerate(result.speeds_kmh.tolist()):
@@ -67,32 +70,33 @@ def run(args: argparse.Namespace) -> int:
                               float(result.peaks.time_of_peak_acceleration_s[k, j]),
                               float(result.peak_displacement_m[k, j]),
                               float(result.peaks.time_of_peak_displacement_s[k, j])))
-    csv_path = write_csv(directory / f'{stem}.csv',
-                         ['train', 'speed_kmh', 'peak_acceleration_m_per_s2',
-                          'time_of_peak_acceleration_s', 'peak_displacement_m',
-                          'time_of_peak_displacement_s'], grid_rows)
-    json_path = write_json(directory / f'{stem}.json', {
-        'scenario': choice.summary, 'convention': choice.convention,
-        'first_frequency_hz': system.first_frequency_hz,
-        'total_damping_ratio': system.total_damping_ratio,
-        'maxima': [m.__dict__ for m in result.maxima],
-        'resonance_speeds_kmh': result.resonance_speeds_kmh,
-        'compliance': [dict(r.__dict__, passes=r.passes) for r in rows]})
-    note(f'wrote {csv_path}')
-    note(f'wrote {json_path}')
-    if not args.no_plots:
-        from ..plots import plot_envelope
+    with outputs:
+        outputs.write(f'{stem}.csv', lambda path: write_csv(
+            path, ['train', 'speed_kmh', 'peak_acceleration_m_per_s2',
+                   'time_of_peak_acceleration_s', 'peak_displacement_m',
+                   'time_of_peak_displacement_s'], grid_rows))
+        outputs.write(f'{stem}.json', lambda path: write_json(path, {
+            'scenario': choice.summary, 'convention': choice.convention,
+            'first_frequency_hz': system.first_frequency_hz,
+            'total_damping_ratio': system.total_damping_ratio,
+            'maxima': [m.__dict__ for m in result.maxima],
+            'resonance_speeds_kmh': result.resonance_speeds_kmh,
+            'compliance': [dict(r.__dict__, passes=r.passes) for r in rows]}))
+        if not args.no_plots:
+            from ..plots import plot_envelope
 
-        names = list(result.train_names)
-        for quantity, values, scale, label, limit in (
-                ('acceleration', result.peak_acceleration_m_per_s2, 1.0,
-                 'peak acceleration [m/s$^2$]', rows[0].acceleration_limit_m_per_s2),
-                ('displacement', result.peak_displacement_m, 1e3, 'peak displacement [mm]',
-                 1e3 * rows[0].displacement_limit_m)):
-            png = plot_envelope(
-                result.speeds_kmh, {n: scale * values[k] for k, n in enumerate(names)},
-                directory / f'{stem}_{quantity}.png', label,
-                title=choice.summary, limit=limit,
-                resonance_speeds_kmh=result.resonance_speeds_kmh)
-            note(f'wrote {png}')
+            names = list(result.train_names)
+            for quantity, values, scale, label, limit in (
+                    ('acceleration', result.peak_acceleration_m_per_s2, 1.0,
+                     'peak acceleration [m/s$^2$]', rows[0].acceleration_limit_m_per_s2),
+                    ('displacement', result.peak_displacement_m, 1e3, 'peak displacement [mm]',
+                     1e3 * rows[0].displacement_limit_m)):
+                curves = {n: scale * values[k] for k, n in enumerate(names)}
+                outputs.write(f'{stem}_{quantity}.png', lambda path, curves=curves,
+                              label=label, limit=limit: plot_envelope(
+                                  result.speeds_kmh, curves, path, label,
+                                  title=choice.summary, limit=limit,
+                                  resonance_speeds_kmh=result.resonance_speeds_kmh))
+        for path in outputs.commit():
+            note(f'wrote {path}')
     return 0
