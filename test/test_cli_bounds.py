@@ -151,3 +151,16 @@ def test_config_files_resolve_as_in_the_nodes(tmp_path, monkeypatch, capsys):
                      '--speed-kmh', '286.5', '--no-plots', '--out', str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert 'bridge_1_veds.yaml: 4 VEDs' in out and 'example_emu at 286.5 km/h' in out
+
+
+def test_an_error_of_many_lines_or_characters_is_one_short_line(monkeypatch, capsys):
+    from ved_bridge_sim.analysis.commands import passage
+
+    def fail(args):
+        raise ValueError('first line\n  second line ' + 'x' * 10_000)
+
+    monkeypatch.setattr(passage, 'run', fail)
+    assert cli.main(['passage', '--speed-kmh', '200']) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith('ved-bridge: error: first line second line xxx')
+    assert len(err[0]) < 600

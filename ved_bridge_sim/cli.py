@@ -6,8 +6,9 @@ modules are listed in :data:`SUBCOMMANDS` and imported only when their subcomman
 ``ved-bridge passage`` never imports ROS or the recording code. To add a subcommand, append a
 ``(name, module path, one-line help)`` entry to the table.
 
-Errors in the input (unknown train, negative speed, bad YAML, ...) end the run with one line on
-stderr and exit code 2, never a traceback.
+Errors in the input (unknown train, negative speed, bad YAML, a value that would make the work
+unbounded, a full disk, ...) end the run with one line on stderr and exit code 2, never a
+traceback; the line is cut to :data:`MESSAGE_CHARS`.
 """
 
 from __future__ import annotations
@@ -39,6 +40,7 @@ SUBCOMMANDS: list[tuple[str, str, str]] = [
 ]
 
 EXIT_USAGE = 2
+MESSAGE_CHARS = 500
 
 
 class InputError(ValueError):
@@ -109,11 +111,16 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             return int(stop.code or 0)
         return int(args._run(args))
     except (InputError, ValueError, OSError) as error:
-        print(f'ved-bridge: error: {error}', file=sys.stderr)
+        print(f'ved-bridge: error: {_one_line(error)}', file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         print('ved-bridge: interrupted', file=sys.stderr)
         return 130
+
+
+def _one_line(error: BaseException) -> str:
+    text = ' '.join(str(error).split()) or type(error).__name__
+    return text if len(text) <= MESSAGE_CHARS else text[:MESSAGE_CHARS] + '...'
 
 
 if __name__ == '__main__':
