@@ -42,7 +42,7 @@ FAST = ['--no-plots', '--quiet']
      'argument --resonance-order: resonance order must be finite and in [1, 20], got 0'),
     (['demo', '--speed-kmh', '1e9'], 'argument --speed-kmh: speed_kmh must be finite and in'),
     (['demo', '--real-time-factor', '1e9'],
-     'argument --real-time-factor: real_time_factor must be finite and in [0.01, 100]'),
+     'argument --real-time-factor: real_time_factor must be finite and in [0.01, 1000]'),
     (['passage', '--speed-kmh', '1', '--sample-rate-hz', '100000'],
      'samples; the limit is 2e+06: lower --sample-rate-hz or raise --speed-kmh'),
 ])

@@ -117,7 +117,7 @@ SHEAR_AREA_M2 = Bound('shear_area_m2', 1.0e-4, 10.0, 'm^2')
 DAMPER_POSITION_M = Bound('position_m', 0.0, 250.0, 'm')
 HISTORY_SAMPLES = Bound('samples per history', 1, 2_000_000, 'samples', integer=True)
 RESONANCE_ORDER = Bound('resonance order', 1, 20, '', integer=True)
-REAL_TIME_FACTOR = Bound('real_time_factor', 0.01, 100.0, '')
+REAL_TIME_FACTOR = Bound('real_time_factor', 0.01, 1000.0, '')   # = train_publisher's range
 
 # Streams and time
 SAMPLE_RATE_HZ = Bound('sample_rate_hz', 1.0, 100_000.0, 'Hz')
