@@ -17,7 +17,7 @@ FAST = ['--no-plots', '--quiet']
 
 @pytest.mark.parametrize('argv, message', [
     (['sweep', '--modes', '2000'],
-     'argument --modes: --modes must be finite and in [1, 50] modes, got 2000'),
+     'argument --modes: --modes must be finite and in [1, 30] modes, got 2000'),
     (['passage', '--speed-kmh', '200', '--sample-rate-hz', '1e7'],
      'argument --sample-rate-hz: sample_rate_hz must be finite and in [1, 100000] Hz, got 1e7'),
     (['sweep', '--step-kmh', '1e-6'],
@@ -43,6 +43,12 @@ FAST = ['--no-plots', '--quiet']
     (['demo', '--speed-kmh', '1e9'], 'argument --speed-kmh: speed_kmh must be finite and in'),
     (['demo', '--real-time-factor', '1e9'],
      'argument --real-time-factor: real_time_factor must be finite and in [0.01, 1000]'),
+    (['sweep', '--modes', '30'],
+     'sweep: 321 speeds x 30 modes^3 x 50 axles = 4.33e+08 must be at most 3e+07 (about 2 GB)'),
+    (['sweep', '--train', 'A8', '--modes', '3', '--step-kmh', '0.01'],
+     'sweep: 32001 speeds x 3 modes^3 x 38 axles = 3.28e+07 must be at most 3e+07'),
+    (['optimise', '--size', '--modes', '20'],
+     'sizing sweep: 321 speeds x 20 modes^3 x 50 axles = 1.28e+08 must be at most 3e+07'),
     (['passage', '--speed-kmh', '1', '--sample-rate-hz', '100000'],
      'samples; the limit is 2e+06: lower --sample-rate-hz or raise --speed-kmh'),
 ])

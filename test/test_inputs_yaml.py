@@ -164,20 +164,20 @@ def test_permission_denied_is_one_line(tmp_path, monkeypatch):
     assert _one_line(error).endswith('cannot be read: Permission denied')
 
 
-@pytest.mark.parametrize('n_modes', [51, 3000, 100_000])
+@pytest.mark.parametrize('n_modes', [31, 3000, 100_000])
 def test_n_modes_is_bounded_in_the_loader(tmp_path, n_modes):
     # before: 100000 tried 74.5 GiB, 3000 hung the simulator and ignored SIGINT
     with pytest.raises(ValueError) as error:
         load_scenario(_write(tmp_path,
                              f'bridge: paper_bridge_1\nsolver: {{n_modes: {n_modes}}}\n'))
-    assert 'solver.n_modes must be a positive integer in [1, 50] modes' in _one_line(error)
-    with pytest.raises(ValueError, match=r'n_modes must be finite and in \[1, 50\]'):
+    assert 'solver.n_modes must be a positive integer in [1, 30] modes' in _one_line(error)
+    with pytest.raises(ValueError, match=r'n_modes must be finite and in \[1, 30\]'):
         Scenario(paper_scenario('paper_bridge_1').bridge, n_modes=n_modes)
 
 
 def test_the_largest_n_modes_loads(tmp_path):
-    scenario = load_scenario(_write(tmp_path, 'bridge: paper_bridge_1\nsolver: {n_modes: 50}\n'))
-    assert scenario.n_modes == N_MODES.high == 50
+    scenario = load_scenario(_write(tmp_path, 'bridge: paper_bridge_1\nsolver: {n_modes: 30}\n'))
+    assert scenario.n_modes == N_MODES.high == 30
 
 
 @pytest.mark.parametrize('text, message', [

@@ -63,11 +63,11 @@ CASES = {
     'n_modes 100000': (
         'bridge_simulator', lambda tmp: ['-p', 'scenario_file:=' + _scenario(
             tmp, 'bridge: paper_bridge_1\nsolver: {n_modes: 100000}\n')],
-        'solver.n_modes must be a positive integer in [1, 50] modes'),
+        'solver.n_modes must be a positive integer in [1, 30] modes'),
     'n_modes 3000': (
         'bridge_simulator', lambda tmp: ['-p', 'scenario_file:=' + _scenario(
             tmp, 'bridge: paper_bridge_1\nsolver: {n_modes: 3000}\n')],
-        'solver.n_modes must be a positive integer in [1, 50] modes or "eurocode", got 3000'),
+        'solver.n_modes must be a positive integer in [1, 30] modes or "eurocode", got 3000'),
     'misspelt scenario key': (
         'bridge_simulator', lambda tmp: ['-p', 'scenario_file:=' + _scenario(
             tmp, 'bridge: paper_bridge_1\ndampres: paper\n')],

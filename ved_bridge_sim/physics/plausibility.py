@@ -82,6 +82,22 @@ def arg_type(bound: Bound, what: str | None = None) -> Callable[[str], float]:
     return parse
 
 
+def check_sweep_work(n_speeds: int, n_modes: int, n_axles: int, what: str = 'sweep') -> None:
+    """
+    Refuse a sweep whose memory (:data:`SWEEP_WORK`) would exceed about 2 GB.
+
+    ``n_axles`` is that of the longest train swept.
+
+    """
+    work = n_speeds * n_modes ** 3 * n_axles
+    if work > SWEEP_WORK.high:
+        raise ValueError(
+            f'{what}: {n_speeds} speeds x {n_modes} modes^3 x {n_axles} axles = {work:.3g} '
+            f'must be at most {SWEEP_WORK.high:g} (about '
+            f'{SWEEP_BYTES_PER_UNIT * SWEEP_WORK.high / 1e9:.0f} GB): fewer speeds (a larger '
+            f'step, a narrower range) or fewer modes')
+
+
 def short(value: object, limit: int = 60) -> str:
     """``repr(value)``, cut to ``limit`` characters with its full length noted (for messages)."""
     text = repr(value)
@@ -100,16 +116,23 @@ AXLE_OFFSET_M = Bound('offset_m', 0.0, 5000.0, 'm')
 TRAIN_NAME_CHARS = Bound('train name length', 1, 100, 'characters', integer=True)
 
 # Deck and model. n_modes: the exact solver couples the modes through the dampers, and its
-# memory and time grow about as n^3 per passage (bridge 1, HSLM-A8: 50 modes 0.36 GB and
-# 1.4 s, 100 modes 2.8 GB and 13 s, 200 modes 22 GB and 107 s). 50 is far beyond the EN 1990
-# A2.4.4.2.1(4)P cut-off max(30 Hz, 1.5 n0, n3) of any span in [1, 500] m (3 modes for bridge
-# 1, about 14 for a 500 m span) and keeps one passage within seconds and half a gigabyte.
+# memory and time per passage grow about as n^3 and with the axle count (bridge 1 at 286.5
+# km/h, HSLM-A8: 30 modes 0.02 GB, 50 modes 0.36 GB and 1.4 s, 100 modes 2.8 GB and 13 s, 200
+# modes 22 GB and 107 s; a 1000-axle train: 30 modes 0.5 GB and 3 s, 50 modes 2.3 GB and 14 s).
+# 30 keeps the worst passage (AXLE_COUNT axles) within seconds and half a gigabyte, and is
+# twice the EN 1990 A2.4.4.2.1(4)P cut-off max(30 Hz, 1.5 n0, n3) of any plausible deck (3 for
+# bridge 1, about 14 for a 500 m span; 30 modes would need n0 < 0.034 Hz).
 SPAN_M = Bound('span_m', 1.0, 500.0, 'm')
-N_MODES = Bound('n_modes', 1, 50, 'modes', integer=True)
+N_MODES = Bound('n_modes', 1, 30, 'modes', integer=True)
 
-# Offline analysis (the ved-bridge commands). A sweep costs about 0.18 s per 1000 speeds and
-# train for one mode (linear in the count, constant memory): STEP_KMH with SPEED_KMH bound it
-# to 99,901 speeds. The Fig 3 map grows as grid^2 (101: 0.2 s, 301: 1.8 s, 1001: about 20 s).
+# Offline analysis (the ved-bridge commands). A sweep holds every speed of a train at once:
+# its memory is about SWEEP_BYTES_PER_UNIT x speeds x n_modes^3 x axles (bridge 1, HSLM-A8 at
+# 100-110 km/h: 321 speeds x 10 modes 1 GB, 11 speeds x 50 modes 3.7 GB; 32,001 speeds x 1
+# mode 0.08 GB), so SWEEP_WORK bounds that product to about 2 GB. STEP_KMH with SPEED_KMH bound
+# a sweep to 99,901 speeds. The Fig 3 map grows as grid^2 (101: 0.2 s, 301: 1.8 s, 1001: about
+# 20 s).
+SWEEP_BYTES_PER_UNIT = 70
+SWEEP_WORK = Bound('speeds x n_modes^3 x axles', 1, 3.0e7, '')
 STEP_KMH = Bound('step_kmh', 0.01, 100.0, 'km/h')
 GRID_NODES = Bound('grid', 2, 1001, 'nodes', integer=True)
 DAMPER_COUNT = Bound('dampers', 1, 64, 'dampers', integer=True)
@@ -125,8 +148,9 @@ FUTURE_STAMP_S = Bound('future stamp', 0.0, 3600.0, 's')
 CLOCK_FREQUENCY_HZ = Bound('clock_frequency_hz', 1.0, 10_000.0, 'Hz')
 
 
-__all__ = ['arg_type', 'AXLE_COUNT', 'AXLE_LOAD_N', 'AXLE_OFFSET_M', 'Bound',
+__all__ = ['arg_type', 'AXLE_COUNT', 'AXLE_LOAD_N', 'AXLE_OFFSET_M', 'Bound', 'check_sweep_work',
            'CLOCK_FREQUENCY_HZ', 'DAMPER_COUNT', 'DAMPER_POSITION_M', 'FUTURE_STAMP_S',
            'GRID_NODES', 'HISTORY_SAMPLES', 'N_MODES', 'REAL_TIME_FACTOR', 'RESONANCE_ORDER',
            'SAMPLE_RATE_HZ', 'SHEAR_AREA_M2', 'short', 'SPAN_M', 'SPEED_KMH',
-           'SPEED_M_PER_S', 'STEP_KMH', 'TRAIN_NAME_CHARS']
+           'SPEED_M_PER_S', 'STEP_KMH', 'SWEEP_WORK',
+           'TRAIN_NAME_CHARS']

@@ -18,12 +18,14 @@ from dataclasses import replace
 from ...physics import eurocode
 from ...physics.dampers import symmetric_retrofit
 from ...physics.optimise import damping_map, POSITION_MAX_M, size_dampers
-from ...physics.plausibility import (arg_type, DAMPER_COUNT, DAMPER_POSITION_M, GRID_NODES,
-                                     SHEAR_AREA_M2)
+from ...physics.trains import hslm_a_trains
+from ...physics.plausibility import (arg_type, check_sweep_work, DAMPER_COUNT,
+                                     DAMPER_POSITION_M, GRID_NODES, SHEAR_AREA_M2)
 from .common import (add_out_argument, add_scenario_arguments, file_part, note, Outputs,
                      positive_speed_kmh, progress_printer, scenario_from_args, write_csv,
                      write_json)
 
+SIZING_MIN_SPEED_KMH = 100.0     # the sizing sweep: 100 km/h up, 1 km/h apart
 # Table 3, for the picture.
 PAPER_OPTIMUM = {'paper_bridge_1': (2.4, 1.05), 'paper_bridge_2': (0.776, 1.13)}
 
@@ -60,6 +62,10 @@ def run(args: argparse.Namespace) -> int:
     if scenario.retrofit is None:
         raise ValueError('optimise needs dampers: use a preset with --dampers or a scenario '
                          'file with a dampers section')
+    if args.size:
+        check_sweep_work(max(round(args.max_design_speed_kmh - SIZING_MIN_SPEED_KMH) + 1, 1),
+                         scenario.n_modes, max(t.n_axles for t in hslm_a_trains()),
+                         'sizing sweep')
     bridge = scenario.bridge
     template = scenario.retrofit
     position_max = min(args.position_max_m, 0.5 * bridge.span_m)
@@ -99,6 +105,7 @@ def run(args: argparse.Namespace) -> int:
 
         limit = eurocode.acceleration_limit_m_per_s2(args.track_form)
         sizing = size_dampers(system_for, args.max_design_speed_kmh, limit,
+                              min_speed_kmh=SIZING_MIN_SPEED_KMH,
                               shear_area_range_m2=(0.005, args.max_shear_area_m2),
                               max_dampers=args.max_dampers,
                               progress=progress_printer('sizing', not args.quiet))

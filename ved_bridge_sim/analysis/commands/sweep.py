@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ...physics import eurocode
-from ...physics.plausibility import arg_type, STEP_KMH
+from ...physics.plausibility import arg_type, check_sweep_work, STEP_KMH
 from ...physics.sweep import compliance, default_speeds_kmh, envelope
 from .common import (add_out_argument, add_scenario_arguments, file_part, note, Outputs,
                      positive_speed_kmh, scenario_from_args, trains_from_args, write_csv,
@@ -39,8 +39,9 @@ def run(args: argparse.Namespace) -> int:
     choice = scenario_from_args(args)
     trains = trains_from_args(args.train)
     outputs = Outputs(args.out)
-    system = choice.scenario.solver_system()
     speeds = default_speeds_kmh(args.min_kmh, args.max_kmh, args.step_kmh)
+    check_sweep_work(speeds.size, choice.scenario.n_modes, max(t.n_axles for t in trains))
+    system = choice.scenario.solver_system()
     result = envelope(system, trains, speeds, args.refine_step_kmh,
                       progress=None if args.quiet else note)
     rows = compliance(result, system.bridge.span_m, args.track_form)
