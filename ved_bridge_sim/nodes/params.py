@@ -129,25 +129,19 @@ def run_node(factory: Callable[[], Node], name: str,
             return 0
         logger.fatal(f'cannot start: {one_line(error)}')
         return EXIT_STARTUP_ERROR
-    try:
-        if _STOP:
-            raise _Stopped
-        node = factory()
-    except _Stopped:
-        logger.info('stopped during start-up')
-        rclpy.try_shutdown()
-        return 0
-    except STARTUP_ERRORS as error:
-        if _STOP:                  # the context was shut down under the node being built
-            logger.info('stopped during start-up')
-            rclpy.try_shutdown()
-            return 0
-        logger.fatal(f'cannot start: {one_line(error)}')
-        rclpy.try_shutdown()
-        return EXIT_STARTUP_ERROR
+    node = None
+    if not _STOP:
+        try:
+            node = factory()
+        except STARTUP_ERRORS as error:
+            if not _STOP:      # else: the context was shut down under the node being built
+                logger.fatal(f'cannot start: {one_line(error)}')
+                rclpy.try_shutdown()
+                return EXIT_STARTUP_ERROR
     if _STOP:
         logger.info('stopped during start-up')
-        node.destroy_node()
+        if node is not None:
+            node.destroy_node()
         rclpy.try_shutdown()
         return 0
     executor = SingleThreadedExecutor()
@@ -191,10 +185,6 @@ def _init_quietly(args: Optional[Sequence[str]]) -> None:
     finally:
         if quiet:
             rclpy.logging.set_logger_level('rcl', previous)
-
-
-class _Stopped(Exception):
-    """A stop signal arrived before the node was built."""
 
 
 _STOP: set[int] = set()
