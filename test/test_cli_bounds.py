@@ -170,3 +170,18 @@ def test_an_error_of_many_lines_or_characters_is_one_short_line(monkeypatch, cap
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1 and err[0].startswith('ved-bridge: error: first line second line xxx')
     assert len(err[0]) < 600
+
+
+@pytest.mark.parametrize('argv, message', [
+    (['--speed-kmh', '1e9'], 'argument --speed-kmh: speed_kmh must be finite and in [1, 1000]'),
+    (['--real-time-factor', 'nan'], 'argument --real-time-factor: real_time_factor must be'),
+    (['--output-rate-hz', '1e7'], 'argument --output-rate-hz: output_rate_hz must be finite'),
+])
+def test_graph_options_beyond_the_bounds_are_refused(argv, message, capsys):
+    # before: ved_bridge_graph took any float and started the graph with it
+    from ved_bridge_sim.nodes import graph
+    with pytest.raises(SystemExit) as stop:
+        graph.main(argv)
+    assert stop.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert message in err[-1], err

@@ -27,6 +27,7 @@ from rclpy.signals import SignalHandlerOptions
 import yaml
 
 from ..physics.compliance import PassageVerdict
+from ..physics.plausibility import arg_type, REAL_TIME_FACTOR, SAMPLE_RATE_HZ, SPEED_KMH
 from ..physics.scenario import load_scenario
 from ..physics.solver import passage_duration_s
 from ..physics.trains import get_train
@@ -335,13 +336,13 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
                         help='scenario YAML (path or name in config/)')
     parser.add_argument('--params-file', help='ROS parameters file, e.g. config/nodes.yaml')
     parser.add_argument('--train', default='HSLM-A8', help='HSLM-A name or train file')
-    parser.add_argument('--speed-kmh', type=float, default=286.5)
+    parser.add_argument('--speed-kmh', type=arg_type(SPEED_KMH), default=286.5)
     parser.add_argument('--passages', type=int, default=1, help='0: until Ctrl-C')
     parser.add_argument('--interval-s', type=float, default=2.0)
     parser.add_argument('--wall-time', action='store_true',
                         help='run on wall time (default: simulated time driven by /clock)')
-    parser.add_argument('--real-time-factor', type=float, default=5.0)
-    parser.add_argument('--output-rate-hz', type=float)
+    parser.add_argument('--real-time-factor', type=arg_type(REAL_TIME_FACTOR), default=5.0)
+    parser.add_argument('--output-rate-hz', type=arg_type(SAMPLE_RATE_HZ, 'output_rate_hz'))
     parser.add_argument('--composed', action='store_true',
                         help='one process, one executor (default: three processes)')
     args = parser.parse_args(argv)
