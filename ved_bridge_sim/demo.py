@@ -161,12 +161,13 @@ def _comparison_plot(runs: list[DemoRun], path: Path) -> Optional[Path]:
 
 
 def _verdict_line(label: str, verdict: Any) -> str:
-    word = 'PASS' if verdict.passed else 'FAIL'
+    word = verdict.outcome.upper()
     return (f'  {label:<10} {word}  peak acceleration {verdict.peak_acceleration_m_per_s2:.3f} '
             f'm/s^2 (limit {verdict.acceleration_limit_m_per_s2:g}, margin '
             f'{verdict.acceleration_limit_m_per_s2 - verdict.peak_acceleration_m_per_s2:+.3f})'
             f', peak displacement {1e3 * verdict.peak_displacement_m:.2f} mm (limit '
-            f'{1e3 * verdict.displacement_limit_m:.2f}) [{verdict.peak_source}]')
+            f'{1e3 * verdict.displacement_limit_m:.2f}) [{verdict.peak_source}]'
+            + ('' if verdict.complete else f': {verdict.incomplete_reason}'))
 
 
 # ------------------------------------------------------------------------------------ command
