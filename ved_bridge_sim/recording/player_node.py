@@ -31,12 +31,12 @@ from rclpy.qos import DurabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
+from ..contract import NS_PER_S, STREAM_DEPTH
 from .qos import load_profiles, replay_profile
 from .reading import open_recording, Recording, RecordingInputError
 from .recorder_node import message_class, rclpy_qos
 from .suite import CLOCK, CLOCK_QOS, TOPIC_QOS
 
-STREAM_DEPTH = 1000
 DAMAGED_EXIT_CODE = 3  # played, without the damaged chunks of the file
 NOT_REPLAYED_BY_DEFAULT = ('/parameter_events', '/rosout')
 
@@ -146,7 +146,7 @@ class McapPlayer(Node):
     def _clock_to(self, time_ns: int) -> None:
         if self._clock_publisher is not None:
             msg = Clock()
-            msg.clock.sec, msg.clock.nanosec = divmod(int(time_ns), 1_000_000_000)
+            msg.clock.sec, msg.clock.nanosec = divmod(int(time_ns), NS_PER_S)
             self._clock_publisher.publish(msg)
 
     def play(self) -> int:
@@ -163,7 +163,7 @@ class McapPlayer(Node):
             self._publish_latched_state(topics, window_start)
         start_wall = None
         first_ns = last_ns = 0
-        clock_step_ns = int(1e9 / self.clock_frequency_hz)
+        clock_step_ns = int(NS_PER_S / self.clock_frequency_hz)
         next_clock_ns = None
         for _, channel, message in reader.iter_messages(
                 topics=topics, log_time_order=True, starting_at=window_start,
@@ -177,10 +177,10 @@ class McapPlayer(Node):
                 start_wall = time.monotonic()
             # /clock ticks of recorded time up to this message, each at its wall instant
             while self._clock_publisher is not None and next_clock_ns < message.log_time:
-                self._sleep_until(start_wall + (next_clock_ns - first_ns) / 1e9 / self.rate)
+                self._sleep_until(start_wall + (next_clock_ns - first_ns) / NS_PER_S / self.rate)
                 self._clock_to(next_clock_ns)
                 next_clock_ns += clock_step_ns
-            self._sleep_until(start_wall + (message.log_time - first_ns) / 1e9 / self.rate)
+            self._sleep_until(start_wall + (message.log_time - first_ns) / NS_PER_S / self.rate)
             if self.stop_event.is_set():
                 break
             self._channel_publishers[channel.id].publish(message.data)
@@ -188,9 +188,9 @@ class McapPlayer(Node):
             last_ns = message.log_time
         if self._clock_publisher is not None and start_wall is not None and self.clock_tail_s:
             # keep the clock going after the last message: time-driven consumers finish
-            end_ns = last_ns + int(self.clock_tail_s * 1e9)
+            end_ns = last_ns + int(self.clock_tail_s * NS_PER_S)
             while next_clock_ns <= end_ns and not self.stop_event.is_set():
-                self._sleep_until(start_wall + (next_clock_ns - first_ns) / 1e9 / self.rate)
+                self._sleep_until(start_wall + (next_clock_ns - first_ns) / NS_PER_S / self.rate)
                 self._clock_to(next_clock_ns)
                 next_clock_ns += clock_step_ns
         return self.published
@@ -201,8 +201,8 @@ class McapPlayer(Node):
             return None, None
         statistics = self.recording.summary.statistics
         first = statistics.message_start_time if statistics else 0
-        start = first + int(round(self.start_offset_s * 1e9))
-        end = start + int(round(self.duration_s * 1e9)) if self.duration_s else None
+        start = first + int(round(self.start_offset_s * NS_PER_S))
+        end = start + int(round(self.duration_s * NS_PER_S)) if self.duration_s else None
         return start, end
 
     def _publish_latched_state(self, topics: list[str], before_ns: int) -> None:

@@ -34,6 +34,7 @@ from mcap.records import Channel, Chunk, ChunkIndex, Message, Schema
 from mcap.stream_reader import breakup_chunk
 from mcap.summary import Summary
 
+from ..contract import NS_PER_S
 from .writer import MAGIC
 
 FOOTER_LENGTH = 1 + 8 + 20
@@ -147,7 +148,7 @@ class Integrity:
         return {'damaged': not self.ok, 'chunks': self.chunks,
                 'chunks_without_crc': self.chunks_without_crc,
                 'damaged_chunks': list(self.damaged), 'messages_dropped': self.messages_dropped,
-                'damaged_log_time_spans_s': [[lo / 1e9, hi / 1e9]
+                'damaged_log_time_spans_s': [[lo / NS_PER_S, hi / NS_PER_S]
                                              for lo, hi in self.damaged_spans_ns]}
 
     @property

@@ -37,20 +37,39 @@ from typing import Any, Optional, Sequence
 
 import numpy as np
 
-from ..nodes import conversions as conv
+from .. import contract as c
+from ..contract import NS_PER_S
+from ..physics.eurocode import acceleration_limit_m_per_s2
+from ..physics.trains import Train
+from ..physics.units import kmh_to_m_per_s, m_per_s_to_kmh
 from . import suite
 from .reading import iter_decoded, open_recording, Recording, RecordingInputError
 
-NS = 1_000_000_000
-LEVEL_NAMES = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}
-DEFAULT_ACCELERATION_LIMIT = 3.5  # EN 1990 A2.4.4.2.1(4)P, ballasted track
+NS = NS_PER_S  # the name demo.py imports
+LEVEL_NAMES = c.LEVEL_NAMES
+DEFAULT_ACCELERATION_LIMIT = acceleration_limit_m_per_s2('ballasted')
 DEFAULT_LATE_THRESHOLD_S = 0.2
-PARAMETER_EVENT_TYPE = 'rcl_interfaces/msg/ParameterEvent'
+PARAMETER_EVENT_TYPE = c.PARAMETER_EVENT_TYPE
 DAMAGED_EXIT_CODE = 3  # the report was written, from a file with damaged chunks dropped
 
 
 def _stamp_ns(stamp: Any) -> int:
-    return int(stamp.sec) * NS + int(stamp.nanosec)
+    return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
+
+
+def _passage_length_m(msg: Any) -> float:
+    """First to last axle [m] of a ``/train/passage`` message; 0 when it is malformed."""
+    count = len(msg.name)
+    if count == 0 or not (len(msg.position) == len(msg.velocity) == len(msg.effort) == count):
+        return 0.0
+    try:
+        trains = {c.split_axle_name(name)[0] for name in msg.name}
+        if len(trains) != 1:
+            return 0.0
+        return float(Train(trains.pop(), [-float(x) for x in msg.position],
+                           list(msg.effort)).length_m)
+    except ValueError:
+        return 0.0
 
 
 def _float(text: Any) -> float:
@@ -90,7 +109,7 @@ class Passage:
         """Entry instant of the last axle [ns] (the first's without a length or speed)."""
         if not (self.length_m > 0.0 and self.speed_m_per_s > 0.0):
             return self.first_entry_ns
-        return self.first_entry_ns + int(round(self.length_m / self.speed_m_per_s * NS))
+        return self.first_entry_ns + int(round(self.length_m / self.speed_m_per_s * NS_PER_S))
 
 
 @dataclass
@@ -171,12 +190,8 @@ def load_run(recording: Recording) -> RunData:
             run.displacement.value.append(float(msg.point.z))
         elif topic == suite.PASSAGE:
             names = list(msg.name)
-            try:
-                description = conv.passage_from_msg(msg)
-                length_m = float(description.train.length_m)
-            except ValueError:
-                length_m = 0.0
-            train = names[0].split('/axle_')[0] if names else '?'
+            length_m = _passage_length_m(msg)
+            train = names[0].split(c.AXLE_SEPARATOR)[0] if names else '?'
             speed = float(msg.velocity[0]) if len(msg.velocity) else math.nan
             run.passages.append(Passage(_stamp_ns(msg.header.stamp), train, len(names), speed,
                                         length_m))
@@ -210,8 +225,9 @@ def load_run(recording: Recording) -> RunData:
         stamps = sorted({e['_stamp_ns'] for e in run.peaks + run.verdicts})
         for stamp in stamps:
             entry = next(e for e in run.verdicts + run.peaks if e['_stamp_ns'] == stamp)
-            speed_kmh = _float(entry.get('Speed (km/h)'))
-            run.passages.append(Passage(stamp, entry.get('Train', '?'), 0, speed_kmh / 3.6))
+            speed_kmh = _float(entry.get(c.SPEED_KEY))
+            run.passages.append(Passage(stamp, entry.get(c.TRAIN_KEY, '?'), 0,
+                                        kmh_to_m_per_s(speed_kmh)))
     run.passages.sort(key=lambda p: p.first_entry_ns)
     unique = []
     for passage in run.passages:  # a latched passage can be recorded twice
@@ -331,10 +347,10 @@ def _coverage(stream: Stream, name: str, window: tuple[int, int], cover: tuple[i
     tail = max(int((end - 1 - int(t[-1])) // period_ns), 0) if t[-1] == every[-1] else 0
     parts = []
     if head:
-        parts.append(f'the stream starts {(int(t[0]) - start) / NS:.3f} s after the first '
+        parts.append(f'the stream starts {(int(t[0]) - start) / NS_PER_S:.3f} s after the first '
                      'entry')
     if tail:
-        parts.append(f'the stream ends {(end - int(t[-1])) / NS:.3f} s before the passage '
+        parts.append(f'the stream ends {(end - int(t[-1])) / NS_PER_S:.3f} s before the passage '
                      'does')
     if gaps:
         parts.append(f'{gaps} lost in gaps')
@@ -364,7 +380,7 @@ def _peak(stream: Stream, start: int, end: int) -> tuple[float, float, int]:
         return math.nan, math.nan, 0
     tw, vw = t[mask], np.abs(v[mask])
     k = int(np.argmax(vw))
-    return float(vw[k]), tw[k] / NS, int(mask.sum())
+    return float(vw[k]), tw[k] / NS_PER_S, int(mask.sum())
 
 
 def summarise(run: RunData, acceleration_limit: Optional[float] = None,
@@ -401,9 +417,9 @@ def summarise(run: RunData, acceleration_limit: Optional[float] = None,
         if peaks is None and passage is None and run.peaks:
             peaks = run.peaks[-1]
         a_limit = acceleration_limit if acceleration_limit is not None else _float(
-            (verdict or {}).get('Acceleration limit (m/s^2)', DEFAULT_ACCELERATION_LIMIT))
+            (verdict or {}).get(c.ACCELERATION_LIMIT_KEY, DEFAULT_ACCELERATION_LIMIT))
         w_limit = displacement_limit if displacement_limit is not None else _float(
-            (verdict or {}).get('Displacement limit (m)'))
+            (verdict or {}).get(c.DISPLACEMENT_LIMIT_KEY))
         a_peak, a_time, n_samples = _peak(run.acceleration, start, end)
         w_peak, w_time, _ = _peak(run.displacement, start, end)
         if passage is not None:
@@ -411,7 +427,7 @@ def summarise(run: RunData, acceleration_limit: Optional[float] = None,
             cover_end = passage.last_entry_ns() + 1
             if extent.span_m is not None and passage.speed_m_per_s > 0:
                 cover_end += int((extent.span_m / passage.speed_m_per_s
-                                  + extent.free_vibration_s) * NS)
+                                  + extent.free_vibration_s) * NS_PER_S)
             if i < len(windows):  # up to the next passage at most
                 cover_end = min(cover_end, end)
         else:
@@ -429,12 +445,12 @@ def summarise(run: RunData, acceleration_limit: Optional[float] = None,
                 reasons.append(why)
         for lo, hi in damaged_spans_ns:
             if lo < end and hi >= start:
-                reasons.append(f'a damaged chunk of the file ({lo / NS:.3f}-{hi / NS:.3f} s) '
-                               'was dropped in this passage')
+                reasons.append(f'a damaged chunk of the file ({lo / NS_PER_S:.3f}-'
+                               f'{hi / NS_PER_S:.3f} s) was dropped in this passage')
         events = [e for e in run.axle_events
                   if start <= e['stamp_ns'] < end
                   and (passage is None or e['name'].startswith(passage.train + '/'))]
-        delays = [(e['log_ns'] - e['stamp_ns']) / NS for e in events]
+        delays = [(e['log_ns'] - e['stamp_ns']) / NS_PER_S for e in events]
         a_margin = a_limit - a_peak
         w_margin = w_limit - w_peak
         if reasons:
@@ -444,29 +460,29 @@ def summarise(run: RunData, acceleration_limit: Optional[float] = None,
         else:
             fails = (a_margin < 0) or (not math.isnan(w_margin) and w_margin < 0)
             stream_verdict = 'fail' if fails else 'pass'
-        train = passage.train if passage else (verdict or peaks or {}).get('Train', '?')
-        speed = passage.speed_m_per_s * 3.6 if passage else _float(
-            (verdict or peaks or {}).get('Speed (km/h)'))
+        train = passage.train if passage else (verdict or peaks or {}).get(c.TRAIN_KEY, '?')
+        speed = m_per_s_to_kmh(passage.speed_m_per_s) if passage else _float(
+            (verdict or peaks or {}).get(c.SPEED_KEY))
         rows.append(PassageSummary(
-            index=i, train=train, speed_kmh=speed, first_entry_s=(stamp or start) / NS,
+            index=i, train=train, speed_kmh=speed, first_entry_s=(stamp or start) / NS_PER_S,
             axles_announced=passage.axle_count if passage else 0,
             axles_received=len(events), axles_late=sum(d > late_threshold_s for d in delays),
-            simulator_late_axles=_simulator_delta(run, 'Late axles', start,
+            simulator_late_axles=_simulator_delta(run, c.SIMULATOR_EVENT_KEYS[1], start,
                                                   end if i < len(windows) else None),
             max_event_delay_s=max(delays) if delays else math.nan,
             samples=n_samples, missing_samples=missing,
             peak_acceleration_m_per_s2=a_peak, time_of_peak_acceleration_s=a_time,
             peak_displacement_m=w_peak, time_of_peak_displacement_s=w_time,
             exact_peak_acceleration_m_per_s2=_float(
-                (peaks or {}).get('Peak acceleration (m/s^2)')),
-            exact_peak_displacement_m=_float((peaks or {}).get('Peak displacement (m)')),
+                (peaks or {}).get(c.PEAK_ACCELERATION_KEY)),
+            exact_peak_displacement_m=_float((peaks or {}).get(c.PEAK_DISPLACEMENT_KEY)),
             acceleration_limit_m_per_s2=a_limit, displacement_limit_m=w_limit,
             acceleration_margin_m_per_s2=a_margin, displacement_margin_m=w_margin,
-            monitor_verdict=(verdict or {}).get('Verdict', 'none'),
+            monitor_verdict=(verdict or {}).get(c.VERDICT_KEY, 'none'),
             stream_verdict=stream_verdict, start_ns=start, end_ns=end,
-            monitor_incomplete_reason=(verdict or {}).get(conv.INCOMPLETE_REASON_KEY, ''),
+            monitor_incomplete_reason=(verdict or {}).get(c.INCOMPLETE_REASON_KEY, ''),
             stream_incomplete_reason='; '.join(reasons),
-            covered_until_s=cover_end / NS))
+            covered_until_s=cover_end / NS_PER_S))
     return rows
 
 
@@ -490,19 +506,18 @@ def simulator_notes(run: RunData) -> list[str]:
 
     """
     statuses = [d for d in run.diagnostics if d['name'].startswith(SIMULATOR_PREFIX)
-                and 'Samples published' in d.get('values', {})]
+                and c.SAMPLES_PUBLISHED_KEY in d.get('values', {})]
     if not statuses:
         return []
     last = max(statuses, key=lambda d: d['log_ns'])
     values = last['values']
-    published = int(_float(values.get('Samples published')))
+    published = int(_float(values.get(c.SAMPLES_PUBLISHED_KEY)))
     recorded = sum(1 for t in run.acceleration.log_ns if t <= last['log_ns'])
     lost = max(published - recorded, 0)
-    notes = [f'simulator (status at {last["stamp_ns"] / NS:.3f} s): {published} acceleration '
-             f'samples published, {recorded} recorded by then ({lost} missing from the file)']
-    keys = ('Axle events accepted', 'Late axles', 'Largest lateness (s)', 'Rejected events',
-            'Duplicate events')
-    counts = [(key, values[key]) for key in keys if key in values]
+    notes = [f'simulator (status at {last["stamp_ns"] / NS_PER_S:.3f} s): {published} '
+             f'acceleration samples published, {recorded} recorded by then '
+             f'({lost} missing from the file)']
+    counts = [(key, values[key]) for key in c.SIMULATOR_EVENT_KEYS if key in values]
     if counts:
         notes.append('simulator: ' + ', '.join(f'{k.lower()} {v}' for k, v in counts))
     return notes
@@ -568,29 +583,29 @@ def write_csv_exports(run: RunData, rows: list[PassageSummary], folder: Path) ->
                                  ('displacement', run.displacement, 'displacement_z_m')):
         path = folder / f'{name}.csv'
         _write_csv(path, ['stamp_s', 'log_time_s', column],
-                   [[s / NS, lg / NS, v] for s, lg, v in
+                   [[s / NS_PER_S, lg / NS_PER_S, v] for s, lg, v in
                     zip(stream.stamp_ns, stream.log_ns, stream.value)])
         out.append(path)
     path = folder / 'axle_events.csv'
     _write_csv(path, ['stamp_s', 'log_time_s', 'axle', 'speed_m_per_s', 'load_n'],
-               [[e['stamp_ns'] / NS, e['log_ns'] / NS, e['name'], e['speed_m_per_s'],
+               [[e['stamp_ns'] / NS_PER_S, e['log_ns'] / NS_PER_S, e['name'], e['speed_m_per_s'],
                  e['load_n']] for e in run.axle_events])
     out.append(path)
     path = folder / 'passages.csv'
     _write_csv(path, ['first_entry_s', 'train', 'axle_count', 'speed_m_per_s'],
-               [[p.first_entry_ns / NS, p.train, p.axle_count, p.speed_m_per_s]
+               [[p.first_entry_ns / NS_PER_S, p.train, p.axle_count, p.speed_m_per_s]
                 for p in run.passages])
     out.append(path)
     for name, entries in (('passage_peaks', run.peaks), ('verdicts', run.verdicts)):
         keys = sorted({k for e in entries for k in e if not k.startswith('_')})
         path = folder / f'{name}.csv'
         _write_csv(path, ['stamp_s', 'level'] + keys,
-                   [[e['_stamp_ns'] / NS, LEVEL_NAMES.get(e['_level'], e['_level'])]
+                   [[e['_stamp_ns'] / NS_PER_S, LEVEL_NAMES.get(e['_level'], e['_level'])]
                     + [e.get(k, '') for k in keys] for e in entries])
         out.append(path)
     path = folder / 'diagnostics.csv'
     _write_csv(path, ['stamp_s', 'log_time_s', 'name', 'level', 'message'],
-               [[d['stamp_ns'] / NS, d['log_ns'] / NS, d['name'],
+               [[d['stamp_ns'] / NS_PER_S, d['log_ns'] / NS_PER_S, d['name'],
                  LEVEL_NAMES.get(d['level'], d['level']), d['message']]
                 for d in run.diagnostics])
     out.append(path)
@@ -601,8 +616,8 @@ def write_csv_exports(run: RunData, rows: list[PassageSummary], folder: Path) ->
     return out
 
 
-MONITOR_PREFIX = 'compliance_monitor'
-SIMULATOR_PREFIX = 'bridge_simulator'
+MONITOR_PREFIX = c.MONITOR_NODE
+SIMULATOR_PREFIX = c.SIMULATOR_NODE
 
 
 def _alarm_states(run: RunData, start: int, end: int) -> list[tuple[int, int]]:
@@ -660,15 +675,15 @@ def write_plots(run: RunData, rows: list[PassageSummary], folder: Path) -> list[
                  'displacement z (mm)')):
             t, v = stream.arrays()
             mask = (t >= row.start_ns) & (t < row.end_ns)
-            ax.plot(t[mask] / NS - origin, v[mask] * scale, lw=0.8, color='#1f4e79')
+            ax.plot(t[mask] / NS_PER_S - origin, v[mask] * scale, lw=0.8, color='#1f4e79')
             if not math.isnan(limit):
                 for sign in (1, -1):
                     ax.axhline(sign * limit, color='#e4572e', ls='--', lw=1.0)
                 ax.text(0.995, 0.98, f'limit ±{limit:g}', transform=ax.transAxes,
                         ha='right', va='top', fontsize=8, color='#e4572e')
             for lo, hi, level in _alarm_spans(run, row.start_ns, row.end_ns):
-                ax.axvspan(lo / NS - origin, hi / NS - origin, color=colours[level], alpha=0.2,
-                           lw=0)
+                ax.axvspan(lo / NS_PER_S - origin, hi / NS_PER_S - origin,
+                           color=colours[level], alpha=0.2, lw=0)
             ax.set_ylabel(label)
             ax.grid(alpha=0.3)
         ax_a.set_title(f'passage {row.index}: {row.train} at {row.speed_kmh:.1f} km/h - '
@@ -677,7 +692,7 @@ def write_plots(run: RunData, rows: list[PassageSummary], folder: Path) -> list[
         states = _alarm_states(run, row.start_ns, row.end_ns)
         if states:
             states.append((row.end_ns, states[-1][1]))
-            ax_s.step([t / NS - origin for t, _ in states], [lv for _, lv in states],
+            ax_s.step([t / NS_PER_S - origin for t, _ in states], [lv for _, lv in states],
                       where='post', color='#e4572e')
         ax_s.set_yticks(list(LEVEL_NAMES), list(LEVEL_NAMES.values()), fontsize=7)
         ax_s.set_ylim(-0.5, 3.5)
@@ -757,7 +772,7 @@ def make_report(path: Path, output_dir: Optional[Path] = None,
     notes += [f'ignored {t}: {why}' for t, why in sorted(run.ignored_topics.items())]
     notes += [f'could not decode {t}: {why}' for t, why in sorted(run.errors.items())]
     notes += simulator_notes(run)
-    notes += [f'parameter changed at {c["stamp_ns"] / NS:.3f} s: {c["node"]} {c["name"]} = '
+    notes += [f'parameter changed at {c["stamp_ns"] / NS_PER_S:.3f} s: {c["node"]} {c["name"]} = '
               f'{c["value"]!r}' for c in run.parameter_changes]
     if not (run.acceleration.value or run.displacement.value or run.verdicts or run.peaks):
         found = ', '.join(f'{t} ({n})' for t, n in sorted(run.counts.items())) or 'none'

@@ -1,47 +1,30 @@
 """
-The suite's topics as plain strings (docs/ARCHITECTURE.md), for code that must not import rclpy.
+The suite's topics as the recorder, the player and the report use them: names as strings.
 
-:mod:`ved_bridge_sim.nodes.topics` holds the same names with rclpy types and QoS; a test keeps
-the two in step.
+Everything here is read from :mod:`ved_bridge_sim.contract`; :mod:`ved_bridge_sim.nodes.topics`
+still holds the same names with rclpy types and QoS, and a test keeps the two in step.
 """
 
 from __future__ import annotations
 
-from .qos import QosProfile
+from .. import contract
+from ..contract import CLOCK_QOS, DIAGNOSTICS_QOS, LATCHED_QOS, PARAMETER_EVENTS  # noqa: F401
+from ..contract import QosProfile, STREAM_QOS  # noqa: F401
 
-AXLE_EVENTS = '/train/axle_events'
-PASSAGE = '/train/passage'
-ACCELERATION = '/bridge/midspan/acceleration'
-DISPLACEMENT = '/bridge/midspan/displacement'
-PASSAGE_PEAKS = '/bridge/passage_peaks'
-VERDICT = '/compliance/verdict'
-DIAGNOSTICS = '/diagnostics'
-CLOCK = '/clock'
+AXLE_EVENTS = contract.AXLE_EVENTS.name
+PASSAGE = contract.PASSAGE.name
+ACCELERATION = contract.ACCELERATION.name
+DISPLACEMENT = contract.DISPLACEMENT.name
+PASSAGE_PEAKS = contract.PASSAGE_PEAKS.name
+VERDICT = contract.VERDICT.name
+DIAGNOSTICS = contract.DIAGNOSTICS.name
+CLOCK = contract.CLOCK.name
 
-TOPIC_TYPES: dict[str, str] = {
-    AXLE_EVENTS: 'sensor_msgs/msg/JointState',
-    PASSAGE: 'sensor_msgs/msg/JointState',
-    ACCELERATION: 'sensor_msgs/msg/Imu',
-    DISPLACEMENT: 'geometry_msgs/msg/PointStamped',
-    PASSAGE_PEAKS: 'diagnostic_msgs/msg/DiagnosticArray',
-    VERDICT: 'diagnostic_msgs/msg/DiagnosticArray',
-    DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
-    CLOCK: 'rosgraph_msgs/msg/Clock',
-}
+TOPIC_TYPES: dict[str, str] = {t.name: t.type_name for t in contract.ALL_TOPICS}
 SUITE_TOPICS = tuple(TOPIC_TYPES)
-PARAMETER_EVENTS = '/parameter_events'
 # What the recorder records by default: the suite and the parameter changes of every node.
 DEFAULT_RECORDED_TOPICS = SUITE_TOPICS + (PARAMETER_EVENTS,)
-
-STREAM_QOS = QosProfile(depth=1000)
-LATCHED_QOS = QosProfile(depth=1, durability='transient_local')
-DIAGNOSTICS_QOS = QosProfile(depth=100)
-CLOCK_QOS = QosProfile(depth=1, reliability='best_effort')
-TOPIC_QOS: dict[str, QosProfile] = {
-    AXLE_EVENTS: STREAM_QOS, PASSAGE: LATCHED_QOS, ACCELERATION: STREAM_QOS,
-    DISPLACEMENT: STREAM_QOS, PASSAGE_PEAKS: LATCHED_QOS, VERDICT: LATCHED_QOS,
-    DIAGNOSTICS: DIAGNOSTICS_QOS, CLOCK: CLOCK_QOS,
-}
+TOPIC_QOS: dict[str, QosProfile] = {t.name: t.qos for t in contract.ALL_TOPICS}
 
 # Metadata record names written by the recorder.
 PROVENANCE_RECORD = 'ved_bridge_sim.provenance'

@@ -1,0 +1,175 @@
+"""
+The contract between the nodes, the recorder, the player and the report, as plain data.
+
+Topic names, message type names and QoS (rmw's policy names), frames, diagnostic status names
+and value keys (units in the keys), levels and the nanoseconds of a second: written once here,
+read by every layer. No import beyond the standard library, so the ROS-free layers (physics,
+live, the MCAP writer, reader and report) and the rclpy nodes read the same text.
+docs/ARCHITECTURE.md and docs/TOPICS.md describe the messages.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any
+
+NS_PER_S = 1_000_000_000
+
+# ------------------------------------------------------------------------------------- QoS
+
+HISTORY = ('system_default', 'keep_last', 'keep_all', 'unknown')
+RELIABILITY = ('system_default', 'reliable', 'best_effort', 'unknown', 'best_available')
+DURABILITY = ('system_default', 'transient_local', 'volatile', 'unknown', 'best_available')
+LIVELINESS = ('system_default', 'automatic', 'manual_by_node', 'manual_by_topic', 'unknown',
+              'best_available')
+# RMW_DURATION_INFINITE as rmw reports it for a publisher without a deadline or lifespan.
+INFINITE_NS = 9223372036854775807
+
+
+@dataclass(frozen=True)
+class QosProfile:
+    """A QoS profile with rmw's policy names (as rosbag2 stores them) and durations in ns."""
+
+    history: str = 'keep_last'
+    depth: int = 10
+    reliability: str = 'reliable'
+    durability: str = 'volatile'
+    deadline_ns: int = INFINITE_NS
+    lifespan_ns: int = INFINITE_NS
+    liveliness: str = 'automatic'
+    liveliness_lease_duration_ns: int = INFINITE_NS
+    avoid_ros_namespace_conventions: bool = False
+
+    def __post_init__(self) -> None:
+        for name, allowed in (('history', HISTORY), ('reliability', RELIABILITY),
+                              ('durability', DURABILITY), ('liveliness', LIVELINESS)):
+            if getattr(self, name) not in allowed:
+                raise ValueError(f'{name} must be one of {allowed}, got {getattr(self, name)!r}')
+        if self.depth < 0:
+            raise ValueError(f'depth must be >= 0, got {self.depth!r}')
+
+    @property
+    def latched(self) -> bool:
+        """True for transient local durability: late subscribers get the last messages."""
+        return self.durability == 'transient_local'
+
+    def as_fields(self) -> dict[str, Any]:
+        """Plain fields (for provenance)."""
+        return asdict(self)
+
+
+STREAM_DEPTH = 1000
+DIAGNOSTICS_DEPTH = 100
+
+# Streams and events are reliable (a lost sample or axle is an error, not noise);
+# descriptions and verdicts are latched (transient local, depth 1) for late joiners.
+EVENTS_QOS = QosProfile(depth=STREAM_DEPTH)
+STREAM_QOS = EVENTS_QOS
+LATCHED_QOS = QosProfile(depth=1, durability='transient_local')
+DIAGNOSTICS_QOS = QosProfile(depth=DIAGNOSTICS_DEPTH)
+# rclpy's TimeSource subscribes to /clock best effort with depth 1.
+CLOCK_QOS = QosProfile(depth=1, reliability='best_effort')
+
+# ---------------------------------------------------------------------------------- topics
+
+
+@dataclass(frozen=True)
+class Topic:
+    """A topic of the contract: default name, message type (``pkg/msg/Type``) and QoS."""
+
+    name: str
+    type_name: str
+    qos: QosProfile
+
+
+AXLE_EVENTS = Topic('/train/axle_events', 'sensor_msgs/msg/JointState', EVENTS_QOS)
+PASSAGE = Topic('/train/passage', 'sensor_msgs/msg/JointState', LATCHED_QOS)
+ACCELERATION = Topic('/bridge/midspan/acceleration', 'sensor_msgs/msg/Imu', STREAM_QOS)
+DISPLACEMENT = Topic('/bridge/midspan/displacement', 'geometry_msgs/msg/PointStamped',
+                     STREAM_QOS)
+PASSAGE_PEAKS = Topic('/bridge/passage_peaks', 'diagnostic_msgs/msg/DiagnosticArray',
+                      LATCHED_QOS)
+VERDICT = Topic('/compliance/verdict', 'diagnostic_msgs/msg/DiagnosticArray', LATCHED_QOS)
+DIAGNOSTICS = Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', DIAGNOSTICS_QOS)
+CLOCK = Topic('/clock', 'rosgraph_msgs/msg/Clock', CLOCK_QOS)
+
+ALL_TOPICS = (AXLE_EVENTS, PASSAGE, ACCELERATION, DISPLACEMENT, PASSAGE_PEAKS, VERDICT,
+              DIAGNOSTICS, CLOCK)
+# Published by every node (rclpy), recorded with the suite; not part of the suite.
+PARAMETER_EVENTS = '/parameter_events'
+PARAMETER_EVENT_TYPE = 'rcl_interfaces/msg/ParameterEvent'
+
+# ---------------------------------------------------------------------------------- frames
+
+ENTRANCE_FRAME = 'bridge_entrance'
+MIDSPAN_FRAME = 'deck_midspan'
+
+# ------------------------------------------------------------------------------ axle names
+
+AXLE_SEPARATOR = '/axle_'
+
+
+def axle_name(train: str, index: int) -> str:
+    """``<train>/axle_<k>``, k from 1 (the JointState names of the axle topics)."""
+    return f'{train}{AXLE_SEPARATOR}{index}'
+
+
+def split_axle_name(name: str) -> tuple[str, int]:
+    """(train, k) of ``<train>/axle_<k>``; ValueError when the name has another form."""
+    train, sep, index = name.rpartition(AXLE_SEPARATOR)
+    if not sep or not train or not index.isdigit() or int(index) < 1:
+        raise ValueError(f'axle name {name!r} is not of the form <train>/axle_<k>')
+    return train, int(index)
+
+
+# ----------------------------------------------------------------------------- diagnostics
+
+LEVEL_NAMES = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}  # DiagnosticStatus levels
+
+SIMULATOR_NODE = 'bridge_simulator'
+MONITOR_NODE = 'compliance_monitor'
+# Status names start with the node's name: '<node>: <what>'.
+SIMULATOR_STATUS_NAME = f'{SIMULATOR_NODE}: engine'
+MONITOR_STATUS_NAME = f'{MONITOR_NODE}: deck compliance'
+PEAKS_STATUS_NAME = f'{SIMULATOR_NODE}: passage peaks'
+VERDICT_STATUS_NAME = f'{MONITOR_NODE}: passage verdict'
+
+TRAIN_KEY = 'Train'
+SPEED_KEY = 'Speed (km/h)'
+PEAK_ACCELERATION_KEY = 'Peak acceleration (m/s^2)'
+PEAK_DISPLACEMENT_KEY = 'Peak displacement (m)'
+ACCELERATION_LIMIT_KEY = 'Acceleration limit (m/s^2)'
+DISPLACEMENT_LIMIT_KEY = 'Displacement limit (m)'
+VERDICT_KEY = 'Verdict'
+
+# /bridge/passage_peaks: these keys in this order, then the completeness keys.
+PEAK_KEYS = (TRAIN_KEY, SPEED_KEY, PEAK_ACCELERATION_KEY,
+             'Time of peak acceleration (s)', 'Displacement at peak acceleration (m)',
+             PEAK_DISPLACEMENT_KEY, 'Time of peak displacement (s)',
+             'Acceleration at peak displacement (m/s^2)')
+# /compliance/verdict: these keys in this order, then PEAK_SOURCE_KEY and completeness.
+VERDICT_KEYS = (TRAIN_KEY, SPEED_KEY, PEAK_ACCELERATION_KEY,
+                'Time of peak acceleration (s)', PEAK_DISPLACEMENT_KEY,
+                ACCELERATION_LIMIT_KEY, DISPLACEMENT_LIMIT_KEY,
+                'Acceleration margin (m/s^2)', 'Displacement margin (m)', VERDICT_KEY)
+PEAK_SOURCE_KEY = 'Peak source'
+# completeness of a passage (peaks and verdict); absent in recordings made before them
+AXLES_SEEN_KEY = 'Axles seen'
+AXLES_EXPECTED_KEY = 'Axles expected'
+COMPLETE_KEY = 'Complete'
+INCOMPLETE_REASON_KEY = 'Incomplete reason'
+REJECTED_SAMPLES_KEY = 'Rejected samples'
+
+VERDICT_OUTCOMES = ('pass', 'fail', 'incomplete')  # values of VERDICT_KEY
+PEAK_SOURCES = ('exact', 'stream', 'stream (low-passed)')  # values of PEAK_SOURCE_KEY
+
+# The simulator's engine status (SIMULATOR_STATUS_NAME) counters that the report reads.
+SAMPLES_PUBLISHED_KEY = 'Samples published'
+SIMULATOR_EVENT_KEYS = ('Axle events accepted', 'Late axles', 'Largest lateness (s)',
+                        'Rejected events', 'Duplicate events')
+
+# The monitor's status (MONITOR_STATUS_NAME): refused samples by rule.
+MONITOR_RULE_KEYS = {'non-finite': 'Non-finite samples',
+                     'stamp not positive': 'Samples stamped <= 0',
+                     'out of order': 'Out-of-order samples (duplicate or backward)',
+                     'future': 'Samples stamped ahead of the clock'}
