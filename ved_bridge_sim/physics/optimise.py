@@ -32,11 +32,14 @@ from scipy import optimize
 
 from .bridge import Bridge
 from .dampers import INCLINATION_MAX_RAD, INCLINATION_MIN_RAD, symmetric_retrofit, VedRetrofit
+from .eurocode import ACCELERATION_LIMIT_M_PER_S2
 from .modal import build_modal_system, Linearisation, ModalSystem
 from .trains import Train
 
 # The paper's design space (Section 2.3 / 3.2).
 POSITION_MAX_M = 2.5
+# EN 1990 A2.4.4.2.1(4)P, ballasted track (the paper's decks).
+BALLASTED_LIMIT_M_PER_S2 = ACCELERATION_LIMIT_M_PER_S2['ballasted']
 
 Progress = Optional[Callable[[int, int], None]]
 
@@ -236,7 +239,7 @@ SystemFactory = Callable[[int, float], ModalSystem]
 
 
 def size_dampers(system_for: SystemFactory, max_design_speed_kmh: float,
-                 acceleration_limit_m_per_s2: float = 3.5,
+                 acceleration_limit_m_per_s2: float = BALLASTED_LIMIT_M_PER_S2,
                  trains: Optional[Sequence[Train]] = None, min_speed_kmh: float = 100.0,
                  speed_step_kmh: float = 1.0, shear_area_range_m2: tuple[float, float] = (
                      0.01, 0.2), max_dampers: int = 16, area_tolerance_m2: float = 1e-3,
