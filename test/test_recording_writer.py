@@ -280,3 +280,46 @@ def test_message_indexes_point_at_their_messages(tmp_path):
                 assert index.message_start_time <= log_time <= index.message_end_time
                 seen += 1
     assert seen == N_MESSAGES + 1
+
+
+def test_writer_as_a_context_manager_finishes_the_file(tmp_path):
+    path = tmp_path / 'with.mcap'
+    schema = message_schema('sensor_msgs/msg/Imu')
+    with McapRecordingWriter(path, fsync=False) as writer:
+        channel = writer.add_channel('/bridge/midspan/acceleration', writer.add_schema(schema),
+                                     [qos_mod.QosProfile(depth=1000)], schema.type_hash)
+        for i in range(5):
+            writer.add_message(channel, 1_000 + i, serialize_message(_imu(i)), 1_000 + i)
+    assert not writer.is_open
+    with open_recording(path) as recording:
+        assert recording.message_counts() == {'/bridge/midspan/acceleration': 5}
+    # mcap_ros2, a reader we did not write, decodes the five values
+    with open(path, 'rb') as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        values = [d.linear_acceleration.z for _, _, _, d in reader.iter_decoded_messages()]
+    assert values == [-0.01 * i for i in range(5)]
+
+
+def test_writer_context_manager_aborts_on_error_leaving_a_recoverable_file(tmp_path):
+    path = tmp_path / 'broken.mcap'
+    with pytest.raises(KeyError):
+        with _write(path, n=N_MESSAGES) as writer:
+            writer.close_chunk()
+            raise KeyError('the caller failed')
+    assert not writer.is_open
+    assert check_file(path).kind == 'truncated'  # no footer: never a good-looking file
+    assert recover_file(path).messages == N_MESSAGES + 1
+
+
+def test_one_error_root_for_recording(tmp_path):
+    from ved_bridge_sim.recording import errors
+    for error in (errors.RecordingWriteError, RecordingInputError, RecoverError,
+                  errors.ReportWriteError, errors.SchemaError, errors.RecorderStartError):
+        assert issubclass(error, RecordingError), error
+    path = tmp_path / 'bad.mcap'
+    path.write_bytes(b'not mcap')
+    for call in (open_recording, recover_file):
+        with pytest.raises(RecordingError):
+            call(path)
+    with pytest.raises(RecordingError):
+        message_schema('no_such_msgs/msg/Nothing')

@@ -33,8 +33,8 @@ from rosgraph_msgs.msg import Clock
 
 from ..contract import NS_PER_S, STREAM_DEPTH
 from .qos import load_profiles, replay_profile
+from .rclpy_qos import message_class, rclpy_qos
 from .reading import open_recording, Recording, RecordingInputError
-from .recorder_node import message_class, rclpy_qos
 from .suite import CLOCK, CLOCK_QOS, TOPIC_QOS
 
 DAMAGED_EXIT_CODE = 3  # played, without the damaged chunks of the file

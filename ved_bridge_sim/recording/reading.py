@@ -35,14 +35,11 @@ from mcap.stream_reader import breakup_chunk
 from mcap.summary import Summary
 
 from ..contract import NS_PER_S
+from .errors import RecordingInputError
 from .writer import MAGIC
 
 FOOTER_LENGTH = 1 + 8 + 20
 MIN_MCAP_BYTES = len(MAGIC) * 2 + FOOTER_LENGTH
-
-
-class RecordingInputError(Exception):
-    """A file that cannot be read as asked; the text says what is wrong and what to do."""
 
 
 @dataclass(frozen=True)

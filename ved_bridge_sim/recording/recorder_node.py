@@ -32,159 +32,43 @@ from __future__ import annotations
 
 import dataclasses
 import datetime
-import hashlib
-import importlib
 import json
 import os
 from pathlib import Path
-import platform
 import shutil
 import signal
-import socket
-import subprocess
 import sys
 import time
 from typing import Any, Optional, Sequence
 
-from rcl_interfaces.srv import GetParameters, ListParameters
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import InvalidHandle
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.parameter import parameter_value_to_python
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
+from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.signals import SignalHandlerOptions
 
-from .. import __version__
 from ..nodes.params import declare, STARTUP_ERRORS
-from .qos import DURABILITY, HISTORY, LIVELINESS, QosProfile, RELIABILITY
-from .schemas import message_schema, SchemaError
+from .errors import RecorderStartError, RecordingWriteError, SchemaError
+from .parameters import ParameterHarvester
+from .provenance import canonical_sha256, start_record
+from .rclpy_qos import (message_class, qos_from_rclpy, rclpy_qos,  # noqa: F401
+                        subscription_qos)
+from .schemas import message_schema
 from . import suite
 from .suite import (DEFAULT_RECORDED_TOPICS, NODE_PARAMETERS_RECORD, PROVENANCE_RECORD,
                     RUN_END_RECORD)
-from .writer import COMPRESSIONS, McapRecordingWriter, RecordingError
+from .writer import COMPRESSIONS, McapRecordingWriter
 
 HIDDEN_TOPICS = ('/rosout', '/parameter_events')
-PARAMETER_CLIENT_SETTLE_S = 0.3  # from creating a node's parameter clients to using them
-PARAMETER_RETRY_S = 2.0  # ask a node again when its parameters are not all in by then
 TAKE_BATCH = 200  # queued messages taken per executor callback, at most
 DRAIN_LIMIT_S = 3.0  # at most this long to take queued messages after SIGINT / SIGTERM
 
 
 QUEUE_DEPTH_RANGE = (1, 100_000)
 CHUNK_SIZE_RANGE_BYTES = (1, 1 << 30)
-
-
-class RecorderStartError(ValueError):
-    """The recorder cannot start (bad path, no space, bad parameter)."""
-
-
-def qos_from_rclpy(profile: QoSProfile) -> QosProfile:
-    """An rclpy QoS profile (as a publisher offers it) in rosbag2's terms."""
-    def name(value: Any, names: tuple[str, ...]) -> str:
-        index = int(value)
-        return names[index] if 0 <= index < len(names) else 'unknown'
-
-    return QosProfile(
-        history=name(profile.history, HISTORY), depth=int(profile.depth),
-        reliability=name(profile.reliability, RELIABILITY),
-        durability=name(profile.durability, DURABILITY),
-        deadline_ns=int(profile.deadline.nanoseconds),
-        lifespan_ns=int(profile.lifespan.nanoseconds),
-        liveliness=name(profile.liveliness, LIVELINESS),
-        liveliness_lease_duration_ns=int(profile.liveliness_lease_duration.nanoseconds),
-        avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions))
-
-
-def rclpy_qos(profile: QosProfile, stream_depth: int = 1000) -> QoSProfile:
-    """An rclpy profile for a recorded or contract one (unknown history: keep last)."""
-    latched = profile.latched
-    depth = profile.depth if profile.history == 'keep_last' and profile.depth > 0 else (
-        1 if latched else stream_depth)
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST, depth=depth,
-        reliability=(ReliabilityPolicy.BEST_EFFORT if profile.reliability == 'best_effort'
-                     else ReliabilityPolicy.RELIABLE),
-        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
-
-
-def subscription_qos(offers: Sequence[QosProfile], depth: int) -> QoSProfile:
-    """The QoS to request so that every offer connects (rosbag2 ``adapt_request_to_offers``)."""
-    reliable = bool(offers) and all(o.reliability == 'reliable' for o in offers)
-    latched = bool(offers) and all(o.durability == 'transient_local' for o in offers)
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST, depth=depth,
-        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
-
-
-def message_class(type_name: str) -> Any:
-    """The Python class of ``pkg/msg/Type`` (ImportError / AttributeError if not installed)."""
-    package, _, short = type_name.split('/')
-    return getattr(importlib.import_module(f'{package}.msg'), short)
-
-
-def run_config_sha256(run_config: str, run_config_file_text: str) -> str:
-    """
-    SHA-256 (hex) of the run configuration: the UTF-8 bytes of the ``run_config`` text, one
-    NUL byte, then the ``run_config_file``'s text (either may be empty).
-    """
-    return hashlib.sha256((run_config + '\0' + run_config_file_text).encode()).hexdigest()
-
-
-PACKAGE_DIR = Path(__file__).resolve().parents[1]
-
-
-def source_revision() -> dict[str, str]:
-    """
-    What code recorded: ``package_sources_sha256`` (SHA-256 over the package's ``.py`` files,
-    each as its path relative to the package, a NUL byte, its bytes, a NUL byte, in sorted path
-    order), and when the package is in a git work tree ``git_commit`` and ``git_dirty``
-    (uncommitted changes under the package), else those two empty.
-    """
-    digest = hashlib.sha256()
-    for path in sorted(PACKAGE_DIR.rglob('*.py')):
-        digest.update(path.relative_to(PACKAGE_DIR).as_posix().encode() + b'\0')
-        digest.update(path.read_bytes() + b'\0')
-    commit = dirty = ''
-    if shutil.which('git'):
-        try:
-            done = subprocess.run(['git', '-C', str(PACKAGE_DIR), 'rev-parse', 'HEAD'],
-                                  capture_output=True, text=True, timeout=5)
-            if done.returncode == 0:
-                commit = done.stdout.strip()
-                status = subprocess.run(
-                    ['git', '-C', str(PACKAGE_DIR), 'status', '--porcelain', '--', '.'],
-                    capture_output=True, text=True, timeout=5)
-                dirty = 'true' if status.stdout.strip() else 'false'
-        except (OSError, subprocess.SubprocessError):
-            pass
-    return {'package_sources_sha256': digest.hexdigest(), 'git_commit': commit,
-            'git_dirty': dirty}
-
-
-VERSIONED_DISTRIBUTIONS = ('numpy', 'scipy', 'rclpy', 'mcap', 'mcap-ros2-support')
-
-
-def library_versions() -> dict[str, str]:
-    """``<name>_version`` of numpy, scipy, rclpy, mcap and mcap-ros2-support ('' if unknown)."""
-    from importlib import metadata
-    out = {}
-    for name in VERSIONED_DISTRIBUTIONS:
-        try:
-            version = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            version = ''
-        out[f'{name.replace("-", "_")}_version'] = version
-    return out
-
-
-def canonical_sha256(value: Any) -> str:
-    """SHA-256 of a JSON value with sorted keys (a stable hash of a configuration)."""
-    text = json.dumps(value, sort_keys=True, separators=(',', ':'), default=str)
-    return hashlib.sha256(text.encode()).hexdigest()
 
 
 class McapRecorder(Node):
@@ -206,8 +90,7 @@ class McapRecorder(Node):
         self._raw_subscriptions: dict[str, Any] = {}
         self._skipped: set[str] = set()
         self._pending: list[tuple[int, bytes, int]] = []
-        self._nodes_done: set[str] = set()
-        self._parameter_queries: dict[str, dict[str, Any]] = {}
+        self._harvester = ParameterHarvester(self, self._store_parameters)
         self._node_parameters: dict[str, dict[str, Any]] = {}
         self.failure: Optional[str] = None
         self.stop_requested = False
@@ -218,12 +101,12 @@ class McapRecorder(Node):
                 self._output, chunk_size_bytes=p['chunk_size_bytes'],
                 chunk_duration_s=p['chunk_duration_s'], compression=p['compression'],
                 fsync=p['fsync'])
-        except RecordingError as err:
+        except RecordingWriteError as err:
             raise RecorderStartError(str(err)) from None
         try:
             self._writer.start()
             self._writer.add_metadata(PROVENANCE_RECORD, provenance)
-        except RecordingError as err:
+        except RecordingWriteError as err:
             self._writer.abort()
             self._output.unlink(missing_ok=True)
             raise RecorderStartError(f'cannot start recording to {self._output}: '
@@ -307,7 +190,6 @@ class McapRecorder(Node):
                 f'(min_free_bytes = {min_free_bytes / 2**20:.1f} MiB)')
 
     def _provenance(self, p: dict[str, Any]) -> dict[str, str]:
-        config_text = p['run_config']
         file_text = ''
         if p['run_config_file']:
             try:
@@ -315,32 +197,11 @@ class McapRecorder(Node):
             except OSError as err:
                 raise RecorderStartError(f'run_config_file {p["run_config_file"]!r}: '
                                          f'{err.strerror}') from None
-        now = datetime.datetime.now(datetime.timezone.utc)
-        config_hash = run_config_sha256(config_text, file_text)
         try:
             rmw = rclpy.get_rmw_implementation_identifier()
         except Exception:  # only informative
             rmw = os.environ.get('RMW_IMPLEMENTATION', '')
-        return {
-            'package': 'ved_bridge_sim',
-            'package_version': __version__,
-            'start_time_utc': now.isoformat(),
-            'start_time_ns': str(time.time_ns()),
-            'host': socket.gethostname(),
-            'platform': platform.platform(),
-            'python': sys.version.split()[0],
-            'ros_distro': os.environ.get('ROS_DISTRO', 'jazzy'),
-            'rmw_implementation': rmw,
-            'ros_domain_id': os.environ.get('ROS_DOMAIN_ID', '0'),
-            'use_sim_time': str(self.get_parameter('use_sim_time').value).lower(),
-            'recorder_parameters': json.dumps(p, sort_keys=True),
-            'run_config': config_text,
-            'run_config_file': str(p['run_config_file']),
-            'run_config_file_text': file_text,
-            'run_config_sha256': config_hash,
-            **source_revision(),
-            **library_versions(),
-        }
+        return start_record(p, file_text, rmw, self.get_parameter('use_sim_time').value)
 
     # --------------------------------------------------------------------------- discovery
 
@@ -365,7 +226,7 @@ class McapRecorder(Node):
                 continue
             self._subscribe(topic, types[0], publishers)
         if self._query_parameters:
-            self._discover_nodes()
+            self._harvester.poll()
 
     def _subscribe(self, topic: str, type_name: str, publishers: Sequence[Any],
                    qos: Optional[QoSProfile] = None) -> None:
@@ -406,113 +267,27 @@ class McapRecorder(Node):
         try:
             schema_id = self._writer.add_schema(schema)
             channel_id = self._writer.add_channel(topic, schema_id, offers, schema.type_hash)
-        except RecordingError as err:
+        except RecordingWriteError as err:
             self._fail(str(err))
             return None
         self._topic_channels[topic] = channel_id
         return channel_id
 
-    def _discover_nodes(self) -> None:
-        """
-        Read the parameters of every node once (list, then each value), retrying when unanswered.
-
-        The two service clients of a node are created on one discovery tick and used from a
-        later one, once ready: a request sent before the client is matched would be lost.
-
-        """
-        me = self.get_fully_qualified_name()
-        now = time.monotonic()
-        for name, namespace in self.get_node_names_and_namespaces():
-            full = (namespace.rstrip('/') + '/' + name) if namespace else '/' + name
-            if full == me or name.startswith('_') or full in self._nodes_done:
-                continue
-            query = self._parameter_queries.get(full)
-            if query is None:
-                self._parameter_queries[full] = {
-                    'list': self.create_client(ListParameters, f'{full}/list_parameters'),
-                    'get': self.create_client(GetParameters, f'{full}/get_parameters'),
-                    'created': now, 'sent': None, 'generation': 0}
-                continue
-            if now - query['created'] < PARAMETER_CLIENT_SETTLE_S or not (
-                    query['list'].service_is_ready() and query['get'].service_is_ready()):
-                continue
-            if query['sent'] is not None and now - query['sent'] < PARAMETER_RETRY_S:
-                continue
-            query['sent'] = now
-            query['generation'] += 1
-            generation = query['generation']
-            future = query['list'].call_async(ListParameters.Request())
-            future.add_done_callback(
-                lambda f, node=full, g=generation: self._on_parameter_names(node, g, f))
-
-    def _on_parameter_names(self, node: str, generation: int, future: Any) -> None:
-        query = self._parameter_queries.get(node)
-        result = future.result()
-        if query is None or generation != query['generation'] or result is None:
-            return
-        names = sorted(result.result.names)
-        if not names:
-            query['sent'] = None  # asked before the node declared its parameters: ask again
-            return
-        get_future = query['get'].call_async(GetParameters.Request(names=names))
-        get_future.add_done_callback(
-            lambda f: self._on_parameter_batch(node, generation, names, f))
-
-    def _on_parameter_batch(self, node: str, generation: int, names: list[str],
-                            future: Any) -> None:
-        query = self._parameter_queries.get(node)
-        result = future.result()
-        if query is None or generation != query['generation'] or result is None:
-            return
-        if len(result.values) == len(names):
-            self._store_parameters(node, {
-                name: parameter_value_to_python(value)
-                for name, value in zip(names, result.values)})
-            return
-        # a parameter declared without a value (an empty list default) makes the whole batch
-        # answer with no values: ask name by name, one request at a time (a service keeps only
-        # its last 10 requests)
-        self._ask_next_parameter(node, generation, names, {})
-
-    def _ask_next_parameter(self, node: str, generation: int, names: list[str],
-                            values: dict[str, Any]) -> None:
-        query = self._parameter_queries[node]
-        name = names[len(values)]
-        future = query['get'].call_async(GetParameters.Request(names=[name]))
-        future.add_done_callback(
-            lambda f: self._on_parameter_value(node, generation, names, values, name, f))
-
-    def _on_parameter_value(self, node: str, generation: int, names: list[str],
-                            values: dict[str, Any], name: str, future: Any) -> None:
-        query = self._parameter_queries.get(node)
-        if query is None or generation != query['generation']:
-            return
-        result = future.result()
-        values[name] = (parameter_value_to_python(result.values[0])
-                        if result is not None and result.values else None)
-        if len(values) < len(names):
-            self._ask_next_parameter(node, generation, names, values)
-        else:
-            self._store_parameters(node, values)
-
-    def _store_parameters(self, node: str, values: dict[str, Any]) -> None:
-        query = self._parameter_queries.pop(node)
-        self.destroy_client(query['list'])
-        self.destroy_client(query['get'])
+    def _store_parameters(self, node: str, values: dict[str, Any]) -> bool:
         if not self._writer.is_open:
-            return
+            return False
         values = dict(sorted(values.items()))
-        self._nodes_done.add(node)
         self._node_parameters[node] = values
         record = {'node': node, 'sha256': canonical_sha256(values),
                   'parameters_json': json.dumps(values, sort_keys=True, default=str)}
         record.update({f'param:{k}': json.dumps(v, default=str) for k, v in values.items()})
         try:
             self._writer.add_metadata(NODE_PARAMETERS_RECORD, record)
-        except RecordingError as err:
+        except RecordingWriteError as err:
             self._fail(str(err))
-            return
+            return True
         self.get_logger().info(f'stored {len(values)} parameters of {node}')
+        return True
 
     # ---------------------------------------------------------------------------- messages
 
@@ -537,7 +312,7 @@ class McapRecorder(Node):
                                              pending_publish)
                 self._pending.clear()
             self._writer.add_message(channel_id, now_ns, data, publish_ns)
-        except RecordingError as err:
+        except RecordingWriteError as err:
             self._fail(str(err))
 
     def _take_queued(self, topic: str, type_name: str, msg_type: Any) -> None:
@@ -575,7 +350,7 @@ class McapRecorder(Node):
             return
         try:
             self._writer.close_chunk_if_old()
-        except RecordingError as err:
+        except RecordingWriteError as err:
             self._fail(str(err))
 
     def _fail(self, reason: str) -> None:
@@ -589,7 +364,7 @@ class McapRecorder(Node):
     @property
     def parameters_pending(self) -> bool:
         """True while a node's parameters were asked for and are not all in."""
-        return any(q['sent'] is not None for q in self._parameter_queries.values())
+        return self._harvester.pending
 
     @property
     def message_count(self) -> int:
@@ -603,11 +378,9 @@ class McapRecorder(Node):
 
     def finish(self) -> bool:
         """Finish the file (summary, Statistics, footer); False if the recording failed."""
-        for node, query in self._parameter_queries.items():
-            state = ('asked, no complete answer' if query['sent'] is not None
-                     else 'its parameter services never became ready')
+        for node, state, requests in self._harvester.unfinished():
             self.get_logger().warning(f'parameters of {node} not stored: {state} '
-                                      f'({query["generation"]} request(s))')
+                                      f'({requests} request(s))')
         if self._writer.is_open:
             try:
                 now_ns = self.get_clock().now().nanoseconds
@@ -624,7 +397,7 @@ class McapRecorder(Node):
                     'graph_parameters_sha256': canonical_sha256(self._node_parameters),
                 })
                 self._writer.finish()
-            except RecordingError as err:
+            except RecordingWriteError as err:
                 self._fail(str(err))
         if self.failure is None:
             self.get_logger().info(f'finished {self._output}: {self._writer.message_count} '

@@ -34,7 +34,8 @@ from mcap.records import Channel, Chunk, Message, Metadata, Schema
 from mcap.summary import Summary
 
 from .reading import check_file, verify_chunks
-from .writer import MAGIC, McapRecordingWriter, RecordingError
+from .errors import RecordingWriteError, RecoverError
+from .writer import MAGIC, McapRecordingWriter
 
 
 @dataclass
@@ -58,10 +59,6 @@ class RecoveryResult:
 
 KNOWN_OPCODES = frozenset(int(op) for op in Opcode)
 PRIVATE_OPCODES = 0x80           # 0x80-0xff: records of other tools, skipped as whole frames
-
-
-class RecoverError(Exception):
-    """Nothing can be recovered (not MCAP, empty, no header...)."""
 
 
 def _chunk_length(stream: BinaryIO, at: int, size: int) -> Optional[int]:
@@ -309,7 +306,7 @@ def recover_file(input_path: Union[str, os.PathLike], output_path: Optional[Path
     try:
         writer = McapRecordingWriter(tmp_path, fsync=False, chunk_duration_s=0.0)
         writer.start()
-    except RecordingError as err:
+    except RecordingWriteError as err:
         raise RecoverError(str(err)) from None
     try:
         with open(input_path, 'rb') as stream:
@@ -362,7 +359,7 @@ def recover_file(input_path: Union[str, os.PathLike], output_path: Optional[Path
             'damaged_records_skipped': str(len(result.damaged)),
             **{f'damaged_{i}': note for i, note in enumerate(result.damaged[:20])}})
         writer.finish()
-    except RecordingError as err:
+    except RecordingWriteError as err:
         writer.abort()
         tmp_path.unlink(missing_ok=True)
         reason = str(err).split(' Recording stopped')[0].replace(str(tmp_path), str(output_path))

@@ -18,6 +18,8 @@ import re
 import sys
 from typing import Optional
 
+from .errors import SchemaError  # noqa: F401
+
 DELIMITER = '=' * 80
 PRIMITIVE_TYPES = frozenset({
     'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16',
@@ -25,10 +27,6 @@ PRIMITIVE_TYPES = frozenset({
 })
 _ARRAY = re.compile(r'\[[^\]]*\]$')
 _BOUND = re.compile(r'<=\d+$')
-
-
-class SchemaError(ValueError):
-    """A message type whose definition cannot be found or read."""
 
 
 @dataclass(frozen=True)

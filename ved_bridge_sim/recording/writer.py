@@ -12,8 +12,9 @@ A chunk is closed when it reaches ``chunk_size_bytes`` or when its first message
 a power cut at most the open chunk is lost, and :mod:`.recover` rebuilds the summary.
 
 A write error (disk full, file size limit, I/O error) truncates the file back to the end of the
-last complete chunk and raises :class:`RecordingError`: the file is then a truncated MCAP that
-readers reject and ``recover`` repairs, never a damaged file with a valid footer.
+last complete chunk and raises :class:`.errors.RecordingWriteError`: the file is then a
+truncated MCAP that readers reject and ``recover`` repairs, never a damaged file with a valid
+footer.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from mcap.records import (
 from mcap.well_known import MessageEncoding
 
 from .. import __version__
+from .errors import RecordingError, RecordingWriteError  # noqa: F401
 from .qos import dump_profiles, QosProfile
 from .schemas import MessageSchema
 
@@ -43,13 +45,13 @@ LIBRARY = f'ved_bridge_sim {__version__} (mcap-python records)'
 COMPRESSIONS = ('', 'zstd', 'lz4')
 
 
-class RecordingError(RuntimeError):
-    """The recording could not be written; the message says why and what is left on disk."""
-
-
 class McapRecordingWriter:
     """
     Write a ROS 2 MCAP file message by message.
+
+    ``start``, ``add_*``, then ``finish`` (or ``abort``); or as a context manager, which
+    starts on entry and finishes on exit (aborts when the block raised, keeping the complete
+    chunks for ``recover``).
 
     Parameters
     ----------
@@ -82,7 +84,7 @@ class McapRecordingWriter:
             try:
                 self._stream: BinaryIO = open(self.path, 'wb')
             except OSError as err:
-                raise RecordingError(f'cannot create {self.path}: {err.strerror}') from None
+                raise RecordingWriteError(f'cannot create {self.path}: {err.strerror}') from None
             self._owns_stream = True
         else:
             self._stream = output
@@ -112,6 +114,20 @@ class McapRecordingWriter:
         self._chunk_opened_at = 0.0
         self._state = 'new'
         self.bytes_written = 0
+
+    def __enter__(self) -> 'McapRecordingWriter':
+        """Start the file (unless already started); the ``with`` block adds to it."""
+        if self._state == 'new':
+            self.start()
+        return self
+
+    def __exit__(self, kind, error, _traceback) -> bool:
+        """Finish the file; after an error in the block, abort (complete chunks are kept)."""
+        if kind is None:
+            self.finish()
+        else:
+            self.abort()
+        return False
 
     # ------------------------------------------------------------------------------- writing
 
@@ -346,7 +362,7 @@ class McapRecordingWriter:
 
     def _require(self, state: str) -> None:
         if self._state != state:
-            raise RecordingError(f'writer is {self._state}, expected {state}')
+            raise RecordingWriteError(f'writer is {self._state}, expected {state}')
 
     def _write_top_level(self, record) -> int:
         builder = RecordBuilder()
@@ -390,7 +406,7 @@ class McapRecordingWriter:
                 self._stream.truncate(self._good_offset)
         except (OSError, ValueError, AttributeError):
             kept = 'what was written before the error'
-        raise RecordingError(
+        raise RecordingWriteError(
             f'writing {where} failed: {reason}. Recording stopped; the file keeps {kept} '
             f'and has no summary, so readers reject it: run `ved-bridge recover {where}` '
             f'to make it readable.') from None

@@ -1,0 +1,210 @@
+"""
+Decoding a recorded run for the report: the suite's topics of an MCAP file as plain data.
+
+Decodes with ``mcap_ros2`` from the schemas stored in the file, so it works on recordings made
+by other tools (rosbag2, Foxglove) that use the same topics and types (docs/ARCHITECTURE.md).
+Passages come from ``/train/passage`` (else from the peaks or verdicts). No rclpy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import math
+from pathlib import Path
+from typing import Any, Optional
+
+import numpy as np
+
+from .. import contract as c
+from ..contract import NS_PER_S
+from ..physics.trains import Train
+from ..physics.units import kmh_to_m_per_s
+from . import suite
+from .reading import iter_decoded, Recording
+
+PARAMETER_EVENT_TYPE = c.PARAMETER_EVENT_TYPE
+
+
+def _stamp_ns(stamp: Any) -> int:
+    return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
+
+
+def _passage_length_m(msg: Any) -> float:
+    """First to last axle [m] of a ``/train/passage`` message; 0 when it is malformed."""
+    count = len(msg.name)
+    if count == 0 or not (len(msg.position) == len(msg.velocity) == len(msg.effort) == count):
+        return 0.0
+    try:
+        trains = {c.split_axle_name(name)[0] for name in msg.name}
+        if len(trains) != 1:
+            return 0.0
+        return float(Train(trains.pop(), [-float(x) for x in msg.position],
+                           list(msg.effort)).length_m)
+    except ValueError:
+        return 0.0
+
+
+def float_or_nan(text: Any) -> float:
+    """The number of a diagnostic value (NaN when it is missing or not a number)."""
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+@dataclass
+class Stream:
+    """A sampled stream: stamps and receive times [ns], values as published (z up)."""
+
+    stamp_ns: list[int] = field(default_factory=list)
+    log_ns: list[int] = field(default_factory=list)
+    value: list[float] = field(default_factory=list)
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """(stamps in ns as int64, values) sorted by stamp."""
+        t = np.asarray(self.stamp_ns, dtype=np.int64)
+        v = np.asarray(self.value, dtype=float)
+        order = np.argsort(t, kind='stable')
+        return t[order], v[order]
+
+
+@dataclass
+class Passage:
+    """One passage as announced on ``/train/passage`` (or inferred)."""
+
+    first_entry_ns: int
+    train: str
+    axle_count: int
+    speed_m_per_s: float
+    length_m: float = 0.0  # first to last axle
+
+    def last_entry_ns(self) -> int:
+        """Entry instant of the last axle [ns] (the first's without a length or speed)."""
+        if not (self.length_m > 0.0 and self.speed_m_per_s > 0.0):
+            return self.first_entry_ns
+        return self.first_entry_ns + int(round(self.length_m / self.speed_m_per_s * NS_PER_S))
+
+
+@dataclass
+class RunData:
+    """Everything the report uses, decoded from one file."""
+
+    path: Path
+    acceleration: Stream = field(default_factory=Stream)
+    displacement: Stream = field(default_factory=Stream)
+    passages: list[Passage] = field(default_factory=list)
+    axle_events: list[dict[str, Any]] = field(default_factory=list)
+    peaks: list[dict[str, Any]] = field(default_factory=list)
+    verdicts: list[dict[str, Any]] = field(default_factory=list)
+    diagnostics: list[dict[str, Any]] = field(default_factory=list)
+    metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+    counts: dict[str, int] = field(default_factory=dict)
+    ignored_topics: dict[str, str] = field(default_factory=dict)
+    errors: dict[str, str] = field(default_factory=dict)
+    node_parameters: dict[str, dict[str, Any]] = field(default_factory=dict)
+    parameter_changes: list[dict[str, Any]] = field(default_factory=list)
+
+    def latency_budget_s(self) -> Optional[float]:
+        """The simulator's latency budget [s] if its parameters were recorded."""
+        for values in self.node_parameters.values():
+            if isinstance(values.get('latency_budget_s'), (int, float)):
+                return float(values['latency_budget_s'])
+        return None
+
+
+def _level(value: Any) -> int:
+    """A DiagnosticStatus level (a ``byte``: int, or bytes in some decoders)."""
+    return value[0] if isinstance(value, (bytes, bytearray)) else int(value)
+
+
+def _status_values(status: Any) -> dict[str, str]:
+    return {kv.key: kv.value for kv in status.values}
+
+
+def _parameter_value(value: Any) -> Any:
+    """The Python value of an rcl_interfaces/ParameterValue (by its type field)."""
+    fields = {1: 'bool_value', 2: 'integer_value', 3: 'double_value', 4: 'string_value',
+              5: 'byte_array_value', 6: 'bool_array_value', 7: 'integer_array_value',
+              8: 'double_array_value', 9: 'string_array_value'}
+    kind = _level(value.type)
+    if kind not in fields:
+        return None
+    result = getattr(value, fields[kind])
+    return list(result) if kind >= 5 else result
+
+
+def load_run(recording: Recording) -> RunData:
+    """Decode the suite's topics of an open recording; other topics are listed as ignored."""
+    run = RunData(recording.path, metadata=recording.metadata(),
+                  counts=recording.message_counts(),
+                  node_parameters=recording.node_parameters())
+    channels = recording.channels()
+    usable = []
+    for topic, (channel, schema) in channels.items():
+        expected = suite.TOPIC_TYPES.get(topic)
+        found = schema.name if schema else '(no schema)'
+        if topic == suite.PARAMETER_EVENTS and found == PARAMETER_EVENT_TYPE:
+            usable.append(topic)
+        elif expected is None:
+            run.ignored_topics[topic] = f'not a suite topic ({found})'
+        elif found != expected:
+            run.ignored_topics[topic] = f'type {found}, expected {expected}'
+        elif topic != suite.CLOCK:
+            usable.append(topic)
+    for item in iter_decoded(recording, usable, run.errors):
+        msg, topic = item.message, item.topic
+        if topic == suite.ACCELERATION:
+            run.acceleration.stamp_ns.append(_stamp_ns(msg.header.stamp))
+            run.acceleration.log_ns.append(item.log_time_ns)
+            run.acceleration.value.append(float(msg.linear_acceleration.z))
+        elif topic == suite.DISPLACEMENT:
+            run.displacement.stamp_ns.append(_stamp_ns(msg.header.stamp))
+            run.displacement.log_ns.append(item.log_time_ns)
+            run.displacement.value.append(float(msg.point.z))
+        elif topic == suite.PASSAGE:
+            names = list(msg.name)
+            length_m = _passage_length_m(msg)
+            train = names[0].split(c.AXLE_SEPARATOR)[0] if names else '?'
+            speed = float(msg.velocity[0]) if len(msg.velocity) else math.nan
+            run.passages.append(Passage(_stamp_ns(msg.header.stamp), train, len(names), speed,
+                                        length_m))
+        elif topic == suite.AXLE_EVENTS:
+            for k, name in enumerate(msg.name):
+                run.axle_events.append({
+                    'stamp_ns': _stamp_ns(msg.header.stamp), 'log_ns': item.log_time_ns,
+                    'name': name,
+                    'speed_m_per_s': float(msg.velocity[k]) if k < len(msg.velocity) else math.nan,
+                    'load_n': float(msg.effort[k]) if k < len(msg.effort) else math.nan})
+        elif topic in (suite.PASSAGE_PEAKS, suite.VERDICT):
+            for status in msg.status:
+                entry = _status_values(status)
+                entry['_stamp_ns'] = _stamp_ns(msg.header.stamp)
+                entry['_level'] = _level(status.level)
+                entry['_message'] = status.message
+                (run.peaks if topic == suite.PASSAGE_PEAKS else run.verdicts).append(entry)
+        elif topic == suite.PARAMETER_EVENTS:
+            for parameter in msg.changed_parameters:
+                run.parameter_changes.append({
+                    'stamp_ns': _stamp_ns(msg.stamp), 'node': msg.node,
+                    'name': parameter.name, 'value': _parameter_value(parameter.value)})
+        elif topic == suite.DIAGNOSTICS:
+            for status in msg.status:
+                level = _level(status.level)
+                run.diagnostics.append({
+                    'stamp_ns': _stamp_ns(msg.header.stamp), 'log_ns': item.log_time_ns,
+                    'name': status.name, 'level': level, 'message': status.message,
+                    'values': _status_values(status)})
+    if not run.passages:
+        stamps = sorted({e['_stamp_ns'] for e in run.peaks + run.verdicts})
+        for stamp in stamps:
+            entry = next(e for e in run.verdicts + run.peaks if e['_stamp_ns'] == stamp)
+            speed_kmh = float_or_nan(entry.get(c.SPEED_KEY))
+            run.passages.append(Passage(stamp, entry.get(c.TRAIN_KEY, '?'), 0,
+                                        kmh_to_m_per_s(speed_kmh)))
+    run.passages.sort(key=lambda p: p.first_entry_ns)
+    unique = []
+    for passage in run.passages:  # a latched passage can be recorded twice
+        if not unique or unique[-1].first_entry_ns != passage.first_entry_ns:
+            unique.append(passage)
+    run.passages = unique
+    return run

@@ -1,0 +1,61 @@
+"""
+rclpy adapters of the contract's plain QoS and type names, shared by the recorder and the player.
+
+The only recording module besides the two nodes that imports rclpy: the writer, the reader and
+the report work with :class:`ved_bridge_sim.contract.QosProfile`.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any, Sequence
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from ..contract import (DURABILITY, HISTORY, LIVELINESS, QosProfile as PlainQos, RELIABILITY,
+                        STREAM_DEPTH)
+
+
+def qos_from_rclpy(profile: QoSProfile) -> PlainQos:
+    """An rclpy QoS profile (as a publisher offers it) in rosbag2's terms."""
+    def name(value: Any, names: tuple[str, ...]) -> str:
+        index = int(value)
+        return names[index] if 0 <= index < len(names) else 'unknown'
+
+    return PlainQos(
+        history=name(profile.history, HISTORY), depth=int(profile.depth),
+        reliability=name(profile.reliability, RELIABILITY),
+        durability=name(profile.durability, DURABILITY),
+        deadline_ns=int(profile.deadline.nanoseconds),
+        lifespan_ns=int(profile.lifespan.nanoseconds),
+        liveliness=name(profile.liveliness, LIVELINESS),
+        liveliness_lease_duration_ns=int(profile.liveliness_lease_duration.nanoseconds),
+        avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions))
+
+
+def rclpy_qos(profile: PlainQos, stream_depth: int = STREAM_DEPTH) -> QoSProfile:
+    """An rclpy profile for a recorded or contract one (unknown history: keep last)."""
+    latched = profile.latched
+    depth = profile.depth if profile.history == 'keep_last' and profile.depth > 0 else (
+        1 if latched else stream_depth)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=depth,
+        reliability=(ReliabilityPolicy.BEST_EFFORT if profile.reliability == 'best_effort'
+                     else ReliabilityPolicy.RELIABLE),
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+
+def subscription_qos(offers: Sequence[PlainQos], depth: int) -> QoSProfile:
+    """The QoS to request so that every offer connects (rosbag2 ``adapt_request_to_offers``)."""
+    reliable = bool(offers) and all(o.reliability == 'reliable' for o in offers)
+    latched = bool(offers) and all(o.durability == 'transient_local' for o in offers)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+
+def message_class(type_name: str) -> Any:
+    """The Python class of ``pkg/msg/Type`` (ImportError / AttributeError if not installed)."""
+    package, _, short = type_name.split('/')
+    return getattr(importlib.import_module(f'{package}.msg'), short)
