@@ -17,6 +17,7 @@ import time
 import numpy as np
 
 from ved_bridge_sim.physics import fractional, scenario, solver, trains
+from ved_bridge_sim.physics import fractional_reference as fr_ref
 from ved_bridge_sim.physics.units import KMH_PER_M_PER_S
 
 from timing import best_of  # bench/timing.py, next to this script
@@ -73,7 +74,7 @@ def main():
     for count, (k, j) in enumerate(subset):
         train = all_trains[k]
         start = time.perf_counter()
-        ref = fractional.fft_reference(system, train, speeds[j])
+        ref = fr_ref.fft_reference(system, train, speeds[j])
         acc_ref, disp_ref = ref.peaks()
         t_ref += time.perf_counter() - start
         e_fa = p_frac.peak_acceleration_m_per_s2[k, j] / acc_ref - 1.0
@@ -85,7 +86,7 @@ def main():
         gl_text = f'{"-":>9} {"-":>9}'
         if count < args.gl_cases:
             start = time.perf_counter()
-            gl = fractional.grunwald_letnikov_history(system, train, speeds[j], args.gl_step_s)
+            gl = fr_ref.grunwald_letnikov_history(system, train, speeds[j], args.gl_step_s)
             gl_times.append(time.perf_counter() - start)
             e_ga = np.abs(gl.acceleration_m_per_s2).max() / acc_ref - 1.0
             e_gd = np.abs(gl.displacement_m).max() / disp_ref - 1.0

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from ved_bridge_sim.physics import fractional, scenario, solver, trains
+from ved_bridge_sim.physics import fractional_eq3 as fr_eq3
 from ved_bridge_sim.physics.dampers import Eq3Coefficients
 from ved_bridge_sim.physics.units import KMH_PER_M_PER_S
 
@@ -153,7 +154,7 @@ def temperature(out_dir, plt):
                     near = np.arange(acc[1] - 15.0, acc[1] + 15.5, 1.0)
                     near = near[(near >= SPEEDS_KMH[0]) & (near <= SPEEDS_KMH[-1])]
                     period = 2.0 * math.pi / system.first_circular_frequency_rad_per_s
-                    run = fractional.state_dependent_history(
+                    run = fr_eq3.state_dependent_history(
                         system, EXAMPLE_EQ3, temperature_c, train, near / KMH_PER_M_PER_S,
                         step_s=period / 100.0)
                     i = int(np.argmax(run.peak_acceleration_m_per_s2))

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from ved_bridge_sim.physics import fractional as fr
+from ved_bridge_sim.physics import fractional_eq3 as fr_eq3
 from ved_bridge_sim.physics.dampers import Eq3Coefficients
 from ved_bridge_sim.physics.scenario import paper_scenario
 from ved_bridge_sim.physics.trains import hslm_a
@@ -30,7 +31,7 @@ def test_material_history_follows_its_energy():
     omega, e0 = 20.0, 0.05
     step = 2.0 * math.pi / omega / 200.0
     t = np.arange(2001) * step
-    history = fr.material_history(HAND, 1.14, 0.6, e0 * np.sin(omega * t), step, 30.0)
+    history = fr_eq3.material_history(HAND, 1.14, 0.6, e0 * np.sin(omega * t), step, 30.0)
     # the modulus of each step is Eq 3 at the energy reached before it
     for i in (1, 500, 2000):
         assert history.storage_modulus_pa[i] == pytest.approx(
@@ -41,7 +42,7 @@ def test_material_history_follows_its_energy():
     assert history.storage_modulus_pa[-1] < history.storage_modulus_pa[1]
     # second cycle: W ~ pi G'' e0^2, G'' from Eq 3 at the cycle's mid energy
     mid = HAND.storage_modulus_pa(history.energy_j_per_m3[300], 30.0)
-    cycle = math.pi * fr.loss_modulus_pa(mid, 1.14, 0.6, omega) * e0 ** 2
+    cycle = math.pi * fr_eq3.loss_modulus_pa(mid, 1.14, 0.6, omega) * e0 ** 2
     assert per_cycle[1] - per_cycle[0] == pytest.approx(cycle, rel=0.01)
 
 
@@ -53,8 +54,8 @@ def test_constant_moduli_reproduce_the_exact_solver():
     train = hslm_a('HSLM-A8')
     speeds = np.array([286.5, 300.0]) / KMH_PER_M_PER_S
     period = 2.0 * math.pi / system.first_circular_frequency_rad_per_s
-    stepped = fr.state_dependent_history(system, constant, 20.0, train, speeds,
-                                         step_s=period / 200.0)
+    stepped = fr_eq3.state_dependent_history(system, constant, 20.0, train, speeds,
+                                             step_s=period / 200.0)
     exact = fr.fractional_batch_peaks(system, [train], speeds)
     np.testing.assert_allclose(stepped.peak_acceleration_m_per_s2,
                                exact.peak_acceleration_m_per_s2[0], rtol=2e-3)
@@ -68,8 +69,8 @@ def test_state_dependent_moduli_soften_with_energy_and_temperature():
     train = hslm_a('HSLM-A8')
     speed = [286.5 / KMH_PER_M_PER_S]
     period = 2.0 * math.pi / system.first_circular_frequency_rad_per_s
-    warm = fr.state_dependent_history(system, HAND, 40.0, train, speed, step_s=period / 100.0,
-                                      duration_s=4.0)
+    warm = fr_eq3.state_dependent_history(system, HAND, 40.0, train, speed, step_s=period / 100.0,
+                                          duration_s=4.0)
     # the moduli of each step follow Eq 3 from each damper's own energy
     i = 300
     assert warm.storage_modulus_pa[0, i, 0] == pytest.approx(
@@ -78,8 +79,8 @@ def test_state_dependent_moduli_soften_with_energy_and_temperature():
     assert np.all(np.diff(warm.energy_j_per_m3[0, ::20, 0]) >= -1e-9)
     assert warm.storage_modulus_pa[0, -1, 0] < warm.storage_modulus_pa[0, 0, 0]
     # at T = T0 the same dampers start stiffer: G_E(0, 20 C) = A0 (1 + mu) = 2 MPa
-    cold = fr.state_dependent_history(system, HAND, 20.0, train, speed, step_s=period / 100.0,
-                                      duration_s=0.5)
+    cold = fr_eq3.state_dependent_history(system, HAND, 20.0, train, speed, step_s=period / 100.0,
+                                          duration_s=0.5)
     assert cold.storage_modulus_pa[0, 0, 0] == pytest.approx(2e6, rel=1e-12)
 
 

@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from ved_bridge_sim.physics import fractional as fr
+from ved_bridge_sim.physics import fractional_eq3 as fr_eq3
 from ved_bridge_sim.physics.dampers import Eq3Coefficients, VedMaterial
-from ved_bridge_sim.physics.modal import ModalSystem
+from ved_bridge_sim.physics.modal import ModalModel, ModalSystem, state_space_eigen
 from ved_bridge_sim.physics.scenario import paper_scenario
 from ved_bridge_sim.physics.solver import batch_peaks
 from ved_bridge_sim.physics.trains import hslm_a
@@ -55,10 +56,10 @@ def test_energy_per_cycle_matches_the_loss_modulus():
     period = 2.0 * math.pi / omega
     step = period / 400.0
     t = np.arange(int(30 * 400) + 1) * step
-    history = fr.material_history(constant, eta, alpha, e0 * np.sin(omega * t), step, 20.0)
+    history = fr_eq3.material_history(constant, eta, alpha, e0 * np.sin(omega * t), step, 20.0)
     last = history.energy_j_per_m3[-1] - history.energy_j_per_m3[-401]
     # one cycle of eps = e0 sin(w t) dissipates pi G'' e0^2, G'' = eta G_E w^a sin(a pi / 2)
-    expected = math.pi * fr.loss_modulus_pa(g_e, eta, alpha, omega) * e0 ** 2
+    expected = math.pi * fr_eq3.loss_modulus_pa(g_e, eta, alpha, omega) * e0 ** 2
     assert expected == pytest.approx(math.pi * eta * g_e * 20.0 ** 0.6 * 0.8090169943749475
                                      * 0.0025, rel=1e-12)
     assert last == pytest.approx(expected, rel=1e-3)
@@ -70,3 +71,19 @@ def test_loss_part_of_the_time_domain_operator():
         # Im (i w)^a = w^a sin(a pi / 2): the dissipative part the Eq 8 dashpot matches
         assert kernel.operator(1j * omega).imag == pytest.approx(
             omega ** 0.6 * math.sin(0.3 * math.pi), rel=1e-5)
+
+
+def test_both_systems_are_modal_models_with_one_eigen():
+    scenario = paper_scenario('paper_bridge_1', convention='consistent')
+    linear, fractional = scenario.modal_system(), fr.fractional_system(scenario)
+    for system in (linear, fractional):
+        assert isinstance(system, ModalModel)
+        lam, vec, inv_b = system.eigen()
+        a, b = system.state_matrices()
+        # the diagonalisation A V = V Lambda, and V (V^-1 B) = B
+        np.testing.assert_allclose(a @ vec, vec * lam, atol=1e-9 * np.abs(a).max())
+        np.testing.assert_allclose(vec @ inv_b, b, atol=1e-9 * np.abs(b).max())
+        assert system.eigen()[0] is lam  # cached
+        fresh = state_space_eigen(system.state_matrices, {})
+        np.testing.assert_array_equal(fresh[0], lam)
+    assert fractional.eigen()[0].size > 2 * fractional.n_modes == linear.eigen()[0].size

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from ved_bridge_sim.physics import fractional as fr
+from ved_bridge_sim.physics import fractional_reference as fr_ref
 from ved_bridge_sim.physics.engine import make_streaming_engine
 from ved_bridge_sim.physics.scenario import paper_scenario
 from ved_bridge_sim.physics.solver import unit_response
@@ -34,7 +35,7 @@ def test_kernel_fit_is_passive_and_accurate():
 @pytest.mark.parametrize('omega_rad_per_s', [5.0, 19.0, 21.0, 60.0])
 def test_steady_state_amplitude_and_phase(bridge_1, omega_rad_per_s):
     # exact: w = Phi(L/2) Z(i w)^-1 f, Z = -w^2 M + i w C + K + F_c (i w)^alpha
-    exact = fr.steady_state_amplitude(bridge_1, omega_rad_per_s, [1.0])
+    exact = fr_ref.steady_state_amplitude(bridge_1, omega_rad_per_s, [1.0])
     z = (-omega_rad_per_s ** 2 * bridge_1.mass_kg[0]
          + 1j * omega_rad_per_s * bridge_1.damping_n_s_per_m[0, 0]
          + bridge_1.stiffness_n_per_m[0, 0]
@@ -62,7 +63,7 @@ def test_moving_train_against_fft_reference(bridge_1, speed_kmh):
     train = hslm_a('HSLM-A8')
     speed = speed_kmh / KMH_PER_M_PER_S
     peaks = fr.fractional_batch_peaks(bridge_1, [train], [speed]).case((0, 0))
-    reference = fr.fft_reference(bridge_1, train, speed, pad_factor=8.0)
+    reference = fr_ref.fft_reference(bridge_1, train, speed, pad_factor=8.0)
     acc, disp = reference.peaks()
     assert peaks.peak_acceleration_m_per_s2 == pytest.approx(acc, rel=1e-4)   # target 0.1 %
     assert peaks.peak_displacement_m == pytest.approx(disp, rel=1e-4)
@@ -75,7 +76,7 @@ def test_short_span_bridge_against_fft_reference(bridge_2):
     train = hslm_a('HSLM-A2')
     speed = 220.0 / KMH_PER_M_PER_S
     peaks = fr.fractional_batch_peaks(bridge_2, [train], [speed]).case((0, 0))
-    reference = fr.fft_reference(bridge_2, train, speed, pad_factor=4.0)
+    reference = fr_ref.fft_reference(bridge_2, train, speed, pad_factor=4.0)
     acc, disp = reference.peaks()
     assert peaks.peak_acceleration_m_per_s2 == pytest.approx(acc, rel=1e-4)
     assert peaks.peak_displacement_m == pytest.approx(disp, rel=1e-4)
@@ -84,7 +85,7 @@ def test_short_span_bridge_against_fft_reference(bridge_2):
 def test_full_memory_grunwald_letnikov_check(bridge_1):
     train = Train('four axles', [0.0, 3.0, 25.0, 28.0], [190e3] * 4)
     speed = 80.0
-    gl = fr.grunwald_letnikov_history(bridge_1, train, speed, step_s=5e-4, duration_s=1.5)
+    gl = fr_ref.grunwald_letnikov_history(bridge_1, train, speed, step_s=5e-4, duration_s=1.5)
     exact = fr.fractional_time_history(bridge_1, train, speed, gl.time_s)
     scale_d = np.abs(exact.displacement_m).max()
     scale_a = np.abs(exact.acceleration_m_per_s2).max()
@@ -126,7 +127,7 @@ def test_three_modes_against_fft_reference():
     train = hslm_a('HSLM-A8')
     speed = 286.5 / KMH_PER_M_PER_S
     peaks = fr.fractional_batch_peaks(system, [train], [speed]).case((0, 0))
-    reference = fr.fft_reference(system, train, speed, step_s=1e-3, pad_factor=4.0)
+    reference = fr_ref.fft_reference(system, train, speed, step_s=1e-3, pad_factor=4.0)
     acc, disp = reference.peaks()
     assert peaks.peak_acceleration_m_per_s2 == pytest.approx(acc, rel=1e-4)
     assert peaks.peak_displacement_m == pytest.approx(disp, rel=1e-4)

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 import math
-from typing import Optional
+from typing import Callable, Optional, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,6 +23,67 @@ from .dampers import (equivalent_storage_stiffness, equivalent_viscous_coefficie
                       participation_matrix, VedRetrofit)
 
 READINGS = ('consistent', 'printed')
+Eigen = tuple[NDArray[np.complex128], NDArray[np.complex128], NDArray[np.complex128]]
+
+
+@runtime_checkable
+class ModalModel(Protocol):
+    """
+    What the exact solver (:mod:`.solver`) needs of a modal model of a deck.
+
+    A linear system x' = A x + B F whose first ``n_modes`` states are the modal displacements
+    q and the next ``n_modes`` the velocities q' of ``bridge``'s modes (more states may follow).
+    :class:`ModalSystem` (Eq 7) and :class:`.fractional.FractionalModalSystem` (Eq 4, 6 with
+    the diffusive kernel) implement it; both share :func:`state_space_eigen`.
+
+    """
+
+    @property
+    def bridge(self) -> Bridge:
+        """The deck."""
+
+    @property
+    def n_modes(self) -> int:
+        """Number of modes N."""
+
+    @property
+    def first_circular_frequency_rad_per_s(self) -> float:
+        """omega_1 of the model [rad/s]."""
+
+    @property
+    def first_frequency_hz(self) -> float:
+        """omega_1 / (2 pi) [Hz]."""
+
+    @property
+    def total_damping_ratio(self) -> float:
+        """xi_T of the first mode."""
+
+    @property
+    def added_damping_ratio(self) -> float:
+        """The dampers' share of xi_T."""
+
+    def state_matrices(self) -> tuple[NDArray, NDArray]:
+        """A and B of x' = A x + B F."""
+
+    def eigen(self) -> Eigen:
+        """Eigenvalues lambda, right eigenvectors V and V^-1 B, cached."""
+
+
+def state_space_eigen(state_matrices: Callable[[], tuple[NDArray, NDArray]],
+                      cache: dict) -> Eigen:
+    """
+    Eigenvalues lambda, right eigenvectors V and V^-1 B of x' = A x + B F, kept in ``cache``.
+
+    The diagonalisation behind the exact solution x(t) = V exp(Lambda t) V^-1 (x0 + ...).
+
+    """
+    if 'lam' not in cache:
+        a, b = state_matrices()
+        lam, vec = np.linalg.eig(a)
+        cache['lam'] = lam.astype(complex)
+        cache['vec'] = vec.astype(complex)
+        cache['inv_b'] = np.linalg.solve(vec, b.astype(complex))
+    return cache['lam'], cache['vec'], cache['inv_b']
 
 
 @dataclass(frozen=True)
@@ -81,6 +142,8 @@ class ModalSystem:
     """
     Linear modal model M q'' + C q' + K q = F of a deck (with or without VEDs): Eq 7.
 
+    A :class:`ModalModel` with the state x = [q, q'].
+
     Attributes
     ----------
     bridge : Bridge
@@ -134,16 +197,9 @@ class ModalSystem:
         b[n:, :] = inv_m
         return a, b
 
-    def eigen(self) -> tuple[NDArray[np.complex128], NDArray[np.complex128],
-                             NDArray[np.complex128]]:
+    def eigen(self) -> Eigen:
         """Eigenvalues lambda (2N,), right eigenvectors V and V^-1 B, cached."""
-        if 'lam' not in self._eigen:
-            a, b = self.state_matrices()
-            lam, vec = np.linalg.eig(a)
-            self._eigen['lam'] = lam.astype(complex)
-            self._eigen['vec'] = vec.astype(complex)
-            self._eigen['inv_b'] = np.linalg.solve(vec, b.astype(complex))
-        return self._eigen['lam'], self._eigen['vec'], self._eigen['inv_b']
+        return state_space_eigen(self.state_matrices, self._eigen)
 
 
 def build_modal_system(bridge: Bridge, retrofit: Optional[VedRetrofit] = None,
