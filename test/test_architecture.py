@@ -23,18 +23,21 @@ NAME = PACKAGE.name
 # top and may import anything.
 ALLOWED = {
     'contract': set(),
+    'config_files': set(),
     'physics': {'contract'},
     'live': {'contract', 'physics'},
-    'analysis': {'contract', 'physics'},
-    'nodes': {'contract', 'physics', 'live'},
+    'analysis': {'contract', 'config_files', 'physics'},
+    'nodes': {'config_files', 'contract', 'physics', 'live'},
     'recording': {'contract', 'physics', 'nodes.params'},
 }
 # The recording modules that are ROS nodes (or their rclpy adapters); the others (writer,
 # reader, recover, report, suite, qos, schemas) must work without ROS.
 RECORDING_ROS_MODULES = {'recording.recorder_node', 'recording.player_node',
                          'recording.rclpy_qos', 'recording.parameters'}
+# ament_index_python is plain Python (no ROS runtime): config_files asks it, when installed,
+# where the package's share directory is.
 ROS_PACKAGES = {'rclpy', 'rcl_interfaces', 'builtin_interfaces', 'rosgraph_msgs',
-                'ament_index_python', 'rosidl_runtime_py', 'rosbag2_py'}
+                'rosidl_runtime_py', 'rosbag2_py'}
 
 
 def _module_name(path: Path) -> str:
@@ -130,7 +133,8 @@ def test_layers_import_only_below_them(name):
 
 
 @pytest.mark.parametrize('name', sorted(
-    n for n in IMPORTS if _layer(n) in ('contract', 'physics', 'live', 'analysis')
+    n for n in IMPORTS if _layer(n) in ('contract', 'config_files', 'physics', 'live',
+                                        'analysis')
     or (_layer(n) == 'recording' and n not in RECORDING_ROS_MODULES)))
 def test_ros_free_modules_import_no_ros(name):
     ros = {p: m for p, m in _external(name).items() if _is_ros(p)}
@@ -156,7 +160,7 @@ def test_recording_reads_the_contract():
 
 
 def test_node_topics_match_the_contract():
-    # until nodes/topics.py builds its rclpy profiles from the contract
+    # nodes/topics.py builds its rclpy profiles from the contract's plain ones
     assert [t.name for t in topics.ALL_TOPICS] == [t.name for t in contract.ALL_TOPICS]
     for ours, theirs in zip(contract.ALL_TOPICS, topics.ALL_TOPICS):
         module = theirs.msg_type.__module__.split('.')[0]
@@ -172,7 +176,8 @@ def test_node_topics_match_the_contract():
 
 
 def test_node_keys_match_the_contract():
-    # until nodes/conversions.py and live/monitor.py import them from the contract
+    # nodes/conversions.py and live/monitor.py import them from the contract; the simulator
+    # writes the counters the report reads under the contract's keys
     for name in ('NS_PER_S', 'AXLE_SEPARATOR', 'PEAK_KEYS', 'VERDICT_KEYS', 'PEAK_SOURCE_KEY',
                  'AXLES_SEEN_KEY', 'AXLES_EXPECTED_KEY', 'COMPLETE_KEY',
                  'INCOMPLETE_REASON_KEY', 'REJECTED_SAMPLES_KEY', 'PEAKS_STATUS_NAME',

@@ -125,7 +125,8 @@ def _comparison_plot(runs: list[DemoRun], path: Path) -> Optional[Path]:
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
     from .recording.reading import open_recording
-    from .recording.report import load_run, NS
+    from .contract import NS_PER_S as NS
+    from .recording.decoding import load_run
     fig, (ax_a, ax_w) = plt.subplots(2, 1, sharex=True, figsize=(9, 6))
     limits = None
     for run, colour in zip(runs, ('#e4572e', '#1f4e79')):

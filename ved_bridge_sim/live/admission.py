@@ -12,10 +12,10 @@ from __future__ import annotations
 import math
 from typing import Sequence
 
+from ..contract import NS_PER_S
 from ..physics.plausibility import (AXLE_COUNT, AXLE_LOAD_N, AXLE_OFFSET_M, FUTURE_STAMP_S,
                                     PAST_STAMP_S, SPEED_M_PER_S)
 
-NS_PER_S = 1_000_000_000
 MAX_AXLES_PER_MESSAGE = int(AXLE_COUNT.high)
 
 

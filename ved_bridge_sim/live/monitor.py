@@ -33,18 +33,15 @@ from dataclasses import dataclass, field
 import math
 from typing import Iterable, Optional
 
+from ..contract import AXLE_SEPARATOR, MONITOR_RULE_KEYS as RULE_KEYS, NS_PER_S
 from ..physics import compliance, plausibility
 from ..physics.compliance import Level, PassageVerdict
 from ..physics.eurocode import TRACK_FORMS
 from ..physics.units import m_per_s_to_kmh
 
-NS_PER_S = 1_000_000_000
 STREAMS = ('acceleration', 'displacement')
 FIELDS = {'acceleration': 'linear_acceleration.z', 'displacement': 'point.z'}
 RULES = ('non-finite', 'stamp not positive', 'out of order', 'future')
-RULE_KEYS = {'non-finite': 'Non-finite samples', 'stamp not positive': 'Samples stamped <= 0',
-             'out of order': 'Out-of-order samples (duplicate or backward)',
-             'future': 'Samples stamped ahead of the clock'}
 PERIOD_HISTORY = 16
 EXACT_PEAKS_MEMORY = 64
 JUDGED_MEMORY = 256
@@ -52,7 +49,6 @@ JUDGED_MEMORY = 256
 HISTORY_SAMPLES = 8192
 HISTORY_AXLE_EVENTS = 2048
 CLOCK_BACK_TOLERANCE_NS = 1_000_000
-AXLE_SEPARATOR = '/axle_'
 START_JITTER = 1.1
 
 

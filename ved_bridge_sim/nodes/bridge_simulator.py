@@ -30,6 +30,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
+from .. import contract
 from ..physics.compliance import Level
 from ..physics.engine import make_streaming_engine
 from ..physics.plausibility import FUTURE_STAMP_S
@@ -45,7 +46,7 @@ from . import topics
 from .params import accept, declare, reject, resolve_config_file
 
 NODE_NAME = 'bridge_simulator'
-STATUS_NAME = 'bridge_simulator: engine'
+STATUS_NAME = contract.SIMULATOR_STATUS_NAME
 DUPLICATE_MEMORY = 100_000
 # axle events taken per tick before the samples: beyond it, queued messages are shed (counted)
 DRAIN_AXLE_BUDGET = 5_000
@@ -445,7 +446,8 @@ class BridgeSimulator(Node):
     def _clock_reset(self, now_ns: int) -> None:
         self.clock_resets += 1
         self.get_logger().warning(
-            f'clock went back from {self._last_now_ns / 1e9:.6f} s to {now_ns / 1e9:.6f} s: '
+            f'clock went back from {conv.ns_to_s(self._last_now_ns):.6f} s to '
+            f'{conv.ns_to_s(now_ns):.6f} s: '
             f'deck state reset, {len(self._tracker.open)} open passage(s) dropped')
         self._tracker.clear()
         self._tracker.listen_from(now_ns)

@@ -31,6 +31,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Imu, JointState
 
+from .. import contract
 from ..live.monitor import ExactPeaks, Judgement, LiveMonitor, MonitorSettings, Passage
 from ..physics.eurocode import TRACK_FORMS
 from ..physics.plausibility import FUTURE_STAMP_S
@@ -40,7 +41,7 @@ from . import topics
 from .params import accept, declare, reject, resolve_config_file
 
 NODE_NAME = 'compliance_monitor'
-STATUS_NAME = 'compliance_monitor: deck compliance'
+STATUS_NAME = contract.MONITOR_STATUS_NAME
 LIVE = ('track_form', 'acceleration_limit_m_per_s2', 'displacement_limit_m', 'warn_fraction',
         'clear_fraction', 'hold_time_s', 'stale_timeout_s', 'lowpass', 'use_exact_peaks',
         'peaks_wait_s', 'future_bound_s', 'max_gap_periods', 'require_axle_events')

@@ -16,32 +16,15 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped
 from sensor_msgs.msg import Imu, JointState
 
+from ..contract import (AXLE_SEPARATOR, AXLES_EXPECTED_KEY, AXLES_SEEN_KEY,  # noqa: F401
+                        COMPLETE_KEY, INCOMPLETE_REASON_KEY, NS_PER_S, PEAK_KEYS,
+                        PEAK_SOURCE_KEY, PEAKS_STATUS_NAME, REJECTED_SAMPLES_KEY,
+                        VERDICT_KEYS, VERDICT_STATUS_NAME)
 from ..physics.compliance import Level, PassageVerdict
 from ..physics.solver import PassagePeaks
 from ..physics.trains import Train
 from ..physics.units import m_per_s_to_kmh
 from .topics import ENTRANCE_FRAME, MIDSPAN_FRAME
-
-NS_PER_S = 1_000_000_000
-AXLE_SEPARATOR = '/axle_'
-
-PEAK_KEYS = ('Train', 'Speed (km/h)', 'Peak acceleration (m/s^2)',
-             'Time of peak acceleration (s)', 'Displacement at peak acceleration (m)',
-             'Peak displacement (m)', 'Time of peak displacement (s)',
-             'Acceleration at peak displacement (m/s^2)')
-VERDICT_KEYS = ('Train', 'Speed (km/h)', 'Peak acceleration (m/s^2)',
-                'Time of peak acceleration (s)', 'Peak displacement (m)',
-                'Acceleration limit (m/s^2)', 'Displacement limit (m)',
-                'Acceleration margin (m/s^2)', 'Displacement margin (m)', 'Verdict')
-PEAK_SOURCE_KEY = 'Peak source'
-# completeness of a passage (peaks and verdict); absent in recordings made before them
-AXLES_SEEN_KEY = 'Axles seen'
-AXLES_EXPECTED_KEY = 'Axles expected'
-COMPLETE_KEY = 'Complete'
-INCOMPLETE_REASON_KEY = 'Incomplete reason'
-REJECTED_SAMPLES_KEY = 'Rejected samples'
-PEAKS_STATUS_NAME = 'bridge_simulator: passage peaks'
-VERDICT_STATUS_NAME = 'compliance_monitor: passage verdict'
 
 
 # ------------------------------------------------------------------------------------ time

@@ -1,8 +1,10 @@
 """
-Every topic of the graph: name, message type and QoS, in one place (docs/ARCHITECTURE.md).
+Every topic of the graph with its rclpy message type and QoS profile.
 
-Streams and events are reliable (a lost sample or axle is an error, not noise), descriptions
-and verdicts are latched (transient local, depth 1) so that late joiners get the latest one.
+Names, type names and QoS are the contract's (:mod:`ved_bridge_sim.contract`, plain data);
+this module only adds the rclpy classes. Streams and events are reliable (a lost sample or axle
+is an error, not noise), descriptions and verdicts are latched (transient local, depth 1) so
+that late joiners get the latest one.
 """
 
 from __future__ import annotations
@@ -10,32 +12,32 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from rclpy.validate_full_topic_name import validate_full_topic_name
-
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
 from rclpy.exceptions import InvalidTopicNameException
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.validate_full_topic_name import validate_full_topic_name
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 
-STREAM_DEPTH = 1000
-DIAGNOSTICS_DEPTH = 100
+from .. import contract
+from ..contract import (DIAGNOSTICS_DEPTH, ENTRANCE_FRAME, MIDSPAN_FRAME,  # noqa: F401
+                        STREAM_DEPTH)
 
-EVENTS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH,
-                        reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.VOLATILE)
+
+def rclpy_profile(profile: contract.QosProfile) -> QoSProfile:
+    """The rclpy profile of a contract profile (keep last, its depth and policies)."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=profile.depth,
+                      reliability=ReliabilityPolicy[profile.reliability.upper()],
+                      durability=DurabilityPolicy[profile.durability.upper()])
+
+
+EVENTS_QOS = rclpy_profile(contract.EVENTS_QOS)
 STREAM_QOS = EVENTS_QOS
-LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DIAGNOSTICS_DEPTH,
-                             reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.VOLATILE)
+LATCHED_QOS = rclpy_profile(contract.LATCHED_QOS)
+DIAGNOSTICS_QOS = rclpy_profile(contract.DIAGNOSTICS_QOS)
 # rclpy's TimeSource subscribes to /clock best effort with depth 1.
-CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                       reliability=ReliabilityPolicy.BEST_EFFORT,
-                       durability=DurabilityPolicy.VOLATILE)
+CLOCK_QOS = rclpy_profile(contract.CLOCK_QOS)
 
 
 @dataclass(frozen=True)
@@ -47,20 +49,25 @@ class Topic:
     qos: QoSProfile
 
 
-AXLE_EVENTS = Topic('/train/axle_events', JointState, EVENTS_QOS)
-PASSAGE = Topic('/train/passage', JointState, LATCHED_QOS)
-ACCELERATION = Topic('/bridge/midspan/acceleration', Imu, STREAM_QOS)
-DISPLACEMENT = Topic('/bridge/midspan/displacement', PointStamped, STREAM_QOS)
-PASSAGE_PEAKS = Topic('/bridge/passage_peaks', DiagnosticArray, LATCHED_QOS)
-VERDICT = Topic('/compliance/verdict', DiagnosticArray, LATCHED_QOS)
-DIAGNOSTICS = Topic('/diagnostics', DiagnosticArray, DIAGNOSTICS_QOS)
-CLOCK = Topic('/clock', Clock, CLOCK_QOS)
+_QOS = {contract.EVENTS_QOS: EVENTS_QOS, contract.LATCHED_QOS: LATCHED_QOS,
+        contract.DIAGNOSTICS_QOS: DIAGNOSTICS_QOS, contract.CLOCK_QOS: CLOCK_QOS}
+
+
+def _topic(plain: contract.Topic, msg_type: Any) -> Topic:
+    return Topic(plain.name, msg_type, _QOS[plain.qos])
+
+
+AXLE_EVENTS = _topic(contract.AXLE_EVENTS, JointState)
+PASSAGE = _topic(contract.PASSAGE, JointState)
+ACCELERATION = _topic(contract.ACCELERATION, Imu)
+DISPLACEMENT = _topic(contract.DISPLACEMENT, PointStamped)
+PASSAGE_PEAKS = _topic(contract.PASSAGE_PEAKS, DiagnosticArray)
+VERDICT = _topic(contract.VERDICT, DiagnosticArray)
+DIAGNOSTICS = _topic(contract.DIAGNOSTICS, DiagnosticArray)
+CLOCK = _topic(contract.CLOCK, Clock)
 
 ALL_TOPICS = (AXLE_EVENTS, PASSAGE, ACCELERATION, DISPLACEMENT, PASSAGE_PEAKS, VERDICT,
               DIAGNOSTICS, CLOCK)
-
-ENTRANCE_FRAME = 'bridge_entrance'
-MIDSPAN_FRAME = 'deck_midspan'
 
 
 def check_topic_name(name: str, parameter: str) -> str:

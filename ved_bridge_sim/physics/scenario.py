@@ -22,6 +22,7 @@ from typing import Any, Mapping, Optional
 
 from .bridge import Bridge, bridge_preset, BRIDGE_PRESETS
 from .dampers import symmetric_retrofit, VedMaterial, VedRetrofit
+from .fractional import fractional_system
 from .modal import build_modal_system, calibration_scale, Linearisation, ModalSystem
 from .plausibility import N_MODES, short, SPAN_M
 from .yamlio import check_keys, load_yaml
@@ -121,8 +122,6 @@ class Scenario:
 
         """
         if self.model == 'fractional':
-            from .fractional import fractional_system
-
             return fractional_system(self)
         return self.modal_system()
 
