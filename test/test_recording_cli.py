@@ -88,6 +88,8 @@ def test_play_refuses_bad_rates_and_unknown_topics(tmp_path):
     write_suite_file(path)
     for argv, expected in ((['--rate', 'inf'], 'rate must be finite and > 0, got inf'),
                            (['--rate', '0'], 'rate must be finite and > 0, got 0.0'),
+                           (['--clock', '--clock-frequency', '1e9'],
+                            'clock_frequency_hz must be finite and in [1, 10000] Hz, got 1000'),
                            (['--topics', '/nonexistent'], "topics ['/nonexistent'] are not in")):
         done = _run(BIN / 'ved-bridge', 'play', path, *argv)
         assert done.returncode == 1 and expected in done.stderr, done.stderr

@@ -32,6 +32,7 @@ from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
 from ..contract import NS_PER_S, STREAM_DEPTH
+from ..physics.plausibility import CLOCK_FREQUENCY_HZ
 from .qos import load_profiles, replay_profile
 from .rclpy_qos import message_class, rclpy_qos
 from .reading import open_recording, Recording, RecordingInputError
@@ -75,6 +76,7 @@ class McapPlayer(Node):
             value = getattr(self, name)
             if not (math.isfinite(value) and (value > 0.0 if rule == '> 0' else value >= 0.0)):
                 raise ValueError(f'{name} must be finite and {rule}, got {value!r}')
+        CLOCK_FREQUENCY_HZ.check(self.clock_frequency_hz, 'clock_frequency_hz')  # bounded work
         self.recording: Recording = open_recording(self.file)
         missing = [t for t in self.topics if t not in self.recording.channels()]
         if missing:

@@ -15,6 +15,7 @@ import yaml
 
 from ..contract import (DURABILITY, HISTORY, INFINITE_NS, LIVELINESS, NS_PER_S,  # noqa: F401
                         QosProfile, RELIABILITY)
+from ..physics.yamlio import parse_yaml
 
 
 def profile_to_dict(profile: QosProfile) -> dict[str, Any]:
@@ -58,7 +59,7 @@ def load_profiles(text: str) -> list[QosProfile]:
     """Parse ``offered_qos_profiles`` (empty text: no profile)."""
     if not text or not text.strip():
         return []
-    data = yaml.safe_load(text)
+    data = parse_yaml(text, 'offered_qos_profiles')  # bounded aliases, one-line errors
     if not isinstance(data, list):
         raise ValueError('offered_qos_profiles must be a YAML list')
     return [profile_from_dict(entry) for entry in data]
