@@ -12,7 +12,7 @@ import time
 import numpy as np
 import pytest
 
-from ved_bridge_sim.nodes.graph import GraphError, run_graph
+from ved_bridge_sim.nodes.graph import GraphError, GraphOptions, run_graph
 from ved_bridge_sim.physics.bridge import bridge_preset
 from ved_bridge_sim.physics.scenario import paper_scenario
 from ved_bridge_sim.physics.solver import passage_peaks
@@ -30,11 +30,11 @@ EXTRA = [sys.executable, '-c',
 
 def test_run_graph_separate_processes_with_an_extra_process(tmp_path):
     seen = []
-    verdicts = run_graph(
+    verdicts = run_graph(GraphOptions(
         2, scenario_file='bridge_2.yaml', schedule_trains=['HSLM-A2', 'HSLM-A4'],
         schedule_speeds_kmh=[V4_KMH, 160.0], interval_s=1.0, real_time_factor=5.0,
-        extra_processes=[EXTRA], on_verdict=lambda v, ns: seen.append((v, ns)),
-        log_dir=str(tmp_path))
+        extra_processes=[EXTRA], log_dir=str(tmp_path)),
+        on_verdict=lambda v, ns: seen.append((v, ns)))
     system = paper_scenario('paper_bridge_2', False).modal_system()
     assert [v.train for v in verdicts] == ['HSLM-A2', 'HSLM-A4']
     for verdict, train, speed in zip(verdicts, ('A2', 'A4'), (V4_KMH, 160.0)):
@@ -50,15 +50,15 @@ def test_run_graph_separate_processes_with_an_extra_process(tmp_path):
 
 
 def test_run_graph_composed_in_one_process():
-    (verdict,) = run_graph(1, scenario_file='bridge_1_veds.yaml', train='HSLM-A8',
-                           speed_kmh=286.5, real_time_factor=10.0, output_rate_hz=100.0,
-                           composed=True)
+    (verdict,) = run_graph(GraphOptions(1, scenario_file='bridge_1_veds.yaml', train='HSLM-A8',
+                                        speed_kmh=286.5, real_time_factor=10.0,
+                                        output_rate_hz=100.0, composed=True))
     assert verdict.passed and verdict.peak_source == 'exact'
 
 
 def test_run_graph_reports_a_node_that_cannot_start():
     with pytest.raises(GraphError, match='train_publisher exited early with code 1'):
-        run_graph(1, train='HSLM-A99', timeout_s=60.0)
+        run_graph(GraphOptions(1, train='HSLM-A99', timeout_s=60.0))
 
 
 def test_ved_bridge_graph_runs_until_ctrl_c_and_exits_0():
@@ -90,9 +90,9 @@ def test_run_graph_with_the_recorder_records_the_first_passage_whole(tmp_path):
     out = tmp_path / 'run.mcap'
     recorder = [os.path.join(os.path.dirname(sys.executable), 'mcap_recorder'), '--ros-args',
                 '-p', f'output_path:={out}', '-p', 'use_sim_time:=true']
-    (verdict,) = run_graph(1, scenario_file='bridge_2_veds.yaml', train='HSLM-A2',
-                           speed_kmh=V4_KMH, real_time_factor=2.0, extra_processes=[recorder],
-                           log_dir=str(tmp_path))
+    (verdict,) = run_graph(GraphOptions(1, scenario_file='bridge_2_veds.yaml', train='HSLM-A2',
+                                        speed_kmh=V4_KMH, real_time_factor=2.0,
+                                        extra_processes=[recorder], log_dir=str(tmp_path)))
     assert verdict.complete
     stamps = {}
     for message in read_ros2_messages(str(out)):

@@ -74,7 +74,7 @@ def _scenarios(bridge: int, dampers: str, folder: Path) -> tuple[Path, Path]:
 
 def _run_one(label: str, scenario: Path, args: argparse.Namespace, folder: Path,
              speed_kmh: float) -> DemoRun:
-    from .nodes.graph import GraphError, run_graph
+    from .nodes.graph import GraphError, GraphOptions, run_graph
     from .recording.reading import check_file
     recording = folder / f'{label}.mcap'
     if recording.exists():
@@ -102,12 +102,12 @@ def _run_one(label: str, scenario: Path, args: argparse.Namespace, folder: Path,
     start = time.monotonic()
     notes = []
     try:
-        verdicts = run_graph(
+        verdicts = run_graph(GraphOptions(
             args.passages, scenario_file=str(scenario), train=args.train, speed_kmh=speed_kmh,
             interval_s=args.interval_s, use_sim_time=sim_time, publish_clock=sim_time,
             real_time_factor=args.real_time_factor, extra_processes=[recorder],
-            wait_for_subscribers=RECORDED_TOPICS_WAIT, on_verdict=on_verdict,
-            log_dir=str(folder / 'logs' / label))
+            wait_for_subscribers=RECORDED_TOPICS_WAIT, log_dir=str(folder / 'logs' / label)),
+            on_verdict=on_verdict)
     except GraphError as err:
         # every verdict is in and the recording finished: a node that failed to stop cleanly
         # is reported, not fatal

@@ -9,6 +9,7 @@ the verdicts; ``ved_bridge_graph`` is its command line.
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass, field
 import math
 import os
 from pathlib import Path
@@ -28,7 +29,7 @@ import yaml
 
 from ..physics.compliance import PassageVerdict
 from ..physics.plausibility import arg_type, REAL_TIME_FACTOR, SAMPLE_RATE_HZ, SPEED_KMH
-from ..physics.scenario import load_scenario
+from ..physics.scenario import load_scenario, Scenario
 from ..physics.solver import passage_duration_s
 from ..physics.trains import get_train
 from ..physics.units import kmh_to_m_per_s
@@ -66,9 +67,9 @@ def _param_file(overrides: Mapping[str, Mapping[str, Any]], directory: str) -> s
     return path
 
 
-def _expected_duration_s(scenario_file: str, trains: Sequence[str],
+def _expected_duration_s(scenario: Scenario, trains: Sequence[str],
                          speeds_kmh: Sequence[float], passages: int, interval_s: float) -> float:
-    system = load_scenario(resolve_config_file(scenario_file)).modal_system()
+    system = scenario.modal_system()
     total = 0.0
     for k in range(passages):
         train = get_train(trains[k % len(trains)])
@@ -77,33 +78,22 @@ def _expected_duration_s(scenario_file: str, trains: Sequence[str],
     return total
 
 
-def run_graph(passages: int = 1, *, scenario_file: str = 'bridge_1_veds.yaml',
-              train: str = 'HSLM-A8', speed_kmh: float = 286.5,
-              schedule_trains: Sequence[str] = (), schedule_speeds_kmh: Sequence[float] = (),
-              interval_s: float = 2.0, params_file: Optional[str] = None,
-              use_sim_time: bool = True, publish_clock: bool = True,
-              real_time_factor: float = 5.0, output_rate_hz: Optional[float] = None,
-              node_parameters: Optional[Mapping[str, Mapping[str, Any]]] = None,
-              composed: bool = False,
-              extra_processes: Sequence[Sequence[str]] = (),
-              wait_for_subscribers: Optional[Mapping[str, int]] = None,
-              wait_for_nodes: Sequence[str] = (),
-              on_verdict: Optional[Callable[[PassageVerdict, int], None]] = None,
-              timeout_s: Optional[float] = None, log_dir: Optional[str] = None,
-              env: Optional[Mapping[str, str]] = None) -> list[PassageVerdict]:
+@dataclass(frozen=True)
+class GraphOptions:
     """
-    Run the graph for ``passages`` passages and return their verdicts, in passage order.
+    One run of the graph: the passages, the time base, the nodes' extra parameters, processes.
 
-    Parameters
+    Attributes
     ----------
     passages : int
         Passages to play; 0 runs until KeyboardInterrupt (Ctrl-C) and returns what was judged.
     scenario_file : str
-        Scenario YAML for the simulator and the monitor (a path or a name in config/).
+        Scenario YAML for the simulator and the monitor (a path or a name in config/),
+        resolved and read once.
     train, speed_kmh, schedule_trains, schedule_speeds_kmh, interval_s
         The passages (see the ``train_publisher`` parameters; speeds in km/h, interval in s).
     params_file : str, optional
-        A ROS parameters file (e.g. config/nodes.yaml) applied before the arguments above.
+        A ROS parameters file (e.g. config/nodes.yaml) applied before the options above.
     use_sim_time, publish_clock, real_time_factor
         Simulated time: the train publisher drives /clock at ``real_time_factor`` times wall
         time and the other nodes follow it. ``use_sim_time=False`` runs on wall time.
@@ -128,14 +118,49 @@ def run_graph(passages: int = 1, *, scenario_file: str = 'bridge_1_veds.yaml',
         process is the MCAP recorder, for the recorder's subscriptions to the suite's
         topics (the publisher's ``wait_for_recorder``): no passage starts into an unready
         graph.
-    on_verdict : callable(verdict, first_entry_ns), optional
-        Called in this thread for every verdict as it arrives.
     timeout_s : float, optional
         Wall-time limit [s]; default the expected duration plus 60 s.
     log_dir : str, optional
         Write each process's output to ``<log_dir>/<name>.log`` instead of this terminal.
     env : mapping, optional
         Environment of the processes (default: this one, ROS_DOMAIN_ID included).
+
+    """
+
+    passages: int = 1
+    scenario_file: str = 'bridge_1_veds.yaml'
+    train: str = 'HSLM-A8'
+    speed_kmh: float = 286.5
+    schedule_trains: Sequence[str] = ()
+    schedule_speeds_kmh: Sequence[float] = ()
+    interval_s: float = 2.0
+    params_file: Optional[str] = None
+    use_sim_time: bool = True
+    publish_clock: bool = True
+    real_time_factor: float = 5.0
+    output_rate_hz: Optional[float] = None
+    node_parameters: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    composed: bool = False
+    extra_processes: Sequence[Sequence[str]] = ()
+    wait_for_subscribers: Mapping[str, int] = field(default_factory=dict)
+    wait_for_nodes: Sequence[str] = ()
+    timeout_s: Optional[float] = None
+    log_dir: Optional[str] = None
+    env: Optional[Mapping[str, str]] = None
+
+
+def run_graph(options: GraphOptions = GraphOptions(),
+              on_verdict: Optional[Callable[[PassageVerdict, int], None]] = None
+              ) -> list[PassageVerdict]:
+    """
+    Run the graph for ``options.passages`` passages and return their verdicts, in order.
+
+    Parameters
+    ----------
+    options : GraphOptions
+        The run (passages, time base, parameters, extra processes, limits).
+    on_verdict : callable(verdict, first_entry_ns), optional
+        Called in this thread for every verdict as it arrives.
 
     Returns
     -------
@@ -146,58 +171,66 @@ def run_graph(passages: int = 1, *, scenario_file: str = 'bridge_1_veds.yaml',
     ------
     GraphError
         A node exited early or with a non-zero code, or the timeout passed.
+    ValueError
+        The scenario file cannot be found or read.
 
     """
-    trains = list(schedule_trains) or [train]
-    speeds = [float(v) for v in schedule_speeds_kmh] or [float(speed_kmh)]
+    o = options
+    scenario_path = resolve_config_file(o.scenario_file)
+    scenario = load_scenario(scenario_path)
+    trains = list(o.schedule_trains) or [o.train]
+    speeds = [float(v) for v in o.schedule_speeds_kmh] or [float(o.speed_kmh)]
     overrides: dict[str, dict[str, Any]] = {name: {} for name in NODES}
     for name in ('bridge_simulator', 'compliance_monitor'):
-        overrides[name]['scenario_file'] = str(resolve_config_file(scenario_file))
-        overrides[name]['use_sim_time'] = bool(use_sim_time)
-    if use_sim_time and publish_clock:
+        overrides[name]['scenario_file'] = str(scenario_path)
+        overrides[name]['use_sim_time'] = bool(o.use_sim_time)
+    if o.use_sim_time and o.publish_clock:
         # the same wall-time slack for late events at any speed-up
-        overrides['bridge_simulator']['latency_budget_s'] = max(0.05, 0.02 * real_time_factor)
-        overrides['bridge_simulator']['max_catch_up_s'] = max(30.0, 10.0 * real_time_factor)
-    if output_rate_hz is not None:
-        overrides['bridge_simulator']['output_rate_hz'] = float(output_rate_hz)
-    wanted = {topic: int(count) for topic, count in (wait_for_subscribers or {}).items()}
-    ready = list(GRAPH_READY) + list(wait_for_nodes)
+        overrides['bridge_simulator']['latency_budget_s'] = max(0.05, 0.02 * o.real_time_factor)
+        overrides['bridge_simulator']['max_catch_up_s'] = max(30.0, 10.0 * o.real_time_factor)
+    if o.output_rate_hz is not None:
+        overrides['bridge_simulator']['output_rate_hz'] = float(o.output_rate_hz)
+    wanted = {topic: int(count) for topic, count in o.wait_for_subscribers.items()}
+    ready = list(GRAPH_READY) + list(o.wait_for_nodes)
     overrides['train_publisher'].update(
-        train=str(trains[0]), speed_kmh=speeds[0], passages=int(passages),
-        interval_s=float(interval_s), publish_clock=bool(publish_clock and use_sim_time),
-        use_sim_time=bool(use_sim_time and not publish_clock),
-        real_time_factor=float(real_time_factor),
+        train=str(trains[0]), speed_kmh=speeds[0], passages=int(o.passages),
+        interval_s=float(o.interval_s),
+        publish_clock=bool(o.publish_clock and o.use_sim_time),
+        use_sim_time=bool(o.use_sim_time and not o.publish_clock),
+        real_time_factor=float(o.real_time_factor),
         min_subscribers=wanted.get(topics.AXLE_EVENTS.name, 1), start_delay_s=0.5,
         wait_for_nodes=list(dict.fromkeys(ready)),
-        wait_for_recorder=any(is_recorder(argv) for argv in extra_processes))
-    if schedule_trains:
+        wait_for_recorder=any(is_recorder(argv) for argv in o.extra_processes))
+    if o.schedule_trains:
         overrides['train_publisher']['schedule_trains'] = [str(t) for t in trains]
-    if schedule_speeds_kmh:
+    if o.schedule_speeds_kmh:
         overrides['train_publisher']['schedule_speeds_kmh'] = speeds
-    for name, values in (node_parameters or {}).items():
+    for name, values in o.node_parameters.items():
         overrides.setdefault(name, {}).update(values)
-    if timeout_s is None and passages:
-        rtf = real_time_factor if use_sim_time and publish_clock else 1.0
-        timeout_s = _expected_duration_s(scenario_file, trains, speeds, passages,
-                                         interval_s) / rtf + 60.0
-    child_env = dict(os.environ if env is None else env)
+    timeout_s = o.timeout_s
+    if timeout_s is None and o.passages:
+        rtf = o.real_time_factor if o.use_sim_time and o.publish_clock else 1.0
+        timeout_s = _expected_duration_s(scenario, trains, speeds, o.passages,
+                                         o.interval_s) / rtf + 60.0
+    child_env = dict(os.environ if o.env is None else o.env)
 
     with tempfile.TemporaryDirectory(prefix='ved_bridge_graph_') as directory:
-        files = ([str(params_file)] if params_file else []) + [_param_file(overrides, directory)]
+        files = [str(o.params_file)] if o.params_file else []
+        files.append(_param_file(overrides, directory))
         ros_args = ['--ros-args'] + [a for f in files for a in ('--params-file', f)]
-        graph = _Graph(log_dir, child_env)
+        graph = _Graph(o.log_dir, child_env)
         try:
-            for argv in extra_processes:
+            for argv in o.extra_processes:
                 graph.spawn(Path(argv[0]).name, list(argv))
             deadline = None if timeout_s is None else time.monotonic() + timeout_s
             for name in NODES:
                 if name == 'train_publisher':
                     graph.wait_for(wanted, deadline)
-                if composed:
+                if o.composed:
                     graph.compose(name, ros_args)
                 else:
                     graph.spawn(name, [sys.executable, '-m', MODULES[name]] + ros_args)
-            return graph.collect(passages, on_verdict, deadline)
+            return graph.collect(o.passages, on_verdict, deadline)
         finally:
             graph.stop()
 
@@ -349,12 +382,12 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
     if args.passages < 0 or not (math.isfinite(args.speed_kmh) and args.speed_kmh > 0.0):
         parser.error('passages must be >= 0 and speed positive')
     try:
-        verdicts = run_graph(
+        verdicts = run_graph(GraphOptions(
             args.passages, scenario_file=args.scenario, train=args.train,
             speed_kmh=args.speed_kmh, interval_s=args.interval_s, params_file=args.params_file,
             use_sim_time=not args.wall_time, publish_clock=not args.wall_time,
             real_time_factor=args.real_time_factor, output_rate_hz=args.output_rate_hz,
-            composed=args.composed)
+            composed=args.composed))
     except KeyboardInterrupt:
         sys.exit(0)
     except (GraphError, ValueError) as error:
@@ -373,4 +406,4 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
 if __name__ == '__main__':
     main()
 
-__all__ = ['GraphError', 'main', 'run_graph']
+__all__ = ['GraphError', 'GraphOptions', 'main', 'run_graph']
