@@ -33,6 +33,7 @@ import numpy as np
 from . import paper
 from ..physics.bridge import bridge_preset
 from ..physics.dampers import equivalent_viscous_coefficient, participation_matrix
+from ..physics.modal import PAPER_INCLUDES_DAMPER_STIFFNESS
 from ..physics.scenario import CONVENTIONS, paper_retrofit, paper_scenario, PAPER_DAMPERS
 from ..physics.solver import batch_peaks, passage_peaks
 from ..physics.trains import hslm_a
@@ -94,7 +95,8 @@ def _label(bridge_name: str) -> str:
 
 
 def _system(bridge_name: str, with_dampers: bool, convention: str, n_modes: int = 1,
-            include_damper_stiffness: bool = False, n_dampers: Optional[int] = None,
+            include_damper_stiffness: bool = PAPER_INCLUDES_DAMPER_STIFFNESS,
+            n_dampers: Optional[int] = None,
             shear_area_m2: Optional[float] = None):
     return paper_scenario(bridge_name, with_dampers, convention, n_modes,
                           include_damper_stiffness, n_dampers, shear_area_m2).modal_system()

@@ -133,8 +133,11 @@ class Linearisation:
             raise ValueError(f'imposed_total_damping_ratio must be in (0, 1), got {xi!r}')
 
 
-# The paper's own bridge 1 and bridge 2 without any damper stiffness, as its tables use them.
+# The one rule for include_damper_stiffness: a scenario a user describes (Linearisation(),
+# a scenario YAML) includes k_D, as Eq 4 does; the paper's presets (paper_scenario,
+# paper_linearisation, the reproduction of its tables) leave it out, as its Tables 4, 6-8 do.
 PAPER_TABLE_LINEARISATION = Linearisation(include_damper_stiffness=False)
+PAPER_INCLUDES_DAMPER_STIFFNESS = PAPER_TABLE_LINEARISATION.include_damper_stiffness
 
 
 @dataclass(frozen=True, eq=False)

@@ -23,7 +23,8 @@ from typing import Any, Mapping, Optional
 from .bridge import Bridge, bridge_preset, BRIDGE_PRESETS
 from .dampers import symmetric_retrofit, VedMaterial, VedRetrofit
 from .fractional import fractional_system
-from .modal import build_modal_system, calibration_scale, Linearisation, ModalSystem
+from .modal import (build_modal_system, calibration_scale, Linearisation, ModalSystem,
+                    PAPER_INCLUDES_DAMPER_STIFFNESS)
 from .plausibility import N_MODES, short, SPAN_M
 from .yamlio import check_keys, load_yaml
 
@@ -68,7 +69,8 @@ def paper_retrofit(bridge_name: str, n_dampers: Optional[int] = None,
 
 
 def paper_linearisation(bridge_name: str, convention: str = 'consistent',
-                        include_damper_stiffness: bool = False) -> Linearisation:
+                        include_damper_stiffness: bool = PAPER_INCLUDES_DAMPER_STIFFNESS
+                        ) -> Linearisation:
     """
     Damper linearisation of a paper bridge under one of :data:`CONVENTIONS`.
 
@@ -131,7 +133,8 @@ class Scenario:
 
 
 def paper_scenario(bridge_name: str, with_dampers: bool = True, convention: str = 'paper',
-                   n_modes: int = 1, include_damper_stiffness: bool = False,
+                   n_modes: int = 1,
+                   include_damper_stiffness: bool = PAPER_INCLUDES_DAMPER_STIFFNESS,
                    n_dampers: Optional[int] = None,
                    shear_area_m2: Optional[float] = None) -> Scenario:
     """
@@ -217,7 +220,8 @@ def scenario_from_mapping(data: Mapping[str, Any], source: str = 'scenario') -> 
     if convention not in CONVENTIONS:
         raise ValueError(f'{source}: solver.convention must be one of {CONVENTIONS}, '
                          f'got {short(convention)}')
-    stiffness = _bool(solver.get('include_damper_stiffness', True),
+    stiffness = _bool(solver.get('include_damper_stiffness',
+                                 Linearisation().include_damper_stiffness),
                       'solver.include_damper_stiffness', source)
     storage = _bool(solver.get('include_fractional_storage', False),
                     'solver.include_fractional_storage', source)
