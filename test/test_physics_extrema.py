@@ -4,7 +4,9 @@ import numpy as np
 import pytest
 
 from ved_bridge_sim.physics import extrema, scenario, solver
-from ved_bridge_sim.physics.trains import hslm_a_trains
+from ved_bridge_sim.physics.bridge import bridge_preset
+from ved_bridge_sim.physics.modal import build_modal_system
+from ved_bridge_sim.physics.trains import hslm_a, hslm_a_trains
 from ved_bridge_sim.physics.units import KMH_PER_M_PER_S
 
 
@@ -122,3 +124,82 @@ def test_cache_sized_batches_give_the_same_envelope(monkeypatch):
     for name in solver.Peaks.__annotations__:
         np.testing.assert_allclose(getattr(chunked, name), getattr(whole, name), rtol=1e-9,
                                    atol=1e-12, err_msg=name)
+
+
+def test_sweep_batch_keeps_the_early_peak_of_a_well_damped_bridge_2():
+    # issue 10: bridge 2 at 7.5 % damping (the paper's 2 % + 5.5 %), HSLM-A4 near 256 km/h.
+    # The true peak (1.24293 mm at 0.3254 s, inside a fast-term lobe where the forced term
+    # dominates) was lost by the batch, which reported 1.24146 mm at 5.40 s (0.12 % low):
+    # Newton from the lobe's crest had not converged and the remainder zone was unsound.
+    system = build_modal_system(bridge_preset('paper_bridge_2').with_damping_ratio(0.075))
+    a4 = hslm_a('A4')
+    speeds_kmh = np.linspace(250.0, 262.0, 81)                   # 256.0 km/h is speeds[40]
+    assert speeds_kmh.size >= extrema.LOBE_MIN_CASES
+    batch = solver.batch_peaks(system, [a4], speeds_kmh / KMH_PER_M_PER_S)
+    for j in (0, 20, 40, 60, 80):
+        one = solver.passage_peaks(system, a4, speeds_kmh[j] / KMH_PER_M_PER_S)
+        assert batch.peak_displacement_m[0, j] == pytest.approx(one.peak_displacement_m,
+                                                                rel=1e-12)
+        assert batch.peak_acceleration_m_per_s2[0, j] == pytest.approx(
+            one.peak_acceleration_m_per_s2, rel=1e-12)
+    # dense evaluation of the exact response around the early peak (1 MHz)
+    dense = solver.time_history(system, a4, 256.0 / KMH_PER_M_PER_S,
+                                times_s=np.arange(0.30, 0.35, 1e-6))
+    dense_peak = np.abs(dense.displacement_m).max()
+    assert dense_peak == pytest.approx(1.242935e-3, rel=1e-6)
+    assert batch.peak_displacement_m[0, 40] >= dense_peak * (1.0 - 1e-12)
+    assert batch.peak_displacement_m[0, 40] <= dense_peak * (1.0 + 1e-9)
+    assert batch.time_of_peak_displacement_s[0, 40] == pytest.approx(0.32537, abs=1e-5)
+
+
+def cubic(slope, curvature, third, s):
+    """p(s) = slope s + curvature s^2 / 2 + third s^3 / 6."""
+    return s * (slope + s * (curvature / 2.0 + s * third / 6.0))
+
+
+def test_radius_keeps_the_cubic_below_its_slack():
+    # the bug's cubic (Newton stopped at y' > 0 on a lobe the slow term dominates): no real
+    # root, and the old radius (0.05 s) let p reach 2e-3 against a slack of 5e-5
+    slope, curvature, third, slack = 1.16075e-3, -9.219195e-2, 97.20377, 6.575e-5
+    u = extrema._radius(np.array([slope]), np.array([curvature]), np.array([third]),
+                        np.array([slack]))[0]
+    s = np.linspace(0.0, u, 100001)
+    assert 0.0 < u and cubic(slope, curvature, third, s).max() <= slack * (1.0 + 1e-12)
+    assert cubic(slope, curvature, third, 0.05) > 10.0 * slack
+    rng = np.random.default_rng(7)
+    n = 5000
+    scale = 10.0 ** rng.uniform(-3.0, 3.0, n)                   # s ~ 1 / scale
+    slope = rng.normal(size=n) * scale
+    curvature = rng.normal(size=n) * scale**2
+    third = np.abs(rng.normal(size=n)) * scale**3
+    slack = np.abs(rng.normal(size=n)) * rng.choice([0.0, 1e-3, 1.0], n)
+    u = extrema._radius(slope, curvature, third, slack)
+    assert np.all(u >= 0.0)
+    s = np.minimum(u, 100.0 / scale)[:, None] * np.linspace(0.0, 1.0, 1001)[None, :]
+    p = cubic(slope[:, None], curvature[:, None], third[:, None], s)
+    tiny = 1e-12 * (np.abs(slope[:, None] * s) + np.abs(curvature[:, None]) * s**2
+                    + third[:, None] * s**3)                   # rounding of p itself
+    assert np.all(p <= slack[:, None] + tiny)
+    assert np.mean(u > 0.0) > 0.5                              # and it is not trivially 0
+
+
+def test_zone_is_a_proof_on_two_term_responses():
+    # from random points of random two-term responses: |y| <= limit on the whole zone
+    rng = np.random.default_rng(11)
+    n = 2000
+    mu = np.stack([-rng.uniform(0.0, 15.0, n) + 1j * rng.uniform(10.0, 200.0, n),
+                   -rng.uniform(0.0, 1.0, n) * rng.choice([0.0, 1.0], n)
+                   + 1j * rng.uniform(0.0, 100.0, n)])
+    z = rng.normal(size=(2, n)) + 1j * rng.normal(size=(2, n))
+    z[0] *= rng.uniform(0.01, 1.0, n)
+    reach = np.pi / mu[0].imag
+    y, slope, curvature = extrema._derivatives(z, mu)
+    third = (np.abs(z) * np.abs(mu) ** 3).sum(axis=0)           # Re mu <= 0: for s >= 0
+    limit = np.abs(y) * rng.uniform(1.0, 1.3, n)
+    margin = 1e-12 * np.abs(z).sum(axis=0)
+    u = extrema._zone(y, slope, curvature, third, limit, margin, 1.0, reach)
+    assert np.all((u >= 0.0) & (u <= reach))
+    s = u[:, None] * np.linspace(0.0, 1.0, 1001)[None, :]
+    dense = np.abs((z[:, :, None] * np.exp(mu[:, :, None] * s[None])).real.sum(axis=0))
+    assert np.all(dense <= limit[:, None])
+    assert np.mean(u > 0.1 * reach) > 0.3

@@ -16,9 +16,14 @@ to each other and to dense sampling):
   keeps one sign and peaks at its damped crest, while the slower term's range on the lobe
   follows from its phase interval, which bounds each lobe closely. A first pass over the two
   most promising segments of each case lifts the lower bound; then the lobes still above it
-  are refined by Newton on y' = 0 from their crests, and each result is certified by a
-  Taylor bound (with the Lagrange remainder) that proves nothing higher lies in the lobe; the
-  rare piece it leaves is sampled.
+  are refined by Newton on y' = 0 from their crests. Newton is only a way to a good value:
+  the proof is a Taylor bound with the Lagrange remainder (|y'''| <= sum |c_j| |mu_j|^3)
+  around wherever it stopped, which excludes a zone of the lobe only where that cubic bound
+  stays below the best value, then the same from the ends of what is left, then the lobe
+  bound again; every piece still not ruled out goes to the sampling method. Every bound that
+  prunes carries a rounding margin (ROUNDING_MARGIN of sum |c_j|), and nothing is pruned
+  that could exceed the best value found by more than RELATIVE_TOLERANCE: every interval the
+  lobe method excludes is proven, and what it cannot exclude is left to the sampling method.
 * **Sampling**, for any number of exponentials (several modes, the fractional model's
   diffusive terms) and for small batches (one passage): segments whose rigorous bound cannot
   beat the best value are skipped, the others are sampled at SAMPLES_PER_PERIOD points per
@@ -40,6 +45,9 @@ FIRST_PASS_SEGMENTS = 2
 PIECE_SAMPLES = 8
 NEWTON_PHASE_TOLERANCE = 1e-9  # [rad] of the fast term: Newton stops below this step
 RELATIVE_TOLERANCE = 1e-12     # bounds within this of the best value found are not pursued
+# every bound that prunes is raised by this fraction of the segment's sum |c_j| (>= |y|): the
+# rounding of the bounds and of the values they are compared with is about 1e-15 of it
+ROUNDING_MARGIN = 1e-12
 LOBE_MIN_CASES = 80            # below this many cases sampling costs less (bench/bench_envelope)
 
 
@@ -140,6 +148,7 @@ def _lobe_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDArra
     bound *= square
     bound += np.maximum(ends[0], ends[1])
     np.minimum(bound, size_fast + size_slow, out=bound)   # zero-length: at most the ends
+    bound += ROUNDING_MARGIN * (size_fast + size_slow)
     # first pass: the segments of each case with the largest bound usually hold the peak, and
     # their crests lift the lower bound before the whole record is searched
     ranked = bound.copy()
@@ -209,6 +218,7 @@ class _TwoTerms:
         self.c_slow = c_slow.reshape(-1)
         self.size_fast = np.abs(self.c_fast)
         self.size_slow = np.abs(self.c_slow)
+        self.margin = ROUNDING_MARGIN * (self.size_fast + self.size_slow)
         self.mu_fast, self.mu_slow = _per_case(mu_fast), _per_case(mu_slow)
         self.omega, self.sigma = _per_case(mu_fast.imag), _per_case(np.abs(mu_fast.real))
         self.delta = _per_case(np.arctan2(np.abs(mu_fast.real), mu_fast.imag))
@@ -230,7 +240,7 @@ class _TwoTerms:
         size = self.size_fast[flat]
         sigma = self.sigma(case)
         # |y| <= |c_fast| exp(-sigma tau) + |c_slow|: lobes starting after `reach` cannot win
-        slack = best[case] - self.size_slow[flat]
+        slack = best[case] - self.size_slow[flat] - self.margin[flat]
         with np.errstate(divide='ignore', invalid='ignore'):
             reach = np.where((slack > 0.0) & (sigma > 0.0), np.log(size / slack) / sigma, np.inf)
         reach = np.clip(np.nan_to_num(reach, nan=np.inf), -1.0, length)
@@ -263,7 +273,7 @@ class _TwoTerms:
         it falls inside, else the larger end), with the sign (-1)^k; the slow term between the
         extremes of its cosine over its phase interval. That last, signed step is only taken
         where |fast| + |c_slow| exceeds ``limit``. ``theta`` and ``edge`` (|cos| factors at the
-        ends) may be given when known.
+        ends) may be given when known. The bound includes the rounding margin.
         """
         case, flat, k, lo, hi = lobe.case, lobe.flat, lobe.k, lobe.lo, lobe.hi
         omega, sigma, delta = self.omega(case), self.sigma(case), self.delta(case)
@@ -277,7 +287,8 @@ class _TwoTerms:
         fast = self.size_fast[flat] * np.where(
             inside, np.exp(-sigma * np.clip(crest, lo, hi)) * np.cos(delta), edge)
         size = self.size_slow[flat]
-        upper = fast + size
+        margin = self.margin[flat]
+        upper = fast + size + margin
         near = np.flatnonzero(upper > limit)
         flat, k, lo, hi, fast, size = (a[near] for a in (flat, k, lo, hi, fast, size))
         mu_slow = self.mu_slow(case[near])
@@ -289,9 +300,9 @@ class _TwoTerms:
             decay_lo, decay_hi = np.exp(mu_slow.real * lo), np.exp(mu_slow.real * hi)
             slow_top = size * top * np.where(top >= 0.0, decay_lo, decay_hi)
             slow_bottom = size * bottom * np.where(bottom <= 0.0, decay_lo, decay_hi)
-        upper[near] = np.where((k & 1) == 0,
-                               np.maximum(np.abs(slow_top + fast), np.abs(slow_bottom)),
-                               np.maximum(np.abs(slow_bottom - fast), np.abs(slow_top)))
+        upper[near] = margin[near] + np.where(
+            (k & 1) == 0, np.maximum(np.abs(slow_top + fast), np.abs(slow_bottom)),
+            np.maximum(np.abs(slow_bottom - fast), np.abs(slow_top)))
         return upper
 
     def crests(self, lobe: _Lobes, best: NDArray, best_time: NDArray) -> tuple:
@@ -317,11 +328,13 @@ class _TwoTerms:
 
         The proof: with Y = sign(y) y at the Newton point, Taylor with the Lagrange remainder
         gives Y(tau + s) - Y <= Y' s + Y'' s^2 / 2 + M3 |s|^3 / 6, M3 = sum |z_j| |mu_j|^3 >=
-        |y'''| on the lobe (Re mu <= 0); where that cubic stays <= 0 and
+        |y'''| on the lobe (Re mu <= 0); where that cubic stays <= best - Y and
         |y'| |s| + |y''| s^2 / 2 + M3 |s|^3 / 6 <= Y + best (y cannot reach -best either),
-        nothing beats the Newton value. What is left of the lobe on either side is settled the
-        same way from its own ends, then gets the lobe bound again, and the rare piece still
-        above best is sampled.
+        nothing beats best (:func:`_zone`, :func:`_radius`). Newton need not have converged:
+        the zone is proven from wherever it stopped and is only smaller when it did not. What
+        is left of the lobe on either side is settled the same way from its own ends (their
+        exact values lift best first), then gets the lobe bound again, and every piece still
+        above best goes to the sampling method. Nothing is excluded on any other ground.
         """
         if lobe.flat.size == 0:
             return
@@ -352,8 +365,9 @@ class _TwoTerms:
         _raise_best(best, best_time, case, top, self.starts[lobe.flat] + top_tau)
         third = (np.abs(z) * np.exp(m.real * lobe.lo) * np.abs(m) ** 3).sum(axis=0)
         limit = best[case] * (1.0 + RELATIVE_TOLERANCE)
-        right = _zone(y, slope, curvature, third, limit, 1.0, lobe.hi - tau)
-        left = _zone(y, slope, curvature, third, limit, -1.0, tau - lobe.lo)
+        margin = self.margin[lobe.flat]
+        right = _zone(y, slope, curvature, third, limit, margin, 1.0, lobe.hi - tau)
+        left = _zone(y, slope, curvature, third, limit, margin, -1.0, tau - lobe.lo)
         # what the Newton point leaves: [lo, tau - left] and [tau + right, hi], each settled
         # from its own ends where it can be
         lo = np.concatenate([lobe.lo, tau + right])
@@ -367,10 +381,16 @@ class _TwoTerms:
         case = pieces.case
         z = np.stack([self.c_fast[pieces.flat], self.c_slow[pieces.flat]])
         m = self.exponents(case)
+        at_lo = _derivatives(z * np.exp(m * pieces.lo), m)
+        at_hi = _derivatives(z * np.exp(m * pieces.hi), m)
+        start = self.starts[pieces.flat]
+        _raise_best(best, best_time, case, np.abs(at_lo[0]), start + pieces.lo)
+        _raise_best(best, best_time, case, np.abs(at_hi[0]), start + pieces.hi)
         limit = best[case] * (1.0 + RELATIVE_TOLERANCE)
         length = pieces.hi - pieces.lo
-        from_lo = _zone(*_derivatives(z * np.exp(m * pieces.lo), m), third, limit, 1.0, length)
-        from_hi = _zone(*_derivatives(z * np.exp(m * pieces.hi), m), third, limit, -1.0, length)
+        margin = self.margin[pieces.flat]
+        from_lo = _zone(*at_lo, third, limit, margin, 1.0, length)
+        from_hi = _zone(*at_hi, third, limit, margin, -1.0, length)
         pieces.lo = pieces.lo + from_lo
         pieces.hi = pieces.hi - from_hi
         rest = pieces.keep(pieces.lo < pieces.hi)
@@ -387,7 +407,7 @@ class _TwoTerms:
 
 
 def _zone(y: NDArray, slope: NDArray, curvature: NDArray, third: NDArray, limit: NDArray,
-          direction: float, reach: NDArray) -> NDArray:
+          margin: NDArray, direction: float, reach: NDArray) -> NDArray:
     """
     How far from a point, in ``direction`` (+1 later, -1 earlier) and at most ``reach`` [s],
     |y| provably stays <= limit, from y, y', y'' there and ``third`` >= |y'''| around it.
@@ -395,40 +415,57 @@ def _zone(y: NDArray, slope: NDArray, curvature: NDArray, third: NDArray, limit:
     With Y = sign(y) y, Taylor with the Lagrange remainder gives
     Y(tau + d s) - Y <= d Y' s + Y'' s^2 / 2 + third s^3 / 6 (kept <= limit - |y| by
     :func:`_radius`), and -Y(tau + d s) <= -Y + |y'| s + |y''| s^2 / 2 + third s^3 / 6, which
-    grows with s: checked at the radius, else kept <= limit term by term.
+    grows with s: checked at the radius, else kept <= limit term by term. ``margin`` [same
+    unit as y] is taken off both sides for the rounding of y, y', y'' and of the comparison;
+    a point already above limit - margin gets no zone.
     """
     sign = np.where(y >= 0.0, 1.0, -1.0)
     value = np.abs(y)
-    room = value + limit
+    room = value + limit - margin
     radius = np.minimum(
-        _radius(direction * sign * slope, sign * curvature, third, limit - value), reach)
+        _radius(direction * sign * slope, sign * curvature, third, limit - margin - value),
+        reach)
     swing = radius * (np.abs(slope) + radius * (np.abs(curvature) / 2.0 + radius * third / 6.0))
-    with np.errstate(divide='ignore', invalid='ignore'):
+    with np.errstate(divide='ignore', invalid='ignore', over='ignore'):
         other = np.minimum.reduce([room / (3.0 * np.abs(slope)),
                                    np.sqrt(2.0 * room / (3.0 * np.abs(curvature))),
                                    np.cbrt(2.0 * room / third)])
     other = np.nan_to_num(other, nan=0.0)
-    return np.where(swing <= room, radius, np.minimum(radius, other))
+    return np.maximum(np.where(swing <= room, radius, np.minimum(radius, other)), 0.0)
 
 
 def _radius(slope: NDArray, curvature: NDArray, third: NDArray, slack: NDArray) -> NDArray:
     """
     A u >= 0 with p(s) = slope s + curvature s^2 / 2 + third s^3 / 6 <= slack on [0, u].
 
-    p(s) = s q(s) with q(s) = third s^2 / 6 + curvature s / 2 + slope. slope <= 0: p <= 0 up
-    to the positive root of q. slope > 0 (a Newton residual): p > 0 only below the smaller
-    root s1, where p <= slope s1; if that is within slack, p <= slack up to the larger root.
+    third >= 0; u = 0 where slack < 0. p(s) = s q(s), q(s) = a s^2 + b s + c with
+    a = third / 6, b = curvature / 2, c = slope (q convex). Each candidate below is proven on
+    its own and the largest is taken:
+
+    * c <= 0: q <= 0, so p <= 0 <= slack, up to the positive root s2 of q;
+    * c > 0: a s^2 + b s <= 0 for s <= -b / a (b < 0), so p(s) <= c s <= slack up to
+      min(slack / c, -b / a); when q has real roots 0 < s1 <= s2 (b < 0, b^2 >= 4 a c) and
+      c s1 <= slack, p <= c s1 on [0, s1] (s1 <= -b / (2 a)) and p <= 0 on [s1, s2]: up to s2;
+    * always: each positive term of p kept <= slack / 3.
     """
     a, b, c = third / 6.0, curvature / 2.0, slope
+    slack = np.maximum(slack, 0.0)
     disc = b * b - 4.0 * a * c
     root = np.sqrt(np.maximum(disc, 0.0))
-    with np.errstate(divide='ignore', invalid='ignore'):
-        upper = np.where(b < 0.0, (root - b) / (2.0 * a), -2.0 * c / (b + root))
-        lower = np.where(b < 0.0, 2.0 * c / (root - b), 0.0)
-        radius = np.where(c <= 0.0, upper,
-                          np.where((disc >= 0.0) & (b < 0.0) & (c * lower <= slack), upper,
-                                   np.minimum(np.maximum(slack, 0.0) / c, lower)))
-    return np.nan_to_num(radius, nan=0.0, posinf=0.0)
+    with np.errstate(divide='ignore', invalid='ignore', over='ignore'):
+        # the larger root of q, and the smaller one where both are positive (c > 0, b < 0)
+        s2 = np.where(b < 0.0, (root - b) / (2.0 * a), -2.0 * c / (b + root))
+        s1 = 2.0 * c / (root - b)
+        linear = np.minimum(slack / c, np.where(b < 0.0, -b / a, 0.0))
+        two_roots = (disc >= 0.0) & (b < 0.0) & (c * s1 <= slack)
+        rising = np.where(two_roots, np.maximum(s2, linear), linear)
+        terms = np.minimum.reduce([slack / (3.0 * np.abs(c)),
+                                   np.sqrt(slack / (3.0 * np.maximum(b, 0.0))),
+                                   np.cbrt(slack / (3.0 * a))])
+        radius = np.where(c <= 0.0, s2, rising)
+    radius = np.nan_to_num(radius, nan=0.0, posinf=np.inf, neginf=0.0)
+    terms = np.nan_to_num(terms, nan=0.0, posinf=np.inf, neginf=0.0)
+    return np.maximum(np.maximum(radius, terms), 0.0)
 
 
 def _envelope_bound(coef: NDArray, mu: NDArray, durations: NDArray) -> NDArray:
