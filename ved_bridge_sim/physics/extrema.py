@@ -47,7 +47,7 @@ NEWTON_PHASE_TOLERANCE = 1e-9  # [rad] of the fast term: Newton stops below this
 RELATIVE_TOLERANCE = 1e-12     # bounds within this of the best value found are not pursued
 # every bound that prunes is raised by this fraction of the segment's sum |c_j| (>= |y|): the
 # rounding of the bounds and of the values they are compared with is about 1e-15 of it
-ROUNDING_MARGIN = 1e-12
+ROUNDING_MARGIN = 1e-14
 LOBE_MIN_CASES = 80            # below this many cases sampling costs less (bench/bench_envelope)
 
 
@@ -132,8 +132,13 @@ def _derivatives(z: NDArray, mu: NDArray) -> tuple[NDArray, NDArray, NDArray]:
 
 
 def _lobe_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDArray,
-                  ) -> tuple[NDArray, NDArray]:
-    """The lobe method for two exponentials (see the module docstring)."""
+                  tally: Optional[dict] = None) -> tuple[NDArray, NDArray]:
+    """
+    The lobe method for two exponentials (see the module docstring).
+
+    ``tally``, when given, counts into 'lobes refined', 'pieces sampled' (the pieces no proof
+    settled, handed to the sampling method) and 'cases sampled' (cases with such a piece).
+    """
     best, best_time, ends = _start_values(coef, mu, starts, durations)
     terms = _TwoTerms(coef, mu, starts, durations)
     # |y| <= sum |c_j| (Re mu <= 0), and |y| <= max(|y(0)|, |y(d)|) + M2 d^2 / 8 (linear
@@ -159,7 +164,7 @@ def _lobe_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDArra
     if tops:
         terms.crests(terms.lobes(np.concatenate(tops), best), best, best_time)
     flat = np.flatnonzero(bound > best[:, None] * (1.0 + RELATIVE_TOLERANCE))
-    terms.refine(terms.lobes(flat, best), best, best_time)
+    terms.refine(terms.lobes(flat, best), best, best_time, tally)
     return best, best_time
 
 
@@ -322,7 +327,8 @@ class _TwoTerms:
         _raise_best(best, best_time, case, np.abs(y), self.starts[lobe.flat] + tau)
         return case, z, m, tau, y, slope, curvature
 
-    def refine(self, lobe: _Lobes, best: NDArray, best_time: NDArray) -> None:
+    def refine(self, lobe: _Lobes, best: NDArray, best_time: NDArray,
+               tally: Optional[dict] = None) -> None:
         """
         Newton on y' = 0 from each lobe's damped crest, then a proof per lobe.
 
@@ -336,6 +342,10 @@ class _TwoTerms:
         exact values lift best first), then gets the lobe bound again, and every piece still
         above best goes to the sampling method. Nothing is excluded on any other ground.
         """
+        tally = {} if tally is None else tally
+        for key in ('lobes refined', 'pieces sampled', 'cases sampled'):
+            tally.setdefault(key, 0)
+        tally['lobes refined'] += lobe.flat.size
         if lobe.flat.size == 0:
             return
         case, z, m, tau, y, slope, curvature = self.crests(lobe, best, best_time)
@@ -398,6 +408,8 @@ class _TwoTerms:
         rest = rest.keep(self.bound(rest, limit) > limit)
         if rest.flat.size == 0:
             return
+        tally['pieces sampled'] += rest.flat.size
+        tally['cases sampled'] += np.unique(rest.case).size
         case = rest.case
         m = self.exponents(case)
         z = np.stack([self.c_fast[rest.flat], self.c_slow[rest.flat]]) * np.exp(m * rest.lo)
