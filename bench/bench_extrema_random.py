@@ -60,11 +60,12 @@ def main():
     low = {'displacement': -0.0, 'acceleration': -0.0}
     high = {'displacement': 0.0, 'acceleration': 0.0}
     lower_cases = 0
+    worst_case = {}
     state_s = lobe_s = sampled_s = 0.0
     done = 0
     next_report = args.report_every
     start_all = time.perf_counter()
-    for _ in range(n_batches):
+    for batch in range(n_batches):
         system = random_deck(rng)
         trains = [random_train(rng) for _ in range(args.trains)]
         speeds = random_speeds_m_per_s(rng, args.speeds)
@@ -80,6 +81,11 @@ def main():
             sampled, _ = extrema._sampled_extrema(coef, mu, starts, durations)
             sampled_s += time.perf_counter() - start
             rel = (lobe - sampled) / sampled
+            for side, k in (('low', int(np.argmin(rel))), ('high', int(np.argmax(rel)))):
+                key = (name, side)
+                if key not in worst_case or abs(rel[k]) > abs(worst_case[key][0]):
+                    worst_case[key] = (float(rel[k]), batch, system, trains[k // args.speeds],
+                                       float(speeds[k % args.speeds]))
             low[name] = min(low[name], float(rel.min()))
             high[name] = max(high[name], float(rel.max()))
             lower |= rel < -1e-9
@@ -96,6 +102,11 @@ def main():
     for name in low:
         print(f'  {name:<13} (lobe - sampling) / sampling in [{low[name]:.2e}, '
               f'{high[name]:.2e}]')
+    for (name, side), (rel, batch, system, train, speed) in sorted(worst_case.items()):
+        bridge = system.bridge
+        print(f'    {name} {side}est {rel:.2e}: deck {batch} (span {bridge.span_m:.2f} m, '
+              f'{system.first_frequency_hz:.2f} Hz, damping {bridge.damping_ratio:.4f}), '
+              f'{train.n_axles} axles, {speed * 3.6:.1f} km/h')
     print(f'  cases where the lobe method is lower than sampling by > 1e-9: {lower_cases}')
     print(f'  lobes refined {tally.get("lobes refined", 0)}, pieces no proof settled '
           f'(sampled) {tally.get("pieces sampled", 0)} in {tally.get("cases sampled", 0)} '

@@ -20,10 +20,12 @@ to each other and to dense sampling):
   the proof is a Taylor bound with the Lagrange remainder (|y'''| <= sum |c_j| |mu_j|^3)
   around wherever it stopped, which excludes a zone of the lobe only where that cubic bound
   stays below the best value, then the same from the ends of what is left, then the lobe
-  bound again; every piece still not ruled out goes to the sampling method. Every bound that
-  prunes carries a rounding margin (ROUNDING_MARGIN of sum |c_j|), and nothing is pruned
-  that could exceed the best value found by more than RELATIVE_TOLERANCE: every interval the
-  lobe method excludes is proven, and what it cannot exclude is left to the sampling method.
+  bound again; a piece still not ruled out is split where Newton from its middle stops and
+  settled the same way, for up to SETTLE_ROUNDS rounds, and only then goes to the sampling
+  method (bench/bench_extrema_random.py counts such pieces). Every bound that prunes carries
+  a rounding margin (ROUNDING_MARGIN of sum |c_j|), and nothing is pruned that could exceed
+  the best value found by more than RELATIVE_TOLERANCE: every interval the lobe method
+  excludes is proven, and what it cannot exclude is left to the sampling method.
 * **Sampling**, for any number of exponentials (several modes, the fractional model's
   diffusive terms) and for small batches (one passage): segments whose rigorous bound cannot
   beat the best value are skipped, the others are sampled at SAMPLES_PER_PERIOD points per
@@ -48,6 +50,7 @@ RELATIVE_TOLERANCE = 1e-12     # bounds within this of the best value found are 
 # every bound that prunes is raised by this fraction of the segment's sum |c_j| (>= |y|): the
 # rounding of the bounds and of the values they are compared with is about 1e-15 of it
 ROUNDING_MARGIN = 1e-14
+SETTLE_ROUNDS = 6              # rounds of splitting before a piece goes to the sampling method
 LOBE_MIN_CASES = 80            # below this many cases sampling costs less (bench/bench_envelope)
 
 
@@ -338,9 +341,8 @@ class _TwoTerms:
         |y'| |s| + |y''| s^2 / 2 + M3 |s|^3 / 6 <= Y + best (y cannot reach -best either),
         nothing beats best (:func:`_zone`, :func:`_radius`). Newton need not have converged:
         the zone is proven from wherever it stopped and is only smaller when it did not. What
-        is left of the lobe on either side is settled the same way from its own ends (their
-        exact values lift best first), then gets the lobe bound again, and every piece still
-        above best goes to the sampling method. Nothing is excluded on any other ground.
+        is left of the lobe on either side goes to :meth:`settle`. Nothing is excluded on any
+        other ground.
         """
         tally = {} if tally is None else tally
         for key in ('lobes refined', 'pieces sampled', 'cases sampled'):
@@ -378,44 +380,76 @@ class _TwoTerms:
         margin = self.margin[lobe.flat]
         right = _zone(y, slope, curvature, third, limit, margin, 1.0, lobe.hi - tau)
         left = _zone(y, slope, curvature, third, limit, margin, -1.0, tau - lobe.lo)
-        # what the Newton point leaves: [lo, tau - left] and [tau + right, hi], each settled
-        # from its own ends where it can be
+        # what the Newton point leaves: [lo, tau - left] and [tau + right, hi]
         lo = np.concatenate([lobe.lo, tau + right])
         hi = np.concatenate([tau - left, lobe.hi])
         pieces = _Lobes(np.tile(lobe.case, 2), np.tile(lobe.flat, 2), np.tile(lobe.k, 2), lo, hi,
                         np.tile(lobe.upper, 2))
         third = np.tile(third, 2)[lo < hi]      # the lobe's bound of |y^(3)| holds on its pieces
-        pieces = pieces.keep(lo < hi)
+        self.settle(pieces.keep(lo < hi), third, best, best_time, tally)
+
+    def settle(self, pieces: _Lobes, third: NDArray, best: NDArray, best_time: NDArray,
+               tally: dict) -> None:
+        """
+        Prove what pieces of lobes can hold, splitting them where the proof does not close.
+
+        Each round: the exact values at both ends of every piece lift best, the zones of
+        :func:`_zone` from both ends are cut off, and the lobe bound drops what can no longer
+        beat best; every piece still left is split at the point Newton reaches from its middle
+        (whose values lift best too), so that the next round proves zones from it. After
+        SETTLE_ROUNDS rounds whatever is still left goes to the sampling method.
+        """
+        for settle_round in range(SETTLE_ROUNDS + 1):
+            if pieces.flat.size == 0:
+                return
+            case = pieces.case
+            z = np.stack([self.c_fast[pieces.flat], self.c_slow[pieces.flat]])
+            m = self.exponents(case)
+            at_lo = _derivatives(z * np.exp(m * pieces.lo), m)
+            at_hi = _derivatives(z * np.exp(m * pieces.hi), m)
+            start = self.starts[pieces.flat]
+            _raise_best(best, best_time, case, np.abs(at_lo[0]), start + pieces.lo)
+            _raise_best(best, best_time, case, np.abs(at_hi[0]), start + pieces.hi)
+            limit = best[case] * (1.0 + RELATIVE_TOLERANCE)
+            length = pieces.hi - pieces.lo
+            margin = self.margin[pieces.flat]
+            pieces.lo = pieces.lo + _zone(*at_lo, third, limit, margin, 1.0, length)
+            pieces.hi = pieces.hi - _zone(*at_hi, third, limit, margin, -1.0, length)
+            left = pieces.lo < pieces.hi
+            pieces, third = pieces.keep(left), third[left]
+            limit = best[pieces.case] * (1.0 + RELATIVE_TOLERANCE)
+            left = self.bound(pieces, limit) > limit
+            pieces, third = pieces.keep(left), third[left]
+            if pieces.flat.size == 0 or settle_round == SETTLE_ROUNDS:
+                break
+            case = pieces.case
+            z = np.stack([self.c_fast[pieces.flat], self.c_slow[pieces.flat]])
+            m = self.exponents(case)
+            tau = 0.5 * (pieces.lo + pieces.hi)
+            for _ in range(NEWTON_ITERATIONS):
+                y, slope, curvature = _derivatives(z * np.exp(m * tau), m)
+                _raise_best(best, best_time, case, np.abs(y), self.starts[pieces.flat] + tau)
+                with np.errstate(divide='ignore', invalid='ignore'):
+                    step = slope / curvature
+                tau = np.clip(np.where(np.isfinite(step), tau - step, tau), pieces.lo, pieces.hi)
+            # a split at an end would leave the piece whole: split in the middle then
+            inner = (tau > pieces.lo) & (tau < pieces.hi)
+            tau = np.where(inner, tau, 0.5 * (pieces.lo + pieces.hi))
+            lo = np.concatenate([pieces.lo, tau])
+            hi = np.concatenate([tau, pieces.hi])
+            pieces = _Lobes(np.tile(pieces.case, 2), np.tile(pieces.flat, 2),
+                            np.tile(pieces.k, 2), lo, hi, np.tile(pieces.upper, 2))
+            third = np.tile(third, 2)
         if pieces.flat.size == 0:
             return
+        tally['pieces sampled'] += pieces.flat.size
+        tally['cases sampled'] += np.unique(pieces.case).size
         case = pieces.case
-        z = np.stack([self.c_fast[pieces.flat], self.c_slow[pieces.flat]])
         m = self.exponents(case)
-        at_lo = _derivatives(z * np.exp(m * pieces.lo), m)
-        at_hi = _derivatives(z * np.exp(m * pieces.hi), m)
-        start = self.starts[pieces.flat]
-        _raise_best(best, best_time, case, np.abs(at_lo[0]), start + pieces.lo)
-        _raise_best(best, best_time, case, np.abs(at_hi[0]), start + pieces.hi)
-        limit = best[case] * (1.0 + RELATIVE_TOLERANCE)
-        length = pieces.hi - pieces.lo
-        margin = self.margin[pieces.flat]
-        from_lo = _zone(*at_lo, third, limit, margin, 1.0, length)
-        from_hi = _zone(*at_hi, third, limit, margin, -1.0, length)
-        pieces.lo = pieces.lo + from_lo
-        pieces.hi = pieces.hi - from_hi
-        rest = pieces.keep(pieces.lo < pieces.hi)
-        limit = best[rest.case] * (1.0 + RELATIVE_TOLERANCE)
-        rest = rest.keep(self.bound(rest, limit) > limit)
-        if rest.flat.size == 0:
-            return
-        tally['pieces sampled'] += rest.flat.size
-        tally['cases sampled'] += np.unique(rest.case).size
-        case = rest.case
-        m = self.exponents(case)
-        z = np.stack([self.c_fast[rest.flat], self.c_slow[rest.flat]]) * np.exp(m * rest.lo)
-        peak, where = _sampled_extrema(z[:, :, None], m, rest.lo[:, None],
-                                       (rest.hi - rest.lo)[:, None])
-        _raise_best(best, best_time, case, peak, self.starts[rest.flat] + where)
+        z = np.stack([self.c_fast[pieces.flat], self.c_slow[pieces.flat]]) * np.exp(m * pieces.lo)
+        peak, where = _sampled_extrema(z[:, :, None], m, pieces.lo[:, None],
+                                       (pieces.hi - pieces.lo)[:, None])
+        _raise_best(best, best_time, case, peak, self.starts[pieces.flat] + where)
 
 
 def _zone(y: NDArray, slope: NDArray, curvature: NDArray, third: NDArray, limit: NDArray,
