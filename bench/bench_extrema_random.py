@@ -9,7 +9,8 @@ test/test_physics_extrema_random.py, in batches of --trains trains x --speeds sp
 then find the peaks of displacement and acceleration of every case from the same states.
 Prints the worst relative difference (lobe - sampling) / sampling each way, the cases where
 the lobe method is lower than the sampling method by more than 1e-9, the pieces the lobe
-certificate could not settle (handed to the sampling method) and the time per case of both.
+certificate could not settle (handed to the sampling method), the intervals between samples the
+sampling method proved and any it left open, and the time per case of both.
 
     .venv/bin/python bench/bench_extrema_random.py [--cases 1000000] [--seed 1]
 """
@@ -57,6 +58,7 @@ def main():
     n_batches = int(-(-int(args.cases) // per_batch))
     rng = np.random.default_rng(args.seed)
     tally = {}
+    proofs = {}
     low = {'displacement': -0.0, 'acceleration': -0.0}
     high = {'displacement': 0.0, 'acceleration': 0.0}
     lower_cases = 0
@@ -78,7 +80,7 @@ def main():
             lobe, _ = extrema._lobe_extrema(coef, mu, starts, durations, tally)
             lobe_s += time.perf_counter() - start
             start = time.perf_counter()
-            sampled, _ = extrema._sampled_extrema(coef, mu, starts, durations)
+            sampled, _ = extrema._sampled_extrema(coef, mu, starts, durations, proofs)
             sampled_s += time.perf_counter() - start
             rel = (lobe - sampled) / sampled
             for side, k in (('low', int(np.argmin(rel))), ('high', int(np.argmax(rel)))):
@@ -111,6 +113,8 @@ def main():
     print(f'  lobes refined {tally.get("lobes refined", 0)}, pieces no proof settled '
           f'(sampled) {tally.get("pieces sampled", 0)} in {tally.get("cases sampled", 0)} '
           f'case-quantities of {2 * done}')
+    print(f'  sampling method: {proofs.get("intervals proven", 0)} intervals between samples '
+          f'proven, {proofs.get("intervals open", 0)} left open')
     print(f'  per case (both quantities): lobe {lobe_s / done * 1e6:.1f} us, sampling '
           f'{sampled_s / done * 1e6:.1f} us (ratio {sampled_s / lobe_s:.2f}); event states '
           f'{state_s / done * 1e6:.1f} us; total {time.perf_counter() - start_all:.0f} s')

@@ -203,3 +203,25 @@ def test_zone_is_a_proof_on_two_term_responses():
     dense = np.abs((z[:, :, None] * np.exp(mu[:, :, None] * s[None])).real.sum(axis=0))
     assert np.all(dense <= limit[:, None])
     assert np.mean(u > 0.1 * reach) > 0.3
+
+
+def test_both_methods_find_a_flat_maximum_next_to_an_inflection():
+    # one segment of the 10^6-case random bench (seed 1, deck 5073: span 41.15 m, 2.32 Hz,
+    # 16.24 % damping, 27 axles at 316 km/h): |y| has a flat maximum at tau = 0.012281 s with
+    # y'' changing sign nearby; Newton from the best sample (tau = 0.0247 s, where y'' > 0)
+    # stopped at 0.01394 s and the sampling method reported 8.5e-7 too low
+    z = np.array([-0.0014424339871940567 + 0.0019995189049685012j,
+                  0.010080787018969249 - 0.0038080596939844974j])
+    mu = np.array([-2.3662747567637674 + 14.376731742411827j, 6.701595566147814j])
+    duration_s = 0.14800096750514768
+    tau = np.linspace(0.0, duration_s, 2000001)
+    dense = np.abs((z[:, None] * np.exp(mu[:, None] * tau)).real.sum(axis=0))
+    assert tau[np.argmax(dense)] == pytest.approx(0.0122807, abs=1e-6)
+    n = extrema.LOBE_MIN_CASES
+    for method, cases in ((extrema._sampled_extrema, 1), (extrema._lobe_extrema, n)):
+        peak, time = method(np.repeat(z[:, None, None], cases, axis=1),
+                            np.repeat(mu[:, None], cases, axis=1), np.zeros((cases, 1)),
+                            np.full((cases, 1), duration_s))
+        assert np.all(peak >= dense.max() * (1.0 - 1e-12))
+        assert np.all(peak <= dense.max() * (1.0 + 1e-12))
+        np.testing.assert_allclose(time, 0.0122807, atol=1e-6)

@@ -50,6 +50,8 @@ RELATIVE_TOLERANCE = 1e-12     # bounds within this of the best value found are 
 # every bound that prunes is raised by this fraction of the segment's sum |c_j| (>= |y|): the
 # rounding of the bounds and of the values they are compared with is about 1e-15 of it
 ROUNDING_MARGIN = 1e-14
+PROOF_ROUNDS = 40              # rounds of splitting of the sampling method's proof, and at
+PROOF_GROWTH = 16              # most this many times the intervals it started with
 SETTLE_ROUNDS = 6              # rounds of splitting before a piece goes to the sampling method
 LOBE_MIN_CASES = 80            # below this many cases sampling costs less (bench/bench_envelope)
 
@@ -536,7 +538,7 @@ def _envelope_bound(coef: NDArray, mu: NDArray, durations: NDArray) -> NDArray:
 
 
 def _sampled_extrema(c: NDArray, m: NDArray, starts: NDArray, durations: NDArray,
-                     ) -> tuple[NDArray, NDArray]:
+                     tally: Optional[dict] = None) -> tuple[NDArray, NDArray]:
     """
     The sampling method (see the module docstring); arguments as :func:`segment_extrema`.
 
@@ -545,13 +547,17 @@ def _sampled_extrema(c: NDArray, m: NDArray, starts: NDArray, durations: NDArray
     fastest exponential (in pieces of PIECE_SAMPLES samples, by the recurrence
     z(tau + h) = z(tau) exp(mu h)), and sampled maxima that the linear-interpolation error
     bound M2 h^2 / 8 leaves in the running are refined by Newton on y' = 0, clamped to their
-    piece so that corner maxima are kept.
+    piece so that corner maxima are kept. Newton only finds values: every pair of samples
+    whose bound still beats the best value at the end is then proven by
+    :func:`_prove_intervals`. ``tally``, when given, counts 'intervals proven' and
+    'intervals open' (left unproven after PROOF_ROUNDS rounds; none in the tests and benches).
     """
     n_j, n_k, n_e = c.shape
     rows = np.arange(n_k)
     best, best_time, _ = _start_values(c, m, starts, durations)
     amplitude = np.abs(c)                                        # (J, K, E)
     bound = amplitude.sum(axis=0)                                # |y| <= sum |c_j| (Re mu <= 0)
+    rounding = ROUNDING_MARGIN * bound
     bound[durations <= 0.0] = 0.0
     omega_max = np.abs(m.imag).max(axis=0)                       # (K,)
     abs_mu = np.abs(m)
@@ -564,6 +570,7 @@ def _sampled_extrema(c: NDArray, m: NDArray, starts: NDArray, durations: NDArray
         pick = np.argmax(ranked, axis=1)
         first[rows, pick] = True
         ranked[rows, pick] = -1.0
+    pending = []
     for mask in (first, ~first):
         if mask is not first:
             loose = (bound > best[:, None]) & mask
@@ -594,6 +601,7 @@ def _sampled_extrema(c: NDArray, m: NDArray, starts: NDArray, durations: NDArray
             z *= ratio
         for k in range(2, PIECE_SAMPLES):
             values[k][n_samples <= k] = -np.inf
+        sampled = values.copy()
         is_max = np.ones(values.shape, bool)
         is_max[1:] &= values[1:] >= values[:-1]
         is_max[:-1] &= values[:-1] >= values[1:]
@@ -630,6 +638,106 @@ def _sampled_extrema(c: NDArray, m: NDArray, starts: NDArray, durations: NDArray
         columns = np.arange(seg_of.size)
         tau_best = refined_tau[arg, columns]
         tau_best = np.where(np.isnan(tau_best), arg * h, tau_best)
-        _raise_best(best, best_time, case_p, piece_best, starts[case_p, es[seg_of]] + offset
-                    + tau_best)
+        origin = starts[case_p, es[seg_of]] + offset
+        _raise_best(best, best_time, case_p, piece_best, origin + tau_best)
+        # the pairs of samples whose bound still beats best: to be proven at the end
+        margin = rounding[ks, es][seg_of]
+        interpolation = curvature * h * h / 8.0 + margin
+        limit = best[case_p] * (1.0 + RELATIVE_TOLERANCE)
+        near = np.flatnonzero(sampled.max(axis=0) + interpolation > limit)   # pieces in play
+        pair_bound = np.maximum(sampled[:-1, near], sampled[1:, near]) + interpolation[near]
+        pair = pair_bound > limit[near]
+        pair &= np.arange(1, PIECE_SAMPLES)[:, None] < n_samples[near][None, :]
+        k_o, p_o = np.nonzero(pair)
+        pair_bound, p_o = pair_bound[k_o, p_o], near[p_o]
+        if p_o.size:
+            segment = (case_p[p_o], es[seg_of[p_o]])
+            pending.append((pair_bound,
+                            c[(slice(None),) + segment] * np.exp(mu_p[:, p_o] * offset[p_o]),
+                            mu_p[:, p_o], k_o * h[p_o], (k_o + 1) * h[p_o], curvature[p_o],
+                            (amplitude[(slice(None),) + segment]
+                             * abs_mu[:, case_p[p_o]] ** 3).sum(axis=0),
+                            margin[p_o], case_p[p_o], origin[p_o]))
+    if pending:
+        pair_bound, *intervals = (np.concatenate(parts, axis=-1) for parts in zip(*pending))
+        # the second pass lifted best: what the pairs' own bounds now rule out is done
+        keep = pair_bound > best[intervals[7]] * (1.0 + RELATIVE_TOLERANCE)
+        left = _prove_intervals(*(a[..., keep] for a in intervals), best, best_time)
+        if tally is not None:
+            tally['intervals proven'] = tally.get('intervals proven', 0) + int(keep.sum())
+            tally['intervals open'] = tally.get('intervals open', 0) + left
     return best, best_time
+
+
+def _prove_intervals(z: NDArray, mu: NDArray, lo: NDArray, hi: NDArray, second: NDArray,
+                     third: NDArray, margin: NDArray, case: NDArray, origin: NDArray,
+                     best: NDArray, best_time: NDArray) -> int:
+    """
+    Prove |y| <= best (1 + RELATIVE_TOLERANCE) on intervals, lifting best where it is not.
+
+    y(s) = Re sum_j z_j exp(mu_j s) on [lo, hi] of each interval (z, mu (J, P)); ``second``
+    and ``third`` bound |y''| and |y'''| there, ``margin`` the rounding, ``origin`` is the
+    time of s = 0 [s] and ``case`` the case of each. Each round: the exact values at both
+    ends lift best; the zones of :func:`_zone` from both ends are cut off; the ends of what is
+    left are evaluated (they lift best) and the linear-interpolation bound
+    max |y(ends)| + second length^2 / 8 drops it when it cannot beat best; the rest is split
+    where Newton from its middle stops (in the middle if it stops at an end), and the zones
+    proven from that point are cut off too. Returns how many intervals are still open after
+    PROOF_ROUNDS rounds, or once they grew PROOF_GROWTH-fold.
+    """
+    cap = PROOF_GROWTH * lo.size
+    for _ in range(PROOF_ROUNDS):
+        if lo.size == 0:
+            return 0
+        if lo.size > cap:
+            break
+        at_lo = _derivatives(z * np.exp(mu * lo), mu)
+        at_hi = _derivatives(z * np.exp(mu * hi), mu)
+        _raise_best(best, best_time, case, np.abs(at_lo[0]), origin + lo)
+        _raise_best(best, best_time, case, np.abs(at_hi[0]), origin + hi)
+        limit = best[case] * (1.0 + RELATIVE_TOLERANCE)
+        length = hi - lo
+        lo = lo + _zone(*at_lo, third, limit, margin, 1.0, length)
+        hi = hi - _zone(*at_hi, third, limit, margin, -1.0, length)
+        keep = lo < hi
+        z, mu, lo, hi, second, third, margin, case, origin = (
+            a[..., keep] for a in (z, mu, lo, hi, second, third, margin, case, origin))
+        ends = np.maximum(np.abs((z * np.exp(mu * lo)).real.sum(axis=0)),
+                          np.abs((z * np.exp(mu * hi)).real.sum(axis=0)))
+        keep = (ends + second * (hi - lo) ** 2 / 8.0 + margin
+                > best[case] * (1.0 + RELATIVE_TOLERANCE))
+        z, mu, lo, hi, second, third, margin, case, origin = (
+            a[..., keep] for a in (z, mu, lo, hi, second, third, margin, case, origin))
+        if lo.size == 0:
+            return 0
+        tau = 0.5 * (lo + hi)
+        moving = np.arange(lo.size)
+        for _ in range(NEWTON_ITERATIONS):
+            zm, mm = z[:, moving], mu[:, moving]
+            y, slope, curvature = _derivatives(zm * np.exp(mm * tau[moving]), mm)
+            _raise_best(best, best_time, case[moving], np.abs(y), origin[moving] + tau[moving])
+            with np.errstate(divide='ignore', invalid='ignore'):
+                step = slope / curvature
+            new_tau = np.clip(np.where(np.isfinite(step), tau[moving] - step, tau[moving]),
+                              lo[moving], hi[moving])
+            moved = np.abs(new_tau - tau[moving]) > 1e-9 * (hi[moving] - lo[moving])
+            tau[moving] = new_tau
+            moving = moving[moved]
+            if moving.size == 0:
+                break
+        # split where Newton stopped (in the middle if that is an end), and cut off the
+        # zones proven from there
+        inner = (tau > lo + 1e-3 * (hi - lo)) & (tau < hi - 1e-3 * (hi - lo))
+        tau = np.where(inner, tau, 0.5 * (lo + hi))
+        at_tau = _derivatives(z * np.exp(mu * tau), mu)
+        _raise_best(best, best_time, case, np.abs(at_tau[0]), origin + tau)
+        limit = best[case] * (1.0 + RELATIVE_TOLERANCE)
+        left = tau - _zone(*at_tau, third, limit, margin, -1.0, tau - lo)
+        right = tau + _zone(*at_tau, third, limit, margin, 1.0, hi - tau)
+        lo, hi = np.concatenate([lo, right]), np.concatenate([left, hi])
+        keep = lo < hi
+        z, mu = np.concatenate([z, z], axis=1)[:, keep], np.concatenate([mu, mu], axis=1)[:, keep]
+        second, third, margin, case, origin = (
+            np.tile(a, 2)[keep] for a in (second, third, margin, case, origin))
+        lo, hi = lo[keep], hi[keep]
+    return int(lo.size)
