@@ -59,6 +59,7 @@ def main():
     rng = np.random.default_rng(args.seed)
     tally = {}
     proofs = {}
+    seen = {}
     low = {'displacement': -0.0, 'acceleration': -0.0}
     high = {'displacement': 0.0, 'acceleration': 0.0}
     lower_cases = 0
@@ -92,6 +93,11 @@ def main():
             high[name] = max(high[name], float(rel.max()))
             lower |= rel < -1e-9
         lower_cases += int(lower.sum())
+        for counts, key, what in ((tally, 'pieces sampled', 'lobe pieces sampled'),
+                                  (proofs, 'intervals open', 'sampling intervals open')):
+            if counts.get(key, 0) > seen.get(key, 0):
+                print(f'    deck {batch}: {counts[key] - seen.get(key, 0)} {what}', flush=True)
+                seen[key] = counts[key]
         done += per_batch
         if done >= next_report:
             next_report += args.report_every

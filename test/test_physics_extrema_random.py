@@ -133,9 +133,15 @@ def dense_peaks(system: ModalSystem, train: Train, speed_m_per_s: float,
 
 
 def sampled_batch(system, trains, speeds, monkeypatch):
+    left_open = []
+    prove = extrema._prove_intervals
     with monkeypatch.context() as patch:
         patch.setattr(extrema, 'LOBE_MIN_CASES', 10**12)
-        return solver.batch_peaks(system, trains, speeds)
+        patch.setattr(extrema, '_prove_intervals',
+                      lambda *a: left_open.append(prove(*a)) or left_open[-1])
+        peaks = solver.batch_peaks(system, trains, speeds)
+    assert sum(left_open) == 0                   # the sampling method proved every interval
+    return peaks
 
 
 def lobe_batch(system, trains, speeds, monkeypatch):

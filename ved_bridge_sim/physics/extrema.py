@@ -24,12 +24,18 @@ to each other and to dense sampling):
   settled the same way, for up to SETTLE_ROUNDS rounds, and only then goes to the sampling
   method (bench/bench_extrema_random.py counts such pieces). Every bound that prunes carries
   a rounding margin (ROUNDING_MARGIN of sum |c_j|), and nothing is pruned that could exceed
-  the best value found by more than RELATIVE_TOLERANCE: every interval the lobe method
+  the best value found by more than RELATIVE_TOLERANCE of it (or, where the terms cancel to
+  a value below 2 ROUNDING_MARGIN / RELATIVE_TOLERANCE of sum |c_j|, by more than twice the
+  margin, the floor of what their rounding can decide): every interval the lobe method
   excludes is proven, and what it cannot exclude is left to the sampling method.
 * **Sampling**, for any number of exponentials (several modes, the fractional model's
   diffusive terms) and for small batches (one passage): segments whose rigorous bound cannot
   beat the best value are skipped, the others are sampled at SAMPLES_PER_PERIOD points per
-  period of the fastest exponential and their sampled maxima refined by Newton.
+  period of the fastest exponential and their sampled maxima refined by Newton; then every
+  pair of samples whose interpolation bound still beats the best value is proven the same way
+  (zones of the Taylor bound from its ends, splits where Newton stops), so that this method,
+  too, excludes nothing it has not proven (the tests and bench/bench_extrema_random.py count
+  any interval it would leave open after PROOF_ROUNDS rounds: none so far).
 """
 
 from __future__ import annotations
@@ -48,7 +54,7 @@ PIECE_SAMPLES = 8
 NEWTON_PHASE_TOLERANCE = 1e-9  # [rad] of the fast term: Newton stops below this step
 RELATIVE_TOLERANCE = 1e-12     # bounds within this of the best value found are not pursued
 # every bound that prunes is raised by this fraction of the segment's sum |c_j| (>= |y|): the
-# rounding of the bounds and of the values they are compared with is about 1e-15 of it
+# rounding of y, of the bounds and of the Taylor terms over a lobe is a few 1e-15 of it
 ROUNDING_MARGIN = 1e-14
 PROOF_ROUNDS = 40              # rounds of splitting of the sampling method's proof, and at
 PROOF_GROWTH = 16              # most this many times the intervals it started with
@@ -93,6 +99,15 @@ def _raise_best(best: NDArray, best_time: NDArray, case: NDArray, value: NDArray
     np.maximum.at(best, case, value)
     hit = value >= best[case]
     best_time[case[hit]] = time[hit]
+
+
+def _limit(best: NDArray, margin: NDArray) -> NDArray:
+    """
+    What a bound must exceed to be pursued: best (1 + RELATIVE_TOLERANCE), and at least
+    best + 2 margin where the terms cancel so much that their rounding (margin, added to every
+    bound) is above the relative tolerance: the floor of what double precision can decide.
+    """
+    return np.maximum(best * (1.0 + RELATIVE_TOLERANCE), best + 2.0 * margin)
 
 
 def _start_values(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDArray,
@@ -168,7 +183,8 @@ def _lobe_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDArra
         ranked.reshape(-1)[tops[-1]] = -1.0
     if tops:
         terms.crests(terms.lobes(np.concatenate(tops), best), best, best_time)
-    flat = np.flatnonzero(bound > best[:, None] * (1.0 + RELATIVE_TOLERANCE))
+    flat = np.flatnonzero(bound > _limit(best[:, None],
+                                         ROUNDING_MARGIN * (size_fast + size_slow)))
     terms.refine(terms.lobes(flat, best), best, best_time, tally)
     return best, best_time
 
@@ -270,7 +286,7 @@ class _TwoTerms:
         edge = np.maximum(np.where(lo <= 0.0, at_start[of], 0.0),
                           np.where(hi >= dl, at_end[of], 0.0))
         lobe = _Lobes(case[of], flat[of], k, lo, hi, np.empty(0))
-        limit = best[lobe.case] * (1.0 + RELATIVE_TOLERANCE)
+        limit = _limit(best[lobe.case], self.margin[lobe.flat])
         lobe.upper = self.bound(lobe, limit, theta=th, edge=edge)
         return lobe.keep(lobe.upper > limit)
 
@@ -354,7 +370,7 @@ class _TwoTerms:
             return
         case, z, m, tau, y, slope, curvature = self.crests(lobe, best, best_time)
         # the crest values lift the lower bound: drop the lobes that can no longer win
-        alive = lobe.upper > best[case] * (1.0 + RELATIVE_TOLERANCE)
+        alive = lobe.upper > _limit(best[case], self.margin[lobe.flat])
         lobe = lobe.keep(alive)
         case, z, m, tau = case[alive], z[:, alive], m[:, alive], tau[alive]
         y, slope, curvature = y[alive], slope[alive], curvature[alive]
@@ -378,8 +394,8 @@ class _TwoTerms:
             top[higher], top_tau[higher] = np.abs(y[higher]), tau[higher]
         _raise_best(best, best_time, case, top, self.starts[lobe.flat] + top_tau)
         third = (np.abs(z) * np.exp(m.real * lobe.lo) * np.abs(m) ** 3).sum(axis=0)
-        limit = best[case] * (1.0 + RELATIVE_TOLERANCE)
         margin = self.margin[lobe.flat]
+        limit = _limit(best[case], margin)
         right = _zone(y, slope, curvature, third, limit, margin, 1.0, lobe.hi - tau)
         left = _zone(y, slope, curvature, third, limit, margin, -1.0, tau - lobe.lo)
         # what the Newton point leaves: [lo, tau - left] and [tau + right, hi]
@@ -412,14 +428,14 @@ class _TwoTerms:
             start = self.starts[pieces.flat]
             _raise_best(best, best_time, case, np.abs(at_lo[0]), start + pieces.lo)
             _raise_best(best, best_time, case, np.abs(at_hi[0]), start + pieces.hi)
-            limit = best[case] * (1.0 + RELATIVE_TOLERANCE)
-            length = pieces.hi - pieces.lo
             margin = self.margin[pieces.flat]
+            limit = _limit(best[case], margin)
+            length = pieces.hi - pieces.lo
             pieces.lo = pieces.lo + _zone(*at_lo, third, limit, margin, 1.0, length)
             pieces.hi = pieces.hi - _zone(*at_hi, third, limit, margin, -1.0, length)
             left = pieces.lo < pieces.hi
             pieces, third = pieces.keep(left), third[left]
-            limit = best[pieces.case] * (1.0 + RELATIVE_TOLERANCE)
+            limit = _limit(best[pieces.case], self.margin[pieces.flat])
             left = self.bound(pieces, limit) > limit
             pieces, third = pieces.keep(left), third[left]
             if pieces.flat.size == 0 or settle_round == SETTLE_ROUNDS:
@@ -576,7 +592,7 @@ def _sampled_extrema(c: NDArray, m: NDArray, starts: NDArray, durations: NDArray
             loose = (bound > best[:, None]) & mask
             lk, le = np.nonzero(loose)
             bound[lk, le] = _envelope_bound(c[:, lk, le], m[:, lk], durations[lk, le])
-        ks, es = np.nonzero((bound > best[:, None] * (1.0 + RELATIVE_TOLERANCE)) & mask)
+        ks, es = np.nonzero((bound + rounding > _limit(best[:, None], rounding)) & mask)
         if ks.size == 0:
             continue
         dur = durations[ks, es]
@@ -643,7 +659,7 @@ def _sampled_extrema(c: NDArray, m: NDArray, starts: NDArray, durations: NDArray
         # the pairs of samples whose bound still beats best: to be proven at the end
         margin = rounding[ks, es][seg_of]
         interpolation = curvature * h * h / 8.0 + margin
-        limit = best[case_p] * (1.0 + RELATIVE_TOLERANCE)
+        limit = _limit(best[case_p], margin)
         near = np.flatnonzero(sampled.max(axis=0) + interpolation > limit)   # pieces in play
         pair_bound = np.maximum(sampled[:-1, near], sampled[1:, near]) + interpolation[near]
         pair = pair_bound > limit[near]
@@ -661,7 +677,7 @@ def _sampled_extrema(c: NDArray, m: NDArray, starts: NDArray, durations: NDArray
     if pending:
         pair_bound, *intervals = (np.concatenate(parts, axis=-1) for parts in zip(*pending))
         # the second pass lifted best: what the pairs' own bounds now rule out is done
-        keep = pair_bound > best[intervals[7]] * (1.0 + RELATIVE_TOLERANCE)
+        keep = pair_bound > _limit(best[intervals[7]], intervals[6])
         left = _prove_intervals(*(a[..., keep] for a in intervals), best, best_time)
         if tally is not None:
             tally['intervals proven'] = tally.get('intervals proven', 0) + int(keep.sum())
@@ -695,7 +711,7 @@ def _prove_intervals(z: NDArray, mu: NDArray, lo: NDArray, hi: NDArray, second: 
         at_hi = _derivatives(z * np.exp(mu * hi), mu)
         _raise_best(best, best_time, case, np.abs(at_lo[0]), origin + lo)
         _raise_best(best, best_time, case, np.abs(at_hi[0]), origin + hi)
-        limit = best[case] * (1.0 + RELATIVE_TOLERANCE)
+        limit = _limit(best[case], margin)
         length = hi - lo
         lo = lo + _zone(*at_lo, third, limit, margin, 1.0, length)
         hi = hi - _zone(*at_hi, third, limit, margin, -1.0, length)
@@ -704,8 +720,7 @@ def _prove_intervals(z: NDArray, mu: NDArray, lo: NDArray, hi: NDArray, second: 
             a[..., keep] for a in (z, mu, lo, hi, second, third, margin, case, origin))
         ends = np.maximum(np.abs((z * np.exp(mu * lo)).real.sum(axis=0)),
                           np.abs((z * np.exp(mu * hi)).real.sum(axis=0)))
-        keep = (ends + second * (hi - lo) ** 2 / 8.0 + margin
-                > best[case] * (1.0 + RELATIVE_TOLERANCE))
+        keep = ends + second * (hi - lo) ** 2 / 8.0 + margin > _limit(best[case], margin)
         z, mu, lo, hi, second, third, margin, case, origin = (
             a[..., keep] for a in (z, mu, lo, hi, second, third, margin, case, origin))
         if lo.size == 0:
@@ -731,7 +746,7 @@ def _prove_intervals(z: NDArray, mu: NDArray, lo: NDArray, hi: NDArray, second: 
         tau = np.where(inner, tau, 0.5 * (lo + hi))
         at_tau = _derivatives(z * np.exp(mu * tau), mu)
         _raise_best(best, best_time, case, np.abs(at_tau[0]), origin + tau)
-        limit = best[case] * (1.0 + RELATIVE_TOLERANCE)
+        limit = _limit(best[case], margin)
         left = tau - _zone(*at_tau, third, limit, margin, -1.0, tau - lo)
         right = tau + _zone(*at_tau, third, limit, margin, 1.0, hi - tau)
         lo, hi = np.concatenate([lo, right]), np.concatenate([left, hi])
