@@ -15,8 +15,9 @@ exit). Velocity and acceleration follow by multiplying with mu and mu^2. The ord
 (positions x_k and x_k + L) is the same at every speed, so whole speed sweeps are one
 vectorised recursion. Peaks: exact values at every event (q'' has a kink there), a rigorous
 bound sum |c_j| max(1, exp(Re mu_j dt)) to skip segments, sampling at 16 points per period of
-the fastest exponential in the remaining segments, and Newton on w' = 0 (or w''' = 0) from the
-best samples.
+the fastest exponential in the remaining segments (or the lobes of the faster exponential, for
+first-mode sweeps), and Newton on w' = 0 (or w''' = 0) from the best samples; every interval
+left out is then proven unable to hold a higher peak (:mod:`.extrema`).
 """
 
 from __future__ import annotations
