@@ -471,10 +471,11 @@ class _TwoTerms:
 
 
 def _zone(y: NDArray, slope: NDArray, curvature: NDArray, third: NDArray, limit: NDArray,
-          margin: NDArray, direction: float, reach: NDArray) -> NDArray:
+          margin: NDArray, direction: float | NDArray, reach: NDArray) -> NDArray:
     """
-    How far from a point, in ``direction`` (+1 later, -1 earlier) and at most ``reach`` [s],
-    |y| provably stays <= limit, from y, y', y'' there and ``third`` >= |y'''| around it.
+    How far from a point, in ``direction`` (+1 later, -1 earlier; one per point or one for
+    all) and at most ``reach`` [s], |y| provably stays <= limit, from y, y', y'' there and
+    ``third`` >= |y'''| around it.
 
     With Y = sign(y) y, Taylor with the Lagrange remainder gives
     Y(tau + d s) - Y <= d Y' s + Y'' s^2 / 2 + third s^3 / 6 (kept <= limit - |y| by
@@ -694,12 +695,12 @@ def _prove_intervals(z: NDArray, mu: NDArray, lo: NDArray, hi: NDArray, second: 
     y(s) = Re sum_j z_j exp(mu_j s) on [lo, hi] of each interval (z, mu (J, P)); ``second``
     and ``third`` bound |y''| and |y'''| there, ``margin`` the rounding, ``origin`` is the
     time of s = 0 [s] and ``case`` the case of each. Each round: the exact values at both
-    ends lift best; the zones of :func:`_zone` from both ends are cut off; the ends of what is
-    left are evaluated (they lift best) and the linear-interpolation bound
-    max |y(ends)| + second length^2 / 8 drops it when it cannot beat best; the rest is split
-    where Newton from its middle stops (in the middle if it stops at an end), and the zones
-    proven from that point are cut off too. Returns how many intervals are still open after
-    PROOF_ROUNDS rounds, or once they grew PROOF_GROWTH-fold.
+    ends lift best; the zones of :func:`_zone` from both ends are cut off; the linear-
+    interpolation bound max |y(new ends)| + second length^2 / 8 drops what is left when it
+    cannot beat best; the rest is split where Newton from its middle stops (in the middle if
+    it stops at an end), whose value lifts best, and the zones proven from that point are cut
+    off too. Returns how many intervals are still open after PROOF_ROUNDS rounds, or once
+    they grew PROOF_GROWTH-fold.
     """
     cap = PROOF_GROWTH * lo.size
     for _ in range(PROOF_ROUNDS):
@@ -711,10 +712,11 @@ def _prove_intervals(z: NDArray, mu: NDArray, lo: NDArray, hi: NDArray, second: 
         at_hi = _derivatives(z * np.exp(mu * hi), mu)
         _raise_best(best, best_time, case, np.abs(at_lo[0]), origin + lo)
         _raise_best(best, best_time, case, np.abs(at_hi[0]), origin + hi)
-        limit = _limit(best[case], margin)
-        length = hi - lo
-        lo = lo + _zone(*at_lo, third, limit, margin, 1.0, length)
-        hi = hi - _zone(*at_hi, third, limit, margin, -1.0, length)
+        n = lo.size
+        zones = _zone(*(np.concatenate(pair) for pair in zip(at_lo, at_hi)), np.tile(third, 2),
+                      np.tile(_limit(best[case], margin), 2), np.tile(margin, 2),
+                      np.repeat([1.0, -1.0], n), np.tile(hi - lo, 2))
+        lo, hi = lo + zones[:n], hi - zones[n:]
         keep = lo < hi
         z, mu, lo, hi, second, third, margin, case, origin = (
             a[..., keep] for a in (z, mu, lo, hi, second, third, margin, case, origin))
@@ -729,8 +731,7 @@ def _prove_intervals(z: NDArray, mu: NDArray, lo: NDArray, hi: NDArray, second: 
         moving = np.arange(lo.size)
         for _ in range(NEWTON_ITERATIONS):
             zm, mm = z[:, moving], mu[:, moving]
-            y, slope, curvature = _derivatives(zm * np.exp(mm * tau[moving]), mm)
-            _raise_best(best, best_time, case[moving], np.abs(y), origin[moving] + tau[moving])
+            _, slope, curvature = _derivatives(zm * np.exp(mm * tau[moving]), mm)
             with np.errstate(divide='ignore', invalid='ignore'):
                 step = slope / curvature
             new_tau = np.clip(np.where(np.isfinite(step), tau[moving] - step, tau[moving]),
@@ -746,9 +747,11 @@ def _prove_intervals(z: NDArray, mu: NDArray, lo: NDArray, hi: NDArray, second: 
         tau = np.where(inner, tau, 0.5 * (lo + hi))
         at_tau = _derivatives(z * np.exp(mu * tau), mu)
         _raise_best(best, best_time, case, np.abs(at_tau[0]), origin + tau)
-        limit = _limit(best[case], margin)
-        left = tau - _zone(*at_tau, third, limit, margin, -1.0, tau - lo)
-        right = tau + _zone(*at_tau, third, limit, margin, 1.0, hi - tau)
+        n = lo.size
+        zones = _zone(*(np.tile(a, 2) for a in at_tau), np.tile(third, 2),
+                      np.tile(_limit(best[case], margin), 2), np.tile(margin, 2),
+                      np.repeat([-1.0, 1.0], n), np.concatenate([tau - lo, hi - tau]))
+        left, right = tau - zones[:n], tau + zones[n:]
         lo, hi = np.concatenate([lo, right]), np.concatenate([left, hi])
         keep = lo < hi
         z, mu = np.concatenate([z, z], axis=1)[:, keep], np.concatenate([mu, mu], axis=1)[:, keep]
