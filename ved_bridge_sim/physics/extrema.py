@@ -16,13 +16,26 @@ to each other and to dense sampling):
   keeps one sign and peaks at its damped crest, while the slower term's range on the lobe
   follows from its phase interval, which bounds each lobe closely. A first pass over the two
   most promising segments of each case lifts the lower bound; then the lobes still above it
-  are refined by Newton on y' = 0 from their crests, and each result is certified by a
-  Taylor bound (with the Lagrange remainder) that proves nothing higher lies in the lobe; the
-  rare piece it leaves is sampled.
+  are refined by Newton on y' = 0 from their crests. Newton is only a way to a good value:
+  the proof is a Taylor bound with the Lagrange remainder (|y'''| <= sum |c_j| |mu_j|^3)
+  around wherever it stopped, which excludes a zone of the lobe only where that cubic bound
+  stays below the best value, then the same from the ends of what is left, then the lobe
+  bound again; a piece still not ruled out is split where Newton from its middle stops and
+  settled the same way, for up to SETTLE_ROUNDS rounds, and only then goes to the sampling
+  method (bench/bench_extrema_random.py counts such pieces). Every bound that prunes carries
+  a rounding margin (ROUNDING_MARGIN of sum |c_j|), and nothing is pruned that could exceed
+  the best value found by more than RELATIVE_TOLERANCE of it (or, where the terms cancel to
+  a value below 2 ROUNDING_MARGIN / RELATIVE_TOLERANCE of sum |c_j|, by more than twice the
+  margin, the floor of what their rounding can decide): every interval the lobe method
+  excludes is proven, and what it cannot exclude is left to the sampling method.
 * **Sampling**, for any number of exponentials (several modes, the fractional model's
   diffusive terms) and for small batches (one passage): segments whose rigorous bound cannot
   beat the best value are skipped, the others are sampled at SAMPLES_PER_PERIOD points per
-  period of the fastest exponential and their sampled maxima refined by Newton.
+  period of the fastest exponential and their sampled maxima refined by Newton; then every
+  pair of samples whose interpolation bound still beats the best value is proven the same way
+  (zones of the Taylor bound from its ends, splits where Newton stops), so that this method,
+  too, excludes nothing it has not proven (the tests and bench/bench_extrema_random.py count
+  any interval it would leave open after PROOF_ROUNDS rounds: none so far).
 """
 
 from __future__ import annotations
@@ -40,6 +53,12 @@ FIRST_PASS_SEGMENTS = 2
 PIECE_SAMPLES = 8
 NEWTON_PHASE_TOLERANCE = 1e-9  # [rad] of the fast term: Newton stops below this step
 RELATIVE_TOLERANCE = 1e-12     # bounds within this of the best value found are not pursued
+# every bound that prunes is raised by this fraction of the segment's sum |c_j| (>= |y|): the
+# rounding of y, of the bounds and of the Taylor terms over a lobe is a few 1e-15 of it
+ROUNDING_MARGIN = 1e-14
+PROOF_ROUNDS = 40              # rounds of splitting of the sampling method's proof, and at
+PROOF_GROWTH = 16              # most this many times the intervals it started with
+SETTLE_ROUNDS = 6              # rounds of splitting before a piece goes to the sampling method
 LOBE_MIN_CASES = 80            # below this many cases sampling costs less (bench/bench_envelope)
 
 
@@ -80,6 +99,15 @@ def _raise_best(best: NDArray, best_time: NDArray, case: NDArray, value: NDArray
     np.maximum.at(best, case, value)
     hit = value >= best[case]
     best_time[case[hit]] = time[hit]
+
+
+def _limit(best: NDArray, margin: NDArray) -> NDArray:
+    """
+    What a bound must exceed to be pursued: best (1 + RELATIVE_TOLERANCE), and at least
+    best + 2 margin where the terms cancel so much that their rounding (margin, added to every
+    bound) is above the relative tolerance: the floor of what double precision can decide.
+    """
+    return np.maximum(best * (1.0 + RELATIVE_TOLERANCE), best + 2.0 * margin)
 
 
 def _start_values(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDArray,
@@ -124,8 +152,13 @@ def _derivatives(z: NDArray, mu: NDArray) -> tuple[NDArray, NDArray, NDArray]:
 
 
 def _lobe_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDArray,
-                  ) -> tuple[NDArray, NDArray]:
-    """The lobe method for two exponentials (see the module docstring)."""
+                  tally: Optional[dict] = None) -> tuple[NDArray, NDArray]:
+    """
+    The lobe method for two exponentials (see the module docstring).
+
+    ``tally``, when given, counts into 'lobes refined', 'pieces sampled' (the pieces no proof
+    settled, handed to the sampling method) and 'cases sampled' (cases with such a piece).
+    """
     best, best_time, ends = _start_values(coef, mu, starts, durations)
     terms = _TwoTerms(coef, mu, starts, durations)
     # |y| <= sum |c_j| (Re mu <= 0), and |y| <= max(|y(0)|, |y(d)|) + M2 d^2 / 8 (linear
@@ -140,6 +173,7 @@ def _lobe_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDArra
     bound *= square
     bound += np.maximum(ends[0], ends[1])
     np.minimum(bound, size_fast + size_slow, out=bound)   # zero-length: at most the ends
+    bound += ROUNDING_MARGIN * (size_fast + size_slow)
     # first pass: the segments of each case with the largest bound usually hold the peak, and
     # their crests lift the lower bound before the whole record is searched
     ranked = bound.copy()
@@ -149,8 +183,9 @@ def _lobe_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDArra
         ranked.reshape(-1)[tops[-1]] = -1.0
     if tops:
         terms.crests(terms.lobes(np.concatenate(tops), best), best, best_time)
-    flat = np.flatnonzero(bound > best[:, None] * (1.0 + RELATIVE_TOLERANCE))
-    terms.refine(terms.lobes(flat, best), best, best_time)
+    flat = np.flatnonzero(bound > _limit(best[:, None],
+                                         ROUNDING_MARGIN * (size_fast + size_slow)))
+    terms.refine(terms.lobes(flat, best), best, best_time, tally)
     return best, best_time
 
 
@@ -209,6 +244,7 @@ class _TwoTerms:
         self.c_slow = c_slow.reshape(-1)
         self.size_fast = np.abs(self.c_fast)
         self.size_slow = np.abs(self.c_slow)
+        self.margin = ROUNDING_MARGIN * (self.size_fast + self.size_slow)
         self.mu_fast, self.mu_slow = _per_case(mu_fast), _per_case(mu_slow)
         self.omega, self.sigma = _per_case(mu_fast.imag), _per_case(np.abs(mu_fast.real))
         self.delta = _per_case(np.arctan2(np.abs(mu_fast.real), mu_fast.imag))
@@ -230,7 +266,7 @@ class _TwoTerms:
         size = self.size_fast[flat]
         sigma = self.sigma(case)
         # |y| <= |c_fast| exp(-sigma tau) + |c_slow|: lobes starting after `reach` cannot win
-        slack = best[case] - self.size_slow[flat]
+        slack = best[case] - self.size_slow[flat] - self.margin[flat]
         with np.errstate(divide='ignore', invalid='ignore'):
             reach = np.where((slack > 0.0) & (sigma > 0.0), np.log(size / slack) / sigma, np.inf)
         reach = np.clip(np.nan_to_num(reach, nan=np.inf), -1.0, length)
@@ -250,7 +286,7 @@ class _TwoTerms:
         edge = np.maximum(np.where(lo <= 0.0, at_start[of], 0.0),
                           np.where(hi >= dl, at_end[of], 0.0))
         lobe = _Lobes(case[of], flat[of], k, lo, hi, np.empty(0))
-        limit = best[lobe.case] * (1.0 + RELATIVE_TOLERANCE)
+        limit = _limit(best[lobe.case], self.margin[lobe.flat])
         lobe.upper = self.bound(lobe, limit, theta=th, edge=edge)
         return lobe.keep(lobe.upper > limit)
 
@@ -263,7 +299,7 @@ class _TwoTerms:
         it falls inside, else the larger end), with the sign (-1)^k; the slow term between the
         extremes of its cosine over its phase interval. That last, signed step is only taken
         where |fast| + |c_slow| exceeds ``limit``. ``theta`` and ``edge`` (|cos| factors at the
-        ends) may be given when known.
+        ends) may be given when known. The bound includes the rounding margin.
         """
         case, flat, k, lo, hi = lobe.case, lobe.flat, lobe.k, lobe.lo, lobe.hi
         omega, sigma, delta = self.omega(case), self.sigma(case), self.delta(case)
@@ -277,7 +313,8 @@ class _TwoTerms:
         fast = self.size_fast[flat] * np.where(
             inside, np.exp(-sigma * np.clip(crest, lo, hi)) * np.cos(delta), edge)
         size = self.size_slow[flat]
-        upper = fast + size
+        margin = self.margin[flat]
+        upper = fast + size + margin
         near = np.flatnonzero(upper > limit)
         flat, k, lo, hi, fast, size = (a[near] for a in (flat, k, lo, hi, fast, size))
         mu_slow = self.mu_slow(case[near])
@@ -289,9 +326,9 @@ class _TwoTerms:
             decay_lo, decay_hi = np.exp(mu_slow.real * lo), np.exp(mu_slow.real * hi)
             slow_top = size * top * np.where(top >= 0.0, decay_lo, decay_hi)
             slow_bottom = size * bottom * np.where(bottom <= 0.0, decay_lo, decay_hi)
-        upper[near] = np.where((k & 1) == 0,
-                               np.maximum(np.abs(slow_top + fast), np.abs(slow_bottom)),
-                               np.maximum(np.abs(slow_bottom - fast), np.abs(slow_top)))
+        upper[near] = margin[near] + np.where(
+            (k & 1) == 0, np.maximum(np.abs(slow_top + fast), np.abs(slow_bottom)),
+            np.maximum(np.abs(slow_bottom - fast), np.abs(slow_top)))
         return upper
 
     def crests(self, lobe: _Lobes, best: NDArray, best_time: NDArray) -> tuple:
@@ -311,23 +348,29 @@ class _TwoTerms:
         _raise_best(best, best_time, case, np.abs(y), self.starts[lobe.flat] + tau)
         return case, z, m, tau, y, slope, curvature
 
-    def refine(self, lobe: _Lobes, best: NDArray, best_time: NDArray) -> None:
+    def refine(self, lobe: _Lobes, best: NDArray, best_time: NDArray,
+               tally: Optional[dict] = None) -> None:
         """
         Newton on y' = 0 from each lobe's damped crest, then a proof per lobe.
 
         The proof: with Y = sign(y) y at the Newton point, Taylor with the Lagrange remainder
         gives Y(tau + s) - Y <= Y' s + Y'' s^2 / 2 + M3 |s|^3 / 6, M3 = sum |z_j| |mu_j|^3 >=
-        |y'''| on the lobe (Re mu <= 0); where that cubic stays <= 0 and
+        |y'''| on the lobe (Re mu <= 0); where that cubic stays <= best - Y and
         |y'| |s| + |y''| s^2 / 2 + M3 |s|^3 / 6 <= Y + best (y cannot reach -best either),
-        nothing beats the Newton value. What is left of the lobe on either side is settled the
-        same way from its own ends, then gets the lobe bound again, and the rare piece still
-        above best is sampled.
+        nothing beats best (:func:`_zone`, :func:`_radius`). Newton need not have converged:
+        the zone is proven from wherever it stopped and is only smaller when it did not. What
+        is left of the lobe on either side goes to :meth:`settle`. Nothing is excluded on any
+        other ground.
         """
+        tally = {} if tally is None else tally
+        for key in ('lobes refined', 'pieces sampled', 'cases sampled'):
+            tally.setdefault(key, 0)
+        tally['lobes refined'] += lobe.flat.size
         if lobe.flat.size == 0:
             return
         case, z, m, tau, y, slope, curvature = self.crests(lobe, best, best_time)
         # the crest values lift the lower bound: drop the lobes that can no longer win
-        alive = lobe.upper > best[case] * (1.0 + RELATIVE_TOLERANCE)
+        alive = lobe.upper > _limit(best[case], self.margin[lobe.flat])
         lobe = lobe.keep(alive)
         case, z, m, tau = case[alive], z[:, alive], m[:, alive], tau[alive]
         y, slope, curvature = y[alive], slope[alive], curvature[alive]
@@ -351,84 +394,143 @@ class _TwoTerms:
             top[higher], top_tau[higher] = np.abs(y[higher]), tau[higher]
         _raise_best(best, best_time, case, top, self.starts[lobe.flat] + top_tau)
         third = (np.abs(z) * np.exp(m.real * lobe.lo) * np.abs(m) ** 3).sum(axis=0)
-        limit = best[case] * (1.0 + RELATIVE_TOLERANCE)
-        right = _zone(y, slope, curvature, third, limit, 1.0, lobe.hi - tau)
-        left = _zone(y, slope, curvature, third, limit, -1.0, tau - lobe.lo)
-        # what the Newton point leaves: [lo, tau - left] and [tau + right, hi], each settled
-        # from its own ends where it can be
+        margin = self.margin[lobe.flat]
+        limit = _limit(best[case], margin)
+        right = _zone(y, slope, curvature, third, limit, margin, 1.0, lobe.hi - tau)
+        left = _zone(y, slope, curvature, third, limit, margin, -1.0, tau - lobe.lo)
+        # what the Newton point leaves: [lo, tau - left] and [tau + right, hi]
         lo = np.concatenate([lobe.lo, tau + right])
         hi = np.concatenate([tau - left, lobe.hi])
         pieces = _Lobes(np.tile(lobe.case, 2), np.tile(lobe.flat, 2), np.tile(lobe.k, 2), lo, hi,
                         np.tile(lobe.upper, 2))
         third = np.tile(third, 2)[lo < hi]      # the lobe's bound of |y^(3)| holds on its pieces
-        pieces = pieces.keep(lo < hi)
+        self.settle(pieces.keep(lo < hi), third, best, best_time, tally)
+
+    def settle(self, pieces: _Lobes, third: NDArray, best: NDArray, best_time: NDArray,
+               tally: dict) -> None:
+        """
+        Prove what pieces of lobes can hold, splitting them where the proof does not close.
+
+        Each round: the exact values at both ends of every piece lift best, the zones of
+        :func:`_zone` from both ends are cut off, and the lobe bound drops what can no longer
+        beat best; every piece still left is split at the point Newton reaches from its middle
+        (whose values lift best too), so that the next round proves zones from it. After
+        SETTLE_ROUNDS rounds whatever is still left goes to the sampling method.
+        """
+        for settle_round in range(SETTLE_ROUNDS + 1):
+            if pieces.flat.size == 0:
+                return
+            case = pieces.case
+            z = np.stack([self.c_fast[pieces.flat], self.c_slow[pieces.flat]])
+            m = self.exponents(case)
+            at_lo = _derivatives(z * np.exp(m * pieces.lo), m)
+            at_hi = _derivatives(z * np.exp(m * pieces.hi), m)
+            start = self.starts[pieces.flat]
+            _raise_best(best, best_time, case, np.abs(at_lo[0]), start + pieces.lo)
+            _raise_best(best, best_time, case, np.abs(at_hi[0]), start + pieces.hi)
+            margin = self.margin[pieces.flat]
+            limit = _limit(best[case], margin)
+            length = pieces.hi - pieces.lo
+            pieces.lo = pieces.lo + _zone(*at_lo, third, limit, margin, 1.0, length)
+            pieces.hi = pieces.hi - _zone(*at_hi, third, limit, margin, -1.0, length)
+            left = pieces.lo < pieces.hi
+            pieces, third = pieces.keep(left), third[left]
+            limit = _limit(best[pieces.case], self.margin[pieces.flat])
+            left = self.bound(pieces, limit) > limit
+            pieces, third = pieces.keep(left), third[left]
+            if pieces.flat.size == 0 or settle_round == SETTLE_ROUNDS:
+                break
+            case = pieces.case
+            z = np.stack([self.c_fast[pieces.flat], self.c_slow[pieces.flat]])
+            m = self.exponents(case)
+            tau = 0.5 * (pieces.lo + pieces.hi)
+            for _ in range(NEWTON_ITERATIONS):
+                y, slope, curvature = _derivatives(z * np.exp(m * tau), m)
+                _raise_best(best, best_time, case, np.abs(y), self.starts[pieces.flat] + tau)
+                with np.errstate(divide='ignore', invalid='ignore'):
+                    step = slope / curvature
+                tau = np.clip(np.where(np.isfinite(step), tau - step, tau), pieces.lo, pieces.hi)
+            # a split at an end would leave the piece whole: split in the middle then
+            inner = (tau > pieces.lo) & (tau < pieces.hi)
+            tau = np.where(inner, tau, 0.5 * (pieces.lo + pieces.hi))
+            lo = np.concatenate([pieces.lo, tau])
+            hi = np.concatenate([tau, pieces.hi])
+            pieces = _Lobes(np.tile(pieces.case, 2), np.tile(pieces.flat, 2),
+                            np.tile(pieces.k, 2), lo, hi, np.tile(pieces.upper, 2))
+            third = np.tile(third, 2)
         if pieces.flat.size == 0:
             return
+        tally['pieces sampled'] += pieces.flat.size
+        tally['cases sampled'] += np.unique(pieces.case).size
         case = pieces.case
-        z = np.stack([self.c_fast[pieces.flat], self.c_slow[pieces.flat]])
         m = self.exponents(case)
-        limit = best[case] * (1.0 + RELATIVE_TOLERANCE)
-        length = pieces.hi - pieces.lo
-        from_lo = _zone(*_derivatives(z * np.exp(m * pieces.lo), m), third, limit, 1.0, length)
-        from_hi = _zone(*_derivatives(z * np.exp(m * pieces.hi), m), third, limit, -1.0, length)
-        pieces.lo = pieces.lo + from_lo
-        pieces.hi = pieces.hi - from_hi
-        rest = pieces.keep(pieces.lo < pieces.hi)
-        limit = best[rest.case] * (1.0 + RELATIVE_TOLERANCE)
-        rest = rest.keep(self.bound(rest, limit) > limit)
-        if rest.flat.size == 0:
-            return
-        case = rest.case
-        m = self.exponents(case)
-        z = np.stack([self.c_fast[rest.flat], self.c_slow[rest.flat]]) * np.exp(m * rest.lo)
-        peak, where = _sampled_extrema(z[:, :, None], m, rest.lo[:, None],
-                                       (rest.hi - rest.lo)[:, None])
-        _raise_best(best, best_time, case, peak, self.starts[rest.flat] + where)
+        z = np.stack([self.c_fast[pieces.flat], self.c_slow[pieces.flat]]) * np.exp(m * pieces.lo)
+        peak, where = _sampled_extrema(z[:, :, None], m, pieces.lo[:, None],
+                                       (pieces.hi - pieces.lo)[:, None])
+        _raise_best(best, best_time, case, peak, self.starts[pieces.flat] + where)
 
 
 def _zone(y: NDArray, slope: NDArray, curvature: NDArray, third: NDArray, limit: NDArray,
-          direction: float, reach: NDArray) -> NDArray:
+          margin: NDArray, direction: float | NDArray, reach: NDArray) -> NDArray:
     """
-    How far from a point, in ``direction`` (+1 later, -1 earlier) and at most ``reach`` [s],
-    |y| provably stays <= limit, from y, y', y'' there and ``third`` >= |y'''| around it.
+    How far from a point, in ``direction`` (+1 later, -1 earlier; one per point or one for
+    all) and at most ``reach`` [s], |y| provably stays <= limit, from y, y', y'' there and
+    ``third`` >= |y'''| around it.
 
     With Y = sign(y) y, Taylor with the Lagrange remainder gives
     Y(tau + d s) - Y <= d Y' s + Y'' s^2 / 2 + third s^3 / 6 (kept <= limit - |y| by
     :func:`_radius`), and -Y(tau + d s) <= -Y + |y'| s + |y''| s^2 / 2 + third s^3 / 6, which
-    grows with s: checked at the radius, else kept <= limit term by term.
+    grows with s: checked at the radius, else kept <= limit term by term. ``margin`` [same
+    unit as y] is taken off both sides for the rounding of y, y', y'' and of the comparison;
+    a point already above limit - margin gets no zone.
     """
     sign = np.where(y >= 0.0, 1.0, -1.0)
     value = np.abs(y)
-    room = value + limit
+    room = value + limit - margin
     radius = np.minimum(
-        _radius(direction * sign * slope, sign * curvature, third, limit - value), reach)
+        _radius(direction * sign * slope, sign * curvature, third, limit - margin - value),
+        reach)
     swing = radius * (np.abs(slope) + radius * (np.abs(curvature) / 2.0 + radius * third / 6.0))
-    with np.errstate(divide='ignore', invalid='ignore'):
+    with np.errstate(divide='ignore', invalid='ignore', over='ignore'):
         other = np.minimum.reduce([room / (3.0 * np.abs(slope)),
                                    np.sqrt(2.0 * room / (3.0 * np.abs(curvature))),
                                    np.cbrt(2.0 * room / third)])
     other = np.nan_to_num(other, nan=0.0)
-    return np.where(swing <= room, radius, np.minimum(radius, other))
+    return np.maximum(np.where(swing <= room, radius, np.minimum(radius, other)), 0.0)
 
 
 def _radius(slope: NDArray, curvature: NDArray, third: NDArray, slack: NDArray) -> NDArray:
     """
     A u >= 0 with p(s) = slope s + curvature s^2 / 2 + third s^3 / 6 <= slack on [0, u].
 
-    p(s) = s q(s) with q(s) = third s^2 / 6 + curvature s / 2 + slope. slope <= 0: p <= 0 up
-    to the positive root of q. slope > 0 (a Newton residual): p > 0 only below the smaller
-    root s1, where p <= slope s1; if that is within slack, p <= slack up to the larger root.
+    third >= 0; u = 0 where slack < 0. p(s) = s q(s), q(s) = a s^2 + b s + c with
+    a = third / 6, b = curvature / 2, c = slope (q convex). Each candidate below is proven on
+    its own and the largest is taken:
+
+    * c <= 0: q <= 0, so p <= 0 <= slack, up to the positive root s2 of q;
+    * c > 0: a s^2 + b s <= 0 for s <= -b / a (b < 0), so p(s) <= c s <= slack up to
+      min(slack / c, -b / a); when q has real roots 0 < s1 <= s2 (b < 0, b^2 >= 4 a c) and
+      c s1 <= slack, p <= c s1 on [0, s1] (s1 <= -b / (2 a)) and p <= 0 on [s1, s2]: up to s2;
+    * always: each positive term of p kept <= slack / 3.
     """
     a, b, c = third / 6.0, curvature / 2.0, slope
+    slack = np.maximum(slack, 0.0)
     disc = b * b - 4.0 * a * c
     root = np.sqrt(np.maximum(disc, 0.0))
-    with np.errstate(divide='ignore', invalid='ignore'):
-        upper = np.where(b < 0.0, (root - b) / (2.0 * a), -2.0 * c / (b + root))
-        lower = np.where(b < 0.0, 2.0 * c / (root - b), 0.0)
-        radius = np.where(c <= 0.0, upper,
-                          np.where((disc >= 0.0) & (b < 0.0) & (c * lower <= slack), upper,
-                                   np.minimum(np.maximum(slack, 0.0) / c, lower)))
-    return np.nan_to_num(radius, nan=0.0, posinf=0.0)
+    with np.errstate(divide='ignore', invalid='ignore', over='ignore'):
+        # the larger root of q, and the smaller one where both are positive (c > 0, b < 0)
+        s2 = np.where(b < 0.0, (root - b) / (2.0 * a), -2.0 * c / (b + root))
+        s1 = 2.0 * c / (root - b)
+        linear = np.minimum(slack / c, np.where(b < 0.0, -b / a, 0.0))
+        two_roots = (disc >= 0.0) & (b < 0.0) & (c * s1 <= slack)
+        rising = np.where(two_roots, np.maximum(s2, linear), linear)
+        terms = np.minimum.reduce([slack / (3.0 * np.abs(c)),
+                                   np.sqrt(slack / (3.0 * np.maximum(b, 0.0))),
+                                   np.cbrt(slack / (3.0 * a))])
+        radius = np.where(c <= 0.0, s2, rising)
+    radius = np.nan_to_num(radius, nan=0.0, posinf=np.inf, neginf=0.0)
+    terms = np.nan_to_num(terms, nan=0.0, posinf=np.inf, neginf=0.0)
+    return np.maximum(np.maximum(radius, terms), 0.0)
 
 
 def _envelope_bound(coef: NDArray, mu: NDArray, durations: NDArray) -> NDArray:
@@ -453,7 +555,7 @@ def _envelope_bound(coef: NDArray, mu: NDArray, durations: NDArray) -> NDArray:
 
 
 def _sampled_extrema(c: NDArray, m: NDArray, starts: NDArray, durations: NDArray,
-                     ) -> tuple[NDArray, NDArray]:
+                     tally: Optional[dict] = None) -> tuple[NDArray, NDArray]:
     """
     The sampling method (see the module docstring); arguments as :func:`segment_extrema`.
 
@@ -462,13 +564,17 @@ def _sampled_extrema(c: NDArray, m: NDArray, starts: NDArray, durations: NDArray
     fastest exponential (in pieces of PIECE_SAMPLES samples, by the recurrence
     z(tau + h) = z(tau) exp(mu h)), and sampled maxima that the linear-interpolation error
     bound M2 h^2 / 8 leaves in the running are refined by Newton on y' = 0, clamped to their
-    piece so that corner maxima are kept.
+    piece so that corner maxima are kept. Newton only finds values: every pair of samples
+    whose bound still beats the best value at the end is then proven by
+    :func:`_prove_intervals`. ``tally``, when given, counts 'intervals proven' and
+    'intervals open' (left unproven after PROOF_ROUNDS rounds; none in the tests and benches).
     """
     n_j, n_k, n_e = c.shape
     rows = np.arange(n_k)
     best, best_time, _ = _start_values(c, m, starts, durations)
     amplitude = np.abs(c)                                        # (J, K, E)
     bound = amplitude.sum(axis=0)                                # |y| <= sum |c_j| (Re mu <= 0)
+    rounding = ROUNDING_MARGIN * bound
     bound[durations <= 0.0] = 0.0
     omega_max = np.abs(m.imag).max(axis=0)                       # (K,)
     abs_mu = np.abs(m)
@@ -481,12 +587,13 @@ def _sampled_extrema(c: NDArray, m: NDArray, starts: NDArray, durations: NDArray
         pick = np.argmax(ranked, axis=1)
         first[rows, pick] = True
         ranked[rows, pick] = -1.0
+    pending = []
     for mask in (first, ~first):
         if mask is not first:
             loose = (bound > best[:, None]) & mask
             lk, le = np.nonzero(loose)
             bound[lk, le] = _envelope_bound(c[:, lk, le], m[:, lk], durations[lk, le])
-        ks, es = np.nonzero((bound > best[:, None] * (1.0 + RELATIVE_TOLERANCE)) & mask)
+        ks, es = np.nonzero((bound + rounding > _limit(best[:, None], rounding)) & mask)
         if ks.size == 0:
             continue
         dur = durations[ks, es]
@@ -511,6 +618,7 @@ def _sampled_extrema(c: NDArray, m: NDArray, starts: NDArray, durations: NDArray
             z *= ratio
         for k in range(2, PIECE_SAMPLES):
             values[k][n_samples <= k] = -np.inf
+        sampled = values.copy()
         is_max = np.ones(values.shape, bool)
         is_max[1:] &= values[1:] >= values[:-1]
         is_max[:-1] &= values[:-1] >= values[1:]
@@ -547,6 +655,107 @@ def _sampled_extrema(c: NDArray, m: NDArray, starts: NDArray, durations: NDArray
         columns = np.arange(seg_of.size)
         tau_best = refined_tau[arg, columns]
         tau_best = np.where(np.isnan(tau_best), arg * h, tau_best)
-        _raise_best(best, best_time, case_p, piece_best, starts[case_p, es[seg_of]] + offset
-                    + tau_best)
+        origin = starts[case_p, es[seg_of]] + offset
+        _raise_best(best, best_time, case_p, piece_best, origin + tau_best)
+        # the pairs of samples whose bound still beats best: to be proven at the end
+        margin = rounding[ks, es][seg_of]
+        interpolation = curvature * h * h / 8.0 + margin
+        limit = _limit(best[case_p], margin)
+        near = np.flatnonzero(sampled.max(axis=0) + interpolation > limit)   # pieces in play
+        pair_bound = np.maximum(sampled[:-1, near], sampled[1:, near]) + interpolation[near]
+        pair = pair_bound > limit[near]
+        pair &= np.arange(1, PIECE_SAMPLES)[:, None] < n_samples[near][None, :]
+        k_o, p_o = np.nonzero(pair)
+        pair_bound, p_o = pair_bound[k_o, p_o], near[p_o]
+        if p_o.size:
+            segment = (case_p[p_o], es[seg_of[p_o]])
+            pending.append((pair_bound,
+                            c[(slice(None),) + segment] * np.exp(mu_p[:, p_o] * offset[p_o]),
+                            mu_p[:, p_o], k_o * h[p_o], (k_o + 1) * h[p_o], curvature[p_o],
+                            (amplitude[(slice(None),) + segment]
+                             * abs_mu[:, case_p[p_o]] ** 3).sum(axis=0),
+                            margin[p_o], case_p[p_o], origin[p_o]))
+    if pending:
+        pair_bound, *intervals = (np.concatenate(parts, axis=-1) for parts in zip(*pending))
+        # the second pass lifted best: what the pairs' own bounds now rule out is done
+        keep = pair_bound > _limit(best[intervals[7]], intervals[6])
+        left = _prove_intervals(*(a[..., keep] for a in intervals), best, best_time)
+        if tally is not None:
+            tally['intervals proven'] = tally.get('intervals proven', 0) + int(keep.sum())
+            tally['intervals open'] = tally.get('intervals open', 0) + left
     return best, best_time
+
+
+def _prove_intervals(z: NDArray, mu: NDArray, lo: NDArray, hi: NDArray, second: NDArray,
+                     third: NDArray, margin: NDArray, case: NDArray, origin: NDArray,
+                     best: NDArray, best_time: NDArray) -> int:
+    """
+    Prove |y| <= best (1 + RELATIVE_TOLERANCE) on intervals, lifting best where it is not.
+
+    y(s) = Re sum_j z_j exp(mu_j s) on [lo, hi] of each interval (z, mu (J, P)); ``second``
+    and ``third`` bound |y''| and |y'''| there, ``margin`` the rounding, ``origin`` is the
+    time of s = 0 [s] and ``case`` the case of each. Each round: the exact values at both
+    ends lift best; the zones of :func:`_zone` from both ends are cut off; the linear-
+    interpolation bound max |y(new ends)| + second length^2 / 8 drops what is left when it
+    cannot beat best; the rest is split where Newton from its middle stops (in the middle if
+    it stops at an end), whose value lifts best, and the zones proven from that point are cut
+    off too. Returns how many intervals are still open after PROOF_ROUNDS rounds, or once
+    they grew PROOF_GROWTH-fold.
+    """
+    cap = PROOF_GROWTH * lo.size
+    for _ in range(PROOF_ROUNDS):
+        if lo.size == 0:
+            return 0
+        if lo.size > cap:
+            break
+        at_lo = _derivatives(z * np.exp(mu * lo), mu)
+        at_hi = _derivatives(z * np.exp(mu * hi), mu)
+        _raise_best(best, best_time, case, np.abs(at_lo[0]), origin + lo)
+        _raise_best(best, best_time, case, np.abs(at_hi[0]), origin + hi)
+        n = lo.size
+        zones = _zone(*(np.concatenate(pair) for pair in zip(at_lo, at_hi)), np.tile(third, 2),
+                      np.tile(_limit(best[case], margin), 2), np.tile(margin, 2),
+                      np.repeat([1.0, -1.0], n), np.tile(hi - lo, 2))
+        lo, hi = lo + zones[:n], hi - zones[n:]
+        keep = lo < hi
+        z, mu, lo, hi, second, third, margin, case, origin = (
+            a[..., keep] for a in (z, mu, lo, hi, second, third, margin, case, origin))
+        ends = np.maximum(np.abs((z * np.exp(mu * lo)).real.sum(axis=0)),
+                          np.abs((z * np.exp(mu * hi)).real.sum(axis=0)))
+        keep = ends + second * (hi - lo) ** 2 / 8.0 + margin > _limit(best[case], margin)
+        z, mu, lo, hi, second, third, margin, case, origin = (
+            a[..., keep] for a in (z, mu, lo, hi, second, third, margin, case, origin))
+        if lo.size == 0:
+            return 0
+        tau = 0.5 * (lo + hi)
+        moving = np.arange(lo.size)
+        for _ in range(NEWTON_ITERATIONS):
+            zm, mm = z[:, moving], mu[:, moving]
+            _, slope, curvature = _derivatives(zm * np.exp(mm * tau[moving]), mm)
+            with np.errstate(divide='ignore', invalid='ignore'):
+                step = slope / curvature
+            new_tau = np.clip(np.where(np.isfinite(step), tau[moving] - step, tau[moving]),
+                              lo[moving], hi[moving])
+            moved = np.abs(new_tau - tau[moving]) > 1e-9 * (hi[moving] - lo[moving])
+            tau[moving] = new_tau
+            moving = moving[moved]
+            if moving.size == 0:
+                break
+        # split where Newton stopped (in the middle if that is an end), and cut off the
+        # zones proven from there
+        inner = (tau > lo + 1e-3 * (hi - lo)) & (tau < hi - 1e-3 * (hi - lo))
+        tau = np.where(inner, tau, 0.5 * (lo + hi))
+        at_tau = _derivatives(z * np.exp(mu * tau), mu)
+        _raise_best(best, best_time, case, np.abs(at_tau[0]), origin + tau)
+        n = lo.size
+        zones = _zone(*(np.tile(a, 2) for a in at_tau), np.tile(third, 2),
+                      np.tile(_limit(best[case], margin), 2), np.tile(margin, 2),
+                      np.repeat([-1.0, 1.0], n), np.concatenate([tau - lo, hi - tau]))
+        left, right = tau - zones[:n], tau + zones[n:]
+        lo, hi = np.concatenate([lo, right]), np.concatenate([left, hi])
+        keep = lo < hi
+        z, mu = np.concatenate([z, z], axis=1)[:, keep], np.concatenate([mu, mu], axis=1)[:, keep]
+        second, third, margin, case, origin = (
+            np.tile(a, 2)[keep] for a in (second, third, margin, case, origin))
+        lo, hi = lo[keep], hi[keep]
+    return int(lo.size)
