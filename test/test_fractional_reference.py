@@ -7,7 +7,7 @@ import pytest
 
 from ved_bridge_sim.physics import fractional as fr
 from ved_bridge_sim.physics import fractional_reference as fr_ref
-from ved_bridge_sim.physics.engine import make_streaming_engine
+from ved_bridge_sim.physics.streaming import make_streaming_engine
 from ved_bridge_sim.physics.scenario import paper_scenario
 from ved_bridge_sim.physics.solver import unit_response
 from ved_bridge_sim.physics.trains import hslm_a, Train

@@ -168,7 +168,8 @@ def test_a_flood_of_single_axle_passages_is_shed_bounded_and_recovers(bench):
 def test_a_flood_of_distinct_speeds_keeps_the_engine_work_and_memory_bounded(bench):
     # every distinct speed on the deck is a group the engine sums at every sample: 512 of
     # them made each sample cost about 8 ms (the stream fell seconds behind)
-    from ved_bridge_sim.nodes.bridge_simulator import MAX_DECK_SPEEDS, SPEED_MEMORY
+    from ved_bridge_sim.nodes.bridge_simulator import MAX_DECK_SPEEDS
+    from ved_bridge_sim.physics.streaming import SPEED_MEMORY
     simulator = bench.simulator
     start = bench.now_ns() + 200_000_000
     speeds = np.linspace(40.0, 80.0, 2 * SPEED_MEMORY)
@@ -177,9 +178,9 @@ def test_a_flood_of_distinct_speeds_keeps_the_engine_work_and_memory_bounded(ben
     assert bench.spin_until(
         lambda: simulator.events_accepted + simulator.shed_events == speeds.size)
     assert simulator.shed_events >= speeds.size - MAX_DECK_SPEEDS
-    assert len(simulator._engine._groups) <= MAX_DECK_SPEEDS
+    assert len(simulator._engine.speeds_on_deck) <= MAX_DECK_SPEEDS
     assert bench.spin_until(lambda: not simulator._tracker.open and bench.probe.peaks)
     assert 'shed under overload' in bench.probe.peaks[-1].incomplete_reason
     assert bench.spin_until(lambda: bench.deck_at_rest(start + speeds.size * 500_000), 60.0)
     bench.check_exact(bench.valid_passage())
-    assert len(simulator._engine._units) <= SPEED_MEMORY
+    assert simulator._engine.cached_speeds <= SPEED_MEMORY

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from ved_bridge_sim.physics import extrema, solver
+from ved_bridge_sim.physics import extrema, solver, streaming
 from ved_bridge_sim.physics.bridge import Bridge, PAPER_BRIDGE_1
 from ved_bridge_sim.physics.modal import build_modal_system
 from ved_bridge_sim.physics.scenario import paper_retrofit, paper_scenario
@@ -197,7 +197,7 @@ def test_streaming_equals_offline_with_late_and_shuffled_axles():
     speed = 286.5 / KMH
     t = np.arange(0.0, solver.passage_duration_s(system, train, speed), 1.0 / 400.0)
     offline = solver.time_history(system, train, speed, times_s=t)
-    stream = solver.StreamingResponse(system)
+    stream = streaming.StreamingResponse(system)
     order = np.random.default_rng(3).permutation(train.n_axles)
     late = []
     out = []
@@ -268,7 +268,7 @@ def test_streaming_lone_late_axle_is_superposed_exactly():
     load = single_load()
     t = np.arange(0.0, 1.0, 1.0 / 500.0)
     offline = solver.time_history(system, load, speed, times_s=t)
-    stream = solver.StreamingResponse(system)
+    stream = streaming.StreamingResponse(system)
     out = [stream.evaluate(x) for x in t[:25]]
     assert stream.add_axle(0.0, 1e5, speed)          # late: entered at t = 0
     out += [stream.evaluate(x) for x in t[25:]]
@@ -276,7 +276,7 @@ def test_streaming_lone_late_axle_is_superposed_exactly():
     assert np.max(np.abs(acc[25:] - offline.acceleration_m_per_s2[25:])) < 1e-9 * np.abs(
         offline.acceleration_m_per_s2).max()
     # an axle whose exit is already past too: applied whole, then the deck rings freely
-    stream = solver.StreamingResponse(system)
+    stream = streaming.StreamingResponse(system)
     stream.evaluate(0.5)
     assert stream.add_axle(0.0, 1e5, speed)
     assert stream.evaluate(0.6)[0] == pytest.approx(
@@ -289,7 +289,7 @@ def test_window_peaks_include_what_still_rings_from_the_previous_passage():
     system = paper_scenario('paper_bridge_1', False).modal_system()
     train, speed = hslm_a('A8'), 286.5 / KMH
     start_2 = (train.length_m + 30.0) / speed + 2.0
-    engine = solver.StreamingResponse(system)
+    engine = streaming.StreamingResponse(system)
     for x, load in zip(train.axle_offsets_m, train.axle_loads_n):
         engine.add_axle(x / speed, load, speed)
     engine.advance(start_2 - 0.3)
@@ -297,7 +297,7 @@ def test_window_peaks_include_what_still_rings_from_the_previous_passage():
     second = [(start_2 + x / speed, load, speed)
               for x, load in zip(train.axle_offsets_m, train.axle_loads_n)]
     end = start_2 + (train.length_m + 30.0) / speed + solver.free_vibration_duration_s(system)
-    peaks = solver.window_peaks(system, snapshot, second, end, from_time_s=start_2)
+    peaks = streaming.window_peaks(system, snapshot, second, end, from_time_s=start_2)
     # independent: both passages as one long train, densely sampled over the same window
     both = Train('two', np.r_[train.axle_offsets_m, train.axle_offsets_m + start_2 * speed],
                  np.r_[train.axle_loads_n, train.axle_loads_n])
@@ -311,7 +311,7 @@ def test_window_peaks_include_what_still_rings_from_the_previous_passage():
     assert peaks.peak_acceleration_m_per_s2 > 1.15 * alone.peak_acceleration_m_per_s2
     # an axle of the window that arrived late (entry before the snapshot) is superposed too
     late = [(snapshot.time_s - 0.1, 1e5, speed)]
-    with_late = solver.window_peaks(system, snapshot, late, end)
+    with_late = streaming.window_peaks(system, snapshot, late, end)
     reference = Train('late', [0.0], [1e5])
     t = np.linspace(snapshot.time_s, end, 200001)
     one = solver.time_history(system, train, speed, times_s=t).acceleration_m_per_s2
@@ -319,3 +319,26 @@ def test_window_peaks_include_what_still_rings_from_the_previous_passage():
                               times_s=t - snapshot.time_s + 0.1).acceleration_m_per_s2
     expected = np.abs(one + two).max()
     assert with_late.peak_acceleration_m_per_s2 == pytest.approx(expected, rel=1e-5)
+
+
+def test_streaming_engine_keeps_a_bounded_cache_of_speeds_and_stays_exact():
+    # a stream of distinct speeds (one axle each) would grow the unit-response cache without
+    # end; beyond SPEED_MEMORY the speeds of no open axle are dropped and rebuilt exactly
+    system = paper_scenario('paper_bridge_2', False).modal_system()
+    engine = streaming.StreamingResponse(system)
+    span_m = system.bridge.span_m
+    for k, speed in enumerate(np.linspace(40.0, 80.0, 2 * streaming.SPEED_MEMORY)):
+        engine.add_axle(k * 0.5, 1e3, float(speed))
+        engine.evaluate(k * 0.5 + span_m / speed + 0.01)   # that axle has left
+        assert engine.cached_speeds <= streaming.SPEED_MEMORY
+        assert not engine.speeds_on_deck
+    # after the churn the engine is still the exact solution: one train on the deck at rest
+    # equals the offline solver
+    train, speed = hslm_a('A2'), 60.0
+    start = 1e4
+    engine.reset(start)
+    for offset_m, load_n in zip(train.axle_offsets_m, train.axle_loads_n):
+        engine.add_axle(start + offset_m / speed, load_n, speed)
+    history = solver.time_history(system, train, speed, sample_rate_hz=200.0)
+    for t, w in zip(history.time_s[::50], history.displacement_m[::50]):
+        assert engine.evaluate(start + t)[0] == pytest.approx(w, rel=1e-9, abs=1e-12)

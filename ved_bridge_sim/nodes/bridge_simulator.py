@@ -2,12 +2,12 @@
 Bridge simulator: axle-load events in, exact mid-span acceleration and displacement out.
 
 The sample at instant t is the exact solution of the scenario's model for the axles whose
-entry stamps are before t (the engine of ``physics.engine``; stamps, never arrival times). The
+entry stamps are before t (the engine of ``physics.streaming``; stamps, never arrival times). The
 samples lie on a fixed grid of ROS time (multiples of 1 / ``output_rate_hz``) and are computed
 ``latency_budget_s`` behind the clock, so that events arriving a little late still count at
 their true instant; an event later than that is superposed exactly from then on and counted
 (``Late axles`` on /diagnostics, a throttled warning). Per passage, the library's exact peaks
-of the whole response in its window (``solver.window_peaks``, an earlier passage still ringing
+of the whole response in its window (``streaming.window_peaks``, an earlier passage still ringing
 included) go to ``/bridge/passage_peaks`` once its last axle (by the axle count of
 ``/train/passage``) has left and the free-vibration duration has passed; a passage not
 seen whole (fewer axles than its description, the first ones missed, no description, axles
@@ -32,11 +32,10 @@ from sensor_msgs.msg import JointState
 
 from .. import contract
 from ..physics.compliance import Level
-from ..physics.engine import make_streaming_engine
 from ..physics.plausibility import FUTURE_STAMP_S
 from ..physics.scenario import load_scenario, Scenario
-from ..physics.solver import (free_vibration_duration_s, passage_peaks, PassagePeaks,
-                              window_peaks)
+from ..physics.solver import free_vibration_duration_s, passage_peaks, PassagePeaks
+from ..physics.streaming import make_streaming_engine, window_peaks
 from ..physics.trains import Train
 from ..physics.units import m_per_s_to_kmh
 from ..live import admission
@@ -52,8 +51,6 @@ DUPLICATE_MEMORY = 100_000
 DRAIN_AXLE_BUDGET = 5_000
 # rejections logged one line each per status period; beyond that they are counted only
 REJECTION_LOG_LINES = 20
-# distinct speeds whose unit responses the engine keeps; unused ones are dropped beyond it
-SPEED_MEMORY = 256
 # distinct speeds on the deck at once: each is a group the engine sums at every sample
 # (about 15 us each here), so an axle bringing one more is shed (a train has one speed)
 MAX_DECK_SPEEDS = 64
@@ -289,7 +286,7 @@ class BridgeSimulator(Node):
             self._warn('duplicate',
                        f'duplicate axle event {event.name} at {event.stamp_ns} ns ignored')
             return
-        groups = getattr(self._engine, '_groups', {})
+        groups = self._engine.speeds_on_deck
         if event.speed_m_per_s not in groups and len(groups) >= MAX_DECK_SPEEDS:
             self._tracker.shed(1)
             self._shed(1, f'axle event {event.name} shed: {len(groups)} distinct speeds on the '
@@ -305,7 +302,6 @@ class BridgeSimulator(Node):
         self._remember(key)
         if self._epoch_ns is None:
             self._start_grid(now_ns - self._budget_ns)
-        self._bound_speed_memory(event.speed_m_per_s)
         try:
             late = self._engine.add_axle(self._engine_time_s(event.stamp_ns), event.load_n,
                                          event.speed_m_per_s)
@@ -326,22 +322,6 @@ class BridgeSimulator(Node):
         if new:
             passage.context = self._engine.snapshot()
         self._tracker.add(passage, axle)
-
-    def _bound_speed_memory(self, speed_m_per_s: float) -> None:
-        """
-        Keep the engine's cache of unit responses (one per distinct speed) bounded.
-
-        The engine keeps every speed it has seen; a stream of distinct speeds would grow it
-        without end, so beyond SPEED_MEMORY the speeds of no open axle group are forgotten
-        (they are rebuilt, exactly, if they come again).
-        """
-        units = getattr(self._engine, '_units', None)
-        groups = getattr(self._engine, '_groups', None)
-        if units is None or groups is None or speed_m_per_s in units or \
-                len(units) < SPEED_MEMORY:
-            return
-        for speed in [v for v in units if v not in groups]:
-            del units[speed]
 
     def _remember(self, key) -> None:
         self._seen.add(key)
@@ -479,7 +459,8 @@ class BridgeSimulator(Node):
 
         With the engine snapshot taken at the passage's first axle, the window (first entry to
         the last exit plus the free-vibration duration) includes whatever still rang on the deck
-        (``solver.window_peaks``); without one (after an engine reset) the deck is taken at rest.
+        (``streaming.window_peaks``); without one (after an engine reset) the deck is taken at
+        rest.
         A passage of which no axle arrived has zero peaks (flagged partial).
 
         """
