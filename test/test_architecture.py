@@ -13,6 +13,7 @@ import pytest
 
 from ved_bridge_sim import contract
 from ved_bridge_sim.live import monitor
+from ved_bridge_sim.live import simulator as live_simulator
 from ved_bridge_sim.nodes import bridge_simulator, compliance_monitor, conversions, topics
 from ved_bridge_sim.recording import suite
 
@@ -188,7 +189,7 @@ def test_node_keys_match_the_contract():
     assert monitor.RULE_KEYS == contract.MONITOR_RULE_KEYS
     assert compliance_monitor.STATUS_NAME == contract.MONITOR_STATUS_NAME
     assert bridge_simulator.STATUS_NAME == contract.SIMULATOR_STATUS_NAME
-    source = Path(bridge_simulator.__file__).read_text()
+    source = Path(live_simulator.__file__).read_text()
     for key in (contract.SAMPLES_PUBLISHED_KEY,) + contract.SIMULATOR_EVENT_KEYS:
         assert f"('{key}'," in source, key
     assert conversions.axle_name('HSLM-A1', 3) == contract.axle_name('HSLM-A1', 3)

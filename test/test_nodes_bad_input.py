@@ -183,8 +183,9 @@ def test_bad_events_are_rejected_with_a_log_line_and_the_node_lives(graph, capfd
     _send(events, 'T/axle_5', now + 50_000_000_000, 170e3, v)
     _send(events, 'no_axle_index', now, 170e3, v)
     _send(events, 'T/axle_6', now + 20_000_000, 170e3, v)
-    assert graph.spin_until(lambda: simulator.rejected_events + simulator.events_accepted >= 7)
-    assert simulator.rejected_events == 6 and simulator.events_accepted == 1
+    sim = simulator.sim
+    assert graph.spin_until(lambda: sim.rejected_events + sim.events_accepted >= 7)
+    assert simulator.sim.rejected_events == 6 and simulator.sim.events_accepted == 1
     count = len(probe.acceleration)
     graph.spin_for(0.2)
     assert len(probe.acceleration) > count          # still publishing
@@ -218,8 +219,8 @@ def test_duplicate_and_out_of_order_events_give_the_exact_response(graph, capfd)
     _send(events, 'T/axle_1', t1, 170e3, v)
     _send(events, 'T/axle_1', t1, 170e3, v)          # duplicate
     assert graph.spin_until(lambda: probe.peaks and probe.acceleration[-1][0] > t2 + 4e8)
-    assert simulator.duplicate_events == 1 and simulator.events_accepted == 2
-    assert simulator.late_axles == 0
+    assert simulator.sim.duplicate_events == 1 and simulator.sim.events_accepted == 2
+    assert simulator.sim.late_axles == 0
     assert 'duplicate axle event T/axle_1' in capfd.readouterr().err
     system = paper_scenario('paper_bridge_2', False).modal_system()
     stamps, acc = probe.stream('acceleration')
@@ -242,7 +243,7 @@ def test_late_axle_is_counted_and_superposed_exactly(graph, capfd):
     sent_ns = time.time_ns()
     _send(events, 'T/axle_2', t2, 190e3, v)         # 0.15 s or more behind the samples
     assert graph.spin_until(lambda: probe.peaks and probe.acceleration[-1][0] > t1 + 1.5e9)
-    assert simulator.late_axles == 1
+    assert simulator.sim.late_axles == 1
     assert 'T/axle_2 arrived' in capfd.readouterr().err
     system = paper_scenario('paper_bridge_1', False).modal_system()
     stamps, acc = probe.stream('acceleration')
@@ -274,7 +275,7 @@ def test_clock_jumping_back_resets_the_deck_with_a_log_line(graph, capfd):
     assert probe.acceleration and probe.acceleration[-1][0] > 100.3e9
     run_clock(50.0, 50.5)
     graph.spin_for(0.1)
-    assert simulator.clock_resets == 1
+    assert simulator.sim.clock_resets == 1
     assert probe.acceleration[-1][0] < 51e9 and probe.acceleration[-1][0] > 50.3e9
     assert 'clock went back from 100.' in capfd.readouterr().err
 
@@ -336,8 +337,8 @@ def test_lone_late_axle_keeps_the_simulator_alive_and_its_peaks_exact(graph):
     t1 = simulator.get_clock().now().nanoseconds - 300_000_000
     _send(events, 'T/axle_1', t1, 190e3, 79.0)
     assert graph.spin_until(lambda: probe.peaks, 10.0)
-    assert simulator.late_axles == 1
-    assert simulator.engine_failures == 0          # superposed, not a reset of the deck
+    assert simulator.sim.late_axles == 1
+    assert simulator.sim.engine_failures == 0          # superposed, not a reset of the deck
     count = len(probe.acceleration)
     graph.spin_for(0.2)
     assert len(probe.acceleration) > count

@@ -126,7 +126,7 @@ def one_passage_in_one_process(train_file, scenario_file, sim_time, check):
 @pytest.mark.parametrize('sim_time', [False, True], ids=['wall_time', 'sim_time'])
 def test_exact_in_one_process(train_file, sim_time):
     def check(simulator, probe):
-        assert simulator.late_axles == 0 and simulator.rejected_events == 0
+        assert simulator.sim.late_axles == 0 and simulator.sim.rejected_events == 0
         reference_check(probe, paper_scenario('paper_bridge_2', True, 'paper').modal_system())
 
     one_passage_in_one_process(train_file, 'bridge_2_veds.yaml', sim_time, check)

@@ -107,7 +107,7 @@ def test_simulator_started_after_the_passage_began_marks_it_partial(graph):
     assert report.axles_seen < 38
     assert report.incomplete_reason.startswith('simulator started after the passage began: ')
     assert report.first_entry_ns == probe.passages[0].first_entry_ns
-    assert simulator.partial_passages == 1
+    assert simulator.sim.partial_passages == 1
 
 
 def test_a_passage_seen_whole_is_complete(graph):
@@ -190,6 +190,6 @@ def test_the_publisher_takes_the_bounds_the_simulator_applies(graph, tmp_path):
     heavy = tmp_path / 'heavy.yaml'
     heavy.write_text('axles:\n  - {offset_m: 0.0, load_n: 170000.0}\n'
                      '  - {offset_m: 2.5, load_n: 1.0e+12}\n')
-    with pytest.raises(ValueError, match=r'load_n of axle 2 must be finite and in '
+    with pytest.raises(ValueError, match=r'axle 2 load_n must be finite and in '
                                          r'\[1, 1e\+06\] N, got 1000000000000.0'):
         graph.add(TrainPublisher, train=str(heavy))

@@ -113,9 +113,9 @@ def test_implausible_speed_and_load_are_rejected_and_the_next_passage_is_exact(b
     bench.send('X', 1, now + 100_000_000, 170e3, 1e8)
     bench.send('X', 1, now + 110_000_000, 170e3, 1e9)
     bench.send('Y', 1, now + 120_000_000, 1e12, SPEED)
-    assert bench.spin_until(lambda: bench.simulator.rejected_events >= 3)
-    assert bench.simulator.rejections == {'speed_m_per_s': 2, 'load_n': 1}
-    assert bench.simulator.events_accepted == 0
+    assert bench.spin_until(lambda: bench.simulator.sim.rejected_events >= 3)
+    assert bench.simulator.sim.rejections == {'speed_m_per_s': 2, 'load_n': 1}
+    assert bench.simulator.sim.events_accepted == 0
     description = bench.valid_passage()
     bench.check_exact(description)
     assert bench.spin_until(lambda: 'speed_m_per_s 2' in (
@@ -132,8 +132,8 @@ def test_a_20000_axle_message_is_refused_before_parsing(bench):
     msg.velocity = [SPEED] * 20_000
     msg.effort = [1e5] * 20_000
     bench.events.publish(msg)
-    assert bench.spin_until(lambda: bench.simulator.rejected_events >= 1)
-    assert bench.simulator.rejections == {'axle count': 1}
+    assert bench.spin_until(lambda: bench.simulator.sim.rejected_events >= 1)
+    assert bench.simulator.sim.rejections == {'axle count': 1}
     bench.check_exact(bench.valid_passage())
 
 
@@ -148,19 +148,19 @@ def test_a_flood_of_single_axle_passages_is_shed_bounded_and_recovers(bench):
         bench.send(f'flood_{k % 7}', 1, start + k * 500_000, 1e3, SPEED)
         if k % 50 == 0:
             bench.executor.spin_once(timeout_sec=0.0)
-            largest_open = max(largest_open, len(simulator._tracker.open))
-    assert bench.spin_until(lambda: simulator.shed_events > 0)
-    assert largest_open <= bound and len(simulator._tracker.open) <= bound
-    assert simulator.events_accepted <= 3 * bound
+            largest_open = max(largest_open, len(simulator.sim.tracker.open))
+    assert bench.spin_until(lambda: simulator.sim.shed_events > 0)
+    assert largest_open <= bound and len(simulator.sim.tracker.open) <= bound
+    assert simulator.sim.events_accepted <= 3 * bound
     # the flood's passages close by the gap rule, each flagged partial, and shedding stops
-    assert bench.spin_until(lambda: not simulator._tracker.open)
-    assert simulator.partial_passages == simulator.passages_published > 0
+    assert bench.spin_until(lambda: not simulator.sim.tracker.open)
+    assert simulator.sim.partial_passages == simulator.sim.passages_published > 0
     assert all('no passage description' in p.incomplete_reason for p in bench.probe.peaks)
-    shed = simulator.shed_events
+    shed = simulator.sim.shed_events
     assert bench.spin_until(lambda: bench.deck_at_rest(start + 3000 * 500_000), 60.0)
     description = bench.valid_passage()
     bench.check_exact(description)
-    assert simulator.shed_events == shed
+    assert simulator.sim.shed_events == shed
     values = bench.probe.status_values(STATUS_NAME)
     assert int(values['Shed events']) == shed
 
@@ -168,7 +168,7 @@ def test_a_flood_of_single_axle_passages_is_shed_bounded_and_recovers(bench):
 def test_a_flood_of_distinct_speeds_keeps_the_engine_work_and_memory_bounded(bench):
     # every distinct speed on the deck is a group the engine sums at every sample: 512 of
     # them made each sample cost about 8 ms (the stream fell seconds behind)
-    from ved_bridge_sim.nodes.bridge_simulator import MAX_DECK_SPEEDS
+    from ved_bridge_sim.live.simulator import MAX_DECK_SPEEDS
     from ved_bridge_sim.physics.streaming import SPEED_MEMORY
     simulator = bench.simulator
     start = bench.now_ns() + 200_000_000
@@ -176,11 +176,11 @@ def test_a_flood_of_distinct_speeds_keeps_the_engine_work_and_memory_bounded(ben
     for k, speed in enumerate(speeds):          # one passage of many axles, each its speed
         bench.send('mixed', k + 1, start + k * 500_000, 1e3, float(speed))
     assert bench.spin_until(
-        lambda: simulator.events_accepted + simulator.shed_events == speeds.size)
-    assert simulator.shed_events >= speeds.size - MAX_DECK_SPEEDS
-    assert len(simulator._engine.speeds_on_deck) <= MAX_DECK_SPEEDS
-    assert bench.spin_until(lambda: not simulator._tracker.open and bench.probe.peaks)
+        lambda: simulator.sim.events_accepted + simulator.sim.shed_events == speeds.size)
+    assert simulator.sim.shed_events >= speeds.size - MAX_DECK_SPEEDS
+    assert len(simulator.sim.engine.speeds_on_deck) <= MAX_DECK_SPEEDS
+    assert bench.spin_until(lambda: not simulator.sim.tracker.open and bench.probe.peaks)
     assert 'shed under overload' in bench.probe.peaks[-1].incomplete_reason
     assert bench.spin_until(lambda: bench.deck_at_rest(start + speeds.size * 500_000), 60.0)
     bench.check_exact(bench.valid_passage())
-    assert simulator._engine.cached_speeds <= SPEED_MEMORY
+    assert simulator.sim.engine.cached_speeds <= SPEED_MEMORY

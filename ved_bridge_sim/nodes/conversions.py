@@ -20,6 +20,7 @@ from ..contract import (AXLE_SEPARATOR, AXLES_EXPECTED_KEY, AXLES_SEEN_KEY,  # n
                         COMPLETE_KEY, INCOMPLETE_REASON_KEY, NS_PER_S, PEAK_KEYS,
                         PEAK_SOURCE_KEY, PEAKS_STATUS_NAME, REJECTED_SAMPLES_KEY,
                         VERDICT_KEYS, VERDICT_STATUS_NAME)
+from ..live.simulator import PassagePeaksReport
 from ..physics.compliance import Level, PassageVerdict
 from ..physics.solver import PassagePeaks
 from ..physics.trains import Train
@@ -213,30 +214,6 @@ def _float(values: dict[str, str], key: str) -> float:
     if key not in values:
         raise ValueError(f'diagnostic status has no key {key!r}')
     return float(values[key])
-
-
-@dataclass(frozen=True)
-class PassagePeaksReport:
-    """
-    The exact peaks of one passage as published: times as ROS time [s].
-
-    ``peaks`` holds the library's values (absolute peaks, companions positive downwards)
-    with its times moved from "seconds after the first entry" to ROS time.
-
-    """
-
-    train: str
-    speed_kmh: float
-    first_entry_ns: int
-    peaks: PassagePeaks
-    axles_seen: Optional[int] = None
-    axles_expected: Optional[int] = None
-    incomplete_reason: str = ''
-
-    @property
-    def complete(self) -> bool:
-        """The simulator saw the whole passage (every axle of its description, from entry)."""
-        return not self.incomplete_reason
 
 
 def _count(value: Optional[int]) -> str:

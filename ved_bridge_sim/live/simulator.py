@@ -1,0 +1,484 @@
+"""
+The bridge simulator without ROS: axles in, exact samples and exact passage peaks out.
+
+:class:`LiveSimulator` holds what the ``bridge_simulator`` node drives: the admission of axle
+events and passage descriptions (:mod:`.admission`), their de-duplication, the passages
+(:mod:`.passages`), the scenario's streaming engine (:mod:`..physics.streaming`), the sample
+grid and the exact peaks of each closed passage. Times are integer ns of ROS time; the engine
+works in seconds from the grid's epoch. The node only turns messages into calls, the results
+into messages, and :meth:`LiveSimulator.status` into a diagnostic status.
+
+The sample at instant t is the exact solution for the axles whose entry stamps are before t.
+Samples lie on a fixed grid (multiples of the period) computed ``latency_budget_ns`` behind the
+clock, so events arriving a little late still count at their true instant; an event later
+than that is superposed exactly from then on and counted. Every log line goes through the
+``log`` sink given at construction (severity, text); repeating warnings are throttled here.
+"""
+
+from __future__ import annotations
+
+from collections import Counter, deque
+from dataclasses import dataclass
+import math
+import time
+from typing import Callable, Optional, Sequence
+
+import numpy as np
+
+from ..contract import axle_name, NS_PER_S
+from ..physics.compliance import Level
+from ..physics.scenario import Scenario
+from ..physics.solver import free_vibration_duration_s, passage_peaks, PassagePeaks
+from ..physics.streaming import make_streaming_engine, window_peaks
+from ..physics.trains import Train
+from ..physics.units import m_per_s_to_kmh
+from . import admission
+from .passages import Axle, Description, Passage, PassageTracker
+
+DUPLICATE_MEMORY = 100_000
+# axle events taken per tick before the samples: beyond it, queued messages are shed (counted)
+DRAIN_AXLE_BUDGET = 5_000
+# rejections logged one line each per status period; beyond that they are counted only
+REJECTION_LOG_LINES = 20
+# distinct speeds on the deck at once: each is a group the engine sums at every sample
+# (about 15 us each here), so an axle bringing one more is shed (a train has one speed)
+MAX_DECK_SPEEDS = 64
+
+Log = Callable[[str, str], None]          # (severity: 'info' | 'warning' | 'error', text)
+
+
+def _s(value_ns: int) -> float:
+    return value_ns / NS_PER_S
+
+
+def _ns(value_s: float) -> int:
+    return int(round(value_s * NS_PER_S))
+
+
+@dataclass(frozen=True)
+class SimulatorSettings:
+    """The simulator's timing and bounds (the node's read-only parameters), in ns."""
+
+    output_rate_hz: float = 200.0
+    latency_budget_ns: int = 50_000_000
+    future_bound_ns: int = 10 * NS_PER_S
+    max_catch_up_ns: int = 30 * NS_PER_S
+    passage_gap_ns: int = 2 * NS_PER_S
+    max_open_passages: int = 16
+
+    @property
+    def period_ns(self) -> int:
+        """Sample period [ns]."""
+        return int(round(NS_PER_S / self.output_rate_hz))
+
+
+@dataclass(frozen=True)
+class PassagePeaksReport:
+    """
+    The exact peaks of one passage as published: times as ROS time [s].
+
+    ``peaks`` holds the library's values (absolute peaks, companions positive downwards)
+    with its times moved from "seconds after the first entry" to ROS time. A passage the
+    simulator did not see whole carries its ``incomplete_reason`` (partial).
+
+    """
+
+    train: str
+    speed_kmh: float
+    first_entry_ns: int
+    peaks: PassagePeaks
+    axles_seen: Optional[int] = None
+    axles_expected: Optional[int] = None
+    incomplete_reason: str = ''
+
+    @property
+    def complete(self) -> bool:
+        """The simulator saw the whole passage (every axle of its description, from entry)."""
+        return not self.incomplete_reason
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One instant of the mid-span streams: displacement [m] and acceleration [m/s^2], down."""
+
+    stamp_ns: int
+    displacement_m: float
+    acceleration_m_per_s2: float
+
+
+@dataclass(frozen=True)
+class Tick:
+    """What one tick produced: the due samples and the passages that closed."""
+
+    samples: tuple[Sample, ...]
+    reports: tuple[PassagePeaksReport, ...]
+
+
+class LiveSimulator:
+    """
+    The deck as a live, exact, deterministic simulation (see the module docstring).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Deck, dampers and model; its streaming engine computes every sample.
+    settings : SimulatorSettings
+    log : callable(severity, text), optional
+        Where log lines go (default: nowhere).
+    monotonic_ns : callable, optional
+        Wall clock for the log throttles (default ``time.monotonic_ns``).
+
+    """
+
+    def __init__(self, scenario: Scenario, settings: SimulatorSettings = SimulatorSettings(),
+                 log: Optional[Log] = None,
+                 monotonic_ns: Callable[[], int] = time.monotonic_ns) -> None:
+        self.scenario = scenario
+        self.settings = settings
+        self._log = log or (lambda severity, text: None)
+        self._monotonic_ns = monotonic_ns
+        self.engine = make_streaming_engine(scenario)
+        self.system = self.engine.system           # linearised or fractional, as the engine
+        self._free_ns = _ns(free_vibration_duration_s(self.system))
+        self._period_ns = settings.period_ns
+        self.tracker = PassageTracker(scenario.bridge.span_m, self._free_ns,
+                                      settings.passage_gap_ns, settings.max_open_passages)
+        self._epoch_ns: Optional[int] = None
+        self._next_ns: Optional[int] = None
+        self._last_now_ns: Optional[int] = None
+        self._seen: set = set()
+        self._seen_order: deque = deque()
+        self.future_bound_ns = settings.future_bound_ns      # live: the node may change it
+        self.samples_published = 0
+        self.events_accepted = 0
+        self.late_axles = 0
+        self.max_lateness_s = 0.0
+        self.rejected_events = 0
+        self.duplicate_events = 0
+        self.clock_resets = 0
+        self.engine_failures = 0
+        self.passages_published = 0
+        self.partial_passages = 0
+        self.shed_events = 0
+        self.rejections: Counter = Counter()      # by rule: load_n, speed_m_per_s, stamp, ...
+        self._late_since_status = 0
+        self._rejected_since_status = 0
+        self._shed_since_status = 0
+        # hot-path warnings (shed, duplicate, late, partial): one line a second at most
+        self._throttles = {key: admission.Throttle(NS_PER_S)
+                           for key in ('shed', 'duplicate', 'late', 'partial', 'description')}
+
+    # ------------------------------------------------------------------------------ logging
+
+    def reject(self, rule: str, text: str) -> None:
+        """Count one refused input under ``rule`` and log it (a bounded number of lines)."""
+        self.rejected_events += 1
+        self._rejected_since_status += 1
+        self.rejections[rule] += 1
+        if self._rejected_since_status <= REJECTION_LOG_LINES:
+            self._log('warning', text)
+        elif self._rejected_since_status == REJECTION_LOG_LINES + 1:
+            self._log('warning', f'more than {REJECTION_LOG_LINES} rejected events in this '
+                                 'status period: the rest are counted on /diagnostics, not logged')
+
+    def _warn(self, key: str, text: str) -> None:
+        """A repeating warning, one line a second at most (with the count of those left out)."""
+        throttle = self._throttles[key]
+        if throttle.ready(self._monotonic_ns()):
+            skipped = throttle.take_skipped()
+            self._log('warning',
+                      text + (f' ({skipped} similar line(s) left out)' if skipped else ''))
+
+    def _shed(self, count: int, text: str) -> None:
+        self.shed_events += count
+        self._shed_since_status += count
+        self._warn('shed', f'{text}; {self.shed_events} shed so far')
+
+    # ------------------------------------------------------------------------------- events
+
+    def _engine_time_s(self, when_ns: int) -> float:
+        return _s(when_ns - self._epoch_ns)
+
+    def _start_grid(self, target_ns: int) -> None:
+        """Start (or restart) the sample grid at the first grid instant >= target."""
+        first = -(-target_ns // self._period_ns) * self._period_ns
+        self._epoch_ns = first
+        self._next_ns = first
+        self.engine.reset(0.0)
+
+    def admit_message(self, count: int, budget: int) -> bool:
+        """
+        Whether a message of ``count`` axles may be parsed within ``budget`` axles of work.
+
+        Sizes are checked before anything is parsed: a message beyond the axle-count bound is
+        refused (counted), one beyond the budget of this cycle is shed (counted).
+
+        """
+        try:
+            admission.check_axle_count(count)
+        except admission.Rejection as error:
+            self.reject(error.rule, f'axle event message refused: {error}')
+            return False
+        if count > budget:
+            self.tracker.shed(count)
+            self._shed(count, f'{count} axle event(s) shed: more than {DRAIN_AXLE_BUDGET} '
+                              f'queued in one cycle')
+            return False
+        return True
+
+    def take_axles(self, axles: Sequence[Axle], now_ns: int) -> None:
+        """Admit the axles of one message (already within :meth:`admit_message`)."""
+        self.tracker.listen_from(now_ns)
+        for axle in axles:
+            self._take_axle(axle, now_ns)
+
+    def _take_axle(self, axle: Axle, now_ns: int) -> None:
+        name = axle_name(axle.train, axle.axle_index)
+        try:
+            admission.check_axle(axle.axle_index, axle.stamp_ns, axle.load_n,
+                                 axle.speed_m_per_s, now_ns, self.future_bound_ns)
+        except admission.Rejection as error:
+            self.reject(error.rule, f'axle event {name} rejected: {error}')
+            return
+        key = (name, axle.stamp_ns)
+        if key in self._seen:
+            self.duplicate_events += 1
+            self._warn('duplicate', f'duplicate axle event {name} at {axle.stamp_ns} ns ignored')
+            return
+        groups = self.engine.speeds_on_deck
+        if axle.speed_m_per_s not in groups and len(groups) >= MAX_DECK_SPEEDS:
+            self.tracker.shed(1)
+            self._shed(1, f'axle event {name} shed: {len(groups)} distinct speeds on the '
+                          f'deck already (bound {MAX_DECK_SPEEDS})')
+            return
+        passage, new = self.tracker.place(axle)
+        if passage is None:
+            self._shed(1, f'axle event {name} shed: {len(self.tracker.open)} passages '
+                          f'open (bound max_open_passages = {self.tracker.max_open})')
+            return
+        self._remember(key)
+        if self._epoch_ns is None:
+            self._start_grid(now_ns - self.settings.latency_budget_ns)
+        try:
+            late = self.engine.add_axle(self._engine_time_s(axle.stamp_ns), axle.load_n,
+                                        axle.speed_m_per_s)
+        except (KeyError, ValueError) as error:
+            self._engine_failure(f'adding axle {name}', error)
+            return
+        self.events_accepted += 1
+        if late and self.samples_published:
+            lateness_s = self.engine.time_s - self._engine_time_s(axle.stamp_ns)
+            self.late_axles += 1
+            self._late_since_status += 1
+            self.max_lateness_s = max(self.max_lateness_s, lateness_s)
+            self._warn(
+                'late',
+                f'axle event {name} arrived {lateness_s:.3f} s after its samples were '
+                f'published (latency budget {_s(self.settings.latency_budget_ns):g} s): '
+                f'superposed exactly from now on; {self.late_axles} late so far')
+        if new:
+            passage.context = self.engine.snapshot()
+        self.tracker.add(passage, axle)
+
+    def _remember(self, key) -> None:
+        self._seen.add(key)
+        self._seen_order.append(key)
+        if len(self._seen_order) > DUPLICATE_MEMORY:
+            self._seen.discard(self._seen_order.popleft())
+
+    def description_refused(self, text: str) -> None:
+        """A description that could not be read (throttled warning, one line a second)."""
+        self._warn('description', text)
+
+    def take_description(self, train: str, first_entry_ns: int, offsets_m: Sequence[float],
+                         loads_n: Sequence[float], speed_m_per_s: float, now_ns: int) -> None:
+        """A passage description (axle offsets behind the first [m], loads [N], speed)."""
+        try:
+            admission.check_axle_count(len(offsets_m), 'axles in a passage description')
+            admission.check_description(offsets_m, loads_n, speed_m_per_s)
+        except ValueError as error:
+            self.description_refused(f'passage description ignored: {error}')
+            return
+        self.tracker.listen_from(now_ns)
+        entries = tuple(first_entry_ns + _ns(offset / speed_m_per_s) for offset in offsets_m)
+        outcome = self.tracker.describe(Description(train, entries, speed_m_per_s))
+        if outcome.startswith('shed'):
+            self._warn('description',
+                       f'passage description of {train} at {first_entry_ns} ns not tracked '
+                       f'({outcome}); {self.tracker.shed_descriptions} shed so far')
+        elif outcome.startswith('ended'):
+            self._log('info', f'passage {train} at {first_entry_ns} ns ignored: it {outcome}')
+
+    # ------------------------------------------------------------------------------ samples
+
+    def tick(self, now_ns: int) -> Tick:
+        """The samples due at ``now_ns`` (the clock) and the passages that closed meanwhile."""
+        if now_ns <= 0:
+            return Tick((), ())
+        self.tracker.listen_from(now_ns)
+        if self._last_now_ns is not None and now_ns < self._last_now_ns:
+            self._clock_reset(now_ns)
+        self._last_now_ns = now_ns
+        target_ns = now_ns - self.settings.latency_budget_ns
+        if self._next_ns is None:
+            self._start_grid(target_ns)
+        if target_ns - self._next_ns > self.settings.max_catch_up_ns:
+            skipped = _s(target_ns - self._next_ns)
+            self._log('warning',
+                      f'clock jumped {skipped:.3f} s forward: resuming samples at the clock')
+            self._next_ns = -(-target_ns // self._period_ns) * self._period_ns
+        samples: list[Sample] = []
+        reports: list[PassagePeaksReport] = []
+        next_close = self.tracker.next_close_ns()
+        while self._next_ns <= target_ns:
+            sample_ns = self._next_ns
+            if next_close is not None and next_close < sample_ns:
+                reports += self._close_passages(sample_ns)
+                next_close = self.tracker.next_close_ns()
+            try:
+                w, _, a = self.engine.evaluate(self._engine_time_s(sample_ns))
+            except (KeyError, ValueError) as error:
+                self._engine_failure(f'evaluating at {sample_ns} ns', error)
+                w, _, a = self.engine.evaluate(self._engine_time_s(sample_ns))
+            samples.append(Sample(sample_ns, w, a))
+            self.samples_published += 1
+            self._next_ns = sample_ns + self._period_ns
+        if next_close is not None and next_close < self._next_ns:
+            reports += self._close_passages(self._next_ns)
+        return Tick(tuple(samples), tuple(reports))
+
+    def _engine_failure(self, what: str, error: Exception) -> None:
+        """The engine raised: restart it at rest from the next sample, loudly, and go on."""
+        self.engine_failures += 1
+        self._log('error', f'engine failed {what} ({type(error).__name__}: {error}): deck '
+                           f'state reset at rest; {self.engine_failures} failure(s) so far')
+        self._epoch_ns = self._next_ns
+        self.engine.reset(0.0)
+        self.tracker.engine_reset()        # its engine times are gone: peaks as if at rest
+
+    def _clock_reset(self, now_ns: int) -> None:
+        self.clock_resets += 1
+        self._log('warning',
+                  f'clock went back from {_s(self._last_now_ns):.6f} s to {_s(now_ns):.6f} s: '
+                  f'deck state reset, {len(self.tracker.open)} open passage(s) dropped')
+        self.tracker.clear()
+        self.tracker.listen_from(now_ns)
+        self._seen.clear()
+        self._seen_order.clear()
+        self._start_grid(now_ns - self.settings.latency_budget_ns)
+
+    def _close_passages(self, before_ns: int) -> list[PassagePeaksReport]:
+        reports = []
+        for passage in self.tracker.due(before_ns):
+            if not passage.axles and passage.description is None:
+                continue                     # opened for an axle the engine then refused
+            report = self._exact_peaks(passage)
+            reports.append(report)
+            self.passages_published += 1
+            p = report.peaks
+            text = (f'passage {report.train} at {report.speed_kmh:.1f} km/h '
+                    f'({passage.axles_seen} axles): peak acceleration '
+                    f'{p.peak_acceleration_m_per_s2:.4f} m/s^2, peak displacement '
+                    f'{1e3 * p.peak_displacement_m:.3f} mm')
+            if report.complete:
+                self._log('info', text)
+            else:
+                self.partial_passages += 1
+                self._warn('partial', f'partial {text} ({report.incomplete_reason})')
+        return reports
+
+    def _exact_peaks(self, passage: Passage) -> PassagePeaksReport:
+        """
+        The library's exact peaks of the passage window, times moved to ROS time.
+
+        With the engine snapshot taken at the passage's first axle, the window (first entry to
+        the last exit plus the free-vibration duration) includes whatever still rang on the
+        deck (:func:`..physics.streaming.window_peaks`); without one (after an engine reset)
+        the deck is taken at rest. A passage of which no axle arrived has zero peaks (partial).
+
+        """
+        reason = passage.incomplete_reason(self.tracker.listening_since_ns)
+        expected = passage.axles_expected
+        first_ns = passage.first_entry_ns
+        if not passage.axles:
+            d = passage.description
+            t = _s(first_ns)
+            return PassagePeaksReport(passage.train, m_per_s_to_kmh(d.speed_m_per_s), first_ns,
+                                      PassagePeaks(0.0, t, 0.0, 0.0, t, 0.0), 0, expected,
+                                      reason)
+        events = sorted(passage.axles, key=lambda e: (e.stamp_ns, e.axle_index))
+        speed = events[0].speed_m_per_s
+        system = self.system
+        if passage.context is not None:
+            later = [(self._engine_time_s(e.stamp_ns), e.load_n, e.speed_m_per_s)
+                     for e in passage.axles[1:]]            # the first is in the snapshot
+            end_s = self._engine_time_s(passage.last_exit_ns) + free_vibration_duration_s(
+                system)
+            peaks = window_peaks(system, passage.context, later, end_s,
+                                 from_time_s=self._engine_time_s(events[0].stamp_ns))
+            to_ros_s = _s(self._epoch_ns)
+        else:
+            if any(abs(e.speed_m_per_s - speed) > 1e-9 * speed for e in events):
+                self._log('warning',
+                          f'passage {passage.train}: axle speeds differ; exact peaks use the '
+                          f'first axle speed {speed:.4f} m/s with the axles at their stamped '
+                          f'entry instants')
+            offsets = np.array([_s(e.stamp_ns - events[0].stamp_ns) for e in events]) * speed
+            train = Train(passage.train, offsets, [e.load_n for e in events])
+            peaks = passage_peaks(system, train, speed)
+            to_ros_s = _s(events[0].stamp_ns)
+        shifted = PassagePeaks(
+            peaks.peak_acceleration_m_per_s2, to_ros_s + peaks.time_of_peak_acceleration_s,
+            peaks.displacement_at_peak_acceleration_m, peaks.peak_displacement_m,
+            to_ros_s + peaks.time_of_peak_displacement_s,
+            peaks.acceleration_at_peak_displacement_m_per_s2)
+        return PassagePeaksReport(passage.train, m_per_s_to_kmh(speed), first_ns, shifted,
+                                  passage.axles_seen, expected, reason)
+
+    # ------------------------------------------------------------------------------- status
+
+    def status(self) -> tuple[Level, str, tuple[tuple[str, str], ...]]:
+        """
+        Level, message and key-values of the engine status; starts a new status period.
+
+        OK; WARN when late, rejected or shed events came in the period; ERROR after an engine
+        failure. Numbers as text at full precision ('nan' when unknown).
+
+        """
+        problems = (self._late_since_status + self._rejected_since_status
+                    + self._shed_since_status)
+        level = Level.ERROR if self.engine_failures else Level.WARN if problems else Level.OK
+        message = (f'{self._late_since_status} late, {self._rejected_since_status} rejected, '
+                   f'{self._shed_since_status} shed event(s) in the last period'
+                   if problems else 'running')
+        self._late_since_status = 0
+        self._rejected_since_status = 0
+        self._shed_since_status = 0
+        by_rule = ', '.join(f'{rule} {n}' for rule, n in sorted(self.rejections.items()))
+
+        def number(value: float) -> str:
+            return repr(float(value)) if math.isfinite(value) else 'nan'
+
+        values = (
+            ('Samples published', str(self.samples_published)),
+            ('Axle events accepted', str(self.events_accepted)),
+            ('Late axles', str(self.late_axles)),
+            ('Largest lateness (s)', number(self.max_lateness_s)),
+            ('Rejected events', str(self.rejected_events)),
+            ('Duplicate events', str(self.duplicate_events)),
+            ('Clock resets', str(self.clock_resets)),
+            ('Engine failures', str(self.engine_failures)),
+            ('Rejected events by rule', by_rule or 'none'),
+            ('Shed events', str(self.shed_events)),
+            ('Shed descriptions', str(self.tracker.shed_descriptions)),
+            ('Open passages', str(len(self.tracker.open))),
+            ('Passages', str(self.passages_published)),
+            ('Partial passages', str(self.partial_passages)),
+            ('Output rate (Hz)', number(self.settings.output_rate_hz)),
+            ('Latency budget (s)', number(_s(self.settings.latency_budget_ns))),
+        )
+        return level, message, values
+
+
+__all__ = ['DRAIN_AXLE_BUDGET', 'LiveSimulator', 'MAX_DECK_SPEEDS', 'PassagePeaksReport',
+           'Sample', 'SimulatorSettings', 'Tick']
