@@ -101,8 +101,8 @@ def test_schema_text_and_hash_match_the_installed_type_description():
     text = message_definition('diagnostic_msgs/msg/DiagnosticArray')
     sections = text.split('=' * 80 + '\n')
     assert [s.splitlines()[0] for s in sections[1:]] == [
-        'MSG: std_msgs/Header', 'MSG: builtin_interfaces/Time',
-        'MSG: diagnostic_msgs/DiagnosticStatus', 'MSG: diagnostic_msgs/KeyValue']
+        'MSG: diagnostic_msgs/DiagnosticStatus', 'MSG: diagnostic_msgs/KeyValue',
+        'MSG: std_msgs/Header', 'MSG: builtin_interfaces/Time']   # rosbag2's sorted order
     # the hash rclpy reports for a live publisher of the type
     assert message_schema('sensor_msgs/msg/Imu').type_hash == (
         'RIHS01_7d9a00ff131080897a5ec7e26e315954b8eae3353c3f995c55faf71574000b5b')

@@ -2,9 +2,13 @@
 ROS 2 message schemas for MCAP, from the installed ``.msg`` files (no rclpy import).
 
 A schema is ``pkg/msg/Type`` with encoding ``ros2msg`` and, as data, the type's ``.msg`` text
-followed, for every nested type (depth first, each once), by a line of 80 ``=``, a line
-``MSG: pkg/Type`` and that type's text: the concatenated definition rosbag2 and Foxglove
-read. The type hash (``RIHS01_...``) comes from the ``.json`` file next to the ``.msg``.
+followed, for every nested type, by a line of 80 ``=``, a line ``MSG: pkg/Type`` and that
+type's text: the concatenated definition rosbag2 and Foxglove read. The text is byte for byte
+what rosbag2 Jazzy writes (rosbag2_cpp ``LocalMessageDefinitionSource::get_full_text``): each
+type's dependencies in sorted order (rosbag2 keeps them in a ``std::set``), depth first, each
+type once where it is first reached, the ``.msg`` files' text as they are (no newline added
+or removed) and ``"\n"`` before each delimiter. The type hash (``RIHS01_...``) comes from the
+``.json`` file next to the ``.msg``.
 """
 
 from __future__ import annotations
@@ -96,24 +100,28 @@ def _field_types(package: str, text: str) -> list[str]:
 
 @functools.lru_cache(maxsize=None)
 def message_definition(type_name: str) -> str:
-    """The concatenated ``ros2msg`` definition of a type and all its nested types."""
+    """The concatenated ``ros2msg`` definition of a type and all its nested types (rosbag2's)."""
     package, short = split_type_name(type_name)
-    main_text = _msg_file(package, short, '.msg').read_text()
-    parts = [main_text]
-    done = {f'{package}/{short}'}
+    seen: set[str] = set()
 
-    def visit(pkg: str, text: str) -> None:
-        for nested in _field_types(pkg, text):
-            if nested in done:
+    def text_with_dependencies(pkg: str, text: str) -> str:
+        result = text
+        for nested in sorted(set(_field_types(pkg, text))):   # rosbag2's std::set order
+            if nested in seen:
                 continue
-            done.add(nested)
+            seen.add(nested)
             nested_pkg, nested_short = split_type_name(nested)
-            nested_text = _msg_file(nested_pkg, nested_short, '.msg').read_text()
-            parts.append(f'{DELIMITER}\nMSG: {nested}\n{nested_text}')
-            visit(nested_pkg, nested_text)
+            nested_text = _msg_text(nested_pkg, nested_short)
+            result += f'\n{DELIMITER}\nMSG: {nested}\n'
+            result += text_with_dependencies(nested_pkg, nested_text)
+        return result
 
-    visit(package, main_text)
-    return '\n'.join(part if part.endswith('\n') else part + '\n' for part in parts)
+    return text_with_dependencies(package, _msg_text(package, short))
+
+
+def _msg_text(package: str, type_short: str) -> str:
+    """A ``.msg`` file's text as stored (bytes decoded, line endings not translated)."""
+    return _msg_file(package, type_short, '.msg').read_bytes().decode('utf-8')
 
 
 @functools.lru_cache(maxsize=None)
