@@ -27,6 +27,7 @@ import math
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rclpy.logging import LoggingSeverity
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Imu, JointState
@@ -337,13 +338,35 @@ class ComplianceMonitor(Node):
                     f'{verdict.speed_kmh:.1f} km/h, peak acceleration '
                     f'{verdict.peak_acceleration_m_per_s2:.3f} m/s^2 (limit '
                     f'{verdict.acceleration_limit_m_per_s2:g}), peak displacement '
-                    f'{1e3 * verdict.peak_displacement_m:.2f} mm ({verdict.peak_source})')
-            if verdict.complete:
-                self.get_logger().info(text)
+                    f'{1e3 * verdict.peak_displacement_m:.2f} mm (limit '
+                    f'{1e3 * verdict.displacement_limit_m:.2f}) ({verdict.peak_source})')
+            if not verdict.complete:
+                text += f'; {verdict.incomplete_reason}'
+            # one call site per level: rclpy refuses a call site whose severity changes
+            level = verdict_log_level(verdict)
+            if level == LoggingSeverity.ERROR:
+                if not verdict.complete:
+                    text += ' (a limit is exceeded on the data seen)'
+                self.get_logger().error(text)
+            elif level == LoggingSeverity.WARN:
+                self.get_logger().warning(text)
             else:
-                self.get_logger().warning(f'{text}; {verdict.incomplete_reason}')
+                self.get_logger().info(text)
         if judgements:
             self._publish_status()          # the outcome counts and the last verdict
+
+
+def verdict_log_level(verdict) -> LoggingSeverity:
+    """
+    ERROR for a limit exceeded, WARN for an incomplete verdict, INFO for a pass.
+
+    An incomplete verdict whose peaks as seen already exceed a limit is an ERROR too: the
+    missing data can only raise the peaks, so the limit is exceeded whatever it held.
+
+    """
+    if not verdict.within_limits:
+        return LoggingSeverity.ERROR
+    return LoggingSeverity.INFO if verdict.complete else LoggingSeverity.WARN
 
 
 def main(args=None) -> None:
@@ -356,4 +379,4 @@ def main(args=None) -> None:
 if __name__ == '__main__':
     main()
 
-__all__ = ['ComplianceMonitor', 'main']
+__all__ = ['ComplianceMonitor', 'main', 'verdict_log_level']
