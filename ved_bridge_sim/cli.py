@@ -31,6 +31,8 @@ SUBCOMMANDS: list[tuple[str, str, str]] = [
      "the paper's Tables 4-8 side by side with ours, with relative errors"),
     ('report', 'ved_bridge_sim.recording.report',
      'summary table, plots and CSV of an MCAP recording'),
+    ('info', 'ved_bridge_sim.recording.info',
+     'what ros2 bag info shows: duration, topics, counts, rates, QoS, metadata, index, CRCs'),
     ('recover', 'ved_bridge_sim.recording.recover',
      'rebuild a readable, indexed MCAP from a truncated or unindexed one'),
     ('play', 'ved_bridge_sim.recording.player_node',
