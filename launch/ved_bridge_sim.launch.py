@@ -2,6 +2,7 @@
 Start the train publisher, the bridge simulator and the compliance monitor.
 
     ros2 launch ved_bridge_sim ved_bridge_sim.launch.py
+    ros2 launch ved_bridge_sim ved_bridge_sim.launch.py train:=HSLM-A2 speed_kmh:=220.0
     ros2 launch ved_bridge_sim ved_bridge_sim.launch.py use_sim_time:=true \
         params_file:=/path/to/nodes.yaml record:=true output_path:=/tmp/run.mcap
 
@@ -10,17 +11,83 @@ With ``use_sim_time:=true`` the train publisher drives /clock (``publish_clock``
 simulator's subscription (``wait_for_nodes``) and, with ``record:=true``, for the recorder's
 subscriptions to every recorded topic (``wait_for_recorder``), so that nothing is missed
 whatever the start order.
+
+The passage arguments (train, speed_kmh, passages, interval_s, scenario_file) override the
+params file only when given: an omitted one (empty default) passes nothing, so the node keeps
+the params file's value. They are read in an OpaqueFunction, converted to the parameter's type
+(a bad value stops the launch with one line naming the argument) and passed after the params
+file, which they therefore override. scenario_file goes to the simulator and the monitor (the
+bridge simulated is the bridge judged).
 """
 
+import math
 import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
+
+
+# The passage: (argument = parameter, nodes it reaches, type, description). Empty: not given.
+PASSAGE_ARGUMENTS = (
+    ('train', ('train_publisher',), str,
+     'HSLM-A train (HSLM-A1..A10) or a train file (.yaml/.csv)'),
+    ('speed_kmh', ('train_publisher',), float, 'Train speed [km/h]'),
+    ('passages', ('train_publisher',), int, 'Number of passages, 0 for no end [-]'),
+    ('interval_s', ('train_publisher',), float,
+     "From a passage's last axle entering to the next passage's first [s]"),
+    ('scenario_file', ('bridge_simulator', 'compliance_monitor'), str,
+     'Scenario YAML (bridge and dampers) of the simulator and the monitor [path]'),
+)
+
+
+def _typed(name, text, kind):
+    """A launch argument's text as the parameter's type, or ValueError naming it."""
+    if kind is str:
+        return text
+    rule = 'a whole number' if kind is int else 'a finite number'
+    try:
+        value = kind(text)
+    except ValueError:
+        value = None
+    if value is None or (kind is float and not math.isfinite(value)):
+        raise ValueError(f'launch argument {name}:={text!r} must be {rule}')
+    return value
+
+
+def passage_overrides(configurations, node_name):
+    """The passage arguments given (non-empty) that reach ``node_name``, typed."""
+    return {name: _typed(name, configurations[name], kind)
+            for name, nodes, kind, _ in PASSAGE_ARGUMENTS
+            if node_name in nodes and configurations.get(name, '') != ''}
+
+
+def _passage_nodes(context, params_file, sim_time):
+    def parameters(node_name, own):
+        # the params file, the launch's own values, then the passage arguments given
+        overrides = passage_overrides(context.launch_configurations, node_name)
+        return [params_file, own] + ([overrides] if overrides else [])
+
+    return [
+        Node(package='ved_bridge_sim', executable='compliance_monitor',
+             name='compliance_monitor', output='screen',
+             parameters=parameters('compliance_monitor', {'use_sim_time': sim_time})),
+        Node(package='ved_bridge_sim', executable='bridge_simulator',
+             name='bridge_simulator', output='screen',
+             parameters=parameters('bridge_simulator', {'use_sim_time': sim_time})),
+        Node(package='ved_bridge_sim', executable='train_publisher',
+             name='train_publisher', output='screen',
+             parameters=parameters('train_publisher', {
+                 'publish_clock': sim_time,
+                 'wait_for_recorder': ParameterValue(LaunchConfiguration('record'),
+                                                     value_type=bool),
+                 'real_time_factor': ParameterValue(LaunchConfiguration('real_time_factor'),
+                                                    value_type=float)})),
+    ]
 
 
 def generate_launch_description():
@@ -36,6 +103,10 @@ def generate_launch_description():
                               description='Run on simulated time driven by train_publisher'),
         DeclareLaunchArgument('real_time_factor', default_value='5.0',
                               description='Simulated seconds per wall second (sim time)'),
+        # --- the passage (empty: the params file's value) ------------------------------------
+        *(DeclareLaunchArgument(name, default_value='',
+                                description=f"{text}; '' for the params file's value")
+          for name, _, _, text in PASSAGE_ARGUMENTS),
         # --- MCAP recorder ------------------------------------------------------------------
         DeclareLaunchArgument('record', default_value='false',
                               description='Also start mcap_recorder'),
@@ -47,20 +118,9 @@ def generate_launch_description():
                               description="MCAP chunk compression: '', zstd or lz4"),
     ]
     nodes = [
-        Node(package='ved_bridge_sim', executable='compliance_monitor',
-             name='compliance_monitor', output='screen',
-             parameters=[params_file, {'use_sim_time': sim_time}]),
-        Node(package='ved_bridge_sim', executable='bridge_simulator',
-             name='bridge_simulator', output='screen',
-             parameters=[params_file, {'use_sim_time': sim_time}]),
-        Node(package='ved_bridge_sim', executable='train_publisher',
-             name='train_publisher', output='screen',
-             parameters=[params_file, {
-                 'publish_clock': sim_time,
-                 'wait_for_recorder': ParameterValue(LaunchConfiguration('record'),
-                                                     value_type=bool),
-                 'real_time_factor': ParameterValue(LaunchConfiguration('real_time_factor'),
-                                                    value_type=float)}]),
+        # the three nodes, with the passage arguments given
+        OpaqueFunction(function=_passage_nodes,
+                       kwargs={'params_file': params_file, 'sim_time': sim_time}),
         # --- MCAP recorder (docs/RECORDING.md has all its parameters) ----------------------
         Node(package='ved_bridge_sim', executable='mcap_recorder',
              name='mcap_recorder', output='screen',

@@ -51,7 +51,8 @@ def _fake_launch_modules(monkeypatch):
 
     modules = {
         'launch': {'LaunchDescription': recorder('LaunchDescription')},
-        'launch.actions': {'DeclareLaunchArgument': recorder('DeclareLaunchArgument')},
+        'launch.actions': {'DeclareLaunchArgument': recorder('DeclareLaunchArgument'),
+                           'OpaqueFunction': recorder('OpaqueFunction')},
         'launch.conditions': {'IfCondition': recorder('IfCondition')},
         'launch.substitutions': {'LaunchConfiguration': recorder('LaunchConfiguration')},
         'launch_ros': {},
@@ -75,6 +76,9 @@ def test_launch_file_starts_the_nodes_and_an_optional_recorder(monkeypatch):
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     module.generate_launch_description()
+    for kind, _, kw in list(made):   # the nodes made at launch time (no argument given)
+        if kind == 'OpaqueFunction':
+            kw['function'](types.SimpleNamespace(launch_configurations={}), **kw['kwargs'])
     nodes = {kw['executable']: kw for kind, _, kw in made if kind == 'Node'}
     assert set(nodes) == set(NODES) | {'mcap_recorder'}
     assert all(kw['package'] == 'ved_bridge_sim' for kw in nodes.values())
