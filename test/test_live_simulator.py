@@ -1,0 +1,126 @@
+"""
+The bridge simulator without ROS (live/simulator.py), driven directly with integer-ns times:
+its samples and passage peaks against the offline solver, partial passages, refusals and the
+engine status. No node, no spinning.
+"""
+
+import numpy as np
+import pytest
+
+from ved_bridge_sim.live.passages import Axle
+from ved_bridge_sim.live.simulator import LiveSimulator, SimulatorSettings
+from ved_bridge_sim.physics.compliance import Level
+from ved_bridge_sim.physics.scenario import paper_scenario
+from ved_bridge_sim.physics.solver import passage_peaks, time_history
+from ved_bridge_sim.physics.trains import hslm_a, Train
+from ved_bridge_sim.physics.units import kmh_to_m_per_s
+
+S = 1_000_000_000
+SPEED = kmh_to_m_per_s(286.5)
+FIRST_NS = 10 * S
+
+
+def _simulator(logs=None):
+    scenario = paper_scenario('paper_bridge_1', with_dampers=True)
+    log = (lambda severity, text: logs.append((severity, text))) if logs is not None else None
+    return LiveSimulator(scenario, SimulatorSettings(output_rate_hz=200.0), log)
+
+
+def _describe(sim, train, now_ns):
+    sim.take_description(train.name, FIRST_NS, [float(x) for x in train.axle_offsets_m],
+                         [float(x) for x in train.axle_loads_n], SPEED, now_ns)
+
+
+def _axles(train, indices):
+    return [Axle(train.name, k, FIRST_NS + int(round(train.axle_offsets_m[k - 1] / SPEED * S)),
+                 float(train.axle_loads_n[k - 1]), SPEED) for k in indices]
+
+
+def _run(sim, train, indices, until_ns, step_ns=10_000_000):
+    """Axles given as the clock passes their entry instants; every tick's output collected."""
+    pending = _axles(train, indices)
+    samples, reports = [], []
+    now = FIRST_NS - S
+    while now <= until_ns:
+        due = [a for a in pending if a.stamp_ns <= now]
+        pending = [a for a in pending if a.stamp_ns > now]
+        if due:
+            sim.take_axles(due, now)
+        tick = sim.tick(now)
+        samples += tick.samples
+        reports += tick.reports
+        now += step_ns
+    return samples, reports
+
+
+def test_samples_and_peaks_of_a_whole_passage_are_the_offline_solution():
+    sim = _simulator()
+    train = hslm_a('A8')
+    _describe(sim, train, FIRST_NS - S)
+    samples, reports = _run(sim, train, range(1, train.n_axles + 1), FIRST_NS + 12 * S)
+    # every sample is the exact solution at its stamp, for the axles at their stamped (ns)
+    # entry instants
+    stamps = np.array([s.stamp_ns for s in samples])
+    inside = stamps >= FIRST_NS
+    stamped = Train(train.name, np.array([(a.stamp_ns - FIRST_NS) / S for a in _axles(
+        train, range(1, train.n_axles + 1))]) * SPEED, train.axle_loads_n)
+    exact = time_history(sim.system, stamped, SPEED, (stamps[inside] - FIRST_NS) / S)
+    got = np.array([s.displacement_m for s in samples])[inside]
+    assert np.max(np.abs(got - exact.displacement_m)) <= 1e-9 * np.max(np.abs(got))
+    assert np.all(np.array([s.acceleration_m_per_s2 for s in samples])[~inside] == 0.0)
+    (report,) = reports
+    assert report.complete and (report.axles_seen, report.axles_expected) == (38, 38)
+    offline = passage_peaks(sim.system, stamped, SPEED)
+    assert report.peaks.peak_acceleration_m_per_s2 == pytest.approx(
+        offline.peak_acceleration_m_per_s2, rel=1e-9)
+    assert report.peaks.peak_displacement_m == pytest.approx(offline.peak_displacement_m,
+                                                             rel=1e-9)
+    assert report.peaks.time_of_peak_acceleration_s == pytest.approx(
+        FIRST_NS / S + offline.time_of_peak_acceleration_s, abs=1e-6)
+
+
+def test_a_passage_cut_after_13_of_38_axles_is_partial_and_says_so():
+    # issue 9: the publisher killed after 13 axles gave "exact" peaks of 13 axles, judged pass
+    sim = _simulator()
+    train = hslm_a('A8')
+    _describe(sim, train, FIRST_NS - S)
+    _, reports = _run(sim, train, range(1, 14), FIRST_NS + 14 * S)
+    (report,) = reports
+    assert not report.complete
+    assert (report.axles_seen, report.axles_expected) == (13, 38)
+    assert '13 of 38 axles seen' in report.incomplete_reason
+    assert sim.partial_passages == 1
+
+
+def test_implausible_and_duplicate_axles_are_refused_counted_and_logged():
+    logs = []
+    sim = _simulator(logs)
+    now = FIRST_NS
+    good = Axle('HSLM-A8', 1, FIRST_NS, 170e3, SPEED)
+    sim.take_axles([Axle('HSLM-A8', 1, FIRST_NS, 170e3, 1e8),      # 1e8 m/s froze the node
+                    Axle('HSLM-A8', 2, FIRST_NS, 1e12, SPEED),     # 1e12 N
+                    good, good], now)
+    assert sim.rejections == {'speed_m_per_s': 1, 'load_n': 1}
+    assert (sim.events_accepted, sim.duplicate_events) == (1, 1)
+    warnings = [text for severity, text in logs if severity == 'warning']
+    assert any(t.startswith('axle event HSLM-A8/axle_1 rejected: speed_m_per_s') for t in warnings)
+    assert any(t.startswith('axle event HSLM-A8/axle_2 rejected: load_n') for t in warnings)
+    assert not sim.admit_message(20_000, 5_000)        # beyond the axle-count bound
+    assert sim.rejections['axle count'] == 1
+    level, message, values = sim.status()
+    assert level == Level.WARN and '3 rejected' in message
+    values = dict(values)
+    assert values['Rejected events'] == '3' and values['Duplicate events'] == '1'
+    level, message, _ = sim.status()                   # a new period: nothing came
+    assert (level, message) == (Level.OK, 'running')
+
+
+def test_a_clock_going_back_resets_the_deck_and_forgets_what_it_had_seen():
+    sim = _simulator()
+    axle = Axle('HSLM-A8', 1, FIRST_NS, 170e3, SPEED)
+    sim.take_axles([axle], FIRST_NS)
+    sim.tick(FIRST_NS + S)
+    sim.tick(FIRST_NS - 5 * S)                         # a replay restarted, say
+    assert sim.clock_resets == 1 and not sim.tracker.open
+    sim.take_axles([axle], FIRST_NS - 5 * S)           # the same event again is not a duplicate
+    assert sim.duplicate_events == 0 and sim.events_accepted == 2
