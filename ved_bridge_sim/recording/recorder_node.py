@@ -50,7 +50,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.signals import SignalHandlerOptions
 
-from ..nodes.params import declare, STARTUP_ERRORS
+from ..nodes.params import declare, one_line, STARTUP_ERRORS
 from .errors import RecorderStartError, RecordingWriteError, SchemaError
 from .parameters import ParameterHarvester
 from .provenance import canonical_sha256, start_record
@@ -431,7 +431,7 @@ def main(args: Optional[Sequence[str]] = None) -> int:
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except RCLError as err:
-        print(f'mcap_recorder: cannot start: {_first_line(err)}', file=sys.stderr)
+        print(f'mcap_recorder: cannot start: {one_line(err)}', file=sys.stderr)
         return 1
     stop = {'signal': None}
 
@@ -443,7 +443,7 @@ def main(args: Optional[Sequence[str]] = None) -> int:
     try:
         recorder = McapRecorder()
     except (RecorderStartError, RCLError) + STARTUP_ERRORS as err:
-        rclpy.logging.get_logger('mcap_recorder').fatal(f'cannot start: {_first_line(err)}')
+        rclpy.logging.get_logger('mcap_recorder').fatal(f'cannot start: {one_line(err)}')
         rclpy.try_shutdown()
         return 1
     executor = SingleThreadedExecutor()
@@ -488,12 +488,6 @@ def _bad_parameter_override(argv: Sequence[str]) -> str:
                     'parameter is a scalar or a flat list (for text, quote it: '
                     f'-p \'{name}:="{text}"\')')
     return ''
-
-
-def _first_line(error: BaseException) -> str:
-    """The error as one line (rcl's messages carry a second line with the C source place)."""
-    text = ' '.join(str(error).split('\n')[:1]).strip()
-    return text or type(error).__name__
 
 
 if __name__ == '__main__':
