@@ -49,11 +49,14 @@ CASES = {
         "cannot start: failed to initialize rcl: Couldn't parse params file"),
     'topic name (publisher)': (
         'train_publisher', lambda tmp: ['-p', 'axle_events_topic:=bad topic'],
-        "cannot start: Invalid topic name: topic name must not contain characters other than "
-        "alphanumerics, '_', '~', '{', or '}': 'bad topic'"),
+        "cannot start: axle_events_topic must be a valid ROS topic name, got 'bad topic' "
+        "(Invalid topic name: topic name must not contain characters other than "
+        "alphanumerics, '_', or '/')"),
     'topic name (simulator)': (
         'bridge_simulator', lambda tmp: ['-p', 'acceleration_topic:=/bridge//acceleration'],
-        "cannot start: Invalid topic name: topic name must not contain repeated '/'"),
+        "cannot start: acceleration_topic must be a valid ROS topic name, got "
+        "'/bridge//acceleration' (Invalid topic name: topic name must not contain repeated "
+        "'/')"),
     'unreadable scenario (EIO)': (
         'bridge_simulator', lambda tmp: ['-p', 'scenario_file:=/proc/self/mem'],
         "cannot start: scenario file '/proc/self/mem' cannot be read: Input/output error"),
