@@ -33,6 +33,7 @@ setup(
             'ved_bridge_graph = ved_bridge_sim.nodes.graph:main',
             'mcap_recorder = ved_bridge_sim.recording.recorder_node:main',
             'mcap_player = ved_bridge_sim.recording.player_node:main',
+            'foxglove_server = ved_bridge_sim.nodes.foxglove_server:main',
         ],
     },
 )

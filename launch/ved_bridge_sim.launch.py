@@ -4,6 +4,7 @@ Start the train publisher, the bridge simulator and the compliance monitor.
     ros2 launch ved_bridge_sim ved_bridge_sim.launch.py
     ros2 launch ved_bridge_sim ved_bridge_sim.launch.py use_sim_time:=true \
         params_file:=/path/to/nodes.yaml record:=true output_path:=/tmp/run.mcap
+    ros2 launch ved_bridge_sim ved_bridge_sim.launch.py use_sim_time:=true foxglove:=true
 
 With ``use_sim_time:=true`` the train publisher drives /clock (``publish_clock``) at
 ``real_time_factor`` and the other nodes follow it. The first passage waits for the bridge
@@ -45,6 +46,11 @@ def generate_launch_description():
                               description='Record every discovered topic, not only the suite'),
         DeclareLaunchArgument('compression', default_value='',
                               description="MCAP chunk compression: '', zstd or lz4"),
+        # --- Foxglove live view (docs/FOXGLOVE.md) ---------------------------------------
+        DeclareLaunchArgument('foxglove', default_value='false',
+                              description='Also start foxglove_server (ws://127.0.0.1:<port>)'),
+        DeclareLaunchArgument('foxglove_port', default_value='8765',
+                              description='TCP port of foxglove_server'),
     ]
     nodes = [
         Node(package='ved_bridge_sim', executable='compliance_monitor',
@@ -69,6 +75,12 @@ def generate_launch_description():
                           'all_topics': ParameterValue(LaunchConfiguration('record_all_topics'),
                                                        value_type=bool),
                           'compression': LaunchConfiguration('compression'),
+                          'use_sim_time': sim_time}]),
+        Node(package='ved_bridge_sim', executable='foxglove_server',
+             name='foxglove_server', output='screen',
+             condition=IfCondition(LaunchConfiguration('foxglove')),
+             parameters=[{'port': ParameterValue(LaunchConfiguration('foxglove_port'),
+                                                 value_type=int),
                           'use_sim_time': sim_time}]),
     ]
     return LaunchDescription(arguments + nodes)

@@ -30,6 +30,9 @@ ALLOWED = {
     'nodes': {'config_files', 'contract', 'physics', 'live'},
     'recording': {'contract', 'physics', 'nodes.params'},
 }
+# One module beyond its layer's rule: the Foxglove server serves the recorder's schemas (the
+# same ros2msg text and type hashes), from recording/schemas.py (standard library only).
+MODULE_ALLOWED = {'nodes.foxglove_server': {'recording.schemas'}}
 # The recording modules that are ROS nodes (or their rclpy adapters); the others (writer,
 # reader, recover, report, suite, qos, schemas) must work without ROS.
 RECORDING_ROS_MODULES = {'recording.recorder_node', 'recording.player_node',
@@ -126,7 +129,7 @@ def test_the_import_reader_sees_the_package():
 @pytest.mark.parametrize('name', sorted(n for n in IMPORTS if _layer(n) in ALLOWED))
 def test_layers_import_only_below_them(name):
     layer = _layer(name)
-    allowed = ALLOWED[layer] | {layer}
+    allowed = ALLOWED[layer] | {layer} | MODULE_ALLOWED.get(name, set())
     for target in IMPORTS[name][0]:
         ok = any(target == a or target.startswith(a + '.') for a in allowed)
         assert ok, f'{name} imports {target}: {layer} may import only {sorted(allowed)}'

@@ -106,7 +106,8 @@ def _run_one(label: str, scenario: Path, args: argparse.Namespace, folder: Path,
             args.passages, scenario_file=str(scenario), train=args.train, speed_kmh=speed_kmh,
             interval_s=args.interval_s, use_sim_time=sim_time, publish_clock=sim_time,
             real_time_factor=args.real_time_factor, extra_processes=[recorder],
-            wait_for_subscribers=RECORDED_TOPICS_WAIT, log_dir=str(folder / 'logs' / label)),
+            wait_for_subscribers=RECORDED_TOPICS_WAIT, log_dir=str(folder / 'logs' / label),
+            foxglove=bool(getattr(args, 'foxglove', False))),
             on_verdict=on_verdict)
     except GraphError as err:
         # every verdict is in and the recording finished: a node that failed to stop cleanly
@@ -194,6 +195,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('-o', '--output-dir', type=Path, default=DEFAULT_OUTPUT,
                         help=f'folder for recordings and reports (default {DEFAULT_OUTPUT})')
     parser.add_argument('--no-plots', action='store_true', help='reports without PNG plots')
+    parser.add_argument('--foxglove', action='store_true',
+                        help='watch each run live in Foxglove on ws://127.0.0.1:8765')
 
 
 def run(args: argparse.Namespace) -> int:

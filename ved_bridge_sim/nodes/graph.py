@@ -41,6 +41,7 @@ NODES = ('compliance_monitor', 'bridge_simulator', 'train_publisher')
 MODULES = {name: f'ved_bridge_sim.nodes.{name}' for name in NODES}
 STOP_TIMEOUT_S = 10.0
 RECORDER_NODE = 'mcap_recorder'
+FOXGLOVE_NODE, FOXGLOVE_MODULE = 'foxglove_server', 'ved_bridge_sim.nodes.foxglove_server'
 # what each node must have subscribed before the first passage (the train publisher waits)
 GRAPH_READY = ('bridge_simulator',
                f'compliance_monitor:{topics.ACCELERATION.name}',
@@ -124,6 +125,9 @@ class GraphOptions:
         Write each process's output to ``<log_dir>/<name>.log`` instead of this terminal.
     env : mapping, optional
         Environment of the processes (default: this one, ROS_DOMAIN_ID included).
+    foxglove : bool
+        Also start ``foxglove_server`` (docs/FOXGLOVE.md), first and stopped last, on the
+        graph's time base; its parameters (``port``, ...) through ``node_parameters``.
 
     """
 
@@ -147,6 +151,7 @@ class GraphOptions:
     timeout_s: Optional[float] = None
     log_dir: Optional[str] = None
     env: Optional[Mapping[str, str]] = None
+    foxglove: bool = False
 
 
 def run_graph(options: GraphOptions = GraphOptions(),
@@ -205,6 +210,8 @@ def run_graph(options: GraphOptions = GraphOptions(),
         overrides['train_publisher']['schedule_trains'] = [str(t) for t in trains]
     if o.schedule_speeds_kmh:
         overrides['train_publisher']['schedule_speeds_kmh'] = speeds
+    if o.foxglove:
+        overrides[FOXGLOVE_NODE] = {'use_sim_time': bool(o.use_sim_time)}
     for name, values in o.node_parameters.items():
         overrides.setdefault(name, {}).update(values)
     timeout_s = o.timeout_s
@@ -222,6 +229,8 @@ def run_graph(options: GraphOptions = GraphOptions(),
         try:
             for argv in o.extra_processes:
                 graph.spawn(Path(argv[0]).name, list(argv))
+            if o.foxglove:
+                graph.spawn(FOXGLOVE_NODE, [sys.executable, '-m', FOXGLOVE_MODULE] + ros_args)
             deadline = None if timeout_s is None else time.monotonic() + timeout_s
             for name in NODES:
                 if name == 'train_publisher':
@@ -378,6 +387,8 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
     parser.add_argument('--output-rate-hz', type=arg_type(SAMPLE_RATE_HZ, 'output_rate_hz'))
     parser.add_argument('--composed', action='store_true',
                         help='one process, one executor (default: three processes)')
+    parser.add_argument('--foxglove', action='store_true',
+                        help='also serve the topics to Foxglove on ws://127.0.0.1:8765')
     args = parser.parse_args(argv)
     if args.passages < 0 or not (math.isfinite(args.speed_kmh) and args.speed_kmh > 0.0):
         parser.error('passages must be >= 0 and speed positive')
@@ -387,7 +398,7 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
             speed_kmh=args.speed_kmh, interval_s=args.interval_s, params_file=args.params_file,
             use_sim_time=not args.wall_time, publish_clock=not args.wall_time,
             real_time_factor=args.real_time_factor, output_rate_hz=args.output_rate_hz,
-            composed=args.composed))
+            composed=args.composed, foxglove=args.foxglove))
     except KeyboardInterrupt:
         sys.exit(0)
     except (GraphError, ValueError) as error:
