@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import threading
 import time
-from typing import Any, Optional
+from typing import Any, Callable, Optional
 
 import foxglove
 from foxglove import Channel, Schema
@@ -176,18 +176,28 @@ class FoxgloveServer(Node):
         for message, level in pending:
             self._server.publish_status(message, level)
 
-    def _subscribe(self, topic: str) -> Any:
+    def forwarder(self, topic: str) -> Callable[[bytes], None]:
+        """The raw callback of ``topic``: the CDR bytes to the server, at the receive time."""
         channel = self._channels[topic]
         counters = self._counters
         clock = self.get_clock()
 
-        def on_message(data: bytes) -> None:
+        def forward(data: bytes) -> None:
             now_ns = clock.now().nanoseconds
             channel.log(data, log_time=now_ns if now_ns > 0 else None)
             counters.forwarded(topic, len(data))
 
+        return forward
+
+    def _subscribe(self, topic: str) -> Any:
         spec = self._types[topic]
-        return self.create_subscription(spec.msg_type, topic, on_message, spec.qos, raw=True)
+        return self.create_subscription(spec.msg_type, topic, self.forwarder(topic), spec.qos,
+                                        raw=True)
+
+    @property
+    def counters(self) -> ServerCounters:
+        """What the server forwarded and the parameter requests it answered."""
+        return self._counters
 
     @property
     def subscribed_topics(self) -> frozenset[str]:

@@ -1,0 +1,433 @@
+"""
+``foxglove_server`` against a WebSocket client written here from the Foxglove WebSocket
+protocol (the ``websockets`` package, subprotocol ``foxglove.sdk.v1`` as foxglove-sdk 0.30
+accepts it): JSON text ops ``serverInfo``, ``advertise``, ``subscribe``, ``unsubscribe``,
+``getParameters``, ``setParameters``, ``parameterValues``, ``status``; binary op 0x01 message
+data (uint32 subscription id, uint64 log time ns, payload) and 0x02 time (uint64 ns), little
+endian.
+
+The CDR payloads are decoded with mcap_ros2 (a decoder we did not write) from the schema text
+the server advertised, and compared with what a ROS subscriber of the same graph received.
+"""
+
+import json
+import os
+import socket
+import struct
+import subprocess
+import sys
+import threading
+import time
+
+from mcap.records import Schema as McapSchema
+from mcap_ros2.decoder import DecoderFactory
+import numpy as np
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from websockets.sync.client import connect
+
+from ved_bridge_sim import contract
+from ved_bridge_sim.nodes.foxglove_server import FoxgloveServer, STATUS_NAME, SUBPROTOCOL
+from ved_bridge_sim.nodes.graph import GraphOptions, run_graph
+from ved_bridge_sim.nodes.probe import GraphProbe
+from ved_bridge_sim.recording.schemas import message_schema
+
+STREAMS = (contract.ACCELERATION.name, contract.DISPLACEMENT.name)
+WAIT_S = 30.0
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        return s.getsockname()[1]
+
+
+class FoxgloveClient:
+    """A Foxglove WebSocket protocol client: a reader thread keeps every op received."""
+
+    def __init__(self, port: int, timeout_s: float = WAIT_S) -> None:
+        deadline = time.monotonic() + timeout_s
+        while True:
+            try:
+                self.ws = connect(f'ws://127.0.0.1:{port}', subprotocols=[SUBPROTOCOL],
+                                  max_size=None, open_timeout=2.0).__enter__()
+                break
+            except OSError:
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(0.1)
+        self.lock = threading.Lock()
+        self.text: list[dict] = []
+        self.data: list[tuple[int, int, bytes]] = []   # (subscription id, log time ns, cdr)
+        self.times_ns: list[int] = []
+        self.reader = threading.Thread(target=self._read, daemon=True)
+        self.reader.start()
+        self.server_info = self.wait_op('serverInfo')
+        self.channels = {}
+        self.next_id = 1
+        self.subscriptions: dict[int, str] = {}
+
+    def _read(self) -> None:
+        try:
+            for frame in self.ws:
+                with self.lock:
+                    if isinstance(frame, str):
+                        self.text.append(json.loads(frame))
+                    elif frame[0] == 0x01:
+                        sub_id, log_ns = struct.unpack_from('<IQ', frame, 1)
+                        self.data.append((sub_id, log_ns, bytes(frame[13:])))
+                    elif frame[0] == 0x02:
+                        self.times_ns.append(struct.unpack_from('<Q', frame, 1)[0])
+        except Exception:  # connection closed
+            pass
+
+    def wait_op(self, op: str, where=lambda m: True, timeout_s: float = WAIT_S) -> dict:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            with self.lock:
+                for m in self.text:
+                    if m.get('op') == op and where(m):
+                        return m
+            time.sleep(0.02)
+        raise AssertionError(f'no {op} op within {timeout_s} s; got {self.text}')
+
+    def advertised(self) -> dict[str, dict]:
+        with self.lock:
+            return {c['topic']: c for m in self.text if m['op'] == 'advertise'
+                    for c in m['channels']}
+
+    def subscribe(self, topics) -> None:
+        channels = self.advertised()
+        subs = []
+        for topic in topics:
+            self.subscriptions[self.next_id] = topic
+            subs.append({'id': self.next_id, 'channelId': channels[topic]['id']})
+            self.next_id += 1
+        self.ws.send(json.dumps({'op': 'subscribe', 'subscriptions': subs}))
+
+    def unsubscribe_all(self) -> None:
+        self.ws.send(json.dumps({'op': 'unsubscribe',
+                                 'subscriptionIds': list(self.subscriptions)}))
+
+    def parameters(self, op: str, request_id: str, **fields) -> dict:
+        self.ws.send(json.dumps({'op': op, 'id': request_id, **fields}))
+        return self.wait_op('parameterValues', lambda m: m.get('id') == request_id)
+
+    def messages(self, topic: str) -> list[tuple[int, bytes]]:
+        with self.lock:
+            return [(t, d) for s, t, d in self.data if self.subscriptions.get(s) == topic]
+
+    def close(self) -> None:
+        self.ws.close()
+        self.reader.join(5.0)
+
+
+def decoder(channel: dict):
+    schema = McapSchema(id=1, name=channel['schemaName'], encoding=channel['schemaEncoding'],
+                        data=channel['schema'].encode())
+    return DecoderFactory().decoder_for(channel['encoding'], schema)
+
+
+class Spinner:
+    """A probe node in its own context, spun in a thread."""
+
+    def __init__(self, **kwargs) -> None:
+        self.context = rclpy.context.Context()
+        rclpy.init(context=self.context)
+        self.node = GraphProbe(context=self.context, **kwargs)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self) -> None:
+        while self.context.ok():
+            try:
+                self.executor.spin_once(timeout_sec=0.05)
+            except Exception:
+                if self.context.ok():
+                    raise
+
+    def subscriber_nodes(self, topic: str) -> set[str]:
+        return {i.node_name for i in self.node.get_subscriptions_info_by_topic(topic)}
+
+    def wait(self, condition, what: str, timeout_s: float = WAIT_S) -> None:
+        deadline = time.monotonic() + timeout_s
+        while not condition():
+            assert time.monotonic() < deadline, what
+            time.sleep(0.05)
+
+    def stop(self) -> None:
+        rclpy.try_shutdown(context=self.context)
+        self.thread.join(5.0)
+        self.node.destroy_node()
+
+
+def run_in_thread(options: GraphOptions) -> tuple[threading.Thread, dict]:
+    result = {}
+
+    def target():
+        try:
+            result['verdicts'] = run_graph(options)
+        except BaseException as error:  # reported by the test
+            result['error'] = error
+
+    thread = threading.Thread(target=target, daemon=True)
+    thread.start()
+    return thread, result
+
+
+# ------------------------------------------------------------------------- live graph
+
+def test_streams_decode_to_what_ros_received_on_sim_time_and_subscribe_on_demand():
+    port = free_port()
+    probe = Spinner(name='fox_probe')
+    ready = ['fox_probe:' + t for t in STREAMS] + ['foxglove_server:' + t for t in STREAMS]
+    thread, result = run_in_thread(GraphOptions(
+        passages=1, foxglove=True, wait_for_nodes=ready,
+        node_parameters={'foxglove_server': {'port': port}}))
+    client = FoxgloveClient(port)
+    try:
+        assert client.server_info['capabilities'] == ['parameters', 'parametersSubscribe',
+                                                      'time']
+        channels = client.advertised()
+        assert set(channels) == {t.name for t in contract.ALL_TOPICS}
+        for topic in contract.ALL_TOPICS:
+            recorded = message_schema(topic.type_name)    # what the recorder writes
+            assert channels[topic.name]['encoding'] == 'cdr'
+            assert channels[topic.name]['schemaEncoding'] == 'ros2msg'
+            assert channels[topic.name]['schemaName'] == recorded.name
+            assert channels[topic.name]['schema'].encode() == recorded.data
+        # nothing subscribed in ROS before a client watches (the server is up and on /clock)
+        probe.wait(lambda: 'foxglove_server' in probe.subscriber_nodes(contract.CLOCK.name),
+                   'the server never subscribed /clock')
+        for topic in STREAMS + (contract.VERDICT.name,):
+            assert 'foxglove_server' not in probe.subscriber_nodes(topic)
+        client.subscribe(STREAMS + (contract.VERDICT.name,))
+        thread.join(240.0)
+        assert 'error' not in result, result.get('error')
+        assert len(result['verdicts']) == 1
+        stamps, values = probe.node.stream('acceleration')
+        probe.wait(lambda: len(client.messages(STREAMS[0])) >= len(stamps),
+                   'the client did not get every acceleration sample')
+        imu = decoder(channels[STREAMS[0]])
+        got = sorted((m.header.stamp.sec * 10**9 + m.header.stamp.nanosec,
+                      m.linear_acceleration.z, log_ns)
+                     for log_ns, m in ((t, imu(d)) for t, d in client.messages(STREAMS[0])))
+        assert len(stamps) > 100
+        np.testing.assert_array_equal([g[0] for g in got], stamps)
+        np.testing.assert_array_equal([g[1] for g in got], values)
+        d_stamps, d_values = probe.node.stream('displacement')
+        point = decoder(channels[STREAMS[1]])
+        got_d = sorted((m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m.point.z)
+                       for m in (point(d) for _, d in client.messages(STREAMS[1])))
+        assert [g[0] for g in got_d] == list(d_stamps)
+        np.testing.assert_array_equal([g[1] for g in got_d], d_values)
+        # the verdict the graph judged, latched, decoded from the client's copy
+        verdicts = [decoder(channels[contract.VERDICT.name])(d)
+                    for _, d in client.messages(contract.VERDICT.name)]
+        outcome = {kv.key: kv.value for kv in verdicts[-1].status[0].values}['Verdict']
+        assert outcome == result['verdicts'][0].outcome
+        # server time follows /clock: sim time, which also stamps the messages (log time at
+        # reception, after the sample's own stamp and before the last time broadcast)
+        times = client.times_ns
+        assert len(times) > 10 and times == sorted(times)
+        assert all(stamp <= log_ns <= times[-1] for stamp, _, log_ns in got)
+        assert times[0] < stamps[0] and times[-1] >= stamps[-1]
+        assert abs(times[-1] - time.time_ns()) > 10**15   # not the wall clock
+    finally:
+        client.unsubscribe_all()
+        client.close()
+        probe.stop()
+
+
+def _start(module: str, *ros_args: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, '-m', module, '--ros-args', *ros_args],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env=dict(os.environ))
+
+
+def _stop(process: subprocess.Popen) -> str:
+    process.send_signal(2)
+    try:
+        out, _ = process.communicate(timeout=10.0)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        out, _ = process.communicate()
+    return out
+
+
+def test_parameters_round_trip_with_the_nodes_own_validation(context):
+    port = free_port()
+    monitor = _start('ved_bridge_sim.nodes.compliance_monitor',
+                     '-p', 'scenario_file:=bridge_1_veds.yaml')
+    server = _start('ved_bridge_sim.nodes.foxglove_server', '-p', f'port:={port}')
+    observer = rclpy.create_node('fox_param_observer', context=context)
+    from rclpy.parameter_client import AsyncParameterClient
+    ros_params = AsyncParameterClient(observer, 'compliance_monitor')
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(observer)
+    client = None
+
+    def ros_value(name):
+        assert ros_params.wait_for_services(WAIT_S)
+        future = ros_params.get_parameters([name])
+        executor.spin_until_future_complete(future, timeout_sec=WAIT_S)
+        return rclpy.parameter.parameter_value_to_python(future.result().values[0])
+
+    try:
+        assert ros_params.wait_for_services(WAIT_S)
+        client = FoxgloveClient(port)
+        every = client.parameters('getParameters', 'all', parameterNames=[])
+        names = {p['name'] for p in every['parameters']}
+        assert {'/compliance_monitor.lowpass', '/compliance_monitor.hold_time_s'} <= names
+        assert not any(n.startswith('/bridge_simulator.') for n in names)  # not running
+        lowpass = ros_value('lowpass')
+        answer = client.parameters('setParameters', 'set1', parameters=[
+            {'name': '/compliance_monitor.lowpass', 'value': not lowpass}])
+        assert answer['parameters'] == [{'name': '/compliance_monitor.lowpass',
+                                         'value': not lowpass}]
+        assert ros_value('lowpass') is (not lowpass)
+        # a whole number for a double parameter is taken as a float
+        hold = client.parameters('getParameters', 'g2',
+                                 parameterNames=['/compliance_monitor.hold_time_s'])
+        assert hold['parameters'][0]['type'] == 'float64'
+        answer = client.parameters('setParameters', 'set2', parameters=[
+            {'name': '/compliance_monitor.hold_time_s', 'value': 3}])
+        assert ros_value('hold_time_s') == 3.0
+        # outside the declared range: the node refuses, the value stays, the reason is shown
+        answer = client.parameters('setParameters', 'set3', parameters=[
+            {'name': '/compliance_monitor.hold_time_s', 'value': -5.0}])
+        assert answer['parameters'][0]['value'] == 3.0
+        assert ros_value('hold_time_s') == 3.0
+        status = client.wait_op('status', lambda m: 'hold_time_s' in m['message'])
+        assert status['level'] == 2 and 'refused by compliance_monitor' in status['message']
+        # the wrong type: refused here with the rule, the node never asked
+        client.parameters('setParameters', 'set4', parameters=[
+            {'name': '/compliance_monitor.hold_time_s', 'value': 'long'}])
+        status = client.wait_op('status', lambda m: "'long' refused" in m['message'])
+        assert 'expected a number' in status['message']
+        assert ros_value('hold_time_s') == 3.0
+    finally:
+        if client is not None:
+            client.close()
+        observer.destroy_node()
+        server_log = _stop(server)
+        _stop(monitor)
+    assert 'hold_time_s' in server_log and 'refused' in server_log
+
+
+class StalledClient:
+    """Opens the WebSocket, subscribes, then never reads (a tiny receive buffer)."""
+
+    def __init__(self, port: int, channel_ids: list[int]) -> None:
+        self.sock = socket.socket()
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+        self.sock.connect(('127.0.0.1', port))
+        key = 'dGhlIHNhbXBsZSBub25jZQ=='
+        self.sock.sendall((f'GET / HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\n'
+                           f'Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\n'
+                           f'Sec-WebSocket-Version: 13\r\nSec-WebSocket-Protocol: {SUBPROTOCOL}'
+                           '\r\n\r\n').encode())
+        response = b''
+        while b'\r\n\r\n' not in response:
+            response += self.sock.recv(1)
+        assert response.startswith(b'HTTP/1.1 101'), response
+        subs = [{'id': k + 1, 'channelId': c} for k, c in enumerate(channel_ids)]
+        self._send_text(json.dumps({'op': 'subscribe', 'subscriptions': subs}))
+
+    def _send_text(self, text: str) -> None:
+        payload = text.encode()
+        mask = os.urandom(4)
+        header = bytes([0x81]) + (bytes([0x80 | 126]) + struct.pack('>H', len(payload))
+                                  if len(payload) >= 126 else bytes([0x80 | len(payload)]))
+        self.sock.sendall(header + mask + bytes(b ^ mask[k % 4] for k, b in enumerate(payload)))
+
+    def close(self) -> None:
+        self.sock.close()
+
+
+def read_frames(sock: socket.socket) -> list[bytes]:
+    """The unmasked server frames' payloads until the socket is quiet for its timeout."""
+    buffer = b''
+    try:
+        while True:
+            chunk = sock.recv(1 << 16)
+            if not chunk:
+                break
+            buffer += chunk
+    except socket.timeout:
+        pass
+    frames, at = [], 0
+    while at + 2 <= len(buffer):
+        size, start = buffer[at + 1] & 0x7F, at + 2
+        if size == 126:
+            size, start = struct.unpack_from('>H', buffer, at + 2)[0], at + 4
+        elif size == 127:
+            size, start = struct.unpack_from('>Q', buffer, at + 2)[0], at + 10
+        if start + size > len(buffer):
+            break
+        frames.append(buffer[start:start + size])
+        at = start + size
+    return frames
+
+
+def test_a_client_that_stops_reading_never_stalls_the_graph():
+    port = free_port()
+    probe = Spinner(name='fox_probe')
+    ready = ['fox_probe:' + t for t in STREAMS] + ['foxglove_server:' + t for t in STREAMS]
+    thread, result = run_in_thread(GraphOptions(
+        passages=1, foxglove=True, wait_for_nodes=ready,
+        node_parameters={'foxglove_server': {'port': port, 'message_backlog_size': 16}}))
+    reader = FoxgloveClient(port)
+    channels = reader.advertised()
+    stalled = StalledClient(port, [channels[t]['id'] for t in STREAMS])
+    try:
+        reader.subscribe(STREAMS)
+        thread.join(240.0)
+        assert 'error' not in result, result.get('error')
+        assert len(result['verdicts']) == 1          # the graph finished its passage
+        stamps, _ = probe.node.stream('acceleration')
+        published = probe.node.status_values(contract.SIMULATOR_STATUS_NAME)
+        assert len(stamps) == int(published[contract.SAMPLES_PUBLISHED_KEY]) > 100
+        # the reading client got every sample although the other one never read
+        probe.wait(lambda: len(reader.messages(STREAMS[0])) >= len(stamps),
+                   'the reading client missed samples')
+        assert len(reader.messages(STREAMS[0])) == len(stamps)
+        status = probe.node.status_values(STATUS_NAME)
+        assert int(status[f'Forwarded {STREAMS[0]} (messages)']) == len(stamps)
+        assert status['Clients watching'] == '2'
+        assert status['Send queue per client (messages)'] == '16'
+    finally:
+        stalled.close()
+        reader.close()
+        probe.stop()
+
+
+# ---------------------------------------------------------- the bounded send queue
+
+def test_the_send_queue_is_bounded_and_forwarding_never_waits(context):
+    node = FoxgloveServer(context=context, parameter_overrides=[
+        rclpy.parameter.Parameter('port', value=0),
+        rclpy.parameter.Parameter('message_backlog_size', value=16)])
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    try:
+        reader = FoxgloveClient(node.port)
+        channel = reader.advertised()[contract.DIAGNOSTICS.name]
+        stalled = StalledClient(node.port, [channel['id']])
+        while contract.DIAGNOSTICS.name not in node.subscribed_topics:
+            executor.spin_once(timeout_sec=0.05)
+        forward = node.forwarder(contract.DIAGNOSTICS.name)
+        payload = bytes(1000)
+        for _ in range(20000):                 # 20 MB: more than the socket buffers hold
+            forward(payload)
+        stalled.sock.settimeout(2.0)
+        received = len([f for f in read_frames(stalled.sock) if f[:1] == b'\x01'])
+        assert node.counters.forwarded_by_topic[contract.DIAGNOSTICS.name] == 20000
+        assert 0 < received < 20000            # the oldest were dropped for this client
+        stalled.close()
+        reader.close()
+    finally:
+        node.destroy_node()
