@@ -35,6 +35,7 @@ from ved_bridge_sim.recording.schemas import message_schema
 
 STREAMS = (contract.ACCELERATION.name, contract.DISPLACEMENT.name)
 WAIT_S = 30.0
+LINGER_S = 1.5
 
 
 def free_port() -> int:
@@ -106,10 +107,6 @@ class FoxgloveClient:
             self.next_id += 1
         self.ws.send(json.dumps({'op': 'subscribe', 'subscriptions': subs}))
 
-    def unsubscribe_all(self) -> None:
-        self.ws.send(json.dumps({'op': 'unsubscribe',
-                                 'subscriptionIds': list(self.subscriptions)}))
-
     def parameters(self, op: str, request_id: str, **fields) -> dict:
         self.ws.send(json.dumps({'op': op, 'id': request_id, **fields}))
         return self.wait_op('parameterValues', lambda m: m.get('id') == request_id)
@@ -164,12 +161,27 @@ class Spinner:
         self.node.destroy_node()
 
 
+def common_window(probe, messages, ros_stamps, fields, decode) -> list[tuple]:
+    """
+    (stamp ns, value, log time ns) of the client's messages, sorted, within the stamps both
+    the client and the ROS subscriber received, once the client has the ROS subscriber's last.
+    """
+    def decoded():
+        return sorted(fields(decode(d)) + (t,) for t, d in messages())
+
+    probe.wait(lambda: messages() and decoded()[-1][0] >= ros_stamps[-1],
+               'the client never got the last sample the ROS subscriber got', timeout_s=5.0)
+    got = decoded()
+    return [g for g in got if ros_stamps[0] <= g[0] <= ros_stamps[-1]]
+
+
 def run_in_thread(options: GraphOptions) -> tuple[threading.Thread, dict]:
     result = {}
 
     def target():
         try:
-            result['verdicts'] = run_graph(options)
+            # the stream's tail reaches the server before the graph stops (as the demo does)
+            result['verdicts'] = run_graph(options, on_verdict=lambda *_: time.sleep(LINGER_S))
         except BaseException as error:  # reported by the test
             result['error'] = error
 
@@ -204,40 +216,50 @@ def test_streams_decode_to_what_ros_received_on_sim_time_and_subscribe_on_demand
                    'the server never subscribed /clock')
         for topic in STREAMS + (contract.VERDICT.name,):
             assert 'foxglove_server' not in probe.subscriber_nodes(topic)
-        client.subscribe(STREAMS + (contract.VERDICT.name,))
+        client.subscribe(STREAMS + (contract.VERDICT.name, contract.CLOCK.name))
         thread.join(240.0)
         assert 'error' not in result, result.get('error')
         assert len(result['verdicts']) == 1
+        # the simulator streams all the time: compare where both listened, which covers the
+        # passage (its peak is in it)
         stamps, values = probe.node.stream('acceleration')
-        probe.wait(lambda: len(client.messages(STREAMS[0])) >= len(stamps),
-                   'the client did not get every acceleration sample')
         imu = decoder(channels[STREAMS[0]])
-        got = sorted((m.header.stamp.sec * 10**9 + m.header.stamp.nanosec,
-                      m.linear_acceleration.z, log_ns)
-                     for log_ns, m in ((t, imu(d)) for t, d in client.messages(STREAMS[0])))
-        assert len(stamps) > 100
-        np.testing.assert_array_equal([g[0] for g in got], stamps)
-        np.testing.assert_array_equal([g[1] for g in got], values)
+        got = common_window(probe, lambda: client.messages(STREAMS[0]), stamps, lambda m: (
+            m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m.linear_acceleration.z),
+            imu)
+        window = (stamps >= got[0][0]) & (stamps <= got[-1][0])
+        assert window.sum() > 500
+        np.testing.assert_array_equal([g[0] for g in got], stamps[window])
+        # the probe converts to the library's sign (positive downwards): z = -a (REP 103)
+        np.testing.assert_array_equal([-g[1] for g in got], values[window])
+        peak = result['verdicts'][0].peak_acceleration_m_per_s2
+        assert max(abs(g[1]) for g in got) == pytest.approx(peak, rel=0.02)
         d_stamps, d_values = probe.node.stream('displacement')
         point = decoder(channels[STREAMS[1]])
-        got_d = sorted((m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m.point.z)
-                       for m in (point(d) for _, d in client.messages(STREAMS[1])))
-        assert [g[0] for g in got_d] == list(d_stamps)
-        np.testing.assert_array_equal([g[1] for g in got_d], d_values)
+        got_d = common_window(probe, lambda: client.messages(STREAMS[1]), d_stamps, lambda m: (
+            m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m.point.z), point)
+        window = (d_stamps >= got_d[0][0]) & (d_stamps <= got_d[-1][0])
+        assert [g[0] for g in got_d] == list(d_stamps[window])
+        np.testing.assert_array_equal([-g[1] for g in got_d], d_values[window])
         # the verdict the graph judged, latched, decoded from the client's copy
         verdicts = [decoder(channels[contract.VERDICT.name])(d)
                     for _, d in client.messages(contract.VERDICT.name)]
         outcome = {kv.key: kv.value for kv in verdicts[-1].status[0].values}['Verdict']
         assert outcome == result['verdicts'][0].outcome
-        # server time follows /clock: sim time, which also stamps the messages (log time at
-        # reception, after the sample's own stamp and before the last time broadcast)
+        # the server time takes /clock's exact values (both copies are best effort, keep last
+        # 1: some are lost on either side; a wall or resampled clock would share none), sim
+        # time, which also stamps the messages (log time at reception: after the sample's own
+        # stamp, before the last time broadcast)
+        clock = decoder(channels[contract.CLOCK.name])
+        clock_ns = {m.clock.sec * 10**9 + m.clock.nanosec
+                    for m in (clock(d) for _, d in client.messages(contract.CLOCK.name))}
         times = client.times_ns
-        assert len(times) > 10 and times == sorted(times)
+        assert len(times) > 100 and times == sorted(times)
+        after = {t for t in times if t >= min(clock_ns)}   # once the channel was watched
+        assert len(after) > 100 and len(after & clock_ns) >= 0.5 * len(after)
         assert all(stamp <= log_ns <= times[-1] for stamp, _, log_ns in got)
-        assert times[0] < stamps[0] and times[-1] >= stamps[-1]
-        assert abs(times[-1] - time.time_ns()) > 10**15   # not the wall clock
+        assert times[-1] >= stamps[-1]
     finally:
-        client.unsubscribe_all()
         client.close()
         probe.stop()
 
@@ -379,7 +401,7 @@ def test_a_client_that_stops_reading_never_stalls_the_graph():
     ready = ['fox_probe:' + t for t in STREAMS] + ['foxglove_server:' + t for t in STREAMS]
     thread, result = run_in_thread(GraphOptions(
         passages=1, foxglove=True, wait_for_nodes=ready,
-        node_parameters={'foxglove_server': {'port': port, 'message_backlog_size': 16}}))
+        node_parameters={'foxglove_server': {'port': port}}))
     reader = FoxgloveClient(port)
     channels = reader.advertised()
     stalled = StalledClient(port, [channels[t]['id'] for t in STREAMS])
@@ -388,17 +410,19 @@ def test_a_client_that_stops_reading_never_stalls_the_graph():
         thread.join(240.0)
         assert 'error' not in result, result.get('error')
         assert len(result['verdicts']) == 1          # the graph finished its passage
+        # the reading client got every sample the ROS subscriber got while both listened
         stamps, _ = probe.node.stream('acceleration')
-        published = probe.node.status_values(contract.SIMULATOR_STATUS_NAME)
-        assert len(stamps) == int(published[contract.SAMPLES_PUBLISHED_KEY]) > 100
-        # the reading client got every sample although the other one never read
-        probe.wait(lambda: len(reader.messages(STREAMS[0])) >= len(stamps),
-                   'the reading client missed samples')
-        assert len(reader.messages(STREAMS[0])) == len(stamps)
+        imu = decoder(channels[STREAMS[0]])
+        got = common_window(probe, lambda: reader.messages(STREAMS[0]), stamps, lambda m: (
+            m.header.stamp.sec * 10**9 + m.header.stamp.nanosec,), imu)
+        window = (stamps >= got[0][0]) & (stamps <= got[-1][0])
+        assert window.sum() > 500
+        assert [g[0] for g in got] == list(stamps[window])
         status = probe.node.status_values(STATUS_NAME)
-        assert int(status[f'Forwarded {STREAMS[0]} (messages)']) == len(stamps)
+        assert 0 < int(status[f'Forwarded {STREAMS[0]} (messages)']) <= len(
+            reader.messages(STREAMS[0]))
         assert status['Clients watching'] == '2'
-        assert status['Send queue per client (messages)'] == '16'
+        assert status['Send queue per client (messages)'] == '1024'
     finally:
         stalled.close()
         reader.close()
@@ -427,7 +451,12 @@ def test_the_send_queue_is_bounded_and_forwarding_never_waits(context):
         received = len([f for f in read_frames(stalled.sock) if f[:1] == b'\x01'])
         assert node.counters.forwarded_by_topic[contract.DIAGNOSTICS.name] == 20000
         assert 0 < received < 20000            # the oldest were dropped for this client
+        # the last watcher gone, the topic is unsubscribed in ROS (nothing more is taken)
         stalled.close()
+        deadline = time.monotonic() + WAIT_S
+        while contract.DIAGNOSTICS.name in node.subscribed_topics:
+            assert time.monotonic() < deadline, 'still subscribed after the client left'
+            executor.spin_once(timeout_sec=0.05)
         reader.close()
     finally:
         node.destroy_node()
