@@ -76,7 +76,7 @@ def test_launch_file_starts_the_nodes_and_an_optional_recorder(monkeypatch):
     spec.loader.exec_module(module)
     module.generate_launch_description()
     nodes = {kw['executable']: kw for kind, _, kw in made if kind == 'Node'}
-    assert set(nodes) == set(NODES) | {'mcap_recorder'}
+    assert set(nodes) == set(NODES) | {'mcap_recorder', 'foxglove_server'}
     assert all(kw['package'] == 'ved_bridge_sim' for kw in nodes.values())
     assert 'condition' in nodes['mcap_recorder']
     assert 'output_path' in nodes['mcap_recorder']['parameters'][0]

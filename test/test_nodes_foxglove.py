@@ -460,3 +460,27 @@ def test_the_send_queue_is_bounded_and_forwarding_never_waits(context):
         reader.close()
     finally:
         node.destroy_node()
+
+
+def test_the_launch_file_starts_the_server_on_its_argument(monkeypatch):
+    import importlib.util
+
+    from test_nodes_config import _fake_launch_modules, ROOT
+
+    made = _fake_launch_modules(monkeypatch)
+    spec = importlib.util.spec_from_file_location(
+        'ved_launch', ROOT / 'launch' / 'ved_bridge_sim.launch.py')
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    module.generate_launch_description()
+    arguments = {args[0]: kw for kind, args, kw in made if kind == 'DeclareLaunchArgument'}
+    assert arguments['foxglove']['default_value'] == 'false'
+    assert arguments['foxglove_port']['default_value'] == '8765'
+    node, = [kw for kind, _, kw in made if kind == 'Node'
+             and kw['executable'] == 'foxglove_server']
+    assert node['condition'] == ('IfCondition', (('LaunchConfiguration', ('foxglove',), {}),),
+                                 {})
+    port = node['parameters'][0]['port']
+    assert port == ('ParameterValue', (('LaunchConfiguration', ('foxglove_port',), {}),),
+                    {'value_type': int})
+    assert 'use_sim_time' in node['parameters'][0]
