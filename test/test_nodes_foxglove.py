@@ -331,6 +331,19 @@ def test_parameters_round_trip_with_the_nodes_own_validation(context):
         status = client.wait_op('status', lambda m: "'long' refused" in m['message'])
         assert 'expected a number' in status['message']
         assert ros_value('hold_time_s') == 3.0
+        # a change made in ROS reaches a client subscribed to that parameter
+        client.ws.send(json.dumps({'op': 'subscribeParameterUpdates',
+                                   'parameterNames': ['/compliance_monitor.hold_time_s']}))
+        # a request after it, answered, so the server took the subscription (in order)
+        client.parameters('getParameters', 'after-subscribe', parameterNames=[])
+        future = ros_params.set_parameters([rclpy.parameter.Parameter('hold_time_s',
+                                                                      value=7.5)])
+        executor.spin_until_future_complete(future, timeout_sec=WAIT_S)
+        assert future.result().results[0].successful
+        update = client.wait_op('parameterValues', lambda m: 'id' not in m and any(
+            p['name'] == '/compliance_monitor.hold_time_s' and p['value'] == 7.5
+            for p in m['parameters']))
+        assert update['parameters'][0]['type'] == 'float64'
     finally:
         if client is not None:
             client.close()

@@ -16,7 +16,8 @@ time with ``use_sim_time``).
 - Parameters capability: ``/<node>.<parameter>`` for every parameter of ``parameter_nodes``
   (the monitor and the simulator), read and set through their parameter services, so the
   node's own ranges and on-set callbacks apply; a refusal is answered with the value kept and
-  its reason shown in Foxglove (a status message) and logged.
+  its reason shown in Foxglove (a status message) and logged. Changes made elsewhere (``ros2
+  param set``) reach the clients subscribed to those parameters (/parameter_events).
 - /diagnostics: a status ``foxglove_server: websocket`` every ``status_period_s``.
 
 Listens on 127.0.0.1:8765 by default (``host``, ``port``; port 0 takes a free port).
@@ -31,12 +32,13 @@ from typing import Any, Callable, Optional
 import foxglove
 from foxglove import Channel, Schema
 from foxglove.websocket import Capability, StatusLevel
-from rcl_interfaces.msg import Parameter as ParameterMsg
+from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterEvent
 from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter, parameter_value_to_python
 
+from .. import contract
 from ..contract import ALL_TOPICS, CLOCK
 from ..live.foxglove_channels import (coerce_value, parameter_name, ROS_PARAMETER_TYPES,
                                       ServerCounters, split_parameter_name, status_values,
@@ -51,6 +53,7 @@ NODE_NAME = 'foxglove_server'
 STATUS_NAME = f'{NODE_NAME}: websocket'
 DEFAULT_PARAMETER_NODES = ('compliance_monitor', 'bridge_simulator')
 WALL_TIME_PERIOD_S = 0.1
+PARAMETER_EVENTS_QOS = 100  # /parameter_events history [messages]: a burst of changes
 SUBPROTOCOL = 'foxglove.sdk.v1'  # what foxglove-sdk 0.30 accepts (the test client's)
 
 
@@ -126,6 +129,8 @@ class FoxgloveServer(Node):
                                      topics.CLOCK_QOS)
         else:
             self.create_timer(WALL_TIME_PERIOD_S, self._on_wall_time, clock=steady)
+        self.create_subscription(ParameterEvent, contract.PARAMETER_EVENTS,
+                                 self._on_parameter_event, PARAMETER_EVENTS_QOS)
         self._diag_pub = self.create_publisher(topics.DIAGNOSTICS.msg_type,
                                                topics.DIAGNOSTICS.name, topics.DIAGNOSTICS_QOS)
         self.create_timer(p['status_period_s'], self._publish_status, clock=steady)
@@ -300,6 +305,19 @@ class FoxgloveServer(Node):
             if name in current:
                 answered.append(_foxglove_parameter(full, *current[name]))
         return answered
+
+    def _on_parameter_event(self, event: ParameterEvent) -> None:
+        """Changes made by anyone (ros2 param set, another client) to the clients subscribed."""
+        node = event.node.strip('/')
+        if node not in self._parameter_clients:
+            return
+        changed = [_foxglove_parameter(parameter_name(node, p.name),
+                                       ROS_PARAMETER_TYPES[p.value.type],
+                                       parameter_value_to_python(p.value))
+                   for p in list(event.new_parameters) + list(event.changed_parameters)
+                   if p.value.type in ROS_PARAMETER_TYPES]
+        if changed:
+            self._server.publish_parameter_values(changed)
 
     def _refuse(self, reason: str) -> None:
         self._counters.refused(reason)
