@@ -10,6 +10,7 @@ The CDR payloads are decoded with mcap_ros2 (a decoder we did not write) from th
 the server advertised, and compared with what a ROS subscriber of the same graph received.
 """
 
+import itertools
 import json
 import os
 import socket
@@ -301,9 +302,15 @@ def test_parameters_round_trip_with_the_nodes_own_validation(context):
     try:
         assert ros_params.wait_for_services(WAIT_S)
         client = FoxgloveClient(port)
-        every = client.parameters('getParameters', 'all', parameterNames=[])
-        names = {p['name'] for p in every['parameters']}
-        assert {'/compliance_monitor.lowpass', '/compliance_monitor.hold_time_s'} <= names
+        wanted = {'/compliance_monitor.lowpass', '/compliance_monitor.hold_time_s'}
+        deadline = time.monotonic() + WAIT_S
+        for attempt in itertools.count():   # until the server has discovered the monitor
+            every = client.parameters('getParameters', f'all{attempt}', parameterNames=[])
+            names = {p['name'] for p in every['parameters']}
+            if wanted <= names or time.monotonic() > deadline:
+                break
+            time.sleep(0.2)
+        assert wanted <= names
         assert not any(n.startswith('/bridge_simulator.') for n in names)  # not running
         lowpass = ros_value('lowpass')
         answer = client.parameters('setParameters', 'set1', parameters=[

@@ -223,7 +223,10 @@ class FoxgloveServer(Node):
         """A parameter service call from an SDK thread, answered by the executor; None if not."""
         client = self._parameter_clients[node][service]
         if not client.service_is_ready():
-            return None
+            # a node seen in the graph whose services are not matched yet is waited for
+            if node not in self.get_node_names() or not client.wait_for_service(
+                    timeout_sec=self._p['parameter_timeout_s']):
+                return None
         done = threading.Event()
         future = client.call_async(request)
         future.add_done_callback(lambda _f: done.set())
