@@ -13,6 +13,7 @@ the server advertised, and compared with what a ROS subscriber of the same graph
 import itertools
 import json
 import os
+from pathlib import Path
 import socket
 import struct
 import subprocess
@@ -34,6 +35,7 @@ from ved_bridge_sim.nodes.graph import GraphOptions, run_graph
 from ved_bridge_sim.nodes.probe import GraphProbe
 from ved_bridge_sim.recording.schemas import message_schema
 
+ROOT = Path(__file__).resolve().parents[1]
 STREAMS = (contract.ACCELERATION.name, contract.DISPLACEMENT.name)
 WAIT_S = 30.0
 LINGER_S = 1.5
@@ -206,6 +208,11 @@ def test_streams_decode_to_what_ros_received_on_sim_time_and_subscribe_on_demand
                                                       'time']
         channels = client.advertised()
         assert set(channels) == {t.name for t in contract.ALL_TOPICS}
+        # every topic the layout made for recordings reads is served live
+        layout = (ROOT / 'config' / 'foxglove_layout.json').read_text()
+        used = {t.name for t in contract.ALL_TOPICS if f'"{t.name}' in layout}
+        assert {contract.ACCELERATION.name, contract.DIAGNOSTICS.name,
+                contract.VERDICT.name} <= used <= set(channels)
         for topic in contract.ALL_TOPICS:
             recorded = message_schema(topic.type_name)    # what the recorder writes
             assert channels[topic.name]['encoding'] == 'cdr'
@@ -358,6 +365,7 @@ def test_parameters_round_trip_with_the_nodes_own_validation(context):
         server_log = _stop(server)
         _stop(monitor)
     assert 'hold_time_s' in server_log and 'refused' in server_log
+    assert 'Callback failed' not in server_log      # every SDK callback is answered
 
 
 class StalledClient:
@@ -485,7 +493,7 @@ def test_the_send_queue_is_bounded_and_forwarding_never_waits(context):
 def test_the_launch_file_starts_the_server_on_its_argument(monkeypatch):
     import importlib.util
 
-    from test_nodes_config import _fake_launch_modules, ROOT
+    from test_nodes_config import _fake_launch_modules
 
     made = _fake_launch_modules(monkeypatch)
     spec = importlib.util.spec_from_file_location(

@@ -31,7 +31,7 @@ from typing import Any, Callable, Optional
 
 import foxglove
 from foxglove import Channel, Schema
-from foxglove.websocket import Capability, StatusLevel
+from foxglove.websocket import Capability, ServerListener, StatusLevel
 from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterEvent
 from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
 from rclpy.clock import Clock, ClockType
@@ -57,7 +57,7 @@ PARAMETER_EVENTS_QOS = 100  # /parameter_events history [messages]: a burst of c
 SUBPROTOCOL = 'foxglove.sdk.v1'  # what foxglove-sdk 0.30 accepts (the test client's)
 
 
-class _Listener:
+class _Listener(ServerListener):
     """The SDK's ServerListener: forwards client events to the node (from SDK threads)."""
 
     def __init__(self, node: 'FoxgloveServer') -> None:
