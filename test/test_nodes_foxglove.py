@@ -225,6 +225,16 @@ def test_streams_decode_to_what_ros_received_on_sim_time_and_subscribe_on_demand
         for topic in STREAMS + (contract.VERDICT.name,):
             assert 'foxglove_server' not in probe.subscriber_nodes(topic)
         client.subscribe(STREAMS + (contract.VERDICT.name, contract.CLOCK.name))
+        # parameters are answered while the streams flow (the SDK thread waits for ROS)
+        rate = []
+        for attempt in itertools.count():
+            rate = client.parameters('getParameters', f'rate{attempt}', parameterNames=[
+                '/bridge_simulator.output_rate_hz'])['parameters']
+            if rate or not thread.is_alive():
+                break
+            time.sleep(0.2)
+        assert rate == [{'name': '/bridge_simulator.output_rate_hz', 'type': 'float64',
+                         'value': 200.0}]
         thread.join(240.0)
         assert 'error' not in result, result.get('error')
         assert len(result['verdicts']) == 1
