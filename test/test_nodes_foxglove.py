@@ -39,6 +39,7 @@ ROOT = Path(__file__).resolve().parents[1]
 STREAMS = (contract.ACCELERATION.name, contract.DISPLACEMENT.name)
 WAIT_S = 30.0
 LINGER_S = 1.5
+PERIOD_NS = 5_000_000   # the simulator's default output rate, 200 Hz (checked below)
 
 
 def free_port() -> int:
@@ -68,6 +69,7 @@ class FoxgloveClient:
         self.reader = threading.Thread(target=self._read, daemon=True)
         self.reader.start()
         self.server_info = self.wait_op('serverInfo')
+        self.wait_op('advertise')   # every channel exists before the server starts
         self.channels = {}
         self.next_id = 1
         self.subscriptions: dict[int, str] = {}
@@ -178,6 +180,24 @@ def common_window(probe, messages, ros_stamps, fields, decode) -> list[tuple]:
     return [g for g in got if ros_stamps[0] <= g[0] <= ros_stamps[-1]]
 
 
+def assert_every_sample(got, ros_stamps, ros_values, period_ns: int) -> None:
+    """
+    The client's samples (stamp ns, value, ...) are the whole stream over their span: one per
+    output period, none missing or repeated; every sample the ROS subscriber got there is
+    among them with the same value. (The ROS subscriber, a Python node in this busy test
+    process, may itself miss a few; the server's are checked by the spacing.)
+    """
+    stamps = np.array([g[0] for g in got], dtype=np.int64)
+    assert len(stamps) > 500
+    assert set(np.diff(stamps)) == {period_ns}, 'the client missed or repeated samples'
+    by_stamp = {g[0]: g[1] for g in got}
+    inside = (ros_stamps >= stamps[0]) & (ros_stamps <= stamps[-1])
+    assert inside.sum() > 0.5 * len(stamps)
+    assert all(s in by_stamp for s in ros_stamps[inside])
+    np.testing.assert_array_equal([by_stamp[s] for s in ros_stamps[inside]],
+                                  ros_values[inside])
+
+
 def run_in_thread(options: GraphOptions) -> tuple[threading.Thread, dict]:
     result = {}
 
@@ -245,20 +265,15 @@ def test_streams_decode_to_what_ros_received_on_sim_time_and_subscribe_on_demand
         got = common_window(probe, lambda: client.messages(STREAMS[0]), stamps, lambda m: (
             m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m.linear_acceleration.z),
             imu)
-        window = (stamps >= got[0][0]) & (stamps <= got[-1][0])
-        assert window.sum() > 500
-        np.testing.assert_array_equal([g[0] for g in got], stamps[window])
         # the probe converts to the library's sign (positive downwards): z = -a (REP 103)
-        np.testing.assert_array_equal([-g[1] for g in got], values[window])
+        assert_every_sample(got, stamps, -values, PERIOD_NS)
         peak = result['verdicts'][0].peak_acceleration_m_per_s2
         assert max(abs(g[1]) for g in got) == pytest.approx(peak, rel=0.02)
         d_stamps, d_values = probe.node.stream('displacement')
         point = decoder(channels[STREAMS[1]])
         got_d = common_window(probe, lambda: client.messages(STREAMS[1]), d_stamps, lambda m: (
             m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m.point.z), point)
-        window = (d_stamps >= got_d[0][0]) & (d_stamps <= got_d[-1][0])
-        assert [g[0] for g in got_d] == list(d_stamps[window])
-        np.testing.assert_array_equal([-g[1] for g in got_d], d_values[window])
+        assert_every_sample(got_d, d_stamps, -d_values, PERIOD_NS)
         # the verdict the graph judged, latched, decoded from the client's copy
         verdicts = [decoder(channels[contract.VERDICT.name])(d)
                     for _, d in client.messages(contract.VERDICT.name)]
@@ -452,10 +467,9 @@ def test_a_client_that_stops_reading_never_stalls_the_graph():
         stamps, _ = probe.node.stream('acceleration')
         imu = decoder(channels[STREAMS[0]])
         got = common_window(probe, lambda: reader.messages(STREAMS[0]), stamps, lambda m: (
-            m.header.stamp.sec * 10**9 + m.header.stamp.nanosec,), imu)
-        window = (stamps >= got[0][0]) & (stamps <= got[-1][0])
-        assert window.sum() > 500
-        assert [g[0] for g in got] == list(stamps[window])
+            m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m.linear_acceleration.z),
+            imu)
+        assert_every_sample(got, stamps, -probe.node.stream('acceleration')[1], PERIOD_NS)
         status = probe.node.status_values(STATUS_NAME)
         assert 0 < int(status[f'Forwarded {STREAMS[0]} (messages)']) <= len(
             reader.messages(STREAMS[0]))
