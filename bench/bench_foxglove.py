@@ -3,12 +3,12 @@
 Benchmark: the rate foxglove_server holds with 1 and 3 clients, at the default output rate.
 
 Runs the graph (three processes, sim time at the graph's default real-time factor, the
-simulator's default output rate) one passage at a time: first without the server (the baseline:
-what a ROS subscriber gets), then with it and 1, then 3 WebSocket clients (the protocol client of
-test/test_nodes_foxglove.py), each watching both streams. Prints, per run, the samples the ROS
-subscriber got, per client the samples received over the same stamps and the share of the ROS
-count, the wall rate they came at, and the ratio of the ROS subscriber's count to the baseline's
-(the graph is not slowed by the server).
+simulator's default output rate) one passage at a time: first without the server (the
+baseline), then with it and 1, then 3 WebSocket clients (the protocol client of
+test/test_nodes_foxglove.py), each watching both streams. The simulator publishes one sample
+per output period, so what should arrive is known: per run it prints the samples over the
+span a ROS subscriber (rclpy, in this process) covered, how many of those that subscriber and
+each client did not get, and the rate each client held per stream.
 
     nice -n 19 .venv/bin/python bench/bench_foxglove.py [--real-time-factor 5] [--clients 1 3]
 """
@@ -28,6 +28,9 @@ from test_nodes_foxglove import (decoder, FoxgloveClient, free_port,  # noqa: E4
                                  run_in_thread, Spinner, STREAMS)
 
 from ved_bridge_sim.nodes.graph import GraphOptions  # noqa: E402
+
+OUTPUT_RATE_HZ = 200.0                          # the simulator's default output_rate_hz
+PERIOD_NS = int(round(1e9 / OUTPUT_RATE_HZ))
 
 
 def run(clients: int, real_time_factor: float) -> dict:
@@ -52,23 +55,24 @@ def run(clients: int, real_time_factor: float) -> dict:
             raise result['error']
         stamps = {name: probe.node.stream(which)[0]
                   for name, which in zip(STREAMS, ('acceleration', 'displacement'))}
-        ros = sum(len(s) for s in stamps.values())
-        span_s = {t: (s[-1] - s[0]) / 1e9 for t, s in stamps.items()}
-        ros_rate = sum((len(s) - 1) / span_s[t] for t, s in stamps.items()) / len(stamps)
-        shares, rates = [], []
+        # every sample the simulator published over the span the ROS subscriber covered: one
+        # per output period
+        expected = {t: set(range(int(s[0]), int(s[-1]) + 1, PERIOD_NS))
+                    for t, s in stamps.items()}
+        total = sum(len(e) for e in expected.values())
+        span_s = max((s[-1] - s[0]) / 1e9 for s in stamps.values())
+        ros_lost = sum(len(expected[t] - set(s.tolist())) for t, s in stamps.items())
+        lost = []
         for client in websockets:
-            got, rate = 0, 0.0
-            for topic, ros_stamps in stamps.items():
-                lo, hi = ros_stamps[0], ros_stamps[-1]
+            missing = 0
+            for topic in STREAMS:
                 decode = decoder(client.advertised()[topic])
-                received = [decode(d).header.stamp for _, d in client.messages(topic)]
-                inside = sum(lo <= s.sec * 10**9 + s.nanosec <= hi for s in received)
-                got += inside
-                rate += (inside - 1) / span_s[topic] / len(stamps)
-            shares.append(got / ros)
-            rates.append(rate)
-        return {'ros': ros, 'shares': shares, 'rates': rates, 'wall_s': wall_s,
-                'ros_rate': ros_rate, 'span_s': max(span_s.values())}
+                received = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
+                            for m in (decode(d) for _, d in client.messages(topic))}
+                missing += len(expected[topic] - received)
+            lost.append(missing)
+        return {'total': total, 'ros_lost': ros_lost, 'lost': lost, 'wall_s': wall_s,
+                'span_s': span_s}
     finally:
         for client in websockets:
             client.close()
@@ -83,23 +87,22 @@ def main() -> None:
     args = parser.parse_args()
     print(f'one passage of HSLM-A8 at 286.5 km/h, default output rate, sim time at '
           f'{args.real_time_factor:g}x; both streams watched by every client\n')
-    header = (f'{"clients":>7} {"ROS samples":>11} {"ROS rate [Hz]":>13} {"wall [s]":>8} '
-              f'{"per client received / ROS":>27} {"per client rate [Hz]":>24}')
+    header = (f'{"clients":>7} {"samples":>8} {"sim span [s]":>12} {"wall [s]":>8} '
+              f'{"ROS lost":>8} {"lost per client":>18} {"rate per client [Hz]":>24}')
     print(header)
     print('-' * len(header))
-    baseline = run(0, args.real_time_factor)
-    print(f'{"none":>7} {baseline["ros"]:>11} {baseline["ros_rate"]:>13.1f} '
-          f'{baseline["wall_s"]:>8.1f}')
-    for n in args.clients:
+    for n in [0] + list(args.clients):
         r = run(n, args.real_time_factor)
-        shares = ' '.join(f'{s:.4f}' for s in r['shares'])
-        rates = ' '.join(f'{x:.1f}' for x in r['rates'])
-        print(f'{n:>7} {r["ros"]:>11} {r["ros_rate"]:>13.1f} {r["wall_s"]:>8.1f} '
-              f'{shares:>27} {rates:>24}')
-    print('\nreceived / ROS: samples a client got over the stamps the ROS subscriber got '
-          '(1.0000: none lost);\nrates per stream in samples per simulated second (the output '
-          'rate when none is lost;\ntimes the real-time factor per wall second); wall: the '
-          'whole run, start-up included')
+        lost = ' '.join(str(x) for x in r['lost']) or '-'
+        rates = ' '.join(f'{OUTPUT_RATE_HZ * (1 - x / r["total"]):.1f}' for x in r['lost'])
+        print(f'{n if n else "none":>7} {r["total"]:>8} {r["span_s"]:>12.1f} '
+              f'{r["wall_s"]:>8.1f} {r["ros_lost"]:>8} {lost:>18} {rates or "-":>24}')
+    print(f'\nsamples: both streams over the span the ROS subscriber covered (one per '
+          f'{PERIOD_NS / 1e6:g} ms of sim time each);\nlost: of those, not received (ROS: the '
+          'bench\'s own rclpy subscriber,\nin the same process as the clients);\nrate: '
+          'samples received per simulated second per stream (the output rate when none is '
+          'lost;\ntimes the real-time factor per wall second); wall: the whole run, start-up '
+          'included')
 
 
 if __name__ == '__main__':

@@ -5,8 +5,9 @@ Built on the official Foxglove SDK (``foxglove-sdk``, its WebSocket server). Eve
 is advertised as a channel with message encoding ``cdr`` and a ``ros2msg`` schema: the schema
 name, text and type hash the MCAP recorder writes (recording/schemas.py), so a layout made on
 a recording (config/foxglove_layout.json) works live. Messages are the CDR bytes as received
-(raw subscriptions, never deserialised), logged at the receive time on this node's clock (sim
-time with ``use_sim_time``).
+(raw subscriptions, never deserialised; what is already queued is taken in the same callback,
+as the recorder does), logged at the receive time on this node's clock (sim time with
+``use_sim_time``).
 
 - Time: with ``use_sim_time`` every /clock message is broadcast as the server time (the
   ``time`` capability); on wall time the wall clock is broadcast at 10 Hz.
@@ -35,6 +36,7 @@ from foxglove.websocket import Capability, ServerListener, StatusLevel
 from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterEvent
 from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import InvalidHandle
 from rclpy.node import Node
 from rclpy.parameter import Parameter, parameter_value_to_python
 
@@ -53,6 +55,7 @@ NODE_NAME = 'foxglove_server'
 STATUS_NAME = f'{NODE_NAME}: websocket'
 DEFAULT_PARAMETER_NODES = ('compliance_monitor', 'bridge_simulator')
 WALL_TIME_PERIOD_S = 0.1
+TAKE_BATCH = 200  # queued messages forwarded per executor callback, at most
 PARAMETER_EVENTS_QOS = 100  # /parameter_events history [messages]: a burst of changes
 SUBPROTOCOL = 'foxglove.sdk.v1'  # what foxglove-sdk 0.30 accepts (the test client's)
 
@@ -106,6 +109,7 @@ class FoxgloveServer(Node):
                 message_encoding='cdr', context=self._sdk_context,
                 metadata={'topic_type_hash': schema.type_hash})
         self._raw: dict[str, Any] = {}
+        self._batch_take = True
         self._parameter_clients: dict[str, dict[str, Any]] = {}
         for node in p['parameter_nodes']:
             self._parameter_clients[node] = {
@@ -196,8 +200,43 @@ class FoxgloveServer(Node):
 
     def _subscribe(self, topic: str) -> Any:
         spec = self._types[topic]
-        return self.create_subscription(spec.msg_type, topic, self.forwarder(topic), spec.qos,
-                                        raw=True)
+        forward = self.forwarder(topic)
+        holder: list = []
+
+        def on_message(data: bytes) -> None:
+            forward(data)
+            if holder:
+                self._take_queued(holder[0], spec.msg_type, forward)
+
+        holder.append(self.create_subscription(spec.msg_type, topic, on_message, spec.qos,
+                                               raw=True))
+        return holder[0]
+
+    def _take_queued(self, subscription: Any, msg_type: Any,
+                     forward: Callable[[bytes], None]) -> None:
+        """
+        Forward up to ``TAKE_BATCH`` more queued messages in this callback (as the recorder
+        does): the executor's wait per message costs several times the forwarding, so taking
+        what is already queued holds the streams at higher real-time factors. Without that
+        handle API (another rclpy) the executor alone delivers.
+
+        """
+        if not self._batch_take:
+            return
+        for _ in range(TAKE_BATCH):
+            try:
+                with subscription.handle:
+                    taken = subscription.handle.take_message(msg_type, True)
+            except InvalidHandle:
+                return
+            except (AttributeError, TypeError) as err:
+                self._batch_take = False
+                self.get_logger().warning(f'batched take unavailable ({err}); one message '
+                                          'per executor wake-up', once=True)
+                return
+            if taken is None:
+                return
+            forward(taken[0])
 
     @property
     def counters(self) -> ServerCounters:
