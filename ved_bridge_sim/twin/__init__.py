@@ -1,0 +1,1 @@
+"""The digital twin on measured data (ROS-free): detectors, identification, health."""

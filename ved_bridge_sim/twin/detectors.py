@@ -1,0 +1,510 @@
+"""
+Train identification from wheel-detector pulses ahead of the span.
+
+Chainage: metres along the track, the span entrance at 0 and the deck from 0 to L; detectors
+ahead of the span have negative chainages. Each detector gives one pulse per axle (times on the
+DAQ clock [s]). From at least two live detectors:
+
+1. pulses closer than ``debounce_s`` to the previous one are dropped (contact bounce);
+2. a detector with no pulse is dead; fewer than two live detectors: no speed (failed);
+3. the lag between the farthest detector and each other one: of the lag voted by all pulse
+   pairs and those pairing the first and last pulses, the one whose matching (in order, the
+   lag tracked axle by axle, so a train that brakes keeps matching) pairs the most; a train of
+   equal coaches also fits lags shifted by a coach, which lose the end coaches); a negative
+   lag is a train moving away from the bridge (failed);
+4. axles seen by some detectors only: with three or more, majority (seen by one: extra pulse,
+   dropped; by two or more: the others missed it); with two, the pulse is ambiguous and both
+   readings (a missed axle, an extra pulse) are tried against the train library, a confident
+   match decides, otherwise the identification fails and says which pulse;
+5. speed of each axle from its times at the detectors (a straight line x(t) through them),
+   the speed change along the train (a line through the axle speeds against time), axle
+   offsets from the entry times extrapolated to chainage 0;
+6. match against the library: the measured offsets against each train with the same axle
+   count, up to a free scale s (which absorbs a speed error): chi^2 = sum (d - s d_lib)^2 /
+   sigma^2 with sigma the scatter of the offsets between detectors (at least
+   ``offset_sigma_floor_m``), confidence = its chi^2 p-value with N - 2 degrees of freedom. A
+   match with p >= ``min_match_p`` gives the train (its loads, its offsets, the speed refined by
+   s); otherwise the measured pattern with ``default_axle_load_n`` on every axle, and the status
+   says so.
+
+Status: ``ok`` (every pulse accounted for, a library match), ``degraded`` (usable; every
+repair or assumption named in ``reasons``), ``failed`` (no train: ``reasons`` says why).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import itertools
+import math
+from typing import Optional, Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy import stats
+
+from ..physics.plausibility import AXLE_LOAD_N, SPEED_M_PER_S
+from ..physics.trains import hslm_a_trains, Train
+
+OK = 'ok'
+DEGRADED = 'degraded'
+FAILED = 'failed'
+STATUSES = (OK, DEGRADED, FAILED)
+ANCHOR_PULSES = 4         # first / last pulses paired to seed the lag candidates
+MAX_AMBIGUOUS = 3          # ambiguous pulses whose readings are tried (2^3 hypotheses)
+SPEED_RATIO_REVERSING = 0.5
+SPEED_CHANGE_NOTED = 0.02  # a speed change along the train above 2 % is named in the reasons
+
+
+@dataclass(frozen=True)
+class Detector:
+    """A wheel detector: its name and chainage [m] (negative: ahead of the span entrance)."""
+
+    name: str
+    chainage_m: float
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.name, str) and self.name):
+            raise ValueError(f'detector name must be non-empty text, got {self.name!r}')
+        if not (isinstance(self.chainage_m, (int, float)) and math.isfinite(self.chainage_m)
+                and self.chainage_m < 0.0):
+            raise ValueError(f'detector {self.name}: chainage_m must be negative (ahead of the '
+                             f'span entrance at 0), got {self.chainage_m!r}')
+
+
+@dataclass(frozen=True)
+class DetectorOptions:
+    """
+    Settings of the identification.
+
+    Parameters
+    ----------
+    debounce_s : float
+        Pulses closer than this to the previous one at a detector are contact bounce [s].
+    min_match_p : float
+        Smallest chi^2 p-value of a library match that is accepted [-].
+    offset_sigma_floor_m : float
+        Lower bound of the axle-offset uncertainty [m].
+    default_axle_load_n : float
+        Load on every axle of an unmatched (measured-pattern) train [N].
+    max_scale_deviation : float
+        Largest |s - 1| of a library match (a speed error of that fraction) [-].
+
+    """
+
+    debounce_s: float = 0.004
+    min_match_p: float = 1.0e-3
+    offset_sigma_floor_m: float = 0.01
+    default_axle_load_n: float = 170.0e3
+    max_scale_deviation: float = 0.01
+
+    def __post_init__(self) -> None:
+        for name in ('debounce_s', 'offset_sigma_floor_m', 'max_scale_deviation'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f'{name} must be positive, got {value!r}')
+        if not 0.0 < self.min_match_p < 1.0:
+            raise ValueError(f'min_match_p must be in (0, 1), got {self.min_match_p!r}')
+        AXLE_LOAD_N.check(self.default_axle_load_n, 'default_axle_load_n')
+
+
+@dataclass(frozen=True)
+class LibraryMatch:
+    """The distance of the measured pattern to one library train."""
+
+    train: str
+    rms_distance_m: float
+    p_value: float
+    scale: float
+
+
+@dataclass(frozen=True, eq=False)
+class TrainIdentification:
+    """
+    What the detectors say about one passage.
+
+    Attributes
+    ----------
+    status : str
+        ``ok``, ``degraded`` or ``failed`` (:data:`STATUSES`).
+    reasons : tuple of str
+        Every repair, assumption or failure, one line each.
+    train : Train or None
+        The train to drive the model with (matched, or the measured pattern); None if failed.
+    matched : str or None
+        Library name of the match, None when the measured pattern is used.
+    confidence : float
+        p-value of the match (0 when unmatched).
+    speed_m_per_s : float
+        Speed at the span entrance for the model (constant along the train) [m/s].
+    speed_change_m_per_s2 : float
+        Slope of the axle speeds against time (negative: braking) [m/s^2].
+    entry_time_s : float
+        First axle at chainage 0 on the detector clock [s].
+    last_exit_time_s : float
+        Last axle leaving the span (chainage L) [s].
+    axle_offsets_m, axle_speeds_m_per_s : ndarray
+        Measured offsets behind the first axle [m] and the speed of each axle [m/s].
+    candidates : tuple of LibraryMatch
+        Every library train with the measured axle count, best first.
+
+    """
+
+    status: str
+    reasons: tuple[str, ...]
+    train: Optional[Train] = None
+    matched: Optional[str] = None
+    confidence: float = 0.0
+    speed_m_per_s: float = math.nan
+    speed_change_m_per_s2: float = math.nan
+    entry_time_s: float = math.nan
+    last_exit_time_s: float = math.nan
+    axle_offsets_m: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+    axle_speeds_m_per_s: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+    candidates: tuple[LibraryMatch, ...] = ()
+
+    @property
+    def n_axles(self) -> int:
+        """Axles identified (0 when failed)."""
+        return int(self.axle_offsets_m.size)
+
+    def summary(self) -> str:
+        """One line: status, train, speed and the reasons."""
+        if self.train is None:
+            return f'{self.status}: ' + '; '.join(self.reasons)
+        name = self.matched or f'measured pattern ({self.n_axles} axles)'
+        text = (f'{self.status}: {name} at {self.speed_m_per_s * 3.6:.1f} km/h '
+                f'(confidence {self.confidence:.3g})')
+        return text + ('; ' + '; '.join(self.reasons) if self.reasons else '')
+
+
+def _failed(*reasons: str) -> TrainIdentification:
+    return TrainIdentification(FAILED, tuple(reasons))
+
+
+def _debounce(times: NDArray, debounce_s: float) -> tuple[NDArray, int]:
+    keep = [0] if times.size else []
+    for k in range(1, times.size):
+        if times[k] - times[keep[-1]] >= debounce_s:
+            keep.append(k)
+    return times[keep], times.size - len(keep)
+
+
+def _vote_lag(ref: NDArray, other: NDArray, tolerance_s: float) -> tuple[float, int]:
+    """The lag (other - ref) that pairs the most pulses within the tolerance."""
+    diffs = (other[None, :] - ref[:, None]).ravel()
+    best, count = 0.0, -1
+    for lag in diffs:
+        n = int(np.count_nonzero(np.abs(diffs - lag) < tolerance_s))
+        if n > count:
+            best, count = float(lag), n
+    return best, count
+
+
+def _best_lag(ref_sorted: NDArray, ref_times: NDArray, other: NDArray,
+              tolerance_s: float) -> tuple[float, dict[int, int]]:
+    """
+    The lag whose tracked matching pairs the most pulses.
+
+    A train of equal coaches also matches at lags shifted by a coach: candidates are the
+    voted lag and the lags pairing the first (last) few pulses of both detectors; the one that
+    tracks the most pairs wins (the shifted lags lose the coaches at the ends).
+
+    """
+    edge = ANCHOR_PULSES
+    other_sorted = np.sort(other)
+    candidates = {_vote_lag(ref_times, other, tolerance_s)[0]}
+    for ends in (slice(None, edge), slice(-edge, None)):
+        for r in ref_sorted[ends]:
+            for o in other_sorted[ends]:
+                candidates.add(float(o - r))
+    best_lag, best_pairs = 0.0, {}
+    for lag in sorted(candidates, key=abs):
+        pairs = _track(ref_times, other, lag, tolerance_s)
+        if len(pairs) > len(best_pairs):
+            best_lag, best_pairs = lag, pairs
+    return best_lag, best_pairs
+
+
+def _track(ref_times: NDArray, other: NDArray, lag_s: float,
+           tolerance_s: float) -> dict[int, int]:
+    """
+    Match ``other`` pulses to reference-frame axles, the lag tracked axle by axle.
+
+    Starts at the pair that fits the voted lag best and walks forward and backward from it,
+    so a lag that drifts along the train (braking) keeps matching.
+
+    """
+    order = np.argsort(ref_times)
+    gaps = np.abs(other[None, :] - ref_times[order][:, None] - lag_s)
+    anchor = int(np.unravel_index(np.argmin(gaps), gaps.shape)[0])
+    pairs: dict[int, int] = {}
+    used = np.zeros(other.size, bool)
+    for walk in (order[anchor:], order[:anchor][::-1]):
+        lag = lag_s
+        for i in walk:
+            predicted = ref_times[i] + lag
+            distance = np.where(used, np.inf, np.abs(other - predicted))
+            k = int(np.argmin(distance))
+            if distance[k] < tolerance_s:
+                pairs[int(i)] = k
+                used[k] = True
+                lag = other[k] - ref_times[i]
+    return pairs
+
+
+def identify_train(detectors: Sequence[Detector], pulses_s: Sequence[ArrayLike],
+                   span_m: float, library: Optional[Sequence[Train]] = None,
+                   options: DetectorOptions = DetectorOptions()) -> TrainIdentification:
+    """
+    Identify the train of one passage from its detector pulses.
+
+    Parameters
+    ----------
+    detectors : sequence of Detector
+        At least two, with distinct chainages.
+    pulses_s : sequence of array_like
+        The pulse times [s] of each detector (one array per detector, same order).
+    span_m : float
+        Span L [m] (the last axle leaves at chainage L).
+    library : sequence of Train, optional
+        Default: the ten HSLM-A trains.
+
+    Raises
+    ------
+    ValueError
+        For a configuration error (fewer than two detectors, equal chainages); bad
+        detections never raise, they give a ``failed`` or ``degraded`` status.
+
+    """
+    if len(detectors) < 2:
+        raise ValueError(f'at least two wheel detectors are needed, got {len(detectors)}')
+    if len(pulses_s) != len(detectors):
+        raise ValueError(f'{len(detectors)} detectors but {len(pulses_s)} pulse lists')
+    chainages = [d.chainage_m for d in detectors]
+    if len(set(chainages)) != len(chainages):
+        raise ValueError(f'detector chainages must be distinct, got {chainages}')
+    library = list(hslm_a_trains() if library is None else library)
+    order = np.argsort(chainages)                          # farthest first
+    reasons: list[str] = []
+    live: list[tuple[Detector, NDArray]] = []
+    for j in order:
+        times = np.sort(np.asarray(pulses_s[j], dtype=float).ravel())
+        times = times[np.isfinite(times)]
+        times, bounced = _debounce(times, options.debounce_s)
+        if bounced:
+            reasons.append(f'{detectors[j].name}: {bounced} extra pulse(s) within '
+                           f'{options.debounce_s * 1e3:g} ms of the previous one dropped')
+        if times.size == 0:
+            reasons.append(f'detector {detectors[j].name} dead (no pulse)')
+            continue
+        live.append((detectors[j], times))
+    if len(live) < 2:
+        return _failed(*reasons, f'{len(live)} live detector(s): at least two are needed '
+                                 'for the speed')
+    counts = [t.size for _, t in live]
+    if max(counts) - min(counts) > MAX_AMBIGUOUS:
+        listing = ', '.join(f'{d.name} {t.size}' for d, t in live)
+        return _failed(*reasons, f'pulse counts differ by more than {MAX_AMBIGUOUS} '
+                                 f'({listing}): a train reversing or stopping between the '
+                                 'detectors, or corrupted detections')
+    # axles in the reference frame (farthest live detector): times there, and who saw them
+    ref_det, ref_times = live[0]
+    axles: list[dict[int, float]] = [{0: float(t)} for t in ref_times]
+    lags = [0.0]
+    for k, (det, times) in enumerate(live[1:], start=1):
+        frame = np.array([_frame_time(a, lags) for a in axles])
+        tolerance = 0.3 * float(np.min(np.diff(np.sort(frame)))) if frame.size > 1 else 1.0
+        lag, pairs = _best_lag(np.sort(frame), frame, times, tolerance)
+        if lag <= 0.0:
+            return _failed(*reasons, f'pulses reach {det.name} (chainage {det.chainage_m:g} m) '
+                                     f'before {ref_det.name} ({ref_det.chainage_m:g} m): the '
+                                     'train moves away from the span or reverses')
+        lags.append(lag)
+        for i, p in pairs.items():
+            axles[i][k] = float(times[p])
+        for p in sorted(set(range(times.size)) - set(pairs.values())):
+            axles.append({k: float(times[p])})
+        axles.sort(key=lambda a: _frame_time(a, lags))
+    return _resolve(axles, live, lags, span_m, library, options, reasons)
+
+
+def _frame_time(axle: dict[int, float], lags: Sequence[float]) -> float:
+    k = min(axle)
+    return axle[k] - lags[k]
+
+
+def _resolve(axles: list[dict[int, float]], live: list[tuple[Detector, NDArray]],
+             lags: list[float], span_m: float, library: list[Train],
+             options: DetectorOptions, reasons: list[str]) -> TrainIdentification:
+    n_live = len(live)
+    partial = [i for i, a in enumerate(axles) if len(a) < n_live]
+    sure, ambiguous = [], []
+    for i in partial:
+        seen = len(axles[i])
+        names = ', '.join(live[k][0].name for k in axles[i])
+        missing = ', '.join(live[k][0].name for k in range(n_live) if k not in axles[i])
+        if n_live >= 3 and seen == 1:
+            reasons.append(f'a pulse at {names} ({_frame_time(axles[i], lags):.4f} s) seen by '
+                           'no other detector: extra pulse dropped')
+            sure.append((i, False))
+        elif seen >= 2:
+            reasons.append(f'axle at {_frame_time(axles[i], lags):.4f} s missed by {missing}')
+            sure.append((i, True))
+        else:
+            ambiguous.append(i)
+    if len(ambiguous) > MAX_AMBIGUOUS:
+        return _failed(*reasons, f'{len(ambiguous)} pulses seen by one detector only: '
+                                 'too many to resolve')
+    dropped = {i for i, keep in sure if not keep}
+    trials = []
+    for keep in itertools.product((True, False), repeat=len(ambiguous)):
+        drop = dropped | {i for i, k in zip(ambiguous, keep) if not k}
+        kept = [a for i, a in enumerate(axles) if i not in drop]
+        trial = _kinematics(kept, live, span_m, library, options)
+        if isinstance(trial, str):
+            trials.append((keep, None, trial))
+        else:
+            trials.append((keep, trial, ''))
+    matched = [t for t in trials if t[1] is not None and t[1].matched is not None]
+    if ambiguous:
+        where = '; '.join(
+            f'{live[next(iter(axles[i]))][0].name} at {_frame_time(axles[i], lags):.4f} s'
+            for i in ambiguous)
+        if len(matched) != 1:
+            detail = ('no reading matches a library train' if not matched else
+                      f'{len(matched)} readings match library trains')
+            return _failed(*reasons, f'pulse(s) seen by one detector only ({where}): a missed '
+                                     f'axle or an extra pulse; {detail}')
+        keep, result, _ = matched[0]
+        for i, k in zip(ambiguous, keep):
+            reasons.append(
+                f'pulse {live[next(iter(axles[i]))][0].name} at {_frame_time(axles[i], lags):.4f}'
+                f' s seen by one detector: read as {"a missed axle" if k else "an extra pulse"} '
+                f'(the only reading matching {result.matched})')
+    else:
+        _, result, error = trials[0]
+        if result is None:
+            return _failed(*reasons, error)
+    status = OK if not reasons and not result.reasons and result.matched else DEGRADED
+    return TrainIdentification(status, tuple(reasons + list(result.reasons)), result.train,
+                               result.matched, result.confidence, result.speed_m_per_s,
+                               result.speed_change_m_per_s2, result.entry_time_s,
+                               result.last_exit_time_s, result.axle_offsets_m,
+                               result.axle_speeds_m_per_s, result.candidates)
+
+
+def _kinematics(axles: list[dict[int, float]], live: list[tuple[Detector, NDArray]],
+                span_m: float, library: list[Train],
+                options: DetectorOptions) -> TrainIdentification | str:
+    """Speeds, offsets and the library match of one reading of the pulses (or why not)."""
+    x = np.array([d.chainage_m for d, _ in live])
+    n = len(axles)
+    speeds = np.full(n, np.nan)
+    entry = np.full(n, np.nan)
+    mean_time = np.full(n, np.nan)
+    for j, axle in enumerate(axles):
+        if len(axle) < 2:
+            continue
+        ks = sorted(axle)
+        t = np.array([axle[k] for k in ks])
+        slope, intercept = np.polyfit(t, x[ks], 1)          # x = v t + c
+        speeds[j] = slope
+        entry[j] = -intercept / slope if slope > 0 else np.nan
+        mean_time[j] = t.mean()
+    good = np.isfinite(speeds)
+    if np.any(speeds[good] <= 0.0):
+        return 'an axle runs away from the span: the train reverses'
+    if not np.all(good):
+        # an axle seen by one detector: speed interpolated from its neighbours
+        idx = np.arange(n)
+        for j in np.flatnonzero(~good):
+            k = next(iter(axles[j]))
+            speeds[j] = np.interp(j, idx[good], speeds[good])
+            entry[j] = axles[j][k] - x[k] / speeds[j]
+            mean_time[j] = axles[j][k]
+    v_min, v_max = float(speeds.min()), float(speeds.max())
+    if v_min < SPEED_RATIO_REVERSING * v_max:
+        return (f'axle speeds from {v_min * 3.6:.1f} to {v_max * 3.6:.1f} km/h: the train is '
+                'stopping or reversing over the detectors')
+    try:
+        SPEED_M_PER_S.check(float(np.median(speeds)), 'measured speed_m_per_s')
+    except ValueError as error:
+        return str(error)
+    order = np.argsort(entry)
+    if not np.array_equal(order, np.arange(n)):
+        return 'axles reach the span in another order than the detectors: corrupted pulses'
+    change = float(np.polyfit(mean_time, speeds, 1)[0]) if n > 2 else 0.0
+    reasons = []
+    spread = (v_max - v_min) / float(np.median(speeds))
+    if spread > SPEED_CHANGE_NOTED:
+        reasons.append(f'speed changes by {100 * spread:.1f} % along the train '
+                       f'({change:+.3f} m/s^2); the model runs at the entrance speed of the '
+                       'first axle')
+    v_model = float(speeds[0])
+    # offsets d_j = mean speed of axle 1 and j x the difference of their entry times
+    offsets = 0.5 * (speeds[0] + speeds) * (entry - entry[0])
+    sigma = _offset_sigma(axles, x, speeds, options.offset_sigma_floor_m)
+    candidates = _match(offsets, sigma, library, options)
+    best = candidates[0] if candidates else None
+    if best is not None and best.p_value >= options.min_match_p:
+        train = next(t for t in library if t.name == best.train)
+        speed = v_model / best.scale
+        return TrainIdentification(
+            OK, tuple(reasons), train, train.name, best.p_value, speed, change,
+            float(entry[0]), float(entry[0] + (train.length_m + span_m) / speed), offsets,
+            speeds, tuple(candidates))
+    if best is None:
+        reasons.append(f'no library train has {n} axles: measured pattern with '
+                       f'{options.default_axle_load_n / 1e3:g} kN per axle (default)')
+    else:
+        reasons.append(f'no library train matches (best {best.train}: RMS '
+                       f'{best.rms_distance_m:.3g} m, p = {best.p_value:.2g} < '
+                       f'{options.min_match_p:g}): measured pattern with '
+                       f'{options.default_axle_load_n / 1e3:g} kN per axle (default)')
+    model_offsets = v_model * (entry - entry[0])
+    train = Train(f'measured-{n}-axles', model_offsets,
+                  np.full(n, options.default_axle_load_n), source='wheel detectors')
+    return TrainIdentification(
+        DEGRADED, tuple(reasons), train, None, 0.0, v_model, change, float(entry[0]),
+        float(entry[0] + (train.length_m + span_m) / v_model), offsets, speeds,
+        tuple(candidates))
+
+
+def _offset_sigma(axles: list[dict[int, float]], x: NDArray, speeds: NDArray,
+                  floor_m: float) -> float:
+    """Pooled scatter between detectors of the offsets d_j = v (t_j - t_1) at each [m]."""
+    first = axles[0]
+    residuals, dof = 0.0, 0
+    for j in range(1, len(axles)):
+        common = [k for k in axles[j] if k in first]
+        if len(common) < 2:
+            continue
+        d = np.array([0.5 * (speeds[0] + speeds[j]) * (axles[j][k] - first[k]) for k in common])
+        residuals += float(((d - d.mean()) ** 2).sum())
+        dof += len(common) - 1
+    # each detector's offset carries the error of one of its two pulse pairs: the scatter
+    # between two detectors is sqrt(2) that of their mean; the mean is what is matched
+    sigma = math.sqrt(residuals / dof / 2.0) if dof else 0.0
+    return max(sigma, floor_m)
+
+
+def _match(offsets: NDArray, sigma_m: float, library: list[Train],
+           options: DetectorOptions) -> list[LibraryMatch]:
+    matches = []
+    n = offsets.size
+    for train in library:
+        if train.n_axles != n or n < 3:
+            continue
+        lib = train.axle_offsets_m
+        scale = float(offsets @ lib / (lib @ lib)) if lib @ lib > 0 else 1.0
+        if abs(scale - 1.0) > options.max_scale_deviation:
+            rms = float(np.sqrt(np.mean((offsets - lib) ** 2)))
+            matches.append(LibraryMatch(train.name, rms, 0.0, scale))
+            continue
+        residual = offsets - scale * lib
+        chi2 = float((residual ** 2).sum() / sigma_m ** 2)
+        p_value = float(stats.chi2.sf(chi2, n - 2))
+        matches.append(LibraryMatch(train.name, float(np.sqrt(np.mean(residual ** 2))),
+                                    p_value, scale))
+    matches.sort(key=lambda m: (-m.p_value, m.rms_distance_m))
+    return matches

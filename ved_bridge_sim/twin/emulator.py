@@ -1,0 +1,205 @@
+"""
+Sensor emulator: measured-like data of passages from a ground-truth scenario.
+
+The truth is a scenario whose dampers differ from the twin's (:func:`changed_scenario`: a lost
+shear area, or the storage modulus of Eq 3 at another temperature when its coefficients are
+given). The response is the exact solver's (:func:`ved_bridge_sim.physics.solver.time_history`)
+at the true sampling instants; the emulator only adds what a DAQ and its detectors add:
+accelerometer noise (white, Gaussian), sampling jitter (the samples are taken at jittered
+instants and stamped at the nominal ones), a clock offset of the accelerometer against the
+detector clock, dropouts (bursts of lost samples), wheel-detector timing jitter, missed pulses
+and contact bounce. Everything random comes from one ``numpy.random.Generator``: a seed gives
+the same data.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+import math
+from typing import Optional, Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..physics.dampers import Eq3Coefficients
+from ..physics.modal import ModalModel
+from ..physics.scenario import Scenario
+from ..physics.solver import time_history
+from ..physics.trains import Train
+from .detectors import Detector
+
+DEFAULT_DETECTORS = (Detector('D1', -150.0), Detector('D2', -50.0))
+PRE_ROLL_S = 1.0
+
+
+@dataclass(frozen=True)
+class SensorModel:
+    """
+    What the measurement chain adds.
+
+    Parameters
+    ----------
+    sample_rate_hz : float
+        Nominal DAQ rate [Hz].
+    noise_rms_m_per_s2 : float
+        Accelerometer noise, white [m/s^2 RMS].
+    sample_jitter_s : float
+        RMS of the true sampling instant about its nominal stamp [s].
+    clock_offset_s : float
+        Accelerometer stamps minus detector-clock time [s].
+    dropout_fraction : float
+        Fraction of samples lost, in bursts of ``dropout_burst_samples`` [-].
+    detector_jitter_s : float
+        RMS timing error of a detector pulse [s].
+    missed_pulse_probability : float
+        Probability that a detector misses one axle [-].
+    bounce_probability : float
+        Probability of a second pulse 1 ms after an axle's pulse [-].
+
+    """
+
+    sample_rate_hz: float = 500.0
+    noise_rms_m_per_s2: float = 0.02
+    sample_jitter_s: float = 0.0
+    clock_offset_s: float = 0.0
+    dropout_fraction: float = 0.0
+    dropout_burst_samples: int = 5
+    detector_jitter_s: float = 1.0e-4
+    missed_pulse_probability: float = 0.0
+    bounce_probability: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.sample_rate_hz) and 1.0 <= self.sample_rate_hz <= 1.0e5):
+            raise ValueError(f'sample_rate_hz must be in [1, 1e5] Hz, got {self.sample_rate_hz!r}')
+        for name in ('noise_rms_m_per_s2', 'sample_jitter_s', 'detector_jitter_s'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f'{name} must be >= 0, got {value!r}')
+        for name in ('dropout_fraction', 'missed_pulse_probability', 'bounce_probability'):
+            value = getattr(self, name)
+            if not 0.0 <= value < 1.0:
+                raise ValueError(f'{name} must be in [0, 1), got {value!r}')
+        if not math.isfinite(self.clock_offset_s) or abs(self.clock_offset_s) > 10.0:
+            raise ValueError(f'clock_offset_s must be within +-10 s, got {self.clock_offset_s!r}')
+        if self.dropout_burst_samples < 1:
+            raise ValueError(f'dropout_burst_samples must be >= 1, got '
+                             f'{self.dropout_burst_samples!r}')
+
+
+def changed_scenario(scenario: Scenario, shear_area_factor: float = 1.0,
+                     eq3: Optional[Eq3Coefficients] = None,
+                     temperature_c: Optional[float] = None) -> Scenario:
+    """
+    The scenario with its dampers changed: area lost, or G_E of Eq 3 at a temperature.
+
+    Parameters
+    ----------
+    shear_area_factor : float
+        Remaining fraction of the shear area A of every damper, in (0, 1] (debonding, tearing).
+    eq3, temperature_c : optional
+        With both, G_E = A0 {1 + mu exp(-beta nu (T - T0))} at W = 0 (Eq 3), G_C = eta G_E.
+
+    """
+    if scenario.retrofit is None:
+        raise ValueError('the scenario has no dampers to change')
+    if not 0.0 < shear_area_factor <= 1.0:
+        raise ValueError(f'shear_area_factor must be in (0, 1], got {shear_area_factor!r}')
+    retrofit = replace(scenario.retrofit,
+                       shear_area_m2=scenario.retrofit.shear_area_m2 * shear_area_factor)
+    if (eq3 is None) != (temperature_c is None):
+        raise ValueError('give both eq3 coefficients and temperature_c, or neither')
+    if eq3 is not None:
+        material = scenario.retrofit.material
+        retrofit = replace(retrofit, material=eq3.material(
+            material.loss_factor, material.fractional_order, 0.0, temperature_c))
+    return replace(scenario, retrofit=retrofit,
+                   description=f'{scenario.description} (changed dampers)')
+
+
+@dataclass(frozen=True, eq=False)
+class EmulatedPassage:
+    """
+    One passage as a DAQ would record it, with its truth.
+
+    Attributes
+    ----------
+    time_s : ndarray
+        Accelerometer stamps (accelerometer clock) [s].
+    acceleration_m_per_s2 : ndarray
+        Mid-span acceleration, positive downwards (the library's sign) [m/s^2].
+    pulses_s : tuple of ndarray
+        Pulse times of each detector (detector clock) [s].
+    train, speed_m_per_s, entry_time_s
+        The truth: the train, its speed and the first axle's entry (detector clock).
+    first_frequency_hz, total_damping_ratio
+        The truth of the modal model.
+
+    """
+
+    time_s: NDArray[np.float64]
+    acceleration_m_per_s2: NDArray[np.float64]
+    pulses_s: tuple[NDArray[np.float64], ...]
+    train: Train
+    speed_m_per_s: float
+    entry_time_s: float
+    first_frequency_hz: float
+    total_damping_ratio: float
+
+
+def detector_pulses(train: Train, detectors: Sequence[Detector], speed_m_per_s: float,
+                    entry_time_s: float) -> tuple[NDArray[np.float64], ...]:
+    """Exact pulse times at constant speed: t = t_entry + (d_j + chainage) / v [s]."""
+    return tuple(entry_time_s + (train.axle_offsets_m + d.chainage_m) / speed_m_per_s
+                 for d in detectors)
+
+
+def tail_duration_s(system: ModalModel) -> float:
+    """Free vibration recorded after the last axle leaves: 8 decay time constants [s]."""
+    return 8.0 / (system.total_damping_ratio * system.first_circular_frequency_rad_per_s)
+
+
+def emulate_passage(system: ModalModel, train: Train, speed_m_per_s: float,
+                    sensor: SensorModel, rng: np.random.Generator,
+                    entry_time_s: float = 10.0,
+                    detectors: Sequence[Detector] = DEFAULT_DETECTORS,
+                    tail_s: Optional[float] = None) -> EmulatedPassage:
+    """
+    Measured-like data of one passage of ``train`` over the ground-truth ``system``.
+
+    Samples run from ``PRE_ROLL_S`` before the first detector pulse to ``tail_s`` (default
+    :func:`tail_duration_s`) after the last axle leaves.
+
+    """
+    span = system.bridge.span_m
+    first = min(d.chainage_m for d in detectors)
+    start = entry_time_s + first / speed_m_per_s - PRE_ROLL_S
+    tail = tail_duration_s(system) if tail_s is None else tail_s
+    end = entry_time_s + (train.length_m + span) / speed_m_per_s + tail
+    step = 1.0 / sensor.sample_rate_hz
+    # nominal stamps on the detector clock, then the true instants they were taken at
+    nominal = start + step * np.arange(int((end - start) / step) + 1)
+    true_instants = nominal + (rng.normal(0.0, sensor.sample_jitter_s, nominal.size)
+                               if sensor.sample_jitter_s > 0.0 else 0.0)
+    response = time_history(system, train, speed_m_per_s, true_instants - entry_time_s)
+    acceleration = response.acceleration_m_per_s2.copy()
+    if sensor.noise_rms_m_per_s2 > 0.0:
+        acceleration += rng.normal(0.0, sensor.noise_rms_m_per_s2, acceleration.size)
+    keep = np.ones(nominal.size, bool)
+    if sensor.dropout_fraction > 0.0:
+        bursts = int(round(sensor.dropout_fraction * nominal.size / sensor.dropout_burst_samples))
+        for s in rng.integers(0, nominal.size, bursts):
+            keep[s:s + sensor.dropout_burst_samples] = False
+    pulses = []
+    for times in detector_pulses(train, detectors, speed_m_per_s, entry_time_s):
+        measured = times + (rng.normal(0.0, sensor.detector_jitter_s, times.size)
+                            if sensor.detector_jitter_s > 0.0 else 0.0)
+        if sensor.missed_pulse_probability > 0.0 and (
+                rng.random() < sensor.missed_pulse_probability):
+            measured = np.delete(measured, rng.integers(0, measured.size))
+        if sensor.bounce_probability > 0.0 and rng.random() < sensor.bounce_probability:
+            measured = np.sort(np.append(measured, measured[rng.integers(0, measured.size)]
+                                         + 1.0e-3))
+        pulses.append(measured)
+    return EmulatedPassage(nominal[keep] + sensor.clock_offset_s, acceleration[keep],
+                           tuple(pulses), train, speed_m_per_s, entry_time_s,
+                           system.first_frequency_hz, system.total_damping_ratio)
