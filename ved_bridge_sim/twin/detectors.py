@@ -19,11 +19,12 @@ DAQ clock [s]). From at least two live detectors:
 5. speed of each axle from its times at the detectors (a straight line x(t) through them),
    the speed change along the train (a line through the axle speeds against time), axle
    offsets from the entry times extrapolated to chainage 0;
-6. match against the library: the measured offsets against each train with the same axle
-   count, up to a free scale s (which absorbs a speed error): chi^2 = sum (d - s d_lib)^2 /
-   sigma^2 with sigma the scatter of the offsets between detectors (at least
-   ``offset_sigma_floor_m``), confidence = its chi^2 p-value with N - 2 degrees of freedom. A
-   match with p >= ``min_match_p`` gives the train (its loads, its offsets, the speed refined by
+6. match against the library: the measured offsets (at the mean speed) against each train
+   with the same axle count, d = c + d_lib (s + r d_lib) (c absorbs the first pulse's error,
+   s a speed error, r a steady speed change): chi^2 = sum residual^2 / sigma^2 with sigma the scatter of the offsets
+   between detectors (at least ``offset_sigma_floor_m``), confidence = its chi^2 p-value with
+   N - 4 degrees of freedom (the F p-value when sigma is estimated). A
+   match with p >= ``min_match_p`` gives the train (its loads, its offsets, the mean speed refined by
    s); otherwise the measured pattern with ``default_axle_load_n`` on every axle, and the status
    says so.
 
@@ -440,15 +441,14 @@ def _kinematics(axles: list[dict[int, float]], live: list[tuple[Detector, NDArra
         reasons.append(f'speed changes by {100 * spread:.1f} % along the train '
                        f'({change:+.3f} m/s^2); the model runs at the entrance speed of the '
                        'first axle')
-    v_model = float(speeds[0])
-    # offsets d_j = mean speed of axle 1 and j x the difference of their entry times
-    offsets = 0.5 * (speeds[0] + speeds) * (entry - entry[0])
-    sigma = _offset_sigma(axles, x, speeds, options.offset_sigma_floor_m)
-    candidates = _match(offsets, sigma, library, options)
+    v_model = float(np.mean(speeds))
+    offsets, sigma, sigma_dof = _offsets(axles, float(np.mean(speeds)), entry,
+                                         options.offset_sigma_floor_m)
+    candidates = _match(offsets, sigma, sigma_dof, library, options)
     best = candidates[0] if candidates else None
     if best is not None and best.p_value >= options.min_match_p:
         train = next(t for t in library if t.name == best.train)
-        speed = v_model / best.scale
+        speed = float(np.mean(speeds)) / best.scale
         return TrainIdentification(
             OK, tuple(reasons), train, train.name, best.p_value, speed, change,
             float(entry[0]), float(entry[0] + (train.length_m + span_m) / speed), offsets,
@@ -470,41 +470,76 @@ def _kinematics(axles: list[dict[int, float]], live: list[tuple[Detector, NDArra
         tuple(candidates))
 
 
-def _offset_sigma(axles: list[dict[int, float]], x: NDArray, speeds: NDArray,
-                  floor_m: float) -> float:
-    """Pooled scatter between detectors of the offsets d_j = v (t_j - t_1) at each [m]."""
+def _offsets(axles: list[dict[int, float]], mean_speed_m_per_s: float, entry: NDArray,
+             floor_m: float) -> tuple[NDArray, float, int]:
+    """
+    Axle offsets d_j at the mean speed, their 1-sigma [m] and its degrees of freedom.
+
+    At each detector k seeing axles 1 and j, d_jk = v_mean (t_jk - t_1k); d_j is their mean over
+    the detectors (an axle not seen with axle 1: from the entry times). A speed error or a
+    steady speed change makes d_j a smooth function of the true offsets, which the library
+    match absorbs (:func:`_match`). The pulse timing sigma_t comes from the travel times
+    t_jk - t_j0 between the farthest detector and each other one, a straight line in j removed
+    (braking), var = 2 sigma_t^2; then sigma_d = v_mean sigma_t / sqrt(K) (K detectors per
+    axle; the first axle's error is the fitted constant), at least ``floor_m`` (0 degrees of
+    freedom when the floor is used).
+
+    """
     first = axles[0]
-    residuals, dof = 0.0, 0
+    offsets = mean_speed_m_per_s * (entry - entry[0])
     for j in range(1, len(axles)):
         common = [k for k in axles[j] if k in first]
-        if len(common) < 2:
+        if common:
+            offsets[j] = mean_speed_m_per_s * float(np.mean(
+                [axles[j][k] - first[k] for k in common]))
+    residuals, dof, seen = 0.0, 0, []
+    detectors = sorted({k for a in axles for k in a})
+    for k in detectors[1:]:
+        rows = [(j, a[k] - a[detectors[0]]) for j, a in enumerate(axles)
+                if k in a and detectors[0] in a]
+        if len(rows) < 4:
             continue
-        d = np.array([0.5 * (speeds[0] + speeds[j]) * (axles[j][k] - first[k]) for k in common])
-        residuals += float(((d - d.mean()) ** 2).sum())
-        dof += len(common) - 1
-    # each detector's offset carries the error of one of its two pulse pairs: the scatter
-    # between two detectors is sqrt(2) that of their mean; the mean is what is matched
-    sigma = math.sqrt(residuals / dof / 2.0) if dof else 0.0
-    return max(sigma, floor_m)
+        j_axle, travel = np.array(rows).T
+        line = np.polyval(np.polyfit(j_axle, travel, 1), j_axle)
+        residuals += float(((travel - line) ** 2).sum())
+        dof += len(rows) - 2
+    seen = float(np.mean([len(a) for a in axles]))
+    sigma = (mean_speed_m_per_s * math.sqrt(residuals / dof / 2.0 / seen)
+             if dof else 0.0)
+    if sigma <= floor_m:
+        return offsets, floor_m, 0
+    return offsets, sigma, dof
 
 
-def _match(offsets: NDArray, sigma_m: float, library: list[Train],
+def _match(offsets: NDArray, sigma_m: float, sigma_dof: int, library: list[Train],
            options: DetectorOptions) -> list[LibraryMatch]:
+    """
+    Distance of the measured offsets to every library train with the same axle count.
+
+    d = c + d_lib (s + r d_lib) by linear least squares: c absorbs the first axle's pulse
+    error (common to every d_j), s the speed error, r a steady speed change (d at the mean
+    speed is then quadratic in the true offset); chi^2 of the residual with N - 4 degrees of
+    freedom; with sigma estimated from the pulses (``sigma_dof``
+    degrees of freedom) the ratio chi^2 / (N - 4) is F-distributed, and its F p-value is used.
+
+    """
     matches = []
     n = offsets.size
     for train in library:
-        if train.n_axles != n or n < 3:
+        if train.n_axles != n or n < 5:
             continue
         lib = train.axle_offsets_m
-        scale = float(offsets @ lib / (lib @ lib)) if lib @ lib > 0 else 1.0
+        basis = np.column_stack([np.ones(n), lib, lib ** 2])
+        coef, *_ = np.linalg.lstsq(basis, offsets, rcond=None)
+        scale = float(coef[1])
+        residual = offsets - basis @ coef
+        rms = float(np.sqrt(np.mean(residual ** 2)))
         if abs(scale - 1.0) > options.max_scale_deviation:
-            rms = float(np.sqrt(np.mean((offsets - lib) ** 2)))
-            matches.append(LibraryMatch(train.name, rms, 0.0, scale))
+            matches.append(LibraryMatch(train.name, rms, 0.0, float(scale)))
             continue
-        residual = offsets - scale * lib
         chi2 = float((residual ** 2).sum() / sigma_m ** 2)
-        p_value = float(stats.chi2.sf(chi2, n - 2))
-        matches.append(LibraryMatch(train.name, float(np.sqrt(np.mean(residual ** 2))),
-                                    p_value, scale))
+        p_value = (stats.f.sf(chi2 / (n - 4), n - 4, sigma_dof) if sigma_dof
+                   else stats.chi2.sf(chi2, n - 4))
+        matches.append(LibraryMatch(train.name, rms, float(p_value), float(scale)))
     matches.sort(key=lambda m: (-m.p_value, m.rms_distance_m))
     return matches

@@ -1,0 +1,206 @@
+"""
+First natural frequency and total damping ratio from the free vibration after a passage.
+
+Model. Once the last axle has left the span, the first mode of the linearised deck (Eq 4 with
+Eq 8) is free: q(t) = Re S exp(lambda t), lambda = -xi omega + i omega sqrt(1 - xi^2), and its
+mid-span acceleration has the same exponent. The fitted form is that exactly, plus a constant
+(accelerometer bias):
+
+    a(t) = exp(-xi omega t) (A cos(omega_d t) + B sin(omega_d t)) + c,
+    omega = 2 pi n0, omega_d = omega sqrt(1 - xi^2).
+
+Fit. ``scipy.optimize.least_squares`` (trust-region reflective, bounded xi in (0, 0.5)) on
+the samples actually received (dropouts and irregular stamps need no resampling), started from
+the design n0 refined by the peak of the window's zero-padded periodogram and A, B, c from a
+linear least-squares fit at the design xi. Uncertainty: the Gauss-Newton covariance
+s^2 (J^T J)^-1 with s^2 the residual variance. For white Gaussian noise this is the
+Cramer-Rao bound of the model at the optimum, which is why it is used rather than a
+periodogram or logarithmic-decrement estimate (those have no such interval and bias xi at low
+amplitude); it does not see what the model leaves out.
+
+Bias (what the interval does not carry). With one mode the form is exact and the benchmark
+(bench/bench_identification.py, docs/TWIN.md) finds no bias above its spread. Higher modes
+decay faster: the window starts ``start_periods`` first-mode periods after the exit. Sampling
+jitter and a clock offset only add noise (the fit is on the sample clock and t = 0 is the
+window's own start). The fractional damper (Eq 6) is not exactly exponential: the fit then
+returns the damping of the best exponential, compared with the Eq 8 value in docs/TWIN.md.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from typing import Optional
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.optimize import least_squares
+
+IDENTIFIED = 'identified'
+NOT_IDENTIFIED = 'not identified'
+MIN_SAMPLES = 40
+MIN_PERIODS = 3.0
+XI_MAX = 0.5
+
+
+@dataclass(frozen=True)
+class DecayOptions:
+    """
+    Settings of the free-decay fit.
+
+    Parameters
+    ----------
+    start_periods : float
+        The window starts this many design periods after the last axle leaves [-].
+    time_constants : float
+        Window length in design decay time constants 1 / (xi omega) [-].
+    clock_offset_s : float
+        Known accelerometer minus detector clock offset [s].
+
+    """
+
+    start_periods: float = 1.0
+    time_constants: float = 6.0
+    clock_offset_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.start_periods) and self.start_periods >= 0.0):
+            raise ValueError(f'start_periods must be >= 0, got {self.start_periods!r}')
+        if not (math.isfinite(self.time_constants) and self.time_constants > 0.0):
+            raise ValueError(f'time_constants must be positive, got {self.time_constants!r}')
+
+
+@dataclass(frozen=True)
+class DecayFit:
+    """
+    Result of one free-decay fit (``status`` says whether the values mean anything).
+
+    Attributes
+    ----------
+    first_frequency_hz, first_frequency_sigma_hz : float
+        n0 and its 1-sigma [Hz].
+    total_damping_ratio, total_damping_sigma : float
+        xi_T and its 1-sigma [-].
+    residual_rms_m_per_s2 : float
+        RMS of the fit residual (the noise estimate) [m/s^2].
+    window_start_s, window_end_s : float
+        The fitted window on the accelerometer clock [s].
+    n_samples : int
+    reason : str
+        Why not identified, else ''.
+
+    """
+
+    status: str
+    first_frequency_hz: float = math.nan
+    first_frequency_sigma_hz: float = math.nan
+    total_damping_ratio: float = math.nan
+    total_damping_sigma: float = math.nan
+    residual_rms_m_per_s2: float = math.nan
+    window_start_s: float = math.nan
+    window_end_s: float = math.nan
+    n_samples: int = 0
+    reason: str = ''
+
+
+def decay_model(params: NDArray, t: NDArray) -> NDArray:
+    """a(t) = exp(-xi omega t) (A cos omega_d t + B sin omega_d t) + c; params (A, B, n0, xi, c)."""
+    amp_a, amp_b, n0, xi, bias = params
+    omega = 2.0 * math.pi * n0
+    omega_d = omega * math.sqrt(max(1.0 - xi * xi, 0.0))
+    decay = np.exp(-xi * omega * t)
+    return decay * (amp_a * np.cos(omega_d * t) + amp_b * np.sin(omega_d * t)) + bias
+
+
+def _jacobian(params: NDArray, t: NDArray) -> NDArray:
+    amp_a, amp_b, n0, xi, _ = params
+    omega = 2.0 * math.pi * n0
+    root = math.sqrt(1.0 - xi * xi)
+    omega_d = omega * root
+    decay = np.exp(-xi * omega * t)
+    cos, sin = np.cos(omega_d * t), np.sin(omega_d * t)
+    osc = amp_a * cos + amp_b * sin
+    dosc = -amp_a * sin + amp_b * cos                      # d osc / d(omega_d t)
+    d_omega = decay * (-xi * t * osc + root * t * dosc)
+    d_xi = decay * (-omega * t * osc - omega * xi / root * t * dosc)
+    return np.column_stack([decay * cos, decay * sin, 2.0 * math.pi * d_omega, d_xi,
+                            np.ones_like(t)])
+
+
+def _linear_start(t: NDArray, y: NDArray, n0: float, xi: float) -> NDArray:
+    basis = _jacobian(np.array([1.0, 0.0, n0, xi, 0.0]), t)[:, [0, 1, 4]]
+    coef, *_ = np.linalg.lstsq(basis, y, rcond=None)
+    return np.array([coef[0], coef[1], n0, xi, coef[2]])
+
+
+def _periodogram_peak(t: NDArray, y: NDArray, n0: float) -> float:
+    """Frequency of the largest periodogram value within +-20 % of n0 (non-uniform stamps)."""
+    freqs = np.linspace(0.8 * n0, 1.2 * n0, 401)
+    phase = np.exp(-2j * math.pi * freqs[:, None] * t[None, :])
+    power = np.abs(phase @ (y - y.mean())) ** 2
+    return float(freqs[int(np.argmax(power))])
+
+
+def fit_free_decay(time_s: ArrayLike, acceleration_m_per_s2: ArrayLike,
+                   last_exit_time_s: float, design_frequency_hz: float,
+                   design_damping_ratio: float,
+                   options: DecayOptions = DecayOptions(),
+                   end_time_s: Optional[float] = None) -> DecayFit:
+    """
+    Fit the exact free-decay form to the samples after the last axle leaves.
+
+    Parameters
+    ----------
+    time_s, acceleration_m_per_s2 : array_like
+        Accelerometer stamps [s] (its clock) and samples [m/s^2].
+    last_exit_time_s : float
+        Last axle leaving the span, detector clock [s] (from the detectors).
+    design_frequency_hz, design_damping_ratio : float
+        The twin's model values: they place the window and start the fit.
+    end_time_s : float, optional
+        End of the passage's data (the next passage's first pulse), default: all.
+
+    """
+    t_all = np.asarray(time_s, dtype=float)
+    y_all = np.asarray(acceleration_m_per_s2, dtype=float)
+    period = 1.0 / design_frequency_hz
+    start = last_exit_time_s + options.clock_offset_s + options.start_periods * period
+    length = options.time_constants / (design_damping_ratio * 2.0 * math.pi
+                                       * design_frequency_hz)
+    end = start + length if end_time_s is None else min(start + length, end_time_s)
+    inside = (t_all >= start) & (t_all <= end) & np.isfinite(y_all)
+    t, y = t_all[inside] - start, y_all[inside]
+    if t.size < MIN_SAMPLES or (t[-1] if t.size else 0.0) < MIN_PERIODS * period:
+        covered = t[-1] if t.size else 0.0
+        return DecayFit(NOT_IDENTIFIED, window_start_s=start, window_end_s=end,
+                        n_samples=int(t.size),
+                        reason=f'free vibration too short: {t.size} samples over '
+                               f'{covered:.3g} s after the exit (need {MIN_SAMPLES} samples '
+                               f'over {MIN_PERIODS:g} periods, {MIN_PERIODS * period:.3g} s)')
+    n0_start = _periodogram_peak(t, y, design_frequency_hz)
+    x0 = _linear_start(t, y, n0_start, design_damping_ratio)
+    lower = [-np.inf, -np.inf, 0.5 * design_frequency_hz, 1e-5, -np.inf]
+    upper = [np.inf, np.inf, 2.0 * design_frequency_hz, XI_MAX, np.inf]
+    result = least_squares(lambda p: decay_model(p, t) - y, x0,
+                           jac=lambda p: _jacobian(p, t), bounds=(lower, upper),
+                           x_scale='jac', xtol=1e-12, ftol=1e-12)
+    dof = t.size - result.x.size
+    s2 = float(result.fun @ result.fun) / dof
+    jac = result.jac
+    try:
+        cov = s2 * np.linalg.inv(jac.T @ jac)
+    except np.linalg.LinAlgError:
+        return DecayFit(NOT_IDENTIFIED, window_start_s=start, window_end_s=end,
+                        n_samples=int(t.size), reason='singular fit (no free vibration)')
+    sigma = np.sqrt(np.abs(np.diag(cov)))
+    n0, xi = float(result.x[2]), float(result.x[3])
+    reason = ''
+    if not result.success:
+        reason = f'fit did not converge: {result.message}'
+    elif xi >= XI_MAX * 0.999 or xi <= 1.001e-5:
+        reason = f'damping ratio at its bound ({xi:.3g}): no decaying first mode in the window'
+    elif sigma[3] > 0.5 * xi:
+        reason = (f'damping ratio {xi:.3g} +- {sigma[3]:.2g}: the free vibration is buried in '
+                  f'the noise ({math.sqrt(s2):.3g} m/s^2 RMS)')
+    return DecayFit(NOT_IDENTIFIED if reason else IDENTIFIED, n0, float(sigma[2]), xi,
+                    float(sigma[3]), math.sqrt(s2), start, end, int(t.size), reason)
