@@ -26,7 +26,8 @@ ALLOWED = {
     'config_files': set(),
     'physics': {'contract'},
     'live': {'contract', 'physics'},
-    'analysis': {'contract', 'config_files', 'physics'},
+    'analysis': {'contract', 'config_files', 'physics', 'twin'},
+    'twin': {'contract', 'config_files', 'physics', 'live'},
     'nodes': {'config_files', 'contract', 'physics', 'live'},
     'recording': {'contract', 'physics', 'nodes.params'},
 }
@@ -134,7 +135,7 @@ def test_layers_import_only_below_them(name):
 
 @pytest.mark.parametrize('name', sorted(
     n for n in IMPORTS if _layer(n) in ('contract', 'config_files', 'physics', 'live',
-                                        'analysis')
+                                        'analysis', 'twin')
     or (_layer(n) == 'recording' and n not in RECORDING_ROS_MODULES)))
 def test_ros_free_modules_import_no_ros(name):
     ros = {p: m for p, m in _external(name).items() if _is_ros(p)}
@@ -142,7 +143,7 @@ def test_ros_free_modules_import_no_ros(name):
 
 
 @pytest.mark.parametrize('name', sorted(
-    n for n in IMPORTS if _layer(n) in ('contract', 'physics', 'live', 'nodes')))
+    n for n in IMPORTS if _layer(n) in ('contract', 'physics', 'live', 'nodes', 'twin')))
 def test_models_and_nodes_import_no_matplotlib(name):
     found = _external(name)
     assert 'matplotlib' not in found, f'{name} imports matplotlib via {found["matplotlib"]}'

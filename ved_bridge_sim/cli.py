@@ -35,6 +35,8 @@ SUBCOMMANDS: list[tuple[str, str, str]] = [
      'rebuild a readable, indexed MCAP from a truncated or unindexed one'),
     ('play', 'ved_bridge_sim.recording.player_node',
      'republish an MCAP recording with its timing, a rate factor and optional /clock'),
+    ('identify', 'ved_bridge_sim.analysis.commands.identify',
+     'the twin on measured data (CSV): train, n0, xi_T, residuals, damper health per passage'),
     ('demo', 'ved_bridge_sim.demo',
      "the digital twin end to end: bridge 1, HSLM-A8 at resonance, without and with VEDs"),
 ]

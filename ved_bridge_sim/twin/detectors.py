@@ -21,12 +21,12 @@ DAQ clock [s]). From at least two live detectors:
    offsets from the entry times extrapolated to chainage 0;
 6. match against the library: the measured offsets (at the mean speed) against each train
    with the same axle count, d = c + d_lib (s + r d_lib) (c absorbs the first pulse's error,
-   s a speed error, r a steady speed change): chi^2 = sum residual^2 / sigma^2 with sigma the scatter of the offsets
-   between detectors (at least ``offset_sigma_floor_m``), confidence = its chi^2 p-value with
-   N - 4 degrees of freedom (the F p-value when sigma is estimated). A
-   match with p >= ``min_match_p`` gives the train (its loads, its offsets, the mean speed refined by
-   s); otherwise the measured pattern with ``default_axle_load_n`` on every axle, and the status
-   says so.
+   s a speed error, r a steady speed change): chi^2 = sum residual^2 / sigma^2 with sigma
+   from the pulse timing scatter (at least ``offset_sigma_floor_m``), confidence = its
+   p-value with N - 4 degrees of freedom (the F p-value when sigma is estimated). A match
+   with p >= ``min_match_p`` gives the train (its loads, its offsets, the mean speed refined
+   by s); otherwise the measured pattern with ``default_axle_load_n`` on every axle, and the
+   status says so.
 
 Status: ``ok`` (every pulse accounted for, a library match), ``degraded`` (usable; every
 repair or assumption named in ``reasons``), ``failed`` (no train: ``reasons`` says why).

@@ -203,3 +203,57 @@ def emulate_passage(system: ModalModel, train: Train, speed_m_per_s: float,
     return EmulatedPassage(nominal[keep] + sensor.clock_offset_s, acceleration[keep],
                            tuple(pulses), train, speed_m_per_s, entry_time_s,
                            system.first_frequency_hz, system.total_damping_ratio)
+
+
+def emulate_campaign(scenario: Scenario, trains: Sequence[Train],
+                     speeds_m_per_s: Sequence[float], shear_area_factors: Sequence[float],
+                     sensor: SensorModel, seed: int,
+                     detectors: Sequence[Detector] = DEFAULT_DETECTORS,
+                     gap_s: float = 30.0) -> list[EmulatedPassage]:
+    """
+    Passages one after another (``gap_s`` between the end of one and the next's first pulse),
+    passage k over the truth :func:`changed_scenario` (``shear_area_factors[k]``).
+
+    """
+    if not (len(trains) == len(speeds_m_per_s) == len(shear_area_factors)):
+        raise ValueError('trains, speeds_m_per_s and shear_area_factors need one entry a '
+                         f'passage, got {len(trains)}, {len(speeds_m_per_s)}, '
+                         f'{len(shear_area_factors)}')
+    rng = np.random.default_rng(seed)
+    passages = []
+    entry = 10.0
+    first = min(d.chainage_m for d in detectors)
+    for train, speed, factor in zip(trains, speeds_m_per_s, shear_area_factors):
+        truth = changed_scenario(scenario, factor).modal_system()
+        passage = emulate_passage(truth, train, speed, sensor, rng, entry, detectors)
+        passages.append(passage)
+        next_start = passage.time_s[-1] - sensor.clock_offset_s + gap_s
+        entry = next_start - first / max(speeds_m_per_s) + PRE_ROLL_S
+    return passages
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Write config/measured_example.csv: ``python -m ved_bridge_sim.twin.emulator PATH``."""
+    import argparse
+
+    from ..physics.scenario import paper_scenario
+    from ..physics.trains import hslm_a
+    from .measured import write_measured_csv
+
+    parser = argparse.ArgumentParser(description=main.__doc__)
+    parser.add_argument('path')
+    parser.add_argument('--seed', type=int, default=12)
+    args = parser.parse_args(argv)
+    # the ved-bridge default scenario (consistent reading, damper stiffness included)
+    scenario = paper_scenario('paper_bridge_1', True, 'consistent', 1, True)
+    sensor = SensorModel(200.0, 0.02, sample_jitter_s=2e-5, clock_offset_s=0.012,
+                         dropout_fraction=0.01, missed_pulse_probability=0.3)
+    passages = emulate_campaign(scenario, [hslm_a('A8'), hslm_a('A3'), hslm_a('A10')],
+                                [250 / 3.6, 300 / 3.6, 280 / 3.6], [1.0, 0.85, 0.7],
+                                sensor, args.seed)
+    write_measured_csv(args.path, DEFAULT_DETECTORS, passages)
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

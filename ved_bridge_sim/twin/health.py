@@ -12,7 +12,9 @@ Level, from the loss of the added damping L = 1 - (xi_T - xi_b) / (xi_T,design -
 the frequency shift |n0 / n0,design - 1|: WARN when L exceeds ``warn_loss`` (or the shift
 ``warn_frequency_shift``), ERROR when L exceeds ``error_loss`` (``error_frequency_shift``);
 a level is left downwards only when the value falls ``hysteresis`` below its threshold.
-Before the first accepted estimate the level is STALE.
+While the latest estimate is held back as an outlier the level is at least WARN (the
+measurement disagrees with the tracked value, and the message says so). Before the first
+accepted estimate the level is STALE.
 
 Predicted compliance: the envelope (:func:`ved_bridge_sim.physics.sweep.envelope`, all HSLM-A,
 the line's speed range) of the twin's model with xi_T imposed at the estimate (Linearisation
@@ -194,10 +196,16 @@ class DamperHealth:
             self.frequency_level, shift, opt.warn_frequency_shift, opt.error_frequency_shift,
             opt.hysteresis * opt.warn_frequency_shift / opt.warn_loss)
         level = max(self.loss_level, self.frequency_level, key=_rank)
+        pending = max(self.damping.rejected_in_a_row, self.frequency.rejected_in_a_row)
         message = (f'added damping lost {100 * loss:.0f} % (xi_T {100 * self.damping.estimate:.2f}'
                    f' +- {100 * self.damping.sigma:.2f} %, design '
                    f'{100 * self.design_damping_ratio:.2f} %); n0 {self.frequency.estimate:.4f} '
                    f'Hz ({100 * shift:.2f} % from design)')
+        if pending:
+            # an estimate the filter rejected disagrees with the tracked value: say so
+            level = max(level, WARN, key=_rank)
+            message += (f'; the last {pending} estimate(s) rejected as outliers (a change is '
+                        f'accepted after {opt.reset_after} in a row)')
         return HealthState(level, self.frequency.estimate, self.frequency.sigma,
                            self.damping.estimate, self.damping.sigma, loss, shift, accepted,
                            self.frequency.rejected + self.damping.rejected, message)

@@ -104,7 +104,7 @@ class DecayFit:
 
 
 def decay_model(params: NDArray, t: NDArray) -> NDArray:
-    """a(t) = exp(-xi omega t) (A cos omega_d t + B sin omega_d t) + c; params (A, B, n0, xi, c)."""
+    """a(t) = exp(-xi omega t) (A cos omega_d t + B sin omega_d t) + c; (A, B, n0, xi, c)."""
     amp_a, amp_b, n0, xi, bias = params
     omega = 2.0 * math.pi * n0
     omega_d = omega * math.sqrt(max(1.0 - xi * xi, 0.0))

@@ -1,0 +1,163 @@
+"""
+The measured-data CSV: DAQ samples and wheel-detector pulses in one file.
+
+Format (version 1), UTF-8 text::
+
+    # ved-bridge measured v1
+    # detector,D1,-150.0            name and chainage [m] (negative: ahead of the span)
+    # detector,D2,-50.0             at least two
+    # acceleration_axis,up          up (z up, as the ROS topics) or down (the load direction)
+    # truth,1,3.0512,0.0612         optional: passage, n0 [Hz], xi_T [-] (emulated data)
+    time_s,source,value
+    12.000000,acc,0.00123           an accelerometer sample [m/s^2] at the DAQ stamp [s]
+    12.731250,D1,1                  a pulse of detector D1 (value ignored)
+
+Comment lines start with ``#``; the header row is required; rows need not be sorted. Any
+other ``source`` is an error, as is a non-finite time or value; every error names the line,
+the field, the value and the rule. Accelerometer stamps and detector pulses may be on
+different clocks (a fixed offset, measured by the twin). At most ``MAX_ROWS`` rows.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass, field
+import math
+from pathlib import Path
+from typing import Iterable, Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .detectors import Detector
+from .emulator import EmulatedPassage
+
+MAGIC = '# ved-bridge measured v1'
+HEADER = ('time_s', 'source', 'value')
+ACCELERATION_SOURCE = 'acc'
+AXES = ('up', 'down')
+MAX_ROWS = 20_000_000
+
+
+@dataclass(frozen=True, eq=False)
+class MeasuredData:
+    """
+    The content of a measured CSV, acceleration positive downwards (the library's sign).
+
+    ``truth`` maps a passage number (from 1) to (n0 [Hz], xi_T [-]) where the file gives it.
+
+    """
+
+    detectors: tuple[Detector, ...]
+    time_s: NDArray[np.float64]
+    acceleration_m_per_s2: NDArray[np.float64]
+    pulses_s: tuple[NDArray[np.float64], ...]
+    truth: dict[int, tuple[float, float]] = field(default_factory=dict)
+
+
+def _number(text: str, what: str, where: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise ValueError(f'{where}: {what} must be a number, got {text!r}') from None
+    if not math.isfinite(value):
+        raise ValueError(f'{where}: {what} must be finite, got {text!r}')
+    return value
+
+
+def read_measured_csv(path: str | Path) -> MeasuredData:
+    """Read and check a measured CSV (:mod:`this module <.measured>` documents the format)."""
+    file = Path(path)
+    detectors: list[Detector] = []
+    axis = 'up'
+    truth: dict[int, tuple[float, float]] = {}
+    times: list[float] = []
+    values: list[float] = []
+    pulses: dict[str, list[float]] = {}
+    with file.open(newline='', encoding='utf-8') as stream:
+        first = stream.readline().rstrip('\r\n')
+        if first.strip() != MAGIC:
+            raise ValueError(f'{file}: line 1 must be {MAGIC!r}, got {first[:60]!r}')
+        header_seen = False
+        for number, row in enumerate(csv.reader(stream), start=2):
+            where = f'{file}:{number}'
+            if not row or not ''.join(row).strip():
+                continue
+            if row[0].startswith('#'):
+                key = row[0][1:].strip()
+                if key == 'detector':
+                    if len(row) != 3:
+                        raise ValueError(f'{where}: a detector line is "# detector,NAME,'
+                                         f'CHAINAGE_M", got {",".join(row)[:80]!r}')
+                    name = row[1].strip()
+                    if name == ACCELERATION_SOURCE or name in pulses:
+                        raise ValueError(f'{where}: detector name {name!r} is reserved or '
+                                         'repeated')
+                    detectors.append(Detector(name, _number(row[2], 'chainage_m', where)))
+                    pulses[name] = []
+                elif key == 'acceleration_axis':
+                    axis = row[1].strip() if len(row) > 1 else ''
+                    if axis not in AXES:
+                        raise ValueError(f'{where}: acceleration_axis must be one of {AXES}, '
+                                         f'got {axis!r}')
+                elif key == 'truth' and len(row) == 4:
+                    truth[int(_number(row[1], 'passage', where))] = (
+                        _number(row[2], 'n0_hz', where), _number(row[3], 'xi_T', where))
+                continue
+            if not header_seen:
+                if tuple(c.strip() for c in row) != HEADER:
+                    raise ValueError(f'{where}: the header must be {",".join(HEADER)}, got '
+                                     f'{",".join(row)[:80]!r}')
+                header_seen = True
+                continue
+            if len(row) != 3:
+                raise ValueError(f'{where}: expected 3 fields (time_s,source,value), got '
+                                 f'{len(row)}')
+            if len(times) + sum(map(len, pulses.values())) >= MAX_ROWS:
+                raise ValueError(f'{file}: more than {MAX_ROWS} rows')
+            t = _number(row[0], 'time_s', where)
+            source = row[1].strip()
+            if source == ACCELERATION_SOURCE:
+                times.append(t)
+                values.append(_number(row[2], 'value', where))
+            elif source in pulses:
+                pulses[source].append(t)
+            else:
+                raise ValueError(f'{where}: source must be {ACCELERATION_SOURCE!r} or a '
+                                 f'declared detector {sorted(pulses)}, got {source[:40]!r}')
+    if len(detectors) < 2:
+        raise ValueError(f'{file}: at least two "# detector,NAME,CHAINAGE_M" lines are needed, '
+                         f'got {len(detectors)}')
+    if not header_seen:
+        raise ValueError(f'{file}: no header row {",".join(HEADER)}')
+    t = np.array(times)
+    a = np.array(values) * (-1.0 if axis == 'up' else 1.0)
+    order = np.argsort(t, kind='stable')
+    return MeasuredData(tuple(detectors), t[order], a[order],
+                        tuple(np.sort(np.array(pulses[d.name])) for d in detectors), truth)
+
+
+def write_measured_csv(path: str | Path, detectors: Sequence[Detector],
+                       passages: Iterable[EmulatedPassage]) -> Path:
+    """Write emulated passages in the format (acceleration z up, truth lines included)."""
+    file = Path(path)
+    passages = list(passages)
+    rows: list[tuple[float, str, str]] = []
+    for p in passages:
+        rows += [(float(t), ACCELERATION_SOURCE, f'{-a:.6g}')
+                 for t, a in zip(p.time_s, p.acceleration_m_per_s2)]
+        for d, times in zip(detectors, p.pulses_s):
+            rows += [(float(t), d.name, '1') for t in times]
+    rows.sort(key=lambda r: r[0])
+    with file.open('w', newline='', encoding='utf-8') as stream:
+        stream.write(MAGIC + '\n')
+        for d in detectors:
+            stream.write(f'# detector,{d.name},{d.chainage_m!r}\n')
+        stream.write('# acceleration_axis,up\n')
+        for k, p in enumerate(passages, start=1):
+            stream.write(f'# truth,{k},{p.first_frequency_hz:.8g},{p.total_damping_ratio:.8g}\n')
+        writer = csv.writer(stream, lineterminator='\n')
+        writer.writerow(HEADER)
+        for t, source, value in rows:
+            writer.writerow((f'{t:.6f}', source, value))
+    return file

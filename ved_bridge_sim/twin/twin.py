@@ -1,0 +1,140 @@
+"""
+The twin over a sequence of passages: detectors -> train -> prediction -> fit -> health.
+
+:class:`Twin` holds the scenario (its design values), the settings and the health filter;
+:meth:`Twin.process` runs one passage (its pulses and its samples) and returns a
+:class:`PassageResult`; :func:`split_passages` cuts a long record into passages at gaps of
+the detector pulses. Nothing here blocks on I/O or imports ROS: the live node and the
+offline command call the same functions.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+import math
+from typing import Optional, Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..physics.scenario import Scenario
+from ..physics.trains import hslm_a_trains, Train
+from .detectors import Detector, DetectorOptions, FAILED, identify_train, TrainIdentification
+from .health import DamperHealth, HealthOptions, HealthState, predicted_compliance
+from .health import PredictedCompliance
+from .identification import DecayFit, DecayOptions, fit_free_decay, NOT_IDENTIFIED
+from .prediction import predict_passage, Prediction
+
+PASSAGE_GAP_S = 20.0
+
+
+@dataclass(frozen=True)
+class TwinSettings:
+    """Everything the twin is configured with besides the scenario."""
+
+    detectors: tuple[Detector, ...]
+    detector_options: DetectorOptions = DetectorOptions()
+    decay_options: DecayOptions = DecayOptions()
+    health_options: HealthOptions = HealthOptions()
+    clock_offset_s: float = 0.0
+    measure_clock_offset: bool = True
+    library: tuple[Train, ...] = field(default_factory=lambda: tuple(hslm_a_trains()))
+
+
+@dataclass(frozen=True, eq=False)
+class PassageResult:
+    """One passage through the twin."""
+
+    index: int
+    train: TrainIdentification
+    fit: DecayFit
+    prediction: Optional[Prediction]
+    health: HealthState
+
+
+@dataclass(frozen=True, eq=False)
+class PassageData:
+    """The pulses of each detector and the samples of one passage."""
+
+    pulses_s: tuple[NDArray[np.float64], ...]
+    time_s: NDArray[np.float64]
+    acceleration_m_per_s2: NDArray[np.float64]
+    end_time_s: float
+
+
+def split_passages(pulses_s: Sequence[NDArray], time_s: NDArray,
+                   acceleration_m_per_s2: NDArray,
+                   gap_s: float = PASSAGE_GAP_S) -> list[PassageData]:
+    """
+    Cut a record at gaps of more than ``gap_s`` between detector pulses (any detector).
+
+    A passage's samples run from 1 s before its first pulse to the next passage's first pulse
+    (the end of the record for the last).
+
+    """
+    every = np.sort(np.concatenate([np.asarray(p, float) for p in pulses_s])) if pulses_s else []
+    if len(every) == 0:
+        return []
+    breaks = np.flatnonzero(np.diff(every) > gap_s)
+    starts = np.concatenate([[every[0]], every[breaks + 1]])
+    ends = np.concatenate([every[breaks], [every[-1]]])
+    result = []
+    for k, (start, last) in enumerate(zip(starts, ends)):
+        stop = starts[k + 1] - 1.0 if k + 1 < starts.size else math.inf
+        inside = (time_s >= start - 1.0) & (time_s < stop)
+        pulses = tuple(np.asarray(p, float)[(np.asarray(p) >= start) & (np.asarray(p) <= last)]
+                       for p in pulses_s)
+        end = float(time_s[inside][-1]) if np.any(inside) else float(last)
+        result.append(PassageData(pulses, time_s[inside], acceleration_m_per_s2[inside], end))
+    return result
+
+
+class Twin:
+    """The digital twin of one deck (scenario = its design)."""
+
+    def __init__(self, scenario: Scenario, settings: TwinSettings) -> None:
+        self.scenario = scenario
+        self.settings = settings
+        design = scenario.modal_system()
+        self.design_frequency_hz = design.first_frequency_hz
+        self.design_damping_ratio = design.total_damping_ratio
+        self.system = scenario.solver_system()
+        self.health = DamperHealth(design.first_frequency_hz, design.total_damping_ratio,
+                                   scenario.bridge.damping_ratio, settings.health_options)
+        self.count = 0
+
+    def process(self, data: PassageData) -> PassageResult:
+        """Identify the train, predict, fit the free decay and update the health."""
+        self.count += 1
+        s = self.settings
+        train = identify_train(s.detectors, data.pulses_s, self.scenario.bridge.span_m,
+                               s.library, s.detector_options)
+        if train.status == FAILED:
+            fit = DecayFit(NOT_IDENTIFIED, reason=f'no train: {train.summary()}')
+            return PassageResult(self.count, train, fit, None, self.health.state())
+        prediction = None
+        offset = s.clock_offset_s
+        if data.time_s.size:
+            prediction = predict_passage(self.system, train, data.time_s,
+                                         data.acceleration_m_per_s2, s.clock_offset_s,
+                                         s.measure_clock_offset)
+            if s.measure_clock_offset:
+                offset = s.clock_offset_s + prediction.timing_offset_s
+        options = replace(s.decay_options, clock_offset_s=offset)
+        fit = fit_free_decay(data.time_s, data.acceleration_m_per_s2, train.last_exit_time_s,
+                             self.design_frequency_hz, self.design_damping_ratio, options,
+                             data.end_time_s)
+        if fit.status == NOT_IDENTIFIED:
+            return PassageResult(self.count, train, fit, prediction, self.health.state())
+        state = self.health.update(fit.first_frequency_hz, fit.first_frequency_sigma_hz,
+                                   fit.total_damping_ratio, fit.total_damping_sigma)
+        return PassageResult(self.count, train, fit, prediction, state)
+
+    def compliance(self, speeds_kmh: Optional[Sequence[float]] = None
+                   ) -> Optional[PredictedCompliance]:
+        """The envelope at the tracked estimates (None before the first estimate)."""
+        state = self.health.state()
+        if not math.isfinite(state.total_damping_ratio):
+            return None
+        return predicted_compliance(self.scenario, state.total_damping_ratio,
+                                    state.first_frequency_hz, speeds_kmh)
