@@ -16,15 +16,16 @@ from ved_bridge_sim.twin.health import (DamperHealth, ERROR, hysteresis_level, O
 from ved_bridge_sim.twin.identification import fit_free_decay, IDENTIFIED, NOT_IDENTIFIED
 from ved_bridge_sim.twin.prediction import predict_passage
 
-# The cases and the spreads measured by bench/bench_identification.py (docs/TWIN.md): the
-# reported 1-sigma follows the empirical spread within about 20 %; the bounds below are the
-# benchmark's empirical 1-sigma x 1.5 (relative, n0 and xi_T) for these cases.
+# The cases and the spreads measured by bench/bench_identification.py (docs/TWIN.md, 30 seeds,
+# 20 us sampling jitter, 1 % dropouts, 20 % of the damper area lost): the bounds on the
+# reported 1-sigma are 1.5 x the larger of the benchmark's spread and its mean reported sigma
+# (relative, n0 and xi_T) in that cell.
 CASES = [
     # bridge, train, speed km/h, noise m/s^2, rate Hz, n0 sigma bound, xi sigma bound
-    ('paper_bridge_1', 'HSLM-A8', 250.0, 0.01, 1000.0, 1.5e-4, 4.0e-3),
-    ('paper_bridge_1', 'HSLM-A8', 250.0, 0.05, 200.0, 2.1e-3, 3.5e-2),
-    ('paper_bridge_2', 'HSLM-A8', 300.0, 0.01, 1000.0, 6.5e-4, 1.6e-2),
-    ('paper_bridge_2', 'HSLM-A8', 300.0, 0.05, 500.0, 5.0e-3, 1.2e-1),
+    ('paper_bridge_1', 'HSLM-A8', 250.0, 0.01, 1000.0, 1.5 * 0.84e-4, 1.5 * 2.25e-3),
+    ('paper_bridge_1', 'HSLM-A8', 250.0, 0.05, 200.0, 1.5 * 8.53e-4, 1.5 * 2.63e-2),
+    ('paper_bridge_2', 'HSLM-A8', 300.0, 0.01, 1000.0, 1.5 * 3.64e-4, 1.5 * 1.07e-2),
+    ('paper_bridge_2', 'HSLM-A8', 300.0, 0.05, 500.0, 1.5 * 2.55e-3, 1.5 * 7.50e-2),
 ]
 SEEDS = range(12)
 
@@ -44,7 +45,7 @@ def test_identified_values_within_their_interval_of_the_truth(case):
     for seed in SEEDS:
         data = emulate_passage(truth, hslm_a(train), speed_kmh / 3.6,
                                SensorModel(rate, noise, sample_jitter_s=2e-5,
-                                           dropout_fraction=0.02),
+                                           dropout_fraction=0.01),
                                np.random.default_rng(seed))
         ident = identify_train(DEFAULT_DETECTORS, data.pulses_s, truth.bridge.span_m)
         assert ident.status == TRAIN_OK and ident.matched == train

@@ -1,0 +1,180 @@
+#!/usr/bin/env python3
+"""
+Benchmark: the twin's identification of n0 and xi_T on emulated data, and its cost.
+
+1. Bias and spread of the free-decay fit (ved_bridge_sim.twin.identification) against noise
+   (0.01-0.05 m/s^2 RMS) and DAQ rate (200-1000 Hz), over many seeds, on both paper bridges
+   (paper calibration, xi_T 3.86 / 3.89 %), the linearised deck as ground truth with 20 % of
+   the damper area lost (so the truth is not the twin's design), 20 us sampling jitter and 1 %
+   dropouts; the train found by the detectors. Printed relative to the truth: bias (mean),
+   spread (1 sigma over the seeds), the mean reported 1-sigma, the pull spread (1 = honest
+   interval) and the issue's targets (n0 0.05 %, xi_T 2 %, 1 sigma).
+2. Passages to detect a 30 % loss of the added damping: a campaign of mixed HSLM-A trains at
+   200-320 km/h through the whole twin (detectors, prediction, fit, Kalman, health), the
+   damper area dropping to 70 % at passage 6; passages after the step until WARN and ERROR.
+3. Cost per passage of each stage, with the exact solver's one time history of the same
+   passage as the baseline of the same run.
+
+    PYTHONPATH=$PWD .venv/bin/python bench/bench_identification.py [--seeds 30]
+"""
+
+import argparse
+import time
+
+import numpy as np
+
+from ved_bridge_sim.physics.scenario import paper_scenario
+from ved_bridge_sim.physics.solver import time_history
+from ved_bridge_sim.physics.trains import hslm_a, HSLM_A_NAMES
+from ved_bridge_sim.twin.detectors import identify_train
+from ved_bridge_sim.twin.emulator import (changed_scenario, DEFAULT_DETECTORS, emulate_campaign,
+                                          emulate_passage, SensorModel)
+from ved_bridge_sim.twin.health import ERROR, predicted_compliance, WARN
+from ved_bridge_sim.twin.identification import fit_free_decay, IDENTIFIED
+from ved_bridge_sim.twin.prediction import predict_passage
+from ved_bridge_sim.twin.twin import split_passages, Twin, TwinSettings
+
+CASES = {'paper_bridge_1': ('HSLM-A8', 250.0), 'paper_bridge_2': ('HSLM-A8', 300.0)}
+NOISES = (0.01, 0.02, 0.05)
+RATES = (200.0, 500.0, 1000.0)
+
+
+def spread_table(seeds):
+    print('1. free-decay fit against the truth (relative, %): bias, spread (1 sigma over '
+          f'{seeds} seeds), mean reported sigma, pull spread\n')
+    print(f'{"bridge":<15} {"noise":>5} {"Hz":>5} | {"n0 bias":>8} {"spread":>7} '
+          f'{"sigma":>7} {"pull":>5} {"<0.05":>5} | {"xi bias":>8} {"spread":>7} '
+          f'{"sigma":>7} {"pull":>5} {"<2":>4} | {"fails":>5}')
+    for bridge, (train, speed_kmh) in CASES.items():
+        design = paper_scenario(bridge).modal_system()
+        truth = changed_scenario(paper_scenario(bridge), 0.8).modal_system()
+        for noise in NOISES:
+            for rate in RATES:
+                rows, fails = [], 0
+                for seed in range(seeds):
+                    data = emulate_passage(
+                        truth, hslm_a(train), speed_kmh / 3.6,
+                        SensorModel(rate, noise, sample_jitter_s=2e-5, dropout_fraction=0.01),
+                        np.random.default_rng(seed))
+                    ident = identify_train(DEFAULT_DETECTORS, data.pulses_s,
+                                           truth.bridge.span_m)
+                    fit = fit_free_decay(data.time_s, data.acceleration_m_per_s2,
+                                         ident.last_exit_time_s, design.first_frequency_hz,
+                                         design.total_damping_ratio)
+                    if fit.status != IDENTIFIED:
+                        fails += 1
+                        continue
+                    rows.append((fit.first_frequency_hz, fit.first_frequency_sigma_hz,
+                                 fit.total_damping_ratio, fit.total_damping_sigma))
+                r = np.array(rows)
+                f0, x0 = truth.first_frequency_hz, truth.total_damping_ratio
+                ef, ex = (r[:, 0] - f0) / f0, (r[:, 2] - x0) / x0
+                pf, px = (r[:, 0] - f0) / r[:, 1], (r[:, 2] - x0) / r[:, 3]
+                sf, sx = ef.std(ddof=1), ex.std(ddof=1)
+                print(f'{bridge:<15} {noise:>5.2f} {rate:>5.0f} | {100 * ef.mean():>+8.4f} '
+                      f'{100 * sf:>7.4f} {100 * np.mean(r[:, 1]) / f0:>7.4f} '
+                      f'{pf.std(ddof=1):>5.2f} {"yes" if sf < 5e-4 else "no":>5} | '
+                      f'{100 * ex.mean():>+8.3f} {100 * sx:>7.3f} '
+                      f'{100 * np.mean(r[:, 3]) / x0:>7.3f} {px.std(ddof=1):>5.2f} '
+                      f'{"yes" if sx < 0.02 else "no":>4} | {fails:>5}')
+        peak = np.abs(emulate_passage(truth, hslm_a(train), speed_kmh / 3.6,
+                                      SensorModel(1000.0, 0.0),
+                                      np.random.default_rng(0)).acceleration_m_per_s2).max()
+        print(f'   ({bridge}: {train} at {speed_kmh:g} km/h, peak {peak:.2f} m/s^2; truth n0 '
+              f'{truth.first_frequency_hz:.4f} Hz, xi_T {100 * truth.total_damping_ratio:.3f} '
+              f'%, design {100 * design.total_damping_ratio:.3f} %)')
+    print()
+
+
+def detection(seeds):
+    print('2. passages to detect a 30 % loss of the added damping (area 100 % -> 70 % after '
+          'passage 5), mixed HSLM-A at 200-320 km/h, 0.02 m/s^2 at 500 Hz\n')
+    print(f'{"bridge":<15} {"to WARN":>14} {"to ERROR":>14} {"loss at the end":>16}')
+    for bridge in CASES:
+        scenario = paper_scenario(bridge)
+        to_warn, to_error, final = [], [], []
+        for seed in range(seeds):
+            rng = np.random.default_rng(1000 + seed)
+            n = 20
+            trains = [hslm_a(HSLM_A_NAMES[k]) for k in rng.integers(0, 10, n)]
+            speeds = rng.uniform(200.0, 320.0, n) / 3.6
+            factors = [1.0] * 5 + [0.7] * (n - 5)
+            passages = emulate_campaign(scenario, trains, speeds, factors,
+                                        SensorModel(500.0, 0.02, dropout_fraction=0.01,
+                                                    missed_pulse_probability=0.1),
+                                        seed=seed)
+            twin = Twin(scenario, TwinSettings(DEFAULT_DETECTORS, measure_clock_offset=False))
+            levels = []
+            for p in passages:
+                data = split_passages(p.pulses_s, p.time_s, p.acceleration_m_per_s2)[0]
+                levels.append(twin.process(data).health.level)
+            after = levels[5:]
+            to_warn.append(next((k + 1 for k, v in enumerate(after) if v in (WARN, ERROR)),
+                                np.inf))
+            to_error.append(next((k + 1 for k, v in enumerate(after) if v == ERROR), np.inf))
+            final.append(twin.health.state().added_damping_loss)
+
+        def describe(values):
+            v = np.array(values, float)
+            done = v[np.isfinite(v)]
+            if not done.size:
+                return 'never'
+            mark = '*' if done.size < v.size else ''
+            return f'{np.median(done):.0f} ({done.min():.0f}-{done.max():.0f}){mark}'
+
+        print(f'{bridge:<15} {describe(to_warn):>14} {describe(to_error):>14} '
+              f'{100 * np.mean(final):>9.1f} +- {100 * np.std(final):.1f} %')
+    print('   median (min-max) over the seeds; * = not reached in every seed within 15 '
+          'passages\n')
+
+
+def cost():
+    print('3. cost per passage [ms] (best of 3), against one exact time history of the same '
+          'passage\n')
+    print(f'{"bridge":<15} {"samples":>7} {"history":>8} {"detectors":>9} {"predict":>8} '
+          f'{"+offset":>8} {"fit":>6} {"envelope":>8} {"twin/history":>12}')
+    for bridge, (train, speed_kmh) in CASES.items():
+        system = paper_scenario(bridge).modal_system()
+        data = emulate_passage(system, hslm_a(train), speed_kmh / 3.6, SensorModel(500.0, 0.02),
+                               np.random.default_rng(0))
+
+        def best(call):
+            times = []
+            for _ in range(3):
+                start = time.perf_counter()
+                call()
+                times.append(time.perf_counter() - start)
+            return 1e3 * min(times)
+
+        ident = identify_train(DEFAULT_DETECTORS, data.pulses_s, system.bridge.span_m)
+        t_hist = best(lambda: time_history(system, hslm_a(train), speed_kmh / 3.6,
+                                           data.time_s - data.entry_time_s))
+        t_det = best(lambda: identify_train(DEFAULT_DETECTORS, data.pulses_s,
+                                            system.bridge.span_m))
+        t_pred = best(lambda: predict_passage(system, ident, data.time_s,
+                                              data.acceleration_m_per_s2, measure_offset=False))
+        t_off = best(lambda: predict_passage(system, ident, data.time_s,
+                                             data.acceleration_m_per_s2))
+        t_fit = best(lambda: fit_free_decay(data.time_s, data.acceleration_m_per_s2,
+                                            ident.last_exit_time_s, system.first_frequency_hz,
+                                            system.total_damping_ratio))
+        t_env = best(lambda: predicted_compliance(paper_scenario(bridge), 0.03))
+        twin_ms = t_det + t_off + t_fit
+        print(f'{bridge:<15} {data.time_s.size:>7} {t_hist:>8.2f} {t_det:>9.2f} {t_pred:>8.2f} '
+              f'{t_off:>8.1f} {t_fit:>6.1f} {t_env:>8.1f} {twin_ms / t_hist:>12.0f}')
+    print('   +offset: prediction with the clock-offset search (about 60 solver calls); '
+          'envelope: 10 HSLM-A x 321 speeds at the identified damping')
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
+    parser.add_argument('--seeds', type=int, default=30, help='seeds per cell of table 1')
+    parser.add_argument('--campaigns', type=int, default=6, help='seeds of table 2')
+    args = parser.parse_args()
+    spread_table(args.seeds)
+    detection(args.campaigns)
+    cost()
+
+
+if __name__ == '__main__':
+    main()
