@@ -33,6 +33,7 @@ setup(
             'ved_bridge_graph = ved_bridge_sim.nodes.graph:main',
             'mcap_recorder = ved_bridge_sim.recording.recorder_node:main',
             'mcap_player = ved_bridge_sim.recording.player_node:main',
+            'twin = ved_bridge_sim.nodes.twin_node:main',
         ],
     },
 )

@@ -28,7 +28,7 @@ ALLOWED = {
     'live': {'contract', 'physics'},
     'analysis': {'contract', 'config_files', 'physics', 'twin'},
     'twin': {'contract', 'config_files', 'physics', 'live'},
-    'nodes': {'config_files', 'contract', 'physics', 'live'},
+    'nodes': {'config_files', 'contract', 'physics', 'live', 'twin'},
     'recording': {'contract', 'physics', 'nodes.params'},
 }
 # The recording modules that are ROS nodes (or their rclpy adapters); the others (writer,

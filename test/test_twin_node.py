@@ -1,0 +1,121 @@
+"""
+The twin node in one process with a private context: emulated measurements (Imu, and
+TimeReference pulses) cross a real rclpy graph; the results are compared with the truth and
+with the offline twin on the same data.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from ved_bridge_sim.config_files import resolve_config_file
+from ved_bridge_sim.nodes import topics
+from ved_bridge_sim.nodes import twin_conversions as tconv
+from ved_bridge_sim.nodes.probe import spin_until
+from ved_bridge_sim.nodes.twin_node import PASSAGE_STATUS_NAME, STATUS_NAME, TwinNode
+from ved_bridge_sim.physics.scenario import load_scenario
+from ved_bridge_sim.physics.trains import hslm_a
+from ved_bridge_sim.twin.emulator import DEFAULT_DETECTORS, emulate_campaign, SensorModel
+from ved_bridge_sim.twin.twin import split_passages, Twin, TwinSettings
+
+
+def _round_ns(values):
+    return np.round(np.asarray(values) * 1e9) / 1e9
+
+
+def test_twin_node_identifies_passages_from_messages(context):
+    scenario = load_scenario(resolve_config_file('bridge_2_veds.yaml'))
+    passages = emulate_campaign(scenario, [hslm_a('A8'), hslm_a('A4')],
+                                [300 / 3.6, 280 / 3.6], [1.0, 0.7],
+                                SensorModel(200.0, 0.01), seed=3, gap_s=5.0)
+    executor = SingleThreadedExecutor(context=context)
+    twin = TwinNode(context=context, parameter_overrides=[
+        Parameter('scenario_file', value='bridge_2_veds.yaml'),
+        Parameter('acceleration_topic', value='/measured/acceleration')])
+    feeder = Node('feeder', context=context)
+    acc_pub = feeder.create_publisher(topics.ACCELERATION.msg_type, '/measured/acceleration',
+                                      topics.STREAM_QOS)
+    pulse_pub = feeder.create_publisher(tconv.TimeReference, tconv.WHEEL_DETECTORS.name,
+                                        topics.STREAM_QOS)
+    received = {'passage': [], 'health': []}
+    feeder.create_subscription(
+        topics.DIAGNOSTICS.msg_type, tconv.TWIN_PASSAGE.name,
+        lambda m: received['passage'].extend(s for s in m.status
+                                             if s.name == PASSAGE_STATUS_NAME),
+        topics.LATCHED_QOS)
+    feeder.create_subscription(
+        topics.DIAGNOSTICS.msg_type, '/diagnostics',
+        lambda m: received['health'].extend(s for s in m.status if s.name == STATUS_NAME),
+        topics.DIAGNOSTICS_QOS)
+    for node in (twin, feeder):
+        executor.add_node(node)
+    try:
+        assert spin_until(executor, lambda: acc_pub.get_subscription_count() > 0
+                          and pulse_pub.get_subscription_count() > 0, 10.0)
+        # one time-ordered stream of samples and pulses, as a DAQ delivers them
+        events = []
+        for p in passages:
+            events += [(t, 'acc', a) for t, a in zip(_round_ns(p.time_s),
+                                                     p.acceleration_m_per_s2)]
+            for d, times in zip(DEFAULT_DETECTORS, p.pulses_s):
+                events += [(t, d.name, 0.0) for t in _round_ns(times)]
+        events.sort(key=lambda e: e[0])
+        # each message handled before the next is sent: the two topics stay in step, as two
+        # real-time streams do (fed at many times real time, one topic's queue would run
+        # ahead of the other's by more than quiet_s)
+        for t, source, value in events:
+            if source == 'acc':
+                acc_pub.publish(tconv.measured_msg(t, value))
+            else:
+                pulse_pub.publish(tconv.pulse_msg(source, t, 0))
+            executor.spin_once(timeout_sec=0.01)
+        assert spin_until(executor, lambda: len(received['passage']) >= 2
+                          and len(received['health']) >= 2, 60.0), received
+    finally:
+        twin.destroy_node()
+        feeder.destroy_node()
+    values = [{kv.key: kv.value for kv in s.values} for s in received['passage']]
+    # offline: the same data through the library twin
+    offline = Twin(scenario, TwinSettings(DEFAULT_DETECTORS))
+    rows = []
+    for p in passages:
+        data = split_passages(tuple(_round_ns(x) for x in p.pulses_s), _round_ns(p.time_s),
+                              p.acceleration_m_per_s2)[0]
+        rows.append(offline.process(data))
+    for live, off, truth in zip(values, rows, passages):
+        assert live['Train'] == truth.train.name and live['Fit status'] == 'identified'
+        n0, sigma = float(live['First frequency (Hz)']), float(live['First frequency sigma (Hz)'])
+        xi, xi_sigma = (float(live['Total damping ratio (-)']),
+                        float(live['Total damping ratio sigma (-)']))
+        assert abs(n0 - truth.first_frequency_hz) < 4 * sigma
+        assert abs(xi - truth.total_damping_ratio) < 4 * xi_sigma
+        # the live twin and the offline twin: the same fit of the same samples
+        assert n0 == pytest.approx(off.fit.first_frequency_hz, rel=1e-6)
+        assert xi == pytest.approx(off.fit.total_damping_ratio, rel=1e-6)
+    health = {kv.key: kv.value for kv in received['health'][-1].values}
+    assert math.isfinite(float(health['Total damping ratio (-)']))
+    assert 'at the identified damping' in health['Predicted compliance']
+    # the same filter over the same passages as the offline twin
+    levels = {'OK': b'\x00', 'WARN': b'\x01', 'ERROR': b'\x02', 'STALE': b'\x03'}
+    final = offline.health.state()
+    assert received['health'][-1].level == levels[final.level]
+    assert float(health['Total damping ratio (-)']) == pytest.approx(
+        final.total_damping_ratio, rel=1e-6)
+    assert float(health['Added damping loss (-)']) == pytest.approx(
+        final.added_damping_loss, rel=1e-5, abs=1e-7)
+
+
+def test_bad_parameter_stops_the_executable_with_one_line():
+    import subprocess
+    import sys
+
+    result = subprocess.run(
+        [sys.executable, '-m', 'ved_bridge_sim.nodes.twin_node', '--ros-args', '-p',
+         'acceleration_axis:=w'], capture_output=True, text=True, timeout=60)
+    assert result.returncode == 1
+    lines = [line for line in result.stderr.splitlines() if 'cannot start' in line]
+    assert len(lines) == 1 and "acceleration_axis must be one of ('x', 'y', 'z')" in lines[0]

@@ -1,0 +1,78 @@
+"""
+The twin's message layouts and topics (next to conversions.py; plain data as in contract.py).
+
+Wheel-detector events are ``sensor_msgs/msg/TimeReference`` (common_interfaces): one message
+per axle passing a detector; ``time_ref`` = the pulse instant on the detector clock,
+``source`` = the detector's name (its chainage is a parameter of the twin),
+``header.stamp`` = when it was received (ROS time; not used by the twin). The measured
+acceleration is ``sensor_msgs/msg/Imu``, ``linear_acceleration.<axis>`` [m/s^2, positive up]
+stamped with the accelerometer clock.
+"""
+
+from __future__ import annotations
+
+import math
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from sensor_msgs.msg import Imu, TimeReference
+
+from ..contract import DIAGNOSTICS_QOS, LATCHED_QOS, STREAM_QOS, Topic
+from .conversions import ns_to_s, s_to_ns, stamp_ns, time_msg
+
+WHEEL_DETECTORS = Topic('/twin/wheel_detectors', 'sensor_msgs/msg/TimeReference', STREAM_QOS)
+TWIN_PASSAGE = Topic('/twin/passage', 'diagnostic_msgs/msg/DiagnosticArray', LATCHED_QOS)
+TWIN_DIAGNOSTICS = Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', DIAGNOSTICS_QOS)
+AXES = ('x', 'y', 'z')
+
+
+def pulse_msg(detector: str, pulse_s: float, received_ns: int) -> TimeReference:
+    """One wheel-detector pulse."""
+    msg = TimeReference()
+    msg.header.stamp = time_msg(received_ns)
+    msg.time_ref = time_msg(s_to_ns(pulse_s))
+    msg.source = detector
+    return msg
+
+
+def pulse_from_msg(msg: TimeReference) -> tuple[str, float]:
+    """(detector name, pulse instant on the detector clock [s])."""
+    return msg.source, ns_to_s(stamp_ns(msg.time_ref))
+
+
+def measured_msg(time_s: float, acceleration_m_per_s2: float, axis: str = 'z',
+                 frame_id: str = 'accelerometer_midspan') -> Imu:
+    """Imu of one measured sample (positive downwards in, positive up on ``axis`` out)."""
+    msg = Imu()
+    msg.header.stamp = time_msg(s_to_ns(time_s))
+    msg.header.frame_id = frame_id
+    msg.orientation_covariance[0] = -1.0
+    msg.angular_velocity_covariance[0] = -1.0
+    setattr(msg.linear_acceleration, axis, -float(acceleration_m_per_s2))
+    return msg
+
+
+def measured_from_msg(msg: Imu, axis: str = 'z') -> tuple[float, float]:
+    """(stamp [s], acceleration positive downwards [m/s^2])."""
+    return ns_to_s(stamp_ns(msg.header.stamp)), -float(getattr(msg.linear_acceleration, axis))
+
+
+def _text(value: float, digits: int = 10) -> str:
+    return f'{value:.{digits}g}' if math.isfinite(value) else 'nan'
+
+
+def status(name: str, level: str, message: str, values: dict[str, float | str],
+           hardware_id: str) -> DiagnosticStatus:
+    """A DiagnosticStatus with unit-carrying keys (numbers at 10 significant digits)."""
+    levels = {'OK': 0, 'WARN': 1, 'ERROR': 2, 'STALE': 3}
+    return DiagnosticStatus(
+        level=bytes([levels[level]]), name=name, message=message, hardware_id=hardware_id,
+        values=[KeyValue(key=k, value=v if isinstance(v, str) else _text(v))
+                for k, v in values.items()])
+
+
+def array_msg(statuses: list[DiagnosticStatus], now_ns: int) -> DiagnosticArray:
+    """DiagnosticArray stamped now."""
+    msg = DiagnosticArray()
+    msg.header.stamp = time_msg(now_ns)
+    msg.status = statuses
+    return msg
