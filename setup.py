@@ -34,6 +34,7 @@ setup(
             'mcap_recorder = ved_bridge_sim.recording.recorder_node:main',
             'mcap_player = ved_bridge_sim.recording.player_node:main',
             'twin = ved_bridge_sim.nodes.twin_node:main',
+            'sensor_emulator = ved_bridge_sim.nodes.sensor_emulator:main',
         ],
     },
 )

@@ -119,3 +119,35 @@ def test_bad_parameter_stops_the_executable_with_one_line():
     assert result.returncode == 1
     lines = [line for line in result.stderr.splitlines() if 'cannot start' in line]
     assert len(lines) == 1 and "acceleration_axis must be one of ('x', 'y', 'z')" in lines[0]
+
+
+def test_sensor_emulator_drives_the_twin(context):
+    from ved_bridge_sim.nodes.sensor_emulator import SensorEmulator
+
+    executor = SingleThreadedExecutor(context=context)
+    twin = TwinNode(context=context, parameter_overrides=[
+        Parameter('scenario_file', value='bridge_2_veds.yaml')])
+    emulator = SensorEmulator(context=context, parameter_overrides=[
+        Parameter('scenario_file', value='bridge_2_veds.yaml'),
+        Parameter('trains', value=['HSLM-A8', 'HSLM-A4']),
+        Parameter('speeds_kmh', value=[300.0, 280.0]),
+        Parameter('shear_area_factors', value=[1.0, 0.7]),
+        Parameter('noise_rms_m_per_s2', value=0.01),
+        Parameter('clock_offset_s', value=0.02),
+        Parameter('real_time_factor', value=5.0), Parameter('seed', value=7)])
+    for node in (twin, emulator):
+        executor.add_node(node)
+    try:
+        assert spin_until(executor, lambda: len(twin.results) >= 2, 120.0), (
+            emulator.published, len(emulator.events), twin.assembler.rejected)
+    finally:
+        emulator.destroy_node()
+        twin.destroy_node()
+    assert emulator.done
+    assert not twin.assembler.rejected and twin.assembler.dropped_samples == 0
+    for result, (train, n0, xi) in zip(twin.results, emulator.truth):
+        assert result.train.matched == train
+        assert abs(result.fit.first_frequency_hz - n0) < 4 * result.fit.first_frequency_sigma_hz
+        assert abs(result.fit.total_damping_ratio - xi) < 4 * result.fit.total_damping_sigma
+        # the 20 ms clock offset, measured from the messages
+        assert result.prediction.timing_offset_s == pytest.approx(0.02, abs=3e-3)
