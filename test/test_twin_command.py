@@ -96,3 +96,24 @@ def test_the_example_file_is_what_the_emulator_writes(tmp_path):
     assert emulator.main([str(fresh)]) == 0
     shipped = resolve_config_file('measured_example.csv', 'measured CSV')
     assert fresh.read_text() == shipped.read_text()
+
+
+def test_demo_twin_goes_warn_then_error_and_the_critical_speed_falls(tmp_path):
+    result = subprocess.run(
+        [sys.executable, '-m', 'ved_bridge_sim.cli', 'demo', '--twin', '--passages', '8',
+         '--final-area', '0.4', '-o', str(tmp_path)], capture_output=True, text=True,
+        timeout=300)
+    assert result.returncode == 0, result.stderr
+    rows = [line.split() for line in result.stdout.splitlines()
+            if line[:3].strip().isdigit()]
+    assert len(rows) == 8
+    levels = [r[9] if r[5] == '+-' else r[8] for r in rows]
+    assert levels[0] == 'OK' and 'ERROR' in levels
+    assert 'WARN' in levels and levels.index('WARN') < levels.index('ERROR')
+    speeds = [float(line.rsplit('above ', 1)[1].split()[0]) for line in
+              result.stdout.splitlines() if line[:3].strip().isdigit() and 'above' in line]
+    assert speeds[-1] < speeds[0]
+    data = read_measured_csv(tmp_path / 'twin_demo_measured.csv')
+    # truth: area 100 -> 40 %, the added damping falls with it
+    assert data.truth[8][1] < data.truth[1][1]
+    assert (tmp_path / 'twin_demo_trend.png').read_bytes()[:4] == b'\x89PNG'

@@ -194,10 +194,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('-o', '--output-dir', type=Path, default=DEFAULT_OUTPUT,
                         help=f'folder for recordings and reports (default {DEFAULT_OUTPUT})')
     parser.add_argument('--no-plots', action='store_true', help='reports without PNG plots')
+    from .analysis.commands.twin_demo import add_twin_argument
+    add_twin_argument(parser)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the demo; 0 when both runs gave their verdicts and reports."""
+    if getattr(args, 'twin', False):
+        from .analysis.commands.twin_demo import run_twin_demo
+        return run_twin_demo(args.bridge, args.output_dir,
+                             args.passages if args.passages > 1 else 20, args.final_area,
+                             plots=not args.no_plots)
     if args.passages < 1:
         raise ValueError(f'--passages must be >= 1, got {args.passages}')
     if not (args.real_time_factor > 0.0 and math.isfinite(args.real_time_factor)):

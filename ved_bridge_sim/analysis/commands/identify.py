@@ -118,6 +118,7 @@ def plot_trend(rows: list[tuple], design_frequency_hz: float, design_damping_rat
 
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
 
     index = [r[0] for r in rows]
     fig, axes = plt.subplots(2, 1, sharex=True, figsize=(8, 6))
@@ -135,6 +136,7 @@ def plot_trend(rows: list[tuple], design_frequency_hz: float, design_damping_rat
         ax.grid(True, alpha=0.3)
     axes[0].legend(fontsize=8)
     axes[-1].set_xlabel('passage')
+    axes[-1].xaxis.set_major_locator(MaxNLocator(integer=True))
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)

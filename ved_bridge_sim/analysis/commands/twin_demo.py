@@ -1,0 +1,103 @@
+"""
+``ved-bridge demo --twin``: twenty passages of mixed HSLM-A trains while the dampers soften.
+
+The truth loses damper shear area linearly from 100 % to ``--final-area`` over the passages
+(the stand-in for a hot summer: the paper does not print the Eq 3 coefficients, so there is
+no temperature law to drive without inventing one). The emulator writes a measured CSV; the
+twin (the same :class:`~ved_bridge_sim.twin.twin.Twin` the ``twin`` node runs) identifies each
+passage, tracks n0 and xi_T and re-runs the envelope at the identified damping after every
+passage; the table shows health going WARN then ERROR and the critical speed falling. Output:
+the CSV input, the per-passage CSV, the trend plot. It runs the library, not the ROS graph
+(no MCAP recording).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+import time
+
+import numpy as np
+
+from ...physics.scenario import paper_scenario
+from ...physics.trains import hslm_a, HSLM_A_NAMES
+from ...twin.emulator import DEFAULT_DETECTORS, emulate_campaign, SensorModel
+from ...twin.measured import read_measured_csv, write_measured_csv
+from ...twin.twin import split_passages, Twin, TwinSettings
+from .identify import plot_trend
+
+
+def run_twin_demo(bridge: int, output_dir: Path, passages: int = 20, final_area: float = 0.55,
+                  seed: int = 2026, plots: bool = True) -> int:
+    """Emulate, identify, track and report; 0 when every passage was processed."""
+    if not 2 <= passages <= 200:
+        raise ValueError(f'--passages must be in [2, 200] for the twin demo, got {passages}')
+    if not 0.05 <= final_area <= 1.0:
+        raise ValueError(f'--final-area must be in [0.05, 1], got {final_area}')
+    started = time.monotonic()
+    name = f'paper_bridge_{bridge}'
+    scenario = paper_scenario(name)
+    rng = np.random.default_rng(seed)
+    trains = [hslm_a(HSLM_A_NAMES[k]) for k in rng.integers(0, len(HSLM_A_NAMES), passages)]
+    speeds = rng.uniform(200.0, 320.0, passages) / 3.6
+    factors = np.linspace(1.0, final_area, passages)
+    sensor = SensorModel(500.0, 0.02, sample_jitter_s=2e-5, clock_offset_s=0.015,
+                         dropout_fraction=0.01, missed_pulse_probability=0.1,
+                         bounce_probability=0.05)
+    output_dir.mkdir(parents=True, exist_ok=True)
+    measured = write_measured_csv(output_dir / 'twin_demo_measured.csv', DEFAULT_DETECTORS,
+                                  emulate_campaign(scenario, trains, speeds, factors, sensor,
+                                                   seed))
+    data = read_measured_csv(measured)
+    twin = Twin(scenario, TwinSettings(data.detectors))
+    print(f'ved-bridge demo --twin: {name} ({scenario.description}), {passages} passages, '
+          f'damper area 100 -> {100 * final_area:.0f} %; design n0 '
+          f'{twin.design_frequency_hz:.4f} Hz, xi_T {100 * twin.design_damping_ratio:.2f} %')
+    print(f'{"#":>3} {"train":<9} {"km/h":>5} {"xi_T true":>9} {"xi_T fit":>15} '
+          f'{"tracked":>7} {"loss":>5} {"health":>6}  predicted compliance')
+    rows = []
+    for passage in split_passages(data.pulses_s, data.time_s, data.acceleration_m_per_s2):
+        result = twin.process(passage)
+        truth = data.truth.get(result.index, (float('nan'), float('nan')))
+        fit, health = result.fit, result.health
+        compliance = twin.compliance()
+        if compliance is None:
+            verdict = '-'
+        elif compliance.exceeding:
+            train, speed = min(compliance.exceeding, key=lambda e: e[1])
+            verdict = f'{train} exceeds 3.5 m/s^2 above {speed:.0f} km/h'
+        else:
+            verdict = 'all HSLM-A below 3.5 m/s^2'
+        fitted = (f'{100 * fit.total_damping_ratio:.2f} +- {100 * fit.total_damping_sigma:.2f}'
+                  if fit.status == 'identified' else 'not identified')
+        print(f'{result.index:>3} {(result.train.matched or "-"):<9} '
+              f'{result.train.speed_m_per_s * 3.6:>5.0f} {100 * truth[1]:>9.2f} {fitted:>15} '
+              f'{100 * health.total_damping_ratio:>7.2f} {100 * health.added_damping_loss:>4.0f}%'
+              f' {health.level:>6}  {verdict}')
+        rows.append((result.index, result.train.matched or '-', result.train.status,
+                     result.train.speed_m_per_s * 3.6, fit.first_frequency_hz,
+                     fit.first_frequency_sigma_hz, fit.total_damping_ratio,
+                     fit.total_damping_sigma, fit.status, float('nan'), float('nan'),
+                     float('nan'), health.level, health.first_frequency_hz,
+                     health.total_damping_ratio, health.added_damping_loss, truth[0], truth[1],
+                     ''))
+    final = twin.compliance()
+    print(f'health {twin.health.state().level}: {twin.health.state().message}')
+    if final is not None:
+        print(final.sentence())
+    print(f'input  {measured}')
+    if plots:
+        trend = plot_trend(rows, twin.design_frequency_hz, twin.design_damping_ratio,
+                           output_dir / 'twin_demo_trend.png')
+        print(f'trend  {trend}')
+    print(f'done in {time.monotonic() - started:.1f} s')
+    return 0
+
+
+def add_twin_argument(parser: argparse.ArgumentParser) -> None:
+    """``--twin`` and its options for ``ved-bridge demo``."""
+    parser.add_argument('--twin', action='store_true',
+                        help='the digital twin demo instead: 20 emulated passages while the '
+                             'dampers soften; identification, health, predicted compliance')
+    parser.add_argument('--final-area', type=float, default=0.55,
+                        help='--twin: damper area left at the last passage (default 0.55)')
