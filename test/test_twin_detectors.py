@@ -152,3 +152,17 @@ def test_configuration_errors_are_one_line():
         identify_train(DETECTORS[:1], [np.array([1.0])], SPAN_M)
     with pytest.raises(ValueError, match='chainage_m must be negative'):
         Detector('D9', 10.0)
+
+
+def test_confidence_is_a_calibrated_p_value():
+    # 1 ms pulse jitter (ten times a real detector's): every passage found, and the match
+    # p-value uniform under the truth: P(p < 0.1) = 0.1 +- 3 x 0.021 (binomial, 200 seeds)
+    train = hslm_a('A1')
+    p_values = []
+    for seed in range(200):
+        result = identify_train(DETECTORS, _pulses(train, 250 / 3.6, jitter=1e-3, seed=seed),
+                                SPAN_M)
+        assert result.status == OK and result.matched == 'HSLM-A1', (seed, result.summary())
+        p_values.append(result.confidence)
+    fraction = np.mean(np.array(p_values) < 0.1)
+    assert 0.037 < fraction < 0.163, fraction

@@ -50,6 +50,7 @@ OK = 'ok'
 DEGRADED = 'degraded'
 FAILED = 'failed'
 STATUSES = (OK, DEGRADED, FAILED)
+LAG_SMOOTHING = 0.3        # weight of the latest pair in the tracked lag
 ANCHOR_PULSES = 4         # first / last pulses paired to seed the lag candidates
 MAX_AMBIGUOUS = 3          # ambiguous pulses whose readings are tried (2^3 hypotheses)
 SPEED_RATIO_REVERSING = 0.5
@@ -232,7 +233,9 @@ def _track(ref_times: NDArray, other: NDArray, lag_s: float,
     Match ``other`` pulses to reference-frame axles, the lag tracked axle by axle.
 
     Starts at the pair that fits the voted lag best and walks forward and backward from it,
-    so a lag that drifts along the train (braking) keeps matching.
+    the lag an exponential average of the latest pairs (``LAG_SMOOTHING``), so a lag that
+    drifts along the train (braking) keeps matching and one pulse's jitter does not throw
+    the next prediction off; the voted lag is tried when the tracked one misses.
 
     """
     order = np.argsort(ref_times)
@@ -243,13 +246,16 @@ def _track(ref_times: NDArray, other: NDArray, lag_s: float,
     for walk in (order[anchor:], order[:anchor][::-1]):
         lag = lag_s
         for i in walk:
-            predicted = ref_times[i] + lag
-            distance = np.where(used, np.inf, np.abs(other - predicted))
-            k = int(np.argmin(distance))
-            if distance[k] < tolerance_s:
-                pairs[int(i)] = k
-                used[k] = True
-                lag = other[k] - ref_times[i]
+            # the tracked lag first, the voted one if that misses (pulse jitter on the track)
+            for trial in (lag, lag_s):
+                distance = np.where(used, np.inf, np.abs(other - ref_times[i] - trial))
+                k = int(np.argmin(distance))
+                if distance[k] < tolerance_s:
+                    pairs[int(i)] = k
+                    used[k] = True
+                    # smoothed, so that one pulse's jitter does not move the next prediction
+                    lag += LAG_SMOOTHING * (other[k] - ref_times[i] - lag)
+                    break
     return pairs
 
 
