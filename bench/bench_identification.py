@@ -14,11 +14,15 @@ Benchmark: the twin's identification of n0 and xi_T on emulated data, and its co
    damper area dropping to 70 % at passage 6; passages after the step until WARN and ERROR.
 3. Cost per passage of each stage, with the exact solver's one time history of the same
    passage as the baseline of the same run.
+4. The fractional damper (Eq 6, time domain) as the truth: the bias of the free-decay xi_T
+   against the Eq 8 value at the identified frequency, and the n0 shift of the damper storage.
 
     PYTHONPATH=$PWD .venv/bin/python bench/bench_identification.py [--seeds 30]
 """
 
 import argparse
+from dataclasses import replace
+import math
 import time
 
 import numpy as np
@@ -166,14 +170,57 @@ def cost():
           'envelope: 10 HSLM-A x 321 speeds at the identified damping')
 
 
+def fractional_bias(seeds):
+    print('\n4. fractional damper (Eq 6 in the time domain) as the truth, 500 Hz, 0.02 m/s^2, '
+          '20 us jitter, 1 % dropouts: the free-decay fit against Eq 8 at the identified '
+          'frequency\n')
+    print(f'{"bridge":<15} {"n0 fit":>8} {"n0 lin":>8} {"xi fit %":>9} {"spread":>7} '
+          f'{"sigma":>7} {"Eq 8 at n0 fit":>14} {"bias %":>7} {"bias/SE":>7}')
+    for bridge, (train, speed_kmh) in CASES.items():
+        scenario = replace(paper_scenario(bridge), model='fractional')
+        truth = scenario.solver_system()
+        lin = scenario.modal_system()
+        tail = 8.0 / (lin.total_damping_ratio * lin.first_circular_frequency_rad_per_s)
+        rows = []
+        for seed in range(seeds):
+            data = emulate_passage(truth, hslm_a(train), speed_kmh / 3.6,
+                                   SensorModel(500.0, 0.02, sample_jitter_s=2e-5,
+                                               dropout_fraction=0.01),
+                                   np.random.default_rng(seed), tail_s=tail)
+            ident = identify_train(DEFAULT_DETECTORS, data.pulses_s, lin.bridge.span_m)
+            fit = fit_free_decay(data.time_s, data.acceleration_m_per_s2,
+                                 ident.last_exit_time_s, lin.first_frequency_hz,
+                                 lin.total_damping_ratio)
+            rows.append((fit.first_frequency_hz, fit.total_damping_ratio,
+                         fit.total_damping_sigma))
+        r = np.array(rows)
+        n0 = float(r[:, 0].mean())
+        eq8 = replace(scenario, linearisation=replace(
+            scenario.linearisation,
+            excitation_frequency_rad_per_s=2.0 * math.pi * n0)).modal_system()
+        xi, spread = float(r[:, 1].mean()), float(r[:, 1].std(ddof=1))
+        bias = xi / eq8.total_damping_ratio - 1.0
+        print(f'{bridge:<15} {n0:>8.4f} {lin.first_frequency_hz:>8.4f} {100 * xi:>9.4f} '
+              f'{100 * spread:>7.4f} {100 * r[:, 2].mean():>7.4f} '
+              f'{100 * eq8.total_damping_ratio:>14.4f} {100 * bias:>+7.2f} '
+              f'{(xi - eq8.total_damping_ratio) / (spread / math.sqrt(seeds)):>+7.1f}')
+    print('   n0 lin: the linearised model\'s sqrt(K/M) (damper storage left out, as the paper\'s '
+          'tables); bias relative to Eq 8')
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     parser.add_argument('--seeds', type=int, default=30, help='seeds per cell of table 1')
     parser.add_argument('--campaigns', type=int, default=6, help='seeds of table 2')
+    parser.add_argument('--fractional-seeds', type=int, default=10, help='seeds of table 4')
+    parser.add_argument('--only', type=int, choices=(1, 2, 3, 4), default=None,
+                        help='run one table only')
     args = parser.parse_args()
-    spread_table(args.seeds)
-    detection(args.campaigns)
-    cost()
+    tables = {1: lambda: spread_table(args.seeds), 2: lambda: detection(args.campaigns),
+              3: cost, 4: lambda: fractional_bias(args.fractional_seeds)}
+    for number, table in tables.items():
+        if args.only in (None, number):
+            table()
 
 
 if __name__ == '__main__':
