@@ -1,0 +1,286 @@
+"""
+Run a study's cases on Dask and write them, as they finish, to a Parquet dataset.
+
+The dataset (``OUT/``) is partitioned by bridge (``OUT/bridge_id=<id>/part-*.parquet``, hive
+style, read by :func:`pyarrow.dataset.dataset`). Only this process writes: the cases run on
+the Dask workers (a ``LocalCluster`` of this machine's cores, or the cluster at ``scheduler``),
+the rows come back through ``as_completed`` and are buffered per bridge and written every
+``flush_interval_s`` seconds, to a hidden temporary name (``.part-*.tmp``, which a dataset
+reader ignores) renamed into place, so a file either is complete or is not there. Each row
+carries its case key; the keys already in the dataset are skipped (``--resume``, or a
+repeated study: nothing to do), and a key is never written twice.
+
+A worker lost mid-study (killed, out of memory) is Dask's to handle: the scheduler runs its
+cases again on another worker; a result arrives once per future, and the writer refuses a key
+it has written. ``OUT/_study.json`` names the study the dataset belongs to (the hash of its
+case keys) and the cases expected of each bridge; ``OUT/_rejected.json`` the rows set aside.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import hashlib
+import json
+import os
+from pathlib import Path
+import sys
+import time
+from typing import Any, Callable, Iterable, Optional
+import uuid
+
+import pyarrow as pa
+import pyarrow.dataset as ds
+import pyarrow.parquet as pq
+
+from .cases import CaseSpec, RESULT_FIELDS, run_case, study_cases
+from .inventory import MAX_CASES, RejectedRow, Study
+
+MANIFEST = '_study.json'
+REJECTED = '_rejected.json'
+PARTITION = 'bridge_id'
+_KINDS = {'str': pa.string(), 'float': pa.float64(), 'int': pa.int64(), 'bool': pa.bool_(),
+          'list_str': pa.list_(pa.string()), 'list_float': pa.list_(pa.float64())}
+SCHEMA = pa.schema([(name, _KINDS[kind]) for name, kind in RESULT_FIELDS])
+PARTITIONING = ds.partitioning(pa.schema([(PARTITION, pa.string())]), flavor='hive')
+
+
+@dataclass(frozen=True)
+class StudyRun:
+    """What a run did: cases of the study, already there, computed now, rejected, failed."""
+
+    n_cases: int
+    n_already_done: int
+    n_computed: int
+    n_rejected: int
+    failures: tuple[str, ...]
+    elapsed_s: float
+    dashboard_link: Optional[str]
+
+    @property
+    def complete(self) -> bool:
+        """Every case of the study is in the dataset."""
+        return self.n_already_done + self.n_computed == self.n_cases
+
+
+class ResultWriter:
+    """
+    Buffers rows per bridge and writes them as atomic Parquet files; each key at most once.
+
+    Parameters
+    ----------
+    out_dir : Path
+        The dataset directory.
+    written : iterable of str
+        Keys already in the dataset.
+    flush_interval_s : float
+        Buffered rows are written at least this often [s] (and at :meth:`flush`).
+
+    """
+
+    def __init__(self, out_dir: Path, written: Iterable[str],
+                 flush_interval_s: float = 2.0) -> None:
+        self.out_dir = out_dir
+        self.written = set(written)
+        self.flush_interval_s = flush_interval_s
+        self.duplicates = 0
+        self._buffer: dict[str, list[dict[str, Any]]] = {}
+        self._last_flush = time.monotonic()
+
+    def add(self, bridge_id: str, row: dict[str, Any]) -> bool:
+        """Queue one row; False (and counted) if its key was written or queued before."""
+        key = row['key']
+        if key in self.written:
+            self.duplicates += 1
+            return False
+        self.written.add(key)
+        self._buffer.setdefault(bridge_id, []).append(row)
+        if time.monotonic() - self._last_flush >= self.flush_interval_s:
+            self.flush()
+        return True
+
+    def flush(self) -> None:
+        """Write every buffered bridge to its own new file (temporary name, then rename)."""
+        for bridge_id, rows in list(self._buffer.items()):
+            if rows:
+                write_part(self.out_dir, bridge_id, rows)
+            del self._buffer[bridge_id]
+        self._last_flush = time.monotonic()
+
+
+def write_part(out_dir: Path, bridge_id: str, rows: list[dict[str, Any]]) -> Path:
+    """One Parquet file of rows for one bridge, written atomically; its path."""
+    directory = out_dir / f'{PARTITION}={bridge_id}'
+    directory.mkdir(parents=True, exist_ok=True)
+    name = f'part-{time.time_ns():d}-{uuid.uuid4().hex[:8]}.parquet'
+    temporary = directory / f'.{name}.tmp'
+    table = pa.Table.from_pylist(rows, schema=SCHEMA)
+    with temporary.open('wb') as stream:
+        pq.write_table(table, stream)
+        stream.flush()
+        os.fsync(stream.fileno())
+    os.replace(temporary, directory / name)
+    return directory / name
+
+
+def read_dataset(out_dir: Path, columns: Optional[list[str]] = None) -> pa.Table:
+    """The dataset as one table (with ``bridge_id`` from the partition); empty if none."""
+    if not any(out_dir.glob(f'{PARTITION}=*/part-*.parquet')):
+        fields = [SCHEMA.field(c) for c in columns] if columns else list(SCHEMA)
+        return pa.schema(fields + [pa.field(PARTITION, pa.string())]).empty_table()
+    dataset = ds.dataset(out_dir, format='parquet', partitioning=PARTITIONING,
+                         schema=SCHEMA.append(pa.field(PARTITION, pa.string())))
+    return dataset.to_table(columns=columns)
+
+
+def study_hash(cases: list[CaseSpec]) -> str:
+    """SHA-256 of the sorted case keys: the identity of a study's inputs."""
+    return hashlib.sha256('\n'.join(sorted(c.key for c in cases)).encode()).hexdigest()[:32]
+
+
+def prepare(study: Study) -> tuple[list[CaseSpec], list[RejectedRow]]:
+    """The study's cases and every row set aside (bad bridge rows, designs that do not fit)."""
+    cases, bad_designs = study_cases(study)
+    rejected = list(study.rejected) + [RejectedRow(row, bridge, reason)
+                                       for row, bridge, reason in bad_designs]
+    if len(cases) > MAX_CASES:
+        raise ValueError(f'{study.source}: {len(cases)} cases, at most {MAX_CASES}: fewer '
+                         f'bridges or a smaller damper grid')
+    return cases, rejected
+
+
+def run_study(study: Study, out_dir: str | Path, scheduler: Optional[str] = None,
+              n_workers: Optional[int] = None, resume: bool = False, progress: bool = True,
+              on_result: Optional[Callable[[int, Any], None]] = None,
+              flush_interval_s: float = 2.0, log: Callable[[str], None] = print) -> StudyRun:
+    """
+    Run every case of ``study`` not yet in the dataset at ``out_dir``.
+
+    Parameters
+    ----------
+    study : Study
+    out_dir : str or Path
+        The Parquet dataset (created if absent).
+    scheduler : str, optional
+        Address of an existing Dask scheduler (``tcp://host:8786``); default a
+        ``LocalCluster`` of ``n_workers`` processes (default: the cores), one thread each.
+    resume : bool
+        Continue a dataset this study started; without it a partial dataset is an error.
+    on_result : callable (n_done, client), optional
+        Called after each finished case (tests use it to kill a worker).
+    log : callable
+        Where the lines (rejected rows, dashboard, summary) go.
+
+    Raises
+    ------
+    ValueError
+        The dataset belongs to another study, or is partial and ``resume`` is off.
+
+    """
+    started = time.monotonic()
+    out = Path(out_dir)
+    cases, rejected = prepare(study)
+    for item in rejected:
+        log(f'rejected {item.line()}')
+    digest = study_hash(cases)
+    manifest_path = out / MANIFEST
+    if manifest_path.exists():
+        manifest = json.loads(manifest_path.read_text())
+        if manifest.get('study_hash') != digest:
+            raise ValueError(f'{out} holds the results of another study '
+                             f'({manifest.get("description")!r}, {manifest.get("source")}); '
+                             f'give another --out')
+    for stale in out.glob(f'{PARTITION}=*/.part-*.tmp'):
+        stale.unlink()            # a file a killed run left half-written: never a result
+    done = set(read_dataset(out, ['key']).column('key').to_pylist()) if out.exists() else set()
+    pending = [c for c in cases if c.key not in done]
+    n_done = len(cases) - len(pending)
+    if not pending:
+        log(f'study {study.description!r}: all {len(cases)} cases are already in {out}: '
+            f'nothing to run')
+        return StudyRun(len(cases), n_done, 0, len(rejected), (), time.monotonic() - started,
+                        None)
+    if n_done and not resume:
+        raise ValueError(f'{out} holds {n_done} of the {len(cases)} cases of this study: '
+                         f'--resume to compute the other {len(pending)}, or give another --out')
+    out.mkdir(parents=True, exist_ok=True)
+    per_bridge: dict[str, int] = {}
+    for case in cases:
+        per_bridge[case.bridge.bridge_id] = per_bridge.get(case.bridge.bridge_id, 0) + 1
+    _write_json(manifest_path, {
+        'study_hash': digest, 'description': study.description, 'source': study.source,
+        'n_cases': len(cases), 'cases_per_bridge': per_bridge,
+        'bridges': [r.bridge_id for r in study.bridges],
+        'designs': [d.design_id for d in study.designs],
+        'temperatures_c': list(study.temperatures_c)})
+    _write_json(out / REJECTED, [item.__dict__ for item in rejected])
+    if n_done:
+        log(f'resuming: {n_done} of {len(cases)} cases already in {out}')
+
+    from dask.distributed import as_completed, Client, LocalCluster
+
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(n_workers=n_workers or os.cpu_count() or 1,
+                               threads_per_worker=1, processes=True)
+        client = Client(cluster)
+    else:
+        client = Client(scheduler)
+    link = _dashboard(client)
+    if link:
+        log(f'Dask dashboard: {link}')
+    bridge_of = {c.key: c.bridge.bridge_id for c in pending}
+    writer = ResultWriter(out, done, flush_interval_s)
+    failures: list[str] = []
+    computed = 0
+    bar = None
+    try:
+        futures = client.map(run_case, pending, key=[f'ved-case-{c.key}' for c in pending],
+                             pure=False)
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=len(cases), initial=n_done, unit='case', file=sys.stderr,
+                       smoothing=0.1, dynamic_ncols=True)
+        for future in as_completed(futures):
+            try:
+                row = future.result()
+            except Exception as error:          # a case's own failure: the rest runs
+                failures.append(f'{future.key}: {type(error).__name__}: {error}')
+                row = None
+            future.release()
+            if row is not None and writer.add(bridge_of[row['key']], row):
+                computed += 1
+            if bar is not None:
+                bar.update(1)
+            if on_result is not None:
+                on_result(computed, client)
+    finally:
+        writer.flush()
+        if bar is not None:
+            bar.close()
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    for line in failures:
+        log(f'failed {line}')
+    return StudyRun(len(cases), n_done, computed, len(rejected), tuple(failures),
+                    time.monotonic() - started, link)
+
+
+def _dashboard(client: Any) -> Optional[str]:
+    """The dashboard link when the scheduler serves one (it needs bokeh)."""
+    try:
+        services = client.scheduler_info().get('services', {})
+    except Exception:                           # an old or foreign scheduler: no link
+        return None
+    return client.dashboard_link if 'dashboard' in services else None
+
+
+def _write_json(path: Path, data: Any) -> None:
+    temporary = path.with_name(f'.{path.name}.tmp')
+    temporary.write_text(json.dumps(data, indent=1, default=str) + '\n')
+    os.replace(temporary, path)
+
+
+__all__ = ['PARTITION', 'read_dataset', 'ResultWriter', 'run_study', 'SCHEMA', 'StudyRun',
+           'study_hash', 'write_part']
