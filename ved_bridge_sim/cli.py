@@ -27,6 +27,8 @@ SUBCOMMANDS: list[tuple[str, str, str]] = [
      'envelope of peaks over trains x speeds (CSV/JSON, PNG per train)'),
     ('optimise', 'ved_bridge_sim.analysis.commands.optimise',
      'damper layout maximising the added damping (Fig 3), then N_d and A sizing'),
+    ('study', 'ved_bridge_sim.analysis.commands.study',
+     'fleet study: bridges x damper designs x temperatures on Dask, Parquet results, report'),
     ('reproduce', 'ved_bridge_sim.analysis.commands.reproduce',
      "the paper's Tables 4-8 side by side with ours, with relative errors"),
     ('report', 'ved_bridge_sim.recording.report',

@@ -1,0 +1,266 @@
+"""
+Summary of a study dataset: pass/fail map, the worst bridges, the smallest passing design.
+
+A design passes a bridge when every case of it (every temperature of the range) passes both
+checks. The smallest passing design of a bridge is ``none needed`` when the bare deck passes,
+else the passing design of the grid with the smallest N_d x A (then fewer dampers, then the
+name), else ``none in the grid``; a bridge whose cases are not all in the dataset is
+``incomplete`` (k of n cases), never a verdict. matplotlib is imported only by the plots.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+import json
+import math
+from pathlib import Path
+from typing import Any, Optional
+
+from .runner import MANIFEST, PARTITION, read_dataset, REJECTED
+
+NONE_NEEDED = 'none needed'
+NONE_IN_GRID = 'none in the grid'
+INCOMPLETE = 'incomplete'
+
+
+@dataclass(frozen=True)
+class BridgeSummary:
+    """
+    One bridge over the grid.
+
+    ``utilisation`` is the bare deck's peak acceleration over its limit (NaN without a bare
+    case); ``design_verdicts`` maps a design id to ``pass`` / ``fail`` (some temperature fails)
+    / ``invalid`` / ``incomplete``; ``smallest_design`` is a design id, :data:`NONE_NEEDED`,
+    :data:`NONE_IN_GRID` or :data:`INCOMPLETE`.
+
+    """
+
+    bridge_id: str
+    n_expected: int
+    n_found: int
+    bare_verdict: str
+    bare_peak_acceleration_m_per_s2: float
+    acceleration_limit_m_per_s2: float
+    bare_critical_train: str
+    bare_critical_speed_kmh: float
+    utilisation: float
+    design_verdicts: dict[str, str]
+    smallest_design: str
+    smallest_design_worst_peak_m_per_s2: float
+    smallest_design_worst_temperature_c: float
+
+    @property
+    def complete(self) -> bool:
+        """All the bridge's cases are in the dataset."""
+        return self.n_found == self.n_expected
+
+
+@dataclass(frozen=True)
+class StudySummary:
+    """The whole dataset: its study, the bridges, the designs, the rows set aside."""
+
+    description: str
+    n_cases: int
+    n_found: int
+    designs: tuple[str, ...]
+    bridges: tuple[BridgeSummary, ...]
+    rejected: tuple[dict[str, Any], ...]
+
+    def worst(self, count: int = 10) -> list[BridgeSummary]:
+        """The bridges with the highest bare-deck utilisation (peak / limit)."""
+        ranked = [b for b in self.bridges if math.isfinite(b.utilisation)]
+        return sorted(ranked, key=lambda b: -b.utilisation)[:count]
+
+    def lines(self) -> list[str]:
+        """A text summary."""
+        out = [f'study {self.description!r}: {self.n_found} of {self.n_cases} cases, '
+               f'{len(self.bridges)} bridges, {len(self.rejected)} rows rejected']
+        for b in self.bridges:
+            state = '' if b.complete else f' [{b.n_found} of {b.n_expected} cases]'
+            out.append(f'  {b.bridge_id}: bare {b.bare_verdict} ({_fmt(b.bare_peak_acceleration_m_per_s2)}'
+                       f' m/s^2, {b.bare_critical_train} at {_fmt(b.bare_critical_speed_kmh, 1)}'
+                       f' km/h), smallest passing design: {b.smallest_design}{state}')
+        for item in self.rejected:
+            out.append(f'  rejected row {item["row"]} ({item["bridge_id"]}): {item["reason"]}')
+        return out
+
+
+def summarise(out_dir: str | Path) -> StudySummary:
+    """
+    Read a study dataset and summarise it.
+
+    Raises
+    ------
+    ValueError
+        ``out_dir`` is not a study dataset (no ``_study.json``).
+
+    """
+    out = Path(out_dir)
+    manifest_path = out / MANIFEST
+    if not manifest_path.is_file():
+        raise ValueError(f'{out} is not a study dataset (no {MANIFEST}): run ved-bridge study '
+                         f'first')
+    manifest = json.loads(manifest_path.read_text())
+    rejected_path = out / REJECTED
+    rejected = tuple(json.loads(rejected_path.read_text())) if rejected_path.is_file() else ()
+    rows = read_dataset(out).to_pylist()
+    by_bridge: dict[str, list[dict[str, Any]]] = {}
+    for row in rows:
+        by_bridge.setdefault(row[PARTITION], []).append(row)
+    designs = tuple(manifest['designs'])
+    bridges = []
+    for bridge_id, expected in manifest['cases_per_bridge'].items():
+        bridges.append(_bridge(bridge_id, expected, by_bridge.get(bridge_id, []), designs))
+    return StudySummary(manifest['description'], manifest['n_cases'], len(rows), designs,
+                        tuple(bridges), rejected)
+
+
+def _bridge(bridge_id: str, expected: int, rows: list[dict[str, Any]],
+            designs: tuple[str, ...]) -> BridgeSummary:
+    complete = len(rows) == expected
+    by_design: dict[str, list[dict[str, Any]]] = {}
+    for row in rows:
+        by_design.setdefault(row['design_id'], []).append(row)
+    bare = by_design.get('none', [None])[0]
+    verdicts = {}
+    for design in designs:
+        found = by_design.get(design, [])
+        if not found:
+            verdicts[design] = INCOMPLETE if not complete else 'invalid'
+        elif any(r['verdict'] == 'invalid' for r in found):
+            verdicts[design] = 'invalid'
+        elif any(r['verdict'] == 'fail' for r in found):
+            verdicts[design] = 'fail'
+        else:
+            verdicts[design] = 'pass' if complete else INCOMPLETE
+    smallest, worst_peak, worst_t = INCOMPLETE, math.nan, math.nan
+    if complete:
+        if bare is not None and bare['verdict'] == 'pass':
+            smallest = NONE_NEEDED
+        else:
+            passing = [by_design[d] for d in designs
+                       if d != 'none' and verdicts.get(d) == 'pass']
+            if passing:
+                best = min(passing, key=lambda rs: (rs[0]['n_dampers'] * rs[0]['shear_area_m2'],
+                                                    rs[0]['n_dampers'], rs[0]['design_id']))
+                top = max(best, key=lambda r: r['peak_acceleration_m_per_s2'])
+                smallest = best[0]['design_id']
+                worst_peak, worst_t = top['peak_acceleration_m_per_s2'], top['temperature_c']
+            else:
+                smallest = NONE_IN_GRID
+    nan = math.nan
+    if bare is not None and bare['verdict'] != 'invalid':
+        utilisation = bare['peak_acceleration_m_per_s2'] / bare['acceleration_limit_m_per_s2']
+        bare_values = (bare['verdict'], bare['peak_acceleration_m_per_s2'],
+                       bare['acceleration_limit_m_per_s2'], bare['critical_train'],
+                       bare['critical_speed_kmh'], utilisation)
+    else:
+        bare_values = (bare['verdict'] if bare else 'not computed', nan, nan, '', nan, nan)
+    return BridgeSummary(bridge_id, expected, len(rows), *bare_values, verdicts, smallest,
+                         worst_peak, worst_t)
+
+
+def write_report(summary: StudySummary, report_dir: str | Path,
+                 plots: bool = True) -> list[Path]:
+    """Write summary.csv, summary.md (and pass_fail_map.png, worst_bridges.png); the paths."""
+    directory = Path(report_dir)
+    directory.mkdir(parents=True, exist_ok=True)
+    paths = [_write_csv(summary, directory / 'summary.csv'),
+             _write_markdown(summary, directory / 'summary.md')]
+    if plots:
+        paths += _plots(summary, directory)
+    return paths
+
+
+def _write_csv(summary: StudySummary, path: Path) -> Path:
+    header = ['bridge_id', 'cases_found', 'cases_expected', 'bare_verdict',
+              'bare_peak_acceleration_m_per_s2', 'acceleration_limit_m_per_s2',
+              'bare_critical_train', 'bare_critical_speed_kmh', 'utilisation',
+              'smallest_passing_design', 'smallest_design_worst_peak_m_per_s2',
+              'smallest_design_worst_temperature_c'] + [f'design:{d}' for d in summary.designs]
+    with path.open('w', newline='') as stream:
+        writer = csv.writer(stream)
+        writer.writerow(header)
+        for b in summary.bridges:
+            writer.writerow([b.bridge_id, b.n_found, b.n_expected, b.bare_verdict,
+                             _fmt(b.bare_peak_acceleration_m_per_s2, 6),
+                             _fmt(b.acceleration_limit_m_per_s2, 6), b.bare_critical_train,
+                             _fmt(b.bare_critical_speed_kmh, 2), _fmt(b.utilisation, 4),
+                             b.smallest_design, _fmt(b.smallest_design_worst_peak_m_per_s2, 6),
+                             _fmt(b.smallest_design_worst_temperature_c, 1)]
+                            + [b.design_verdicts.get(d, '') for d in summary.designs])
+    return path
+
+
+def _write_markdown(summary: StudySummary, path: Path) -> Path:
+    lines = [f'# Study: {summary.description}', '',
+             f'{summary.n_found} of {summary.n_cases} cases, {len(summary.bridges)} bridges, '
+             f'{len(summary.rejected)} rows rejected.', '',
+             '## Smallest passing damper design', '',
+             '| bridge | bare deck | peak acc. (m/s^2) | limit | critical train | at km/h | '
+             'smallest passing design | its worst peak (m/s^2) | at deg C |',
+             '|---|---|---|---|---|---|---|---|---|']
+    for b in summary.bridges:
+        state = '' if b.complete else f' ({b.n_found} of {b.n_expected} cases)'
+        lines.append(f'| {b.bridge_id} | {b.bare_verdict} | '
+                     f'{_fmt(b.bare_peak_acceleration_m_per_s2)} | '
+                     f'{_fmt(b.acceleration_limit_m_per_s2, 1)} | {b.bare_critical_train} | '
+                     f'{_fmt(b.bare_critical_speed_kmh, 1)} | {b.smallest_design}{state} | '
+                     f'{_fmt(b.smallest_design_worst_peak_m_per_s2)} | '
+                     f'{_fmt(b.smallest_design_worst_temperature_c, 0)} |')
+    lines += ['', '## Worst bridges (bare deck, peak / limit)', '']
+    lines += [f'{k}. {b.bridge_id}: {b.utilisation:.2f} ({b.bare_critical_train} at '
+              f'{b.bare_critical_speed_kmh:.1f} km/h)' for k, b in enumerate(summary.worst(), 1)]
+    if summary.rejected:
+        lines += ['', '## Rejected rows', '']
+        lines += [f'- row {r["row"]} ({r["bridge_id"]}): {r["reason"]}' for r in summary.rejected]
+    lines += ['', 'Figures: pass_fail_map.png (a design passes when it passes at every '
+              'temperature), worst_bridges.png.', '']
+    path.write_text('\n'.join(lines))
+    return path
+
+
+def _plots(summary: StudySummary, directory: Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import ListedColormap
+
+    codes = {'pass': 0, 'fail': 1, 'invalid': 2, INCOMPLETE: 3}
+    names = [b.bridge_id for b in summary.bridges]
+    grid = [[codes.get(b.design_verdicts.get(d, INCOMPLETE), 3) for d in summary.designs]
+            for b in summary.bridges]
+    height = 1.5 + 0.3 * len(names)
+    fig, ax = plt.subplots(figsize=(2.0 + 0.5 * len(summary.designs), min(height, 60.0)))
+    ax.imshow(grid, cmap=ListedColormap(['#2ca02c', '#d62728', '#7f7f7f', '#ffffff']),
+              vmin=0, vmax=3, aspect='auto', interpolation='nearest')
+    ax.set_xticks(range(len(summary.designs)), summary.designs, rotation=70, fontsize=7)
+    ax.set_yticks(range(len(names)), names, fontsize=7)
+    ax.set_title('pass (green) / fail (red) / invalid (grey) / incomplete (white)', fontsize=8)
+    fig.tight_layout()
+    paths = [directory / 'pass_fail_map.png']
+    fig.savefig(paths[0], dpi=120)
+    plt.close(fig)
+    worst = summary.worst(30)
+    fig, ax = plt.subplots(figsize=(7.0, 1.5 + 0.25 * max(len(worst), 1)))
+    ax.barh([b.bridge_id for b in worst][::-1], [b.utilisation for b in worst][::-1],
+            color=['#d62728' if b.utilisation > 1.0 else '#2ca02c' for b in worst][::-1])
+    ax.axvline(1.0, color='k', linestyle='--', linewidth=1)
+    ax.set_xlabel('bare deck peak acceleration / limit [-]')
+    fig.tight_layout()
+    paths.append(directory / 'worst_bridges.png')
+    fig.savefig(paths[1], dpi=120)
+    plt.close(fig)
+    return paths
+
+
+def _fmt(value: Optional[float], digits: int = 3) -> str:
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return ''
+    return f'{value:.{digits}f}'
+
+
+__all__ = ['BridgeSummary', 'INCOMPLETE', 'NONE_IN_GRID', 'NONE_NEEDED', 'StudySummary',
+           'summarise', 'write_report']
