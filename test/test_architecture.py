@@ -26,7 +26,8 @@ ALLOWED = {
     'config_files': set(),
     'physics': {'contract'},
     'live': {'contract', 'physics'},
-    'analysis': {'contract', 'config_files', 'physics'},
+    'analysis': {'contract', 'config_files', 'physics', 'study'},   # commands/study.py
+    'study': {'contract', 'config_files', 'physics'},
     'nodes': {'config_files', 'contract', 'physics', 'live'},
     'recording': {'contract', 'physics', 'nodes.params'},
 }
@@ -134,7 +135,7 @@ def test_layers_import_only_below_them(name):
 
 @pytest.mark.parametrize('name', sorted(
     n for n in IMPORTS if _layer(n) in ('contract', 'config_files', 'physics', 'live',
-                                        'analysis')
+                                        'analysis', 'study')
     or (_layer(n) == 'recording' and n not in RECORDING_ROS_MODULES)))
 def test_ros_free_modules_import_no_ros(name):
     ros = {p: m for p, m in _external(name).items() if _is_ros(p)}
@@ -144,6 +145,13 @@ def test_ros_free_modules_import_no_ros(name):
 @pytest.mark.parametrize('name', sorted(
     n for n in IMPORTS if _layer(n) in ('contract', 'physics', 'live', 'nodes')))
 def test_models_and_nodes_import_no_matplotlib(name):
+    found = _external(name)
+    assert 'matplotlib' not in found, f'{name} imports matplotlib via {found["matplotlib"]}'
+
+
+@pytest.mark.parametrize('name', sorted(
+    n for n in IMPORTS if _layer(n) == 'study' and n != 'study.report'))
+def test_study_imports_matplotlib_only_in_its_report(name):
     found = _external(name)
     assert 'matplotlib' not in found, f'{name} imports matplotlib via {found["matplotlib"]}'
 

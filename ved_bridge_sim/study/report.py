@@ -78,9 +78,10 @@ class StudySummary:
                f'{len(self.bridges)} bridges, {len(self.rejected)} rows rejected']
         for b in self.bridges:
             state = '' if b.complete else f' [{b.n_found} of {b.n_expected} cases]'
-            out.append(f'  {b.bridge_id}: bare {b.bare_verdict} ({_fmt(b.bare_peak_acceleration_m_per_s2)}'
-                       f' m/s^2, {b.bare_critical_train} at {_fmt(b.bare_critical_speed_kmh, 1)}'
-                       f' km/h), smallest passing design: {b.smallest_design}{state}')
+            peak = _fmt(b.bare_peak_acceleration_m_per_s2)
+            out.append(f'  {b.bridge_id}: bare {b.bare_verdict} ({peak} m/s^2, '
+                       f'{b.bare_critical_train} at {_fmt(b.bare_critical_speed_kmh, 1)} km/h), '
+                       f'smallest passing design: {b.smallest_design}{state}')
         for item in self.rejected:
             out.append(f'  rejected row {item["row"]} ({item["bridge_id"]}): {item["reason"]}')
         return out

@@ -1,0 +1,210 @@
+"""
+The Dask runner on a real LocalCluster (2 worker processes, 1 thread each): a worker killed
+mid-study, an interrupted study resumed, a repeated study skipped, half-written files never
+read, every case exactly once; the dataset read back by pyarrow's own readers.
+"""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+
+import pyarrow.dataset as ds
+import pyarrow.parquet as pq
+import pytest
+
+from ved_bridge_sim.study.cases import run_case, study_cases
+from ved_bridge_sim.study.inventory import study_from_mapping
+from ved_bridge_sim.study.report import NONE_IN_GRID, NONE_NEEDED, summarise
+from ved_bridge_sim.study.runner import run_study
+
+TIMEOUT_S = 240
+
+
+def _bridge(name, span_m, frequency_hz, mass, eccentricity_m=1.0):
+    return {'bridge_id': name, 'span_m': span_m, 'mass_per_length_kg_per_m': mass,
+            'first_frequency_hz': frequency_hz, 'damping_ratio': 0.015,
+            'track_form': 'ballasted', 'eccentricity_m': eccentricity_m}
+
+
+STUDY = {
+    'description': 'runner test',
+    'bridges': [_bridge('b1', 30.0, 3.1831, 25000.0, 1.5), _bridge('b2', 9.7, 12.8, 9754.0, 0.36),
+                _bridge('b3', 20.0, 5.0, 18000.0), 'not a row'],
+    'material': {'storage_modulus_pa': 2.152e6, 'loss_factor': 1.14, 'fractional_order': 0.6,
+                 'shear_thickness_m': 0.025},
+    'temperature': {'temperatures_c': [10.0, 40.0],
+                    'eq3': {'a0_pa': 0.5e6, 'mu': 3.304, 'beta_m3_per_j': 3.0303e-8,
+                            'nu_j_per_m3_k': 1.65e6, 'reference_temperature_c': 20.0}},
+    'dampers': {'n_dampers': [4, 8], 'shear_area_m2': [0.12],
+                'layouts': [{'name': 'best', 'position_m': 2.5, 'inclination_rad': 'best'}]},
+    'analysis': {'trains': ['HSLM-A1', 'HSLM-A4', 'HSLM-A8', 'HSLM-A10'],
+                 'min_speed_kmh': 150.0, 'max_speed_kmh': 420.0, 'step_kmh': 2.0,
+                 'refine_step_kmh': None},
+}
+
+
+@pytest.fixture(autouse=True)
+def no_hang():
+    """A hang fails the test instead of blocking the suite."""
+    def fail(signum, frame):
+        raise TimeoutError(f'study test still running after {TIMEOUT_S} s')
+
+    previous = signal.signal(signal.SIGALRM, fail)
+    signal.alarm(TIMEOUT_S)
+    yield
+    signal.alarm(0)
+    signal.signal(signal.SIGALRM, previous)
+
+
+@pytest.fixture(scope='module')
+def cluster():
+    from dask.distributed import LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None, silence_logs=40) as local:
+        yield local
+
+
+def _keys_in(out):
+    # pyarrow's dataset reader, without our schema: every file complete and readable
+    table = ds.dataset(out, format='parquet', partitioning='hive').to_table(
+        columns=['key', 'bridge_id'])
+    return table.column('key').to_pylist(), table.column('bridge_id').to_pylist()
+
+
+def test_a_worker_killed_mid_study_loses_and_duplicates_no_case(cluster, tmp_path):
+    study = study_from_mapping(STUDY)
+    cases, _ = study_cases(study)
+    assert len(cases) == 15                         # 3 bridges x (bare + 2 designs x 2 T)
+    killed = {}
+
+    def kill_one(done, client):
+        if killed or done < 2:
+            return
+        holding = {w: ts for w, ts in client.processing().items() if ts}
+        if not holding:
+            return                                  # kill one that holds a case: next time
+        worker = sorted(holding)[0]
+        pids = client.run(os.getpid)
+        killed.update(worker=worker, pid=pids[worker], held=len(holding[worker]),
+                      done=done)
+        os.kill(pids[worker], signal.SIGKILL)
+
+    out = tmp_path / 'dataset'
+    result = run_study(study, out, scheduler=cluster.scheduler_address, progress=False,
+                       on_result=kill_one, flush_interval_s=0.0, log=lambda line: None)
+    assert killed and killed['held'] >= 1 and killed['done'] < len(cases)
+    with pytest.raises(ProcessLookupError):
+        os.kill(killed['pid'], 0)                   # the worker process is really gone
+    assert result.complete and result.n_computed == len(cases) and not result.failures
+    assert result.n_rejected == 1
+    keys, bridges = _keys_in(out)
+    assert sorted(keys) == sorted(c.key for c in cases)       # each case exactly once
+    assert sorted(set(bridges)) == ['b1', 'b2', 'b3']
+    # every file is a Parquet file of one bridge's cases
+    for path in out.glob('bridge_id=*/*.parquet'):
+        assert set(pq.read_table(path).column('key').to_pylist()) <= {
+            c.key for c in cases if f'bridge_id={c.bridge.bridge_id}' == path.parent.name}
+    # a row computed on a worker equals the same case computed here
+    table = ds.dataset(out, format='parquet', partitioning='hive').to_table()
+    by_key = {r['key']: r for r in table.to_pylist()}
+    here = run_case(cases[3])
+    assert by_key[cases[3].key]['peak_acceleration_m_per_s2'] == here[
+        'peak_acceleration_m_per_s2']
+    rejected = json.loads((out / '_rejected.json').read_text())
+    assert [r['row'] for r in rejected] == [4] and 'expected a mapping' in rejected[0]['reason']
+
+
+def test_an_interrupted_study_resumes_and_a_repeated_one_is_skipped(cluster, tmp_path):
+    study = study_from_mapping(STUDY)
+    cases, _ = study_cases(study)
+    out = tmp_path / 'dataset'
+
+    def stop(done, client):
+        if done == 5:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_study(study, out, scheduler=cluster.scheduler_address, progress=False,
+                  on_result=stop, log=lambda line: None)
+    keys, _ = _keys_in(out)
+    assert len(keys) == len(set(keys)) == 5         # what finished was written, once
+    # a half-written file a killed run could leave is never read, and is cleared
+    stale = out / 'bridge_id=b1' / '.part-0-dead.parquet.tmp'
+    stale.write_bytes(b'PAR1 half')
+    with pytest.raises(ValueError, match='holds 5 of the 15 cases.*--resume'):
+        run_study(study, out, scheduler=cluster.scheduler_address, progress=False,
+                  log=lambda line: None)
+    resumed = run_study(study, out, scheduler=cluster.scheduler_address, progress=False,
+                        resume=True, log=lambda line: None)
+    assert (resumed.n_already_done, resumed.n_computed) == (5, 10) and resumed.complete
+    assert not stale.exists()
+    keys, _ = _keys_in(out)
+    assert sorted(keys) == sorted(c.key for c in cases)
+    lines = []
+    again = run_study(study, out, scheduler=cluster.scheduler_address, log=lines.append)
+    assert (again.n_already_done, again.n_computed) == (15, 0)
+    assert any('nothing to run' in line for line in lines)
+    # another study's dataset is refused
+    other = study_from_mapping(dict(STUDY, dampers=dict(STUDY['dampers'], n_dampers=[4])))
+    with pytest.raises(ValueError, match='another study'):
+        run_study(other, out, scheduler=cluster.scheduler_address, log=lambda line: None)
+
+    # the summary: smallest passing design from the rows, recomputed here by its definition
+    summary = summarise(out)
+    rows = ds.dataset(out, format='parquet', partitioning='hive').to_table().to_pylist()
+    for bridge in summary.bridges:
+        mine = [r for r in rows if r['bridge_id'] == bridge.bridge_id]
+        bare = [r for r in mine if r['n_dampers'] == 0][0]
+        designs = {}
+        for r in mine:
+            if r['n_dampers']:
+                designs.setdefault(r['design_id'], []).append(r)
+        passing = sorted((rs[0]['n_dampers'] * rs[0]['shear_area_m2'], d)
+                         for d, rs in designs.items() if all(r['verdict'] == 'pass'
+                                                             for r in rs))
+        expected = (NONE_NEEDED if bare['verdict'] == 'pass'
+                    else passing[0][1] if passing else NONE_IN_GRID)
+        assert bridge.smallest_design == expected, bridge.bridge_id
+        assert bridge.complete and bridge.n_found == 5
+        assert bridge.utilisation == pytest.approx(bare['peak_acceleration_m_per_s2'] / 3.5)
+    assert {b.smallest_design for b in summary.bridges} - {NONE_IN_GRID, NONE_NEEDED}
+
+    # the command's report on the same dataset, as a user runs it
+    done = subprocess.run([sys.executable, '-m', 'ved_bridge_sim.cli', 'study', '--report',
+                           '--out', str(out)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    for name in ('summary.csv', 'summary.md', 'pass_fail_map.png', 'worst_bridges.png'):
+        assert (out / 'report' / name).stat().st_size > 0
+    assert (out / 'report' / 'pass_fail_map.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    assert 'rejected row 4' in done.stdout
+
+
+def test_a_partial_dataset_reports_incomplete_bridges_not_verdicts(cluster, tmp_path):
+    study = study_from_mapping(STUDY)
+    out = tmp_path / 'dataset'
+
+    def stop(done, client):
+        if done == 3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_study(study, out, scheduler=cluster.scheduler_address, progress=False,
+                  on_result=stop, log=lambda line: None)
+    summary = summarise(out)
+    assert summary.n_found == 3
+    assert all(b.smallest_design == 'incomplete' for b in summary.bridges if not b.complete)
+    assert sum(b.n_found for b in summary.bridges) == 3
+
+
+def test_the_command_refuses_a_bad_study_file_in_one_line(tmp_path):
+    path = tmp_path / 'study.yaml'
+    path.write_text('bridges: []\nmaterial: {}\ndampers: {}\nanalyses: {}\n')
+    done = subprocess.run([sys.executable, '-m', 'ved_bridge_sim.cli', 'study', str(path),
+                           '--out', str(tmp_path / 'o')], capture_output=True, text=True,
+                          timeout=60)
+    assert done.returncode == 2
+    assert done.stderr.count('\n') == 1 and "unknown key 'analyses'" in done.stderr
+    assert "did you mean 'analysis'" in done.stderr
