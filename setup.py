@@ -14,7 +14,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
         (os.path.join('share', package_name, 'launch'), glob('launch/*.launch.py')),
         (os.path.join('share', package_name, 'config'),
-         glob('config/*.yaml') + glob('config/*.json')),
+         glob('config/*.yaml') + glob('config/*.json') + glob('config/*.csv')),
     ],
     package_data={package_name: ['data/*']},
     install_requires=['setuptools'],

@@ -1,0 +1,115 @@
+#!/usr/bin/env python3
+"""
+Benchmark: cases per second of a 1,000-configuration fleet study on 1 and 2 local Dask workers.
+
+The study is generated here: 50 bridges (spans 8 to 40 m, first frequencies inside the EN
+1991-2 Figure 6.10 range, masses and damping of concrete decks) x 2 damper counts x 5 shear
+areas x 2 temperatures = 1,000 cases (no bare deck), each a first-mode envelope over the ten
+HSLM-A trains at 100..420 km/h in 1 km/h steps, maxima refined to 0.1 km/h (the default of a
+study). It runs through ``run_study`` as ``ved-bridge study`` runs it (Parquet dataset written
+as cases finish), on a LocalCluster started and warmed before the clock starts. Prints the
+rate on 1 and 2 workers, the scaling ratio (target >= 1.7), the time inside the cases and the
+overhead per case, and the estimate for 100,000 configurations on N workers with its
+assumptions.
+
+    nice -n 19 .venv/bin/python bench/bench_study.py [--cases 1000] [--step-kmh 1]
+"""
+
+import argparse
+import math
+import os
+import tempfile
+import time
+
+import pyarrow.dataset as ds
+
+from ved_bridge_sim.study.inventory import study_from_mapping
+from ved_bridge_sim.study.runner import run_study
+
+# Dask's own figure for the scheduler: about 1 ms of overhead per task
+# (docs.dask.org, "Best practices": avoid very many tiny tasks).
+SCHEDULER_S_PER_TASK = 1.0e-3
+
+
+def fleet(n_bridges, step_kmh):
+    """A study of n_bridges generated decks x 20 damper/temperature configurations."""
+    bridges = []
+    for k in range(n_bridges):
+        span = 8.0 + 32.0 * k / max(n_bridges - 1, 1)
+        lower = 80.0 / span if span <= 20.0 else 23.58 * span ** -0.592      # Fig 6.10
+        upper = 94.76 * span ** -0.748
+        frequency = lower + (0.25 + 0.5 * ((k * 7) % 10) / 10.0) * (upper - lower)
+        bridges.append({'bridge_id': f'deck_{k:03d}', 'span_m': round(span, 3),
+                        'mass_per_length_kg_per_m': 8000.0 + 600.0 * span,
+                        'first_frequency_hz': round(frequency, 4),
+                        'damping_ratio': 0.01 + 0.01 * (k % 3) / 2.0,
+                        'track_form': 'ballasted', 'eccentricity_m': 0.3 + 0.04 * span})
+    return study_from_mapping({
+        'description': f'bench: {n_bridges} bridges x 20',
+        'bridges': bridges,
+        'material': {'storage_modulus_pa': 2.152e6, 'loss_factor': 1.14,
+                     'fractional_order': 0.6, 'shear_thickness_m': 0.025},
+        'temperature': {'temperatures_c': [0.0, 40.0],
+                        'eq3': {'a0_pa': 0.5e6, 'mu': 3.304, 'beta_m3_per_j': 3.0303e-8,
+                                'nu_j_per_m3_k': 1.65e6, 'reference_temperature_c': 20.0}},
+        'dampers': {'n_dampers': [4, 8], 'shear_area_m2': [0.04, 0.06, 0.09, 0.12, 0.16],
+                    'layouts': [{'name': 'best', 'position_m': 2.5,
+                                 'inclination_rad': 'best'}]},
+        'analysis': {'step_kmh': step_kmh, 'refine_step_kmh': 0.1, 'include_bare': False},
+    })
+
+
+def measure(study, workers):
+    """(elapsed s, cases, sum of the time inside the cases s) on a warmed LocalCluster."""
+    from dask.distributed import Client, LocalCluster
+
+    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                      dashboard_address=None, silence_logs=40) as cluster, \
+            Client(cluster) as client, tempfile.TemporaryDirectory() as out:
+        client.run(lambda: __import__('ved_bridge_sim.study.cases'))     # imports, not timed
+        start = time.perf_counter()
+        result = run_study(study, out, scheduler=cluster.scheduler_address, progress=False,
+                           log=lambda line: None)
+        elapsed = time.perf_counter() - start
+        table = ds.dataset(out, format='parquet', partitioning='hive').to_table(
+            columns=['key', 'compute_s'])
+        assert result.complete and table.num_rows == len(set(table.column('key').to_pylist()))
+        return elapsed, table.num_rows, sum(table.column('compute_s').to_pylist())
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
+    parser.add_argument('--cases', type=int, default=1000, help='configurations (x 20)')
+    parser.add_argument('--step-kmh', type=float, default=1.0, help='speed step [km/h]')
+    args = parser.parse_args()
+    study = fleet(max(1, args.cases // 20), args.step_kmh)
+    rates = {}
+    print(f'{os.cpu_count()} cores; load average before: '
+          f'{" ".join(f"{v:.2f}" for v in os.getloadavg())} (other processes share the cores)')
+    for workers in (1, 2):
+        elapsed, cases, inside = measure(study, workers)
+        rates[workers] = cases / elapsed
+        overhead = (workers * elapsed - inside) / cases
+        print(f'{workers} worker(s): {cases} cases in {elapsed:.1f} s = {rates[workers]:.2f} '
+              f'cases/s; inside the cases {1e3 * inside / cases:.1f} ms/case, overhead '
+              f'(scheduling, transfer, Parquet) {1e3 * overhead:.1f} ms/case; load average '
+              f'{os.getloadavg()[0]:.2f}')
+    ratio = rates[2] / rates[1]
+    print(f'scaling 1 -> 2 workers: {ratio:.2f}x (target >= 1.7x)')
+    efficiency = ratio / 2.0
+    print('estimate for 100,000 configurations (assumptions below):')
+    for n in (1, 2, 8, 32, 128, 512):
+        rate = min(n * rates[1] * (efficiency if n > 1 else 1.0), 1.0 / SCHEDULER_S_PER_TASK)
+        print(f'  {n:4d} workers: {100_000 / rate / 3600.0:7.2f} h ({rate:.1f} cases/s)')
+    print('assumptions: one worker process per core, one thread each, cores as fast as this '
+          'one; the measured 2-worker efficiency holds at N workers (cases are independent, '
+          'the same size, and far longer than the scheduling); the scheduler caps the rate at '
+          f'about {1 / SCHEDULER_S_PER_TASK:.0f} tasks/s (Dask: ~1 ms per task); the one '
+          'writer keeps up (rows are written every 2 s in one file per bridge); cluster start '
+          'and worker imports not counted.')
+    if not math.isfinite(ratio):
+        raise SystemExit(1)
+
+
+if __name__ == '__main__':
+    main()
