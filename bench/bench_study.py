@@ -64,7 +64,7 @@ def measure(study, workers):
     from dask.distributed import Client, LocalCluster
 
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                      dashboard_address=None, silence_logs=40) as cluster, \
+                      dashboard_address=':0', silence_logs=40) as cluster, \
             Client(cluster) as client, tempfile.TemporaryDirectory() as out:
         client.run(lambda: __import__('ved_bridge_sim.study.cases'))     # imports, not timed
         start = time.perf_counter()

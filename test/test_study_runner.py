@@ -63,7 +63,7 @@ def cluster():
     from dask.distributed import LocalCluster
 
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None, silence_logs=40) as local:
+                      dashboard_address=':0', silence_logs=40) as local:
         yield local
 
 
@@ -134,6 +134,7 @@ def test_an_interrupted_study_resumes_and_a_repeated_one_is_skipped(cluster, tmp
     # a half-written file a killed run could leave is never read, and is cleared
     stale = out / 'bridge_id=b1' / '.part-0-dead.parquet.tmp'
     stale.write_bytes(b'PAR1 half')
+    assert sorted(_keys_in(out)[0]) == sorted(keys)    # pyarrow's reader skips it
     with pytest.raises(ValueError, match='holds 5 of the 15 cases.*--resume'):
         run_study(study, out, scheduler=cluster.scheduler_address, progress=False,
                   log=lambda line: None)
@@ -208,3 +209,38 @@ def test_the_command_refuses_a_bad_study_file_in_one_line(tmp_path):
     assert done.returncode == 2
     assert done.stderr.count('\n') == 1 and "unknown key 'analyses'" in done.stderr
     assert "did you mean 'analysis'" in done.stderr
+
+
+def test_the_command_runs_a_study_on_its_own_local_cluster(tmp_path):
+    (tmp_path / 'decks.csv').write_text(
+        '# two decks and a bad one\n'
+        'bridge_id,span_m,mass_per_length_kg_per_m,first_frequency_hz,damping_ratio,'
+        'track_form,eccentricity_m,max_line_speed_kmh\n'
+        'p1,30.0,25000,3.1831,0.01,ballasted,1.5,250\n'
+        'p2,9.7,9754,12.8,0.02,direct_fastening,0.36,200\n'
+        'p3,9.7,9754,12.8,0.02,ballast,0.36,200\n')
+    (tmp_path / 'study.yaml').write_text(
+        'description: command test\n'
+        'bridges: decks.csv\n'
+        'material: {storage_modulus_pa: 2.152e6, loss_factor: 1.14, fractional_order: 0.6,\n'
+        '           shear_thickness_m: 0.025}\n'
+        'dampers: {n_dampers: [4], shear_area_m2: [0.12],\n'
+        '          layouts: [{name: paper, position_m: 2.4, inclination_rad: 1.05}]}\n'
+        'analysis: {trains: [HSLM-A8], step_kmh: 5.0, refine_step_kmh: null}\n')
+    out = tmp_path / 'out'
+    command = [sys.executable, '-m', 'ved_bridge_sim.cli', 'study', str(tmp_path / 'study.yaml'),
+               '--out', str(out), '--workers', '1']
+    done = subprocess.run(command, capture_output=True, text=True, timeout=180)
+    assert done.returncode == 1, done.stderr                 # a row was rejected
+    assert "rejected row 3 (p3): track_form must be one of ballasted, direct_fastening, " \
+           "got 'ballast'" in done.stderr
+    assert '4 cases computed' in done.stderr
+    assert 'p1: bare' in done.stdout and 'p2: bare' in done.stdout
+    table = ds.dataset(out, format='parquet', partitioning='hive').to_table().to_pylist()
+    assert sorted((r['bridge_id'], r['design_id']) for r in table) == [
+        ('p1', '4x0.12m2@paper'), ('p1', 'none'), ('p2', '4x0.12m2@paper'), ('p2', 'none')]
+    p2 = [r for r in table if r['bridge_id'] == 'p2'][0]
+    assert p2['acceleration_limit_m_per_s2'] == 5.0         # direct fastening
+    assert p2['max_speed_kmh'] == pytest.approx(240.0)      # 1.2 x 200 km/h
+    again = subprocess.run(command, capture_output=True, text=True, timeout=180)
+    assert 'nothing to run' in again.stderr and '0 cases computed' in again.stderr

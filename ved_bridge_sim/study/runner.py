@@ -187,8 +187,9 @@ def run_study(study: Study, out_dir: str | Path, scheduler: Optional[str] = None
         manifest = json.loads(manifest_path.read_text())
         if manifest.get('study_hash') != digest:
             raise ValueError(f'{out} holds the results of another study '
-                             f'({manifest.get("description")!r}, {manifest.get("source")}); '
-                             f'give another --out')
+                             f'({manifest.get("description")!r}, {manifest.get("source")}, '
+                             f'or this study under another package version): give another '
+                             f'--out')
     for stale in out.glob(f'{PARTITION}=*/.part-*.tmp'):
         stale.unlink()            # a file a killed run left half-written: never a result
     done = set(read_dataset(out, ['key']).column('key').to_pylist()) if out.exists() else set()
