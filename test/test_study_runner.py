@@ -163,11 +163,12 @@ def test_an_interrupted_study_resumes_and_a_repeated_one_is_skipped(cluster, tmp
         for r in mine:
             if r['n_dampers']:
                 designs.setdefault(r['design_id'], []).append(r)
-        passing = sorted((rs[0]['n_dampers'] * rs[0]['shear_area_m2'], d)
+        passing = sorted((rs[0]['n_dampers'] * rs[0]['shear_area_m2'], rs[0]['n_dampers'],
+                          max(r['peak_acceleration_m_per_s2'] for r in rs), d)
                          for d, rs in designs.items() if all(r['verdict'] == 'pass'
                                                              for r in rs))
         expected = (NONE_NEEDED if bare['verdict'] == 'pass'
-                    else passing[0][1] if passing else NONE_IN_GRID)
+                    else passing[0][-1] if passing else NONE_IN_GRID)
         assert bridge.smallest_design == expected, bridge.bridge_id
         assert bridge.complete and bridge.n_found == 5
         assert bridge.utilisation == pytest.approx(bare['peak_acceleration_m_per_s2'] / 3.5)

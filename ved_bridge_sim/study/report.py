@@ -4,7 +4,7 @@ Summary of a study dataset: pass/fail map, the worst bridges, the smallest passi
 A design passes a bridge when every case of it (every temperature of the range) passes both
 checks. The smallest passing design of a bridge is ``none needed`` when the bare deck passes,
 else the passing design of the grid with the smallest N_d x A (then fewer dampers, then the
-name), else ``none in the grid``; a bridge whose cases are not all in the dataset is
+lower worst peak over the temperatures, then the name), else ``none in the grid``; a bridge whose cases are not all in the dataset is
 ``incomplete`` (k of n cases), never a verdict. matplotlib is imported only by the plots.
 """
 
@@ -143,8 +143,9 @@ def _bridge(bridge_id: str, expected: int, rows: list[dict[str, Any]],
             passing = [by_design[d] for d in designs
                        if d != 'none' and verdicts.get(d) == 'pass']
             if passing:
-                best = min(passing, key=lambda rs: (rs[0]['n_dampers'] * rs[0]['shear_area_m2'],
-                                                    rs[0]['n_dampers'], rs[0]['design_id']))
+                best = min(passing, key=lambda rs: (
+                    rs[0]['n_dampers'] * rs[0]['shear_area_m2'], rs[0]['n_dampers'],
+                    max(r['peak_acceleration_m_per_s2'] for r in rs), rs[0]['design_id']))
                 top = max(best, key=lambda r: r['peak_acceleration_m_per_s2'])
                 smallest = best[0]['design_id']
                 worst_peak, worst_t = top['peak_acceleration_m_per_s2'], top['temperature_c']
