@@ -4,8 +4,9 @@ Summary of a study dataset: pass/fail map, the worst bridges, the smallest passi
 A design passes a bridge when every case of it (every temperature of the range) passes both
 checks. The smallest passing design of a bridge is ``none needed`` when the bare deck passes,
 else the passing design of the grid with the smallest N_d x A (then fewer dampers, then the
-lower worst peak over the temperatures, then the name), else ``none in the grid``; a bridge whose cases are not all in the dataset is
-``incomplete`` (k of n cases), never a verdict. matplotlib is imported only by the plots.
+lower worst peak over the temperatures, then the name), else ``none in the grid``; a bridge
+whose cases are not all in the dataset is ``incomplete`` (k of n cases), never a verdict.
+matplotlib is imported only by the plots.
 """
 
 from __future__ import annotations
