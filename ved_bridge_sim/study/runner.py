@@ -240,8 +240,10 @@ def run_study(study: Study, out_dir: str | Path, scheduler: Optional[str] = None
         if progress:
             from tqdm import tqdm
 
+            interactive = sys.stderr.isatty()    # in a log file: one update each 10 s
             bar = tqdm(total=len(cases), initial=n_done, unit='case', file=sys.stderr,
-                       smoothing=0.1, dynamic_ncols=True)
+                       smoothing=0.1, dynamic_ncols=True, mininterval=0.1 if interactive
+                       else 10.0)
         for future in as_completed(futures):
             try:
                 row = future.result()
