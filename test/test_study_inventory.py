@@ -154,3 +154,22 @@ def test_a_refused_input_is_an_invalid_row_with_the_reason():
     row = run_case(broken)
     assert row['verdict'] == 'invalid' and 'step_kmh' in row['reason']
     assert np.isnan(row['temperature_c'])
+
+
+def test_a_yaml_table_reads_like_the_csv_one(tmp_path):
+    (tmp_path / 'decks.yaml').write_text(
+        'bridges:\n'
+        '  - {bridge_id: y1, span_m: 30.0, mass_per_length_kg_per_m: 25000.0,\n'
+        '     first_frequency_hz: 3.1831, damping_ratio: 0.01, track_form: ballasted,\n'
+        '     eccentricity_m: 1.5}\n'
+        '  - {bridge_id: y2, span_m: 30.0, mass_per_length_kg_per_m: .nan,\n'
+        '     first_frequency_hz: 3.1831, damping_ratio: 0.01, track_form: ballasted,\n'
+        '     eccentricity_m: 1.5}\n'
+        '  - {bridge_id: y3, span_m: 30.0, mass_per_length_kg_per_m: 25000.0,\n'
+        '     first_frequency_hz: 3.1831, damping_ratio: true, track_form: ballasted,\n'
+        '     eccentricity_m: 1.5}\n')
+    rows, rejected = read_bridges('decks.yaml', 'study', tmp_path)
+    assert [r.bridge_id for r in rows] == ['y1']
+    assert rows[0].bridge().natural_frequency_hz(1) == pytest.approx(3.1831, rel=1e-12)
+    assert [(r.row, r.bridge_id) for r in rejected] == [(2, 'y2'), (3, 'y3')]
+    assert 'nan' in rejected[0].reason and 'damping_ratio' in rejected[1].reason
