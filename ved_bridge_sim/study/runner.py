@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import hashlib
+import importlib.util
 import json
 import os
 from pathlib import Path
@@ -227,7 +228,10 @@ def run_study(study: Study, out_dir: str | Path, scheduler: Optional[str] = None
     else:
         client = Client(scheduler)
     link = _dashboard(client)
-    if link:
+    if link and cluster is not None and importlib.util.find_spec('bokeh') is None:
+        log('no Dask dashboard: the local cluster needs bokeh for it (not installed)')
+        link = None
+    elif link:
         log(f'Dask dashboard: {link}')
     bridge_of = {c.key: c.bridge.bridge_id for c in pending}
     writer = ResultWriter(out, done, flush_interval_s)
