@@ -83,24 +83,34 @@ def main():
     parser.add_argument('--step-kmh', type=float, default=1.0, help='speed step [km/h]')
     args = parser.parse_args()
     study = fleet(max(1, args.cases // 20), args.step_kmh)
-    rates = {}
+    rates, per_case = {}, {}
     print(f'{os.cpu_count()} cores; load average before: '
           f'{" ".join(f"{v:.2f}" for v in os.getloadavg())} (other processes share the cores)')
     for workers in (1, 2):
         elapsed, cases, inside = measure(study, workers)
         rates[workers] = cases / elapsed
         overhead = (workers * elapsed - inside) / cases
+        per_case[workers] = (inside / cases, overhead)
         print(f'{workers} worker(s): {cases} cases in {elapsed:.1f} s = {rates[workers]:.2f} '
               f'cases/s; inside the cases {1e3 * inside / cases:.1f} ms/case, overhead '
               f'(scheduling, transfer, Parquet) {1e3 * overhead:.1f} ms/case; load average '
               f'{os.getloadavg()[0]:.2f}')
     ratio = rates[2] / rates[1]
     print(f'scaling 1 -> 2 workers: {ratio:.2f}x (target >= 1.7x)')
-    efficiency = ratio / 2.0
-    print('estimate for 100,000 configurations (assumptions below):')
+    measured = ratio / 2.0
+    # on cores of their own the workers lose only the overhead: inside / (inside + overhead)
+    bound = per_case[1][0] / (per_case[1][0] + per_case[2][1])
+    print(f'parallel efficiency: measured {measured:.2f}; from the overhead alone (free cores) '
+          f'{bound:.2f}')
+    print('estimate for 100,000 configurations (assumptions below), with the measured / the '
+          'overhead-only efficiency:')
     for n in (1, 2, 8, 32, 128, 512):
-        rate = min(n * rates[1] * (efficiency if n > 1 else 1.0), 1.0 / SCHEDULER_S_PER_TASK)
-        print(f'  {n:4d} workers: {100_000 / rate / 3600.0:7.2f} h ({rate:.1f} cases/s)')
+        text = []
+        for efficiency in (measured, bound):
+            rate = min(n * rates[1] * (efficiency if n > 1 else 1.0),
+                       1.0 / SCHEDULER_S_PER_TASK)
+            text.append(f'{100_000 / rate / 3600.0:7.2f} h ({rate:7.1f} cases/s)')
+        print(f'  {n:4d} workers: {text[0]}  /  {text[1]}')
     print('assumptions: one worker process per core, one thread each, cores as fast as this '
           'one; the measured 2-worker efficiency holds at N workers (cases are independent, '
           'the same size, and far longer than the scheduling); the scheduler caps the rate at '
