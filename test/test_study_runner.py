@@ -14,6 +14,7 @@ import pyarrow.dataset as ds
 import pyarrow.parquet as pq
 import pytest
 
+from ved_bridge_sim import __version__
 from ved_bridge_sim.study.cases import run_case, study_cases
 from ved_bridge_sim.study.inventory import study_from_mapping
 from ved_bridge_sim.study.report import NONE_IN_GRID, NONE_NEEDED, summarise
@@ -245,3 +246,27 @@ def test_the_command_runs_a_study_on_its_own_local_cluster(tmp_path):
     assert p2['max_speed_kmh'] == pytest.approx(240.0)      # 1.2 x 200 km/h
     again = subprocess.run(command, capture_output=True, text=True, timeout=180)
     assert 'nothing to run' in again.stderr and '0 cases computed' in again.stderr
+
+
+def _set_case_version(version):
+    from ved_bridge_sim.study import cases
+
+    previous = cases.__version__
+    cases.__version__ = version
+    return previous
+
+
+def test_workers_of_another_package_version_write_nothing(cluster, tmp_path):
+    from dask.distributed import Client
+
+    study = study_from_mapping(dict(STUDY, bridges=STUDY['bridges'][:1]))
+    with Client(cluster.scheduler_address) as client:
+        client.run(_set_case_version, '0.0.0-other')
+        try:
+            result = run_study(study, tmp_path / 'dataset', scheduler=cluster.scheduler_address,
+                               progress=False, log=lambda line: None)
+        finally:
+            client.run(_set_case_version, __version__)
+    assert result.n_computed == 0 and len(result.failures) == 5 and not result.complete
+    assert all('package version 0.0.0-other' in line for line in result.failures)
+    assert not list((tmp_path / 'dataset').glob('bridge_id=*/*.parquet'))

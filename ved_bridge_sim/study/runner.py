@@ -33,10 +33,12 @@ import pyarrow as pa
 import pyarrow.dataset as ds
 import pyarrow.parquet as pq
 
+from .. import __version__
 from .cases import CaseSpec, RESULT_FIELDS, run_case, study_cases
 from .inventory import MAX_CASES, RejectedRow, Study
 
 MANIFEST = '_study.json'
+_TASK_PREFIX = 'ved-case-'
 REJECTED = '_rejected.json'
 PARTITION = 'bridge_id'
 _KINDS = {'str': pa.string(), 'float': pa.float64(), 'int': pa.int64(), 'bool': pa.bool_(),
@@ -239,7 +241,7 @@ def run_study(study: Study, out_dir: str | Path, scheduler: Optional[str] = None
     computed = 0
     bar = None
     try:
-        futures = client.map(run_case, pending, key=[f'ved-case-{c.key}' for c in pending],
+        futures = client.map(run_case, pending, key=[f'{_TASK_PREFIX}{c.key}' for c in pending],
                              pure=False)
         if progress:
             from tqdm import tqdm
@@ -255,6 +257,12 @@ def run_study(study: Study, out_dir: str | Path, scheduler: Optional[str] = None
                 failures.append(f'{future.key}: {type(error).__name__}: {error}')
                 row = None
             future.release()
+            expected = str(future.key)[len(_TASK_PREFIX):]
+            if row is not None and row['key'] != expected:
+                failures.append(f'{future.key}: the worker computed key {row["key"]} with '
+                                f'package version {row["package_version"]}, this client '
+                                f'{__version__}: install the same version on the workers')
+                row = None
             if row is not None and writer.add(bridge_of[row['key']], row):
                 computed += 1
             if bar is not None:
