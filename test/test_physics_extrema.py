@@ -3,11 +3,18 @@
 import numpy as np
 import pytest
 
-from ved_bridge_sim.physics import extrema, scenario, solver
+from ved_bridge_sim.physics import extrema, kernels, scenario, solver
 from ved_bridge_sim.physics.bridge import bridge_preset
 from ved_bridge_sim.physics.modal import build_modal_system
 from ved_bridge_sim.physics.trains import hslm_a, hslm_a_trains
 from ved_bridge_sim.physics.units import KMH_PER_M_PER_S
+
+
+@pytest.fixture(autouse=True)
+def numpy_reference(monkeypatch):
+    """These tests are about the numpy reference (lobes, sampling); test_physics_kernels*.py
+    hold the compiled path to it."""
+    monkeypatch.setattr(kernels, 'DEFAULT_BACKEND', 'numpy')
 
 
 def continuous_cases(rng, mu, n_cases, n_segments, max_duration_s):

@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from ved_bridge_sim.physics import extrema, solver
+from ved_bridge_sim.physics import extrema, kernels, solver
 from ved_bridge_sim.physics.bridge import Bridge
 from ved_bridge_sim.physics.modal import build_modal_system, ModalSystem
 from ved_bridge_sim.physics.trains import Train
@@ -22,6 +22,13 @@ DAMPING_RATIOS = (0.005, 0.20)
 FREQUENCIES_HZ = (1.5, 30.0)
 SPANS_M = (5.0, 50.0)
 SPEEDS_KMH = (60.0, 420.0)
+
+
+@pytest.fixture(autouse=True)
+def numpy_reference(monkeypatch):
+    """These tests are about the numpy reference (lobes, sampling); test_physics_kernels*.py
+    hold the compiled path to it."""
+    monkeypatch.setattr(kernels, 'DEFAULT_BACKEND', 'numpy')
 
 
 def random_deck(rng: np.random.Generator) -> ModalSystem:

@@ -63,7 +63,7 @@ LOBE_MIN_CASES = 80            # below this many cases sampling costs less (benc
 
 
 def segment_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDArray,
-                    ) -> tuple[NDArray, NDArray]:
+                    backend: Optional[str] = None) -> tuple[NDArray, NDArray]:
     """
     Exact max |y| over consecutive segments, y(t) = Re sum_j coef[j, k, e] exp(mu_j (t - t_e)).
 
@@ -84,9 +84,27 @@ def segment_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDAr
     time : ndarray (K,)
         Where it is reached [s].
 
+    Other parameters
+    ----------------
+    backend : {'numba', 'numpy'}, optional
+        'numba': the compiled sampling method of :mod:`.kernels`, parallel over cases (a case
+        it leaves an interval open in goes to the numpy path); 'numpy': the reference below.
+        Default :data:`.kernels.DEFAULT_BACKEND`.
+
     """
     if np.any(mu.real > 0.0):
         raise ValueError('segment_extrema needs a stable system (Re mu <= 0)')
+    from . import kernels            # kernels reads this module's constants: imported late
+    if kernels.resolve_backend(backend) == 'numba':
+        peak, time, left_open = kernels.segment_extrema_kernel(
+            np.ascontiguousarray(coef, dtype=complex), np.ascontiguousarray(mu, dtype=complex),
+            np.ascontiguousarray(starts, dtype=float),
+            np.ascontiguousarray(durations, dtype=float))
+        again = np.flatnonzero(left_open)
+        if again.size:
+            peak[again], time[again] = segment_extrema(
+                coef[:, again], mu[:, again], starts[again], durations[again], 'numpy')
+        return peak, time
     if (coef.shape[0] == 2 and coef.shape[1] >= LOBE_MIN_CASES
             and np.all(np.abs(mu.imag).max(axis=0) > 0.0)):
         return _lobe_extrema(coef, mu, starts, durations)

@@ -35,6 +35,7 @@ from scipy.optimize import nnls
 from .bridge import Bridge
 from .dampers import participation_matrix, VedRetrofit
 from .modal import build_modal_system, Eigen, Linearisation, ModalModel, state_space_eigen
+from .kernels import resolve_backend
 from .solver import batch_peaks, Peaks, time_history, TimeHistory
 from .trains import Train
 from .units import KMH_PER_M_PER_S
@@ -350,16 +351,20 @@ def fractional_system(scenario, kernel: Optional[KernelApproximation] = None) ->
 
 
 def fractional_batch_peaks(system: FractionalModalSystem, trains: Sequence[Train],
-                           speeds_m_per_s: ArrayLike, chunk: int = SPEED_CHUNK) -> Peaks:
+                           speeds_m_per_s: ArrayLike, chunk: int = SPEED_CHUNK,
+                           backend: Optional[str] = None) -> Peaks:
     """
     Mid-span extremes for every train x speed of the fractional model (arrays (T, S)).
 
     The core's exact solver on the augmented system, ``chunk`` speeds at a time to bound the
-    memory of the (trains, speeds, events, exponents) state arrays.
+    memory of the (trains, speeds, events, exponents) state arrays; ``backend`` as
+    :func:`.solver.batch_peaks` (the compiled path keeps no such arrays: one chunk).
 
     """
     speeds = np.atleast_1d(np.asarray(speeds_m_per_s, dtype=float))
-    parts = [batch_peaks(system, trains, speeds[i:i + chunk])
+    if resolve_backend(backend) == 'numba':
+        return batch_peaks(system, trains, speeds, 'numba')
+    parts = [batch_peaks(system, trains, speeds[i:i + chunk], 'numpy')
              for i in range(0, speeds.size, chunk)]
     if len(parts) == 1:
         return parts[0]

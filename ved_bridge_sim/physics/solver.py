@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .extrema import segment_extrema
+from .kernels import batch_kernel, resolve_backend
 from .modal import ModalSystem
 from .trains import Train
 
@@ -266,15 +267,19 @@ def _value_at(times: NDArray, states: NDArray, mu: NDArray, t: NDArray,
 
 
 def batch_peaks(system: ModalSystem, trains: Sequence[Train],
-                speeds_m_per_s: ArrayLike) -> Peaks:
+                speeds_m_per_s: ArrayLike, backend: Optional[str] = None) -> Peaks:
     """
     Exact mid-span extremes for every train x speed (arrays of shape (T, S)).
 
     The free vibration after the last axle leaves is followed for
-    :func:`free_vibration_duration_s`.
+    :func:`free_vibration_duration_s`. ``backend`` 'numba' runs the event recursion and the
+    certified peak search compiled, case by case in parallel (:mod:`.kernels`); 'numpy' the
+    array reference below; default :data:`.kernels.DEFAULT_BACKEND`.
 
     """
     speeds = np.atleast_1d(np.asarray(speeds_m_per_s, dtype=float))
+    if resolve_backend(backend) == 'numba':
+        return _compiled_batch_peaks(system, trains, speeds)
     n_events = 2 * max(t.n_axles for t in trains)
     per_speed = len(trains) * n_events * (system.eigen()[0].size + 2 * system.n_modes)
     chunk = max(1, min(BATCH_STATE_ELEMENTS // per_speed,
@@ -282,7 +287,7 @@ def batch_peaks(system: ModalSystem, trains: Sequence[Train],
     if speeds.size > chunk:
         # speeds in near-equal chunks: bounded memory of the (J, T, S, E) states, and arrays
         # that stay in cache
-        parts = [batch_peaks(system, trains, part)
+        parts = [batch_peaks(system, trains, part, 'numpy')
                  for part in np.array_split(speeds, -(-speeds.size // chunk))]
         return Peaks(*(np.concatenate([getattr(p, name) for p in parts], axis=1)
                        for name in Peaks.__annotations__))
@@ -300,7 +305,7 @@ def batch_peaks(system: ModalSystem, trains: Sequence[Train],
     results = {}
     for name, order in (('acceleration', 2), ('displacement', 0)):
         coef = flat_states * (mu**order)[:, :, None] if order else flat_states
-        results[name] = segment_extrema(coef, mu, flat_times, flat_dur)
+        results[name] = segment_extrema(coef, mu, flat_times, flat_dur, 'numpy')
     acc, t_acc = results['acceleration']
     disp, t_disp = results['displacement']
     disp_at_acc = _value_at(flat_times, flat_states, mu, t_acc, 0)
@@ -310,9 +315,40 @@ def batch_peaks(system: ModalSystem, trains: Sequence[Train],
                  disp.reshape(shape), t_disp.reshape(shape), acc_at_disp.reshape(shape))
 
 
-def passage_peaks(system: ModalSystem, train: Train, speed_m_per_s: float) -> PassagePeaks:
-    """Exact mid-span extremes of one passage."""
-    return batch_peaks(system, [train], [speed_m_per_s]).case((0, 0))
+def _compiled_batch_peaks(system: ModalSystem, trains: Sequence[Train],
+                          speeds: NDArray) -> Peaks:
+    """
+    :func:`batch_peaks` through :func:`.kernels.batch_kernel`: the same unit responses,
+    events and decay factors per distinct gap, the recursion and the search compiled.
+    A case whose proof left an interval open is recomputed by the numpy path.
+    """
+    unit = conjugate_half(unit_response(system, speeds))
+    sequences = [event_sequence(t, system.bridge.span_m) for t in trains]
+    positions, entry_w, exit_w = _stack_events(sequences)
+    gaps = np.diff(positions, axis=1, prepend=positions[:, :1])            # (T, E) [m]
+    distinct, which = np.unique(gaps, return_inverse=True)
+    per_metre = unit.exponents / speeds[:, None]                            # (S, J) [1/m]
+    decay = np.exp(distinct[None, :, None] * per_metre[:, None, :])        # (S, G, J)
+    residues = np.ascontiguousarray(np.stack([unit.entry, unit.exit], axis=1))   # (S, 2, J)
+    kind = (exit_w > 0.0).astype(np.int64)
+    out = batch_kernel(positions, entry_w + exit_w, kind,
+                       which.reshape(gaps.shape).astype(np.int64), decay, residues,
+                       np.ascontiguousarray(unit.exponents), speeds,
+                       free_vibration_duration_s(system))
+    shape = (len(trains), speeds.size)
+    fields = [out[:, i].reshape(shape).copy() for i in range(6)]
+    for flat in np.flatnonzero(out[:, 6]):
+        i, s = divmod(int(flat), speeds.size)
+        again = batch_peaks(system, [trains[i]], speeds[s:s + 1], 'numpy')
+        for field, name in zip(fields, Peaks.__annotations__):
+            field[i, s] = getattr(again, name)[0, 0]
+    return Peaks(*fields)
+
+
+def passage_peaks(system: ModalSystem, train: Train, speed_m_per_s: float,
+                  backend: Optional[str] = None) -> PassagePeaks:
+    """Exact mid-span extremes of one passage (``backend`` as :func:`batch_peaks`)."""
+    return batch_peaks(system, [train], [speed_m_per_s], backend).case((0, 0))
 
 
 @dataclass(frozen=True, eq=False)

@@ -1,0 +1,181 @@
+"""
+The compiled path (physics/kernels.py) held to the numpy reference and to closed forms.
+
+Random decks and irregular trains (the generators of test_physics_extrema_random.py), the
+paper's bridges with several modes and the fractional (augmented) system, and random
+multi-exponential responses: the compiled peaks equal the numpy reference's to 1e-12
+relative, the reported instants are where the independent closed form takes those values,
+and the results do not depend on the thread count. A fresh process loads the compiled code
+from numba's cache instead of compiling it.
+"""
+
+import json
+import os
+import subprocess
+import sys
+
+import numba
+import numpy as np
+import pytest
+
+from ved_bridge_sim.physics import extrema, fractional, kernels, scenario, solver
+from ved_bridge_sim.physics.trains import hslm_a, hslm_a_trains
+from ved_bridge_sim.physics.units import KMH_PER_M_PER_S
+
+from test_physics_extrema_random import (closed_form, random_deck, random_speeds_m_per_s,
+                                         random_train)
+
+PEAKS = ('peak_acceleration_m_per_s2', 'peak_displacement_m')
+
+
+def assert_same_peaks(compiled, reference, label):
+    for name in PEAKS:
+        np.testing.assert_allclose(getattr(compiled, name), getattr(reference, name),
+                                   rtol=1e-12, atol=0.0, err_msg=f'{name}, {label}')
+
+
+@pytest.mark.parametrize('seed', [11, 12])
+def test_compiled_batch_equals_numpy_on_random_decks_and_trains(seed):
+    rng = np.random.default_rng(seed)
+    checked = 0
+    for deck in range(12):
+        system = random_deck(rng)
+        trains = [random_train(rng), random_train(rng)]
+        speeds = random_speeds_m_per_s(rng, 90)          # >= LOBE_MIN_CASES: numpy uses lobes
+        compiled = solver.batch_peaks(system, trains, speeds, backend='numba')
+        reference = solver.batch_peaks(system, trains, speeds, backend='numpy')
+        assert_same_peaks(compiled, reference, f'deck {deck}')
+        # the instants and companions: the independent closed form takes those values there
+        for i, train in enumerate(trains):
+            for j in range(deck % 9, speeds.size, 9):
+                checked += 1
+                t_disp = compiled.time_of_peak_displacement_s[i, j]
+                t_acc = compiled.time_of_peak_acceleration_s[i, j]
+                w, a = closed_form(system, train, speeds[j], np.array([t_disp, t_acc]))
+                assert abs(w[0]) == pytest.approx(compiled.peak_displacement_m[i, j], rel=1e-9)
+                assert abs(a[1]) == pytest.approx(compiled.peak_acceleration_m_per_s2[i, j],
+                                                  rel=1e-9)
+                size_w = compiled.peak_displacement_m[i, j]
+                size_a = compiled.peak_acceleration_m_per_s2[i, j]
+                assert compiled.displacement_at_peak_acceleration_m[i, j] == pytest.approx(
+                    w[1], rel=1e-8, abs=1e-9 * size_w)
+                assert compiled.acceleration_at_peak_displacement_m_per_s2[i, j] == (
+                    pytest.approx(a[0], rel=1e-8, abs=1e-9 * size_a))
+    assert checked >= 200
+
+
+@pytest.mark.parametrize('name', ['paper_bridge_1', 'paper_bridge_2'])
+def test_compiled_multi_mode_and_dampers_equal_numpy(name):
+    trains = hslm_a_trains()[::3]
+    speeds = np.linspace(150.0, 420.0, 40) / KMH_PER_M_PER_S
+    for with_dampers, n_modes in ((False, 1), (True, 1), (True, 3)):
+        system = scenario.paper_scenario(name, with_dampers, n_modes=n_modes).modal_system()
+        assert_same_peaks(solver.batch_peaks(system, trains, speeds, backend='numba'),
+                          solver.batch_peaks(system, trains, speeds, backend='numpy'),
+                          f'{name}, dampers {with_dampers}, {n_modes} modes')
+
+
+def test_compiled_fractional_envelope_equals_numpy():
+    base = scenario.paper_scenario('paper_bridge_1', True)
+    system = fractional.fractional_system(base)
+    trains = [hslm_a('A1'), hslm_a('A8')]
+    speeds = np.linspace(200.0, 400.0, 25) / KMH_PER_M_PER_S
+    assert_same_peaks(fractional.fractional_batch_peaks(system, trains, speeds, backend='numba'),
+                      fractional.fractional_batch_peaks(system, trains, speeds, backend='numpy'),
+                      'fractional')
+
+
+def random_responses(rng, n_j, n_cases, n_segments):
+    """Continuous multi-exponential responses: each boundary adds a jump with Re sum = 0."""
+    mu = (-rng.uniform(0.0, 3.0, (n_j, 1)) + 1j * rng.uniform(0.0, 60.0, (n_j, 1))) * np.ones(
+        (1, n_cases))
+    mu[0] = -rng.uniform(0.5, 50.0, n_cases)              # a real (diffusive) exponent
+    durations = rng.uniform(0.0, 0.4, (n_cases, n_segments))
+    starts = np.concatenate([np.zeros((n_cases, 1)), np.cumsum(durations, axis=1)[:, :-1]],
+                            axis=1)
+    coef = np.empty((n_j, n_cases, n_segments), complex)
+    current = np.zeros((n_j, n_cases), complex)
+    for e in range(n_segments):
+        jump = rng.normal(size=(n_j, n_cases)) + 1j * rng.normal(size=(n_j, n_cases))
+        jump[0] -= jump.real.sum(axis=0)
+        current = current + jump
+        coef[:, :, e] = current
+        current = current * np.exp(mu * durations[:, e])
+    return coef, mu, starts, durations
+
+
+@pytest.mark.parametrize('n_j', [1, 2, 3, 5, 8])
+def test_compiled_segment_extrema_equals_numpy_on_random_responses(n_j):
+    rng = np.random.default_rng(100 + n_j)
+    coef, mu, starts, durations = random_responses(rng, n_j, 200, 12)
+    peak, time = extrema.segment_extrema(coef, mu, starts, durations, backend='numba')
+    reference, _ = extrema.segment_extrema(coef, mu, starts, durations, backend='numpy')
+    np.testing.assert_allclose(peak, reference, rtol=1e-12, atol=0.0)
+    # the peak is a value the response takes at the reported instant
+    value = solver._value_at(starts, coef, mu, time, 0)
+    np.testing.assert_allclose(np.abs(value), peak, rtol=1e-12)
+
+
+def test_result_does_not_depend_on_the_thread_count():
+    system = scenario.paper_scenario('paper_bridge_2', True, n_modes=3).modal_system()
+    trains = hslm_a_trains()
+    speeds = np.linspace(150.0, 420.0, 50) / KMH_PER_M_PER_S
+    threads = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        one = solver.batch_peaks(system, trains, speeds, backend='numba')
+        numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
+        two = solver.batch_peaks(system, trains, speeds, backend='numba')
+    finally:
+        numba.set_num_threads(threads)
+    for name in solver.Peaks.__annotations__:
+        np.testing.assert_array_equal(getattr(one, name), getattr(two, name), err_msg=name)
+
+
+def test_an_open_interval_sends_its_case_to_the_numpy_reference(monkeypatch):
+    system = scenario.paper_scenario('paper_bridge_1', True).modal_system()
+    trains = hslm_a_trains()[:2]
+    speeds = np.array([200.0, 300.0]) / KMH_PER_M_PER_S
+    compiled = kernels.batch_kernel
+
+    def left_open(*args):
+        out = compiled(*args)
+        out[1, :6] = -1.0                 # a case the proof could not close: nothing kept
+        out[1, 6] = 1
+        return out
+
+    monkeypatch.setattr(solver, 'batch_kernel', left_open)
+    peaks = solver.batch_peaks(system, trains, speeds, backend='numba')
+    reference = solver.batch_peaks(system, trains, speeds, backend='numpy')
+    for name in solver.Peaks.__annotations__:
+        np.testing.assert_allclose(getattr(peaks, name), getattr(reference, name), rtol=1e-9,
+                                   atol=1e-12, err_msg=name)
+
+
+def test_unknown_backend_is_refused():
+    system = scenario.paper_scenario('paper_bridge_1', False).modal_system()
+    with pytest.raises(ValueError, match="backend must be one of .*'fortran'"):
+        solver.batch_peaks(system, hslm_a_trains()[:1], [80.0], backend='fortran')
+
+
+CACHE_PROBE = '''
+import json
+from ved_bridge_sim.physics import kernels, scenario, solver
+from ved_bridge_sim.physics.trains import hslm_a
+system = scenario.paper_scenario('paper_bridge_1', True).modal_system()
+peaks = solver.batch_peaks(system, [hslm_a('A1')], [80.0, 90.0])
+stats = kernels.batch_kernel.stats
+print(json.dumps({'hits': sum(stats.cache_hits.values()),
+                  'misses': sum(stats.cache_misses.values()),
+                  'peak': float(peaks.peak_acceleration_m_per_s2[0, 0])}))
+'''
+
+
+def test_a_fresh_process_loads_the_compiled_kernels_from_the_cache():
+    runs = []
+    for _ in range(2):               # the first may compile (a fresh checkout), not the second
+        done = subprocess.run([sys.executable, '-c', CACHE_PROBE], capture_output=True,
+                              text=True, env=dict(os.environ), timeout=600, check=True)
+        runs.append(json.loads(done.stdout.strip().splitlines()[-1]))
+    assert runs[1]['misses'] == 0 and runs[1]['hits'] >= 1, runs
+    assert runs[1]['peak'] == runs[0]['peak']

@@ -1,0 +1,501 @@
+"""
+Compiled (numba) kernels of the exact solver: event states and the certified peak search.
+
+The algorithm is the one of :mod:`.extrema` and :mod:`.solver`, written case by case instead
+of array by array, so that a batch runs in parallel over its cases (``prange``) with no
+temporaries; each case is computed alone, in the same order whatever the thread count, so the
+result does not depend on it. What is compiled:
+
+* the event recursion S <- S exp(mu dt) + P r of :func:`.solver.event_states`, with the decay
+  factors of each train's distinct gaps computed once per speed;
+* the **sampling method** of :mod:`.extrema` with its proof, for any number of exponentials
+  (one mode, several modes, the fractional model's augmented system): the exact end values
+  lift the lower bound; a segment is searched only where its rigorous bound (the least of
+  sum |c_j|, the linear-interpolation bound max |y(ends)| + M2 d^2 / 8 and the envelope
+  bound of :func:`.extrema._envelope_bound`, each with the rounding margin) beats the best
+  value, the FIRST_PASS_SEGMENTS most promising segments of the case first; a searched
+  segment is sampled at SAMPLES_PER_PERIOD points per period of the fastest exponential
+  (pieces of PIECE_SAMPLES samples), its sampled maxima refined by Newton on y' = 0, and then
+  every pair of samples whose bound still beats the best value is proven by the Taylor zones
+  with the Lagrange remainder (:func:`.extrema._zone`, :func:`.extrema._radius`, compiled
+  here line for line) from its ends and from where Newton stops, split up to PROOF_ROUNDS
+  times. An interval still open after that is counted, never dropped: the callers recompute
+  such a case with the numpy reference (none so far in the tests and benches).
+
+The lobe method of :mod:`.extrema` (first-mode batches) is not compiled: the compiled
+sampling method is faster than it here. Both are proofs to RELATIVE_TOLERANCE; the tests hold
+this path to the numpy reference on random decks, trains and multi-exponential responses.
+
+Compiled code is cached next to this module (``cache=True``, numba's ``__pycache__``): a fresh
+process loads it instead of compiling. Where that directory is not writable numba uses its
+user cache directory; where no cache can be written at all the kernels are compiled in each
+process (slower to start, same results).
+"""
+
+from __future__ import annotations
+
+import cmath
+import math
+
+import numba
+import numpy as np
+
+from .extrema import (FIRST_PASS_SEGMENTS, NEWTON_ITERATIONS, PIECE_SAMPLES, PROOF_GROWTH,
+                      PROOF_ROUNDS, RELATIVE_TOLERANCE, ROUNDING_MARGIN, SAMPLES_PER_PERIOD)
+
+BACKENDS = ('numba', 'numpy')
+# the backend used when a caller gives none; tests and benches switch it to compare
+DEFAULT_BACKEND = 'numba'
+
+
+def resolve_backend(backend: str | None) -> str:
+    """The backend to use: ``backend``, or DEFAULT_BACKEND when None."""
+    chosen = DEFAULT_BACKEND if backend is None else backend
+    if chosen not in BACKENDS:
+        raise ValueError(f'backend must be one of {BACKENDS}, got {chosen!r}')
+    return chosen
+
+
+def _jit(**options):
+    """numba.njit with a disk cache when one can be written, else without (same code)."""
+    def decorate(function):
+        try:
+            return numba.njit(cache=True, error_model='numpy', **options)(function)
+        except RuntimeError:              # numba: 'cannot cache function ...: no locator'
+            return numba.njit(cache=False, error_model='numpy', **options)(function)
+    return decorate
+
+
+@_jit()
+def _nmin(a, b):
+    """np.minimum of two floats (NaN propagates)."""
+    if a != a or b != b:
+        return math.nan
+    return a if a < b else b
+
+
+@_jit()
+def _nmax(a, b):
+    """np.maximum of two floats (NaN propagates)."""
+    if a != a or b != b:
+        return math.nan
+    return a if a > b else b
+
+
+@_jit()
+def _finite_or(value, nan, posinf, neginf):
+    """np.nan_to_num of one float."""
+    if value != value:
+        return nan
+    if value == math.inf:
+        return posinf
+    if value == -math.inf:
+        return neginf
+    return value
+
+
+@_jit()
+def _limit(best, margin):
+    """:func:`.extrema._limit`: what a bound must exceed to be pursued."""
+    return max(best * (1.0 + RELATIVE_TOLERANCE), best + 2.0 * margin)
+
+
+@_jit()
+def _radius(slope, curvature, third, slack):
+    """:func:`.extrema._radius` for one point (see its proof)."""
+    a, b, c = third / 6.0, curvature / 2.0, slope
+    slack = max(slack, 0.0)
+    disc = b * b - 4.0 * a * c
+    root = math.sqrt(max(disc, 0.0))
+    if b < 0.0:
+        s2 = (root - b) / (2.0 * a)
+    else:
+        s2 = -2.0 * c / (b + root)
+    s1 = 2.0 * c / (root - b)
+    linear = _nmin(slack / c, -b / a if b < 0.0 else 0.0)
+    two_roots = disc >= 0.0 and b < 0.0 and c * s1 <= slack
+    rising = _nmax(s2, linear) if two_roots else linear
+    terms = _nmin(_nmin(slack / (3.0 * abs(c)), np.sqrt(slack / (3.0 * max(b, 0.0)))),
+                  np.cbrt(slack / (3.0 * a)))
+    radius = s2 if c <= 0.0 else rising
+    radius = _finite_or(radius, 0.0, math.inf, 0.0)
+    terms = _finite_or(terms, 0.0, math.inf, 0.0)
+    return max(max(radius, terms), 0.0)
+
+
+@_jit()
+def _zone(y, slope, curvature, third, limit, margin, direction, reach):
+    """:func:`.extrema._zone` for one point (see its proof)."""
+    sign = 1.0 if y >= 0.0 else -1.0
+    value = abs(y)
+    room = value + limit - margin
+    radius = _nmin(_radius(direction * sign * slope, sign * curvature, third,
+                           limit - margin - value), reach)
+    swing = radius * (abs(slope) + radius * (abs(curvature) / 2.0 + radius * third / 6.0))
+    other = _nmin(_nmin(room / (3.0 * abs(slope)), np.sqrt(2.0 * room / (3.0 * abs(curvature)))),
+                  np.cbrt(2.0 * room / third))
+    other = _finite_or(other, 0.0, math.inf, -math.inf)
+    zone = radius if swing <= room else _nmin(radius, other)
+    return _nmax(zone, 0.0)
+
+
+@_jit()
+def _derivatives(c, mu, e, s):
+    """y, y', y'' at tau = s in segment e: y = Re sum_j c[j, e] exp(mu_j tau)."""
+    y = 0.0
+    d1 = 0.0
+    d2 = 0.0
+    for j in range(mu.size):
+        w = c[j, e] * cmath.exp(mu[j] * s)
+        wm = w * mu[j]
+        y += w.real
+        d1 += wm.real
+        d2 += (wm * mu[j]).real
+    return y, d1, d2
+
+
+@_jit()
+def _value(c, mu, e, s):
+    """y at tau = s in segment e."""
+    y = 0.0
+    for j in range(mu.size):
+        y += (c[j, e] * cmath.exp(mu[j] * s)).real
+    return y
+
+
+@_jit()
+def _prove(c, mu, e, origin, lo0, hi0, second, third, margin, best, stack):
+    """
+    :func:`.extrema._prove_intervals` for one interval [lo0, hi0] of segment e (tau from the
+    segment's start), depth first: zones of the Taylor bound from both ends are cut off, the
+    interpolation bound drops what cannot beat best, the rest is split where Newton from its
+    middle stops and the zones from there are cut off too. best = (value, time) is lifted by
+    every exact value met. Returns the number of pieces left open after PROOF_ROUNDS splits
+    (or PROOF_GROWTH * PROOF_ROUNDS pieces looked at).
+    """
+    top = 0
+    stack[0, 0], stack[0, 1], stack[0, 2] = lo0, hi0, 0.0
+    top = 1
+    looked = 0
+    left_open = 0
+    while top > 0:
+        top -= 1
+        lo, hi, depth = stack[top, 0], stack[top, 1], stack[top, 2]
+        looked += 1
+        if looked > PROOF_GROWTH * PROOF_ROUNDS:
+            left_open += top + 1
+            break
+        y_lo, s_lo, c_lo = _derivatives(c, mu, e, lo)
+        y_hi, s_hi, c_hi = _derivatives(c, mu, e, hi)
+        if abs(y_lo) >= best[0]:
+            best[0], best[1] = abs(y_lo), origin + lo
+        if abs(y_hi) >= best[0]:
+            best[0], best[1] = abs(y_hi), origin + hi
+        limit = _limit(best[0], margin)
+        length = hi - lo
+        lo, hi = (lo + _zone(y_lo, s_lo, c_lo, third, limit, margin, 1.0, length),
+                  hi - _zone(y_hi, s_hi, c_hi, third, limit, margin, -1.0, length))
+        if not lo < hi:
+            continue
+        ends = max(abs(_value(c, mu, e, lo)), abs(_value(c, mu, e, hi)))
+        if not ends + second * (hi - lo) ** 2 / 8.0 + margin > _limit(best[0], margin):
+            continue
+        if depth >= PROOF_ROUNDS:
+            left_open += 1
+            continue
+        tau = 0.5 * (lo + hi)
+        for _ in range(NEWTON_ITERATIONS):
+            _, slope, curvature = _derivatives(c, mu, e, tau)
+            step = slope / curvature
+            new_tau = tau - step if math.isfinite(step) else tau
+            new_tau = min(max(new_tau, lo), hi)
+            moved = abs(new_tau - tau) > 1e-9 * (hi - lo)
+            tau = new_tau
+            if not moved:
+                break
+        if not (tau > lo + 1e-3 * (hi - lo) and tau < hi - 1e-3 * (hi - lo)):
+            tau = 0.5 * (lo + hi)
+        y, slope, curvature = _derivatives(c, mu, e, tau)
+        if abs(y) >= best[0]:
+            best[0], best[1] = abs(y), origin + tau
+        limit = _limit(best[0], margin)
+        left = tau - _zone(y, slope, curvature, third, limit, margin, -1.0, tau - lo)
+        right = tau + _zone(y, slope, curvature, third, limit, margin, 1.0, hi - tau)
+        for a, b in ((lo, left), (right, hi)):
+            if a < b:
+                stack[top, 0], stack[top, 1], stack[top, 2] = a, b, depth + 1.0
+                top += 1
+    return left_open
+
+
+@_jit()
+def _search_segment(c, mu, e, start, d, omega_max, best, values, sampled, taus, z, ratio,
+                    stack):
+    """
+    The sampling method on segment e of length d [s]: samples (by the recurrence
+    z(tau + h) = z(tau) exp(mu h) within pieces of PIECE_SAMPLES), Newton from the sampled
+    maxima that can still win, then the proof of every pair of samples whose bound beats
+    best. ``values``, ``sampled``, ``taus`` (PIECE_SAMPLES,), ``z``, ``ratio`` (J,) are work
+    arrays. Returns the number of intervals left open.
+    """
+    n_j = mu.size
+    amplitude = 0.0
+    second = 0.0
+    third = 0.0
+    for j in range(n_j):
+        size = abs(c[j, e])
+        size_mu = abs(mu[j])
+        amplitude += size
+        second += size * size_mu * size_mu
+        third += size * size_mu * size_mu * size_mu
+    margin = ROUNDING_MARGIN * amplitude
+    counts = max(3, int(math.ceil(d * omega_max / (2.0 * math.pi) * SAMPLES_PER_PERIOD)) + 1)
+    h = d / (counts - 1)
+    n_pieces = -(-(counts - 1) // (PIECE_SAMPLES - 1))
+    interpolation = second * h * h / 8.0
+    for j in range(n_j):
+        ratio[j] = cmath.exp(mu[j] * h)
+    left_open = 0
+    for piece in range(n_pieces):
+        offset = piece * (PIECE_SAMPLES - 1) * h
+        n_samples = min(PIECE_SAMPLES, counts - piece * (PIECE_SAMPLES - 1))
+        piece_length = (n_samples - 1) * h
+        for j in range(n_j):
+            z[j] = c[j, e] if piece == 0 else c[j, e] * cmath.exp(mu[j] * offset)
+        piece_best = 0.0
+        for k in range(n_samples):
+            y = 0.0
+            for j in range(n_j):
+                y += z[j].real
+                z[j] *= ratio[j]
+            values[k] = abs(y)
+            sampled[k] = values[k]
+            taus[k] = k * h
+            piece_best = max(piece_best, values[k])
+        case_best = max(best[0], piece_best)
+        for k in range(n_samples):
+            is_max = ((k == 0 or values[k] >= values[k - 1])
+                      and (k == n_samples - 1 or values[k] >= values[k + 1]))
+            if not is_max:
+                continue
+            open_pair = ((k + 1 < n_samples
+                          and max(values[k], values[k + 1]) + interpolation - case_best > 0.0)
+                         or (k > 0 and max(values[k - 1], values[k]) + interpolation
+                             - case_best > 0.0))
+            if not open_pair:
+                continue
+            t = k * h
+            lo = max(0.0, t - h)
+            hi = min(piece_length, t + h)
+            settled = False
+            y = 0.0
+            for _ in range(NEWTON_ITERATIONS):
+                y, d1, d2 = _derivatives(c, mu, e, offset + t)
+                t_new = t - d1 / d2
+                if not math.isfinite(t_new):
+                    t_new = t
+                t_new = min(max(t_new, lo), hi)
+                if t_new == t:          # a fixed point: the remaining iterations change nothing
+                    settled = True
+                    break
+                t = t_new
+            refined = abs(y) if settled else abs(_value(c, mu, e, offset + t))
+            if refined >= values[k]:
+                values[k] = refined
+                taus[k] = t
+        for k in range(n_samples):
+            if values[k] >= best[0]:
+                best[0], best[1] = values[k], start + offset + taus[k]
+        limit = _limit(best[0], margin)
+        for k in range(n_samples - 1):
+            if max(sampled[k], sampled[k + 1]) + interpolation + margin > limit:
+                left_open += _prove(c, mu, e, start, offset + k * h, offset + (k + 1) * h,
+                                    second, third, margin, best, stack)
+                limit = _limit(best[0], margin)
+    return left_open
+
+
+@_jit()
+def _envelope_bound(c, mu, e, d):
+    """:func:`.extrema._envelope_bound` of segment e (length d [s])."""
+    at = 0
+    for j in range(mu.size):
+        if abs(c[j, e]) > abs(c[at, e]):
+            at = j
+    mu0 = mu[at]
+    total = 0j
+    spread = 0.0
+    for j in range(mu.size):
+        total += c[j, e]
+        rel = mu[j] - mu0
+        grow = max(1.0, math.exp(rel.real * d))
+        spread += abs(c[j, e]) * _nmin(abs(rel) * d * grow, 1.0 + grow)
+    return max(1.0, math.exp(mu0.real * d)) * (abs(total) + spread)
+
+
+@_jit()
+def case_extrema(c, mu, starts, durations, best, bound, ends, amplitudes, stack):
+    """
+    Exact max |y| of one case, y = Re sum_j c[j, e] exp(mu_j (t - starts[e])) on segment e.
+
+    ``best`` (2,) receives (max |y|, its time [s]); ``bound``, ``amplitudes`` (E,), ``ends``
+    (E + 1,) and ``stack`` are work arrays. Returns the number of intervals the proof left
+    open (0: the value is proven).
+    """
+    n_j, n_e = c.shape
+    omega_max = 0.0
+    for j in range(n_j):
+        omega_max = max(omega_max, abs(mu[j].imag))
+    best[0], best[1] = -1.0, starts[0]
+    for e in range(n_e):
+        y = 0.0
+        for j in range(n_j):
+            y += c[j, e].real
+        ends[e] = abs(y)
+        if ends[e] > best[0]:
+            best[0], best[1] = ends[e], starts[e]
+    ends[n_e] = abs(_value(c, mu, n_e - 1, durations[n_e - 1]))
+    if ends[n_e] > best[0]:
+        best[0], best[1] = ends[n_e], starts[n_e - 1] + durations[n_e - 1]
+    for e in range(n_e):
+        d = durations[e]
+        if d <= 0.0:
+            bound[e] = 0.0
+            amplitudes[e] = 0.0
+            continue
+        amplitude = 0.0
+        second = 0.0
+        for j in range(n_j):
+            size = abs(c[j, e])
+            amplitude += size
+            second += size * (mu[j].real * mu[j].real + mu[j].imag * mu[j].imag)
+        amplitudes[e] = amplitude
+        # |y| <= sum |c_j| (Re mu <= 0); |y| <= max |y(ends)| + M2 d^2 / 8 (M2 >= |y''|)
+        bound[e] = min(amplitude, max(ends[e], ends[e + 1]) + second * d * d / 8.0)
+    values = np.empty(PIECE_SAMPLES)
+    sampled = np.empty(PIECE_SAMPLES)
+    taus = np.empty(PIECE_SAMPLES)
+    z = np.empty(n_j, np.complex128)
+    ratio = np.empty(n_j, np.complex128)
+    left_open = 0
+    first = np.full(FIRST_PASS_SEGMENTS, -1, np.int64)
+    for i in range(min(FIRST_PASS_SEGMENTS, n_e)):
+        at = -1
+        for e in range(n_e):
+            taken = False
+            for q in range(i):
+                taken = taken or first[q] == e
+            if not taken and (at < 0 or bound[e] > bound[at]):
+                at = e
+        first[i] = at
+    for i in range(min(FIRST_PASS_SEGMENTS, n_e)):
+        e = first[i]
+        margin = ROUNDING_MARGIN * amplitudes[e]
+        if durations[e] > 0.0 and bound[e] + margin > _limit(best[0], margin):
+            left_open += _search_segment(c, mu, e, starts[e], durations[e], omega_max, best,
+                                         values, sampled, taus, z, ratio, stack)
+    for e in range(n_e):
+        taken = False
+        for q in range(min(FIRST_PASS_SEGMENTS, n_e)):
+            taken = taken or first[q] == e
+        if taken or durations[e] <= 0.0:
+            continue
+        margin = ROUNDING_MARGIN * amplitudes[e]
+        if not bound[e] + margin > _limit(best[0], margin):
+            continue
+        bound[e] = min(bound[e], _envelope_bound(c, mu, e, durations[e]))
+        if bound[e] + margin > _limit(best[0], margin):
+            left_open += _search_segment(c, mu, e, starts[e], durations[e], omega_max, best,
+                                         values, sampled, taus, z, ratio, stack)
+    return left_open
+
+
+@_jit(parallel=True)
+def segment_extrema_kernel(coef, mu, starts, durations):
+    """
+    :func:`.extrema.segment_extrema` compiled: coef (J, K, E), mu (J, K), starts and
+    durations (K, E). Returns peak (K,), time (K,) and the intervals left open (K,).
+    """
+    n_j, n_k, n_e = coef.shape
+    peak = np.empty(n_k)
+    time = np.empty(n_k)
+    left_open = np.zeros(n_k, np.int64)
+    for k in numba.prange(n_k):
+        c = np.ascontiguousarray(coef[:, k, :])
+        m = np.ascontiguousarray(mu[:, k])
+        best = np.empty(2)
+        bound = np.empty(n_e)
+        ends = np.empty(n_e + 1)
+        amplitudes = np.empty(n_e)
+        stack = np.empty((2 * PROOF_ROUNDS + 8, 3))
+        left_open[k] = case_extrema(c, m, starts[k], durations[k], best, bound, ends, amplitudes,
+                                    stack)
+        peak[k], time[k] = best[0], best[1]
+    return peak, time, left_open
+
+
+@_jit()
+def _value_at(c, mu, times, t, order):
+    """:func:`.solver._value_at` for one case: y^(order)(t), c the states (J, E)."""
+    seg = -1
+    for e in range(times.size):
+        if times[e] <= t:
+            seg += 1
+    if t < times[0]:
+        return 0.0
+    seg = max(seg, 0)
+    total = 0j
+    for j in range(mu.size):
+        total += c[j, seg] * mu[j] ** order * cmath.exp(mu[j] * (t - times[seg]))
+    return total.real
+
+
+@_jit(parallel=True)
+def batch_kernel(positions, loads, kind, which, decay, residues, exponents, speeds, tail):
+    """
+    Event states and exact peaks of every train x speed (:func:`.solver.batch_peaks`).
+
+    positions, loads (T, E) [m], [N]; kind (T, E) 0 entry, 1 exit; which (T, E) the index of
+    each event's gap in ``decay`` (S, G, J) = exp(mu gap / v); residues (S, 2, J) of one unit
+    entry and exit; exponents (S, J); speeds (S,) [m/s]; tail the free vibration followed [s].
+    Returns (T * S, 7): peak acceleration, its time, displacement there, peak displacement,
+    its time, acceleration there, intervals left open.
+    """
+    n_t, n_e = positions.shape
+    n_s, n_j = exponents.shape
+    out = np.empty((n_t * n_s, 7))
+    for case in numba.prange(n_t * n_s):
+        i = case // n_s
+        s = case % n_s
+        mu = exponents[s]
+        states = np.empty((n_j, n_e), np.complex128)
+        acc = np.empty((n_j, n_e), np.complex128)
+        times = np.empty(n_e)
+        durations = np.empty(n_e)
+        for j in range(n_j):
+            current = 0j
+            for e in range(n_e):
+                current = (current * decay[s, which[i, e], j]
+                           + loads[i, e] * residues[s, kind[i, e], j])
+                states[j, e] = current
+                acc[j, e] = current * mu[j] * mu[j]
+        for e in range(n_e):
+            times[e] = positions[i, e] / speeds[s]
+        for e in range(n_e - 1):
+            durations[e] = times[e + 1] - times[e]
+        durations[n_e - 1] = tail
+        best = np.empty(2)
+        bound = np.empty(n_e)
+        ends = np.empty(n_e + 1)
+        amplitudes = np.empty(n_e)
+        stack = np.empty((2 * PROOF_ROUNDS + 8, 3))
+        left = case_extrema(acc, mu, times, durations, best, bound, ends, amplitudes,
+                            stack)
+        out[case, 0], out[case, 1] = best[0], best[1]
+        out[case, 2] = _value_at(states, mu, times, best[1], 0)
+        left += case_extrema(states, mu, times, durations, best, bound, ends, amplitudes,
+                             stack)
+        out[case, 3], out[case, 4] = best[0], best[1]
+        out[case, 5] = _value_at(states, mu, times, best[1], 2)
+        out[case, 6] = left
+    return out
