@@ -1,95 +1,167 @@
 #!/usr/bin/env python3
 """
-Benchmark: the full HSLM-A envelope (10 trains x 321 speeds, exact peaks) for both paper bridges.
+Benchmark: the full HSLM-A envelope (10 trains x 321 speeds, exact peaks), numpy vs numba.
 
-Times, in one run, the batched envelope against the natural unbatched implementation (the same
-exact closed-form solution, one train and speed at a time in a Python loop), checks that both
-give the same peaks, and prints both times and the ratio; also the batch with the sampling
-method alone, one passage and the multi-mode (EN 1990 A2 cut-off) envelope. The loop runs
-passage_peaks, which takes the sampling method (the faster one for a single case).
+Times, in one run and with the same inputs, the numpy reference path (``backend='numpy'``: the
+array implementation, lobe method for these first-mode batches) against the compiled path
+(``backend='numba'``, physics/kernels.py, parallel over cases on the threads numba has),
+checks that both give the same peaks and prints best and worst of the repeats, the ratio of
+the best times and the largest relative difference of the peaks. Then one passage, the
+Eurocode multi-mode envelope against the single-mode one, the fractional envelope against the
+linearised one, each on both paths, and the cold / warm time of a fresh process (import and
+one passage) with an empty numba cache and with the cache it left.
 
-    .venv/bin/python bench/bench_envelope.py [--repeat 5] [--baseline-cases 3210]
+    .venv/bin/python bench/bench_envelope.py [--repeat 5] [--no-cold]
 """
 
 import argparse
+import os
+import subprocess
+import sys
+import tempfile
 import time
 
+import numba
 import numpy as np
 
-from ved_bridge_sim.physics import extrema, scenario, solver, sweep, trains
+from ved_bridge_sim.physics import fractional, scenario, solver, sweep, trains
 from ved_bridge_sim.physics.units import KMH_PER_M_PER_S
 
-from timing import best_of  # bench/timing.py, next to this script
+BACKENDS = ('numpy', 'numba')
+FRESH_PROCESS = '''
+import time
+start = time.perf_counter()
+from ved_bridge_sim.physics import scenario, solver
+from ved_bridge_sim.physics.trains import hslm_a
+system = scenario.paper_scenario('paper_bridge_1', True).modal_system()
+solver.passage_peaks(system, hslm_a('A8'), 286.5 / 3.6)
+print(time.perf_counter() - start)
+'''
+
+
+def timed(repeat, function):
+    """Best and worst wall time of ``repeat`` calls [s], and the last result."""
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        result = function()
+        times.append(time.perf_counter() - start)
+    return min(times), max(times), result
+
+
+def both(repeat, function):
+    """{backend: (best [s], worst [s], result)} of ``function(backend)``, each warmed up."""
+    out = {}
+    for backend in BACKENDS:
+        function(backend)
+        out[backend] = timed(repeat, lambda: function(backend))
+    return out
+
+
+def rel_diff(a, b):
+    """Largest relative difference of the peak fields of two Peaks / PassagePeaks."""
+    worst = 0.0
+    for name in ('peak_acceleration_m_per_s2', 'peak_displacement_m'):
+        x, y = np.asarray(getattr(a, name)), np.asarray(getattr(b, name))
+        worst = max(worst, float(np.max(np.abs(x - y) / np.abs(y))))
+    return worst
+
+
+def span(entry):
+    return f'{entry[0] * 1e3:7.1f}-{entry[1] * 1e3:<7.1f}'
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
-    parser.add_argument('--repeat', type=int, default=5, help='timed repetitions (best of)')
-    parser.add_argument('--baseline-cases', type=int, default=3210,
-                        help='cases timed with the unbatched loop (scaled to 3210)')
+    parser.add_argument('--repeat', type=int, default=5, help='timed repetitions')
+    parser.add_argument('--no-cold', action='store_true',
+                        help='skip the cold / warm fresh-process timing (compiles ~20-30 s)')
     args = parser.parse_args()
 
     all_trains = trains.hslm_a_trains()
-    speeds_kmh = sweep.default_speeds_kmh()
-    speeds = speeds_kmh / KMH_PER_M_PER_S
+    speeds = sweep.default_speeds_kmh() / KMH_PER_M_PER_S
     n_cases = len(all_trains) * speeds.size
     print(f'envelope: {len(all_trains)} HSLM-A trains x {speeds.size} speeds = {n_cases} cases, '
-          'exact peaks of acceleration and displacement\n')
-    header = (f'{"case":<26} {"batched [ms]":>12} {"sampling [ms]":>13} {"loop [ms]":>10} '
-              f'{"ratio":>7} {"max rel diff":>13}')
+          f'exact peaks of acceleration and displacement; numba threads: '
+          f'{numba.get_num_threads()}, {args.repeat} repeats (best-worst)\n')
+    header = (f'{"case":<26} {"numpy [ms]":>15} {"numba [ms]":>15} {"speed-up":>8} '
+              f'{"max rel diff":>12}')
     print(header)
     print('-' * len(header))
-    rng = np.random.default_rng(1)
+    single = {}
     for name in ('paper_bridge_1', 'paper_bridge_2'):
         for with_dampers in (False, True):
             system = scenario.paper_scenario(name, with_dampers).modal_system()
-            solver.batch_peaks(system, all_trains[:1], speeds[:2])     # warm-up
-            batched_s, peaks = best_of(
-                args.repeat, lambda: solver.batch_peaks(system, all_trains, speeds))
-            # the same batch with the sampling method only (what batches of other systems use)
-            lobe_min = extrema.LOBE_MIN_CASES
-            extrema.LOBE_MIN_CASES = n_cases + 1
-            sampled_s, _ = best_of(
-                args.repeat, lambda: solver.batch_peaks(system, all_trains, speeds))
-            extrema.LOBE_MIN_CASES = lobe_min
-            picks = [(i, j) for i in range(len(all_trains)) for j in range(speeds.size)]
-            if args.baseline_cases < n_cases:
-                chosen = rng.choice(len(picks), args.baseline_cases, replace=False)
-                picks = [picks[k] for k in chosen]
-            start = time.perf_counter()
-            worst = 0.0
-            for i, j in picks:
-                one = solver.passage_peaks(system, all_trains[i], speeds[j])
-                for field, value in ((one.peak_acceleration_m_per_s2,
-                                      peaks.peak_acceleration_m_per_s2[i, j]),
-                                     (one.peak_displacement_m, peaks.peak_displacement_m[i, j])):
-                    worst = max(worst, abs(field - value) / abs(field))
-            loop_s = (time.perf_counter() - start) * n_cases / len(picks)
+            runs = both(args.repeat,
+                        lambda backend: solver.batch_peaks(system, all_trains, speeds, backend))
+            if with_dampers:
+                single[name] = runs
             label = f'{name} {"with VEDs" if with_dampers else "bare"}'
-            print(f'{label:<26} {batched_s * 1e3:12.1f} {sampled_s * 1e3:13.1f} '
-                  f'{loop_s * 1e3:10.0f} {loop_s / batched_s:7.1f} {worst:13.1e}')
+            print(f'{label:<26} {span(runs["numpy"])} {span(runs["numba"])} '
+                  f'{runs["numpy"][0] / runs["numba"][0]:8.1f} '
+                  f'{rel_diff(runs["numba"][2], runs["numpy"][2]):12.1e}')
 
     print()
     system = scenario.paper_scenario('paper_bridge_1', True).modal_system()
     a8 = trains.hslm_a('A8')
-    one_s, _ = best_of(args.repeat * 4,
-                       lambda: solver.passage_peaks(system, a8, 286.5 / KMH_PER_M_PER_S))
-    th_s, _ = best_of(args.repeat, lambda: solver.time_history(
-        system, a8, 286.5 / KMH_PER_M_PER_S, sample_rate_hz=1000.0))
-    print(f'one passage (bridge 1, A8, 286.5 km/h): exact peaks {one_s * 1e3:.2f} ms, '
-          f'time history at 1 kHz {th_s * 1e3:.2f} ms')
+    one = both(args.repeat * 20,
+               lambda backend: solver.passage_peaks(system, a8, 286.5 / KMH_PER_M_PER_S,
+                                                    backend))
+    print(f'one passage (bridge 1 with VEDs, A8, 286.5 km/h), exact peaks: numpy '
+          f'{one["numpy"][0] * 1e3:.2f} ms, numba {one["numba"][0] * 1e3:.3f} ms '
+          f'(target <= 0.2 ms), max rel diff {rel_diff(one["numba"][2], one["numpy"][2]):.1e}')
+
     for name in ('paper_bridge_1', 'paper_bridge_2'):
         base = scenario.paper_scenario(name, True)
         n_modes = base.bridge.eurocode_mode_count()
         multi = scenario.paper_scenario(name, True, n_modes=n_modes).modal_system()
-        multi_s, _ = best_of(max(1, args.repeat // 2),
-                             lambda: solver.batch_peaks(multi, all_trains, speeds))
-        print(f'multi-mode envelope {name} ({n_modes} modes, cut-off '
-              f'{base.bridge.eurocode_cutoff_frequency_hz():.1f} Hz): {multi_s * 1e3:.0f} ms')
-    full_s, _ = best_of(max(1, args.repeat // 2), lambda: sweep.envelope(
-        scenario.paper_scenario('paper_bridge_1', True).modal_system()))
-    print(f'sweep.envelope bridge 1 with 0.1 km/h refinement of every maximum: '
-          f'{full_s * 1e3:.0f} ms')
+        runs = both(max(1, args.repeat // 2),
+                    lambda backend: solver.batch_peaks(multi, all_trains, speeds, backend))
+        ratios = ', '.join(
+            f'{b} {runs[b][0] * 1e3:.0f} ms = {runs[b][0] / single[name][b][0]:.1f}x'
+            for b in BACKENDS)
+        print(f'multi-mode envelope {name} with VEDs ({n_modes} modes, cut-off '
+              f'{base.bridge.eurocode_cutoff_frequency_hz():.1f} Hz) vs 1 mode: {ratios} '
+              f'(target <= 4x), max rel diff {rel_diff(runs["numba"][2], runs["numpy"][2]):.1e}')
+
+    case = scenario.paper_scenario('paper_bridge_1', convention='consistent')
+    linear = case.modal_system()
+    frac = fractional.fractional_system(case)
+    frac.eigen()
+    lin = both(max(1, args.repeat // 2),
+               lambda backend: solver.batch_peaks(linear, all_trains, speeds, backend))
+    fr = both(max(1, args.repeat // 2), lambda backend: fractional.fractional_batch_peaks(
+        frac, all_trains, speeds, backend=backend))
+    ratios = ', '.join(f'{b} {fr[b][0] * 1e3:.0f} ms = {fr[b][0] / lin[b][0]:.1f}x'
+                       for b in BACKENDS)
+    print(f'fractional envelope bridge 1 ({frac.kernel.rates_per_s.size} diffusive terms) vs '
+          f'linearised: {ratios} (target <= 3x), max rel diff '
+          f'{rel_diff(fr["numba"][2], fr["numpy"][2]):.1e}')
+
+    envelope = both(max(1, args.repeat // 2), lambda backend: _envelope(system, backend))
+    print(f'sweep.envelope bridge 1 with 0.1 km/h refinement of every maximum: numpy '
+          f'{envelope["numpy"][0] * 1e3:.0f} ms, numba {envelope["numba"][0] * 1e3:.0f} ms')
+
+    if not args.no_cold:
+        with tempfile.TemporaryDirectory() as cache:
+            env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+            times = []
+            for _ in range(3):
+                done = subprocess.run([sys.executable, '-c', FRESH_PROCESS], env=env,
+                                      capture_output=True, text=True, check=True)
+                times.append(float(done.stdout.split()[-1]))
+        print(f'fresh process, import + one passage: cold (empty numba cache, compiles) '
+              f'{times[0]:.1f} s, warm (cache reused) {times[1]:.2f} s, {times[2]:.2f} s')
+
+
+def _envelope(system, backend):
+    from ved_bridge_sim.physics import kernels
+    default = kernels.DEFAULT_BACKEND
+    kernels.DEFAULT_BACKEND = backend
+    try:
+        return sweep.envelope(system)
+    finally:
+        kernels.DEFAULT_BACKEND = default
 
 
 if __name__ == '__main__':

@@ -136,7 +136,7 @@ def test_an_open_interval_sends_its_case_to_the_numpy_reference(monkeypatch):
     system = scenario.paper_scenario('paper_bridge_1', True).modal_system()
     trains = hslm_a_trains()[:2]
     speeds = np.array([200.0, 300.0]) / KMH_PER_M_PER_S
-    compiled = kernels.batch_kernel
+    compiled = kernels.batch_kernel_serial
 
     def left_open(*args):
         out = compiled(*args)
@@ -144,7 +144,7 @@ def test_an_open_interval_sends_its_case_to_the_numpy_reference(monkeypatch):
         out[1, 6] = 1
         return out
 
-    monkeypatch.setattr(solver, 'batch_kernel', left_open)
+    monkeypatch.setattr(kernels, 'batch_kernel_serial', left_open)
     peaks = solver.batch_peaks(system, trains, speeds, backend='numba')
     reference = solver.batch_peaks(system, trains, speeds, backend='numpy')
     for name in solver.Peaks.__annotations__:
@@ -160,14 +160,17 @@ def test_unknown_backend_is_refused():
 
 CACHE_PROBE = '''
 import json
+import numpy as np
 from ved_bridge_sim.physics import kernels, scenario, solver
 from ved_bridge_sim.physics.trains import hslm_a
 system = scenario.paper_scenario('paper_bridge_1', True).modal_system()
-peaks = solver.batch_peaks(system, [hslm_a('A1')], [80.0, 90.0])
-stats = kernels.batch_kernel.stats
-print(json.dumps({'hits': sum(stats.cache_hits.values()),
-                  'misses': sum(stats.cache_misses.values()),
-                  'peak': float(peaks.peak_acceleration_m_per_s2[0, 0])}))
+one = solver.passage_peaks(system, hslm_a('A1'), 80.0)                     # serial kernel
+batch = solver.batch_peaks(system, [hslm_a('A1')], np.linspace(60.0, 90.0, 20))  # parallel
+kernels_used = (kernels.batch_kernel, kernels.batch_kernel_serial)
+print(json.dumps({'hits': sum(sum(k.stats.cache_hits.values()) for k in kernels_used),
+                  'misses': sum(sum(k.stats.cache_misses.values()) for k in kernels_used),
+                  'peak': one.peak_acceleration_m_per_s2,
+                  'batch': float(batch.peak_acceleration_m_per_s2.max())}))
 '''
 
 
@@ -177,5 +180,5 @@ def test_a_fresh_process_loads_the_compiled_kernels_from_the_cache():
         done = subprocess.run([sys.executable, '-c', CACHE_PROBE], capture_output=True,
                               text=True, env=dict(os.environ), timeout=600, check=True)
         runs.append(json.loads(done.stdout.strip().splitlines()[-1]))
-    assert runs[1]['misses'] == 0 and runs[1]['hits'] >= 1, runs
-    assert runs[1]['peak'] == runs[0]['peak']
+    assert runs[1]['misses'] == 0 and runs[1]['hits'] >= 2, runs
+    assert runs[1]['peak'] == runs[0]['peak'] and runs[1]['batch'] == runs[0]['batch']

@@ -44,6 +44,9 @@ from .extrema import (FIRST_PASS_SEGMENTS, NEWTON_ITERATIONS, PIECE_SAMPLES, PRO
                       PROOF_ROUNDS, RELATIVE_TOLERANCE, ROUNDING_MARGIN, SAMPLES_PER_PERIOD)
 
 BACKENDS = ('numba', 'numpy')
+# below this many cases a batch runs on the calling thread: starting the worker threads costs
+# more than they save (one passage, the live engine's windows)
+PARALLEL_MIN_CASES = 16
 # the backend used when a caller gives none; tests and benches switch it to compare
 DEFAULT_BACKEND = 'numba'
 
@@ -92,6 +95,12 @@ def _finite_or(value, nan, posinf, neginf):
     if value == -math.inf:
         return neginf
     return value
+
+
+@_jit(inline='always')
+def _modulus(z):
+    """|z| of a complex number (no overflow guard: the responses are far from it)."""
+    return math.sqrt(z.real * z.real + z.imag * z.imag)
 
 
 @_jit()
@@ -243,8 +252,8 @@ def _search_segment(c, mu, e, start, d, omega_max, best, values, sampled, taus, 
     second = 0.0
     third = 0.0
     for j in range(n_j):
-        size = abs(c[j, e])
-        size_mu = abs(mu[j])
+        size = _modulus(c[j, e])
+        size_mu = _modulus(mu[j])
         amplitude += size
         second += size * size_mu * size_mu
         third += size * size_mu * size_mu * size_mu
@@ -320,7 +329,7 @@ def _envelope_bound(c, mu, e, d):
     """:func:`.extrema._envelope_bound` of segment e (length d [s])."""
     at = 0
     for j in range(mu.size):
-        if abs(c[j, e]) > abs(c[at, e]):
+        if _modulus(c[j, e]) > _modulus(c[at, e]):
             at = j
     mu0 = mu[at]
     total = 0j
@@ -329,8 +338,8 @@ def _envelope_bound(c, mu, e, d):
         total += c[j, e]
         rel = mu[j] - mu0
         grow = max(1.0, math.exp(rel.real * d))
-        spread += abs(c[j, e]) * _nmin(abs(rel) * d * grow, 1.0 + grow)
-    return max(1.0, math.exp(mu0.real * d)) * (abs(total) + spread)
+        spread += _modulus(c[j, e]) * _nmin(_modulus(rel) * d * grow, 1.0 + grow)
+    return max(1.0, math.exp(mu0.real * d)) * (_modulus(total) + spread)
 
 
 @_jit()
@@ -366,7 +375,7 @@ def case_extrema(c, mu, starts, durations, best, bound, ends, amplitudes, stack)
         amplitude = 0.0
         second = 0.0
         for j in range(n_j):
-            size = abs(c[j, e])
+            size = _modulus(c[j, e])
             amplitude += size
             second += size * (mu[j].real * mu[j].real + mu[j].imag * mu[j].imag)
         amplitudes[e] = amplitude
@@ -410,27 +419,40 @@ def case_extrema(c, mu, starts, durations, best, bound, ends, amplitudes, stack)
     return left_open
 
 
+@_jit()
+def _segment_case(k, coef, mu, starts, durations, peak, time, left_open):
+    """One case of :func:`segment_extrema_kernel`."""
+    c = np.ascontiguousarray(coef[:, k, :])
+    m = np.ascontiguousarray(mu[:, k])
+    n_e = c.shape[1]
+    best = np.empty(2)
+    stack = np.empty((2 * PROOF_ROUNDS + 8, 3))
+    left_open[k] = case_extrema(c, m, starts[k], durations[k], best, np.empty(n_e),
+                                np.empty(n_e + 1), np.empty(n_e), stack)
+    peak[k], time[k] = best[0], best[1]
+
+
 @_jit(parallel=True)
 def segment_extrema_kernel(coef, mu, starts, durations):
     """
     :func:`.extrema.segment_extrema` compiled: coef (J, K, E), mu (J, K), starts and
-    durations (K, E). Returns peak (K,), time (K,) and the intervals left open (K,).
+    durations (K, E). Returns peak (K,), time (K,) and the intervals left open (K,). Cases in
+    parallel.
     """
-    n_j, n_k, n_e = coef.shape
-    peak = np.empty(n_k)
-    time = np.empty(n_k)
-    left_open = np.zeros(n_k, np.int64)
+    n_k = coef.shape[1]
+    peak, time, left_open = np.empty(n_k), np.empty(n_k), np.zeros(n_k, np.int64)
     for k in numba.prange(n_k):
-        c = np.ascontiguousarray(coef[:, k, :])
-        m = np.ascontiguousarray(mu[:, k])
-        best = np.empty(2)
-        bound = np.empty(n_e)
-        ends = np.empty(n_e + 1)
-        amplitudes = np.empty(n_e)
-        stack = np.empty((2 * PROOF_ROUNDS + 8, 3))
-        left_open[k] = case_extrema(c, m, starts[k], durations[k], best, bound, ends, amplitudes,
-                                    stack)
-        peak[k], time[k] = best[0], best[1]
+        _segment_case(k, coef, mu, starts, durations, peak, time, left_open)
+    return peak, time, left_open
+
+
+@_jit()
+def segment_extrema_kernel_serial(coef, mu, starts, durations):
+    """:func:`segment_extrema_kernel` on the calling thread."""
+    n_k = coef.shape[1]
+    peak, time, left_open = np.empty(n_k), np.empty(n_k), np.zeros(n_k, np.int64)
+    for k in range(n_k):
+        _segment_case(k, coef, mu, starts, durations, peak, time, left_open)
     return peak, time, left_open
 
 
@@ -450,6 +472,44 @@ def _value_at(c, mu, times, t, order):
     return total.real
 
 
+@_jit()
+def _batch_case(case, out, positions, loads, kind, which, decay, residues, exponents, speeds,
+                tail):
+    """One train x speed of :func:`batch_kernel`: its states, then both searches."""
+    n_e = positions.shape[1]
+    n_s, n_j = exponents.shape
+    i = case // n_s
+    s = case % n_s
+    mu = exponents[s]
+    states = np.empty((n_j, n_e), np.complex128)
+    acc = np.empty((n_j, n_e), np.complex128)
+    current = np.zeros(n_j, np.complex128)
+    mu2 = mu * mu
+    for e in range(n_e):
+        gap, load, which_residue = which[i, e], loads[i, e], kind[i, e]
+        for j in range(n_j):
+            current[j] = current[j] * decay[s, gap, j] + load * residues[s, which_residue, j]
+            states[j, e] = current[j]
+            acc[j, e] = current[j] * mu2[j]
+    times = positions[i] / speeds[s]
+    durations = np.empty(n_e)
+    for e in range(n_e - 1):
+        durations[e] = times[e + 1] - times[e]
+    durations[n_e - 1] = tail
+    best = np.empty(2)
+    bound = np.empty(n_e)
+    ends = np.empty(n_e + 1)
+    amplitudes = np.empty(n_e)
+    stack = np.empty((2 * PROOF_ROUNDS + 8, 3))
+    left = case_extrema(acc, mu, times, durations, best, bound, ends, amplitudes, stack)
+    out[case, 0], out[case, 1] = best[0], best[1]
+    out[case, 2] = _value_at(states, mu, times, best[1], 0)
+    left += case_extrema(states, mu, times, durations, best, bound, ends, amplitudes, stack)
+    out[case, 3], out[case, 4] = best[0], best[1]
+    out[case, 5] = _value_at(states, mu, times, best[1], 2)
+    out[case, 6] = left
+
+
 @_jit(parallel=True)
 def batch_kernel(positions, loads, kind, which, decay, residues, exponents, speeds, tail):
     """
@@ -459,43 +519,23 @@ def batch_kernel(positions, loads, kind, which, decay, residues, exponents, spee
     each event's gap in ``decay`` (S, G, J) = exp(mu gap / v); residues (S, 2, J) of one unit
     entry and exit; exponents (S, J); speeds (S,) [m/s]; tail the free vibration followed [s].
     Returns (T * S, 7): peak acceleration, its time, displacement there, peak displacement,
-    its time, acceleration there, intervals left open.
+    its time, acceleration there, intervals left open. Cases in parallel.
     """
-    n_t, n_e = positions.shape
-    n_s, n_j = exponents.shape
-    out = np.empty((n_t * n_s, 7))
-    for case in numba.prange(n_t * n_s):
-        i = case // n_s
-        s = case % n_s
-        mu = exponents[s]
-        states = np.empty((n_j, n_e), np.complex128)
-        acc = np.empty((n_j, n_e), np.complex128)
-        times = np.empty(n_e)
-        durations = np.empty(n_e)
-        for j in range(n_j):
-            current = 0j
-            for e in range(n_e):
-                current = (current * decay[s, which[i, e], j]
-                           + loads[i, e] * residues[s, kind[i, e], j])
-                states[j, e] = current
-                acc[j, e] = current * mu[j] * mu[j]
-        for e in range(n_e):
-            times[e] = positions[i, e] / speeds[s]
-        for e in range(n_e - 1):
-            durations[e] = times[e + 1] - times[e]
-        durations[n_e - 1] = tail
-        best = np.empty(2)
-        bound = np.empty(n_e)
-        ends = np.empty(n_e + 1)
-        amplitudes = np.empty(n_e)
-        stack = np.empty((2 * PROOF_ROUNDS + 8, 3))
-        left = case_extrema(acc, mu, times, durations, best, bound, ends, amplitudes,
-                            stack)
-        out[case, 0], out[case, 1] = best[0], best[1]
-        out[case, 2] = _value_at(states, mu, times, best[1], 0)
-        left += case_extrema(states, mu, times, durations, best, bound, ends, amplitudes,
-                             stack)
-        out[case, 3], out[case, 4] = best[0], best[1]
-        out[case, 5] = _value_at(states, mu, times, best[1], 2)
-        out[case, 6] = left
+    n_cases = positions.shape[0] * exponents.shape[0]
+    out = np.empty((n_cases, 7))
+    for case in numba.prange(n_cases):
+        _batch_case(case, out, positions, loads, kind, which, decay, residues, exponents,
+                    speeds, tail)
+    return out
+
+
+@_jit()
+def batch_kernel_serial(positions, loads, kind, which, decay, residues, exponents, speeds,
+                        tail):
+    """:func:`batch_kernel` on the calling thread (small batches: no thread start-up)."""
+    n_cases = positions.shape[0] * exponents.shape[0]
+    out = np.empty((n_cases, 7))
+    for case in range(n_cases):
+        _batch_case(case, out, positions, loads, kind, which, decay, residues, exponents,
+                    speeds, tail)
     return out

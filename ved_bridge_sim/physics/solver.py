@@ -30,7 +30,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .extrema import segment_extrema
-from .kernels import batch_kernel, resolve_backend
+from . import kernels
+from .kernels import resolve_backend
 from .modal import ModalSystem
 from .trains import Train
 
@@ -331,10 +332,11 @@ def _compiled_batch_peaks(system: ModalSystem, trains: Sequence[Train],
     decay = np.exp(distinct[None, :, None] * per_metre[:, None, :])        # (S, G, J)
     residues = np.ascontiguousarray(np.stack([unit.entry, unit.exit], axis=1))   # (S, 2, J)
     kind = (exit_w > 0.0).astype(np.int64)
-    out = batch_kernel(positions, entry_w + exit_w, kind,
-                       which.reshape(gaps.shape).astype(np.int64), decay, residues,
-                       np.ascontiguousarray(unit.exponents), speeds,
-                       free_vibration_duration_s(system))
+    compiled = (kernels.batch_kernel if len(trains) * speeds.size >= kernels.PARALLEL_MIN_CASES
+                else kernels.batch_kernel_serial)
+    out = compiled(positions, entry_w + exit_w, kind, which.reshape(gaps.shape).astype(np.int64),
+                   decay, residues, np.ascontiguousarray(unit.exponents), speeds,
+                   free_vibration_duration_s(system))
     shape = (len(trains), speeds.size)
     fields = [out[:, i].reshape(shape).copy() for i in range(6)]
     for flat in np.flatnonzero(out[:, 6]):
