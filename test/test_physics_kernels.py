@@ -182,3 +182,49 @@ def test_a_fresh_process_loads_the_compiled_kernels_from_the_cache():
         runs.append(json.loads(done.stdout.strip().splitlines()[-1]))
     assert runs[1]['misses'] == 0 and runs[1]['hits'] >= 2, runs
     assert runs[1]['peak'] == runs[0]['peak'] and runs[1]['batch'] == runs[0]['batch']
+
+
+def test_live_engine_samples_equal_numpy_and_the_offline_solution():
+    from ved_bridge_sim.physics.streaming import StreamingResponse
+    system = scenario.paper_scenario('paper_bridge_2', True, n_modes=3).modal_system()
+    train = hslm_a('A3')
+    speed = 250.0 / KMH_PER_M_PER_S
+    rng = np.random.default_rng(7)
+    engines = {b: StreamingResponse(system, backend=b) for b in ('numba', 'numpy')}
+    for engine in engines.values():
+        for offset, load in zip(train.axle_offsets_m, train.axle_loads_n):
+            engine.add_axle(offset / speed, load, speed)
+        other = 180.0 / KMH_PER_M_PER_S                   # a second speed on the deck at once
+        engine.add_axle(0.31, 170e3, other)
+    times = np.sort(rng.uniform(0.0, 3.0, 300))
+    samples = {b: np.array([e.evaluate(t) for t in times]) for b, e in engines.items()}
+    scale = np.abs(samples['numpy']).max(axis=0)
+    np.testing.assert_allclose(samples['numba'], samples['numpy'], rtol=0.0,
+                               atol=1e-12 * scale.max())
+    assert np.all(np.abs(samples['numba'] - samples['numpy']) <= 1e-12 * scale)
+    # and both are the offline exact solution of the superposed trains
+    one = solver.time_history(system, train, speed, times)
+    lone = solver.time_history(system, type(train)('one', np.array([0.0]), np.array([170e3])),
+                               180.0 / KMH_PER_M_PER_S, times - 0.31)
+    lone_disp = np.where(times >= 0.31, lone.displacement_m, 0.0)
+    np.testing.assert_allclose(samples['numba'][:, 0], one.displacement_m + lone_disp,
+                               rtol=1e-9, atol=1e-12 * scale[0])
+
+
+def test_physics_imports_and_runs_when_no_cache_can_be_written():
+    # no cache locator applies (as with a read-only tree and no writable user cache): numba
+    # refuses cache=True at decoration; the kernels are then compiled in the process
+    probe = ('from ved_bridge_sim.physics import kernels, scenario, solver\n'
+             'from ved_bridge_sim.physics.trains import hslm_a\n'
+             "system = scenario.paper_scenario('paper_bridge_1', True).modal_system()\n"
+             "peaks = solver.passage_peaks(system, hslm_a('A1'), 80.0)\n"
+             'print(type(kernels.batch_kernel_serial._cache).__name__, '
+             'repr(peaks.peak_acceleration_m_per_s2))\n')
+    env = dict(os.environ, NUMBA_CACHE_LOCATOR_CLASSES='ZipCacheLocator')
+    done = subprocess.run([sys.executable, '-c', probe], capture_output=True, text=True,
+                          env=env, timeout=900, check=True)
+    cache, peak = done.stdout.split()
+    assert cache == 'NullCache'
+    system = scenario.paper_scenario('paper_bridge_1', True).modal_system()
+    here = solver.passage_peaks(system, hslm_a('A1'), 80.0)
+    assert float(peak) == here.peak_acceleration_m_per_s2

@@ -539,3 +539,22 @@ def batch_kernel_serial(positions, loads, kind, which, decay, residues, exponent
         _batch_case(case, out, positions, loads, kind, which, decay, residues, exponents,
                     speeds, tail)
     return out
+
+
+@_jit()
+def propagate(state, mu, dt):
+    """state *= exp(mu dt) in place (the live engine between samples)."""
+    for j in range(state.size):
+        state[j] *= cmath.exp(mu[j] * dt)
+
+
+@_jit()
+def response_sums(state, mu, out):
+    """out += Re sum_j state_j mu_j^d for d = 0, 1, 2 (one pass; the live engine's sample)."""
+    for j in range(state.size):
+        z = state[j]
+        out[0] += z.real
+        z = z * mu[j]
+        out[1] += z.real
+        z = z * mu[j]
+        out[2] += z.real

@@ -18,6 +18,7 @@ from typing import Optional, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from . import kernels
 from .extrema import segment_extrema
 from .modal import ModalSystem
 from .scenario import Scenario
@@ -42,11 +43,17 @@ class StreamingResponse:
     system : ModalSystem
     output_position_m : float, optional
         Where the response is read; default mid-span.
+    backend : {'numba', 'numpy'}, optional
+        How each sample is evaluated and the state propagated: compiled
+        (:func:`.kernels.response_sums`, :func:`.kernels.propagate`) or with numpy; the same
+        sums. Default :data:`.kernels.DEFAULT_BACKEND`.
 
     """
 
-    def __init__(self, system: ModalSystem, output_position_m: Optional[float] = None) -> None:
+    def __init__(self, system: ModalSystem, output_position_m: Optional[float] = None,
+                 backend: Optional[str] = None) -> None:
         self.system = system
+        self._compiled = kernels.resolve_backend(backend) == 'numba'
         self._output_position_m = output_position_m
         lam = system.eigen()[0]
         self._n_free = lam.size
@@ -140,7 +147,11 @@ class StreamingResponse:
 
     def _propagate(self, time_s: float) -> None:
         dt = time_s - self._time_s
-        if dt:
+        if dt and self._compiled:
+            kernels.propagate(self._free, self._lam, dt)
+            for speed, group in self._groups.items():
+                kernels.propagate(group['state'], self._units[speed].exponents[0], dt)
+        elif dt:
             self._free *= np.exp(self._lam * dt)
             for speed, group in self._groups.items():
                 group['state'] *= np.exp(self._units[speed].exponents[0] * dt)
@@ -168,6 +179,12 @@ class StreamingResponse:
     def evaluate(self, time_s: float) -> tuple[float, float, float]:
         """Displacement [m] (down positive), velocity [m/s], acceleration [m/s^2] at time_s."""
         self.advance(time_s)
+        if self._compiled:
+            sums = np.zeros(3)
+            kernels.response_sums(self._free, self._lam, sums)
+            for speed, group in self._groups.items():
+                kernels.response_sums(group['state'], self._units[speed].exponents[0], sums)
+            return float(sums[0]), float(sums[1]), float(sums[2])
         out = []
         for d in (0, 1, 2):
             total = (self._free * self._lam**d).sum()
