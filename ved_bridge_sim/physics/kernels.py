@@ -47,6 +47,9 @@ BACKENDS = ('numba', 'numpy')
 # below this many cases a batch runs on the calling thread: starting the worker threads costs
 # more than they save (one passage, the live engine's windows)
 PARALLEL_MIN_CASES = 16
+# pairs of samples a case sets aside to prove once all its segments are searched (more are
+# proven at once)
+PENDING_INTERVALS = 256
 # the backend used when a caller gives none; tests and benches switch it to compare
 DEFAULT_BACKEND = 'numba'
 
@@ -239,13 +242,15 @@ def _prove(c, mu, e, origin, lo0, hi0, second, third, margin, best, stack):
 
 @_jit()
 def _search_segment(c, mu, e, start, d, omega_max, best, values, sampled, taus, z, ratio,
-                    stack):
+                    stack, pending, pending_count):
     """
     The sampling method on segment e of length d [s]: samples (by the recurrence
     z(tau + h) = z(tau) exp(mu h) within pieces of PIECE_SAMPLES), Newton from the sampled
     maxima that can still win, then the proof of every pair of samples whose bound beats
-    best. ``values``, ``sampled``, ``taus`` (PIECE_SAMPLES,), ``z``, ``ratio`` (J,) are work
-    arrays. Returns the number of intervals left open.
+    best: the pairs are appended to ``pending`` (rows e, lo, hi, M2, M3, margin, pair bound;
+    ``pending_count`` of them) for :func:`case_extrema` to prove at the end, or proven here
+    when it is full. ``values``, ``sampled``, ``taus`` (PIECE_SAMPLES,), ``z``, ``ratio`` (J,)
+    are work arrays. Returns the number of intervals left open.
     """
     n_j = mu.size
     amplitude = 0.0
@@ -304,7 +309,7 @@ def _search_segment(c, mu, e, start, d, omega_max, best, values, sampled, taus, 
                 if not math.isfinite(t_new):
                     t_new = t
                 t_new = min(max(t_new, lo), hi)
-                if t_new == t:          # a fixed point: the remaining iterations change nothing
+                if abs(t_new - t) <= 1e-9 * h:    # converged: y is the value at t (reported)
                     settled = True
                     break
                 t = t_new
@@ -317,10 +322,19 @@ def _search_segment(c, mu, e, start, d, omega_max, best, values, sampled, taus, 
                 best[0], best[1] = values[k], start + offset + taus[k]
         limit = _limit(best[0], margin)
         for k in range(n_samples - 1):
-            if max(sampled[k], sampled[k + 1]) + interpolation + margin > limit:
-                left_open += _prove(c, mu, e, start, offset + k * h, offset + (k + 1) * h,
-                                    second, third, margin, best, stack)
-                limit = _limit(best[0], margin)
+            pair_bound = max(sampled[k], sampled[k + 1]) + interpolation + margin
+            if pair_bound > limit:
+                at = int(pending_count[0])
+                if at < pending.shape[0]:      # proven once every segment has been searched
+                    pending[at, 0], pending[at, 1], pending[at, 2] = e, offset + k * h, (
+                        offset + (k + 1) * h)
+                    pending[at, 3], pending[at, 4], pending[at, 5] = second, third, margin
+                    pending[at, 6] = pair_bound
+                    pending_count[0] += 1
+                else:
+                    left_open += _prove(c, mu, e, start, offset + k * h, offset + (k + 1) * h,
+                                        second, third, margin, best, stack)
+                    limit = _limit(best[0], margin)
     return left_open
 
 
@@ -386,6 +400,8 @@ def case_extrema(c, mu, starts, durations, best, bound, ends, amplitudes, stack)
     taus = np.empty(PIECE_SAMPLES)
     z = np.empty(n_j, np.complex128)
     ratio = np.empty(n_j, np.complex128)
+    pending = np.empty((PENDING_INTERVALS, 7))
+    pending_count = np.zeros(1, np.int64)
     left_open = 0
     first = np.full(FIRST_PASS_SEGMENTS, -1, np.int64)
     for i in range(min(FIRST_PASS_SEGMENTS, n_e)):
@@ -402,7 +418,8 @@ def case_extrema(c, mu, starts, durations, best, bound, ends, amplitudes, stack)
         margin = ROUNDING_MARGIN * amplitudes[e]
         if durations[e] > 0.0 and bound[e] + margin > _limit(best[0], margin):
             left_open += _search_segment(c, mu, e, starts[e], durations[e], omega_max, best,
-                                         values, sampled, taus, z, ratio, stack)
+                                         values, sampled, taus, z, ratio, stack, pending,
+                                         pending_count)
     for e in range(n_e):
         taken = False
         for q in range(min(FIRST_PASS_SEGMENTS, n_e)):
@@ -415,7 +432,15 @@ def case_extrema(c, mu, starts, durations, best, bound, ends, amplitudes, stack)
         bound[e] = min(bound[e], _envelope_bound(c, mu, e, durations[e]))
         if bound[e] + margin > _limit(best[0], margin):
             left_open += _search_segment(c, mu, e, starts[e], durations[e], omega_max, best,
-                                         values, sampled, taus, z, ratio, stack)
+                                         values, sampled, taus, z, ratio, stack, pending,
+                                         pending_count)
+    # the pairs of samples set aside: what the final best still leaves open is proven
+    for p in range(pending_count[0]):
+        margin = pending[p, 5]
+        if pending[p, 6] > _limit(best[0], margin):
+            e = int(pending[p, 0])
+            left_open += _prove(c, mu, e, starts[e], pending[p, 1], pending[p, 2],
+                                pending[p, 3], pending[p, 4], margin, best, stack)
     return left_open
 
 
