@@ -3,9 +3,11 @@
 Benchmark: the fractional VED envelope (10 HSLM-A trains x 321 speeds, bridge 1).
 
 Times, in one run, the fractional envelope (diffusive kernel on the exact solver) against the
-linearised envelope (Eq 8, ``solver.batch_peaks``) and against full-memory Grunwald-Letnikov
-(Lubich BDF2, O(n^2)) on a subset of cases scaled up to the 3210 cases, and prints each one's
-error against the exact reference (Laplace/FFT transient with the exact s^alpha).
+linearised envelope (Eq 8, ``solver.batch_peaks``), both on the numpy reference and on the
+compiled path (the errors below are the compiled path's), and against full-memory
+Grunwald-Letnikov (Lubich BDF2, O(n^2)) on a subset of cases scaled up to the 3210 cases,
+and prints each one's error against the exact reference (Laplace/FFT transient with the
+exact s^alpha).
 
     .venv/bin/python bench/bench_fractional.py [--repeat 3] [--reference-cases 6]
         [--gl-cases 2] [--gl-step-s 5e-4]
@@ -49,13 +51,16 @@ def main():
           f'max relative error of s^alpha {kernel.max_relative_error:.1e}')
     print(f'fractional system build (fit + eigen): {1e3 * t_build:.1f} ms')
 
-    solver.batch_peaks(linear, all_trains[:1], speeds[:4])                 # warm-up
-    t_lin, p_lin = best_of(args.repeat, lambda: solver.batch_peaks(linear, all_trains, speeds))
-    t_frac, p_frac = best_of(args.repeat, lambda: fractional.fractional_batch_peaks(
-        system, all_trains, speeds))
-    print(f'linearised envelope (Eq 8, batch_peaks): {1e3 * t_lin:8.1f} ms')
-    print(f'fractional envelope (diffusive, exact) : {1e3 * t_frac:8.1f} ms   '
-          f'ratio {t_frac / t_lin:.1f}x the linearised (target <= ~10x)')
+    for backend in ('numpy', 'numba'):
+        solver.batch_peaks(linear, all_trains[:1], speeds[:4], backend)      # warm-up
+        fractional.fractional_batch_peaks(system, all_trains[:1], speeds[:4], backend=backend)
+        t_lin, p_lin = best_of(args.repeat, lambda: solver.batch_peaks(
+            linear, all_trains, speeds, backend))
+        t_frac, p_frac = best_of(args.repeat, lambda: fractional.fractional_batch_peaks(
+            system, all_trains, speeds, backend=backend))
+        print(f'{backend}: linearised envelope (Eq 8, batch_peaks): {1e3 * t_lin:8.1f} ms')
+        print(f'{backend}: fractional envelope (diffusive, exact) : {1e3 * t_frac:8.1f} ms   '
+              f'ratio {t_frac / t_lin:.1f}x the linearised (target <= 3x)')
 
     # subset: the envelope's worst case, HSLM-A8's worst speed, then random cases
     acc = p_frac.peak_acceleration_m_per_s2
