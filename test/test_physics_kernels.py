@@ -154,8 +154,17 @@ def test_an_open_interval_sends_its_case_to_the_numpy_reference(monkeypatch):
 
 def test_unknown_backend_is_refused():
     system = scenario.paper_scenario('paper_bridge_1', False).modal_system()
-    with pytest.raises(ValueError, match="backend must be one of .*'fortran'"):
+    with pytest.raises(ValueError, match="^backend must be one of .*'fortran'"):
         solver.batch_peaks(system, hslm_a_trains()[:1], [80.0], backend='fortran')
+    probe = ('from ved_bridge_sim.physics import scenario, solver\n'
+             'from ved_bridge_sim.physics.trains import hslm_a\n'
+             "system = scenario.paper_scenario('paper_bridge_1', False).modal_system()\n"
+             "solver.passage_peaks(system, hslm_a('A1'), 80.0)\n")
+    done = subprocess.run([sys.executable, '-c', probe], capture_output=True, text=True,
+                          env=dict(os.environ, VED_BRIDGE_BACKEND='gpu'), timeout=600)
+    assert done.returncode != 0
+    assert ("ValueError: VED_BRIDGE_BACKEND must be one of ('numba', 'numpy'), got 'gpu'"
+            in done.stderr)
 
 
 CACHE_PROBE = '''

@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import cmath
 import math
+import os
 
 import numba
 import numpy as np
@@ -50,15 +51,17 @@ PARALLEL_MIN_CASES = 16
 # pairs of samples a case sets aside to prove once all its segments are searched (more are
 # proven at once)
 PENDING_INTERVALS = 256
-# the backend used when a caller gives none; tests and benches switch it to compare
-DEFAULT_BACKEND = 'numba'
+# the backend used when a caller gives none (environment VED_BRIDGE_BACKEND, e.g. for a CLI
+# call on the numpy reference); tests and benches switch it to compare
+DEFAULT_BACKEND = os.environ.get('VED_BRIDGE_BACKEND', 'numba')
 
 
 def resolve_backend(backend: str | None) -> str:
     """The backend to use: ``backend``, or DEFAULT_BACKEND when None."""
     chosen = DEFAULT_BACKEND if backend is None else backend
     if chosen not in BACKENDS:
-        raise ValueError(f'backend must be one of {BACKENDS}, got {chosen!r}')
+        source = 'backend' if backend is not None else 'VED_BRIDGE_BACKEND'
+        raise ValueError(f'{source} must be one of {BACKENDS}, got {chosen!r}')
     return chosen
 
 
