@@ -36,6 +36,10 @@ to each other and to dense sampling):
   (zones of the Taylor bound from its ends, splits where Newton stops), so that this method,
   too, excludes nothing it has not proven (the tests and bench/bench_extrema_random.py count
   any interval it would leave open after PROOF_ROUNDS rounds: none so far).
+
+This module is the numpy reference (``backend='numpy'``). The default path runs the sampling
+method, with the same bounds and the same proof, compiled case by case (:mod:`.kernels`,
+docs/KERNELS.md); the tests hold the two to each other to 1e-12 on random cases.
 """
 
 from __future__ import annotations
