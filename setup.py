@@ -33,6 +33,9 @@ setup(
             'ved_bridge_graph = ved_bridge_sim.nodes.graph:main',
             'mcap_recorder = ved_bridge_sim.recording.recorder_node:main',
             'mcap_player = ved_bridge_sim.recording.player_node:main',
+            'foxglove_server = ved_bridge_sim.nodes.foxglove_server:main',
+            'twin = ved_bridge_sim.nodes.twin_node:main',
+            'sensor_emulator = ved_bridge_sim.nodes.sensor_emulator:main',
         ],
     },
 )

@@ -13,6 +13,7 @@ import pytest
 
 from ved_bridge_sim import contract
 from ved_bridge_sim.live import monitor
+from ved_bridge_sim.live import simulator as live_simulator
 from ved_bridge_sim.nodes import bridge_simulator, compliance_monitor, conversions, topics
 from ved_bridge_sim.recording import suite
 
@@ -26,10 +27,14 @@ ALLOWED = {
     'config_files': set(),
     'physics': {'contract'},
     'live': {'contract', 'physics'},
-    'analysis': {'contract', 'config_files', 'physics'},
-    'nodes': {'config_files', 'contract', 'physics', 'live'},
+    'analysis': {'contract', 'config_files', 'physics', 'twin'},
+    'twin': {'contract', 'config_files', 'physics', 'live'},
+    'nodes': {'config_files', 'contract', 'physics', 'live', 'twin'},
     'recording': {'contract', 'physics', 'nodes.params'},
 }
+# One module beyond its layer's rule: the Foxglove server serves the recorder's schemas (the
+# same ros2msg text and type hashes), from recording/schemas.py (standard library only).
+MODULE_ALLOWED = {'nodes.foxglove_server': {'recording.schemas'}}
 # The recording modules that are ROS nodes (or their rclpy adapters); the others (writer,
 # reader, recover, report, suite, qos, schemas) must work without ROS.
 RECORDING_ROS_MODULES = {'recording.recorder_node', 'recording.player_node',
@@ -126,7 +131,7 @@ def test_the_import_reader_sees_the_package():
 @pytest.mark.parametrize('name', sorted(n for n in IMPORTS if _layer(n) in ALLOWED))
 def test_layers_import_only_below_them(name):
     layer = _layer(name)
-    allowed = ALLOWED[layer] | {layer}
+    allowed = ALLOWED[layer] | {layer} | MODULE_ALLOWED.get(name, set())
     for target in IMPORTS[name][0]:
         ok = any(target == a or target.startswith(a + '.') for a in allowed)
         assert ok, f'{name} imports {target}: {layer} may import only {sorted(allowed)}'
@@ -134,7 +139,7 @@ def test_layers_import_only_below_them(name):
 
 @pytest.mark.parametrize('name', sorted(
     n for n in IMPORTS if _layer(n) in ('contract', 'config_files', 'physics', 'live',
-                                        'analysis')
+                                        'analysis', 'twin')
     or (_layer(n) == 'recording' and n not in RECORDING_ROS_MODULES)))
 def test_ros_free_modules_import_no_ros(name):
     ros = {p: m for p, m in _external(name).items() if _is_ros(p)}
@@ -142,7 +147,7 @@ def test_ros_free_modules_import_no_ros(name):
 
 
 @pytest.mark.parametrize('name', sorted(
-    n for n in IMPORTS if _layer(n) in ('contract', 'physics', 'live', 'nodes')))
+    n for n in IMPORTS if _layer(n) in ('contract', 'physics', 'live', 'nodes', 'twin')))
 def test_models_and_nodes_import_no_matplotlib(name):
     found = _external(name)
     assert 'matplotlib' not in found, f'{name} imports matplotlib via {found["matplotlib"]}'
@@ -188,7 +193,7 @@ def test_node_keys_match_the_contract():
     assert monitor.RULE_KEYS == contract.MONITOR_RULE_KEYS
     assert compliance_monitor.STATUS_NAME == contract.MONITOR_STATUS_NAME
     assert bridge_simulator.STATUS_NAME == contract.SIMULATOR_STATUS_NAME
-    source = Path(bridge_simulator.__file__).read_text()
+    source = Path(live_simulator.__file__).read_text()
     for key in (contract.SAMPLES_PUBLISHED_KEY,) + contract.SIMULATOR_EVENT_KEYS:
         assert f"('{key}'," in source, key
     assert conversions.axle_name('HSLM-A1', 3) == contract.axle_name('HSLM-A1', 3)
