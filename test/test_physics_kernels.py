@@ -237,3 +237,21 @@ def test_physics_imports_and_runs_when_no_cache_can_be_written():
     system = scenario.paper_scenario('paper_bridge_1', True).modal_system()
     here = solver.passage_peaks(system, hslm_a('A1'), 80.0)
     assert float(peak) == here.peak_acceleration_m_per_s2
+
+
+def test_warm_up_leaves_every_kernel_ready():
+    kernels.warm_up()
+    for name in ('batch_kernel', 'batch_kernel_serial', 'segment_extrema_kernel',
+                 'segment_extrema_kernel_serial', 'propagate', 'response_sums'):
+        assert getattr(kernels, name).signatures, name
+    # the signatures the solver and the live engine use are the ones warmed up
+    system = scenario.paper_scenario('paper_bridge_1', True).modal_system()
+    before = {name: len(getattr(kernels, name).signatures)
+              for name in ('batch_kernel_serial', 'segment_extrema_kernel_serial')}
+    solver.passage_peaks(system, hslm_a('A1'), 80.0)
+    from ved_bridge_sim.physics.streaming import StreamingResponse, window_peaks
+    engine = StreamingResponse(system)
+    engine.add_axle(0.0, 1e5, 80.0)
+    window_peaks(system, engine.snapshot(), [], 1.0)
+    after = {name: len(getattr(kernels, name).signatures) for name in before}
+    assert after == before

@@ -586,3 +586,27 @@ def response_sums(state, mu, out):
         out[1] += z.real
         z = z * mu[j]
         out[2] += z.real
+
+
+def warm_up() -> None:
+    """
+    Load (or, with an empty cache, compile) every kernel now, on tiny inputs.
+
+    For a process that must not stall on its first envelope or live window (a node at
+    start-up): compiling takes 10-30 s here, loading from the cache well under a second.
+    """
+    mu = np.array([-1.0 + 20.0j, 5.0j])
+    coef = np.ones((2, 1, 2), np.complex128)
+    coef[1] = -1.0
+    starts = np.array([[0.0, 0.1]])
+    durations = np.array([[0.1, 0.1]])
+    for kernel in (segment_extrema_kernel, segment_extrema_kernel_serial):
+        kernel(coef, np.ascontiguousarray(mu[:, None]), starts, durations)
+    decay = np.exp(np.array([0.0, 0.1])[None, :, None] * mu[None, None, :])
+    residues = np.ones((1, 2, 2), np.complex128)
+    for kernel in (batch_kernel, batch_kernel_serial):
+        kernel(np.array([[0.0, 1.0]]), np.array([[1.0, 1.0]]), np.array([[0, 1]]),
+               np.array([[0, 1]]), decay, residues, mu[None, :].copy(), np.array([10.0]), 0.1)
+    state = np.ones(2, np.complex128)
+    propagate(state, mu, 0.01)
+    response_sums(state, mu, np.zeros(3))
