@@ -8,8 +8,9 @@ array implementation, lobe method for these first-mode batches) against the comp
 checks that both give the same peaks and prints best and worst of the repeats, the ratio of
 the best times and the largest relative difference of the peaks. Then one passage, the
 Eurocode multi-mode envelope against the single-mode one, the fractional envelope against the
-linearised one, each on both paths, and the cold / warm time of a fresh process (import and
-one passage) with an empty numba cache and with the cache it left.
+linearised one, each on both paths, one sample of the live engine, and the cold / warm time
+of a fresh process (import and one passage) with an empty numba cache and with the cache it
+left.
 
     .venv/bin/python bench/bench_envelope.py [--repeat 5] [--no-cold]
 """
@@ -25,6 +26,7 @@ import numba
 import numpy as np
 
 from ved_bridge_sim.physics import fractional, scenario, solver, sweep, trains
+from ved_bridge_sim.physics.streaming import StreamingResponse
 from ved_bridge_sim.physics.units import KMH_PER_M_PER_S
 
 BACKENDS = ('numpy', 'numba')
@@ -138,6 +140,19 @@ def main():
           f'linearised: {ratios} (target <= 3x), max rel diff '
           f'{rel_diff(fr["numba"][2], fr["numpy"][2]):.1e}')
 
+    live = {}
+    for backend in BACKENDS:
+        for _ in range(2):                            # the first run loads the kernels
+            engine = StreamingResponse(system, backend=backend)
+            for offset, load in zip(a8.axle_offsets_m, a8.axle_loads_n):
+                engine.add_axle(offset * KMH_PER_M_PER_S / 286.5, load, 286.5 / KMH_PER_M_PER_S)
+            samples = np.arange(0.0, 3.0, 1e-3)
+            start = time.perf_counter()
+            for t in samples:
+                engine.evaluate(t)
+            live[backend] = (time.perf_counter() - start) / samples.size
+    print(f'live engine, one sample (bridge 1 with VEDs, A8 on the deck, 1 kHz): numpy '
+          f'{live["numpy"] * 1e6:.1f} us, numba {live["numba"] * 1e6:.1f} us')
     envelope = both(max(1, args.repeat // 2), lambda backend: _envelope(system, backend))
     print(f'sweep.envelope bridge 1 with 0.1 km/h refinement of every maximum: numpy '
           f'{envelope["numpy"][0] * 1e3:.0f} ms, numba {envelope["numba"][0] * 1e3:.0f} ms')
