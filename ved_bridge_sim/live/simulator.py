@@ -26,6 +26,7 @@ from typing import Callable, Optional, Sequence
 import numpy as np
 
 from ..contract import axle_name, NS_PER_S
+from ..physics import kernels
 from ..physics.compliance import Level
 from ..physics.scenario import Scenario
 from ..physics.solver import free_vibration_duration_s, passage_peaks, PassagePeaks
@@ -137,6 +138,7 @@ class LiveSimulator:
         self.settings = settings
         self._log = log or (lambda severity, text: None)
         self._monotonic_ns = monotonic_ns
+        kernels.warm_up()        # never a compilation stall on the first sample or window
         self.engine = make_streaming_engine(scenario)
         self.system = self.engine.system           # linearised or fractional, as the engine
         self._free_ns = _ns(free_vibration_duration_s(self.system))

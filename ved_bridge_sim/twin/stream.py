@@ -58,6 +58,9 @@ class PassageAssembler:
         self._closed = False
         self._handed = False
         self._exit_s: Optional[float] = None
+        # pulses that came after the open passage closed: the next train's (its first axles
+        # reach the detectors ahead of the span while this one's free vibration is recorded)
+        self._next_pulses: dict[str, list[float]] = {n: [] for n in self.names}
         self.rejected: Counter = Counter()
         self.dropped_samples = 0
 
@@ -96,8 +99,11 @@ class PassageAssembler:
             self.rejected['pulse not finite'] += 1
             return False
         if self._closed:
-            self.rejected['pulse after its passage closed'] += 1
-            return False
+            if self._last_pulse_s is not None and time_s <= self._last_pulse_s:
+                self.rejected['pulse after its passage closed'] += 1
+                return False
+            self._next_pulses[detector].append(time_s)     # the next passage's
+            return True
         self._pulses[detector].append(time_s)
         if self._first_pulse_s is None:
             self._first_pulse_s = time_s
@@ -133,7 +139,10 @@ class PassageAssembler:
                            a[inside], float(end))
         cut = int(np.searchsorted(t, end, side='right'))
         del self._t[:cut], self._a[:cut]
-        self._pulses = {n: [] for n in self.names}
-        self._first_pulse_s = self._last_pulse_s = self._exit_s = None
+        self._pulses, self._next_pulses = self._next_pulses, {n: [] for n in self.names}
+        waiting = [x for times in self._pulses.values() for x in times]
+        self._first_pulse_s = min(waiting) if waiting else None
+        self._last_pulse_s = max(waiting) if waiting else None
+        self._exit_s = None
         self._closed = self._handed = False
         return data
