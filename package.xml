@@ -6,8 +6,8 @@
   <description>
     Dynamics of high-speed railway bridges retrofitted with viscoelastic dampers (VEDs):
     an offline physics library (HSLM-A trains, exact modal solution, Eurocode checks, damper
-    optimisation), ROS 2 nodes (train passage, bridge simulator, compliance monitor) and
-    MCAP recording, replay and reports.
+    optimisation, fleet studies), ROS 2 nodes (train passage, bridge simulator, compliance
+    monitor, digital twin, Foxglove server) and MCAP recording, replay and reports.
   </description>
   <maintainer email="ved-bridge-sim@example.org">ved_bridge_sim developers</maintainer>
   <license>Apache-2.0</license>
@@ -27,8 +27,10 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <!-- mcap (the MCAP writer) and, for the tests, mcap-ros2-support and rosbags have no rosdep
-       keys: they come from PyPI, pinned in requirements.txt (pip install -r requirements.txt). -->
+  <!-- mcap (the MCAP writer), numba (compiled kernels), dask, distributed, pyarrow and tqdm
+       (fleet studies), foxglove-sdk (the live Foxglove server) and, for the tests,
+       mcap-ros2-support, rosbags and websockets have no rosdep keys here: they come from PyPI,
+       pinned in requirements.txt (pip install -r requirements.txt). -->
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
