@@ -16,10 +16,10 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped
 from sensor_msgs.msg import Imu, JointState
 
-from ..contract import (AXLE_SEPARATOR, AXLES_EXPECTED_KEY, AXLES_SEEN_KEY,  # noqa: F401
-                        COMPLETE_KEY, INCOMPLETE_REASON_KEY, NS_PER_S, PEAK_KEYS,
-                        PEAK_SOURCE_KEY, PEAKS_STATUS_NAME, REJECTED_SAMPLES_KEY,
-                        VERDICT_KEYS, VERDICT_STATUS_NAME)
+from ..contract import (AXLE_SEPARATOR, axle_name, AXLES_EXPECTED_KEY,  # noqa: F401
+                        AXLES_SEEN_KEY, COMPLETE_KEY, INCOMPLETE_REASON_KEY, NS_PER_S,
+                        PEAK_KEYS, PEAK_SOURCE_KEY, PEAKS_STATUS_NAME, REJECTED_SAMPLES_KEY,
+                        split_axle_name, VERDICT_KEYS, VERDICT_STATUS_NAME)
 from ..live.simulator import PassagePeaksReport
 from ..physics.compliance import Level, PassageVerdict
 from ..physics.solver import PassagePeaks
@@ -52,19 +52,6 @@ def s_to_ns(value_s: float) -> int:
 
 
 # ------------------------------------------------------------------------------ axle events
-
-def axle_name(train: str, index: int) -> str:
-    """``<train>/axle_<k>``, k from 1."""
-    return f'{train}{AXLE_SEPARATOR}{index}'
-
-
-def split_axle_name(name: str) -> tuple[str, int]:
-    """(train, k) of ``<train>/axle_<k>``; ValueError when the name has another form."""
-    train, sep, index = name.rpartition(AXLE_SEPARATOR)
-    if not sep or not train or not index.isdigit() or int(index) < 1:
-        raise ValueError(f'axle name {name!r} is not of the form <train>/axle_<k>')
-    return train, int(index)
-
 
 @dataclass(frozen=True)
 class AxleEvent:
