@@ -224,8 +224,11 @@ def run_study(study: Study, out_dir: str | Path, scheduler: Optional[str] = None
 
     cluster = None
     if scheduler is None:
+        # one core per worker: numba's parallel kernels use one thread there, not one per
+        # core in every worker (which would oversubscribe the machine)
         cluster = LocalCluster(n_workers=n_workers or os.cpu_count() or 1,
-                               threads_per_worker=1, processes=True)
+                               threads_per_worker=1, processes=True,
+                               env={'NUMBA_NUM_THREADS': '1'})
         client = Client(cluster)
     else:
         client = Client(scheduler)
