@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import math
 
-from rclpy.exceptions import InvalidHandle
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
@@ -34,7 +33,8 @@ from ..physics.plausibility import FUTURE_STAMP_S
 from ..physics.scenario import load_scenario, Scenario
 from . import conversions as conv
 from . import topics
-from .params import accept, declare, reject, resolve_config_file
+from .params import (accept, BatchTakeUnavailable, declare, reject, resolve_config_file,
+                     take_queued)
 
 NODE_NAME = 'bridge_simulator'
 STATUS_NAME = contract.SIMULATOR_STATUS_NAME
@@ -224,17 +224,12 @@ class BridgeSimulator(Node):
         "the axles with stamps before t" mean every event that has reached this process.
 
         """
-        sub = self._events_sub
         budget = DRAIN_AXLE_BUDGET
         try:
-            with sub.handle:
-                # the queue holds at most its depth (topics.STREAM_DEPTH) messages
-                for _ in range(topics.STREAM_DEPTH):
-                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
-                    if taken is None:
-                        return
-                    budget -= self._take_message(taken[0], budget)
-        except (InvalidHandle, AttributeError):
+            # the queue holds at most its depth (topics.STREAM_DEPTH) messages
+            for msg, _ in take_queued(self._events_sub, topics.STREAM_DEPTH):
+                budget -= self._take_message(msg, budget)
+        except BatchTakeUnavailable:
             return
 
     def _on_tick(self) -> None:

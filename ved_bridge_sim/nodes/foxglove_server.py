@@ -36,7 +36,6 @@ from foxglove.websocket import Capability, ServerListener, StatusLevel
 from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterEvent
 from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import InvalidHandle
 from rclpy.node import Node
 from rclpy.parameter import Parameter, parameter_value_to_python
 
@@ -49,13 +48,12 @@ from ..physics.compliance import Level
 from ..recording.schemas import message_schema
 from . import conversions as conv
 from . import topics
-from .params import declare
+from .params import BatchTakeUnavailable, declare, take_queued
 
 NODE_NAME = 'foxglove_server'
 STATUS_NAME = f'{NODE_NAME}: websocket'
 DEFAULT_PARAMETER_NODES = ('compliance_monitor', 'bridge_simulator')
 WALL_TIME_PERIOD_S = 0.1
-TAKE_BATCH = 200  # queued messages forwarded per executor callback, at most
 PARAMETER_EVENTS_QOS = 100  # /parameter_events history [messages]: a burst of changes
 SUBPROTOCOL = 'foxglove.sdk.v1'  # what foxglove-sdk 0.30 accepts (the test client's)
 
@@ -206,37 +204,23 @@ class FoxgloveServer(Node):
         def on_message(data: bytes) -> None:
             forward(data)
             if holder:
-                self._take_queued(holder[0], spec.msg_type, forward)
+                self._take_queued(holder[0], forward)
 
         holder.append(self.create_subscription(spec.msg_type, topic, on_message, spec.qos,
                                                raw=True))
         return holder[0]
 
-    def _take_queued(self, subscription: Any, msg_type: Any,
-                     forward: Callable[[bytes], None]) -> None:
-        """
-        Forward up to ``TAKE_BATCH`` more queued messages in this callback (as the recorder
-        does): the executor's wait per message costs several times the forwarding, so taking
-        what is already queued holds the streams at higher real-time factors. Without that
-        handle API (another rclpy) the executor alone delivers.
-
-        """
+    def _take_queued(self, subscription: Any, forward: Callable[[bytes], None]) -> None:
+        """Forward the messages already queued in this callback (``params.take_queued``)."""
         if not self._batch_take:
             return
-        for _ in range(TAKE_BATCH):
-            try:
-                with subscription.handle:
-                    taken = subscription.handle.take_message(msg_type, True)
-            except InvalidHandle:
-                return
-            except (AttributeError, TypeError) as err:
-                self._batch_take = False
-                self.get_logger().warning(f'batched take unavailable ({err}); one message '
-                                          'per executor wake-up', once=True)
-                return
-            if taken is None:
-                return
-            forward(taken[0])
+        try:
+            for msg, _ in take_queued(subscription):
+                forward(msg)
+        except BatchTakeUnavailable as err:
+            self._batch_take = False
+            self.get_logger().warning(f'batched take unavailable ({err}); one message per '
+                                      'executor wake-up', once=True)
 
     @property
     def counters(self) -> ServerCounters:

@@ -10,14 +10,15 @@ from __future__ import annotations
 import re
 import signal
 import sys
-from typing import Any, Callable, Optional, Sequence
+from typing import Any, Callable, Iterator, Optional, Sequence
 
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
-from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
-                              NameValidationException, ParameterException)
+from rclpy.exceptions import (InvalidHandle, InvalidParameterTypeException,
+                              InvalidParameterValueException, NameValidationException,
+                              ParameterException)
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -193,6 +194,37 @@ _STOP: set[int] = set()
 def _ignore_signal(signum, frame) -> None:
     """Python-level SIGINT / SIGTERM handler of the nodes: rclpy does the shutdown."""
     _STOP.add(signum)
+
+
+TAKE_BATCH = 200  # queued messages taken in one callback, at most
+
+
+class BatchTakeUnavailable(RuntimeError):
+    """This rclpy has no ``handle.take_message``: the executor alone delivers."""
+
+
+def take_queued(subscription: Any, limit: int = TAKE_BATCH) -> Iterator[tuple]:
+    """
+    The messages already queued on ``subscription`` (at most ``limit``), as (msg, info).
+
+    The executor waits once per message it hands over, which costs several times what a
+    callback does with one; taking what is already queued (as the executor itself does) keeps
+    a node ahead of fast streams. Ends at an empty queue or a destroyed subscription; raises
+    :class:`BatchTakeUnavailable` when the handle API is not there (another rclpy).
+
+    """
+    for _ in range(limit):
+        try:
+            with subscription.handle:
+                taken = subscription.handle.take_message(subscription.msg_type,
+                                                         subscription.raw)
+        except InvalidHandle:
+            return
+        except (AttributeError, TypeError) as err:
+            raise BatchTakeUnavailable(str(err)) from None
+        if taken is None:
+            return
+        yield taken
 
 
 def one_line(error: BaseException | str, limit: int = MESSAGE_CHARS) -> str:

@@ -44,13 +44,13 @@ from typing import Any, Optional, Sequence
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy._rclpy_pybind11 import RCLError
-from rclpy.exceptions import InvalidHandle
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.signals import SignalHandlerOptions
 
-from ..nodes.params import declare, one_line, STARTUP_ERRORS
+from ..nodes.params import (BatchTakeUnavailable, declare, one_line, STARTUP_ERRORS,
+                            take_queued)
 from .errors import RecorderStartError, RecordingWriteError, SchemaError
 from .parameters import ParameterHarvester
 from .provenance import canonical_sha256, start_record
@@ -63,7 +63,6 @@ from .suite import (DEFAULT_RECORDED_TOPICS, NODE_PARAMETERS_RECORD, PROVENANCE_
 from .writer import COMPRESSIONS, McapRecordingWriter
 
 HIDDEN_TOPICS = ('/rosout', '/parameter_events')
-TAKE_BATCH = 200  # queued messages taken per executor callback, at most
 DRAIN_LIMIT_S = 3.0  # at most this long to take queued messages after SIGINT / SIGTERM
 
 
@@ -250,7 +249,7 @@ class McapRecorder(Node):
 
         def on_message(data: bytes, info: Any) -> None:
             self._on_message(topic, type_name, data, info)
-            self._take_queued(topic, type_name, msg_type)
+            self._take_queued(topic, type_name)
 
         self._raw_subscriptions[topic] = self.create_subscription(
             msg_type, topic, on_message, request, raw=True)
@@ -315,35 +314,25 @@ class McapRecorder(Node):
         except RecordingWriteError as err:
             self._fail(str(err))
 
-    def _take_queued(self, topic: str, type_name: str, msg_type: Any) -> None:
+    def _take_queued(self, topic: str, type_name: str) -> None:
         """
-        Take up to ``TAKE_BATCH`` more queued messages of the topic in this callback.
-
-        The executor waits once per message it hands over, which costs several times what
-        storing one costs; taking what is already queued from the subscription (as the executor
-        itself does) keeps the recorder ahead of a 400 Hz pair of streams at several times real
-        time. Without that handle API (another rclpy) the executor alone delivers.
-
+        Store the topic's messages already queued in this callback (``params.take_queued``):
+        it keeps the recorder ahead of a 400 Hz pair of streams at several times real time.
         """
         if not self._batch_take:
             return
         subscription = self._raw_subscriptions.get(topic)
         if subscription is None:
             return
-        for _ in range(TAKE_BATCH):
-            try:
-                with subscription.handle:
-                    taken = subscription.handle.take_message(msg_type, True)
-            except InvalidHandle:
-                return
-            except (AttributeError, TypeError) as err:
-                self._batch_take = False
-                self.get_logger().warning(f'batched take unavailable ({err}); one message '
-                                          'per executor wake-up', once=True)
-                return
-            if taken is None or not self._writer.is_open:
-                return
-            self._on_message(topic, type_name, taken[0], taken[1])
+        try:
+            for msg, info in take_queued(subscription):
+                if not self._writer.is_open:
+                    return
+                self._on_message(topic, type_name, msg, info)
+        except BatchTakeUnavailable as err:
+            self._batch_take = False
+            self.get_logger().warning(f'batched take unavailable ({err}); one message per '
+                                      'executor wake-up', once=True)
 
     def _on_chunk_timer(self) -> None:
         if not self._writer.is_open:
