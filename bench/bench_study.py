@@ -24,7 +24,7 @@ import time
 import pyarrow.dataset as ds
 
 from ved_bridge_sim.study.inventory import study_from_mapping
-from ved_bridge_sim.study.runner import run_study, WORKER_ENV
+from ved_bridge_sim.study.runner import run_study
 
 # Dask's own figure for the scheduler: about 1 ms of overhead per task
 # (docs.dask.org, "Best practices": avoid very many tiny tasks).
@@ -64,8 +64,7 @@ def measure(study, workers):
     from dask.distributed import Client, LocalCluster
 
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                      dashboard_address=':0', silence_logs=40,
-                      env=WORKER_ENV) as cluster, \
+                      dashboard_address=':0', silence_logs=40) as cluster, \
             Client(cluster) as client, tempfile.TemporaryDirectory() as out:
         client.run(lambda: __import__('ved_bridge_sim.study.cases'))     # imports, not timed
         start = time.perf_counter()

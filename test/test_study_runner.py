@@ -273,6 +273,31 @@ def test_workers_of_another_package_version_write_nothing(cluster, tmp_path):
     assert not list((tmp_path / 'dataset').glob('bridge_id=*/*.parquet'))
 
 
+def _kernel_threads():
+    """(numba's threads started in this process, the calling-thread switch on)."""
+    from numba.np.ufunc import parallel
+
+    from ved_bridge_sim.physics import kernels
+    return parallel._is_initialized, kernels._CALLING_THREAD_ONLY['on']
+
+
+def test_study_workers_run_the_kernels_on_their_own_thread(cluster, tmp_path):
+    # the cases are batches of 4 trains x 136 speeds, past kernels.PARALLEL_MIN_CASES: without
+    # run_case's switch every worker would start numba's threads (2-3x slower cases with two
+    # workers on two cores, docs/STUDY.md)
+    from dask.distributed import Client
+
+    study = study_from_mapping(dict(STUDY, bridges=STUDY['bridges'][:2]))
+    result = run_study(study, tmp_path / 'dataset', scheduler=cluster.scheduler_address,
+                       progress=False, log=lambda line: None)
+    assert result.complete and result.n_computed == 10
+    with Client(cluster.scheduler_address) as client:
+        states = client.run(_kernel_threads)
+    # a worker that ran no case yet (one restarted by another test) has not switched
+    assert len(states) == 2 and not any(started for started, _ in states.values()), states
+    assert any(switched for _, switched in states.values()), states
+
+
 def test_the_command_runs_a_study_on_an_existing_cluster_given_by_its_address(tmp_path):
     """`ved-bridge study --scheduler ADDRESS` on a cluster started by Dask's own commands."""
     scheduler_file = tmp_path / 'scheduler.json'

@@ -102,7 +102,7 @@ def segment_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDAr
         raise ValueError('segment_extrema needs a stable system (Re mu <= 0)')
     from . import kernels            # kernels reads this module's constants: imported late
     if kernels.resolve_backend(backend) == 'numba':
-        compiled = (kernels.segment_extrema_kernel if coef.shape[1] >= kernels.PARALLEL_MIN_CASES
+        compiled = (kernels.segment_extrema_kernel if kernels.parallel(coef.shape[1])
                     else kernels.segment_extrema_kernel_serial)
         peak, time, left_open = compiled(
             np.ascontiguousarray(coef, dtype=complex), np.ascontiguousarray(mu, dtype=complex),

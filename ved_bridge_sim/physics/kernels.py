@@ -87,6 +87,29 @@ DEFAULT_BACKEND = os.environ.get('VED_BRIDGE_BACKEND', 'numba')
 _FALLBACKS = {'cases': 0}
 
 
+# set by :func:`run_on_calling_thread`: every batch of this process on the calling thread
+_CALLING_THREAD_ONLY = {'on': False}
+
+
+def run_on_calling_thread() -> None:
+    """
+    From now on every batch of this process runs on the calling thread: numba's threads are
+    never started (the serial kernels, the same results).
+
+    For a process whose parallelism is elsewhere: a Dask worker running one study case per
+    thread (:func:`..study.cases.run_case` calls it). There, numba's threaded kernels made
+    every case 2-3x slower as soon as two workers shared the cores (docs/STUDY.md), and a
+    worker whose ``NUMBA_NUM_THREADS`` changed after numba started its threads could not
+    compile a kernel any more. Not undone: the process is the worker's.
+    """
+    _CALLING_THREAD_ONLY['on'] = True
+
+
+def parallel(n_cases: int) -> bool:
+    """Whether a batch of ``n_cases`` cases runs on numba's threads (the parallel kernels)."""
+    return n_cases >= PARALLEL_MIN_CASES and not _CALLING_THREAD_ONLY['on']
+
+
 def fallbacks() -> int:
     """How many cases the compiled path has handed to the numpy reference in this process."""
     return _FALLBACKS['cases']
@@ -116,7 +139,7 @@ def _jit(**options):
     return decorate
 
 
-@_jit()
+@_jit(inline='always')
 def _nmin(a, b):
     """np.minimum of two floats (NaN propagates)."""
     if a != a or b != b:
@@ -124,7 +147,7 @@ def _nmin(a, b):
     return a if a < b else b
 
 
-@_jit()
+@_jit(inline='always')
 def _nmax(a, b):
     """np.maximum of two floats (NaN propagates)."""
     if a != a or b != b:
@@ -132,7 +155,7 @@ def _nmax(a, b):
     return a if a > b else b
 
 
-@_jit()
+@_jit(inline='always')
 def _finite_or(value, nan, posinf, neginf):
     """np.nan_to_num of one float."""
     if value != value:
@@ -150,13 +173,13 @@ def _modulus(z):
     return math.sqrt(z.real * z.real + z.imag * z.imag)
 
 
-@_jit()
+@_jit(inline='always')
 def _limit(best, margin):
     """:func:`.extrema._limit`: what a bound must exceed to be pursued."""
     return max(best * (1.0 + RELATIVE_TOLERANCE), best + 2.0 * margin)
 
 
-@_jit()
+@_jit(inline='always')
 def _radius(slope, curvature, third, slack):
     """:func:`.extrema._radius` for one point (see its proof)."""
     a, b, c = third / 6.0, curvature / 2.0, slope
@@ -179,7 +202,7 @@ def _radius(slope, curvature, third, slack):
     return max(max(radius, terms), 0.0)
 
 
-@_jit()
+@_jit(inline='always')
 def _zone(y, slope, curvature, third, limit, margin, direction, reach):
     """:func:`.extrema._zone` for one point (see its proof)."""
     sign = 1.0 if y >= 0.0 else -1.0
@@ -295,19 +318,24 @@ def _prove(c, mu, e, origin, lo0, hi0, second, third, margin, best, stack):
 
 
 @_jit()
-def _search_segment(c, sizes, mu, abs_mu, e, start, d, omega_max, best, values, sampled, taus,
-                    pair_bounds, newton, z, ratio, stack, pending, pending_count):
+def _search_segment(c, sizes, mu, abs_mu, e, start, d, omega_max, best, samples, newton, zj,
+                    pending, pending_count):
     """
     The sampling method on segment e of length d [s]: samples (by the recurrence
     z(tau + h) = z(tau) exp(mu h) within pieces of SEARCH_PIECE_SAMPLES, each piece's first
     sample exact), Newton from the sampled maxima that can still win, then the proof of every
     pair of samples whose bound beats best: what the Taylor zones around the Newton points do
     not already prove of each pair is appended to ``pending`` (rows e, lo, hi, M2, M3, margin,
-    pair bound; ``pending_count`` of them) for :func:`case_extrema` to prove at the end, or
-    proven here when it is full. ``abs_mu`` (3, J) holds |mu_j|, |mu_j|^2, |mu_j|^3;
-    ``values``, ``sampled``, ``taus``, ``pair_bounds`` (SEARCH_PIECE_SAMPLES,), ``newton`` (6,
-    SEARCH_PIECE_SAMPLES: Newton point, y, y', y'' there, its zones), ``z`` and ``ratio`` (J,)
-    are work arrays. Returns the number of intervals left open.
+    pair bound; ``pending_count`` of them) for :func:`case_extrema` to prove, which leaves
+    room for every pair the segment can add before calling. ``abs_mu`` (3, J) holds |mu_j|,
+    |mu_j|^2, |mu_j|^3; ``samples`` (4, SEARCH_PIECE_SAMPLES: |y| refined, |y| sampled, tau,
+    pair bound), ``newton`` (6, SEARCH_PIECE_SAMPLES: Newton point, y, y', y'' there, its
+    zones) and ``zj`` (2, J: the terms, their ratio from one sample to the next) are work
+    arrays. Returns the number of intervals left open.
+
+    Calls nothing that is not inlined: numba increments and decrements the reference count
+    of every array argument of a function that makes an opaque call (an atomic operation
+    each, 28 % of the envelope's time when _prove and _zone were called from here).
     """
     n_j = mu.size
     amplitude = 0.0
@@ -325,14 +353,14 @@ def _search_segment(c, sizes, mu, abs_mu, e, start, d, omega_max, best, values, 
     n_pieces = -(-(counts - 1) // (SEARCH_PIECE_SAMPLES - 1))
     interpolation = second * h * h / 8.0
     for j in range(n_j):
-        ratio[j] = _term(1.0 + 0j, mu[j], h)
+        zj[1, j] = _term(1.0 + 0j, mu[j], h)
     left_open = 0
     for piece in range(n_pieces):
         offset = piece * (SEARCH_PIECE_SAMPLES - 1) * h
         n_samples = min(SEARCH_PIECE_SAMPLES, counts - piece * (SEARCH_PIECE_SAMPLES - 1))
         piece_length = (n_samples - 1) * h
         for j in range(n_j):
-            z[j] = c[j, e] if piece == 0 else _term(c[j, e], mu[j], offset)
+            zj[0, j] = c[j, e] if piece == 0 else _term(c[j, e], mu[j], offset)
         # sample k is k products away from its piece's exact first sample: each adds at most
         # RECURRENCE_STEP_ERROR of |z_j| <= |c_j| (|exp(mu h)| <= 1)
         drift = (n_samples - 1) * RECURRENCE_STEP_ERROR * amplitude
@@ -340,25 +368,25 @@ def _search_segment(c, sizes, mu, abs_mu, e, start, d, omega_max, best, values, 
         for k in range(n_samples):
             y = 0.0
             for j in range(n_j):
-                y += z[j].real
-                z[j] *= ratio[j]
-            values[k] = abs(y)
-            sampled[k] = values[k]
-            taus[k] = k * h
+                y += zj[0, j].real
+                zj[0, j] *= zj[1, j]
+            samples[0, k] = abs(y)
+            samples[1, k] = samples[0, k]
+            samples[2, k] = k * h
             newton[0, k] = -1.0                    # no Newton point from this sample
             newton[4, k] = math.nan                # its zones: not taken yet
-            piece_best = max(piece_best, values[k])
+            piece_best = max(piece_best, samples[0, k])
         case_best = max(best[0], piece_best)
         # rigorous bound of |y| between samples k and k + 1: linear interpolation (M2 h^2 / 8)
         for k in range(n_samples - 1):
-            pair_bounds[k] = max(sampled[k], sampled[k + 1]) + interpolation + margin + drift
+            samples[3, k] = max(samples[1, k], samples[1, k + 1]) + interpolation + margin + drift
         for k in range(n_samples):
-            is_max = ((k == 0 or values[k] >= values[k - 1])
-                      and (k == n_samples - 1 or values[k] >= values[k + 1]))
+            is_max = ((k == 0 or samples[0, k] >= samples[0, k - 1])
+                      and (k == n_samples - 1 or samples[0, k] >= samples[0, k + 1]))
             if not is_max:
                 continue
-            open_pair = ((k + 1 < n_samples and pair_bounds[k] > case_best)
-                         or (k > 0 and pair_bounds[k - 1] > case_best))
+            open_pair = ((k + 1 < n_samples and samples[3, k] > case_best)
+                         or (k > 0 and samples[3, k - 1] > case_best))
             if not open_pair:
                 continue
             t = k * h
@@ -381,15 +409,15 @@ def _search_segment(c, sizes, mu, abs_mu, e, start, d, omega_max, best, values, 
             if settled:                              # y, y', y'' at t: zones proven from it
                 newton[0, k], newton[1, k], newton[2, k], newton[3, k] = t, y, d1, d2
             refined = abs(y) if settled else abs(_value(c, mu, e, offset + t))
-            if refined >= values[k]:
-                values[k] = refined
-                taus[k] = t
+            if refined >= samples[0, k]:
+                samples[0, k] = refined
+                samples[2, k] = t
         for k in range(n_samples):
-            if values[k] >= best[0]:
-                best[0], best[1] = values[k], start + offset + taus[k]
+            if samples[0, k] >= best[0]:
+                best[0], best[1] = samples[0, k], start + offset + samples[2, k]
         limit = _limit(best[0], margin)
         for k in range(n_samples - 1):
-            pair_bound = pair_bounds[k]
+            pair_bound = samples[3, k]
             if pair_bound > limit:
                 lo = k * h
                 hi = (k + 1) * h
@@ -416,10 +444,8 @@ def _search_segment(c, sizes, mu, abs_mu, e, start, d, omega_max, best, values, 
                     pending[at, 3], pending[at, 4], pending[at, 5] = second, third, margin
                     pending[at, 6] = pair_bound
                     pending_count[0] += 1
-                else:
-                    left_open += _prove(c, mu, e, start, offset + lo, offset + hi,
-                                        second, third, margin, best, stack)
-                    limit = _limit(best[0], margin)
+                else:          # never: case_extrema makes room first (else counted open)
+                    left_open += 1
     return left_open
 
 
@@ -442,15 +468,15 @@ def _envelope_bound(c, sizes, mu, e, d):
 
 
 @_jit()
-def _sift_down(keys, heap, at, size):
-    """Restore the max-heap ``heap`` (indices into ``keys``) below position ``at``."""
+def _sift_down(work, heap, at, size):
+    """Restore the max-heap ``heap`` (indices into the keys ``work[3]``) below position ``at``."""
     while True:
         child = 2 * at + 1
         if child >= size:
             return
-        if child + 1 < size and keys[heap[child + 1]] > keys[heap[child]]:
+        if child + 1 < size and work[3, heap[child + 1]] > work[3, heap[child]]:
             child += 1
-        if not keys[heap[child]] > keys[heap[at]]:
+        if not work[3, heap[child]] > work[3, heap[at]]:
             return
         heap[at], heap[child] = heap[child], heap[at]
         at = child
@@ -473,7 +499,6 @@ def case_extrema(c, sizes, mu, starts, durations, best, work, heap, abs_mu, stac
     Returns the number of intervals the proof left open (0: the value is proven).
     """
     n_j, n_e = c.shape
-    bound, ends, amplitudes, keys, enveloped = work[0], work[1], work[2], work[3], work[4]
     omega_max = 0.0
     for j in range(n_j):
         omega_max = max(omega_max, abs(mu[j].imag))
@@ -485,12 +510,12 @@ def case_extrema(c, sizes, mu, starts, durations, best, work, heap, abs_mu, stac
         y = 0.0
         for j in range(n_j):
             y += c[j, e].real
-        ends[e] = abs(y)
-        if ends[e] > best[0]:
-            best[0], best[1] = ends[e], starts[e]
-    ends[n_e] = abs(_value(c, mu, n_e - 1, durations[n_e - 1]))
-    if ends[n_e] > best[0]:
-        best[0], best[1] = ends[n_e], starts[n_e - 1] + durations[n_e - 1]
+        work[1, e] = abs(y)
+        if work[1, e] > best[0]:
+            best[0], best[1] = work[1, e], starts[e]
+    work[1, n_e] = abs(_value(c, mu, n_e - 1, durations[n_e - 1]))
+    if work[1, n_e] > best[0]:
+        best[0], best[1] = work[1, n_e], starts[n_e - 1] + durations[n_e - 1]
     size = 0
     for e in range(n_e):
         d = durations[e]
@@ -502,49 +527,63 @@ def case_extrema(c, sizes, mu, starts, durations, best, work, heap, abs_mu, stac
             magnitude = sizes[j, e]
             amplitude += magnitude
             second += magnitude * abs_mu[1, j]
-        amplitudes[e] = amplitude
+        work[2, e] = amplitude
         # |y| <= sum |c_j| (Re mu <= 0); |y| <= max |y(ends)| + M2 d^2 / 8 (M2 >= |y''|)
-        bound[e] = min(amplitude, max(ends[e], ends[e + 1]) + second * d * d / 8.0)
-        keys[e] = bound[e] + ROUNDING_MARGIN * amplitude
-        enveloped[e] = 0.0
-        if keys[e] > best[0] * (1.0 + RELATIVE_TOLERANCE):     # else never searched
+        work[0, e] = min(amplitude, max(work[1, e], work[1, e + 1]) + second * d * d / 8.0)
+        work[3, e] = work[0, e] + ROUNDING_MARGIN * amplitude
+        work[4, e] = 0.0
+        if work[3, e] > best[0] * (1.0 + RELATIVE_TOLERANCE):     # else never searched
             heap[size] = e
             size += 1
     for at in range(size // 2 - 1, -1, -1):
-        _sift_down(keys, heap, at, size)
-    values, sampled, taus, pair_bounds = samples[0], samples[1], samples[2], samples[3]
-    z, ratio = zj[0], zj[1]
+        _sift_down(work, heap, at, size)
     pending_count[0] = 0
     left_open = 0
     while size > 0:
         e = heap[0]
-        # every other segment's bound is at most keys[e]: none can beat the best value
-        if not keys[e] > best[0] * (1.0 + RELATIVE_TOLERANCE):
+        # every other segment's bound is at most work[3, e]: none can beat the best value
+        if not work[3, e] > best[0] * (1.0 + RELATIVE_TOLERANCE):
             break
-        margin = ROUNDING_MARGIN * amplitudes[e]
-        if enveloped[e] == 0.0:                 # first time at the top: the envelope bound too
-            enveloped[e] = 1.0
+        margin = ROUNDING_MARGIN * work[2, e]
+        if work[4, e] == 0.0:                 # first time at the top: the envelope bound too
+            work[4, e] = 1.0
             tighter = _envelope_bound(c, sizes, mu, e, durations[e])
-            if tighter < bound[e]:
-                bound[e] = tighter
-                keys[e] = tighter + margin
-                _sift_down(keys, heap, 0, size)
+            if tighter < work[0, e]:
+                work[0, e] = tighter
+                work[3, e] = tighter + margin
+                _sift_down(work, heap, 0, size)
                 continue
         size -= 1
         heap[0] = heap[size]
-        _sift_down(keys, heap, 0, size)
-        if bound[e] + margin > _limit(best[0], margin):
+        _sift_down(work, heap, 0, size)
+        if work[0, e] + margin > _limit(best[0], margin):
+            # room for every pair of samples the segment can set aside: the pairs set aside
+            # so far are proven first when it is short (against a lower best: still proven)
+            room = int(math.ceil(durations[e] * omega_max / (2.0 * math.pi)
+                                 * SEARCH_SAMPLES_PER_PERIOD)) + 3
+            if pending_count[0] + room > pending.shape[0]:
+                left_open += _prove_pending(c, mu, starts, best, stack, pending, pending_count)
+                if room > pending.shape[0]:
+                    pending = np.empty((room, 7))
             left_open += _search_segment(c, sizes, mu, abs_mu, e, starts[e], durations[e],
-                                         omega_max, best, values, sampled, taus,
-                                         pair_bounds, newton, z, ratio, stack, pending,
+                                         omega_max, best, samples, newton, zj, pending,
                                          pending_count)
     # the pairs of samples set aside: what the final best still leaves open is proven
+    left_open += _prove_pending(c, mu, starts, best, stack, pending, pending_count)
+    return left_open
+
+
+@_jit()
+def _prove_pending(c, mu, starts, best, stack, pending, pending_count):
+    """Prove the pairs of samples set aside whose bound still beats best; empty the list."""
+    left_open = 0
     for p in range(pending_count[0]):
         margin = pending[p, 5]
         if pending[p, 6] > _limit(best[0], margin):
             e = int(pending[p, 0])
             left_open += _prove(c, mu, e, starts[e], pending[p, 1], pending[p, 2],
                                 pending[p, 3], pending[p, 4], margin, best, stack)
+    pending_count[0] = 0
     return left_open
 
 

@@ -444,11 +444,11 @@ def _compiled_batch_peaks(system: ModalSystem, trains: Sequence[Train],
     gaps = np.diff(positions, axis=1, prepend=positions[:, :1])            # (T, E) [m]
     distinct, which = np.unique(gaps, return_inverse=True)
     per_metre = exponents / speeds[:, None]                                 # (S, J) [1/m]
-    if speeds.size < kernels.PARALLEL_MIN_CASES:
+    if not kernels.parallel(speeds.size):
         decay = np.exp(distinct[None, :, None] * per_metre[:, None, :])    # (S, G, J)
     else:                 # the forced terms' once, the diffusive ones' real, in parallel
         decay = kernels.decay_factors(distinct, np.ascontiguousarray(per_metre))
-    compiled = (kernels.batch_kernel if len(trains) * speeds.size >= kernels.PARALLEL_MIN_CASES
+    compiled = (kernels.batch_kernel if kernels.parallel(len(trains) * speeds.size)
                 else kernels.batch_kernel_serial)
     out = compiled(positions, loads, kinds, which.reshape(gaps.shape).astype(np.int64),
                    decay, np.ascontiguousarray(residues), np.ascontiguousarray(exponents),

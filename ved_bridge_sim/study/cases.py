@@ -25,6 +25,7 @@ from typing import Any, Optional
 import numpy as np
 
 from .. import __version__
+from ..physics import kernels
 from ..physics.dampers import Eq3Coefficients, symmetric_retrofit, VedMaterial, VedRetrofit
 from ..physics.modal import build_modal_system, Linearisation, ModalSystem
 from ..physics.optimise import best_inclination_rad
@@ -153,6 +154,9 @@ def run_case(case: CaseSpec) -> dict[str, Any]:
     ``invalid`` and the reason, so that the case is recorded as done rather than retried.
 
     """
+    # one case per worker thread: Dask's workers are the parallelism, numba's threads would
+    # only compete with them for the cores (kernels.run_on_calling_thread)
+    kernels.run_on_calling_thread()
     started = time.perf_counter()
     design = case.design
     row: dict[str, Any] = {name: None for name, _ in RESULT_FIELDS}

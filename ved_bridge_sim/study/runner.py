@@ -110,11 +110,6 @@ class ResultWriter:
         self._last_flush = time.monotonic()
 
 
-# One core per local worker: numba's parallel kernels use one thread there, not one per core
-# in every worker (which would oversubscribe the machine: 2 workers x 2 threads on 2 cores).
-WORKER_ENV = {'NUMBA_NUM_THREADS': '1'}
-
-
 def write_part(out_dir: Path, bridge_id: str, rows: list[dict[str, Any]]) -> Path:
     """One Parquet file of rows for one bridge, written atomically; its path."""
     directory = out_dir / f'{PARTITION}={bridge_id}'
@@ -230,7 +225,7 @@ def run_study(study: Study, out_dir: str | Path, scheduler: Optional[str] = None
     cluster = None
     if scheduler is None:
         cluster = LocalCluster(n_workers=n_workers or os.cpu_count() or 1,
-                               threads_per_worker=1, processes=True, env=WORKER_ENV)
+                               threads_per_worker=1, processes=True)
         client = Client(cluster)
     else:
         client = Client(scheduler)
