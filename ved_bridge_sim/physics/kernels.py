@@ -3,7 +3,8 @@ Compiled (numba) kernels of the exact solver: event states and the certified pea
 
 The algorithm is the one of :mod:`.extrema` and :mod:`.solver`, written case by case instead
 of array by array, so that a batch runs in parallel over its cases (``prange``, in blocks of
-BLOCK_CASES cases sharing one set of work arrays) with no temporaries; each case is computed
+cases sharing one set of work arrays: one speed's trains in a batch of trains x speeds,
+BLOCK_CASES cases otherwise) with no temporaries; each case is computed
 alone, in the same order whatever the thread count, so the result does not depend on it. What
 is compiled:
 
@@ -75,6 +76,12 @@ SEARCH_PIECE_SAMPLES = 64
 # bound of the relative error one step of that recurrence adds to a term (the complex product
 # and the rounding of exp(mu h): about 3.6e-16, taken with a factor of almost 3)
 RECURRENCE_STEP_ERROR = 1e-15
+# points per period of the fastest exponential at which :func:`_screened` tries to prove a
+# segment cannot beat the best value before it is searched (cubic Hermite bound)
+SCREEN_SAMPLES_PER_PERIOD = 4
+# ... unless the interpolation error there exceeds this fraction of the value to prove (terms
+# far faster than the oscillation, e.g. the fractional model's diffusive ones)
+SCREEN_MAX_ERROR = 0.05
 # cases computed in a row with one set of work arrays (allocations amortised over them)
 BLOCK_CASES = 8
 # the backend used when a caller gives none (environment VED_BRIDGE_BACKEND, e.g. for a CLI
@@ -225,7 +232,9 @@ def _term(cj, mj, s):
     """c exp(mu s); a real exponent (a diffusive term) by one real exp (Re is all that counts)."""
     if mj.imag == 0.0:
         return complex(cj.real * math.exp(mj.real * s), 0.0)
-    return cj * cmath.exp(mj * s)
+    # exp(mu s) as exp(Re) (cos Im + i sin Im): cmath.exp is the same for finite arguments,
+    # but an opaque call, which costs every caller's array arguments their reference counts
+    return cj * (math.exp(mj.real * s) * complex(math.cos(mj.imag * s), math.sin(mj.imag * s)))
 
 
 @_jit()
@@ -317,6 +326,116 @@ def _prove(c, mu, e, origin, lo0, hi0, second, third, margin, best, stack):
     return left_open
 
 
+@_jit(inline='always')
+def _fast(m, step):
+    """Whether :func:`_screened` bounds a term by its decay (a real exponent, fast on step)."""
+    return m.imag == 0.0 and -m.real * step > 1.0
+
+
+@_jit()
+def _screened(c, sizes, mu, abs_mu, e, d, omega_max, limit, zj):
+    """
+    Whether |y| <= limit is proven on all of segment e (length d [s]) before any search: most
+    segments whose bound beats the best value cannot beat it (bench/bench_envelope.py).
+
+    y and y' are taken at SCREEN_SAMPLES_PER_PERIOD points per period of the fastest
+    exponential (the recurrence z <- z exp(mu step) from the exact start). On each step the
+    cubic Hermite interpolant p of y, y' at its ends is within M4 step^4 / 384 of y
+    (M4 = sum |c_j| |mu_j|^4 >= |y''''|, Re mu <= 0), and |p| is at most the largest of its
+    Bernstein coefficients (y0, y0 + step y0' / 3, y1 - step y1' / 3, y1), and at most the
+    largest |p| at the ends and at the roots of p' (taken when the first does not prove the
+    step). The computed y and y' are within dy = margin + drift and
+    dy' = (ROUNDING_MARGIN + drift rate) sum |c_j| |mu_j| of theirs, which moves p by at
+    most dy + (8 / 27) step dy' (the Hermite basis: |h00| + |h01| <= 1, |h10|, |h11| <=
+    4 / 27); p is evaluated within 4e-15 of the sum of its coefficients' moduli. A real
+    exponent faster than one step (:func:`_fast`: the fractional model's fast diffusive
+    terms) is left out of p: together they are at most sum |c| exp(-r t) at the step's
+    start, r the slowest of their rates. Each
+    product of the recurrence adds at most 2 RECURRENCE_STEP_ERROR of the terms' size
+    (twice the search's allowance). ``zj`` (3, J) is a work array.
+    """
+    n_j = mu.size
+    n_screen = max(1, int(math.ceil(d * omega_max / (2.0 * math.pi)
+                                    * SCREEN_SAMPLES_PER_PERIOD)))
+    step = d / n_screen
+    amplitude = 0.0
+    first = 0.0
+    fourth = 0.0
+    fast0 = 0.0                 # the fast terms' sum of |c|, falling at least as the slowest
+    slowest = math.inf
+    for j in range(n_j):
+        size = sizes[j, e]
+        amplitude += size
+        if _fast(mu[j], step):
+            fast0 += size
+            slowest = min(slowest, -mu[j].real)
+        else:
+            first += size * abs_mu[0, j]
+            fourth += size * abs_mu[1, j] * abs_mu[1, j]
+    fade = math.exp(-slowest * step) * (1.0 + 1e-15) if fast0 > 0.0 else 0.0
+    margin = ROUNDING_MARGIN * amplitude
+    drift = 2.0 * n_screen * RECURRENCE_STEP_ERROR
+    slack = (margin + drift * amplitude
+             + (8.0 / 27.0) * step * (ROUNDING_MARGIN + drift) * first)
+    error = fourth * step ** 4 / 384.0 + slack
+    if error > SCREEN_MAX_ERROR * limit:    # fast terms (diffusive ones): left to the search
+        return False
+    y0 = 0.0
+    slope0 = 0.0
+    for j in range(n_j):
+        if not _fast(mu[j], step):
+            zj[0, j] = c[j, e]
+            zj[2, j] = _term(1.0 + 0j, mu[j], step)
+            y0 += zj[0, j].real
+            slope0 += (zj[0, j] * mu[j]).real
+    for _ in range(n_screen):
+        y1 = 0.0
+        slope1 = 0.0
+        fast1 = fast0 * fade
+        for j in range(n_j):
+            if not _fast(mu[j], step):
+                zj[0, j] *= zj[2, j]
+                y1 += zj[0, j].real
+                slope1 += (zj[0, j] * mu[j]).real
+        # p(s) = a + b s + q s^2 + r s^3 on s in [0, 1]
+        a = y0
+        b = step * slope0
+        q = 3.0 * (y1 - y0) - step * (2.0 * slope0 + slope1)
+        r = 2.0 * (y0 - y1) + step * (slope0 + slope1)
+        # the fast terms, each |c| exp(-r tau) falling: their largest on the step at its start
+        rounding = 4e-15 * (abs(a) + abs(b) + abs(q) + abs(r)) + fast0
+        top = max(abs(y0), abs(y1))
+        # first the Bernstein coefficients of p (|p| <= the largest), no root needed
+        hull = max(top, max(abs(y0 + b / 3.0), abs(y1 - step * slope1 / 3.0)))
+        if not hull + error + rounding > limit:
+            y0 = y1
+            slope0 = slope1
+            fast0 = fast1
+            continue
+        # roots of p'(s) = b + 2 q s + 3 r s^2
+        if r != 0.0:
+            disc = q * q - 3.0 * r * b
+            if disc >= 0.0:
+                root = -(q + math.copysign(math.sqrt(disc), q))
+                s1 = root / (3.0 * r)
+                if 0.0 < s1 and s1 < 1.0:
+                    top = max(top, abs(a + s1 * (b + s1 * (q + s1 * r))))
+                if root != 0.0:
+                    s2 = b / root
+                    if 0.0 < s2 and s2 < 1.0:
+                        top = max(top, abs(a + s2 * (b + s2 * (q + s2 * r))))
+        elif q != 0.0:
+            s1 = -b / (2.0 * q)
+            if 0.0 < s1 and s1 < 1.0:
+                top = max(top, abs(a + s1 * (b + s1 * q)))
+        if top + error + rounding > limit:
+            return False
+        y0 = y1
+        slope0 = slope1
+        fast0 = fast1
+    return True
+
+
 @_jit()
 def _search_segment(c, sizes, mu, abs_mu, e, start, d, omega_max, best, samples, newton, zj,
                     pending, pending_count):
@@ -330,8 +449,8 @@ def _search_segment(c, sizes, mu, abs_mu, e, start, d, omega_max, best, samples,
     room for every pair the segment can add before calling. ``abs_mu`` (3, J) holds |mu_j|,
     |mu_j|^2, |mu_j|^3; ``samples`` (4, SEARCH_PIECE_SAMPLES: |y| refined, |y| sampled, tau,
     pair bound), ``newton`` (6, SEARCH_PIECE_SAMPLES: Newton point, y, y', y'' there, its
-    zones) and ``zj`` (2, J: the terms, their ratio from one sample to the next) are work
-    arrays. Returns the number of intervals left open.
+    zones) and ``zj`` (3, J: the terms, their ratio exp(mu h) from one sample to the next)
+    are work arrays. Returns the number of intervals left open.
 
     Calls nothing that is not inlined: numba increments and decrements the reference count
     of every array argument of a function that makes an opaque call (an atomic operation
@@ -462,9 +581,10 @@ def _envelope_bound(c, sizes, mu, e, d):
     for j in range(mu.size):
         total += c[j, e]
         rel = mu[j] - mu0
-        grow = max(1.0, math.exp(rel.real * d))
+        # max(1, exp(x)) is 1 for x <= 0: no exponential to take
+        grow = math.exp(rel.real * d) if rel.real > 0.0 else 1.0
         spread += sizes[j, e] * _nmin(_modulus(rel) * d * grow, 1.0 + grow)
-    return max(1.0, math.exp(mu0.real * d)) * (_modulus(total) + spread)
+    return (math.exp(mu0.real * d) if mu0.real > 0.0 else 1.0) * (_modulus(total) + spread)
 
 
 @_jit()
@@ -482,6 +602,12 @@ def _sift_down(work, heap, at, size):
         at = child
 
 
+@_jit(inline='always')
+def _room(d, omega_max):
+    """The most pairs of samples :func:`_search_segment` sets aside on a segment of d [s]."""
+    return int(math.ceil(d * omega_max / (2.0 * math.pi) * SEARCH_SAMPLES_PER_PERIOD)) + 3
+
+
 @_jit()
 def case_extrema(c, sizes, mu, starts, durations, best, work, heap, abs_mu, stack, samples,
                  newton, zj, pending, pending_count):
@@ -491,7 +617,7 @@ def case_extrema(c, sizes, mu, starts, durations, best, work, heap, abs_mu, stac
     ``sizes`` (J, E) holds |c| (computed once by the caller). ``best`` (2,) receives
     (max |y|, its time [s]). Work arrays (:func:`_case_work`): ``work`` (5, E + 1), ``heap``
     (E,), ``abs_mu`` (3, J), ``stack``, ``samples`` (4, SEARCH_PIECE_SAMPLES), ``newton`` (6,
-    SEARCH_PIECE_SAMPLES), ``zj`` (2, J), ``pending``
+    SEARCH_PIECE_SAMPLES), ``zj`` (3, J), ``pending``
     (PENDING_INTERVALS, 7), ``pending_count`` (1,). Segments are searched in the order of
     their bound, highest first (a max-heap; the envelope bound is taken when a segment reaches
     the top), and the search stops at the first bound that cannot beat the best value: every
@@ -538,6 +664,11 @@ def case_extrema(c, sizes, mu, starts, durations, best, work, heap, abs_mu, stac
     for at in range(size // 2 - 1, -1, -1):
         _sift_down(work, heap, at, size)
     pending_count[0] = 0
+    longest = 0
+    for e in range(n_e):
+        longest = max(longest, _room(durations[e], omega_max))
+    if longest > pending.shape[0]:      # rare (a long free vibration): once, before the search
+        pending = np.empty((longest, 7))
     left_open = 0
     while size > 0:
         e = heap[0]
@@ -559,12 +690,11 @@ def case_extrema(c, sizes, mu, starts, durations, best, work, heap, abs_mu, stac
         if work[0, e] + margin > _limit(best[0], margin):
             # room for every pair of samples the segment can set aside: the pairs set aside
             # so far are proven first when it is short (against a lower best: still proven)
-            room = int(math.ceil(durations[e] * omega_max / (2.0 * math.pi)
-                                 * SEARCH_SAMPLES_PER_PERIOD)) + 3
-            if pending_count[0] + room > pending.shape[0]:
+            if _screened(c, sizes, mu, abs_mu, e, durations[e], omega_max,
+                         _limit(best[0], margin), zj):
+                continue
+            if pending_count[0] + _room(durations[e], omega_max) > pending.shape[0]:
                 left_open += _prove_pending(c, mu, starts, best, stack, pending, pending_count)
-                if room > pending.shape[0]:
-                    pending = np.empty((room, 7))
             left_open += _search_segment(c, sizes, mu, abs_mu, e, starts[e], durations[e],
                                          omega_max, best, samples, newton, zj, pending,
                                          pending_count)
@@ -593,7 +723,7 @@ def _case_work(n_j, n_e):
     return (np.empty(2), np.empty((5, n_e + 1)), np.empty(n_e, np.int64), np.empty((3, n_j)),
             np.empty((2 * PROOF_ROUNDS + 8, 3)), np.empty((4, SEARCH_PIECE_SAMPLES)),
             np.empty((6, SEARCH_PIECE_SAMPLES)),
-            np.empty((2, n_j), np.complex128),
+            np.empty((3, n_j), np.complex128),
             np.empty((PENDING_INTERVALS, 7)), np.zeros(1, np.int64))
 
 
@@ -609,14 +739,27 @@ def _segment_block(block, coef, mu, starts, durations, peak, time, left_open):
     c = np.empty((n_j, n_e), np.complex128)
     sizes = np.empty((n_j, n_e))
     m = np.empty(n_j, np.complex128)
+    case_starts = np.empty(n_e)
+    case_durations = np.empty(n_e)
     n_blocks = -(-n_k // BLOCK_CASES)
     for k in range(block, n_k, n_blocks):
-        c[:, :] = coef[:, k, :]
+        # copied element by element into this thread's arrays: a view of the shared inputs
+        # would have every thread increment one reference count (an atomic, contended)
         for j in range(n_j):
+            m[j] = mu[j, k]
             for e in range(n_e):
-                sizes[j, e] = _modulus(c[j, e])
-        m[:] = mu[:, k]
-        left_open[k] = case_extrema(c, sizes, m, starts[k], durations[k], best, work, heap,
+                if m[j].imag == 0.0:
+                    # a real exponent's term is Re(c) exp(mu tau): Re c is all that counts
+                    # (as in _batch_block), and |Re c| bounds it
+                    c[j, e] = coef[j, k, e].real
+                    sizes[j, e] = abs(c[j, e].real)
+                else:
+                    c[j, e] = coef[j, k, e]
+                    sizes[j, e] = _modulus(c[j, e])
+        for e in range(n_e):
+            case_starts[e] = starts[k, e]
+            case_durations[e] = durations[k, e]
+        left_open[k] = case_extrema(c, sizes, m, case_starts, case_durations, best, work, heap,
                                     abs_mu, stack, samples, newton, zj, pending, pending_count)
         peak[k], time[k] = best[0], best[1]
 
@@ -661,13 +804,29 @@ def _value_at(c, mu, times, t, order):
     return total.real
 
 
+@_jit(inline='always')
+def _spread(n):
+    """A step coprime with n near 0.618 n: blocks b -> b * step mod n visits 0..n-1 once each,
+    so that a thread's contiguous share of blocks is spread over the whole range."""
+    step = max(1, int(0.618 * n))
+    while True:
+        a, b = step, n
+        while b:
+            a, b = b, a % b
+        if a == 1:
+            return step
+        step += 1
+
+
 @_jit()
 def _batch_block(block, out, positions, loads, kind, which, decay, residues, exponents, speeds,
                  tail):
     """
-    Cases block, block + B, block + 2 B, ... (B blocks) of :func:`batch_kernel` (one train x
-    speed each, case = train * S + speed), with one set of work arrays: the states, then both
-    searches. Strided, so that every thread's share of the blocks spans all trains and speeds.
+    The cases of one speed (every train, case = train * S + speed) of :func:`batch_kernel`,
+    with one set of work arrays: the states, then both searches. Block b is speed
+    b * _spread(S) mod S, so that every thread's contiguous share of the blocks spans all
+    speeds, and the speed's decay factors stay in cache for all its trains (with the
+    fractional model's exponents they are 11 MB for the whole envelope).
     """
     n_t, n_e = positions.shape
     n_s, n_j = exponents.shape
@@ -675,41 +834,43 @@ def _batch_block(block, out, positions, loads, kind, which, decay, residues, exp
     acc = np.empty((n_j, n_e), np.complex128)
     sizes = np.empty((n_j, n_e))
     acc_sizes = np.empty((n_j, n_e))
-    current = np.empty(n_j, np.complex128)
+    mu = np.empty(n_j, np.complex128)
     mu2 = np.empty(n_j, np.complex128)
     abs_mu2 = np.empty(n_j)
     times = np.empty(n_e)
     durations = np.empty(n_e)
     (best, work, heap, abs_mu, stack, samples, newton, zj, pending,
      pending_count) = _case_work(n_j, n_e)
-    n_blocks = -(-(n_t * n_s) // BLOCK_CASES)
-    for case in range(block, n_t * n_s, n_blocks):
-        i = case // n_s
-        s = case % n_s
-        mu = exponents[s]
+    s = (block * _spread(n_s)) % n_s
+    for i in range(n_t):
+        case = i * n_s + s
+        for j in range(n_j):         # this thread's copy (see _segment_block)
+            mu[j] = exponents[s, j]
         for j in range(n_j):
             mu2[j] = mu[j] * mu[j]
             abs_mu2[j] = _modulus(mu2[j])
-        current[:] = 0.0
-        for e in range(n_e):
-            gap, load, which_residue = which[i, e], loads[i, e], kind[i, e]
-            for j in range(n_j):
-                if mu[j].imag == 0.0:
-                    # a real exponent's term is Re(S_j) exp(mu_j tau): only Re S_j is carried
-                    # (exp(mu_j gap / v) is real), which also tightens the bounds from |S_j|
-                    real = (current[j].real * decay[s, gap, j].real
-                            + load * residues[s, which_residue, j].real)
-                    current[j] = real
+        # each exponent's recursion along the events (rows written in order)
+        for j in range(n_j):
+            if mu[j].imag == 0.0:
+                # a real exponent's term is Re(S_j) exp(mu_j tau): only Re S_j is carried
+                # (exp(mu_j gap / v) is real), which also tightens the bounds from |S_j|
+                real = 0.0
+                for e in range(n_e):
+                    real = (real * decay[s, which[i, e], j].real
+                            + loads[i, e] * residues[s, kind[i, e], j].real)
                     states[j, e] = real
                     acc[j, e] = real * mu2[j].real
                     sizes[j, e] = abs(real)
-                else:
-                    current[j] = (current[j] * decay[s, gap, j]
-                                  + load * residues[s, which_residue, j])
-                    states[j, e] = current[j]
-                    acc[j, e] = current[j] * mu2[j]
-                    sizes[j, e] = _modulus(current[j])
-                acc_sizes[j, e] = sizes[j, e] * abs_mu2[j]
+                    acc_sizes[j, e] = sizes[j, e] * abs_mu2[j]
+            else:
+                current = 0j
+                for e in range(n_e):
+                    current = (current * decay[s, which[i, e], j]
+                               + loads[i, e] * residues[s, kind[i, e], j])
+                    states[j, e] = current
+                    acc[j, e] = current * mu2[j]
+                    sizes[j, e] = _modulus(current)
+                    acc_sizes[j, e] = sizes[j, e] * abs_mu2[j]
         for e in range(n_e):
             times[e] = positions[i, e] / speeds[s]
         for e in range(n_e - 1):
@@ -737,12 +898,13 @@ def batch_kernel(positions, loads, kind, which, decay, residues, exponents, spee
     residues (S, K, J) of one unit event of each kind; exponents (S, J); speeds (S,) [m/s];
     tail the free vibration followed [s].
     Returns (T * S, 7): peak acceleration, its time, displacement there, peak displacement,
-    its time, acceleration there, intervals left open. Blocks of BLOCK_CASES cases in
-    parallel; each case is computed alone (the result does not depend on the threads).
+    its time, acceleration there, intervals left open. The speeds in parallel (one block
+    each, :func:`_batch_block`); each case is computed alone (the result does not depend on
+    the threads).
     """
     n_cases = positions.shape[0] * exponents.shape[0]
     out = np.empty((n_cases, 7))
-    for block in numba.prange(-(-n_cases // BLOCK_CASES)):
+    for block in numba.prange(exponents.shape[0]):
         _batch_block(block, out, positions, loads, kind, which, decay, residues, exponents,
                      speeds, tail)
     return out
@@ -754,7 +916,7 @@ def batch_kernel_serial(positions, loads, kind, which, decay, residues, exponent
     """:func:`batch_kernel` on the calling thread (small batches: no thread start-up)."""
     n_cases = positions.shape[0] * exponents.shape[0]
     out = np.empty((n_cases, 7))
-    for block in range(-(-n_cases // BLOCK_CASES)):
+    for block in range(exponents.shape[0]):
         _batch_block(block, out, positions, loads, kind, which, decay, residues, exponents,
                      speeds, tail)
     return out
