@@ -139,10 +139,13 @@ def resolve_backend(backend: str | None) -> str:
 def _jit(**options):
     """numba.njit with a disk cache when one can be written, else without (same code)."""
     def decorate(function):
+        # nogil: the kernels touch no Python object, so threads of one process (a Dask worker
+        # with several threads) run them at once
         try:
-            return numba.njit(cache=True, error_model='numpy', **options)(function)
+            return numba.njit(cache=True, error_model='numpy', nogil=True, **options)(function)
         except RuntimeError:              # numba: 'cannot cache function ...: no locator'
-            return numba.njit(cache=False, error_model='numpy', **options)(function)
+            return numba.njit(cache=False, error_model='numpy', nogil=True,
+                              **options)(function)
     return decorate
 
 
@@ -798,10 +801,14 @@ def _value_at(c, mu, times, t, order):
     if t < times[0]:
         return 0.0
     seg = max(seg, 0)
-    total = 0j
+    tau = t - times[seg]
+    total = 0.0
     for j in range(mu.size):
-        total += c[j, seg] * mu[j] ** order * cmath.exp(mu[j] * (t - times[seg]))
-    return total.real
+        factor = 1.0 + 0j
+        for _ in range(order):          # mu^order by products (a complex power is a call)
+            factor *= mu[j]
+        total += (_term(c[j, seg], mu[j], tau) * factor).real
+    return total
 
 
 @_jit(inline='always')
