@@ -842,6 +842,7 @@ def _batch_block(block, out, positions, loads, kind, which, decay, residues, exp
     sizes = np.empty((n_j, n_e))
     acc_sizes = np.empty((n_j, n_e))
     mu = np.empty(n_j, np.complex128)
+    current = np.empty(n_j, np.complex128)
     mu2 = np.empty(n_j, np.complex128)
     abs_mu2 = np.empty(n_j)
     times = np.empty(n_e)
@@ -856,28 +857,28 @@ def _batch_block(block, out, positions, loads, kind, which, decay, residues, exp
         for j in range(n_j):
             mu2[j] = mu[j] * mu[j]
             abs_mu2[j] = _modulus(mu2[j])
-        # each exponent's recursion along the events (rows written in order)
+        # the events in order, every exponent's state at each (independent recursions)
         for j in range(n_j):
-            if mu[j].imag == 0.0:
-                # a real exponent's term is Re(S_j) exp(mu_j tau): only Re S_j is carried
-                # (exp(mu_j gap / v) is real), which also tightens the bounds from |S_j|
-                real = 0.0
-                for e in range(n_e):
-                    real = (real * decay[s, which[i, e], j].real
-                            + loads[i, e] * residues[s, kind[i, e], j].real)
+            current[j] = 0.0
+        for e in range(n_e):
+            gap, load, which_residue = which[i, e], loads[i, e], kind[i, e]
+            for j in range(n_j):
+                if mu[j].imag == 0.0:
+                    # a real exponent's term is Re(S_j) exp(mu_j tau): only Re S_j is carried
+                    # (exp(mu_j gap / v) is real), which also tightens the bounds from |S_j|
+                    real = (current[j].real * decay[s, gap, j].real
+                            + load * residues[s, which_residue, j].real)
+                    current[j] = real
                     states[j, e] = real
                     acc[j, e] = real * mu2[j].real
                     sizes[j, e] = abs(real)
-                    acc_sizes[j, e] = sizes[j, e] * abs_mu2[j]
-            else:
-                current = 0j
-                for e in range(n_e):
-                    current = (current * decay[s, which[i, e], j]
-                               + loads[i, e] * residues[s, kind[i, e], j])
-                    states[j, e] = current
-                    acc[j, e] = current * mu2[j]
-                    sizes[j, e] = _modulus(current)
-                    acc_sizes[j, e] = sizes[j, e] * abs_mu2[j]
+                else:
+                    current[j] = (current[j] * decay[s, gap, j]
+                                  + load * residues[s, which_residue, j])
+                    states[j, e] = current[j]
+                    acc[j, e] = current[j] * mu2[j]
+                    sizes[j, e] = _modulus(current[j])
+                acc_sizes[j, e] = sizes[j, e] * abs_mu2[j]
         for e in range(n_e):
             times[e] = positions[i, e] / speeds[s]
         for e in range(n_e - 1):
