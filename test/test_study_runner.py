@@ -273,18 +273,16 @@ def test_workers_of_another_package_version_write_nothing(cluster, tmp_path):
     assert not list((tmp_path / 'dataset').glob('bridge_id=*/*.parquet'))
 
 
-def _kernel_threads():
-    """(numba's threads started in this process, the calling-thread switch on)."""
+def _numba_threads_started():
+    """Whether numba's threads have been started in this process."""
     from numba.np.ufunc import parallel
-
-    from ved_bridge_sim.physics import kernels
-    return parallel._is_initialized, kernels._CALLING_THREAD_ONLY['on']
+    return parallel._is_initialized
 
 
 def test_study_workers_run_the_kernels_on_their_own_thread(cluster, tmp_path):
     # the cases are batches of 4 trains x 136 speeds, past kernels.PARALLEL_MIN_CASES: without
-    # run_case's switch every worker would start numba's threads (2-3x slower cases with two
-    # workers on two cores, docs/STUDY.md)
+    # run_case's kernels.on_calling_thread every worker would start numba's threads (2-3x
+    # slower cases with two workers on two cores, docs/STUDY.md)
     from dask.distributed import Client
 
     study = study_from_mapping(dict(STUDY, bridges=STUDY['bridges'][:2]))
@@ -292,10 +290,23 @@ def test_study_workers_run_the_kernels_on_their_own_thread(cluster, tmp_path):
                        progress=False, log=lambda line: None)
     assert result.complete and result.n_computed == 10
     with Client(cluster.scheduler_address) as client:
-        states = client.run(_kernel_threads)
-    # a worker that ran no case yet (one restarted by another test) has not switched
-    assert len(states) == 2 and not any(started for started, _ in states.values()), states
-    assert any(switched for _, switched in states.values()), states
+        started = client.run(_numba_threads_started)
+    assert len(started) == 2 and not any(started.values()), started
+
+
+def test_the_calling_thread_switch_is_scoped_and_counts_nested_uses():
+    from ved_bridge_sim.physics import kernels
+    many = 10 * kernels.PARALLEL_MIN_CASES
+    assert kernels.parallel(many) and not kernels.parallel(kernels.PARALLEL_MIN_CASES - 1)
+    with kernels.on_calling_thread():
+        with kernels.on_calling_thread():
+            assert not kernels.parallel(many)
+        assert not kernels.parallel(many)
+    assert kernels.parallel(many)
+    with pytest.raises(ZeroDivisionError):        # left on an exception too
+        with kernels.on_calling_thread():
+            1 / 0
+    assert kernels.parallel(many)
 
 
 def test_the_command_runs_a_study_on_an_existing_cluster_given_by_its_address(tmp_path):

@@ -50,8 +50,11 @@ process (slower to start, same results).
 from __future__ import annotations
 
 import cmath
+import contextlib
 import math
 import os
+import threading
+from typing import Iterator
 
 import numba
 import numpy as np
@@ -94,27 +97,34 @@ DEFAULT_BACKEND = os.environ.get('VED_BRIDGE_BACKEND', 'numba')
 _FALLBACKS = {'cases': 0}
 
 
-# set by :func:`run_on_calling_thread`: every batch of this process on the calling thread
-_CALLING_THREAD_ONLY = {'on': False}
+# cases running inside :func:`on_calling_thread` in this process (any: no batch in parallel)
+_CALLING_THREAD = {'depth': 0}
+_CALLING_THREAD_LOCK = threading.Lock()
 
 
-def run_on_calling_thread() -> None:
+@contextlib.contextmanager
+def on_calling_thread() -> Iterator[None]:
     """
-    From now on every batch of this process runs on the calling thread: numba's threads are
-    never started (the serial kernels, the same results).
+    While inside, every batch of this process runs on the calling thread: numba's threads are
+    not started (the serial kernels, the same results).
 
-    For a process whose parallelism is elsewhere: a Dask worker running one study case per
-    thread (:func:`..study.cases.run_case` calls it). There, numba's threaded kernels made
-    every case 2-3x slower as soon as two workers shared the cores (docs/STUDY.md), and a
-    worker whose ``NUMBA_NUM_THREADS`` changed after numba started its threads could not
-    compile a kernel any more. Not undone: the process is the worker's.
+    For work whose parallelism is elsewhere: a Dask worker running one study case per thread
+    (:func:`..study.cases.run_case` runs in it). There, numba's threaded kernels made every
+    case 2-3x slower as soon as two workers shared the cores (docs/STUDY.md). Nested and
+    concurrent uses count: batches are parallel again once the last one has left.
     """
-    _CALLING_THREAD_ONLY['on'] = True
+    with _CALLING_THREAD_LOCK:
+        _CALLING_THREAD['depth'] += 1
+    try:
+        yield
+    finally:
+        with _CALLING_THREAD_LOCK:
+            _CALLING_THREAD['depth'] -= 1
 
 
 def parallel(n_cases: int) -> bool:
     """Whether a batch of ``n_cases`` cases runs on numba's threads (the parallel kernels)."""
-    return n_cases >= PARALLEL_MIN_CASES and not _CALLING_THREAD_ONLY['on']
+    return n_cases >= PARALLEL_MIN_CASES and _CALLING_THREAD['depth'] == 0
 
 
 def fallbacks() -> int:

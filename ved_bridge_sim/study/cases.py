@@ -155,8 +155,12 @@ def run_case(case: CaseSpec) -> dict[str, Any]:
 
     """
     # one case per worker thread: Dask's workers are the parallelism, numba's threads would
-    # only compete with them for the cores (kernels.run_on_calling_thread)
-    kernels.run_on_calling_thread()
+    # only compete with them for the cores (kernels.on_calling_thread)
+    with kernels.on_calling_thread():
+        return _run_case(case)
+
+
+def _run_case(case: CaseSpec) -> dict[str, Any]:
     started = time.perf_counter()
     design = case.design
     row: dict[str, Any] = {name: None for name, _ in RESULT_FIELDS}
