@@ -363,9 +363,9 @@ def _screened(c, sizes, mu, abs_mu, e, d, omega_max, limit, zj):
     4 / 27); p is evaluated within 4e-15 of the sum of its coefficients' moduli. A real
     exponent faster than one step (:func:`_fast`: the fractional model's fast diffusive
     terms) is left out of p: together they are at most sum |c| exp(-r t) at the step's
-    start, r the slowest of their rates. Each
-    product of the recurrence adds at most 2 RECURRENCE_STEP_ERROR of the terms' size
-    (twice the search's allowance). ``zj`` (3, J) is a work array.
+    start, r the slowest of their rates. Each product of the recurrence adds at most
+    2 RECURRENCE_STEP_ERROR of the terms' size (twice the search's allowance). ``zj`` (3, J)
+    is a work array.
     """
     n_j = mu.size
     n_screen = max(1, int(math.ceil(d * omega_max / (2.0 * math.pi)
@@ -701,11 +701,12 @@ def case_extrema(c, sizes, mu, starts, durations, best, work, heap, abs_mu, stac
         heap[0] = heap[size]
         _sift_down(work, heap, 0, size)
         if work[0, e] + margin > _limit(best[0], margin):
-            # room for every pair of samples the segment can set aside: the pairs set aside
-            # so far are proven first when it is short (against a lower best: still proven)
+            # most such segments cannot beat the best value: the screen proves it cheaply
             if _screened(c, sizes, mu, abs_mu, e, durations[e], omega_max,
                          _limit(best[0], margin), zj):
                 continue
+            # room for every pair of samples the segment can set aside: the pairs set aside
+            # so far are proven first when it is short (against a lower best: still proven)
             if pending_count[0] + _room(durations[e], omega_max) > pending.shape[0]:
                 left_open += _prove_pending(c, mu, starts, best, stack, pending, pending_count)
             left_open += _search_segment(c, sizes, mu, abs_mu, e, starts[e], durations[e],
