@@ -19,6 +19,7 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
+from test_nodes_stop import stopped_cleanly
 from ved_bridge_sim.nodes.bridge_simulator import BridgeSimulator
 from ved_bridge_sim.nodes.probe import GraphProbe, spin_until
 from ved_bridge_sim.nodes.train_publisher import TrainPublisher
@@ -189,9 +190,16 @@ def test_exact_across_processes(train_file, sim_time):
         processes = [p for p in (publisher, simulator) if p is not None]
         for process in processes:
             process.send_signal(signal.SIGINT)
-        outputs = [p.communicate(timeout=20)[1] for p in processes]
-    assert publisher.returncode == 0, outputs[0]
-    assert simulator.returncode == 0, outputs[1]
+        try:
+            outputs = [p.communicate(timeout=20)[1] for p in processes]
+        finally:        # never left running to be heard by a later test on this domain
+            for process in processes:
+                if process.poll() is None:
+                    process.kill()
+                    process.communicate()
+    # both stopped; a clean-up stuck in Fast DDS ends by itself (test_nodes_stop)
+    assert stopped_cleanly(publisher.returncode, outputs[0]), outputs[0]
+    assert stopped_cleanly(simulator.returncode, outputs[1]), outputs[1]
     assert 'late' not in outputs[1] and 'rejected' not in outputs[1]
 
 

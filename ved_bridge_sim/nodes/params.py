@@ -7,6 +7,7 @@ Every parameter carries a description ending in its unit, a range where it has o
 
 from __future__ import annotations
 
+import faulthandler
 import re
 import signal
 import sys
@@ -113,7 +114,20 @@ def run_node(factory: Callable[[], Node], name: str,
     at any point of the start (while rcl parses the arguments, while the node loads its
     scenario) ends it cleanly with 0, as one during the spin does.
 
+    The clean-up after the spin is bounded: one stuck for TEARDOWN_LIMIT_S (Fast DDS can
+    deadlock destroying a participant while another one leaves) prints every thread's
+    traceback and exits with 1 (``faulthandler``), instead of hanging until a SIGKILL. A crash
+    prints the Python traceback too.
+
     """
+    faulthandler.enable()
+    try:
+        return _run_node(factory, name, args)
+    finally:
+        faulthandler.cancel_dump_traceback_later()
+
+
+def _run_node(factory: Callable[[], Node], name: str, args: Optional[Sequence[str]]) -> int:
     # rclpy's handler (installed by init) shuts the context down on SIGINT / SIGTERM and
     # then calls the Python handler: that one must not raise KeyboardInterrupt at a random
     # point (inside a message conversion it surfaces as a RuntimeError and exit code 1). It
@@ -141,6 +155,7 @@ def run_node(factory: Callable[[], Node], name: str,
                 return EXIT_STARTUP_ERROR
     if _STOP:
         logger.info('stopped during start-up')
+        bound_teardown()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
@@ -149,7 +164,7 @@ def run_node(factory: Callable[[], Node], name: str,
     executor.add_node(node)
     try:
         try:
-            executor.spin()
+            _spin_until_stopped(executor)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         except RCLError:
@@ -160,12 +175,40 @@ def run_node(factory: Callable[[], Node], name: str,
             # a second Ctrl-C (or rclpy's chained handler) must not break the clean-up
             signal.signal(signal.SIGINT, signal.SIG_IGN)
             signal.signal(signal.SIGTERM, signal.SIG_IGN)
+            bound_teardown()
             executor.shutdown(timeout_sec=0.5)
             node.destroy_node()
             rclpy.try_shutdown()
     except KeyboardInterrupt:
         pass
     return 0
+
+
+TEARDOWN_LIMIT_S = 8.0  # before ros2 launch's SIGKILL (SIGTERM at 5 s, SIGKILL at 10 s) [s]
+
+
+def bound_teardown() -> None:
+    """From now on: alive TEARDOWN_LIMIT_S later, the process dumps its threads and exits 1."""
+    # faulthandler's watchdog is a C thread: it fires even while a stuck rcl call holds the GIL
+    faulthandler.dump_traceback_later(TEARDOWN_LIMIT_S, exit=True)
+
+
+STOP_POLL_S = 0.1  # the spin looks for a stop request at least this often [s]
+
+
+def _spin_until_stopped(executor: SingleThreadedExecutor) -> None:
+    """
+    Spin until a stop signal or a shutdown of the context, whichever is seen first.
+
+    ``executor.spin()`` waits for as long as nothing is ready, and the wake-up rclpy gives a
+    signal can be missed: under load, about 1 stop in 40 left the simulator in ``rcl_wait``
+    for good, on simulated time, where no timer fires once the /clock publisher has stopped
+    with the same Ctrl-C. Waits of at most STOP_POLL_S, and the request recorded by the
+    Python handler (it runs between two waits), end the spin either way.
+
+    """
+    while not _STOP and executor.context.ok():
+        executor.spin_once(timeout_sec=STOP_POLL_S)
 
 
 def _init_quietly(args: Optional[Sequence[str]]) -> None:

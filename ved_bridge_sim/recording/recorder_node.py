@@ -49,8 +49,8 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.signals import SignalHandlerOptions
 
-from ..nodes.params import (BatchTakeUnavailable, declare, one_line, STARTUP_ERRORS,
-                            take_queued)
+from ..nodes.params import (BatchTakeUnavailable, bound_teardown, declare, one_line,
+                            STARTUP_ERRORS, take_queued)
 from .errors import RecorderStartError, RecordingWriteError, SchemaError
 from .parameters import ParameterHarvester
 from .provenance import canonical_sha256, start_record
@@ -462,6 +462,7 @@ def main(args: Optional[Sequence[str]] = None) -> int:
             raise
     finally:
         ok = recorder.finish()
+        bound_teardown()        # the file is whole: a stuck rcl clean-up may now be cut short
         executor.shutdown(timeout_sec=0.5)
         recorder.destroy_node()
         rclpy.try_shutdown()

@@ -1,0 +1,117 @@
+"""
+A Ctrl-C ends a node even when rclpy's wake-up for it never reaches the executor.
+
+In CI the bridge simulator, on simulated time, was still in ``rcl_wait`` 20 s after its SIGINT
+(about 1 stop in 40 under load here): nothing else wakes a node whose /clock stopped with the
+same Ctrl-C. The test makes that loss certain (rclpy's own handlers are not installed, so the
+signal reaches only the node's Python handler) and checks that the node still ends, with 0.
+"""
+
+import datetime
+import re
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from ved_bridge_sim.nodes.params import TEARDOWN_LIMIT_S
+
+START_GUARD_S = 60
+STOP_GUARD_S = 10
+
+# the first frame of a thread, in faulthandler's dump, inside rcl's teardown called by rclpy
+_STUCK_IN_RCL = re.compile(
+    r'^Thread 0x[0-9a-f]+ \(most recent call first\):\n'
+    r'  File "[^"]*/rclpy/(?:node|context|__init__)\.py", line \d+ in '
+    r'(?:destroy_node|try_shutdown|shutdown|_shutdown)$', re.MULTILINE)
+
+
+def stopped_cleanly(returncode: int, stderr: str) -> bool:
+    """
+    Exit 0, or the bounded clean-up's exit 1 with a thread stuck in rcl's teardown.
+
+    The second is Fast DDS's deadlock (a participant deleted while another one leaves, about
+    1 stop in 150 here when several processes stop at once), outside this package; any other
+    exit, or a dump stuck elsewhere, is not clean.
+    """
+    if returncode == 0:
+        return True
+    timeout = f'Timeout ({datetime.timedelta(seconds=TEARDOWN_LIMIT_S)})!'
+    return returncode == 1 and timeout in stderr and bool(_STUCK_IN_RCL.search(stderr))
+
+
+# the node's main with rclpy.init told not to install rclpy's signal handlers
+CHILD = """
+import sys
+import rclpy
+from rclpy.signals import SignalHandlerOptions
+_init = rclpy.init
+rclpy.init = lambda **kw: _init(signal_handler_options=SignalHandlerOptions.NO, **kw)
+from ved_bridge_sim.nodes import {module}
+{module}.main(sys.argv)
+"""
+
+
+@pytest.mark.parametrize('module, started', [
+    ('bridge_simulator', 'Hz output'), ('compliance_monitor', 'compliance_monitor')])
+def test_a_stop_whose_wake_up_is_lost_still_ends_the_node(module, started):
+    process = subprocess.Popen(
+        [sys.executable, '-c', CHILD.format(module=module), '--ros-args', '-p',
+         'use_sim_time:=true'], stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + START_GUARD_S
+        lines = []
+        while time.monotonic() < deadline:
+            line = process.stderr.readline()
+            lines.append(line)
+            if not line or started in line:
+                break
+        assert lines and started in lines[-1], ''.join(lines)
+        time.sleep(0.5)     # well inside the spin: no timer can fire, the clock is not there
+        process.send_signal(signal.SIGINT)
+        _, err = process.communicate(timeout=STOP_GUARD_S)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.communicate()
+    assert process.returncode == 0, ''.join(lines) + err
+    assert 'Traceback' not in err, err
+
+
+# a node whose clean-up hangs in a C call that holds the GIL, as Fast DDS's participant
+# deletion did (DomainParticipant::set_listener waiting on a discovery callback for good)
+STUCK_CHILD = """
+import ctypes
+import sys
+from rclpy.node import Node
+from ved_bridge_sim.nodes import params
+
+class Stuck(Node):
+    def destroy_node(self):
+        print('destroying', file=sys.stderr, flush=True)
+        ctypes.PyDLL(None).sleep(3600)
+
+params.TEARDOWN_LIMIT_S = 1.0
+sys.exit(params.run_node(lambda: Stuck('stuck'), 'stuck'))
+"""
+
+
+def test_a_clean_up_stuck_with_the_gil_held_ends_with_1_and_the_tracebacks():
+    process = subprocess.Popen([sys.executable, '-c', STUCK_CHILD], stderr=subprocess.PIPE,
+                               text=True)
+    try:
+        time.sleep(3.0)     # spinning by now (a stop during start-up takes the same path)
+        process.send_signal(signal.SIGINT)
+        started = time.monotonic()
+        _, err = process.communicate(timeout=STOP_GUARD_S)
+        took_s = time.monotonic() - started
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.communicate()
+    assert process.returncode == 1, err
+    assert took_s < 5.0
+    assert 'destroying' in err and 'Timeout (0:00:01)!' in err, err
+    assert 'in destroy_node' in err and 'in run_node' in err, err
