@@ -13,6 +13,7 @@ import signal
 import subprocess
 import sys
 import time
+import warnings
 
 import pytest
 
@@ -39,7 +40,10 @@ def stopped_cleanly(returncode: int, stderr: str) -> bool:
     if returncode == 0:
         return True
     timeout = f'Timeout ({datetime.timedelta(seconds=TEARDOWN_LIMIT_S)})!'
-    return returncode == 1 and timeout in stderr and bool(_STUCK_IN_RCL.search(stderr))
+    if returncode == 1 and timeout in stderr and _STUCK_IN_RCL.search(stderr):
+        warnings.warn('a node took the bounded exit of a clean-up stuck in rcl (Fast DDS)')
+        return True
+    return False
 
 
 # the node's main with rclpy.init told not to install rclpy's signal handlers
