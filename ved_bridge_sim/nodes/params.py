@@ -124,7 +124,7 @@ def run_node(factory: Callable[[], Node], name: str,
     try:
         return _run_node(factory, name, args)
     finally:
-        faulthandler.cancel_dump_traceback_later()
+        cancel_teardown_bound()
 
 
 def _run_node(factory: Callable[[], Node], name: str, args: Optional[Sequence[str]]) -> int:
@@ -191,6 +191,11 @@ def bound_teardown() -> None:
     """From now on: alive TEARDOWN_LIMIT_S later, the process dumps its threads and exits 1."""
     # faulthandler's watchdog is a C thread: it fires even while a stuck rcl call holds the GIL
     faulthandler.dump_traceback_later(TEARDOWN_LIMIT_S, exit=True)
+
+
+def cancel_teardown_bound() -> None:
+    """The clean-up is over (the caller may go on in this process): no exit after all."""
+    faulthandler.cancel_dump_traceback_later()
 
 
 STOP_POLL_S = 0.1  # the spin looks for a stop request at least this often [s]

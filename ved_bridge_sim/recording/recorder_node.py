@@ -49,8 +49,8 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.signals import SignalHandlerOptions
 
-from ..nodes.params import (BatchTakeUnavailable, bound_teardown, declare, one_line,
-                            STARTUP_ERRORS, take_queued)
+from ..nodes.params import (BatchTakeUnavailable, bound_teardown, cancel_teardown_bound,
+                            declare, one_line, STARTUP_ERRORS, take_queued)
 from .errors import RecorderStartError, RecordingWriteError, SchemaError
 from .parameters import ParameterHarvester
 from .provenance import canonical_sha256, start_record
@@ -466,6 +466,7 @@ def main(args: Optional[Sequence[str]] = None) -> int:
         executor.shutdown(timeout_sec=0.5)
         recorder.destroy_node()
         rclpy.try_shutdown()
+        cancel_teardown_bound()
     return 0 if ok else 1
 
 
