@@ -93,12 +93,16 @@ from rclpy.node import Node
 from ved_bridge_sim.nodes import params
 
 class Stuck(Node):
+    def __init__(self):
+        super().__init__('stuck')
+        print('built', file=sys.stderr, flush=True)
+
     def destroy_node(self):
         print('destroying', file=sys.stderr, flush=True)
         ctypes.PyDLL(None).sleep(3600)
 
 params.TEARDOWN_LIMIT_S = 1.0
-sys.exit(params.run_node(lambda: Stuck('stuck'), 'stuck'))
+sys.exit(params.run_node(Stuck, 'stuck'))
 """
 
 
@@ -106,7 +110,12 @@ def test_a_clean_up_stuck_with_the_gil_held_ends_with_1_and_the_tracebacks():
     process = subprocess.Popen([sys.executable, '-c', STUCK_CHILD], stderr=subprocess.PIPE,
                                text=True)
     try:
-        time.sleep(3.0)     # spinning by now (a stop during start-up takes the same path)
+        deadline = time.monotonic() + START_GUARD_S
+        line = 'none'
+        while line and 'built' not in line and time.monotonic() < deadline:
+            line = process.stderr.readline()
+        assert 'built' in line, line
+        time.sleep(0.5)     # in the spin by now
         process.send_signal(signal.SIGINT)
         started = time.monotonic()
         _, err = process.communicate(timeout=STOP_GUARD_S)
