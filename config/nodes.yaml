@@ -32,6 +32,7 @@ bridge_simulator:
     future_bound_s: 10.0
     max_catch_up_s: 30.0
     passage_gap_s: 2.0
+    max_axle_wait_s: 2.0           # wall s a sample waits for a described axle (at most 5)
     max_open_passages: 16
     status_period_s: 1.0
     axle_events_topic: /train/axle_events
@@ -59,15 +60,14 @@ compliance_monitor:
     check_period_s: 0.05
     lowpass: false
     lowpass_order: 4
-    use_exact_peaks: true
-    peaks_wait_s: 1.0
+    use_exact_peaks: true          # false: judge the streams, with axle_events_topic set
+    peaks_wait_s: 10.0             # wall s; at least 6 (> the simulator's max_axle_wait_s)
     future_bound_s: 2.0            # samples stamped further ahead of the clock are refused
     max_gap_periods: 3.0           # longest gap in a stream window [sample periods]
     max_open_windows: 32           # passages watched at once; more shed the oldest
-    require_axle_events: false     # stream verdicts need every axle event (axle_events_topic)
     acceleration_topic: /bridge/midspan/acceleration
     displacement_topic: /bridge/midspan/displacement
     passage_topic: /train/passage
-    axle_events_topic: ''          # e.g. /train/axle_events to count axles for stream verdicts
+    axle_events_topic: ''          # e.g. /train/axle_events: needed for stream verdicts
     passage_peaks_topic: /bridge/passage_peaks
     verdict_topic: /compliance/verdict

@@ -18,8 +18,28 @@ T0 = 1000 * S                       # a first entry well after time 0
 A_LIM, W_LIM = 3.5, 0.05
 
 
+class WallClock:
+    """A wall clock the test moves by hand [ns] (the monitor's waits are wall time)."""
+
+    def __init__(self) -> None:
+        self.now_ns = 0
+
+    def __call__(self) -> int:
+        return self.now_ns
+
+
 def monitor(**settings):
-    return LiveMonitor(MonitorSettings(span_m=30.0, first_frequency_hz=3.183, **settings))
+    wall = WallClock()
+    m = LiveMonitor(MonitorSettings(span_m=30.0, first_frequency_hz=3.183, **settings), wall)
+    m.wall = wall
+    return m
+
+
+def send_axles(m, passage, count=None):
+    """The axle events of the passage's first ``count`` axles (all by default)."""
+    for k, offset in enumerate(passage.axle_offsets_m[:count], start=1):
+        stamp = passage.first_entry_ns + round(offset / passage.speed_m_per_s * S)
+        assert m.on_axle_event(passage.train, k, stamp, 1e5, passage.speed_m_per_s) is None
 
 
 def feed(m, start_ns, end_ns, acc=0.5, disp=0.001, step_ns=PERIOD, lag_ns=0):
@@ -46,8 +66,11 @@ def window_end(passage):
 
 
 def judge(m, passage, after_ns=3 * S):
-    """Every verdict of the monitor's check after the window and the wait."""
-    return m.check(window_end(passage) + after_ns)
+    """Every verdict of the monitor's checks after the window and the wall-time wait."""
+    now = window_end(passage) + after_ns
+    out = m.check(now)
+    m.wall.now_ns += round((m.settings.peaks_wait_s + 1.0) * S)
+    return out + m.check(now + 1)
 
 
 def values(m, now_ns):
@@ -173,6 +196,7 @@ def test_a_whole_stream_gives_a_complete_verdict():
     m = monitor(use_exact_peaks=False)
     passage = one_axle_passage(T0 + 1)
     assert m.on_passage(passage, T0 - S) == []
+    send_axles(m, passage)
     end = window_end(passage)
     feed(m, T0 - S, end + 10 * PERIOD,
          acc=lambda t: 2.0 if t == T0 + 100 * PERIOD else 0.5)
@@ -219,6 +243,7 @@ def test_a_nan_dropout_over_the_peak_makes_the_stream_verdict_incomplete():
         return math.nan if T0 + S // 2 <= t < T0 + 3 * S // 2 else 1.0
 
     m.on_passage(passage, T0 - S)
+    send_axles(m, passage)
     feed(m, T0 - S // 10, window_end(passage) + 10 * PERIOD, acc=acc,
          disp=lambda t: math.nan if t == T0 + S else 0.001)
     (judged,) = judge(m, passage)
@@ -240,6 +265,7 @@ def test_a_stream_starting_after_the_first_entry_is_incomplete(start_after_s, re
     m = monitor(use_exact_peaks=False)
     passage = Passage.of('T', T0, 40.0, [0.0, 100.0, 200.0], [1e5] * 3)   # 5.75 s on the deck
     m.on_passage(passage, T0 - S)
+    send_axles(m, passage)
     start = T0 + round(start_after_s * S)
     feed(m, T0 - S, window_end(passage) + 10 * PERIOD,
          acc=lambda t: 0.0 if t >= start else None, disp=0.0)
@@ -250,13 +276,14 @@ def test_a_stream_starting_after_the_first_entry_is_incomplete(start_after_s, re
 
 def test_a_stream_that_stops_in_the_passage_is_incomplete():
     # the simulator killed 1 s into a passage: judged once its streams are stale
-    m = monitor(use_exact_peaks=False, stale_timeout_s=2.0, peaks_wait_s=1.0)
+    m = monitor(use_exact_peaks=False, stale_timeout_s=2.0)
     passage = Passage.of('T', T0, 40.0, [0.0, 100.0, 200.0], [1e5] * 3)
     m.on_passage(passage, T0 - S)
+    send_axles(m, passage)
     feed(m, T0 - S, T0 + S, acc=1.58)
     end = window_end(passage)
-    assert m.check(end + S - 1) == []                       # waiting for exact peaks
-    (judged,) = m.check(end + S)                            # streams stale long since
+    assert m.check(end - 1) == []                           # the window is not over
+    (judged,) = m.check(end)                                # streams stale long since
     v = judged.verdict
     assert v.outcome == 'incomplete' and v.peak_acceleration_m_per_s2 == 1.58
     last = T0 + S - PERIOD
@@ -269,6 +296,7 @@ def test_a_missing_stream_is_an_incomplete_verdict_not_none():
     m = monitor(use_exact_peaks=False)
     passage = one_axle_passage()
     m.on_passage(passage, T0 - S)
+    send_axles(m, passage)
     feed(m, T0 - S, window_end(passage) + 10 * PERIOD, disp=None)
     (judged,) = judge(m, passage)
     v = judged.verdict
@@ -278,26 +306,28 @@ def test_a_missing_stream_is_an_incomplete_verdict_not_none():
     m = monitor()
     m.on_passage(passage, T0 - S)
     (judged,) = judge(m, passage)
-    assert judged.verdict.incomplete_reason == ('acceleration stream missing; displacement '
-                                                'stream missing')
+    assert judged.verdict.incomplete_reason == (
+        'exact peaks not received within peaks_wait_s = 10 s (wall time) of the window end; '
+        'acceleration stream missing; displacement stream missing')
 
 
 def test_axle_events_short_of_the_description_make_the_stream_verdict_incomplete():
     # the train publisher killed after 13 of 38 axles: the streams cover the window, but
-    # only 13 axles crossed
+    # only 13 axles crossed; with no axle event at all the streams prove nothing either
     passage = Passage.of('HSLM-A8', T0, 80.0, [2.0 * k for k in range(38)], [1.7e5] * 38)
-    for require, sent, reason in ((False, 13, 'axle events of 13 of 38 axles'),
-                                  (False, 0, ''),
-                                  (True, 0, 'axle events of 0 of 38 axles'),
-                                  (True, 38, '')):
-        m = monitor(use_exact_peaks=False, require_axle_events=require)
+    for sent, reason in ((13, 'axle events of 13 of 38 axles'),
+                         (0, 'no axle event of this passage: the streams alone cannot show '
+                             'that the whole train crossed (axle_events_topic)'),
+                         (37, 'axle events of 37 of 38 axles'),
+                         (38, '')):
+        m = monitor(use_exact_peaks=False)
         m.on_passage(passage, T0 - S)
         for k in range(1, sent + 1):
             assert m.on_axle_event('HSLM-A8', k, T0 + k * 25 * MS, 1.7e5, 80.0) is None
         m.on_axle_event('other', 14, T0 + S, 1.7e5, 80.0)    # not this train: not counted
         feed(m, T0 - S, window_end(passage) + 10 * PERIOD)
         (judged,) = judge(m, passage)
-        assert judged.verdict.incomplete_reason == reason, (require, sent)
+        assert judged.verdict.incomplete_reason == reason, sent
         assert judged.verdict.outcome == ('incomplete' if reason else 'pass')
 
 
@@ -354,17 +384,73 @@ def test_exact_peaks_of_a_partial_passage_give_an_incomplete_verdict(peaks, reas
 def test_a_restarted_monitor_waits_for_the_latched_peaks_of_a_past_passage():
     # both are latched: the description may come first, its window long past
     passage = one_axle_passage()
-    m = monitor(peaks_wait_s=1.0)
+    m = monitor(peaks_wait_s=6.0)
     now = T0 + 3600 * S
-    assert m.on_passage(passage, now) == [] and m.check(now + S - 1) == []
-    (judged,) = m.on_exact_peaks(exact(train='T', axles_seen=1, axles_expected=1), now + S - 1)
+    assert m.on_passage(passage, now) == [] and m.check(now) == []
+    m.wall.now_ns += 6 * S                          # 6 s of wall time: still waiting
+    assert m.check(now + 1) == []
+    (judged,) = m.on_exact_peaks(exact(train='T', axles_seen=1, axles_expected=1), now + 2)
     assert judged.verdict.outcome == 'pass' and judged.verdict.peak_source == 'exact'
-    # without peaks, judged peaks_wait_s after it was seen: incomplete, no stream in it
-    m = monitor(peaks_wait_s=1.0)
+    # without peaks, judged peaks_wait_s of wall time after it was due: incomplete
+    m = monitor(peaks_wait_s=6.0)
     m.on_passage(passage, now)
-    (judged,) = m.check(now + S)
-    assert judged.verdict.incomplete_reason == ('acceleration stream missing; displacement '
-                                                'stream missing')
+    assert m.check(now) == []
+    m.wall.now_ns += 6 * S + 1
+    (judged,) = m.check(now + 1)
+    assert judged.verdict.incomplete_reason == (
+        'exact peaks not received within peaks_wait_s = 6 s (wall time) of the window end; '
+        'acceleration stream missing; displacement stream missing')
+
+
+@pytest.mark.parametrize('stopped_after_axles', [0, 1, 13, 37, 38])
+def test_a_train_that_stops_is_never_a_stream_pass_when_exact_peaks_are_expected(
+        stopped_after_axles):
+    # the default: a simulated deck. The streams cover the whole window at 0.5 m/s^2, well
+    # within the limit, and the exact peaks never come (the train publisher stopped, the
+    # simulator's report went missing): the old monitor judged the streams, pass
+    passage = Passage.of('HSLM-A8', T0, 80.0, [2.0 * k for k in range(38)], [1.7e5] * 38)
+    m = monitor()
+    m.on_passage(passage, T0 - S)
+    send_axles(m, passage, stopped_after_axles)
+    end = window_end(passage)
+    feed(m, T0 - S, end + 400 * PERIOD)           # 2 s of stream past the window end
+    waited = []
+    for step in range(200):                       # 20 s of wall time, 0.1 s a check
+        m.wall.now_ns += S // 10
+        waited += m.check(end + 400 * PERIOD + step)
+    (judged,) = waited
+    v = judged.verdict
+    assert v.outcome == 'incomplete' and not v.passed and v.peak_source == 'stream'
+    assert v.incomplete_reason.startswith(
+        'exact peaks not received within peaks_wait_s = 10 s (wall time) of the window end')
+
+
+def test_a_clock_that_stops_judges_the_open_passages_incomplete():
+    # simulated time whose source died mid-passage: the clock stands still, nothing comes;
+    # the checks run on wall time and judge the passage rather than wait for ever
+    passage = Passage.of('HSLM-A8', T0, 80.0, [2.0 * k for k in range(38)], [1.7e5] * 38)
+    m = monitor()
+    m.on_passage(passage, T0 - S)
+    feed(m, T0 - S, T0 + S)
+    stopped = T0 + S - PERIOD
+    assert m.check(stopped) == []
+    m.wall.now_ns += 10 * S                       # exactly peaks_wait_s: still waiting
+    assert m.check(stopped) == []
+    m.wall.now_ns += 1
+    (judged,) = m.check(stopped)
+    assert judged.verdict.outcome == 'incomplete'
+    assert judged.verdict.incomplete_reason.startswith(
+        f'clock stopped at {stopped / S:.3f} s: no time advance for 10 s of wall time before '
+        f'the passage was judged')
+    assert m.open_windows == 0
+
+
+@pytest.mark.parametrize('wait_s', [0.0, 1.0, 5.99])
+def test_a_peaks_wait_shorter_than_the_simulators_axle_wait_is_refused(wait_s):
+    # the old defaults contradicted each other: peaks_wait_s 1 s, passage_gap_s 2 s
+    with pytest.raises(ValueError, match=r'peaks_wait_s must be at least 6 s \(the simulator '
+                                         r'waits up to max_axle_wait_s <= 5 s'):
+        MonitorSettings(peaks_wait_s=wait_s)
 
 
 # ------------------------------------------------------------------------------ passages

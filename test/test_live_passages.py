@@ -62,12 +62,18 @@ def test_publisher_killed_after_13_of_38_axles_is_partial():
     _, d = a8(10 * S)
     tracker.describe(d)
     feed(tracker, axles_of(d, range(1, 14)))
-    # it waits a gap past the described end for axles that may still come late
+    # the simulator's samples wait at axle 14 (the watermark) until it comes or is given up
+    hold = tracker.hold()
+    assert (hold.axle_index, hold.until_ns) == (14, d.entry_ns[13])
+    tracker.give_up(hold, 'axle 14 never came')
+    assert tracker.hold() is None                 # nor any later axle of that passage
+    # it closes at the described end: by then every axle it will have is in
     described_end = d.entry_ns[-1] + round(SPAN_M / SPEED * 1e9) + FREE_NS
-    assert tracker.next_close_ns() == described_end + GAP_NS
+    assert tracker.next_close_ns() == described_end
     passage = close_all(tracker)
     assert (passage.axles_seen, passage.axles_expected) == (13, 38)
-    assert passage.incomplete_reason(tracker.listening_since_ns) == '13 of 38 axles seen'
+    assert passage.incomplete_reason(tracker.listening_since_ns) == (
+        '13 of 38 axles seen; axle 14 never came')
     assert passage.first_entry_ns == d.first_entry_ns
 
 
@@ -76,6 +82,8 @@ def test_simulator_started_after_the_passage_began_is_partial():
     _, d = a8(10 * S)
     tracker.listen_from(d.entry_ns[20] + 1)          # the latched description comes late
     tracker.describe(d)
+    # the axles that entered before it listened were missed, not late: nobody waits for them
+    assert tracker.hold().axle_index == 22
     feed(tracker, axles_of(d, range(22, 39)))
     passage = close_all(tracker)
     assert passage.incomplete_reason(tracker.listening_since_ns) == (
@@ -193,3 +201,24 @@ def test_after_a_clock_reset_listening_starts_again():
     tracker.describe(d)
     feed(tracker, axles_of(d, range(1, 39)))
     assert close_all(tracker).incomplete_reason(tracker.listening_since_ns) == ''
+
+
+def test_the_watermark_is_the_earliest_awaited_axle_less_the_track_reach():
+    # two passages described; the hold is the earliest first load of an axle not yet in
+    lead_m = 1.5
+    tracker = PassageTracker(SPAN_M, FREE_NS, GAP_NS, lead_m=lead_m)
+    tracker.listen_from(1 * S)
+    assert tracker.hold() is None
+    _, first = a8(10 * S)
+    _, second = a8(30 * S)
+    tracker.describe(second)
+    tracker.describe(first)
+    lead_ns = -(-round(lead_m / SPEED * 1e18) // 10**9)     # ceil(lead / v) in ns
+    hold = tracker.hold()
+    assert (hold.passage.description, hold.axle_index) == (first, 1)
+    assert abs(hold.until_ns - (first.entry_ns[0] - lead_ns)) <= 1
+    feed(tracker, axles_of(first, [1, 2, 4]))        # axle 3 is late: still awaited
+    assert tracker.hold().axle_index == 3
+    feed(tracker, axles_of(first, [3] + list(range(5, 39))))
+    hold = tracker.hold()
+    assert (hold.passage.description, hold.axle_index) == (second, 1)

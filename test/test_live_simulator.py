@@ -20,10 +20,23 @@ SPEED = kmh_to_m_per_s(286.5)
 FIRST_NS = 10 * S
 
 
-def _simulator(logs=None):
-    scenario = paper_scenario('paper_bridge_1', with_dampers=True)
+class Wall:
+    """A wall clock the test moves [ns]: the simulator's wait for an axle is wall time."""
+
+    def __init__(self) -> None:
+        self.now_ns = 0
+
+    def __call__(self) -> int:
+        return self.now_ns
+
+
+def _simulator(logs=None, scenario=None):
+    scenario = scenario or paper_scenario('paper_bridge_1', with_dampers=True)
     log = (lambda severity, text: logs.append((severity, text))) if logs is not None else None
-    return LiveSimulator(scenario, SimulatorSettings(output_rate_hz=200.0), log)
+    wall = Wall()
+    sim = LiveSimulator(scenario, SimulatorSettings(output_rate_hz=200.0), log, wall)
+    sim.wall = wall
+    return sim
 
 
 def _describe(sim, train, now_ns):
@@ -36,16 +49,22 @@ def _axles(train, indices):
                  float(train.axle_loads_n[k - 1]), SPEED) for k in indices]
 
 
-def _run(sim, train, indices, until_ns, step_ns=10_000_000):
-    """Axles given as the clock passes their entry instants; every tick's output collected."""
+def _run(sim, train, indices, until_ns, step_ns=10_000_000, delays_ns=None):
+    """
+    Axles given as the clock passes their entry instants (plus ``delays_ns[k]``, a loaded
+    machine); every tick's output collected. Wall time runs with the clock.
+
+    """
+    delays_ns = delays_ns or {}
     pending = _axles(train, indices)
     samples, reports = [], []
     now = FIRST_NS - S
     while now <= until_ns:
-        due = [a for a in pending if a.stamp_ns <= now]
-        pending = [a for a in pending if a.stamp_ns > now]
+        due = [a for a in pending if a.stamp_ns + delays_ns.get(a.axle_index, 0) <= now]
+        pending = [a for a in pending if a not in due]
         if due:
             sim.take_axles(due, now)
+        sim.wall.now_ns = now
         tick = sim.tick(now)
         samples += tick.samples
         reports += tick.reports
@@ -88,8 +107,61 @@ def test_a_passage_cut_after_13_of_38_axles_is_partial_and_says_so():
     (report,) = reports
     assert not report.complete
     assert (report.axles_seen, report.axles_expected) == (13, 38)
-    assert '13 of 38 axles seen' in report.incomplete_reason
-    assert sim.partial_passages == 1
+    assert report.incomplete_reason == (
+        '13 of 38 axles seen; axle 14 of 38 not received within max_axle_wait_s = 2 s (wall '
+        'time) of its samples: the train stopped or its events were lost')
+    assert sim.partial_passages == 1 and sim.axles_given_up == 1
+
+
+@pytest.mark.parametrize('seed', [1, 2, 3])
+def test_axles_delivered_late_give_the_same_samples_and_peaks_as_on_time(seed):
+    # a loaded machine: each axle event reaches the simulator up to 1.5 s (wall) after its
+    # entry instant, far beyond the 0.05 s latency budget. The old simulator superposed them
+    # "from then on", so the published samples were not the exact solution (a stream peak
+    # 4 % high was seen); with the watermark every sample waits for its axles
+    train = hslm_a('A8')
+    every = range(1, train.n_axles + 1)
+    quiet = _simulator()
+    _describe(quiet, train, FIRST_NS - S)
+    quiet_samples, quiet_reports = _run(quiet, train, every, FIRST_NS + 14 * S)
+    rng = np.random.default_rng(seed)
+    delays = {k: int(rng.uniform(0.0, 1.5) * S) for k in every}
+    loaded = _simulator()
+    _describe(loaded, train, FIRST_NS - S)
+    samples, reports = _run(loaded, train, every, FIRST_NS + 14 * S, delays_ns=delays)
+    assert loaded.late_axles == 0 and loaded.axles_given_up == 0
+    assert loaded.axle_waits > 0 and 0.0 < loaded.longest_axle_wait_s <= 1.5
+    n = len(samples)
+    assert n > 2000 and [x.stamp_ns for x in samples] == [x.stamp_ns for x in quiet_samples][:n]
+    for field in ('displacement_m', 'acceleration_m_per_s2'):
+        got = np.array([getattr(x, field) for x in samples])
+        want = np.array([getattr(x, field) for x in quiet_samples[:n]])
+        assert np.max(np.abs(got - want)) <= 1e-12 * np.max(np.abs(want)), field
+    (report,), (quiet_report,) = reports, quiet_reports
+    assert report.complete and report.peaks == quiet_report.peaks
+
+
+def test_a_track_spread_holds_samples_from_before_the_axles_entry():
+    # with sleepers and ballast an axle loads the deck reach / v before its entry stamp: the
+    # watermark starts there, so late axles still leave the samples exact
+    from ved_bridge_sim.physics.scenario import load_scenario
+    from ved_bridge_sim.config_files import resolve_config_file
+
+    scenario = load_scenario(resolve_config_file('bridge_2_veds_ballasted.yaml'))
+    assert scenario.track.reach_m > 0.0
+    train = hslm_a('A2')
+    every = range(1, train.n_axles + 1)
+    runs = []
+    for delays in ({}, {k: S // 2 for k in every}):
+        sim = _simulator(scenario=scenario)
+        _describe(sim, train, FIRST_NS - S)
+        runs.append(_run(sim, train, every, FIRST_NS + 12 * S, delays_ns=delays))
+        assert sim.late_axles == 0
+    (quiet, _), (loaded, _) = runs
+    n = len(loaded)
+    got = np.array([x.acceleration_m_per_s2 for x in loaded])
+    want = np.array([x.acceleration_m_per_s2 for x in quiet[:n]])
+    assert np.max(np.abs(got - want)) <= 1e-12 * np.max(np.abs(want))
 
 
 def test_implausible_and_duplicate_axles_are_refused_counted_and_logged():

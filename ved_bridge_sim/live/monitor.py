@@ -15,13 +15,21 @@ to publish. The rules:
   shorten ``hold_time_s``), and the hold accrues only while both streams deliver (a NaN or
   silent stream cannot let a level clear). STALE when a stream has had no admitted sample for
   ``stale_timeout_s``, except that an ERROR seen on the other stream stays ERROR.
-- A passage is judged once: from its exact peaks when they come (a partial report is an
-  incomplete verdict with the simulator's reason), else from the streams over its window, which
-  must cover it: first sample within one sample period of the first entry, a sample at or
+- A passage is judged once, and pass only on positive evidence that the whole train crossed.
+  With ``use_exact_peaks`` (a simulated deck, the default) that evidence is the simulator's
+  exact peaks reporting the passage complete: a partial report is an incomplete verdict with
+  the simulator's reason, and peaks that do not come within ``peaks_wait_s`` of wall time
+  after the window end make it incomplete ("exact peaks not received"), never a stream
+  verdict. Without them (a real deck sensor) the streams are judged over the window, which
+  they must cover (first sample within one sample period of the first entry, a sample at or
   after the window end, no gap over ``max_gap_periods`` sample periods, no refused sample in
-  the window, and every axle event when any was seen (all of them with
-  ``require_axle_events``). Otherwise the verdict is incomplete, with the reasons. A window
-  described after its first samples gets them from a bounded history.
+  the window) and the axles need evidence of their own: an axle event of every axle of the
+  passage (``axle_events_topic``). Otherwise the verdict is incomplete, with the reasons. A
+  window described after its first samples gets them from a bounded history.
+- Waits that the load of the machine lengthens are wall time (``monotonic_ns``): on simulated
+  time a busy machine delivers the same data later, and the verdict must not change. When
+  the clock itself stops (the simulated time source died) with passages open, they are judged
+  incomplete ``peaks_wait_s`` of wall time later, rather than never.
 - At most ``max_open_windows`` passages are watched at once; a new one sheds the oldest with
   an incomplete verdict, counted. Work per call is bounded by that number.
 """
@@ -31,7 +39,8 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass, field
 import math
-from typing import Iterable, Optional
+import time
+from typing import Callable, Iterable, Optional
 
 from ..contract import AXLE_SEPARATOR, MONITOR_RULE_KEYS as RULE_KEYS, NS_PER_S
 from ..physics import compliance, plausibility
@@ -88,13 +97,13 @@ class MonitorSettings:
     lowpass, lowpass_order
         Low-pass the acceleration at max(30 Hz, 1.5 n0, n3) (Butterworth of that order).
     use_exact_peaks : bool, peaks_wait_s : float
-        Judge from the exact peaks; how long after a window to wait for them [s].
+        Judge from the exact peaks; how long after a window to wait for them, in wall time
+        (at least ``plausibility.MIN_PEAKS_WAIT_S``: longer than the simulator may wait for
+        an axle) [s].
     max_gap_periods : float
         Longest gap between samples in a window, in sample periods [-].
     max_open_windows : int
         Passages watched at once; more shed the oldest.
-    require_axle_events : bool
-        Stream verdicts need every axle event of the passage (else only when some came).
 
     """
 
@@ -112,10 +121,9 @@ class MonitorSettings:
     lowpass: bool = False
     lowpass_order: int = 4
     use_exact_peaks: bool = True
-    peaks_wait_s: float = 1.0
+    peaks_wait_s: float = 10.0
     max_gap_periods: float = 3.0
     max_open_windows: int = 32
-    require_axle_events: bool = False
 
     def __post_init__(self) -> None:
         for name in ('span_m', 'first_frequency_hz', 'third_frequency_hz', 'stale_timeout_s'):
@@ -126,6 +134,12 @@ class MonitorSettings:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
                 raise ValueError(f'{name} must be >= 0 and finite, got {value!r}')
+        if self.peaks_wait_s < plausibility.MIN_PEAKS_WAIT_S:
+            raise ValueError(
+                f'peaks_wait_s must be at least {plausibility.MIN_PEAKS_WAIT_S:g} s (the '
+                f'simulator waits up to max_axle_wait_s <= {plausibility.MAX_AXLE_WAIT_S:g} s '
+                f'of wall time for an axle before it reports a passage), got '
+                f'{self.peaks_wait_s!r}')
         if self.track_form not in TRACK_FORMS:
             raise ValueError(f'track_form must be one of {TRACK_FORMS}, got {self.track_form!r}')
         compliance.check_hysteresis(self.warn_fraction, self.clear_fraction, self.hold_time_s)
@@ -390,6 +404,8 @@ class _Window:
     coverage: dict[str, _Coverage] = field(
         default_factory=lambda: {name: _Coverage() for name in STREAMS})
     axles_seen: set[int] = field(default_factory=set)
+    # wall time [ns] when the clock first reached the window's end (the wait for its peaks)
+    due_wall_ns: Optional[int] = None
 
     def contains(self, stamp_ns: int) -> bool:
         return self.passage.first_entry_ns <= stamp_ns <= self.end_ns
@@ -411,8 +427,11 @@ class LiveMonitor:
 
     """
 
-    def __init__(self, settings: MonitorSettings) -> None:
+    def __init__(self, settings: MonitorSettings,
+                 monotonic_ns: Callable[[], int] = time.monotonic_ns) -> None:
         self.settings = settings
+        self._monotonic_ns = monotonic_ns
+        self._clock_moved_wall_ns = monotonic_ns()
         self._limits = settings.limits
         s = settings
         self._hysteresis = compliance.HysteresisLevel(s.warn_fraction, s.clear_fraction,
@@ -471,6 +490,8 @@ class LiveMonitor:
 
     def _clock(self, now_ns: int) -> list[Judgement]:
         previous, self._now_ns = self._now_ns, now_ns
+        if previous is None or now_ns > previous:
+            self._clock_moved_wall_ns = self._monotonic_ns()
         if previous is None or now_ns >= previous - CLOCK_BACK_TOLERANCE_NS:
             return []
         self.clock_resets += 1
@@ -718,16 +739,35 @@ class LiveMonitor:
         return out
 
     def check(self, now_ns: int) -> list[Judgement]:
-        """Periodic: staleness, and the windows whose streams are done or stale."""
+        """
+        Periodic (on wall time, so that it runs when a simulated clock stops): staleness,
+        windows whose exact peaks did not come, windows whose streams are done or stale.
+
+        """
         out = self._clock(now_ns) + self.take_pending()
         self._update_level(now_ns)
         s = self.settings
+        wall_ns = self._monotonic_ns()
         wait_ns = _ns(s.peaks_wait_s)
         stale_ns = _ns(s.stale_timeout_s)
+        if self._windows and wall_ns - self._clock_moved_wall_ns > wait_ns:
+            reason = (f'clock stopped at {now_ns / NS_PER_S:.3f} s: no time advance for '
+                      f'{s.peaks_wait_s:g} s of wall time before the passage was judged')
+            self.notices.append(f'{reason}: {len(self._windows)} open passage(s) judged '
+                                f'incomplete')
+            return out + [self._close(w, None, reason) for w in list(self._windows)]
         for window in list(self._windows):
-            # wait for the exact peaks after the window's end, or after it was described
-            # when that was later (a restarted monitor gets both latched, in either order)
-            if now_ns < max(window.end_ns, window.seen_ns) + wait_ns:
+            # due at the window's end, or when it was described if that was later (a
+            # restarted monitor gets the description and the peaks latched, in either order)
+            if now_ns < max(window.end_ns, window.seen_ns):
+                continue
+            if s.use_exact_peaks:
+                if window.due_wall_ns is None:
+                    window.due_wall_ns = wall_ns
+                elif wall_ns - window.due_wall_ns > wait_ns:
+                    out.append(self._close(
+                        window, None, f'exact peaks not received within peaks_wait_s = '
+                                      f'{s.peaks_wait_s:g} s (wall time) of the window end'))
                 continue
             done = all((g.last_stamp_ns is not None and g.last_stamp_ns >= window.end_ns)
                        or g.stale(now_ns, stale_ns) for g in self.gates.values())
@@ -757,7 +797,12 @@ class LiveMonitor:
                     name, passage.first_entry_ns, window.end_ns, self.gates[name].period_ns(),
                     s.max_gap_periods)
             seen = len(window.axles_seen)
-            if seen < passage.n_axles and (seen or s.require_axle_events):
+            if s.use_exact_peaks:
+                pass                  # the evidence was to be the exact peaks (the reason)
+            elif not seen:
+                reasons.append('no axle event of this passage: the streams alone cannot show '
+                               'that the whole train crossed (axle_events_topic)')
+            elif seen < passage.n_axles:
                 reasons.append(f'axle events of {seen} of {passage.n_axles} axles')
             acc = window.coverage['acceleration'].peak
             disp = window.coverage['displacement'].peak

@@ -7,20 +7,42 @@ axle events arrive one by one. :class:`PassageTracker` groups the events into pa
 event belongs to a described passage when its index and stamp are those of the description),
 closes each once the deck has been clear for the free-vibration duration, and says why a
 passage is *partial*: fewer axles than described, the first axles missed because the
-simulator started after the passage began, no description at all, axles shed under overload,
-an engine reset. The number of open passages is bounded: an axle that would open one more is
-shed (counted), which bounds the work of any flood. Times are integer ns of ROS time.
+simulator started after the passage began, an awaited axle that never came, no description
+at all, axles shed under overload, an engine reset. The number of open passages is bounded:
+an axle that would open one more is shed (counted), which bounds the work of any flood.
+
+The tracker also gives the simulator its *watermark* (:meth:`PassageTracker.hold`): the
+earliest instant a described axle that has not arrived yet starts to load the deck. A sample
+at or after it would change when that axle arrives, so the simulator waits for it (a bounded
+wait, :meth:`PassageTracker.give_up` when it ends) instead of publishing a sample that is not
+the exact solution. Times are integer ns of ROS time.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+import math
 from typing import Any, Optional, Sequence
 
 MAX_OPEN_PASSAGES = 16
 DESCRIPTION_MEMORY = 64
 MATCH_TOLERANCE_NS = 1_000_000          # an axle's stamp against its described entry instant
 NO_DESCRIPTION = 'no passage description'
+
+
+@dataclass(frozen=True)
+class Hold:
+    """
+    The watermark: axle ``axle_index`` of ``passage`` has not arrived yet.
+
+    ``until_ns`` is the first instant its load reaches the deck (its entry, less the track's
+    reach ahead of the axle): every sample at or after it waits for the axle.
+
+    """
+
+    passage: 'Passage'
+    axle_index: int
+    until_ns: int
 
 
 @dataclass(frozen=True)
@@ -76,6 +98,9 @@ class Passage:
     close_ns: int = 0
     shed_axles: int = 0
     engine_reset: bool = False
+    # from this axle index on, axles are no longer awaited (one of them never came)
+    given_up_from: Optional[int] = None
+    given_up_reason: str = ''
     # the node's engine state just after its first received axle (what else rings on the deck)
     context: Any = None
 
@@ -116,6 +141,8 @@ class Passage:
                     self.description.first_entry_ns < listening_since_ns:
                 seen = f'simulator started after the passage began: {seen}'
             reasons.append(seen)
+        if self.given_up_reason:
+            reasons.append(self.given_up_reason)
         if self.shed_axles:
             reasons.append(f'{self.shed_axles} axle event(s) shed under overload while it '
                            f'was open')
@@ -135,18 +162,20 @@ class PassageTracker:
     free_ns : int
         Free-vibration duration after the last exit before a passage closes [ns].
     gap_ns : int
-        Without a description (or with axles still missing), a passage closes only when no
-        axle came for this long [ns].
+        Without a description, a passage closes only when no axle came for this long [ns].
     max_open : int
         Open passages at most; an axle that would open one more is shed.
+    lead_m : float
+        How far ahead of an axle its load reaches the deck (the track's spread) [m].
 
     """
 
     def __init__(self, span_m: float, free_ns: int, gap_ns: int,
-                 max_open: int = MAX_OPEN_PASSAGES) -> None:
+                 max_open: int = MAX_OPEN_PASSAGES, lead_m: float = 0.0) -> None:
         if max_open < 1:
             raise ValueError(f'max_open must be at least 1, got {max_open!r}')
         self.span_m = float(span_m)
+        self.lead_m = float(lead_m)
         self.free_ns = int(free_ns)
         self.gap_ns = int(gap_ns)
         self.max_open = int(max_open)
@@ -186,12 +215,9 @@ class PassageTracker:
             passage.close_ns = max(passage.last_exit_ns + self.free_ns,
                                    passage.last_entry_ns + self.gap_ns)
             return
-        end = max(passage.last_exit_ns, self._described_end_ns(d)) + self.free_ns
-        if passage.axles_seen < d.n_axles:
-            # axles are missing: wait a gap past the described end (and past the last axle
-            # received), so that a late axle still counts
-            end = max(end + self.gap_ns, passage.last_entry_ns + self.gap_ns)
-        passage.close_ns = end
+        # the watermark holds every sample until each described axle came or was given up,
+        # so at the described end every axle the passage will have is in
+        passage.close_ns = max(passage.last_exit_ns, self._described_end_ns(d)) + self.free_ns
 
     # ------------------------------------------------------------------------ descriptions
 
@@ -268,6 +294,38 @@ class PassageTracker:
                                    self.exit_ns(axle.stamp_ns, axle.speed_m_per_s))
         self._update_close(passage)
 
+    # --------------------------------------------------------------------------- watermark
+
+    def first_load_ns(self, entry_ns: int, speed_m_per_s: float) -> int:
+        """When the load of an axle entering at ``entry_ns`` first reaches the deck [ns]."""
+        return entry_ns - math.ceil(self.lead_m / speed_m_per_s * 1e9)
+
+    def hold(self) -> Optional[Hold]:
+        """The earliest described axle still awaited, or None (no sample has to wait)."""
+        best: Optional[Hold] = None
+        since = self.listening_since_ns
+        for passage in self.open:
+            d = passage.description
+            if d is None or passage.shed_axles:
+                continue                 # nothing to await, or partial already (shed axles)
+            last = d.n_axles if passage.given_up_from is None else passage.given_up_from - 1
+            # axles that entered before this simulator listened were missed, not late
+            k = next((k for k in range(1, last + 1) if k not in passage.indices
+                      and (since is None or d.entry_ns[k - 1] >= since)), None)
+            if k is None:
+                continue
+            until = self.first_load_ns(d.entry_ns[k - 1], d.speed_m_per_s)
+            if best is None or until < best.until_ns:
+                best = Hold(passage, k, until)
+        return best
+
+    def give_up(self, hold: Hold, reason: str) -> None:
+        """Stop awaiting axle ``hold.axle_index`` and every later axle of its passage."""
+        passage = hold.passage
+        if passage.given_up_from is None or hold.axle_index < passage.given_up_from:
+            passage.given_up_from = hold.axle_index
+            passage.given_up_reason = reason
+
     # ----------------------------------------------------------------------------- closing
 
     def next_close_ns(self) -> Optional[int]:
@@ -309,5 +367,5 @@ def description_from_offsets(train: str, first_entry_ns: int, offsets_m: Sequenc
                                     for x in offsets_m), float(speed_m_per_s))
 
 
-__all__ = ['Axle', 'Description', 'MAX_OPEN_PASSAGES', 'NO_DESCRIPTION', 'Passage',
+__all__ = ['Axle', 'Description', 'Hold', 'MAX_OPEN_PASSAGES', 'NO_DESCRIPTION', 'Passage',
            'PassageTracker', 'description_from_offsets']

@@ -10,9 +10,15 @@ into messages, and :meth:`LiveSimulator.status` into a diagnostic status.
 
 The sample at instant t is the exact solution for the axles whose entry stamps are before t.
 Samples lie on a fixed grid (multiples of the period) computed ``latency_budget_ns`` behind the
-clock, so events arriving a little late still count at their true instant; an event later
-than that is superposed exactly from then on and counted. Every log line goes through the
-``log`` sink given at construction (severity, text); repeating warnings are throttled here.
+clock. A described passage (``/train/passage``) gives every axle's entry instant, so a sample
+that an axle not yet received would change waits for it (the watermark of
+:meth:`.passages.PassageTracker.hold`): the streams are the exact solution whatever the load
+of the machine, only later. The wait is bounded in wall time (``max_axle_wait_ns``): an axle
+that does not come within it (the train stopped, the events were lost) is given up, its
+passage is reported partial with that reason and the samples go on. An axle of no
+description that comes after its samples were published is superposed exactly from then on
+and counted (late). Every log line goes through the ``log`` sink given at construction
+(severity, text); repeating warnings are throttled here.
 """
 
 from __future__ import annotations
@@ -34,7 +40,7 @@ from ..physics.streaming import make_streaming_engine, window_peaks
 from ..physics.trains import Train
 from ..physics.units import m_per_s_to_kmh
 from . import admission
-from .passages import Axle, Description, Passage, PassageTracker
+from .passages import Axle, Description, Hold, Passage, PassageTracker
 
 DUPLICATE_MEMORY = 100_000
 # axle events taken per tick before the samples: beyond it, queued messages are shed (counted)
@@ -58,7 +64,12 @@ def _ns(value_s: float) -> int:
 
 @dataclass(frozen=True)
 class SimulatorSettings:
-    """The simulator's timing and bounds (the node's read-only parameters), in ns."""
+    """
+    The simulator's timing and bounds (the node's read-only parameters), in ns.
+
+    ``max_axle_wait_ns`` is wall time (how long the machine may lag); the others are ROS time.
+
+    """
 
     output_rate_hz: float = 200.0
     latency_budget_ns: int = 50_000_000
@@ -66,6 +77,8 @@ class SimulatorSettings:
     max_catch_up_ns: int = 30 * NS_PER_S
     passage_gap_ns: int = 2 * NS_PER_S
     max_open_passages: int = 16
+    # wall time a sample waits for a described axle before the axle is given up
+    max_axle_wait_ns: int = 2 * NS_PER_S
 
     @property
     def period_ns(self) -> int:
@@ -156,7 +169,8 @@ class LiveSimulator:
         # an axle's spread load (scenario.track) leaves the deck reach / v after the axle
         self.tracker = PassageTracker(scenario.bridge.span_m + scenario.track.reach_m,
                                       self._free_ns,
-                                      settings.passage_gap_ns, settings.max_open_passages)
+                                      settings.passage_gap_ns, settings.max_open_passages,
+                                      lead_m=scenario.track.reach_m)
         self._epoch_ns: Optional[int] = None
         self._next_ns: Optional[int] = None
         self._last_now_ns: Optional[int] = None
@@ -174,6 +188,10 @@ class LiveSimulator:
         self.passages_published = 0
         self.partial_passages = 0
         self.shed_events = 0
+        self.axle_waits = 0               # samples held for a described axle (watermark)
+        self.longest_axle_wait_s = 0.0    # wall time
+        self.axles_given_up = 0
+        self._waiting: Optional[tuple[int, int, int]] = None   # (passage id, axle, since ns)
         self.rejections: Counter = Counter()      # by rule: load_n, speed_m_per_s, stamp, ...
         self._late_since_status = 0
         self._rejected_since_status = 0
@@ -336,7 +354,9 @@ class LiveSimulator:
         target_ns = now_ns - self.settings.latency_budget_ns
         if self._next_ns is None:
             self._start_grid(target_ns)
-        if target_ns - self._next_ns > self.settings.max_catch_up_ns:
+        held = self.tracker.hold()
+        if target_ns - self._next_ns > self.settings.max_catch_up_ns and (
+                held is None or held.until_ns > target_ns):
             skipped = _s(target_ns - self._next_ns)
             self._log('warning',
                       f'clock jumped {skipped:.3f} s forward: resuming samples at the clock')
@@ -344,8 +364,14 @@ class LiveSimulator:
         samples: list[Sample] = []
         reports: list[PassagePeaksReport] = []
         next_close = self.tracker.next_close_ns()
+        hold = self._watermark()
         while self._next_ns <= target_ns:
             sample_ns = self._next_ns
+            if hold is not None and sample_ns >= hold.until_ns:
+                if not self._wait_expired(hold):
+                    break                 # this sample waits for the axle
+                hold = self._watermark()
+                continue
             if next_close is not None and next_close < sample_ns:
                 reports += self._close_passages(sample_ns)
                 next_close = self.tracker.next_close_ns()
@@ -360,6 +386,47 @@ class LiveSimulator:
         if next_close is not None and next_close < self._next_ns:
             reports += self._close_passages(self._next_ns)
         return Tick(tuple(samples), tuple(reports))
+
+    def _watermark(self) -> Optional[Hold]:
+        """The axle samples must wait for now; ends the record of a wait that is over."""
+        hold = self.tracker.hold()
+        waiting = self._waiting
+        if waiting is not None and (hold is None or
+                                    (id(hold.passage), hold.axle_index) != waiting[:2]):
+            waited_s = _s(self._monotonic_ns() - waiting[2])
+            self.longest_axle_wait_s = max(self.longest_axle_wait_s, waited_s)
+            self._waiting = None
+        return hold
+
+    def _wait_expired(self, hold: Hold) -> bool:
+        """
+        Whether the wait for the held axle is over (then it is given up, with the reason).
+
+        The wait is wall time from the first sample that had to wait for it: on simulated
+        time a loaded machine delivers the axle later in wall time, never at another stamp.
+
+        """
+        now = self._monotonic_ns()
+        key = (id(hold.passage), hold.axle_index)
+        if self._waiting is None or self._waiting[:2] != key:
+            self._waiting = (*key, now)
+            self.axle_waits += 1
+            return False
+        waited_ns = now - self._waiting[2]
+        if waited_ns <= self.settings.max_axle_wait_ns:
+            return False
+        d = hold.passage.description
+        limit_s = _s(self.settings.max_axle_wait_ns)
+        reason = (f'axle {hold.axle_index} of {d.n_axles} not received within '
+                  f'max_axle_wait_s = {limit_s:g} s (wall time) of its samples: the train '
+                  f'stopped or its events were lost')
+        self.tracker.give_up(hold, reason)
+        self.axles_given_up += 1
+        self.longest_axle_wait_s = max(self.longest_axle_wait_s, _s(waited_ns))
+        self._waiting = None
+        self._log('warning', f'passage {d.train} at {d.first_entry_ns} ns: {reason}; samples '
+                             f'go on without it')
+        return True
 
     def _engine_failure(self, what: str, error: Exception) -> None:
         """The engine raised: restart it at rest from the next sample, loudly, and go on."""
@@ -492,6 +559,9 @@ class LiveSimulator:
             ('Open passages', str(len(self.tracker.open))),
             ('Passages', str(self.passages_published)),
             ('Partial passages', str(self.partial_passages)),
+            ('Axle waits', str(self.axle_waits)),
+            ('Longest axle wait (s)', number(self.longest_axle_wait_s)),
+            ('Axles given up', str(self.axles_given_up)),
             ('Output rate (Hz)', number(self.settings.output_rate_hz)),
             ('Latency budget (s)', number(_s(self.settings.latency_budget_ns))),
         )

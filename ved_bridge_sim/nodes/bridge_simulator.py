@@ -4,8 +4,10 @@ Bridge simulator: axle-load events in, exact mid-span acceleration and displacem
 The sample at instant t is the exact solution of the scenario's model for the axles whose
 entry stamps are before t (the engine of ``physics.streaming``; stamps, never arrival times). The
 samples lie on a fixed grid of ROS time (multiples of 1 / ``output_rate_hz``) and are computed
-``latency_budget_s`` behind the clock, so that events arriving a little late still count at
-their true instant; an event later than that is superposed exactly from then on and counted
+``latency_budget_s`` behind the clock; a sample that a described axle not yet received would
+change waits for it (at most ``max_axle_wait_s`` of wall time, then the axle is given up and
+its passage reported partial), so the streams are exact at any load of the machine. An event
+of no description later than that is superposed exactly from then on and counted
 (``Late axles`` on /diagnostics, a throttled warning). Per passage, the library's exact peaks
 of the whole response in its window (``streaming.window_peaks``, an earlier passage still ringing
 included) go to ``/bridge/passage_peaks`` once its last axle (by the axle count of
@@ -29,7 +31,7 @@ from .. import contract
 from ..live import admission
 from ..live.passages import Axle
 from ..live.simulator import DRAIN_AXLE_BUDGET, LiveSimulator, SimulatorSettings
-from ..physics.plausibility import FUTURE_STAMP_S
+from ..physics.plausibility import FUTURE_STAMP_S, MAX_AXLE_WAIT_S
 from ..physics.scenario import load_scenario, Scenario
 from . import conversions as conv
 from . import topics
@@ -60,7 +62,8 @@ class BridgeSimulator(Node):
             future_bound_ns=conv.s_to_ns(self._p['future_bound_s']),
             max_catch_up_ns=conv.s_to_ns(self._p['max_catch_up_s']),
             passage_gap_ns=conv.s_to_ns(self._p['passage_gap_s']),
-            max_open_passages=self._p['max_open_passages'])
+            max_open_passages=self._p['max_open_passages'],
+            max_axle_wait_ns=conv.s_to_ns(self._p['max_axle_wait_s']))
         self.sim = LiveSimulator(self.scenario, settings, self._log)
         self.system = self.sim.system          # linearised or fractional, as the engine
 
@@ -123,6 +126,12 @@ class BridgeSimulator(Node):
                 self, 'passage_gap_s', 2.0,
                 'Without a passage description, a passage ends when no axle came for this '
                 'long [s]', value_range=(0.01, 3600.0), read_only=True),
+            'max_axle_wait_s': declare(
+                self, 'max_axle_wait_s', 2.0,
+                'Wall time a sample waits for a described axle that has not arrived before '
+                'the axle is given up and its passage reported partial (at most '
+                f'{MAX_AXLE_WAIT_S:g} s, so that the monitor\'s peaks_wait_s always covers '
+                'it) [s]', value_range=(0.0, MAX_AXLE_WAIT_S), read_only=True),
             'max_open_passages': declare(
                 self, 'max_open_passages', 16,
                 'Passages open at once at most; an axle that would open one more is shed '

@@ -13,11 +13,13 @@ messages. It works on the simulator's streams or on a real deck sensor of the sa
   refused samples by stream and by rule; published on every level change and every
   ``diagnostic_period_s``.
 - ``/compliance/verdict`` (latched): one verdict per passage described on ``/train/passage``:
-  pass, fail or incomplete (never pass on data that did not cover the passage whole). The
-  peaks are the exact ones of ``/bridge/passage_peaks`` for that passage (same first-axle
-  stamp) when they arrive in time (``use_exact_peaks``), else the peaks of the (optionally
-  low-passed) streams inside the passage window, from the first axle's entry to the last
-  axle's exit plus two first-mode periods. ``Peak source`` says which.
+  pass, fail or incomplete (pass only on positive evidence that the whole train crossed).
+  With ``use_exact_peaks`` (the default) the peaks are the exact ones of
+  ``/bridge/passage_peaks`` for that passage (same first-axle stamp), and a passage whose
+  peaks do not come within ``peaks_wait_s`` (wall time) is incomplete; without, the peaks of
+  the (optionally low-passed) streams inside the passage window, from the first axle's entry
+  to the last axle's exit plus two first-mode periods, with an axle event of every axle
+  (``axle_events_topic``, required then). ``Peak source`` says which.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ import math
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rclpy.clock import Clock, ClockType
 from rclpy.logging import LoggingSeverity
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -35,7 +38,7 @@ from sensor_msgs.msg import Imu, JointState
 from .. import contract
 from ..live.monitor import ExactPeaks, Judgement, LiveMonitor, MonitorSettings, Passage
 from ..physics.eurocode import TRACK_FORMS
-from ..physics.plausibility import FUTURE_STAMP_S
+from ..physics.plausibility import FUTURE_STAMP_S, MIN_PEAKS_WAIT_S
 from ..physics.scenario import load_scenario
 from . import conversions as conv
 from . import topics
@@ -45,7 +48,7 @@ NODE_NAME = 'compliance_monitor'
 STATUS_NAME = contract.MONITOR_STATUS_NAME
 LIVE = ('track_form', 'acceleration_limit_m_per_s2', 'displacement_limit_m', 'warn_fraction',
         'clear_fraction', 'hold_time_s', 'stale_timeout_s', 'lowpass', 'use_exact_peaks',
-        'peaks_wait_s', 'future_bound_s', 'max_gap_periods', 'require_axle_events')
+        'peaks_wait_s', 'future_bound_s', 'max_gap_periods')
 # the deck: (name, default, description, unit, range); from the scenario's bridge when given
 DECK = (('span_m', 30.0, 'Span of the deck (for L/600 and the passage window)', 'm',
          (0.5, 1000.0)),
@@ -55,7 +58,7 @@ SETTINGS = ('span_m', 'first_frequency_hz', 'third_frequency_hz', 'track_form',
             'acceleration_limit_m_per_s2', 'displacement_limit_m', 'warn_fraction',
             'clear_fraction', 'hold_time_s', 'stale_timeout_s', 'future_bound_s', 'lowpass',
             'lowpass_order', 'use_exact_peaks', 'peaks_wait_s', 'max_gap_periods',
-            'max_open_windows', 'require_axle_events')
+            'max_open_windows')
 
 
 def settings_of(values: dict) -> MonitorSettings:
@@ -91,7 +94,9 @@ class ComplianceMonitor(Node):
         self.create_subscription(DiagnosticArray, self._p['passage_peaks_topic'],
                                  self._on_exact_peaks, topics.LATCHED_QOS)
         self.create_timer(self._p['diagnostic_period_s'], self._on_diagnostic_period)
-        self.create_timer(self._p['check_period_s'], self._on_check)
+        # wall time: windows are still judged when a simulated clock stops (its source died)
+        self.create_timer(self._p['check_period_s'], self._on_check,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         limits = self._monitor.limits
         settings = self._monitor.settings
         self.get_logger().info(
@@ -121,9 +126,9 @@ class ComplianceMonitor(Node):
         p['passage_topic'] = d(self, 'passage_topic', topics.PASSAGE.name,
                                'Passage descriptions [topic]', read_only=True)
         p['axle_events_topic'] = d(self, 'axle_events_topic', '',
-                                   'Axle events counted per passage for stream verdicts, e.g. '
-                                   f'{topics.AXLE_EVENTS.name}; empty: not counted [topic]',
-                                   read_only=True)
+                                   'Axle events counted per passage, the evidence a stream '
+                                   f'verdict needs, e.g. {topics.AXLE_EVENTS.name}; required '
+                                   'when use_exact_peaks is false [topic]', read_only=True)
         p['passage_peaks_topic'] = d(self, 'passage_peaks_topic', topics.PASSAGE_PEAKS.name,
                                      'Exact per-passage peaks [topic]', read_only=True)
         p['verdict_topic'] = d(self, 'verdict_topic', topics.VERDICT.name,
@@ -170,10 +175,13 @@ class ComplianceMonitor(Node):
         p['lowpass_order'] = d(self, 'lowpass_order', 4, 'Butterworth order of the low-pass [-]',
                                value_range=(1, 10), read_only=True)
         p['use_exact_peaks'] = d(self, 'use_exact_peaks', True,
-                                 'Verdicts from /bridge/passage_peaks when available [bool]')
-        p['peaks_wait_s'] = d(self, 'peaks_wait_s', 1.0,
-                              'After a passage window ends, how long to wait for its exact '
-                              'peaks before judging the streams [s]', value_range=(0.0, 600.0))
+                                 'Verdicts from /bridge/passage_peaks (false: from the streams '
+                                 'and axle_events_topic) [bool]')
+        p['peaks_wait_s'] = d(self, 'peaks_wait_s', 10.0,
+                              'Wall time after a passage window ends to wait for its exact '
+                              'peaks before the verdict is incomplete (longer than the '
+                              "simulator's max_axle_wait_s can be) [s]",
+                              value_range=(MIN_PEAKS_WAIT_S, 600.0))
         p['max_gap_periods'] = d(self, 'max_gap_periods', 3.0,
                                  'A stream verdict is incomplete when its window has a gap '
                                  'between samples longer than this many sample periods [-]',
@@ -182,9 +190,6 @@ class ComplianceMonitor(Node):
                                   'Passages watched at once; a new one sheds the oldest with '
                                   'an incomplete verdict [-]', value_range=(1, 10000),
                                   read_only=True)
-        p['require_axle_events'] = d(self, 'require_axle_events', False,
-                                     'Stream verdicts need every axle event of the passage '
-                                     '(false: only when some of them came) [bool]')
 
     def _declare_deck(self) -> None:
         """span_m, n0, n3: the parameters, or the scenario's bridge (shown as the parameters)."""
@@ -216,8 +221,9 @@ class ComplianceMonitor(Node):
             new[p.name] = p.value
         if 'track_form' in new and new['track_form'] not in TRACK_FORMS:
             return reject(f'track_form must be one of {TRACK_FORMS}, got {new["track_form"]!r}')
-        if new.get('require_axle_events') and not new.get('axle_events_topic'):
-            return reject("require_axle_events needs axle_events_topic, got ''")
+        if not new.get('use_exact_peaks', True) and not new.get('axle_events_topic'):
+            return reject("use_exact_peaks false needs axle_events_topic (the evidence that "
+                          "the whole train crossed), got ''")
         if not hasattr(self, '_monitor'):
             return accept()
         try:

@@ -43,6 +43,14 @@ DEFAULT_WAIT_FOR_NODES = ['bridge_simulator']
 RECORDER_NODE = 'mcap_recorder'
 # what the recorder must have subscribed (besides this node's two topics) with wait_for_recorder
 RECORDED_STREAMS = (topics.ACCELERATION.name, topics.DISPLACEMENT.name, topics.PASSAGE_PEAKS.name)
+# a recorder seen in the graph without wait_for_recorder is waited for this long (wall time)
+RECORDER_SEEN_WAIT_S = 15.0
+# the passage description goes out this long (ROS time) before its first axle, so that the
+# simulator knows every axle's instant before the first one is due
+DESCRIPTION_LEAD_S = 1.0
+# the simulated clock advances at most this many timer periods a tick: a tick that comes late
+# (a busy machine) slows simulated time instead of publishing a burst the consumers cannot take
+CLOCK_BURST_TICKS = 10
 
 
 def check_speed_kmh(speed_kmh: float, what: str = 'speed_kmh') -> float:
@@ -93,6 +101,8 @@ class TrainPublisher(Node):
         self._ready_logged_s = -READY_LOG_PERIOD_S
         self.events_published = 0
         self.passages_started = 0
+        self.clock_slowed_s = 0.0
+        self._recorder_seen_s: Optional[float] = None
         if self._p['publish_clock']:
             self._clock_pub = self.create_publisher(ClockMsg, topics.CLOCK.name,
                                                     topics.CLOCK_QOS)
@@ -100,8 +110,10 @@ class TrainPublisher(Node):
             self._sim_start_ns = conv.s_to_ns(start_s)
             self._sim_now_ns = self._sim_start_ns
             self._wall_start_ns: Optional[int] = None
+            self._wall_last_ns = 0
             rtf = self._p['real_time_factor']
             period = max(self._p['clock_step_s'] / rtf, MIN_WALL_PERIOD_S)
+            self._clock_tick_ns = conv.s_to_ns(period * rtf)      # simulated time a tick
             self.create_timer(period, self._on_clock_tick,
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
         else:
@@ -221,8 +233,18 @@ class TrainPublisher(Node):
     def _on_clock_tick(self) -> None:
         wall_ns = time.monotonic_ns()
         if self._wall_start_ns is not None:
-            elapsed = wall_ns - self._wall_start_ns
-            self._sim_now_ns = self._sim_start_ns + int(elapsed * self._p['real_time_factor'])
+            elapsed_ns = wall_ns - self._wall_last_ns
+            advance_ns = min(int(elapsed_ns * self._p['real_time_factor']),
+                             CLOCK_BURST_TICKS * self._clock_tick_ns)
+            self._sim_now_ns += advance_ns
+            self._wall_last_ns = wall_ns
+            if advance_ns < elapsed_ns * self._p['real_time_factor']:
+                self.clock_slowed_s += (elapsed_ns * self._p['real_time_factor']
+                                        - advance_ns) / 1e9
+                self.get_logger().warning(
+                    f'/clock ticks came late (a busy machine): simulated time slowed, '
+                    f'{self.clock_slowed_s:.3f} s behind {self._p["real_time_factor"]:g}x '
+                    f'wall time so far', throttle_duration_sec=5.0)
         self._advance(self._sim_now_ns)
         msg = ClockMsg()
         msg.clock = conv.time_msg(self._sim_now_ns)
@@ -241,11 +263,12 @@ class TrainPublisher(Node):
         self._ready_checked_s = now_s
         wanted = self._p['min_subscribers']
         have = self._events_pub.get_subscription_count()
+        requirements = self._requirements + self._seen_recorder(now_s)
         subscribers = {
             topic: [(i.node_name, i.node_namespace)
                     for i in self.get_subscriptions_info_by_topic(topic)]
-            for topic in {r.topic for r in self._requirements}}
-        absent = missing(self._requirements, subscribers)
+            for topic in {r.topic for r in requirements}}
+        absent = missing(requirements, subscribers)
         if have >= wanted and not absent:
             if self._waiting_logged:
                 self.get_logger().info('graph ready: every awaited node is subscribed')
@@ -260,12 +283,36 @@ class TrainPublisher(Node):
                 f'{lacking}')
         return False
 
+    def _seen_recorder(self, now_s: float) -> tuple:
+        """
+        The recorder's requirements when one runs in the graph without wait_for_recorder.
+
+        A recorder started before the graph records the first passage whole only if it has
+        matched the streams first; it is waited for at most RECORDER_SEEN_WAIT_S (a recorder
+        set to other topics never subscribes to the streams).
+
+        """
+        if self._p['wait_for_recorder'] or RECORDER_NODE not in self.get_node_names():
+            return ()
+        if self._recorder_seen_s is None:
+            self._recorder_seen_s = now_s
+            self.get_logger().info(f'{RECORDER_NODE} runs in the graph: the first passage '
+                                   f'waits until it records the streams')
+        if now_s - self._recorder_seen_s > RECORDER_SEEN_WAIT_S:
+            self.get_logger().warning(
+                f'{RECORDER_NODE} has not subscribed to the streams within '
+                f'{RECORDER_SEEN_WAIT_S:g} s: starting without it', once=True)
+            return ()
+        entries = [f'{RECORDER_NODE}:{self.resolve_topic_name(topic)}'
+                   for topic in RECORDED_STREAMS]
+        return parse_wait_for(entries, self._p['axle_events_topic'])
+
     def _advance(self, now_ns: int) -> None:
         if self._next_start_ns is None:
             if not self._ready():
                 return
             if self._clock_pub is not None and self._wall_start_ns is None:
-                self._wall_start_ns = time.monotonic_ns()
+                self._wall_start_ns = self._wall_last_ns = time.monotonic_ns()
             self._next_start_ns = now_ns + conv.s_to_ns(self._p['start_delay_s'])
         while True:
             if not self._pending:
@@ -287,7 +334,7 @@ class TrainPublisher(Node):
                 self._done_logged = True
                 self.get_logger().info(f'all {count} passage(s) played')
             return False
-        if now_ns < self._next_start_ns:
+        if now_ns < self._next_start_ns - conv.s_to_ns(DESCRIPTION_LEAD_S):
             return False
         train, speed_kmh = self._schedule[self._passage_index % len(self._schedule)]
         passage = conv.PassageDescription(train, self._next_start_ns, kmh_to_m_per_s(speed_kmh))

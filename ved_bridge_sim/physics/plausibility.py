@@ -163,6 +163,12 @@ INTERACTION_PASSAGES = Bound('interaction passages (trains x speeds)', 1, 4000, 
 # Streams and time
 SAMPLE_RATE_HZ = Bound('sample_rate_hz', 1.0, 100_000.0, 'Hz')
 FUTURE_STAMP_S = Bound('future stamp', 0.0, 3600.0, 's')
+# The live graph's two waits, one derived from the other (wall time): the simulator waits at
+# most MAX_AXLE_WAIT_S for a described axle, then publishes the passage's peaks; the monitor
+# waits at least PEAKS_WAIT_MARGIN_S longer than that for them before it says they never came.
+MAX_AXLE_WAIT_S = 5.0
+PEAKS_WAIT_MARGIN_S = 1.0
+MIN_PEAKS_WAIT_S = MAX_AXLE_WAIT_S + PEAKS_WAIT_MARGIN_S
 # an axle event this far behind the receiver's clock is stale (its response has died out)
 PAST_STAMP_S = Bound('past stamp', 0.0, 3600.0, 's')
 CLOCK_FREQUENCY_HZ = Bound('clock_frequency_hz', 1.0, 10_000.0, 'Hz')
@@ -170,7 +176,8 @@ CLOCK_FREQUENCY_HZ = Bound('clock_frequency_hz', 1.0, 10_000.0, 'Hz')
 
 __all__ = ['arg_type', 'AXLE_COUNT', 'AXLE_LOAD_N', 'AXLE_OFFSET_M', 'BALLAST_DEPTH_M', 'Bound',
            'check_sweep_work', 'CLOCK_FREQUENCY_HZ', 'DAMPER_COUNT', 'DAMPER_POSITION_M',
-           'FUTURE_STAMP_S', 'GRID_NODES', 'HISTORY_SAMPLES', 'INTERACTION_PASSAGES', 'N_MODES',
+           'FUTURE_STAMP_S', 'GRID_NODES', 'HISTORY_SAMPLES', 'INTERACTION_PASSAGES',
+           'MAX_AXLE_WAIT_S', 'MIN_PEAKS_WAIT_S', 'N_MODES', 'PEAKS_WAIT_MARGIN_S',
            'PAST_STAMP_S', 'REAL_TIME_FACTOR', 'RESONANCE_ORDER', 'SAMPLE_RATE_HZ',
            'SHEAR_AREA_M2', 'short', 'SLEEPER_SPACING_M', 'SLEEPER_WIDTH_M', 'SPAN_M',
            'SPEED_KMH', 'SPEED_M_PER_S', 'STEP_KMH', 'SWEEP_WORK', 'TRAIN_NAME_CHARS',
