@@ -352,7 +352,7 @@ def test_stream_verdict_waits_for_samples_that_lag_the_clock(graph):
     # without exact peaks, a passage is judged from the streams; samples lag the clock (the
     # simulator runs behind it, transport adds more), so the window must not close on the
     # clock alone: here its samples arrive 1 s after the window has ended
-    graph.add(ComplianceMonitor, use_exact_peaks=False, peaks_wait_s=0.0,
+    graph.add(ComplianceMonitor, use_exact_peaks=False, axle_events_topic='/train/axle_events',
               stale_timeout_s=10.0, span_m=30.0, first_frequency_hz=3.183)
     probe = graph.add(GraphProbe, streams=False)
     tester = rclpy.create_node('lagging_streams', context=graph.context)
@@ -364,8 +364,11 @@ def test_stream_verdict_waits_for_samples_that_lag_the_clock(graph):
                                    topics.STREAM_QOS)
     passage_pub = tester.create_publisher(topics.PASSAGE.msg_type, topics.PASSAGE.name,
                                           topics.PASSAGE.qos)
+    events_pub = tester.create_publisher(topics.AXLE_EVENTS.msg_type, topics.AXLE_EVENTS.name,
+                                         topics.EVENTS_QOS)
     assert graph.spin_until(lambda: acc.get_subscription_count() and
-                            passage_pub.get_subscription_count())
+                            passage_pub.get_subscription_count() and
+                            events_pub.get_subscription_count())
     start = time.time_ns()
 
     def feed(from_ns, to_ns, peak_at_ns=None):
@@ -377,7 +380,10 @@ def test_stream_verdict_waits_for_samples_that_lag_the_clock(graph):
 
     feed(start - 200_000_000, start)                   # streams alive before the passage
     one_axle = Train('T', [0.0], [1e5])
-    passage_pub.publish(conv.passage_msg(conv.PassageDescription(one_axle, start, 100.0)))
+    description = conv.PassageDescription(one_axle, start, 100.0)
+    passage_pub.publish(conv.passage_msg(description))
+    for event in description.axle_events():       # the evidence that the train crossed
+        events_pub.publish(conv.axle_event_msg(event))
     # window: 0.3 s on the deck + 2 periods of 3.183 Hz = 0.93 s; wait past it with no sample
     graph.spin_for(1.5)
     assert not probe.verdicts                          # still waiting for its samples

@@ -68,7 +68,7 @@ def test_a_bad_latched_passage_is_rejected_and_the_monitor_lives(context, nodes,
     tester, passage_pub, _ = _tester(context)
     nodes(lambda **kw: tester)
     passage_pub.publish(_passage_msg(speed))
-    monitor = nodes(ComplianceMonitor, diagnostic_period_s=0.1)
+    monitor = nodes(ComplianceMonitor, diagnostic_period_s=0.1, peaks_wait_s=6.0)
     probe = nodes(GraphProbe, streams=False)
 
     def rejected():
@@ -79,13 +79,15 @@ def test_a_bad_latched_passage_is_rejected_and_the_monitor_lives(context, nodes,
     err = capfd.readouterr().err
     assert (f'passage description rejected: speed must be finite and in [0.277778, 277.778] '
             f'm/s, got {speed!r}') in err
-    # alive, and a valid passage after it is judged: long past, with no stream, incomplete
+    # alive, and a valid passage after it is judged: long past, its exact peaks never come
+    # (6 s of wall time), with no stream, incomplete
     passage_pub.publish(_passage_msg(80.0, FIRST_NS + 10**9))
-    assert nodes.spin_until(lambda: probe.verdicts)
+    assert nodes.spin_until(lambda: probe.verdicts, 30.0)
     (verdict, first_ns), = probe.verdicts
     assert first_ns == FIRST_NS + 10**9 and verdict.outcome == 'incomplete'
-    assert verdict.incomplete_reason == ('acceleration stream missing; displacement stream '
-                                         'missing')
+    assert verdict.incomplete_reason == (
+        'exact peaks not received within peaks_wait_s = 6 s (wall time) of the window end; '
+        'acceleration stream missing; displacement stream missing')
     assert monitor.level == Level.STALE
 
 
@@ -146,14 +148,20 @@ def test_axle_events_are_counted_only_from_a_topic_given(nodes):
     # min_subscribers, which waits for the simulator
     monitor = nodes(ComplianceMonitor)
     assert monitor.count_subscribers(topics.AXLE_EVENTS.name) == 0
+    # stream verdicts need axle evidence: without its topic, refused at start in one line
     with pytest.raises(InvalidParameterValueException,
-                       match='require_axle_events needs axle_events_topic'):
-        nodes(ComplianceMonitor, require_axle_events=True)
+                       match='use_exact_peaks false needs axle_events_topic'):
+        nodes(ComplianceMonitor, use_exact_peaks=False)
     counting = nodes(ComplianceMonitor, axle_events_topic=topics.AXLE_EVENTS.name,
-                     require_axle_events=True)
+                     use_exact_peaks=False)
     assert nodes.spin_until(lambda: monitor.count_subscribers(topics.AXLE_EVENTS.name) == 1)
-    result = counting.set_parameters([Parameter('require_axle_events', value=False)])[0]
-    assert result.successful
+    assert counting.set_parameters([Parameter('use_exact_peaks', value=True)])[0].successful
+    # and at run time: a monitor without the topic may not switch to stream verdicts
+    result = monitor.set_parameters([Parameter('use_exact_peaks', value=False)])[0]
+    assert not result.successful and 'needs axle_events_topic' in result.reason
+    # nor may it wait for exact peaks less than the simulator may wait for an axle
+    result = monitor.set_parameters([Parameter('peaks_wait_s', value=1.0)])[0]
+    assert not result.successful
 
 
 def test_nan_samples_are_counted_on_diagnostics_and_never_hide_an_exceedance(context, nodes):

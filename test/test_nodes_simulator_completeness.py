@@ -85,7 +85,9 @@ def test_publisher_killed_after_13_of_38_axles_gives_partial_peaks(graph):
     (report,) = probe.peaks
     assert (report.axles_seen, report.axles_expected) == (13, 38)
     assert not report.complete
-    assert report.incomplete_reason == '13 of 38 axles seen'
+    assert report.incomplete_reason == (
+        '13 of 38 axles seen; axle 14 of 38 not received within max_axle_wait_s = 2 s '
+        '(wall time) of its samples: the train stopped or its events were lost')
     assert report.first_entry_ns == probe.passages[0].first_entry_ns
     # still the exact peaks of what was seen
     exact = reference_peaks(paper_scenario('paper_bridge_1', False).modal_system(),

@@ -161,8 +161,9 @@ def test_a_flood_of_single_axle_passages_is_shed_bounded_and_recovers(bench):
     description = bench.valid_passage()
     bench.check_exact(description)
     assert simulator.sim.shed_events == shed
-    values = bench.probe.status_values(STATUS_NAME)
-    assert int(values['Shed events']) == shed
+    # the status is periodic: the next one counts every shed event, and no more
+    assert bench.spin_until(
+        lambda: int(bench.probe.status_values(STATUS_NAME)['Shed events']) == shed, 10.0)
 
 
 def test_a_flood_of_distinct_speeds_keeps_the_engine_work_and_memory_bounded(bench):

@@ -84,7 +84,8 @@ def test_paper_cases_fail_without_and_pass_with_veds(bridge, config, train, spee
 def test_stream_verdict_agrees_with_the_exact_one():
     # without the exact peaks the monitor judges the 400 Hz stream: within 0.5 %
     probe = run('bridge_1.yaml', 'HSLM-A8', 286.5, rate_hz=400.0, rtf=2.0,
-                use_exact_peaks=False, lowpass=True)
+                use_exact_peaks=False, lowpass=True,
+                axle_events_topic='/train/axle_events')
     (verdict, _), = probe.verdicts
     system = paper_scenario('paper_bridge_1', False).modal_system()
     exact = passage_peaks(system, hslm_a('A8'), kmh_to_m_per_s(286.5))

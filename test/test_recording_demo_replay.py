@@ -106,10 +106,7 @@ def test_demo_recording_reads_with_rosbags_and_mcap_ros2(demo):
 def _monitor(name, verdict_topic, *params):
     argv = [sys.executable, '-m', 'ved_bridge_sim.nodes.compliance_monitor', '--ros-args',
             '-r', f'__node:={name}', '-p', 'use_sim_time:=true',
-            '-p', 'scenario_file:=bridge_1.yaml', '-p', f'verdict_topic:={verdict_topic}',
-            # judge once the replayed clock is well past the passage: the recorded receive
-            # times (the replay's clock) trail the samples' stamps by the recorder's latency
-            '-p', 'peaks_wait_s:=4.0']
+            '-p', 'scenario_file:=bridge_1.yaml', '-p', f'verdict_topic:={verdict_topic}']
     for param in params:
         argv += ['-p', param]
     return subprocess.Popen(argv, env=dict(os.environ), stdout=subprocess.PIPE,
@@ -124,7 +121,9 @@ def test_replay_gives_the_same_verdict_and_rejudges_with_new_limits(demo):
                     _iter(recording, suite.VERDICT)]
         recorded_row = summarise(load_run(recording))[0]
     same = _monitor('monitor_same', '/replay/verdict_same')
+    # from the streams: with the recorded axle events as the evidence that the train crossed
     rejudge = _monitor('monitor_rejudge', '/replay/verdict_rejudged', 'use_exact_peaks:=false',
+                       f'axle_events_topic:={suite.AXLE_EVENTS}',
                        'acceleration_limit_m_per_s2:=8.0')
     context = Context()
     rclpy.init(context=context)
@@ -152,8 +151,8 @@ def test_replay_gives_the_same_verdict_and_rejudges_with_new_limits(demo):
             Parameter('file', value=str(path)), Parameter('rate', value=3.0),
             Parameter('clock', value=True), Parameter('wait_for_subscribers_s', value=20.0),
             Parameter('clock_tail_s', value=10.0),
-            Parameter('topics', value=[suite.PASSAGE, suite.ACCELERATION, suite.DISPLACEMENT,
-                                       suite.PASSAGE_PEAKS])])
+            Parameter('topics', value=[suite.PASSAGE, suite.AXLE_EVENTS, suite.ACCELERATION,
+                                       suite.DISPLACEMENT, suite.PASSAGE_PEAKS])])
         deadline = time.monotonic() + 20.0
         while time.monotonic() < deadline and (
                 listener.count_publishers('/replay/verdict_same') < 1

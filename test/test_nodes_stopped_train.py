@@ -1,0 +1,105 @@
+"""
+A train that stops on the bridge is never judged pass: the train publisher stopped at ten
+points along HSLM-A8 (first axle to last), three runs each, with the simulator and the
+monitor as real processes on wall time (the launch file's default), as a user meets it.
+
+Bridge 1 without VEDs: the whole train fails (7.538 m/s^2), but the first axles alone stay
+well under 3.5 m/s^2, so a verdict judged on what was seen would pass. The old monitor did:
+its wait for the exact peaks (1 s) was shorter than the simulator's for the missing axles
+(2 s), so it judged the streams, which covered the time window, pass.
+"""
+
+import os
+from pathlib import Path
+import re
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from ved_bridge_sim.physics.trains import hslm_a
+from ved_bridge_sim.physics.units import kmh_to_m_per_s
+
+SPEED_KMH = 286.5
+POINTS, RUNS = 10, 3
+FIRST_ENTRY = re.compile(r'first entry at ([0-9.]+) s')
+VERDICT = re.compile(r'verdict (pass|fail|incomplete): HSLM-A8')
+# how each run stops the publisher: Ctrl-C, a kill, Ctrl-C
+STOPS = (signal.SIGINT, signal.SIGKILL, signal.SIGINT)
+
+
+def _start(module, log_path, *params):
+    args = [sys.executable, '-m', f'ved_bridge_sim.nodes.{module}', '--ros-args']
+    for param in params:
+        args += ['-p', param]
+    log = open(log_path, 'w')
+    return subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ)), log
+
+
+def _wait_for(path, pattern, timeout_s):
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        found = pattern.findall(Path(path).read_text())
+        if found:
+            return found
+        time.sleep(0.02)
+    raise AssertionError(f'{pattern.pattern!r} not in {path} within {timeout_s} s:\n'
+                         f'{Path(path).read_text()[-2000:]}')
+
+
+def _stop(process, sig=signal.SIGINT, timeout_s=20.0):
+    if process.poll() is None:
+        process.send_signal(sig)
+    try:
+        process.wait(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.wait()
+
+
+def test_a_train_stopped_anywhere_along_the_deck_is_never_judged_pass(tmp_path):
+    train = hslm_a('A8')
+    last_entry_s = float(train.axle_offsets_m[-1]) / kmh_to_m_per_s(SPEED_KMH)
+    # ten stop points from just after the first axle's entry to just after the last one's
+    stop_offsets_s = np.linspace(0.02, last_entry_s + 0.02, POINTS)
+    monitor_log = tmp_path / 'monitor.log'
+    simulator, simulator_out = _start('bridge_simulator', tmp_path / 'simulator.log',
+                                      'scenario_file:=bridge_1.yaml')
+    monitor, monitor_out = _start('compliance_monitor', monitor_log,
+                                  'scenario_file:=bridge_1.yaml')
+    stops = []
+    try:
+        for run in range(RUNS):
+            for point, offset_s in enumerate(stop_offsets_s):
+                log_path = tmp_path / f'publisher_{run}_{point}.log'
+                publisher, out = _start('train_publisher', log_path, 'train:=HSLM-A8',
+                                        f'speed_kmh:={SPEED_KMH}', 'passages:=1',
+                                        'start_delay_s:=1.2')
+                try:
+                    (first_s,) = _wait_for(log_path, FIRST_ENTRY, 60.0)
+                    time.sleep(max(0.0, float(first_s) + offset_s - time.time()))
+                    _stop(publisher, STOPS[run])
+                    stops.append((run, point, float(first_s)))
+                finally:
+                    _stop(publisher, signal.SIGKILL)
+                    out.close()
+        verdicts = []
+        deadline = time.monotonic() + 60.0
+        while len(verdicts) < len(stops) and time.monotonic() < deadline:
+            verdicts = VERDICT.findall(monitor_log.read_text())
+            time.sleep(0.1)
+    finally:
+        for process in (simulator, monitor):
+            _stop(process)
+        simulator_out.close()
+        monitor_out.close()
+    text = monitor_log.read_text()
+    # one verdict per stopped passage, and none of them a pass
+    assert len(verdicts) == len(stops) == POINTS * RUNS, text[-3000:]
+    assert 'pass' not in verdicts, text[-3000:]
+    # the ones stopped before the last axle are incomplete, with the simulator's reason
+    incomplete = [line for line in text.splitlines() if 'verdict incomplete' in line]
+    assert len(incomplete) >= (POINTS - 1) * RUNS, text[-3000:]
+    assert all('axles seen' in line for line in incomplete), incomplete
