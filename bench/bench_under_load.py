@@ -78,13 +78,18 @@ def scenario_demo(folder: Path) -> dict:
         for k, verdict in enumerate(verdicts):
             for key, value in _verdict_row(verdict).items():
                 out[f'{label} verdict {k} {key}'] = value
-        for topic, count in sorted(_recording_counts(recording).items()):
-            if not topic.startswith(('/rosout', '/diagnostics', '/parameter_events')):
-                out[f'{label} recorded {topic}'] = count
+        counts = _recording_counts(recording)
+        for topic in ('/train/passage', '/train/axle_events', '/bridge/passage_peaks',
+                      '/compliance/verdict'):
+            out[f'{label} recorded {topic}'] = counts.get(topic, 0)
         with open_recording(recording) as opened:
             for k, row in enumerate(summarise(load_run(opened))):
+                # the passage as recorded: its samples in the window, none missing
+                out[f'{label} report row {k} samples'] = row.samples
                 out[f'{label} report row {k} missing samples'] = row.missing_samples
                 out[f'{label} report row {k} axles'] = (row.axles_received, row.axles_announced)
+                out[f'{label} report row {k} stream peak (m/s^2)'] = \
+                    row.peak_acceleration_m_per_s2
     return out
 
 
@@ -231,13 +236,31 @@ def scenario_stopped(folder: Path) -> dict:
     return {'verdicts': verdicts}
 
 
+# Two runs agree to the rounding of their floating-point paths, not bit for bit: the engine's
+# time origin is the grid instant of the simulator's first tick, so the same stamps are
+# different floats from one start to the next (measured: 1e-16 relative)
+FLOAT_TOLERANCE = 1e-12
+
+
+def _same(a, b) -> bool:
+    for x, y in ((a, b), (b, a)):
+        if isinstance(x, str) and not isinstance(y, str):
+            return False
+    try:
+        x, y = float(a), float(b)
+    except (TypeError, ValueError):
+        return a == b
+    if math.isnan(x) or math.isnan(y):
+        return math.isnan(x) and math.isnan(y)
+    return abs(x - y) <= FLOAT_TOLERANCE * max(abs(x), abs(y))
+
+
 def differences(quiet: dict, loaded: dict) -> list[str]:
-    """Every key whose value differs (floats exactly: the answers are exact)."""
+    """Every key whose value differs (numbers beyond FLOAT_TOLERANCE, relative)."""
     out = []
     for key in sorted(set(quiet) | set(loaded)):
         a, b = quiet.get(key, '<absent>'), loaded.get(key, '<absent>')
-        same = a == b or (isinstance(a, float) and isinstance(b, float)
-                          and math.isnan(a) and math.isnan(b))
+        same = _same(a, b)
         if not same:
             out.append(f'{key}: {a!r} quiet, {b!r} here')
     return out

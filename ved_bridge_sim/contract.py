@@ -139,6 +139,12 @@ LEVEL_NAMES = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}  # DiagnosticStatus l
 
 SIMULATOR_NODE = 'bridge_simulator'
 MONITOR_NODE = 'compliance_monitor'
+RECORDER_NODE = 'mcap_recorder'
+# The recorder subscribes to this topic (std_msgs/msg/Empty, nothing is ever published on it)
+# once its subscriptions to the simulator's streams have matched the simulator's publishers:
+# "matched", not "subscribed", is what makes a passage's first samples reach the recording,
+# and a subscription is what the train publisher's readiness can see of another node.
+RECORDER_MATCHED_TOPIC = '/mcap_recorder/streams_matched'
 # Status names start with the node's name: '<node>: <what>'.
 SIMULATOR_STATUS_NAME = f'{SIMULATOR_NODE}: engine'
 MONITOR_STATUS_NAME = f'{MONITOR_NODE}: deck compliance'

@@ -26,6 +26,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 
+from .. import contract
 from ..live import admission
 from ..live.readiness import missing, parse_wait_for
 from ..physics.plausibility import SPEED_KMH
@@ -40,7 +41,7 @@ MIN_WALL_PERIOD_S = 0.001
 READY_CHECK_PERIOD_S = 0.05          # wall time between two looks at the graph while waiting
 READY_LOG_PERIOD_S = 10.0            # and between two lines saying what is still missing
 DEFAULT_WAIT_FOR_NODES = ['bridge_simulator']
-RECORDER_NODE = 'mcap_recorder'
+RECORDER_NODE = contract.RECORDER_NODE
 # what the recorder must have subscribed (besides this node's two topics) with wait_for_recorder
 RECORDED_STREAMS = (topics.ACCELERATION.name, topics.DISPLACEMENT.name, topics.PASSAGE_PEAKS.name)
 # a recorder seen in the graph without wait_for_recorder is waited for this long (wall time)
@@ -196,7 +197,8 @@ class TrainPublisher(Node):
             topics.check_topic_name(self._p[name], name)
         entries = [e for e in self._p['wait_for_nodes'] if e != '']
         if self._p['wait_for_recorder']:
-            entries += [RECORDER_NODE, f'{RECORDER_NODE}:{self._p["passage_topic"]}'] + [
+            entries += [RECORDER_NODE, f'{RECORDER_NODE}:{self._p["passage_topic"]}',
+                        f'{RECORDER_NODE}:{contract.RECORDER_MATCHED_TOPIC}'] + [
                 f'{RECORDER_NODE}:{topic}' for topic in RECORDED_STREAMS]
         requirements = parse_wait_for(entries, self._p['axle_events_topic'])
         for r in requirements:
@@ -304,7 +306,7 @@ class TrainPublisher(Node):
                 f'{RECORDER_SEEN_WAIT_S:g} s: starting without it', once=True)
             return ()
         entries = [f'{RECORDER_NODE}:{self.resolve_topic_name(topic)}'
-                   for topic in RECORDED_STREAMS]
+                   for topic in RECORDED_STREAMS + (contract.RECORDER_MATCHED_TOPIC,)]
         return parse_wait_for(entries, self._p['axle_events_topic'])
 
     def _advance(self, now_ns: int) -> None:

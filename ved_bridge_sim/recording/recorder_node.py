@@ -48,7 +48,9 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.signals import SignalHandlerOptions
+from std_msgs.msg import Empty
 
+from ..contract import RECORDER_MATCHED_TOPIC
 from ..nodes.params import (BatchTakeUnavailable, bound_teardown, cancel_teardown_bound,
                             declare, one_line, STARTUP_ERRORS, take_queued)
 from .errors import RecorderStartError, RecordingWriteError, SchemaError
@@ -110,6 +112,7 @@ class McapRecorder(Node):
             self._output.unlink(missing_ok=True)
             raise RecorderStartError(f'cannot start recording to {self._output}: '
                                      + str(err).split(' Recording stopped')[0]) from None
+        self._matched_marker = None
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._discovery_timer = self.create_timer(p['discovery_period_s'], self._on_discovery,
                                                   clock=steady)
@@ -233,8 +236,22 @@ class McapRecorder(Node):
                                 self._contract_qos(topic))
                 continue
             self._subscribe(topic, types[0], publishers)
+        self._mark_matched()
         if self._query_parameters:
             self._harvester.poll()
+
+    def _mark_matched(self) -> None:
+        """Subscribe to the readiness marker once every stream subscription has matched."""
+        if self._matched_marker is not None or self._all_topics:
+            return
+        streams = [t for t in suite.DISCOVERED_STREAMS if t in self._wanted]
+        subscriptions = [self._raw_subscriptions.get(t) for t in streams]
+        if not streams or any(s is None or s.get_publisher_count() < 1 for s in subscriptions):
+            return
+        self._matched_marker = self.create_subscription(
+            Empty, RECORDER_MATCHED_TOPIC, lambda msg: None, 1)
+        self.get_logger().info(f'the streams are matched ({", ".join(streams)}): a passage '
+                               f'starting now is recorded whole')
 
     def _contract_qos(self, topic: str) -> QoSProfile:
         """The contract QoS of a suite topic, at the recorder's depth."""
