@@ -59,6 +59,26 @@ def _recording_counts(path: Path) -> dict:
     return dict(counts)
 
 
+def _window_samples(path: Path, window_s: float) -> tuple[int, float]:
+    """Acceleration samples recorded in [first entry, + window_s] and their largest |value|."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    first_ns, samples = None, []
+    with open(path, 'rb') as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        for _, channel, _, msg in reader.iter_decoded_messages(
+                topics=['/train/passage', '/bridge/midspan/acceleration']):
+            stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+            if channel.topic == '/train/passage':
+                first_ns = first_ns or stamp
+            else:
+                samples.append((stamp, msg.linear_acceleration.z))
+    inside = [abs(a) for t, a in samples
+              if first_ns is not None and 0 <= t - first_ns <= window_s * 1e9]
+    return len(inside), max(inside, default=math.nan)
+
+
 def scenario_demo(folder: Path) -> dict:
     """The demo pair on simulated time, recorded."""
     from ved_bridge_sim.nodes.graph import GraphOptions, run_graph
@@ -84,12 +104,13 @@ def scenario_demo(folder: Path) -> dict:
             out[f'{label} recorded {topic}'] = counts.get(topic, 0)
         with open_recording(recording) as opened:
             for k, row in enumerate(summarise(load_run(opened))):
-                # the passage as recorded: its samples in the window, none missing
-                out[f'{label} report row {k} samples'] = row.samples
                 out[f'{label} report row {k} missing samples'] = row.missing_samples
                 out[f'{label} report row {k} axles'] = (row.axles_received, row.axles_announced)
-                out[f'{label} report row {k} stream peak (m/s^2)'] = \
-                    row.peak_acceleration_m_per_s2
+        # the passage as recorded: its samples over 7 s from the first entry (HSLM-A8 takes
+        # 6.0 s to cross and ring down) and their peak
+        count, peak = _window_samples(recording, 7.0)
+        out[f'{label} recorded samples in the window'] = count
+        out[f'{label} recorded stream peak (m/s^2)'] = peak
     return out
 
 

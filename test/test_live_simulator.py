@@ -210,3 +210,38 @@ def test_a_scenario_with_a_vehicle_is_refused_with_its_reason():
         LiveSimulator(scenario)
     assert str(error.value) == VEHICLE_REFUSAL
     assert 'ved-bridge passage/sweep --interaction' in VEHICLE_REFUSAL
+
+
+def test_a_simulator_whose_first_tick_comes_late_still_samples_the_whole_passage():
+    # a busy machine: the simulator's first tick (its first clock reading) comes 2 s after
+    # the first axle's entry, with the description and the first axles already queued. It
+    # used to start its sample grid at that tick: the passage's first 2 s had no sample at
+    # all and its first axles were superposed late
+    train = hslm_a('A8')
+    every = range(1, train.n_axles + 1)
+    quiet = _simulator()
+    _describe(quiet, train, FIRST_NS - S)
+    quiet_samples, _ = _run(quiet, train, every, FIRST_NS + 12 * S)
+    late = _simulator()
+    _describe(late, train, FIRST_NS + 2 * S)
+    first = FIRST_NS + 2 * S
+    late.take_axles([a for a in _axles(train, every) if a.stamp_ns <= first], first)
+    samples = []
+    now = first
+    pending = [a for a in _axles(train, every) if a.stamp_ns > first]
+    while now <= FIRST_NS + 12 * S:
+        due = [a for a in pending if a.stamp_ns <= now]
+        pending = [a for a in pending if a not in due]
+        if due:
+            late.take_axles(due, now)
+        late.wall.now_ns = now
+        samples += late.tick(now).samples
+        now += 10_000_000
+    assert late.late_axles == 0
+    assert samples[0].stamp_ns < FIRST_NS                  # from before the first load
+    quiet_by_stamp = {x.stamp_ns: x for x in quiet_samples}
+    common = [x for x in samples if x.stamp_ns in quiet_by_stamp]
+    assert len(common) > 1900
+    peak = max(abs(x.acceleration_m_per_s2) for x in quiet_samples)
+    assert max(abs(x.acceleration_m_per_s2 - quiet_by_stamp[x.stamp_ns].acceleration_m_per_s2)
+               for x in common) <= 1e-12 * peak

@@ -238,6 +238,21 @@ class LiveSimulator:
         self._next_ns = first
         self.engine.reset(0.0)
 
+    def _first_grid_target_ns(self, target_ns: int, *first_loads_ns: int) -> int:
+        """
+        Where the first sample grid starts: the clock, or earlier to cover a passage.
+
+        A simulator whose first tick comes late (a busy machine starting up) still samples
+        every described passage (and the first axle) from before its first load, at most
+        ``max_catch_up_ns`` back: its streams then come later, but whole.
+
+        """
+        loads = list(first_loads_ns) + [
+            self.tracker.first_load_ns(p.description.entry_ns[0], p.description.speed_m_per_s)
+            for p in self.tracker.open if p.description is not None]
+        earliest = min(loads, default=target_ns) - self._period_ns
+        return max(min(target_ns, earliest), target_ns - self.settings.max_catch_up_ns)
+
     def admit_message(self, count: int, budget: int) -> bool:
         """
         Whether a message of ``count`` axles may be parsed within ``budget`` axles of work.
@@ -290,7 +305,9 @@ class LiveSimulator:
             return
         self._remember(key)
         if self._epoch_ns is None:
-            self._start_grid(now_ns - self.settings.latency_budget_ns)
+            self._start_grid(self._first_grid_target_ns(
+                now_ns - self.settings.latency_budget_ns,
+                self.tracker.first_load_ns(axle.stamp_ns, axle.speed_m_per_s)))
         try:
             late = self.engine.add_axle(self._engine_time_s(axle.stamp_ns), axle.load_n,
                                         axle.speed_m_per_s)
@@ -353,7 +370,7 @@ class LiveSimulator:
         self._last_now_ns = now_ns
         target_ns = now_ns - self.settings.latency_budget_ns
         if self._next_ns is None:
-            self._start_grid(target_ns)
+            self._start_grid(self._first_grid_target_ns(target_ns))
         held = self.tracker.hold()
         if target_ns - self._next_ns > self.settings.max_catch_up_ns and (
                 held is None or held.until_ns > target_ns):

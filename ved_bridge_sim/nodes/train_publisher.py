@@ -107,7 +107,10 @@ class TrainPublisher(Node):
         if self._p['publish_clock']:
             self._clock_pub = self.create_publisher(ClockMsg, topics.CLOCK.name,
                                                     topics.CLOCK_QOS)
-            start_s = self._p['clock_start_s'] or time.time()
+            # the wall time at start, to the whole second: the stream's sample grid then has
+            # the same phase against the first axle in every run (stamps are multiples of the
+            # sample period), so two runs give the same samples, not only the same peaks
+            start_s = self._p['clock_start_s'] or float(math.floor(time.time()))
             self._sim_start_ns = conv.s_to_ns(start_s)
             self._sim_now_ns = self._sim_start_ns
             self._wall_start_ns: Optional[int] = None
