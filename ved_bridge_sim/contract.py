@@ -65,6 +65,12 @@ DIAGNOSTICS_DEPTH = 100
 # descriptions and verdicts are latched (transient local, depth 1) for late joiners.
 EVENTS_QOS = QosProfile(depth=STREAM_DEPTH)
 STREAM_QOS = EVENTS_QOS
+# A consumer's subscription to a stream keeps a deeper history than the publisher offers: on
+# a busy machine its callbacks fall behind, and the DDS reader holds what they have not taken
+# yet (50 s of one stream at 200 Hz) rather than overwrite it. A result may come later, not
+# lose samples. The MCAP recorder's queue_depth has the same default.
+RECEIVE_DEPTH = 10_000
+STREAM_RECEIVE_QOS = QosProfile(depth=RECEIVE_DEPTH)
 LATCHED_QOS = QosProfile(depth=1, durability='transient_local')
 DIAGNOSTICS_QOS = QosProfile(depth=DIAGNOSTICS_DEPTH)
 # rclpy's TimeSource subscribes to /clock best effort with depth 1.

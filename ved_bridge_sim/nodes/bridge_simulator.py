@@ -77,7 +77,8 @@ class BridgeSimulator(Node):
         self._status_pub = self.create_publisher(topics.DIAGNOSTICS.msg_type,
                                                  topics.DIAGNOSTICS.name, topics.DIAGNOSTICS_QOS)
         self._events_sub = self.create_subscription(
-            JointState, self._p['axle_events_topic'], self._on_axle_event, topics.EVENTS_QOS)
+            JointState, self._p['axle_events_topic'], self._on_axle_event,
+            topics.STREAM_RECEIVE_QOS)
         self.create_subscription(JointState, self._p['passage_topic'], self._on_passage,
                                  topics.LATCHED_QOS)
         self.create_timer(self._p['publish_period_s'], self._on_tick)
@@ -235,8 +236,8 @@ class BridgeSimulator(Node):
         """
         budget = DRAIN_AXLE_BUDGET
         try:
-            # the queue holds at most its depth (topics.STREAM_DEPTH) messages
-            for msg, _ in take_queued(self._events_sub, topics.STREAM_DEPTH):
+            # the queue holds at most its depth (contract.RECEIVE_DEPTH) messages
+            for msg, _ in take_queued(self._events_sub, contract.RECEIVE_DEPTH):
                 budget -= self._take_message(msg, budget)
         except BatchTakeUnavailable:
             return

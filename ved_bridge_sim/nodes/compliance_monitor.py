@@ -81,16 +81,16 @@ class ComplianceMonitor(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name,
                                                topics.DIAGNOSTICS_QOS)
         self.create_subscription(Imu, self._p['acceleration_topic'], self._on_acceleration,
-                                 topics.STREAM_QOS)
+                                 topics.STREAM_RECEIVE_QOS)
         self.create_subscription(PointStamped, self._p['displacement_topic'],
-                                 self._on_displacement, topics.STREAM_QOS)
+                                 self._on_displacement, topics.STREAM_RECEIVE_QOS)
         self.create_subscription(JointState, self._p['passage_topic'], self._on_passage,
                                  topics.LATCHED_QOS)
         if self._p['axle_events_topic']:
             # opt-in: a subscriber here would count towards the train publisher's
             # min_subscribers, which waits for the simulator
             self.create_subscription(JointState, self._p['axle_events_topic'],
-                                     self._on_axle_event, topics.EVENTS_QOS)
+                                     self._on_axle_event, topics.STREAM_RECEIVE_QOS)
         self.create_subscription(DiagnosticArray, self._p['passage_peaks_topic'],
                                  self._on_exact_peaks, topics.LATCHED_QOS)
         self.create_timer(self._p['diagnostic_period_s'], self._on_diagnostic_period)

@@ -34,6 +34,7 @@ def rclpy_profile(profile: contract.QosProfile) -> QoSProfile:
 
 EVENTS_QOS = rclpy_profile(contract.EVENTS_QOS)
 STREAM_QOS = EVENTS_QOS
+STREAM_RECEIVE_QOS = rclpy_profile(contract.STREAM_RECEIVE_QOS)
 LATCHED_QOS = rclpy_profile(contract.LATCHED_QOS)
 DIAGNOSTICS_QOS = rclpy_profile(contract.DIAGNOSTICS_QOS)
 # rclpy's TimeSource subscribes to /clock best effort with depth 1.
