@@ -111,3 +111,43 @@ def test_run_graph_with_the_recorder_records_the_first_passage_whole(tmp_path):
         inside = grid[(grid >= first_ns) & (grid <= events[-1])]
         assert inside.size >= 0.99 * ((events[-1] - first_ns) // 5_000_000)
     assert stamps['/bridge/passage_peaks'] == [first_ns]
+
+
+def test_a_recorder_started_before_the_graph_records_the_first_passage_whole(tmp_path):
+    # the recorder started by hand 4 s before ved_bridge_graph, which does not know of it:
+    # one recording of three held no stream, another lost its first 0.355 s. The train
+    # publisher now waits for any recorder it sees in the graph to match the streams
+    from mcap_ros2.reader import read_ros2_messages
+
+    out = tmp_path / 'early.mcap'
+    recorder = subprocess.Popen(
+        [os.path.join(os.path.dirname(sys.executable), 'mcap_recorder'), '--ros-args',
+         '-p', f'output_path:={out}', '-p', 'use_sim_time:=true'],
+        stdout=open(tmp_path / 'recorder.log', 'w'), stderr=subprocess.STDOUT)
+    try:
+        time.sleep(4.0)
+        (verdict,) = run_graph(GraphOptions(1, scenario_file='bridge_2_veds.yaml',
+                                            train='HSLM-A2', speed_kmh=V4_KMH,
+                                            real_time_factor=2.0, log_dir=str(tmp_path)))
+        time.sleep(1.0)
+    finally:
+        recorder.send_signal(signal.SIGINT)
+        recorder.wait(timeout=30)
+    assert verdict.complete
+    assert 'runs in the graph: the first passage waits' in (
+        tmp_path / 'train_publisher.log').read_text()
+    stamps = {}
+    for message in read_ros2_messages(str(out)):
+        header = getattr(message.ros_msg, 'header', None)
+        if header is not None:
+            stamps.setdefault(message.channel.topic, []).append(
+                header.stamp.sec * 10**9 + header.stamp.nanosec)
+    events = sorted(stamps['/train/axle_events'])
+    assert len(events) == hslm_a('A2').n_axles
+    period = 5_000_000
+    expected = events[-1] // period - -(-events[0] // period) + 1
+    for stream in ('/bridge/midspan/acceleration', '/bridge/midspan/displacement'):
+        grid = np.unique(stamps[stream])
+        assert grid[0] < events[0]
+        inside = grid[(grid >= events[0]) & (grid <= events[-1])]
+        assert inside.size == expected, stream            # not one sample lost
