@@ -97,8 +97,11 @@ def test_report_of_a_damaged_file_says_so(tmp_path, capsys, kind):
     if kind == 'flip':  # no passage with a dropped chunk in it is judged from the streams
         assert [r['stream_verdict'] for r in report['passages']] == ['incomplete'] * 2
         assert all('damaged chunk' in r['stream_incomplete_reason'] for r in report['passages'])
-    else:  # as from the intact file: one sample lost in the first passage
-        assert [r['stream_verdict'] for r in report['passages']] == ['incomplete', 'pass']
+    else:  # as from the intact file: one sample lost in the first passage, one axle event
+        # in the second (streams that cover the window are no evidence the train crossed)
+        assert [r['stream_verdict'] for r in report['passages']] == ['incomplete'] * 2
+        assert [r['stream_incomplete_reason'] for r in report['passages']][1] == (
+            '3 of 4 axles recorded')
 
 
 def test_report_of_an_intact_file_has_no_damage(tmp_path):

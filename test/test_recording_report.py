@@ -136,7 +136,11 @@ def test_report_table_plots_and_csv(tmp_path):
     assert (first.monitor_verdict, first.stream_verdict) == ('fail', 'incomplete')
     assert first.stream_incomplete_reason == ('acceleration: 1 samples lost (1 lost in gaps); '
                                               'displacement: 1 samples lost (1 lost in gaps)')
-    assert (second.monitor_verdict, second.stream_verdict) == ('pass', 'pass')
+    # one axle event lost in the second: its streams cover the window, but they are no
+    # evidence that the whole train crossed
+    assert (second.monitor_verdict, second.stream_verdict) == ('pass', 'incomplete')
+    assert second.stream_incomplete_reason == '3 of 4 axles recorded'
+    assert (second.axles_received, second.axles_announced) == (3, 4)
     assert first.acceleration_margin_m_per_s2 == pytest.approx(
         3.5 - first.peak_acceleration_m_per_s2)
     assert first.displacement_limit_m == DISP_LIMIT_M
