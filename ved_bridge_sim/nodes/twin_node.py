@@ -41,7 +41,8 @@ from .. import contract as c
 from ..physics.scenario import load_scenario
 from ..twin import worker
 from ..twin.detectors import Detector
-from ..twin.stream import PassageAssembler
+from ..twin.stream import (AssembledPassage, MAX_GAP_PERIODS, MIN_VALID_FRACTION,
+                           PassageAssembler)
 from ..twin.twin import PassageResult, Twin, TwinSettings
 from . import topics
 from . import twin_conversions as tconv
@@ -60,9 +61,11 @@ SAMPLE_BATCH = 50
 class _Outgoing:
     """A processed passage waiting for its predicted samples to go out, then its status."""
 
-    def __init__(self, result: PassageResult, sentence: str) -> None:
+    def __init__(self, result: PassageResult, sentence: str,
+                 passage: AssembledPassage) -> None:
         self.result = result
         self.sentence = sentence
+        self.passage = passage
         prediction = result.prediction
         self.time_s = prediction.time_s if prediction is not None else ()
         self.value = prediction.predicted_m_per_s2 if prediction is not None else ()
@@ -95,18 +98,21 @@ class TwinNode(Node):
         design_hz, design_xi = self.twin.design_frequency_hz, self.twin.design_damping_ratio
         tail_s = (1.0 / design_hz + 6.0 / (design_xi * 2.0 * math.pi * design_hz))
         self.assembler = PassageAssembler(detectors, self._p['quiet_s'], tail_s,
-                                          self._p['clock_offset_s'])
+                                          self._p['clock_offset_s'],
+                                          max_gap_periods=self._p['max_gap_periods'],
+                                          min_valid_fraction=self._p['min_valid_fraction'])
         self._worker = worker.start(self.scenario, self.twin.settings)
         self._worker.submit(worker.warm_up)     # the process and its kernels, before any data
         self._identifying: Optional[Future] = None
         self._processing: Optional[Future] = None
+        self._processed: Optional[AssembledPassage] = None
         self.results: list[PassageResult] = []
         self.compliance_sentence = 'no identified passage yet'
         self._outbox: deque[_Outgoing] = deque()
         # what came in, and how long the callbacks took (the health status carries them)
         self.samples_received = 0
         self.pulses_received = 0
-        self.samples_rejected = 0
+        self.incomplete_passages = 0
         self.longest_callback_s = 0.0
         self.longest_callback_cpu_s = 0.0
         self.largest_sample_lag_s = 0.0
@@ -118,8 +124,8 @@ class TwinNode(Node):
         self._sample_sub = self.create_subscription(
             Imu, self._p['acceleration_topic'], self._on_sample, topics.STREAM_QOS)
         self._batch_take = True
-        self.create_subscription(TimeReference, self._p['detector_topic'], self._on_pulse,
-                                 topics.STREAM_QOS)
+        self._pulse_sub = self.create_subscription(
+            TimeReference, self._p['detector_topic'], self._on_pulse, topics.STREAM_QOS)
         self._predicted_pub = self.create_publisher(
             Imu, self._p['predicted_topic'], topics.PREDICTED_ACCELERATION.qos)
         if self._p['displacement_topic']:
@@ -188,6 +194,15 @@ class TwinNode(Node):
                 self, 'publish_budget_s', 0.002,
                 'Wall time a poll may spend publishing predicted samples at most [s]',
                 value_range=(0.0001, 1.0), read_only=True),
+            'max_gap_periods': declare(
+                self, 'max_gap_periods', MAX_GAP_PERIODS,
+                'Longest gap between a passage\'s valid samples, in sample periods (the '
+                'lower quartile of the intervals); a longer one makes it incomplete [-]',
+                value_range=(1.0, 1000.0), read_only=True),
+            'min_valid_fraction': declare(
+                self, 'min_valid_fraction', MIN_VALID_FRACTION,
+                'Valid samples of a passage against its duration times the rate, at least; '
+                'fewer make it incomplete [-]', value_range=(0.0, 1.0), read_only=True),
             'status_period_s': declare(
                 self, 'status_period_s', 1.0,
                 'Period of the damper health status on /diagnostics (and after each '
@@ -220,6 +235,9 @@ class TwinNode(Node):
 
     def _on_sample(self, msg: Imu, info: Any) -> None:
         started = self._now()
+        # the pulses already queued first: a sample must never run ahead of the pulses sent
+        # before it (the stream cutter closes a passage on the samples' quiet time)
+        self._take_queued_pulses()
         self._take_sample(msg, info)
         if self._batch_take:
             # the samples already queued too (bounded): one executor wait for many messages
@@ -238,10 +256,14 @@ class TwinNode(Node):
             lag_s = (time.time_ns() - source_ns) / c.NS_PER_S
             self.largest_sample_lag_s = max(self.largest_sample_lag_s, lag_s)
         self.samples_received += 1
-        if not self.assembler.add_sample(*tconv.measured_from_msg(msg, self._axis)):
-            self.samples_rejected += 1
-            self.get_logger().warning('measured sample rejected (not finite or out of order)',
-                                      throttle_duration_sec=1.0)
+        before = self.assembler.samples_rejected
+        self.assembler.add_sample(*tconv.measured_from_msg(msg, self._axis))
+        if self.assembler.samples_rejected > before:
+            self.get_logger().warning(
+                'measured sample(s) rejected (not finite, duplicate or backward stamp, or a '
+                'stamp far ahead of the stream): ' + ', '.join(
+                    f'{rule} {n}' for rule, n in self.assembler.rejected.items()
+                    if rule.startswith('sample')), throttle_duration_sec=1.0)
 
     def _on_displacement(self, msg: PointStamped) -> None:
         if not self.assembler.add_displacement(*tconv.displacement_from_msg(msg)):
@@ -250,16 +272,31 @@ class TwinNode(Node):
 
     def _on_pulse(self, msg: TimeReference) -> None:
         started = self._now()
+        self._take_pulse(msg)
+        self._take_queued_pulses()
+        self._timed(started, 'pulse')
+
+    def _take_queued_pulses(self) -> None:
+        if not self._batch_take:
+            return
+        try:
+            for queued, _ in take_queued(self._pulse_sub):
+                self._take_pulse(queued)
+        except BatchTakeUnavailable:
+            self._batch_take = False
+
+    def _take_pulse(self, msg: TimeReference) -> None:
         self.pulses_received += 1
         name, pulse_s = tconv.pulse_from_msg(msg)
         if not self.assembler.add_pulse(name, pulse_s):
             self.get_logger().warning(
-                f'wheel-detector pulse from {name[:40]!r} rejected (unknown detector, or '
-                'after its passage closed)', throttle_duration_sec=1.0)
-        self._timed(started, 'pulse')
+                f'wheel-detector pulse from {name[:40]!r} at {pulse_s:.4f} s rejected '
+                f'(unknown detector, or its passage\'s pulses were already final: '
+                f'{dict(self.assembler.rejected)})', throttle_duration_sec=1.0)
 
     def _on_poll(self) -> None:
         started = self._now()
+        self._take_queued_pulses()      # before a passage is closed on the samples
         self._collect()
         self._timed(started, 'collect')
         started = self._now()
@@ -279,16 +316,22 @@ class TwinNode(Node):
                 self._job_failed('the train identification', error)
             self.assembler.set_exit(exit_s)     # nan: the passage ends at its last pulse
         if self._processing is None:
-            data = self.assembler.take_ready()
-            if data is not None:
-                self._processing = self._worker.submit(worker.process, data)
+            passage = self.assembler.take_ready()
+            if passage is not None:
+                if not passage.complete:
+                    self.incomplete_passages += 1
+                    self.get_logger().warning('passage incomplete, not fitted: '
+                                              + '; '.join(passage.faults)[:400])
+                self._processed = passage
+                self._processing = self._worker.submit(worker.process, passage)
         if self._processing is not None and self._processing.done():
             error = self._processing.exception()
             if error:
                 self._job_failed('the passage', error)
             else:
-                self._outbox.append(_Outgoing(*self._processing.result()))
+                self._outbox.append(_Outgoing(*self._processing.result(), self._processed))
             self._processing = None
+            self._processed = None
 
     def _job_failed(self, what: str, error: BaseException) -> None:
         """A worker job raised: say so (counted in the health status); the node stays up."""
@@ -322,9 +365,9 @@ class TwinNode(Node):
             self._outbox.popleft()
             self.results.append(head.result)
             self.compliance_sentence = head.sentence
-            self._publish(head.result)
+            self._publish(head.result, head.passage)
 
-    def _publish(self, result: PassageResult) -> None:
+    def _publish(self, result: PassageResult, passage: AssembledPassage) -> None:
         now = self.get_clock().now().nanoseconds
         train, fit, pred, health = result.train, result.fit, result.prediction, result.health
         values = {
@@ -352,12 +395,19 @@ class TwinNode(Node):
                 result.displacement.predicted_peak_m if result.displacement else math.nan),
             'Displacement limit L/600 (m)': (
                 result.displacement.limit_m if result.displacement else math.nan),
-            c.REASONS_KEY: ' | '.join(list(train.reasons) + ([fit.reason] if fit.reason else [])),
+            'Complete': 'true' if passage.complete else 'false',
+            'Incomplete reason': '; '.join(passage.faults),
+            'Rejected samples': str(passage.rejected_samples),
+            'Late pulses': str(passage.late_pulses),
+            c.REASONS_KEY: ' | '.join(
+                list(train.reasons) + ([fit.reason] if fit.reason else [])
+                + ([passage.rejected_summary()] if passage.rejected_samples else [])),
         }
-        level = 'OK' if fit.status == 'identified' else 'WARN'
+        level = 'OK' if fit.status == 'identified' and passage.complete else 'WARN'
+        message = train.summary() if passage.complete else (
+            'incomplete, not fitted: ' + '; '.join(passage.faults))
         self._passage_pub.publish(tconv.array_msg([tconv.status(
-            PASSAGE_STATUS_NAME, level, train.summary()[:200], values, c.MIDSPAN_FRAME)],
-            now))
+            PASSAGE_STATUS_NAME, level, message[:200], values, c.MIDSPAN_FRAME)], now))
         self._publish_health(health)
 
     def _on_status_timer(self) -> None:
@@ -382,7 +432,9 @@ class TwinNode(Node):
             c.PASSAGES_PROCESSED_KEY: str(len(self.results)),
             c.SAMPLES_RECEIVED_KEY: str(self.samples_received),
             c.PULSES_RECEIVED_KEY: str(self.pulses_received),
-            c.SAMPLES_REJECTED_KEY: str(self.samples_rejected),
+            c.SAMPLES_REJECTED_KEY: str(self.assembler.samples_rejected),
+            'Incomplete passages': str(self.incomplete_passages),
+            'Late pulses': str(self.assembler.late_pulses),
             c.FAILED_JOBS_KEY: str(self.failed_jobs),
             c.LONGEST_CALLBACK_KEY: self.longest_callback_s,
             c.LONGEST_CALLBACK_CPU_KEY: self.longest_callback_cpu_s,
@@ -396,13 +448,14 @@ class TwinNode(Node):
             STATUS_NAME, level, message, values, 'dampers')], now))
 
     def destroy_node(self) -> None:
-        """Stop the worker (a running job finishes) and the node."""
+        """Stop the worker (bounded: a running job is given 1 s, then ended) and the node."""
         self.get_logger().info(
             f'{self.samples_received} samples, {self.pulses_received} pulses received; longest '
             'callbacks (wall / CPU) ' + ', '.join(
                 f'{k} {1e3 * wall:.2f} / {1e3 * cpu:.2f} ms'
                 for k, (wall, cpu) in sorted(self.longest_by_callback_s.items())))
-        self._worker.shutdown(wait=True, cancel_futures=True)
+        if worker.stop(self._worker):
+            self.get_logger().info('the worker process was busy: its job was ended')
         super().destroy_node()
 
 

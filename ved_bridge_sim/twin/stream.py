@@ -50,6 +50,7 @@ CONFIRM_SAMPLES = 3           # samples in step that confirm a stamp far ahead o
 REBASE_SAMPLES = 20           # samples behind the stream, in step: the clock stepped back
 PERIOD_HISTORY = 16           # intervals of the robust period (the monitor's)
 LATE_NAMED = 5                # late pulses named in a passage's reason, at most
+GAPS_NAMED = 3                # gaps named (the longest), the others counted
 IDLE_HISTORY_S = 30.0         # samples kept while no passage is open, beyond the pre-roll [s]
 SKEW_PULSES = 256             # pulses over which the streams' skew is measured (a few trains)
 
@@ -472,8 +473,13 @@ class PassageAssembler:
         # gaps between valid samples, from the window's start to the first sample after it
         after = t[np.searchsorted(t, end, side='right'):][:1]
         covered = np.concatenate([[start], valid, after])
-        faults += [f.describe() for f in check_stamps(covered, 1.0 / period,
-                                                      self.max_gap_periods) if f.kind == GAP]
+        gaps = [f for f in check_stamps(covered, 1.0 / period, self.max_gap_periods)
+                if f.kind == GAP]
+        longest = sorted(gaps, key=lambda f: -f.size_s)[:GAPS_NAMED]
+        faults += [f.describe() for f in gaps if f in longest]
+        if len(gaps) > GAPS_NAMED:
+            faults.append(f'{len(gaps) - GAPS_NAMED} more gap(s) over {self.max_gap_periods:g} '
+                          f'sample periods')
         expected = (end - start) / period + 1.0
         if valid.size < self.min_valid_fraction * expected:
             faults.append(f'too few valid samples: {valid.size} of about {expected:.0f} '

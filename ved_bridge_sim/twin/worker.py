@@ -21,7 +21,9 @@ from ..physics.scenario import Scenario
 from ..physics.solver import time_history
 from .detectors import identify_train, TrainIdentification
 from .health import predicted_compliance
-from .twin import PassageData, PassageResult, Twin, TwinSettings
+from .identification import DecayFit, NOT_IDENTIFIED
+from .stream import AssembledPassage
+from .twin import PassageResult, Twin, TwinSettings
 
 _TWIN: Optional[Twin] = None
 
@@ -37,6 +39,39 @@ def start(scenario: Scenario, settings: TwinSettings) -> ProcessPoolExecutor:
     """The worker process with its twin (one process, so one health filter)."""
     return ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context('spawn'),
                                initializer=_initialise, initargs=(scenario, settings))
+
+
+JOIN_TIMEOUT_S = 1.0        # a stopping worker's running job may finish within this [s]
+KILL_TIMEOUT_S = 1.0        # then terminate (SIGTERM), then kill, each waited this long [s]
+
+
+def stop(pool: ProcessPoolExecutor, join_timeout_s: float = JOIN_TIMEOUT_S) -> bool:
+    """
+    Stop the worker, bounded: queued jobs cancelled, a running one given ``join_timeout_s``.
+
+    Then the process is terminated (and killed if it must be), and the pool's own thread
+    joined, so that the caller's clean-up never waits for a passage in the worker (a numba
+    compilation can take a minute) and the process exits normally (an exit forced while
+    the pool's queues are alive leaves the resource tracker warning of leaked semaphores).
+    Returns True when the worker had to be terminated.
+
+    """
+    processes = list((getattr(pool, '_processes', None) or {}).values())
+    manager = getattr(pool, '_executor_manager_thread', None)
+    pool.shutdown(wait=False, cancel_futures=True)
+    terminated = False
+    for process in processes:
+        process.join(join_timeout_s)
+        if process.is_alive():
+            terminated = True
+            process.terminate()
+            process.join(KILL_TIMEOUT_S)
+        if process.is_alive():
+            process.kill()
+            process.join(KILL_TIMEOUT_S)
+    if manager is not None:
+        manager.join(KILL_TIMEOUT_S)
+    return terminated
 
 
 def warm_up() -> bool:
@@ -60,8 +95,26 @@ def identify(pulses_s: tuple) -> TrainIdentification:
                           s.detector_options)
 
 
-def process(data: PassageData) -> tuple[PassageResult, str]:
-    """One passage through the twin, then the envelope at the tracked damping (in the worker)."""
-    result = _TWIN.process(data)
+def process(passage: AssembledPassage) -> tuple[PassageResult, str]:
+    """
+    One passage through the twin, then the envelope at the tracked damping (in the worker).
+
+    An incomplete passage (faults: gaps, too few valid samples, clock steps, late pulses) is
+    not fitted and leaves the health filter as it was: its train is identified (to report
+    it) and its fit says why not.
+
+    """
+    if passage.complete:
+        result = _TWIN.process(passage.data)
+    else:
+        result = refused(passage)
     compliance = _TWIN.compliance()
     return result, (compliance.sentence() if compliance else 'no identified passage yet')
+
+
+def refused(passage: AssembledPassage) -> PassageResult:
+    """The result of an incomplete passage: its train, no fit, the health unchanged."""
+    _TWIN.count += 1
+    train = identify(passage.data.pulses_s)
+    fit = DecayFit(NOT_IDENTIFIED, reason='incomplete: ' + '; '.join(passage.faults))
+    return PassageResult(_TWIN.count, train, fit, None, _TWIN.health.state())

@@ -1,0 +1,54 @@
+"""
+Stopping the twin node while its worker process is busy: the clean-up is bounded and quiet.
+
+Before: ``destroy_node`` waited for the worker's running job (``shutdown(wait=True)``); a
+passage, or numba compiling, kept the clean-up past the 8 s bound, which then exited 1 with
+``faulthandler`` and left the resource tracker's "leaked semaphore objects" warning.
+"""
+
+import os
+import signal
+import subprocess
+import sys
+
+# the node as its console script runs it, with a job that keeps the worker busy for 10 min
+CHILD = r'''
+import time
+from ved_bridge_sim.nodes.params import exit_with, run_node
+from ved_bridge_sim.nodes.twin_node import NODE_NAME, TwinNode
+from ved_bridge_sim.twin import worker
+
+def factory():
+    node = TwinNode()
+    node._worker.submit(worker.warm_up).result()
+    busy = node._worker.submit(time.sleep, 600.0)
+    while not busy.running():
+        time.sleep(0.01)
+    print('worker busy', flush=True)
+    return node
+
+exit_with(run_node(factory, NODE_NAME))
+'''
+
+
+def test_stopping_the_twin_node_while_its_worker_is_busy_is_prompt_and_quiet():
+    child = subprocess.Popen([sys.executable, '-c', CHILD], stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True, start_new_session=True,
+                             env=dict(os.environ, PYTHONUNBUFFERED='1'))
+    try:
+        assert child.stdout.readline().strip() == 'worker busy'
+        child.send_signal(signal.SIGINT)
+        # far below the 600 s job: a clean-up waiting for it never gets here
+        stdout, stderr = child.communicate(timeout=120)
+    finally:
+        # the node and its worker (same session): none is left behind, whatever happened
+        try:
+            os.killpg(child.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        if child.poll() is None:
+            child.communicate()
+    assert child.returncode == 0, stderr
+    assert 'leaked semaphore' not in stderr, stderr
+    assert 'Traceback' not in stderr and 'Fatal Python error' not in stderr, stderr
+    assert 'the worker process was busy: its job was ended' in stderr, stderr
