@@ -94,6 +94,8 @@ def test_bursts_an_absurd_stamp_and_nan_samples(context):
     # the bursts neither split nor merged a passage: three trains, three passages
     assert [v['Train'] for v in values] == ['HSLM-A8', 'HSLM-A4', 'HSLM-A2'], values
     assert len(twin.results) == 3
+    # passages 1 and 3 whole and identified; passage 2 incomplete, named, not fitted
+    assert [s.level for s in statuses] == [b'\x00', b'\x01', b'\x00']
     assert twin.assembler.late_pulses == 0
     sent_pulses = sum(x.size for p in passages for x in p.pulses_s)
     assert twin.pulses_received == sent_pulses
@@ -102,8 +104,6 @@ def test_bursts_an_absurd_stamp_and_nan_samples(context):
     assert twin.assembler.rejected['sample stamp far ahead of the stream'] == 1
     assert twin.assembler.samples_rejected == 1 + sum(
         1 for e in events if e[1] == 'acc' and math.isnan(e[2]))
-    # passages 1 and 3 whole and identified; passage 2 incomplete, named, not fitted
-    assert [s.level for s in statuses] == [b'\x00', b'\x01', b'\x00']
     assert values[0]['Complete'] == values[2]['Complete'] == 'true'
     assert values[1]['Complete'] == 'false'
     assert 'too few valid samples: ' in values[1]['Incomplete reason'], values[1]

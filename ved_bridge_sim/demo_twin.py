@@ -140,9 +140,10 @@ def run_twin_graph_demo(bridge: int, output_dir: Path, passages: int = 20,
         after = run.health_after(k)
         level, health = (after[0], after[2]) if after else ('?', {})
         loss = float(health.get(c.ADDED_DAMPING_LOSS_KEY, 'nan'))
+        true_xi = expected[k - 1]['xi_total'] if k <= len(expected) else math.nan
         print(f'{k:>3} {values.get(c.TRAIN_KEY, "?"):<9} '
               f'{float(values.get(c.SPEED_KEY, "nan")):>5.0f} '
-              f'{100 * expected[k - 1]["xi_total"]:>9.2f} '
+              f'{100 * true_xi:>9.2f} '
               f'{100 * float(health.get(c.DAMPING_RATIO_KEY, "nan")):>7.2f} {100 * loss:>4.0f}% '
               f'{level:>6}  {_critical(health.get(c.PREDICTED_COMPLIANCE_KEY, ""))}')
     final = run.health_after(len(run.passages))
@@ -169,11 +170,20 @@ def run_twin_graph_demo(bridge: int, output_dir: Path, passages: int = 20,
         if path.suffix == '.png':
             print(f'plot      {path}')
     print(f'done in {time.monotonic() - started:.1f} s')
-    complete = len(run.passages) == passages and run.counts_agree()
-    if not complete:
-        print(f'demo --twin: {len(run.passages)} of {passages} passages; counts agree: '
-              f'{run.counts_agree()}', file=sys.stderr)
-    return 0 if complete else 1
+    problems = []
+    if len(run.passages) != passages:
+        problems.append(f'the twin reported {len(run.passages)} passages for {passages} '
+                        f'trains')
+    if not run.counts_agree():
+        problems.append('the twin did not receive every sample and pulse the emulator sent')
+    incomplete = [k for k, level in enumerate(run.passage_levels, start=1) if level != 'OK']
+    if incomplete:
+        # said, not failed: a passage that could not be used says why (its Reasons)
+        print(f'passages not identified or incomplete: {incomplete} (see their reasons in '
+              f'{result.folder / "summary.md"})')
+    if problems:
+        print(f'demo --twin: {"; ".join(problems)} (logs in {logs})', file=sys.stderr)
+    return 1 if problems else 0
 
 
 __all__ = ['campaign', 'run_twin_graph_demo', 'truth']

@@ -9,7 +9,10 @@ parameters, seeded. A timer then publishes every sample (``sensor_msgs/Imu``; wi
 ``publish_displacement`` the displacement as ``geometry_msgs/PointStamped`` too) and pulse
 (``sensor_msgs/TimeReference``) whose data time is due, ``real_time_factor`` times as fast as
 the data clock, in time order; its stamps are the sensors' clocks (data time), not ROS time.
-Each tick publishes at most ``max_per_tick`` messages (bounded work per callback). With
+Each tick publishes at most ``max_per_tick`` messages (bounded work per callback), and the data
+clock never runs more than ``CATCH_UP_S`` of wall time ahead of the previous tick: after a stall
+of the emulator (a loaded machine) the data clock is held back instead of bursting what fell
+due meanwhile into the subscribers' queues (the total held back is in the status). With
 ``wait_for_nodes`` (``node`` or ``node:/topic`` as the train publisher's) the data clock
 starts only once those nodes have subscribed, so no sample is published into an unready
 graph. A status on ``/diagnostics`` (1 Hz) counts what was published.
@@ -34,6 +37,9 @@ from . import twin_conversions as tconv
 from .params import declare, resolve_config_file
 
 NODE_NAME = c.EMULATOR_NODE
+TICK_S = 0.01               # the publishing timer's period [s]
+CATCH_UP_S = 0.05           # wall time the data clock may advance in one tick at most [s]
+HELD_BACK_KEY = 'Data clock held back (s)'
 DISPLACEMENT_EVENT = ('displacement',)     # an event tag no detector name can equal
 
 
@@ -143,6 +149,8 @@ class SensorEmulator(Node):
         self.pulses_published = 0
         self._start_wall = None
         self._start_data = events[0][0]
+        self._due_s = events[0][0]          # data time published up to [s]
+        self.held_back_s = 0.0              # data time the clock was held back by stalls [s]
         self._acc_pub = self.create_publisher(Imu, p['acceleration_topic'], topics.STREAM_QOS)
         self._pulse_pub = self.create_publisher(TimeReference, topics.WHEEL_DETECTORS.name,
                                                 topics.WHEEL_DETECTORS.qos)
@@ -157,7 +165,7 @@ class SensorEmulator(Node):
             topics.check_topic_name(r.topic, f'wait_for_nodes entry {r.node}:{r.topic}')
         self._requirements = tuple(type(r)(r.node, self.resolve_topic_name(r.topic))
                                    for r in requirements)
-        self.create_timer(0.01, self._on_tick)
+        self.create_timer(TICK_S, self._on_tick)
         self.create_timer(1.0, self._on_status)
         self.get_logger().info(
             f'{n} passages, {len(events)} messages over {events[-1][0] - events[0][0]:.1f} s '
@@ -190,7 +198,8 @@ class SensorEmulator(Node):
             c.EMULATOR_STATUS_NAME, 'OK', state[:300], {
                 c.SAMPLES_PUBLISHED_KEY: str(self.samples_published),
                 c.PULSES_PUBLISHED_KEY: str(self.pulses_published),
-                c.MESSAGES_TOTAL_KEY: str(len(self.events))}, 'emulator')], now))
+                c.MESSAGES_TOTAL_KEY: str(len(self.events)),
+                HELD_BACK_KEY: f'{self.held_back_s:.3f}'}, 'emulator')], now))
 
     def _on_tick(self) -> None:
         if self._start_wall is None:
@@ -198,6 +207,11 @@ class SensorEmulator(Node):
                 return
             self._start_wall = time.monotonic()
         due = self._start_data + (time.monotonic() - self._start_wall) * self._rtf
+        limit = self._due_s + CATCH_UP_S * self._rtf
+        if due > limit:
+            self._hold_back(due - limit)
+            due = limit
+        self._due_s = due
         for _ in range(self._max):
             if self.done or self.events[self.published][0] > due:
                 return
@@ -212,6 +226,15 @@ class SensorEmulator(Node):
                 self._acc_pub.publish(tconv.measured_msg(t, value))
                 self.samples_published += 1
             self.published += 1
+        if not self.done and self.events[self.published][0] <= due:
+            # max_per_tick reached: the clock waits at what went out
+            self._hold_back(due - self.events[self.published - 1][0])
+            self._due_s = self.events[self.published - 1][0]
+
+    def _hold_back(self, data_s: float) -> None:
+        """Hold the data clock back by ``data_s`` [s] (a stall: nothing bursts after it)."""
+        self.held_back_s += data_s
+        self._start_wall += data_s / self._rtf
 
 
 def main(args=None) -> None:

@@ -4,8 +4,9 @@ The twin's graph without ``ros2 launch``: ``sensor_emulator`` -> ``twin`` (+ the
 ``run_twin_graph`` starts the twin and the emulator as two processes with the machinery of
 :mod:`.graph` (the same process group, logs, environment and stop order: the two nodes first
 with SIGINT, the extra processes such as the MCAP recorder last), waits for one
-``/twin/passage`` status per emulated passage and for the twin to have received every message
-the emulator published (its health status counts them), and returns what it observed. The
+``/twin/passage`` status per passage the twin cut, until the twin has received every message
+the emulator published and has no passage pending (its health status counts them), and returns
+what it observed, whether it cut as many passages as there were trains or not. The
 emulator's data clock starts only once the twin (and the recorder, when it is an extra
 process) has subscribed to both measured topics (its ``wait_for_nodes``).
 """
@@ -23,6 +24,7 @@ from .. import contract as c
 from ..contract import LEVEL_NAMES
 from . import topics
 from .graph import _Graph, _param_file, GraphError, is_recorder, RECORDER_NODE
+from .twin_node import PASSAGES_PENDING_KEY
 
 TWIN_MODULE = 'ved_bridge_sim.nodes.twin_node'
 EMULATOR_MODULE = 'ved_bridge_sim.nodes.sensor_emulator'
@@ -109,6 +111,13 @@ class TwinGraphRun:
     def latest_health(self) -> dict[str, str]:
         """Values of the latest health status ({} before any)."""
         return self.health[-1][2] if self.health else {}
+
+    @property
+    def twin_idle(self) -> bool:
+        """The latest health status: every passage the twin cut is out, none pending."""
+        h = self.latest_health
+        return h.get(PASSAGES_PENDING_KEY) == '0' and h.get(c.PASSAGES_PROCESSED_KEY) == str(
+            len(self.passages))
 
     def counts_agree(self) -> bool:
         """The emulator is done and the twin received every sample and pulse it published."""
@@ -217,10 +226,12 @@ def run_twin_graph(options: TwinGraphOptions,
                 graph.executor.spin_once(timeout_sec=0.05)
                 graph.check_alive()
                 now = time.monotonic()
+                if run.counts_agree() and run.twin_idle:
+                    # everything sent came in and is out: as many passages as the twin cut
+                    # (the caller compares them with the trains)
+                    run.settled = True
+                    break
                 if len(run.passages) >= len(o.trains):
-                    if run.counts_agree() and run.health_after(len(o.trains)) is not None:
-                        run.settled = True
-                        break
                     settle_until = settle_until or now + SETTLE_S
                     if now > settle_until:
                         break       # the caller compares the counts and says what was lost

@@ -17,9 +17,12 @@ The callbacks only append to :class:`~ved_bridge_sim.twin.stream.PassageAssemble
 the train identification, the prediction, the fit and the envelope run in one worker process
 (:mod:`ved_bridge_sim.twin.worker`: the numba kernels hold the GIL, a thread would stall the
 callbacks), and a timer collects their results and publishes, at most
-``prediction_batch`` predicted samples a tick (bounded work per callback). A passage's
-pulses are final once ``quiet_s`` of samples has passed without one; the next passage's
-pulses must come after its free vibration (``tail`` = 1 period + 6 decay time constants).
+``prediction_batch`` predicted samples a tick (bounded work per callback). Passages are cut
+by the stamps (``twin/stream.py``): a pulse's passage never depends on when it came, and the
+queued pulses are taken before any sample and before a passage is closed. A passage with a
+gap, too few valid samples, a clock step, duplicate stamps, a rate change or late pulses is
+incomplete: WARN, its faults named, not fitted, the health left as it was. Stopping the node
+stops the worker bounded (``worker.stop``).
 """
 
 from __future__ import annotations
@@ -50,11 +53,12 @@ from .params import (accept, BatchTakeUnavailable, declare, reject, resolve_conf
                      take_queued)
 
 NODE_NAME = c.TWIN_NODE
+PASSAGES_PENDING_KEY = 'Passages pending'
 STATUS_NAME = c.TWIN_HEALTH_STATUS_NAME
 PASSAGE_STATUS_NAME = c.TWIN_PASSAGE_STATUS_NAME
-# queued samples taken in one callback beside the one handed over: 0.25 s of data at 200 Hz
-# (well below quiet_s, so the samples never run ahead of the pulses by a passage's end), and
-# about 1-2 ms of work
+# queued samples taken in one callback beside the one handed over: 0.25 s of data at 200 Hz,
+# about 1-2 ms of work (the queued pulses are taken first, so the samples do not run ahead of
+# them; the stream cutter waits for the skew it measures anyway)
 SAMPLE_BATCH = 50
 
 
@@ -410,6 +414,12 @@ class TwinNode(Node):
             PASSAGE_STATUS_NAME, level, message[:200], values, c.MIDSPAN_FRAME)], now))
         self._publish_health(health)
 
+    @property
+    def passages_pending(self) -> int:
+        """Passages whose pulses came but whose status is not out yet."""
+        return (self.assembler.passages_open + (self._processing is not None)
+                + len(self._outbox))
+
     def _on_status_timer(self) -> None:
         started = self._now()
         self._publish_health(self.results[-1].health if self.results else None)
@@ -434,6 +444,7 @@ class TwinNode(Node):
             c.PULSES_RECEIVED_KEY: str(self.pulses_received),
             c.SAMPLES_REJECTED_KEY: str(self.assembler.samples_rejected),
             'Incomplete passages': str(self.incomplete_passages),
+            PASSAGES_PENDING_KEY: str(self.passages_pending),
             'Late pulses': str(self.assembler.late_pulses),
             c.FAILED_JOBS_KEY: str(self.failed_jobs),
             c.LONGEST_CALLBACK_KEY: self.longest_callback_s,

@@ -17,7 +17,7 @@ from typing import Sequence
 
 import numpy as np
 
-GAP_PERIODS = 8.0           # an interval longer than this many sample periods is a gap [-]
+GAP_PERIODS = 20.0          # an interval longer than this many sample periods is a gap [-]
 RATE_TOLERANCE = 0.05       # relative change of the period that is a rate change [-]
 RATE_BLOCK = 16             # intervals per block of the rate check (the monitor's history)
 STEP_BACK = 'step back'

@@ -40,11 +40,11 @@ from typing import Optional, Sequence
 import numpy as np
 
 from .detectors import Detector
-from .stamps import check_stamps, GAP, robust_period_s
+from .stamps import check_stamps, GAP, GAP_PERIODS, robust_period_s
 from .twin import PassageData
 
 PRE_ROLL_S = 1.0
-MAX_GAP_PERIODS = 8.0         # a longer gap between valid samples makes a passage incomplete
+MAX_GAP_PERIODS = GAP_PERIODS  # a longer gap between valid samples makes a passage incomplete
 MIN_VALID_FRACTION = 0.9      # valid samples of a passage against its duration, at least [-]
 CONFIRM_SAMPLES = 3           # samples in step that confirm a stamp far ahead of the stream
 REBASE_SAMPLES = 20           # samples behind the stream, in step: the clock stepped back
@@ -269,6 +269,11 @@ class PassageAssembler:
 
         """
         return max(0.0, max(self._leads, default=0.0))
+
+    @property
+    def passages_open(self) -> int:
+        """Passages whose pulses came and that are not taken yet."""
+        return len(self._groups)
 
     @property
     def latest_sample_s(self) -> float:
