@@ -146,7 +146,8 @@ def test_assembler_carries_the_displacement():
             span = design.bridge.span_m
             assembler.set_exit(p.entry_time_s + (p.train.length_m + span) / p.speed_m_per_s)
         ready = ready or assembler.take_ready()
-    assert ready is not None
+    assert ready is not None and ready.complete, ready.faults
+    ready = ready.data
     keep = (p.displacement_time_s >= ready.time_s[0]) & (p.displacement_time_s
                                                          <= ready.end_time_s)
     np.testing.assert_array_equal(ready.displacement_m, p.displacement_m[keep])
