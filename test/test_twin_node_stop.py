@@ -51,4 +51,5 @@ def test_stopping_the_twin_node_while_its_worker_is_busy_is_prompt_and_quiet():
     assert child.returncode == 0, stderr
     assert 'leaked semaphore' not in stderr, stderr
     assert 'Traceback' not in stderr and 'Fatal Python error' not in stderr, stderr
-    assert 'the worker process was busy: its job was ended' in stderr, stderr
+    assert 'the worker process did not stop within 2 s (a job running): terminated' in stderr, \
+        stderr

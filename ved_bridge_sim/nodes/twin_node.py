@@ -459,14 +459,15 @@ class TwinNode(Node):
             STATUS_NAME, level, message, values, 'dampers')], now))
 
     def destroy_node(self) -> None:
-        """Stop the worker (bounded: a running job is given 1 s, then ended) and the node."""
+        """Stop the worker (bounded: a running job is given 2 s, then ended) and the node."""
         self.get_logger().info(
             f'{self.samples_received} samples, {self.pulses_received} pulses received; longest '
             'callbacks (wall / CPU) ' + ', '.join(
                 f'{k} {1e3 * wall:.2f} / {1e3 * cpu:.2f} ms'
                 for k, (wall, cpu) in sorted(self.longest_by_callback_s.items())))
         if worker.stop(self._worker):
-            self.get_logger().info('the worker process was busy: its job was ended')
+            self.get_logger().info(f'the worker process did not stop within '
+                                   f'{worker.JOIN_TIMEOUT_S:g} s (a job running): terminated')
         super().destroy_node()
 
 

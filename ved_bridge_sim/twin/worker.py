@@ -41,7 +41,7 @@ def start(scenario: Scenario, settings: TwinSettings) -> ProcessPoolExecutor:
                                initializer=_initialise, initargs=(scenario, settings))
 
 
-JOIN_TIMEOUT_S = 1.0        # a stopping worker's running job may finish within this [s]
+JOIN_TIMEOUT_S = 2.0        # a stopping worker (its running job) may end within this [s]
 KILL_TIMEOUT_S = 1.0        # then terminate (SIGTERM), then kill, each waited this long [s]
 
 
