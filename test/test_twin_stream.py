@@ -232,13 +232,18 @@ def test_an_absurd_stamp_is_refused_without_blinding_the_stream():
     # sample was refused as out of order: the twin was blind until restarted
     samples = _samples(t1=25.0)
     samples.insert(1000, (2.0 ** 31 - 1, 0.1))
+    samples.insert(1500, (samples[1490][0], 0.1))     # and one stray sample 50 ms back
     got, assembler = _run(samples, _pulses()[:40])
     assert assembler.rejected['sample stamp far ahead of the stream'] == 1
-    assert assembler.samples_rejected == 1
+    assert assembler.rejected['sample out of order'] == 1
+    assert assembler.samples_rejected == 2 and assembler.clock_steps_back == 0
     assert assembler.latest_sample_s == samples[-1][0]
-    assert len(got) == 1 and got[0].complete, [p.faults for p in got]
-    assert got[0].data.time_s.size == sum(
-        1 for t, _ in samples if got[0].data.time_s[0] <= t <= got[0].data.end_time_s)
+    assert len(got) == 1
+    # the stray sample is named as a step back in the passage; no good sample was lost
+    assert got[0].faults == (f'stamps step back 0.050 s at {samples[1499][0]:.3f} s (1 samples '
+                             f'behind)',), got[0].faults
+    assert np.array_equal(got[0].data.time_s, [t for t, _ in _samples(t1=25.0)
+                                               if -1.0 <= t <= got[0].data.end_time_s])
 
 
 def test_a_gap_between_passages_is_taken_after_a_few_samples_in_step():

@@ -173,6 +173,14 @@ class _SampleGate:
             self.refused.append((time_s, NOT_FINITE))
             return [], None
         jump = self._jump_s()
+        if self.last_s is None or self.last_s < time_s <= self.last_s + jump:
+            # on the stream: what was held off it was wrong
+            self._refuse_pending()
+            self._accept(time_s)
+            return [(time_s, value)], None
+        if time_s == self.last_s or (self._pending and time_s == self._pending[-1][0]):
+            self.refused.append((time_s, DUPLICATE))
+            return [], None
         if self._pending:
             last = self._pending[-1][0]
             if last < time_s <= last + jump:
@@ -188,16 +196,7 @@ class _SampleGate:
                 for t, _ in taken:
                     self._accept(t)
                 return taken, rebase
-            if time_s == last:
-                self.refused.append((time_s, DUPLICATE))
-                return [], None
             self._refuse_pending()
-        if self.last_s is None or self.last_s < time_s <= self.last_s + jump:
-            self._accept(time_s)
-            return [(time_s, value)], None
-        if time_s == self.last_s:
-            self.refused.append((time_s, DUPLICATE))
-            return [], None
         # off the stream: far ahead, or behind; held until confirmed or contradicted
         self._pending = [(time_s, value)]
         self._pending_ahead = time_s > self.last_s
