@@ -10,6 +10,7 @@ the same samples for the passages that are whole.
 import math
 
 import numpy as np
+import pytest
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -122,3 +123,34 @@ def test_bursts_an_absurd_stamp_and_nan_samples(context):
     third = twin.results[2].health
     assert third.accepted and math.isfinite(third.total_damping_ratio)
     assert third.total_damping_ratio != first.total_damping_ratio
+
+
+def test_the_emulator_holds_its_data_clock_back_after_a_stall(context, monkeypatch):
+    # before: after a stall the emulator published everything that fell due meanwhile, up to
+    # max_per_tick (200) messages a 10 ms tick, into the twin's 1000-deep queues
+    from ved_bridge_sim.nodes import sensor_emulator
+
+    emulator = sensor_emulator.SensorEmulator(context=context, parameter_overrides=[
+        Parameter('scenario_file', value='bridge_2_veds.yaml'),
+        Parameter('trains', value=['HSLM-A8']), Parameter('speeds_kmh', value=[300.0]),
+        Parameter('shear_area_factors', value=[1.0]),
+        Parameter('real_time_factor', value=8.0)])
+    try:
+        wall = [1000.0]
+        monkeypatch.setattr(sensor_emulator.time, 'monotonic', lambda: wall[0])
+        emulator._on_tick()                     # the data clock starts
+        first = emulator.events[0][0]
+        wall[0] += 2.0                          # the emulator stalled 2 s (16 s of data)
+        emulator._on_tick()
+        assert emulator.published < 200
+        sent = emulator.events[emulator.published - 1][0]
+        # at most one catch-up step of data went out, the rest of the stall held back
+        assert sent - first <= sensor_emulator.CATCH_UP_S * 8.0 + 1e-9   # (rounding)
+        assert emulator.held_back_s == pytest.approx(
+            (2.0 - sensor_emulator.CATCH_UP_S) * 8.0, rel=1e-9)
+        wall[0] += 0.01                         # then at the real-time factor again
+        emulator._on_tick()
+        assert emulator.events[emulator.published - 1][0] <= first + (
+            sensor_emulator.CATCH_UP_S + 0.01) * 8.0 + 1e-9
+    finally:
+        emulator.destroy_node()
