@@ -126,16 +126,16 @@ class TwinNode(Node):
         self.longest_by_callback_s: dict[str, tuple[float, float]] = {}
         self._axis = self._p['acceleration_axis']
         self._sample_sub = self.create_subscription(
-            Imu, self._p['acceleration_topic'], self._on_sample, topics.STREAM_QOS)
+            Imu, self._p['acceleration_topic'], self._on_sample, topics.STREAM_RECEIVE_QOS)
         self._batch_take = True
         self._pulse_sub = self.create_subscription(
-            TimeReference, self._p['detector_topic'], self._on_pulse, topics.STREAM_QOS)
+            TimeReference, self._p['detector_topic'], self._on_pulse, topics.STREAM_RECEIVE_QOS)
         self._predicted_pub = self.create_publisher(
             Imu, self._p['predicted_topic'], topics.PREDICTED_ACCELERATION.qos)
         if self._p['displacement_topic']:
             topics.check_topic_name(self._p['displacement_topic'], 'displacement_topic')
             self.create_subscription(PointStamped, self._p['displacement_topic'],
-                                     self._on_displacement, topics.STREAM_QOS)
+                                     self._on_displacement, topics.STREAM_RECEIVE_QOS)
         self._passage_pub = self.create_publisher(
             topics.TWIN_PASSAGE.msg_type, topics.TWIN_PASSAGE.name, topics.TWIN_PASSAGE.qos)
         self._status_pub = self.create_publisher(
