@@ -32,12 +32,12 @@ class GraphProbe(Node):
         self.statuses: dict[str, list[conv.StatusReport]] = {}
         if streams:
             self.create_subscription(topics.ACCELERATION.msg_type, topics.ACCELERATION.name,
-                                     self._on_acceleration, topics.STREAM_QOS)
+                                     self._on_acceleration, topics.STREAM_RECEIVE_QOS)
             self.create_subscription(topics.DISPLACEMENT.msg_type, topics.DISPLACEMENT.name,
-                                     self._on_displacement, topics.STREAM_QOS)
+                                     self._on_displacement, topics.STREAM_RECEIVE_QOS)
         self.malformed_events = 0
         self.create_subscription(topics.AXLE_EVENTS.msg_type, topics.AXLE_EVENTS.name,
-                                 self._on_event, topics.EVENTS_QOS)
+                                 self._on_event, topics.STREAM_RECEIVE_QOS)
         self.create_subscription(topics.PASSAGE.msg_type, topics.PASSAGE.name,
                                  lambda m: self.passages.append(conv.passage_from_msg(m)),
                                  topics.LATCHED_QOS)
