@@ -166,11 +166,18 @@ FUTURE_STAMP_S = Bound('future stamp', 0.0, 3600.0, 's')
 # an axle event this far behind the receiver's clock is stale (its response has died out)
 PAST_STAMP_S = Bound('past stamp', 0.0, 3600.0, 's')
 CLOCK_FREQUENCY_HZ = Bound('clock_frequency_hz', 1.0, 10_000.0, 'Hz')
+# measured data (a DAQ's CSV, a recording): a stamp is seconds from an origin at or after 0
+# (Unix time up to the year 2100), an accelerometer reads at most 100 g, a deck moves < 1 m
+MEASURED_STAMP_S = Bound('time_s', 0.0, 4.1e9, 's')
+MEASURED_ACCELERATION_M_PER_S2 = Bound('acceleration', -1000.0, 1000.0, 'm/s^2')
+MEASURED_DISPLACEMENT_M = Bound('displacement', -1.0, 1.0, 'm')
 
 
 __all__ = ['arg_type', 'AXLE_COUNT', 'AXLE_LOAD_N', 'AXLE_OFFSET_M', 'BALLAST_DEPTH_M', 'Bound',
            'check_sweep_work', 'CLOCK_FREQUENCY_HZ', 'DAMPER_COUNT', 'DAMPER_POSITION_M',
-           'FUTURE_STAMP_S', 'GRID_NODES', 'HISTORY_SAMPLES', 'INTERACTION_PASSAGES', 'N_MODES',
+           'FUTURE_STAMP_S', 'GRID_NODES', 'HISTORY_SAMPLES', 'INTERACTION_PASSAGES',
+           'MEASURED_ACCELERATION_M_PER_S2', 'MEASURED_DISPLACEMENT_M', 'MEASURED_STAMP_S',
+           'N_MODES',
            'PAST_STAMP_S', 'REAL_TIME_FACTOR', 'RESONANCE_ORDER', 'SAMPLE_RATE_HZ',
            'SHEAR_AREA_M2', 'short', 'SLEEPER_SPACING_M', 'SLEEPER_WIDTH_M', 'SPAN_M',
            'SPEED_KMH', 'SPEED_M_PER_S', 'STEP_KMH', 'SWEEP_WORK', 'TRAIN_NAME_CHARS',

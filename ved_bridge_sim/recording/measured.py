@@ -6,7 +6,11 @@ Reads the measured acceleration (``sensor_msgs/msg/Imu``) and the wheel-detector
 (every chunk's CRC verified), with the twin's parameters where the recorder stored them
 (topics, axis, detector names and chainages, the known clock offset, its scenario file) and
 the truth of an emulated campaign from the run configuration. A file with a damaged chunk is
-refused: a passage with samples missing would be fitted as if it were whole.
+refused: a passage with samples missing would be fitted as if it were whole. Stamps and values
+beyond their plausibility bounds are refused; exact repeats (same stamp, same value) dropped
+and counted; the accelerometer stamps are checked in their receive order
+(:func:`ved_bridge_sim.physics.stamps.checked_samples`, as the CSV reader does) and the faults
+kept with the data.
 """
 
 from __future__ import annotations
@@ -19,6 +23,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import contract as c
+from ..physics.plausibility import MEASURED_ACCELERATION_M_PER_S2, MEASURED_STAMP_S
+from ..physics.stamps import checked_samples, StampFault
 from .errors import RecordingInputError
 from .reading import iter_decoded, open_recording
 from .twin_summary import recorded_truth
@@ -46,6 +52,16 @@ class RecordedMeasurements:
     axis: str
     twin_parameters: dict[str, Any] = field(default_factory=dict)
     truth: dict[int, tuple[float, float]] = field(default_factory=dict)
+    stamp_faults: tuple[StampFault, ...] = ()    # in receive order, before the sort
+    duplicates_dropped: int = 0
+
+
+def _checked(value: float, bound, what: str, path, topic: str, log_time_ns: int) -> float:
+    try:
+        return bound.check(value, what)
+    except ValueError as err:
+        raise RecordingInputError(f'{path}: {topic} message logged at '
+                                  f'{log_time_ns / c.NS_PER_S:.9f} s: {err}') from None
 
 
 def _twin_parameters(node_parameters: dict[str, dict[str, Any]]) -> dict[str, Any]:
@@ -97,21 +113,28 @@ def read_measured_recording(path: os.PathLike | str, acceleration_topic: Optiona
             msg = item.message
             if item.topic == acc_topic:
                 stamp = msg.header.stamp
-                times.append(int(stamp.sec) * c.NS_PER_S + int(stamp.nanosec))
-                values.append(-float(getattr(msg.linear_acceleration, axis)))  # up -> down
+                ns = int(stamp.sec) * c.NS_PER_S + int(stamp.nanosec)
+                _checked(ns / c.NS_PER_S, MEASURED_STAMP_S, 'header.stamp', path, item.topic,
+                         item.log_time_ns)
+                times.append(ns)
+                values.append(-_checked(float(getattr(msg.linear_acceleration, axis)),
+                                        MEASURED_ACCELERATION_M_PER_S2,
+                                        f'linear_acceleration.{axis}', path, item.topic,
+                                        item.log_time_ns))  # up -> down
             else:
                 stamp = msg.time_ref
-                pulses.setdefault(str(msg.source), []).append(
-                    int(stamp.sec) * c.NS_PER_S + int(stamp.nanosec))
+                ns = int(stamp.sec) * c.NS_PER_S + int(stamp.nanosec)
+                _checked(ns / c.NS_PER_S, MEASURED_STAMP_S, 'time_ref', path, item.topic,
+                         item.log_time_ns)
+                pulses.setdefault(str(msg.source), []).append(ns)
         if errors:
             raise RecordingInputError(f'{path}: cannot decode the measured topics: '
                                       + '; '.join(f'{t}: {why}' for t, why in errors.items()))
     if not times:
         raise RecordingInputError(f'{path}: topic {acc_topic} holds no message')
-    t_ns = np.asarray(times, dtype=np.int64)
-    order = np.argsort(t_ns, kind='stable')
+    t, a, faults, dropped = checked_samples(np.asarray(times, dtype=np.int64) / c.NS_PER_S,
+                                            np.asarray(values, dtype=float))
     return RecordedMeasurements(
-        t_ns[order] / c.NS_PER_S, np.asarray(values, dtype=float)[order],
-        {name: np.sort(np.asarray(v, dtype=np.int64)) / c.NS_PER_S
-         for name, v in pulses.items()}, acc_topic, pulse_topic, axis, twin,
-        recorded_truth(metadata))
+        t, a, {name: np.sort(np.asarray(v, dtype=np.int64)) / c.NS_PER_S
+               for name, v in pulses.items()}, acc_topic, pulse_topic, axis, twin,
+        recorded_truth(metadata), faults, dropped)

@@ -14,13 +14,20 @@ Format (version 1), UTF-8 text::
     12.000000,disp,-0.000412        optional: a mid-span displacement sample [m], DAQ stamp
     12.731250,D1,1                  a pulse of detector D1 (value ignored)
 
-Comment lines start with ``#``; the header row is required; rows need not be sorted. Any
-other ``source`` is an error, as is a non-finite time or value; every error names the line,
-the field, the value and the rule. Accelerometer (and displacement) stamps and detector
-pulses may be on different clocks (a fixed offset, measured by the twin); displacement stamps
-are on the accelerometer's clock. At most ``MAX_ROWS`` rows. The ``disp`` source is optional:
-a file without it is read as before, and a file written without displacement is byte for
-byte what the writer wrote before it existed.
+Comment lines start with ``#``; the header row is required. The ``acc`` rows are in the order
+the DAQ took them (their stamps increasing); detector and ``disp`` rows may be anywhere. Any
+other ``source`` is an error, as is a time or value beyond its plausibility bound
+(:mod:`ved_bridge_sim.physics.plausibility`); every error names the line, the field, the value
+and the rule. A row repeated exactly (same stamp, same value) is dropped and counted; the
+accelerometer stamps are then checked in file order
+(:func:`ved_bridge_sim.physics.stamps.checked_samples`: a step back or forward, a gap, a rate
+change, equal stamps with different values) and every fault is kept with the data
+(:attr:`MeasuredData.stamp_faults`): the twin refuses the passage it falls in.
+Accelerometer (and displacement) stamps and detector pulses may be on different clocks (a
+fixed offset, measured by the twin); displacement stamps are on the accelerometer's clock. At
+most ``MAX_ROWS`` rows. The ``disp`` source is optional: a file without it is read as before,
+and a file written without displacement is byte for byte what the writer wrote before it
+existed.
 """
 
 from __future__ import annotations
@@ -34,6 +41,9 @@ from typing import Iterable, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from ..physics.plausibility import (MEASURED_ACCELERATION_M_PER_S2, MEASURED_DISPLACEMENT_M,
+                                    MEASURED_STAMP_S)
+from ..physics.stamps import checked_samples, exact_duplicates, StampFault
 from .detectors import Detector
 from .emulator import EmulatedPassage
 
@@ -52,7 +62,8 @@ class MeasuredData:
 
     ``truth`` maps a passage number (from 1) to (n0 [Hz], xi_T [-]) where the file gives it;
     ``displacement_time_s`` [s] and ``displacement_m`` (positive downwards [m]) are empty when
-    the file has no ``disp`` rows.
+    the file has no ``disp`` rows. ``stamp_faults``: where the accelerometer stamps leave their
+    grid, in acquisition order (before the sort); ``duplicates_dropped``: rows repeated exactly.
 
     """
 
@@ -63,15 +74,22 @@ class MeasuredData:
     truth: dict[int, tuple[float, float]] = field(default_factory=dict)
     displacement_time_s: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
     displacement_m: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+    stamp_faults: tuple[StampFault, ...] = ()
+    duplicates_dropped: int = 0
 
 
-def _number(text: str, what: str, where: str) -> float:
+def _number(text: str, what: str, where: str, bound=None) -> float:
     try:
         value = float(text)
     except ValueError:
         raise ValueError(f'{where}: {what} must be a number, got {text!r}') from None
     if not math.isfinite(value):
         raise ValueError(f'{where}: {what} must be finite, got {text!r}')
+    if bound is not None:
+        try:
+            bound.check(value, what)
+        except ValueError as err:
+            raise ValueError(f'{where}: {err}') from None
     return value
 
 
@@ -133,14 +151,16 @@ def read_measured_csv(path: str | Path) -> MeasuredData:
                                  f'{len(row)}')
             if len(times) + len(displacements) + sum(map(len, pulses.values())) >= MAX_ROWS:
                 raise ValueError(f'{file}: more than {MAX_ROWS} rows')
-            t = _number(row[0], 'time_s', where)
+            t = _number(row[0], 'time_s', where, MEASURED_STAMP_S)
             source = row[1].strip()
             if source == ACCELERATION_SOURCE:
                 times.append(t)
-                values.append(_number(row[2], 'value', where))
+                values.append(_number(row[2], 'value', where,
+                                      MEASURED_ACCELERATION_M_PER_S2))
             elif source == DISPLACEMENT_SOURCE:
                 displacement_times.append(t)
-                displacements.append(_number(row[2], 'value', where))
+                displacements.append(_number(row[2], 'value', where,
+                                             MEASURED_DISPLACEMENT_M))
             elif source in pulses:
                 pulses[source].append(t)
             else:
@@ -152,15 +172,18 @@ def read_measured_csv(path: str | Path) -> MeasuredData:
                          f'got {len(detectors)}')
     if not header_seen:
         raise ValueError(f'{file}: no header row {",".join(HEADER)}')
-    t = np.array(times)
-    a = np.array(values) * (-1.0 if axis == 'up' else 1.0)
-    order = np.argsort(t, kind='stable')
-    td = np.array(displacement_times)
-    x = np.array(displacements) * (-1.0 if displacement_axis == 'up' else 1.0)
+    t, a, faults, dropped = checked_samples(
+        np.array(times, dtype=float),
+        np.array(values, dtype=float) * (-1.0 if axis == 'up' else 1.0))
+    td = np.array(displacement_times, dtype=float)
+    x = np.array(displacements, dtype=float) * (-1.0 if displacement_axis == 'up' else 1.0)
+    repeat_d = exact_duplicates(td, x)
+    td, x = td[~repeat_d], x[~repeat_d]
     order_d = np.argsort(td, kind='stable')
-    return MeasuredData(tuple(detectors), t[order], a[order],
+    return MeasuredData(tuple(detectors), t, a,
                         tuple(np.sort(np.array(pulses[d.name])) for d in detectors), truth,
-                        td[order_d], x[order_d])
+                        td[order_d], x[order_d], faults,
+                        dropped + int(np.count_nonzero(repeat_d)))
 
 
 def write_measured_csv(path: str | Path, detectors: Sequence[Detector],

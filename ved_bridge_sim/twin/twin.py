@@ -6,6 +6,16 @@ The twin over a sequence of passages: detectors -> train -> prediction -> fit ->
 :class:`PassageResult`; :func:`split_passages` cuts a long record into passages at gaps of
 the detector pulses. Nothing here blocks on I/O or imports ROS: the live node and the
 offline command call the same functions.
+
+Two checks keep bad data out of the health: a passage whose sample stamps leave their grid
+(:func:`ved_bridge_sim.physics.stamps.check_stamps`: a clock step, a gap, a rate change,
+duplicate stamps; found by the reader in acquisition order, or here on the passage's own
+samples) is refused with the faults named, never fitted across them; and an identified
+damping clearly above the design (the added damping "lost" below ``-ABOVE_DESIGN_LOSS`` by
+more than ``ABOVE_DESIGN_SIGMAS`` of its sigma: dampers cannot add damping they were not
+designed with) is not folded into the health, which says WARN for that passage. A passage's
+samples end ``PASSAGE_TAIL_TIME_CONSTANTS`` design decay time constants after its last axle
+has left: what a record holds after that is no part of the passage (its residuals, its cost).
 """
 
 from __future__ import annotations
@@ -18,9 +28,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..physics.scenario import Scenario
+from ..physics.stamps import check_stamps, faults_text, StampFault
 from ..physics.trains import hslm_a_trains, Train
 from .detectors import Detector, DetectorOptions, FAILED, identify_train, TrainIdentification
-from .health import DamperHealth, HealthOptions, HealthState, predicted_compliance
+from .health import (DamperHealth, ERROR, HealthOptions, HealthState, predicted_compliance,
+                     WARN)
 from .health import PredictedCompliance
 from .identification import (BIAS_TREATMENTS, DecayFit, DecayOptions, eq8_total_damping_ratio,
                              ESTIMATORS, fit_free_decay, fit_passage_joint, form_is_exact,
@@ -29,6 +41,11 @@ from .identification import (BIAS_TREATMENTS, DecayFit, DecayOptions, eq8_total_
 from .prediction import check_displacement, DisplacementCheck, predict_passage, Prediction
 
 PASSAGE_GAP_S = 20.0
+ABOVE_DESIGN_SIGMAS = 3.0     # xi_T this many sigma above the design ...
+ABOVE_DESIGN_LOSS = 0.05      # ... and the added damping "lost" below -5 %: not believed
+# a passage ends this many design decay time constants after its last axle has left: its
+# free vibration is then below exp(-10) = 5e-5 of where it started, nothing of it remains
+PASSAGE_TAIL_TIME_CONSTANTS = 10.0
 
 
 @dataclass(frozen=True)
@@ -78,18 +95,22 @@ class PassageData:
     end_time_s: float
     displacement_time_s: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
     displacement_m: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+    # where the reader found the stamps off their grid (acquisition order), inside the passage
+    stamp_faults: tuple[StampFault, ...] = ()
 
 
 def split_passages(pulses_s: Sequence[NDArray], time_s: NDArray,
                    acceleration_m_per_s2: NDArray,
                    gap_s: float = PASSAGE_GAP_S,
                    displacement_time_s: Optional[NDArray] = None,
-                   displacement_m: Optional[NDArray] = None) -> list[PassageData]:
+                   displacement_m: Optional[NDArray] = None,
+                   stamp_faults: Sequence[StampFault] = ()) -> list[PassageData]:
     """
     Cut a record at gaps of more than ``gap_s`` between detector pulses (any detector).
 
     A passage's samples (and displacement samples, when given) run from 1 s before its first
-    pulse to the next passage's first pulse (the end of the record for the last).
+    pulse to the next passage's first pulse (the end of the record for the last); it gets the
+    ``stamp_faults`` of the record (a reader's, in acquisition order) that lie inside that.
 
     """
     td = np.zeros(0) if displacement_time_s is None else np.asarray(displacement_time_s, float)
@@ -111,8 +132,9 @@ def split_passages(pulses_s: Sequence[NDArray], time_s: NDArray,
                        for p in pulses_s)
         end = float(time_s[inside][-1]) if np.any(inside) else float(last)
         inside_d = (td >= start - 1.0) & (td < stop)
+        faults = tuple(f for f in stamp_faults if f.within(start - 1.0, stop))
         result.append(PassageData(pulses, time_s[inside], acceleration_m_per_s2[inside], end,
-                                  td[inside_d], xd[inside_d]))
+                                  td[inside_d], xd[inside_d], faults))
     return result
 
 
@@ -145,6 +167,12 @@ class Twin:
                                s.library, s.detector_options)
         if train.status == FAILED:
             fit = DecayFit(NOT_IDENTIFIED, reason=f'no train: {train.summary()}')
+            return PassageResult(self.count, train, fit, None, self.health.state())
+        data = self._within_window(data, train)
+        faults = data.stamp_faults or check_stamps(data.time_s)
+        if faults:
+            fit = DecayFit(NOT_IDENTIFIED, reason=f'{faults_text(faults)}: the passage is not '
+                                                  'fitted across it')
             return PassageResult(self.count, train, fit, None, self.health.state())
         prediction = None
         offset = s.clock_offset_s
@@ -179,9 +207,48 @@ class Twin:
                                         self.design_frequency_hz, self.design_damping_ratio,
                                         options, data.end_time_s)
             fit = with_model_form_bias(fit, bias, s.bias_treatment, why)
+        above = self._above_design(fit)
+        if above:
+            fit = replace(fit, reason=above)
+            state = self.health.state()
+            state = replace(state, level=state.level if state.level == ERROR else WARN,
+                            message=f'{state.message}; passage {self.count}: {above}')
+            return PassageResult(self.count, train, fit, prediction, state, displacement)
         state = self.health.update(fit.first_frequency_hz, fit.first_frequency_sigma_hz,
                                    fit.total_damping_ratio, fit.total_damping_sigma)
         return PassageResult(self.count, train, fit, prediction, state, displacement)
+
+    def _within_window(self, data: PassageData, train: TrainIdentification) -> PassageData:
+        """The passage's samples up to PASSAGE_TAIL_TIME_CONSTANTS after the last exit."""
+        o = self.settings.decay_options
+        n0, xi = self.design_frequency_hz, self.design_damping_ratio
+        tail = max(PASSAGE_TAIL_TIME_CONSTANTS, o.start_periods * 2.0 * math.pi * xi
+                   + o.time_constants) / (xi * 2.0 * math.pi * n0)
+        end = train.last_exit_time_s + self.settings.clock_offset_s + tail
+        if not math.isfinite(end):
+            return data
+        faults = tuple(f for f in data.stamp_faults if f.within(-math.inf, end))
+        if not (data.time_s.size and data.time_s[-1] > end):
+            return replace(data, stamp_faults=faults)
+        keep, keep_d = data.time_s <= end, data.displacement_time_s <= end
+        return replace(data, time_s=data.time_s[keep],
+                       acceleration_m_per_s2=data.acceleration_m_per_s2[keep],
+                       end_time_s=min(data.end_time_s, end),
+                       displacement_time_s=data.displacement_time_s[keep_d],
+                       displacement_m=data.displacement_m[keep_d], stamp_faults=faults)
+
+    def _above_design(self, fit: DecayFit) -> str:
+        """Why an identified xi_T is not believed (clearly above the design), else ''."""
+        added = self.design_damping_ratio - self.scenario.bridge.damping_ratio
+        loss = 1.0 - (fit.total_damping_ratio - self.scenario.bridge.damping_ratio) / added
+        sigma = fit.total_damping_sigma / added
+        if not loss < -ABOVE_DESIGN_LOSS - ABOVE_DESIGN_SIGMAS * sigma:
+            return ''
+        return (f'xi_T {100 * fit.total_damping_ratio:.2f} +- {100 * fit.total_damping_sigma:.2f}'
+                f' % is above the design {100 * self.design_damping_ratio:.2f} % (added damping '
+                f'"lost" {100 * loss:.0f} %, {-loss / sigma:.0f} sigma below 0): dampers cannot '
+                'add damping, so the data are suspect (a clock, a sensor); not folded into the '
+                'health')
 
     def compliance(self, speeds_kmh: Optional[Sequence[float]] = None
                    ) -> Optional[PredictedCompliance]:

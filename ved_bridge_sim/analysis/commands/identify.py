@@ -119,7 +119,8 @@ def _read_recording(path: Path, args: argparse.Namespace) -> tuple[MeasuredData,
     empty = np.zeros(0)
     data = MeasuredData(detectors, recorded.time_s, recorded.acceleration_m_per_s2,
                         tuple(recorded.pulses_s.get(d.name, empty) for d in detectors),
-                        recorded.truth)
+                        recorded.truth, stamp_faults=recorded.stamp_faults,
+                        duplicates_dropped=recorded.duplicates_dropped)
     notes.insert(0, f'  read {recorded.time_s.size} samples of {recorded.acceleration_topic} '
                     f'(axis {recorded.axis}) and '
                     f'{sum(p.size for p in data.pulses_s)} pulses of {recorded.detector_topic} '
@@ -168,7 +169,11 @@ def run(args: argparse.Namespace) -> int:
         data.detectors, clock_offset_s=args.clock_offset_s,
         estimator=args.estimator.replace('-', ' ')))
     passages = split_passages(data.pulses_s, data.time_s, data.acceleration_m_per_s2,
-                              args.passage_gap_s, data.displacement_time_s, data.displacement_m)
+                              args.passage_gap_s, data.displacement_time_s, data.displacement_m,
+                              data.stamp_faults)
+    if data.duplicates_dropped:
+        input_notes.append(f'  {data.duplicates_dropped} samples repeated exactly (same stamp, '
+                           'same value) dropped')
     with_displacement = data.displacement_m.size > 0
     if not passages:
         raise ValueError(f'{path}: no detector pulse, so no passage')

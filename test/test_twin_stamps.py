@@ -1,0 +1,238 @@
+"""Sample stamps off their grid: named where and how large, the passage refused, never fitted.
+
+Passages are emulated on the twin's own design (bridge 1, HSLM-A8 at 250 km/h, 200 Hz,
+0.02 m/s^2 noise, 1 % dropouts), then their stamps are changed in acquisition order at the
+start, in the middle of the forced part or in the middle of the free decay, and read back
+through the CSV reader (rows in acquisition order) as ``ved-bridge identify`` reads them.
+"""
+
+from dataclasses import replace
+import math
+
+import numpy as np
+import pytest
+
+from ved_bridge_sim.physics.scenario import paper_scenario
+from ved_bridge_sim.physics.stamps import check_stamps, StampFault
+from ved_bridge_sim.physics.trains import hslm_a
+from ved_bridge_sim.twin.emulator import (changed_scenario, DEFAULT_DETECTORS, emulate_passage,
+                                          SensorModel)
+from ved_bridge_sim.twin.health import STALE, WARN
+from ved_bridge_sim.twin.identification import IDENTIFIED, NOT_IDENTIFIED
+from ved_bridge_sim.twin.measured import MAGIC, read_measured_csv
+from ved_bridge_sim.twin.twin import split_passages, Twin, TwinSettings
+
+PERIOD_S = 1.0 / 200.0
+SPEED = 250 / 3.6
+
+
+@pytest.fixture(scope='module')
+def scenario():
+    return paper_scenario('paper_bridge_1', True, 'consistent', 1, True)
+
+
+def _passage(scenario, area=1.0, seed=3, tail_s=None):
+    truth = changed_scenario(scenario, area).solver_system() if area <= 1.0 else replace(
+        scenario, retrofit=replace(scenario.retrofit, shear_area_m2=area
+                                   * scenario.retrofit.shear_area_m2)).solver_system()
+    return emulate_passage(truth, hslm_a('A8'), SPEED,
+                           SensorModel(200.0, 0.02, dropout_fraction=0.01),
+                           np.random.default_rng(seed), tail_s=tail_s)
+
+
+def _instants(passage, span_m):
+    """Stamps (detector clock = accelerometer clock here) of the three places."""
+    entry = passage.entry_time_s
+    exit_s = entry + (passage.train.length_m + span_m) / SPEED
+    return {'start': passage.time_s[0] + 0.3,
+            'forced': 0.5 * (entry + exit_s),
+            'free decay': exit_s + 2.0}
+
+
+def _write(path, times, values, pulses):
+    """A measured CSV with the accelerometer rows in the order given (acquisition order)."""
+    lines = [MAGIC] + [f'# detector,{d.name},{d.chainage_m!r}' for d in DEFAULT_DETECTORS]
+    lines += ['# acceleration_axis,down', 'time_s,source,value']
+    lines += [f'{t:.6f},acc,{a:.6g}' for t, a in zip(times, values)]
+    for d, ts in zip(DEFAULT_DETECTORS, pulses):
+        lines += [f'{t:.6f},{d.name},1' for t in ts]
+    path.write_text('\n'.join(lines) + '\n')
+    return path
+
+
+def _through_the_twin(scenario, path):
+    data = read_measured_csv(path)
+    twin = Twin(scenario, TwinSettings(data.detectors))
+    passages = split_passages(data.pulses_s, data.time_s, data.acceleration_m_per_s2,
+                              stamp_faults=data.stamp_faults)
+    assert len(passages) == 1
+    return twin, twin.process(passages[0]), data
+
+
+def _changed(t, kind, at_s):
+    t = t.copy()
+    i = int(np.searchsorted(t, at_s))
+    if kind == 'step back':
+        t[i:] -= 0.5
+    elif kind == 'step forward':
+        t[i:] += 0.0523
+    elif kind == 'gap':         # a step forward by whole periods, or 0.5 s of lost samples
+        t[i:] += 0.5
+    elif kind == 'rate change':
+        t[i:] = t[i] + (t[i:] - t[i]) * 1.02
+    elif kind == 'duplicate':
+        t[i:i + 10] = t[i]
+    return t
+
+
+def test_the_unchanged_passage_is_identified(scenario, tmp_path):
+    passage = _passage(scenario)
+    assert check_stamps(passage.time_s) == ()
+    path = _write(tmp_path / 'clean.csv', passage.time_s, passage.acceleration_m_per_s2,
+                  passage.pulses_s)
+    twin, result, data = _through_the_twin(scenario, path)
+    assert data.stamp_faults == ()
+    assert result.fit.status == IDENTIFIED and result.fit.reason == ''
+    assert result.health.level != STALE
+
+
+@pytest.mark.parametrize('where', ['start', 'forced', 'free decay'])
+@pytest.mark.parametrize('kind', ['step back', 'step forward', 'gap', 'rate change',
+                                  'duplicate'])
+def test_a_stamp_fault_is_named_and_the_passage_refused(scenario, tmp_path, kind, where):
+    passage = _passage(scenario)
+    at_s = _instants(passage, scenario.bridge.span_m)[where]
+    t = _changed(passage.time_s, kind, at_s)
+    path = _write(tmp_path / 'm.csv', t, passage.acceleration_m_per_s2, passage.pulses_s)
+    twin, result, data = _through_the_twin(scenario, path)
+    first = data.stamp_faults[0]
+    assert first.kind == kind
+    if kind == 'rate change':
+        # stretches of 50 intervals are compared with the median period: the change is at
+        # one end of the stretch named (at its start when most of the record has the new rate)
+        assert min(abs(first.at_s - at_s), abs(first.after_s - at_s)) < 50 * PERIOD_S
+        assert abs(first.size_s) == pytest.approx(0.02 * PERIOD_S, rel=0.03)
+    else:
+        assert first.at_s == pytest.approx(at_s, abs=2 * PERIOD_S + 0.01)  # where
+        size = {'step back': -0.5, 'step forward': 0.0523 - 10 * PERIOD_S, 'gap': 0.5,
+                'duplicate': 9 * PERIOD_S}[kind]
+        assert first.size_s == pytest.approx(size, abs=1e-5)                # how large
+    # refused with the fault named, never fitted across it; the health did not move
+    assert result.fit.status == NOT_IDENTIFIED
+    assert kind in result.fit.reason and 'not fitted' in result.fit.reason
+    assert math.isnan(result.fit.total_damping_ratio)
+    assert result.health.level == STALE and twin.health.state().level == STALE
+
+
+def test_a_step_back_is_found_even_after_the_rows_were_sorted(scenario, tmp_path):
+    # a file re-sorted by time hides the step back in file order: the passage's own samples
+    # then hold pairs of equal stamps (an exact 0.5 s step) where the two stretches overlap
+    passage = _passage(scenario)
+    at_s = _instants(passage, scenario.bridge.span_m)['free decay']
+    t = _changed(passage.time_s, 'step back', at_s)
+    order = np.argsort(t, kind='stable')
+    path = _write(tmp_path / 'sorted.csv', t[order], passage.acceleration_m_per_s2[order],
+                  passage.pulses_s)
+    _, result, data = _through_the_twin(scenario, path)
+    assert data.stamp_faults and data.stamp_faults[0].kind == 'duplicate'
+    assert result.fit.status == NOT_IDENTIFIED and 'duplicate' in result.fit.reason
+
+
+def test_the_check_itself_on_a_closed_form_grid():
+    t = 100.0 + PERIOD_S * np.arange(4000)
+    assert check_stamps(t) == ()
+    keep = np.ones(t.size, bool)
+    keep[[10, 11, 12, 500, 2000, 2001]] = False      # short dropouts are no fault
+    assert check_stamps(t[keep]) == ()
+    back = t.copy()
+    back[3000:] -= 0.25
+    (fault,) = check_stamps(back)
+    assert fault == StampFault('step back', t[2999], t[3000] - 0.25, -0.25)
+    assert '0.25 s' in fault.text() and f'{t[2999]:.6f}' in fault.text()
+    # the expected rate given: a record at 190 Hz is a rate change from its start
+    slow = 100.0 + np.arange(400) / 190.0
+    (fault,) = check_stamps(slow, PERIOD_S)
+    assert fault.kind == 'rate change' and fault.at_s == slow[0]
+    assert fault.size_s == pytest.approx(1 / 190 - PERIOD_S, rel=1e-6)
+
+
+def test_a_damping_above_the_design_is_flagged_not_good_health(scenario, tmp_path):
+    # 60 % more damper area than the design: more damping than the dampers were designed to
+    # give is what a clock or sensor fault produces, and must not read as healthy dampers
+    passage = _passage(scenario, area=1.6)
+    path = _write(tmp_path / 'above.csv', passage.time_s, passage.acceleration_m_per_s2,
+                  passage.pulses_s)
+    twin, result, _ = _through_the_twin(scenario, path)
+    assert result.fit.status == IDENTIFIED
+    assert result.fit.total_damping_ratio > twin.design_damping_ratio + 3 * \
+        result.fit.total_damping_sigma
+    assert 'above the design' in result.fit.reason and 'not folded' in result.fit.reason
+    assert result.health.level == WARN and 'above the design' in result.health.message
+    assert twin.health.state().level == STALE       # nothing folded in
+
+
+def test_trailing_rows_after_the_last_passage_do_not_dilute_its_residual(scenario, tmp_path):
+    # the passage recorded for 12 design decay time constants after its exit (the twin takes
+    # 10), then 1000 s more of a quiet deck: the residual is the passage's alone
+    system = scenario.modal_system()
+    tau = 1.0 / (system.total_damping_ratio * system.first_circular_frequency_rad_per_s)
+    passage = _passage(scenario, tail_s=12.0 * tau)
+    path = _write(tmp_path / 'one.csv', passage.time_s, passage.acceleration_m_per_s2,
+                  passage.pulses_s)
+    _, alone, _ = _through_the_twin(scenario, path)
+    rng = np.random.default_rng(1)
+    tail = passage.time_s[-1] + PERIOD_S * np.arange(1, 200_001)   # 1000 s of quiet deck
+    t = np.concatenate([passage.time_s, tail])
+    a = np.concatenate([passage.acceleration_m_per_s2, rng.normal(0.0, 0.02, tail.size)])
+    path = _write(tmp_path / 'tail.csv', t, a, passage.pulses_s)
+    _, with_tail, _ = _through_the_twin(scenario, path)
+    assert with_tail.prediction.residual_rms_m_per_s2 == pytest.approx(
+        alone.prediction.residual_rms_m_per_s2, rel=1e-9)
+    assert with_tail.fit.total_damping_ratio == alone.fit.total_damping_ratio
+
+
+def test_a_two_second_dropout_is_flagged_and_does_not_move_the_health(scenario, tmp_path):
+    passage = _passage(scenario)
+    at_s = _instants(passage, scenario.bridge.span_m)['free decay']
+    keep = (passage.time_s < at_s) | (passage.time_s >= at_s + 2.0)
+    path = _write(tmp_path / 'gap.csv', passage.time_s[keep],
+                  passage.acceleration_m_per_s2[keep], passage.pulses_s)
+    twin, result, _ = _through_the_twin(scenario, path)
+    assert result.fit.status == NOT_IDENTIFIED and 'gap of 2' in result.fit.reason
+    assert twin.health.state().level == STALE
+
+
+def test_duplicate_stamps_exact_repeats_dropped_conflicting_values_named(tmp_path):
+    t = 10.0 + PERIOD_S * np.arange(200)
+    a = np.sin(t)
+    head = [MAGIC, '# detector,D1,-150.0', '# detector,D2,-50.0', 'time_s,source,value']
+    rows = [f'{x:.6f},acc,{y:.6g}' for x, y in zip(t, a)]
+    exact = rows[:50] + [rows[49]] * 3 + rows[50:]
+    (tmp_path / 'exact.csv').write_text('\n'.join(head + exact) + '\n')
+    data = read_measured_csv(tmp_path / 'exact.csv')
+    assert data.duplicates_dropped == 3 and data.stamp_faults == ()
+    assert data.time_s.size == 200
+    conflict = rows[:50] + [f'{t[49]:.6f},acc,{a[49] + 1.0:.6g}'] + rows[50:]
+    (tmp_path / 'conflict.csv').write_text('\n'.join(head + conflict) + '\n')
+    data = read_measured_csv(tmp_path / 'conflict.csv')
+    assert data.duplicates_dropped == 0
+    (fault,) = data.stamp_faults
+    assert fault.kind == 'duplicate' and fault.at_s == pytest.approx(t[49])
+
+
+@pytest.mark.parametrize('row, words', [
+    ('10.000000,acc,1e300', ['value must be finite', '1e+300', '[-1000, 1000] m/s^2']),
+    ('-1e9,acc,0.1', ['time_s', '-1000000000', '[0, 4.1e+09] s']),
+    ('-1e9,D1,1', ['time_s', '-1000000000']),
+    ('10.0,disp,5', ['value must be finite', '[-1, 1] m']),
+])
+def test_implausible_samples_are_refused_with_one_line(tmp_path, row, words):
+    head = [MAGIC, '# detector,D1,-150.0', '# detector,D2,-50.0', 'time_s,source,value']
+    path = tmp_path / 'bad.csv'
+    path.write_text('\n'.join(head + ['9.995,acc,0.0', row]) + '\n')
+    with pytest.raises(ValueError) as info:
+        read_measured_csv(path)
+    text = str(info.value)
+    assert f'{path}:6' in text and '\n' not in text
+    for word in words:
+        assert word in text

@@ -1,0 +1,263 @@
+"""
+Do the sample stamps of a record increase at the expected rate? One pure check, every reader.
+
+A DAQ stamps its samples on a fixed grid (jitter well below a period). :func:`check_stamps`
+takes the stamps in the order they were acquired (a file's row order, a recording's receive
+order) and names every place where they do not follow that grid:
+
+- ``step back``: a stamp earlier than the one before it (the clock was set back);
+- ``duplicate``: a run of equal stamps (a stuck clock, or samples stamped twice);
+- ``step forward``: an interval that is not a whole number of periods (the clock jumped by
+  a fraction of a period: no lost sample explains it);
+- ``gap``: an interval longer than ``max_gap_s`` (lost samples, or the clock stepped
+  forward by whole periods: the stamps cannot tell the two apart);
+- ``rate change``: a stretch whose period differs from the expected one by more than
+  ``rate_tolerance``.
+
+A fault is a :class:`StampFault` (``kind``, ``at_s`` the last good stamp before it,
+``after_s`` the first stamp after it, ``size_s`` how far the stamps moved against the grid).
+Short dropouts (up to ``max_gap_s``, on the grid) are not faults: the fits take irregular
+stamps as they are. The twin refuses a passage with a fault instead of fitting across it
+(:meth:`ved_bridge_sim.twin.twin.Twin.process`; the CSV and MCAP readers check
+the whole record in its acquisition order, before it is sorted).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from typing import Optional, Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+STEP_BACK = 'step back'
+DUPLICATE = 'duplicate'
+STEP_FORWARD = 'step forward'
+GAP = 'gap'
+RATE_CHANGE = 'rate change'
+KINDS = (STEP_BACK, DUPLICATE, STEP_FORWARD, GAP, RATE_CHANGE)
+DUPLICATE_PERIODS = 0.01   # intervals below this many periods are equal stamps
+
+
+@dataclass(frozen=True)
+class StampOptions:
+    """
+    Tolerances of :func:`check_stamps`.
+
+    Parameters
+    ----------
+    max_gap_s : float
+        Longest interval accepted as a dropout (samples lost, stamps on the grid) [s]; at
+        least ``min_gap_periods`` periods.
+    min_gap_periods : float
+        The gap limit in periods when ``max_gap_s`` is shorter [-].
+    phase_tolerance : float
+        Largest distance of an interval from a whole number of periods [periods].
+    rate_tolerance : float
+        Largest relative difference of a stretch's median period from the expected one [-].
+    block_intervals : int
+        Intervals per stretch of the rate check.
+
+    """
+
+    max_gap_s: float = 0.1
+    min_gap_periods: float = 25.0
+    phase_tolerance: float = 0.25
+    rate_tolerance: float = 0.005
+    block_intervals: int = 50
+
+    def __post_init__(self) -> None:
+        for name in ('max_gap_s', 'min_gap_periods', 'rate_tolerance'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f'{name} must be finite and positive, got {value!r}')
+        if not 0.0 < self.phase_tolerance < 0.5:
+            raise ValueError(f'phase_tolerance must be in (0, 0.5) periods, got '
+                             f'{self.phase_tolerance!r}')
+        if not (isinstance(self.block_intervals, int) and self.block_intervals >= 5):
+            raise ValueError(f'block_intervals must be an integer >= 5, got '
+                             f'{self.block_intervals!r}')
+
+
+@dataclass(frozen=True)
+class StampFault:
+    """
+    One place where the stamps leave their grid.
+
+    ``at_s``: the last stamp before the fault [s]; ``after_s``: the first stamp after it [s]
+    (for a rate change, the end of the stretch); ``size_s``: the interval minus the expected
+    period (negative for a step back) [s], for a duplicate run its length in samples times the
+    period, for a rate change the period's change [s]; ``samples``: samples concerned.
+    """
+
+    kind: str
+    at_s: float
+    after_s: float
+    size_s: float
+    samples: int = 1
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ValueError(f'kind must be one of {KINDS}, got {self.kind!r}')
+
+    def within(self, start_s: float, stop_s: float) -> bool:
+        """
+        True if the fault concerns the stretch [start_s, stop_s): a gap or step forward when it
+        lies inside it (a record may pause between trains), a rate change when it overlaps it,
+        any other when its first stamp is in it (a step back may reach before it).
+        """
+        if self.kind in (GAP, STEP_FORWARD):
+            return start_s <= self.at_s and self.after_s < stop_s
+        if self.kind == RATE_CHANGE:
+            return self.at_s < stop_s and self.after_s >= start_s
+        return start_s <= self.at_s < stop_s
+
+    def text(self) -> str:
+        """One phrase: what, where, how large."""
+        if self.kind == DUPLICATE:
+            return (f'sample stamps duplicate: {self.samples + 1} samples stamped '
+                    f'{self.at_s:.6f} s')
+        if self.kind == RATE_CHANGE:
+            return (f'sample rate change from {self.at_s:.6f} s to {self.after_s:.6f} s: the '
+                    f'period moved by {1e3 * self.size_s:+.4g} ms')
+        if self.kind == GAP:
+            return (f'sample stamps gap of {self.after_s - self.at_s:.4g} s after '
+                    f'{self.at_s:.6f} s (samples lost, or the clock stepped forward)')
+        whole = '' if self.after_s < self.at_s else ' (plus any whole number of periods)'
+        return (f'sample clock {self.kind} of {abs(self.size_s):.4g} s{whole} after '
+                f'{self.at_s:.6f} s (next stamp {self.after_s:.6f} s)')
+
+
+def nominal_period_s(stamps_s: ArrayLike) -> float:
+    """The median positive interval of the stamps [s] (nan under two distinct stamps)."""
+    t = np.asarray(stamps_s, dtype=float)
+    d = np.diff(t)
+    d = d[d > 0.0]
+    return float(np.median(d)) if d.size else math.nan
+
+
+def check_stamps(stamps_s: ArrayLike, period_s: Optional[float] = None,
+                 options: StampOptions = StampOptions()) -> tuple[StampFault, ...]:
+    """
+    Every place where the stamps, in acquisition order, leave a grid of ``period_s``.
+
+    ``period_s`` is the expected sample period [s] (default: the median positive interval).
+    Returns the faults in the order of the stamps; () for stamps that follow the grid, allowing
+    dropouts up to ``options.max_gap_s``.
+
+    """
+    t = np.asarray(stamps_s, dtype=float)
+    if t.size < 2:
+        return ()
+    if not np.all(np.isfinite(t)):
+        raise ValueError('stamps must be finite')
+    period = nominal_period_s(t) if period_s is None else float(period_s)
+    if not (math.isfinite(period) and period > 0.0):
+        # every stamp equal: one duplicate run
+        return (StampFault(DUPLICATE, float(t[0]), float(t[-1]), 0.0, int(t.size - 1)),)
+    gap_limit = max(options.max_gap_s, options.min_gap_periods * period)
+    d = np.diff(t)
+    faults: list[tuple[int, StampFault]] = []
+    equal = np.abs(d) <= DUPLICATE_PERIODS * period
+    whole = np.maximum(np.round(d / period), 1.0)
+    off = d - whole * period
+    odd = equal | (d < 0.0) | (d > gap_limit) | (np.abs(off) > options.phase_tolerance * period)
+    candidates = np.flatnonzero(odd)   # only these are looked at one by one
+    n = d.size
+    skip_to = -1
+    for k in candidates:
+        if k < skip_to:
+            continue
+        step = d[k]
+        if equal[k]:
+            # a run of equal stamps
+            run = k
+            while run < n and equal[run]:
+                run += 1
+            faults.append((k, StampFault(DUPLICATE, float(t[k]), float(t[run]),
+                                         (run - k) * period, int(run - k))))
+            skip_to = run
+        elif step < 0.0:
+            faults.append((k, StampFault(STEP_BACK, float(t[k]), float(t[k + 1]),
+                                         float(step - period))))
+        elif step > gap_limit:
+            faults.append((k, StampFault(GAP, float(t[k]), float(t[k + 1]),
+                                         float(step - period))))
+        else:
+            faults.append((k, StampFault(STEP_FORWARD if off[k] > 0.0 else STEP_BACK,
+                                         float(t[k]), float(t[k + 1]), float(off[k]))))
+    faults += _rate_changes(t, d, period, options)
+    faults.sort(key=lambda item: item[0])
+    return tuple(f for _, f in faults)
+
+
+def _rate_changes(t: np.ndarray, d: np.ndarray, period: float,
+                  options: StampOptions) -> list[tuple[int, StampFault]]:
+    """Stretches of ``block_intervals`` intervals whose median period is off (merged)."""
+    block = options.block_intervals
+    if d.size < block:
+        return []
+    # a dropout spans whole periods: an interval divided by its periods is the period
+    u = np.where(d > 0.25 * period, d / np.maximum(np.round(d / period), 1.0), np.nan)
+    starts = np.arange(0, d.size - block + 1, block)
+    if starts[-1] + block < d.size:
+        starts = np.append(starts, d.size - block)   # the last stretch too
+    pieces = u[starts[:, None] + np.arange(block)[None, :]]
+    enough = np.sum(np.isfinite(pieces), axis=1) >= block // 2
+    local = np.full(starts.size, period)
+    if np.any(enough):
+        local[enough] = np.nanmedian(pieces[enough], axis=1)
+    off = local / period - 1.0
+    bad = np.abs(off) > options.rate_tolerance
+    out: list[tuple[int, StampFault]] = []
+    k = 0
+    while k < starts.size:
+        if not bad[k]:
+            k += 1
+            continue
+        end = k
+        while end < starts.size and bad[end]:
+            end += 1
+        worst = off[k + int(np.argmax(np.abs(off[k:end])))]
+        stop = int(starts[end]) if end < starts.size else d.size
+        out.append((int(starts[k]), StampFault(RATE_CHANGE, float(t[starts[k]]), float(t[stop]),
+                                               float(worst * period), stop - int(starts[k]))))
+        k = end
+    return out
+
+
+def exact_duplicates(time_s: ArrayLike, values: ArrayLike) -> np.ndarray:
+    """True for every sample that repeats an earlier one exactly (same stamp, same value)."""
+    t, v = np.asarray(time_s, float), np.asarray(values, float)
+    repeat = np.zeros(t.size, bool)
+    if t.size < 2:
+        return repeat
+    order = np.lexsort((np.arange(t.size), v, t))   # by stamp, value, then file order
+    same = (np.diff(t[order]) == 0.0) & (np.diff(v[order]) == 0.0)
+    repeat[order[1:][same]] = True
+    return repeat
+
+
+def checked_samples(time_s: ArrayLike, values: ArrayLike
+                    ) -> tuple[np.ndarray, np.ndarray, tuple[StampFault, ...], int]:
+    """
+    Samples in acquisition order -> (sorted stamps, values, stamp faults, exact repeats dropped).
+
+    The one path of the offline readers: exact repeats are dropped and counted, the stamps
+    checked in their acquisition order (:func:`check_stamps`), then sorted.
+
+    """
+    t, v = np.asarray(time_s, float), np.asarray(values, float)
+    repeat = exact_duplicates(t, v)
+    t, v = t[~repeat], v[~repeat]
+    faults = check_stamps(t)
+    order = np.argsort(t, kind='stable')
+    return t[order], v[order], faults, int(np.count_nonzero(repeat))
+
+
+def faults_text(faults: Sequence[StampFault], limit: int = 3) -> str:
+    """The faults as one phrase (the first ``limit``, then how many more)."""
+    more = len(faults) - limit
+    return '; '.join(f.text() for f in faults[:limit]) + (
+        f'; and {more} more' if more > 0 else '')
