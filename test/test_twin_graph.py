@@ -189,7 +189,7 @@ def test_report_shows_the_twin_passages_and_a_damaged_copy_is_refused(recorded, 
         assert math.isnan(float(row['truth_xi_total']))
         assert row['fit_status'] == 'identified'
     assert any('received by the twin' in n and 'DIFFER' not in n for n in result.notes)
-    # one flipped byte in the middle of a chunk: identify refuses the file, naming the damage
+    # one flipped byte at a third of the file: identify refuses the file, naming the damage
     damaged = tmp_path / 'damaged.mcap'
     shutil.copy(path, damaged)
     data = bytearray(damaged.read_bytes())
@@ -198,7 +198,7 @@ def test_report_shows_the_twin_passages_and_a_damaged_copy_is_refused(recorded, 
     capsys.readouterr()
     assert cli(['identify', str(damaged), '--out', str(tmp_path / 'id')]) == 2
     error = capsys.readouterr().err
-    assert 'identify refuses a damaged file' in error and 'chunks fail their check' in error
+    assert 'identify refuses a damaged file' in error and 'DAMAGED' in error
     assert not (tmp_path / 'id').exists()
 
 

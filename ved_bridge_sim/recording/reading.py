@@ -19,6 +19,7 @@ says in :attr:`Recording.integrity` what was dropped, so no damaged data is ever
 from __future__ import annotations
 
 from dataclasses import dataclass
+import io
 import json
 import os
 from pathlib import Path
@@ -30,8 +31,9 @@ from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
 from mcap.opcode import Opcode
 from mcap.reader import make_reader, NonSeekingReader, SeekingReader
-from mcap.records import Channel, Chunk, ChunkIndex, Message, Schema
-from mcap.stream_reader import breakup_chunk
+from mcap.records import (Channel, Chunk, ChunkIndex, DataEnd, Header, Message, MessageIndex,
+                          Metadata, Schema)
+from mcap.stream_reader import breakup_chunk, get_chunk_data_stream
 from mcap.summary import Summary
 
 from ..contract import NS_PER_S
@@ -39,6 +41,7 @@ from .errors import RecordingInputError
 from .writer import MAGIC
 
 FOOTER_LENGTH = 1 + 8 + 20
+DATA_CRC_FINDING = 'the data section CRC (Data End) does not match'
 MIN_MCAP_BYTES = len(MAGIC) * 2 + FOOTER_LENGTH
 
 
@@ -139,24 +142,37 @@ class Integrity:
     messages_dropped: int = 0
     damaged_spans_ns: tuple[tuple[int, int], ...] = ()   # log times of the damaged chunks
     chunks_without_crc: int = 0                          # read, but cannot be checked
+    # damage outside the chunks' data (header, frames, message indexes, schemas, channels,
+    # metadata, the data section CRC, Statistics and the indexes against what the file holds)
+    records: tuple[str, ...] = ()
 
     def as_dict(self) -> dict[str, Any]:
         """Plain values (for the report's JSON)."""
         return {'damaged': not self.ok, 'chunks': self.chunks,
                 'chunks_without_crc': self.chunks_without_crc,
-                'damaged_chunks': list(self.damaged), 'messages_dropped': self.messages_dropped,
+                'damaged_chunks': list(self.damaged), 'damaged_records': list(self.records),
+                'messages_dropped': self.messages_dropped,
                 'damaged_log_time_spans_s': [[lo / NS_PER_S, hi / NS_PER_S]
                                              for lo, hi in self.damaged_spans_ns]}
 
     @property
     def ok(self) -> bool:
-        """True when every indexed chunk is intact."""
-        return not self.damaged
+        """True when every indexed chunk and every other record is intact."""
+        return not self.damaged and not self.records
 
     def line(self, path: os.PathLike | str) -> str:
-        """One line for the user: how much was dropped, and what to do."""
+        """One line for the user: what is damaged, how much was dropped, and what to do."""
+        records = ''
+        if self.records:
+            records = (f'{len(self.records)} damaged record(s) outside the chunks\' data '
+                       f'({self.records[0]}{"; ..." if len(self.records) > 1 else ""})')
+        if not self.damaged:
+            return (f'{path}: DAMAGED: {records}; no message was dropped (the chunks pass '
+                    'their CRC), but what the damaged records say is not to be trusted; run '
+                    f'`ved-bridge recover {path}` to rebuild the file from its intact chunks')
+        also = f'; also {records}' if records else ''
         return (f'{path}: DAMAGED: {len(self.damaged)} of {self.chunks} chunks fail their '
-                f'check ({self.damaged[0]}{"; ..." if len(self.damaged) > 1 else ""}); '
+                f'check ({self.damaged[0]}{"; ..." if len(self.damaged) > 1 else ""}){also}; '
                 f'{self.messages_dropped} messages in them were dropped, the rest is read; '
                 f'run `ved-bridge recover {path}` to rebuild the file from its intact chunks')
 
@@ -221,8 +237,221 @@ def verify_chunks(stream: Any, summary: Summary) -> tuple[list[ChunkIndex], Inte
         except (McapError, ValueError, struct.error) as err:
             damaged.append(f'reading the records in order (no chunk index) failed after {kept} '
                            f'messages: {err}')
+    records = verify_records(stream, summary, counts_comparable=not damaged)
     return good, Integrity(len(summary.chunk_indexes), tuple(damaged),
-                           max(total - kept, 0) if damaged else 0, tuple(spans), unchecked)
+                           max(total - kept, 0) if damaged else 0, tuple(spans), unchecked,
+                           tuple(records))
+
+
+@dataclass
+class _ChunkSeen:
+    """A Chunk met by the walk: where, its messages (offset in the chunk, channel, log time)."""
+
+    offset: int
+    length: int
+    messages: Optional[list[tuple[int, int, int]]]   # None: its data cannot be read
+    index_offsets: dict[int, int]                     # channel -> Message Index record offset
+    index_length: int = 0
+
+
+def _chunk_messages(chunk: Chunk) -> Optional[list[tuple[int, int, int]]]:
+    """(offset, channel, log time) of every Message in a chunk; None when it fails its CRC."""
+    try:
+        data_stream, length = get_chunk_data_stream(chunk, validate_crc=True)
+        out = []
+        while data_stream.count < length:
+            at = data_stream.count
+            opcode = data_stream.read1()
+            size = data_stream.read8()
+            body = data_stream.read(size)
+            if len(body) != size:
+                return None
+            if opcode == Opcode.MESSAGE:
+                message = Message.read(ReadDataStream(io.BytesIO(body)), size)
+                out.append((at, message.channel_id, message.log_time))
+        return out
+    except Exception:  # noqa: B902 (CRC, decompression and struct errors: said by verify_chunks)
+        return None
+
+
+def verify_records(stream: Any, summary: Summary, counts_comparable: bool = True) -> list[str]:
+    """
+    Every record of the data section walked in order and checked against the summary.
+
+    Checked: the Header at the start, every record's frame (a known opcode, a length within
+    the data section), the Data End CRC of the data section (when not 0), each Message Index
+    (after its chunk, on the chunk's channel, every entry the offset and log time of a message
+    of that channel in the chunk, every message indexed), the Schemas and Channels against the
+    summary's, the Chunk Indexes against the chunks (offset, length, message times, Message
+    Index offsets and length), the Metadata Indexes against the Metadata records, the data
+    section ending where the summary starts, and Statistics against what the walk read
+    (counts per channel, first and last log time; compared only when every chunk could be
+    read: ``counts_comparable``, which also leaves out the data section CRC, explained by the
+    damaged chunks). Returns one phrase per finding (empty: intact).
+    """
+    findings: list[str] = []
+    stream.seek(0, io.SEEK_END)
+    size = stream.tell()
+    stream.seek(size - len(MAGIC) - FOOTER_LENGTH + 1 + 8)   # the Footer's summary_start
+    summary_start = struct.unpack('<Q', stream.read(8))[0]
+    end = summary_start or size - len(MAGIC) - FOOTER_LENGTH
+    stream.seek(0)
+    data = stream.read(end)
+    chunks: dict[int, _ChunkSeen] = {}
+    metadata: dict[int, tuple[str, int]] = {}
+    counts: dict[int, int] = {}
+    first = last = None
+    offset = len(MAGIC)
+    current: Optional[_ChunkSeen] = None
+    data_end_seen = False
+    known = {Opcode.HEADER, Opcode.SCHEMA, Opcode.CHANNEL, Opcode.MESSAGE, Opcode.CHUNK,
+             Opcode.MESSAGE_INDEX, Opcode.METADATA, Opcode.ATTACHMENT, Opcode.DATA_END}
+    while offset < end:
+        if offset + 9 > end:
+            findings.append(f'a record frame cut at byte {offset} (the data section ends at '
+                            f'{end})')
+            break
+        opcode = data[offset]
+        length = int.from_bytes(data[offset + 1:offset + 9], 'little')
+        body = data[offset + 9:offset + 9 + length]
+        where = f'byte {offset}'
+        if offset == len(MAGIC) and opcode != Opcode.HEADER:
+            findings.append(f'no Header record at the start (opcode 0x{opcode:02x})')
+        if opcode not in known:
+            findings.append(f'unknown record opcode 0x{opcode:02x} at {where}: a damaged '
+                            'frame; the walk stops there')
+            break
+        if offset + 9 + length > end:
+            findings.append(f'the record at {where} (opcode 0x{opcode:02x}) runs {length} bytes,'
+                            f' past the end of the data section at {end}')
+            break
+        reader = ReadDataStream(io.BytesIO(body))
+        try:
+            if opcode == Opcode.DATA_END:
+                crc = DataEnd.read(reader).data_section_crc
+                if crc and counts_comparable and crc != zlib.crc32(data[:offset]):
+                    findings.append(f'{DATA_CRC_FINDING}: a byte of the data section is '
+                                    'damaged')
+                data_end_seen = True
+                offset += 9 + length
+                break
+            if opcode == Opcode.CHUNK:
+                chunk = Chunk.read(reader)
+                current = chunks[offset] = _ChunkSeen(offset, 9 + length,
+                                                      _chunk_messages(chunk), {})
+                for at, channel, log_time in current.messages or ():
+                    counts[channel] = counts.get(channel, 0) + 1
+                    first = log_time if first is None else min(first, log_time)
+                    last = log_time if last is None else max(last, log_time)
+            elif opcode == Opcode.MESSAGE_INDEX:
+                findings += _check_message_index(MessageIndex.read(reader), current, offset,
+                                                 9 + length)
+            elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
+                record = (Schema if opcode == Opcode.SCHEMA else Channel).read(reader)
+                known_copy = (summary.schemas if opcode == Opcode.SCHEMA
+                              else summary.channels).get(record.id)
+                if known_copy is not None and known_copy != record:
+                    findings.append(f'the {type(record).__name__} record {record.id} at {where} '
+                                    'differs from its copy in the summary')
+                current = None
+            elif opcode == Opcode.METADATA:
+                metadata[offset] = (Metadata.read(reader).name, 9 + length)
+                current = None
+            elif opcode == Opcode.HEADER:
+                Header.read(reader)
+                if offset != len(MAGIC):
+                    findings.append(f'a second Header record at {where}')
+            else:
+                current = None
+        except (McapError, ValueError, struct.error, UnicodeDecodeError, KeyError,
+                EOFError) as err:
+            findings.append(f'the record at {where} (opcode 0x{opcode:02x}) cannot be read: '
+                            f'{err}')
+        offset += 9 + length
+    if not data_end_seen:
+        findings.append('the data section does not end with a Data End record')
+    elif summary_start and offset != summary_start:
+        findings.append(f'the data section ends at byte {offset}, the summary starts at '
+                        f'{summary_start}')
+    findings += _check_indexes(summary, chunks, metadata)
+    statistics = summary.statistics
+    if statistics is not None and counts_comparable and all(
+            c.messages is not None for c in chunks.values()) and summary.chunk_indexes:
+        total = sum(counts.values())
+        if statistics.message_count != total:
+            findings.append(f'Statistics count {statistics.message_count} messages, the chunks '
+                            f'hold {total}')
+        wrong = sorted(ch for ch in set(counts) | set(statistics.channel_message_counts)
+                       if statistics.channel_message_counts.get(ch, 0) != counts.get(ch, 0))
+        if wrong:
+            findings.append(f'Statistics message counts of channel(s) {wrong} differ from the '
+                            'messages in the chunks')
+        if total and (statistics.message_start_time, statistics.message_end_time) != (
+                first, last):
+            findings.append('Statistics first / last log times differ from the messages')
+        if statistics.chunk_count != len(chunks):
+            findings.append(f'Statistics count {statistics.chunk_count} chunks, the file '
+                            f'holds {len(chunks)}')
+        if statistics.metadata_count != len(metadata):
+            findings.append(f'Statistics count {statistics.metadata_count} metadata records, '
+                            f'the file holds {len(metadata)}')
+        if (statistics.channel_count, statistics.schema_count) != (
+                len(summary.channels), len(summary.schemas)):
+            findings.append('Statistics channel / schema counts differ from the summary')
+    return findings
+
+
+def _check_message_index(index: MessageIndex, chunk: Optional[_ChunkSeen], offset: int,
+                         length: int) -> list[str]:
+    """A Message Index record against the chunk it follows."""
+    where = f'the Message Index at byte {offset}'
+    if chunk is None:
+        return [f'{where} follows no chunk']
+    chunk.index_offsets[index.channel_id] = offset
+    chunk.index_length += length
+    if chunk.messages is None:
+        return []   # the chunk itself is damaged (said by verify_chunks)
+    expected = [(log_time, at) for at, channel, log_time in chunk.messages
+                if channel == index.channel_id]
+    if sorted(index.records) != sorted(expected):
+        return [f'{where} (channel {index.channel_id}, {len(index.records)} entries) does not '
+                f'match the {len(expected)} messages of that channel in the chunk at byte '
+                f'{chunk.offset}']
+    return []
+
+
+def _check_indexes(summary: Summary, chunks: dict[int, _ChunkSeen],
+                   metadata: dict[int, tuple[str, int]]) -> list[str]:
+    """The summary's Chunk and Metadata Indexes against the records the walk met."""
+    out = []
+    indexed = {i.chunk_start_offset: i for i in summary.chunk_indexes}
+    unindexed = sorted(set(chunks) - set(indexed))
+    if unindexed and summary.chunk_indexes:
+        out.append(f'{len(unindexed)} chunk(s) without a Chunk Index (first at byte '
+                   f'{unindexed[0]})')
+    for at, index in sorted(indexed.items()):
+        seen = chunks.get(at)
+        where = f'the Chunk Index of the chunk at byte {at}'
+        if seen is None:
+            continue   # no chunk there: said by verify_chunks
+        messages = seen.messages
+        if messages:
+            times = [log_time for _, _, log_time in messages]
+            if (index.message_start_time, index.message_end_time) != (min(times), max(times)):
+                out.append(f'{where}: its message times differ from the chunk\'s')
+        if seen.index_offsets and (index.message_index_offsets != seen.index_offsets
+                                   or index.message_index_length != seen.index_length):
+            out.append(f'{where}: its Message Index offsets or length differ from the records '
+                       'after the chunk')
+    for index in summary.metadata_indexes:
+        seen_meta = metadata.get(index.offset)
+        if seen_meta is None or seen_meta != (index.name, index.length):
+            out.append(f'the Metadata Index of {index.name!r} (byte {index.offset}) does not '
+                       'point at that Metadata record')
+    unindexed_meta = len(metadata) - len(summary.metadata_indexes)
+    if summary.metadata_indexes and unindexed_meta > 0:
+        out.append(f'{unindexed_meta} Metadata record(s) without a Metadata Index')
+    return out
 
 
 class _IntactChunksReader(SeekingReader):
@@ -285,11 +514,27 @@ class Recording:
 
     def metadata(self) -> dict[str, dict[str, str]]:
         """Metadata records by name (the last one wins)."""
-        return {record.name: dict(record.metadata) for record in self.reader.iter_metadata()}
+        return dict(self.metadata_records())
 
     def metadata_records(self) -> list[tuple[str, dict[str, str]]]:
-        """Every metadata record as (name, values), in file order."""
-        return [(record.name, dict(record.metadata)) for record in self.reader.iter_metadata()]
+        """
+        Every metadata record as (name, values), in file order; one that cannot be read where
+        its index points (a damaged file: :attr:`integrity` names it) is left out.
+        """
+        out = []
+        for index in sorted(self.summary.metadata_indexes, key=lambda i: i.offset):
+            try:
+                self.stream.seek(index.offset)
+                head = self.stream.read(9)
+                if len(head) < 9 or head[0] != Opcode.METADATA:
+                    continue
+                body = self.stream.read(int.from_bytes(head[1:], 'little'))
+                record = Metadata.read(ReadDataStream(io.BytesIO(body)))
+            except (McapError, ValueError, struct.error, UnicodeDecodeError, EOFError,
+                    OverflowError, MemoryError):
+                continue
+            out.append((record.name, dict(record.metadata)))
+        return out
 
     def node_parameters(self) -> dict[str, dict[str, Any]]:
         """Node -> parameters from the recorder's ``ved_bridge_sim.node_parameters`` records."""
@@ -335,9 +580,12 @@ def open_recording(path: os.PathLike | str) -> Recording:
         stream.seek(0)
         reader = _IntactChunksReader(stream, summary, intact,
                                      decoder_factories=[DecoderFactory()])
-    except (McapError, ValueError, struct.error) as err:
+    except (McapError, ValueError, struct.error, EOFError, OverflowError, KeyError, IndexError,
+            MemoryError) as err:
         stream.close()
-        raise RecordingInputError(f'{check.path}: cannot read the file: {err}') from None
+        raise RecordingInputError(f'{check.path}: DAMAGED: cannot read the file ({err}); run '
+                                  f'`ved-bridge recover {check.path}` to rebuild it from its '
+                                  'intact records') from None
     return Recording(check.path, reader, summary, header.profile, header.library, stream,
                      integrity)
 

@@ -13,13 +13,19 @@ against the chunks, then the records in order. The output (default ``<stem>.reco
 next to the input; an existing file is replaced only with ``--overwrite``) is written to a
 temporary file and renamed, removed on any error, with
 :class:`~.writer.McapRecordingWriter`: chunked, indexed, CRCs, summary with Statistics,
-plus a ``ved_bridge_sim.recovery`` metadata record saying what was kept.
+plus a ``ved_bridge_sim.recovery`` metadata record saying what was kept. A message equal to
+one already kept (channel, times, sequence and bytes: a chunk written twice) is dropped and
+counted. When the input's summary is intact and the walk of :func:`.reading.verify_records`
+finds nothing wrong but the data section CRC (so the damaged byte is in a record without a
+CRC of its own: the Header or a Metadata record), the metadata records are dropped and
+counted, as nothing shows which of them is intact.
 """
 
 from __future__ import annotations
 
 import argparse
 from dataclasses import dataclass, field
+import hashlib
 from io import BytesIO
 import os
 from pathlib import Path
@@ -33,7 +39,7 @@ from mcap.reader import make_reader
 from mcap.records import Channel, Chunk, Message, Metadata, Schema
 from mcap.summary import Summary
 
-from .reading import check_file, verify_chunks
+from .reading import check_file, DATA_CRC_FINDING, verify_chunks
 from .errors import RecordingWriteError, RecoverError
 from .writer import MAGIC, McapRecordingWriter
 
@@ -55,6 +61,8 @@ class RecoveryResult:
     messages_in_summary: Optional[int] = None   # Statistics of the input, when readable
     channel_counts: dict[str, int] = field(default_factory=dict)
     damaged: list[str] = field(default_factory=list)     # skipped records, where and why
+    duplicates_dropped: int = 0       # messages equal to one already kept (a repeated chunk)
+    metadata_dropped: int = 0         # metadata records not kept: they could not be verified
 
 
 KNOWN_OPCODES = frozenset(int(op) for op in Opcode)
@@ -257,13 +265,16 @@ def damaged_records(input_path: Union[str, os.PathLike]) -> list[str]:
     result = RecoveryResult(path, path, bytes_total=path.stat().st_size)
     with open(path, 'rb') as stream:
         summary = _summary(stream)
-        found = list(verify_chunks(stream, summary)[1].damaged) if summary else []
+        integrity = verify_chunks(stream, summary)[1] if summary else None
+        found = list(integrity.damaged) + list(integrity.records) if integrity else []
         for _ in _records(stream, result.bytes_total, result):
             pass
     if result.stop_reason != 'end of the data section':
         result.damaged.append(f'the data section does not end with Data End: '
                               f'{result.stop_reason}')
-    return result.damaged or found  # the scan's findings name the same chunks, and more
+    # the scan's findings name the same chunks, and more; the walk's name the other records
+    return result.damaged + [f for f in found if f not in result.damaged] if result.damaged \
+        else found
 
 
 def default_output(path: Path) -> Path:
@@ -312,6 +323,13 @@ def recover_file(input_path: Union[str, os.PathLike], output_path: Optional[Path
         with open(input_path, 'rb') as stream:
             summary = _summary(stream)
             hints: list[int] = []
+            unverified_metadata = ''
+            if summary is not None and check.ok:
+                integrity = verify_chunks(stream, summary)[1]
+                if (integrity.records and not integrity.damaged
+                        and all(DATA_CRC_FINDING in r for r in integrity.records)):
+                    unverified_metadata = integrity.records[0]
+            seen: set[tuple] = set()
             if summary is not None:
                 # schemas and channels of an intact summary first: a damaged stretch of the data
                 # section may hold the only copy of one; chunk offsets to resynchronise on
@@ -342,13 +360,30 @@ def recover_file(input_path: Union[str, os.PathLike], output_path: Optional[Path
                         channel_topics[record.id] = record.topic
                         result.channels += 1
                 elif isinstance(record, Metadata):
-                    pending_metadata.append(record)
+                    if unverified_metadata:
+                        result.metadata_dropped += 1
+                    else:
+                        pending_metadata.append(record)
                 elif isinstance(record, Message) and record.channel_id in channel_map:
+                    key = (record.channel_id, record.log_time, record.publish_time,
+                           record.sequence, hashlib.blake2b(record.data, digest_size=16).digest())
+                    if key in seen:
+                        result.duplicates_dropped += 1
+                        continue
+                    seen.add(key)
                     writer.add_message(channel_map[record.channel_id], record.log_time,
                                        record.data, record.publish_time, record.sequence)
                     topic = channel_topics[record.channel_id]
                     result.channel_counts[topic] = result.channel_counts.get(topic, 0) + 1
                     result.messages += 1
+        if result.metadata_dropped:
+            result.damaged.append(f'{unverified_metadata}; nothing else is found damaged, so the '
+                                  f'byte is in the Header or a Metadata record: the '
+                                  f'{result.metadata_dropped} metadata record(s) are dropped '
+                                  '(none of them can be verified)')
+        if result.duplicates_dropped:
+            result.damaged.append(f'{result.duplicates_dropped} messages repeated exactly (a '
+                                  'chunk written twice) dropped')
         for record in pending_metadata:
             writer.add_metadata(record.name, record.metadata)
             result.metadata_records += 1
@@ -357,6 +392,8 @@ def recover_file(input_path: Union[str, os.PathLike], output_path: Optional[Path
             'bytes_used': str(result.bytes_used), 'messages': str(result.messages),
             'chunks': str(result.chunks), 'stopped_at': result.stop_reason,
             'damaged_records_skipped': str(len(result.damaged)),
+            'duplicate_messages_dropped': str(result.duplicates_dropped),
+            'metadata_records_dropped': str(result.metadata_dropped),
             **{f'damaged_{i}': note for i, note in enumerate(result.damaged[:20])}})
         writer.finish()
     except RecordingWriteError as err:
