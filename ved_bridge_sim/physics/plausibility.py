@@ -129,6 +129,11 @@ SLEEPER_WIDTH_M = Bound('sleeper_width_m', 0.0, 0.6, 'm')
 # twice the EN 1990 A2.4.4.2.1(4)P cut-off max(30 Hz, 1.5 n0, n3) of any plausible deck (3 for
 # bridge 1, about 14 for a 500 m span; 30 modes would need n0 < 0.034 Hz).
 SPAN_M = Bound('span_m', 1.0, 500.0, 'm')
+# the deck's other properties (the same limits as a study's bridge table)
+BENDING_STIFFNESS_N_M2 = Bound('bending_stiffness_n_m2', 1.0e6, 1.0e14, 'N m^2')
+MASS_PER_LENGTH_KG_PER_M = Bound('mass_per_length_kg_per_m', 100.0, 1.0e6, 'kg/m')
+FIRST_CIRCULAR_FREQUENCY_RAD_PER_S = Bound('first_circular_frequency_rad_per_s',
+                                           2.0 * math.pi * 0.1, 2.0 * math.pi * 200.0, 'rad/s')
 N_MODES = Bound('n_modes', 1, 30, 'modes', integer=True)
 
 # Offline analysis (the ved-bridge commands). A sweep holds every speed of a train at once:
@@ -173,12 +178,13 @@ MEASURED_ACCELERATION_M_PER_S2 = Bound('acceleration', -1000.0, 1000.0, 'm/s^2')
 MEASURED_DISPLACEMENT_M = Bound('displacement', -1.0, 1.0, 'm')
 
 
-__all__ = ['arg_type', 'AXLE_COUNT', 'AXLE_LOAD_N', 'AXLE_OFFSET_M', 'BALLAST_DEPTH_M', 'Bound',
-           'check_sweep_work', 'CLOCK_FREQUENCY_HZ', 'DAMPER_COUNT', 'DAMPER_POSITION_M',
+__all__ = ['arg_type', 'AXLE_COUNT', 'AXLE_LOAD_N', 'AXLE_OFFSET_M', 'BALLAST_DEPTH_M',
+           'BENDING_STIFFNESS_N_M2', 'Bound', 'check_sweep_work', 'CLOCK_FREQUENCY_HZ',
+           'DAMPER_COUNT', 'DAMPER_POSITION_M', 'FIRST_CIRCULAR_FREQUENCY_RAD_PER_S',
            'FUTURE_STAMP_S', 'GRID_NODES', 'HISTORY_SAMPLES', 'INTERACTION_PASSAGES',
-           'MEASURED_ACCELERATION_M_PER_S2', 'MEASURED_DISPLACEMENT_M', 'MEASURED_STAMP_S',
-           'N_MODES',
-           'PAST_STAMP_S', 'REAL_TIME_FACTOR', 'RESONANCE_ORDER', 'SAMPLE_RATE_HZ',
-           'SHEAR_AREA_M2', 'short', 'SLEEPER_SPACING_M', 'SLEEPER_WIDTH_M', 'SPAN_M',
-           'SPEED_KMH', 'SPEED_M_PER_S', 'STEP_KMH', 'SWEEP_WORK', 'TRAIN_NAME_CHARS',
-           'VEHICLE_DAMPING_N_S_PER_M', 'VEHICLE_MASS_KG', 'VEHICLE_STIFFNESS_N_PER_M']
+           'MASS_PER_LENGTH_KG_PER_M', 'MEASURED_ACCELERATION_M_PER_S2',
+           'MEASURED_DISPLACEMENT_M', 'MEASURED_STAMP_S', 'N_MODES', 'PAST_STAMP_S',
+           'REAL_TIME_FACTOR', 'RESONANCE_ORDER', 'SAMPLE_RATE_HZ', 'SHEAR_AREA_M2', 'short',
+           'SLEEPER_SPACING_M', 'SLEEPER_WIDTH_M', 'SPAN_M', 'SPEED_KMH', 'SPEED_M_PER_S',
+           'STEP_KMH', 'SWEEP_WORK', 'TRAIN_NAME_CHARS', 'VEHICLE_DAMPING_N_S_PER_M',
+           'VEHICLE_MASS_KG', 'VEHICLE_STIFFNESS_N_PER_M']

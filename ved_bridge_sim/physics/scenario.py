@@ -26,7 +26,8 @@ from .fractional import fractional_system
 from .interaction import AxleVehicle, vehicle_preset
 from .modal import (build_modal_system, calibration_scale, Linearisation, ModalSystem,
                     PAPER_INCLUDES_DAMPER_STIFFNESS)
-from .plausibility import N_MODES, short, SPAN_M
+from .plausibility import (BENDING_STIFFNESS_N_M2, FIRST_CIRCULAR_FREQUENCY_RAD_PER_S,
+                           MASS_PER_LENGTH_KG_PER_M, N_MODES, short, SPAN_M)
 from .track import distribution_from_mapping, LoadDistribution, NO_DISTRIBUTION
 from .trains import Train
 from .yamlio import check_keys, load_yaml
@@ -172,6 +173,10 @@ _BRIDGE_FIELDS = {
     'damping_ratio': float, 'first_circular_frequency_rad_per_s': float, 'deck_type': str,
     'name': str,
 }
+_BRIDGE_BOUNDS = {'span_m': SPAN_M, 'bending_stiffness_n_m2': BENDING_STIFFNESS_N_M2,
+                  'mass_per_length_kg_per_m': MASS_PER_LENGTH_KG_PER_M,
+                  'first_circular_frequency_rad_per_s': FIRST_CIRCULAR_FREQUENCY_RAD_PER_S}
+_FREQUENCY_FIELDS = ('span_m', 'bending_stiffness_n_m2', 'mass_per_length_kg_per_m')
 _TOP_KEYS = ('description', 'bridge', 'damping', 'dampers', 'solver', 'track', 'vehicle')
 _DAMPING_KEYS = ('source', 'with_interaction')
 _SOLVER_KEYS = ('n_modes', 'model', 'convention', 'include_damper_stiffness',
@@ -340,8 +345,22 @@ def _bridge_from(spec: Any, source: str) -> Bridge:
         if key in spec:
             values[key] = (_text(spec[key], f'bridge.{key}', source) if kind is str
                            else _float(spec[key], f'bridge.{key}', source))
-    if 'span_m' in values:
-        SPAN_M.check(values['span_m'], f'{source}: bridge.span_m')
+    for key, bound in _BRIDGE_BOUNDS.items():
+        if values.get(key) is not None:
+            bound.check(values[key], f'{source}: bridge.{key}')
+    omega = values.get('first_circular_frequency_rad_per_s')
+    if 'preset' in spec and 'first_circular_frequency_rad_per_s' not in spec and \
+            omega is not None and any(key in spec for key in _FREQUENCY_FIELDS):
+        # the preset's omega_1 is its own (Table 1), which beam theory would not reproduce: a
+        # changed span, EI or m scales it as omega_1 ~ sqrt(EI / m) / L^2 (else the override
+        # would change nothing)
+        values['first_circular_frequency_rad_per_s'] = omega * (
+            base.span_m / values['span_m']) ** 2 * math.sqrt(
+            values['bending_stiffness_n_m2'] / base.bending_stiffness_n_m2
+            * base.mass_per_length_kg_per_m / values['mass_per_length_kg_per_m'])
+        FIRST_CIRCULAR_FREQUENCY_RAD_PER_S.check(
+            values['first_circular_frequency_rad_per_s'],
+            f'{source}: bridge.first_circular_frequency_rad_per_s (from the overrides)')
     for key in ('span_m', 'bending_stiffness_n_m2', 'mass_per_length_kg_per_m', 'damping_ratio'):
         if key not in values:
             raise ValueError(f'{source}: bridge.{key} is missing')

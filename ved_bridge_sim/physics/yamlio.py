@@ -82,7 +82,11 @@ def load_yaml(path: str | Path, what: str = 'file') -> Any:
 
 def parse_yaml(text: str, label: str = 'document') -> Any:
     """Parse YAML text with the rules of :func:`load_yaml` (``label`` names it in errors)."""
-    loader = _Loader(text)
+    try:
+        # the reader checks every character when it is built: a control character fails here
+        loader = _Loader(text)
+    except yaml.reader.ReaderError as error:
+        raise ValueError(f'{label} is not valid YAML: {_reader_error(text, error)}') from None
     try:
         node = loader.get_single_node()
         if node is None:
@@ -91,12 +95,23 @@ def parse_yaml(text: str, label: str = 'document') -> Any:
         return loader.construct_document(node)
     except yaml.MarkedYAMLError as error:
         raise ValueError(f'{label} is not valid YAML: {_describe(error)}') from None
+    except yaml.reader.ReaderError as error:
+        raise ValueError(f'{label} is not valid YAML: {_reader_error(text, error)}') from None
     except yaml.YAMLError as error:
         raise ValueError(f'{label} is not valid YAML: {_one_line(str(error))}') from None
     except RecursionError:
         raise ValueError(f'{label} is nested too deeply') from None
     finally:
         loader.dispose()
+
+
+def _reader_error(text: str, error: 'yaml.reader.ReaderError') -> str:
+    """A character YAML does not allow (a control character), with its line and column."""
+    before = text[:error.position]
+    line, column = before.count('\n') + 1, error.position - (before.rfind('\n') + 1) + 1
+    character = error.character if isinstance(error.character, int) else ord(error.character)
+    return (f'control or special character U+{character:04X} at line {line}, column {column} '
+            '(not allowed in YAML)')
 
 
 def check_keys(mapping: Mapping[Any, Any], allowed: Collection[str], where: str,

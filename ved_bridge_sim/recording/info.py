@@ -33,6 +33,7 @@ from .reading import Integrity, open_recording
 
 DAMAGED_EXIT_CODE = 3   # the information was printed, from a file with damaged chunks
 UNREADABLE_EXIT_CODE = 1
+BROKEN_PIPE_EXIT_CODE = 128 + 13   # as a process ended by SIGPIPE
 METADATA_VALUE_CHARS = 72
 
 
@@ -297,7 +298,16 @@ def run(args: argparse.Namespace) -> int:
     except RecordingInputError as err:
         print(f'info: {err}', file=sys.stderr)
         return UNREADABLE_EXIT_CODE
-    print(json.dumps(info_as_dict(info), indent=2) if args.json else format_info(info))
+    try:
+        print(json.dumps(info_as_dict(info), indent=2) if args.json else format_info(info))
+        sys.stdout.flush()
+    except BrokenPipeError:
+        # the reader went away (`info FILE | head -1`): stop quietly, as Unix tools do when
+        # SIGPIPE ends them (exit 128 + SIGPIPE); nothing more is written to the closed pipe
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+        return BROKEN_PIPE_EXIT_CODE
     if not info.integrity.ok:
         print(f'info: {info.integrity.line(args.file)}', file=sys.stderr)
         return DAMAGED_EXIT_CODE

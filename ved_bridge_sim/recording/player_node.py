@@ -32,11 +32,15 @@ from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
 from ..contract import NS_PER_S, STREAM_DEPTH
-from ..physics.plausibility import CLOCK_FREQUENCY_HZ
+from ..physics.plausibility import Bound, CLOCK_FREQUENCY_HZ
 from .qos import load_profiles, replay_profile
 from .rclpy_qos import message_class, rclpy_qos
 from .reading import open_recording, Recording, RecordingInputError
 from .suite import CLOCK, CLOCK_QOS, TOPIC_QOS
+
+# the replay's speed factor: 1000x replays an hour in 3.6 s, at most what the publishers and
+# the executor can keep up with (docs/RECORDING.md); beyond that a typo
+PLAY_RATE = Bound('rate', 0.001, 1000.0, '')
 
 DAMAGED_EXIT_CODE = 3  # played, without the damaged chunks of the file
 NOT_REPLAYED_BY_DEFAULT = ('/parameter_events', '/rosout')
@@ -77,6 +81,7 @@ class McapPlayer(Node):
             if not (math.isfinite(value) and (value > 0.0 if rule == '> 0' else value >= 0.0)):
                 raise ValueError(f'{name} must be finite and {rule}, got {value!r}')
         CLOCK_FREQUENCY_HZ.check(self.clock_frequency_hz, 'clock_frequency_hz')  # bounded work
+        PLAY_RATE.check(self.rate, 'rate')   # a rate no publisher keeps up with is a typo
         self.recording: Recording = open_recording(self.file)
         missing = [t for t in self.topics if t not in self.recording.channels()]
         if missing:

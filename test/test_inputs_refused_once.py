@@ -1,0 +1,99 @@
+"""Bad input refused with one clear line where it enters: YAML, preset overrides, play, info."""
+
+import os
+from pathlib import Path
+import subprocess
+import sys
+
+import pytest
+
+from ved_bridge_sim import cli
+from ved_bridge_sim.physics.scenario import load_scenario, scenario_from_mapping
+from ved_bridge_sim.physics.yamlio import parse_yaml
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'bench'))
+from bench_damage_sweep import write_twin_recording  # noqa: E402
+
+
+def _bell(tmp_path, name, text):
+    path = tmp_path / name
+    path.write_bytes(text.encode())
+    return path
+
+
+@pytest.mark.parametrize('character', ['\x07', '\x01', '\x1b', '\x7f'])
+def test_a_control_character_is_one_line_from_the_yaml_reader(character):
+    with pytest.raises(ValueError) as error:
+        parse_yaml(f'bridge:\n  preset: paper{character}_bridge_1\n', "scenario 'x.yaml'")
+    text = str(error.value)
+    assert '\n' not in text and "scenario 'x.yaml' is not valid YAML" in text
+    assert f'U+{ord(character):04X} at line 2, column 16' in text
+
+
+def test_a_control_character_at_every_entry_point(tmp_path, capsys):
+    bridge = _bell(tmp_path, 'bridge.yaml', 'bridge: paper_bridge_1\ndescription: "a\x07b"\n')
+    train = _bell(tmp_path, 'train.yaml', 'name: T\naxles:\n  - {offset_m: 0.0, load_n: 1\x07}\n')
+    study = _bell(tmp_path, 'study.yaml', 'bridges: x.csv\n\x07\n')
+    # the bridge simulator reads its scenario_file with load_scenario at start-up
+    with pytest.raises(ValueError, match='U\\+0007 at line 2'):
+        load_scenario(bridge)
+    for argv in (['passage', '--bridge', str(bridge), '--train', 'A1', '--speed-kmh', '200'],
+                 ['passage', '--bridge', 'paper_bridge_1', '--train', str(train),
+                  '--speed-kmh', '200'],
+                 ['study', str(study), '--out', str(tmp_path / 'study')]):
+        capsys.readouterr()
+        assert cli.main(argv + ['--out', str(tmp_path / 'out')] if argv[0] == 'passage'
+                        else argv) == 2
+        err = capsys.readouterr().err
+        assert 'Traceback' not in err and 'U+0007' in err and len(err.strip().splitlines()) == 1
+
+
+def test_a_preset_bridge_override_is_applied_within_bounds():
+    base = scenario_from_mapping({'bridge': 'paper_bridge_1'}).bridge
+    stiffer = scenario_from_mapping({'bridge': {'preset': 'paper_bridge_1',
+                                                'bending_stiffness_n_m2': 4 * 8.38e10}}).bridge
+    # n0 ~ sqrt(EI): four times the stiffness, twice the preset's own (Table 1) frequency
+    assert stiffer.natural_frequency_hz() == pytest.approx(2 * base.natural_frequency_hz(),
+                                                           rel=1e-12)
+    same = scenario_from_mapping({'bridge': {'preset': 'paper_bridge_1',
+                                             'bending_stiffness_n_m2': 8.38e10}}).bridge
+    assert same.natural_frequency_hz() == base.natural_frequency_hz()
+    heavier = scenario_from_mapping({'bridge': {'preset': 'paper_bridge_1',
+                                                'mass_per_length_kg_per_m':
+                                                4 * base.mass_per_length_kg_per_m}}).bridge
+    assert heavier.natural_frequency_hz() == pytest.approx(base.natural_frequency_hz() / 2)
+    for key, value, rule in (('bending_stiffness_n_m2', 1e300, '[1e+06, 1e+14] N m^2'),
+                             ('mass_per_length_kg_per_m', 1e-3, '[100, 1e+06] kg/m'),
+                             ('first_circular_frequency_rad_per_s', 1e9, 'rad/s')):
+        with pytest.raises(ValueError) as error:
+            scenario_from_mapping({'bridge': {'preset': 'paper_bridge_1', key: value}})
+        assert f'bridge.{key} must be finite and in' in str(error.value)
+        assert rule in str(error.value)
+
+
+@pytest.fixture(scope='module')
+def recording(tmp_path_factory):
+    return write_twin_recording(tmp_path_factory.mktemp('inputs') / 'twin.mcap')
+
+
+@pytest.mark.parametrize('rate', ['1e9', '1001', '0.0001'])
+def test_play_refuses_an_unbounded_rate(recording, rate):
+    done = subprocess.run([sys.executable, '-m', 'ved_bridge_sim.cli', 'play', str(recording),
+                           '--rate', rate], capture_output=True, text=True, timeout=60,
+                          env={**os.environ, 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'})
+    assert done.returncode == 1, done.stdout + done.stderr
+    assert 'rate must be finite and in [0.001, 1000]' in done.stderr
+    assert 'Traceback' not in done.stderr
+
+
+def test_info_into_a_closed_pipe_stops_quietly(recording):
+    read, write = os.pipe()
+    os.close(read)       # the reader has gone, as `head -1` once it has its line
+    try:
+        done = subprocess.run([sys.executable, '-m', 'ved_bridge_sim.cli', 'info',
+                               str(recording)], stdout=write, stderr=subprocess.PIPE,
+                              text=True, timeout=60)
+    finally:
+        os.close(write)
+    assert done.returncode == 141          # 128 + SIGPIPE, as `yes | head -1` ends yes
+    assert done.stderr == ''
