@@ -33,12 +33,20 @@ from pathlib import Path
 import sys
 import tempfile
 import time
+from typing import Callable, Optional
 
 import numpy as np
 
 
-def write_twin_recording(path: Path, chunk_size_bytes: int = 16 * 1024) -> Path:
-    """Two emulated passages of bridge 2 as a twin recording (the package's writer)."""
+def write_twin_recording(path: Path, chunk_size_bytes: int = 16 * 1024,
+                         change_stamps: Optional[Callable[[np.ndarray], np.ndarray]] = None
+                         ) -> Path:
+    """
+    Two emulated passages of bridge 2 as a twin recording (the package's writer).
+
+    ``change_stamps`` maps the accelerometer stamps of all passages [s] to the stamps written
+    in the messages (a DAQ clock that steps); the messages keep their order and log times.
+    """
     from rclpy.serialization import serialize_message
 
     from ved_bridge_sim import contract as c
@@ -69,6 +77,11 @@ def write_twin_recording(path: Path, chunk_size_bytes: int = 16 * 1024) -> Path:
         channels[topic.name] = writer.add_channel(topic.name, writer.add_schema(schema),
                                                   [topic.qos], schema.type_hash)
     events = []
+    times = np.concatenate([p.time_s for p in passages])
+    stamped = times if change_stamps is None else np.asarray(change_stamps(times), float)
+    samples = np.concatenate([p.acceleration_m_per_s2 for p in passages])
+    events += [(int(round(t * 1e9)), 0, stamp, a)
+               for t, stamp, a in zip(times, stamped, samples)]
     for k, p in enumerate(passages, start=1):   # the twin's status after each passage
         values = {c.TWIN_PASSAGE_KEY: str(k), c.TRAIN_KEY: p.train.name,
                   c.SPEED_KEY: p.speed_m_per_s * 3.6, c.FIRST_FREQUENCY_KEY: p.first_frequency_hz,

@@ -8,6 +8,8 @@ through the CSV reader (rows in acquisition order) as ``ved-bridge identify`` re
 
 from dataclasses import replace
 import math
+from pathlib import Path
+import sys
 
 import numpy as np
 import pytest
@@ -136,6 +138,33 @@ def test_a_step_back_is_found_even_after_the_rows_were_sorted(scenario, tmp_path
     _, result, data = _through_the_twin(scenario, path)
     assert data.stamp_faults and data.stamp_faults[0].kind == 'duplicate'
     assert result.fit.status == NOT_IDENTIFIED and 'duplicate' in result.fit.reason
+
+
+def test_a_step_back_in_a_recording_is_named_and_its_passage_refused(tmp_path, capsys):
+    # the recording reader (identify RECORDING.mcap): stamps in receive order, checked there
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'bench'))
+    from bench_damage_sweep import write_twin_recording
+    from ved_bridge_sim import cli
+    from ved_bridge_sim.recording.measured import read_measured_recording
+
+    def step_back(t):
+        end = t[int(np.argmax(np.diff(t) > 1.0))]   # the last sample of passage 1
+        t = t.copy()
+        t[(t >= end - 0.6) & (t <= end)] -= 0.5      # in its free decay (bridge 2: ~1 s)
+        return t
+
+    path = write_twin_recording(tmp_path / 'step.mcap', change_stamps=step_back)
+    recorded = read_measured_recording(path)
+    assert recorded.stamp_faults[0].kind == 'step back'
+    assert recorded.stamp_faults[0].size_s == pytest.approx(-0.5, abs=1e-6)
+    capsys.readouterr()
+    assert cli.main(['identify', str(path), '--no-plots', '--no-compliance', '--out',
+                     str(tmp_path / 'id')]) == 0
+    out = capsys.readouterr().out
+    rows = [line.split() for line in out.splitlines() if line[:3].strip().isdigit()]
+    assert rows[0][2:4] == ['300', 'not']           # passage 1 not identified ...
+    assert 'passage 1: sample clock step back of 0.5 s' in out   # ... and why
+    assert rows[1][3] != 'not'                      # passage 2 is
 
 
 def test_the_check_itself_on_a_closed_form_grid():
