@@ -87,8 +87,6 @@ def write_twin_recording(path: Path, chunk_size_bytes: int = 16 * 1024,
                   c.SPEED_KEY: p.speed_m_per_s * 3.6, c.FIRST_FREQUENCY_KEY: p.first_frequency_hz,
                   c.DAMPING_RATIO_KEY: p.total_damping_ratio, c.FIT_STATUS_KEY: 'identified'}
         events.append((int(round(p.time_s[-1] * 1e9)) + 1, 2, p.time_s[-1], values))
-        events += [(int(round(t * 1e9)), 0, t, a) for t, a in
-                   zip(p.time_s, p.acceleration_m_per_s2)]
         for d, pulses in zip(DEFAULT_DETECTORS, p.pulses_s):
             events += [(int(round(t * 1e9)), 1, t, d.name) for t in pulses]
     for stamp_ns, kind, t, value in sorted(events):
