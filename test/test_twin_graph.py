@@ -144,7 +144,7 @@ def test_identify_on_the_recording_equals_the_library_twin(recorded, tmp_path, c
     path, run, scenario, _ = recorded
     assert cli(['identify', str(path), '--out', str(tmp_path)]) == 0
     out = capsys.readouterr().out
-    assert 'every chunk CRC-checked' in out and f'{len(TRAINS)} passages' in out
+    assert 'every record checked' in out and f'{len(TRAINS)} passages' in out
     with open(tmp_path / 'identify_twin.csv') as stream:
         rows = list(csv.DictReader(stream))
     # the library twin on the samples as the mcap package reads them from the file

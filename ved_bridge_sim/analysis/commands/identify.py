@@ -2,11 +2,11 @@
 ``ved-bridge identify``: the twin on measured data, a row per passage, CSV and a trend plot.
 
 The input is a measured CSV (:mod:`ved_bridge_sim.twin.measured`, docs/TWIN.md) or an MCAP
-recording of the twin's topics (:mod:`ved_bridge_sim.recording.measured`: CRCs verified, a
-damaged file refused; detectors, topics, axis, clock offset and scenario from the recorded
-``twin`` parameters unless given). The scenario (the design the twin compares with) comes
-from the usual ``--bridge``/``--convention`` options (for a recording, default the recorded
-twin's ``scenario_file``).
+recording of the twin's topics (:mod:`ved_bridge_sim.recording.measured`: every record
+checked, a damaged file refused, the sample stamps checked; detectors, topics, axis, clock
+offset and scenario from the recorded ``twin`` parameters unless given). The scenario (the
+design the twin compares with) comes from the usual ``--bridge``/``--convention`` options (for
+a recording, default the recorded twin's ``scenario_file``).
 Every passage gets a row, the failed ones with their reason; the trend plot shows n0 and xi_T
 with their 1-sigma intervals, the tracked estimate, the design values and the truth where the
 file gives it.
@@ -124,7 +124,7 @@ def _read_recording(path: Path, args: argparse.Namespace) -> tuple[MeasuredData,
     notes.insert(0, f'  read {recorded.time_s.size} samples of {recorded.acceleration_topic} '
                     f'(axis {recorded.axis}) and '
                     f'{sum(p.size for p in data.pulses_s)} pulses of {recorded.detector_topic} '
-                    f'(every chunk CRC-checked)')
+                    f'(every record checked, the stamps in their receive order)')
     return data, twin, notes
 
 
