@@ -296,7 +296,7 @@ def verify_records(stream: Any, summary: Summary, counts_comparable: bool = True
     summary_start = struct.unpack('<Q', stream.read(8))[0]
     end = summary_start or size - len(MAGIC) - FOOTER_LENGTH
     stream.seek(0)
-    data = stream.read(end)
+    crc = zlib.crc32(stream.read(len(MAGIC)))   # the data section CRC, as the walk goes
     chunks: dict[int, _ChunkSeen] = {}
     metadata: dict[int, tuple[str, int]] = {}
     counts: dict[int, int] = {}
@@ -311,9 +311,9 @@ def verify_records(stream: Any, summary: Summary, counts_comparable: bool = True
             findings.append(f'a record frame cut at byte {offset} (the data section ends at '
                             f'{end})')
             break
-        opcode = data[offset]
-        length = int.from_bytes(data[offset + 1:offset + 9], 'little')
-        body = data[offset + 9:offset + 9 + length]
+        frame = stream.read(9)     # one record at a time: the file is never held whole
+        opcode = frame[0]
+        length = int.from_bytes(frame[1:9], 'little')
         where = f'byte {offset}'
         if offset == len(MAGIC) and opcode != Opcode.HEADER:
             findings.append(f'no Header record at the start (opcode 0x{opcode:02x})')
@@ -325,11 +325,14 @@ def verify_records(stream: Any, summary: Summary, counts_comparable: bool = True
             findings.append(f'the record at {where} (opcode 0x{opcode:02x}) runs {length} bytes,'
                             f' past the end of the data section at {end}')
             break
+        body = stream.read(length)
+        section_crc = crc
+        crc = zlib.crc32(body, zlib.crc32(frame, crc))
         reader = ReadDataStream(io.BytesIO(body))
         try:
             if opcode == Opcode.DATA_END:
-                crc = DataEnd.read(reader).data_section_crc
-                if crc and counts_comparable and crc != zlib.crc32(data[:offset]):
+                written = DataEnd.read(reader).data_section_crc
+                if written and counts_comparable and written != section_crc:
                     findings.append(f'{DATA_CRC_FINDING}: a byte of the data section is '
                                     'damaged')
                 data_end_seen = True
