@@ -167,6 +167,25 @@ def test_a_step_back_in_a_recording_is_named_and_its_passage_refused(tmp_path, c
     assert rows[1][3] != 'not'                      # passage 2 is
 
 
+def test_an_implausible_stamp_in_a_recording_is_refused_with_one_line(tmp_path, capsys):
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'bench'))
+    from bench_damage_sweep import write_twin_recording
+    from ved_bridge_sim import cli
+
+    def stamped_in_1938(t):
+        t = t.copy()
+        t[100] = -1e9
+        return t
+
+    path = write_twin_recording(tmp_path / 'old.mcap', change_stamps=stamped_in_1938)
+    capsys.readouterr()
+    assert cli.main(['identify', str(path), '--no-plots', '--no-compliance', '--out',
+                     str(tmp_path / 'id')]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert 'header.stamp must be finite and in [0, 4.1e+09] s, got -1000000000.0' in line
+    assert not (tmp_path / 'id').exists()
+
+
 def test_the_check_itself_on_a_closed_form_grid():
     t = 100.0 + PERIOD_S * np.arange(4000)
     assert check_stamps(t) == ()
