@@ -186,6 +186,23 @@ def test_an_implausible_stamp_in_a_recording_is_refused_with_one_line(tmp_path, 
     assert not (tmp_path / 'id').exists()
 
 
+def test_passages_recorded_at_different_rates_are_no_fault(scenario, tmp_path):
+    # a DAQ that records train by train, at 200 Hz and then at 500 Hz: each stretch of the
+    # record is judged against its own period
+    from ved_bridge_sim.twin.measured import write_measured_csv
+    truth = scenario.solver_system()
+    rng = np.random.default_rng(4)
+    first = emulate_passage(truth, hslm_a('A8'), SPEED, SensorModel(200.0, 0.02), rng, 10.0)
+    second = emulate_passage(truth, hslm_a('A3'), SPEED, SensorModel(500.0, 0.02), rng, 80.0)
+    path = write_measured_csv(tmp_path / 'two.csv', DEFAULT_DETECTORS, [first, second])
+    data = read_measured_csv(path)
+    assert data.stamp_faults == ()
+    twin = Twin(scenario, TwinSettings(data.detectors))
+    results = [twin.process(p) for p in split_passages(
+        data.pulses_s, data.time_s, data.acceleration_m_per_s2, stamp_faults=data.stamp_faults)]
+    assert [r.fit.status for r in results] == [IDENTIFIED, IDENTIFIED]
+
+
 def test_the_check_itself_on_a_closed_form_grid():
     t = 100.0 + PERIOD_S * np.arange(4000)
     assert check_stamps(t) == ()

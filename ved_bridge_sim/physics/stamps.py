@@ -38,6 +38,7 @@ GAP = 'gap'
 RATE_CHANGE = 'rate change'
 KINDS = (STEP_BACK, DUPLICATE, STEP_FORWARD, GAP, RATE_CHANGE)
 DUPLICATE_PERIODS = 0.01   # intervals below this many periods are equal stamps
+SEGMENT_PAUSE_S = 1.0      # a record's stretches are checked apart across longer pauses
 
 
 @dataclass(frozen=True)
@@ -245,13 +246,17 @@ def checked_samples(time_s: ArrayLike, values: ArrayLike
     Samples in acquisition order -> (sorted stamps, values, stamp faults, exact repeats dropped).
 
     The one path of the offline readers: exact repeats are dropped and counted, the stamps
-    checked in their acquisition order (:func:`check_stamps`), then sorted.
+    checked in their acquisition order (:func:`check_stamps`), then sorted. The record is
+    checked in stretches separated by pauses of more than ``SEGMENT_PAUSE_S`` (a DAQ that
+    records train by train, maybe at another rate each time), each against its own period;
+    the pauses themselves are left to the twin, which checks each passage's own samples.
 
     """
     t, v = np.asarray(time_s, float), np.asarray(values, float)
     repeat = exact_duplicates(t, v)
     t, v = t[~repeat], v[~repeat]
-    faults = check_stamps(t)
+    cuts = np.flatnonzero(np.diff(t) > SEGMENT_PAUSE_S) + 1
+    faults = tuple(f for piece in np.split(t, cuts) for f in check_stamps(piece))
     order = np.argsort(t, kind='stable')
     return t[order], v[order], faults, int(np.count_nonzero(repeat))
 
