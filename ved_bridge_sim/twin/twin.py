@@ -244,9 +244,10 @@ class Twin:
         sigma = fit.total_damping_sigma / added
         if not loss < -ABOVE_DESIGN_LOSS - ABOVE_DESIGN_SIGMAS * sigma:
             return ''
+        sigmas = f'{-loss / sigma:.0f}' if sigma > 0.0 else 'inf'
         return (f'xi_T {100 * fit.total_damping_ratio:.2f} +- {100 * fit.total_damping_sigma:.2f}'
                 f' % is above the design {100 * self.design_damping_ratio:.2f} % (added damping '
-                f'"lost" {100 * loss:.0f} %, {-loss / sigma:.0f} sigma below 0): dampers cannot '
+                f'"lost" {100 * loss:.0f} %, {sigmas} sigma below 0): dampers cannot '
                 'add damping, so the data are suspect (a clock, a sensor); not folded into the '
                 'health')
 
