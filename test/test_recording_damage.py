@@ -160,6 +160,26 @@ def test_statistics_that_disagree_with_the_messages_are_named(recording, tmp_pat
         assert any('Statistics count' in r for r in opened.integrity.records)
 
 
+@pytest.mark.parametrize('opcode, offset_in_record, metadata_kept', [
+    (0x0C, 60, 0),          # inside the twin's parameters: no record of them can be trusted
+    (MESSAGE_INDEX, 20, 1),  # a Message Index: rebuilt, the metadata is intact
+])
+def test_recover_drops_the_metadata_only_when_it_may_be_the_damaged_record(
+        recording, tmp_path, capsys, opcode, offset_in_record, metadata_kept):
+    path, data, total = recording
+    damaged = bytearray(data)
+    damaged[_first(data, opcode) + offset_in_record] ^= 0x20
+    copy = _copy(tmp_path, damaged)
+    capsys.readouterr()
+    assert cli.main(['recover', str(copy), '-o', str(tmp_path / 'r.mcap')]) == 0
+    out = capsys.readouterr().out
+    with open_recording(tmp_path / 'r.mcap') as opened:
+        names = [name for name, _ in opened.metadata_records()]
+        assert sum(1 for _ in opened.reader.iter_messages()) == total
+    assert names.count('ved_bridge_sim.node_parameters') == metadata_kept
+    assert ('metadata record(s) are dropped' in out) == (not metadata_kept)
+
+
 @pytest.mark.parametrize('cut', ['every record boundary'])
 def test_a_cut_at_every_record_boundary_is_refused_and_recovered(recording, tmp_path, cut):
     path, data, total = recording

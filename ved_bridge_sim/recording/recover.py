@@ -15,10 +15,10 @@ temporary file and renamed, removed on any error, with
 :class:`~.writer.McapRecordingWriter`: chunked, indexed, CRCs, summary with Statistics,
 plus a ``ved_bridge_sim.recovery`` metadata record saying what was kept. A message equal to
 one already kept (channel, times, sequence and bytes: a chunk written twice) is dropped and
-counted. When the input's summary is intact and the walk of :func:`.reading.verify_records`
-finds nothing wrong but the data section CRC (so the damaged byte is in a record without a
-CRC of its own: the Header or a Metadata record), the metadata records are dropped and
-counted, as nothing shows which of them is intact.
+counted. When the input's summary is intact, the data section CRC fails with every chunk
+intact, and the walk of :func:`.reading.verify_records` names a Metadata record or the Header,
+or no other record (so the damaged byte is in a record without a CRC of its own), the
+metadata records are dropped and counted, as nothing shows which of them is intact.
 """
 
 from __future__ import annotations
@@ -39,7 +39,7 @@ from mcap.reader import make_reader
 from mcap.records import Channel, Chunk, Message, Metadata, Schema
 from mcap.summary import Summary
 
-from .reading import check_file, DATA_CRC_FINDING, verify_chunks
+from .reading import check_file, DATA_CRC_FINDING, Integrity, verify_chunks
 from .errors import RecordingWriteError, RecoverError
 from .writer import MAGIC, McapRecordingWriter
 
@@ -277,6 +277,21 @@ def damaged_records(input_path: Union[str, os.PathLike]) -> list[str]:
         else found
 
 
+def _metadata_suspect(integrity: Integrity) -> str:
+    """
+    Why the metadata records cannot be trusted, else '': the data section CRC fails, no chunk
+    is damaged, and a finding names a Metadata record or the Header, or none names any other
+    record (the damaged byte is then in a record without a CRC of its own).
+    """
+    records = integrity.records
+    crc = next((r for r in records if DATA_CRC_FINDING in r), '')
+    if not crc or integrity.damaged:
+        return ''
+    named = [r for r in records if 'Metadata' in r or 'Header' in r]
+    others = [r for r in records if r != crc and r not in named]
+    return named[0] if named else ('' if others else crc)
+
+
 def default_output(path: Path) -> Path:
     """``run.mcap`` -> ``run.recovered.mcap`` in the same folder."""
     return path.with_name(f'{path.stem}.recovered.mcap')
@@ -325,10 +340,7 @@ def recover_file(input_path: Union[str, os.PathLike], output_path: Optional[Path
             hints: list[int] = []
             unverified_metadata = ''
             if summary is not None and check.ok:
-                integrity = verify_chunks(stream, summary)[1]
-                if (integrity.records and not integrity.damaged
-                        and all(DATA_CRC_FINDING in r for r in integrity.records)):
-                    unverified_metadata = integrity.records[0]
+                unverified_metadata = _metadata_suspect(verify_chunks(stream, summary)[1])
             seen: set[tuple] = set()
             if summary is not None:
                 # schemas and channels of an intact summary first: a damaged stretch of the data
@@ -377,10 +389,9 @@ def recover_file(input_path: Union[str, os.PathLike], output_path: Optional[Path
                     result.channel_counts[topic] = result.channel_counts.get(topic, 0) + 1
                     result.messages += 1
         if result.metadata_dropped:
-            result.damaged.append(f'{unverified_metadata}; nothing else is found damaged, so the '
-                                  f'byte is in the Header or a Metadata record: the '
-                                  f'{result.metadata_dropped} metadata record(s) are dropped '
-                                  '(none of them can be verified)')
+            result.damaged.append(f'{unverified_metadata}: the damaged byte is in the Header or '
+                                  f'a Metadata record; the {result.metadata_dropped} metadata '
+                                  'record(s) are dropped (none of them can be verified)')
         if result.duplicates_dropped:
             result.damaged.append(f'{result.duplicates_dropped} messages repeated exactly (a '
                                   'chunk written twice) dropped')
