@@ -18,7 +18,7 @@ at every record boundary. Prints the count of positions per reader and outcome:
 - ``SILENT``: exit 0 as if the file were whole (the failure this bench looks for);
 - ``TRACEBACK``: the reader crashed.
 
-``python bench/bench_damage_sweep.py`` (about 1-3 minutes; ``--positions 40`` for a quick
+``python bench/bench_damage_sweep.py`` (2.5-3 minutes here; ``--positions 40`` for a quick
 look). With ``PYTHONPATH`` at another checkout it measures that code (the figures before a fix).
 """
 
