@@ -129,6 +129,11 @@ SLEEPER_WIDTH_M = Bound('sleeper_width_m', 0.0, 0.6, 'm')
 # twice the EN 1990 A2.4.4.2.1(4)P cut-off max(30 Hz, 1.5 n0, n3) of any plausible deck (3 for
 # bridge 1, about 14 for a 500 m span; 30 modes would need n0 < 0.034 Hz).
 SPAN_M = Bound('span_m', 1.0, 500.0, 'm')
+# the deck's other properties (the same limits as a study's bridge table)
+BENDING_STIFFNESS_N_M2 = Bound('bending_stiffness_n_m2', 1.0e6, 1.0e14, 'N m^2')
+MASS_PER_LENGTH_KG_PER_M = Bound('mass_per_length_kg_per_m', 100.0, 1.0e6, 'kg/m')
+FIRST_CIRCULAR_FREQUENCY_RAD_PER_S = Bound('first_circular_frequency_rad_per_s',
+                                           2.0 * math.pi * 0.1, 2.0 * math.pi * 200.0, 'rad/s')
 N_MODES = Bound('n_modes', 1, 30, 'modes', integer=True)
 
 # Offline analysis (the ved-bridge commands). A sweep holds every speed of a train at once:
@@ -172,13 +177,20 @@ MIN_PEAKS_WAIT_S = MAX_AXLE_WAIT_S + PEAKS_WAIT_MARGIN_S
 # an axle event this far behind the receiver's clock is stale (its response has died out)
 PAST_STAMP_S = Bound('past stamp', 0.0, 3600.0, 's')
 CLOCK_FREQUENCY_HZ = Bound('clock_frequency_hz', 1.0, 10_000.0, 'Hz')
+# measured data (a DAQ's CSV, a recording): a stamp is seconds from an origin at or after 0
+# (Unix time up to the year 2100), an accelerometer reads at most 100 g, a deck moves < 1 m
+MEASURED_STAMP_S = Bound('time_s', 0.0, 4.1e9, 's')
+MEASURED_ACCELERATION_M_PER_S2 = Bound('acceleration', -1000.0, 1000.0, 'm/s^2')
+MEASURED_DISPLACEMENT_M = Bound('displacement', -1.0, 1.0, 'm')
 
 
-__all__ = ['arg_type', 'AXLE_COUNT', 'AXLE_LOAD_N', 'AXLE_OFFSET_M', 'BALLAST_DEPTH_M', 'Bound',
-           'check_sweep_work', 'CLOCK_FREQUENCY_HZ', 'DAMPER_COUNT', 'DAMPER_POSITION_M',
+__all__ = ['arg_type', 'AXLE_COUNT', 'AXLE_LOAD_N', 'AXLE_OFFSET_M', 'BALLAST_DEPTH_M',
+           'BENDING_STIFFNESS_N_M2', 'Bound', 'check_sweep_work', 'CLOCK_FREQUENCY_HZ',
+           'DAMPER_COUNT', 'DAMPER_POSITION_M', 'FIRST_CIRCULAR_FREQUENCY_RAD_PER_S',
            'FUTURE_STAMP_S', 'GRID_NODES', 'HISTORY_SAMPLES', 'INTERACTION_PASSAGES',
-           'MAX_AXLE_WAIT_S', 'MIN_PEAKS_WAIT_S', 'N_MODES', 'PEAKS_WAIT_MARGIN_S',
-           'PAST_STAMP_S', 'REAL_TIME_FACTOR', 'RESONANCE_ORDER', 'SAMPLE_RATE_HZ',
-           'SHEAR_AREA_M2', 'short', 'SLEEPER_SPACING_M', 'SLEEPER_WIDTH_M', 'SPAN_M',
-           'SPEED_KMH', 'SPEED_M_PER_S', 'STEP_KMH', 'SWEEP_WORK', 'TRAIN_NAME_CHARS',
+           'MASS_PER_LENGTH_KG_PER_M', 'MAX_AXLE_WAIT_S', 'MEASURED_ACCELERATION_M_PER_S2',
+           'MEASURED_DISPLACEMENT_M', 'MEASURED_STAMP_S', 'MIN_PEAKS_WAIT_S', 'N_MODES',
+           'PAST_STAMP_S', 'PEAKS_WAIT_MARGIN_S', 'REAL_TIME_FACTOR', 'RESONANCE_ORDER',
+           'SAMPLE_RATE_HZ', 'SHEAR_AREA_M2', 'short', 'SLEEPER_SPACING_M', 'SLEEPER_WIDTH_M',
+           'SPAN_M', 'SPEED_KMH', 'SPEED_M_PER_S', 'STEP_KMH', 'SWEEP_WORK', 'TRAIN_NAME_CHARS',
            'VEHICLE_DAMPING_N_S_PER_M', 'VEHICLE_MASS_KG', 'VEHICLE_STIFFNESS_N_PER_M']
