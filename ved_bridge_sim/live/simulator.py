@@ -148,7 +148,7 @@ class LiveSimulator:
         self.settings = settings
         self._log = log or (lambda severity, text: None)
         self._monotonic_ns = monotonic_ns
-        kernels.warm_up()        # never a compilation stall on the first sample or window
+        kernels.warm_up_in_background(self._log)   # numpy path until compiled kernels load
         self.engine = make_streaming_engine(scenario)
         self.system = self.engine.system           # linearised or fractional, as the engine
         self._free_ns = _ns(free_vibration_duration_s(self.system))

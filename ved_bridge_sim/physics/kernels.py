@@ -49,14 +49,19 @@ process (slower to start, same results).
 
 from __future__ import annotations
 
+import atexit
 import cmath
 import contextlib
 import math
 import os
+import subprocess
+import sys
 import threading
-from typing import Iterator
+import time
+from typing import Callable, Iterator
 
 import numba
+from numba.core.caching import NullCache
 import numpy as np
 
 from .extrema import (NEWTON_ITERATIONS, PROOF_GROWTH,
@@ -138,11 +143,16 @@ def count_fallbacks(cases: int) -> None:
 
 
 def resolve_backend(backend: str | None) -> str:
-    """The backend to use: ``backend``, or DEFAULT_BACKEND when None."""
+    """
+    The backend to use: ``backend``, or DEFAULT_BACKEND when None; 'numpy' for None while
+    this process prepares its compiled kernels in the background (:func:`warm_up_in_background`).
+    """
     chosen = DEFAULT_BACKEND if backend is None else backend
     if chosen not in BACKENDS:
         source = 'backend' if backend is not None else 'VED_BRIDGE_BACKEND'
         raise ValueError(f'{source} must be one of {BACKENDS}, got {chosen!r}')
+    if backend is None and _BACKGROUND['state'] == 'compiling':
+        return 'numpy'
     return chosen
 
 
@@ -987,26 +997,222 @@ def response_sums(state, mu, out):
         out[2] += z.real
 
 
+def _warm_up_calls() -> list:
+    """(kernel, arguments) of every kernel on tiny inputs, with the signatures the solver and
+    the live engine use (:func:`warm_up` runs them, :func:`cached` looks them up)."""
+    mu = np.array([-1.0 + 20.0j, 5.0j])
+    coef = np.ones((2, 1, 2), np.complex128)
+    coef[1] = -1.0
+    segments = (coef, np.ascontiguousarray(mu[:, None]), np.array([[0.0, 0.1]]),
+                np.array([[0.1, 0.1]]))
+    decay = np.exp(np.array([0.0, 0.1])[None, :, None] * mu[None, None, :])
+    batch = (np.array([[0.0, 1.0]]), np.array([[1.0, 1.0]]), np.array([[0, 1]]),
+             np.array([[0, 1]]), decay, np.ones((1, 2, 2), np.complex128), mu[None, :].copy(),
+             np.array([10.0]), 0.1)
+    state = np.ones(2, np.complex128)
+    return [(segment_extrema_kernel, segments), (segment_extrema_kernel_serial, segments),
+            (decay_factors, (np.array([0.0, 0.1]), mu[None, :] / 10.0)),
+            (batch_kernel, batch), (batch_kernel_serial, batch),
+            (propagate, (state, mu, 0.01)), (response_sums, (state, mu, np.zeros(3)))]
+
+
 def warm_up() -> None:
     """
     Load (or, with an empty cache, compile) every kernel now, on tiny inputs.
 
-    For a process that must not stall on its first envelope or live window (a node at
-    start-up): compiling takes 10-30 s here, loading from the cache well under a second.
+    For a process that must not stall on its first envelope or live window: compiling takes
+    25-100 s here, loading from the cache about 0.4 s. A live node that must answer at once
+    uses :func:`warm_up_in_background` instead.
     """
-    mu = np.array([-1.0 + 20.0j, 5.0j])
-    coef = np.ones((2, 1, 2), np.complex128)
-    coef[1] = -1.0
-    starts = np.array([[0.0, 0.1]])
-    durations = np.array([[0.1, 0.1]])
-    for kernel in (segment_extrema_kernel, segment_extrema_kernel_serial):
-        kernel(coef, np.ascontiguousarray(mu[:, None]), starts, durations)
-    decay = np.exp(np.array([0.0, 0.1])[None, :, None] * mu[None, None, :])
-    residues = np.ones((1, 2, 2), np.complex128)
-    decay_factors(np.array([0.0, 0.1]), mu[None, :] / 10.0)
-    for kernel in (batch_kernel, batch_kernel_serial):
-        kernel(np.array([[0.0, 1.0]]), np.array([[1.0, 1.0]]), np.array([[0, 1]]),
-               np.array([[0, 1]]), decay, residues, mu[None, :].copy(), np.array([10.0]), 0.1)
-    state = np.ones(2, np.complex128)
-    propagate(state, mu, 0.01)
-    response_sums(state, mu, np.zeros(3))
+    for kernel, arguments in _warm_up_calls():
+        kernel(*arguments)
+
+
+# ------------------------------------------------------------------ start-up without a stall
+#
+# A live node must answer within its first second whatever the state of numba's cache: on a
+# fresh install (a colcon install tree, a Debian package, a read-only tree: no cache beside
+# the modules) compiling the kernels takes 25-100 s. :func:`warm_up_in_background` loads them
+# when numba's cache holds them (:func:`cached`, about 0.4 s), else runs this process on the
+# numpy reference (the default backend answers 'numpy', the results equal to 1e-12) while a
+# child process compiles them into the cache, then loads them from there and switches. A
+# child process, not a thread: a thread compiling holds the GIL in stretches of up to 0.17 s
+# (a 10 ms loop beside it, load average 7: 23 % of its ticks lost over the 25 s of
+# compilation), loading from the cache in a thread at most 0.05 s.
+
+_BACKGROUND_LOCK = threading.Lock()
+# 'idle' (nothing asked), 'compiling' (the child runs; the default backend is numpy),
+# 'ready' (compiled kernels loaded), 'numpy' (staying on the reference: chosen, no cache, or
+# the child failed)
+_BACKGROUND = {'state': 'idle', 'started_s': 0.0, 'child': None, 'sinks': []}
+
+
+def deferred() -> bool:
+    """Whether the default backend is held on 'numpy' while the compiled kernels are prepared
+    in the background (:func:`warm_up_in_background`)."""
+    return _BACKGROUND['state'] == 'compiling'
+
+
+def _signature(kernel, arguments) -> tuple:
+    return tuple(kernel.typeof_pyval(a) for a in arguments)
+
+
+def loaded() -> bool:
+    """Whether this process holds every kernel of :func:`warm_up` compiled (no load, no
+    compilation left on the first call)."""
+    return all(_signature(kernel, arguments) in kernel.overloads
+               for kernel, arguments in _warm_up_calls())
+
+
+def can_cache() -> bool:
+    """Whether numba can keep the compiled kernels on disk here (a cache locator applies)."""
+    return not isinstance(batch_kernel._cache, NullCache)
+
+
+def cache_path() -> str:
+    """Where numba keeps the kernels' compiled code ('' when no cache can be written)."""
+    return batch_kernel._cache.cache_path if can_cache() else ''
+
+
+def cached() -> bool:
+    """
+    Whether every kernel of :func:`warm_up` would be loaded from numba's disk cache, without
+    compiling: its signature is in the kernel's cache index for this source (numba's own
+    index, stamped with the source file's time and size, the numba version and this CPU) and
+    the data file it names is there. Nothing is loaded or compiled.
+    """
+    if not can_cache():
+        return False
+    try:
+        for kernel, arguments in _warm_up_calls():
+            signature = _signature(kernel, arguments)
+            if signature in kernel.overloads:
+                continue
+            cache = kernel._cache
+            key = cache._index_key(signature, kernel.targetctx.codegen())
+            name = cache._cache_file._load_index().get(key)
+            if name is None or not os.path.isfile(os.path.join(cache.cache_path, name)):
+                return False
+    except Exception:               # numba's index unreadable or changed: compile it aside
+        return False
+    return True
+
+
+def _tell(text: str, severity: str = 'info') -> None:
+    for sink in list(_BACKGROUND['sinks']):
+        try:
+            sink(severity, text)
+        except Exception:           # a sink of an object gone since (a node destroyed)
+            pass
+
+
+def _switch_when_compiled(child: subprocess.Popen) -> None:
+    """The watcher thread: wait for the child, load its kernels from the cache, switch."""
+    _, err = child.communicate()
+    elapsed_s = time.monotonic() - _BACKGROUND['started_s']
+    if child.returncode == 0 and cached():
+        warm_up()                   # from the cache: about 0.4 s, the GIL held 0.05 s at most
+        with _BACKGROUND_LOCK:
+            _BACKGROUND['state'] = 'ready'
+        _tell(f'compiled kernels ready after {elapsed_s:.1f} s: switching from the numpy path')
+        return
+    with _BACKGROUND_LOCK:
+        stopped = _BACKGROUND['state'] != 'compiling'
+        _BACKGROUND['state'] = 'numpy'
+    if stopped:
+        return                      # this process is ending (_stop_child)
+    last = (err or '').strip().splitlines()[-1:] or ['no output']
+    _tell(f'compiling the kernels in the background failed after {elapsed_s:.1f} s (exit '
+          f'{child.returncode}: {last[0][:300]}): staying on the numpy path', 'warning')
+
+
+def _stop_child() -> None:
+    """At exit: end a child still compiling (it ends by itself if this process is killed)."""
+    with _BACKGROUND_LOCK:
+        child = _BACKGROUND['child']
+        if _BACKGROUND['state'] == 'compiling':
+            _BACKGROUND['state'] = 'numpy'
+    if child is not None and child.poll() is None:
+        child.terminate()
+        try:
+            child.wait(5.0)
+        except subprocess.TimeoutExpired:
+            child.kill()
+            child.wait()
+
+
+def compile_into_cache(parent_pid: int) -> None:
+    """
+    The child process of :func:`warm_up_in_background`: compile every kernel into numba's
+    cache, and end as soon as ``parent_pid`` is no longer its parent (the node was killed).
+    """
+    def watch_parent() -> None:
+        while os.getppid() == parent_pid:
+            time.sleep(0.5)
+        os._exit(3)
+    threading.Thread(target=watch_parent, daemon=True).start()
+    warm_up()
+
+
+def warm_up_in_background(log: Callable[[str, str], None]) -> str:
+    """
+    Make the compiled kernels ready without making the caller wait for a compilation.
+
+    Returns the path this process runs now, 'numba' or 'numpy', after one line to ``log``
+    (severity, text) saying which and why:
+
+    * already loaded in this process, or in numba's cache (:func:`cached`): loaded now (about
+      0.4 s), 'numba';
+    * VED_BRIDGE_BACKEND=numpy (DEFAULT_BACKEND), or no cache can be written (a read-only
+      tree without a writable user cache: a child's compilation could not be handed over):
+      'numpy', for good;
+    * else 'numpy' while a child process compiles the kernels into the cache; then this
+      process loads them from there, switches (the default backend answers 'numba' again:
+      :func:`resolve_backend`) and logs ``compiled kernels ready after 41.2 s: switching from
+      the numpy path``. Results are the same either way (the numpy path is the reference,
+      held to 1e-12). A second call while the child runs adds its ``log`` to those told.
+    """
+    with _BACKGROUND_LOCK:
+        state = _BACKGROUND['state']
+        if state == 'compiling':
+            _BACKGROUND['sinks'].append(log)
+            log('info', 'kernels: numpy path while the compiled kernels are compiled in the '
+                        'background (already started)')
+            return 'numpy'
+        if DEFAULT_BACKEND == 'numpy':
+            log('info', 'kernels: numpy path (VED_BRIDGE_BACKEND=numpy)')
+            return 'numpy'
+        if state == 'ready' or loaded():
+            _BACKGROUND['state'] = 'ready'
+            log('info', 'kernels: numba path (compiled kernels already loaded)')
+            return 'numba'
+        if cached():
+            started_s = time.monotonic()
+            warm_up()
+            _BACKGROUND['state'] = 'ready'
+            log('info', f'kernels: numba path (compiled kernels loaded from the cache in '
+                        f'{time.monotonic() - started_s:.2f} s)')
+            return 'numba'
+        if not can_cache():
+            _BACKGROUND['state'] = 'numpy'
+            log('info', 'kernels: numpy path, the reference, for this process: no numba cache '
+                        'can be written here, so compiled kernels would have to be compiled in '
+                        'it (set NUMBA_CACHE_DIR to a writable directory)')
+            return 'numpy'
+        root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+            [root] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p]))
+        child = subprocess.Popen(
+            [sys.executable, '-c', f'import {__name__} as kernels; '
+                                   f'kernels.compile_into_cache({os.getpid()})'],
+            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+            text=True, env=env, start_new_session=True)
+        _BACKGROUND.update(state='compiling', started_s=time.monotonic(), child=child,
+                           sinks=[log])
+        atexit.register(_stop_child)
+        threading.Thread(target=_switch_when_compiled, args=(child,), daemon=True,
+                         name='kernels-compiling').start()
+        log('info', f'kernels: numpy path (the reference, same results to 1e-12) while a '
+                    f'background process (pid {child.pid}) compiles the numba kernels into '
+                    f'{cache_path()}: they are not in its cache')
+        return 'numpy'

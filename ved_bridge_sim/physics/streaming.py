@@ -89,7 +89,8 @@ class StreamingResponse:
     backend : {'numba', 'numpy'}, optional
         How each sample is evaluated and the state propagated: compiled
         (:func:`.kernels.response_sums`, :func:`.kernels.propagate`) or with numpy; the same
-        sums. Default :data:`.kernels.DEFAULT_BACKEND`.
+        sums. Default :data:`.kernels.DEFAULT_BACKEND`, asked at every sample (numpy while
+        :func:`.kernels.warm_up_in_background` prepares the compiled kernels).
     track : LoadDistribution, optional
         How the track spreads each axle's load on the deck (:func:`axle_events`); default
         point loads.
@@ -101,13 +102,21 @@ class StreamingResponse:
                  track: LoadDistribution = NO_DISTRIBUTION) -> None:
         self.system = system
         self.track = track
-        self._compiled = kernels.resolve_backend(backend) == 'numba'
+        kernels.resolve_backend(backend)          # a bad backend is refused here
+        self._backend = backend
         self._output_position_m = output_position_m
         lam = system.eigen()[0]
         self._n_free = lam.size
         self._lam = lam
         self._units: dict[float, _UnitEvents] = {}
         self.reset()
+
+    @property
+    def _compiled(self) -> bool:
+        # asked at every step: with no backend given, the engine follows the process's
+        # default, which switches to 'numba' once kernels.warm_up_in_background has them (the
+        # state arrays are the same on both paths)
+        return kernels.resolve_backend(self._backend) == 'numba'
 
     def reset(self, time_s: float = 0.0) -> None:
         """Forget every axle; the deck is at rest at ``time_s``."""
