@@ -18,8 +18,8 @@ import pytest
 from ved_bridge_sim import __version__
 from ved_bridge_sim.study.cases import run_case, study_cases
 from ved_bridge_sim.study.inventory import study_from_mapping
-from ved_bridge_sim.study.report import NONE_IN_GRID, NONE_NEEDED, summarise
-from ved_bridge_sim.study.runner import run_study
+from ved_bridge_sim.study.report import NONE_IN_GRID, NONE_NEEDED, summarise, write_report
+from ved_bridge_sim.study.runner import case_label, run_study
 
 TIMEOUT_S = 240
 
@@ -95,9 +95,34 @@ def test_a_worker_killed_mid_study_loses_and_duplicates_no_case(cluster, tmp_pat
         os.kill(pids[worker], signal.SIGKILL)
 
     out = tmp_path / 'dataset'
+    logged = []
     result = run_study(study, out, scheduler=cluster.scheduler_address, progress=False,
-                       on_result=kill_one, flush_interval_s=0.0, log=lambda line: None)
+                       on_result=kill_one, flush_interval_s=0.0, log=logged.append)
     assert killed and killed['held'] >= 1 and killed['done'] < len(cases)
+    # the loss left a trace: one log line naming the worker and the cases it held, which the
+    # dataset then holds once each; the same in _workers_lost.json and in the report
+    (lost,) = result.workers_lost
+    assert lost.worker == killed['worker'] and not lost.expected
+    # what the scheduler says it was processing (the client saw it hold cases just before)
+    by_key = {c.key: c for c in cases}
+    held = {key: by_key[key] for key in lost.keys}
+    lines = [line for line in logged if line.startswith(f'worker {killed["worker"]} ')]
+    assert len(lines) == 1, logged
+    assert ' lost mid-study at ' in lines[0]
+    assert f'its {len(held)} case(s) run again on another worker: ' in lines[0]
+    for key, case in held.items():
+        assert f'{case_label(case)} (key {key[:12]})' in lines[0]
+    assert json.loads((out / '_workers_lost.json').read_text()) == [{
+        'worker': lost.worker, 'name': lost.name, 'lost_at_utc': lost.lost_at_utc,
+        'expected': False, 'cases': list(lost.cases), 'keys': list(lost.keys)}]
+    summary = summarise(out)
+    assert [w['worker'] for w in summary.workers_lost] == [killed['worker']]
+    assert any(killed['worker'] in line and f'{len(held)} case(s) recomputed on another '
+               f'worker ({len(held)} of them in the dataset)' in line for line in summary.lines())
+    write_report(summary, tmp_path / 'report', plots=False)
+    text = (tmp_path / 'report' / 'summary.md').read_text()
+    assert '## Workers lost during the study' in text
+    assert killed['worker'] in text and all(case_label(c) in text for c in held.values())
     with pytest.raises(ProcessLookupError):
         os.kill(killed['pid'], 0)                   # the worker process is really gone
     assert result.complete and result.n_computed == len(cases) and not result.failures

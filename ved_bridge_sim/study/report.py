@@ -18,7 +18,7 @@ import math
 from pathlib import Path
 from typing import Any, Optional
 
-from .runner import MANIFEST, PARTITION, read_dataset, REJECTED
+from .runner import MANIFEST, PARTITION, read_dataset, REJECTED, WORKERS_LOST
 
 NONE_NEEDED = 'none needed'
 NONE_IN_GRID = 'none in the grid'
@@ -67,6 +67,9 @@ class StudySummary:
     designs: tuple[str, ...]
     bridges: tuple[BridgeSummary, ...]
     rejected: tuple[dict[str, Any], ...]
+    # workers lost while they held cases (runner.WORKERS_LOST): worker, name, lost_at_utc,
+    # expected, cases, keys, and in_dataset: how many of those cases the dataset holds now
+    workers_lost: tuple[dict[str, Any], ...] = ()
 
     def worst(self, count: int = 10) -> list[BridgeSummary]:
         """The bridges with the highest bare-deck utilisation (peak / limit)."""
@@ -85,6 +88,7 @@ class StudySummary:
                        f'smallest passing design: {b.smallest_design}{state}')
         for item in self.rejected:
             out.append(f'  rejected row {item["row"]} ({item["bridge_id"]}): {item["reason"]}')
+        out += [f'  {_lost_worker(item)}' for item in self.workers_lost]
         return out
 
 
@@ -114,8 +118,21 @@ def summarise(out_dir: str | Path) -> StudySummary:
     bridges = []
     for bridge_id, expected in manifest['cases_per_bridge'].items():
         bridges.append(_bridge(bridge_id, expected, by_bridge.get(bridge_id, []), designs))
+    lost_path = out / WORKERS_LOST
+    found = {row['key'] for row in rows}
+    lost = tuple(dict(item, in_dataset=sum(key in found for key in item['keys']))
+                 for item in (json.loads(lost_path.read_text()) if lost_path.is_file() else ()))
     return StudySummary(manifest['description'], manifest['n_cases'], len(rows), designs,
-                        tuple(bridges), rejected)
+                        tuple(bridges), rejected, lost)
+
+
+def _lost_worker(item: dict[str, Any]) -> str:
+    """One lost worker for people: who, when, which cases were computed again."""
+    name = f' ({item["name"]})' if item.get('name') else ''
+    how = 'retired' if item.get('expected') else 'lost'
+    return (f'worker {item["worker"]}{name} {how} at {item["lost_at_utc"]}: '
+            f'{len(item["cases"])} case(s) recomputed on another worker '
+            f'({item["in_dataset"]} of them in the dataset): ' + ', '.join(item['cases']))
 
 
 def _bridge(bridge_id: str, expected: int, rows: list[dict[str, Any]],
@@ -218,6 +235,11 @@ def _write_markdown(summary: StudySummary, path: Path) -> Path:
     if summary.rejected:
         lines += ['', '## Rejected rows', '']
         lines += [f'- row {r["row"]} ({r["bridge_id"]}): {r["reason"]}' for r in summary.rejected]
+    if summary.workers_lost:
+        lines += ['', '## Workers lost during the study', '',
+                  'Dask ran the cases each held again on another worker (the dataset holds '
+                  'each case once).', '']
+        lines += [f'- {_lost_worker(item)}' for item in summary.workers_lost]
     lines += ['', 'Figures: pass_fail_map.png (a design passes when it passes at every '
               'temperature), worst_bridges.png.', '']
     path.write_text('\n'.join(lines))

@@ -12,19 +12,28 @@ repeated study: nothing to do), and a key is never written twice.
 
 A worker lost mid-study (killed, out of memory) is Dask's to handle: the scheduler runs its
 cases again on another worker; a result arrives once per future, and the writer refuses a key
-it has written. ``OUT/_study.json`` names the study the dataset belongs to (the hash of its
-case keys) and the cases expected of each bridge; ``OUT/_rejected.json`` the rows set aside.
+it has written. The loss leaves a trace: the scheduler's ``remove-worker`` event (its topic
+``all``: the worker, the tasks it was processing, the results lost with it) is followed with
+``Client.subscribe_topic`` and read again from ``Client.get_events`` at the end (an event
+before the subscription took effect is not missed); each loss that touched this study's cases
+is logged (``worker ... lost mid-study ...: its 2 case(s) run again on another worker: ...``)
+and kept in ``OUT/_workers_lost.json`` for the report. ``OUT/_study.json`` names the study the
+dataset belongs to (the hash of its case keys) and the cases expected of each bridge;
+``OUT/_rejected.json`` the rows set aside.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
+from datetime import datetime, timezone
 import hashlib
 import importlib.util
 import json
+import math
 import os
 from pathlib import Path
 import sys
+import threading
 import time
 from typing import Any, Callable, Iterable, Optional
 import uuid
@@ -40,6 +49,9 @@ from .inventory import MAX_CASES, RejectedRow, Study
 MANIFEST = '_study.json'
 _TASK_PREFIX = 'ved-case-'
 REJECTED = '_rejected.json'
+WORKERS_LOST = '_workers_lost.json'
+# how often the workers' names are read again (for the log line of one lost later) [s]
+NOTE_WORKERS_S = 10.0
 PARTITION = 'bridge_id'
 _KINDS = {'str': pa.string(), 'float': pa.float64(), 'int': pa.int64(), 'bool': pa.bool_(),
           'list_str': pa.list_(pa.string()), 'list_float': pa.list_(pa.float64())}
@@ -48,8 +60,123 @@ PARTITIONING = ds.partitioning(pa.schema([(PARTITION, pa.string())]), flavor='hi
 
 
 @dataclass(frozen=True)
+class LostWorker:
+    """
+    A worker that left the cluster while it held cases of this study.
+
+    ``worker`` is its address (``name`` Dask's name of it, '' when unknown), ``lost_at_utc``
+    the scheduler's time of the removal, ``expected`` True when it was retired on purpose
+    (False: killed, crashed, out of memory); ``cases`` the labels (bridge / design /
+    temperature) and ``keys`` the case keys of what it was processing or held unfetched,
+    which the scheduler runs again on another worker.
+    """
+
+    worker: str
+    name: str
+    lost_at_utc: str
+    expected: bool
+    cases: tuple[str, ...]
+    keys: tuple[str, ...]
+
+    def line(self) -> str:
+        """The log line."""
+        how = 'retired' if self.expected else 'lost mid-study'
+        name = f' ({self.name})' if self.name else ''
+        return (f'worker {self.worker}{name} {how} at {self.lost_at_utc}: its '
+                f'{len(self.cases)} case(s) run again on another worker: '
+                + ', '.join(f'{c} (key {k[:12]})' for c, k in zip(self.cases, self.keys)))
+
+
+class WorkerLossWatch:
+    """
+    The scheduler's worker removals that touched this study's tasks (see the module docstring).
+
+    :meth:`start` notes the last event already logged and subscribes to the topic ``all``;
+    :meth:`take` returns the removals seen since (each once), :meth:`finish` reads the
+    scheduler's event log again and unsubscribes.
+    """
+
+    def __init__(self, client: Any, cases_by_task: dict[str, CaseSpec]) -> None:
+        self._client = client
+        self._cases = cases_by_task
+        self._names: dict[str, str] = {}
+        self._since = -math.inf
+        self._events: list[tuple[float, dict]] = []
+        self._lock = threading.Lock()
+        self._seen: set = set()
+
+    def start(self) -> None:
+        """Subscribe; a removal logged before this call is not this study's."""
+        self._since = max((t for t, _ in self._client.get_events('all')), default=-math.inf)
+        self.note_workers()
+        self._client.subscribe_topic('all', self._on_event)
+
+    def note_workers(self) -> None:
+        """Remember the workers' names (a lost worker is no longer in the scheduler's list)."""
+        try:
+            workers = self._client.scheduler_info().get('workers', {})
+        except Exception:                       # a foreign scheduler: addresses only
+            return
+        self._names.update({address: str(info.get('name', ''))
+                            for address, info in workers.items()})
+
+    def _on_event(self, event: tuple[float, dict]) -> None:        # the client's loop thread
+        with self._lock:
+            self._events.append(event)
+
+    def take(self) -> list[LostWorker]:
+        """The removals of workers holding this study's tasks seen since the last call."""
+        with self._lock:
+            events, self._events = self._events, []
+        return self._lost(events)
+
+    def finish(self) -> list[LostWorker]:
+        """The removals not yet taken, the scheduler's event log read once more; unsubscribe."""
+        try:
+            logged = list(self._client.get_events('all'))
+        except Exception:                       # the scheduler already gone: what was seen
+            logged = []
+        try:
+            self._client.unsubscribe_topic('all')
+        except Exception:
+            pass
+        return self.take() + self._lost(logged)
+
+    def _lost(self, events: Iterable[tuple[float, dict]]) -> list[LostWorker]:
+        lost = []
+        for stamp, message in events:
+            if (not isinstance(message, dict) or message.get('action') != 'remove-worker'
+                    or stamp <= self._since):
+                continue
+            worker = str(message.get('worker', ''))
+            identity = (worker, message.get('stimulus_id'), stamp)
+            if identity in self._seen:
+                continue
+            self._seen.add(identity)
+            tasks = sorted({str(k) for part in ('processing-tasks', 'lost-computed-tasks')
+                            for k in message.get(part, ()) if str(k) in self._cases})
+            if not tasks:
+                continue                        # held none of this study's cases
+            cases = [self._cases[t] for t in tasks]
+            lost.append(LostWorker(
+                worker, self._names.get(worker, ''),
+                datetime.fromtimestamp(stamp, timezone.utc).isoformat(timespec='seconds'),
+                bool(message.get('expected', False)), tuple(case_label(c) for c in cases),
+                tuple(c.key for c in cases)))
+        return lost
+
+
+def case_label(case: CaseSpec) -> str:
+    """bridge / design / temperature of a case, for people."""
+    temperature = ('nominal' if case.temperature_c is None
+                   else f'{case.temperature_c:g} degC')
+    return f'{case.bridge.bridge_id} / {case.design.design_id} / {temperature}'
+
+
+@dataclass(frozen=True)
 class StudyRun:
-    """What a run did: cases of the study, already there, computed now, rejected, failed."""
+    """What a run did: cases of the study, already there, computed now, rejected, failed,
+    and the workers lost while they held its cases."""
 
     n_cases: int
     n_already_done: int
@@ -58,6 +185,7 @@ class StudyRun:
     failures: tuple[str, ...]
     elapsed_s: float
     dashboard_link: Optional[str]
+    workers_lost: tuple[LostWorker, ...] = ()
 
     @property
     def complete(self) -> bool:
@@ -240,7 +368,21 @@ def run_study(study: Study, out_dir: str | Path, scheduler: Optional[str] = None
     failures: list[str] = []
     computed = 0
     bar = None
+    watch = WorkerLossWatch(client, {f'{_TASK_PREFIX}{c.key}': c for c in pending})
+    lost_path = out / WORKERS_LOST
+    lost_before = json.loads(lost_path.read_text()) if lost_path.is_file() else []
+    lost: list[LostWorker] = []
+
+    def record(found: list[LostWorker]) -> None:
+        for item in found:
+            log(item.line())
+        if found:
+            lost.extend(found)
+            _write_json(lost_path, lost_before + [asdict(item) for item in lost])
+
     try:
+        watch.start()
+        noted_s = time.monotonic()
         futures = client.map(run_case, pending, key=[f'{_TASK_PREFIX}{c.key}' for c in pending],
                              pure=False)
         if progress:
@@ -267,8 +409,13 @@ def run_study(study: Study, out_dir: str | Path, scheduler: Optional[str] = None
                 computed += 1
             if bar is not None:
                 bar.update(1)
+            record(watch.take())
+            if time.monotonic() - noted_s >= NOTE_WORKERS_S:
+                watch.note_workers()            # the names of workers started since
+                noted_s = time.monotonic()
             if on_result is not None:
                 on_result(computed, client)
+        record(watch.finish())
     finally:
         writer.flush()
         if bar is not None:
@@ -279,7 +426,7 @@ def run_study(study: Study, out_dir: str | Path, scheduler: Optional[str] = None
     for line in failures:
         log(f'failed {line}')
     return StudyRun(len(cases), n_done, computed, len(rejected), tuple(failures),
-                    time.monotonic() - started, link)
+                    time.monotonic() - started, link, tuple(lost))
 
 
 def _dashboard(client: Any) -> Optional[str]:
@@ -297,5 +444,6 @@ def _write_json(path: Path, data: Any) -> None:
     os.replace(temporary, path)
 
 
-__all__ = ['PARTITION', 'read_dataset', 'ResultWriter', 'run_study', 'SCHEMA', 'StudyRun',
-           'study_hash', 'write_part']
+__all__ = ['case_label', 'LostWorker', 'PARTITION', 'read_dataset', 'ResultWriter',
+           'run_study', 'SCHEMA', 'StudyRun', 'study_hash', 'WorkerLossWatch', 'WORKERS_LOST',
+           'write_part']
