@@ -150,3 +150,24 @@ def test_cached_tells_an_empty_cache_from_a_filled_one_without_compiling(tmp_pat
     # empty: not cached; once warm_up has compiled into it, cached; a fresh process sees it
     assert runs[0][:2] == ['False', 'True'] and runs[1][:2] == ['True', 'True'], runs
     assert runs[0][2].startswith(str(tmp_path))
+
+
+def test_a_child_that_left_the_cache_incomplete_is_started_once_more_then_said(
+        background, monkeypatch, tmp_path):
+    # it ends well, but the cache still lacks kernels (another process rewrote numba's index)
+    monkeypatch.setattr(kernels, 'loaded', lambda: False)
+    monkeypatch.setattr(kernels, 'cached', lambda: False)
+    runs = tmp_path / 'runs'
+    fine = tmp_path / 'python'
+    fine.write_text(f'#!/bin/sh\necho run >> {runs}\nexit 0\n')
+    fine.chmod(0o755)
+    logs = []
+    monkeypatch.setattr(sys, 'executable', str(fine))
+    assert kernels.warm_up_in_background(lambda *line: logs.append(line)) == 'numpy'
+    deadline = time.monotonic() + 60.0           # a hang guard: both children end at once
+    while len(logs) < 2 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert runs.read_text().split() == ['run'] * (kernels.CHILD_RETRIES + 1)
+    severity, text = logs[1]
+    assert severity == 'warning' and 'still lacks some of them): staying on the numpy path' in text
+    assert not kernels.deferred()

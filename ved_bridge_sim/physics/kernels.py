@@ -1106,9 +1106,33 @@ def _tell(text: str, severity: str = 'info') -> None:
             pass
 
 
+def _start_child() -> subprocess.Popen:
+    """The child process compiling the kernels into the cache (:func:`compile_into_cache`)."""
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        [root] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p]))
+    return subprocess.Popen(
+        [sys.executable, '-c', f'import {__name__} as kernels; '
+                               f'kernels.compile_into_cache({os.getpid()})'],
+        stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+        text=True, env=env, start_new_session=True)
+
+
+# a child that ended well but left the cache without every kernel (another process rewrote
+# numba's index at the same moment) is started again this many times
+CHILD_RETRIES = 1
+
+
 def _switch_when_compiled(child: subprocess.Popen) -> None:
     """The watcher thread: wait for the child, load its kernels from the cache, switch."""
-    _, err = child.communicate()
+    for attempt in range(CHILD_RETRIES + 1):
+        _, err = child.communicate()
+        if child.returncode != 0 or cached() or attempt == CHILD_RETRIES:
+            break
+        with _BACKGROUND_LOCK:
+            if _BACKGROUND['state'] != 'compiling':
+                return                  # this process is ending (_stop_child)
+            child = _BACKGROUND['child'] = _start_child()
     elapsed_s = time.monotonic() - _BACKGROUND['started_s']
     if child.returncode == 0 and cached():
         warm_up()                   # from the cache: about 0.4 s, the GIL held 0.05 s at most
@@ -1121,9 +1145,13 @@ def _switch_when_compiled(child: subprocess.Popen) -> None:
         _BACKGROUND['state'] = 'numpy'
     if stopped:
         return                      # this process is ending (_stop_child)
-    last = (err or '').strip().splitlines()[-1:] or ['no output']
-    _tell(f'compiling the kernels in the background failed after {elapsed_s:.1f} s (exit '
-          f'{child.returncode}: {last[0][:300]}): staying on the numpy path', 'warning')
+    if child.returncode == 0:
+        why = f'the cache at {cache_path()} still lacks some of them'
+    else:
+        last = (err or '').strip().splitlines()[-1:] or ['no output']
+        why = f'exit {child.returncode}: {last[0][:300]}'
+    _tell(f'compiling the kernels in the background failed after {elapsed_s:.1f} s ({why}): '
+          f'staying on the numpy path', 'warning')
 
 
 def _stop_child() -> None:
@@ -1199,17 +1227,12 @@ def warm_up_in_background(log: Callable[[str, str], None]) -> str:
                         'can be written here, so compiled kernels would have to be compiled in '
                         'it (set NUMBA_CACHE_DIR to a writable directory)')
             return 'numpy'
-        root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-        env = dict(os.environ, PYTHONPATH=os.pathsep.join(
-            [root] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p]))
-        child = subprocess.Popen(
-            [sys.executable, '-c', f'import {__name__} as kernels; '
-                                   f'kernels.compile_into_cache({os.getpid()})'],
-            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-            text=True, env=env, start_new_session=True)
+        child = _start_child()
         _BACKGROUND.update(state='compiling', started_s=time.monotonic(), child=child,
                            sinks=[log])
-        atexit.register(_stop_child)
+        if not _BACKGROUND.get('at_exit'):
+            atexit.register(_stop_child)
+            _BACKGROUND['at_exit'] = True
         threading.Thread(target=_switch_when_compiled, args=(child,), daemon=True,
                          name='kernels-compiling').start()
         log('info', f'kernels: numpy path (the reference, same results to 1e-12) while a '
