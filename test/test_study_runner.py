@@ -83,6 +83,7 @@ def test_a_worker_killed_mid_study_loses_and_duplicates_no_case(cluster, tmp_pat
     killed = {}
 
     def kill_one(done, client):
+        logged.append(f'result {done}')
         if killed or done < 2:
             return
         holding = {w: ts for w, ts in client.processing().items() if ts}
@@ -112,6 +113,8 @@ def test_a_worker_killed_mid_study_loses_and_duplicates_no_case(cluster, tmp_pat
     assert f'its {len(held)} case(s) run again on another worker: ' in lines[0]
     for key, case in held.items():
         assert f'{case_label(case)} (key {key[:12]})' in lines[0]
+    # logged as it happened (the subscription), not only from the event log at the end
+    assert logged.index(lines[0]) < logged.index(f'result {len(cases)}')
     assert json.loads((out / '_workers_lost.json').read_text()) == [{
         'worker': lost.worker, 'name': lost.name, 'lost_at_utc': lost.lost_at_utc,
         'expected': False, 'cases': list(lost.cases), 'keys': list(lost.keys)}]
