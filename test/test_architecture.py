@@ -8,6 +8,7 @@ fails here whether it is written in the module or in one it imports.
 
 import ast
 from pathlib import Path
+import sys
 
 import pytest
 
@@ -25,13 +26,14 @@ NAME = PACKAGE.name
 ALLOWED = {
     'contract': set(),
     'config_files': set(),
+    'provenance': set(),
     'physics': {'contract'},
     'live': {'contract', 'physics'},
     'analysis': {'contract', 'config_files', 'physics', 'twin', 'study', 'recording'},
     'twin': {'contract', 'config_files', 'physics', 'live'},
-    'study': {'contract', 'config_files', 'physics'},
+    'study': {'contract', 'config_files', 'physics', 'provenance'},
     'nodes': {'config_files', 'contract', 'physics', 'live', 'twin'},
-    'recording': {'contract', 'physics', 'nodes.params'},
+    'recording': {'contract', 'physics', 'nodes.params', 'provenance'},
 }
 # One module beyond its layer's rule: the Foxglove server serves the recorder's schemas (the
 # same ros2msg text and type hashes), from recording/schemas.py (standard library only).
@@ -139,8 +141,8 @@ def test_layers_import_only_below_them(name):
 
 
 @pytest.mark.parametrize('name', sorted(
-    n for n in IMPORTS if _layer(n) in ('contract', 'config_files', 'physics', 'live',
-                                        'analysis', 'twin', 'study')
+    n for n in IMPORTS if _layer(n) in ('contract', 'config_files', 'provenance', 'physics',
+                                        'live', 'analysis', 'twin', 'study')
     or (_layer(n) == 'recording' and n not in RECORDING_ROS_MODULES)))
 def test_ros_free_modules_import_no_ros(name):
     ros = {p: m for p, m in _external(name).items() if _is_ros(p)}
@@ -163,6 +165,11 @@ def test_study_imports_matplotlib_only_in_its_report(name):
 
 def test_contract_is_standard_library_only():
     assert IMPORTS['contract'] == (set(), {'dataclasses', 'typing'})
+
+
+def test_provenance_is_standard_library_only():
+    internal, external = IMPORTS['provenance']
+    assert not internal and external and external <= set(sys.stdlib_module_names), external
 
 
 # ----------------------------------------------------------------- the contract, in step

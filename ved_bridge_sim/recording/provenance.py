@@ -12,16 +12,15 @@ import datetime
 import hashlib
 import json
 import os
-from pathlib import Path
 import platform
-import shutil
 import socket
-import subprocess
 import sys
 import time
 from typing import Any
 
 from .. import __version__
+# the code's and the libraries' provenance is shared with the fleet study's Parquet files
+from ..provenance import canonical_sha256, distribution_versions, source_revision  # noqa: F401
 
 
 def run_config_sha256(run_config: str, run_config_file_text: str) -> str:
@@ -32,57 +31,12 @@ def run_config_sha256(run_config: str, run_config_file_text: str) -> str:
     return hashlib.sha256((run_config + '\0' + run_config_file_text).encode()).hexdigest()
 
 
-PACKAGE_DIR = Path(__file__).resolve().parents[1]  # the ved_bridge_sim folder
-
-
-def source_revision() -> dict[str, str]:
-    """
-    What code recorded: ``package_sources_sha256`` (SHA-256 over the package's ``.py`` files,
-    each as its path relative to the package, a NUL byte, its bytes, a NUL byte, in sorted path
-    order), and when the package is in a git work tree ``git_commit`` and ``git_dirty``
-    (uncommitted changes under the package), else those two empty.
-    """
-    digest = hashlib.sha256()
-    for path in sorted(PACKAGE_DIR.rglob('*.py')):
-        digest.update(path.relative_to(PACKAGE_DIR).as_posix().encode() + b'\0')
-        digest.update(path.read_bytes() + b'\0')
-    commit = dirty = ''
-    if shutil.which('git'):
-        try:
-            done = subprocess.run(['git', '-C', str(PACKAGE_DIR), 'rev-parse', 'HEAD'],
-                                  capture_output=True, text=True, timeout=5)
-            if done.returncode == 0:
-                commit = done.stdout.strip()
-                status = subprocess.run(
-                    ['git', '-C', str(PACKAGE_DIR), 'status', '--porcelain', '--', '.'],
-                    capture_output=True, text=True, timeout=5)
-                dirty = 'true' if status.stdout.strip() else 'false'
-        except (OSError, subprocess.SubprocessError):
-            pass
-    return {'package_sources_sha256': digest.hexdigest(), 'git_commit': commit,
-            'git_dirty': dirty}
-
-
 VERSIONED_DISTRIBUTIONS = ('numpy', 'scipy', 'rclpy', 'mcap', 'mcap-ros2-support')
 
 
 def library_versions() -> dict[str, str]:
     """``<name>_version`` of numpy, scipy, rclpy, mcap and mcap-ros2-support ('' if unknown)."""
-    from importlib import metadata
-    out = {}
-    for name in VERSIONED_DISTRIBUTIONS:
-        try:
-            version = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            version = ''
-        out[f'{name.replace("-", "_")}_version'] = version
-    return out
-
-
-def canonical_sha256(value: Any) -> str:
-    """SHA-256 of a JSON value with sorted keys (a stable hash of a configuration)."""
-    text = json.dumps(value, sort_keys=True, separators=(',', ':'), default=str)
-    return hashlib.sha256(text.encode()).hexdigest()
+    return distribution_versions(VERSIONED_DISTRIBUTIONS)
 
 
 def start_record(parameters: dict[str, Any], run_config_file_text: str, rmw_implementation: str,
