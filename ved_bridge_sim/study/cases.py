@@ -10,14 +10,13 @@ verdicts are EN 1990 A2.4.4.2.1(4)P (deck acceleration, 3.5 / 5 m/s^2 by track f
 L / 600 (displacement), as :func:`ved_bridge_sim.physics.sweep.compliance` gives them.
 
 Every case has a stable key: the SHA-256 of its inputs (as canonical JSON) and the package
-version, so a resumed or repeated study recognises the cases it has already computed.
+version, so a resumed or repeated study recognises the cases it has already computed. A row
+holds those inputs and the speed axis of its envelope (``provenance``).
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
-import hashlib
-import json
+from dataclasses import dataclass
 import math
 import time
 from typing import Any, Optional
@@ -32,6 +31,7 @@ from ..physics.optimise import best_inclination_rad
 from ..physics.sweep import compliance, default_speeds_kmh, envelope
 from ..physics.trains import get_train
 from .inventory import Analysis, BridgeRow, DamperDesign, Study
+from .provenance import case_inputs, case_key, DAMPER_CONVENTION, input_columns, INPUT_FIELDS
 
 # EN 1991-2 6.4.6.2: speeds up to 1.2 x the maximum line speed.
 DESIGN_SPEED_FACTOR = 1.2
@@ -57,7 +57,7 @@ RESULT_FIELDS: tuple[tuple[str, str], ...] = (
     ('train_critical_speed_kmh', 'list_float'), ('train_peak_displacement_m', 'list_float'),
     ('envelope_acceleration_m_per_s2', 'list_float'), ('envelope_displacement_m', 'list_float'),
     ('package_version', 'str'), ('compute_s', 'float'),
-)
+) + INPUT_FIELDS
 
 
 @dataclass(frozen=True)
@@ -74,10 +74,8 @@ class CaseSpec:
 
     @property
     def key(self) -> str:
-        """SHA-256 (hex, 32 characters) of the inputs and the package version."""
-        text = json.dumps({'inputs': asdict(self), 'version': __version__}, sort_keys=True,
-                          default=repr)
-        return hashlib.sha256(text.encode()).hexdigest()[:32]
+        """SHA-256 (hex, 64 characters) of the inputs and the package version."""
+        return case_key(case_inputs(self, __version__))
 
     @property
     def speeds_kmh(self) -> np.ndarray:
@@ -114,7 +112,8 @@ class CaseSpec:
         """The linearised modal model (Eq 4 with Eq 8) of the case."""
         return build_modal_system(
             self.bridge.bridge(), self.retrofit(),
-            Linearisation(include_damper_stiffness=self.analysis.include_damper_stiffness),
+            Linearisation(reading=DAMPER_CONVENTION,
+                          include_damper_stiffness=self.analysis.include_damper_stiffness),
             self.analysis.n_modes)
 
 
@@ -164,6 +163,7 @@ def _run_case(case: CaseSpec) -> dict[str, Any]:
     started = time.perf_counter()
     design = case.design
     row: dict[str, Any] = {name: None for name, _ in RESULT_FIELDS}
+    row.update(input_columns(case, __version__))
     row.update(key=case.key, design_id=design.design_id, n_dampers=design.n_dampers,
                shear_area_m2=design.shear_area_m2,
                layout=design.layout.name if design.layout else 'none',
@@ -209,6 +209,7 @@ def _run_case(case: CaseSpec) -> dict[str, Any]:
         train_peak_displacement_m=[r.peak_displacement_m for r in rows],
         envelope_acceleration_m_per_s2=result.peak_acceleration_m_per_s2.max(axis=0).tolist(),
         envelope_displacement_m=result.peak_displacement_m.max(axis=0).tolist(),
+        speeds_kmh=result.speeds_kmh.tolist(),
         compute_s=time.perf_counter() - started)
     return row
 

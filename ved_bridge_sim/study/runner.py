@@ -36,6 +36,7 @@ import pyarrow.parquet as pq
 from .. import __version__
 from .cases import CaseSpec, RESULT_FIELDS, run_case, study_cases
 from .inventory import MAX_CASES, RejectedRow, Study
+from .provenance import file_metadata, is_legacy_study_hash, legacy_dataset_message
 
 MANIFEST = '_study.json'
 _TASK_PREFIX = 'ved-case-'
@@ -77,12 +78,16 @@ class ResultWriter:
         Keys already in the dataset.
     flush_interval_s : float
         Buffered rows are written at least this often [s] (and at :meth:`flush`).
+    metadata : dict of str to str, optional
+        The key-value metadata of every file (``provenance.file_metadata``).
 
     """
 
     def __init__(self, out_dir: Path, written: Iterable[str],
-                 flush_interval_s: float = 2.0) -> None:
+                 flush_interval_s: float = 2.0,
+                 metadata: Optional[dict[str, str]] = None) -> None:
         self.out_dir = out_dir
+        self.metadata = metadata
         self.written = set(written)
         self.flush_interval_s = flush_interval_s
         self.duplicates = 0
@@ -105,18 +110,19 @@ class ResultWriter:
         """Write every buffered bridge to its own new file (temporary name, then rename)."""
         for bridge_id, rows in list(self._buffer.items()):
             if rows:
-                write_part(self.out_dir, bridge_id, rows)
+                write_part(self.out_dir, bridge_id, rows, self.metadata)
             del self._buffer[bridge_id]
         self._last_flush = time.monotonic()
 
 
-def write_part(out_dir: Path, bridge_id: str, rows: list[dict[str, Any]]) -> Path:
-    """One Parquet file of rows for one bridge, written atomically; its path."""
+def write_part(out_dir: Path, bridge_id: str, rows: list[dict[str, Any]],
+               metadata: Optional[dict[str, str]] = None) -> Path:
+    """One Parquet file of rows for one bridge (with ``metadata``), written atomically."""
     directory = out_dir / f'{PARTITION}={bridge_id}'
     directory.mkdir(parents=True, exist_ok=True)
     name = f'part-{time.time_ns():d}-{uuid.uuid4().hex[:8]}.parquet'
     temporary = directory / f'.{name}.tmp'
-    table = pa.Table.from_pylist(rows, schema=SCHEMA)
+    table = pa.Table.from_pylist(rows, schema=SCHEMA.with_metadata(metadata or {}))
     with temporary.open('wb') as stream:
         pq.write_table(table, stream)
         stream.flush()
@@ -137,7 +143,7 @@ def read_dataset(out_dir: Path, columns: Optional[list[str]] = None) -> pa.Table
 
 def study_hash(cases: list[CaseSpec]) -> str:
     """SHA-256 of the sorted case keys: the identity of a study's inputs."""
-    return hashlib.sha256('\n'.join(sorted(c.key for c in cases)).encode()).hexdigest()[:32]
+    return hashlib.sha256('\n'.join(sorted(c.key for c in cases)).encode()).hexdigest()
 
 
 def prepare(study: Study) -> tuple[list[CaseSpec], list[RejectedRow]]:
@@ -188,6 +194,8 @@ def run_study(study: Study, out_dir: str | Path, scheduler: Optional[str] = None
     manifest_path = out / MANIFEST
     if manifest_path.exists():
         manifest = json.loads(manifest_path.read_text())
+        if is_legacy_study_hash(manifest.get('study_hash')):
+            raise ValueError(legacy_dataset_message(out))
         if manifest.get('study_hash') != digest:
             raise ValueError(f'{out} holds the results of another study '
                              f'({manifest.get("description")!r}, {manifest.get("source")}, '
@@ -236,7 +244,8 @@ def run_study(study: Study, out_dir: str | Path, scheduler: Optional[str] = None
     elif link:
         log(f'Dask dashboard: {link}')
     bridge_of = {c.key: c.bridge.bridge_id for c in pending}
-    writer = ResultWriter(out, done, flush_interval_s)
+    writer = ResultWriter(out, done, flush_interval_s,
+                          file_metadata(study.source, digest, study.description, __version__))
     failures: list[str] = []
     computed = 0
     bar = None
