@@ -84,6 +84,7 @@ class BridgeSimulator(Node):
         self.create_timer(self._p['publish_period_s'], self._on_tick)
         self.create_timer(self._p['status_period_s'], self._on_status)
         self._log_start(scenario_path)
+        self._on_status()          # the first status at once, not one status period later
 
     def _log(self, severity: str, text: str) -> None:
         # one call site per severity: rclpy keys a logging call's context on its call site
