@@ -4,6 +4,8 @@ Passages are emulated on the twin's own design (bridge 1, HSLM-A8 at 250 km/h, 2
 0.02 m/s^2 noise, 1 % dropouts), then their stamps are changed in acquisition order at the
 start, in the middle of the forced part or in the middle of the free decay, and read back
 through the CSV reader (rows in acquisition order) as ``ved-bridge identify`` reads them.
+The check itself (``physics/stamps.py``, the one check of the offline readers and the live
+stream cutter) also on hand-made stamps, with the offline and the live stream's tolerances.
 """
 
 from dataclasses import replace
@@ -15,7 +17,8 @@ import numpy as np
 import pytest
 
 from ved_bridge_sim.physics.scenario import paper_scenario
-from ved_bridge_sim.physics.stamps import check_stamps, StampFault
+from ved_bridge_sim.physics.stamps import (check_stamps, faults_text, period_of_intervals_s,
+                                           robust_period_s, StampFault, StampOptions)
 from ved_bridge_sim.physics.trains import hslm_a
 from ved_bridge_sim.twin.emulator import (changed_scenario, DEFAULT_DETECTORS, emulate_passage,
                                           SensorModel)
@@ -26,6 +29,8 @@ from ved_bridge_sim.twin.twin import split_passages, Twin, TwinSettings
 
 PERIOD_S = 1.0 / 200.0
 SPEED = 250 / 3.6
+# the live stream cutter's tolerances (twin/stream.py): a gap is over 20 periods, nothing else
+STREAM = StampOptions(max_gap_s=0.0, min_gap_periods=20.0)
 
 
 @pytest.fixture(scope='module')
@@ -219,6 +224,80 @@ def test_the_check_itself_on_a_closed_form_grid():
     (fault,) = check_stamps(slow, PERIOD_S)
     assert fault.kind == 'rate change' and fault.at_s == slow[0]
     assert fault.size_s == pytest.approx(1 / 190 - PERIOD_S, rel=1e-6)
+
+
+def test_jitter_and_the_demos_dropout_bursts_are_no_fault_on_either_path():
+    # 200 Hz, 20 us jitter (the demo's), bursts of 5 lost (gaps of 6 periods) and two bursts
+    # meeting (a gap of 11 periods): no fault with the offline tolerances (a gap is over
+    # max(0.1 s, 25 periods) = 0.125 s) nor with the live stream's (over 20 periods = 0.1 s)
+    rng = np.random.default_rng(1)
+    t = 10.0 + PERIOD_S * np.arange(4000) + rng.normal(0.0, 2e-5, 4000)
+    keep = np.ones(t.size, bool)
+    keep[100:105] = keep[700:705] = keep[2000:2010] = False
+    for options in (StampOptions(), STREAM):
+        assert check_stamps(t[keep], options=options) == ()
+    # the monitor's period rule keeps the grid's period (lost samples only lengthen intervals)
+    assert robust_period_s(t[keep]) == pytest.approx(PERIOD_S, rel=0.01)
+    assert robust_period_s(t[::2][:1000].tolist() + t[2000:2100].tolist()) == pytest.approx(
+        PERIOD_S * 2.0, rel=0.01)   # three quarters of its intervals at twice the period
+    # 21 periods lost: a gap for the live stream (0.105 s over 0.1 s), a dropout offline
+    keep[3000:3020] = False
+    assert check_stamps(t[keep], options=StampOptions()) == ()
+    (gap,) = check_stamps(t[keep], options=STREAM)
+    assert gap.kind == 'gap' and gap.at_s == t[2999] and gap.after_s == t[3020]
+    assert gap.size_s == pytest.approx(20 * PERIOD_S, abs=1e-4)
+    assert STREAM.gap_limit_s(PERIOD_S) == pytest.approx(0.1)
+    assert StampOptions().gap_limit_s(PERIOD_S) == pytest.approx(0.125)
+    assert StampOptions().gap_limit_s(1 / 500) == pytest.approx(0.1)
+
+
+def test_several_faults_in_one_record_each_where_and_how_large():
+    rate_hz = 100.0
+    t = list(np.arange(100) / rate_hz)                    # 0.00 .. 0.99
+    t += [0.99] * 3                                       # three copies of 0.99
+    t += [0.50 + k / rate_hz for k in range(60)]          # the clock back: 0.50 after 0.99
+    t += [1.10 + 0.5 + k / rate_hz for k in range(100)]   # 0.5 s lost after 1.09
+    t += [2.59 + k / 125.0 for k in range(1, 101)]        # then 125 Hz
+    for options in (StampOptions(), STREAM):
+        faults = check_stamps(t, options=options)
+        assert [(f.kind, f.at_s, f.after_s, f.samples) for f in faults[:3]] == [
+            ('duplicate', 0.99, 0.99, 3),                 # one run, its length in samples
+            ('step back', 0.99, 0.50, 1),
+            ('gap', t[162], 1.60, 1)], faults   # t[162]: 1.09
+        assert [f.size_s for f in faults[:3]] == pytest.approx([0.03, -0.5, 0.5])
+        rate = faults[3]
+        assert len(faults) == 4 and rate.kind == 'rate change'
+        # stretches of 50 intervals: the change at 2.59 s lies in the first stretch named
+        assert rate.at_s <= 2.59 < rate.at_s + 50 / rate_hz and rate.after_s == t[-1]
+        assert rate.size_s == pytest.approx(1 / 125.0 - 1 / rate_hz, rel=1e-6)
+        assert [f.text() for f in faults] == [
+            'sample stamps duplicate: 4 samples stamped 0.990000 s',
+            'sample clock step back of 0.5 s after 0.990000 s (next stamp 0.500000 s)',
+            'sample stamps gap of 0.51 s after 1.090000 s (samples lost, or the clock stepped '
+            'forward)',
+            f'sample rate change from {rate.at_s:.6f} s to 3.390000 s: the period moved by '
+            '-2 ms']
+        assert faults_text(faults).endswith('(samples lost, or the clock stepped forward); and '
+                                            '1 more')
+    # half the rate is every other sample lost to the stamps: a dropout, no fault (the live
+    # stream counts a passage's valid samples against its duration for that)
+    assert check_stamps(list(np.arange(300) / rate_hz) + [2.99 + k / 50.0
+                                                          for k in range(1, 200)]) == ()
+
+
+def test_the_check_refuses_bad_arguments():
+    with pytest.raises(ValueError, match='period_s'):
+        check_stamps([0.0, 1.0], 0.0)
+    with pytest.raises(ValueError, match='period_s'):
+        check_stamps([0.0, 1.0], math.nan)
+    with pytest.raises(ValueError, match='finite'):     # the callers refuse them first
+        check_stamps([math.nan, 1.0])
+    with pytest.raises(ValueError, match='max_gap_s'):
+        StampOptions(max_gap_s=-1.0)
+    with pytest.raises(ValueError, match='min_gap_periods'):
+        StampOptions(max_gap_s=0.0, min_gap_periods=0.0)
+    assert math.isnan(robust_period_s([1.0])) and math.isnan(robust_period_s([1.0, 1.0]))
+    assert math.isnan(period_of_intervals_s([]))
 
 
 def test_a_damping_above_the_design_is_flagged_not_good_health(scenario, tmp_path):

@@ -16,10 +16,14 @@ order) and names every place where they do not follow that grid:
 
 A fault is a :class:`StampFault` (``kind``, ``at_s`` the last good stamp before it,
 ``after_s`` the first stamp after it, ``size_s`` how far the stamps moved against the grid).
-Short dropouts (up to ``max_gap_s``, on the grid) are not faults: the fits take irregular
+Short dropouts (up to the gap limit, on the grid) are not faults: the fits take irregular
 stamps as they are. The twin refuses a passage with a fault instead of fitting across it
 (:meth:`ved_bridge_sim.twin.twin.Twin.process`; the CSV and MCAP readers check
-the whole record in its acquisition order, before it is sorted).
+the whole record in its acquisition order, before it is sorted; the live stream cutter,
+``twin/stream.py``, checks each passage's stamps in the order they came, with its gap limit in
+periods: :class:`StampOptions` ``max_gap_s=0``). :func:`robust_period_s` is the compliance
+monitor's period rule (the lower quartile of the intervals: lost samples only lengthen
+intervals), which the stream counts a passage's expected samples with.
 """
 
 from __future__ import annotations
@@ -50,7 +54,8 @@ class StampOptions:
     ----------
     max_gap_s : float
         Longest interval accepted as a dropout (samples lost, stamps on the grid) [s]; at
-        least ``min_gap_periods`` periods.
+        least ``min_gap_periods`` periods. 0: the limit is ``min_gap_periods`` periods alone
+        (the live stream's, set in periods).
     min_gap_periods : float
         The gap limit in periods when ``max_gap_s`` is shorter [-].
     phase_tolerance : float
@@ -69,7 +74,9 @@ class StampOptions:
     block_intervals: int = 50
 
     def __post_init__(self) -> None:
-        for name in ('max_gap_s', 'min_gap_periods', 'rate_tolerance'):
+        if not (math.isfinite(self.max_gap_s) and self.max_gap_s >= 0.0):
+            raise ValueError(f'max_gap_s must be finite and >= 0, got {self.max_gap_s!r}')
+        for name in ('min_gap_periods', 'rate_tolerance'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f'{name} must be finite and positive, got {value!r}')
@@ -79,6 +86,23 @@ class StampOptions:
         if not (isinstance(self.block_intervals, int) and self.block_intervals >= 5):
             raise ValueError(f'block_intervals must be an integer >= 5, got '
                              f'{self.block_intervals!r}')
+
+    def gap_limit_s(self, period_s: float) -> float:
+        """
+        The longest interval that is a dropout, not a gap, at a sample period.
+
+        Parameters
+        ----------
+        period_s : float
+            The expected sample period [s].
+
+        Returns
+        -------
+        float
+            ``max(max_gap_s, min_gap_periods * period_s)`` [s].
+
+        """
+        return max(self.max_gap_s, self.min_gap_periods * period_s)
 
 
 @dataclass(frozen=True)
@@ -130,6 +154,51 @@ class StampFault:
                 f'{self.at_s:.6f} s (next stamp {self.after_s:.6f} s)')
 
 
+def period_of_intervals_s(intervals_s: Sequence[float]) -> float:
+    """
+    The compliance monitor's period rule: the lower quartile of positive intervals.
+
+    Lost samples only lengthen intervals, so the lower quartile keeps the period of a grid
+    with up to three quarters of its samples lost. The rule ``live/monitor.py`` applies (in
+    integer ns) to the last 16 intervals of a stream; the live stream cutter's sample gate
+    applies it here, to its last 16.
+
+    Parameters
+    ----------
+    intervals_s : sequence of float
+        Positive intervals between consecutive stamps [s].
+
+    Returns
+    -------
+    float
+        The sample period [s]; nan without an interval.
+
+    """
+    if not len(intervals_s):
+        return math.nan
+    ordered = sorted(intervals_s)
+    return float(ordered[(len(ordered) - 1) // 4])
+
+
+def robust_period_s(stamps_s: ArrayLike) -> float:
+    """
+    The sample period of stamps by :func:`period_of_intervals_s` (their positive intervals).
+
+    Parameters
+    ----------
+    stamps_s : array_like
+        Stamps in acquisition order [s].
+
+    Returns
+    -------
+    float
+        The lower quartile of the positive intervals [s]; nan under two distinct stamps.
+
+    """
+    d = np.diff(np.asarray(stamps_s, dtype=float))
+    return period_of_intervals_s(d[d > 0.0].tolist())
+
+
 def nominal_period_s(stamps_s: ArrayLike) -> float:
     """The median positive interval of the stamps [s] (nan under two distinct stamps)."""
     t = np.asarray(stamps_s, dtype=float)
@@ -143,12 +212,31 @@ def check_stamps(stamps_s: ArrayLike, period_s: Optional[float] = None,
     """
     Every place where the stamps, in acquisition order, leave a grid of ``period_s``.
 
-    ``period_s`` is the expected sample period [s] (default: the median positive interval).
-    Returns the faults in the order of the stamps; () for stamps that follow the grid, allowing
-    dropouts up to ``options.max_gap_s``.
+    Parameters
+    ----------
+    stamps_s : array_like
+        The stamps in acquisition order [s], finite.
+    period_s : float, optional
+        The expected sample period [s], finite and positive (default: the median positive
+        interval).
+    options : StampOptions
+        The tolerances; the gap limit is ``options.gap_limit_s(period_s)``.
+
+    Returns
+    -------
+    tuple of StampFault
+        The faults in the order of the stamps; () for stamps that follow the grid, allowing
+        dropouts up to the gap limit. A duplicate run is one fault (``samples``: its length).
+
+    Raises
+    ------
+    ValueError
+        A stamp not finite, or ``period_s`` given but not finite and positive.
 
     """
     t = np.asarray(stamps_s, dtype=float)
+    if period_s is not None and not (math.isfinite(period_s) and period_s > 0.0):
+        raise ValueError(f'period_s must be finite and positive, got {period_s!r}')
     if t.size < 2:
         return ()
     if not np.all(np.isfinite(t)):
@@ -157,7 +245,7 @@ def check_stamps(stamps_s: ArrayLike, period_s: Optional[float] = None,
     if not (math.isfinite(period) and period > 0.0):
         # every stamp equal: one duplicate run
         return (StampFault(DUPLICATE, float(t[0]), float(t[-1]), 0.0, int(t.size - 1)),)
-    gap_limit = max(options.max_gap_s, options.min_gap_periods * period)
+    gap_limit = options.gap_limit_s(period)
     d = np.diff(t)
     faults: list[tuple[int, StampFault]] = []
     equal = np.abs(d) <= DUPLICATE_PERIODS * period
@@ -177,7 +265,7 @@ def check_stamps(stamps_s: ArrayLike, period_s: Optional[float] = None,
             while run < n and equal[run]:
                 run += 1
             faults.append((k, StampFault(DUPLICATE, float(t[k]), float(t[run]),
-                                         (run - k) * period, int(run - k))))
+                                         float((run - k) * period), int(run - k))))
             skip_to = run
         elif step < 0.0:
             faults.append((k, StampFault(STEP_BACK, float(t[k]), float(t[k + 1]),
