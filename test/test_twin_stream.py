@@ -9,6 +9,7 @@ import re
 import numpy as np
 import pytest
 
+from ved_bridge_sim.physics.stamps import check_stamps
 from ved_bridge_sim.twin.emulator import DEFAULT_DETECTORS
 from ved_bridge_sim.twin.stream import LATE_PULSE, PassageAssembler
 
@@ -218,7 +219,7 @@ def test_a_dropout_inside_the_free_decay_is_a_named_gap():
     got, _ = _run(samples, _pulses()[:40])
     assert len(got) == 1 and not got[0].complete
     assert got[0].faults == (
-        'gap (or stamps stepping forward) of 2.000 s at 8.000 s',
+        'sample stamps gap of 2 s after 8.000000 s (samples lost, or the clock stepped forward)',
         'too few valid samples: 1801 of about 2151 (84 %, at least 90 %) between -1.000 s and '
         '9.750 s'), got[0].faults
     # 1 % of the samples lost in bursts of 5 (the demo's dropouts) is not a gap
@@ -240,8 +241,8 @@ def test_an_absurd_stamp_is_refused_without_blinding_the_stream():
     assert assembler.latest_sample_s == samples[-1][0]
     assert len(got) == 1
     # the stray sample is named as a step back in the passage; no good sample was lost
-    assert got[0].faults == (f'stamps step back 0.050 s at {samples[1499][0]:.3f} s (1 samples '
-                             f'behind)',), got[0].faults
+    assert got[0].faults == (f'sample clock step back of 0.05 s after {samples[1499][0]:.6f} s '
+                             f'(next stamp {samples[1500][0]:.6f} s)',), got[0].faults
     assert np.array_equal(got[0].data.time_s, [t for t, _ in _samples(t1=25.0)
                                                if -1.0 <= t <= got[0].data.end_time_s])
 
@@ -266,11 +267,54 @@ def _stepped(step_at_s, step_s, t1=25.0):
 def test_a_clock_step_back_inside_a_passage_is_named_and_not_fitted():
     got, assembler = _run(_stepped(8.0, -0.5), _pulses()[:40])
     assert len(got) == 1 and not got[0].complete
-    assert any(f.startswith('stamps step back 0.500 s at 8.000 s') for f in got[0].faults), \
-        got[0].faults
+    assert got[0].faults == ('sample clock step back of 0.5 s after 8.000000 s (next stamp '
+                             '7.505000 s)',), got[0].faults
     assert assembler.clock_steps_back == 1
     # taken as the new time base after a few samples: the stream is not blind after it
     assert assembler.latest_sample_s == pytest.approx(25.0 - 0.5)
+
+
+def test_a_clock_step_forward_by_a_fraction_of_a_period_is_named_once():
+    # 52.3 ms: 10 periods and 2.3 ms, no gap (under 20 periods) but off the grid; named by the
+    # stream (before, only the twin's own check of the passage found it, after the worker)
+    got, assembler = _run(_stepped(8.0, 0.0523), _pulses()[:40])
+    assert len(got) == 1 and not got[0].complete
+    assert got[0].faults == ('sample clock step forward of 0.0023 s (plus any whole number of '
+                             'periods) after 8.000000 s (next stamp 8.057300 s)',), got[0].faults
+    assert assembler.samples_rejected == 0
+
+
+def test_a_passage_the_stream_passes_has_no_fault_for_the_twins_own_check():
+    # the twin checks a passage's sorted samples again (Twin.process, the same check_stamps,
+    # a gap over max(0.1 s, 25 periods), above the stream's 20): the demo's dropouts and
+    # jitter pass both, so a fault is never named by the stream and again by the twin
+    rng = np.random.default_rng(2)
+    samples = [(t + rng.normal(0.0, 2e-5), a) for k, (t, a) in enumerate(_samples(t1=25.0))
+               if k % 500 >= 5 and not 1600 <= k < 1610]      # bursts of 5, one of 10
+    got, _ = _run(samples, _pulses()[:40])
+    assert len(got) == 1 and got[0].complete, got[0].faults
+    assert check_stamps(got[0].data.time_s) == ()
+    assert np.diff(got[0].data.time_s).max() == pytest.approx(11 / RATE_HZ, abs=1e-4)
+
+
+def test_a_rate_halved_is_named_by_the_count_or_the_stamps_in_a_bounded_reason():
+    # half the rate is every other sample lost, to the stamps: from 4.0 s on (half the window)
+    # the valid samples are too few; from 0.5 s on (86 %) the median interval is two periods
+    # and the intervals before it are a fraction of a period short: named, the first three
+    def halved(from_s):
+        return [(t, a) for t, a in _samples(t1=25.0)
+                if t <= from_s or round((t - from_s) * RATE_HZ) % 2 == 0]
+
+    got, _ = _run(halved(4.0), _pulses()[:40])
+    assert len(got) == 1 and got[0].faults == (
+        'too few valid samples: 1576 of about 2151 (73 %, at least 90 %) between -1.000 s and '
+        '9.750 s',), got[0].faults
+    got, _ = _run(halved(0.5), _pulses()[:40])
+    assert len(got) == 1 and len(got[0].faults) == 1, got[0].faults
+    (reason,) = got[0].faults
+    assert 'sample rate change from -1.000000 s to 0.500000 s: the period moved by -5 ms' in reason
+    assert reason.startswith('sample clock step back of 0.005 s') and len(reason) < 400
+    assert re.search(r'; and \d+ more$', reason), reason
 
 
 def test_a_rate_change_and_duplicate_stamps_are_named():
@@ -278,12 +322,15 @@ def test_a_rate_change_and_duplicate_stamps_are_named():
     got, _ = _run(samples, _pulses()[:40])
     assert len(got) == 1 and not got[0].complete
     assert len(got[0].faults) == 1, got[0].faults
-    assert re.fullmatch(r'sample rate 250.0 Hz instead of 200.0 Hz from 8.000 s \(\d+ '
-                        r'intervals\)', got[0].faults[0]), got[0].faults
+    # 250 Hz from 8.0 s on: the period moved by -1 ms (4 ms instead of 5 ms)
+    assert re.fullmatch(r'sample rate change from 8\.000000 s to \d+\.\d{6} s: the period '
+                        r'moved by -1 ms', got[0].faults[0]), got[0].faults
     samples = _samples(t1=25.0)
     stuck = samples[1600][0]
     samples[1601:1601] = [(stuck, 0.0)] * 5        # the DAQ clock stuck for five samples
     got, assembler = _run(samples, _pulses()[:40])
     assert len(got) == 1 and not got[0].complete
-    assert got[0].faults == (f'5 duplicate stamp(s) at {stuck:.3f} s',), got[0].faults
+    # the sample and its five copies: one run of six samples on one stamp
+    assert got[0].faults == (f'sample stamps duplicate: 6 samples stamped {stuck:.6f} s',), \
+        got[0].faults
     assert dict(got[0].rejected_by_rule) == {'sample duplicate stamp': 5}

@@ -201,7 +201,7 @@ class TwinNode(Node):
             'max_gap_periods': declare(
                 self, 'max_gap_periods', MAX_GAP_PERIODS,
                 'Longest gap between a passage\'s valid samples, in sample periods (the '
-                'lower quartile of the intervals); a longer one makes it incomplete [-]',
+                'median interval of its stamps); a longer one makes it incomplete [-]',
                 value_range=(1.0, 1000.0), read_only=True),
             'min_valid_fraction': declare(
                 self, 'min_valid_fraction', MIN_VALID_FRACTION,

@@ -22,11 +22,13 @@ than ``max_gap_periods`` sample periods after the latest) is held until ``CONFIR
 samples in step with it confirm it (a gap, or the clock stepping forward), so one absurd stamp
 is refused without moving the stream's latest stamp; ``REBASE_SAMPLES`` consecutive samples
 behind the stream and in step among themselves are a clock stepping back, taken as the new
-time base. When a passage is taken its stamps are checked (``twin/stamps.py``: steps back,
-duplicates, rate changes, gaps) and its valid samples counted against its duration; every fault
-is named (where, how large) in :attr:`AssembledPassage.faults`, and a passage with one is not
-fitted. Every call is O(1) amortised or a pass over one passage's arrays, so a node may call
-them from its callbacks.
+time base. When a passage is taken its stamps are checked by the one stamp check of every
+reader (:func:`ved_bridge_sim.physics.stamps.check_stamps`: steps back or forward, duplicates,
+rate changes on the stamps as they came; gaps over ``max_gap_periods`` between the valid
+samples) and its valid samples counted against its duration; every fault is named (where, how
+large) in :attr:`AssembledPassage.faults`, and a passage with one is not fitted. Every call
+is O(1) amortised or a pass over one passage's arrays, so a node may call them from its
+callbacks.
 """
 
 from __future__ import annotations
@@ -39,12 +41,15 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from ..physics.stamps import (check_stamps, faults_text, GAP, nominal_period_s,
+                              period_of_intervals_s, robust_period_s, StampOptions)
 from .detectors import Detector
-from .stamps import check_stamps, GAP, GAP_PERIODS, robust_period_s
 from .twin import PassageData
 
 PRE_ROLL_S = 1.0
-MAX_GAP_PERIODS = GAP_PERIODS  # a longer gap between valid samples makes a passage incomplete
+# a longer gap between valid samples makes a passage incomplete [periods]: 0.1 s at 200 Hz,
+# above the demo's dropouts (bursts of 5, gaps of 6 periods, up to 11 where two bursts meet)
+MAX_GAP_PERIODS = 20.0
 MIN_VALID_FRACTION = 0.9      # valid samples of a passage against its duration, at least [-]
 CONFIRM_SAMPLES = 3           # samples in step that confirm a stamp far ahead of the stream
 REBASE_SAMPLES = 20           # samples behind the stream, in step: the clock stepped back
@@ -148,10 +153,7 @@ class _SampleGate:
 
     def period_s(self) -> float:
         """Lower quartile of the last 16 intervals [s], nan before two samples."""
-        if not self._intervals:
-            return math.nan
-        ordered = sorted(self._intervals)
-        return ordered[(len(ordered) - 1) // 4]
+        return period_of_intervals_s(self._intervals)
 
     def _jump_s(self) -> float:
         period = self.period_s()
@@ -240,6 +242,8 @@ class PassageAssembler:
         self.max_samples = max_samples
         self.max_gap_periods = max_gap_periods
         self.min_valid_fraction = min_valid_fraction
+        # the stamp check's tolerances, its gap limit in periods alone
+        self.stamp_options = StampOptions(max_gap_s=0.0, min_gap_periods=max_gap_periods)
         self._t: list[float] = []
         self._a: list[float] = []
         self._dt: list[float] = []          # optional displacement samples, same clock
@@ -472,15 +476,26 @@ class PassageAssembler:
             return [f'fewer than two valid samples between {start:.3f} s and {end:.3f} s']
         raw = np.array(self._raw)
         raw = raw[(raw >= start) & (raw <= end)]
-        # steps, duplicates, rate changes: in the order the stamps came (refused ones too)
-        faults += [f.describe() for f in check_stamps(raw, 1.0 / period, math.inf)]
+        # the grid both checks judge against: the median interval of the stamps as they came,
+        # as offline. The lower quartile (robust to lost samples) counts the samples below; it
+        # lies below the median by about the stamps' jitter (0.67 sigma of an interval), which
+        # at 20 us and 200 Hz is 0.4 % of a period: too close to the rate check's 0.5 %
+        grid_s = nominal_period_s(raw)
+        if not math.isfinite(grid_s):
+            grid_s = period
+        # steps, duplicates, rate changes: in the order the stamps came (refused ones too),
+        # the first three named; the gaps are judged between the valid samples only, below
+        # (not twice)
+        stamp_faults = [f for f in check_stamps(raw, grid_s, self.stamp_options)
+                        if f.kind != GAP]
+        if stamp_faults:
+            faults.append(faults_text(stamp_faults))
         # gaps between valid samples, from the window's start to the first sample after it
         after = t[np.searchsorted(t, end, side='right'):][:1]
         covered = np.concatenate([[start], valid, after])
-        gaps = [f for f in check_stamps(covered, 1.0 / period, self.max_gap_periods)
-                if f.kind == GAP]
+        gaps = [f for f in check_stamps(covered, grid_s, self.stamp_options) if f.kind == GAP]
         longest = sorted(gaps, key=lambda f: -f.size_s)[:GAPS_NAMED]
-        faults += [f.describe() for f in gaps if f in longest]
+        faults += [f.text() for f in gaps if f in longest]
         if len(gaps) > GAPS_NAMED:
             faults.append(f'{len(gaps) - GAPS_NAMED} more gap(s) over {self.max_gap_periods:g} '
                           f'sample periods')

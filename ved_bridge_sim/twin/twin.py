@@ -10,7 +10,9 @@ offline command call the same functions.
 Two checks keep bad data out of the health: a passage whose sample stamps leave their grid
 (:func:`ved_bridge_sim.physics.stamps.check_stamps`: a clock step, a gap, a rate change,
 duplicate stamps; found by the reader in acquisition order, or here on the passage's own
-samples) is refused with the faults named, never fitted across them; and an identified
+samples) is refused with the faults named, never fitted across them (the live stream cutter
+runs the same check first, with a tighter gap limit, and hands on only passages without a
+fault: what it names is never named here again); and an identified
 damping clearly above the design (the added damping "lost" below ``-ABOVE_DESIGN_LOSS`` by
 more than ``ABOVE_DESIGN_SIGMAS`` of its sigma: dampers cannot add damping they were not
 designed with) is not folded into the health, which says WARN for that passage. A passage's
