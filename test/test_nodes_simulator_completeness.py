@@ -160,6 +160,13 @@ def test_with_wait_for_recorder_the_first_passage_waits_for_every_recorded_topic
                  topics.PASSAGE_PEAKS.name):
         recorder.create_subscription(by_name[name].msg_type, name, lambda m: None,
                                      by_name[name].qos)
+    # subscribed is not matched: the first samples would still be lost while the two
+    # discover each other; the recorder says "matched" with its marker subscription
+    graph.spin_for(1.5)
+    assert publisher.passages_started == 0
+    from std_msgs.msg import Empty
+    from ved_bridge_sim.contract import RECORDER_MATCHED_TOPIC
+    recorder.create_subscription(Empty, RECORDER_MATCHED_TOPIC, lambda m: None, 1)
     assert graph.spin_until(lambda: publisher.passages_started == 1)
 
 

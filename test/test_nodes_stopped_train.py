@@ -15,6 +15,7 @@ import re
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import numpy as np
@@ -30,12 +31,12 @@ VERDICT = re.compile(r'verdict (pass|fail|incomplete): HSLM-A8')
 STOPS = (signal.SIGINT, signal.SIGKILL, signal.SIGINT)
 
 
-def _start(module, log_path, *params):
+def _start(module, log_path, env, *params):
     args = [sys.executable, '-m', f'ved_bridge_sim.nodes.{module}', '--ros-args']
     for param in params:
         args += ['-p', param]
     log = open(log_path, 'w')
-    return subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ)), log
+    return subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, env=env), log
 
 
 def _wait_for(path, pattern, timeout_s):
@@ -59,35 +60,32 @@ def _stop(process, sig=signal.SIGINT, timeout_s=20.0):
         process.wait()
 
 
-def test_a_train_stopped_anywhere_along_the_deck_is_never_judged_pass(tmp_path):
-    train = hslm_a('A8')
-    last_entry_s = float(train.axle_offsets_m[-1]) / kmh_to_m_per_s(SPEED_KMH)
-    # ten stop points from just after the first axle's entry to just after the last one's
-    stop_offsets_s = np.linspace(0.02, last_entry_s + 0.02, POINTS)
-    monitor_log = tmp_path / 'monitor.log'
-    simulator, simulator_out = _start('bridge_simulator', tmp_path / 'simulator.log',
+def _one_run(folder, env, stop_signal, stop_offsets_s):
+    """A simulator and a monitor, and one train publisher per stop point, stopped there."""
+    folder.mkdir()
+    monitor_log = folder / 'monitor.log'
+    simulator, simulator_out = _start('bridge_simulator', folder / 'simulator.log', env,
                                       'scenario_file:=bridge_1.yaml')
-    monitor, monitor_out = _start('compliance_monitor', monitor_log,
+    monitor, monitor_out = _start('compliance_monitor', monitor_log, env,
                                   'scenario_file:=bridge_1.yaml')
-    stops = []
+    stops = 0
     try:
-        for run in range(RUNS):
-            for point, offset_s in enumerate(stop_offsets_s):
-                log_path = tmp_path / f'publisher_{run}_{point}.log'
-                publisher, out = _start('train_publisher', log_path, 'train:=HSLM-A8',
-                                        f'speed_kmh:={SPEED_KMH}', 'passages:=1',
-                                        'start_delay_s:=1.2')
-                try:
-                    (first_s,) = _wait_for(log_path, FIRST_ENTRY, 60.0)
-                    time.sleep(max(0.0, float(first_s) + offset_s - time.time()))
-                    _stop(publisher, STOPS[run])
-                    stops.append((run, point, float(first_s)))
-                finally:
-                    _stop(publisher, signal.SIGKILL)
-                    out.close()
+        for point, offset_s in enumerate(stop_offsets_s):
+            log_path = folder / f'publisher_{point}.log'
+            publisher, out = _start('train_publisher', log_path, env, 'train:=HSLM-A8',
+                                    f'speed_kmh:={SPEED_KMH}', 'passages:=1',
+                                    'start_delay_s:=1.2')
+            try:
+                (first_s,) = _wait_for(log_path, FIRST_ENTRY, 60.0)
+                time.sleep(max(0.0, float(first_s) + offset_s - time.time()))
+                _stop(publisher, stop_signal)
+                stops += 1
+            finally:
+                _stop(publisher, signal.SIGKILL)
+                out.close()
         verdicts = []
         deadline = time.monotonic() + 60.0
-        while len(verdicts) < len(stops) and time.monotonic() < deadline:
+        while len(verdicts) < stops and time.monotonic() < deadline:
             verdicts = VERDICT.findall(monitor_log.read_text())
             time.sleep(0.1)
     finally:
@@ -95,11 +93,33 @@ def test_a_train_stopped_anywhere_along_the_deck_is_never_judged_pass(tmp_path):
             _stop(process)
         simulator_out.close()
         monitor_out.close()
-    text = monitor_log.read_text()
-    # one verdict per stopped passage, and none of them a pass
-    assert len(verdicts) == len(stops) == POINTS * RUNS, text[-3000:]
-    assert 'pass' not in verdicts, text[-3000:]
-    # the ones stopped before the last axle are incomplete, with the simulator's reason
-    incomplete = [line for line in text.splitlines() if 'verdict incomplete' in line]
-    assert len(incomplete) >= (POINTS - 1) * RUNS, text[-3000:]
-    assert all('axles seen' in line for line in incomplete), incomplete
+    return stops, monitor_log.read_text()
+
+
+def test_a_train_stopped_anywhere_along_the_deck_is_never_judged_pass(
+        tmp_path, own_ros_domain):
+    train = hslm_a('A8')
+    last_entry_s = float(train.axle_offsets_m[-1]) / kmh_to_m_per_s(SPEED_KMH)
+    # ten stop points from just after the first axle's entry to just after the last one's
+    stop_offsets_s = np.linspace(0.02, last_entry_s + 0.02, POINTS)
+    # the three runs side by side, each a graph of its own on a ROS domain of its own
+    results = [None] * RUNS
+
+    def run(k):
+        env = dict(os.environ, ROS_DOMAIN_ID=str((own_ros_domain + 37 * k) % 101 + 1))
+        results[k] = _one_run(tmp_path / f'run_{k}', env, STOPS[k], stop_offsets_s)
+
+    threads = [threading.Thread(target=run, args=(k,)) for k in range(RUNS)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    for stops, text in results:
+        verdicts = VERDICT.findall(text)
+        # one verdict per stopped passage, and none of them a pass
+        assert stops == POINTS and len(verdicts) == POINTS, text[-3000:]
+        assert 'pass' not in verdicts, text[-3000:]
+        # those stopped before the last axle are incomplete, with the simulator's reason
+        incomplete = [line for line in text.splitlines() if 'verdict incomplete' in line]
+        assert len(incomplete) >= POINTS - 1, text[-3000:]
+        assert all('axles seen' in line for line in incomplete), incomplete
