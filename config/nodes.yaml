@@ -13,7 +13,10 @@ train_publisher:
     interval_s: 10.0
     start_delay_s: 1.0
     min_subscribers: 1
-    wait_for_nodes: [bridge_simulator]   # subscribed before the first passage (node or node:/topic)
+    # subscribed before the first passage (node or node:/topic): the simulator, and the
+    # monitor that judges it (a passage it never heard described gets no verdict)
+    wait_for_nodes: [bridge_simulator, 'compliance_monitor:/train/passage',
+                     'compliance_monitor:/bridge/passage_peaks']
     wait_for_recorder: false       # true: and mcap_recorder to every recorded topic
     publish_period_s: 0.005
     publish_clock: false           # true: this node drives /clock (sim time)

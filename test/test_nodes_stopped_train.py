@@ -29,6 +29,8 @@ FIRST_ENTRY = re.compile(r'first entry at ([0-9.]+) s')
 VERDICT = re.compile(r'verdict (pass|fail|incomplete): HSLM-A8')
 # how each run stops the publisher: Ctrl-C, a kill, Ctrl-C
 STOPS = (signal.SIGINT, signal.SIGKILL, signal.SIGINT)
+WAIT_FOR = ("wait_for_nodes:=[bridge_simulator, 'compliance_monitor:/train/passage', "
+            "'compliance_monitor:/bridge/passage_peaks']")
 
 
 def _start(module, log_path, env, *params):
@@ -72,9 +74,10 @@ def _one_run(folder, env, stop_signal, stop_offsets_s):
     try:
         for point, offset_s in enumerate(stop_offsets_s):
             log_path = folder / f'publisher_{point}.log'
+            # as config/nodes.yaml: the simulator and the monitor are there before it starts
             publisher, out = _start('train_publisher', log_path, env, 'train:=HSLM-A8',
                                     f'speed_kmh:={SPEED_KMH}', 'passages:=1',
-                                    'start_delay_s:=1.2')
+                                    'start_delay_s:=1.2', WAIT_FOR)
             try:
                 (first_s,) = _wait_for(log_path, FIRST_ENTRY, 60.0)
                 time.sleep(max(0.0, float(first_s) + offset_s - time.time()))
