@@ -26,6 +26,7 @@ from .identification import (BIAS_TREATMENTS, DecayFit, DecayOptions, eq8_total_
                              ESTIMATORS, fit_free_decay, fit_passage_joint, form_is_exact,
                              joint_as_decay_fit, model_form_bias, NOT_IDENTIFIED,
                              with_model_form_bias)
+from .model_check import assess_passage, PassageAssessment
 from .prediction import check_displacement, DisplacementCheck, predict_passage, Prediction
 
 PASSAGE_GAP_S = 20.0
@@ -66,6 +67,7 @@ class PassageResult:
     prediction: Optional[Prediction]
     health: HealthState
     displacement: Optional[DisplacementCheck] = None    # None: no displacement measured
+    assessment: Optional[PassageAssessment] = None      # model check, informative (identified)
 
 
 @dataclass(frozen=True, eq=False)
@@ -165,6 +167,7 @@ class Twin:
         if fit.status == NOT_IDENTIFIED:
             return PassageResult(self.count, train, fit, prediction, self.health.state(),
                                  displacement)
+        joint = None
         if s.estimator == 'joint':
             joint = fit_passage_joint(self.scenario.modal_system(), train, data.time_s,
                                       data.acceleration_m_per_s2, self.design_frequency_hz,
@@ -179,9 +182,17 @@ class Twin:
                                         self.design_frequency_hz, self.design_damping_ratio,
                                         options, data.end_time_s)
             fit = with_model_form_bias(fit, bias, s.bias_treatment, why)
+        assessment = assess_passage(self.scenario, train, data.time_s, data.acceleration_m_per_s2,
+                                    fit, joint, self.design_frequency_hz,
+                                    self.design_damping_ratio, self.health.damping.variance,
+                                    self.health.damping.process_variance, options,
+                                    data.end_time_s)
+        if not assessment.moves_health:     # the model does not explain the passage
+            return PassageResult(self.count, train, fit, prediction, self.health.state(),
+                                 displacement, assessment)
         state = self.health.update(fit.first_frequency_hz, fit.first_frequency_sigma_hz,
                                    fit.total_damping_ratio, fit.total_damping_sigma)
-        return PassageResult(self.count, train, fit, prediction, state, displacement)
+        return PassageResult(self.count, train, fit, prediction, state, displacement, assessment)
 
     def compliance(self, speeds_kmh: Optional[Sequence[float]] = None
                    ) -> Optional[PredictedCompliance]:

@@ -35,7 +35,7 @@ COLUMNS = BASE_COLUMNS + (
     'displacement_residual_rms_m', 'measured_peak_displacement_m',
     'predicted_peak_displacement_m', 'displacement_limit_m', 'displacement_within_limit',
     'estimator', 'xi_total_fitted', 'xi_total_fitted_sigma', 'xi_model_form_bias',
-    'bias_treatment')
+    'bias_treatment', 'model_check', 'informative')
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -202,6 +202,8 @@ def run(args: argparse.Namespace) -> int:
               f'{_cell(rms, 3):>7} {_cell(ratio, 3):>6} {_cell(1e3 * offset, 3):>7} '
               f'{health.level:>6}{displacement}')
         reasons = list(train.reasons) + ([fit.reason] if fit.reason else [])
+        checked = result.assessment    # the model check, the informativeness (identified only)
+        reasons += list(checked.reasons) if checked else []
         notes += [f'  passage {result.index}: {r}' for r in reasons]
         if fit.status == 'identified' and fit.bias_treatment == 'corrected':
             notes.append(f'  passage {result.index}: xi_T corrected for the model-form bias '
@@ -216,7 +218,10 @@ def run(args: argparse.Namespace) -> int:
                         check.limit_m, str(check.within_limit).lower()) if check else
                        (math.nan,) * 4 + ('',)),
                      fit.method, fit.fitted_damping_ratio, fit.fitted_damping_sigma,
-                     fit.model_form_bias, fit.bias_treatment))
+                     fit.model_form_bias, fit.bias_treatment,
+                     ('-' if not checked else 'passed' if checked.model.passed else 'FAILED'),
+                     ('-' if not (checked and checked.information) else
+                      str(checked.information.informative).lower())))
     for line in notes:
         print(line)
     final = twin.health.state()
