@@ -44,9 +44,9 @@ def _run(deck, estimator, noise, seed, scenario=SCENARIO, twin=None):
     return result
 
 
-@pytest.mark.parametrize('estimator, noise', [('free decay', 0.005), ('joint', 0.02)])
+@pytest.mark.parametrize('estimator, noise', [('free decay', 0.003), ('joint', 0.02)])
 def test_a_one_mode_deck_passes_the_check(estimator, noise):
-    # white noise alone fails with probability 0.01 a passage: at most 1 false alarm in 12
+    # white noise alone fails with probability 0.001 a passage: at most 1 false alarm in 12
     results = [_run(_deck(), estimator, noise, seed) for seed in range(12)]
     failed = [r.assessment.model for r in results if not r.assessment.model.passed]
     assert len(failed) <= 1, [c.reason for c in failed]
@@ -56,7 +56,7 @@ def test_a_one_mode_deck_passes_the_check(estimator, noise):
 
 
 @pytest.mark.parametrize('estimator, noise, seeds, need', [
-    ('free decay', 0.005, range(6), 5), ('joint', 0.02, range(4), 4)])
+    ('free decay', 0.003, range(6), 6), ('joint', 0.02, range(4), 4)])
 def test_a_three_mode_deck_fails_the_check_and_does_not_move_the_health(estimator, noise,
                                                                         seeds, need):
     fired = 0
@@ -69,7 +69,7 @@ def test_a_three_mode_deck_fails_the_check_and_does_not_move_the_health(estimato
         # the energy at mode 3 (9 n0 = 29 Hz), the statistic above its threshold, the remedy
         assert 26.0 < check.peak_frequency_hz < 31.0, check.reason
         assert check.peak_statistic > check.threshold
-        assert check.false_alarm_probability < 0.01
+        assert check.false_alarm_probability < 0.001
         assert 'mode 3' in check.reason and '--modes 3' in check.reason
         assert f'{check.threshold:.1f}' in check.reason
         assert not result.assessment.moves_health
@@ -93,7 +93,7 @@ def test_with_the_modes_in_the_scenario_the_free_decay_check_passes():
     from dataclasses import replace
 
     scenario = replace(SCENARIO, n_modes=3)
-    results = [_run(_deck(THREE_MODES), 'free decay', 0.005, seed, scenario)
+    results = [_run(_deck(THREE_MODES), 'free decay', 0.003, seed, scenario)
                for seed in range(6)]
     assert sum(not r.assessment.model.passed for r in results) <= 1
 

@@ -74,7 +74,7 @@ class CheckOptions:
 
     """
 
-    false_alarm_probability: float = 0.01
+    false_alarm_probability: float = 0.001
     min_frequency_ratio: float = 1.5
     mode_band: float = 0.1
     oversampling: int = 5
