@@ -143,3 +143,15 @@ def test_identify_reports_the_check_and_the_informativeness(tmp_path):
     with (tmp_path / 'out' / 'identify_three_modes.csv').open(newline='') as stream:
         row, = list(csv.DictReader(stream))
     assert row['model_check'] == 'FAILED' and 'model check failed' in row['reasons']
+
+
+def test_the_joint_fit_with_the_design_s_mode_3_is_still_checked():
+    # --modes 3 --estimator joint: the model's mode 3 has the design's frequency and damping,
+    # not the deck's (29.0 Hz, 2 %), and its residual there fails the check again
+    from dataclasses import replace
+
+    result = _run(_deck(THREE_MODES), 'joint', 0.02, 0, replace(SCENARIO, n_modes=3))
+    check = result.assessment.model
+    assert not check.passed and 26.0 < check.peak_frequency_hz < 31.0
+    assert 'the model\'s mode 3' in check.reason and 'does not explain' in check.reason
+    assert result.health.level == STALE

@@ -149,7 +149,8 @@ class Informativeness:
         1-sigma of n0 and xi_T relative to the value [-].
     health_gain : float
         The Kalman gain the health filter gives this passage's xi_T: P / (P + sigma^2), P
-        its prior variance (1: the first estimate) [-].
+        its prior variance (1: the first estimate), the share of the way the tracked xi_T
+        moves to this value unless the filter rejects it as an outlier [-].
     reason : str
         'informative: ...' or 'not informative: ...'.
 
@@ -271,9 +272,10 @@ def explain_peak(check: ModelCheck, bridge: Bridge, model_modes: int, estimator:
             alias = '' if seen == fk else f', seen aliased at {seen:.4g} Hz'
             if k > model_modes:
                 return (f'the deck shows mode {k} (the beam has it at {fk:.4g} Hz{alias}), which '
-                        f'the twin\'s {model_modes}-mode model lacks: with --modes {k} the twin '
-                        f'measures its bias (free decay) or fits it (--estimator joint --modes '
-                        f'{k}); this estimate does not move the health')
+                        f'the twin\'s {model_modes}-mode model lacks: --modes {k} gives the model '
+                        f'that mode (the free decay then corrects its bias; --estimator joint '
+                        f'fits the deck only as far as the design\'s mode {k} is the deck\'s, '
+                        f'which this check then tests); this estimate does not move the health')
             return (f'the model\'s mode {k} ({fk:.4g} Hz{alias}) does not explain the energy '
                     f'there (its frequency or damping differ from the deck\'s); this estimate '
                     'does not move the health')
@@ -360,8 +362,8 @@ def informativeness(fit: DecayFit, prior_damping_variance: float,
     x_frac = fit.total_damping_sigma / fit.total_damping_ratio
     prior = prior_damping_variance + damping_process_variance
     gain = 1.0 if not math.isfinite(prior) else prior / (prior + fit.total_damping_sigma ** 2)
-    weight = (f'the health filter weights it by its sigma: it moves the tracked xi_T '
-              f'{100 * gain:.0f} % of the way to this value')
+    weight = (f'the health filter weights it by its sigma: Kalman gain {gain:.2f} on xi_T, '
+              'unless held back as an outlier')
     over = []
     if x_frac > options.max_damping_sigma_fraction:
         over.append(f'sigma of xi_T {100 * x_frac:.2g} % of the value, above the '
