@@ -140,7 +140,7 @@ class Twin:
         self.count = 0
 
     def process(self, data: PassageData) -> PassageResult:
-        """Identify the train, predict, fit the free decay and update the health."""
+        """Identify the train, predict, fit, check the fit's model and update the health."""
         self.count += 1
         s = self.settings
         train = identify_train(s.detectors, data.pulses_s, self.scenario.bridge.span_m,
