@@ -155,3 +155,29 @@ def test_the_joint_fit_with_the_design_s_mode_3_is_still_checked():
     assert not check.passed and 26.0 < check.peak_frequency_hz < 31.0
     assert 'the model\'s mode 3' in check.reason and 'does not explain' in check.reason
     assert result.health.level == STALE
+
+
+def test_the_fft_periodogram_is_the_lomb_scargle_one_on_a_grid_with_holes():
+    # differential: the FFT path against scipy's Lomb-Scargle at the same frequencies, on
+    # random residuals at 200 Hz with 20 us jitter and 1 % of the samples lost in bursts
+    from scipy.signal import lombscargle
+
+    from ved_bridge_sim.twin.model_check import residual_power
+
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        n = int(rng.integers(1500, 5000))
+        t = np.arange(n) / 200.0 + rng.normal(0.0, 2e-5, n)
+        keep = np.ones(n, bool)
+        for start in rng.integers(0, n - 5, n // 500):
+            keep[start:start + 5] = False
+        t = t[keep]
+        r = rng.normal(0.0, 0.02, t.size) + 0.01 * np.sin(2 * np.pi * 37.0 * t)
+        centred = r - r.mean()
+        variance = float(centred @ centred) / (centred.size - 1)
+        freqs, power = residual_power(t, centred, variance, 0.005, t[-1] - t[0], 5.0, 95.0, 5)
+        reference = lombscargle(t - t[0], centred, 2 * np.pi * freqs) / variance
+        assert freqs.size > 1000
+        # equal to O(1/n) of the mean level and of the 37 Hz peak
+        assert np.max(np.abs(power - reference)) <= 0.05 * max(1.0, reference.max() / 20)
+        assert abs(freqs[np.argmax(power)] - 37.0) < 0.05

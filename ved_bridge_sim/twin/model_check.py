@@ -4,8 +4,9 @@ Does the model explain the passage, and is the passage informative enough to mov
 Model check. The fit's residual (measured minus the fitted model over the fitted samples: the
 free decay's window, or the whole passage for the joint fit) is white noise when the model's
 form is the deck's. A mode the model lacks leaves a damped sinusoid in it. The test is the
-periodogram of the residual (``scipy.signal.lombscargle``: the stamps may be irregular and
-have dropouts), normalised by the residual variance, so that under white Gaussian noise each
+periodogram of the residual (:func:`residual_power`: by FFT on the DAQ's grid, holes for
+the dropouts; ``scipy.signal.lombscargle`` for stamps off a grid), normalised by the residual
+variance, so that under white Gaussian noise each
 ordinate is exponential with mean 1 (``scipy.stats.expon``), searched over the band from
 ``min_frequency_ratio`` x n0 to 0.95 x the Nyquist frequency. The largest ordinate's
 false-alarm probability over the M = bandwidth x duration independent frequencies of the
@@ -180,6 +181,39 @@ class PassageAssessment:
         return tuple(out)
 
 
+GRID_TOLERANCE = 0.1        # stamps within this many periods of a grid: the FFT path
+
+
+def residual_power(time_s: np.ndarray, centred: np.ndarray, variance: float, step_s: float,
+                   duration_s: float, low_hz: float, high_hz: float,
+                   oversampling: int) -> tuple[np.ndarray, np.ndarray]:
+    """
+    The residual's periodogram in [low_hz, high_hz], in units of its variance.
+
+    A DAQ's stamps lie on a grid (lost samples leave holes): then the classical periodogram
+    |sum r_k exp(-i w t_k)|^2 / (n var) on the grid, zero-padded ``oversampling`` times, by
+    FFT (the Lomb-Scargle periodogram of evenly spaced data, to O(1/n); exponential with mean
+    1 for white noise). Off a grid, ``scipy.signal.lombscargle`` at the same frequency
+    spacing (O(n x frequencies): seconds for a long passage, hence the FFT path).
+
+    """
+    offsets = (time_s - time_s[0]) / step_s
+    index = np.rint(offsets).astype(np.int64)
+    on_grid = (np.max(np.abs(offsets - index)) <= GRID_TOLERANCE
+               and np.all(np.diff(index) > 0))
+    if on_grid:
+        length = 1 << int(math.ceil(math.log2(oversampling * (index[-1] + 1))))
+        padded = np.zeros(length)
+        padded[index] = centred
+        freqs = np.fft.rfftfreq(length, step_s)
+        keep = (freqs >= low_hz) & (freqs <= high_hz)
+        power = np.abs(np.fft.rfft(padded)[keep]) ** 2 / (centred.size * variance)
+        return freqs[keep], power
+    freqs = np.linspace(low_hz, high_hz,
+                        int(math.ceil(oversampling * (high_hz - low_hz) * duration_s)) + 1)
+    return freqs, lombscargle(time_s - time_s[0], centred, 2.0 * math.pi * freqs) / variance
+
+
 def residual_periodogram_check(time_s: ArrayLike, residual_m_per_s2: ArrayLike,
                                first_frequency_hz: float, estimator: str,
                                excluded_frequencies_hz: Sequence[float] = (),
@@ -211,18 +245,19 @@ def residual_periodogram_check(time_s: ArrayLike, residual_m_per_s2: ArrayLike,
     high = 0.95 * 0.5 / step
     if not (duration > 0.0 and high > low):
         return ModelCheck(True, estimator, False, band_hz=(low, high))
-    freqs = np.linspace(low, high, int(math.ceil(options.oversampling * (high - low)
-                                                 * duration)) + 1)
+    centred = r - r.mean()
+    variance = float(centred @ centred) / (centred.size - 1)
+    if not variance > 0.0:
+        return ModelCheck(True, estimator, False, band_hz=(low, high))
+    freqs, power = residual_power(t, centred, variance, step, duration, low, high,
+                                  options.oversampling)
     inside = np.ones(freqs.size, bool)
     for f in excluded_frequencies_hz:
         inside &= np.abs(freqs - f) > options.mode_band * f
-    freqs = freqs[inside]
+    freqs, power = freqs[inside], power[inside]
     n_independent = max(int(round(freqs.size / options.oversampling)), 1)
-    centred = r - r.mean()
-    variance = float(centred @ centred) / (centred.size - 1)
-    if freqs.size == 0 or not variance > 0.0:
+    if freqs.size == 0:
         return ModelCheck(True, estimator, False, band_hz=(low, high))
-    power = lombscargle(t - t[0], centred, 2.0 * math.pi * freqs) / variance
     k = int(np.argmax(power))
     statistic = float(power[k])
     single = float(expon.sf(statistic))
