@@ -97,3 +97,44 @@ def test_info_into_a_closed_pipe_stops_quietly(recording):
         os.close(write)
     assert done.returncode == 141          # 128 + SIGPIPE, as `yes | head -1` ends yes
     assert done.stderr == ''
+
+
+@pytest.mark.parametrize('names, chainages, message', [
+    (['D1', 'D1'], [-150.0, -50.0], "detector names must differ (each is a source of pulses), "
+                                    "got ['D1', 'D1']"),
+    (['D1', 'D2'], [-50.0, -50.0], 'detector chainages must differ (the speed is their '
+                                   'distance over the time between their pulses), got '
+                                   '[-50.0, -50.0] m'),
+])
+def test_the_twin_refuses_two_detectors_that_are_one(names, chainages, message):
+    # both were accepted: the speed from two pulses at one place is a division by zero
+    from ved_bridge_sim.twin.detectors import Detector
+    from ved_bridge_sim.twin.twin import TwinSettings
+
+    detectors = tuple(Detector(n, c) for n, c in zip(names, chainages))
+    with pytest.raises(ValueError) as error:
+        TwinSettings(detectors)
+    assert str(error.value) == message
+
+
+def test_the_recorder_refuses_a_topic_that_is_no_topic(tmp_path):
+    # it ran and recorded nothing
+    result = subprocess.run(
+        [os.path.join(os.path.dirname(sys.executable), 'mcap_recorder'), '--ros-args',
+         '-p', f'output_path:={tmp_path / "run.mcap"}', '-p', "topics:=['bad topic!']"],
+        capture_output=True, text=True, timeout=60, env=dict(os.environ))
+    assert result.returncode == 1, result.stdout + result.stderr
+    assert "topics entry 'bad topic!' is not a valid ROS topic name" in result.stderr
+    assert not (tmp_path / 'run.mcap').exists()
+
+
+def test_a_train_file_with_two_axles_at_one_place_is_refused(tmp_path):
+    path = tmp_path / 'train.csv'
+    path.write_text('offset_m,load_n\n0.0,170000\n3.0,170000\n3.0,170000\n')
+    result = subprocess.run(
+        [sys.executable, '-m', 'ved_bridge_sim.cli', 'passage', '--bridge', 'paper_bridge_1',
+         '--train', str(path), '--speed-kmh', '200', '--out', str(tmp_path / 'out')],
+        capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2, result.stdout + result.stderr
+    assert 'axles 2 and 3 are both at 3.0 m (two axles cannot share a place)' in result.stderr
+    assert 'Traceback' not in result.stderr

@@ -67,6 +67,7 @@ def test_user_train_yaml_and_csv(tmp_path):
     ('offset_m,load_n\n0,100000\n3.0,nan\n', 'positive and finite'),
     ('offset_m,load_n\n0,100000\n3.0,\n', 'has no load_n'),
     ('offset_m,load_n\n0,100000\n-3.0,100000\n', 'non-decreasing'),
+    ('offset_m,load_n\n0,100000\n0.0,100000\n', 'axles 1 and 2 are both at 0.0 m'),
     ('offset_m,load_n\n', 'at least one axle'),
     ('offset,load\n0,1\n', 'header must name'),
 ])

@@ -310,10 +310,19 @@ def load_train_file(path: str | Path) -> Train:
         raise ValueError(f'train file {str(file)!r} does not exist')
     suffix = file.suffix.lower()
     if suffix in ('.yaml', '.yml'):
-        return _train_from_yaml(file)
-    if suffix == '.csv':
-        return _train_from_csv(file)
-    raise ValueError(f'train file {str(file)!r}: expected a .yaml, .yml or .csv file')
+        train = _train_from_yaml(file)
+    elif suffix == '.csv':
+        train = _train_from_csv(file)
+    else:
+        raise ValueError(f'train file {str(file)!r}: expected a .yaml, .yml or .csv file')
+    # two axles of a real train never share a place: a repeated row is a mistake in the file
+    same = np.flatnonzero(np.diff(train.axle_offsets_m) == 0.0)
+    if same.size:
+        k = int(same[0])
+        raise ValueError(f'train file {str(file)!r}: axles {k + 1} and {k + 2} are both at '
+                         f'{float(train.axle_offsets_m[k])!r} m (two axles cannot share a '
+                         f'place)')
+    return train
 
 
 _TRAIN_KEYS = ('name', 'coach_length_m', 'source', 'axles')

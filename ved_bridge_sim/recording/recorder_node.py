@@ -47,7 +47,9 @@ from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
+from rclpy.exceptions import InvalidTopicNameException
 from rclpy.signals import SignalHandlerOptions
+from rclpy.validate_full_topic_name import validate_full_topic_name
 from std_msgs.msg import Empty
 
 from ..contract import RECORDER_MATCHED_TOPIC
@@ -171,6 +173,12 @@ class McapRecorder(Node):
             if bad or (name == 'topics' and not values[name] and not values['all_topics']):
                 raise RecorderStartError(f'{name} must be a list of topic names, none empty, '
                                          f'got {values[name]!r}')
+            for topic in values[name]:
+                try:
+                    validate_full_topic_name(topic if topic.startswith('/') else '/' + topic)
+                except InvalidTopicNameException as error:
+                    raise RecorderStartError(f'{name} entry {topic!r} is not a valid ROS topic '
+                                             f'name: {error}') from None
         if values['compression'] not in COMPRESSIONS:
             raise RecorderStartError(f'compression must be one of {COMPRESSIONS}, '
                                      f'got {values["compression"]!r}')

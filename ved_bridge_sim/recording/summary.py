@@ -241,7 +241,9 @@ def summarise(run: RunData, acceleration_limit: Optional[float] = None,
                   if start <= e['stamp_ns'] < end
                   and (passage is None or e['name'].startswith(passage.train + '/'))]
         delays = [(e['log_ns'] - e['stamp_ns']) / NS_PER_S for e in events]
-        if passage is not None and len(events) < passage.axle_count:
+        if passage is not None and passage.axle_count == 0:
+            reasons.append('the passage description has no axle')
+        elif passage is not None and len(events) < passage.axle_count:
             # streams that cover the time window are no evidence that the train crossed
             reasons.append(f'{len(events)} of {passage.axle_count} axles recorded')
         a_margin = a_limit - a_peak

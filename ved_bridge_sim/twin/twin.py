@@ -69,6 +69,14 @@ class TwinSettings:
     estimator: str = 'free decay'
 
     def __post_init__(self) -> None:
+        names = [d.name for d in self.detectors]
+        chainages = [d.chainage_m for d in self.detectors]
+        if len(set(names)) != len(names):
+            raise ValueError(f'detector names must differ (each is a source of pulses), got '
+                             f'{names}')
+        if len(set(chainages)) != len(chainages):
+            raise ValueError(f'detector chainages must differ (the speed is their distance over '
+                             f'the time between their pulses), got {chainages} m')
         if self.estimator not in ESTIMATORS:
             raise ValueError(f'estimator must be one of {ESTIMATORS}, got {self.estimator!r}')
         if self.bias_treatment not in BIAS_TREATMENTS:
