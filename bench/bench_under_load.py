@@ -304,7 +304,6 @@ def main(argv=None) -> int:
         hogs = _hogs(count)
         try:
             time.sleep(1.0)
-            load = os.getloadavg()[0]
             for name in args.scenarios:
                 folder = root / f'{count}_helpers' / name
                 folder.mkdir(parents=True)
@@ -322,6 +321,7 @@ def main(argv=None) -> int:
                 except Exception as error:          # a failed run is a difference too
                     result = {'error': f'{type(error).__name__}: {error}'}
                 wall_s = time.monotonic() - start
+                load = os.getloadavg()[0]          # the 1-min average over the run
                 if count == 0:
                     quiet[name], quiet_wall[name] = result, wall_s
                     print(f'{name:8s} quiet: {len(result)} values in {wall_s:.1f} s '
