@@ -46,6 +46,10 @@ RECORDER_NODE = contract.RECORDER_NODE
 RECORDED_STREAMS = (topics.ACCELERATION.name, topics.DISPLACEMENT.name, topics.PASSAGE_PEAKS.name)
 # a recorder seen in the graph without wait_for_recorder is waited for this long (wall time)
 RECORDER_SEEN_WAIT_S = 15.0
+# no first passage before this long after start (wall time): the graph's other nodes (a
+# recorder started before this one) take a moment to be discovered, and a node not yet
+# discovered cannot be waited for
+GRAPH_SETTLE_S = 2.0
 # the passage description goes out this long (ROS time) before its first axle, so that the
 # simulator knows every axle's instant before the first one is due
 DESCRIPTION_LEAD_S = 1.0
@@ -103,6 +107,7 @@ class TrainPublisher(Node):
         self.events_published = 0
         self.passages_started = 0
         self.clock_slowed_s = 0.0
+        self._started_s = time.monotonic()
         self._recorder_seen_s: Optional[float] = None
         if self._p['publish_clock']:
             self._clock_pub = self.create_publisher(ClockMsg, topics.CLOCK.name,
@@ -263,7 +268,8 @@ class TrainPublisher(Node):
     def _ready(self) -> bool:
         """Every node of wait_for_nodes is subscribed, and min_subscribers are there."""
         now_s = time.monotonic()
-        if now_s - self._ready_checked_s < READY_CHECK_PERIOD_S:
+        if now_s - self._ready_checked_s < READY_CHECK_PERIOD_S or \
+                now_s - self._started_s < GRAPH_SETTLE_S:
             return False
         self._ready_checked_s = now_s
         wanted = self._p['min_subscribers']
