@@ -104,6 +104,10 @@ def test_twin_node_identifies_passages_from_messages(context):
         # the live twin and the offline twin: the same fit of the same samples
         assert n0 == pytest.approx(off.fit.first_frequency_hz, rel=1e-6)
         assert xi == pytest.approx(off.fit.total_damping_ratio, rel=1e-6)
+        # the model check and the informativeness line, as the offline twin says them
+        assert live['Model check'] == ('passed' if off.assessment.model.passed else 'failed')
+        for reason in off.assessment.reasons:
+            assert reason in live['Reasons']
     last = _after_passage(received['health'], 2)
     health = {kv.key: kv.value for kv in last.values}
     assert math.isfinite(float(health['Total damping ratio (-)']))

@@ -374,6 +374,9 @@ class TwinNode(Node):
     def _publish(self, result: PassageResult, passage: AssembledPassage) -> None:
         now = self.get_clock().now().nanoseconds
         train, fit, pred, health = result.train, result.fit, result.prediction, result.health
+        # the model check (does the model explain the passage) and whether it is informative
+        checks = list(result.assessment.reasons) if result.assessment else []
+        model_passed = result.assessment is None or result.assessment.model.passed
         values = {
             c.TWIN_PASSAGE_KEY: str(result.index), c.TRAIN_KEY: train.matched or (
                 train.train.name if train.train else 'none'),
@@ -403,11 +406,13 @@ class TwinNode(Node):
             'Incomplete reason': '; '.join(passage.faults),
             'Rejected samples': str(passage.rejected_samples),
             'Late pulses': str(passage.late_pulses),
+            'Model check': 'passed' if model_passed else 'failed',
             c.REASONS_KEY: ' | '.join(
-                list(train.reasons) + ([fit.reason] if fit.reason else [])
+                list(train.reasons) + ([fit.reason] if fit.reason else []) + checks
                 + ([passage.rejected_summary()] if passage.rejected_samples else [])),
         }
-        level = 'OK' if fit.status == 'identified' and passage.complete else 'WARN'
+        level = ('OK' if fit.status == 'identified' and passage.complete and model_passed
+                 else 'WARN')
         message = train.summary() if passage.complete else (
             'incomplete, not fitted: ' + '; '.join(passage.faults))
         self._passage_pub.publish(tconv.array_msg([tconv.status(
