@@ -82,11 +82,22 @@ def test_ved_bridge_graph_runs_until_ctrl_c_and_exits_0():
     assert process.returncode == 0, err[-2000:]
 
 
+def _header_stamps(path):
+    """Topic -> header stamps [ns] of a recording, read with mcap_ros2 (a reader not ours)."""
+    from mcap_ros2.reader import read_ros2_messages
+
+    stamps = {}
+    for message in read_ros2_messages(str(path)):
+        header = getattr(message.ros_msg, 'header', None)
+        if header is not None:
+            stamps.setdefault(message.channel.topic, []).append(
+                header.stamp.sec * 10**9 + header.stamp.nanosec)
+    return stamps
+
+
 def test_run_graph_with_the_recorder_records_the_first_passage_whole(tmp_path):
     # issue 9: with the recorder started first, the publisher took it for the subscriber it
     # waited for; the simulator missed axles and the recording lacked seconds of acceleration
-    from mcap_ros2.reader import read_ros2_messages
-
     out = tmp_path / 'run.mcap'
     recorder = [os.path.join(os.path.dirname(sys.executable), 'mcap_recorder'), '--ros-args',
                 '-p', f'output_path:={out}', '-p', 'use_sim_time:=true']
@@ -94,12 +105,7 @@ def test_run_graph_with_the_recorder_records_the_first_passage_whole(tmp_path):
                                         speed_kmh=V4_KMH, real_time_factor=2.0,
                                         extra_processes=[recorder], log_dir=str(tmp_path)))
     assert verdict.complete
-    stamps = {}
-    for message in read_ros2_messages(str(out)):
-        header = getattr(message.ros_msg, 'header', None)
-        if header is not None:
-            stamps.setdefault(message.channel.topic, []).append(
-                header.stamp.sec * 10**9 + header.stamp.nanosec)
+    stamps = _header_stamps(out)
     events = sorted(stamps['/train/axle_events'])
     assert len(events) == hslm_a('A2').n_axles
     first_ns = events[0]
@@ -117,8 +123,6 @@ def test_a_recorder_started_before_the_graph_records_the_first_passage_whole(tmp
     # the recorder started by hand 4 s before ved_bridge_graph, which does not know of it:
     # one recording of three held no stream, another lost its first 0.355 s. The train
     # publisher now waits for any recorder it sees in the graph to match the streams
-    from mcap_ros2.reader import read_ros2_messages
-
     out = tmp_path / 'early.mcap'
     recorder = subprocess.Popen(
         [os.path.join(os.path.dirname(sys.executable), 'mcap_recorder'), '--ros-args',
@@ -136,12 +140,7 @@ def test_a_recorder_started_before_the_graph_records_the_first_passage_whole(tmp
     assert verdict.complete
     assert 'runs in the graph: the first passage waits' in (
         tmp_path / 'train_publisher.log').read_text()
-    stamps = {}
-    for message in read_ros2_messages(str(out)):
-        header = getattr(message.ros_msg, 'header', None)
-        if header is not None:
-            stamps.setdefault(message.channel.topic, []).append(
-                header.stamp.sec * 10**9 + header.stamp.nanosec)
+    stamps = _header_stamps(out)
     events = sorted(stamps['/train/axle_events'])
     assert len(events) == hslm_a('A2').n_axles
     period = 5_000_000

@@ -373,6 +373,32 @@ def first_mode_changed(system: ModalSystem, frequency_hz: float,
     return ModalSystem(system.bridge, system.n_modes, system.mass_kg, damping, stiffness)
 
 
+def joint_window(identification: TrainIdentification, time_s: ArrayLike,
+                 acceleration_m_per_s2: ArrayLike, design_frequency_hz: float,
+                 design_damping_ratio: float, options: DecayOptions = DecayOptions(),
+                 end_time_s: Optional[float] = None) -> tuple[NDArray, NDArray]:
+    """
+    The samples the joint fit takes: times [s] from the first axle's entry, acceleration.
+
+    From 1 s before the first entry to the end of the free-decay window (``start_periods``
+    periods and ``time_constants`` design decay time constants after the last exit), finite
+    samples only, no later than ``end_time_s``.
+
+    """
+    t_all = np.asarray(time_s, dtype=float)
+    y_all = np.asarray(acceleration_m_per_s2, dtype=float)
+    period = 1.0 / design_frequency_hz
+    entry = identification.entry_time_s + options.clock_offset_s
+    end = (identification.last_exit_time_s + options.clock_offset_s
+           + options.start_periods * period
+           + options.time_constants / (design_damping_ratio * 2.0 * math.pi
+                                       * design_frequency_hz))
+    if end_time_s is not None:
+        end = min(end, end_time_s)
+    inside = (t_all >= entry - 1.0) & (t_all <= end) & np.isfinite(y_all)
+    return t_all[inside] - entry, y_all[inside]
+
+
 def fit_passage_joint(system: ModalSystem, identification: TrainIdentification,
                       time_s: ArrayLike, acceleration_m_per_s2: ArrayLike,
                       design_frequency_hz: float, design_damping_ratio: float,
@@ -399,18 +425,8 @@ def fit_passage_joint(system: ModalSystem, identification: TrainIdentification,
     """
     if identification.train is None:
         return JointFit(NOT_IDENTIFIED, reason=f'no train: {identification.summary()}')
-    t_all = np.asarray(time_s, dtype=float)
-    y_all = np.asarray(acceleration_m_per_s2, dtype=float)
-    period = 1.0 / design_frequency_hz
-    entry = identification.entry_time_s + options.clock_offset_s
-    end = (identification.last_exit_time_s + options.clock_offset_s
-           + options.start_periods * period
-           + options.time_constants / (design_damping_ratio * 2.0 * math.pi
-                                       * design_frequency_hz))
-    if end_time_s is not None:
-        end = min(end, end_time_s)
-    inside = (t_all >= entry - 1.0) & (t_all <= end) & np.isfinite(y_all)
-    t, y = t_all[inside] - entry, y_all[inside]
+    t, y = joint_window(identification, time_s, acceleration_m_per_s2, design_frequency_hz,
+                        design_damping_ratio, options, end_time_s)
     if t.size < 10 * MIN_SAMPLES:
         return JointFit(NOT_IDENTIFIED, n_samples=int(t.size),
                         reason=f'passage too short for the joint fit: {t.size} samples')

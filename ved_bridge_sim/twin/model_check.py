@@ -48,7 +48,8 @@ from ..physics.modal import ModalSystem
 from ..physics.scenario import Scenario
 from ..physics.solver import time_history
 from .detectors import TrainIdentification
-from .identification import DecayFit, DecayOptions, first_mode_changed, JointFit
+from .identification import (DecayFit, DecayOptions, first_mode_changed, joint_window,
+                             JointFit)
 
 FREE_DECAY = 'free decay'
 JOINT = 'joint'
@@ -356,18 +357,9 @@ def joint_residual(system: ModalSystem, identification: TrainIdentification,
     (linear) is the residual's mean at the fitted other parameters.
 
     """
-    t_all = np.asarray(time_s, dtype=float)
-    y_all = np.asarray(acceleration_m_per_s2, dtype=float)
-    period = 1.0 / design_frequency_hz
+    t, y = joint_window(identification, time_s, acceleration_m_per_s2, design_frequency_hz,
+                        design_damping_ratio, options, end_time_s)
     entry = identification.entry_time_s + options.clock_offset_s
-    end = (identification.last_exit_time_s + options.clock_offset_s
-           + options.start_periods * period
-           + options.time_constants / (design_damping_ratio * 2.0 * math.pi
-                                       * design_frequency_hz))
-    if end_time_s is not None:
-        end = min(end, end_time_s)
-    inside = (t_all >= entry - 1.0) & (t_all <= end) & np.isfinite(y_all)
-    t, y = t_all[inside] - entry, y_all[inside]
     changed = first_mode_changed(system, joint.first_frequency_hz, joint.total_damping_ratio)
     history = time_history(changed, identification.train,
                            identification.speed_m_per_s * joint.speed_factor,
