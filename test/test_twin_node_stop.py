@@ -39,7 +39,10 @@ def test_stopping_the_twin_node_while_its_worker_is_busy_is_prompt_and_quiet():
         assert child.stdout.readline().strip() == 'worker busy'
         child.send_signal(signal.SIGINT)
         # far below the 600 s job: a clean-up waiting for it never gets here
-        stdout, stderr = child.communicate(timeout=120)
+        try:
+            stdout, stderr = child.communicate(timeout=120)
+        except subprocess.TimeoutExpired as expired:
+            raise AssertionError(f'no exit 120 s after SIGINT; stderr:\n{expired.stderr}')
     finally:
         # the node and its worker (same session): none is left behind, whatever happened
         try:

@@ -153,6 +153,11 @@ def _run_node(factory: Callable[[], Node], name: str, args: Optional[Sequence[st
                 logger.fatal(f'cannot start: {one_line(error)}')
                 rclpy.try_shutdown()
                 return EXIT_STARTUP_ERROR
+        except BaseException:
+            # an unexpected failure while building: the exit it leads to is bounded too (a
+            # worker pool the half-built node started would otherwise hold the exit)
+            bound_teardown()
+            raise
     if _STOP:
         logger.info('stopped during start-up')
         bound_teardown()
