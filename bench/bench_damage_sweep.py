@@ -50,7 +50,8 @@ def write_twin_recording(path: Path, chunk_size_bytes: int = 16 * 1024,
     from rclpy.serialization import serialize_message
 
     from ved_bridge_sim import contract as c
-    from ved_bridge_sim.nodes.twin_conversions import array_msg, measured_msg, pulse_msg, status
+    from ved_bridge_sim.contract import layouts, s_to_ns
+    from ved_bridge_sim.nodes import conversions as conv
     from ved_bridge_sim.physics.scenario import paper_scenario
     from ved_bridge_sim.physics.trains import hslm_a
     from ved_bridge_sim.recording.schemas import message_schema
@@ -91,13 +92,14 @@ def write_twin_recording(path: Path, chunk_size_bytes: int = 16 * 1024,
             events += [(int(round(t * 1e9)), 1, t, d.name) for t in pulses]
     for stamp_ns, kind, t, value in sorted(events):
         if kind == 0:
-            topic, msg = c.MEASURED_ACCELERATION.name, measured_msg(t, value)
+            topic, msg = c.MEASURED_ACCELERATION.name, conv.acceleration_msg(
+                s_to_ns(t), value, c.ACCELEROMETER_FRAME)
         elif kind == 2:
-            topic, msg = c.TWIN_PASSAGE.name, array_msg([status(
+            topic, msg = c.TWIN_PASSAGE.name, conv.status_msg([layouts.status_report(
                 c.TWIN_PASSAGE_STATUS_NAME, 'OK', f'passage {value[c.TWIN_PASSAGE_KEY]}', value,
                 c.TWIN_NODE)], stamp_ns)
         else:
-            topic, msg = c.WHEEL_DETECTORS.name, pulse_msg(value, t, stamp_ns)
+            topic, msg = c.WHEEL_DETECTORS.name, conv.pulse_msg(value, s_to_ns(t), stamp_ns)
         writer.add_message(channels[topic], stamp_ns + 1_000_000, serialize_message(msg),
                            stamp_ns)
     writer.finish()

@@ -34,6 +34,8 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 import yaml
 
+from ved_bridge_sim.contract import layouts
+from ved_bridge_sim.contract.records import AxleEvent, PassageDescription
 from ved_bridge_sim.nodes import conversions as conv
 from ved_bridge_sim.nodes import topics
 
@@ -66,13 +68,13 @@ class Probe:
         self.status: dict[str, dict[str, str]] = {}
         n = self.node
         n.create_subscription(topics.ACCELERATION.msg_type, topics.ACCELERATION.name,
-                              lambda m: self.acc.append((conv.stamp_ns(m.header.stamp),
+                              lambda m: self.acc.append((layouts.read_stamp(m.header.stamp),
                                                          time.time_ns())), topics.STREAM_QOS)
         n.create_subscription(topics.DISPLACEMENT.msg_type, topics.DISPLACEMENT.name,
-                              lambda m: self.disp.append(conv.stamp_ns(m.header.stamp)),
+                              lambda m: self.disp.append(layouts.read_stamp(m.header.stamp)),
                               topics.STREAM_QOS)
         n.create_subscription(topics.AXLE_EVENTS.msg_type, topics.AXLE_EVENTS.name,
-                              lambda m: self.events.append(conv.stamp_ns(m.header.stamp)),
+                              lambda m: self.events.append(layouts.read_stamp(m.header.stamp)),
                               topics.EVENTS_QOS)
         n.create_subscription(topics.DIAGNOSTICS.msg_type, topics.DIAGNOSTICS.name,
                               self._on_status, topics.DIAGNOSTICS_QOS)
@@ -220,7 +222,7 @@ sent = 0
 while time.monotonic() < end:
     due = int((time.monotonic() - start) * {FLOOD_RATE_HZ})
     while sent < due:
-        pub.publish(conv.axle_event_msg(conv.AxleEvent(
+        pub.publish(conv.axle_event_msg(AxleEvent(
             f'flood_{{sent % 7}}', 1, time.time_ns() + 50_000_000, 1e3, {FLOOD_SPEED})))
         sent += 1
     time.sleep(0.002)
@@ -242,12 +244,12 @@ class Feeder(Probe):
                                               topics.PASSAGE.qos)
         self.peaks: list = []
         n.create_subscription(topics.PASSAGE_PEAKS.msg_type, topics.PASSAGE_PEAKS.name,
-                              lambda m: self.peaks.append(conv.passage_peaks_from_msg(m)),
+                              lambda m: self.peaks.append(layouts.read_peaks(m)),
                               topics.LATCHED_QOS)
 
     def send(self, train: str, index: int, stamp_ns: int, load_n: float, speed: float) -> None:
         self.events_pub.publish(conv.axle_event_msg(
-            conv.AxleEvent(train, index, stamp_ns, load_n, speed)))
+            AxleEvent(train, index, stamp_ns, load_n, speed)))
 
     def spin_until(self, condition, timeout_s: float) -> bool:
         end = time.monotonic() + timeout_s
@@ -273,7 +275,7 @@ def _valid_passage(feeder: Feeder, system) -> str:
 
     train = Train('short_train', [0.0, 2.5, 15.0, 17.5, 24.0],
                   [170e3, 170e3, 190e3, 190e3, 120e3])
-    description = conv.PassageDescription(train, time.time_ns() + 300_000_000, FLOOD_SPEED)
+    description = PassageDescription(train, time.time_ns() + 300_000_000, FLOOD_SPEED)
     feeder.passage_pub.publish(conv.passage_msg(description))
     for event in description.axle_events():
         feeder.events_pub.publish(conv.axle_event_msg(event))

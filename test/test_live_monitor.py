@@ -1,5 +1,5 @@
 """
-The compliance monitor's rules without ROS (issue 9): admission of samples, staleness, the
+The compliance monitor's rules without ROS: admission of samples, staleness, the
 level, passage windows and their completeness, driven directly with integer-ns stamps.
 """
 
@@ -7,8 +7,12 @@ import math
 
 import pytest
 
-from ved_bridge_sim.live.monitor import ExactPeaks, LiveMonitor, MonitorSettings, Passage
+from ved_bridge_sim.contract import admission
+from ved_bridge_sim.contract.records import AxleEvent, PassageDescription, PassagePeaksReport
+from ved_bridge_sim.live.monitor import LiveMonitor, MonitorSettings
 from ved_bridge_sim.physics.compliance import Level
+from ved_bridge_sim.physics.solver import PassagePeaks
+from ved_bridge_sim.physics.trains import Train
 
 S = 1_000_000_000
 MS = 1_000_000
@@ -35,11 +39,21 @@ def monitor(**settings):
     return m
 
 
+def passage_of(train, first_entry_ns, speed_m_per_s, offsets_m, loads_n):
+    """A passage description record (as ``contract.layouts.read_passage`` makes them)."""
+    return PassageDescription(Train(train, offsets_m, loads_n), first_entry_ns, speed_m_per_s)
+
+
+def axle(train, index, stamp_ns, load_n, speed_m_per_s):
+    return AxleEvent(train, index, stamp_ns, load_n, speed_m_per_s)
+
+
 def send_axles(m, passage, count=None):
     """The axle events of the passage's first ``count`` axles (all by default)."""
-    for k, offset in enumerate(passage.axle_offsets_m[:count], start=1):
+    for k, offset in enumerate(passage.train.axle_offsets_m[:count], start=1):
         stamp = passage.first_entry_ns + round(offset / passage.speed_m_per_s * S)
-        assert m.on_axle_event(passage.train, k, stamp, 1e5, passage.speed_m_per_s) is None
+        assert m.on_axle_event(axle(passage.train_name, k, stamp, 1e5,
+                                    passage.speed_m_per_s)) is None
 
 
 def feed(m, start_ns, end_ns, acc=0.5, disp=0.001, step_ns=PERIOD, lag_ns=0):
@@ -58,11 +72,13 @@ def feed(m, start_ns, end_ns, acc=0.5, disp=0.001, step_ns=PERIOD, lag_ns=0):
 
 def one_axle_passage(first_ns=T0, speed_m_per_s=100.0):
     # window: (0 + 30 m) / 100 m/s = 0.3 s on the deck + 2 / 3.183 Hz = 0.628 s of tail
-    return Passage.of('T', first_ns, speed_m_per_s, [0.0], [1e5])
+    return passage_of('T', first_ns, speed_m_per_s, [0.0], [1e5])
 
 
 def window_end(passage):
-    return passage.window_end_ns(30.0, round(2.0 / 3.183 * S))
+    # the last axle's exit from the 30 m span plus two first-mode periods of free vibration
+    on_deck_s = (passage.train.axle_offsets_m[-1] + 30.0) / passage.speed_m_per_s
+    return passage.first_entry_ns + round(on_deck_s * S) + round(2.0 / 3.183 * S)
 
 
 def judge(m, passage, after_ns=3 * S):
@@ -211,12 +227,12 @@ def test_a_whole_stream_gives_a_complete_verdict():
 def test_a_description_after_its_first_samples_still_gets_them():
     # /train/passage is latched and may be matched late (discovery): the samples and axle
     # events already received are the window's, from a bounded history
-    passage = Passage.of('T', T0, 20.0, [0.0, 10.0], [1e5, 1e5])
+    passage = passage_of('T', T0, 20.0, [0.0, 10.0], [1e5, 1e5])
     m = monitor(use_exact_peaks=False)
-    m.on_axle_event('T', 1, T0, 1e5, 20.0)
+    m.on_axle_event(axle('T', 1, T0, 1e5, 20.0))
     feed(m, T0 - S, T0 + 2 * S, acc=lambda t: 4.0 if t == T0 + S // 2 else 0.5)
     m.on_acceleration(T0 + 2 * S, math.nan, T0 + 2 * S)
-    m.on_axle_event('T', 2, T0 + S // 2, 1e5, 20.0)
+    m.on_axle_event(axle('T', 2, T0 + S // 2, 1e5, 20.0))
     assert m.on_passage(passage, T0 + 2 * S) == []
     feed(m, T0 + 2 * S + PERIOD, window_end(passage) + 10 * PERIOD)
     (judged,) = judge(m, passage)
@@ -236,7 +252,7 @@ def test_a_description_after_its_first_samples_still_gets_them():
 def test_a_nan_dropout_over_the_peak_makes_the_stream_verdict_incomplete():
     # 1 s of NaN over the 6 m/s^2 peak: the old monitor passed the passage at 1.0 m/s^2
     m = monitor(use_exact_peaks=False)
-    passage = Passage.of('T', T0, 20.0, [0.0, 10.0], [1e5, 1e5])   # 2 s on the deck
+    passage = passage_of('T', T0, 20.0, [0.0, 10.0], [1e5, 1e5])   # 2 s on the deck
 
     def acc(t):
         # the true signal has its 6 m/s^2 peak at T0 + 1 s; the sensor sends NaN around it
@@ -263,7 +279,7 @@ def test_a_nan_dropout_over_the_peak_makes_the_stream_verdict_incomplete():
 def test_a_stream_starting_after_the_first_entry_is_incomplete(start_after_s, reason):
     # the simulator started after the passage began: the old monitor passed it at 0.000
     m = monitor(use_exact_peaks=False)
-    passage = Passage.of('T', T0, 40.0, [0.0, 100.0, 200.0], [1e5] * 3)   # 5.75 s on the deck
+    passage = passage_of('T', T0, 40.0, [0.0, 100.0, 200.0], [1e5] * 3)   # 5.75 s on the deck
     m.on_passage(passage, T0 - S)
     send_axles(m, passage)
     start = T0 + round(start_after_s * S)
@@ -277,7 +293,7 @@ def test_a_stream_starting_after_the_first_entry_is_incomplete(start_after_s, re
 def test_a_stream_that_stops_in_the_passage_is_incomplete():
     # the simulator killed 1 s into a passage: judged once its streams are stale
     m = monitor(use_exact_peaks=False, stale_timeout_s=2.0)
-    passage = Passage.of('T', T0, 40.0, [0.0, 100.0, 200.0], [1e5] * 3)
+    passage = passage_of('T', T0, 40.0, [0.0, 100.0, 200.0], [1e5] * 3)
     m.on_passage(passage, T0 - S)
     send_axles(m, passage)
     feed(m, T0 - S, T0 + S, acc=1.58)
@@ -314,7 +330,7 @@ def test_a_missing_stream_is_an_incomplete_verdict_not_none():
 def test_axle_events_short_of_the_description_make_the_stream_verdict_incomplete():
     # the train publisher killed after 13 of 38 axles: the streams cover the window, but
     # only 13 axles crossed; with no axle event at all the streams prove nothing either
-    passage = Passage.of('HSLM-A8', T0, 80.0, [2.0 * k for k in range(38)], [1.7e5] * 38)
+    passage = passage_of('HSLM-A8', T0, 80.0, [2.0 * k for k in range(38)], [1.7e5] * 38)
     for sent, reason in ((13, 'axle events of 13 of 38 axles'),
                          (0, 'no axle event of this passage: the streams alone cannot show '
                              'that the whole train crossed (axle_events_topic)'),
@@ -323,8 +339,8 @@ def test_axle_events_short_of_the_description_make_the_stream_verdict_incomplete
         m = monitor(use_exact_peaks=False)
         m.on_passage(passage, T0 - S)
         for k in range(1, sent + 1):
-            assert m.on_axle_event('HSLM-A8', k, T0 + k * 25 * MS, 1.7e5, 80.0) is None
-        m.on_axle_event('other', 14, T0 + S, 1.7e5, 80.0)    # not this train: not counted
+            assert m.on_axle_event(axle('HSLM-A8', k, T0 + k * 25 * MS, 1.7e5, 80.0)) is None
+        m.on_axle_event(axle('other', 14, T0 + S, 1.7e5, 80.0))    # not this train: not counted
         feed(m, T0 - S, window_end(passage) + 10 * PERIOD)
         (judged,) = judge(m, passage)
         assert judged.verdict.incomplete_reason == reason, sent
@@ -332,13 +348,14 @@ def test_axle_events_short_of_the_description_make_the_stream_verdict_incomplete
 
 
 def test_an_axle_event_the_simulator_refuses_is_not_counted_as_seen():
-    passage = Passage.of('T', T0, 80.0, [0.0, 2.5], [1.7e5] * 2)
+    passage = passage_of('T', T0, 80.0, [0.0, 2.5], [1.7e5] * 2)
     m = monitor(use_exact_peaks=False)
     m.on_passage(passage, T0 - S)
-    assert m.on_axle_event('T', 1, T0, 1.7e5, 80.0) is None
-    assert m.on_axle_event('T', 2, T0 + 31 * MS, math.nan, 80.0) == (
-        'axle event not counted: T/axle_2 load must be finite and in [1, 1e+06] N, got nan')
-    assert 'T/axle_2 speed must be finite' in m.on_axle_event('T', 2, T0 + 31 * MS, 1.7e5, 0.0)
+    assert m.on_axle_event(axle('T', 1, T0, 1.7e5, 80.0)) is None
+    assert m.on_axle_event(axle('T', 2, T0 + 31 * MS, math.nan, 80.0)) == (
+        'axle event T/axle_2 not counted: load must be positive and finite, got nan N')
+    assert 'T/axle_2 not counted: speed must be positive and finite' in m.on_axle_event(
+        axle('T', 2, T0 + 31 * MS, 1.7e5, 0.0))
     feed(m, T0 - S, window_end(passage) + 10 * PERIOD)
     (judged,) = judge(m, passage)
     assert judged.verdict.incomplete_reason == 'axle events of 1 of 2 axles'
@@ -347,11 +364,12 @@ def test_an_axle_event_the_simulator_refuses_is_not_counted_as_seen():
 
 # --------------------------------------------------------------------------- exact peaks
 
-def exact(**kw):
-    base = dict(train='HSLM-A8', first_entry_ns=T0, peak_acceleration_m_per_s2=2.997,
-                time_of_peak_acceleration_s=T0 / S + 3.0, peak_displacement_m=0.01)
+def exact(peak_acceleration_m_per_s2=2.997, peak_displacement_m=0.01, **kw):
+    peaks = PassagePeaks(peak_acceleration_m_per_s2, T0 / S + 3.0, 0.0, peak_displacement_m,
+                         T0 / S + 3.1, 0.0)
+    base = dict(train='HSLM-A8', speed_kmh=288.0, first_entry_ns=T0, peaks=peaks)
     base.update(kw)
-    return ExactPeaks(**base)
+    return PassagePeaksReport(**base)
 
 
 @pytest.mark.parametrize('peaks, reason', [
@@ -370,7 +388,7 @@ def exact(**kw):
     (exact(), ''),             # a simulator that does not report axles: its own word
 ])
 def test_exact_peaks_of_a_partial_passage_give_an_incomplete_verdict(peaks, reason):
-    passage = Passage.of('HSLM-A8', T0, 80.0, [2.0 * k for k in range(38)], [1.7e5] * 38)
+    passage = passage_of('HSLM-A8', T0, 80.0, [2.0 * k for k in range(38)], [1.7e5] * 38)
     for peaks_first in (False, True):
         m = monitor()
         out = m.on_exact_peaks(peaks, T0) if peaks_first else m.on_passage(passage, T0)
@@ -408,7 +426,7 @@ def test_a_train_that_stops_is_never_a_stream_pass_when_exact_peaks_are_expected
     # the default: a simulated deck. The streams cover the whole window at 0.5 m/s^2, well
     # within the limit, and the exact peaks never come (the train publisher stopped, the
     # simulator's report went missing): the old monitor judged the streams, pass
-    passage = Passage.of('HSLM-A8', T0, 80.0, [2.0 * k for k in range(38)], [1.7e5] * 38)
+    passage = passage_of('HSLM-A8', T0, 80.0, [2.0 * k for k in range(38)], [1.7e5] * 38)
     m = monitor()
     m.on_passage(passage, T0 - S)
     send_axles(m, passage, stopped_after_axles)
@@ -428,7 +446,7 @@ def test_a_train_that_stops_is_never_a_stream_pass_when_exact_peaks_are_expected
 def test_a_clock_that_stops_judges_the_open_passages_incomplete():
     # simulated time whose source died mid-passage: the clock stands still, nothing comes;
     # the checks run on wall time and judge the passage rather than wait for ever
-    passage = Passage.of('HSLM-A8', T0, 80.0, [2.0 * k for k in range(38)], [1.7e5] * 38)
+    passage = passage_of('HSLM-A8', T0, 80.0, [2.0 * k for k in range(38)], [1.7e5] * 38)
     m = monitor()
     m.on_passage(passage, T0 - S)
     feed(m, T0 - S, T0 + S)
@@ -456,26 +474,34 @@ def test_a_peaks_wait_shorter_than_the_simulators_axle_wait_is_refused(wait_s):
 # ------------------------------------------------------------------------------ passages
 
 @pytest.mark.parametrize('args, message', [
-    (dict(speed_m_per_s=0.0), 'speed must be finite and in [0.277778, 277.778] m/s, got 0.0'),
-    (dict(speed_m_per_s=math.nan), 'speed must be finite and in [0.277778, 277.778] m/s, '
-                                   'got nan'),
-    (dict(speed_m_per_s=-50.0), 'speed must be finite and in'),
+    (dict(speed_m_per_s=0.0), 'speed_m_per_s must be finite and in [0.277778, 277.778] m/s, '
+                              'got 0.0'),
+    (dict(speed_m_per_s=math.nan), 'speed_m_per_s must be finite and in [0.277778, 277.778] '
+                                   'm/s, got nan'),
+    (dict(speed_m_per_s=-50.0), 'speed_m_per_s must be finite and in'),
     (dict(first_entry_ns=0), 'first entry stamp must be a positive number of ns, got 0'),
-    (dict(axle_offsets_m=[0.0, math.inf], axle_loads_n=[1e5, 1e5]),
-     'offset of axle 2 must be finite and in [0, 5000] m, got inf'),
-    (dict(axle_offsets_m=[0.0, 5.0, 3.0], axle_loads_n=[1e5] * 3),
-     'offset of axle 3 must be >= that of axle 2 (5.0 m), got 3.0 m'),
-    (dict(axle_offsets_m=[], axle_loads_n=[]), 'axle count must be finite and in [1, 1000]'),
-    (dict(axle_loads_n=[math.nan]), 'load of axle 1 must be finite and in [1, 1e+06] N'),
-    (dict(train=''), 'train name must not be empty'),
+    (dict(offsets_m=[0.0, 6000.0], loads_n=[1e5, 1e5]),
+     'offset_m of axle 2 must be finite and in [0, 5000] m, got 6000.0'),
+    (dict(loads_n=[2e6]), 'load_n of axle 1 must be finite and in [1, 1e+06] N'),
 ])
 def test_bad_passages_are_refused_with_the_field_value_and_rule(args, message):
-    base = dict(train='T', first_entry_ns=T0, speed_m_per_s=50.0, axle_offsets_m=[0.0],
-                axle_loads_n=[1e5])
+    base = dict(train='T', first_entry_ns=T0, speed_m_per_s=50.0, offsets_m=[0.0],
+                loads_n=[1e5])
     base.update(args)
-    with pytest.raises(ValueError) as error:
-        Passage.of(**base)
+    m = monitor()
+    with pytest.raises(admission.Rejection) as error:
+        m.on_passage(passage_of(**base), T0)
     assert message in str(error.value)
+    assert m.rejected_passages == 1 and m.open_windows == 0
+
+
+def test_a_description_beyond_the_axle_count_is_refused_before_it_is_parsed():
+    m = monitor()
+    assert m.admit_description_size(1000) is None
+    assert m.admit_description_size(1001) == ('passage description rejected: axles in a '
+                                              'passage description must be finite and in '
+                                              '[1, 1000] axles, got 1001')
+    assert m.rejected_passages == 1
 
 
 def test_open_windows_are_bounded_and_shed_with_incomplete_verdicts():

@@ -5,9 +5,9 @@ it closes, and why it is partial. Times are integer ns.
 
 import pytest
 
-from ved_bridge_sim.live.passages import (Axle, description_from_offsets, NO_DESCRIPTION,
-                                          PassageTracker)
-from ved_bridge_sim.physics.trains import hslm_a
+from ved_bridge_sim.contract.records import AxleEvent as Axle, PassageDescription
+from ved_bridge_sim.live.passages import NO_DESCRIPTION, PassageTracker
+from ved_bridge_sim.physics.trains import hslm_a, Train
 
 S = 1_000_000_000
 SPAN_M = 30.0
@@ -22,9 +22,16 @@ def a8(first_ns):
     return train, description_from_offsets('HSLM-A8', first_ns, train.axle_offsets_m, SPEED)
 
 
+def description_from_offsets(name, first_ns, offsets_m, speed_m_per_s):
+    """A description of axles at ``offsets_m`` behind the first, loads 1e5 N."""
+    return PassageDescription(Train(name, offsets_m, [1e5] * len(offsets_m)), first_ns,
+                              speed_m_per_s)
+
+
 def axles_of(description, indices):
     loads = hslm_a('A8').axle_loads_n
-    return [Axle(description.train, k, description.entry_ns[k - 1], float(loads[k - 1]), SPEED)
+    return [Axle(description.train_name, k, description.entry_instants_ns[k - 1],
+                 float(loads[k - 1]), SPEED)
             for k in indices]
 
 
@@ -47,7 +54,7 @@ def test_a_whole_described_passage_is_complete():
     assert tracker.describe(d) == 'opened'
     feed(tracker, axles_of(d, range(1, 39)))
     # closes at the last exit plus the free-vibration duration, not before
-    last_exit = d.entry_ns[-1] + round(SPAN_M / SPEED * 1e9)
+    last_exit = d.entry_instants_ns[-1] + round(SPAN_M / SPEED * 1e9)
     assert tracker.next_close_ns() == last_exit + FREE_NS
     assert tracker.due(last_exit + FREE_NS) == []
     passage = close_all(tracker)
@@ -64,11 +71,11 @@ def test_publisher_killed_after_13_of_38_axles_is_partial():
     feed(tracker, axles_of(d, range(1, 14)))
     # the simulator's samples wait at axle 14 (the watermark) until it comes or is given up
     hold = tracker.hold()
-    assert (hold.axle_index, hold.until_ns) == (14, d.entry_ns[13])
+    assert (hold.axle_index, hold.until_ns) == (14, d.entry_instants_ns[13])
     tracker.give_up(hold, 'axle 14 never came')
     assert tracker.hold() is None                 # nor any later axle of that passage
     # it closes at the described end: by then every axle it will have is in
-    described_end = d.entry_ns[-1] + round(SPAN_M / SPEED * 1e9) + FREE_NS
+    described_end = d.entry_instants_ns[-1] + round(SPAN_M / SPEED * 1e9) + FREE_NS
     assert tracker.next_close_ns() == described_end
     passage = close_all(tracker)
     assert (passage.axles_seen, passage.axles_expected) == (13, 38)
@@ -80,7 +87,7 @@ def test_publisher_killed_after_13_of_38_axles_is_partial():
 def test_simulator_started_after_the_passage_began_is_partial():
     tracker = PassageTracker(SPAN_M, FREE_NS, GAP_NS)
     _, d = a8(10 * S)
-    tracker.listen_from(d.entry_ns[20] + 1)          # the latched description comes late
+    tracker.listen_from(d.entry_instants_ns[20] + 1)          # the latched description comes late
     tracker.describe(d)
     # the axles that entered before it listened were missed, not late: nobody waits for them
     assert tracker.hold().axle_index == 22
@@ -95,7 +102,7 @@ def test_simulator_started_after_the_passage_began_is_partial():
 def test_a_described_passage_with_no_axle_is_reported_with_zero_seen():
     tracker = PassageTracker(SPAN_M, FREE_NS, GAP_NS)
     _, d = a8(10 * S)
-    tracker.listen_from(d.entry_ns[-1])
+    tracker.listen_from(d.entry_instants_ns[-1])
     tracker.describe(d)
     passage = close_all(tracker)
     assert passage.axles_seen == 0
@@ -130,7 +137,7 @@ def test_without_a_description_the_gap_rule_closes_a_passage_marked_incomplete(i
     tracker.listen_from(1 * S)
     _, d = a8(10 * S)
     feed(tracker, axles_of(d, indices))
-    last = d.entry_ns[indices[-1] - 1]
+    last = d.entry_instants_ns[indices[-1] - 1]
     assert tracker.next_close_ns() == max(last + GAP_NS,
                                           last + round(SPAN_M / SPEED * 1e9) + FREE_NS)
     passage = close_all(tracker)
@@ -216,7 +223,7 @@ def test_the_watermark_is_the_earliest_awaited_axle_less_the_track_reach():
     lead_ns = -(-round(lead_m / SPEED * 1e18) // 10**9)     # ceil(lead / v) in ns
     hold = tracker.hold()
     assert (hold.passage.description, hold.axle_index) == (first, 1)
-    assert abs(hold.until_ns - (first.entry_ns[0] - lead_ns)) <= 1
+    assert abs(hold.until_ns - (first.entry_instants_ns[0] - lead_ns)) <= 1
     feed(tracker, axles_of(first, [1, 2, 4]))        # axle 3 is late: still awaited
     assert tracker.hold().axle_index == 3
     feed(tracker, axles_of(first, [3] + list(range(5, 39))))

@@ -7,7 +7,7 @@ engine status. No node, no spinning.
 import numpy as np
 import pytest
 
-from ved_bridge_sim.live.passages import Axle
+from ved_bridge_sim.contract.records import AxleEvent as Axle, PassageDescription
 from ved_bridge_sim.live.simulator import LiveSimulator, SimulatorSettings
 from ved_bridge_sim.physics.compliance import Level
 from ved_bridge_sim.physics.scenario import paper_scenario
@@ -40,8 +40,7 @@ def _simulator(logs=None, scenario=None):
 
 
 def _describe(sim, train, now_ns):
-    sim.take_description(train.name, FIRST_NS, [float(x) for x in train.axle_offsets_m],
-                         [float(x) for x in train.axle_loads_n], SPEED, now_ns)
+    sim.take_description(PassageDescription(train, FIRST_NS, SPEED), now_ns)
 
 
 def _axles(train, indices):

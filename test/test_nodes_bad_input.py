@@ -18,6 +18,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
+from ved_bridge_sim.contract import s_to_ns, split_axle_name
+from ved_bridge_sim.contract.records import AxleEvent, PassageDescription
 from ved_bridge_sim.nodes import conversions as conv
 from ved_bridge_sim.nodes import topics
 from ved_bridge_sim.nodes.bridge_simulator import BridgeSimulator
@@ -83,8 +85,8 @@ def _tester(graph):
 
 
 def _send(publisher, name, stamp_ns, load_n, speed_m_per_s):
-    train, index = conv.split_axle_name(name) if '/axle_' in name else (name, 1)
-    msg = conv.axle_event_msg(conv.AxleEvent(train, index, stamp_ns, load_n, speed_m_per_s))
+    train, index = split_axle_name(name) if '/axle_' in name else (name, 1)
+    msg = conv.axle_event_msg(AxleEvent(train, index, stamp_ns, load_n, speed_m_per_s))
     msg.name = [name]
     publisher.publish(msg)
 
@@ -267,7 +269,7 @@ def test_clock_jumping_back_resets_the_deck_with_a_log_line(graph, capfd):
 
     def run_clock(start_s, end_s):
         for t in np.arange(start_s, end_s, 0.01):
-            clock.publish(Clock(clock=conv.time_msg(conv.s_to_ns(t))))
+            clock.publish(Clock(clock=conv.time_msg(s_to_ns(t))))
             graph.spin_for(0.002)
 
     graph.spin_for(0.3)
@@ -380,7 +382,7 @@ def test_stream_verdict_waits_for_samples_that_lag_the_clock(graph):
 
     feed(start - 200_000_000, start)                   # streams alive before the passage
     one_axle = Train('T', [0.0], [1e5])
-    description = conv.PassageDescription(one_axle, start, 100.0)
+    description = PassageDescription(one_axle, start, 100.0)
     passage_pub.publish(conv.passage_msg(description))
     for event in description.axle_events():       # the evidence that the train crossed
         events_pub.publish(conv.axle_event_msg(event))
@@ -390,7 +392,7 @@ def test_stream_verdict_waits_for_samples_that_lag_the_clock(graph):
     end = start + 1_000_000_000
     feed(start, end + 100_000_000, peak_at_ns=start + 500_000_000)
     assert graph.spin_until(lambda: probe.verdicts, 5.0)
-    verdict, stamp_ns = probe.verdicts[-1]
+    verdict, stamp_ns = probe.verdicts[-1].verdict, probe.verdicts[-1].first_entry_ns
     assert stamp_ns == start
     assert verdict.peak_acceleration_m_per_s2 == pytest.approx(6.0)
     assert not verdict.passed and verdict.peak_source == 'stream'

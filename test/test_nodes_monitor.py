@@ -12,6 +12,7 @@ from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
+from ved_bridge_sim.contract.records import PassageDescription, PassagePeaksReport
 from ved_bridge_sim.nodes import conversions as conv
 from ved_bridge_sim.nodes import topics
 from ved_bridge_sim.nodes.compliance_monitor import ComplianceMonitor, STATUS_NAME
@@ -55,7 +56,7 @@ def _tester(context):
 
 
 def _passage_msg(speed_m_per_s, first_ns=FIRST_NS):
-    description = conv.PassageDescription(hslm_a('A8'), first_ns, 80.0)
+    description = PassageDescription(hslm_a('A8'), first_ns, 80.0)
     msg = conv.passage_msg(description)
     msg.velocity = [speed_m_per_s] * len(msg.velocity)
     return msg
@@ -77,13 +78,14 @@ def test_a_bad_latched_passage_is_rejected_and_the_monitor_lives(context, nodes,
 
     assert nodes.spin_until(rejected)
     err = capfd.readouterr().err
-    assert (f'passage description rejected: speed must be finite and in [0.277778, 277.778] '
-            f'm/s, got {speed!r}') in err
+    assert (f'passage description rejected: speed_m_per_s must be finite and in '
+            f'[0.277778, 277.778] m/s, got {speed!r}') in err
     # alive, and a valid passage after it is judged: long past, its exact peaks never come
     # (6 s of wall time), with no stream, incomplete
     passage_pub.publish(_passage_msg(80.0, FIRST_NS + 10**9))
     assert nodes.spin_until(lambda: probe.verdicts, 30.0)
-    (verdict, first_ns), = probe.verdicts
+    report, = probe.verdicts
+    verdict, first_ns = report.verdict, report.first_entry_ns
     assert first_ns == FIRST_NS + 10**9 and verdict.outcome == 'incomplete'
     assert verdict.incomplete_reason == (
         'exact peaks not received within peaks_wait_s = 6 s (wall time) of the window end; '
@@ -102,14 +104,15 @@ def test_a_partial_peaks_report_gives_an_incomplete_verdict(context, nodes):
                             and peaks_pub.get_subscription_count() >= 1)
     passage_pub.publish(_passage_msg(80.0))
     reason = 'saw 13 of 38 axles (no axle for passage_gap_s = 2 s)'
-    report = conv.PassagePeaksReport(
+    report = PassagePeaksReport(
         'HSLM-A8', 286.5, FIRST_NS,
         PassagePeaks(2.997, FIRST_NS / 1e9 + 1.0, 0.001, 0.01, FIRST_NS / 1e9 + 1.1, 0.5),
         axles_seen=13, axles_expected=38, incomplete_reason=reason)
     assert nodes.spin_until(lambda: probe.passages)
     peaks_pub.publish(conv.passage_peaks_msg(report))
     assert nodes.spin_until(lambda: probe.verdicts)
-    (verdict, first_ns), = probe.verdicts
+    report, = probe.verdicts
+    verdict, first_ns = report.verdict, report.first_entry_ns
     assert first_ns == FIRST_NS
     assert verdict.outcome == 'incomplete' and not verdict.passed
     assert verdict.incomplete_reason == reason and verdict.peak_source == 'exact'

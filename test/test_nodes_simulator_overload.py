@@ -14,6 +14,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
+from ved_bridge_sim.contract.records import AxleEvent, PassageDescription
 from ved_bridge_sim.nodes import conversions as conv
 from ved_bridge_sim.nodes import topics
 from ved_bridge_sim.nodes.bridge_simulator import BridgeSimulator, STATUS_NAME
@@ -61,11 +62,11 @@ class Bench:
 
     def send(self, train, index, stamp_ns, load_n, speed):
         self.events.publish(conv.axle_event_msg(
-            conv.AxleEvent(train, index, stamp_ns, load_n, speed)))
+            AxleEvent(train, index, stamp_ns, load_n, speed)))
 
     def valid_passage(self):
         """A described passage of SHORT starting 0.3 s ahead; returns its description."""
-        description = conv.PassageDescription(SHORT, self.now_ns() + 300_000_000, SPEED)
+        description = PassageDescription(SHORT, self.now_ns() + 300_000_000, SPEED)
         self.passages.publish(conv.passage_msg(description))
         for event in description.axle_events():
             self.events.publish(conv.axle_event_msg(event))

@@ -11,6 +11,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 
+from ved_bridge_sim.contract.records import PassageDescription, PassagePeaksReport
 from ved_bridge_sim.nodes import conversions as conv
 from ved_bridge_sim.nodes import topics
 from ved_bridge_sim.nodes.compliance_monitor import ComplianceMonitor
@@ -50,11 +51,11 @@ def test_fail_is_error_incomplete_is_warn_pass_is_info(context):
                           and peaks_pub.get_subscription_count() >= 1, 10.0)
         for i, (acceleration, reason, _, _) in enumerate(CASES):
             first_ns = FIRST_NS + i * 100 * 10**9
-            passage = conv.passage_msg(conv.PassageDescription(hslm_a('A8'), first_ns, 80.0))
+            passage = conv.passage_msg(PassageDescription(hslm_a('A8'), first_ns, 80.0))
             passage_pub.publish(passage)
             assert spin_until(executor, lambda: len(probe.passages) > i, 10.0)
             t0_s = first_ns / 1e9
-            peaks_pub.publish(conv.passage_peaks_msg(conv.PassagePeaksReport(
+            peaks_pub.publish(conv.passage_peaks_msg(PassagePeaksReport(
                 'HSLM-A8', 288.0, first_ns,
                 PassagePeaks(acceleration, t0_s + 1.0, 0.001, 0.01, t0_s + 1.1, 0.5),
                 axles_seen=13 if reason else 38, axles_expected=38, incomplete_reason=reason)))
@@ -69,7 +70,7 @@ def test_fail_is_error_incomplete_is_warn_pass_is_info(context):
         for node in (tester, monitor, probe):
             node.destroy_node()
         executor.shutdown()
-    assert [v.outcome for v, _ in probe.verdicts] == [c[3] for c in CASES]
+    assert [r.verdict.outcome for r in probe.verdicts] == [c[3] for c in CASES]
     logged = verdict_records()
     assert [(r.level, r.msg.split(':')[0]) for r in logged] == [
         (level, f'verdict {outcome}') for _, _, level, outcome in CASES]

@@ -61,7 +61,8 @@ def test_paper_cases_fail_without_and_pass_with_veds(bridge, config, train, spee
                                                      with_dampers):
     scenario_file = f'{config}_veds.yaml' if with_dampers else f'{config}.yaml'
     probe = run(scenario_file, train, speed_kmh)
-    (verdict, first_ns), = probe.verdicts
+    report, = probe.verdicts
+    verdict, first_ns = report.verdict, report.first_entry_ns
     system = paper_scenario(bridge, with_dampers, 'paper').modal_system()
     exact = passage_peaks(system, hslm_a(train), kmh_to_m_per_s(speed_kmh))
     assert verdict.passed == with_dampers
@@ -86,7 +87,7 @@ def test_stream_verdict_agrees_with_the_exact_one():
     probe = run('bridge_1.yaml', 'HSLM-A8', 286.5, rate_hz=400.0, rtf=2.0,
                 use_exact_peaks=False, lowpass=True,
                 axle_events_topic='/train/axle_events')
-    (verdict, _), = probe.verdicts
+    verdict, = (r.verdict for r in probe.verdicts)
     system = paper_scenario('paper_bridge_1', False).modal_system()
     exact = passage_peaks(system, hslm_a('A8'), kmh_to_m_per_s(286.5))
     assert verdict.peak_source == 'stream (low-passed)' and not verdict.passed

@@ -12,9 +12,11 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from ved_bridge_sim.contract import ACCELEROMETER_FRAME, TWIN_PASSAGE, WHEEL_DETECTORS, s_to_ns
+from sensor_msgs.msg import TimeReference
 from ved_bridge_sim.config_files import resolve_config_file
 from ved_bridge_sim.nodes import topics
-from ved_bridge_sim.nodes import twin_conversions as tconv
+from ved_bridge_sim.nodes import conversions as conv
 from ved_bridge_sim.nodes.probe import spin_until
 from ved_bridge_sim.nodes.twin_node import PASSAGE_STATUS_NAME, STATUS_NAME, TwinNode
 from ved_bridge_sim.physics.scenario import load_scenario
@@ -46,11 +48,11 @@ def test_twin_node_identifies_passages_from_messages(context):
     feeder = Node('feeder', context=context)
     acc_pub = feeder.create_publisher(topics.ACCELERATION.msg_type, '/measured/acceleration',
                                       topics.STREAM_QOS)
-    pulse_pub = feeder.create_publisher(tconv.TimeReference, tconv.WHEEL_DETECTORS.name,
+    pulse_pub = feeder.create_publisher(TimeReference, WHEEL_DETECTORS.name,
                                         topics.STREAM_QOS)
     received = {'passage': [], 'health': []}
     feeder.create_subscription(
-        topics.DIAGNOSTICS.msg_type, tconv.TWIN_PASSAGE.name,
+        topics.DIAGNOSTICS.msg_type, TWIN_PASSAGE.name,
         lambda m: received['passage'].extend(s for s in m.status
                                              if s.name == PASSAGE_STATUS_NAME),
         topics.LATCHED_QOS)
@@ -76,9 +78,9 @@ def test_twin_node_identifies_passages_from_messages(context):
         # ahead of the other's by more than quiet_s)
         for t, source, value in events:
             if source == 'acc':
-                acc_pub.publish(tconv.measured_msg(t, value))
+                acc_pub.publish(conv.acceleration_msg(s_to_ns(t), value, ACCELEROMETER_FRAME))
             else:
-                pulse_pub.publish(tconv.pulse_msg(source, t, 0))
+                pulse_pub.publish(conv.pulse_msg(source, s_to_ns(t), 0))
             executor.spin_once(timeout_sec=0.01)
         # the health status comes after each passage and every second (STALE before any)
         assert spin_until(executor, lambda: len(received['passage']) >= 2

@@ -12,9 +12,15 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from ved_bridge_sim.contract import (ACCELEROMETER_FRAME, DISPLACEMENT_SENSOR_FRAME,
+                                     MEASURED_DISPLACEMENT, s_to_ns, TWIN_PASSAGE,
+                                     WHEEL_DETECTORS)
+from ved_bridge_sim.contract import layouts
+from geometry_msgs.msg import PointStamped
+from sensor_msgs.msg import TimeReference
 from ved_bridge_sim.config_files import resolve_config_file
 from ved_bridge_sim.nodes import topics
-from ved_bridge_sim.nodes import twin_conversions as tconv
+from ved_bridge_sim.nodes import conversions as conv
 from ved_bridge_sim.nodes.probe import spin_until
 from ved_bridge_sim.nodes.twin_node import PASSAGE_STATUS_NAME, TwinNode
 from ved_bridge_sim.physics.scenario import load_scenario
@@ -28,9 +34,9 @@ def _round_ns(values):
 
 
 def test_displacement_conversion_round_trip():
-    msg = tconv.displacement_msg(12.5, 0.0042)
+    msg = conv.displacement_msg(s_to_ns(12.5), 0.0042, DISPLACEMENT_SENSOR_FRAME)
     assert msg.point.z == -0.0042                 # z up on the wire, positive down inside
-    assert tconv.displacement_from_msg(msg) == (12.5, 0.0042)
+    assert layouts.read_displacement(msg) == (12_500_000_000, 0.0042)
 
 
 def test_twin_node_reads_the_displacement_topic(context):
@@ -41,18 +47,18 @@ def test_twin_node_reads_the_displacement_topic(context):
     executor = SingleThreadedExecutor(context=context)
     twin = TwinNode(context=context, parameter_overrides=[
         Parameter('scenario_file', value='bridge_2_veds.yaml'),
-        Parameter('displacement_topic', value=tconv.MEASURED_DISPLACEMENT.name)])
+        Parameter('displacement_topic', value=MEASURED_DISPLACEMENT.name)])
     feeder = Node('feeder', context=context)
     acc_pub = feeder.create_publisher(topics.MEASURED_ACCELERATION.msg_type,
                                       topics.MEASURED_ACCELERATION.name,
                                       topics.STREAM_QOS)
-    disp_pub = feeder.create_publisher(tconv.PointStamped, tconv.MEASURED_DISPLACEMENT.name,
+    disp_pub = feeder.create_publisher(PointStamped, MEASURED_DISPLACEMENT.name,
                                        topics.STREAM_QOS)
-    pulse_pub = feeder.create_publisher(tconv.TimeReference, tconv.WHEEL_DETECTORS.name,
+    pulse_pub = feeder.create_publisher(TimeReference, WHEEL_DETECTORS.name,
                                         topics.STREAM_QOS)
     received = []
     feeder.create_subscription(
-        topics.DIAGNOSTICS.msg_type, tconv.TWIN_PASSAGE.name,
+        topics.DIAGNOSTICS.msg_type, TWIN_PASSAGE.name,
         lambda m: received.extend(s for s in m.status if s.name == PASSAGE_STATUS_NAME),
         topics.LATCHED_QOS)
     for node in (twin, feeder):
@@ -69,11 +75,12 @@ def test_twin_node_reads_the_displacement_topic(context):
         events.sort(key=lambda e: e[0])
         for t, source, value in events:
             if source == 'acc':
-                acc_pub.publish(tconv.measured_msg(t, value))
+                acc_pub.publish(conv.acceleration_msg(s_to_ns(t), value, ACCELEROMETER_FRAME))
             elif source == 'disp':
-                disp_pub.publish(tconv.displacement_msg(t, value))
+                disp_pub.publish(conv.displacement_msg(s_to_ns(t), value,
+                                                       DISPLACEMENT_SENSOR_FRAME))
             else:
-                pulse_pub.publish(tconv.pulse_msg(source, t, 0))
+                pulse_pub.publish(conv.pulse_msg(source, s_to_ns(t), 0))
             executor.spin_once(timeout_sec=0.01)
         # the samples after the tail: the passage is ready once the samples pass exit + tail
         assert spin_until(executor, lambda: len(received) >= 1, 60.0)
@@ -110,7 +117,7 @@ def test_sensor_emulator_publishes_the_displacement_the_twin_reads(context):
     executor = SingleThreadedExecutor(context=context)
     twin = TwinNode(context=context, parameter_overrides=[
         Parameter('scenario_file', value='bridge_2_veds.yaml'),
-        Parameter('displacement_topic', value=tconv.MEASURED_DISPLACEMENT.name)])
+        Parameter('displacement_topic', value=MEASURED_DISPLACEMENT.name)])
     emulator = SensorEmulator(context=context, parameter_overrides=[
         Parameter('scenario_file', value='bridge_2_veds.yaml'),
         Parameter('trains', value=['HSLM-A8']), Parameter('speeds_kmh', value=[300.0]),

@@ -15,10 +15,12 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from ved_bridge_sim.contract import ACCELEROMETER_FRAME, TWIN_PASSAGE, WHEEL_DETECTORS, s_to_ns
+from sensor_msgs.msg import TimeReference
 from ved_bridge_sim import contract as c
 from ved_bridge_sim.config_files import resolve_config_file
 from ved_bridge_sim.nodes import topics
-from ved_bridge_sim.nodes import twin_conversions as tconv
+from ved_bridge_sim.nodes import conversions as conv
 from ved_bridge_sim.nodes.probe import spin_until
 from ved_bridge_sim.nodes.twin_node import PASSAGE_STATUS_NAME, STATUS_NAME, TwinNode
 from ved_bridge_sim.physics.scenario import load_scenario
@@ -57,11 +59,11 @@ def test_bursts_an_absurd_stamp_and_nan_samples(context):
     feeder = Node('feeder', context=context)
     acc_pub = feeder.create_publisher(topics.ACCELERATION.msg_type,
                                       topics.MEASURED_ACCELERATION.name, topics.STREAM_QOS)
-    pulse_pub = feeder.create_publisher(tconv.TimeReference, tconv.WHEEL_DETECTORS.name,
+    pulse_pub = feeder.create_publisher(TimeReference, WHEEL_DETECTORS.name,
                                         topics.STREAM_QOS)
     received = {'passage': [], 'health': []}
     feeder.create_subscription(
-        topics.DIAGNOSTICS.msg_type, tconv.TWIN_PASSAGE.name,
+        topics.DIAGNOSTICS.msg_type, TWIN_PASSAGE.name,
         lambda m: received['passage'].extend(s for s in m.status
                                              if s.name == PASSAGE_STATUS_NAME),
         topics.rclpy_profile(c.QosProfile(depth=100, durability='transient_local')))
@@ -78,9 +80,9 @@ def test_bursts_an_absurd_stamp_and_nan_samples(context):
         for start in range(0, len(events), BURST):
             for t, source, value in events[start:start + BURST]:
                 if source == 'acc':
-                    acc_pub.publish(tconv.measured_msg(t, value))
+                    acc_pub.publish(conv.acceleration_msg(s_to_ns(t), value, ACCELEROMETER_FRAME))
                 else:
-                    pulse_pub.publish(tconv.pulse_msg(source, t, 0))
+                    pulse_pub.publish(conv.pulse_msg(source, s_to_ns(t), 0))
             for _ in range(30):     # (the queues, 1000 deep, are not overrun)
                 executor.spin_once(timeout_sec=0.01)
         assert spin_until(executor, lambda: len(twin.results) >= 3

@@ -40,13 +40,14 @@ from collections import deque
 from dataclasses import dataclass, field
 import math
 import time
-from typing import Callable, Iterable, Optional
+from typing import Callable, Optional
 
-from ..contract import AXLE_SEPARATOR, MONITOR_RULE_KEYS as RULE_KEYS, NS_PER_S
+from ..contract import admission, MONITOR_RULE_KEYS as RULE_KEYS, NS_PER_S, s_to_ns
+from ..contract.records import (AxleEvent, PassageDescription, PassagePeaksReport,
+                                VerdictReport)
 from ..physics import compliance, plausibility
-from ..physics.compliance import Level, PassageVerdict
+from ..physics.compliance import Level
 from ..physics.eurocode import TRACK_FORMS
-from ..physics.units import m_per_s_to_kmh
 
 STREAMS = ('acceleration', 'displacement')
 FIELDS = {'acceleration': 'linear_acceleration.z', 'displacement': 'point.z'}
@@ -68,10 +69,6 @@ def _seconds(value_ns: float) -> str:
 
 def _number(value: Optional[float]) -> str:
     return 'nan' if value is None or not math.isfinite(value) else repr(float(value))
-
-
-def _ns(value_s: float) -> int:
-    return int(round(value_s * NS_PER_S))
 
 
 @dataclass(frozen=True)
@@ -167,89 +164,7 @@ class MonitorSettings:
     @property
     def tail_ns(self) -> int:
         """Free vibration closing a window: two first-mode periods [ns]."""
-        return _ns(2.0 / self.first_frequency_hz)
-
-
-@dataclass(frozen=True)
-class Passage:
-    """
-    A passage as described on ``/train/passage``, checked against ``physics.plausibility``.
-
-    ``axle_offsets_m`` are behind the first axle [m]; ``first_entry_ns`` its entry stamp.
-
-    """
-
-    train: str
-    first_entry_ns: int
-    speed_m_per_s: float
-    axle_offsets_m: tuple[float, ...]
-
-    def __post_init__(self) -> None:
-        if not self.train:
-            raise ValueError('train name must not be empty')
-        if isinstance(self.first_entry_ns, bool) or not isinstance(self.first_entry_ns, int) \
-                or self.first_entry_ns <= 0:
-            raise ValueError(f'first entry stamp must be a positive number of ns, '
-                             f'got {self.first_entry_ns!r}')
-        plausibility.SPEED_M_PER_S.check(self.speed_m_per_s, 'speed')
-        plausibility.AXLE_COUNT.check(len(self.axle_offsets_m), 'axle count')
-        previous = 0.0
-        for k, offset in enumerate(self.axle_offsets_m, start=1):
-            plausibility.AXLE_OFFSET_M.check(offset, f'offset of axle {k}')
-            if offset < previous:
-                raise ValueError(f'offset of axle {k} must be >= that of axle {k - 1} '
-                                 f'({previous!r} m), got {offset!r} m')
-            previous = offset
-
-    @classmethod
-    def of(cls, train: str, first_entry_ns: int, speed_m_per_s: float,
-           axle_offsets_m: Iterable[float], axle_loads_n: Iterable[float]) -> 'Passage':
-        """A checked passage (loads are checked, not kept); ValueError naming a bad field."""
-        offsets = tuple(float(x) for x in axle_offsets_m)
-        loads = [float(x) for x in axle_loads_n]
-        if len(loads) != len(offsets):
-            raise ValueError(f'axle loads must be one per axle ({len(offsets)}), '
-                             f'got {len(loads)}')
-        for k, load in enumerate(loads, start=1):
-            plausibility.AXLE_LOAD_N.check(load, f'load of axle {k}')
-        return cls(str(train), int(first_entry_ns), float(speed_m_per_s), offsets)
-
-    @property
-    def n_axles(self) -> int:
-        """Number of axles."""
-        return len(self.axle_offsets_m)
-
-    @property
-    def speed_kmh(self) -> float:
-        """Speed [km/h]."""
-        return m_per_s_to_kmh(self.speed_m_per_s)
-
-    def window_end_ns(self, span_m: float, tail_ns: int) -> int:
-        """Last axle's exit plus the free-vibration tail [ns]."""
-        on_deck_s = (self.axle_offsets_m[-1] + span_m) / self.speed_m_per_s
-        return self.first_entry_ns + _ns(on_deck_s) + tail_ns
-
-
-@dataclass(frozen=True)
-class ExactPeaks:
-    """The simulator's exact peaks of one passage (``/bridge/passage_peaks``), times in s."""
-
-    train: str
-    first_entry_ns: int
-    peak_acceleration_m_per_s2: float
-    time_of_peak_acceleration_s: float
-    peak_displacement_m: float
-    axles_seen: Optional[int] = None
-    axles_expected: Optional[int] = None
-    incomplete_reason: str = ''
-
-
-@dataclass(frozen=True)
-class Judgement:
-    """A verdict to publish, with the first-entry stamp of its passage [ns]."""
-
-    verdict: PassageVerdict
-    first_entry_ns: int
+        return s_to_ns(2.0 / self.first_frequency_hz)
 
 
 class StreamGate:
@@ -398,7 +313,7 @@ class _Coverage:
 class _Window:
     """One passage being watched."""
 
-    passage: Passage
+    passage: PassageDescription
     end_ns: int
     seen_ns: int
     coverage: dict[str, _Coverage] = field(
@@ -412,7 +327,7 @@ class _Window:
 
     def count_axle(self, train: str, axle_index: int, stamp_ns: int) -> None:
         p = self.passage
-        if (train == p.train and 1 <= axle_index <= p.n_axles
+        if (train == p.train_name and 1 <= axle_index <= p.n_axles
                 and p.first_entry_ns - CLOCK_BACK_TOLERANCE_NS <= stamp_ns <= self.end_ns):
             self.axles_seen.add(axle_index)
 
@@ -421,7 +336,7 @@ class LiveMonitor:
     """
     The compliance monitor's state and rules; every call takes the clock ``now_ns``.
 
-    Methods return what the node must act on: verdicts (``Judgement``) to publish and, for
+    Methods return what the node must act on: verdicts (``VerdictReport``) to publish and, for
     samples, the reason of a refusal to log. ``level``, ``message`` and ``status_values``
     give the ``/diagnostics`` status; ``notices`` collects one-off lines to log.
 
@@ -449,10 +364,10 @@ class LiveMonitor:
         self._windows: list[_Window] = []
         self._history = {name: deque(maxlen=HISTORY_SAMPLES) for name in STREAMS}
         self._axle_history: deque[tuple[str, int, int]] = deque(maxlen=HISTORY_AXLE_EVENTS)
-        self._exact: dict[int, ExactPeaks] = {}
+        self._exact: dict[int, PassagePeaksReport] = {}
         self._judged: deque[int] = deque(maxlen=JUDGED_MEMORY)
         self.notices: list[str] = []
-        self._pending: list[Judgement] = []
+        self._pending: list[VerdictReport] = []
         self.verdicts = 0
         self.outcomes = {'pass': 0, 'fail': 0, 'incomplete': 0}
         self.last_verdict = 'none'
@@ -488,7 +403,7 @@ class LiveMonitor:
 
     # ------------------------------------------------------------------------------ clock
 
-    def _clock(self, now_ns: int) -> list[Judgement]:
+    def _clock(self, now_ns: int) -> list[VerdictReport]:
         previous, self._now_ns = self._now_ns, now_ns
         if previous is None or now_ns > previous:
             self._clock_moved_wall_ns = self._monotonic_ns()
@@ -526,7 +441,7 @@ class LiveMonitor:
         self._pending.extend(self._clock(now_ns))
         gate = self.gates[name]
         reason = gate.admit(int(stamp_ns), float(value), now_ns,
-                            _ns(self.settings.future_bound_s))
+                            s_to_ns(self.settings.future_bound_s))
         if reason is not None:
             self._history[name].append((stamp_ns, None))
             for window in self._windows:
@@ -559,7 +474,7 @@ class LiveMonitor:
             return False
         return stamp_ns - gate.last_stamp_ns <= self.settings.max_gap_periods * period
 
-    def take_pending(self) -> list[Judgement]:
+    def take_pending(self) -> list[VerdictReport]:
         """The verdicts produced inside sample calls (a clock reset) since the last call."""
         out, self._pending = self._pending, []
         return out
@@ -588,7 +503,7 @@ class LiveMonitor:
 
     def _update_level(self, now_ns: int) -> bool:
         s = self.settings
-        stale_ns = _ns(s.stale_timeout_s)
+        stale_ns = s_to_ns(s.stale_timeout_s)
         stale = [g for g in self.gates.values() if g.stale(now_ns, stale_ns)]
         machine = self._hysteresis.level
         if not stale:
@@ -665,8 +580,34 @@ class LiveMonitor:
 
     # ----------------------------------------------------------------------------- passages
 
-    def on_passage(self, passage: Passage, now_ns: int) -> list[Judgement]:
-        """A checked passage description; verdicts of shed windows or from known peaks."""
+    def admit_description_size(self, count: int) -> Optional[str]:
+        """
+        Whether a description of ``count`` axles may be parsed: None, else the reason (the
+        description is counted as rejected).
+
+        """
+        try:
+            admission.check_axle_count(count, 'axles in a passage description')
+        except admission.Rejection as error:
+            self.rejected_passages += 1
+            return f'passage description rejected: {error}'
+        return None
+
+    def on_passage(self, passage: PassageDescription, now_ns: int) -> list[VerdictReport]:
+        """
+        A passage description, admitted here; verdicts of shed windows or from known peaks.
+
+        Raises
+        ------
+        admission.Rejection
+            For a description beyond the plausibility bounds (counted as rejected).
+
+        """
+        try:
+            admission.admit_description(passage)
+        except admission.Rejection:
+            self.rejected_passages += 1
+            raise
         out = self._clock(now_ns)
         stamp = passage.first_entry_ns
         if stamp in self._judged or any(w.passage.first_entry_ns == stamp
@@ -678,7 +619,7 @@ class LiveMonitor:
             out.append(self._close(self._windows[0], None,
                                    f'shed: more than max_open_windows = {s.max_open_windows} '
                                    f'passages open'))
-        window = _Window(passage, passage.window_end_ns(s.span_m, s.tail_ns), now_ns)
+        window = _Window(passage, passage.exit_ns(s.span_m) + s.tail_ns, now_ns)
         # a description that comes after its first samples and axle events (it is latched,
         # the streams are not) still gets them, from the recent history
         for name in STREAMS:
@@ -700,32 +641,30 @@ class LiveMonitor:
         """Count a passage description refused by the caller (malformed message)."""
         self.rejected_passages += 1
 
-    def on_axle_event(self, train: str, axle_index: int, stamp_ns: int, load_n: float,
-                      speed_m_per_s: float) -> Optional[str]:
+    def on_axle_event(self, event: AxleEvent) -> Optional[str]:
         """
         An axle reaching the entrance: counted for the open window of its passage.
 
-        Returns the reason when it is refused (a load or speed the simulator refuses too: that
-        axle is not in the streams), counted in ``rejected_axle_events``.
+        Returns the reason when it is refused (a load, speed or index the simulator refuses
+        too: that axle is not in the streams), counted in ``rejected_axle_events``.
 
         """
         try:
-            plausibility.AXLE_LOAD_N.check(load_n, f'{train}{AXLE_SEPARATOR}{axle_index} load')
-            plausibility.SPEED_M_PER_S.check(speed_m_per_s,
-                                             f'{train}{AXLE_SEPARATOR}{axle_index} speed')
-        except ValueError as error:
+            admission.admit_axle_event(event)
+        except admission.Rejection as error:
             self.rejected_axle_events += 1
-            return f'axle event not counted: {error}'
-        self._axle_history.append((train, int(axle_index), int(stamp_ns)))
+            return f'axle event {event.name} not counted: {error}'
+        entry = (event.train, int(event.axle_index), int(event.stamp_ns))
+        self._axle_history.append(entry)
         for window in self._windows:
-            window.count_axle(train, int(axle_index), int(stamp_ns))
+            window.count_axle(*entry)
         return None
 
     def reject_axle_event(self) -> None:
         """Count an axle event refused by the caller (malformed message)."""
         self.rejected_axle_events += 1
 
-    def on_exact_peaks(self, peaks: ExactPeaks, now_ns: int) -> list[Judgement]:
+    def on_exact_peaks(self, peaks: PassagePeaksReport, now_ns: int) -> list[VerdictReport]:
         """The exact peaks of a passage: judged now if its window is open."""
         out = self._clock(now_ns)
         self._exact[peaks.first_entry_ns] = peaks
@@ -738,7 +677,7 @@ class LiveMonitor:
                 out.append(self._close(window, peaks))
         return out
 
-    def check(self, now_ns: int) -> list[Judgement]:
+    def check(self, now_ns: int) -> list[VerdictReport]:
         """
         Periodic (on wall time, so that it runs when a simulated clock stops): staleness,
         windows whose exact peaks did not come, windows whose streams are done or stale.
@@ -748,8 +687,8 @@ class LiveMonitor:
         self._update_level(now_ns)
         s = self.settings
         wall_ns = self._monotonic_ns()
-        wait_ns = _ns(s.peaks_wait_s)
-        stale_ns = _ns(s.stale_timeout_s)
+        wait_ns = s_to_ns(s.peaks_wait_s)
+        stale_ns = s_to_ns(s.stale_timeout_s)
         if self._windows and wall_ns - self._clock_moved_wall_ns > wait_ns:
             reason = (f'clock stopped at {now_ns / NS_PER_S:.3f} s: no time advance for '
                       f'{s.peaks_wait_s:g} s of wall time before the passage was judged')
@@ -775,8 +714,8 @@ class LiveMonitor:
                 out.append(self._close(window, None))
         return out
 
-    def _close(self, window: _Window, exact: Optional[ExactPeaks],
-               forced_reason: str = '') -> Judgement:
+    def _close(self, window: _Window, exact: Optional[PassagePeaksReport],
+               forced_reason: str = '') -> VerdictReport:
         self._windows.remove(window)
         passage = window.passage
         self._judged.append(passage.first_entry_ns)
@@ -787,8 +726,9 @@ class LiveMonitor:
         if exact is not None:
             reasons = exact_reasons(exact, passage)
             verdict = compliance.passage_verdict(
-                passage.train, passage.speed_kmh, exact.peak_acceleration_m_per_s2,
-                exact.time_of_peak_acceleration_s, exact.peak_displacement_m, self._limits,
+                passage.train_name, passage.speed_kmh, exact.peaks.peak_acceleration_m_per_s2,
+                exact.peaks.time_of_peak_acceleration_s, exact.peaks.peak_displacement_m,
+                self._limits,
                 'exact', '; '.join(reasons), rejected)
         else:
             reasons = [forced_reason] if forced_reason else []
@@ -807,24 +747,24 @@ class LiveMonitor:
             acc = window.coverage['acceleration'].peak
             disp = window.coverage['displacement'].peak
             verdict = compliance.passage_verdict(
-                passage.train, passage.speed_kmh, acc.peak if acc.count else math.nan,
+                passage.train_name, passage.speed_kmh, acc.peak if acc.count else math.nan,
                 acc.time_s, disp.peak if disp.count else math.nan, self._limits,
                 'stream (low-passed)' if s.lowpass else 'stream', '; '.join(reasons), rejected)
         self.verdicts += 1
         self.outcomes[verdict.outcome] += 1
-        self.last_verdict = (f'{verdict.outcome}: {passage.train} at {passage.speed_kmh:.1f} '
+        self.last_verdict = (f'{verdict.outcome}: {passage.train_name} at {passage.speed_kmh:.1f} '
                              f'km/h, first entry {passage.first_entry_ns / NS_PER_S:.3f} s')
         if not verdict.complete:
             self.last_incomplete_reason = verdict.incomplete_reason
-        return Judgement(verdict, passage.first_entry_ns)
+        return VerdictReport(verdict, passage.first_entry_ns)
 
 
-def exact_reasons(exact: ExactPeaks, passage: Passage) -> list[str]:
+def exact_reasons(exact: PassagePeaksReport, passage: PassageDescription) -> list[str]:
     """Why exact peaks do not cover a passage whole ([] when they do)."""
     reasons = [exact.incomplete_reason] if exact.incomplete_reason else []
-    if exact.train != passage.train:
+    if exact.train != passage.train_name:
         reasons.append(f'exact peaks are of train {exact.train!r}, the passage of '
-                       f'{passage.train!r}')
+                       f'{passage.train_name!r}')
     if exact.axles_expected is not None and exact.axles_expected != passage.n_axles:
         reasons.append(f'exact peaks expect {exact.axles_expected} axles, the passage has '
                        f'{passage.n_axles}')
@@ -833,11 +773,10 @@ def exact_reasons(exact: ExactPeaks, passage: Passage) -> list[str]:
         n = passage.n_axles
         reasons.append(f'exact peaks of {seen} of {n} axles' if seen < n
                        else f'exact peaks of {seen} axles, the passage has {n}')
-    numbers = (exact.peak_acceleration_m_per_s2, exact.peak_displacement_m)
+    numbers = (exact.peaks.peak_acceleration_m_per_s2, exact.peaks.peak_displacement_m)
     if not all(math.isfinite(x) for x in numbers):
         reasons.append(f'exact peaks not finite: {numbers[0]!r} m/s^2, {numbers[1]!r} m')
     return reasons
 
 
-__all__ = ['ExactPeaks', 'Judgement', 'LiveMonitor', 'MonitorSettings', 'Passage',
-           'StreamGate', 'exact_reasons']
+__all__ = ['LiveMonitor', 'MonitorSettings', 'StreamGate', 'exact_reasons']

@@ -22,7 +22,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 import math
-from typing import Any, Optional, Sequence
+from typing import Any, Optional
+
+from ..contract import NS_PER_S
+from ..contract.records import AxleEvent, entry_instant_ns, PassageDescription
 
 MAX_OPEN_PASSAGES = 16
 DESCRIPTION_MEMORY = 64
@@ -40,58 +43,26 @@ class Hold:
 
     """
 
-    passage: 'Passage'
+    passage: 'TrackedPassage'
     axle_index: int
     until_ns: int
 
 
-@dataclass(frozen=True)
-class Axle:
-    """One accepted axle event: train, index k (from 1), entry instant [ns], load, speed."""
-
-    train: str
-    axle_index: int
-    stamp_ns: int
-    load_n: float
-    speed_m_per_s: float
-
-
-@dataclass(frozen=True)
-class Description:
-    """A passage description: the train and the entry instant of each axle [ns]."""
-
-    train: str
-    entry_ns: tuple[int, ...]
-    speed_m_per_s: float
-
-    def __post_init__(self) -> None:
-        if not self.entry_ns:
-            raise ValueError(f'passage description of {self.train!r} has no axle')
-
-    @property
-    def first_entry_ns(self) -> int:
-        """Entry instant of axle 1 [ns] (the passage's key with the train)."""
-        return self.entry_ns[0]
-
-    @property
-    def n_axles(self) -> int:
-        """Axles described."""
-        return len(self.entry_ns)
-
-    def matches(self, axle: Axle, tolerance_ns: int = MATCH_TOLERANCE_NS) -> bool:
-        """The axle is this passage's axle k: same train, k described, stamp at its instant."""
-        k = axle.axle_index
-        return (axle.train == self.train and 1 <= k <= self.n_axles
-                and abs(axle.stamp_ns - self.entry_ns[k - 1]) <= tolerance_ns)
+def matches(description: PassageDescription, axle: AxleEvent,
+            tolerance_ns: int = MATCH_TOLERANCE_NS) -> bool:
+    """The axle is the described passage's axle k: same train, k described, stamp at its entry."""
+    k = axle.axle_index
+    return (axle.train == description.train_name and 1 <= k <= description.n_axles
+            and abs(axle.stamp_ns - description.entry_instants_ns[k - 1]) <= tolerance_ns)
 
 
 @dataclass(eq=False)
-class Passage:
+class TrackedPassage:
     """The axles of one passage received so far, in arrival order, and what it lacks."""
 
     train: str
-    description: Optional[Description] = None
-    axles: list[Axle] = field(default_factory=list)
+    description: Optional[PassageDescription] = None
+    axles: list[AxleEvent] = field(default_factory=list)
     indices: set[int] = field(default_factory=set)
     last_entry_ns: int = 0
     last_exit_ns: int = 0
@@ -179,8 +150,8 @@ class PassageTracker:
         self.free_ns = int(free_ns)
         self.gap_ns = int(gap_ns)
         self.max_open = int(max_open)
-        self.open: list[Passage] = []
-        self.descriptions: dict[tuple[str, int], Description] = {}
+        self.open: list[TrackedPassage] = []
+        self.descriptions: dict[tuple[str, int], PassageDescription] = {}
         self.listening_since_ns: Optional[int] = None
         self.shed_axles = 0
         self.shed_descriptions = 0
@@ -200,16 +171,16 @@ class PassageTracker:
 
     def exit_ns(self, stamp_ns: int, speed_m_per_s: float) -> int:
         """When an axle entering at ``stamp_ns`` leaves the span [ns]."""
-        return stamp_ns + int(round(self.span_m / speed_m_per_s * 1e9))
+        return entry_instant_ns(stamp_ns, self.span_m, speed_m_per_s)
 
-    def _described_end_ns(self, description: Description) -> int:
-        return self.exit_ns(description.entry_ns[-1], description.speed_m_per_s)
+    def _described_end_ns(self, description: PassageDescription) -> int:
+        return self.exit_ns(description.last_entry_ns, description.speed_m_per_s)
 
-    def _ended_before_listening(self, description: Description) -> bool:
+    def _ended_before_listening(self, description: PassageDescription) -> bool:
         since = self.listening_since_ns
         return since is not None and self._described_end_ns(description) + self.free_ns < since
 
-    def _update_close(self, passage: Passage) -> None:
+    def _update_close(self, passage: TrackedPassage) -> None:
         d = passage.description
         if d is None:
             passage.close_ns = max(passage.last_exit_ns + self.free_ns,
@@ -221,7 +192,7 @@ class PassageTracker:
 
     # ------------------------------------------------------------------------ descriptions
 
-    def describe(self, description: Description) -> str:
+    def describe(self, description: PassageDescription) -> str:
         """
         Take a passage description; returns what became of it (for the log).
 
@@ -230,15 +201,15 @@ class PassageTracker:
         already known, or the open passages are at their bound (then it is shed, counted).
 
         """
-        key = (description.train, description.first_entry_ns)
+        key = (description.train_name, description.first_entry_ns)
         if key in self.descriptions:
             return 'known'
         self.descriptions[key] = description
         while len(self.descriptions) > DESCRIPTION_MEMORY:
             self.descriptions.pop(next(iter(self.descriptions)))
         for passage in self.open:
-            if passage.description is None and passage.train == description.train and all(
-                    description.matches(a) for a in passage.axles):
+            if passage.description is None and passage.train == description.train_name and all(
+                    matches(description, a) for a in passage.axles):
                 passage.description = description
                 self._update_close(passage)
                 return 'matched'
@@ -248,14 +219,14 @@ class PassageTracker:
         if len(self.open) >= self.max_open:
             self.shed_descriptions += 1
             return f'shed: {len(self.open)} passages open (bound {self.max_open})'
-        passage = Passage(description.train, description)
+        passage = TrackedPassage(description.train_name, description)
         self.open.append(passage)
         self._update_close(passage)
         return 'opened'
 
     # ------------------------------------------------------------------------------ axles
 
-    def place(self, axle: Axle) -> tuple[Optional[Passage], bool]:
+    def place(self, axle: AxleEvent) -> tuple[Optional[TrackedPassage], bool]:
         """
         The passage this axle belongs to, and whether it is new (its first axle).
 
@@ -265,7 +236,7 @@ class PassageTracker:
         """
         for passage in self.open:
             d = passage.description
-            if d is not None and axle.axle_index not in passage.indices and d.matches(axle):
+            if d is not None and axle.axle_index not in passage.indices and matches(d, axle):
                 return passage, not passage.axles
         for passage in reversed(self.open):
             if passage.description is None and passage.train == axle.train and \
@@ -274,8 +245,8 @@ class PassageTracker:
         if len(self.open) >= self.max_open:
             self.shed(1)
             return None, False
-        description = next((d for d in self.descriptions.values() if d.matches(axle)), None)
-        passage = Passage(axle.train, description)
+        description = next((d for d in self.descriptions.values() if matches(d, axle)), None)
+        passage = TrackedPassage(axle.train, description)
         self.open.append(passage)
         return passage, True
 
@@ -285,7 +256,7 @@ class PassageTracker:
         for passage in self.open:
             passage.shed_axles += count
 
-    def add(self, passage: Passage, axle: Axle) -> None:
+    def add(self, passage: TrackedPassage, axle: AxleEvent) -> None:
         """Record an axle placed in ``passage`` (after the engine took it)."""
         passage.axles.append(axle)
         passage.indices.add(axle.axle_index)
@@ -298,7 +269,7 @@ class PassageTracker:
 
     def first_load_ns(self, entry_ns: int, speed_m_per_s: float) -> int:
         """When the load of an axle entering at ``entry_ns`` first reaches the deck [ns]."""
-        return entry_ns - math.ceil(self.lead_m / speed_m_per_s * 1e9)
+        return entry_ns - math.ceil(self.lead_m / speed_m_per_s * NS_PER_S)
 
     def hold(self) -> Optional[Hold]:
         """The earliest described axle still awaited, or None (no sample has to wait)."""
@@ -311,10 +282,10 @@ class PassageTracker:
             last = d.n_axles if passage.given_up_from is None else passage.given_up_from - 1
             # axles that entered before this simulator listened were missed, not late
             k = next((k for k in range(1, last + 1) if k not in passage.indices
-                      and (since is None or d.entry_ns[k - 1] >= since)), None)
+                      and (since is None or d.entry_instants_ns[k - 1] >= since)), None)
             if k is None:
                 continue
-            until = self.first_load_ns(d.entry_ns[k - 1], d.speed_m_per_s)
+            until = self.first_load_ns(d.entry_instants_ns[k - 1], d.speed_m_per_s)
             if best is None or until < best.until_ns:
                 best = Hold(passage, k, until)
         return best
@@ -332,7 +303,7 @@ class PassageTracker:
         """The earliest close instant of the open passages [ns]."""
         return min((p.close_ns for p in self.open), default=None)
 
-    def due(self, before_ns: int) -> list[Passage]:
+    def due(self, before_ns: int) -> list[TrackedPassage]:
         """Remove and return the passages that close before ``before_ns``, oldest first."""
         done = [p for p in self.open if p.close_ns < before_ns]
         for passage in done:
@@ -360,12 +331,5 @@ class PassageTracker:
         return dropped
 
 
-def description_from_offsets(train: str, first_entry_ns: int, offsets_m: Sequence[float],
-                             speed_m_per_s: float) -> Description:
-    """The description of axles at ``offsets_m`` behind the first [m] at one speed."""
-    return Description(train, tuple(first_entry_ns + int(round(float(x) / speed_m_per_s * 1e9))
-                                    for x in offsets_m), float(speed_m_per_s))
-
-
-__all__ = ['Axle', 'Description', 'Hold', 'MAX_OPEN_PASSAGES', 'NO_DESCRIPTION', 'Passage',
-           'PassageTracker', 'description_from_offsets']
+__all__ = ['Hold', 'MAX_OPEN_PASSAGES', 'NO_DESCRIPTION', 'PassageTracker', 'TrackedPassage',
+           'matches']

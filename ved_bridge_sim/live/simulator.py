@@ -31,7 +31,8 @@ from typing import Callable, Optional, Sequence
 
 import numpy as np
 
-from ..contract import axle_name, NS_PER_S
+from ..contract import admission, NS_PER_S, ns_to_s, s_to_ns
+from ..contract.records import AxleEvent, PassageDescription, PassagePeaksReport, Sample
 from ..physics import kernels
 from ..physics.compliance import Level
 from ..physics.scenario import Scenario
@@ -39,8 +40,8 @@ from ..physics.solver import free_vibration_duration_s, passage_peaks, PassagePe
 from ..physics.streaming import make_streaming_engine, window_peaks
 from ..physics.trains import Train
 from ..physics.units import m_per_s_to_kmh
-from . import admission
-from .passages import Axle, Description, Hold, Passage, PassageTracker
+from .passages import Hold, PassageTracker, TrackedPassage
+from .throttle import Throttle
 
 DUPLICATE_MEMORY = 100_000
 # axle events taken per tick before the samples: beyond it, queued messages are shed (counted)
@@ -52,14 +53,6 @@ REJECTION_LOG_LINES = 20
 MAX_DECK_SPEEDS = 64
 
 Log = Callable[[str, str], None]          # (severity: 'info' | 'warning' | 'error', text)
-
-
-def _s(value_ns: int) -> float:
-    return value_ns / NS_PER_S
-
-
-def _ns(value_s: float) -> int:
-    return int(round(value_s * NS_PER_S))
 
 
 @dataclass(frozen=True)
@@ -84,40 +77,6 @@ class SimulatorSettings:
     def period_ns(self) -> int:
         """Sample period [ns]."""
         return int(round(NS_PER_S / self.output_rate_hz))
-
-
-@dataclass(frozen=True)
-class PassagePeaksReport:
-    """
-    The exact peaks of one passage as published: times as ROS time [s].
-
-    ``peaks`` holds the library's values (absolute peaks, companions positive downwards)
-    with its times moved from "seconds after the first entry" to ROS time. A passage the
-    simulator did not see whole carries its ``incomplete_reason`` (partial).
-
-    """
-
-    train: str
-    speed_kmh: float
-    first_entry_ns: int
-    peaks: PassagePeaks
-    axles_seen: Optional[int] = None
-    axles_expected: Optional[int] = None
-    incomplete_reason: str = ''
-
-    @property
-    def complete(self) -> bool:
-        """The simulator saw the whole passage (every axle of its description, from entry)."""
-        return not self.incomplete_reason
-
-
-@dataclass(frozen=True)
-class Sample:
-    """One instant of the mid-span streams: displacement [m] and acceleration [m/s^2], down."""
-
-    stamp_ns: int
-    displacement_m: float
-    acceleration_m_per_s2: float
 
 
 @dataclass(frozen=True)
@@ -164,7 +123,7 @@ class LiveSimulator:
         kernels.warm_up_in_background(self._log)   # numpy path until compiled kernels load
         self.engine = make_streaming_engine(scenario)
         self.system = self.engine.system           # linearised or fractional, as the engine
-        self._free_ns = _ns(free_vibration_duration_s(self.system))
+        self._free_ns = s_to_ns(free_vibration_duration_s(self.system))
         self._period_ns = settings.period_ns
         # an axle's spread load (scenario.track) leaves the deck reach / v after the axle
         self.tracker = PassageTracker(scenario.bridge.span_m + scenario.track.reach_m,
@@ -197,7 +156,7 @@ class LiveSimulator:
         self._rejected_since_status = 0
         self._shed_since_status = 0
         # hot-path warnings (shed, duplicate, late, partial): one line a second at most
-        self._throttles = {key: admission.Throttle(NS_PER_S)
+        self._throttles = {key: Throttle(NS_PER_S)
                            for key in ('shed', 'duplicate', 'late', 'partial', 'description')}
 
     # ------------------------------------------------------------------------------ logging
@@ -229,7 +188,7 @@ class LiveSimulator:
     # ------------------------------------------------------------------------------- events
 
     def _engine_time_s(self, when_ns: int) -> float:
-        return _s(when_ns - self._epoch_ns)
+        return ns_to_s(when_ns - self._epoch_ns)
 
     def _start_grid(self, target_ns: int) -> None:
         """Start (or restart) the sample grid at the first grid instant >= target."""
@@ -248,7 +207,7 @@ class LiveSimulator:
 
         """
         loads = list(first_loads_ns) + [
-            self.tracker.first_load_ns(p.description.entry_ns[0], p.description.speed_m_per_s)
+            self.tracker.first_load_ns(p.description.first_entry_ns, p.description.speed_m_per_s)
             for p in self.tracker.open if p.description is not None]
         earliest = min(loads, default=target_ns) - self._period_ns
         return max(min(target_ns, earliest), target_ns - self.settings.max_catch_up_ns)
@@ -273,17 +232,16 @@ class LiveSimulator:
             return False
         return True
 
-    def take_axles(self, axles: Sequence[Axle], now_ns: int) -> None:
+    def take_axles(self, axles: Sequence[AxleEvent], now_ns: int) -> None:
         """Admit the axles of one message (already within :meth:`admit_message`)."""
         self.tracker.listen_from(now_ns)
         for axle in axles:
             self._take_axle(axle, now_ns)
 
-    def _take_axle(self, axle: Axle, now_ns: int) -> None:
-        name = axle_name(axle.train, axle.axle_index)
+    def _take_axle(self, axle: AxleEvent, now_ns: int) -> None:
+        name = axle.name
         try:
-            admission.check_axle(axle.axle_index, axle.stamp_ns, axle.load_n,
-                                 axle.speed_m_per_s, now_ns, self.future_bound_ns)
+            admission.admit_axle_event(axle, now_ns, self.future_bound_ns)
         except admission.Rejection as error:
             self.reject(error.rule, f'axle event {name} rejected: {error}')
             return
@@ -323,7 +281,7 @@ class LiveSimulator:
             self._warn(
                 'late',
                 f'axle event {name} arrived {lateness_s:.3f} s after its samples were '
-                f'published (latency budget {_s(self.settings.latency_budget_ns):g} s): '
+                f'published (latency budget {ns_to_s(self.settings.latency_budget_ns):g} s): '
                 f'superposed exactly from now on; {self.late_axles} late so far')
         if new:
             passage.context = self.engine.snapshot()
@@ -335,22 +293,29 @@ class LiveSimulator:
         if len(self._seen_order) > DUPLICATE_MEMORY:
             self._seen.discard(self._seen_order.popleft())
 
+    def admit_description_size(self, count: int) -> bool:
+        """Whether a description of ``count`` axles may be parsed (refused: a warning)."""
+        try:
+            admission.check_axle_count(count, 'axles in a passage description')
+        except admission.Rejection as error:
+            self.description_refused(f'passage description ignored: {error}')
+            return False
+        return True
+
     def description_refused(self, text: str) -> None:
         """A description that could not be read (throttled warning, one line a second)."""
         self._warn('description', text)
 
-    def take_description(self, train: str, first_entry_ns: int, offsets_m: Sequence[float],
-                         loads_n: Sequence[float], speed_m_per_s: float, now_ns: int) -> None:
-        """A passage description (axle offsets behind the first [m], loads [N], speed)."""
+    def take_description(self, description: PassageDescription, now_ns: int) -> None:
+        """A passage description, admitted here (refused: a throttled warning)."""
         try:
-            admission.check_axle_count(len(offsets_m), 'axles in a passage description')
-            admission.check_description(offsets_m, loads_n, speed_m_per_s)
+            admission.admit_description(description)
         except ValueError as error:
             self.description_refused(f'passage description ignored: {error}')
             return
         self.tracker.listen_from(now_ns)
-        entries = tuple(first_entry_ns + _ns(offset / speed_m_per_s) for offset in offsets_m)
-        outcome = self.tracker.describe(Description(train, entries, speed_m_per_s))
+        train, first_entry_ns = description.train_name, description.first_entry_ns
+        outcome = self.tracker.describe(description)
         if outcome.startswith('shed'):
             self._warn('description',
                        f'passage description of {train} at {first_entry_ns} ns not tracked '
@@ -374,7 +339,7 @@ class LiveSimulator:
         held = self.tracker.hold()
         if target_ns - self._next_ns > self.settings.max_catch_up_ns and (
                 held is None or held.until_ns > target_ns):
-            skipped = _s(target_ns - self._next_ns)
+            skipped = ns_to_s(target_ns - self._next_ns)
             self._log('warning',
                       f'clock jumped {skipped:.3f} s forward: resuming samples at the clock')
             self._next_ns = -(-target_ns // self._period_ns) * self._period_ns
@@ -410,7 +375,7 @@ class LiveSimulator:
         waiting = self._waiting
         if waiting is not None and (hold is None or
                                     (id(hold.passage), hold.axle_index) != waiting[:2]):
-            waited_s = _s(self._monotonic_ns() - waiting[2])
+            waited_s = ns_to_s(self._monotonic_ns() - waiting[2])
             self.longest_axle_wait_s = max(self.longest_axle_wait_s, waited_s)
             self._waiting = None
         return hold
@@ -433,13 +398,13 @@ class LiveSimulator:
         if waited_ns <= self.settings.max_axle_wait_ns:
             return False
         d = hold.passage.description
-        limit_s = _s(self.settings.max_axle_wait_ns)
+        limit_s = ns_to_s(self.settings.max_axle_wait_ns)
         reason = (f'axle {hold.axle_index} of {d.n_axles} not received within '
                   f'max_axle_wait_s = {limit_s:g} s (wall time) of its samples: the train '
                   f'stopped or its events were lost')
         self.tracker.give_up(hold, reason)
         self.axles_given_up += 1
-        self.longest_axle_wait_s = max(self.longest_axle_wait_s, _s(waited_ns))
+        self.longest_axle_wait_s = max(self.longest_axle_wait_s, ns_to_s(waited_ns))
         self._waiting = None
         self._log('warning', f'passage {d.train} at {d.first_entry_ns} ns: {reason}; samples '
                              f'go on without it')
@@ -457,7 +422,8 @@ class LiveSimulator:
     def _clock_reset(self, now_ns: int) -> None:
         self.clock_resets += 1
         self._log('warning',
-                  f'clock went back from {_s(self._last_now_ns):.6f} s to {_s(now_ns):.6f} s: '
+                  f'clock went back from {ns_to_s(self._last_now_ns):.6f} s to '
+                  f'{ns_to_s(now_ns):.6f} s: '
                   f'deck state reset, {len(self.tracker.open)} open passage(s) dropped')
         self.tracker.clear()
         self.tracker.listen_from(now_ns)
@@ -485,7 +451,7 @@ class LiveSimulator:
                 self._warn('partial', f'partial {text} ({report.incomplete_reason})')
         return reports
 
-    def _exact_peaks(self, passage: Passage) -> PassagePeaksReport:
+    def _exact_peaks(self, passage: TrackedPassage) -> PassagePeaksReport:
         """
         The library's exact peaks of the passage window, times moved to ROS time.
 
@@ -500,7 +466,7 @@ class LiveSimulator:
         first_ns = passage.first_entry_ns
         if not passage.axles:
             d = passage.description
-            t = _s(first_ns)
+            t = ns_to_s(first_ns)
             return PassagePeaksReport(passage.train, m_per_s_to_kmh(d.speed_m_per_s), first_ns,
                                       PassagePeaks(0.0, t, 0.0, 0.0, t, 0.0), 0, expected,
                                       reason)
@@ -516,19 +482,19 @@ class LiveSimulator:
             peaks = window_peaks(system, passage.context, later, end_s,
                                  from_time_s=self._engine_time_s(events[0].stamp_ns) - lead_s,
                                  track=self.scenario.track)
-            to_ros_s = _s(self._epoch_ns)
+            to_ros_s = ns_to_s(self._epoch_ns)
         else:
             if any(abs(e.speed_m_per_s - speed) > 1e-9 * speed for e in events):
                 self._log('warning',
                           f'passage {passage.train}: axle speeds differ; exact peaks use the '
                           f'first axle speed {speed:.4f} m/s with the axles at their stamped '
                           f'entry instants')
-            offsets = np.array([_s(e.stamp_ns - events[0].stamp_ns) for e in events]) * speed
+            offsets = np.array([ns_to_s(e.stamp_ns - events[0].stamp_ns) for e in events]) * speed
             train = self.scenario.deck_loads(
                 Train(passage.train, offsets, [e.load_n for e in events]))
             peaks = passage_peaks(system, train, speed)
             # t = 0 of the library is the first spread load reaching the span
-            to_ros_s = _s(events[0].stamp_ns) - self.scenario.track.reach_m / speed
+            to_ros_s = ns_to_s(events[0].stamp_ns) - self.scenario.track.reach_m / speed
         shifted = PassagePeaks(
             peaks.peak_acceleration_m_per_s2, to_ros_s + peaks.time_of_peak_acceleration_s,
             peaks.displacement_at_peak_acceleration_m, peaks.peak_displacement_m,
@@ -580,10 +546,10 @@ class LiveSimulator:
             ('Longest axle wait (s)', number(self.longest_axle_wait_s)),
             ('Axles given up', str(self.axles_given_up)),
             ('Output rate (Hz)', number(self.settings.output_rate_hz)),
-            ('Latency budget (s)', number(_s(self.settings.latency_budget_ns))),
+            ('Latency budget (s)', number(ns_to_s(self.settings.latency_budget_ns))),
         )
         return level, message, values
 
 
-__all__ = ['DRAIN_AXLE_BUDGET', 'LiveSimulator', 'MAX_DECK_SPEEDS', 'PassagePeaksReport',
-           'Sample', 'SimulatorSettings', 'Tick']
+__all__ = ['DRAIN_AXLE_BUDGET', 'LiveSimulator', 'MAX_DECK_SPEEDS', 'SimulatorSettings',
+           'Tick']

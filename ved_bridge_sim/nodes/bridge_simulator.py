@@ -28,8 +28,8 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
 from .. import contract
-from ..live import admission
-from ..live.passages import Axle
+from ..contract import layouts, s_to_ns
+from ..contract.records import StatusReport
 from ..live.simulator import DRAIN_AXLE_BUDGET, LiveSimulator, SimulatorSettings
 from ..physics.plausibility import FUTURE_STAMP_S, MAX_AXLE_WAIT_S
 from ..physics.scenario import load_scenario, Scenario
@@ -58,12 +58,12 @@ class BridgeSimulator(Node):
         self.scenario: Scenario = load_scenario(scenario_path)
         settings = SimulatorSettings(
             output_rate_hz=self._p['output_rate_hz'],
-            latency_budget_ns=conv.s_to_ns(self._p['latency_budget_s']),
-            future_bound_ns=conv.s_to_ns(self._p['future_bound_s']),
-            max_catch_up_ns=conv.s_to_ns(self._p['max_catch_up_s']),
-            passage_gap_ns=conv.s_to_ns(self._p['passage_gap_s']),
+            latency_budget_ns=s_to_ns(self._p['latency_budget_s']),
+            future_bound_ns=s_to_ns(self._p['future_bound_s']),
+            max_catch_up_ns=s_to_ns(self._p['max_catch_up_s']),
+            passage_gap_ns=s_to_ns(self._p['passage_gap_s']),
             max_open_passages=self._p['max_open_passages'],
-            max_axle_wait_ns=conv.s_to_ns(self._p['max_axle_wait_s']))
+            max_axle_wait_ns=s_to_ns(self._p['max_axle_wait_s']))
         self.sim = LiveSimulator(self.scenario, settings, self._log)
         self.system = self.sim.system          # linearised or fractional, as the engine
 
@@ -169,7 +169,7 @@ class BridgeSimulator(Node):
         for p in parameters:
             if p.name == 'future_bound_s' and hasattr(self, 'sim'):
                 self._p['future_bound_s'] = p.value
-                self.sim.future_bound_ns = conv.s_to_ns(p.value)
+                self.sim.future_bound_ns = s_to_ns(p.value)
         return accept()
 
     def _log_start(self, scenario_path) -> None:
@@ -203,26 +203,22 @@ class BridgeSimulator(Node):
         if not self.sim.admit_message(count, budget):
             return max(count, 1)
         try:
-            events = conv.axle_events_from_msg(msg)
+            events = layouts.read_axle_events(msg)
         except ValueError as error:
             self.sim.reject('malformed', f'malformed axle event rejected: {error}')
             return count
-        self.sim.take_axles([Axle(e.train, e.axle_index, e.stamp_ns, e.load_n, e.speed_m_per_s)
-                             for e in events], self._now_ns())
+        self.sim.take_axles(events, self._now_ns())
         return count
 
     def _on_passage(self, msg: JointState) -> None:
+        if not self.sim.admit_description_size(len(msg.name)):
+            return
         try:
-            admission.check_axle_count(len(msg.name), 'axles in a passage description')
-            description = conv.passage_from_msg(msg)
+            description = layouts.read_passage(msg)
         except ValueError as error:
             self.sim.description_refused(f'passage description ignored: {error}')
             return
-        train = description.train
-        self.sim.take_description(train.name, description.first_entry_ns,
-                                  [float(x) for x in train.axle_offsets_m],
-                                  [float(x) for x in train.axle_loads_n],
-                                  description.speed_m_per_s, self._now_ns())
+        self.sim.take_description(description, self._now_ns())
 
     # ------------------------------------------------------------------------------ samples
 
@@ -261,7 +257,7 @@ class BridgeSimulator(Node):
 
     def _on_status(self) -> None:
         level, message, values = self.sim.status()
-        report = conv.StatusReport(STATUS_NAME, level, message, values)
+        report = StatusReport(STATUS_NAME, level, message, values)
         self._status_pub.publish(conv.status_msg([report], self._now_ns()))
 
 

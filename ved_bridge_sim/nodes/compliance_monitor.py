@@ -36,7 +36,9 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import Imu, JointState
 
 from .. import contract
-from ..live.monitor import ExactPeaks, Judgement, LiveMonitor, MonitorSettings, Passage
+from ..contract import admission, layouts
+from ..contract.records import StatusReport, VerdictReport
+from ..live.monitor import LiveMonitor, MonitorSettings
 from ..physics.eurocode import TRACK_FORMS
 from ..physics.plausibility import FUTURE_STAMP_S, MIN_PEAKS_WAIT_S
 from ..physics.scenario import load_scenario
@@ -247,7 +249,7 @@ class ComplianceMonitor(Node):
         return self.get_clock().now().nanoseconds
 
     def _on_acceleration(self, msg: Imu) -> None:
-        sample_ns, value = conv.acceleration_from_msg(msg)
+        sample_ns, value = layouts.read_acceleration(msg)
         before = self._monitor.level, self._monitor.status_changes
         reason = self._monitor.on_acceleration(sample_ns, value, self._now_ns())
         if reason is not None:
@@ -255,7 +257,7 @@ class ComplianceMonitor(Node):
         self._after_input(before)
 
     def _on_displacement(self, msg: PointStamped) -> None:
-        sample_ns, value = conv.displacement_from_msg(msg)
+        sample_ns, value = layouts.read_displacement(msg)
         before = self._monitor.level, self._monitor.status_changes
         reason = self._monitor.on_displacement(sample_ns, value, self._now_ns())
         if reason is not None:
@@ -286,60 +288,60 @@ class ComplianceMonitor(Node):
 
     def _publish_status(self) -> None:
         now_ns = self._now_ns()
-        report = conv.StatusReport(STATUS_NAME, self._monitor.level, self._monitor.message,
-                                   self._monitor.status_values(now_ns))
+        report = StatusReport(STATUS_NAME, self._monitor.level, self._monitor.message,
+                              self._monitor.status_values(now_ns))
         self._diag_pub.publish(conv.status_msg([report], now_ns))
 
     # ----------------------------------------------------------------------------- passages
 
     def _on_passage(self, msg: JointState) -> None:
         before = self._monitor.level, self._monitor.status_changes
+        refused = self._monitor.admit_description_size(len(msg.name))
+        if refused is not None:
+            self.get_logger().warning(refused)
+            return
         try:
-            description = conv.passage_from_msg(msg)
-            train = description.train
-            passage = Passage.of(train.name, description.first_entry_ns,
-                                 description.speed_m_per_s, train.axle_offsets_m,
-                                 train.axle_loads_n)
+            description = layouts.read_passage(msg)
         except ValueError as error:
             self._monitor.reject_passage()
             self.get_logger().warning(f'passage description rejected: {error}')
             return
-        self._publish_verdicts(self._monitor.on_passage(passage, self._now_ns()))
+        try:
+            verdicts = self._monitor.on_passage(description, self._now_ns())
+        except admission.Rejection as error:
+            self.get_logger().warning(f'passage description rejected: {error}')
+            return
+        self._publish_verdicts(verdicts)
         self._after_input(before)
 
     def _on_axle_event(self, msg: JointState) -> None:
         try:
-            events = conv.axle_events_from_msg(msg)
+            events = layouts.read_axle_events(msg)
         except ValueError as error:
             self._monitor.reject_axle_event()
             self.get_logger().warning(f'axle event not counted: {error}',
                                       throttle_duration_sec=1.0)
             return
         for event in events:
-            reason = self._monitor.on_axle_event(event.train, event.axle_index, event.stamp_ns,
-                                                 event.load_n, event.speed_m_per_s)
+            reason = self._monitor.on_axle_event(event)
             if reason is not None:
                 self.get_logger().warning(reason, throttle_duration_sec=1.0)
 
     def _on_exact_peaks(self, msg: DiagnosticArray) -> None:
         before = self._monitor.level, self._monitor.status_changes
         try:
-            report = conv.passage_peaks_from_msg(msg)
+            peaks = layouts.read_peaks(msg)
         except ValueError as error:
             self._monitor.rejected_peaks += 1
             self.get_logger().warning(f'passage peaks rejected: {error}')
             return
-        p = report.peaks
-        peaks = ExactPeaks(report.train, report.first_entry_ns, p.peak_acceleration_m_per_s2,
-                           p.time_of_peak_acceleration_s, p.peak_displacement_m,
-                           report.axles_seen, report.axles_expected, report.incomplete_reason)
         self._publish_verdicts(self._monitor.on_exact_peaks(peaks, self._now_ns()))
         self._after_input(before)
 
-    def _publish_verdicts(self, judgements: list[Judgement]) -> None:
-        for judgement in judgements:
-            verdict = judgement.verdict
-            self._verdict_pub.publish(conv.verdict_msg(verdict, judgement.first_entry_ns))
+    def _publish_verdicts(self, reports: list[VerdictReport]) -> None:
+        for report in reports:
+            verdict = report.verdict
+            self._verdict_pub.publish(conv.verdict_msg(report))
             text = (f'verdict {verdict.outcome}: {verdict.train} at '
                     f'{verdict.speed_kmh:.1f} km/h, peak acceleration '
                     f'{verdict.peak_acceleration_m_per_s2:.3f} m/s^2 (limit '
@@ -358,7 +360,7 @@ class ComplianceMonitor(Node):
                 self.get_logger().warning(text)
             else:
                 self.get_logger().info(text)
-        if judgements:
+        if reports:
             self._publish_status()          # the outcome counts and the last verdict
 
 

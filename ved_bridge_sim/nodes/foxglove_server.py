@@ -48,6 +48,7 @@ from rclpy.parameter import Parameter, parameter_value_to_python
 
 from .. import contract
 from ..contract import ALL_TOPICS, CLOCK
+from ..contract.records import StatusReport
 from ..live.foxglove_channels import (coerce_value, OverflowNotices, parameter_name,
                                       ROS_PARAMETER_TYPES, ServerCounters, split_parameter_name,
                                       status_values, Watchers)
@@ -412,8 +413,8 @@ class FoxgloveServer(Node):
         message = f'serving {len(self._channels)} topics on ws://{self.address}'
         if dropped:
             message += '; a client was too slow: messages dropped'
-        report = conv.StatusReport(STATUS_NAME, Level.WARN if dropped else Level.OK, message,
-                                   values, hardware_id=NODE_NAME)
+        report = StatusReport(STATUS_NAME, Level.WARN if dropped else Level.OK, message,
+                              values, hardware_id=NODE_NAME)
         self._diag_pub.publish(conv.status_msg([report], self.get_clock().now().nanoseconds))
 
     def destroy_node(self) -> None:

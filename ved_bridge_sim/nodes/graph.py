@@ -33,7 +33,7 @@ from ..physics.scenario import load_scenario, Scenario
 from ..physics.solver import passage_duration_s
 from ..physics.trains import get_train
 from ..physics.units import kmh_to_m_per_s
-from . import conversions as conv
+from ..contract import layouts
 from . import topics
 from .params import resolve_config_file
 
@@ -306,7 +306,8 @@ class _Graph:
                 raise GraphError(f'subscribers missing on {missing}')
 
     def _on_verdict(self, msg) -> None:
-        verdict, first_ns = conv.verdict_from_msg(msg)
+        report = layouts.read_verdict(msg)
+        verdict, first_ns = report.verdict, report.first_entry_ns
         if first_ns in self.verdicts:
             return
         self.verdicts[first_ns] = verdict

@@ -14,7 +14,9 @@ import numpy as np
 from numpy.typing import NDArray
 from rclpy.node import Node
 
-from . import conversions as conv
+from ..contract import layouts
+from ..contract.records import (AxleEvent, PassageDescription, PassagePeaksReport,
+                                StatusReport, VerdictReport)
 from . import topics
 
 
@@ -25,11 +27,11 @@ class GraphProbe(Node):
         super().__init__(name, **kwargs)
         self.acceleration: list[tuple[int, float, int]] = []
         self.displacement: list[tuple[int, float, int]] = []
-        self.events: list[conv.AxleEvent] = []
-        self.passages: list[conv.PassageDescription] = []
-        self.peaks: list[conv.PassagePeaksReport] = []
-        self.verdicts: list[tuple[object, int]] = []
-        self.statuses: dict[str, list[conv.StatusReport]] = {}
+        self.events: list[AxleEvent] = []
+        self.passages: list[PassageDescription] = []
+        self.peaks: list[PassagePeaksReport] = []
+        self.verdicts: list[VerdictReport] = []
+        self.statuses: dict[str, list[StatusReport]] = {}
         if streams:
             self.create_subscription(topics.ACCELERATION.msg_type, topics.ACCELERATION.name,
                                      self._on_acceleration, topics.STREAM_RECEIVE_QOS)
@@ -39,33 +41,33 @@ class GraphProbe(Node):
         self.create_subscription(topics.AXLE_EVENTS.msg_type, topics.AXLE_EVENTS.name,
                                  self._on_event, topics.STREAM_RECEIVE_QOS)
         self.create_subscription(topics.PASSAGE.msg_type, topics.PASSAGE.name,
-                                 lambda m: self.passages.append(conv.passage_from_msg(m)),
+                                 lambda m: self.passages.append(layouts.read_passage(m)),
                                  topics.LATCHED_QOS)
         self.create_subscription(topics.PASSAGE_PEAKS.msg_type, topics.PASSAGE_PEAKS.name,
-                                 lambda m: self.peaks.append(conv.passage_peaks_from_msg(m)),
+                                 lambda m: self.peaks.append(layouts.read_peaks(m)),
                                  topics.LATCHED_QOS)
         self.create_subscription(topics.VERDICT.msg_type, topics.VERDICT.name,
-                                 lambda m: self.verdicts.append(conv.verdict_from_msg(m)),
+                                 lambda m: self.verdicts.append(layouts.read_verdict(m)),
                                  topics.LATCHED_QOS)
         self.create_subscription(topics.DIAGNOSTICS.msg_type, topics.DIAGNOSTICS.name,
                                  self._on_diagnostics, topics.DIAGNOSTICS_QOS)
 
     def _on_event(self, msg) -> None:
         try:
-            self.events.extend(conv.axle_events_from_msg(msg))
+            self.events.extend(layouts.read_axle_events(msg))
         except ValueError:
             self.malformed_events += 1
 
     def _on_acceleration(self, msg) -> None:
-        stamp, value = conv.acceleration_from_msg(msg)
+        stamp, value = layouts.read_acceleration(msg)
         self.acceleration.append((stamp, value, time.time_ns()))
 
     def _on_displacement(self, msg) -> None:
-        stamp, value = conv.displacement_from_msg(msg)
+        stamp, value = layouts.read_displacement(msg)
         self.displacement.append((stamp, value, time.time_ns()))
 
     def _on_diagnostics(self, msg) -> None:
-        for report in conv.status_from_msg(msg):
+        for report in layouts.read_statuses(msg):
             self.statuses.setdefault(report.name, []).append(report)
 
     def stream(self, which: str = 'acceleration') -> tuple[NDArray[np.int64], NDArray]:

@@ -23,6 +23,7 @@ from __future__ import annotations
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PointStamped
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, TimeReference
 
@@ -33,7 +34,8 @@ from ..physics.scenario import load_scenario
 from ..physics.trains import get_train
 from ..twin.emulator import DEFAULT_DETECTORS, emulate_campaign, SensorModel
 from . import topics
-from . import twin_conversions as tconv
+from ..contract import layouts, s_to_ns
+from . import conversions as conv
 from .params import declare, resolve_config_file
 
 NODE_NAME = c.EMULATOR_NODE
@@ -93,7 +95,7 @@ class SensorEmulator(Node):
             'publish_displacement': declare(
                 self, 'publish_displacement', False,
                 f'Also publish the mid-span displacement (PointStamped on '
-                f'{tconv.MEASURED_DISPLACEMENT.name}) [-]', read_only=True),
+                f'{c.MEASURED_DISPLACEMENT.name}) [-]', read_only=True),
             'displacement_noise_rms_m': declare(
                 self, 'displacement_noise_rms_m', 2.0e-5,
                 'Displacement sensor noise, with publish_displacement [m RMS]',
@@ -155,7 +157,7 @@ class SensorEmulator(Node):
         self._pulse_pub = self.create_publisher(TimeReference, topics.WHEEL_DETECTORS.name,
                                                 topics.WHEEL_DETECTORS.qos)
         self._displacement_pub = (self.create_publisher(
-            tconv.PointStamped, tconv.MEASURED_DISPLACEMENT.name, topics.STREAM_QOS)
+            PointStamped, c.MEASURED_DISPLACEMENT.name, topics.STREAM_QOS)
             if p['publish_displacement'] else None)
         self._status_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name,
                                                  topics.DIAGNOSTICS_QOS)
@@ -194,7 +196,7 @@ class SensorEmulator(Node):
         now = self.get_clock().now().nanoseconds
         state = ('done' if self.done else 'publishing' if self._start_wall is not None
                  else 'waiting for ' + ', '.join(str(r) for r in self._requirements))
-        self._status_pub.publish(tconv.array_msg([tconv.status(
+        self._status_pub.publish(conv.status_msg([layouts.status_report(
             c.EMULATOR_STATUS_NAME, 'OK', state[:300], {
                 c.SAMPLES_PUBLISHED_KEY: str(self.samples_published),
                 c.PULSES_PUBLISHED_KEY: str(self.pulses_published),
@@ -217,13 +219,15 @@ class SensorEmulator(Node):
                 return
             t, source, value = self.events[self.published]
             if source is DISPLACEMENT_EVENT:
-                self._displacement_pub.publish(tconv.displacement_msg(t, value))
+                self._displacement_pub.publish(conv.displacement_msg(
+                    s_to_ns(t), value, c.DISPLACEMENT_SENSOR_FRAME))
             elif source:
-                self._pulse_pub.publish(tconv.pulse_msg(source, t,
-                                                        self.get_clock().now().nanoseconds))
+                self._pulse_pub.publish(conv.pulse_msg(source, s_to_ns(t),
+                                                       self.get_clock().now().nanoseconds))
                 self.pulses_published += 1
             else:
-                self._acc_pub.publish(tconv.measured_msg(t, value))
+                self._acc_pub.publish(conv.acceleration_msg(s_to_ns(t), value,
+                                                            c.ACCELEROMETER_FRAME))
                 self.samples_published += 1
             self.published += 1
         if not self.done and self.events[self.published][0] <= due:

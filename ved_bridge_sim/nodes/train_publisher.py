@@ -27,11 +27,12 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from .. import contract
-from ..live import admission
+from ..contract import admission, ns_to_s, s_to_ns
+from ..contract.records import AxleEvent, PassageDescription
 from ..live.readiness import missing, parse_wait_for
 from ..physics.plausibility import SPEED_KMH
 from ..physics.trains import get_train, Train
-from ..physics.units import kmh_to_m_per_s
+from ..physics.units import kmh_to_m_per_s, m_per_s_to_kmh
 from . import conversions as conv
 from . import topics
 from .params import accept, declare, reject, resolve_config_file
@@ -63,11 +64,11 @@ def check_speed_kmh(speed_kmh: float, what: str = 'speed_kmh') -> float:
     return SPEED_KMH.check(speed_kmh, what)
 
 
-def check_train(train: Train, speed_kmh: float) -> None:
-    """A train at a speed within the bounds the simulator applies to its messages."""
+def check_train(train: Train) -> None:
+    """A train within the bounds the simulator applies to its messages (count, axles)."""
     try:
-        admission.check_description(train.axle_offsets_m, train.axle_loads_n,
-                                    kmh_to_m_per_s(speed_kmh))
+        admission.check_axle_count(train.n_axles, 'axles')
+        admission.admit_train(train)
     except ValueError as error:
         raise ValueError(f'train {train.name!r}: {error}') from None
 
@@ -97,8 +98,8 @@ class TrainPublisher(Node):
                                                   self._p['passage_topic'], topics.LATCHED_QOS)
         self._clock_pub = None
         self._passage_index = 0
-        self._pending: list[conv.AxleEvent] = []
-        self._current: Optional[conv.PassageDescription] = None
+        self._pending: list[AxleEvent] = []
+        self._current: Optional[PassageDescription] = None
         self._next_start_ns: Optional[int] = None
         self._done_logged = False
         self._waiting_logged = False
@@ -116,18 +117,19 @@ class TrainPublisher(Node):
             # the same phase against the first axle in every run (stamps are multiples of the
             # sample period), so two runs give the same samples, not only the same peaks
             start_s = self._p['clock_start_s'] or float(math.floor(time.time()))
-            self._sim_start_ns = conv.s_to_ns(start_s)
+            self._sim_start_ns = s_to_ns(start_s)
             self._sim_now_ns = self._sim_start_ns
             self._wall_start_ns: Optional[int] = None
             self._wall_last_ns = 0
             rtf = self._p['real_time_factor']
             period = max(self._p['clock_step_s'] / rtf, MIN_WALL_PERIOD_S)
-            self._clock_tick_ns = conv.s_to_ns(period * rtf)      # simulated time a tick
+            self._clock_tick_ns = s_to_ns(period * rtf)      # simulated time a tick
             self.create_timer(period, self._on_clock_tick,
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
         else:
             self.create_timer(self._p['publish_period_s'], self._on_tick)
-        names = ', '.join(f'{t.name} at {v:g} km/h' for t, v in self._schedule[:3])
+        names = ', '.join(f'{t.name} at {m_per_s_to_kmh(v):.6g} km/h'
+                          for t, v in self._schedule[:3])
         count = self._p['passages'] or 'unlimited'
         self.get_logger().info(
             f'{count} passage(s) of {names}{" ..." if len(self._schedule) > 3 else ""}, '
@@ -227,16 +229,17 @@ class TrainPublisher(Node):
         return accept()
 
     def _build_schedule(self) -> list[tuple[Train, float]]:
+        """(train, speed [m/s]) of each passage of the schedule, checked."""
         names = list(self._p['schedule_trains'] or []) or [self._p['train']]
         speeds = list(self._p['schedule_speeds_kmh'] or []) or [self._p['speed_kmh']]
         trains = {name: get_train(_train_path(name)) for name in set(names)}
         what = 'schedule_speeds_kmh' if self._p['schedule_speeds_kmh'] else 'speed_kmh'
         count = max(len(names), len(speeds))
-        schedule = [(trains[names[k % len(names)]], check_speed_kmh(speeds[k % len(speeds)], what))
-                    for k in range(count)]
-        for train, speed_kmh in schedule:
-            check_train(train, speed_kmh)
-        return schedule
+        for train in trains.values():
+            check_train(train)
+        return [(trains[names[k % len(names)]],
+                 kmh_to_m_per_s(check_speed_kmh(speeds[k % len(speeds)], what)))
+                for k in range(count)]
 
     # -------------------------------------------------------------------------------- timing
 
@@ -324,7 +327,7 @@ class TrainPublisher(Node):
                 return
             if self._clock_pub is not None and self._wall_start_ns is None:
                 self._wall_start_ns = self._wall_last_ns = time.monotonic_ns()
-            self._next_start_ns = now_ns + conv.s_to_ns(self._p['start_delay_s'])
+            self._next_start_ns = now_ns + s_to_ns(self._p['start_delay_s'])
         while True:
             if not self._pending:
                 if not self._start_passage(now_ns):
@@ -336,7 +339,7 @@ class TrainPublisher(Node):
             self._events_pub.publish(conv.axle_event_msg(event))
             self.events_published += 1
             if not self._pending:
-                self._next_start_ns = event.stamp_ns + conv.s_to_ns(self._p['interval_s'])
+                self._next_start_ns = event.stamp_ns + s_to_ns(self._p['interval_s'])
 
     def _start_passage(self, now_ns: int) -> bool:
         count = self._p['passages']
@@ -345,10 +348,10 @@ class TrainPublisher(Node):
                 self._done_logged = True
                 self.get_logger().info(f'all {count} passage(s) played')
             return False
-        if now_ns < self._next_start_ns - conv.s_to_ns(DESCRIPTION_LEAD_S):
+        if now_ns < self._next_start_ns - s_to_ns(DESCRIPTION_LEAD_S):
             return False
-        train, speed_kmh = self._schedule[self._passage_index % len(self._schedule)]
-        passage = conv.PassageDescription(train, self._next_start_ns, kmh_to_m_per_s(speed_kmh))
+        train, speed_m_per_s = self._schedule[self._passage_index % len(self._schedule)]
+        passage = PassageDescription(train, self._next_start_ns, speed_m_per_s)
         self._passage_index += 1
         self.passages_started += 1
         self._current = passage
@@ -356,8 +359,8 @@ class TrainPublisher(Node):
         self._passage_pub.publish(conv.passage_msg(passage))
         self.get_logger().info(
             f'passage {self._passage_index}{"/" + str(count) if count else ""}: {train.name} '
-            f'at {speed_kmh:g} km/h, {train.n_axles} axles, first entry at '
-            f'{conv.ns_to_s(passage.first_entry_ns):.6f} s')
+            f'at {passage.speed_kmh:.6g} km/h, {train.n_axles} axles, first entry at '
+            f'{ns_to_s(passage.first_entry_ns):.6f} s')
         return True
 
     @property

@@ -48,7 +48,8 @@ from ..twin.stream import (AssembledPassage, MAX_GAP_PERIODS, MIN_VALID_FRACTION
                            PassageAssembler)
 from ..twin.twin import PassageResult, Twin, TwinSettings
 from . import topics
-from . import twin_conversions as tconv
+from ..contract import layouts, ns_to_s, s_to_ns
+from . import conversions as conv
 from .params import (accept, BatchTakeUnavailable, declare, reject, resolve_config_file,
                      take_queued)
 
@@ -170,7 +171,7 @@ class TwinNode(Node):
                 'Imu linear_acceleration axis pointing up at mid-span (x, y or z) [-]',
                 read_only=True, constraints='x, y or z'),
             'detector_topic': declare(
-                self, 'detector_topic', tconv.WHEEL_DETECTORS.name,
+                self, 'detector_topic', c.WHEEL_DETECTORS.name,
                 'Wheel-detector pulses (sensor_msgs/TimeReference) [-]', read_only=True),
             'predicted_topic': declare(
                 self, 'predicted_topic', topics.PREDICTED_ACCELERATION.name,
@@ -179,7 +180,7 @@ class TwinNode(Node):
             'displacement_topic': declare(
                 self, 'displacement_topic', '',
                 'Optional measured mid-span displacement (geometry_msgs/PointStamped, z up, '
-                f'e.g. {tconv.MEASURED_DISPLACEMENT.name}); empty: none [-]', read_only=True),
+                f'e.g. {c.MEASURED_DISPLACEMENT.name}); empty: none [-]', read_only=True),
             'clock_offset_s': declare(
                 self, 'clock_offset_s', 0.0,
                 'Accelerometer minus detector clock, known part [s]', value_range=(-10.0, 10.0),
@@ -212,8 +213,8 @@ class TwinNode(Node):
                 'Period of the damper health status on /diagnostics (and after each '
                 'passage) [s]', value_range=(0.05, 60.0), read_only=True),
         }
-        if self._p['acceleration_axis'] not in tconv.AXES:
-            raise ValueError(f'acceleration_axis must be one of {tconv.AXES}, got '
+        if self._p['acceleration_axis'] not in layouts.AXES:
+            raise ValueError(f'acceleration_axis must be one of {layouts.AXES}, got '
                              f'{self._p["acceleration_axis"]!r}')
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
@@ -261,7 +262,8 @@ class TwinNode(Node):
             self.largest_sample_lag_s = max(self.largest_sample_lag_s, lag_s)
         self.samples_received += 1
         before = self.assembler.samples_rejected
-        self.assembler.add_sample(*tconv.measured_from_msg(msg, self._axis))
+        sample_ns, value = layouts.read_acceleration(msg, self._axis)
+        self.assembler.add_sample(ns_to_s(sample_ns), value)
         if self.assembler.samples_rejected > before:
             self.get_logger().warning(
                 'measured sample(s) rejected (not finite, duplicate or backward stamp, or a '
@@ -270,7 +272,8 @@ class TwinNode(Node):
                     if rule.startswith('sample')), throttle_duration_sec=1.0)
 
     def _on_displacement(self, msg: PointStamped) -> None:
-        if not self.assembler.add_displacement(*tconv.displacement_from_msg(msg)):
+        sample_ns, value = layouts.read_displacement(msg)
+        if not self.assembler.add_displacement(ns_to_s(sample_ns), value):
             self.get_logger().warning('measured displacement rejected (not finite or out of '
                                       'order)', throttle_duration_sec=1.0)
 
@@ -291,7 +294,8 @@ class TwinNode(Node):
 
     def _take_pulse(self, msg: TimeReference) -> None:
         self.pulses_received += 1
-        name, pulse_s = tconv.pulse_from_msg(msg)
+        name, pulse_ns = layouts.read_pulse(msg)
+        pulse_s = ns_to_s(pulse_ns)
         if not self.assembler.add_pulse(name, pulse_s):
             self.get_logger().warning(
                 f'wheel-detector pulse from {name[:40]!r} at {pulse_s:.4f} s rejected '
@@ -357,8 +361,9 @@ class TwinNode(Node):
             head = self._outbox[0]
             while head.pending and budget > 0:
                 k = head.sent
-                self._predicted_pub.publish(tconv.measured_msg(
-                    float(head.time_s[k]), float(head.value[k]), self._axis))
+                self._predicted_pub.publish(conv.acceleration_msg(
+                    s_to_ns(float(head.time_s[k])), float(head.value[k]),
+                    c.ACCELEROMETER_FRAME, self._axis))
                 head.sent += 1
                 budget -= 1
                 self.predicted_published += 1
@@ -415,7 +420,7 @@ class TwinNode(Node):
                  else 'WARN')
         message = train.summary() if passage.complete else (
             'incomplete, not fitted: ' + '; '.join(passage.faults))
-        self._passage_pub.publish(tconv.array_msg([tconv.status(
+        self._passage_pub.publish(conv.status_msg([layouts.status_report(
             PASSAGE_STATUS_NAME, level, message[:200], values, c.MIDSPAN_FRAME)], now))
         self._publish_health(health)
 
@@ -460,7 +465,7 @@ class TwinNode(Node):
         message = (health.message[:300] if health else
                    f'no passage processed yet ({self.samples_received} samples, '
                    f'{self.pulses_received} pulses received)')
-        self._status_pub.publish(tconv.array_msg([tconv.status(
+        self._status_pub.publish(conv.status_msg([layouts.status_report(
             STATUS_NAME, level, message, values, 'dampers')], now))
 
     def destroy_node(self) -> None:

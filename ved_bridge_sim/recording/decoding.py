@@ -18,8 +18,8 @@ from typing import Any, Optional
 import numpy as np
 
 from .. import contract as c
-from ..contract import NS_PER_S
-from ..physics.trains import Train
+from ..contract import layouts
+from ..contract.records import entry_instant_ns
 from ..physics.units import kmh_to_m_per_s
 from . import suite
 from .reading import iter_decoded, Recording
@@ -27,23 +27,7 @@ from .reading import iter_decoded, Recording
 PARAMETER_EVENT_TYPE = c.PARAMETER_EVENT_TYPE
 
 
-def _stamp_ns(stamp: Any) -> int:
-    return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
-
-
-def _passage_length_m(msg: Any) -> float:
-    """First to last axle [m] of a ``/train/passage`` message; 0 when it is malformed."""
-    count = len(msg.name)
-    if count == 0 or not (len(msg.position) == len(msg.velocity) == len(msg.effort) == count):
-        return 0.0
-    try:
-        trains = {c.split_axle_name(name)[0] for name in msg.name}
-        if len(trains) != 1:
-            return 0.0
-        return float(Train(trains.pop(), [-float(x) for x in msg.position],
-                           list(msg.effort)).length_m)
-    except ValueError:
-        return 0.0
+_stamp_ns = layouts.read_stamp
 
 
 def float_or_nan(text: Any) -> float:
@@ -71,8 +55,12 @@ class Stream:
 
 
 @dataclass
-class Passage:
-    """One passage as announced on ``/train/passage`` (or inferred)."""
+class RecordedPassage:
+    """
+    One passage of a recording: as described on ``/train/passage``, or inferred from its
+    peaks or verdict (then without axles or length).
+
+    """
 
     first_entry_ns: int
     train: str
@@ -84,7 +72,7 @@ class Passage:
         """Entry instant of the last axle [ns] (the first's without a length or speed)."""
         if not (self.length_m > 0.0 and self.speed_m_per_s > 0.0):
             return self.first_entry_ns
-        return self.first_entry_ns + int(round(self.length_m / self.speed_m_per_s * NS_PER_S))
+        return entry_instant_ns(self.first_entry_ns, self.length_m, self.speed_m_per_s)
 
 
 @dataclass
@@ -94,7 +82,7 @@ class RunData:
     path: Path
     acceleration: Stream = field(default_factory=Stream)
     displacement: Stream = field(default_factory=Stream)
-    passages: list[Passage] = field(default_factory=list)
+    passages: list[RecordedPassage] = field(default_factory=list)
     axle_events: list[dict[str, Any]] = field(default_factory=list)
     peaks: list[dict[str, Any]] = field(default_factory=list)
     verdicts: list[dict[str, Any]] = field(default_factory=list)
@@ -127,11 +115,10 @@ class RunData:
 
 def _level(value: Any) -> int:
     """A DiagnosticStatus level (a ``byte``: int, or bytes in some decoders)."""
-    return value[0] if isinstance(value, (bytes, bytearray)) else int(value)
+    return int(layouts.level_of(value))
 
 
-def _status_values(status: Any) -> dict[str, str]:
-    return {kv.key: kv.value for kv in status.values}
+_status_values = layouts.status_values
 
 
 def _parameter_value(value: Any) -> Any:
@@ -144,6 +131,20 @@ def _parameter_value(value: Any) -> Any:
         return None
     result = getattr(value, fields[kind])
     return list(result) if kind >= 5 else result
+
+
+def _recorded_passage(msg: Any) -> RecordedPassage:
+    """A ``/train/passage`` message through the contract's layout; a malformed one is kept
+    with what can be read of it (its stamp, first name and speed; no length)."""
+    try:
+        d = layouts.read_passage(msg)
+        return RecordedPassage(d.first_entry_ns, d.train_name, d.n_axles, d.speed_m_per_s,
+                               float(d.train.length_m))
+    except ValueError:
+        names = list(msg.name)
+        train = names[0].split(c.AXLE_SEPARATOR)[0] if names else '?'
+        speed = float(msg.velocity[0]) if len(msg.velocity) else math.nan
+        return RecordedPassage(_stamp_ns(msg.header.stamp), train, len(names), speed)
 
 
 def load_run(recording: Recording) -> RunData:
@@ -171,11 +172,13 @@ def load_run(recording: Recording) -> RunData:
             stream = {suite.ACCELERATION: run.acceleration,
                       suite.MEASURED_ACCELERATION: run.measured,
                       suite.PREDICTED_ACCELERATION: run.predicted}[topic]
-            stream.stamp_ns.append(_stamp_ns(msg.header.stamp))
+            stamp, down = layouts.read_acceleration(msg)
+            stream.stamp_ns.append(stamp)
             stream.log_ns.append(item.log_time_ns)
-            stream.value.append(float(msg.linear_acceleration.z))
+            stream.value.append(-down)                  # as published (z up)
         elif topic == suite.WHEEL_DETECTORS:
-            run.pulses.append((_stamp_ns(msg.time_ref), str(msg.source)))
+            detector, pulse_ns = layouts.read_pulse(msg)
+            run.pulses.append((pulse_ns, detector))
         elif topic == suite.TWIN_PASSAGE:
             for status in msg.status:
                 entry = _status_values(status)
@@ -184,16 +187,12 @@ def load_run(recording: Recording) -> RunData:
                 entry['_message'] = status.message
                 run.twin_passages.append(entry)
         elif topic == suite.DISPLACEMENT:
-            run.displacement.stamp_ns.append(_stamp_ns(msg.header.stamp))
+            stamp, down = layouts.read_displacement(msg)
+            run.displacement.stamp_ns.append(stamp)
             run.displacement.log_ns.append(item.log_time_ns)
-            run.displacement.value.append(float(msg.point.z))
+            run.displacement.value.append(-down)        # as published (z up)
         elif topic == suite.PASSAGE:
-            names = list(msg.name)
-            length_m = _passage_length_m(msg)
-            train = names[0].split(c.AXLE_SEPARATOR)[0] if names else '?'
-            speed = float(msg.velocity[0]) if len(msg.velocity) else math.nan
-            run.passages.append(Passage(_stamp_ns(msg.header.stamp), train, len(names), speed,
-                                        length_m))
+            run.passages.append(_recorded_passage(msg))
         elif topic == suite.AXLE_EVENTS:
             for k, name in enumerate(msg.name):
                 run.axle_events.append({
@@ -225,8 +224,8 @@ def load_run(recording: Recording) -> RunData:
         for stamp in stamps:
             entry = next(e for e in run.verdicts + run.peaks if e['_stamp_ns'] == stamp)
             speed_kmh = float_or_nan(entry.get(c.SPEED_KEY))
-            run.passages.append(Passage(stamp, entry.get(c.TRAIN_KEY, '?'), 0,
-                                        kmh_to_m_per_s(speed_kmh)))
+            run.passages.append(RecordedPassage(stamp, entry.get(c.TRAIN_KEY, '?'), 0,
+                                                kmh_to_m_per_s(speed_kmh)))
     run.passages.sort(key=lambda p: p.first_entry_ns)
     unique = []
     for passage in run.passages:  # a latched passage can be recorded twice

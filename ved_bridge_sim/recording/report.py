@@ -48,7 +48,7 @@ from typing import Any, Optional
 
 from ..contract import LEVEL_NAMES, NS_PER_S
 from . import suite
-from .decoding import load_run, Passage, RunData, Stream  # noqa: F401
+from .decoding import load_run, RecordedPassage, RunData, Stream  # noqa: F401
 from .errors import RecordingInputError, ReportWriteError  # noqa: F401
 from .plots import write_plots
 from .reading import open_recording

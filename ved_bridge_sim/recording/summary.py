@@ -21,7 +21,7 @@ from .. import contract as c
 from ..contract import NS_PER_S
 from ..physics.eurocode import acceleration_limit_m_per_s2
 from ..physics.units import m_per_s_to_kmh
-from .decoding import float_or_nan, Passage, RunData, Stream
+from .decoding import float_or_nan, RecordedPassage, RunData, Stream
 
 DEFAULT_ACCELERATION_LIMIT = acceleration_limit_m_per_s2('ballasted')
 DEFAULT_LATE_THRESHOLD_S = 0.2
@@ -148,7 +148,7 @@ def _coverage(stream: Stream, name: str, window: tuple[int, int], cover: tuple[i
     return lost, (f'{name}: {lost} samples lost ({", ".join(parts)})' if lost else '')
 
 
-def _windows(run: RunData) -> list[tuple[Optional[Passage], int, int]]:
+def _windows(run: RunData) -> list[tuple[Optional[RecordedPassage], int, int]]:
     t_all = (run.acceleration.stamp_ns + run.displacement.stamp_ns
              + [e['stamp_ns'] for e in run.axle_events])
     lo = min(t_all) if t_all else 0

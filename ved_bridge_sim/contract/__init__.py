@@ -1,10 +1,17 @@
 """
-The contract between the nodes, the recorder, the player and the report, as plain data.
+The contract between the nodes, the recorder, the player and the report (ROS-free).
 
-Topic names, message type names and QoS (rmw's policy names), frames, diagnostic status names
-and value keys (units in the keys), levels and the nanoseconds of a second: written once here,
-read by every layer. No import beyond the standard library, so the ROS-free layers (physics,
-live, the MCAP writer, reader and report) and the rclpy nodes read the same text.
+This module holds the plain data every layer reads: topic names, message type names and QoS
+(rmw's policy names), frames, diagnostic status names and value keys (units in the keys),
+levels, and the one conversion between seconds and integer nanoseconds (standard library
+only). Its submodules hold what crosses a boundary:
+
+- :mod:`.records`: one frozen record per concept (axle event, passage description with the
+  entry-instant rule, sample, passage peaks, verdict, status report);
+- :mod:`.layouts`: the field layout of every message type, read and written in one place,
+  duck typed, so rclpy messages and MCAP-decoded ones go through the same code;
+- :mod:`.admission`: a record checked against ``physics.plausibility``, once, where it enters.
+
 docs/ARCHITECTURE.md and docs/TOPICS.md describe the messages.
 """
 
@@ -14,6 +21,17 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 NS_PER_S = 1_000_000_000
+
+
+def s_to_ns(value_s: float) -> int:
+    """The nearest integer ns of a time or duration in seconds."""
+    return int(round(value_s * NS_PER_S))
+
+
+def ns_to_s(value_ns: int) -> float:
+    """Seconds (float) of a time or duration in integer ns."""
+    return value_ns / NS_PER_S
+
 
 # ------------------------------------------------------------------------------------- QoS
 
@@ -107,6 +125,10 @@ WHEEL_DETECTORS = Topic('/twin/wheel_detectors', 'sensor_msgs/msg/TimeReference'
 PREDICTED_ACCELERATION = Topic('/twin/predicted/acceleration', 'sensor_msgs/msg/Imu',
                                STREAM_QOS)
 TWIN_PASSAGE = Topic('/twin/passage', 'diagnostic_msgs/msg/DiagnosticArray', LATCHED_QOS)
+# The optional measured mid-span displacement: not in the suite, so not recorded by default
+# (name it in the recorder's topics to record it).
+MEASURED_DISPLACEMENT = Topic('/twin/displacement', 'geometry_msgs/msg/PointStamped',
+                              STREAM_QOS)
 TWIN_TOPICS = (MEASURED_ACCELERATION, WHEEL_DETECTORS, PREDICTED_ACCELERATION, TWIN_PASSAGE)
 
 ALL_TOPICS = (AXLE_EVENTS, PASSAGE, ACCELERATION, DISPLACEMENT, PASSAGE_PEAKS, VERDICT,
@@ -120,6 +142,7 @@ PARAMETER_EVENT_TYPE = 'rcl_interfaces/msg/ParameterEvent'
 ENTRANCE_FRAME = 'bridge_entrance'
 MIDSPAN_FRAME = 'deck_midspan'
 ACCELEROMETER_FRAME = 'accelerometer_midspan'  # the measured (and predicted) acceleration
+DISPLACEMENT_SENSOR_FRAME = 'displacement_midspan'  # the measured displacement
 
 # ------------------------------------------------------------------------------ axle names
 

@@ -1,18 +1,22 @@
-"""Admission of axle events and descriptions without ROS (live/admission.py)."""
+"""Admission of the contract's records against the plausibility bounds (contract/admission.py)."""
 
 import math
 
 import pytest
 
-from ved_bridge_sim.live import admission
+from ved_bridge_sim.contract import admission
+from ved_bridge_sim.contract.records import AxleEvent, PassageDescription
+from ved_bridge_sim.live.throttle import Throttle
 from ved_bridge_sim.physics.plausibility import AXLE_COUNT
+from ved_bridge_sim.physics.trains import Train
 
 S = 1_000_000_000
 NOW = 1000 * S
 
 
 def check(load_n=170e3, speed=80.0, index=1, stamp_ns=NOW):
-    admission.check_axle(index, stamp_ns, load_n, speed, NOW, 10 * S)
+    event = AxleEvent('T', index, stamp_ns, load_n, speed)
+    assert admission.admit_axle_event(event, NOW, 10 * S) is event
 
 
 def test_a_plausible_axle_passes():
@@ -21,7 +25,7 @@ def test_a_plausible_axle_passes():
 
 
 @pytest.mark.parametrize('kwargs, rule, text', [
-    # issue 9: 1e8 m/s froze the simulator for 79 s, 1e9 m/s died with MemoryError
+    # before admission, 1e8 m/s froze the simulator for 79 s, 1e9 m/s died with MemoryError
     ({'speed': 1e8}, 'speed_m_per_s',
      'speed_m_per_s must be finite and in [0.277778, 277.778] m/s, got 100000000.0'),
     ({'speed': 1e9}, 'speed_m_per_s', 'got 1000000000.0'),
@@ -55,16 +59,23 @@ def test_message_size_is_checked_before_parsing():
     ([0.0, 2.5], [1e5, 1e12], 80.0, 'load_n of axle 2 must be finite and in [1, 1e+06] N'),
     ([0.0, 6000.0], [1e5, 1e5], 80.0, 'offset_m of axle 2 must be finite and in [0, 5000] m'),
     ([0.0], [1e5], 1e8, 'speed_m_per_s must be finite'),
-    ([0.0] * 1001, [1e5] * 1001, 80.0, 'axles in a passage description must be finite and in'),
 ])
 def test_implausible_descriptions_are_rejected(offsets, loads, speed, text):
+    description = PassageDescription(Train('T', offsets, loads), NOW, speed)
     with pytest.raises(admission.Rejection) as error:
-        admission.check_description(offsets, loads, speed)
+        admission.admit_description(description)
     assert text in str(error.value)
 
 
+def test_a_plausible_description_is_admitted_as_it_is():
+    description = PassageDescription(Train('T', [0.0, 2.5], [1e5, 1e5]), NOW, 80.0)
+    assert admission.admit_description(description) is description
+    with pytest.raises(admission.Rejection, match='first entry stamp must be a positive'):
+        admission.admit_description(PassageDescription(description.train, 0, 80.0))
+
+
 def test_the_throttle_lets_one_report_a_period_through_and_counts_the_rest():
-    throttle = admission.Throttle(S)
+    throttle = Throttle(S)
     decisions = [throttle.ready(t) for t in (0, S // 2, S - 1, S, S + 1, 3 * S)]
     assert decisions == [True, False, False, True, False, True]
     assert throttle.take_skipped() == 3 and throttle.take_skipped() == 0
