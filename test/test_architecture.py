@@ -16,7 +16,7 @@ from ved_bridge_sim.contract import axle_name, split_axle_name
 from ved_bridge_sim import contract
 from ved_bridge_sim.live import monitor
 from ved_bridge_sim.live import simulator as live_simulator
-from ved_bridge_sim.nodes import bridge_simulator, compliance_monitor, conversions, topics
+from ved_bridge_sim.nodes import bridge_simulator, compliance_monitor, topics
 from ved_bridge_sim.recording import suite
 
 PACKAGE = Path(contract.__file__).resolve().parents[1]

@@ -21,7 +21,7 @@ import time
 from typing import Any, Callable, Mapping, Optional, Sequence
 
 from .. import contract as c
-from ..contract import LEVEL_NAMES
+from ..contract import layouts, LEVEL_NAMES
 from . import topics
 from .graph import _Graph, _param_file, GraphError, is_recorder, RECORDER_NODE
 from .twin_node import PASSAGES_PENDING_KEY
@@ -129,14 +129,11 @@ class TwinGraphRun:
             c.PULSES_PUBLISHED_KEY)
 
 
-def _values(status: Any) -> dict[str, str]:
-    return {kv.key: kv.value for kv in status.values}
+_values = layouts.status_values
 
 
 def _level(status: Any) -> str:
-    level = status.level
-    return LEVEL_NAMES.get(level[0] if isinstance(level, (bytes, bytearray)) else int(level),
-                           '?')
+    return LEVEL_NAMES[int(layouts.level_of(status.level))]
 
 
 def run_twin_graph(options: TwinGraphOptions,

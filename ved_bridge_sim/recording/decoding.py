@@ -91,6 +91,7 @@ class RunData:
     counts: dict[str, int] = field(default_factory=dict)
     ignored_topics: dict[str, str] = field(default_factory=dict)
     errors: dict[str, str] = field(default_factory=dict)
+    malformed: dict[str, int] = field(default_factory=dict)   # by topic: messages not read
     node_parameters: dict[str, dict[str, Any]] = field(default_factory=dict)
     parameter_changes: list[dict[str, Any]] = field(default_factory=list)
     # the twin's topics: streams as published (z up), pulses as (time_ref ns, detector)
@@ -194,12 +195,16 @@ def load_run(recording: Recording) -> RunData:
         elif topic == suite.PASSAGE:
             run.passages.append(_recorded_passage(msg))
         elif topic == suite.AXLE_EVENTS:
-            for k, name in enumerate(msg.name):
+            try:
+                events = layouts.read_axle_events(msg)
+            except ValueError as error:
+                run.malformed[topic] = run.malformed.get(topic, 0) + 1
+                run.errors.setdefault(topic, f'malformed message(s) not counted: {error}')
+                continue
+            for event in events:
                 run.axle_events.append({
-                    'stamp_ns': _stamp_ns(msg.header.stamp), 'log_ns': item.log_time_ns,
-                    'name': name,
-                    'speed_m_per_s': float(msg.velocity[k]) if k < len(msg.velocity) else math.nan,
-                    'load_n': float(msg.effort[k]) if k < len(msg.effort) else math.nan})
+                    'stamp_ns': event.stamp_ns, 'log_ns': item.log_time_ns, 'name': event.name,
+                    'speed_m_per_s': event.speed_m_per_s, 'load_n': event.load_n})
         elif topic in (suite.PASSAGE_PEAKS, suite.VERDICT):
             for status in msg.status:
                 entry = _status_values(status)

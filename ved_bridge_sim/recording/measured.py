@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import contract as c
+from ..contract import layouts
 from ..physics.plausibility import MEASURED_ACCELERATION_M_PER_S2, MEASURED_STAMP_S
 from ..physics.stamps import checked_samples, StampFault
 from .errors import RecordingInputError
@@ -112,21 +113,18 @@ def read_measured_recording(path: os.PathLike | str, acceleration_topic: Optiona
         for item in iter_decoded(recording, [acc_topic, pulse_topic], errors):
             msg = item.message
             if item.topic == acc_topic:
-                stamp = msg.header.stamp
-                ns = int(stamp.sec) * c.NS_PER_S + int(stamp.nanosec)
+                ns, down = layouts.read_acceleration(msg, axis)
                 _checked(ns / c.NS_PER_S, MEASURED_STAMP_S, 'header.stamp', path, item.topic,
                          item.log_time_ns)
                 times.append(ns)
-                values.append(-_checked(float(getattr(msg.linear_acceleration, axis)),
-                                        MEASURED_ACCELERATION_M_PER_S2,
-                                        f'linear_acceleration.{axis}', path, item.topic,
-                                        item.log_time_ns))  # up -> down
+                values.append(_checked(down, MEASURED_ACCELERATION_M_PER_S2,
+                                       f'linear_acceleration.{axis}', path, item.topic,
+                                       item.log_time_ns))
             else:
-                stamp = msg.time_ref
-                ns = int(stamp.sec) * c.NS_PER_S + int(stamp.nanosec)
+                detector, ns = layouts.read_pulse(msg)
                 _checked(ns / c.NS_PER_S, MEASURED_STAMP_S, 'time_ref', path, item.topic,
                          item.log_time_ns)
-                pulses.setdefault(str(msg.source), []).append(ns)
+                pulses.setdefault(detector, []).append(ns)
         if errors:
             raise RecordingInputError(f'{path}: cannot decode the measured topics: '
                                       + '; '.join(f'{t}: {why}' for t, why in errors.items()))
