@@ -1,6 +1,7 @@
 """
-The live graph's rules without ROS: admission of incoming data, passage completeness, readiness.
+The live graph's rules without ROS: the simulator, the monitor, passages, readiness, Foxglove.
 
-Nodes translate messages and parameters into these plain objects (integer-nanosecond stamps)
-and act on their answers; the rules are tested here without spinning.
+Nodes turn messages into the contract's records (integer-nanosecond stamps) and parameters
+into settings; these classes admit the records (``contract.admission``), act on them and
+return records to publish; they are tested here without spinning.
 """

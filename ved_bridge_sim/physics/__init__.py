@@ -1,8 +1,10 @@
 """
-Physics of the VED-retrofitted deck, free of ROS.
+Physics of the retrofitted deck, free of ROS (numpy, scipy, numba).
 
-Modules: ``trains`` (HSLM-A, user trains), ``bridge`` (deck, presets), ``dampers`` (Eq 1-3,
-5c-5e, 8), ``modal`` (Eq 4-10 assembly), ``solver`` (exact moving-load response and peaks),
-``extrema`` (exact maxima over the segments between events), ``eurocode`` (EN 1991-2 /
-EN 1990 A2 rules).
+The model (``trains``, ``track``, ``bridge``, ``dampers``, ``modal``, ``fractional``,
+``fractional_eq3``, ``interaction``), its exact solution (``solver``, ``extrema``,
+``kernels``, ``streaming``), what is computed from it (``sweep``, ``optimise``,
+``compliance``, ``comfort``, ``eurocode``), and what every layer checks its inputs against
+(``plausibility``, ``stamps``, ``yamlio``, ``scenario``). docs/ARCHITECTURE.md has one line
+per module.
 """
