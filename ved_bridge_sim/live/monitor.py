@@ -43,6 +43,7 @@ import time
 from typing import Callable, Optional
 
 from ..contract import admission, MONITOR_RULE_KEYS as RULE_KEYS, NS_PER_S, s_to_ns
+from ..contract.layouts import number
 from ..contract.records import (AxleEvent, PassageDescription, PassagePeaksReport,
                                 VerdictReport)
 from ..physics import compliance, plausibility
@@ -65,10 +66,6 @@ START_JITTER = 1.1
 def _seconds(value_ns: float) -> str:
     value_s = value_ns / NS_PER_S
     return f'{value_s:.2f} s' if abs(value_s) >= 0.1 else f'{value_s:.3f} s'
-
-
-def _number(value: Optional[float]) -> str:
-    return 'nan' if value is None or not math.isfinite(value) else repr(float(value))
 
 
 @dataclass(frozen=True)
@@ -537,20 +534,20 @@ class LiveMonitor:
         s = self.settings
         last = [g.last_accepted_rx_ns for g in self.gates.values()
                 if g.last_accepted_rx_ns is not None]
-        age = 'nan' if not last else _number((now_ns - max(last)) / NS_PER_S)
+        age = 'nan' if not last else number((now_ns - max(last)) / NS_PER_S)
         gates = self.gates.values()
         values = [
             ('Peak acceleration since last report (m/s^2)',
-             _number(self._report['acceleration'].peak)),
+             number(self._report['acceleration'].peak)),
             ('Peak displacement since last report (m)',
-             _number(self._report['displacement'].peak)),
-            ('Acceleration limit (m/s^2)', _number(self._limits.acceleration_limit_m_per_s2)),
-            ('Displacement limit (m)', _number(self._limits.displacement_limit_m)),
-            ('Utilisation (% of limit)', _number(100.0 * max(self._ratio.values()))),
-            ('Warn fraction (-)', _number(s.warn_fraction)),
+             number(self._report['displacement'].peak)),
+            ('Acceleration limit (m/s^2)', number(self._limits.acceleration_limit_m_per_s2)),
+            ('Displacement limit (m)', number(self._limits.displacement_limit_m)),
+            ('Utilisation (% of limit)', number(100.0 * max(self._ratio.values()))),
+            ('Warn fraction (-)', number(s.warn_fraction)),
             ('Track form', s.track_form),
-            ('Span (m)', _number(s.span_m)),
-            ('Low-pass cutoff (Hz)', _number(s.cutoff_hz) if s.lowpass else 'off'),
+            ('Span (m)', number(s.span_m)),
+            ('Low-pass cutoff (Hz)', number(s.cutoff_hz) if s.lowpass else 'off'),
             ('Time since last sample (s)', age),
             ('Samples received', str(sum(g.received for g in gates))),
             ('Samples accepted', str(sum(g.accepted for g in gates))),
@@ -559,7 +556,7 @@ class LiveMonitor:
         values += [(RULE_KEYS[rule], str(sum(g.rejected[rule] for g in gates)))
                    for rule in RULES]
         values += [
-            ('Future bound (s)', _number(s.future_bound_s)),
+            ('Future bound (s)', number(s.future_bound_s)),
             ('Open passage windows', str(len(self._windows))),
             ('Passages shed', str(self.passages_shed)),
             ('Rejected passages', str(self.rejected_passages)),

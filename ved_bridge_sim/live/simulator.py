@@ -25,13 +25,13 @@ from __future__ import annotations
 
 from collections import Counter, deque
 from dataclasses import dataclass
-import math
 import time
 from typing import Callable, Optional, Sequence
 
 import numpy as np
 
 from ..contract import admission, NS_PER_S, ns_to_s, s_to_ns
+from ..contract.layouts import number
 from ..contract.records import AxleEvent, PassageDescription, PassagePeaksReport, Sample
 from ..physics import kernels
 from ..physics.compliance import Level
@@ -523,9 +523,6 @@ class LiveSimulator:
         self._rejected_since_status = 0
         self._shed_since_status = 0
         by_rule = ', '.join(f'{rule} {n}' for rule, n in sorted(self.rejections.items()))
-
-        def number(value: float) -> str:
-            return repr(float(value)) if math.isfinite(value) else 'nan'
 
         values = (
             ('Samples published', str(self.samples_published)),
