@@ -53,17 +53,16 @@ from typing import Optional
 import numpy as np
 from numpy.typing import NDArray
 
+from . import kernels
+from .peak_proof import (NEWTON_ITERATIONS, PROOF_GROWTH, PROOF_ROUNDS,
+                         RELATIVE_TOLERANCE, ROUNDING_MARGIN)
+
 SAMPLES_PER_PERIOD = 16
-NEWTON_ITERATIONS = 6
 FIRST_PASS_SEGMENTS = 2
 PIECE_SAMPLES = 8
 NEWTON_PHASE_TOLERANCE = 1e-9  # [rad] of the fast term: Newton stops below this step
-RELATIVE_TOLERANCE = 1e-12     # bounds within this of the best value found are not pursued
-# every bound that prunes is raised by this fraction of the segment's sum |c_j| (>= |y|): the
-# rounding of y, of the bounds and of the Taylor terms over a lobe is a few 1e-15 of it
-ROUNDING_MARGIN = 1e-14
-PROOF_ROUNDS = 40              # rounds of splitting of the sampling method's proof, and at
-PROOF_GROWTH = 16              # most this many times the intervals it started with
+# NEWTON_ITERATIONS, RELATIVE_TOLERANCE, ROUNDING_MARGIN, PROOF_ROUNDS and PROOF_GROWTH: the
+# proof's settings, the same for the compiled path (peak_proof.py)
 SETTLE_ROUNDS = 6              # rounds of splitting before a piece goes to the sampling method
 LOBE_MIN_CASES = 80            # below this many cases sampling costs less (bench/bench_envelope)
 
@@ -100,7 +99,6 @@ def segment_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDAr
     """
     if np.any(mu.real > 0.0):
         raise ValueError('segment_extrema needs a stable system (Re mu <= 0)')
-    from . import kernels            # kernels reads this module's constants: imported late
     if kernels.resolve_backend(backend) == 'numba':
         compiled = (kernels.segment_extrema_kernel if kernels.parallel(coef.shape[1])
                     else kernels.segment_extrema_kernel_serial)

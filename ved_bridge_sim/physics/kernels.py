@@ -64,8 +64,8 @@ import numba
 from numba.core.caching import NullCache
 import numpy as np
 
-from .extrema import (NEWTON_ITERATIONS, PROOF_GROWTH,
-                      PROOF_ROUNDS, RELATIVE_TOLERANCE, ROUNDING_MARGIN)
+from .peak_proof import (NEWTON_ITERATIONS, PROOF_GROWTH, PROOF_ROUNDS, RELATIVE_TOLERANCE,
+                         ROUNDING_MARGIN)
 
 BACKENDS = ('numba', 'numpy')
 # below this many cases a batch runs on the calling thread: starting the worker threads costs
