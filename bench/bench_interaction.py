@@ -14,9 +14,9 @@ interaction against the exact moving-force solver, measured in the same run.
 import argparse
 import time
 
-from ved_bridge_sim.analysis.interaction import (comparison_table, convergence,
-                                                 convergence_table, RESONANCES,
-                                                 resonance_comparison)
+from ved_bridge_sim.analysis.interaction_comparison import (comparison_table, convergence,
+                                                            convergence_table, RESONANCES,
+                                                            resonance_comparison)
 from ved_bridge_sim.physics import scenario, sweep, trains
 from ved_bridge_sim.physics.interaction import ICE3_COACH
 

@@ -35,7 +35,7 @@ def main() -> int:
 
     from ved_bridge_sim.recording import suite
     from ved_bridge_sim.recording.reading import open_recording
-    from ved_bridge_sim.recording.recorder_node import rclpy_qos
+    from ved_bridge_sim.nodes.mcap_recorder import rclpy_qos
 
     rclpy.init()
     node = Node('bench_recorder_publisher')
@@ -45,7 +45,7 @@ def main() -> int:
         for rate in args.rates:
             path = os.path.join(folder, f'bench_{int(rate)}.mcap')
             recorder = subprocess.Popen(
-                [sys.executable, '-m', 'ved_bridge_sim.recording.recorder_node', '--ros-args',
+                [sys.executable, '-m', 'ved_bridge_sim.nodes.mcap_recorder', '--ros-args',
                  '-p', f'output_path:={path}', '-p', f'topics:=["{suite.ACCELERATION}"]'],
                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
             while publisher.get_subscription_count() < 1:

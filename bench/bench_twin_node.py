@@ -86,7 +86,7 @@ def one_run(bridge: int, passages: int, rtf: float, record: bool, folder: Path) 
     logs = folder / f'rtf_{rtf:g}'
     extra = []
     if record:
-        extra = [[sys.executable, '-m', 'ved_bridge_sim.recording.recorder_node', '--ros-args',
+        extra = [[sys.executable, '-m', 'ved_bridge_sim.nodes.mcap_recorder', '--ros-args',
                   '-p', f'output_path:={logs / "run.mcap"}']]
     baseline = Baseline()
     started = time.monotonic()

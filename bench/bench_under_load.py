@@ -88,7 +88,7 @@ def scenario_demo(folder: Path) -> dict:
     out = {}
     for label, scenario in (('no_veds', 'bridge_1.yaml'), ('veds', 'bridge_1_veds.yaml')):
         recording = folder / f'{label}.mcap'
-        recorder = [sys.executable, '-m', 'ved_bridge_sim.recording.recorder_node',
+        recorder = [sys.executable, '-m', 'ved_bridge_sim.nodes.mcap_recorder',
                     '--ros-args', '-p', f'output_path:={recording}', '-p', 'use_sim_time:=true']
         verdicts = run_graph(GraphOptions(
             1, scenario_file=scenario, train='HSLM-A8', speed_kmh=286.5,
@@ -124,8 +124,8 @@ def scenario_replay(folder: Path, recording: Path) -> dict:
     from diagnostic_msgs.msg import DiagnosticArray
 
     from ved_bridge_sim.recording import suite
-    from ved_bridge_sim.recording.player_node import McapPlayer
-    from ved_bridge_sim.recording.rclpy_qos import rclpy_qos
+    from ved_bridge_sim.nodes.mcap_player import McapPlayer
+    from ved_bridge_sim.nodes.rclpy_qos import rclpy_qos
 
     monitors = {
         'same': [],

@@ -160,12 +160,12 @@ def test_config_files_resolve_as_in_the_nodes(tmp_path, monkeypatch, capsys):
 
 
 def test_an_error_of_many_lines_or_characters_is_one_short_line(monkeypatch, capsys):
-    from ved_bridge_sim.analysis.commands import passage
+    from ved_bridge_sim.analysis.commands import passage_command
 
     def fail(args):
         raise ValueError('first line\n  second line ' + 'x' * 10_000)
 
-    monkeypatch.setattr(passage, 'run', fail)
+    monkeypatch.setattr(passage_command, 'run', fail)
     assert cli.main(['passage', '--speed-kmh', '200']) == 2
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1 and err[0].startswith('ved-bridge: error: first line second line xxx')

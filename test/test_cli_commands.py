@@ -154,7 +154,7 @@ def test_subcommand_table_is_lazy_and_extensible(monkeypatch, capsys):
     monkeypatch.setattr(cli, '_load', lambda path: imported.append(path) or
                         __import__('importlib').import_module(path))
     cli.build_parser(['passage', '--speed-kmh', '200'])
-    assert imported == ['ved_bridge_sim.analysis.commands.passage']
+    assert imported == ['ved_bridge_sim.analysis.commands.passage_command']
 
 
 def test_console_script_is_installed():

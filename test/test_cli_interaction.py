@@ -1,5 +1,5 @@
 """``ved-bridge passage/sweep --interaction`` and a scenario's vehicle section, end to end; the
-resonance comparison with EN 1991-2's Delta zeta (analysis/interaction.py)."""
+resonance comparison with EN 1991-2's Delta zeta (analysis/interaction_comparison.py)."""
 
 import csv
 import json
@@ -10,7 +10,7 @@ import sys
 import pytest
 
 from ved_bridge_sim import cli
-from ved_bridge_sim.analysis.interaction import resonance_comparison
+from ved_bridge_sim.analysis.interaction_comparison import resonance_comparison
 from ved_bridge_sim.physics import eurocode
 from ved_bridge_sim.physics.interaction import interaction_passage
 from ved_bridge_sim.physics.scenario import paper_scenario

@@ -29,9 +29,9 @@ from rosbags.typesys import get_typestore, Stores
 
 from ved_bridge_sim.contract import TWIN_TOPICS
 from ved_bridge_sim.recording import suite
-from ved_bridge_sim.recording.player_node import McapPlayer
+from ved_bridge_sim.nodes.mcap_player import McapPlayer
 from ved_bridge_sim.recording.reading import check_file, open_recording
-from ved_bridge_sim.recording.recorder_node import rclpy_qos
+from ved_bridge_sim.nodes.mcap_recorder import rclpy_qos
 from ved_bridge_sim.recording.report import load_run, summarise
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)

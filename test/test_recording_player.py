@@ -13,7 +13,7 @@ from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 
-from ved_bridge_sim.recording.player_node import McapPlayer
+from ved_bridge_sim.nodes.mcap_player import McapPlayer
 from ved_bridge_sim.recording.qos import QosProfile
 from ved_bridge_sim.recording.schemas import message_schema
 from ved_bridge_sim.recording.writer import McapRecordingWriter

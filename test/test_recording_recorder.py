@@ -21,7 +21,7 @@ from rosbags.typesys import get_typestore, Stores
 from sensor_msgs.msg import Imu, JointState
 
 from ved_bridge_sim.recording import suite
-from ved_bridge_sim.recording.recorder_node import rclpy_qos
+from ved_bridge_sim.nodes.mcap_recorder import rclpy_qos
 from ved_bridge_sim.recording.reading import check_file, open_recording
 from ved_bridge_sim.recording.recover import recover_file
 
@@ -30,7 +30,7 @@ ACC = suite.ACCELERATION
 
 
 def _recorder(path, *params, preexec_fn=None, remap=None):
-    argv = [sys.executable, '-m', 'ved_bridge_sim.recording.recorder_node', '--ros-args',
+    argv = [sys.executable, '-m', 'ved_bridge_sim.nodes.mcap_recorder', '--ros-args',
             '-p', f'output_path:={path}', '-p', 'chunk_duration_s:=0.2']
     if remap:
         argv += ['-r', f'__node:={remap}']

@@ -11,7 +11,7 @@ import pytest
 from ved_bridge_sim.physics.scenario import paper_scenario
 from ved_bridge_sim.physics.trains import hslm_a
 from ved_bridge_sim.twin.emulator import DEFAULT_DETECTORS, emulate_campaign, SensorModel
-from ved_bridge_sim.twin.measured import read_measured_csv, write_measured_csv
+from ved_bridge_sim.twin.measured_csv import read_measured_csv, write_measured_csv
 
 
 def _run(*args):

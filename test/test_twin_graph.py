@@ -50,7 +50,7 @@ def _ns(stamp):
 def recorded(tmp_path_factory, own_ros_domain_module):
     folder = tmp_path_factory.mktemp('twin_graph')
     path = folder / 'twin.mcap'
-    recorder = [sys.executable, '-m', 'ved_bridge_sim.recording.recorder_node', '--ros-args',
+    recorder = [sys.executable, '-m', 'ved_bridge_sim.nodes.mcap_recorder', '--ros-args',
                 '-p', f'output_path:={path}']
     run = run_twin_graph(TwinGraphOptions(
         TRAINS, SPEEDS_KMH, AREAS, scenario_file=SCENARIO, sample_rate_hz=RATE_HZ,

@@ -83,7 +83,7 @@ def test_identify_with_the_joint_estimator(tmp_path):
     import sys
 
     from ved_bridge_sim.twin.emulator import emulate_campaign
-    from ved_bridge_sim.twin.measured import write_measured_csv
+    from ved_bridge_sim.twin.measured_csv import write_measured_csv
 
     scenario = paper_scenario('paper_bridge_2', True, 'consistent', 1, True)
     passages = emulate_campaign(scenario, [hslm_a('A8'), hslm_a('A5')], [300 / 3.6, 250 / 3.6],

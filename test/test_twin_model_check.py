@@ -127,7 +127,7 @@ def test_informative_passage_and_the_weight_the_health_gives_it():
 
 
 def test_identify_reports_the_check_and_the_informativeness(tmp_path):
-    from ved_bridge_sim.twin.measured import write_measured_csv
+    from ved_bridge_sim.twin.measured_csv import write_measured_csv
 
     passages = [measured_passage(_deck(THREE_MODES), hslm_a('A8'), 250 / 3.6, 200.0, 0.02,
                                  np.random.default_rng(3))]

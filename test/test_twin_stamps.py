@@ -24,7 +24,7 @@ from ved_bridge_sim.twin.emulator import (changed_scenario, DEFAULT_DETECTORS, e
                                           SensorModel)
 from ved_bridge_sim.twin.health import STALE, WARN
 from ved_bridge_sim.twin.identification import IDENTIFIED, NOT_IDENTIFIED
-from ved_bridge_sim.twin.measured import MAGIC, read_measured_csv
+from ved_bridge_sim.twin.measured_csv import MAGIC, read_measured_csv
 from ved_bridge_sim.twin.twin import split_passages, Twin, TwinSettings
 
 PERIOD_S = 1.0 / 200.0
@@ -150,7 +150,7 @@ def test_a_step_back_in_a_recording_is_named_and_its_passage_refused(tmp_path, c
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'bench'))
     from bench_damage_sweep import write_twin_recording
     from ved_bridge_sim import cli
-    from ved_bridge_sim.recording.measured import read_measured_recording
+    from ved_bridge_sim.recording.measured_topics import read_measured_recording
 
     def step_back(t):
         end = t[int(np.argmax(np.diff(t) > 1.0))]   # the last sample of passage 1
@@ -194,7 +194,7 @@ def test_an_implausible_stamp_in_a_recording_is_refused_with_one_line(tmp_path, 
 def test_passages_recorded_at_different_rates_are_no_fault(scenario, tmp_path):
     # a DAQ that records train by train, at 200 Hz and then at 500 Hz: each stretch of the
     # record is judged against its own period
-    from ved_bridge_sim.twin.measured import write_measured_csv
+    from ved_bridge_sim.twin.measured_csv import write_measured_csv
     truth = scenario.solver_system()
     rng = np.random.default_rng(4)
     first = emulate_passage(truth, hslm_a('A8'), SPEED, SensorModel(200.0, 0.02), rng, 10.0)

@@ -12,7 +12,7 @@ from ved_bridge_sim.physics.trains import hslm_a
 from ved_bridge_sim.twin.emulator import (changed_scenario, DEFAULT_DETECTORS, emulate_campaign,
                                           SensorModel)
 from ved_bridge_sim.twin.identification import IDENTIFIED
-from ved_bridge_sim.twin.measured import read_measured_csv
+from ved_bridge_sim.twin.measured_csv import read_measured_csv
 from ved_bridge_sim.twin.twin import split_passages, Twin, TwinSettings
 
 

@@ -90,7 +90,7 @@ def _run_one(label: str, scenario: Path, args: argparse.Namespace, folder: Path,
         'output_path': str(recording), 'use_sim_time': sim_time,
         'run_config': json.dumps(config, sort_keys=True),
         'run_config_file': str(scenario)}}}))
-    recorder = [sys.executable, '-m', 'ved_bridge_sim.recording.recorder_node', '--ros-args',
+    recorder = [sys.executable, '-m', 'ved_bridge_sim.nodes.mcap_recorder', '--ros-args',
                 '--params-file', str(params)]
 
     collected: list = []
@@ -197,7 +197,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--no-plots', action='store_true', help='reports without PNG plots')
     parser.add_argument('--foxglove', action='store_true',
                         help='watch each run live in Foxglove on ws://127.0.0.1:8765')
-    from .analysis.commands.twin_demo import add_twin_argument
+    from .analysis.commands.twin_demo_command import add_twin_argument
     add_twin_argument(parser)
 
 
@@ -206,7 +206,7 @@ def run(args: argparse.Namespace) -> int:
     if getattr(args, 'twin', False):
         passages = args.passages if args.passages > 1 else 20
         if args.no_ros:
-            from .analysis.commands.twin_demo import run_twin_demo
+            from .analysis.commands.twin_demo_command import run_twin_demo
             return run_twin_demo(args.bridge, args.output_dir, passages, args.final_area,
                                  plots=not args.no_plots, temperatures_c=args.temperature_c)
         if args.temperature_c is not None:

@@ -11,7 +11,7 @@ records every topic of the suite (nodes/twin_graph.py: the machinery of ``ved_br
 design value and the emulator's truth (from the run configuration in the recording). The data
 clock runs ``--real-time-factor`` times real time (the emulator's; stamps are the sensors'
 clocks). ``--no-ros`` runs the library twin on an emulated CSV instead
-(analysis/commands/twin_demo.py).
+(analysis/commands/twin_demo_command.py).
 """
 
 from __future__ import annotations
@@ -105,7 +105,7 @@ def run_twin_graph_demo(bridge: int, output_dir: Path, passages: int = 20,
     params.write_text(yaml.safe_dump({'mcap_recorder': {'ros__parameters': {
         'output_path': str(recording), 'run_config': json.dumps(config, sort_keys=True),
         'run_config_file': str(scenario_file)}}}))
-    recorder = [sys.executable, '-m', 'ved_bridge_sim.recording.recorder_node', '--ros-args',
+    recorder = [sys.executable, '-m', 'ved_bridge_sim.nodes.mcap_recorder', '--ros-args',
                 '--params-file', str(params)]
     print(f'ved-bridge demo --twin: paper bridge {bridge} ({scenario_file.name}), {passages} '
           f'passages, damper area 100 -> {100 * final_area:.0f} %, {SAMPLE_RATE_HZ:g} Hz, data '

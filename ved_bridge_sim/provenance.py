@@ -2,8 +2,8 @@
 Where a result came from, with the standard library only: the package's code and its git state,
 the versions of the libraries, a stable hash of a configuration.
 
-Shared by the recorder's provenance record (``recording/provenance.py``) and the fleet study's
-Parquet files (``study/provenance.py``).
+Shared by the recorder's provenance record (``recording/run_provenance.py``) and the fleet study's
+Parquet files (``study/case_provenance.py``).
 """
 
 from __future__ import annotations

@@ -220,7 +220,7 @@ class FoxgloveServer(Node):
             # once a publisher of it is known (retried by _on_retry): then "the server
             # subscribes X" (a graph's wait_for_nodes) means it has discovered X's publisher,
             # and a passage does not start while the two still discover each other (the
-            # recorder's rule, recording/recorder_node.py)
+            # recorder's rule, nodes/mcap_recorder.py)
             if topic in self._channels and self.count_publishers(topic) > 0:
                 self._raw[topic] = self._subscribe(topic)
                 self.get_logger().info(f'a client watches {topic}: subscribed')

@@ -51,7 +51,7 @@ GRAPH_READY = ('bridge_simulator',
 
 def is_recorder(argv: Sequence[str]) -> bool:
     """An extra process that is the MCAP recorder (its console script or its module)."""
-    return any(Path(str(a)).name == RECORDER_NODE or str(a).endswith('.recorder_node')
+    return any(Path(str(a)).name == RECORDER_NODE or str(a).endswith('.mcap_recorder')
                for a in argv)
 
 

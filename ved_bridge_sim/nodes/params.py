@@ -23,6 +23,7 @@ from rclpy.exceptions import (InvalidHandle, InvalidParameterTypeException,
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
 
 from ..config_files import config_dir, resolve_config_file  # noqa: F401 (the nodes' rule)
 
@@ -105,7 +106,9 @@ def reject(reason: str) -> SetParametersResult:
 
 
 def run_node(factory: Callable[[], Node], name: str,
-             args: Optional[Sequence[str]] = None) -> int:
+             args: Optional[Sequence[str]] = None, *,
+             stop_requested: Optional[Callable[[Node], bool]] = None,
+             after_spin: Optional[Callable[[SingleThreadedExecutor, Node], int]] = None) -> int:
     """
     The ``main`` of every node: init, build, spin, clean exit on Ctrl-C or SIGTERM.
 
@@ -119,15 +122,34 @@ def run_node(factory: Callable[[], Node], name: str,
     traceback and exits with 1 (``faulthandler``), instead of hanging until a SIGKILL. A crash
     prints the Python traceback too.
 
+    Parameters
+    ----------
+    factory : callable
+        Builds the node (after ``rclpy.init``).
+    name : str
+        The logger name of the start-up lines.
+    args : sequence of str, optional
+        The command line given to ``rclpy.init`` (default ``sys.argv``).
+    stop_requested : callable, optional
+        ``stop_requested(node)`` True ends the spin as a stop signal does (the node is done).
+    after_spin : callable, optional
+        ``after_spin(executor, node)`` runs once the spin has ended (also when a stop came
+        while the node was being built), before the bounded clean-up; its return is the exit
+        code. With it, rclpy's own signal handlers are not installed: a stop signal ends the
+        spin and leaves the context valid, so the hook can still spin the executor (the
+        recorder takes what is still queued, then finishes its file).
+
     """
     faulthandler.enable()
     try:
-        return _run_node(factory, name, args)
+        return _run_node(factory, name, args, stop_requested, after_spin)
     finally:
         cancel_teardown_bound()
 
 
-def _run_node(factory: Callable[[], Node], name: str, args: Optional[Sequence[str]]) -> int:
+def _run_node(factory: Callable[[], Node], name: str, args: Optional[Sequence[str]],
+              stop_requested: Optional[Callable[[Node], bool]],
+              after_spin: Optional[Callable[[SingleThreadedExecutor, Node], int]]) -> int:
     # rclpy's handler (installed by init) shuts the context down on SIGINT / SIGTERM and
     # then calls the Python handler: that one must not raise KeyboardInterrupt at a random
     # point (inside a message conversion it surfaces as a RuntimeError and exit code 1). It
@@ -138,7 +160,7 @@ def _run_node(factory: Callable[[], Node], name: str, args: Optional[Sequence[st
         signal.signal(stop_signal, _ignore_signal)
     logger = rclpy.logging.get_logger(name)
     try:
-        _init_quietly(args)
+        _init_quietly(args, ros_signal_handlers=after_spin is None)
     except RCLError as error:
         if _STOP:
             return 0
@@ -160,6 +182,7 @@ def _run_node(factory: Callable[[], Node], name: str, args: Optional[Sequence[st
             raise
     if _STOP:
         logger.info('stopped during start-up')
+    if _STOP and (node is None or after_spin is None):
         bound_teardown()
         if node is not None:
             node.destroy_node()
@@ -167,9 +190,10 @@ def _run_node(factory: Callable[[], Node], name: str, args: Optional[Sequence[st
         return 0
     executor = SingleThreadedExecutor()
     executor.add_node(node)
+    code = 0
     try:
         try:
-            _spin_until_stopped(executor)
+            _spin_until_stopped(executor, node, stop_requested)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         except RCLError:
@@ -180,13 +204,17 @@ def _run_node(factory: Callable[[], Node], name: str, args: Optional[Sequence[st
             # a second Ctrl-C (or rclpy's chained handler) must not break the clean-up
             signal.signal(signal.SIGINT, signal.SIG_IGN)
             signal.signal(signal.SIGTERM, signal.SIG_IGN)
-            bound_teardown()
-            executor.shutdown(timeout_sec=0.5)
-            node.destroy_node()
-            rclpy.try_shutdown()
+            try:
+                if after_spin is not None:
+                    code = after_spin(executor, node)
+            finally:
+                bound_teardown()
+                executor.shutdown(timeout_sec=0.5)
+                node.destroy_node()
+                rclpy.try_shutdown()
     except KeyboardInterrupt:
         pass
-    return 0
+    return code
 
 
 TEARDOWN_LIMIT_S = 8.0  # before ros2 launch's SIGKILL (SIGTERM at 5 s, SIGKILL at 10 s) [s]
@@ -206,7 +234,8 @@ def cancel_teardown_bound() -> None:
 STOP_POLL_S = 0.1  # the spin looks for a stop request at least this often [s]
 
 
-def _spin_until_stopped(executor: SingleThreadedExecutor) -> None:
+def _spin_until_stopped(executor: SingleThreadedExecutor, node: Node,
+                        stop_requested: Optional[Callable[[Node], bool]] = None) -> None:
     """
     Spin until a stop signal or a shutdown of the context, whichever is seen first.
 
@@ -217,16 +246,18 @@ def _spin_until_stopped(executor: SingleThreadedExecutor) -> None:
     Python handler (it runs between two waits), end the spin either way.
 
     """
-    while not _STOP and executor.context.ok():
+    while not _STOP and executor.context.ok() and not (
+            stop_requested is not None and stop_requested(node)):
         executor.spin_once(timeout_sec=STOP_POLL_S)
 
 
-def _init_quietly(args: Optional[Sequence[str]]) -> None:
+def _init_quietly(args: Optional[Sequence[str]], ros_signal_handlers: bool = True) -> None:
     """
     ``rclpy.init``, without rcl's own ERROR line when it fails (ours says why, once).
 
     The ``rcl`` logger is raised to FATAL for the call and put back after, unless the command
-    line sets log levels itself (``--log-level``), which then stand.
+    line sets log levels itself (``--log-level``), which then stand. Without
+    ``ros_signal_handlers`` rclpy installs none: only the Python handler sees a stop signal.
 
     """
     argv = list(sys.argv if args is None else args)
@@ -235,7 +266,8 @@ def _init_quietly(args: Optional[Sequence[str]]) -> None:
     if quiet:
         rclpy.logging.set_logger_level('rcl', rclpy.logging.LoggingSeverity.FATAL)
     try:
-        rclpy.init(args=args)
+        rclpy.init(args=args, signal_handler_options=(
+            SignalHandlerOptions.ALL if ros_signal_handlers else SignalHandlerOptions.NO))
     finally:
         if quiet:
             rclpy.logging.set_logger_level('rcl', previous)

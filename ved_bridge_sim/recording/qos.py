@@ -4,7 +4,7 @@ QoS profiles as rosbag2 stores them in MCAP channel metadata (``offered_qos_prof
 rosbag2 Jazzy (metadata version 9) writes a YAML list, one entry per publisher, with string
 enums (``keep_last``, ``reliable``, ``transient_local``, ``automatic``) and durations as
 ``{sec, nsec}``. The profile itself is :class:`ved_bridge_sim.contract.QosProfile`; no rclpy
-import here (:mod:`.rclpy_qos` converts ``rclpy.qos.QoSProfile``).
+import here (:mod:`ved_bridge_sim.nodes.rclpy_qos` converts ``rclpy.qos.QoSProfile``).
 """
 
 from __future__ import annotations

@@ -50,7 +50,7 @@ from ..contract import LEVEL_NAMES, NS_PER_S
 from . import suite
 from .decoding import load_run, Passage, RunData, Stream  # noqa: F401
 from .errors import RecordingInputError, ReportWriteError  # noqa: F401
-from .plots import write_plots
+from .report_plots import write_plots
 from .reading import open_recording
 from .twin_summary import (design_values, format_twin_table, plot_trend, REPORT_COLUMNS,
                            twin_rows)

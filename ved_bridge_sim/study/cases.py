@@ -31,7 +31,7 @@ from ..physics.optimise import best_inclination_rad
 from ..physics.sweep import compliance, default_speeds_kmh, envelope
 from ..physics.trains import get_train
 from .inventory import Analysis, BridgeRow, DamperDesign, Study
-from .provenance import case_inputs, case_key, DAMPER_CONVENTION, input_columns, INPUT_FIELDS
+from .case_provenance import case_inputs, case_key, DAMPER_CONVENTION, input_columns, INPUT_FIELDS
 
 # EN 1991-2 6.4.6.2: speeds up to 1.2 x the maximum line speed.
 DESIGN_SPEED_FACTOR = 1.2

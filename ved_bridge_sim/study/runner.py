@@ -45,7 +45,7 @@ import pyarrow.parquet as pq
 from .. import __version__
 from .cases import CaseSpec, RESULT_FIELDS, run_case, study_cases
 from .inventory import MAX_CASES, RejectedRow, Study
-from .provenance import file_metadata, is_legacy_study_hash, legacy_dataset_message
+from .case_provenance import file_metadata, is_legacy_study_hash, legacy_dataset_message
 
 MANIFEST = '_study.json'
 _TASK_PREFIX = 'ved-case-'

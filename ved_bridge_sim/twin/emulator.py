@@ -288,7 +288,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
 
     from ..physics.scenario import paper_scenario
     from ..physics.trains import hslm_a
-    from .measured import write_measured_csv
+    from .measured_csv import write_measured_csv
 
     parser = argparse.ArgumentParser(description=main.__doc__)
     parser.add_argument('path')

@@ -19,24 +19,22 @@ from __future__ import annotations
 
 import argparse
 import math
-import signal
 import sys
 import threading
 import time
 from typing import Any, Optional, Sequence
 
-import rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
 from ..contract import NS_PER_S, STREAM_DEPTH
 from ..physics.plausibility import Bound, CLOCK_FREQUENCY_HZ
-from .qos import load_profiles, replay_profile
+from ..recording.qos import load_profiles, replay_profile
+from ..recording.reading import open_recording, Recording, RecordingInputError
+from ..recording.suite import CLOCK, CLOCK_QOS, TOPIC_QOS
+from .params import run_node
 from .rclpy_qos import message_class, rclpy_qos
-from .reading import open_recording, Recording, RecordingInputError
-from .suite import CLOCK, CLOCK_QOS, TOPIC_QOS
 
 # the replay's speed factor: 1000x replays an hour in 3.6 s, at most what the publishers and
 # the executor can keep up with (docs/RECORDING.md); beyond that a typo
@@ -101,6 +99,9 @@ class McapPlayer(Node):
         self._clock_publisher = (self.create_publisher(Clock, CLOCK, rclpy_qos(CLOCK_QOS))
                                  if self.publish_clock else None)
         self.stop_event = threading.Event()
+        self.finished = threading.Event()
+        self._play_thread: Optional[threading.Thread] = None
+        self._play_error: Optional[BaseException] = None
         self.published = 0
 
     def _build_publishers(self) -> None:
@@ -230,6 +231,29 @@ class McapPlayer(Node):
         if delay > 0.0:
             self.stop_event.wait(delay)
 
+    def start_playing(self) -> None:
+        """:meth:`play` in a thread of its own; :attr:`finished` is set when it returns."""
+        self._play_thread = threading.Thread(target=self._play_to_end, name='mcap_player_play',
+                                             daemon=True)
+        self._play_thread.start()
+
+    def _play_to_end(self) -> None:
+        try:
+            self.play()
+        except BaseException as err:  # handed to stop_playing, raised in the main thread
+            self._play_error = err
+        finally:
+            self.finished.set()
+
+    def stop_playing(self) -> int:
+        """Stop the replay :meth:`start_playing` started; the count published (its error)."""
+        self.stop_event.set()
+        if self._play_thread is not None:
+            self._play_thread.join()
+        if self._play_error is not None:
+            raise self._play_error
+        return self.published
+
     def destroy_node(self) -> None:
         """Close the file and destroy the node."""
         self.recording.close()
@@ -270,37 +294,49 @@ def _overrides(args: argparse.Namespace) -> list:
             Parameter('duration_s', value=float(args.duration))]
 
 
-def run(args: argparse.Namespace, ros_args: Optional[Sequence[str]] = None) -> int:
-    """Run ``ved-bridge play``: 0 when the file was played (or stopped by Ctrl-C)."""
-    rclpy.init(args=ros_args, signal_handler_options=SignalHandlerOptions.NO)
+class PlayerStartError(ValueError):
+    """The player cannot start: the file cannot be read as asked (the text says why)."""
+
+
+def _start_player(args: Optional[argparse.Namespace]) -> McapPlayer:
+    """Build the player, say what it plays and start playing (``run_node``'s factory)."""
     try:
-        try:
-            player = McapPlayer(parameter_overrides=_overrides(args) if args else [])
-        except (RecordingInputError, ValueError) as err:
-            print(f'play: {err}', file=sys.stderr)
-            return 1
-        integrity = player.recording.integrity
-        if not integrity.ok:
-            print(f'play: {integrity.line(args.file)}', file=sys.stderr)
+        player = McapPlayer(parameter_overrides=_overrides(args) if args else [])
+    except RecordingInputError as err:
+        raise PlayerStartError(str(err)) from None
+    integrity = player.recording.integrity
+    if not integrity.ok:
+        print(f'play: {integrity.line(player.file)}', file=sys.stderr)
+    counts = player.recording.message_counts()
+    player.get_logger().info(
+        f'playing {player.file} at {player.rate:g}x'
+        f'{" with /clock" if player.publish_clock else ""}: '
+        f'{sum(counts.values())} messages on {len(counts)} topics')
+    player.start_playing()
+    return player
 
-        def on_signal(_signum: int, _frame: Any) -> None:
-            player.stop_event.set()
 
-        signal.signal(signal.SIGINT, on_signal)
-        signal.signal(signal.SIGTERM, on_signal)
-        counts = player.recording.message_counts()
-        player.get_logger().info(
-            f'playing {player.file} at {player.rate:g}x'
-            f'{" with /clock" if player.publish_clock else ""}: '
-            f'{sum(counts.values())} messages on {len(counts)} topics')
-        try:
-            count = player.play()
-        finally:
-            player.destroy_node()
-        print(f'published {count} messages from {args.file}')
-        return 0 if integrity.ok else DAMAGED_EXIT_CODE
-    finally:
-        rclpy.try_shutdown()
+def _played_all(player: McapPlayer) -> bool:
+    return player.finished.is_set()
+
+
+def _report_played(executor: Any, player: McapPlayer) -> int:
+    """``run_node``'s ``after_spin``: stop the replay, say what went out; the exit code."""
+    count = player.stop_playing()
+    print(f'published {count} messages from {player.file}')
+    return 0 if player.recording.integrity.ok else DAMAGED_EXIT_CODE
+
+
+def run(args: argparse.Namespace, ros_args: Optional[Sequence[str]] = None) -> int:
+    """
+    Run ``ved-bridge play``: 0 when the file was played (or stopped by Ctrl-C).
+
+    DAMAGED_EXIT_CODE when it was played without its damaged chunks, 1 when it cannot start.
+    The messages go out from a thread of their own while the node spins (``run_node``).
+
+    """
+    return run_node(lambda: _start_player(args), 'mcap_player', ros_args,
+                    stop_requested=_played_all, after_spin=_report_played)
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:

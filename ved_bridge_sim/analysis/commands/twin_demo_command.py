@@ -28,9 +28,9 @@ from ...physics.dampers import EXAMPLE_EQ3_NOT_PUBLISHED
 from ...physics.scenario import paper_scenario
 from ...physics.trains import hslm_a, HSLM_A_NAMES
 from ...twin.emulator import DEFAULT_DETECTORS, emulate_campaign, SensorModel
-from ...twin.measured import read_measured_csv, write_measured_csv
+from ...twin.measured_csv import read_measured_csv, write_measured_csv
 from ...twin.twin import split_passages, Twin, TwinSettings
-from .identify import plot_trend
+from .identify_command import plot_trend
 
 
 DEFAULT_FINAL_AREA = 0.55

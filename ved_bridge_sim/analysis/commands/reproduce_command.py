@@ -182,8 +182,8 @@ def run(args: argparse.Namespace) -> int:
 
 def _interaction_sections() -> str:
     """Issue 14 items 4-5 for VALIDATION.md (about 2 minutes: integrated passages)."""
-    from ..interaction import (convergence, interaction_markdown, RESONANCES,
-                               resonance_comparison)
+    from ..interaction_comparison import (convergence, interaction_markdown, RESONANCES,
+                                          resonance_comparison)
 
     return interaction_markdown(
         {f'{b}, HSLM-{t} at {v} km/h': convergence(b, t, v) for b, t, v in RESONANCES},

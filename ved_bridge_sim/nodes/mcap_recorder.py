@@ -36,7 +36,6 @@ import json
 import os
 from pathlib import Path
 import shutil
-import signal
 import sys
 import time
 from typing import Any, Optional, Sequence
@@ -44,27 +43,25 @@ from typing import Any, Optional, Sequence
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy._rclpy_pybind11 import RCLError
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.exceptions import InvalidTopicNameException
-from rclpy.signals import SignalHandlerOptions
 from rclpy.validate_full_topic_name import validate_full_topic_name
 from std_msgs.msg import Empty
 
 from ..contract import RECORDER_MATCHED_TOPIC
-from ..nodes.params import (BatchTakeUnavailable, bound_teardown, cancel_teardown_bound,
-                            declare, one_line, STARTUP_ERRORS, take_queued)
-from .errors import RecorderStartError, RecordingWriteError, SchemaError
-from .parameters import ParameterHarvester
-from .provenance import canonical_sha256, start_record
+from ..recording import suite
+from ..recording.errors import RecorderStartError, RecordingWriteError, SchemaError
+from ..recording.run_provenance import canonical_sha256, start_record
+from ..recording.schemas import message_schema
+from ..recording.suite import (DEFAULT_RECORDED_TOPICS, NODE_PARAMETERS_RECORD,
+                               PROVENANCE_RECORD, RUN_END_RECORD)
+from ..recording.writer import COMPRESSIONS, McapRecordingWriter
+from .parameter_reader import ParameterHarvester
+from .params import BatchTakeUnavailable, declare, run_node, take_queued
 from .rclpy_qos import (message_class, qos_from_rclpy, rclpy_qos,  # noqa: F401
                         subscription_qos)
-from .schemas import message_schema
-from . import suite
-from .suite import (DEFAULT_RECORDED_TOPICS, NODE_PARAMETERS_RECORD, PROVENANCE_RECORD,
-                    RUN_END_RECORD)
-from .writer import COMPRESSIONS, McapRecordingWriter
 
 HIDDEN_TOPICS = ('/rosout', '/parameter_events')
 DRAIN_LIMIT_S = 3.0  # at most this long to take queued messages after SIGINT / SIGTERM
@@ -449,35 +446,15 @@ def drain(executor: Any, recorder: McapRecorder, quiet_s: float = 0.2,
             last_count, last_change = recorder.message_count, time.monotonic()
 
 
-def main(args: Optional[Sequence[str]] = None) -> int:
-    """Console script ``mcap_recorder``: record until SIGINT / SIGTERM (exit 0) or a failure."""
-    problem = _bad_parameter_override(sys.argv if args is None else args)
-    if problem:
-        print(f'mcap_recorder: cannot start: {problem}', file=sys.stderr)
-        return 1
-    try:
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    except RCLError as err:
-        print(f'mcap_recorder: cannot start: {one_line(err)}', file=sys.stderr)
-        return 1
-    stop = {'signal': None}
+def finish_after_spin(executor: Any, recorder: McapRecorder) -> int:
+    """
+    ``run_node``'s ``after_spin`` of the recorder: drain, then finish the file; the exit code.
 
-    def on_signal(signum: int, _frame: Any) -> None:
-        stop['signal'] = signum
+    The drain (:func:`drain`) is skipped after a write failure; the file is finished (or left
+    truncated for ``recover`` when that fails) whatever happens. 0 when the recording is whole.
 
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
+    """
     try:
-        recorder = McapRecorder()
-    except (RecorderStartError, RCLError) + STARTUP_ERRORS as err:
-        rclpy.logging.get_logger('mcap_recorder').fatal(f'cannot start: {one_line(err)}')
-        rclpy.try_shutdown()
-        return 1
-    executor = SingleThreadedExecutor()
-    executor.add_node(recorder)
-    try:
-        while stop['signal'] is None and not recorder.stop_requested:
-            executor.spin_once(timeout_sec=0.1)
         if recorder.failure is None:
             drain(executor, recorder)
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -487,12 +464,21 @@ def main(args: Optional[Sequence[str]] = None) -> int:
             raise
     finally:
         ok = recorder.finish()
-        bound_teardown()        # the file is whole: a stuck rcl clean-up may now be cut short
-        executor.shutdown(timeout_sec=0.5)
-        recorder.destroy_node()
-        rclpy.try_shutdown()
-        cancel_teardown_bound()
     return 0 if ok else 1
+
+
+def _stop_requested(recorder: McapRecorder) -> bool:
+    return recorder.stop_requested
+
+
+def main(args: Optional[Sequence[str]] = None) -> int:
+    """Console script ``mcap_recorder``: record until SIGINT / SIGTERM (exit 0) or a failure."""
+    problem = _bad_parameter_override(sys.argv if args is None else args)
+    if problem:
+        print(f'mcap_recorder: cannot start: {problem}', file=sys.stderr)
+        return 1
+    return run_node(McapRecorder, 'mcap_recorder', args, stop_requested=_stop_requested,
+                    after_spin=finish_after_spin)
 
 
 def _bad_parameter_override(argv: Sequence[str]) -> str:

@@ -1,8 +1,8 @@
 """
 rclpy adapters of the contract's plain QoS and type names, shared by the recorder and the player.
 
-The only recording module besides the two nodes that imports rclpy: the writer, the reader and
-the report work with :class:`ved_bridge_sim.contract.QosProfile`.
+The recording layer (writer, reader, report) works with the plain
+:class:`ved_bridge_sim.contract.QosProfile` and never imports rclpy; this module converts.
 """
 
 from __future__ import annotations

@@ -1,8 +1,8 @@
 """
 ``ved-bridge identify``: the twin on measured data, a row per passage, CSV and a trend plot.
 
-The input is a measured CSV (:mod:`ved_bridge_sim.twin.measured`, docs/TWIN.md) or an MCAP
-recording of the twin's topics (:mod:`ved_bridge_sim.recording.measured`: every record
+The input is a measured CSV (:mod:`ved_bridge_sim.twin.measured_csv`, docs/TWIN.md) or an MCAP
+recording of the twin's topics (:mod:`ved_bridge_sim.recording.measured_topics`: every record
 checked, a damaged file refused, the sample stamps checked; detectors, topics, axis, clock
 offset and scenario from the recorded ``twin`` parameters unless given). The scenario (the
 design the twin compares with) comes from the usual ``--bridge``/``--convention`` options (for
@@ -23,8 +23,8 @@ import numpy as np
 from ...config_files import resolve_config_file
 from ...recording.twin_summary import COLUMNS as BASE_COLUMNS, plot_trend
 from ...twin.detectors import Detector
-from ...twin.measured import MeasuredData
-from ...twin.measured import read_measured_csv
+from ...twin.measured_csv import MeasuredData
+from ...twin.measured_csv import read_measured_csv
 from ...twin.twin import PASSAGE_GAP_S, split_passages, Twin, TwinSettings
 from .common import (add_out_argument, add_scenario_arguments, file_part, note, Outputs,
                      scenario_from_args, write_csv)
@@ -93,7 +93,7 @@ def _parse_detectors(text: str) -> tuple[Detector, ...]:
 def _read_recording(path: Path, args: argparse.Namespace) -> tuple[MeasuredData, dict, list]:
     """The measured data of an MCAP file, the recorded twin parameters and notes."""
     from ...recording.errors import RecordingInputError
-    from ...recording.measured import read_measured_recording
+    from ...recording.measured_topics import read_measured_recording
 
     try:
         recorded = read_measured_recording(path, args.acceleration_topic, args.detector_topic,

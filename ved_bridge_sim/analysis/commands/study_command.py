@@ -42,7 +42,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the study, or report on its dataset; 1 when some case failed or rows were bad."""
-    from ...study.report import summarise, write_report
+    from ...study.study_report import summarise, write_report
 
     out = Path(args.out)
     if args.report:
