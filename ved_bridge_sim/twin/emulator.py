@@ -28,6 +28,7 @@ from ..physics.scenario import Scenario
 from ..physics.solver import time_history
 from ..physics.trains import Train
 from .detectors import Detector
+from .measured_csv import write_measured_csv
 
 DEFAULT_DETECTORS = (Detector('D1', -150.0), Detector('D2', -50.0))
 PRE_ROLL_S = 1.0
@@ -288,7 +289,6 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
 
     from ..physics.scenario import paper_scenario
     from ..physics.trains import hslm_a
-    from .measured_csv import write_measured_csv
 
     parser = argparse.ArgumentParser(description=main.__doc__)
     parser.add_argument('path')

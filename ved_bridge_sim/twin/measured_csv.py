@@ -36,7 +36,7 @@ import csv
 from dataclasses import dataclass, field
 import math
 from pathlib import Path
-from typing import Iterable, Sequence
+from typing import Iterable, Protocol, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -45,7 +45,6 @@ from ..physics.plausibility import (MEASURED_ACCELERATION_M_PER_S2, MEASURED_DIS
                                     MEASURED_STAMP_S)
 from ..physics.stamps import checked_samples, exact_duplicates, StampFault
 from .detectors import Detector
-from .emulator import EmulatedPassage
 
 MAGIC = '# ved-bridge measured v1'
 HEADER = ('time_s', 'source', 'value')
@@ -186,8 +185,27 @@ def read_measured_csv(path: str | Path) -> MeasuredData:
                         dropped + int(np.count_nonzero(repeat_d)))
 
 
+class WrittenPassage(Protocol):
+    """
+    What the writer stores of a passage (an emulated one: :class:`.emulator.EmulatedPassage`).
+
+    Stamps [s] and samples positive downwards (acceleration [m/s^2], displacement [m], empty
+    without a displacement sensor), each detector's pulse times [s], and the truth line's
+    n0 [Hz] and xi_T [-].
+
+    """
+
+    time_s: NDArray[np.float64]
+    acceleration_m_per_s2: NDArray[np.float64]
+    pulses_s: tuple[NDArray[np.float64], ...]
+    first_frequency_hz: float
+    total_damping_ratio: float
+    displacement_time_s: NDArray[np.float64]
+    displacement_m: NDArray[np.float64]
+
+
 def write_measured_csv(path: str | Path, detectors: Sequence[Detector],
-                       passages: Iterable[EmulatedPassage]) -> Path:
+                       passages: Iterable[WrittenPassage]) -> Path:
     """Write emulated passages in the format (acceleration and displacement z up, truth lines)."""
     file = Path(path)
     passages = list(passages)
