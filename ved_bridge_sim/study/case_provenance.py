@@ -19,12 +19,11 @@ import math
 from pathlib import Path
 import platform
 import socket
-from typing import Any, Optional, TYPE_CHECKING
+from typing import Any, Optional, Protocol
 
+from ..physics.dampers import Eq3Coefficients, VedMaterial
 from ..provenance import canonical_json, distribution_versions, source_revision
-
-if TYPE_CHECKING:                                  # cases imports this module
-    from .cases import CaseSpec
+from .inventory import Analysis, BridgeRow, DamperDesign
 
 # How a study linearises the dampers: Eq 8 with the energy-equivalent dashpot of Eq 1
 # (physics.modal.Linearisation's reading, docs/VALIDATION.md).
@@ -70,17 +69,29 @@ VERSIONED_DISTRIBUTIONS = ('numpy', 'scipy', 'numba', 'pyarrow', 'dask', 'distri
 METADATA_PREFIX = 'ved_bridge_sim.'
 
 
+class CaseInputs(Protocol):
+    """The values a case is defined by (a :class:`.cases.CaseSpec`): its key is theirs."""
+
+    bridge: BridgeRow
+    design: DamperDesign
+    temperature_c: Optional[float]
+    material: VedMaterial
+    shear_thickness_m: float
+    eq3: Optional[Eq3Coefficients]
+    analysis: Analysis
+
+
 def _number(value: Optional[float]) -> Optional[float]:
     return None if value is None else float(value)
 
 
-def case_inputs(case: 'CaseSpec', package_version: str) -> dict[str, Any]:
+def case_inputs(case: CaseInputs, package_version: str) -> dict[str, Any]:
     """
     The values that define a case, by column name (:data:`KEY_COLUMNS`), None when absent.
 
     Parameters
     ----------
-    case : CaseSpec
+    case : CaseInputs
     package_version : str
         The version of the package computing it (part of the key).
 
@@ -154,7 +165,7 @@ def case_key(inputs: dict[str, Any]) -> str:
     return hashlib.sha256(canonical_json(values).encode()).hexdigest()
 
 
-def input_columns(case: 'CaseSpec', package_version: str) -> dict[str, Any]:
+def input_columns(case: CaseInputs, package_version: str) -> dict[str, Any]:
     """
     The inputs of a case as a result row holds them (all but ``bridge_id``, the partition).
 
