@@ -1,12 +1,12 @@
 """
-Benchmark of the node suite (issue 3), with the executables as separate processes.
+Benchmark of the node suite, with the executables as separate processes.
 
 Prints: the highest stream rate sustained with no lost sample (stamps on the simulator's grid,
 so a gap is a lost sample), the latency from an axle event's stamp to the arrival of the first
 sample that includes it (p50 / p99), the real-time factor reached in sim-time mode without
 loss, CPU and memory per node. Not a test; ``--quick`` runs short versions.
 
-``--floods`` (issue 9) instead feeds the simulator, a separate process, implausible and
+``--floods`` instead feeds the simulator, a separate process, implausible and
 overwhelming input: one axle at 1e8 and at 1e9 m/s, one at 1e12 N, one JointState of 20,000
 axles, single-axle passages at about 2,000/s for ``--flood-s`` seconds. For each it prints the
 longest gap in the stream's arrivals (the stall), the simulator's memory, the counters on
@@ -389,7 +389,7 @@ def main() -> None:
     parser.add_argument('--soak', type=float, metavar='SECONDS',
                         help='only a long wall-time run at the default 200 Hz (e.g. 600)')
     parser.add_argument('--floods', action='store_true',
-                        help='only the implausible-input and flood cases (issue 9)')
+                        help='only the implausible-input and flood cases')
     parser.add_argument('--flood-s', type=float, default=10.0,
                         help='duration of the single-axle passage flood [s]')
     args = parser.parse_args()

@@ -1,5 +1,5 @@
 """
-Benchmark of the ``twin`` node (issue 12): executor blocking and sample loss over rclpy.
+Benchmark of the ``twin`` node: executor blocking and sample loss over rclpy.
 
 Runs ``sensor_emulator`` -> ``twin`` as two processes (nodes/twin_graph.py, as ``ved-bridge
 demo --twin`` does; ``--record`` adds the MCAP recorder) at the default rate (200 Hz) while

@@ -1,4 +1,5 @@
-"""The issue 14 sections of docs/VALIDATION.md are what the code computes now."""
+"""The trains sections of docs/VALIDATION.md (HSLM-B, load distribution, real trains) are what
+the code computes now."""
 
 from pathlib import Path
 

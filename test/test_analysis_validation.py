@@ -38,7 +38,8 @@ def test_committed_document_matches_the_reproduction(result):
 
 
 def test_interaction_sections_are_appended_and_committed(result):
-    # issue 14 items 4-5: the generator appends what analysis/interaction_comparison.py computes
+    # interaction and comfort: the generator appends what
+    # analysis/interaction_comparison.py computes
     text = validation.validation_markdown(result, {k: f'img/{k}.png' for k in IMAGE_KEYS}, {},
                                           reproduce.xi_t_readings(), [],
                                           '## Vehicle-bridge interaction (issue 14 item 4)\n')

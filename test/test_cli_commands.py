@@ -166,7 +166,7 @@ def test_console_script_is_installed():
 
 
 def test_optimise_sizes_with_the_fractional_model_too(tmp_path, capsys):
-    # issue 5: the fractional damper is available to the sizing as well; its dropped-storage
+    # the fractional damper is available to the sizing as well; its dropped-storage
     # stiffness moves the resonance, so the area needed up to 300 km/h differs
     areas = {}
     for model in ('linearised', 'fractional'):

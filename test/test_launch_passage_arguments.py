@@ -1,5 +1,5 @@
 """
-The launch file's passage arguments (issue 15): declared with a description, reaching the right
+The launch file's passage arguments: declared with a description, reaching the right
 nodes after the params file when given, absent when omitted.
 
 launch / launch_ros are not installable here, so the launch file runs over a small stand-in

@@ -21,7 +21,7 @@ def test_a_plausible_axle_passes():
 
 
 @pytest.mark.parametrize('kwargs, rule, text', [
-    # issue 9: 1e8 m/s froze the simulator for 79 s, 1e9 m/s died with MemoryError
+    # without these bounds 1e8 m/s froze the simulator for 79 s, 1e9 m/s killed it (MemoryError)
     ({'speed': 1e8}, 'speed_m_per_s',
      'speed_m_per_s must be finite and in [0.277778, 277.778] m/s, got 100000000.0'),
     ({'speed': 1e9}, 'speed_m_per_s', 'got 1000000000.0'),

@@ -1,5 +1,5 @@
 """
-The compliance monitor's rules without ROS (issue 9): admission of samples, staleness, the
+The compliance monitor's rules without ROS: admission of samples, staleness, the
 level, passage windows and their completeness, driven directly with integer-ns stamps.
 """
 

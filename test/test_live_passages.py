@@ -56,7 +56,7 @@ def test_a_whole_described_passage_is_complete():
 
 
 def test_publisher_killed_after_13_of_38_axles_is_partial():
-    # issue 9: the simulator published "exact" peaks of 13 axles as if they were the train's
+    # the simulator once published "exact" peaks of 13 axles as if they were the train's
     tracker = PassageTracker(SPAN_M, FREE_NS, GAP_NS)
     tracker.listen_from(1 * S)
     _, d = a8(10 * S)

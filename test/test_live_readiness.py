@@ -26,7 +26,7 @@ def test_bad_entries_are_refused_with_the_rule(entry, text):
 
 
 def test_a_recorder_started_first_is_not_taken_for_the_simulator():
-    # issue 9: the publisher counted the recorder as the subscriber it waited for
+    # the publisher once counted the recorder as the subscriber it waited for
     wanted = parse_wait_for(['bridge_simulator'], EVENTS)
     subscribers = {EVENTS: [('mcap_recorder', '/')]}
     assert missing(wanted, subscribers) == [Requirement('bridge_simulator', EVENTS)]

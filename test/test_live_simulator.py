@@ -99,7 +99,7 @@ def test_samples_and_peaks_of_a_whole_passage_are_the_offline_solution():
 
 
 def test_a_passage_cut_after_13_of_38_axles_is_partial_and_says_so():
-    # issue 9: the publisher killed after 13 axles gave "exact" peaks of 13 axles, judged pass
+    # a publisher killed after 13 axles once gave "exact" peaks of 13 axles, judged pass
     sim = _simulator()
     train = hslm_a('A8')
     _describe(sim, train, FIRST_NS - S)

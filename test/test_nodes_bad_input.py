@@ -1,5 +1,5 @@
 """
-Bad input (issue 3): each gives a clear log line or startup error, the node stays alive where
+Bad input: each gives a clear log line or startup error, the node stays alive where
 it should, and nothing valid is lost. In-process nodes with a private context.
 """
 

@@ -204,7 +204,7 @@ def test_exact_across_processes(train_file, sim_time):
 
 
 def test_fractional_model_is_exact_in_the_node(train_file, tmp_path):
-    # issue 5: the simulator runs the time-domain fractional damper (solver.model: fractional)
+    # the simulator runs the time-domain fractional damper (solver.model: fractional)
     # with the same exactness against the offline fractional solver
     import yaml
 

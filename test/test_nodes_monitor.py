@@ -1,5 +1,5 @@
 """
-The compliance monitor node on bad and partial input (issue 9) and on a scenario (issue 10):
+The compliance monitor node on bad and partial input and on a scenario:
 in-process nodes with a private context; the rules themselves are test_live_monitor.py.
 """
 

@@ -96,7 +96,7 @@ def _header_stamps(path):
 
 
 def test_run_graph_with_the_recorder_records_the_first_passage_whole(tmp_path):
-    # issue 9: with the recorder started first, the publisher took it for the subscriber it
+    # with the recorder started first, the publisher once took it for the subscriber it
     # waited for; the simulator missed axles and the recording lacked seconds of acceleration
     out = tmp_path / 'run.mcap'
     recorder = [os.path.join(os.path.dirname(sys.executable), 'mcap_recorder'), '--ros-args',

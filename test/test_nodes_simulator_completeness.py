@@ -1,5 +1,5 @@
 """
-Issue 9: the simulator never lets a passage pass as whole when it did not see it whole, and the
+The simulator never lets a passage pass as whole when it did not see it whole, and the
 train publisher starts no passage into an unready graph. In-process nodes, private context.
 """
 
@@ -73,7 +73,7 @@ def reference_peaks(system, events):
 
 
 def test_publisher_killed_after_13_of_38_axles_gives_partial_peaks(graph):
-    # issue 9: the simulator published "exact" peaks of the 13 axles (2.997 m/s^2) as the
+    # the simulator once published "exact" peaks of the 13 axles (2.997 m/s^2) as the
     # train's, and the monitor passed them; the whole train gives 7.538 (fail)
     graph.add(BridgeSimulator, scenario_file='bridge_1.yaml', passage_gap_s=0.5)
     probe = graph.add(GraphProbe, streams=False)
@@ -135,7 +135,7 @@ def _stand_in_recorder(graph, topic_names):
 
 
 def test_a_recorder_started_first_is_not_taken_for_the_simulator(graph):
-    # issue 9: the publisher counted the recorder as the subscriber it waited for, so the
+    # the publisher once counted the recorder as the subscriber it waited for, so the
     # first passage started before the simulator was there (it took 6 of 48 axles)
     _stand_in_recorder(graph, [topics.AXLE_EVENTS.name])
     probe = graph.add(GraphProbe, streams=False)
@@ -180,7 +180,7 @@ def test_a_bad_wait_for_nodes_entry_stops_the_publisher_at_start(graph, entry):
     ('train_publisher', 'axle_events_topic'), ('train_publisher', 'passage_topic'),
     ('bridge_simulator', 'axle_events_topic'), ('bridge_simulator', 'acceleration_topic')])
 def test_an_invalid_topic_name_exits_1_with_one_clear_line(script, parameter):
-    # issue 9 part 4: a traceback at start before
+    # this used to end in a traceback at start
     exe = os.path.join(os.path.dirname(sys.executable), script)
     done = subprocess.run([exe, '--ros-args', '-p', f'{parameter}:=bad name'],
                           env=dict(os.environ), capture_output=True, text=True, timeout=60)
@@ -191,7 +191,7 @@ def test_an_invalid_topic_name_exits_1_with_one_clear_line(script, parameter):
 
 
 def test_the_publisher_takes_the_bounds_the_simulator_applies(graph, tmp_path):
-    # issue 9: schedule_speeds_kmh accepted 1e9 although speed_kmh was bounded to 1-1000
+    # schedule_speeds_kmh once accepted 1e9 although speed_kmh was bounded to 1-1000
     with pytest.raises(InvalidParameterValueException,
                        match=r'schedule_speeds_kmh must be finite and in \[1, 1000\] km/h, '
                              r'got 1000000000.0'):

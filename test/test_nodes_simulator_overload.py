@@ -1,5 +1,5 @@
 """
-Issue 9, section 3: implausible axle events are refused with a counted reason, work per
+Implausible axle events are refused with a counted reason, work per
 callback is bounded (floods are shed and counted, memory bounded), and the next valid passage
 is exact again. In-process nodes on one executor; exactness against the offline solver as in
 test_nodes_exactness.
@@ -107,7 +107,7 @@ def bench(context):
 
 
 def test_implausible_speed_and_load_are_rejected_and_the_next_passage_is_exact(bench):
-    # issue 9: one axle at 1e8 m/s froze the simulator for 79 s (2 GB), 1e9 m/s killed it
+    # without bounds one axle at 1e8 m/s froze the simulator for 79 s (2 GB), 1e9 m/s killed it
     # (MemoryError); a 1e12 N axle was accepted and the next passage read 346,663 m/s^2
     now = bench.now_ns()
     bench.send('X', 1, now + 100_000_000, 170e3, 1e8)
@@ -125,7 +125,7 @@ def test_implausible_speed_and_load_are_rejected_and_the_next_passage_is_exact(b
 
 
 def test_a_20000_axle_message_is_refused_before_parsing(bench):
-    # issue 9: one JointState with 20,000 axles stalled the simulator for about 20 s
+    # without a size check one JointState with 20,000 axles stalled the simulator for about 20 s
     msg = JointState()
     msg.header.stamp = conv.time_msg(bench.now_ns())
     msg.name = ['not an axle name'] * 20_000       # never parsed: refused by its size
@@ -138,7 +138,7 @@ def test_a_20000_axle_message_is_refused_before_parsing(bench):
 
 
 def test_a_flood_of_single_axle_passages_is_shed_bounded_and_recovers(bench):
-    # issue 9: single-axle passages at about 2,000/s stalled the simulator for good
+    # without shedding, single-axle passages at about 2,000/s stalled the simulator for good
     # (6.9 GB RSS, no recovery 200 s later; a valid passage afterwards got nothing)
     simulator = bench.simulator
     bound = simulator.get_parameter('max_open_passages').value

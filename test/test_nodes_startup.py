@@ -1,7 +1,7 @@
 """
 Tier 3: the node executables refuse what they cannot start with in one line and exit 1.
 
-Every class of start-up failure of issue 9 (an unreadable file, an invalid topic name, a missing
+Every class of start-up failure (an unreadable file, an invalid topic name, a missing
 or binary ``--params-file``, an unbounded scenario) is run as a real process; a Ctrl-C during a
 slow start-up ends it cleanly.
 """

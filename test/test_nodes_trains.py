@@ -1,6 +1,6 @@
 """
 A real train by name through the live graph, on a track that spreads its loads: the published
-streams and exact peaks equal the offline library's for the received axles (issue 14).
+streams and exact peaks equal the offline library's for the received axles.
 """
 
 import numpy as np

@@ -134,9 +134,10 @@ def test_cache_sized_batches_give_the_same_envelope(monkeypatch):
 
 
 def test_sweep_batch_keeps_the_early_peak_of_a_well_damped_bridge_2():
-    # issue 10: bridge 2 at 7.5 % damping (the paper's 2 % + 5.5 %), HSLM-A4 near 256 km/h.
-    # The true peak (1.24293 mm at 0.3254 s, inside a fast-term lobe where the forced term
-    # dominates) was lost by the batch, which reported 1.24146 mm at 5.40 s (0.12 % low):
+    # a case the batch once got wrong: bridge 2 at 7.5 % damping (the paper's 2 % + 5.5 %),
+    # HSLM-A4 near 256 km/h. The true peak (1.24293 mm at 0.3254 s, inside a fast-term lobe
+    # where the forced term dominates) was lost by the batch, which reported 1.24146 mm at
+    # 5.40 s (0.12 % low):
     # Newton from the lobe's crest had not converged and the remainder zone was unsound.
     system = build_modal_system(bridge_preset('paper_bridge_2').with_damping_ratio(0.075))
     a4 = hslm_a('A4')

@@ -167,7 +167,8 @@ DENSE_EVERY = 8            # every 8th case also against the dense closed form (
 
 @pytest.mark.parametrize('seed', [1, 2, 3, 4])
 def test_lobe_method_on_random_decks_and_trains(seed, monkeypatch):
-    # with these seeds the certificate before issue 10 had 2 cases low by more than 1e-9
+    # with these seeds the certificate before the proofs were rigorous had 2 cases low by
+    # more than 1e-9
     # (seed 2 deck 14: 0.21 % low; seed 4 deck 1: 7.5e-7 low)
     rng = np.random.default_rng(seed)
     worst = 0.0

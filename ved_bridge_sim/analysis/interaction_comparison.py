@@ -184,7 +184,7 @@ def convergence_table(rows: list[ConvergenceRow]) -> list[str]:
 
 def interaction_markdown(convergences: dict[str, list[ConvergenceRow]],
                          comparisons: list[ResonanceComparison]) -> str:
-    """The VALIDATION.md sections of issue 14 items 4 (interaction) and 5 (comfort)."""
+    """The VALIDATION.md sections on vehicle-bridge interaction and passenger comfort."""
     v = ICE3_COACH
     body_hz, bogie_hz = v.natural_frequencies_hz()
     out = [

@@ -1,5 +1,5 @@
 """
-The issue 14 sections of docs/VALIDATION.md (HSLM-B, axle load distribution, real trains),
+The trains sections of docs/VALIDATION.md (HSLM-B, axle load distribution, real trains),
 computed here so that their numbers stay true (:func:`trains_markdown`).
 """
 

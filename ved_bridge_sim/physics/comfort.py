@@ -1,5 +1,5 @@
 """
-Passenger comfort, EN 1990:2002/A1:2005 A2.4.4.3 (issue 14 item 5).
+Passenger comfort, EN 1990:2002/A1:2005 A2.4.4.3.
 
 Two criteria: the vertical car-body acceleration b_v against Table A2.9 (A2.4.4.3.1), and the
 deck deflection against the L/delta limits of Figure A2.3 (A2.4.4.3.2).

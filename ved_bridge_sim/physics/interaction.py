@@ -1,6 +1,6 @@
 """
 Vehicle-bridge interaction: each axle a wheel, a bogie share and a car-body share on two
-suspension stages, coupled to the deck modes (issue 14 item 4).
+suspension stages, coupled to the deck modes.
 
 Model (displacements positive downwards, from static equilibrium; no track irregularity). Axle
 a at x_a = v t - d_a carries its static load P_a; on the span its wheel (unsprung mass m_w)

@@ -181,7 +181,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _interaction_sections() -> str:
-    """Issue 14 items 4-5 for VALIDATION.md (about 2 minutes: integrated passages)."""
+    """The interaction and comfort sections of VALIDATION.md (about 2 min: integrated passages)."""
     from ..interaction_comparison import (convergence, interaction_markdown, RESONANCES,
                                           resonance_comparison)
 
