@@ -285,8 +285,8 @@ def test_the_import_reader_sees_the_package():
     assert 'physics.kernels' in modules['physics.extrema'].internal
     assert modules['cli'].dynamic and modules['nodes.rclpy_qos'].dynamic
     assert '' in modules['recording.writer'].internal                     # __version__
-    # a function-level import counts (the player's rclpy.utilities in main)
-    assert 'recording.reading' in modules['nodes.mcap_player'].internal
+    # a function-level import counts (identify reads a recording only when given one)
+    assert 'recording.measured_topics' in modules['analysis.commands.identify_command'].internal
     assert 'matplotlib' in modules['analysis.plots'].external
 
 
