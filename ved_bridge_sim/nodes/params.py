@@ -266,8 +266,10 @@ def _init_quietly(args: Optional[Sequence[str]], ros_signal_handlers: bool = Tru
     if quiet:
         rclpy.logging.set_logger_level('rcl', rclpy.logging.LoggingSeverity.FATAL)
     try:
-        rclpy.init(args=args, signal_handler_options=(
-            SignalHandlerOptions.ALL if ros_signal_handlers else SignalHandlerOptions.NO))
+        if ros_signal_handlers:
+            rclpy.init(args=args)
+        else:
+            rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     finally:
         if quiet:
             rclpy.logging.set_logger_level('rcl', previous)
