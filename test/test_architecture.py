@@ -35,7 +35,8 @@ class Layer:
     ``modules`` are module names relative to the package (``'cli'``) or folders (``'physics/'``:
     the folder's package and every module in it). A layer may import itself and every layer of a
     lower ``level``; of its own level only the layers in ``also``. ``ros`` and ``matplotlib``
-    say where those may be imported: ``('*',)`` the whole layer, else the modules named.
+    say where those may be imported: ``('*',)`` the whole layer, else the modules named. A
+    ``standard_library_only`` layer imports no other package (but those EXTERNAL_ALLOWED names).
 
     """
 
@@ -45,11 +46,12 @@ class Layer:
     also: tuple[str, ...] = ()
     ros: tuple[str, ...] = ()
     matplotlib: tuple[str, ...] = ()
+    standard_library_only: bool = False
 
 
 # bottom to top: docs/ARCHITECTURE.md's table "Layers" (test_the_doc_shows_the_rules_checked)
 LAYERS = (
-    Layer(0, 'base', ('__init__', 'config_files', 'provenance')),
+    Layer(0, 'base', ('__init__', 'config_files', 'provenance'), standard_library_only=True),
     Layer(1, 'physics', ('physics/',)),
     Layer(2, 'contract', ('contract', 'contract/')),
     Layer(3, 'live', ('live/',)),
@@ -61,9 +63,8 @@ LAYERS = (
     Layer(4, 'nodes', ('nodes/',), ros=('*',)),
     Layer(5, 'top', ('cli', 'demo', 'demo_twin', '__main__'), matplotlib=('demo',)),
 )
-# external packages a module may import beyond its layer's rule: the base layer is the
-# standard library only (docs/ARCHITECTURE.md's table "Finer rules")
-STANDARD_LIBRARY_ONLY = ('base',)
+# external packages a module may import beyond its layer's rule (docs/ARCHITECTURE.md's table
+# "Finer rules")
 EXTERNAL_ALLOWED = {'config_files': ('ament_index_python',)}
 # dynamic imports whose argument is not a literal, by module, with the reason
 DYNAMIC_ALLOWED = {
@@ -247,7 +248,7 @@ def check_package(package_dir: Path, layers: tuple[Layer, ...] = LAYERS) -> list
                                        f'(ROS outside the ROS layers)'))
             elif package == 'matplotlib' and not _allows(layer.matplotlib, shown):
                 found.append(Violation('matplotlib', shown, f'line {line} imports matplotlib'))
-            elif (layer.name in STANDARD_LIBRARY_ONLY and not is_ros(package)
+            elif (layer.standard_library_only and not is_ros(package)
                   and package not in sys.stdlib_module_names
                   and package not in EXTERNAL_ALLOWED.get(shown, ())):
                 found.append(Violation('external', shown, f'line {line} imports {package} '
@@ -329,8 +330,8 @@ def _names(cell: str) -> tuple[str, ...]:
 
 def test_the_doc_shows_the_rules_checked():
     shown = tuple(Layer(int(level), name.strip('`'), _names(modules), _names(also),
-                        _names(ros), _names(matplotlib))
-                  for level, name, modules, also, ros, matplotlib in
+                        _names(ros), _names(matplotlib), {'yes': True, '': False}[stdlib])
+                  for level, name, modules, also, ros, matplotlib, stdlib in
                   _doc_table('### Layers (the rules test/test_architecture.py checks)'))
     assert shown == LAYERS
     finer = _doc_table('### Finer rules')
