@@ -74,7 +74,9 @@ DYNAMIC_ALLOWED = {
 ROS_PACKAGES = ('rclpy', 'rcl_interfaces', 'rcutils', 'rmw', 'rosidl', 'rosbag2', 'rosgraph_msgs',
                 'launch', 'launch_ros', 'ament_index_python', 'rpyutils', 'tf2')
 ROS_SUFFIXES = ('_msgs', '_srvs', '_interfaces')
-DYNAMIC_CALLS = {'import_module': 0, '__import__': 0, 'spec_from_file_location': 0}
+# calls that import a module by name (their first argument; spec_from_file_location's is the
+# module name it gives the file)
+DYNAMIC_CALLS = ('import_module', '__import__', 'spec_from_file_location')
 
 
 def is_ros(package: str) -> bool:
@@ -87,8 +89,10 @@ def is_ros(package: str) -> bool:
 class Violation:
     """One broken rule: its kind, the module it is in, and what it is."""
 
-    kind: str     # 'no layer', 'arrow up', 'arrow across', 'ros', 'matplotlib', 'external',
-    module: str   # 'dynamic import', 'cycle', 'duplicate name'
+    # 'no layer', 'arrow up', 'arrow across', 'ros', 'matplotlib', 'external',
+    # 'dynamic import', 'cycle' or 'duplicate name'
+    kind: str
+    module: str
     detail: str
 
     def __str__(self) -> str:
@@ -162,8 +166,7 @@ def read_imports(package_dir: Path) -> dict[str, Module]:
             elif isinstance(node, ast.Call) and _call_name(node.func) in DYNAMIC_CALLS:
                 argument = node.args[0] if node.args else None
                 if isinstance(argument, ast.Constant) and isinstance(argument.value, str):
-                    if _call_name(node.func) != 'spec_from_file_location':
-                        add(argument.value, node.lineno)
+                    add(argument.value, node.lineno)
                 else:
                     module.dynamic.append((node.lineno, ast.unparse(node)))
         module.internal.pop(name, None)
