@@ -1,5 +1,5 @@
 """
-Benchmark of the ``twin`` node (issue 12): executor blocking and sample loss over rclpy.
+Benchmark of the ``twin`` node: executor blocking and sample loss over rclpy.
 
 Runs ``sensor_emulator`` -> ``twin`` as two processes (nodes/twin_graph.py, as ``ved-bridge
 demo --twin`` does; ``--record`` adds the MCAP recorder) at the default rate (200 Hz) while
@@ -86,7 +86,7 @@ def one_run(bridge: int, passages: int, rtf: float, record: bool, folder: Path) 
     logs = folder / f'rtf_{rtf:g}'
     extra = []
     if record:
-        extra = [[sys.executable, '-m', 'ved_bridge_sim.recording.recorder_node', '--ros-args',
+        extra = [[sys.executable, '-m', 'ved_bridge_sim.nodes.mcap_recorder', '--ros-args',
                   '-p', f'output_path:={logs / "run.mcap"}']]
     baseline = Baseline()
     started = time.monotonic()

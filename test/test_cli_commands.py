@@ -154,7 +154,7 @@ def test_subcommand_table_is_lazy_and_extensible(monkeypatch, capsys):
     monkeypatch.setattr(cli, '_load', lambda path: imported.append(path) or
                         __import__('importlib').import_module(path))
     cli.build_parser(['passage', '--speed-kmh', '200'])
-    assert imported == ['ved_bridge_sim.analysis.commands.passage']
+    assert imported == ['ved_bridge_sim.analysis.commands.passage_command']
 
 
 def test_console_script_is_installed():
@@ -166,7 +166,7 @@ def test_console_script_is_installed():
 
 
 def test_optimise_sizes_with_the_fractional_model_too(tmp_path, capsys):
-    # issue 5: the fractional damper is available to the sizing as well; its dropped-storage
+    # the fractional damper is available to the sizing as well; its dropped-storage
     # stiffness moves the resonance, so the area needed up to 300 km/h differs
     areas = {}
     for model in ('linearised', 'fractional'):
