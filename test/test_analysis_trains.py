@@ -11,7 +11,7 @@ DOC = Path(__file__).resolve().parents[1] / 'docs' / 'VALIDATION.md'
 def test_committed_trains_sections_match_the_code():
     # regenerate with `ved-bridge reproduce --validation docs/VALIDATION.md --images docs/img`
     text = trains_markdown()
-    for heading in ('## Issue 14.1: HSLM-B', '## Issue 14.2: axle load distribution',
-                    '## Issue 14.3: real trains'):
+    for heading in ('## HSLM-B', '## Axle load distribution',
+                    '## Real trains'):
         assert heading in text
     assert text in DOC.read_text()          # followed by the interaction sections

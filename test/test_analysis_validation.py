@@ -42,9 +42,9 @@ def test_interaction_sections_are_appended_and_committed(result):
     # analysis/interaction_comparison.py computes
     text = validation.validation_markdown(result, {k: f'img/{k}.png' for k in IMAGE_KEYS}, {},
                                           reproduce.xi_t_readings(), [],
-                                          '## Vehicle-bridge interaction (issue 14 item 4)\n')
-    assert text.endswith('\n\n## Vehicle-bridge interaction (issue 14 item 4)\n')
+                                          '## Vehicle-bridge interaction\n')
+    assert text.endswith('\n\n## Vehicle-bridge interaction\n')
     committed = DOC.read_text()
-    for heading in ('## Vehicle-bridge interaction (issue 14 item 4)',
-                    '## Passenger comfort (issue 14 item 5)'):
+    for heading in ('## Vehicle-bridge interaction',
+                    '## Passenger comfort'):
         assert heading in committed

@@ -188,7 +188,7 @@ def interaction_markdown(convergences: dict[str, list[ConvergenceRow]],
     v = ICE3_COACH
     body_hz, bogie_hz = v.natural_frequencies_hz()
     out = [
-        '## Vehicle-bridge interaction (issue 14 item 4)',
+        '## Vehicle-bridge interaction',
         '',
         'Model (`physics/interaction.py`): every axle is a wheelset m_w that follows the deck '
         'on the span, a bogie share m_b on the primary suspension (k_1, c_1) and a car-body '
@@ -241,7 +241,7 @@ def interaction_markdown(convergences: dict[str, list[ConvergenceRow]],
         'to other trains, so this is a reason to look closer, not a verdict on the clause. '
         '`bench/bench_interaction.py` prints these tables.',
         '',
-        '## Passenger comfort (issue 14 item 5)',
+        '## Passenger comfort',
         '',
         'EN 1990 A2.4.4.3.1 Table A2.9: vertical car-body acceleration b_v 1.0 (very good), '
         '1.3 (good), 2.0 m/s^2 (acceptable) (`physics/comfort.py`, `comfort_level`; the '

@@ -46,7 +46,7 @@ def trains_markdown(progress: Optional[Callable[[str], None]] = None) -> str:
     out = []
     add = out.append
     low, high = HSLM_B_SPACING_RANGE_M
-    add('## Issue 14.1: HSLM-B (EN 1991-2 6.4.6.1.1(4), Figure 6.13)\n')
+    add('## HSLM-B (EN 1991-2 6.4.6.1.1(4), Figure 6.13)\n')
     add(f'HSLM-B is N point forces of {HSLM_B_POINT_FORCE_N / 1e3:g} kN at a uniform spacing d; '
         'Figure 6.13 gives N and d as functions of the span L < 7 m. **Values used**: P = 170 kN '
         f'and the axes of the figure, N = {HSLM_B_COUNTS[0]}..{HSLM_B_COUNTS[-1]} and '
@@ -64,7 +64,7 @@ def trains_markdown(progress: Optional[Callable[[str], None]] = None) -> str:
         '(`test/test_physics_track.py`): N forces of 170 kN at d, the axis ends accepted, '
         'values outside refused with one line citing Figure 6.13, the family covers both axes, '
         'Table 6.4 selection at 6.99 m / 7.0 m.\n')
-    add('## Issue 14.2: axle load distribution (EN 1991-2 6.3.6)\n')
+    add('## Axle load distribution (EN 1991-2 6.3.6)\n')
     add('`track: {load_distribution: sleepers | sleepers_ballast, sleeper_spacing_m, '
         'ballast_depth_m, sleeper_width_m}` in a scenario, or `--load-distribution` and its '
         'options. **sleepers** (6.3.6.1, Figure 6.4): each axle Q becomes Q/4, Q/2, Q/4 at '
@@ -93,7 +93,7 @@ def trains_markdown(progress: Optional[Callable[[str], None]] = None) -> str:
         'small at the first-mode resonances of a 9.7 m deck (sleeper spacing and patch are '
         'short against the 4.9 m half wave of mode 1), larger for the third mode. Cost per '
         'envelope: `bench/bench_trains.py`.\n')
-    add('## Issue 14.3: real trains and the HSLM-A coverage check\n')
+    add('## Real trains and the HSLM-A coverage check\n')
     add('Shipped in `ved_bridge_sim/data/trains/`, selectable by name (`--train AVE_S103`, '
         '`train: AVE_S103` in a study or the publisher\'s `train` parameter):\n')
     for name in real_train_names():

@@ -244,8 +244,8 @@ def validation_markdown(result: Reproduction, images: dict[str, str],
     add('\n   No reading of this family gives both. The two values need factors 0.44 and 0.28 '
         'on the consistent added damping, which differ between the bridges, so no single '
         'constant (a 2, a 2 pi, a unit of Omega) explains them. The paper calibration imposes '
-        'them instead. (Issue 2 records readings off by +5 % and -7 % found earlier; they are '
-        'not in this family.)')
+        'them instead. (Readings of other families, off by +5 % and -7 %, were found '
+        'earlier; they are not in this family.)')
     add(f'3. **G_C.** Eq 3 gives G_C = eta G_E = {moduli["paper_bridge_1"] / 1e6:.3f} MPa '
         f'(bridge 1, eta = 1.14) and {moduli["paper_bridge_2"] / 1e6:.3f} MPa (bridge 2, '
         'eta = 1.19); the paper prints one value, 2.444 MPa. We use eta G_E; with 2.444 MPa the '
