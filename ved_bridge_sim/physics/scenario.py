@@ -22,12 +22,15 @@ from typing import Any, Mapping, Optional
 
 from .bridge import Bridge, bridge_preset, BRIDGE_PRESETS
 from .dampers import symmetric_retrofit, VedMaterial, VedRetrofit
+from .fluid_dampers import add_fluid_dampers, fluid_added_damping_ratio, FluidViscousDampers, \
+    symmetric_fluid_dampers
 from .fractional import fractional_system
 from .interaction import AxleVehicle, vehicle_preset
-from .modal import (build_modal_system, calibration_scale, Linearisation, ModalSystem,
+from .modal import (build_modal_system, calibration_scale, Linearisation, ModalModel,
                     PAPER_INCLUDES_DAMPER_STIFFNESS)
 from .plausibility import (BENDING_STIFFNESS_N_M2, FIRST_CIRCULAR_FREQUENCY_RAD_PER_S,
                            MASS_PER_LENGTH_KG_PER_M, N_MODES, short, SPAN_M)
+from .tmd import build_tmd_system, check_station, TUNINGS, TunedMassDamper
 from .track import distribution_from_mapping, LoadDistribution, NO_DISTRIBUTION
 from .trains import Train
 from .yamlio import check_keys, load_yaml
@@ -99,7 +102,12 @@ class Scenario:
     A deck with (or without) dampers, its track and how to solve it.
 
     Build the solver input with :meth:`modal_system`; the loads a train puts on the deck
-    through the track with :meth:`deck_loads`.
+    through the track with :meth:`deck_loads`. Beside (or instead of) the VEDs of
+    ``retrofit``: a tuned mass damper ``tmd`` (:mod:`.tmd`) and fluid viscous dampers
+    ``fluid_dampers`` (:mod:`.fluid_dampers`), both with the linearised model only; nonlinear
+    fluid dampers (velocity_exponent < 1) have no modal model and are refused by
+    :meth:`modal_system` (integrate a passage with
+    :func:`.fluid_dampers.nonlinear_fluid_passage`).
 
     """
 
@@ -111,6 +119,8 @@ class Scenario:
     description: str = ''
     track: LoadDistribution = NO_DISTRIBUTION
     vehicle: Optional[AxleVehicle] = None
+    tmd: Optional[TunedMassDamper] = None
+    fluid_dampers: Optional[FluidViscousDampers] = None
 
     def __post_init__(self) -> None:
         N_MODES.check(self.n_modes)
@@ -119,18 +129,73 @@ class Scenario:
         if self.vehicle is not None and self.model != 'linearised':
             raise ValueError('vehicle: interaction needs solver.model linearised, '
                              f'got {short(self.model)}')
+        for name in ('tmd', 'fluid_dampers'):
+            if getattr(self, name) is not None and self.model != 'linearised':
+                raise ValueError(f'{name}: needs solver.model linearised (not built with the '
+                                 f'fractional damper), got {short(self.model)}')
+        if self.tmd is not None:
+            check_station(self.tmd.station_m, self.bridge.span_m)
+            if self.vehicle is not None:
+                raise ValueError('tmd: vehicle-bridge interaction is not built with a TMD '
+                                 '(remove vehicle or tmd)')
+        if self.fluid_dampers is not None:
+            self.fluid_dampers.participation_matrix(self.bridge.span_m, 1)   # mounts checked
+            if self.vehicle is not None and not self.fluid_dampers.is_linear:
+                raise ValueError('fluid_dampers: vehicle-bridge interaction needs linear fluid '
+                                 'dampers (velocity_exponent 1)')
 
-    def modal_system(self) -> ModalSystem:
-        """The linearised modal model (Eq 4 with Eq 8)."""
-        return build_modal_system(self.bridge, self.retrofit, self.linearisation, self.n_modes)
+    @property
+    def has_supplementary_dampers(self) -> bool:
+        """A TMD or fluid dampers beside (or instead of) the VEDs."""
+        return self.tmd is not None or self.fluid_dampers is not None
 
-    def solver_system(self) -> ModalSystem:
+    def modal_system(self) -> ModalModel:
+        """
+        The linearised modal model (Eq 4 with Eq 8), with the fluid dampers and the TMD.
+
+        Without ``tmd`` and ``fluid_dampers``: :func:`.modal.build_modal_system`. Linear fluid
+        dampers add c P^T P to C (:func:`.fluid_dampers.add_fluid_dampers`); an imposed total
+        damping ratio then counts their share (the VEDs' scale makes up the rest). A TMD
+        couples to that model (:class:`.tmd.TmdModalSystem`, the state [q, q', u, u']).
+
+        Raises
+        ------
+        ValueError
+            For nonlinear fluid dampers (no modal model is exact for them).
+
+        """
+        lin = self.linearisation
+        fluid = self.fluid_dampers
+        if fluid is not None and not fluid.is_linear:
+            add_fluid_dampers(build_modal_system(self.bridge, None, None, 1), fluid)   # refuses
+        if fluid is not None and lin.imposed_total_damping_ratio is not None and \
+                self.retrofit is not None:
+            p = fluid.participation_matrix(self.bridge.span_m, 1)
+            share = fluid_added_damping_ratio(self.bridge.modal_mass_kg,
+                                              self.bridge.circular_frequency_rad_per_s(1),
+                                              fluid, p)
+            rest = lin.imposed_total_damping_ratio - share
+            if rest < self.bridge.damping_ratio:
+                raise ValueError(
+                    f'imposed_total_damping_ratio {lin.imposed_total_damping_ratio} is below '
+                    f'the structural damping ratio {self.bridge.damping_ratio} plus the fluid '
+                    f'dampers\' {share:.4g}')
+            lin = replace(lin, imposed_total_damping_ratio=rest)
+        system = build_modal_system(self.bridge, self.retrofit, lin, self.n_modes)
+        if fluid is not None:
+            system = add_fluid_dampers(system, fluid)
+        if self.tmd is not None:
+            return build_tmd_system(system, self.tmd)
+        return system
+
+    def solver_system(self) -> ModalModel:
         """
         The system the solvers integrate for this scenario's ``model``.
 
-        ``linearised``: :meth:`modal_system`. ``fractional``: the modal model augmented with
-        the diffusive representation of c D^alpha (:mod:`.fractional`); every function of
-        :mod:`.solver` (peaks, time histories, envelopes, the streaming engine) accepts both.
+        ``linearised``: :meth:`modal_system` (with a TMD and fluid dampers if any).
+        ``fractional``: the modal model augmented with the diffusive representation of
+        c D^alpha (:mod:`.fractional`); every function of :mod:`.solver` (peaks, time
+        histories, envelopes, the streaming engine) accepts both.
 
         """
         if self.model == 'fractional':
@@ -142,8 +207,10 @@ class Scenario:
         return self.track.apply(train)
 
     def without_dampers(self) -> 'Scenario':
-        """The same deck before retrofitting."""
-        return replace(self, retrofit=None, description=self.description + ' (no VEDs)')
+        """The same deck before retrofitting (no VEDs, no TMD, no fluid dampers)."""
+        suffix = ' (no dampers)' if self.has_supplementary_dampers else ' (no VEDs)'
+        return replace(self, retrofit=None, tmd=None, fluid_dampers=None,
+                       description=self.description + suffix)
 
 
 def paper_scenario(bridge_name: str, with_dampers: bool = True, convention: str = 'paper',
@@ -177,7 +244,13 @@ _BRIDGE_BOUNDS = {'span_m': SPAN_M, 'bending_stiffness_n_m2': BENDING_STIFFNESS_
                   'mass_per_length_kg_per_m': MASS_PER_LENGTH_KG_PER_M,
                   'first_circular_frequency_rad_per_s': FIRST_CIRCULAR_FREQUENCY_RAD_PER_S}
 _FREQUENCY_FIELDS = ('span_m', 'bending_stiffness_n_m2', 'mass_per_length_kg_per_m')
-_TOP_KEYS = ('description', 'bridge', 'damping', 'dampers', 'solver', 'track', 'vehicle')
+_TOP_KEYS = ('description', 'bridge', 'damping', 'dampers', 'solver', 'track', 'vehicle', 'tmd',
+             'fluid_dampers')
+_TMD_KEYS = ('station_m', 'mass_ratio', 'mass_kg', 'tuning', 'frequency_ratio', 'damping_ratio')
+_TMD_TUNINGS = TUNINGS + ('optimised',)
+_FLUID_KEYS = ('n_dampers', 'position_m', 'inclination_rad', 'eccentricity_m',
+               'damping_coefficient_n_s_per_m', 'velocity_exponent')
+_FLUID_REQUIRED = _FLUID_KEYS[:-1]
 _DAMPING_KEYS = ('source', 'with_interaction')
 _SOLVER_KEYS = ('n_modes', 'model', 'convention', 'include_damper_stiffness',
                 'include_fractional_storage', 'imposed_total_damping_ratio')
@@ -209,7 +282,15 @@ def scenario_from_mapping(data: Mapping[str, Any], source: str = 'scenario') -> 
     none); ``vehicle``: absent or null for moving forces, else ``{model: ice3|moving_force}``
     with optional per-axle overrides (``wheel_mass_kg``, ``bogie_mass_kg``, ``body_mass_kg``,
     ``primary_stiffness_n_per_m``, ...) for vehicle-bridge interaction (:mod:`.interaction`;
-    offline commands only; the wheels are point contacts, so not with a load distribution).
+    offline commands only; the wheels are point contacts, so not with a load distribution);
+    ``tmd``: absent or null for none, else ``{station_m, mass_ratio | mass_kg, tuning:
+    den_hartog|given, frequency_ratio, damping_ratio}`` (:class:`.tmd.TunedMassDamper`;
+    den_hartog, the default, takes no ratios, given takes both; ``optimised`` is refused with
+    how to get it); ``fluid_dampers``: absent or null for none, else ``{n_dampers,
+    position_m, inclination_rad, eccentricity_m, damping_coefficient_n_s_per_m,
+    velocity_exponent}`` (the VEDs' symmetric layout, :mod:`.fluid_dampers`; exponent default
+    1, linear). Both need solver.model linearised and no vehicle (linear fluid dampers do
+    take a vehicle).
 
     Every key is checked: an unknown one (a typo) is an error naming the nearest valid key.
 
@@ -291,8 +372,20 @@ def scenario_from_mapping(data: Mapping[str, Any], source: str = 'scenario') -> 
         raise ValueError(f'{source}: vehicle needs track.load_distribution none (the '
                          f'interaction model has point wheel contacts), got '
                          f'{short(track.kind)}')
+    tmd = _tmd_from(data.get('tmd'), bridge, source)
+    fluid = _fluid_from(data.get('fluid_dampers'), bridge, source)
+    for name, value in (('tmd', tmd), ('fluid_dampers', fluid)):
+        if value is not None and model != 'linearised':
+            raise ValueError(f'{source}: {name} needs solver.model linearised (not built with '
+                             f'the fractional damper), got {short(model)}')
+    if tmd is not None and vehicle is not None:
+        raise ValueError(f'{source}: tmd: vehicle-bridge interaction is not built with a TMD '
+                         '(remove vehicle or tmd)')
+    if fluid is not None and vehicle is not None and not fluid.is_linear:
+        raise ValueError(f'{source}: fluid_dampers.velocity_exponent must be 1 with a vehicle '
+                         f'(interaction is linear), got {short(fluid.velocity_exponent)}')
     return Scenario(bridge, retrofit, lin, n_modes, model, description=description[:200],
-                    track=track, vehicle=vehicle)
+                    track=track, vehicle=vehicle, tmd=tmd, fluid_dampers=fluid)
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -385,6 +478,70 @@ def _vehicle_from(spec: Any, source: str) -> Optional[AxleVehicle]:
     except ValueError as error:
         text = str(error)
         raise ValueError(text if text.startswith(source) else f'{source}: {text}') from None
+
+
+def _mapping_or_none(spec: Any, name: str, source: str) -> Optional[Mapping[str, Any]]:
+    if spec is None:
+        return None
+    if not isinstance(spec, Mapping):
+        raise ValueError(f'{source}: {name} must be null or a mapping, got {short(spec)}')
+    return spec
+
+
+def _named(error: ValueError, name: str, keys: tuple[str, ...], source: str) -> ValueError:
+    """The record's own message with its section: ``source: name.field must ...``."""
+    text = str(error)
+    field_name = text.split(' ', 1)[0]
+    return ValueError(f'{source}: {name}.{text}' if field_name in keys
+                      else f'{source}: {name}: {text}')
+
+
+def _tmd_from(spec: Any, bridge: Bridge, source: str) -> Optional[TunedMassDamper]:
+    spec = _mapping_or_none(spec, 'tmd', source)
+    if spec is None:
+        return None
+    check_keys(spec, _TMD_KEYS, 'tmd', source)
+    if 'station_m' not in spec:
+        raise ValueError(f'{source}: tmd.station_m is missing')
+    tuning = spec.get('tuning', 'den_hartog')
+    if tuning not in _TMD_TUNINGS:
+        raise ValueError(f'{source}: tmd.tuning must be one of {_TMD_TUNINGS}, '
+                         f'got {short(tuning)}')
+    if tuning == 'optimised':
+        raise ValueError(f'{source}: tmd.tuning optimised is a search over envelopes, not a '
+                         'scenario setting: run physics.tmd.optimised_tmd_tuning and write its '
+                         'frequency_ratio and damping_ratio here with tuning given')
+    values = {key: _float(spec[key], f'tmd.{key}', source)
+              for key in ('station_m', 'mass_ratio', 'mass_kg', 'frequency_ratio',
+                          'damping_ratio') if key in spec}
+    try:
+        tmd = TunedMassDamper(tuning=tuning, **values)
+        check_station(tmd.station_m, bridge.span_m)
+    except ValueError as error:
+        raise _named(error, 'tmd', _TMD_KEYS, source) from None
+    return tmd
+
+
+def _fluid_from(spec: Any, bridge: Bridge, source: str) -> Optional[FluidViscousDampers]:
+    spec = _mapping_or_none(spec, 'fluid_dampers', source)
+    if spec is None:
+        return None
+    check_keys(spec, _FLUID_KEYS, 'fluid_dampers', source)
+    for key in _FLUID_REQUIRED:
+        if key not in spec:
+            raise ValueError(f'{source}: fluid_dampers.{key} is missing')
+    n = spec['n_dampers']
+    if isinstance(n, bool) or not isinstance(n, int):
+        raise ValueError(f'{source}: fluid_dampers.n_dampers must be an integer, got {short(n)}')
+    values = {key: _float(spec[key], f'fluid_dampers.{key}', source)
+              for key in _FLUID_KEYS[1:] if key in spec}
+    try:
+        return symmetric_fluid_dampers(
+            values['damping_coefficient_n_s_per_m'], n, values['position_m'],
+            values['inclination_rad'], values['eccentricity_m'], bridge.span_m,
+            values.get('velocity_exponent', 1.0))
+    except ValueError as error:
+        raise _named(error, 'fluid_dampers', _FLUID_KEYS, source) from None
 
 
 def _retrofit_from(spec: Mapping[str, Any], bridge: Bridge, source: str) -> VedRetrofit:
