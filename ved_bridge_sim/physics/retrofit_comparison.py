@@ -92,7 +92,8 @@ class RetrofitComparison:
     """
     The rows, and per family the envelope (max over trains) at every grid speed (the plot).
 
-    ``envelope_acceleration_m_per_s2[family]`` is an array over ``speeds_kmh`` [m/s^2].
+    ``envelope_acceleration_m_per_s2[family]`` is an array over ``speeds_kmh`` [m/s^2];
+    ``systems[family]`` the ModalModel each row was computed on.
 
     """
 
@@ -101,6 +102,7 @@ class RetrofitComparison:
     speeds_kmh: NDArray[np.float64]
     envelope_acceleration_m_per_s2: dict[str, NDArray[np.float64]]
     acceleration_limit_m_per_s2: float
+    systems: dict[str, ModalModel]
 
     def row(self, family: str) -> RetrofitRow:
         """The row of one family."""
@@ -261,13 +263,14 @@ def compare_retrofits(bridge_name: str = 'paper_bridge_1', convention: str = 'pa
                   f'{fluid_damping_coefficient_n_s_per_m:.3g} N s/m each, VED mounts',
          fluid_system, fluid_devices, fluid.n_dampers, 0.0),
     ]
-    rows, curves = [], {}
+    rows, curves, systems = [], {}, {}
     for family, description, system, devices, count, mass in specs:
         row, curve = _row(family, description, system, train_list, speeds, limit,
                           refine_step_kmh, devices, count, mass)
         rows.append(row)
         curves[family] = curve
-    return RetrofitComparison(bridge_name, tuple(rows), speeds, curves, limit)
+        systems[family] = system
+    return RetrofitComparison(bridge_name, tuple(rows), speeds, curves, limit, systems)
 
 
 __all__ = ['FAMILIES', 'RetrofitComparison', 'RetrofitRow', 'compare_retrofits',
