@@ -124,6 +124,15 @@ def fluid_added_damping_ratio(bridge_modal_mass_kg: float, first_circular_freque
         2.0 * bridge_modal_mass_kg * first_circular_frequency_rad_per_s)
 
 
+def require_linear(dampers: FluidViscousDampers) -> None:
+    """Raise ValueError, saying what to do instead, unless the dampers are linear."""
+    if not dampers.is_linear:
+        raise ValueError(f'fluid_dampers.velocity_exponent {dampers.velocity_exponent:g} < 1 '
+                         'is nonlinear: no modal model is exact for it; integrate one passage '
+                         'with fluid_dampers.nonlinear_fluid_passage (the exact solvers, '
+                         'sweeps and the live engine need velocity_exponent 1)')
+
+
 def add_fluid_dampers(system: ModalSystem, dampers: FluidViscousDampers) -> ModalSystem:
     """
     The modal model with linear fluid dampers: C + c P^T P (Eq 4, no stiffness term).
@@ -137,11 +146,7 @@ def add_fluid_dampers(system: ModalSystem, dampers: FluidViscousDampers) -> Moda
         For a nonlinear damper (alpha < 1): use :func:`nonlinear_fluid_passage`.
 
     """
-    if not dampers.is_linear:
-        raise ValueError(f'fluid_dampers.velocity_exponent {dampers.velocity_exponent:g} < 1 '
-                         'is nonlinear: no modal model is exact for it; integrate one passage '
-                         'with fluid_dampers.nonlinear_fluid_passage (the exact solvers, '
-                         'sweeps and the live engine need velocity_exponent 1)')
+    require_linear(dampers)
     bridge = system.bridge
     p = dampers.participation_matrix(bridge.span_m, system.n_modes)
     added = fluid_added_damping_ratio(bridge.modal_mass_kg, bridge.circular_frequency_rad_per_s(1),
@@ -362,4 +367,4 @@ def _is_number(value: object) -> bool:
 
 __all__ = ['FluidPassage', 'FluidViscousDampers', 'add_fluid_dampers', 'fluid_damper_peaks',
            'fluid_damper_rows', 'fluid_added_damping_ratio', 'nonlinear_fluid_passage',
-           'symmetric_fluid_dampers']
+           'require_linear', 'symmetric_fluid_dampers']

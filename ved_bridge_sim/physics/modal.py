@@ -33,8 +33,10 @@ class ModalModel(Protocol):
 
     A linear system x' = A x + B F whose first ``n_modes`` states are the modal displacements
     q and the next ``n_modes`` the velocities q' of ``bridge``'s modes (more states may follow).
-    :class:`ModalSystem` (Eq 7) and :class:`.fractional.FractionalModalSystem` (Eq 4, 6 with
-    the diffusive kernel) implement it; both share :func:`state_space_eigen`.
+    :class:`ModalSystem` (Eq 7), :class:`.fractional.FractionalModalSystem` (Eq 4, 6 with
+    the diffusive kernel) and :class:`.tmd.TmdModalSystem` (a tuned mass damper's two
+    states after them) implement it; all share :func:`state_space_eigen`.
+    :class:`.outputs.OutputView` reads another linear output of any of them.
 
     """
 

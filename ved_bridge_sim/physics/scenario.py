@@ -22,8 +22,8 @@ from typing import Any, Mapping, Optional
 
 from .bridge import Bridge, bridge_preset, BRIDGE_PRESETS
 from .dampers import symmetric_retrofit, VedMaterial, VedRetrofit
-from .fluid_dampers import add_fluid_dampers, fluid_added_damping_ratio, FluidViscousDampers, \
-    symmetric_fluid_dampers
+from .fluid_dampers import (add_fluid_dampers, fluid_added_damping_ratio, FluidViscousDampers,
+                            require_linear, symmetric_fluid_dampers)
 from .fractional import fractional_system
 from .interaction import AxleVehicle, vehicle_preset
 from .modal import (build_modal_system, calibration_scale, Linearisation, ModalModel,
@@ -166,8 +166,8 @@ class Scenario:
         """
         lin = self.linearisation
         fluid = self.fluid_dampers
-        if fluid is not None and not fluid.is_linear:
-            add_fluid_dampers(build_modal_system(self.bridge, None, None, 1), fluid)   # refuses
+        if fluid is not None:
+            require_linear(fluid)
         if fluid is not None and lin.imposed_total_damping_ratio is not None and \
                 self.retrofit is not None:
             p = fluid.participation_matrix(self.bridge.span_m, 1)
