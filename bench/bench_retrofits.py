@@ -10,7 +10,7 @@ the VEDs' in the same run, and the nonlinear fluid integration of the fluid fami
 passage at alpha = 1 against its exact peaks. ``--plot`` writes the envelopes as a PNG.
 
     .venv/bin/python bench/bench_retrofits.py [--bridge paper_bridge_1] [--tmd-mass-ratio 0.02]
-        [--fluid-c 2e6] [--repeat 5] [--plot retrofits.png]
+        [--fluid-c 2e6] [--repeat 5] [--plot retrofits.png] [--optimise-tmd]
 """
 
 import argparse
@@ -45,6 +45,8 @@ def main():
                         help='linear fluid damper coefficient per damper [N s/m]')
     parser.add_argument('--repeat', type=int, default=5, help='timed repetitions (best of)')
     parser.add_argument('--plot', default=None, help='write the envelopes to this PNG')
+    parser.add_argument('--optimise-tmd', action='store_true',
+                        help='add the TMD with optimised tuning (a row TMD-opt)')
     args = parser.parse_args()
 
     print(_load())
@@ -56,7 +58,8 @@ def main():
     start = time.perf_counter()
     result = compare_retrofits(args.bridge, tmd_mass_ratio=args.tmd_mass_ratio,
                                fluid_damping_coefficient_n_s_per_m=args.fluid_c,
-                               trains=all_trains, speeds_kmh=speeds_kmh)
+                               trains=all_trains, speeds_kmh=speeds_kmh,
+                               optimise_tmd=args.optimise_tmd)
     print(f'{args.bridge}: comparison in {time.perf_counter() - start:.1f} s '
           f'(limit {result.acceleration_limit_m_per_s2:g} m/s^2, '
           f'{len(all_trains)} HSLM-A x {speeds_kmh.size} speeds, refined at 0.1 km/h)')
@@ -75,7 +78,7 @@ def main():
             s, all_trains, speeds))
     for family, seconds in times.items():
         states = result.systems[family].eigen()[0].size
-        print(f'  {family:<6} {states:>2} states  {seconds:7.3f} s  '
+        print(f'  {family:<7} {states:>2} states  {seconds:7.3f} s  '
               f'{seconds / times["VED"]:5.2f} x VED')
 
     case = PAPER_DAMPERS[args.bridge]

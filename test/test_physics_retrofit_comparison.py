@@ -71,3 +71,12 @@ def test_ved_forces_are_k_e_plus_c_e_dot_of_eq_5d_elongations():
     _, f_j, _ = output_history(system, forces[0], train, speed, times)
     np.testing.assert_allclose(f_j, k_d * e_j + c_d * e_dot,
                                atol=1e-9 * np.abs(f_j).max())
+
+
+def test_the_optimised_tmd_row_does_not_lose_to_den_hartog():
+    result = compare_retrofits('paper_bridge_1', trains=TRAINS, speeds_kmh=SPEEDS,
+                               refine_step_kmh=None, optimise_tmd=True)
+    tuned, den_hartog = result.row('TMD-opt'), result.row('TMD')
+    assert tuned.peak_acceleration_m_per_s2 <= den_hartog.peak_acceleration_m_per_s2
+    assert tuned.added_mass_kg == den_hartog.added_mass_kg
+    assert 'optimised' in tuned.description

@@ -31,7 +31,7 @@ from .modal import build_modal_system, ModalModel, ModalSystem
 from .outputs import largest_output_peak, OutputPeak, state_row
 from .scenario import paper_scenario, PAPER_DAMPERS
 from .sweep import default_speeds_kmh, envelope, Envelope
-from .tmd import build_tmd_system, tmd_peaks, TunedMassDamper
+from .tmd import build_tmd_system, optimised_tmd_tuning, tmd_peaks, TunedMassDamper
 from .trains import get_train, Train
 from .units import KMH_PER_M_PER_S
 
@@ -48,7 +48,8 @@ class RetrofitRow:
     Attributes
     ----------
     family : str
-        ``none``, ``VED``, ``TMD`` or ``fluid``.
+        ``none``, ``VED``, ``TMD``, ``fluid`` (and ``TMD-opt``, the optimised tuning, when
+        asked for).
     description : str
     n_devices : int
     added_mass_kg : float
@@ -114,7 +115,7 @@ class RetrofitComparison:
     def table_lines(self) -> list[str]:
         """The table as text, one line per family."""
         top = self.speeds_kmh[-1]
-        lines = [f'{"family":<6} {"devices":>7} {"mass kg":>8} {"force kN":>9} '
+        lines = [f'{"family":<7} {"devices":>7} {"mass kg":>8} {"force kN":>9} '
                  f'{"stroke mm":>9} {"cost kJ":>8} {"xi_T %":>6} {"a_max":>6} '
                  f'{"critical":>18} {f"ok up to (<= {self.acceleration_limit_m_per_s2:g})":>17}'
                  f' {"env s":>6}']
@@ -123,7 +124,7 @@ class RetrofitComparison:
                       else f'{r.highest_compliant_speed_kmh:.0f} km/h'
                       + ('+' if r.highest_compliant_speed_kmh >= top else ''))
             lines.append(
-                f'{r.family:<6} {r.n_devices:>7d} {r.added_mass_kg:>8.0f} '
+                f'{r.family:<7} {r.n_devices:>7d} {r.added_mass_kg:>8.0f} '
                 f'{r.peak_device_force_n / 1e3:>9.1f} {r.peak_device_stroke_m * 1e3:>9.2f} '
                 f'{r.cost_proxy_j / 1e3:>8.2f} {100 * r.total_damping_ratio:>6.2f} '
                 f'{r.peak_acceleration_m_per_s2:>6.2f} '
@@ -193,7 +194,8 @@ def compare_retrofits(bridge_name: str = 'paper_bridge_1', convention: str = 'pa
                       speeds_kmh: Optional[NDArray] = None,
                       acceleration_limit_m_per_s2: float =
                       ACCELERATION_LIMIT_M_PER_S2['ballasted'],
-                      refine_step_kmh: Optional[float] = 0.1) -> RetrofitComparison:
+                      refine_step_kmh: Optional[float] = 0.1,
+                      optimise_tmd: bool = False) -> RetrofitComparison:
     """
     The bare deck, its paper VEDs, a Den Hartog TMD and linear fluid dampers, one row each.
 
@@ -219,6 +221,9 @@ def compare_retrofits(bridge_name: str = 'paper_bridge_1', convention: str = 'pa
         3.5 m/s^2 ballasted (EN 1990 A2.4.4.2.1(4)P).
     refine_step_kmh : float or None
         As :func:`.sweep.envelope`.
+    optimise_tmd : bool
+        Add a row ``TMD-opt``: the same TMD tuned by :func:`.tmd.optimised_tmd_tuning` over
+        the same trains and speeds (its search time is not in ``envelope_seconds``).
 
     """
     if bridge_name not in PAPER_DAMPERS:
@@ -263,6 +268,14 @@ def compare_retrofits(bridge_name: str = 'paper_bridge_1', convention: str = 'pa
                   f'{fluid_damping_coefficient_n_s_per_m:.3g} N s/m each, VED mounts',
          fluid_system, fluid_devices, fluid.n_dampers, 0.0),
     ]
+    if optimise_tmd:
+        found = optimised_tmd_tuning(bare, tmd, train_list, speeds)
+        tuned = build_tmd_system(bare, found.tmd(tmd))
+        specs.append(('TMD-opt', f'TMD mu = {tmd_mass_ratio:g} at x = {tmd.station_m:g} m, '
+                                 f'optimised f = {found.frequency_ratio:.4f}, zeta = '
+                                 f'{found.damping_ratio:.4f} ({found.evaluations} envelopes)',
+                      tuned, lambda train, speed: tmd_peaks(tuned, train, speed), 1,
+                      tuned.tmd_mass_kg))
     rows, curves, systems = [], {}, {}
     for family, description, system, devices, count, mass in specs:
         row, curve = _row(family, description, system, train_list, speeds, limit,
