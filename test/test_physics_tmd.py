@@ -350,3 +350,15 @@ def test_den_hartog_tuning_is_refused_outside_its_range():
     for mu in (0.0, -0.1, 0.6, math.nan):
         with pytest.raises(ValueError, match='mass_ratio'):
             den_hartog_tuning(mu)
+
+
+def test_the_compiled_and_numpy_paths_agree_on_the_coupled_model():
+    system = build_tmd_system(build_modal_system(PAPER_BRIDGE_1, n_modes=2), TunedMassDamper(
+        11.0, mass_ratio=0.02))
+    trains = [hslm_a('HSLM-A3'), hslm_a('HSLM-A8')]
+    speeds = np.array([220.0, 286.5, 323.0]) / 3.6
+    compiled = batch_peaks(system, trains, speeds, 'numba')
+    reference = batch_peaks(system, trains, speeds, 'numpy')
+    for name in ('peak_acceleration_m_per_s2', 'peak_displacement_m'):
+        np.testing.assert_allclose(getattr(compiled, name), getattr(reference, name),
+                                   rtol=1e-12)
