@@ -61,7 +61,7 @@ def test_frequency_response_matches_the_two_dof_equations(station_m, mu, f, zeta
 
 @pytest.mark.parametrize('mu', [0.01, 0.02, 0.05, 0.1])
 def test_den_hartog_fixed_points_are_at_sqrt_1_plus_2_over_mu_for_any_damping(mu):
-    # Den Hartog 1956 Sec 3.3: with f = 1 / (1 + mu) the curves of every damping pass through
+    # Den Hartog 1956 ch. 3: with f = 1 / (1 + mu) the curves of every damping pass through
     # P and Q, g^2 = (1 -+ sqrt(mu / (2 + mu))) / (1 + mu), both at x1 / x_st = sqrt(1 + 2/mu)
     host = build_modal_system(UNDAMPED)
     g = np.sqrt((1.0 + np.array([-1.0, 1.0]) * math.sqrt(mu / (2.0 + mu))) / (1.0 + mu))

@@ -15,7 +15,7 @@ weight is a static load and is left out, as the deck's own weight is.
 
 Tuning. f = omega_t / omega_1 (omega_t = sqrt(k_t / m_t), omega_1 the host's first circular
 frequency) and zeta_t = c_t / (2 m_t omega_t). Den Hartog's optimum for a harmonic force on an
-undamped primary (Den Hartog, Mechanical Vibrations, 4th ed. 1956, Sec 3.3):
+undamped primary (Den Hartog, Mechanical Vibrations, 4th ed., 1956, ch. 3, the damped absorber):
 
     f_opt = 1 / (1 + mu),   zeta_opt = sqrt(3 mu / (8 (1 + mu)^3)),
 
@@ -63,7 +63,7 @@ def den_hartog_tuning(mass_ratio: float) -> tuple[float, float]:
     Notes
     -----
     f_opt = 1 / (1 + mu), zeta_opt = sqrt(3 mu / (8 (1 + mu)^3)) for a harmonic force on an
-    undamped primary (Den Hartog 1956, Sec 3.3).
+    undamped primary (Den Hartog 1956, ch. 3).
 
     """
     mu = mass_ratio
