@@ -18,7 +18,8 @@ from ved_bridge_sim.physics.streaming import make_streaming_engine
 from ved_bridge_sim.physics.sweep import envelope
 from ved_bridge_sim.physics.tmd import (build_tmd_system, den_hartog_tuning,
                                         midspan_receptance_m_per_n, optimised_tmd_tuning,
-                                        TmdModalSystem, TunedMassDamper)
+                                        tmd_peaks, tmd_time_history, TmdModalSystem,
+                                        TunedMassDamper)
 from ved_bridge_sim.physics.trains import hslm_a, Train
 
 ROOT = __import__('pathlib').Path(__file__).resolve().parents[1]
@@ -198,12 +199,13 @@ def test_tmd_stroke_and_force_peaks_are_those_of_their_time_histories():
         _, values, _ = output_history(system, row, train, speed, times)
         assert np.abs(values).max() <= peak.peak * (1.0 + 1e-12)
         assert np.abs(values).max() >= peak.peak * (1.0 - 1e-5)
-    # force = k z + c z' on the same history
-    _, z, z_dot = output_history(system, system.stroke_row(), train, speed, times[:2000])
-    _, force, _ = output_history(system, system.force_row(), train, speed, times[:2000])
-    np.testing.assert_allclose(force, system.tmd_stiffness_n_per_m * z
-                               + system.tmd_damping_n_s_per_m * z_dot,
-                               atol=1e-9 * np.abs(force).max())
+    # force = k z + c z' on the same history; the TMD's own record says the same
+    _, force, _ = output_history(system, system.force_row(), train, speed, times[:20000])
+    history = tmd_time_history(system, train, speed, times[:20000])
+    np.testing.assert_allclose(history.force_n, force, atol=1e-9 * np.abs(force).max())
+    stroke, peak_force = tmd_peaks(system, train, speed)
+    assert np.abs(history.stroke_m).max() <= stroke.peak * (1.0 + 1e-12)
+    assert np.abs(history.force_n).max() <= peak_force.peak * (1.0 + 1e-12)
 
 
 def test_a_vanishing_tmd_mass_recovers_the_bare_deck():

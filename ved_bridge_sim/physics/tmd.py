@@ -38,7 +38,7 @@ from scipy import optimize
 
 from .bridge import Bridge
 from .modal import Eigen, ModalModel, ModalSystem, state_space_eigen
-from .outputs import OutputPeak, output_peak, state_row
+from .outputs import output_history, OutputPeak, output_peak, state_row
 from .solver import mode_shapes_at
 from .trains import Train
 
@@ -352,6 +352,26 @@ def tmd_peaks(system: TmdModalSystem, train: Train, speed_m_per_s: float,
             output_peak(system, system.force_row(), train, speed_m_per_s, backend))
 
 
+@dataclass(frozen=True, eq=False)
+class TmdHistory:
+    """The TMD over one passage, exact: stroke z [m], its rate z' [m/s], force k z + c z' [N]."""
+
+    time_s: NDArray[np.float64]
+    stroke_m: NDArray[np.float64]
+    stroke_rate_m_per_s: NDArray[np.float64]
+    force_n: NDArray[np.float64]
+
+
+def tmd_time_history(system: TmdModalSystem, train: Train, speed_m_per_s: float,
+                     times_s: Optional[ArrayLike] = None,
+                     sample_rate_hz: float = 1000.0) -> TmdHistory:
+    """The TMD's stroke, stroke rate and force at the instants (:func:`.solver.time_history`)."""
+    t, stroke, rate = output_history(system, system.stroke_row(), train, speed_m_per_s,
+                                     times_s, sample_rate_hz)
+    return TmdHistory(t, stroke, rate, system.tmd_stiffness_n_per_m * stroke
+                      + system.tmd_damping_n_s_per_m * rate)
+
+
 @dataclass(frozen=True)
 class TuningOptimum:
     """
@@ -436,6 +456,6 @@ def _is_number(value: object) -> bool:
     return isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(value, bool)
 
 
-__all__ = ['TUNINGS', 'TmdModalSystem', 'TunedMassDamper', 'TuningOptimum', 'build_tmd_system',
-           'check_station', 'den_hartog_tuning', 'midspan_receptance_m_per_n',
-           'optimised_tmd_tuning', 'tmd_peaks']
+__all__ = ['TUNINGS', 'TmdHistory', 'TmdModalSystem', 'TunedMassDamper', 'TuningOptimum',
+           'build_tmd_system', 'check_station', 'den_hartog_tuning',
+           'midspan_receptance_m_per_n', 'optimised_tmd_tuning', 'tmd_peaks', 'tmd_time_history']
