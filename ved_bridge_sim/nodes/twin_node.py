@@ -46,7 +46,7 @@ from ..twin import worker
 from ..twin.detectors import Detector
 from ..twin.stream import (AssembledPassage, MAX_GAP_PERIODS, MIN_VALID_FRACTION,
                            PassageAssembler)
-from ..twin.twin import PassageResult, Twin, TwinSettings
+from ..twin.twin import check_tracked_scenario, PassageResult, Twin, TwinSettings
 from . import topics
 from ..contract import layouts, ns_to_s, s_to_ns
 from . import conversions as conv
@@ -91,8 +91,10 @@ class TwinNode(Node):
         for name in ('acceleration_topic', 'detector_topic', 'predicted_topic'):
             topics.check_topic_name(self._p[name], name)
         self.scenario = load_scenario(resolve_config_file(self._p['scenario_file']))
-        if self.scenario.retrofit is None:
-            raise ValueError('scenario_file: the twin tracks dampers; the scenario has none')
+        try:
+            check_tracked_scenario(self.scenario)
+        except ValueError as error:
+            raise ValueError(f'scenario_file: {error}') from None
         names, chainages = self._p['detector_names'], self._p['detector_chainages_m']
         if len(names) != len(chainages) or len(names) < 2:
             raise ValueError(f'detector_names ({len(names)}) and detector_chainages_m '

@@ -150,10 +150,27 @@ def split_passages(pulses_s: Sequence[NDArray], time_s: NDArray,
     return result
 
 
+def check_tracked_scenario(scenario: Scenario) -> None:
+    """
+    The twin tracks VEDs on a deck whose first mode is one damped mode; ValueError otherwise.
+
+    A TMD or fluid dampers would make the first-mode free-decay fit, the updated model and
+    the model-form check wrong, so such a scenario is refused rather than fitted blind.
+
+    """
+    if scenario.has_supplementary_dampers:
+        raise ValueError('the twin tracks VEDs on a deck whose first mode is one damped mode; '
+                         'a scenario with a tmd or fluid_dampers is not supported (its '
+                         'first-mode fit would be wrong)')
+    if scenario.retrofit is None:
+        raise ValueError('the twin tracks dampers; the scenario has none')
+
+
 class Twin:
     """The digital twin of one deck (scenario = its design)."""
 
     def __init__(self, scenario: Scenario, settings: TwinSettings) -> None:
+        check_tracked_scenario(scenario)
         self.scenario = scenario
         self.settings = settings
         design = scenario.modal_system()

@@ -25,7 +25,8 @@ from ...recording.twin_summary import COLUMNS as BASE_COLUMNS, plot_trend
 from ...twin.detectors import Detector
 from ...twin.measured_csv import MeasuredData
 from ...twin.measured_csv import read_measured_csv
-from ...twin.twin import PASSAGE_GAP_S, split_passages, Twin, TwinSettings
+from ...twin.twin import (check_tracked_scenario, PASSAGE_GAP_S, split_passages, Twin,
+                          TwinSettings)
 from .common import (add_out_argument, add_scenario_arguments, file_part, note, Outputs,
                      scenario_from_args, write_csv)
 
@@ -163,8 +164,10 @@ def run(args: argparse.Namespace) -> int:
     if args.bridge is None:
         args.bridge = twin_parameters.get('scenario_file') or 'paper_bridge_1'
     choice = scenario_from_args(args)
-    if choice.scenario.retrofit is None:
-        raise ValueError('identify tracks the dampers: the scenario has none (--dampers)')
+    try:
+        check_tracked_scenario(choice.scenario)
+    except ValueError as error:
+        raise ValueError(f'identify: {error} (--dampers, --bridge)') from None
     twin = Twin(choice.scenario, TwinSettings(
         data.detectors, clock_offset_s=args.clock_offset_s,
         estimator=args.estimator.replace('-', ' ')))
