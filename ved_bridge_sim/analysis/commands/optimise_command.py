@@ -9,7 +9,9 @@ below, EN 1991-2 Table 6.4; loads spread by the scenario's track) up to
 at the scenario's (the paper's Table 3 for a preset) and the scenario's damper model
 (``--model fractional`` sizes with the fractional damper of Eq 6). The layout map itself is
 Eq 10's: both models' damper terms grow with sum(phi_1^2) (Eq 9), so the same x, theta maximise
-either.
+either. ``--compare-retrofits`` compares the retrofit families on a paper preset instead: the
+bare deck, its VEDs, a Den Hartog TMD and linear fluid viscous dampers on the VEDs' mounts,
+one row each (:func:`...physics.retrofit_comparison.compare_retrofits`), a CSV and a plot.
 """
 
 from __future__ import annotations
@@ -20,6 +22,9 @@ from dataclasses import replace
 from ...physics import eurocode
 from ...physics.dampers import symmetric_retrofit
 from ...physics.optimise import damping_map, POSITION_MAX_M, size_dampers
+from ...physics.retrofit_comparison import (compare_retrofits,
+                                            DEFAULT_FLUID_COEFFICIENT_N_S_PER_M,
+                                            DEFAULT_TMD_MASS_RATIO)
 from ...physics.trains import standard_trains
 from ...physics.plausibility import (arg_type, check_sweep_work, DAMPER_COUNT,
                                      DAMPER_POSITION_M, GRID_NODES, SHEAR_AREA_M2)
@@ -52,12 +57,79 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--max-shear-area-m2',
                         type=arg_type(SHEAR_AREA_M2, 'max_shear_area_m2'), default=0.2,
                         help='largest shear area of one damper [m^2] (default 0.2)')
+    parser.add_argument('--compare-retrofits', action='store_true',
+                        help='compare VEDs, a Den Hartog TMD and linear fluid dampers on a paper '
+                             'preset (one row each, a CSV and an envelope plot) instead of the '
+                             'layout map')
+    parser.add_argument('--tmd-mass-ratio', type=_mass_ratio, default=DEFAULT_TMD_MASS_RATIO,
+                        help='TMD mass over the first modal mass m L / 2 for '
+                             f'--compare-retrofits (default {DEFAULT_TMD_MASS_RATIO:g}) [-]')
+    parser.add_argument('--fluid-damping-n-s-per-m', type=_fluid_coefficient,
+                        default=DEFAULT_FLUID_COEFFICIENT_N_S_PER_M,
+                        help='damping coefficient of each fluid damper for --compare-retrofits '
+                             f'(default {DEFAULT_FLUID_COEFFICIENT_N_S_PER_M:g}) [N s/m]')
+    parser.add_argument('--optimise-tmd', action='store_true',
+                        help='with --compare-retrofits, add the TMD tuned to the trains '
+                             '(TMD-opt) beside Den Hartog\'s')
     parser.add_argument('--quiet', action='store_true', help='no progress on stderr')
     add_out_argument(parser, 'results/optimise')
 
 
+def _mass_ratio(text: str) -> float:
+    value = float(text)
+    if not (0.0 < value <= 0.2):
+        raise argparse.ArgumentTypeError(f'tmd_mass_ratio must be in (0, 0.2], got {text!r}')
+    return value
+
+
+def _fluid_coefficient(text: str) -> float:
+    value = float(text)
+    if not (0.0 < value <= 1e9):
+        raise argparse.ArgumentTypeError(f'fluid_damping_n_s_per_m must be in (0, 1e9] N s/m, '
+                                         f'got {text!r}')
+    return value
+
+
+def compare(args: argparse.Namespace) -> int:
+    """``--compare-retrofits``: the table on stdout, a CSV and the envelopes' plot."""
+    if args.bridge not in ('paper_bridge_1', 'paper_bridge_2'):
+        raise ValueError('--compare-retrofits compares on a paper preset (paper_bridge_1, '
+                         f'paper_bridge_2), got --bridge {args.bridge!r}')
+    limit = eurocode.acceleration_limit_m_per_s2(args.track_form)
+    result = compare_retrofits(args.bridge, args.convention or 'paper', args.tmd_mass_ratio,
+                               fluid_damping_coefficient_n_s_per_m=args.fluid_damping_n_s_per_m,
+                               acceleration_limit_m_per_s2=limit,
+                               optimise_tmd=args.optimise_tmd)
+    print(f'# {args.bridge}: retrofit families, HSLM-A1..A10 at '
+          f'{result.speeds_kmh[0]:g}..{result.speeds_kmh[-1]:g} km/h (maxima refined), '
+          f'limit {limit:g} m/s^2; cost proxy = devices x peak force x peak stroke')
+    for line in result.table_lines():
+        print(line)
+    header = ['family', 'description', 'n_devices', 'added_mass_kg', 'peak_device_force_n',
+              'peak_device_stroke_m', 'cost_proxy_j', 'total_damping_ratio',
+              'peak_acceleration_m_per_s2', 'critical_train', 'critical_speed_kmh',
+              'highest_compliant_speed_kmh']
+    rows = [[getattr(r, name) for name in header] for r in result.rows]
+    stem = f'retrofits_{file_part(args.bridge)}'
+    outputs = Outputs(args.out)
+    with outputs:
+        outputs.write(f'{stem}.csv', lambda path: write_csv(path, header, rows))
+        if not args.no_plots:
+            from ..plots import plot_envelope
+
+            outputs.write(f'{stem}.png', lambda path: plot_envelope(
+                result.speeds_kmh, result.envelope_acceleration_m_per_s2, path,
+                'peak acceleration over HSLM-A [m/s^2]',
+                title=f'{args.bridge}: retrofit families', limit=limit))
+        for path in outputs.commit():
+            note(f'wrote {path}')
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     """Map, optimum, optional sizing; print, write CSV, JSON and PNG."""
+    if args.compare_retrofits:
+        return compare(args)
     choice = scenario_from_args(args)
     outputs = Outputs(args.out)
     scenario = choice.scenario
