@@ -4,7 +4,7 @@ Benchmark: the lobe method against the sampling method on randomised decks and t
 
 Random first-mode decks (damping 0.5-20 %, first frequency 1.5-30 Hz, span 5-50 m) and
 irregular trains (1-30 axles, spacings 0-25 m, 20-250 kN), generated as in
-test/test_physics_extrema_random.py, in batches of --trains trains x --speeds speeds
+test/physics/test_extrema_random.py, in batches of --trains trains x --speeds speeds
 (60-420 km/h) per deck. The exact event states of each batch are computed once; both methods
 then find the peaks of displacement and acceleration of every case from the same states.
 Prints the worst relative difference (lobe - sampling) / sampling each way, the cases where
@@ -24,8 +24,8 @@ import numpy as np
 
 from ved_bridge_sim.physics import extrema, solver
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'test'))
-from test_physics_extrema_random import (  # noqa: E402 (the test's generators, one copy)
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'test' / 'physics'))
+from test_extrema_random import (  # noqa: E402 (the test's generators, one copy)
     random_deck, random_speeds_m_per_s, random_train)
 
 

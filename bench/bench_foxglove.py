@@ -5,7 +5,7 @@ Benchmark: the rate foxglove_server holds with 1 and 3 clients, at the default o
 Runs the graph (three processes, sim time at the graph's default real-time factor, the
 simulator's default output rate) one passage at a time: first without the server (the
 baseline), then with it and 1, then 3 WebSocket clients (the protocol client of
-test/test_nodes_foxglove.py), each watching both streams. The simulator publishes one sample
+test/nodes/test_foxglove_server.py), each watching both streams. The simulator publishes one sample
 per output period, so what should arrive is known: per run it prints the samples over the
 span a ROS subscriber (rclpy, in this process) covered, how many of those that subscriber and
 each client did not get, and the rate each client held per stream.
@@ -20,11 +20,11 @@ import random
 import sys
 import time
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'test'))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'test' / 'nodes'))
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 101)))
 
-from test_nodes_foxglove import (decoder, FoxgloveClient, free_port,  # noqa: E402
+from test_foxglove_server import (decoder, FoxgloveClient, free_port,  # noqa: E402
                                  run_in_thread, Spinner, STREAMS)
 
 from ved_bridge_sim.nodes.graph import GraphOptions  # noqa: E402

@@ -4,9 +4,9 @@ Differential check: the compiled peaks (physics/kernels.py) against the numpy re
 randomised inputs, many more than the tests run.
 
 Each round draws, with its own seed, random first-mode decks with irregular trains (the
-generators of test/test_physics_extrema_random.py; 2 trains x 90 speeds a deck, where the
+generators of test/physics/test_extrema_random.py; 2 trains x 90 speeds a deck, where the
 numpy reference uses its lobe method) and random continuous multi-exponential responses (2 to
-8 exponents, one of them real, as test/test_physics_kernels.py draws them; there the numpy
+8 exponents, one of them real, as test/physics/test_kernels.py draws them; there the numpy
 reference uses its sampling method). Prints the cases, the worst relative difference of the
 compiled peak against the reference each way, the cases where the compiled peak is lower than
 the reference by more than 1e-12 (a bound that pruned what it should not have would show
@@ -24,10 +24,10 @@ import numpy as np
 
 from ved_bridge_sim.physics import extrema, kernels, solver
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'test'))
-from test_physics_extrema_random import (  # noqa: E402 (the tests' generators, one copy)
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'test' / 'physics'))
+from test_extrema_random import (  # noqa: E402 (the tests' generators, one copy)
     random_deck, random_speeds_m_per_s, random_train)
-from test_physics_kernels import random_responses  # noqa: E402
+from test_kernels import random_responses  # noqa: E402
 
 PEAKS = ('peak_acceleration_m_per_s2', 'peak_displacement_m')
 

@@ -12,7 +12,7 @@ dampers), driven by every axle j on the span with the force P_j sin(k pi v (t - 
 t_j its entry. The response of each (mode, axle) is the closed form of a damped oscillator
 to a switched sinusoid (the steady-state part plus the free part that meets zero initial
 conditions at the entry), then the free vibration from its state at the exit: exact, no
-time stepping (the analytic Duhamel integral; ``test/test_independent_beam.py`` checks it
+time stepping (the analytic Duhamel integral; ``test/twin/test_independent_beam.py`` checks it
 against ``scipy.integrate.solve_ivp``). The mid-span acceleration is
 sum_k sin(k pi / 2) q_k''(t), positive downwards (the library's sign), plus white Gaussian
 noise; the wheel detectors give t_j + chainage / v exactly.

@@ -32,7 +32,7 @@ def test_passage_with_interaction_writes_its_peaks_and_comfort(tmp_path, capsys)
         direct.peak_acceleration_m_per_s2, rel=1e-12)
     assert coupled['vehicle']['name'] == 'ice3' and coupled['method'] == 'DOP853'
     assert coupled['comfort_level'] == 'very_good'
-    # Figure A2.3 at 9.7 m, 219.2 km/h: L/delta = 0.7 x 1192 (test_physics_comfort)
+    # Figure A2.3 at 9.7 m, 219.2 km/h: L/delta = 0.7 x 1192 (test/physics/test_comfort.py)
     assert coupled['deflection_comfort']['required_span_to_deflection'] == pytest.approx(834.4)
     assert 'car-body acceleration' in out and 'deflection comfort (very_good, Figure A2.3): pass'\
         in out

@@ -12,7 +12,7 @@ from ved_bridge_sim.physics.units import KMH_PER_M_PER_S
 
 @pytest.fixture(autouse=True)
 def numpy_reference(monkeypatch):
-    """These tests are about the numpy reference (lobes, sampling); test_physics_kernels*.py
+    """These tests are about the numpy reference (lobes, sampling); physics/test_kernels*.py
     hold the compiled path to it."""
     monkeypatch.setattr(kernels, 'DEFAULT_BACKEND', 'numpy')
 

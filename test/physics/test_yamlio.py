@@ -15,7 +15,7 @@ from ved_bridge_sim.physics.plausibility import Bound, N_MODES
 from ved_bridge_sim.physics.scenario import load_scenario, paper_scenario, Scenario
 from ved_bridge_sim.physics.trains import load_train_file
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 PAPER_DAMPERS_1 = ('{n_dampers: 4, position_m: 2.4, inclination_rad: 1.05, shear_area_m2: 0.12, '
                    'shear_thickness_m: 0.025, eccentricity_m: 1.5, storage_modulus_pa: %s, '
                    'loss_factor: 1.14, fractional_order: 0.6}')

@@ -20,7 +20,7 @@ from ved_bridge_sim.twin.health import STALE
 from ved_bridge_sim.twin.identification import IDENTIFIED
 from ved_bridge_sim.twin.twin import split_passages, Twin, TwinSettings
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 from bench.independent_beam import beam, measured_passage  # noqa: E402
 
 # the CLI's default bridge 1 (consistent reading, damper stiffness): 3.22 Hz, 7.51 %

@@ -8,7 +8,7 @@ from ved_bridge_sim.live import monitor
 from ved_bridge_sim.nodes import compliance_monitor, topics
 from ved_bridge_sim.recording import suite
 
-LAYOUT = Path(__file__).resolve().parents[1] / 'config' / 'foxglove_layout.json'
+LAYOUT = Path(__file__).resolve().parents[2] / 'config' / 'foxglove_layout.json'
 
 
 def test_layout_panels_topics_and_limit_keys():

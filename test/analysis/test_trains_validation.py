@@ -4,7 +4,7 @@ from pathlib import Path
 
 from ved_bridge_sim.analysis.trains_validation import trains_markdown
 
-DOC = Path(__file__).resolve().parents[1] / 'docs' / 'VALIDATION.md'
+DOC = Path(__file__).resolve().parents[2] / 'docs' / 'VALIDATION.md'
 
 
 def test_committed_trains_sections_match_the_code():

@@ -23,7 +23,7 @@ from ved_bridge_sim.recording.errors import RecordingInputError
 from ved_bridge_sim.recording.reading import check_file, open_recording
 from ved_bridge_sim.recording.recover import damaged_records, recover_file
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'bench'))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / 'bench'))
 from bench_damage_sweep import positions, record_starts, write_twin_recording  # noqa: E402
 
 MESSAGE_INDEX, CHUNK, DATA_END, STATISTICS = 0x07, 0x06, 0x0F, 0x0B

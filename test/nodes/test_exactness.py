@@ -19,7 +19,7 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
-from test_nodes_stop import stopped_cleanly
+from test_stop import stopped_cleanly
 from ved_bridge_sim.nodes.bridge_simulator import BridgeSimulator
 from ved_bridge_sim.nodes.probe import GraphProbe, spin_until
 from ved_bridge_sim.nodes.train_publisher import TrainPublisher
@@ -197,7 +197,7 @@ def test_exact_across_processes(train_file, sim_time):
                 if process.poll() is None:
                     process.kill()
                     process.communicate()
-    # both stopped; a clean-up stuck in Fast DDS ends by itself (test_nodes_stop)
+    # both stopped; a clean-up stuck in Fast DDS ends by itself (test_stop)
     assert stopped_cleanly(publisher.returncode, outputs[0]), outputs[0]
     assert stopped_cleanly(simulator.returncode, outputs[1]), outputs[1]
     assert 'late' not in outputs[1] and 'rejected' not in outputs[1]

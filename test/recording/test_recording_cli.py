@@ -8,7 +8,7 @@ import sys
 from mcap.reader import make_reader
 from rosbags.rosbag2 import Reader as RosbagsReader
 
-from test_recording_report import write_suite_file  # pytest puts test/ on sys.path
+from test_report import write_suite_file  # pytest puts test/recording/ on sys.path
 from ved_bridge_sim.recording.reading import check_file
 
 BIN = Path(sys.executable).parent
@@ -98,7 +98,7 @@ def test_play_refuses_bad_rates_and_unknown_topics(tmp_path):
 
 
 def test_play_of_a_damaged_file_skips_the_chunk_and_says_so(tmp_path):
-    from test_recording_integrity import _damage
+    from test_integrity import _damage
     good, damaged, in_chunk = _damage(tmp_path, 'flip')
     with open(good, 'rb') as stream:
         total = make_reader(stream).get_summary().statistics.message_count

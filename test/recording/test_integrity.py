@@ -15,7 +15,7 @@ from mcap.stream_reader import breakup_chunk, CRCValidationError
 import pytest
 from rosbags.rosbag2 import Reader as RosbagsReader
 
-from test_recording_report import write_suite_file  # pytest puts test/ on sys.path
+from test_report import write_suite_file  # pytest puts test/recording/ on sys.path
 from ved_bridge_sim import cli
 from ved_bridge_sim.recording.reading import open_recording
 from ved_bridge_sim.recording.report import make_report

@@ -26,7 +26,7 @@ SPEEDS_KMH = (60.0, 420.0)
 
 @pytest.fixture(autouse=True)
 def numpy_reference(monkeypatch):
-    """These tests are about the numpy reference (lobes, sampling); test_physics_kernels*.py
+    """These tests are about the numpy reference (lobes, sampling); physics/test_kernels*.py
     hold the compiled path to it."""
     monkeypatch.setattr(kernels, 'DEFAULT_BACKEND', 'numpy')
 

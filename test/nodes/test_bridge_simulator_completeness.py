@@ -65,7 +65,7 @@ def graph(context):
 
 
 def reference_peaks(system, events):
-    """passage_peaks of the received axles, placed at their stamps (as test_nodes_exactness)."""
+    """passage_peaks of the received axles, placed at their stamps (as test_exactness)."""
     events = sorted(events, key=lambda e: e.stamp_ns)
     speed = events[0].speed_m_per_s
     offsets = [(e.stamp_ns - events[0].stamp_ns) / 1e9 * speed for e in events]

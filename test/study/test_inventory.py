@@ -16,7 +16,7 @@ from ved_bridge_sim.study import cases as cases_module
 from ved_bridge_sim.study.cases import run_case, study_cases
 from ved_bridge_sim.study.inventory import load_study, read_bridges, study_from_mapping
 
-CONFIG = Path(__file__).resolve().parents[1] / 'config'
+CONFIG = Path(__file__).resolve().parents[2] / 'config'
 HEADER = ('bridge_id,span_m,mass_per_length_kg_per_m,first_frequency_hz,'
           'bending_stiffness_n_m2,damping_ratio,track_form,eccentricity_m')
 # G_E(T) = A0 (1 + mu exp(-beta nu (T - T0))) at W = 0 (Eq 3); A0 (1 + mu) = 2.152 MPa at T0

@@ -9,7 +9,7 @@ from scipy.integrate import solve_ivp
 
 from ved_bridge_sim.physics.trains import hslm_a
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 from bench.independent_beam import beam, midspan_acceleration  # noqa: E402
 
 

@@ -5,7 +5,7 @@ While the compiled kernels are prepared in the background the default backend is
 reference; the live engine and the passage peaks follow it and switch once they are ready,
 with the same results to 1e-12. Which path a start takes is decided from numba's cache index
 (kernels.cached), and a failed background compilation leaves the numpy path with a warning.
-The real process on an empty cache is test_nodes_kernels_start.py.
+The real process on an empty cache is test/nodes/test_bridge_simulator_start.py.
 """
 
 import os

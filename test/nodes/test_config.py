@@ -16,7 +16,7 @@ from ved_bridge_sim.nodes.compliance_monitor import ComplianceMonitor
 from ved_bridge_sim.nodes.params import config_dir
 from ved_bridge_sim.nodes.train_publisher import TrainPublisher
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 NODES = {'train_publisher': TrainPublisher, 'bridge_simulator': BridgeSimulator,
          'compliance_monitor': ComplianceMonitor}
 AUTOMATIC = {'use_sim_time', 'start_type_description_service'}

@@ -1,6 +1,6 @@
 """
 The compliance monitor node on bad and partial input (issue 9) and on a scenario (issue 10):
-in-process nodes with a private context; the rules themselves are test_live_monitor.py.
+in-process nodes with a private context; the rules themselves are test/live/test_monitor.py.
 """
 
 import math

@@ -16,7 +16,8 @@ import time
 
 import pytest
 
-from test_inputs_yaml import ALIAS_BOMB
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'physics'))
+from test_yamlio import ALIAS_BOMB  # noqa: E402
 
 BIN = Path(sys.executable).parent
 HANG_GUARD_S = 60

@@ -35,7 +35,7 @@ from ved_bridge_sim.nodes.graph import GraphOptions, run_graph
 from ved_bridge_sim.nodes.probe import GraphProbe
 from ved_bridge_sim.recording.schemas import message_schema
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 STREAMS = (contract.ACCELERATION.name, contract.DISPLACEMENT.name)
 WAIT_S = 30.0
 LINGER_S = 1.5
@@ -522,7 +522,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 sys.path.insert(0, sys.argv[1])
-from test_nodes_foxglove import FoxgloveClient, StalledClient
+from test_foxglove_server import FoxgloveClient, StalledClient
 from ved_bridge_sim import contract
 from ved_bridge_sim.nodes import topics
 from ved_bridge_sim.nodes.foxglove_server import FoxgloveServer, STATUS_NAME
@@ -591,7 +591,7 @@ def test_an_overflowing_send_queue_turns_the_status_to_warn_with_its_client():
 def test_the_launch_file_starts_the_server_on_its_argument(monkeypatch):
     import importlib.util
 
-    from test_nodes_config import _fake_launch_modules
+    from test_config import _fake_launch_modules
 
     made = _fake_launch_modules(monkeypatch)
     spec = importlib.util.spec_from_file_location(

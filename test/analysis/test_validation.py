@@ -6,7 +6,7 @@ import pytest
 
 from ved_bridge_sim.analysis import reproduce, validation
 
-DOC = Path(__file__).resolve().parents[1] / 'docs' / 'VALIDATION.md'
+DOC = Path(__file__).resolve().parents[2] / 'docs' / 'VALIDATION.md'
 IMAGE_KEYS = [f'{kind}_{name}' for kind in ('map', 'history', 'design', 'table6', 'area')
               for name in ('paper_bridge_1', 'paper_bridge_2')]
 

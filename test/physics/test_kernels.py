@@ -1,7 +1,7 @@
 """
 The compiled path (physics/kernels.py) held to the numpy reference and to closed forms.
 
-Random decks and irregular trains (the generators of test_physics_extrema_random.py), the
+Random decks and irregular trains (the generators of test_extrema_random.py), the
 paper's bridges with several modes and the fractional (augmented) system, and random
 multi-exponential responses: the compiled peaks equal the numpy reference's to 1e-12
 relative, the reported instants are where the independent closed form takes those values,
@@ -23,7 +23,7 @@ from ved_bridge_sim.physics.modal import build_modal_system
 from ved_bridge_sim.physics.trains import hslm_a, hslm_a_trains
 from ved_bridge_sim.physics.units import KMH_PER_M_PER_S
 
-from test_physics_extrema_random import (closed_form, random_deck, random_speeds_m_per_s,
+from test_extrema_random import (closed_form, random_deck, random_speeds_m_per_s,
                                          random_train)
 
 PEAKS = ('peak_acceleration_m_per_s2', 'peak_displacement_m')

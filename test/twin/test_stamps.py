@@ -147,7 +147,7 @@ def test_a_step_back_is_found_even_after_the_rows_were_sorted(scenario, tmp_path
 
 def test_a_step_back_in_a_recording_is_named_and_its_passage_refused(tmp_path, capsys):
     # the recording reader (identify RECORDING.mcap): stamps in receive order, checked there
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'bench'))
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / 'bench'))
     from bench_damage_sweep import write_twin_recording
     from ved_bridge_sim import cli
     from ved_bridge_sim.recording.measured import read_measured_recording
@@ -173,7 +173,7 @@ def test_a_step_back_in_a_recording_is_named_and_its_passage_refused(tmp_path, c
 
 
 def test_an_implausible_stamp_in_a_recording_is_refused_with_one_line(tmp_path, capsys):
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'bench'))
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / 'bench'))
     from bench_damage_sweep import write_twin_recording
     from ved_bridge_sim import cli
 
