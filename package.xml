@@ -32,6 +32,7 @@
        mcap-ros2-support, rosbags and websockets have no rosdep keys here: they come from PyPI,
        pinned in requirements.txt (pip install -r requirements.txt). -->
 
+  <test_depend>ament_copyright</test_depend>
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>

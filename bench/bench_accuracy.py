@@ -1,4 +1,19 @@
 #!/usr/bin/env python3
+
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Benchmark: the twin's accuracy as a user meets it, against an independent emulator.
 
@@ -40,7 +55,7 @@ from ved_bridge_sim.twin.identification import (fit_free_decay, fit_passage_join
 from ved_bridge_sim.twin.model_check import assess_passage
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from bench.independent_beam import beam, measured_passage  # noqa: E402
+from bench.independent_beam import beam, measured_passage  # noqa: E402,I100 (after sys.path)
 
 CASES = {
     # bridge: (small free vibration, large free vibration): (train, km/h)

@@ -1,4 +1,19 @@
 #!/usr/bin/env python3
+
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Benchmark: the full HSLM-A envelope (10 trains x 321 speeds, exact peaks), numpy vs numba.
 
@@ -31,7 +46,7 @@ from ved_bridge_sim.physics.streaming import StreamingResponse
 from ved_bridge_sim.physics.units import KMH_PER_M_PER_S
 
 BACKENDS = ('numpy', 'numba')
-FRESH_PROCESS = '''
+FRESH_PROCESS = """
 import time
 start = time.perf_counter()
 from ved_bridge_sim.physics import scenario, solver
@@ -39,7 +54,7 @@ from ved_bridge_sim.physics.trains import hslm_a
 system = scenario.paper_scenario('paper_bridge_1', True).modal_system()
 solver.passage_peaks(system, hslm_a('A8'), 286.5 / 3.6)
 print(time.perf_counter() - start)
-'''
+"""
 
 
 def timed(repeat, function):
@@ -54,9 +69,10 @@ def timed(repeat, function):
 
 def together(repeat, functions):
     """
-    {key: (best [s], worst [s], result)} of each warmed-up ``functions[key]()``, the calls
-    interleaved (one of each per repeat): a load that comes and goes on the shared machine
-    weighs on every function alike, and on the ratios less.
+    Time each warmed-up ``functions[key]()``: {key: (best [s], worst [s], result)}.
+
+    The calls are interleaved (one of each per repeat): a load that comes and goes on the
+    shared machine weighs on every function alike, and on the ratios less.
     """
     times = {key: [] for key in functions}
     results = {key: function() for key, function in functions.items()}

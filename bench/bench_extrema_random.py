@@ -1,4 +1,19 @@
 #!/usr/bin/env python3
+
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Benchmark: the lobe method against the sampling method on randomised decks and trains.
 
@@ -25,7 +40,7 @@ import numpy as np
 from ved_bridge_sim.physics import extrema, solver
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'test' / 'physics'))
-from test_extrema_random import (  # noqa: E402 (the test's generators, one copy)
+from test_extrema_random import (  # noqa: E402,I100 (the test's generators)
     random_deck, random_speeds_m_per_s, random_train)
 
 

@@ -1,4 +1,19 @@
 #!/usr/bin/env python3
+
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Benchmark: the rate foxglove_server holds with 1 and 3 clients, at the default output rate.
 
@@ -25,7 +40,7 @@ os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 101)))
 
 from test_foxglove_server import (decoder, FoxgloveClient, free_port,  # noqa: E402
-                                 run_in_thread, Spinner, STREAMS)
+                                  run_in_thread, Spinner, STREAMS)
 
 from ved_bridge_sim.nodes.graph import GraphOptions  # noqa: E402
 
@@ -82,7 +97,7 @@ def run(clients: int, real_time_factor: float) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     parser.add_argument('--real-time-factor', type=float, default=5.0,
-                        help='simulated seconds per wall second (the graph\'s default)')
+                        help="simulated seconds per wall second (the graph's default)")
     parser.add_argument('--clients', type=int, nargs='+', default=[1, 3])
     args = parser.parse_args()
     print(f'one passage of HSLM-A8 at 286.5 km/h, default output rate, sim time at '
@@ -99,7 +114,7 @@ def main() -> None:
               f'{r["wall_s"]:>8.1f} {r["ros_lost"]:>8} {lost:>18} {rates or "-":>24}')
     print(f'\nsamples: both streams over the span the ROS subscriber covered (one per '
           f'{PERIOD_NS / 1e6:g} ms of sim time each);\nlost: of those, not received (ROS: the '
-          'bench\'s own rclpy subscriber,\nin the same process as the clients);\nrate: '
+          "bench's own rclpy subscriber,\nin the same process as the clients);\nrate: "
           'samples received per simulated second per stream (the output rate when none is '
           'lost;\ntimes the real-time factor per wall second); wall: the whole run, start-up '
           'included')

@@ -1,4 +1,19 @@
 #!/usr/bin/env python3
+
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Benchmark: the fractional VED envelope (10 HSLM-A trains x 321 speeds, bridge 1).
 
@@ -17,12 +32,11 @@ import argparse
 import time
 
 import numpy as np
+from timing import best_of  # bench/timing.py, next to this script
 
 from ved_bridge_sim.physics import fractional, scenario, solver, trains
 from ved_bridge_sim.physics import fractional_reference as fr_ref
 from ved_bridge_sim.physics.units import KMH_PER_M_PER_S
-
-from timing import best_of  # bench/timing.py, next to this script
 
 
 def main():

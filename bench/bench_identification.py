@@ -1,4 +1,19 @@
 #!/usr/bin/env python3
+
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Benchmark: the twin's identification of n0 and xi_T on emulated data, and its cost.
 
@@ -225,11 +240,11 @@ def fractional_bias(seeds):
               f'{100 * r[:, 3].mean():>+7.2f} {100 * (corr / eq8.total_damping_ratio - 1):>+7.2f} '
               f'{(corr - eq8.total_damping_ratio) / corr_se:>+7.1f} '
               f'{100 * r[:, 5].mean():>4.0f}% {100 * r[:, 6].mean():>3.0f}%')
-    print('   n0 lin: the linearised model\'s sqrt(K/M) (damper storage left out, as the paper\'s '
+    print("   n0 lin: the linearised model's sqrt(K/M) (damper storage left out, as the paper's "
           'tables); bias relative to Eq 8')
     print('   model: the bias the twin measures on its own model (noise-free, same window and '
-          'stamps); corr.: the corrected estimate\'s bias;\n   cover: seeds whose corrected '
-          '1-sigma interval holds Eq 8 at their own n0 (68 % expected), raw: the fit\'s own')
+          "stamps); corr.: the corrected estimate's bias;\n   cover: seeds whose corrected "
+          "1-sigma interval holds Eq 8 at their own n0 (68 % expected), raw: the fit's own")
 
 
 JOINT_CELLS = ((0.02, 500.0), (0.05, 200.0), (0.05, 500.0))
@@ -283,8 +298,8 @@ def joint_table(seeds):
               f'{100 * bx:>+7.2f} {100 * sx:>7.2f} '
               f'{100 * j[:, 3].mean() / x0:>7.2f} {ok_x:>4} | '
               f'{fails:>5} {spent / seeds:>5.2f}')
-    print(f'   free: the free decay\'s spread (n0, xi) on the same passages; {seeds} seeds; the '
-          'truth\'s xi_T is its first mode\'s (Eq 10);\n   <0.05, <2: the joint fit\'s '
+    print(f"   free: the free decay's spread (n0, xi) on the same passages; {seeds} seeds; the "
+          "truth's xi_T is its first mode's (Eq 10);\n   <0.05, <2: the joint fit's "
           'sqrt(bias^2 + spread^2) against the targets; s/fit: seconds per joint fit')
 
 

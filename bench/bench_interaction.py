@@ -1,4 +1,19 @@
 #!/usr/bin/env python3
+
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Benchmark and validation figures of vehicle-bridge interaction (physics/interaction.py).
 
@@ -14,9 +29,8 @@ interaction against the exact moving-force solver, measured in the same run.
 import argparse
 import time
 
-from ved_bridge_sim.analysis.interaction import (comparison_table, convergence,
-                                                 convergence_table, RESONANCES,
-                                                 resonance_comparison)
+from ved_bridge_sim.analysis.interaction import (comparison_table, convergence, convergence_table,
+                                                 resonance_comparison, RESONANCES)
 from ved_bridge_sim.physics import scenario, sweep, trains
 from ved_bridge_sim.physics.interaction import ICE3_COACH
 

@@ -1,7 +1,24 @@
 #!/usr/bin/env python3
+
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
-Differential check: the compiled peaks (physics/kernels.py) against the numpy reference on
-randomised inputs, many more than the tests run.
+Differential check.
+
+The compiled peaks (physics/kernels.py) against the numpy reference on randomised inputs, many
+more than the tests run.
 
 Each round draws, with its own seed, random first-mode decks with irregular trains (the
 generators of test/physics/test_extrema_random.py; 2 trains x 90 speeds a deck, where the
@@ -25,7 +42,7 @@ import numpy as np
 from ved_bridge_sim.physics import extrema, kernels, solver
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'test' / 'physics'))
-from test_extrema_random import (  # noqa: E402 (the tests' generators, one copy)
+from test_extrema_random import (  # noqa: E402,I100 (the tests' generators)
     random_deck, random_speeds_m_per_s, random_train)
 from test_kernels import random_responses  # noqa: E402
 

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Benchmark of the node suite (issue 3), with the executables as separate processes.
 
@@ -32,10 +46,11 @@ import numpy as np
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
-import yaml
 
 from ved_bridge_sim.nodes import conversions as conv
 from ved_bridge_sim.nodes import topics
+
+import yaml
 
 PAGE = os.sysconf('SC_PAGE_SIZE')
 LOG_DIR = tempfile.mkdtemp(prefix='bench_nodes_')
@@ -259,7 +274,7 @@ class Feeder(Probe):
 
 
 def _current(feeder: Feeder, since_ns: int, slack_ns: int) -> bool:
-    """A sample arrived after ``since_ns`` within ``slack_ns`` of its stamp, none open."""
+    """Tell whether a sample after ``since_ns`` was within ``slack_ns`` of its stamp; none open."""
     recent = [(s, a) for s, a in feeder.acc[-20:] if a > since_ns]
     status = feeder.status.get('bridge_simulator: engine', {})
     return bool(recent) and recent[-1][1] - recent[-1][0] < slack_ns and \

@@ -1,4 +1,19 @@
 #!/usr/bin/env python3
+
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Benchmark: cases per second of a 1,000-configuration fleet study on 1 and 2 local Dask workers.
 
@@ -32,7 +47,7 @@ SCHEDULER_S_PER_TASK = 1.0e-3
 
 
 def fleet(n_bridges, step_kmh):
-    """A study of n_bridges generated decks x 20 damper/temperature configurations."""
+    """Return a study of n_bridges generated decks x 20 damper/temperature configurations."""
     bridges = []
     for k in range(n_bridges):
         span = 8.0 + 32.0 * k / max(n_bridges - 1, 1)

@@ -1,6 +1,22 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
-The graph's answers under load: the same scenarios with 0, 2, 4 and 8 CPU-bound helper
-processes beside them, every difference from the quiet run printed.
+The graph's answers under load.
+
+The same scenarios with 0, 2, 4 and 8 CPU-bound helper processes beside them, every difference
+from the quiet run printed.
 
 On simulated time a busy machine may deliver a result later, never a different one. Each
 scenario runs as a user runs it (real processes over DDS) and is reduced to what a user reads:
@@ -80,7 +96,7 @@ def _window_samples(path: Path, window_s: float) -> tuple[int, float]:
 
 
 def scenario_demo(folder: Path) -> dict:
-    """The demo pair on simulated time, recorded."""
+    """Run the demo pair on simulated time, recorded."""
     from ved_bridge_sim.nodes.graph import GraphOptions, run_graph
     from ved_bridge_sim.recording.reading import open_recording
     from ved_bridge_sim.recording.report import load_run, summarise
@@ -115,7 +131,7 @@ def scenario_demo(folder: Path) -> dict:
 
 
 def scenario_replay(folder: Path, recording: Path) -> dict:
-    """The quiet run's recording replayed into a monitor as recorded and one re-judging."""
+    """Replay the quiet run's recording into a monitor as recorded and one re-judging."""
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
@@ -194,7 +210,7 @@ def scenario_replay(folder: Path, recording: Path) -> dict:
 
 
 def scenario_twin(folder: Path, passages: int) -> dict:
-    """The twin demo's campaign through emulator -> twin, shortened."""
+    """Run the twin demo's campaign through emulator -> twin, shortened."""
     from ved_bridge_sim import contract as c
     from ved_bridge_sim.demo_twin import campaign
     from ved_bridge_sim.nodes.twin_graph import run_twin_graph, TwinGraphOptions
@@ -213,7 +229,7 @@ def scenario_twin(folder: Path, passages: int) -> dict:
 
 
 def scenario_stopped(folder: Path) -> dict:
-    """The train publisher killed 1.5 s into HSLM-A8 (wall time): the verdict."""
+    """Kill the train publisher 1.5 s into HSLM-A8 (wall time): the verdict."""
     import re
 
     env = dict(os.environ)

@@ -1,4 +1,19 @@
 #!/usr/bin/env python3
+
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Linearised (Eq 8) vs fractional (Eq 6) VED model for the paper's two bridges: tables and plots.
 
@@ -55,7 +70,7 @@ def summary(system, train_list):
 
 
 def models(name):
-    """The compared models of one bridge: (label, system)."""
+    """Return the compared models of one bridge: (label, system)."""
     base = scenario.paper_scenario(name, convention='consistent')
     storage = replace(base, linearisation=replace(base.linearisation,
                                                   include_fractional_storage=True))

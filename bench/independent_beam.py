@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 An independent emulator of measured passages: a simply supported beam under moving axle loads.
 
@@ -52,14 +66,14 @@ class Beam:
 
     @property
     def modal_mass_kg(self) -> float:
-        """m L / 2 [kg] (every mode of a uniform simply supported beam)."""
+        """Modal mass m L / 2 [kg] (every mode of a uniform simply supported beam)."""
         return 0.5 * self.mass_per_length_kg_per_m * self.span_m
 
 
 def beam(span_m: float, mass_per_length_kg_per_m: float, first_frequency_hz: float,
          first_damping_ratio: float, higher: Sequence[tuple[int, float, float]] = ()) -> Beam:
     """
-    A beam with mode 1 at (n0 [Hz], xi [-]) and ``higher`` modes (k, n_k / n0, xi_k).
+    Return a beam with mode 1 at (n0 [Hz], xi [-]) and ``higher`` modes (k, n_k / n0, xi_k).
 
     E.g. ``higher=((2, 4.0, 0.02), (3, 9.0, 0.02))``: modes 2 and 3 at 4 and 9 n0, 2 %.
 
@@ -158,9 +172,10 @@ def measured_passage(beam_: Beam, train: Train, speed_m_per_s: float, sample_rat
                      entry_time_s: float = 10.0, tail_s: float | None = None,
                      chainages_m: Sequence[float] = DETECTOR_CHAINAGES_M) -> MeasuredPassage:
     """
-    A passage as the DAQ records it: samples from 1 s before the first pulse to ``tail_s``
-    (default 8 first-mode decay time constants) after the last axle leaves, white noise.
+    Return a passage as the DAQ records it.
 
+    Samples from 1 s before the first pulse to ``tail_s`` (default 8 first-mode decay time
+    constants) after the last axle leaves, white noise.
     """
     first = beam_.modes[0]
     tail = (8.0 / (first.damping_ratio * 2.0 * math.pi * first.frequency_hz)

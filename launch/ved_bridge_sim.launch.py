@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Start the train publisher, the bridge simulator and the compliance monitor.
 
@@ -47,7 +61,7 @@ PASSAGE_ARGUMENTS = (
 
 
 def _typed(name, text, kind):
-    """A launch argument's text as the parameter's type, or ValueError naming it."""
+    """Convert a launch argument's text to the parameter's type, or ValueError naming it."""
     if kind is str:
         return text
     rule = 'a whole number' if kind is int else 'a finite number'
@@ -61,7 +75,7 @@ def _typed(name, text, kind):
 
 
 def passage_overrides(configurations, node_name):
-    """The passage arguments given (non-empty) that reach ``node_name``, typed."""
+    """Return the passage arguments given (non-empty) that reach ``node_name``, typed."""
     return {name: _typed(name, configurations[name], kind)
             for name, nodes, kind, _ in PASSAGE_ARGUMENTS
             if node_name in nodes and configurations.get(name, '') != ''}

@@ -1,18 +1,29 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Bad input refused with one clear line where it enters: YAML, preset overrides, play, info."""
 
 import os
-from pathlib import Path
 import subprocess
 import sys
 
+from bench_damage_sweep import write_twin_recording
 import pytest
 
 from ved_bridge_sim import cli
 from ved_bridge_sim.physics.scenario import load_scenario, scenario_from_mapping
 from ved_bridge_sim.physics.yamlio import parse_yaml
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'bench'))
-from bench_damage_sweep import write_twin_recording  # noqa: E402
 
 
 def _bell(tmp_path, name, text):
@@ -100,7 +111,7 @@ def test_info_into_a_closed_pipe_stops_quietly(recording):
 
 
 @pytest.mark.parametrize('names, chainages, message', [
-    (['D1', 'D1'], [-150.0, -50.0], "detector names must differ (each is a source of pulses), "
+    (['D1', 'D1'], [-150.0, -50.0], 'detector names must differ (each is a source of pulses), '
                                     "got ['D1', 'D1']"),
     (['D1', 'D2'], [-50.0, -50.0], 'detector chainages must differ (the speed is their '
                                    'distance over the time between their pulses), got '

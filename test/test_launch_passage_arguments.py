@@ -1,6 +1,22 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
-The launch file's passage arguments (issue 15): declared with a description, reaching the right
-nodes after the params file when given, absent when omitted.
+The launch file's passage arguments (issue 15).
+
+Declared with a description, reaching the right nodes after the params file when given, absent
+when omitted.
 
 launch / launch_ros are not installable here, so the launch file runs over a small stand-in
 module tree that records what it declares and the parameters each Node gets (the
@@ -17,12 +33,13 @@ import sys
 import types
 
 import pytest
-import yaml
 
 from ved_bridge_sim.nodes.bridge_simulator import BridgeSimulator
 from ved_bridge_sim.nodes.compliance_monitor import ComplianceMonitor
 from ved_bridge_sim.nodes.train_publisher import TrainPublisher
 from ved_bridge_sim.physics.scenario import load_scenario
+
+import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 PARAMS_FILE = ROOT / 'config' / 'nodes.yaml'
@@ -77,7 +94,7 @@ def launch_file(monkeypatch):
 
 
 def _launch(module, **given):
-    """Declared arguments by name, and the Node kwargs by node name, for ``name:=value``s."""
+    """Return the declared arguments by name and the Node kwargs by node for ``name:=value``s."""
     entities = module.generate_launch_description()
     declared = {e.args[0]: e.kwargs for e in entities
                 if type(e).__name__ == 'DeclareLaunchArgument'}

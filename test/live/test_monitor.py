@@ -1,6 +1,22 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
-The compliance monitor's rules without ROS (issue 9): admission of samples, staleness, the
-level, passage windows and their completeness, driven directly with integer-ns stamps.
+The compliance monitor's rules without ROS (issue 9).
+
+Admission of samples, staleness, the level, passage windows and their completeness, driven
+directly with integer-ns stamps.
 """
 
 import math
@@ -36,14 +52,14 @@ def monitor(**settings):
 
 
 def send_axles(m, passage, count=None):
-    """The axle events of the passage's first ``count`` axles (all by default)."""
+    """Send the axle events of the passage's first ``count`` axles (all by default)."""
     for k, offset in enumerate(passage.axle_offsets_m[:count], start=1):
         stamp = passage.first_entry_ns + round(offset / passage.speed_m_per_s * S)
         assert m.on_axle_event(passage.train, k, stamp, 1e5, passage.speed_m_per_s) is None
 
 
 def feed(m, start_ns, end_ns, acc=0.5, disp=0.001, step_ns=PERIOD, lag_ns=0):
-    """Samples on both streams at [start, end) every step; values or functions of t [ns]."""
+    """Feed samples on both streams at [start, end) every step; values or functions of t [ns]."""
     levels = []
     for t in range(start_ns, end_ns, step_ns):
         a = acc(t) if callable(acc) else acc
@@ -348,8 +364,8 @@ def test_an_axle_event_the_simulator_refuses_is_not_counted_as_seen():
 # --------------------------------------------------------------------------- exact peaks
 
 def exact(**kw):
-    base = dict(train='HSLM-A8', first_entry_ns=T0, peak_acceleration_m_per_s2=2.997,
-                time_of_peak_acceleration_s=T0 / S + 3.0, peak_displacement_m=0.01)
+    base = {'train': 'HSLM-A8', 'first_entry_ns': T0, 'peak_acceleration_m_per_s2': 2.997,
+            'time_of_peak_acceleration_s': T0 / S + 3.0, 'peak_displacement_m': 0.01}
     base.update(kw)
     return ExactPeaks(**base)
 
@@ -456,22 +472,22 @@ def test_a_peaks_wait_shorter_than_the_simulators_axle_wait_is_refused(wait_s):
 # ------------------------------------------------------------------------------ passages
 
 @pytest.mark.parametrize('args, message', [
-    (dict(speed_m_per_s=0.0), 'speed must be finite and in [0.277778, 277.778] m/s, got 0.0'),
-    (dict(speed_m_per_s=math.nan), 'speed must be finite and in [0.277778, 277.778] m/s, '
-                                   'got nan'),
-    (dict(speed_m_per_s=-50.0), 'speed must be finite and in'),
-    (dict(first_entry_ns=0), 'first entry stamp must be a positive number of ns, got 0'),
-    (dict(axle_offsets_m=[0.0, math.inf], axle_loads_n=[1e5, 1e5]),
+    ({'speed_m_per_s': 0.0}, 'speed must be finite and in [0.277778, 277.778] m/s, got 0.0'),
+    ({'speed_m_per_s': math.nan}, 'speed must be finite and in [0.277778, 277.778] m/s, '
+                                  'got nan'),
+    ({'speed_m_per_s': -50.0}, 'speed must be finite and in'),
+    ({'first_entry_ns': 0}, 'first entry stamp must be a positive number of ns, got 0'),
+    ({'axle_offsets_m': [0.0, math.inf], 'axle_loads_n': [1e5, 1e5]},
      'offset of axle 2 must be finite and in [0, 5000] m, got inf'),
-    (dict(axle_offsets_m=[0.0, 5.0, 3.0], axle_loads_n=[1e5] * 3),
+    ({'axle_offsets_m': [0.0, 5.0, 3.0], 'axle_loads_n': [1e5] * 3},
      'offset of axle 3 must be >= that of axle 2 (5.0 m), got 3.0 m'),
-    (dict(axle_offsets_m=[], axle_loads_n=[]), 'axle count must be finite and in [1, 1000]'),
-    (dict(axle_loads_n=[math.nan]), 'load of axle 1 must be finite and in [1, 1e+06] N'),
-    (dict(train=''), 'train name must not be empty'),
+    ({'axle_offsets_m': [], 'axle_loads_n': []}, 'axle count must be finite and in [1, 1000]'),
+    ({'axle_loads_n': [math.nan]}, 'load of axle 1 must be finite and in [1, 1e+06] N'),
+    ({'train': ''}, 'train name must not be empty'),
 ])
 def test_bad_passages_are_refused_with_the_field_value_and_rule(args, message):
-    base = dict(train='T', first_entry_ns=T0, speed_m_per_s=50.0, axle_offsets_m=[0.0],
-                axle_loads_n=[1e5])
+    base = {'train': 'T', 'first_entry_ns': T0, 'speed_m_per_s': 50.0, 'axle_offsets_m': [0.0],
+            'axle_loads_n': [1e5]}
     base.update(args)
     with pytest.raises(ValueError) as error:
         Passage.of(**base)

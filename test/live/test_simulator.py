@@ -1,6 +1,21 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
-The bridge simulator without ROS (live/simulator.py), driven directly with integer-ns times:
-its samples and passage peaks against the offline solver, partial passages, refusals and the
+The bridge simulator without ROS (live/simulator.py), driven directly with integer-ns times.
+
+Its samples and passage peaks against the offline solver, partial passages, refusals and the
 engine status. No node, no spinning.
 """
 
@@ -51,9 +66,10 @@ def _axles(train, indices):
 
 def _run(sim, train, indices, until_ns, step_ns=10_000_000, delays_ns=None):
     """
-    Axles given as the clock passes their entry instants (plus ``delays_ns[k]``, a loaded
-    machine); every tick's output collected. Wall time runs with the clock.
+    Give the axles as the clock passes their entry instants, collecting every tick's output.
 
+    An axle comes at its entry instant plus ``delays_ns[k]`` (a loaded machine). Wall time runs
+    with the clock.
     """
     delays_ns = delays_ns or {}
     pending = _axles(train, indices)

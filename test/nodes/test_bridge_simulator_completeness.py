@@ -1,6 +1,22 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
-Issue 9: the simulator never lets a passage pass as whole when it did not see it whole, and the
-train publisher starts no passage into an unready graph. In-process nodes, private context.
+Issue 9: no passage taken as whole unless seen whole, none started into an unready graph.
+
+The simulator never lets a passage pass as whole when it did not see it whole, and the train
+publisher starts no passage into an unready graph. In-process nodes, private context.
 """
 
 import os
@@ -123,7 +139,7 @@ def test_a_passage_seen_whole_is_complete(graph):
 
 
 def _stand_in_recorder(graph, topic_names):
-    """A node called mcap_recorder subscribed to ``topic_names`` (the recorder's place)."""
+    """Make a node called mcap_recorder subscribed to ``topic_names`` (the recorder's place)."""
     node = rclpy.create_node('mcap_recorder', context=graph.context)
     graph.nodes.append(node)
     graph.executor.add_node(node)

@@ -1,8 +1,23 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
-Issue 9, section 3: implausible axle events are refused with a counted reason, work per
-callback is bounded (floods are shed and counted, memory bounded), and the next valid passage
-is exact again. In-process nodes on one executor; exactness against the offline solver as in
-test_exactness.
+Issue 9, section 3.
+
+Implausible axle events are refused with a counted reason, work per callback is bounded (floods
+are shed and counted, memory bounded), and the next valid passage is exact again. In-process
+nodes on one executor; exactness against the offline solver as in test_exactness.
 """
 
 import time
@@ -64,7 +79,7 @@ class Bench:
             conv.AxleEvent(train, index, stamp_ns, load_n, speed)))
 
     def valid_passage(self):
-        """A described passage of SHORT starting 0.3 s ahead; returns its description."""
+        """Publish a described passage of SHORT starting 0.3 s ahead; return its description."""
         description = conv.PassageDescription(SHORT, self.now_ns() + 300_000_000, SPEED)
         self.passages.publish(conv.passage_msg(description))
         for event in description.axle_events():
@@ -72,7 +87,7 @@ class Bench:
         return description
 
     def check_exact(self, description):
-        """The peaks of that passage: complete and equal to the offline solver's."""
+        """Check the peaks of that passage: complete and equal to the offline solver's."""
         assert self.spin_until(lambda: any(
             p.first_entry_ns == description.first_entry_ns for p in self.probe.peaks))
         (report,) = [p for p in self.probe.peaks
@@ -88,7 +103,7 @@ class Bench:
                                                                  rel=1e-9)
 
     def deck_at_rest(self, after_ns, below_m_per_s2=1e-10, samples=40):
-        """The stream's last samples, stamped after ``after_ns``, are below a bound."""
+        """Tell whether the last samples, stamped after ``after_ns``, are below a bound."""
         tail = self.probe.acceleration[-samples:]
         return len(tail) == samples and tail[0][0] > after_ns and all(
             abs(a) < below_m_per_s2 for _, a, _ in tail)

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Tier 3: bridge_simulator answers at once on a fresh install, whatever numba's cache holds.
 
@@ -95,7 +109,7 @@ def _watch(cache_dir, until):
 
 
 def _alive(pid):
-    """The process runs (a zombie, ended but not yet reaped, does not count)."""
+    """Tell whether the process runs (a zombie, ended but not yet reaped, does not count)."""
     try:
         stat = Path(f'/proc/{pid}/stat').read_text()
     except FileNotFoundError:

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """config/nodes.yaml, the launch file and docs/TOPICS.md agree with the nodes."""
 
 import importlib.util
@@ -8,13 +22,14 @@ import types
 import pytest
 import rclpy
 import rclpy.parameter
-import yaml
 
 from ved_bridge_sim.nodes import topics
 from ved_bridge_sim.nodes.bridge_simulator import BridgeSimulator
 from ved_bridge_sim.nodes.compliance_monitor import ComplianceMonitor
 from ved_bridge_sim.nodes.params import config_dir
 from ved_bridge_sim.nodes.train_publisher import TrainPublisher
+
+import yaml
 
 ROOT = Path(__file__).resolve().parents[2]
 NODES = {'train_publisher': TrainPublisher, 'bridge_simulator': BridgeSimulator,

@@ -1,6 +1,21 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
-The published time history equals the offline library's for the same passage, to 1e-9 of
-its peak: on wall time and on sim time, in one process and across processes.
+The published time history equals the offline library's for the same passage, to 1e-9 of its peak.
+
+On wall time and on sim time, in one process and across processes.
 
 "The same passage" is the axles as they were emitted: their entry instants are integer ns
 stamps, so the reference train is built from the received stamps (offset = (t_k - t_1) v).
@@ -45,7 +60,7 @@ def overrides(**values):
 
 
 def passage_complete(probe):
-    """The exact peaks arrived and both streams reached the end of that passage."""
+    """Tell whether the exact peaks arrived and both streams reached the end of that passage."""
     if not probe.peaks or not probe.acceleration or not probe.displacement:
         return False
     end_ns = max(e.stamp_ns for e in probe.events) + 400_000_000
@@ -99,7 +114,7 @@ def train_file(tmp_path):
 
 
 def one_passage_in_one_process(train_file, scenario_file, sim_time, check):
-    """Publisher, simulator and probe on one executor; ``check(simulator, probe)`` at the end."""
+    """Run publisher, simulator and probe on one executor, then ``check(simulator, probe)``."""
     context = Context()
     rclpy.init(context=context)
     executor = SingleThreadedExecutor(context=context)

@@ -1,9 +1,25 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
-``foxglove_server`` against a WebSocket client written here from the Foxglove WebSocket
-protocol (the ``websockets`` package, subprotocol ``foxglove.sdk.v1`` as foxglove-sdk 0.30
-accepts it): JSON text ops ``serverInfo``, ``advertise``, ``subscribe``, ``unsubscribe``,
-``getParameters``, ``setParameters``, ``parameterValues``, ``status``; binary op 0x01 message
-data (uint32 subscription id, uint64 log time ns, payload) and 0x02 time (uint64 ns), little
+``foxglove_server`` against a WebSocket client written here from the Foxglove protocol.
+
+The client follows the Foxglove WebSocket protocol (the ``websockets`` package, subprotocol
+``foxglove.sdk.v1`` as foxglove-sdk 0.30 accepts it): JSON text ops ``serverInfo``,
+``advertise``, ``subscribe``, ``unsubscribe``, ``getParameters``, ``setParameters``,
+``parameterValues``, ``status``; binary op 0x01 message data (uint32 subscription id, uint64
+log time ns, payload) and 0x02 time (uint64 ns), little
 endian.
 
 The CDR payloads are decoded with mcap_ros2 (a decoder we did not write) from the schema text
@@ -27,13 +43,14 @@ import numpy as np
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
-from websockets.sync.client import connect
 
 from ved_bridge_sim import contract
 from ved_bridge_sim.nodes.foxglove_server import FoxgloveServer, STATUS_NAME, SUBPROTOCOL
 from ved_bridge_sim.nodes.graph import GraphOptions, run_graph
 from ved_bridge_sim.nodes.probe import GraphProbe
 from ved_bridge_sim.recording.schemas import message_schema
+
+from websockets.sync.client import connect
 
 ROOT = Path(__file__).resolve().parents[2]
 STREAMS = (contract.ACCELERATION.name, contract.DISPLACEMENT.name)
@@ -168,8 +185,10 @@ class Spinner:
 
 def common_window(probe, messages, ros_stamps, fields, decode) -> list[tuple]:
     """
-    (stamp ns, value, log time ns) of the client's messages, sorted, within the stamps both
-    the client and the ROS subscriber received, once the client has the ROS subscriber's last.
+    Return (stamp ns, value, log time ns) of the client's messages, sorted.
+
+    Only those within the stamps both the client and the ROS subscriber received, once the
+    client has the ROS subscriber's last.
     """
     def decoded():
         return sorted(fields(decode(d)) + (t,) for t, d in messages())
@@ -182,9 +201,10 @@ def common_window(probe, messages, ros_stamps, fields, decode) -> list[tuple]:
 
 def assert_every_sample(got, ros_stamps, ros_values, period_ns: int) -> None:
     """
-    The client's samples (stamp ns, value, ...) are the whole stream over their span: one per
-    output period, none missing or repeated; every sample the ROS subscriber got there is
-    among them with the same value. (The ROS subscriber, a Python node in this busy test
+    Check that the client's samples (stamp ns, value, ...) are the whole stream.
+
+    One per output period, none missing or repeated; every sample the ROS subscriber got there
+    is among them with the same value. (The ROS subscriber, a Python node in this busy test
     process, may itself miss a few; the server's are checked by the spacing.)
     """
     stamps = np.array([g[0] for g in got], dtype=np.int64)
@@ -424,7 +444,7 @@ class StalledClient:
 
 
 def read_frames(sock: socket.socket) -> list[bytes]:
-    """The unmasked server frames' payloads until the socket is quiet for its timeout."""
+    """Read the unmasked server frames' payloads until the socket is quiet for its timeout."""
     buffer = b''
     try:
         while True:

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """The player: recorded bytes republished with their timing, rate, /clock and latched QoS."""
 
 import contextlib
@@ -48,7 +62,7 @@ def _record(path):
 
 @pytest.fixture
 def recording(tmp_path):
-    """A recorded file: one latched passage, then N_SAMPLES accelerations at 50 Hz."""
+    """Write a recorded file: one latched passage, then N_SAMPLES accelerations at 50 Hz."""
     path = tmp_path / 'run.mcap'
     _record(path)
     return path
@@ -56,7 +70,7 @@ def recording(tmp_path):
 
 @contextlib.contextmanager
 def spinning(context, node):
-    """An executor with ``node``, spun in a thread while the block runs."""
+    """Yield an executor with ``node``, spun in a thread while the block runs."""
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     stop = threading.Event()

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """The mcap_recorder node as a real process: signals, SIGKILL + recover, bad paths, disk full."""
 
 import json
@@ -13,16 +27,16 @@ import time
 import pytest
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.event_handler import PublisherEventCallbacks
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rosbags.rosbag2 import Reader as RosbagsReader
 from rosbags.typesys import get_typestore, Stores
 from sensor_msgs.msg import Imu, JointState
 
 from ved_bridge_sim.recording import suite
-from ved_bridge_sim.recording.recorder_node import rclpy_qos
 from ved_bridge_sim.recording.reading import check_file, open_recording
+from ved_bridge_sim.recording.recorder_node import rclpy_qos
 from ved_bridge_sim.recording.recover import recover_file
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)

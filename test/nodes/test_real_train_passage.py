@@ -1,6 +1,22 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
-A real train by name through the live graph, on a track that spreads its loads: the published
-streams and exact peaks equal the offline library's for the received axles (issue 14).
+A real train by name through the live graph, on a track that spreads its loads.
+
+The published streams and exact peaks equal the offline library's for the received axles (issue
+14).
 """
 
 import numpy as np

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Tier 3: the node executables refuse what they cannot start with in one line and exit 1.
 
@@ -15,9 +29,7 @@ import sys
 import time
 
 import pytest
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'physics'))
-from test_yamlio import ALIAS_BOMB  # noqa: E402
+from test_yamlio import ALIAS_BOMB
 
 BIN = Path(sys.executable).parent
 HANG_GUARD_S = 60
@@ -51,11 +63,11 @@ CASES = {
     'topic name (publisher)': (
         'train_publisher', lambda tmp: ['-p', 'axle_events_topic:=bad topic'],
         "cannot start: axle_events_topic must be a valid ROS topic name, got 'bad topic' "
-        "(Invalid topic name: topic name must not contain characters other than "
+        '(Invalid topic name: topic name must not contain characters other than '
         "alphanumerics, '_', or '/')"),
     'topic name (simulator)': (
         'bridge_simulator', lambda tmp: ['-p', 'acceleration_topic:=/bridge//acceleration'],
-        "cannot start: acceleration_topic must be a valid ROS topic name, got "
+        'cannot start: acceleration_topic must be a valid ROS topic name, got '
         "'/bridge//acceleration' (Invalid topic name: topic name must not contain repeated "
         "'/')"),
     'unreadable scenario (EIO)': (

@@ -1,7 +1,23 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
-A train that stops on the bridge is never judged pass: the train publisher stopped at ten
-points along HSLM-A8 (first axle to last), three runs each, with the simulator and the
-monitor as real processes on wall time (the launch file's default), as a user meets it.
+A train that stops on the bridge is never judged pass.
+
+The train publisher stopped at ten points along HSLM-A8 (first axle to last), three runs each,
+with the simulator and the monitor as real processes on wall time (the launch file's default),
+as a user meets it.
 
 Bridge 1 without VEDs: the whole train fails (7.538 m/s^2), but the first axles alone stay
 well under 3.5 m/s^2, so a verdict judged on what was seen would pass. The old monitor did:
@@ -63,7 +79,7 @@ def _stop(process, sig=signal.SIGINT, timeout_s=20.0):
 
 
 def _one_run(folder, env, stop_signal, stop_offsets_s):
-    """A simulator and a monitor, and one train publisher per stop point, stopped there."""
+    """Run a simulator and a monitor, and one train publisher per stop point, stopped there."""
     folder.mkdir()
     monitor_log = folder / 'monitor.log'
     simulator, simulator_out = _start('bridge_simulator', folder / 'simulator.log', env,

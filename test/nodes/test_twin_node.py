@@ -1,7 +1,22 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
-The twin node in one process with a private context: emulated measurements (Imu, and
-TimeReference pulses) cross a real rclpy graph; the results are compared with the truth and
-with the offline twin on the same data.
+The twin node in one process with a private context.
+
+Emulated measurements (Imu, and TimeReference pulses) cross a real rclpy graph; the results are
+compared with the truth and with the offline twin on the same data.
 """
 
 import math
@@ -28,7 +43,7 @@ def _round_ns(values):
 
 
 def _after_passage(statuses, count):
-    """The first health status after ``count`` passages, else None."""
+    """Return the first health status after ``count`` passages, else None."""
     return next((s for s in statuses if any(kv.key == 'Passages processed'
                                             and kv.value == str(count) for kv in s.values)),
                 None)

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Stopping the twin node while its worker process is busy: the clean-up is bounded and quiet.
 
@@ -12,7 +26,7 @@ import subprocess
 import sys
 
 # the node as its console script runs it, with a job that keeps the worker busy for 10 min
-CHILD = r'''
+CHILD = r"""
 import time
 from ved_bridge_sim.nodes.params import exit_with, run_node
 from ved_bridge_sim.nodes.twin_node import NODE_NAME, TwinNode
@@ -28,7 +42,7 @@ def factory():
     return node
 
 exit_with(run_node(factory, NODE_NAME))
-'''
+"""
 
 
 def test_stopping_the_twin_node_while_its_worker_is_busy_is_prompt_and_quiet():

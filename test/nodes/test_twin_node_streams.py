@@ -1,7 +1,22 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
-The twin node on bad streams, over a real rclpy graph in one process: the messages come in
-bursts (a loaded machine), one sample is stamped 2^31 - 1 s, and one passage has 30 % of its
-samples NaN.
+The twin node on bad streams, over a real rclpy graph in one process.
+
+The messages come in bursts (a loaded machine), one sample is stamped 2^31 - 1 s, and one
+passage has 30 % of its samples NaN.
 
 Independent values: the emulated campaign (its trains and counts), and the offline twin on
 the same samples for the passages that are whole.

@@ -1,12 +1,28 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
-Verdicts are logged at the level they deserve (issue 15): a failed limit at ERROR, an
-incomplete verdict at WARN, a pass at INFO, so that a console filtered to warnings shows every
-passage that needs a look. Checked on /rosout, the log records that crossed the rclpy graph,
-with the levels of rcl_interfaces/msg/Log (INFO 20, WARN 30, ERROR 40).
+Verdicts are logged at the level they deserve (issue 15).
+
+A failed limit at ERROR, an incomplete verdict at WARN, a pass at INFO, so that a console
+filtered to warnings shows every passage that needs a look. Checked on /rosout, the log records
+that crossed the rclpy graph, with the levels of rcl_interfaces/msg/Log (INFO 20, WARN 30, ERROR
+40).
 """
 
-import rclpy
 from rcl_interfaces.msg import Log
+import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile

@@ -1,7 +1,22 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
-Monitor verdicts on the paper's cases, through the whole graph in one process on sim time:
-bridge 1 under HSLM-A8 at 286.5 km/h and bridge 2 under HSLM-A2 at the i = 4 resonance
-(n0 D / 4 = 218.9 km/h) fail without VEDs and pass with the paper-calibrated VEDs.
+Monitor verdicts on the paper's cases, through the whole graph in one process on sim time.
+
+Bridge 1 under HSLM-A8 at 286.5 km/h and bridge 2 under HSLM-A2 at the i = 4 resonance (n0 D / 4
+= 218.9 km/h) fail without VEDs and pass with the paper-calibrated VEDs.
 """
 
 import pytest

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Passenger comfort (EN 1990 A2.4.4.3) against Table A2.9 and the Figure A2.3 reading."""
 
 import math
@@ -59,7 +73,7 @@ def test_deflection_limit_of_bridge_2_at_its_resonance():
 
 
 def test_refusals_name_the_field():
-    with pytest.raises(ValueError, match="comfort level must be one of"):
+    with pytest.raises(ValueError, match='comfort level must be one of'):
         deflection_comfort(9.7, 200.0, 0.001, level='excellent')
     with pytest.raises(ValueError, match='deflection_m must be finite and >= 0, got -0.001'):
         deflection_comfort(9.7, 200.0, -0.001)

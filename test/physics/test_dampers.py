@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """VED material, geometry (Eq 5d), linearisation (Eq 8-10) and the modal assembly (Eq 4)."""
 
 import math
@@ -114,12 +128,12 @@ def test_eq3_law_by_hand():
 
 
 @pytest.mark.parametrize('kwargs, message', [
-    (dict(fractional_order=1.0), 'alpha'), (dict(fractional_order=0.0), 'alpha'),
-    (dict(storage_modulus_pa=-1.0), 'storage_modulus_pa'), (dict(loss_factor=float('nan')),
-                                                            'loss_factor'),
+    ({'fractional_order': 1.0}, 'alpha'), ({'fractional_order': 0.0}, 'alpha'),
+    ({'storage_modulus_pa': -1.0}, 'storage_modulus_pa'), ({'loss_factor': float('nan')},
+                                                           'loss_factor'),
 ])
 def test_material_validation(kwargs, message):
-    values = dict(storage_modulus_pa=2e6, loss_factor=1.1, fractional_order=0.6)
+    values = {'storage_modulus_pa': 2e6, 'loss_factor': 1.1, 'fractional_order': 0.6}
     values.update(kwargs)
     with pytest.raises(ValueError, match=message):
         VedMaterial(**values)

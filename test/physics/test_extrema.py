@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Exact maxima over segments: the lobe method against the sampling method and dense sampling."""
 
 import numpy as np
@@ -12,8 +26,11 @@ from ved_bridge_sim.physics.units import KMH_PER_M_PER_S
 
 @pytest.fixture(autouse=True)
 def numpy_reference(monkeypatch):
-    """These tests are about the numpy reference (lobes, sampling); physics/test_kernels*.py
-    hold the compiled path to it."""
+    """
+    Hold these tests to the numpy reference (lobes, sampling).
+
+    physics/test_kernels*.py hold the compiled path to it.
+    """
     monkeypatch.setattr(kernels, 'DEFAULT_BACKEND', 'numpy')
 
 
@@ -39,7 +56,7 @@ def continuous_cases(rng, mu, n_cases, n_segments, max_duration_s):
 
 
 def dense_max(coef, mu, durations, samples=4001):
-    """max |y| of every case on a dense grid of every segment."""
+    """Return max |y| of every case on a dense grid of every segment."""
     tau = np.linspace(0.0, 1.0, samples)
     best = np.zeros(coef.shape[1])
     for e in range(coef.shape[2]):

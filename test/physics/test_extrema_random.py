@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Differential test of the lobe method on randomised decks and irregular trains.
 
@@ -26,13 +40,16 @@ SPEEDS_KMH = (60.0, 420.0)
 
 @pytest.fixture(autouse=True)
 def numpy_reference(monkeypatch):
-    """These tests are about the numpy reference (lobes, sampling); physics/test_kernels*.py
-    hold the compiled path to it."""
+    """
+    Hold these tests to the numpy reference (lobes, sampling).
+
+    physics/test_kernels*.py hold the compiled path to it.
+    """
     monkeypatch.setattr(kernels, 'DEFAULT_BACKEND', 'numpy')
 
 
 def random_deck(rng: np.random.Generator) -> ModalSystem:
-    """A bare first-mode deck: damping 0.5-20 %, first frequency 1.5-30 Hz, span 5-50 m."""
+    """Draw a bare first-mode deck: damping 0.5-20 %, first frequency 1.5-30 Hz, span 5-50 m."""
     span_m = rng.uniform(*SPANS_M)
     frequency_hz = math.exp(rng.uniform(*np.log(FREQUENCIES_HZ)))
     omega = 2.0 * math.pi * frequency_hz
@@ -111,7 +128,7 @@ def closed_form(system: ModalSystem, train: Train, speed_m_per_s: float,
 def dense_peaks(system: ModalSystem, train: Train, speed_m_per_s: float,
                 points_per_period: int = 16) -> tuple[float, float]:
     """
-    max |w| and max |w''| of the closed form on a grid, refined around its maxima.
+    Return max |w| and max |w''| of the closed form on a grid, refined around its maxima.
 
     The grid has points_per_period points per period of the faster of the deck and the
     forcing; every grid maximum within 5 % of the largest is refined by three nested grids

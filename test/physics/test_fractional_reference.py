@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Fractional VED model (Eq 4, 6 without Eq 8) against exact references."""
 
 import math
@@ -7,9 +21,9 @@ import pytest
 
 from ved_bridge_sim.physics import fractional as fr
 from ved_bridge_sim.physics import fractional_reference as fr_ref
-from ved_bridge_sim.physics.streaming import make_streaming_engine
 from ved_bridge_sim.physics.scenario import paper_scenario
 from ved_bridge_sim.physics.solver import unit_response
+from ved_bridge_sim.physics.streaming import make_streaming_engine
 from ved_bridge_sim.physics.trains import hslm_a, Train
 from ved_bridge_sim.physics.units import KMH_PER_M_PER_S
 

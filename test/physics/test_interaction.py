@@ -1,5 +1,23 @@
-"""Vehicle-bridge interaction against the exact moving-force solver, an independent assembly of
-the coupled matrices, the two-mass closed form and its own convergence."""
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Vehicle-bridge interaction against the exact moving-force solver and independent references.
+
+The references: an independent assembly of the coupled matrices, the two-mass closed form and
+its own convergence.
+"""
 
 import math
 
@@ -62,8 +80,9 @@ def test_vehicle_frequencies_closed_form_and_scaling():
 
 def _reference_one_axle(bridge, vehicle, load_n, speed, t_end):
     """
-    One axle on one mode, written as the textbook coupled matrices M(t) y'' + C(t) y' +
-    K(t) y = F(t), y = [q, z_b, z_c] (z_w = phi q), solved with Radau at tight tolerances.
+    Solve one axle on one mode with the textbook coupled matrices, Radau at tight tolerances.
+
+    M(t) y'' + C(t) y' + K(t) y = F(t), y = [q, z_b, z_c] (z_w = phi q).
     """
     m = bridge.modal_mass_kg
     k = bridge.modal_stiffness_n_per_m(1)

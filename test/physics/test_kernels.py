@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 The compiled path (physics/kernels.py) held to the numpy reference and to closed forms.
 
@@ -17,14 +31,13 @@ import sys
 import numba
 import numpy as np
 import pytest
+from test_extrema_random import (closed_form, random_deck, random_speeds_m_per_s,
+                                 random_train)
 
 from ved_bridge_sim.physics import extrema, fractional, kernels, scenario, solver
 from ved_bridge_sim.physics.modal import build_modal_system
 from ved_bridge_sim.physics.trains import hslm_a, hslm_a_trains
 from ved_bridge_sim.physics.units import KMH_PER_M_PER_S
-
-from test_extrema_random import (closed_form, random_deck, random_speeds_m_per_s,
-                                         random_train)
 
 PEAKS = ('peak_acceleration_m_per_s2', 'peak_displacement_m')
 
@@ -146,9 +159,11 @@ def test_compiled_multi_mode_random_decks_equal_numpy(seed):
 
 def long_fast_responses(rng, n_real, n_complex, n_cases, n_segments):
     """
-    Continuous responses with several real (diffusive) exponents, whose coefficients carry an
-    imaginary part that does not count (y = Re sum c exp(mu tau)), and fast complex ones on
-    long segments (hundreds of samples: many pieces of the compiled search).
+    Draw continuous responses with several real (diffusive) and fast complex exponents.
+
+    The real exponents' coefficients carry an imaginary part that does not count
+    (y = Re sum c exp(mu tau)); the fast complex ones are on long segments (hundreds of
+    samples: many pieces of the compiled search).
     """
     n_j = n_real + n_complex
     mu = np.empty((n_j, n_cases), complex)
@@ -247,7 +262,7 @@ def test_unknown_backend_is_refused():
             in done.stderr)
 
 
-CACHE_PROBE = '''
+CACHE_PROBE = """
 import json
 import numpy as np
 from ved_bridge_sim.physics import kernels, scenario, solver
@@ -260,7 +275,7 @@ print(json.dumps({'hits': sum(sum(k.stats.cache_hits.values()) for k in kernels_
                   'misses': sum(sum(k.stats.cache_misses.values()) for k in kernels_used),
                   'peak': one.peak_acceleration_m_per_s2,
                   'batch': float(batch.peak_acceleration_m_per_s2.max())}))
-'''
+"""
 
 
 def test_a_fresh_process_loads_the_compiled_kernels_from_the_cache():

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 The kernels' start without a stall (physics/kernels.py, warm_up_in_background), ROS-free.
 
@@ -24,7 +38,7 @@ from ved_bridge_sim.physics.units import kmh_to_m_per_s
 
 @pytest.fixture
 def background(monkeypatch):
-    """kernels' background state, restored after the test."""
+    """Reset the kernels' background state, restored after the test."""
     monkeypatch.setattr(kernels, '_BACKGROUND', {'state': 'idle', 'started_s': 0.0,
                                                  'child': None, 'sinks': []})
     return kernels._BACKGROUND
@@ -135,12 +149,12 @@ def test_a_failed_background_compilation_stays_on_numpy_and_says_why(
     assert not kernels.deferred() and kernels.resolve_backend(None) == 'numba'
 
 
-CACHED_PROBE = '''
+CACHED_PROBE = """
 from ved_bridge_sim.physics import kernels
 before = kernels.cached()
 kernels.warm_up()
 print(before, kernels.cached(), kernels.cache_path())
-'''
+"""
 
 
 def test_cached_tells_an_empty_cache_from_a_filled_one_without_compiling(tmp_path):

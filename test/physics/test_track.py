@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """HSLM-B and the axle load distribution of EN 1991-2 6.3.6, against closed forms."""
 
 from dataclasses import replace
@@ -116,10 +130,12 @@ def test_scenario_track_reaches_the_deck_loads():
 
 def _static_midspan_m(system, offsets_m, loads_n, patch_m, front_m):
     """
-    Mid-span deflection of the truncated modal series under static loads at ``front_m`` + x_k
-    (each a point load, or a uniform patch [x, x + b] with its modal integral in closed form):
-    w = sum_i 2 F_i sin(i pi / 2) / (m L omega_i^2), F_i = sum_k P_k phi_i(x_k) or
-    P_k / b int phi_i dx (omega_i of the deck: Table 1's omega_1 times i^2).
+    Return the mid-span deflection of the truncated modal series under static loads.
+
+    The loads stand at ``front_m`` + x_k (each a point load, or a uniform patch [x, x + b] with
+    its modal integral in closed form): w = sum_i 2 F_i sin(i pi / 2) / (m L omega_i^2),
+    F_i = sum_k P_k phi_i(x_k) or P_k / b int phi_i dx (omega_i of the deck: Table 1's omega_1
+    times i^2).
     """
     bridge = system.bridge
     span, mass = bridge.span_m, bridge.mass_per_length_kg_per_m

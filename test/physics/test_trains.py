@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """HSLM-A geometry, user trains, deck properties and the EN 1991-2 rules."""
 
 import math
@@ -7,7 +21,7 @@ import pytest
 
 from ved_bridge_sim.physics import eurocode
 from ved_bridge_sim.physics.bridge import Bridge, bridge_preset, PAPER_BRIDGE_1, PAPER_BRIDGE_2
-from ved_bridge_sim.physics.trains import (get_train, HSLM_A_NAMES, HSLM_A_PARAMETERS, hslm_a,
+from ved_bridge_sim.physics.trains import (get_train, hslm_a, HSLM_A_NAMES, HSLM_A_PARAMETERS,
                                            load_train_file, Train)
 
 # EUROCODE.md section 1 (EN 1991-2 Table 6.3; cross-checked against CALDINTAV's a01..a10.def)
@@ -150,8 +164,8 @@ def test_limits_and_resonance_speeds():
                                           ('damping_ratio', 1.0), ('bending_stiffness_n_m2', 0.0),
                                           ('deck_type', 'glass')])
 def test_bridge_validation(field, value):
-    values = dict(name='b', span_m=30.0, bending_stiffness_n_m2=1e10,
-                  mass_per_length_kg_per_m=1e4, damping_ratio=0.01)
+    values = {'name': 'b', 'span_m': 30.0, 'bending_stiffness_n_m2': 1e10,
+              'mass_per_length_kg_per_m': 1e4, 'damping_ratio': 0.01}
     values[field] = value
     with pytest.raises(ValueError, match=field):
         Bridge(**values)

@@ -1,4 +1,19 @@
-"""One damaged byte anywhere in a recording: every reader refuses the file or names the damage.
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+One damaged byte anywhere in a recording: every reader refuses the file or names the damage.
 
 A small twin recording is written with the package's writer (bench/bench_damage_sweep.py:
 two emulated passages of bridge 2, the measured Imu, the detector pulses, the twin's passage
@@ -7,11 +22,10 @@ reader (with CRC validation) shows that the damage is real where our reader must
 """
 
 import io
-from pathlib import Path
 import shutil
-import sys
 import zlib
 
+from bench_damage_sweep import positions, record_starts, write_twin_recording
 from mcap.data_stream import ReadDataStream
 from mcap.reader import make_reader, NonSeekingReader
 from mcap.records import Chunk, Message, MessageIndex
@@ -22,9 +36,6 @@ from ved_bridge_sim import cli
 from ved_bridge_sim.recording.errors import RecordingInputError
 from ved_bridge_sim.recording.reading import check_file, open_recording
 from ved_bridge_sim.recording.recover import damaged_records, recover_file
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / 'bench'))
-from bench_damage_sweep import positions, record_starts, write_twin_recording  # noqa: E402
 
 MESSAGE_INDEX, CHUNK, DATA_END, STATISTICS = 0x07, 0x06, 0x0F, 0x0B
 
@@ -49,7 +60,7 @@ def _first(data, opcode):
 
 
 def _with_data_crc(data):
-    """The data section CRC recomputed: only the structural checks can then find a change."""
+    """Recompute the data section CRC: only the structural checks can then find a change."""
     data = bytearray(data)
     end = _first(data, DATA_END)
     data[end + 9:end + 13] = zlib.crc32(bytes(data[:end])).to_bytes(4, 'little')

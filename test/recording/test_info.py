@@ -1,7 +1,22 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
-``ved-bridge info``: the figures of files written here with known counts, times, rates and QoS,
-the counts cross-checked with ``mcap``'s own reader; damaged, truncated and unindexed files
-say so.
+``ved-bridge info``.
+
+The figures of files written here with known counts, times, rates and QoS, the counts
+cross-checked with ``mcap``'s own reader; damaged, truncated and unindexed files say so.
 """
 
 import json
@@ -74,7 +89,7 @@ def test_figures_are_what_was_written(tmp_path):
     # counts: what was written, and what mcap's reader counts
     assert {t: topics[t].message_count for t in topics} == {
         '/bridge/midspan/acceleration': N_IMU, '/train/passage': 3, '/chatter': 1, '/silent': 0}
-    assert {t: c for t, c in _counts_by_mcap(path).items()} == {
+    assert dict(_counts_by_mcap(path).items()) == {
         t: topics[t].message_count for t in topics if topics[t].message_count}
     assert info.message_count == N_IMU + 3 + 1
     # times: first and last log time, 8 s from the first passage to the third

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Damaged files are never read as good: report, play and recover on a damaged chunk."""
 
 import errno
@@ -44,8 +58,11 @@ def _messages_in_chunk(path, offset):
 
 
 def _damage(tmp_path, kind, which=1):
-    """A copy of a good suite file with chunk ``which`` damaged: a flipped data byte, or its
-    length field."""
+    """
+    Copy a good suite file with chunk ``which`` damaged.
+
+    A flipped data byte, or its length field.
+    """
     good = tmp_path / 'good.mcap'
     if not good.exists():
         write_suite_file(good)
@@ -127,7 +144,7 @@ def _rosbags_count(path):
 
 @pytest.fixture
 def many_chunks(tmp_path):
-    """A suite file of many small chunks (16 KiB), its chunks and its message count."""
+    """Write a suite file of many small chunks (16 KiB), its chunks and its message count."""
     path = tmp_path / 'run.mcap'
     write_suite_file(path, chunk_size_bytes=16 * 1024)
     with open(path, 'rb') as stream:

@@ -1,11 +1,25 @@
-"""
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+r"""
 The ros2msg schema text is byte for byte what rosbag2 Jazzy writes.
 
 The reference below is built the way rosbag2_cpp builds it
 (``message_definitions/local_message_definition_source.cpp``, ``get_full_text``): the .msg
 file found through the ament index, its dependencies matched by rosbag2's regular expression
 over the raw text and kept in a sorted set (``std::set<std::string>``), then depth first for
-each dependency not seen yet: ``"\\n"``, 80 ``=``, ``"\\n"``, ``MSG: <dep>``, ``"\\n"`` and the
+each dependency not seen yet: ``"\n"``, 80 ``=``, ``"\n"``, ``MSG: <dep>``, ``"\n"`` and the
 dependency's text with its own dependencies. It shares no code with
 ``ved_bridge_sim.recording.schemas``.
 """
@@ -45,7 +59,7 @@ def _ament_index(monkeypatch):
 
 
 def rosbag2_full_text(root_type):
-    """The ros2msg text rosbag2 Jazzy stores for ``root_type`` (``pkg/msg/Type``)."""
+    """Return the ros2msg text rosbag2 Jazzy stores for ``root_type`` (``pkg/msg/Type``)."""
     seen = set()
 
     def load(type_name):
@@ -124,7 +138,7 @@ def test_recorded_file_carries_the_text_and_decoders_read_it(tmp_path):
     writer.finish()
     with open(path, 'rb') as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
-        stored = [s for s in reader.get_summary().schemas.values()]
+        stored = list(reader.get_summary().schemas.values())
         assert [s.data for s in stored] == [rosbag2_full_text('sensor_msgs/msg/MagneticField')]
         decoded = [(d.header.stamp.sec, d.header.frame_id, d.magnetic_field.z,
                     d.magnetic_field_covariance[8])

@@ -1,9 +1,24 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
-A study's results carry their provenance: a dataset written by a real run (a study file, a
-LocalCluster of one worker) read back with pyarrow only, and checked against values computed
-here: every file's metadata (git commit, dirty flag, source hash, study hash, the study file's
-hash and text, library versions), every row's inputs, the speed axis of its envelope, and the
-key recomputed from the recipe of docs/STUDY.md.
+A study's results carry their provenance.
+
+A dataset written by a real run (a study file, a LocalCluster of one worker) read back with
+pyarrow only, and checked against values computed here: every file's metadata (git commit, dirty
+flag, source hash, study hash, the study file's hash and text, library versions), every row's
+inputs, the speed axis of its envelope, and the key recomputed from the recipe of docs/STUDY.md.
 """
 
 import hashlib
@@ -81,7 +96,7 @@ KEY_RECIPE_COLUMNS = (
 
 @pytest.fixture(autouse=True)
 def no_hang():
-    """A hang fails the test instead of blocking the suite."""
+    """Make a hang fail the test instead of blocking the suite."""
     def fail(signum, frame):
         raise TimeoutError(f'study test still running after {TIMEOUT_S} s')
 

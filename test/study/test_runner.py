@@ -1,7 +1,22 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
-The Dask runner on a real LocalCluster (2 worker processes, 1 thread each): a worker killed
-mid-study, an interrupted study resumed, a repeated study skipped, half-written files never
-read, every case exactly once; the dataset read back by pyarrow's own readers.
+The Dask runner on a real LocalCluster (2 worker processes, 1 thread each).
+
+A worker killed mid-study, an interrupted study resumed, a repeated study skipped, half-written
+files never read, every case exactly once; the dataset read back by pyarrow's own readers.
 """
 
 import json
@@ -49,7 +64,7 @@ STUDY = {
 
 @pytest.fixture(autouse=True)
 def no_hang():
-    """A hang fails the test instead of blocking the suite."""
+    """Make a hang fail the test instead of blocking the suite."""
     def fail(signum, frame):
         raise TimeoutError(f'study test still running after {TIMEOUT_S} s')
 
@@ -263,7 +278,7 @@ def test_the_command_runs_a_study_on_its_own_local_cluster(tmp_path):
                '--out', str(out), '--workers', '1']
     done = subprocess.run(command, capture_output=True, text=True, timeout=180)
     assert done.returncode == 1, done.stderr                 # a row was rejected
-    assert "rejected row 3 (p3): track_form must be one of ballasted, direct_fastening, " \
+    assert 'rejected row 3 (p3): track_form must be one of ballasted, direct_fastening, ' \
            "got 'ballast'" in done.stderr
     assert '4 cases computed' in done.stderr
     assert 'p1: bare' in done.stdout and 'p2: bare' in done.stdout

@@ -1,7 +1,23 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
-The summary's rule on a hand-made dataset: the smallest passing design (N_d x A, then fewer
-dampers, then the lower worst peak), a design failing at one temperature, none needed, none
-in the grid, an incomplete bridge; the report files read back by csv and PNG signature.
+The summary's rule on a hand-made dataset.
+
+The smallest passing design (N_d x A, then fewer dampers, then the lower worst peak), a design
+failing at one temperature, none needed, none in the grid, an incomplete bridge; the report
+files read back by csv and PNG signature.
 """
 
 import csv

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Measured mid-span displacement: the CSV format, the emulator and the twin's residual."""
 
 import csv
@@ -55,7 +69,7 @@ def test_round_trip_with_displacement_and_without(tmp_path):
                                atol=1e-6)
     # an independent reading with the csv module: the disp rows are z up
     with path.open() as stream:
-        rows = [r for r in csv.reader(line for line in stream if not line.startswith('#'))]
+        rows = list(csv.reader(line for line in stream if not line.startswith('#')))
     disp = [float(r[2]) for r in rows[1:] if r[1] == 'disp']
     assert len(disp) == expected.size
     assert disp[int(np.argmax(np.abs(disp)))] < 0.0       # the deck goes down: z negative
@@ -70,7 +84,7 @@ def test_bad_displacement_lines_are_one_line(tmp_path):
     head = '# ved-bridge measured v1\n# detector,D1,-150.0\n# detector,D2,-50.0\n'
     bad_axis = tmp_path / 'axis.csv'
     bad_axis.write_text(head + '# displacement_axis,sideways\ntime_s,source,value\n')
-    with pytest.raises(ValueError, match=r"axis.csv:4: displacement_axis must be one of "
+    with pytest.raises(ValueError, match=r'axis.csv:4: displacement_axis must be one of '
                                          r"\('up', 'down'\), got 'sideways'"):
         read_measured_csv(bad_axis)
     bad_value = tmp_path / 'value.csv'

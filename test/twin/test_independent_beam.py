@@ -1,20 +1,30 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """The independent emulator of the twin's tests (bench/independent_beam.py) against solve_ivp."""
 
 import math
-from pathlib import Path
-import sys
 
+from bench.independent_beam import beam, midspan_acceleration
 import numpy as np
 from scipy.integrate import solve_ivp
 
 from ved_bridge_sim.physics.trains import hslm_a
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
-from bench.independent_beam import beam, midspan_acceleration  # noqa: E402
-
 
 def _integrated(deck, train, speed, t):
-    """The modal equations integrated numerically (RK45, tight tolerances)."""
+    """Integrate the modal equations numerically (RK45, tight tolerances)."""
     offsets, loads = np.asarray(train.axle_offsets_m), np.asarray(train.axle_loads_n)
     total = np.zeros_like(t)
     for mode in deck.modes:

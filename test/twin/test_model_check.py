@@ -1,4 +1,19 @@
-"""The model check (does the model explain the passage?) and the informativeness of a passage.
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The model check (does the model explain the passage?) and the informativeness of a passage.
 
 The passages come from an independent emulator (bench/independent_beam.py: closed-form modal
 superposition of a simply supported beam under the moving axles), not the twin's own.
@@ -6,10 +21,10 @@ superposition of a simply supported beam under the moving axles), not the twin's
 
 import csv
 import math
-from pathlib import Path
 import subprocess
 import sys
 
+from bench.independent_beam import beam, measured_passage
 import numpy as np
 import pytest
 
@@ -19,9 +34,6 @@ from ved_bridge_sim.twin.emulator import DEFAULT_DETECTORS
 from ved_bridge_sim.twin.health import STALE
 from ved_bridge_sim.twin.identification import IDENTIFIED
 from ved_bridge_sim.twin.twin import split_passages, Twin, TwinSettings
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
-from bench.independent_beam import beam, measured_passage  # noqa: E402
 
 # the CLI's default bridge 1 (consistent reading, damper stiffness): 3.22 Hz, 7.51 %
 SCENARIO = paper_scenario('paper_bridge_1', True, 'consistent', 1, True)
@@ -153,7 +165,7 @@ def test_the_joint_fit_with_the_design_s_mode_3_is_still_checked():
     result = _run(_deck(THREE_MODES), 'joint', 0.02, 0, replace(SCENARIO, n_modes=3))
     check = result.assessment.model
     assert not check.passed and 26.0 < check.peak_frequency_hz < 31.0
-    assert 'the model\'s mode 3' in check.reason and 'does not explain' in check.reason
+    assert "the model's mode 3" in check.reason and 'does not explain' in check.reason
     assert result.health.level == STALE
 
 

@@ -1,4 +1,19 @@
-"""Sample stamps off their grid: named where and how large, the passage refused, never fitted.
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Sample stamps off their grid: named where and how large, the passage refused, never fitted.
 
 Passages are emulated on the twin's own design (bridge 1, HSLM-A8 at 250 km/h, 200 Hz,
 0.02 m/s^2 noise, 1 % dropouts), then their stamps are changed in acquisition order at the
@@ -57,7 +72,7 @@ def _instants(passage, span_m):
 
 
 def _write(path, times, values, pulses):
-    """A measured CSV with the accelerometer rows in the order given (acquisition order)."""
+    """Write a measured CSV with the accelerometer rows in the order given (acquisition order)."""
     lines = [MAGIC] + [f'# detector,{d.name},{d.chainage_m!r}' for d in DEFAULT_DETECTORS]
     lines += ['# acceleration_axis,down', 'time_s,source,value']
     lines += [f'{t:.6f},acc,{a:.6g}' for t, a in zip(times, values)]

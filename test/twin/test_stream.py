@@ -1,7 +1,22 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
-Live streams cut into passages without ROS (twin/stream.py): the next train's first pulses,
-which reach the detectors ahead of the span while the previous passage's free vibration is
-still being recorded, belong to the next passage.
+Live streams cut into passages without ROS (twin/stream.py).
+
+The next train's first pulses, which reach the detectors ahead of the span while the previous
+passage's free vibration is still being recorded, belong to the next passage.
 """
 
 import re
@@ -257,7 +272,7 @@ def test_a_gap_between_passages_is_taken_after_a_few_samples_in_step():
 
 
 def _stepped(step_at_s, step_s, t1=25.0):
-    """Samples at 200 Hz whose clock steps by step_s after the sample at step_at_s."""
+    """Return samples at 200 Hz whose clock steps by step_s after the sample at step_at_s."""
     out = []
     for t, a in _samples(t1=t1):
         out.append((t if t <= step_at_s + 1e-9 else t + step_s, a))

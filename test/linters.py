@@ -1,0 +1,26 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""What the ament linter tests check (test_flake8.py, test_pep257.py, test_copyright.py)."""
+
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+# Clean now, and kept clean by the linter tests.
+CHECKED = ['bench', 'launch', 'setup.py', 'test']
+# Edited on other branches while the linters came in (the contract package, the nodes moved
+# out of recording/, test_architecture.py rewritten): linted after their merge. Each linter
+# test has a strict xfail twin over these, which fails as soon as they pass: then move them
+# to CHECKED and drop the twin.
+PENDING = ['ved_bridge_sim', 'test/test_architecture.py']

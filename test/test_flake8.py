@@ -1,0 +1,39 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""ament_flake8 with ament's configuration, as ros2/examples runs it (ament_flake8.main)."""
+
+from ament_flake8.main import main_with_errors
+from linters import CHECKED, PENDING, ROOT
+import pytest
+
+
+def _flake8(monkeypatch, argv):
+    monkeypatch.chdir(ROOT)
+    rc, errors = main_with_errors(argv=argv)
+    assert rc == 0, \
+        'Found %d code style errors / warnings:\n' % len(errors) + '\n'.join(errors)
+
+
+@pytest.mark.flake8
+@pytest.mark.linter
+def test_flake8(monkeypatch):
+    _flake8(monkeypatch, [*CHECKED, '--exclude', *(p.split('/')[-1] for p in PENDING)])
+
+
+@pytest.mark.flake8
+@pytest.mark.linter
+@pytest.mark.xfail(strict=True, reason='linted after the merge (test/linters.py, PENDING)')
+def test_flake8_pending(monkeypatch):
+    _flake8(monkeypatch, PENDING)

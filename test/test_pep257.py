@@ -1,0 +1,35 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""ament_pep257 (the ament convention), as ros2/examples runs it (ament_pep257.main)."""
+
+from ament_pep257.main import main
+from linters import CHECKED, PENDING, ROOT
+import pytest
+
+
+@pytest.mark.linter
+@pytest.mark.pep257
+def test_pep257(monkeypatch):
+    monkeypatch.chdir(ROOT)
+    rc = main(argv=[*CHECKED, '--exclude', *PENDING])
+    assert rc == 0, 'Found code style errors / warnings'
+
+
+@pytest.mark.linter
+@pytest.mark.pep257
+@pytest.mark.xfail(strict=True, reason='linted after the merge (test/linters.py, PENDING)')
+def test_pep257_pending(monkeypatch):
+    monkeypatch.chdir(ROOT)
+    assert main(argv=PENDING) == 0, 'Found code style errors / warnings'
