@@ -13,17 +13,28 @@
 # limitations under the License.
 
 """
-Test isolation, and the helper modules the tests import.
+Test isolation and the test tiers.
 
 Isolation: a random ROS domain for the run, a different one for every test, limited to this
 host, so that a node still shutting down from one test is never heard by the next, and two
 runs never hear each other.
+
+Tiers: the markers of setup.cfg (``ros``, ``processes``, ``slow``, ``linter``) are checked
+here, so that a test which needs ROS or starts processes cannot run in the fast tier unmarked:
+a test that takes the ``context`` fixture or initialises an rclpy context without ``ros``, or
+starts a process (a console script, ``python -c``/``-m``, a multiprocessing or Dask worker;
+excepted: ``git`` queries of the provenance, and the kernels' background compilation, which
+physics/kernels.py starts once per process when numba's cache is cold) without
+``processes``, fails and says so. A test
+over ``SLOW_S`` without ``slow`` is named in the summary (timings vary with the load, so it
+is not failed).
 """
 
 import itertools
 import os
 from pathlib import Path
 import random
+import subprocess
 import sys
 
 import pytest
@@ -44,6 +55,10 @@ _FIRST_DOMAIN = random.SystemRandom().randint(1, 101)
 _NEXT = itertools.count()
 os.environ['ROS_DOMAIN_ID'] = str(_FIRST_DOMAIN)
 
+SLOW_S = 3.0
+FAST_TIER = 'not ros and not processes and not slow and not linter'
+_UNMARKED_SLOW = []
+
 
 @pytest.fixture(autouse=True)
 def own_ros_domain(monkeypatch):
@@ -63,3 +78,84 @@ def context(own_ros_domain):
     rclpy.init(context=ctx)
     yield ctx
     rclpy.try_shutdown(context=ctx)
+
+
+def pytest_runtest_setup(item):
+    """Fail a test that takes the ``context`` fixture without the ``ros`` marker."""
+    if 'context' in item.fixturenames and item.get_closest_marker('ros') is None:
+        pytest.fail(f'{item.nodeid} uses the context fixture: mark it ros '
+                    '(pytestmark = pytest.mark.ros)', pytrace=False)
+
+
+_SEEN = {}   # what the running test (its fixtures included) started: 'ros', 'processes'
+
+
+def _watch(marker, what):
+    if _SEEN and not _SEEN['marked'][marker]:
+        _SEEN[marker].append(what)
+
+
+def pytest_configure(config):
+    """Watch, for the whole run, process starts and rclpy context inits (see _SEEN)."""
+    import multiprocessing.process
+
+    from rclpy.context import Context
+
+    execute_child = subprocess.Popen._execute_child
+    start = multiprocessing.process.BaseProcess.start
+    init = Context.init
+
+    def watched_execute_child(self, args, *rest, **kwargs):
+        argv = [args] if isinstance(args, (str, bytes, os.PathLike)) else list(args)
+        line = ' '.join(str(a) for a in argv)
+        if os.path.basename(str(argv[0])) != 'git' and 'compile_into_cache(' not in line:
+            _watch('processes', line[:200])
+        return execute_child(self, args, *rest, **kwargs)
+
+    def watched_start(self):
+        _watch('processes', f'{type(self).__name__} {self.name}')
+        return start(self)
+
+    def watched_init(self, *args, **kwargs):
+        _watch('ros', 'an rclpy Context.init')
+        return init(self, *args, **kwargs)
+
+    subprocess.Popen._execute_child = watched_execute_child
+    multiprocessing.process.BaseProcess.start = watched_start
+    Context.init = watched_init
+
+
+@pytest.hookimpl(hookwrapper=True, tryfirst=True)
+def pytest_runtest_protocol(item, nextitem):
+    """Collect what this test starts, from the setup of its first fixture on."""
+    _SEEN.clear()
+    _SEEN.update(ros=[], processes=[], marked={
+        m: item.get_closest_marker(m) is not None for m in ('ros', 'processes')})
+    yield
+    _SEEN.clear()
+
+
+@pytest.fixture(autouse=True)
+def _tier_markers_hold(request):
+    """Fail a test that initialised rclpy or started a process without its marker."""
+    yield
+    missing = [f'{marker} ({_SEEN[marker][0]})' for marker in ('ros', 'processes')
+               if _SEEN and _SEEN[marker]]
+    if missing:
+        pytest.fail(f'{request.node.nodeid} is not marked ' + ', '.join(missing)
+                    + ': add the marker (setup.cfg [tool:pytest] markers)', pytrace=False)
+
+
+def pytest_runtest_logreport(report):
+    """Note a test over SLOW_S (setup, call and teardown) that is not marked slow."""
+    if report.when == 'call' and report.passed and report.duration > SLOW_S \
+            and 'slow' not in report.keywords:
+        _UNMARKED_SLOW.append((report.duration, report.nodeid))
+
+
+def pytest_terminal_summary(terminalreporter):
+    """List the tests over SLOW_S not marked slow (candidates for the marker)."""
+    if _UNMARKED_SLOW:
+        terminalreporter.section(f'tests over {SLOW_S:g} s not marked slow')
+        for duration, nodeid in sorted(_UNMARKED_SLOW, reverse=True):
+            terminalreporter.write_line(f'{duration:6.1f} s  {nodeid}')

@@ -32,6 +32,7 @@ def _run(*args, cwd=None):
                           capture_output=True, text=True, timeout=120)
 
 
+@pytest.mark.processes
 def test_passage_writes_csv_json_png(tmp_path):
     done = _run('passage', '--bridge', 'paper_bridge_1', '--train', 'A8', '--speed-kmh', '286.5',
                 '--convention', 'paper', '--with-without', '--out', str(tmp_path))
@@ -48,6 +49,7 @@ def test_passage_writes_csv_json_png(tmp_path):
     assert (tmp_path / f'{stem}.png').stat().st_size > 10_000
 
 
+@pytest.mark.processes
 def test_sweep_writes_envelope_and_verdicts(tmp_path):
     done = _run('sweep', '--bridge', 'paper_bridge_1', '--no-dampers', '--train', 'A8',
                 '--train', 'A10', '--min-kmh', '270', '--max-kmh', '320', '--out', str(tmp_path))
@@ -63,6 +65,7 @@ def test_sweep_writes_envelope_and_verdicts(tmp_path):
     assert (tmp_path / 'sweep_paper_bridge_1_bare_acceleration.png').is_file()
 
 
+@pytest.mark.processes
 def test_optimise_writes_map(tmp_path):
     done = _run('optimise', '--bridge', 'paper_bridge_2', '--convention', 'paper', '--grid', '11',
                 '--out', str(tmp_path))
@@ -74,6 +77,8 @@ def test_optimise_writes_map(tmp_path):
     assert (tmp_path / 'optimise_paper_bridge_2_map.csv').is_file()
 
 
+@pytest.mark.processes
+@pytest.mark.slow
 def test_reproduce_prints_tables_and_writes_files(tmp_path):
     done = _run('reproduce', '--out', str(tmp_path / 'r'), '--quiet', cwd=tmp_path)
     assert done.returncode == 0, done.stderr
@@ -154,6 +159,7 @@ def test_scenario_files(tmp_path, capsys):
     assert abs(peak(out) / peak(linearised) - 1.0) > 0.01
 
 
+@pytest.mark.processes
 def test_bad_input_as_a_process_has_no_traceback():
     done = _run('passage', '--train', 'A99', '--speed-kmh', '200')
     assert done.returncode == 2
@@ -171,6 +177,7 @@ def test_subcommand_table_is_lazy_and_extensible(monkeypatch, capsys):
     assert imported == ['ved_bridge_sim.analysis.commands.passage']
 
 
+@pytest.mark.processes
 def test_console_script_is_installed():
     # scripts/setup installs the console scripts next to the venv's interpreter
     script = Path(sys.executable).with_name('ved-bridge')
@@ -179,6 +186,7 @@ def test_console_script_is_installed():
     assert done.returncode == 0 and 'reproduce' in done.stdout
 
 
+@pytest.mark.slow
 def test_optimise_sizes_with_the_fractional_model_too(tmp_path, capsys):
     # issue 5: the fractional damper is available to the sizing as well; its dropped-storage
     # stiffness moves the resonance, so the area needed up to 300 km/h differs

@@ -98,6 +98,7 @@ def test_bad_interaction_options_are_one_line(argv, message, capsys):
     assert len(err) == 1 and message in err[0], err
 
 
+@pytest.mark.slow
 def test_sweep_with_interaction_reports_comfort_beside_the_deck_verdict(tmp_path, capsys):
     assert cli.main(['sweep', '--bridge', 'paper_bridge_2', '--no-dampers', '--train', 'A2',
                      '--min-kmh', '214', '--max-kmh', '222', '--step-kmh', '4',
@@ -120,6 +121,7 @@ def test_sweep_with_interaction_reports_comfort_beside_the_deck_verdict(tmp_path
     assert (tmp_path / 'sweep_paper_bridge_2_bare_acceleration.png').stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_resonance_comparison_of_bridge_2():
     # +-1 % at 1 km/h, then 0.5 km/h around the maximum (the bench runs +-3 %, 0.5, 0.1)
     row = resonance_comparison('paper_bridge_2', 'A2', 219.2, window=0.01, step_kmh=1.0,
@@ -139,6 +141,7 @@ def test_resonance_comparison_of_bridge_2():
     assert not math.isnan(row.body_acceleration_m_per_s2)
 
 
+@pytest.mark.processes
 def test_a_vehicle_with_a_load_distribution_is_refused_in_one_line(tmp_path):
     # the wheels are point contacts: spread loads and interaction do not combine silently
     from ved_bridge_sim.physics.scenario import scenario_from_mapping

@@ -27,6 +27,8 @@ from ved_bridge_sim.physics.solver import passage_peaks
 from ved_bridge_sim.physics.track import LoadDistribution
 from ved_bridge_sim.physics.trains import hslm_a
 
+pytestmark = pytest.mark.processes
+
 SHORT_DECK = """description: a 5 m slab (HSLM-B span)
 bridge: {name: slab_5m, span_m: 5.0, bending_stiffness_n_m2: 1.2e9,
          mass_per_length_kg_per_m: 12000.0, damping_ratio: 0.02}
@@ -40,6 +42,7 @@ def _run(*args):
                           capture_output=True, text=True, timeout=300)
 
 
+@pytest.mark.slow
 def test_sweep_of_a_short_span_picks_hslm_b_and_spreads_the_loads(tmp_path):
     deck = tmp_path / 'slab.yaml'
     deck.write_text(SHORT_DECK)

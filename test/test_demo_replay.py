@@ -48,6 +48,8 @@ from ved_bridge_sim.recording.reading import check_file, open_recording
 from ved_bridge_sim.recording.recorder_node import rclpy_qos
 from ved_bridge_sim.recording.report import load_run, summarise
 
+pytestmark = [pytest.mark.processes, pytest.mark.slow]
+
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
 
@@ -127,6 +129,7 @@ def _monitor(name, verdict_topic, *params):
                             stderr=subprocess.STDOUT, text=True)
 
 
+@pytest.mark.ros
 def test_replay_gives_the_same_verdict_and_rejudges_with_new_limits(demo):
     folder, done, _ = demo
     path = folder / 'bridge_1_no_veds.mcap'

@@ -87,6 +87,7 @@ def recording(tmp_path_factory):
     return write_twin_recording(tmp_path_factory.mktemp('inputs') / 'twin.mcap')
 
 
+@pytest.mark.processes
 @pytest.mark.parametrize('rate', ['1e9', '1001', '0.0001'])
 def test_play_refuses_an_unbounded_rate(recording, rate):
     done = subprocess.run([sys.executable, '-m', 'ved_bridge_sim.cli', 'play', str(recording),
@@ -97,6 +98,7 @@ def test_play_refuses_an_unbounded_rate(recording, rate):
     assert 'Traceback' not in done.stderr
 
 
+@pytest.mark.processes
 def test_info_into_a_closed_pipe_stops_quietly(recording):
     read, write = os.pipe()
     os.close(read)       # the reader has gone, as `head -1` once it has its line
@@ -128,6 +130,7 @@ def test_the_twin_refuses_two_detectors_that_are_one(names, chainages, message):
     assert str(error.value) == message
 
 
+@pytest.mark.processes
 def test_the_recorder_refuses_a_topic_that_is_no_topic(tmp_path):
     # it ran and recorded nothing
     result = subprocess.run(
@@ -139,6 +142,7 @@ def test_the_recorder_refuses_a_topic_that_is_no_topic(tmp_path):
     assert not (tmp_path / 'run.mcap').exists()
 
 
+@pytest.mark.processes
 def test_a_train_file_with_two_axles_at_one_place_is_refused(tmp_path):
     path = tmp_path / 'train.csv'
     path.write_text('offset_m,load_n\n0.0,170000\n3.0,170000\n3.0,170000\n')

@@ -192,6 +192,7 @@ def test_a_bad_value_stops_the_launch_with_one_line_naming_it(launch_file, name,
     assert str(error.value) == f'launch argument {name}:={text!r} must be {rule}'
 
 
+@pytest.mark.ros
 def test_the_nodes_take_the_given_values_over_the_params_file(launch_file, context, tmp_path):
     given = {'train': 'HSLM-A2', 'speed_kmh': '220', 'passages': '4', 'interval_s': '7.5',
              'scenario_file': 'bridge_2.yaml'}
@@ -222,6 +223,7 @@ def test_the_nodes_take_the_given_values_over_the_params_file(launch_file, conte
             node.destroy_node()
 
 
+@pytest.mark.ros
 def test_omitted_arguments_leave_the_params_file_values(launch_file, context, tmp_path):
     _, nodes, configurations = _launch(launch_file)
     params = yaml.safe_load(PARAMS_FILE.read_text())

@@ -49,6 +49,7 @@ def campaign(tmp_path_factory):
     return passages, path, out, result
 
 
+@pytest.mark.slow
 def test_round_trip_of_the_format(campaign):
     passages, path, _, _ = campaign
     data = read_measured_csv(path)
@@ -61,6 +62,7 @@ def test_round_trip_of_the_format(campaign):
                                            passages[2].total_damping_ratio), rel=1e-7)
 
 
+@pytest.mark.slow
 def test_a_row_per_passage_with_the_truth_inside_the_interval(campaign):
     passages, _, out, result = campaign
     assert result.returncode == 0, result.stderr
@@ -87,6 +89,7 @@ def test_a_row_per_passage_with_the_truth_inside_the_interval(campaign):
     assert png[:8] == b'\x89PNG\r\n\x1a\n'
 
 
+@pytest.mark.processes
 def test_bad_file_is_one_line(tmp_path):
     bad = tmp_path / 'bad.csv'
     bad.write_text('# ved-bridge measured v1\n# detector,D1,-150\n# detector,D2,-50\n'
@@ -112,6 +115,8 @@ def test_the_example_file_is_what_the_emulator_writes(tmp_path):
     assert fresh.read_text() == shipped.read_text()
 
 
+@pytest.mark.processes
+@pytest.mark.slow
 def test_library_demo_twin_goes_warn_then_error_and_the_critical_speed_falls(tmp_path):
     result = subprocess.run(
         [sys.executable, '-m', 'ved_bridge_sim.cli', 'demo', '--twin', '--no-ros', '--passages',

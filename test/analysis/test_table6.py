@@ -23,6 +23,8 @@ import pytest
 
 from ved_bridge_sim.analysis import reproduce
 
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope='module')
 def cells():

@@ -107,6 +107,7 @@ def _send(publisher, name, stamp_ns, load_n, speed_m_per_s):
 
 # ----------------------------------------------------------------------- startup errors
 
+@pytest.mark.ros
 def test_unknown_train_stops_the_publisher_at_start(graph):
     with pytest.raises(ValueError, match="unknown train 'HSLM-A99'"):
         graph.add(TrainPublisher, train='HSLM-A99')
@@ -114,6 +115,7 @@ def test_unknown_train_stops_the_publisher_at_start(graph):
         graph.add(TrainPublisher, schedule_trains=['HSLM-A1', 'Eurostar'])
 
 
+@pytest.mark.ros
 @pytest.mark.parametrize('axle, message', [
     ('{offset_m: 2.5, load_n: -170000.0}', r'axle 2 has \S*-170000.0\S* N'),
     ('{offset_m: 2.5, load_n: .nan}', r'axle 2 has \S*nan\S* N'),
@@ -126,6 +128,7 @@ def test_bad_train_file_stops_the_publisher_at_start(graph, tmp_path, axle, mess
         graph.add(TrainPublisher, train=str(path))
 
 
+@pytest.mark.ros
 @pytest.mark.parametrize('speed', [0.0, -10.0, math.nan, math.inf])
 def test_bad_speed_stops_the_publisher_at_start(graph, speed):
     with pytest.raises(STARTUP):
@@ -134,6 +137,7 @@ def test_bad_speed_stops_the_publisher_at_start(graph, speed):
         graph.add(TrainPublisher, schedule_speeds_kmh=[200.0, speed])
 
 
+@pytest.mark.ros
 @pytest.mark.parametrize('text, message', [
     ('bridge: {span_m: 10.0, mass_per_length_kg_per_m: 9754.0, damping_ratio: 0.02}',
      'bridge.bending_stiffness_n_m2 is missing'),
@@ -151,6 +155,7 @@ def test_bad_bridge_yaml_stops_the_simulator_at_start(graph, tmp_path, text, mes
         graph.add(BridgeSimulator, scenario_file=str(tmp_path / 'missing.yaml'))
 
 
+@pytest.mark.ros
 def test_parameters_out_of_range_at_start_and_at_run_time(graph):
     with pytest.raises(InvalidParameterValueException):
         graph.add(BridgeSimulator, output_rate_hz=0.0)
@@ -175,6 +180,7 @@ def test_parameters_out_of_range_at_start_and_at_run_time(graph):
     assert monitor.get_parameter('track_form').value == 'direct_fastening'
 
 
+@pytest.mark.processes
 def test_console_script_with_a_bad_parameter_exits_1_with_a_clear_line():
     exe = os.path.join(os.path.dirname(sys.executable), 'train_publisher')
     done = subprocess.run([exe, '--ros-args', '-p', 'train:=HSLM-A99'], env=dict(os.environ),
@@ -185,6 +191,7 @@ def test_console_script_with_a_bad_parameter_exits_1_with_a_clear_line():
 
 # ---------------------------------------------------------------------------- bad events
 
+@pytest.mark.ros
 def test_bad_events_are_rejected_with_a_log_line_and_the_node_lives(graph, capfd):
     simulator = graph.add(BridgeSimulator, scenario_file='bridge_2.yaml', passage_gap_s=0.5)
     _, events = _tester(graph)
@@ -223,6 +230,7 @@ def _reference(system, axles, times_ns, first_ns):
     return time_history(system, train, speed, times_s=(times_ns - axles[0][0]) / 1e9)
 
 
+@pytest.mark.ros
 def test_duplicate_and_out_of_order_events_give_the_exact_response(graph, capfd):
     simulator = graph.add(BridgeSimulator, scenario_file='bridge_2.yaml', passage_gap_s=0.5)
     _, events = _tester(graph)
@@ -246,6 +254,7 @@ def test_duplicate_and_out_of_order_events_give_the_exact_response(graph, capfd)
     assert np.max(np.abs(acc - ref.acceleration_m_per_s2)) <= 1e-9 * peak
 
 
+@pytest.mark.ros
 def test_late_axle_is_counted_and_superposed_exactly(graph, capfd):
     simulator = graph.add(BridgeSimulator, scenario_file='bridge_1.yaml', passage_gap_s=0.5)
     _, events = _tester(graph)
@@ -274,6 +283,7 @@ def test_late_axle_is_counted_and_superposed_exactly(graph, capfd):
     assert len(probe.peaks) == 1 and probe.peaks[0].first_entry_ns == t1
 
 
+@pytest.mark.ros
 def test_clock_jumping_back_resets_the_deck_with_a_log_line(graph, capfd):
     simulator = graph.add(BridgeSimulator, scenario_file='bridge_2.yaml', use_sim_time=True)
     probe = graph.add(GraphProbe)
@@ -298,6 +308,7 @@ def test_clock_jumping_back_resets_the_deck_with_a_log_line(graph, capfd):
 
 # ------------------------------------------------------------------------------ monitor
 
+@pytest.mark.ros
 def test_monitor_is_stale_without_data_and_follows_live_limits(graph):
     monitor = graph.add(ComplianceMonitor, stale_timeout_s=0.3, diagnostic_period_s=0.2,
                         hold_time_s=0.2)
@@ -343,6 +354,7 @@ def test_monitor_is_stale_without_data_and_follows_live_limits(graph):
     assert changes == [Level.OK, Level.STALE, Level.WARN, Level.ERROR]
 
 
+@pytest.mark.ros
 def test_lone_late_axle_keeps_the_simulator_alive_and_its_peaks_exact(graph):
     # a late axle with no other axle on the deck (the first axle of a passage held up)
     from ved_bridge_sim.physics.solver import passage_peaks
@@ -364,6 +376,7 @@ def test_lone_late_axle_keeps_the_simulator_alive_and_its_peaks_exact(graph):
         exact.peak_acceleration_m_per_s2, rel=1e-12)
 
 
+@pytest.mark.ros
 def test_stream_verdict_waits_for_samples_that_lag_the_clock(graph):
     # without exact peaks, a passage is judged from the streams; samples lag the clock (the
     # simulator runs behind it, transport adds more), so the window must not close on the
@@ -412,6 +425,7 @@ def test_stream_verdict_waits_for_samples_that_lag_the_clock(graph):
     assert not verdict.passed and verdict.peak_source == 'stream'
 
 
+@pytest.mark.ros
 def test_exact_peaks_of_a_passage_include_the_previous_one_still_ringing(graph):
     # two short trains 0.2 s apart on bridge 1 (damping 1 %): the second passage's published
     # exact peak is that of the whole response in its window, checked against a dense

@@ -88,6 +88,8 @@ def reference_peaks(system, events):
     return passage_peaks(system, Train('ref', offsets, [e.load_n for e in events]), speed)
 
 
+@pytest.mark.ros
+@pytest.mark.slow
 def test_publisher_killed_after_13_of_38_axles_gives_partial_peaks(graph):
     # issue 9: the simulator published "exact" peaks of the 13 axles (2.997 m/s^2) as the
     # train's, and the monitor passed them; the whole train gives 7.538 (fail)
@@ -113,6 +115,8 @@ def test_publisher_killed_after_13_of_38_axles_gives_partial_peaks(graph):
         exact.peak_acceleration_m_per_s2, rel=1e-9)
 
 
+@pytest.mark.ros
+@pytest.mark.slow
 def test_simulator_started_after_the_passage_began_marks_it_partial(graph):
     probe = graph.add(GraphProbe, streams=False)
     publisher = graph.add(TrainPublisher, train='HSLM-A8', speed_kmh=286.5, passages=1,
@@ -128,6 +132,8 @@ def test_simulator_started_after_the_passage_began_marks_it_partial(graph):
     assert simulator.sim.partial_passages == 1
 
 
+@pytest.mark.ros
+@pytest.mark.slow
 def test_a_passage_seen_whole_is_complete(graph):
     graph.add(BridgeSimulator, scenario_file='bridge_1.yaml', passage_gap_s=0.5)
     probe = graph.add(GraphProbe, streams=False)
@@ -150,6 +156,8 @@ def _stand_in_recorder(graph, topic_names):
     return node
 
 
+@pytest.mark.ros
+@pytest.mark.slow
 def test_a_recorder_started_first_is_not_taken_for_the_simulator(graph):
     # issue 9: the publisher counted the recorder as the subscriber it waited for, so the
     # first passage started before the simulator was there (it took 6 of 48 axles)
@@ -164,6 +172,8 @@ def test_a_recorder_started_first_is_not_taken_for_the_simulator(graph):
     assert probe.peaks[0].complete and probe.peaks[0].axles_seen == 38
 
 
+@pytest.mark.ros
+@pytest.mark.slow
 def test_with_wait_for_recorder_the_first_passage_waits_for_every_recorded_topic(graph):
     graph.add(BridgeSimulator, scenario_file='bridge_1.yaml', passage_gap_s=0.5)
     recorder = _stand_in_recorder(graph, [topics.AXLE_EVENTS.name, topics.PASSAGE.name])
@@ -186,12 +196,14 @@ def test_with_wait_for_recorder_the_first_passage_waits_for_every_recorded_topic
     assert graph.spin_until(lambda: publisher.passages_started == 1)
 
 
+@pytest.mark.ros
 @pytest.mark.parametrize('entry', ['bad name', 'mcap_recorder:'])
 def test_a_bad_wait_for_nodes_entry_stops_the_publisher_at_start(graph, entry):
     with pytest.raises(ValueError, match='wait_for_nodes entry'):
         graph.add(TrainPublisher, wait_for_nodes=['bridge_simulator', entry])
 
 
+@pytest.mark.processes
 @pytest.mark.parametrize('script, parameter', [
     ('train_publisher', 'axle_events_topic'), ('train_publisher', 'passage_topic'),
     ('bridge_simulator', 'axle_events_topic'), ('bridge_simulator', 'acceleration_topic')])
@@ -206,6 +218,7 @@ def test_an_invalid_topic_name_exits_1_with_one_clear_line(script, parameter):
     assert 'Traceback' not in done.stderr
 
 
+@pytest.mark.ros
 def test_the_publisher_takes_the_bounds_the_simulator_applies(graph, tmp_path):
     # issue 9: schedule_speeds_kmh accepted 1e9 although speed_kmh was bounded to 1-1000
     with pytest.raises(InvalidParameterValueException,

@@ -37,6 +37,8 @@ from ved_bridge_sim.physics.scenario import paper_scenario
 from ved_bridge_sim.physics.solver import passage_peaks
 from ved_bridge_sim.physics.trains import Train
 
+pytestmark = pytest.mark.ros
+
 SHORT = Train('short_train', [0.0, 2.5, 15.0, 17.5, 24.0], [170e3, 170e3, 190e3, 190e3, 120e3])
 SPEED = 55.0
 
@@ -152,6 +154,7 @@ def test_a_20000_axle_message_is_refused_before_parsing(bench):
     bench.check_exact(bench.valid_passage())
 
 
+@pytest.mark.slow
 def test_a_flood_of_single_axle_passages_is_shed_bounded_and_recovers(bench):
     # issue 9: single-axle passages at about 2,000/s stalled the simulator for good
     # (6.9 GB RSS, no recovery 200 s later; a valid passage afterwards got nothing)
@@ -181,6 +184,7 @@ def test_a_flood_of_single_axle_passages_is_shed_bounded_and_recovers(bench):
         lambda: int(bench.probe.status_values(STATUS_NAME)['Shed events']) == shed, 10.0)
 
 
+@pytest.mark.slow
 def test_a_flood_of_distinct_speeds_keeps_the_engine_work_and_memory_bounded(bench):
     # every distinct speed on the deck is a group the engine sums at every sample: 512 of
     # them made each sample cost about 8 ms (the stream fell seconds behind)

@@ -32,6 +32,10 @@ import sys
 import threading
 import time
 
+import pytest
+
+pytestmark = [pytest.mark.ros, pytest.mark.processes]
+
 BIN = Path(sys.executable).parent
 # a hang guard only (compiling takes 25-100 s here): never a bound on how fast anything is
 HANG_GUARD_S = 900.0
@@ -122,6 +126,7 @@ def _statuses_after(events, index):
         return [i for i, (kind, _) in enumerate(events.items) if kind == 'status' and i > index]
 
 
+@pytest.mark.slow
 def test_a_fresh_install_answers_on_the_numpy_path_then_switches_to_the_compiled_kernels(
         tmp_path):
     cache = tmp_path / 'numba_cache'

@@ -36,6 +36,8 @@ from ved_bridge_sim.physics.compliance import Level
 from ved_bridge_sim.physics.solver import PassagePeaks
 from ved_bridge_sim.physics.trains import hslm_a
 
+pytestmark = pytest.mark.ros
+
 FIRST_NS = 1_700_000_000 * 1_000_000_000
 
 
@@ -76,6 +78,7 @@ def _passage_msg(speed_m_per_s, first_ns=FIRST_NS):
     return msg
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('speed', [0.0, math.nan])
 def test_a_bad_latched_passage_is_rejected_and_the_monitor_lives(context, nodes, capfd, speed):
     # the description is latched: a monitor started after it gets it at once (a restarted

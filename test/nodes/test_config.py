@@ -37,6 +37,7 @@ NODES = {'train_publisher': TrainPublisher, 'bridge_simulator': BridgeSimulator,
 AUTOMATIC = {'use_sim_time', 'start_type_description_service'}
 
 
+@pytest.mark.ros
 @pytest.mark.parametrize('name', list(NODES))
 def test_params_file_loads_in_every_node(context, name):
     path = config_dir() / 'nodes.yaml'
@@ -106,6 +107,7 @@ def test_launch_file_starts_the_nodes_and_an_optional_recorder(monkeypatch):
         '/opt/share/ved_bridge_sim/config/nodes.yaml')
 
 
+@pytest.mark.ros
 def test_topics_doc_lists_every_topic_and_parameter(context):
     text = (ROOT / 'docs' / 'TOPICS.md').read_text()
     for topic in topics.ALL_TOPICS:
@@ -119,6 +121,7 @@ def test_topics_doc_lists_every_topic_and_parameter(context):
             node.destroy_node()
 
 
+@pytest.mark.ros
 @pytest.mark.parametrize('path', sorted((ROOT / 'config').glob('bridge_*.yaml')),
                          ids=lambda p: p.name)
 def test_every_scenario_preset_starts_the_simulator(context, path):
@@ -132,6 +135,7 @@ def test_every_scenario_preset_starts_the_simulator(context, path):
         node.destroy_node()
 
 
+@pytest.mark.ros
 def test_the_example_train_file_is_found_in_config(context):
     node = TrainPublisher(context=context, parameter_overrides=[
         rclpy.parameter.Parameter('train', value='train_example.yaml')])
@@ -142,6 +146,7 @@ def test_the_example_train_file_is_found_in_config(context):
         node.destroy_node()
 
 
+@pytest.mark.ros
 @pytest.mark.parametrize('name', list(NODES))
 def test_get_parameters_service_answers_every_parameter(context, name):
     # what `ros2 param dump` asks: one unset parameter would empty the whole answer

@@ -33,8 +33,8 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
-
 from test_stop import stopped_cleanly
+
 from ved_bridge_sim.nodes.bridge_simulator import BridgeSimulator
 from ved_bridge_sim.nodes.probe import GraphProbe, spin_until
 from ved_bridge_sim.nodes.train_publisher import TrainPublisher
@@ -139,6 +139,8 @@ def one_passage_in_one_process(train_file, scenario_file, sim_time, check):
         rclpy.try_shutdown(context=context)
 
 
+@pytest.mark.ros
+@pytest.mark.slow
 @pytest.mark.parametrize('sim_time', [False, True], ids=['wall_time', 'sim_time'])
 def test_exact_in_one_process(train_file, sim_time):
     def check(simulator, probe):
@@ -171,6 +173,9 @@ def _script(name):
     return os.path.join(os.path.dirname(sys.executable), name)
 
 
+@pytest.mark.ros
+@pytest.mark.processes
+@pytest.mark.slow
 @pytest.mark.parametrize('sim_time', [False, True], ids=['wall_time', 'sim_time'])
 def test_exact_across_processes(train_file, sim_time):
     env = dict(os.environ)
@@ -218,6 +223,7 @@ def test_exact_across_processes(train_file, sim_time):
     assert 'late' not in outputs[1] and 'rejected' not in outputs[1]
 
 
+@pytest.mark.ros
 def test_fractional_model_is_exact_in_the_node(train_file, tmp_path):
     # issue 5: the simulator runs the time-domain fractional damper (solver.model: fractional)
     # with the same exactness against the offline fractional solver

@@ -235,6 +235,9 @@ def run_in_thread(options: GraphOptions) -> tuple[threading.Thread, dict]:
 
 # ------------------------------------------------------------------------- live graph
 
+@pytest.mark.ros
+@pytest.mark.processes
+@pytest.mark.slow
 def test_streams_decode_to_what_ros_received_on_sim_time_and_subscribe_on_demand():
     port = free_port()
     probe = Spinner(name='fox_probe')
@@ -333,6 +336,9 @@ def _stop(process: subprocess.Popen) -> str:
     return out
 
 
+@pytest.mark.ros
+@pytest.mark.processes
+@pytest.mark.slow
 def test_parameters_round_trip_with_the_nodes_own_validation(context):
     port = free_port()
     monitor = _start('ved_bridge_sim.nodes.compliance_monitor',
@@ -468,6 +474,9 @@ def read_frames(sock: socket.socket) -> list[bytes]:
     return frames
 
 
+@pytest.mark.ros
+@pytest.mark.processes
+@pytest.mark.slow
 def test_a_client_that_stops_reading_never_stalls_the_graph():
     port = free_port()
     probe = Spinner(name='fox_probe')
@@ -503,6 +512,7 @@ def test_a_client_that_stops_reading_never_stalls_the_graph():
 
 # ---------------------------------------------------------- the bounded send queue
 
+@pytest.mark.ros
 def test_the_send_queue_is_bounded_and_forwarding_never_waits(context):
     node = FoxgloveServer(context=context, parameter_overrides=[
         rclpy.parameter.Parameter('port', value=0),
@@ -593,6 +603,7 @@ node.destroy_node()
 """
 
 
+@pytest.mark.processes
 def test_an_overflowing_send_queue_turns_the_status_to_warn_with_its_client():
     done = subprocess.run([sys.executable, '-c', _OVERFLOW_CHILD, str(Path(__file__).parent)],
                           capture_output=True, text=True, timeout=120)

@@ -44,6 +44,9 @@ EXTRA = [sys.executable, '-c',
          'time.sleep(120)']
 
 
+@pytest.mark.ros
+@pytest.mark.processes
+@pytest.mark.slow
 def test_run_graph_separate_processes_with_an_extra_process(tmp_path):
     seen = []
     verdicts = run_graph(GraphOptions(
@@ -65,6 +68,7 @@ def test_run_graph_separate_processes_with_an_extra_process(tmp_path):
     assert 'late' not in log and 'rejected' not in log
 
 
+@pytest.mark.ros
 def test_run_graph_composed_in_one_process():
     (verdict,) = run_graph(GraphOptions(1, scenario_file='bridge_1_veds.yaml', train='HSLM-A8',
                                         speed_kmh=286.5, real_time_factor=10.0,
@@ -72,11 +76,16 @@ def test_run_graph_composed_in_one_process():
     assert verdict.passed and verdict.peak_source == 'exact'
 
 
+@pytest.mark.ros
+@pytest.mark.processes
+@pytest.mark.slow
 def test_run_graph_reports_a_node_that_cannot_start():
     with pytest.raises(GraphError, match='train_publisher exited early with code 1'):
         run_graph(GraphOptions(1, train='HSLM-A99', timeout_s=60.0))
 
 
+@pytest.mark.processes
+@pytest.mark.slow
 def test_ved_bridge_graph_runs_until_ctrl_c_and_exits_0():
     exe = os.path.join(os.path.dirname(sys.executable), 'ved_bridge_graph')
     process = subprocess.Popen([exe, '--passages', '0', '--scenario', 'bridge_2_veds.yaml',
@@ -111,6 +120,9 @@ def _header_stamps(path):
     return stamps
 
 
+@pytest.mark.ros
+@pytest.mark.processes
+@pytest.mark.slow
 def test_run_graph_with_the_recorder_records_the_first_passage_whole(tmp_path):
     # issue 9: with the recorder started first, the publisher took it for the subscriber it
     # waited for; the simulator missed axles and the recording lacked seconds of acceleration
@@ -135,6 +147,9 @@ def test_run_graph_with_the_recorder_records_the_first_passage_whole(tmp_path):
     assert stamps['/bridge/passage_peaks'] == [first_ns]
 
 
+@pytest.mark.ros
+@pytest.mark.processes
+@pytest.mark.slow
 def test_a_recorder_started_before_the_graph_records_the_first_passage_whole(tmp_path):
     # the recorder started by hand 4 s before ved_bridge_graph, which does not know of it:
     # one recording of three held no stream, another lost its first 0.355 s. The train

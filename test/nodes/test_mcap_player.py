@@ -32,6 +32,8 @@ from ved_bridge_sim.recording.qos import QosProfile
 from ved_bridge_sim.recording.schemas import message_schema
 from ved_bridge_sim.recording.writer import McapRecordingWriter
 
+pytestmark = pytest.mark.ros
+
 N_SAMPLES = 100
 PERIOD_NS = 20_000_000  # 50 Hz recorded: 2 s of recorded time
 START_NS = 1_000_000_000_000

@@ -39,6 +39,8 @@ from ved_bridge_sim.recording.reading import check_file, open_recording
 from ved_bridge_sim.recording.recorder_node import rclpy_qos
 from ved_bridge_sim.recording.recover import recover_file
 
+pytestmark = pytest.mark.processes
+
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 ACC = suite.ACCELERATION
 
@@ -123,6 +125,7 @@ def _decoded_stream(path):
                 if c.topic == ACC]
 
 
+@pytest.mark.ros
 @pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM])
 def test_signal_finishes_the_file(tmp_path, publishers, signum):
     path = tmp_path / 'run.mcap'
@@ -163,6 +166,8 @@ def test_signal_finishes_the_file(tmp_path, publishers, signum):
     assert json.loads(meta['ved_bridge_sim.run_end']['message_counts_json'])[ACC] == 400
 
 
+@pytest.mark.ros
+@pytest.mark.slow
 def test_sigkill_loses_at_most_the_open_chunk_and_recover_repairs(tmp_path, publishers):
     path = tmp_path / 'run.mcap'
     recorder = _recorder(path)
@@ -205,6 +210,7 @@ def test_unwritable_paths_stop_at_start_with_one_line(tmp_path):
     assert earlier.read_bytes() == b'an earlier recording'
 
 
+@pytest.mark.ros
 def test_disk_full_stops_cleanly_and_leaves_a_recoverable_file(tmp_path, publishers):
     path = tmp_path / 'run.mcap'
     limit = 120_000
@@ -229,6 +235,8 @@ def test_disk_full_stops_cleanly_and_leaves_a_recoverable_file(tmp_path, publish
     assert len(values) > 100 and values == [0.001 * i for i in range(len(values))]
 
 
+@pytest.mark.ros
+@pytest.mark.slow
 def test_all_topics_and_parameter_changes(tmp_path, publishers):
     from rclpy.parameter import Parameter
     from std_msgs.msg import String

@@ -53,6 +53,8 @@ def test_ballasted_scenario_file_is_bridge_2_with_a_track():
                                                                rel=1e-12)
 
 
+@pytest.mark.ros
+@pytest.mark.slow
 def test_ave_s103_on_a_ballasted_track_is_exact_in_the_graph():
     scenario = load_scenario(resolve_config_file(SCENARIO))
     system = scenario.modal_system()

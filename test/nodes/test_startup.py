@@ -31,6 +31,8 @@ import time
 import pytest
 from test_yamlio import ALIAS_BOMB
 
+pytestmark = pytest.mark.processes
+
 BIN = Path(sys.executable).parent
 HANG_GUARD_S = 60
 
@@ -114,6 +116,7 @@ def _train(tmp):
     return path
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('case', list(CASES))
 def test_start_up_error_is_one_line_and_exit_1(tmp_path, case):
     script, ros_args, message = CASES[case]

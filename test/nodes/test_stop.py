@@ -33,6 +33,8 @@ import pytest
 
 from ved_bridge_sim.nodes.params import TEARDOWN_LIMIT_S
 
+pytestmark = pytest.mark.processes
+
 START_GUARD_S = 60
 STOP_GUARD_S = 10
 

@@ -35,9 +35,12 @@ import threading
 import time
 
 import numpy as np
+import pytest
 
 from ved_bridge_sim.physics.trains import hslm_a
 from ved_bridge_sim.physics.units import kmh_to_m_per_s
+
+pytestmark = [pytest.mark.processes, pytest.mark.slow]
 
 SPEED_KMH = 286.5
 POINTS, RUNS = 10, 3

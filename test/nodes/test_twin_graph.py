@@ -44,6 +44,8 @@ from ved_bridge_sim.twin.emulator import DEFAULT_DETECTORS, emulate_campaign, Se
 from ved_bridge_sim.twin.prediction import predict_acceleration
 from ved_bridge_sim.twin.twin import split_passages, Twin, TwinSettings
 
+pytestmark = [pytest.mark.processes, pytest.mark.slow]
+
 SCENARIO = 'bridge_2_veds.yaml'
 TRAINS = ['HSLM-A8', 'HSLM-A4', 'HSLM-A2']
 SPEEDS_KMH = [300.0, 280.0, 260.0]

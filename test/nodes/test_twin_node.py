@@ -37,6 +37,8 @@ from ved_bridge_sim.physics.trains import hslm_a
 from ved_bridge_sim.twin.emulator import DEFAULT_DETECTORS, emulate_campaign, SensorModel
 from ved_bridge_sim.twin.twin import split_passages, Twin, TwinSettings
 
+pytestmark = [pytest.mark.processes, pytest.mark.slow]
+
 
 def _round_ns(values):
     return np.round(np.asarray(values) * 1e9) / 1e9
@@ -49,6 +51,7 @@ def _after_passage(statuses, count):
                 None)
 
 
+@pytest.mark.ros
 def test_twin_node_identifies_passages_from_messages(context):
     scenario = load_scenario(resolve_config_file('bridge_2_veds.yaml'))
     passages = emulate_campaign(scenario, [hslm_a('A8'), hslm_a('A4')],
@@ -149,6 +152,7 @@ def test_bad_parameter_stops_the_executable_with_one_line():
     assert len(lines) == 1 and "acceleration_axis must be one of ('x', 'y', 'z')" in lines[0]
 
 
+@pytest.mark.ros
 def test_sensor_emulator_drives_the_twin(context):
     from ved_bridge_sim.nodes.sensor_emulator import SensorEmulator
 

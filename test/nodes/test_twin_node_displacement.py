@@ -48,6 +48,9 @@ def test_displacement_conversion_round_trip():
     assert tconv.displacement_from_msg(msg) == (12.5, 0.0042)
 
 
+@pytest.mark.ros
+@pytest.mark.processes
+@pytest.mark.slow
 def test_twin_node_reads_the_displacement_topic(context):
     scenario = load_scenario(resolve_config_file('bridge_2_veds.yaml'))
     passages = emulate_campaign(scenario, [hslm_a('A8')], [300 / 3.6], [0.8],
@@ -119,6 +122,9 @@ def test_twin_node_reads_the_displacement_topic(context):
     assert math.isfinite(float(live['Total damping ratio (-)']))
 
 
+@pytest.mark.ros
+@pytest.mark.processes
+@pytest.mark.slow
 def test_sensor_emulator_publishes_the_displacement_the_twin_reads(context):
     from ved_bridge_sim.nodes.sensor_emulator import DISPLACEMENT_EVENT, SensorEmulator
 

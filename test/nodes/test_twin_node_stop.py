@@ -25,6 +25,10 @@ import signal
 import subprocess
 import sys
 
+import pytest
+
+pytestmark = [pytest.mark.processes, pytest.mark.slow]
+
 # the node as its console script runs it, with a job that keeps the worker busy for 10 min
 CHILD = r"""
 import time

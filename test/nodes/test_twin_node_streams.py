@@ -40,6 +40,8 @@ from ved_bridge_sim.physics.scenario import load_scenario
 from ved_bridge_sim.physics.trains import hslm_a
 from ved_bridge_sim.twin.emulator import DEFAULT_DETECTORS, emulate_campaign, SensorModel
 
+pytestmark = pytest.mark.ros
+
 BURST = 300         # messages published between two turns of the executor
 
 
@@ -47,6 +49,8 @@ def _values(status):
     return {kv.key: kv.value for kv in status.values}
 
 
+@pytest.mark.processes
+@pytest.mark.slow
 def test_bursts_an_absurd_stamp_and_nan_samples(context):
     scenario = load_scenario(resolve_config_file('bridge_2_veds.yaml'))
     passages = emulate_campaign(scenario, [hslm_a('A8'), hslm_a('A4'), hslm_a('A2')],

@@ -21,6 +21,7 @@ that crossed the rclpy graph, with the levels of rcl_interfaces/msg/Log (INFO 20
 40).
 """
 
+import pytest
 from rcl_interfaces.msg import Log
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -33,6 +34,8 @@ from ved_bridge_sim.nodes.compliance_monitor import ComplianceMonitor
 from ved_bridge_sim.nodes.probe import GraphProbe, spin_until
 from ved_bridge_sim.physics.solver import PassagePeaks
 from ved_bridge_sim.physics.trains import hslm_a
+
+pytestmark = pytest.mark.ros
 
 FIRST_NS = 1_700_000_000 * 1_000_000_000
 ACCELERATION_LIMIT_M_PER_S2 = 3.5          # EN 1990 A2.4.4.2.1(4)P, ballasted (bridge_1.yaml)

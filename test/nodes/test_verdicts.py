@@ -35,6 +35,8 @@ from ved_bridge_sim.physics.solver import passage_peaks
 from ved_bridge_sim.physics.trains import hslm_a
 from ved_bridge_sim.physics.units import kmh_to_m_per_s
 
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
 # bridge 2 at v_4 = n0 D / 4, D = 19 m for HSLM-A2 (EN 1991-2 6.4.4)
 V4_BRIDGE_2_KMH = bridge_preset('paper_bridge_2').natural_frequency_hz(1) * 19.0 / 4 * 3.6
 CASES = [('paper_bridge_1', 'bridge_1', 'HSLM-A8', 286.5),

@@ -32,6 +32,8 @@ from ved_bridge_sim.physics.modal import build_modal_system, ModalSystem
 from ved_bridge_sim.physics.trains import Train
 from ved_bridge_sim.physics.units import KMH_PER_M_PER_S
 
+pytestmark = pytest.mark.slow
+
 DAMPING_RATIOS = (0.005, 0.20)
 FREQUENCIES_HZ = (1.5, 30.0)
 SPANS_M = (5.0, 50.0)

@@ -86,6 +86,7 @@ def test_moving_train_against_fft_reference(bridge_1, speed_kmh):
     assert np.max(np.abs(history.displacement_m - reference.displacement_m[::50])) < 1e-4 * scale
 
 
+@pytest.mark.slow
 def test_short_span_bridge_against_fft_reference(bridge_2):
     train = hslm_a('HSLM-A2')
     speed = 220.0 / KMH_PER_M_PER_S

@@ -130,6 +130,7 @@ def _reference_one_axle(bridge, vehicle, load_n, speed, t_end):
     return np.abs(deck_acc).max(), np.abs(body_acc).max()
 
 
+@pytest.mark.slow
 def test_one_axle_against_an_independent_assembly_of_the_coupled_matrices():
     # a heavy, stiff-wheeled axle on bridge 2 (9.7 m) at 200 km/h: strong coupling
     bridge = PAPER_BRIDGE_2
@@ -149,6 +150,7 @@ def test_one_axle_against_an_independent_assembly_of_the_coupled_matrices():
         moving_force.peak_acceleration_m_per_s2, rel=1e-3)
 
 
+@pytest.mark.slow
 def test_convergence_in_rtol():
     # DOP853's peaks converge as rtol shrinks: the error against rtol = 1e-11 falls with rtol
     system = paper_scenario('paper_bridge_2', with_dampers=False).modal_system()

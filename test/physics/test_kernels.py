@@ -247,6 +247,7 @@ def test_an_open_interval_sends_its_case_to_the_numpy_reference(monkeypatch):
                                    atol=1e-12, err_msg=name)
 
 
+@pytest.mark.processes
 def test_unknown_backend_is_refused():
     system = scenario.paper_scenario('paper_bridge_1', False).modal_system()
     with pytest.raises(ValueError, match="^backend must be one of .*'fortran'"):
@@ -278,6 +279,8 @@ print(json.dumps({'hits': sum(sum(k.stats.cache_hits.values()) for k in kernels_
 """
 
 
+@pytest.mark.processes
+@pytest.mark.slow
 def test_a_fresh_process_loads_the_compiled_kernels_from_the_cache():
     runs = []
     for _ in range(2):               # the first may compile (a fresh checkout), not the second
@@ -315,6 +318,8 @@ def test_live_engine_samples_equal_numpy_and_the_offline_solution():
                                rtol=1e-9, atol=1e-12 * scale[0])
 
 
+@pytest.mark.processes
+@pytest.mark.slow
 def test_physics_imports_and_runs_when_no_cache_can_be_written():
     # no cache locator applies (as with a read-only tree and no writable user cache): numba
     # refuses cache=True at decoration; the kernels are then compiled in the process

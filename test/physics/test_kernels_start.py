@@ -157,6 +157,8 @@ print(before, kernels.cached(), kernels.cache_path())
 """
 
 
+@pytest.mark.processes
+@pytest.mark.slow
 def test_cached_tells_an_empty_cache_from_a_filled_one_without_compiling(tmp_path):
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
     runs = [subprocess.run([sys.executable, '-c', CACHED_PROBE], capture_output=True, text=True,

@@ -80,6 +80,7 @@ def test_free_decay_logarithmic_decrement():
                                    rel=1e-6)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('n_modes', [1, 3])
 def test_against_solve_ivp_with_coupled_dampers(n_modes):
     # an independent integration of the same ODE: x' = A x + B F(t), F from Eq 5f

@@ -85,6 +85,7 @@ def test_the_intact_recording_reads_as_intact(recording, tmp_path):
     assert cli.main(['info', str(path)]) == 0
 
 
+@pytest.mark.slow
 def test_a_flipped_byte_anywhere_is_refused_or_named_by_every_reader(recording, tmp_path):
     path, data, _ = recording
     where = positions(data, 200)

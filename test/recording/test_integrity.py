@@ -28,8 +28,8 @@ from mcap.records import Chunk, Message
 from mcap.stream_reader import breakup_chunk, CRCValidationError
 import pytest
 from rosbags.rosbag2 import Reader as RosbagsReader
-
 from test_report import write_suite_file  # pytest puts test/recording/ on sys.path
+
 from ved_bridge_sim import cli
 from ved_bridge_sim.recording.reading import open_recording
 from ved_bridge_sim.recording.report import make_report
@@ -154,6 +154,7 @@ def many_chunks(tmp_path):
     return path, chunks, total
 
 
+@pytest.mark.processes
 def test_recover_finds_a_damaged_length_field_and_keeps_every_message(tmp_path, many_chunks):
     path, chunks, total = many_chunks
     offset, _ = chunks[5]
@@ -168,6 +169,7 @@ def test_recover_finds_a_damaged_length_field_and_keeps_every_message(tmp_path, 
     assert _rosbags_count(tmp_path / 'length.recovered.mcap') == total
 
 
+@pytest.mark.processes
 def test_recover_resynchronises_after_a_chunk_whose_frame_and_data_are_damaged(
         tmp_path, many_chunks):
     path, chunks, total = many_chunks
@@ -186,6 +188,7 @@ def test_recover_resynchronises_after_a_chunk_whose_frame_and_data_are_damaged(
     assert _rosbags_count(tmp_path / 'both.recovered.mcap') == total - lost
 
 
+@pytest.mark.processes
 def test_recover_refuses_an_existing_output_and_a_directory(tmp_path):
     good = tmp_path / 'run.mcap'
     write_suite_file(good)

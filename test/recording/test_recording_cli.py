@@ -20,10 +20,13 @@ import subprocess
 import sys
 
 from mcap.reader import make_reader
+import pytest
 from rosbags.rosbag2 import Reader as RosbagsReader
-
 from test_report import write_suite_file  # pytest puts test/recording/ on sys.path
+
 from ved_bridge_sim.recording.reading import check_file
+
+pytestmark = pytest.mark.processes
 
 BIN = Path(sys.executable).parent
 

@@ -134,6 +134,8 @@ def _git(*args):
     return subprocess.run(['git', '-C', str(PACKAGE), *args], capture_output=True, text=True)
 
 
+@pytest.mark.processes
+@pytest.mark.slow
 def test_every_file_carries_the_code_the_study_and_the_libraries_in_its_metadata(written):
     study_file, out = written
     files = sorted(out.glob('bridge_id=*/part-*.parquet'))
@@ -169,6 +171,8 @@ def test_every_file_carries_the_code_the_study_and_the_libraries_in_its_metadata
         assert get['pyarrow_version'] == pa.__version__
 
 
+@pytest.mark.processes
+@pytest.mark.slow
 def test_every_row_holds_the_inputs_of_its_case(written):
     _, out = written
     rows = _rows(out)
@@ -193,6 +197,8 @@ def test_every_row_holds_the_inputs_of_its_case(written):
             assert row['temperature_c'] is None or math.isnan(row['temperature_c'])
 
 
+@pytest.mark.processes
+@pytest.mark.slow
 def test_the_speed_axis_column_is_the_axis_of_the_envelope(written):
     _, out = written
     for row in _rows(out):
@@ -212,6 +218,8 @@ def test_the_speed_axis_column_is_the_axis_of_the_envelope(written):
         assert speeds[worst] == row['critical_speed_kmh']
 
 
+@pytest.mark.processes
+@pytest.mark.slow
 def test_the_key_is_the_sha256_of_the_documented_inputs(written):
     _, out = written
     rows = _rows(out)

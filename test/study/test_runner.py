@@ -91,6 +91,7 @@ def _keys_in(out):
     return table.column('key').to_pylist(), table.column('bridge_id').to_pylist()
 
 
+@pytest.mark.processes
 def test_a_worker_killed_mid_study_loses_and_duplicates_no_case(cluster, tmp_path):
     study = study_from_mapping(STUDY)
     cases, _ = study_cases(study)
@@ -162,6 +163,7 @@ def test_a_worker_killed_mid_study_loses_and_duplicates_no_case(cluster, tmp_pat
     assert [r['row'] for r in rejected] == [4] and 'expected a mapping' in rejected[0]['reason']
 
 
+@pytest.mark.processes
 def test_an_interrupted_study_resumes_and_a_repeated_one_is_skipped(cluster, tmp_path):
     study = study_from_mapping(STUDY)
     cases, _ = study_cases(study)
@@ -229,6 +231,7 @@ def test_an_interrupted_study_resumes_and_a_repeated_one_is_skipped(cluster, tmp
     assert 'rejected row 4' in done.stdout
 
 
+@pytest.mark.processes
 def test_a_partial_dataset_reports_incomplete_bridges_not_verdicts(cluster, tmp_path):
     study = study_from_mapping(STUDY)
     out = tmp_path / 'dataset'
@@ -246,6 +249,7 @@ def test_a_partial_dataset_reports_incomplete_bridges_not_verdicts(cluster, tmp_
     assert sum(b.n_found for b in summary.bridges) == 3
 
 
+@pytest.mark.processes
 def test_the_command_refuses_a_bad_study_file_in_one_line(tmp_path):
     path = tmp_path / 'study.yaml'
     path.write_text('bridges: []\nmaterial: {}\ndampers: {}\nanalyses: {}\n')
@@ -257,6 +261,8 @@ def test_the_command_refuses_a_bad_study_file_in_one_line(tmp_path):
     assert "did you mean 'analysis'" in done.stderr
 
 
+@pytest.mark.processes
+@pytest.mark.slow
 def test_the_command_runs_a_study_on_its_own_local_cluster(tmp_path):
     (tmp_path / 'decks.csv').write_text(
         '# two decks and a bad one\n'
@@ -300,6 +306,7 @@ def _set_case_version(version):
     return previous
 
 
+@pytest.mark.processes
 def test_workers_of_another_package_version_write_nothing(cluster, tmp_path):
     from dask.distributed import Client
 
@@ -322,6 +329,7 @@ def _numba_threads_started():
     return parallel._is_initialized
 
 
+@pytest.mark.processes
 def test_study_workers_run_the_kernels_on_their_own_thread(cluster, tmp_path):
     # the cases are batches of 4 trains x 136 speeds, past kernels.PARALLEL_MIN_CASES: without
     # run_case's kernels.on_calling_thread every worker would start numba's threads (2-3x
@@ -352,6 +360,8 @@ def test_the_calling_thread_switch_is_scoped_and_counts_nested_uses():
     assert kernels.parallel(many)
 
 
+@pytest.mark.processes
+@pytest.mark.slow
 def test_the_command_runs_a_study_on_an_existing_cluster_given_by_its_address(tmp_path):
     """`ved-bridge study --scheduler ADDRESS` on a cluster started by Dask's own commands."""
     scheduler_file = tmp_path / 'scheduler.json'

@@ -168,6 +168,7 @@ def test_configuration_errors_are_one_line():
         Detector('D9', 10.0)
 
 
+@pytest.mark.slow
 def test_confidence_is_a_calibrated_p_value():
     # 1 ms pulse jitter (ten times a real detector's): every passage found, and the match
     # p-value uniform under the truth: P(p < 0.1) = 0.1 +- 3 x 0.021 (binomial, 200 seeds)

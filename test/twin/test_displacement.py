@@ -169,6 +169,8 @@ def test_assembler_carries_the_displacement():
     assert assembler.rejected['displacement out of order'] == 1
 
 
+@pytest.mark.processes
+@pytest.mark.slow
 def test_identify_prints_and_writes_the_displacement(tmp_path):
     scenario = paper_scenario('paper_bridge_2', True, 'consistent', 1, True)
     passages = emulate_campaign(scenario, [hslm_a('A8'), hslm_a('A5')], [300 / 3.6, 250 / 3.6],

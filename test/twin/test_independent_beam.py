@@ -18,9 +18,12 @@ import math
 
 from bench.independent_beam import beam, midspan_acceleration
 import numpy as np
+import pytest
 from scipy.integrate import solve_ivp
 
 from ved_bridge_sim.physics.trains import hslm_a
+
+pytestmark = pytest.mark.slow
 
 
 def _integrated(deck, train, speed, t):

@@ -91,6 +91,8 @@ def test_joint_fit_is_biased_when_the_deck_has_modes_the_model_lacks():
     assert abs(error) > 0.05 * truth.total_damping_ratio
 
 
+@pytest.mark.processes
+@pytest.mark.slow
 def test_identify_with_the_joint_estimator(tmp_path):
     import csv
     import subprocess

@@ -138,6 +138,7 @@ def test_informative_passage_and_the_weight_the_health_gives_it():
     assert not noisy.informative and 'sigma of xi_T' in noisy.reason and '2 %' in noisy.reason
 
 
+@pytest.mark.processes
 def test_identify_reports_the_check_and_the_informativeness(tmp_path):
     from ved_bridge_sim.twin.measured import write_measured_csv
 
@@ -169,6 +170,7 @@ def test_the_joint_fit_with_the_design_s_mode_3_is_still_checked():
     assert result.health.level == STALE
 
 
+@pytest.mark.slow
 def test_the_fft_periodogram_is_the_lomb_scargle_one_on_a_grid_with_holes():
     # differential: the FFT path against scipy's Lomb-Scargle at the same frequencies, on
     # random residuals at 200 Hz with 20 us jitter and 1 % of the samples lost in bursts

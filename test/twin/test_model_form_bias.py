@@ -57,6 +57,7 @@ def _run(design, data, treatment):
     return fits
 
 
+@pytest.mark.slow
 def test_corrected_interval_covers_eq8_at_the_stated_rate(passages):
     design, truth_scenario, data = passages
     fits = _run(design, data, 'correct')

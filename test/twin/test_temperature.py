@@ -94,6 +94,8 @@ def test_a_temperature_campaign_needs_the_coefficients():
                          eq3=EXAMPLE_EQ3_NOT_PUBLISHED)
 
 
+@pytest.mark.processes
+@pytest.mark.slow
 def test_demo_twin_softens_by_temperature_and_says_the_law_is_an_example(tmp_path):
     result = subprocess.run(
         [sys.executable, '-m', 'ved_bridge_sim.cli', 'demo', '--twin', '--no-ros', '--passages',
