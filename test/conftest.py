@@ -55,8 +55,7 @@ _FIRST_DOMAIN = random.SystemRandom().randint(1, 101)
 _NEXT = itertools.count()
 os.environ['ROS_DOMAIN_ID'] = str(_FIRST_DOMAIN)
 
-SLOW_S = 3.0
-FAST_TIER = 'not ros and not processes and not slow and not linter'
+SLOW_S = 1.5
 _UNMARKED_SLOW = []
 
 
@@ -147,7 +146,7 @@ def _tier_markers_hold(request):
 
 
 def pytest_runtest_logreport(report):
-    """Note a test over SLOW_S (setup, call and teardown) that is not marked slow."""
+    """Note a test whose call took over SLOW_S and that is not marked slow."""
     if report.when == 'call' and report.passed and report.duration > SLOW_S \
             and 'slow' not in report.keywords:
         _UNMARKED_SLOW.append((report.duration, report.nodeid))

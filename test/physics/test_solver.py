@@ -119,6 +119,7 @@ def test_against_solve_ivp_with_coupled_dampers(n_modes):
     assert np.max(np.abs(ours - reference_w[:ours.size])) < 1e-7 * np.max(np.abs(reference_w))
 
 
+@pytest.mark.slow
 def test_energy_balance():
     # work of the moving loads = kinetic + strain energy + dissipated energy at every instant
     scenario = paper_scenario('paper_bridge_1', True, 'consistent', n_modes=1)

@@ -131,6 +131,7 @@ def write_suite_file(path, extra_topic=False, chunk_size_bytes=256 * 1024):
     writer.finish()
 
 
+@pytest.mark.slow
 def test_report_table_plots_and_csv(tmp_path):
     path = tmp_path / 'run.mcap'
     write_suite_file(path, extra_topic=True)

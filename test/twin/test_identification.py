@@ -49,6 +49,7 @@ def _truth(bridge):
     return changed_scenario(paper_scenario(bridge), shear_area_factor=0.8).modal_system()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('case', CASES, ids=lambda c: f'{c[0]}-{c[3]}-{c[4]:g}')
 def test_identified_values_within_their_interval_of_the_truth(case):
     bridge, train, speed_kmh, noise, rate, n0_bound, xi_bound = case

@@ -60,6 +60,7 @@ def test_first_mode_changed_is_the_modal_model_at_those_values():
     assert np.abs(one - two).max() < 1e-9 * np.abs(two).max()
 
 
+@pytest.mark.slow
 def test_joint_fit_on_bridge_2_at_high_noise_within_its_interval():
     # bridge 2 at 0.05 m/s^2: the free decay misses the targets (xi_T spread about 7 %)
     design = paper_scenario('paper_bridge_2').modal_system()

@@ -56,6 +56,7 @@ def _run(deck, estimator, noise, seed, scenario=SCENARIO, twin=None):
     return result
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('estimator, noise', [('free decay', 0.003), ('joint', 0.02)])
 def test_a_one_mode_deck_passes_the_check(estimator, noise):
     # white noise alone fails with probability 0.001 a passage: at most 1 false alarm in 12

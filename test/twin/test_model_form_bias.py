@@ -84,6 +84,7 @@ def test_corrected_interval_covers_eq8_at_the_stated_rate(passages):
     assert inside > int(np.sum(np.abs(raw) <= 1.0))
 
 
+@pytest.mark.slow
 def test_widened_interval_carries_the_bias(passages):
     design, truth_scenario, data = passages
     fits = _run(design, data[:8], 'widen')
