@@ -49,6 +49,7 @@ def campaign(tmp_path_factory):
     return passages, path, out, result
 
 
+@pytest.mark.processes
 @pytest.mark.slow
 def test_round_trip_of_the_format(campaign):
     passages, path, _, _ = campaign
@@ -62,6 +63,7 @@ def test_round_trip_of_the_format(campaign):
                                            passages[2].total_damping_ratio), rel=1e-7)
 
 
+@pytest.mark.processes
 @pytest.mark.slow
 def test_a_row_per_passage_with_the_truth_inside_the_interval(campaign):
     passages, _, out, result = campaign
