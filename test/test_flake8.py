@@ -28,12 +28,14 @@ def _flake8(monkeypatch, argv):
 
 @pytest.mark.flake8
 @pytest.mark.linter
+@pytest.mark.processes   # flake8 checks the files in worker processes
 def test_flake8(monkeypatch):
     _flake8(monkeypatch, [*CHECKED, '--exclude', *(p.split('/')[-1] for p in PENDING)])
 
 
 @pytest.mark.flake8
 @pytest.mark.linter
+@pytest.mark.processes
 @pytest.mark.xfail(strict=True, reason='linted after the merge (test/linters.py, PENDING)')
 def test_flake8_pending(monkeypatch):
     _flake8(monkeypatch, PENDING)
