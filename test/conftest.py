@@ -25,9 +25,9 @@ a test that takes the ``context`` fixture or initialises an rclpy context withou
 starts a process (a console script, ``python -c``/``-m``, a multiprocessing or Dask worker;
 excepted: ``git`` queries of the provenance, and the kernels' background compilation, which
 physics/kernels.py starts once per process when numba's cache is cold) without
-``processes``, fails and says so. A test
-over ``SLOW_S`` without ``slow`` is named in the summary (timings vary with the load, so it
-is not failed).
+``processes``, fails and says so. A test over ``SLOW_S`` (``SLOW_ROS_S`` if it is ros or
+processes) without ``slow`` is named in the summary (timings vary with the load, so it is not
+failed).
 """
 
 import itertools
@@ -56,6 +56,7 @@ _NEXT = itertools.count()
 os.environ['ROS_DOMAIN_ID'] = str(_FIRST_DOMAIN)
 
 SLOW_S = 1.5
+SLOW_ROS_S = 3.0   # the bar of ros and processes tests (not in the fast tier anyway)
 _UNMARKED_SLOW = []
 
 
@@ -147,7 +148,8 @@ def _tier_markers_hold(request):
 
 def pytest_runtest_logreport(report):
     """Note a test whose call took over SLOW_S and that is not marked slow."""
-    if report.when == 'call' and report.passed and report.duration > SLOW_S \
+    bar = SLOW_S if not {'ros', 'processes'} & set(report.keywords) else SLOW_ROS_S
+    if report.when == 'call' and report.passed and report.duration > bar \
             and 'slow' not in report.keywords:
         _UNMARKED_SLOW.append((report.duration, report.nodeid))
 
@@ -155,6 +157,7 @@ def pytest_runtest_logreport(report):
 def pytest_terminal_summary(terminalreporter):
     """List the tests over SLOW_S not marked slow (candidates for the marker)."""
     if _UNMARKED_SLOW:
-        terminalreporter.section(f'tests over {SLOW_S:g} s not marked slow')
+        terminalreporter.section(f'tests over {SLOW_S:g} s ({SLOW_ROS_S:g} s with ros or '
+                                 'processes) not marked slow')
         for duration, nodeid in sorted(_UNMARKED_SLOW, reverse=True):
             terminalreporter.write_line(f'{duration:6.1f} s  {nodeid}')
