@@ -96,6 +96,7 @@ def own_ros_domain_module():
         os.environ['ROS_DOMAIN_ID'] = previous
 
 
+@pytest.mark.ros
 def test_no_sample_lost_while_the_twin_identifies(recorded):
     path, run, _, campaign = recorded
     sent_samples = sum(p.time_s.size for p in campaign)
@@ -130,6 +131,7 @@ def test_no_sample_lost_while_the_twin_identifies(recorded):
         assert by_topic[c.WHEEL_DETECTORS.name].msgcount == sent_pulses
 
 
+@pytest.mark.ros
 def test_passages_find_the_truth_and_the_prediction_is_the_exact_model(recorded):
     path, run, scenario, campaign = recorded
     for values, truth in zip(run.passages, campaign):
@@ -158,6 +160,7 @@ def test_passages_find_the_truth_and_the_prediction_is_the_exact_model(recorded)
         assert inside.sum() > 100 and np.max(np.abs(values[inside] - exact)) < 1e-9 * peak
 
 
+@pytest.mark.ros
 def test_identify_on_the_recording_equals_the_library_twin(recorded, tmp_path, capsys):
     path, run, scenario, _ = recorded
     assert cli(['identify', str(path), '--out', str(tmp_path)]) == 0
@@ -191,6 +194,7 @@ def test_identify_on_the_recording_equals_the_library_twin(recorded, tmp_path, c
                                                        rel=2e-2)
 
 
+@pytest.mark.ros
 def test_report_shows_the_twin_passages_and_a_damaged_copy_is_refused(recorded, tmp_path,
                                                                       capsys):
     path, run, _, campaign = recorded
