@@ -32,7 +32,7 @@ def test_passage_with_interaction_writes_its_peaks_and_comfort(tmp_path, capsys)
         direct.peak_acceleration_m_per_s2, rel=1e-12)
     assert coupled['vehicle']['name'] == 'ice3' and coupled['method'] == 'DOP853'
     assert coupled['comfort_level'] == 'very_good'
-    # Figure A2.3 at 9.7 m, 219.2 km/h: L/delta = 0.7 x 1192 (test_physics_comfort)
+    # Figure A2.3 at 9.7 m, 219.2 km/h: L/delta = 0.7 x 1192 (test/physics/test_comfort.py)
     assert coupled['deflection_comfort']['required_span_to_deflection'] == pytest.approx(834.4)
     assert 'car-body acceleration' in out and 'deflection comfort (very_good, Figure A2.3): pass'\
         in out
@@ -81,6 +81,7 @@ def test_bad_interaction_options_are_one_line(argv, message, capsys):
     assert len(err) == 1 and message in err[0], err
 
 
+@pytest.mark.slow
 def test_sweep_with_interaction_reports_comfort_beside_the_deck_verdict(tmp_path, capsys):
     assert cli.main(['sweep', '--bridge', 'paper_bridge_2', '--no-dampers', '--train', 'A2',
                      '--min-kmh', '214', '--max-kmh', '222', '--step-kmh', '4',
@@ -103,6 +104,7 @@ def test_sweep_with_interaction_reports_comfort_beside_the_deck_verdict(tmp_path
     assert (tmp_path / 'sweep_paper_bridge_2_bare_acceleration.png').stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_resonance_comparison_of_bridge_2():
     # +-1 % at 1 km/h, then 0.5 km/h around the maximum (the bench runs +-3 %, 0.5, 0.1)
     row = resonance_comparison('paper_bridge_2', 'A2', 219.2, window=0.01, step_kmh=1.0,
@@ -122,6 +124,7 @@ def test_resonance_comparison_of_bridge_2():
     assert not math.isnan(row.body_acceleration_m_per_s2)
 
 
+@pytest.mark.processes
 def test_a_vehicle_with_a_load_distribution_is_refused_in_one_line(tmp_path):
     # the wheels are point contacts: spread loads and interaction do not combine silently
     from ved_bridge_sim.physics.scenario import scenario_from_mapping

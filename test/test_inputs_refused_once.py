@@ -1,18 +1,29 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Bad input refused with one clear line where it enters: YAML, preset overrides, play, info."""
 
 import os
-from pathlib import Path
 import subprocess
 import sys
 
+from bench_damage_sweep import write_twin_recording
 import pytest
 
 from ved_bridge_sim import cli
 from ved_bridge_sim.physics.scenario import load_scenario, scenario_from_mapping
 from ved_bridge_sim.physics.yamlio import parse_yaml
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'bench'))
-from bench_damage_sweep import write_twin_recording  # noqa: E402
 
 
 def _bell(tmp_path, name, text):
@@ -76,6 +87,7 @@ def recording(tmp_path_factory):
     return write_twin_recording(tmp_path_factory.mktemp('inputs') / 'twin.mcap')
 
 
+@pytest.mark.processes
 @pytest.mark.parametrize('rate', ['1e9', '1001', '0.0001'])
 def test_play_refuses_an_unbounded_rate(recording, rate):
     done = subprocess.run([sys.executable, '-m', 'ved_bridge_sim.cli', 'play', str(recording),
@@ -86,6 +98,7 @@ def test_play_refuses_an_unbounded_rate(recording, rate):
     assert 'Traceback' not in done.stderr
 
 
+@pytest.mark.processes
 def test_info_into_a_closed_pipe_stops_quietly(recording):
     read, write = os.pipe()
     os.close(read)       # the reader has gone, as `head -1` once it has its line
@@ -100,7 +113,7 @@ def test_info_into_a_closed_pipe_stops_quietly(recording):
 
 
 @pytest.mark.parametrize('names, chainages, message', [
-    (['D1', 'D1'], [-150.0, -50.0], "detector names must differ (each is a source of pulses), "
+    (['D1', 'D1'], [-150.0, -50.0], 'detector names must differ (each is a source of pulses), '
                                     "got ['D1', 'D1']"),
     (['D1', 'D2'], [-50.0, -50.0], 'detector chainages must differ (the speed is their '
                                    'distance over the time between their pulses), got '
@@ -117,6 +130,7 @@ def test_the_twin_refuses_two_detectors_that_are_one(names, chainages, message):
     assert str(error.value) == message
 
 
+@pytest.mark.processes
 def test_the_recorder_refuses_a_topic_that_is_no_topic(tmp_path):
     # it ran and recorded nothing
     result = subprocess.run(
@@ -128,6 +142,7 @@ def test_the_recorder_refuses_a_topic_that_is_no_topic(tmp_path):
     assert not (tmp_path / 'run.mcap').exists()
 
 
+@pytest.mark.processes
 def test_a_train_file_with_two_axles_at_one_place_is_refused(tmp_path):
     path = tmp_path / 'train.csv'
     path.write_text('offset_m,load_n\n0.0,170000\n3.0,170000\n3.0,170000\n')

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 The launch file's passage arguments: declared with a description, reaching the right
 nodes after the params file when given, absent when omitted.
@@ -17,12 +31,13 @@ import sys
 import types
 
 import pytest
-import yaml
 
 from ved_bridge_sim.nodes.bridge_simulator import BridgeSimulator
 from ved_bridge_sim.nodes.compliance_monitor import ComplianceMonitor
 from ved_bridge_sim.nodes.train_publisher import TrainPublisher
 from ved_bridge_sim.physics.scenario import load_scenario
+
+import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 PARAMS_FILE = ROOT / 'config' / 'nodes.yaml'
@@ -77,7 +92,7 @@ def launch_file(monkeypatch):
 
 
 def _launch(module, **given):
-    """Declared arguments by name, and the Node kwargs by node name, for ``name:=value``s."""
+    """Return the declared arguments by name and the Node kwargs by node for ``name:=value``s."""
     entities = module.generate_launch_description()
     declared = {e.args[0]: e.kwargs for e in entities
                 if type(e).__name__ == 'DeclareLaunchArgument'}
@@ -175,6 +190,7 @@ def test_a_bad_value_stops_the_launch_with_one_line_naming_it(launch_file, name,
     assert str(error.value) == f'launch argument {name}:={text!r} must be {rule}'
 
 
+@pytest.mark.ros
 def test_the_nodes_take_the_given_values_over_the_params_file(launch_file, context, tmp_path):
     given = {'train': 'HSLM-A2', 'speed_kmh': '220', 'passages': '4', 'interval_s': '7.5',
              'scenario_file': 'bridge_2.yaml'}
@@ -205,6 +221,7 @@ def test_the_nodes_take_the_given_values_over_the_params_file(launch_file, conte
             node.destroy_node()
 
 
+@pytest.mark.ros
 def test_omitted_arguments_leave_the_params_file_values(launch_file, context, tmp_path):
     _, nodes, configurations = _launch(launch_file)
     params = yaml.safe_load(PARAMS_FILE.read_text())

@@ -1,0 +1,29 @@
+"""The twin refuses a scenario it would fit wrongly: no dampers, a TMD, fluid dampers."""
+
+from pathlib import Path
+
+import pytest
+
+from ved_bridge_sim.physics.scenario import load_scenario, paper_scenario
+from ved_bridge_sim.twin.emulator import DEFAULT_DETECTORS
+from ved_bridge_sim.twin.twin import check_tracked_scenario, Twin, TwinSettings
+
+CONFIG = Path(__file__).resolve().parents[2] / 'config'
+
+
+@pytest.mark.parametrize('name', ['bridge_1_tmd.yaml', 'bridge_1_fluid.yaml'])
+def test_a_scenario_with_a_tmd_or_fluid_dampers_is_refused_not_fitted(name):
+    scenario = load_scenario(CONFIG / name)
+    assert scenario.has_supplementary_dampers
+    with pytest.raises(ValueError, match='tmd or fluid_dampers is not supported'):
+        check_tracked_scenario(scenario)
+    with pytest.raises(ValueError, match='tmd or fluid_dampers is not supported'):
+        Twin(scenario, TwinSettings(tuple(DEFAULT_DETECTORS)))
+
+
+def test_a_deck_without_dampers_is_refused_and_the_paper_veds_are_tracked():
+    with pytest.raises(ValueError, match='the scenario has none'):
+        check_tracked_scenario(paper_scenario('paper_bridge_1', with_dampers=False))
+    scenario = paper_scenario('paper_bridge_1', with_dampers=True)
+    check_tracked_scenario(scenario)
+    assert Twin(scenario, TwinSettings(tuple(DEFAULT_DETECTORS))).count == 0
