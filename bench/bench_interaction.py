@@ -30,8 +30,8 @@ import argparse
 import time
 
 from ved_bridge_sim.analysis.interaction_comparison import (comparison_table, convergence,
-                                                            convergence_table, RESONANCES,
-                                                            resonance_comparison)
+                                                            convergence_table,
+                                                            resonance_comparison, RESONANCES)
 from ved_bridge_sim.physics import scenario, sweep, trains
 from ved_bridge_sim.physics.interaction import ICE3_COACH
 

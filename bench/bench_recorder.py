@@ -49,7 +49,7 @@ def main() -> int:
 
     from ved_bridge_sim.recording import suite
     from ved_bridge_sim.recording.reading import open_recording
-    from ved_bridge_sim.nodes.mcap_recorder import rclpy_qos
+    from ved_bridge_sim.nodes.rclpy_qos import rclpy_qos
 
     rclpy.init()
     node = Node('bench_recorder_publisher')

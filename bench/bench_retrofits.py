@@ -1,4 +1,19 @@
 #!/usr/bin/env python3
+
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Benchmark: VEDs, a Den Hartog TMD and linear fluid dampers on one paper bridge, one table.
 
@@ -18,6 +33,7 @@ import os
 import time
 
 import numpy as np
+from timing import best_of  # bench/timing.py, next to this script
 
 from ved_bridge_sim.physics import solver, trains
 from ved_bridge_sim.physics.bridge import bridge_preset
@@ -28,8 +44,6 @@ from ved_bridge_sim.physics.retrofit_comparison import (compare_retrofits,
                                                         DEFAULT_TMD_MASS_RATIO)
 from ved_bridge_sim.physics.scenario import PAPER_DAMPERS
 from ved_bridge_sim.physics.units import KMH_PER_M_PER_S
-
-from timing import best_of  # bench/timing.py, next to this script
 
 
 def _load():
@@ -67,7 +81,7 @@ def main():
         print(f'  {row.family}: {row.description}')
     print('\n'.join(result.table_lines()))
     print('cost kJ = n_devices x peak force x peak stroke of one device (its rated work); '
-          'mass: the TMD\'s; force and stroke at the critical passage')
+          "mass: the TMD's; force and stroke at the critical passage")
 
     print(f'\nenvelope ({len(all_trains)} x {speeds.size} cases, batch_peaks, compiled, '
           f'best of {args.repeat}):')

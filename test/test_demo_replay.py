@@ -42,10 +42,10 @@ from rosbags.rosbag2 import Reader as RosbagsReader
 from rosbags.typesys import get_typestore, Stores
 
 from ved_bridge_sim.contract import TWIN_TOPICS
-from ved_bridge_sim.recording import suite
 from ved_bridge_sim.nodes.mcap_player import McapPlayer
+from ved_bridge_sim.nodes.rclpy_qos import rclpy_qos
+from ved_bridge_sim.recording import suite
 from ved_bridge_sim.recording.reading import check_file, open_recording
-from ved_bridge_sim.nodes.mcap_recorder import rclpy_qos
 from ved_bridge_sim.recording.report import load_run, summarise
 
 pytestmark = [pytest.mark.processes, pytest.mark.slow]

@@ -13,8 +13,10 @@
 # limitations under the License.
 
 """
-The launch file's passage arguments: declared with a description, reaching the right
-nodes after the params file when given, absent when omitted.
+The launch file's passage arguments.
+
+Declared with a description, reaching the right nodes after the params file when given, absent
+when omitted.
 
 launch / launch_ros are not installable here, so the launch file runs over a small stand-in
 module tree that records what it declares and the parameters each Node gets (the

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Command line front end: ``ved-bridge <subcommand> [options]``.
 
@@ -44,7 +58,7 @@ SUBCOMMANDS: list[tuple[str, str, str]] = [
     ('identify', 'ved_bridge_sim.analysis.commands.identify_command',
      'the twin on measured data (CSV): train, n0, xi_T, residuals, damper health per passage'),
     ('demo', 'ved_bridge_sim.demo',
-     "the digital twin end to end: bridge 1, HSLM-A8 at resonance, without and with VEDs"),
+     'the digital twin end to end: bridge 1, HSLM-A8 at resonance, without and with VEDs'),
 ]
 
 EXIT_USAGE = 2

@@ -1,6 +1,22 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
-Where a result came from, with the standard library only: the package's code and its git state,
-the versions of the libraries, a stable hash of a configuration.
+Where a result came from, with the standard library only.
+
+The package's code and its git state, the versions of the libraries, a stable hash of a
+configuration.
 
 Shared by the recorder's provenance record (``recording/run_provenance.py``) and the fleet study's
 Parquet files (``study/case_provenance.py``).

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """``ved-bridge optimise --compare-retrofits`` as a user runs it: the table, the CSV, the plot."""
 
 import csv
@@ -8,6 +22,8 @@ import sys
 import pytest
 
 from ved_bridge_sim.physics.retrofit_comparison import compare_retrofits
+
+pytestmark = [pytest.mark.processes, pytest.mark.slow]
 
 
 def test_the_retrofit_families_are_compared_in_one_table(tmp_path):

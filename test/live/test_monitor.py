@@ -13,8 +13,10 @@
 # limitations under the License.
 
 """
-The compliance monitor's rules without ROS: admission of samples, staleness, the
-level, passage windows and their completeness, driven directly with integer-ns stamps.
+The compliance monitor's rules without ROS.
+
+Admission of samples, staleness, the level, passage windows and their completeness, driven
+directly with integer-ns stamps.
 """
 
 import math
@@ -381,7 +383,7 @@ def test_an_axle_event_the_simulator_refuses_is_not_counted_as_seen():
 def exact(peak_acceleration_m_per_s2=2.997, peak_displacement_m=0.01, **kw):
     peaks = PassagePeaks(peak_acceleration_m_per_s2, T0 / S + 3.0, 0.0, peak_displacement_m,
                          T0 / S + 3.1, 0.0)
-    base = dict(train='HSLM-A8', speed_kmh=288.0, first_entry_ns=T0, peaks=peaks)
+    base = {'train': 'HSLM-A8', 'speed_kmh': 288.0, 'first_entry_ns': T0, 'peaks': peaks}
     base.update(kw)
     return PassagePeaksReport(**base)
 
@@ -488,19 +490,19 @@ def test_a_peaks_wait_shorter_than_the_simulators_axle_wait_is_refused(wait_s):
 # ------------------------------------------------------------------------------ passages
 
 @pytest.mark.parametrize('args, message', [
-    (dict(speed_m_per_s=0.0), 'speed_m_per_s must be finite and in [0.277778, 277.778] m/s, '
+    ({'speed_m_per_s': 0.0}, 'speed_m_per_s must be finite and in [0.277778, 277.778] m/s, '
                               'got 0.0'),
-    (dict(speed_m_per_s=math.nan), 'speed_m_per_s must be finite and in [0.277778, 277.778] '
+    ({'speed_m_per_s': math.nan}, 'speed_m_per_s must be finite and in [0.277778, 277.778] '
                                    'm/s, got nan'),
-    (dict(speed_m_per_s=-50.0), 'speed_m_per_s must be finite and in'),
-    (dict(first_entry_ns=0), 'first entry stamp must be a positive number of ns, got 0'),
-    (dict(offsets_m=[0.0, 6000.0], loads_n=[1e5, 1e5]),
+    ({'speed_m_per_s': -50.0}, 'speed_m_per_s must be finite and in'),
+    ({'first_entry_ns': 0}, 'first entry stamp must be a positive number of ns, got 0'),
+    ({'offsets_m': [0.0, 6000.0], 'loads_n': [1e5, 1e5]},
      'offset_m of axle 2 must be finite and in [0, 5000] m, got 6000.0'),
-    (dict(loads_n=[2e6]), 'load_n of axle 1 must be finite and in [1, 1e+06] N'),
+    ({'loads_n': [2e6]}, 'load_n of axle 1 must be finite and in [1, 1e+06] N'),
 ])
 def test_bad_passages_are_refused_with_the_field_value_and_rule(args, message):
-    base = dict(train='T', first_entry_ns=T0, speed_m_per_s=50.0, offsets_m=[0.0],
-                loads_n=[1e5])
+    base = {'train': 'T', 'first_entry_ns': T0, 'speed_m_per_s': 50.0, 'offsets_m': [0.0],
+                'loads_n': [1e5]}
     base.update(args)
     m = monitor()
     with pytest.raises(admission.Rejection) as error:

@@ -16,7 +16,7 @@
 Implausible axle events are refused with a counted reason, work per
 callback is bounded (floods are shed and counted, memory bounded), and the next valid passage
 is exact again. In-process nodes on one executor; exactness against the offline solver as in
-test_nodes_exactness.
+test_exactness.
 """
 
 import time

@@ -13,8 +13,9 @@
 # limitations under the License.
 
 """
-The compliance monitor node on bad and partial input and on a scenario:
-in-process nodes with a private context; the rules themselves are test_live_monitor.py.
+The compliance monitor node on bad and partial input and on a scenario.
+
+in-process nodes with a private context; the rules themselves are test_monitor.py.
 """
 
 import math

@@ -34,10 +34,9 @@ from rosbags.rosbag2 import Reader as RosbagsReader
 from rosbags.typesys import get_typestore, Stores
 from sensor_msgs.msg import Imu, JointState
 
+from ved_bridge_sim.nodes.rclpy_qos import rclpy_qos
 from ved_bridge_sim.recording import suite
-from ved_bridge_sim.nodes.mcap_recorder import rclpy_qos
 from ved_bridge_sim.recording.reading import check_file, open_recording
-from ved_bridge_sim.recording.recorder_node import rclpy_qos
 from ved_bridge_sim.recording.recover import recover_file
 
 pytestmark = pytest.mark.processes

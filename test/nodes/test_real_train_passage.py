@@ -13,8 +13,9 @@
 # limitations under the License.
 
 """
-A real train by name through the live graph, on a track that spreads its loads: the published
-streams and exact peaks equal the offline library's for the received axles.
+A real train by name through the live graph, on a track that spreads its loads.
+
+The published streams and exact peaks equal the offline library's for the received axles.
 """
 
 import numpy as np

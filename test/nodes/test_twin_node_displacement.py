@@ -21,21 +21,21 @@ the displacement residual and peaks, equal to the offline twin's on the same sam
 
 import math
 
+from geometry_msgs.msg import PointStamped
 import numpy as np
 import pytest
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from sensor_msgs.msg import TimeReference
 
+from ved_bridge_sim.config_files import resolve_config_file
 from ved_bridge_sim.contract import (ACCELEROMETER_FRAME, DISPLACEMENT_SENSOR_FRAME,
                                      MEASURED_DISPLACEMENT, s_to_ns, TWIN_PASSAGE,
                                      WHEEL_DETECTORS)
 from ved_bridge_sim.contract import layouts
-from geometry_msgs.msg import PointStamped
-from sensor_msgs.msg import TimeReference
-from ved_bridge_sim.config_files import resolve_config_file
-from ved_bridge_sim.nodes import topics
 from ved_bridge_sim.nodes import conversions as conv
+from ved_bridge_sim.nodes import topics
 from ved_bridge_sim.nodes.probe import spin_until
 from ved_bridge_sim.nodes.twin_node import PASSAGE_STATUS_NAME, TwinNode
 from ved_bridge_sim.physics.scenario import load_scenario

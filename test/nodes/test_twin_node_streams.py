@@ -29,13 +29,13 @@ import pytest
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-
-from ved_bridge_sim.contract import ACCELEROMETER_FRAME, TWIN_PASSAGE, WHEEL_DETECTORS, s_to_ns
 from sensor_msgs.msg import TimeReference
+
 from ved_bridge_sim import contract as c
 from ved_bridge_sim.config_files import resolve_config_file
-from ved_bridge_sim.nodes import topics
+from ved_bridge_sim.contract import ACCELEROMETER_FRAME, s_to_ns, TWIN_PASSAGE, WHEEL_DETECTORS
 from ved_bridge_sim.nodes import conversions as conv
+from ved_bridge_sim.nodes import topics
 from ved_bridge_sim.nodes.probe import spin_until
 from ved_bridge_sim.nodes.twin_node import PASSAGE_STATUS_NAME, STATUS_NAME, TwinNode
 from ved_bridge_sim.physics.scenario import load_scenario

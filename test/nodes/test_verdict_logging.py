@@ -13,10 +13,12 @@
 # limitations under the License.
 
 """
-Verdicts are logged at the level they deserve: a failed limit at ERROR, an
-incomplete verdict at WARN, a pass at INFO, so that a console filtered to warnings shows every
-passage that needs a look. Checked on /rosout, the log records that crossed the rclpy graph,
-with the levels of rcl_interfaces/msg/Log (INFO 20, WARN 30, ERROR 40).
+Verdicts are logged at the level they deserve.
+
+A failed limit at ERROR, an incomplete verdict at WARN, a pass at INFO, so that a console
+filtered to warnings shows every passage that needs a look. Checked on /rosout, the log records
+that crossed the rclpy graph, with the levels of rcl_interfaces/msg/Log (INFO 20, WARN 30, ERROR
+40).
 """
 
 import pytest

@@ -1,8 +1,22 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """The tuned mass damper: Den Hartog's optimum, the coupled passage against solve_ivp, limits."""
 
-from pathlib import Path
 from dataclasses import replace
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -125,9 +139,10 @@ def test_den_hartog_tuning_of_a_station_off_mid_span_uses_the_effective_mass_rat
 
 def _coupled_passage(n_modes, station_m, mu, speed, times):
     """
-    The deck's modes and the TMD written out here, integrated with DOP853 between the axle
-    events: M_i q_i'' + C_i q_i' + K_i q_i - phi_i (k z + c z') = F_i, m u'' = -(k z + c z'),
-    z = u - sum phi_i q_i, F_i = sum_k P_k sin(i pi (v t - x_k) / L) while axle k is on.
+    The deck's modes and the TMD written out here, integrated with DOP853 between the axle events.
+
+    M_i q_i'' + C_i q_i' + K_i q_i - phi_i (k z + c z') = F_i, m u'' = -(k z + c z'), z = u -
+    sum phi_i q_i, F_i = sum_k P_k sin(i pi (v t - x_k) / L) while axle k is on.
     """
     modes = np.arange(1, n_modes + 1)
     mass = 0.5 * PAPER_BRIDGE_1.mass_per_length_kg_per_m * SPAN

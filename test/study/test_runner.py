@@ -33,8 +33,8 @@ import pytest
 from ved_bridge_sim import __version__
 from ved_bridge_sim.study.cases import run_case, study_cases
 from ved_bridge_sim.study.inventory import study_from_mapping
-from ved_bridge_sim.study.study_report import NONE_IN_GRID, NONE_NEEDED, summarise, write_report
 from ved_bridge_sim.study.runner import case_label, run_study
+from ved_bridge_sim.study.study_report import NONE_IN_GRID, NONE_NEEDED, summarise, write_report
 
 TIMEOUT_S = 240
 

@@ -24,9 +24,9 @@ import csv
 import json
 
 from ved_bridge_sim.study.cases import RESULT_FIELDS
+from ved_bridge_sim.study.runner import write_part
 from ved_bridge_sim.study.study_report import (INCOMPLETE, NONE_IN_GRID, NONE_NEEDED,
                                                summarise, write_report)
-from ved_bridge_sim.study.runner import write_part
 
 DESIGNS = ['none', '4x0.1m2@a', '8x0.05m2@a', '4x0.1m2@b', '2x0.2m2@a']
 

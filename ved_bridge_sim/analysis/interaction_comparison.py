@@ -1,7 +1,23 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
-Vehicle-bridge interaction on the paper's bridges at resonance: the interaction peak beside the
-moving-force peak and beside EN 1991-2's additional damping Delta zeta that stands in for it
-(6.4.6.3.1(3), Figure 6.15), and the convergence of the integrator (docs/VALIDATION.md).
+Vehicle-bridge interaction on the paper's bridges at resonance.
+
+The interaction peak beside the moving-force peak and beside EN 1991-2's additional damping
+Delta zeta that stands in for it (6.4.6.3.1(3), Figure 6.15), and the convergence of the
+integrator (docs/VALIDATION.md).
 """
 
 from __future__ import annotations
@@ -193,26 +209,26 @@ def interaction_markdown(convergences: dict[str, list[ConvergenceRow]],
         'Model (`physics/interaction.py`): every axle is a wheelset m_w that follows the deck '
         'on the span, a bogie share m_b on the primary suspension (k_1, c_1) and a car-body '
         'share m_c on the secondary (k_2, c_2), coupled to the deck modes through the contact '
-        'force P + f_1 - m_w z_w\'\' at x = v t (the per-axle simplified interaction model of '
+        "force P + f_1 - m_w z_w'' at x = v t (the per-axle simplified interaction model of "
         'ERRI D214 with both suspension stages; no pitch, no shared articulated bogies, no '
         'track irregularity). Reference vehicle `ice3`: the AVE S-103 / ICE 3 Velaro E '
         'intermediate coach of Goicolea (2014, UPM, oa.upm.es/43946), in the plane form of '
         'TTB-2D (`TrainProp_AVE_S103_ICE3_Velaro_E_C2367.m`): body 47.8 t, bogie 3.5 t, '
         'wheelset 1.8 t, primary 2 x 1200 kN/m and 2 x 10 kN s/m per wheelset, secondary '
         '2 x 350 kN/m and 2 x 20 kN s/m per bogie; per axle a quarter body, half a bogie. '
-        'Each axle\'s share is scaled to its HSLM load P (masses, stiffnesses and dampings by '
+        "Each axle's share is scaled to its HSLM load P (masses, stiffnesses and dampings by "
         'P / (g m_total), so the frequencies and damping ratios stay: body bounce '
         f'{body_hz:.2f} Hz, bogie {bogie_hz:.2f} Hz on a rigid track).',
         '',
         'Integrator: scipy `solve_ivp` DOP853 (explicit Runge-Kutta of order 8, embedded '
         'error estimators of orders 5 and 3, adaptive step on rtol and atol = rtol x the '
-        'heaviest axle\'s static mode-1 deflection, times omega_1 for velocities), integrated '
+        "heaviest axle's static mode-1 deflection, times omega_1 for velocities), integrated "
         'segment by segment between the instants an axle enters or leaves the span, so no '
         'step crosses a discontinuity; peaks from its 8th-order dense output sampled at 24 '
         'points per period of the fastest deck or vehicle frequency, refined by bounded Brent '
         'search. Default rtol 1e-7.',
         '',
-        'Checks (`test/test_physics_interaction.py`): the massless vehicle (`moving_force`) '
+        'Checks (`test/physics/test_interaction.py`): the massless vehicle (`moving_force`) '
         'reproduces the exact moving-force peaks of `physics/solver.py` to 1e-6 (measured '
         'within 1e-10 at rtol 1e-10: bridge 1 HSLM-A8 286.5 km/h with 1 mode, bridge 1 with '
         'VEDs and 3 modes, bridge 2 HSLM-A2 219.2 km/h); one sprung axle agrees within 1e-5 with '
@@ -226,7 +242,7 @@ def interaction_markdown(convergences: dict[str, list[ConvergenceRow]],
     out += [
         'At resonance, bare decks, first mode, HSLM-A (the maximum over +-3 % of the speed: '
         'the interaction resonance sits lower, the axles add mass), moving force with the '
-        'deck\'s zeta, with zeta + Delta zeta of EN 1991-2 6.4.6.3.1(3) Figure 6.15 (which '
+        "deck's zeta, with zeta + Delta zeta of EN 1991-2 6.4.6.3.1(3) Figure 6.15 (which "
         'stands in for interaction on spans below 30 m), and with interaction:',
         '',
         *comparison_table(comparisons),
@@ -236,7 +252,7 @@ def interaction_markdown(convergences: dict[str, list[ConvergenceRow]],
         'On bridge 2 (9.7 m) Delta zeta lowers the peak more than this interaction model does '
         f'({100 * comparisons[1].delta_zeta_change:+.1f} % against '
         f'{100 * comparisons[1].interaction_change:+.1f} %): with this per-axle model, EN '
-        '1991-2\'s allowance is not conservative on this deck. It is one model of one vehicle '
+        "1991-2's allowance is not conservative on this deck. It is one model of one vehicle "
         '(no pitch, no articulated sharing); Figure 6.15 is a lower bound fitted by ERRI D214 '
         'to other trains, so this is a reason to look closer, not a verdict on the clause. '
         '`bench/bench_interaction.py` prints these tables.',
@@ -245,9 +261,9 @@ def interaction_markdown(convergences: dict[str, list[ConvergenceRow]],
         '',
         'EN 1990 A2.4.4.3.1 Table A2.9: vertical car-body acceleration b_v 1.0 (very good), '
         '1.3 (good), 2.0 m/s^2 (acceptable) (`physics/comfort.py`, `comfort_level`; the '
-        'car-body share\'s bounce acceleration of every axle, the largest over the passage). '
+        "car-body share's bounce acceleration of every axle, the largest over the passage). "
         'In the table above the car body of bridge 1 reaches '
-        f'{comparisons[0].body_acceleration_m_per_s2:.2f} m/s^2 at the deck\'s resonance '
+        f"{comparisons[0].body_acceleration_m_per_s2:.2f} m/s^2 at the deck's resonance "
         f'({comfort_level(comparisons[0].body_acceleration_m_per_s2)}), bridge 2 '
         f'{comparisons[1].body_acceleration_m_per_s2:.2f} m/s^2.',
         '',
@@ -264,7 +280,7 @@ def interaction_markdown(convergences: dict[str, list[ConvergenceRow]],
         'with L/600, we check the peak dynamic mid-span deflection of each passage. '
         'Bridge 2 at 219.2 km/h: Figure 1000 + 200 x 19.2 / 20 = 1192, x 0.7 = 834, so delta '
         '<= 11.6 mm (very good); its peaks, about 2 mm, pass. Bridge 1 at 286.5 km/h: n/a. '
-        '(`test/test_physics_comfort.py` pins the table, the curve nodes, the interpolation, '
+        '(`test/physics/test_comfort.py` pins the table, the curve nodes, the interpolation, '
         'the floor and the refusals.)',
         '',
     ]

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Every published number of the paper beside ours, with the convention and the relative error.
 
@@ -31,10 +45,11 @@ from typing import Callable, Optional, Sequence
 import numpy as np
 
 from . import paper
+
 from ..physics.bridge import bridge_preset
 from ..physics.dampers import equivalent_viscous_coefficient, participation_matrix
 from ..physics.modal import PAPER_INCLUDES_DAMPER_STIFFNESS
-from ..physics.scenario import CONVENTIONS, paper_retrofit, paper_scenario, PAPER_DAMPERS
+from ..physics.scenario import CONVENTIONS, PAPER_DAMPERS, paper_retrofit, paper_scenario
 from ..physics.solver import batch_peaks, passage_peaks
 from ..physics.trains import hslm_a
 from ..physics.units import KMH_PER_M_PER_S

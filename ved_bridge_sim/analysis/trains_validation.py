@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 The trains sections of docs/VALIDATION.md (HSLM-B, axle load distribution, real trains),
 computed here so that their numbers stay true (:func:`trains_markdown`).
@@ -10,8 +24,8 @@ from typing import Callable, Optional
 from ..physics.scenario import paper_scenario
 from ..physics.sweep import default_speeds_kmh, envelope, hslm_coverage
 from ..physics.track import LoadDistribution
-from ..physics.trains import (HSLM_B_COUNTS, HSLM_B_POINT_FORCE_N, HSLM_B_SPACING_RANGE_M,
-                              HSLM_B_SPACING_STEP_M, hslm_a_trains, real_train,
+from ..physics.trains import (hslm_a_trains, HSLM_B_COUNTS, HSLM_B_POINT_FORCE_N,
+                              HSLM_B_SPACING_RANGE_M, HSLM_B_SPACING_STEP_M, real_train,
                               real_train_names)
 
 TRACKS = (('point loads', LoadDistribution()),
@@ -56,12 +70,12 @@ def trains_markdown(progress: Optional[Callable[[str], None]] = None) -> str:
         '"labelled span points" in a third-party repository, is not monotonic in L and could '
         'not be checked), so the sweeps cover the whole family of the axes instead: '
         f'`--trains auto` (Table 6.4: L < 7 m) runs N = 10..20 x d = {low:g}..{high:g} m at '
-        f'{HSLM_B_SPACING_STEP_M:g} m, 121 trains. The figure\'s train for any span has its N '
+        f"{HSLM_B_SPACING_STEP_M:g} m, 121 trains. The figure's train for any span has its N "
         f'in this family and its d within {HSLM_B_SPACING_STEP_M / 2:g} m of one of the '
-        'family\'s, so the family\'s envelope is at least that of the figure\'s train at the '
+        "family's, so the family's envelope is at least that of the figure's train at the "
         'grid d (a conservative answer, never a lower one); a figure value read by the user is '
         'run exactly by name, `--train HSLM-B<N>-<d>` (e.g. `HSLM-B15-3.00`). Tests '
-        '(`test/test_physics_track.py`): N forces of 170 kN at d, the axis ends accepted, '
+        '(`test/physics/test_track.py`): N forces of 170 kN at d, the axis ends accepted, '
         'values outside refused with one line citing Figure 6.13, the family covers both axes, '
         'Table 6.4 selection at 6.99 m / 7.0 m.\n')
     add('## Axle load distribution (EN 1991-2 6.3.6)\n')
@@ -77,12 +91,12 @@ def trains_markdown(progress: Optional[Callable[[str], None]] = None) -> str:
         '(exponent 0): four events per load, still a sum of exponentials between events, so '
         'the certified peak search and its proof are unchanged (`solver.patch_residues`). '
         'Checks: the peak at 1 m/s against the static modal series of the spread loads with '
-        'the patch\'s modal integral in closed form (2e-4); the patch against M point loads '
+        "the patch's modal integral in closed form (2e-4); the patch against M point loads "
         'across it, whose midpoint error falls as M^-2 (ratio 16 +- 25 % per 4x, 2e-5 at '
         'M = 128); compiled and numpy paths (1e-9); the live engine and its window peaks '
         'against the offline solution (1e-9), and through a real rclpy graph '
-        '(`test/test_nodes_trains.py`).\n')
-    add('Effect on the paper\'s bridge 2 (9.7 m), HSLM-A1..A10 envelope over 100..420 km/h '
+        '(`test/nodes/test_real_train_passage.py`).\n')
+    add("Effect on the paper's bridge 2 (9.7 m), HSLM-A1..A10 envelope over 100..420 km/h "
         '(1 km/h, maxima refined to 0.1 km/h):\n')
     add('| deck | modes | loads | a_max [m/s^2] | train, km/h | w_max [mm] | a_max change |')
     add('|---|---:|---|---:|---|---:|---:|')
@@ -95,14 +109,14 @@ def trains_markdown(progress: Optional[Callable[[str], None]] = None) -> str:
         'envelope: `bench/bench_trains.py`.\n')
     add('## Real trains and the HSLM-A coverage check\n')
     add('Shipped in `ved_bridge_sim/data/trains/`, selectable by name (`--train AVE_S103`, '
-        '`train: AVE_S103` in a study or the publisher\'s `train` parameter):\n')
+        "`train: AVE_S103` in a study or the publisher's `train` parameter):\n")
     for name in real_train_names():
         train = real_train(name)
         add(f'- **{name}**: {train.n_axles} axles, {train.length_m:.1f} m first to last axle, '
             f'{train.total_load_n / 1e3:.0f} kN; source: {train.source}. Axle positions from '
-            'the source\'s geometry, axle loads from its masses by rigid-body statics '
+            "the source's geometry, axle loads from its masses by rigid-body statics "
             '(derived values, not measured axle loads; the file header says how; '
-            '`test/test_physics_trains_real.py` re-derives them).')
+            '`test/physics/test_trains_data.py` re-derives them).')
     add('\nNot included: ICE 2, Eurostar, Thalys, Talgo AV, ETR-Y, Virgin (the ERRI D214 '
         'trains). Their axle geometries are published (ERRI D214 RP9; Museros, Goicolea et '
         'al.), but we found no copy we could read and cite here. TTB-2D also ships a Eurostar '

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 docs/VALIDATION.md, generated from :mod:`ved_bridge_sim.analysis.reproduce` so its numbers stay
 true: ``ved-bridge reproduce --validation docs/VALIDATION.md --images docs/img``.
@@ -9,11 +23,12 @@ import math
 from typing import Callable, Optional, Sequence
 
 from . import paper, reproduce
+from .reproduce import Cell, Reproduction
+from .trains_validation import trains_markdown
+
 from ..physics.bridge import bridge_preset
 from ..physics.optimise import size_dampers
 from ..physics.scenario import paper_scenario
-from .reproduce import Cell, Reproduction
-from .trains_validation import trains_markdown
 
 SIZING_SPEEDS_KMH = (250.0, 320.0, 420.0)
 SIZING_AREA_RANGE_M2 = (0.01, 0.2)
@@ -108,7 +123,7 @@ def validation_markdown(result: Reproduction, images: dict[str, str],
         'dashpot of Eq 1.')
     add('- **printed**: Eq 5e/9 as printed, c_D = G_C A / (h omega_b), then Eq 8.')
     add('- Exact solution of the linearised first-mode equation (no time step), exact peaks; '
-        'the damper stiffness P^T K_D P is left out as in the paper\'s tables except where '
+        "the damper stiffness P^T K_D P is left out as in the paper's tables except where "
         'stated; the bare deck does not depend on the convention.\n')
     add('## Summary\n')
     add('Largest relative errors under the paper calibration:\n')
@@ -117,12 +132,12 @@ def validation_markdown(result: Reproduction, images: dict[str, str],
     t78 = max(abs(c.relative_error) for c in s['Tables 7 and 8'])
     crit = max(abs(c.relative_error) for c in s['Critical speeds'])
     shift = s['Damper stiffness'][0]
-    add(f'\nWith the paper\'s xi_T imposed, Table 4 reproduces within {100 * t4:.1f} %, '
+    add(f"\nWith the paper's xi_T imposed, Table 4 reproduces within {100 * t4:.1f} %, "
         f'Tables 7 and 8 within {100 * t78:.1f} %, the critical speeds within '
         f'{100 * crit:.1f} %, the stiffness shift 286.5 -> {shift.ours:.1f} km/h (paper '
-        f'{shift.paper:g}). The large errors are in Table 6, where the paper\'s speed for each '
+        f"{shift.paper:g}). The large errors are in Table 6, where the paper's speed for each "
         'train is not stated (section Table 6). Not like-for-like, and so not in this list: '
-        'xi_T under the readings (the paper\'s value is not reproducible, below) and the layout '
+        "xi_T under the readings (the paper's value is not reproducible, below) and the layout "
         'optimum over x <= 2.5 m (the paper searched x <= 0.08 L).\n')
     add('## xi_T, total damping ratio of the first mode (Eq 10)\n')
     add(cells_table(s['xi_T']))
@@ -139,7 +154,7 @@ def validation_markdown(result: Reproduction, images: dict[str, str],
             f'{100 * t1["damping_ratio"]:g} % | {100 * damping[name]:.2f} % | '
             f'{t1["first_circular_frequency_rad_per_s"]:g} | '
             f'{bridge.beam_theory_circular_frequency_rad_per_s(1):.2f} |')
-    add('\nWe use the paper\'s omega_b (presets). Bridge 2\'s 2 % is EN 1991-2 Table 6.6 '
+    add("\nWe use the paper's omega_b (presets). Bridge 2's 2 % is EN 1991-2 Table 6.6 "
         '(1.72 %) plus the interaction term delta-zeta (0.31 %).\n')
 
     add('## Table 3: optimal damper layout (Fig 3)\n')
@@ -150,7 +165,7 @@ def validation_markdown(result: Reproduction, images: dict[str, str],
         'a^2 cos^2(pi x / L) + sin^2(pi x / L) with a = pi e / L < 1, grows with x up to '
         'mid-span. Over the stated domain x in [0, 2.5] m the optimum is therefore on the '
         'boundary x = 2.5 m (found by L-BFGS-B, checked against a brute grid and the closed '
-        'form tan(theta*) = tan(pi x / L) / a). The paper\'s x is 0.08 L for both bridges '
+        "form tan(theta*) = tan(pi x / L) / a). The paper's x is 0.08 L for both bridges "
         '(2.4 / 30 and 0.776 / 9.7): its search evidently ran over x / L in [0, 0.08]. With '
         'that bound our optimum is x = 0.08 L and theta within 0.03 rad of Table 3, where the '
         'map is flat (xi_T changes by < 0.1 %). For bridge 2 the difference matters: x = 2.5 m '
@@ -163,7 +178,7 @@ def validation_markdown(result: Reproduction, images: dict[str, str],
         f'![Fig 7]({images["design_paper_bridge_2"]})\n')
     add(cells_table(s['Table 4'], with_note=False))
     add('\nThe bare-deck errors of bridge 2 (-1.6 % acceleration, -1.4 % displacement) are '
-        'independent of the dampers; we solve exactly, so they are the paper\'s numerics or '
+        "independent of the dampers; we solve exactly, so they are the paper's numerics or "
         'axle model. Under the other readings (damper stiffness off):\n')
     for convention, cells in other_conventions.items():
         add(f'\n*{convention}*:\n')
@@ -175,7 +190,7 @@ def validation_markdown(result: Reproduction, images: dict[str, str],
 
     add('## Table 5: total equivalent damping coefficient C_D\n')
     add(cells_table(s['Table 5']))
-    add('\nThe paper\'s C_D matches, within 1.2 %, the **modal** dashpot the VEDs add to the '
+    add("\nThe paper's C_D matches, within 1.2 %, the **modal** dashpot the VEDs add to the "
         'first mode, (P^T C_eq P)_11 = 2 M omega_b (xi_T - xi_b), implied by its own xi_T; '
         'it is not "the number of dampers used by the damping of a single damper" (the note '
         'column: N_d C_eq per damper is over ten times larger).\n')
@@ -189,7 +204,7 @@ def validation_markdown(result: Reproduction, images: dict[str, str],
     add(cells_table(s['Table 6']))
     add('\n- Bridge 1: the trains with a strong first resonance (A1, A5-A10) agree within '
         '4 % (bare). A2-A4 are near a cancellation of the first mode (L / D = 1.5 for A3), '
-        'where the peak is small and steep in speed: +7 % to +27 %. With VEDs the paper\'s '
+        "where the peak is small and steep in speed: +7 % to +27 %. With VEDs the paper's "
         'ordering holds (A10 worst; A9, A10 fail 3.5 m/s^2).')
     add('- Bridge 2: near v_4 the design train A2 and A1 agree within 0.2 %; for D >= 24 m '
         'there is no clear v_4 peak and the window maximum sits on the rise to v_3. Over '
@@ -227,7 +242,7 @@ def validation_markdown(result: Reproduction, images: dict[str, str],
     add('\nThe paper sizes on the design train at one speed (Tables 7, 8: N_d = 4, A = 0.12 '
         'm^2); over all HSLM-A trains bridge 1 needs more, because A10 (not A8) governs.\n')
 
-    add('## The paper\'s inconsistencies\n')
+    add("## The paper's inconsistencies\n")
     add('1. **Dimension of Eq 5e/9.** G_C is in Pa s^alpha (Eq 1), so G_C A / h is in '
         'N s^alpha / m, the coefficient of D^alpha; Eq 8 turns it into a dashpot '
         '(N s / m) with Omega^(alpha - 1). The printed c_D = G_C A / (h omega_b) has a '
@@ -251,7 +266,7 @@ def validation_markdown(result: Reproduction, images: dict[str, str],
         'eta = 1.19); the paper prints one value, 2.444 MPa. We use eta G_E; with 2.444 MPa the '
         'consistent xi_T of bridge 2 is 8.4 %.')
     add('4. **220 km/h is the i = 4 resonance of bridge 2**: n0 D / 4 = 12.80 Hz x 19 m / 4 = '
-        '218.9 km/h (exact peak at 219.2 km/h); Xia\'s v = omega_b D / (2 pi) (i = 1), which '
+        "218.9 km/h (exact peak at 219.2 km/h); Xia's v = omega_b D / (2 pi) (i = 1), which "
         'the paper says it uses, gives 875 km/h.')
     add(f'5. **Higher modes.** The paper: "the higher frequencies exceed the limit of 30 Hz". '
         f'Bridge 1: n3 = {b1.natural_frequency_hz(3):.1f} Hz < 30 Hz, so EN 1990 A2 requires '
@@ -261,7 +276,7 @@ def validation_markdown(result: Reproduction, images: dict[str, str],
     add('6. **Table 6 vs the envelope**: see the Table 6 section; the bridge 2 claim that all '
         'trains pass after retrofitting fails above about 300 km/h.')
     add('7. **Table 3** is the optimum of x <= 0.08 L, not of the stated x <= 2.5 m.')
-    add('8. **Table 5** is the modal dashpot, not N_d times one damper\'s coefficient.')
+    add("8. **Table 5** is the modal dashpot, not N_d times one damper's coefficient.")
     add('9. **Temperature** (Sec 3.4, Fig 8a: 3.18 -> 6.37 m/s^2 from 20 to 40 C) cannot be '
         'checked: the Eq 3 coefficients A0, mu, beta, nu, T0 are not printed (the paper says '
         'it takes them from Refs [16] and [17] in two different sentences).')

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Admission of the contract's records: axle events and passage descriptions against the bounds.
 
@@ -14,11 +28,12 @@ from __future__ import annotations
 import math
 from typing import Optional
 
+from . import NS_PER_S
+from .records import AxleEvent, PassageDescription
+
 from ..physics.plausibility import (AXLE_COUNT, AXLE_LOAD_N, AXLE_OFFSET_M, FUTURE_STAMP_S,
                                     PAST_STAMP_S, SPEED_M_PER_S)
 from ..physics.trains import Train
-from . import NS_PER_S
-from .records import AxleEvent, PassageDescription
 
 MAX_AXLES_PER_MESSAGE = int(AXLE_COUNT.high)
 

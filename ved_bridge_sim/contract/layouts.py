@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 The field layout of every message type of the contract: which field carries what.
 
@@ -16,15 +30,16 @@ from __future__ import annotations
 import math
 from typing import Any, Callable, Iterable, Optional, Sequence
 
-from ..physics.compliance import Level, PassageVerdict
-from ..physics.solver import PassagePeaks
-from ..physics.trains import Train
 from . import (ACCELEROMETER_FRAME, AXLES_EXPECTED_KEY, AXLES_SEEN_KEY, COMPLETE_KEY,
                ENTRANCE_FRAME, INCOMPLETE_REASON_KEY, LEVEL_NAMES, MIDSPAN_FRAME, NS_PER_S,
                PEAK_KEYS, PEAK_SOURCE_KEY, PEAKS_STATUS_NAME, REJECTED_SAMPLES_KEY,
                split_axle_name, VERDICT_KEYS, VERDICT_STATUS_NAME)
 from .records import (AxleEvent, PassageDescription, PassagePeaksReport, StatusReport,
                       VerdictReport)
+
+from ..physics.compliance import Level, PassageVerdict
+from ..physics.solver import PassagePeaks
+from ..physics.trains import Train
 
 Make = Callable[[str], Any]           # a message type name -> an empty message of it
 STATUS_TYPE = 'diagnostic_msgs/msg/DiagnosticStatus'
@@ -147,9 +162,10 @@ def read_displacement(msg: Any) -> tuple[int, float]:
 
 def write_pulse(msg: Any, detector: str, pulse_ns: int, received_ns: int) -> Any:
     """
-    sensor_msgs/TimeReference of one wheel-detector pulse: ``time_ref`` the pulse on the
-    detector clock, ``source`` the detector's name, ``header.stamp`` when it was received.
+    sensor_msgs/TimeReference of one wheel-detector pulse.
 
+    ``time_ref`` the pulse on the detector clock, ``source`` the detector's name,
+    ``header.stamp`` when it was received.
     """
     write_stamp(msg.header.stamp, received_ns)
     write_stamp(msg.time_ref, pulse_ns)

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 One frozen record per concept that crosses a boundary between the nodes, the live layer and
 the recording.
@@ -15,11 +29,12 @@ from dataclasses import dataclass
 from functools import cached_property
 from typing import Optional
 
+from . import axle_name, MIDSPAN_FRAME, s_to_ns
+
 from ..physics.compliance import Level, PassageVerdict
 from ..physics.solver import PassagePeaks
 from ..physics.trains import Train
 from ..physics.units import m_per_s_to_kmh
-from . import axle_name, MIDSPAN_FRAME, s_to_ns
 
 
 def entry_instant_ns(first_entry_ns: int, offset_m: float, speed_m_per_s: float) -> int:

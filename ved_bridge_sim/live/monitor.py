@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 The compliance monitor without ROS: sample admission, staleness, the level, passage windows.
 
@@ -579,9 +593,9 @@ class LiveMonitor:
 
     def admit_description_size(self, count: int) -> Optional[str]:
         """
-        Whether a description of ``count`` axles may be parsed: None, else the reason (the
-        description is counted as rejected).
+        Whether a description of ``count`` axles may be parsed.
 
+        None, else the reason (the description is counted as rejected).
         """
         try:
             admission.check_axle_count(count, 'axles in a passage description')
@@ -676,9 +690,10 @@ class LiveMonitor:
 
     def check(self, now_ns: int) -> list[VerdictReport]:
         """
-        Periodic (on wall time, so that it runs when a simulated clock stops): staleness,
-        windows whose exact peaks did not come, windows whose streams are done or stale.
+        Periodic (on wall time, so that it runs when a simulated clock stops).
 
+        staleness, windows whose exact peaks did not come, windows whose streams are done or
+        stale.
         """
         out = self._clock(now_ns) + self.take_pending()
         self._update_level(now_ns)

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 The bridge simulator without ROS: axles in, exact samples and exact passage peaks out.
 
@@ -30,6 +44,9 @@ from typing import Callable, Optional, Sequence
 
 import numpy as np
 
+from .passages import Hold, PassageTracker, TrackedPassage
+from .throttle import Throttle
+
 from ..contract import admission, NS_PER_S, ns_to_s, s_to_ns
 from ..contract.layouts import number
 from ..contract.records import AxleEvent, PassageDescription, PassagePeaksReport, Sample
@@ -40,8 +57,6 @@ from ..physics.solver import free_vibration_duration_s, passage_peaks, PassagePe
 from ..physics.streaming import make_streaming_engine, window_peaks
 from ..physics.trains import Train
 from ..physics.units import m_per_s_to_kmh
-from .passages import Hold, PassageTracker, TrackedPassage
-from .throttle import Throttle
 
 DUPLICATE_MEMORY = 100_000
 # axle events taken per tick before the samples: beyond it, queued messages are shed (counted)

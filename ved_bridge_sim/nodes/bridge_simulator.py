@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Bridge simulator: axle-load events in, exact mid-span acceleration and displacement out.
 
@@ -15,7 +29,7 @@ included) go to ``/bridge/passage_peaks`` once its last axle (by the axle count 
 seen whole (fewer axles than its description, the first ones missed, no description, axles
 shed under overload) is published all the same, flagged partial with its reason
 (``live.passages``). Every incoming value is checked against ``physics.plausibility`` and the
-work per callback is bounded (``live.admission``): refusals and shed axles are counted on
+work per callback is bounded (``contract.admission``): refusals and shed axles are counted on
 /diagnostics.
 """
 
@@ -27,16 +41,17 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
+from . import conversions as conv
+from . import topics
+from .params import (accept, BatchTakeUnavailable, declare, reject, resolve_config_file,
+                     take_queued)
+
 from .. import contract
 from ..contract import layouts, s_to_ns
 from ..contract.records import StatusReport
 from ..live.simulator import DRAIN_AXLE_BUDGET, LiveSimulator, SimulatorSettings
 from ..physics.plausibility import FUTURE_STAMP_S, MAX_AXLE_WAIT_S
 from ..physics.scenario import load_scenario, Scenario
-from . import conversions as conv
-from . import topics
-from .params import (accept, BatchTakeUnavailable, declare, reject, resolve_config_file,
-                     take_queued)
 
 NODE_NAME = 'bridge_simulator'
 STATUS_NAME = contract.SIMULATOR_STATUS_NAME
@@ -118,7 +133,7 @@ class BridgeSimulator(Node):
             'future_bound_s': declare(
                 self, 'future_bound_s', 10.0,
                 'Events stamped more than this ahead of the clock are rejected (generous: on '
-                'simulated time this node\'s /clock may lag the publisher\'s) [s]',
+                "simulated time this node's /clock may lag the publisher's) [s]",
                 value_range=(FUTURE_STAMP_S.low, FUTURE_STAMP_S.high)),
             'max_catch_up_s': declare(
                 self, 'max_catch_up_s', 30.0,
@@ -132,7 +147,7 @@ class BridgeSimulator(Node):
                 self, 'max_axle_wait_s', 2.0,
                 'Wall time a sample waits for a described axle that has not arrived before '
                 'the axle is given up and its passage reported partial (at most '
-                f'{MAX_AXLE_WAIT_S:g} s, so that the monitor\'s peaks_wait_s always covers '
+                f"{MAX_AXLE_WAIT_S:g} s, so that the monitor's peaks_wait_s always covers "
                 'it) [s]', value_range=(0.0, MAX_AXLE_WAIT_S), read_only=True),
             'max_open_passages': declare(
                 self, 'max_open_passages', 16,

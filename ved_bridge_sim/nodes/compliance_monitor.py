@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Compliance monitor: watches a mid-span acceleration and displacement stream against EN 1990.
 
@@ -35,6 +49,10 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Imu, JointState
 
+from . import conversions as conv
+from . import topics
+from .params import accept, declare, reject, resolve_config_file
+
 from .. import contract
 from ..contract import admission, layouts
 from ..contract.records import StatusReport, VerdictReport
@@ -42,9 +60,6 @@ from ..live.monitor import LiveMonitor, MonitorSettings
 from ..physics.eurocode import TRACK_FORMS
 from ..physics.plausibility import FUTURE_STAMP_S, MIN_PEAKS_WAIT_S
 from ..physics.scenario import load_scenario
-from . import conversions as conv
-from . import topics
-from .params import accept, declare, reject, resolve_config_file
 
 NODE_NAME = 'compliance_monitor'
 STATUS_NAME = contract.MONITOR_STATUS_NAME
@@ -224,7 +239,7 @@ class ComplianceMonitor(Node):
         if 'track_form' in new and new['track_form'] not in TRACK_FORMS:
             return reject(f'track_form must be one of {TRACK_FORMS}, got {new["track_form"]!r}')
         if not new.get('use_exact_peaks', True) and not new.get('axle_events_topic'):
-            return reject("use_exact_peaks false needs axle_events_topic (the evidence that "
+            return reject('use_exact_peaks false needs axle_events_topic (the evidence that '
                           "the whole train crossed), got ''")
         if not hasattr(self, '_monitor'):
             return accept()

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 ``foxglove_server``: the running graph live in Foxglove, over the Foxglove WebSocket protocol.
 
@@ -46,6 +60,10 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter, parameter_value_to_python
 
+from . import conversions as conv
+from . import topics
+from .params import BatchTakeUnavailable, declare, take_queued
+
 from .. import contract
 from ..contract import ALL_TOPICS, CLOCK
 from ..contract.records import StatusReport
@@ -54,9 +72,6 @@ from ..live.foxglove_channels import (coerce_value, OverflowNotices, parameter_n
                                       status_values, Watchers)
 from ..physics.compliance import Level
 from ..recording.schemas import message_schema
-from . import conversions as conv
-from . import topics
-from .params import BatchTakeUnavailable, declare, take_queued
 
 NODE_NAME = 'foxglove_server'
 STATUS_NAME = f'{NODE_NAME}: websocket'
@@ -90,7 +105,7 @@ def observe_sdk_notices() -> None:
         wanted = os.environ.get('FOXGLOVE_LOG_LEVEL')    # the SDK takes it over our level
         if wanted and logging.getLevelName(wanted.strip().upper()) not in (
                 logging.DEBUG, logging.INFO):
-            NOTICES.observing = f'FOXGLOVE_LOG_LEVEL={wanted} hides the SDK\'s notice'
+            NOTICES.observing = f"FOXGLOVE_LOG_LEVEL={wanted} hides the SDK's notice"
         sdk = logging.getLogger('foxglove')
         sdk.addHandler(_NoticeHandler(level=logging.INFO))
         sdk.setLevel(logging.INFO)
@@ -195,7 +210,7 @@ class FoxgloveServer(Node):
              'beyond it [messages]', (1, 1_000_000)),
             ('status_period_s', 1.0, 'period of the /diagnostics status (wall time) [s]',
              (0.05, 3600.0)),
-            ('parameter_timeout_s', 2.0, 'wait at most this for a node\'s parameter service '
+            ('parameter_timeout_s', 2.0, "wait at most this for a node's parameter service "
              '(wall time) [s]', (0.01, 60.0)),
         ]
         return {name: declare(self, name, default, description, value_range=value_range,

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 The whole graph without ``ros2 launch``: train publisher, bridge simulator, compliance monitor.
 
@@ -27,15 +41,16 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 import yaml
 
+from . import topics
+from .params import resolve_config_file
+
+from ..contract import layouts
 from ..physics.compliance import PassageVerdict
 from ..physics.plausibility import arg_type, REAL_TIME_FACTOR, SAMPLE_RATE_HZ, SPEED_KMH
 from ..physics.scenario import load_scenario, Scenario
 from ..physics.solver import passage_duration_s
 from ..physics.trains import get_train
 from ..physics.units import kmh_to_m_per_s
-from ..contract import layouts
-from . import topics
-from .params import resolve_config_file
 
 NODES = ('compliance_monitor', 'bridge_simulator', 'train_publisher')
 MODULES = {name: f'ved_bridge_sim.nodes.{name}' for name in NODES}

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 ``mcap_player`` / ``ved-bridge play FILE``: republish a recorded MCAP file into a live graph.
 
@@ -28,13 +42,14 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy
 from rosgraph_msgs.msg import Clock
 
+from .params import run_node
+from .rclpy_qos import message_class, rclpy_qos
+
 from ..contract import NS_PER_S, STREAM_DEPTH
 from ..physics.plausibility import Bound, CLOCK_FREQUENCY_HZ
 from ..recording.qos import load_profiles, replay_profile
 from ..recording.reading import open_recording, Recording, RecordingInputError
 from ..recording.suite import CLOCK, CLOCK_QOS, TOPIC_QOS
-from .params import run_node
-from .rclpy_qos import message_class, rclpy_qos
 
 # the replay's speed factor: 1000x replays an hour in 3.6 s, at most what the publishers and
 # the executor can keep up with (docs/RECORDING.md); beyond that a typo
@@ -140,7 +155,7 @@ class McapPlayer(Node):
         if self.defaulted_qos:
             self.get_logger().info(
                 f'no offered_qos_profiles in the file for {self.defaulted_qos}: replaying '
-                'them with the suite\'s documented QoS (docs/TOPICS.md; latched ones '
+                "them with the suite's documented QoS (docs/TOPICS.md; latched ones "
                 'transient local)')
 
     def _wait_for_subscribers(self) -> None:

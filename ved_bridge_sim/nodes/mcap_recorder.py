@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 ``mcap_recorder``: record topics to a ROS 2 MCAP file, byte for byte as received.
 
@@ -41,14 +55,19 @@ import time
 from typing import Any, Optional, Sequence
 
 import rclpy
-from rclpy.clock import Clock, ClockType
 from rclpy._rclpy_pybind11 import RCLError
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import InvalidTopicNameException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
-from rclpy.exceptions import InvalidTopicNameException
 from rclpy.validate_full_topic_name import validate_full_topic_name
 from std_msgs.msg import Empty
+
+from .parameter_reader import ParameterHarvester
+from .params import BatchTakeUnavailable, declare, run_node, take_queued
+from .rclpy_qos import (message_class, qos_from_rclpy, rclpy_qos,
+                        subscription_qos)
 
 from ..contract import RECORDER_MATCHED_TOPIC
 from ..recording import suite
@@ -58,10 +77,6 @@ from ..recording.schemas import message_schema
 from ..recording.suite import (DEFAULT_RECORDED_TOPICS, NODE_PARAMETERS_RECORD,
                                PROVENANCE_RECORD, RUN_END_RECORD)
 from ..recording.writer import COMPRESSIONS, McapRecordingWriter
-from .parameter_reader import ParameterHarvester
-from .params import BatchTakeUnavailable, declare, run_node, take_queued
-from .rclpy_qos import (message_class, qos_from_rclpy, rclpy_qos,  # noqa: F401
-                        subscription_qos)
 
 HIDDEN_TOPICS = ('/rosout', '/parameter_events')
 DRAIN_LIMIT_S = 3.0  # at most this long to take queued messages after SIGINT / SIGTERM
@@ -153,7 +168,7 @@ class McapRecorder(Node):
              '[bytes]', (0, 2**62)),
             ('discovery_period_s', 0.2, 'how often to look for new topics and nodes [s]',
              (0.01, 60.0)),
-            ('record_node_parameters', True, 'store every node\'s parameters [bool]', None),
+            ('record_node_parameters', True, "store every node's parameters [bool]", None),
             ('run_config', '', 'JSON or YAML text describing the run (stored and hashed) [-]',
              None),
             ('run_config_file', '', 'scenario/train file describing the run (stored, hashed) '
@@ -351,8 +366,9 @@ class McapRecorder(Node):
 
     def _take_queued(self, topic: str, type_name: str) -> None:
         """
-        Store the topic's messages already queued in this callback (``params.take_queued``):
-        it keeps the recorder ahead of a 400 Hz pair of streams at several times real time.
+        Store the topic's messages already queued in this callback (``params.take_queued``).
+
+        It keeps the recorder ahead of a 400 Hz pair of streams at several times real time.
         """
         if not self._batch_take:
             return
@@ -483,8 +499,9 @@ def main(args: Optional[Sequence[str]] = None) -> int:
 
 def _bad_parameter_override(argv: Sequence[str]) -> str:
     """
-    Why a ``-p name:=value`` of the command line cannot be a parameter ('' if all can): rcl
-    takes the value as YAML and refuses mappings and nested lists with a log line of its own
+    Why a ``-p name:=value`` of the command line cannot be a parameter ('' if all can).
+
+    Rcl takes the value as YAML and refuses mappings and nested lists with a log line of its own
     and an error, so they are caught first and said in one line.
     """
     import yaml

@@ -1,6 +1,21 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
-``sensor_emulator``: measured-like accelerometer and wheel-detector streams (wires
-ved_bridge_sim.twin.emulator).
+``sensor_emulator``.
+
+measured-like accelerometer and wheel-detector streams (wires ved_bridge_sim.twin.emulator).
 
 At start it emulates a campaign (:func:`~ved_bridge_sim.twin.emulator.emulate_campaign`):
 one passage per entry of ``trains`` / ``speeds_kmh`` / ``shear_area_factors`` over the
@@ -27,16 +42,17 @@ from geometry_msgs.msg import PointStamped
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, TimeReference
 
+from . import conversions as conv
+from . import topics
+from .params import declare, resolve_config_file
+
 from .. import contract as c
+from ..contract import layouts, s_to_ns
 from ..live.readiness import missing, parse_wait_for
 from ..physics.plausibility import REAL_TIME_FACTOR, SPEED_KMH
 from ..physics.scenario import load_scenario
 from ..physics.trains import get_train
 from ..twin.emulator import DEFAULT_DETECTORS, emulate_campaign, SensorModel
-from . import topics
-from ..contract import layouts, s_to_ns
-from . import conversions as conv
-from .params import declare, resolve_config_file
 
 NODE_NAME = c.EMULATOR_NODE
 TICK_S = 0.01               # the publishing timer's period [s]
@@ -104,8 +120,8 @@ class SensorEmulator(Node):
                                     'Messages published per timer tick at most [-]',
                                     value_range=(1, 100000), read_only=True),
             'gap_s': declare(self, 'gap_s', 30.0,
-                             'Time from the end of one passage\'s samples to the next '
-                             'passage\'s first pulse [s]', value_range=(1.0, 3600.0),
+                             "Time from the end of one passage's samples to the next "
+                             "passage's first pulse [s]", value_range=(1.0, 3600.0),
                              read_only=True),
             'wait_for_nodes': declare(self, 'wait_for_nodes', [''],
                                       'Nodes (node or node:/topic) that must subscribe before '

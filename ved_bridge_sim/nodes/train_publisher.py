@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Train-passage publisher: a wheel detector with weigh-in-motion at the bridge entrance.
 
@@ -26,6 +40,10 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 
+from . import conversions as conv
+from . import topics
+from .params import accept, declare, reject, resolve_config_file
+
 from .. import contract
 from ..contract import admission, ns_to_s, s_to_ns
 from ..contract.records import AxleEvent, PassageDescription
@@ -33,9 +51,6 @@ from ..live.readiness import missing, parse_wait_for
 from ..physics.plausibility import SPEED_KMH
 from ..physics.trains import get_train, Train
 from ..physics.units import kmh_to_m_per_s, m_per_s_to_kmh
-from . import conversions as conv
-from . import topics
-from .params import accept, declare, reject, resolve_config_file
 
 NODE_NAME = 'train_publisher'
 MIN_WALL_PERIOD_S = 0.001

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 The twin's graph without ``ros2 launch``: ``sensor_emulator`` -> ``twin`` (+ the recorder).
 
@@ -20,11 +34,12 @@ import tempfile
 import time
 from typing import Any, Callable, Mapping, Optional, Sequence
 
-from .. import contract as c
-from ..contract import layouts, LEVEL_NAMES
 from . import topics
 from .graph import _Graph, _param_file, GraphError, is_recorder, RECORDER_NODE
 from .twin_node import PASSAGES_PENDING_KEY
+
+from .. import contract as c
+from ..contract import layouts, LEVEL_NAMES
 
 TWIN_MODULE = 'ved_bridge_sim.nodes.twin_node'
 EMULATOR_MODULE = 'ved_bridge_sim.nodes.sensor_emulator'

@@ -1,10 +1,24 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 ``twin``: the digital twin on measured data, live (wires ved_bridge_sim.twin).
 
 In: measured mid-span acceleration (``sensor_msgs/Imu``, topic and axis parameters, stamps on
 the accelerometer clock), optionally the mid-span displacement (``geometry_msgs/PointStamped``
 on ``displacement_topic``, z up, same clock) and wheel-detector pulses
-(``sensor_msgs/TimeReference`` on ``/twin/wheel_detectors``, see twin_conversions). Out: one
+(``sensor_msgs/TimeReference`` on ``/twin/wheel_detectors``, see contract.layouts). Out: one
 ``/twin/passage`` status per passage (train, speed, n0 and xi_T with 1-sigma, residual RMS,
 peak ratio, timing offset, the displacement residual and peaks where measured) and
 the damper health on ``/diagnostics`` (OK / WARN / ERROR with hysteresis, the estimates, the
@@ -34,24 +48,25 @@ import math
 import time
 from typing import Any, Optional
 
-from rcl_interfaces.msg import SetParametersResult
 from geometry_msgs.msg import PointStamped
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Imu, TimeReference
 
+from . import conversions as conv
+from . import topics
+from .params import (accept, BatchTakeUnavailable, declare, reject, resolve_config_file,
+                     take_queued)
+
 from .. import contract as c
+from ..contract import layouts, ns_to_s, s_to_ns
 from ..physics.scenario import load_scenario
 from ..twin import worker
 from ..twin.detectors import Detector
 from ..twin.stream import (AssembledPassage, MAX_GAP_PERIODS, MIN_VALID_FRACTION,
                            PassageAssembler)
 from ..twin.twin import check_tracked_scenario, PassageResult, Twin, TwinSettings
-from . import topics
-from ..contract import layouts, ns_to_s, s_to_ns
-from . import conversions as conv
-from .params import (accept, BatchTakeUnavailable, declare, reject, resolve_config_file,
-                     take_queued)
 
 NODE_NAME = c.TWIN_NODE
 PASSAGES_PENDING_KEY = 'Passages pending'
@@ -188,7 +203,7 @@ class TwinNode(Node):
                 'Accelerometer minus detector clock, known part [s]', value_range=(-10.0, 10.0),
                 read_only=True),
             'quiet_s': declare(
-                self, 'quiet_s', 2.0, 'Time without a pulse that ends a passage\'s pulses [s]',
+                self, 'quiet_s', 2.0, "Time without a pulse that ends a passage's pulses [s]",
                 value_range=(0.1, 60.0), read_only=True),
             'poll_period_s': declare(
                 self, 'poll_period_s', 0.05, 'Period of the result collection [s]',
@@ -203,7 +218,7 @@ class TwinNode(Node):
                 value_range=(0.0001, 1.0), read_only=True),
             'max_gap_periods': declare(
                 self, 'max_gap_periods', MAX_GAP_PERIODS,
-                'Longest gap between a passage\'s valid samples, in sample periods (the '
+                "Longest gap between a passage's valid samples, in sample periods (the "
                 'median interval of its stamps); a longer one makes it incomplete [-]',
                 value_range=(1.0, 1000.0), read_only=True),
             'min_valid_fraction': declare(
@@ -301,7 +316,7 @@ class TwinNode(Node):
         if not self.assembler.add_pulse(name, pulse_s):
             self.get_logger().warning(
                 f'wheel-detector pulse from {name[:40]!r} at {pulse_s:.4f} s rejected '
-                f'(unknown detector, or its passage\'s pulses were already final: '
+                f"(unknown detector, or its passage's pulses were already final: "
                 f'{dict(self.assembler.rejected)})', throttle_duration_sec=1.0)
 
     def _on_poll(self) -> None:

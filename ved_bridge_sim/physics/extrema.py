@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Exact maxima of |y| for responses that are sums of exponentials on consecutive segments.
 
@@ -46,8 +60,8 @@ on random cases.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 from typing import Optional
 
 import numpy as np
@@ -128,9 +142,11 @@ def _raise_best(best: NDArray, best_time: NDArray, case: NDArray, value: NDArray
 
 def _limit(best: NDArray, margin: NDArray) -> NDArray:
     """
-    What a bound must exceed to be pursued: best (1 + RELATIVE_TOLERANCE), and at least
-    best + 2 margin where the terms cancel so much that their rounding (margin, added to every
-    bound) is above the relative tolerance: the floor of what double precision can decide.
+    What a bound must exceed to be pursued.
+
+    Best (1 + RELATIVE_TOLERANCE), and at least best + 2 margin where the terms cancel so much
+    that their rounding (margin, added to every bound) is above the relative tolerance: the
+    floor of what double precision can decide.
     """
     return np.maximum(best * (1.0 + RELATIVE_TOLERANCE), best + 2.0 * margin)
 
@@ -498,9 +514,10 @@ class _TwoTerms:
 def _zone(y: NDArray, slope: NDArray, curvature: NDArray, third: NDArray, limit: NDArray,
           margin: NDArray, direction: float | NDArray, reach: NDArray) -> NDArray:
     """
-    How far from a point, in ``direction`` (+1 later, -1 earlier; one per point or one for
-    all) and at most ``reach`` [s], |y| provably stays <= limit, from y, y', y'' there and
-    ``third`` >= |y'''| around it.
+    How far from a point, in ``direction`` (+1 later, -1 earlier.
+
+    One per point or one for all) and at most ``reach`` [s], |y| provably stays <= limit, from
+    y, y', y'' there and ``third`` >= |y'''| around it.
 
     With Y = sign(y) y, Taylor with the Lagrange remainder gives
     Y(tau + d s) - Y <= d Y' s + Y'' s^2 / 2 + third s^3 / 6 (kept <= limit - |y| by

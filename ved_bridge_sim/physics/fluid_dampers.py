@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Fluid viscous dampers between abutment and deck soffit, mounted as the VEDs are.
 
@@ -100,8 +114,10 @@ def symmetric_fluid_dampers(damping_coefficient_n_s_per_m: float, n_dampers: int
                             span_m: float, velocity_exponent: float = 1.0
                             ) -> FluidViscousDampers:
     """
-    N_d dampers in the VEDs' symmetric layout: N_d / 2 at (x, theta), N_d / 2 at (L - x, pi -
-    theta); N_d a positive multiple of 4, x in [0, L/2], theta in [pi/4, pi/2] (Section 2.3).
+    N_d dampers in the VEDs' symmetric layout.
+
+    N_d / 2 at (x, theta), N_d / 2 at (L - x, pi - theta); N_d a positive multiple of 4, x in
+    [0, L/2], theta in [pi/4, pi/2] (Section 2.3).
     """
     if isinstance(n_dampers, bool) or not isinstance(n_dampers, (int, np.integer)) or \
             n_dampers <= 0 or n_dampers % 4:
@@ -320,8 +336,9 @@ def nonlinear_fluid_passage(host: ModalSystem, dampers: FluidViscousDampers, tra
 
     def refined(index: int, output) -> tuple[float, NDArray, NDArray]:
         """
-        |output(t, state, on)| maximised on the dense output around sample ``index``;
-        returns its instant, the state and the modal acceleration there.
+        |output(t, state, on)| maximised on the dense output around sample ``index``.
+
+        Returns its instant, the state and the modal acceleration there.
         """
         k, offset = 0, index
         while offset >= pieces[k][4].size:

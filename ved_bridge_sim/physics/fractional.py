@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 The fractional VED model solved in the time domain, without the Eq 8 linearisation.
 
@@ -34,8 +48,8 @@ from scipy.optimize import nnls
 
 from .bridge import Bridge
 from .dampers import participation_matrix, VedRetrofit
-from .modal import build_modal_system, Eigen, Linearisation, ModalModel, state_space_eigen
 from .kernels import resolve_backend
+from .modal import build_modal_system, Eigen, Linearisation, ModalModel, state_space_eigen
 from .solver import batch_peaks, Peaks, time_history, TimeHistory
 from .trains import Train
 from .units import KMH_PER_M_PER_S

@@ -1,6 +1,22 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
-Vehicle-bridge interaction: each axle a wheel, a bogie share and a car-body share on two
-suspension stages, coupled to the deck modes.
+Vehicle-bridge interaction.
+
+Each axle a wheel, a bogie share and a car-body share on two suspension stages, coupled to the
+deck modes.
 
 Model (displacements positive downwards, from static equilibrium; no track irregularity). Axle
 a at x_a = v t - d_a carries its static load P_a; on the span its wheel (unsprung mass m_w)
@@ -118,8 +134,10 @@ class AxleVehicle:
 
     def scaled_to(self, axle_load_n: float) -> 'AxleVehicle':
         """
-        The vehicle scaled to carry ``axle_load_n``: masses, stiffnesses and dampings by the
-        same factor P / (g m_total), so its frequencies and damping ratios are unchanged.
+        The vehicle scaled to carry ``axle_load_n``.
+
+        masses, stiffnesses and dampings by the same factor P / (g m_total), so its frequencies
+        and damping ratios are unchanged.
         """
         if not self.total_mass_kg > 0.0:
             return self

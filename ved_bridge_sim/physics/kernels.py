@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Compiled (numba) kernels of the exact solver: event states and the certified peak search.
 
@@ -110,8 +124,9 @@ _CALLING_THREAD_LOCK = threading.Lock()
 @contextlib.contextmanager
 def on_calling_thread() -> Iterator[None]:
     """
-    While inside, every batch of this process runs on the calling thread: numba's threads are
-    not started (the serial kernels, the same results).
+    While inside, every batch of this process runs on the calling thread.
+
+    numba's threads are not started (the serial kernels, the same results).
 
     For work whose parallelism is elsewhere: a Dask worker running one study case per thread
     (:func:`..study.cases.run_case` runs in it). There, numba's threaded kernels made every
@@ -144,8 +159,10 @@ def count_fallbacks(cases: int) -> None:
 
 def resolve_backend(backend: str | None) -> str:
     """
-    The backend to use: ``backend``, or DEFAULT_BACKEND when None; 'numpy' for None while
-    this process prepares its compiled kernels in the background (:func:`warm_up_in_background`).
+    The backend to use.
+
+    ``backend``, or DEFAULT_BACKEND when None; 'numpy' for None while this process prepares its
+    compiled kernels in the background (:func:`warm_up_in_background`).
     """
     chosen = DEFAULT_BACKEND if backend is None else backend
     if chosen not in BACKENDS:
@@ -358,8 +375,9 @@ def _fast(m, step):
 @_jit()
 def _screened(c, sizes, mu, abs_mu, e, d, omega_max, limit, zj):
     """
-    Whether |y| <= limit is proven on all of segment e (length d [s]) before any search: most
-    segments whose bound beats the best value cannot beat it (bench/bench_envelope.py).
+    Whether |y| <= limit is proven on all of segment e (length d [s]) before any search.
+
+    Most segments whose bound beats the best value cannot beat it (bench/bench_envelope.py).
 
     y and y' are taken at SCREEN_SAMPLES_PER_PERIOD points per period of the fastest
     exponential (the recurrence z <- z exp(mu step) from the exact start). On each step the
@@ -463,17 +481,19 @@ def _screened(c, sizes, mu, abs_mu, e, d, omega_max, limit, zj):
 def _search_segment(c, sizes, mu, abs_mu, e, start, d, omega_max, best, samples, newton, zj,
                     pending, pending_count):
     """
-    The sampling method on segment e of length d [s]: samples (by the recurrence
-    z(tau + h) = z(tau) exp(mu h) within pieces of SEARCH_PIECE_SAMPLES, each piece's first
-    sample exact), Newton from the sampled maxima that can still win, then the proof of every
-    pair of samples whose bound beats best: what the Taylor zones around the Newton points do
-    not already prove of each pair is appended to ``pending`` (rows e, lo, hi, M2, M3, margin,
-    pair bound; ``pending_count`` of them) for :func:`case_extrema` to prove, which leaves
-    room for every pair the segment can add before calling. ``abs_mu`` (3, J) holds |mu_j|,
-    |mu_j|^2, |mu_j|^3; ``samples`` (4, SEARCH_PIECE_SAMPLES: |y| refined, |y| sampled, tau,
-    pair bound), ``newton`` (6, SEARCH_PIECE_SAMPLES: Newton point, y, y', y'' there, its
-    zones) and ``zj`` (3, J: the terms, their ratio exp(mu h) from one sample to the next)
-    are work arrays. Returns the number of intervals left open.
+    The sampling method on segment e of length d [s].
+
+    Samples (by the recurrence z(tau + h) = z(tau) exp(mu h) within pieces of
+    SEARCH_PIECE_SAMPLES, each piece's first sample exact), Newton from the sampled maxima that
+    can still win, then the proof of every pair of samples whose bound beats best: what the
+    Taylor zones around the Newton points do not already prove of each pair is appended to
+    ``pending`` (rows e, lo, hi, M2, M3, margin, pair bound; ``pending_count`` of them) for
+    :func:`case_extrema` to prove, which leaves room for every pair the segment can add before
+    calling. ``abs_mu`` (3, J) holds |mu_j|, |mu_j|^2, |mu_j|^3; ``samples`` (4,
+    SEARCH_PIECE_SAMPLES: |y| refined, |y| sampled, tau, pair bound), ``newton`` (6,
+    SEARCH_PIECE_SAMPLES: Newton point, y, y', y'' there, its zones) and ``zj`` (3, J: the
+    terms, their ratio exp(mu h) from one sample to the next) are work arrays. Returns the
+    number of intervals left open.
 
     Calls nothing that is not inlined: numba increments and decrements the reference count
     of every array argument of a function that makes an opaque call (an atomic operation
@@ -754,8 +774,10 @@ def _case_work(n_j, n_e):
 @_jit()
 def _segment_block(block, coef, mu, starts, durations, peak, time, left_open):
     """
-    Cases block, block + B, block + 2 B, ... (B blocks) of :func:`segment_extrema_kernel`,
-    with one set of work arrays: every thread's share of the blocks spans the whole batch.
+    Cases block, block + B, block + 2 B, ..
+
+    (B blocks) of :func:`segment_extrema_kernel`, with one set of work arrays: every thread's
+    share of the blocks spans the whole batch.
     """
     n_j, n_k, n_e = coef.shape
     (best, work, heap, abs_mu, stack, samples, newton, zj, pending,
@@ -791,9 +813,10 @@ def _segment_block(block, coef, mu, starts, durations, peak, time, left_open):
 @_jit(parallel=True)
 def segment_extrema_kernel(coef, mu, starts, durations):
     """
-    :func:`.extrema.segment_extrema` compiled: coef (J, K, E), mu (J, K), starts and
-    durations (K, E). Returns peak (K,), time (K,) and the intervals left open (K,). Blocks of
-    BLOCK_CASES cases in parallel.
+    :func:`.extrema.segment_extrema` compiled.
+
+    Coef (J, K, E), mu (J, K), starts and durations (K, E). Returns peak (K,), time (K,) and the
+    intervals left open (K,). Blocks of BLOCK_CASES cases in parallel.
     """
     n_k = coef.shape[1]
     peak, time, left_open = np.empty(n_k), np.empty(n_k), np.zeros(n_k, np.int64)
@@ -834,8 +857,12 @@ def _value_at(c, mu, times, t, order):
 
 @_jit(inline='always')
 def _spread(n):
-    """A step coprime with n near 0.618 n: blocks b -> b * step mod n visits 0..n-1 once each,
-    so that a thread's contiguous share of blocks is spread over the whole range."""
+    """
+    A step coprime with n near 0.618 n.
+
+    Blocks b -> b * step mod n visits 0..n-1 once each, so that a thread's contiguous share of
+    blocks is spread over the whole range.
+    """
     step = max(1, int(0.618 * n))
     while True:
         a, b = step, n
@@ -954,9 +981,11 @@ def batch_kernel_serial(positions, loads, kind, which, decay, residues, exponent
 @_jit(parallel=True)
 def decay_factors(gaps, per_metre):
     """
-    exp(per_metre[s, j] gaps[g]) as (S, G, J) [-]: the event recursion's decay factors for
-    each speed s, distinct gap g [m] and exponent j [1/m]; a real exponent by the real
-    exponential, a forced one (the same at every speed) computed once. Speeds in parallel.
+    exp(per_metre[s, j] gaps[g]) as (S, G, J) [-].
+
+    The event recursion's decay factors for each speed s, distinct gap g [m] and exponent j
+    [1/m]; a real exponent by the real exponential, a forced one (the same at every speed)
+    computed once. Speeds in parallel.
     """
     n_s, n_j = per_metre.shape
     out = np.empty((n_s, gaps.size, n_j), np.complex128)
@@ -1171,8 +1200,10 @@ def _stop_child() -> None:
 
 def compile_into_cache(parent_pid: int) -> None:
     """
-    The child process of :func:`warm_up_in_background`: compile every kernel into numba's
-    cache, and end as soon as ``parent_pid`` is no longer its parent (the node was killed).
+    The child process of :func:`warm_up_in_background`.
+
+    Compile every kernel into numba's cache, and end as soon as ``parent_pid`` is no longer its
+    parent (the node was killed).
     """
     def watch_parent() -> None:
         while os.getppid() == parent_pid:

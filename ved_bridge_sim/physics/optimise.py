@@ -1,6 +1,22 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
-Damper optimisation: the layout (x, theta) maximising the added damping (paper Fig 3, Table 3,
-Eq 10), then the smallest N_d and shear area A meeting the acceleration limit (Tables 7/8).
+Damper optimisation.
+
+The layout (x, theta) maximising the added damping (paper Fig 3, Table 3, Eq 10), then the
+smallest N_d and shear area A meeting the acceleration limit (Tables 7/8).
 
 Layout. For the symmetric layout (N_d / 2 dampers at x leaning theta, N_d / 2 mirrored at L - x),
 Eq 10 gives xi_VED proportional to N_d phi_1(x, theta)^2 (Eq 5d), whatever the reading of

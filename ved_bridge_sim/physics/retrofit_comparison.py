@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Three retrofit families on one deck, side by side: VEDs, a tuned mass damper, fluid dampers.
 
@@ -29,8 +43,8 @@ from .eurocode import ACCELERATION_LIMIT_M_PER_S2
 from .fluid_dampers import add_fluid_dampers, fluid_damper_peaks, symmetric_fluid_dampers
 from .modal import build_modal_system, ModalModel, ModalSystem
 from .outputs import largest_output_peak, OutputPeak, state_row
-from .scenario import paper_scenario, PAPER_DAMPERS
-from .sweep import default_speeds_kmh, envelope, Envelope
+from .scenario import PAPER_DAMPERS, paper_scenario
+from .sweep import default_speeds_kmh, Envelope, envelope
 from .tmd import build_tmd_system, optimised_tmd_tuning, tmd_peaks, TunedMassDamper
 from .trains import get_train, Train
 from .units import KMH_PER_M_PER_S

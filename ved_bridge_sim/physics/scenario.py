@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Scenarios: a deck, its dampers and the solver options, from presets or a YAML mapping.
 
@@ -30,7 +44,7 @@ from .modal import (build_modal_system, calibration_scale, Linearisation, ModalM
                     PAPER_INCLUDES_DAMPER_STIFFNESS)
 from .plausibility import (BENDING_STIFFNESS_N_M2, FIRST_CIRCULAR_FREQUENCY_RAD_PER_S,
                            MASS_PER_LENGTH_KG_PER_M, N_MODES, short, SPAN_M)
-from .tmd import build_tmd_system, check_station, TUNINGS, TunedMassDamper
+from .tmd import build_tmd_system, check_station, TunedMassDamper, TUNINGS
 from .track import distribution_from_mapping, LoadDistribution, NO_DISTRIBUTION
 from .trains import Train
 from .yamlio import check_keys, load_yaml
@@ -179,7 +193,7 @@ class Scenario:
                 raise ValueError(
                     f'imposed_total_damping_ratio {lin.imposed_total_damping_ratio} is below '
                     f'the structural damping ratio {self.bridge.damping_ratio} plus the fluid '
-                    f'dampers\' {share:.4g}')
+                    f"dampers' {share:.4g}")
             lin = replace(lin, imposed_total_damping_ratio=rest)
         system = build_modal_system(self.bridge, self.retrofit, lin, self.n_modes)
         if fluid is not None:

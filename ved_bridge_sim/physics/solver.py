@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Exact response of the modal model to moving axle loads, and exact peaks.
 
@@ -29,8 +43,8 @@ from typing import Optional, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .extrema import segment_extrema
 from . import kernels
+from .extrema import segment_extrema
 from .kernels import resolve_backend
 from .modal import ModalSystem
 from .trains import Train
@@ -433,9 +447,10 @@ def batch_peaks(system: ModalSystem, trains: Sequence[Train],
 def _compiled_batch_peaks(system: ModalSystem, trains: Sequence[Train],
                           speeds: NDArray, patch_length_m: float = 0.0) -> Peaks:
     """
-    :func:`batch_peaks` through :func:`.kernels.batch_kernel`: the same unit responses,
-    events and decay factors per distinct gap, the recursion and the search compiled.
-    A case whose proof left an interval open is recomputed by the numpy path.
+    :func:`batch_peaks` through :func:`.kernels.batch_kernel`.
+
+    The same unit responses, events and decay factors per distinct gap, the recursion and the
+    search compiled. A case whose proof left an interval open is recomputed by the numpy path.
     """
     unit = conjugate_half(unit_response(system, speeds))
     exponents, residues = _event_residues(unit, speeds, patch_length_m)

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Do the sample stamps of a record increase at the expected rate? One pure check, every reader.
 
@@ -128,9 +142,11 @@ class StampFault:
 
     def within(self, start_s: float, stop_s: float) -> bool:
         """
-        True if the fault concerns the stretch [start_s, stop_s): a gap or step forward when it
-        lies inside it (a record may pause between trains), a rate change when it overlaps it,
-        any other when its first stamp is in it (a step back may reach before it).
+        True if the fault concerns the stretch [start_s, stop_s).
+
+        A gap or step forward when it lies inside it (a record may pause between trains), a rate
+        change when it overlaps it, any other when its first stamp is in it (a step back may
+        reach before it).
         """
         if self.kind in (GAP, STEP_FORWARD):
             return start_s <= self.at_s and self.after_s < stop_s

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 The live engine: the exact solution of :mod:`.solver` fed one axle at a time.
 
@@ -157,15 +171,16 @@ class StreamingResponse:
 
     def add_axle(self, entry_time_s: float, load_n: float, speed_m_per_s: float) -> bool:
         """
-        Schedule one axle: entry at ``entry_time_s`` [s], exit L / v later (its events through
-        the track, :func:`axle_events`).
+        Schedule one axle.
+
+        Entry at ``entry_time_s`` [s], exit L / v later (its events through the track,
+        :func:`axle_events`).
 
         Returns
         -------
         bool
             True when its first event lies before :attr:`time_s` (a late axle, superposed
             exactly from now on).
-
         """
         for name, value in (('entry_time_s', entry_time_s), ('load_n', load_n),
                             ('speed_m_per_s', speed_m_per_s)):

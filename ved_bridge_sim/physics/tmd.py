@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 A tuned mass damper (TMD) on the deck, coupled to its modes: an exact linear modal model.
 
@@ -38,7 +52,7 @@ from scipy import optimize
 
 from .bridge import Bridge
 from .modal import Eigen, ModalModel, ModalSystem, state_space_eigen
-from .outputs import output_history, OutputPeak, output_peak, state_row
+from .outputs import output_history, output_peak, OutputPeak, state_row
 from .solver import mode_shapes_at
 from .trains import Train
 

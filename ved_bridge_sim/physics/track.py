@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Distribution of axle loads by the rails, sleepers and ballast (EN 1991-2 6.3.6).
 
@@ -124,8 +138,10 @@ NO_DISTRIBUTION = LoadDistribution()
 
 def distribution_from_mapping(data: Any, source: str = 'scenario') -> LoadDistribution:
     """
-    The ``track`` section of a scenario: ``{load_distribution: none|sleepers|sleepers_ballast,
-    sleeper_spacing_m, ballast_depth_m, sleeper_width_m}``; absent or null: none.
+    The ``track`` section of a scenario.
+
+    ``{load_distribution: none|sleepers|sleepers_ballast, sleeper_spacing_m, ballast_depth_m,
+    sleeper_width_m}``; absent or null: none.
 
     Raises ValueError with one line naming the key, its value and the rule.
     """

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 The one YAML reader of the project: scenarios, train files and the files the nodes read.
 
@@ -31,9 +45,9 @@ MAX_NODES = 100_000        # scalars, lists and mappings after alias expansion
 
 # YAML 1.2 core schema floats (https://yaml.org/spec/1.2.2/#1032-tag-resolution), tried after
 # PyYAML's own int and float resolvers.
-_FLOAT_1_2 = re.compile(r'''^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?
+_FLOAT_1_2 = re.compile(r"""^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?
                             |[-+]?\.(?:inf|Inf|INF)
-                            |\.(?:nan|NaN|NAN))$''', re.X)
+                            |\.(?:nan|NaN|NAN))$""", re.X)
 
 
 class _Loader(yaml.SafeLoader):

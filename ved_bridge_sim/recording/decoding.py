@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Decoding a recorded run for the report: the suite's topics of an MCAP file as plain data.
 
@@ -17,12 +31,13 @@ from typing import Any, Optional
 
 import numpy as np
 
+from . import suite
+from .reading import iter_decoded, Recording
+
 from .. import contract as c
 from ..contract import layouts
 from ..contract.records import entry_instant_ns
 from ..physics.units import kmh_to_m_per_s
-from . import suite
-from .reading import iter_decoded, Recording
 
 PARAMETER_EVENT_TYPE = c.PARAMETER_EVENT_TYPE
 
@@ -57,9 +72,10 @@ class Stream:
 @dataclass
 class RecordedPassage:
     """
-    One passage of a recording: as described on ``/train/passage``, or inferred from its
-    peaks or verdict (then without axles or length).
+    One passage of a recording.
 
+    As described on ``/train/passage``, or inferred from its peaks or verdict (then without
+    axles or length).
     """
 
     first_entry_ns: int
@@ -135,8 +151,12 @@ def _parameter_value(value: Any) -> Any:
 
 
 def _recorded_passage(msg: Any) -> RecordedPassage:
-    """A ``/train/passage`` message through the contract's layout; a malformed one is kept
-    with what can be read of it (its stamp, first name and speed; no length)."""
+    """
+    A ``/train/passage`` message through the contract's layout.
+
+    A malformed one is kept with what can be read of it (its stamp, first name and speed; no
+    length).
+    """
     try:
         d = layouts.read_passage(msg)
         return RecordedPassage(d.first_entry_ns, d.train_name, d.n_axles, d.speed_m_per_s,

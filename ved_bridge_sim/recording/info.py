@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 ``ved-bridge info FILE.mcap``: what ``ros2 bag info`` tells about a recording (no rclpy).
 
@@ -26,10 +40,11 @@ from pathlib import Path
 import sys
 from typing import Any, Optional
 
-from ..contract import INFINITE_NS, NS_PER_S, QosProfile
 from .errors import RecordingInputError
 from .qos import load_profiles, profile_to_dict
 from .reading import Integrity, open_recording
+
+from ..contract import INFINITE_NS, NS_PER_S, QosProfile
 
 DAMAGED_EXIT_CODE = 3   # the information was printed, from a file with damaged chunks
 UNREADABLE_EXIT_CODE = 1
@@ -56,9 +71,10 @@ class TopicInfo:
     @property
     def rate_hz(self) -> Optional[float]:
         """
-        Mean rate ``(count - 1) / (last - first)`` [Hz]; None for fewer than two messages, no
-        time span, or messages lost in damaged chunks (the gap would lower it unseen).
+        Mean rate ``(count - 1) / (last - first)`` [Hz].
 
+        None for fewer than two messages, no time span, or messages lost in damaged chunks (the
+        gap would lower it unseen).
         """
         if (self.readable_count < 2 or self.first_log_time_ns is None
                 or self.readable_count != self.message_count):

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 The measured streams of a recording, for ``ved-bridge identify RECORDING.mcap`` (no rclpy).
 
@@ -22,13 +36,14 @@ from typing import Any, Optional
 import numpy as np
 from numpy.typing import NDArray
 
+from .errors import RecordingInputError
+from .reading import iter_decoded, open_recording
+from .twin_summary import recorded_truth
+
 from .. import contract as c
 from ..contract import layouts
 from ..physics.plausibility import MEASURED_ACCELERATION_M_PER_S2, MEASURED_STAMP_S
 from ..physics.stamps import checked_samples, StampFault
-from .errors import RecordingInputError
-from .reading import iter_decoded, open_recording
-from .twin_summary import recorded_truth
 
 IMU_TYPE = c.MEASURED_ACCELERATION.type_name
 PULSE_TYPE = c.WHEEL_DETECTORS.type_name

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Open MCAP files for reading, with a clear message for every kind of bad input (no rclpy).
 
@@ -36,9 +50,10 @@ from mcap.records import (Channel, Chunk, ChunkIndex, DataEnd, Header, Message, 
 from mcap.stream_reader import breakup_chunk, get_chunk_data_stream
 from mcap.summary import Summary
 
-from ..contract import NS_PER_S
 from .errors import RecordingInputError
 from .writer import MAGIC
+
+from ..contract import NS_PER_S
 
 FOOTER_LENGTH = 1 + 8 + 20
 DATA_CRC_FINDING = 'the data section CRC (Data End) does not match'
@@ -66,8 +81,12 @@ class FileCheck:
 
 
 def check_file(path: os.PathLike | str) -> FileCheck:
-    """Classify a file: ``ok``, ``missing``, ``not_a_file``, ``empty``, ``not_mcap``,
-    ``truncated``, ``no_summary``, ``no_statistics`` or ``corrupt``."""
+    """
+    Classify a file.
+
+    ``ok``, ``missing``, ``not_a_file``, ``empty``, ``not_mcap``, ``truncated``, ``no_summary``,
+    ``no_statistics`` or ``corrupt``.
+    """
     path = Path(path)
     if not path.exists():
         return FileCheck(path, 'missing', f'{path}: no such file')
@@ -133,8 +152,10 @@ def _truncated(path: Path, size: int) -> FileCheck:
 @dataclass(frozen=True)
 class Integrity:
     """
-    What :func:`verify_chunks` found: chunks indexed, the damaged ones (where and why) and the
-    messages they held (Statistics' count minus the messages of the intact chunks).
+    What :func:`verify_chunks` found.
+
+    Chunks indexed, the damaged ones (where and why) and the messages they held (Statistics'
+    count minus the messages of the intact chunks).
     """
 
     chunks: int = 0
@@ -164,7 +185,7 @@ class Integrity:
         """One line for the user: what is damaged, how much was dropped, and what to do."""
         records = ''
         if self.records:
-            records = (f'{len(self.records)} damaged record(s) outside the chunks\' data '
+            records = (f"{len(self.records)} damaged record(s) outside the chunks' data "
                        f'({self.records[0]}{"; ..." if len(self.records) > 1 else ""})')
         if not self.damaged:
             return (f'{path}: DAMAGED: {records}; no message was dropped (the chunks pass '
@@ -441,7 +462,7 @@ def _check_indexes(summary: Summary, chunks: dict[int, _ChunkSeen],
         if messages:
             times = [log_time for _, _, log_time in messages]
             if (index.message_start_time, index.message_end_time) != (min(times), max(times)):
-                out.append(f'{where}: its message times differ from the chunk\'s')
+                out.append(f"{where}: its message times differ from the chunk's")
         if seen.index_offsets and (index.message_index_offsets != seen.index_offsets
                                    or index.message_index_length != seen.index_length):
             out.append(f'{where}: its Message Index offsets or length differ from the records '
@@ -521,8 +542,10 @@ class Recording:
 
     def metadata_records(self) -> list[tuple[str, dict[str, str]]]:
         """
-        Every metadata record as (name, values), in file order; one that cannot be read where
-        its index points (a damaged file: :attr:`integrity` names it) is left out.
+        Every metadata record as (name, values), in file order.
+
+        One that cannot be read where its index points (a damaged file: :attr:`integrity` names
+        it) is left out.
         """
         out = []
         for index in sorted(self.summary.metadata_indexes, key=lambda i: i.offset):

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 ``ved-bridge recover FILE``: rebuild a readable, indexed MCAP from a truncated or unindexed one.
 
@@ -39,8 +53,8 @@ from mcap.reader import make_reader
 from mcap.records import Channel, Chunk, Message, Metadata, Schema
 from mcap.summary import Summary
 
-from .reading import check_file, DATA_CRC_FINDING, Integrity, verify_chunks
 from .errors import RecordingWriteError, RecoverError
+from .reading import check_file, DATA_CRC_FINDING, Integrity, verify_chunks
 from .writer import MAGIC, McapRecordingWriter
 
 
@@ -71,7 +85,8 @@ PRIVATE_OPCODES = 0x80           # 0x80-0xff: records of other tools, skipped as
 
 def _chunk_length(stream: BinaryIO, at: int, size: int) -> Optional[int]:
     """
-    The length of the Chunk record body at ``at`` from its own fields (not its length field):
+    The length of the Chunk record body at ``at`` from its own fields (not its length field).
+
     start, end, uncompressed size, CRC, compression string and records; None if it cannot be.
     """
     stream.seek(at)
@@ -108,9 +123,10 @@ def _valid_chunk(stream: BinaryIO, offset: int, size: int) -> Optional[tuple[int
 def _resynchronise(stream: BinaryIO, size: int, after: int, hints: list[int]
                    ) -> Optional[int]:
     """
-    The offset of the next intact chunk after byte ``after``: first the chunk offsets the
-    summary gives (``hints``), else every Chunk opcode byte of the rest of the file, each
-    checked by its own length fields and CRC.
+    The offset of the next intact chunk after byte ``after``.
+
+    First the chunk offsets the summary gives (``hints``), else every Chunk opcode byte of the
+    rest of the file, each checked by its own length fields and CRC.
     """
     for offset in hints:
         if offset > after and _valid_chunk(stream, offset, size) is not None:
@@ -256,10 +272,11 @@ def _summary(stream: BinaryIO) -> Optional[Summary]:
 
 def damaged_records(input_path: Union[str, os.PathLike]) -> list[str]:
     """
-    The damaged records of a file whose footer and summary are intact: the summary's chunk
-    offsets checked against the chunks (:func:`.reading.verify_chunks`), and every record of
-    the data section read in order (chunks decompressed and their CRCs checked), so that a
-    file that any reader, indexed or not, would fail on is found.
+    The damaged records of a file whose footer and summary are intact.
+
+    The summary's chunk offsets checked against the chunks (:func:`.reading.verify_chunks`), and
+    every record of the data section read in order (chunks decompressed and their CRCs checked),
+    so that a file that any reader, indexed or not, would fail on is found.
     """
     path = Path(input_path)
     result = RecoveryResult(path, path, bytes_total=path.stat().st_size)
@@ -279,9 +296,11 @@ def damaged_records(input_path: Union[str, os.PathLike]) -> list[str]:
 
 def _metadata_suspect(integrity: Integrity) -> str:
     """
-    Why the metadata records cannot be trusted, else '': the data section CRC fails, no chunk
-    is damaged, and a finding names a Metadata record or the Header, or none names any other
-    record (the damaged byte is then in a record without a CRC of its own).
+    Why the metadata records cannot be trusted, else ''.
+
+    The data section CRC fails, no chunk is damaged, and a finding names a Metadata record or
+    the Header, or none names any other record (the damaged byte is then in a record without a
+    CRC of its own).
     """
     records = integrity.records
     crc = next((r for r in records if DATA_CRC_FINDING in r), '')

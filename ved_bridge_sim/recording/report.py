@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 ``ved-bridge report FILE``: summary table, plots and CSV of a recorded run (no rclpy).
 
@@ -46,17 +60,18 @@ import shutil
 import sys
 from typing import Any, Optional
 
-from ..contract import LEVEL_NAMES, NS_PER_S
 from . import suite
 from .decoding import load_run, RecordedPassage, RunData, Stream  # noqa: F401
 from .errors import RecordingInputError, ReportWriteError  # noqa: F401
-from .report_plots import write_plots
 from .reading import open_recording
-from .twin_summary import (design_values, format_twin_table, plot_trend, REPORT_COLUMNS,
-                           twin_rows)
+from .report_plots import write_plots
 from .summary import (deck_extent, DeckExtent, DEFAULT_ACCELERATION_LIMIT,  # noqa: F401
                       DEFAULT_LATE_THRESHOLD_S, format_table, PassageSummary,
                       simulator_notes, summarise)
+from .twin_summary import (design_values, format_twin_table, plot_trend, REPORT_COLUMNS,
+                           twin_rows)
+
+from ..contract import LEVEL_NAMES, NS_PER_S
 
 NS = NS_PER_S  # the name demo.py imports
 DAMAGED_EXIT_CODE = 3  # the report was written, from a file with damaged chunks dropped
@@ -314,16 +329,16 @@ def _summary_header(path: Path, run: RunData, integrity: Any) -> list[str]:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``ved-bridge report``."""
-    parser.add_argument('file', type=Path, help='MCAP recording of the suite\'s topics')
+    parser.add_argument('file', type=Path, help="MCAP recording of the suite's topics")
     parser.add_argument('-o', '--output-dir', type=Path, default=None,
                         help='report folder (default: <stem>_report next to the file)')
     parser.add_argument('--acceleration-limit', type=float, default=None,
-                        help='limit in m/s^2 (default: the monitor\'s, else 3.5)')
+                        help="limit in m/s^2 (default: the monitor's, else 3.5)")
     parser.add_argument('--displacement-limit', type=float, default=None,
-                        help='limit in m (default: the monitor\'s, else none)')
+                        help="limit in m (default: the monitor's, else none)")
     parser.add_argument('--late-threshold', type=float, default=None, metavar='SECONDS',
                         help='an axle event recorded later than this after its stamp is late '
-                             '(default: the simulator\'s latency budget, else 0.2)')
+                             "(default: the simulator's latency budget, else 0.2)")
     parser.add_argument('--no-plots', action='store_true', help='tables and CSV only')
 
 

@@ -1,6 +1,22 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
-The report's plots: acceleration and displacement of each passage with the limits and the
-monitor's alarm state, and the peaks of all passages (matplotlib, Agg, imported when called).
+The report's plots.
+
+Acceleration and displacement of each passage with the limits and the monitor's alarm state, and
+the peaks of all passages (matplotlib, Agg, imported when called).
 """
 
 from __future__ import annotations
@@ -8,9 +24,10 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from ..contract import LEVEL_NAMES, NS_PER_S
 from .decoding import RunData
 from .summary import alarm_spans, alarm_states, PassageSummary
+
+from ..contract import LEVEL_NAMES, NS_PER_S
 
 
 def write_plots(run: RunData, rows: list[PassageSummary], folder: Path) -> list[Path]:

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Provenance of a recording, without ROS: what ran, where, from which code and configuration.
 
@@ -25,8 +39,10 @@ from ..provenance import canonical_sha256, distribution_versions, source_revisio
 
 def run_config_sha256(run_config: str, run_config_file_text: str) -> str:
     """
-    SHA-256 (hex) of the run configuration: the UTF-8 bytes of the ``run_config`` text, one
-    NUL byte, then the ``run_config_file``'s text (either may be empty).
+    SHA-256 (hex) of the run configuration.
+
+    The UTF-8 bytes of the ``run_config`` text, one NUL byte, then the ``run_config_file``'s
+    text (either may be empty).
     """
     return hashlib.sha256((run_config + '\0' + run_config_file_text).encode()).hexdigest()
 

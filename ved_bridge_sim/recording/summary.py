@@ -1,6 +1,21 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
-The report's analysis of a decoded run: per-passage rows, the simulator's counters, the alarm
-state, and the Markdown table.
+The report's analysis of a decoded run.
+
+per-passage rows, the simulator's counters, the alarm state, and the Markdown table.
 
 Each sample belongs to the passage whose first axle entered last before it. A passage must be
 covered by both streams from its first entry to its last exit plus the free vibration:
@@ -17,11 +32,12 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from .decoding import float_or_nan, RecordedPassage, RunData, Stream
+
 from .. import contract as c
 from ..contract import NS_PER_S
 from ..physics.eurocode import acceleration_limit_m_per_s2
 from ..physics.units import m_per_s_to_kmh
-from .decoding import float_or_nan, RecordedPassage, RunData, Stream
 
 DEFAULT_ACCELERATION_LIMIT = acceleration_limit_m_per_s2('ballasted')
 DEFAULT_LATE_THRESHOLD_S = 0.2
@@ -96,7 +112,7 @@ def deck_extent(run: RunData) -> DeckExtent:
         if isinstance(span, (int, float)) and isinstance(n0, (int, float)) and span > 0 \
                 and n0 > 0:
             return DeckExtent(float(span), 2.0 / float(n0), f'{node} parameters')
-    return DeckExtent(None, 0.0, 'no span recorded: passages end at their last axle\'s entry')
+    return DeckExtent(None, 0.0, "no span recorded: passages end at their last axle's entry")
 
 
 def _nominal_period_ns(stream: Stream) -> float:
@@ -108,9 +124,11 @@ def _nominal_period_ns(stream: Stream) -> float:
 def _coverage(stream: Stream, name: str, window: tuple[int, int], cover: tuple[int, int],
               period_ns: float) -> tuple[int, str]:
     """
-    Samples lost and why: gaps inside the passage's ``window`` [start, end) ns, and the slots
-    of ``cover`` (first entry to last exit plus free vibration) before the stream's first
-    sample and after its last one (a stream that starts late or stops early).
+    Samples lost and why.
+
+    Gaps inside the passage's ``window`` [start, end) ns, and the slots of ``cover`` (first
+    entry to last exit plus free vibration) before the stream's first sample and after its last
+    one (a stream that starts late or stops early).
     """
     start, end = cover
     every = np.unique(np.asarray(stream.stamp_ns, dtype=np.int64))
@@ -296,9 +314,10 @@ def _simulator_delta(run: RunData, key: str, start: int, end: Optional[int]) -> 
 
 def simulator_notes(run: RunData) -> list[str]:
     """
-    What the simulator itself counted (its last status on /diagnostics): samples published
-    against samples recorded up to that status, late, rejected and duplicate axle events.
+    What the simulator itself counted (its last status on /diagnostics).
 
+    Samples published against samples recorded up to that status, late, rejected and duplicate
+    axle events.
     """
     statuses = [d for d in run.diagnostics if d['name'].startswith(SIMULATOR_PREFIX)
                 and c.SAMPLES_PUBLISHED_KEY in d.get('values', {})]

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 The twin's passages of a recording (or of ``ved-bridge identify``): rows, table, trend plot.
 
@@ -16,8 +30,9 @@ import math
 from pathlib import Path
 from typing import Any, Optional
 
-from .. import contract as c
 from .decoding import float_or_nan, RunData
+
+from .. import contract as c
 
 COLUMNS = ('passage', 'train', 'train_status', 'speed_kmh', 'n0_hz', 'n0_sigma_hz',
            'xi_total', 'xi_total_sigma', 'fit_status', 'residual_rms_m_per_s2', 'peak_ratio',

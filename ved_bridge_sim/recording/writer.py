@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 A crash-tolerant ROS 2 MCAP writer (no rclpy import).
 
@@ -34,10 +48,11 @@ from mcap.records import (
 )
 from mcap.well_known import MessageEncoding
 
-from .. import __version__
 from .errors import RecordingError, RecordingWriteError  # noqa: F401
 from .qos import dump_profiles, QosProfile
 from .schemas import MessageSchema
+
+from .. import __version__
 
 MAGIC = b'\x89MCAP0\r\n'
 PROFILE = 'ros2'

@@ -1,6 +1,21 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
-What a study's results carry of where they came from: a case's inputs and key, every file's
-provenance.
+What a study's results carry of where they came from.
+
+A case's inputs and key, every file's provenance.
 
 Every result row holds the inputs that define its case (:data:`KEY_COLUMNS`, with
 ``bridge_id`` from the partition) and the speed axis of its arrays (``speeds_kmh``). The case
@@ -21,9 +36,10 @@ import platform
 import socket
 from typing import Any, Optional, Protocol
 
+from .inventory import Analysis, BridgeRow, DamperDesign
+
 from ..physics.dampers import Eq3Coefficients, VedMaterial
 from ..provenance import canonical_json, distribution_versions, source_revision
-from .inventory import Analysis, BridgeRow, DamperDesign
 
 # How a study linearises the dampers: Eq 8 with the energy-equivalent dashpot of Eq 1
 # (physics.modal.Linearisation's reading, docs/VALIDATION.md).

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 One case of a study: a bridge, a damper design (or none) and a temperature -> one result row.
 
@@ -23,6 +37,9 @@ from typing import Any, Optional
 
 import numpy as np
 
+from .case_provenance import case_inputs, case_key, DAMPER_CONVENTION, input_columns, INPUT_FIELDS
+from .inventory import Analysis, BridgeRow, DamperDesign, Study
+
 from .. import __version__
 from ..physics import kernels
 from ..physics.dampers import Eq3Coefficients, symmetric_retrofit, VedMaterial, VedRetrofit
@@ -30,8 +47,6 @@ from ..physics.modal import build_modal_system, Linearisation, ModalSystem
 from ..physics.optimise import best_inclination_rad
 from ..physics.sweep import compliance, default_speeds_kmh, envelope
 from ..physics.trains import get_train
-from .inventory import Analysis, BridgeRow, DamperDesign, Study
-from .case_provenance import case_inputs, case_key, DAMPER_CONVENTION, input_columns, INPUT_FIELDS
 
 # EN 1991-2 6.4.6.2: speeds up to 1.2 x the maximum line speed.
 DESIGN_SPEED_FACTOR = 1.2

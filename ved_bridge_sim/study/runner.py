@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Run a study's cases on Dask and write them, as they finish, to a Parquet dataset.
 
@@ -42,10 +56,11 @@ import pyarrow as pa
 import pyarrow.dataset as ds
 import pyarrow.parquet as pq
 
-from .. import __version__
+from .case_provenance import file_metadata, is_legacy_study_hash, legacy_dataset_message
 from .cases import CaseSpec, RESULT_FIELDS, run_case, study_cases
 from .inventory import MAX_CASES, RejectedRow, Study
-from .case_provenance import file_metadata, is_legacy_study_hash, legacy_dataset_message
+
+from .. import __version__
 
 MANIFEST = '_study.json'
 _TASK_PREFIX = 'ved-case-'
@@ -176,8 +191,12 @@ def case_label(case: CaseSpec) -> str:
 
 @dataclass(frozen=True)
 class StudyRun:
-    """What a run did: cases of the study, already there, computed now, rejected, failed,
-    and the workers lost while they held its cases."""
+    """
+    What a run did.
+
+    Cases of the study, already there, computed now, rejected, failed, and the workers lost
+    while they held its cases.
+    """
 
     n_cases: int
     n_already_done: int

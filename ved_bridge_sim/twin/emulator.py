@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Sensor emulator: measured-like data of passages from a ground-truth scenario.
 
@@ -22,13 +36,14 @@ from typing import Optional, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from .detectors import Detector
+from .measured_csv import write_measured_csv
+
 from ..physics.dampers import Eq3Coefficients
 from ..physics.modal import ModalModel
 from ..physics.scenario import Scenario
 from ..physics.solver import time_history
 from ..physics.trains import Train
-from .detectors import Detector
-from .measured_csv import write_measured_csv
 
 DEFAULT_DETECTORS = (Detector('D1', -150.0), Detector('D2', -50.0))
 PRE_ROLL_S = 1.0

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 First natural frequency and total damping ratio from the free vibration after a passage.
 
@@ -40,11 +54,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import least_squares
 
-from ..physics.modal import ModalModel, ModalSystem
-from ..physics.solver import time_history
-from ..physics.scenario import Scenario
 from .detectors import TrainIdentification
 from .prediction import predict_acceleration
+
+from ..physics.modal import ModalModel, ModalSystem
+from ..physics.scenario import Scenario
+from ..physics.solver import time_history
 
 IDENTIFIED = 'identified'
 NOT_IDENTIFIED = 'not identified'
@@ -289,7 +304,7 @@ def model_form_bias(scenario: Scenario, system: ModalModel,
     fit = fit_free_decay(time_s, modelled, identification.last_exit_time_s,
                          design_frequency_hz, design_damping_ratio, options, end_time_s)
     if fit.status != IDENTIFIED:
-        return math.nan, f'the model\'s own free decay could not be fitted: {fit.reason}'
+        return math.nan, f"the model's own free decay could not be fitted: {fit.reason}"
     reference = (eq8_total_damping_ratio(scenario, fit.first_frequency_hz)
                  if scenario.model == 'fractional'
                  else scenario.modal_system().total_damping_ratio)   # the xi_T it integrates
@@ -479,5 +494,5 @@ def joint_as_decay_fit(free: DecayFit, joint: JointFit) -> DecayFit:
                    residual_rms_m_per_s2=joint.residual_rms_m_per_s2,
                    fitted_damping_ratio=joint.total_damping_ratio,
                    fitted_damping_sigma=joint.total_damping_sigma, model_form_bias=math.nan,
-                   bias_treatment='not corrected (joint fit: the model\'s form is assumed)',
+                   bias_treatment="not corrected (joint fit: the model's form is assumed)",
                    method='joint')

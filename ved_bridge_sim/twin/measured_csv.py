@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 The measured-data CSV: DAQ samples and wheel-detector pulses in one file.
 
@@ -41,10 +55,11 @@ from typing import Iterable, Protocol, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from .detectors import Detector
+
 from ..physics.plausibility import (MEASURED_ACCELERATION_M_PER_S2, MEASURED_DISPLACEMENT_M,
                                     MEASURED_STAMP_S)
 from ..physics.stamps import checked_samples, exact_duplicates, StampFault
-from .detectors import Detector
 
 MAGIC = '# ved-bridge measured v1'
 HEADER = ('time_s', 'source', 'value')

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Does the model explain the passage, and is the passage informative enough to move the health?
 
@@ -43,13 +57,14 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.signal import lombscargle
 from scipy.stats import expon
 
+from .detectors import TrainIdentification
+from .identification import (DecayFit, DecayOptions, first_mode_changed, joint_window,
+                             JointFit)
+
 from ..physics.bridge import Bridge
 from ..physics.modal import ModalSystem
 from ..physics.scenario import Scenario
 from ..physics.solver import time_history
-from .detectors import TrainIdentification
-from .identification import (DecayFit, DecayOptions, first_mode_changed, joint_window,
-                             JointFit)
 
 FREE_DECAY = 'free decay'
 JOINT = 'joint'
@@ -294,9 +309,10 @@ def explain_peak(check: ModelCheck, bridge: Bridge, model_modes: int, estimator:
                  first_frequency_hz: float, sample_rate_hz: float,
                  options: CheckOptions = CheckOptions()) -> str:
     """
-    What a failed check means for the twin: which ``--modes`` would give it the mode, or that
-    the joint estimator cannot represent the deck (one line).
+    What a failed check means for the twin.
 
+    Which ``--modes`` would give it the mode, or that the joint estimator cannot represent the
+    deck (one line).
     """
     modes = beam_mode_frequencies_hz(bridge, first_frequency_hz)
     f = check.peak_frequency_hz
@@ -308,16 +324,16 @@ def explain_peak(check: ModelCheck, bridge: Bridge, model_modes: int, estimator:
             alias = '' if seen == fk else f', seen aliased at {seen:.4g} Hz'
             if k > model_modes:
                 return (f'the deck shows mode {k} (the beam has it at {fk:.4g} Hz{alias}), which '
-                        f'the twin\'s {model_modes}-mode model lacks: --modes {k} gives the model '
+                        f"the twin's {model_modes}-mode model lacks: --modes {k} gives the model "
                         f'that mode (the free decay then corrects its bias; --estimator joint '
-                        f'fits the deck only as far as the design\'s mode {k} is the deck\'s, '
+                        f"fits the deck only as far as the design's mode {k} is the deck's, "
                         f'which this check then tests); this estimate does not move the health')
-            return (f'the model\'s mode {k} ({fk:.4g} Hz{alias}) does not explain the energy '
-                    f'there (its frequency or damping differ from the deck\'s); this estimate '
+            return (f"the model's mode {k} ({fk:.4g} Hz{alias}) does not explain the energy "
+                    f"there (its frequency or damping differ from the deck's); this estimate "
                     'does not move the health')
     refused = ('the joint estimator is refused for this deck' if estimator == JOINT
                else 'the joint estimator cannot represent this deck either')
-    return (f'no mode of the scenario\'s beam is near {f:.4g} Hz (odd modes k^2 n0): {refused}; '
+    return (f"no mode of the scenario's beam is near {f:.4g} Hz (odd modes k^2 n0): {refused}; "
             'this estimate does not move the health')
 
 

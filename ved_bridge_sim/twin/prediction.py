@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 The model's prediction beside the measurement: the exact solver driven by the identified train.
 
@@ -22,10 +36,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import minimize_scalar
 
+from .detectors import TrainIdentification
+
 from ..physics.eurocode import displacement_limit_m
 from ..physics.modal import ModalModel
 from ..physics.solver import time_history, TimeHistory
-from .detectors import TrainIdentification
 
 OFFSET_SEARCH_S = 0.1
 OFFSET_GRID = 41

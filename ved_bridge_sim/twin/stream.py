@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Passages out of live streams: accelerometer samples and detector pulses, cut by their stamps.
 
@@ -41,10 +55,11 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from ..physics.stamps import (check_stamps, faults_text, GAP, nominal_period_s,
-                              period_of_intervals_s, robust_period_s, StampOptions)
 from .detectors import Detector
 from .twin import PassageData
+
+from ..physics.stamps import (check_stamps, faults_text, GAP, nominal_period_s,
+                              period_of_intervals_s, robust_period_s, StampOptions)
 
 PRE_ROLL_S = 1.0
 # a longer gap between valid samples makes a passage incomplete [periods]: 0.1 s at 200 Hz,
@@ -509,7 +524,7 @@ class PassageAssembler:
             named = ', '.join(f'{d} at {x:.3f} s' for d, x in group.late[:LATE_NAMED])
             more = f' and {len(group.late) - LATE_NAMED} more' if len(
                 group.late) > LATE_NAMED else ''
-            faults.append(f'{len(group.late)} pulse(s) came after the passage\'s pulses were '
+            faults.append(f"{len(group.late)} pulse(s) came after the passage's pulses were "
                           f'final (the stream lagged behind: the machine did not keep up): '
                           f'{named}{more}')
         return faults

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 The twin over a sequence of passages: detectors -> train -> prediction -> fit -> health.
 
@@ -29,9 +43,6 @@ from typing import Optional, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from ..physics.scenario import Scenario
-from ..physics.stamps import check_stamps, faults_text, StampFault
-from ..physics.trains import hslm_a_trains, Train
 from .detectors import Detector, DetectorOptions, FAILED, identify_train, TrainIdentification
 from .health import (DamperHealth, ERROR, HealthOptions, HealthState, predicted_compliance,
                      WARN)
@@ -42,6 +53,10 @@ from .identification import (BIAS_TREATMENTS, DecayFit, DecayOptions, eq8_total_
                              with_model_form_bias)
 from .model_check import assess_passage, PassageAssessment
 from .prediction import check_displacement, DisplacementCheck, predict_passage, Prediction
+
+from ..physics.scenario import Scenario
+from ..physics.stamps import check_stamps, faults_text, StampFault
+from ..physics.trains import hslm_a_trains, Train
 
 PASSAGE_GAP_S = 20.0
 ABOVE_DESIGN_SIGMAS = 3.0     # xi_T this many sigma above the design ...

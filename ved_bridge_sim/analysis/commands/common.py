@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 Options shared by the ``ved-bridge`` subcommands and the scenario they describe.
 
@@ -32,7 +46,7 @@ from ...physics.interaction import AxleVehicle, ICE3_COACH, vehicle_preset, VEHI
 from ...physics.plausibility import (arg_type, BALLAST_DEPTH_M, N_MODES, SLEEPER_SPACING_M,
                                      SLEEPER_WIDTH_M, SPEED_KMH)
 from ...physics.scenario import CONVENTIONS, load_scenario, paper_scenario, Scenario
-from ...physics.track import DISTRIBUTIONS, distribution_from_mapping
+from ...physics.track import distribution_from_mapping, DISTRIBUTIONS
 from ...physics.trains import get_train, HSLM_A_NAMES, Train
 
 
@@ -52,7 +66,7 @@ def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         '--modes', default=None, type=_modes,
         help='number of bending modes, or "eurocode" for the EN 1990 A2 cut-off (default 1 for '
-             'a preset, the file\'s solver.n_modes for a scenario file)')
+             "a preset, the file's solver.n_modes for a scenario file)")
     parser.add_argument(
         '--model', choices=('linearised', 'fractional'), default=None,
         help='damper model: linearised (Eq 8, default) or fractional (Eq 6 in the time domain; '
@@ -85,7 +99,7 @@ def add_interaction_arguments(parser: argparse.ArgumentParser) -> None:
              'for a scenario file with a vehicle section)')
     parser.add_argument(
         '--vehicle', choices=tuple(VEHICLES), default=None,
-        help='vehicle model with --interaction (default: the scenario file\'s vehicle, else '
+        help="vehicle model with --interaction (default: the scenario file's vehicle, else "
              'ice3, the AVE S-103 / ICE 3 coach)')
     parser.add_argument(
         '--comfort-level', choices=COMFORT_NAMES, default='very_good',
@@ -243,8 +257,9 @@ def _track_from_args(args: argparse.Namespace, scenario: Scenario) -> Any:
 
 def trains_from_args(names: Optional[Sequence[str]]) -> list[Train]:
     """
-    The trains named (HSLM-A, HSLM-B, real train names or files, found as the nodes find
-    them); all HSLM-A.
+    The trains named (HSLM-A, HSLM-B, real train names or files, found as the nodes find them).
+
+    All HSLM-A.
     """
     if not names:
         return [get_train(name) for name in HSLM_A_NAMES]

@@ -1,14 +1,29 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """``ved-bridge coverage``: do the HSLM-A trains envelope the real trains on this deck?"""
 
 from __future__ import annotations
 
 import argparse
 
+from .common import (add_out_argument, add_scenario_arguments, file_part, note, Outputs,
+                     positive_speed_kmh, scenario_from_args, trains_from_args, write_csv)
+
 from ...physics.plausibility import arg_type, check_sweep_work, STEP_KMH
 from ...physics.sweep import default_speeds_kmh, hslm_coverage
 from ...physics.trains import hslm_a_trains, real_train_names
-from .common import (add_out_argument, add_scenario_arguments, file_part, note, Outputs,
-                     positive_speed_kmh, scenario_from_args, trains_from_args, write_csv)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 ``ved-bridge identify``: the twin on measured data, a row per passage, CSV and a trend plot.
 
@@ -20,6 +34,9 @@ from pathlib import Path
 
 import numpy as np
 
+from .common import (add_out_argument, add_scenario_arguments, file_part, note, Outputs,
+                     scenario_from_args, write_csv)
+
 from ...config_files import resolve_config_file
 from ...recording.twin_summary import COLUMNS as BASE_COLUMNS, plot_trend
 from ...twin.detectors import Detector
@@ -27,8 +44,6 @@ from ...twin.measured_csv import MeasuredData
 from ...twin.measured_csv import read_measured_csv
 from ...twin.twin import (check_tracked_scenario, PASSAGE_GAP_S, split_passages, Twin,
                           TwinSettings)
-from .common import (add_out_argument, add_scenario_arguments, file_part, note, Outputs,
-                     scenario_from_args, write_csv)
 
 # the first columns and the trend plot are a recording's report's (recording/twin_summary.py)
 __all__ = ['add_arguments', 'COLUMNS', 'plot_trend', 'run']
@@ -42,32 +57,32 @@ COLUMNS = BASE_COLUMNS + (
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``identify``."""
     parser.add_argument('measured', help='measured CSV (format in docs/TWIN.md) or MCAP '
-                                         'recording of the twin\'s topics (.mcap), a path or '
+                                         "recording of the twin's topics (.mcap), a path or "
                                          'a name in config/')
     add_scenario_arguments(parser)
     parser.set_defaults(bridge=None)   # paper_bridge_1, or a recording's twin scenario_file
     parser.add_argument('--clock-offset-s', type=float, default=None,
                         help='known accelerometer minus detector clock offset [s] (default 0, '
-                             'or the recorded twin\'s; the twin measures the rest)')
+                             "or the recorded twin's; the twin measures the rest)")
     parser.add_argument('--detectors', default=None, metavar='NAME:CHAINAGE,...',
                         help='MCAP input: detector names and chainages [m] (default: the '
-                             'recorded twin\'s detector_names / detector_chainages_m)')
+                             "recorded twin's detector_names / detector_chainages_m)")
     parser.add_argument('--acceleration-topic', default=None,
-                        help='MCAP input: measured Imu topic (default: the recorded twin\'s, '
+                        help="MCAP input: measured Imu topic (default: the recorded twin's, "
                              'else /twin/measured/acceleration)')
     parser.add_argument('--detector-topic', default=None,
                         help='MCAP input: TimeReference pulse topic (default: the recorded '
-                             'twin\'s, else /twin/wheel_detectors)')
+                             "twin's, else /twin/wheel_detectors)")
     parser.add_argument('--acceleration-axis', choices=('x', 'y', 'z'), default=None,
-                        help='MCAP input: Imu axis pointing up (default: the recorded twin\'s, '
+                        help="MCAP input: Imu axis pointing up (default: the recorded twin's, "
                              'else z)')
     parser.add_argument('--passage-gap-s', type=float, default=None,
                         help=f'pulse gap that separates passages [s] (default {PASSAGE_GAP_S:g};'
-                             ' for a recording the twin\'s quiet_s, which it cut by live)')
+                             " for a recording the twin's quiet_s, which it cut by live)")
     parser.add_argument('--estimator', choices=('free-decay', 'joint'), default='free-decay',
                         help='n0 and xi_T from the free decay (default) or from the whole '
                              'passage through the model (joint: narrower, but biased where the '
-                             'model lacks the deck\'s modes; docs/TWIN.md)')
+                             "model lacks the deck's modes; docs/TWIN.md)")
     parser.add_argument('--no-compliance', action='store_true',
                         help='skip the envelope at the identified damping')
     add_out_argument(parser, 'results/identify')

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 ``ved-bridge optimise``: the damper layout maximising xi_T (Fig 3, Table 3), then the sizing.
 
@@ -19,18 +33,19 @@ from __future__ import annotations
 import argparse
 from dataclasses import replace
 
+from .common import (add_out_argument, add_scenario_arguments, file_part, note, Outputs,
+                     positive_speed_kmh, progress_printer, scenario_from_args, write_csv,
+                     write_json)
+
 from ...physics import eurocode
 from ...physics.dampers import symmetric_retrofit
 from ...physics.optimise import damping_map, POSITION_MAX_M, size_dampers
+from ...physics.plausibility import (arg_type, check_sweep_work, DAMPER_COUNT,
+                                     DAMPER_POSITION_M, GRID_NODES, SHEAR_AREA_M2)
 from ...physics.retrofit_comparison import (compare_retrofits,
                                             DEFAULT_FLUID_COEFFICIENT_N_S_PER_M,
                                             DEFAULT_TMD_MASS_RATIO)
 from ...physics.trains import standard_trains
-from ...physics.plausibility import (arg_type, check_sweep_work, DAMPER_COUNT,
-                                     DAMPER_POSITION_M, GRID_NODES, SHEAR_AREA_M2)
-from .common import (add_out_argument, add_scenario_arguments, file_part, note, Outputs,
-                     positive_speed_kmh, progress_printer, scenario_from_args, write_csv,
-                     write_json)
 
 SIZING_MIN_SPEED_KMH = 100.0     # the sizing sweep: 100 km/h up, 1 km/h apart
 # Table 3, for the picture.
@@ -43,7 +58,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--position-max-m', type=arg_type(DAMPER_POSITION_M, 'position_max_m'),
                         default=POSITION_MAX_M,
                         help='largest distance x of a damper from its support [m] (default 2.5; '
-                             'the paper\'s Table 3 is the optimum of x <= 0.08 L)')
+                             "the paper's Table 3 is the optimum of x <= 0.08 L)")
     parser.add_argument('--grid', type=arg_type(GRID_NODES), default=101,
                         help='grid nodes along x and theta for the map (default 101)')
     parser.add_argument('--size', action='store_true',
@@ -70,7 +85,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              f'(default {DEFAULT_FLUID_COEFFICIENT_N_S_PER_M:g}) [N s/m]')
     parser.add_argument('--optimise-tmd', action='store_true',
                         help='with --compare-retrofits, add the TMD tuned to the trains '
-                             '(TMD-opt) beside Den Hartog\'s')
+                             "(TMD-opt) beside Den Hartog's")
     parser.add_argument('--quiet', action='store_true', help='no progress on stderr')
     add_out_argument(parser, 'results/optimise')
 

@@ -1,13 +1,30 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """``ved-bridge passage``: the mid-span time history of one train passage, with exact peaks."""
 
 from __future__ import annotations
 
 import argparse
-
 import math
 import time
 
 import numpy as np
+
+from .common import (add_interaction_arguments, add_out_argument, add_scenario_arguments,
+                     file_part, note, Outputs, positive_speed_kmh, scenario_from_args,
+                     trains_from_args, vehicle_from_args, write_csv, write_json)
 
 from ...physics import eurocode
 from ...physics.comfort import comfort_level, deflection_comfort
@@ -15,9 +32,6 @@ from ...physics.interaction import interaction_passage
 from ...physics.plausibility import arg_type, HISTORY_SAMPLES, SAMPLE_RATE_HZ
 from ...physics.solver import passage_duration_s, passage_peaks, time_history, TimeHistory
 from ...physics.units import kmh_to_m_per_s
-from .common import (add_interaction_arguments, add_out_argument, add_scenario_arguments,
-                     file_part, note, Outputs, positive_speed_kmh, scenario_from_args,
-                     trains_from_args, vehicle_from_args, write_csv, write_json)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 ``ved-bridge reproduce``: the paper's Tables 3-8, critical speeds, xi_T and J1/J2 beside ours.
 
@@ -17,7 +31,10 @@ from typing import Any, Callable
 
 import numpy as np
 
+from .common import add_out_argument, note, Outputs, write_csv, write_json
+
 from .. import paper, reproduce
+
 from ...physics import eurocode
 from ...physics.bridge import bridge_preset
 from ...physics.optimise import damping_map
@@ -26,7 +43,6 @@ from ...physics.solver import passage_peaks, time_history
 from ...physics.sweep import envelope
 from ...physics.trains import hslm_a
 from ...physics.units import KMH_PER_M_PER_S
-from .common import add_out_argument, note, Outputs, write_csv, write_json
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

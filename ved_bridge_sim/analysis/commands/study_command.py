@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 ``ved-bridge study``: a fleet study (bridges x damper designs x temperatures) on Dask.
 
@@ -13,9 +27,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from .common import note
+
 from ...config_files import resolve_config_file
 from ...physics.plausibility import arg_type, Bound
-from .common import note
 
 WORKERS = Bound('workers', 1, 1024, 'workers', integer=True)
 
@@ -29,7 +44,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='the Parquet dataset directory (default results/study)')
     parser.add_argument('--scheduler', default=None, metavar='ADDRESS',
                         help='address of an existing Dask scheduler (tcp://host:8786); default '
-                             'a local cluster on this machine\'s cores')
+                             "a local cluster on this machine's cores")
     parser.add_argument('--workers', type=arg_type(WORKERS, '--workers'), default=None,
                         help='worker processes of the local cluster (default: the cores)')
     parser.add_argument('--resume', action='store_true',

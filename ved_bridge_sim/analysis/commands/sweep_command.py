@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """``ved-bridge sweep``: envelope of exact peaks over trains x speeds, with Eurocode checks."""
 
 from __future__ import annotations
@@ -5,14 +19,15 @@ from __future__ import annotations
 import argparse
 import time
 
+from .common import (add_interaction_arguments, add_out_argument, add_scenario_arguments,
+                     file_part, note, Outputs, positive_speed_kmh, scenario_from_args,
+                     trains_from_args, vehicle_from_args, write_csv, write_json)
+
 from ...physics import eurocode
 from ...physics.plausibility import arg_type, check_sweep_work, INTERACTION_PASSAGES, STEP_KMH
 from ...physics.sweep import (comfort_rows, compliance, default_speeds_kmh, envelope,
                               interaction_compliance, interaction_envelope, interaction_work)
-from ...physics.trains import standard_trains, STANDARD_SETS
-from .common import (add_interaction_arguments, add_out_argument, add_scenario_arguments,
-                     file_part, note, Outputs, positive_speed_kmh, scenario_from_args,
-                     trains_from_args, vehicle_from_args, write_csv, write_json)
+from ...physics.trains import STANDARD_SETS, standard_trains
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -1,3 +1,17 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """
 ``ved-bridge demo --twin``: twenty passages of mixed HSLM-A trains while the dampers soften.
 
@@ -17,12 +31,14 @@ recording).
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 import math
+from pathlib import Path
 import time
 from typing import Optional, Sequence
 
 import numpy as np
+
+from .identify_command import plot_trend
 
 from ...physics.dampers import EXAMPLE_EQ3_NOT_PUBLISHED
 from ...physics.scenario import paper_scenario
@@ -30,7 +46,6 @@ from ...physics.trains import hslm_a, HSLM_A_NAMES
 from ...twin.emulator import DEFAULT_DETECTORS, emulate_campaign, SensorModel
 from ...twin.measured_csv import read_measured_csv, write_measured_csv
 from ...twin.twin import split_passages, Twin, TwinSettings
-from .identify_command import plot_trend
 
 
 DEFAULT_FINAL_AREA = 0.55
