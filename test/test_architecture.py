@@ -94,7 +94,7 @@ DYNAMIC_CALLS = ('import_module', '__import__', 'spec_from_file_location')
 
 
 def is_ros(package: str) -> bool:
-    """A ROS 2 Python package (the runtime, its generated messages, its tooling)."""
+    """Tell whether a package is ROS 2 Python (the runtime, its messages, its tooling)."""
     return (package in ROS_PACKAGES or package.startswith(('rosidl', 'rosbag2', 'rclpy'))
             or package.endswith(ROS_SUFFIXES))
 
@@ -124,7 +124,7 @@ class Module:
 
 
 def module_names(package_dir: Path) -> dict[str, Path]:
-    """Module name relative to the package ('' for its __init__) -> file."""
+    """Map each module name relative to the package ('' for its __init__) to its file."""
     names = {}
     for path in sorted(package_dir.rglob('*.py')):
         parts = path.relative_to(package_dir).with_suffix('').parts
@@ -189,7 +189,7 @@ def read_imports(package_dir: Path) -> dict[str, Module]:
 
 
 def layer_of(name: str, layers: tuple[Layer, ...] = LAYERS) -> Optional[Layer]:
-    """The layer a module belongs to (None: in no layer)."""
+    """Return the layer a module belongs to (None: in no layer)."""
     for layer in layers:
         for pattern in layer.modules:
             folder = pattern.rstrip('/')
@@ -204,7 +204,7 @@ def _allows(rule: tuple[str, ...], name: str) -> bool:
 
 
 def find_cycles(graph: dict[str, set[str]]) -> list[list[str]]:
-    """The strongly connected components of more than one module (Tarjan), each sorted."""
+    """Find the strongly connected components of more than one module (Tarjan), sorted."""
     index: dict[str, int] = {}
     low: dict[str, int] = {}
     stack: list[str] = []
@@ -325,7 +325,7 @@ def test_nothing_under_recording_imports_ros_or_the_nodes():
 # ------------------------------------------------------------------------------- the doc
 
 def _doc_table(heading: str) -> list[list[str]]:
-    """The rows of the first markdown table after ``heading`` in docs/ARCHITECTURE.md."""
+    """Read the rows of the first markdown table after ``heading`` in docs/ARCHITECTURE.md."""
     text = DOC.read_text()
     start = text.index(heading)
     rows = []
@@ -339,7 +339,7 @@ def _doc_table(heading: str) -> list[list[str]]:
 
 
 def _names(cell: str) -> tuple[str, ...]:
-    """The backquoted names of a cell ('all of it' -> '*', nothing -> ())."""
+    """Return the backquoted names of a cell ('all of it' -> '*', nothing -> ())."""
     if cell.strip() == 'all of it':
         return ('*',)
     return tuple(re.findall(r'`([^`]+)`', cell))
@@ -362,7 +362,7 @@ def test_the_doc_shows_the_rules_checked():
 
 @pytest.fixture
 def planted(tmp_path):
-    """A copy of the package to plant one violation in (no caches)."""
+    """Copy the package to plant one violation in (no caches)."""
     copy = tmp_path / PACKAGE.name
     shutil.copytree(PACKAGE, copy, ignore=shutil.ignore_patterns('__pycache__', '*.pyc'))
     assert check_package(copy) == []

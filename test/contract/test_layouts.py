@@ -42,7 +42,7 @@ T0_NS = 1_766_000_000 * NS_PER_S + 123_456_789
 
 
 def decoded(msg, type_name):
-    """The message as mcap_ros2 decodes its CDR bytes (dynamic classes, not rclpy's)."""
+    """Decode the message's CDR bytes with mcap_ros2 (dynamic classes, not rclpy's)."""
     decoder = generate_dynamic(type_name, message_definition(type_name))[type_name]
     return decoder(serialize_message(msg))
 

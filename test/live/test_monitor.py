@@ -56,7 +56,7 @@ def monitor(**settings):
 
 
 def passage_of(train, first_entry_ns, speed_m_per_s, offsets_m, loads_n):
-    """A passage description record (as ``contract.layouts.read_passage`` makes them)."""
+    """Make a passage description record (as ``contract.layouts.read_passage`` does)."""
     return PassageDescription(Train(train, offsets_m, loads_n), first_entry_ns, speed_m_per_s)
 
 
@@ -65,7 +65,7 @@ def axle(train, index, stamp_ns, load_n, speed_m_per_s):
 
 
 def send_axles(m, passage, count=None):
-    """The axle events of the passage's first ``count`` axles (all by default)."""
+    """Send the axle events of the passage's first ``count`` axles (all by default)."""
     for k, offset in enumerate(passage.train.axle_offsets_m[:count], start=1):
         stamp = passage.first_entry_ns + round(offset / passage.speed_m_per_s * S)
         assert m.on_axle_event(axle(passage.train_name, k, stamp, 1e5,
@@ -490,10 +490,10 @@ def test_a_peaks_wait_shorter_than_the_simulators_axle_wait_is_refused(wait_s):
 # ------------------------------------------------------------------------------ passages
 
 @pytest.mark.parametrize('args, message', [
-    ({'speed_m_per_s': 0.0}, 'speed_m_per_s must be finite and in [0.277778, 277.778] m/s, '
-                              'got 0.0'),
-    ({'speed_m_per_s': math.nan}, 'speed_m_per_s must be finite and in [0.277778, 277.778] '
-                                   'm/s, got nan'),
+    ({'speed_m_per_s': 0.0},
+     'speed_m_per_s must be finite and in [0.277778, 277.778] m/s, got 0.0'),
+    ({'speed_m_per_s': math.nan},
+     'speed_m_per_s must be finite and in [0.277778, 277.778] m/s, got nan'),
     ({'speed_m_per_s': -50.0}, 'speed_m_per_s must be finite and in'),
     ({'first_entry_ns': 0}, 'first entry stamp must be a positive number of ns, got 0'),
     ({'offsets_m': [0.0, 6000.0], 'loads_n': [1e5, 1e5]},
@@ -502,7 +502,7 @@ def test_a_peaks_wait_shorter_than_the_simulators_axle_wait_is_refused(wait_s):
 ])
 def test_bad_passages_are_refused_with_the_field_value_and_rule(args, message):
     base = {'train': 'T', 'first_entry_ns': T0, 'speed_m_per_s': 50.0, 'offsets_m': [0.0],
-                'loads_n': [1e5]}
+            'loads_n': [1e5]}
     base.update(args)
     m = monitor()
     with pytest.raises(admission.Rejection) as error:

@@ -39,7 +39,7 @@ def a8(first_ns):
 
 
 def description_from_offsets(name, first_ns, offsets_m, speed_m_per_s):
-    """A description of axles at ``offsets_m`` behind the first, loads 1e5 N."""
+    """Describe axles at ``offsets_m`` behind the first, loads 1e5 N."""
     return PassageDescription(Train(name, offsets_m, [1e5] * len(offsets_m)), first_ns,
                               speed_m_per_s)
 

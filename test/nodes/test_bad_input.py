@@ -13,8 +13,9 @@
 # limitations under the License.
 
 """
-Bad input: each gives a clear log line or startup error, the node stays alive where
-it should, and nothing valid is lost. In-process nodes with a private context.
+Bad input gives a clear log line or startup error, and nothing valid is lost.
+
+The node stays alive where it should. In-process nodes with a private context.
 """
 
 import math

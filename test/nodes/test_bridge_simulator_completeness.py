@@ -13,8 +13,9 @@
 # limitations under the License.
 
 """
-The simulator never lets a passage pass as whole when it did not see it whole, and the
-train publisher starts no passage into an unready graph. In-process nodes, private context.
+The simulator never lets a passage pass as whole when it did not see it whole.
+
+The train publisher starts no passage into an unready graph. In-process nodes, private context.
 """
 
 import os

@@ -13,10 +13,10 @@
 # limitations under the License.
 
 """
-Implausible axle events are refused with a counted reason, work per
-callback is bounded (floods are shed and counted, memory bounded), and the next valid passage
-is exact again. In-process nodes on one executor; exactness against the offline solver as in
-test_exactness.
+Implausible axle events are refused with a counted reason; the next passage is exact again.
+
+Work per callback is bounded (floods are shed and counted, memory bounded). In-process nodes on
+one executor; exactness against the offline solver as in test_exactness.
 """
 
 import time
@@ -81,7 +81,7 @@ class Bench:
             AxleEvent(train, index, stamp_ns, load_n, speed)))
 
     def valid_passage(self):
-        """A described passage of SHORT starting 0.3 s ahead; returns its description."""
+        """Describe a passage of SHORT starting 0.3 s ahead; return its description."""
         description = PassageDescription(SHORT, self.now_ns() + 300_000_000, SPEED)
         self.passages.publish(conv.passage_msg(description))
         for event in description.axle_events():

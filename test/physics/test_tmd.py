@@ -47,8 +47,10 @@ SHORT_TRAIN = Train('four_axles', [0.0, 3.0, 18.0, 21.0], [1.7e5, 1.7e5, 1.6e5, 
 
 def _receptance_two_dof(omega, mass, stiffness, tmd_mass, k_t, c_t, phi):
     """
-    Q / F of M q'' + K q + phi (k (phi q - u) + c (phi q' - u')) = F, m u'' + k (u - phi q)
-    + c (u' - phi q') = 0 at the frequency omega, solved by hand (2 x 2, Cramer).
+    Solve the two-degree-of-freedom receptance Q / F by hand (2 x 2, Cramer).
+
+    M q'' + K q + phi (k (phi q - u) + c (phi q' - u')) = F, m u'' + k (u - phi q)
+    + c (u' - phi q') = 0 at the frequency omega.
     """
     z = k_t + 1j * omega * c_t
     a11 = stiffness - mass * omega**2 + z * phi**2
@@ -91,7 +93,7 @@ def test_den_hartog_fixed_points_are_at_sqrt_1_plus_2_over_mu_for_any_damping(mu
 
 
 def _two_peaks(system):
-    """The two maxima of |H| K over g in (0.7, 1.0) and (1.0, 1.3), refined."""
+    """Find the two maxima of |H| K over g in (0.7, 1.0) and (1.0, 1.3), refined."""
     k = UNDAMPED.modal_stiffness_n_per_m(1)
 
     def amplification(g):
@@ -139,7 +141,7 @@ def test_den_hartog_tuning_of_a_station_off_mid_span_uses_the_effective_mass_rat
 
 def _coupled_passage(n_modes, station_m, mu, speed, times):
     """
-    The deck's modes and the TMD written out here, integrated with DOP853 between the axle events.
+    Integrate the deck's modes and the TMD, written out here, with DOP853 between axle events.
 
     M_i q_i'' + C_i q_i' + K_i q_i - phi_i (k z + c z') = F_i, m u'' = -(k z + c z'), z = u -
     sum phi_i q_i, F_i = sum_k P_k sin(i pi (v t - x_k) / L) while axle k is on.
