@@ -23,7 +23,7 @@ Benchmark: the twin's identification of n0 and xi_T on emulated data, and its co
    the damper area lost (so the truth is not the twin's design), 20 us sampling jitter and 1 %
    dropouts; the train found by the detectors. Printed relative to the truth: bias (mean),
    spread (1 sigma over the seeds), the mean reported 1-sigma, the pull spread (1 = honest
-   interval) and the issue's targets (n0 0.05 %, xi_T 2 %, 1 sigma).
+   interval) and the accuracy targets (n0 0.05 %, xi_T 2 %, 1 sigma).
 2. Passages to detect a 30 % loss of the added damping: a campaign of mixed HSLM-A trains at
    200-320 km/h through the whole twin (detectors, prediction, fit, Kalman, health), the
    damper area dropping to 70 % at passage 6; passages after the step until WARN and ERROR.
