@@ -92,7 +92,7 @@ def _selected(argv: Sequence[str]) -> Optional[str]:
 
 def build_parser(argv: Sequence[str] = ()) -> argparse.ArgumentParser:
     """
-    The argument parser; only the subcommand named in ``argv`` gets its options (lazy import).
+    Build the parser; only the subcommand named in ``argv`` gets its options (lazy import).
 
     Parameters
     ----------

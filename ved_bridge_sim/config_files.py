@@ -30,7 +30,7 @@ CONFIG_SUFFIXES = ('.yaml', '.yml', '.csv')
 
 def config_dir() -> Path:
     """
-    The package's config directory: the installed share directory, else the source tree's.
+    Return the package's config directory: the installed share directory, else the source tree's.
 
     The editable install of the venv installs no data files, so the repository's ``config/``
     (next to the package) is the fallback.
@@ -47,7 +47,7 @@ def config_dir() -> Path:
 
 
 def resolve_config_file(name_or_path: str, what: str = 'file') -> Path:
-    """An existing file: the path itself, else a file of that name in :func:`config_dir`."""
+    """Return an existing file: the path itself, else a file of that name in :func:`config_dir`."""
     path = Path(name_or_path).expanduser()
     if path.is_file():
         return path

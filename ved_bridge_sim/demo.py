@@ -71,7 +71,7 @@ def _resonance_speed_kmh(bridge: int, train: str, order: int) -> float:
 
 
 def _scenarios(bridge: int, dampers: str, folder: Path) -> tuple[Path, Path]:
-    """The scenario files without and with VEDs (the VED one written with the convention)."""
+    """Get the scenario files without and with VEDs (the VED one written with the convention)."""
     from .nodes.params import resolve_config_file
     without = resolve_config_file(f'bridge_{bridge}.yaml')
     with_veds = resolve_config_file(f'bridge_{bridge}_veds.yaml')

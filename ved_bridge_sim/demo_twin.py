@@ -61,7 +61,7 @@ def campaign(passages: int, final_area: float,
 
 
 def truth(scenario_file: Path, factors: list[float]) -> list[dict[str, float]]:
-    """The emulator's truth per passage: n0 and xi_T of the changed scenario."""
+    """Return the emulator's truth per passage: n0 and xi_T of the changed scenario."""
     from .physics.scenario import load_scenario
     from .twin.emulator import changed_scenario
 

@@ -62,7 +62,7 @@ def package_sources_sha256(package_dir: Path = PACKAGE_DIR) -> str:
 
 def git_state(directory: Path = PACKAGE_DIR) -> tuple[str, str]:
     """
-    The git commit of the work tree holding ``directory`` and whether it has changes there.
+    Return the git commit of the work tree holding ``directory`` and whether it has changes there.
 
     Parameters
     ----------
@@ -95,7 +95,7 @@ def git_state(directory: Path = PACKAGE_DIR) -> tuple[str, str]:
 
 def source_revision() -> dict[str, str]:
     """
-    What code ran: ``package_sources_sha256``, ``git_commit`` and ``git_dirty``.
+    Return what code ran: ``package_sources_sha256``, ``git_commit`` and ``git_dirty``.
 
     See :func:`package_sources_sha256` and :func:`git_state` (the package's folder).
 
@@ -126,7 +126,7 @@ def distribution_versions(names: Iterable[str]) -> dict[str, str]:
 
 
 def canonical_json(value: Any) -> str:
-    """A JSON value as text with sorted keys and no spaces (``default=str``)."""
+    """Write a JSON value as text with sorted keys and no spaces (``default=str``)."""
     return json.dumps(value, sort_keys=True, separators=(',', ':'), default=str)
 
 

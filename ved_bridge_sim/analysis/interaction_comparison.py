@@ -93,7 +93,7 @@ def resonance_comparison(bridge_name: str, train_name: str, speed_kmh: float,
                          step_kmh: float = STEP_KMH,
                          refine_kmh: float = REFINE_KMH) -> ResonanceComparison:
     """
-    Moving force, zeta + Delta zeta and interaction over +-``window`` of ``speed_kmh``.
+    Compare moving force, zeta + Delta zeta and interaction over +-``window`` of ``speed_kmh``.
 
     The exact solver at ``refine_kmh`` over the whole window; interaction at ``step_kmh``,
     then at ``refine_kmh`` around its maximum (interaction moves the resonance: added mass).
@@ -170,7 +170,7 @@ class ConvergenceRow:
 def convergence(bridge_name: str, train_name: str, speed_kmh: float,
                 rtols: tuple[float, ...] = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11),
                 vehicle: AxleVehicle = ICE3_COACH) -> list[ConvergenceRow]:
-    """The interaction peaks of one passage as rtol shrinks."""
+    """Return the interaction peaks of one passage as rtol shrinks."""
     system = paper_scenario(bridge_name, with_dampers=False).modal_system()
     rows = []
     for rtol in rtols:
@@ -200,7 +200,7 @@ def convergence_table(rows: list[ConvergenceRow]) -> list[str]:
 
 def interaction_markdown(convergences: dict[str, list[ConvergenceRow]],
                          comparisons: list[ResonanceComparison]) -> str:
-    """The VALIDATION.md sections on vehicle-bridge interaction and passenger comfort."""
+    """Return the VALIDATION.md sections on vehicle-bridge interaction and passenger comfort."""
     v = ICE3_COACH
     body_hz, bogie_hz = v.natural_frequencies_hz()
     out = [

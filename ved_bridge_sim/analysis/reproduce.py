@@ -100,7 +100,7 @@ class Reproduction:
         return [c for cells in self.sections.values() for c in cells]
 
     def largest_errors(self, count: int = 5) -> list[Cell]:
-        """The cells with the largest absolute relative error."""
+        """Return the cells with the largest absolute relative error."""
         valid = [c for c in self.cells if c.comparable and math.isfinite(c.relative_error)]
         return sorted(valid, key=lambda c: -abs(c.relative_error))[:count]
 
@@ -285,7 +285,7 @@ def tables_7_8(convention: str = 'paper') -> list[Cell]:
 
 
 def critical_speeds() -> list[Cell]:
-    """The paper's critical speeds against v_i = n0 D / i and our envelope maximum."""
+    """Compare the paper's critical speeds against v_i = n0 D / i and our envelope maximum."""
     cells = []
     for name in paper.BRIDGES:
         system = _system(name, False, 'paper')
@@ -351,13 +351,13 @@ class Reading:
 
     @property
     def worst_relative_error(self) -> float:
-        """The larger of the two bridges' absolute errors."""
+        """Return the larger of the two bridges' absolute errors."""
         return max(abs(e) for e in self.relative_errors().values())
 
 
 def xi_t_readings() -> list[Reading]:
     """
-    Readings of Eq 5e/8-10 tried to reproduce xi_T = 3.86 % / 3.89 %, best first.
+    Return the readings of Eq 5e/8-10 tried to reproduce xi_T = 3.86 % / 3.89 %, best first.
 
     Variations: G_C = eta G_E or the printed 2.444 MPa; Omega in rad/s or in Hz; c_D with or
     without the printed 1/omega_b; the prefactor of Eq 10 as 1/(m omega_b L) (consistent),

@@ -56,7 +56,7 @@ def distribution_rows(progress: Optional[Callable[[str], None]] = None) -> list[
 
 
 def trains_markdown(progress: Optional[Callable[[str], None]] = None) -> str:
-    """The three sections, markdown."""
+    """Return the three sections, markdown."""
     out = []
     add = out.append
     low, high = HSLM_B_SPACING_RANGE_M

@@ -46,7 +46,7 @@ def _fmt(value: float) -> str:
 
 
 def cells_table(cells: Sequence[Cell], with_note: bool = True) -> str:
-    """A markdown table: row, quantity, paper, ours, relative error, convention (, note)."""
+    """Return a markdown table: row, quantity, paper, ours, relative error, convention (, note)."""
     head = '| case | quantity | paper | ours | error | convention |'
     rule = '|---|---|---:|---:|---:|---|'
     if with_note:
@@ -83,7 +83,7 @@ def validation_markdown(result: Reproduction, images: dict[str, str],
                         readings: Sequence[reproduce.Reading],
                         sizing: Sequence[tuple], interaction: str = '') -> str:
     """
-    The whole of VALIDATION.md.
+    Return the whole of VALIDATION.md.
 
     Parameters
     ----------

@@ -79,7 +79,7 @@ SETTINGS = ('span_m', 'first_frequency_hz', 'third_frequency_hz', 'track_form',
 
 
 def settings_of(values: dict) -> MonitorSettings:
-    """The monitor settings of the node's parameter values (ValueError naming a bad one)."""
+    """Return the monitor settings of the node's parameter values (ValueError naming a bad one)."""
     return MonitorSettings(**{name: values[name] for name in SETTINGS})
 
 
@@ -126,7 +126,7 @@ class ComplianceMonitor(Node):
 
     @property
     def level(self):
-        """The level published on /diagnostics."""
+        """Return the level published on /diagnostics."""
         return self._monitor.level
 
     # ---------------------------------------------------------------------------- parameters

@@ -37,7 +37,7 @@ _SUB_MESSAGES = {layouts.STATUS_TYPE: DiagnosticStatus, layouts.KEY_VALUE_TYPE: 
 
 
 def make(type_name: str) -> Any:
-    """An empty rclpy message of a diagnostic sub-message type (the layouts' factory)."""
+    """Make an empty rclpy message of a diagnostic sub-message type (the layouts' factory)."""
     return _SUB_MESSAGES[type_name]()
 
 
@@ -58,13 +58,13 @@ def passage_msg(passage: PassageDescription) -> JointState:
 
 def acceleration_msg(stamp_ns: int, acceleration_m_per_s2: float,
                      frame_id: str = MIDSPAN_FRAME, axis: str = 'z') -> Imu:
-    """An acceleration sample (positive downwards in): simulated, measured or predicted."""
+    """Make an acceleration sample (positive downwards in): simulated, measured or predicted."""
     return layouts.write_acceleration(Imu(), stamp_ns, acceleration_m_per_s2, frame_id, axis)
 
 
 def displacement_msg(stamp_ns: int, displacement_m: float,
                      frame_id: str = MIDSPAN_FRAME) -> PointStamped:
-    """A displacement sample (positive downwards in)."""
+    """Make a displacement sample (positive downwards in)."""
     return layouts.write_displacement(PointStamped(), stamp_ns, displacement_m, frame_id)
 
 

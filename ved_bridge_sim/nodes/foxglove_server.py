@@ -220,7 +220,7 @@ class FoxgloveServer(Node):
     # ----------------------------------------------------------------- subscriptions
 
     def client_watches(self, client_id: int, topic: str, watching: bool) -> None:
-        """A client (un)subscribed ``topic`` (SDK thread): (un)subscribe in ROS if needed."""
+        """Take a client (un)subscribing ``topic`` (SDK thread): (un)subscribe in ROS if needed."""
         changed = (self._watchers.add(client_id, topic) if watching
                    else self._watchers.remove(client_id, topic))
         if changed:
@@ -250,7 +250,7 @@ class FoxgloveServer(Node):
             self._on_wake()
 
     def forwarder(self, topic: str) -> Callable[[bytes], None]:
-        """The raw callback of ``topic``: the CDR bytes to the server, at the receive time."""
+        """Get the raw callback of ``topic``: the CDR bytes to the server, at the receive time."""
         channel = self._channels[topic]
         counters = self._counters
         clock = self.get_clock()
@@ -290,12 +290,12 @@ class FoxgloveServer(Node):
 
     @property
     def counters(self) -> ServerCounters:
-        """What the server forwarded and the parameter requests it answered."""
+        """Return what the server forwarded and the parameter requests it answered."""
         return self._counters
 
     @property
     def subscribed_topics(self) -> frozenset[str]:
-        """The topics subscribed in ROS now (those a client watches)."""
+        """Return the topics subscribed in ROS now (those a client watches)."""
         return frozenset(self._raw)
 
     # -------------------------------------------------------------------------- time
@@ -309,7 +309,7 @@ class FoxgloveServer(Node):
     # -------------------------------------------------------------------- parameters
 
     def _call(self, node: str, service: str, request: Any) -> Any:
-        """A parameter service call from an SDK thread, answered by the executor; None if not."""
+        """Call a parameter service from an SDK thread, answered by the executor; None if not."""
         client = self._parameter_clients[node][service]
         if not client.service_is_ready():
             # a node seen in the graph whose services are not matched yet is waited for
@@ -399,7 +399,7 @@ class FoxgloveServer(Node):
         return answered
 
     def _on_parameter_event(self, event: ParameterEvent) -> None:
-        """Changes made by anyone (ros2 param set, another client) to the clients subscribed."""
+        """Send changes by anyone (ros2 param set, another client) to the clients subscribed."""
         node = event.node.strip('/')
         if node not in self._parameter_clients:
             return

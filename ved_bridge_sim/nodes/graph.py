@@ -65,7 +65,7 @@ GRAPH_READY = ('bridge_simulator',
 
 
 def is_recorder(argv: Sequence[str]) -> bool:
-    """An extra process that is the MCAP recorder (its console script or its module)."""
+    """Tell whether an extra process is the MCAP recorder (its console script or its module)."""
     return any(Path(str(a)).name == RECORDER_NODE or str(a).endswith('.mcap_recorder')
                for a in argv)
 

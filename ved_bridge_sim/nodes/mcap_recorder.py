@@ -274,13 +274,13 @@ class McapRecorder(Node):
                                f'starting now is recorded whole')
 
     def _contract_qos(self, topic: str) -> QoSProfile:
-        """The contract QoS of a suite topic, at the recorder's depth."""
+        """Return the contract QoS of a suite topic, at the recorder's depth."""
         return rclpy_qos(dataclasses.replace(suite.TOPIC_QOS[topic], depth=self._depth))
 
     def _subscribe(self, topic: str, type_name: str, publishers: Sequence[Any],
                    qos: Optional[QoSProfile] = None) -> None:
         """
-        A raw subscription; the channel is registered with the first message.
+        Make a raw subscription; the channel is registered with the first message.
 
         ``qos`` (a contract topic subscribed before any publisher exists) or the request that
         matches every offer of ``publishers``.
@@ -403,7 +403,7 @@ class McapRecorder(Node):
 
     @property
     def parameters_pending(self) -> bool:
-        """True while a node's parameters were asked for and are not all in."""
+        """Tell whether a node's parameters were asked for and are not all in."""
         return self._harvester.pending
 
     @property
@@ -413,7 +413,7 @@ class McapRecorder(Node):
 
     @property
     def output(self) -> Path:
-        """The file being written."""
+        """Return the file being written."""
         return self._output
 
     def finish(self) -> bool:

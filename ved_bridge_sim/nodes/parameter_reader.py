@@ -50,7 +50,7 @@ class ParameterHarvester:
 
     @property
     def pending(self) -> bool:
-        """True while a node's parameters were asked for and are not all in."""
+        """Tell whether a node's parameters were asked for and are not all in."""
         return any(q['sent'] is not None for q in self._queries.values())
 
     def unfinished(self) -> Iterator[tuple[str, str, int]]:

@@ -84,7 +84,7 @@ EMPTY_ARRAY_TYPES = (Parameter.Type.BOOL_ARRAY, Parameter.Type.INTEGER_ARRAY,
 def _declare_empty_array(node: Node, name: str, kind: Parameter.Type,
                          descriptor: ParameterDescriptor) -> list:
     """
-    An array parameter whose default is the empty array of type ``kind``.
+    Declare an array parameter whose default is the empty array of type ``kind``.
 
     rclpy cannot declare a typed empty array: given only its type, the parameter stays unset,
     and one unset parameter empties every get_parameters answer (``ros2 param dump``, the
@@ -110,12 +110,12 @@ def _declare_empty_array(node: Node, name: str, kind: Parameter.Type,
 
 
 def accept(reason: str = '') -> SetParametersResult:
-    """A successful on-set result."""
+    """Return a successful on-set result."""
     return SetParametersResult(successful=True, reason=reason)
 
 
 def reject(reason: str) -> SetParametersResult:
-    """A rejected on-set result carrying its reason."""
+    """Return a rejected on-set result carrying its reason."""
     return SetParametersResult(successful=False, reason=reason)
 
 
@@ -124,7 +124,7 @@ def run_node(factory: Callable[[], Node], name: str,
              stop_requested: Optional[Callable[[Node], bool]] = None,
              after_spin: Optional[Callable[[SingleThreadedExecutor, Node], int]] = None) -> int:
     """
-    The ``main`` of every node: init, build, spin, clean exit on Ctrl-C or SIGTERM.
+    Run the ``main`` of every node: init, build, spin, clean exit on Ctrl-C or SIGTERM.
 
     A node that cannot start (a bad or unreadable ``--params-file``, a bad parameter, file or
     topic name) logs one line, ``cannot start: <reason>``, and returns 1. A Ctrl-C or SIGTERM
@@ -241,7 +241,7 @@ def bound_teardown() -> None:
 
 
 def cancel_teardown_bound() -> None:
-    """The clean-up is over (the caller may go on in this process): no exit after all."""
+    """Say the clean-up is over (the caller may go on in this process): no exit after all."""
     faulthandler.cancel_dump_traceback_later()
 
 
@@ -306,7 +306,7 @@ class BatchTakeUnavailable(RuntimeError):
 
 def take_queued(subscription: Any, limit: int = TAKE_BATCH) -> Iterator[tuple]:
     """
-    The messages already queued on ``subscription`` (at most ``limit``), as (msg, info).
+    Take the messages already queued on ``subscription`` (at most ``limit``), as (msg, info).
 
     The executor waits once per message it hands over, which costs several times what a
     callback does with one; taking what is already queued (as the executor itself does) keeps
@@ -330,7 +330,7 @@ def take_queued(subscription: Any, limit: int = TAKE_BATCH) -> Iterator[tuple]:
 
 def one_line(error: BaseException | str, limit: int = MESSAGE_CHARS) -> str:
     """
-    An error as one line of at most ``limit`` characters.
+    Format an error as one line of at most ``limit`` characters.
 
     Lines are joined, rclpy's caret lines under a name are dropped and rcl's source locations
     (``, at /project/src/parser.c:271``) removed.

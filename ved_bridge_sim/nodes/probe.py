@@ -94,7 +94,7 @@ class GraphProbe(Node):
         return stamps[order], values[order]
 
     def status_values(self, name: str) -> Optional[dict[str, str]]:
-        """The key/values of the latest status called ``name``."""
+        """Return the key/values of the latest status called ``name``."""
         reports = self.statuses.get(name)
         return dict(reports[-1].values) if reports else None
 

@@ -31,7 +31,7 @@ from ..contract import (DURABILITY, HISTORY, LIVELINESS, QosProfile as PlainQos,
 
 
 def qos_from_rclpy(profile: QoSProfile) -> PlainQos:
-    """An rclpy QoS profile (as a publisher offers it) in rosbag2's terms."""
+    """Convert an rclpy QoS profile (as a publisher offers it) in rosbag2's terms."""
     def name(value: Any, names: tuple[str, ...]) -> str:
         index = int(value)
         return names[index] if 0 <= index < len(names) else 'unknown'
@@ -48,7 +48,7 @@ def qos_from_rclpy(profile: QoSProfile) -> PlainQos:
 
 
 def rclpy_qos(profile: PlainQos, stream_depth: int = STREAM_DEPTH) -> QoSProfile:
-    """An rclpy profile for a recorded or contract one (unknown history: keep last)."""
+    """Return an rclpy profile for a recorded or contract one (unknown history: keep last)."""
     latched = profile.latched
     depth = profile.depth if profile.history == 'keep_last' and profile.depth > 0 else (
         1 if latched else stream_depth)
@@ -60,7 +60,9 @@ def rclpy_qos(profile: PlainQos, stream_depth: int = STREAM_DEPTH) -> QoSProfile
 
 
 def subscription_qos(offers: Sequence[PlainQos], depth: int) -> QoSProfile:
-    """The QoS to request so that every offer connects (rosbag2 ``adapt_request_to_offers``)."""
+    """
+    Return the QoS to request so that every offer connects (rosbag2 ``adapt_request_to_offers``).
+    """
     reliable = bool(offers) and all(o.reliability == 'reliable' for o in offers)
     latched = bool(offers) and all(o.durability == 'transient_local' for o in offers)
     return QoSProfile(
@@ -70,6 +72,6 @@ def subscription_qos(offers: Sequence[PlainQos], depth: int) -> QoSProfile:
 
 
 def message_class(type_name: str) -> Any:
-    """The Python class of ``pkg/msg/Type`` (ImportError / AttributeError if not installed)."""
+    """Get the Python class of ``pkg/msg/Type`` (ImportError / AttributeError if not installed)."""
     package, _, short = type_name.split('/')
     return getattr(importlib.import_module(f'{package}.msg'), short)

@@ -40,7 +40,7 @@ from ..contract import (DIAGNOSTICS_DEPTH, ENTRANCE_FRAME, MIDSPAN_FRAME,  # noq
 
 
 def rclpy_profile(profile: contract.QosProfile) -> QoSProfile:
-    """The rclpy profile of a contract profile (keep last, its depth and policies)."""
+    """Return the rclpy profile of a contract profile (keep last, its depth and policies)."""
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=profile.depth,
                       reliability=ReliabilityPolicy[profile.reliability.upper()],
                       durability=DurabilityPolicy[profile.durability.upper()])
@@ -93,7 +93,7 @@ ALL_TOPICS = (AXLE_EVENTS, PASSAGE, ACCELERATION, DISPLACEMENT, PASSAGE_PEAKS, V
 
 def check_topic_name(name: str, parameter: str) -> str:
     """
-    A topic parameter's value if it is a valid ROS topic name, else ValueError naming it.
+    Return a topic parameter's value if it is a valid ROS topic name, else ValueError naming it.
 
     Relative names (``train/axle_events``) and ``~`` are resolved by rclpy against the node's
     namespace; the check is that of the fully qualified form, so a bad name stops the node at

@@ -75,12 +75,12 @@ CLOCK_BURST_TICKS = 10
 
 
 def check_speed_kmh(speed_kmh: float, what: str = 'speed_kmh') -> float:
-    """A speed [km/h] within ``plausibility.SPEED_KMH``, else ValueError naming it."""
+    """Return a speed [km/h] within ``plausibility.SPEED_KMH``, else ValueError naming it."""
     return SPEED_KMH.check(speed_kmh, what)
 
 
 def check_train(train: Train) -> None:
-    """A train within the bounds the simulator applies to its messages (count, axles)."""
+    """Return a train within the bounds the simulator applies to its messages (count, axles)."""
     try:
         admission.check_axle_count(train.n_axles, 'axles')
         admission.admit_train(train)
@@ -89,7 +89,7 @@ def check_train(train: Train) -> None:
 
 
 def _train_path(name: str) -> str:
-    """A train file name is looked up in the package's config directory too."""
+    """Look a train file name up in the package's config directory too."""
     if name.lower().endswith(('.yaml', '.yml', '.csv')):
         try:
             return str(resolve_config_file(name))
@@ -314,7 +314,7 @@ class TrainPublisher(Node):
 
     def _seen_recorder(self, now_s: float) -> tuple:
         """
-        The recorder's requirements when one runs in the graph without wait_for_recorder.
+        Check the recorder's requirements when one runs in the graph without wait_for_recorder.
 
         A recorder started before the graph records the first passage whole only if it has
         matched the streams first; it is waited for at most RECORDER_SEEN_WAIT_S (a recorder

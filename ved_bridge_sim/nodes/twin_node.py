@@ -359,7 +359,7 @@ class TwinNode(Node):
             self._processed = None
 
     def _job_failed(self, what: str, error: BaseException) -> None:
-        """A worker job raised: say so (counted in the health status); the node stays up."""
+        """Say that a worker job raised (counted in the health status); the node stays up."""
         self.failed_jobs += 1
         self.get_logger().error(f'{what} failed in the worker process and is skipped: '
                                 f'{type(error).__name__}: {str(error)[:300]}')
@@ -453,7 +453,7 @@ class TwinNode(Node):
         self._timed(started, 'status')
 
     def _publish_health(self, health: Optional[Any]) -> None:
-        """The damper health (STALE before the first passage) with the input counters."""
+        """Publish the damper health (STALE before the first passage) with the input counters."""
         now = self.get_clock().now().nanoseconds
         nan = math.nan
         values = {

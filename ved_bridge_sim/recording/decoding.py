@@ -46,7 +46,7 @@ _stamp_ns = layouts.read_stamp
 
 
 def float_or_nan(text: Any) -> float:
-    """The number of a diagnostic value (NaN when it is missing or not a number)."""
+    """Return the number of a diagnostic value (NaN when it is missing or not a number)."""
     try:
         return float(text)
     except (TypeError, ValueError):
@@ -123,7 +123,7 @@ class RunData:
                     or self.peaks)
 
     def latency_budget_s(self) -> Optional[float]:
-        """The simulator's latency budget [s] if its parameters were recorded."""
+        """Return the simulator's latency budget [s] if its parameters were recorded."""
         for values in self.node_parameters.values():
             if isinstance(values.get('latency_budget_s'), (int, float)):
                 return float(values['latency_budget_s'])
@@ -131,7 +131,7 @@ class RunData:
 
 
 def _level(value: Any) -> int:
-    """A DiagnosticStatus level (a ``byte``: int, or bytes in some decoders)."""
+    """Return a DiagnosticStatus level (a ``byte``: int, or bytes in some decoders)."""
     return int(layouts.level_of(value))
 
 
@@ -139,7 +139,7 @@ _status_values = layouts.status_values
 
 
 def _parameter_value(value: Any) -> Any:
-    """The Python value of an rcl_interfaces/ParameterValue (by its type field)."""
+    """Return the Python value of an rcl_interfaces/ParameterValue (by its type field)."""
     fields = {1: 'bool_value', 2: 'integer_value', 3: 'double_value', 4: 'string_value',
               5: 'byte_array_value', 6: 'bool_array_value', 7: 'integer_array_value',
               8: 'double_array_value', 9: 'string_array_value'}
@@ -152,7 +152,7 @@ def _parameter_value(value: Any) -> Any:
 
 def _recorded_passage(msg: Any) -> RecordedPassage:
     """
-    A ``/train/passage`` message through the contract's layout.
+    Decode a ``/train/passage`` message through the contract's layout.
 
     A malformed one is kept with what can be read of it (its stamp, first name and speed; no
     length).

@@ -84,7 +84,7 @@ class TopicInfo:
 
     @property
     def rate_text(self) -> str:
-        """The rate column: ``100.000``, or why there is none."""
+        """Return the rate column: ``100.000``, or why there is none."""
         if self.readable_count != self.message_count:
             return 'incomplete (damaged chunks)'
         rate = self.rate_hz
@@ -227,7 +227,7 @@ def _crc_text(info: RecordingInfo) -> str:
 
 
 def format_info(info: RecordingInfo) -> str:
-    """The readable table."""
+    """Format the readable table."""
     compressed = info.uncompressed_bytes and info.compressed_bytes != info.uncompressed_bytes
     ratio = (f', {_size_text(info.compressed_bytes)} from '
              f'{_size_text(info.uncompressed_bytes)}' if compressed else '')

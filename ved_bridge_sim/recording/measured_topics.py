@@ -91,7 +91,7 @@ def read_measured_recording(path: os.PathLike | str, acceleration_topic: Optiona
                             detector_topic: Optional[str] = None,
                             axis: Optional[str] = None) -> RecordedMeasurements:
     """
-    The measured samples and pulses of a recording.
+    Read the measured samples and pulses of a recording.
 
     Topics and axis default to the recorded twin's parameters, else the contract's names and
     ``z``. Raises :class:`RecordingInputError` for a file that cannot be read, has a damaged

@@ -33,7 +33,7 @@ from ..physics.yamlio import parse_yaml
 
 
 def profile_to_dict(profile: QosProfile) -> dict[str, Any]:
-    """The rosbag2 v9 mapping of one profile."""
+    """Return the rosbag2 v9 mapping of one profile."""
     return {
         'history': profile.history,
         'depth': int(profile.depth),
@@ -81,7 +81,9 @@ def load_profiles(text: str) -> list[QosProfile]:
 
 def replay_profile(profiles: Sequence[QosProfile], default_depth: int = 10) -> QosProfile:
     """
-    The profile a player offers for recorded offers (rosbag2 ``adapt_offer_to_recorded_offers``).
+    Return the profile a player offers for recorded offers.
+
+    rosbag2 ``adapt_offer_to_recorded_offers``.
 
     All offers alike in reliability and durability: that profile (so a latched topic replays
     latched); otherwise, or without offers, reliable volatile keep-last.

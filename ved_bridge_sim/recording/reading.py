@@ -71,12 +71,12 @@ class FileCheck:
 
     @property
     def ok(self) -> bool:
-        """True if the file has a valid footer and a summary with Statistics."""
+        """Tell whether the file has a valid footer and a summary with Statistics."""
         return self.kind == 'ok'
 
     @property
     def recoverable(self) -> bool:
-        """True if ``recover`` can make a readable file of it."""
+        """Tell whether ``recover`` can make a readable file of it."""
         return self.kind in ('truncated', 'no_summary', 'no_statistics')
 
 
@@ -178,7 +178,7 @@ class Integrity:
 
     @property
     def ok(self) -> bool:
-        """True when every indexed chunk and every other record is intact."""
+        """Tell whether every indexed chunk and every other record is intact."""
         return not self.damaged and not self.records
 
     def line(self, path: os.PathLike | str) -> str:
@@ -427,7 +427,7 @@ def verify_records(stream: Any, summary: Summary, counts_comparable: bool = True
 
 def _check_message_index(index: MessageIndex, chunk: Optional[_ChunkSeen], offset: int,
                          length: int) -> list[str]:
-    """A Message Index record against the chunk it follows."""
+    """Check a Message Index record against the chunk it follows."""
     where = f'the Message Index at byte {offset}'
     if chunk is None:
         return [f'{where} follows no chunk']
@@ -446,7 +446,7 @@ def _check_message_index(index: MessageIndex, chunk: Optional[_ChunkSeen], offse
 
 def _check_indexes(summary: Summary, chunks: dict[int, _ChunkSeen],
                    metadata: dict[int, tuple[str, int]]) -> list[str]:
-    """The summary's Chunk and Metadata Indexes against the records the walk met."""
+    """Check the summary's Chunk and Metadata Indexes against the records the walk met."""
     out = []
     indexed = {i.chunk_start_offset: i for i in summary.chunk_indexes}
     unindexed = sorted(set(chunks) - set(indexed))
@@ -630,7 +630,7 @@ class DecodedMessage:
 def iter_decoded(recording: Recording, topics: Sequence[str],
                  errors: Optional[dict[str, str]] = None) -> Iterator[DecodedMessage]:
     """
-    Decoded messages of some topics in log-time order.
+    Yield the decoded messages of some topics in log-time order.
 
     A channel whose schema cannot be decoded (unknown encoding, broken definition) is skipped
     and named in ``errors`` (topic -> reason) instead of raising.

@@ -85,7 +85,7 @@ PRIVATE_OPCODES = 0x80           # 0x80-0xff: records of other tools, skipped as
 
 def _chunk_length(stream: BinaryIO, at: int, size: int) -> Optional[int]:
     """
-    The length of the Chunk record body at ``at`` from its own fields (not its length field).
+    Get the length of the Chunk record body at ``at`` from its own fields (not its length field).
 
     start, end, uncompressed size, CRC, compression string and records; None if it cannot be.
     """
@@ -123,7 +123,7 @@ def _valid_chunk(stream: BinaryIO, offset: int, size: int) -> Optional[tuple[int
 def _resynchronise(stream: BinaryIO, size: int, after: int, hints: list[int]
                    ) -> Optional[int]:
     """
-    The offset of the next intact chunk after byte ``after``.
+    Return the offset of the next intact chunk after byte ``after``.
 
     First the chunk offsets the summary gives (``hints``), else every Chunk opcode byte of the
     rest of the file, each checked by its own length fields and CRC.
@@ -262,7 +262,7 @@ def _chunk_records(chunk: Chunk) -> Iterator[Union[Schema, Channel, Message]]:
 
 
 def _summary(stream: BinaryIO) -> Optional[Summary]:
-    """The file's summary if its footer and summary can be read, else None."""
+    """Return the file's summary if its footer and summary can be read, else None."""
     try:
         stream.seek(0)
         return make_reader(stream).get_summary()
@@ -272,7 +272,7 @@ def _summary(stream: BinaryIO) -> Optional[Summary]:
 
 def damaged_records(input_path: Union[str, os.PathLike]) -> list[str]:
     """
-    The damaged records of a file whose footer and summary are intact.
+    Return the damaged records of a file whose footer and summary are intact.
 
     The summary's chunk offsets checked against the chunks (:func:`.reading.verify_chunks`), and
     every record of the data section read in order (chunks decompressed and their CRCs checked),

@@ -211,7 +211,7 @@ def make_report(path: Path, output_dir: Optional[Path] = None,
 
 
 def _twin_notes(run: RunData, twin: list[tuple]) -> list[str]:
-    """What the twin's counters say about the recording (lost or rejected input, timing)."""
+    """Say what the twin's counters say about the recording (lost or rejected input, timing)."""
     from .. import contract as c
     from .decoding import float_or_nan
     from .twin_summary import twin_health

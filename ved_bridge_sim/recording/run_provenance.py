@@ -57,7 +57,7 @@ def library_versions() -> dict[str, str]:
 
 def start_record(parameters: dict[str, Any], run_config_file_text: str, rmw_implementation: str,
                  use_sim_time: bool) -> dict[str, str]:
-    """The ``ved_bridge_sim.provenance`` record of a recorder started with ``parameters``."""
+    """Get the ``ved_bridge_sim.provenance`` record of a recorder started with ``parameters``."""
     config_text = parameters['run_config']
     now = datetime.datetime.now(datetime.timezone.utc)
     return {

@@ -114,7 +114,7 @@ def _field_types(package: str, text: str) -> list[str]:
 
 @functools.lru_cache(maxsize=None)
 def message_definition(type_name: str) -> str:
-    """The concatenated ``ros2msg`` definition of a type and all its nested types (rosbag2's)."""
+    """Concatenate the ``ros2msg`` definition of a type and all its nested types (rosbag2's)."""
     package, short = split_type_name(type_name)
     seen: set[str] = set()
 
@@ -134,13 +134,13 @@ def message_definition(type_name: str) -> str:
 
 
 def _msg_text(package: str, type_short: str) -> str:
-    """A ``.msg`` file's text as stored (bytes decoded, line endings not translated)."""
+    """Return a ``.msg`` file's text as stored (bytes decoded, line endings not translated)."""
     return _msg_file(package, type_short, '.msg').read_bytes().decode('utf-8')
 
 
 @functools.lru_cache(maxsize=None)
 def type_hash(type_name: str) -> str:
-    """The ``RIHS01_...`` hash of a type, from its ``.json`` type description."""
+    """Return the ``RIHS01_...`` hash of a type, from its ``.json`` type description."""
     package, short = split_type_name(type_name)
     try:
         data = json.loads(_msg_file(package, short, '.json').read_text())
@@ -154,7 +154,7 @@ def type_hash(type_name: str) -> str:
 
 
 def message_schema(type_name: str, hash_override: Optional[str] = None) -> MessageSchema:
-    """The schema record content for a type (``hash_override``: a hash the graph reported)."""
+    """Get the schema record content for a type (``hash_override``: a hash the graph reported)."""
     package, short = split_type_name(type_name)
     full_name = f'{package}/msg/{short}'
     return MessageSchema(full_name, 'ros2msg', message_definition(full_name).encode(),

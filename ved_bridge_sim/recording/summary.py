@@ -116,7 +116,7 @@ def deck_extent(run: RunData) -> DeckExtent:
 
 
 def _nominal_period_ns(stream: Stream) -> float:
-    """The stream's sampling period [ns]: the median spacing of its stamps (0 if unknown)."""
+    """Get the stream's sampling period [ns]: the median spacing of its stamps (0 if unknown)."""
     t = np.unique(np.asarray(stream.stamp_ns, dtype=np.int64))
     return float(np.median(np.diff(t))) if t.size > 2 else 0.0
 
@@ -124,7 +124,7 @@ def _nominal_period_ns(stream: Stream) -> float:
 def _coverage(stream: Stream, name: str, window: tuple[int, int], cover: tuple[int, int],
               period_ns: float) -> tuple[int, str]:
     """
-    Samples lost and why.
+    Count the samples lost and say why.
 
     Gaps inside the passage's ``window`` [start, end) ns, and the slots of ``cover`` (first
     entry to last exit plus free vibration) before the stream's first sample and after its last
@@ -314,7 +314,7 @@ def _simulator_delta(run: RunData, key: str, start: int, end: Optional[int]) -> 
 
 def simulator_notes(run: RunData) -> list[str]:
     """
-    What the simulator itself counted (its last status on /diagnostics).
+    Say what the simulator itself counted (its last status on /diagnostics).
 
     Samples published against samples recorded up to that status, late, rejected and duplicate
     axle events.
@@ -410,7 +410,7 @@ def _num(value: float, fmt: str) -> str:
 
 
 def format_table(rows: list[PassageSummary]) -> str:
-    """The summary as a Markdown table."""
+    """Format the summary as a Markdown table."""
     headers = [h for h, _, _ in TABLE_COLUMNS]
     lines = ['| ' + ' | '.join(headers) + ' |', '|' + '---|' * len(headers)]
     for row in rows:

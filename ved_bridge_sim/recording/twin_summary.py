@@ -55,7 +55,7 @@ def recorded_truth(metadata: dict[str, dict[str, str]]) -> dict[int, tuple[float
 
 
 def twin_health(run: RunData) -> list[dict[str, Any]]:
-    """The twin's damper health statuses on /diagnostics, in order."""
+    """Return the twin's damper health statuses on /diagnostics, in order."""
     return [d for d in run.diagnostics if d['name'] == c.TWIN_HEALTH_STATUS_NAME]
 
 
@@ -109,7 +109,7 @@ def _num(value: float, fmt: str) -> str:
 
 
 def format_twin_table(rows: list[tuple]) -> str:
-    """The twin's passages as a Markdown table (percentages for xi_T and the loss)."""
+    """Format the twin's passages as a Markdown table (percentages for xi_T and the loss)."""
     headers = ('#', 'train', 'km/h', 'n0 (Hz)', 'xi_T (%)', 'xi_T true (%)', 'tracked (%)',
                'loss (%)', 'health', 'RMS (m/s^2)', 'peak ratio', 'dt (ms)',
                'predicted compliance')

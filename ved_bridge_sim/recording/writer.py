@@ -206,7 +206,7 @@ class McapRecordingWriter:
         return channel_id
 
     def add_metadata(self, name: str, data: Dict[str, str]) -> None:
-        """A Metadata record (string keys and values), written and synced at once."""
+        """Add a Metadata record (string keys and values), written and synced at once."""
         self._require('open')
         record = Metadata(name=name, metadata={str(k): str(v) for k, v in data.items()})
         offset = self._offset
@@ -361,11 +361,15 @@ class McapRecordingWriter:
 
     @property
     def is_open(self) -> bool:
-        """True between :meth:`start` and :meth:`finish` / :meth:`abort` or a write error."""
+        """
+        Tell whether the writer is open.
+
+        Between :meth:`start` and :meth:`finish` / :meth:`abort` or a write error.
+        """
         return self._state == 'open'
 
     def statistics(self) -> Statistics:
-        """The Statistics record of what has been added."""
+        """Return the Statistics record of what has been added."""
         return Statistics(
             attachment_count=0, channel_count=len(self._channels),
             channel_message_counts=dict(self._channel_counts),

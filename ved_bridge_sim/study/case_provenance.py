@@ -103,7 +103,7 @@ def _number(value: Optional[float]) -> Optional[float]:
 
 def case_inputs(case: CaseInputs, package_version: str) -> dict[str, Any]:
     """
-    The values that define a case, by column name (:data:`KEY_COLUMNS`), None when absent.
+    Return the values that define a case, by column name (:data:`KEY_COLUMNS`), None when absent.
 
     Parameters
     ----------
@@ -162,7 +162,7 @@ def case_inputs(case: CaseInputs, package_version: str) -> dict[str, Any]:
 
 def case_key(inputs: dict[str, Any]) -> str:
     """
-    The case key: SHA-256 (64 hex characters) of the inputs as canonical JSON.
+    Return the case key: SHA-256 (64 hex characters) of the inputs as canonical JSON.
 
     The JSON object of the :data:`KEY_COLUMNS` (a NaN written as null), keys sorted, no
     spaces (``separators=(',', ':')``), non-ASCII escaped, encoded as UTF-8.
@@ -183,7 +183,7 @@ def case_key(inputs: dict[str, Any]) -> str:
 
 def input_columns(case: CaseInputs, package_version: str) -> dict[str, Any]:
     """
-    The inputs of a case as a result row holds them (all but ``bridge_id``, the partition).
+    Return the inputs of a case as a result row holds them (all but ``bridge_id``, the partition).
 
     Adds ``bending_stiffness_n_m2``, the EI the deck model used (given, or from n0 by Eq 5e).
 
@@ -205,7 +205,7 @@ def is_legacy_study_hash(study_hash: Any) -> bool:
 
 
 def legacy_dataset_message(out_dir: Path) -> str:
-    """The one line refusing to resume or extend a dataset of an earlier version."""
+    """Return the one line refusing to resume or extend a dataset of an earlier version."""
     return (f'{out_dir} was written by an earlier version of ved_bridge_sim (32-character case '
             f'keys, no inputs or provenance in its files): it cannot be resumed or extended; '
             f'give another --out to run the study again (--report still reads it)')
@@ -233,7 +233,9 @@ def study_file_provenance(source: str) -> dict[str, str]:
 def file_metadata(study_source: str, study_hash: str, description: str,
                   package_version: str) -> dict[str, str]:
     """
-    The key-value metadata of every Parquet file a run writes (keys prefixed ``ved_bridge_sim.``).
+    Return the key-value metadata of every Parquet file a run writes.
+
+    The keys are prefixed ``ved_bridge_sim.``.
 
     Parameters
     ----------

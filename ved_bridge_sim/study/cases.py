@@ -94,7 +94,7 @@ class CaseSpec:
 
     @property
     def speeds_kmh(self) -> np.ndarray:
-        """The speed grid [km/h]: min to min(max, 1.2 x line speed) at the step."""
+        """Return the speed grid [km/h]: min to min(max, 1.2 x line speed) at the step."""
         high = self.analysis.max_speed_kmh
         if self.bridge.max_line_speed_kmh is not None:
             high = DESIGN_SPEED_FACTOR * self.bridge.max_line_speed_kmh
@@ -109,7 +109,7 @@ class CaseSpec:
                                  0.0, self.temperature_c)
 
     def retrofit(self) -> Optional[VedRetrofit]:
-        """The dampers of the design on this deck (None for the bare deck)."""
+        """Return the dampers of the design on this deck (None for the bare deck)."""
         design = self.design
         if design.n_dampers == 0 or design.layout is None:
             return None
@@ -124,7 +124,7 @@ class CaseSpec:
                                   self.bridge.span_m)
 
     def system(self) -> ModalSystem:
-        """The linearised modal model (Eq 4 with Eq 8) of the case."""
+        """Build the linearised modal model (Eq 4 with Eq 8) of the case."""
         return build_modal_system(
             self.bridge.bridge(), self.retrofit(),
             Linearisation(reading=DAMPER_CONVENTION,

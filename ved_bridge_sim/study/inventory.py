@@ -97,7 +97,7 @@ class BridgeRow:
     max_line_speed_kmh: Optional[float] = None
 
     def bridge(self) -> Bridge:
-        """The deck as the physics library models it."""
+        """Return the deck as the physics library models it."""
         omega = (None if self.first_frequency_hz is None
                  else 2.0 * math.pi * self.first_frequency_hz)
         stiffness = self.bending_stiffness_n_m2
@@ -127,7 +127,7 @@ class DamperDesign:
 
     @property
     def design_id(self) -> str:
-        """A readable id: ``none`` or ``4x0.12m2@near_support``."""
+        """Return a readable id: ``none`` or ``4x0.12m2@near_support``."""
         if self.n_dampers == 0 or self.layout is None:
             return 'none'
         return f'{self.n_dampers}x{self.shear_area_m2:g}m2@{self.layout.name}'
@@ -234,7 +234,7 @@ def study_from_mapping(data: Any, source: str = 'study', base: Path = Path('.'))
 def read_bridges(spec: Any, source: str, base: Path = Path('.')
                  ) -> tuple[tuple[BridgeRow, ...], tuple[RejectedRow, ...]]:
     """
-    The bridge table: a CSV or YAML file name (relative to ``base``) or an inline list.
+    Read the bridge table: a CSV or YAML file name (relative to ``base``) or an inline list.
 
     A YAML table file holds ``{bridges: [...]}`` or the list itself. Columns are
     :data:`COLUMNS`; an unknown column (a typo) is an error for the whole table, naming the

@@ -95,7 +95,7 @@ class LostWorker:
     keys: tuple[str, ...]
 
     def line(self) -> str:
-        """The log line."""
+        """Return the log line."""
         how = 'retired' if self.expected else 'lost mid-study'
         name = f' ({self.name})' if self.name else ''
         return (f'worker {self.worker}{name} {how} at {self.lost_at_utc}: its '
@@ -141,13 +141,15 @@ class WorkerLossWatch:
             self._events.append(event)
 
     def take(self) -> list[LostWorker]:
-        """The removals of workers holding this study's tasks seen since the last call."""
+        """Take the removals of workers holding this study's tasks seen since the last call."""
         with self._lock:
             events, self._events = self._events, []
         return self._lost(events)
 
     def finish(self) -> list[LostWorker]:
-        """The removals not yet taken, the scheduler's event log read once more; unsubscribe."""
+        """
+        Take the removals not yet taken, the scheduler's event log read once more; unsubscribe.
+        """
         try:
             logged = list(self._client.get_events('all'))
         except Exception:                       # the scheduler already gone: what was seen
@@ -279,7 +281,7 @@ def write_part(out_dir: Path, bridge_id: str, rows: list[dict[str, Any]],
 
 
 def read_dataset(out_dir: Path, columns: Optional[list[str]] = None) -> pa.Table:
-    """The dataset as one table (with ``bridge_id`` from the partition); empty if none."""
+    """Read the dataset as one table (with ``bridge_id`` from the partition); empty if none."""
     if not any(out_dir.glob(f'{PARTITION}=*/part-*.parquet')):
         fields = [SCHEMA.field(c) for c in columns] if columns else list(SCHEMA)
         return pa.schema(fields + [pa.field(PARTITION, pa.string())]).empty_table()
@@ -294,7 +296,9 @@ def study_hash(cases: list[CaseSpec]) -> str:
 
 
 def prepare(study: Study) -> tuple[list[CaseSpec], list[RejectedRow]]:
-    """The study's cases and every row set aside (bad bridge rows, designs that do not fit)."""
+    """
+    Prepare the study's cases and every row set aside (bad bridge rows, designs that do not fit).
+    """
     cases, bad_designs = study_cases(study)
     rejected = list(study.rejected) + [RejectedRow(row, bridge, reason)
                                        for row, bridge, reason in bad_designs]
@@ -458,7 +462,7 @@ def run_study(study: Study, out_dir: str | Path, scheduler: Optional[str] = None
 
 
 def _dashboard(client: Any) -> Optional[str]:
-    """The dashboard link when the scheduler serves one (it needs bokeh)."""
+    """Return the dashboard link when the scheduler serves one (it needs bokeh)."""
     try:
         services = client.scheduler_info().get('services', {})
     except Exception:                           # an old or foreign scheduler: no link

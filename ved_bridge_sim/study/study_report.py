@@ -86,12 +86,12 @@ class StudySummary:
     workers_lost: tuple[dict[str, Any], ...] = ()
 
     def worst(self, count: int = 10) -> list[BridgeSummary]:
-        """The bridges with the highest bare-deck utilisation (peak / limit)."""
+        """Return the bridges with the highest bare-deck utilisation (peak / limit)."""
         ranked = [b for b in self.bridges if math.isfinite(b.utilisation)]
         return sorted(ranked, key=lambda b: -b.utilisation)[:count]
 
     def lines(self) -> list[str]:
-        """A text summary."""
+        """Return a text summary."""
         out = [f'study {self.description!r}: {self.n_found} of {self.n_cases} cases, '
                f'{len(self.bridges)} bridges, {len(self.rejected)} rows rejected']
         for b in self.bridges:

@@ -206,7 +206,7 @@ def _debounce(times: NDArray, debounce_s: float) -> tuple[NDArray, int]:
 
 
 def _vote_lag(ref: NDArray, other: NDArray, tolerance_s: float) -> tuple[float, int]:
-    """The lag (other - ref) that pairs the most pulses within the tolerance."""
+    """Vote for the lag (other - ref) that pairs the most pulses within the tolerance."""
     diffs = (other[None, :] - ref[:, None]).ravel()
     best, count = 0.0, -1
     for lag in diffs:
@@ -219,7 +219,7 @@ def _vote_lag(ref: NDArray, other: NDArray, tolerance_s: float) -> tuple[float, 
 def _best_lag(ref_sorted: NDArray, ref_times: NDArray, other: NDArray,
               tolerance_s: float) -> tuple[float, dict[int, int]]:
     """
-    The lag whose tracked matching pairs the most pulses.
+    Return the lag whose tracked matching pairs the most pulses.
 
     A train of equal coaches also matches at lags shifted by a coach: candidates are the
     voted lag and the lags pairing the first (last) few pulses of both detectors; the one that

@@ -116,7 +116,7 @@ def changed_scenario(scenario: Scenario, shear_area_factor: float = 1.0,
                      eq3: Optional[Eq3Coefficients] = None,
                      temperature_c: Optional[float] = None) -> Scenario:
     """
-    The scenario with its dampers changed: area lost, or G_E of Eq 3 at a temperature.
+    Return the scenario with its dampers changed: area lost, or G_E of Eq 3 at a temperature.
 
     Parameters
     ----------

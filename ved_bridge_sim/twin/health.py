@@ -196,7 +196,7 @@ class DamperHealth:
         return self.state(accepted_f and accepted_d)
 
     def state(self, accepted: bool = False) -> HealthState:
-        """The current state (levels recomputed from the estimates)."""
+        """Return the current state, its levels recomputed from the estimates."""
         opt = self.options
         if not math.isfinite(self.damping.estimate):
             return HealthState(STALE, math.nan, math.nan, math.nan, math.nan, math.nan,
@@ -253,7 +253,7 @@ class PredictedCompliance:
 
 def updated_scenario(scenario: Scenario, total_damping_ratio: float,
                      first_frequency_hz: Optional[float] = None) -> Scenario:
-    """The twin's scenario with xi_T imposed and the first frequency moved to n0 [Hz]."""
+    """Return the twin's scenario with xi_T imposed and the first frequency moved to n0 [Hz]."""
     bridge = scenario.bridge
     if first_frequency_hz is not None:
         model = scenario.modal_system()

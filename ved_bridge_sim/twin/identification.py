@@ -274,7 +274,7 @@ def eq8_total_damping_ratio(scenario: Scenario, frequency_hz: float) -> float:
 
 
 def form_is_exact(scenario: Scenario) -> bool:
-    """True when the free decay of the scenario's solver model is the fitted form exactly."""
+    """Tell whether the free decay of the scenario's solver model is the fitted form exactly."""
     return scenario.model != 'fractional' and scenario.n_modes == 1
 
 
@@ -314,7 +314,7 @@ def model_form_bias(scenario: Scenario, system: ModalModel,
 def with_model_form_bias(fit: DecayFit, bias: float, treatment: str,
                          reason: str = '') -> DecayFit:
     """
-    The fit with its xi_T corrected by the model-form bias, or its interval widened by it.
+    Return the fit with its xi_T corrected by the model-form bias, or its interval widened by it.
 
     ``treatment``: ``'correct'``: xi = xi_fit / (1 + bias), sigma = sigma_fit / (1 + bias);
     ``'widen'``: xi = xi_fit, sigma = sqrt(sigma_fit^2 + (bias xi_fit)^2); ``'off'``: unchanged,
@@ -378,7 +378,7 @@ class JointFit:
 
 def first_mode_changed(system: ModalSystem, frequency_hz: float,
                        damping_ratio: float) -> ModalSystem:
-    """The modal model with mode 1's K_11 = omega^2 M and C_11 = 2 xi omega M (Eq 5b, 10)."""
+    """Get the modal model with mode 1's K_11 = omega^2 M and C_11 = 2 xi omega M (Eq 5b, 10)."""
     omega = 2.0 * math.pi * frequency_hz
     mass = float(system.mass_kg[0])
     stiffness = system.stiffness_n_per_m.copy()
@@ -393,7 +393,7 @@ def joint_window(identification: TrainIdentification, time_s: ArrayLike,
                  design_damping_ratio: float, options: DecayOptions = DecayOptions(),
                  end_time_s: Optional[float] = None) -> tuple[NDArray, NDArray]:
     """
-    The samples the joint fit takes: times [s] from the first axle's entry, acceleration.
+    Return the samples the joint fit takes: times [s] from the first axle's entry, acceleration.
 
     From 1 s before the first entry to the end of the free-decay window (``start_periods``
     periods and ``time_constants`` design decay time constants after the last exit), finite
@@ -483,7 +483,7 @@ def fit_passage_joint(system: ModalSystem, identification: TrainIdentification,
 
 
 def joint_as_decay_fit(free: DecayFit, joint: JointFit) -> DecayFit:
-    """The joint fit's n0 and xi_T in a :class:`DecayFit` (what the health takes)."""
+    """Return the joint fit's n0 and xi_T in a :class:`DecayFit` (what the health takes)."""
     if joint.status != IDENTIFIED:
         return replace(free, status=NOT_IDENTIFIED, method='joint',
                        reason=f'joint fit: {joint.reason}')

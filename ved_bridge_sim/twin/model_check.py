@@ -190,7 +190,7 @@ class PassageAssessment:
 
     @property
     def reasons(self) -> tuple[str, ...]:
-        """The lines a passage's output carries (model check first)."""
+        """Return the lines a passage's output carries (model check first)."""
         out = [] if self.model.passed else [self.model.reason]
         if self.information is not None:
             out.append(self.information.reason)
@@ -204,7 +204,7 @@ def residual_power(time_s: np.ndarray, centred: np.ndarray, variance: float, ste
                    duration_s: float, low_hz: float, high_hz: float,
                    oversampling: int) -> tuple[np.ndarray, np.ndarray]:
     """
-    The residual's periodogram in [low_hz, high_hz], in units of its variance.
+    Return the residual's periodogram in [low_hz, high_hz], in units of its variance.
 
     A DAQ's stamps lie on a grid (lost samples leave holes): then the classical periodogram
     |sum r_k exp(-i w t_k)|^2 / (n var) on the grid, zero-padded ``oversampling`` times, by
@@ -293,7 +293,7 @@ def residual_periodogram_check(time_s: ArrayLike, residual_m_per_s2: ArrayLike,
 
 
 def apparent_frequency_hz(frequency_hz: float, sample_rate_hz: float) -> float:
-    """The frequency a sampled sinusoid shows in [0, rate / 2] (aliasing) [Hz]."""
+    """Return the frequency a sampled sinusoid shows in [0, rate / 2] (aliasing) [Hz]."""
     folded = math.fmod(frequency_hz, sample_rate_hz)
     return min(folded, sample_rate_hz - folded)
 
@@ -309,7 +309,7 @@ def explain_peak(check: ModelCheck, bridge: Bridge, model_modes: int, estimator:
                  first_frequency_hz: float, sample_rate_hz: float,
                  options: CheckOptions = CheckOptions()) -> str:
     """
-    What a failed check means for the twin.
+    Say what a failed check means for the twin.
 
     Which ``--modes`` would give it the mode, or that the joint estimator cannot represent the
     deck (one line).
@@ -389,7 +389,7 @@ def informativeness(fit: DecayFit, prior_damping_variance: float,
                     damping_process_variance: float,
                     options: CheckOptions = CheckOptions()) -> Informativeness:
     """
-    The passage's sigmas against the targets and the gain the health filter gives it.
+    Compare the passage's sigmas against the targets and the gain the health filter gives it.
 
     Parameters
     ----------
@@ -430,7 +430,7 @@ def assess_passage(scenario: Scenario, identification: TrainIdentification,
                    end_time_s: Optional[float] = None,
                    check_options: CheckOptions = CheckOptions()) -> PassageAssessment:
     """
-    The model check of an identified passage's fit and its informativeness (what the twin runs).
+    Check an identified passage's fit and its informativeness (what the twin runs).
 
     ``joint``: the joint fit when it is the estimator (its residual over the whole passage is
     tested), else None (the free decay's residual, the bands of the scenario's higher modes

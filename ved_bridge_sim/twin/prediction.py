@@ -116,20 +116,20 @@ def _history(system: ModalModel, identification: TrainIdentification, time_s: Ar
 
 def predict_acceleration(system: ModalModel, identification: TrainIdentification,
                          time_s: ArrayLike, clock_offset_s: float = 0.0) -> NDArray[np.float64]:
-    """The exact mid-span acceleration at accelerometer stamps ``time_s`` [m/s^2]."""
+    """Predict the exact mid-span acceleration at accelerometer stamps ``time_s`` [m/s^2]."""
     return _history(system, identification, time_s, clock_offset_s).acceleration_m_per_s2
 
 
 def predict_displacement(system: ModalModel, identification: TrainIdentification,
                          time_s: ArrayLike, clock_offset_s: float = 0.0) -> NDArray[np.float64]:
-    """The exact mid-span displacement (positive downwards) at stamps ``time_s`` [m]."""
+    """Predict the exact mid-span displacement (positive downwards) at stamps ``time_s`` [m]."""
     return _history(system, identification, time_s, clock_offset_s).displacement_m
 
 
 def check_displacement(system: ModalModel, identification: TrainIdentification,
                        time_s: ArrayLike, measured_m: ArrayLike,
                        clock_offset_s: float = 0.0) -> DisplacementCheck:
-    """The displacement residual and peaks of one passage, the measured peak against L/600."""
+    """Check the displacement residual and peaks of a passage, the measured peak against L/600."""
     t = np.asarray(time_s, dtype=float)
     measured = np.asarray(measured_m, dtype=float)
     if t.shape != measured.shape or t.size == 0:

@@ -431,7 +431,7 @@ class PassageAssembler:
         return True
 
     def closed_pulses(self) -> Optional[tuple[np.ndarray, ...]]:
-        """The first open passage's pulses once final (once per passage), else None."""
+        """Return the first open passage's pulses once final (once per passage), else None."""
         if not self._groups or self._groups[0].handed or not self._t:
             return None
         group = self._groups[0]
@@ -442,14 +442,14 @@ class PassageAssembler:
         return tuple(np.array(group.pulses[n]) for n in self.names)
 
     def set_exit(self, last_exit_time_s: float) -> None:
-        """The last axle's exit (detector clock) of the closed passage; nan: no train."""
+        """Set the last axle's exit (detector clock) of the closed passage; nan: no train."""
         group = self._groups[0]
         group.exit_s = last_exit_time_s if math.isfinite(last_exit_time_s) else group.last_s
 
     # ---------------------------------------------------------------------------- passages
 
     def take_ready(self) -> Optional[AssembledPassage]:
-        """The passage, with its faults, once the samples reach exit + tail, else None."""
+        """Take the passage, with its faults, once the samples reach exit + tail, else None."""
         if not self._groups or self._groups[0].exit_s is None or not self._t:
             return None
         group = self._groups[0]

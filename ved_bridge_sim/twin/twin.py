@@ -167,7 +167,7 @@ def split_passages(pulses_s: Sequence[NDArray], time_s: NDArray,
 
 def check_tracked_scenario(scenario: Scenario) -> None:
     """
-    The twin tracks VEDs on a deck whose first mode is one damped mode; ValueError otherwise.
+    Check that the twin tracks VEDs on a deck whose first mode is one damped mode, else ValueError.
 
     A TMD or fluid dampers would make the first-mode free-decay fit, the updated model and
     the model-form check wrong, so such a scenario is refused rather than fitted blind.
@@ -273,7 +273,7 @@ class Twin:
         return PassageResult(self.count, train, fit, prediction, state, displacement, assessment)
 
     def _within_window(self, data: PassageData, train: TrainIdentification) -> PassageData:
-        """The passage's samples up to PASSAGE_TAIL_TIME_CONSTANTS after the last exit."""
+        """Return the passage's samples up to PASSAGE_TAIL_TIME_CONSTANTS after the last exit."""
         o = self.settings.decay_options
         n0, xi = self.design_frequency_hz, self.design_damping_ratio
         tail = max(PASSAGE_TAIL_TIME_CONSTANTS, o.start_periods * 2.0 * math.pi * xi
@@ -307,7 +307,7 @@ class Twin:
 
     def compliance(self, speeds_kmh: Optional[Sequence[float]] = None
                    ) -> Optional[PredictedCompliance]:
-        """The envelope at the tracked estimates (None before the first estimate)."""
+        """Return the envelope at the tracked estimates (None before the first estimate)."""
         state = self.health.state()
         if not math.isfinite(state.total_damping_ratio):
             return None

@@ -51,7 +51,7 @@ def _initialise(scenario: Scenario, settings: TwinSettings) -> None:
 
 
 def start(scenario: Scenario, settings: TwinSettings) -> ProcessPoolExecutor:
-    """The worker process with its twin (one process, so one health filter)."""
+    """Start the worker process with its twin (one process, so one health filter)."""
     return ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context('spawn'),
                                initializer=_initialise, initargs=(scenario, settings))
 
@@ -104,7 +104,7 @@ def warm_up() -> bool:
 
 
 def identify(pulses_s: tuple) -> TrainIdentification:
-    """The train of one passage's pulses (in the worker)."""
+    """Identify the train of one passage's pulses (in the worker)."""
     s = _TWIN.settings
     return identify_train(s.detectors, pulses_s, _TWIN.scenario.bridge.span_m, s.library,
                           s.detector_options)
@@ -128,7 +128,7 @@ def process(passage: AssembledPassage) -> tuple[PassageResult, str]:
 
 
 def refused(passage: AssembledPassage) -> PassageResult:
-    """The result of an incomplete passage: its train, no fit, the health unchanged."""
+    """Return the result of an incomplete passage: its train, no fit, the health unchanged."""
     _TWIN.count += 1
     train = identify(passage.data.pulses_s)
     fit = DecayFit(NOT_IDENTIFIED, reason='incomplete: ' + '; '.join(passage.faults))

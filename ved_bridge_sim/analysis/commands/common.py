@@ -107,7 +107,7 @@ def add_interaction_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def vehicle_from_args(args: argparse.Namespace, scenario: Scenario) -> Optional[AxleVehicle]:
-    """The vehicle of ``--interaction`` / ``--vehicle`` or the scenario's; None for none."""
+    """Return the vehicle of ``--interaction`` / ``--vehicle`` or the scenario's; None for none."""
     wanted = bool(getattr(args, 'interaction', False)) or scenario.vehicle is not None
     name = getattr(args, 'vehicle', None)
     if name is not None and not wanted:
@@ -239,7 +239,7 @@ def scenario_from_args(args: argparse.Namespace) -> ScenarioChoice:
 
 
 def _track_from_args(args: argparse.Namespace, scenario: Scenario) -> Any:
-    """The track of ``--load-distribution`` and its options over the scenario's, or None."""
+    """Return the track of ``--load-distribution`` and its options over the scenario's, or None."""
     options = {key: getattr(args, key, None) for key in
                ('sleeper_spacing_m', 'ballast_depth_m', 'sleeper_width_m')}
     kind = getattr(args, 'load_distribution', None)
@@ -257,7 +257,7 @@ def _track_from_args(args: argparse.Namespace, scenario: Scenario) -> Any:
 
 def trains_from_args(names: Optional[Sequence[str]]) -> list[Train]:
     """
-    The trains named (HSLM-A, HSLM-B, real train names or files, found as the nodes find them).
+    Get the trains named (HSLM-A, HSLM-B, real train names or files, found as the nodes find them).
 
     All HSLM-A.
     """
@@ -406,7 +406,7 @@ def _clean(value: Any) -> Any:
 
 def progress_printer(label: str, enabled: bool = True):
     """
-    A progress callback ``(done, total)`` for stderr.
+    Return a progress callback ``(done, total)`` for stderr.
 
     On a terminal one line is updated in place; otherwise a line is written at every tenth.
 
@@ -431,5 +431,5 @@ def progress_printer(label: str, enabled: bool = True):
 
 
 def note(message: str) -> None:
-    """A line on stderr (what was written, where)."""
+    """Print a line on stderr (what was written, where)."""
     print(message, file=sys.stderr)

@@ -107,7 +107,7 @@ def _parse_detectors(text: str) -> tuple[Detector, ...]:
 
 
 def _read_recording(path: Path, args: argparse.Namespace) -> tuple[MeasuredData, dict, list]:
-    """The measured data of an MCAP file, the recorded twin parameters and notes."""
+    """Read the measured data of an MCAP file, the recorded twin parameters and notes."""
     from ...recording.errors import RecordingInputError
     from ...recording.measured_topics import read_measured_recording
 

@@ -197,7 +197,11 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _interaction_sections() -> str:
-    """The interaction and comfort sections of VALIDATION.md (about 2 min: integrated passages)."""
+    """
+    Compute the interaction and comfort sections of VALIDATION.md.
+
+    About 2 min: integrated passages.
+    """
     from ..interaction_comparison import (convergence, interaction_markdown, RESONANCES,
                                           resonance_comparison)
 

@@ -167,7 +167,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _print_interaction(coupled, result, span_m: float, args: argparse.Namespace,
                        moving_force_s: float) -> None:
-    """The interaction table: deck verdict beside car-body comfort and deflection comfort."""
+    """Print the interaction table: deck verdict beside car-body comfort and deflection comfort."""
     deck = interaction_compliance(coupled, span_m, args.track_form)
     comfort = comfort_rows(coupled, span_m, args.comfort_level)
     vehicle = coupled.vehicle
