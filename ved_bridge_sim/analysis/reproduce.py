@@ -83,7 +83,7 @@ class Cell:
 
     @property
     def relative_error(self) -> float:
-        """ours / paper - 1."""
+        """Return ours / paper - 1."""
         return self.ours / self.paper - 1.0 if self.paper else math.nan
 
 

@@ -13,8 +13,9 @@
 # limitations under the License.
 
 """
-The trains sections of docs/VALIDATION.md (HSLM-B, axle load distribution, real trains),
-computed here so that their numbers stay true (:func:`trains_markdown`).
+The trains sections of docs/VALIDATION.md (HSLM-B, axle load distribution, real trains).
+
+They are computed here so that their numbers stay true (:func:`trains_markdown`).
 """
 
 from __future__ import annotations

@@ -13,8 +13,10 @@
 # limitations under the License.
 
 """
-docs/VALIDATION.md, generated from :mod:`ved_bridge_sim.analysis.reproduce` so its numbers stay
-true: ``ved-bridge reproduce --validation docs/VALIDATION.md --images docs/img``.
+Generate docs/VALIDATION.md from :mod:`ved_bridge_sim.analysis.reproduce`.
+
+It is generated so that its numbers stay true:
+``ved-bridge reproduce --validation docs/VALIDATION.md --images docs/img``.
 """
 
 from __future__ import annotations

@@ -346,7 +346,7 @@ class FoxgloveServer(Node):
         self._counters.parameter_gets += 1
         wanted: dict[str, Optional[list[str]]] = {}
         if not full_names:
-            wanted = {node: None for node in self._parameter_clients}
+            wanted = dict.fromkeys(self._parameter_clients)
         for full in full_names:
             try:
                 node, name = split_parameter_name(full, self._parameter_clients)

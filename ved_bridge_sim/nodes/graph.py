@@ -331,7 +331,7 @@ class _Graph:
             self.on_verdict(verdict, first_ns)
 
     def check_alive(self) -> None:
-        """GraphError if a process has exited."""
+        """Raise GraphError if a process has exited."""
         self._check_alive()
 
     def _check_alive(self) -> None:

@@ -449,9 +449,10 @@ class McapRecorder(Node):
 def drain(executor: Any, recorder: McapRecorder, quiet_s: float = 0.2,
           limit_s: float = DRAIN_LIMIT_S) -> None:
     """
-    After a stop request, take what is still queued until ``quiet_s`` without a message, and
-    the answers of parameter requests already sent; at most ``limit_s``.
+    Drain the recorder after a stop request.
 
+    Take what is still queued until ``quiet_s`` without a message, and the answers of
+    parameter requests already sent; at most ``limit_s``.
     """
     deadline = time.monotonic() + limit_s
     last_count, last_change = recorder.message_count, time.monotonic()

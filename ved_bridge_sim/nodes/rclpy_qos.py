@@ -61,7 +61,9 @@ def rclpy_qos(profile: PlainQos, stream_depth: int = STREAM_DEPTH) -> QoSProfile
 
 def subscription_qos(offers: Sequence[PlainQos], depth: int) -> QoSProfile:
     """
-    Return the QoS to request so that every offer connects (rosbag2 ``adapt_request_to_offers``).
+    Return the QoS to request so that every offer connects.
+
+    As rosbag2's ``adapt_request_to_offers``.
     """
     reliable = bool(offers) and all(o.reliability == 'reliable' for o in offers)
     latched = bool(offers) and all(o.durability == 'transient_local' for o in offers)

@@ -130,7 +130,9 @@ class TwinGraphRun:
     @property
     def twin_idle(self) -> bool:
         """
-        Tell whether the latest health status says every passage the twin cut is out, none pending.
+        Tell whether the twin is idle.
+
+        The latest health status: every passage the twin cut is out, none pending.
         """
         h = self.latest_health
         return h.get(PASSAGES_PENDING_KEY) == '0' and h.get(c.PASSAGES_PROCESSED_KEY) == str(
@@ -138,7 +140,9 @@ class TwinGraphRun:
 
     def counts_agree(self) -> bool:
         """
-        Tell whether the emulator is done and the twin got every sample and pulse it published.
+        Tell whether the counts agree.
+
+        The emulator is done and the twin received every sample and pulse it published.
         """
         e, h = self.emulator, self.latest_health
         return bool(e) and e.get(c.SAMPLES_PUBLISHED_KEY) is not None and (

@@ -118,7 +118,7 @@ def write_csv_exports(run: RunData, rows: list[PassageSummary], folder: Path) ->
                 for d in run.diagnostics])
     out.append(path)
     path = folder / 'summary.csv'
-    fields = [f for f in PassageSummary.__dataclass_fields__]
+    fields = list(PassageSummary.__dataclass_fields__)
     _write_csv(path, fields, [[getattr(r, f) for f in fields] for r in rows])
     out.append(path)
     return out
@@ -266,7 +266,7 @@ def _write_twin(run: RunData, twin: list[tuple], folder: Path, plots: bool) -> l
 
 
 def _json_safe(value: Any) -> Any:
-    """NaN and infinities as null (JSON has none)."""
+    """Replace NaN and infinities by null (JSON has none)."""
     if isinstance(value, float) and not math.isfinite(value):
         return None
     if isinstance(value, dict):
@@ -278,8 +278,9 @@ def _json_safe(value: Any) -> Any:
 
 class _AtomicFolder:
     """
-    Write a report into a hidden staging folder next to ``folder``, then move each file in
-    (renames: no space needed); on any error the staging folder is removed, and the error is
+    Write a report into a hidden staging folder next to ``folder``, then move each file in.
+
+    Renames: no space needed. On any error the staging folder is removed, and the error is
     raised as :class:`ReportWriteError` naming the file, so no partial output is left.
     """
 

@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""
+r"""
 ROS 2 message schemas for MCAP, from the installed ``.msg`` files (no rclpy import).
 
 A schema is ``pkg/msg/Type`` with encoding ``ros2msg`` and, as data, the type's ``.msg`` text

@@ -90,10 +90,11 @@ class DeckExtent:
 
 def deck_extent(run: RunData) -> DeckExtent:
     """
-    The deck span and the free-vibration time the monitor follows (2 / n0, its rule), from
-    the recorded parameters of the nodes: a node's ``scenario_file`` (if it can be read here),
-    else ``span_m`` and ``first_frequency_hz``. Unknown: the passage ends at its last axle's
-    entry (a lower bound).
+    Return the deck span and the free-vibration time the monitor follows (2 / n0, its rule).
+
+    From the recorded parameters of the nodes: a node's ``scenario_file`` (if it can be read
+    here), else ``span_m`` and ``first_frequency_hz``. Unknown: the passage ends at its last
+    axle's entry (a lower bound).
     """
     from ..physics.scenario import load_scenario
     for node, values in sorted(run.node_parameters.items()):

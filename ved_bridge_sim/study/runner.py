@@ -148,7 +148,9 @@ class WorkerLossWatch:
 
     def finish(self) -> list[LostWorker]:
         """
-        Take the removals not yet taken, the scheduler's event log read once more; unsubscribe.
+        Take the removals not yet taken and unsubscribe.
+
+        The scheduler's event log is read once more.
         """
         try:
             logged = list(self._client.get_events('all'))
@@ -185,7 +187,7 @@ class WorkerLossWatch:
 
 
 def case_label(case: CaseSpec) -> str:
-    """bridge / design / temperature of a case, for people."""
+    """Return bridge / design / temperature of a case, for people."""
     temperature = ('nominal' if case.temperature_c is None
                    else f'{case.temperature_c:g} degC')
     return f'{case.bridge.bridge_id} / {case.design.design_id} / {temperature}'
@@ -297,7 +299,9 @@ def study_hash(cases: list[CaseSpec]) -> str:
 
 def prepare(study: Study) -> tuple[list[CaseSpec], list[RejectedRow]]:
     """
-    Prepare the study's cases and every row set aside (bad bridge rows, designs that do not fit).
+    Prepare the study's cases and every row set aside.
+
+    Rows set aside: bad bridge rows, designs that do not fit.
     """
     cases, bad_designs = study_cases(study)
     rejected = list(study.rejected) + [RejectedRow(row, bridge, reason)

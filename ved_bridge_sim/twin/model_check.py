@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-Does the model explain the passage, and is the passage informative enough to move the health?
+Whether the model explains the passage, and the passage is informative enough to move the health.
 
 Model check. The fit's residual (measured minus the fitted model over the fitted samples: the
 free decay's window, or the whole passage for the joint fit) is white noise when the model's

@@ -152,7 +152,7 @@ positive_speed_kmh.__doc__ = 'argparse type: a speed [km/h] within plausibility.
 
 
 def positive_float(text: str) -> float:
-    """argparse type: a positive finite number."""
+    """Parse a positive finite number (an argparse type)."""
     try:
         value = float(text)
     except ValueError:

@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""``ved-bridge coverage``: do the HSLM-A trains envelope the real trains on this deck?"""
+"""``ved-bridge coverage``: whether the HSLM-A trains envelope the real trains on this deck."""
 
 from __future__ import annotations
 
