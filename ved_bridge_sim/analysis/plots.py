@@ -49,6 +49,8 @@ def plot_time_histories(histories: Mapping[str, object], path: str | Path, title
         One or more histories drawn on the same axes.
     path : str or Path
         PNG file to write.
+    title : str, optional
+        Title of the figure (above the acceleration axes).
     acceleration_limit_m_per_s2, displacement_limit_m : float, optional
         Drawn as dashed lines at +- the limit.
 
@@ -87,8 +89,18 @@ def plot_envelope(speeds_kmh: ArrayLike, values: Mapping[str, ArrayLike], path: 
         Speeds [km/h].
     values : mapping of train name to array (S,)
         The peak quantity per speed (units as ``ylabel`` says).
+    path : str or Path
+        PNG file to write.
+    ylabel : str
+        Label of the y axis (the quantity and its unit).
+    title : str, optional
+        Title of the figure.
+    limit : float, optional
+        Drawn as a dashed horizontal line (in the units of ``values``).
     resonance_speeds_kmh : mapping of train name to speeds [km/h], optional
         Marked with a dotted vertical line in the train's colour.
+    xlim_kmh : (low, high) [km/h], optional
+        Speed range shown; the range of ``speeds_kmh`` when None.
 
     """
     plt = _pyplot()
@@ -121,9 +133,15 @@ def plot_damping_map(positions_m: ArrayLike, inclinations_rad: ArrayLike,
     Parameters
     ----------
     positions_m : array_like (X,)
+        Damper fixing positions x [m].
     inclinations_rad : array_like (Q,)
+        Damper inclinations theta [rad].
     total_damping_ratio : array_like (Q, X)
         xi_T, fraction of critical (drawn in %).
+    path : str or Path
+        PNG file to write.
+    title : str, optional
+        Title of the figure.
     optimum, paper_optimum : (x [m], theta [rad]), optional
         Ours (star) and the paper's Table 3 (cross).
 
@@ -161,6 +179,14 @@ def plot_area_curves(shear_areas_m2: ArrayLike, curves: Mapping[str, ArrayLike],
         Shear area of one damper [m^2].
     curves : mapping of label to array (A,)
         Our curves, e.g. ``{'N_d = 4 (ours)': ...}``.
+    path : str or Path
+        PNG file to write.
+    title : str, optional
+        Title of the figure.
+    limit : float, optional
+        Drawn as a dashed horizontal line (in the units of the curves).
+    ylabel : str, optional
+        Label of the y axis (the quantity and its unit).
     paper_shear_areas_m2, paper_curves : optional
         The published points, drawn as open markers in the colour of the curve of the same
         position.

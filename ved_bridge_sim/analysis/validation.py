@@ -98,6 +98,9 @@ def validation_markdown(result: Reproduction, images: dict[str, str],
     readings : sequence of Reading
         Tried readings of Eq 8-10, best first.
     sizing : sequence of (bridge, max speed, Sizing)
+        The rows of :func:`sizing_rows`: bridge name, max design speed [km/h], its sizing.
+    interaction : str, optional
+        Markdown appended at the end (the interaction and comfort sections), none when empty.
 
     """
     s = result.sections

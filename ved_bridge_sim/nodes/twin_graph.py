@@ -168,6 +168,7 @@ def run_twin_graph(options: TwinGraphOptions,
     Parameters
     ----------
     options : TwinGraphOptions
+        The campaign, the design the twin compares with, and the run's limits.
     on_passage : callable(values, level), optional
         Called in this thread for every ``/twin/passage`` status as it arrives.
 

@@ -108,6 +108,7 @@ def case_inputs(case: CaseInputs, package_version: str) -> dict[str, Any]:
     Parameters
     ----------
     case : CaseInputs
+        The case (a :class:`.cases.CaseSpec`): bridge, design, temperature, material, analysis.
     package_version : str
         The version of the package computing it (part of the key).
 
@@ -246,6 +247,7 @@ def file_metadata(study_source: str, study_hash: str, description: str,
     description : str
         The study's description.
     package_version : str
+        The version of the package writing the files (``package_version``).
 
     Returns
     -------

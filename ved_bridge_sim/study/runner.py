@@ -322,15 +322,23 @@ def run_study(study: Study, out_dir: str | Path, scheduler: Optional[str] = None
     Parameters
     ----------
     study : Study
+        The study whose cases are run.
     out_dir : str or Path
         The Parquet dataset (created if absent).
     scheduler : str, optional
         Address of an existing Dask scheduler (``tcp://host:8786``); default a
         ``LocalCluster`` of ``n_workers`` processes (default: the cores), one thread each.
+    n_workers : int, optional
+        Worker processes of the ``LocalCluster`` (default: the cores); unused with
+        ``scheduler``.
     resume : bool
         Continue a dataset this study started; without it a partial dataset is an error.
+    progress : bool
+        Show a progress bar (tqdm) on stderr; in a log file, one update each 10 s.
     on_result : callable (n_done, client), optional
         Called after each finished case (tests use it to kill a worker).
+    flush_interval_s : float
+        Buffered rows are written at least this often [s].
     log : callable
         Where the lines (rejected rows, dashboard, summary) go.
 

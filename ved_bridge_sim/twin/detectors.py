@@ -289,6 +289,8 @@ def identify_train(detectors: Sequence[Detector], pulses_s: Sequence[ArrayLike],
         Span L [m] (the last axle leaves at chainage L).
     library : sequence of Train, optional
         Default: the ten HSLM-A trains.
+    options : DetectorOptions
+        Settings of the identification.
 
     Raises
     ------

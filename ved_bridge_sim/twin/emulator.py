@@ -120,6 +120,8 @@ def changed_scenario(scenario: Scenario, shear_area_factor: float = 1.0,
 
     Parameters
     ----------
+    scenario : Scenario
+        The scenario whose dampers change (ValueError if it has none); it is not modified.
     shear_area_factor : float
         Remaining fraction of the shear area A of every damper, in (0, 1] (debonding, tearing).
     eq3, temperature_c : optional

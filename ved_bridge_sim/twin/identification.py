@@ -205,6 +205,8 @@ def fit_free_decay(time_s: ArrayLike, acceleration_m_per_s2: ArrayLike,
         Last axle leaving the span, detector clock [s] (from the detectors).
     design_frequency_hz, design_damping_ratio : float
         The twin's model values: they place the window and start the fit.
+    options : DecayOptions
+        Settings of the free-decay fit.
     end_time_s : float, optional
         End of the passage's data (the next passage's first pulse), default: all.
 

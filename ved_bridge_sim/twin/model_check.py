@@ -247,6 +247,8 @@ def residual_periodogram_check(time_s: ArrayLike, residual_m_per_s2: ArrayLike,
         Name of the fit (reported).
     excluded_frequencies_hz : sequence of float
         Apparent frequencies [Hz] whose +-``mode_band`` bands are not searched.
+    options : CheckOptions
+        Thresholds of the model check.
 
     """
     t = np.asarray(time_s, dtype=float)
@@ -399,6 +401,8 @@ def informativeness(fit: DecayFit, prior_damping_variance: float,
         The health filter's current variance of xi_T (inf before its first estimate) [-].
     damping_process_variance : float
         Its random-walk variance per passage [-].
+    options : CheckOptions
+        Thresholds of an informative passage.
 
     """
     f_frac = fit.first_frequency_sigma_hz / fit.first_frequency_hz
