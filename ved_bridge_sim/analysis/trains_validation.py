@@ -13,8 +13,9 @@
 # limitations under the License.
 
 """
-The trains sections of docs/VALIDATION.md (HSLM-B, axle load distribution, real trains),
-computed here so that their numbers stay true (:func:`trains_markdown`).
+The trains sections of docs/VALIDATION.md (HSLM-B, axle load distribution, real trains).
+
+They are computed here so that their numbers stay true (:func:`trains_markdown`).
 """
 
 from __future__ import annotations
@@ -56,7 +57,7 @@ def distribution_rows(progress: Optional[Callable[[str], None]] = None) -> list[
 
 
 def trains_markdown(progress: Optional[Callable[[str], None]] = None) -> str:
-    """The three sections, markdown."""
+    """Return the three sections, markdown."""
     out = []
     add = out.append
     low, high = HSLM_B_SPACING_RANGE_M

@@ -13,8 +13,10 @@
 # limitations under the License.
 
 """
-docs/VALIDATION.md, generated from :mod:`ved_bridge_sim.analysis.reproduce` so its numbers stay
-true: ``ved-bridge reproduce --validation docs/VALIDATION.md --images docs/img``.
+Generate docs/VALIDATION.md from :mod:`ved_bridge_sim.analysis.reproduce`.
+
+It is generated so that its numbers stay true:
+``ved-bridge reproduce --validation docs/VALIDATION.md --images docs/img``.
 """
 
 from __future__ import annotations
@@ -46,7 +48,7 @@ def _fmt(value: float) -> str:
 
 
 def cells_table(cells: Sequence[Cell], with_note: bool = True) -> str:
-    """A markdown table: row, quantity, paper, ours, relative error, convention (, note)."""
+    """Return a markdown table: row, quantity, paper, ours, relative error, convention (, note)."""
     head = '| case | quantity | paper | ours | error | convention |'
     rule = '|---|---|---:|---:|---:|---|'
     if with_note:
@@ -83,7 +85,7 @@ def validation_markdown(result: Reproduction, images: dict[str, str],
                         readings: Sequence[reproduce.Reading],
                         sizing: Sequence[tuple], interaction: str = '') -> str:
     """
-    The whole of VALIDATION.md.
+    Return the whole of VALIDATION.md.
 
     Parameters
     ----------
@@ -96,6 +98,9 @@ def validation_markdown(result: Reproduction, images: dict[str, str],
     readings : sequence of Reading
         Tried readings of Eq 8-10, best first.
     sizing : sequence of (bridge, max speed, Sizing)
+        The rows of :func:`sizing_rows`: bridge name, max design speed [km/h], its sizing.
+    interaction : str, optional
+        Markdown appended at the end (the interaction and comfort sections), none when empty.
 
     """
     s = result.sections

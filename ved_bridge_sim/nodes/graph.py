@@ -65,7 +65,7 @@ GRAPH_READY = ('bridge_simulator',
 
 
 def is_recorder(argv: Sequence[str]) -> bool:
-    """An extra process that is the MCAP recorder (its console script or its module)."""
+    """Tell whether an extra process is the MCAP recorder (its console script or its module)."""
     return any(Path(str(a)).name == RECORDER_NODE or str(a).endswith('.mcap_recorder')
                for a in argv)
 
@@ -331,7 +331,7 @@ class _Graph:
             self.on_verdict(verdict, first_ns)
 
     def check_alive(self) -> None:
-        """GraphError if a process has exited."""
+        """Raise GraphError if a process has exited."""
         self._check_alive()
 
     def _check_alive(self) -> None:

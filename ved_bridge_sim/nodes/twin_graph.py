@@ -129,13 +129,21 @@ class TwinGraphRun:
 
     @property
     def twin_idle(self) -> bool:
-        """The latest health status: every passage the twin cut is out, none pending."""
+        """
+        Tell whether the twin is idle.
+
+        The latest health status: every passage the twin cut is out, none pending.
+        """
         h = self.latest_health
         return h.get(PASSAGES_PENDING_KEY) == '0' and h.get(c.PASSAGES_PROCESSED_KEY) == str(
             len(self.passages))
 
     def counts_agree(self) -> bool:
-        """The emulator is done and the twin received every sample and pulse it published."""
+        """
+        Tell whether the counts agree.
+
+        The emulator is done and the twin received every sample and pulse it published.
+        """
         e, h = self.emulator, self.latest_health
         return bool(e) and e.get(c.SAMPLES_PUBLISHED_KEY) is not None and (
             int(e[c.SAMPLES_PUBLISHED_KEY]) + int(e[c.PULSES_PUBLISHED_KEY])
@@ -160,6 +168,7 @@ def run_twin_graph(options: TwinGraphOptions,
     Parameters
     ----------
     options : TwinGraphOptions
+        The campaign, the design the twin compares with, and the run's limits.
     on_passage : callable(values, level), optional
         Called in this thread for every ``/twin/passage`` status as it arrives.
 

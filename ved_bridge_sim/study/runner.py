@@ -95,7 +95,7 @@ class LostWorker:
     keys: tuple[str, ...]
 
     def line(self) -> str:
-        """The log line."""
+        """Return the log line."""
         how = 'retired' if self.expected else 'lost mid-study'
         name = f' ({self.name})' if self.name else ''
         return (f'worker {self.worker}{name} {how} at {self.lost_at_utc}: its '
@@ -141,13 +141,17 @@ class WorkerLossWatch:
             self._events.append(event)
 
     def take(self) -> list[LostWorker]:
-        """The removals of workers holding this study's tasks seen since the last call."""
+        """Take the removals of workers holding this study's tasks seen since the last call."""
         with self._lock:
             events, self._events = self._events, []
         return self._lost(events)
 
     def finish(self) -> list[LostWorker]:
-        """The removals not yet taken, the scheduler's event log read once more; unsubscribe."""
+        """
+        Take the removals not yet taken and unsubscribe.
+
+        The scheduler's event log is read once more.
+        """
         try:
             logged = list(self._client.get_events('all'))
         except Exception:                       # the scheduler already gone: what was seen
@@ -183,7 +187,7 @@ class WorkerLossWatch:
 
 
 def case_label(case: CaseSpec) -> str:
-    """bridge / design / temperature of a case, for people."""
+    """Return bridge / design / temperature of a case, for people."""
     temperature = ('nominal' if case.temperature_c is None
                    else f'{case.temperature_c:g} degC')
     return f'{case.bridge.bridge_id} / {case.design.design_id} / {temperature}'
@@ -279,7 +283,7 @@ def write_part(out_dir: Path, bridge_id: str, rows: list[dict[str, Any]],
 
 
 def read_dataset(out_dir: Path, columns: Optional[list[str]] = None) -> pa.Table:
-    """The dataset as one table (with ``bridge_id`` from the partition); empty if none."""
+    """Read the dataset as one table (with ``bridge_id`` from the partition); empty if none."""
     if not any(out_dir.glob(f'{PARTITION}=*/part-*.parquet')):
         fields = [SCHEMA.field(c) for c in columns] if columns else list(SCHEMA)
         return pa.schema(fields + [pa.field(PARTITION, pa.string())]).empty_table()
@@ -294,7 +298,11 @@ def study_hash(cases: list[CaseSpec]) -> str:
 
 
 def prepare(study: Study) -> tuple[list[CaseSpec], list[RejectedRow]]:
-    """The study's cases and every row set aside (bad bridge rows, designs that do not fit)."""
+    """
+    Prepare the study's cases and every row set aside.
+
+    Rows set aside: bad bridge rows, designs that do not fit.
+    """
     cases, bad_designs = study_cases(study)
     rejected = list(study.rejected) + [RejectedRow(row, bridge, reason)
                                        for row, bridge, reason in bad_designs]
@@ -314,15 +322,23 @@ def run_study(study: Study, out_dir: str | Path, scheduler: Optional[str] = None
     Parameters
     ----------
     study : Study
+        The study whose cases are run.
     out_dir : str or Path
         The Parquet dataset (created if absent).
     scheduler : str, optional
         Address of an existing Dask scheduler (``tcp://host:8786``); default a
         ``LocalCluster`` of ``n_workers`` processes (default: the cores), one thread each.
+    n_workers : int, optional
+        Worker processes of the ``LocalCluster`` (default: the cores); unused with
+        ``scheduler``.
     resume : bool
         Continue a dataset this study started; without it a partial dataset is an error.
+    progress : bool
+        Show a progress bar (tqdm) on stderr; in a log file, one update each 10 s.
     on_result : callable (n_done, client), optional
         Called after each finished case (tests use it to kill a worker).
+    flush_interval_s : float
+        Buffered rows are written at least this often [s].
     log : callable
         Where the lines (rejected rows, dashboard, summary) go.
 
@@ -458,7 +474,7 @@ def run_study(study: Study, out_dir: str | Path, scheduler: Optional[str] = None
 
 
 def _dashboard(client: Any) -> Optional[str]:
-    """The dashboard link when the scheduler serves one (it needs bokeh)."""
+    """Return the dashboard link when the scheduler serves one (it needs bokeh)."""
     try:
         services = client.scheduler_info().get('services', {})
     except Exception:                           # an old or foreign scheduler: no link

@@ -116,10 +116,12 @@ def changed_scenario(scenario: Scenario, shear_area_factor: float = 1.0,
                      eq3: Optional[Eq3Coefficients] = None,
                      temperature_c: Optional[float] = None) -> Scenario:
     """
-    The scenario with its dampers changed: area lost, or G_E of Eq 3 at a temperature.
+    Return the scenario with its dampers changed: area lost, or G_E of Eq 3 at a temperature.
 
     Parameters
     ----------
+    scenario : Scenario
+        The scenario whose dampers change (ValueError if it has none); it is not modified.
     shear_area_factor : float
         Remaining fraction of the shear area A of every damper, in (0, 1] (debonding, tearing).
     eq3, temperature_c : optional

@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-Does the model explain the passage, and is the passage informative enough to move the health?
+Whether the model explains the passage, and the passage is informative enough to move the health.
 
 Model check. The fit's residual (measured minus the fitted model over the fitted samples: the
 free decay's window, or the whole passage for the joint fit) is white noise when the model's
@@ -190,7 +190,7 @@ class PassageAssessment:
 
     @property
     def reasons(self) -> tuple[str, ...]:
-        """The lines a passage's output carries (model check first)."""
+        """Return the lines a passage's output carries (model check first)."""
         out = [] if self.model.passed else [self.model.reason]
         if self.information is not None:
             out.append(self.information.reason)
@@ -204,7 +204,7 @@ def residual_power(time_s: np.ndarray, centred: np.ndarray, variance: float, ste
                    duration_s: float, low_hz: float, high_hz: float,
                    oversampling: int) -> tuple[np.ndarray, np.ndarray]:
     """
-    The residual's periodogram in [low_hz, high_hz], in units of its variance.
+    Return the residual's periodogram in [low_hz, high_hz], in units of its variance.
 
     A DAQ's stamps lie on a grid (lost samples leave holes): then the classical periodogram
     |sum r_k exp(-i w t_k)|^2 / (n var) on the grid, zero-padded ``oversampling`` times, by
@@ -247,6 +247,8 @@ def residual_periodogram_check(time_s: ArrayLike, residual_m_per_s2: ArrayLike,
         Name of the fit (reported).
     excluded_frequencies_hz : sequence of float
         Apparent frequencies [Hz] whose +-``mode_band`` bands are not searched.
+    options : CheckOptions
+        Thresholds of the model check.
 
     """
     t = np.asarray(time_s, dtype=float)
@@ -293,7 +295,7 @@ def residual_periodogram_check(time_s: ArrayLike, residual_m_per_s2: ArrayLike,
 
 
 def apparent_frequency_hz(frequency_hz: float, sample_rate_hz: float) -> float:
-    """The frequency a sampled sinusoid shows in [0, rate / 2] (aliasing) [Hz]."""
+    """Return the frequency a sampled sinusoid shows in [0, rate / 2] (aliasing) [Hz]."""
     folded = math.fmod(frequency_hz, sample_rate_hz)
     return min(folded, sample_rate_hz - folded)
 
@@ -309,7 +311,7 @@ def explain_peak(check: ModelCheck, bridge: Bridge, model_modes: int, estimator:
                  first_frequency_hz: float, sample_rate_hz: float,
                  options: CheckOptions = CheckOptions()) -> str:
     """
-    What a failed check means for the twin.
+    Say what a failed check means for the twin.
 
     Which ``--modes`` would give it the mode, or that the joint estimator cannot represent the
     deck (one line).
@@ -389,7 +391,7 @@ def informativeness(fit: DecayFit, prior_damping_variance: float,
                     damping_process_variance: float,
                     options: CheckOptions = CheckOptions()) -> Informativeness:
     """
-    The passage's sigmas against the targets and the gain the health filter gives it.
+    Compare the passage's sigmas against the targets and the gain the health filter gives it.
 
     Parameters
     ----------
@@ -399,6 +401,8 @@ def informativeness(fit: DecayFit, prior_damping_variance: float,
         The health filter's current variance of xi_T (inf before its first estimate) [-].
     damping_process_variance : float
         Its random-walk variance per passage [-].
+    options : CheckOptions
+        Thresholds of an informative passage.
 
     """
     f_frac = fit.first_frequency_sigma_hz / fit.first_frequency_hz
@@ -430,7 +434,7 @@ def assess_passage(scenario: Scenario, identification: TrainIdentification,
                    end_time_s: Optional[float] = None,
                    check_options: CheckOptions = CheckOptions()) -> PassageAssessment:
     """
-    The model check of an identified passage's fit and its informativeness (what the twin runs).
+    Check an identified passage's fit and its informativeness (what the twin runs).
 
     ``joint``: the joint fit when it is the estimator (its residual over the whole passage is
     tested), else None (the free decay's residual, the bands of the scenario's higher modes
