@@ -38,7 +38,7 @@ NS_PER_S = 1_000_000_000
 
 
 def s_to_ns(value_s: float) -> int:
-    """The nearest integer ns of a time or duration in seconds."""
+    """Return the nearest integer ns of a time or duration in seconds."""
     return int(round(value_s * NS_PER_S))
 
 

@@ -54,7 +54,7 @@ def _bounded(bound, value: float, what: str, rule: str) -> float:
 
 
 def check_axle_count(count: int, what: str = 'axles in one message') -> int:
-    """The number of axles of one message, in [1, AXLE_COUNT.high]; checked before parsing."""
+    """Check one message's number of axles is in [1, AXLE_COUNT.high] (before parsing)."""
     return int(_bounded(AXLE_COUNT, count, what, 'axle count'))
 
 
@@ -103,7 +103,7 @@ def admit_axle_event(event: AxleEvent, now_ns: Optional[int] = None,
 
 
 def admit_train(train: Train) -> Train:
-    """A train's axle offsets [m] and loads [N] against the bounds; returns it."""
+    """Check a train's axle offsets [m] and loads [N] against the bounds; return it."""
     for k, (offset, load) in enumerate(zip(train.axle_offsets_m, train.axle_loads_n),
                                        start=1):
         _bounded(AXLE_OFFSET_M, float(offset), f'offset_m of axle {k}', 'offset_m')
@@ -112,14 +112,15 @@ def admit_train(train: Train) -> Train:
 
 
 def check_future_bound_s(value_s: float) -> float:
-    """The simulator's ``future_bound_s`` within FUTURE_STAMP_S."""
+    """Check the simulator's ``future_bound_s`` within FUTURE_STAMP_S."""
     return _bounded(FUTURE_STAMP_S, value_s, 'future_bound_s', 'future_bound_s')
 
 
 def admit_description(passage: PassageDescription) -> PassageDescription:
     """
-    A passage description against the bounds (speed, every offset and load, the first entry
-    a positive stamp); returns it.
+    Check a passage description against the bounds; return it.
+
+    The bounds: speed, every offset and load, the first entry a positive stamp.
 
     Its axle count is a size: checked by :func:`check_axle_count` before the message is
     parsed (the live layer's ``admit_description_size``), not again here.

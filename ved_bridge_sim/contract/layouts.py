@@ -75,7 +75,7 @@ def write_axle_event(msg: Any, event: AxleEvent) -> Any:
 
 def read_axle_events(msg: Any) -> list[AxleEvent]:
     """
-    The axle events of one JointState (normally one).
+    Read the axle events of one JointState (normally one).
 
     Raises
     ------
@@ -126,8 +126,10 @@ def read_passage(msg: Any) -> PassageDescription:
 def write_acceleration(msg: Any, stamp_ns: int, acceleration_m_per_s2: float,
                        frame_id: str = MIDSPAN_FRAME, axis: str = 'z') -> Any:
     """
-    sensor_msgs/Imu of one acceleration sample (positive downwards in, positive up on
-    ``axis`` out): the simulator's stream, and the twin's measured and predicted ones
+    Write one acceleration sample into a sensor_msgs/Imu.
+
+    Positive downwards in, positive up on ``axis`` out: the simulator's stream, and the
+    twin's measured and predicted ones
     (``frame_id`` ACCELEROMETER_FRAME); orientation and angular velocity flagged absent.
 
     """
@@ -186,27 +188,27 @@ def level_byte(level: Level) -> bytes:
 
 
 def level_of(value: bytes | int) -> Level:
-    """The Level of a DiagnosticStatus.level (bytes in rclpy, int from some decoders)."""
+    """Return the Level of a DiagnosticStatus.level (bytes in rclpy, int from some decoders)."""
     return Level(value[0] if isinstance(value, (bytes, bytearray)) else int(value))
 
 
 def level_named(name: str) -> Level:
-    """The Level called ``name`` (OK, WARN, ERROR, STALE)."""
+    """Return the Level called ``name`` (OK, WARN, ERROR, STALE)."""
     return Level({text: level for level, text in LEVEL_NAMES.items()}[name])
 
 
 def status_values(status: Any) -> dict[str, str]:
-    """The key/values of a DiagnosticStatus."""
+    """Return the key/values of a DiagnosticStatus."""
     return {kv.key: kv.value for kv in status.values}
 
 
 def number(value: Optional[float]) -> str:
-    """A number as a diagnostic value (full precision; 'nan' when unknown)."""
+    """Format a number as a diagnostic value (full precision; 'nan' when unknown)."""
     return 'nan' if value is None or not math.isfinite(value) else repr(float(value))
 
 
 def short_number(value: float, digits: int = 10) -> str:
-    """A number as a diagnostic value at ``digits`` significant digits ('nan' if unknown)."""
+    """Format a number as a diagnostic value at ``digits`` significant digits ('nan': unknown)."""
     return f'{value:.{digits}g}' if math.isfinite(value) else 'nan'
 
 
@@ -250,7 +252,7 @@ def _parse_count(values: dict[str, str], key: str) -> Optional[int]:
 
 
 def _parse_complete(values: dict[str, str]) -> str:
-    """The incomplete reason of a status ('' when complete); checks that the keys agree."""
+    """Return the incomplete reason of a status ('' when complete); check that the keys agree."""
     reason = values.get(INCOMPLETE_REASON_KEY, '')
     complete = values.get(COMPLETE_KEY, 'true' if not reason else 'false')
     if complete not in ('true', 'false'):
@@ -351,7 +353,7 @@ def read_verdict(msg: Any) -> VerdictReport:
 
 
 def write_statuses(msg: Any, reports: Sequence[StatusReport], now_ns: int, make: Make) -> Any:
-    """A DiagnosticArray of node statuses (``/diagnostics``, ``/twin/passage``), stamped now."""
+    """Fill a DiagnosticArray of node statuses (``/diagnostics``, ``/twin/passage``); stamp now."""
     write_stamp(msg.header.stamp, now_ns)
     msg.status = [_status(make, r.level, r.name, r.message, r.hardware_id, r.values)
                   for r in reports]
@@ -359,7 +361,7 @@ def write_statuses(msg: Any, reports: Sequence[StatusReport], now_ns: int, make:
 
 
 def read_statuses(msg: Any, name: Optional[str] = None) -> list[StatusReport]:
-    """The statuses of a DiagnosticArray (only those called ``name`` when given)."""
+    """Read the statuses of a DiagnosticArray (only those called ``name`` when given)."""
     return [StatusReport(s.name, level_of(s.level), s.message,
                          tuple((kv.key, kv.value) for kv in s.values), s.hardware_id)
             for s in msg.status if name is None or s.name == name]
@@ -367,7 +369,7 @@ def read_statuses(msg: Any, name: Optional[str] = None) -> list[StatusReport]:
 
 def status_report(name: str, level: str, message: str, values: dict[str, float | str],
                   hardware_id: str = ACCELEROMETER_FRAME) -> StatusReport:
-    """A status of the twin's layout: numbers at 10 significant digits, level by name."""
+    """Build a status of the twin's layout: numbers at 10 significant digits, level by name."""
     return StatusReport(name, level_named(level), message,
                         tuple((k, v if isinstance(v, str) else short_number(v))
                               for k, v in values.items()), hardware_id)

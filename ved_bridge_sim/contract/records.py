@@ -13,6 +13,8 @@
 # limitations under the License.
 
 """
+Frozen records of the concepts that cross the package's boundaries.
+
 One frozen record per concept that crosses a boundary between the nodes, the live layer and
 the recording.
 
@@ -39,7 +41,7 @@ from ..physics.units import m_per_s_to_kmh
 
 def entry_instant_ns(first_entry_ns: int, offset_m: float, speed_m_per_s: float) -> int:
     """
-    The instant a point ``offset_m`` behind the first axle reaches the entrance [ns].
+    Return the instant a point ``offset_m`` behind the first axle reaches the entrance [ns].
 
     The one rule for an axle's entry instant (``offset_m`` its offset behind the first axle)
     and, with the span added to the offset, for its exit; rounded to the nearest ns.
@@ -67,8 +69,10 @@ class AxleEvent:
 @dataclass(frozen=True)
 class PassageDescription:
     """
-    A passage: the train (axle offsets behind the first [m], loads [N]), its first axle's
-    entry instant [ns] and its speed [m/s].
+    A passage of a train over the deck.
+
+    The train (axle offsets behind the first [m], loads [N]), its first axle's entry
+    instant [ns] and its speed [m/s].
 
     """
 
@@ -108,13 +112,13 @@ class PassageDescription:
         return self.entry_instants_ns[-1]
 
     def exit_ns(self, span_m: float) -> int:
-        """The instant the last axle leaves a deck of ``span_m`` [ns]."""
+        """Return the instant the last axle leaves a deck of ``span_m`` [ns]."""
         return entry_instant_ns(self.first_entry_ns,
                                 float(self.train.axle_offsets_m[-1]) + span_m,
                                 self.speed_m_per_s)
 
     def axle_events(self) -> list[AxleEvent]:
-        """The axle events of this passage, in entry order."""
+        """Build the axle events of this passage, in entry order."""
         return [AxleEvent(self.train.name, k, stamp, float(load), self.speed_m_per_s)
                 for k, (stamp, load) in enumerate(zip(self.entry_instants_ns,
                                                       self.train.axle_loads_n), start=1)]

@@ -62,8 +62,10 @@ def split_parameter_name(full_name: str, nodes: Iterable[str]) -> tuple[str, str
 
 def coerce_value(full_name: str, ros_type: str, value: Any) -> Any:
     """
-    ``value`` as the Python value of a ROS parameter of type ``ros_type`` (a name of
-    ``ROS_PARAMETER_TYPES``), or ``ValueError`` naming the parameter, the value and the rule.
+    Coerce ``value`` to the Python value of a ROS parameter of type ``ros_type``.
+
+    ``ros_type`` is a name of ``ROS_PARAMETER_TYPES``; a value that does not fit gives a
+    ``ValueError`` naming the parameter, the value and the rule.
 
     JSON has one number type: an integer sent for a double parameter is taken as a float, a
     whole float for an integer parameter as an int; a bool is never a number.
@@ -134,12 +136,12 @@ class Watchers:
             return True
 
     def topics(self) -> frozenset[str]:
-        """The topics at least one client watches."""
+        """Return the topics at least one client watches."""
         with self._lock:
             return frozenset(self._by_topic)
 
     def clients(self) -> frozenset[int]:
-        """The clients watching at least one topic."""
+        """Return the clients watching at least one topic."""
         with self._lock:
             return frozenset(c for clients in self._by_topic.values() for c in clients)
 
@@ -163,7 +165,7 @@ class ServerCounters:
             self.bytes_forwarded += size_bytes
 
     def refused(self, reason: str) -> None:
-        """A parameter set refused (by us or by the node) with its reason."""
+        """Count a parameter set that we or the node refused, and keep its reason."""
         with self._lock:
             self.parameter_refusals += 1
             self.last_refusal = reason
@@ -207,8 +209,9 @@ class OverflowNotices:
 
     def drops(self, seen_before_start: int) -> tuple[bool, str]:
         """
-        (dropped, the status text) for a server that started after ``seen_before_start``
-        notices of this process.
+        Return (dropped, the status text) of the server.
+
+        For a server that started after ``seen_before_start`` notices of this process.
         """
         with self._lock:
             notices = list(self._notices)
@@ -230,7 +233,7 @@ def status_values(address: str, watched: Iterable[str], clients: int, backlog_me
                   counters: ServerCounters, topics: Iterable[str],
                   dropped: str = 'not counted: foxglove-sdk counts no drops'
                   ) -> tuple[tuple[str, str], ...]:
-    """The key/values of the server's /diagnostics status (keys carry their units)."""
+    """Build the key/values of the server's /diagnostics status (keys carry their units)."""
     values = [('Address', address), ('Clients watching', str(clients)),
               ('Watched topics', ' '.join(sorted(watched)) or '(none)'),
               ('Send queue per client (messages)', str(backlog_messages)),

@@ -192,7 +192,7 @@ class StreamGate:
     def __init__(self, name: str) -> None:
         self.name = name
         self.field = FIELDS.get(name, name)
-        self.rejected = {rule: 0 for rule in RULES}
+        self.rejected = dict.fromkeys(RULES, 0)
         self.received = 0
         self.accepted = 0
         self.reset()
@@ -250,7 +250,7 @@ class StreamGate:
 
     def period_ns(self) -> Optional[float]:
         """
-        The sample period [ns]: lower quartile of the last 16 intervals, None before two.
+        Estimate the sample period [ns]: lower quartile of the last 16 intervals, None before two.
 
         Lost samples only lengthen intervals, so the lower quartile keeps the rate of a grid
         that lost up to three samples in four (a median would flip between two rates).
@@ -367,7 +367,7 @@ class LiveMonitor:
         self.message = 'no data yet'
         self.status_changes = 0
         self._stale_names: tuple[str, ...] = STREAMS
-        self._ratio = {name: 0.0 for name in STREAMS}
+        self._ratio = dict.fromkeys(STREAMS, 0.0)
         self._report = {name: compliance.PeakTracker() for name in STREAMS}
         self._filter: Optional[compliance.LowPassFilter] = None
         self._filter_rate_hz: Optional[float] = None
@@ -479,14 +479,18 @@ class LiveMonitor:
         return None
 
     def _current(self, gate: StreamGate, stamp_ns: int) -> bool:
-        """The stream has a valid sample within max_gap_periods of its period of this stamp."""
+        """
+        Check that the stream has a valid sample near this stamp.
+
+        Near: within max_gap_periods of its period.
+        """
         period = gate.period_ns()
         if gate.last_stamp_ns is None or period is None:
             return False
         return stamp_ns - gate.last_stamp_ns <= self.settings.max_gap_periods * period
 
     def take_pending(self) -> list[VerdictReport]:
-        """The verdicts produced inside sample calls (a clock reset) since the last call."""
+        """Take the verdicts produced inside sample calls (a clock reset) since the last call."""
         out, self._pending = self._pending, []
         return out
 
@@ -544,7 +548,7 @@ class LiveMonitor:
         return True
 
     def status_values(self, now_ns: int) -> tuple[tuple[str, str], ...]:
-        """The key/values of the ``/diagnostics`` status (units in the keys)."""
+        """Build the key/values of the ``/diagnostics`` status (units in the keys)."""
         s = self.settings
         last = [g.last_accepted_rx_ns for g in self.gates.values()
                 if g.last_accepted_rx_ns is not None]
@@ -606,7 +610,7 @@ class LiveMonitor:
 
     def on_passage(self, passage: PassageDescription, now_ns: int) -> list[VerdictReport]:
         """
-        A passage description, admitted here; verdicts of shed windows or from known peaks.
+        Take a passage description, admitted here; verdicts of shed windows or from known peaks.
 
         Raises
         ------
@@ -654,7 +658,7 @@ class LiveMonitor:
 
     def on_axle_event(self, event: AxleEvent) -> Optional[str]:
         """
-        An axle reaching the entrance: counted for the open window of its passage.
+        Take an axle reaching the entrance: counted for the open window of its passage.
 
         Returns the reason when it is refused (a load, speed or index the simulator refuses
         too: that axle is not in the streams), counted in ``rejected_axle_events``.
@@ -676,7 +680,7 @@ class LiveMonitor:
         self.rejected_axle_events += 1
 
     def on_exact_peaks(self, peaks: PassagePeaksReport, now_ns: int) -> list[VerdictReport]:
-        """The exact peaks of a passage: judged now if its window is open."""
+        """Take the exact peaks of a passage: judged now if its window is open."""
         out = self._clock(now_ns)
         self._exact[peaks.first_entry_ns] = peaks
         while len(self._exact) > EXACT_PEAKS_MEMORY:

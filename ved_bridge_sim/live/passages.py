@@ -65,7 +65,11 @@ class Hold:
 
 def matches(description: PassageDescription, axle: AxleEvent,
             tolerance_ns: int = MATCH_TOLERANCE_NS) -> bool:
-    """The axle is the described passage's axle k: same train, k described, stamp at its entry."""
+    """
+    Tell whether the axle is the described passage's axle k.
+
+    Same train, k described, stamp at its entry.
+    """
     k = axle.axle_index
     return (axle.train == description.train_name and 1 <= k <= description.n_axles
             and abs(axle.stamp_ns - description.entry_instants_ns[k - 1]) <= tolerance_ns)
@@ -175,7 +179,7 @@ class PassageTracker:
     # ------------------------------------------------------------------------------- time
 
     def listen_from(self, now_ns: int) -> None:
-        """The simulator listens from ``now_ns`` (the first clock reading counts)."""
+        """Let the simulator listen from ``now_ns`` (the first clock reading counts)."""
         if self.listening_since_ns is not None or now_ns <= 0:
             return
         self.listening_since_ns = int(now_ns)
@@ -243,7 +247,7 @@ class PassageTracker:
 
     def place(self, axle: AxleEvent) -> tuple[Optional[TrackedPassage], bool]:
         """
-        The passage this axle belongs to, and whether it is new (its first axle).
+        Return the passage this axle belongs to, and whether it is new (its first axle).
 
         ``(None, False)`` when the axle would open a passage beyond ``max_open``: it is shed,
         counted here and on every open passage (their peaks then lack its response).
@@ -287,7 +291,7 @@ class PassageTracker:
         return entry_ns - math.ceil(self.lead_m / speed_m_per_s * NS_PER_S)
 
     def hold(self) -> Optional[Hold]:
-        """The earliest described axle still awaited, or None (no sample has to wait)."""
+        """Return the earliest described axle still awaited, or None (no sample has to wait)."""
         best: Optional[Hold] = None
         since = self.listening_since_ns
         for passage in self.open:
@@ -315,7 +319,7 @@ class PassageTracker:
     # ----------------------------------------------------------------------------- closing
 
     def next_close_ns(self) -> Optional[int]:
-        """The earliest close instant of the open passages [ns]."""
+        """Return the earliest close instant of the open passages [ns]."""
         return min((p.close_ns for p in self.open), default=None)
 
     def due(self, before_ns: int) -> list[TrackedPassage]:
@@ -326,7 +330,7 @@ class PassageTracker:
         return sorted(done, key=lambda p: p.close_ns)
 
     def engine_reset(self) -> None:
-        """The engine was restarted at rest: open passages lose their engine state."""
+        """Note that the engine was restarted at rest: open passages lose their engine state."""
         for passage in self.open:
             passage.context = None
             passage.engine_reset = bool(passage.axles)

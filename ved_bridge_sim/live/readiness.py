@@ -44,7 +44,7 @@ class Requirement:
 def parse_wait_for(entries: Sequence[str], default_topic: str,
                    what: str = 'wait_for_nodes') -> tuple[Requirement, ...]:
     """
-    The requirements of ``wait_for_nodes`` entries; ValueError naming a bad entry.
+    Parse the requirements of ``wait_for_nodes`` entries; ValueError naming a bad entry.
 
     Topic names are resolved by the caller (absolute here); ``default_topic`` is the
     axle-event topic.
@@ -72,7 +72,7 @@ def _names(node_name: str, namespace: str) -> set[str]:
 def missing(requirements: Iterable[Requirement],
             subscribers: Mapping[str, Iterable[tuple[str, str]]]) -> list[Requirement]:
     """
-    The requirements not met.
+    Return the requirements not met.
 
     ``subscribers`` maps a topic to the (node name, namespace) of each of its subscriptions,
     as ``Node.get_subscriptions_info_by_topic`` gives them.

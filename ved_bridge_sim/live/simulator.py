@@ -188,7 +188,7 @@ class LiveSimulator:
                                  'status period: the rest are counted on /diagnostics, not logged')
 
     def _warn(self, key: str, text: str) -> None:
-        """A repeating warning, one line a second at most (with the count of those left out)."""
+        """Log a repeating warning at most one line a second (with the count of those left out)."""
         throttle = self._throttles[key]
         if throttle.ready(self._monotonic_ns()):
             skipped = throttle.take_skipped()
@@ -318,11 +318,11 @@ class LiveSimulator:
         return True
 
     def description_refused(self, text: str) -> None:
-        """A description that could not be read (throttled warning, one line a second)."""
+        """Report a description that could not be read (throttled warning, one line a second)."""
         self._warn('description', text)
 
     def take_description(self, description: PassageDescription, now_ns: int) -> None:
-        """A passage description, admitted here (refused: a throttled warning)."""
+        """Take a passage description, admitted here (refused: a throttled warning)."""
         try:
             admission.admit_description(description)
         except ValueError as error:
@@ -341,7 +341,7 @@ class LiveSimulator:
     # ------------------------------------------------------------------------------ samples
 
     def tick(self, now_ns: int) -> Tick:
-        """The samples due at ``now_ns`` (the clock) and the passages that closed meanwhile."""
+        """Return the samples due at ``now_ns`` (the clock) and the passages closed meanwhile."""
         if now_ns <= 0:
             return Tick((), ())
         self.tracker.listen_from(now_ns)
@@ -385,7 +385,7 @@ class LiveSimulator:
         return Tick(tuple(samples), tuple(reports))
 
     def _watermark(self) -> Optional[Hold]:
-        """The axle samples must wait for now; ends the record of a wait that is over."""
+        """Return the axle the samples must wait for now; end the record of a wait that is over."""
         hold = self.tracker.hold()
         waiting = self._waiting
         if waiting is not None and (hold is None or
@@ -426,7 +426,7 @@ class LiveSimulator:
         return True
 
     def _engine_failure(self, what: str, error: Exception) -> None:
-        """The engine raised: restart it at rest from the next sample, loudly, and go on."""
+        """Handle an engine failure: restart it at rest from the next sample, loudly, and go on."""
         self.engine_failures += 1
         self._log('error', f'engine failed {what} ({type(error).__name__}: {error}): deck '
                            f'state reset at rest; {self.engine_failures} failure(s) so far')
@@ -468,7 +468,7 @@ class LiveSimulator:
 
     def _exact_peaks(self, passage: TrackedPassage) -> PassagePeaksReport:
         """
-        The library's exact peaks of the passage window, times moved to ROS time.
+        Compute the library's exact peaks of the passage window, times moved to ROS time.
 
         With the engine snapshot taken at the passage's first axle, the window (first entry to
         the last exit plus the free-vibration duration) includes whatever still rang on the

@@ -42,7 +42,7 @@ class Throttle:
         return True
 
     def take_skipped(self) -> int:
-        """The reports skipped since the last one, and reset."""
+        """Return the reports skipped since the last one, and reset the count."""
         skipped, self.skipped = self.skipped, 0
         return skipped
 
