@@ -103,7 +103,7 @@ class Bridge:
                 * self.mass_per_length_kg_per_m * self.span_m)
 
     def modes_up_to(self, cutoff_frequency_hz: float) -> int:
-        """Number of modes with n_i <= cutoff_frequency_hz (at least 1)."""
+        """Count the modes with n_i <= cutoff_frequency_hz (at least 1)."""
         count = 1
         while self.natural_frequency_hz(count + 1) <= cutoff_frequency_hz * (1.0 + 1e-12):
             count += 1
@@ -115,7 +115,7 @@ class Bridge:
                                             self.natural_frequency_hz(3))
 
     def eurocode_mode_count(self) -> int:
-        """Number of modes up to the EN 1990 A2 cut-off frequency."""
+        """Count the modes up to the EN 1990 A2 cut-off frequency."""
         return self.modes_up_to(self.eurocode_cutoff_frequency_hz())
 
     def en1991_damping_ratio(self, with_interaction: bool = True) -> float:
@@ -123,7 +123,7 @@ class Bridge:
         return eurocode.en1991_damping_ratio(self.deck_type, self.span_m, with_interaction)
 
     def deck_checks(self) -> 'DeckChecks':
-        """The EN 1991-2 checks of the bare deck (Figure 6.10 frequency range, Table 6.6)."""
+        """Run the EN 1991-2 checks of the bare deck (Figure 6.10 frequency range, Table 6.6)."""
         n0 = self.natural_frequency_hz(1)
         try:
             lower, upper = eurocode.first_frequency_limits_hz(self.span_m)
@@ -133,7 +133,7 @@ class Bridge:
                           self.en1991_damping_ratio(with_interaction=True))
 
     def with_damping_ratio(self, damping_ratio: float) -> 'Bridge':
-        """A copy with another structural damping ratio."""
+        """Return a copy with another structural damping ratio."""
         return replace(self, damping_ratio=damping_ratio)
 
 
@@ -190,7 +190,7 @@ BRIDGE_PRESETS: dict[str, Bridge] = {b.name: b for b in (PAPER_BRIDGE_1, PAPER_B
 
 
 def bridge_preset(name: str) -> Bridge:
-    """A named bridge preset (``paper_bridge_1``, ``paper_bridge_2``)."""
+    """Return a named bridge preset (``paper_bridge_1``, ``paper_bridge_2``)."""
     if name not in BRIDGE_PRESETS:
         raise ValueError(f'unknown bridge {name!r}: expected one of {", ".join(BRIDGE_PRESETS)}')
     return BRIDGE_PRESETS[name]

@@ -60,7 +60,7 @@ SINGLE_SPAN_FACTOR = 0.7
 
 def comfort_level(body_acceleration_m_per_s2: float) -> str:
     """
-    The best Table A2.9 level the vertical car-body acceleration meets.
+    Return the best Table A2.9 level the vertical car-body acceleration meets.
 
     ``very_good`` (b_v <= 1.0 m/s^2), ``good`` (<= 1.3), ``acceptable`` (<= 2.0), else
     ``not_acceptable``; ``not_computed`` for NaN (no car body: the moving-force model).

@@ -78,7 +78,7 @@ def deck_limits(track_form: str, span_m: float,
                 acceleration_limit_m_per_s2: Optional[float] = None,
                 displacement_limit_m: Optional[float] = None) -> ComplianceLimits:
     """
-    The recommended limits for a track form and span, or the given ones (a National Annex).
+    Return the recommended limits for a track form and span, or the given ones (a National Annex).
 
     ``None`` (or 0) takes the EN 1990 value: 3.5 / 5 m/s^2 by track form, and L / 600.
 
@@ -126,7 +126,7 @@ class HysteresisLevel:
         return {Level.OK: 0.0, Level.WARN: self.warn_fraction, Level.ERROR: 1.0}[level]
 
     def raw_level(self, ratio: float) -> Level:
-        """The level of a ratio without hysteresis."""
+        """Return the level of a ratio without hysteresis."""
         if ratio >= 1.0:
             return Level.ERROR
         if ratio >= self.warn_fraction:

@@ -130,7 +130,7 @@ class Eq3Coefficients:
     def material(self, loss_factor: float, fractional_order: float,
                  dissipated_energy_j_per_m3: float = 0.0,
                  temperature_c: Optional[float] = None) -> VedMaterial:
-        """The material at a state (W, T), with G_C = eta G_E (Eq 3)."""
+        """Return the material at a state (W, T), with G_C = eta G_E (Eq 3)."""
         temperature = self.reference_temperature_c if temperature_c is None else temperature_c
         return VedMaterial(self.storage_modulus_pa(dissipated_energy_j_per_m3, temperature),
                            loss_factor, fractional_order)

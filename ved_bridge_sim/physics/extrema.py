@@ -142,7 +142,7 @@ def _raise_best(best: NDArray, best_time: NDArray, case: NDArray, value: NDArray
 
 def _limit(best: NDArray, margin: NDArray) -> NDArray:
     """
-    What a bound must exceed to be pursued.
+    Return what a bound must exceed to be pursued.
 
     Best (1 + RELATIVE_TOLERANCE), and at least best + 2 margin where the terms cancel so much
     that their rounding (margin, added to every bound) is above the relative tolerance: the
@@ -177,7 +177,7 @@ def _start_values(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDArra
 
 
 def _cos_range(low: NDArray, high: NDArray) -> tuple[NDArray, NDArray]:
-    """min and max of cos over the phase intervals [low, high] [rad] (high >= low)."""
+    """Return min and max of cos over the phase intervals [low, high] [rad] (high >= low)."""
     at_low, at_high = np.cos(low), np.cos(high)
     top = np.where(np.ceil(low / (2.0 * math.pi)) * 2.0 * math.pi <= high, 1.0,
                    np.maximum(at_low, at_high))
@@ -195,7 +195,7 @@ def _derivatives(z: NDArray, mu: NDArray) -> tuple[NDArray, NDArray, NDArray]:
 def _lobe_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDArray,
                   tally: Optional[dict] = None) -> tuple[NDArray, NDArray]:
     """
-    The lobe method for two exponentials (see the module docstring).
+    Run the lobe method for two exponentials (see the module docstring).
 
     ``tally``, when given, counts into 'lobes refined', 'pieces sampled' (the pieces no proof
     settled, handed to the sampling method) and 'cases sampled' (cases with such a piece).
@@ -298,7 +298,7 @@ class _TwoTerms:
                          np.broadcast_to(self.mu_slow(case), case.shape)])
 
     def lobes(self, flat: NDArray, best: NDArray) -> _Lobes:
-        """The lobes of segments ``flat`` whose bound exceeds ``best`` of their case."""
+        """Return the lobes of segments ``flat`` whose bound exceeds ``best`` of their case."""
         case = flat // self.n_e
         c_fast = self.c_fast[flat]
         omega = self.omega(case)
@@ -543,7 +543,7 @@ def _zone(y: NDArray, slope: NDArray, curvature: NDArray, third: NDArray, limit:
 
 def _radius(slope: NDArray, curvature: NDArray, third: NDArray, slack: NDArray) -> NDArray:
     """
-    A u >= 0 with p(s) = slope s + curvature s^2 / 2 + third s^3 / 6 <= slack on [0, u].
+    Return a u >= 0 with p(s) = slope s + curvature s^2 / 2 + third s^3 / 6 <= slack on [0, u].
 
     third >= 0; u = 0 where slack < 0. p(s) = s q(s), q(s) = a s^2 + b s + c with
     a = third / 6, b = curvature / 2, c = slope (q convex). Each candidate below is proven on
@@ -599,7 +599,7 @@ def _envelope_bound(coef: NDArray, mu: NDArray, durations: NDArray) -> NDArray:
 def _sampled_extrema(c: NDArray, m: NDArray, starts: NDArray, durations: NDArray,
                      tally: Optional[dict] = None) -> tuple[NDArray, NDArray]:
     """
-    The sampling method (see the module docstring); arguments as :func:`segment_extrema`.
+    Run the sampling method (see the module docstring); arguments as :func:`segment_extrema`.
 
     Segments whose rigorous bound (sum |c_j|, then the envelope bound) cannot beat the best
     value are skipped; the others are sampled at SAMPLES_PER_PERIOD points per period of the

@@ -95,7 +95,7 @@ class FluidViscousDampers:
 
     @property
     def is_linear(self) -> bool:
-        """alpha = 1."""
+        """Linear dampers: alpha = 1."""
         return self.velocity_exponent == 1.0
 
     def participation_matrix(self, span_m: float, n_modes: int) -> NDArray[np.float64]:
@@ -135,7 +135,11 @@ def symmetric_fluid_dampers(damping_coefficient_n_s_per_m: float, n_dampers: int
 
 def fluid_added_damping_ratio(bridge_modal_mass_kg: float, first_circular_frequency_rad_per_s:
                               float, dampers: FluidViscousDampers, p: NDArray) -> float:
-    """xi of mode 1 from linear dampers: c (P^T P)_11 / (2 M omega_b) (Eq 10 with C_eq = c)."""
+    """
+    Compute xi of mode 1 from linear dampers.
+
+    xi = c (P^T P)_11 / (2 M omega_b) (Eq 10 with C_eq = c).
+    """
     return dampers.damping_coefficient_n_s_per_m * float((p.T @ p)[0, 0]) / (
         2.0 * bridge_modal_mass_kg * first_circular_frequency_rad_per_s)
 
@@ -151,7 +155,7 @@ def require_linear(dampers: FluidViscousDampers) -> None:
 
 def add_fluid_dampers(system: ModalSystem, dampers: FluidViscousDampers) -> ModalSystem:
     """
-    The modal model with linear fluid dampers: C + c P^T P (Eq 4, no stiffness term).
+    Build the modal model with linear fluid dampers: C + c P^T P (Eq 4, no stiffness term).
 
     ``system`` is the deck (bare or with linearised VEDs); its added damping ratio grows by
     c (P^T P)_11 / (2 M omega_b) (Eq 10).

@@ -101,7 +101,7 @@ class KernelApproximation:
     max_relative_error: float
 
     def operator(self, s: ArrayLike) -> NDArray[np.complex128]:
-        """The approximation of s^alpha at complex s."""
+        """Evaluate the approximation of s^alpha at complex s."""
         s = np.asarray(s, dtype=complex)
         terms = s[..., None] / (s[..., None] + self.rates_per_s)
         return self.spring + self.dashpot * s + terms @ self.weights
@@ -217,7 +217,7 @@ class FractionalModalSystem:
 
     def state_matrices(self) -> tuple[NDArray, NDArray]:
         """
-        A and B of x' = A x + B F for x = [q, q', phi_1, ..., phi_J].
+        Return A and B of x' = A x + B F for x = [q, q', phi_1, ..., phi_J].
 
         phi_j = U^T int exp(-r_j (t - s)) q'(s) ds in the damper space (F_c = U U^T), so
         F_c D^alpha[q] ~ F_c (kappa q + eta q') + U sum_j w_j phi_j (Eq 2, diffusive).
@@ -352,7 +352,7 @@ def build_fractional_system(bridge: Bridge, retrofit: VedRetrofit,
 
 def fractional_system(scenario, kernel: Optional[KernelApproximation] = None) -> ModalModel:
     """
-    The fractional model of a :class:`.scenario.Scenario` (its dampers and options).
+    Build the fractional model of a :class:`.scenario.Scenario` (its dampers and options).
 
     A deck without dampers has no fractional term: its (exact) :class:`.modal.ModalSystem` is
     returned, which every function here accepts as well.

@@ -138,12 +138,12 @@ class StateDependentHistory:
 
     @property
     def peak_acceleration_m_per_s2(self) -> NDArray[np.float64]:
-        """max |acceleration| per speed on the step grid [m/s^2]."""
+        """Maximum |acceleration| per speed on the step grid [m/s^2]."""
         return np.abs(self.acceleration_m_per_s2).max(axis=1)
 
     @property
     def peak_displacement_m(self) -> NDArray[np.float64]:
-        """max |displacement| per speed on the step grid [m]."""
+        """Maximum |displacement| per speed on the step grid [m]."""
         return np.abs(self.displacement_m).max(axis=1)
 
 

@@ -59,7 +59,7 @@ def approximate_steady_state_amplitude(system: FractionalModalSystem,
                                        circular_frequency_rad_per_s: float,
                                        modal_force_n: ArrayLike,
                                        output_position_m: Optional[float] = None) -> complex:
-    """The same amplitude from the time-domain model (diffusive kernel) [m]."""
+    """Compute the same amplitude from the time-domain model (diffusive kernel) [m]."""
     x_out = 0.5 * system.bridge.span_m if output_position_m is None else output_position_m
     shapes = mode_shapes_at(system.n_modes, x_out, system.bridge.span_m)
     f = np.asarray(modal_force_n, dtype=complex).reshape(system.n_modes)

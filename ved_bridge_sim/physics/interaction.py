@@ -134,7 +134,7 @@ class AxleVehicle:
 
     def scaled_to(self, axle_load_n: float) -> 'AxleVehicle':
         """
-        The vehicle scaled to carry ``axle_load_n``.
+        Return the vehicle scaled to carry ``axle_load_n``.
 
         masses, stiffnesses and dampings by the same factor P / (g m_total), so its frequencies
         and damping ratios are unchanged.
@@ -191,7 +191,7 @@ VEHICLES: dict[str, AxleVehicle] = {v.name: v for v in (ICE3_COACH, MOVING_FORCE
 
 
 def vehicle_preset(name: str) -> AxleVehicle:
-    """A named vehicle model (``ice3``, ``moving_force``)."""
+    """Return a named vehicle model (``ice3``, ``moving_force``)."""
     if name not in VEHICLES:
         raise ValueError(f'vehicle.model must be one of {", ".join(VEHICLES)}, got {short(name)}')
     return VEHICLES[name]

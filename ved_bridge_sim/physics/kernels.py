@@ -159,7 +159,7 @@ def count_fallbacks(cases: int) -> None:
 
 def resolve_backend(backend: str | None) -> str:
     """
-    The backend to use.
+    Resolve the backend to use.
 
     ``backend``, or DEFAULT_BACKEND when None; 'numpy' for None while this process prepares its
     compiled kernels in the background (:func:`warm_up_in_background`).
@@ -294,7 +294,7 @@ def _derivatives(c, mu, e, s):
 
 @_jit()
 def _value(c, mu, e, s):
-    """y at tau = s in segment e."""
+    """Evaluate y at tau = s in segment e."""
     y = 0.0
     for j in range(mu.size):
         y += _term(c[j, e], mu[j], s).real
@@ -481,7 +481,7 @@ def _screened(c, sizes, mu, abs_mu, e, d, omega_max, limit, zj):
 def _search_segment(c, sizes, mu, abs_mu, e, start, d, omega_max, best, samples, newton, zj,
                     pending, pending_count):
     """
-    The sampling method on segment e of length d [s].
+    Run the sampling method on segment e of length d [s].
 
     Samples (by the recurrence z(tau + h) = z(tau) exp(mu h) within pieces of
     SEARCH_PIECE_SAMPLES, each piece's first sample exact), Newton from the sampled maxima that
@@ -647,7 +647,7 @@ def _sift_down(work, heap, at, size):
 
 @_jit(inline='always')
 def _room(d, omega_max):
-    """The most pairs of samples :func:`_search_segment` sets aside on a segment of d [s]."""
+    """Count the most pairs of samples :func:`_search_segment` sets aside on a segment of d [s]."""
     return int(math.ceil(d * omega_max / (2.0 * math.pi) * SEARCH_SAMPLES_PER_PERIOD)) + 3
 
 
@@ -763,7 +763,7 @@ def _prove_pending(c, mu, starts, best, stack, pending, pending_count):
 
 @_jit()
 def _case_work(n_j, n_e):
-    """The work arrays of :func:`case_extrema` for J exponents and E segments."""
+    """Allocate the work arrays of :func:`case_extrema` for J exponents and E segments."""
     return (np.empty(2), np.empty((5, n_e + 1)), np.empty(n_e, np.int64), np.empty((3, n_j)),
             np.empty((2 * PROOF_ROUNDS + 8, 3)), np.empty((4, SEARCH_PIECE_SAMPLES)),
             np.empty((6, SEARCH_PIECE_SAMPLES)),
@@ -858,7 +858,7 @@ def _value_at(c, mu, times, t, order):
 @_jit(inline='always')
 def _spread(n):
     """
-    A step coprime with n near 0.618 n.
+    Return a step coprime with n near 0.618 n.
 
     Blocks b -> b * step mod n visits 0..n-1 once each, so that a thread's contiguous share of
     blocks is spread over the whole range.
@@ -1009,7 +1009,7 @@ def decay_factors(gaps, per_metre):
 
 @_jit()
 def propagate(state, mu, dt):
-    """state *= exp(mu dt) in place (the live engine between samples)."""
+    """Advance the state: state *= exp(mu dt) in place (the live engine between samples)."""
     for j in range(state.size):
         state[j] *= cmath.exp(mu[j] * dt)
 
@@ -1136,7 +1136,7 @@ def _tell(text: str, severity: str = 'info') -> None:
 
 
 def _start_child() -> subprocess.Popen:
-    """The child process compiling the kernels into the cache (:func:`compile_into_cache`)."""
+    """Start the child that compiles the kernels into the cache (:func:`compile_into_cache`)."""
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
         [root] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p]))
@@ -1153,7 +1153,7 @@ CHILD_RETRIES = 1
 
 
 def _switch_when_compiled(child: subprocess.Popen) -> None:
-    """The watcher thread: wait for the child, load its kernels from the cache, switch."""
+    """Watch the child (the watcher thread): wait, load its kernels from the cache, switch."""
     for attempt in range(CHILD_RETRIES + 1):
         _, err = child.communicate()
         if child.returncode != 0 or cached() or attempt == CHILD_RETRIES:
@@ -1200,7 +1200,7 @@ def _stop_child() -> None:
 
 def compile_into_cache(parent_pid: int) -> None:
     """
-    The child process of :func:`warm_up_in_background`.
+    Run the child process of :func:`warm_up_in_background`.
 
     Compile every kernel into numba's cache, and end as soon as ``parent_pid`` is no longer its
     parent (the node was killed).

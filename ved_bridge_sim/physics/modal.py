@@ -79,7 +79,7 @@ class ModalModel(Protocol):
         """The dampers' share of xi_T."""
 
     def state_matrices(self) -> tuple[NDArray, NDArray]:
-        """A and B of x' = A x + B F."""
+        """Return A and B of x' = A x + B F."""
 
     def eigen(self) -> Eigen:
         """Eigenvalues lambda, right eigenvectors V and V^-1 B, cached."""
@@ -205,7 +205,7 @@ class ModalSystem:
         return self.first_circular_frequency_rad_per_s / (2.0 * math.pi)
 
     def state_matrices(self) -> tuple[NDArray, NDArray]:
-        """A (2N x 2N) and B (2N x N) of x' = A x + B F, x = [q, q']."""
+        """Return A (2N x 2N) and B (2N x N) of x' = A x + B F, x = [q, q']."""
         n = self.n_modes
         inv_m = np.diag(1.0 / self.mass_kg)
         a = np.zeros((2 * n, 2 * n))

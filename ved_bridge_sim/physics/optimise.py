@@ -131,7 +131,7 @@ def total_damping_ratio(bridge: Bridge, template: VedRetrofit, position_m: float
 
 def best_inclination_rad(position_m: float, eccentricity_m: float, span_m: float) -> float:
     """
-    theta maximising phi_1 at x, clipped to [pi/4, pi/2] (closed form of Eq 5d).
+    Return theta maximising phi_1 at x, clipped to [pi/4, pi/2] (closed form of Eq 5d).
 
     Notes
     -----

@@ -91,11 +91,11 @@ class OutputView:
         return self.system.added_damping_ratio
 
     def state_matrices(self) -> tuple[NDArray, NDArray]:
-        """A and B of the model (unchanged)."""
+        """Return A and B of the model (unchanged)."""
         return self.system.state_matrices()
 
     def eigen(self) -> Eigen:
-        """lambda and V^-1 B of the model; V with its displacement rows read as y = c^T V."""
+        """Return lambda and V^-1 B of the model; V's displacement rows read as y = c^T V."""
         if 'vec' not in self._cache:
             lam, vec, inv_b = self.system.eigen()
             view = vec.copy()
@@ -124,7 +124,7 @@ def output_peak(system: ModalModel, output_row: ArrayLike, train: Train, speed_m
 def largest_output_peak(system: ModalModel, output_rows: ArrayLike, train: Train,
                         speed_m_per_s: float, backend: Optional[str] = None) -> OutputPeak:
     """
-    The largest of :func:`output_peak` over several outputs (rows (K, states)).
+    Return the largest of :func:`output_peak` over several outputs (rows (K, states)).
 
     Rows equal up to their sign (dampers mirrored about mid-span in a first-mode model) share
     one solve: |y| of -c is that of c.
@@ -149,7 +149,7 @@ def state_row(n_modes: int, n_states: int, displacement: Optional[ArrayLike] = N
               velocity: Optional[ArrayLike] = None,
               extra: Optional[dict[int, float]] = None) -> NDArray[np.float64]:
     """
-    The row c of y = c^T x for x = [q (N), q' (N), more states].
+    Build the row c of y = c^T x for x = [q (N), q' (N), more states].
 
     ``displacement`` and ``velocity`` weigh q and q' (N each, default zero); ``extra`` maps a
     state index to its weight (e.g. a TMD's displacement and velocity).

@@ -43,7 +43,7 @@ class Bound:
     integer: bool = False
 
     def rule(self) -> str:
-        """The rule as text: 'in [1, 1000] km/h'."""
+        """Write the rule as text: 'in [1, 1000] km/h'."""
         return f'in [{self.low:g}, {self.high:g}] {self.unit}'.rstrip()
 
     def check(self, value: float, what: str | None = None) -> float:
@@ -63,7 +63,7 @@ class Bound:
         return int(value) if self.integer else float(value)
 
     def parse(self, text: str, what: str | None = None) -> float:
-        """A command-line or text value, parsed as an int or a float and checked."""
+        """Parse a command-line or text value as an int or a float, and check it."""
         label = what or self.name
         try:
             value = int(text) if self.integer else float(text)
@@ -80,7 +80,7 @@ class Bound:
 
 def arg_type(bound: Bound, what: str | None = None) -> Callable[[str], float]:
     """
-    An argparse ``type=`` for ``bound``: the error is argparse's one line, with the rule.
+    Build an argparse ``type=`` for ``bound``: the error is argparse's one line, with the rule.
 
     ``parser.add_argument('--step-kmh', type=arg_type(STEP_KMH))`` refuses ``1e-6`` with
     ``argument --step-kmh: step_kmh must be finite and in [0.01, 100] km/h, got 1e-06``.

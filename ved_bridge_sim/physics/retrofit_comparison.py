@@ -120,14 +120,14 @@ class RetrofitComparison:
     systems: dict[str, ModalModel]
 
     def row(self, family: str) -> RetrofitRow:
-        """The row of one family."""
+        """Return the row of one family."""
         for row in self.rows:
             if row.family == family:
                 return row
         raise KeyError(f'no row for family {family!r}: expected one of {FAMILIES}')
 
     def table_lines(self) -> list[str]:
-        """The table as text, one line per family."""
+        """Write the table as text, one line per family."""
         top = self.speeds_kmh[-1]
         lines = [f'{"family":<7} {"devices":>7} {"mass kg":>8} {"force kN":>9} '
                  f'{"stroke mm":>9} {"cost kJ":>8} {"xi_T %":>6} {"a_max":>6} '
@@ -211,7 +211,7 @@ def compare_retrofits(bridge_name: str = 'paper_bridge_1', convention: str = 'pa
                       refine_step_kmh: Optional[float] = 0.1,
                       optimise_tmd: bool = False) -> RetrofitComparison:
     """
-    The bare deck, its paper VEDs, a Den Hartog TMD and linear fluid dampers, one row each.
+    Compare the bare deck, its paper VEDs, a Den Hartog TMD and linear fluid dampers, one row each.
 
     Parameters
     ----------

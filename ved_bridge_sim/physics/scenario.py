@@ -77,7 +77,7 @@ PAPER_DAMPERS: dict[str, PaperDamperCase] = {
 
 def paper_retrofit(bridge_name: str, n_dampers: Optional[int] = None,
                    shear_area_m2: Optional[float] = None) -> VedRetrofit:
-    """The paper's optimal VED layout for a preset bridge (Table 3), G_C = eta G_E."""
+    """Return the paper's optimal VED layout for a preset bridge (Table 3), G_C = eta G_E."""
     if bridge_name not in PAPER_DAMPERS:
         raise ValueError(f'no paper dampers for {bridge_name!r}: expected {list(PAPER_DAMPERS)}')
     case = PAPER_DAMPERS[bridge_name]
@@ -165,7 +165,7 @@ class Scenario:
 
     def modal_system(self) -> ModalModel:
         """
-        The linearised modal model (Eq 4 with Eq 8), with the fluid dampers and the TMD.
+        Build the linearised modal model (Eq 4 with Eq 8), with the fluid dampers and the TMD.
 
         Without ``tmd`` and ``fluid_dampers``: :func:`.modal.build_modal_system`. Linear fluid
         dampers add c P^T P to C (:func:`.fluid_dampers.add_fluid_dampers`); an imposed total
@@ -204,7 +204,7 @@ class Scenario:
 
     def solver_system(self) -> ModalModel:
         """
-        The system the solvers integrate for this scenario's ``model``.
+        Build the system the solvers integrate for this scenario's ``model``.
 
         ``linearised``: :meth:`modal_system` (with a TMD and fluid dampers if any).
         ``fractional``: the modal model augmented with the diffusive representation of
@@ -221,7 +221,7 @@ class Scenario:
         return self.track.apply(train)
 
     def without_dampers(self) -> 'Scenario':
-        """The same deck before retrofitting (no VEDs, no TMD, no fluid dampers)."""
+        """Return the same deck before retrofitting (no VEDs, no TMD, no fluid dampers)."""
         suffix = ' (no dampers)' if self.has_supplementary_dampers else ' (no VEDs)'
         return replace(self, retrofit=None, tmd=None, fluid_dampers=None,
                        description=self.description + suffix)
@@ -503,7 +503,7 @@ def _mapping_or_none(spec: Any, name: str, source: str) -> Optional[Mapping[str,
 
 
 def _named(error: ValueError, name: str, keys: tuple[str, ...], source: str) -> ValueError:
-    """The record's own message with its section: ``source: name.field must ...``."""
+    """Prefix the record's own message with its section: ``source: name.field must ...``."""
     text = str(error)
     field_name = text.split(' ', 1)[0]
     return ValueError(f'{source}: {name}.{text}' if field_name in keys

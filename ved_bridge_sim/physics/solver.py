@@ -358,7 +358,7 @@ class Peaks:
     acceleration_at_peak_displacement_m_per_s2: NDArray[np.float64]
 
     def case(self, index: tuple | int) -> PassagePeaks:
-        """The peaks of one case."""
+        """Return the peaks of one case."""
         names = PassagePeaks.__annotations__
         return PassagePeaks(*(float(getattr(self, name)[index]) for name in names))
 

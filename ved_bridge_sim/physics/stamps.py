@@ -103,7 +103,7 @@ class StampOptions:
 
     def gap_limit_s(self, period_s: float) -> float:
         """
-        The longest interval that is a dropout, not a gap, at a sample period.
+        Return the longest interval that is a dropout, not a gap, at a sample period.
 
         Parameters
         ----------
@@ -142,7 +142,7 @@ class StampFault:
 
     def within(self, start_s: float, stop_s: float) -> bool:
         """
-        True if the fault concerns the stretch [start_s, stop_s).
+        Tell whether the fault concerns the stretch [start_s, stop_s).
 
         A gap or step forward when it lies inside it (a record may pause between trains), a rate
         change when it overlaps it, any other when its first stamp is in it (a step back may
@@ -172,7 +172,7 @@ class StampFault:
 
 def period_of_intervals_s(intervals_s: Sequence[float]) -> float:
     """
-    The compliance monitor's period rule: the lower quartile of positive intervals.
+    Apply the compliance monitor's period rule: the lower quartile of positive intervals.
 
     Lost samples only lengthen intervals, so the lower quartile keeps the period of a grid
     with up to three quarters of its samples lost. The rule ``live/monitor.py`` applies (in
@@ -198,7 +198,7 @@ def period_of_intervals_s(intervals_s: Sequence[float]) -> float:
 
 def robust_period_s(stamps_s: ArrayLike) -> float:
     """
-    The sample period of stamps by :func:`period_of_intervals_s` (their positive intervals).
+    Estimate the sample period of stamps by :func:`period_of_intervals_s` (positive intervals).
 
     Parameters
     ----------
@@ -216,7 +216,7 @@ def robust_period_s(stamps_s: ArrayLike) -> float:
 
 
 def nominal_period_s(stamps_s: ArrayLike) -> float:
-    """The median positive interval of the stamps [s] (nan under two distinct stamps)."""
+    """Return the median positive interval of the stamps [s] (nan under two distinct stamps)."""
     t = np.asarray(stamps_s, dtype=float)
     d = np.diff(t)
     d = d[d > 0.0]
@@ -333,7 +333,7 @@ def _rate_changes(t: np.ndarray, d: np.ndarray, period: float,
 
 
 def exact_duplicates(time_s: ArrayLike, values: ArrayLike) -> np.ndarray:
-    """True for every sample that repeats an earlier one exactly (same stamp, same value)."""
+    """Flag every sample that repeats an earlier one exactly (same stamp, same value)."""
     t, v = np.asarray(time_s, float), np.asarray(values, float)
     repeat = np.zeros(t.size, bool)
     if t.size < 2:
@@ -347,6 +347,8 @@ def exact_duplicates(time_s: ArrayLike, values: ArrayLike) -> np.ndarray:
 def checked_samples(time_s: ArrayLike, values: ArrayLike
                     ) -> tuple[np.ndarray, np.ndarray, tuple[StampFault, ...], int]:
     """
+    Check samples in acquisition order and sort them.
+
     Samples in acquisition order -> (sorted stamps, values, stamp faults, exact repeats dropped).
 
     The one path of the offline readers: exact repeats are dropped and counted, the stamps
@@ -366,7 +368,7 @@ def checked_samples(time_s: ArrayLike, values: ArrayLike
 
 
 def faults_text(faults: Sequence[StampFault], limit: int = 3) -> str:
-    """The faults as one phrase (the first ``limit``, then how many more)."""
+    """Write the faults as one phrase (the first ``limit``, then how many more)."""
     more = len(faults) - limit
     return '; '.join(f.text() for f in faults[:limit]) + (
         f'; and {more} more' if more > 0 else '')

@@ -66,7 +66,7 @@ def _unit_events(system: ModalSystem, speed_m_per_s: float, track: LoadDistribut
 def axle_events(entry_time_s: float, load_n: float, speed_m_per_s: float, span_m: float,
                 track: LoadDistribution = NO_DISTRIBUTION) -> list[tuple[float, float, int]]:
     """
-    The (time [s], load [N], kind) events one axle puts on the deck through ``track``.
+    List the (time [s], load [N], kind) events one axle puts on the deck through ``track``.
 
     Point loads: entry at the axle's entry instant, exit L / v later (kinds 0, 1). Sleepers:
     Q/4, Q/2, Q/4 at -a, 0, +a from the axle (EN 1991-2 6.3.6.1); with ballast each is a
@@ -243,7 +243,7 @@ class StreamingResponse:
         self._propagate(time_s)
 
     def snapshot(self) -> 'EngineSnapshot':
-        """A copy of the state at :attr:`time_s` and of the pending events."""
+        """Copy the state at :attr:`time_s` and of the pending events."""
         return EngineSnapshot(
             self._time_s, self._free.copy(),
             tuple((speed, group['state'].copy()) for speed, group in self._groups.items()),
@@ -356,7 +356,7 @@ def window_peaks(system: ModalSystem, start: EngineSnapshot,
 def make_streaming_engine(scenario: Scenario,
                           output_position_m: Optional[float] = None) -> StreamingResponse:
     """
-    A streaming solver (``add_axle`` / ``evaluate`` / ``reset``) for the scenario's model.
+    Build a streaming solver (``add_axle`` / ``evaluate`` / ``reset``) for the scenario's model.
 
     ``linearised``: the exact modal solution of Eq 4 with the Eq 8 dashpot.
     ``fractional``: the same exact solution of Eq 4 / Eq 6 with c D^alpha kept (diffusive

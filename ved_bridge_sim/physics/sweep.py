@@ -86,14 +86,14 @@ class Envelope:
         return self.peaks.peak_displacement_m
 
     def maximum(self, train: str, quantity: str = 'acceleration') -> EnvelopeMaximum:
-        """The refined maximum of one train."""
+        """Return the refined maximum of one train."""
         for item in self.maxima:
             if item.train == train and item.quantity == quantity:
                 return item
         raise KeyError(f'no maximum for train {train!r} and quantity {quantity!r}')
 
     def worst(self, quantity: str = 'acceleration') -> EnvelopeMaximum:
-        """The largest refined maximum over all trains."""
+        """Return the largest refined maximum over all trains."""
         if quantity not in QUANTITIES:
             raise ValueError(f'quantity must be one of {QUANTITIES}, got {quantity!r}')
         return max((m for m in self.maxima if m.quantity == quantity), key=lambda m: m.value)
@@ -326,7 +326,7 @@ class InteractionEnvelope:
     seconds_per_train: tuple[float, ...]
 
     def maximum(self, train: str, quantity: str = 'acceleration') -> EnvelopeMaximum:
-        """The refined maximum of one train."""
+        """Return the refined maximum of one train."""
         for item in self.maxima:
             if item.train == train and item.quantity == quantity:
                 return item
@@ -445,7 +445,7 @@ def comfort_rows(result: InteractionEnvelope, span_m: float,
 
 def interaction_compliance(result: InteractionEnvelope, span_m: float,
                            track_form: str = 'ballasted') -> list[ComplianceRow]:
-    """The deck verdicts of :func:`compliance` on the interaction peaks."""
+    """Return the deck verdicts of :func:`compliance` on the interaction peaks."""
     acc_limit = eurocode.acceleration_limit_m_per_s2(track_form)
     disp_limit = eurocode.displacement_limit_m(span_m)
     rows = []

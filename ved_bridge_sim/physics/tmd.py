@@ -170,7 +170,7 @@ class TunedMassDamper:
         return den_hartog_tuning(self.effective_mass_ratio(bridge))
 
     def with_tuning(self, frequency_ratio: float, damping_ratio: float) -> 'TunedMassDamper':
-        """The same TMD with a given tuning."""
+        """Return the same TMD with a given tuning."""
         return replace(self, tuning='given', frequency_ratio=float(frequency_ratio),
                        damping_ratio=float(damping_ratio))
 
@@ -241,7 +241,7 @@ class TmdModalSystem:
 
     @property
     def frequency_ratio(self) -> float:
-        """f = omega_t / omega_1."""
+        """Frequency ratio f = omega_t / omega_1."""
         return math.sqrt(self.tmd_stiffness_n_per_m / self.tmd_mass_kg) / \
             self.first_circular_frequency_rad_per_s
 
@@ -280,7 +280,7 @@ class TmdModalSystem:
         return self.total_damping_ratio - self.bridge.damping_ratio
 
     def state_matrices(self) -> tuple[NDArray, NDArray]:
-        """A (2N+2 square) and B (2N+2 x N) of x' = A x + B F, x = [q, q', u, u']."""
+        """Return A (2N+2 square) and B (2N+2 x N) of x' = A x + B F, x = [q, q', u, u']."""
         n = self.n_modes
         phi = self.station_shapes
         k, c, m = self.tmd_stiffness_n_per_m, self.tmd_damping_n_s_per_m, self.tmd_mass_kg
@@ -307,13 +307,13 @@ class TmdModalSystem:
         return state_space_eigen(self.state_matrices, self._cache)
 
     def stroke_row(self) -> NDArray[np.float64]:
-        """c with c^T x = z = u - phi^T q, the TMD's stroke [m]."""
+        """Return c with c^T x = z = u - phi^T q, the TMD's stroke [m]."""
         n = self.n_modes
         return state_row(n, self.n_states, displacement=-self.station_shapes,
                          extra={2 * n: 1.0})
 
     def force_row(self) -> NDArray[np.float64]:
-        """c with c^T x = k_t z + c_t z', the force between TMD and deck [N]."""
+        """Return c with c^T x = k_t z + c_t z', the force between TMD and deck [N]."""
         n = self.n_modes
         k, c = self.tmd_stiffness_n_per_m, self.tmd_damping_n_s_per_m
         return state_row(n, self.n_states, displacement=-k * self.station_shapes,
@@ -379,7 +379,11 @@ class TmdHistory:
 def tmd_time_history(system: TmdModalSystem, train: Train, speed_m_per_s: float,
                      times_s: Optional[ArrayLike] = None,
                      sample_rate_hz: float = 1000.0) -> TmdHistory:
-    """The TMD's stroke, stroke rate and force at the instants (:func:`.solver.time_history`)."""
+    """
+    Compute the TMD's stroke, stroke rate and force at the instants.
+
+    Arguments as :func:`.solver.time_history`.
+    """
     t, stroke, rate = output_history(system, system.stroke_row(), train, speed_m_per_s,
                                      times_s, sample_rate_hz)
     return TmdHistory(t, stroke, rate, system.tmd_stiffness_n_per_m * stroke
@@ -415,7 +419,7 @@ def optimised_tmd_tuning(host: ModalSystem, tmd: TunedMassDamper,
                          damping_bounds: tuple[float, float] = (0.01, 0.3),
                          max_evaluations: int = 80) -> TuningOptimum:
     """
-    The (f, zeta_t) minimising the worst peak deck acceleration over trains x speeds.
+    Find the (f, zeta_t) minimising the worst peak deck acceleration over trains x speeds.
 
     Nelder-Mead (bounded, scipy.optimize.minimize) from Den Hartog's tuning; the objective
     is the maximum of the exact peaks of :func:`.solver.batch_peaks` over the grid (not

@@ -83,7 +83,7 @@ class LoadDistribution:
 
     @property
     def patch_length_m(self) -> float:
-        """b = sleeper width + 2 h / 4 [m] (Figure 6.5); 0 unless ``sleepers_ballast``."""
+        """Length b = sleeper width + 2 h / 4 [m] (Figure 6.5); 0 unless ``sleepers_ballast``."""
         if self.kind != 'sleepers_ballast':
             return 0.0
         return self.sleeper_width_m + 2.0 * self.ballast_depth_m / BALLAST_SPREAD_RATIO
@@ -113,7 +113,7 @@ class LoadDistribution:
 
     def apply(self, train: Train) -> Train:
         """
-        The loads this track puts on the deck for ``train``.
+        Compute the loads this track puts on the deck for ``train``.
 
         ``sleepers``: each axle Q becomes Q/4, Q/2, Q/4 at -a, 0, +a (offsets from the first
         of them, so that t = 0 is still the first load reaching the span, a / v before the
@@ -138,7 +138,7 @@ NO_DISTRIBUTION = LoadDistribution()
 
 def distribution_from_mapping(data: Any, source: str = 'scenario') -> LoadDistribution:
     """
-    The ``track`` section of a scenario.
+    Read the ``track`` section of a scenario.
 
     ``{load_distribution: none|sleepers|sleepers_ballast, sleeper_spacing_m, ballast_depth_m,
     sleeper_width_m}``; absent or null: none.

@@ -234,7 +234,7 @@ def hslm_b(n_loads: int, spacing_m: float) -> Train:
 
 def hslm_b_trains(spacing_step_m: float = HSLM_B_SPACING_STEP_M) -> list[Train]:
     """
-    The HSLM-B family over the axes of Figure 6.13: N = 10..20 x d = 2.5..3.5 m.
+    Build the HSLM-B family over the axes of Figure 6.13: N = 10..20 x d = 2.5..3.5 m.
 
     Every (N, d) the figure can give for a span under 7 m has N on this grid and d within
     ``spacing_step_m`` / 2 of it (121 trains at the default 0.1 m).
@@ -248,7 +248,7 @@ def hslm_b_trains(spacing_step_m: float = HSLM_B_SPACING_STEP_M) -> list[Train]:
 
 def standard_trains(span_m: float, which: str = 'auto') -> list[Train]:
     """
-    The HSLM trains a simply supported span is checked with (EN 1991-2 Table 6.4).
+    Return the HSLM trains a simply supported span is checked with (EN 1991-2 Table 6.4).
 
     ``auto``: HSLM-A (A1..A10) for L >= 7 m, the HSLM-B family (:func:`hslm_b_trains`) for
     L < 7 m; ``hslm-a``, ``hslm-b`` or ``both`` on request.
@@ -263,12 +263,12 @@ def standard_trains(span_m: float, which: str = 'auto') -> list[Train]:
 
 
 def real_train_names() -> tuple[str, ...]:
-    """The real trains shipped in ``ved_bridge_sim/data/trains`` (selectable by name)."""
+    """List the real trains shipped in ``ved_bridge_sim/data/trains`` (selectable by name)."""
     return tuple(sorted(_real_train_files()))
 
 
 def real_train(name: str) -> Train:
-    """A shipped real train by name (case and ``_``/``-``/space insensitive)."""
+    """Load a shipped real train by name (case and ``_``/``-``/space insensitive)."""
     files = _real_train_files()
     key = _name_key(name)
     for known, path in files.items():
@@ -447,7 +447,7 @@ def _train_from_csv(file: Path) -> Train:
 
 def get_train(name_or_path: str | int | Path) -> Train:
     """
-    A train by name or a user train from a file path.
+    Get a train by name or a user train from a file path.
 
     Names: HSLM-A (``HSLM-A8``, ``A8``, ``8``), HSLM-B (``HSLM-B15-3.00``: N = 15, d = 3.00 m)
     and the real trains of :func:`real_train_names` (``AVE_S103``).

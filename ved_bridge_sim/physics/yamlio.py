@@ -120,7 +120,7 @@ def parse_yaml(text: str, label: str = 'document') -> Any:
 
 
 def _reader_error(text: str, error: 'yaml.reader.ReaderError') -> str:
-    """A character YAML does not allow (a control character), with its line and column."""
+    """Describe a character YAML does not allow (a control character), with its line and column."""
     before = text[:error.position]
     line, column = before.count('\n') + 1, error.position - (before.rfind('\n') + 1) + 1
     character = error.character if isinstance(error.character, int) else ord(error.character)
@@ -160,7 +160,7 @@ def _one_line(text: str) -> str:
 
 
 def _check_node(root: yaml.Node, label: str) -> None:
-    """Expanded size within MAX_NODES, no alias cycle, no duplicate key."""
+    """Check the expanded size is within MAX_NODES, no alias cycle, no duplicate key."""
     sizes: dict[int, int] = {}
     active: set[int] = set()
 
