@@ -278,8 +278,9 @@ class _Coupled:
 
     def derivative(self, t: float, y: NDArray) -> tuple[NDArray, NDArray, NDArray]:
         """
-        q'' (N,) and z_b'', z_c'' (A,) at time t (the equations of the module notes), with
-        the axles of :attr:`on` on the span.
+        Compute q'' (N,) and z_b'', z_c'' (A,) at time t.
+
+        By the equations of the module notes, with the axles of :attr:`on` on the span.
         """
         n, a, v = self.n, self.n_axles, self.speed
         q, qd = y[:n], y[n:2 * n]
@@ -328,7 +329,11 @@ class _Coupled:
         return out
 
     def tolerances(self, rtol: float, system: ModalSystem) -> NDArray:
-        """atol per state: rtol x the heaviest axle's static deflection on mode 1 (x omega_1)."""
+        """
+        Compute atol per state.
+
+        atol = rtol x the heaviest axle's static deflection on mode 1 (x omega_1).
+        """
         static_m = float(self.loads.max()) / float(self.stiffness[0, 0])
         omega = max(system.first_circular_frequency_rad_per_s, 1e-3)
         scale = np.full(self.size, static_m)

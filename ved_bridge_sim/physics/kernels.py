@@ -269,7 +269,11 @@ def _zone(y, slope, curvature, third, limit, margin, direction, reach):
 
 @_jit(inline='always')
 def _term(cj, mj, s):
-    """c exp(mu s); a real exponent (a diffusive term) by one real exp (Re is all that counts)."""
+    """
+    Evaluate c exp(mu s).
+
+    A real exponent (a diffusive term) by one real exp (Re is all that counts).
+    """
     if mj.imag == 0.0:
         return complex(cj.real * math.exp(mj.real * s), 0.0)
     # exp(mu s) as exp(Re) (cos Im + i sin Im): cmath.exp is the same for finite arguments,
@@ -304,12 +308,13 @@ def _value(c, mu, e, s):
 @_jit()
 def _prove(c, mu, e, origin, lo0, hi0, second, third, margin, best, stack):
     """
-    :func:`.extrema._prove_intervals` for one interval [lo0, hi0] of segment e (tau from the
-    segment's start), depth first: zones of the Taylor bound from both ends are cut off, the
-    interpolation bound drops what cannot beat best, the rest is split where Newton from its
-    middle stops and the zones from there are cut off too. best = (value, time) is lifted by
-    every exact value met. Returns the number of pieces left open after PROOF_ROUNDS splits
-    (or PROOF_GROWTH * PROOF_ROUNDS pieces looked at).
+    Run :func:`.extrema._prove_intervals` for one interval [lo0, hi0] of segment e.
+
+    Tau from the segment's start, depth first: zones of the Taylor bound from both ends are
+    cut off, the interpolation bound drops what cannot beat best, the rest is split where
+    Newton from its middle stops and the zones from there are cut off too. best = (value,
+    time) is lifted by every exact value met. Returns the number of pieces left open after
+    PROOF_ROUNDS splits (or PROOF_GROWTH * PROOF_ROUNDS pieces looked at).
     """
     top = 0
     stack[0, 0], stack[0, 1], stack[0, 2] = lo0, hi0, 0.0
@@ -877,8 +882,9 @@ def _spread(n):
 def _batch_block(block, out, positions, loads, kind, which, decay, residues, exponents, speeds,
                  tail):
     """
-    The cases of one speed (every train, case = train * S + speed) of :func:`batch_kernel`,
-    with one set of work arrays: the states, then both searches. Block b is speed
+    Compute the cases of one speed of :func:`batch_kernel` (every train, case = train * S + speed).
+
+    With one set of work arrays: the states, then both searches. Block b is speed
     b * _spread(S) mod S, so that every thread's contiguous share of the blocks spans all
     speeds, and the speed's decay factors stay in cache for all its trains (with the
     fractional model's exponents they are 11 MB for the whole envelope).
@@ -1016,7 +1022,11 @@ def propagate(state, mu, dt):
 
 @_jit()
 def response_sums(state, mu, out):
-    """out += Re sum_j state_j mu_j^d for d = 0, 1, 2 (one pass; the live engine's sample)."""
+    """
+    Add the response sums to out (the live engine's sample).
+
+    out += Re sum_j state_j mu_j^d for d = 0, 1, 2 (one pass).
+    """
     for j in range(state.size):
         z = state[j]
         out[0] += z.real
@@ -1027,8 +1037,12 @@ def response_sums(state, mu, out):
 
 
 def _warm_up_calls() -> list:
-    """(kernel, arguments) of every kernel on tiny inputs, with the signatures the solver and
-    the live engine use (:func:`warm_up` runs them, :func:`cached` looks them up)."""
+    """
+    List (kernel, arguments) of every kernel on tiny inputs.
+
+    With the signatures the solver and the live engine use (:func:`warm_up` runs them,
+    :func:`cached` looks them up).
+    """
     mu = np.array([-1.0 + 20.0j, 5.0j])
     coef = np.ones((2, 1, 2), np.complex128)
     coef[1] = -1.0
@@ -1077,8 +1091,12 @@ _BACKGROUND = {'state': 'idle', 'started_s': 0.0, 'child': None, 'sinks': []}
 
 
 def deferred() -> bool:
-    """Whether the default backend is held on 'numpy' while the compiled kernels are prepared
-    in the background (:func:`warm_up_in_background`)."""
+    """
+    Tell whether the default backend is held on 'numpy'.
+
+    It is, while the compiled kernels are prepared in the background
+    (:func:`warm_up_in_background`).
+    """
     return _BACKGROUND['state'] == 'compiling'
 
 
@@ -1087,8 +1105,11 @@ def _signature(kernel, arguments) -> tuple:
 
 
 def loaded() -> bool:
-    """Whether this process holds every kernel of :func:`warm_up` compiled (no load, no
-    compilation left on the first call)."""
+    """
+    Tell whether this process holds every kernel of :func:`warm_up` compiled.
+
+    No load, no compilation left on the first call.
+    """
     return all(_signature(kernel, arguments) in kernel.overloads
                for kernel, arguments in _warm_up_calls())
 
@@ -1105,8 +1126,9 @@ def cache_path() -> str:
 
 def cached() -> bool:
     """
-    Whether every kernel of :func:`warm_up` would be loaded from numba's disk cache, without
-    compiling: its signature is in the kernel's cache index for this source (numba's own
+    Tell whether every kernel of :func:`warm_up` would be loaded from numba's disk cache.
+
+    Without compiling: its signature is in the kernel's cache index for this source (numba's own
     index, stamped with the source file's time and size, the numba version and this CPU) and
     the data file it names is there. Nothing is loaded or compiled.
     """
