@@ -146,6 +146,10 @@ def deflection_comfort(span_m: float, speed_kmh: float, deflection_m: float,
 
     Parameters
     ----------
+    span_m : float
+        Span L [m].
+    speed_kmh : float
+        Train speed V [km/h] (the curves of Figure A2.3).
     deflection_m : float
         The deck deflection checked [m] (here the peak dynamic mid-span displacement; the
         standard asks for LM71 x Phi, see docs/VALIDATION.md).

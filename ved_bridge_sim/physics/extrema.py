@@ -95,6 +95,10 @@ def segment_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDAr
     starts, durations : ndarray (K, E)
         Segment start times and lengths [s] (zero-length segments are allowed). y must be
         continuous: each segment ends where the next starts, as the solver's responses do.
+    backend : {'numba', 'numpy'}, optional
+        'numba': the compiled sampling method of :mod:`.kernels`, parallel over cases (a case
+        it leaves an interval open in goes to the numpy path); 'numpy': the reference below.
+        Default :data:`.kernels.DEFAULT_BACKEND`.
 
     Returns
     -------
@@ -102,13 +106,6 @@ def segment_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDAr
         max over the cases' segments of |y|.
     time : ndarray (K,)
         Where it is reached [s].
-
-    Other parameters
-    ----------------
-    backend : {'numba', 'numpy'}, optional
-        'numba': the compiled sampling method of :mod:`.kernels`, parallel over cases (a case
-        it leaves an interval open in goes to the numpy path); 'numpy': the reference below.
-        Default :data:`.kernels.DEFAULT_BACKEND`.
 
     """
     if np.any(mu.real > 0.0):

@@ -246,6 +246,7 @@ def nonlinear_fluid_passage(host: ModalSystem, dampers: FluidViscousDampers, tra
     train : Train
         Point loads (a track load distribution is refused).
     speed_m_per_s : float
+        Train speed v [m/s].
     rtol : float
         Relative tolerance of DOP853, in [1e-13, 1e-4]; atol from rtol and the static
         deflection of the heaviest axle (q) and its product with omega_N (q').

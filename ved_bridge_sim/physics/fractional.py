@@ -314,6 +314,7 @@ def build_fractional_system(bridge: Bridge, retrofit: VedRetrofit,
     Parameters
     ----------
     bridge : Bridge
+        The deck.
     retrofit : VedRetrofit
         The dampers: c = G_C A / h per damper (Eq 5e), P from Eq 5c/5d.
     linearisation : Linearisation, optional
@@ -323,6 +324,7 @@ def build_fractional_system(bridge: Bridge, retrofit: VedRetrofit,
         that the paper calibration carries over). ``include_fractional_storage`` is ignored:
         the storage part is in the model itself.
     n_modes : int
+        Number of bending modes N.
     kernel : KernelApproximation, optional
         Default: :func:`fit_kernel` over [1 / 60 s, 10 omega_N].
     nodes_per_decade : float

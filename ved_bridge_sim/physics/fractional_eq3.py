@@ -165,6 +165,7 @@ def state_dependent_history(system: FractionalModalSystem, coefficients: Eq3Coef
     temperature_c : float
         Ambient temperature T [deg C].
     train : Train
+        The axle offsets and loads of the passage.
     speeds_m_per_s : array_like (S,)
         The speeds run side by side (vectorised).
     step_s : float, optional
@@ -173,6 +174,8 @@ def state_dependent_history(system: FractionalModalSystem, coefficients: Eq3Coef
         Default the passage of the slowest speed plus the free vibration.
     initial_energy_j_per_m3 : float
         W at the first axle (energy dissipated by earlier trains).
+    output_position_m : float, optional
+        Where the response is read [m]; default mid-span L / 2.
 
     Notes
     -----

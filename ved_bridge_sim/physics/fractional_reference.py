@@ -146,12 +146,20 @@ def fft_reference(system: FractionalModalSystem, train: Train, speed_m_per_s: fl
 
     Parameters
     ----------
+    system : FractionalModalSystem
+        The deck with its fractional dampers (Eq 4 / Eq 6).
+    train : Train
+        The axle offsets and loads of the moving train.
+    speed_m_per_s : float
+        Train speed v [m/s].
     duration_s : float, optional
         Record kept; default :func:`.solver.passage_duration_s`.
     step_s : float, optional
         Grid step [s]; default 1/200 of the first period.
     pad_factor : float
         Transform length / record length (zero padding against wrap-around).
+    output_position_m : float, optional
+        Where the response is read [m]; default mid-span L / 2.
 
     Notes
     -----

@@ -379,11 +379,14 @@ def interaction_passage(system: ModalSystem, train: Train, speed_m_per_s: float,
     train : Train
         Axle offsets and static loads; each axle carries ``vehicle`` scaled to its load.
     speed_m_per_s : float
+        Train speed v [m/s].
     vehicle : AxleVehicle
         :data:`ICE3_COACH` (default) or :data:`MOVING_FORCE` (massless: the moving-force
         model, which the exact solver of :mod:`.solver` gives without a time step).
     rtol : float
         Relative tolerance of the integrator (atol from it, see the module notes).
+    samples_per_period : int
+        Samples per period of the coupled model's fastest frequency (the output step).
     tail_s : float, optional
         How long the response is followed after the last axle leaves [s]; default the
         solver's two first-mode periods, or one car-body period when that is longer.

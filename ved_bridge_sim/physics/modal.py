@@ -230,6 +230,7 @@ def build_modal_system(bridge: Bridge, retrofit: Optional[VedRetrofit] = None,
     Parameters
     ----------
     bridge : Bridge
+        The deck.
     retrofit : VedRetrofit, optional
         None for the bare deck.
     linearisation : Linearisation, optional

@@ -110,6 +110,7 @@ def total_damping_ratio(bridge: Bridge, template: VedRetrofit, position_m: float
     Parameters
     ----------
     bridge : Bridge
+        The deck.
     template : VedRetrofit
         Material, shear area, thickness and eccentricity of the dampers (mounts are replaced).
     position_m : float
@@ -154,6 +155,7 @@ def damping_map(bridge: Bridge, template: VedRetrofit,
     Parameters
     ----------
     bridge : Bridge
+        The deck.
     template : VedRetrofit
         The dampers (N_d, A, h, e, material); their mounts are moved over the grid.
     linearisation : Linearisation, optional

@@ -75,7 +75,7 @@ class UnitResponse:
 
     exponents: NDArray[np.complex128]
     entry: NDArray[np.complex128]
-    exit: NDArray[np.complex128]
+    exit: NDArray[np.complex128]  # noqa: A003 (a field: the residues of one exit)
 
 
 def mode_shapes_at(n_modes: int, position_m: float, span_m: float) -> NDArray[np.float64]:
@@ -91,6 +91,7 @@ def unit_response(system: ModalSystem, speeds_m_per_s: ArrayLike,
     Parameters
     ----------
     system : ModalSystem
+        The modal model of the deck.
     speeds_m_per_s : array_like (S,)
         Train speeds [m/s], positive.
     output_position_m : float, optional
@@ -292,6 +293,7 @@ def event_states(unit: UnitResponse, positions_m: NDArray, entry_loads_n: NDArra
     Notes
     -----
     Each event is an entry or an exit: one of its two loads is zero (:func:`_event_states`).
+
     """
     kinds = (exit_loads_n > 0.0).astype(np.intp)
     residues = np.stack([unit.entry, unit.exit], axis=1)
@@ -511,8 +513,16 @@ def time_history(system: ModalSystem, train: Train, speed_m_per_s: float,
 
     Parameters
     ----------
+    system : ModalSystem
+        The modal model of the deck.
+    train : Train
+        The axle offsets and loads of the passage.
+    speed_m_per_s : float
+        Train speed v [m/s], positive and finite.
     times_s : array_like, optional
         Instants [s]; default from 0 to :func:`passage_duration_s` at ``sample_rate_hz``.
+    sample_rate_hz : float
+        Rate of the default instants [Hz].
 
     """
     if not (math.isfinite(speed_m_per_s) and speed_m_per_s > 0.0):

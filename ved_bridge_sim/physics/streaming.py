@@ -181,6 +181,7 @@ class StreamingResponse:
         bool
             True when its first event lies before :attr:`time_s` (a late axle, superposed
             exactly from now on).
+
         """
         for name, value in (('entry_time_s', entry_time_s), ('load_n', load_n),
                             ('speed_m_per_s', speed_m_per_s)):

@@ -108,6 +108,7 @@ def envelope(system: ModalSystem, trains: Optional[Sequence[Train]] = None,
     Parameters
     ----------
     system : ModalSystem
+        The modal model of the deck.
     trains : sequence of Train, optional
         Default: all ten HSLM-A trains.
     speeds_kmh : array_like, optional

@@ -428,6 +428,7 @@ def optimised_tmd_tuning(host: ModalSystem, tmd: TunedMassDamper,
     Parameters
     ----------
     host : ModalSystem
+        The deck the TMD is added to.
     tmd : TunedMassDamper
         Its mass and station (its tuning is replaced).
     trains : sequence of Train, optional
