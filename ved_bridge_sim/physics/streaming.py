@@ -244,7 +244,7 @@ class StreamingResponse:
         self._propagate(time_s)
 
     def snapshot(self) -> 'EngineSnapshot':
-        """Copy the state at :attr:`time_s` and of the pending events."""
+        """Copy the state at :attr:`time_s` and the pending events."""
         return EngineSnapshot(
             self._time_s, self._free.copy(),
             tuple((speed, group['state'].copy()) for speed, group in self._groups.items()),

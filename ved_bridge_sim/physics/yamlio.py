@@ -160,7 +160,7 @@ def _one_line(text: str) -> str:
 
 
 def _check_node(root: yaml.Node, label: str) -> None:
-    """Check the expanded size is within MAX_NODES, no alias cycle, no duplicate key."""
+    """Check the node: expanded size within MAX_NODES, no alias cycle, no duplicate key."""
     sizes: dict[int, int] = {}
     active: set[int] = set()
 
