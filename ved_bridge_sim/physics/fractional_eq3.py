@@ -138,12 +138,12 @@ class StateDependentHistory:
 
     @property
     def peak_acceleration_m_per_s2(self) -> NDArray[np.float64]:
-        """max |acceleration| per speed on the step grid [m/s^2]."""
+        """Maximum |acceleration| per speed on the step grid [m/s^2]."""
         return np.abs(self.acceleration_m_per_s2).max(axis=1)
 
     @property
     def peak_displacement_m(self) -> NDArray[np.float64]:
-        """max |displacement| per speed on the step grid [m]."""
+        """Maximum |displacement| per speed on the step grid [m]."""
         return np.abs(self.displacement_m).max(axis=1)
 
 
@@ -165,6 +165,7 @@ def state_dependent_history(system: FractionalModalSystem, coefficients: Eq3Coef
     temperature_c : float
         Ambient temperature T [deg C].
     train : Train
+        The axle offsets and loads of the passage.
     speeds_m_per_s : array_like (S,)
         The speeds run side by side (vectorised).
     step_s : float, optional
@@ -173,6 +174,8 @@ def state_dependent_history(system: FractionalModalSystem, coefficients: Eq3Coef
         Default the passage of the slowest speed plus the free vibration.
     initial_energy_j_per_m3 : float
         W at the first axle (energy dissipated by earlier trains).
+    output_position_m : float, optional
+        Where the response is read [m]; default mid-span L / 2.
 
     Notes
     -----

@@ -134,7 +134,7 @@ class AxleVehicle:
 
     def scaled_to(self, axle_load_n: float) -> 'AxleVehicle':
         """
-        The vehicle scaled to carry ``axle_load_n``.
+        Return the vehicle scaled to carry ``axle_load_n``.
 
         masses, stiffnesses and dampings by the same factor P / (g m_total), so its frequencies
         and damping ratios are unchanged.
@@ -191,7 +191,7 @@ VEHICLES: dict[str, AxleVehicle] = {v.name: v for v in (ICE3_COACH, MOVING_FORCE
 
 
 def vehicle_preset(name: str) -> AxleVehicle:
-    """A named vehicle model (``ice3``, ``moving_force``)."""
+    """Return a named vehicle model (``ice3``, ``moving_force``)."""
     if name not in VEHICLES:
         raise ValueError(f'vehicle.model must be one of {", ".join(VEHICLES)}, got {short(name)}')
     return VEHICLES[name]
@@ -278,8 +278,9 @@ class _Coupled:
 
     def derivative(self, t: float, y: NDArray) -> tuple[NDArray, NDArray, NDArray]:
         """
-        q'' (N,) and z_b'', z_c'' (A,) at time t (the equations of the module notes), with
-        the axles of :attr:`on` on the span.
+        Compute q'' (N,) and z_b'', z_c'' (A,) at time t.
+
+        By the equations of the module notes, with the axles of :attr:`on` on the span.
         """
         n, a, v = self.n, self.n_axles, self.speed
         q, qd = y[:n], y[n:2 * n]
@@ -328,7 +329,11 @@ class _Coupled:
         return out
 
     def tolerances(self, rtol: float, system: ModalSystem) -> NDArray:
-        """atol per state: rtol x the heaviest axle's static deflection on mode 1 (x omega_1)."""
+        """
+        Compute atol per state.
+
+        atol = rtol x the heaviest axle's static deflection on mode 1 (x omega_1).
+        """
         static_m = float(self.loads.max()) / float(self.stiffness[0, 0])
         omega = max(system.first_circular_frequency_rad_per_s, 1e-3)
         scale = np.full(self.size, static_m)
@@ -374,11 +379,14 @@ def interaction_passage(system: ModalSystem, train: Train, speed_m_per_s: float,
     train : Train
         Axle offsets and static loads; each axle carries ``vehicle`` scaled to its load.
     speed_m_per_s : float
+        Train speed v [m/s].
     vehicle : AxleVehicle
         :data:`ICE3_COACH` (default) or :data:`MOVING_FORCE` (massless: the moving-force
         model, which the exact solver of :mod:`.solver` gives without a time step).
     rtol : float
         Relative tolerance of the integrator (atol from it, see the module notes).
+    samples_per_period : int
+        Samples per period of the coupled model's fastest frequency (the output step).
     tail_s : float, optional
         How long the response is followed after the last axle leaves [s]; default the
         solver's two first-mode periods, or one car-body period when that is longer.

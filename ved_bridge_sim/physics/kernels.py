@@ -159,7 +159,7 @@ def count_fallbacks(cases: int) -> None:
 
 def resolve_backend(backend: str | None) -> str:
     """
-    The backend to use.
+    Resolve the backend to use.
 
     ``backend``, or DEFAULT_BACKEND when None; 'numpy' for None while this process prepares its
     compiled kernels in the background (:func:`warm_up_in_background`).
@@ -269,7 +269,11 @@ def _zone(y, slope, curvature, third, limit, margin, direction, reach):
 
 @_jit(inline='always')
 def _term(cj, mj, s):
-    """c exp(mu s); a real exponent (a diffusive term) by one real exp (Re is all that counts)."""
+    """
+    Evaluate c exp(mu s).
+
+    A real exponent (a diffusive term) by one real exp (Re is all that counts).
+    """
     if mj.imag == 0.0:
         return complex(cj.real * math.exp(mj.real * s), 0.0)
     # exp(mu s) as exp(Re) (cos Im + i sin Im): cmath.exp is the same for finite arguments,
@@ -294,7 +298,7 @@ def _derivatives(c, mu, e, s):
 
 @_jit()
 def _value(c, mu, e, s):
-    """y at tau = s in segment e."""
+    """Evaluate y at tau = s in segment e."""
     y = 0.0
     for j in range(mu.size):
         y += _term(c[j, e], mu[j], s).real
@@ -304,12 +308,13 @@ def _value(c, mu, e, s):
 @_jit()
 def _prove(c, mu, e, origin, lo0, hi0, second, third, margin, best, stack):
     """
-    :func:`.extrema._prove_intervals` for one interval [lo0, hi0] of segment e (tau from the
-    segment's start), depth first: zones of the Taylor bound from both ends are cut off, the
-    interpolation bound drops what cannot beat best, the rest is split where Newton from its
-    middle stops and the zones from there are cut off too. best = (value, time) is lifted by
-    every exact value met. Returns the number of pieces left open after PROOF_ROUNDS splits
-    (or PROOF_GROWTH * PROOF_ROUNDS pieces looked at).
+    Run :func:`.extrema._prove_intervals` for one interval [lo0, hi0] of segment e.
+
+    Tau from the segment's start, depth first: zones of the Taylor bound from both ends are
+    cut off, the interpolation bound drops what cannot beat best, the rest is split where
+    Newton from its middle stops and the zones from there are cut off too. best = (value,
+    time) is lifted by every exact value met. Returns the number of pieces left open after
+    PROOF_ROUNDS splits (or PROOF_GROWTH * PROOF_ROUNDS pieces looked at).
     """
     top = 0
     stack[0, 0], stack[0, 1], stack[0, 2] = lo0, hi0, 0.0
@@ -481,7 +486,7 @@ def _screened(c, sizes, mu, abs_mu, e, d, omega_max, limit, zj):
 def _search_segment(c, sizes, mu, abs_mu, e, start, d, omega_max, best, samples, newton, zj,
                     pending, pending_count):
     """
-    The sampling method on segment e of length d [s].
+    Run the sampling method on segment e of length d [s].
 
     Samples (by the recurrence z(tau + h) = z(tau) exp(mu h) within pieces of
     SEARCH_PIECE_SAMPLES, each piece's first sample exact), Newton from the sampled maxima that
@@ -647,7 +652,7 @@ def _sift_down(work, heap, at, size):
 
 @_jit(inline='always')
 def _room(d, omega_max):
-    """The most pairs of samples :func:`_search_segment` sets aside on a segment of d [s]."""
+    """Count the most pairs of samples :func:`_search_segment` sets aside on a segment of d [s]."""
     return int(math.ceil(d * omega_max / (2.0 * math.pi) * SEARCH_SAMPLES_PER_PERIOD)) + 3
 
 
@@ -763,7 +768,7 @@ def _prove_pending(c, mu, starts, best, stack, pending, pending_count):
 
 @_jit()
 def _case_work(n_j, n_e):
-    """The work arrays of :func:`case_extrema` for J exponents and E segments."""
+    """Allocate the work arrays of :func:`case_extrema` for J exponents and E segments."""
     return (np.empty(2), np.empty((5, n_e + 1)), np.empty(n_e, np.int64), np.empty((3, n_j)),
             np.empty((2 * PROOF_ROUNDS + 8, 3)), np.empty((4, SEARCH_PIECE_SAMPLES)),
             np.empty((6, SEARCH_PIECE_SAMPLES)),
@@ -858,7 +863,7 @@ def _value_at(c, mu, times, t, order):
 @_jit(inline='always')
 def _spread(n):
     """
-    A step coprime with n near 0.618 n.
+    Return a step coprime with n near 0.618 n.
 
     Blocks b -> b * step mod n visits 0..n-1 once each, so that a thread's contiguous share of
     blocks is spread over the whole range.
@@ -877,8 +882,9 @@ def _spread(n):
 def _batch_block(block, out, positions, loads, kind, which, decay, residues, exponents, speeds,
                  tail):
     """
-    The cases of one speed (every train, case = train * S + speed) of :func:`batch_kernel`,
-    with one set of work arrays: the states, then both searches. Block b is speed
+    Compute the cases of one speed of :func:`batch_kernel` (every train, case = train * S + speed).
+
+    With one set of work arrays: the states, then both searches. Block b is speed
     b * _spread(S) mod S, so that every thread's contiguous share of the blocks spans all
     speeds, and the speed's decay factors stay in cache for all its trains (with the
     fractional model's exponents they are 11 MB for the whole envelope).
@@ -1009,14 +1015,18 @@ def decay_factors(gaps, per_metre):
 
 @_jit()
 def propagate(state, mu, dt):
-    """state *= exp(mu dt) in place (the live engine between samples)."""
+    """Advance the state: state *= exp(mu dt) in place (the live engine between samples)."""
     for j in range(state.size):
         state[j] *= cmath.exp(mu[j] * dt)
 
 
 @_jit()
 def response_sums(state, mu, out):
-    """out += Re sum_j state_j mu_j^d for d = 0, 1, 2 (one pass; the live engine's sample)."""
+    """
+    Add the response sums to out (the live engine's sample).
+
+    out += Re sum_j state_j mu_j^d for d = 0, 1, 2 (one pass).
+    """
     for j in range(state.size):
         z = state[j]
         out[0] += z.real
@@ -1027,8 +1037,12 @@ def response_sums(state, mu, out):
 
 
 def _warm_up_calls() -> list:
-    """(kernel, arguments) of every kernel on tiny inputs, with the signatures the solver and
-    the live engine use (:func:`warm_up` runs them, :func:`cached` looks them up)."""
+    """
+    List (kernel, arguments) of every kernel on tiny inputs.
+
+    With the signatures the solver and the live engine use (:func:`warm_up` runs them,
+    :func:`cached` looks them up).
+    """
     mu = np.array([-1.0 + 20.0j, 5.0j])
     coef = np.ones((2, 1, 2), np.complex128)
     coef[1] = -1.0
@@ -1077,8 +1091,12 @@ _BACKGROUND = {'state': 'idle', 'started_s': 0.0, 'child': None, 'sinks': []}
 
 
 def deferred() -> bool:
-    """Whether the default backend is held on 'numpy' while the compiled kernels are prepared
-    in the background (:func:`warm_up_in_background`)."""
+    """
+    Tell whether the default backend is held on 'numpy'.
+
+    It is, while the compiled kernels are prepared in the background
+    (:func:`warm_up_in_background`).
+    """
     return _BACKGROUND['state'] == 'compiling'
 
 
@@ -1087,8 +1105,11 @@ def _signature(kernel, arguments) -> tuple:
 
 
 def loaded() -> bool:
-    """Whether this process holds every kernel of :func:`warm_up` compiled (no load, no
-    compilation left on the first call)."""
+    """
+    Tell whether this process holds every kernel of :func:`warm_up` compiled.
+
+    No load, no compilation left on the first call.
+    """
     return all(_signature(kernel, arguments) in kernel.overloads
                for kernel, arguments in _warm_up_calls())
 
@@ -1105,8 +1126,9 @@ def cache_path() -> str:
 
 def cached() -> bool:
     """
-    Whether every kernel of :func:`warm_up` would be loaded from numba's disk cache, without
-    compiling: its signature is in the kernel's cache index for this source (numba's own
+    Tell whether every kernel of :func:`warm_up` would be loaded from numba's disk cache.
+
+    Without compiling: its signature is in the kernel's cache index for this source (numba's own
     index, stamped with the source file's time and size, the numba version and this CPU) and
     the data file it names is there. Nothing is loaded or compiled.
     """
@@ -1136,7 +1158,7 @@ def _tell(text: str, severity: str = 'info') -> None:
 
 
 def _start_child() -> subprocess.Popen:
-    """The child process compiling the kernels into the cache (:func:`compile_into_cache`)."""
+    """Start the child that compiles the kernels into the cache (:func:`compile_into_cache`)."""
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
         [root] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p]))
@@ -1153,7 +1175,7 @@ CHILD_RETRIES = 1
 
 
 def _switch_when_compiled(child: subprocess.Popen) -> None:
-    """The watcher thread: wait for the child, load its kernels from the cache, switch."""
+    """Watch the child (the watcher thread): wait, load its kernels from the cache, switch."""
     for attempt in range(CHILD_RETRIES + 1):
         _, err = child.communicate()
         if child.returncode != 0 or cached() or attempt == CHILD_RETRIES:
@@ -1200,7 +1222,7 @@ def _stop_child() -> None:
 
 def compile_into_cache(parent_pid: int) -> None:
     """
-    The child process of :func:`warm_up_in_background`.
+    Run the child process of :func:`warm_up_in_background`.
 
     Compile every kernel into numba's cache, and end as soon as ``parent_pid`` is no longer its
     parent (the node was killed).
