@@ -17,10 +17,5 @@
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-# Clean now, and kept clean by the linter tests.
-CHECKED = ['bench', 'launch', 'setup.py', 'test']
-# Edited on other branches while the linters came in (the contract package, the nodes moved
-# out of recording/, test_architecture.py rewritten): linted after their merge. Each linter
-# test has a strict xfail twin over these, which fails as soon as they pass: then move them
-# to CHECKED and drop the twin.
-PENDING = ['ved_bridge_sim', 'test/test_architecture.py']
+# Every Python file of the repository, kept clean by the linter tests.
+CHECKED = ['ved_bridge_sim', 'bench', 'launch', 'setup.py', 'test']

@@ -27,7 +27,7 @@ import os
 from pathlib import Path
 import re
 
-from linters import CHECKED, PENDING, ROOT
+from linters import CHECKED, ROOT
 import pytest
 
 try:
@@ -134,14 +134,7 @@ def _check(monkeypatch, paths, excludes=()):
 @pytest.mark.copyright
 @pytest.mark.linter
 def test_copyright(monkeypatch):
-    _check(monkeypatch, CHECKED, PENDING)
-
-
-@pytest.mark.copyright
-@pytest.mark.linter
-@pytest.mark.xfail(strict=True, reason='linted after the merge (test/linters.py, PENDING)')
-def test_copyright_pending(monkeypatch):
-    _check(monkeypatch, PENDING)
+    _check(monkeypatch, CHECKED)
 
 
 @pytest.mark.copyright

@@ -15,7 +15,7 @@
 """ament_flake8 with ament's configuration, as ros2/examples runs it (ament_flake8.main)."""
 
 from ament_flake8.main import main_with_errors
-from linters import CHECKED, PENDING, ROOT
+from linters import CHECKED, ROOT
 import pytest
 
 
@@ -30,12 +30,4 @@ def _flake8(monkeypatch, argv):
 @pytest.mark.linter
 @pytest.mark.processes   # flake8 checks the files in worker processes
 def test_flake8(monkeypatch):
-    _flake8(monkeypatch, [*CHECKED, '--exclude', *(p.split('/')[-1] for p in PENDING)])
-
-
-@pytest.mark.flake8
-@pytest.mark.linter
-@pytest.mark.processes
-@pytest.mark.xfail(strict=True, reason='linted after the merge (test/linters.py, PENDING)')
-def test_flake8_pending(monkeypatch):
-    _flake8(monkeypatch, PENDING)
+    _flake8(monkeypatch, CHECKED)

@@ -15,7 +15,7 @@
 """ament_pep257 (the ament convention), as ros2/examples runs it (ament_pep257.main)."""
 
 from ament_pep257.main import main
-from linters import CHECKED, PENDING, ROOT
+from linters import CHECKED, ROOT
 import pytest
 
 
@@ -23,13 +23,5 @@ import pytest
 @pytest.mark.pep257
 def test_pep257(monkeypatch):
     monkeypatch.chdir(ROOT)
-    rc = main(argv=[*CHECKED, '--exclude', *PENDING])
+    rc = main(argv=CHECKED)
     assert rc == 0, 'Found code style errors / warnings'
-
-
-@pytest.mark.linter
-@pytest.mark.pep257
-@pytest.mark.xfail(strict=True, reason='linted after the merge (test/linters.py, PENDING)')
-def test_pep257_pending(monkeypatch):
-    monkeypatch.chdir(ROOT)
-    assert main(argv=PENDING) == 0, 'Found code style errors / warnings'

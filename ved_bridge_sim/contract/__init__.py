@@ -82,7 +82,7 @@ class QosProfile:
 
     @property
     def latched(self) -> bool:
-        """True for transient local durability: late subscribers get the last messages."""
+        """Tell whether the durability is transient local (late subscribers get the latest)."""
         return self.durability == 'transient_local'
 
     def as_fields(self) -> dict[str, Any]:

@@ -82,7 +82,7 @@ class PassageDescription:
 
     @property
     def train_name(self) -> str:
-        """The train's name (the passage's key with ``first_entry_ns``)."""
+        """Return the train's name (the passage's key with ``first_entry_ns``)."""
         return self.train.name
 
     @property
@@ -154,7 +154,7 @@ class PassagePeaksReport:
 
     @property
     def complete(self) -> bool:
-        """The simulator saw the whole passage (every axle of its description, from entry)."""
+        """Tell whether the simulator saw the whole passage (every axle described, from entry)."""
         return not self.incomplete_reason
 
 

@@ -162,7 +162,7 @@ class MonitorSettings:
 
     @property
     def limits(self) -> compliance.ComplianceLimits:
-        """The deck limits in use."""
+        """Return the deck limits in use."""
         return compliance.deck_limits(self.track_form, self.span_m,
                                       self.acceleration_limit_m_per_s2,
                                       self.displacement_limit_m)
@@ -208,7 +208,7 @@ class StreamGate:
 
     @property
     def rejected_total(self) -> int:
-        """Samples refused so far."""
+        """Count the samples refused so far."""
         return sum(self.rejected.values())
 
     def admit(self, stamp_ns: int, value: float, now_ns: int, future_bound_ns: int
@@ -404,7 +404,7 @@ class LiveMonitor:
 
     @property
     def limits(self) -> compliance.ComplianceLimits:
-        """The limits in use."""
+        """Return the limits in use."""
         return self._limits
 
     @property

@@ -127,7 +127,7 @@ class DeflectionComfort:
 
     @property
     def passes(self) -> Optional[bool]:
-        """True / False, or None when not available."""
+        """Tell whether the check is met (True / False), None when not available."""
         if not self.available:
             return None
         return self.deflection_m <= self.deflection_limit_m

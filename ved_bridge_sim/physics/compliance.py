@@ -320,7 +320,7 @@ class PassageVerdict:
 
     @property
     def complete(self) -> bool:
-        """The passage was judged on data that covered it whole."""
+        """Tell whether the passage was judged on data that covered it whole."""
         return not self.incomplete_reason
 
     @property

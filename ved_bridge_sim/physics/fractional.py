@@ -282,7 +282,7 @@ class FractionalModalSystem:
 
     @property
     def added_damping_ratio(self) -> float:
-        """The dampers' share of :attr:`total_damping_ratio` (the loss part of F_c s^alpha)."""
+        """Return the dampers' share of :attr:`total_damping_ratio` (loss part of F_c s^alpha)."""
         omega1 = self.first_circular_frequency_rad_per_s
         return self.total_damping_ratio - self.damping_n_s_per_m[0, 0] / (
             2.0 * self.mass_kg[0] * omega1)

@@ -124,7 +124,7 @@ class AxleVehicle:
 
     @property
     def sprung(self) -> bool:
-        """True when the bogie and car body are followed (False: a moving force)."""
+        """Tell whether the bogie and car body are followed (False: a moving force)."""
         return self.body_mass_kg > 0.0
 
     @property

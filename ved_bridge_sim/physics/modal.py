@@ -56,11 +56,11 @@ class ModalModel(Protocol):
 
     @property
     def bridge(self) -> Bridge:
-        """The deck."""
+        """Return the deck."""
 
     @property
     def n_modes(self) -> int:
-        """Number of modes N."""
+        """Return the number of modes N."""
 
     @property
     def first_circular_frequency_rad_per_s(self) -> float:
@@ -76,7 +76,7 @@ class ModalModel(Protocol):
 
     @property
     def added_damping_ratio(self) -> float:
-        """The dampers' share of xi_T."""
+        """Return the dampers' share of xi_T."""
 
     def state_matrices(self) -> tuple[NDArray, NDArray]:
         """Return A and B of x' = A x + B F."""

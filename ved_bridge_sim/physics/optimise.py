@@ -249,7 +249,7 @@ class Sizing:
 
     @property
     def feasible(self) -> bool:
-        """True when a layout meeting the limit was found."""
+        """Tell whether a layout meeting the limit was found."""
         return self.n_dampers is not None
 
 

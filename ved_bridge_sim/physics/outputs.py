@@ -62,32 +62,32 @@ class OutputView:
 
     @property
     def bridge(self) -> Bridge:
-        """The deck."""
+        """Return the deck."""
         return self.system.bridge
 
     @property
     def n_modes(self) -> int:
-        """Number of modes N of the model."""
+        """Return the number of modes N of the model."""
         return self.system.n_modes
 
     @property
     def first_circular_frequency_rad_per_s(self) -> float:
-        """The model's omega_1 [rad/s] (the free vibration followed after the last axle)."""
+        """Return the model's omega_1 [rad/s] (the free vibration followed after the last axle)."""
         return self.system.first_circular_frequency_rad_per_s
 
     @property
     def first_frequency_hz(self) -> float:
-        """The model's first frequency [Hz]."""
+        """Return the model's first frequency [Hz]."""
         return self.system.first_frequency_hz
 
     @property
     def total_damping_ratio(self) -> float:
-        """The model's xi_T."""
+        """Return the model's xi_T."""
         return self.system.total_damping_ratio
 
     @property
     def added_damping_ratio(self) -> float:
-        """The model's added damping ratio."""
+        """Return the model's added damping ratio."""
         return self.system.added_damping_ratio
 
     def state_matrices(self) -> tuple[NDArray, NDArray]:

@@ -160,7 +160,7 @@ class Scenario:
 
     @property
     def has_supplementary_dampers(self) -> bool:
-        """A TMD or fluid dampers beside (or instead of) the VEDs."""
+        """Tell whether a TMD or fluid dampers stand beside (or instead of) the VEDs."""
         return self.tmd is not None or self.fluid_dampers is not None
 
     def modal_system(self) -> ModalModel:

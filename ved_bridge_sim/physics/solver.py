@@ -179,7 +179,7 @@ class EventSequence:
 
     @property
     def n_events(self) -> int:
-        """Number of events (twice the number of axles; four times for patches)."""
+        """Return the number of events (twice the number of axles; four times for patches)."""
         return int(self.positions_m.size)
 
 

@@ -142,7 +142,7 @@ class StreamingResponse:
 
     @property
     def time_s(self) -> float:
-        """The instant the state refers to [s]."""
+        """Return the instant the state refers to [s]."""
         return self._time_s
 
     @property
@@ -152,7 +152,7 @@ class StreamingResponse:
 
     @property
     def speeds_on_deck(self) -> frozenset:
-        """The distinct speeds [m/s] of the axles whose entries or exits are still open."""
+        """Return the distinct speeds [m/s] of the axles whose entries or exits are still open."""
         return frozenset(self._groups)
 
     @property

@@ -216,12 +216,12 @@ class TmdModalSystem:
 
     @property
     def bridge(self) -> Bridge:
-        """The deck."""
+        """Return the deck."""
         return self.host.bridge
 
     @property
     def n_modes(self) -> int:
-        """Number of deck modes N."""
+        """Return the number of deck modes N."""
         return self.host.n_modes
 
     @property
@@ -231,12 +231,12 @@ class TmdModalSystem:
 
     @property
     def first_circular_frequency_rad_per_s(self) -> float:
-        """The host's omega_1 [rad/s] (what the TMD is tuned to; resonance speeds from it)."""
+        """Return the host's omega_1 [rad/s] (the TMD's tuning; resonance speeds from it)."""
         return self.host.first_circular_frequency_rad_per_s
 
     @property
     def first_frequency_hz(self) -> float:
-        """The host's first frequency [Hz]."""
+        """Return the host's first frequency [Hz]."""
         return self.host.first_frequency_hz
 
     @property
@@ -271,7 +271,7 @@ class TmdModalSystem:
 
     @property
     def total_damping_ratio(self) -> float:
-        """The smaller of :attr:`coupled_damping_ratios` (the first mode's xi_T, coupled)."""
+        """Return the smaller :attr:`coupled_damping_ratios` (the first mode's xi_T, coupled)."""
         return self.coupled_damping_ratios[0]
 
     @property

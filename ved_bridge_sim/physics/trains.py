@@ -138,7 +138,7 @@ class Train:
 
     @property
     def n_axles(self) -> int:
-        """Number of axles."""
+        """Return the number of axles."""
         return int(self.axle_offsets_m.size)
 
     @property
