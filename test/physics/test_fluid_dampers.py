@@ -93,6 +93,7 @@ def _integrated(n_modes, c, alpha, speed, times):
 
 
 @pytest.mark.parametrize('n_modes', [1, 3])
+@pytest.mark.slow
 def test_linear_fluid_dampers_match_solve_ivp(n_modes):
     c, speed = 2.0e6, 80.0
     dampers = symmetric_fluid_dampers(c, 4, X, THETA, ECC, SPAN)

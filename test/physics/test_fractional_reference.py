@@ -73,6 +73,7 @@ def test_steady_state_amplitude_and_phase(bridge_1, omega_rad_per_s):
 
 
 @pytest.mark.parametrize('speed_kmh', [286.5, 300.0])
+@pytest.mark.slow
 def test_moving_train_against_fft_reference(bridge_1, speed_kmh):
     train = hslm_a('HSLM-A8')
     speed = speed_kmh / KMH_PER_M_PER_S
@@ -135,6 +136,7 @@ def test_deck_without_dampers_falls_back_to_the_exact_modal_model():
     assert peaks.peak_acceleration_m_per_s2[0, 0] == pytest.approx(7.54, rel=0.01)  # paper 7.50
 
 
+@pytest.mark.slow
 def test_three_modes_against_fft_reference():
     system = fr.fractional_system(paper_scenario('paper_bridge_1', convention='consistent',
                                                  n_modes=3))

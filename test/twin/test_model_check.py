@@ -70,6 +70,7 @@ def test_a_one_mode_deck_passes_the_check(estimator, noise):
 
 @pytest.mark.parametrize('estimator, noise, seeds, need', [
     ('free decay', 0.003, range(6), 6), ('joint', 0.02, range(4), 4)])
+@pytest.mark.slow
 def test_a_three_mode_deck_fails_the_check_and_does_not_move_the_health(estimator, noise,
                                                                         seeds, need):
     fired = 0
@@ -101,6 +102,7 @@ def test_the_joint_estimator_is_refused_for_a_mode_the_beam_cannot_have():
     assert result.health.level == STALE
 
 
+@pytest.mark.slow
 def test_with_the_modes_in_the_scenario_the_free_decay_check_passes():
     # --modes 3: mode 3's ringing is the model-form bias the twin corrects; its band is left out
     from dataclasses import replace

@@ -330,6 +330,7 @@ def test_a_damping_above_the_design_is_flagged_not_good_health(scenario, tmp_pat
     assert twin.health.state().level == STALE       # nothing folded in
 
 
+@pytest.mark.slow
 def test_trailing_rows_after_the_last_passage_do_not_dilute_its_residual(scenario, tmp_path):
     # the passage recorded for 12 design decay time constants after its exit (the twin takes
     # 10), then 1000 s more of a quiet deck: the residual is the passage's alone

@@ -65,7 +65,7 @@ from . import topics
 from .params import BatchTakeUnavailable, declare, take_queued
 
 from .. import contract
-from ..contract import ALL_TOPICS, CLOCK
+from ..contract import ALL_TOPICS, CLOCK, layouts
 from ..contract.records import StatusReport
 from ..live.foxglove_channels import (coerce_value, OverflowNotices, parameter_name,
                                       ROS_PARAMETER_TYPES, ServerCounters, split_parameter_name,
@@ -301,7 +301,7 @@ class FoxgloveServer(Node):
     # -------------------------------------------------------------------------- time
 
     def _on_clock(self, msg: Any) -> None:
-        self._server.broadcast_time(msg.clock.sec * 1_000_000_000 + msg.clock.nanosec)
+        self._server.broadcast_time(layouts.read_stamp(msg.clock))
 
     def _on_wall_time(self) -> None:
         self._server.broadcast_time(time.time_ns())

@@ -45,7 +45,7 @@ from rosgraph_msgs.msg import Clock
 from .params import run_node
 from .rclpy_qos import message_class, rclpy_qos
 
-from ..contract import NS_PER_S, STREAM_DEPTH
+from ..contract import layouts, NS_PER_S, STREAM_DEPTH
 from ..physics.plausibility import Bound, CLOCK_FREQUENCY_HZ
 from ..recording.qos import load_profiles, replay_profile
 from ..recording.reading import open_recording, Recording, RecordingInputError
@@ -169,7 +169,7 @@ class McapPlayer(Node):
     def _clock_to(self, time_ns: int) -> None:
         if self._clock_publisher is not None:
             msg = Clock()
-            msg.clock.sec, msg.clock.nanosec = divmod(int(time_ns), NS_PER_S)
+            layouts.write_stamp(msg.clock, time_ns)
             self._clock_publisher.publish(msg)
 
     def play(self) -> int:
