@@ -38,6 +38,7 @@ from ved_bridge_sim.nodes.bridge_simulator import BridgeSimulator
 from ved_bridge_sim.nodes.compliance_monitor import ComplianceMonitor
 from ved_bridge_sim.nodes.train_publisher import TrainPublisher
 from ved_bridge_sim.physics.scenario import load_scenario
+from ved_bridge_sim.physics.units import kmh_to_m_per_s
 
 import yaml
 
@@ -209,8 +210,8 @@ def test_the_nodes_take_the_given_values_over_the_params_file(launch_file, conte
         assert train.get_parameter('speed_kmh').value == 220.0
         assert train.get_parameter('passages').value == 4
         assert train.get_parameter('interval_s').value == 7.5
-        (hslm, speed_kmh), = train._schedule
-        assert hslm.name == 'HSLM-A2' and speed_kmh == 220.0
+        (hslm, speed_m_per_s), = train._schedule       # converted once, from km/h
+        assert hslm.name == 'HSLM-A2' and speed_m_per_s == kmh_to_m_per_s(220.0)
         # the params file still gives the rest
         assert train.get_parameter('start_delay_s').value == (
             params['train_publisher']['ros__parameters']['start_delay_s'])

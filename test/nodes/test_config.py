@@ -28,6 +28,7 @@ from ved_bridge_sim.nodes.bridge_simulator import BridgeSimulator
 from ved_bridge_sim.nodes.compliance_monitor import ComplianceMonitor
 from ved_bridge_sim.nodes.params import config_dir
 from ved_bridge_sim.nodes.train_publisher import TrainPublisher
+from ved_bridge_sim.physics.units import kmh_to_m_per_s
 
 import yaml
 
@@ -140,8 +141,9 @@ def test_the_example_train_file_is_found_in_config(context):
     node = TrainPublisher(context=context, parameter_overrides=[
         rclpy.parameter.Parameter('train', value='train_example.yaml')])
     try:
-        (train, speed), = node._schedule
-        assert train.name == 'example_emu' and train.n_axles == 8 and speed == 286.5
+        (train, speed_m_per_s), = node._schedule       # converted once, from km/h
+        assert train.name == 'example_emu' and train.n_axles == 8
+        assert speed_m_per_s == kmh_to_m_per_s(286.5)
     finally:
         node.destroy_node()
 
