@@ -26,7 +26,7 @@ stiffness, C + c P^T P exactly as the VED's C_eq enters Eq 4; :func:`add_fluid_d
 the :class:`.modal.ModalSystem`, and every exact solver applies. Nonlinear (alpha < 1): no
 modal superposition holds; :func:`nonlinear_fluid_passage` integrates one passage (DOP853
 between axle events, tight tolerances), the same equations at alpha = 1 matching the exact
-solution (test/test_physics_fluid_dampers.py).
+solution (test/physics/test_fluid_dampers.py).
 """
 
 from __future__ import annotations

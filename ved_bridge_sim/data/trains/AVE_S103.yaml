@@ -11,7 +11,7 @@
 # the body's centre of gravity midway between the pivots (as TTB-2D's B47_VehStaticLoads.m gives
 # for these files), (m_body / 4 + m_bogie / 2 + m_wheelset) g with g = 9.81 m/s^2: 152.1 kN
 # (coaches 4, 5: 135.9 kN). Derived values, not measured axle loads;
-# test/test_physics_trains_real.py
+# test/physics/test_trains_data.py
 # re-derives them from the source's masses and geometry.
 name: AVE_S103
 coach_length_m: 24.775
