@@ -42,6 +42,12 @@ def test_passage_writes_csv_json_png(tmp_path):
     data = json.loads((tmp_path / f'{stem}.json').read_text())
     assert data['peaks']['peak_acceleration_m_per_s2'] == pytest.approx(3.192, abs=1e-3)
     assert data['convention'] == 'paper'
+    # the truncation to 1 mode, shown beside the same passage with 3 (mode 2 is zero mid-span)
+    convergence = data['mode_convergence']
+    assert convergence['more_modes'] == 3
+    assert convergence['more_modes_peaks']['peak_acceleration_m_per_s2'] == pytest.approx(
+        3.192 * (1 + convergence['acceleration_change']), abs=2e-3)
+    assert 'mode convergence: peak acceleration 3.1917 m/s^2 with 1 mode(s)' in done.stdout
     with (tmp_path / f'{stem}.csv').open() as stream:
         rows = list(csv.DictReader(stream))
     assert rows and set(rows[0]) == {'time_s', 'displacement_m', 'velocity_m_per_s',

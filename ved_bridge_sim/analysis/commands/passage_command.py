@@ -28,6 +28,7 @@ from .common import (add_interaction_arguments, add_out_argument, add_scenario_a
 
 from ...physics import eurocode
 from ...physics.comfort import comfort_level, deflection_comfort
+from ...physics.convergence import mode_convergence
 from ...physics.interaction import interaction_passage
 from ...physics.plausibility import arg_type, HISTORY_SAMPLES, SAMPLE_RATE_HZ
 from ...physics.solver import passage_duration_s, passage_peaks, time_history, TimeHistory
@@ -77,6 +78,8 @@ def run(args: argparse.Namespace) -> int:
     print(f'peak displacement {1e3 * peaks.peak_displacement_m:.4f} mm at '
           f'{peaks.time_of_peak_displacement_s:.4f} s (limit '
           f'{1e3 * limits["displacement_limit_m"]:.2f} mm = L/600)')
+    convergence = mode_convergence(choice.scenario, train, speed, peaks)
+    print(convergence.summary())
     stem = (f'passage_{file_part(system.bridge.name)}_{file_part(train.name)}_'
             f'{args.speed_kmh:g}kmh')
     coupled = None
@@ -118,6 +121,11 @@ def run(args: argparse.Namespace) -> int:
             'total_damping_ratio': system.total_damping_ratio,
             'first_frequency_hz': system.first_frequency_hz,
             'peaks': peaks.__dict__, **limits,
+            'mode_convergence': {
+                'more_modes': convergence.more_modes,
+                'more_modes_peaks': convergence.more_peaks.__dict__,
+                'acceleration_change': convergence.acceleration_change,
+                'displacement_change': convergence.displacement_change},
             **({} if coupled is None else {'interaction': _interaction_json(
                 coupled, vehicle, span, args)})}))
         if coupled is not None:
