@@ -174,12 +174,9 @@ class VedRetrofit:
     def __post_init__(self) -> None:
         _positive('shear_area_m2', self.shear_area_m2)
         _positive('shear_thickness_m', self.shear_thickness_m)
-        if not (_is_number(self.eccentricity_m) and math.isfinite(self.eccentricity_m)
-                and self.eccentricity_m >= 0.0):
-            raise ValueError(f'eccentricity_m must be >= 0, got {self.eccentricity_m!r}')
-        if not self.mounts:
-            raise ValueError('a retrofit needs at least one damper mount')
-        object.__setattr__(self, 'mounts', tuple(self.mounts))
+        object.__setattr__(self, 'mounts', check_mounting(self.eccentricity_m, self.mounts,
+                                                          'a retrofit needs at least one '
+                                                          'damper mount'))
 
     @property
     def n_dampers(self) -> int:
@@ -219,6 +216,28 @@ def symmetric_retrofit(
     mounts = ([DamperMount(float(position_m), float(inclination_rad))] * half
               + [DamperMount(float(span_m - position_m), float(math.pi - inclination_rad))] * half)
     return VedRetrofit(material, shear_area_m2, shear_thickness_m, eccentricity_m, tuple(mounts))
+
+
+def check_mounting(eccentricity_m: float, mounts, no_mount: str) -> tuple[DamperMount, ...]:
+    """
+    Check the fixing of dampers between abutment and soffit; return the mounts as a tuple.
+
+    Parameters
+    ----------
+    eccentricity_m : float
+        e between the neutral axis and the fixing point on the soffit [m] (Eq 5d), >= 0.
+    mounts : sequence of DamperMount
+        At least one.
+    no_mount : str
+        The message when there is no mount.
+
+    """
+    if not (_is_number(eccentricity_m) and math.isfinite(eccentricity_m)
+            and eccentricity_m >= 0.0):
+        raise ValueError(f'eccentricity_m must be >= 0, got {eccentricity_m!r}')
+    if not mounts:
+        raise ValueError(no_mount)
+    return tuple(mounts)
 
 
 def check_inclination(inclination_rad: float) -> None:

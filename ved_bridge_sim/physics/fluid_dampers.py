@@ -40,7 +40,7 @@ from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 from scipy.optimize import minimize_scalar
 
-from .dampers import check_inclination, DamperMount, modal_participation
+from .dampers import check_inclination, check_mounting, DamperMount, modal_participation
 from .modal import ModalSystem
 from .outputs import largest_output_peak, OutputPeak, state_row
 from .solver import free_vibration_duration_s, mode_shapes_at, PassagePeaks
@@ -78,15 +78,12 @@ class FluidViscousDampers:
         if not (_is_number(c) and math.isfinite(c) and c > 0.0):
             raise ValueError(f'damping_coefficient_n_s_per_m must be positive and finite, '
                              f'got {c!r}')
-        e = self.eccentricity_m
-        if not (_is_number(e) and math.isfinite(e) and e >= 0.0):
-            raise ValueError(f'eccentricity_m must be >= 0, got {e!r}')
         alpha = self.velocity_exponent
         if not (_is_number(alpha) and 0.0 < alpha <= 1.0):
             raise ValueError(f'velocity_exponent must be in (0, 1], got {alpha!r}')
-        if not self.mounts:
-            raise ValueError('fluid dampers need at least one mount')
-        object.__setattr__(self, 'mounts', tuple(self.mounts))
+        object.__setattr__(self, 'mounts', check_mounting(self.eccentricity_m, self.mounts,
+                                                          'fluid dampers need at least one '
+                                                          'mount'))
 
     @property
     def n_dampers(self) -> int:
