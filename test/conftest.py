@@ -16,8 +16,9 @@
 Test isolation and the test tiers.
 
 Isolation: a random ROS domain for the run, a different one for every test, limited to this
-host, so that a node still shutting down from one test is never heard by the next, and two
-runs never hear each other.
+host, so that a node still shutting down from one test is never heard by the next. Two runs at
+once on one host can meet on a domain: give each its own range with
+``VED_TEST_DOMAINS=first-last`` (e.g. 1-50 and 51-101; default 1-101).
 
 Tiers: the markers of setup.cfg (``ros``, ``processes``, ``slow``, ``linter``) are checked
 here, so that a test which needs ROS or starts processes cannot run in the fast tier unmarked:
@@ -51,21 +52,58 @@ for _folder in (ROOT, ROOT / 'bench', *sorted(p for p in (ROOT / 'test').iterdir
 
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('MPLBACKEND', 'Agg')
-_FIRST_DOMAIN = random.SystemRandom().randint(1, 101)
+
+
+def _domain_range() -> tuple[int, int]:
+    """Return the first and last ROS domain this run may use (VED_TEST_DOMAINS, 1-101)."""
+    text = os.environ.get('VED_TEST_DOMAINS', '1-101')
+    try:
+        first, last = (int(part) for part in text.split('-'))
+    except ValueError:
+        raise pytest.UsageError(f'VED_TEST_DOMAINS must be first-last, got {text!r}')
+    if not 1 <= first <= last <= 101:
+        raise pytest.UsageError(f'VED_TEST_DOMAINS must lie in 1-101, got {text!r}')
+    return first, last
+
+
+_DOMAINS = _domain_range()
+_DOMAIN_COUNT = _DOMAINS[1] - _DOMAINS[0] + 1
+_FIRST_DOMAIN = random.SystemRandom().randrange(_DOMAIN_COUNT)
 _NEXT = itertools.count()
-os.environ['ROS_DOMAIN_ID'] = str(_FIRST_DOMAIN)
+os.environ['ROS_DOMAIN_ID'] = str(_DOMAINS[0] + _FIRST_DOMAIN)
 
 SLOW_S = 1.5
 SLOW_ROS_S = 3.0   # the bar of ros and processes tests (not in the fast tier anyway)
 _UNMARKED_SLOW = []
 
 
+def _next_domain() -> int:
+    """Return the run's next ROS domain (cycling through its range)."""
+    return _DOMAINS[0] + (_FIRST_DOMAIN + next(_NEXT)) % _DOMAIN_COUNT
+
+
 @pytest.fixture(autouse=True)
 def own_ros_domain(monkeypatch):
-    """ROS_DOMAIN_ID for this test (inherited by the processes it starts), 1..101."""
-    domain = (_FIRST_DOMAIN + next(_NEXT)) % 101 + 1
+    """ROS_DOMAIN_ID for this test (inherited by the processes it starts), in the range."""
+    domain = _next_domain()
     monkeypatch.setenv('ROS_DOMAIN_ID', str(domain))
     return domain
+
+
+@pytest.fixture
+def spare_ros_domains():
+    """Return a callable giving one more domain of the run's range a call (graphs side by side)."""
+    return _next_domain
+
+
+@pytest.fixture(scope='module')
+def own_ros_domain_module():
+    """One ROS domain for a module's graph (the per-test fixture is function-scoped)."""
+    previous = os.environ.get('ROS_DOMAIN_ID')
+    os.environ['ROS_DOMAIN_ID'] = str(_next_domain())
+    yield
+    if previous is not None:
+        os.environ['ROS_DOMAIN_ID'] = previous
 
 
 @pytest.fixture

@@ -119,16 +119,17 @@ def _one_run(folder, env, stop_signal, stop_offsets_s):
 
 
 def test_a_train_stopped_anywhere_along_the_deck_is_never_judged_pass(
-        tmp_path, own_ros_domain):
+        tmp_path, spare_ros_domains):
     train = hslm_a('A8')
     last_entry_s = float(train.axle_offsets_m[-1]) / kmh_to_m_per_s(SPEED_KMH)
     # ten stop points from just after the first axle's entry to just after the last one's
     stop_offsets_s = np.linspace(0.02, last_entry_s + 0.02, POINTS)
     # the three runs side by side, each a graph of its own on a ROS domain of its own
     results = [None] * RUNS
+    domains = [spare_ros_domains() for _ in range(RUNS)]
 
     def run(k):
-        env = dict(os.environ, ROS_DOMAIN_ID=str((own_ros_domain + 37 * k) % 101 + 1))
+        env = dict(os.environ, ROS_DOMAIN_ID=str(domains[k]))
         results[k] = _one_run(tmp_path / f'run_{k}', env, STOPS[k], stop_offsets_s)
 
     threads = [threading.Thread(target=run, args=(k,)) for k in range(RUNS)]

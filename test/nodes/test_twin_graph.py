@@ -83,19 +83,6 @@ def recorded(tmp_path_factory, own_ros_domain_module):
     return path, run, scenario, campaign
 
 
-@pytest.fixture(scope='module')
-def own_ros_domain_module():
-    """One ROS domain for the module's graph (the per-test fixture is function-scoped)."""
-    import os
-    import random
-
-    previous = os.environ.get('ROS_DOMAIN_ID')
-    os.environ['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(1, 101))
-    yield
-    if previous is not None:
-        os.environ['ROS_DOMAIN_ID'] = previous
-
-
 @pytest.mark.ros
 def test_no_sample_lost_while_the_twin_identifies(recorded):
     path, run, _, campaign = recorded
