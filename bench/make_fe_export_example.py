@@ -28,6 +28,12 @@ rotation (rotation_sign: 1, rotation = dw/dx).
 Run: ``PYTHONPATH=. python bench/make_fe_export_example.py [--check]``: writes the two files
 (``--check``: compares them with the written ones instead) and prints the fitted deck's
 frequencies, modal masses and stated errors.
+
+``--accuracy`` prints what rotations and declared changes of section buy: a 30 m simply
+supported beam with EI tripled on [10.47, 17.97] m (a numpy FE of 192 Hermite elements, its
+own shape the truth between nodes), exported at 25 to 193 stations, fitted with or without
+rotations and with the changes declared or not: the true error on 4,000 points beside the
+stated bound, per mode, relative to max |phi|.
 """
 
 from __future__ import annotations
@@ -39,8 +45,10 @@ import sys
 
 import numpy as np
 from scipy.optimize import brentq
+from scipy.sparse import csc_matrix
+from scipy.sparse.linalg import eigsh
 
-from ved_bridge_sim.physics.fe_modes import FORMAT, load_fe_modes
+from ved_bridge_sim.physics.fe_modes import fit_shape, FORMAT, load_fe_modes, stated_error_bound
 
 DIRECTORY = Path(__file__).resolve().parents[1] / 'config' / 'fe_export_example'
 SPAN_M = 20.0
@@ -113,11 +121,83 @@ def export_texts() -> tuple[str, str]:
     return '\n'.join(yaml_lines) + '\n', csv_text
 
 
+def _stepped_beam(n_elements: int = 192, length_m: float = 30.0, steps: tuple = (67, 115),
+                  ratio: float = 3.0, n_modes: int = 3):
+    """Return nodes, w, theta (max |w| = 1) and the Hermite shape of a stepped-EI beam's FE."""
+    h = length_m / n_elements
+    nodes = np.linspace(0.0, length_m, n_elements + 1)
+    k_e = np.array([[12, 6 * h, -12, 6 * h], [6 * h, 4 * h * h, -6 * h, 2 * h * h],
+                    [-12, -6 * h, 12, -6 * h], [6 * h, 2 * h * h, -6 * h, 4 * h * h]]) / h ** 3
+    m_e = MASS_KG_PER_M * h / 420.0 * np.array(
+        [[156, 22 * h, 54, -13 * h], [22 * h, 4 * h * h, 13 * h, -3 * h * h],
+         [54, 13 * h, 156, -22 * h], [-13 * h, -3 * h * h, -22 * h, 4 * h * h]])
+    size = 2 * (n_elements + 1)
+    stiffness, mass = np.zeros((size, size)), np.zeros((size, size))
+    for e in range(n_elements):
+        dofs = slice(2 * e, 2 * e + 4)
+        stiffness[dofs, dofs] += EI_N_M2 * (ratio if steps[0] <= e < steps[1] else 1.0) * k_e
+        mass[dofs, dofs] += m_e
+    free = np.setdiff1d(np.arange(size), [0, size - 2])
+    values, vectors = eigsh(csc_matrix(stiffness[np.ix_(free, free)]), k=n_modes,
+                            M=csc_matrix(mass[np.ix_(free, free)]), sigma=0.0, which='LM')
+    full = np.zeros((size, n_modes))
+    full[free] = vectors[:, np.argsort(values)]
+    full /= np.max(np.abs(full[0::2]), axis=0)
+    w, theta = full[0::2], full[1::2]
+
+    def shape_at(points, mode):
+        e = np.clip((points // h).astype(int), 0, n_elements - 1)
+        s = (points - nodes[e]) / h
+        return ((1 - 3 * s ** 2 + 2 * s ** 3) * w[e, mode]
+                + h * (s - 2 * s ** 2 + s ** 3) * theta[e, mode]
+                + (3 * s ** 2 - 2 * s ** 3) * w[e + 1, mode]
+                + h * (s ** 3 - s ** 2) * theta[e + 1, mode])
+
+    frequencies = np.sqrt(np.sort(values)) / (2.0 * math.pi)
+    return nodes, w, theta, frequencies, shape_at
+
+
+def accuracy() -> None:
+    """Print the true and stated errors of the stepped beam's fits."""
+    steps = (67, 115)
+    nodes, w, theta, frequencies, shape_at = _stepped_beam(steps=steps)
+    points = np.random.default_rng(11).uniform(0.0, nodes[-1], 4000)
+    # beta from the mean section, as a user would give it
+    betas = (4.0 * math.pi ** 2 * frequencies ** 2 * MASS_KG_PER_M / EI_N_M2) ** 0.25
+    print('stepped beam, EI x3 on [10.47, 17.97] m: true error / stated bound, modes 1-3, '
+          'relative to max |phi|')
+    for n_stations in (25, 49, 97, 193):
+        pick = np.union1d(np.arange(0, 193, 192 // (n_stations - 1)), steps)
+        x = nodes[pick]
+        for rotations in (True, False):
+            for declared in (True, False):
+                joints = [int(np.searchsorted(pick, j)) for j in steps] if declared else []
+                cells = []
+                for i in range(3):
+                    slopes = theta[pick, i] if rotations else None
+                    try:
+                        shape = fit_shape(x, w[pick, i], betas[i], slopes, joints)
+                        bound = stated_error_bound(x, w[pick, i], betas[i], slopes, joints)
+                    except ValueError:
+                        cells.append('     refused      ')
+                        continue
+                    error = np.max(np.abs(shape.values(points) - shape_at(points, i)))
+                    cells.append(f'{error:.1e} / {bound:.1e}')
+                print(f'  {x.size:4d} stations, {"rotations   " if rotations else "no rotations"}'
+                      f', changes {"declared    " if declared else "not declared"}: '
+                      + '   '.join(cells))
+
+
 def main(argv: list[str] | None = None) -> int:
     """Write (or check) the example and print the fitted deck."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     parser.add_argument('--check', action='store_true', help='compare, do not write')
+    parser.add_argument('--accuracy', action='store_true',
+                        help='print the fit errors of a stepped beam (rotations or not)')
     arguments = parser.parse_args(argv)
+    if arguments.accuracy:
+        accuracy()
+        return 0
     yaml_text, csv_text = export_texts()
     files = {DIRECTORY / 'deck.yaml': yaml_text, DIRECTORY / 'shapes.csv': csv_text}
     if arguments.check:

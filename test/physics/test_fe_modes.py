@@ -475,3 +475,52 @@ def test_a_support_at_no_station_is_refused(tmp_path):
 def test_unknown_and_duplicate_yaml_keys_are_refused(tmp_path, text, fragment):
     path = _valid(tmp_path, extra_yaml=text)
     _refused(path, fragment)
+
+
+def test_rotation_columns_without_their_sign_are_refused(tmp_path):
+    path = _valid(tmp_path)
+    _edit(path, 'rotation_sign: 1\n', '')
+    _refused(path, 'deck.yaml', 'rotation columns', 'rotation_sign')
+
+
+def test_a_word_in_the_csv_is_refused_at_its_line_and_column(tmp_path):
+    path = _valid(tmp_path)
+    line = _csv_line(tmp_path, 4)
+    fields = line.split(',')
+    fields[2] = 'abc'
+    _edit(tmp_path / 'shapes.csv', line, ','.join(fields))
+    _refused(path, 'shapes.csv line 4, column 3 (mode_1_rotation_rad)',
+             "must be a number, got 'abc'")
+
+
+def test_a_change_of_section_at_no_station_is_refused(tmp_path):
+    path = _valid(tmp_path, extra_yaml='section_change_positions_m: [7.0]\n')
+    _refused(path, 'column 30 (section_change_positions_m[0])', '7.0 m is at no station',
+             'nearest 6.0 m, line 6')
+
+
+def test_a_run_too_short_for_slopes_from_displacements_is_refused(tmp_path):
+    x = np.linspace(0.0, 2.0 * SPAN_M, 41)
+    betas, w, _ = _two_span_modes(x, SPAN_M)
+    # a change of section at 2 m: three stations before it, slopes need four
+    path = _write_export(tmp_path, x, w, frequencies_hz=_beam_frequency_hz(betas),
+                         modal_masses_kg=[1e5, 1e5], supports_m=[0.0, SPAN_M, 2.0 * SPAN_M],
+                         sensors_m=[10.0], extra_yaml='section_change_positions_m: [2.0]\n')
+    _refused(path, 'modes[0]', 'mode 1', 'the run of stations 0.0 m to 2.0 m has 3 stations; '
+             'without rotations every span needs at least 4')
+
+
+def test_an_unknown_section_key_is_refused(tmp_path):
+    path = _valid(tmp_path)
+    _edit(path, '  mass_per_length_kg_per_m:', '  mass_per_length_kg_m:')
+    _refused(path, "unknown key 'section.mass_per_length_kg_m'",
+             "did you mean 'mass_per_length_kg_per_m'")
+
+
+def test_mass_normalised_shapes_have_unit_modal_mass(tmp_path):
+    path = _valid(tmp_path)
+    text = path.read_text().replace('    modal_mass_kg: 150000.0\n', '')
+    path.write_text(text + 'shapes_mass_normalised: true\n')
+    assert np.array_equal(load_fe_modes(path).deck_modes.modal_masses_kg, [1.0, 1.0])
+    path.write_text(text)
+    _refused(path, 'modes[0]', "'modal_mass_kg' is missing", 'shapes_mass_normalised')

@@ -27,17 +27,21 @@ a sin(beta xi) + b cos(beta xi) + c exp(-beta xi) + d exp(-beta (h - xi)) are th
 matching the displacement and slope at both ends: a 4 x 4 solve per piece, the uniform beam's
 own shape functions (solvable for beta h < 4.73, the first root of cos cosh = 1; refused
 above :data:`MAX_BETA_H`). Without rotations the slope at every station is that of the
-4-station interpolant in the same basis through it and its neighbours within its span (no
-stencil crosses a support, where the shear jumps). A mode of a uniform beam with the same
-beta is then reproduced to rounding with or without rotations: it is in the basis on every
-span.
+4-station interpolant in the same basis through it and its neighbours within its run (no
+stencil crosses a support or a declared change of section, where the shape's second and
+third derivatives jump). A mode of a uniform beam with the same beta is then reproduced to
+rounding with or without rotations: it is in the basis on every span.
 
-The error is stated per mode, like Richardson's estimate: the same fit on every other station
-(the supports and both ends always kept) is compared with the export at the stations left
-out. The fit's error is O(h^4) where the shape is smooth (O(h^2) where EI or m steps inside
-an interval), so the coarse fit's discrepancy is about 16 (4) times the full fit's error:
-that discrepancy, never less than :data:`ROUNDING_FLOOR` of the shape's largest value, is the
-stated bound on |fit - shape| between the stations. A bound above the file's
+The error is stated per mode, Richardson-style: the same fit on every other station of each
+run (supports, declared changes of section and both ends kept) against the fit on all
+stations, max |coarse - full| over :data:`CHECK_POINTS_PER_PIECE` points of every interval.
+Where the shape is smooth between stations the fit's error is O(h^4) and the coarse fit's
+about 16 times the full fit's, so the difference is about 15 times the error it bounds; a
+change of section at a station that is not declared makes the coarse fit O(h^2) there and
+the bound conservative (up to about 10^4 times in the tests). What lies between two stations
+and nowhere else (a stiffer part shorter than the spacing) no export shows: the stations
+must include every change of section (an FE model has a node there). The stated bound is
+never below :data:`ROUNDING_FLOOR` of the shape's largest value, and a bound above the file's
 ``max_relative_fit_error`` is an error, not a warning: measured data is never fitted blind.
 """
 
@@ -191,9 +195,9 @@ def slopes_from_displacements(stations_m: ArrayLike, displacements: ArrayLike,
     slopes = np.empty_like(w)
     for first, last in _segments(x, joint_indices):
         if last - first < 3:
-            raise ValueError(f'the run of stations {x[first]!r} m to {x[last]!r} m has '
-                             f'{last - first + 1} stations; without rotations every span needs '
-                             'at least 4')
+            raise ValueError(f'the run of stations {float(x[first])!r} m to '
+                             f'{float(x[last])!r} m has {last - first + 1} stations; without '
+                             'rotations every span needs at least 4')
         for j in range(first, last + 1):
             k0 = min(max(j - 1, first), last - 3)
             window = x[k0:k0 + 4]
@@ -559,8 +563,8 @@ def load_fe_modes(path: str | Path) -> FeModes:
     for k, sensor in enumerate(sensors):
         if not stations[0] <= sensor <= stations[-1]:
             raise ValueError(f'{doc.where("sensor_positions_m", k)}: sensor at '
-                             f'{float(sensor)!r} m is '
-                             f'off the deck [{float(stations[0])!r}, {float(stations[-1])!r}] m')
+                             f'{float(sensor)!r} m is off the deck [{float(stations[0])!r}, '
+                             f'{float(stations[-1])!r}] m')
     if any(r is not None for r in table.rotations):
         if 'rotation_sign' not in data:
             raise ValueError(f'{doc.source}: the CSV has rotation columns: say rotation_sign: '
