@@ -524,3 +524,15 @@ def test_mass_normalised_shapes_have_unit_modal_mass(tmp_path):
     assert np.array_equal(load_fe_modes(path).deck_modes.modal_masses_kg, [1.0, 1.0])
     path.write_text(text)
     _refused(path, 'modes[0]', "'modal_mass_kg' is missing", 'shapes_mass_normalised')
+
+
+def test_a_spreadsheet_byte_order_mark_and_crlf_lines_are_read(tmp_path):
+    path = _valid(tmp_path)
+    csv_path = tmp_path / 'shapes.csv'
+    text = csv_path.read_text()
+    csv_path.write_bytes(b'\xef\xbb\xbf' + text.replace('\n', '\r\n').encode())
+    (tmp_path / 'plain').mkdir()
+    reference = load_fe_modes(_valid(tmp_path / 'plain'))
+    read = load_fe_modes(path)
+    assert np.array_equal(read.deck_modes.shapes[1].coefficients,
+                          reference.deck_modes.shapes[1].coefficients)

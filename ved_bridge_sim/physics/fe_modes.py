@@ -198,19 +198,21 @@ def slopes_from_displacements(stations_m: ArrayLike, displacements: ArrayLike,
             raise ValueError(f'the run of stations {float(x[first])!r} m to '
                              f'{float(x[last])!r} m has {last - first + 1} stations; without '
                              'rotations every span needs at least 4')
-        for j in range(first, last + 1):
-            k0 = min(max(j - 1, first), last - 3)
-            window = x[k0:k0 + 4]
-            centre, x_a, x_b = 0.5 * (window[0] + window[-1]), window[0], window[-1]
-            basis = np.stack([np.sin(beta * (window - centre)), np.cos(beta * (window - centre)),
-                              np.exp(-beta * (window - x_a)), np.exp(-beta * (x_b - window))],
-                             axis=1)
-            coefficients = np.linalg.solve(basis, w[k0:k0 + 4])
-            u = x[j]
-            derivative = beta * np.array([np.cos(beta * (u - centre)),
-                                          -np.sin(beta * (u - centre)),
-                                          -np.exp(-beta * (u - x_a)), np.exp(-beta * (x_b - u))])
-            slopes[j] = derivative @ coefficients
+        j = np.arange(first, last + 1)
+        k0 = np.clip(j - 1, first, last - 3)
+        window = x[k0[:, None] + np.arange(4)]                   # (n, 4) stations
+        centre = 0.5 * (window[:, :1] + window[:, 3:])
+        x_a, x_b = window[:, :1], window[:, 3:]
+        basis = np.stack([np.sin(beta * (window - centre)), np.cos(beta * (window - centre)),
+                          np.exp(-beta * (window - x_a)), np.exp(-beta * (x_b - window))],
+                         axis=2)                                  # (n, 4 points, 4 functions)
+        coefficients = np.linalg.solve(basis, w[k0[:, None] + np.arange(4)][:, :, None])[:, :, 0]
+        u = x[j][:, None]
+        derivative = beta * np.concatenate([np.cos(beta * (u - centre)),
+                                            -np.sin(beta * (u - centre)),
+                                            -np.exp(-beta * (u - x_a)),
+                                            np.exp(-beta * (x_b - u))], axis=1)
+        slopes[j] = np.sum(derivative * coefficients, axis=1)
     return slopes
 
 
@@ -365,7 +367,7 @@ def _read_table(path: Path, n_modes: int) -> _Table:
     if len(raw) > MAX_CSV_BYTES:
         raise ValueError(f'{source}: larger than {MAX_CSV_BYTES} bytes')
     try:
-        text = raw.decode('utf-8')
+        text = raw.decode('utf-8-sig')     # a byte-order mark (spreadsheets) is dropped
     except UnicodeDecodeError as error:
         raise ValueError(f'{source}: not UTF-8 text (byte {error.start})') from None
     lines = text.splitlines()
