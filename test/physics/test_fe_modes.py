@@ -84,8 +84,7 @@ def _integral(shape, order=12):
     total = 0.0
     for a, b in zip(breaks[:-1], breaks[1:]):
         x = 0.5 * (b - a) * nodes + 0.5 * (a + b)
-        # the piece's own end is evaluated with the piece to its right: stay inside
-        total += 0.5 * (b - a) * float(weights @ shape.values(np.minimum(x, b - 1e-15 * b)))
+        total += 0.5 * (b - a) * float(weights @ shape.values(x))   # nodes inside (a, b)
     return total
 
 
@@ -113,7 +112,7 @@ def test_simply_supported_export_is_fitted_back_exactly(tmp_path, n_stations, wi
     for n, shape in enumerate(deck.shapes, start=1):
         # integral_0^L sin(n pi x / L) dx = L (1 - cos n pi) / (n pi)
         exact = SPAN_M * (1.0 - math.cos(n * math.pi)) / (n * math.pi)
-        assert abs(_integral(shape) - exact) < 1e-12 * SPAN_M
+        assert abs(_integral(shape) - exact) < 1e-12
         assert abs(shape.wavenumber_per_m - n * math.pi / SPAN_M) < 1e-14 * n
     np.testing.assert_allclose(deck.frequencies_hz, reference.frequencies_hz, rtol=1e-15)
     np.testing.assert_allclose(deck.modal_masses_kg, reference.modal_masses_kg, rtol=1e-15)

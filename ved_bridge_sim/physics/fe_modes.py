@@ -334,11 +334,15 @@ class _Yaml:
     def number(self, value: Any, *path: Any, positive: bool = False) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ValueError(f'{self.where(*path)}: must be a number, got {short(value)}')
-        if not math.isfinite(value):
-            raise ValueError(f'{self.where(*path)}: must be finite, got {value!r}')
-        if positive and not value > 0.0:
+        try:
+            number = float(value)
+        except OverflowError:
+            number = math.inf
+        if not math.isfinite(number):
+            raise ValueError(f'{self.where(*path)}: must be finite, got {short(value)}')
+        if positive and not number > 0.0:
             raise ValueError(f'{self.where(*path)}: must be positive, got {value!r}')
-        return float(value)
+        return number
 
     def numbers(self, value: Any, *path: Any, positive: bool = False) -> NDArray[np.float64]:
         if not isinstance(value, list) or not value:
