@@ -38,7 +38,7 @@ stations, max |coarse - full| over :data:`CHECK_POINTS_PER_PIECE` points of ever
 Where the shape is smooth between stations the fit's error is O(h^4) and the coarse fit's
 about 16 times the full fit's, so the difference is about 15 times the error it bounds; a
 change of section at a station that is not declared makes the coarse fit O(h^2) there and
-the bound conservative (up to about 10^4 times in the tests). What lies between two stations
+the bound conservative (up to about 10^5 times in the tests). What lies between two stations
 and nowhere else (a stiffer part shorter than the spacing) no export shows: the stations
 must include every change of section (an FE model has a node there). The stated bound is
 never below :data:`ROUNDING_FLOOR` of the shape's largest value, and a bound above the file's
