@@ -45,6 +45,7 @@ Benchmark: the twin's identification of n0 and xi_T on emulated data, and its co
 import argparse
 from dataclasses import replace
 import math
+import os
 import time
 
 import numpy as np
@@ -160,7 +161,7 @@ def cost():
     print('3. cost per passage [ms] (best of 3), against one exact time history of the same '
           'passage\n')
     print(f'{"bridge":<15} {"samples":>7} {"history":>8} {"detectors":>9} {"predict":>8} '
-          f'{"+offset":>8} {"fit":>6} {"envelope":>8} {"twin/history":>12}')
+          f'{"+offset":>8} {"direct":>8} {"fit":>6} {"envelope":>8} {"twin/history":>12}')
     for bridge, (train, speed_kmh) in CASES.items():
         system = paper_scenario(bridge).modal_system()
         data = emulate_passage(system, hslm_a(train), speed_kmh / 3.6, SensorModel(500.0, 0.02),
@@ -183,15 +184,38 @@ def cost():
                                               data.acceleration_m_per_s2, measure_offset=False))
         t_off = best(lambda: predict_passage(system, ident, data.time_s,
                                              data.acceleration_m_per_s2))
+        t_direct = best(lambda: _direct_offset(system, ident, data.time_s,
+                                               data.acceleration_m_per_s2))
         t_fit = best(lambda: fit_free_decay(data.time_s, data.acceleration_m_per_s2,
                                             ident.last_exit_time_s, system.first_frequency_hz,
                                             system.total_damping_ratio))
         t_env = best(lambda: predicted_compliance(paper_scenario(bridge), 0.03))
         twin_ms = t_det + t_off + t_fit
         print(f'{bridge:<15} {data.time_s.size:>7} {t_hist:>8.2f} {t_det:>9.2f} {t_pred:>8.2f} '
-              f'{t_off:>8.1f} {t_fit:>6.1f} {t_env:>8.1f} {twin_ms / t_hist:>12.0f}')
-    print('   +offset: prediction with the clock-offset search (about 60 solver calls); '
-          'envelope: 10 HSLM-A x 321 speeds at the identified damping')
+              f'{t_off:>8.1f} {t_direct:>8.1f} {t_fit:>6.1f} {t_env:>8.1f} '
+              f'{twin_ms / t_hist:>12.0f}')
+    print('   +offset: prediction with the clock-offset search (a grid of 41 shifts, then a '
+          'bounded Brent search: prediction.ShiftedResidual); direct: the same search with '
+          'one exact time history per shift (the baseline: the same offset); envelope: 10 '
+          f'HSLM-A x 321 speeds at the identified damping; load average {os.getloadavg()[0]:.1f}')
+
+
+def _direct_offset(system, ident, time_s, measured):
+    """Search the clock offset sample by sample: one exact time history per shift."""
+    from scipy.optimize import minimize_scalar
+
+    from ved_bridge_sim.twin.prediction import OFFSET_GRID, OFFSET_SEARCH_S
+
+    def cost(shift):
+        t = time_s - shift - ident.entry_time_s
+        predicted = time_history(system, ident.train, ident.speed_m_per_s, t)
+        return float(((measured - predicted.acceleration_m_per_s2) ** 2).sum())
+
+    grid = np.linspace(-OFFSET_SEARCH_S, OFFSET_SEARCH_S, OFFSET_GRID)
+    k = int(np.argmin([cost(s) for s in grid]))
+    step = grid[1] - grid[0]
+    return minimize_scalar(cost, bounds=(grid[k] - step, grid[k] + step), method='bounded',
+                           options={'xatol': 1e-6}).x
 
 
 def fractional_bias(seeds):

@@ -505,6 +505,62 @@ def passage_duration_s(system: ModalSystem, train: Train, speed_m_per_s: float) 
             + free_vibration_duration_s(system))
 
 
+@dataclass(frozen=True, eq=False)
+class PassageResponse:
+    """
+    Exact mid-span response of one passage, ready to be read at any instants.
+
+    Between consecutive events the displacement is Re sum_j S_ej exp(mu_j (t - t_e)) (the
+    first axle entering at t = 0); velocity and acceleration multiply by mu and mu^2. The
+    states are computed once (:func:`passage_response`), so reading the response at many
+    sets of instants (a search over a time shift) costs only the exponentials of each read.
+
+    Attributes
+    ----------
+    event_times_s : ndarray (E,)
+        Event instants [s].
+    states : ndarray (E, J) complex
+        S_ej just after each event [m].
+    exponents : ndarray (J,) complex
+        mu_j [1/s].
+    last_exit_time_s : float
+        The last event [s].
+
+    """
+
+    event_times_s: NDArray[np.float64]
+    states: NDArray[np.complex128]
+    exponents: NDArray[np.complex128]
+    last_exit_time_s: float
+
+    def evaluate(self, times_s: ArrayLike, derivative: int = 0) -> NDArray[np.float64]:
+        """Return the displacement's ``derivative``-th derivative at ``times_s`` (0 before entry)."""
+        t = np.asarray(times_s, dtype=float)
+        seg = np.searchsorted(self.event_times_s, t, side='right') - 1
+        valid = seg >= 0
+        seg_c = np.maximum(seg, 0)
+        tau = np.where(valid, t - self.event_times_s[seg_c], 0.0)
+        mu = self.exponents
+        coef = self.states * mu ** derivative if derivative else self.states
+        value = (coef[seg_c] * np.exp(mu * tau[..., None])).sum(axis=-1).real
+        return np.where(valid, value, 0.0)
+
+
+def passage_response(system: ModalSystem, train: Train,
+                     speed_m_per_s: float) -> PassageResponse:
+    """Return the exact mid-span response of one passage (:class:`PassageResponse`)."""
+    if not (math.isfinite(speed_m_per_s) and speed_m_per_s > 0.0):
+        raise ValueError(f'speed_m_per_s must be positive and finite, got {speed_m_per_s!r}')
+    speed = np.array([speed_m_per_s])
+    exponents, residues = _event_residues(conjugate_half(unit_response(system, speed)), speed,
+                                          train.patch_length_m)
+    positions, loads, kinds = _stack_kinds([event_sequence(train, system.bridge.span_m)])
+    times, states = _event_states(exponents, residues, positions, loads, kinds, speed)
+    event_t = times[0, 0]
+    return PassageResponse(event_t, np.ascontiguousarray(states[:, 0, 0, :].T), exponents[0],
+                           float(event_t[-1]))
+
+
 def time_history(system: ModalSystem, train: Train, speed_m_per_s: float,
                  times_s: Optional[ArrayLike] = None,
                  sample_rate_hz: float = 1000.0) -> TimeHistory:
@@ -531,18 +587,6 @@ def time_history(system: ModalSystem, train: Train, speed_m_per_s: float,
         end = passage_duration_s(system, train, speed_m_per_s)
         times_s = np.arange(0.0, end, 1.0 / sample_rate_hz)
     t = np.asarray(times_s, dtype=float)
-    speed = np.array([speed_m_per_s])
-    exponents, residues = _event_residues(unit_response(system, speed), speed,
-                                          train.patch_length_m)
-    positions, loads, kinds = _stack_kinds([event_sequence(train, system.bridge.span_m)])
-    times, states = _event_states(exponents, residues, positions, loads, kinds, speed)
-    event_t = times[0, 0]
-    st = states[:, 0, 0, :].T
-    mu = exponents[0]
-    seg = np.searchsorted(event_t, t, side='right') - 1
-    valid = seg >= 0
-    seg_c = np.clip(seg, 0, None)
-    tau = np.where(valid, t - event_t[seg_c], 0.0)
-    phase = np.exp(mu[None, :] * tau[:, None]) * st[seg_c]
-    out = [np.where(valid, (phase * mu[None, :] ** d).sum(axis=1).real, 0.0) for d in (0, 1, 2)]
-    return TimeHistory(t, out[0], out[1], out[2], float(event_t[-1]))
+    response = passage_response(system, train, speed_m_per_s)
+    out = [response.evaluate(t, d) for d in (0, 1, 2)]
+    return TimeHistory(t, out[0], out[1], out[2], response.last_exit_time_s)

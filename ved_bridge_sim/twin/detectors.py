@@ -208,12 +208,15 @@ def _debounce(times: NDArray, debounce_s: float) -> tuple[NDArray, int]:
 def _vote_lag(ref: NDArray, other: NDArray, tolerance_s: float) -> tuple[float, int]:
     """Vote for the lag (other - ref) that pairs the most pulses within the tolerance."""
     diffs = (other[None, :] - ref[:, None]).ravel()
-    best, count = 0.0, -1
-    for lag in diffs:
-        n = int(np.count_nonzero(np.abs(diffs - lag) < tolerance_s))
-        if n > count:
-            best, count = float(lag), n
-    return best, count
+    if not diffs.size:
+        return 0.0, -1
+    # every lag's votes at once, the lags within the tolerance counted in the sorted lags
+    # (the first lag with the most votes wins, as in a loop over them)
+    ordered = np.sort(diffs)
+    votes = (np.searchsorted(ordered, diffs + tolerance_s, side='left')
+             - np.searchsorted(ordered, diffs - tolerance_s, side='right'))
+    k = int(np.argmax(votes))
+    return float(diffs[k]), int(votes[k])
 
 
 def _best_lag(ref_sorted: NDArray, ref_times: NDArray, other: NDArray,

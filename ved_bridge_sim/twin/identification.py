@@ -181,11 +181,29 @@ def _linear_start(t: NDArray, y: NDArray, n0: float, xi: float) -> NDArray:
     return np.array([coef[0], coef[1], n0, xi, coef[2]])
 
 
+PERIODOGRAM_FREQUENCIES = 401       # over +-20 % of n0
+PERIODOGRAM_EXACT_EVERY = 20        # frequencies between two exactly computed phase rows
+
+
 def _periodogram_peak(t: NDArray, y: NDArray, n0: float) -> float:
-    """Frequency of the largest periodogram value within +-20 % of n0 (non-uniform stamps)."""
-    freqs = np.linspace(0.8 * n0, 1.2 * n0, 401)
-    phase = np.exp(-2j * math.pi * freqs[:, None] * t[None, :])
-    power = np.abs(phase @ (y - y.mean())) ** 2
+    """
+    Frequency of the largest periodogram value within +-20 % of n0 (non-uniform stamps).
+
+    |sum_n (y_n - mean) exp(-2 pi i f_k t_n)|^2 on a uniform grid f_k: the phase rows are
+    exact at every PERIODOGRAM_EXACT_EVERY-th frequency and advanced between them by the
+    product with exp(-2 pi i df t_n) (a rounding drift of a few 1e-15 per step), a complex
+    product instead of an exponential per frequency and stamp.
+    """
+    freqs = np.linspace(0.8 * n0, 1.2 * n0, PERIODOGRAM_FREQUENCIES)
+    centred = y - y.mean()
+    step = PERIODOGRAM_EXACT_EVERY
+    rows = np.exp(-2j * math.pi * freqs[::step, None] * t[None, :])          # (R, T)
+    advance = np.exp(-2j * math.pi * (freqs[1] - freqs[0]) * t)              # (T,)
+    power = np.empty(freqs.size)
+    for k in range(step):
+        count = power[k::step].size
+        power[k::step] = np.abs(rows[:count] @ centred) ** 2
+        rows *= advance
     return float(freqs[int(np.argmax(power))])
 
 

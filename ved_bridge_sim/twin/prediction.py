@@ -21,7 +21,9 @@ at the measured stamps moved onto the detector clock (stamp - clock offset - ent
 residual per passage: RMS of measured - predicted, the ratio of the peaks (measured /
 predicted) and the timing offset, the shift tau that minimises sum (a_meas(t) -
 a_pred(t - tau))^2 (a bounded Brent search around the best of a grid), which measures the
-accelerometer's clock offset against the detectors. Where a mid-span displacement is measured
+accelerometer's clock offset against the detectors (the passage's response is solved once,
+:func:`.solver.passage_response`, and the sum is split so that a shift costs little: see
+:class:`ShiftedResidual`). Where a mid-span displacement is measured
 as well (same DAQ clock), :func:`check_displacement` sets the predicted displacement beside it
 at the same offset: residual RMS, measured and predicted peaks and the measured peak against
 L/600 (EN 1990 A2.4.4.2.3(1), as the paper uses it).
@@ -40,7 +42,7 @@ from .detectors import TrainIdentification
 
 from ..physics.eurocode import displacement_limit_m
 from ..physics.modal import ModalModel
-from ..physics.solver import time_history, TimeHistory
+from ..physics.solver import passage_response, PassageResponse, time_history, TimeHistory
 
 OFFSET_SEARCH_S = 0.1
 OFFSET_GRID = 41
@@ -145,25 +147,100 @@ def check_displacement(system: ModalModel, identification: TrainIdentification,
         limit, measured_peak <= limit)
 
 
+class ShiftedResidual:
+    """
+    Sum of squares r(s) = sum_n (a_n - a_pred(t_n - s))^2 over shifts s in [low, high], exact.
+
+    ``time_s`` are the samples' instants on the model's clock (first axle entering at 0).
+    A sample whose instant t_n - s stays in one segment of the response for every s of the
+    range (most of them: the whole free vibration, and the passage between its events) reads
+    a_pred(t_n - s) = Re sum_j A_nj exp(-mu_j s), A_nj = mu_j^2 S_ej exp(mu_j (t_n - t_e)),
+    so its part of r(s) is
+
+        sum a^2 - 2 Re sum_j w_j sum_n a_n A_nj + (Re w^T G w + Re w^T H conj(w)) / 2,
+
+    w_j = exp(-mu_j s), G = sum_n A_n A_n^T, H = sum_n A_n A_n^H ((Re x)^2 = (x^2 + |x|^2) / 2),
+    with the sums formed once. A sample with events between t_n - high and t_n - low keeps
+    one such A_n for each segment it can fall in (a few), and a shift picks the segment. The
+    same r(s) as summing the samples one by one, to rounding, without an exponential per
+    sample and shift.
+    """
+
+    def __init__(self, response: PassageResponse, time_s: NDArray, measured: NDArray,
+                 low_s: float, high_s: float) -> None:
+        if not low_s <= high_s:
+            raise ValueError(f'need low_s <= high_s, got {low_s!r}, {high_s!r}')
+        events = response.event_times_s
+        mu = response.exponents
+        earliest = np.searchsorted(events, time_s - high_s, side='right') - 1
+        latest = np.searchsorted(events, time_s - low_s, side='right') - 1
+        fixed = earliest == latest
+        on = fixed & (earliest >= 0)                       # before the entry: a_pred = 0
+        seg = earliest[on]
+        amplitude = (response.states[seg] * mu ** 2
+                     * np.exp(mu * (time_s[on] - events[seg])[:, None]))      # (n, J)
+        a_on = measured[on]
+        self._low_s, self._high_s = float(low_s), float(high_s)
+        self._mu = mu
+        self._squares = float(measured @ measured)
+        self._cross = a_on @ amplitude                                       # (J,)
+        self._gram = amplitude.T @ amplitude                                 # (J, J)
+        self._hermitian = amplitude.T @ np.conj(amplitude)
+        # samples whose instant crosses events: A of every segment they can fall in
+        moving = ~fixed
+        self._moving_t, self._moving_a = time_s[moving], measured[moving]
+        self._first = earliest[moving]
+        width = int((latest[moving] - self._first).max(initial=0)) + 1
+        segments = self._first[:, None] + np.arange(width)[None, :]          # (M, W)
+        inside = (segments >= 0) & (segments <= latest[moving][:, None])
+        clipped = np.clip(segments, 0, events.size - 1)
+        moving_amplitude = (response.states[clipped] * mu ** 2 * np.exp(
+            mu * (self._moving_t[:, None] - events[clipped])[..., None]))   # (M, W, J)
+        moving_amplitude[~inside] = 0.0
+        self._moving_amplitude = moving_amplitude
+        # the events a moving sample can cross, in order (inf past its latest segment)
+        self._crossings = np.where(inside[:, 1:], events[clipped[:, 1:]], np.inf)   # (M, W-1)
+
+    def __call__(self, shifts_s: ArrayLike) -> NDArray[np.float64]:
+        """Return r(s) at each shift of [low_s, high_s] [m^2/s^4]."""
+        s = np.atleast_1d(np.asarray(shifts_s, dtype=float))
+        if np.any((s < self._low_s) | (s > self._high_s)):
+            raise ValueError(f'shifts must lie in [{self._low_s}, {self._high_s}] s')
+        w = np.exp(-self._mu[None, :] * s[:, None])                        # (S, J)
+        fixed = (-2.0 * (w @ self._cross).real
+                 + 0.5 * (np.einsum('sj,jk,sk->s', w, self._gram, w).real
+                          + np.einsum('sj,jk,sk->s', w, self._hermitian, np.conj(w)).real))
+        if not self._moving_t.size:
+            return self._squares + fixed
+        instant = self._moving_t[None, :] - s[:, None]                      # (S, M)
+        offset = (self._crossings[None, :, :] <= instant[:, :, None]).sum(axis=2)
+        rows = np.arange(self._moving_t.size)[None, :]
+        predicted = np.einsum('smj,sj->sm', self._moving_amplitude[rows, offset], w).real
+        moving = (predicted * (predicted - 2.0 * self._moving_a[None, :])).sum(axis=1)
+        return self._squares + fixed + moving
+
+
 def predict_passage(system: ModalModel, identification: TrainIdentification,
                     time_s: ArrayLike, measured_m_per_s2: ArrayLike,
                     clock_offset_s: float = 0.0, measure_offset: bool = True) -> Prediction:
     """Prediction and residual of one passage (stamps and samples of that passage)."""
     t = np.asarray(time_s, dtype=float)
     measured = np.asarray(measured_m_per_s2, dtype=float)
-    predicted = predict_acceleration(system, identification, t, clock_offset_s)
+    if identification.train is None:
+        raise ValueError(f'no train to predict with: {identification.summary()}')
+    response = passage_response(system, identification.train, identification.speed_m_per_s)
+    model_t = t - clock_offset_s - identification.entry_time_s
+    predicted = response.evaluate(model_t, 2)
     offset = 0.0
-    if measure_offset:
-        def cost(shift: float) -> float:
-            shifted = predict_acceleration(system, identification, t - shift, clock_offset_s)
-            return float(((measured - shifted) ** 2).sum())
-
+    if measure_offset and t.size:
         grid = np.linspace(-OFFSET_SEARCH_S, OFFSET_SEARCH_S, OFFSET_GRID)
-        costs = [cost(s) for s in grid]
+        costs = ShiftedResidual(response, model_t, measured, grid[0], grid[-1])(grid)
         k = int(np.argmin(costs))
         step = grid[1] - grid[0]
-        best = minimize_scalar(cost, bounds=(grid[k] - step, grid[k] + step), method='bounded',
-                               options={'xatol': 1e-6})
+        bounds = (grid[k] - step, grid[k] + step)
+        near = ShiftedResidual(response, model_t, measured, *bounds)
+        best = minimize_scalar(lambda shift: float(near(shift)[0]), bounds=bounds,
+                               method='bounded', options={'xatol': 1e-6})
         offset = float(best.x)
     measured_peak = float(np.max(np.abs(measured))) if measured.size else math.nan
     predicted_peak = float(np.max(np.abs(predicted))) if predicted.size else math.nan

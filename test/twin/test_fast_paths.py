@@ -1,0 +1,113 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The twin's fast paths against the direct formulas they replace, on random inputs.
+
+The shift search's residual (prediction.ShiftedResidual) against the sum over the samples of
+the exact time history read at every shifted stamp; the periodogram's phase recurrence against
+one exponential per frequency and stamp; the detectors' vote against a loop over the lags.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from ved_bridge_sim.physics.scenario import paper_scenario
+from ved_bridge_sim.physics.solver import passage_response, time_history
+from ved_bridge_sim.physics.trains import hslm_a, HSLM_A_NAMES
+from ved_bridge_sim.twin.detectors import _vote_lag
+from ved_bridge_sim.twin.identification import _periodogram_peak
+from ved_bridge_sim.twin.prediction import ShiftedResidual
+
+
+def _direct_residual(system, train, speed, t, measured, shift):
+    predicted = time_history(system, train, speed, t - shift).acceleration_m_per_s2
+    return float(((measured - predicted) ** 2).sum())
+
+
+@pytest.mark.parametrize('seed', range(4))
+def test_the_shifted_residual_equals_the_sum_over_the_samples(seed):
+    rng = np.random.default_rng(seed)
+    bridge = ('paper_bridge_1', 'paper_bridge_2')[seed % 2]
+    system = paper_scenario(bridge, n_modes=int(rng.integers(1, 4))).modal_system()
+    train = hslm_a(HSLM_A_NAMES[int(rng.integers(0, 10))])
+    speed = rng.uniform(150.0, 350.0) / 3.6
+    end = (train.length_m + system.bridge.span_m) / speed + 3.0
+    # jittered stamps from before the entry to the free vibration, noisy measurement
+    t = np.sort(rng.uniform(-0.5, end, int(rng.integers(800, 3000))))
+    measured = (time_history(system, train, speed, t - 0.013).acceleration_m_per_s2
+                + rng.normal(0.0, 0.02, t.size))
+    low, high = sorted(rng.uniform(-0.1, 0.1, 2))
+    residual = ShiftedResidual(passage_response(system, train, speed), t, measured, low, high)
+    shifts = np.concatenate([[low, high], rng.uniform(low, high, 6)])
+    fast = residual(shifts)
+    direct = np.array([_direct_residual(system, train, speed, t, measured, s) for s in shifts])
+    assert np.allclose(fast, direct, rtol=1e-10, atol=0.0), np.max(np.abs(fast / direct - 1))
+
+
+def test_the_shifted_residual_refuses_a_shift_outside_its_range():
+    system = paper_scenario('paper_bridge_1').modal_system()
+    train = hslm_a('A1')
+    t = np.linspace(0.0, 10.0, 500)
+    residual = ShiftedResidual(passage_response(system, train, 70.0), t, np.zeros(t.size),
+                               -0.01, 0.01)
+    with pytest.raises(ValueError, match='shifts must lie in'):
+        residual([0.02])
+
+
+def _direct_periodogram_peak(t, y, n0):
+    freqs = np.linspace(0.8 * n0, 1.2 * n0, 401)
+    power = np.abs(np.exp(-2j * math.pi * freqs[:, None] * t[None, :]) @ (y - y.mean())) ** 2
+    return freqs, power
+
+
+def test_the_periodogram_recurrence_picks_the_direct_formulas_peak():
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        n0 = rng.uniform(1.0, 20.0)
+        t = np.sort(rng.uniform(0.0, rng.uniform(2.0, 15.0), int(rng.integers(200, 1500))))
+        t += rng.uniform(0.0, 100.0)                   # stamps far from zero, as a DAQ's
+        y = (np.exp(-0.05 * (t - t[0])) * np.cos(2 * math.pi * n0 * rng.uniform(0.85, 1.15) * t)
+             + 0.3 * rng.normal(size=t.size))
+        freqs, power = _direct_periodogram_peak(t, y, n0)
+        found = _periodogram_peak(t, y, n0)
+        # the same grid point, or one whose direct power ties the maximum to rounding
+        k = int(np.argmin(np.abs(freqs - found)))
+        assert freqs[k] == found
+        assert power[k] >= power.max() * (1.0 - 1e-9)
+
+
+def _loop_vote(ref, other, tolerance):
+    diffs = (other[None, :] - ref[:, None]).ravel()
+    best, count = 0.0, -1
+    for lag in diffs:
+        n = int(np.count_nonzero(np.abs(diffs - lag) < tolerance))
+        if n > count:
+            best, count = float(lag), n
+    return best, count
+
+
+def test_the_vote_for_the_lag_equals_the_loop_over_every_lag():
+    rng = np.random.default_rng(5)
+    for _ in range(40):
+        ref = np.sort(rng.uniform(0.0, 5.0, int(rng.integers(2, 60))))
+        lag = rng.uniform(0.5, 2.0)
+        keep = rng.random(ref.size) > 0.1               # missed pulses
+        other = ref[keep] + lag + rng.normal(0.0, 1e-3, int(keep.sum()))
+        other = np.concatenate([other, rng.uniform(0.0, 7.0, int(rng.integers(0, 3)))])
+        tolerance = rng.uniform(0.005, 0.05)
+        assert _vote_lag(ref, other, tolerance) == _loop_vote(ref, other, tolerance)
+    assert _vote_lag(np.array([1.0]), np.array([]), 0.01) == (0.0, -1)
