@@ -29,6 +29,10 @@ setup(
         (os.path.join('share', package_name, 'launch'), glob('launch/*.launch.py')),
         (os.path.join('share', package_name, 'config'),
          glob('config/*.yaml') + glob('config/*.json') + glob('config/*.csv')),
+        # example folders (an FE export: its YAML and its CSV side by side)
+        *((os.path.join('share', package_name, folder),
+           glob(os.path.join(folder, '*.yaml')) + glob(os.path.join(folder, '*.csv')))
+          for folder in sorted(glob('config/*/'))),
     ],
     package_data={package_name: ['data/*', 'data/trains/*']},
     install_requires=['setuptools'],
