@@ -32,7 +32,7 @@ setup(
         # example folders (an FE export: its YAML and its CSV side by side)
         *((os.path.join('share', package_name, folder),
            glob(os.path.join(folder, '*.yaml')) + glob(os.path.join(folder, '*.csv')))
-          for folder in sorted(glob('config/*/'))),
+          for folder in sorted(f.rstrip('/') for f in glob('config/*/'))),
     ],
     package_data={package_name: ['data/*', 'data/trains/*']},
     install_requires=['setuptools'],
