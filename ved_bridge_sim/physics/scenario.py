@@ -47,6 +47,7 @@ from .plausibility import (BENDING_STIFFNESS_N_M2, FIRST_CIRCULAR_FREQUENCY_RAD_
 from .tmd import build_tmd_system, check_station, TunedMassDamper, TUNINGS
 from .track import distribution_from_mapping, LoadDistribution, NO_DISTRIBUTION
 from .trains import Train
+from .viaduct import MAX_SPANS, Viaduct
 from .yamlio import check_keys, load_yaml
 
 CONVENTIONS = ('consistent', 'paper', 'printed')
@@ -135,6 +136,8 @@ class Scenario:
     vehicle: Optional[AxleVehicle] = None
     tmd: Optional[TunedMassDamper] = None
     fluid_dampers: Optional[FluidViscousDampers] = None
+    # a viaduct of spans (each a Scenario, span 1 the fields above); None: one span
+    viaduct: Optional[Viaduct] = None
 
     def __post_init__(self) -> None:
         N_MODES.check(self.n_modes)
@@ -157,6 +160,16 @@ class Scenario:
             if self.vehicle is not None and not self.fluid_dampers.is_linear:
                 raise ValueError('fluid_dampers: vehicle-bridge interaction needs linear fluid '
                                  'dampers (velocity_exponent 1)')
+
+    @property
+    def spans(self) -> tuple['Scenario', ...]:
+        """Return the spans of the deck: the viaduct's, else this scenario alone."""
+        return (self,) if self.viaduct is None else tuple(self.viaduct.spans)
+
+    @property
+    def span_starts_m(self) -> tuple[float, ...]:
+        """Distance from the entrance to the start of each span [m] ((0.0,) for one span)."""
+        return (0.0,) if self.viaduct is None else self.viaduct.starts_m
 
     @property
     def has_supplementary_dampers(self) -> bool:
@@ -259,7 +272,10 @@ _BRIDGE_BOUNDS = {'span_m': SPAN_M, 'bending_stiffness_n_m2': BENDING_STIFFNESS_
                   'first_circular_frequency_rad_per_s': FIRST_CIRCULAR_FREQUENCY_RAD_PER_S}
 _FREQUENCY_FIELDS = ('span_m', 'bending_stiffness_n_m2', 'mass_per_length_kg_per_m')
 _TOP_KEYS = ('description', 'bridge', 'damping', 'dampers', 'solver', 'track', 'vehicle', 'tmd',
-             'fluid_dampers')
+             'fluid_dampers', 'viaduct')
+# a viaduct's own keys, and what each of its spans may set (the rest is shared)
+_VIADUCT_KEYS = ('spans', 'gaps_m')
+_SPAN_KEYS = ('bridge', 'damping', 'dampers', 'solver', 'tmd', 'fluid_dampers')
 _TMD_KEYS = ('station_m', 'mass_ratio', 'mass_kg', 'tuning', 'frequency_ratio', 'damping_ratio')
 _TMD_TUNINGS = TUNINGS + ('optimised',)
 _FLUID_KEYS = ('n_dampers', 'position_m', 'inclination_rad', 'eccentricity_m',
@@ -306,6 +322,14 @@ def scenario_from_mapping(data: Mapping[str, Any], source: str = 'scenario') -> 
     1, linear). Both need solver.model linearised and no vehicle (linear fluid dampers do
     take a vehicle).
 
+    ``viaduct``: absent or null for one span, else ``{spans: [...], gaps_m: [...]}``: spans
+    end to end (:class:`.viaduct.Viaduct`), each a preset name or a mapping of its own
+    ``bridge, damping, dampers, solver, tmd, fluid_dampers`` (the top-level ``damping`` and
+    ``solver`` are the defaults of every span, ``track`` is shared); ``gaps_m`` one clear
+    distance >= 0 [m] between each two spans (default 0). Not with a top-level ``bridge``,
+    ``dampers``, ``tmd``, ``fluid_dampers`` or a ``vehicle``. The scenario is span 1's, with
+    the viaduct in :attr:`Scenario.viaduct`.
+
     Every key is checked: an unknown one (a typo) is an error naming the nearest valid key.
 
     Raises
@@ -317,6 +341,8 @@ def scenario_from_mapping(data: Mapping[str, Any], source: str = 'scenario') -> 
     if not isinstance(data, Mapping):
         raise ValueError(f'{source}: expected a mapping, got {type(data).__name__}')
     check_keys(data, _TOP_KEYS, '', source)
+    if data.get('viaduct') is not None:
+        return _viaduct_from(data, source)
     bridge = _bridge_from(data.get('bridge', 'paper_bridge_1'), source)
     damping = _section(data, 'damping', _DAMPING_KEYS, source)
     damping_source = damping.get('source', 'given')
@@ -400,6 +426,48 @@ def scenario_from_mapping(data: Mapping[str, Any], source: str = 'scenario') -> 
                          f'(interaction is linear), got {short(fluid.velocity_exponent)}')
     return Scenario(bridge, retrofit, lin, n_modes, model, description=description[:200],
                     track=track, vehicle=vehicle, tmd=tmd, fluid_dampers=fluid)
+
+
+def _viaduct_from(data: Mapping[str, Any], source: str) -> Scenario:
+    """Build the scenario of a ``viaduct`` section: span 1's, with every span in its viaduct."""
+    spec = data['viaduct']
+    if not isinstance(spec, Mapping):
+        raise ValueError(f'{source}: viaduct must be a mapping with spans and gaps_m, '
+                         f'got {short(spec)}')
+    check_keys(spec, _VIADUCT_KEYS, 'viaduct', source)
+    for key in ('bridge', 'dampers', 'tmd', 'fluid_dampers', 'vehicle'):
+        if data.get(key) is not None:
+            raise ValueError(f'{source}: {key} is per span with a viaduct (viaduct.spans), or '
+                             f'refused (vehicle: interaction is not built for a viaduct); '
+                             f'remove the top-level {key}')
+    spans = spec.get('spans')
+    if not isinstance(spans, list) or not 1 <= len(spans) <= MAX_SPANS:
+        raise ValueError(f'{source}: viaduct.spans must be a list of 1 to {MAX_SPANS} spans, '
+                         f'got {short(spans)}')
+    gaps = spec.get('gaps_m', [0.0] * (len(spans) - 1))
+    if not isinstance(gaps, list) or len(gaps) != len(spans) - 1:
+        raise ValueError(f'{source}: viaduct.gaps_m must be a list of {len(spans) - 1} '
+                         f'gaps [m] (one between each two spans), got {short(gaps)}')
+    gaps_m = tuple(_float(g, f'viaduct.gaps_m[{k}]', source) for k, g in enumerate(gaps))
+    description = data.get('description', source)
+    if not isinstance(description, str):
+        raise ValueError(f'{source}: description must be text, got {short(description)}')
+    shared = {key: data[key] for key in ('damping', 'solver', 'track') if key in data}
+    built = []
+    for k, span in enumerate(spans, start=1):
+        where = f'{source}: viaduct.spans[{k - 1}]'
+        if isinstance(span, str):
+            span = {'bridge': span}
+        if not isinstance(span, Mapping):
+            raise ValueError(f'{where} must be a preset name or a mapping, got {short(span)}')
+        check_keys(span, _SPAN_KEYS, f'viaduct.spans[{k - 1}]', source)
+        mapping = {**shared, **span, 'description': f'{description[:150]}: span {k}'}
+        built.append(scenario_from_mapping(mapping, where))
+    try:
+        viaduct = Viaduct(tuple(built), gaps_m)
+    except ValueError as error:
+        raise ValueError(f'{source}: viaduct: {error}') from None
+    return replace(built[0], description=description[:200], viaduct=viaduct)
 
 
 def load_scenario(path: str | Path) -> Scenario:
