@@ -147,6 +147,44 @@ TWIN_TOPICS = (MEASURED_ACCELERATION, WHEEL_DETECTORS, PREDICTED_ACCELERATION, T
 
 ALL_TOPICS = (AXLE_EVENTS, PASSAGE, ACCELERATION, DISPLACEMENT, PASSAGE_PEAKS, VERDICT,
               DIAGNOSTICS, CLOCK) + TWIN_TOPICS
+# A viaduct of N spans (physics/viaduct.py): span 1 keeps the names above (a one-span deck is
+# unchanged, every reader of the suite sees span 1); span k >= 2 has its streams and exact
+# peaks under a namespace of its own, /bridge/span_<k>/... . With N > 1 the monitor judges
+# each span on /compliance/span_<k>/verdict (span 1 too) and the whole passage on VERDICT.
+SPAN_NAMESPACE = 'span_'
+SPAN_TOPICS = (ACCELERATION, DISPLACEMENT, PASSAGE_PEAKS)
+
+
+def span_topic(topic: Topic, index: int, keep_first: bool = True) -> Topic:
+    """
+    Return ``topic`` of span ``index`` (from 1) of a viaduct.
+
+    ``/bridge/midspan/acceleration`` of span 3 is ``/bridge/span_3/midspan/acceleration``:
+    the namespace goes after the first name component. Span 1 keeps the name itself unless
+    ``keep_first`` is false (the per-span verdicts of a viaduct).
+
+    """
+    if isinstance(index, bool) or not isinstance(index, int) or index < 1:
+        raise ValueError(f'span index must be an integer >= 1, got {index!r}')
+    if index == 1 and keep_first:
+        return topic
+    _, root, rest = topic.name.split('/', 2)
+    return Topic(f'/{root}/{SPAN_NAMESPACE}{index}/{rest}', topic.type_name, topic.qos)
+
+
+def span_frame(index: int) -> str:
+    """Return the mid-span frame of span ``index``: ``deck_midspan``, ``span_<k>/deck_midspan``."""
+    return MIDSPAN_FRAME if index == 1 else f'{SPAN_NAMESPACE}{index}/{MIDSPAN_FRAME}'
+
+
+def viaduct_topics(n_spans: int) -> tuple[Topic, ...]:
+    """Return the topics a viaduct of ``n_spans`` adds to the suite (none for one span)."""
+    if n_spans <= 1:
+        return ()
+    return tuple(span_topic(t, k) for k in range(2, n_spans + 1) for t in SPAN_TOPICS) + tuple(
+        span_topic(VERDICT, k, keep_first=False) for k in range(1, n_spans + 1))
+
+
 # Published by every node (rclpy), recorded with the suite; not part of the suite.
 PARAMETER_EVENTS = '/parameter_events'
 PARAMETER_EVENT_TYPE = 'rcl_interfaces/msg/ParameterEvent'

@@ -50,6 +50,17 @@ def entry_instant_ns(first_entry_ns: int, offset_m: float, speed_m_per_s: float)
     return first_entry_ns + s_to_ns(float(offset_m) / speed_m_per_s)
 
 
+def span_shift_ns(span_start_m: float, speed_m_per_s: float) -> int:
+    """
+    Return how long after its stamp an axle reaches a deck ``span_start_m`` in [ns].
+
+    start / v rounded to the nearest ns (0 for the deck at the entrance): the one rule by which
+    a viaduct's simulator and monitor move a passage's stamps onto span k.
+
+    """
+    return s_to_ns(span_start_m / speed_m_per_s) if span_start_m else 0
+
+
 @dataclass(frozen=True)
 class AxleEvent:
     """One axle reaching the bridge entrance: its instant [ns], load [N] and speed [m/s]."""
@@ -178,4 +189,4 @@ class StatusReport:
 
 
 __all__ = ['AxleEvent', 'PassageDescription', 'PassagePeaksReport', 'Sample', 'StatusReport',
-           'VerdictReport', 'entry_instant_ns']
+           'VerdictReport', 'entry_instant_ns', 'span_shift_ns']

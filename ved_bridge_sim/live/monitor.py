@@ -58,8 +58,8 @@ from typing import Callable, Optional
 
 from ..contract import admission, MONITOR_RULE_KEYS as RULE_KEYS, NS_PER_S, s_to_ns
 from ..contract.layouts import number
-from ..contract.records import (AxleEvent, PassageDescription, PassagePeaksReport,
-                                VerdictReport)
+from ..contract.records import (AxleEvent, entry_instant_ns, PassageDescription,
+                                PassagePeaksReport, span_shift_ns, VerdictReport)
 from ..physics import compliance, plausibility
 from ..physics.compliance import Level
 from ..physics.eurocode import TRACK_FORMS
@@ -112,6 +112,10 @@ class MonitorSettings:
         Longest gap between samples in a window, in sample periods [-].
     max_open_windows : int
         Passages watched at once; more shed the oldest.
+    span_start_m : float
+        Where this deck starts behind the entrance the descriptions and axle events are
+        stamped at (span k of a viaduct) [m]: its window opens when the first axle reaches
+        it, ``records.span_shift_ns`` after the passage's stamp; verdicts keep that stamp.
 
     """
 
@@ -132,6 +136,7 @@ class MonitorSettings:
     peaks_wait_s: float = 10.0
     max_gap_periods: float = 3.0
     max_open_windows: int = 32
+    span_start_m: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ('span_m', 'first_frequency_hz', 'third_frequency_hz', 'stale_timeout_s'):
@@ -159,6 +164,9 @@ class MonitorSettings:
                 isinstance(self.max_open_windows, int) and self.max_open_windows >= 1):
             raise ValueError(f'max_open_windows must be an integer >= 1, '
                              f'got {self.max_open_windows!r}')
+        if not (isinstance(self.span_start_m, (int, float)) and math.isfinite(self.span_start_m)
+                and self.span_start_m >= 0.0):
+            raise ValueError(f'span_start_m must be >= 0 and finite, got {self.span_start_m!r}')
 
     @property
     def limits(self) -> compliance.ComplianceLimits:
@@ -332,14 +340,20 @@ class _Window:
     axles_seen: set[int] = field(default_factory=set)
     # wall time [ns] when the clock first reached the window's end (the wait for its peaks)
     due_wall_ns: Optional[int] = None
+    # when the first axle reaches this deck (the passage's stamp but on a viaduct's span k)
+    start_ns: Optional[int] = None
+
+    def __post_init__(self) -> None:
+        if self.start_ns is None:
+            self.start_ns = self.passage.first_entry_ns
 
     def contains(self, stamp_ns: int) -> bool:
-        return self.passage.first_entry_ns <= stamp_ns <= self.end_ns
+        return self.start_ns <= stamp_ns <= self.end_ns
 
     def count_axle(self, train: str, axle_index: int, stamp_ns: int) -> None:
         p = self.passage
         if (train == p.train_name and 1 <= axle_index <= p.n_axles
-                and p.first_entry_ns - CLOCK_BACK_TOLERANCE_NS <= stamp_ns <= self.end_ns):
+                and self.start_ns - CLOCK_BACK_TOLERANCE_NS <= stamp_ns <= self.end_ns):
             self.axles_seen.add(axle_index)
 
 
@@ -468,8 +482,7 @@ class LiveMonitor:
         self._report[name].update(value, stamp_ns / NS_PER_S)
         self._history[name].append((stamp_ns, value))
         for window in self._windows:
-            window.coverage[name].take(stamp_ns, value, window.passage.first_entry_ns,
-                                       window.end_ns)
+            window.coverage[name].take(stamp_ns, value, window.start_ns, window.end_ns)
         machine_ns = min(stamp_ns, now_ns) if now_ns > 0 else stamp_ns
         if not all(self._current(g, stamp_ns) for g in self.gates.values()):
             # no hold time accrues while a stream is unknown: a level may rise, not clear
@@ -634,7 +647,13 @@ class LiveMonitor:
             out.append(self._close(self._windows[0], None,
                                    f'shed: more than max_open_windows = {s.max_open_windows} '
                                    f'passages open'))
-        window = _Window(passage, passage.exit_ns(s.span_m) + s.tail_ns, now_ns)
+        if s.span_start_m:
+            start_ns = stamp + span_shift_ns(s.span_start_m, passage.speed_m_per_s)
+            end_ns = entry_instant_ns(start_ns, float(passage.train.axle_offsets_m[-1]) + s.span_m,
+                                      passage.speed_m_per_s)
+        else:
+            start_ns, end_ns = stamp, passage.exit_ns(s.span_m)
+        window = _Window(passage, end_ns + s.tail_ns, now_ns, start_ns=start_ns)
         # a description that comes after its first samples and axle events (it is latched,
         # the streams are not) still gets them, from the recent history
         for name in STREAMS:
@@ -643,7 +662,7 @@ class LiveMonitor:
                 if value is None:
                     coverage.rejected += window.contains(stamp_ns)
                 else:
-                    coverage.take(stamp_ns, value, stamp, window.end_ns)
+                    coverage.take(stamp_ns, value, window.start_ns, window.end_ns)
         for event in self._axle_history:
             window.count_axle(*event)
         self._windows.append(window)
@@ -669,7 +688,8 @@ class LiveMonitor:
         except admission.Rejection as error:
             self.rejected_axle_events += 1
             return f'axle event {event.name} not counted: {error}'
-        entry = (event.train, int(event.axle_index), int(event.stamp_ns))
+        entry = (event.train, int(event.axle_index), int(event.stamp_ns) + span_shift_ns(
+            self.settings.span_start_m, event.speed_m_per_s))
         self._axle_history.append(entry)
         for window in self._windows:
             window.count_axle(*entry)
@@ -750,7 +770,7 @@ class LiveMonitor:
             reasons = [forced_reason] if forced_reason else []
             for name in STREAMS:
                 reasons += window.coverage[name].reasons(
-                    name, passage.first_entry_ns, window.end_ns, self.gates[name].period_ns(),
+                    name, window.start_ns, window.end_ns, self.gates[name].period_ns(),
                     s.max_gap_periods)
             seen = len(window.axles_seen)
             if s.use_exact_peaks:

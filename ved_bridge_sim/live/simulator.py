@@ -38,7 +38,8 @@ and counted (late). Every log line goes through the ``log`` sink given at constr
 from __future__ import annotations
 
 from collections import Counter, deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+import math
 import time
 from typing import Callable, Optional, Sequence
 
@@ -49,7 +50,8 @@ from .throttle import Throttle
 
 from ..contract import admission, NS_PER_S, ns_to_s, s_to_ns
 from ..contract.layouts import number
-from ..contract.records import AxleEvent, PassageDescription, PassagePeaksReport, Sample
+from ..contract.records import (AxleEvent, PassageDescription, PassagePeaksReport, Sample,
+                                span_shift_ns)
 from ..physics import kernels
 from ..physics.compliance import Level
 from ..physics.scenario import Scenario
@@ -123,14 +125,24 @@ class LiveSimulator:
         Where log lines go (default: nowhere).
     monotonic_ns : callable, optional
         Wall clock for the log throttles (default ``time.monotonic_ns``).
+    span_start_m : float, optional
+        Where this deck starts behind the entrance the axle events and descriptions are
+        stamped at [m] (span k of a viaduct, :mod:`.viaduct`): every axle reaches it
+        ``span_start_m / v`` after its stamp. Stamps move by that delay rounded to the ns
+        (:func:`span_shift_ns`), the engine takes the exact delay; published peaks keep the
+        passage's own first-entry stamp (at the entrance). 0: the deck starts there.
 
     """
 
     def __init__(self, scenario: Scenario, settings: SimulatorSettings = SimulatorSettings(),
                  log: Optional[Log] = None,
-                 monotonic_ns: Callable[[], int] = time.monotonic_ns) -> None:
+                 monotonic_ns: Callable[[], int] = time.monotonic_ns,
+                 span_start_m: float = 0.0) -> None:
         if scenario.vehicle is not None:
             raise ValueError(VEHICLE_REFUSAL)
+        if not (math.isfinite(span_start_m) and span_start_m >= 0.0):
+            raise ValueError(f'span_start_m must be >= 0 and finite, got {span_start_m!r}')
+        self.span_start_m = float(span_start_m)
         self.scenario = scenario
         self.settings = settings
         self._log = log or (lambda severity, text: None)
@@ -205,6 +217,20 @@ class LiveSimulator:
     def _engine_time_s(self, when_ns: int) -> float:
         return ns_to_s(when_ns - self._epoch_ns)
 
+    def _shift_ns(self, speed_m_per_s: float) -> int:
+        """Return how much later than its stamp an axle reaches this deck, to the ns [ns]."""
+        return span_shift_ns(self.span_start_m, speed_m_per_s)
+
+    def _residual_s(self, speed_m_per_s: float) -> float:
+        """Return what the ns rounding of :meth:`_shift_ns` leaves of start / v [s]."""
+        if not self.span_start_m:
+            return 0.0
+        return self.span_start_m / speed_m_per_s - ns_to_s(self._shift_ns(speed_m_per_s))
+
+    def _engine_entry_s(self, axle: AxleEvent) -> float:
+        """Return the engine time of an axle (its stamp already on this deck) [s]."""
+        return self._engine_time_s(axle.stamp_ns) + self._residual_s(axle.speed_m_per_s)
+
     def _start_grid(self, target_ns: int) -> None:
         """Start (or restart) the sample grid at the first grid instant >= target."""
         first = -(-target_ns // self._period_ns) * self._period_ns
@@ -260,6 +286,8 @@ class LiveSimulator:
         except admission.Rejection as error:
             self.reject(error.rule, f'axle event {name} rejected: {error}')
             return
+        if self.span_start_m:
+            axle = replace(axle, stamp_ns=axle.stamp_ns + self._shift_ns(axle.speed_m_per_s))
         key = (name, axle.stamp_ns)
         if key in self._seen:
             self.duplicate_events += 1
@@ -282,7 +310,7 @@ class LiveSimulator:
                 now_ns - self.settings.latency_budget_ns,
                 self.tracker.first_load_ns(axle.stamp_ns, axle.speed_m_per_s)))
         try:
-            late = self.engine.add_axle(self._engine_time_s(axle.stamp_ns), axle.load_n,
+            late = self.engine.add_axle(self._engine_entry_s(axle), axle.load_n,
                                         axle.speed_m_per_s)
         except (KeyError, ValueError) as error:
             self._engine_failure(f'adding axle {name}', error)
@@ -328,6 +356,9 @@ class LiveSimulator:
         except ValueError as error:
             self.description_refused(f'passage description ignored: {error}')
             return
+        if self.span_start_m:
+            description = replace(description, first_entry_ns=description.first_entry_ns
+                                  + self._shift_ns(description.speed_m_per_s))
         self.tracker.listen_from(now_ns)
         train, first_entry_ns = description.train_name, description.first_entry_ns
         outcome = self.tracker.describe(description)
@@ -479,6 +510,11 @@ class LiveSimulator:
         reason = passage.incomplete_reason(self.tracker.listening_since_ns)
         expected = passage.axles_expected
         first_ns = passage.first_entry_ns
+        if self.span_start_m:          # the passage's stamp at the entrance, as described
+            d = passage.description
+            first_ns -= self._shift_ns(d.speed_m_per_s if d is not None
+                                       else min(passage.axles, key=lambda e: e.stamp_ns
+                                                ).speed_m_per_s)
         if not passage.axles:
             d = passage.description
             t = ns_to_s(first_ns)
@@ -489,13 +525,13 @@ class LiveSimulator:
         speed = events[0].speed_m_per_s
         system = self.system
         if passage.context is not None:
-            later = [(self._engine_time_s(e.stamp_ns), e.load_n, e.speed_m_per_s)
+            later = [(self._engine_entry_s(e), e.load_n, e.speed_m_per_s)
                      for e in passage.axles[1:]]            # the first is in the snapshot
             end_s = self._engine_time_s(passage.last_exit_ns) + free_vibration_duration_s(
                 system)
             lead_s = self.scenario.track.reach_m / events[0].speed_m_per_s
             peaks = window_peaks(system, passage.context, later, end_s,
-                                 from_time_s=self._engine_time_s(events[0].stamp_ns) - lead_s,
+                                 from_time_s=self._engine_entry_s(events[0]) - lead_s,
                                  track=self.scenario.track)
             to_ros_s = ns_to_s(self._epoch_ns)
         else:
@@ -509,7 +545,8 @@ class LiveSimulator:
                 Train(passage.train, offsets, [e.load_n for e in events]))
             peaks = passage_peaks(system, train, speed)
             # t = 0 of the library is the first spread load reaching the span
-            to_ros_s = ns_to_s(events[0].stamp_ns) - self.scenario.track.reach_m / speed
+            to_ros_s = (ns_to_s(events[0].stamp_ns) - self.scenario.track.reach_m / speed
+                        + self._residual_s(speed))
         shifted = PassagePeaks(
             peaks.peak_acceleration_m_per_s2, to_ros_s + peaks.time_of_peak_acceleration_s,
             peaks.displacement_at_peak_acceleration_m, peaks.peak_displacement_m,
