@@ -103,7 +103,7 @@ def run(train, until_ns, settings=MonitorSettings(), drop_peaks=(), stream_stops
 
 
 def stamped(train):
-    """The train with its axles where their ns entry stamps put them (what the live graph has)."""
+    """Return the train with its axles where their ns entry stamps put them (as live)."""
     d = PassageDescription(train, FIRST_NS, SPEED)
     return Train(train.name, np.array([(a.stamp_ns - FIRST_NS) / S for a in d.axle_events()])
                  * SPEED, train.axle_loads_n)
