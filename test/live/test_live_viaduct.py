@@ -151,7 +151,8 @@ def test_each_span_streams_and_peaks_are_the_offline_viaduct():
         assert v.outcome == want and report.first_entry_ns == FIRST_NS
     # bridge 1 with its VEDs passes at its resonance, bridge 1 without them (span 3) does not
     assert outcomes[1] == 'pass' and outcomes[3] == 'fail'
-    (combined,) = passage_verdicts
+    ((governing, combined),) = passage_verdicts
+    assert governing == 3
     assert combined.verdict.outcome == 'fail' and combined.first_entry_ns == FIRST_NS
     assert combined.verdict.peak_acceleration_m_per_s2 == \
         reports[3][0].peaks.peak_acceleration_m_per_s2
@@ -164,7 +165,7 @@ def test_a_span_whose_peaks_do_not_come_makes_the_passage_incomplete_naming_it()
     by_span = {k: r.verdict for k, r in span_verdicts}
     assert by_span[2].outcome == 'incomplete'
     assert 'exact peaks not received' in by_span[2].incomplete_reason
-    (combined,) = passage_verdicts
+    ((_, combined),) = passage_verdicts
     assert combined.verdict.outcome in ('incomplete', 'fail')
     assert combined.verdict.incomplete_reason.startswith('span 2: exact peaks not received')
     assert 'span 1' not in combined.verdict.incomplete_reason
@@ -184,7 +185,7 @@ def test_a_span_whose_stream_stops_is_incomplete_on_stream_evidence():
     assert by_span[1].complete and by_span[2].complete, by_span
     assert by_span[3].outcome == 'incomplete'
     assert 'acceleration stream ends' in by_span[3].incomplete_reason
-    (combined,) = passage_verdicts
+    ((_, combined),) = passage_verdicts
     assert combined.verdict.incomplete_reason.startswith('span 3: ')
     assert 'span 1' not in combined.verdict.incomplete_reason
 

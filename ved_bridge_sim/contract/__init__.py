@@ -155,21 +155,28 @@ SPAN_NAMESPACE = 'span_'
 SPAN_TOPICS = (ACCELERATION, DISPLACEMENT, PASSAGE_PEAKS)
 
 
-def span_topic(topic: Topic, index: int, keep_first: bool = True) -> Topic:
+def span_topic_name(name: str, index: int, keep_first: bool = True) -> str:
     """
-    Return ``topic`` of span ``index`` (from 1) of a viaduct.
+    Return the topic ``name`` of span ``index`` (from 1) of a viaduct.
 
     ``/bridge/midspan/acceleration`` of span 3 is ``/bridge/span_3/midspan/acceleration``:
-    the namespace goes after the first name component. Span 1 keeps the name itself unless
-    ``keep_first`` is false (the per-span verdicts of a viaduct).
+    the namespace goes after the first name component (or first, for a one-component name).
+    Span 1 keeps the name itself unless ``keep_first`` is false (a viaduct's span verdicts).
 
     """
     if isinstance(index, bool) or not isinstance(index, int) or index < 1:
         raise ValueError(f'span index must be an integer >= 1, got {index!r}')
     if index == 1 and keep_first:
-        return topic
-    _, root, rest = topic.name.split('/', 2)
-    return Topic(f'/{root}/{SPAN_NAMESPACE}{index}/{rest}', topic.type_name, topic.qos)
+        return name
+    parts = name.strip('/').split('/', 1)
+    if len(parts) == 1:
+        return f'/{SPAN_NAMESPACE}{index}/{parts[0]}'
+    return f'/{parts[0]}/{SPAN_NAMESPACE}{index}/{parts[1]}'
+
+
+def span_topic(topic: Topic, index: int, keep_first: bool = True) -> Topic:
+    """Return ``topic`` of span ``index`` (:func:`span_topic_name`), same type and QoS."""
+    return Topic(span_topic_name(topic.name, index, keep_first), topic.type_name, topic.qos)
 
 
 def span_frame(index: int) -> str:
@@ -184,6 +191,11 @@ def viaduct_topics(n_spans: int) -> tuple[Topic, ...]:
     return tuple(span_topic(t, k) for k in range(2, n_spans + 1) for t in SPAN_TOPICS) + tuple(
         span_topic(VERDICT, k, keep_first=False) for k in range(1, n_spans + 1))
 
+
+# A viaduct's own topics up to this many spans, recorded by default (subscribed when their
+# publisher appears, so a one-span run records nothing more)
+RECORDED_SPANS = 8
+VIADUCT_TOPICS = viaduct_topics(RECORDED_SPANS)
 
 # Published by every node (rclpy), recorded with the suite; not part of the suite.
 PARAMETER_EVENTS = '/parameter_events'

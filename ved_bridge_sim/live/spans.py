@@ -122,10 +122,16 @@ class ViaductSimulator:
 
 @dataclass(frozen=True)
 class Judged:
-    """What the monitors judged in one call: span verdicts (span, report) and passage verdicts."""
+    """
+    What the monitors judged in one call, as (span, report) pairs.
+
+    ``spans``: each span's verdict; ``passages``: each passage's verdict with its governing
+    span (:func:`combine_span_verdicts`).
+
+    """
 
     spans: tuple[tuple[int, VerdictReport], ...] = ()
-    passages: tuple[VerdictReport, ...] = ()
+    passages: tuple[tuple[int, VerdictReport], ...] = ()
 
 
 def _utilisation(report: VerdictReport) -> float:
@@ -213,9 +219,8 @@ class ViaductMonitor:
             collected[index] = report
             if len(collected) == self.n_spans:
                 del self._collected[report.first_entry_ns]
-                _, combined = combine_span_verdicts([collected[k]
-                                                     for k in range(1, self.n_spans + 1)])
-                passages.append(combined)
+                passages.append(combine_span_verdicts([collected[k]
+                                                       for k in range(1, self.n_spans + 1)]))
                 self.passage_verdicts += 1
         while len(self._collected) > OPEN_PASSAGES_MEMORY:
             self._collected.popitem(last=False)

@@ -49,7 +49,8 @@ from .params import (accept, BatchTakeUnavailable, declare, reject, resolve_conf
 from .. import contract
 from ..contract import layouts, s_to_ns
 from ..contract.records import StatusReport
-from ..live.simulator import DRAIN_AXLE_BUDGET, LiveSimulator, SimulatorSettings
+from ..live.simulator import DRAIN_AXLE_BUDGET, SimulatorSettings
+from ..live.spans import ViaductSimulator
 from ..physics.plausibility import FUTURE_STAMP_S, MAX_AXLE_WAIT_S
 from ..physics.scenario import load_scenario, Scenario
 
@@ -79,16 +80,22 @@ class BridgeSimulator(Node):
             passage_gap_ns=s_to_ns(self._p['passage_gap_s']),
             max_open_passages=self._p['max_open_passages'],
             max_axle_wait_ns=s_to_ns(self._p['max_axle_wait_s']))
-        self.sim = LiveSimulator(self.scenario, settings, self._log)
+        # a simulator per span of a viaduct (one for one deck); span 1 is self.sim
+        self.viaduct = ViaductSimulator(self.scenario, settings, self._log)
+        self.sim = self.viaduct.spans[0]
         self.system = self.sim.system          # linearised or fractional, as the engine
 
-        self._acc_pub = self.create_publisher(topics.ACCELERATION.msg_type,
-                                              self._p['acceleration_topic'], topics.STREAM_QOS)
-        self._disp_pub = self.create_publisher(topics.DISPLACEMENT.msg_type,
-                                               self._p['displacement_topic'], topics.STREAM_QOS)
-        self._peaks_pub = self.create_publisher(topics.PASSAGE_PEAKS.msg_type,
-                                                self._p['passage_peaks_topic'],
-                                                topics.LATCHED_QOS)
+        # span 1 on the topic parameters, span k under /bridge/span_<k>/ (contract)
+        self._span_pubs = tuple(
+            (self.create_publisher(topics.ACCELERATION.msg_type, contract.span_topic_name(
+                self._p['acceleration_topic'], k), topics.STREAM_QOS),
+             self.create_publisher(topics.DISPLACEMENT.msg_type, contract.span_topic_name(
+                 self._p['displacement_topic'], k), topics.STREAM_QOS),
+             self.create_publisher(topics.PASSAGE_PEAKS.msg_type, contract.span_topic_name(
+                 self._p['passage_peaks_topic'], k), topics.LATCHED_QOS),
+             contract.span_frame(k))
+            for k in range(1, self.viaduct.n_spans + 1))
+        self._acc_pub, self._disp_pub, self._peaks_pub, _ = self._span_pubs[0]
         self._status_pub = self.create_publisher(topics.DIAGNOSTICS.msg_type,
                                                  topics.DIAGNOSTICS.name, topics.DIAGNOSTICS_QOS)
         self._events_sub = self.create_subscription(
@@ -182,9 +189,10 @@ class BridgeSimulator(Node):
             if p.type_ == Parameter.Type.DOUBLE and not math.isfinite(p.value):
                 return reject(f'{p.name} must be finite, got {p.value!r}')
         for p in parameters:
-            if p.name == 'future_bound_s' and hasattr(self, 'sim'):
+            if p.name == 'future_bound_s' and hasattr(self, 'viaduct'):
                 self._p['future_bound_s'] = p.value
-                self.sim.future_bound_ns = s_to_ns(p.value)
+                for sim in self.viaduct.spans:
+                    sim.future_bound_ns = s_to_ns(p.value)
         return accept()
 
     def _log_start(self, scenario_path) -> None:
@@ -197,6 +205,14 @@ class BridgeSimulator(Node):
             f'{bridge.span_m:g} m, n0 {bridge.natural_frequency_hz(1):.3f} Hz, '
             f'{self.scenario.n_modes} mode(s), model {self.scenario.model}; '
             f'{rate:g} Hz output, {self._p["latency_budget_s"]:g} s behind the clock')
+        for k, (span, start) in enumerate(zip(self.scenario.spans[1:],
+                                              self.scenario.span_starts_m[1:]), start=2):
+            self.get_logger().info(
+                f'span {k} of {self.viaduct.n_spans}: {span.bridge.name}, span '
+                f'{span.bridge.span_m:g} m from {start:g} m, n0 '
+                f'{span.bridge.natural_frequency_hz(1):.3f} Hz, '
+                + ('with dampers' if span.retrofit is not None else 'no VEDs')
+                + f'; on {contract.span_topic_name(self._p["acceleration_topic"], k)} ...')
         if error > 0.005:
             self.get_logger().info(
                 f'{rate:g} Hz samples mode {self.scenario.n_modes} ({top_hz:.1f} Hz) '
@@ -215,25 +231,25 @@ class BridgeSimulator(Node):
     def _take_message(self, msg: JointState, budget: int) -> int:
         """Admit the axles of one message (at most ``budget``); returns the axles it carried."""
         count = len(msg.name)
-        if not self.sim.admit_message(count, budget):
+        if not self.viaduct.admit_message(count, budget):
             return max(count, 1)
         try:
             events = layouts.read_axle_events(msg)
         except ValueError as error:
-            self.sim.reject('malformed', f'malformed axle event rejected: {error}')
+            self.viaduct.reject('malformed', f'malformed axle event rejected: {error}')
             return count
-        self.sim.take_axles(events, self._now_ns())
+        self.viaduct.take_axles(events, self._now_ns())
         return count
 
     def _on_passage(self, msg: JointState) -> None:
-        if not self.sim.admit_description_size(len(msg.name)):
+        if not self.viaduct.admit_description_size(len(msg.name)):
             return
         try:
             description = layouts.read_passage(msg)
         except ValueError as error:
-            self.sim.description_refused(f'passage description ignored: {error}')
+            self.viaduct.description_refused(f'passage description ignored: {error}')
             return
-        self.sim.take_description(description, self._now_ns())
+        self.viaduct.take_description(description, self._now_ns())
 
     # ------------------------------------------------------------------------------ samples
 
@@ -258,22 +274,27 @@ class BridgeSimulator(Node):
         now_ns = self._now_ns()
         if now_ns <= 0:
             return
-        self.sim.tracker.listen_from(now_ns)
+        self.viaduct.listen_from(now_ns)
         self._drain_events()
-        tick = self.sim.tick(now_ns)
-        for sample in tick.samples:
-            self._acc_pub.publish(conv.acceleration_msg(sample.stamp_ns,
-                                                        sample.acceleration_m_per_s2))
-            self._disp_pub.publish(conv.displacement_msg(sample.stamp_ns, sample.displacement_m))
-        for report in tick.reports:
-            self._peaks_pub.publish(conv.passage_peaks_msg(report))
+        ticks = self.viaduct.tick(now_ns)
+        for tick, (acc_pub, disp_pub, peaks_pub, frame) in zip(ticks, self._span_pubs):
+            for sample in tick.samples:
+                acc_pub.publish(conv.acceleration_msg(sample.stamp_ns,
+                                                      sample.acceleration_m_per_s2, frame))
+                disp_pub.publish(conv.displacement_msg(sample.stamp_ns, sample.displacement_m,
+                                                       frame))
+            for report in tick.reports:
+                peaks_pub.publish(conv.passage_peaks_msg(report, frame))
 
     # ------------------------------------------------------------------------------- status
 
     def _on_status(self) -> None:
-        level, message, values = self.sim.status()
-        report = StatusReport(STATUS_NAME, level, message, values)
-        self._status_pub.publish(conv.status_msg([report], self._now_ns()))
+        reports = []
+        for k, sim in enumerate(self.viaduct.spans, start=1):
+            level, message, values = sim.status()
+            name = STATUS_NAME if k == 1 else f'{STATUS_NAME} (span {k})'
+            reports.append(StatusReport(name, level, message, values, contract.span_frame(k)))
+        self._status_pub.publish(conv.status_msg(reports, self._now_ns()))
 
 
 def main(args=None) -> None:

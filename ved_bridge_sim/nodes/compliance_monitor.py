@@ -38,6 +38,7 @@ messages. It works on the simulator's streams or on a real deck sensor of the sa
 
 from __future__ import annotations
 
+from functools import partial
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -57,6 +58,7 @@ from .. import contract
 from ..contract import admission, layouts
 from ..contract.records import StatusReport, VerdictReport
 from ..live.monitor import LiveMonitor, MonitorSettings
+from ..live.spans import Judged, ViaductMonitor
 from ..physics.eurocode import TRACK_FORMS
 from ..physics.plausibility import FUTURE_STAMP_S, MIN_PEAKS_WAIT_S
 from ..physics.scenario import load_scenario
@@ -89,9 +91,16 @@ class ComplianceMonitor(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__(NODE_NAME, **kwargs)
         self._p: dict = {}
+        self._scenario = None
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._declare_parameters()
-        self._monitor = LiveMonitor(settings_of(self._p))
+        # a viaduct (scenario_file with several spans): a monitor per span, span 1 is _monitor
+        self._viaduct = None
+        if self._scenario is not None and len(self._scenario.spans) > 1:
+            self._viaduct = ViaductMonitor(self._scenario, settings_of(self._p))
+            self._monitor = self._viaduct.monitors[0]
+        else:
+            self._monitor = LiveMonitor(settings_of(self._p))
 
         self._verdict_pub = self.create_publisher(DiagnosticArray, self._p['verdict_topic'],
                                                   topics.LATCHED_QOS)
@@ -110,6 +119,8 @@ class ComplianceMonitor(Node):
                                      self._on_axle_event, topics.STREAM_RECEIVE_QOS)
         self.create_subscription(DiagnosticArray, self._p['passage_peaks_topic'],
                                  self._on_exact_peaks, topics.LATCHED_QOS)
+        if self._viaduct is not None:
+            self._create_span_interfaces()
         self.create_timer(self._p['diagnostic_period_s'], self._on_diagnostic_period)
         # wall time: windows are still judged when a simulated clock stops (its source died)
         self.create_timer(self._p['check_period_s'], self._on_check,
@@ -128,6 +139,31 @@ class ComplianceMonitor(Node):
     def level(self):
         """Return the level published on /diagnostics."""
         return self._monitor.level
+
+    def _create_span_interfaces(self) -> None:
+        """Span k's streams and peaks (/bridge/span_<k>/...), every span's verdict topic."""
+        n = self._viaduct.n_spans
+        name = contract.span_topic_name
+        for k in range(2, n + 1):
+            self.create_subscription(Imu, name(self._p['acceleration_topic'], k),
+                                     partial(self._on_span_acceleration, k),
+                                     topics.STREAM_RECEIVE_QOS)
+            self.create_subscription(PointStamped, name(self._p['displacement_topic'], k),
+                                     partial(self._on_span_displacement, k),
+                                     topics.STREAM_RECEIVE_QOS)
+            self.create_subscription(DiagnosticArray, name(self._p['passage_peaks_topic'], k),
+                                     partial(self._on_span_peaks, k), topics.LATCHED_QOS)
+        self._span_verdict_pubs = tuple(
+            self.create_publisher(DiagnosticArray, name(self._p['verdict_topic'], k,
+                                                        keep_first=False), topics.LATCHED_QOS)
+            for k in range(1, n + 1))
+        for k, (span, start) in enumerate(zip(self._scenario.spans,
+                                              self._scenario.span_starts_m), start=1):
+            limits = self._viaduct.monitors[k - 1].limits
+            self.get_logger().info(
+                f'span {k} of {n}: {span.bridge.span_m:g} m from {start:g} m, limits '
+                f'{limits.acceleration_limit_m_per_s2:g} m/s^2 and '
+                f'{1e3 * limits.displacement_limit_m:.2f} mm')
 
     # ---------------------------------------------------------------------------- parameters
 
@@ -216,7 +252,8 @@ class ComplianceMonitor(Node):
                 self._p[name] = declare(self, name, default, f'{description} [{unit}]',
                                         value_range=value_range, read_only=True)
             return
-        bridge = load_scenario(resolve_config_file(scenario)).bridge
+        self._scenario = load_scenario(resolve_config_file(scenario))
+        bridge = self._scenario.bridge
         used = {'span_m': bridge.span_m, 'first_frequency_hz': bridge.natural_frequency_hz(1),
                 'third_frequency_hz': bridge.natural_frequency_hz(3)}
         for name, _, description, unit, (low, high) in DECK:
@@ -249,7 +286,10 @@ class ComplianceMonitor(Node):
             return reject(str(error))
         changed = [p.name for p in parameters if p.name in LIVE]
         self._p.update(new)
-        self._monitor.configure(settings)
+        if self._viaduct is not None:
+            self._viaduct.configure(settings)
+        else:
+            self._monitor.configure(settings)
         if changed:
             limits = settings.limits
             self.get_logger().info(
@@ -262,6 +302,28 @@ class ComplianceMonitor(Node):
 
     def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds
+
+    def _on_span_acceleration(self, index: int, msg: Imu) -> None:
+        sample_ns, value = layouts.read_acceleration(msg)
+        reason = self._viaduct.on_acceleration(index, sample_ns, value, self._now_ns())
+        if reason is not None:
+            self.get_logger().warning(f'span {index}: {reason}', throttle_duration_sec=1.0)
+
+    def _on_span_displacement(self, index: int, msg: PointStamped) -> None:
+        sample_ns, value = layouts.read_displacement(msg)
+        reason = self._viaduct.on_displacement(index, sample_ns, value, self._now_ns())
+        if reason is not None:
+            self.get_logger().warning(f'span {index}: {reason}', throttle_duration_sec=1.0)
+
+    def _on_span_peaks(self, index: int, msg: DiagnosticArray) -> None:
+        monitor = self._viaduct.monitors[index - 1]
+        try:
+            peaks = layouts.read_peaks(msg)
+        except ValueError as error:
+            monitor.rejected_peaks += 1
+            self.get_logger().warning(f'span {index}: passage peaks rejected: {error}')
+            return
+        self._publish_judged(self._viaduct.on_exact_peaks(index, peaks, self._now_ns()))
 
     def _on_acceleration(self, msg: Imu) -> None:
         sample_ns, value = layouts.read_acceleration(msg)
@@ -294,7 +356,10 @@ class ComplianceMonitor(Node):
 
     def _on_check(self) -> None:
         before = self._monitor.level, self._monitor.status_changes
-        self._publish_verdicts(self._monitor.check(self._now_ns()))
+        if self._viaduct is not None:
+            self._publish_judged(self._viaduct.check(self._now_ns()))
+        else:
+            self._publish_verdicts(self._monitor.check(self._now_ns()))
         self._after_input(before)
 
     def _on_diagnostic_period(self) -> None:
@@ -303,9 +368,12 @@ class ComplianceMonitor(Node):
 
     def _publish_status(self) -> None:
         now_ns = self._now_ns()
-        report = StatusReport(STATUS_NAME, self._monitor.level, self._monitor.message,
-                              self._monitor.status_values(now_ns))
-        self._diag_pub.publish(conv.status_msg([report], now_ns))
+        monitors = (self._monitor,) if self._viaduct is None else self._viaduct.monitors
+        reports = [StatusReport(STATUS_NAME if k == 1 else f'{STATUS_NAME} (span {k})',
+                                m.level, m.message, m.status_values(now_ns),
+                                contract.span_frame(k))
+                   for k, m in enumerate(monitors, start=1)]
+        self._diag_pub.publish(conv.status_msg(reports, now_ns))
 
     # ----------------------------------------------------------------------------- passages
 
@@ -322,7 +390,11 @@ class ComplianceMonitor(Node):
             self.get_logger().warning(f'passage description rejected: {error}')
             return
         try:
-            verdicts = self._monitor.on_passage(description, self._now_ns())
+            if self._viaduct is not None:
+                self._publish_judged(self._viaduct.on_passage(description, self._now_ns()))
+                verdicts = []
+            else:
+                verdicts = self._monitor.on_passage(description, self._now_ns())
         except admission.Rejection as error:
             self.get_logger().warning(f'passage description rejected: {error}')
             return
@@ -337,8 +409,9 @@ class ComplianceMonitor(Node):
             self.get_logger().warning(f'axle event not counted: {error}',
                                       throttle_duration_sec=1.0)
             return
+        target = self._monitor if self._viaduct is None else self._viaduct
         for event in events:
-            reason = self._monitor.on_axle_event(event)
+            reason = target.on_axle_event(event)
             if reason is not None:
                 self.get_logger().warning(reason, throttle_duration_sec=1.0)
 
@@ -350,14 +423,33 @@ class ComplianceMonitor(Node):
             self._monitor.rejected_peaks += 1
             self.get_logger().warning(f'passage peaks rejected: {error}')
             return
-        self._publish_verdicts(self._monitor.on_exact_peaks(peaks, self._now_ns()))
+        if self._viaduct is not None:
+            self._publish_judged(self._viaduct.on_exact_peaks(1, peaks, self._now_ns()))
+        else:
+            self._publish_verdicts(self._monitor.on_exact_peaks(peaks, self._now_ns()))
         self._after_input(before)
 
-    def _publish_verdicts(self, reports: list[VerdictReport]) -> None:
+    def _publish_judged(self, judged: Judged) -> None:
+        """Publish a viaduct's span verdicts on their topics, its passage verdicts on ours."""
+        for index, report in judged.spans:
+            self._span_verdict_pubs[index - 1].publish(
+                conv.verdict_msg(report, contract.span_frame(index)))
+            v = report.verdict
+            self.get_logger().info(
+                f'span {index} verdict {v.outcome}: {v.train} at {v.speed_kmh:.1f} km/h, '
+                f'{v.peak_acceleration_m_per_s2:.3f} m/s^2, '
+                f'{1e3 * v.peak_displacement_m:.2f} mm'
+                + (f'; {v.incomplete_reason}' if not v.complete else ''))
+        for index, report in judged.passages:
+            self._publish_verdicts([report], f' (span {index} of {self._viaduct.n_spans} '
+                                             f'governs)', contract.span_frame(index))
+
+    def _publish_verdicts(self, reports: list[VerdictReport], governing: str = '',
+                          hardware_id: str = contract.MIDSPAN_FRAME) -> None:
         for report in reports:
             verdict = report.verdict
-            self._verdict_pub.publish(conv.verdict_msg(report))
-            text = (f'verdict {verdict.outcome}: {verdict.train} at '
+            self._verdict_pub.publish(conv.verdict_msg(report, hardware_id))
+            text = (f'verdict {verdict.outcome}{governing}: {verdict.train} at '
                     f'{verdict.speed_kmh:.1f} km/h, peak acceleration '
                     f'{verdict.peak_acceleration_m_per_s2:.3f} m/s^2 (limit '
                     f'{verdict.acceleration_limit_m_per_s2:g}), peak displacement '

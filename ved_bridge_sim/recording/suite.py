@@ -43,8 +43,10 @@ DISCOVERED_STREAMS = (ACCELERATION, DISPLACEMENT)
 
 TOPIC_TYPES: dict[str, str] = {t.name: t.type_name for t in contract.ALL_TOPICS}
 SUITE_TOPICS = tuple(TOPIC_TYPES)
-# What the recorder records by default: the suite and the parameter changes of every node.
-DEFAULT_RECORDED_TOPICS = SUITE_TOPICS + (PARAMETER_EVENTS,)
+# What the recorder records by default: the suite, the parameter changes of every node and a
+# viaduct's span topics (contract.VIADUCT_TOPICS, recorded once their publisher appears).
+DEFAULT_RECORDED_TOPICS = SUITE_TOPICS + (PARAMETER_EVENTS,) + tuple(
+    t.name for t in contract.VIADUCT_TOPICS)
 TOPIC_QOS: dict[str, QosProfile] = {t.name: t.qos for t in contract.ALL_TOPICS}
 
 # Metadata record names written by the recorder.
