@@ -34,6 +34,10 @@ from ved_bridge_sim.physics.scenario import load_scenario
 from ved_bridge_sim.physics.trains import hslm_a, Train
 from ved_bridge_sim.physics.units import kmh_to_m_per_s
 from ved_bridge_sim.physics.viaduct import viaduct_peaks, viaduct_time_histories
+from ved_bridge_sim.recording.decoding import load_run
+from ved_bridge_sim.recording.reading import open_recording
+from ved_bridge_sim.recording.report import make_report
+from ved_bridge_sim.recording.span_summary import span_rows
 
 SPEED_KMH = 286.5
 ACCELERATION = '/bridge/midspan/acceleration'
@@ -48,6 +52,12 @@ def _messages(path):
     for message in read_ros2_messages(str(path)):
         out.setdefault(message.channel.topic, []).append(message.ros_msg)
     return out
+
+
+def load_run_of(path):
+    """Decode a recording for the report."""
+    with open_recording(path) as recording:
+        return load_run(recording)
 
 
 def _stamp_ns(msg):
@@ -103,3 +113,14 @@ def test_three_span_viaduct_through_the_graph(tmp_path):
     assert passage_msg.status[0].hardware_id == 'span_3/deck_midspan'
     assert verdict.outcome == 'fail' and verdict == read_verdict(passage_msg).verdict
     assert verdict.peak_acceleration_m_per_s2 == span_verdicts[3].peak_acceleration_m_per_s2
+    # the report: one row per span of the passage, the spans' own limits and verdicts
+    result = make_report(out, tmp_path / 'report', plots=False)
+    rows = span_rows(load_run_of(out))
+    assert [(r.passage, r.span, r.verdict) for r in rows] == [
+        (1, k, span_verdicts[k].outcome) for k in (1, 2, 3)]
+    for r in rows:
+        assert r.exact_peak_acceleration_m_per_s2 == pytest.approx(
+            offline[r.span - 1].peak_acceleration_m_per_s2, rel=1e-12)
+        assert r.displacement_limit_m == pytest.approx(
+            scenario.spans[r.span - 1].bridge.span_m / 600.0, rel=1e-12)
+    assert '## Spans' in (result.folder / 'summary.md').read_text()

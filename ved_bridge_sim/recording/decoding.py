@@ -40,6 +40,13 @@ from ..contract.records import entry_instant_ns
 from ..physics.units import kmh_to_m_per_s
 
 PARAMETER_EVENT_TYPE = c.PARAMETER_EVENT_TYPE
+# a viaduct's span topics (contract.VIADUCT_TOPICS): its peaks and verdicts by span, decoded;
+# the streams of spans >= 2 are known, not summarised (the span rows use the exact peaks)
+SPAN_PEAKS_TOPICS = {c.span_topic_name(c.PASSAGE_PEAKS.name, k): k
+                     for k in range(2, c.RECORDED_SPANS + 1)}
+SPAN_VERDICT_TOPICS = {c.span_topic_name(c.VERDICT.name, k, keep_first=False): k
+                       for k in range(1, c.RECORDED_SPANS + 1)}
+SPAN_TOPIC_TYPES = {t.name: t.type_name for t in c.VIADUCT_TOPICS}
 
 
 _stamp_ns = layouts.read_stamp
@@ -115,6 +122,9 @@ class RunData:
     predicted: Stream = field(default_factory=Stream)
     pulses: list[tuple[int, str]] = field(default_factory=list)
     twin_passages: list[dict[str, Any]] = field(default_factory=list)
+    # a viaduct's spans: peaks of spans >= 2 and every span's verdict, each with '_span'
+    span_peaks: list[dict[str, Any]] = field(default_factory=list)
+    span_verdicts: list[dict[str, Any]] = field(default_factory=list)
 
     @property
     def has_suite_streams(self) -> bool:
@@ -180,6 +190,9 @@ def load_run(recording: Recording) -> RunData:
         found = schema.name if schema else '(no schema)'
         if topic == suite.PARAMETER_EVENTS and found == PARAMETER_EVENT_TYPE:
             usable.append(topic)
+        elif topic in SPAN_TOPIC_TYPES and found == SPAN_TOPIC_TYPES[topic]:
+            if topic in SPAN_PEAKS_TOPICS or topic in SPAN_VERDICT_TOPICS:
+                usable.append(topic)
         elif expected is None:
             run.ignored_topics[topic] = f'not a suite topic ({found})'
         elif found != expected:
@@ -225,6 +238,17 @@ def load_run(recording: Recording) -> RunData:
                 run.axle_events.append({
                     'stamp_ns': event.stamp_ns, 'log_ns': item.log_time_ns, 'name': event.name,
                     'speed_m_per_s': event.speed_m_per_s, 'load_n': event.load_n})
+        elif topic in SPAN_PEAKS_TOPICS or topic in SPAN_VERDICT_TOPICS:
+            for status in msg.status:
+                entry = _status_values(status)
+                entry['_stamp_ns'] = _stamp_ns(msg.header.stamp)
+                entry['_level'] = _level(status.level)
+                if topic in SPAN_PEAKS_TOPICS:
+                    entry['_span'] = SPAN_PEAKS_TOPICS[topic]
+                    run.span_peaks.append(entry)
+                else:
+                    entry['_span'] = SPAN_VERDICT_TOPICS[topic]
+                    run.span_verdicts.append(entry)
         elif topic in (suite.PASSAGE_PEAKS, suite.VERDICT):
             for status in msg.status:
                 entry = _status_values(status)

@@ -65,6 +65,7 @@ from .decoding import load_run, RecordedPassage, RunData, Stream  # noqa: F401
 from .errors import RecordingInputError, ReportWriteError  # noqa: F401
 from .reading import open_recording
 from .report_plots import write_plots
+from .span_summary import format_span_table, span_rows
 from .summary import (deck_extent, DeckExtent, DEFAULT_ACCELERATION_LIMIT,  # noqa: F401
                       DEFAULT_LATE_THRESHOLD_S, format_table, PassageSummary,
                       simulator_notes, summarise)
@@ -191,6 +192,12 @@ def make_report(path: Path, output_dir: Optional[Path] = None,
     tables = ([format_table(rows)] if run.has_suite_streams else []) + (
         ['## Twin passages', '', format_twin_table(twin)] if twin else [])
     table = '\n\n'.join(t for t in tables if t != '') if twin else tables[0]
+    spans = span_rows(run)          # a viaduct: one row per passage and span
+    if spans:
+        table += '\n\n## Spans\n\n' + format_span_table(spans)
+        notes.append(f'a viaduct of {max(r.span for r in spans)} spans: the passage table is '
+                     f"span 1's streams and peaks, its monitor verdict the passage's over "
+                     f'every span (Spans: each span against its own limits)')
     with _AtomicFolder(folder) as staging:
         files = write_csv_exports(run, rows, staging) if run.has_suite_streams else []
         if plots and run.has_suite_streams:
@@ -204,7 +211,9 @@ def make_report(path: Path, output_dir: Optional[Path] = None,
         summary_json.write_text(json.dumps(_json_safe({
             'file': str(path), 'integrity': integrity.as_dict(), 'notes': notes,
             'passages': [dataclasses.asdict(r) for r in rows],
-            'twin_passages': [dict(zip(REPORT_COLUMNS, r)) for r in twin]}), indent=1) + '\n')
+            'twin_passages': [dict(zip(REPORT_COLUMNS, r)) for r in twin]}
+            | ({'spans': [dataclasses.asdict(r) for r in spans]} if spans else {})),
+            indent=1) + '\n')
         files += [summary_md, summary_json]
     files = [folder / f.name for f in files]
     return ReportResult(folder, rows, table, files, notes, integrity)
