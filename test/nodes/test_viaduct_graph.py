@@ -124,3 +124,67 @@ def test_three_span_viaduct_through_the_graph(tmp_path):
         assert r.displacement_limit_m == pytest.approx(
             scenario.spans[r.span - 1].bridge.span_m / 600.0, rel=1e-12)
     assert '## Spans' in (result.folder / 'summary.md').read_text()
+
+
+def _spin(executor, condition, timeout_s=10.0):
+    from ved_bridge_sim.nodes.probe import spin_until
+
+    return spin_until(executor, condition, timeout_s)
+
+
+@pytest.mark.ros
+def test_monitor_node_judges_each_span_and_the_passage(context):
+    # in one process: span peaks in on /bridge/passage_peaks and /bridge/span_<k>/...,
+    # a verdict per span out on /compliance/span_<k>/verdict and the passage's on
+    # /compliance/verdict, governed by the span over its limit
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    from ved_bridge_sim.contract.records import PassageDescription, PassagePeaksReport
+    from ved_bridge_sim.nodes import conversions as conv, topics
+    from ved_bridge_sim.nodes.compliance_monitor import ComplianceMonitor
+    from ved_bridge_sim.physics.solver import PassagePeaks
+
+    first_ns = 1_700_000_000 * 10**9
+    executor = SingleThreadedExecutor(context=context)
+    monitor = ComplianceMonitor(context=context, parameter_overrides=[
+        Parameter('scenario_file', value='viaduct_three_spans.yaml')])
+    tester = rclpy.create_node('viaduct_tester', context=context)
+    executor.add_node(monitor)
+    executor.add_node(tester)
+    got = {}
+
+    def listen(topic, key):
+        tester.create_subscription(topics.VERDICT.msg_type, topic,
+                                   lambda m: got.setdefault(key, read_verdict(m)),
+                                   topics.LATCHED_QOS)
+
+    listen('/compliance/verdict', 'passage')
+    for k in (1, 2, 3):
+        listen(span_topic_name('/compliance/verdict', k, keep_first=False), k)
+    passage_pub = tester.create_publisher(topics.PASSAGE.msg_type, topics.PASSAGE.name,
+                                          topics.PASSAGE.qos)
+    peaks_pubs = {k: tester.create_publisher(topics.PASSAGE_PEAKS.msg_type,
+                                             span_topic_name(PEAKS, k), topics.LATCHED_QOS)
+                  for k in (1, 2, 3)}
+    train = hslm_a('A1')
+    passage_pub.publish(conv.passage_msg(PassageDescription(train, first_ns, 80.0)))
+    # span 2 (9.7 m, L/600 = 16.2 mm) at 4.2 m/s^2 fails; spans 1 and 3 pass
+    for k, acc in ((1, 2.0), (2, 4.2), (3, 3.0)):
+        t = first_ns / 1e9 + k
+        report = PassagePeaksReport(train.name, 288.0, first_ns,
+                                    PassagePeaks(acc, t, 0.001, 0.002, t, 1.0),
+                                    train.n_axles, train.n_axles)
+        peaks_pubs[k].publish(conv.passage_peaks_msg(report))
+    try:
+        assert _spin(executor, lambda: len(got) == 4)
+        assert [got[k].verdict.outcome for k in (1, 2, 3)] == ['pass', 'fail', 'pass']
+        assert got[2].verdict.displacement_limit_m == pytest.approx(9.7 / 600.0, rel=1e-12)
+        passage = got['passage'].verdict
+        assert passage.outcome == 'fail' and passage.peak_acceleration_m_per_s2 == 4.2
+        assert got['passage'].first_entry_ns == first_ns
+    finally:
+        tester.destroy_node()
+        monitor.destroy_node()
+        executor.shutdown()

@@ -31,6 +31,10 @@ shed under overload) is published all the same, flagged partial with its reason
 (``live.passages``). Every incoming value is checked against ``physics.plausibility`` and the
 work per callback is bounded (``contract.admission``): refusals and shed axles are counted on
 /diagnostics.
+
+A scenario with a ``viaduct:`` section is simulated span by span (``live.spans``): span 1 on
+the topics above, span k on ``/bridge/span_<k>/...`` (``contract.span_topic_name``), each
+span's engine status on /diagnostics (docs/TOPICS.md, "A viaduct of spans").
 """
 
 from __future__ import annotations

@@ -34,6 +34,10 @@ messages. It works on the simulator's streams or on a real deck sensor of the sa
   the (optionally low-passed) streams inside the passage window, from the first axle's entry
   to the last axle's exit plus two first-mode periods, with an axle event of every axle
   (``axle_events_topic``, required then). ``Peak source`` says which.
+- A viaduct (``scenario_file`` with a ``viaduct:`` section): a monitor per span on its
+  streams and peaks (``/bridge/span_<k>/...``), each span's verdict on
+  ``/compliance/span_<k>/verdict`` and the passage's over every span on ``/compliance/verdict``
+  (``live.spans``; docs/TOPICS.md, "A viaduct of spans").
 """
 
 from __future__ import annotations
@@ -365,6 +369,17 @@ class ComplianceMonitor(Node):
     def _on_diagnostic_period(self) -> None:
         self._publish_status()
         self._monitor.reset_report()
+        if self._viaduct is None:
+            self._warn_of_unjudged_spans()
+
+    def _warn_of_unjudged_spans(self) -> None:
+        """Warn (once) when a viaduct's span 2 is published but only one deck is judged."""
+        span_2 = contract.span_topic_name(self._p['passage_peaks_topic'], 2)
+        if self.count_publishers(span_2) > 0:
+            self.get_logger().warning(
+                f'{span_2} is published (a viaduct) but this monitor judges one deck (span 1): '
+                f"its verdicts leave the other spans out; give it the viaduct's scenario_file",
+                once=True)
 
     def _publish_status(self) -> None:
         now_ns = self._now_ns()
