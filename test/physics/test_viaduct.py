@@ -146,3 +146,17 @@ def test_single_span_scenario_is_unchanged():
 def test_scenario_viaduct_refusals(mapping, message):
     with pytest.raises(ValueError, match=message):
         scenario_from_mapping(mapping, 'test')
+
+
+def test_offline_commands_refuse_a_viaduct_rather_than_judge_span_1():
+    import argparse
+
+    from ved_bridge_sim.analysis.commands.common import add_scenario_arguments, scenario_from_args
+
+    parser = argparse.ArgumentParser()
+    add_scenario_arguments(parser)
+    args = parser.parse_args(['--bridge', 'viaduct_three_spans.yaml'])
+    with pytest.raises(ValueError, match='a viaduct of 3 spans: the offline commands take one'):
+        scenario_from_args(args)
+    one = scenario_from_args(parser.parse_args(['--bridge', 'bridge_1_veds.yaml']))
+    assert one.scenario.viaduct is None

@@ -210,6 +210,10 @@ def scenario_from_args(args: argparse.Namespace) -> ScenarioChoice:
             raise ValueError('--convention applies to a preset; for a scenario file set '
                              'solver.convention in the file')
         scenario = load_scenario(resolve_config_file(bridge, 'scenario file'))
+        if len(scenario.spans) > 1:
+            raise ValueError(f'{bridge}: a viaduct of {len(scenario.spans)} spans: the offline '
+                             'commands take one deck (run it live: ved_bridge_graph --scenario '
+                             f'{bridge}; physics.viaduct has its peaks, histories, envelope)')
         if not args.dampers:
             scenario = scenario.without_dampers()
         lin = scenario.linearisation
