@@ -218,3 +218,25 @@ def test_combined_verdict_needs_every_span_to_pass():
     span, combined = combine_span_verdicts([report(1.0, 'lost'), report(2.0)])
     assert combined.verdict.outcome == 'incomplete'
     assert combined.verdict.incomplete_reason == 'span 1: lost'
+
+
+def test_span_topic_names_keep_one_deck_unchanged():
+    from ved_bridge_sim import contract
+    from ved_bridge_sim.contract.records import span_shift_ns
+
+    assert contract.viaduct_topics(1) == ()
+    for topic in contract.ALL_TOPICS:
+        assert contract.span_topic(topic, 1) == topic
+    assert contract.span_topic_name('/bridge/midspan/acceleration', 3) == \
+        '/bridge/span_3/midspan/acceleration'
+    assert contract.span_topic_name('/compliance/verdict', 1, keep_first=False) == \
+        '/compliance/span_1/verdict'
+    assert contract.span_topic_name('/peaks', 2) == '/span_2/peaks'
+    names = [t.name for t in contract.viaduct_topics(3)]
+    assert len(names) == len(set(names)) == 2 * 3 + 3
+    assert not set(names) & {t.name for t in contract.ALL_TOPICS}
+    with pytest.raises(ValueError, match='span index'):
+        contract.span_topic_name('/a/b', 0)
+    # 40.7 m at 79.583 m/s: 0.5114 s, to the nearest ns; 0 m: no shift at all
+    assert span_shift_ns(40.7, SPEED) == round(40.7 / SPEED * 1e9)
+    assert span_shift_ns(0.0, SPEED) == 0

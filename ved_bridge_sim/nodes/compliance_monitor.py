@@ -192,7 +192,8 @@ class ComplianceMonitor(Node):
                                'Per-passage verdicts (latched) [topic]', read_only=True)
         p['scenario_file'] = d(self, 'scenario_file', '',
                                'Scenario YAML whose bridge sets span_m, first_frequency_hz and '
-                               'third_frequency_hz; empty to use those parameters [path]',
+                               'third_frequency_hz (a viaduct: one monitor per span); empty to '
+                               'use those parameters [path]',
                                read_only=True)
         self._declare_deck()
         p['track_form'] = d(self, 'track_form', 'ballasted',
