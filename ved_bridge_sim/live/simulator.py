@@ -127,7 +127,7 @@ class LiveSimulator:
         Wall clock for the log throttles (default ``time.monotonic_ns``).
     span_start_m : float, optional
         Where this deck starts behind the entrance the axle events and descriptions are
-        stamped at [m] (span k of a viaduct, :mod:`.viaduct`): every axle reaches it
+        stamped at [m] (span k of a viaduct, :mod:`.spans`): every axle reaches it
         ``span_start_m / v`` after its stamp. Stamps move by that delay rounded to the ns
         (:func:`span_shift_ns`), the engine takes the exact delay; published peaks keep the
         passage's own first-entry stamp (at the entrance). 0: the deck starts there.

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import Any, Protocol, Sequence
+from typing import Protocol, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -70,7 +70,7 @@ class Viaduct:
 
     """
 
-    spans: tuple[Any, ...]
+    spans: tuple[SpanModel, ...]
     gaps_m: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
