@@ -35,6 +35,13 @@ def test_a_scenario_with_a_tmd_or_fluid_dampers_is_refused_not_fitted(name):
         Twin(scenario, TwinSettings(tuple(DEFAULT_DETECTORS)))
 
 
+def test_a_viaduct_is_refused_not_read_as_its_first_span():
+    scenario = load_scenario(CONFIG / 'viaduct_three_spans.yaml')
+    assert len(scenario.spans) == 3
+    with pytest.raises(ValueError, match='viaduct of 3 spans'):
+        Twin(scenario, TwinSettings(tuple(DEFAULT_DETECTORS)))
+
+
 def test_a_deck_without_dampers_is_refused_and_the_paper_veds_are_tracked():
     with pytest.raises(ValueError, match='the scenario has none'):
         check_tracked_scenario(paper_scenario('paper_bridge_1', with_dampers=False))

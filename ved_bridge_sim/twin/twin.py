@@ -169,10 +169,15 @@ def check_tracked_scenario(scenario: Scenario) -> None:
     """
     Check that the twin tracks VEDs on a deck whose first mode is one damped mode, else ValueError.
 
-    A TMD or fluid dampers would make the first-mode free-decay fit, the updated model and
-    the model-form check wrong, so such a scenario is refused rather than fitted blind.
+    A viaduct (the twin reads one accelerometer on one span), a TMD or fluid dampers would
+    make the first-mode free-decay fit, the updated model and the model-form check wrong, so
+    such a scenario is refused rather than fitted blind.
 
     """
+    if len(scenario.spans) > 1:
+        raise ValueError(f'the twin tracks one span; the scenario is a viaduct of '
+                         f'{len(scenario.spans)} spans (run a twin per span, each with its '
+                         'own span as the scenario)')
     if scenario.has_supplementary_dampers:
         raise ValueError('the twin tracks VEDs on a deck whose first mode is one damped mode; '
                          'a scenario with a tmd or fluid_dampers is not supported (its '
