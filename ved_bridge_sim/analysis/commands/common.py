@@ -50,8 +50,14 @@ from ...physics.track import distribution_from_mapping, DISTRIBUTIONS
 from ...physics.trains import get_train, HSLM_A_NAMES, Train
 
 
-def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--bridge``, ``--dampers/--no-dampers``, ``--convention``, ``--modes``, stiffness."""
+def add_scenario_arguments(parser: argparse.ArgumentParser, converged: bool = False) -> None:
+    """
+    ``--bridge``, ``--dampers/--no-dampers``, ``--convention``, ``--modes``, stiffness.
+
+    ``converged``: ``--modes`` also takes ``converged`` (the command raises the count itself;
+    :func:`scenario_from_args` keeps the scenario's count as the start).
+
+    """
     parser.add_argument(
         '--bridge', default='paper_bridge_1',
         help=f'bridge preset ({", ".join(BRIDGE_PRESETS)}) or scenario YAML file '
@@ -64,9 +70,10 @@ def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
         help='damper reading of Eq 8-10 for a preset: consistent (default), paper '
              "(the paper's xi_T imposed), printed (Eq 5e as printed)")
     parser.add_argument(
-        '--modes', default=None, type=_modes,
-        help='number of bending modes, or "eurocode" for the EN 1990 A2 cut-off (default 1 for '
-             "a preset, the file's solver.n_modes for a scenario file)")
+        '--modes', default=None, type=_modes_or_converged if converged else _modes,
+        help='number of bending modes, or "eurocode" for the EN 1990 A2 cut-off'
+             f'{", or converged (see --convergence-tolerance)" if converged else ""} '
+             "(default 1 for a preset, the file's solver.n_modes for a scenario file)")
     parser.add_argument(
         '--model', choices=('linearised', 'fractional'), default=None,
         help='damper model: linearised (Eq 8, default) or fractional (Eq 6 in the time domain; '
@@ -145,6 +152,10 @@ def _modes(text: str) -> Any:
         raise argparse.ArgumentTypeError(
             f'--modes must be an integer {N_MODES.rule()} or "eurocode", got {text!r}') from None
     return _N_MODES(text)
+
+
+def _modes_or_converged(text: str) -> Any:
+    return text if text == 'converged' else _modes(text)
 
 
 positive_speed_kmh = arg_type(SPEED_KMH, 'speed')
@@ -227,7 +238,7 @@ def scenario_from_args(args: argparse.Namespace) -> ScenarioChoice:
     if getattr(args, 'model', None):
         scenario = replace(scenario, model=args.model)
     modes = args.modes
-    if modes is not None:
+    if modes is not None and modes != 'converged':
         n_modes = (N_MODES.check(scenario.bridge.eurocode_mode_count(),
                                  '--modes eurocode (the cut-off of this bridge)')
                    if modes == 'eurocode' else int(modes))

@@ -17,6 +17,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import time
 
 from .common import (add_interaction_arguments, add_out_argument, add_scenario_arguments,
@@ -24,15 +25,25 @@ from .common import (add_interaction_arguments, add_out_argument, add_scenario_a
                      trains_from_args, vehicle_from_args, write_csv, write_json)
 
 from ...physics import eurocode
+from ...physics.convergence import (converged_modes, CONVERGENCE_TOLERANCE,
+                                    DEFAULT_CONVERGENCE_TOLERANCE, eurocode_cutoff_peaks,
+                                    maxima_convergence)
 from ...physics.plausibility import arg_type, check_sweep_work, INTERACTION_PASSAGES, STEP_KMH
 from ...physics.sweep import (comfort_rows, compliance, default_speeds_kmh, envelope,
                               interaction_compliance, interaction_envelope, interaction_work)
 from ...physics.trains import STANDARD_SETS, standard_trains
+from ...physics.units import KMH_PER_M_PER_S
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``sweep``."""
-    add_scenario_arguments(parser)
+    add_scenario_arguments(parser, converged=True)
+    parser.add_argument('--convergence-tolerance',
+                        type=arg_type(CONVERGENCE_TOLERANCE, '--convergence-tolerance'),
+                        default=DEFAULT_CONVERGENCE_TOLERANCE,
+                        help='with --modes converged: the relative change of the worst '
+                             "passage's peak acceleration below which two more modes count "
+                             f'as converged (default {DEFAULT_CONVERGENCE_TOLERANCE:g})')
     parser.add_argument('--train', action='append', default=None,
                         help='train name (HSLM-A8, HSLM-B15-3.00, AVE_S103) or train file; '
                              'repeat for several (default: the --trains set)')
@@ -91,17 +102,43 @@ def run(args: argparse.Namespace) -> int:
     print(f'# speeds {args.min_kmh:g}..{args.max_kmh:g} km/h at {args.step_kmh:g} km/h, maxima '
           f'refined to {args.refine_step_kmh:g} km/h; first frequency '
           f'{system.first_frequency_hz:.3f} Hz')
+    # each train's maximum solved again with max(2 N, N + 2) modes: a passage per train
+    started = time.perf_counter()
+    by_name = {t.name: t for t in trains}
+    checks = {c.train: c for c in maxima_convergence(choice.scenario, by_name, result.maxima)}
+    worst = result.worst('acceleration')
+    converged = None
+    if args.modes == 'converged':
+        converged = converged_modes(choice.scenario, by_name[worst.train],
+                                    worst.speed_kmh / KMH_PER_M_PER_S,
+                                    args.convergence_tolerance)
+    cutoff = eurocode_cutoff_peaks(choice.scenario, by_name[worst.train],
+                                   worst.speed_kmh / KMH_PER_M_PER_S)
+    convergence_s = time.perf_counter() - started
+    more_modes = next(iter(checks.values())).convergence.more_modes
+    more_label = f'a {more_modes} modes'
     print(f'{"train":13s} {"a_max m/s^2":>12s} {"at km/h":>8s} {"w_max mm":>9s} {"at km/h":>8s}'
-          f'  verdict')
+          f'  {more_label:>12s} {"change":>8s}  verdict')
     for row in rows:
         verdict = 'pass' if row.passes else (
             'FAIL (acceleration)' if not row.acceleration_ok else 'FAIL (displacement)')
+        check = checks[row.train].convergence
         print(f'{row.train:13s} {row.peak_acceleration_m_per_s2:12.3f} '
               f'{row.speed_of_peak_acceleration_kmh:8.1f} {1e3 * row.peak_displacement_m:9.3f} '
-              f'{row.speed_of_peak_displacement_kmh:8.1f}  {verdict}')
-    worst = result.worst('acceleration')
+              f'{row.speed_of_peak_displacement_kmh:8.1f}  '
+              f'{check.more_peaks.peak_acceleration_m_per_s2:12.3f} '
+              f'{_percent(check.acceleration_change):>8s}  {verdict}')
+    worst_check = checks[worst.train].convergence
     print(f'worst: {worst.train} {worst.value:.3f} m/s^2 at {worst.speed_kmh:.1f} km/h '
-          f'(limit {rows[0].acceleration_limit_m_per_s2:g} m/s^2)')
+          f'(limit {rows[0].acceleration_limit_m_per_s2:g} m/s^2); with {more_modes} modes '
+          f'{worst_check.more_peaks.peak_acceleration_m_per_s2:.3f} m/s^2 '
+          f'({_percent(worst_check.acceleration_change)})')
+    if converged is not None:
+        print(converged.summary())
+    if cutoff is not None:
+        print(cutoff.summary())
+    print(f'# mode convergence: {_passages(checks, converged, cutoff)} passages in '
+          f'{convergence_s:.3f} s beside the envelope of {moving_force_s:.3f} s')
     coupled = None
     if vehicle is not None:
         coupled = interaction_envelope(system, trains, speeds, vehicle, args.refine_step_kmh,
@@ -128,8 +165,13 @@ def run(args: argparse.Namespace) -> int:
             'maxima': [m.__dict__ for m in result.maxima],
             'resonance_speeds_kmh': result.resonance_speeds_kmh,
             'compliance': [dict(r.__dict__, passes=r.passes) for r in rows],
+            'mode_convergence': _convergence_json(checks, worst.train, converged, cutoff,
+                                                  convergence_s),
             **({} if coupled is None else {'interaction': _interaction_json(
                 coupled, system.bridge.span_m, args)})}))
+        convergence_rows = [list(c.as_dict().values()) for c in checks.values()]
+        outputs.write(f'{stem}_maxima.csv', lambda path: write_csv(
+            path, list(next(iter(checks.values())).as_dict()), convergence_rows))
         if coupled is not None:
             coupled_rows = [
                 (name, speed, float(coupled.peak_acceleration_m_per_s2[k, j]),
@@ -163,6 +205,36 @@ def run(args: argparse.Namespace) -> int:
         for path in outputs.commit():
             note(f'wrote {path}')
     return 0
+
+
+def _percent(change: float) -> str:
+    return 'n/a' if math.isnan(change) else f'{100 * change:+.2f} %'
+
+
+def _passages(checks: dict, converged, cutoff) -> int:
+    count = len(checks) + (0 if converged is None else len(converged.mode_counts))
+    return count + (0 if cutoff is None else 2)
+
+
+def _convergence_json(checks: dict, worst_train: str, converged, cutoff,
+                      seconds: float) -> dict:
+    """Return the maxima with more modes, the converged count and the Eurocode cut-off."""
+    return {
+        'maxima': [c.as_dict() for c in checks.values()],
+        'worst': checks[worst_train].as_dict(),
+        'converged': None if converged is None else {
+            'n_modes': converged.n_modes, 'tolerance': converged.tolerance,
+            'mode_counts': list(converged.mode_counts),
+            'peak_acceleration_m_per_s2': list(converged.peak_acceleration_m_per_s2),
+            'change': converged.change},
+        'eurocode_cutoff': None if cutoff is None else {
+            'cutoff_frequency_hz': cutoff.cutoff_frequency_hz,
+            'n_modes': cutoff.cutoff_modes,
+            'peak_acceleration_m_per_s2': cutoff.cutoff_peaks.peak_acceleration_m_per_s2,
+            'peak_displacement_m': cutoff.cutoff_peaks.peak_displacement_m,
+            'acceleration_change': cutoff.acceleration_change},
+        'seconds': seconds,
+    }
 
 
 def _print_interaction(coupled, result, span_m: float, args: argparse.Namespace,
