@@ -62,6 +62,10 @@ INPUT_FIELDS: tuple[tuple[str, str], ...] = (
     ('analysis_max_speed_kmh', 'float'), ('refine_step_kmh', 'float'), ('n_modes', 'int'),
     ('include_damper_stiffness', 'bool'), ('damper_convention', 'str'),
     ('bending_stiffness_n_m2', 'float'), ('speeds_kmh', 'list_float'),
+    ('damper_family', 'str'), ('tmd_mass_ratio', 'float'),
+    ('tmd_station_span_fraction', 'float'), ('tmd_tuning', 'str'),
+    ('tmd_given_frequency_ratio', 'float'), ('tmd_given_damping_ratio', 'float'),
+    ('fluid_damping_coefficient_n_s_per_m', 'float'),
 )
 
 # The columns whose values define a case, in the order of docs/STUDY.md; the key is the SHA-256
@@ -79,6 +83,16 @@ KEY_COLUMNS: tuple[str, ...] = (
     'refine_step_kmh', 'n_modes', 'include_damper_stiffness', 'damper_convention',
     'package_version',
 )
+
+# The columns that define a TMD or fluid-damper case beside KEY_COLUMNS: part of the key of
+# those cases only, so that the keys of the bare and VED cases (and of datasets of earlier
+# versions, which hold no other family) are unchanged.
+FAMILY_KEY_COLUMNS: tuple[str, ...] = (
+    'damper_family', 'tmd_mass_ratio', 'tmd_station_span_fraction', 'tmd_tuning',
+    'tmd_given_frequency_ratio', 'tmd_given_damping_ratio',
+    'fluid_damping_coefficient_n_s_per_m',
+)
+KEYED_FAMILIES = ('tmd', 'fluid')
 
 # Libraries whose versions every file names (they compute, or write, the rows).
 VERSIONED_DISTRIBUTIONS = ('numpy', 'scipy', 'numba', 'pyarrow', 'dask', 'distributed')
@@ -122,6 +136,10 @@ def case_inputs(case: CaseInputs, package_version: str) -> dict[str, Any]:
     """
     bridge, design, analysis = case.bridge, case.design, case.analysis
     layout = design.layout if design.n_dampers else None
+    family = design.damper_family
+    position = _number(layout.position_m) if layout else None
+    if family == 'tmd':
+        position = float(design.tmd_station_fraction * bridge.span_m)
     eq3 = case.eq3
     return {
         'bridge_id': bridge.bridge_id,
@@ -137,7 +155,7 @@ def case_inputs(case: CaseInputs, package_version: str) -> dict[str, Any]:
         'n_dampers': int(design.n_dampers),
         'shear_area_m2': float(design.shear_area_m2),
         'layout': layout.name if layout else 'none',
-        'position_m': _number(layout.position_m) if layout else None,
+        'position_m': position,
         'given_inclination_rad': _number(layout.inclination_rad) if layout else None,
         'temperature_c': _number(case.temperature_c),
         'material_storage_modulus_pa': float(case.material.storage_modulus_pa),
@@ -158,6 +176,17 @@ def case_inputs(case: CaseInputs, package_version: str) -> dict[str, Any]:
         'include_damper_stiffness': bool(analysis.include_damper_stiffness),
         'damper_convention': DAMPER_CONVENTION,
         'package_version': package_version,
+        'damper_family': family,
+        'tmd_mass_ratio': _number(design.tmd_mass_ratio) if family == 'tmd' else None,
+        'tmd_station_span_fraction': (_number(design.tmd_station_fraction)
+                                      if family == 'tmd' else None),
+        'tmd_tuning': design.tmd_tuning if family == 'tmd' else None,
+        'tmd_given_frequency_ratio': (_number(design.tmd_frequency_ratio)
+                                      if family == 'tmd' else None),
+        'tmd_given_damping_ratio': (_number(design.tmd_damping_ratio)
+                                    if family == 'tmd' else None),
+        'fluid_damping_coefficient_n_s_per_m': (
+            _number(design.fluid_damping_coefficient_n_s_per_m) if family == 'fluid' else None),
     }
 
 
@@ -165,7 +194,8 @@ def case_key(inputs: dict[str, Any]) -> str:
     """
     Return the case key: SHA-256 (64 hex characters) of the inputs as canonical JSON.
 
-    The JSON object of the :data:`KEY_COLUMNS` (a NaN written as null), keys sorted, no
+    The JSON object of the :data:`KEY_COLUMNS` (and, for a TMD or fluid-damper case, the
+    :data:`FAMILY_KEY_COLUMNS`; a NaN written as null), keys sorted, no
     spaces (``separators=(',', ':')``), non-ASCII escaped, encoded as UTF-8.
 
     Parameters
@@ -176,7 +206,10 @@ def case_key(inputs: dict[str, Any]) -> str:
 
     """
     values = {}
-    for name in KEY_COLUMNS:
+    columns = KEY_COLUMNS
+    if inputs.get('damper_family') in KEYED_FAMILIES:
+        columns = KEY_COLUMNS + FAMILY_KEY_COLUMNS
+    for name in columns:
         value = inputs[name]
         values[name] = None if isinstance(value, float) and math.isnan(value) else value
     return hashlib.sha256(canonical_json(values).encode()).hexdigest()
@@ -269,6 +302,7 @@ def file_metadata(study_source: str, study_hash: str, description: str,
     return {f'{METADATA_PREFIX}{name}': value for name, value in values.items()}
 
 
-__all__ = ['case_inputs', 'case_key', 'DAMPER_CONVENTION', 'file_metadata', 'input_columns',
+__all__ = ['case_inputs', 'case_key', 'DAMPER_CONVENTION', 'FAMILY_KEY_COLUMNS',
+           'file_metadata', 'input_columns', 'KEYED_FAMILIES',
            'INPUT_FIELDS', 'is_legacy_study_hash', 'KEY_COLUMNS', 'legacy_dataset_message',
            'METADATA_PREFIX', 'study_file_provenance']

@@ -15,6 +15,14 @@
 """
 One case of a study: a bridge, a damper design (or none) and a temperature -> one result row.
 
+A design is of one family (``damper_family``): the bare deck, VEDs, a tuned mass damper or
+linear fluid viscous dampers; the TMD and the fluid dampers are built as
+:func:`ved_bridge_sim.physics.retrofit_comparison.compare_retrofits` builds them
+(:func:`.tmd.build_tmd_system`, :func:`.fluid_dampers.add_fluid_dampers` on the bare deck's
+modes) and do not depend on the temperature (one case each, as the bare deck). Each row also
+holds its worst passage solved again with max(2 N, N + 2) modes (``more_modes``,
+:mod:`ved_bridge_sim.physics.convergence`): one passage more per case.
+
 A case computes, with the physics library's public functions, the envelope of exact mid-span
 peaks over the study's trains (default the ten HSLM-A) and speeds (default 100 km/h to
 1.2 x the line speed, or 420 km/h, at 1 km/h, maxima refined to 0.1 km/h) of the first mode
@@ -42,11 +50,17 @@ from .inventory import Analysis, BridgeRow, DamperDesign, Study
 
 from .. import __version__
 from ..physics import kernels
+from ..physics.convergence import more_modes_count
 from ..physics.dampers import Eq3Coefficients, symmetric_retrofit, VedMaterial, VedRetrofit
-from ..physics.modal import build_modal_system, Linearisation, ModalSystem
+from ..physics.fluid_dampers import (add_fluid_dampers, FluidViscousDampers,
+                                     symmetric_fluid_dampers)
+from ..physics.modal import build_modal_system, Linearisation, ModalModel
 from ..physics.optimise import best_inclination_rad
+from ..physics.solver import passage_peaks
 from ..physics.sweep import compliance, default_speeds_kmh, envelope
+from ..physics.tmd import build_tmd_system, TunedMassDamper
 from ..physics.trains import get_train
+from ..physics.units import KMH_PER_M_PER_S
 
 # EN 1991-2 6.4.6.2: speeds up to 1.2 x the maximum line speed.
 DESIGN_SPEED_FACTOR = 1.2
@@ -72,6 +86,9 @@ RESULT_FIELDS: tuple[tuple[str, str], ...] = (
     ('train_critical_speed_kmh', 'list_float'), ('train_peak_displacement_m', 'list_float'),
     ('envelope_acceleration_m_per_s2', 'list_float'), ('envelope_displacement_m', 'list_float'),
     ('package_version', 'str'), ('compute_s', 'float'),
+    ('tmd_frequency_ratio', 'float'), ('tmd_damping_ratio', 'float'), ('tmd_mass_kg', 'float'),
+    ('more_modes', 'int'), ('more_modes_peak_acceleration_m_per_s2', 'float'),
+    ('mode_convergence_acceleration_change', 'float'),
 ) + INPUT_FIELDS
 
 
@@ -108,28 +125,68 @@ class CaseSpec:
         return self.eq3.material(self.material.loss_factor, self.material.fractional_order,
                                  0.0, self.temperature_c)
 
-    def retrofit(self) -> Optional[VedRetrofit]:
-        """Return the dampers of the design on this deck (None for the bare deck)."""
-        design = self.design
-        if design.n_dampers == 0 or design.layout is None:
-            return None
-        layout = design.layout
-        theta = layout.inclination_rad
-        if theta is None:
-            theta = best_inclination_rad(layout.position_m, self.bridge.eccentricity_m,
-                                         self.bridge.span_m)
-        return symmetric_retrofit(self.material_at_temperature(), design.n_dampers,
-                                  layout.position_m, theta, design.shear_area_m2,
-                                  self.shear_thickness_m, self.bridge.eccentricity_m,
-                                  self.bridge.span_m)
+    def inclination_rad(self) -> float:
+        """Return theta of the layout's mounts [rad]: as given, or the best at x; NaN if none."""
+        layout = self.design.layout
+        if layout is None or self.design.damper_family not in ('ved', 'fluid'):
+            return math.nan
+        if layout.inclination_rad is not None:
+            return layout.inclination_rad
+        return best_inclination_rad(layout.position_m, self.bridge.eccentricity_m,
+                                    self.bridge.span_m)
 
-    def system(self) -> ModalSystem:
-        """Build the linearised modal model (Eq 4 with Eq 8) of the case."""
-        return build_modal_system(
+    def retrofit(self) -> Optional[VedRetrofit]:
+        """Return the VEDs of the design on this deck (None for another family)."""
+        design = self.design
+        if design.damper_family != 'ved':
+            return None
+        return symmetric_retrofit(self.material_at_temperature(), design.n_dampers,
+                                  design.layout.position_m, self.inclination_rad(),
+                                  design.shear_area_m2, self.shear_thickness_m,
+                                  self.bridge.eccentricity_m, self.bridge.span_m)
+
+    def tmd(self) -> Optional[TunedMassDamper]:
+        """Return the TMD of the design on this deck (None for another family)."""
+        design = self.design
+        if design.damper_family != 'tmd':
+            return None
+        station_m = design.tmd_station_fraction * self.bridge.span_m
+        if design.tmd_frequency_ratio is None:
+            return TunedMassDamper(station_m, mass_ratio=design.tmd_mass_ratio)
+        return TunedMassDamper(station_m, mass_ratio=design.tmd_mass_ratio, tuning='given',
+                               frequency_ratio=design.tmd_frequency_ratio,
+                               damping_ratio=design.tmd_damping_ratio)
+
+    def fluid_dampers(self) -> Optional[FluidViscousDampers]:
+        """Return the linear fluid dampers of the design (None for another family)."""
+        design = self.design
+        if design.damper_family != 'fluid':
+            return None
+        return symmetric_fluid_dampers(design.fluid_damping_coefficient_n_s_per_m,
+                                       design.n_dampers, design.layout.position_m,
+                                       self.inclination_rad(), self.bridge.eccentricity_m,
+                                       self.bridge.span_m)
+
+    def system(self, n_modes: Optional[int] = None) -> ModalModel:
+        """
+        Build the modal model of the case (``n_modes``: default the analysis's).
+
+        VEDs: Eq 4 with Eq 8 (consistent reading). A TMD or fluid dampers: on the bare
+        deck's modes, as :func:`.retrofit_comparison.compare_retrofits` builds them.
+
+        """
+        modes = self.analysis.n_modes if n_modes is None else n_modes
+        system = build_modal_system(
             self.bridge.bridge(), self.retrofit(),
             Linearisation(reading=DAMPER_CONVENTION,
                           include_damper_stiffness=self.analysis.include_damper_stiffness),
-            self.analysis.n_modes)
+            modes)
+        tmd, fluid = self.tmd(), self.fluid_dampers()
+        if tmd is not None:
+            return build_tmd_system(system, tmd)
+        if fluid is not None:
+            return add_fluid_dampers(system, fluid)
+        return system
 
 
 def study_cases(study: Study) -> tuple[list[CaseSpec], list[tuple[int, str, str]]]:
@@ -146,12 +203,15 @@ def study_cases(study: Study) -> tuple[list[CaseSpec], list[tuple[int, str, str]
         row_of[row.bridge_id] = number
     for row in study.bridges:
         for design in study.designs:
-            temperatures = (None,) if design.n_dampers == 0 else study.temperatures_c
+            temperatures = (study.temperatures_c if design.damper_family == 'ved'
+                            else (None,))
             for temperature in temperatures:
                 case = CaseSpec(row, design, temperature, study.material,
                                 study.shear_thickness_m, study.eq3, study.analysis)
                 try:
                     case.retrofit()
+                    case.tmd()
+                    case.fluid_dampers()
                 except ValueError as error:
                     bad.append((row_of[row.bridge_id], row.bridge_id,
                                 f'design {design.design_id}: {error}'))
@@ -182,7 +242,8 @@ def _run_case(case: CaseSpec) -> dict[str, Any]:
     row.update(key=case.key, design_id=design.design_id, n_dampers=design.n_dampers,
                shear_area_m2=design.shear_area_m2,
                layout=design.layout.name if design.layout else 'none',
-               position_m=design.layout.position_m if design.layout else math.nan,
+               position_m=(design.layout.position_m if design.layout else math.nan)
+               if design.damper_family != 'tmd' else row['position_m'],
                temperature_c=math.nan if case.temperature_c is None else case.temperature_c,
                track_form=case.bridge.track_form, span_m=case.bridge.span_m,
                package_version=__version__, reason='')
@@ -193,18 +254,32 @@ def _run_case(case: CaseSpec) -> dict[str, Any]:
         trains = [get_train(name) for name in case.analysis.trains]
         result = envelope(system, trains, speeds, case.analysis.refine_step_kmh)
         rows = compliance(result, case.bridge.span_m, case.bridge.track_form)
+        acc = result.worst('acceleration')
+        n_modes = case.analysis.n_modes
+        more = more_modes_count(n_modes)
+        more_peak = math.nan
+        if more != n_modes:     # the worst passage with max(2 N, N + 2) modes
+            train = next(t for t in trains if t.name == acc.train)
+            more_peak = passage_peaks(case.system(more), train,
+                                      acc.speed_kmh / KMH_PER_M_PER_S).peak_acceleration_m_per_s2
     except ValueError as error:
         row.update(verdict='invalid', reason=' '.join(str(error).split())[:300],
                    compute_s=time.perf_counter() - started)
         return row
-    acc = result.worst('acceleration')
     disp = result.worst('displacement')
     acc_limit = rows[0].acceleration_limit_m_per_s2
     disp_limit = rows[0].displacement_limit_m
     acc_ok = all(r.acceleration_ok for r in rows)
     disp_ok = all(r.displacement_ok for r in rows)
+    tmd = system if case.design.damper_family == 'tmd' else None
     row.update(
-        inclination_rad=(retrofit.mounts[0].inclination_rad if retrofit else math.nan),
+        inclination_rad=(retrofit.mounts[0].inclination_rad if retrofit
+                         else case.inclination_rad()),
+        tmd_frequency_ratio=tmd.frequency_ratio if tmd else math.nan,
+        tmd_damping_ratio=tmd.tmd_damping_ratio if tmd else math.nan,
+        tmd_mass_kg=tmd.tmd_mass_kg if tmd else math.nan,
+        more_modes=more, more_modes_peak_acceleration_m_per_s2=float(more_peak),
+        mode_convergence_acceleration_change=float(more_peak / acc.value - 1.0),
         storage_modulus_pa=(retrofit.material.storage_modulus_pa if retrofit else math.nan),
         first_frequency_hz=float(system.first_frequency_hz),
         total_damping_ratio=float(system.total_damping_ratio),

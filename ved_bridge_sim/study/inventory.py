@@ -15,6 +15,11 @@
 """
 The study file: a table of bridges (CSV or YAML) times a grid of damper designs and temperatures.
 
+The designs are of four families (:data:`FAMILIES`): the bare deck, VEDs (``dampers``), a
+tuned mass damper (``tmd``: mass ratio, station, tuning) and linear fluid viscous dampers
+(``fluid_dampers``: count, damping coefficient, mounts); a study file of earlier versions
+(VEDs only) reads as before.
+
 Every bridge row is checked on its own: a bad row (negative span, unknown track form, NaN, a
 missing column, a damper layout that does not fit the span) is set aside with its row number,
 its bridge id and one reason, and the rest of the study runs. A bad study file (unknown key,
@@ -36,6 +41,7 @@ from ..physics.bridge import Bridge
 from ..physics.dampers import Eq3Coefficients, VedMaterial
 from ..physics.plausibility import (Bound, DAMPER_COUNT, DAMPER_POSITION_M, N_MODES,
                                     SHEAR_AREA_M2, short, SPAN_M, SPEED_KMH, STEP_KMH)
+from ..physics.tmd import FREQUENCY_RATIO_MAX, MASS_RATIO_MAX
 from ..physics.trains import get_train, HSLM_A_NAMES, real_train_names
 from ..physics.yamlio import check_keys, load_yaml, MAX_BYTES
 
@@ -49,6 +55,12 @@ ECCENTRICITY_M = Bound('eccentricity_m', 0.0, 10.0, 'm')
 TEMPERATURE_C = Bound('temperature_c', -60.0, 80.0, 'deg C')
 SHEAR_THICKNESS_M = Bound('shear_thickness_m', 1.0e-3, 0.5, 'm')
 INCLINATION_RAD = Bound('inclination_rad', math.pi / 4.0, math.pi / 2.0, 'rad')
+# The TMD's and the fluid dampers' grid (the physics modules' own bounds, as Bounds here).
+TMD_MASS_RATIO = Bound('tmd.mass_ratios', 1.0e-4, MASS_RATIO_MAX, '(m_t / (m L / 2))')
+TMD_STATION_FRACTION = Bound('tmd.station_span_fraction', 0.01, 0.99, '(x / L)')
+TMD_FREQUENCY_RATIO = Bound('tmd.tuning.frequency_ratio', 0.01, FREQUENCY_RATIO_MAX, '')
+TMD_DAMPING_RATIO = Bound('tmd.tuning.damping_ratio', 0.0, 0.99, '')
+FLUID_COEFFICIENT = Bound('fluid_dampers.damping_coefficients_n_s_per_m', 1.0, 1.0e10, 'N s/m')
 # A study of more cases than this is refused before anything runs (100,000 cases of the
 # default grid are about 3 h of one core and 2.6 GB of Parquet).
 MAX_CASES = 1_000_000
@@ -62,7 +74,14 @@ OPTIONAL_COLUMNS = ('first_frequency_hz', 'bending_stiffness_n_m2', 'deck_type',
                     'max_line_speed_kmh')
 COLUMNS = REQUIRED_COLUMNS + OPTIONAL_COLUMNS
 
-_TOP_KEYS = ('description', 'bridges', 'material', 'temperature', 'dampers', 'analysis')
+_TOP_KEYS = ('description', 'bridges', 'material', 'temperature', 'dampers', 'tmd',
+             'fluid_dampers', 'analysis')
+_TMD_KEYS = ('mass_ratios', 'station_span_fraction', 'tuning')
+_TUNING_KEYS = ('frequency_ratio', 'damping_ratio')
+_FLUID_KEYS = ('n_dampers', 'damping_coefficients_n_s_per_m', 'layouts')
+# The damper family of a design (a row's damper_family): the bare deck, VEDs, a tuned mass
+# damper, linear fluid viscous dampers.
+FAMILIES = ('bare', 'ved', 'tmd', 'fluid')
 _MATERIAL_KEYS = ('storage_modulus_pa', 'loss_factor', 'fractional_order', 'shear_thickness_m')
 _TEMPERATURE_KEYS = ('temperatures_c', 'eq3')
 _EQ3_KEYS = ('a0_pa', 'mu', 'beta_m3_per_j', 'nu_j_per_m3_k', 'reference_temperature_c')
@@ -119,17 +138,61 @@ class Layout:
 
 @dataclass(frozen=True)
 class DamperDesign:
-    """N_d dampers of shear area A [m^2] in one layout; ``n_dampers`` 0 is the bare deck."""
+    """
+    One design: N_d VEDs of shear area A [m^2] in one layout, a TMD or fluid dampers.
+
+    ``n_dampers`` 0 is the bare deck. ``family`` ``ved`` (the default: the designs of earlier
+    versions), ``tmd`` (one TMD of ``tmd_mass_ratio`` m_t / (m L / 2) at
+    ``tmd_station_fraction`` x / L, Den Hartog's tuning or the ``tmd_frequency_ratio`` and
+    ``tmd_damping_ratio`` given; ``n_dampers`` 1, no layout) or ``fluid`` (``n_dampers``
+    linear fluid dampers of ``fluid_damping_coefficient_n_s_per_m`` c [N s/m] each on the
+    layout's mounts; ``shear_area_m2`` 0).
+
+    """
 
     n_dampers: int
     shear_area_m2: float
     layout: Optional[Layout]
+    family: str = 'ved'
+    tmd_mass_ratio: Optional[float] = None
+    tmd_station_fraction: Optional[float] = None
+    tmd_frequency_ratio: Optional[float] = None
+    tmd_damping_ratio: Optional[float] = None
+    fluid_damping_coefficient_n_s_per_m: Optional[float] = None
+
+    @property
+    def damper_family(self) -> str:
+        """Return the family: ``bare``, ``ved``, ``tmd`` or ``fluid`` (:data:`FAMILIES`)."""
+        if self.family == 'ved' and (self.n_dampers == 0 or self.layout is None):
+            return 'bare'
+        return self.family
+
+    @property
+    def tmd_tuning(self) -> str:
+        """Return ``den_hartog`` or ``given`` (a TMD's tuning), '' for the other families."""
+        if self.family != 'tmd':
+            return ''
+        return 'den_hartog' if self.tmd_frequency_ratio is None else 'given'
 
     @property
     def design_id(self) -> str:
-        """Return a readable id: ``none`` or ``4x0.12m2@near_support``."""
-        if self.n_dampers == 0 or self.layout is None:
+        """
+        Return a readable id.
+
+        ``none``, ``4x0.12m2@near_support`` (VEDs), ``tmd0.02@0.5L`` (Den Hartog's tuning) or
+        ``tmd0.02@0.5L_f0.98_z0.08``, ``4xfluid2e+06Nspm@paper``.
+
+        """
+        family = self.damper_family
+        if family == 'bare':
             return 'none'
+        if family == 'tmd':
+            tuning = ('' if self.tmd_frequency_ratio is None else
+                      f'_f{self.tmd_frequency_ratio:g}_z{self.tmd_damping_ratio:g}')
+            return f'tmd{self.tmd_mass_ratio:g}@{self.tmd_station_fraction:g}L{tuning}'
+        if family == 'fluid':
+            return (f'{self.n_dampers}xfluid{self.fluid_damping_coefficient_n_s_per_m:g}Nspm@'
+                    f'{self.layout.name}')
         return f'{self.n_dampers}x{self.shear_area_m2:g}m2@{self.layout.name}'
 
 
@@ -197,9 +260,12 @@ def study_from_mapping(data: Any, source: str = 'study', base: Path = Path('.'))
     if not isinstance(data, Mapping):
         raise ValueError(f'{source}: expected a mapping, got {type(data).__name__}')
     check_keys(data, _TOP_KEYS, '', source)
-    for key in ('bridges', 'material', 'dampers'):
+    for key in ('bridges', 'material'):
         if key not in data:
             raise ValueError(f'{source}: {key} is missing')
+    if all(data.get(key) is None for key in ('dampers', 'tmd', 'fluid_dampers')):
+        raise ValueError(f'{source}: dampers is missing (or tmd, fluid_dampers: at least one '
+                         f'design family)')
     material_spec = _mapping(data['material'], 'material', _MATERIAL_KEYS, source, True)
     thickness = SHEAR_THICKNESS_M.check(material_spec['shear_thickness_m'],
                                         f'{source}: material.shear_thickness_m')
@@ -218,7 +284,13 @@ def study_from_mapping(data: Any, source: str = 'study', base: Path = Path('.'))
         temperatures = tuple(TEMPERATURE_C.check(t, f'{source}: temperature.temperatures_c')
                              for t in _list(spec['temperatures_c'], 'temperature.temperatures_c',
                                             source))
-    designs = _designs(data['dampers'], source)
+    designs, layouts = (), ()
+    if data.get('dampers') is not None:
+        designs, layouts = _designs(data['dampers'], source)
+    if data.get('tmd') is not None:
+        designs += _tmd_designs(data['tmd'], source)
+    if data.get('fluid_dampers') is not None:
+        designs += _fluid_designs(data['fluid_dampers'], layouts, source)
     analysis = _analysis(data.get('analysis') or {}, source)
     if analysis.include_bare:
         designs = (DamperDesign(0, 0.0, None),) + designs
@@ -364,19 +436,73 @@ def _as_number(value: Any) -> Any:
     return value
 
 
-def _designs(spec: Any, source: str) -> tuple[DamperDesign, ...]:
-    spec = _mapping(spec, 'dampers', _DAMPER_KEYS, source, True)
-    counts = [DAMPER_COUNT.check(n, f'{source}: dampers.n_dampers')
-              for n in _list(spec['n_dampers'], 'dampers.n_dampers', source)]
+def _counts(spec: Any, where: str, source: str) -> list[int]:
+    counts = [DAMPER_COUNT.check(n, f'{source}: {where}')
+              for n in _list(spec, where, source)]
     for n in counts:
         if n % 4:
-            raise ValueError(f'{source}: dampers.n_dampers must be multiples of 4 (symmetric '
+            raise ValueError(f'{source}: {where} must be multiples of 4 (symmetric '
                              f'layout, Section 3.2), got {n}')
+    return counts
+
+
+def _designs(spec: Any, source: str) -> tuple[tuple[DamperDesign, ...], tuple[Layout, ...]]:
+    spec = _mapping(spec, 'dampers', _DAMPER_KEYS, source, True)
+    counts = _counts(spec['n_dampers'], 'dampers.n_dampers', source)
     areas = [SHEAR_AREA_M2.check(a, f'{source}: dampers.shear_area_m2')
              for a in _list(spec['shear_area_m2'], 'dampers.shear_area_m2', source)]
+    layouts = _layouts(spec['layouts'], 'dampers.layouts', source)
+    return (tuple(DamperDesign(n, a, layout) for layout in layouts for n in counts
+                  for a in areas), layouts)
+
+
+def _tmd_designs(spec: Any, source: str) -> tuple[DamperDesign, ...]:
+    spec = _mapping(spec, 'tmd', _TMD_KEYS, source, False)
+    if 'mass_ratios' not in spec:
+        raise ValueError(f'{source}: tmd.mass_ratios is missing')
+    ratios = [TMD_MASS_RATIO.check(mu, f'{source}: tmd.mass_ratios')
+              for mu in _list(spec['mass_ratios'], 'tmd.mass_ratios', source)]
+    fraction = TMD_STATION_FRACTION.check(spec.get('station_span_fraction', 0.5),
+                                          f'{source}: tmd.station_span_fraction')
+    tuning = spec.get('tuning', 'den_hartog')
+    f = z = None
+    if isinstance(tuning, str) and tuning != 'den_hartog':
+        raise ValueError(f'{source}: tmd.tuning must be den_hartog or a mapping of '
+                         f'frequency_ratio and damping_ratio, got {short(tuning)}')
+    if tuning != 'den_hartog':
+        tuning = _mapping(tuning, 'tmd.tuning', _TUNING_KEYS, source, True)
+        f = TMD_FREQUENCY_RATIO.check(tuning['frequency_ratio'],
+                                      f'{source}: tmd.tuning.frequency_ratio')
+        z = TMD_DAMPING_RATIO.check(tuning['damping_ratio'],
+                                    f'{source}: tmd.tuning.damping_ratio')
+    if len(set(ratios)) != len(ratios):
+        raise ValueError(f'{source}: tmd.mass_ratios must be unique')
+    return tuple(DamperDesign(1, 0.0, None, 'tmd', mu, fraction, f, z) for mu in ratios)
+
+
+def _fluid_designs(spec: Any, layouts: tuple[Layout, ...],
+                   source: str) -> tuple[DamperDesign, ...]:
+    spec = _mapping(spec, 'fluid_dampers', _FLUID_KEYS, source, False)
+    for key in ('n_dampers', 'damping_coefficients_n_s_per_m'):
+        if key not in spec:
+            raise ValueError(f'{source}: fluid_dampers.{key} is missing')
+    counts = _counts(spec['n_dampers'], 'fluid_dampers.n_dampers', source)
+    where = 'fluid_dampers.damping_coefficients_n_s_per_m'
+    coefficients = [FLUID_COEFFICIENT.check(c, f'{source}: {where}')
+                    for c in _list(spec['damping_coefficients_n_s_per_m'], where, source)]
+    if spec.get('layouts') is not None:
+        layouts = _layouts(spec['layouts'], 'fluid_dampers.layouts', source)
+    elif not layouts:
+        raise ValueError(f'{source}: fluid_dampers.layouts is missing (without dampers.layouts '
+                         f'to share)')
+    return tuple(DamperDesign(n, 0.0, layout, 'fluid', fluid_damping_coefficient_n_s_per_m=c)
+                 for layout in layouts for n in counts for c in coefficients)
+
+
+def _layouts(spec: Any, where_list: str, source: str) -> tuple[Layout, ...]:
     layouts = []
-    for k, item in enumerate(_list(spec['layouts'], 'dampers.layouts', source)):
-        where = f'dampers.layouts[{k}]'
+    for k, item in enumerate(_list(spec, where_list, source)):
+        where = f'{where_list}[{k}]'
         item = _mapping(item, where, _LAYOUT_KEYS, source, False)
         for key in ('name', 'position_m'):
             if key not in item:
@@ -391,8 +517,8 @@ def _designs(spec: Any, source: str) -> tuple[DamperDesign, ...]:
             theta, f'{source}: {where}.inclination_rad (or "best")')
         layouts.append(Layout(name, position, theta))
     if len({layout.name for layout in layouts}) != len(layouts):
-        raise ValueError(f'{source}: dampers.layouts names must be unique')
-    return tuple(DamperDesign(n, a, layout) for layout in layouts for n in counts for a in areas)
+        raise ValueError(f'{source}: {where_list} names must be unique')
+    return tuple(layouts)
 
 
 def _analysis(spec: Any, source: str) -> Analysis:
@@ -466,5 +592,5 @@ def _build(kind: type, source: str, where: str, *values: Any) -> Any:
         raise ValueError(f'{source}: {where}: {error}') from None
 
 
-__all__ = ['Analysis', 'BridgeRow', 'COLUMNS', 'DamperDesign', 'Layout', 'load_study',
+__all__ = ['Analysis', 'BridgeRow', 'COLUMNS', 'DamperDesign', 'FAMILIES', 'Layout', 'load_study',
            'MAX_CASES', 'read_bridges', 'RejectedRow', 'Study', 'study_from_mapping']

@@ -26,7 +26,7 @@ matplotlib is imported only by the plots.
 from __future__ import annotations
 
 import csv
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import json
 import math
 from pathlib import Path
@@ -64,6 +64,9 @@ class BridgeSummary:
     smallest_design: str
     smallest_design_worst_peak_m_per_s2: float
     smallest_design_worst_temperature_c: float
+    # the lightest passing TMD (smallest mass ratio) and the smallest passing fluid design
+    # (smallest N x c), or NONE_IN_GRID / '' (no design of the family in the study)
+    smallest_by_family: dict[str, str] = field(default_factory=dict)
 
     @property
     def complete(self) -> bool:
@@ -84,6 +87,12 @@ class StudySummary:
     # workers lost while they held cases (runner.WORKERS_LOST): worker, name, lost_at_utc,
     # expected, cases, keys, and in_dataset: how many of those cases the dataset holds now
     workers_lost: tuple[dict[str, Any], ...] = ()
+    # each design's damper family (bare, ved, tmd, fluid), as its rows give it (a dataset of
+    # an earlier version holds no family column: bare for N_d = 0, else ved)
+    design_families: dict[str, str] = field(default_factory=dict)
+    # the case whose worst peak moves most with max(2 N, N + 2) modes: (change, bridge,
+    # design, more modes), None when no row holds the check
+    largest_mode_change: Optional[tuple[float, str, str, int]] = None
 
     def worst(self, count: int = 10) -> list[BridgeSummary]:
         """Return the bridges with the highest bare-deck utilisation (peak / limit)."""
@@ -129,6 +138,12 @@ def summarise(out_dir: str | Path) -> StudySummary:
     for row in rows:
         by_bridge.setdefault(row[PARTITION], []).append(row)
     designs = tuple(manifest['designs'])
+    families = {row['design_id']: row_family(row) for row in rows}
+    changes = [(row['mode_convergence_acceleration_change'], row[PARTITION], row['design_id'],
+                row['more_modes']) for row in rows
+               if row.get('mode_convergence_acceleration_change') is not None
+               and math.isfinite(row['mode_convergence_acceleration_change'])]
+    largest = max(changes, key=lambda c: abs(c[0])) if changes else None
     bridges = []
     for bridge_id, expected in manifest['cases_per_bridge'].items():
         bridges.append(_bridge(bridge_id, expected, by_bridge.get(bridge_id, []), designs))
@@ -137,7 +152,16 @@ def summarise(out_dir: str | Path) -> StudySummary:
     lost = tuple(dict(item, in_dataset=sum(key in found for key in item['keys']))
                  for item in (json.loads(lost_path.read_text()) if lost_path.is_file() else ()))
     return StudySummary(manifest['description'], manifest['n_cases'], len(rows), designs,
-                        tuple(bridges), rejected, lost)
+                        tuple(bridges), rejected, lost,
+                        {d: families.get(d, '') for d in designs}, largest)
+
+
+def row_family(row: dict[str, Any]) -> str:
+    """Return a row's damper family; ``bare`` or ``ved`` for a row of an earlier version."""
+    family = row.get('damper_family')
+    if family:
+        return family
+    return 'bare' if not row.get('n_dampers') else 'ved'
 
 
 def _lost_worker(item: dict[str, Any]) -> str:
@@ -173,7 +197,8 @@ def _bridge(bridge_id: str, expected: int, rows: list[dict[str, Any]],
             smallest = NONE_NEEDED
         else:
             passing = [by_design[d] for d in designs
-                       if d != 'none' and verdicts.get(d) == 'pass']
+                       if d != 'none' and verdicts.get(d) == 'pass'
+                       and row_family(by_design[d][0]) == 'ved']
             if passing:
                 best = min(passing, key=lambda rs: (
                     rs[0]['n_dampers'] * rs[0]['shear_area_m2'], rs[0]['n_dampers'],
@@ -191,8 +216,19 @@ def _bridge(bridge_id: str, expected: int, rows: list[dict[str, Any]],
                        bare['critical_speed_kmh'], utilisation)
     else:
         bare_values = (bare['verdict'] if bare else 'not computed', nan, nan, '', nan, nan)
+    by_family = {}
+    for family, size in (('tmd', lambda r: (r['tmd_mass_ratio'], r['peak_acceleration_m_per_s2'])),
+                         ('fluid', lambda r: (r['n_dampers']
+                                              * r['fluid_damping_coefficient_n_s_per_m'],
+                                              r['peak_acceleration_m_per_s2']))):
+        found = [rs[0] for rs in by_design.values() if row_family(rs[0]) == family]
+        if not found:
+            continue
+        passing = [r for r in found if verdicts.get(r['design_id']) == 'pass']
+        by_family[family] = (INCOMPLETE if not complete else
+                             min(passing, key=size)['design_id'] if passing else NONE_IN_GRID)
     return BridgeSummary(bridge_id, expected, len(rows), *bare_values, verdicts, smallest,
-                         worst_peak, worst_t)
+                         worst_peak, worst_t, by_family)
 
 
 def write_report(summary: StudySummary, report_dir: str | Path,
@@ -212,7 +248,8 @@ def _write_csv(summary: StudySummary, path: Path) -> Path:
               'bare_peak_acceleration_m_per_s2', 'acceleration_limit_m_per_s2',
               'bare_critical_train', 'bare_critical_speed_kmh', 'utilisation',
               'smallest_passing_design', 'smallest_design_worst_peak_m_per_s2',
-              'smallest_design_worst_temperature_c'] + [f'design:{d}' for d in summary.designs]
+              'smallest_design_worst_temperature_c', 'smallest_passing_tmd',
+              'smallest_passing_fluid'] + [f'design:{d}' for d in summary.designs]
     with path.open('w', newline='') as stream:
         writer = csv.writer(stream)
         writer.writerow(header)
@@ -222,7 +259,9 @@ def _write_csv(summary: StudySummary, path: Path) -> Path:
                              _fmt(b.acceleration_limit_m_per_s2, 6), b.bare_critical_train,
                              _fmt(b.bare_critical_speed_kmh, 2), _fmt(b.utilisation, 4),
                              b.smallest_design, _fmt(b.smallest_design_worst_peak_m_per_s2, 6),
-                             _fmt(b.smallest_design_worst_temperature_c, 1)]
+                             _fmt(b.smallest_design_worst_temperature_c, 1),
+                             b.smallest_by_family.get('tmd', ''),
+                             b.smallest_by_family.get('fluid', '')]
                             + [b.design_verdicts.get(d, '') for d in summary.designs])
     return path
 
@@ -243,6 +282,21 @@ def _write_markdown(summary: StudySummary, path: Path) -> Path:
                      f'{_fmt(b.bare_critical_speed_kmh, 1)} | {b.smallest_design}{state} | '
                      f'{_fmt(b.smallest_design_worst_peak_m_per_s2)} | '
                      f'{_fmt(b.smallest_design_worst_temperature_c, 0)} |')
+    if any(b.smallest_by_family for b in summary.bridges):
+        lines += ['', '## Smallest passing TMD and fluid-damper designs', '',
+                  '| bridge | lightest passing TMD | smallest passing fluid dampers (N x c) |',
+                  '|---|---|---|']
+        lines += [f'| {b.bridge_id} | {b.smallest_by_family.get("tmd", "")} | '
+                  f'{b.smallest_by_family.get("fluid", "")} |' for b in summary.bridges]
+    lines += ['', '## Designs', '', '| design | damper family | passes on |', '|---|---|---|']
+    for design in summary.designs:
+        passes = sum(b.design_verdicts.get(design) == 'pass' for b in summary.bridges)
+        lines.append(f'| {design} | {summary.design_families.get(design, "")} | {passes} of '
+                     f'{len(summary.bridges)} bridges |')
+    if summary.largest_mode_change is not None:
+        change, bridge, design, more = summary.largest_mode_change
+        lines += ['', f'Mode convergence: the worst peak of a case moves by at most '
+                  f'{100 * change:+.2f} % with {more} modes ({bridge} / {design}).']
     lines += ['', '## Worst bridges (bare deck, peak / limit)', '']
     lines += [f'{k}. {b.bridge_id}: {b.utilisation:.2f} ({b.bare_critical_train} at '
               f'{b.bare_critical_speed_kmh:.1f} km/h)' for k, b in enumerate(summary.worst(), 1)]
