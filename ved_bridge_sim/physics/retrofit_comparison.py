@@ -26,11 +26,15 @@ for. A damper's size and price grow with its rated force (bore, pressure, shear 
 stroke (length, thickness of the viscoelastic layer), so F x s is a volume-like measure that
 applies to a VED, a fluid damper and a TMD's spring-dashpot unit alike. The TMD's mass is
 not in it: it is the separate ``added_mass_kg`` column (and a load the deck must carry).
+
+Each row also holds its critical passage solved again with max(2 N, N + 2) modes (the same
+family built on more modes, :mod:`.convergence`): one passage per family, so that the
+truncation of the comparison's modes is visible.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 import time
 from typing import Optional, Sequence
@@ -38,12 +42,14 @@ from typing import Optional, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from .convergence import more_modes_count
 from .dampers import participation_matrix
 from .eurocode import ACCELERATION_LIMIT_M_PER_S2
 from .fluid_dampers import add_fluid_dampers, fluid_damper_peaks, symmetric_fluid_dampers
 from .modal import build_modal_system, ModalModel, ModalSystem
 from .outputs import largest_output_peak, OutputPeak, state_row
 from .scenario import PAPER_DAMPERS, paper_scenario
+from .solver import passage_peaks
 from .sweep import default_speeds_kmh, Envelope, envelope
 from .tmd import build_tmd_system, optimised_tmd_tuning, tmd_peaks, TunedMassDamper
 from .trains import get_train, Train
@@ -84,6 +90,11 @@ class RetrofitRow:
         speed if none exceeds it; NaN if its first one already does) [km/h].
     envelope_seconds : float
         Wall time of the envelope [s].
+    more_modes : int
+        max(2 N, N + 2) (at most the bound of the modes; N when already there).
+    more_modes_peak_acceleration_m_per_s2 : float
+        The critical passage's peak with ``more_modes`` modes [m/s^2] (NaN when
+        ``more_modes`` is N).
 
     """
 
@@ -100,6 +111,13 @@ class RetrofitRow:
     critical_speed_kmh: float
     highest_compliant_speed_kmh: float
     envelope_seconds: float
+    more_modes: int = 0
+    more_modes_peak_acceleration_m_per_s2: float = math.nan
+
+    @property
+    def mode_convergence_acceleration_change(self) -> float:
+        """Return the relative change of the critical peak with ``more_modes`` modes [-]."""
+        return self.more_modes_peak_acceleration_m_per_s2 / self.peak_acceleration_m_per_s2 - 1.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -132,7 +150,7 @@ class RetrofitComparison:
         lines = [f'{"family":<7} {"devices":>7} {"mass kg":>8} {"force kN":>9} '
                  f'{"stroke mm":>9} {"cost kJ":>8} {"xi_T %":>6} {"a_max":>6} '
                  f'{"critical":>18} {f"ok up to (<= {self.acceleration_limit_m_per_s2:g})":>17}'
-                 f' {"env s":>6}']
+                 f' {"env s":>6} {"a more modes":>15}']
         for r in self.rows:
             within = ('none' if math.isnan(r.highest_compliant_speed_kmh)
                       else f'{r.highest_compliant_speed_kmh:.0f} km/h'
@@ -143,8 +161,15 @@ class RetrofitComparison:
                 f'{r.cost_proxy_j / 1e3:>8.2f} {100 * r.total_damping_ratio:>6.2f} '
                 f'{r.peak_acceleration_m_per_s2:>6.2f} '
                 f'{r.critical_train + " @ " + format(r.critical_speed_kmh, ".1f"):>18} '
-                f'{within:>17} {r.envelope_seconds:>6.2f}')
+                f'{within:>17} {r.envelope_seconds:>6.2f} {_more(r):>15}')
         return lines
+
+
+def _more(row: RetrofitRow) -> str:
+    if math.isnan(row.more_modes_peak_acceleration_m_per_s2):
+        return 'n/a'
+    return (f'{row.more_modes_peak_acceleration_m_per_s2:.2f} '
+            f'({100 * row.mode_convergence_acceleration_change:+.1f} %)')
 
 
 def highest_compliant_speed_kmh(result: Envelope, limit_m_per_s2: float) -> float:
@@ -247,18 +272,24 @@ def compare_retrofits(bridge_name: str = 'paper_bridge_1', convention: str = 'pa
     speeds = (default_speeds_kmh() if speeds_kmh is None
               else np.atleast_1d(np.asarray(speeds_kmh, dtype=float)))
     limit = float(acceleration_limit_m_per_s2)
-    bare = paper_scenario(bridge_name, False, n_modes=n_modes).modal_system()
     ved_scenario = paper_scenario(bridge_name, True, convention, n_modes=n_modes)
-    ved = ved_scenario.modal_system()
-    span = bare.bridge.span_m
+    span = ved_scenario.bridge.span_m
     case = PAPER_DAMPERS[bridge_name]
     tmd = TunedMassDamper(0.5 * span if tmd_station_m is None else tmd_station_m,
                           mass_ratio=tmd_mass_ratio)
-    tmd_system = build_tmd_system(bare, tmd)
     fluid = symmetric_fluid_dampers(fluid_damping_coefficient_n_s_per_m, case.n_dampers,
                                     case.position_m, case.inclination_rad, case.eccentricity_m,
                                     span)
-    fluid_system = add_fluid_dampers(bare, fluid)
+
+    def family_systems(modes: int) -> dict[str, ModalModel]:
+        deck = paper_scenario(bridge_name, False, n_modes=modes).modal_system()
+        with_veds = paper_scenario(bridge_name, True, convention, n_modes=modes)
+        return {'none': deck, 'VED': with_veds.modal_system(),
+                'TMD': build_tmd_system(deck, tmd), 'fluid': add_fluid_dampers(deck, fluid)}
+
+    built = family_systems(n_modes)
+    bare, ved, tmd_system, fluid_system = (built['none'], built['VED'], built['TMD'],
+                                           built['fluid'])
     ved_strokes, ved_forces = ved_device_rows(ved)
 
     def ved_devices(train, speed):
@@ -282,6 +313,7 @@ def compare_retrofits(bridge_name: str = 'paper_bridge_1', convention: str = 'pa
                   f'{fluid_damping_coefficient_n_s_per_m:.3g} N s/m each, VED mounts',
          fluid_system, fluid_devices, fluid.n_dampers, 0.0),
     ]
+    found = None
     if optimise_tmd:
         found = optimised_tmd_tuning(bare, tmd, train_list, speeds)
         tuned = build_tmd_system(bare, found.tmd(tmd))
@@ -290,10 +322,21 @@ def compare_retrofits(bridge_name: str = 'paper_bridge_1', convention: str = 'pa
                                  f'{found.damping_ratio:.4f} ({found.evaluations} envelopes)',
                       tuned, lambda train, speed: tmd_peaks(tuned, train, speed), 1,
                       tuned.tmd_mass_kg))
+    more = more_modes_count(n_modes)
+    more_systems = family_systems(more) if more != n_modes else {}
+    if found is not None and more_systems:
+        more_systems['TMD-opt'] = build_tmd_system(more_systems['none'], found.tmd(tmd))
     rows, curves, systems = [], {}, {}
     for family, description, system, devices, count, mass in specs:
         row, curve = _row(family, description, system, train_list, speeds, limit,
                           refine_step_kmh, devices, count, mass)
+        more_peak = math.nan
+        if more_systems:       # the critical passage with max(2 N, N + 2) modes
+            train = next(t for t in train_list if t.name == row.critical_train)
+            more_peak = passage_peaks(more_systems[family], train,
+                                      row.critical_speed_kmh / KMH_PER_M_PER_S
+                                      ).peak_acceleration_m_per_s2
+        row = replace(row, more_modes=more, more_modes_peak_acceleration_m_per_s2=more_peak)
         rows.append(row)
         curves[family] = curve
         systems[family] = system

@@ -111,19 +111,22 @@ def compare(args: argparse.Namespace) -> int:
         raise ValueError('--compare-retrofits compares on a paper preset (paper_bridge_1, '
                          f'paper_bridge_2), got --bridge {args.bridge!r}')
     limit = eurocode.acceleration_limit_m_per_s2(args.track_form)
+    n_modes = scenario_from_args(args).scenario.n_modes       # --modes (default 1)
     result = compare_retrofits(args.bridge, args.convention or 'paper', args.tmd_mass_ratio,
                                fluid_damping_coefficient_n_s_per_m=args.fluid_damping_n_s_per_m,
-                               acceleration_limit_m_per_s2=limit,
+                               n_modes=n_modes, acceleration_limit_m_per_s2=limit,
                                optimise_tmd=args.optimise_tmd)
     print(f'# {args.bridge}: retrofit families, HSLM-A1..A10 at '
           f'{result.speeds_kmh[0]:g}..{result.speeds_kmh[-1]:g} km/h (maxima refined), '
-          f'limit {limit:g} m/s^2; cost proxy = devices x peak force x peak stroke')
+          f'limit {limit:g} m/s^2; cost proxy = devices x peak force x peak stroke; '
+          f'{n_modes} mode(s), the critical passage with {result.rows[0].more_modes} beside')
     for line in result.table_lines():
         print(line)
     header = ['family', 'description', 'n_devices', 'added_mass_kg', 'peak_device_force_n',
               'peak_device_stroke_m', 'cost_proxy_j', 'total_damping_ratio',
               'peak_acceleration_m_per_s2', 'critical_train', 'critical_speed_kmh',
-              'highest_compliant_speed_kmh']
+              'highest_compliant_speed_kmh', 'more_modes',
+              'more_modes_peak_acceleration_m_per_s2', 'mode_convergence_acceleration_change']
     rows = [[getattr(r, name) for name in header] for r in result.rows]
     stem = f'retrofits_{file_part(args.bridge)}'
     outputs = Outputs(args.out)
