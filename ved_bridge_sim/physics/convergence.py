@@ -177,13 +177,21 @@ def maxima_convergence(scenario: Scenario, trains: Mapping[str, Train],
         skipped.
 
     """
+    n_modes = scenario.n_modes
+    more = more_modes_count(n_modes)
+    system = scenario.solver_system()          # each system built once for all the maxima
+    more_system = replace(scenario, n_modes=more).solver_system() if more != n_modes else None
     result = []
     for item in maxima:
         if item.quantity != 'acceleration':
             continue
-        convergence = mode_convergence(scenario, trains[item.train],
-                                       item.speed_kmh / KMH_PER_M_PER_S)
-        result.append(MaximumConvergence(item.train, item.speed_kmh, convergence))
+        train, speed_m_per_s = trains[item.train], item.speed_kmh / KMH_PER_M_PER_S
+        peaks = passage_peaks(system, train, speed_m_per_s)
+        more_peaks = (peaks if more_system is None
+                      else passage_peaks(more_system, train, speed_m_per_s))
+        result.append(MaximumConvergence(
+            item.train, item.speed_kmh,
+            ModeConvergence(n_modes, peaks, more if more_system else n_modes, more_peaks)))
     return result
 
 

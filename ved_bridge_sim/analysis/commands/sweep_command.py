@@ -136,7 +136,11 @@ def run(args: argparse.Namespace) -> int:
     if converged is not None:
         print(converged.summary())
     if cutoff is not None:
-        print(cutoff.summary())
+        beside = ''
+        if converged is not None:
+            below = cutoff.cutoff_peaks.peak_acceleration_m_per_s2 / converged.peak - 1.0
+            beside = f'; {100 * below:+.2f} % from the converged {converged.n_modes} modes'
+        print(cutoff.summary() + beside)
     print(f'# mode convergence: {_passages(checks, converged, cutoff)} passages in '
           f'{convergence_s:.3f} s beside the envelope of {moving_force_s:.3f} s')
     coupled = None
