@@ -228,3 +228,17 @@ def test_the_report_names_each_family_and_the_smallest_tmd_and_fluid_designs(tmp
     text = (tmp_path / 'report' / 'summary.md').read_text()
     assert '| tmd0.02@0.5L | tmd |' in text and '| 4xfluid2e+06Nspm@paper | fluid |' in text
     assert f'| b1 | {expected_tmd} |' in text
+
+
+def test_the_summary_lines_name_the_family_designs_and_the_mode_change(tmp_path):
+    rows = [run_case(c) for c in _cases().values()]
+    write_part(tmp_path, 'b1', rows)
+    (tmp_path / '_study.json').write_text(json.dumps({
+        'study_hash': 'x', 'description': 'families', 'source': 'test', 'n_cases': len(rows),
+        'cases_per_bridge': {'b1': len(rows)}, 'bridges': ['b1'],
+        'designs': sorted({r['design_id'] for r in rows}), 'temperatures_c': [20.0, 40.0]}))
+    summary = summarise(tmp_path)
+    text = '\n'.join(summary.lines())
+    assert f'smallest passing tmd: {summary.bridges[0].smallest_by_family["tmd"]}' in text
+    change, bridge, design, more = summary.largest_mode_change
+    assert f'{100 * change:+.2f} % with 3 modes (b1 / {design})' in text

@@ -108,7 +108,13 @@ class StudySummary:
             peak = _fmt(b.bare_peak_acceleration_m_per_s2)
             out.append(f'  {b.bridge_id}: bare {b.bare_verdict} ({peak} m/s^2, '
                        f'{b.bare_critical_train} at {_fmt(b.bare_critical_speed_kmh, 1)} km/h), '
-                       f'smallest passing design: {b.smallest_design}{state}')
+                       f'smallest passing design: {b.smallest_design}{state}'
+                       + ''.join(f', smallest passing {family}: {design}'
+                                 for family, design in b.smallest_by_family.items()))
+        if self.largest_mode_change is not None:
+            change, bridge, design, more = self.largest_mode_change
+            out.append(f'  mode convergence: a worst peak moves by at most {100 * change:+.2f} '
+                       f'% with {more} modes ({bridge} / {design})')
         for item in self.rejected:
             out.append(f'  rejected row {item["row"]} ({item["bridge_id"]}): {item["reason"]}')
         out += [f'  {_lost_worker(item)}' for item in self.workers_lost]
