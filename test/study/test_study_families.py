@@ -242,3 +242,17 @@ def test_the_summary_lines_name_the_family_designs_and_the_mode_change(tmp_path)
     assert f'smallest passing tmd: {summary.bridges[0].smallest_by_family["tmd"]}' in text
     change, bridge, design, more = summary.largest_mode_change
     assert f'{100 * change:+.2f} % with 3 modes (b1 / {design})' in text
+
+
+def test_a_second_report_reads_the_dataset_beside_the_first_ones_files(tmp_path):
+    rows = [run_case(c) for c in _cases().values()]
+    write_part(tmp_path, 'b1', rows)
+    (tmp_path / '_study.json').write_text(json.dumps({
+        'study_hash': 'x', 'description': 'twice', 'source': 'test', 'n_cases': len(rows),
+        'cases_per_bridge': {'b1': len(rows)}, 'bridges': ['b1'],
+        'designs': sorted({r['design_id'] for r in rows}), 'temperatures_c': [20.0, 40.0]}))
+    write_report(summarise(tmp_path), tmp_path / 'report', plots=False)
+    # OUT/report/summary.csv is not a Parquet file of the dataset
+    again = summarise(tmp_path)
+    assert again.n_found == len(rows)
+    assert len(read_dataset(tmp_path)) == len(rows)

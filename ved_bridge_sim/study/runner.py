@@ -287,8 +287,11 @@ def read_dataset(out_dir: Path, columns: Optional[list[str]] = None) -> pa.Table
     if not any(out_dir.glob(f'{PARTITION}=*/part-*.parquet')):
         fields = [SCHEMA.field(c) for c in columns] if columns else list(SCHEMA)
         return pa.schema(fields + [pa.field(PARTITION, pa.string())]).empty_table()
+    # the report's directory (OUT/report, study_report) is no part of the dataset: without
+    # ignoring it a second --report failed on its summary.csv
     dataset = ds.dataset(out_dir, format='parquet', partitioning=PARTITIONING,
-                         schema=SCHEMA.append(pa.field(PARTITION, pa.string())))
+                         schema=SCHEMA.append(pa.field(PARTITION, pa.string())),
+                         ignore_prefixes=['.', '_', 'report'])
     return dataset.to_table(columns=columns)
 
 
