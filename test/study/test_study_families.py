@@ -256,3 +256,23 @@ def test_a_second_report_reads_the_dataset_beside_the_first_ones_files(tmp_path)
     again = summarise(tmp_path)
     assert again.n_found == len(rows)
     assert len(read_dataset(tmp_path)) == len(rows)
+
+
+def test_the_report_lists_the_passing_cases_that_fail_with_more_modes(tmp_path):
+    rows = [run_case(c) for c in _cases().values()]
+    # written here: a pass whose 3-mode peak is above its limit
+    flips = sorted((r['design_id'], r['peak_acceleration_m_per_s2']) for r in rows
+                   if r['verdict'] == 'pass' and r['more_modes_peak_acceleration_m_per_s2']
+                   > r['acceleration_limit_m_per_s2'])
+    write_part(tmp_path, 'b1', rows)
+    (tmp_path / '_study.json').write_text(json.dumps({
+        'study_hash': 'x', 'description': 'flips', 'source': 'test', 'n_cases': len(rows),
+        'cases_per_bridge': {'b1': len(rows)}, 'bridges': ['b1'],
+        'designs': sorted({r['design_id'] for r in rows}), 'temperatures_c': [20.0, 40.0]}))
+    summary = summarise(tmp_path)
+    assert sorted((f[1], f[3]) for f in summary.mode_flips) == flips
+    # the comparison's TMD (3.49 m/s^2 with one mode, 3.67 with three: docs/RETROFITS.md)
+    assert ('tmd0.02@0.5L', pytest.approx(3.494, abs=1e-3)) in [(d, p) for d, p in flips]
+    write_report(summary, tmp_path / 'report', plots=False)
+    text = (tmp_path / 'report' / 'summary.md').read_text()
+    assert '| b1 | tmd0.02@0.5L |  | 3.494 |' in text

@@ -93,6 +93,9 @@ class StudySummary:
     # the case whose worst peak moves most with max(2 N, N + 2) modes: (change, bridge,
     # design, more modes), None when no row holds the check
     largest_mode_change: Optional[tuple[float, str, str, int]] = None
+    # the passing cases whose worst passage with more modes exceeds the acceleration limit:
+    # (bridge, design, temperature, peak, peak with more modes, more modes)
+    mode_flips: tuple[tuple[str, str, float, float, float, int], ...] = ()
 
     def worst(self, count: int = 10) -> list[BridgeSummary]:
         """Return the bridges with the highest bare-deck utilisation (peak / limit)."""
@@ -114,7 +117,8 @@ class StudySummary:
         if self.largest_mode_change is not None:
             change, bridge, design, more = self.largest_mode_change
             out.append(f'  mode convergence: a worst peak moves by at most {100 * change:+.2f} '
-                       f'% with {more} modes ({bridge} / {design})')
+                       f'% with {more} modes ({bridge} / {design}); {len(self.mode_flips)} '
+                       f'passing case(s) above the limit with more modes')
         for item in self.rejected:
             out.append(f'  rejected row {item["row"]} ({item["bridge_id"]}): {item["reason"]}')
         out += [f'  {_lost_worker(item)}' for item in self.workers_lost]
@@ -150,6 +154,13 @@ def summarise(out_dir: str | Path) -> StudySummary:
                if row.get('mode_convergence_acceleration_change') is not None
                and math.isfinite(row['mode_convergence_acceleration_change'])]
     largest = max(changes, key=lambda c: abs(c[0])) if changes else None
+    flips = tuple(
+        (row[PARTITION], row['design_id'], row['temperature_c'],
+         row['peak_acceleration_m_per_s2'], row['more_modes_peak_acceleration_m_per_s2'],
+         row['more_modes']) for row in rows
+        if row['verdict'] == 'pass' and row.get('more_modes_peak_acceleration_m_per_s2')
+        is not None and row['more_modes_peak_acceleration_m_per_s2']
+        > row['acceleration_limit_m_per_s2'])
     bridges = []
     for bridge_id, expected in manifest['cases_per_bridge'].items():
         bridges.append(_bridge(bridge_id, expected, by_bridge.get(bridge_id, []), designs))
@@ -159,7 +170,7 @@ def summarise(out_dir: str | Path) -> StudySummary:
                  for item in (json.loads(lost_path.read_text()) if lost_path.is_file() else ()))
     return StudySummary(manifest['description'], manifest['n_cases'], len(rows), designs,
                         tuple(bridges), rejected, lost,
-                        {d: families.get(d, '') for d in designs}, largest)
+                        {d: families.get(d, '') for d in designs}, largest, flips)
 
 
 def row_family(row: dict[str, Any]) -> str:
@@ -303,6 +314,13 @@ def _write_markdown(summary: StudySummary, path: Path) -> Path:
         change, bridge, design, more = summary.largest_mode_change
         lines += ['', f'Mode convergence: the worst peak of a case moves by at most '
                   f'{100 * change:+.2f} % with {more} modes ({bridge} / {design}).']
+    if summary.mode_flips:
+        lines += ['', 'Passing cases whose worst passage exceeds the limit with more modes '
+                  '(the verdicts are those of the modes of the study):', '',
+                  '| bridge | design | deg C | peak (m/s^2) | with more modes | modes |',
+                  '|---|---|---|---|---|---|']
+        lines += [f'| {b} | {d} | {_fmt(t, 0)} | {_fmt(p)} | {_fmt(q)} | {m} |'
+                  for b, d, t, p, q, m in summary.mode_flips]
     lines += ['', '## Worst bridges (bare deck, peak / limit)', '']
     lines += [f'{k}. {b.bridge_id}: {b.utilisation:.2f} ({b.bare_critical_train} at '
               f'{b.bare_critical_speed_kmh:.1f} km/h)' for k, b in enumerate(summary.worst(), 1)]
