@@ -15,13 +15,15 @@
 """
 Exact maxima of |y| for responses that are sums of exponentials on consecutive segments.
 
-Between two events the solver's output is y(tau) = Re sum_j c_j exp(mu_j tau), Re mu_j <= 0,
-tau the time since the segment's start. :func:`segment_extrema` gives, for many independent
-cases at once, the largest |y| over all their segments and where it is reached. y is
-continuous at events (every transient starts with y = y' = y'' = 0), so the exact values at
-segment ends are a first lower bound, and corner maxima (q'' has a kink at every entry and
-exit) are kept. Two methods, one answer (exact to about 1e-12 relative; the tests hold them
-to each other and to dense sampling):
+Between two events the solver's output is y(tau) = Re sum_j c_j exp(mu_j tau), tau the time since
+the segment's start; Re mu_j <= 0 for a simply supported span, while a deck with hyperbolic shape
+terms (:mod:`.deck_solver`) also has growing terms, Re mu_j > 0, whose size over a segment of
+duration d is bounded by |c_j| max(1, exp(Re mu_j d)) in every bound below (the lobe method and the
+compiled path take decaying terms only). :func:`segment_extrema` gives, for many independent cases
+at once, the largest |y| over all their segments and where it is reached. y is continuous at events
+(every transient starts with y = y' = y'' = 0), so the exact values at segment ends are a first
+lower bound, and corner maxima (q'' has a kink at every entry and exit) are kept. Two methods, one
+answer (exact to about 1e-12 relative; the tests hold them to each other and to dense sampling):
 
 * **Lobes**, for two exponentials (the first-mode deck: one free pair and one forced pair
   after conjugate halving) in batches of at least LOBE_MIN_CASES cases (envelope sweeps).
@@ -91,13 +93,16 @@ def segment_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDAr
     coef : ndarray (J, K, E) complex
         Coefficients of K independent cases, E segments each (exponent-major).
     mu : ndarray (J, K) complex
-        Exponents, Re mu <= 0.
+        Exponents. Re mu > 0 (the growing terms of a deck's hyperbolic shapes,
+        :mod:`.deck_solver`) is allowed: every bound then uses |c_j| max(1, exp(Re mu_j d))
+        over a segment of duration d, and such cases go to the numpy sampling method.
     starts, durations : ndarray (K, E)
         Segment start times and lengths [s] (zero-length segments are allowed). y must be
         continuous: each segment ends where the next starts, as the solver's responses do.
     backend : {'numba', 'numpy'}, optional
         'numba': the compiled sampling method of :mod:`.kernels`, parallel over cases (a case
-        it leaves an interval open in goes to the numpy path); 'numpy': the reference below.
+        it leaves an interval open in goes to the numpy path; a batch with any Re mu > 0 goes
+        there whole: the compiled bounds assume decay); 'numpy': the reference below.
         Default :data:`.kernels.DEFAULT_BACKEND`.
 
     Returns
@@ -108,9 +113,8 @@ def segment_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDAr
         Where it is reached [s].
 
     """
-    if np.any(mu.real > 0.0):
-        raise ValueError('segment_extrema needs a stable system (Re mu <= 0)')
-    if kernels.resolve_backend(backend) == 'numba':
+    growing = bool(np.any(mu.real > 0.0))
+    if kernels.resolve_backend(backend) == 'numba' and not growing:
         compiled = (kernels.segment_extrema_kernel if kernels.parallel(coef.shape[1])
                     else kernels.segment_extrema_kernel_serial)
         peak, time, left_open = compiled(
@@ -123,7 +127,7 @@ def segment_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDAr
             peak[again], time[again] = segment_extrema(
                 coef[:, again], mu[:, again], starts[again], durations[again], 'numpy')
         return peak, time
-    if (coef.shape[0] == 2 and coef.shape[1] >= LOBE_MIN_CASES
+    if (not growing and coef.shape[0] == 2 and coef.shape[1] >= LOBE_MIN_CASES
             and np.all(np.abs(mu.imag).max(axis=0) > 0.0)):
         return _lobe_extrema(coef, mu, starts, durations)
     return _sampled_extrema(coef, mu, starts, durations)
@@ -593,6 +597,24 @@ def _envelope_bound(coef: NDArray, mu: NDArray, durations: NDArray) -> NDArray:
     return np.maximum(1.0, np.exp(mu0.real * durations)) * (np.abs(total) + spread_sum)
 
 
+def _segment_amplitude(c: NDArray, m: NDArray, durations: NDArray) -> NDArray:
+    """
+    Return max over each segment of |c_j exp(mu_j tau)|: |c_j| max(1, exp(Re mu_j d)).
+
+    For Re mu_j <= 0 this is |c_j|; every bound of the sampling method (sum |c_j|, the
+    curvature M2, the third-derivative bound, the rounding margin) is built on it, so it holds
+    for growing terms too. A zero coefficient stays 0 however large the growth.
+    """
+    amplitude = np.abs(c)
+    growing = m.real > 0.0                                       # (J, K)
+    if not growing.any():
+        return amplitude
+    with np.errstate(over='ignore', invalid='ignore'):
+        growth = np.exp(np.maximum(m.real, 0.0)[:, :, None] * durations[None, :, :])
+        grown = amplitude * growth
+    return np.where(amplitude > 0.0, grown, 0.0)
+
+
 def _sampled_extrema(c: NDArray, m: NDArray, starts: NDArray, durations: NDArray,
                      tally: Optional[dict] = None) -> tuple[NDArray, NDArray]:
     """
@@ -611,8 +633,8 @@ def _sampled_extrema(c: NDArray, m: NDArray, starts: NDArray, durations: NDArray
     n_j, n_k, n_e = c.shape
     rows = np.arange(n_k)
     best, best_time, _ = _start_values(c, m, starts, durations)
-    amplitude = np.abs(c)                                        # (J, K, E)
-    bound = amplitude.sum(axis=0)                                # |y| <= sum |c_j| (Re mu <= 0)
+    amplitude = _segment_amplitude(c, m, durations)              # (J, K, E)
+    bound = amplitude.sum(axis=0)                                # |y| <= sum_j max |c_j e^mu t|
     rounding = ROUNDING_MARGIN * bound
     bound[durations <= 0.0] = 0.0
     omega_max = np.abs(m.imag).max(axis=0)                       # (K,)
