@@ -19,11 +19,13 @@ import math
 import numpy as np
 import pytest
 import scipy.linalg
+from scipy.integrate import solve_ivp
 
-from ved_bridge_sim.physics import continuous_beam
+from ved_bridge_sim.physics import continuous_beam, deck_solver
 from ved_bridge_sim.physics.bridge import Bridge
 from ved_bridge_sim.physics.continuous_beam import (continuous_beam_modes, shape_integral,
                                                     wavenumbers_per_m)
+from ved_bridge_sim.physics.trains import Train
 
 
 def hermite_fe(spans_m, ei_n_m2, m_kg_per_m, per_span):
@@ -172,3 +174,78 @@ def test_bad_input_is_refused():
         continuous_beam_modes([20.0], 6.0e10, 15000.0, n_modes=0)
     with pytest.raises(ValueError, match='bending_stiffness'):
         continuous_beam_modes([20.0], float('nan'), 15000.0)
+
+
+def fe_passage(spans_m, ei_n_m2, m_kg_per_m, damping_ratio, n_modes, per_span, train, speed,
+               times, sensors_m):
+    """
+    Return acceleration and displacement (times, R) of the FE's first modes under the train.
+
+    The Hermite FE above, its first ``n_modes`` mass-normalised modes, each axle's load put
+    into the nodes through the element's cubic Hermite shape functions, the modal equations
+    q'' + 2 xi omega q' + omega^2 q = f integrated by solve_ivp (DOP853, rtol 1e-10); the
+    sensors read through the same shape functions.
+    """
+    k, m, nodes, free = hermite_fe(spans_m, ei_n_m2, m_kg_per_m, per_span)
+    omega2, vectors = scipy.linalg.eigh(k, m, subset_by_index=[0, n_modes - 1])
+    omega = np.sqrt(omega2)
+    modes = np.zeros((2 * nodes.size, n_modes))
+    modes[free] = vectors
+
+    def rows(x):
+        e = np.clip(np.searchsorted(nodes, x, side='right') - 1, 0, nodes.size - 2)
+        h = nodes[e + 1] - nodes[e]
+        s = (x - nodes[e]) / h
+        n = np.stack([1 - 3 * s**2 + 2 * s**3, h * (s - 2 * s**2 + s**3), 3 * s**2 - 2 * s**3,
+                      h * (s**3 - s**2)], axis=1)
+        on = (x >= 0.0) & (x <= nodes[-1])
+        dofs = 2 * e[:, None] + np.arange(4)[None, :]
+        return np.einsum('ak,akn->an', n * on[:, None], modes[dofs])
+
+    def force(t):
+        return rows(speed * t - train.axle_offsets_m).T @ train.axle_loads_n
+
+    def rhs(t, y):
+        q, q_dot = y[:n_modes], y[n_modes:]
+        return np.concatenate([q_dot, force(t) - 2 * damping_ratio * omega * q_dot
+                               - omega**2 * q])
+
+    sol = solve_ivp(rhs, (0.0, times[-1]), np.zeros(2 * n_modes), method='DOP853', rtol=1e-10,
+                    atol=1e-16, t_eval=times)
+    q, q_dot = sol.y[:n_modes], sol.y[n_modes:]
+    f = np.array([force(t) for t in times]).T
+    q_ddot = f - 2 * (damping_ratio * omega)[:, None] * q_dot - (omega**2)[:, None] * q
+    sensor_rows = rows(np.asarray(sensors_m, dtype=float))
+    return (sensor_rows @ q_ddot).T, (sensor_rows @ q).T
+
+
+@pytest.mark.slow
+def test_passage_against_hermite_fe_with_the_same_modes():
+    # 15 + 20 m, 3 modes, two bogies at 45 m/s: the FE's error falls as h^4 (20 -> 40
+    # elements per span: about 16-fold); at 40 per span it is below 2e-5 of the peak
+    # acceleration and 2e-7 of the peak displacement, at every sensor and at the certified
+    # peak's time
+    spans, ei, m, xi = [15.0, 20.0], 6.0e10, 15000.0, 0.02
+    train = Train('two bogies', [0.0, 2.5, 18.0, 20.5], [1.7e5] * 4)
+    speed = 45.0
+    deck = continuous_beam_modes(spans, ei, m, n_modes=3, damping_ratio=xi)
+    peaks = deck_solver.deck_batch_peaks(deck, [train], [speed])
+    grid = np.linspace(0.0, (train.length_m + 35.0) / speed + 0.5, 1201)
+    times = np.unique(np.concatenate([grid, peaks.time_of_peak_acceleration_s[0, 0]]))
+    exact = deck_solver.deck_time_history(deck, train, speed, times)
+    errors = []
+    for per_span in (20, 40):
+        acc, disp = fe_passage(spans, ei, m, xi, 3, per_span, train, speed, times,
+                               deck.sensor_positions_m)
+        scale = np.abs(acc).max()
+        errors.append(np.abs(acc - exact.acceleration_m_per_s2).max() / scale)
+        assert np.abs(disp - exact.displacement_m).max() < 2e-5 * np.abs(disp).max()
+    assert errors[1] < 2e-5
+    assert errors[0] / errors[1] > 8.0
+    for r in range(2):
+        at = np.flatnonzero(times == peaks.time_of_peak_acceleration_s[0, 0, r])[0]
+        assert abs(acc[at, r]) == pytest.approx(peaks.peak_acceleration_m_per_s2[0, 0, r],
+                                                rel=2e-5)
+        assert np.abs(exact.acceleration_m_per_s2[:, r]).max() <= (
+            peaks.peak_acceleration_m_per_s2[0, 0, r] * (1.0 + 1e-12))
+    assert np.abs(disp - exact.displacement_m).max() < 2e-7 * np.abs(disp).max()
