@@ -18,8 +18,8 @@ import math
 
 import numpy as np
 import pytest
-import scipy.linalg
 from scipy.integrate import solve_ivp
+import scipy.linalg
 
 from ved_bridge_sim.physics import continuous_beam, deck_solver
 from ved_bridge_sim.physics.bridge import Bridge
