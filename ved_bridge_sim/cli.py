@@ -39,6 +39,8 @@ SUBCOMMANDS: list[tuple[str, str, str]] = [
      'time history of one train passage (CSV/JSON, PNG with limit lines)'),
     ('sweep', 'ved_bridge_sim.analysis.commands.sweep_command',
      'envelope of peaks over trains x speeds (CSV/JSON, PNG per train)'),
+    ('deck', 'ved_bridge_sim.analysis.commands.deck_command',
+     'envelope of exact peaks on a continuous deck (deck file), per sensor, with verdicts'),
     ('coverage', 'ved_bridge_sim.analysis.commands.coverage_command',
      'real trains against the HSLM-A envelope, speed by speed (EN 1991-2 E.1 intent)'),
     ('optimise', 'ved_bridge_sim.analysis.commands.optimise_command',

@@ -249,3 +249,33 @@ def test_passage_against_hermite_fe_with_the_same_modes():
         assert np.abs(exact.acceleration_m_per_s2[:, r]).max() <= (
             peaks.peak_acceleration_m_per_s2[0, 0, r] * (1.0 + 1e-12))
     assert np.abs(disp - exact.displacement_m).max() < 2e-7 * np.abs(disp).max()
+
+
+def test_example_deck_files_load_with_first_frequencies_in_en1991_range():
+    from ved_bridge_sim.config_files import resolve_config_file
+    from ved_bridge_sim.physics import eurocode
+    for name, main_span in (('deck_two_span.yaml', 25.0), ('deck_three_span.yaml', 25.0)):
+        spec = continuous_beam.load_deck_file(resolve_config_file(name))
+        deck = spec.deck_modes()
+        low, high = eurocode.first_frequency_limits_hz(main_span)
+        assert low <= deck.frequencies_hz[0] <= high
+        assert deck.frequencies_hz[-1] <= max(30.0, 1.5 * deck.frequencies_hz[0],
+                                              deck.frequencies_hz[2])
+
+
+@pytest.mark.parametrize('text, message', [
+    ('spans_m: [20.0]\nbending_stiffness_n_m2: 4.0e10\n', 'mass_per_length_kg_per_m is required'),
+    ('spans_m: [20.0, -3]\nbending_stiffness_n_m2: 4.0e10\nmass_per_length_kg_per_m: 1.0e4\n',
+     'spans_m must be a positive number'),
+    ('spans_m: [20.0]\nbending_stiffness_n_m2: 4.0e10\nmass_per_length_kg_per_m: 1.0e4\n'
+     'modes: many\n', 'modes must be'),
+    ('spans_m: [20.0]\nbending_stiffness_n_m2: 4.0e10\nmass_per_length_kg_per_m: 1.0e4\n'
+     'sensors_m: [25.0]\n', 'sensors_m must be'),
+    ('spans_m: [20.0]\nbending_stiffness_n_m2: 4.0e10\nmass_per_length_kg_per_m: 1.0e4\n'
+     'deck_typ: steel_composite\n', "did you mean 'deck_type'"),
+])
+def test_bad_deck_files_are_refused(tmp_path, text, message):
+    path = tmp_path / 'deck.yaml'
+    path.write_text(text)
+    with pytest.raises(ValueError, match=message):
+        continuous_beam.load_deck_file(path)

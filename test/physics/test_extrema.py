@@ -133,9 +133,8 @@ def test_large_two_exponential_batches_use_the_lobe_method_and_others_sampling(m
     extrema.segment_extrema(z, mu, 0 * ones, ones)                     # a sweep: lobes
     extrema.segment_extrema(z[:, :1], mu[:, :1], 0 * ones[:1], ones[:1])   # one passage
     extrema.segment_extrema(z[:1], mu[:1], 0 * ones, ones)             # another J
-    extrema.segment_extrema(z, -mu, 0 * ones, ones)      # growing terms: sampling, any backend
-    extrema.segment_extrema(z, -mu, 0 * ones, ones, 'numba')
-    assert calls == ['lobes', 'sampled', 'sampled', 'sampled', 'sampled']
+    extrema.segment_extrema(z, -mu, 0 * ones, ones, 'numpy')     # growing terms: sampling
+    assert calls == ['lobes', 'sampled', 'sampled', 'sampled']
 
 
 def test_cache_sized_batches_give_the_same_envelope(monkeypatch):

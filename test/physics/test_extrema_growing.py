@@ -19,13 +19,14 @@ Random sums of exponentials, some growing (as a continuous deck's exp(+beta v t)
 into consecutive segments (coefficients re-referenced at each start, so y is continuous),
 against a dense evaluation of the same closed form: the certified peak is reached where
 it says, no dense sample exceeds it, and it exceeds the dense maximum by no more than the
-grid's interpolation error. The compiled backend sends such batches to the numpy path.
+grid's interpolation error. The compiled path (growing terms' sizes |c| exp(Re mu d)) equals
+the numpy one on random batches.
 """
 
 import numpy as np
 import pytest
 
-from ved_bridge_sim.physics import extrema
+from ved_bridge_sim.physics import extrema, kernels
 
 
 def random_cases(rng, n_cases, n_segments, n_terms):
@@ -70,11 +71,16 @@ def test_growing_terms_against_dense_evaluation(seed):
     assert np.all(peak <= best + curvature * (grid[1] - grid[0]) ** 2 / 8.0 + 1e-12 * best)
 
 
-def test_compiled_backend_sends_growing_terms_to_numpy():
-    rng = np.random.default_rng(3)
-    coef, mu, starts, durations, _ = random_cases(rng, 10, 5, 4)
-    numpy_peak, numpy_time = extrema.segment_extrema(coef, mu, starts, durations, 'numpy')
+@pytest.mark.parametrize('seed', range(3))
+def test_compiled_path_equals_numpy_with_growing_terms(seed):
+    # the compiled sampling method with sizes |c| exp(Re mu d): the same peaks to 1e-12, no
+    # case handed back to numpy (every interval proven)
     pytest.importorskip('numba')
+    rng = np.random.default_rng(200 + seed)
+    coef, mu, starts, durations, _ = random_cases(rng, 64, int(rng.integers(1, 12)),
+                                                  int(rng.integers(2, 9)))
+    numpy_peak, numpy_time = extrema.segment_extrema(coef, mu, starts, durations, 'numpy')
+    before = kernels.fallbacks()
     peak, time = extrema.segment_extrema(coef, mu, starts, durations, 'numba')
-    np.testing.assert_array_equal(peak, numpy_peak)
-    np.testing.assert_array_equal(time, numpy_time)
+    assert kernels.fallbacks() == before
+    np.testing.assert_allclose(peak, numpy_peak, rtol=1e-12)

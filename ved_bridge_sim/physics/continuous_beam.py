@@ -34,8 +34,10 @@ M_i = m integral phi_i^2 by Gauss-Legendre on pieces of at most pi / beta.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 import math
-from typing import Optional, Union
+from pathlib import Path
+from typing import Any, Optional, Union
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -43,6 +45,7 @@ from scipy.optimize import brentq, minimize_scalar
 
 from . import eurocode
 from .deck_modes import DeckModes, PiecewiseShape
+from .yamlio import check_keys, load_yaml
 
 ROOT_GRID_PER_PI = 400          # grid points per pi / L_max of beta for the sign scan
 NORMALISE_POINTS = 2001         # points per span where max |phi| = 1 is taken
@@ -273,3 +276,105 @@ def continuous_beam_modes(span_lengths_m: ArrayLike, bending_stiffness_n_m2: flo
         modal_masses_kg=np.array([m * shape_integral(s) for s in shapes]),
         damping_ratios=np.full(beta.size, float(xi)), shapes=shapes,
         sensor_positions_m=sensors, span_lengths_m=spans, source=SOURCE)
+
+
+DECK_FILE_KEYS = ('name', 'spans_m', 'bending_stiffness_n_m2', 'mass_per_length_kg_per_m',
+                  'damping_ratio', 'deck_type', 'modes', 'sensors_m')
+MAX_SPANS = 20
+
+
+@dataclass(frozen=True)
+class DeckFile:
+    """
+    A continuous deck as a user describes it (a deck YAML file).
+
+    Attributes
+    ----------
+    name : str
+    spans_m : tuple of float
+        L_1..L_n [m].
+    bending_stiffness_n_m2 : float
+        EI [N m^2].
+    mass_per_length_kg_per_m : float
+        m [kg/m].
+    damping_ratio : float or None
+        xi of every mode; None: :func:`deck_damping_ratio`.
+    deck_type : str
+        One of :data:`.eurocode.DECK_TYPES`.
+    modes : int or 'eurocode'
+        The mode count (:func:`continuous_beam_modes`).
+    sensors_m : tuple of float or None
+        Sensor positions [m from the left end]; None: every mid-span.
+
+    """
+
+    name: str
+    spans_m: tuple[float, ...]
+    bending_stiffness_n_m2: float
+    mass_per_length_kg_per_m: float
+    damping_ratio: Optional[float] = None
+    deck_type: str = 'prestressed_concrete'
+    modes: Union[int, str] = 'eurocode'
+    sensors_m: Optional[tuple[float, ...]] = None
+
+    def deck_modes(self, modes: Union[int, str, None] = None) -> DeckModes:
+        """Return the DeckModes of this deck (``modes`` overrides the file's)."""
+        return continuous_beam_modes(self.spans_m, self.bending_stiffness_n_m2,
+                                     self.mass_per_length_kg_per_m,
+                                     self.modes if modes is None else modes,
+                                     self.damping_ratio, self.deck_type, self.sensors_m,
+                                     self.name)
+
+
+def _positive(value: Any, key: str, source: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+            math.isfinite(value) and value > 0.0):
+        raise ValueError(f'{source}: {key} must be a positive number, got {value!r}')
+    return float(value)
+
+
+def load_deck_file(path: Union[str, Path]) -> DeckFile:
+    """
+    Read a deck YAML file (keys :data:`DECK_FILE_KEYS`; unknown keys are refused).
+
+    ``spans_m``, ``bending_stiffness_n_m2`` and ``mass_per_length_kg_per_m`` are required;
+    ``modes`` is a positive count or 'eurocode' (default); ``sensors_m`` must lie on the deck.
+    """
+    source = str(path)
+    data = load_yaml(path, 'deck file')
+    if not isinstance(data, dict):
+        raise ValueError(f'{source}: a deck file is a mapping of {", ".join(DECK_FILE_KEYS)}')
+    check_keys(data, DECK_FILE_KEYS, '', source)
+    for key in ('spans_m', 'bending_stiffness_n_m2', 'mass_per_length_kg_per_m'):
+        if key not in data:
+            raise ValueError(f'{source}: {key} is required')
+    spans = data['spans_m']
+    if not isinstance(spans, list) or not 1 <= len(spans) <= MAX_SPANS:
+        raise ValueError(f'{source}: spans_m must be a list of 1 to {MAX_SPANS} lengths [m]')
+    spans_m = tuple(_positive(v, 'spans_m', source) for v in spans)
+    deck_type = data.get('deck_type', 'prestressed_concrete')
+    if deck_type not in eurocode.DECK_TYPES:
+        raise ValueError(f'{source}: deck_type must be one of {eurocode.DECK_TYPES}, '
+                         f'got {deck_type!r}')
+    modes = data.get('modes', 'eurocode')
+    if modes != 'eurocode' and (isinstance(modes, bool) or not isinstance(modes, int)
+                                or not 1 <= modes <= 60):
+        raise ValueError(f"{source}: modes must be 1..60 or 'eurocode', got {modes!r}")
+    xi = data.get('damping_ratio')
+    if xi is not None and (isinstance(xi, bool) or not isinstance(xi, (int, float))
+                           or not 0.0 <= xi < 1.0):
+        raise ValueError(f'{source}: damping_ratio must be in [0, 1), got {xi!r}')
+    sensors = data.get('sensors_m')
+    if sensors is not None:
+        if not isinstance(sensors, list) or not sensors or any(
+                isinstance(v, bool) or not isinstance(v, (int, float)) or not
+                0.0 <= v <= sum(spans_m) for v in sensors):
+            raise ValueError(f'{source}: sensors_m must be a list of positions on the deck, '
+                             f'0 to {sum(spans_m):g} m')
+        sensors = tuple(float(v) for v in sensors)
+    name = str(data.get('name', Path(path).stem))
+    return DeckFile(name, spans_m, _positive(data['bending_stiffness_n_m2'],
+                                             'bending_stiffness_n_m2', source),
+                    _positive(data['mass_per_length_kg_per_m'], 'mass_per_length_kg_per_m',
+                              source),
+                    None if xi is None else float(xi), deck_type, modes, sensors)

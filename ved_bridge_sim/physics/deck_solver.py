@@ -36,7 +36,7 @@ forward recursion S <- S exp(mu dt) + P r would leave rounding residues that the
 exp(beta v t) over the whole passage. The coefficients of every exponent with Re mu > 0 are
 therefore computed backwards from exactly 0 after the last event,
 S_e = (S_{e+1} - P_{e+1} r_{e+1}) exp(-mu dt), which only decays; all others forwards.
-Peaks: :func:`.extrema.segment_extrema` with its bounds for growing terms (numpy path).
+Peaks: :func:`.extrema.segment_extrema` with its bounds for growing terms (numpy or compiled).
 """
 
 from __future__ import annotations
@@ -259,13 +259,16 @@ def _value_at(times: NDArray, states: NDArray, mu: NDArray, t: NDArray,
 
 
 def deck_batch_peaks(deck: DeckModes, trains: Sequence[Train], speeds_m_per_s: ArrayLike,
-                     system: Optional[DeckSystem] = None) -> Peaks:
+                     system: Optional[DeckSystem] = None,
+                     backend: Optional[str] = None) -> Peaks:
     """
     Exact extremes at every sensor for every train x speed: arrays of shape (T, S, R).
 
     R = the deck's sensors. Displacements positive downwards [m], accelerations [m/s^2]; the
     free vibration after the last event is followed for :func:`free_vibration_duration_s`.
-    Peaks by the numpy sampling method of :mod:`.extrema` (certified, growing terms bounded).
+    Peaks by the sampling method of :mod:`.extrema` (certified, growing terms bounded):
+    ``backend`` 'numba' compiled (:mod:`.kernels`), 'numpy' the reference; default
+    :data:`.kernels.DEFAULT_BACKEND`. The event recursion runs in numpy either way.
     """
     speeds = np.atleast_1d(np.asarray(speeds_m_per_s, dtype=float))
     system = system or DeckSystem(deck)
@@ -278,14 +281,15 @@ def deck_batch_peaks(deck: DeckModes, trains: Sequence[Train], speeds_m_per_s: A
     out = np.empty((6, len(trains), speeds.size, sensors.size))
     for r, sensor in enumerate(sensors):
         for part in np.array_split(np.arange(speeds.size), -(-speeds.size // chunk)):
-            fields = _peaks(system, speeds[part], float(sensor), positions, loads, kinds)
+            fields = _peaks(system, speeds[part], float(sensor), positions, loads, kinds,
+                            backend)
             for f, value in enumerate(fields):
                 out[f, :, part, r] = value.T
     return Peaks(*out)
 
 
 def _peaks(system: DeckSystem, speeds: NDArray, sensor_m: float, positions: NDArray,
-           loads: NDArray, kinds: NDArray) -> list[NDArray]:
+           loads: NDArray, kinds: NDArray, backend: Optional[str]) -> list[NDArray]:
     """Return the six fields of Peaks, each (T, S), at one sensor."""
     exponents, residues = unit_residues(system, speeds, sensor_m)
     times, states = event_states(exponents, residues, positions, loads, kinds, speeds)
@@ -297,8 +301,8 @@ def _peaks(system: DeckSystem, speeds: NDArray, sensor_m: float, positions: NDAr
     flat_times = times.reshape(-1, n_e)
     flat_dur = durations.reshape(-1, n_e)
     acc, t_acc = segment_extrema(flat_states * (mu ** 2)[:, :, None], mu, flat_times,
-                                 flat_dur, 'numpy')
-    disp, t_disp = segment_extrema(flat_states, mu, flat_times, flat_dur, 'numpy')
+                                 flat_dur, backend)
+    disp, t_disp = segment_extrema(flat_states, mu, flat_times, flat_dur, backend)
     shape = (n_t, n_s)
     return [acc.reshape(shape), t_acc.reshape(shape),
             _value_at(flat_times, flat_states, mu, t_acc, 0).reshape(shape),

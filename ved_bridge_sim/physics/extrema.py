@@ -18,12 +18,13 @@ Exact maxima of |y| for responses that are sums of exponentials on consecutive s
 Between two events the solver's output is y(tau) = Re sum_j c_j exp(mu_j tau), tau the time since
 the segment's start; Re mu_j <= 0 for a simply supported span, while a deck with hyperbolic shape
 terms (:mod:`.deck_solver`) also has growing terms, Re mu_j > 0, whose size over a segment of
-duration d is bounded by |c_j| max(1, exp(Re mu_j d)) in every bound below (the lobe method and the
-compiled path take decaying terms only). :func:`segment_extrema` gives, for many independent cases
-at once, the largest |y| over all their segments and where it is reached. y is continuous at events
-(every transient starts with y = y' = y'' = 0), so the exact values at segment ends are a first
-lower bound, and corner maxima (q'' has a kink at every entry and exit) are kept. Two methods, one
-answer (exact to about 1e-12 relative; the tests hold them to each other and to dense sampling):
+duration d is bounded by |c_j| max(1, exp(Re mu_j d)) in every bound below and in the compiled
+path's (the lobe method takes decaying terms only). :func:`segment_extrema` gives, for many
+independent cases at once, the largest |y| over all their segments and where it is reached. y is
+continuous at events (every transient starts with y = y' = y'' = 0), so the exact values at segment
+ends are a first lower bound, and corner maxima (q'' has a kink at every entry and exit) are kept.
+Two methods, one answer (exact to about 1e-12 relative; the tests hold them to each other and to
+dense sampling):
 
 * **Lobes**, for two exponentials (the first-mode deck: one free pair and one forced pair
   after conjugate halving) in batches of at least LOBE_MIN_CASES cases (envelope sweeps).
@@ -95,14 +96,14 @@ def segment_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDAr
     mu : ndarray (J, K) complex
         Exponents. Re mu > 0 (the growing terms of a deck's hyperbolic shapes,
         :mod:`.deck_solver`) is allowed: every bound then uses |c_j| max(1, exp(Re mu_j d))
-        over a segment of duration d, and such cases go to the numpy sampling method.
+        over a segment of duration d (sampling method; the lobe method is not used).
     starts, durations : ndarray (K, E)
         Segment start times and lengths [s] (zero-length segments are allowed). y must be
         continuous: each segment ends where the next starts, as the solver's responses do.
     backend : {'numba', 'numpy'}, optional
         'numba': the compiled sampling method of :mod:`.kernels`, parallel over cases (a case
-        it leaves an interval open in goes to the numpy path; a batch with any Re mu > 0 goes
-        there whole: the compiled bounds assume decay); 'numpy': the reference below.
+        it leaves an interval open in goes to the numpy path; growing terms enter its bounds
+        by |c| exp(Re mu d), as here); 'numpy': the reference below.
         Default :data:`.kernels.DEFAULT_BACKEND`.
 
     Returns
@@ -114,7 +115,7 @@ def segment_extrema(coef: NDArray, mu: NDArray, starts: NDArray, durations: NDAr
 
     """
     growing = bool(np.any(mu.real > 0.0))
-    if kernels.resolve_backend(backend) == 'numba' and not growing:
+    if kernels.resolve_backend(backend) == 'numba':
         compiled = (kernels.segment_extrema_kernel if kernels.parallel(coef.shape[1])
                     else kernels.segment_extrema_kernel_serial)
         peak, time, left_open = compiled(

@@ -662,7 +662,9 @@ def case_extrema(c, sizes, mu, starts, durations, best, work, heap, abs_mu, stac
     """
     Exact max |y| of one case, y = Re sum_j c[j, e] exp(mu_j (t - starts[e])) on segment e.
 
-    ``sizes`` (J, E) holds |c| (computed once by the caller). ``best`` (2,) receives
+    ``sizes`` (J, E) holds |c| (computed once by the caller), or for a growing term
+    (Re mu > 0) its largest modulus on the segment, |c| exp(Re mu d): every bound below is
+    built on sizes, so it then holds for growing terms too. ``best`` (2,) receives
     (max |y|, its time [s]). Work arrays (:func:`_case_work`): ``work`` (5, E + 1), ``heap``
     (E,), ``abs_mu`` (3, J), ``stack``, ``samples`` (4, SEARCH_PIECE_SAMPLES), ``newton`` (6,
     SEARCH_PIECE_SAMPLES), ``zj`` (3, J), ``pending``
@@ -807,6 +809,10 @@ def _segment_block(block, coef, mu, starts, durations, peak, time, left_open):
                 else:
                     c[j, e] = coef[j, k, e]
                     sizes[j, e] = _modulus(c[j, e])
+                if m[j].real > 0.0 and sizes[j, e] > 0.0:
+                    # a growing term (a deck's exp(+beta v t)): its largest modulus on the
+                    # segment, |c| exp(Re mu d), is the size every bound is built on
+                    sizes[j, e] *= math.exp(m[j].real * durations[k, e])
         for e in range(n_e):
             case_starts[e] = starts[k, e]
             case_durations[e] = durations[k, e]
