@@ -88,8 +88,32 @@ class DeckSystem:
         return a, b
 
     def eigen(self) -> Eigen:
-        """Eigenvalues lambda (2N,), right eigenvectors V and V^-1 B, cached."""
-        return state_space_eigen(self.state_matrices, self._eigen)
+        """
+        Eigenvalues lambda (2N,), right eigenvectors V and V^-1 B, cached.
+
+        Mode by mode (the 2 x 2 block of q_i, q_i' of :func:`.modal.state_space_eigen`),
+        assembled so that V is exactly block-structured: lambda_i with Im > 0 at i, its
+        conjugate at N + i. An output's residues are then a sum over modes of phi_i times
+        one set of modal residues (:func:`unit_residues`), so the event states are shared
+        by every sensor.
+        """
+        if 'lam' not in self._eigen:
+            n = self.deck.n_modes
+            a, b = self.state_matrices()
+            lam = np.empty(2 * n, complex)
+            vec = np.zeros((2 * n, 2 * n), complex)
+            inv_b = np.zeros((2 * n, n), complex)
+            for i in range(n):
+                block = [i, n + i]
+                cache: dict = {}
+                values, vectors, g = state_space_eigen(
+                    lambda: (a[np.ix_(block, block)], b[block][:, [i]]), cache)
+                order = np.argsort(-values.imag, kind='stable')   # Im > 0 first
+                lam[block] = values[order]
+                vec[np.ix_(block, block)] = vectors[:, order]
+                inv_b[block, i] = g[order, 0]
+            self._eigen.update(lam=lam, vec=vec, inv_b=inv_b)
+        return self._eigen['lam'], self._eigen['vec'], self._eigen['inv_b']
 
 
 def forcing_coefficients(deck: DeckModes) -> NDArray[np.complex128]:
@@ -122,14 +146,17 @@ def forced_exponents(deck: DeckModes, speeds_m_per_s: NDArray) -> NDArray[np.com
     return np.stack([1j * beta_v, -1j * beta_v, -beta_v + 0j, beta_v + 0j], axis=2)
 
 
-def unit_residues(system: DeckSystem, speeds_m_per_s: ArrayLike, sensor_position_m: float
-                  ) -> tuple[NDArray[np.complex128], NDArray[np.complex128]]:
+def unit_residues(system: DeckSystem, speeds_m_per_s: ArrayLike,
+                  sensor_position_m: Optional[float] = None
+                  ) -> tuple[NDArray[np.complex128], NDArray[np.complex128], NDArray[np.int64]]:
     """
-    Exponents (S, J) and residues (S, P + 1, J) [m/N] of a unit axle crossing each break.
+    Exponents (S, J), residues (S, P + 1, J) [m/N] of a unit axle crossing each break, modes (J,).
 
-    Displacement at ``sensor_position_m``. Conjugate pairs are halved: of each pair
-    (lambda, conj lambda) and (+i beta v, -i beta v) one is kept with its residue doubled (the
-    output is Re sum_j); J = N (lambda) + N + 2 N for an underdamped deck.
+    Displacement at ``sensor_position_m``; None: every mode's own q_i (phi_i = 1 for all
+    modes), from which a sensor's residues are phi_{mode_j}(x) times these (V is block-
+    structured, :meth:`DeckSystem.eigen`). Conjugate pairs are halved: of (lambda_i,
+    conj lambda_i) and (+i beta_i v, -i beta_i v) one is kept with its residue doubled (the
+    output is Re sum_j); J = 4 N: per mode lambda_i, +i beta_i v, -beta_i v, +beta_i v.
     """
     speeds = np.atleast_1d(np.asarray(speeds_m_per_s, dtype=float))
     if not np.all(np.isfinite(speeds) & (speeds > 0.0)):
@@ -137,28 +164,25 @@ def unit_residues(system: DeckSystem, speeds_m_per_s: ArrayLike, sensor_position
     deck = system.deck
     n = deck.n_modes
     lam, vec, inv_b = system.eigen()
-    h = deck.shape_matrix([sensor_position_m])[0] @ vec[:n, :]          # (2N,)
+    shapes = (np.ones(n) if sensor_position_m is None
+              else deck.shape_matrix([sensor_position_m])[0])
+    h = shapes @ vec[:n, :]                                             # (2N,)
     hg = h[:, None] * inv_b                                             # (2N, N)
     nu = forced_exponents(deck, speeds)                                 # (S, N, 4)
     g = forcing_coefficients(deck)                                      # (N, K, 4)
     transfer = hg[None, :, :, None] / (nu[:, None, :, :] - lam[None, :, None, None])
     at_nu = transfer.sum(axis=1)[:, None, :, :] * g[None, :, :, :].transpose(0, 2, 1, 3)
     at_lambda = -np.einsum('sjiq,ikq->skj', transfer, g)
-    # halve the conjugate pairs
-    keep_lambda = lam.imag >= 0.0
-    paired = lam.imag > 0.0
-    if np.count_nonzero(lam.imag > 0.0) != np.count_nonzero(lam.imag < 0.0):
-        raise ValueError("the deck's eigenvalues are not in conjugate pairs")
-    weight_lambda = np.where(paired, 2.0, 1.0)[keep_lambda]
-    forced_weight = np.array([2.0, 1.0, 1.0])
+    # halve the conjugate pairs: lambda_i (Im > 0, at i) and +i beta_i v, weights 2
+    if not np.all(lam[:n].imag > 0.0):
+        raise ValueError('every mode must be underdamped (damping ratio below 1)')
     exponents = np.concatenate(
-        [np.broadcast_to(lam[keep_lambda], (speeds.size, int(keep_lambda.sum()))),
-         nu[:, :, [0, 2, 3]].reshape(speeds.size, -1)], axis=1)
+        [np.broadcast_to(lam[:n], (speeds.size, n))[:, :, None], nu[:, :, [0, 2, 3]]],
+        axis=2).reshape(speeds.size, 4 * n)
     residues = np.concatenate(
-        [at_lambda[:, :, keep_lambda] * weight_lambda,
-         (at_nu[:, :, :, [0, 2, 3]] * forced_weight).reshape(speeds.size, g.shape[1], -1)],
-        axis=2)
-    return exponents, residues
+        [2.0 * at_lambda[:, :, :n, None], at_nu[:, :, :, [0, 2, 3]] * [2.0, 1.0, 1.0]],
+        axis=3).reshape(speeds.size, g.shape[1], 4 * n)
+    return exponents, residues, np.repeat(np.arange(n), 4)
 
 
 @dataclass(frozen=True, eq=False)
@@ -279,23 +303,24 @@ def deck_batch_peaks(deck: DeckModes, trains: Sequence[Train], speeds_m_per_s: A
     chunk = max(1, BATCH_STATE_ELEMENTS // (len(trains) * n_e * n_j))
     sensors = deck.sensor_positions_m
     out = np.empty((6, len(trains), speeds.size, sensors.size))
-    for r, sensor in enumerate(sensors):
-        for part in np.array_split(np.arange(speeds.size), -(-speeds.size // chunk)):
-            fields = _peaks(system, speeds[part], float(sensor), positions, loads, kinds,
-                            backend)
+    for part in np.array_split(np.arange(speeds.size), -(-speeds.size // chunk)):
+        exponents, residues, modes = unit_residues(system, speeds[part])
+        times, states = event_states(exponents, residues, positions, loads, kinds,
+                                     speeds[part])
+        weights = deck.shape_matrix(sensors)[:, modes]                  # (R, J)
+        for r in range(sensors.size):
+            fields = _peaks(exponents, states * weights[r][:, None, None, None], times,
+                            free_vibration_duration_s(deck), backend)
             for f, value in enumerate(fields):
                 out[f, :, part, r] = value.T
     return Peaks(*out)
 
 
-def _peaks(system: DeckSystem, speeds: NDArray, sensor_m: float, positions: NDArray,
-           loads: NDArray, kinds: NDArray, backend: Optional[str]) -> list[NDArray]:
-    """Return the six fields of Peaks, each (T, S), at one sensor."""
-    exponents, residues = unit_residues(system, speeds, sensor_m)
-    times, states = event_states(exponents, residues, positions, loads, kinds, speeds)
+def _peaks(exponents: NDArray, states: NDArray, times: NDArray, tail_s: float,
+           backend: Optional[str]) -> list[NDArray]:
+    """Return the six fields of Peaks, each (T, S), of one output's states (J, T, S, E)."""
     n_j, n_t, n_s, n_e = states.shape
-    tail = free_vibration_duration_s(system.deck)
-    durations = np.diff(times, axis=2, append=times[:, :, -1:] + tail)
+    durations = np.diff(times, axis=2, append=times[:, :, -1:] + tail_s)
     mu = np.broadcast_to(exponents.T[:, None, :], (n_j, n_t, n_s)).reshape(n_j, -1)
     flat_states = states.reshape(n_j, -1, n_e)
     flat_times = times.reshape(-1, n_e)
@@ -335,21 +360,18 @@ def deck_time_history(deck: DeckModes, train: Train, speed_m_per_s: float,
     t = np.asarray(times_s, dtype=float)
     speed = np.array([float(speed_m_per_s)])
     positions, loads, kinds = _stack([deck_events(deck, train)])
-    out = np.zeros((3, t.size, deck.sensor_positions_m.size))
-    last = 0.0
-    for r, sensor in enumerate(deck.sensor_positions_m):
-        exponents, residues = unit_residues(system, speed, float(sensor))
-        times, states = event_states(exponents, residues, positions, loads, kinds, speed,
-                                     backward_growing)
-        event_t = times[0, 0]
-        last = float(event_t[-1])
-        st = states[:, 0, 0, :].T
-        mu = exponents[0]
-        seg = np.searchsorted(event_t, t, side='right') - 1
-        valid = seg >= 0
-        seg_c = np.clip(seg, 0, None)
-        tau = np.where(valid, t - event_t[seg_c], 0.0)
-        phase = np.exp(mu[None, :] * tau[:, None]) * st[seg_c]
-        for d in range(3):
-            out[d, :, r] = np.where(valid, (phase * mu[None, :] ** d).sum(axis=1).real, 0.0)
-    return DeckTimeHistory(t, out[0], out[1], out[2], last)
+    exponents, residues, modes = unit_residues(system, speed)
+    times, states = event_states(exponents, residues, positions, loads, kinds, speed,
+                                 backward_growing)
+    event_t = times[0, 0]
+    st = states[:, 0, 0, :].T                                           # (E, J)
+    mu = exponents[0]
+    seg = np.searchsorted(event_t, t, side='right') - 1
+    valid = seg >= 0
+    seg_c = np.clip(seg, 0, None)
+    tau = np.where(valid, t - event_t[seg_c], 0.0)
+    phase = np.exp(mu[None, :] * tau[:, None]) * st[seg_c]              # (times, J)
+    weights = deck.shape_matrix(deck.sensor_positions_m)[:, modes]      # (R, J)
+    out = [np.where(valid[:, None], ((phase * mu[None, :] ** d) @ weights.T).real, 0.0)
+           for d in range(3)]
+    return DeckTimeHistory(t, out[0], out[1], out[2], float(event_t[-1]))
