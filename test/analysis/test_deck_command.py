@@ -72,7 +72,8 @@ def test_three_span_example_prints_every_sensor_and_span(tmp_path, capsys):
     assert data['convergence_modes'] == max(2 * data['n_modes'], data['n_modes'] + 2)
     for m, s in zip(data['maxima'], data['spans']):
         assert s['peak_acceleration_m_per_s2'] == m['peak_acceleration_m_per_s2']
-        more = m[f'peak_acceleration_{data["convergence_modes"]}_modes_m_per_s2']
+        assert m['more_modes'] == data['convergence_modes']
+        more = m['peak_acceleration_more_modes_m_per_s2']
         assert more == pytest.approx(m['peak_acceleration_m_per_s2'], rel=0.3)
         assert s['verdict'] == ('pass' if s['peak_acceleration_m_per_s2'] <= 3.5
                                 else 'FAIL (acceleration)')

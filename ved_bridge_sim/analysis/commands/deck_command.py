@@ -98,7 +98,8 @@ def run(args: argparse.Namespace) -> int:
         maxima.append({
             'sensor_m': float(sensor), 'train': train.name, 'speed_kmh': speed_kmh,
             'peak_acceleration_m_per_s2': value,
-            f'peak_acceleration_{n_more}_modes_m_per_s2':
+            'more_modes': n_more,
+            'peak_acceleration_more_modes_m_per_s2':
                 float(converged.peak_acceleration_m_per_s2[0, 0, r]),
             'peak_displacement_m': float(disp[kd, jd, r]),
             'displacement_train': trains[kd].name,
@@ -129,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
     for m in maxima:
         print(f'{m["sensor_m"]:8.2f} {m["train"]:13s} {m["speed_kmh"]:8.1f} '
               f'{m["peak_acceleration_m_per_s2"]:12.3f} '
-              f'{m[f"peak_acceleration_{n_more}_modes_m_per_s2"]:14.3f} '
+              f'{m["peak_acceleration_more_modes_m_per_s2"]:14.3f} '
               f'{1e3 * m["peak_displacement_m"]:9.3f}')
     for s in spans:
         value = ('-' if s['peak_acceleration_m_per_s2'] is None
