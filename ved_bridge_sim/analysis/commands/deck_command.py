@@ -28,7 +28,7 @@ from ...config_files import resolve_config_file
 from ...physics import eurocode
 from ...physics.continuous_beam import load_deck_file
 from ...physics.deck_solver import deck_batch_peaks
-from ...physics.plausibility import arg_type, STEP_KMH
+from ...physics.plausibility import arg_type, check_sweep_work, STEP_KMH
 from ...physics.sweep import default_speeds_kmh
 from ...physics.trains import STANDARD_SETS, standard_trains
 from ...physics.units import KMH_PER_M_PER_S
@@ -72,6 +72,9 @@ def run(args: argparse.Namespace) -> int:
                 if args.trains or not args.train else [])
     trains = standard + named
     speeds_kmh = default_speeds_kmh(args.min_kmh, args.max_kmh, args.step_kmh)
+    # the work of the sweep's bound, each axle counted once per break it crosses
+    check_sweep_work(speeds_kmh.size, deck.n_modes,
+                     max(t.n_axles for t in trains) * deck.breaks_m.size, 'deck')
     if not args.quiet:
         note(f'deck: {len(trains)} trains x {speeds_kmh.size} speeds x '
              f'{deck.sensor_positions_m.size} sensors, {deck.n_modes} modes')
