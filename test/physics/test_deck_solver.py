@@ -205,3 +205,23 @@ def test_first_mode_resonance_of_two_equal_spans_is_the_simply_supported_one():
     expected = 0.5 * (on_first - on_second)
     np.testing.assert_allclose(ours, expected, atol=1e-10 * np.abs(expected).max())
     assert math.isfinite(float(np.abs(ours).max()))
+
+
+@pytest.mark.parametrize('seed', range(3))
+def test_compiled_peaks_equal_numpy_on_random_continuous_decks(seed):
+    # 1 to 4 spans of 8-35 m, 1 to 6 modes, sensors anywhere, random trains and speeds: the
+    # compiled peak search (growing terms' sizes |c| exp(Re mu d)) = the numpy reference
+    pytest.importorskip('numba')
+    rng = np.random.default_rng(seed)
+    spans = rng.uniform(8.0, 35.0, int(rng.integers(1, 5)))
+    deck = continuous_beam_modes(spans, float(10 ** rng.uniform(9.8, 11.0)),
+                                 float(rng.uniform(6e3, 2.5e4)), n_modes=int(rng.integers(1, 7)),
+                                 damping_ratio=float(rng.uniform(0.005, 0.04)),
+                                 sensor_positions_m=rng.uniform(0.0, spans.sum(), 3))
+    trains = [random_train(rng) for _ in range(2)]
+    speeds = rng.uniform(20.0, 115.0, 8)
+    reference = deck_solver.deck_batch_peaks(deck, trains, speeds, backend='numpy')
+    compiled = deck_solver.deck_batch_peaks(deck, trains, speeds, backend='numba')
+    for name in ('peak_acceleration_m_per_s2', 'peak_displacement_m'):
+        np.testing.assert_allclose(getattr(compiled, name), getattr(reference, name),
+                                   rtol=1e-12)
