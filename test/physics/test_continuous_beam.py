@@ -21,11 +21,12 @@ import pytest
 from scipy.integrate import solve_ivp
 import scipy.linalg
 
-from ved_bridge_sim.physics import continuous_beam, deck_solver
+from ved_bridge_sim.physics import continuous_beam, deck_solver, solver
 from ved_bridge_sim.physics.bridge import Bridge
 from ved_bridge_sim.physics.continuous_beam import (continuous_beam_modes, shape_integral,
                                                     wavenumbers_per_m)
-from ved_bridge_sim.physics.trains import Train
+from ved_bridge_sim.physics.modal import build_modal_system
+from ved_bridge_sim.physics.trains import hslm_a, Train
 
 
 def hermite_fe(spans_m, ei_n_m2, m_kg_per_m, per_span):
@@ -150,6 +151,15 @@ def test_one_span_equals_the_simply_supported_span():
     for i, shape in enumerate(deck.shapes, start=1):
         np.testing.assert_allclose(np.abs(shape.values(x)),
                                    np.abs(np.sin(i * math.pi * x / 25.0)), atol=1e-12)
+    # and its passages: the deck solver on the one-span beam = the simply supported solver
+    trains = [hslm_a(2), hslm_a(9)]
+    speeds = np.array([45.0, 61.0, 83.0])
+    ours = deck_solver.deck_batch_peaks(deck, trains, speeds)
+    theirs = solver.batch_peaks(build_modal_system(bridge, n_modes=4), trains, speeds)
+    np.testing.assert_allclose(ours.peak_acceleration_m_per_s2[:, :, 0],
+                               theirs.peak_acceleration_m_per_s2, rtol=1e-10)
+    np.testing.assert_allclose(ours.peak_displacement_m[:, :, 0], theirs.peak_displacement_m,
+                               rtol=1e-10)
 
 
 def test_eurocode_mode_count_and_default_damping():
