@@ -28,6 +28,7 @@ import math
 import numpy as np
 import pytest
 
+from ved_bridge_sim.config_files import resolve_config_file
 from ved_bridge_sim.physics import deck_solver, extrema, solver
 from ved_bridge_sim.physics.bridge import Bridge
 from ved_bridge_sim.physics.continuous_beam import continuous_beam_modes
@@ -225,3 +226,21 @@ def test_compiled_peaks_equal_numpy_on_random_continuous_decks(seed):
     for name in ('peak_acceleration_m_per_s2', 'peak_displacement_m'):
         np.testing.assert_allclose(getattr(compiled, name), getattr(reference, name),
                                    rtol=1e-12)
+
+
+def test_fe_export_example_through_the_deck_solver_equals_the_closed_form():
+    # config/fe_export_example: two continuous 20 m spans exported at 41 stations and fitted
+    # piece by piece (physics/fe_modes.py): 40 pieces, so 41 events per axle; the same
+    # passages as the closed-form beam of 2 pieces (its shapes scaled to max |phi| = 1 on the
+    # exporter's grid, its masses with them: the responses are the same)
+    from ved_bridge_sim.physics.fe_modes import load_fe_modes
+    fitted = load_fe_modes(resolve_config_file('fe_export_example/deck.yaml')).deck_modes
+    closed = continuous_beam_modes([20.0, 20.0], 3.0e10, 15000.0, n_modes=4,
+                                   damping_ratio=0.01, sensor_positions_m=[10.0, 30.0])
+    assert fitted.breaks_m.size == 41
+    trains = [hslm_a(3), hslm_a(7)]
+    speeds = np.array([50.0, 75.0, 100.0])
+    ours = deck_solver.deck_batch_peaks(fitted, trains, speeds)
+    reference = deck_solver.deck_batch_peaks(closed, trains, speeds)
+    for name in ('peak_acceleration_m_per_s2', 'peak_displacement_m'):
+        np.testing.assert_allclose(getattr(ours, name), getattr(reference, name), rtol=1e-8)
