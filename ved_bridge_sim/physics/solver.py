@@ -534,7 +534,7 @@ class PassageResponse:
     last_exit_time_s: float
 
     def evaluate(self, times_s: ArrayLike, derivative: int = 0) -> NDArray[np.float64]:
-        """Return the displacement's ``derivative``-th derivative at ``times_s`` (0 before entry)."""
+        """Return the response's ``derivative``-th time derivative at ``times_s``."""
         t = np.asarray(times_s, dtype=float)
         seg = np.searchsorted(self.event_times_s, t, side='right') - 1
         valid = seg >= 0
