@@ -152,10 +152,12 @@ def test_one_axle_against_an_independent_assembly_of_the_coupled_matrices():
 
 @pytest.mark.slow
 def test_convergence_in_rtol():
-    # DOP853's peaks converge as rtol shrinks: the error against rtol = 1e-11 falls with rtol
+    # scipy's DOP853 (the reference backend): the peaks converge as rtol shrinks, the error
+    # against rtol = 1e-11 falls with rtol (the compiled path: test_interaction_compiled.py)
     system = paper_scenario('paper_bridge_2', with_dampers=False).modal_system()
     train, speed = hslm_a('A2'), 219.2 / KMH
-    peaks = {rtol: interaction_passage(system, train, speed, ICE3_COACH, rtol=rtol)
+    peaks = {rtol: interaction_passage(system, train, speed, ICE3_COACH, rtol=rtol,
+                                       backend='scipy')
              for rtol in (1e-5, 1e-7, 1e-9, 1e-11)}
     best = peaks[1e-11]
     errors = [abs(peaks[r].peak_acceleration_m_per_s2 / best.peak_acceleration_m_per_s2 - 1)

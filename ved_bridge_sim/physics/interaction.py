@@ -48,6 +48,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 import math
+import os
 from typing import Optional
 
 import numpy as np
@@ -55,6 +56,7 @@ from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 from scipy.optimize import minimize_scalar
 
+from . import interaction_kernels
 from .modal import ModalSystem
 from .plausibility import (short, VEHICLE_DAMPING_N_S_PER_M, VEHICLE_MASS_KG,
                            VEHICLE_STIFFNESS_N_PER_M)
@@ -66,6 +68,10 @@ METHOD = 'DOP853'
 DEFAULT_RTOL = 1e-7
 SAMPLES_PER_PERIOD = 24
 MAX_TRAIN_AXLES = 200
+# 'numba': the compiled DOP853 of :mod:`.interaction_kernels`; 'scipy': solve_ivp's, the
+# reference. The default follows VED_BRIDGE_BACKEND (its 'numpy' selects the reference).
+BACKENDS = ('numba', 'scipy')
+DEFAULT_BACKEND = 'scipy' if os.environ.get('VED_BRIDGE_BACKEND') == 'numpy' else 'numba'
 
 
 @dataclass(frozen=True)
@@ -238,15 +244,22 @@ class _Coupled:
         self.mass = np.diag(system.mass_kg)
         self.damping = np.asarray(system.damping_n_s_per_m, dtype=float)
         self.stiffness = np.asarray(system.stiffness_n_per_m, dtype=float)
-        per_axle = [vehicle.scaled_to(float(p)) for p in self.loads]
+        # AxleVehicle.scaled_to for every axle at once (the same products); the lightest and
+        # the heaviest axle's vehicles are built, so an implausible one is refused as before
+        for load in (self.loads.min(), self.loads.max()):
+            vehicle.scaled_to(float(load))
+        if vehicle.total_mass_kg > 0.0:
+            factor = self.loads / (GRAVITY_M_PER_S2 * vehicle.total_mass_kg)
+        else:
+            factor = np.ones(self.n_axles)
         self.sprung = vehicle.sprung
-        self.mw = np.array([v.wheel_mass_kg for v in per_axle])
-        self.mb = np.array([v.bogie_mass_kg for v in per_axle])
-        self.mc = np.array([v.body_mass_kg for v in per_axle])
-        self.k1 = np.array([v.primary_stiffness_n_per_m for v in per_axle])
-        self.c1 = np.array([v.primary_damping_n_s_per_m for v in per_axle])
-        self.k2 = np.array([v.secondary_stiffness_n_per_m for v in per_axle])
-        self.c2 = np.array([v.secondary_damping_n_s_per_m for v in per_axle])
+        self.mw = vehicle.wheel_mass_kg * factor
+        self.mb = vehicle.bogie_mass_kg * factor
+        self.mc = vehicle.body_mass_kg * factor
+        self.k1 = vehicle.primary_stiffness_n_per_m * factor
+        self.c1 = vehicle.primary_damping_n_s_per_m * factor
+        self.k2 = vehicle.secondary_stiffness_n_per_m * factor
+        self.c2 = vehicle.secondary_damping_n_s_per_m * factor
         self.wave = np.arange(1, self.n + 1) * math.pi / self.span
         self.n_vehicle = 2 * self.n_axles if self.sprung else 0
         self.on = np.zeros(self.n_axles, dtype=bool)
@@ -368,9 +381,10 @@ def event_times_s(train: Train, span_m: float, speed_m_per_s: float) -> NDArray[
 def interaction_passage(system: ModalSystem, train: Train, speed_m_per_s: float,
                         vehicle: AxleVehicle = ICE3_COACH, rtol: float = DEFAULT_RTOL,
                         samples_per_period: int = SAMPLES_PER_PERIOD,
-                        tail_s: Optional[float] = None) -> InteractionPassage:
+                        tail_s: Optional[float] = None,
+                        backend: Optional[str] = None) -> InteractionPassage:
     """
-    One passage with interaction, integrated between axle events (DOP853, rtol, atol).
+    Integrate one passage with interaction between axle events (DOP853, rtol, atol).
 
     Parameters
     ----------
@@ -390,6 +404,10 @@ def interaction_passage(system: ModalSystem, train: Train, speed_m_per_s: float,
     tail_s : float, optional
         How long the response is followed after the last axle leaves [s]; default the
         solver's two first-mode periods, or one car-body period when that is longer.
+    backend : str, optional
+        'numba' (default, :data:`DEFAULT_BACKEND`): the compiled DOP853 of
+        :mod:`.interaction_kernels`, the same method, steps and peak search; 'scipy': solve_ivp,
+        the reference (docs/INTERACTION.md: equal to 1e-6 relative at rtol 1e-9).
 
     """
     if not isinstance(system, ModalSystem):
@@ -402,6 +420,9 @@ def interaction_passage(system: ModalSystem, train: Train, speed_m_per_s: float,
     if train.n_axles > MAX_TRAIN_AXLES:
         raise ValueError(f'interaction: train {train.name!r} has {train.n_axles} axles; the '
                          f'limit is {MAX_TRAIN_AXLES} (the state grows with every axle)')
+    chosen = DEFAULT_BACKEND if backend is None else backend
+    if chosen not in BACKENDS:
+        raise ValueError(f'backend must be one of {BACKENDS}, got {short(chosen)}')
     model = _Coupled(system, train, speed_m_per_s, vehicle)
     if tail_s is None:
         tail_s = free_vibration_duration_s(system)
@@ -411,6 +432,8 @@ def interaction_passage(system: ModalSystem, train: Train, speed_m_per_s: float,
     bounds = np.concatenate([events, [events[-1] + tail_s]])
     atol = model.tolerances(rtol, system)
     dt_sample = 1.0 / (samples_per_period * model.fastest_frequency_hz())
+    if chosen == 'numba':
+        return _compiled_passage(model, system, bounds, dt_sample, rtol, atol)
     y = np.zeros(model.size)
     pieces = []
     steps = evaluations = 0
@@ -500,3 +523,65 @@ def _peaks(model: _Coupled, pieces: list[_Piece], steps: int, evaluations: int,
         peak_a, t_a, peak_w, t_w, peak_b, t_b, axle_b,
         np.concatenate(all_t), np.concatenate(all_w), np.concatenate(all_a),
         np.concatenate(all_b), steps, evaluations, rtol)
+
+
+def _compiled_passage(model: _Coupled, system: ModalSystem, bounds: NDArray, dt_sample: float,
+                      rtol: float, atol: NDArray) -> InteractionPassage:
+    """Integrate the passage and find its peaks like the reference, compiled."""
+    starts, stops = bounds[:-1], bounds[1:]
+    counts = np.where(stops > starts, np.maximum(
+        2, np.ceil((stops - starts) / dt_sample).astype(np.int64) + 1), 0).astype(np.int64)
+    order = np.argsort(model.offsets, kind='stable')
+    axles = np.ascontiguousarray(np.stack([model.offsets, model.loads, model.mw, model.mb,
+                                           model.mc, model.k1, model.c1, model.k2,
+                                           model.c2])[:, order])
+    layout = np.arange(2 * model.n)
+    if model.sprung:
+        base, count = 2 * model.n, model.n_axles
+        layout = np.concatenate([layout, (base + order[:, None]
+                                          + count * np.arange(4)[None, :]).ravel()])
+    deck = (np.ascontiguousarray(np.asarray(system.mass_kg, dtype=float)),
+            np.ascontiguousarray(model.damping), np.ascontiguousarray(model.stiffness),
+            np.ascontiguousarray(model.wave), np.ascontiguousarray(model.midspan, dtype=float))
+    speed, span = float(model.speed), float(model.span)
+    segment_starts = np.zeros((starts.size, model.size))
+    segment_steps = np.zeros(starts.size, np.int64)
+    total = int(counts.sum())
+    sample_t, sample_w, sample_a, sample_b = (np.empty(total) for _ in range(4))
+    sample_axle = np.zeros(total, np.int64)
+    atol = np.ascontiguousarray(np.asarray(atol, dtype=float)[layout])
+    status, failed, evaluations = interaction_kernels.passage_kernel(
+        np.ascontiguousarray(bounds, dtype=float), counts, *deck, speed, span, axles,
+        model.sprung, float(rtol), atol, segment_starts, segment_steps, sample_t, sample_w,
+        sample_a, sample_b, sample_axle)
+    if status != 0:
+        raise RuntimeError(f'interaction: integration failed at t = {starts[failed]:.6g} s: '
+                           'required step size is less than spacing between numbers')
+    piece = np.repeat(np.arange(starts.size), counts)
+
+    def peak(which: int, values: NDArray, axle: int = 0) -> tuple[float, float]:
+        i = int(np.argmax(values))
+        value, t0, k = float(values[i]), float(sample_t[i]), int(piece[i])
+        step = (stops[k] - starts[k]) / (counts[k] - 1)
+        low, high = max(starts[k], t0 - step), min(stops[k], t0 + step)
+        if not high > low:
+            return value, t0
+        status, found, at = interaction_kernels.refine_kernel(
+            which, axle, float(starts[k]), float(stops[k]), float(low), float(high),
+            1e-12 * max(1.0, high), segment_starts[k], max(1, int(segment_steps[k])), *deck,
+            speed, span, axles, model.sprung, float(rtol), atol)
+        if status != 0:
+            raise RuntimeError(f'interaction: integration failed at t = {starts[k]:.6g} s')
+        return (found, at) if found > value else (value, t0)
+
+    peak_w, t_w = peak(interaction_kernels.DISPLACEMENT, np.abs(sample_w))
+    peak_a, t_a = peak(interaction_kernels.ACCELERATION, np.abs(sample_a))
+    if model.sprung:
+        i = int(np.argmax(sample_b))
+        peak_b, t_b = peak(interaction_kernels.BODY, sample_b, int(sample_axle[i]))
+        axle_b = int(order[sample_axle[i]]) + 1
+    else:
+        peak_b, t_b, axle_b = math.nan, math.nan, 0
+    return InteractionPassage(peak_a, t_a, peak_w, t_w, peak_b, t_b, axle_b, sample_t,
+                              sample_w, sample_a, sample_b, int(segment_steps.sum()),
+                              int(evaluations), rtol)
