@@ -371,6 +371,21 @@ def _vehicle_frequencies(model: _Coupled) -> tuple[float, float]:
     return sample.natural_frequencies_hz()
 
 
+def compile_notice(backend: Optional[str] = None) -> Optional[str]:
+    """
+    Return the line an offline command shows before its first compiled passage, or None.
+
+    None when ``backend`` (default :data:`DEFAULT_BACKEND`) is the reference or the compiled
+    integrator starts at once (:func:`.interaction_kernels.ready`); else a line saying that it
+    is compiled now (numba's disk cache keeps it for the next runs).
+    """
+    chosen = DEFAULT_BACKEND if backend is None else backend
+    if chosen != 'numba' or interaction_kernels.ready():
+        return None
+    return ('interaction: compiling the numba integrator on first use (about 10-40 s, kept in '
+            "numba's cache for the next runs; VED_BRIDGE_BACKEND=numpy runs scipy's instead)")
+
+
 def event_times_s(train: Train, span_m: float, speed_m_per_s: float) -> NDArray[np.float64]:
     """Instants at which an axle enters or leaves the span [s], sorted, unique."""
     offsets = np.asarray(train.axle_offsets_m, dtype=float)

@@ -29,7 +29,7 @@ from .common import (add_interaction_arguments, add_out_argument, add_scenario_a
 from ...physics import eurocode
 from ...physics.comfort import comfort_level, deflection_comfort
 from ...physics.convergence import mode_convergence
-from ...physics.interaction import interaction_passage
+from ...physics.interaction import compile_notice, interaction_passage
 from ...physics.plausibility import arg_type, HISTORY_SAMPLES, SAMPLE_RATE_HZ
 from ...physics.solver import passage_duration_s, passage_peaks, time_history, TimeHistory
 from ...physics.units import kmh_to_m_per_s
@@ -84,6 +84,8 @@ def run(args: argparse.Namespace) -> int:
             f'{args.speed_kmh:g}kmh')
     coupled = None
     if vehicle is not None:
+        if compile_notice():
+            note(compile_notice())
         started = time.perf_counter()
         coupled = interaction_passage(system, train, speed, vehicle)
         seconds = time.perf_counter() - started

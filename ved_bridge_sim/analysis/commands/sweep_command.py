@@ -24,6 +24,7 @@ from .common import (add_interaction_arguments, add_out_argument, add_scenario_a
                      trains_from_args, vehicle_from_args, write_csv, write_json)
 
 from ...physics import eurocode
+from ...physics.interaction import compile_notice
 from ...physics.plausibility import arg_type, check_sweep_work, INTERACTION_PASSAGES, STEP_KMH
 from ...physics.sweep import (comfort_rows, compliance, default_speeds_kmh, envelope,
                               interaction_compliance, interaction_envelope, interaction_work)
@@ -104,6 +105,8 @@ def run(args: argparse.Namespace) -> int:
           f'(limit {rows[0].acceleration_limit_m_per_s2:g} m/s^2)')
     coupled = None
     if vehicle is not None:
+        if compile_notice():
+            note(compile_notice())
         coupled = interaction_envelope(system, trains, speeds, vehicle, args.refine_step_kmh,
                                        progress=None if args.quiet else note)
         _print_interaction(coupled, result, system.bridge.span_m, args, moving_force_s)
