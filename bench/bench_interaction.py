@@ -26,8 +26,8 @@ of several repeats, with the load average); and the time of the full HSLM-A inte
 envelope compiled, and of one train's envelope on both backends and the exact moving-force
 solver, measured in the same run.
 
-    nice -n 19 .venv/bin/python bench/bench_interaction.py [--step-kmh 5] [--repeats 5]
-        [--skip-envelope] [--skip-reference-envelope]
+    nice -n 19 .venv/bin/python bench/bench_interaction.py [--step-kmh 5] [--full-step-kmh 1]
+        [--repeats 5] [--skip-envelope] [--skip-reference-envelope]
 """
 
 import argparse
@@ -95,6 +95,9 @@ def main() -> None:
                         help='speed step of the timed envelopes (default 5 km/h)')
     parser.add_argument('--repeats', type=int, default=5,
                         help='repeats of the timed passage (scipy: at most 3)')
+    parser.add_argument('--full-step-kmh', type=float, default=1.0,
+                        help='speed step of the timed full HSLM-A envelope besides --step-kmh '
+                             "(default 1 km/h, the sweep command's default)")
     parser.add_argument('--skip-envelope', action='store_true')
     parser.add_argument('--skip-reference-envelope', action='store_true',
                         help='no scipy envelope of one train (about 45 s idle)')
@@ -167,13 +170,14 @@ def main() -> None:
               f' compiled {slow / seconds:.0f}x faster, maxima equal to {same:.1e}')
     print(f'({_load()})')
     everything = trains.hslm_a_trains()
-    full = sweep.interaction_envelope(system, everything, speeds, ICE3_COACH, 0.1)
-    total = sum(full.seconds_per_train)
-    print(f'full HSLM-A interaction envelope compiled (10 trains, {full.passages} passages): '
-          f'{total:.1f} s ({1e3 * total / full.passages:.1f} ms per passage; target < 30 s)')
-    print(f'extrapolated: 10 HSLM-A trains at 1 km/h (321 speeds + 21 refinement each): '
-          f'{10 * 342 * total / full.passages:.0f} s')
-    print(f'({_load()})')
+    for step in sorted({args.step_kmh, args.full_step_kmh}, reverse=True):
+        grid = sweep.default_speeds_kmh(100.0, 420.0, step)
+        full = sweep.interaction_envelope(system, everything, grid, ICE3_COACH, 0.1)
+        total = sum(full.seconds_per_train)
+        per_passage_ms = 1e3 * total / full.passages
+        print(f'full HSLM-A interaction envelope compiled, 100..420 km/h at {step:g} km/h (10 '
+              f'trains, {full.passages} passages): {total:.1f} s ({per_passage_ms:.1f} ms per '
+              f'passage; target < 30 s), {_load()}')
 
 
 if __name__ == '__main__':

@@ -81,7 +81,7 @@ def _jit(**options):
     return decorate
 
 
-@_jit()
+@_jit(inline='always')
 def _on_span(axles, speed, span, start, stop, on):
     """
     Fill ``on`` with the axles on the span in (start, stop) (at its middle).
@@ -102,7 +102,7 @@ def _on_span(axles, speed, span, start, stop, on):
     return count, entered
 
 
-@_jit()
+@_jit(inline='always')
 def _rhs(t, y, out, mass, damping, stiffness, wave, speed, axles, sprung, on, n_on, n_in,
          phi, dphi, mat, vec, f1, f2):
     """
@@ -202,13 +202,21 @@ def _work(size, n, n_axles):
             np.zeros(rows), np.zeros(rows), np.zeros(rows, np.int64))
 
 
-@_jit()
+@_jit(inline='always')
 def _ulp_above(t):
     """Return nextafter(t, inf) - t for t >= 0."""
     if t == 0.0:
         return 5e-324
     _, e = math.frexp(abs(t))
     return math.ldexp(1.0, e - 53)
+
+
+@_jit()
+def _call(t, y, out, rhs_args):
+    (mass, damping, stiffness, wave, speed, axles, sprung, on, n_on, n_in,
+     phi, dphi, mat, vec, g1, g2) = rhs_args
+    _rhs(t, y, out, mass, damping, stiffness, wave, speed, axles, sprung, on, n_on, n_in,
+         phi, dphi, mat, vec, g1, g2)
 
 
 @_jit()
@@ -228,8 +236,7 @@ def _quantities(t, y, which, axle, midspan, rhs_args, deriv):
         return w, 0.0, 0.0, 0
     a = 0.0
     if which != BODY:
-        _rhs(t, y, deriv, mass, damping, stiffness, wave, speed, axles, sprung, on, n_on, n_in,
-             phi, dphi, mat, vec, g1, g2)
+        _call(t, y, deriv, rhs_args)
         for j in range(n):
             a += midspan[j] * deriv[n + j]
     if which == ACCELERATION or not sprung:
@@ -247,14 +254,6 @@ def _quantities(t, y, which, axle, midspan, rhs_args, deriv):
             best = body
             best_axle = i
     return w, a, best, best_axle
-
-
-@_jit()
-def _call(t, y, out, rhs_args):
-    (mass, damping, stiffness, wave, speed, axles, sprung, on, n_on, n_in,
-     phi, dphi, mat, vec, g1, g2) = rhs_args
-    _rhs(t, y, out, mass, damping, stiffness, wave, speed, axles, sprung, on, n_on, n_in,
-         phi, dphi, mat, vec, g1, g2)
 
 
 @_jit()
@@ -289,7 +288,7 @@ def _initial_step(t0, y0, f0, t_bound, rtol, atol, active, rhs_args, y1, f1):
     return min(100.0 * h0, h1, interval)
 
 
-@_jit()
+@_jit(inline='always')
 def _combine(stages, row, count, y, h, active, out):
     """Write y + h sum_j row[j] stages[j] (the first ``count`` stages, zeros skipped) to out."""
     for i in range(active):
@@ -386,7 +385,7 @@ def _dense(t_old, h, y_old, y_new, active, rhs_args, stages, stage_y, F):
     return N_STAGES_EXTENDED - N_STAGES - 1
 
 
-@_jit()
+@_jit(inline='always')
 def _interpolate(x, F, y_old, active, out):
     """DOP853's dense output at x = (t - t_old) / h (scipy's Dop853DenseOutput)."""
     for i in range(active):
@@ -397,7 +396,7 @@ def _interpolate(x, F, y_old, active, out):
         out[i] = acc + y_old[i]
 
 
-@_jit()
+@_jit(inline='always')
 def _segment_setup(axles, speed, span, start, stop, on, sprung, n):
     """Return (axles on the span, axles entered, active state components) of one segment."""
     n_on, n_in = _on_span(axles, speed, span, start, stop, on)
