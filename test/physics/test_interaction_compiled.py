@@ -25,9 +25,10 @@ import math
 import numpy as np
 import pytest
 
+from ved_bridge_sim.physics import interaction_kernels
 from ved_bridge_sim.physics.bridge import Bridge
-from ved_bridge_sim.physics.interaction import (AxleVehicle, ICE3_COACH, interaction_passage,
-                                                MOVING_FORCE)
+from ved_bridge_sim.physics.interaction import (AxleVehicle, compile_notice, ICE3_COACH,
+                                                interaction_passage, MOVING_FORCE)
 from ved_bridge_sim.physics.modal import build_modal_system
 from ved_bridge_sim.physics.scenario import paper_scenario
 from ved_bridge_sim.physics.solver import passage_peaks
@@ -146,3 +147,12 @@ def test_backend_is_checked():
     system = build_modal_system(paper_scenario('paper_bridge_2').bridge)
     with pytest.raises(ValueError, match='backend must be one of'):
         interaction_passage(system, Train('one', [0.0], [1e5]), 50.0, backend='fortran')
+
+
+def test_compile_notice_only_while_the_compiled_integrator_is_to_come():
+    # after a compiled passage this process holds both kernels: nothing left to announce
+    interaction_passage(build_modal_system(paper_scenario('paper_bridge_2').bridge),
+                        Train('one', [0.0], [1e5]), 50.0, backend='numba')
+    assert interaction_kernels.ready()
+    assert compile_notice() is None and compile_notice('numba') is None
+    assert compile_notice('scipy') is None

@@ -35,13 +35,18 @@ the per-axle "simplified interaction model" of ERRI D214 (one sprung mass per ax
 both suspension stages, so car-body (and bogie) bounce is followed; car-body pitch and the
 sharing of articulated bogies are not modelled (every axle carries its own share).
 
-Integrator (scipy.integrate.solve_ivp): DOP853, the explicit embedded Runge-Kutta of order 8
-(error estimators of orders 5 and 3) with adaptive step control on rtol and atol (atol = rtol x
-the heaviest axle's static deflection on mode 1, times omega_1 for velocities). The system changes
-form when an axle enters or leaves the span, so it is integrated segment by segment between
-those instants (the integrator never steps across one); 8th-order dense output gives the
-response between steps. Peaks: dense output sampled at 24 points per period of the fastest
-deck or vehicle frequency, then refined by bounded Brent search around the largest sample.
+Integrator: DOP853, the explicit embedded Runge-Kutta of order 8 (error estimators of orders 5
+and 3) with adaptive step control on rtol and atol (atol = rtol x the heaviest axle's static
+deflection on mode 1, times omega_1 for velocities). The system changes form when an axle enters
+or leaves the span, so it is integrated segment by segment between those instants (the
+integrator never steps across one); 8th-order dense output gives the response between steps.
+Peaks: dense output sampled at 24 points per period of the fastest deck or vehicle frequency,
+then refined by bounded Brent search around the largest sample. Two backends run it: 'numba'
+(default), the same method compiled in :mod:`.interaction_kernels` (step for step scipy's, the
+right-hand side from arrays, the coupled mass matrix by Cholesky, the axles not yet on the
+bridge left out: their states are exactly 0), and 'scipy', scipy.integrate.solve_ivp with the
+Python right-hand side below, the reference (docs/INTERACTION.md: the same steps and peaks to
+1e-12 relative on the tests' cases, 40-55x slower).
 """
 
 from __future__ import annotations
@@ -382,7 +387,7 @@ def compile_notice(backend: Optional[str] = None) -> Optional[str]:
     chosen = DEFAULT_BACKEND if backend is None else backend
     if chosen != 'numba' or interaction_kernels.ready():
         return None
-    return ('interaction: compiling the numba integrator on first use (about 10-40 s, kept in '
+    return ('interaction: compiling the numba integrator on first use (about 30-60 s, kept in '
             "numba's cache for the next runs; VED_BRIDGE_BACKEND=numpy runs scipy's instead)")
 
 

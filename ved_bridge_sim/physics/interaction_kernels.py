@@ -34,8 +34,8 @@ output. The results equal scipy's to the integration tolerance, not to the last 
 are taken in another order.
 
 Compiled code is cached next to this module (``cache=True``); a fresh install compiles it on
-the first compiled passage (about 10-20 s here): :func:`ready` tells whether that is still to
-come, and the offline commands say so before they start.
+the first compiled passage (about 30 s here, a minute under load): :func:`ready` tells whether
+that is still to come, and the offline commands say so before they start.
 """
 
 from __future__ import annotations
@@ -631,7 +631,7 @@ def _warm_up_arguments() -> tuple[tuple, tuple]:
 
 
 def warm_up() -> None:
-    """Load (or, with an empty cache, compile: about 10-20 s here) both kernels now."""
+    """Load (or, with an empty cache, compile: about 30 s here) both kernels now."""
     passage, refine = _warm_up_arguments()
     passage_kernel(*passage)
     refine_kernel(*refine)
