@@ -104,6 +104,16 @@ def test_random_cases_equal_scipy_dop853(seed):
     _assert_same_passage(compiled, reference)
 
 
+def test_axles_side_by_side_equal_scipy_dop853():
+    # axles at the same offset (trains are non-decreasing) enter and leave together: one event,
+    # two vehicles; the kernel leaves out the axles not yet entered
+    system, _, speed, vehicle = _random_case(11)
+    train = Train('pairs', [0.0, 0.0, 3.0, 3.0, 11.0], [150e3, 210e3, 90e3, 180e3, 120e3])
+    reference = interaction_passage(system, train, speed, vehicle, rtol=1e-9, backend='scipy')
+    compiled = interaction_passage(system, train, speed, vehicle, rtol=1e-9, backend='numba')
+    _assert_same_passage(compiled, reference)
+
+
 @pytest.mark.slow
 def test_paper_trains_with_dampers_and_three_modes_equal_scipy_dop853():
     # a full HSLM train (38 axles), the VEDs' coupled damping matrix, 3 modes
