@@ -388,12 +388,16 @@ def _dense(t_old, h, y_old, y_new, active, rhs_args, stages, stage_y, F):
 @_jit(inline='always')
 def _interpolate(x, F, y_old, active, out):
     """DOP853's dense output at x = (t - t_old) / h (scipy's Dop853DenseOutput)."""
+    # the same operations per component as scipy's loop, in passes over the components
     for i in range(active):
-        acc = 0.0
-        for k in range(INTERPOLATOR_POWER):
-            acc += F[INTERPOLATOR_POWER - 1 - k, i]
-            acc *= x if k % 2 == 0 else 1.0 - x
-        out[i] = acc + y_old[i]
+        out[i] = F[INTERPOLATOR_POWER - 1, i] * x
+    for k in range(1, INTERPOLATOR_POWER):
+        factor = x if k % 2 == 0 else 1.0 - x
+        row = INTERPOLATOR_POWER - 1 - k
+        for i in range(active):
+            out[i] = (out[i] + F[row, i]) * factor
+    for i in range(active):
+        out[i] += y_old[i]
 
 
 @_jit(inline='always')
