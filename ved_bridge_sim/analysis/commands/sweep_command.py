@@ -28,6 +28,7 @@ from ...physics import eurocode
 from ...physics.convergence import (converged_modes, CONVERGENCE_TOLERANCE,
                                     DEFAULT_CONVERGENCE_TOLERANCE, eurocode_cutoff_peaks,
                                     maxima_convergence)
+from ...physics.interaction import compile_notice
 from ...physics.plausibility import arg_type, check_sweep_work, INTERACTION_PASSAGES, STEP_KMH
 from ...physics.sweep import (comfort_rows, compliance, default_speeds_kmh, envelope,
                               interaction_compliance, interaction_envelope, interaction_work)
@@ -145,6 +146,8 @@ def run(args: argparse.Namespace) -> int:
           f'{convergence_s:.3f} s beside the envelope of {moving_force_s:.3f} s')
     coupled = None
     if vehicle is not None:
+        if compile_notice():
+            note(compile_notice())
         coupled = interaction_envelope(system, trains, speeds, vehicle, args.refine_step_kmh,
                                        progress=None if args.quiet else note)
         _print_interaction(coupled, result, system.bridge.span_m, args, moving_force_s)
