@@ -18,7 +18,8 @@ Test isolation and the test tiers.
 Isolation: a random ROS domain for the run, a different one for every test, limited to this
 host, so that a node still shutting down from one test is never heard by the next. Two runs at
 once on one host can meet on a domain: give each its own range with
-``VED_TEST_DOMAINS=first-last`` (e.g. 1-50 and 51-101; default 1-101).
+``VED_TEST_DOMAINS=first-last`` (e.g. 1-50 and 51-101; default 1-101). The workers of one run
+(pytest-xdist, ``-n 2`` as the README's command) split its range between them.
 
 Tiers: the markers of setup.cfg (``ros``, ``processes``, ``slow``, ``linter``) are checked
 here, so that a test which needs ROS or starts processes cannot run in the fast tier unmarked:
@@ -55,7 +56,12 @@ os.environ.setdefault('MPLBACKEND', 'Agg')
 
 
 def _domain_range() -> tuple[int, int]:
-    """Return the first and last ROS domain this run may use (VED_TEST_DOMAINS, 1-101)."""
+    """
+    Return the first and last ROS domain this process may use (VED_TEST_DOMAINS, 1-101).
+
+    Under pytest-xdist (``-n N``) each worker takes its own N-th of the range, so that two
+    workers' tests never share a domain.
+    """
     text = os.environ.get('VED_TEST_DOMAINS', '1-101')
     try:
         first, last = (int(part) for part in text.split('-'))
@@ -63,6 +69,15 @@ def _domain_range() -> tuple[int, int]:
         raise pytest.UsageError(f'VED_TEST_DOMAINS must be first-last, got {text!r}')
     if not 1 <= first <= last <= 101:
         raise pytest.UsageError(f'VED_TEST_DOMAINS must lie in 1-101, got {text!r}')
+    worker = os.environ.get('PYTEST_XDIST_WORKER', '')
+    workers = int(os.environ.get('PYTEST_XDIST_WORKER_COUNT', '1'))
+    if worker.startswith('gw') and workers > 1:
+        share = (last - first + 1) // workers
+        if share < 1:
+            raise pytest.UsageError(f'VED_TEST_DOMAINS {text} is too small for {workers} '
+                                    'workers')
+        first += int(worker[2:]) * share
+        last = first + share - 1
     return first, last
 
 
