@@ -89,8 +89,8 @@ def test_the_shipped_interaction_scenario_is_found_in_config():
     (['passage', '--speed-kmh', '200', '--interaction', '--model', 'fractional'],
      'interaction needs the linearised damper model'),
     (['sweep', '--interaction', '--step-kmh', '0.5'],
-     '--interaction: 10 trains x 641 speeds (+ refinement) is 6520 passages of about 0.5 s '
-     'each; the limit is 4000'),
+     '--interaction: 10 trains x 641 speeds (+ refinement) is 6520 passages (about 5 ms each '
+     'compiled, 0.5 s on scipy); the limit is 4000'),
 ])
 def test_bad_interaction_options_are_one_line(argv, message, capsys):
     assert cli.main(argv) == 2

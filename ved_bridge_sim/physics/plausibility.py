@@ -169,10 +169,10 @@ REAL_TIME_FACTOR = Bound('real_time_factor', 0.01, 1000.0, '')   # = train_publi
 
 # Vehicle-bridge interaction (physics/interaction.py). Per-axle vehicle shares: the heaviest
 # car bodies are about 60 t (15 t per axle), wheelsets 2-3 t, suspension stages 0.1-10 MN/m and
-# 1-200 kN s/m; the bounds are ten times wider. An interaction passage costs about 0.3-1 s
-# here (bench/bench_interaction.py: 0.52 s on average over bridge 1, HSLM-A8, 100-420 km/h),
-# so a sweep is bounded to INTERACTION_PASSAGES passages: the default HSLM-A envelope (10 x
-# (321 + 21) = 3420 passages, about 30 min) runs, a finer or wider one is refused.
+# 1-200 kN s/m; the bounds are ten times wider. An interaction passage costs about 4-9 ms
+# compiled and 0.2-0.5 s on scipy's DOP853, the reference (bench/bench_interaction.py), so a
+# sweep is bounded to INTERACTION_PASSAGES passages: the default HSLM-A envelope (10 x
+# (321 + 21) = 3420 passages, about 18 s compiled) runs, a finer or wider one is refused.
 VEHICLE_MASS_KG = Bound('vehicle mass', 0.0, 1.0e6, 'kg')
 VEHICLE_STIFFNESS_N_PER_M = Bound('suspension stiffness', 0.0, 1.0e9, 'N/m')
 VEHICLE_DAMPING_N_S_PER_M = Bound('suspension damping', 0.0, 1.0e7, 'N s/m')

@@ -358,7 +358,7 @@ def interaction_envelope(system: ModalSystem, trains: Sequence[Train], speeds_km
     """
     :func:`.interaction.interaction_passage` for every train x speed, maxima refined.
 
-    Each passage is integrated (about 0.5 s here), so one refinement per train: the speeds at
+    Each passage is integrated (about 5 ms compiled), so one refinement per train: the speeds at
     ``refine_step_kmh`` within +-min(1 km/h, grid step) of the grid's deck-acceleration
     maximum; every quantity's maximum is then taken over the grid and those speeds.
 

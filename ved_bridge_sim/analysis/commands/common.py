@@ -101,9 +101,9 @@ def add_interaction_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         '--interaction', action='store_true',
         help='vehicle-bridge interaction: every axle a wheel, bogie and car body on primary and '
-             'secondary suspension (DOP853 between axle events, about 0.5 s per passage); adds '
-             'the car-body acceleration and the EN 1990 A2.4.4.3 comfort checks (on by itself '
-             'for a scenario file with a vehicle section)')
+             'secondary suspension (DOP853 between axle events, compiled, about 5 ms a passage); '
+             'adds the car-body acceleration and the EN 1990 A2.4.4.3 comfort checks (on by '
+             'itself for a scenario file with a vehicle section)')
     parser.add_argument(
         '--vehicle', choices=tuple(VEHICLES), default=None,
         help="vehicle model with --interaction (default: the scenario file's vehicle, else "

@@ -88,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
         if work > INTERACTION_PASSAGES.high:
             raise ValueError(
                 f'--interaction: {len(trains)} trains x {speeds.size} speeds (+ refinement) is '
-                f'{work} passages of about 0.5 s each; the limit is '
+                f'{work} passages (about 5 ms each compiled, 0.5 s on scipy); the limit is '
                 f'{INTERACTION_PASSAGES.high:g}: raise --step-kmh, narrow --min-kmh/--max-kmh '
                 f'or name fewer --train')
     system = choice.scenario.solver_system()
