@@ -17,7 +17,9 @@ Sensor emulator: measured-like data of passages from a ground-truth scenario.
 
 The truth is a scenario whose dampers differ from the twin's (:func:`changed_scenario`: a lost
 shear area, and/or the storage modulus of Eq 3 at another temperature with coefficients the
-caller gives, e.g. ``physics.dampers.EXAMPLE_EQ3_NOT_PUBLISHED``; there is no default law).
+caller gives, e.g. ``physics.dampers.EXAMPLE_EQ3_NOT_PUBLISHED``; there is no default law), or
+a deck whose tuned mass damper has detuned (:func:`detuned_scenario`: its frequency ratio and
+damping ratio scaled; :func:`emulate_tmd_campaign`).
 The response is the exact solver's (:func:`ved_bridge_sim.physics.solver.time_history`) at
 the true sampling instants; the emulator only adds what a DAQ and its detectors add:
 accelerometer noise (white, Gaussian), sampling jitter (the samples are taken at jittered
@@ -142,6 +144,34 @@ def changed_scenario(scenario: Scenario, shear_area_factor: float = 1.0,
             material.loss_factor, material.fractional_order, 0.0, temperature_c))
     return replace(scenario, retrofit=retrofit,
                    description=f'{scenario.description} (changed dampers)')
+
+
+def detuned_scenario(scenario: Scenario, frequency_factor: float = 1.0,
+                     damping_factor: float = 1.0) -> Scenario:
+    """
+    Return the scenario with its TMD detuned: f_tmd and zeta_t scaled by the factors.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A scenario with a ``tmd`` (ValueError otherwise); it is not modified.
+    frequency_factor : float
+        f_tmd / f_design of the truth, in [0.5, 1.5] (mass gained: below 1; springs
+        stiffened: above) [-].
+    damping_factor : float
+        zeta_t / zeta_design of the truth, in (0, 5] (a leaking damper: below 1) [-].
+
+    """
+    if scenario.tmd is None:
+        raise ValueError('the scenario has no tmd to detune')
+    if not (math.isfinite(frequency_factor) and 0.5 <= frequency_factor <= 1.5):
+        raise ValueError(f'frequency_factor must be in [0.5, 1.5], got {frequency_factor!r}')
+    if not (math.isfinite(damping_factor) and 0.0 < damping_factor <= 5.0):
+        raise ValueError(f'damping_factor must be in (0, 5], got {damping_factor!r}')
+    f, zeta = scenario.tmd.ratios(scenario.bridge)
+    tmd = scenario.tmd.with_tuning(f * frequency_factor, min(zeta * damping_factor, 0.99))
+    return replace(scenario, tmd=tmd, description=f'{scenario.description} (TMD detuned '
+                                                  f'{100 * (frequency_factor - 1):+.1f} %)')
 
 
 @dataclass(frozen=True, eq=False)
@@ -294,6 +324,38 @@ def emulate_campaign(scenario: Scenario, trains: Sequence[Train],
         passage = replace(
             passage, storage_modulus_pa=truth_scenario.retrofit.material.storage_modulus_pa,
             temperature_c=math.nan if temperature is None else float(temperature))
+        passages.append(passage)
+        next_start = passage.time_s[-1] - sensor.clock_offset_s + gap_s
+        entry = next_start - first / max(speeds_m_per_s) + PRE_ROLL_S
+    return passages
+
+
+def emulate_tmd_campaign(scenario: Scenario, trains: Sequence[Train],
+                         speeds_m_per_s: Sequence[float], frequency_factors: Sequence[float],
+                         sensor: SensorModel, seed: int,
+                         damping_factors: Optional[Sequence[float]] = None,
+                         detectors: Sequence[Detector] = DEFAULT_DETECTORS,
+                         gap_s: float = 30.0) -> list[EmulatedPassage]:
+    """
+    Passages one after another over a deck whose TMD detunes (:func:`detuned_scenario`).
+
+    Passage k runs over the truth with f_tmd / f_design = ``frequency_factors[k]`` and zeta_t /
+    zeta_design = ``damping_factors[k]`` (default 1), solved exactly (its ``solver_system()``).
+
+    """
+    damping = [1.0] * len(trains) if damping_factors is None else list(damping_factors)
+    if not (len(trains) == len(speeds_m_per_s) == len(frequency_factors) == len(damping)):
+        raise ValueError('trains, speeds_m_per_s, frequency_factors and damping_factors need '
+                         f'one entry a passage, got {len(trains)}, {len(speeds_m_per_s)}, '
+                         f'{len(frequency_factors)}, {len(damping)}')
+    rng = np.random.default_rng(seed)
+    passages = []
+    entry = 10.0
+    first = min(d.chainage_m for d in detectors)
+    for train, speed, factor, damping_factor in zip(trains, speeds_m_per_s, frequency_factors,
+                                                    damping):
+        truth = detuned_scenario(scenario, factor, damping_factor).solver_system()
+        passage = emulate_passage(truth, train, speed, sensor, rng, entry, detectors)
         passages.append(passage)
         next_start = passage.time_s[-1] - sensor.clock_offset_s + gap_s
         entry = next_start - first / max(speeds_m_per_s) + PRE_ROLL_S
