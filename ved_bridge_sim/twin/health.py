@@ -30,6 +30,13 @@ While the latest estimate is held back as an outlier the level is at least WARN 
 measurement disagrees with the tracked value, and the message says so). Before the first
 accepted estimate the level is STALE.
 
+TMD health (:class:`TmdHealth`): the TMD's frequency ratio f_tmd / f_design and its damping
+ratio zeta_t, each with the same scalar Kalman filter, from the two-mode fit
+(:mod:`.tmd_identification`); the level from the detuning |f_tmd / f_design - 1| against
+``TmdHealthOptions`` thresholds, which are the detunings at which the envelope's worst peak
+acceleration rises by 10 % (WARN) and 25 % (ERROR) above the tuned TMD's
+(:func:`detuning_envelope`, :func:`detuning_at_rise`; figures in docs/TWIN.md).
+
 Predicted compliance: the envelope (:func:`ved_bridge_sim.physics.sweep.envelope`, all HSLM-A,
 the line's speed range) of the twin's model with xi_T imposed at the estimate (Linearisation
 ``imposed_total_damping_ratio``) and the deck frequency moved to the estimated n0.
@@ -45,6 +52,7 @@ import numpy as np
 
 from ..contract import LEVEL_NAMES
 from ..physics import eurocode
+from ..physics.modal import ModalModel
 from ..physics.scenario import Scenario
 from ..physics.sweep import envelope
 from ..physics.trains import Train
@@ -226,6 +234,178 @@ class DamperHealth:
 
 
 @dataclass(frozen=True)
+class TmdHealthOptions:
+    """
+    Filter and thresholds of the TMD's health.
+
+    Parameters
+    ----------
+    drift_per_passage : float
+        Random walk of the frequency ratio per passage (and of zeta_t, relative) [-].
+    outlier_sigmas, reset_after : float, int
+        As :class:`HealthOptions`.
+    warn_detuning, error_detuning : float
+        |f_tmd / f_design - 1| above which the level is WARN / ERROR [-]. The defaults are
+        config/bridge_1_tmd.yaml's: the envelope's worst peak (all HSLM-A, 100-420 km/h)
+        rises by 10 % at a detuning of -1.36 % and by 25 % at -3.27 % (the nearer side, the
+        TMD too soft; +3.4 % and +5.4 % too stiff; :func:`detuning_at_rise`, docs/TWIN.md),
+        rounded to 1.4 % and 3.3 %.
+    hysteresis : float
+        A level is left downwards only this far below its threshold [-].
+
+    """
+
+    drift_per_passage: float = 0.005
+    outlier_sigmas: float = 4.0
+    reset_after: int = 3
+    warn_detuning: float = 0.014
+    error_detuning: float = 0.033
+    hysteresis: float = 0.005
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.warn_detuning < self.error_detuning < 1.0:
+            raise ValueError(f'need 0 < warn_detuning < error_detuning < 1, got '
+                             f'{self.warn_detuning!r}, {self.error_detuning!r}')
+        if not 0.0 <= self.hysteresis < self.warn_detuning:
+            raise ValueError(f'hysteresis must be in [0, warn_detuning), got '
+                             f'{self.hysteresis!r}')
+        if self.reset_after < 1 or self.outlier_sigmas <= 0 or self.drift_per_passage < 0:
+            raise ValueError('reset_after >= 1, outlier_sigmas > 0, drift_per_passage >= 0')
+
+
+@dataclass(frozen=True)
+class TmdHealthState:
+    """The tracked TMD estimates and the level after a passage."""
+
+    level: str
+    frequency_ratio: float
+    frequency_ratio_sigma: float
+    tmd_damping_ratio: float
+    tmd_damping_sigma: float
+    detuning: float
+    accepted: bool
+    rejected_total: int
+    message: str
+
+
+class TmdHealth:
+    """
+    The TMD's frequency ratio f_tmd / f_design and damping ratio over passages, with a level.
+
+    Parameters
+    ----------
+    design_damping_ratio : float
+        zeta_t of the design [-] (the ratio's design value is 1).
+    options : TmdHealthOptions
+
+    """
+
+    def __init__(self, design_damping_ratio: float,
+                 options: TmdHealthOptions = TmdHealthOptions()) -> None:
+        if not (math.isfinite(design_damping_ratio) and design_damping_ratio > 0.0):
+            raise ValueError(f'design_damping_ratio must be positive, got '
+                             f'{design_damping_ratio!r}')
+        self.design_damping_ratio = design_damping_ratio
+        self.options = options
+        q = options.drift_per_passage
+        self.ratio = ScalarKalman(q * q, options.outlier_sigmas, options.reset_after)
+        self.damping = ScalarKalman((q * design_damping_ratio) ** 2, options.outlier_sigmas,
+                                    options.reset_after)
+        self.level = STALE
+
+    def update(self, frequency_ratio: float, frequency_ratio_sigma: float,
+               damping_ratio: float, damping_sigma: float) -> TmdHealthState:
+        """Fold in one passage's TMD identification and return the new state."""
+        accepted_f = self.ratio.update(frequency_ratio, frequency_ratio_sigma)
+        accepted_d = self.damping.update(damping_ratio, damping_sigma)
+        return self.state(accepted_f and accepted_d)
+
+    def state(self, accepted: bool = False) -> TmdHealthState:
+        """Return the current state, its level recomputed from the estimates."""
+        opt = self.options
+        if not math.isfinite(self.ratio.estimate):
+            return TmdHealthState(STALE, math.nan, math.nan, math.nan, math.nan, math.nan,
+                                  False, 0, 'no identified TMD yet')
+        detuning = abs(self.ratio.estimate - 1.0)
+        self.level = hysteresis_level(self.level, detuning, opt.warn_detuning,
+                                      opt.error_detuning, opt.hysteresis)
+        level = self.level
+        message = (f'TMD detuned {100 * (self.ratio.estimate - 1.0):+.1f} % (f_tmd/f_design '
+                   f'{self.ratio.estimate:.4f} +- {self.ratio.sigma:.4f}; WARN above '
+                   f'{100 * opt.warn_detuning:g} %, ERROR above {100 * opt.error_detuning:g} %)'
+                   f', zeta_t {100 * self.damping.estimate:.2f} +- '
+                   f'{100 * self.damping.sigma:.2f} % (design '
+                   f'{100 * self.design_damping_ratio:.2f} %)')
+        pending = max(self.ratio.rejected_in_a_row, self.damping.rejected_in_a_row)
+        if pending:
+            level = max(level, WARN, key=_rank)
+            message += (f'; the last {pending} estimate(s) rejected as outliers (a change is '
+                        f'accepted after {opt.reset_after} in a row)')
+        return TmdHealthState(level, self.ratio.estimate, self.ratio.sigma,
+                              self.damping.estimate, self.damping.sigma, detuning, accepted,
+                              self.ratio.rejected + self.damping.rejected, message)
+
+
+def detuned_tmd_scenario(scenario: Scenario, frequency_ratio: float,
+                         damping_ratio: Optional[float] = None) -> Scenario:
+    """
+    Return ``scenario`` with its TMD at f_tmd / f_design = ``frequency_ratio`` (and zeta_t).
+
+    ``damping_ratio``: the TMD's zeta_t [-], default the design's.
+
+    """
+    if scenario.tmd is None:
+        raise ValueError('the scenario has no tmd')
+    f, zeta = scenario.tmd.ratios(scenario.bridge)
+    return replace(scenario, tmd=scenario.tmd.with_tuning(
+        f * frequency_ratio, zeta if damping_ratio is None else damping_ratio))
+
+
+def detuning_envelope(scenario: Scenario, detunings: Sequence[float],
+                      speeds_kmh: Optional[Sequence[float]] = None,
+                      trains: Optional[Sequence[Train]] = None) -> np.ndarray:
+    """
+    Return the envelope's worst peak acceleration [m/s^2] with the TMD detuned by each value.
+
+    Detuning d: f_tmd = (1 + d) f_design, zeta_t the design's; the envelope of all HSLM-A
+    (or ``trains``) over ``speeds_kmh`` (default 100-420 km/h at 1 km/h), on the grid.
+
+    """
+    speeds = None if speeds_kmh is None else np.asarray(speeds_kmh, dtype=float)
+    return np.array([envelope(detuned_tmd_scenario(scenario, 1.0 + d).modal_system(), trains,
+                              speeds, refine_step_kmh=None).worst('acceleration').value
+                     for d in detunings])
+
+
+def detuning_at_rise(detunings: Sequence[float], peaks_m_per_s2: Sequence[float],
+                     rise: float) -> float:
+    """
+    Return the smallest |d| at which the peak has risen by ``rise`` over the peak at d = 0.
+
+    Linear interpolation between grid points on each side of 0; the nearer side counts.
+    ``detunings`` must contain 0; nan if the rise is not reached on either side.
+
+    """
+    d = np.asarray(detunings, dtype=float)
+    peaks = np.asarray(peaks_m_per_s2, dtype=float)
+    order = np.argsort(d)
+    d, peaks = d[order], peaks[order]
+    zero = np.flatnonzero(d == 0.0)
+    if zero.size != 1:
+        raise ValueError('detunings must contain 0 once')
+    target = (1.0 + rise) * peaks[zero[0]]
+    found = []
+    for side in (slice(zero[0], None), slice(zero[0], None, -1) if zero[0] else slice(0, 1)):
+        ds, ps = d[side], peaks[side]
+        above = np.flatnonzero(ps >= target)
+        if above.size and above[0] > 0:
+            k = above[0]
+            frac = (target - ps[k - 1]) / (ps[k] - ps[k - 1])
+            found.append(abs(ds[k - 1] + frac * (ds[k] - ds[k - 1])))
+    return min(found) if found else math.nan
+
+
+@dataclass(frozen=True)
 class PredictedCompliance:
     """The envelope at the identified parameters: the worst train and its critical speed."""
 
@@ -267,6 +447,21 @@ def updated_scenario(scenario: Scenario, total_damping_ratio: float,
     return replace(scenario, bridge=bridge, linearisation=lin)
 
 
+def predicted_tmd_compliance(scenario: Scenario, frequency_ratio: float,
+                             damping_ratio: float,
+                             speeds_kmh: Optional[Sequence[float]] = None,
+                             track_form: str = 'ballasted') -> PredictedCompliance:
+    """
+    Re-run the envelope with the TMD at the tracked frequency ratio and damping ratio.
+
+    The fields ``total_damping_ratio`` and ``first_frequency_hz`` are the coupled system's
+    (the lighter damped of its two modes near the deck's, the host's n0).
+
+    """
+    system = detuned_tmd_scenario(scenario, frequency_ratio, damping_ratio).modal_system()
+    return _compliance_of(system, speeds_kmh, None, track_form)
+
+
 def predicted_compliance(scenario: Scenario, total_damping_ratio: float,
                          first_frequency_hz: Optional[float] = None,
                          speeds_kmh: Optional[Sequence[float]] = None,
@@ -279,7 +474,11 @@ def predicted_compliance(scenario: Scenario, total_damping_ratio: float,
 
     """
     updated = updated_scenario(scenario, total_damping_ratio, first_frequency_hz)
-    system = updated.modal_system()
+    return _compliance_of(updated.modal_system(), speeds_kmh, trains, track_form)
+
+
+def _compliance_of(system: ModalModel, speeds_kmh: Optional[Sequence[float]],
+                   trains: Optional[Sequence[Train]], track_form: str) -> PredictedCompliance:
     result = envelope(system, trains, None if speeds_kmh is None else np.asarray(speeds_kmh),
                       refine_step_kmh=None)
     limit = eurocode.acceleration_limit_m_per_s2(track_form)

@@ -32,6 +32,15 @@ more than ``ABOVE_DESIGN_SIGMAS`` of its sigma: dampers cannot add damping they 
 designed with) is not folded into the health, which says WARN for that passage. A passage's
 samples end ``PASSAGE_TAIL_TIME_CONSTANTS`` design decay time constants after its last axle
 has left: what a record holds after that is no part of the passage (its residuals, its cost).
+
+A deck with a tuned mass damper (a scenario with ``tmd``, linearised): the free vibration is two
+close modes, fitted by :func:`.tmd_identification.fit_tmd_decay`; the TMD's frequency ratio
+and damping go to :class:`.health.TmdHealth` and the deck mode's own n0 and xi (the 2-DOF
+inference) fill the passage's :class:`.identification.DecayFit` (method ``'two-mode (TMD)'``).
+With VEDs as well, that deck-alone xi is the VEDs' xi_T and feeds the damper health as usual;
+without VEDs there is no added damping to track and the health is the TMD's alone. The joint
+estimator, the model-form bias and the model check are first-mode tools: not run with a TMD
+(the passage's ``assessment`` is None).
 """
 
 from __future__ import annotations
@@ -46,13 +55,15 @@ from numpy.typing import NDArray
 from .detectors import Detector, DetectorOptions, FAILED, identify_train, TrainIdentification
 from .health import (DamperHealth, ERROR, HealthOptions, HealthState, predicted_compliance,
                      WARN)
-from .health import PredictedCompliance
+from .health import (predicted_tmd_compliance, PredictedCompliance, TmdHealth,
+                     TmdHealthOptions, TmdHealthState)
 from .identification import (BIAS_TREATMENTS, DecayFit, DecayOptions, eq8_total_damping_ratio,
                              ESTIMATORS, fit_free_decay, fit_passage_joint, form_is_exact,
                              joint_as_decay_fit, model_form_bias, NOT_IDENTIFIED,
                              with_model_form_bias)
 from .model_check import assess_passage, PassageAssessment
 from .prediction import check_displacement, DisplacementCheck, predict_passage, Prediction
+from .tmd_identification import fit_tmd_decay, TmdFit
 
 from ..physics.scenario import Scenario
 from ..physics.stamps import check_stamps, faults_text, StampFault
@@ -82,6 +93,8 @@ class TwinSettings:
     # 'free decay' (default) or 'joint' (the whole passage through the model: narrower, but
     # biased where the model's modes or loads are wrong; docs/TWIN.md)
     estimator: str = 'free decay'
+    # the TMD's filter and detuning thresholds (a scenario with a tmd only)
+    tmd_health_options: TmdHealthOptions = TmdHealthOptions()
 
     def __post_init__(self) -> None:
         names = [d.name for d in self.detectors]
@@ -110,6 +123,8 @@ class PassageResult:
     health: HealthState
     displacement: Optional[DisplacementCheck] = None    # None: no displacement measured
     assessment: Optional[PassageAssessment] = None      # model check, informative (identified)
+    tmd: Optional[TmdFit] = None                        # the two-mode fit (a TMD scenario)
+    tmd_health: Optional[TmdHealthState] = None         # the TMD's tracked state (idem)
 
 
 @dataclass(frozen=True, eq=False)
@@ -167,22 +182,22 @@ def split_passages(pulses_s: Sequence[NDArray], time_s: NDArray,
 
 def check_tracked_scenario(scenario: Scenario) -> None:
     """
-    Check that the twin tracks VEDs on a deck whose first mode is one damped mode, else ValueError.
+    Check that the twin can track the scenario's dampers (VEDs and/or one TMD), else ValueError.
 
-    A viaduct (the twin reads one accelerometer on one span), a TMD or fluid dampers would
-    make the first-mode free-decay fit, the updated model and the model-form check wrong, so
-    such a scenario is refused rather than fitted blind.
+    A viaduct (the twin reads one accelerometer on one span) or fluid dampers would make the
+    free-decay fit, the updated model and the model-form check wrong, so such a scenario is
+    refused rather than fitted blind. A TMD is tracked by its two-mode fit (one deck mode
+    with it: the window holds the deck's first mode and the TMD only).
 
     """
     if len(scenario.spans) > 1:
         raise ValueError(f'the twin tracks one span; the scenario is a viaduct of '
                          f'{len(scenario.spans)} spans (run a twin per span, each with its '
                          'own span as the scenario)')
-    if scenario.has_supplementary_dampers:
-        raise ValueError('the twin tracks VEDs on a deck whose first mode is one damped mode; '
-                         'a scenario with a tmd or fluid_dampers is not supported (its '
-                         'first-mode fit would be wrong)')
-    if scenario.retrofit is None:
+    if scenario.fluid_dampers is not None:
+        raise ValueError('the twin tracks VEDs and a TMD; a scenario with fluid_dampers is not '
+                         'supported (its first-mode fit would be wrong)')
+    if scenario.retrofit is None and scenario.tmd is None:
         raise ValueError('the twin tracks dampers; the scenario has none')
 
 
@@ -197,6 +212,16 @@ class Twin:
         self.system = scenario.solver_system()
         self.design_frequency_hz = design.first_frequency_hz
         self.design_damping_ratio = design.total_damping_ratio
+        self.tmd_health: Optional[TmdHealth] = None
+        if scenario.tmd is not None:
+            if settings.estimator != 'free decay':
+                raise ValueError(f'estimator {settings.estimator!r} fits one first mode; a '
+                                 'deck with a TMD is fitted by its two-mode free decay '
+                                 "(estimator 'free decay')")
+            self.tmd_health = TmdHealth(design.tmd_damping_ratio, settings.tmd_health_options)
+            # the window lasts as the lighter damped coupled mode decays (design xi_T); the
+            # VEDs' health, if any, compares the deck-alone xi with the host's
+            host_damping = design.host.total_damping_ratio
         if scenario.model == 'fractional' and scenario.retrofit is not None:
             # the fractional deck rings at its resonance with the damper storage (Eq 6), not
             # at the linearised sqrt(K/M); its design xi_T is Eq 8 there, the value the
@@ -204,8 +229,14 @@ class Twin:
             self.design_frequency_hz = self.system.first_frequency_hz
             self.design_damping_ratio = eq8_total_damping_ratio(scenario,
                                                                 self.design_frequency_hz)
-        self.health = DamperHealth(self.design_frequency_hz, self.design_damping_ratio,
-                                   scenario.bridge.damping_ratio, settings.health_options)
+        if scenario.tmd is not None and scenario.retrofit is None:
+            self.health = self.tmd_health
+        elif scenario.tmd is not None:
+            self.health = DamperHealth(self.design_frequency_hz, host_damping,
+                                       scenario.bridge.damping_ratio, settings.health_options)
+        else:
+            self.health = DamperHealth(self.design_frequency_hz, self.design_damping_ratio,
+                                       scenario.bridge.damping_ratio, settings.health_options)
         self.count = 0
 
     def process(self, data: PassageData) -> PassageResult:
@@ -236,6 +267,8 @@ class Twin:
         if data.displacement_m.size:
             displacement = check_displacement(self.system, train, data.displacement_time_s,
                                               data.displacement_m, offset)
+        if self.tmd_health is not None:
+            return self._process_tmd(data, train, prediction, displacement, options)
         fit = fit_free_decay(data.time_s, data.acceleration_m_per_s2, train.last_exit_time_s,
                              self.design_frequency_hz, self.design_damping_ratio, options,
                              data.end_time_s)
@@ -277,6 +310,36 @@ class Twin:
                                    fit.total_damping_ratio, fit.total_damping_sigma)
         return PassageResult(self.count, train, fit, prediction, state, displacement, assessment)
 
+    def _process_tmd(self, data: PassageData, train: TrainIdentification,
+                     prediction: Optional[Prediction], displacement: Optional[DisplacementCheck],
+                     options: DecayOptions) -> PassageResult:
+        """Fit the two modes, infer the TMD and the deck alone, update the health(s)."""
+        tmd = fit_tmd_decay(data.time_s, data.acceleration_m_per_s2, train.last_exit_time_s,
+                            self.system, options, data.end_time_s)
+        fit = DecayFit(tmd.status, tmd.deck_frequency_hz, tmd.deck_frequency_sigma_hz,
+                       tmd.deck_damping_ratio, tmd.deck_damping_sigma, tmd.residual_rms_m_per_s2,
+                       tmd.window_start_s, tmd.window_end_s, tmd.n_samples,
+                       tmd.reason and f'two-mode fit: {tmd.reason}',
+                       fitted_damping_ratio=tmd.deck_damping_ratio,
+                       fitted_damping_sigma=tmd.deck_damping_sigma, method='two-mode (TMD)')
+        if tmd.status == NOT_IDENTIFIED:
+            tmd_state = self.tmd_health.state()
+        else:
+            tmd_state = self.tmd_health.update(tmd.frequency_ratio, tmd.frequency_ratio_sigma,
+                                               tmd.tmd_damping_ratio, tmd.tmd_damping_sigma)
+        if self.health is self.tmd_health:
+            state = _tmd_as_health_state(tmd_state, fit)
+        else:
+            if tmd.status == NOT_IDENTIFIED:
+                state = self.health.state()
+            else:
+                state = self.health.update(fit.first_frequency_hz, fit.first_frequency_sigma_hz,
+                                           fit.total_damping_ratio, fit.total_damping_sigma)
+            state = replace(state, level=max(state.level, tmd_state.level, key=_level_rank),
+                            message=f'{state.message}; {tmd_state.message}')
+        return PassageResult(self.count, train, fit, prediction, state, displacement, None,
+                             tmd, tmd_state)
+
     def _within_window(self, data: PassageData, train: TrainIdentification) -> PassageData:
         """Return the passage's samples up to PASSAGE_TAIL_TIME_CONSTANTS after the last exit."""
         o = self.settings.decay_options
@@ -313,8 +376,25 @@ class Twin:
     def compliance(self, speeds_kmh: Optional[Sequence[float]] = None
                    ) -> Optional[PredictedCompliance]:
         """Return the envelope at the tracked estimates (None before the first estimate)."""
+        if self.tmd_health is not None:
+            tmd = self.tmd_health.state()
+            if not math.isfinite(tmd.frequency_ratio):
+                return None
+            return predicted_tmd_compliance(self.scenario, tmd.frequency_ratio,
+                                            tmd.tmd_damping_ratio, speeds_kmh)
         state = self.health.state()
         if not math.isfinite(state.total_damping_ratio):
             return None
         return predicted_compliance(self.scenario, state.total_damping_ratio,
                                     state.first_frequency_hz, speeds_kmh)
+
+
+def _level_rank(level: str) -> int:
+    return {'STALE': -1, 'OK': 0, 'WARN': 1, 'ERROR': 2}.get(level, -1)
+
+
+def _tmd_as_health_state(tmd: TmdHealthState, fit: DecayFit) -> HealthState:
+    """Return a deck without VEDs' state: the TMD's level and message, this passage's deck fit."""
+    return HealthState(tmd.level, fit.first_frequency_hz, fit.first_frequency_sigma_hz,
+                       fit.total_damping_ratio, fit.total_damping_sigma, math.nan, math.nan,
+                       tmd.accepted, tmd.rejected_total, tmd.message)
