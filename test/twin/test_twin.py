@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The twin refuses a scenario it would fit wrongly: no dampers, a TMD, fluid dampers."""
+"""The twin refuses a scenario it would fit wrongly: no dampers, fluid dampers, a viaduct."""
 
 from pathlib import Path
 
@@ -25,13 +25,13 @@ from ved_bridge_sim.twin.twin import check_tracked_scenario, Twin, TwinSettings
 CONFIG = Path(__file__).resolve().parents[2] / 'config'
 
 
-@pytest.mark.parametrize('name', ['bridge_1_tmd.yaml', 'bridge_1_fluid.yaml'])
-def test_a_scenario_with_a_tmd_or_fluid_dampers_is_refused_not_fitted(name):
-    scenario = load_scenario(CONFIG / name)
+def test_a_scenario_with_fluid_dampers_is_refused_not_fitted():
+    # a TMD is tracked by its two-mode fit (test_tmd_twin.py); fluid dampers are not
+    scenario = load_scenario(CONFIG / 'bridge_1_fluid.yaml')
     assert scenario.has_supplementary_dampers
-    with pytest.raises(ValueError, match='tmd or fluid_dampers is not supported'):
+    with pytest.raises(ValueError, match='fluid_dampers is not supported'):
         check_tracked_scenario(scenario)
-    with pytest.raises(ValueError, match='tmd or fluid_dampers is not supported'):
+    with pytest.raises(ValueError, match='fluid_dampers is not supported'):
         Twin(scenario, TwinSettings(tuple(DEFAULT_DETECTORS)))
 
 

@@ -63,7 +63,7 @@ from .identification import (BIAS_TREATMENTS, DecayFit, DecayOptions, eq8_total_
                              with_model_form_bias)
 from .model_check import assess_passage, PassageAssessment
 from .prediction import check_displacement, DisplacementCheck, predict_passage, Prediction
-from .tmd_identification import fit_tmd_decay, TmdFit
+from .tmd_identification import design_two_dof, fit_tmd_decay, TmdFit
 
 from ..physics.scenario import Scenario
 from ..physics.stamps import check_stamps, faults_text, StampFault
@@ -220,8 +220,9 @@ class Twin:
                                  "(estimator 'free decay')")
             self.tmd_health = TmdHealth(design.tmd_damping_ratio, settings.tmd_health_options)
             # the window lasts as the lighter damped coupled mode decays (design xi_T); the
-            # VEDs' health, if any, compares the deck-alone xi with the host's
-            host_damping = design.host.total_damping_ratio
+            # VEDs' health, if any, compares the deck-alone xi (a decay's: C_11 / (2 sqrt(K_11
+            # M_11))) with the host's same
+            host_damping = design_two_dof(design).deck_damping_ratio
         if scenario.model == 'fractional' and scenario.retrofit is not None:
             # the fractional deck rings at its resonance with the damper storage (Eq 6), not
             # at the linearised sqrt(K/M); its design xi_T is Eq 8 there, the value the
