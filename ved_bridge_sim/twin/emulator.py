@@ -375,7 +375,26 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser.add_argument('--displacement-noise-m', type=float, default=None,
                         help='add a mid-span displacement sensor with this white noise [m RMS] '
                              '(default: none, as config/measured_example.csv)')
+    parser.add_argument('--tmd-detunings', default=None, metavar='D1,D2,...',
+                        help='instead: config/bridge_1_tmd.yaml with its TMD detuned by each '
+                             'value in turn (f_tmd / f_design - 1, e.g. 0,0,-0.02,-0.05), one '
+                             'passage each (HSLM-A8 at 270 km/h, then A3 at 300, A10 at 280)')
     args = parser.parse_args(argv)
+    if args.tmd_detunings is not None:
+        from ..config_files import resolve_config_file
+        from ..physics.scenario import load_scenario
+
+        detunings = [float(v) for v in args.tmd_detunings.split(',')]
+        config = resolve_config_file('bridge_1_tmd.yaml', 'scenario')
+        runs = [(hslm_a('A8'), 270.0), (hslm_a('A3'), 300.0), (hslm_a('A10'), 280.0)]
+        picked = [runs[k % len(runs)] for k in range(len(detunings))]
+        sensor = SensorModel(200.0, 0.02, sample_jitter_s=2e-5, clock_offset_s=0.012,
+                             dropout_fraction=0.01)
+        passages = emulate_tmd_campaign(load_scenario(config), [t for t, _ in picked],
+                                        [v / 3.6 for _, v in picked],
+                                        [1.0 + d for d in detunings], sensor, args.seed)
+        write_measured_csv(args.path, DEFAULT_DETECTORS, passages)
+        return 0
     # the ved-bridge default scenario (consistent reading, damper stiffness included)
     scenario = paper_scenario('paper_bridge_1', True, 'consistent', 1, True)
     sensor = SensorModel(200.0, 0.02, sample_jitter_s=2e-5, clock_offset_s=0.012,

@@ -227,6 +227,9 @@ def run(args: argparse.Namespace) -> int:
         reasons = list(train.reasons) + ([fit.reason] if fit.reason else [])
         checked = result.assessment    # the model check, the informativeness (identified only)
         reasons += list(checked.reasons) if checked else []
+        if result.tmd is not None and result.tmd.status == 'identified':
+            notes.append(f'  passage {result.index}: {result.tmd.summary()} (n0 and xi_T above: '
+                         'the deck mode alone, from the two-mode fit; docs/TWIN.md)')
         notes += [f'  passage {result.index}: {r}' for r in reasons]
         if fit.status == 'identified' and fit.bias_treatment == 'corrected':
             notes.append(f'  passage {result.index}: xi_T corrected for the model-form bias '
