@@ -26,8 +26,8 @@ from ved_bridge_sim.physics.tmd import TunedMassDamper
 from ved_bridge_sim.physics.trains import hslm_a
 from ved_bridge_sim.twin.emulator import (DEFAULT_DETECTORS, detuned_scenario,
                                           emulate_tmd_campaign, SensorModel)
-from ved_bridge_sim.twin.health import (detuning_at_rise, detuning_envelope, TmdHealth,
-                                        TmdHealthOptions)
+from ved_bridge_sim.twin.health import (detuning_at_rise, detuning_envelope, HealthState,
+                                        TmdHealth, TmdHealthOptions)
 from ved_bridge_sim.twin.identification import IDENTIFIED, NOT_IDENTIFIED
 from ved_bridge_sim.twin.tmd_identification import (coupled_modes, design_two_dof,
                                                     effective_mass_ratio, fit_tmd_decay,
@@ -217,6 +217,11 @@ def test_a_tmd_scenario_is_tracked_but_not_with_the_joint_estimator():
     twin = Twin(scenario, TwinSettings(DEFAULT_DETECTORS))
     assert twin.health is twin.tmd_health and twin.health.state().level == 'STALE'
     assert twin.compliance() is None
+    # a passage without a train is refused; its health is a HealthState like a VED twin's
+    result = twin.process(PassageData((np.zeros(0), np.zeros(0)), np.arange(0.0, 5.0, 0.005),
+                                      np.zeros(1000), 5.0))
+    assert isinstance(result.health, HealthState) and result.health.level == 'STALE'
+    assert result.fit.status == NOT_IDENTIFIED and result.tmd is None
     with pytest.raises(ValueError, match='two-mode free decay'):
         Twin(scenario, TwinSettings(DEFAULT_DETECTORS, estimator='joint'))
     veds = Twin(paper_scenario('paper_bridge_1', with_dampers=True),

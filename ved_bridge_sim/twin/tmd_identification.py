@@ -413,6 +413,51 @@ def fit_tmd_decay(time_s: ArrayLike, acceleration_m_per_s2: ArrayLike,
                   reason=reason, **common)
 
 
+def main(argv: Optional[list] = None) -> int:
+    """
+    Print the envelope's worst peak against the TMD's detuning and the 10 % / 25 % rise.
+
+    ``python -m ved_bridge_sim.twin.tmd_identification [SCENARIO]`` (default
+    config/bridge_1_tmd.yaml): all HSLM-A, 100-420 km/h at 1 km/h, detuning -10..+10 % at 0.5 %.
+
+    """
+    import argparse
+
+    from .health import detuning_at_rise, detuning_envelope, TmdHealthOptions
+    from ..config_files import resolve_config_file
+    from ..physics.scenario import load_scenario
+    from ..physics.sweep import envelope
+
+    parser = argparse.ArgumentParser(description=main.__doc__)
+    parser.add_argument('scenario', nargs='?', default='bridge_1_tmd.yaml')
+    args = parser.parse_args(argv)
+    scenario = load_scenario(resolve_config_file(args.scenario, 'scenario'))
+    if scenario.tmd is None:
+        raise SystemExit(f'{args.scenario}: no tmd')
+    detunings = np.round(np.arange(-0.10, 0.10001, 0.005), 4)
+    peaks = detuning_envelope(scenario, detunings)
+    bare = envelope(scenario.without_dampers().modal_system(),
+                    refine_step_kmh=None).worst('acceleration').value
+    tuned = float(peaks[detunings == 0.0][0])
+    print(f'# {args.scenario}: worst HSLM-A peak acceleration, 100-420 km/h; bare deck '
+          f'{bare:.3f} m/s^2, tuned TMD {tuned:.3f} m/s^2')
+    print(f'{"detuning %":>10} {"peak m/s^2":>10} {"rise %":>7} {"of TMD effect lost %":>20}')
+    for d, peak in zip(detunings, peaks):
+        lost = 100.0 * (peak - tuned) / (bare - tuned)
+        print(f'{100 * d:>+10.1f} {peak:>10.3f} {100 * (peak / tuned - 1.0):>+7.1f} {lost:>20.0f}')
+    options = TmdHealthOptions()
+    for rise, used in ((0.10, options.warn_detuning), (0.25, options.error_detuning)):
+        low = detuning_at_rise(detunings[detunings <= 0], peaks[detunings <= 0], rise)
+        high = detuning_at_rise(detunings[detunings >= 0], peaks[detunings >= 0], rise)
+        print(f'peak +{100 * rise:.0f} %: at detuning -{100 * low:.2f} % / +{100 * high:.2f} %'
+              f' (threshold used: {100 * used:g} %)')
+    return 0
+
+
 __all__ = ['coupled_modes', 'design_two_dof', 'effective_mass_ratio',
            'fit_tmd_decay', 'infer_two_dof', 'MAX_RATIO_SIGMA', 'MIN_BEATS', 'RESOLVED_SIGMAS',
            'TmdFit', 'TwoDofParameters', 'two_mode_model']
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

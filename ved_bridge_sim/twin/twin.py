@@ -248,13 +248,13 @@ class Twin:
                                s.library, s.detector_options)
         if train.status == FAILED:
             fit = DecayFit(NOT_IDENTIFIED, reason=f'no train: {train.summary()}')
-            return PassageResult(self.count, train, fit, None, self.health.state())
+            return PassageResult(self.count, train, fit, None, self.health_state())
         data = self._within_window(data, train)
         faults = data.stamp_faults or check_stamps(data.time_s)
         if faults:
             fit = DecayFit(NOT_IDENTIFIED, reason=f'{faults_text(faults)}: the passage is not '
                                                   'fitted across it')
-            return PassageResult(self.count, train, fit, None, self.health.state())
+            return PassageResult(self.count, train, fit, None, self.health_state())
         prediction = None
         offset = s.clock_offset_s
         if data.time_s.size:
@@ -274,7 +274,7 @@ class Twin:
                              self.design_frequency_hz, self.design_damping_ratio, options,
                              data.end_time_s)
         if fit.status == NOT_IDENTIFIED:
-            return PassageResult(self.count, train, fit, prediction, self.health.state(),
+            return PassageResult(self.count, train, fit, prediction, self.health_state(),
                                  displacement)
         joint = None
         if s.estimator == 'joint':
@@ -284,7 +284,7 @@ class Twin:
                                       start=fit)
             fit = joint_as_decay_fit(fit, joint)
             if fit.status == NOT_IDENTIFIED:
-                return PassageResult(self.count, train, fit, prediction, self.health.state(),
+                return PassageResult(self.count, train, fit, prediction, self.health_state(),
                                      displacement)
         elif not form_is_exact(self.scenario):
             bias, why = model_form_bias(self.scenario, self.system, train, data.time_s,
@@ -297,12 +297,12 @@ class Twin:
                                     self.health.damping.process_variance, options,
                                     data.end_time_s)
         if not assessment.moves_health:     # the model does not explain the passage
-            return PassageResult(self.count, train, fit, prediction, self.health.state(),
+            return PassageResult(self.count, train, fit, prediction, self.health_state(),
                                  displacement, assessment)
         above = self._above_design(fit)
         if above:
             fit = replace(fit, reason=above)
-            state = self.health.state()
+            state = self.health_state()
             state = replace(state, level=state.level if state.level == ERROR else WARN,
                             message=f'{state.message}; passage {self.count}: {above}')
             return PassageResult(self.count, train, fit, prediction, state, displacement,
@@ -310,6 +310,23 @@ class Twin:
         state = self.health.update(fit.first_frequency_hz, fit.first_frequency_sigma_hz,
                                    fit.total_damping_ratio, fit.total_damping_sigma)
         return PassageResult(self.count, train, fit, prediction, state, displacement, assessment)
+
+    def health_state(self) -> HealthState:
+        """
+        Return the health as a passage reports it (:class:`.health.HealthState`).
+
+        The damper health's state; with a TMD, its level is the worse of the two and its
+        message carries the TMD's; a TMD without VEDs: the TMD's level and message.
+
+        """
+        if self.tmd_health is None:
+            return self.health.state()
+        tmd = self.tmd_health.state()
+        if self.health is self.tmd_health:
+            return _tmd_as_health_state(tmd, DecayFit(NOT_IDENTIFIED))
+        state = self.health.state()
+        return replace(state, level=max(state.level, tmd.level, key=_level_rank),
+                       message=f'{state.message}; {tmd.message}')
 
     def _process_tmd(self, data: PassageData, train: TrainIdentification,
                      prediction: Optional[Prediction], displacement: Optional[DisplacementCheck],

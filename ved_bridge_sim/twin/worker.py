@@ -132,4 +132,4 @@ def refused(passage: AssembledPassage) -> PassageResult:
     _TWIN.count += 1
     train = identify(passage.data.pulses_s)
     fit = DecayFit(NOT_IDENTIFIED, reason='incomplete: ' + '; '.join(passage.faults))
-    return PassageResult(_TWIN.count, train, fit, None, _TWIN.health.state())
+    return PassageResult(_TWIN.count, train, fit, None, _TWIN.health_state())
