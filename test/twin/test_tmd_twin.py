@@ -227,3 +227,28 @@ def test_a_tmd_scenario_is_tracked_but_not_with_the_joint_estimator():
     veds = Twin(paper_scenario('paper_bridge_1', with_dampers=True),
                 TwinSettings(DEFAULT_DETECTORS))
     assert veds.tmd_health is None
+
+
+@pytest.mark.slow
+def test_a_deck_with_veds_and_a_tmd_tracks_both():
+    host = paper_scenario('paper_bridge_1', True, 'consistent', 1, True)
+    scenario = replace(host, tmd=TunedMassDamper(0.5 * host.bridge.span_m, mass_ratio=0.02))
+    factors = [1.0, 1.0, 0.95, 0.95]
+    passages = emulate_tmd_campaign(scenario, [hslm_a('A8')] * 4, [270 / 3.6] * 4, factors,
+                                    SensorModel(200.0, 0.02), seed=3)
+    twin = Twin(scenario, TwinSettings(DEFAULT_DETECTORS))
+    assert twin.health is not twin.tmd_health
+    deck = host.modal_system()          # the VEDs are intact: the deck alone is the host
+    xi_host = deck.damping_n_s_per_m[0, 0] / (2.0 * math.sqrt(deck.stiffness_n_per_m[0, 0]
+                                                              * deck.mass_kg[0]))
+    for passage, factor in zip(passages, factors):
+        result = twin.process(PassageData(passage.pulses_s, passage.time_s,
+                                          passage.acceleration_m_per_s2, passage.time_s[-1]))
+        tmd, fit = result.tmd, result.fit
+        assert tmd.status == IDENTIFIED, tmd.reason
+        assert abs(tmd.frequency_ratio - factor) < 3.0 * tmd.frequency_ratio_sigma
+        assert abs(fit.total_damping_ratio - xi_host) < 3.0 * fit.total_damping_sigma
+        assert 'added damping lost' in result.health.message
+        assert 'TMD detuned' in result.health.message
+        levels = {'OK': 0, 'WARN': 1, 'ERROR': 2}
+        assert levels[result.health.level] >= levels[result.tmd_health.level]
