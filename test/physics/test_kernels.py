@@ -342,16 +342,18 @@ def test_physics_imports_and_runs_when_no_cache_can_be_written():
 def test_warm_up_leaves_every_kernel_ready():
     kernels.warm_up()
     for name in ('batch_kernel', 'batch_kernel_serial', 'segment_extrema_kernel',
-                 'segment_extrema_kernel_serial', 'decay_factors', 'propagate',
+                 'segment_extrema_kernel_serial', 'decay_factors', 'decay_factors_serial',
+                 'pairs_kernel_serial', 'propagate',
                  'response_sums'):
         assert getattr(kernels, name).signatures, name
     # the signatures the solver and the live engine use are the ones warmed up
     system = scenario.paper_scenario('paper_bridge_1', True).modal_system()
     before = {name: len(getattr(kernels, name).signatures)
               for name in ('batch_kernel', 'batch_kernel_serial', 'segment_extrema_kernel_serial',
-                           'decay_factors')}
+                           'decay_factors', 'decay_factors_serial', 'pairs_kernel_serial')}
     solver.passage_peaks(system, hslm_a('A1'), 80.0)
     solver.batch_peaks(system, hslm_a_trains()[:2], np.linspace(60.0, 90.0, 20))
+    solver.case_peaks(system, hslm_a_trains()[:2], [0, 1, 1], [60.0, 70.0, 60.0])
     from ved_bridge_sim.physics.streaming import StreamingResponse, window_peaks
     engine = StreamingResponse(system)
     engine.add_axle(0.0, 1e5, 80.0)

@@ -84,7 +84,7 @@ from .peak_proof import (NEWTON_ITERATIONS, PROOF_GROWTH, PROOF_ROUNDS, RELATIVE
 BACKENDS = ('numba', 'numpy')
 # below this many cases a batch runs on the calling thread: starting the worker threads costs
 # more than they save (one passage, the live engine's windows)
-PARALLEL_MIN_CASES = 16
+PARALLEL_MIN_CASES = 512
 # pairs of samples a case sets aside to prove once all its segments are searched (more are
 # proven at once)
 PENDING_INTERVALS = 256
@@ -884,75 +884,90 @@ def _spread(n):
         step += 1
 
 
+@_jit(inline='always')
+def _case_arrays(n_j, n_e):
+    """Allocate the work arrays of :func:`_batch_case` for J exponents and E events."""
+    return (np.empty((n_j, n_e), np.complex128), np.empty((n_j, n_e), np.complex128),
+            np.empty((n_j, n_e)), np.empty((n_j, n_e)), np.empty(n_j, np.complex128),
+            np.empty(n_j, np.complex128), np.empty(n_j, np.complex128), np.empty(n_j),
+            np.empty(n_e), np.empty(n_e))
+
+
+@_jit()
+def _batch_case(i, s, case, out, positions, loads, kind, which, decay, residues, exponents,
+                speeds, tail, arrays, work):
+    """
+    Compute one case of :func:`batch_kernel`: train i at speed s into ``out[case]``.
+
+    ``arrays`` from :func:`_case_arrays`, ``work`` from :func:`_case_work`: the states, then
+    both searches.
+    """
+    states, acc, sizes, acc_sizes, mu, current, mu2, abs_mu2, times, durations = arrays
+    (best, work_, heap, abs_mu, stack, samples, newton, zj, pending, pending_count) = work
+    n_e = positions.shape[1]
+    n_j = exponents.shape[1]
+    for j in range(n_j):         # this thread's copy (see _segment_block)
+        mu[j] = exponents[s, j]
+    for j in range(n_j):
+        mu2[j] = mu[j] * mu[j]
+        abs_mu2[j] = _modulus(mu2[j])
+    # the events in order, every exponent's state at each (independent recursions)
+    for j in range(n_j):
+        current[j] = 0.0
+    for e in range(n_e):
+        gap, load, which_residue = which[i, e], loads[i, e], kind[i, e]
+        for j in range(n_j):
+            if mu[j].imag == 0.0:
+                # a real exponent's term is Re(S_j) exp(mu_j tau): only Re S_j is carried
+                # (exp(mu_j gap / v) is real), which also tightens the bounds from |S_j|
+                real = (current[j].real * decay[s, gap, j].real
+                        + load * residues[s, which_residue, j].real)
+                current[j] = real
+                states[j, e] = real
+                acc[j, e] = real * mu2[j].real
+                sizes[j, e] = abs(real)
+            else:
+                current[j] = (current[j] * decay[s, gap, j]
+                              + load * residues[s, which_residue, j])
+                states[j, e] = current[j]
+                acc[j, e] = current[j] * mu2[j]
+                sizes[j, e] = _modulus(current[j])
+            acc_sizes[j, e] = sizes[j, e] * abs_mu2[j]
+    for e in range(n_e):
+        times[e] = positions[i, e] / speeds[s]
+    for e in range(n_e - 1):
+        durations[e] = times[e + 1] - times[e]
+    durations[n_e - 1] = tail
+    left = case_extrema(acc, acc_sizes, mu, times, durations, best, work_, heap, abs_mu,
+                        stack, samples, newton, zj, pending, pending_count)
+    out[case, 0], out[case, 1] = best[0], best[1]
+    out[case, 2] = _value_at(states, mu, times, best[1], 0)
+    left += case_extrema(states, sizes, mu, times, durations, best, work_, heap, abs_mu, stack,
+                         samples, newton, zj, pending, pending_count)
+    out[case, 3], out[case, 4] = best[0], best[1]
+    out[case, 5] = _value_at(states, mu, times, best[1], 2)
+    out[case, 6] = left
+
+
 @_jit()
 def _batch_block(block, out, positions, loads, kind, which, decay, residues, exponents, speeds,
                  tail):
     """
     Compute the cases of one speed of :func:`batch_kernel` (every train, case = train * S + speed).
 
-    With one set of work arrays: the states, then both searches. Block b is speed
-    b * _spread(S) mod S, so that every thread's contiguous share of the blocks spans all
-    speeds, and the speed's decay factors stay in cache for all its trains (with the
-    fractional model's exponents they are 11 MB for the whole envelope).
+    With one set of work arrays (:func:`_batch_case`). Block b is speed b * _spread(S) mod S,
+    so that every thread's contiguous share of the blocks spans all speeds, and the speed's
+    decay factors stay in cache for all its trains (with the fractional model's exponents
+    they are 11 MB for the whole envelope).
     """
     n_t, n_e = positions.shape
     n_s, n_j = exponents.shape
-    states = np.empty((n_j, n_e), np.complex128)
-    acc = np.empty((n_j, n_e), np.complex128)
-    sizes = np.empty((n_j, n_e))
-    acc_sizes = np.empty((n_j, n_e))
-    mu = np.empty(n_j, np.complex128)
-    current = np.empty(n_j, np.complex128)
-    mu2 = np.empty(n_j, np.complex128)
-    abs_mu2 = np.empty(n_j)
-    times = np.empty(n_e)
-    durations = np.empty(n_e)
-    (best, work, heap, abs_mu, stack, samples, newton, zj, pending,
-     pending_count) = _case_work(n_j, n_e)
+    arrays = _case_arrays(n_j, n_e)
+    work = _case_work(n_j, n_e)
     s = (block * _spread(n_s)) % n_s
     for i in range(n_t):
-        case = i * n_s + s
-        for j in range(n_j):         # this thread's copy (see _segment_block)
-            mu[j] = exponents[s, j]
-        for j in range(n_j):
-            mu2[j] = mu[j] * mu[j]
-            abs_mu2[j] = _modulus(mu2[j])
-        # the events in order, every exponent's state at each (independent recursions)
-        for j in range(n_j):
-            current[j] = 0.0
-        for e in range(n_e):
-            gap, load, which_residue = which[i, e], loads[i, e], kind[i, e]
-            for j in range(n_j):
-                if mu[j].imag == 0.0:
-                    # a real exponent's term is Re(S_j) exp(mu_j tau): only Re S_j is carried
-                    # (exp(mu_j gap / v) is real), which also tightens the bounds from |S_j|
-                    real = (current[j].real * decay[s, gap, j].real
-                            + load * residues[s, which_residue, j].real)
-                    current[j] = real
-                    states[j, e] = real
-                    acc[j, e] = real * mu2[j].real
-                    sizes[j, e] = abs(real)
-                else:
-                    current[j] = (current[j] * decay[s, gap, j]
-                                  + load * residues[s, which_residue, j])
-                    states[j, e] = current[j]
-                    acc[j, e] = current[j] * mu2[j]
-                    sizes[j, e] = _modulus(current[j])
-                acc_sizes[j, e] = sizes[j, e] * abs_mu2[j]
-        for e in range(n_e):
-            times[e] = positions[i, e] / speeds[s]
-        for e in range(n_e - 1):
-            durations[e] = times[e + 1] - times[e]
-        durations[n_e - 1] = tail
-        left = case_extrema(acc, acc_sizes, mu, times, durations, best, work, heap, abs_mu,
-                            stack, samples, newton, zj, pending, pending_count)
-        out[case, 0], out[case, 1] = best[0], best[1]
-        out[case, 2] = _value_at(states, mu, times, best[1], 0)
-        left += case_extrema(states, sizes, mu, times, durations, best, work, heap, abs_mu, stack,
-                             samples, newton, zj, pending, pending_count)
-        out[case, 3], out[case, 4] = best[0], best[1]
-        out[case, 5] = _value_at(states, mu, times, best[1], 2)
-        out[case, 6] = left
+        _batch_case(i, s, i * n_s + s, out, positions, loads, kind, which, decay, residues,
+                    exponents, speeds, tail, arrays, work)
 
 
 @_jit(parallel=True)
@@ -990,15 +1005,29 @@ def batch_kernel_serial(positions, loads, kind, which, decay, residues, exponent
     return out
 
 
-@_jit(parallel=True)
-def decay_factors(gaps, per_metre):
+@_jit()
+def pairs_kernel_serial(positions, loads, kind, which, decay, residues, exponents, speeds,
+                        tail, case_train, case_speed):
     """
-    exp(per_metre[s, j] gaps[g]) as (S, G, J) [-].
+    :func:`batch_kernel` for a list of cases on the calling thread (train, speed) pairs.
 
-    The event recursion's decay factors for each speed s, distinct gap g [m] and exponent j
-    [1/m]; a real exponent by the real exponential, a forced one (the same at every speed)
-    computed once. Speeds in parallel.
+    Case c is train ``case_train[c]`` at speed ``case_speed[c]`` (indices into the first axes
+    of ``positions`` and ``exponents``): every train's own speeds in one call (the refinement
+    of an envelope's maxima, :func:`..sweep.envelope`). Returns (C, 7) as batch_kernel; each
+    case is computed as there (the same result as in a batch of its own).
     """
+    out = np.empty((case_train.size, 7))
+    arrays = _case_arrays(exponents.shape[1], positions.shape[1])
+    work = _case_work(exponents.shape[1], positions.shape[1])
+    for c in range(case_train.size):
+        _batch_case(case_train[c], case_speed[c], c, out, positions, loads, kind, which, decay,
+                    residues, exponents, speeds, tail, arrays, work)
+    return out
+
+
+@_jit(inline='always')
+def _decay_factors(gaps, per_metre):
+    """Allocate :func:`decay_factors`' output, the forced terms' (same at every speed) set."""
     n_s, n_j = per_metre.shape
     out = np.empty((n_s, gaps.size, n_j), np.complex128)
     same = np.empty(n_j, np.bool_)
@@ -1011,9 +1040,34 @@ def decay_factors(gaps, per_metre):
         for j in range(n_j):
             if same[j]:
                 out[0, g, j] = _term(1.0 + 0j, per_metre[0, j], gaps[g])
-    for s in numba.prange(n_s):
+    return out, same
+
+
+@_jit(parallel=True)
+def decay_factors(gaps, per_metre):
+    """
+    exp(per_metre[s, j] gaps[g]) as (S, G, J) [-].
+
+    The event recursion's decay factors for each speed s, distinct gap g [m] and exponent j
+    [1/m]; a real exponent by the real exponential, a forced one (the same at every speed)
+    computed once. Speeds in parallel.
+    """
+    out, same = _decay_factors(gaps, per_metre)
+    for s in numba.prange(per_metre.shape[0]):
         for g in range(gaps.size):
-            for j in range(n_j):
+            for j in range(per_metre.shape[1]):
+                out[s, g, j] = (out[0, g, j] if same[j]
+                                else _term(1.0 + 0j, per_metre[s, j], gaps[g]))
+    return out
+
+
+@_jit()
+def decay_factors_serial(gaps, per_metre):
+    """:func:`decay_factors` on the calling thread (the same values)."""
+    out, same = _decay_factors(gaps, per_metre)
+    for s in range(per_metre.shape[0]):
+        for g in range(gaps.size):
+            for j in range(per_metre.shape[1]):
                 out[s, g, j] = (out[0, g, j] if same[j]
                                 else _term(1.0 + 0j, per_metre[s, j], gaps[g]))
     return out
@@ -1061,7 +1115,9 @@ def _warm_up_calls() -> list:
     state = np.ones(2, np.complex128)
     return [(segment_extrema_kernel, segments), (segment_extrema_kernel_serial, segments),
             (decay_factors, (np.array([0.0, 0.1]), mu[None, :] / 10.0)),
+            (decay_factors_serial, (np.array([0.0, 0.1]), mu[None, :] / 10.0)),
             (batch_kernel, batch), (batch_kernel_serial, batch),
+            (pairs_kernel_serial, batch + (np.array([0, 0]), np.array([0, 0]))),
             (propagate, (state, mu, 0.01)), (response_sums, (state, mu, np.zeros(3)))]
 
 

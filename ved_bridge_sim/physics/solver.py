@@ -454,31 +454,96 @@ def _compiled_batch_peaks(system: ModalSystem, trains: Sequence[Train],
     The same unit responses, events and decay factors per distinct gap, the recursion and the
     search compiled. A case whose proof left an interval open is recomputed by the numpy path.
     """
+    shape = (len(trains), speeds.size)
+    fields = _compiled_cases(system, trains, speeds, patch_length_m, None, None)
+    return Peaks(*(field.reshape(shape) for field in fields))
+
+
+def _compiled_cases(system: ModalSystem, trains: Sequence[Train], speeds: NDArray,
+                    patch_length_m: float, case_train: Optional[NDArray],
+                    case_speed: Optional[NDArray]) -> list[NDArray]:
+    """
+    Return the six peak fields, flat, of every train x speed (``case_train`` None) or of cases.
+
+    Case c of a list is train ``case_train[c]`` at ``speeds[case_speed[c]]``, all on the
+    calling thread (:func:`.kernels.pairs_kernel_serial`); a grid is case train * S + speed,
+    in parallel when large (:func:`.kernels.parallel`). A case whose proof left an interval
+    open is recomputed by the numpy path.
+    """
     unit = conjugate_half(unit_response(system, speeds))
     exponents, residues = _event_residues(unit, speeds, patch_length_m)
     sequences = [event_sequence(t, system.bridge.span_m) for t in trains]
     positions, loads, kinds = _stack_kinds(sequences)
     gaps = np.diff(positions, axis=1, prepend=positions[:, :1])            # (T, E) [m]
     distinct, which = np.unique(gaps, return_inverse=True)
-    per_metre = exponents / speeds[:, None]                                 # (S, J) [1/m]
-    if not kernels.parallel(speeds.size):
-        decay = np.exp(distinct[None, :, None] * per_metre[:, None, :])    # (S, G, J)
-    else:                 # the forced terms' once, the diffusive ones' real, in parallel
-        decay = kernels.decay_factors(distinct, np.ascontiguousarray(per_metre))
-    compiled = (kernels.batch_kernel if kernels.parallel(len(trains) * speeds.size)
-                else kernels.batch_kernel_serial)
-    out = compiled(positions, loads, kinds, which.reshape(gaps.shape).astype(np.int64),
-                   decay, np.ascontiguousarray(residues), np.ascontiguousarray(exponents),
-                   speeds, free_vibration_duration_s(system))
-    shape = (len(trains), speeds.size)
-    fields = [out[:, i].reshape(shape).copy() for i in range(6)]
+    per_metre = np.ascontiguousarray(exponents / speeds[:, None])          # (S, J) [1/m]
+    n_cases = len(trains) * speeds.size if case_train is None else case_train.size
+    in_parallel = case_train is None and kernels.parallel(n_cases)
+    # (S, G, J): the forced terms' once, the diffusive ones' real; on numba's threads only
+    # with the batch (a small batch there waits for the threads: 6 ms a call, load 3)
+    decay = (kernels.decay_factors if in_parallel else kernels.decay_factors_serial)(
+        distinct, per_metre)
+    arguments = (positions, loads, kinds, which.reshape(gaps.shape).astype(np.int64), decay,
+                 np.ascontiguousarray(residues), np.ascontiguousarray(exponents), speeds,
+                 free_vibration_duration_s(system))
+    if case_train is None:
+        out = (kernels.batch_kernel if in_parallel else kernels.batch_kernel_serial)(*arguments)
+        case_train, case_speed = np.divmod(np.arange(n_cases), speeds.size)
+    else:
+        out = kernels.pairs_kernel_serial(*arguments, case_train, case_speed)
+    fields = [out[:, i].copy() for i in range(6)]
     again = np.flatnonzero(out[:, 6])
     kernels.count_fallbacks(again.size)
-    for flat in again:
-        i, s = divmod(int(flat), speeds.size)
+    for c in again:
+        i, s = int(case_train[c]), int(case_speed[c])
         again = batch_peaks(system, [trains[i]], speeds[s:s + 1], 'numpy')
         for field, name in zip(fields, Peaks.__annotations__):
-            field[i, s] = getattr(again, name)[0, 0]
+            field[c] = getattr(again, name)[0, 0]
+    return fields
+
+
+def case_peaks(system: ModalSystem, trains: Sequence[Train], train_index: ArrayLike,
+               speeds_m_per_s: ArrayLike, backend: Optional[str] = None) -> Peaks:
+    """
+    Exact mid-span extremes of a list of cases, train ``trains[train_index[c]]`` at speed c.
+
+    Each case's peaks are those of :func:`batch_peaks` for it (arrays of shape (C,)). On the
+    compiled path every case in one call on the calling thread, with no Python between them
+    (each train's own speeds: the refinement of an envelope's maxima); 'numpy' runs
+    :func:`batch_peaks` train by train.
+
+    Parameters
+    ----------
+    system : ModalSystem
+        The modal model of the deck.
+    trains : sequence of Train
+        The trains the cases index.
+    train_index : array_like of int (C,)
+        Each case's train.
+    speeds_m_per_s : array_like (C,)
+        Each case's speed [m/s].
+    backend : {'numba', 'numpy'}, optional
+        As :func:`batch_peaks`.
+
+    """
+    index = np.atleast_1d(np.asarray(train_index, dtype=np.int64))
+    speeds = np.atleast_1d(np.asarray(speeds_m_per_s, dtype=float))
+    if index.shape != speeds.shape or index.ndim != 1:
+        raise ValueError(f'train_index and speeds_m_per_s must be two 1-d arrays of one '
+                         f'length, got shapes {index.shape} and {speeds.shape}')
+    if index.size and (index.min() < 0 or index.max() >= len(trains)):
+        raise ValueError(f'train_index must be in [0, {len(trains)}), got {index}')
+    patches = {trains[i].patch_length_m for i in set(index.tolist())}
+    if resolve_backend(backend) == 'numba' and len(patches) == 1:
+        distinct, case_speed = np.unique(speeds, return_inverse=True)
+        return Peaks(*_compiled_cases(system, trains, distinct, patches.pop(), index,
+                                      case_speed.astype(np.int64)))
+    fields = [np.empty(index.size) for _ in Peaks.__annotations__]
+    for i in sorted(set(index.tolist())):
+        cases = np.flatnonzero(index == i)
+        part = batch_peaks(system, [trains[i]], speeds[cases], backend)
+        for field, name in zip(fields, Peaks.__annotations__):
+            field[cases] = getattr(part, name)[0]
     return Peaks(*fields)
 
 

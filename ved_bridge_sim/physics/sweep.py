@@ -28,7 +28,7 @@ from . import eurocode
 from .comfort import comfort_level, deflection_comfort, DeflectionComfort
 from .interaction import AxleVehicle, DEFAULT_RTOL, interaction_passage
 from .modal import ModalSystem
-from .solver import batch_peaks, Peaks
+from .solver import batch_peaks, case_peaks, Peaks
 from .trains import hslm_a_trains, Train
 from .units import KMH_PER_M_PER_S
 
@@ -130,29 +130,50 @@ def envelope(system: ModalSystem, trains: Optional[Sequence[Train]] = None,
     if progress:
         progress(f'envelope: {len(train_list)} trains x {speeds.size} speeds')
     peaks = batch_peaks(system, train_list, speeds / KMH_PER_M_PER_S)
-    maxima = []
     fields = {
         'acceleration': ('peak_acceleration_m_per_s2', 'time_of_peak_acceleration_s',
                          'displacement_at_peak_acceleration_m'),
         'displacement': ('peak_displacement_m', 'time_of_peak_displacement_s',
                          'acceleration_at_peak_displacement_m_per_s2'),
     }
-    for k, train in enumerate(train_list):
+    grid_best = {}
+    fine = {}
+    for k in range(len(train_list)):
         for quantity in QUANTITIES:
-            value_f, time_f, comp_f = fields[quantity]
-            j = int(np.argmax(getattr(peaks, value_f)[k]))
-            best = (speeds[j], getattr(peaks, value_f)[k, j], getattr(peaks, time_f)[k, j],
-                    getattr(peaks, comp_f)[k, j])
+            j = int(np.argmax(getattr(peaks, fields[quantity][0])[k]))
+            grid_best[k, quantity] = (speeds[j], *(getattr(peaks, f)[k, j]
+                                                   for f in fields[quantity]))
             if refine_step_kmh and speeds.size > 1:
-                fine = np.arange(speeds[j] - REFINE_HALF_WIDTH_KMH,
+                grid = np.arange(speeds[j] - REFINE_HALF_WIDTH_KMH,
                                  speeds[j] + REFINE_HALF_WIDTH_KMH + 0.5 * refine_step_kmh,
                                  refine_step_kmh)
-                fine = fine[(fine >= speeds.min()) & (fine <= speeds.max())]
-                local = batch_peaks(system, [train], fine / KMH_PER_M_PER_S)
-                i = int(np.argmax(getattr(local, value_f)[0]))
-                if getattr(local, value_f)[0, i] > best[1]:
-                    best = (fine[i], getattr(local, value_f)[0, i], getattr(local, time_f)[0, i],
-                            getattr(local, comp_f)[0, i])
+                fine[k, quantity] = grid[(grid >= speeds.min()) & (grid <= speeds.max())]
+    refined = {}
+    if fine:
+        # every train's and quantity's speeds in one batch (case_peaks: no Python between the
+        # cases, none on numba's threads), each case once
+        keys = list(fine)
+        train_index = np.concatenate([np.full(fine[key].size, key[0]) for key in keys])
+        fine_kmh = np.concatenate([fine[key] for key in keys])
+        _, first, inverse = np.unique(np.stack([train_index, fine_kmh]), axis=1,
+                                      return_index=True, return_inverse=True)
+        local = case_peaks(system, train_list, train_index[first],
+                           fine_kmh[first] / KMH_PER_M_PER_S)
+        inverse = inverse.reshape(-1)
+        start = 0
+        for key in keys:
+            rows = inverse[start:start + fine[key].size]
+            start += fine[key].size
+            refined[key] = [getattr(local, f)[rows] for f in fields[key[1]]]
+    maxima = []
+    for k, train in enumerate(train_list):
+        for quantity in QUANTITIES:
+            best = grid_best[k, quantity]
+            if (k, quantity) in refined:
+                values = refined[k, quantity]
+                i = int(np.argmax(values[0]))
+                if values[0][i] > best[1]:
+                    best = (fine[k, quantity][i], values[0][i], values[1][i], values[2][i])
             maxima.append(EnvelopeMaximum(train.name, quantity, float(best[0]), float(best[1]),
                                           float(best[2]), float(best[3])))
         if progress:
