@@ -28,11 +28,27 @@ proof handed to the numpy reference (kernels.fallbacks), the load average, and t
 time of a fresh process (import and one passage) with an empty numba cache and with the cache
 it left.
 
-    .venv/bin/python bench/bench_envelope.py [--repeat 5] [--threads N] [--no-cold]
+The sweep a user runs (``sweep.envelope``, bridge 1 with VEDs, maxima refined at 0.1 km/h) is
+timed as it runs: each backend in a fresh process of its own (``VED_BRIDGE_BACKEND``, the
+numba cache warm), best-worst of the repeats, the load average before and after. The compiled
+process also times the reference for speed (bench/reference_envelope.py, an independent
+compiled exact envelope; its peaks checked equal to the package's to 1e-12 on the 3,210
+cases) and prints the package's time over the reference's for the core batch (on the calling
+thread and as the package chooses) and for the whole sweep, and where the sweep's time goes
+(cProfile over the repeats: the core batch, the refinement, the kernels, the rest), beside the
+refinement's batch of 21 cases on numba's threads (the package before, PARALLEL_MIN_CASES 16)
+and on the calling thread.
+
+    .venv/bin/python bench/bench_envelope.py [--repeat 5] [--threads N] [--no-cold] [--sweep]
+
+``--sweep`` prints only the sweep (about 30 s).
 """
 
 import argparse
+import cProfile
+import json
 import os
+import pstats
 import subprocess
 import sys
 import tempfile
@@ -110,9 +126,18 @@ def main():
                         'of a shared machine')
     parser.add_argument('--no-cold', action='store_true',
                         help='skip the cold / warm fresh-process timing (compiles ~20-30 s)')
+    parser.add_argument('--sweep', action='store_true',
+                        help='only the sweep as a user runs it, each backend in its process')
+    parser.add_argument('--sweep-child', choices=BACKENDS, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.threads:
         numba.set_num_threads(args.threads)
+    if args.sweep_child:
+        print(json.dumps(_sweep_child(args.sweep_child, args.repeat)))
+        return
+    if args.sweep:
+        sweep_in_fresh_processes(args.repeat, args.threads)
+        return
 
     all_trains = trains.hslm_a_trains()
     speeds = sweep.default_speeds_kmh() / KMH_PER_M_PER_S
@@ -192,10 +217,9 @@ def main():
             live[backend] = (time.perf_counter() - start) / samples.size
     print(f'live engine, one sample (bridge 1 with VEDs, A8 on the deck, 1 kHz): numpy '
           f'{live["numpy"] * 1e6:.1f} us, numba {live["numba"] * 1e6:.1f} us')
-    envelope = both(max(1, args.repeat // 2), lambda backend: _envelope(system, backend))
-    print(f'sweep.envelope bridge 1 with 0.1 km/h refinement of every maximum: numpy '
-          f'{envelope["numpy"][0] * 1e3:.0f} ms, numba {envelope["numba"][0] * 1e3:.0f} ms')
-
+    print()
+    sweep_in_fresh_processes(args.repeat, args.threads)
+    print()
     print(f'cases the compiled proof left open, recomputed by the numpy reference: '
           f'{kernels.fallbacks()}; load average {os.getloadavg()[0]:.1f}')
 
@@ -211,14 +235,129 @@ def main():
               f'{times[0]:.1f} s, warm (cache reused) {times[1]:.2f} s, {times[2]:.2f} s')
 
 
-def _envelope(system, backend):
-    from ved_bridge_sim.physics import kernels
-    default = kernels.DEFAULT_BACKEND
-    kernels.DEFAULT_BACKEND = backend
-    try:
-        return sweep.envelope(system)
-    finally:
-        kernels.DEFAULT_BACKEND = default
+SWEEP_SCENARIO = ('paper_bridge_1', True)
+# where the sweep's time goes: (label, functions, the caller they count under or None)
+SWEEP_PARTS = (
+    ('core batch (batch_peaks, 10 x 321)', ('batch_peaks',), 'envelope'),
+    ('refinement (case_peaks, one batch)', ('case_peaks',), 'envelope'),
+    ('kernels: recursion + search', ('batch_kernel', 'batch_kernel_serial',
+                                     'pairs_kernel_serial'), None),
+    ('kernels: decay factors', ('decay_factors', 'decay_factors_serial'), None),
+    ('numpy: extrema (segment_extrema)', ('segment_extrema',), None),
+    ('numpy: event states (_event_states)', ('_event_states',), None),
+    ('modal set-up (unit_response)', ('unit_response',), None),
+    ('events (event_sequence)', ('event_sequence',), None),
+)
+
+
+def _cumulative(stats, names, caller):
+    """Return the cumulative time [s] in pstats ``stats`` of ``names`` (called by ``caller``)."""
+    total = 0.0
+    for (_, _, function), row in stats.stats.items():
+        if function not in names:
+            continue
+        if caller is None:
+            total += row[3]
+        else:
+            total += sum(ct for (_, _, name), (_, _, _, ct) in row[4].items() if name == caller)
+    return total
+
+
+def _sweep_child(backend, repeat):
+    """Time the sweep in this process (VED_BRIDGE_BACKEND=backend); return a dict of figures."""
+    load_before = os.getloadavg()[0]
+    system = scenario.paper_scenario(*SWEEP_SCENARIO).modal_system()
+    all_trains = trains.hslm_a_trains()
+    speeds = sweep.default_speeds_kmh() / KMH_PER_M_PER_S
+    figures = {'backend': kernels.resolve_backend(None)}
+    runs = together(repeat, {'sweep': lambda: sweep.envelope(system),
+                             'core': lambda: solver.batch_peaks(system, all_trains, speeds)})
+    figures.update({key: runs[key][:2] for key in runs})
+    profile = cProfile.Profile()
+    profile.enable()
+    for _ in range(repeat):
+        sweep.envelope(system)
+    profile.disable()
+    stats = pstats.Stats(profile)
+    figures['profile'] = [(label, _cumulative(stats, names, caller) / repeat)
+                          for label, names, caller in SWEEP_PARTS]
+    figures['profile_total'] = stats.total_tt / repeat
+    if backend == 'numba':
+        sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+        import reference_envelope as reference
+        result = runs['sweep'][2]
+        ref = reference.reference_peaks(system, all_trains, speeds)
+        core = runs['core'][2]
+        figures['reference_diff'] = max(
+            float(np.max(np.abs(ref[:, :, c] - getattr(core, f)) / getattr(core, f)))
+            for c, f in ((0, 'peak_acceleration_m_per_s2'), (3, 'peak_displacement_m')))
+        figures['reference_open'] = int(ref[:, :, 6].sum())
+        maxima = reference.reference_envelope(system, all_trains, sweep.default_speeds_kmh())
+        figures['reference_sweep_diff'] = max(
+            abs(maxima[m.train, m.quantity][1] - m.value) / m.value for m in result.maxima)
+        with kernels.on_calling_thread():
+            serial = together(repeat, {
+                'core_serial': lambda: solver.batch_peaks(system, all_trains, speeds),
+                'sweep_serial': lambda: sweep.envelope(system)})
+        figures.update({key: serial[key][:2] for key in serial})
+        refs = together(repeat, {
+            'reference_core': lambda: reference.reference_peaks(system, all_trains, speeds),
+            'reference_sweep': lambda: reference.reference_envelope(
+                system, all_trains, sweep.default_speeds_kmh())})
+        figures.update({key: refs[key][:2] for key in refs})
+        fine = np.arange(279.0, 281.05, 0.1) / KMH_PER_M_PER_S
+        threshold = kernels.PARALLEL_MIN_CASES
+        kernels.PARALLEL_MIN_CASES = 16              # the package before: 21 cases threaded
+        try:
+            figures['refine_parallel'] = timed(repeat * 4, lambda: solver.batch_peaks(
+                system, all_trains[:1], fine))[:2]
+        finally:
+            kernels.PARALLEL_MIN_CASES = threshold
+        figures['refine_serial'] = timed(repeat * 4, lambda: solver.batch_peaks(
+            system, all_trains[:1], fine))[:2]
+    figures['load'] = (load_before, os.getloadavg()[0])
+    return figures
+
+
+def sweep_in_fresh_processes(repeat, threads=None):
+    """Print the sweep as a user runs it, each backend in a fresh process of its own."""
+    print(f'sweep.envelope {SWEEP_SCENARIO[0]} with VEDs (10 HSLM-A trains x 321 speeds, every '
+          f'maximum refined at 0.1 km/h), each backend in a fresh process, {repeat} repeats '
+          f'(best-worst):')
+    figures = {}
+    for backend in BACKENDS:
+        env = dict(os.environ, VED_BRIDGE_BACKEND=backend)
+        command = [sys.executable, os.path.abspath(__file__), '--sweep-child', backend,
+                   '--repeat', str(repeat)] + (['--threads', str(threads)] if threads else [])
+        done = subprocess.run(command, env=env, capture_output=True, text=True, check=True)
+        figures[backend] = json.loads(done.stdout.strip().splitlines()[-1])
+    numpy_, numba_ = figures['numpy'], figures['numba']
+    for backend in BACKENDS:
+        f = figures[backend]
+        assert f['backend'] == backend, f
+        print(f'  {backend:<6} sweep {span(f["sweep"])} ms, core batch {span(f["core"])} ms '
+              f'(load average {f["load"][0]:.1f} -> {f["load"][1]:.1f})')
+    ratio = numpy_['sweep'][0] / numba_['sweep'][0]
+    print(f'  speed-up of the sweep, numpy / numba: {ratio:.1f}x')
+    print(f'  reference (bench/reference_envelope.py, peaks vs the package: core '
+          f'{numba_["reference_diff"]:.1e}, sweep maxima {numba_["reference_sweep_diff"]:.1e}, '
+          f'{numba_["reference_open"]} cases left open): core {span(numba_["reference_core"])} '
+          f'ms, sweep {span(numba_["reference_sweep"])} ms')
+    for label, key, ref in (('core batch, calling thread', 'core_serial', 'reference_core'),
+                            ('core batch, as the package runs it', 'core', 'reference_core'),
+                            ('sweep, calling thread', 'sweep_serial', 'reference_sweep'),
+                            ('sweep, as the package runs it', 'sweep', 'reference_sweep')):
+        print(f'  package / reference, {label:<36} {numba_[key][0] / numba_[ref][0]:.2f}x '
+              f'(best), {numba_[key][1] / numba_[ref][1]:.2f}x (worst) (target <= 1.3x)')
+    print(f"  the refinement's batch of 21 cases: numba's threads (the package before) "
+          f'{span(numba_["refine_parallel"])} ms, the calling thread (now) '
+          f'{span(numba_["refine_serial"])} ms')
+    for backend in BACKENDS:
+        f = figures[backend]
+        parts = ', '.join(f'{label.strip()} {seconds * 1e3:.1f}' for label, seconds in
+                          f['profile'])
+        print(f"  where a sweep's time goes, {backend} (cProfile, ms of "
+              f'{f["profile_total"] * 1e3:.1f}): {parts}')
 
 
 if __name__ == '__main__':

@@ -83,8 +83,13 @@ from .peak_proof import (NEWTON_ITERATIONS, PROOF_GROWTH, PROOF_ROUNDS, RELATIVE
 
 BACKENDS = ('numba', 'numpy')
 # below this many cases a batch runs on the calling thread: starting the worker threads costs
-# more than they save (one passage, the live engine's windows)
+# more than they save (one passage, the live engine's windows, an envelope's refinement: its
+# 21 cases took 16-28 ms on the threads at load 3.5-4, 0.4 ms on the calling thread)
 PARALLEL_MIN_CASES = 512
+# below this many decay factors (speeds x gaps x exponents) they are computed on the calling
+# thread: an envelope's 321 x 97 x 2 took 1.5-2.8 ms there, 4-26 ms on numba's threads at
+# load 4 (the fractional model's, 10x more, stay in parallel)
+PARALLEL_MIN_DECAY_FACTORS = 500_000
 # pairs of samples a case sets aside to prove once all its segments are searched (more are
 # proven at once)
 PENDING_INTERVALS = 256

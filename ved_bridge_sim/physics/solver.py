@@ -479,9 +479,10 @@ def _compiled_cases(system: ModalSystem, trains: Sequence[Train], speeds: NDArra
     per_metre = np.ascontiguousarray(exponents / speeds[:, None])          # (S, J) [1/m]
     n_cases = len(trains) * speeds.size if case_train is None else case_train.size
     in_parallel = case_train is None and kernels.parallel(n_cases)
-    # (S, G, J): the forced terms' once, the diffusive ones' real; on numba's threads only
-    # with the batch (a small batch there waits for the threads: 6 ms a call, load 3)
-    decay = (kernels.decay_factors if in_parallel else kernels.decay_factors_serial)(
+    # (S, G, J): the forced terms' once, the diffusive ones' real; on numba's threads only when
+    # they are many (fewer wait for the threads longer than they take: 4-26 ms at load 4)
+    many = distinct.size * per_metre.size >= kernels.PARALLEL_MIN_DECAY_FACTORS
+    decay = (kernels.decay_factors if in_parallel and many else kernels.decay_factors_serial)(
         distinct, per_metre)
     arguments = (positions, loads, kinds, which.reshape(gaps.shape).astype(np.int64), decay,
                  np.ascontiguousarray(residues), np.ascontiguousarray(exponents), speeds,
