@@ -337,6 +337,8 @@ def sweep_in_fresh_processes(repeat, threads=None):
         assert f['backend'] == backend, f
         print(f'  {backend:<6} sweep {span(f["sweep"])} ms, core batch {span(f["core"])} ms '
               f'(load average {f["load"][0]:.1f} -> {f["load"][1]:.1f})')
+    print(f'  numba on the calling thread (kernels.on_calling_thread): sweep '
+          f'{span(numba_["sweep_serial"])} ms, core batch {span(numba_["core_serial"])} ms')
     ratio = numpy_['sweep'][0] / numba_['sweep'][0]
     print(f'  speed-up of the sweep, numpy / numba: {ratio:.1f}x')
     print(f'  reference (bench/reference_envelope.py, peaks vs the package: core '
