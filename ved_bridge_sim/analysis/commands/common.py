@@ -44,7 +44,7 @@ from ...physics.bridge import BRIDGE_PRESETS
 from ...physics.comfort import COMFORT_NAMES
 from ...physics.interaction import AxleVehicle, ICE3_COACH, vehicle_preset, VEHICLES
 from ...physics.plausibility import (arg_type, BALLAST_DEPTH_M, N_MODES, SLEEPER_SPACING_M,
-                                     SLEEPER_WIDTH_M, SPEED_KMH)
+                                     SLEEPER_WIDTH_M, SPEED_KMH, STEP_KMH)
 from ...physics.scenario import CONVENTIONS, load_scenario, paper_scenario, Scenario
 from ...physics.track import distribution_from_mapping, DISTRIBUTIONS
 from ...physics.trains import get_train, HSLM_A_NAMES, Train
@@ -138,6 +138,20 @@ def add_out_argument(parser: argparse.ArgumentParser, default: str) -> None:
     parser.add_argument('--out', default=default,
                         help=f'output directory for CSV, JSON and PNG files (default {default})')
     parser.add_argument('--no-plots', action='store_true', help='skip the PNG files')
+
+
+def add_speed_arguments(parser: argparse.ArgumentParser, refine: bool = True) -> None:
+    """``--min-kmh``, ``--max-kmh``, ``--step-kmh`` (and ``--refine-step-kmh``): the speeds."""
+    parser.add_argument('--min-kmh', type=positive_speed_kmh, default=100.0,
+                        help='lowest speed [km/h] (default 100)')
+    parser.add_argument('--max-kmh', type=positive_speed_kmh, default=420.0,
+                        help='highest speed [km/h] (default 420 = 1.2 x 350)')
+    parser.add_argument('--step-kmh', type=arg_type(STEP_KMH), default=1.0,
+                        help='speed step [km/h] (default 1)')
+    if refine:
+        parser.add_argument('--refine-step-kmh', type=arg_type(STEP_KMH, 'refine_step_kmh'),
+                            default=0.1, help='step of the refinement around each maximum '
+                                              '[km/h] (default 0.1)')
 
 
 _N_MODES = arg_type(N_MODES, '--modes')

@@ -18,10 +18,10 @@ from __future__ import annotations
 
 import argparse
 
-from .common import (add_out_argument, add_scenario_arguments, file_part, note, Outputs,
-                     positive_speed_kmh, scenario_from_args, trains_from_args, write_csv)
+from .common import (add_out_argument, add_scenario_arguments, add_speed_arguments, file_part,
+                     note, Outputs, scenario_from_args, trains_from_args, write_csv)
 
-from ...physics.plausibility import arg_type, check_sweep_work, STEP_KMH
+from ...physics.plausibility import check_sweep_work
 from ...physics.sweep import default_speeds_kmh, hslm_coverage
 from ...physics.trains import hslm_a_trains, real_train_names
 
@@ -32,12 +32,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--train', action='append', default=None,
                         help='train name or file to compare; repeat for several (default: the '
                              f'shipped real trains, {", ".join(real_train_names())})')
-    parser.add_argument('--min-kmh', type=positive_speed_kmh, default=100.0,
-                        help='lowest speed [km/h] (default 100)')
-    parser.add_argument('--max-kmh', type=positive_speed_kmh, default=420.0,
-                        help='highest speed [km/h] (default 420)')
-    parser.add_argument('--step-kmh', type=arg_type(STEP_KMH), default=1.0,
-                        help='speed step [km/h] (default 1)')
+    add_speed_arguments(parser, refine=False)
     add_out_argument(parser, 'results/coverage')
 
 

@@ -21,14 +21,14 @@ import time
 
 import numpy as np
 
-from .common import (add_out_argument, file_part, note, Outputs, positive_speed_kmh,
+from .common import (add_out_argument, add_speed_arguments, file_part, note, Outputs,
                      trains_from_args, write_csv, write_json)
 
 from ...config_files import resolve_config_file
 from ...physics import eurocode
 from ...physics.continuous_beam import load_deck_file
 from ...physics.deck_solver import deck_batch_peaks
-from ...physics.plausibility import arg_type, check_sweep_work, STEP_KMH
+from ...physics.plausibility import check_sweep_work
 from ...physics.sweep import default_speeds_kmh
 from ...physics.trains import STANDARD_SETS, standard_trains
 from ...physics.units import KMH_PER_M_PER_S
@@ -46,15 +46,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--trains', choices=STANDARD_SETS, default=None,
                         help='HSLM set as for sweep (auto: EN 1991-2 Table 6.4 on the shortest '
                              'span; default auto, or none with --train)')
-    parser.add_argument('--min-kmh', type=positive_speed_kmh, default=100.0,
-                        help='lowest speed [km/h] (default 100)')
-    parser.add_argument('--max-kmh', type=positive_speed_kmh, default=420.0,
-                        help='highest speed [km/h] (default 420 = 1.2 x 350)')
-    parser.add_argument('--step-kmh', type=arg_type(STEP_KMH), default=1.0,
-                        help='speed step [km/h] (default 1)')
-    parser.add_argument('--refine-step-kmh', type=arg_type(STEP_KMH, 'refine_step_kmh'),
-                        default=0.1,
-                        help='step of the refinement around each maximum [km/h] (default 0.1)')
+    add_speed_arguments(parser)
     parser.add_argument('--track-form', choices=eurocode.TRACK_FORMS, default='ballasted',
                         help='acceleration limit 3.5 (ballasted) or 5 m/s^2 (direct fastening)')
     parser.add_argument('--quiet', action='store_true', help='no progress on stderr')

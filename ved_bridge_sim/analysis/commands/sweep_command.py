@@ -21,7 +21,7 @@ import math
 import time
 
 from .common import (add_interaction_arguments, add_out_argument, add_scenario_arguments,
-                     file_part, note, Outputs, positive_speed_kmh, scenario_from_args,
+                     add_speed_arguments, file_part, note, Outputs, scenario_from_args,
                      trains_from_args, vehicle_from_args, write_csv, write_json)
 
 from ...physics import eurocode
@@ -29,7 +29,7 @@ from ...physics.convergence import (converged_modes, CONVERGENCE_TOLERANCE,
                                     DEFAULT_CONVERGENCE_TOLERANCE, eurocode_cutoff_peaks,
                                     maxima_convergence)
 from ...physics.interaction import compile_notice
-from ...physics.plausibility import arg_type, check_sweep_work, INTERACTION_PASSAGES, STEP_KMH
+from ...physics.plausibility import arg_type, check_sweep_work, INTERACTION_PASSAGES
 from ...physics.sweep import (comfort_rows, compliance, default_speeds_kmh, envelope,
                               interaction_compliance, interaction_envelope, interaction_work)
 from ...physics.trains import STANDARD_SETS, standard_trains
@@ -52,15 +52,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='HSLM set: auto (EN 1991-2 Table 6.4: HSLM-A for L >= 7 m, the '
                              'HSLM-B family N = 10..20 x d = 2.5..3.5 m for L < 7 m), hslm-a, '
                              'hslm-b or both (default auto, or none with --train)')
-    parser.add_argument('--min-kmh', type=positive_speed_kmh, default=100.0,
-                        help='lowest speed [km/h] (default 100)')
-    parser.add_argument('--max-kmh', type=positive_speed_kmh, default=420.0,
-                        help='highest speed [km/h] (default 420 = 1.2 x 350)')
-    parser.add_argument('--step-kmh', type=arg_type(STEP_KMH), default=1.0,
-                        help='speed step [km/h] (default 1)')
-    parser.add_argument('--refine-step-kmh', type=arg_type(STEP_KMH, 'refine_step_kmh'),
-                        default=0.1,
-                        help='step of the refinement around each maximum [km/h] (default 0.1)')
+    add_speed_arguments(parser)
     parser.add_argument('--track-form', choices=eurocode.TRACK_FORMS, default='ballasted',
                         help='acceleration limit 3.5 (ballasted) or 5 m/s^2 (direct fastening)')
     parser.add_argument('--quiet', action='store_true', help='no progress on stderr')
