@@ -270,7 +270,8 @@ from ved_bridge_sim.physics import kernels, scenario, solver
 from ved_bridge_sim.physics.trains import hslm_a
 system = scenario.paper_scenario('paper_bridge_1', True).modal_system()
 one = solver.passage_peaks(system, hslm_a('A1'), 80.0)                     # serial kernel
-batch = solver.batch_peaks(system, [hslm_a('A1')], np.linspace(60.0, 90.0, 20))  # parallel
+speeds = np.linspace(60.0, 90.0, kernels.PARALLEL_MIN_CASES)          # enough for the threads
+batch = solver.batch_peaks(system, [hslm_a('A1')], speeds)                # parallel
 kernels_used = (kernels.batch_kernel, kernels.batch_kernel_serial)
 print(json.dumps({'hits': sum(sum(k.stats.cache_hits.values()) for k in kernels_used),
                   'misses': sum(sum(k.stats.cache_misses.values()) for k in kernels_used),
