@@ -23,9 +23,9 @@ areas x 2 temperatures = 1,000 cases (no bare deck), each a first-mode envelope 
 HSLM-A trains at 100..420 km/h in 1 km/h steps, maxima refined to 0.1 km/h (the default of a
 study). It runs through ``run_study`` as ``ved-bridge study`` runs it (Parquet dataset written
 as cases finish), on a LocalCluster started and warmed before the clock starts. Prints the
-rate on 1 and 2 workers, the scaling ratio (target >= 1.7), the time inside the cases and the
-overhead per case, and the estimate for 100,000 configurations on N workers with its
-assumptions.
+rate on 1 and 2 workers with the load average and a worker's peak memory, the scaling ratio
+(target >= 1.7), the time inside the cases and the overhead per case, and the estimate for
+100,000 configurations on N workers with its assumptions.
 
     nice -n 19 .venv/bin/python bench/bench_study.py [--cases 1000] [--step-kmh 1]
 """
@@ -74,8 +74,14 @@ def fleet(n_bridges, step_kmh):
     })
 
 
+def _peak_rss_mb():
+    """Return this process's peak resident memory [MB] (Linux: ru_maxrss in KiB)."""
+    import resource
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
 def measure(study, workers):
-    """(elapsed s, cases, sum of the time inside the cases s) on a warmed LocalCluster."""
+    """(elapsed s, cases, time inside the cases s, largest worker peak RSS MB), warmed cluster."""
     from dask.distributed import Client, LocalCluster
 
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
@@ -86,10 +92,12 @@ def measure(study, workers):
         result = run_study(study, out, scheduler=cluster.scheduler_address, progress=False,
                            log=lambda line: None)
         elapsed = time.perf_counter() - start
+        memory_mb = max(client.run(_peak_rss_mb).values())
         table = ds.dataset(out, format='parquet', partitioning='hive').to_table(
             columns=['key', 'compute_s'])
         assert result.complete and table.num_rows == len(set(table.column('key').to_pylist()))
-        return elapsed, table.num_rows, sum(table.column('compute_s').to_pylist())
+        return (elapsed, table.num_rows, sum(table.column('compute_s').to_pylist()),
+                memory_mb)
 
 
 def main():
@@ -102,14 +110,14 @@ def main():
     print(f'{os.cpu_count()} cores; load average before: '
           f'{" ".join(f"{v:.2f}" for v in os.getloadavg())} (other processes share the cores)')
     for workers in (1, 2):
-        elapsed, cases, inside = measure(study, workers)
+        elapsed, cases, inside, memory_mb = measure(study, workers)
         rates[workers] = cases / elapsed
         overhead = (workers * elapsed - inside) / cases
         per_case[workers] = (inside / cases, overhead)
         print(f'{workers} worker(s): {cases} cases in {elapsed:.1f} s = {rates[workers]:.2f} '
               f'cases/s; inside the cases {1e3 * inside / cases:.1f} ms/case, overhead '
               f'(scheduling, transfer, Parquet) {1e3 * overhead:.1f} ms/case; load average '
-              f'{os.getloadavg()[0]:.2f}')
+              f'{os.getloadavg()[0]:.2f}; peak memory of a worker {memory_mb:.0f} MB')
     ratio = rates[2] / rates[1]
     print(f'scaling 1 -> 2 workers: {ratio:.2f}x (target >= 1.7x)')
     measured = ratio / 2.0
@@ -131,7 +139,8 @@ def main():
           'the same size, and far longer than the scheduling); the scheduler caps the rate at '
           f'about {1 / SCHEDULER_S_PER_TASK:.0f} tasks/s (Dask: ~1 ms per task); the one '
           'writer keeps up (rows are written every 2 s in one file per bridge); cluster start '
-          'and worker imports not counted.')
+          'and worker imports not counted; memory: each worker needs its peak above (the '
+          'library, numba and one case; it does not grow with the number of cases).')
     if not math.isfinite(ratio):
         raise SystemExit(1)
 
