@@ -42,10 +42,11 @@ from __future__ import annotations
 
 import math
 
-import numba
 from numba.core.caching import NullCache
 import numpy as np
 from scipy.integrate._ivp import dop853_coefficients as _dop
+
+from .kernels import cached_njit
 
 N_STAGES = _dop.N_STAGES
 N_STAGES_EXTENDED = _dop.N_STAGES_EXTENDED
@@ -70,18 +71,7 @@ DISPLACEMENT, ACCELERATION, BODY = 0, 1, 2
 STEP_TOO_SMALL = 1
 
 
-def _jit(**options):
-    """numba.njit with a disk cache when one can be written, else without (same code)."""
-    def decorate(function):
-        try:
-            return numba.njit(cache=True, error_model='numpy', nogil=True, **options)(function)
-        except RuntimeError:              # numba: 'cannot cache function ...: no locator'
-            return numba.njit(cache=False, error_model='numpy', nogil=True,
-                              **options)(function)
-    return decorate
-
-
-@_jit(inline='always')
+@cached_njit(inline='always')
 def _on_span(axles, speed, span, start, stop, on):
     """
     Fill ``on`` with the axles on the span in (start, stop) (at its middle).
@@ -102,7 +92,7 @@ def _on_span(axles, speed, span, start, stop, on):
     return count, entered
 
 
-@_jit(inline='always')
+@cached_njit(inline='always')
 def _rhs(t, y, out, mass, damping, stiffness, wave, speed, axles, sprung, on, n_on, n_in,
          phi, dphi, mat, vec, f1, f2):
     """
@@ -192,7 +182,7 @@ def _rhs(t, y, out, mass, damping, stiffness, wave, speed, axles, sprung, on, n_
         out[base + 4 * i + 3] = -f2[i] / axles[4, i]
 
 
-@_jit()
+@cached_njit()
 def _work(size, n, n_axles):
     """Allocate the work arrays of one passage."""
     rows = max(n_axles, 1)
@@ -202,7 +192,7 @@ def _work(size, n, n_axles):
             np.zeros(rows), np.zeros(rows), np.zeros(rows, np.int64))
 
 
-@_jit(inline='always')
+@cached_njit(inline='always')
 def _ulp_above(t):
     """Return nextafter(t, inf) - t for t >= 0."""
     if t == 0.0:
@@ -211,7 +201,7 @@ def _ulp_above(t):
     return math.ldexp(1.0, e - 53)
 
 
-@_jit()
+@cached_njit()
 def _call(t, y, out, rhs_args):
     (mass, damping, stiffness, wave, speed, axles, sprung, on, n_on, n_in,
      phi, dphi, mat, vec, g1, g2) = rhs_args
@@ -219,7 +209,7 @@ def _call(t, y, out, rhs_args):
          phi, dphi, mat, vec, g1, g2)
 
 
-@_jit()
+@cached_njit()
 def _quantities(t, y, which, axle, midspan, rhs_args, deriv):
     """
     Return (w, w'', largest |z_c''|, its axle) at mid-span from the state y at t.
@@ -256,7 +246,7 @@ def _quantities(t, y, which, axle, midspan, rhs_args, deriv):
     return w, a, best, best_axle
 
 
-@_jit()
+@cached_njit()
 def _initial_step(t0, y0, f0, t_bound, rtol, atol, active, rhs_args, y1, f1):
     """Return the first step of a segment, as scipy's select_initial_step does (order 7)."""
     size = y0.size
@@ -288,7 +278,7 @@ def _initial_step(t0, y0, f0, t_bound, rtol, atol, active, rhs_args, y1, f1):
     return min(100.0 * h0, h1, interval)
 
 
-@_jit(inline='always')
+@cached_njit(inline='always')
 def _combine(stages, row, count, y, h, active, out):
     """Write y + h sum_j row[j] stages[j] (the first ``count`` stages, zeros skipped) to out."""
     for i in range(active):
@@ -302,7 +292,7 @@ def _combine(stages, row, count, y, h, active, out):
         out[i] = y[i] + out[i] * h
 
 
-@_jit()
+@cached_njit()
 def _step(t, y, f, h_abs, t_bound, rtol, atol, active, rhs_args, stages, y_new, stage_y):
     """
     Take one accepted DOP853 step from (t, y), f = y'(t) (scipy's RungeKutta._step_impl).
@@ -361,7 +351,7 @@ def _step(t, y, f, h_abs, t_bound, rtol, atol, active, rhs_args, stages, y_new, 
         rejected = True
 
 
-@_jit()
+@cached_njit()
 def _dense(t_old, h, y_old, y_new, active, rhs_args, stages, stage_y, F):
     """Fill F (7, size), DOP853's interpolant of the step just taken (3 more stages)."""
     for s in range(N_STAGES + 1, N_STAGES_EXTENDED):
@@ -385,7 +375,7 @@ def _dense(t_old, h, y_old, y_new, active, rhs_args, stages, stage_y, F):
     return N_STAGES_EXTENDED - N_STAGES - 1
 
 
-@_jit(inline='always')
+@cached_njit(inline='always')
 def _interpolate(x, F, y_old, active, out):
     """DOP853's dense output at x = (t - t_old) / h (scipy's Dop853DenseOutput)."""
     # the same operations per component as scipy's loop, in passes over the components
@@ -400,7 +390,7 @@ def _interpolate(x, F, y_old, active, out):
         out[i] += y_old[i]
 
 
-@_jit(inline='always')
+@cached_njit(inline='always')
 def _segment_setup(axles, speed, span, start, stop, on, sprung, n):
     """Return (axles on the span, axles entered, active state components) of one segment."""
     n_on, n_in = _on_span(axles, speed, span, start, stop, on)
@@ -408,7 +398,7 @@ def _segment_setup(axles, speed, span, start, stop, on, sprung, n):
     return n_on, n_in, active
 
 
-@_jit()
+@cached_njit()
 def passage_kernel(bounds, counts, mass, damping, stiffness, wave, midspan, speed, span, axles,
                    sprung, rtol, atol, segment_starts, segment_steps, sample_t, sample_w,
                    sample_a, sample_b, sample_axle):
@@ -487,7 +477,7 @@ def passage_kernel(bounds, counts, mass, damping, stiffness, wave, midspan, spee
     return 0, -1, evaluations
 
 
-@_jit()
+@cached_njit()
 def refine_kernel(which, axle, start, stop, low, high, xatol, y_start, capacity, mass, damping,
                   stiffness, wave, midspan, speed, span, axles, sprung, rtol, atol):
     """

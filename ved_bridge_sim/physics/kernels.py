@@ -178,7 +178,7 @@ def resolve_backend(backend: str | None) -> str:
     return chosen
 
 
-def _jit(**options):
+def cached_njit(**options):
     """numba.njit with a disk cache when one can be written, else without (same code)."""
     def decorate(function):
         # nogil: the kernels touch no Python object, so threads of one process (a Dask worker
@@ -191,7 +191,7 @@ def _jit(**options):
     return decorate
 
 
-@_jit(inline='always')
+@cached_njit(inline='always')
 def _nmin(a, b):
     """np.minimum of two floats (NaN propagates)."""
     if a != a or b != b:
@@ -199,7 +199,7 @@ def _nmin(a, b):
     return a if a < b else b
 
 
-@_jit(inline='always')
+@cached_njit(inline='always')
 def _nmax(a, b):
     """np.maximum of two floats (NaN propagates)."""
     if a != a or b != b:
@@ -207,7 +207,7 @@ def _nmax(a, b):
     return a if a > b else b
 
 
-@_jit(inline='always')
+@cached_njit(inline='always')
 def _finite_or(value, nan, posinf, neginf):
     """np.nan_to_num of one float."""
     if value != value:
@@ -219,19 +219,19 @@ def _finite_or(value, nan, posinf, neginf):
     return value
 
 
-@_jit(inline='always')
+@cached_njit(inline='always')
 def _modulus(z):
     """|z| of a complex number (no overflow guard: the responses are far from it)."""
     return math.sqrt(z.real * z.real + z.imag * z.imag)
 
 
-@_jit(inline='always')
+@cached_njit(inline='always')
 def _limit(best, margin):
     """:func:`.extrema._limit`: what a bound must exceed to be pursued."""
     return max(best * (1.0 + RELATIVE_TOLERANCE), best + 2.0 * margin)
 
 
-@_jit(inline='always')
+@cached_njit(inline='always')
 def _radius(slope, curvature, third, slack):
     """:func:`.extrema._radius` for one point (see its proof)."""
     a, b, c = third / 6.0, curvature / 2.0, slope
@@ -254,7 +254,7 @@ def _radius(slope, curvature, third, slack):
     return max(max(radius, terms), 0.0)
 
 
-@_jit(inline='always')
+@cached_njit(inline='always')
 def _zone(y, slope, curvature, third, limit, margin, direction, reach):
     """:func:`.extrema._zone` for one point (see its proof)."""
     sign = 1.0 if y >= 0.0 else -1.0
@@ -272,7 +272,7 @@ def _zone(y, slope, curvature, third, limit, margin, direction, reach):
     return _nmax(zone, 0.0)
 
 
-@_jit(inline='always')
+@cached_njit(inline='always')
 def _term(cj, mj, s):
     """
     Evaluate c exp(mu s).
@@ -286,7 +286,7 @@ def _term(cj, mj, s):
     return cj * (math.exp(mj.real * s) * complex(math.cos(mj.imag * s), math.sin(mj.imag * s)))
 
 
-@_jit()
+@cached_njit()
 def _derivatives(c, mu, e, s):
     """y, y', y'' at tau = s in segment e: y = Re sum_j c[j, e] exp(mu_j tau)."""
     y = 0.0
@@ -301,7 +301,7 @@ def _derivatives(c, mu, e, s):
     return y, d1, d2
 
 
-@_jit()
+@cached_njit()
 def _value(c, mu, e, s):
     """Evaluate y at tau = s in segment e."""
     y = 0.0
@@ -310,7 +310,7 @@ def _value(c, mu, e, s):
     return y
 
 
-@_jit()
+@cached_njit()
 def _prove(c, mu, e, origin, lo0, hi0, second, third, margin, best, stack):
     """
     Run :func:`.extrema._prove_intervals` for one interval [lo0, hi0] of segment e.
@@ -376,13 +376,13 @@ def _prove(c, mu, e, origin, lo0, hi0, second, third, margin, best, stack):
     return left_open
 
 
-@_jit(inline='always')
+@cached_njit(inline='always')
 def _fast(m, step):
     """Whether :func:`_screened` bounds a term by its decay (a real exponent, fast on step)."""
     return m.imag == 0.0 and -m.real * step > 1.0
 
 
-@_jit()
+@cached_njit()
 def _screened(c, sizes, mu, abs_mu, e, d, omega_max, limit, zj):
     """
     Whether |y| <= limit is proven on all of segment e (length d [s]) before any search.
@@ -487,7 +487,7 @@ def _screened(c, sizes, mu, abs_mu, e, d, omega_max, limit, zj):
     return True
 
 
-@_jit()
+@cached_njit()
 def _search_segment(c, sizes, mu, abs_mu, e, start, d, omega_max, best, samples, newton, zj,
                     pending, pending_count):
     """
@@ -621,7 +621,7 @@ def _search_segment(c, sizes, mu, abs_mu, e, start, d, omega_max, best, samples,
     return left_open
 
 
-@_jit()
+@cached_njit()
 def _envelope_bound(c, sizes, mu, e, d):
     """:func:`.extrema._envelope_bound` of segment e (length d [s]; sizes = |c|)."""
     at = 0
@@ -640,7 +640,7 @@ def _envelope_bound(c, sizes, mu, e, d):
     return (math.exp(mu0.real * d) if mu0.real > 0.0 else 1.0) * (_modulus(total) + spread)
 
 
-@_jit()
+@cached_njit()
 def _sift_down(work, heap, at, size):
     """Restore the max-heap ``heap`` (indices into the keys ``work[3]``) below position ``at``."""
     while True:
@@ -655,13 +655,13 @@ def _sift_down(work, heap, at, size):
         at = child
 
 
-@_jit(inline='always')
+@cached_njit(inline='always')
 def _room(d, omega_max):
     """Count the most pairs of samples :func:`_search_segment` sets aside on a segment of d [s]."""
     return int(math.ceil(d * omega_max / (2.0 * math.pi) * SEARCH_SAMPLES_PER_PERIOD)) + 3
 
 
-@_jit()
+@cached_njit()
 def case_extrema(c, sizes, mu, starts, durations, best, work, heap, abs_mu, stack, samples,
                  newton, zj, pending, pending_count):
     """
@@ -759,7 +759,7 @@ def case_extrema(c, sizes, mu, starts, durations, best, work, heap, abs_mu, stac
     return left_open
 
 
-@_jit()
+@cached_njit()
 def _prove_pending(c, mu, starts, best, stack, pending, pending_count):
     """Prove the pairs of samples set aside whose bound still beats best; empty the list."""
     left_open = 0
@@ -773,7 +773,7 @@ def _prove_pending(c, mu, starts, best, stack, pending, pending_count):
     return left_open
 
 
-@_jit()
+@cached_njit()
 def _case_work(n_j, n_e):
     """Allocate the work arrays of :func:`case_extrema` for J exponents and E segments."""
     return (np.empty(2), np.empty((5, n_e + 1)), np.empty(n_e, np.int64), np.empty((3, n_j)),
@@ -783,7 +783,7 @@ def _case_work(n_j, n_e):
             np.empty((PENDING_INTERVALS, 7)), np.zeros(1, np.int64))
 
 
-@_jit()
+@cached_njit()
 def _segment_block(block, coef, mu, starts, durations, peak, time, left_open):
     """
     Cases block, block + B, block + 2 B, ..
@@ -826,7 +826,7 @@ def _segment_block(block, coef, mu, starts, durations, peak, time, left_open):
         peak[k], time[k] = best[0], best[1]
 
 
-@_jit(parallel=True)
+@cached_njit(parallel=True)
 def segment_extrema_kernel(coef, mu, starts, durations):
     """
     :func:`.extrema.segment_extrema` compiled.
@@ -841,7 +841,7 @@ def segment_extrema_kernel(coef, mu, starts, durations):
     return peak, time, left_open
 
 
-@_jit()
+@cached_njit()
 def segment_extrema_kernel_serial(coef, mu, starts, durations):
     """:func:`segment_extrema_kernel` on the calling thread."""
     n_k = coef.shape[1]
@@ -851,7 +851,7 @@ def segment_extrema_kernel_serial(coef, mu, starts, durations):
     return peak, time, left_open
 
 
-@_jit()
+@cached_njit()
 def _value_at(c, mu, times, t, order):
     """:func:`.solver._value_at` for one case: y^(order)(t), c the states (J, E)."""
     seg = -1
@@ -871,7 +871,7 @@ def _value_at(c, mu, times, t, order):
     return total
 
 
-@_jit(inline='always')
+@cached_njit(inline='always')
 def _spread(n):
     """
     Return a step coprime with n near 0.618 n.
@@ -889,7 +889,7 @@ def _spread(n):
         step += 1
 
 
-@_jit(inline='always')
+@cached_njit(inline='always')
 def _case_arrays(n_j, n_e):
     """Allocate the work arrays of :func:`_batch_case` for J exponents and E events."""
     return (np.empty((n_j, n_e), np.complex128), np.empty((n_j, n_e), np.complex128),
@@ -898,7 +898,7 @@ def _case_arrays(n_j, n_e):
             np.empty(n_e), np.empty(n_e))
 
 
-@_jit()
+@cached_njit()
 def _batch_case(i, s, case, out, positions, loads, kind, which, decay, residues, exponents,
                 speeds, tail, arrays, work):
     """
@@ -954,7 +954,7 @@ def _batch_case(i, s, case, out, positions, loads, kind, which, decay, residues,
     out[case, 6] = left
 
 
-@_jit()
+@cached_njit()
 def _batch_block(block, out, positions, loads, kind, which, decay, residues, exponents, speeds,
                  tail):
     """
@@ -975,7 +975,7 @@ def _batch_block(block, out, positions, loads, kind, which, decay, residues, exp
                     exponents, speeds, tail, arrays, work)
 
 
-@_jit(parallel=True)
+@cached_njit(parallel=True)
 def batch_kernel(positions, loads, kind, which, decay, residues, exponents, speeds, tail):
     """
     Event states and exact peaks of every train x speed (:func:`.solver.batch_peaks`).
@@ -998,7 +998,7 @@ def batch_kernel(positions, loads, kind, which, decay, residues, exponents, spee
     return out
 
 
-@_jit()
+@cached_njit()
 def batch_kernel_serial(positions, loads, kind, which, decay, residues, exponents, speeds,
                         tail):
     """:func:`batch_kernel` on the calling thread (small batches: no thread start-up)."""
@@ -1010,7 +1010,7 @@ def batch_kernel_serial(positions, loads, kind, which, decay, residues, exponent
     return out
 
 
-@_jit()
+@cached_njit()
 def pairs_kernel_serial(positions, loads, kind, which, decay, residues, exponents, speeds,
                         tail, case_train, case_speed):
     """
@@ -1030,7 +1030,7 @@ def pairs_kernel_serial(positions, loads, kind, which, decay, residues, exponent
     return out
 
 
-@_jit(inline='always')
+@cached_njit(inline='always')
 def _decay_factors(gaps, per_metre):
     """Allocate :func:`decay_factors`' output, the forced terms' (same at every speed) set."""
     n_s, n_j = per_metre.shape
@@ -1048,7 +1048,7 @@ def _decay_factors(gaps, per_metre):
     return out, same
 
 
-@_jit(parallel=True)
+@cached_njit(parallel=True)
 def decay_factors(gaps, per_metre):
     """
     exp(per_metre[s, j] gaps[g]) as (S, G, J) [-].
@@ -1066,7 +1066,7 @@ def decay_factors(gaps, per_metre):
     return out
 
 
-@_jit()
+@cached_njit()
 def decay_factors_serial(gaps, per_metre):
     """:func:`decay_factors` on the calling thread (the same values)."""
     out, same = _decay_factors(gaps, per_metre)
@@ -1078,14 +1078,14 @@ def decay_factors_serial(gaps, per_metre):
     return out
 
 
-@_jit()
+@cached_njit()
 def propagate(state, mu, dt):
     """Advance the state: state *= exp(mu dt) in place (the live engine between samples)."""
     for j in range(state.size):
         state[j] *= cmath.exp(mu[j] * dt)
 
 
-@_jit()
+@cached_njit()
 def response_sums(state, mu, out):
     """
     Add the response sums to out (the live engine's sample).
