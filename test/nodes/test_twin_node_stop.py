@@ -74,3 +74,36 @@ def test_stopping_the_twin_node_while_its_worker_is_busy_is_prompt_and_quiet():
     assert 'Traceback' not in stderr and 'Fatal Python error' not in stderr, stderr
     assert 'the worker process did not stop within 2 s (a job running): terminated' in stderr, \
         stderr
+
+
+# the same, with the stop arriving after the factory's last check of a stop request and before
+# the executor exists: rclpy's signal handler has shut the context down, ours has not run yet
+# (the context's shutdown here stands for that handler). Before: SingleThreadedExecutor()
+# raised "the given context is not valid" and the exit then waited on the busy worker for good.
+CHILD_STOPPED_BEFORE_SPIN = CHILD.replace(
+    "    print('worker busy', flush=True)\n    return node\n",
+    "    print('worker busy', flush=True)\n    node.context.try_shutdown()\n    return node\n")
+
+
+def test_a_stop_between_the_build_and_the_spin_ends_the_twin_node_cleanly():
+    assert CHILD_STOPPED_BEFORE_SPIN != CHILD
+    child = subprocess.Popen([sys.executable, '-c', CHILD_STOPPED_BEFORE_SPIN],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                             start_new_session=True, env=dict(os.environ, PYTHONUNBUFFERED='1'))
+    try:
+        try:
+            stdout, stderr = child.communicate(timeout=120)
+        except subprocess.TimeoutExpired as expired:
+            raise AssertionError(f'no exit 120 s after the stop; stderr:\n{expired.stderr}')
+    finally:
+        try:
+            os.killpg(child.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        if child.poll() is None:
+            child.communicate()
+    assert child.returncode == 0, stderr
+    assert 'stopped during start-up' in stderr, stderr
+    assert 'Traceback' not in stderr and 'Fatal Python error' not in stderr, stderr
+    assert 'the worker process did not stop within 2 s (a job running): terminated' in stderr, \
+        stderr

@@ -197,13 +197,21 @@ def _run_node(factory: Callable[[], Node], name: str, args: Optional[Sequence[st
     if _STOP:
         logger.info('stopped during start-up')
     if _STOP and (node is None or after_spin is None):
+        return _end_stopped_start(node)
+    try:
+        executor = _NodeExecutor()
+        executor.add_node(node)
+    except RCLError:
+        # a stop signal since the check above: rclpy's handler has shut the context down
+        # ("the given context is not valid") before ours recorded the request
+        if rclpy.ok():
+            bound_teardown()
+            raise
+        logger.info('stopped during start-up')
+        return _end_stopped_start(node)
+    except BaseException:
         bound_teardown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-        return 0
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
+        raise
     code = 0
     try:
         try:
@@ -229,6 +237,23 @@ def _run_node(factory: Callable[[], Node], name: str, args: Optional[Sequence[st
     except KeyboardInterrupt:
         pass
     return code
+
+
+class _NodeExecutor(SingleThreadedExecutor):
+    """The nodes' executor; one whose ``__init__`` failed (the context shut down) dies quietly."""
+
+    # rclpy's __del__ reads this attribute, which __init__ sets last: without the class
+    # default, a failed __init__ printed "Exception ignored ... AttributeError" at collection
+    _sigint_gc = None
+
+
+def _end_stopped_start(node: Optional[Node]) -> int:
+    """End a node stopped before its spin began: the bounded clean-up, then exit code 0."""
+    bound_teardown()
+    if node is not None:
+        node.destroy_node()
+    rclpy.try_shutdown()
+    return 0
 
 
 TEARDOWN_LIMIT_S = 8.0  # before ros2 launch's SIGKILL (SIGTERM at 5 s, SIGKILL at 10 s) [s]
