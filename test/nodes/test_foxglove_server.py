@@ -45,6 +45,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
 from ved_bridge_sim import contract
+from ved_bridge_sim.nodes import topics
 from ved_bridge_sim.nodes.foxglove_server import FoxgloveServer, STATUS_NAME, SUBPROTOCOL
 from ved_bridge_sim.nodes.graph import GraphOptions, run_graph
 from ved_bridge_sim.nodes.probe import GraphProbe
@@ -641,3 +642,83 @@ def test_the_launch_file_starts_the_server_on_its_argument(monkeypatch):
     assert port == ('ParameterValue', (('LaunchConfiguration', ('foxglove_port',), {}),),
                     {'value_type': int})
     assert 'use_sim_time' in node['parameters'][0]
+
+
+# ---------------------------------------------------------- a viaduct's span topics
+
+@pytest.mark.ros
+def test_a_span_topic_is_offered_once_its_publisher_appears_and_forwards_cdr(context):
+    span_topic = contract.span_topic(contract.ACCELERATION, 2)
+    node = FoxgloveServer(context=context, parameter_overrides=[
+        rclpy.parameter.Parameter('port', value=0)])
+    publisher_node = rclpy.create_node('span_publisher', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    executor.add_node(publisher_node)
+    client = None
+    try:
+        client = FoxgloveClient(node.port)
+        for _ in range(10):              # two retry periods: no publisher, no channel
+            executor.spin_once(timeout_sec=0.05)
+        assert span_topic.name not in client.advertised()
+        assert contract.ACCELERATION.name in client.advertised()
+        imu = topics.VIADUCT_TOPICS[0]
+        assert imu.name == span_topic.name
+        publisher = publisher_node.create_publisher(imu.msg_type, imu.name, imu.qos)
+        deadline = time.monotonic() + WAIT_S
+        while span_topic.name not in client.advertised():
+            assert time.monotonic() < deadline, 'the span topic was never advertised'
+            executor.spin_once(timeout_sec=0.05)
+        channel = client.advertised()[span_topic.name]
+        assert channel['schemaName'] == 'sensor_msgs/msg/Imu'
+        client.subscribe([span_topic.name])
+        while span_topic.name not in node.subscribed_topics:
+            assert time.monotonic() < deadline, 'never subscribed in ROS'
+            executor.spin_once(timeout_sec=0.05)
+        message = imu.msg_type()
+        message.header.frame_id = contract.span_frame(2)
+        message.linear_acceleration.z = -1.25
+        while not client.messages(span_topic.name):
+            assert time.monotonic() < deadline, 'no message forwarded'
+            publisher.publish(message)
+            executor.spin_once(timeout_sec=0.05)
+        decoded = decoder(channel)(client.messages(span_topic.name)[0][1])
+        assert decoded.header.frame_id == 'span_2/deck_midspan'
+        assert decoded.linear_acceleration.z == -1.25
+    finally:
+        if client is not None:
+            client.close()
+        publisher_node.destroy_node()
+        node.destroy_node()
+
+
+@pytest.mark.ros
+def test_span_topics_off_offers_none_and_an_unknown_topic_is_refused(context):
+    with pytest.raises(ValueError, match='nor a span topic of a viaduct'):
+        FoxgloveServer(context=context, parameter_overrides=[
+            rclpy.parameter.Parameter('port', value=0),
+            rclpy.parameter.Parameter('topics', value=['/bridge/span_9/midspan/acceleration'])])
+    node = FoxgloveServer(context=context, parameter_overrides=[
+        rclpy.parameter.Parameter('port', value=0),
+        rclpy.parameter.Parameter('span_topics', value=False),
+        rclpy.parameter.Parameter('topics', value=[contract.CLOCK.name,
+                                                   '/compliance/span_3/verdict'])])
+    publisher_node = rclpy.create_node('span_publisher', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    executor.add_node(publisher_node)
+    client = None
+    try:
+        span_2 = topics.VIADUCT_TOPICS[0]
+        publisher_node.create_publisher(span_2.msg_type, span_2.name, span_2.qos)
+        client = FoxgloveClient(node.port)
+        deadline = time.monotonic() + 2.0       # ten retry periods with span 2's publisher up
+        while time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        # named in topics: offered at once, publisher or not; the others never
+        assert sorted(client.advertised()) == ['/clock', '/compliance/span_3/verdict']
+    finally:
+        if client is not None:
+            client.close()
+        publisher_node.destroy_node()
+        node.destroy_node()

@@ -65,7 +65,7 @@ from . import topics
 from .params import BatchTakeUnavailable, declare, take_queued
 
 from .. import contract
-from ..contract import ALL_TOPICS, CLOCK, layouts
+from ..contract import ALL_TOPICS, CLOCK, layouts, VIADUCT_TOPICS
 from ..contract.records import StatusReport
 from ..live.foxglove_channels import (coerce_value, OverflowNotices, parameter_name,
                                       ROS_PARAMETER_TYPES, ServerCounters, split_parameter_name,
@@ -146,22 +146,22 @@ class FoxgloveServer(Node):
         self._counters = ServerCounters()
         self._lock = threading.Lock()
         self._pending_status: list[tuple[str, StatusLevel]] = []
-        self._types = {t.name: t for t in topics.ALL_TOPICS}
-        type_names = {t.name: t.type_name for t in ALL_TOPICS}
+        self._types = {t.name: t for t in topics.ALL_TOPICS + topics.VIADUCT_TOPICS}
+        self._type_names = {t.name: t.type_name for t in ALL_TOPICS + VIADUCT_TOPICS}
         self._wanted = [t for t in p['topics'] if t]
         unknown = [t for t in self._wanted if t not in self._types]
         if unknown:
             raise ValueError(f'topics: {unknown} not in the suite '
-                             f'{[t.name for t in ALL_TOPICS]}')
+                             f'{[t.name for t in ALL_TOPICS]} nor a span topic of a viaduct '
+                             f'(e.g. {VIADUCT_TOPICS[0].name})')
+        # a viaduct's span topics: offered once their publisher appears (a one-span graph
+        # offers none), unless `topics` names them (offered at once) or span_topics is false
+        self._span_offer = [t.name for t in VIADUCT_TOPICS
+                            if p['span_topics'] and t.name not in self._wanted]
         self._sdk_context = foxglove.Context()
         self._channels: dict[str, Channel] = {}
         for topic in self._wanted:
-            schema = message_schema(type_names[topic])
-            self._channels[topic] = Channel(
-                topic, schema=Schema(name=schema.name, encoding=schema.encoding,
-                                     data=schema.data),
-                message_encoding='cdr', context=self._sdk_context,
-                metadata={'topic_type_hash': schema.type_hash})
+            self._add_channel(topic)
         self._raw: dict[str, Any] = {}
         self._batch_take = True
         self._parameter_clients: dict[str, dict[str, Any]] = {}
@@ -198,12 +198,31 @@ class FoxgloveServer(Node):
                                f'({len(self._channels)} topics, parameters of '
                                f'{list(self._parameter_clients)})')
 
+    def _add_channel(self, topic: str) -> None:
+        schema = message_schema(self._type_names[topic])
+        self._channels[topic] = Channel(
+            topic, schema=Schema(name=schema.name, encoding=schema.encoding, data=schema.data),
+            message_encoding='cdr', context=self._sdk_context,
+            metadata={'topic_type_hash': schema.type_hash})
+
+    def _offer_span_topics(self) -> None:
+        """Advertise every span topic whose publisher has appeared (a viaduct's simulator)."""
+        appeared = [t for t in self._span_offer if self.count_publishers(t) > 0]
+        for topic in appeared:
+            self._add_channel(topic)
+            self._span_offer.remove(topic)
+        if appeared:
+            self.get_logger().info(f'offering {len(appeared)} span topics of a viaduct, their '
+                                   f'publisher seen: {", ".join(appeared)}')
+
     def _declare_parameters(self) -> dict[str, Any]:
         specs = [
             ('host', '127.0.0.1', 'address to listen on (0.0.0.0: every interface) [-]', None),
             ('port', 8765, 'TCP port to listen on, 0 = any free port [-]', (0, 65535)),
             ('topics', [t.name for t in ALL_TOPICS], 'suite topics offered to clients [names]',
              None),
+            ('span_topics', True, "offer a viaduct's span topics (/bridge/span_<k>/..., "
+             '/compliance/span_<k>/verdict, k up to 8) once their publisher appears [-]', None),
             ('parameter_nodes', list(DEFAULT_PARAMETER_NODES),
              'nodes whose parameters clients may get and set [names]', None),
             ('message_backlog_size', 1024, 'send queue per client; the oldest are dropped '
@@ -246,6 +265,8 @@ class FoxgloveServer(Node):
             self._server.publish_status(message, level)
 
     def _on_retry(self) -> None:
+        if self._span_offer:
+            self._offer_span_topics()
         if self._watchers.topics() - set(self._raw):     # watched, no publisher known yet
             self._on_wake()
 

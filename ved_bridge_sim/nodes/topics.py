@@ -90,6 +90,12 @@ ALL_TOPICS = (AXLE_EVENTS, PASSAGE, ACCELERATION, DISPLACEMENT, PASSAGE_PEAKS, V
               DIAGNOSTICS, CLOCK, MEASURED_ACCELERATION, WHEEL_DETECTORS,
               PREDICTED_ACCELERATION, TWIN_PASSAGE)
 
+# a viaduct's span topics up to contract.RECORDED_SPANS spans (same types as span 1's)
+_MSG_TYPES = {plain.type_name: {t.name: t.msg_type for t in ALL_TOPICS}[plain.name]
+              for plain in contract.ALL_TOPICS}
+VIADUCT_TOPICS = tuple(_topic(plain, _MSG_TYPES[plain.type_name])
+                       for plain in contract.VIADUCT_TOPICS)
+
 
 def check_topic_name(name: str, parameter: str) -> str:
     """
