@@ -143,8 +143,14 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
 
 
 def _one_line(error: BaseException) -> str:
+    """Put the error on one line of at most MESSAGE_CHARS (+ 5): head and tail if longer."""
     text = ' '.join(str(error).split()) or type(error).__name__
-    return text if len(text) <= MESSAGE_CHARS else text[:MESSAGE_CHARS] + '...'
+    if len(text) <= MESSAGE_CHARS:
+        return text
+    # the head says what and where, the tail what to do (a refusal's last clause, `run
+    # ved-bridge recover ...`): a long path must not cut those off, the middle is elided
+    tail = MESSAGE_CHARS * 2 // 5
+    return f'{text[:MESSAGE_CHARS - tail]} ... {text[-tail:]}'
 
 
 if __name__ == '__main__':

@@ -34,6 +34,7 @@ import pytest
 
 from ved_bridge_sim import cli
 from ved_bridge_sim.recording.errors import RecordingInputError
+from ved_bridge_sim.recording.measured_topics import read_measured_recording
 from ved_bridge_sim.recording.reading import check_file, open_recording
 from ved_bridge_sim.recording.recover import damaged_records, recover_file
 
@@ -251,3 +252,28 @@ def test_identify_on_the_twin_recording_still_works(recording, tmp_path, capsys)
                      '--out', str(tmp_path / 'id')]) == 0
     out = capsys.readouterr().out
     assert out.count('HSLM-A') >= 2
+
+
+def test_a_refusal_under_a_long_path_keeps_what_and_what_to_do(recording, tmp_path, capsys):
+    # a message longer than the CLI's bound (the path appears in it three times): its tail,
+    # "identify refuses a damaged file", was cut off before (the twin graph test, 1 run in 2
+    # under load, where pytest's paths are long)
+    path, data, _ = recording
+    damaged = bytearray(data)
+    damaged[_first(data, MESSAGE_INDEX) + 20] ^= 0xFF
+    folder = tmp_path / ('a_folder_with_a_long_name_' * 6)
+    folder.mkdir()
+    copy = _copy(folder, damaged)
+    with pytest.raises(RecordingInputError) as refused:
+        read_measured_recording(copy)
+    assert len(' '.join(str(refused.value).split())) > cli.MESSAGE_CHARS
+    capsys.readouterr()
+    assert cli.main(['identify', str(copy), '--no-plots', '--no-compliance', '--out',
+                     str(tmp_path / 'identify')]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1
+    line = err.strip()
+    assert line.startswith(f'ved-bridge: error: {copy}: DAMAGED')
+    assert line.endswith('identify refuses a damaged file (a passage with missing samples '
+                         'would be fitted as if whole)')
+    assert ' ... ' in line and len(line) <= len('ved-bridge: error: ') + cli.MESSAGE_CHARS + 5
