@@ -34,8 +34,13 @@ import math
 from pathlib import Path
 from typing import Any, Mapping, Optional
 
+import numpy as np
+
 from .bridge import Bridge, bridge_preset, BRIDGE_PRESETS
+from .continuous_beam import load_deck_file
 from .dampers import symmetric_retrofit, VedMaterial, VedRetrofit
+from .deck_modes import DeckModes
+from .fe_modes import FORMAT as FE_FORMAT, load_fe_modes
 from .fluid_dampers import (add_fluid_dampers, fluid_added_damping_ratio, FluidViscousDampers,
                             require_linear, symmetric_fluid_dampers)
 from .fractional import fractional_system
@@ -49,9 +54,14 @@ from .track import distribution_from_mapping, LoadDistribution, NO_DISTRIBUTION
 from .trains import Train
 from .viaduct import MAX_SPANS, Viaduct
 from .yamlio import check_keys, load_yaml
+from ..config_files import resolve_config_file
 
 CONVENTIONS = ('consistent', 'paper', 'printed')
 MODELS = ('linearised', 'fractional')
+# a deck scenario's refusal where a simply supported span's modal model would be built
+DECK_REFUSAL = ('the scenario names a deck by its modes (deck: {name}): its modes are not a '
+                'simply supported span; run it live (ved_bridge_graph --scenario) or offline '
+                'with ved-bridge deck --deck {name}')
 
 
 @dataclass(frozen=True)
@@ -138,9 +148,15 @@ class Scenario:
     fluid_dampers: Optional[FluidViscousDampers] = None
     # a viaduct of spans (each a Scenario, span 1 the fields above); None: one span
     viaduct: Optional[Viaduct] = None
+    # a deck by its modes (continuous or an FE export): the live engine of physics.
+    # deck_streaming at each sensor; ``bridge`` is then its length, n0 and section, no model
+    deck: Optional[DeckModes] = None
+    deck_file: str = ''
 
     def __post_init__(self) -> None:
         N_MODES.check(self.n_modes)
+        if self.deck is not None:
+            check_deck_scenario(self)
         if self.model not in MODELS:
             raise ValueError(f'model must be one of {MODELS}, got {short(self.model)}')
         if self.vehicle is not None and self.model != 'linearised':
@@ -191,6 +207,8 @@ class Scenario:
             For nonlinear fluid dampers (no modal model is exact for them).
 
         """
+        if self.deck is not None:
+            raise ValueError(DECK_REFUSAL.format(name=self.deck_file or self.deck.name))
         lin = self.linearisation
         fluid = self.fluid_dampers
         if fluid is not None:
@@ -229,6 +247,13 @@ class Scenario:
             return fractional_system(self)
         return self.modal_system()
 
+    @property
+    def span_lengths_m(self) -> tuple[float, ...]:
+        """Return the length of every span [m]: the deck's spans, else each span's."""
+        if self.deck is not None:
+            return tuple(float(x) for x in self.deck.span_lengths_m)
+        return tuple(float(s.bridge.span_m) for s in self.spans)
+
     def deck_loads(self, train: Train) -> Train:
         """``train``'s loads as the track spreads them on the deck (:mod:`.track`)."""
         return self.track.apply(train)
@@ -238,6 +263,51 @@ class Scenario:
         suffix = ' (no dampers)' if self.has_supplementary_dampers else ' (no VEDs)'
         return replace(self, retrofit=None, tmd=None, fluid_dampers=None,
                        description=self.description + suffix)
+
+
+def check_deck_scenario(scenario: Scenario) -> None:
+    """
+    Refuse what a deck scenario cannot take, with a one-line reason (ValueError).
+
+    The DeckModes solvers (:mod:`.deck_solver`, :mod:`.deck_streaming`) take the bare deck
+    under point loads: no VEDs, TMD or fluid dampers, no fractional model, no vehicle, no
+    viaduct, no load distribution; every damping ratio in (0, 1) (the live engine's
+    particular solutions); one sensor per span, sensor k on span k (each span's stream is
+    judged with that span's limits).
+
+    """
+    deck = scenario.deck
+    name = scenario.deck_file or deck.name
+    for field_name, what in (('retrofit', 'VEDs (dampers)'), ('tmd', 'a TMD'),
+                             ('fluid_dampers', 'fluid dampers')):
+        if getattr(scenario, field_name) is not None:
+            raise ValueError(f'deck {name}: {what} are not built on a deck given by its modes '
+                             '(its solvers take the bare deck): remove them or use a simply '
+                             'supported bridge')
+    if scenario.vehicle is not None:
+        raise ValueError(f'deck {name}: vehicle-bridge interaction is not built for a deck '
+                         'given by its modes: remove vehicle')
+    if scenario.viaduct is not None:
+        raise ValueError(f'deck {name}: a viaduct is of simply supported spans; a continuous '
+                         'deck is one deck file: remove viaduct or deck')
+    if scenario.model != 'linearised':
+        raise ValueError(f'deck {name}: solver.model must be linearised (the fractional '
+                         f'damper is not built on a DeckModes deck), got {short(scenario.model)}')
+    if scenario.track.kind != 'none':
+        raise ValueError(f'deck {name}: track.load_distribution must be none (the DeckModes '
+                         f'solvers take point loads), got {short(scenario.track.kind)}')
+    xi = deck.damping_ratios
+    if not all(0.0 < x < 1.0 for x in xi):
+        raise ValueError(f'deck {name}: every damping ratio must be in (0, 1) for the exact '
+                         f'live engine, got {[float(x) for x in xi]}')
+    spans = np.asarray(deck.span_lengths_m, dtype=float)
+    supports = deck.breaks_m[0] + np.concatenate([[0.0], np.cumsum(spans)])
+    sensors = deck.sensor_positions_m
+    if sensors.size != spans.size or not np.all(
+            (sensors >= supports[:-1]) & (sensors <= supports[1:])):
+        raise ValueError(f'deck {name}: one sensor per span, sensor k on span k (each span is '
+                         f'judged with its own limits): spans between supports '
+                         f'{supports.tolist()} m, sensors {sensors.tolist()} m')
 
 
 def paper_scenario(bridge_name: str, with_dampers: bool = True, convention: str = 'paper',
@@ -272,7 +342,9 @@ _BRIDGE_BOUNDS = {'span_m': SPAN_M, 'bending_stiffness_n_m2': BENDING_STIFFNESS_
                   'first_circular_frequency_rad_per_s': FIRST_CIRCULAR_FREQUENCY_RAD_PER_S}
 _FREQUENCY_FIELDS = ('span_m', 'bending_stiffness_n_m2', 'mass_per_length_kg_per_m')
 _TOP_KEYS = ('description', 'bridge', 'damping', 'dampers', 'solver', 'track', 'vehicle', 'tmd',
-             'fluid_dampers', 'viaduct')
+             'fluid_dampers', 'viaduct', 'deck')
+# what a deck scenario may set beside ``deck`` (the deck file gives the deck and its damping)
+_DECK_SCENARIO_KEYS = ('description', 'deck', 'track')
 # a viaduct's own keys, and what each of its spans may set (the rest is shared)
 _VIADUCT_KEYS = ('spans', 'gaps_m')
 _SPAN_KEYS = ('bridge', 'damping', 'dampers', 'solver', 'tmd', 'fluid_dampers')
@@ -330,6 +402,13 @@ def scenario_from_mapping(data: Mapping[str, Any], source: str = 'scenario') -> 
     ``dampers``, ``tmd``, ``fluid_dampers`` or a ``vehicle``. The scenario is span 1's, with
     the viaduct in :attr:`Scenario.viaduct`.
 
+    ``deck``: absent or null for a simply supported span, else the name or path of a deck
+    file (beside the scenario file, else :func:`..config_files.resolve_config_file`): a
+    continuous-beam deck file (:func:`.continuous_beam.load_deck_file`) or an FE export
+    (``format: ved-bridge fe modes v1``, :func:`.fe_modes.load_fe_modes`). The scenario then
+    holds its DeckModes (:attr:`Scenario.deck`) and takes only ``description`` and
+    ``track`` (none) beside it; :func:`check_deck_scenario` says what else it refuses.
+
     Every key is checked: an unknown one (a typo) is an error naming the nearest valid key.
 
     Raises
@@ -341,6 +420,8 @@ def scenario_from_mapping(data: Mapping[str, Any], source: str = 'scenario') -> 
     if not isinstance(data, Mapping):
         raise ValueError(f'{source}: expected a mapping, got {type(data).__name__}')
     check_keys(data, _TOP_KEYS, '', source)
+    if data.get('deck') is not None:
+        return _deck_scenario_from(data, source)
     if data.get('viaduct') is not None:
         return _viaduct_from(data, source)
     bridge = _bridge_from(data.get('bridge', 'paper_bridge_1'), source)
@@ -468,6 +549,70 @@ def _viaduct_from(data: Mapping[str, Any], source: str) -> Scenario:
     except ValueError as error:
         raise ValueError(f'{source}: viaduct: {error}') from None
     return replace(built[0], description=description[:200], viaduct=viaduct)
+
+
+def _deck_file_path(name: Any, source: str) -> Path:
+    """Return the deck file of a scenario: beside the scenario file, else a config file."""
+    if not isinstance(name, str) or not name.strip():
+        raise ValueError(f'{source}: deck must be the name or path of a deck file (a '
+                         f'continuous-beam deck file or an FE export), got {short(name)}')
+    beside = Path(source).parent / name
+    if Path(source).is_file() and not Path(name).is_absolute() and beside.is_file():
+        return beside
+    try:
+        return resolve_config_file(name, 'deck file')
+    except ValueError as error:
+        raise ValueError(f'{source}: deck: {error}') from None
+
+
+def _deck_scenario_from(data: Mapping[str, Any], source: str) -> Scenario:
+    """Build the scenario of a ``deck`` key: the deck by its modes, its bridge its summary."""
+    for key in _TOP_KEYS:
+        if key not in _DECK_SCENARIO_KEYS and data.get(key) is not None:
+            why = {'bridge': 'the deck file gives the deck', 'damping': 'the deck file gives '
+                   'its damping', 'solver': 'the deck file gives its modes; the model is the '
+                   'linear one', 'vehicle': 'interaction is not built for a deck given by its '
+                   'modes', 'viaduct': 'a viaduct is of simply supported spans; a continuous '
+                   'deck is one deck file'}.get(key, 'not built on a deck given by its modes: '
+                                                'its solvers take the bare deck')
+            raise ValueError(f'{source}: {key} is not taken with deck ({why}): remove {key}')
+    path = _deck_file_path(data['deck'], source)
+    spec = load_yaml(path, 'deck file')
+    try:
+        if isinstance(spec, Mapping) and spec.get('format') == FE_FORMAT:
+            deck = load_fe_modes(path).deck_modes
+            section = spec.get('section') or {}
+            ei = section.get('bending_stiffness_n_m2')
+            mass = section.get('mass_per_length_kg_per_m')
+            deck_type = 'prestressed_concrete'
+        else:
+            deck_file = load_deck_file(path)
+            deck = deck_file.deck_modes()
+            ei, mass = deck_file.bending_stiffness_n_m2, deck_file.mass_per_length_kg_per_m
+            deck_type = deck_file.deck_type
+    except ValueError as error:
+        text = str(error)
+        raise ValueError(text if str(path) in text else f'{source}: deck: {text}') from None
+    description = data.get('description', source)
+    if not isinstance(description, str):
+        raise ValueError(f'{source}: description must be text, got {short(description)}')
+    track = distribution_from_mapping(data.get('track'), source)
+    length = deck.length_m
+    omega_1 = float(deck.circular_frequencies_rad_per_s[0])
+    if mass is None:            # no section: the uniform beam of the first mode's modal mass
+        mass = 2.0 * float(deck.modal_masses_kg[0]) / length
+    if ei is None:
+        ei = mass * (omega_1 * float(max(deck.span_lengths_m)) ** 2 / math.pi ** 2) ** 2
+    bridge = Bridge(name=deck.name[:100], span_m=length, bending_stiffness_n_m2=float(ei),
+                    mass_per_length_kg_per_m=float(mass),
+                    damping_ratio=float(deck.damping_ratios[0]),
+                    first_circular_frequency_rad_per_s=omega_1, deck_type=deck_type)
+    try:
+        return Scenario(bridge, n_modes=min(deck.n_modes, N_MODES.high),
+                        description=description[:200], track=track, deck=deck,
+                        deck_file=str(data['deck']))
+    except ValueError as error:
+        raise ValueError(f'{source}: {error}') from None
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -667,5 +812,6 @@ def _text(value: Any, what: str, source: str) -> str:
     return value
 
 
-__all__ = ['BRIDGE_PRESETS', 'CONVENTIONS', 'PAPER_DAMPERS', 'Scenario', 'load_scenario',
+__all__ = ['BRIDGE_PRESETS', 'check_deck_scenario', 'CONVENTIONS', 'DECK_REFUSAL',
+           'PAPER_DAMPERS', 'Scenario', 'load_scenario',
            'paper_linearisation', 'paper_retrofit', 'paper_scenario', 'scenario_from_mapping']

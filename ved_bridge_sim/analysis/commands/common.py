@@ -235,6 +235,11 @@ def scenario_from_args(args: argparse.Namespace) -> ScenarioChoice:
             raise ValueError('--convention applies to a preset; for a scenario file set '
                              'solver.convention in the file')
         scenario = load_scenario(resolve_config_file(bridge, 'scenario file'))
+        if scenario.deck is not None:
+            raise ValueError(f'{bridge}: names the deck {scenario.deck_file} by its modes: the '
+                             'offline commands here take a simply supported span (ved-bridge '
+                             f'deck --deck {scenario.deck_file} has its envelope and verdicts; '
+                             f'run it live: ved_bridge_graph --scenario {bridge})')
         if len(scenario.spans) > 1:
             raise ValueError(f'{bridge}: a viaduct of {len(scenario.spans)} spans: the offline '
                              'commands take one deck (run it live: ved_bridge_graph --scenario '
