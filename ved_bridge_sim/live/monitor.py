@@ -116,6 +116,10 @@ class MonitorSettings:
         Where this deck starts behind the entrance the descriptions and axle events are
         stamped at (span k of a viaduct) [m]: its window opens when the first axle reaches
         it, ``records.span_shift_ns`` after the passage's stamp; verdicts keep that stamp.
+    window_length_m : float
+        The length every axle crosses before this stream's window closes [m]: 0 for the
+        span; a span of a deck given by its modes rings while any axle is on the deck, so its
+        window is the whole deck's (``live.spans.span_decks``).
 
     """
 
@@ -137,13 +141,15 @@ class MonitorSettings:
     max_gap_periods: float = 3.0
     max_open_windows: int = 32
     span_start_m: float = 0.0
+    window_length_m: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ('span_m', 'first_frequency_hz', 'third_frequency_hz', 'stale_timeout_s'):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
                 raise ValueError(f'{name} must be positive and finite, got {value!r}')
-        for name in ('acceleration_limit_m_per_s2', 'displacement_limit_m', 'peaks_wait_s'):
+        for name in ('acceleration_limit_m_per_s2', 'displacement_limit_m', 'peaks_wait_s',
+                     'window_length_m'):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
                 raise ValueError(f'{name} must be >= 0 and finite, got {value!r}')
@@ -647,12 +653,13 @@ class LiveMonitor:
             out.append(self._close(self._windows[0], None,
                                    f'shed: more than max_open_windows = {s.max_open_windows} '
                                    f'passages open'))
+        crossed_m = s.window_length_m or s.span_m
         if s.span_start_m:
             start_ns = stamp + span_shift_ns(s.span_start_m, passage.speed_m_per_s)
-            end_ns = entry_instant_ns(start_ns, float(passage.train.axle_offsets_m[-1]) + s.span_m,
-                                      passage.speed_m_per_s)
+            end_ns = entry_instant_ns(start_ns, float(passage.train.axle_offsets_m[-1])
+                                      + crossed_m, passage.speed_m_per_s)
         else:
-            start_ns, end_ns = stamp, passage.exit_ns(s.span_m)
+            start_ns, end_ns = stamp, passage.exit_ns(crossed_m)
         window = _Window(passage, end_ns + s.tail_ns, now_ns, start_ns=start_ns)
         # a description that comes after its first samples and axle events (it is latched,
         # the streams are not) still gets them, from the recent history

@@ -54,6 +54,9 @@ from ..contract.records import (AxleEvent, PassageDescription, PassagePeaksRepor
                                 span_shift_ns)
 from ..physics import kernels
 from ..physics.compliance import Level
+from ..physics.deck_streaming import (deck_passage_peaks, deck_window_peaks,
+                                      DeckStreamingResponse)
+from ..physics.deck_streaming import free_vibration_duration_s as deck_free_vibration_s
 from ..physics.scenario import Scenario
 from ..physics.solver import free_vibration_duration_s, passage_peaks, PassagePeaks
 from ..physics.streaming import make_streaming_engine, window_peaks
@@ -131,13 +134,19 @@ class LiveSimulator:
         ``span_start_m / v`` after its stamp. Stamps move by that delay rounded to the ns
         (:func:`span_shift_ns`), the engine takes the exact delay; published peaks keep the
         passage's own first-entry stamp (at the entrance). 0: the deck starts there.
+    sensor_position_m : float, optional
+        A deck given by its modes (``scenario.deck``): the sensor this simulator streams
+        [m along the deck] (its engine :class:`..physics.deck_streaming.DeckStreamingResponse`,
+        its peaks :func:`..physics.deck_streaming.deck_window_peaks`); default the deck's
+        first sensor. Not with a simply supported span.
 
     """
 
     def __init__(self, scenario: Scenario, settings: SimulatorSettings = SimulatorSettings(),
                  log: Optional[Log] = None,
                  monotonic_ns: Callable[[], int] = time.monotonic_ns,
-                 span_start_m: float = 0.0) -> None:
+                 span_start_m: float = 0.0,
+                 sensor_position_m: Optional[float] = None) -> None:
         if scenario.vehicle is not None:
             raise ValueError(VEHICLE_REFUSAL)
         if not (math.isfinite(span_start_m) and span_start_m >= 0.0):
@@ -148,12 +157,25 @@ class LiveSimulator:
         self._log = log or (lambda severity, text: None)
         self._monotonic_ns = monotonic_ns
         kernels.warm_up_in_background(self._log)   # numpy path until compiled kernels load
-        self.engine = make_streaming_engine(scenario)
-        self.system = self.engine.system           # linearised or fractional, as the engine
-        self._free_ns = s_to_ns(free_vibration_duration_s(self.system))
+        self.deck = scenario.deck
+        if self.deck is not None:
+            self.engine = DeckStreamingResponse(self.deck, sensor_position_m)
+            self.sensor_position_m: Optional[float] = self.engine.sensor_position_m
+            self._free_s = deck_free_vibration_s(self.deck)
+            length_m = self.deck.length_m
+        else:
+            if sensor_position_m is not None:
+                raise ValueError('sensor_position_m is for a deck given by its modes '
+                                 '(scenario deck:); a simply supported span streams mid-span')
+            self.engine = make_streaming_engine(scenario)
+            self.sensor_position_m = None
+            self._free_s = free_vibration_duration_s(self.engine.system)
+            length_m = scenario.bridge.span_m
+        self.system = self.engine.system           # linearised, fractional or the deck's
+        self._free_ns = s_to_ns(self._free_s)
         self._period_ns = settings.period_ns
         # an axle's spread load (scenario.track) leaves the deck reach / v after the axle
-        self.tracker = PassageTracker(scenario.bridge.span_m + scenario.track.reach_m,
+        self.tracker = PassageTracker(length_m + scenario.track.reach_m,
                                       self._free_ns,
                                       settings.passage_gap_ns, settings.max_open_passages,
                                       lead_m=scenario.track.reach_m)
@@ -527,12 +549,16 @@ class LiveSimulator:
         if passage.context is not None:
             later = [(self._engine_entry_s(e), e.load_n, e.speed_m_per_s)
                      for e in passage.axles[1:]]            # the first is in the snapshot
-            end_s = self._engine_time_s(passage.last_exit_ns) + free_vibration_duration_s(
-                system)
+            end_s = self._engine_time_s(passage.last_exit_ns) + self._free_s
             lead_s = self.scenario.track.reach_m / events[0].speed_m_per_s
-            peaks = window_peaks(system, passage.context, later, end_s,
-                                 from_time_s=self._engine_entry_s(events[0]) - lead_s,
-                                 track=self.scenario.track)
+            if self.deck is not None:
+                peaks = deck_window_peaks(self.deck, passage.context, later, end_s,
+                                          from_time_s=self._engine_entry_s(events[0]),
+                                          sensor_position_m=self.sensor_position_m)
+            else:
+                peaks = window_peaks(system, passage.context, later, end_s,
+                                     from_time_s=self._engine_entry_s(events[0]) - lead_s,
+                                     track=self.scenario.track)
             to_ros_s = ns_to_s(self._epoch_ns)
         else:
             if any(abs(e.speed_m_per_s - speed) > 1e-9 * speed for e in events):
@@ -543,7 +569,8 @@ class LiveSimulator:
             offsets = np.array([ns_to_s(e.stamp_ns - events[0].stamp_ns) for e in events]) * speed
             train = self.scenario.deck_loads(
                 Train(passage.train, offsets, [e.load_n for e in events]))
-            peaks = passage_peaks(system, train, speed)
+            peaks = (passage_peaks(system, train, speed) if self.deck is None else
+                     deck_passage_peaks(self.deck, train, speed, self.sensor_position_m))
             # t = 0 of the library is the first spread load reaching the span
             to_ros_s = (ns_to_s(events[0].stamp_ns) - self.scenario.track.reach_m / speed
                         + self._residual_s(speed))

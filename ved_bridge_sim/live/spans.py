@@ -23,6 +23,14 @@ viaduct's entrance, and the start of its span (``span_start_m``: its stamps move
 each on its span's streams and exact peaks, with the same rules as one deck; a passage's
 verdict is :func:`combine_span_verdicts` of its spans' verdicts, once every span has judged
 it. A one-span scenario is one simulator and one monitor, as without a viaduct.
+
+A deck given by its modes (``Scenario.deck``: a continuous beam or an FE export) is run the
+same way, sensor k as span k: a simulator per sensor, each with the deck's exact engine read
+at that sensor (:class:`..physics.deck_streaming.DeckStreamingResponse`) and the whole deck
+as the length every axle crosses (its stamps not shifted: the deck starts at the entrance);
+a monitor per sensor with that span's length for L/600, the deck's n0 and n3, and the whole
+deck for its window (:func:`span_decks`). The passage's verdict is
+:func:`combine_span_verdicts` of the spans', a pass only when every span passes.
 """
 
 from __future__ import annotations
@@ -41,6 +49,52 @@ from ..physics.scenario import Scenario
 
 # passages whose span verdicts are being collected at once (the oldest forgotten beyond)
 OPEN_PASSAGES_MEMORY = 256
+
+
+@dataclass(frozen=True)
+class SpanDeck:
+    """
+    What span k's stream is judged with.
+
+    ``span_m`` [m] (L/600), n0 and n3 [Hz], ``span_start_m`` behind the entrance [m],
+    ``window_length_m`` the length the axles cross before its window closes [m] (the span,
+    or the whole deck of a DeckModes scenario), ``sensor_position_m`` where a DeckModes deck
+    is read [m along the deck] (None: a simply supported span's mid-span).
+
+    """
+
+    span_m: float
+    first_frequency_hz: float
+    third_frequency_hz: float
+    span_start_m: float
+    window_length_m: float
+    sensor_position_m: Optional[float] = None
+
+
+def span_decks(scenario: Scenario) -> tuple[SpanDeck, ...]:
+    """
+    Return each span's deck values, span 1 first: the viaduct's spans, or the deck's sensors.
+
+    A DeckModes deck (``scenario.deck``, one sensor per span, sensor k on span k): span k's
+    length, the deck's n0 and n3 (the highest mode given when it has fewer than three: the
+    low-pass cutoff max(30 Hz, 1.5 n0, n3) then keeps every mode the engine has), the whole
+    deck as the window. A simply supported span: its n0 and n3 = 9 n0 (Eq 5e).
+
+    """
+    deck = scenario.deck
+    if deck is not None:
+        f = deck.frequencies_hz
+        n0, n3 = float(f[0]), float(f[min(2, f.size - 1)])
+        return tuple(SpanDeck(float(span), n0, n3, 0.0, deck.length_m, float(sensor))
+                     for span, sensor in zip(deck.span_lengths_m, deck.sensor_positions_m))
+    return tuple(SpanDeck(span.bridge.span_m, span.bridge.natural_frequency_hz(1),
+                          span.bridge.natural_frequency_hz(3), start, span.bridge.span_m)
+                 for span, start in zip(scenario.spans, scenario.span_starts_m))
+
+
+def span_count(scenario: Scenario) -> int:
+    """Return how many spans (streams) the live graph runs for a scenario."""
+    return len(span_decks(scenario))
 
 
 def _prefixed(log: Optional[Log], index: int, n_spans: int) -> Optional[Log]:
@@ -68,8 +122,15 @@ class ViaductSimulator:
     def __init__(self, scenario: Scenario, settings: SimulatorSettings = SimulatorSettings(),
                  log: Optional[Log] = None,
                  monotonic_ns: Callable[[], int] = time.monotonic_ns) -> None:
-        spans, starts = scenario.spans, scenario.span_starts_m
         self.scenario = scenario
+        if scenario.deck is not None:       # one deck, a simulator per sensor
+            decks = span_decks(scenario)
+            self.spans = tuple(
+                LiveSimulator(scenario, settings, _prefixed(log, k, len(decks)), monotonic_ns,
+                              sensor_position_m=d.sensor_position_m)
+                for k, d in enumerate(decks, start=1))
+            return
+        spans, starts = scenario.spans, scenario.span_starts_m
         self.spans = tuple(
             LiveSimulator(span, settings, _prefixed(log, k, len(spans)), monotonic_ns,
                           span_start_m=start)
@@ -195,11 +256,12 @@ class ViaductMonitor:
     def span_settings(scenario: Scenario, settings: MonitorSettings
                       ) -> tuple[MonitorSettings, ...]:
         """Return the settings of each span's monitor: its deck and start, the rest shared."""
-        return tuple(replace(settings, span_m=span.bridge.span_m,
-                             first_frequency_hz=span.bridge.natural_frequency_hz(1),
-                             third_frequency_hz=span.bridge.natural_frequency_hz(3),
-                             span_start_m=start)
-                     for span, start in zip(scenario.spans, scenario.span_starts_m))
+        return tuple(replace(settings, span_m=d.span_m, first_frequency_hz=d.first_frequency_hz,
+                             third_frequency_hz=d.third_frequency_hz,
+                             span_start_m=d.span_start_m,
+                             window_length_m=(0.0 if d.window_length_m == d.span_m
+                                              else d.window_length_m))
+                     for d in span_decks(scenario))
 
     @property
     def n_spans(self) -> int:
@@ -275,5 +337,5 @@ class ViaductMonitor:
                             for k, m in enumerate(self.monitors, start=1)])
 
 
-__all__ = ['combine_span_verdicts', 'Judged', 'OPEN_PASSAGES_MEMORY', 'ViaductMonitor',
-           'ViaductSimulator']
+__all__ = ['combine_span_verdicts', 'Judged', 'OPEN_PASSAGES_MEMORY', 'span_count',
+           'span_decks', 'SpanDeck', 'ViaductMonitor', 'ViaductSimulator']
