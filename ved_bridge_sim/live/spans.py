@@ -141,6 +141,23 @@ class ViaductSimulator:
         """Spans simulated."""
         return len(self.spans)
 
+    @property
+    def top_frequency_hz(self) -> float:
+        """Return the highest modal frequency span 1's engine streams [Hz]."""
+        scenario = self.scenario
+        if scenario.deck is not None:
+            return float(scenario.deck.frequencies_hz[-1])
+        return scenario.bridge.natural_frequency_hz(scenario.n_modes)
+
+    def deck_lines(self) -> tuple[str, ...]:
+        """Return one line per span of a DeckModes deck (its length and sensor), else none."""
+        deck = self.scenario.deck
+        if deck is None:
+            return ()
+        return tuple(f'{d.span_m:g} m span of the deck {deck.name} ({deck.n_modes} modes, n0 '
+                     f'{d.first_frequency_hz:.3f} Hz), sensor at {d.sensor_position_m:g} m'
+                     for d in span_decks(self.scenario))
+
     def listen_from(self, now_ns: int) -> None:
         """Let every span listen from ``now_ns``."""
         for sim in self.spans:

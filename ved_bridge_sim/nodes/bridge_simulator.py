@@ -34,7 +34,9 @@ work per callback is bounded (``contract.admission``): refusals and shed axles a
 
 A scenario with a ``viaduct:`` section is simulated span by span (``live.spans``): span 1 on
 the topics above, span k on ``/bridge/span_<k>/...`` (``contract.span_topic_name``), each
-span's engine status on /diagnostics (docs/TOPICS.md, "A viaduct of spans").
+span's engine status on /diagnostics (docs/TOPICS.md, "A viaduct of spans"). A scenario
+with a ``deck:`` (a continuous deck or an FE export, docs/DECKS.md) is streamed the same
+way, sensor k as span k, each on the deck's exact engine (``physics.deck_streaming``).
 """
 
 from __future__ import annotations
@@ -87,7 +89,7 @@ class BridgeSimulator(Node):
         # a simulator per span of a viaduct (one for one deck); span 1 is self.sim
         self.viaduct = ViaductSimulator(self.scenario, settings, self._log)
         self.sim = self.viaduct.spans[0]
-        self.system = self.sim.system          # linearised or fractional, as the engine
+        self.system = self.sim.system          # linearised, fractional or the deck's engine
 
         # span 1 on the topic parameters, span k under /bridge/span_<k>/ (contract)
         self._span_pubs = tuple(
@@ -202,13 +204,16 @@ class BridgeSimulator(Node):
     def _log_start(self, scenario_path) -> None:
         bridge = self.scenario.bridge
         rate = self._p['output_rate_hz']
-        top_hz = bridge.natural_frequency_hz(self.scenario.n_modes)
+        top_hz = self.viaduct.top_frequency_hz
         error = sampled_peak_error(top_hz, rate)
         self.get_logger().info(
             f'{self.scenario.description or bridge.name} from {str(scenario_path)!r}: span '
             f'{bridge.span_m:g} m, n0 {bridge.natural_frequency_hz(1):.3f} Hz, '
             f'{self.scenario.n_modes} mode(s), model {self.scenario.model}; '
             f'{rate:g} Hz output, {self._p["latency_budget_s"]:g} s behind the clock')
+        for k, line in enumerate(self.viaduct.deck_lines(), start=1):
+            topic = contract.span_topic_name(self._p['acceleration_topic'], k)
+            self.get_logger().info(f'span {k} of {self.viaduct.n_spans}: {line}; on {topic} ...')
         for k, (span, start) in enumerate(zip(self.scenario.spans[1:],
                                               self.scenario.span_starts_m[1:]), start=2):
             self.get_logger().info(

@@ -37,7 +37,9 @@ messages. It works on the simulator's streams or on a real deck sensor of the sa
 - A viaduct (``scenario_file`` with a ``viaduct:`` section): a monitor per span on its
   streams and peaks (``/bridge/span_<k>/...``), each span's verdict on
   ``/compliance/span_<k>/verdict`` and the passage's over every span on ``/compliance/verdict``
-  (``live.spans``; docs/TOPICS.md, "A viaduct of spans").
+  (``live.spans``; docs/TOPICS.md, "A viaduct of spans"). A scenario with a ``deck:`` (a
+  continuous deck or an FE export) is judged the same way, sensor k as span k: span k's
+  L/600, the deck's n0 and n3, the whole deck's window (docs/DECKS.md).
 """
 
 from __future__ import annotations
@@ -62,7 +64,7 @@ from .. import contract
 from ..contract import admission, layouts
 from ..contract.records import StatusReport, VerdictReport
 from ..live.monitor import LiveMonitor, MonitorSettings
-from ..live.spans import Judged, ViaductMonitor
+from ..live.spans import Judged, span_count, span_decks, ViaductMonitor
 from ..physics.eurocode import TRACK_FORMS
 from ..physics.plausibility import FUTURE_STAMP_S, MIN_PEAKS_WAIT_S
 from ..physics.scenario import load_scenario
@@ -100,7 +102,7 @@ class ComplianceMonitor(Node):
         self._declare_parameters()
         # a viaduct (scenario_file with several spans): a monitor per span, span 1 is _monitor
         self._viaduct = None
-        if self._scenario is not None and len(self._scenario.spans) > 1:
+        if self._scenario is not None and span_count(self._scenario) > 1:
             self._viaduct = ViaductMonitor(self._scenario, settings_of(self._p))
             self._monitor = self._viaduct.monitors[0]
         else:
@@ -161,11 +163,11 @@ class ComplianceMonitor(Node):
             self.create_publisher(DiagnosticArray, name(self._p['verdict_topic'], k,
                                                         keep_first=False), topics.LATCHED_QOS)
             for k in range(1, n + 1))
-        for k, (span, start) in enumerate(zip(self._scenario.spans,
-                                              self._scenario.span_starts_m), start=1):
-            limits = self._viaduct.monitors[k - 1].limits
+        for k, monitor in enumerate(self._viaduct.monitors, start=1):
+            limits = monitor.limits
             self.get_logger().info(
-                f'span {k} of {n}: {span.bridge.span_m:g} m from {start:g} m, limits '
+                f'span {k} of {n}: {monitor.settings.span_m:g} m from '
+                f'{monitor.settings.span_start_m:g} m, limits '
                 f'{limits.acceleration_limit_m_per_s2:g} m/s^2 and '
                 f'{1e3 * limits.displacement_limit_m:.2f} mm')
 
@@ -258,9 +260,9 @@ class ComplianceMonitor(Node):
                                         value_range=value_range, read_only=True)
             return
         self._scenario = load_scenario(resolve_config_file(scenario))
-        bridge = self._scenario.bridge
-        used = {'span_m': bridge.span_m, 'first_frequency_hz': bridge.natural_frequency_hz(1),
-                'third_frequency_hz': bridge.natural_frequency_hz(3)}
+        first = span_decks(self._scenario)[0]           # span 1's (a deck's: its first span)
+        used = {'span_m': first.span_m, 'first_frequency_hz': first.first_frequency_hz,
+                'third_frequency_hz': first.third_frequency_hz}
         for name, _, description, unit, (low, high) in DECK:
             # the scenario's value whatever a parameters file says, so that the parameter
             # (ros2 param get, the recorder's provenance) is the value in use

@@ -46,6 +46,7 @@ from .params import resolve_config_file
 
 from ..contract import layouts
 from ..physics.compliance import PassageVerdict
+from ..physics.deck_streaming import deck_passage_duration_s
 from ..physics.plausibility import arg_type, REAL_TIME_FACTOR, SAMPLE_RATE_HZ, SPEED_KMH
 from ..physics.scenario import load_scenario, Scenario
 from ..physics.solver import passage_duration_s
@@ -85,12 +86,14 @@ def _param_file(overrides: Mapping[str, Mapping[str, Any]], directory: str) -> s
 
 def _expected_duration_s(scenario: Scenario, trains: Sequence[str],
                          speeds_kmh: Sequence[float], passages: int, interval_s: float) -> float:
-    system = scenario.modal_system()
+    deck = scenario.deck                    # a deck by its modes: no simply supported model
+    system = scenario.modal_system() if deck is None else None
     total = 0.0
     for k in range(passages):
         train = get_train(trains[k % len(trains)])
         speed = kmh_to_m_per_s(speeds_kmh[k % len(speeds_kmh)])
-        total += passage_duration_s(system, train, speed) + interval_s
+        total += (passage_duration_s(system, train, speed) if deck is None
+                  else deck_passage_duration_s(deck, train, speed)) + interval_s
     return total
 
 

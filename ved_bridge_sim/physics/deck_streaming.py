@@ -421,6 +421,11 @@ def deck_window_peaks(deck: DeckModes, start: DeckEngineSnapshot,
                         float(t_disp[0]), float(acc_at_disp[0]))
 
 
+def deck_passage_duration_s(deck: DeckModes, train: Train, speed_m_per_s: float) -> float:
+    """Time from the first axle's entry to the end of the followed free vibration [s]."""
+    return (train.length_m + deck.length_m) / speed_m_per_s + free_vibration_duration_s(deck)
+
+
 def deck_passage_peaks(deck: DeckModes, train: Train, speed_m_per_s: float,
                        sensor_position_m: Optional[float] = None) -> PassagePeaks:
     """
@@ -438,5 +443,6 @@ def deck_passage_peaks(deck: DeckModes, train: Train, speed_m_per_s: float,
         'time_of_peak_displacement_s', 'acceleration_at_peak_displacement_m_per_s2')))
 
 
-__all__ = ['deck_passage_peaks', 'deck_window_peaks', 'DeckAxle', 'DeckEngineSnapshot',
-           'DeckStreamingResponse', 'free_vibration_duration_s', 'SPEED_MEMORY']
+__all__ = ['deck_passage_duration_s', 'deck_passage_peaks', 'deck_window_peaks', 'DeckAxle',
+           'DeckEngineSnapshot', 'DeckStreamingResponse', 'free_vibration_duration_s',
+           'SPEED_MEMORY']
