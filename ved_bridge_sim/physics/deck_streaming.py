@@ -190,26 +190,29 @@ class DeckStreamingResponse:
         if not 0 <= piece < self._n_pieces:
             zero = np.zeros(self._lam.size)
             return zero, zero
-        terms = self._terms(np.array([piece]), np.array([xi_m]), np.array([load_n]),
-                            np.array([speed_m_per_s]), [self._transfer(speed_m_per_s)])
+        fixed = self._fixed(np.array([piece]), np.array([load_n]), np.array([speed_m_per_s]),
+                            [self._transfer(speed_m_per_s)])
+        terms = self._terms(fixed, np.array([xi_m]))
         return (self._sum_terms(terms, 0)[0], self._sum_terms(terms, 1)[0])
 
-    def _terms(self, pieces: NDArray, xi_m: NDArray, loads_n: NDArray, speeds: NDArray,
+    def _fixed(self, pieces: NDArray, loads_n: NDArray, speeds: NDArray,
                transfers: Sequence[_Transfer]) -> tuple[NDArray, ...]:
-        """Return the coefficients (K, N) and exponents (K, N) of the three particular terms."""
+        """Return what the particular terms of axles (K,) on their pieces keep (K, N) arrays."""
         a, b, c, d = np.moveaxis(self._coef[pieces], 2, 0)          # each (K, N)
+        scale = loads_n[:, None] * self._inv_mass[None, :]
+        bv = self._beta[None, :] * speeds[:, None]
+        return (scale * (b - 1j * a) * np.stack([t.oscillating for t in transfers]),
+                scale * c * np.stack([t.decaying for t in transfers]),
+                scale * d * np.stack([t.growing for t in transfers]),
+                self._lengths_m[pieces][:, None], 1j * bv, -bv, bv)
+
+    def _terms(self, fixed: tuple[NDArray, ...], xi_m: NDArray) -> tuple[NDArray, ...]:
+        """Return the coefficients (K, N) and exponents (K, N) of the three particular terms."""
+        osc_0, dec_0, gro_0, h, nu_osc, nu_dec, nu_gro = fixed
         beta = self._beta[None, :]
-        h = self._lengths_m[pieces][:, None]
         xi = xi_m[:, None]
-        scale = (loads_n[:, None] * self._inv_mass[None, :])
-        t_osc = np.stack([t.oscillating for t in transfers])
-        t_dec = np.stack([t.decaying for t in transfers])
-        t_gro = np.stack([t.growing for t in transfers])
-        bv = beta * speeds[:, None]
-        osc = scale * (b - 1j * a) * t_osc * np.exp(1j * beta * xi)
-        dec = scale * c * t_dec * np.exp(-beta * xi)
-        gro = scale * d * t_gro * np.exp(-beta * (h - xi))
-        return osc, 1j * bv, dec, -bv, gro, bv
+        return (osc_0 * np.exp(1j * beta * xi), nu_osc, dec_0 * np.exp(-beta * xi), nu_dec,
+                gro_0 * np.exp(-beta * (h - xi)), nu_gro)
 
     @staticmethod
     def _sum_terms(terms: tuple[NDArray, ...], derivative: int) -> NDArray:
@@ -305,33 +308,41 @@ class DeckStreamingResponse:
     # ------------------------------------------------------------------------------ output
 
     def _on_deck(self) -> tuple:
-        """Arrays of the axles on the deck now: pieces, entries, loads, speeds, transfers."""
+        """Arrays of the axles on the deck now: pieces, entries, speeds, their fixed terms."""
         if self._arrays is None:
             on = [a for a in self._axles.values() if 0 <= a.piece < self._n_pieces]
-            self._arrays = (np.array([a.piece for a in on], np.int64),
-                            np.array([a.entry_time_s for a in on]),
-                            np.array([a.load_n for a in on]),
-                            np.array([a.speed_m_per_s for a in on]),
-                            [self._transfer(a.speed_m_per_s) for a in on])
+            pieces = np.array([a.piece for a in on], np.int64)
+            speeds = np.array([a.speed_m_per_s for a in on])
+            fixed = self._fixed(pieces, np.array([a.load_n for a in on]), speeds,
+                                [self._transfer(a.speed_m_per_s) for a in on]) if on else None
+            self._arrays = (pieces, np.array([a.entry_time_s for a in on]), speeds,
+                            self._offsets_m[pieces], fixed)
         return self._arrays
 
     def _particular_terms(self) -> Optional[tuple[NDArray, ...]]:
         """Return the particular terms (K, N) of the axles on the deck at time_s, or None."""
-        pieces, entries, loads, speeds, transfers = self._on_deck()
+        pieces, entries, speeds, offsets, fixed = self._on_deck()
         if not pieces.size:
             return None
-        xi = speeds * (self._time_s - entries) - self._offsets_m[pieces]
-        return self._terms(pieces, xi, loads, speeds, transfers)
+        return self._terms(fixed, speeds * (self._time_s - entries) - offsets)
 
     def evaluate(self, time_s: float) -> tuple[float, float, float]:
         """Displacement [m] (down positive), velocity [m/s], acceleration [m/s^2] at time_s."""
         self.advance(time_s)
         terms = self._particular_terms()
+        free = self._free
+        if terms is not None:
+            osc, nu_osc, dec, nu_dec, gro, nu_gro = terms
+            # per mode: sum over axles of each term times nu^k (k = 0, 1, 2)
+            osc_k = [osc.sum(axis=0), (osc * nu_osc).sum(axis=0),
+                     (osc * nu_osc ** 2).sum(axis=0)]
+            real_k = [dec + gro, dec * nu_dec + gro * nu_gro,
+                      (dec + gro) * nu_gro ** 2]
         out = []
         for k in (0, 1, 2):
-            q = (self._free * self._lam ** k).real
+            q = (free * self._lam ** k).real
             if terms is not None:
-                q = q + self._sum_terms(terms, k).sum(axis=0)
+                q = q + osc_k[k].real + real_k[k].sum(axis=0)
             out.append(float(self._phi @ q))
         return out[0], out[1], out[2]
 
@@ -375,7 +386,7 @@ class DeckStreamingResponse:
         coef[:n] = self._phi * self._free
         terms = self._particular_terms()
         if terms is not None:
-            _, _, _, speeds, _ = self._on_deck()
+            _, _, speeds, _, _ = self._on_deck()
             osc, _, dec, _, gro, _ = terms
             columns = np.array([block[v] for v in speeds])[:, None] + np.arange(n)[None, :]
             for part, shift in ((osc, 0), (dec, n), (gro, 2 * n)):
