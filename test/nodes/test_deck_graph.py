@@ -109,3 +109,72 @@ def test_three_span_continuous_deck_through_the_graph(tmp_path):
     assert verdict.outcome == 'fail' and verdict == read_verdict(passage_msg).verdict
     assert verdict.peak_acceleration_m_per_s2 == \
         span_verdicts[governing].peak_acceleration_m_per_s2
+
+
+def _spin(executor, condition, timeout_s=10.0):
+    from ved_bridge_sim.nodes.probe import spin_until
+
+    return spin_until(executor, condition, timeout_s)
+
+
+@pytest.mark.ros
+def test_monitor_node_takes_each_span_of_the_deck(context):
+    # in one process: the monitor of a deck scenario shows span 1's length and the deck's
+    # n0 and n3 as its parameters, judges span k with L_k / 600 over the whole deck's window
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    from ved_bridge_sim.contract.records import PassageDescription, PassagePeaksReport
+    from ved_bridge_sim.nodes import conversions as conv, topics
+    from ved_bridge_sim.nodes.compliance_monitor import ComplianceMonitor
+    from ved_bridge_sim.physics.solver import PassagePeaks
+
+    deck = load_scenario('config/deck_three_span_live.yaml').deck
+    first_ns = 1_700_000_000 * 10**9
+    executor = SingleThreadedExecutor(context=context)
+    monitor = ComplianceMonitor(context=context, parameter_overrides=[
+        Parameter('scenario_file', value='deck_three_span_live.yaml')])
+    tester = rclpy.create_node('deck_tester', context=context)
+    executor.add_node(monitor)
+    executor.add_node(tester)
+    got = {}
+
+    def listen(topic, key):
+        tester.create_subscription(topics.VERDICT.msg_type, topic,
+                                   lambda m: got.setdefault(key, read_verdict(m)),
+                                   topics.LATCHED_QOS)
+
+    listen('/compliance/verdict', 'passage')
+    for k in (1, 2, 3):
+        listen(span_topic_name('/compliance/verdict', k, keep_first=False), k)
+    passage_pub = tester.create_publisher(topics.PASSAGE.msg_type, topics.PASSAGE.name,
+                                          topics.PASSAGE.qos)
+    peaks_pubs = {k: tester.create_publisher(topics.PASSAGE_PEAKS.msg_type,
+                                             span_topic_name(PEAKS, k), topics.LATCHED_QOS)
+                  for k in (1, 2, 3)}
+    train = hslm_a('A1')
+    passage_pub.publish(conv.passage_msg(PassageDescription(train, first_ns, 80.0)))
+    # 36 mm on the 20 m span 1 is over L/600 = 33.3 mm; on the 25 m span 2 (41.7 mm) not
+    for k, disp_m in ((1, 0.036), (2, 0.036), (3, 0.010)):
+        t = first_ns / 1e9 + k
+        report = PassagePeaksReport(train.name, 288.0, first_ns,
+                                    PassagePeaks(1.0, t, disp_m, disp_m, t, 1.0),
+                                    train.n_axles, train.n_axles)
+        peaks_pubs[k].publish(conv.passage_peaks_msg(report))
+    try:
+        assert monitor.get_parameter('span_m').value == 20.0
+        assert monitor.get_parameter('first_frequency_hz').value == pytest.approx(
+            deck.frequencies_hz[0], rel=1e-12)
+        assert monitor.get_parameter('third_frequency_hz').value == pytest.approx(
+            deck.frequencies_hz[2], rel=1e-12)
+        assert _spin(executor, lambda: len(got) == 4)
+        assert [got[k].verdict.outcome for k in (1, 2, 3)] == ['fail', 'pass', 'pass']
+        assert got[2].verdict.displacement_limit_m == pytest.approx(25.0 / 600.0, rel=1e-12)
+        passage = got['passage'].verdict
+        assert passage.outcome == 'fail' and passage.displacement_limit_m == pytest.approx(
+            20.0 / 600.0, rel=1e-12)
+    finally:
+        tester.destroy_node()
+        monitor.destroy_node()
+        executor.shutdown()
