@@ -199,3 +199,29 @@ def test_a_deck_scenario_runs_a_simulator_and_monitor_per_sensor():
     one = paper_scenario('paper_bridge_1')
     assert span_count(one) == 1
     assert ViaductMonitor(one, MonitorSettings()).monitors[0].settings.window_length_m == 0.0
+
+
+@pytest.mark.slow
+def test_an_fe_export_deck_streams_each_sensor_exactly():
+    # the FE export example (2 x 20 m, 40 pieces: 41 crossings per axle) through the live
+    # layer: each sensor's samples and exact peaks against the offline deck solver
+    from ved_bridge_sim.physics.scenario import scenario_from_mapping
+
+    scenario = scenario_from_mapping({'deck': 'fe_export_example/deck.yaml'}, 'fe live')
+    deck = scenario.deck
+    train, speed = Train('four', [0.0, 3.0, 17.0, 20.0], [1.7e5] * 4), 70.0
+    end_ns = FIRST_NS + int(((20.0 + deck.length_m) / speed + 0.5) * S)
+    sim, mon, samples, reports, span_verdicts, passage_verdicts = run(scenario, train, speed,
+                                                                      end_ns)
+    assert sim.n_spans == 2 and [m.settings.span_m for m in mon.monitors] == [20.0, 20.0]
+    offline = stamped(train, speed)
+    batch = deck_batch_peaks(deck, [offline], [speed])
+    for k in (1, 2):
+        t = (np.array([s.stamp_ns for s in samples[k]]) - FIRST_NS) / S
+        want = deck_time_history(deck, offline, speed, t).acceleration_m_per_s2[:, k - 1]
+        got = np.array([s.acceleration_m_per_s2 for s in samples[k]])
+        assert np.max(np.abs(got - want)) <= 1e-10 * np.max(np.abs(want))
+        (report,) = reports[k]
+        assert report.peaks.peak_acceleration_m_per_s2 == pytest.approx(
+            batch.peak_acceleration_m_per_s2[0, 0, k - 1], rel=1e-9)
+    assert len(span_verdicts) == 2 and len(passage_verdicts) == 1
