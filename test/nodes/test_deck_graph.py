@@ -34,6 +34,10 @@ from ved_bridge_sim.physics.deck_solver import deck_batch_peaks, deck_time_histo
 from ved_bridge_sim.physics.scenario import load_scenario
 from ved_bridge_sim.physics.trains import hslm_a, Train
 from ved_bridge_sim.physics.units import kmh_to_m_per_s
+from ved_bridge_sim.recording.decoding import load_run
+from ved_bridge_sim.recording.reading import open_recording
+from ved_bridge_sim.recording.report import make_report
+from ved_bridge_sim.recording.span_summary import span_rows
 
 SPEED_KMH = 340.0                  # HSLM-A3: the side spans fail, the main span passes
 ACCELERATION = '/bridge/midspan/acceleration'
@@ -109,6 +113,17 @@ def test_three_span_continuous_deck_through_the_graph(tmp_path):
     assert verdict.outcome == 'fail' and verdict == read_verdict(passage_msg).verdict
     assert verdict.peak_acceleration_m_per_s2 == \
         span_verdicts[governing].peak_acceleration_m_per_s2
+    # the report: one row per span of the passage, the spans' own limits and verdicts
+    make_report(out, tmp_path / 'report', plots=False)
+    with open_recording(out) as recording:
+        rows = span_rows(load_run(recording))
+    assert [(r.passage, r.span, r.verdict) for r in rows] == [
+        (1, k, span_verdicts[k].outcome) for k in (1, 2, 3)]
+    for r in rows:
+        assert r.exact_peak_acceleration_m_per_s2 == pytest.approx(
+            offline.peak_acceleration_m_per_s2[0, 0, r.span - 1], rel=1e-9)
+        assert r.displacement_limit_m == pytest.approx(
+            scenario.span_lengths_m[r.span - 1] / 600.0, rel=1e-12)
 
 
 def _spin(executor, condition, timeout_s=10.0):
