@@ -207,7 +207,8 @@ class BridgeSimulator(Node):
         top_hz = self.viaduct.top_frequency_hz
         error = sampled_peak_error(top_hz, rate)
         self.get_logger().info(
-            f'{self.scenario.description or bridge.name} from {str(scenario_path)!r}: span '
+            f'{self.scenario.description or bridge.name} from {str(scenario_path)!r}: '
+            f'{"deck" if self.scenario.deck is not None else "span"} '
             f'{bridge.span_m:g} m, n0 {bridge.natural_frequency_hz(1):.3f} Hz, '
             f'{self.scenario.n_modes} mode(s), model {self.scenario.model}; '
             f'{rate:g} Hz output, {self._p["latency_budget_s"]:g} s behind the clock')
