@@ -225,3 +225,42 @@ def test_an_fe_export_deck_streams_each_sensor_exactly():
         assert report.peaks.peak_acceleration_m_per_s2 == pytest.approx(
             batch.peak_acceleration_m_per_s2[0, 0, k - 1], rel=1e-9)
     assert len(span_verdicts) == 2 and len(passage_verdicts) == 1
+
+
+@pytest.mark.parametrize('whole_deck', [True, False])
+def test_a_span_of_the_deck_is_watched_while_any_axle_is_on_the_deck(whole_deck):
+    # judged on its streams (no exact peaks): span 1 (20 m) of the 65 m deck still rings
+    # while the last axle is on span 3, so a 4 m/s^2 sample then counts in span 1's verdict;
+    # a window of span 1 alone (what a simply supported span would have) would miss it
+    from dataclasses import replace
+
+    from ved_bridge_sim.live.monitor import LiveMonitor
+
+    scenario = load_scenario(SCENARIO)
+    (settings, _, _) = ViaductMonitor.span_settings(scenario,
+                                                    MonitorSettings(use_exact_peaks=False))
+    assert settings.span_m == 20.0 and settings.window_length_m == 65.0
+    if not whole_deck:
+        settings = replace(settings, window_length_m=0.0)
+    wall = Wall()
+    monitor = LiveMonitor(settings, wall)
+    train, speed = Train('four', [0.0, 3.0, 17.0, 20.0], [1.7e5] * 4), 50.0
+    description = PassageDescription(train, FIRST_NS, speed)
+    verdicts = list(monitor.on_passage(description, FIRST_NS))
+    for axle in description.axle_events():
+        assert monitor.on_axle_event(axle) is None
+    # the last axle leaves span 1 at (20 + 20) / v = 0.8 s, the deck at (20 + 65) / v = 1.7 s
+    spike_ns = FIRST_NS + int(1.2 * S)
+    period_ns = S // 200
+    for stamp in range(FIRST_NS, FIRST_NS + 3 * S, period_ns):
+        wall.now_ns = stamp
+        value = 4.0 if stamp == spike_ns else 0.1
+        monitor.on_acceleration(stamp, value, stamp)
+        monitor.on_displacement(stamp, 1e-3, stamp)
+        verdicts += monitor.take_pending()
+        verdicts += monitor.check(stamp)
+    (report,) = verdicts
+    v = report.verdict
+    assert v.complete
+    assert v.peak_acceleration_m_per_s2 == (4.0 if whole_deck else 0.1)
+    assert v.outcome == ('fail' if whole_deck else 'pass')
