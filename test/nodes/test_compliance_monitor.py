@@ -215,3 +215,29 @@ def test_nan_samples_are_counted_on_diagnostics_and_never_hide_an_exceedance(con
     assert values['Non-finite samples'] == '50'
     assert values['Out-of-order samples (duplicate or backward)'] == '1'
     assert values['Samples accepted'] == '51'
+
+
+def test_a_level_change_on_span_2_of_a_viaduct_is_published_at_once(context, nodes):
+    # the diagnostic period is 60 s: only the immediate publication of a level change can
+    # bring span 2's ERROR within the wait. Before: only span 1's changes were published at
+    # once, the other spans' waited for the period.
+    from ved_bridge_sim.contract import ACCELERATION, span_topic_name
+
+    nodes(ComplianceMonitor, scenario_file='viaduct_three_spans.yaml', diagnostic_period_s=60.0)
+    probe = nodes(GraphProbe, streams=False)
+    tester = rclpy.create_node('span_stream_tester', context=context)
+    nodes(lambda **kw: tester)
+    acc = tester.create_publisher(topics.ACCELERATION.msg_type,
+                                  span_topic_name(ACCELERATION.name, 2), topics.STREAM_QOS)
+    assert nodes.spin_until(lambda: acc.get_subscription_count())
+    start = time.time_ns()
+    for k in range(50):
+        acc.publish(conv.acceleration_msg(start + k * 5_000_000, 5.0))   # over 3.5 m/s^2
+
+    def span_2_error():
+        reports = probe.statuses.get(f'{STATUS_NAME} (span 2)', [])
+        return any(r.level == Level.ERROR for r in reports)
+
+    assert nodes.spin_until(span_2_error, timeout_s=20.0)
+    span_1 = probe.statuses.get(STATUS_NAME, [])
+    assert not any(r.level == Level.ERROR for r in span_1)

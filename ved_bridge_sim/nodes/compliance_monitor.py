@@ -312,15 +312,19 @@ class ComplianceMonitor(Node):
 
     def _on_span_acceleration(self, index: int, msg: Imu) -> None:
         sample_ns, value = layouts.read_acceleration(msg)
+        before = self._states()
         reason = self._viaduct.on_acceleration(index, sample_ns, value, self._now_ns())
         if reason is not None:
             self.get_logger().warning(f'span {index}: {reason}', throttle_duration_sec=1.0)
+        self._after_input(before)
 
     def _on_span_displacement(self, index: int, msg: PointStamped) -> None:
         sample_ns, value = layouts.read_displacement(msg)
+        before = self._states()
         reason = self._viaduct.on_displacement(index, sample_ns, value, self._now_ns())
         if reason is not None:
             self.get_logger().warning(f'span {index}: {reason}', throttle_duration_sec=1.0)
+        self._after_input(before)
 
     def _on_span_peaks(self, index: int, msg: DiagnosticArray) -> None:
         monitor = self._viaduct.monitors[index - 1]
@@ -330,11 +334,13 @@ class ComplianceMonitor(Node):
             monitor.rejected_peaks += 1
             self.get_logger().warning(f'span {index}: passage peaks rejected: {error}')
             return
+        before = self._states()
         self._publish_judged(self._viaduct.on_exact_peaks(index, peaks, self._now_ns()))
+        self._after_input(before)
 
     def _on_acceleration(self, msg: Imu) -> None:
         sample_ns, value = layouts.read_acceleration(msg)
-        before = self._monitor.level, self._monitor.status_changes
+        before = self._states()
         reason = self._monitor.on_acceleration(sample_ns, value, self._now_ns())
         if reason is not None:
             self.get_logger().warning(reason, throttle_duration_sec=1.0)
@@ -342,27 +348,40 @@ class ComplianceMonitor(Node):
 
     def _on_displacement(self, msg: PointStamped) -> None:
         sample_ns, value = layouts.read_displacement(msg)
-        before = self._monitor.level, self._monitor.status_changes
+        before = self._states()
         reason = self._monitor.on_displacement(sample_ns, value, self._now_ns())
         if reason is not None:
             self.get_logger().warning(reason, throttle_duration_sec=1.0)
         self._after_input(before)
 
+    def _monitors(self) -> tuple:
+        return (self._monitor,) if self._viaduct is None else self._viaduct.monitors
+
+    def _states(self) -> tuple:
+        """Return each span's (level, status changes): what _after_input compares with."""
+        return tuple((m.level, m.status_changes) for m in self._monitors())
+
     def _after_input(self, before) -> None:
-        for notice in self._monitor.notices:
-            self.get_logger().info(notice)
-        self._monitor.notices.clear()
-        level, changes = before
-        if self._monitor.status_changes != changes:
-            now = self._monitor.level
-            change = f'level {level.name} -> {now.name}' if now != level else f'{now.name}'
-            self.get_logger().info(f'{change}: {self._monitor.message}')
+        # every span's notices and level changes, published at once (not only span 1's)
+        monitors = self._monitors()
+        changed = False
+        for k, (monitor, (level, changes)) in enumerate(zip(monitors, before), start=1):
+            span = f'span {k}: ' if len(monitors) > 1 else ''
+            for notice in monitor.notices:
+                self.get_logger().info(span + notice)
+            monitor.notices.clear()
+            if monitor.status_changes != changes:
+                now = monitor.level
+                change = f'level {level.name} -> {now.name}' if now != level else f'{now.name}'
+                self.get_logger().info(f'{span}{change}: {monitor.message}')
+                changed = True
+        if changed:
             self._publish_status()
 
     # ------------------------------------------------------------------------------ periodic
 
     def _on_check(self) -> None:
-        before = self._monitor.level, self._monitor.status_changes
+        before = self._states()
         if self._viaduct is not None:
             self._publish_judged(self._viaduct.check(self._now_ns()))
         else:
@@ -396,7 +415,7 @@ class ComplianceMonitor(Node):
     # ----------------------------------------------------------------------------- passages
 
     def _on_passage(self, msg: JointState) -> None:
-        before = self._monitor.level, self._monitor.status_changes
+        before = self._states()
         refused = self._monitor.admit_description_size(len(msg.name))
         if refused is not None:
             self.get_logger().warning(refused)
@@ -434,7 +453,7 @@ class ComplianceMonitor(Node):
                 self.get_logger().warning(reason, throttle_duration_sec=1.0)
 
     def _on_exact_peaks(self, msg: DiagnosticArray) -> None:
-        before = self._monitor.level, self._monitor.status_changes
+        before = self._states()
         try:
             peaks = layouts.read_peaks(msg)
         except ValueError as error:
