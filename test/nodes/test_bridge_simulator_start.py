@@ -162,6 +162,7 @@ def test_a_fresh_install_answers_on_the_numpy_path_then_switches_to_the_compiled
     assert code == 0, '\n'.join(lines[-20:])
 
 
+@pytest.mark.slow
 def test_a_node_stopped_while_compiling_leaves_no_process_behind(tmp_path):
     events, code = _watch(tmp_path, lambda e: e.first('status') is not None)
     lines = [text for kind, text in events.items if kind == 'log']
