@@ -24,6 +24,7 @@ from numba's cache instead of compiling it.
 """
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -271,6 +272,7 @@ from ved_bridge_sim.physics.trains import hslm_a
 system = scenario.paper_scenario('paper_bridge_1', True).modal_system()
 one = solver.passage_peaks(system, hslm_a('A1'), 80.0)                     # serial kernel
 speeds = np.linspace(60.0, 90.0, kernels.PARALLEL_MIN_CASES)          # enough for the threads
+kernels.BUSY_LOAD_PER_THREAD = float('inf')                  # on the threads, whatever the load
 batch = solver.batch_peaks(system, [hslm_a('A1')], speeds)                # parallel
 kernels_used = (kernels.batch_kernel, kernels.batch_kernel_serial)
 print(json.dumps({'hits': sum(sum(k.stats.cache_hits.values()) for k in kernels_used),
@@ -361,3 +363,33 @@ def test_warm_up_leaves_every_kernel_ready():
     window_peaks(system, engine.snapshot(), [], 1.0)
     after = {name: len(getattr(kernels, name).signatures) for name in before}
     assert after == before
+
+
+def _fresh_load_reading(monkeypatch, load=None, busy_per_thread=None):
+    monkeypatch.setitem(kernels._LOAD, 'read_at_s', -math.inf)
+    if load is not None:
+        monkeypatch.setattr(kernels.os, 'getloadavg', lambda: (load, load, load))
+    if busy_per_thread is not None:
+        monkeypatch.setattr(kernels, 'BUSY_LOAD_PER_THREAD', busy_per_thread)
+
+
+def test_a_busy_machine_runs_big_batches_on_the_calling_thread_with_the_same_peaks(monkeypatch):
+    threads = numba.get_num_threads()
+    _fresh_load_reading(monkeypatch, load=threads - 0.5)
+    assert not kernels.machine_busy() and kernels.parallel(kernels.PARALLEL_MIN_CASES)
+    _fresh_load_reading(monkeypatch, load=float(threads))
+    assert kernels.machine_busy() and not kernels.parallel(kernels.PARALLEL_MIN_CASES)
+    monkeypatch.setattr(kernels.os, 'getloadavg', lambda: (0.0, 0.0, 0.0))
+    assert kernels.machine_busy()            # read at most every LOAD_READ_PERIOD_S
+    # the same cases on the threads and on the calling thread: the same bits
+    system = scenario.paper_scenario('paper_bridge_1', True, n_modes=3).modal_system()
+    speeds = np.linspace(150.0, 400.0, kernels.PARALLEL_MIN_CASES) / KMH_PER_M_PER_S
+    trains = [hslm_a('A1'), hslm_a('A7')]
+    results = {}
+    for busy in (True, False):
+        _fresh_load_reading(monkeypatch, load=0.0, busy_per_thread=0.0 if busy else math.inf)
+        assert kernels.machine_busy() is busy
+        batch = solver.batch_peaks(system, trains, speeds, backend='numba')
+        results[busy] = (batch.peak_acceleration_m_per_s2, batch.peak_displacement_m)
+    for on_threads, on_caller in zip(results[False], results[True]):
+        assert np.array_equal(on_threads, on_caller)

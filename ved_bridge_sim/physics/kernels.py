@@ -148,8 +148,44 @@ def on_calling_thread() -> Iterator[None]:
 
 
 def parallel(n_cases: int) -> bool:
-    """Whether a batch of ``n_cases`` cases runs on numba's threads (the parallel kernels)."""
-    return n_cases >= PARALLEL_MIN_CASES and _CALLING_THREAD['depth'] == 0
+    """
+    Whether a batch of ``n_cases`` cases runs on numba's threads (the parallel kernels).
+
+    Not when the machine is busy (:func:`machine_busy`): the same kernels, the same results,
+    on the calling thread.
+
+    """
+    return (n_cases >= PARALLEL_MIN_CASES and _CALLING_THREAD['depth'] == 0
+            and not machine_busy())
+
+
+# the load average (1 min) per numba thread from which the machine counts as busy: every core
+# has a runnable process, so a parallel batch waits for its slowest thread to get one. At load
+# 4.4-4.8 on 2 cores the envelope's core batch took 0.76-1.57x the serial reference on the
+# threads, 0.68-0.95x on the calling thread (bench/bench_envelope.py --sweep)
+BUSY_LOAD_PER_THREAD = 1.0
+# the load average is read at most this often [s]
+LOAD_READ_PERIOD_S = 1.0
+_LOAD = {'read_at_s': -math.inf, 'busy': False}
+
+
+def machine_busy() -> bool:
+    """
+    Tell whether the 1-minute load average leaves no idle core for numba's threads.
+
+    Busy when it is at least BUSY_LOAD_PER_THREAD x numba's thread count; read at most every
+    LOAD_READ_PERIOD_S (``os.getloadavg``; where there is none, never busy).
+
+    """
+    now = time.monotonic()
+    if now - _LOAD['read_at_s'] >= LOAD_READ_PERIOD_S:
+        try:
+            load = os.getloadavg()[0]
+        except OSError:
+            load = 0.0
+        _LOAD['busy'] = load >= BUSY_LOAD_PER_THREAD * numba.get_num_threads()
+        _LOAD['read_at_s'] = now
+    return _LOAD['busy']
 
 
 def fallbacks() -> int:
