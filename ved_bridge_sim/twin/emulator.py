@@ -19,7 +19,9 @@ The truth is a scenario whose dampers differ from the twin's (:func:`changed_sce
 shear area, and/or the storage modulus of Eq 3 at another temperature with coefficients the
 caller gives, e.g. ``physics.dampers.EXAMPLE_EQ3_NOT_PUBLISHED``; there is no default law), or
 a deck whose tuned mass damper has detuned (:func:`detuned_scenario`: its frequency ratio and
-damping ratio scaled; :func:`emulate_tmd_campaign`).
+damping ratio scaled; :func:`emulate_tmd_campaign`), or a deck given by its modes (a
+continuous beam, an FE export) whose first mode's frequency and damping drift
+(:func:`emulate_deck_campaign`, solved by :func:`.deck_solver.deck_time_history`).
 The response is the exact solver's (:func:`ved_bridge_sim.physics.solver.time_history`) at
 the true sampling instants; the emulator only adds what a DAQ and its detectors add:
 accelerometer noise (white, Gaussian), sampling jitter (the samples are taken at jittered
@@ -38,10 +40,13 @@ from typing import Optional, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from .deck_identification import deck_with_first_mode, default_sensor_m
 from .detectors import Detector
 from .measured_csv import write_measured_csv
 
 from ..physics.dampers import Eq3Coefficients
+from ..physics.deck_modes import DeckModes
+from ..physics.deck_solver import deck_time_history
 from ..physics.modal import ModalModel
 from ..physics.scenario import Scenario
 from ..physics.solver import time_history
@@ -239,18 +244,37 @@ def emulate_passage(system: ModalModel, train: Train, speed_m_per_s: float,
     :func:`tail_duration_s`) after the last axle leaves.
 
     """
-    span = system.bridge.span_m
+    tail = tail_duration_s(system) if tail_s is None else tail_s
+
+    def respond(times_s: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
+        response = time_history(system, train, speed_m_per_s, times_s)
+        return response.acceleration_m_per_s2, response.displacement_m
+
+    return _measured(respond, system.bridge.span_m, train, speed_m_per_s, sensor, rng,
+                     entry_time_s, detectors, tail, system.first_frequency_hz,
+                     system.total_damping_ratio)
+
+
+def _measured(respond, deck_length_m: float, train: Train, speed_m_per_s: float,
+              sensor: SensorModel, rng: np.random.Generator, entry_time_s: float,
+              detectors: Sequence[Detector], tail_s: float, first_frequency_hz: float,
+              damping_ratio: float) -> EmulatedPassage:
+    """
+    Return one passage as measured; ``respond(t)`` gives the truth's (acceleration, displacement).
+
+    ``t`` from the first axle's entry [s]; what the DAQ and the detectors add, drawn from
+    ``rng`` always in the same order (jitter, noise, dropouts, pulses, displacement noise).
+    """
     first = min(d.chainage_m for d in detectors)
     start = entry_time_s + first / speed_m_per_s - PRE_ROLL_S
-    tail = tail_duration_s(system) if tail_s is None else tail_s
-    end = entry_time_s + (train.length_m + span) / speed_m_per_s + tail
+    end = entry_time_s + (train.length_m + deck_length_m) / speed_m_per_s + tail_s
     step = 1.0 / sensor.sample_rate_hz
     # nominal stamps on the detector clock, then the true instants they were taken at
     nominal = start + step * np.arange(int((end - start) / step) + 1)
     true_instants = nominal + (rng.normal(0.0, sensor.sample_jitter_s, nominal.size)
                                if sensor.sample_jitter_s > 0.0 else 0.0)
-    response = time_history(system, train, speed_m_per_s, true_instants - entry_time_s)
-    acceleration = response.acceleration_m_per_s2.copy()
+    true_acceleration, true_displacement = respond(true_instants - entry_time_s)
+    acceleration = np.array(true_acceleration, dtype=float)
     if sensor.noise_rms_m_per_s2 > 0.0:
         acceleration += rng.normal(0.0, sensor.noise_rms_m_per_s2, acceleration.size)
     keep = np.ones(nominal.size, bool)
@@ -274,11 +298,11 @@ def emulate_passage(system: ModalModel, train: Train, speed_m_per_s: float,
     if sensor.displacement_noise_rms_m is not None:
         # drawn last, so that a sensor without displacement gives the same data as before
         displacement_time = stamps
-        displacement = response.displacement_m[keep] + (
+        displacement = np.asarray(true_displacement)[keep] + (
             rng.normal(0.0, sensor.displacement_noise_rms_m, stamps.size)
             if sensor.displacement_noise_rms_m > 0.0 else 0.0)
     return EmulatedPassage(stamps, acceleration[keep], tuple(pulses), train, speed_m_per_s,
-                           entry_time_s, system.first_frequency_hz, system.total_damping_ratio,
+                           entry_time_s, first_frequency_hz, damping_ratio,
                            displacement_time_s=displacement_time, displacement_m=displacement)
 
 
@@ -362,6 +386,115 @@ def emulate_tmd_campaign(scenario: Scenario, trains: Sequence[Train],
     return passages
 
 
+def deck_sensor_response(deck: DeckModes, train: Train, speed_m_per_s: float,
+                         times_s: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
+    """
+    Return the exact acceleration [m/s^2] and displacement [m] at the deck's first sensor.
+
+    Up to the last event :func:`.deck_solver.deck_time_history`; after it every mode is free
+    and its part phi_i(x_s) q_i continues in closed form from its value y_0 and rate v_0 at the
+    last event (tau from there; omega_d = omega sqrt(1 - xi^2)):
+
+        y(tau) = exp(-xi omega tau) (y_0 cos omega_d tau + (v_0 + xi omega y_0) / omega_d
+                 sin omega_d tau),   a = -2 xi omega y' - omega^2 y.
+
+    (deck_time_history evaluated long after its last event multiplies a zero state by an
+    overflowing exp(+beta v tau), which gives nan.)
+    """
+    t = np.asarray(times_s, dtype=float)
+    last = deck_time_history(deck, train, speed_m_per_s, np.zeros(1)).last_event_time_s
+    before = t <= last
+    acceleration, displacement = np.zeros(t.size), np.zeros(t.size)
+    forced = deck_time_history(deck, train, speed_m_per_s, t[before])
+    acceleration[before] = forced.acceleration_m_per_s2[:, 0]
+    displacement[before] = forced.displacement_m[:, 0]
+    tau = t[~before] - last
+    for i in range(deck.n_modes):
+        alone = DeckModes(deck.name, deck.frequencies_hz[i:i + 1], deck.modal_masses_kg[i:i + 1],
+                          deck.damping_ratios[i:i + 1], deck.shapes[i:i + 1],
+                          deck.sensor_positions_m, deck.span_lengths_m, deck.source)
+        at_last = deck_time_history(alone, train, speed_m_per_s, np.array([last]))
+        y0, v0 = float(at_last.displacement_m[0, 0]), float(at_last.velocity_m_per_s[0, 0])
+        omega, xi = float(alone.circular_frequencies_rad_per_s[0]), float(alone.damping_ratios[0])
+        omega_d = omega * math.sqrt(1.0 - xi * xi)
+        decay = np.exp(-xi * omega * tau)
+        cos, sin = np.cos(omega_d * tau), np.sin(omega_d * tau)
+        y = decay * (y0 * cos + (v0 + xi * omega * y0) / omega_d * sin)
+        rate = decay * (v0 * cos - (omega * omega * y0 + xi * omega * v0) / omega_d * sin)
+        displacement[~before] += y
+        acceleration[~before] += -2.0 * xi * omega * rate - omega * omega * y
+    return acceleration, displacement
+
+
+def emulate_deck_passage(deck: DeckModes, sensor_m: float, train: Train, speed_m_per_s: float,
+                         sensor: SensorModel, rng: np.random.Generator,
+                         entry_time_s: float = 10.0,
+                         detectors: Sequence[Detector] = DEFAULT_DETECTORS,
+                         tail_s: Optional[float] = None) -> EmulatedPassage:
+    """
+    Measured-like data of one passage over a deck given by its modes, at ``sensor_m`` [m].
+
+    The truth is :func:`.deck_solver.deck_time_history` (exact) at the true sampling instants,
+    with the measurement chain of :func:`emulate_passage`; the deck's entrance is chainage 0.
+    ``tail_s``: free vibration after the last axle leaves the deck [s], default 8 first-mode
+    decay time constants. The truth fields are the first mode's n_1 and xi_1.
+    """
+    at = deck_with_first_mode(deck, sensor_positions_m=[sensor_m])
+    omega = float(at.circular_frequencies_rad_per_s[0])
+    tail = 8.0 / (float(at.damping_ratios[0]) * omega) if tail_s is None else tail_s
+
+    def respond(times_s: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
+        return deck_sensor_response(at, train, speed_m_per_s, times_s)
+
+    return _measured(respond, at.length_m, train, speed_m_per_s, sensor, rng, entry_time_s,
+                     detectors, tail, float(at.frequencies_hz[0]), float(at.damping_ratios[0]))
+
+
+def emulate_deck_campaign(deck: DeckModes, trains: Sequence[Train],
+                          speeds_m_per_s: Sequence[float], sensor: SensorModel, seed: int,
+                          sensor_m: Optional[float] = None,
+                          frequency_factors: Optional[Sequence[float]] = None,
+                          damping_ratios: Optional[Sequence[float]] = None,
+                          detectors: Sequence[Detector] = DEFAULT_DETECTORS,
+                          gap_s: float = 30.0) -> list[EmulatedPassage]:
+    """
+    Passages one after another over a deck whose first mode drifts.
+
+    Passage k runs over the deck with its first mode's frequency times
+    ``frequency_factors[k]`` (default 1) and its damping ratio ``damping_ratios[k]`` (default
+    the design's) (:func:`.deck_identification.deck_with_first_mode`), recorded at
+    ``sensor_m`` [m] (default the longest span's mid-span); ``gap_s`` [s] between the end of
+    one passage and the next's first pulse.
+    """
+    count = len(trains)
+    factors = [1.0] * count if frequency_factors is None else list(frequency_factors)
+    dampings = ([float(deck.damping_ratios[0])] * count if damping_ratios is None
+                else list(damping_ratios))
+    if not (len(speeds_m_per_s) == len(factors) == len(dampings) == count):
+        raise ValueError('trains, speeds_m_per_s, frequency_factors and damping_ratios need '
+                         f'one entry a passage, got {count}, {len(speeds_m_per_s)}, '
+                         f'{len(factors)}, {len(dampings)}')
+    for factor in factors:
+        if not (math.isfinite(factor) and 0.5 <= factor <= 1.5):
+            raise ValueError(f'frequency_factors must be in [0.5, 1.5], got {factor!r}')
+    where = default_sensor_m(deck) if sensor_m is None else float(sensor_m)
+    rng = np.random.default_rng(seed)
+    passages = []
+    entry = 10.0
+    first = min(d.chainage_m for d in detectors)
+    for train, speed, factor, damping in zip(trains, speeds_m_per_s, factors, dampings):
+        truth = deck_with_first_mode(deck, float(deck.frequencies_hz[0]) * factor, damping)
+        passage = emulate_deck_passage(truth, where, train, speed, sensor, rng, entry, detectors)
+        passages.append(passage)
+        next_start = passage.time_s[-1] - sensor.clock_offset_s + gap_s
+        entry = next_start - first / max(speeds_m_per_s) + PRE_ROLL_S
+    return passages
+
+
+def _numbers(text: Optional[str]) -> Optional[list[float]]:
+    return None if text is None else [float(v) for v in text.split(',')]
+
+
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Write config/measured_example.csv: ``python -m ved_bridge_sim.twin.emulator PATH``."""
     import argparse
@@ -379,7 +512,23 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                         help='instead: config/bridge_1_tmd.yaml with its TMD detuned by each '
                              'value in turn (f_tmd / f_design - 1, e.g. 0,0,-0.02,-0.05), one '
                              'passage each (HSLM-A8 at 270 km/h, then A3 at 300, A10 at 280)')
+    parser.add_argument('--deck', default=None, metavar='FILE',
+                        help='instead: passages over this deck file (as ved-bridge deck reads '
+                             'it, e.g. deck_two_span.yaml), exact (deck_solver), HSLM-A8 at '
+                             '250 km/h, then A3 at 300, A10 at 280, one passage a value of '
+                             '--first-mode-damping / --first-mode-shifts (default 3)')
+    parser.add_argument('--sensor-m', type=float, default=None,
+                        help='--deck: the accelerometer [m along the deck] (default the '
+                             "longest span's mid-span)")
+    parser.add_argument('--first-mode-damping', default=None, metavar='XI1,XI2,...',
+                        help="--deck: the first mode's true damping ratio in each passage "
+                             "(default the deck's)")
+    parser.add_argument('--first-mode-shifts', default=None, metavar='S1,S2,...',
+                        help="--deck: the first mode's true frequency shift in each passage, "
+                             'n1 / n1,design - 1 (default 0)')
     args = parser.parse_args(argv)
+    if args.deck is not None:
+        return _deck_main(args)
     if args.tmd_detunings is not None:
         from ..config_files import resolve_config_file
         from ..physics.scenario import load_scenario
@@ -403,6 +552,32 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     passages = emulate_campaign(scenario, [hslm_a('A8'), hslm_a('A3'), hslm_a('A10')],
                                 [250 / 3.6, 300 / 3.6, 280 / 3.6], [1.0, 0.85, 0.7],
                                 sensor, args.seed)
+    write_measured_csv(args.path, DEFAULT_DETECTORS, passages)
+    return 0
+
+
+def _deck_main(args) -> int:
+    """Write the --deck campaign (``main``)."""
+    from ..config_files import resolve_config_file
+    from ..physics.continuous_beam import load_deck_file
+    from ..physics.trains import hslm_a
+
+    deck = load_deck_file(resolve_config_file(args.deck, 'deck file')).deck_modes()
+    damping, shifts = _numbers(args.first_mode_damping), _numbers(args.first_mode_shifts)
+    count = max(len(damping or []), len(shifts or []), 1 if damping or shifts else 3)
+    damping = damping or [float(deck.damping_ratios[0])]
+    shifts = shifts or [0.0]
+    if len(damping) not in (1, count) or len(shifts) not in (1, count):
+        raise SystemExit('--first-mode-damping and --first-mode-shifts need one value, or the '
+                         'same number of values (one a passage)')
+    runs = [(hslm_a('A8'), 250.0), (hslm_a('A3'), 300.0), (hslm_a('A10'), 280.0)]
+    picked = [runs[k % len(runs)] for k in range(count)]
+    sensor = SensorModel(200.0, 0.02, sample_jitter_s=2e-5, clock_offset_s=0.012,
+                         dropout_fraction=0.01, missed_pulse_probability=0.3)
+    passages = emulate_deck_campaign(
+        deck, [t for t, _ in picked], [v / 3.6 for _, v in picked], sensor, args.seed,
+        args.sensor_m, [1.0 + shifts[k % len(shifts)] for k in range(count)],
+        [damping[k % len(damping)] for k in range(count)])
     write_measured_csv(args.path, DEFAULT_DETECTORS, passages)
     return 0
 
