@@ -43,9 +43,10 @@ mode's beyond ``MAX_CORRELATION`` is refused too (the data do not tell them apar
 damping ratio at its bound or with sigma above half its value (buried in the noise).
 
 Fit and sigma as :func:`.identification.fit_free_decay`: ``scipy.optimize.least_squares``
-(trust-region reflective, each mode's frequency bounded to its band between its neighbours'
-design frequencies, xi in (1e-5, 0.5)), started from each band's periodogram peak and the
-amplitudes of a linear fit at the design damping; the 1-sigma is the Gauss-Newton
+(trust-region reflective, each mode's frequency bounded to its band, +-20 % of its design
+value and no further than the midpoints to the neighbouring candidates', xi in (1e-5, 0.5)),
+started from each band's periodogram peak and the amplitudes of a linear fit at the design
+damping; the 1-sigma is the Gauss-Newton
 s^2 (J^T J)^-1, the Cramer-Rao bound of the model for white noise.
 
 Health: :class:`.health.DamperHealth` of the first mode against the deck's design (the same
@@ -240,10 +241,9 @@ def _band_peak(t: NDArray, y: NDArray, low_hz: float, high_hz: float) -> float:
     return float(freqs[int(np.argmax(power))])
 
 
-def _fit(t: NDArray, y: NDArray, design_hz: NDArray, design_xi: NDArray):
-    """Least-squares fit of len(design_hz) modes; (result, covariance, s2) or None if singular."""
-    bands = _bands(design_hz)
-    starts = [_band_peak(t, y, low, high) for low, high in bands]
+def _fit(t: NDArray, y: NDArray, bands: Sequence[tuple[float, float]],
+         starts: Sequence[float], design_xi: NDArray):
+    """Least-squares fit of len(starts) modes; (result, covariance, s2) or None if singular."""
     basis = multi_decay(np.concatenate([np.ravel([[1.0, 0.0, f, x] for f, x in
                                                   zip(starts, design_xi)]), [0.0]]), t)[1]
     linear = np.concatenate([np.arange(4 * len(starts)).reshape(-1, 4)[:, :2].ravel(),
@@ -331,10 +331,13 @@ def fit_deck_decay(time_s: ArrayLike, acceleration_m_per_s2: ArrayLike,
                 f'window of {covered:.3g} s cannot separate the first mode ({n1:.4g} Hz) from '
                 f'mode {candidates[1] + 1} ({n1 + gap_hz:.4g} Hz) at the sensor: it needs '
                 f'{SEPARATION_BEATS:g} / {gap_hz:.3g} Hz = {needed_s:.3g} s'))
+    # every candidate's band (to the midpoints between the candidates) and periodogram peak
+    bands = _bands(deck.frequencies_hz[list(candidates)])
+    starts = [_band_peak(t, y, low, high) for low, high in bands]
     best = None
     for m in range(1, len(candidates) + 1):
         chosen = list(candidates[:m])
-        fitted = _fit(t, y, deck.frequencies_hz[chosen], deck.damping_ratios[chosen])
+        fitted = _fit(t, y, bands[:m], starts[:m], deck.damping_ratios[chosen])
         if fitted is None:
             continue
         result = fitted[0]

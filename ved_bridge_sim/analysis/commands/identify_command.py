@@ -24,6 +24,12 @@ a recording, default the recorded twin's ``scenario_file``).
 Every passage gets a row, the failed ones with their reason; the trend plot shows n0 and xi_T
 with their 1-sigma intervals, the tracked estimate, the design values and the truth where the
 file gives it.
+
+``--deck FILE`` (a deck file as ``ved-bridge deck`` reads it): the twin of a deck given by its
+modes (:mod:`ved_bridge_sim.twin.deck_identification`) instead of a scenario: the deck's first
+mode per passage from the multi-mode free decay (which modes were fitted is printed), its
+health against the design first mode, and the deck's envelope at the identified first mode;
+rows in ``identify_deck_<file>.csv`` (:data:`DECK_COLUMNS`), no trend plot.
 """
 
 from __future__ import annotations
@@ -39,6 +45,7 @@ from .common import (add_out_argument, add_scenario_arguments, file_part, note, 
 
 from ...config_files import resolve_config_file
 from ...recording.twin_summary import COLUMNS as BASE_COLUMNS, plot_trend
+from ...twin.deck_identification import DeckTwin, DeckTwinSettings
 from ...twin.detectors import Detector
 from ...twin.measured_csv import MeasuredData
 from ...twin.measured_csv import read_measured_csv
@@ -52,6 +59,13 @@ COLUMNS = BASE_COLUMNS + (
     'predicted_peak_displacement_m', 'displacement_limit_m', 'displacement_within_limit',
     'estimator', 'xi_total_fitted', 'xi_total_fitted_sigma', 'xi_model_form_bias',
     'bias_treatment', 'model_check', 'informative')
+DECK_COLUMNS = (
+    'passage', 'train', 'train_status', 'speed_kmh', 'first_frequency_hz',
+    'first_frequency_sigma_hz', 'first_mode_damping_ratio', 'first_mode_damping_sigma', 'status',
+    'candidate_modes', 'fitted_modes', 'fitted_frequencies_hz', 'method',
+    'residual_rms_m_per_s2', 'health', 'tracked_first_frequency_hz',
+    'tracked_first_mode_damping_ratio', 'damping_loss', 'true_first_frequency_hz',
+    'true_first_mode_damping_ratio', 'reasons')
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -85,6 +99,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "model lacks the deck's modes; docs/TWIN.md)")
     parser.add_argument('--no-compliance', action='store_true',
                         help='skip the envelope at the identified damping')
+    parser.add_argument('--deck', default=None, metavar='FILE',
+                        help='instead of a scenario: a deck file (as ved-bridge deck reads it, '
+                             'e.g. deck_two_span.yaml): its first mode identified, its health '
+                             'and its envelope at the identified first mode (docs/TWIN.md)')
+    parser.add_argument('--sensor-m', type=float, default=None,
+                        help='--deck: where the accelerometer is [m along the deck] (default '
+                             "the longest span's mid-span)")
+    parser.add_argument('--compliance-step-kmh', type=float, default=5.0,
+                        help='--deck: speed step of the envelope at the identified first mode '
+                             '[km/h] (default 5, 100-420 km/h)')
     add_out_argument(parser, 'results/identify')
 
 
@@ -170,12 +194,18 @@ def run(args: argparse.Namespace) -> int:
         data = read_measured_csv(path)
     if args.passage_gap_s is None:
         args.passage_gap_s = float(twin_parameters.get('quiet_s', PASSAGE_GAP_S))
+    if args.deck is None:
+        for option in ('sensor_m',):
+            if getattr(args, option) is not None:
+                raise ValueError(f'--{option.replace("_", "-")} applies with --deck')
     if not (math.isfinite(args.passage_gap_s) and 0.1 <= args.passage_gap_s <= 3600.0):
         raise ValueError(f'--passage-gap-s must be in [0.1, 3600] s, got {args.passage_gap_s!r}')
     if args.clock_offset_s is None:
         args.clock_offset_s = float(twin_parameters.get('clock_offset_s', 0.0))
     if not (math.isfinite(args.clock_offset_s) and abs(args.clock_offset_s) <= 10.0):
         raise ValueError(f'--clock-offset-s must be within +-10 s, got {args.clock_offset_s!r}')
+    if args.deck is not None:
+        return _run_deck(args, data, Path(path), input_notes)
     if args.bridge is None:
         args.bridge = twin_parameters.get('scenario_file') or 'paper_bridge_1'
     choice = scenario_from_args(args)
@@ -263,6 +293,80 @@ def run(args: argparse.Namespace) -> int:
         if not args.no_plots:
             outputs.write(f'{stem}_trend.png', lambda p: plot_trend(
                 rows, twin.design_frequency_hz, twin.design_damping_ratio, p))
+        for written in outputs.commit():
+            note(f'wrote {written}')
+    return 0
+
+
+def _run_deck(args: argparse.Namespace, data: MeasuredData, path: Path,
+              input_notes: list) -> int:
+    """Run the deck twin over every passage of the file; print, write CSV."""
+    from ...physics.continuous_beam import load_deck_file
+    from ...physics.sweep import default_speeds_kmh
+
+    if args.bridge is not None or args.estimator != 'free-decay':
+        raise ValueError('--deck takes the design from the deck file: --bridge does not apply, '
+                         'and the first mode is fitted from the free decay (no --estimator '
+                         'joint)')
+    spec = load_deck_file(resolve_config_file(args.deck, 'deck file'))
+    deck = spec.deck_modes()
+    twin = DeckTwin(deck, DeckTwinSettings(data.detectors, sensor_m=args.sensor_m,
+                                           clock_offset_s=args.clock_offset_s))
+    passages = split_passages(data.pulses_s, data.time_s, data.acceleration_m_per_s2,
+                              args.passage_gap_s, stamp_faults=data.stamp_faults)
+    if not passages:
+        raise ValueError(f'{path}: no detector pulse, so no passage')
+    print(f'# {deck.name}: spans {" + ".join(f"{x:g}" for x in deck.span_lengths_m)} m, '
+          f'{deck.n_modes} modes {", ".join(f"{f:.3f}" for f in deck.frequencies_hz)} Hz '
+          f'({deck.source})')
+    print(f'# design first mode n1 {twin.design_frequency_hz:.4f} Hz, xi_1 '
+          f'{100 * twin.design_damping_ratio:.2f} %; sensor at {twin.sensor_m:g} m; '
+          f'{len(passages)} passages in {path}; free decay, the modes the data need (BIC)')
+    for line in input_notes:
+        print(f'#{line}')
+    print(f'{"#":>3} {"train":<22} {"km/h":>6} {"n1 (Hz)":>17} {"xi_1 (%)":>15} '
+          f'{"modes":>8} {"RMS":>7} {"health":>6}')
+    rows, notes = [], []
+    for passage in passages:
+        result = twin.process(passage)
+        train, fit, health = result.train, result.fit, result.health
+        truth = data.truth.get(result.index, (math.nan, math.nan))
+        name = train.matched or (train.train.name if train.train else 'none')
+        speed = train.speed_m_per_s * 3.6
+        ok = fit.status == 'identified'
+        n1 = (f'{fit.first_frequency_hz:.4f} +- {fit.first_frequency_sigma_hz:.4f}' if ok
+              else 'not identified')
+        xi = f'{100 * fit.damping_ratio:.3f} +- {100 * fit.damping_sigma:.3f}' if ok else '-'
+        modes = ','.join(map(str, fit.fitted_modes)) if ok else '-'
+        print(f'{result.index:>3} {name[:22]:<22} {_cell(speed, 4):>6} {n1:>17} {xi:>15} '
+              f'{modes:>8} {_cell(fit.residual_rms_m_per_s2, 3):>7} {health.level:>6}')
+        reasons = list(train.reasons) + ([fit.reason] if fit.reason else [])
+        if ok:
+            notes.append(f'  passage {result.index}: {fit.method()} (modes the sensor sees: '
+                         f'{", ".join(map(str, fit.candidate_modes))}; fitted at '
+                         f'{", ".join(f"{f:.3f}" for f in fit.frequencies_hz)} Hz)')
+        notes += [f'  passage {result.index}: {r}' for r in reasons]
+        rows.append((result.index, name, train.status, speed, fit.first_frequency_hz,
+                     fit.first_frequency_sigma_hz, fit.damping_ratio, fit.damping_sigma,
+                     fit.status, ' '.join(map(str, fit.candidate_modes)),
+                     ' '.join(map(str, fit.fitted_modes)),
+                     ' '.join(f'{f:.6g}' for f in fit.frequencies_hz), fit.method(),
+                     fit.residual_rms_m_per_s2, health.level, health.first_frequency_hz,
+                     health.total_damping_ratio, health.added_damping_loss, truth[0], truth[1],
+                     ' | '.join(reasons)))
+    for line in notes:
+        print(line)
+    final = twin.health_state()
+    print(f'health {final.level}: {final.message.replace("added damping lost", "damping lost")}'
+          ' (a bare deck: the whole first-mode damping is tracked, loss = 1 - xi_1 / xi_1,design)')
+    if not args.no_compliance:
+        speeds = default_speeds_kmh(100.0, 420.0, args.compliance_step_kmh)
+        compliance = twin.compliance(speeds)
+        print(compliance.sentence() if compliance else
+              'predicted compliance: no identified passage, nothing to predict')
+    stem = f'identify_deck_{file_part(path.stem)}'
+    with Outputs(args.out) as outputs:
+        outputs.write(f'{stem}.csv', lambda p: write_csv(p, DECK_COLUMNS, rows))
         for written in outputs.commit():
             note(f'wrote {written}')
     return 0
