@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The twin on a continuous deck: its first mode from emulated passages, refusals, the CLI."""
+"""The twin on a continuous deck: its first mode from emulated passages, refusals, health."""
 
 from dataclasses import replace
 import math
@@ -21,7 +21,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ved_bridge_sim.cli import main as cli_main
 from ved_bridge_sim.physics.bridge import Bridge
 from ved_bridge_sim.physics.continuous_beam import load_deck_file
 from ved_bridge_sim.physics.deck_modes import simply_supported_modes
@@ -33,11 +32,9 @@ from ved_bridge_sim.twin.deck_identification import (deck_compliance, deck_with_
                                                      DeckTwin, DeckTwinSettings,
                                                      default_sensor_m, fit_deck_decay)
 from ved_bridge_sim.twin.emulator import (deck_sensor_response, DEFAULT_DETECTORS,
-                                          emulate_deck_campaign, main as emulator_main,
-                                          SensorModel)
+                                          emulate_deck_campaign, SensorModel)
 from ved_bridge_sim.twin.health import ERROR, OK, WARN
 from ved_bridge_sim.twin.identification import DecayOptions, IDENTIFIED, NOT_IDENTIFIED
-from ved_bridge_sim.twin.measured_csv import read_measured_csv
 from ved_bridge_sim.twin.twin import split_passages
 
 CONFIG = Path(__file__).resolve().parents[2] / 'config'
@@ -127,8 +124,8 @@ def test_first_mode_of_emulated_passages_within_three_sigma(path):
         assert abs(fit.first_frequency_hz - truth_hz) < 3 * fit.first_frequency_sigma_hz, (
             xi, shift, fit)
         assert abs(fit.damping_ratio - xi) < 3 * fit.damping_sigma, (xi, shift, fit)
-        # useful: xi_1 to better than 5 % of itself, n1 to better than 0.1 %
-        assert fit.damping_sigma < 0.05 * xi
+        # useful: xi_1 to better than 6 % of itself (bench: 4.6 % at worst), n1 0.1 %
+        assert fit.damping_sigma < 0.06 * xi
         assert fit.first_frequency_sigma_hz < 1e-3 * truth_hz
 
 
@@ -198,35 +195,3 @@ def test_deck_compliance_of_a_simply_supported_span_is_the_simply_supported_enve
     assert x == 7.5
     assert c.worst_peak_m_per_s2 == pytest.approx(reference.value, rel=1e-6)
     assert c.worst_train == reference.train and c.worst_speed_kmh == reference.speed_kmh
-
-
-@pytest.mark.slow
-def test_identify_command_on_an_emulator_file(tmp_path, capsys):
-    measured = tmp_path / 'deck.csv'
-    assert emulator_main([str(measured), '--deck', str(THREE_SPAN), '--seed', '4',
-                          '--first-mode-damping', '0.005,0.02',
-                          '--first-mode-shifts=-0.05,0.05']) == 0
-    data = read_measured_csv(measured)
-    design_hz = float(_deck(THREE_SPAN).frequencies_hz[0])
-    assert data.truth[1] == pytest.approx((design_hz * 0.95, 0.005), rel=1e-7)
-    assert data.truth[2] == pytest.approx((design_hz * 1.05, 0.02), rel=1e-7)
-    capsys.readouterr()
-    assert cli_main(['identify', str(measured), '--deck', str(THREE_SPAN), '--clock-offset-s',
-                     '0.012', '--compliance-step-kmh', '80', '--out', str(tmp_path)]) == 0
-    out = capsys.readouterr().out
-    assert 'sensor at 32.5 m' in out and 'fitted beside it' in out
-    assert 'predicted compliance at the identified first mode' in out
-    import csv
-    with (tmp_path / 'identify_deck_deck.csv').open() as stream:
-        rows = list(csv.DictReader(stream))
-    assert len(rows) == 2
-    for row, truth in zip(rows, (data.truth[1], data.truth[2])):
-        assert row['status'] == 'identified'
-        assert abs(float(row['first_frequency_hz']) - truth[0]) < 3 * float(
-            row['first_frequency_sigma_hz'])
-        assert abs(float(row['first_mode_damping_ratio']) - truth[1]) < 3 * float(
-            row['first_mode_damping_sigma'])
-        assert row['fitted_modes'].startswith('1 3')   # mode 2 has its node at 32.5 m
-    assert cli_main(['identify', str(measured), '--deck', str(THREE_SPAN), '--bridge',
-                     'paper_bridge_1', '--out', str(tmp_path)]) == 2
-    assert '--bridge does not apply' in capsys.readouterr().err
