@@ -357,8 +357,11 @@ def _run_deck(args: argparse.Namespace, data: MeasuredData, path: Path,
     for line in notes:
         print(line)
     final = twin.health_state()
-    print(f'health {final.level}: {final.message.replace("added damping lost", "damping lost")}'
-          ' (a bare deck: the whole first-mode damping is tracked, loss = 1 - xi_1 / xi_1,design)')
+    message = final.message
+    for old, new in (('added damping lost', 'damping lost'), ('xi_T', 'xi_1'), ('n0', 'n1')):
+        message = message.replace(old, new)
+    print(f'health {final.level}: {message} (a bare deck: the whole first-mode damping is '
+          'tracked, loss = 1 - xi_1 / xi_1,design)')
     if not args.no_compliance:
         speeds = default_speeds_kmh(100.0, 420.0, args.compliance_step_kmh)
         compliance = twin.compliance(speeds)
