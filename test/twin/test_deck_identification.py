@@ -30,7 +30,8 @@ from ved_bridge_sim.physics.sweep import envelope
 from ved_bridge_sim.physics.trains import hslm_a
 from ved_bridge_sim.twin.deck_identification import (deck_compliance, deck_with_first_mode,
                                                      DeckTwin, DeckTwinSettings,
-                                                     default_sensor_m, fit_deck_decay)
+                                                     default_sensor_m, fit_deck_decay,
+                                                     load_deck_modes)
 from ved_bridge_sim.twin.emulator import (deck_sensor_response, DEFAULT_DETECTORS,
                                           emulate_deck_campaign, SensorModel)
 from ved_bridge_sim.twin.health import ERROR, OK, WARN
@@ -129,6 +130,7 @@ def test_first_mode_of_emulated_passages_within_three_sigma(path):
         assert fit.first_frequency_sigma_hz < 1e-3 * truth_hz
 
 
+@pytest.mark.slow
 def test_a_window_too_short_to_separate_the_first_mode_is_refused():
     deck = _deck(TWO_SPAN)
     [passage] = emulate_deck_campaign(deck, [hslm_a('A8')], [250 / 3.6], SENSOR, 5)
@@ -195,3 +197,26 @@ def test_deck_compliance_of_a_simply_supported_span_is_the_simply_supported_enve
     assert x == 7.5
     assert c.worst_peak_m_per_s2 == pytest.approx(reference.value, rel=1e-6)
     assert c.worst_train == reference.train and c.worst_speed_kmh == reference.speed_kmh
+
+
+@pytest.mark.slow
+def test_an_fe_export_is_a_deck_for_the_twin():
+    fe = load_deck_modes(CONFIG / 'fe_export_example' / 'deck.yaml')
+    assert fe.source.startswith('FE export')
+    # the same reader gives a continuous deck file's modes
+    assert np.array_equal(load_deck_modes(TWO_SPAN).frequencies_hz,
+                          _deck(TWO_SPAN).frequencies_hz)
+    xi, factor = 0.008, 0.97
+    [passage] = emulate_deck_campaign(fe, [hslm_a('A8')], [250 / 3.6], SENSOR, 21,
+                                      frequency_factors=[factor], damping_ratios=[xi])
+    twin = DeckTwin(fe, DeckTwinSettings(DEFAULT_DETECTORS, clock_offset_s=0.012))
+    assert twin.sensor_m == 10.0                      # 20 + 20 m: the first span's mid-span
+    [data] = split_passages(passage.pulses_s, passage.time_s, passage.acceleration_m_per_s2)
+    result = twin.process(data)
+    fit = result.fit
+    truth_hz = float(fe.frequencies_hz[0]) * factor
+    assert fit.status == IDENTIFIED, fit.reason
+    assert abs(fit.first_frequency_hz - truth_hz) < 3 * fit.first_frequency_sigma_hz
+    assert abs(fit.damping_ratio - xi) < 3 * fit.damping_sigma
+    # a 3 % shift is the WARN threshold's edge; 20 % of the damping lost is above 15 %: WARN
+    assert result.health.level == WARN

@@ -61,7 +61,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 import math
-from typing import Optional, Sequence
+from pathlib import Path
+from typing import Optional, Sequence, Union
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -74,11 +75,14 @@ from .identification import XI_MAX
 from .twin import PASSAGE_TAIL_TIME_CONSTANTS, PassageData
 
 from ..physics import eurocode
+from ..physics.continuous_beam import load_deck_file
 from ..physics.deck_modes import DeckModes
 from ..physics.deck_solver import deck_batch_peaks
+from ..physics.fe_modes import load_fe_modes
 from ..physics.stamps import check_stamps, faults_text
 from ..physics.trains import hslm_a_trains, Train
 from ..physics.units import KMH_PER_M_PER_S
+from ..physics.yamlio import load_yaml
 
 PRESENT_SHAPE_FRACTION = 0.05   # |phi_k(x_s)| / max |phi_k| below this: the sensor sees no mode k
 NYQUIST_FRACTION = 0.4          # modes above this fraction of the sample rate are not fitted
@@ -87,6 +91,19 @@ SEPARATION_BEATS = 3.0          # window >= this many beat periods 1 / (n_next -
 MAX_CORRELATION = 0.95          # |corr| of mode 1's (n, xi) with the next mode's beyond: refused
 SHAPE_GRID_POINTS = 2001
 COMPLIANCE_STEP_KMH = 5.0
+
+
+def load_deck_modes(path: Union[str, Path]) -> DeckModes:
+    """
+    Return the DeckModes of a deck file (:func:`.continuous_beam.load_deck_file`) or an FE export.
+
+    A YAML mapping with ``format`` (docs/FE_EXPORT.md) is an FE export
+    (:func:`.fe_modes.load_fe_modes`, its shapes fitted); any other a continuous deck file.
+    """
+    data = load_yaml(path, 'deck file')
+    if isinstance(data, dict) and 'format' in data:
+        return load_fe_modes(path).deck_modes
+    return load_deck_file(path).deck_modes()
 
 
 def default_sensor_m(deck: DeckModes) -> float:

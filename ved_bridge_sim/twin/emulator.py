@@ -514,7 +514,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                              'passage each (HSLM-A8 at 270 km/h, then A3 at 300, A10 at 280)')
     parser.add_argument('--deck', default=None, metavar='FILE',
                         help='instead: passages over this deck file (as ved-bridge deck reads '
-                             'it, e.g. deck_two_span.yaml), exact (deck_solver), HSLM-A8 at '
+                             'it, e.g. deck_two_span.yaml, or an FE export, docs/FE_EXPORT.md), '
+                             'exact (deck_solver), HSLM-A8 at '
                              '250 km/h, then A3 at 300, A10 at 280, one passage a value of '
                              '--first-mode-damping / --first-mode-shifts (default 3)')
     parser.add_argument('--sensor-m', type=float, default=None,
@@ -559,10 +560,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
 def _deck_main(args) -> int:
     """Write the --deck campaign (``main``)."""
     from ..config_files import resolve_config_file
-    from ..physics.continuous_beam import load_deck_file
     from ..physics.trains import hslm_a
+    from .deck_identification import load_deck_modes
 
-    deck = load_deck_file(resolve_config_file(args.deck, 'deck file')).deck_modes()
+    deck = load_deck_modes(resolve_config_file(args.deck, 'deck file'))
     damping, shifts = _numbers(args.first_mode_damping), _numbers(args.first_mode_shifts)
     count = max(len(damping or []), len(shifts or []), 1 if damping or shifts else 3)
     damping = damping or [float(deck.damping_ratios[0])]

@@ -101,7 +101,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='skip the envelope at the identified damping')
     parser.add_argument('--deck', default=None, metavar='FILE',
                         help='instead of a scenario: a deck file (as ved-bridge deck reads it, '
-                             'e.g. deck_two_span.yaml): its first mode identified, its health '
+                             'e.g. deck_two_span.yaml) or an FE export (docs/FE_EXPORT.md, e.g. '
+                             'fe_export_example/deck.yaml): its first mode identified, its health '
                              'and its envelope at the identified first mode (docs/TWIN.md)')
     parser.add_argument('--sensor-m', type=float, default=None,
                         help='--deck: where the accelerometer is [m along the deck] (default '
@@ -301,15 +302,14 @@ def run(args: argparse.Namespace) -> int:
 def _run_deck(args: argparse.Namespace, data: MeasuredData, path: Path,
               input_notes: list) -> int:
     """Run the deck twin over every passage of the file; print, write CSV."""
-    from ...physics.continuous_beam import load_deck_file
     from ...physics.sweep import default_speeds_kmh
+    from ...twin.deck_identification import load_deck_modes
 
     if args.bridge is not None or args.estimator != 'free-decay':
         raise ValueError('--deck takes the design from the deck file: --bridge does not apply, '
                          'and the first mode is fitted from the free decay (no --estimator '
                          'joint)')
-    spec = load_deck_file(resolve_config_file(args.deck, 'deck file'))
-    deck = spec.deck_modes()
+    deck = load_deck_modes(resolve_config_file(args.deck, 'deck file'))
     twin = DeckTwin(deck, DeckTwinSettings(data.detectors, sensor_m=args.sensor_m,
                                            clock_offset_s=args.clock_offset_s))
     passages = split_passages(data.pulses_s, data.time_s, data.acceleration_m_per_s2,
