@@ -28,12 +28,13 @@ from ved_bridge_sim.physics.deck_solver import deck_time_history
 from ved_bridge_sim.physics.modal import build_modal_system
 from ved_bridge_sim.physics.sweep import envelope
 from ved_bridge_sim.physics.trains import hslm_a
-from ved_bridge_sim.twin.deck_identification import (deck_compliance, deck_with_first_mode,
+from ved_bridge_sim.twin.deck_identification import (deck_compliance, deck_sensor_response,
+                                                     deck_with_first_mode,
                                                      DeckTwin, DeckTwinSettings,
                                                      default_sensor_m, fit_deck_decay,
                                                      load_deck_modes)
-from ved_bridge_sim.twin.emulator import (deck_sensor_response, DEFAULT_DETECTORS,
-                                          emulate_deck_campaign, SensorModel)
+from ved_bridge_sim.twin.emulator import (DEFAULT_DETECTORS, emulate_deck_campaign,
+                                          SensorModel)
 from ved_bridge_sim.twin.health import ERROR, OK, WARN
 from ved_bridge_sim.twin.identification import DecayOptions, IDENTIFIED, NOT_IDENTIFIED
 from ved_bridge_sim.twin.twin import split_passages
@@ -171,6 +172,28 @@ def test_health_levels_follow_the_simply_supported_twins_rule():
     state = level(0.01, -0.05)
     assert state.level == WARN and state.frequency_shift == pytest.approx(0.05, abs=0.002)
     assert level(0.01, 0.0).level == OK
+
+
+@pytest.mark.slow
+def test_the_design_deck_predicts_a_passage_over_the_design_to_the_noise():
+    deck = _deck(TWO_SPAN)
+    [passage] = emulate_deck_campaign(deck, [hslm_a('A3')], [300 / 3.6], SENSOR, 8)
+    twin = DeckTwin(deck, DeckTwinSettings(DEFAULT_DETECTORS, clock_offset_s=0.012))
+    [data] = split_passages(passage.pulses_s, passage.time_s, passage.acceleration_m_per_s2)
+    prediction = twin.process(data).prediction
+    # the truth is the design: what is left is the white noise (0.02 m/s^2) and the detector
+    # timing (0.1 ms jitter, a speed from two detectors)
+    assert prediction.residual_rms_m_per_s2 == pytest.approx(0.02, rel=0.15)
+    assert prediction.peak_ratio == pytest.approx(1.0, abs=0.03)
+    # half the damping: the deck rings more and longer than the design predicts (A3 at 300
+    # km/h is off resonance: a 4 % higher peak, a residual above the noise alone)
+    [softer] = emulate_deck_campaign(deck, [hslm_a('A3')], [300 / 3.6], SENSOR, 8,
+                                     damping_ratios=[0.005])
+    [data] = split_passages(softer.pulses_s, softer.time_s, softer.acceleration_m_per_s2)
+    worse = DeckTwin(deck, DeckTwinSettings(DEFAULT_DETECTORS,
+                                            clock_offset_s=0.012)).process(data).prediction
+    assert worse.residual_rms_m_per_s2 > 1.1 * prediction.residual_rms_m_per_s2
+    assert worse.peak_ratio > prediction.peak_ratio + 0.02
 
 
 def _record(passages):

@@ -77,7 +77,7 @@ from .twin import PASSAGE_TAIL_TIME_CONSTANTS, PassageData
 from ..physics import eurocode
 from ..physics.continuous_beam import load_deck_file
 from ..physics.deck_modes import DeckModes
-from ..physics.deck_solver import deck_batch_peaks
+from ..physics.deck_solver import deck_batch_peaks, deck_time_history
 from ..physics.fe_modes import load_fe_modes
 from ..physics.stamps import check_stamps, faults_text
 from ..physics.trains import hslm_a_trains, Train
@@ -141,6 +141,46 @@ def deck_with_first_mode(deck: DeckModes, frequency_hz: Optional[float] = None,
     return DeckModes(deck.name, frequencies, deck.modal_masses_kg, damping, deck.shapes,
                      np.atleast_1d(np.asarray(sensors, dtype=float)), deck.span_lengths_m,
                      deck.source)
+
+
+def deck_sensor_response(deck: DeckModes, train: Train, speed_m_per_s: float,
+                         times_s: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
+    """
+    Return the exact acceleration [m/s^2] and displacement [m] at the deck's first sensor.
+
+    Up to the last event :func:`.deck_solver.deck_time_history`; after it every mode is free
+    and its part phi_i(x_s) q_i continues in closed form from its value y_0 and rate v_0 at the
+    last event (tau from there; omega_d = omega sqrt(1 - xi^2)):
+
+        y(tau) = exp(-xi omega tau) (y_0 cos omega_d tau + (v_0 + xi omega y_0) / omega_d
+                 sin omega_d tau),   a = -2 xi omega y' - omega^2 y.
+
+    (:func:`.deck_solver.deck_time_history` evaluated long after its last event multiplies a
+    zero state by an overflowing exp(+beta v tau), which gives nan.)
+    """
+    t = np.asarray(times_s, dtype=float)
+    last = deck_time_history(deck, train, speed_m_per_s, np.zeros(1)).last_event_time_s
+    before = t <= last
+    acceleration, displacement = np.zeros(t.size), np.zeros(t.size)
+    forced = deck_time_history(deck, train, speed_m_per_s, t[before])
+    acceleration[before] = forced.acceleration_m_per_s2[:, 0]
+    displacement[before] = forced.displacement_m[:, 0]
+    tau = t[~before] - last
+    for i in range(deck.n_modes):
+        alone = DeckModes(deck.name, deck.frequencies_hz[i:i + 1], deck.modal_masses_kg[i:i + 1],
+                          deck.damping_ratios[i:i + 1], deck.shapes[i:i + 1],
+                          deck.sensor_positions_m, deck.span_lengths_m, deck.source)
+        at_last = deck_time_history(alone, train, speed_m_per_s, np.array([last]))
+        y0, v0 = float(at_last.displacement_m[0, 0]), float(at_last.velocity_m_per_s[0, 0])
+        omega, xi = float(alone.circular_frequencies_rad_per_s[0]), float(alone.damping_ratios[0])
+        omega_d = omega * math.sqrt(1.0 - xi * xi)
+        decay = np.exp(-xi * omega * tau)
+        cos, sin = np.cos(omega_d * tau), np.sin(omega_d * tau)
+        y = decay * (y0 * cos + (v0 + xi * omega * y0) / omega_d * sin)
+        rate = decay * (v0 * cos - (omega * omega * y0 + xi * omega * v0) / omega_d * sin)
+        displacement[~before] += y
+        acceleration[~before] += -2.0 * xi * omega * rate - omega * omega * y
+    return acceleration, displacement
 
 
 def present_modes(deck: DeckModes, sensor_m: float, sample_rate_hz: float) -> tuple[int, ...]:
@@ -472,14 +512,28 @@ class DeckTwinSettings:
     library: tuple[Train, ...] = field(default_factory=lambda: tuple(hslm_a_trains()))
 
 
+@dataclass(frozen=True)
+class DeckPrediction:
+    """
+    The design deck's exact response to the identified train, against the measured samples.
+
+    ``residual_rms_m_per_s2``: RMS of measured - predicted over the passage [m/s^2];
+    ``peak_ratio``: the measured peak |a| over the predicted [-] (1: the design explains it).
+    """
+
+    residual_rms_m_per_s2: float
+    peak_ratio: float
+
+
 @dataclass(frozen=True, eq=False)
 class DeckPassageResult:
-    """One passage through the deck twin."""
+    """One passage through the deck twin (``prediction`` None when the passage has no train)."""
 
     index: int
     train: TrainIdentification
     fit: DeckDecayFit
     health: HealthState
+    prediction: Optional[DeckPrediction] = None
 
 
 class DeckTwin:
@@ -501,6 +555,7 @@ class DeckTwin:
                              f'{deck.breaks_m[-1]:g} m), got {sensor!r}')
         self.deck = deck
         self.sensor_m = float(sensor)
+        self._at_sensor = deck_with_first_mode(deck, sensor_positions_m=[self.sensor_m])
         self.settings = settings
         self.design_frequency_hz = float(deck.frequencies_hz[0])
         self.design_damping_ratio = float(deck.damping_ratios[0])
@@ -514,7 +569,7 @@ class DeckTwin:
         return self.health.state()
 
     def process(self, data: PassageData) -> DeckPassageResult:
-        """Identify the train, fit the first mode and update the health."""
+        """Identify the train, predict with the design deck, fit the first mode, update health."""
         self.count += 1
         s = self.settings
         train = identify_train(s.detectors, data.pulses_s, self.deck.length_m, s.library,
@@ -532,14 +587,24 @@ class DeckTwin:
             fit = DeckDecayFit(NOT_IDENTIFIED, reason=f'{faults_text(faults)}: the passage is '
                                                       'not fitted across it')
             return DeckPassageResult(self.count, train, fit, self.health_state())
+        prediction = None
+        if time_s.size:
+            predicted, _ = deck_sensor_response(
+                self._at_sensor, train.train, train.speed_m_per_s,
+                time_s - s.clock_offset_s - train.entry_time_s)
+            residual = acceleration - predicted
+            peak = float(np.abs(predicted).max())
+            prediction = DeckPrediction(float(np.sqrt(np.mean(residual ** 2))),
+                                        float(np.abs(acceleration).max()) / peak
+                                        if peak > 0.0 else math.nan)
         options = replace(s.decay_options, clock_offset_s=s.clock_offset_s)
         fit = fit_deck_decay(time_s, acceleration, train.last_exit_time_s, self.deck,
                              self.sensor_m, options, min(data.end_time_s, stop))
         if fit.status != IDENTIFIED:
-            return DeckPassageResult(self.count, train, fit, self.health_state())
+            return DeckPassageResult(self.count, train, fit, self.health_state(), prediction)
         health = self.health.update(fit.first_frequency_hz, fit.first_frequency_sigma_hz,
                                     fit.damping_ratio, fit.damping_sigma)
-        return DeckPassageResult(self.count, train, fit, health)
+        return DeckPassageResult(self.count, train, fit, health, prediction)
 
     def compliance(self, speeds_kmh: Optional[Sequence[float]] = None,
                    track_form: str = 'ballasted') -> Optional[DeckCompliance]:

@@ -21,7 +21,8 @@ caller gives, e.g. ``physics.dampers.EXAMPLE_EQ3_NOT_PUBLISHED``; there is no de
 a deck whose tuned mass damper has detuned (:func:`detuned_scenario`: its frequency ratio and
 damping ratio scaled; :func:`emulate_tmd_campaign`), or a deck given by its modes (a
 continuous beam, an FE export) whose first mode's frequency and damping drift
-(:func:`emulate_deck_campaign`, solved by :func:`.deck_solver.deck_time_history`).
+(:func:`emulate_deck_campaign`, solved exactly by
+:func:`.deck_identification.deck_sensor_response`).
 The response is the exact solver's (:func:`ved_bridge_sim.physics.solver.time_history`) at
 the true sampling instants; the emulator only adds what a DAQ and its detectors add:
 accelerometer noise (white, Gaussian), sampling jitter (the samples are taken at jittered
@@ -40,13 +41,12 @@ from typing import Optional, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from .deck_identification import deck_with_first_mode, default_sensor_m
+from .deck_identification import deck_sensor_response, deck_with_first_mode, default_sensor_m
 from .detectors import Detector
 from .measured_csv import write_measured_csv
 
 from ..physics.dampers import Eq3Coefficients
 from ..physics.deck_modes import DeckModes
-from ..physics.deck_solver import deck_time_history
 from ..physics.modal import ModalModel
 from ..physics.scenario import Scenario
 from ..physics.solver import time_history
@@ -386,46 +386,6 @@ def emulate_tmd_campaign(scenario: Scenario, trains: Sequence[Train],
     return passages
 
 
-def deck_sensor_response(deck: DeckModes, train: Train, speed_m_per_s: float,
-                         times_s: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
-    """
-    Return the exact acceleration [m/s^2] and displacement [m] at the deck's first sensor.
-
-    Up to the last event :func:`.deck_solver.deck_time_history`; after it every mode is free
-    and its part phi_i(x_s) q_i continues in closed form from its value y_0 and rate v_0 at the
-    last event (tau from there; omega_d = omega sqrt(1 - xi^2)):
-
-        y(tau) = exp(-xi omega tau) (y_0 cos omega_d tau + (v_0 + xi omega y_0) / omega_d
-                 sin omega_d tau),   a = -2 xi omega y' - omega^2 y.
-
-    (deck_time_history evaluated long after its last event multiplies a zero state by an
-    overflowing exp(+beta v tau), which gives nan.)
-    """
-    t = np.asarray(times_s, dtype=float)
-    last = deck_time_history(deck, train, speed_m_per_s, np.zeros(1)).last_event_time_s
-    before = t <= last
-    acceleration, displacement = np.zeros(t.size), np.zeros(t.size)
-    forced = deck_time_history(deck, train, speed_m_per_s, t[before])
-    acceleration[before] = forced.acceleration_m_per_s2[:, 0]
-    displacement[before] = forced.displacement_m[:, 0]
-    tau = t[~before] - last
-    for i in range(deck.n_modes):
-        alone = DeckModes(deck.name, deck.frequencies_hz[i:i + 1], deck.modal_masses_kg[i:i + 1],
-                          deck.damping_ratios[i:i + 1], deck.shapes[i:i + 1],
-                          deck.sensor_positions_m, deck.span_lengths_m, deck.source)
-        at_last = deck_time_history(alone, train, speed_m_per_s, np.array([last]))
-        y0, v0 = float(at_last.displacement_m[0, 0]), float(at_last.velocity_m_per_s[0, 0])
-        omega, xi = float(alone.circular_frequencies_rad_per_s[0]), float(alone.damping_ratios[0])
-        omega_d = omega * math.sqrt(1.0 - xi * xi)
-        decay = np.exp(-xi * omega * tau)
-        cos, sin = np.cos(omega_d * tau), np.sin(omega_d * tau)
-        y = decay * (y0 * cos + (v0 + xi * omega * y0) / omega_d * sin)
-        rate = decay * (v0 * cos - (omega * omega * y0 + xi * omega * v0) / omega_d * sin)
-        displacement[~before] += y
-        acceleration[~before] += -2.0 * xi * omega * rate - omega * omega * y
-    return acceleration, displacement
-
-
 def emulate_deck_passage(deck: DeckModes, sensor_m: float, train: Train, speed_m_per_s: float,
                          sensor: SensorModel, rng: np.random.Generator,
                          entry_time_s: float = 10.0,
@@ -434,7 +394,8 @@ def emulate_deck_passage(deck: DeckModes, sensor_m: float, train: Train, speed_m
     """
     Measured-like data of one passage over a deck given by its modes, at ``sensor_m`` [m].
 
-    The truth is :func:`.deck_solver.deck_time_history` (exact) at the true sampling instants,
+    The truth is :func:`.deck_identification.deck_sensor_response` (exact: the deck solver,
+    continued in closed form after the last axle) at the true sampling instants,
     with the measurement chain of :func:`emulate_passage`; the deck's entrance is chainage 0.
     ``tail_s``: free vibration after the last axle leaves the deck [s], default 8 first-mode
     decay time constants. The truth fields are the first mode's n_1 and xi_1.

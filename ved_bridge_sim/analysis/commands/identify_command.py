@@ -63,7 +63,8 @@ DECK_COLUMNS = (
     'passage', 'train', 'train_status', 'speed_kmh', 'first_frequency_hz',
     'first_frequency_sigma_hz', 'first_mode_damping_ratio', 'first_mode_damping_sigma', 'status',
     'candidate_modes', 'fitted_modes', 'fitted_frequencies_hz', 'method',
-    'residual_rms_m_per_s2', 'health', 'tracked_first_frequency_hz',
+    'residual_rms_m_per_s2', 'prediction_residual_rms_m_per_s2', 'peak_ratio', 'health',
+    'tracked_first_frequency_hz',
     'tracked_first_mode_damping_ratio', 'damping_loss', 'true_first_frequency_hz',
     'true_first_mode_damping_ratio', 'reasons')
 
@@ -325,7 +326,7 @@ def _run_deck(args: argparse.Namespace, data: MeasuredData, path: Path,
     for line in input_notes:
         print(f'#{line}')
     print(f'{"#":>3} {"train":<22} {"km/h":>6} {"n1 (Hz)":>17} {"xi_1 (%)":>15} '
-          f'{"modes":>8} {"RMS":>7} {"health":>6}')
+          f'{"modes":>8} {"fit RMS":>7} {"RMS":>7} {"peak":>6} {"health":>6}')
     rows, notes = [], []
     for passage in passages:
         result = twin.process(passage)
@@ -338,8 +339,12 @@ def _run_deck(args: argparse.Namespace, data: MeasuredData, path: Path,
               else 'not identified')
         xi = f'{100 * fit.damping_ratio:.3f} +- {100 * fit.damping_sigma:.3f}' if ok else '-'
         modes = ','.join(map(str, fit.fitted_modes)) if ok else '-'
+        pred = result.prediction
+        rms = pred.residual_rms_m_per_s2 if pred else math.nan
+        ratio = pred.peak_ratio if pred else math.nan
         print(f'{result.index:>3} {name[:22]:<22} {_cell(speed, 4):>6} {n1:>17} {xi:>15} '
-              f'{modes:>8} {_cell(fit.residual_rms_m_per_s2, 3):>7} {health.level:>6}')
+              f'{modes:>8} {_cell(fit.residual_rms_m_per_s2, 3):>7} {_cell(rms, 3):>7} '
+              f'{_cell(ratio, 3):>6} {health.level:>6}')
         reasons = list(train.reasons) + ([fit.reason] if fit.reason else [])
         if ok:
             notes.append(f'  passage {result.index}: {fit.method()} (modes the sensor sees: '
@@ -351,7 +356,8 @@ def _run_deck(args: argparse.Namespace, data: MeasuredData, path: Path,
                      fit.status, ' '.join(map(str, fit.candidate_modes)),
                      ' '.join(map(str, fit.fitted_modes)),
                      ' '.join(f'{f:.6g}' for f in fit.frequencies_hz), fit.method(),
-                     fit.residual_rms_m_per_s2, health.level, health.first_frequency_hz,
+                     fit.residual_rms_m_per_s2, rms, ratio, health.level,
+                     health.first_frequency_hz,
                      health.total_damping_ratio, health.added_damping_loss, truth[0], truth[1],
                      ' | '.join(reasons)))
     for line in notes:
