@@ -243,3 +243,18 @@ def test_an_fe_export_is_a_deck_for_the_twin():
     assert abs(fit.damping_ratio - xi) < 3 * fit.damping_sigma
     # a 3 % shift is the WARN threshold's edge; 20 % of the damping lost is above 15 %: WARN
     assert result.health.level == WARN
+
+
+@pytest.mark.slow
+def test_a_gap_in_the_stamps_is_refused_not_fitted_across():
+    deck = _deck(TWO_SPAN)
+    [passage] = emulate_deck_campaign(deck, [hslm_a('A8')], [250 / 3.6], SENSOR, 6)
+    t, a = passage.time_s, passage.acceleration_m_per_s2
+    # two seconds of samples lost inside the free decay (200 Hz: 400 samples)
+    lost = (t > t[-1] - 10.0) & (t < t[-1] - 8.0)
+    [data] = split_passages(passage.pulses_s, t[~lost], a[~lost])
+    twin = DeckTwin(deck, DeckTwinSettings(DEFAULT_DETECTORS, clock_offset_s=0.012))
+    result = twin.process(data)
+    assert result.fit.status == NOT_IDENTIFIED
+    assert 'not fitted across it' in result.fit.reason
+    assert result.health.level == 'STALE'          # nothing folded into the health
