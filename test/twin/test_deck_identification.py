@@ -258,3 +258,18 @@ def test_a_gap_in_the_stamps_is_refused_not_fitted_across():
     assert result.fit.status == NOT_IDENTIFIED
     assert 'not fitted across it' in result.fit.reason
     assert result.health.level == 'STALE'          # nothing folded into the health
+
+
+def test_the_emulator_records_at_the_sensor_asked_for():
+    deck = _deck(TWO_SPAN)
+    exact = SensorModel(200.0, 0.0, detector_jitter_s=0.0)
+    [passage] = emulate_deck_campaign(deck, [hslm_a('A1')], [200 / 3.6], exact, 1,
+                                      sensor_m=37.5, damping_ratios=[0.02])
+    truth = deck_with_first_mode(deck, damping_ratio=0.02, sensor_positions_m=[37.5])
+    t = passage.time_s - passage.entry_time_s          # no clock offset, no jitter
+    history = deck_time_history(truth, hslm_a('A1'), 200 / 3.6, t)
+    forced = t <= history.last_event_time_s
+    assert forced.sum() > 1000
+    assert np.allclose(passage.acceleration_m_per_s2[forced],
+                       history.acceleration_m_per_s2[forced, 0], rtol=0, atol=1e-9)
+    assert passage.total_damping_ratio == 0.02
