@@ -48,3 +48,12 @@ def test_a_deck_without_dampers_is_refused_and_the_paper_veds_are_tracked():
     scenario = paper_scenario('paper_bridge_1', with_dampers=True)
     check_tracked_scenario(scenario)
     assert Twin(scenario, TwinSettings(tuple(DEFAULT_DETECTORS))).count == 0
+
+
+def test_a_deck_by_its_modes_is_refused_with_where_to_identify_it():
+    # before: "the twin tracks dampers; the scenario has none", true but no help
+    scenario = load_scenario(CONFIG / 'deck_three_span_live.yaml')
+    assert scenario.deck is not None
+    with pytest.raises(ValueError, match=r'a deck by its modes \(deck: .*deck_three_span.yaml\)'
+                                         r'.*ved-bridge identify FILE.csv --deck '):
+        Twin(scenario, TwinSettings(tuple(DEFAULT_DETECTORS)))

@@ -190,6 +190,11 @@ def check_tracked_scenario(scenario: Scenario) -> None:
     with it: the window holds the deck's first mode and the TMD only).
 
     """
+    if scenario.deck is not None:
+        name = scenario.deck_file or scenario.deck.name
+        raise ValueError(f'the twin tracks a simply supported span and its dampers; the '
+                         f'scenario names a deck by its modes (deck: {name}): identify its '
+                         f'first mode offline with ved-bridge identify FILE.csv --deck {name}')
     if len(scenario.spans) > 1:
         raise ValueError(f'the twin tracks one span; the scenario is a viaduct of '
                          f'{len(scenario.spans)} spans (run a twin per span, each with its '
