@@ -72,6 +72,14 @@ NODE_NAME = c.TWIN_NODE
 PASSAGES_PENDING_KEY = 'Passages pending'
 STATUS_NAME = c.TWIN_HEALTH_STATUS_NAME
 PASSAGE_STATUS_NAME = c.TWIN_PASSAGE_STATUS_NAME
+# a deck with a TMD: its frequency ratio f_tmd / f_design and damping ratio zeta_t with their
+# 1-sigma (a passage's two-mode fit on /twin/passage, the tracked values on /diagnostics) and
+# the tracked detuning |ratio - 1| the level is set by
+TMD_FREQUENCY_RATIO_KEY = 'TMD frequency ratio (-)'
+TMD_FREQUENCY_RATIO_SIGMA_KEY = 'TMD frequency ratio sigma (-)'
+TMD_DAMPING_RATIO_KEY = 'TMD damping ratio (-)'
+TMD_DAMPING_RATIO_SIGMA_KEY = 'TMD damping ratio sigma (-)'
+TMD_DETUNING_KEY = 'TMD detuning (-)'
 # queued samples taken in one callback beside the one handed over: 0.25 s of data at 200 Hz,
 # about 1-2 ms of work (the queued pulses are taken first, so the samples do not run ahead of
 # them; the stream cutter waits for the skew it measures anyway)
@@ -118,7 +126,9 @@ class TwinNode(Node):
         self.twin = Twin(self.scenario, TwinSettings(detectors,
                                                      clock_offset_s=self._p['clock_offset_s']))
         design_hz, design_xi = self.twin.design_frequency_hz, self.twin.design_damping_ratio
-        tail_s = (1.0 / design_hz + 6.0 / (design_xi * 2.0 * math.pi * design_hz))
+        # the passage stays open as long as the fit reads its free vibration (with a TMD, the
+        # lighter damped coupled mode's window: longer than the design xi_T's)
+        tail_s = self.twin.free_vibration_s()
         self.assembler = PassageAssembler(detectors, self._p['quiet_s'], tail_s,
                                           self._p['clock_offset_s'],
                                           max_gap_periods=self._p['max_gap_periods'],
@@ -433,13 +443,20 @@ class TwinNode(Node):
                 list(train.reasons) + ([fit.reason] if fit.reason else []) + checks
                 + ([passage.rejected_summary()] if passage.rejected_samples else [])),
         }
+        if self.twin.tmd_health is not None:
+            tmd = result.tmd
+            values.update({
+                TMD_FREQUENCY_RATIO_KEY: tmd.frequency_ratio if tmd else math.nan,
+                TMD_FREQUENCY_RATIO_SIGMA_KEY: tmd.frequency_ratio_sigma if tmd else math.nan,
+                TMD_DAMPING_RATIO_KEY: tmd.tmd_damping_ratio if tmd else math.nan,
+                TMD_DAMPING_RATIO_SIGMA_KEY: tmd.tmd_damping_sigma if tmd else math.nan})
         level = ('OK' if fit.status == 'identified' and passage.complete and model_passed
                  else 'WARN')
         message = train.summary() if passage.complete else (
             'incomplete, not fitted: ' + '; '.join(passage.faults))
         self._passage_pub.publish(conv.status_msg([layouts.status_report(
             PASSAGE_STATUS_NAME, level, message[:200], values, c.MIDSPAN_FRAME)], now))
-        self._publish_health(health)
+        self._publish_health(health, result.tmd_health)
 
     @property
     def passages_pending(self) -> int:
@@ -449,11 +466,18 @@ class TwinNode(Node):
 
     def _on_status_timer(self) -> None:
         started = self._now()
-        self._publish_health(self.results[-1].health if self.results else None)
+        last = self.results[-1] if self.results else None
+        self._publish_health(last.health if last else None, last.tmd_health if last else None)
         self._timed(started, 'status')
 
-    def _publish_health(self, health: Optional[Any]) -> None:
-        """Publish the damper health (STALE before the first passage) with the input counters."""
+    def _publish_health(self, health: Optional[Any], tmd: Optional[Any] = None) -> None:
+        """
+        Publish the damper health (STALE before the first passage) with the input counters.
+
+        A deck with a TMD: the TMD's tracked ratio, damping and detuning too (``tmd``, its
+        :class:`~ved_bridge_sim.twin.health.TmdHealthState`; NaN before the first passage).
+
+        """
         now = self.get_clock().now().nanoseconds
         nan = math.nan
         values = {
@@ -478,6 +502,13 @@ class TwinNode(Node):
             c.LONGEST_CALLBACK_CPU_KEY: self.longest_callback_cpu_s,
             c.LARGEST_SAMPLE_LAG_KEY: self.largest_sample_lag_s,
         }
+        if self.twin.tmd_health is not None:
+            values.update({
+                TMD_FREQUENCY_RATIO_KEY: tmd.frequency_ratio if tmd else nan,
+                TMD_FREQUENCY_RATIO_SIGMA_KEY: tmd.frequency_ratio_sigma if tmd else nan,
+                TMD_DAMPING_RATIO_KEY: tmd.tmd_damping_ratio if tmd else nan,
+                TMD_DAMPING_RATIO_SIGMA_KEY: tmd.tmd_damping_sigma if tmd else nan,
+                TMD_DETUNING_KEY: tmd.detuning if tmd else nan})
         level = health.level if health else 'STALE'
         message = (health.message[:300] if health else
                    f'no passage processed yet ({self.samples_received} samples, '

@@ -63,7 +63,7 @@ from .identification import (BIAS_TREATMENTS, DecayFit, DecayOptions, eq8_total_
                              with_model_form_bias)
 from .model_check import assess_passage, PassageAssessment
 from .prediction import check_displacement, DisplacementCheck, predict_passage, Prediction
-from .tmd_identification import design_two_dof, fit_tmd_decay, TmdFit
+from .tmd_identification import coupled_modes, design_two_dof, fit_tmd_decay, TmdFit
 
 from ..physics.scenario import Scenario
 from ..physics.stamps import check_stamps, faults_text, StampFault
@@ -241,7 +241,19 @@ class Twin:
         self.count = 0
 
     def process(self, data: PassageData) -> PassageResult:
-        """Identify the train, predict, fit, check the fit's model and update the health."""
+        """
+        Identify the train, predict, fit, check the fit's model and update the health.
+
+        With a TMD, every result carries the TMD's tracked state (a passage refused before
+        its fit too: the state as it was).
+
+        """
+        result = self._process(data)
+        if self.tmd_health is not None and result.tmd_health is None:
+            result = replace(result, tmd_health=self.tmd_health.state())
+        return result
+
+    def _process(self, data: PassageData) -> PassageResult:
         self.count += 1
         s = self.settings
         train = identify_train(s.detectors, data.pulses_s, self.scenario.bridge.span_m,
@@ -310,6 +322,24 @@ class Twin:
         state = self.health.update(fit.first_frequency_hz, fit.first_frequency_sigma_hz,
                                    fit.total_damping_ratio, fit.total_damping_sigma)
         return PassageResult(self.count, train, fit, prediction, state, displacement, assessment)
+
+    def free_vibration_s(self) -> float:
+        """
+        Return how long after the last axle's exit the fit reads the free vibration [s].
+
+        The end of the free-decay window (``start_periods`` periods, then ``time_constants``
+        design decay time constants; with a TMD, of the lighter damped coupled mode, as
+        :func:`.tmd_identification.fit_tmd_decay` places it): a live cutter that closes a
+        passage sooner fits fewer samples than the offline twin on the same record.
+
+        """
+        o = self.settings.decay_options
+        if self.tmd_health is not None:
+            period = 2.0 * math.pi / self.system.first_circular_frequency_rad_per_s
+            slowest = float(np.min(-coupled_modes(self.system).real))
+            return o.start_periods * period + o.time_constants / slowest
+        return (o.start_periods / self.design_frequency_hz + o.time_constants
+                / (self.design_damping_ratio * 2.0 * math.pi * self.design_frequency_hz))
 
     def health_state(self) -> HealthState:
         """
