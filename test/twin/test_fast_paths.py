@@ -17,7 +17,8 @@ The twin's fast paths against the direct formulas they replace, on random inputs
 
 The shift search's residual (prediction.ShiftedResidual) against the sum over the samples of
 the exact time history read at every shifted stamp; the periodogram's phase recurrence against
-one exponential per frequency and stamp; the detectors' vote against a loop over the lags.
+one exponential per frequency and stamp; the detectors' vote against a loop over the lags and
+their compiled tracking against the loop over numpy rows it replaced.
 """
 
 import math
@@ -28,7 +29,7 @@ import pytest
 from ved_bridge_sim.physics.scenario import paper_scenario
 from ved_bridge_sim.physics.solver import passage_response, time_history
 from ved_bridge_sim.physics.trains import hslm_a, HSLM_A_NAMES
-from ved_bridge_sim.twin.detectors import _vote_lag
+from ved_bridge_sim.twin.detectors import _track, _vote_lag, LAG_SMOOTHING
 from ved_bridge_sim.twin.identification import _periodogram_peak
 from ved_bridge_sim.twin.prediction import ShiftedResidual
 
@@ -111,3 +112,49 @@ def test_the_vote_for_the_lag_equals_the_loop_over_every_lag():
         tolerance = rng.uniform(0.005, 0.05)
         assert _vote_lag(ref, other, tolerance) == _loop_vote(ref, other, tolerance)
     assert _vote_lag(np.array([1.0]), np.array([]), 0.01) == (0.0, -1)
+
+
+def _loop_track(ref_times, other, lag_s, tolerance_s):
+    """Walk as the tracking did before it was compiled (numpy rows, a loop)."""
+    order = np.argsort(ref_times)
+    gaps = np.abs(other[None, :] - ref_times[order][:, None] - lag_s)
+    anchor = int(np.unravel_index(np.argmin(gaps), gaps.shape)[0])
+    pairs = {}
+    used = np.zeros(other.size, bool)
+    for walk in (order[anchor:], order[:anchor][::-1]):
+        lag = lag_s
+        for i in walk:
+            for trial in (lag, lag_s):
+                distance = np.where(used, np.inf, np.abs(other - ref_times[i] - trial))
+                k = int(np.argmin(distance))
+                if distance[k] < tolerance_s:
+                    pairs[int(i)] = k
+                    used[k] = True
+                    lag += LAG_SMOOTHING * (other[k] - ref_times[i] - lag)
+                    break
+    return pairs
+
+
+def test_the_compiled_tracking_equals_the_loop_it_replaced():
+    rng = np.random.default_rng(23)
+    for case in range(300):
+        n = int(rng.integers(1, 80))
+        ref = np.sort(rng.uniform(0.0, 8.0, n))
+        if case % 3 == 0:
+            rng.shuffle(ref)                            # the frame times in any order
+        lag = rng.uniform(0.3, 2.0)
+        # a braking train: the lag drifts along it; missed pulses, extra pulses, jitter
+        drift = rng.uniform(0.0, 0.02) * (ref - ref.min())
+        keep = rng.random(n) > rng.uniform(0.0, 0.2)
+        other = ref[keep] + lag + drift[keep] + rng.normal(0.0, rng.uniform(0.0, 3e-3),
+                                                           int(keep.sum()))
+        other = np.concatenate([other, rng.uniform(0.0, 10.0, int(rng.integers(0, 4)))])
+        if case % 5 == 0:
+            other = np.round(other, 2)                  # ties between candidates
+        tolerance = rng.uniform(0.005, 0.1)
+        trial_lag = lag + rng.normal(0.0, 0.01)
+        expected = _loop_track(ref, other, trial_lag, tolerance)
+        got = _track(ref, other, trial_lag, tolerance)
+        assert got == expected, case
+        assert list(got.items()) == list(expected.items())      # the walk's order too
+    assert _track(np.array([1.0]), np.array([]), 0.5, 0.01) == {}

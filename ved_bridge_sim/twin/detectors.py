@@ -57,6 +57,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import stats
 
+from ..physics.kernels import cached_njit
 from ..physics.plausibility import AXLE_LOAD_N, SPEED_M_PER_S
 from ..physics.trains import hslm_a_trains, Train
 
@@ -252,28 +253,57 @@ def _track(ref_times: NDArray, other: NDArray, lag_s: float,
     Starts at the pair that fits the voted lag best and walks forward and backward from it,
     the lag an exponential average of the latest pairs (``LAG_SMOOTHING``), so a lag that
     drifts along the train (braking) keeps matching and one pulse's jitter does not throw
-    the next prediction off; the voted lag is tried when the tracked one misses.
+    the next prediction off; the voted lag is tried when the tracked one misses. The walk is
+    compiled (:func:`_track_kernel`); test/twin/test_fast_paths.py holds it to the loop over
+    numpy rows it replaces.
 
     """
-    order = np.argsort(ref_times)
-    gaps = np.abs(other[None, :] - ref_times[order][:, None] - lag_s)
-    anchor = int(np.unravel_index(np.argmin(gaps), gaps.shape)[0])
-    pairs: dict[int, int] = {}
-    used = np.zeros(other.size, bool)
-    for walk in (order[anchor:], order[:anchor][::-1]):
+    ref = np.ascontiguousarray(ref_times, dtype=float)
+    pulses = np.ascontiguousarray(other, dtype=float)
+    if not (ref.size and pulses.size):
+        return {}
+    order = np.argsort(ref)
+    axles, matched, count = _track_kernel(ref, order, pulses, float(lag_s), float(tolerance_s),
+                                          LAG_SMOOTHING)
+    return {int(i): int(k) for i, k in zip(axles[:count], matched[:count])}
+
+
+@cached_njit()
+def _track_kernel(ref_times, order, other, lag_s, tolerance_s, smoothing):
+    """Return the walk's pairs (axle, pulse) in walk order and their count (see _track)."""
+    n, m = ref_times.size, other.size
+    anchor, best = 0, math.inf
+    for row in range(n):                      # argmin of |other - ref[order] - lag|, row-major
+        for k in range(m):
+            gap = abs(other[k] - ref_times[order[row]] - lag_s)
+            if gap < best:
+                anchor, best = row, gap
+    axles = np.empty(n, np.int64)
+    matched = np.empty(n, np.int64)
+    used = np.zeros(m, np.bool_)
+    count = 0
+    for direction in (1, -1):
         lag = lag_s
-        for i in walk:
-            # the tracked lag first, the voted one if that misses (pulse jitter on the track)
-            for trial in (lag, lag_s):
-                distance = np.where(used, np.inf, np.abs(other - ref_times[i] - trial))
-                k = int(np.argmin(distance))
-                if distance[k] < tolerance_s:
-                    pairs[int(i)] = k
-                    used[k] = True
-                    # smoothed, so that one pulse's jitter does not move the next prediction
-                    lag += LAG_SMOOTHING * (other[k] - ref_times[i] - lag)
+        row = anchor if direction == 1 else anchor - 1
+        while 0 <= row < n:
+            i = order[row]
+            for trial_index in range(2):
+                trial = lag if trial_index == 0 else lag_s
+                k_best, distance = 0, math.inf
+                for k in range(m):
+                    if not used[k]:
+                        d = abs(other[k] - ref_times[i] - trial)
+                        if d < distance:
+                            k_best, distance = k, d
+                if distance < tolerance_s:
+                    axles[count] = i
+                    matched[count] = k_best
+                    count += 1
+                    used[k_best] = True
+                    lag += smoothing * (other[k_best] - ref_times[i] - lag)
                     break
-    return pairs
+            row += direction
+    return axles, matched, count
 
 
 def identify_train(detectors: Sequence[Detector], pulses_s: Sequence[ArrayLike],
