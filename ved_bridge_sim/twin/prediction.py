@@ -41,6 +41,7 @@ from scipy.optimize import minimize_scalar
 from .detectors import TrainIdentification
 
 from ..physics.eurocode import displacement_limit_m
+from ..physics.kernels import cached_njit
 from ..physics.modal import ModalModel
 from ..physics.solver import passage_response, PassageResponse, time_history, TimeHistory
 
@@ -212,12 +213,54 @@ class ShiftedResidual:
                           + np.einsum('sj,jk,sk->s', w, self._hermitian, np.conj(w)).real))
         if not self._moving_t.size:
             return self._squares + fixed
-        instant = self._moving_t[None, :] - s[:, None]                      # (S, M)
-        offset = (self._crossings[None, :, :] <= instant[:, :, None]).sum(axis=2)
-        rows = np.arange(self._moving_t.size)[None, :]
-        predicted = np.einsum('smj,sj->sm', self._moving_amplitude[rows, offset], w).real
-        moving = (predicted * (predicted - 2.0 * self._moving_a[None, :])).sum(axis=1)
+        moving = _moving_residual(self._moving_t, self._moving_a, self._crossings,
+                                  self._moving_amplitude, w, s)
         return self._squares + fixed + moving
+
+
+@cached_njit()
+def _moving_residual(time_s, measured, crossings, amplitude, w, shifts_s):
+    """
+    Return sum_m a_pred (a_pred - 2 a_m) over the moving samples at each shift.
+
+    a_pred = Re sum_j A_m,o,j w_s,j with o the segment sample m falls in at shift s: the
+    crossings (its events in order, inf past its latest segment) at or before t_m - s.
+
+    """
+    n_shifts, n_moving = shifts_s.size, time_s.size
+    width, n_exp = amplitude.shape[1], amplitude.shape[2]
+    out = np.zeros(n_shifts)
+    for k in range(n_shifts):
+        total = 0.0
+        for m in range(n_moving):
+            instant = time_s[m] - shifts_s[k]
+            segment = 0
+            while segment < width - 1 and crossings[m, segment] <= instant:
+                segment += 1
+            predicted = 0.0
+            for j in range(n_exp):
+                predicted += (amplitude[m, segment, j] * w[k, j]).real
+            total += predicted * (predicted - 2.0 * measured[m])
+        out[k] = total
+    return out
+
+
+def search_offset(residual: ShiftedResidual) -> float:
+    """
+    Return the shift that minimises ``residual`` over [-OFFSET_SEARCH_S, OFFSET_SEARCH_S] [s].
+
+    The best of a grid of OFFSET_GRID shifts, then a bounded Brent search (to 1 us) between
+    its neighbours, both on the one residual (its moving samples compiled: a shift costs tens
+    of microseconds).
+
+    """
+    grid = np.linspace(-OFFSET_SEARCH_S, OFFSET_SEARCH_S, OFFSET_GRID)
+    k = int(np.argmin(residual(grid)))
+    step = grid[1] - grid[0]
+    bounds = (max(grid[k] - step, grid[0]), min(grid[k] + step, grid[-1]))
+    best = minimize_scalar(lambda shift: float(residual(shift)[0]), bounds=bounds,
+                           method='bounded', options={'xatol': 1e-6})
+    return float(best.x)
 
 
 def predict_passage(system: ModalModel, identification: TrainIdentification,
@@ -233,15 +276,8 @@ def predict_passage(system: ModalModel, identification: TrainIdentification,
     predicted = response.evaluate(model_t, 2)
     offset = 0.0
     if measure_offset and t.size:
-        grid = np.linspace(-OFFSET_SEARCH_S, OFFSET_SEARCH_S, OFFSET_GRID)
-        costs = ShiftedResidual(response, model_t, measured, grid[0], grid[-1])(grid)
-        k = int(np.argmin(costs))
-        step = grid[1] - grid[0]
-        bounds = (grid[k] - step, grid[k] + step)
-        near = ShiftedResidual(response, model_t, measured, *bounds)
-        best = minimize_scalar(lambda shift: float(near(shift)[0]), bounds=bounds,
-                               method='bounded', options={'xatol': 1e-6})
-        offset = float(best.x)
+        offset = search_offset(ShiftedResidual(response, model_t, measured, -OFFSET_SEARCH_S,
+                                               OFFSET_SEARCH_S))
     measured_peak = float(np.max(np.abs(measured))) if measured.size else math.nan
     predicted_peak = float(np.max(np.abs(predicted))) if predicted.size else math.nan
     rms = float(np.sqrt(np.mean((measured - predicted) ** 2))) if measured.size else math.nan
