@@ -25,9 +25,11 @@ health filter between passages; :func:`identify` and :func:`process` run there.
 from __future__ import annotations
 
 from concurrent.futures import ProcessPoolExecutor
+import contextlib
 import multiprocessing
+import os
 import signal
-from typing import Optional
+from typing import Iterator, Optional
 
 import numpy as np
 
@@ -50,10 +52,48 @@ def _initialise(scenario: Scenario, settings: TwinSettings) -> None:
     _TWIN = Twin(scenario, settings)
 
 
+# The worker's BLAS runs on one thread. numpy's OpenBLAS threads wait for each other by
+# spinning: on a loaded machine (two cores shared, load 5) the free-decay fit's periodogram (a
+# complex product of 21 x a few thousand) took 160 ms on the default threads against 1.6 ms on
+# one (bench/bench_identification.py --only 3 prints both). Read by OpenBLAS when the process
+# loads it, so it is set in the environment the spawned process starts with.
+WORKER_ENVIRONMENT = {'OPENBLAS_NUM_THREADS': '1', 'MKL_NUM_THREADS': '1'}
+
+
+@contextlib.contextmanager
+def worker_environment(values: Optional[dict[str, str]] = None) -> Iterator[None]:
+    """Set ``values`` (default WORKER_ENVIRONMENT) in os.environ inside the block, then restore."""
+    values = WORKER_ENVIRONMENT if values is None else values
+    before = {name: os.environ.get(name) for name in values}
+    os.environ.update(values)
+    try:
+        yield
+    finally:
+        for name, value in before.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
+
+
+def _started() -> bool:
+    return True
+
+
 def start(scenario: Scenario, settings: TwinSettings) -> ProcessPoolExecutor:
-    """Start the worker process with its twin (one process, so one health filter)."""
-    return ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context('spawn'),
+    """
+    Start the worker process with its twin (one process, so one health filter).
+
+    The process is spawned here, inside :func:`worker_environment` (a spawning pool starts its
+    process in the first ``submit``), so that it starts with WORKER_ENVIRONMENT; the node's
+    own environment is left as it was.
+
+    """
+    pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context('spawn'),
                                initializer=_initialise, initargs=(scenario, settings))
+    with worker_environment():
+        pool.submit(_started)
+    return pool
 
 
 JOIN_TIMEOUT_S = 2.0        # a stopping worker (its running job) may end within this [s]
@@ -132,4 +172,5 @@ def refused(passage: AssembledPassage) -> PassageResult:
     _TWIN.count += 1
     train = identify(passage.data.pulses_s)
     fit = DecayFit(NOT_IDENTIFIED, reason='incomplete: ' + '; '.join(passage.faults))
-    return PassageResult(_TWIN.count, train, fit, None, _TWIN.health_state())
+    tmd = _TWIN.tmd_health.state() if _TWIN.tmd_health is not None else None
+    return PassageResult(_TWIN.count, train, fit, None, _TWIN.health_state(), tmd_health=tmd)
