@@ -52,11 +52,12 @@ from typing import Optional, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from .compliance_grid import ComplianceGrid
 from .detectors import Detector, DetectorOptions, FAILED, identify_train, TrainIdentification
 from .health import (DamperHealth, ERROR, HealthOptions, HealthState, predicted_compliance,
                      WARN)
 from .health import (predicted_tmd_compliance, PredictedCompliance, TmdHealth,
-                     TmdHealthOptions, TmdHealthState)
+                     TmdHealthOptions, TmdHealthState, updated_scenario)
 from .identification import (BIAS_TREATMENTS, DecayFit, DecayOptions, eq8_total_damping_ratio,
                              ESTIMATORS, fit_free_decay, fit_passage_joint, form_is_exact,
                              joint_as_decay_fit, model_form_bias, NOT_IDENTIFIED,
@@ -239,6 +240,10 @@ class Twin:
             self.health = DamperHealth(self.design_frequency_hz, self.design_damping_ratio,
                                        scenario.bridge.damping_ratio, settings.health_options)
         self.count = 0
+        # the predicted compliance at the tracked estimates, from envelopes at grid nodes
+        # around them (the same verdict, peaks within compliance_grid.PEAK_TOLERANCE)
+        self.compliance_grid = ComplianceGrid(
+            lambda xi, n0: updated_scenario(scenario, xi, n0).modal_system())
 
     def process(self, data: PassageData) -> PassageResult:
         """
@@ -423,7 +428,14 @@ class Twin:
 
     def compliance(self, speeds_kmh: Optional[Sequence[float]] = None
                    ) -> Optional[PredictedCompliance]:
-        """Return the envelope at the tracked estimates (None before the first estimate)."""
+        """
+        Return the envelope at the tracked estimates (None before the first estimate).
+
+        VEDs on the default speeds: interpolated between envelopes at grid nodes
+        (:class:`.compliance_grid.ComplianceGrid`: the direct envelope's verdict, its peaks
+        within ``PEAK_TOLERANCE`` of its worst); a TMD or other speeds: the envelope itself.
+
+        """
         if self.tmd_health is not None:
             tmd = self.tmd_health.state()
             if not math.isfinite(tmd.frequency_ratio):
@@ -433,6 +445,9 @@ class Twin:
         state = self.health.state()
         if not math.isfinite(state.total_damping_ratio):
             return None
+        if speeds_kmh is None:
+            return self.compliance_grid.compliance(state.total_damping_ratio,
+                                                   state.first_frequency_hz)
         return predicted_compliance(self.scenario, state.total_damping_ratio,
                                     state.first_frequency_hz, speeds_kmh)
 

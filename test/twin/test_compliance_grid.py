@@ -1,0 +1,84 @@
+# Copyright 2026 ved_bridge_sim developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The predicted compliance between envelopes at grid nodes against the envelope itself."""
+
+import numpy as np
+import pytest
+
+from ved_bridge_sim.config_files import resolve_config_file
+from ved_bridge_sim.physics.scenario import load_scenario
+from ved_bridge_sim.twin.compliance_grid import ComplianceGrid, PEAK_TOLERANCE
+from ved_bridge_sim.twin.health import predicted_compliance, updated_scenario
+
+
+def _grid(scenario):
+    return ComplianceGrid(lambda xi, n0: updated_scenario(scenario, xi, n0).modal_system())
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('config, seed', [('bridge_1_veds.yaml', 1), ('bridge_2_veds.yaml', 2)])
+def test_the_interpolated_compliance_is_the_envelopes_within_the_stated_tolerance(config, seed):
+    scenario = load_scenario(resolve_config_file(config))
+    design = scenario.modal_system()
+    grid = _grid(scenario)
+    rng = np.random.default_rng(seed)
+    for _ in range(3):
+        # an estimate anywhere from half the design xi_T (dampers failing) to above it
+        xi = design.total_damping_ratio * rng.uniform(0.5, 1.1)
+        n0 = design.first_frequency_hz * rng.uniform(0.97, 1.03)
+        direct_peaks = grid._peaks(updated_scenario(scenario, xi, n0).modal_system())
+        worst = direct_peaks.max()
+        got = grid.interpolated_peaks(xi, n0)
+        assert np.max(np.abs(got - direct_peaks)) <= PEAK_TOLERANCE * worst
+        reused, direct = grid.compliance(xi, n0), predicted_compliance(scenario, xi, n0)
+        # the same verdict: every train's first speed above the limit, exactly
+        assert reused.exceeding == direct.exceeding
+        assert reused.limit_m_per_s2 == direct.limit_m_per_s2
+        assert reused.worst_peak_m_per_s2 == pytest.approx(direct.worst_peak_m_per_s2,
+                                                           rel=PEAK_TOLERANCE)
+        # the worst train and speed: the direct's, or one whose direct peak ties it within the
+        # tolerance
+        k = [t.name for t in grid.trains].index(reused.worst_train)
+        j = int(np.flatnonzero(grid.speeds_kmh == reused.worst_speed_kmh)[0])
+        assert direct_peaks[k, j] >= worst * (1.0 - 2.0 * PEAK_TOLERANCE)
+        # a second estimate in the same cell: no envelope run
+        before = grid.envelopes_run
+        grid.compliance(xi * (1.0 + 1e-6), n0 * (1.0 + 1e-7))
+        assert grid.envelopes_run == before or grid.direct_runs
+
+
+@pytest.mark.slow
+def test_an_interpolated_peak_near_the_limit_is_computed_directly():
+    scenario = load_scenario(resolve_config_file('bridge_1_veds.yaml'))
+    design = scenario.modal_system()
+    xi, n0 = 0.8 * design.total_damping_ratio, design.first_frequency_hz
+    grid = _grid(scenario)
+    peaks = grid.interpolated_peaks(xi, n0)
+    # a limit at one interpolated peak: the interpolation could put it on either side
+    grid.limit_m_per_s2 = float(peaks[3, 150])
+    result = grid.compliance(xi, n0)
+    assert grid.direct_runs == 1
+    direct_peaks = grid._peaks(updated_scenario(scenario, xi, n0).modal_system())
+    expected = [(t.name, float(grid.speeds_kmh[np.flatnonzero(row > grid.limit_m_per_s2)[0]]))
+                for t, row in zip(grid.trains, direct_peaks) if np.any(row > grid.limit_m_per_s2)]
+    assert list(result.exceeding) == expected
+    assert result.worst_peak_m_per_s2 == float(direct_peaks.max())
+
+
+def test_a_bad_step_or_estimate_is_refused():
+    with pytest.raises(ValueError, match='damping_step must be in'):
+        ComplianceGrid(lambda xi, n0: None, damping_step=0.0)
+    with pytest.raises(ValueError, match='need a positive xi_T and n0'):
+        ComplianceGrid(lambda xi, n0: None).interpolated_peaks(-0.01, 3.0)
