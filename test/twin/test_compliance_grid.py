@@ -23,16 +23,22 @@ from ved_bridge_sim.twin.compliance_grid import ComplianceGrid, PEAK_TOLERANCE
 from ved_bridge_sim.twin.health import predicted_compliance, updated_scenario
 
 
-def _grid(scenario):
-    return ComplianceGrid(lambda xi, n0: updated_scenario(scenario, xi, n0).modal_system())
+def _grid(scenario, one_mode=True):
+    """Return the twin's grid: nodes in xi_T at the design n0 (one mode), or in (xi_T, n0)."""
+    reference = scenario.modal_system().first_frequency_hz if one_mode else None
+    return ComplianceGrid(lambda xi, n0: updated_scenario(scenario, xi, n0).modal_system(),
+                          reference_frequency_hz=reference)
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize('one_mode', [True, False])
 @pytest.mark.parametrize('config, seed', [('bridge_1_veds.yaml', 1), ('bridge_2_veds.yaml', 2)])
-def test_the_interpolated_compliance_is_the_envelopes_within_the_stated_tolerance(config, seed):
+def test_the_interpolated_compliance_is_the_envelopes_within_its_tolerance(
+        config, seed, one_mode):
     scenario = load_scenario(resolve_config_file(config))
     design = scenario.modal_system()
-    grid = _grid(scenario)
+    assert design.n_modes == 1
+    grid = _grid(scenario, one_mode)
     rng = np.random.default_rng(seed)
     for _ in range(3):
         # an estimate anywhere from half the design xi_T (dampers failing) to above it
@@ -53,28 +59,31 @@ def test_the_interpolated_compliance_is_the_envelopes_within_the_stated_toleranc
         k = [t.name for t in grid.trains].index(reused.worst_train)
         j = int(np.flatnonzero(grid.speeds_kmh == reused.worst_speed_kmh)[0])
         assert direct_peaks[k, j] >= worst * (1.0 - 2.0 * PEAK_TOLERANCE)
-        # a second estimate in the same cell: no envelope run
+        # a second estimate between the same nodes: no envelope run
         before = grid.envelopes_run
         grid.compliance(xi * (1.0 + 1e-6), n0 * (1.0 + 1e-7))
-        assert grid.envelopes_run == before or grid.direct_runs
+        assert grid.envelopes_run == before
 
 
 @pytest.mark.slow
-def test_an_interpolated_peak_near_the_limit_is_computed_directly():
+def test_the_cases_near_the_limit_are_computed_exactly():
     scenario = load_scenario(resolve_config_file('bridge_1_veds.yaml'))
     design = scenario.modal_system()
     xi, n0 = 0.8 * design.total_damping_ratio, design.first_frequency_hz
     grid = _grid(scenario)
     peaks = grid.interpolated_peaks(xi, n0)
+    assert grid.envelopes_run == 2                      # the two xi_T nodes around it
     # a limit at one interpolated peak: the interpolation could put it on either side
     grid.limit_m_per_s2 = float(peaks[3, 150])
     result = grid.compliance(xi, n0)
-    assert grid.direct_runs == 1
+    assert grid.direct_runs == 1 and 1 <= grid.direct_cases < peaks.size // 10
+    assert grid.envelopes_run == 2                      # no whole envelope for it
     direct_peaks = grid._peaks(updated_scenario(scenario, xi, n0).modal_system())
     expected = [(t.name, float(grid.speeds_kmh[np.flatnonzero(row > grid.limit_m_per_s2)[0]]))
                 for t, row in zip(grid.trains, direct_peaks) if np.any(row > grid.limit_m_per_s2)]
     assert list(result.exceeding) == expected
-    assert result.worst_peak_m_per_s2 == float(direct_peaks.max())
+    assert result.worst_peak_m_per_s2 == pytest.approx(float(direct_peaks.max()),
+                                                       rel=PEAK_TOLERANCE)
 
 
 def test_a_bad_step_or_estimate_is_refused():

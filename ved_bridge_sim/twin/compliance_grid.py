@@ -18,20 +18,31 @@ The predicted compliance between envelopes at grid nodes: what a passage reuses 
 The twin's predicted compliance is the envelope (10 HSLM-A trains x 321 speeds, the compiled
 kernels: 25-40 ms) at the tracked xi_T and n0, which move little from one passage to the next.
 :class:`ComplianceGrid` computes the envelope's peak accelerations at nodes of a geometric grid
-in (xi_T, n0) (steps ``damping_step`` and ``frequency_step``, relative) and interpolates the
-peaks at the estimate bilinearly in (ln xi_T, ln n0) of ln peak (exact for a peak proportional
-to a power of xi_T, as at resonance, Eq 8's 1 / xi regime). The four nodes of the estimate's
-cell are computed once and kept (the last ``kept_nodes``): a passage whose estimate stays in the
-cell costs an interpolation, one that crosses into a neighbouring cell two new envelopes.
+and interpolates them at the estimate; the nodes are computed once and kept (the last
+``KEPT_NODES``), so a passage whose estimate stays between the same nodes costs an
+interpolation. The peaks are interpolated linearly in ln xi_T of ln peak (exact for a peak
+proportional to a power of xi_T, as at resonance where it goes as 1 / xi).
 
-The error: every interpolated peak is within ``PEAK_TOLERANCE`` of the envelope's worst peak
-of the direct envelope at the estimate (at most 7e-4 of it measured with the default steps on
-the paper bridges, 0.5-1.1 x their design xi_T, n0 +-3 %; test/twin/test_compliance_grid.py
-holds it on random estimates). The verdict is the direct one's: when any interpolated peak lies
-within that of the limit (so that the interpolation could put it on the wrong side), the
-envelope is computed directly at the estimate; otherwise every train's first speed above the
-limit (``exceeding``) is the direct envelope's exactly. The worst peak is within the tolerance;
-its train and speed are the direct's or ones whose direct peak is within the tolerance of it.
+One mode (the twin's scenarios): n0 needs no nodes. With omega' = lambda omega and
+v' = lambda v, q(lambda t) / lambda^2 solves q'' + 2 xi omega' q' + omega'^2 q = f(v' t) / M
+(Eq 4 with one mode, the load's shape unchanged) when q solves it at (omega, v), so the peak
+acceleration at (v', n0') is the one at (v, n0): the envelope at n0 is the reference's (the
+node's, at ``reference_frequency_hz``) read at the speeds v n0_ref / n0, linearly between the
+node's speeds (``FINE_STEP_KMH`` apart, over the speeds widened by ``SCALED_RANGE``). The
+nodes are then in xi_T only (``damping_step``); an n0 further than SCALED_RANGE from the
+reference, or several modes, use nodes in (xi_T, n0) as well (bilinear in the logs,
+``frequency_step``).
+
+The error: every interpolated peak is within ``PEAK_TOLERANCE`` of the worst peak of the
+direct envelope at the estimate (at most 8e-4 of it measured on the paper bridges, 0.5-1.1 x
+their design xi_T, n0 +-3 %; test/twin/test_compliance_grid.py holds it on random estimates).
+The verdict is the direct one's: the cases (train, speed) whose interpolated peak lies within
+that of the limit (so that the interpolation could put them on the wrong side) are computed
+exactly at the estimate (:func:`.solver.case_peaks`, the envelope's kernel on those cases
+only), so every train's first speed above the limit (``exceeding``) is the direct envelope's
+exactly. The worst peak is within the tolerance; its train and speed are the direct's or
+ones whose direct peak is within the tolerance of it. A deck near its limit pays those few
+cases at every passage (tens of cases: about a millisecond).
 """
 
 from __future__ import annotations
@@ -47,13 +58,17 @@ from .health import PredictedCompliance
 
 from ..physics import eurocode
 from ..physics.modal import ModalModel
+from ..physics.solver import case_peaks
 from ..physics.sweep import default_speeds_kmh, envelope
 from ..physics.trains import hslm_a_trains, Train
+from ..physics.units import KMH_PER_M_PER_S
 
 DAMPING_STEP = 0.02          # relative step of the xi_T nodes [-]
 FREQUENCY_STEP = 0.001       # relative step of the n0 nodes [-]
 PEAK_TOLERANCE = 2.0e-3      # interpolated peaks within this x the worst peak of the direct [-]
 KEPT_NODES = 16
+FINE_STEP_KMH = 0.25         # the speeds of a one-mode node [km/h]
+SCALED_RANGE = 0.04          # n0 within this (relative) of the reference: one-mode nodes [-]
 
 
 class ComplianceGrid:
@@ -73,6 +88,9 @@ class ComplianceGrid:
         The acceleration limit's track form (EN 1990 A2.4.4.2.1).
     damping_step, frequency_step : float
         Relative steps of the grid [-].
+    reference_frequency_hz : float, optional
+        The n0 of a one-mode deck's nodes [Hz] (its envelope at another n0 is theirs at
+        rescaled speeds); None: nodes in n0 too (several modes).
 
     """
 
@@ -80,7 +98,8 @@ class ComplianceGrid:
                  trains: Optional[Sequence[Train]] = None,
                  speeds_kmh: Optional[Sequence[float]] = None, track_form: str = 'ballasted',
                  damping_step: float = DAMPING_STEP,
-                 frequency_step: float = FREQUENCY_STEP) -> None:
+                 frequency_step: float = FREQUENCY_STEP,
+                 reference_frequency_hz: Optional[float] = None) -> None:
         for name, step in (('damping_step', damping_step), ('frequency_step', frequency_step)):
             if not (math.isfinite(step) and 0.0 < step < 0.5):
                 raise ValueError(f'{name} must be in (0, 0.5), got {step!r}')
@@ -90,25 +109,37 @@ class ComplianceGrid:
                            else np.asarray(speeds_kmh, dtype=float))
         self.limit_m_per_s2 = eurocode.acceleration_limit_m_per_s2(track_form)
         self._log_steps = (math.log1p(damping_step), math.log1p(frequency_step))
-        self._nodes: OrderedDict[tuple[int, int], NDArray[np.float64]] = OrderedDict()
-        self.envelopes_run = 0          # node envelopes and direct ones, for the bench
-        self.direct_runs = 0
+        self._nodes: OrderedDict[tuple, NDArray[np.float64]] = OrderedDict()
+        self.reference_frequency_hz = reference_frequency_hz
+        low, high = self.speeds_kmh.min(), self.speeds_kmh.max()
+        self._fine_kmh = np.arange(low * (1.0 - SCALED_RANGE) / (1.0 + 1e-3),
+                                   high * (1.0 + SCALED_RANGE) * (1.0 + 1e-3) + FINE_STEP_KMH,
+                                   FINE_STEP_KMH)
+        self.envelopes_run = 0          # node envelopes computed (the bench counts them)
+        self.direct_runs = 0            # estimates with cases near the limit computed exactly
+        self.direct_cases = 0
 
-    def _node_peaks(self, node: tuple[int, int]) -> NDArray[np.float64]:
+    def _node_peaks(self, node: tuple) -> NDArray[np.float64]:
         if node in self._nodes:
             self._nodes.move_to_end(node)
             return self._nodes[node]
         xi = math.exp(node[0] * self._log_steps[0])
-        n0 = math.exp(node[1] * self._log_steps[1])
-        peaks = self._peaks(self._system_at(xi, n0))
+        if node[1] is None:                       # one mode: the reference n0, fine speeds
+            peaks = self._peaks(self._system_at(xi, self.reference_frequency_hz),
+                                self._fine_kmh)
+        else:
+            peaks = self._peaks(self._system_at(xi, math.exp(node[1] * self._log_steps[1])))
         self._nodes[node] = peaks
         while len(self._nodes) > KEPT_NODES:
             self._nodes.popitem(last=False)
         return peaks
 
-    def _peaks(self, system: ModalModel) -> NDArray[np.float64]:
+    def _peaks(self, system: ModalModel,
+               speeds_kmh: Optional[NDArray] = None) -> NDArray[np.float64]:
         self.envelopes_run += 1
-        result = envelope(system, self.trains, self.speeds_kmh, refine_step_kmh=None)
+        result = envelope(system, self.trains,
+                          self.speeds_kmh if speeds_kmh is None else speeds_kmh,
+                          refine_step_kmh=None)
         return result.peaks.peak_acceleration_m_per_s2
 
     def interpolated_peaks(self, total_damping_ratio: float,
@@ -118,9 +149,17 @@ class ComplianceGrid:
             raise ValueError(f'need a positive xi_T and n0, got {total_damping_ratio!r}, '
                              f'{first_frequency_hz!r}')
         u = math.log(total_damping_ratio) / self._log_steps[0]
+        i = math.floor(u)
+        a = u - i
+        ref = self.reference_frequency_hz
+        if ref is not None and abs(first_frequency_hz / ref - 1.0) <= SCALED_RANGE:
+            fine = np.exp((1.0 - a) * np.log(self._node_peaks((i, None)))
+                          + a * np.log(self._node_peaks((i + 1, None))))
+            at = self.speeds_kmh * ref / first_frequency_hz   # the reference's speeds
+            return np.array([np.interp(at, self._fine_kmh, row) for row in fine])
         v = math.log(first_frequency_hz) / self._log_steps[1]
-        i, j = math.floor(u), math.floor(v)
-        a, b = u - i, v - j
+        j = math.floor(v)
+        b = v - j
         log_peaks = ((1.0 - a) * (1.0 - b) * np.log(self._node_peaks((i, j)))
                      + a * (1.0 - b) * np.log(self._node_peaks((i + 1, j)))
                      + (1.0 - a) * b * np.log(self._node_peaks((i, j + 1)))
@@ -129,14 +168,22 @@ class ComplianceGrid:
 
     def compliance(self, total_damping_ratio: float,
                    first_frequency_hz: float) -> PredictedCompliance:
-        """Return the predicted compliance at the estimate (direct near the limit)."""
+        """Return the predicted compliance at the estimate (cases near the limit exact)."""
         peaks = self.interpolated_peaks(total_damping_ratio, first_frequency_hz)
         # the bound on the interpolation, with a margin: the worst interpolated peak may itself
         # be below the direct one's by the tolerance
         bound = PEAK_TOLERANCE * float(peaks.max()) / (1.0 - PEAK_TOLERANCE)
-        if np.any(np.abs(peaks - self.limit_m_per_s2) <= bound):
+        near = np.abs(peaks - self.limit_m_per_s2) <= bound
+        if np.any(near):
+            # those cases exactly (the compiled kernel on them only): every peak is then on
+            # the direct envelope's side of the limit
             self.direct_runs += 1
-            peaks = self._peaks(self._system_at(total_damping_ratio, first_frequency_hz))
+            self.direct_cases += int(near.sum())
+            rows, columns = np.nonzero(near)
+            exact = case_peaks(self._system_at(total_damping_ratio, first_frequency_hz),
+                               self.trains, rows, self.speeds_kmh[columns] / KMH_PER_M_PER_S)
+            peaks = peaks.copy()
+            peaks[rows, columns] = exact.peak_acceleration_m_per_s2
         return compliance_of_peaks(peaks, self.trains, self.speeds_kmh, self.limit_m_per_s2,
                                    total_damping_ratio, first_frequency_hz)
 

@@ -243,7 +243,9 @@ class Twin:
         # the predicted compliance at the tracked estimates, from envelopes at grid nodes
         # around them (the same verdict, peaks within compliance_grid.PEAK_TOLERANCE)
         self.compliance_grid = ComplianceGrid(
-            lambda xi, n0: updated_scenario(scenario, xi, n0).modal_system())
+            lambda xi, n0: updated_scenario(scenario, xi, n0).modal_system(),
+            reference_frequency_hz=(design.first_frequency_hz
+                                    if scenario.n_modes == 1 and scenario.tmd is None else None))
 
     def process(self, data: PassageData) -> PassageResult:
         """
