@@ -16,7 +16,8 @@
 The twin's fast paths against the direct formulas they replace, on random inputs.
 
 The shift search's residual (prediction.ShiftedResidual) against the sum over the samples of
-the exact time history read at every shifted stamp; the periodogram's phase recurrence against
+the exact time history read at every shifted stamp, and the search's optimum against the grid
+and Brent search on those direct sums; the periodogram's phase recurrence against
 one exponential per frequency and stamp; the detectors' vote against a loop over the lags and
 their compiled tracking against the loop over numpy rows it replaced.
 """
@@ -25,13 +26,15 @@ import math
 
 import numpy as np
 import pytest
+from scipy.optimize import minimize_scalar
 
 from ved_bridge_sim.physics.scenario import paper_scenario
 from ved_bridge_sim.physics.solver import passage_response, time_history
 from ved_bridge_sim.physics.trains import hslm_a, HSLM_A_NAMES
-from ved_bridge_sim.twin.detectors import _track, _vote_lag, LAG_SMOOTHING
+from ved_bridge_sim.twin.detectors import _track, _vote_lag, LAG_SMOOTHING, TrainIdentification
 from ved_bridge_sim.twin.identification import _periodogram_peak
-from ved_bridge_sim.twin.prediction import ShiftedResidual
+from ved_bridge_sim.twin.prediction import (OFFSET_GRID, OFFSET_SEARCH_S, predict_passage,
+                                            ShiftedResidual)
 
 
 def _direct_residual(system, train, speed, t, measured, shift):
@@ -57,6 +60,37 @@ def test_the_shifted_residual_equals_the_sum_over_the_samples(seed):
     fast = residual(shifts)
     direct = np.array([_direct_residual(system, train, speed, t, measured, s) for s in shifts])
     assert np.allclose(fast, direct, rtol=1e-10, atol=0.0), np.max(np.abs(fast / direct - 1))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('seed', range(4))
+def test_the_offset_search_finds_the_direct_searchs_optimum(seed):
+    # direct: the grid of OFFSET_GRID shifts and Brent between the best one's neighbours, each
+    # shift one exact time history of every stamp (no residual split, nothing compiled)
+    rng = np.random.default_rng(100 + seed)
+    bridge = ('paper_bridge_1', 'paper_bridge_2')[seed % 2]
+    system = paper_scenario(bridge, n_modes=int(rng.integers(1, 3))).modal_system()
+    train = hslm_a(HSLM_A_NAMES[int(rng.integers(0, 10))])
+    speed = rng.uniform(180.0, 330.0) / 3.6
+    entry = rng.uniform(5.0, 20.0)
+    end = (train.length_m + system.bridge.span_m) / speed + 4.0
+    t = np.sort(entry + rng.uniform(-0.5, end, int(rng.integers(1500, 3000))))
+    offset = rng.uniform(-0.09, 0.09)
+    measured = (time_history(system, train, speed, t - offset - entry).acceleration_m_per_s2
+                + rng.normal(0.0, 0.03, t.size))
+    ident = TrainIdentification('ok', (), train, train.name, 1.0, speed, 0.0, entry)
+
+    def cost(shift):
+        return _direct_residual(system, train, speed, t - entry, measured, shift)
+
+    grid = np.linspace(-OFFSET_SEARCH_S, OFFSET_SEARCH_S, OFFSET_GRID)
+    k = int(np.argmin([cost(s) for s in grid]))
+    step = grid[1] - grid[0]
+    direct = minimize_scalar(cost, bounds=(grid[k] - step, grid[k] + step), method='bounded',
+                             options={'xatol': 1e-6}).x
+    found = predict_passage(system, ident, t, measured).timing_offset_s
+    assert found == pytest.approx(direct, abs=2e-6)
+    assert found == pytest.approx(offset, abs=2e-3)        # and it is the true offset
 
 
 def test_the_shifted_residual_refuses_a_shift_outside_its_range():
