@@ -27,8 +27,11 @@ Benchmark: the twin's identification of n0 and xi_T on emulated data, and its co
 2. Passages to detect a 30 % loss of the added damping: a campaign of mixed HSLM-A trains at
    200-320 km/h through the whole twin (detectors, prediction, fit, Kalman, health), the
    damper area dropping to 70 % at passage 6; passages after the step until WARN and ERROR.
-3. Cost per passage of each stage, with the exact solver's one time history of the same
-   passage as the baseline of the same run.
+3. Cost per passage of each stage as the twin node's worker runs it (a spawned process with
+   worker.WORKER_ENVIRONMENT), beside the previous path in its own process of the same run (the
+   default BLAS threads, the Python tracking walk, the numpy offset residual, the envelope
+   re-run at every passage): one passage repeated (median), then a campaign of 20 passages
+   (mean, median, max per passage), the ratio previous / now and the load average.
 4. The fractional damper (Eq 6, time domain) as the truth: the bias of the free-decay xi_T
    against the Eq 8 value at the identified frequency, and the n0 shift of the damper storage;
    then the model-form bias the twin measures on its own model and the corrected estimate
@@ -53,6 +56,8 @@ import numpy as np
 from ved_bridge_sim.physics.scenario import paper_scenario
 from ved_bridge_sim.physics.solver import time_history
 from ved_bridge_sim.physics.trains import hslm_a, HSLM_A_NAMES
+from ved_bridge_sim.twin import prediction as prediction_module
+from ved_bridge_sim.twin import worker
 from ved_bridge_sim.twin.detectors import identify_train
 from ved_bridge_sim.twin.emulator import (changed_scenario, DEFAULT_DETECTORS, emulate_campaign,
                                           emulate_passage, SensorModel)
@@ -60,7 +65,6 @@ from ved_bridge_sim.twin.health import ERROR, predicted_compliance, WARN
 from ved_bridge_sim.twin.identification import (eq8_total_damping_ratio, fit_free_decay,
                                                 fit_passage_joint, IDENTIFIED, model_form_bias,
                                                 with_model_form_bias)
-from ved_bridge_sim.twin.prediction import predict_passage
 from ved_bridge_sim.twin.twin import split_passages, Twin, TwinSettings
 
 CASES = {'paper_bridge_1': ('HSLM-A8', 250.0), 'paper_bridge_2': ('HSLM-A8', 300.0)}
@@ -157,65 +161,231 @@ def detection(seeds):
           'passages\n')
 
 
-def cost():
-    print('3. cost per passage [ms] (best of 3), against one exact time history of the same '
-          'passage\n')
-    print(f'{"bridge":<15} {"samples":>7} {"history":>8} {"detectors":>9} {"predict":>8} '
-          f'{"+offset":>8} {"direct":>8} {"fit":>6} {"envelope":>8} {"twin/history":>12}')
-    for bridge, (train, speed_kmh) in CASES.items():
-        system = paper_scenario(bridge).modal_system()
-        data = emulate_passage(system, hslm_a(train), speed_kmh / 3.6, SensorModel(500.0, 0.02),
-                               np.random.default_rng(0))
+def cost(repeats):
+    print("3. cost per passage [ms] as the twin node's worker runs it (a spawned process, "
+          'worker.WORKER_ENVIRONMENT: one BLAS thread), beside the previous path in the same '
+          'run (its own process: the default BLAS threads, the Python tracking walk, the numpy '
+          'residual of the offset search, the envelope at every passage), the two processes '
+          'taking turns\n')
+    pools = {name: _pool(environment) for name, environment in
+             (('previous', {}), ('now', worker.WORKER_ENVIRONMENT))}
+    try:
+        single = {(bridge, name): [] for bridge in CASES for name in pools}
+        for _ in range(repeats):
+            for bridge in CASES:
+                for name, pool in pools.items():
+                    single[bridge, name].append(
+                        pool.submit(_stage_times, bridge, name == 'previous').result())
+        campaign = {(bridge, name): pool.submit(_campaign_times, bridge,
+                                                name == 'previous').result()
+                    for bridge in CASES for name, pool in pools.items()}
+    finally:
+        for pool in pools.values():
+            worker.stop(pool)
+    stages = ('detectors', '+offset', 'fit', 'process', 'envelope', 'passage')
+    print(f'{"bridge":<15} {"path":<8} {"samples":>7} {"history":>8} '
+          + ' '.join(f'{s:>9}' for s in stages) + f' {"ratio":>6}')
+    for bridge in CASES:
+        median = {name: {key: float(np.median([row[key] for row in single[bridge, name]]))
+                         for key in single[bridge, name][0]} for name in pools}
+        for name, row in median.items():
+            ratio = median['previous']['passage'] / row['passage']
+            print(f'{bridge:<15} {name:<8} {row["samples"]:>7.0f} {row["history"]:>8.2f} '
+                  + ' '.join(f'{row[s]:>9.2f}' for s in stages)
+                  + (f' {ratio:>6.1f}' if name == 'now' else ''))
+    print(f'   median of {repeats} repeats of one passage (HSLM-A8, 500 Hz, 0.02 m/s^2); history: '
+          'one exact time history of it; +offset: the prediction with the clock-offset search;\n'
+          '   fit: the free decay; process: Twin.process (detectors, prediction, fit, model '
+          'check, health); envelope: the predicted compliance, 10 HSLM-A x 321 speeds at the '
+          'identified damping\n   (now: the grid of envelopes, its nodes computed); passage: '
+          'process + envelope')
+    print('\n   a campaign of 20 passages (mixed HSLM-A, 200-320 km/h, the damper area at 70 % '
+          'from passage 6): Twin.process + Twin.compliance per passage [ms]\n')
+    print(f'{"bridge":<15} {"path":<8} {"mean":>7} {"median":>7} {"max":>7} {"envelopes":>9} '
+          f'{"ratio":>6}')
+    for bridge in CASES:
+        for name in pools:
+            row = campaign[bridge, name]
+            ratio = campaign[bridge, 'previous']['mean'] / row['mean']
+            print(f'{bridge:<15} {name:<8} {row["mean"]:>7.2f} {row["median"]:>7.2f} '
+                  f'{row["max"]:>7.2f} {row["envelopes"]:>9} '
+                  + (f'{ratio:>6.1f}' if name == 'now' else ''))
+    print(f'   envelopes: compiled envelopes run over the campaign (previous: one a passage; now: '
+          f'the grid nodes, 0.25 km/h apart); load average '
+          f'{" ".join(f"{x:.1f}" for x in os.getloadavg())}')
 
-        def best(call):
-            times = []
-            for _ in range(3):
-                start = time.perf_counter()
-                call()
-                times.append(time.perf_counter() - start)
-            return 1e3 * min(times)
 
-        ident = identify_train(DEFAULT_DETECTORS, data.pulses_s, system.bridge.span_m)
-        t_hist = best(lambda: time_history(system, hslm_a(train), speed_kmh / 3.6,
-                                           data.time_s - data.entry_time_s))
-        t_det = best(lambda: identify_train(DEFAULT_DETECTORS, data.pulses_s,
-                                            system.bridge.span_m))
-        t_pred = best(lambda: predict_passage(system, ident, data.time_s,
-                                              data.acceleration_m_per_s2, measure_offset=False))
-        t_off = best(lambda: predict_passage(system, ident, data.time_s,
-                                             data.acceleration_m_per_s2))
-        t_direct = best(lambda: _direct_offset(system, ident, data.time_s,
-                                               data.acceleration_m_per_s2))
-        t_fit = best(lambda: fit_free_decay(data.time_s, data.acceleration_m_per_s2,
-                                            ident.last_exit_time_s, system.first_frequency_hz,
-                                            system.total_damping_ratio))
-        t_env = best(lambda: predicted_compliance(paper_scenario(bridge), 0.03))
-        twin_ms = t_det + t_off + t_fit
-        print(f'{bridge:<15} {data.time_s.size:>7} {t_hist:>8.2f} {t_det:>9.2f} {t_pred:>8.2f} '
-              f'{t_off:>8.1f} {t_direct:>8.1f} {t_fit:>6.1f} {t_env:>8.1f} '
-              f'{twin_ms / t_hist:>12.0f}')
-    print('   +offset: prediction with the clock-offset search (a grid of 41 shifts, then a '
-          'bounded Brent search: prediction.ShiftedResidual); direct: the same search with '
-          'one exact time history per shift (the baseline: the same offset); envelope: 10 '
-          f'HSLM-A x 321 speeds at the identified damping; load average {os.getloadavg()[0]:.1f}')
+def _pool(environment):
+    """Return a spawned process started with ``environment`` (as worker.start does)."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context('spawn'))
+    with worker.worker_environment(environment):
+        pool.submit(int).result()
+    return pool
 
 
-def _direct_offset(system, ident, time_s, measured):
-    """Search the clock offset sample by sample: one exact time history per shift."""
+def _use_previous_path():
+    """Put the previous path's pieces back in this process (the bench's child only)."""
+    from ved_bridge_sim.twin import detectors, prediction, twin
+
+    detectors._track = _loop_track
+    prediction.predict_passage = _previous_predict_passage
+    twin.predict_passage = _previous_predict_passage
+
+
+def _loop_track(ref_times, other, lag_s, tolerance_s):
+    """Walk as the detectors did before the walk was compiled (test_fast_paths holds it)."""
+    from ved_bridge_sim.twin.detectors import LAG_SMOOTHING
+
+    order = np.argsort(ref_times)
+    gaps = np.abs(other[None, :] - ref_times[order][:, None] - lag_s)
+    anchor = int(np.unravel_index(np.argmin(gaps), gaps.shape)[0])
+    pairs = {}
+    used = np.zeros(other.size, bool)
+    for walk in (order[anchor:], order[:anchor][::-1]):
+        lag = lag_s
+        for i in walk:
+            for trial in (lag, lag_s):
+                distance = np.where(used, np.inf, np.abs(other - ref_times[i] - trial))
+                k = int(np.argmin(distance))
+                if distance[k] < tolerance_s:
+                    pairs[int(i)] = k
+                    used[k] = True
+                    lag += LAG_SMOOTHING * (other[k] - ref_times[i] - lag)
+                    break
+    return pairs
+
+
+class _NumpyShiftedResidual(prediction_module.ShiftedResidual):
+    """The residual with its moving samples in numpy, as before they were compiled."""
+
+    def __call__(self, shifts_s):
+        s = np.atleast_1d(np.asarray(shifts_s, dtype=float))
+        w = np.exp(-self._mu[None, :] * s[:, None])
+        fixed = (-2.0 * (w @ self._cross).real
+                 + 0.5 * (np.einsum('sj,jk,sk->s', w, self._gram, w).real
+                          + np.einsum('sj,jk,sk->s', w, self._hermitian, np.conj(w)).real))
+        if not self._moving_t.size:
+            return self._squares + fixed
+        instant = self._moving_t[None, :] - s[:, None]
+        offset = (self._crossings[None, :, :] <= instant[:, :, None]).sum(axis=2)
+        rows = np.arange(self._moving_t.size)[None, :]
+        predicted = np.einsum('smj,sj->sm', self._moving_amplitude[rows, offset], w).real
+        moving = (predicted * (predicted - 2.0 * self._moving_a[None, :])).sum(axis=1)
+        return self._squares + fixed + moving
+
+
+def _previous_predict_passage(system, identification, time_s, measured_m_per_s2,
+                              clock_offset_s=0.0, measure_offset=True):
+    """Predict as before: the grid on one numpy residual, Brent on a second, narrower one."""
     from scipy.optimize import minimize_scalar
 
-    from ved_bridge_sim.twin.prediction import OFFSET_GRID, OFFSET_SEARCH_S
+    from ved_bridge_sim.physics.solver import passage_response
+    from ved_bridge_sim.twin.prediction import OFFSET_GRID, OFFSET_SEARCH_S, Prediction
 
-    def cost(shift):
-        t = time_s - shift - ident.entry_time_s
-        predicted = time_history(system, ident.train, ident.speed_m_per_s, t)
-        return float(((measured - predicted.acceleration_m_per_s2) ** 2).sum())
+    t = np.asarray(time_s, dtype=float)
+    measured = np.asarray(measured_m_per_s2, dtype=float)
+    response = passage_response(system, identification.train, identification.speed_m_per_s)
+    model_t = t - clock_offset_s - identification.entry_time_s
+    predicted = response.evaluate(model_t, 2)
+    offset = 0.0
+    if measure_offset and t.size:
+        grid = np.linspace(-OFFSET_SEARCH_S, OFFSET_SEARCH_S, OFFSET_GRID)
+        costs = _NumpyShiftedResidual(response, model_t, measured, grid[0], grid[-1])(grid)
+        k = int(np.argmin(costs))
+        step = grid[1] - grid[0]
+        bounds = (grid[k] - step, grid[k] + step)
+        near = _NumpyShiftedResidual(response, model_t, measured, *bounds)
+        offset = float(minimize_scalar(lambda shift: float(near(shift)[0]), bounds=bounds,
+                                       method='bounded', options={'xatol': 1e-6}).x)
+    measured_peak = float(np.max(np.abs(measured)))
+    predicted_peak = float(np.max(np.abs(predicted)))
+    rms = float(np.sqrt(np.mean((measured - predicted) ** 2)))
+    return Prediction(t, predicted, rms, measured_peak, predicted_peak,
+                      measured_peak / predicted_peak, offset)
 
-    grid = np.linspace(-OFFSET_SEARCH_S, OFFSET_SEARCH_S, OFFSET_GRID)
-    k = int(np.argmin([cost(s) for s in grid]))
-    step = grid[1] - grid[0]
-    return minimize_scalar(cost, bounds=(grid[k] - step, grid[k] + step), method='bounded',
-                           options={'xatol': 1e-6}).x
+
+def _median_ms(call, repeats):
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        call()
+        times.append(time.perf_counter() - start)
+    return 1e3 * float(np.median(times))
+
+
+def _stage_times(bridge, previous, repeats=1):
+    """Time each stage of one passage of ``bridge`` (in the bench's child process)."""
+    from ved_bridge_sim.twin import prediction
+
+    if previous:
+        _use_previous_path()
+    train, speed_kmh = CASES[bridge]
+    scenario = paper_scenario(bridge)
+    system = scenario.modal_system()
+    data = emulate_passage(system, hslm_a(train), speed_kmh / 3.6, SensorModel(500.0, 0.02),
+                           np.random.default_rng(0))
+    passage = split_passages(data.pulses_s, data.time_s, data.acceleration_m_per_s2)[0]
+    ident = identify_train(DEFAULT_DETECTORS, data.pulses_s, system.bridge.span_m)
+    twin = Twin(scenario, TwinSettings(DEFAULT_DETECTORS))
+    twin.process(passage)          # the compiled code loaded
+    row = {'samples': data.time_s.size}
+    row['history'] = _median_ms(lambda: time_history(
+        system, hslm_a(train), speed_kmh / 3.6, data.time_s - data.entry_time_s), repeats)
+    row['detectors'] = _median_ms(lambda: identify_train(
+        DEFAULT_DETECTORS, data.pulses_s, system.bridge.span_m), repeats)
+    row['+offset'] = _median_ms(lambda: prediction.predict_passage(
+        system, ident, data.time_s, data.acceleration_m_per_s2), repeats)
+    row['fit'] = _median_ms(lambda: fit_free_decay(
+        data.time_s, data.acceleration_m_per_s2, ident.last_exit_time_s,
+        system.first_frequency_hz, system.total_damping_ratio), repeats)
+
+    row['process'] = _median_ms(lambda: twin.process(passage), repeats)
+    state = twin.health.state()
+    if previous:
+        row['envelope'] = _median_ms(lambda: predicted_compliance(
+            scenario, state.total_damping_ratio, state.first_frequency_hz), repeats)
+    else:
+        twin.compliance()              # the nodes around the estimate, computed once
+        row['envelope'] = _median_ms(twin.compliance, repeats)
+    row['passage'] = row['process'] + row['envelope']
+    return row
+
+
+def _campaign_times(bridge, previous):
+    """Time Twin.process + compliance per passage over a campaign (the bench's child)."""
+    if previous:
+        _use_previous_path()
+    scenario = paper_scenario(bridge)
+    rng = np.random.default_rng(2000)
+    n = 20
+    trains = [hslm_a(HSLM_A_NAMES[k]) for k in rng.integers(0, 10, n)]
+    speeds = rng.uniform(200.0, 320.0, n) / 3.6
+    passages = emulate_campaign(scenario, trains, speeds, [1.0] * 5 + [0.7] * (n - 5),
+                                SensorModel(500.0, 0.02), seed=3)
+    data = [split_passages(p.pulses_s, p.time_s, p.acceleration_m_per_s2)[0]
+            for p in passages]
+    warm = Twin(scenario, TwinSettings(DEFAULT_DETECTORS))
+    warm.process(data[0])            # the compiled code loaded, not timed
+    twin = Twin(scenario, TwinSettings(DEFAULT_DETECTORS))
+    times = []
+    for passage in data:
+        start = time.perf_counter()
+        twin.process(passage)
+        if previous:
+            state = twin.health.state()
+            if math.isfinite(state.total_damping_ratio):
+                predicted_compliance(scenario, state.total_damping_ratio,
+                                     state.first_frequency_hz)
+        else:
+            twin.compliance()
+        times.append(time.perf_counter() - start)
+    ms = 1e3 * np.array(times)
+    envelopes = n if previous else twin.compliance_grid.envelopes_run
+    return {'mean': float(ms.mean()), 'median': float(np.median(ms)),
+            'max': float(ms.max()), 'envelopes': envelopes}
 
 
 def fractional_bias(seeds):
@@ -333,11 +503,12 @@ def main():
     parser.add_argument('--campaigns', type=int, default=6, help='seeds of table 2')
     parser.add_argument('--fractional-seeds', type=int, default=30, help='seeds of table 4')
     parser.add_argument('--joint-seeds', type=int, default=20, help='seeds of table 5')
+    parser.add_argument('--repeats', type=int, default=7, help='repeats of table 3')
     parser.add_argument('--only', type=int, choices=(1, 2, 3, 4, 5), default=None,
                         help='run one table only')
     args = parser.parse_args()
     tables = {1: lambda: spread_table(args.seeds), 2: lambda: detection(args.campaigns),
-              3: cost, 4: lambda: fractional_bias(args.fractional_seeds),
+              3: lambda: cost(args.repeats), 4: lambda: fractional_bias(args.fractional_seeds),
               5: lambda: joint_table(args.joint_seeds)}
     for number, table in tables.items():
         if args.only in (None, number):

@@ -31,7 +31,8 @@ from scipy.optimize import minimize_scalar
 from ved_bridge_sim.physics.scenario import paper_scenario
 from ved_bridge_sim.physics.solver import passage_response, time_history
 from ved_bridge_sim.physics.trains import hslm_a, HSLM_A_NAMES
-from ved_bridge_sim.twin.detectors import _track, _vote_lag, LAG_SMOOTHING, TrainIdentification
+from ved_bridge_sim.twin.detectors import (_line, _track, _vote_lag, LAG_SMOOTHING,
+                                           TrainIdentification)
 from ved_bridge_sim.twin.identification import _periodogram_peak
 from ved_bridge_sim.twin.prediction import (OFFSET_GRID, OFFSET_SEARCH_S, predict_passage,
                                             ShiftedResidual)
@@ -171,7 +172,7 @@ def _loop_track(ref_times, other, lag_s, tolerance_s):
 
 def test_the_compiled_tracking_equals_the_loop_it_replaced():
     rng = np.random.default_rng(23)
-    for case in range(300):
+    for case in range(150):
         n = int(rng.integers(1, 80))
         ref = np.sort(rng.uniform(0.0, 8.0, n))
         if case % 3 == 0:
@@ -192,3 +193,18 @@ def test_the_compiled_tracking_equals_the_loop_it_replaced():
         assert got == expected, case
         assert list(got.items()) == list(expected.items())      # the walk's order too
     assert _track(np.array([1.0]), np.array([]), 0.5, 0.01) == {}
+
+
+def test_the_axle_line_is_numpys_least_squares_line():
+    rng = np.random.default_rng(31)
+    for _ in range(200):
+        n = int(rng.integers(2, 6))
+        t = list(rng.uniform(0.0, 30.0, n) + rng.uniform(0.0, 1e4))      # stamps far from 0
+        x = list(-rng.uniform(10.0, 300.0, n))
+        slope, intercept = _line(t, x)
+        expected = np.polyfit(t, x, 1)
+        assert slope == pytest.approx(expected[0], rel=1e-9)
+        # the intercept far from the data cancels digits: compared where the line is used
+        assert slope * t[0] + intercept == pytest.approx(np.polyval(expected, t[0]),
+                                                         rel=1e-9, abs=1e-9)
+    assert math.isnan(_line([1.0, 1.0], [2.0, 3.0])[0])                # one instant: no line

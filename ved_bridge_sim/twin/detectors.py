@@ -462,11 +462,14 @@ def _kinematics(axles: list[dict[int, float]], live: list[tuple[Detector, NDArra
         if len(axle) < 2:
             continue
         ks = sorted(axle)
-        t = np.array([axle[k] for k in ks])
-        slope, intercept = np.polyfit(t, x[ks], 1)          # x = v t + c
+        t = [axle[k] for k in ks]
+        slope, intercept = _line(t, [float(x[k]) for k in ks])      # x = v t + c
+        if math.isnan(slope):
+            return (f'an axle at {t[0]:.4f} s reaches {len(ks)} detectors at one instant: '
+                    'corrupted pulses')
         speeds[j] = slope
         entry[j] = -intercept / slope if slope > 0 else np.nan
-        mean_time[j] = t.mean()
+        mean_time[j] = sum(t) / len(t)
     good = np.isfinite(speeds)
     if np.any(speeds[good] <= 0.0):
         return 'an axle runs away from the span: the train reverses'
@@ -523,6 +526,23 @@ def _kinematics(axles: list[dict[int, float]], live: list[tuple[Detector, NDArra
         DEGRADED, tuple(reasons), train, None, 0.0, v_model, change, float(entry[0]),
         float(entry[0] + (train.length_m + span_m) / v_model), offsets, speeds,
         tuple(candidates))
+
+
+def _line(t: Sequence[float], x: Sequence[float]) -> tuple[float, float]:
+    """
+    Return the least-squares line x = slope t + intercept through the points.
+
+    The closed form about the means (the normal equations of np.polyfit(t, x, 1), without
+    its per-call overhead: a few axles a passage, one line each).
+
+    """
+    n = len(t)
+    t_mean, x_mean = sum(t) / n, sum(x) / n
+    spread = sum((ti - t_mean) ** 2 for ti in t)
+    if not spread > 0.0:
+        return math.nan, math.nan
+    slope = sum((ti - t_mean) * (xi - x_mean) for ti, xi in zip(t, x)) / spread
+    return slope, x_mean - slope * t_mean
 
 
 def _offsets(axles: list[dict[int, float]], mean_speed_m_per_s: float, entry: NDArray,
