@@ -34,8 +34,10 @@ from typing import Iterator, Optional
 import numpy as np
 
 from .detectors import identify_train, TrainIdentification
+from .emulator import detector_pulses
 from .health import predicted_compliance
 from .identification import DecayFit, NOT_IDENTIFIED
+from .prediction import predict_acceleration, predict_passage
 from .stream import AssembledPassage
 from .twin import PassageResult, Twin, TwinSettings
 
@@ -133,13 +135,28 @@ def warm_up() -> bool:
     """
     Run the kernels once before the first passage (numba compiles or loads its cache).
 
-    Otherwise the first passage pays it, and the next trains' data waits behind it.
+    Otherwise the first passage pays it, and the next trains' data waits behind it: the
+    solver's, the detectors' tracking walk and the offset search's (one passage of the first
+    library train at 80 m/s, its exact pulses and response), and the predicted compliance's
+    nodes around the design (the envelopes a first passage near the design then reuses).
 
     """
     s = _TWIN.settings
-    time_history(_TWIN.system, s.library[0], 80.0, np.linspace(0.0, 1.0, 8))
-    predicted_compliance(_TWIN.scenario, _TWIN.design_damping_ratio,
-                         _TWIN.design_frequency_hz, [200.0, 300.0])
+    train = s.library[0]
+    pulses = detector_pulses(train, s.detectors, 80.0, 1.0)
+    ident = identify_train(s.detectors, pulses, _TWIN.scenario.bridge.span_m, s.library,
+                           s.detector_options)
+    if ident.train is not None:
+        t = np.linspace(0.5, ident.last_exit_time_s + 1.0, 400)
+        measured = predict_acceleration(_TWIN.system, ident, t)
+        predict_passage(_TWIN.system, ident, t, measured)
+    else:
+        time_history(_TWIN.system, train, 80.0, np.linspace(0.0, 1.0, 8))
+    if _TWIN.tmd_health is None:
+        _TWIN.compliance_grid.compliance(_TWIN.design_damping_ratio, _TWIN.design_frequency_hz)
+    else:
+        predicted_compliance(_TWIN.scenario, _TWIN.design_damping_ratio,
+                             _TWIN.design_frequency_hz, [200.0, 300.0])
     return True
 
 
