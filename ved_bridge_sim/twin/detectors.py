@@ -237,12 +237,21 @@ def _best_lag(ref_sorted: NDArray, ref_times: NDArray, other: NDArray,
         for r in ref_sorted[ends]:
             for o in other_sorted[ends]:
                 candidates.add(float(o - r))
-    best_lag, best_pairs = 0.0, {}
+    ref = np.ascontiguousarray(ref_times, dtype=float)
+    pulses = np.ascontiguousarray(other, dtype=float)
+    if not (ref.size and pulses.size):
+        return 0.0, {}
+    order = np.argsort(ref)
+    best_lag, best_walk = 0.0, None
     for lag in sorted(candidates, key=abs):
-        pairs = _track(ref_times, other, lag, tolerance_s)
-        if len(pairs) > len(best_pairs):
-            best_lag, best_pairs = lag, pairs
-    return best_lag, best_pairs
+        # _track's walk, its pairs made a dict for the winner only
+        walk = _track_kernel(ref, order, pulses, float(lag), float(tolerance_s), LAG_SMOOTHING)
+        if walk[2] > (best_walk[2] if best_walk else 0):
+            best_lag, best_walk = lag, walk
+    if best_walk is None:
+        return best_lag, {}
+    axles, matched, count = best_walk
+    return best_lag, {int(i): int(k) for i, k in zip(axles[:count], matched[:count])}
 
 
 def _track(ref_times: NDArray, other: NDArray, lag_s: float,
@@ -565,8 +574,8 @@ def _offsets(axles: list[dict[int, float]], mean_speed_m_per_s: float, entry: ND
     for j in range(1, len(axles)):
         common = [k for k in axles[j] if k in first]
         if common:
-            offsets[j] = mean_speed_m_per_s * float(np.mean(
-                [axles[j][k] - first[k] for k in common]))
+            offsets[j] = mean_speed_m_per_s * (sum(axles[j][k] - first[k] for k in common)
+                                               / len(common))
     residuals, dof, seen = 0.0, 0, []
     detectors = sorted({k for a in axles for k in a})
     for k in detectors[1:]:
@@ -578,7 +587,7 @@ def _offsets(axles: list[dict[int, float]], mean_speed_m_per_s: float, entry: ND
         line = np.polyval(np.polyfit(j_axle, travel, 1), j_axle)
         residuals += float(((travel - line) ** 2).sum())
         dof += len(rows) - 2
-    seen = float(np.mean([len(a) for a in axles]))
+    seen = sum(len(a) for a in axles) / len(axles)
     sigma = (mean_speed_m_per_s * math.sqrt(residuals / dof / 2.0 / seen)
              if dof else 0.0)
     if sigma <= floor_m:
