@@ -259,7 +259,36 @@ def _loop_track(ref_times, other, lag_s, tolerance_s):
 
 
 class _NumpyShiftedResidual(prediction_module.ShiftedResidual):
-    """The residual with its moving samples in numpy, as before they were compiled."""
+    """The residual in numpy (its sums and its moving samples), as before it was compiled."""
+
+    def __init__(self, response, time_s, measured, low_s, high_s):
+        events = response.event_times_s
+        mu = response.exponents
+        earliest = np.searchsorted(events, time_s - high_s, side='right') - 1
+        latest = np.searchsorted(events, time_s - low_s, side='right') - 1
+        fixed = earliest == latest
+        on = fixed & (earliest >= 0)
+        seg = earliest[on]
+        amplitude = (response.states[seg] * mu ** 2
+                     * np.exp(mu * (time_s[on] - events[seg])[:, None]))
+        self._low_s, self._high_s = float(low_s), float(high_s)
+        self._mu = mu
+        self._squares = float(measured @ measured)
+        self._cross = measured[on] @ amplitude
+        self._gram = amplitude.T @ amplitude
+        self._hermitian = amplitude.T @ np.conj(amplitude)
+        moving = ~fixed
+        self._moving_t, self._moving_a = time_s[moving], measured[moving]
+        first = earliest[moving]
+        width = int((latest[moving] - first).max(initial=0)) + 1
+        segments = first[:, None] + np.arange(width)[None, :]
+        inside = (segments >= 0) & (segments <= latest[moving][:, None])
+        clipped = np.clip(segments, 0, events.size - 1)
+        moving_amplitude = (response.states[clipped] * mu ** 2 * np.exp(
+            mu * (self._moving_t[:, None] - events[clipped])[..., None]))
+        moving_amplitude[~inside] = 0.0
+        self._moving_amplitude = moving_amplitude
+        self._crossings = np.where(inside[:, 1:], events[clipped[:, 1:]], np.inf)
 
     def __call__(self, shifts_s):
         s = np.atleast_1d(np.asarray(shifts_s, dtype=float))

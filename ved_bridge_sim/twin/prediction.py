@@ -175,32 +175,18 @@ class ShiftedResidual:
         mu = response.exponents
         earliest = np.searchsorted(events, time_s - high_s, side='right') - 1
         latest = np.searchsorted(events, time_s - low_s, side='right') - 1
-        fixed = earliest == latest
-        on = fixed & (earliest >= 0)                       # before the entry: a_pred = 0
-        seg = earliest[on]
-        amplitude = (response.states[seg] * mu ** 2
-                     * np.exp(mu * (time_s[on] - events[seg])[:, None]))      # (n, J)
-        a_on = measured[on]
+        width = int((latest - earliest).max(initial=0)) + 1
+        # the sums of the samples that stay in one segment, and every segment's amplitude of
+        # those that cross events (compiled: one pass over the samples)
+        (self._cross, self._gram, self._hermitian, moving, self._moving_amplitude,
+         self._crossings) = _residual_sums(
+            np.ascontiguousarray(time_s, dtype=float), np.ascontiguousarray(measured, float),
+            events, np.ascontiguousarray(response.states * mu ** 2), mu,
+            earliest, latest, width)
         self._low_s, self._high_s = float(low_s), float(high_s)
         self._mu = mu
         self._squares = float(measured @ measured)
-        self._cross = a_on @ amplitude                                       # (J,)
-        self._gram = amplitude.T @ amplitude                                 # (J, J)
-        self._hermitian = amplitude.T @ np.conj(amplitude)
-        # samples whose instant crosses events: A of every segment they can fall in
-        moving = ~fixed
         self._moving_t, self._moving_a = time_s[moving], measured[moving]
-        self._first = earliest[moving]
-        width = int((latest[moving] - self._first).max(initial=0)) + 1
-        segments = self._first[:, None] + np.arange(width)[None, :]          # (M, W)
-        inside = (segments >= 0) & (segments <= latest[moving][:, None])
-        clipped = np.clip(segments, 0, events.size - 1)
-        moving_amplitude = (response.states[clipped] * mu ** 2 * np.exp(
-            mu * (self._moving_t[:, None] - events[clipped])[..., None]))   # (M, W, J)
-        moving_amplitude[~inside] = 0.0
-        self._moving_amplitude = moving_amplitude
-        # the events a moving sample can cross, in order (inf past its latest segment)
-        self._crossings = np.where(inside[:, 1:], events[clipped[:, 1:]], np.inf)   # (M, W-1)
 
     def __call__(self, shifts_s: ArrayLike) -> NDArray[np.float64]:
         """Return r(s) at each shift of [low_s, high_s] [m^2/s^4]."""
@@ -216,6 +202,57 @@ class ShiftedResidual:
         moving = _moving_residual(self._moving_t, self._moving_a, self._crossings,
                                   self._moving_amplitude, w, s)
         return self._squares + fixed + moving
+
+
+@cached_njit()
+def _residual_sums(time_s, measured, events, coef, mu, earliest, latest, width):
+    """
+    Return ShiftedResidual's sums: cross, G, H, the moving samples, their A and crossings.
+
+    A_nj = coef_ej exp(mu_j (t_n - t_e)), coef = mu^2 S (the solver's segment states); a
+    sample in one segment e >= 0 for every shift adds a_n A_n to cross, A_n A_n^T to G and
+    A_n A_n^H to H (before the entry it adds nothing); one whose segments run from its earliest
+    to its latest keeps A of each of them (zero before the entry) and the events between them
+    in order (inf past its latest).
+
+    """
+    n, n_exp = time_s.size, mu.size
+    cross = np.zeros(n_exp, np.complex128)
+    gram = np.zeros((n_exp, n_exp), np.complex128)
+    hermitian = np.zeros((n_exp, n_exp), np.complex128)
+    n_moving = 0
+    for i in range(n):
+        if earliest[i] != latest[i]:
+            n_moving += 1
+    moving = np.empty(n_moving, np.int64)
+    amplitude = np.zeros((n_moving, width, n_exp), np.complex128)
+    crossings = np.full((n_moving, max(width - 1, 0)), np.inf)
+    a = np.empty(n_exp, np.complex128)
+    m = 0
+    for i in range(n):
+        first, last = earliest[i], latest[i]
+        if first == last:
+            if first < 0:
+                continue
+            for j in range(n_exp):
+                a[j] = coef[first, j] * np.exp(mu[j] * (time_s[i] - events[first]))
+            for j in range(n_exp):
+                cross[j] += measured[i] * a[j]
+                for k in range(n_exp):
+                    gram[j, k] += a[j] * a[k]
+                    hermitian[j, k] += a[j] * np.conj(a[k])
+            continue
+        moving[m] = i
+        for w in range(last - first + 1):
+            e = first + w
+            if e < 0:
+                continue
+            for j in range(n_exp):
+                amplitude[m, w, j] = coef[e, j] * np.exp(mu[j] * (time_s[i] - events[e]))
+            if w >= 1:
+                crossings[m, w - 1] = events[e]
+        m += 1
+    return cross, gram, hermitian, moving, amplitude, crossings
 
 
 @cached_njit()
