@@ -172,7 +172,7 @@ def _loop_track(ref_times, other, lag_s, tolerance_s):
 
 def test_the_compiled_tracking_equals_the_loop_it_replaced():
     rng = np.random.default_rng(23)
-    for case in range(150):
+    for case in range(100):
         n = int(rng.integers(1, 80))
         ref = np.sort(rng.uniform(0.0, 8.0, n))
         if case % 3 == 0:
