@@ -448,8 +448,11 @@ class Twin:
         if not math.isfinite(state.total_damping_ratio):
             return None
         if speeds_kmh is None:
-            return self.compliance_grid.compliance(state.total_damping_ratio,
-                                                   state.first_frequency_hz)
+            try:
+                return self.compliance_grid.compliance(state.total_damping_ratio,
+                                                       state.first_frequency_hz)
+            except ValueError:      # a node outside the model's range (xi_T near 1): exact
+                pass
         return predicted_compliance(self.scenario, state.total_damping_ratio,
                                     state.first_frequency_hz, speeds_kmh)
 
