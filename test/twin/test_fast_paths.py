@@ -16,21 +16,26 @@
 The twin's fast paths against the direct formulas they replace, on random inputs.
 
 The shift search's residual (prediction.ShiftedResidual) against the sum over the samples of
-the exact time history read at every shifted stamp; the periodogram's phase recurrence against
-one exponential per frequency and stamp; the detectors' vote against a loop over the lags.
+the exact time history read at every shifted stamp, and the search's optimum against the grid
+and Brent search on those direct sums; the periodogram's phase recurrence against
+one exponential per frequency and stamp; the detectors' vote against a loop over the lags and
+their compiled tracking against the loop over numpy rows it replaced.
 """
 
 import math
 
 import numpy as np
 import pytest
+from scipy.optimize import minimize_scalar
 
 from ved_bridge_sim.physics.scenario import paper_scenario
 from ved_bridge_sim.physics.solver import passage_response, time_history
 from ved_bridge_sim.physics.trains import hslm_a, HSLM_A_NAMES
-from ved_bridge_sim.twin.detectors import _vote_lag
+from ved_bridge_sim.twin.detectors import (_line, _track, _vote_lag, LAG_SMOOTHING,
+                                           TrainIdentification)
 from ved_bridge_sim.twin.identification import _periodogram_peak
-from ved_bridge_sim.twin.prediction import ShiftedResidual
+from ved_bridge_sim.twin.prediction import (OFFSET_GRID, OFFSET_SEARCH_S, predict_passage,
+                                            ShiftedResidual)
 
 
 def _direct_residual(system, train, speed, t, measured, shift):
@@ -56,6 +61,37 @@ def test_the_shifted_residual_equals_the_sum_over_the_samples(seed):
     fast = residual(shifts)
     direct = np.array([_direct_residual(system, train, speed, t, measured, s) for s in shifts])
     assert np.allclose(fast, direct, rtol=1e-10, atol=0.0), np.max(np.abs(fast / direct - 1))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('seed', range(4))
+def test_the_offset_search_finds_the_direct_searchs_optimum(seed):
+    # direct: the grid of OFFSET_GRID shifts and Brent between the best one's neighbours, each
+    # shift one exact time history of every stamp (no residual split, nothing compiled)
+    rng = np.random.default_rng(100 + seed)
+    bridge = ('paper_bridge_1', 'paper_bridge_2')[seed % 2]
+    system = paper_scenario(bridge, n_modes=int(rng.integers(1, 3))).modal_system()
+    train = hslm_a(HSLM_A_NAMES[int(rng.integers(0, 10))])
+    speed = rng.uniform(180.0, 330.0) / 3.6
+    entry = rng.uniform(5.0, 20.0)
+    end = (train.length_m + system.bridge.span_m) / speed + 4.0
+    t = np.sort(entry + rng.uniform(-0.5, end, int(rng.integers(1500, 3000))))
+    offset = rng.uniform(-0.09, 0.09)
+    measured = (time_history(system, train, speed, t - offset - entry).acceleration_m_per_s2
+                + rng.normal(0.0, 0.03, t.size))
+    ident = TrainIdentification('ok', (), train, train.name, 1.0, speed, 0.0, entry)
+
+    def cost(shift):
+        return _direct_residual(system, train, speed, t - entry, measured, shift)
+
+    grid = np.linspace(-OFFSET_SEARCH_S, OFFSET_SEARCH_S, OFFSET_GRID)
+    k = int(np.argmin([cost(s) for s in grid]))
+    step = grid[1] - grid[0]
+    direct = minimize_scalar(cost, bounds=(grid[k] - step, grid[k] + step), method='bounded',
+                             options={'xatol': 1e-6}).x
+    found = predict_passage(system, ident, t, measured).timing_offset_s
+    assert found == pytest.approx(direct, abs=2e-6)
+    assert found == pytest.approx(offset, abs=2e-3)        # and it is the true offset
 
 
 def test_the_shifted_residual_refuses_a_shift_outside_its_range():
@@ -111,3 +147,64 @@ def test_the_vote_for_the_lag_equals_the_loop_over_every_lag():
         tolerance = rng.uniform(0.005, 0.05)
         assert _vote_lag(ref, other, tolerance) == _loop_vote(ref, other, tolerance)
     assert _vote_lag(np.array([1.0]), np.array([]), 0.01) == (0.0, -1)
+
+
+def _loop_track(ref_times, other, lag_s, tolerance_s):
+    """Walk as the tracking did before it was compiled (numpy rows, a loop)."""
+    order = np.argsort(ref_times)
+    gaps = np.abs(other[None, :] - ref_times[order][:, None] - lag_s)
+    anchor = int(np.unravel_index(np.argmin(gaps), gaps.shape)[0])
+    pairs = {}
+    used = np.zeros(other.size, bool)
+    for walk in (order[anchor:], order[:anchor][::-1]):
+        lag = lag_s
+        for i in walk:
+            for trial in (lag, lag_s):
+                distance = np.where(used, np.inf, np.abs(other - ref_times[i] - trial))
+                k = int(np.argmin(distance))
+                if distance[k] < tolerance_s:
+                    pairs[int(i)] = k
+                    used[k] = True
+                    lag += LAG_SMOOTHING * (other[k] - ref_times[i] - lag)
+                    break
+    return pairs
+
+
+def test_the_compiled_tracking_equals_the_loop_it_replaced():
+    rng = np.random.default_rng(23)
+    for case in range(100):
+        n = int(rng.integers(1, 80))
+        ref = np.sort(rng.uniform(0.0, 8.0, n))
+        if case % 3 == 0:
+            rng.shuffle(ref)                            # the frame times in any order
+        lag = rng.uniform(0.3, 2.0)
+        # a braking train: the lag drifts along it; missed pulses, extra pulses, jitter
+        drift = rng.uniform(0.0, 0.02) * (ref - ref.min())
+        keep = rng.random(n) > rng.uniform(0.0, 0.2)
+        other = ref[keep] + lag + drift[keep] + rng.normal(0.0, rng.uniform(0.0, 3e-3),
+                                                           int(keep.sum()))
+        other = np.concatenate([other, rng.uniform(0.0, 10.0, int(rng.integers(0, 4)))])
+        if case % 5 == 0:
+            other = np.round(other, 2)                  # ties between candidates
+        tolerance = rng.uniform(0.005, 0.1)
+        trial_lag = lag + rng.normal(0.0, 0.01)
+        expected = _loop_track(ref, other, trial_lag, tolerance)
+        got = _track(ref, other, trial_lag, tolerance)
+        assert got == expected, case
+        assert list(got.items()) == list(expected.items())      # the walk's order too
+    assert _track(np.array([1.0]), np.array([]), 0.5, 0.01) == {}
+
+
+def test_the_axle_line_is_numpys_least_squares_line():
+    rng = np.random.default_rng(31)
+    for _ in range(200):
+        n = int(rng.integers(2, 6))
+        t = list(rng.uniform(0.0, 30.0, n) + rng.uniform(0.0, 1e4))      # stamps far from 0
+        x = list(-rng.uniform(10.0, 300.0, n))
+        slope, intercept = _line(t, x)
+        expected = np.polyfit(t, x, 1)
+        assert slope == pytest.approx(expected[0], rel=1e-9)
+        # the intercept far from the data cancels digits: compared where the line is used
+        assert slope * t[0] + intercept == pytest.approx(np.polyval(expected, t[0]),
+                                                         rel=1e-9, abs=1e-9)
+    assert math.isnan(_line([1.0, 1.0], [2.0, 3.0])[0])                # one instant: no line

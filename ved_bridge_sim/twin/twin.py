@@ -52,18 +52,19 @@ from typing import Optional, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from .compliance_grid import ComplianceGrid
 from .detectors import Detector, DetectorOptions, FAILED, identify_train, TrainIdentification
 from .health import (DamperHealth, ERROR, HealthOptions, HealthState, predicted_compliance,
                      WARN)
 from .health import (predicted_tmd_compliance, PredictedCompliance, TmdHealth,
-                     TmdHealthOptions, TmdHealthState)
+                     TmdHealthOptions, TmdHealthState, updated_scenario)
 from .identification import (BIAS_TREATMENTS, DecayFit, DecayOptions, eq8_total_damping_ratio,
                              ESTIMATORS, fit_free_decay, fit_passage_joint, form_is_exact,
                              joint_as_decay_fit, model_form_bias, NOT_IDENTIFIED,
                              with_model_form_bias)
 from .model_check import assess_passage, PassageAssessment
 from .prediction import check_displacement, DisplacementCheck, predict_passage, Prediction
-from .tmd_identification import design_two_dof, fit_tmd_decay, TmdFit
+from .tmd_identification import coupled_modes, design_two_dof, fit_tmd_decay, TmdFit
 
 from ..physics.scenario import Scenario
 from ..physics.stamps import check_stamps, faults_text, StampFault
@@ -244,9 +245,27 @@ class Twin:
             self.health = DamperHealth(self.design_frequency_hz, self.design_damping_ratio,
                                        scenario.bridge.damping_ratio, settings.health_options)
         self.count = 0
+        # the predicted compliance at the tracked estimates, from envelopes at grid nodes
+        # around them (the same verdict, peaks within compliance_grid.PEAK_TOLERANCE)
+        self.compliance_grid = ComplianceGrid(
+            lambda xi, n0: updated_scenario(scenario, xi, n0).modal_system(),
+            reference_frequency_hz=(design.first_frequency_hz
+                                    if scenario.n_modes == 1 and scenario.tmd is None else None))
 
     def process(self, data: PassageData) -> PassageResult:
-        """Identify the train, predict, fit, check the fit's model and update the health."""
+        """
+        Identify the train, predict, fit, check the fit's model and update the health.
+
+        With a TMD, every result carries the TMD's tracked state (a passage refused before
+        its fit too: the state as it was).
+
+        """
+        result = self._process(data)
+        if self.tmd_health is not None and result.tmd_health is None:
+            result = replace(result, tmd_health=self.tmd_health.state())
+        return result
+
+    def _process(self, data: PassageData) -> PassageResult:
         self.count += 1
         s = self.settings
         train = identify_train(s.detectors, data.pulses_s, self.scenario.bridge.span_m,
@@ -315,6 +334,24 @@ class Twin:
         state = self.health.update(fit.first_frequency_hz, fit.first_frequency_sigma_hz,
                                    fit.total_damping_ratio, fit.total_damping_sigma)
         return PassageResult(self.count, train, fit, prediction, state, displacement, assessment)
+
+    def free_vibration_s(self) -> float:
+        """
+        Return how long after the last axle's exit the fit reads the free vibration [s].
+
+        The end of the free-decay window (``start_periods`` periods, then ``time_constants``
+        design decay time constants; with a TMD, of the lighter damped coupled mode, as
+        :func:`.tmd_identification.fit_tmd_decay` places it): a live cutter that closes a
+        passage sooner fits fewer samples than the offline twin on the same record.
+
+        """
+        o = self.settings.decay_options
+        if self.tmd_health is not None:
+            period = 2.0 * math.pi / self.system.first_circular_frequency_rad_per_s
+            slowest = float(np.min(-coupled_modes(self.system).real))
+            return o.start_periods * period + o.time_constants / slowest
+        return (o.start_periods / self.design_frequency_hz + o.time_constants
+                / (self.design_damping_ratio * 2.0 * math.pi * self.design_frequency_hz))
 
     def health_state(self) -> HealthState:
         """
@@ -398,7 +435,14 @@ class Twin:
 
     def compliance(self, speeds_kmh: Optional[Sequence[float]] = None
                    ) -> Optional[PredictedCompliance]:
-        """Return the envelope at the tracked estimates (None before the first estimate)."""
+        """
+        Return the envelope at the tracked estimates (None before the first estimate).
+
+        VEDs on the default speeds: interpolated between envelopes at grid nodes
+        (:class:`.compliance_grid.ComplianceGrid`: the direct envelope's verdict, its peaks
+        within ``PEAK_TOLERANCE`` of its worst); a TMD or other speeds: the envelope itself.
+
+        """
         if self.tmd_health is not None:
             tmd = self.tmd_health.state()
             if not math.isfinite(tmd.frequency_ratio):
@@ -408,6 +452,12 @@ class Twin:
         state = self.health.state()
         if not math.isfinite(state.total_damping_ratio):
             return None
+        if speeds_kmh is None:
+            try:
+                return self.compliance_grid.compliance(state.total_damping_ratio,
+                                                       state.first_frequency_hz)
+            except ValueError:      # a node outside the model's range (xi_T near 1): exact
+                pass
         return predicted_compliance(self.scenario, state.total_damping_ratio,
                                     state.first_frequency_hz, speeds_kmh)
 

@@ -25,15 +25,19 @@ health filter between passages; :func:`identify` and :func:`process` run there.
 from __future__ import annotations
 
 from concurrent.futures import ProcessPoolExecutor
+import contextlib
 import multiprocessing
+import os
 import signal
-from typing import Optional
+from typing import Iterator, Optional
 
 import numpy as np
 
 from .detectors import identify_train, TrainIdentification
+from .emulator import detector_pulses
 from .health import predicted_compliance
 from .identification import DecayFit, NOT_IDENTIFIED
+from .prediction import predict_acceleration, predict_passage
 from .stream import AssembledPassage
 from .twin import PassageResult, Twin, TwinSettings
 
@@ -50,10 +54,48 @@ def _initialise(scenario: Scenario, settings: TwinSettings) -> None:
     _TWIN = Twin(scenario, settings)
 
 
+# The worker's BLAS runs on one thread. numpy's OpenBLAS threads wait for each other by
+# spinning: on a loaded machine (two cores shared, load 5) the free-decay fit's periodogram (a
+# complex product of 21 x a few thousand) took 160 ms on the default threads against 1.6 ms on
+# one (bench/bench_identification.py --only 3 prints both). Read by OpenBLAS when the process
+# loads it, so it is set in the environment the spawned process starts with.
+WORKER_ENVIRONMENT = {'OPENBLAS_NUM_THREADS': '1', 'MKL_NUM_THREADS': '1'}
+
+
+@contextlib.contextmanager
+def worker_environment(values: Optional[dict[str, str]] = None) -> Iterator[None]:
+    """Set ``values`` (default WORKER_ENVIRONMENT) in os.environ inside the block, then restore."""
+    values = WORKER_ENVIRONMENT if values is None else values
+    before = {name: os.environ.get(name) for name in values}
+    os.environ.update(values)
+    try:
+        yield
+    finally:
+        for name, value in before.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
+
+
+def _started() -> bool:
+    return True
+
+
 def start(scenario: Scenario, settings: TwinSettings) -> ProcessPoolExecutor:
-    """Start the worker process with its twin (one process, so one health filter)."""
-    return ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context('spawn'),
+    """
+    Start the worker process with its twin (one process, so one health filter).
+
+    The process is spawned here, inside :func:`worker_environment` (a spawning pool starts its
+    process in the first ``submit``), so that it starts with WORKER_ENVIRONMENT; the node's
+    own environment is left as it was.
+
+    """
+    pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context('spawn'),
                                initializer=_initialise, initargs=(scenario, settings))
+    with worker_environment():
+        pool.submit(_started)
+    return pool
 
 
 JOIN_TIMEOUT_S = 2.0        # a stopping worker (its running job) may end within this [s]
@@ -93,13 +135,28 @@ def warm_up() -> bool:
     """
     Run the kernels once before the first passage (numba compiles or loads its cache).
 
-    Otherwise the first passage pays it, and the next trains' data waits behind it.
+    Otherwise the first passage pays it, and the next trains' data waits behind it: the
+    solver's, the detectors' tracking walk and the offset search's (one passage of the first
+    library train at 80 m/s, its exact pulses and response), and the predicted compliance's
+    nodes around the design (the envelopes a first passage near the design then reuses).
 
     """
     s = _TWIN.settings
-    time_history(_TWIN.system, s.library[0], 80.0, np.linspace(0.0, 1.0, 8))
-    predicted_compliance(_TWIN.scenario, _TWIN.design_damping_ratio,
-                         _TWIN.design_frequency_hz, [200.0, 300.0])
+    train = s.library[0]
+    pulses = detector_pulses(train, s.detectors, 80.0, 1.0)
+    ident = identify_train(s.detectors, pulses, _TWIN.scenario.bridge.span_m, s.library,
+                           s.detector_options)
+    if ident.train is not None:
+        t = np.linspace(0.5, ident.last_exit_time_s + 1.0, 400)
+        measured = predict_acceleration(_TWIN.system, ident, t)
+        predict_passage(_TWIN.system, ident, t, measured)
+    else:
+        time_history(_TWIN.system, train, 80.0, np.linspace(0.0, 1.0, 8))
+    if _TWIN.tmd_health is None:
+        _TWIN.compliance_grid.compliance(_TWIN.design_damping_ratio, _TWIN.design_frequency_hz)
+    else:
+        predicted_compliance(_TWIN.scenario, _TWIN.design_damping_ratio,
+                             _TWIN.design_frequency_hz, [200.0, 300.0])
     return True
 
 
@@ -132,4 +189,5 @@ def refused(passage: AssembledPassage) -> PassageResult:
     _TWIN.count += 1
     train = identify(passage.data.pulses_s)
     fit = DecayFit(NOT_IDENTIFIED, reason='incomplete: ' + '; '.join(passage.faults))
-    return PassageResult(_TWIN.count, train, fit, None, _TWIN.health_state())
+    tmd = _TWIN.tmd_health.state() if _TWIN.tmd_health is not None else None
+    return PassageResult(_TWIN.count, train, fit, None, _TWIN.health_state(), tmd_health=tmd)
