@@ -41,6 +41,8 @@ import sys
 
 import pytest
 
+import ved_bridge_sim  # noqa: F401 (first, so numpy's OpenBLAS starts on one thread, as in use)
+
 # Modules the tests import by name, found whichever test file runs first (pytest's default
 # "prepend" import mode puts only each test file's own folder on sys.path, so test basenames
 # are unique): the repository root (bench.independent_beam), bench/ (bench_damage_sweep) and
