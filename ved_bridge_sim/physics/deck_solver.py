@@ -36,7 +36,9 @@ forward recursion S <- S exp(mu dt) + P r would leave rounding residues that the
 exp(beta v t) over the whole passage. The coefficients of every exponent with Re mu > 0 are
 therefore computed backwards from exactly 0 after the last event,
 S_e = (S_{e+1} - P_{e+1} r_{e+1}) exp(-mu dt), which only decays; all others forwards.
-Peaks: :func:`.extrema.segment_extrema` with its bounds for growing terms (numpy or compiled).
+Peaks: :func:`.extrema.segment_extrema` with its bounds for growing terms (the numpy
+reference); the compiled path (:func:`.kernels.deck_kernel`) runs both recursions and every
+sensor's searches case by case with the same bounds.
 """
 
 from __future__ import annotations
@@ -48,6 +50,7 @@ from typing import Optional, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from . import kernels
 from .deck_modes import DeckModes
 from .extrema import segment_extrema
 from .modal import Eigen, state_space_eigen
@@ -291,13 +294,17 @@ def deck_batch_peaks(deck: DeckModes, trains: Sequence[Train], speeds_m_per_s: A
     R = the deck's sensors. Displacements positive downwards [m], accelerations [m/s^2]; the
     free vibration after the last event is followed for :func:`free_vibration_duration_s`.
     Peaks by the sampling method of :mod:`.extrema` (certified, growing terms bounded):
-    ``backend`` 'numba' compiled (:mod:`.kernels`), 'numpy' the reference; default
-    :data:`.kernels.DEFAULT_BACKEND`. The event recursion runs in numpy either way.
+    ``backend`` 'numba': the event recursion (both directions, once for every sensor) and
+    the searches compiled case by case, in parallel over speeds (:func:`.kernels.deck_kernel`;
+    a case whose proof left an interval open is recomputed here); 'numpy' the reference;
+    default :data:`.kernels.DEFAULT_BACKEND`.
     """
     speeds = np.atleast_1d(np.asarray(speeds_m_per_s, dtype=float))
     system = system or DeckSystem(deck)
     events = [deck_events(deck, t) for t in trains]
     positions, loads, kinds = _stack(events)
+    if kernels.resolve_backend(backend) == 'numba':
+        return _compiled_deck_peaks(deck, system, trains, speeds, positions, loads, kinds)
     n_e = positions.shape[1]
     n_j = 4 * deck.n_modes
     chunk = max(1, BATCH_STATE_ELEMENTS // (len(trains) * n_e * n_j))
@@ -314,6 +321,40 @@ def deck_batch_peaks(deck: DeckModes, trains: Sequence[Train], speeds_m_per_s: A
             for f, value in enumerate(fields):
                 out[f, :, part, r] = value.T
     return Peaks(*out)
+
+
+def _compiled_deck_peaks(deck: DeckModes, system: DeckSystem, trains: Sequence[Train],
+                         speeds: NDArray, positions: NDArray, loads: NDArray, kinds: NDArray
+                         ) -> Peaks:
+    """
+    Return :func:`deck_batch_peaks` through :func:`.kernels.deck_kernel`.
+
+    The same unit residues, events and recursions (growing exponents backwards), the decay
+    factors per distinct gap, recursion and searches compiled per case. A case whose proof
+    left an interval open is recomputed by the numpy path (:func:`.kernels.fallbacks`).
+    """
+    exponents, residues, modes = unit_residues(system, speeds)
+    gaps = np.diff(positions, axis=1, prepend=positions[:, :1])            # (T, E) [m]
+    distinct, which = np.unique(gaps, return_inverse=True)
+    backward = (exponents.real > 0.0).any(axis=0)                           # as event_states
+    per_metre = np.where(backward, -1.0, 1.0) * exponents / speeds[:, None]   # (S, J) [1/m]
+    weights = np.ascontiguousarray(deck.shape_matrix(deck.sensor_positions_m)[:, modes])
+    n_cases = len(trains) * speeds.size
+    kernel = (kernels.deck_kernel if kernels.parallel(n_cases * weights.shape[0])
+              else kernels.deck_kernel_serial)
+    out = kernel(positions, loads, kinds, which.reshape(gaps.shape).astype(np.int64), distinct,
+                 np.ascontiguousarray(per_metre), np.ascontiguousarray(residues),
+                 np.ascontiguousarray(exponents), backward, speeds,
+                 free_vibration_duration_s(deck), weights)
+    fields = np.moveaxis(out[:, :, :6], 2, 0).reshape(6, len(trains), speeds.size, -1).copy()
+    again = np.flatnonzero(out[:, :, 6].any(axis=1))
+    kernels.count_fallbacks(again.size)
+    for c in again:
+        i, s = divmod(int(c), speeds.size)
+        redone = deck_batch_peaks(deck, [trains[i]], speeds[s:s + 1], system, 'numpy')
+        for f, name in enumerate(Peaks.__annotations__):
+            fields[f, i, s] = getattr(redone, name)[0, 0]
+    return Peaks(*fields)
 
 
 def _peaks(exponents: NDArray, states: NDArray, times: NDArray, tail_s: float,

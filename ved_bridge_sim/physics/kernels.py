@@ -50,6 +50,11 @@ is compiled:
   case with the numpy reference and count it (:func:`fallbacks`; none so far in the tests and
   benches).
 
+* a deck given by its modes (:func:`.deck_solver.deck_batch_peaks`, :func:`deck_kernel`):
+  per case the forward recursion of the decaying exponents and the backward one of the
+  growing exponents (Re mu > 0) once, then every sensor's two searches (the modal states times
+  its phi), growing terms sized |c| exp(Re mu d) as in :func:`segment_extrema_kernel`.
+
 The lobe method of :mod:`.extrema` (first-mode batches) is not compiled: the compiled
 sampling method above is faster than it. Both are proofs to RELATIVE_TOLERANCE; the tests hold
 this path to the numpy reference on random decks (one to four modes), trains and
@@ -1099,6 +1104,186 @@ def response_sums(state, mu, out):
         out[1] += z.real
         z = z * mu[j]
         out[2] += z.real
+
+
+# ------------------------------------------------------------------ a deck given by its modes
+#
+# :func:`.deck_solver.deck_batch_peaks` compiled, case by case: the event recursion of
+# :func:`.deck_solver.event_states` (Re mu <= 0 forwards from 0 before the first event,
+# Re mu > 0 backwards from 0 after the last one), once per case for every sensor (the modal
+# states; a sensor's are phi(x) times them), then each sensor's two certified searches
+# (:func:`case_extrema`, growing terms sized |c| exp(Re mu d) as :func:`_segment_block`).
+
+
+@cached_njit()
+def _deck_shared(gaps, per_metre):
+    """
+    Return the decay factors the same at every speed (G, J) and which exponents they are (J,).
+
+    exp(per_metre[0, j] gaps[g]) for the exponents whose per_metre [1/m] is the same at every
+    speed (a deck's forced terms: i beta, -beta, +beta), as :func:`_decay_factors`.
+    """
+    n_s, n_j = per_metre.shape
+    same = np.empty(n_j, np.bool_)
+    for j in range(n_j):
+        same[j] = True
+        for s in range(n_s):
+            same[j] = same[j] and abs(per_metre[s, j] - per_metre[0, j]) <= (
+                1e-15 * _modulus(per_metre[0, j]))
+    shared = np.empty((gaps.size, n_j), np.complex128)
+    for g in range(gaps.size):
+        for j in range(n_j):
+            shared[g, j] = _term(1.0 + 0j, per_metre[0, j], gaps[g]) if same[j] else 0j
+    return shared, same
+
+
+@cached_njit(inline='always')
+def _deck_arrays(n_j, n_e):
+    """Allocate the work arrays of :func:`_deck_case` for J exponents and E events."""
+    return (np.empty((n_j, n_e), np.complex128), np.empty((n_j, n_e), np.complex128),
+            np.empty((n_j, n_e), np.complex128), np.empty((n_j, n_e)), np.empty((n_j, n_e)),
+            np.empty(n_j, np.complex128), np.empty(n_j, np.complex128),
+            np.empty(n_j, np.complex128), np.empty(n_j), np.empty(n_e), np.empty(n_e))
+
+
+@cached_njit()
+def _deck_case(i, s, case, out, positions, loads, kind, which, decay, residues, exponents,
+               backward, speeds, tail, weights, arrays, work):
+    """
+    Compute one case of :func:`deck_kernel`: train i at speed s into ``out[case]`` (R, 7).
+
+    ``decay`` (G, J) this speed's factors, exp(-mu gap / v) for the exponents run
+    ``backward``; ``arrays`` from :func:`_deck_arrays`, ``work`` from :func:`_case_work`.
+    """
+    unit, states, acc, sizes, acc_sizes, mu, current, mu2, abs_mu2, times, durations = arrays
+    (best, work_, heap, abs_mu, stack, samples, newton, zj, pending, pending_count) = work
+    n_e = positions.shape[1]
+    n_j = exponents.shape[1]
+    for j in range(n_j):         # this thread's copy (see _segment_block)
+        mu[j] = exponents[s, j]
+        mu2[j] = mu[j] * mu[j]
+        abs_mu2[j] = _modulus(mu2[j])
+        current[j] = 0.0
+    # forwards: S_e = S_{e-1} exp(mu dt_e) + P_e r_e (a real exponent: Re S only, as
+    # _batch_case)
+    for e in range(n_e):
+        gap, load, which_residue = which[i, e], loads[i, e], kind[i, e]
+        for j in range(n_j):
+            if backward[j]:
+                continue
+            if mu[j].imag == 0.0:
+                current[j] = (current[j].real * decay[gap, j].real
+                              + load * residues[s, which_residue, j].real)
+            else:
+                current[j] = current[j] * decay[gap, j] + load * residues[s, which_residue, j]
+            unit[j, e] = current[j]
+    # backwards: S_e = (S_{e+1} - P_{e+1} r_{e+1}) exp(-mu dt_{e+1}) from 0 after the last
+    for j in range(n_j):
+        if backward[j]:
+            unit[j, n_e - 1] = 0.0
+    for e in range(n_e - 2, -1, -1):
+        gap, load, which_residue = which[i, e + 1], loads[i, e + 1], kind[i, e + 1]
+        for j in range(n_j):
+            if not backward[j]:
+                continue
+            if mu[j].imag == 0.0:
+                current[j] = ((current[j].real - load * residues[s, which_residue, j].real)
+                              * decay[gap, j].real)
+            else:
+                current[j] = (current[j] - load * residues[s, which_residue, j]) * decay[gap, j]
+            unit[j, e] = current[j]
+    for e in range(n_e):
+        times[e] = positions[i, e] / speeds[s]
+    for e in range(n_e - 1):
+        durations[e] = times[e + 1] - times[e]
+    durations[n_e - 1] = tail
+    for r in range(weights.shape[0]):
+        for j in range(n_j):
+            w = weights[r, j]
+            growing = mu[j].real > 0.0
+            for e in range(n_e):
+                if mu[j].imag == 0.0:
+                    real = unit[j, e].real * w
+                    states[j, e] = real
+                    acc[j, e] = real * mu2[j].real
+                    size = abs(real)
+                else:
+                    states[j, e] = unit[j, e] * w
+                    acc[j, e] = states[j, e] * mu2[j]
+                    size = _modulus(states[j, e])
+                if growing and size > 0.0:
+                    # its largest modulus on the segment: |c| exp(Re mu d) (_segment_block)
+                    size *= math.exp(mu[j].real * durations[e])
+                sizes[j, e] = size
+                acc_sizes[j, e] = size * abs_mu2[j]
+        left = case_extrema(acc, acc_sizes, mu, times, durations, best, work_, heap, abs_mu,
+                            stack, samples, newton, zj, pending, pending_count)
+        out[case, r, 0], out[case, r, 1] = best[0], best[1]
+        out[case, r, 2] = _value_at(states, mu, times, best[1], 0)
+        left += case_extrema(states, sizes, mu, times, durations, best, work_, heap, abs_mu,
+                             stack, samples, newton, zj, pending, pending_count)
+        out[case, r, 3], out[case, r, 4] = best[0], best[1]
+        out[case, r, 5] = _value_at(states, mu, times, best[1], 2)
+        out[case, r, 6] = left
+
+
+@cached_njit()
+def _deck_block(block, out, positions, loads, kind, which, gaps, per_metre, shared, same,
+                residues, exponents, backward, speeds, tail, weights):
+    """
+    Compute the cases of one speed of :func:`deck_kernel` (every train, case train * S + s).
+
+    The speed's decay factors first (G, J), then its trains with one set of work arrays;
+    block b is speed b * _spread(S) mod S (as :func:`_batch_block`).
+    """
+    n_t, n_e = positions.shape
+    n_s, n_j = exponents.shape
+    arrays = _deck_arrays(n_j, n_e)
+    work = _case_work(n_j, n_e)
+    s = (block * _spread(n_s)) % n_s
+    decay = np.empty((gaps.size, n_j), np.complex128)
+    for g in range(gaps.size):
+        for j in range(n_j):
+            decay[g, j] = (shared[g, j] if same[j]
+                           else _term(1.0 + 0j, per_metre[s, j], gaps[g]))
+    for i in range(n_t):
+        _deck_case(i, s, i * n_s + s, out, positions, loads, kind, which, decay, residues,
+                   exponents, backward, speeds, tail, weights, arrays, work)
+
+
+@cached_njit(parallel=True)
+def deck_kernel(positions, loads, kind, which, gaps, per_metre, residues, exponents, backward,
+                speeds, tail, weights):
+    """
+    Event states and exact peaks at every sensor of every train x speed (a DeckModes deck).
+
+    :func:`.deck_solver.deck_batch_peaks` compiled. positions, loads (T, E) [m], [N]; kind
+    (T, E) the break each event crosses; which (T, E) the index of each event's gap in
+    ``gaps`` (G,) [m]; per_metre (S, J) [1/m] mu / v, negated for the exponents run
+    ``backward`` (J,) (Re mu > 0); residues (S, K, J) of a unit axle crossing each break;
+    exponents (S, J); speeds (S,) [m/s]; tail the free vibration followed [s]; weights (R, J)
+    each sensor's phi of each exponent's mode. Returns (T * S, R, 7): per sensor the fields of
+    :func:`batch_kernel`. The speeds in parallel (one block each, :func:`_deck_block`); each
+    case is computed alone (the result does not depend on the threads).
+    """
+    out = np.empty((positions.shape[0] * exponents.shape[0], weights.shape[0], 7))
+    shared, same = _deck_shared(gaps, per_metre)
+    for block in numba.prange(exponents.shape[0]):
+        _deck_block(block, out, positions, loads, kind, which, gaps, per_metre, shared, same,
+                    residues, exponents, backward, speeds, tail, weights)
+    return out
+
+
+@cached_njit()
+def deck_kernel_serial(positions, loads, kind, which, gaps, per_metre, residues, exponents,
+                       backward, speeds, tail, weights):
+    """:func:`deck_kernel` on the calling thread (small batches: no thread start-up)."""
+    out = np.empty((positions.shape[0] * exponents.shape[0], weights.shape[0], 7))
+    shared, same = _deck_shared(gaps, per_metre)
+    for block in range(exponents.shape[0]):
+        _deck_block(block, out, positions, loads, kind, which, gaps, per_metre, shared, same,
+                    residues, exponents, backward, speeds, tail, weights)
+    return out
 
 
 def _warm_up_calls() -> list:
