@@ -21,13 +21,17 @@ The continuous deck of config/deck_three_span.yaml (20 + 25 + 20 m, its Eurocode
 N, three sensors) through physics/deck_solver.py, against the simply supported 25 m span
 with the same EI, m, damping and N modes through physics/solver.py, over the same trains x
 speeds (HSLM-A1..A10, 100..420 km/h at --step-kmh), each on the numpy reference and on the
-default (compiled) peak search, with the ratios like for like (the target: within 5x) and per
-sensor, the two continuous results held to each other to 1e-10. The deck solver's event
-recursion is numpy on both (only its peak search is compiled); the simply supported solver's
-compiled path fuses recursion and search. Calls interleaved, best and worst of the repeats,
-the load average, the cases the compiled proof handed back (kernels.fallbacks).
+default (compiled) path, with the ratios like for like (the target: within 5x) and per
+sensor, the two continuous results held to each other to 1e-10. Both compiled paths run the
+event recursion and the certified searches case by case in one kernel (kernels.deck_kernel,
+kernels.batch_kernel). Calls interleaved: best and worst of the repeats, the range of the
+ratio over the repeats (each repeat's pair of calls), the load average before and after, the
+cases the compiled proof handed back (kernels.fallbacks). ``--profile`` adds where the
+compiled deck path's time goes, on the calling thread (no threads, so the figures add up):
+the Python preparation, the kernel's recursion alone (no sensor), one sensor and all three,
+beside the simply supported compiled envelope on the calling thread.
 
-    .venv/bin/python bench/bench_decks.py [--repeat 3] [--step-kmh 1]
+    .venv/bin/python bench/bench_decks.py [--repeat 3] [--step-kmh 1] [--profile]
 """
 
 import argparse
@@ -50,7 +54,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--repeat', type=int, default=3)
     parser.add_argument('--step-kmh', type=float, default=1.0)
+    parser.add_argument('--profile', action='store_true',
+                        help="where the compiled deck path's time goes (calling thread)")
     args = parser.parse_args()
+    load_before = os.getloadavg()[0]
     spec = load_deck_file(resolve_config_file('deck_three_span.yaml'))
     deck = spec.deck_modes()
     bridge = Bridge(name='simply supported 25 m', span_m=25.0,
@@ -83,14 +90,17 @@ def main() -> None:
           f'{deck.breaks_m.size} events per axle (mean {events:.0f} per train); simply '
           f'supported 25 m: {deck.n_modes} modes, 1 sensor, 2 events per axle')
     print(f'# {len(chosen)} trains x {speeds.size} speeds, {args.repeat} repeats; default '
-          f'backend {kernels.DEFAULT_BACKEND}; load average {os.getloadavg()[0]:.2f}')
+          f'backend {kernels.DEFAULT_BACKEND}; load average {load_before:.2f} before, '
+          f'{os.getloadavg()[0]:.2f} after')
     for key, values in times.items():
         print(f'{key:28s} best {min(values):7.3f} s  worst {max(values):7.3f} s')
     for backend in dict.fromkeys(('numpy', default)):
-        ours = min(times[f'continuous ({backend})'])
-        base = min(times[f'simply supported ({backend})'])
-        print(f'ratio continuous / simply supported, both {backend}: {ours / base:.2f} '
-              f'({ours / base / sensors:.2f} per sensor; target within 5x)')
+        ours = np.array(times[f'continuous ({backend})'])
+        base = np.array(times[f'simply supported ({backend})'])
+        each = ours / base
+        print(f'ratio continuous / simply supported, both {backend}: best to best '
+              f'{ours.min() / base.min():.2f}, repeats {each.min():.2f}-{each.max():.2f} '
+              f'({ours.min() / base.min() / sensors:.2f} per sensor; target within 5x)')
     np.testing.assert_allclose(results[f'continuous ({default})'].peak_acceleration_m_per_s2,
                                results['continuous (numpy)'].peak_acceleration_m_per_s2,
                                rtol=1e-10)
@@ -105,6 +115,45 @@ def main() -> None:
     np.testing.assert_allclose(results['simply supported (numpy)'].peak_acceleration_m_per_s2,
                                results[f'simply supported ({kernels.DEFAULT_BACKEND})']
                                .peak_acceleration_m_per_s2, rtol=1e-10)
+    if args.profile:
+        profile(deck, system, chosen, speeds, args.repeat)
+
+
+def profile(deck, system, chosen, speeds, repeat: int) -> None:
+    """Print where the compiled deck path's time goes, all on the calling thread."""
+    deck_system = deck_solver.DeckSystem(deck)
+
+    def prepare():
+        stacked = deck_solver._stack([deck_solver.deck_events(deck, t) for t in chosen])
+        return deck_solver.kernel_arguments(deck, deck_system, speeds, *stacked)
+
+    arguments = prepare()
+    weights = arguments[-1]
+    parts = {
+        'preparation (events, residues, gaps)': prepare,
+        'kernel, recursion alone (0 sensors)':
+            lambda: kernels.deck_kernel_serial(*arguments[:-1], weights[:0]),
+        'kernel, 1 sensor': lambda: kernels.deck_kernel_serial(*arguments[:-1], weights[:1]),
+        f'kernel, {weights.shape[0]} sensors': lambda: kernels.deck_kernel_serial(*arguments),
+        'simply supported (compiled)': lambda: solver.batch_peaks(system, chosen, speeds),
+    }
+    times = {key: [] for key in parts}
+    with kernels.on_calling_thread():
+        for f in parts.values():
+            f()
+        for _ in range(repeat):
+            for key, f in parts.items():
+                start = time.perf_counter()
+                f()
+                times[key].append(time.perf_counter() - start)
+    print(f'# where the compiled deck path goes, calling thread, best of {repeat}; load average '
+          f'{os.getloadavg()[0]:.2f}')
+    base = min(times['simply supported (compiled)'])
+    for key, values in times.items():
+        print(f'{key:40s} {min(values):7.3f} s  ({min(values) / base:5.2f} x simply supported)')
+    one = min(times['kernel, 1 sensor']) - min(times['kernel, recursion alone (0 sensors)'])
+    print(f"one sensor's two certified searches: {one:.3f} s "
+          f'({one / base:.2f} x the whole simply supported envelope)')
 
 
 if __name__ == '__main__':

@@ -129,19 +129,8 @@ def test_fe_export_compiled_equals_numpy():
 
 def kernel_arguments(deck, trains, speeds):
     """Return the arguments of kernels.deck_kernel as deck_solver builds them."""
-    system = deck_solver.DeckSystem(deck)
-    positions, loads, kinds = deck_solver._stack([deck_solver.deck_events(deck, t)
-                                                  for t in trains])
-    exponents, residues, modes = deck_solver.unit_residues(system, speeds)
-    gaps = np.diff(positions, axis=1, prepend=positions[:, :1])
-    distinct, which = np.unique(gaps, return_inverse=True)
-    backward = (exponents.real > 0.0).any(axis=0)
-    per_metre = np.where(backward, -1.0, 1.0) * exponents / speeds[:, None]
-    weights = deck.shape_matrix(deck.sensor_positions_m)[:, modes]
-    return (positions, loads, kinds, which.reshape(gaps.shape).astype(np.int64), distinct,
-            np.ascontiguousarray(per_metre), np.ascontiguousarray(residues),
-            np.ascontiguousarray(exponents), backward, speeds,
-            deck_solver.free_vibration_duration_s(deck), np.ascontiguousarray(weights))
+    stacked = deck_solver._stack([deck_solver.deck_events(deck, t) for t in trains])
+    return deck_solver.kernel_arguments(deck, deck_solver.DeckSystem(deck), speeds, *stacked)
 
 
 def test_parallel_and_serial_kernels_give_the_same_bits():

@@ -323,6 +323,27 @@ def deck_batch_peaks(deck: DeckModes, trains: Sequence[Train], speeds_m_per_s: A
     return Peaks(*out)
 
 
+def kernel_arguments(deck: DeckModes, system: DeckSystem, speeds_m_per_s: NDArray,
+                     positions_m: NDArray, loads_n: NDArray, kinds: NDArray) -> tuple:
+    """
+    Return the arguments of :func:`.kernels.deck_kernel` for stacked events (:func:`_stack`).
+
+    The unit residues of every speed, the distinct gaps, mu / v per exponent (negated for
+    those with Re mu > 0, run backwards as in :func:`event_states`) and the sensors' weights.
+    """
+    speeds = np.asarray(speeds_m_per_s, dtype=float)
+    exponents, residues, modes = unit_residues(system, speeds)
+    gaps = np.diff(positions_m, axis=1, prepend=positions_m[:, :1])        # (T, E) [m]
+    distinct, which = np.unique(gaps, return_inverse=True)
+    backward = (exponents.real > 0.0).any(axis=0)                           # as event_states
+    per_metre = np.where(backward, -1.0, 1.0) * exponents / speeds[:, None]   # (S, J) [1/m]
+    weights = deck.shape_matrix(deck.sensor_positions_m)[:, modes]        # (R, J)
+    return (positions_m, loads_n, kinds, which.reshape(gaps.shape).astype(np.int64), distinct,
+            np.ascontiguousarray(per_metre), np.ascontiguousarray(residues),
+            np.ascontiguousarray(exponents), backward, speeds, free_vibration_duration_s(deck),
+            np.ascontiguousarray(weights))
+
+
 def _compiled_deck_peaks(deck: DeckModes, system: DeckSystem, trains: Sequence[Train],
                          speeds: NDArray, positions: NDArray, loads: NDArray, kinds: NDArray
                          ) -> Peaks:
@@ -333,19 +354,11 @@ def _compiled_deck_peaks(deck: DeckModes, system: DeckSystem, trains: Sequence[T
     factors per distinct gap, recursion and searches compiled per case. A case whose proof
     left an interval open is recomputed by the numpy path (:func:`.kernels.fallbacks`).
     """
-    exponents, residues, modes = unit_residues(system, speeds)
-    gaps = np.diff(positions, axis=1, prepend=positions[:, :1])            # (T, E) [m]
-    distinct, which = np.unique(gaps, return_inverse=True)
-    backward = (exponents.real > 0.0).any(axis=0)                           # as event_states
-    per_metre = np.where(backward, -1.0, 1.0) * exponents / speeds[:, None]   # (S, J) [1/m]
-    weights = np.ascontiguousarray(deck.shape_matrix(deck.sensor_positions_m)[:, modes])
+    arguments = kernel_arguments(deck, system, speeds, positions, loads, kinds)
     n_cases = len(trains) * speeds.size
-    kernel = (kernels.deck_kernel if kernels.parallel(n_cases * weights.shape[0])
+    kernel = (kernels.deck_kernel if kernels.parallel(n_cases * deck.sensor_positions_m.size)
               else kernels.deck_kernel_serial)
-    out = kernel(positions, loads, kinds, which.reshape(gaps.shape).astype(np.int64), distinct,
-                 np.ascontiguousarray(per_metre), np.ascontiguousarray(residues),
-                 np.ascontiguousarray(exponents), backward, speeds,
-                 free_vibration_duration_s(deck), weights)
+    out = kernel(*arguments)
     fields = np.moveaxis(out[:, :, :6], 2, 0).reshape(6, len(trains), speeds.size, -1).copy()
     again = np.flatnonzero(out[:, :, 6].any(axis=1))
     kernels.count_fallbacks(again.size)

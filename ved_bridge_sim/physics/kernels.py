@@ -388,7 +388,7 @@ def _fast(m, step):
 
 
 @cached_njit()
-def _screened(c, sizes, mu, abs_mu, e, d, omega_max, limit, zj):
+def _screened(c, sizes, mu, abs_mu, e, d, omega_max, limit, zj, ratios, known):
     """
     Whether |y| <= limit is proven on all of segment e (length d [s]) before any search.
 
@@ -408,7 +408,9 @@ def _screened(c, sizes, mu, abs_mu, e, d, omega_max, limit, zj):
     terms) is left out of p: together they are at most sum |c| exp(-r t) at the step's
     start, r the slowest of their rates. Each product of the recurrence adds at most
     2 RECURRENCE_STEP_ERROR of the terms' size (twice the search's allowance). ``zj`` (3, J)
-    is a work array.
+    is a work array; ``ratios`` (J, E) and ``known`` (E,) keep exp(mu step) of each segment
+    screened for the next output of the same exponents and segments (a deck's sensors and
+    quantities, :func:`_deck_case`; ``known`` of size 0: not kept).
     """
     n_j = mu.size
     n_screen = max(1, int(math.ceil(d * omega_max / (2.0 * math.pi)
@@ -436,12 +438,18 @@ def _screened(c, sizes, mu, abs_mu, e, d, omega_max, limit, zj):
     error = fourth * step ** 4 / 384.0 + slack
     if error > SCREEN_MAX_ERROR * limit:    # fast terms (diffusive ones): left to the search
         return False
+    kept = known.size > 0
+    if kept and not known[e]:
+        for j in range(n_j):
+            if not _fast(mu[j], step):
+                ratios[j, e] = _term(1.0 + 0j, mu[j], step)
+        known[e] = True
     y0 = 0.0
     slope0 = 0.0
     for j in range(n_j):
         if not _fast(mu[j], step):
             zj[0, j] = c[j, e]
-            zj[2, j] = _term(1.0 + 0j, mu[j], step)
+            zj[2, j] = ratios[j, e] if kept else _term(1.0 + 0j, mu[j], step)
             y0 += zj[0, j].real
             slope0 += (zj[0, j] * mu[j]).real
     for _ in range(n_screen):
@@ -670,6 +678,19 @@ def _room(d, omega_max):
 def case_extrema(c, sizes, mu, starts, durations, best, work, heap, abs_mu, stack, samples,
                  newton, zj, pending, pending_count):
     """
+    Return :func:`kept_case_extrema` with nothing kept from one call to the next.
+
+    The exact max |y| of one case into ``best``; arguments as there.
+    """
+    return kept_case_extrema(c, sizes, mu, starts, durations, best, work, heap, abs_mu, stack,
+                             samples, newton, zj, pending, pending_count,
+                             np.empty((0, 0), np.complex128), np.empty(0, np.bool_))
+
+
+@cached_njit()
+def kept_case_extrema(c, sizes, mu, starts, durations, best, work, heap, abs_mu, stack,
+                      samples, newton, zj, pending, pending_count, ratios, known):
+    """
     Exact max |y| of one case, y = Re sum_j c[j, e] exp(mu_j (t - starts[e])) on segment e.
 
     ``sizes`` (J, E) holds |c| (computed once by the caller), or for a growing term
@@ -681,7 +702,9 @@ def case_extrema(c, sizes, mu, starts, durations, best, work, heap, abs_mu, stac
     (PENDING_INTERVALS, 7), ``pending_count`` (1,). Segments are searched in the order of
     their bound, highest first (a max-heap; the envelope bound is taken when a segment reaches
     the top), and the search stops at the first bound that cannot beat the best value: every
-    bound left is lower.
+    bound left is lower. ``ratios`` (J, E) and ``known`` (E,): the screen's factors kept for
+    the next call with the same ``mu`` and ``durations`` (:func:`_screened`; the caller sets
+    ``known`` False when they change; size 0: none kept).
     Returns the number of intervals the proof left open (0: the value is proven).
     """
     n_j, n_e = c.shape
@@ -750,7 +773,7 @@ def case_extrema(c, sizes, mu, starts, durations, best, work, heap, abs_mu, stac
         if work[0, e] + margin > _limit(best[0], margin):
             # most such segments cannot beat the best value: the screen proves it cheaply
             if _screened(c, sizes, mu, abs_mu, e, durations[e], omega_max,
-                         _limit(best[0], margin), zj):
+                         _limit(best[0], margin), zj, ratios, known):
                 continue
             # room for every pair of samples the segment can set aside: the pairs set aside
             # so far are proven first when it is short (against a lower best: still proven)
@@ -1143,7 +1166,9 @@ def _deck_arrays(n_j, n_e):
     return (np.empty((n_j, n_e), np.complex128), np.empty((n_j, n_e), np.complex128),
             np.empty((n_j, n_e), np.complex128), np.empty((n_j, n_e)), np.empty((n_j, n_e)),
             np.empty(n_j, np.complex128), np.empty(n_j, np.complex128),
-            np.empty(n_j, np.complex128), np.empty(n_j), np.empty(n_e), np.empty(n_e))
+            np.empty(n_j, np.complex128), np.empty(n_j), np.empty(n_e), np.empty(n_e),
+            np.empty((n_j, n_e), np.complex128), np.empty((n_j, n_e)),
+            np.empty((n_j, n_e), np.complex128), np.empty(n_e, np.bool_))
 
 
 @cached_njit()
@@ -1155,7 +1180,8 @@ def _deck_case(i, s, case, out, positions, loads, kind, which, decay, residues, 
     ``decay`` (G, J) this speed's factors, exp(-mu gap / v) for the exponents run
     ``backward``; ``arrays`` from :func:`_deck_arrays`, ``work`` from :func:`_case_work`.
     """
-    unit, states, acc, sizes, acc_sizes, mu, current, mu2, abs_mu2, times, durations = arrays
+    (unit, states, acc, sizes, acc_sizes, mu, current, mu2, abs_mu2, times, durations,
+     unit_acc, unit_sizes, ratios, known) = arrays
     (best, work_, heap, abs_mu, stack, samples, newton, zj, pending, pending_count) = work
     n_e = positions.shape[1]
     n_j = exponents.shape[1]
@@ -1197,31 +1223,40 @@ def _deck_case(i, s, case, out, positions, loads, kind, which, decay, residues, 
     for e in range(n_e - 1):
         durations[e] = times[e + 1] - times[e]
     durations[n_e - 1] = tail
+    for e in range(n_e):
+        known[e] = False        # the screen's factors: kept for all of this case's outputs
+    # what every sensor shares: the states' second derivatives and sizes (a growing term's
+    # largest modulus on the segment, |c| exp(Re mu d), as _segment_block), phi times these
+    for j in range(n_j):
+        growing = mu[j].real > 0.0
+        for e in range(n_e):
+            if mu[j].imag == 0.0:
+                unit_acc[j, e] = unit[j, e].real * mu2[j].real
+                size = abs(unit[j, e].real)
+            else:
+                unit_acc[j, e] = unit[j, e] * mu2[j]
+                size = _modulus(unit[j, e])
+            if growing and size > 0.0:
+                size *= math.exp(mu[j].real * durations[e])
+            unit_sizes[j, e] = size
     for r in range(weights.shape[0]):
         for j in range(n_j):
             w = weights[r, j]
-            growing = mu[j].real > 0.0
+            scale = abs(w)
+            scale_acc = scale * abs_mu2[j]
             for e in range(n_e):
-                if mu[j].imag == 0.0:
-                    real = unit[j, e].real * w
-                    states[j, e] = real
-                    acc[j, e] = real * mu2[j].real
-                    size = abs(real)
-                else:
-                    states[j, e] = unit[j, e] * w
-                    acc[j, e] = states[j, e] * mu2[j]
-                    size = _modulus(states[j, e])
-                if growing and size > 0.0:
-                    # its largest modulus on the segment: |c| exp(Re mu d) (_segment_block)
-                    size *= math.exp(mu[j].real * durations[e])
-                sizes[j, e] = size
-                acc_sizes[j, e] = size * abs_mu2[j]
-        left = case_extrema(acc, acc_sizes, mu, times, durations, best, work_, heap, abs_mu,
-                            stack, samples, newton, zj, pending, pending_count)
+                states[j, e] = unit[j, e] * w
+                acc[j, e] = unit_acc[j, e] * w
+                sizes[j, e] = unit_sizes[j, e] * scale
+                acc_sizes[j, e] = unit_sizes[j, e] * scale_acc
+        left = kept_case_extrema(acc, acc_sizes, mu, times, durations, best, work_, heap,
+                                 abs_mu, stack, samples, newton, zj, pending, pending_count,
+                                 ratios, known)
         out[case, r, 0], out[case, r, 1] = best[0], best[1]
         out[case, r, 2] = _value_at(states, mu, times, best[1], 0)
-        left += case_extrema(states, sizes, mu, times, durations, best, work_, heap, abs_mu,
-                             stack, samples, newton, zj, pending, pending_count)
+        left += kept_case_extrema(states, sizes, mu, times, durations, best, work_, heap,
+                                  abs_mu, stack, samples, newton, zj, pending, pending_count,
+                                  ratios, known)
         out[case, r, 3], out[case, r, 4] = best[0], best[1]
         out[case, r, 5] = _value_at(states, mu, times, best[1], 2)
         out[case, r, 6] = left
