@@ -1172,18 +1172,18 @@ def _deck_arrays(n_j, n_e):
 
 
 @cached_njit()
-def _deck_case(i, s, case, out, positions, loads, kind, which, decay, residues, exponents,
-               backward, speeds, tail, weights, arrays, work):
+def _deck_case(i, s, case, n_e, out, positions, loads, kind, which, decay, residues,
+               exponents, backward, speeds, tail, weights, arrays, work):
     """
     Compute one case of :func:`deck_kernel`: train i at speed s into ``out[case]`` (R, 7).
 
+    Its first ``n_e`` events (the arrays' size), the last one followed by ``tail`` [s].
     ``decay`` (G, J) this speed's factors, exp(-mu gap / v) for the exponents run
     ``backward``; ``arrays`` from :func:`_deck_arrays`, ``work`` from :func:`_case_work`.
     """
     (unit, states, acc, sizes, acc_sizes, mu, current, mu2, abs_mu2, times, durations,
      unit_acc, unit_sizes, ratios, known) = arrays
     (best, work_, heap, abs_mu, stack, samples, newton, zj, pending, pending_count) = work
-    n_e = positions.shape[1]
     n_j = exponents.shape[1]
     for j in range(n_j):         # this thread's copy (see _segment_block)
         mu[j] = exponents[s, j]
@@ -1268,13 +1268,11 @@ def _deck_block(block, out, positions, loads, kind, which, gaps, per_metre, shar
     """
     Compute the cases of one speed of :func:`deck_kernel` (every train, case train * S + s).
 
-    The speed's decay factors first (G, J), then its trains with one set of work arrays;
-    block b is speed b * _spread(S) mod S (as :func:`_batch_block`).
+    The speed's decay factors first (G, J), then its trains, each with work arrays of its
+    own events; block b is speed b * _spread(S) mod S (as :func:`_batch_block`).
     """
     n_t, n_e = positions.shape
     n_s, n_j = exponents.shape
-    arrays = _deck_arrays(n_j, n_e)
-    work = _case_work(n_j, n_e)
     s = (block * _spread(n_s)) % n_s
     decay = np.empty((gaps.size, n_j), np.complex128)
     for g in range(gaps.size):
@@ -1282,8 +1280,15 @@ def _deck_block(block, out, positions, loads, kind, which, gaps, per_metre, shar
             decay[g, j] = (shared[g, j] if same[j]
                            else _term(1.0 + 0j, per_metre[s, j], gaps[g]))
     for i in range(n_t):
-        _deck_case(i, s, i * n_s + s, out, positions, loads, kind, which, decay, residues,
-                   exponents, backward, speeds, tail, weights, arrays, work)
+        # a shorter train's padding (zero loads at its last position, :func:`.deck_solver.
+        # _stack`) changes no state and only splits a segment of zero length: left out
+        count = n_e
+        while (count > 1 and loads[i, count - 1] == 0.0
+               and positions[i, count - 1] == positions[i, count - 2]):
+            count -= 1
+        _deck_case(i, s, i * n_s + s, count, out, positions, loads, kind, which, decay,
+                   residues, exponents, backward, speeds, tail, weights,
+                   _deck_arrays(n_j, count), _case_work(n_j, count))
 
 
 @cached_njit(parallel=True)
