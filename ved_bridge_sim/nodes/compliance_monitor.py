@@ -37,7 +37,9 @@ messages. It works on the simulator's streams or on a real deck sensor of the sa
 - A viaduct (``scenario_file`` with a ``viaduct:`` section): a monitor per span on its
   streams and peaks (``/bridge/span_<k>/...``), each span's verdict on
   ``/compliance/span_<k>/verdict`` and the passage's over every span on ``/compliance/verdict``
-  (``live.spans``; docs/TOPICS.md, "A viaduct of spans").
+  (``live.spans``; docs/TOPICS.md, "A viaduct of spans"). A scenario with a ``deck:`` (a
+  continuous deck or an FE export) is judged the same way, sensor k as span k: span k's
+  L/600, the deck's n0 and n3, the whole deck's window (docs/DECKS.md).
 """
 
 from __future__ import annotations
@@ -62,7 +64,7 @@ from .. import contract
 from ..contract import admission, layouts
 from ..contract.records import StatusReport, VerdictReport
 from ..live.monitor import LiveMonitor, MonitorSettings
-from ..live.spans import Judged, ViaductMonitor
+from ..live.spans import Judged, span_count, span_decks, ViaductMonitor
 from ..physics.eurocode import TRACK_FORMS
 from ..physics.plausibility import FUTURE_STAMP_S, MIN_PEAKS_WAIT_S
 from ..physics.scenario import load_scenario
@@ -100,7 +102,7 @@ class ComplianceMonitor(Node):
         self._declare_parameters()
         # a viaduct (scenario_file with several spans): a monitor per span, span 1 is _monitor
         self._viaduct = None
-        if self._scenario is not None and len(self._scenario.spans) > 1:
+        if self._scenario is not None and span_count(self._scenario) > 1:
             self._viaduct = ViaductMonitor(self._scenario, settings_of(self._p))
             self._monitor = self._viaduct.monitors[0]
         else:
@@ -161,11 +163,11 @@ class ComplianceMonitor(Node):
             self.create_publisher(DiagnosticArray, name(self._p['verdict_topic'], k,
                                                         keep_first=False), topics.LATCHED_QOS)
             for k in range(1, n + 1))
-        for k, (span, start) in enumerate(zip(self._scenario.spans,
-                                              self._scenario.span_starts_m), start=1):
-            limits = self._viaduct.monitors[k - 1].limits
+        for k, monitor in enumerate(self._viaduct.monitors, start=1):
+            limits = monitor.limits
             self.get_logger().info(
-                f'span {k} of {n}: {span.bridge.span_m:g} m from {start:g} m, limits '
+                f'span {k} of {n}: {monitor.settings.span_m:g} m from '
+                f'{monitor.settings.span_start_m:g} m, limits '
                 f'{limits.acceleration_limit_m_per_s2:g} m/s^2 and '
                 f'{1e3 * limits.displacement_limit_m:.2f} mm')
 
@@ -258,9 +260,9 @@ class ComplianceMonitor(Node):
                                         value_range=value_range, read_only=True)
             return
         self._scenario = load_scenario(resolve_config_file(scenario))
-        bridge = self._scenario.bridge
-        used = {'span_m': bridge.span_m, 'first_frequency_hz': bridge.natural_frequency_hz(1),
-                'third_frequency_hz': bridge.natural_frequency_hz(3)}
+        first = span_decks(self._scenario)[0]           # span 1's (a deck's: its first span)
+        used = {'span_m': first.span_m, 'first_frequency_hz': first.first_frequency_hz,
+                'third_frequency_hz': first.third_frequency_hz}
         for name, _, description, unit, (low, high) in DECK:
             # the scenario's value whatever a parameters file says, so that the parameter
             # (ros2 param get, the recorder's provenance) is the value in use
@@ -310,15 +312,19 @@ class ComplianceMonitor(Node):
 
     def _on_span_acceleration(self, index: int, msg: Imu) -> None:
         sample_ns, value = layouts.read_acceleration(msg)
+        before = self._states()
         reason = self._viaduct.on_acceleration(index, sample_ns, value, self._now_ns())
         if reason is not None:
             self.get_logger().warning(f'span {index}: {reason}', throttle_duration_sec=1.0)
+        self._after_input(before)
 
     def _on_span_displacement(self, index: int, msg: PointStamped) -> None:
         sample_ns, value = layouts.read_displacement(msg)
+        before = self._states()
         reason = self._viaduct.on_displacement(index, sample_ns, value, self._now_ns())
         if reason is not None:
             self.get_logger().warning(f'span {index}: {reason}', throttle_duration_sec=1.0)
+        self._after_input(before)
 
     def _on_span_peaks(self, index: int, msg: DiagnosticArray) -> None:
         monitor = self._viaduct.monitors[index - 1]
@@ -328,11 +334,13 @@ class ComplianceMonitor(Node):
             monitor.rejected_peaks += 1
             self.get_logger().warning(f'span {index}: passage peaks rejected: {error}')
             return
+        before = self._states()
         self._publish_judged(self._viaduct.on_exact_peaks(index, peaks, self._now_ns()))
+        self._after_input(before)
 
     def _on_acceleration(self, msg: Imu) -> None:
         sample_ns, value = layouts.read_acceleration(msg)
-        before = self._monitor.level, self._monitor.status_changes
+        before = self._states()
         reason = self._monitor.on_acceleration(sample_ns, value, self._now_ns())
         if reason is not None:
             self.get_logger().warning(reason, throttle_duration_sec=1.0)
@@ -340,27 +348,40 @@ class ComplianceMonitor(Node):
 
     def _on_displacement(self, msg: PointStamped) -> None:
         sample_ns, value = layouts.read_displacement(msg)
-        before = self._monitor.level, self._monitor.status_changes
+        before = self._states()
         reason = self._monitor.on_displacement(sample_ns, value, self._now_ns())
         if reason is not None:
             self.get_logger().warning(reason, throttle_duration_sec=1.0)
         self._after_input(before)
 
+    def _monitors(self) -> tuple:
+        return (self._monitor,) if self._viaduct is None else self._viaduct.monitors
+
+    def _states(self) -> tuple:
+        """Return each span's (level, status changes): what _after_input compares with."""
+        return tuple((m.level, m.status_changes) for m in self._monitors())
+
     def _after_input(self, before) -> None:
-        for notice in self._monitor.notices:
-            self.get_logger().info(notice)
-        self._monitor.notices.clear()
-        level, changes = before
-        if self._monitor.status_changes != changes:
-            now = self._monitor.level
-            change = f'level {level.name} -> {now.name}' if now != level else f'{now.name}'
-            self.get_logger().info(f'{change}: {self._monitor.message}')
+        # every span's notices and level changes, published at once (not only span 1's)
+        monitors = self._monitors()
+        changed = False
+        for k, (monitor, (level, changes)) in enumerate(zip(monitors, before), start=1):
+            span = f'span {k}: ' if len(monitors) > 1 else ''
+            for notice in monitor.notices:
+                self.get_logger().info(span + notice)
+            monitor.notices.clear()
+            if monitor.status_changes != changes:
+                now = monitor.level
+                change = f'level {level.name} -> {now.name}' if now != level else f'{now.name}'
+                self.get_logger().info(f'{span}{change}: {monitor.message}')
+                changed = True
+        if changed:
             self._publish_status()
 
     # ------------------------------------------------------------------------------ periodic
 
     def _on_check(self) -> None:
-        before = self._monitor.level, self._monitor.status_changes
+        before = self._states()
         if self._viaduct is not None:
             self._publish_judged(self._viaduct.check(self._now_ns()))
         else:
@@ -394,7 +415,7 @@ class ComplianceMonitor(Node):
     # ----------------------------------------------------------------------------- passages
 
     def _on_passage(self, msg: JointState) -> None:
-        before = self._monitor.level, self._monitor.status_changes
+        before = self._states()
         refused = self._monitor.admit_description_size(len(msg.name))
         if refused is not None:
             self.get_logger().warning(refused)
@@ -432,7 +453,7 @@ class ComplianceMonitor(Node):
                 self.get_logger().warning(reason, throttle_duration_sec=1.0)
 
     def _on_exact_peaks(self, msg: DiagnosticArray) -> None:
-        before = self._monitor.level, self._monitor.status_changes
+        before = self._states()
         try:
             peaks = layouts.read_peaks(msg)
         except ValueError as error:

@@ -57,6 +57,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import stats
 
+from ..physics.kernels import cached_njit
 from ..physics.plausibility import AXLE_LOAD_N, SPEED_M_PER_S
 from ..physics.trains import hslm_a_trains, Train
 
@@ -236,12 +237,21 @@ def _best_lag(ref_sorted: NDArray, ref_times: NDArray, other: NDArray,
         for r in ref_sorted[ends]:
             for o in other_sorted[ends]:
                 candidates.add(float(o - r))
-    best_lag, best_pairs = 0.0, {}
+    ref = np.ascontiguousarray(ref_times, dtype=float)
+    pulses = np.ascontiguousarray(other, dtype=float)
+    if not (ref.size and pulses.size):
+        return 0.0, {}
+    order = np.argsort(ref)
+    best_lag, best_walk = 0.0, None
     for lag in sorted(candidates, key=abs):
-        pairs = _track(ref_times, other, lag, tolerance_s)
-        if len(pairs) > len(best_pairs):
-            best_lag, best_pairs = lag, pairs
-    return best_lag, best_pairs
+        # _track's walk, its pairs made a dict for the winner only
+        walk = _track_kernel(ref, order, pulses, float(lag), float(tolerance_s), LAG_SMOOTHING)
+        if walk[2] > (best_walk[2] if best_walk else 0):
+            best_lag, best_walk = lag, walk
+    if best_walk is None:
+        return best_lag, {}
+    axles, matched, count = best_walk
+    return best_lag, {int(i): int(k) for i, k in zip(axles[:count], matched[:count])}
 
 
 def _track(ref_times: NDArray, other: NDArray, lag_s: float,
@@ -252,28 +262,57 @@ def _track(ref_times: NDArray, other: NDArray, lag_s: float,
     Starts at the pair that fits the voted lag best and walks forward and backward from it,
     the lag an exponential average of the latest pairs (``LAG_SMOOTHING``), so a lag that
     drifts along the train (braking) keeps matching and one pulse's jitter does not throw
-    the next prediction off; the voted lag is tried when the tracked one misses.
+    the next prediction off; the voted lag is tried when the tracked one misses. The walk is
+    compiled (:func:`_track_kernel`); test/twin/test_fast_paths.py holds it to the loop over
+    numpy rows it replaces.
 
     """
-    order = np.argsort(ref_times)
-    gaps = np.abs(other[None, :] - ref_times[order][:, None] - lag_s)
-    anchor = int(np.unravel_index(np.argmin(gaps), gaps.shape)[0])
-    pairs: dict[int, int] = {}
-    used = np.zeros(other.size, bool)
-    for walk in (order[anchor:], order[:anchor][::-1]):
+    ref = np.ascontiguousarray(ref_times, dtype=float)
+    pulses = np.ascontiguousarray(other, dtype=float)
+    if not (ref.size and pulses.size):
+        return {}
+    order = np.argsort(ref)
+    axles, matched, count = _track_kernel(ref, order, pulses, float(lag_s), float(tolerance_s),
+                                          LAG_SMOOTHING)
+    return {int(i): int(k) for i, k in zip(axles[:count], matched[:count])}
+
+
+@cached_njit()
+def _track_kernel(ref_times, order, other, lag_s, tolerance_s, smoothing):
+    """Return the walk's pairs (axle, pulse) in walk order and their count (see _track)."""
+    n, m = ref_times.size, other.size
+    anchor, best = 0, math.inf
+    for row in range(n):                      # argmin of |other - ref[order] - lag|, row-major
+        for k in range(m):
+            gap = abs(other[k] - ref_times[order[row]] - lag_s)
+            if gap < best:
+                anchor, best = row, gap
+    axles = np.empty(n, np.int64)
+    matched = np.empty(n, np.int64)
+    used = np.zeros(m, np.bool_)
+    count = 0
+    for direction in (1, -1):
         lag = lag_s
-        for i in walk:
-            # the tracked lag first, the voted one if that misses (pulse jitter on the track)
-            for trial in (lag, lag_s):
-                distance = np.where(used, np.inf, np.abs(other - ref_times[i] - trial))
-                k = int(np.argmin(distance))
-                if distance[k] < tolerance_s:
-                    pairs[int(i)] = k
-                    used[k] = True
-                    # smoothed, so that one pulse's jitter does not move the next prediction
-                    lag += LAG_SMOOTHING * (other[k] - ref_times[i] - lag)
+        row = anchor if direction == 1 else anchor - 1
+        while 0 <= row < n:
+            i = order[row]
+            for trial_index in range(2):
+                trial = lag if trial_index == 0 else lag_s
+                k_best, distance = 0, math.inf
+                for k in range(m):
+                    if not used[k]:
+                        d = abs(other[k] - ref_times[i] - trial)
+                        if d < distance:
+                            k_best, distance = k, d
+                if distance < tolerance_s:
+                    axles[count] = i
+                    matched[count] = k_best
+                    count += 1
+                    used[k_best] = True
+                    lag += smoothing * (other[k_best] - ref_times[i] - lag)
                     break
-    return pairs
+            row += direction
+    return axles, matched, count
 
 
 def identify_train(detectors: Sequence[Detector], pulses_s: Sequence[ArrayLike],
@@ -432,11 +471,14 @@ def _kinematics(axles: list[dict[int, float]], live: list[tuple[Detector, NDArra
         if len(axle) < 2:
             continue
         ks = sorted(axle)
-        t = np.array([axle[k] for k in ks])
-        slope, intercept = np.polyfit(t, x[ks], 1)          # x = v t + c
+        t = [axle[k] for k in ks]
+        slope, intercept = _line(t, [float(x[k]) for k in ks])      # x = v t + c
+        if math.isnan(slope):
+            return (f'an axle at {t[0]:.4f} s reaches {len(ks)} detectors at one instant: '
+                    'corrupted pulses')
         speeds[j] = slope
         entry[j] = -intercept / slope if slope > 0 else np.nan
-        mean_time[j] = t.mean()
+        mean_time[j] = sum(t) / len(t)
     good = np.isfinite(speeds)
     if np.any(speeds[good] <= 0.0):
         return 'an axle runs away from the span: the train reverses'
@@ -495,6 +537,23 @@ def _kinematics(axles: list[dict[int, float]], live: list[tuple[Detector, NDArra
         tuple(candidates))
 
 
+def _line(t: Sequence[float], x: Sequence[float]) -> tuple[float, float]:
+    """
+    Return the least-squares line x = slope t + intercept through the points.
+
+    The closed form about the means (the normal equations of np.polyfit(t, x, 1), without
+    its per-call overhead: a few axles a passage, one line each).
+
+    """
+    n = len(t)
+    t_mean, x_mean = sum(t) / n, sum(x) / n
+    spread = sum((ti - t_mean) ** 2 for ti in t)
+    if not spread > 0.0:
+        return math.nan, math.nan
+    slope = sum((ti - t_mean) * (xi - x_mean) for ti, xi in zip(t, x)) / spread
+    return slope, x_mean - slope * t_mean
+
+
 def _offsets(axles: list[dict[int, float]], mean_speed_m_per_s: float, entry: NDArray,
              floor_m: float) -> tuple[NDArray, float, int]:
     """
@@ -515,8 +574,8 @@ def _offsets(axles: list[dict[int, float]], mean_speed_m_per_s: float, entry: ND
     for j in range(1, len(axles)):
         common = [k for k in axles[j] if k in first]
         if common:
-            offsets[j] = mean_speed_m_per_s * float(np.mean(
-                [axles[j][k] - first[k] for k in common]))
+            offsets[j] = mean_speed_m_per_s * (sum(axles[j][k] - first[k] for k in common)
+                                               / len(common))
     residuals, dof, seen = 0.0, 0, []
     detectors = sorted({k for a in axles for k in a})
     for k in detectors[1:]:
@@ -528,7 +587,7 @@ def _offsets(axles: list[dict[int, float]], mean_speed_m_per_s: float, entry: ND
         line = np.polyval(np.polyfit(j_axle, travel, 1), j_axle)
         residuals += float(((travel - line) ** 2).sum())
         dof += len(rows) - 2
-    seen = float(np.mean([len(a) for a in axles]))
+    seen = sum(len(a) for a in axles) / len(axles)
     sigma = (mean_speed_m_per_s * math.sqrt(residuals / dof / 2.0 / seen)
              if dof else 0.0)
     if sigma <= floor_m:
