@@ -169,3 +169,20 @@ def test_a_case_left_open_is_recomputed_by_numpy(monkeypatch):
         np.testing.assert_allclose(getattr(compiled, name)[1, 1], getattr(reference, name)[1, 1],
                                    rtol=1e-12)
     assert_same_peaks(compiled, reference)
+
+
+def test_warm_up_holds_the_deck_kernels_a_live_deck_uses():
+    # kernels.warm_up (the live nodes' start) compiles the signatures deck_batch_peaks calls:
+    # a live deck's passage peaks (one train, one speed, one sensor) and an envelope compile
+    # nothing more
+    kernels.warm_up()
+    before = {k: len(k.signatures) for k in (kernels.deck_kernel, kernels.deck_kernel_serial)}
+    assert all(before.values())
+    deck = continuous_beam_modes([15.0, 22.0], 3.0e10, 12000.0, n_modes=3,
+                                 sensor_positions_m=[7.0])
+    from ved_bridge_sim.physics.deck_streaming import deck_passage_peaks
+    deck_passage_peaks(deck, hslm_a(4), 70.0)
+    arguments = kernel_arguments(deck, [hslm_a(1), hslm_a(2)], np.linspace(30.0, 90.0, 7))
+    kernels.deck_kernel(*arguments)
+    kernels.deck_kernel_serial(*arguments)
+    assert {k: len(k.signatures) for k in before} == before

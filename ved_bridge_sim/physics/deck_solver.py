@@ -331,17 +331,19 @@ def kernel_arguments(deck: DeckModes, system: DeckSystem, speeds_m_per_s: NDArra
     The unit residues of every speed, the distinct gaps, mu / v per exponent (negated for
     those with Re mu > 0, run backwards as in :func:`event_states`) and the sensors' weights.
     """
-    speeds = np.asarray(speeds_m_per_s, dtype=float)
+    speeds = np.ascontiguousarray(speeds_m_per_s, dtype=float)
     exponents, residues, modes = unit_residues(system, speeds)
     gaps = np.diff(positions_m, axis=1, prepend=positions_m[:, :1])        # (T, E) [m]
     distinct, which = np.unique(gaps, return_inverse=True)
     backward = (exponents.real > 0.0).any(axis=0)                           # as event_states
     per_metre = np.where(backward, -1.0, 1.0) * exponents / speeds[:, None]   # (S, J) [1/m]
     weights = deck.shape_matrix(deck.sensor_positions_m)[:, modes]        # (R, J)
-    return (positions_m, loads_n, kinds, which.reshape(gaps.shape).astype(np.int64), distinct,
+    return (np.ascontiguousarray(positions_m, dtype=float),
+            np.ascontiguousarray(loads_n, dtype=float), np.ascontiguousarray(kinds, np.int64),
+            np.ascontiguousarray(which.reshape(gaps.shape), np.int64), distinct,
             np.ascontiguousarray(per_metre), np.ascontiguousarray(residues),
-            np.ascontiguousarray(exponents), backward, speeds, free_vibration_duration_s(deck),
-            np.ascontiguousarray(weights))
+            np.ascontiguousarray(exponents), np.ascontiguousarray(backward), speeds,
+            float(free_vibration_duration_s(deck)), np.ascontiguousarray(weights, dtype=float))
 
 
 def _compiled_deck_peaks(deck: DeckModes, system: DeckSystem, trains: Sequence[Train],

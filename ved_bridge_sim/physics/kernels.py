@@ -1379,7 +1379,16 @@ def _warm_up_calls() -> list:
              np.array([[0, 1]]), decay, np.ones((1, 2, 2), np.complex128), mu[None, :].copy(),
              np.array([10.0]), 0.1)
     state = np.ones(2, np.complex128)
+    # a deck of one mode (J = 4: lambda, +i beta v, -beta v, +beta v), one train of 2 events,
+    # one sensor (the live deck's passage peaks, :func:`.deck_solver.deck_batch_peaks`)
+    deck_mu = np.array([[-1.0 + 20.0j, 2.0j, -2.0 + 0j, 2.0 + 0j]])
+    deck = (np.array([[0.0, 1.0]]), np.array([[1.0, 1.0]]), np.array([[0, 1]]),
+            np.array([[0, 1]]), np.array([0.0, 1.0]),
+            deck_mu * np.array([1.0, 1.0, 1.0, -1.0]) / 10.0,
+            np.ones((1, 2, 4), np.complex128), deck_mu,
+            np.array([False, False, False, True]), np.array([10.0]), 0.1, np.ones((1, 4)))
     return [(segment_extrema_kernel, segments), (segment_extrema_kernel_serial, segments),
+            (deck_kernel, deck), (deck_kernel_serial, deck),
             (decay_factors, (np.array([0.0, 0.1]), mu[None, :] / 10.0)),
             (decay_factors_serial, (np.array([0.0, 0.1]), mu[None, :] / 10.0)),
             (batch_kernel, batch), (batch_kernel_serial, batch),
