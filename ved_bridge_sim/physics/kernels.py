@@ -50,6 +50,11 @@ is compiled:
   case with the numpy reference and count it (:func:`fallbacks`; none so far in the tests and
   benches).
 
+* a deck given by its modes (:func:`.deck_solver.deck_batch_peaks`, :func:`deck_kernel`):
+  per case the forward recursion of the decaying exponents and the backward one of the
+  growing exponents (Re mu > 0) once, then every sensor's two searches (the modal states times
+  its phi), growing terms sized |c| exp(Re mu d) as in :func:`segment_extrema_kernel`.
+
 The lobe method of :mod:`.extrema` (first-mode batches) is not compiled: the compiled
 sampling method above is faster than it. Both are proofs to RELATIVE_TOLERANCE; the tests hold
 this path to the numpy reference on random decks (one to four modes), trains and
@@ -419,7 +424,7 @@ def _fast(m, step):
 
 
 @cached_njit()
-def _screened(c, sizes, mu, abs_mu, e, d, omega_max, limit, zj):
+def _screened(c, sizes, mu, abs_mu, e, d, omega_max, limit, zj, ratios, known):
     """
     Whether |y| <= limit is proven on all of segment e (length d [s]) before any search.
 
@@ -439,7 +444,9 @@ def _screened(c, sizes, mu, abs_mu, e, d, omega_max, limit, zj):
     terms) is left out of p: together they are at most sum |c| exp(-r t) at the step's
     start, r the slowest of their rates. Each product of the recurrence adds at most
     2 RECURRENCE_STEP_ERROR of the terms' size (twice the search's allowance). ``zj`` (3, J)
-    is a work array.
+    is a work array; ``ratios`` (J, E) and ``known`` (E,) keep exp(mu step) of each segment
+    screened for the next output of the same exponents and segments (a deck's sensors and
+    quantities, :func:`_deck_case`; ``known`` of size 0: not kept).
     """
     n_j = mu.size
     n_screen = max(1, int(math.ceil(d * omega_max / (2.0 * math.pi)
@@ -467,12 +474,18 @@ def _screened(c, sizes, mu, abs_mu, e, d, omega_max, limit, zj):
     error = fourth * step ** 4 / 384.0 + slack
     if error > SCREEN_MAX_ERROR * limit:    # fast terms (diffusive ones): left to the search
         return False
+    kept = known.size > 0
+    if kept and not known[e]:
+        for j in range(n_j):
+            if not _fast(mu[j], step):
+                ratios[j, e] = _term(1.0 + 0j, mu[j], step)
+        known[e] = True
     y0 = 0.0
     slope0 = 0.0
     for j in range(n_j):
         if not _fast(mu[j], step):
             zj[0, j] = c[j, e]
-            zj[2, j] = _term(1.0 + 0j, mu[j], step)
+            zj[2, j] = ratios[j, e] if kept else _term(1.0 + 0j, mu[j], step)
             y0 += zj[0, j].real
             slope0 += (zj[0, j] * mu[j]).real
     for _ in range(n_screen):
@@ -701,6 +714,19 @@ def _room(d, omega_max):
 def case_extrema(c, sizes, mu, starts, durations, best, work, heap, abs_mu, stack, samples,
                  newton, zj, pending, pending_count):
     """
+    Return :func:`kept_case_extrema` with nothing kept from one call to the next.
+
+    The exact max |y| of one case into ``best``; arguments as there.
+    """
+    return kept_case_extrema(c, sizes, mu, starts, durations, best, work, heap, abs_mu, stack,
+                             samples, newton, zj, pending, pending_count,
+                             np.empty((0, 0), np.complex128), np.empty(0, np.bool_))
+
+
+@cached_njit()
+def kept_case_extrema(c, sizes, mu, starts, durations, best, work, heap, abs_mu, stack,
+                      samples, newton, zj, pending, pending_count, ratios, known):
+    """
     Exact max |y| of one case, y = Re sum_j c[j, e] exp(mu_j (t - starts[e])) on segment e.
 
     ``sizes`` (J, E) holds |c| (computed once by the caller), or for a growing term
@@ -712,7 +738,9 @@ def case_extrema(c, sizes, mu, starts, durations, best, work, heap, abs_mu, stac
     (PENDING_INTERVALS, 7), ``pending_count`` (1,). Segments are searched in the order of
     their bound, highest first (a max-heap; the envelope bound is taken when a segment reaches
     the top), and the search stops at the first bound that cannot beat the best value: every
-    bound left is lower.
+    bound left is lower. ``ratios`` (J, E) and ``known`` (E,): the screen's factors kept for
+    the next call with the same ``mu`` and ``durations`` (:func:`_screened`; the caller sets
+    ``known`` False when they change; size 0: none kept).
     Returns the number of intervals the proof left open (0: the value is proven).
     """
     n_j, n_e = c.shape
@@ -781,7 +809,7 @@ def case_extrema(c, sizes, mu, starts, durations, best, work, heap, abs_mu, stac
         if work[0, e] + margin > _limit(best[0], margin):
             # most such segments cannot beat the best value: the screen proves it cheaply
             if _screened(c, sizes, mu, abs_mu, e, durations[e], omega_max,
-                         _limit(best[0], margin), zj):
+                         _limit(best[0], margin), zj, ratios, known):
                 continue
             # room for every pair of samples the segment can set aside: the pairs set aside
             # so far are proven first when it is short (against a lower best: still proven)
@@ -1137,6 +1165,203 @@ def response_sums(state, mu, out):
         out[2] += z.real
 
 
+# ------------------------------------------------------------------ a deck given by its modes
+#
+# :func:`.deck_solver.deck_batch_peaks` compiled, case by case: the event recursion of
+# :func:`.deck_solver.event_states` (Re mu <= 0 forwards from 0 before the first event,
+# Re mu > 0 backwards from 0 after the last one), once per case for every sensor (the modal
+# states; a sensor's are phi(x) times them), then each sensor's two certified searches
+# (:func:`case_extrema`, growing terms sized |c| exp(Re mu d) as :func:`_segment_block`).
+
+
+@cached_njit()
+def _deck_shared(gaps, per_metre):
+    """
+    Return the decay factors the same at every speed (G, J) and which exponents they are (J,).
+
+    exp(per_metre[0, j] gaps[g]) for the exponents whose per_metre [1/m] is the same at every
+    speed (a deck's forced terms: i beta, -beta, +beta), as :func:`_decay_factors`.
+    """
+    n_s, n_j = per_metre.shape
+    same = np.empty(n_j, np.bool_)
+    for j in range(n_j):
+        same[j] = True
+        for s in range(n_s):
+            same[j] = same[j] and abs(per_metre[s, j] - per_metre[0, j]) <= (
+                1e-15 * _modulus(per_metre[0, j]))
+    shared = np.empty((gaps.size, n_j), np.complex128)
+    for g in range(gaps.size):
+        for j in range(n_j):
+            shared[g, j] = _term(1.0 + 0j, per_metre[0, j], gaps[g]) if same[j] else 0j
+    return shared, same
+
+
+@cached_njit(inline='always')
+def _deck_arrays(n_j, n_e):
+    """Allocate the work arrays of :func:`_deck_case` for J exponents and E events."""
+    return (np.empty((n_j, n_e), np.complex128), np.empty((n_j, n_e), np.complex128),
+            np.empty((n_j, n_e), np.complex128), np.empty((n_j, n_e)), np.empty((n_j, n_e)),
+            np.empty(n_j, np.complex128), np.empty(n_j, np.complex128),
+            np.empty(n_j, np.complex128), np.empty(n_j), np.empty(n_e), np.empty(n_e),
+            np.empty((n_j, n_e), np.complex128), np.empty((n_j, n_e)),
+            np.empty((n_j, n_e), np.complex128), np.empty(n_e, np.bool_))
+
+
+@cached_njit()
+def _deck_case(i, s, case, n_e, out, positions, loads, kind, which, decay, residues,
+               exponents, backward, speeds, tail, weights, arrays, work):
+    """
+    Compute one case of :func:`deck_kernel`: train i at speed s into ``out[case]`` (R, 7).
+
+    Its first ``n_e`` events (the arrays' size), the last one followed by ``tail`` [s].
+    ``decay`` (G, J) this speed's factors, exp(-mu gap / v) for the exponents run
+    ``backward``; ``arrays`` from :func:`_deck_arrays`, ``work`` from :func:`_case_work`.
+    """
+    (unit, states, acc, sizes, acc_sizes, mu, current, mu2, abs_mu2, times, durations,
+     unit_acc, unit_sizes, ratios, known) = arrays
+    (best, work_, heap, abs_mu, stack, samples, newton, zj, pending, pending_count) = work
+    n_j = exponents.shape[1]
+    for j in range(n_j):         # this thread's copy (see _segment_block)
+        mu[j] = exponents[s, j]
+        mu2[j] = mu[j] * mu[j]
+        abs_mu2[j] = _modulus(mu2[j])
+        current[j] = 0.0
+    # forwards: S_e = S_{e-1} exp(mu dt_e) + P_e r_e (a real exponent: Re S only, as
+    # _batch_case)
+    for e in range(n_e):
+        gap, load, which_residue = which[i, e], loads[i, e], kind[i, e]
+        for j in range(n_j):
+            if backward[j]:
+                continue
+            if mu[j].imag == 0.0:
+                current[j] = (current[j].real * decay[gap, j].real
+                              + load * residues[s, which_residue, j].real)
+            else:
+                current[j] = current[j] * decay[gap, j] + load * residues[s, which_residue, j]
+            unit[j, e] = current[j]
+    # backwards: S_e = (S_{e+1} - P_{e+1} r_{e+1}) exp(-mu dt_{e+1}) from 0 after the last
+    for j in range(n_j):
+        if backward[j]:
+            unit[j, n_e - 1] = 0.0
+    for e in range(n_e - 2, -1, -1):
+        gap, load, which_residue = which[i, e + 1], loads[i, e + 1], kind[i, e + 1]
+        for j in range(n_j):
+            if not backward[j]:
+                continue
+            if mu[j].imag == 0.0:
+                current[j] = ((current[j].real - load * residues[s, which_residue, j].real)
+                              * decay[gap, j].real)
+            else:
+                current[j] = (current[j] - load * residues[s, which_residue, j]) * decay[gap, j]
+            unit[j, e] = current[j]
+    for e in range(n_e):
+        times[e] = positions[i, e] / speeds[s]
+    for e in range(n_e - 1):
+        durations[e] = times[e + 1] - times[e]
+    durations[n_e - 1] = tail
+    for e in range(n_e):
+        known[e] = False        # the screen's factors: kept for all of this case's outputs
+    # what every sensor shares: the states' second derivatives and sizes (a growing term's
+    # largest modulus on the segment, |c| exp(Re mu d), as _segment_block), phi times these
+    for j in range(n_j):
+        growing = mu[j].real > 0.0
+        for e in range(n_e):
+            if mu[j].imag == 0.0:
+                unit_acc[j, e] = unit[j, e].real * mu2[j].real
+                size = abs(unit[j, e].real)
+            else:
+                unit_acc[j, e] = unit[j, e] * mu2[j]
+                size = _modulus(unit[j, e])
+            if growing and size > 0.0:
+                size *= math.exp(mu[j].real * durations[e])
+            unit_sizes[j, e] = size
+    for r in range(weights.shape[0]):
+        for j in range(n_j):
+            w = weights[r, j]
+            scale = abs(w)
+            scale_acc = scale * abs_mu2[j]
+            for e in range(n_e):
+                states[j, e] = unit[j, e] * w
+                acc[j, e] = unit_acc[j, e] * w
+                sizes[j, e] = unit_sizes[j, e] * scale
+                acc_sizes[j, e] = unit_sizes[j, e] * scale_acc
+        left = kept_case_extrema(acc, acc_sizes, mu, times, durations, best, work_, heap,
+                                 abs_mu, stack, samples, newton, zj, pending, pending_count,
+                                 ratios, known)
+        out[case, r, 0], out[case, r, 1] = best[0], best[1]
+        out[case, r, 2] = _value_at(states, mu, times, best[1], 0)
+        left += kept_case_extrema(states, sizes, mu, times, durations, best, work_, heap,
+                                  abs_mu, stack, samples, newton, zj, pending, pending_count,
+                                  ratios, known)
+        out[case, r, 3], out[case, r, 4] = best[0], best[1]
+        out[case, r, 5] = _value_at(states, mu, times, best[1], 2)
+        out[case, r, 6] = left
+
+
+@cached_njit()
+def _deck_block(block, out, positions, loads, kind, which, gaps, per_metre, shared, same,
+                residues, exponents, backward, speeds, tail, weights):
+    """
+    Compute the cases of one speed of :func:`deck_kernel` (every train, case train * S + s).
+
+    The speed's decay factors first (G, J), then its trains, each with work arrays of its
+    own events; block b is speed b * _spread(S) mod S (as :func:`_batch_block`).
+    """
+    n_t, n_e = positions.shape
+    n_s, n_j = exponents.shape
+    s = (block * _spread(n_s)) % n_s
+    decay = np.empty((gaps.size, n_j), np.complex128)
+    for g in range(gaps.size):
+        for j in range(n_j):
+            decay[g, j] = (shared[g, j] if same[j]
+                           else _term(1.0 + 0j, per_metre[s, j], gaps[g]))
+    for i in range(n_t):
+        # a shorter train's padding (zero loads at its last position, :func:`.deck_solver.
+        # _stack`) changes no state and only splits a segment of zero length: left out
+        count = n_e
+        while (count > 1 and loads[i, count - 1] == 0.0
+               and positions[i, count - 1] == positions[i, count - 2]):
+            count -= 1
+        _deck_case(i, s, i * n_s + s, count, out, positions, loads, kind, which, decay,
+                   residues, exponents, backward, speeds, tail, weights,
+                   _deck_arrays(n_j, count), _case_work(n_j, count))
+
+
+@cached_njit(parallel=True)
+def deck_kernel(positions, loads, kind, which, gaps, per_metre, residues, exponents, backward,
+                speeds, tail, weights):
+    """
+    Event states and exact peaks at every sensor of every train x speed (a DeckModes deck).
+
+    :func:`.deck_solver.deck_batch_peaks` compiled. positions, loads (T, E) [m], [N]; kind
+    (T, E) the break each event crosses; which (T, E) the index of each event's gap in
+    ``gaps`` (G,) [m]; per_metre (S, J) [1/m] mu / v, negated for the exponents run
+    ``backward`` (J,) (Re mu > 0); residues (S, K, J) of a unit axle crossing each break;
+    exponents (S, J); speeds (S,) [m/s]; tail the free vibration followed [s]; weights (R, J)
+    each sensor's phi of each exponent's mode. Returns (T * S, R, 7): per sensor the fields of
+    :func:`batch_kernel`. The speeds in parallel (one block each, :func:`_deck_block`); each
+    case is computed alone (the result does not depend on the threads).
+    """
+    out = np.empty((positions.shape[0] * exponents.shape[0], weights.shape[0], 7))
+    shared, same = _deck_shared(gaps, per_metre)
+    for block in numba.prange(exponents.shape[0]):
+        _deck_block(block, out, positions, loads, kind, which, gaps, per_metre, shared, same,
+                    residues, exponents, backward, speeds, tail, weights)
+    return out
+
+
+@cached_njit()
+def deck_kernel_serial(positions, loads, kind, which, gaps, per_metre, residues, exponents,
+                       backward, speeds, tail, weights):
+    """:func:`deck_kernel` on the calling thread (small batches: no thread start-up)."""
+    out = np.empty((positions.shape[0] * exponents.shape[0], weights.shape[0], 7))
+    shared, same = _deck_shared(gaps, per_metre)
+    for block in range(exponents.shape[0]):
+        _deck_block(block, out, positions, loads, kind, which, gaps, per_metre, shared, same,
+                    residues, exponents, backward, speeds, tail, weights)
+    return out
+
+
 def _warm_up_calls() -> list:
     """
     List (kernel, arguments) of every kernel on tiny inputs.
@@ -1154,7 +1379,16 @@ def _warm_up_calls() -> list:
              np.array([[0, 1]]), decay, np.ones((1, 2, 2), np.complex128), mu[None, :].copy(),
              np.array([10.0]), 0.1)
     state = np.ones(2, np.complex128)
+    # a deck of one mode (J = 4: lambda, +i beta v, -beta v, +beta v), one train of 2 events,
+    # one sensor (the live deck's passage peaks, :func:`.deck_solver.deck_batch_peaks`)
+    deck_mu = np.array([[-1.0 + 20.0j, 2.0j, -2.0 + 0j, 2.0 + 0j]])
+    deck = (np.array([[0.0, 1.0]]), np.array([[1.0, 1.0]]), np.array([[0, 1]]),
+            np.array([[0, 1]]), np.array([0.0, 1.0]),
+            deck_mu * np.array([1.0, 1.0, 1.0, -1.0]) / 10.0,
+            np.ones((1, 2, 4), np.complex128), deck_mu,
+            np.array([False, False, False, True]), np.array([10.0]), 0.1, np.ones((1, 4)))
     return [(segment_extrema_kernel, segments), (segment_extrema_kernel_serial, segments),
+            (deck_kernel, deck), (deck_kernel_serial, deck),
             (decay_factors, (np.array([0.0, 0.1]), mu[None, :] / 10.0)),
             (decay_factors_serial, (np.array([0.0, 0.1]), mu[None, :] / 10.0)),
             (batch_kernel, batch), (batch_kernel_serial, batch),
