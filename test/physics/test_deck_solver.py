@@ -244,3 +244,48 @@ def test_fe_export_example_through_the_deck_solver_equals_the_closed_form():
     reference = deck_solver.deck_batch_peaks(closed, trains, speeds)
     for name in ('peak_acceleration_m_per_s2', 'peak_displacement_m'):
         np.testing.assert_allclose(getattr(ours, name), getattr(reference, name), rtol=1e-8)
+
+
+def _free_continuation(deck, train, speed, tau):
+    """Every mode free after the last event, in closed form from its y_0, v_0 there."""
+    last = deck_solver.deck_time_history(deck, train, speed, np.zeros(1)).last_event_time_s
+    y = np.zeros((tau.size, deck.sensor_positions_m.size))
+    acc = np.zeros_like(y)
+    phi = deck.shape_matrix(deck.sensor_positions_m)                   # (R, N)
+    for i in range(deck.n_modes):
+        alone = type(deck)(deck.name, deck.frequencies_hz[i:i + 1],
+                           deck.modal_masses_kg[i:i + 1], deck.damping_ratios[i:i + 1],
+                           deck.shapes[i:i + 1], deck.sensor_positions_m,
+                           deck.span_lengths_m, deck.source)
+        at = deck_solver.deck_time_history(alone, train, speed, np.array([last]))
+        # the mode's q_i, q_i' from its part at a sensor where phi_i(x) is largest
+        r = int(np.argmax(np.abs(phi[:, i])))
+        q0 = at.displacement_m[0, r] / phi[r, i]
+        v0 = at.velocity_m_per_s[0, r] / phi[r, i]
+        omega = 2.0 * math.pi * deck.frequencies_hz[i]
+        xi = deck.damping_ratios[i]
+        wd = omega * math.sqrt(1.0 - xi * xi)
+        decay, cos, sin = np.exp(-xi * omega * tau), np.cos(wd * tau), np.sin(wd * tau)
+        q = decay * (q0 * cos + (v0 + xi * omega * q0) / wd * sin)
+        rate = decay * (v0 * cos - (omega * omega * q0 + xi * omega * v0) / wd * sin)
+        y += np.outer(q, phi[:, i])
+        acc += np.outer(-2.0 * xi * omega * rate - omega * omega * q, phi[:, i])
+    return last, y, acc
+
+
+@pytest.mark.parametrize('modes', [4, 30])
+def test_the_history_long_after_the_last_axle_is_the_free_vibration(modes):
+    # Before: nan once exp(+beta v tau) of a growing term (state exactly 0 after the last
+    # event) overflowed: 1,236 of 3,001 samples with the Eurocode modes, 6,645 with 30 modes
+    # (HSLM-A10, 420 km/h, 30 s)
+    spans = (20.0, 25.0, 20.0)
+    deck = continuous_beam_modes(spans, 6.0e10, 16000.0, modes, 0.01, 'prestressed_concrete')
+    train, speed = hslm_a('A10'), 420.0 / 3.6
+    last, y, acc = _free_continuation(deck, train, speed, np.linspace(0.0, 25.0, 2501))
+    history = deck_solver.deck_time_history(deck, train, speed, last + np.linspace(0.0, 25.0,
+                                                                                   2501))
+    assert np.all(np.isfinite(history.acceleration_m_per_s2))
+    np.testing.assert_allclose(history.displacement_m, y, rtol=0,
+                               atol=1e-9 * np.abs(y).max())
+    np.testing.assert_allclose(history.acceleration_m_per_s2, acc, rtol=0,
+                               atol=1e-9 * np.abs(acc).max())

@@ -62,22 +62,20 @@ def test_default_sensor_is_the_longest_spans_mid_span():
     assert default_sensor_m(_deck(THREE_SPAN)) == 32.5          # 20 + 25 + 20: 20 + 25 / 2
 
 
-def test_free_vibration_continues_the_exact_solution_and_stays_finite():
+def test_the_sensor_response_is_the_solvers_and_stays_finite_long_after():
+    # the free vibration itself is held against its closed form in
+    # test/physics/test_deck_solver.py (the solver gave nan long after the last axle)
     deck = deck_with_first_mode(_deck(TWO_SPAN), sensor_positions_m=[12.5])
     train, speed = hslm_a('A8'), 250 / 3.6
     last = deck_time_history(deck, train, speed, np.zeros(1)).last_event_time_s
-    # shortly after the last event the solver's exp(+beta v tau) is still finite: the two agree
-    near = last + np.linspace(0.0, 0.15, 31)
-    exact = deck_time_history(deck, train, speed, near)
-    acc, disp = deck_sensor_response(deck, train, speed, near)
-    scale = np.abs(exact.acceleration_m_per_s2).max()
-    assert np.allclose(acc, exact.acceleration_m_per_s2[:, 0], atol=1e-9 * scale, rtol=0)
-    assert np.allclose(disp, exact.displacement_m[:, 0],
-                       atol=1e-9 * np.abs(exact.displacement_m).max(), rtol=0)
     far = np.linspace(0.0, last + 40.0, 4001)
-    acc, _ = deck_sensor_response(deck, train, speed, far)
+    acc, disp = deck_sensor_response(deck, train, speed, far)
+    exact = deck_time_history(deck, train, speed, far)
+    assert np.array_equal(acc, exact.acceleration_m_per_s2[:, 0])
+    assert np.array_equal(disp, exact.displacement_m[:, 0])
     assert np.all(np.isfinite(acc))
     # 40 s after: every mode decayed at least by exp(-xi w_1 40) of the first
+    scale = np.abs(acc).max()
     late = np.abs(acc[far > last + 35.0]).max()
     assert late < math.exp(-0.01 * 2 * math.pi * deck.frequencies_hz[0] * 30.0) * scale
 

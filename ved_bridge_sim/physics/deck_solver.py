@@ -426,7 +426,11 @@ def deck_time_history(deck: DeckModes, train: Train, speed_m_per_s: float,
     valid = seg >= 0
     seg_c = np.clip(seg, 0, None)
     tau = np.where(valid, t - event_t[seg_c], 0.0)
-    phase = np.exp(mu[None, :] * tau[:, None]) * st[seg_c]              # (times, J)
+    # a growing term's state is exactly 0 once no axle drives it (after the last event): its
+    # exp(+beta v tau) overflows there, and inf x 0 gave nan; 0 it is
+    state = st[seg_c]                                                   # (times, J)
+    with np.errstate(over='ignore', invalid='ignore'):
+        phase = np.where(state == 0.0, 0.0, np.exp(mu[None, :] * tau[:, None]) * state)
     weights = deck.shape_matrix(deck.sensor_positions_m)[:, modes]      # (R, J)
     out = [np.where(valid[:, None], ((phase * mu[None, :] ** d) @ weights.T).real, 0.0)
            for d in range(3)]

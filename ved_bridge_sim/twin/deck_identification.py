@@ -145,42 +145,9 @@ def deck_with_first_mode(deck: DeckModes, frequency_hz: Optional[float] = None,
 
 def deck_sensor_response(deck: DeckModes, train: Train, speed_m_per_s: float,
                          times_s: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
-    """
-    Return the exact acceleration [m/s^2] and displacement [m] at the deck's first sensor.
-
-    Up to the last event :func:`.deck_solver.deck_time_history`; after it every mode is free
-    and its part phi_i(x_s) q_i continues in closed form from its value y_0 and rate v_0 at the
-    last event (tau from there; omega_d = omega sqrt(1 - xi^2)):
-
-        y(tau) = exp(-xi omega tau) (y_0 cos omega_d tau + (v_0 + xi omega y_0) / omega_d
-                 sin omega_d tau),   a = -2 xi omega y' - omega^2 y.
-
-    (:func:`.deck_solver.deck_time_history` evaluated long after its last event multiplies a
-    zero state by an overflowing exp(+beta v tau), which gives nan.)
-    """
-    t = np.asarray(times_s, dtype=float)
-    last = deck_time_history(deck, train, speed_m_per_s, np.zeros(1)).last_event_time_s
-    before = t <= last
-    acceleration, displacement = np.zeros(t.size), np.zeros(t.size)
-    forced = deck_time_history(deck, train, speed_m_per_s, t[before])
-    acceleration[before] = forced.acceleration_m_per_s2[:, 0]
-    displacement[before] = forced.displacement_m[:, 0]
-    tau = t[~before] - last
-    for i in range(deck.n_modes):
-        alone = DeckModes(deck.name, deck.frequencies_hz[i:i + 1], deck.modal_masses_kg[i:i + 1],
-                          deck.damping_ratios[i:i + 1], deck.shapes[i:i + 1],
-                          deck.sensor_positions_m, deck.span_lengths_m, deck.source)
-        at_last = deck_time_history(alone, train, speed_m_per_s, np.array([last]))
-        y0, v0 = float(at_last.displacement_m[0, 0]), float(at_last.velocity_m_per_s[0, 0])
-        omega, xi = float(alone.circular_frequencies_rad_per_s[0]), float(alone.damping_ratios[0])
-        omega_d = omega * math.sqrt(1.0 - xi * xi)
-        decay = np.exp(-xi * omega * tau)
-        cos, sin = np.cos(omega_d * tau), np.sin(omega_d * tau)
-        y = decay * (y0 * cos + (v0 + xi * omega * y0) / omega_d * sin)
-        rate = decay * (v0 * cos - (omega * omega * y0 + xi * omega * v0) / omega_d * sin)
-        displacement[~before] += y
-        acceleration[~before] += -2.0 * xi * omega * rate - omega * omega * y
-    return acceleration, displacement
+    """Return the exact acceleration [m/s^2] and displacement [m] at the deck's first sensor."""
+    history = deck_time_history(deck, train, speed_m_per_s, np.asarray(times_s, dtype=float))
+    return history.acceleration_m_per_s2[:, 0], history.displacement_m[:, 0]
 
 
 def present_modes(deck: DeckModes, sensor_m: float, sample_rate_hz: float) -> tuple[int, ...]:

@@ -394,8 +394,8 @@ def emulate_deck_passage(deck: DeckModes, sensor_m: float, train: Train, speed_m
     """
     Measured-like data of one passage over a deck given by its modes, at ``sensor_m`` [m].
 
-    The truth is :func:`.deck_identification.deck_sensor_response` (exact: the deck solver,
-    continued in closed form after the last axle) at the true sampling instants,
+    The truth is :func:`.deck_identification.deck_sensor_response` (exact: the deck solver)
+    at the true sampling instants,
     with the measurement chain of :func:`emulate_passage`; the deck's entrance is chainage 0.
     ``tail_s``: free vibration after the last axle leaves the deck [s], default 8 first-mode
     decay time constants. The truth fields are the first mode's n_1 and xi_1.
