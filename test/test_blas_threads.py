@@ -48,8 +48,9 @@ else:
 
 
 def _threads(first: str, **env) -> str:
-    environment = {k: v for k, v in os.environ.items()
-                   if k not in ('OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS')}
+    # every variable OpenBLAS reads for its count (OpenBLAS's, GotoBLAS's, OpenMP's), unset
+    environment = {k: v for k, v in os.environ.items() if k not in (
+        'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS', 'GOTO_NUM_THREADS', 'OMP_NUM_THREADS')}
     environment.update(env)
     done = subprocess.run([sys.executable, '-c', PROBE.format(first=first)], env=environment,
                           capture_output=True, text=True, timeout=120, check=True)

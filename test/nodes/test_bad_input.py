@@ -363,7 +363,10 @@ def test_lone_late_axle_keeps_the_simulator_alive_and_its_peaks_exact(graph):
     _, events = _tester(graph)
     probe = graph.add(GraphProbe)
     assert graph.spin_until(lambda: events.get_subscription_count() and probe.acceleration)
-    t1 = simulator.get_clock().now().nanoseconds - 300_000_000
+    # 0.3 s before the last sample published: late whatever the simulator's lag behind the
+    # clock (under load, or on the numpy path while the kernels compile, it can lag more than
+    # 0.3 s: the clock's now - 0.3 s was then not late, 1 run in the suite at load 4-8)
+    t1 = probe.acceleration[-1][0] - 300_000_000
     _send(events, 'T/axle_1', t1, 190e3, 79.0)
     assert graph.spin_until(lambda: probe.peaks, 10.0)
     assert simulator.sim.late_axles == 1

@@ -20,6 +20,7 @@ files never read, every case exactly once; the dataset read back by pyarrow's ow
 """
 
 import json
+import math
 import os
 import signal
 import subprocess
@@ -345,8 +346,12 @@ def test_study_workers_run_the_kernels_on_their_own_thread(cluster, tmp_path):
     assert len(started) == 2 and not any(started.values()), started
 
 
-def test_the_calling_thread_switch_is_scoped_and_counts_nested_uses():
+def test_the_calling_thread_switch_is_scoped_and_counts_nested_uses(monkeypatch):
     from ved_bridge_sim.physics import kernels
+    # the machine counted idle whatever its load (a busy one runs every batch on the calling
+    # thread too: test/physics/test_kernels.py)
+    monkeypatch.setattr(kernels, 'BUSY_LOAD_PER_THREAD', math.inf)
+    monkeypatch.setitem(kernels._LOAD, 'read_at_s', -math.inf)
     many = 10 * kernels.PARALLEL_MIN_CASES
     assert kernels.parallel(many) and not kernels.parallel(kernels.PARALLEL_MIN_CASES - 1)
     with kernels.on_calling_thread():
