@@ -22,6 +22,7 @@ verdict governed by a failing span.
 """
 
 import os
+from pathlib import Path
 import sys
 
 import numpy as np
@@ -193,3 +194,27 @@ def test_monitor_node_takes_each_span_of_the_deck(context):
         tester.destroy_node()
         monitor.destroy_node()
         executor.shutdown()
+
+
+@pytest.mark.ros
+def test_the_simulators_start_line_counts_every_mode_of_the_deck(context, tmp_path, capfd):
+    # a deck of 40 modes: the engine runs all 40, and the start line says so (it said 30,
+    # the scenario's n_modes bound, before)
+    from rclpy.parameter import Parameter
+
+    from ved_bridge_sim.nodes.bridge_simulator import BridgeSimulator
+
+    deck_text = (Path(__file__).resolve().parents[2] / 'config'
+                 / 'deck_three_span.yaml').read_text().replace('modes: eurocode', 'modes: 40')
+    assert 'modes: 40' in deck_text
+    (tmp_path / 'deck40.yaml').write_text(deck_text)
+    (tmp_path / 'scenario.yaml').write_text('deck: deck40.yaml\n')
+    capfd.readouterr()
+    node = BridgeSimulator(context=context, parameter_overrides=[
+        Parameter('scenario_file', value=str(tmp_path / 'scenario.yaml'))])
+    try:
+        assert node.scenario.deck.n_modes == 40
+        err = capfd.readouterr().err
+        assert ' 40 mode(s), model linearised' in err, err
+    finally:
+        node.destroy_node()

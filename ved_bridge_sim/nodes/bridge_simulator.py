@@ -206,11 +206,14 @@ class BridgeSimulator(Node):
         rate = self._p['output_rate_hz']
         top_hz = self.viaduct.top_frequency_hz
         error = sampled_peak_error(top_hz, rate)
+        # a deck by its modes runs all of them (the scenario's n_modes is capped at 30)
+        modes = (self.scenario.deck.n_modes if self.scenario.deck is not None
+                 else self.scenario.n_modes)
         self.get_logger().info(
             f'{self.scenario.description or bridge.name} from {str(scenario_path)!r}: '
             f'{"deck" if self.scenario.deck is not None else "span"} '
             f'{bridge.span_m:g} m, n0 {bridge.natural_frequency_hz(1):.3f} Hz, '
-            f'{self.scenario.n_modes} mode(s), model {self.scenario.model}; '
+            f'{modes} mode(s), model {self.scenario.model}; '
             f'{rate:g} Hz output, {self._p["latency_budget_s"]:g} s behind the clock')
         for k, line in enumerate(self.viaduct.deck_lines(), start=1):
             topic = contract.span_topic_name(self._p['acceleration_topic'], k)
@@ -225,7 +228,7 @@ class BridgeSimulator(Node):
                 + f'; on {contract.span_topic_name(self._p["acceleration_topic"], k)} ...')
         if error > 0.005:
             self.get_logger().info(
-                f'{rate:g} Hz samples mode {self.scenario.n_modes} ({top_hz:.1f} Hz) '
+                f'{rate:g} Hz samples mode {modes} ({top_hz:.1f} Hz) '
                 f'{rate / top_hz:.1f} times per period: sampled peaks may be up to '
                 f'{100 * error:.1f} % low; the exact peaks are on '
                 f'{self._p["passage_peaks_topic"]}')
