@@ -59,8 +59,8 @@ def _threads(first: str, **env) -> str:
 
 def test_the_package_sets_one_blas_thread_and_a_users_count_stands():
     without = _threads('')
-    if without in ('no-openblas', 'no-symbol'):
-        pytest.skip(f'numpy here has no OpenBLAS to ask ({without})')
+    # the pinned numpy wheel bundles OpenBLAS (numpy.libs): a probe that cannot ask it fails
+    assert without not in ('no-openblas', 'no-symbol'), without
     if os.cpu_count() > 1:
         assert int(without) > 1          # OpenBLAS's own default: a thread per core
     assert _threads('import ved_bridge_sim') == '1'
