@@ -165,9 +165,10 @@ class ComplianceMonitor(Node):
             for k in range(1, n + 1))
         for k, monitor in enumerate(self._viaduct.monitors, start=1):
             limits = monitor.limits
+            s = monitor.settings
             self.get_logger().info(
-                f'span {k} of {n}: {monitor.settings.span_m:g} m from '
-                f'{monitor.settings.span_start_m:g} m, limits '
+                f'span {k} of {n}: {s.span_m:g} m, its passage watched from '
+                f'{s.span_start_m:g} m over {s.window_length_m or s.span_m:g} m, limits '
                 f'{limits.acceleration_limit_m_per_s2:g} m/s^2 and '
                 f'{1e3 * limits.displacement_limit_m:.2f} mm')
 
