@@ -39,7 +39,7 @@ import time
 import pyarrow.dataset as ds
 
 from ved_bridge_sim.study.inventory import study_from_mapping
-from ved_bridge_sim.study.runner import run_study
+from ved_bridge_sim.study.runner import local_cluster, run_study
 
 # Dask's own figure for the scheduler: about 1 ms of overhead per task
 # (docs.dask.org, "Best practices": avoid very many tiny tasks).
@@ -82,10 +82,9 @@ def _peak_rss_mb():
 
 def measure(study, workers):
     """(elapsed s, cases, time inside the cases s, largest worker peak RSS MB), warmed cluster."""
-    from dask.distributed import Client, LocalCluster
+    from dask.distributed import Client
 
-    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                      dashboard_address=':0', silence_logs=40) as cluster, \
+    with local_cluster(workers, dashboard_address=':0', silence_logs=40) as cluster, \
             Client(cluster) as client, tempfile.TemporaryDirectory() as out:
         client.run(lambda: __import__('ved_bridge_sim.study.cases'))     # imports, not timed
         start = time.perf_counter()

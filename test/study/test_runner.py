@@ -419,3 +419,25 @@ def test_the_command_runs_a_study_on_an_existing_cluster_given_by_its_address(tm
             process.terminate()
         for process in processes:
             process.wait(timeout=30)
+
+
+@pytest.mark.processes
+@pytest.mark.slow
+def test_the_local_clusters_workers_run_without_dasks_stack_sampler():
+    # distributed.worker.profile samples a worker's stacks every 10 ms: 14-16 % of a case here
+    from dask.distributed import Client
+
+    from ved_bridge_sim.study.runner import local_cluster
+
+    with local_cluster(1, dashboard_address=':0', silence_logs=40) as cluster, \
+            Client(cluster) as client:
+        def on_worker(dask_worker):
+            import dask
+            return (dask.config.get('distributed.worker.profile.enabled'),
+                    len(dask_worker.profile_history),
+                    len(dask_worker.profile_recent.get('children', {})))
+
+        time.sleep(1.5)                       # a profile cycle (1 s) would have run by now
+        (enabled, history, recent), = client.run(on_worker).values()
+    assert enabled is False
+    assert history == 0 and recent == 0

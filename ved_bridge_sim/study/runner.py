@@ -315,6 +315,28 @@ def prepare(study: Study) -> tuple[list[CaseSpec], list[RejectedRow]]:
     return cases, rejected
 
 
+# Dask's workers sample their own stacks every 10 ms for the dashboard's profile page
+# (distributed.worker.profile): it made every case 14-16 % slower here (bench/bench_study.py
+# --cases 400: 131 -> 113 ms a case on 1 worker, 139 -> 120 ms on 2). The local cluster runs
+# without it; on a cluster of your own, set it on the workers (docs/STUDY.md).
+LOCAL_CLUSTER_CONFIG = {'distributed.worker.profile.enabled': False}
+
+
+def local_cluster(n_workers: int, **kwargs: Any) -> Any:
+    """
+    Start the LocalCluster of a study: ``n_workers`` processes of one thread each.
+
+    With :data:`LOCAL_CLUSTER_CONFIG` (the workers take the config they are started with);
+    ``kwargs`` go to ``LocalCluster`` (e.g. ``dashboard_address``).
+    """
+    import dask
+    from dask.distributed import LocalCluster
+
+    with dask.config.set(LOCAL_CLUSTER_CONFIG):
+        return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                            **kwargs)
+
+
 def run_study(study: Study, out_dir: str | Path, scheduler: Optional[str] = None,
               n_workers: Optional[int] = None, resume: bool = False, progress: bool = True,
               on_result: Optional[Callable[[int, Any], None]] = None,
@@ -394,12 +416,11 @@ def run_study(study: Study, out_dir: str | Path, scheduler: Optional[str] = None
     if n_done:
         log(f'resuming: {n_done} of {len(cases)} cases already in {out}')
 
-    from dask.distributed import as_completed, Client, LocalCluster
+    from dask.distributed import as_completed, Client
 
     cluster = None
     if scheduler is None:
-        cluster = LocalCluster(n_workers=n_workers or os.cpu_count() or 1,
-                               threads_per_worker=1, processes=True)
+        cluster = local_cluster(n_workers or os.cpu_count() or 1)
         client = Client(cluster)
     else:
         client = Client(scheduler)
