@@ -48,14 +48,17 @@ class Wall:
         return self.now_ns
 
 
-def run(scenario, train, speed, until_ns, describe=True):
-    """Drive the simulators and monitors of every span as the clock passes the axles."""
+def run(scenario, train, speed, until_ns, describe=True, axles_sent=None):
+    """Drive the simulators and monitors of every span as the clock passes the axles.
+
+    ``axles_sent``: only the first so many axle events come (a train that stops).
+    """
     wall = Wall()
     sim = ViaductSimulator(scenario, SimulatorSettings(output_rate_hz=200.0), None, wall)
     mon = ViaductMonitor(scenario, MonitorSettings(), wall)
     n = sim.n_spans
     description = PassageDescription(train, FIRST_NS, speed)
-    pending = description.axle_events()
+    pending = description.axle_events()[:axles_sent]
     samples = {k: [] for k in range(1, n + 1)}
     reports = {k: [] for k in range(1, n + 1)}
     span_verdicts, passage_verdicts = [], []
@@ -264,3 +267,18 @@ def test_a_span_of_the_deck_is_watched_while_any_axle_is_on_the_deck(whole_deck)
     assert v.complete
     assert v.peak_acceleration_m_per_s2 == (4.0 if whole_deck else 0.1)
     assert v.outcome == ('fail' if whole_deck else 'pass')
+
+
+def test_a_train_that_stops_on_the_deck_is_incomplete_on_every_span_never_a_pass():
+    # HSLM-A1 at 160 km/h (every span passes when the whole train crosses): the first 20
+    # of its 50 axles come, then none (the train stopped on the deck, or its detector died)
+    scenario = load_scenario(SCENARIO)
+    train, speed = hslm_a('A1'), kmh_to_m_per_s(160.0)
+    whole = run(scenario, train, speed, FIRST_NS + 12 * S)
+    assert [v.verdict.outcome for _, v in whole[5]] == ['pass']
+    _, _, _, _, spans, passages = run(scenario, train, speed, FIRST_NS + 12 * S, axles_sent=20)
+    assert passages, 'the stopped passage was never judged'
+    assert all(v.verdict.outcome != 'pass' for _, v in spans + passages)
+    (_, passage), = passages
+    assert passage.verdict.outcome == 'incomplete' and not passage.verdict.complete
+    assert passage.verdict.incomplete_reason
