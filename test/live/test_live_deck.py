@@ -49,7 +49,8 @@ class Wall:
 
 
 def run(scenario, train, speed, until_ns, describe=True, axles_sent=None):
-    """Drive the simulators and monitors of every span as the clock passes the axles.
+    """
+    Drive the simulators and monitors of every span as the clock passes the axles.
 
     ``axles_sent``: only the first so many axle events come (a train that stops).
     """
