@@ -164,11 +164,16 @@ def detection(seeds):
 def cost(repeats):
     print("3. cost per passage [ms] as the twin node's worker runs it (a spawned process, "
           'worker.WORKER_ENVIRONMENT: one BLAS thread), beside the previous path in the same '
-          'run (its own process: the default BLAS threads, the Python tracking walk, the numpy '
+          "run (its own process: OpenBLAS's default threads, one a core, the Python tracking "
+          'walk, the numpy '
           'residual of the offset search, the envelope at every passage), the two processes '
           'taking turns\n')
+    # the previous path with OpenBLAS's own default (a thread a core): the package now sets
+    # one thread in every process that imports it, this bench's included, unless told
+    cores = str(os.cpu_count() or 1)
+    previous = {'OPENBLAS_NUM_THREADS': cores, 'MKL_NUM_THREADS': cores}
     pools = {name: _pool(environment) for name, environment in
-             (('previous', {}), ('now', worker.WORKER_ENVIRONMENT))}
+             (('previous', previous), ('now', worker.WORKER_ENVIRONMENT))}
     try:
         single = {(bridge, name): [] for bridge in CASES for name in pools}
         for _ in range(repeats):
