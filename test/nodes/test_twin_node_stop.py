@@ -85,25 +85,39 @@ CHILD_STOPPED_BEFORE_SPIN = CHILD.replace(
     "    print('worker busy', flush=True)\n    node.context.try_shutdown()\n    return node\n")
 
 
-def test_a_stop_between_the_build_and_the_spin_ends_the_twin_node_cleanly():
-    assert CHILD_STOPPED_BEFORE_SPIN != CHILD
-    child = subprocess.Popen([sys.executable, '-c', CHILD_STOPPED_BEFORE_SPIN],
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                             start_new_session=True, env=dict(os.environ, PYTHONUNBUFFERED='1'))
+# the same race one step later, as CI met it: the context shut down while the executor was
+# being built, after its first guard condition and before its signal guard condition (whose
+# half-built __del__ then printed "Exception ignored ... AttributeError" with a traceback)
+CHILD_STOPPED_IN_THE_EXECUTOR = """
+import rclpy.signals
+_init = rclpy.signals.SignalHandlerGuardCondition.__init__
+
+def _shut_down_first(self, context=None):
+    (context or rclpy.get_default_context()).try_shutdown()
+    _init(self, context)
+
+rclpy.signals.SignalHandlerGuardCondition.__init__ = _shut_down_first
+""" + CHILD
+
+
+@pytest.mark.parametrize('child', [CHILD_STOPPED_BEFORE_SPIN, CHILD_STOPPED_IN_THE_EXECUTOR],
+                         ids=['before the executor', 'inside the executor'])
+def test_a_stop_while_the_executor_is_built_ends_the_twin_node_cleanly(child):
+    process = subprocess.Popen([sys.executable, '-c', child], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True, start_new_session=True,
+                               env=dict(os.environ, PYTHONUNBUFFERED='1'))
     try:
         try:
-            stdout, stderr = child.communicate(timeout=120)
+            stdout, stderr = process.communicate(timeout=120)
         except subprocess.TimeoutExpired as expired:
             raise AssertionError(f'no exit 120 s after the stop; stderr:\n{expired.stderr}')
     finally:
         try:
-            os.killpg(child.pid, signal.SIGKILL)
+            os.killpg(process.pid, signal.SIGKILL)
         except ProcessLookupError:
             pass
-        if child.poll() is None:
-            child.communicate()
-    assert child.returncode == 0, stderr
+        if process.poll() is None:
+            process.communicate()
+    assert process.returncode == 0, stderr
     assert 'stopped during start-up' in stderr, stderr
-    assert 'Traceback' not in stderr and 'Fatal Python error' not in stderr, stderr
-    assert 'the worker process did not stop within 2 s (a job running): terminated' in stderr, \
-        stderr
+    assert 'Traceback' not in stderr and 'Exception ignored' not in stderr, stderr

@@ -22,6 +22,7 @@ Every parameter carries a description ending in its unit, a range where it has o
 from __future__ import annotations
 
 import faulthandler
+import gc
 import re
 import signal
 import sys
@@ -201,12 +202,13 @@ def _run_node(factory: Callable[[], Node], name: str, args: Optional[Sequence[st
     try:
         executor = _NodeExecutor()
         executor.add_node(node)
-    except RCLError:
+    except RCLError as error:
         # a stop signal since the check above: rclpy's handler has shut the context down
         # ("the given context is not valid") before ours recorded the request
         if rclpy.ok():
             bound_teardown()
             raise
+        _free_half_built(error)
         logger.info('stopped during start-up')
         return _end_stopped_start(node)
     except BaseException:
@@ -245,6 +247,29 @@ class _NodeExecutor(SingleThreadedExecutor):
     # rclpy's __del__ reads this attribute, which __init__ sets last: without the class
     # default, a failed __init__ printed "Exception ignored ... AttributeError" at collection
     _sigint_gc = None
+
+
+def _free_half_built(error: BaseException) -> None:
+    """
+    Free, quietly, what an executor's failed ``__init__`` left behind.
+
+    Its frames (held by ``error``'s traceback) hold the half-built executor and guard
+    conditions, whose rclpy ``__del__`` raise AttributeError (printed as "Exception ignored
+    ... Traceback"): the traceback is dropped and they are collected here, those errors not
+    shown; any other stays shown.
+    """
+    previous = sys.unraisablehook
+
+    def hook(unraisable) -> None:
+        if not isinstance(unraisable.exc_value, AttributeError):
+            previous(unraisable)
+
+    sys.unraisablehook = hook
+    try:
+        error.__traceback__ = None
+        gc.collect()
+    finally:
+        sys.unraisablehook = previous
 
 
 def _end_stopped_start(node: Optional[Node]) -> int:
