@@ -110,20 +110,25 @@ def _direct_periodogram_peak(t, y, n0):
     return freqs, power
 
 
-def test_the_periodogram_recurrence_picks_the_direct_formulas_peak():
+def test_the_periodogram_search_picks_the_direct_formulas_peak():
+    # the coarse-then-fine search against every grid frequency formed directly: windows of 2
+    # to 30 s (strides 1 to 125), a free vibration 3x above the noise, as large, 3x below it,
+    # and noise alone (peaks of nearly equal power all over the band)
     rng = np.random.default_rng(11)
-    for _ in range(20):
+    for case in range(120):
         n0 = rng.uniform(1.0, 20.0)
-        t = np.sort(rng.uniform(0.0, rng.uniform(2.0, 15.0), int(rng.integers(200, 1500))))
+        t = np.sort(rng.uniform(0.0, rng.uniform(2.0, 30.0), int(rng.integers(200, 2000))))
         t += rng.uniform(0.0, 100.0)                   # stamps far from zero, as a DAQ's
-        y = (np.exp(-0.05 * (t - t[0])) * np.cos(2 * math.pi * n0 * rng.uniform(0.85, 1.15) * t)
-             + 0.3 * rng.normal(size=t.size))
+        amplitude, noise = ((1.0, 0.3), (1.0, 1.0), (1.0, 3.0), (0.0, 1.0))[case % 4]
+        y = (amplitude * np.exp(-rng.uniform(0.01, 0.5) * (t - t[0]))
+             * np.cos(2 * math.pi * n0 * rng.uniform(0.85, 1.15) * t + rng.uniform(0.0, 6.0))
+             + noise * rng.normal(size=t.size))
         freqs, power = _direct_periodogram_peak(t, y, n0)
         found = _periodogram_peak(t, y, n0)
         # the same grid point, or one whose direct power ties the maximum to rounding
         k = int(np.argmin(np.abs(freqs - found)))
         assert freqs[k] == found
-        assert power[k] >= power.max() * (1.0 - 1e-9)
+        assert power[k] >= power.max() * (1.0 - 1e-9), case
 
 
 def _loop_vote(ref, other, tolerance):

@@ -182,29 +182,60 @@ def _linear_start(t: NDArray, y: NDArray, n0: float, xi: float) -> NDArray:
 
 
 PERIODOGRAM_FREQUENCIES = 401       # over +-20 % of n0
-PERIODOGRAM_EXACT_EVERY = 20        # frequencies between two exactly computed phase rows
+PERIODOGRAM_COARSE_PER_LOBE = 4     # coarse frequencies within 1 / (the window's length)
+PERIODOGRAM_REFINE_ABOVE = 0.8      # coarse points refined: power above this x the largest
+
+
+def _periodogram_power(t: NDArray, centred: NDArray, first_hz: float, step_hz: float,
+                       count: int) -> NDArray:
+    """|sum_n centred_n exp(-2 pi i f_k t_n)|^2 at f_k = first_hz + k step_hz, k < count."""
+    # the phase row advanced by the product with exp(-2 pi i step t_n): a rounding drift of a
+    # few 1e-16 per frequency (at most a few hundred), a complex product instead of an
+    # exponential per frequency and stamp
+    row = np.exp(-2j * math.pi * first_hz * t)
+    advance = np.exp(-2j * math.pi * step_hz * t)
+    power = np.empty(count)
+    for k in range(count):
+        power[k] = abs(np.dot(row, centred)) ** 2
+        np.multiply(row, advance, out=row)
+    return power
 
 
 def _periodogram_peak(t: NDArray, y: NDArray, n0: float) -> float:
     """
     Frequency of the largest periodogram value within +-20 % of n0 (non-uniform stamps).
 
-    |sum_n (y_n - mean) exp(-2 pi i f_k t_n)|^2 on a uniform grid f_k: the phase rows are
-    exact at every PERIODOGRAM_EXACT_EVERY-th frequency and advanced between them by the
-    product with exp(-2 pi i df t_n) (a rounding drift of a few 1e-15 per step), a complex
-    product instead of an exponential per frequency and stamp.
+    The grid: PERIODOGRAM_FREQUENCIES frequencies f_k over 0.8-1.2 n0. The power is formed on
+    every stride-th of them, a stride of at most 1 / (PERIODOGRAM_COARSE_PER_LOBE T) in
+    frequency (T the window's length: the main lobe of a peak is 2 / T wide, so a coarse
+    point lies within an eighth of a lobe of the largest one), then on every grid frequency
+    within one stride of a coarse point near the coarse maximum: the grid's maximum, at a
+    fraction of the products (a 7.8 s window of bridge 1: about 62 frequencies of the 401).
     """
     freqs = np.linspace(0.8 * n0, 1.2 * n0, PERIODOGRAM_FREQUENCIES)
-    centred = y - y.mean()
-    step = PERIODOGRAM_EXACT_EVERY
-    rows = np.exp(-2j * math.pi * freqs[::step, None] * t[None, :])          # (R, T)
-    advance = np.exp(-2j * math.pi * (freqs[1] - freqs[0]) * t)              # (T,)
-    power = np.empty(freqs.size)
-    for k in range(step):
-        count = power[k::step].size
-        power[k::step] = np.abs(rows[:count] @ centred) ** 2
-        rows *= advance
-    return float(freqs[int(np.argmax(power))])
+    step_hz = freqs[1] - freqs[0]
+    centred = (y - y.mean()).astype(complex)
+    length_s = float(np.ptp(t))
+    stride = 1
+    if length_s > 0.0:
+        stride = max(1, int(1.0 / (PERIODOGRAM_COARSE_PER_LOBE * length_s * step_hz)))
+    if stride == 1:
+        power = _periodogram_power(t, centred, freqs[0], step_hz, freqs.size)
+        return float(freqs[int(np.argmax(power))])
+    coarse = _periodogram_power(t, centred, freqs[0], stride * step_hz,
+                                (freqs.size - 1) // stride + 1)
+    # every coarse point within PERIODOGRAM_REFINE_ABOVE of the coarse maximum is refined:
+    # the largest peak's nearest coarse point has at least sinc^2(pi / 8) = 0.95 of it
+    near = np.zeros(freqs.size + 1, dtype=bool)
+    for centre in stride * np.flatnonzero(coarse >= PERIODOGRAM_REFINE_ABOVE * coarse.max()):
+        near[max(centre - stride, 0):min(centre + stride, freqs.size - 1) + 1] = True
+    best_power, best = -1.0, 0
+    edges = np.flatnonzero(np.diff(np.concatenate(([False], near))))
+    for low, end in zip(edges[::2], edges[1::2]):
+        fine = _periodogram_power(t, centred, freqs[low], step_hz, end - low)
+        if fine.max() > best_power:
+            best_power, best = float(fine.max()), int(low + np.argmax(fine))
+    return float(freqs[best])
 
 
 def fit_free_decay(time_s: ArrayLike, acceleration_m_per_s2: ArrayLike,
