@@ -181,3 +181,53 @@ def test_a_recorder_started_before_the_graph_records_the_first_passage_whole(tmp
         assert grid[0] < events[0]
         inside = grid[(grid >= events[0]) & (grid <= events[-1])]
         assert inside.size == expected, stream            # not one sample lost
+
+
+# a node's stand-in whose clean-up, on SIGINT, is stuck where Fast DDS's deadlock leaves a
+# node (a frame of rclpy's node.py, in destroy_node): the bounded teardown's real dump and exit
+STUCK = ('import signal, sys, time\n'
+         'from ved_bridge_sim.nodes import params\n'
+         'params.TEARDOWN_LIMIT_S = 1.0\n'
+         'where = {"time": time}\n'
+         'exec(compile("def destroy_node():\\n    time.sleep(60)\\n",\n'
+         '             "/site-packages/rclpy/node.py", "exec"), where)\n'
+         'def stop(*_):\n'
+         '    params.bound_teardown()\n'
+         '    where["destroy_node"]()\n'
+         'signal.signal(signal.SIGINT, stop)\n'
+         'print("ready", file=sys.stderr, flush=True)\n'
+         'time.sleep(120)\n')
+# one whose clean-up fails anywhere else
+BROKEN = STUCK.replace('/site-packages/rclpy/node.py', '/somewhere/else.py')
+
+
+@pytest.mark.ros
+@pytest.mark.processes
+@pytest.mark.slow
+@pytest.mark.parametrize('stand_ins, error', [
+    ({'simulator': STUCK}, None),
+    ({'simulator': STUCK, 'monitor': BROKEN}, "{'monitor': 1}")])
+def test_a_clean_up_stuck_in_fast_dds_is_named_and_any_other_exit_is_an_error(
+        stand_ins, error, capfd):
+    from ved_bridge_sim.nodes.graph import _Graph
+
+    graph = _Graph(None, os.environ, nodes=tuple(stand_ins))
+    for name, code in stand_ins.items():
+        graph.spawn(name, [sys.executable, '-c', code])
+    deadline = time.monotonic() + 60.0
+    while not all('ready' in tail.text() for tail in graph.tails.values()):
+        assert time.monotonic() < deadline, 'the stand-ins never started'
+        time.sleep(0.05)
+    time.sleep(0.5)                          # at their sleep, the handler installed
+    if error is None:
+        codes = graph.stop()
+    else:
+        with pytest.raises(GraphError) as raised:
+            graph.stop()
+        assert str(raised.value) == f'nodes exited with {error}'
+    err = capfd.readouterr().err
+    assert 'Timeout (0:00:01)!' in err and 'in destroy_node' in err     # the real dumps
+    assert err.count('took the bounded exit 1 of a clean-up stuck in Fast DDS') == 1
+    assert 'ved_bridge_graph: simulator took the bounded exit' in err
+    if error is None:
+        assert codes == {'simulator': 1}

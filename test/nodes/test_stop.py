@@ -21,8 +21,6 @@ same Ctrl-C. The test makes that loss certain (rclpy's own handlers are not inst
 signal reaches only the node's Python handler) and checks that the node still ends, with 0.
 """
 
-import datetime
-import re
 import signal
 import subprocess
 import sys
@@ -31,32 +29,24 @@ import warnings
 
 import pytest
 
-from ved_bridge_sim.nodes.params import TEARDOWN_LIMIT_S
+from ved_bridge_sim.nodes.params import stuck_in_rcl_teardown
 
 pytestmark = pytest.mark.processes
 
 START_GUARD_S = 60
 STOP_GUARD_S = 10
 
-# the first frame of a thread, in faulthandler's dump, inside rcl's teardown called by rclpy
-_STUCK_IN_RCL = re.compile(
-    r'^Thread 0x[0-9a-f]+ \(most recent call first\):\n'
-    r'  File "[^"]*/rclpy/(?:node|context|__init__)\.py", line \d+ in '
-    r'(?:destroy_node|try_shutdown|shutdown|_shutdown)$', re.MULTILINE)
-
 
 def stopped_cleanly(returncode: int, stderr: str) -> bool:
     """
     Exit 0, or the bounded clean-up's exit 1 with a thread stuck in rcl's teardown.
 
-    The second is Fast DDS's deadlock (a participant deleted while another one leaves, about
-    1 stop in 150 here when several processes stop at once), outside this package; any other
-    exit, or a dump stuck elsewhere, is not clean.
+    The second is Fast DDS's deadlock (``params.stuck_in_rcl_teardown``), outside this
+    package; any other exit, or a dump stuck elsewhere, is not clean.
     """
     if returncode == 0:
         return True
-    timeout = f'Timeout ({datetime.timedelta(seconds=TEARDOWN_LIMIT_S)})!'
-    if returncode == 1 and timeout in stderr and _STUCK_IN_RCL.search(stderr):
+    if stuck_in_rcl_teardown(returncode, stderr):
         warnings.warn('a node took the bounded exit of a clean-up stuck in rcl (Fast DDS)')
         return True
     return False

@@ -23,6 +23,7 @@ the verdicts; ``ved_bridge_graph`` is its command line.
 from __future__ import annotations
 
 import argparse
+import collections
 from dataclasses import dataclass, field
 import math
 import os
@@ -42,7 +43,7 @@ from rclpy.signals import SignalHandlerOptions
 import yaml
 
 from . import topics
-from .params import resolve_config_file
+from .params import resolve_config_file, stuck_in_rcl_teardown
 
 from ..contract import layouts
 from ..physics.compliance import PassageVerdict
@@ -56,6 +57,8 @@ from ..physics.units import kmh_to_m_per_s
 NODES = ('compliance_monitor', 'bridge_simulator', 'train_publisher')
 MODULES = {name: f'ved_bridge_sim.nodes.{name}' for name in NODES}
 STOP_TIMEOUT_S = 10.0
+TAIL_LINES, TAIL_CHARS = 200, 20000     # of a process's output, kept to read how it ended
+FORWARD_JOIN_S = 2.0                    # for the rest of an exited process's stderr [s]
 RECORDER_NODE = 'mcap_recorder'
 FOXGLOVE_NODE, FOXGLOVE_MODULE = 'foxglove_server', 'ved_bridge_sim.nodes.foxglove_server'
 # what each node must have subscribed before the first passage (the train publisher waits)
@@ -193,7 +196,9 @@ def run_graph(options: GraphOptions = GraphOptions(),
     Raises
     ------
     GraphError
-        A node exited early or with a non-zero code, or the timeout passed.
+        A node exited early or with a non-zero code, or the timeout passed. Not the bounded
+        exit 1 of a clean-up stuck in Fast DDS (``params.stuck_in_rcl_teardown``): that one
+        is named on stderr.
     ValueError
         The scenario file cannot be found or read.
 
@@ -279,6 +284,7 @@ class _Graph:
         self.nodes = tuple(nodes)
         self.processes: list[tuple[str, subprocess.Popen]] = []
         self.logs: list = []
+        self.tails: dict[str, _Tail] = {}
         self.context = Context()
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.executor = SingleThreadedExecutor(context=self.context)
@@ -292,13 +298,19 @@ class _Graph:
         self.on_verdict: Optional[Callable[[PassageVerdict, int], None]] = None
 
     def spawn(self, name: str, argv: list[str]) -> None:
-        output = None
         if self.log_dir:
             Path(self.log_dir).mkdir(parents=True, exist_ok=True)
-            output = open(Path(self.log_dir) / f'{name}.log', 'w')
+            path = Path(self.log_dir) / f'{name}.log'
+            output = open(path, 'w')
             self.logs.append(output)
-        process = subprocess.Popen(argv, env=self.env, stdout=output,
-                                   stderr=subprocess.STDOUT if output else None)
+            process = subprocess.Popen(argv, env=self.env, stdout=output,
+                                       stderr=subprocess.STDOUT)
+            self.tails[name] = _Tail(path=path)
+        else:
+            # stderr passed on as it comes, its end kept: how the process ended is read there
+            process = subprocess.Popen(argv, env=self.env, stderr=subprocess.PIPE, text=True,
+                                       errors='replace')
+            self.tails[name] = _Tail(stream=process.stderr)
         self.processes.append((name, process))
 
     def compose(self, name: str, ros_args: list[str]) -> None:
@@ -396,9 +408,42 @@ class _Graph:
             for log in self.logs:
                 log.close()
         bad = {name: code for name, code in codes.items() if code not in (0, -signal.SIGINT)}
+        for name in list(bad):
+            if stuck_in_rcl_teardown(bad[name], self.tails[name].text(ended=True)):
+                # its work had ended: named, not an error (params.stuck_in_rcl_teardown)
+                print(f'ved_bridge_graph: {name} took the bounded exit 1 of a clean-up stuck '
+                      f"in Fast DDS (its participant's deletion deadlocked after the spin)",
+                      file=sys.stderr, flush=True)
+                del bad[name]
         if bad and sys.exc_info()[0] is None:
             raise GraphError(f'nodes exited with {bad}')
         return codes
+
+
+class _Tail:
+    """The end of a process's output: its log file's, or its stderr's, passed on as it comes."""
+
+    def __init__(self, path: Optional[Path] = None, stream=None) -> None:
+        self.path = path
+        self.lines: collections.deque = collections.deque(maxlen=TAIL_LINES)
+        self.thread = None
+        if stream is not None:
+            self.thread = threading.Thread(target=self._forward, args=(stream,), daemon=True)
+            self.thread.start()
+
+    def _forward(self, stream) -> None:
+        for line in stream:
+            sys.stderr.write(line)
+            self.lines.append(line)
+        stream.close()
+
+    def text(self, ended: bool = False) -> str:
+        """Return the output's end so far (``ended``: the process exited, wait for the rest)."""
+        if self.path is not None:
+            return self.path.read_text(errors='replace')[-TAIL_CHARS:]
+        if ended:
+            self.thread.join(FORWARD_JOIN_S)
+        return ''.join(self.lines)
 
 
 def main(argv: Optional[Sequence[str]] = None) -> None:

@@ -132,8 +132,8 @@ def run_node(factory: Callable[[], Node], name: str,
     at any point of the start (while rcl parses the arguments, while the node loads its
     scenario) ends it cleanly with 0, as one during the spin does.
 
-    The clean-up after the spin is bounded: one stuck for TEARDOWN_LIMIT_S (Fast DDS can
-    deadlock destroying a participant while another one leaves) prints every thread's
+    The clean-up after the spin is bounded: one stuck for TEARDOWN_LIMIT_S (Fast DDS 2.14 can
+    deadlock destroying a participant, :func:`stuck_in_rcl_teardown`) prints every thread's
     traceback and exits with 1 (``faulthandler``), instead of hanging until a SIGKILL. A crash
     prints the Python traceback too.
 
@@ -293,6 +293,30 @@ def bound_teardown() -> None:
 def cancel_teardown_bound() -> None:
     """Say the clean-up is over (the caller may go on in this process): no exit after all."""
     faulthandler.cancel_dump_traceback_later()
+
+
+# faulthandler's line as bound_teardown's limit passes, then its dump of a thread whose last
+# frame is rcl's teardown called by rclpy
+_TEARDOWN_TIMEOUT = re.compile(r'^Timeout \(\d+:\d\d:\d\d(?:\.\d+)?\)!$', re.MULTILINE)
+_STUCK_IN_RCL = re.compile(
+    r'^Thread 0x[0-9a-f]+ \(most recent call first\):\n'
+    r'  File "[^"]*/rclpy/(?:node|context|__init__)\.py", line \d+ in '
+    r'(?:destroy_node|try_shutdown|shutdown|_shutdown)$', re.MULTILINE)
+
+
+def stuck_in_rcl_teardown(returncode: int, output: str) -> bool:
+    """
+    Whether a node's exit is the bounded clean-up's, its main thread stuck in rcl's teardown.
+
+    ``output`` is the node's stderr (its end suffices). Fast DDS 2.14.5, the newest the Jazzy
+    wheels have, can deadlock deleting the process's participant (``destroy_node`` of its
+    last node: ``DomainParticipant::set_listener`` waits for a discovery callback that waits
+    for it); ``bench/bench_teardown.py`` counts about 1 teardown in 100 on a loaded machine,
+    whatever the order the processes stop in. The node's own work had ended; what is lost is
+    its participant's goodbye (its peers drop it at the lease's end).
+    """
+    return (returncode == 1 and bool(_TEARDOWN_TIMEOUT.search(output))
+            and bool(_STUCK_IN_RCL.search(output)))
 
 
 STOP_POLL_S = 0.1  # the spin looks for a stop request at least this often [s]
