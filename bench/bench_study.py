@@ -27,7 +27,11 @@ rate on 1 and 2 workers with the load average and a worker's peak memory, the sc
 (target >= 1.7), the time inside the cases and the overhead per case, and the estimate for
 100,000 configurations on N workers with its assumptions.
 
-    nice -n 19 .venv/bin/python bench/bench_study.py [--cases 1000] [--step-kmh 1]
+    nice -n 19 .venv/bin/python bench/bench_study.py [--cases 1000] [--step-kmh 1] [--rounds 1]
+
+``--rounds N``: N runs of each, taking turns (1 then 2 workers, then 2 then 1, ...), each
+round's ratio and their range: the noise of a shared machine (here: 2 cores shared with
+the host) then falls on both alike.
 """
 
 import argparse
@@ -103,20 +107,33 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     parser.add_argument('--cases', type=int, default=1000, help='configurations (x 20)')
     parser.add_argument('--step-kmh', type=float, default=1.0, help='speed step [km/h]')
+    parser.add_argument('--rounds', type=int, default=1,
+                        help='1- and 2-worker runs taking turns (the order alternates)')
     args = parser.parse_args()
     study = fleet(max(1, args.cases // 20), args.step_kmh)
-    rates, per_case = {}, {}
+    runs = {1: [], 2: []}
     print(f'{os.cpu_count()} cores; load average before: '
           f'{" ".join(f"{v:.2f}" for v in os.getloadavg())} (other processes share the cores)')
-    for workers in (1, 2):
-        elapsed, cases, inside, memory_mb = measure(study, workers)
-        rates[workers] = cases / elapsed
-        overhead = (workers * elapsed - inside) / cases
-        per_case[workers] = (inside / cases, overhead)
-        print(f'{workers} worker(s): {cases} cases in {elapsed:.1f} s = {rates[workers]:.2f} '
-              f'cases/s; inside the cases {1e3 * inside / cases:.1f} ms/case, overhead '
-              f'(scheduling, transfer, Parquet) {1e3 * overhead:.1f} ms/case; load average '
-              f'{os.getloadavg()[0]:.2f}; peak memory of a worker {memory_mb:.0f} MB')
+    for round_ in range(args.rounds):
+        for workers in ((1, 2) if round_ % 2 == 0 else (2, 1)):
+            elapsed, cases, inside, memory_mb = measure(study, workers)
+            overhead = (workers * elapsed - inside) / cases
+            runs[workers].append((cases / elapsed, inside / cases, overhead))
+            print(f'{workers} worker(s): {cases} cases in {elapsed:.1f} s = '
+                  f'{cases / elapsed:.2f} cases/s; inside the cases {1e3 * inside / cases:.1f} '
+                  f'ms/case, overhead (scheduling, transfer, Parquet) {1e3 * overhead:.1f} '
+                  f'ms/case; load average {os.getloadavg()[0]:.2f}; peak memory of a worker '
+                  f'{memory_mb:.0f} MB')
+        if args.rounds > 1:
+            print(f'  round {round_ + 1}: 1 -> 2 workers '
+                  f'{runs[2][-1][0] / runs[1][-1][0]:.2f}x')
+    # the median run of each (the rates of the rounds next to one another)
+    rates = {n: sorted(r[0] for r in runs[n])[len(runs[n]) // 2] for n in runs}
+    per_case = {n: sorted(runs[n])[len(runs[n]) // 2][1:] for n in runs}
+    if args.rounds > 1:
+        ratios = sorted(b[0] / a[0] for a, b in zip(runs[1], runs[2]))
+        print(f"the rounds' ratios {ratios[0]:.2f}-{ratios[-1]:.2f}x; below: the median "
+              f'rate of each')
     ratio = rates[2] / rates[1]
     print(f'scaling 1 -> 2 workers: {ratio:.2f}x (target >= 1.7x)')
     measured = ratio / 2.0
