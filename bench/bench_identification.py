@@ -207,16 +207,19 @@ def cost(repeats):
     print('\n   a campaign of 20 passages (mixed HSLM-A, 200-320 km/h, the damper area at 70 % '
           'from passage 6): Twin.process + Twin.compliance per passage [ms]\n')
     print(f'{"bridge":<15} {"path":<8} {"mean":>7} {"median":>7} {"max":>7} {"envelopes":>9} '
-          f'{"ratio":>6}')
+          f'{"between":>8} {"ratio":>6}')
     for bridge in CASES:
         for name in pools:
             row = campaign[bridge, name]
             ratio = campaign[bridge, 'previous']['mean'] / row['mean']
             print(f'{bridge:<15} {name:<8} {row["mean"]:>7.2f} {row["median"]:>7.2f} '
-                  f'{row["max"]:>7.2f} {row["envelopes"]:>9} '
+                  f'{row["max"]:>7.2f} {row["envelopes"]:>9} {row["between"]:>8.1f} '
                   + (f'{ratio:>6.1f}' if name == 'now' else ''))
     print(f'   envelopes: compiled envelopes run over the campaign (previous: one a passage; now: '
-          f'the grid nodes, 0.25 km/h apart); load average '
+          f"the grid nodes, 0.25 km/h apart, the design's before the first passage as the "
+          f"worker's warm-up computes them);\n   between: the mean time between two passages "
+          f"spent computing the nodes around the new estimate (the worker's prefetch, not in "
+          f"the passage's time); load average "
           f'{" ".join(f"{x:.1f}" for x in os.getloadavg())}')
 
 
@@ -404,7 +407,9 @@ def _campaign_times(bridge, previous):
     warm = Twin(scenario, TwinSettings(DEFAULT_DETECTORS))
     warm.process(data[0])            # the compiled code loaded, not timed
     twin = Twin(scenario, TwinSettings(DEFAULT_DETECTORS))
-    times = []
+    if not previous:                 # the design's nodes, as worker.warm_up computes them
+        twin.compliance_grid.compliance(twin.design_damping_ratio, twin.design_frequency_hz)
+    times, between = [], []
     for passage in data:
         start = time.perf_counter()
         twin.process(passage)
@@ -416,10 +421,16 @@ def _campaign_times(bridge, previous):
         else:
             twin.compliance()
         times.append(time.perf_counter() - start)
+        if not previous:             # between passages, as the node's worker does
+            start = time.perf_counter()
+            while twin.prefetch_compliance():
+                pass
+            between.append(time.perf_counter() - start)
     ms = 1e3 * np.array(times)
     envelopes = n if previous else twin.compliance_grid.envelopes_run
     return {'mean': float(ms.mean()), 'median': float(np.median(ms)),
-            'max': float(ms.max()), 'envelopes': envelopes}
+            'max': float(ms.max()), 'envelopes': envelopes,
+            'between': 1e3 * float(np.mean(between)) if between else math.nan}
 
 
 def fractional_bias(seeds):

@@ -174,9 +174,12 @@ def test_sensor_emulator_drives_the_twin(context):
     try:
         assert spin_until(executor, lambda: len(twin.results) >= 2, 120.0), (
             emulator.published, len(emulator.events), twin.assembler.rejected)
+        # between passages the worker computes the grid nodes around the new estimate
+        assert spin_until(executor, lambda: twin.prefetched_nodes >= 1, 60.0)
     finally:
         emulator.destroy_node()
         twin.destroy_node()
+    assert twin.failed_jobs == 0
     assert emulator.done
     assert not twin.assembler.rejected and twin.assembler.dropped_samples == 0
     for result, (train, n0, xi) in zip(twin.results, emulator.truth):

@@ -19,7 +19,8 @@ import pytest
 
 from ved_bridge_sim.config_files import resolve_config_file
 from ved_bridge_sim.physics.scenario import load_scenario
-from ved_bridge_sim.twin.compliance_grid import ComplianceGrid, PEAK_TOLERANCE
+from ved_bridge_sim.physics.trains import hslm_a_trains
+from ved_bridge_sim.twin.compliance_grid import ComplianceGrid, DAMPING_STEP, PEAK_TOLERANCE
 from ved_bridge_sim.twin.health import predicted_compliance, updated_scenario
 
 
@@ -91,3 +92,36 @@ def test_a_bad_step_or_estimate_is_refused():
         ComplianceGrid(lambda xi, n0: None, damping_step=0.0)
     with pytest.raises(ValueError, match='need a positive xi_T and n0'):
         ComplianceGrid(lambda xi, n0: None).interpolated_peaks(-0.01, 3.0)
+
+
+@pytest.mark.parametrize('one_mode', [True, False])
+def test_the_prefetch_computes_each_neighbouring_node_once_nearer_side_first(one_mode):
+    scenario = load_scenario(resolve_config_file('bridge_1_veds.yaml'))
+    design = scenario.modal_system()
+
+    def grid():
+        reference = design.first_frequency_hz if one_mode else None
+        return ComplianceGrid(lambda xi, n0: updated_scenario(scenario, xi, n0).modal_system(),
+                              trains=hslm_a_trains()[:2], speeds_kmh=np.arange(200.0, 300.0, 2.5),
+                              reference_frequency_hz=reference)
+
+    twin_grid = grid()
+    xi, n0 = design.total_damping_ratio * 0.9, design.first_frequency_hz * 1.01
+    twin_grid.compliance(xi, n0)                         # the estimate's bracket
+    kept = set(twin_grid._nodes)
+    computed = twin_grid.envelopes_run
+    counts = [twin_grid.prefetch(xi, n0) for _ in range(6)]
+    assert counts == ([1, 1, 0, 0, 0, 0] if one_mode else [1, 1, 1, 1, 0, 0])
+    assert twin_grid.envelopes_run == computed + sum(counts)
+    u = np.log(xi) / np.log1p(DAMPING_STEP)
+    i = int(np.floor(u))
+    added = [node for node in twin_grid._nodes if node not in kept]
+    assert added[0][0] == (i - 1 if u - i < 0.5 else i + 2)          # the nearer side first
+    assert {node[0] for node in added} == {i - 1, i + 2}
+    # the next passage's estimate a node step lower or higher: read from kept nodes only, the
+    # peaks of a grid that computed its nodes when they were asked for
+    for factor in (1.0 / (1.0 + DAMPING_STEP), 1.0 + DAMPING_STEP):
+        before = twin_grid.envelopes_run
+        got = twin_grid.interpolated_peaks(xi * factor, n0)
+        assert twin_grid.envelopes_run == before
+        assert np.array_equal(got, grid().interpolated_peaks(xi * factor, n0))

@@ -137,6 +137,7 @@ class TwinNode(Node):
         self._worker.submit(worker.warm_up)     # the process and its kernels, before any data
         self._identifying: Optional[Future] = None
         self._processing: Optional[Future] = None
+        self._prefetching: Optional[Future] = None
         self._processed: Optional[AssembledPassage] = None
         self.results: list[PassageResult] = []
         self.compliance_sentence = 'no identified passage yet'
@@ -150,6 +151,7 @@ class TwinNode(Node):
         self.largest_sample_lag_s = 0.0
         self.predicted_published = 0
         self.failed_jobs = 0
+        self.prefetched_nodes = 0       # compliance grid nodes computed between passages
         # callback -> (longest wall time, longest CPU time of this thread) [s]
         self.longest_by_callback_s: dict[str, tuple[float, float]] = {}
         self._axis = self._p['acceleration_axis']
@@ -367,6 +369,21 @@ class TwinNode(Node):
                 self._outbox.append(_Outgoing(*self._processing.result(), self._processed))
             self._processing = None
             self._processed = None
+            self._prefetch()
+        elif self._prefetching is not None and self._prefetching.done():
+            error = self._prefetching.exception()
+            more = not error and self._prefetching.result() > 0
+            self.prefetched_nodes += int(more)
+            self._prefetching = None
+            if error:
+                self._job_failed('the prefetch of the compliance nodes', error)
+            elif more:
+                self._prefetch()
+
+    def _prefetch(self) -> None:
+        """Between passages, one grid node the next one may need (queued behind any work)."""
+        if self._prefetching is None and self._identifying is None:
+            self._prefetching = self._worker.submit(worker.prefetch)
 
     def _job_failed(self, what: str, error: BaseException) -> None:
         """Say that a worker job raised (counted in the health status); the node stays up."""
@@ -498,6 +515,7 @@ class TwinNode(Node):
             PASSAGES_PENDING_KEY: str(self.passages_pending),
             'Late pulses': str(self.assembler.late_pulses),
             c.FAILED_JOBS_KEY: str(self.failed_jobs),
+            'Compliance nodes prefetched': str(self.prefetched_nodes),
             c.LONGEST_CALLBACK_KEY: self.longest_callback_s,
             c.LONGEST_CALLBACK_CPU_KEY: self.longest_callback_cpu_s,
             c.LARGEST_SAMPLE_LAG_KEY: self.largest_sample_lag_s,

@@ -20,7 +20,8 @@ kernels: 25-40 ms) at the tracked xi_T and n0, which move little from one passag
 :class:`ComplianceGrid` computes the envelope's peak accelerations at nodes of a geometric grid
 and interpolates them at the estimate; the nodes are computed once and kept (the last
 ``KEPT_NODES``), so a passage whose estimate stays between the same nodes costs an
-interpolation. The peaks are interpolated linearly in ln xi_T of ln peak (exact for a peak
+interpolation; :meth:`ComplianceGrid.prefetch` computes, between passages, the nodes of the
+brackets on either side (the twin node's worker runs it after each passage). The peaks are interpolated linearly in ln xi_T of ln peak (exact for a peak
 proportional to a power of xi_T, as at resonance where it goes as 1 / xi).
 
 One mode (the twin's scenarios): n0 needs no nodes. With omega' = lambda omega and
@@ -165,6 +166,32 @@ class ComplianceGrid:
                      + (1.0 - a) * b * np.log(self._node_peaks((i, j + 1)))
                      + a * b * np.log(self._node_peaks((i + 1, j + 1))))
         return np.exp(log_peaks)
+
+    def prefetch(self, total_damping_ratio: float, first_frequency_hz: float) -> int:
+        """
+        Compute the nearest node not yet kept beyond the estimate's bracket; return how many.
+
+        The next estimate, a passage later, is usually in this bracket or the next one: run
+        between passages (the node's worker does it after each), this makes that next one an
+        interpolation. At most one node envelope a call (the xi_T side nearer the estimate
+        first, then the other); 0 when both neighbours (and their n0 nodes) are kept.
+        """
+        if not (total_damping_ratio > 0.0 and first_frequency_hz > 0.0):
+            return 0
+        u = math.log(total_damping_ratio) / self._log_steps[0]
+        i = math.floor(u)
+        sides = (i - 1, i + 2) if u - i < 0.5 else (i + 2, i - 1)
+        ref = self.reference_frequency_hz
+        if ref is not None and abs(first_frequency_hz / ref - 1.0) <= SCALED_RANGE:
+            wanted = [(k, None) for k in sides]
+        else:
+            j = math.floor(math.log(first_frequency_hz) / self._log_steps[1])
+            wanted = [(k, m) for k in sides for m in (j, j + 1)]
+        for node in wanted:
+            if node not in self._nodes:
+                self._node_peaks(node)
+                return 1
+        return 0
 
     def compliance(self, total_damping_ratio: float,
                    first_frequency_hz: float) -> PredictedCompliance:

@@ -433,6 +433,24 @@ class Twin:
                 'add damping, so the data are suspect (a clock, a sensor); not folded into the '
                 'health')
 
+    def prefetch_compliance(self) -> int:
+        """
+        Compute one grid node the next passage's compliance may need (between passages).
+
+        Returns the node envelopes computed (0: nothing left to prefetch, a TMD, or no
+        estimate yet); see :meth:`.compliance_grid.ComplianceGrid.prefetch`.
+        """
+        if self.tmd_health is not None:
+            return 0
+        state = self.health.state()
+        if not math.isfinite(state.total_damping_ratio):
+            return 0
+        try:
+            return self.compliance_grid.prefetch(state.total_damping_ratio,
+                                                 state.first_frequency_hz)
+        except ValueError:          # a node outside the model's range (xi_T near 1)
+            return 0
+
     def compliance(self, speeds_kmh: Optional[Sequence[float]] = None
                    ) -> Optional[PredictedCompliance]:
         """

@@ -184,6 +184,11 @@ def process(passage: AssembledPassage) -> tuple[PassageResult, str]:
     return result, (compliance.sentence() if compliance else 'no identified passage yet')
 
 
+def prefetch() -> int:
+    """Compute one grid node the next passage may need (in the worker, between passages)."""
+    return _TWIN.prefetch_compliance()
+
+
 def refused(passage: AssembledPassage) -> PassageResult:
     """Return the result of an incomplete passage: its train, no fit, the health unchanged."""
     _TWIN.count += 1
