@@ -21,8 +21,9 @@ kernels: 25-40 ms) at the tracked xi_T and n0, which move little from one passag
 and interpolates them at the estimate; the nodes are computed once and kept (the last
 ``KEPT_NODES``), so a passage whose estimate stays between the same nodes costs an
 interpolation; :meth:`ComplianceGrid.prefetch` computes, between passages, the nodes of the
-brackets on either side (the twin node's worker runs it after each passage). The peaks are interpolated linearly in ln xi_T of ln peak (exact for a peak
-proportional to a power of xi_T, as at resonance where it goes as 1 / xi).
+brackets on either side (the twin node's worker runs it after each passage). The peaks are
+interpolated linearly in ln xi_T of ln peak (exact for a peak proportional to a power of
+xi_T, as at resonance where it goes as 1 / xi).
 
 One mode (the twin's scenarios): n0 needs no nodes. With omega' = lambda omega and
 v' = lambda v, q(lambda t) / lambda^2 solves q'' + 2 xi omega' q' + omega'^2 q = f(v' t) / M
