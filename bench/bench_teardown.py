@@ -26,14 +26,19 @@ returns (a node's bounded teardown exits 1 with a thread dump after 8 s,
 ``nodes/params.TEARDOWN_LIMIT_S``).
 
 Each round starts plain rclpy processes (no ved_bridge_sim import: one publisher of /clock and
-three topics at 200 Hz, ``--peers`` subscribers of them), stops them with SIGINT - all at once
-(``concurrent``, as ``ros2 launch`` does), each once the previous one has exited
-(``sequential``), or each ``--settle-s`` after that (``settled``: its departure seen by the
-others) - and times each process's ``destroy_node``. A teardown over ``--hang-s`` (default
-5 s) is counted as hung and the process killed. The order does not avoid it (docs/TOPICS.md,
-"Parameters"): ``nodes/graph.py`` names such an exit rather than fail the run.
+three topics at 200 Hz, ``--peers`` subscribers of them; each spins as the nodes do, waits of
+0.1 s and a Python SIGINT handler, ``rclpy.init`` with no signal handlers unless
+``--rclpy-handlers on``), stops them with SIGINT - all at once (``concurrent``, as
+``ros2 launch`` does), each once the previous one has exited (``sequential``), or each
+``--settle-s`` after that (``settled``: its departure seen by the others) - and times each
+process's ``destroy_node``. A teardown over ``--hang-s`` (default 5 s) is counted as hung and
+the process killed; one ended by a signal or a fatal error as crashed. The order does not
+avoid the deadlock (docs/TOPICS.md, "Parameters"): ``nodes/graph.py`` names such an exit
+rather than fail the run. rclpy's handlers add to it: their thread races the executor's
+teardown.
 
-    .venv/bin/python bench/bench_teardown.py [--rounds 40] [--peers 4]
+    .venv/bin/python bench/bench_teardown.py [--rounds 40] [--peers 4] [--modes concurrent ...]
+        [--rclpy-handlers off|on]
 """
 
 from __future__ import annotations
@@ -47,15 +52,19 @@ import sys
 import time
 
 NODE = r"""
-import faulthandler, sys, time
+import signal, sys, time
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
-role, index = sys.argv[1], sys.argv[2]
-rclpy.init()
+role, index, handlers = sys.argv[1:4]
+stop = []
+signal.signal(signal.SIGINT, lambda *_: stop.append(1))     # as nodes/params.run_node
+rclpy.init(signal_handler_options=(SignalHandlerOptions.ALL if handlers == 'on'
+                                   else SignalHandlerOptions.NO))
 node = Node(f'teardown_{role}_{index}')
 if role == 'pub':
     clock = node.create_publisher(Clock, '/clock', 10)
@@ -75,9 +84,11 @@ executor = SingleThreadedExecutor()
 executor.add_node(node)
 print('spinning', flush=True)
 try:
-    executor.spin()
+    while not stop and rclpy.ok():                           # the nodes' spin
+        executor.spin_once(timeout_sec=0.1)
 except (KeyboardInterrupt, ExternalShutdownException):
     pass
+signal.signal(signal.SIGINT, signal.SIG_IGN)
 executor.shutdown(timeout_sec=0.5)
 start = time.monotonic()
 node.destroy_node()
@@ -85,15 +96,22 @@ print(f'destroy_node {time.monotonic() - start:.3f} s', flush=True)
 rclpy.try_shutdown()
 """
 
-
 MODES = ('concurrent', 'sequential', 'settled')
+HUNG, CRASHED = 'hung', 'crashed'
 
 
-def one_round(peers: int, mode: str, hang_s: float, settle_s: float, env: dict) -> list:
-    """Teardown of each process [s] (None: hung, killed) for one start and stop."""
+def one_round(peers: int, mode: str, hang_s: float, settle_s: float, handlers: str,
+              env: dict) -> list:
+    """
+    Each process's teardown for one start and stop.
+
+    Its ``destroy_node`` time [s], HUNG (no exit within ``hang_s`` + 5 s: killed) or CRASHED
+    (ended by a signal or a fatal error).
+    """
     sequential = mode != 'concurrent'
-    processes = [subprocess.Popen([sys.executable, '-c', NODE, role, str(k)], env=env,
-                                  stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    processes = [subprocess.Popen([sys.executable, '-c', NODE, role, str(k), handlers],
+                                  env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                  text=True)
                  for k, role in enumerate(['pub'] + ['sub'] * peers)]
     for process in processes:                        # each has built its node and spins
         process.stdout.readline()
@@ -102,22 +120,27 @@ def one_round(peers: int, mode: str, hang_s: float, settle_s: float, env: dict) 
     if not sequential:
         for process in order:
             process.send_signal(signal.SIGINT)
-    times = []
+    outcomes = []
     for process in order:
         if sequential:
             process.send_signal(signal.SIGINT)
         try:
             out, _ = process.communicate(timeout=hang_s + 5.0)
-            found = re.search(r'destroy_node ([0-9.]+) s', out)
-            seconds = float(found.group(1)) if found else None
         except subprocess.TimeoutExpired:
             process.kill()
             process.communicate()
-            seconds = None
-        times.append(seconds if seconds is not None and seconds <= hang_s else None)
+            outcomes.append(HUNG)
+            continue
+        found = re.search(r'destroy_node ([0-9.]+) s', out)
+        if process.returncode < 0 or 'Fatal Python error' in out:
+            outcomes.append(CRASHED)
+        elif found is None or float(found.group(1)) > hang_s:
+            outcomes.append(HUNG)
+        else:
+            outcomes.append(float(found.group(1)))
         if mode == 'settled':
             time.sleep(settle_s)                     # the peers see it leave
-    return times
+    return outcomes
 
 
 def main() -> None:
@@ -129,24 +152,26 @@ def main() -> None:
                         help='settled mode: wait after each exit [s]')
     parser.add_argument('--modes', nargs='+', default=list(MODES), choices=MODES)
     parser.add_argument('--domain', type=int, default=97)
+    parser.add_argument('--rclpy-handlers', choices=('off', 'on'), default='off',
+                        help="off: the nodes' way (rclpy.init with no signal handlers); on: "
+                             "rclpy's own (their thread races the executor's teardown)")
     args = parser.parse_args()
     env = dict(os.environ, ROS_DOMAIN_ID=str(args.domain),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    print(f'{args.rounds} rounds per mode, 1 publisher + {args.peers} subscribers each; '
-          f'load average at start {os.getloadavg()[0]:.1f}')
-    print(f'{"mode":<12}{"teardowns":>10}{"hung":>6}{"median s":>10}{"max s":>8}')
+    print(f'{args.rounds} rounds per mode, 1 publisher + {args.peers} subscribers each, '
+          f"rclpy's signal handlers {args.rclpy_handlers}; load average at start "
+          f'{os.getloadavg()[0]:.1f}')
+    print(f'{"mode":<12}{"teardowns":>10}{"hung":>6}{"crashed":>8}{"median s":>10}{"max s":>8}')
     for mode in args.modes:
-        hung, done = 0, []
+        outcomes = []
         for _ in range(args.rounds):
-            for seconds in one_round(args.peers, mode, args.hang_s, args.settle_s, env):
-                if seconds is None:
-                    hung += 1
-                else:
-                    done.append(seconds)
-        done.sort()
+            outcomes += one_round(args.peers, mode, args.hang_s, args.settle_s,
+                                  args.rclpy_handlers, env)
+        done = sorted(x for x in outcomes if isinstance(x, float))
         median = done[len(done) // 2] if done else float('nan')
-        print(f'{mode:<12}{len(done) + hung:>10}'
-              f'{hung:>6}{median:>10.3f}{max(done, default=float("nan")):>8.3f}', flush=True)
+        print(f'{mode:<12}{len(outcomes):>10}{outcomes.count(HUNG):>6}'
+              f'{outcomes.count(CRASHED):>8}{median:>10.3f}'
+              f'{max(done, default=float("nan")):>8.3f}', flush=True)
     print(f'load average at end {os.getloadavg()[0]:.1f}')
 
 

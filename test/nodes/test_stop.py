@@ -17,8 +17,9 @@ A Ctrl-C ends a node even when rclpy's wake-up for it never reaches the executor
 
 In CI the bridge simulator, on simulated time, was still in ``rcl_wait`` 20 s after its SIGINT
 (about 1 stop in 40 under load here): nothing else wakes a node whose /clock stopped with the
-same Ctrl-C. The test makes that loss certain (rclpy's own handlers are not installed, so the
-signal reaches only the node's Python handler) and checks that the node still ends, with 0.
+same Ctrl-C. The nodes make that loss certain (rclpy's own handlers are not installed: the
+signal reaches only the node's Python handler, ``params.run_node``); the test checks that the
+node still ends, with 0.
 """
 
 import signal
@@ -52,13 +53,9 @@ def stopped_cleanly(returncode: int, stderr: str) -> bool:
     return False
 
 
-# the node's main with rclpy.init told not to install rclpy's signal handlers
+# the node's main, as its console script runs it (rclpy installs no signal handler)
 CHILD = """
 import sys
-import rclpy
-from rclpy.signals import SignalHandlerOptions
-_init = rclpy.init
-rclpy.init = lambda **kw: _init(signal_handler_options=SignalHandlerOptions.NO, **kw)
 from ved_bridge_sim.nodes import {module}
 {module}.main(sys.argv)
 """
@@ -134,3 +131,27 @@ def test_a_clean_up_stuck_with_the_gil_held_ends_with_1_and_the_tracebacks():
     assert took_s < 5.0
     assert 'destroying' in err and 'Timeout (0:00:01)!' in err, err
     assert 'in destroy_node' in err and 'in run_node' in err, err
+
+
+# a node run as every node's main runs it, saying which signal handlers rclpy installed
+HANDLERS_CHILD = """
+import sys
+from rclpy.node import Node
+from rclpy.signals import get_current_signal_handlers_options
+from ved_bridge_sim.nodes.params import run_node
+
+def factory():
+    print(get_current_signal_handlers_options().name, flush=True)
+    return Node('handlers_probe')
+
+sys.exit(run_node(factory, 'handlers_probe', [], stop_requested=lambda node: True))
+"""
+
+
+@pytest.mark.ros
+def test_no_node_installs_rclpys_signal_handlers():
+    # their C++ thread, woken by a SIGINT, walks rclpy's list of signal guard conditions while
+    # the teardown frees it: the simulator died of SIGSEGV in executor.shutdown under load
+    done = subprocess.run([sys.executable, '-c', HANDLERS_CHILD], capture_output=True,
+                          text=True, timeout=60)
+    assert (done.returncode, done.stdout) == (0, 'NO\n'), done.stderr

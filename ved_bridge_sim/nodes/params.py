@@ -150,8 +150,8 @@ def run_node(factory: Callable[[], Node], name: str,
     after_spin : callable, optional
         ``after_spin(executor, node)`` runs once the spin has ended (also when a stop came
         while the node was being built), before the bounded clean-up; its return is the exit
-        code. With it, rclpy's own signal handlers are not installed: a stop signal ends the
-        spin and leaves the context valid, so the hook can still spin the executor (the
+        code. A stop signal ends the spin and leaves the context valid (rclpy's own signal
+        handlers are never installed), so the hook can still spin the executor (the
         recorder takes what is still queued, then finishes its file).
 
     """
@@ -165,17 +165,21 @@ def run_node(factory: Callable[[], Node], name: str,
 def _run_node(factory: Callable[[], Node], name: str, args: Optional[Sequence[str]],
               stop_requested: Optional[Callable[[Node], bool]],
               after_spin: Optional[Callable[[SingleThreadedExecutor, Node], int]]) -> int:
-    # rclpy's handler (installed by init) shuts the context down on SIGINT / SIGTERM and
-    # then calls the Python handler: that one must not raise KeyboardInterrupt at a random
-    # point (inside a message conversion it surfaces as a RuntimeError and exit code 1). It
-    # records the request, so that one arriving before rclpy's handler is installed, or while
-    # the node is being built, is not lost.
+    # The Python handler alone sees SIGINT / SIGTERM: it records the request (one arriving
+    # while the node is being built is not lost) and the spin looks for it at least every
+    # STOP_POLL_S; it must not raise KeyboardInterrupt at a random point (inside a message
+    # conversion that surfaces as a RuntimeError and exit code 1). rclpy's own handlers are
+    # not installed: their C++ thread, woken by the signal, walks rclpy's list of signal guard
+    # conditions while the teardown here unregisters the executor's and frees the list
+    # (rclpy signal_handler.cpp, no lock): under load the simulator died of SIGSEGV in
+    # executor.shutdown, 1 stop in 3 of test_foxglove_server's stalled-client graph beside 4
+    # CPU-bound processes (bench/bench_teardown.py --rclpy-handlers).
     _STOP.clear()
     for stop_signal in (signal.SIGINT, signal.SIGTERM):
         signal.signal(stop_signal, _ignore_signal)
     logger = rclpy.logging.get_logger(name)
     try:
-        _init_quietly(args, ros_signal_handlers=after_spin is None)
+        _init_quietly(args)
     except RCLError as error:
         if _STOP:
             return 0
@@ -203,8 +207,8 @@ def _run_node(factory: Callable[[], Node], name: str, args: Optional[Sequence[st
         executor = _NodeExecutor()
         executor.add_node(node)
     except RCLError as error:
-        # a stop signal since the check above: rclpy's handler has shut the context down
-        # ("the given context is not valid") before ours recorded the request
+        # the context shut down since the check above ("the given context is not valid"), by
+        # anything but our stop signal (rclpy's handlers are not installed): a stop too
         if rclpy.ok():
             bound_teardown()
             raise
@@ -221,11 +225,11 @@ def _run_node(factory: Callable[[], Node], name: str, args: Optional[Sequence[st
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         except RCLError:
-            # a callback running while SIGINT shuts the context down ("context is invalid")
+            # a callback running while the context is shut down ("context is invalid")
             if rclpy.ok():
                 raise
         finally:
-            # a second Ctrl-C (or rclpy's chained handler) must not break the clean-up
+            # a second Ctrl-C must not break the clean-up
             signal.signal(signal.SIGINT, signal.SIG_IGN)
             signal.signal(signal.SIGTERM, signal.SIG_IGN)
             try:
@@ -339,13 +343,13 @@ def _spin_until_stopped(executor: SingleThreadedExecutor, node: Node,
         executor.spin_once(timeout_sec=STOP_POLL_S)
 
 
-def _init_quietly(args: Optional[Sequence[str]], ros_signal_handlers: bool = True) -> None:
+def _init_quietly(args: Optional[Sequence[str]]) -> None:
     """
-    ``rclpy.init``, without rcl's own ERROR line when it fails (ours says why, once).
+    ``rclpy.init`` with no signal handlers, without rcl's own ERROR line when it fails.
 
-    The ``rcl`` logger is raised to FATAL for the call and put back after, unless the command
-    line sets log levels itself (``--log-level``), which then stand. Without
-    ``ros_signal_handlers`` rclpy installs none: only the Python handler sees a stop signal.
+    Ours says why, once. The ``rcl`` logger is raised to FATAL for the call and put back
+    after, unless the command line sets log levels itself (``--log-level``), which then
+    stand. rclpy installs no signal handler: only the Python handler sees a stop signal.
 
     """
     argv = list(sys.argv if args is None else args)
@@ -354,10 +358,7 @@ def _init_quietly(args: Optional[Sequence[str]], ros_signal_handlers: bool = Tru
     if quiet:
         rclpy.logging.set_logger_level('rcl', rclpy.logging.LoggingSeverity.FATAL)
     try:
-        if ros_signal_handlers:
-            rclpy.init(args=args)
-        else:
-            rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     finally:
         if quiet:
             rclpy.logging.set_logger_level('rcl', previous)
@@ -367,7 +368,7 @@ _STOP: set[int] = set()
 
 
 def _ignore_signal(signum, frame) -> None:
-    """Python-level SIGINT / SIGTERM handler of the nodes: rclpy does the shutdown."""
+    """Python-level SIGINT / SIGTERM handler of the nodes: the spin sees the request."""
     _STOP.add(signum)
 
 
