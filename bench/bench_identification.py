@@ -207,17 +207,20 @@ def cost(repeats):
     print('\n   a campaign of 20 passages (mixed HSLM-A, 200-320 km/h, the damper area at 70 % '
           'from passage 6): Twin.process + Twin.compliance per passage [ms]\n')
     print(f'{"bridge":<15} {"path":<8} {"mean":>7} {"median":>7} {"max":>7} {"envelopes":>9} '
-          f'{"between":>8} {"ratio":>6}')
+          f'{"direct":>6} {"between":>8} {"ratio":>6}')
     for bridge in CASES:
         for name in pools:
             row = campaign[bridge, name]
             ratio = campaign[bridge, 'previous']['mean'] / row['mean']
             print(f'{bridge:<15} {name:<8} {row["mean"]:>7.2f} {row["median"]:>7.2f} '
-                  f'{row["max"]:>7.2f} {row["envelopes"]:>9} {row["between"]:>8.1f} '
+                  f'{row["max"]:>7.2f} {row["envelopes"]:>9} {row["direct"]:>6} '
+                  f'{row["between"]:>8.1f} '
                   + (f'{ratio:>6.1f}' if name == 'now' else ''))
     print(f'   envelopes: compiled envelopes run over the campaign (previous: one a passage; now: '
           f"the grid nodes, 0.25 km/h apart, the design's before the first passage as the "
-          f"worker's warm-up computes them);\n   between: the mean time between two passages "
+          f"worker's warm-up computes them, and the direct envelopes);\n   direct: the "
+          f'passages whose nodes were not kept, answered by the direct envelope at the estimate '
+          f'(its nodes left to the prefetch);\n   between: the mean time between two passages '
           f"spent computing the nodes around the new estimate (the worker's prefetch, not in "
           f"the passage's time); load average "
           f'{" ".join(f"{x:.1f}" for x in os.getloadavg())}')
@@ -385,7 +388,8 @@ def _stage_times(bridge, previous, repeats=1):
         row['envelope'] = _median_ms(lambda: predicted_compliance(
             scenario, state.total_damping_ratio, state.first_frequency_hz), repeats)
     else:
-        twin.compliance()              # the nodes around the estimate, computed once
+        while twin.prefetch_compliance():   # the nodes around the estimate, as the worker
+            pass
         row['envelope'] = _median_ms(twin.compliance, repeats)
     row['passage'] = row['process'] + row['envelope']
     return row
@@ -408,7 +412,8 @@ def _campaign_times(bridge, previous):
     warm.process(data[0])            # the compiled code loaded, not timed
     twin = Twin(scenario, TwinSettings(DEFAULT_DETECTORS))
     if not previous:                 # the design's nodes, as worker.warm_up computes them
-        twin.compliance_grid.compliance(twin.design_damping_ratio, twin.design_frequency_hz)
+        twin.compliance_grid.interpolated_peaks(twin.design_damping_ratio,
+                                                twin.design_frequency_hz)
     times, between = [], []
     for passage in data:
         start = time.perf_counter()
@@ -430,6 +435,7 @@ def _campaign_times(bridge, previous):
     envelopes = n if previous else twin.compliance_grid.envelopes_run
     return {'mean': float(ms.mean()), 'median': float(np.median(ms)),
             'max': float(ms.max()), 'envelopes': envelopes,
+            'direct': 0 if previous else twin.compliance_grid.direct_envelopes,
             'between': 1e3 * float(np.mean(between)) if between else math.nan}
 
 

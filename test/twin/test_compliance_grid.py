@@ -95,33 +95,45 @@ def test_a_bad_step_or_estimate_is_refused():
 
 
 @pytest.mark.parametrize('one_mode', [True, False])
-def test_the_prefetch_computes_each_neighbouring_node_once_nearer_side_first(one_mode):
+def test_nodes_not_kept_give_the_direct_envelope_and_the_prefetch_computes_them_once(one_mode):
     scenario = load_scenario(resolve_config_file('bridge_1_veds.yaml'))
     design = scenario.modal_system()
+    trains, speeds = hslm_a_trains()[:2], np.arange(200.0, 300.0, 2.5)
 
     def grid():
         reference = design.first_frequency_hz if one_mode else None
         return ComplianceGrid(lambda xi, n0: updated_scenario(scenario, xi, n0).modal_system(),
-                              trains=hslm_a_trains()[:2], speeds_kmh=np.arange(200.0, 300.0, 2.5),
-                              reference_frequency_hz=reference)
+                              trains=trains, speeds_kmh=speeds, reference_frequency_hz=reference)
 
     twin_grid = grid()
     xi, n0 = design.total_damping_ratio * 0.9, design.first_frequency_hz * 1.01
-    twin_grid.compliance(xi, n0)                         # the estimate's bracket
-    kept = set(twin_grid._nodes)
-    computed = twin_grid.envelopes_run
-    counts = [twin_grid.prefetch(xi, n0) for _ in range(6)]
-    assert counts == ([1, 1, 0, 0, 0, 0] if one_mode else [1, 1, 1, 1, 0, 0])
-    assert twin_grid.envelopes_run == computed + sum(counts)
+    # no node kept (a first passage, a damper failed since the last): the direct envelope at
+    # the estimate, one envelope on the compliance's speeds, no node computed
+    got = twin_grid.compliance(xi, n0)
+    direct = predicted_compliance(scenario, xi, n0, speeds, trains)
+    assert twin_grid.direct_envelopes == twin_grid.envelopes_run == 1
+    assert not twin_grid._nodes
+    assert got.exceeding == direct.exceeding
+    assert (got.worst_train, got.worst_speed_kmh) == (direct.worst_train, direct.worst_speed_kmh)
+    assert got.worst_peak_m_per_s2 == direct.worst_peak_m_per_s2
+    # between passages: the estimate's bracket first, then its neighbours, each node once
+    per_xi = 1 if one_mode else 2
+    counts = [twin_grid.prefetch(xi, n0) for _ in range(4 * per_xi + 2)]
+    assert counts == [1] * (4 * per_xi) + [0, 0]
+    assert twin_grid.envelopes_run == 1 + sum(counts)
     u = np.log(xi) / np.log1p(DAMPING_STEP)
     i = int(np.floor(u))
-    added = [node for node in twin_grid._nodes if node not in kept]
-    assert added[0][0] == (i - 1 if u - i < 0.5 else i + 2)          # the nearer side first
-    assert {node[0] for node in added} == {i - 1, i + 2}
-    # the next passage's estimate a node step lower or higher: read from kept nodes only, the
-    # peaks of a grid that computed its nodes when they were asked for
+    added = [node[0] for node in twin_grid._nodes]
+    assert set(added[:2 * per_xi]) == {i, i + 1}                       # the bracket first
+    assert added[2 * per_xi] == (i - 1 if u - i < 0.5 else i + 2)      # the nearer side next
+    assert set(added[2 * per_xi:]) == {i - 1, i + 2}
+    # the next passage's estimate, the same or a node step lower or higher: read from kept
+    # nodes only, the peaks of a grid that computed its nodes when they were asked for
+    before = twin_grid.envelopes_run
+    again = twin_grid.compliance(xi, n0)
+    assert twin_grid.envelopes_run == before and twin_grid.direct_envelopes == 1
+    assert again.exceeding == direct.exceeding
     for factor in (1.0 / (1.0 + DAMPING_STEP), 1.0 + DAMPING_STEP):
-        before = twin_grid.envelopes_run
         got = twin_grid.interpolated_peaks(xi * factor, n0)
         assert twin_grid.envelopes_run == before
         assert np.array_equal(got, grid().interpolated_peaks(xi * factor, n0))

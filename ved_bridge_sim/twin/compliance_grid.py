@@ -20,8 +20,11 @@ kernels: 25-40 ms) at the tracked xi_T and n0, which move little from one passag
 :class:`ComplianceGrid` computes the envelope's peak accelerations at nodes of a geometric grid
 and interpolates them at the estimate; the nodes are computed once and kept (the last
 ``KEPT_NODES``), so a passage whose estimate stays between the same nodes costs an
-interpolation; :meth:`ComplianceGrid.prefetch` computes, between passages, the nodes of the
-brackets on either side (the twin node's worker runs it after each passage). The peaks are
+interpolation. An estimate whose nodes are not all kept (a first passage, a damper that failed
+since the last one) takes the direct envelope at the estimate instead, one envelope on the
+compliance's speeds (a node's one-mode envelope has four times as many), and leaves its nodes to
+:meth:`ComplianceGrid.prefetch`, which computes between passages the estimate's own bracket and
+then the brackets on either side (the twin node's worker runs it after each passage). The peaks are
 interpolated linearly in ln xi_T of ln peak (exact for a peak proportional to a power of
 xi_T, as at resonance where it goes as 1 / xi).
 
@@ -117,7 +120,8 @@ class ComplianceGrid:
         self._fine_kmh = np.arange(low * (1.0 - SCALED_RANGE) / (1.0 + 1e-3),
                                    high * (1.0 + SCALED_RANGE) * (1.0 + 1e-3) + FINE_STEP_KMH,
                                    FINE_STEP_KMH)
-        self.envelopes_run = 0          # node envelopes computed (the bench counts them)
+        self.envelopes_run = 0          # envelopes computed, nodes and direct (the bench counts)
+        self.direct_envelopes = 0       # estimates answered by the direct envelope (nodes missing)
         self.direct_runs = 0            # estimates with cases near the limit computed exactly
         self.direct_cases = 0
 
@@ -153,11 +157,11 @@ class ComplianceGrid:
         u = math.log(total_damping_ratio) / self._log_steps[0]
         i = math.floor(u)
         a = u - i
-        ref = self.reference_frequency_hz
-        if ref is not None and abs(first_frequency_hz / ref - 1.0) <= SCALED_RANGE:
+        if self._scaled(first_frequency_hz):
             fine = np.exp((1.0 - a) * np.log(self._node_peaks((i, None)))
                           + a * np.log(self._node_peaks((i + 1, None))))
-            at = self.speeds_kmh * ref / first_frequency_hz   # the reference's speeds
+            # the reference's speeds
+            at = self.speeds_kmh * self.reference_frequency_hz / first_frequency_hz
             return np.array([np.interp(at, self._fine_kmh, row) for row in fine])
         v = math.log(first_frequency_hz) / self._log_steps[1]
         j = math.floor(v)
@@ -168,26 +172,41 @@ class ComplianceGrid:
                      + a * b * np.log(self._node_peaks((i + 1, j + 1))))
         return np.exp(log_peaks)
 
+    def _scaled(self, first_frequency_hz: float) -> bool:
+        """Whether the nodes at n0 are the reference's one-mode nodes (nodes in xi_T only)."""
+        ref = self.reference_frequency_hz
+        return ref is not None and abs(first_frequency_hz / ref - 1.0) <= SCALED_RANGE
+
+    def _nodes_around(self, first_frequency_hz: float, xi_nodes: Sequence[int]) -> list:
+        """Return the nodes at the xi_T node indices ``xi_nodes`` around the estimate's n0."""
+        if self._scaled(first_frequency_hz):
+            return [(k, None) for k in xi_nodes]
+        j = math.floor(math.log(first_frequency_hz) / self._log_steps[1])
+        return [(k, m) for k in xi_nodes for m in (j, j + 1)]
+
+    def _bracket(self, total_damping_ratio: float, first_frequency_hz: float) -> list:
+        """Return the nodes :meth:`interpolated_peaks` reads at the estimate."""
+        i = math.floor(math.log(total_damping_ratio) / self._log_steps[0])
+        return self._nodes_around(first_frequency_hz, (i, i + 1))
+
     def prefetch(self, total_damping_ratio: float, first_frequency_hz: float) -> int:
         """
-        Compute the nearest node not yet kept beyond the estimate's bracket; return how many.
+        Compute the nearest node not yet kept around the estimate; return how many.
 
-        The next estimate, a passage later, is usually in this bracket or the next one: run
-        between passages (the node's worker does it after each), this makes that next one an
-        interpolation. At most one node envelope a call (the xi_T side nearer the estimate
-        first, then the other); 0 when both neighbours (and their n0 nodes) are kept.
+        First the estimate's own bracket (which :meth:`compliance` left to the direct envelope
+        when it was not kept), then the nodes beyond it: the next estimate, a passage later, is
+        usually in this bracket or the next one. Run between passages (the node's worker does
+        it after each), this makes that next one an interpolation. At most one node envelope a
+        call (the xi_T side nearer the estimate first, then the other); 0 when the bracket and
+        both neighbours (and their n0 nodes) are kept.
         """
         if not (total_damping_ratio > 0.0 and first_frequency_hz > 0.0):
             return 0
         u = math.log(total_damping_ratio) / self._log_steps[0]
         i = math.floor(u)
         sides = (i - 1, i + 2) if u - i < 0.5 else (i + 2, i - 1)
-        ref = self.reference_frequency_hz
-        if ref is not None and abs(first_frequency_hz / ref - 1.0) <= SCALED_RANGE:
-            wanted = [(k, None) for k in sides]
-        else:
-            j = math.floor(math.log(first_frequency_hz) / self._log_steps[1])
-            wanted = [(k, m) for k in sides for m in (j, j + 1)]
+        wanted = (self._bracket(total_damping_ratio, first_frequency_hz)
+                  + self._nodes_around(first_frequency_hz, sides))
         for node in wanted:
             if node not in self._nodes:
                 self._node_peaks(node)
@@ -196,7 +215,22 @@ class ComplianceGrid:
 
     def compliance(self, total_damping_ratio: float,
                    first_frequency_hz: float) -> PredictedCompliance:
-        """Return the predicted compliance at the estimate (cases near the limit exact)."""
+        """
+        Return the predicted compliance at the estimate (cases near the limit exact).
+
+        Interpolated when the estimate's nodes are kept; else the direct envelope at the
+        estimate, its nodes left to :meth:`prefetch`.
+        """
+        if not (total_damping_ratio > 0.0 and first_frequency_hz > 0.0):
+            raise ValueError(f'need a positive xi_T and n0, got {total_damping_ratio!r}, '
+                             f'{first_frequency_hz!r}')
+        if any(node not in self._nodes
+               for node in self._bracket(total_damping_ratio, first_frequency_hz)):
+            self.direct_envelopes += 1
+            peaks = self._peaks(self._system_at(total_damping_ratio, first_frequency_hz))
+            return compliance_of_peaks(peaks, self.trains, self.speeds_kmh,
+                                       self.limit_m_per_s2, total_damping_ratio,
+                                       first_frequency_hz)
         peaks = self.interpolated_peaks(total_damping_ratio, first_frequency_hz)
         # the bound on the interpolation, with a margin: the worst interpolated peak may itself
         # be below the direct one's by the tolerance

@@ -152,8 +152,10 @@ def warm_up() -> bool:
         predict_passage(_TWIN.system, ident, t, measured)
     else:
         time_history(_TWIN.system, train, 80.0, np.linspace(0.0, 1.0, 8))
-    if _TWIN.tmd_health is None:
-        _TWIN.compliance_grid.compliance(_TWIN.design_damping_ratio, _TWIN.design_frequency_hz)
+    if _TWIN.tmd_health is None:       # the design's nodes first: then an interpolation
+        grid = _TWIN.compliance_grid
+        grid.interpolated_peaks(_TWIN.design_damping_ratio, _TWIN.design_frequency_hz)
+        grid.compliance(_TWIN.design_damping_ratio, _TWIN.design_frequency_hz)
     else:
         predicted_compliance(_TWIN.scenario, _TWIN.design_damping_ratio,
                              _TWIN.design_frequency_hz, [200.0, 300.0])
