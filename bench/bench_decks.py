@@ -22,19 +22,22 @@ N, three sensors) through physics/deck_solver.py, against the simply supported 2
 with the same EI, m, damping and N modes through physics/solver.py, over the same trains x
 speeds (HSLM-A1..A10, 100..420 km/h at --step-kmh), each on the numpy reference and on the
 default (compiled) path, with the ratios like for like (the target: within 5x) and per
-sensor, the two continuous results held to each other to 1e-10. Both compiled paths run the
-event recursion and the certified searches case by case in one kernel (kernels.deck_kernel,
-kernels.batch_kernel). Calls interleaved: best and worst of the repeats, the range of the
-ratio over the repeats (each repeat's pair of calls), the load average before and after, the
-cases the compiled proof handed back (kernels.fallbacks). ``--profile`` adds where the
-compiled deck path's time goes, on the calling thread (no threads, so the figures add up):
-the Python preparation, the kernel's recursion alone (no sensor), one sensor and all three,
-beside the simply supported compiled envelope on the calling thread.
+sensor, the two continuous results held to each other to 1e-10; and the deck with its middle
+sensor alone on the default path (one sensor each, its peaks the three-sensor run's there).
+Both compiled paths run the event recursion and the certified searches case by case in one
+kernel (kernels.deck_kernel, kernels.batch_kernel). Calls interleaved: best and worst of
+the repeats, the range of the ratio over the repeats (each repeat's pair of calls), the load
+average before and after, the cases the compiled proof handed back (kernels.fallbacks).
+``--profile`` adds where the compiled deck path's time goes, on the calling thread (no
+threads, so the figures add up): the Python preparation, the kernel's recursion alone (no
+sensor), one sensor and all three, beside the simply supported compiled envelope on the
+calling thread.
 
     .venv/bin/python bench/bench_decks.py [--repeat 3] [--step-kmh 1] [--profile]
 """
 
 import argparse
+import dataclasses
 import os
 import time
 
@@ -68,10 +71,15 @@ def main() -> None:
     chosen = trains.hslm_a_trains()
     speeds = default_speeds_kmh(100.0, 420.0, args.step_kmh) / KMH_PER_M_PER_S
     default = kernels.DEFAULT_BACKEND
+    # like for like with the simply supported span's one sensor: the deck's middle sensor alone
+    middle = dataclasses.replace(deck, sensor_positions_m=deck.sensor_positions_m[
+        deck.sensor_positions_m.size // 2:][:1])
     runs = {
         'continuous (numpy)': lambda: deck_solver.deck_batch_peaks(deck, chosen, speeds,
                                                                    backend='numpy'),
         f'continuous ({default})': lambda: deck_solver.deck_batch_peaks(deck, chosen, speeds),
+        f'continuous, 1 sensor ({default})':
+            lambda: deck_solver.deck_batch_peaks(middle, chosen, speeds),
         'simply supported (numpy)': lambda: solver.batch_peaks(system, chosen, speeds,
                                                                'numpy'),
         f'simply supported ({default})': lambda: solver.batch_peaks(system, chosen, speeds),
@@ -101,6 +109,16 @@ def main() -> None:
         print(f'ratio continuous / simply supported, both {backend}: best to best '
               f'{ours.min() / base.min():.2f}, repeats {each.min():.2f}-{each.max():.2f} '
               f'({ours.min() / base.min() / sensors:.2f} per sensor; target within 5x)')
+    ours = np.array(times[f'continuous, 1 sensor ({default})'])
+    base = np.array(times[f'simply supported ({default})'])
+    each = ours / base
+    print(f'ratio continuous with its {middle.sensor_positions_m[0]:g} m sensor alone / simply '
+          f'supported, both {default} (one sensor each): best to best '
+          f'{ours.min() / base.min():.2f}, repeats {each.min():.2f}-{each.max():.2f}')
+    np.testing.assert_array_equal(
+        results[f'continuous, 1 sensor ({default})'].peak_acceleration_m_per_s2[..., 0],
+        results[f'continuous ({default})'].peak_acceleration_m_per_s2[
+            ..., deck.sensor_positions_m.size // 2])
     np.testing.assert_allclose(results[f'continuous ({default})'].peak_acceleration_m_per_s2,
                                results['continuous (numpy)'].peak_acceleration_m_per_s2,
                                rtol=1e-10)
