@@ -24,8 +24,9 @@ HSLM-A trains at 100..420 km/h in 1 km/h steps, maxima refined to 0.1 km/h (the 
 study). It runs through ``run_study`` as ``ved-bridge study`` runs it (Parquet dataset written
 as cases finish), on a LocalCluster started and warmed before the clock starts. Prints the
 rate on 1 and 2 workers with the load average and a worker's peak memory, the scaling ratio
-(target >= 1.7), the time inside the cases and the overhead per case, and the estimate for
-100,000 configurations on N workers with its assumptions.
+(target >= 1.7), the time inside the cases and the overhead per case, the CPU time of the
+workers and of this process (the client, the LocalCluster's scheduler and the Parquet writer)
+per case, and the estimate for 100,000 configurations on N workers with its assumptions.
 
     nice -n 19 .venv/bin/python bench/bench_study.py [--cases 1000] [--step-kmh 1] [--rounds 1]
 
@@ -84,23 +85,35 @@ def _peak_rss_mb():
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
+def _cpu_s():
+    """Return this process's CPU time, all threads [s]."""
+    return time.process_time()
+
+
 def measure(study, workers):
-    """(elapsed s, cases, time inside the cases s, largest worker peak RSS MB), warmed cluster."""
+    """
+    Run the study on a warmed LocalCluster of ``workers``; return what it took.
+
+    (elapsed s, cases, time inside the cases s, largest worker peak RSS MB, CPU of this
+    process s (the client, the scheduler, the Parquet writer), CPU of the workers s).
+    """
     from dask.distributed import Client
 
     with local_cluster(workers, dashboard_address=':0', silence_logs=40) as cluster, \
             Client(cluster) as client, tempfile.TemporaryDirectory() as out:
         client.run(lambda: __import__('ved_bridge_sim.study.cases'))     # imports, not timed
-        start = time.perf_counter()
+        workers_before = client.run(_cpu_s)
+        start, client_before = time.perf_counter(), _cpu_s()
         result = run_study(study, out, scheduler=cluster.scheduler_address, progress=False,
                            log=lambda line: None)
-        elapsed = time.perf_counter() - start
+        elapsed, client_cpu = time.perf_counter() - start, _cpu_s() - client_before
+        workers_cpu = sum(client.run(_cpu_s).values()) - sum(workers_before.values())
         memory_mb = max(client.run(_peak_rss_mb).values())
         table = ds.dataset(out, format='parquet', partitioning='hive').to_table(
             columns=['key', 'compute_s'])
         assert result.complete and table.num_rows == len(set(table.column('key').to_pylist()))
         return (elapsed, table.num_rows, sum(table.column('compute_s').to_pylist()),
-                memory_mb)
+                memory_mb, client_cpu, workers_cpu)
 
 
 def main():
@@ -116,7 +129,8 @@ def main():
           f'{" ".join(f"{v:.2f}" for v in os.getloadavg())} (other processes share the cores)')
     for round_ in range(args.rounds):
         for workers in ((1, 2) if round_ % 2 == 0 else (2, 1)):
-            elapsed, cases, inside, memory_mb = measure(study, workers)
+            elapsed, cases, inside, memory_mb, client_cpu, workers_cpu = measure(study,
+                                                                                 workers)
             overhead = (workers * elapsed - inside) / cases
             runs[workers].append((cases / elapsed, inside / cases, overhead))
             print(f'{workers} worker(s): {cases} cases in {elapsed:.1f} s = '
@@ -124,6 +138,10 @@ def main():
                   f'ms/case, overhead (scheduling, transfer, Parquet) {1e3 * overhead:.1f} '
                   f'ms/case; load average {os.getloadavg()[0]:.2f}; peak memory of a worker '
                   f'{memory_mb:.0f} MB')
+            print(f'  CPU: the workers {1e3 * workers_cpu / cases:.1f} ms/case; this process '
+                  f'(client, scheduler, writer) {1e3 * client_cpu / cases:.1f} ms/case, '
+                  f'{100 * client_cpu / elapsed:.0f} % of a core; the cores busy '
+                  f'{(workers_cpu + client_cpu) / elapsed:.2f} of {os.cpu_count()} with ours')
         if args.rounds > 1:
             print(f'  round {round_ + 1}: 1 -> 2 workers '
                   f'{runs[2][-1][0] / runs[1][-1][0]:.2f}x')
