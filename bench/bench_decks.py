@@ -103,18 +103,16 @@ def main() -> None:
     for key, values in times.items():
         print(f'{key:28s} best {min(values):7.3f} s  worst {max(values):7.3f} s')
     for backend in dict.fromkeys(('numpy', default)):
-        ours = np.array(times[f'continuous ({backend})'])
-        base = np.array(times[f'simply supported ({backend})'])
-        each = ours / base
+        best, low, high = _ratio(times, f'continuous ({backend})',
+                                 f'simply supported ({backend})')
         print(f'ratio continuous / simply supported, both {backend}: best to best '
-              f'{ours.min() / base.min():.2f}, repeats {each.min():.2f}-{each.max():.2f} '
-              f'({ours.min() / base.min() / sensors:.2f} per sensor; target within 5x)')
-    ours = np.array(times[f'continuous, 1 sensor ({default})'])
-    base = np.array(times[f'simply supported ({default})'])
-    each = ours / base
+              f'{best:.2f}, repeats {low:.2f}-{high:.2f} ({best / sensors:.2f} per sensor; '
+              f'target within 5x)')
+    best, low, high = _ratio(times, f'continuous, 1 sensor ({default})',
+                             f'simply supported ({default})')
     print(f'ratio continuous with its {middle.sensor_positions_m[0]:g} m sensor alone / simply '
-          f'supported, both {default} (one sensor each): best to best '
-          f'{ours.min() / base.min():.2f}, repeats {each.min():.2f}-{each.max():.2f}')
+          f'supported, both {default} (one sensor each): best to best {best:.2f}, repeats '
+          f'{low:.2f}-{high:.2f}')
     np.testing.assert_array_equal(
         results[f'continuous, 1 sensor ({default})'].peak_acceleration_m_per_s2[..., 0],
         results[f'continuous ({default})'].peak_acceleration_m_per_s2[
@@ -135,6 +133,12 @@ def main() -> None:
                                .peak_acceleration_m_per_s2, rtol=1e-10)
     if args.profile:
         profile(deck, system, chosen, speeds, args.repeat)
+
+
+def _ratio(times: dict, ours: str, base: str) -> tuple:
+    """Return the ratio of two runs' times best to best and its range over the repeats."""
+    each = np.array(times[ours]) / np.array(times[base])
+    return min(times[ours]) / min(times[base]), each.min(), each.max()
 
 
 def profile(deck, system, chosen, speeds, repeat: int) -> None:
