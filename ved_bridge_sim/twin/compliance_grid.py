@@ -151,9 +151,7 @@ class ComplianceGrid:
     def interpolated_peaks(self, total_damping_ratio: float,
                            first_frequency_hz: float) -> NDArray[np.float64]:
         """Return the peak accelerations (trains x speeds) interpolated at the estimate [m/s^2]."""
-        if not (total_damping_ratio > 0.0 and first_frequency_hz > 0.0):
-            raise ValueError(f'need a positive xi_T and n0, got {total_damping_ratio!r}, '
-                             f'{first_frequency_hz!r}')
+        _check_estimate(total_damping_ratio, first_frequency_hz)
         u = math.log(total_damping_ratio) / self._log_steps[0]
         i = math.floor(u)
         a = u - i
@@ -221,9 +219,7 @@ class ComplianceGrid:
         Interpolated when the estimate's nodes are kept; else the direct envelope at the
         estimate, its nodes left to :meth:`prefetch`.
         """
-        if not (total_damping_ratio > 0.0 and first_frequency_hz > 0.0):
-            raise ValueError(f'need a positive xi_T and n0, got {total_damping_ratio!r}, '
-                             f'{first_frequency_hz!r}')
+        _check_estimate(total_damping_ratio, first_frequency_hz)
         if any(node not in self._nodes
                for node in self._bracket(total_damping_ratio, first_frequency_hz)):
             self.direct_envelopes += 1
@@ -248,6 +244,13 @@ class ComplianceGrid:
             peaks[rows, columns] = exact.peak_acceleration_m_per_s2
         return compliance_of_peaks(peaks, self.trains, self.speeds_kmh, self.limit_m_per_s2,
                                    total_damping_ratio, first_frequency_hz)
+
+
+def _check_estimate(total_damping_ratio: float, first_frequency_hz: float) -> None:
+    """Raise ValueError unless xi_T [-] and n0 [Hz] are positive."""
+    if not (total_damping_ratio > 0.0 and first_frequency_hz > 0.0):
+        raise ValueError(f'need a positive xi_T and n0, got {total_damping_ratio!r}, '
+                         f'{first_frequency_hz!r}')
 
 
 def compliance_of_peaks(peaks_m_per_s2: NDArray, trains: Sequence[Train],
