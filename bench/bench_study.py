@@ -44,7 +44,7 @@ import time
 import pyarrow.dataset as ds
 
 from ved_bridge_sim.study.inventory import study_from_mapping
-from ved_bridge_sim.study.runner import local_cluster, run_study
+from ved_bridge_sim.study.runner import case_batches, CASES_PER_TASK, local_cluster, run_study
 
 # Dask's own figure for the scheduler: about 1 ms of overhead per task
 # (docs.dask.org, "Best practices": avoid very many tiny tasks).
@@ -163,15 +163,18 @@ def main():
           'overhead-only efficiency:')
     for n in (1, 2, 8, 32, 128, 512):
         text = []
+        # the cases of a task as the runner batches them (runner.case_batches)
+        batch = len(case_batches(range(100_000), n)[0])
         for efficiency in (measured, bound):
             rate = min(n * rates[1] * (efficiency if n > 1 else 1.0),
-                       1.0 / SCHEDULER_S_PER_TASK)
+                       batch / SCHEDULER_S_PER_TASK)
             text.append(f'{100_000 / rate / 3600.0:7.2f} h ({rate:7.1f} cases/s)')
         print(f'  {n:4d} workers: {text[0]}  /  {text[1]}')
     print('assumptions: one worker process per core, one thread each, cores as fast as this '
           'one; the measured 2-worker efficiency holds at N workers (cases are independent, '
           'the same size, and far longer than the scheduling); the scheduler caps the rate at '
-          f'about {1 / SCHEDULER_S_PER_TASK:.0f} tasks/s (Dask: ~1 ms per task); the one '
+          f'about {1 / SCHEDULER_S_PER_TASK:.0f} tasks/s (Dask: ~1 ms per task), each task '
+          f'up to {CASES_PER_TASK} cases (runner.case_batches); the one '
           'writer keeps up (rows are written every 2 s in one file per bridge); cluster start '
           'and worker imports not counted; memory: each worker needs its peak above (the '
           'library, numba and one case; it does not grow with the number of cases).')

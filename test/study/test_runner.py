@@ -32,9 +32,10 @@ import pyarrow.parquet as pq
 import pytest
 
 from ved_bridge_sim import __version__
+from ved_bridge_sim.study import runner
 from ved_bridge_sim.study.cases import run_case, study_cases
 from ved_bridge_sim.study.inventory import study_from_mapping
-from ved_bridge_sim.study.runner import case_label, run_study
+from ved_bridge_sim.study.runner import case_batches, case_label, CaseError, run_cases, run_study
 from ved_bridge_sim.study.study_report import NONE_IN_GRID, NONE_NEEDED, summarise, write_report
 
 TIMEOUT_S = 240
@@ -162,6 +163,56 @@ def test_a_worker_killed_mid_study_loses_and_duplicates_no_case(cluster, tmp_pat
         'peak_acceleration_m_per_s2']
     rejected = json.loads((out / '_rejected.json').read_text())
     assert [r['row'] for r in rejected] == [4] and 'expected a mapping' in rejected[0]['reason']
+
+
+def test_cases_go_in_batches_in_order_and_a_small_study_keeps_one_case_a_task():
+    cases = list(range(1000))
+    batches = case_batches(cases, workers=2)
+    assert {len(b) for b in batches[:-1]} == {runner.CASES_PER_TASK}
+    assert [c for b in batches for c in b] == cases                 # each once, in order
+    assert len(batches) >= runner.TASKS_PER_WORKER * 2
+    assert [len(b) for b in case_batches(cases[:15], workers=2)] == [1] * 15
+    assert {len(b) for b in case_batches(cases[:100], workers=4)} == {3, 1}
+    assert case_batches([], workers=2) == []
+
+
+def test_a_batch_keeps_each_cases_error_and_runs_the_rest():
+    cases, _ = study_cases(study_from_mapping(STUDY))
+    results = run_cases((cases[0], None, cases[1]))
+    assert [r['key'] for r in (results[0], results[2])] == [cases[0].key, cases[1].key]
+    assert isinstance(results[1], CaseError) and results[1].type_name == 'AttributeError'
+    assert _row_text(results[2]) == _row_text(run_case(cases[1]))
+
+
+def _row_text(row):
+    """Return a result row as text without its compute time (NaN equal to NaN)."""
+    return json.dumps({k: v for k, v in row.items() if k != 'compute_s'}, sort_keys=True)
+
+
+@pytest.mark.processes
+def test_a_study_in_batches_writes_what_one_case_a_task_writes(cluster, tmp_path, monkeypatch):
+    study = study_from_mapping(STUDY)
+    sizes = []
+
+    def spy(cases, workers):
+        batches = case_batches(cases, workers)
+        sizes.extend(len(b) for b in batches)
+        return batches
+
+    monkeypatch.setattr(runner, 'case_batches', spy)
+    single = run_study(study, tmp_path / 'single', scheduler=cluster.scheduler_address,
+                       progress=False, log=lambda line: None)
+    assert set(sizes) == {1}
+    sizes.clear()
+    monkeypatch.setattr(runner, 'TASKS_PER_WORKER', 1)               # 15 cases: 7 a task
+    batched = run_study(study, tmp_path / 'batched', scheduler=cluster.scheduler_address,
+                        progress=False, log=lambda line: None)
+    assert sizes == [7, 7, 1]
+    assert single.complete and batched.complete and not batched.failures
+    rows = [[_row_text(r) for r in ds.dataset(tmp_path / name, format='parquet',
+                                              partitioning='hive').to_table()
+             .sort_by('key').to_pylist()] for name in ('single', 'batched')]
+    assert len(rows[0]) == 15 and rows[0] == rows[1]
 
 
 @pytest.mark.processes

@@ -24,8 +24,14 @@ reader ignores) renamed into place, so a file either is complete or is not there
 carries its case key; the keys already in the dataset are skipped (``--resume``, or a
 repeated study: nothing to do), and a key is never written twice.
 
+The cases go to Dask in batches (:func:`case_batches`: up to ``CASES_PER_TASK`` cases a
+task, run in a row by :func:`run_cases`, each case's own error kept as its result): Dask's
+messages and the client's work per task, 7-11 ms of CPU a case with one case a task here
+(bench/bench_study.py), are spread over the batch, and the scheduler's rate of about 1,000
+tasks a second caps a cluster's rate of cases that much higher.
+
 A worker lost mid-study (killed, out of memory) is Dask's to handle: the scheduler runs its
-cases again on another worker; a result arrives once per future, and the writer refuses a key
+tasks again on another worker; a result arrives once per future, and the writer refuses a key
 it has written. The loss leaves a trace: the scheduler's ``remove-worker`` event (its topic
 ``all``: the worker, the tasks it was processing, the results lost with it) is followed with
 ``Client.subscribe_topic`` and read again from ``Client.get_events`` at the end (an event
@@ -64,6 +70,10 @@ from .. import __version__
 
 MANIFEST = '_study.json'
 _TASK_PREFIX = 'ved-case-'
+# cases a task runs in a row, at most, and the tasks each worker gets at least before a batch
+# grows past one case (a small study keeps one case a task, so its cases spread)
+CASES_PER_TASK = 8
+TASKS_PER_WORKER = 8
 REJECTED = '_rejected.json'
 WORKERS_LOST = '_workers_lost.json'
 # how often the workers' names are read again (for the log line of one lost later) [s]
@@ -112,7 +122,7 @@ class WorkerLossWatch:
     scheduler's event log again and unsubscribes.
     """
 
-    def __init__(self, client: Any, cases_by_task: dict[str, CaseSpec]) -> None:
+    def __init__(self, client: Any, cases_by_task: dict[str, tuple[CaseSpec, ...]]) -> None:
         self._client = client
         self._cases = cases_by_task
         self._names: dict[str, str] = {}
@@ -177,13 +187,48 @@ class WorkerLossWatch:
                             for k in message.get(part, ()) if str(k) in self._cases})
             if not tasks:
                 continue                        # held none of this study's cases
-            cases = [self._cases[t] for t in tasks]
+            cases = [case for t in tasks for case in self._cases[t]]
             lost.append(LostWorker(
                 worker, self._names.get(worker, ''),
                 datetime.fromtimestamp(stamp, timezone.utc).isoformat(timespec='seconds'),
                 bool(message.get('expected', False)), tuple(case_label(c) for c in cases),
                 tuple(c.key for c in cases)))
         return lost
+
+
+@dataclass(frozen=True)
+class CaseError:
+    """What a case raised on its worker (:func:`run_cases`): the exception's type and text."""
+
+    type_name: str
+    message: str
+
+
+def case_batches(cases: list[CaseSpec], workers: int) -> list[tuple[CaseSpec, ...]]:
+    """
+    Split ``cases`` into the batches of one task each, in order.
+
+    ``CASES_PER_TASK`` cases at most, fewer where ``workers`` would otherwise get fewer than
+    ``TASKS_PER_WORKER`` tasks each (one case a task for a small study).
+    """
+    size = max(1, min(CASES_PER_TASK, len(cases) // (TASKS_PER_WORKER * max(workers, 1))))
+    return [tuple(cases[at:at + size]) for at in range(0, len(cases), size)]
+
+
+def run_cases(cases: tuple[CaseSpec, ...]) -> list[dict[str, Any] | CaseError]:
+    """Run the cases of one task in a row: each its row, or the error it raised."""
+    results: list[dict[str, Any] | CaseError] = []
+    for case in cases:
+        try:
+            results.append(run_case(case))
+        except Exception as error:              # a case's own failure: the batch goes on
+            results.append(CaseError(type(error).__name__, str(error)))
+    return results
+
+
+def _task_key(batch: tuple[CaseSpec, ...]) -> str:
+    """Return the Dask key of a batch's task (its first case's key and its size)."""
+    return f'{_TASK_PREFIX}{batch[0].key}-{len(batch)}'
 
 
 def case_label(case: CaseSpec) -> str:
@@ -436,7 +481,9 @@ def run_study(study: Study, out_dir: str | Path, scheduler: Optional[str] = None
     failures: list[str] = []
     computed = 0
     bar = None
-    watch = WorkerLossWatch(client, {f'{_TASK_PREFIX}{c.key}': c for c in pending})
+    workers = sum(client.nthreads().values()) or 1
+    batches = {_task_key(batch): batch for batch in case_batches(pending, workers)}
+    watch = WorkerLossWatch(client, batches)
     lost_path = out / WORKERS_LOST
     lost_before = json.loads(lost_path.read_text()) if lost_path.is_file() else []
     lost: list[LostWorker] = []
@@ -451,8 +498,7 @@ def run_study(study: Study, out_dir: str | Path, scheduler: Optional[str] = None
     try:
         watch.start()
         noted_s = time.monotonic()
-        futures = client.map(run_case, pending, key=[f'{_TASK_PREFIX}{c.key}' for c in pending],
-                             pure=False)
+        futures = client.map(run_cases, list(batches.values()), key=list(batches), pure=False)
         if progress:
             from tqdm import tqdm
 
@@ -461,28 +507,32 @@ def run_study(study: Study, out_dir: str | Path, scheduler: Optional[str] = None
                        smoothing=0.1, dynamic_ncols=True, mininterval=0.1 if interactive
                        else 10.0)
         for future in as_completed(futures):
+            batch = batches[str(future.key)]
             try:
-                row = future.result()
-            except Exception as error:          # a case's own failure: the rest runs
-                failures.append(f'{future.key}: {type(error).__name__}: {error}')
-                row = None
+                results = future.result()
+            except Exception as error:          # the task itself (e.g. its workers lost)
+                results = [CaseError(type(error).__name__, str(error))] * len(batch)
             future.release()
-            expected = str(future.key)[len(_TASK_PREFIX):]
-            if row is not None and row['key'] != expected:
-                failures.append(f'{future.key}: the worker computed key {row["key"]} with '
-                                f'package version {row["package_version"]}, this client '
-                                f'{__version__}: install the same version on the workers')
-                row = None
-            if row is not None and writer.add(bridge_of[row['key']], row):
-                computed += 1
-            if bar is not None:
-                bar.update(1)
-            record(watch.take())
-            if time.monotonic() - noted_s >= NOTE_WORKERS_S:
-                watch.note_workers()            # the names of workers started since
-                noted_s = time.monotonic()
-            if on_result is not None:
-                on_result(computed, client)
+            for case, row in zip(batch, results):
+                task = f'{_TASK_PREFIX}{case.key}'
+                if isinstance(row, CaseError):  # a case's own failure: the rest runs
+                    failures.append(f'{task}: {row.type_name}: {row.message}')
+                    row = None
+                if row is not None and row['key'] != case.key:
+                    failures.append(f'{task}: the worker computed key {row["key"]} with '
+                                    f'package version {row["package_version"]}, this client '
+                                    f'{__version__}: install the same version on the workers')
+                    row = None
+                if row is not None and writer.add(bridge_of[row['key']], row):
+                    computed += 1
+                if bar is not None:
+                    bar.update(1)
+                record(watch.take())
+                if time.monotonic() - noted_s >= NOTE_WORKERS_S:
+                    watch.note_workers()        # the names of workers started since
+                    noted_s = time.monotonic()
+                if on_result is not None:
+                    on_result(computed, client)
         record(watch.finish())
     finally:
         writer.flush()
@@ -512,6 +562,6 @@ def _write_json(path: Path, data: Any) -> None:
     os.replace(temporary, path)
 
 
-__all__ = ['case_label', 'LostWorker', 'PARTITION', 'read_dataset', 'ResultWriter',
-           'run_study', 'SCHEMA', 'StudyRun', 'study_hash', 'WorkerLossWatch', 'WORKERS_LOST',
-           'write_part']
+__all__ = ['case_batches', 'case_label', 'CaseError', 'LostWorker', 'PARTITION', 'read_dataset',
+           'ResultWriter', 'run_cases', 'run_study', 'SCHEMA', 'StudyRun', 'study_hash',
+           'WorkerLossWatch', 'WORKERS_LOST', 'write_part']
